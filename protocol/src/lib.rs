@@ -1,0 +1,52 @@
+//! Wire types shared by every chainsim process.
+//!
+//! Everything here is plain, fixed-size `#[repr(C)]` data, so the same structs serve the
+//! in-process oracle (where they are passed by reference) and the distributed run (where they
+//! live in iceoryx2 shared memory). The zero-copy derives are behind the `ipc` feature so the
+//! pure simulation and controller libraries build and test without iceoryx2.
+
+mod frame;
+mod command;
+mod params;
+pub mod services;
+
+pub use command::{Command, CommandTiming, ControllerSnapshot, SNAPSHOT_BYTES};
+pub use frame::{
+    FrameTiming, ProximityReading, RabReading, ScanReading, SensorFrame, GROUND_SENSORS,
+    PROXIMITY_SENSORS, RAB_CAPACITY, RAB_PAYLOAD_BYTES, SCANNER_CAPACITY,
+};
+pub use params::{ControllerParams, ControllerVariant};
+
+/// Bumped whenever a wire type changes layout or meaning; checked when an agent joins.
+pub const PROTOCOL_VERSION: u32 = 1;
+
+/// Controller state codes as broadcast in RAB byte 1 (SPEC section 4).
+pub mod state_code {
+    pub const EXIT_NEST: u8 = 0;
+    pub const SPOT_REACHED: u8 = 1;
+    pub const CHAIN_END: u8 = 2;
+    pub const CHAIN_MEMBER: u8 = 3;
+    pub const CHAIN_JUNCTION: u8 = 4;
+    pub const CHAIN_FOLLOWING: u8 = 5;
+    pub const ATTACHING: u8 = 6;
+    pub const EXPLORER: u8 = 7;
+
+    /// Beacons are the robots a chain is made of.
+    pub fn is_beacon(code: u8) -> bool {
+        matches!(code, CHAIN_END | CHAIN_MEMBER | CHAIN_JUNCTION)
+    }
+
+    pub fn name(code: u8) -> &'static str {
+        match code {
+            EXIT_NEST => "exit nest",
+            SPOT_REACHED => "spot reached",
+            CHAIN_END => "chain end",
+            CHAIN_MEMBER => "chain member",
+            CHAIN_JUNCTION => "chain junction",
+            CHAIN_FOLLOWING => "chain following",
+            ATTACHING => "attaching",
+            EXPLORER => "explorer",
+            _ => "unknown",
+        }
+    }
+}

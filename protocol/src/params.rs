@@ -1,0 +1,105 @@
+//! Controller parameters: read from the scenario file by the world and handed to every agent
+//! when it joins, so that agents never read files and can never disagree with the world.
+
+#[cfg(feature = "ipc")]
+use iceoryx2::prelude::ZeroCopySend;
+use serde::{Deserialize, Serialize};
+
+/// Where the study's report and its reference code disagree (SPEC section 4), each difference
+/// is one switch; `false` everywhere is the reference behaviour that produced the published
+/// numbers.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(feature = "ipc", type_name("chainsim::ControllerVariant"))]
+pub struct ControllerVariant {
+    /// Steer on nest and spot edges, as the report describes, instead of skipping the tick.
+    pub steer_on_edges: bool,
+    /// Build short-range repulsion vectors from the short-range readings themselves, instead
+    /// of the reference's long-range reading at the same list index.
+    pub short_range_fixed: bool,
+    /// Relay the spot flag only when it is really set (the reference tests the byte as a Lua
+    /// truth value, and 0 is true in Lua).
+    pub flag_relay_fixed: bool,
+    #[serde(skip)]
+    pub _reserved: bool,
+}
+
+impl ControllerVariant {
+    pub const REFERENCE: ControllerVariant = ControllerVariant {
+        steer_on_edges: false,
+        short_range_fixed: false,
+        flag_relay_fixed: false,
+        _reserved: false,
+    };
+    /// The report's own wording, everywhere it differs from the reference code.
+    pub const REPORT: ControllerVariant = ControllerVariant {
+        steer_on_edges: true,
+        short_range_fixed: true,
+        flag_relay_fixed: true,
+        _reserved: false,
+    };
+}
+
+/// The chain-formation controller's parameters (SPEC section 4). Distances in cm, as the
+/// controller sees them.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(feature = "ipc", type_name("chainsim::ControllerParams"))]
+pub struct ControllerParams {
+    /// Nominal wheel speed, cm/s.
+    pub wheel_speed: f64,
+    /// Probability per tick that a free explorer becomes a chain end.
+    pub p_chain_end: f64,
+    /// Minimum distance between chain elements, cm.
+    pub d_chain: f64,
+    /// A chain end closer than this to another beacon resumes following, cm.
+    pub reattach_distance: f64,
+    /// Turning gain K of the wheel law.
+    pub turn_gain: f64,
+    /// Wheel base used by the wheel law, m.
+    pub wheel_base: f64,
+    /// Scanner normalisation range, cm.
+    pub scanner_min: f64,
+    pub scanner_max: f64,
+    /// Proximity obstacle term magnitude.
+    pub obstacle_gain: f64,
+    /// Ticks an explorer walks before it may stop.
+    pub t_ns: u32,
+    /// Robot i is released at step `deployment_delay * i`.
+    pub deployment_delay: u32,
+    /// Length of the half turn, ticks.
+    pub half_turn_ticks: u32,
+    #[serde(skip)]
+    pub _reserved: u32,
+    /// The RAB range in cm; not set in the `[controller]` table but copied from `rab.range`,
+    /// since "no beacon heard" reads as this range + 1.
+    #[serde(skip)]
+    pub rab_range: f64,
+    pub variant: ControllerVariant,
+}
+
+impl Default for ControllerParams {
+    fn default() -> Self {
+        ControllerParams {
+            wheel_speed: 10.0,
+            p_chain_end: 0.05,
+            d_chain: 130.0,
+            reattach_distance: 30.0,
+            turn_gain: 20.0,
+            wheel_base: 0.14,
+            scanner_min: 4.0,
+            scanner_max: 150.0,
+            obstacle_gain: 2.0,
+            t_ns: 100,
+            deployment_delay: 50,
+            half_turn_ticks: 20,
+            _reserved: 0,
+            rab_range: 150.0,
+            variant: ControllerVariant::REFERENCE,
+        }
+    }
+}

@@ -1,0 +1,10 @@
+//! The chain-formation controller (SPEC section 4) as a plain library.
+//!
+//! As in ARGoS's controller interface, the controller sees one tick's sensor readings
+//! ([`protocol::SensorFrame`]) and writes one tick's actuator settings
+//! ([`protocol::Command`]); it never sees the world. The agent binary (`src/main.rs`) is a thin
+//! shell that feeds it frames from shared memory.
+
+pub mod controller;
+
+pub use controller::{Controller, SnapshotError};

@@ -1,0 +1,23 @@
+//! The chain-formation world: arena, foot-bot bodies, motion, sensors and metrics.
+//!
+//! A plain library, with no processes and no IPC: [`World::step`] turns one tick's commands
+//! into the next tick's sensor frames. The world server and the in-process runner are thin
+//! shells around it, which is why a distributed run can be compared with an in-process one bit
+//! for bit.
+
+pub mod arena;
+pub mod body;
+pub mod digest;
+pub mod geometry;
+pub mod metrics;
+pub mod motion;
+pub mod placement;
+pub mod scenario;
+pub mod sensors;
+pub mod sim;
+pub mod svg;
+mod validate;
+
+pub use body::{Body, FailureMode, Liveness, Pose};
+pub use scenario::Scenario;
+pub use sim::{World, WorldError};

@@ -1,0 +1,238 @@
+//! The world: one tick from commands to sensor frames.
+
+use protocol::{Command, SensorFrame, RAB_PAYLOAD_BYTES};
+
+use crate::arena::Arena;
+use crate::body::{Body, FailureMode, Liveness, Pose};
+use crate::digest::Digest;
+use crate::metrics::{Metrics, MetricsTracker};
+use crate::motion::Mover;
+use crate::placement::{place, PlacementError};
+use crate::scenario::Scenario;
+use crate::sensors::SensorRig;
+
+#[derive(Debug, thiserror::Error)]
+pub enum WorldError {
+    #[error(transparent)]
+    Placement(#[from] PlacementError),
+    #[error("expected {expected} commands (one per robot), got {got}")]
+    CommandCount { expected: usize, got: usize },
+    #[error("expected {expected} frames (one per robot), got {got}")]
+    FrameCount { expected: usize, got: usize },
+    #[error("robot {0} does not exist")]
+    NoSuchRobot(u32),
+}
+
+/// Commands the world refused or repaired, by reason. A distributed run reports them; a
+/// misbehaving agent never stops the world.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct CommandIssues {
+    /// Wheel speeds that were NaN or infinite: replaced by 0.
+    pub non_finite_wheels: u64,
+    /// Wheel speeds above the physical limit: clamped.
+    pub clamped_wheels: u64,
+    /// A command carrying another robot's id: ignored (the robot stops).
+    pub wrong_robot: u64,
+    /// A command answering another tick's frame: ignored (the robot stops).
+    pub wrong_tick: u64,
+}
+
+/// The foot-bot's wheels cannot go faster than this (cm/s); the reference controller never
+/// asks for more than about 19.
+pub const MAX_WHEEL_SPEED_CM_S: f64 = 100.0;
+
+pub struct World {
+    scenario: Scenario,
+    arena: Arena,
+    bodies: Vec<Body>,
+    tick: u64,
+    rig: SensorRig,
+    mover: Mover,
+    metrics: MetricsTracker,
+    digest: Digest,
+    wheels: Vec<(f64, f64)>,
+    payloads: Vec<[u8; RAB_PAYLOAD_BYTES]>,
+    states: Vec<u8>,
+    in_chain: Vec<bool>,
+    issues: CommandIssues,
+}
+
+impl World {
+    /// Places `scenario.robots.count` robots from `seed` (SPEC section 1).
+    pub fn new(scenario: &Scenario, seed: u64) -> Result<World, WorldError> {
+        let arena = Arena::new(scenario);
+        let poses = place(scenario, &arena, seed)?;
+        Ok(Self::from_parts(scenario, arena, &poses))
+    }
+
+    /// Robots at the given poses (ids 1..), for hand-placed cases such as ARGoS's golden
+    /// readings. `extra` boxes join the scenario's.
+    pub fn with_poses(scenario: &Scenario, poses: &[Pose]) -> World {
+        Self::from_parts(scenario, Arena::new(scenario), poses)
+    }
+
+    fn from_parts(scenario: &Scenario, arena: Arena, poses: &[Pose]) -> World {
+        let n = poses.len();
+        let bodies = poses
+            .iter()
+            .enumerate()
+            .map(|(i, &pose)| Body {
+                id: i as u32 + 1,
+                pose,
+                liveness: Liveness::Alive,
+                failed_at: None,
+            })
+            .collect();
+        World {
+            scenario: scenario.clone(),
+            rig: SensorRig::new(scenario, n),
+            mover: Mover::new(scenario),
+            metrics: MetricsTracker::new(scenario),
+            digest: Digest::new(),
+            arena,
+            bodies,
+            tick: 0,
+            wheels: vec![(0.0, 0.0); n],
+            payloads: vec![[0; RAB_PAYLOAD_BYTES]; n],
+            states: vec![0; n],
+            in_chain: vec![false; n],
+            issues: CommandIssues::default(),
+        }
+    }
+
+    /// One tick, in ARGoS's order: apply the commands of the previous controller step (wheels
+    /// and message), move, deliver messages, sense. `commands[i]` is robot `i + 1`'s answer to
+    /// the frame of the current tick (all idle before the first step); `frames[i]` receives
+    /// its frame for the new tick. Failed robots' commands are ignored.
+    pub fn step(
+        &mut self,
+        commands: &[Command],
+        frames: &mut [SensorFrame],
+    ) -> Result<(), WorldError> {
+        let n = self.bodies.len();
+        if commands.len() != n {
+            return Err(WorldError::CommandCount {
+                expected: n,
+                got: commands.len(),
+            });
+        }
+        if frames.len() != n {
+            return Err(WorldError::FrameCount {
+                expected: n,
+                got: frames.len(),
+            });
+        }
+        for (i, cmd) in commands.iter().enumerate() {
+            if !self.bodies[i].is_alive() {
+                self.wheels[i] = (0.0, 0.0);
+                continue;
+            }
+            self.apply_command(i, cmd);
+        }
+        self.tick += 1;
+        self.mover.advance(&self.arena, &mut self.bodies, &self.wheels);
+        self.rig
+            .sense(self.tick, &self.arena, &self.bodies, &self.payloads, frames);
+        self.metrics.update(
+            self.tick,
+            &self.arena,
+            &self.bodies,
+            &self.states,
+            &self.in_chain,
+        );
+        self.digest
+            .fold_tick(self.tick, &self.bodies, &self.states, &self.in_chain, &self.payloads);
+        Ok(())
+    }
+
+    fn apply_command(&mut self, i: usize, cmd: &Command) {
+        let id = i as u32 + 1;
+        if cmd.robot_id != id {
+            self.issues.wrong_robot += 1;
+            self.wheels[i] = (0.0, 0.0);
+            return;
+        }
+        if cmd.tick != self.tick {
+            self.issues.wrong_tick += 1;
+            self.wheels[i] = (0.0, 0.0);
+            return;
+        }
+        let mut wheel = |v: f64| {
+            if !v.is_finite() {
+                self.issues.non_finite_wheels += 1;
+                0.0
+            } else if v.abs() > MAX_WHEEL_SPEED_CM_S {
+                self.issues.clamped_wheels += 1;
+                v.clamp(-MAX_WHEEL_SPEED_CM_S, MAX_WHEEL_SPEED_CM_S)
+            } else {
+                v
+            }
+        };
+        let l = wheel(cmd.left_cm_s);
+        let r = wheel(cmd.right_cm_s);
+        self.wheels[i] = (l, r);
+        self.payloads[i] = cmd.rab_payload;
+        self.states[i] = cmd.state;
+        self.in_chain[i] = cmd.in_chain != 0;
+    }
+
+    /// Marks robot `id` failed from the current tick on: it stops, falls silent, and either
+    /// stays as an obstacle or leaves the arena.
+    pub fn fail(&mut self, id: u32, mode: FailureMode) -> Result<(), WorldError> {
+        let tick = self.tick;
+        let body = self
+            .bodies
+            .get_mut((id as usize).wrapping_sub(1))
+            .ok_or(WorldError::NoSuchRobot(id))?;
+        if body.is_alive() {
+            body.liveness = match mode {
+                FailureMode::Inert => Liveness::FailedInert,
+                FailureMode::Remove => Liveness::Removed,
+            };
+            body.failed_at = Some(tick);
+            self.wheels[id as usize - 1] = (0.0, 0.0);
+        }
+        Ok(())
+    }
+
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+
+    pub fn robot_count(&self) -> usize {
+        self.bodies.len()
+    }
+
+    pub fn bodies(&self) -> &[Body] {
+        &self.bodies
+    }
+
+    pub fn arena(&self) -> &Arena {
+        &self.arena
+    }
+
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// Controller states as last reported (state codes, `protocol::state_code`).
+    pub fn states(&self) -> &[u8] {
+        &self.states
+    }
+
+    pub fn in_chain(&self) -> &[bool] {
+        &self.in_chain
+    }
+
+    pub fn metrics(&self) -> &Metrics {
+        self.metrics.metrics()
+    }
+
+    pub fn digest_hex(&self) -> String {
+        self.digest.hex()
+    }
+
+    pub fn command_issues(&self) -> CommandIssues {
+        self.issues
+    }
+}

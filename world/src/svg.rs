@@ -1,0 +1,3 @@
+//! An SVG picture of the world at one tick.
+//!
+//! OWNER: world-sim helper.
