@@ -1,1 +1,26 @@
-fn main(){}
+//! `launch`: runs chain-formation experiments, in one process or as a world server with one
+//! process per robot, and turns batches of runs into the study's statistics.
+
+mod cli;
+mod inproc;
+mod run;
+mod summary;
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+fn main() -> ExitCode {
+    let cli = cli::Cli::parse();
+    cli::init_tracing();
+    let outcome = match cli.command {
+        cli::Command::Run(args) => run::main(args),
+    };
+    match outcome {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("launch: error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,1 +1,120 @@
+//! Support for the end-to-end tests: the project's real binaries, unique run ids, and checks
+//! that a run left nothing behind.
 
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+use std::sync::atomic::{AtomicU32, Ordering};
+
+/// The target directory and profile folder this test binary was built into
+/// (`<target>/<profile>/deps/<test>`).
+fn profile_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    exe.parent()
+        .and_then(Path::parent)
+        .expect("test executable lives in <target>/<profile>/deps")
+        .to_path_buf()
+}
+
+/// Path of one of the workspace's binaries (`launch`, `world`, `robot-agent`), built on first
+/// use with the same profile and target directory as the tests, so that `cargo test` alone
+/// is enough on a fresh checkout.
+pub fn bin(name: &str) -> PathBuf {
+    static BUILT: OnceLock<Result<(), String>> = OnceLock::new();
+    let dir = profile_dir();
+    let built = BUILT.get_or_init(|| {
+        let target = dir.parent().expect("target dir");
+        let mut cmd = Command::new(env!("CARGO"));
+        cmd.args(["build", "--bins", "--workspace"])
+            .arg("--target-dir")
+            .arg(target)
+            .current_dir(env!("CARGO_MANIFEST_DIR"));
+        match dir.file_name().and_then(|s| s.to_str()) {
+            Some("debug") => {}
+            Some("release") => {
+                cmd.arg("--release");
+            }
+            Some(other) => {
+                cmd.args(["--profile", other]);
+            }
+            None => {}
+        }
+        let out = cmd.output().map_err(|e| format!("cannot run cargo: {e}"))?;
+        if out.status.success() {
+            Ok(())
+        } else {
+            Err(String::from_utf8_lossy(&out.stderr).into_owned())
+        }
+    });
+    if let Err(e) = built {
+        panic!("building the workspace binaries failed:\n{e}");
+    }
+    let path = dir.join(name);
+    assert!(path.exists(), "binary {} was not built", path.display());
+    path
+}
+
+/// A run id no other test (in this or another test process) uses.
+pub fn run_id(test: &str) -> String {
+    static NEXT: AtomicU32 = AtomicU32::new(0);
+    let n = NEXT.fetch_add(1, Ordering::Relaxed);
+    let short: String = test
+        .chars()
+        .filter(|c| c.is_ascii_alphanumeric())
+        .take(12)
+        .collect();
+    format!("t{}{}x{}", short, std::process::id(), n)
+}
+
+/// Files in `/dev/shm` and `/tmp/iceoryx2` whose names contain `run`: a finished run must
+/// leave none.
+pub fn leftover_files(run: &str) -> Vec<PathBuf> {
+    let mut found = Vec::new();
+    for root in ["/dev/shm", "/tmp/iceoryx2"] {
+        collect(Path::new(root), run, &mut found);
+    }
+    found
+}
+
+fn collect(dir: &Path, run: &str, found: &mut Vec<PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let p = e.path();
+        if p.file_name()
+            .and_then(|s| s.to_str())
+            .is_some_and(|s| s.contains(run))
+        {
+            found.push(p.clone());
+        }
+        if p.is_dir() {
+            collect(&p, run, found);
+        }
+    }
+}
+
+/// Processes whose command line mentions `run`: a finished run must leave none.
+pub fn leftover_processes(run: &str) -> Vec<String> {
+    let mut found = Vec::new();
+    let Ok(entries) = std::fs::read_dir("/proc") else {
+        return found;
+    };
+    let me = std::process::id().to_string();
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let Some(pid) = name.to_str().filter(|s| s.chars().all(|c| c.is_ascii_digit())) else {
+            continue;
+        };
+        if pid == me {
+            continue;
+        }
+        if let Ok(cmdline) = std::fs::read(e.path().join("cmdline")) {
+            let cmdline = String::from_utf8_lossy(&cmdline).replace('\0', " ");
+            if cmdline.contains(run) {
+                found.push(format!("{pid}: {cmdline}"));
+            }
+        }
+    }
+    found
+}

@@ -14,6 +14,7 @@ pub mod motion;
 pub mod placement;
 pub mod scenario;
 pub mod sensors;
+pub mod session;
 pub mod sim;
 pub mod svg;
 mod validate;

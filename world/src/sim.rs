@@ -25,7 +25,7 @@ pub enum WorldError {
 
 /// Commands the world refused or repaired, by reason. A distributed run reports them; a
 /// misbehaving agent never stops the world.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct CommandIssues {
     /// Wheel speeds that were NaN or infinite: replaced by 0.
     pub non_finite_wheels: u64,

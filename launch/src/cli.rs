@@ -1,0 +1,129 @@
+//! Command-line arguments shared by every subcommand.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use world::{FailureMode, Scenario, session::StopAt};
+
+#[derive(Parser)]
+#[command(name = "launch", version, about = "Chain-formation experiments: runs, faults, latency, batches")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Run one experiment.
+    Run(crate::run::RunArgs),
+}
+
+/// Logs go to stderr, filtered like `RUST_LOG` (default: info).
+pub fn init_tracing() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .init();
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Variant {
+    /// The reference code's behaviour, which produced the study's numbers.
+    Reference,
+    /// The report's own wording: steering on edges, short-range scanner readings as such,
+    /// the flag relayed only when set, and the scanner at 2 pi rad/s.
+    Report,
+}
+
+impl Variant {
+    pub fn name(self) -> &'static str {
+        match self {
+            Variant::Reference => "reference",
+            Variant::Report => "report",
+        }
+    }
+}
+
+/// What is simulated: the scenario, its overrides and the seed.
+#[derive(Args, Clone, Debug)]
+pub struct ScenarioArgs {
+    /// Scenario file (TOML); the study's arena when omitted.
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// Override a scenario value, e.g. `--set rab.range=1.2` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub overrides: Vec<String>,
+    /// Number of robots (same as `--set robots.count=N`).
+    #[arg(long, alias = "agents")]
+    pub robots: Option<u32>,
+    /// Behaviour variant.
+    #[arg(long, value_enum, default_value_t = Variant::Reference)]
+    pub variant: Variant,
+    /// Tick limit.
+    #[arg(long, default_value_t = 60_000)]
+    pub max_ticks: u64,
+    /// When a run ends besides the tick limit.
+    #[arg(long, value_enum, default_value_t = Until::Completion)]
+    pub until: Until,
+    /// What a failed robot's body becomes.
+    #[arg(long, value_enum, default_value_t = OnFailure::Inert)]
+    pub on_failure: OnFailure,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Until {
+    Completion,
+    Connected,
+    Never,
+}
+
+impl From<Until> for StopAt {
+    fn from(u: Until) -> StopAt {
+        match u {
+            Until::Completion => StopAt::Completion,
+            Until::Connected => StopAt::Connected,
+            Until::Never => StopAt::Never,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum OnFailure {
+    Inert,
+    Remove,
+}
+
+impl From<OnFailure> for FailureMode {
+    fn from(o: OnFailure) -> FailureMode {
+        match o {
+            OnFailure::Inert => FailureMode::Inert,
+            OnFailure::Remove => FailureMode::Remove,
+        }
+    }
+}
+
+impl ScenarioArgs {
+    /// The scenario with every override applied, the variant's included.
+    pub fn scenario(&self) -> Result<Scenario, world::scenario::ScenarioError> {
+        let mut overrides = Vec::new();
+        if self.variant == Variant::Report {
+            overrides.extend(
+                [
+                    "controller.variant.steer_on_edges=true",
+                    "controller.variant.short_range_fixed=true",
+                    "controller.variant.flag_relay_fixed=true",
+                    "scanner.mode=\"rad_per_s\"",
+                ]
+                .map(String::from),
+            );
+        }
+        if let Some(n) = self.robots {
+            overrides.push(format!("robots.count={n}"));
+        }
+        overrides.extend(self.overrides.iter().cloned());
+        Scenario::load_or_default(self.scenario.as_deref(), &overrides)
+    }
+}

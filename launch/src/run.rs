@@ -1,0 +1,74 @@
+//! `launch run`: one experiment, printed as a summary and optionally written as JSON.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::AtomicBool;
+
+use clap::{Args, ValueEnum};
+use world::session::{self, RunResult, SessionConfig, Unobserved};
+use world::World;
+
+use crate::cli::ScenarioArgs;
+use crate::inproc::InprocTransport;
+use crate::summary;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum TransportKind {
+    /// Every controller in this process (the oracle).
+    Inproc,
+    /// A world server and one robot-agent process per robot over iceoryx2 shared memory.
+    Shm,
+}
+
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Run seed: placement and every controller's random stream derive from it.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[arg(long, value_enum, default_value_t = TransportKind::Inproc)]
+    pub transport: TransportKind,
+    /// Write the result as one JSON object.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+pub fn main(args: RunArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
+    let result = match args.transport {
+        TransportKind::Inproc => run_inproc(&args.scenario, args.seed, &AtomicBool::new(false))?,
+        TransportKind::Shm => return Err("the shm transport is not built yet".into()),
+    };
+    summary::print(&result);
+    if let Some(path) = &args.json {
+        summary::write_json(path, &result)?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// One in-process run. Shared by `run` and `batch`.
+pub fn run_inproc(
+    args: &ScenarioArgs,
+    seed: u64,
+    stop: &AtomicBool,
+) -> Result<RunResult, Box<dyn std::error::Error>> {
+    let scenario = args.scenario()?;
+    let mut world = World::new(&scenario, seed)?;
+    let mut transport =
+        InprocTransport::new(world.robot_count() as u32, &scenario.controller, seed);
+    let config = SessionConfig {
+        seed,
+        max_ticks: args.max_ticks,
+        until: args.until.into(),
+        failure_mode: args.on_failure.into(),
+    };
+    let result = session::run(
+        &mut world,
+        &mut transport,
+        &config,
+        args.variant.name(),
+        &mut Unobserved,
+        stop,
+    )?;
+    Ok(result)
+}

@@ -1,0 +1,62 @@
+//! How a run's result is shown and stored.
+
+use std::io::Write;
+use std::path::Path;
+
+use world::session::RunResult;
+
+fn tick_or_dash(t: Option<u64>) -> String {
+    t.map_or_else(|| "-".to_string(), |t| t.to_string())
+}
+
+pub fn print(r: &RunResult) {
+    let status = if r.completed { "completed" } else { "not completed" };
+    println!(
+        "{status} after {} ticks ({} robots, seed {}, {} transport, {} variant)",
+        r.ticks, r.robots, r.seed, r.transport, r.variant
+    );
+    println!("  completion tick            {}", tick_or_dash(r.completion_tick));
+    println!(
+        "  connected completion tick  {}",
+        tick_or_dash(r.connected_completion_tick)
+    );
+    println!(
+        "  time to first target       {}",
+        tick_or_dash(r.first_target_tick)
+    );
+    println!("  robots in chain            {}", r.robots_in_chain);
+    println!("  failed robots              {}", r.failed_robots);
+    if !r.failed_in_chain.is_empty() {
+        println!(
+            "  chain broken: failed robots in chain {:?}",
+            r.failed_in_chain
+        );
+    }
+    if r.interrupted {
+        println!("  interrupted: figures are those of the last tick computed");
+    }
+    println!("  digest                     {}", r.digest);
+    println!(
+        "  wall time                  {:.3} s ({:.0} ticks/s)",
+        r.wall_s, r.ticks_per_s
+    );
+    tracing::info!(
+        completed = r.completed,
+        ticks = r.ticks,
+        robots_in_chain = r.robots_in_chain,
+        digest = %r.digest,
+        "run finished"
+    );
+}
+
+/// Writes atomically (temporary file, then rename) so a reader never sees half a result.
+pub fn write_json(path: &Path, r: &RunResult) -> std::io::Result<()> {
+    let tmp = path.with_extension("json.tmp");
+    {
+        let mut f = std::fs::File::create(&tmp)?;
+        serde_json::to_writer_pretty(&mut f, r)?;
+        f.write_all(b"\n")?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, path)
+}

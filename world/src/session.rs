@@ -1,0 +1,229 @@
+//! A run: the lockstep loop that drives the world through a transport, until completion, a
+//! tick limit or a stop request.
+//!
+//! The loop is the same for every transport. The in-process oracle and the distributed run
+//! differ only in how frames reach controllers and commands come back, which is what makes
+//! their digests comparable bit for bit.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use protocol::{Command, SensorFrame};
+use serde::{Deserialize, Serialize};
+
+use crate::body::FailureMode;
+use crate::sim::{CommandIssues, World, WorldError};
+
+/// Why a robot stopped taking part.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LossCause {
+    /// Its agent process died (killed, crashed or exited).
+    Died,
+    /// Its agent did not answer within the deadline.
+    Unresponsive,
+    /// A scheduled kill in the in-process transport.
+    Killed,
+}
+
+/// A robot the transport found lost during an exchange.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RobotLoss {
+    pub robot: u32,
+    pub cause: LossCause,
+    /// Wall time from the fault (or the frame's publication) to its detection, when known.
+    pub detection_ms: Option<f64>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum TransportError {
+    #[error("transport failed: {0}")]
+    Failed(String),
+}
+
+/// How frames reach controllers and commands come back.
+pub trait Transport {
+    /// `"inproc"` or `"shm"`, as in the run's report.
+    fn name(&self) -> &'static str;
+
+    /// Called once per tick before the exchange: the transport's chance to inject scheduled
+    /// faults. Returns robots lost by them (the in-process transport marks a kill at once).
+    fn before_exchange(&mut self, _tick: u64) -> Vec<RobotLoss> {
+        Vec::new()
+    }
+
+    /// Delivers `frames` (all of tick `tick`) to every robot with `live[i]` and fills
+    /// `commands[i]` with robot `i + 1`'s answer. Returns the robots found dead or
+    /// unresponsive; their commands are ignored from now on.
+    fn exchange(
+        &mut self,
+        tick: u64,
+        frames: &[SensorFrame],
+        live: &[bool],
+        commands: &mut [Command],
+    ) -> Result<Vec<RobotLoss>, TransportError>;
+}
+
+/// When a run ends, besides the tick limit.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopAt {
+    /// The reference criterion: every target holds a robot.
+    #[default]
+    Completion,
+    /// The stricter one: a connected chain from the nest opening to every target.
+    Connected,
+    /// Only the tick limit.
+    Never,
+}
+
+#[derive(Clone, Debug)]
+pub struct SessionConfig {
+    pub seed: u64,
+    pub max_ticks: u64,
+    pub until: StopAt,
+    pub failure_mode: FailureMode,
+}
+
+/// Sees every tick, for progress lines and trace recording. Never changes the run.
+pub trait Observer {
+    fn on_tick(&mut self, _world: &World, _frames: &[SensorFrame]) {}
+}
+
+/// An observer that watches nothing.
+pub struct Unobserved;
+impl Observer for Unobserved {}
+
+/// One entry of the run's fault log.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FaultRecord {
+    pub tick: u64,
+    pub robot: u32,
+    pub kind: LossCause,
+    pub detection_ms: Option<f64>,
+}
+
+/// Everything a run reports. The key names are a public interface (scripts read the JSON):
+/// add keys, never rename them.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunResult {
+    pub transport: String,
+    pub scenario: String,
+    pub variant: String,
+    pub seed: u64,
+    pub robots: u32,
+    pub ticks: u64,
+    pub max_ticks: u64,
+    pub completed: bool,
+    pub completion_tick: Option<u64>,
+    pub connected_completion_tick: Option<u64>,
+    pub first_target_tick: Option<u64>,
+    /// Robots with the in_chain flag at completion (at the end when not completed).
+    pub robots_in_chain: u32,
+    pub failed_robots: u32,
+    /// Ids of robots in chain that have failed: a chain with a dead member is broken.
+    pub failed_in_chain: Vec<u32>,
+    pub faults: Vec<FaultRecord>,
+    pub command_issues: CommandIssues,
+    /// Stopped early by a signal: the figures are those of the last tick computed.
+    pub interrupted: bool,
+    pub digest: String,
+    pub wall_s: f64,
+    pub ticks_per_s: f64,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum SessionError {
+    #[error(transparent)]
+    World(#[from] WorldError),
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+}
+
+/// Runs `world` to the end. `stop` is polled once per tick: set it (from a signal handler) for
+/// an orderly stop that still returns every figure computed so far.
+pub fn run(
+    world: &mut World,
+    transport: &mut dyn Transport,
+    config: &SessionConfig,
+    variant: &str,
+    observer: &mut dyn Observer,
+    stop: &AtomicBool,
+) -> Result<RunResult, SessionError> {
+    let started = Instant::now();
+    let n = world.robot_count();
+    let mut commands: Vec<Command> = (1..=n as u32).map(Command::idle).collect();
+    let mut frames = vec![SensorFrame::EMPTY; n];
+    let mut live = vec![true; n];
+    let mut faults = Vec::new();
+    let mut interrupted = false;
+    loop {
+        world.step(&commands, &mut frames)?;
+        observer.on_tick(world, &frames);
+        let tick = world.tick();
+        let metrics = world.metrics();
+        let done = match config.until {
+            StopAt::Completion => metrics.completion_tick.is_some(),
+            StopAt::Connected => metrics.connected_completion_tick.is_some(),
+            StopAt::Never => false,
+        };
+        if done || tick >= config.max_ticks {
+            break;
+        }
+        if stop.load(Ordering::Relaxed) {
+            interrupted = true;
+            break;
+        }
+        let mut losses = transport.before_exchange(tick);
+        mark_live(world, &mut live);
+        losses.extend(transport.exchange(tick, &frames, &live, &mut commands)?);
+        for loss in losses {
+            world.fail(loss.robot, config.failure_mode)?;
+            faults.push(FaultRecord {
+                tick,
+                robot: loss.robot,
+                kind: loss.cause,
+                detection_ms: loss.detection_ms,
+            });
+        }
+    }
+    let wall_s = started.elapsed().as_secs_f64();
+    let metrics = world.metrics();
+    let failed_in_chain: Vec<u32> = world
+        .bodies()
+        .iter()
+        .zip(world.in_chain())
+        .filter(|(b, c)| **c && !b.is_alive())
+        .map(|(b, _)| b.id)
+        .collect();
+    Ok(RunResult {
+        transport: transport.name().to_string(),
+        scenario: world.scenario().name.clone(),
+        variant: variant.to_string(),
+        seed: config.seed,
+        robots: n as u32,
+        ticks: world.tick(),
+        max_ticks: config.max_ticks,
+        completed: metrics.completion_tick.is_some(),
+        completion_tick: metrics.completion_tick,
+        connected_completion_tick: metrics.connected_completion_tick,
+        first_target_tick: metrics.first_target_tick,
+        robots_in_chain: metrics
+            .robots_in_chain_at_completion
+            .unwrap_or(metrics.robots_in_chain),
+        failed_robots: world.bodies().iter().filter(|b| !b.is_alive()).count() as u32,
+        failed_in_chain,
+        faults,
+        command_issues: world.command_issues(),
+        interrupted,
+        digest: world.digest_hex(),
+        wall_s,
+        ticks_per_s: world.tick() as f64 / wall_s.max(1e-9),
+    })
+}
+
+fn mark_live(world: &World, live: &mut [bool]) {
+    for (l, b) in live.iter_mut().zip(world.bodies()) {
+        *l = b.is_alive();
+    }
+}
