@@ -7,4 +7,7 @@
 
 pub mod controller;
 
-pub use controller::{Controller, SnapshotError};
+pub use controller::{
+    CONTROLLER_STREAM_BASE, Controller, Position, SNAPSHOT_FORMAT, SNAPSHOT_LEN, SnapshotError,
+    State,
+};
