@@ -39,3 +39,72 @@ impl Transport for InprocTransport {
         Ok(Vec::new())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::sync::atomic::AtomicBool;
+
+    use protocol::{Command, SensorFrame};
+    use robot_agent::Controller;
+    use world::session::{self, SessionConfig, StopAt, Unobserved};
+    use world::{FailureMode, Scenario, World};
+
+    use super::InprocTransport;
+
+    fn scenario(robots: u32) -> Scenario {
+        Scenario::load_or_default(None, &[format!("robots.count={robots}")]).unwrap()
+    }
+
+    fn run(robots: u32, seed: u64, ticks: u64) -> String {
+        let s = scenario(robots);
+        let mut world = World::new(&s, seed).unwrap();
+        let mut t = InprocTransport::new(robots, &s.controller, seed);
+        let cfg = SessionConfig {
+            seed,
+            max_ticks: ticks,
+            until: StopAt::Never,
+            failure_mode: FailureMode::Inert,
+        };
+        let stop = AtomicBool::new(false);
+        session::run(&mut world, &mut t, &cfg, "reference", &mut Unobserved, &stop)
+            .unwrap()
+            .digest
+    }
+
+    #[test]
+    fn same_seed_same_digest_other_seed_other_digest() {
+        let a = run(10, 7, 1500);
+        assert_eq!(a, run(10, 7, 1500));
+        assert_ne!(a, run(10, 8, 1500));
+    }
+
+    /// Controllers replaced mid-run by ones restored from their snapshots continue exactly:
+    /// the digest equals the uninterrupted run's.
+    #[test]
+    fn snapshot_restore_mid_run_keeps_the_digest() {
+        let (robots, seed, ticks, cut) = (10u32, 3u64, 1500u64, 700u64);
+        let s = scenario(robots);
+        let mut world = World::new(&s, seed).unwrap();
+        let mut controllers: Vec<Controller> = (1..=robots)
+            .map(|id| Controller::new(id, &s.controller, seed))
+            .collect();
+        let mut commands: Vec<Command> = (1..=robots).map(Command::idle).collect();
+        let mut frames = vec![SensorFrame::EMPTY; robots as usize];
+        while world.tick() < ticks {
+            world.step(&commands, &mut frames).unwrap();
+            if world.tick() == cut {
+                controllers = controllers
+                    .iter()
+                    .zip(1..)
+                    .map(|(c, id)| Controller::restore(id, &s.controller, &c.snapshot()).unwrap())
+                    .collect();
+            }
+            if world.tick() < ticks {
+                for (i, c) in controllers.iter_mut().enumerate() {
+                    c.step(&frames[i], &mut commands[i]);
+                }
+            }
+        }
+        assert_eq!(world.digest_hex(), run(robots, seed, ticks));
+    }
+}
