@@ -1,22 +1,918 @@
 //! Differential-drive kinematics and the contact model.
 //!
 //! OWNER: world-sim helper.
+//!
+//! # Kinematics
+//!
+//! Wheel speeds arrive in cm/s; v = (l + r) / 2 and omega = (r - l) / wheel_base after
+//! converting to m/s, held constant for one tick of dt = 1 / tick_rate. The pose is integrated
+//! exactly along the arc this describes, not by Euler or midpoint steps: the chord has length
+//! v dt sinc(omega dt / 2) and points along yaw + omega dt / 2. Exact integration makes the
+//! result independent of how a tick is subdivided, so a move cut short at contact lies on
+//! the same path as the move that was not; the sinc form stays accurate as omega goes to 0,
+//! where the textbook v / omega form cancels catastrophically. Yaw is wrapped into [-pi, pi]
+//! only when it leaves that interval, so a robot that does not turn keeps its yaw bits.
+//!
+//! # Contact
+//!
+//! The reference ran a 2D rigid-body engine in which robots push each other a little; SPEC
+//! section 2 accepts a kinematic model that stops a robot at contact, and this is one. A
+//! robot's footprint is its body disc (radius R) plus the gripper nub (the disc of
+//! `gripper_radius` at (R, 0) in the robot frame), since the nub is solid for rays and must
+//! be solid for bodies too, or a nub could poke into a wall that the proximity sensors then
+//! read from inside. Obstacles are the scenario's boxes (their height does not matter: every
+//! box stands on the floor and is taller than no robot can pass), the other solid bodies
+//! (alive or failed inert; removed ones are gone), and the arena's rectangle, which keeps
+//! every robot on the floor even in a scenario without perimeter walls.
+//!
+//! Robots move one at a time in id order, each against the others' already updated poses,
+//! so no two moves can conflict and no global solver is needed. A robot first tries its full
+//! arc. If the end pose overlaps something, it moves the largest fraction of the arc that is
+//! free, found by a fixed number of bisection steps (so the result is a pure function of the
+//! inputs, bit for bit), and then tries the rest of its rotation on the spot, again bisected:
+//! a robot pressed against a wall can still turn away from it, which the controller relies
+//! on to escape. There is no sliding: a robot that grazes a wall stops there until it turns.
+//! Long moves are checked at sub-steps no longer than R / 2, so nothing can be jumped over.
+//!
+//! Every accepted pose is checked, never assumed, so bodies never interpenetrate. Poses
+//! handed in by hand (`World::with_poses`) may already overlap something; such an overlap is
+//! tolerated as long as a move does not deepen it, otherwise the robot could never move
+//! again.
+//!
+//! Robot-robot checks go through a uniform grid of cells at least one footprint diameter
+//! wide, so a check looks at the 3 x 3 cells around the robot and a tick costs time linear in
+//! the number of robots.
 
-use crate::arena::Arena;
-use crate::body::Body;
+use crate::arena::{Arena, Obstacle};
+use crate::body::{Body, Pose};
 use crate::scenario::Scenario;
 
-pub struct Mover {}
+/// Bisection steps when a move is cut short: 2^-32 of a sub-step of at most R / 2 leaves a
+/// gap to the obstacle below 1e-11 m.
+const BISECTION_STEPS: u32 = 32;
+
+/// Upper bound on the sub-steps of one move, so an absurd scenario (huge speed, low tick
+/// rate) costs bounded time per robot.
+const MAX_SUBSTEPS: u32 = 4096;
+
+/// The grid never has more cells than this, whatever the arena's size.
+const MAX_GRID_CELLS: f64 = 65536.0;
+
+/// Signed distance from `p` to a box (negative inside): `half` the half extents along the
+/// box's own axes, turned by `yaw` radians about `centre`.
+pub fn signed_distance_to_box(p: [f64; 2], centre: [f64; 2], half: [f64; 2], yaw: f64) -> f64 {
+    let (s, c) = yaw.sin_cos();
+    signed_distance_local(p, centre, half, c, s)
+}
+
+fn signed_distance_local(p: [f64; 2], centre: [f64; 2], half: [f64; 2], c: f64, s: f64) -> f64 {
+    let dx = p[0] - centre[0];
+    let dy = p[1] - centre[1];
+    let lx = dx * c + dy * s;
+    let ly = -dx * s + dy * c;
+    let qx = lx.abs() - half[0];
+    let qy = ly.abs() - half[1];
+    let outside = qx.max(0.0).hypot(qy.max(0.0));
+    let inside = qx.max(qy).min(0.0);
+    outside + inside
+}
+
+/// A box with its rotation precomputed, for contact queries.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct BoxShape {
+    centre: [f64; 2],
+    half: [f64; 2],
+    cos: f64,
+    sin: f64,
+    /// Distance from the centre to a corner, for a cheap rejection test.
+    circumradius: f64,
+}
+
+impl BoxShape {
+    pub(crate) fn new(o: &Obstacle) -> BoxShape {
+        let (sin, cos) = o.yaw.sin_cos();
+        BoxShape {
+            centre: o.centre,
+            half: o.half_extents,
+            cos,
+            sin,
+            circumradius: o.half_extents[0].hypot(o.half_extents[1]),
+        }
+    }
+
+    pub(crate) fn signed_distance(&self, p: [f64; 2]) -> f64 {
+        signed_distance_local(p, self.centre, self.half, self.cos, self.sin)
+    }
+
+    /// Clearance between a disc and the box: negative when they overlap.
+    fn disc_clearance(&self, p: [f64; 2], r: f64) -> f64 {
+        let far = (p[0] - self.centre[0]).hypot(p[1] - self.centre[1]) - self.circumradius - r;
+        if far > 0.0 {
+            // A lower bound is enough: it only matters whether the value is negative.
+            return far;
+        }
+        self.signed_distance(p) - r
+    }
+}
+
+/// Where a robot's solid parts are: the body disc and the gripper nub.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Footprint {
+    pub body: [f64; 2],
+    pub nub: [f64; 2],
+}
+
+/// The contact geometry shared by motion and placement: robot shape, boxes and floor.
+#[derive(Clone, Debug)]
+pub(crate) struct Contact {
+    pub radius: f64,
+    pub gripper: f64,
+    pub boxes: Vec<BoxShape>,
+    pub min: [f64; 2],
+    pub max: [f64; 2],
+}
+
+impl Contact {
+    pub(crate) fn new(scenario: &Scenario, arena: &Arena) -> Contact {
+        Contact {
+            radius: scenario.robots.body_radius,
+            gripper: scenario.robots.gripper_radius,
+            boxes: arena.obstacles.iter().map(BoxShape::new).collect(),
+            min: arena.min,
+            max: arena.max,
+        }
+    }
+
+    /// Farthest a footprint reaches from the robot's centre.
+    pub(crate) fn reach(&self) -> f64 {
+        self.radius + self.gripper
+    }
+
+    pub(crate) fn footprint(&self, p: &Pose) -> Footprint {
+        let (s, c) = p.yaw.sin_cos();
+        Footprint {
+            body: [p.x, p.y],
+            nub: [p.x + self.radius * c, p.y + self.radius * s],
+        }
+    }
+
+    /// How far the footprint stays inside the floor rectangle (negative when it pokes out).
+    pub(crate) fn floor_clearance(&self, f: &Footprint) -> f64 {
+        let inside = |p: [f64; 2], r: f64| {
+            (p[0] - r - self.min[0])
+                .min(self.max[0] - p[0] - r)
+                .min(p[1] - r - self.min[1])
+                .min(self.max[1] - p[1] - r)
+        };
+        inside(f.body, self.radius).min(inside(f.nub, self.gripper))
+    }
+
+    pub(crate) fn box_clearance(&self, f: &Footprint, k: usize) -> f64 {
+        let b = &self.boxes[k];
+        b.disc_clearance(f.body, self.radius)
+            .min(b.disc_clearance(f.nub, self.gripper))
+    }
+
+    /// Clearance between two robots' footprints.
+    pub(crate) fn robot_clearance(&self, a: &Footprint, b: &Footprint) -> f64 {
+        let d = |p: [f64; 2], q: [f64; 2]| (p[0] - q[0]).hypot(p[1] - q[1]);
+        let (r, g) = (self.radius, self.gripper);
+        (d(a.body, b.body) - 2.0 * r)
+            .min(d(a.body, b.nub) - r - g)
+            .min(d(a.nub, b.body) - g - r)
+            .min(d(a.nub, b.nub) - 2.0 * g)
+    }
+}
+
+/// A uniform grid of robot indices, so that neighbour queries cost O(1) per robot.
+#[derive(Clone, Debug)]
+pub(crate) struct Grid {
+    origin: [f64; 2],
+    cell: f64,
+    nx: usize,
+    ny: usize,
+    cells: Vec<Vec<u32>>,
+    /// The cell each robot is filed in, or `usize::MAX` when it is not in the grid.
+    slot: Vec<usize>,
+    /// Cells that hold something, so that clearing costs only what was filed.
+    used: Vec<usize>,
+}
+
+impl Grid {
+    /// A grid over `[min, max]` whose cells are at least `reach * 2` wide: any two
+    /// footprints that can touch lie in neighbouring cells.
+    pub(crate) fn new(min: [f64; 2], max: [f64; 2], reach: f64) -> Grid {
+        let w = (max[0] - min[0]).max(0.0);
+        let h = (max[1] - min[1]).max(0.0);
+        let mut cell = (2.0 * reach).max((w * h / MAX_GRID_CELLS).sqrt());
+        if !(cell.is_finite() && cell > 0.0) {
+            cell = 1.0;
+        }
+        let count =
+            |extent: f64| ((extent / cell).ceil() as usize).clamp(1, MAX_GRID_CELLS as usize);
+        let (nx, ny) = (count(w), count(h));
+        Grid {
+            origin: min,
+            cell,
+            nx,
+            ny,
+            cells: vec![Vec::new(); nx * ny],
+            slot: Vec::new(),
+            used: Vec::new(),
+        }
+    }
+
+    fn coords(&self, p: [f64; 2]) -> (usize, usize) {
+        // `as` saturates (NaN becomes 0), and clamping keeps far-off points in edge cells,
+        // which is still correct: clamping never moves two points further apart in cells.
+        let ix =
+            (((p[0] - self.origin[0]) / self.cell).floor() as i64).clamp(0, self.nx as i64 - 1);
+        let iy =
+            (((p[1] - self.origin[1]) / self.cell).floor() as i64).clamp(0, self.ny as i64 - 1);
+        (ix as usize, iy as usize)
+    }
+
+    pub(crate) fn clear(&mut self, robots: usize) {
+        for &c in &self.used {
+            self.cells[c].clear();
+        }
+        self.used.clear();
+        self.slot.clear();
+        self.slot.resize(robots, usize::MAX);
+    }
+
+    pub(crate) fn insert(&mut self, i: usize, p: [f64; 2]) {
+        let (ix, iy) = self.coords(p);
+        let c = iy * self.nx + ix;
+        if self.cells[c].is_empty() {
+            self.used.push(c);
+        }
+        self.cells[c].push(i as u32);
+        if i >= self.slot.len() {
+            self.slot.resize(i + 1, usize::MAX);
+        }
+        self.slot[i] = c;
+    }
+
+    /// Files robot `i` under its new position.
+    pub(crate) fn relocate(&mut self, i: usize, p: [f64; 2]) {
+        let (ix, iy) = self.coords(p);
+        let c = iy * self.nx + ix;
+        let old = self.slot.get(i).copied().unwrap_or(usize::MAX);
+        if old == c {
+            return;
+        }
+        if old != usize::MAX
+            && let Some(k) = self.cells[old].iter().position(|&j| j as usize == i)
+        {
+            self.cells[old].swap_remove(k);
+        }
+        self.insert(i, p);
+    }
+
+    /// Calls `visit` with every robot filed near `p` (within one cell), until it returns
+    /// false; returns whether every call returned true.
+    pub(crate) fn all_near(&self, p: [f64; 2], mut visit: impl FnMut(usize) -> bool) -> bool {
+        let (ix, iy) = self.coords(p);
+        for y in iy.saturating_sub(1)..=(iy + 1).min(self.ny - 1) {
+            for x in ix.saturating_sub(1)..=(ix + 1).min(self.nx - 1) {
+                for &j in &self.cells[y * self.nx + x] {
+                    if !visit(j as usize) {
+                        return false;
+                    }
+                }
+            }
+        }
+        true
+    }
+}
+
+/// The pose reached from `p` after `t` seconds at speed `v` (m/s) and turn rate `w` (rad/s),
+/// integrated exactly along the arc.
+pub fn arc(p: Pose, v: f64, w: f64, t: f64) -> Pose {
+    let turn = w * t;
+    let half = 0.5 * turn;
+    let chord = v * t * sinc(half);
+    let (s, c) = (p.yaw + half).sin_cos();
+    Pose {
+        x: p.x + chord * c,
+        y: p.y + chord * s,
+        yaw: p.yaw + turn,
+    }
+}
+
+/// sin(x) / x, by its series near 0 where the quotient loses digits.
+fn sinc(x: f64) -> f64 {
+    if x.abs() < 1e-4 {
+        let x2 = x * x;
+        1.0 - x2 / 6.0 + x2 * x2 / 120.0
+    } else {
+        x.sin() / x
+    }
+}
+
+fn wrap_angle(a: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    if (-PI..=PI).contains(&a) {
+        a
+    } else {
+        (a + PI).rem_euclid(TAU) - PI
+    }
+}
+
+/// What a moving robot already overlapped before its move (hand-placed poses only): those
+/// overlaps may stay but must not deepen.
+#[derive(Default)]
+struct StartOverlaps {
+    floor: Option<f64>,
+    boxes: Vec<(usize, f64)>,
+    robots: Vec<(usize, f64)>,
+}
+
+fn allowed(clearance: f64, start: Option<f64>) -> bool {
+    clearance >= 0.0 || start.is_some_and(|s| clearance >= s)
+}
+
+pub struct Mover {
+    wheel_base: f64,
+    dt: f64,
+    contact: Option<Contact>,
+    grid: Option<Grid>,
+    footprints: Vec<Footprint>,
+    scenario_radius: f64,
+    scenario_gripper: f64,
+}
 
 impl Mover {
     pub fn new(scenario: &Scenario) -> Mover {
-        let _ = scenario;
-        todo!()
+        Mover {
+            wheel_base: scenario.robots.wheel_base,
+            dt: scenario.dt(),
+            contact: None,
+            grid: None,
+            footprints: Vec::new(),
+            scenario_radius: scenario.robots.body_radius,
+            scenario_gripper: scenario.robots.gripper_radius,
+        }
+    }
+
+    /// The box geometry is compiled on first use, since the arena arrives with the first
+    /// call; a different arena (same bounds and box count) would be a caller bug, but it is
+    /// detected and recompiled rather than trusted.
+    fn prepare(&mut self, arena: &Arena) {
+        let stale = match &self.contact {
+            None => true,
+            Some(c) => {
+                c.min != arena.min || c.max != arena.max || c.boxes.len() != arena.obstacles.len()
+            }
+        };
+        if stale {
+            let contact = Contact {
+                radius: self.scenario_radius,
+                gripper: self.scenario_gripper,
+                boxes: arena.obstacles.iter().map(BoxShape::new).collect(),
+                min: arena.min,
+                max: arena.max,
+            };
+            self.grid = Some(Grid::new(arena.min, arena.max, contact.reach()));
+            self.contact = Some(contact);
+        }
     }
 
     /// Moves every live body by one tick of its wheel speeds (cm/s), in robot-id order.
+    /// Non-finite wheel speeds count as 0 and a missing entry as stopped, since the world
+    /// must never panic on what an agent sends.
     pub fn advance(&mut self, arena: &Arena, bodies: &mut [Body], wheels: &[(f64, f64)]) {
-        let _ = (arena, bodies, wheels);
-        todo!()
+        self.prepare(arena);
+        let (Some(contact), Some(grid)) = (self.contact.as_ref(), self.grid.as_mut()) else {
+            return;
+        };
+        grid.clear(bodies.len());
+        self.footprints.clear();
+        for (i, b) in bodies.iter().enumerate() {
+            self.footprints.push(contact.footprint(&b.pose));
+            if b.is_solid() {
+                grid.insert(i, [b.pose.x, b.pose.y]);
+            }
+        }
+        for i in 0..bodies.len() {
+            if !bodies[i].is_alive() {
+                continue;
+            }
+            let (l, r) = wheels.get(i).copied().unwrap_or((0.0, 0.0));
+            let finite = |x: f64| if x.is_finite() { x } else { 0.0 };
+            let (l, r) = (finite(l) / 100.0, finite(r) / 100.0);
+            if l == 0.0 && r == 0.0 {
+                continue;
+            }
+            let v = 0.5 * (l + r);
+            let w = (r - l) / self.wheel_base;
+            let start = bodies[i].pose;
+            if !(start.x.is_finite() && start.y.is_finite() && start.yaw.is_finite()) {
+                continue;
+            }
+            let mut mv = Move {
+                contact,
+                grid: &*grid,
+                bodies: &*bodies,
+                footprints: &self.footprints,
+                i,
+                start: StartOverlaps::default(),
+            };
+            mv.record_start_overlaps(&start);
+            let end = mv.resolve(start, v, w, self.dt);
+            drop(mv);
+            let mut end = end;
+            end.yaw = wrap_angle(end.yaw);
+            bodies[i].pose = end;
+            self.footprints[i] = contact.footprint(&end);
+            grid.relocate(i, [end.x, end.y]);
+        }
+    }
+}
+
+/// One robot's move against the world as it stands.
+struct Move<'a> {
+    contact: &'a Contact,
+    grid: &'a Grid,
+    bodies: &'a [Body],
+    footprints: &'a [Footprint],
+    i: usize,
+    start: StartOverlaps,
+}
+
+impl Move<'_> {
+    fn record_start_overlaps(&mut self, pose: &Pose) {
+        let c = self.contact;
+        let f = c.footprint(pose);
+        let floor = c.floor_clearance(&f);
+        if floor < 0.0 {
+            self.start.floor = Some(floor);
+        }
+        for k in 0..c.boxes.len() {
+            let cl = c.box_clearance(&f, k);
+            if cl < 0.0 {
+                self.start.boxes.push((k, cl));
+            }
+        }
+        let mut robots = Vec::new();
+        self.grid.all_near(f.body, |j| {
+            if j != self.i && self.bodies[j].is_solid() {
+                let cl = c.robot_clearance(&f, &self.footprints[j]);
+                if cl < 0.0 {
+                    robots.push((j, cl));
+                }
+            }
+            true
+        });
+        self.start.robots = robots;
+    }
+
+    fn free(&self, pose: &Pose) -> bool {
+        let c = self.contact;
+        let f = c.footprint(pose);
+        if !allowed(c.floor_clearance(&f), self.start.floor) {
+            return false;
+        }
+        let start_of =
+            |list: &[(usize, f64)], k: usize| list.iter().find(|(j, _)| *j == k).map(|&(_, cl)| cl);
+        for k in 0..c.boxes.len() {
+            if !allowed(c.box_clearance(&f, k), start_of(&self.start.boxes, k)) {
+                return false;
+            }
+        }
+        self.grid.all_near(f.body, |j| {
+            j == self.i
+                || !self.bodies[j].is_solid()
+                || allowed(
+                    c.robot_clearance(&f, &self.footprints[j]),
+                    start_of(&self.start.robots, j),
+                )
+        })
+    }
+
+    /// The largest fraction of the path `at` (from `at(0)`, which is free, to `at(1)`) that is
+    /// free, checked at `substeps` points and then bisected.
+    fn farthest(&self, at: impl Fn(f64) -> Pose, substeps: u32) -> (Pose, bool) {
+        let n = substeps.max(1);
+        let mut lo = 0.0;
+        for k in 1..=n {
+            let hi = k as f64 / n as f64;
+            let p = at(hi);
+            if self.free(&p) {
+                lo = hi;
+                continue;
+            }
+            let mut hi = hi;
+            for _ in 0..BISECTION_STEPS {
+                let mid = 0.5 * (lo + hi);
+                if self.free(&at(mid)) {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            return (at(lo), false);
+        }
+        (at(1.0), true)
+    }
+
+    fn resolve(&self, start: Pose, v: f64, w: f64, dt: f64) -> Pose {
+        let c = self.contact;
+        let reach = c.reach();
+        let step = 0.5 * c.radius;
+        let substeps = |travel: f64| -> u32 {
+            let n = (travel / step).ceil();
+            if n.is_finite() && n >= 1.0 {
+                n.min(MAX_SUBSTEPS as f64) as u32
+            } else {
+                1
+            }
+        };
+        let travel = v.abs() * dt + w.abs() * dt * reach;
+        let (reached, complete) = self.farthest(|s| arc(start, v, w, dt * s), substeps(travel));
+        if complete || w == 0.0 {
+            return reached;
+        }
+        // Cut short: turn the rest of the way on the spot, as far as that is free.
+        let target_yaw = start.yaw + w * dt;
+        let from_yaw = reached.yaw;
+        let turn = target_yaw - from_yaw;
+        let (turned, _) = self.farthest(
+            |s| Pose {
+                x: reached.x,
+                y: reached.y,
+                yaw: if s == 1.0 {
+                    target_yaw
+                } else {
+                    from_yaw + turn * s
+                },
+            },
+            substeps(turn.abs() * reach),
+        );
+        turned
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::body::Liveness;
+    use crate::scenario::DEFAULT_SCENARIO_TOML;
+    use proptest::prelude::*;
+
+    fn scenario() -> Scenario {
+        Scenario::from_toml_str(DEFAULT_SCENARIO_TOML, "test", &[]).unwrap()
+    }
+
+    fn obstacle(name: &str, centre: [f64; 2], size: [f64; 2], yaw_deg: f64) -> Obstacle {
+        Obstacle {
+            name: name.into(),
+            centre,
+            half_extents: [size[0] / 2.0, size[1] / 2.0],
+            yaw: yaw_deg.to_radians(),
+            height: 1.0,
+        }
+    }
+
+    /// The scenario's arena, built here so these tests do not wait for `Arena::new`.
+    fn arena_of(s: &Scenario) -> Arena {
+        Arena {
+            min: s.arena.min,
+            max: s.arena.max,
+            obstacles: s
+                .arena
+                .boxes
+                .iter()
+                .map(|b| obstacle(&b.name, b.centre, b.size, b.yaw_deg))
+                .collect(),
+        }
+    }
+
+    fn body(id: u32, x: f64, y: f64, yaw: f64) -> Body {
+        Body {
+            id,
+            pose: Pose { x, y, yaw },
+            liveness: Liveness::Alive,
+            failed_at: None,
+        }
+    }
+
+    fn run(
+        mover: &mut Mover,
+        arena: &Arena,
+        bodies: &mut [Body],
+        wheels: &[(f64, f64)],
+        ticks: u32,
+    ) {
+        for _ in 0..ticks {
+            mover.advance(arena, bodies, wheels);
+        }
+    }
+
+    #[test]
+    fn straight_ten_ticks_is_ten_cm() {
+        let s = scenario();
+        let arena = arena_of(&s);
+        for yaw in [0.0, 0.7, -2.5, std::f64::consts::PI] {
+            let mut mover = Mover::new(&s);
+            let mut bodies = [body(1, 0.0, 0.0, yaw)];
+            run(&mut mover, &arena, &mut bodies, &[(10.0, 10.0)], 10);
+            let p = bodies[0].pose;
+            assert!((p.x.hypot(p.y) - 0.1).abs() < 1e-12, "{p:?}");
+            assert!((p.x - 0.1 * yaw.cos()).abs() < 1e-12, "{p:?}");
+            assert!((p.y - 0.1 * yaw.sin()).abs() < 1e-12, "{p:?}");
+            assert_eq!(p.yaw, yaw, "a straight move keeps the yaw bits");
+        }
+    }
+
+    #[test]
+    fn opposite_wheels_turn_clockwise_on_the_spot() {
+        let s = scenario();
+        let arena = arena_of(&s);
+        let mut mover = Mover::new(&s);
+        let mut bodies = [body(1, 0.3, 0.2, 0.5)];
+        run(&mut mover, &arena, &mut bodies, &[(10.0, -10.0)], 10);
+        let p = bodies[0].pose;
+        assert_eq!(
+            (p.x, p.y),
+            (0.3, 0.2),
+            "turning in place does not translate"
+        );
+        // omega = (r - l) / wheel_base = (-0.1 - 0.1) / 0.14 rad/s, for 1 s.
+        let expected = 0.5 + (-0.2 / 0.14) * 1.0;
+        assert!((p.yaw - expected).abs() < 1e-12, "{} vs {expected}", p.yaw);
+    }
+
+    #[test]
+    fn arc_matches_the_closed_form() {
+        let p = Pose {
+            x: 0.1,
+            y: -0.2,
+            yaw: 0.3,
+        };
+        let (v, w, t) = (0.12, 0.9, 0.1);
+        let q = arc(p, v, w, t);
+        let ex = p.x + v / w * ((p.yaw + w * t).sin() - p.yaw.sin());
+        let ey = p.y - v / w * ((p.yaw + w * t).cos() - p.yaw.cos());
+        assert!(
+            (q.x - ex).abs() < 1e-15 && (q.y - ey).abs() < 1e-15,
+            "{q:?}"
+        );
+        // Ten small steps land where one big one does.
+        let mut r = p;
+        for _ in 0..10 {
+            r = arc(r, v, w, t / 10.0);
+        }
+        assert!((r.x - q.x).abs() < 1e-15 && (r.y - q.y).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_robot_driven_into_a_wall_stops_outside_it() {
+        let s = scenario();
+        let arena = arena_of(&s);
+        let mut mover = Mover::new(&s);
+        // Facing the east perimeter wall (inner face x = 3.95) in the side corridor.
+        let mut bodies = [body(1, 3.0, 0.0, 0.0)];
+        run(&mut mover, &arena, &mut bodies, &[(10.0, 10.0)], 200);
+        let p = bodies[0].pose;
+        let front = p.x + s.robots.body_radius + s.robots.gripper_radius;
+        assert!(front <= 3.95, "nub at {front}");
+        assert!(front > 3.95 - 1e-9, "stopped short at {front}");
+        assert_eq!(p.y, 0.0);
+    }
+
+    #[test]
+    fn a_robot_against_a_wall_can_still_turn_away() {
+        let s = scenario();
+        let arena = arena_of(&s);
+        let mut mover = Mover::new(&s);
+        let mut bodies = [body(1, 3.0, 0.0, 0.0)];
+        run(&mut mover, &arena, &mut bodies, &[(10.0, 10.0)], 200);
+        let before = bodies[0].pose;
+        // Gentle arc to the left: the translation is blocked, the turn is not.
+        run(&mut mover, &arena, &mut bodies, &[(9.0, 10.0)], 50);
+        let after = bodies[0].pose;
+        assert!(after.yaw > before.yaw + 0.1, "{before:?} -> {after:?}");
+    }
+
+    #[test]
+    fn robots_stop_at_each_other_in_id_order() {
+        let s = scenario();
+        let arena = arena_of(&s);
+        let mut mover = Mover::new(&s);
+        // Two robots facing each other, 0.3 m apart, both driving forwards.
+        let mut bodies = [
+            body(1, -0.15, 0.0, 0.0),
+            body(2, 0.15, 0.0, std::f64::consts::PI),
+        ];
+        run(
+            &mut mover,
+            &arena,
+            &mut bodies,
+            &[(10.0, 10.0), (10.0, 10.0)],
+            30,
+        );
+        let c = Contact::new(&s, &arena);
+        let gap = c.robot_clearance(&c.footprint(&bodies[0].pose), &c.footprint(&bodies[1].pose));
+        assert!((0.0..1e-9).contains(&gap), "gap {gap}");
+    }
+
+    #[test]
+    fn failed_inert_bodies_block_and_removed_ones_do_not() {
+        let s = scenario();
+        let arena = arena_of(&s);
+        for (liveness, blocked) in [(Liveness::FailedInert, true), (Liveness::Removed, false)] {
+            let mut mover = Mover::new(&s);
+            let mut bodies = [body(1, 0.0, 0.0, 0.0), body(2, 0.3, 0.0, 0.0)];
+            bodies[1].liveness = liveness;
+            // Commands for a failed robot are ignored.
+            run(
+                &mut mover,
+                &arena,
+                &mut bodies,
+                &[(10.0, 10.0), (10.0, 10.0)],
+                30,
+            );
+            assert_eq!(bodies[1].pose.x, 0.3);
+            assert_eq!(
+                bodies[0].pose.x < 0.3 - 0.16,
+                blocked,
+                "{liveness:?}: {:?}",
+                bodies[0]
+            );
+        }
+    }
+
+    #[test]
+    fn nothing_is_tunnelled_through() {
+        // One tick per second at 100 cm/s: a 1 m move across the 0.1 m room wall, whose far
+        // side is free, so only the sub-steps can notice the wall.
+        let text = DEFAULT_SCENARIO_TOML.replacen("tick_rate = 10.0", "tick_rate = 1.0", 1);
+        let s = Scenario::from_toml_str(&text, "test", &[]).unwrap();
+        let arena = arena_of(&s);
+        let mut mover = Mover::new(&s);
+        let mut bodies = [body(1, 1.375, 0.5, std::f64::consts::FRAC_PI_2)];
+        mover.advance(&arena, &mut bodies, &[(100.0, 100.0)]);
+        let p = bodies[0].pose;
+        let limit = 0.95 - s.robots.body_radius - s.robots.gripper_radius;
+        assert!(p.y <= limit && p.y > limit - 1e-9, "{p:?}");
+    }
+
+    #[test]
+    fn overlapping_start_may_move_out_but_not_deeper() {
+        let s = scenario();
+        let arena = arena_of(&s);
+        let mut mover = Mover::new(&s);
+        // The nub pokes 5 mm into the east perimeter wall (as in ARGoS's prox_wall_gap case).
+        let x = 3.95 - s.robots.body_radius - s.robots.gripper_radius + 0.005;
+        let mut bodies = [body(1, x, 0.0, 0.0)];
+        mover.advance(&arena, &mut bodies, &[(10.0, 10.0)]);
+        assert_eq!(bodies[0].pose.x, x, "not deeper");
+        mover.advance(&arena, &mut bodies, &[(-10.0, -10.0)]);
+        assert!(bodies[0].pose.x < x, "backing out is allowed");
+    }
+
+    #[test]
+    fn bad_wheel_input_does_not_panic() {
+        let s = scenario();
+        let arena = arena_of(&s);
+        let mut mover = Mover::new(&s);
+        let mut bodies = [body(1, 0.0, 0.0, 0.0), body(2, 1.0, 0.0, 0.0)];
+        mover.advance(&arena, &mut bodies, &[(f64::NAN, f64::INFINITY)]);
+        assert_eq!(
+            bodies[0].pose,
+            Pose {
+                x: 0.0,
+                y: 0.0,
+                yaw: 0.0
+            }
+        );
+        assert_eq!(
+            bodies[1].pose,
+            Pose {
+                x: 1.0,
+                y: 0.0,
+                yaw: 0.0
+            }
+        );
+    }
+
+    #[test]
+    fn signed_distance_to_a_rotated_box() {
+        let half = [0.75, 0.75];
+        let yaw = 60f64.to_radians();
+        assert!((signed_distance_to_box([0.0, 3.0], [0.0, 3.0], half, yaw) + 0.75).abs() < 1e-15);
+        // Along the box's own x axis.
+        let p = [yaw.cos() * 1.0, 3.0 + yaw.sin() * 1.0];
+        assert!((signed_distance_to_box(p, [0.0, 3.0], half, yaw) - 0.25).abs() < 1e-12);
+        // Beyond a corner.
+        let corner = [0.75 + 0.3, 0.75 + 0.4];
+        let p = [
+            corner[0] * yaw.cos() - corner[1] * yaw.sin(),
+            3.0 + corner[0] * yaw.sin() + corner[1] * yaw.cos(),
+        ];
+        assert!((signed_distance_to_box(p, [0.0, 3.0], half, yaw) - 0.5).abs() < 1e-12);
+    }
+
+    /// An independent overlap oracle: the distance from a disc centre to a box is computed
+    /// from the box's corner polygon (edges as segments, inside by winding), not from the
+    /// signed-distance formula the mover uses.
+    fn disc_box_clearance(p: [f64; 2], r: f64, o: &Obstacle) -> f64 {
+        let (sn, cs) = o.yaw.sin_cos();
+        let [hx, hy] = o.half_extents;
+        let corners: Vec<[f64; 2]> = [[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]]
+            .iter()
+            .map(|[a, b]| [o.centre[0] + a * cs - b * sn, o.centre[1] + a * sn + b * cs])
+            .collect();
+        let mut dist = f64::INFINITY;
+        let mut inside = true;
+        for k in 0..4 {
+            let a = corners[k];
+            let b = corners[(k + 1) % 4];
+            let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
+            let (px, py) = (p[0] - a[0], p[1] - a[1]);
+            // Counter-clockwise corners: inside means left of every edge.
+            if ex * py - ey * px < 0.0 {
+                inside = false;
+            }
+            let t = ((px * ex + py * ey) / (ex * ex + ey * ey)).clamp(0.0, 1.0);
+            dist = dist.min((px - t * ex).hypot(py - t * ey));
+        }
+        if inside { -dist - r } else { dist - r }
+    }
+
+    fn oracle_clearance(s: &Scenario, arena: &Arena, bodies: &[Body]) -> f64 {
+        let r = s.robots.body_radius;
+        let g = s.robots.gripper_radius;
+        let parts = |p: &Pose| {
+            [
+                ([p.x, p.y], r),
+                ([p.x + r * p.yaw.cos(), p.y + r * p.yaw.sin()], g),
+            ]
+        };
+        let mut worst = f64::INFINITY;
+        for (i, a) in bodies.iter().enumerate() {
+            for (pa, ra) in parts(&a.pose) {
+                for o in &arena.obstacles {
+                    worst = worst.min(disc_box_clearance(pa, ra, o));
+                }
+                for b in &bodies[i + 1..] {
+                    for (pb, rb) in parts(&b.pose) {
+                        worst = worst.min((pa[0] - pb[0]).hypot(pa[1] - pb[1]) - ra - rb);
+                    }
+                }
+            }
+        }
+        worst
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 12, .. ProptestConfig::default() })]
+
+        /// Ten robots in a 1 m box with a rotated pillar, random wheels for thousands of
+        /// ticks: no footprint ever enters a box or another footprint.
+        #[test]
+        fn bodies_never_interpenetrate(
+            seed in any::<u64>(),
+            commands in proptest::collection::vec(
+                proptest::collection::vec((-20.0f64..20.0, -20.0f64..20.0), 10), 20),
+        ) {
+            let text = DEFAULT_SCENARIO_TOML;
+            let s = Scenario::from_toml_str(text, "test", &[]).unwrap();
+            let arena = Arena {
+                min: [-0.6, -0.6],
+                max: [0.6, 0.6],
+                obstacles: vec![
+                    obstacle("n", [0.0, 0.55], [1.2, 0.1], 0.0),
+                    obstacle("s", [0.0, -0.55], [1.2, 0.1], 0.0),
+                    obstacle("e", [0.55, 0.0], [0.1, 1.2], 0.0),
+                    obstacle("w", [-0.55, 0.0], [0.1, 1.2], 0.0),
+                    obstacle("pillar", [0.22, 0.25], [0.12, 0.15], 33.0),
+                ],
+            };
+            // Ten robots on a free lattice, headings from the seed.
+            let mut bodies: Vec<Body> = (0..10)
+                .map(|k| {
+                    let (col, row) = ((k % 4) as f64, (k / 4) as f64);
+                    let yaw = ((seed >> (k * 6)) % 64) as f64 * 0.1;
+                    body(k as u32 + 1, -0.33 + 0.22 * col, -0.33 + 0.22 * row, yaw)
+                })
+                .collect();
+            prop_assume!(oracle_clearance(&s, &arena, &bodies) > 0.0);
+            let mut mover = Mover::new(&s);
+            let c = Contact::new(&s, &arena);
+            // Each command set holds for 150 ticks: 3000 ticks in all.
+            for wheels in &commands {
+                for _ in 0..150 {
+                    mover.advance(&arena, &mut bodies, wheels);
+                    let worst = oracle_clearance(&s, &arena, &bodies);
+                    prop_assert!(worst > -1e-9, "interpenetration {worst}");
+                    for b in &bodies {
+                        prop_assert!(c.floor_clearance(&c.footprint(&b.pose)) >= 0.0);
+                    }
+                }
+            }
+        }
     }
 }

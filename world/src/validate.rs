@@ -1,19 +1,824 @@
 //! Scenario checks that types cannot express.
 //!
 //! OWNER: world-sim helper.
+//!
+//! Serde already refuses unknown keys and wrong types; this refuses values that parse but
+//! would make the simulation meaningless or panic later: non-finite numbers (TOML accepts
+//! `nan` and `inf`), sizes that are not positive, regions that are empty or lie off the floor,
+//! grey levels and probabilities outside [0, 1], sensor settings the wire frame cannot carry,
+//! and more robots than the placement region can hold. Checks run in file order and the
+//! first failure is reported, with the field spelt as in the file (`arena.boxes[3].size`), so
+//! that the message points at the line to fix. Every comparison is written so that NaN fails
+//! it.
 
-use crate::scenario::Scenario;
+use protocol::{PROXIMITY_SENSORS, SCANNER_CAPACITY};
 
-pub fn validate(s: &Scenario) -> Result<(), (String, String)> {
-    if s.controller.d_chain >= s.rab.range * 100.0 {
-        return Err((
-            "controller.d_chain".into(),
+use crate::motion::signed_distance_to_box;
+use crate::scenario::{BoxSpec, ScannerMode, Scenario};
+use crate::sim::MAX_WHEEL_SPEED_CM_S;
+
+type Problem = (String, String);
+
+/// Random sequential placement cannot cover more than about 55 % of a plane with discs (the
+/// jamming limit of random sequential adsorption is 0.547); a scenario asking for more is
+/// refused here rather than after thousands of futile draws.
+const PACKING_LIMIT: f64 = 0.55;
+
+/// Samples per axis when estimating the placement region's box-free area: 128 x 128 points
+/// resolve the area to well under 1 %, which is ample for a feasibility estimate.
+const AREA_SAMPLES: usize = 128;
+
+fn fail<T>(field: impl Into<String>, problem: impl Into<String>) -> Result<T, Problem> {
+    Err((field.into(), problem.into()))
+}
+
+fn finite(field: &str, v: f64) -> Result<(), Problem> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        fail(field, format!("must be a finite number, got {v}"))
+    }
+}
+
+fn finite2(field: &str, v: [f64; 2]) -> Result<(), Problem> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        fail(field, format!("must be finite numbers, got {v:?}"))
+    }
+}
+
+fn positive(field: &str, v: f64) -> Result<(), Problem> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        fail(field, format!("must be a positive finite number, got {v}"))
+    }
+}
+
+fn non_negative(field: &str, v: f64) -> Result<(), Problem> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        fail(field, format!("must be a finite number >= 0, got {v}"))
+    }
+}
+
+fn unit_interval(field: &str, v: f64, what: &str) -> Result<(), Problem> {
+    if (0.0..=1.0).contains(&v) {
+        Ok(())
+    } else {
+        fail(field, format!("{what} must lie in [0, 1], got {v}"))
+    }
+}
+
+/// An axis-aligned rectangle given as `min` and `max` corners.
+#[derive(Clone, Copy)]
+struct Rect {
+    min: [f64; 2],
+    max: [f64; 2],
+}
+
+impl Rect {
+    fn contains(&self, p: [f64; 2]) -> bool {
+        (0..2).all(|k| self.min[k] <= p[k] && p[k] <= self.max[k])
+    }
+
+    fn contains_rect(&self, r: &Rect) -> bool {
+        self.contains(r.min) && self.contains(r.max)
+    }
+
+    fn area(&self) -> f64 {
+        (self.max[0] - self.min[0]) * (self.max[1] - self.min[1])
+    }
+}
+
+fn rect(prefix: &str, min: [f64; 2], max: [f64; 2]) -> Result<Rect, Problem> {
+    finite2(&format!("{prefix}.min"), min)?;
+    finite2(&format!("{prefix}.max"), max)?;
+    for (k, axis) in ["x", "y"].iter().enumerate() {
+        if min[k] >= max[k] {
+            return fail(
+                format!("{prefix}.max"),
+                format!(
+                    "must exceed {prefix}.min along {axis} ({} >= {}): the region would be empty",
+                    min[k], max[k]
+                ),
+            );
+        }
+    }
+    Ok(Rect { min, max })
+}
+
+fn inside_arena(field: &str, arena: &Rect, r: &Rect, what: &str) -> Result<(), Problem> {
+    if arena.contains_rect(r) {
+        Ok(())
+    } else {
+        fail(
+            field,
             format!(
-                "{} cm must be below the RAB range ({} cm)",
-                s.controller.d_chain,
-                s.rab.range * 100.0
+                "{what} [{:?}, {:?}] reaches outside the arena [{:?}, {:?}]",
+                r.min, r.max, arena.min, arena.max
             ),
-        ));
+        )
+    }
+}
+
+fn check_box(i: usize, b: &BoxSpec, arena: &Rect) -> Result<(), Problem> {
+    let f = |key: &str| format!("arena.boxes[{i}].{key}");
+    let name = &b.name;
+    finite2(&f("centre"), b.centre)?;
+    if !(b.size[0].is_finite() && b.size[1].is_finite() && b.size[0] > 0.0 && b.size[1] > 0.0) {
+        return fail(
+            f("size"),
+            format!(
+                "box `{name}`: both extents must be positive, got {:?}",
+                b.size
+            ),
+        );
+    }
+    finite(&f("yaw_deg"), b.yaw_deg)?;
+    positive(&f("height"), b.height).map_err(|(field, p)| (field, format!("box `{name}`: {p}")))?;
+    // Perimeter walls are centred on the arena's edge and straddle it, so only the centre
+    // must lie on the floor; a box wholly off the floor is almost surely a typo.
+    if !arena.contains(b.centre) {
+        return fail(
+            f("centre"),
+            format!(
+                "box `{name}`: centre {:?} lies outside the arena [{:?}, {:?}]",
+                b.centre, arena.min, arena.max
+            ),
+        );
     }
     Ok(())
+}
+
+fn box_signed_distance(b: &BoxSpec, p: [f64; 2]) -> f64 {
+    signed_distance_to_box(
+        p,
+        b.centre,
+        [b.size[0] / 2.0, b.size[1] / 2.0],
+        b.yaw_deg.to_radians(),
+    )
+}
+
+pub fn validate(s: &Scenario) -> Result<(), Problem> {
+    if s.name.trim().is_empty() {
+        return fail(
+            "name",
+            "must not be empty: reports and traces say what they ran by it",
+        );
+    }
+    positive("tick_rate", s.tick_rate)?;
+
+    // Arena and boxes.
+    let arena = rect("arena", s.arena.min, s.arena.max)?;
+    for (i, b) in s.arena.boxes.iter().enumerate() {
+        check_box(i, b, &arena)?;
+    }
+
+    // Floor.
+    unit_interval("floor.background", s.floor.background, "a grey level")?;
+    for (i, r) in s.floor.rects.iter().enumerate() {
+        let prefix = format!("floor.rects[{i}]");
+        let fr = rect(&prefix, r.min, r.max)?;
+        inside_arena(
+            &format!("{prefix}.max"),
+            &arena,
+            &fr,
+            "the painted rectangle",
+        )?;
+        unit_interval(&format!("{prefix}.grey"), r.grey, "a grey level")?;
+    }
+
+    // Robots first: targets are checked against the body radius.
+    let rb = &s.robots;
+    positive("robots.body_radius", rb.body_radius)?;
+    positive("robots.body_height", rb.body_height)?;
+    positive("robots.wheel_base", rb.wheel_base)?;
+    // Zero is allowed: a robot without a gripper nub.
+    non_negative("robots.gripper_radius", rb.gripper_radius)?;
+
+    // Targets.
+    if s.targets.is_empty() {
+        return fail(
+            "targets",
+            "at least one target is needed: completion means every target holds a robot",
+        );
+    }
+    for (i, t) in s.targets.iter().enumerate() {
+        let f = |key: &str| format!("targets[{i}].{key}");
+        finite2(&f("centre"), t.centre)?;
+        positive(&f("radius"), t.radius)?;
+        unit_interval(&f("grey"), t.grey, "a grey level")?;
+        let disc = Rect {
+            min: [t.centre[0] - t.radius, t.centre[1] - t.radius],
+            max: [t.centre[0] + t.radius, t.centre[1] + t.radius],
+        };
+        if !arena.contains_rect(&disc) {
+            return fail(
+                f("centre"),
+                format!(
+                    "the target disc (centre {:?}, radius {}) reaches outside the arena [{:?}, {:?}]",
+                    t.centre, t.radius, arena.min, arena.max
+                ),
+            );
+        }
+        // The nearest point to the centre where a body clears a box lies body_radius minus
+        // the signed distance away (boxes are convex); beyond the radius no robot centre can
+        // ever be on the target, and the run could never complete.
+        for b in &s.arena.boxes {
+            let sd = box_signed_distance(b, t.centre);
+            if rb.body_radius - sd >= t.radius {
+                return fail(
+                    f("centre"),
+                    format!(
+                        "the target at {:?} lies under box `{}`: no robot centre can reach it",
+                        t.centre, b.name
+                    ),
+                );
+            }
+        }
+    }
+
+    // Nest.
+    let nest = rect("nest", s.nest.min, s.nest.max)?;
+    inside_arena("nest.max", &arena, &nest, "the nest")?;
+    finite2("nest.opening", s.nest.opening)?;
+    if !arena.contains(s.nest.opening) {
+        return fail(
+            "nest.opening",
+            format!("{:?} lies outside the arena", s.nest.opening),
+        );
+    }
+
+    // Robot count and placement.
+    if rb.count == 0 {
+        return fail("robots.count", "must be at least 1");
+    }
+    if rb.placement_attempts == 0 {
+        return fail(
+            "robots.placement_attempts",
+            "must be at least 1: every robot needs one draw",
+        );
+    }
+    let region = rect("robots.placement", rb.placement_min, rb.placement_max)
+        .map_err(|(field, p)| (field.replace("placement.", "placement_"), p))?;
+    inside_arena(
+        "robots.placement_max",
+        &arena,
+        &region,
+        "the placement region",
+    )?;
+    check_capacity(s, &region)?;
+
+    // Proximity.
+    let body_h = rb.body_height;
+    if s.proximity.count as usize != PROXIMITY_SENSORS {
+        return fail(
+            "proximity.count",
+            format!(
+                "the foot-bot and the sensor frame have {PROXIMITY_SENSORS} proximity sensors, got {}",
+                s.proximity.count
+            ),
+        );
+    }
+    finite("proximity.first_angle_deg", s.proximity.first_angle_deg)?;
+    finite("proximity.spacing_deg", s.proximity.spacing_deg)?;
+    positive("proximity.range", s.proximity.range)?;
+    sensor_height("proximity.height", s.proximity.height, body_h)?;
+
+    // Scanner.
+    let sc = &s.scanner;
+    finite("scanner.value", sc.value)?;
+    if sc.mode != ScannerMode::Angle {
+        let per_tick = sc.omega().abs() / s.tick_rate;
+        if per_tick > std::f64::consts::TAU {
+            return fail(
+                "scanner.value",
+                format!("the turret would sweep {per_tick} rad per tick, more than a full turn"),
+            );
+        }
+    }
+    positive("scanner.short_range", sc.short_range)?;
+    positive("scanner.long_range", sc.long_range)?;
+    non_negative("scanner.long_min", sc.long_min)?;
+    if sc.long_min >= sc.long_range {
+        return fail(
+            "scanner.long_min",
+            format!(
+                "{} must be below scanner.long_range ({}): every hit would read -1",
+                sc.long_min, sc.long_range
+            ),
+        );
+    }
+    sensor_height("scanner.height", sc.height, body_h)?;
+    let max_per_ray = (SCANNER_CAPACITY / 2) as u32;
+    if !(1..=max_per_ray).contains(&sc.readings_per_ray) {
+        return fail(
+            "scanner.readings_per_ray",
+            format!(
+                "must lie in 1..={max_per_ray}: a frame holds {SCANNER_CAPACITY} readings per \
+                 range class, from 2 rays; got {}",
+                sc.readings_per_ray
+            ),
+        );
+    }
+
+    // Ground sensors sit under the body.
+    for (i, o) in s.ground.offsets.iter().enumerate() {
+        let field = format!("ground.offsets[{i}]");
+        finite2(&field, *o)?;
+        if o[0].hypot(o[1]) > rb.body_radius {
+            return fail(
+                field,
+                format!(
+                    "{o:?} lies outside the body (radius {}): a ground sensor is under the robot",
+                    rb.body_radius
+                ),
+            );
+        }
+    }
+
+    // RAB.
+    positive("rab.range", s.rab.range)?;
+    sensor_height("rab.height", s.rab.height, body_h)?;
+
+    // Controller.
+    let c = &s.controller;
+    non_negative("controller.wheel_speed", c.wheel_speed)?;
+    if c.wheel_speed > MAX_WHEEL_SPEED_CM_S {
+        return fail(
+            "controller.wheel_speed",
+            format!(
+                "{} cm/s exceeds the wheels' limit of {MAX_WHEEL_SPEED_CM_S} cm/s",
+                c.wheel_speed
+            ),
+        );
+    }
+    unit_interval("controller.p_chain_end", c.p_chain_end, "a probability")?;
+    positive("controller.d_chain", c.d_chain)?;
+    if c.d_chain >= s.rab.range * 100.0 {
+        return fail(
+            "controller.d_chain",
+            format!(
+                "{} cm must be below the RAB range ({} cm)",
+                c.d_chain,
+                s.rab.range * 100.0
+            ),
+        );
+    }
+    non_negative("controller.reattach_distance", c.reattach_distance)?;
+    finite("controller.turn_gain", c.turn_gain)?;
+    positive("controller.wheel_base", c.wheel_base)?;
+    non_negative("controller.scanner_min", c.scanner_min)?;
+    finite("controller.scanner_max", c.scanner_max)?;
+    if c.scanner_max <= c.scanner_min {
+        return fail(
+            "controller.scanner_max",
+            format!(
+                "{} must exceed controller.scanner_min ({}): the normalisation divides by their difference",
+                c.scanner_max, c.scanner_min
+            ),
+        );
+    }
+    non_negative("controller.obstacle_gain", c.obstacle_gain)?;
+    Ok(())
+}
+
+/// Sensors are mounted on the body, below its top: rays must be able to hit other robots.
+fn sensor_height(field: &str, h: f64, body_height: f64) -> Result<(), Problem> {
+    positive(field, h)?;
+    if h >= body_height {
+        return fail(
+            field,
+            format!(
+                "{h} m must be below robots.body_height ({body_height} m): robots must block the sensor's rays"
+            ),
+        );
+    }
+    Ok(())
+}
+
+/// Refuses more robots than random placement can plausibly fit, by area: the robots' discs
+/// (body plus gripper nub) against the part of the placement region no box covers.
+fn check_capacity(s: &Scenario, region: &Rect) -> Result<(), Problem> {
+    let rb = &s.robots;
+    let w = region.max[0] - region.min[0];
+    let h = region.max[1] - region.min[1];
+    let mut free = 0usize;
+    for iy in 0..AREA_SAMPLES {
+        let y = region.min[1] + (iy as f64 + 0.5) / AREA_SAMPLES as f64 * h;
+        for ix in 0..AREA_SAMPLES {
+            let x = region.min[0] + (ix as f64 + 0.5) / AREA_SAMPLES as f64 * w;
+            if s.arena
+                .boxes
+                .iter()
+                .all(|b| box_signed_distance(b, [x, y]) > 0.0)
+            {
+                free += 1;
+            }
+        }
+    }
+    let free_area = region.area() * free as f64 / (AREA_SAMPLES * AREA_SAMPLES) as f64;
+    if free == 0 {
+        return fail(
+            "robots.placement_min",
+            "the placement region lies entirely under boxes",
+        );
+    }
+    let r = rb.body_radius + rb.gripper_radius;
+    let needed = rb.count as f64 * std::f64::consts::PI * r * r;
+    if needed > PACKING_LIMIT * free_area {
+        let fits = (PACKING_LIMIT * free_area / (std::f64::consts::PI * r * r)).floor();
+        return fail(
+            "robots.count",
+            format!(
+                "{} robots do not fit in the placement region: it has {free_area:.3} m^2 free of \
+                 boxes, room for about {fits} robots of radius {r} m placed at random",
+                rb.count
+            ),
+        );
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::scenario::{DEFAULT_SCENARIO_TOML, Scenario, ScenarioError};
+
+    const ORIGIN: &str = "test.toml";
+
+    /// The default scenario with `from` (which must occur exactly once) replaced by `to`.
+    fn edited(from: &str, to: &str) -> String {
+        assert_eq!(
+            DEFAULT_SCENARIO_TOML.matches(from).count(),
+            1,
+            "`{from}` must occur once in the default scenario"
+        );
+        DEFAULT_SCENARIO_TOML.replacen(from, to, 1)
+    }
+
+    fn refused(text: &str) -> ScenarioError {
+        match Scenario::from_toml_str(text, ORIGIN, &[]) {
+            Ok(_) => panic!("the scenario was accepted"),
+            Err(e) => e,
+        }
+    }
+
+    /// Refused with this field, and the message names the file, the field and `problem`.
+    fn check(from: &str, to: &str, field: &str, problem: &str) {
+        let e = refused(&edited(from, to));
+        assert_eq!(e.field, field, "wrong field in: {e}");
+        let shown = e.to_string();
+        assert!(shown.contains(ORIGIN), "no file in: {shown}");
+        assert!(shown.contains(field), "no field in: {shown}");
+        assert!(shown.contains(problem), "no `{problem}` in: {shown}");
+    }
+
+    #[test]
+    fn default_scenario_is_valid() {
+        Scenario::from_toml_str(DEFAULT_SCENARIO_TOML, ORIGIN, &[]).unwrap();
+    }
+
+    #[test]
+    fn unknown_key() {
+        let e = refused(&edited(
+            "tick_rate = 10.0",
+            "tick_rate = 10.0\ntick_rat = 3.0",
+        ));
+        let shown = e.to_string();
+        assert!(shown.contains(ORIGIN), "{shown}");
+        assert!(shown.contains("tick_rat"), "{shown}");
+        assert!(shown.contains("unknown field"), "{shown}");
+    }
+
+    #[test]
+    fn unknown_key_in_a_box() {
+        let e = refused(&edited(
+            "name = \"obstacle east\"",
+            "name = \"obstacle east\"\ncolour = \"red\"",
+        ));
+        let shown = e.to_string();
+        assert!(
+            shown.contains("colour") && shown.contains("unknown field"),
+            "{shown}"
+        );
+    }
+
+    #[test]
+    fn wrong_type() {
+        let e = refused(&edited("tick_rate = 10.0", "tick_rate = \"ten\""));
+        let shown = e.to_string();
+        assert!(shown.contains(ORIGIN), "{shown}");
+        assert!(shown.contains("tick_rate"), "{shown}");
+        assert!(shown.contains("invalid type"), "{shown}");
+    }
+
+    #[test]
+    fn unknown_override_key() {
+        let e = Scenario::from_toml_str(DEFAULT_SCENARIO_TOML, ORIGIN, &["rab.rang=1.2".into()])
+            .unwrap_err();
+        assert_eq!(e.field, "rab.rang");
+    }
+
+    #[test]
+    fn override_is_validated_too() {
+        let e = Scenario::from_toml_str(DEFAULT_SCENARIO_TOML, ORIGIN, &["rab.range=1.2".into()])
+            .unwrap_err();
+        assert_eq!(e.field, "controller.d_chain", "{e}");
+    }
+
+    #[test]
+    fn tick_rate() {
+        check(
+            "tick_rate = 10.0",
+            "tick_rate = 0.0",
+            "tick_rate",
+            "positive",
+        );
+        check(
+            "tick_rate = 10.0",
+            "tick_rate = -10.0",
+            "tick_rate",
+            "positive",
+        );
+        check(
+            "tick_rate = 10.0",
+            "tick_rate = nan",
+            "tick_rate",
+            "positive",
+        );
+        check(
+            "tick_rate = 10.0",
+            "tick_rate = inf",
+            "tick_rate",
+            "positive",
+        );
+    }
+
+    #[test]
+    fn empty_name() {
+        check("name = \"landmarks\"", "name = \" \"", "name", "empty");
+    }
+
+    #[test]
+    fn arena_min_not_below_max() {
+        check(
+            "max = [4.0, 5.0]",
+            "max = [4.0, -5.0]",
+            "arena.max",
+            "along y",
+        );
+    }
+
+    #[test]
+    fn negative_box_size() {
+        // Box 3 is "perimeter west".
+        check(
+            "centre = [-4.0, 0.0]\nsize = [0.1, 10.0]",
+            "centre = [-4.0, 0.0]\nsize = [-0.1, 10.0]",
+            "arena.boxes[3].size",
+            "perimeter west",
+        );
+    }
+
+    #[test]
+    fn zero_box_height() {
+        check(
+            "size = [1.0, 2.0]\nyaw_deg = 0.0\nheight = 1.0",
+            "size = [1.0, 2.0]\nyaw_deg = 0.0\nheight = 0.0",
+            "arena.boxes[15].height",
+            "positive",
+        );
+    }
+
+    #[test]
+    fn box_outside_arena() {
+        check(
+            "centre = [3.5, 1.0]",
+            "centre = [13.5, 1.0]",
+            "arena.boxes[15].centre",
+            "outside the arena",
+        );
+    }
+
+    #[test]
+    fn grey_out_of_range() {
+        check(
+            "background = 1.0",
+            "background = 1.5",
+            "floor.background",
+            "[0, 1]",
+        );
+        check(
+            "grey = 0.898039275524663",
+            "grey = -0.1",
+            "floor.rects[0].grey",
+            "[0, 1]",
+        );
+        check(
+            "centre = [1.0, 4.5]\nradius = 0.3\ngrey = 0.0",
+            "centre = [1.0, 4.5]\nradius = 0.3\ngrey = 2.0",
+            "targets[2].grey",
+            "[0, 1]",
+        );
+    }
+
+    #[test]
+    fn target_outside_arena() {
+        check(
+            "centre = [1.0, 4.5]",
+            "centre = [1.0, 5.5]",
+            "targets[2].centre",
+            "outside the arena",
+        );
+        // Inside the arena, but the disc pokes out of it.
+        check(
+            "centre = [1.0, 4.5]",
+            "centre = [1.0, 4.9]",
+            "targets[2].centre",
+            "outside the arena",
+        );
+    }
+
+    #[test]
+    fn target_under_a_box() {
+        check(
+            "centre = [3.5, 3.0]",
+            "centre = [0.0, 3.0]",
+            "targets[3].centre",
+            "obstacle north",
+        );
+    }
+
+    #[test]
+    fn zero_target_radius() {
+        check(
+            "centre = [3.0, -4.5]\nradius = 0.3",
+            "centre = [3.0, -4.5]\nradius = 0.0",
+            "targets[4].radius",
+            "positive",
+        );
+    }
+
+    #[test]
+    fn no_targets() {
+        let e = Scenario::from_toml_str(DEFAULT_SCENARIO_TOML, ORIGIN, &["targets=[]".into()])
+            .unwrap_err();
+        assert_eq!(e.field, "targets", "{e}");
+        assert!(e.to_string().contains("at least one target"), "{e}");
+    }
+
+    #[test]
+    fn nest_outside_arena() {
+        check(
+            "opening = [0.0, -1.0]",
+            "opening = [0.0, -11.0]",
+            "nest.opening",
+            "outside the arena",
+        );
+    }
+
+    #[test]
+    fn robot_count_zero() {
+        check("count = 50", "count = 0", "robots.count", "at least 1");
+    }
+
+    #[test]
+    fn too_many_robots() {
+        check("count = 50", "count = 1000", "robots.count", "do not fit");
+    }
+
+    #[test]
+    fn placement_region_outside_arena() {
+        check(
+            "placement_max = [2.0, -1.0]",
+            "placement_max = [2.0, 6.0]",
+            "robots.placement_max",
+            "outside the arena",
+        );
+        check(
+            "placement_max = [2.0, -1.0]",
+            "placement_max = [-3.0, -1.0]",
+            "robots.placement_max",
+            "empty",
+        );
+    }
+
+    #[test]
+    fn negative_body_radius() {
+        check(
+            "body_radius = 0.0850367546081543",
+            "body_radius = -0.085",
+            "robots.body_radius",
+            "positive",
+        );
+    }
+
+    #[test]
+    fn zero_placement_attempts() {
+        check(
+            "placement_attempts = 1000",
+            "placement_attempts = 0",
+            "robots.placement_attempts",
+            "at least 1",
+        );
+    }
+
+    #[test]
+    fn proximity_count() {
+        check("count = 24", "count = 8", "proximity.count", "24");
+    }
+
+    #[test]
+    fn sensor_above_the_body() {
+        check(
+            "height = 0.06",
+            "height = 0.5",
+            "proximity.height",
+            "body_height",
+        );
+    }
+
+    #[test]
+    fn readings_per_ray() {
+        check(
+            "readings_per_ray = 6",
+            "readings_per_ray = 7",
+            "scanner.readings_per_ray",
+            "1..=6",
+        );
+        check(
+            "readings_per_ray = 6",
+            "readings_per_ray = 0",
+            "scanner.readings_per_ray",
+            "1..=6",
+        );
+    }
+
+    #[test]
+    fn scanner_long_min() {
+        check(
+            "long_min = 0.11999999731779099",
+            "long_min = 2.0",
+            "scanner.long_min",
+            "long_range",
+        );
+    }
+
+    #[test]
+    fn ground_sensor_outside_body() {
+        check(
+            "offsets = [[0.063, 0.0116],",
+            "offsets = [[0.63, 0.0116],",
+            "ground.offsets[0]",
+            "outside the body",
+        );
+    }
+
+    #[test]
+    fn probability_out_of_range() {
+        check(
+            "p_chain_end = 0.05",
+            "p_chain_end = 1.05",
+            "controller.p_chain_end",
+            "[0, 1]",
+        );
+    }
+
+    #[test]
+    fn d_chain_not_below_rab_range() {
+        check(
+            "d_chain = 130.0",
+            "d_chain = 150.0",
+            "controller.d_chain",
+            "below the RAB range",
+        );
+    }
+
+    #[test]
+    fn zero_rab_range() {
+        check("range = 1.5", "range = 0.0", "rab.range", "positive");
+    }
+
+    #[test]
+    fn scanner_normalisation_range() {
+        check(
+            "scanner_max = 150.0",
+            "scanner_max = 4.0",
+            "controller.scanner_max",
+            "scanner_min",
+        );
+    }
+
+    #[test]
+    fn wheel_speed_above_limit() {
+        check(
+            "wheel_speed = 10.0",
+            "wheel_speed = 1000.0",
+            "controller.wheel_speed",
+            "limit",
+        );
+    }
 }
