@@ -8,6 +8,7 @@
 pub mod arena;
 pub mod body;
 pub mod digest;
+pub mod faults;
 pub mod geometry;
 pub mod metrics;
 pub mod motion;
