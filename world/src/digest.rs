@@ -5,7 +5,7 @@
 
 use protocol::RAB_PAYLOAD_BYTES;
 
-use crate::body::Body;
+use crate::body::{Body, Liveness};
 
 pub struct Digest {
     hasher: blake3::Hasher,
@@ -24,6 +24,12 @@ impl Digest {
         }
     }
 
+    /// Folds in one tick: the tick number, the robot count, then per robot (in id order) its
+    /// id, the exact bits of x, y and yaw, its liveness, reported state, in_chain flag and
+    /// payload. Exact bits, not rounded values, because the point is to catch the first
+    /// ulp of divergence between two runs, before it grows into a different experiment.
+    /// A missing state, flag or payload (slices shorter than `bodies`) is folded as zeros
+    /// rather than panicking.
     pub fn fold_tick(
         &mut self,
         tick: u64,
@@ -32,12 +38,105 @@ impl Digest {
         in_chain: &[bool],
         payloads: &[[u8; RAB_PAYLOAD_BYTES]],
     ) {
-        let _ = (tick, bodies, states, in_chain, payloads);
-        todo!()
+        let h = &mut self.hasher;
+        h.update(&tick.to_le_bytes());
+        h.update(&(bodies.len() as u64).to_le_bytes());
+        for (i, b) in bodies.iter().enumerate() {
+            h.update(&b.id.to_le_bytes());
+            h.update(&b.pose.x.to_le_bytes());
+            h.update(&b.pose.y.to_le_bytes());
+            h.update(&b.pose.yaw.to_le_bytes());
+            let liveness: u8 = match b.liveness {
+                Liveness::Alive => 0,
+                Liveness::FailedInert => 1,
+                Liveness::Removed => 2,
+            };
+            h.update(&[
+                liveness,
+                states.get(i).copied().unwrap_or(0),
+                u8::from(in_chain.get(i).copied().unwrap_or(false)),
+            ]);
+            h.update(&payloads.get(i).copied().unwrap_or([0; RAB_PAYLOAD_BYTES]));
+        }
     }
 
     /// The digest so far, as 64 hex digits.
     pub fn hex(&self) -> String {
         self.hasher.finalize().to_hex().to_string()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::body::Pose;
+
+    fn bodies() -> Vec<Body> {
+        (1..=3)
+            .map(|id| Body {
+                id,
+                pose: Pose {
+                    x: id as f64 * 0.1,
+                    y: -0.5,
+                    yaw: 1.0,
+                },
+                liveness: Liveness::Alive,
+                failed_at: None,
+            })
+            .collect()
+    }
+
+    fn digest(bodies: &[Body], states: &[u8], in_chain: &[bool], payloads: &[[u8; 10]]) -> String {
+        let mut d = Digest::new();
+        d.fold_tick(1, bodies, states, in_chain, payloads);
+        d.hex()
+    }
+
+    #[test]
+    fn every_folded_field_changes_the_digest() {
+        let b = bodies();
+        let s = [0u8, 7, 7];
+        let c = [false; 3];
+        let p = [[0u8; 10]; 3];
+        let base = digest(&b, &s, &c, &p);
+        assert_eq!(base.len(), 64);
+        assert_eq!(base, digest(&b, &s, &c, &p));
+
+        let mut b2 = b.clone();
+        b2[1].pose.x = f64::from_bits(b2[1].pose.x.to_bits() + 1);
+        assert_ne!(base, digest(&b2, &s, &c, &p), "one ulp of x");
+        let mut b2 = b.clone();
+        b2[2].pose.yaw = -b2[2].pose.yaw;
+        assert_ne!(base, digest(&b2, &s, &c, &p), "yaw");
+        let mut b2 = b.clone();
+        b2[0].liveness = Liveness::FailedInert;
+        assert_ne!(base, digest(&b2, &s, &c, &p), "liveness");
+        assert_ne!(base, digest(&b, &[0, 7, 5], &c, &p), "state");
+        assert_ne!(base, digest(&b, &s, &[false, true, false], &p), "in_chain");
+        let mut p2 = p;
+        p2[2][9] = 1;
+        assert_ne!(base, digest(&b, &s, &c, &p2), "payload");
+    }
+
+    #[test]
+    fn ticks_are_folded_in_order() {
+        let b = bodies();
+        let (s, c, p) = ([0u8; 3], [false; 3], [[0u8; 10]; 3]);
+        let mut a = Digest::new();
+        a.fold_tick(1, &b, &s, &c, &p);
+        let after_one = a.hex();
+        a.fold_tick(2, &b, &s, &c, &p);
+        assert_ne!(after_one, a.hex());
+        let mut other = Digest::new();
+        other.fold_tick(2, &b, &s, &c, &p);
+        other.fold_tick(1, &b, &s, &c, &p);
+        assert_ne!(a.hex(), other.hex());
+    }
+
+    #[test]
+    fn short_slices_do_not_panic() {
+        let mut d = Digest::new();
+        d.fold_tick(1, &bodies(), &[], &[], &[]);
+        assert_eq!(d.hex().len(), 64);
     }
 }
