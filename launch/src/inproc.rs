@@ -17,6 +17,15 @@ impl InprocTransport {
                 .collect(),
         }
     }
+
+    /// What a respawned agent does (issue 5): robot `id`'s controller is replaced by one
+    /// restored from its snapshot of the last committed tick.
+    pub fn respawn(&mut self, id: u32, params: &ControllerParams) {
+        let i = id as usize - 1;
+        let snapshot = self.controllers[i].snapshot();
+        self.controllers[i] = Controller::restore(id, params, &snapshot)
+            .expect("a controller restores from its own snapshot");
+    }
 }
 
 impl Transport for InprocTransport {

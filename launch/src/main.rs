@@ -2,6 +2,7 @@
 //! process per robot, and turns batches of runs into the study's statistics.
 
 mod cli;
+mod faults;
 mod inproc;
 mod run;
 mod summary;

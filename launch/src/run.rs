@@ -32,16 +32,26 @@ pub struct RunArgs {
     /// Write the result as one JSON object.
     #[arg(long)]
     pub json: Option<PathBuf>,
+    #[command(flatten)]
+    pub faults: crate::faults::FaultArgs,
 }
 
 pub fn main(args: RunArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
     let result = match args.transport {
-        TransportKind::Inproc => run_inproc(&args.scenario, args.seed, &AtomicBool::new(false))?,
+        TransportKind::Inproc => crate::faults::run_inproc(
+            &args.scenario,
+            args.seed,
+            &args.faults,
+            crate::faults::stop_on_signals(),
+        )?,
         TransportKind::Shm => return Err("the shm transport is not built yet".into()),
     };
     summary::print(&result);
     if let Some(path) = &args.json {
         summary::write_json(path, &result)?;
+    }
+    if result.interrupted {
+        return Ok(ExitCode::from(130));
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -24,6 +24,9 @@ pub enum LossCause {
     Unresponsive,
     /// A scheduled kill in the in-process transport.
     Killed,
+    /// A kill survived by `--respawn`: a new agent took over from the last committed
+    /// snapshot and the robot carried on. Logged as a fault, never returned as a loss.
+    Respawned,
 }
 
 /// A robot the transport found lost during an exchange.
@@ -62,6 +65,12 @@ pub trait Transport {
         live: &[bool],
         commands: &mut [Command],
     ) -> Result<Vec<RobotLoss>, TransportError>;
+
+    /// Faults that cost no robot (kills survived by `--respawn`), for the fault log; taken
+    /// once, when the run ends.
+    fn fault_notes(&mut self) -> Vec<FaultRecord> {
+        Vec::new()
+    }
 }
 
 /// When a run ends, besides the tick limit.
@@ -188,6 +197,8 @@ pub fn run(
         }
     }
     let wall_s = started.elapsed().as_secs_f64();
+    faults.extend(transport.fault_notes());
+    faults.sort_by_key(|f| f.tick);
     let metrics = world.metrics();
     let failed_in_chain: Vec<u32> = world
         .bodies()

@@ -1,0 +1,364 @@
+//! Fault injection on the command line (`--kill`, `--hang`, `--resume`, `--chaos`,
+//! `--kill-world`, `--respawn`, `--deadline`), the in-process transport's side of it, and the
+//! launcher's orderly stop on SIGINT/SIGTERM.
+//!
+//! The schedule's meaning is documented once, in [`world::faults`].
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use clap::Args;
+use protocol::{Command, ControllerParams, SensorFrame};
+use world::faults::{FaultAction, FaultInjector, FaultSchedule, FaultSpecs};
+use world::session::{FaultRecord, LossCause, RobotLoss, Transport, TransportError};
+
+use crate::inproc::InprocTransport;
+
+/// Faults to inject into a run. Robot ids are 1..=N; ticks start at 1.
+#[derive(Args, Clone, Debug, Default)]
+pub struct FaultArgs {
+    /// SIGKILL robot ID's agent at the start of TICK; the robot fails at that tick
+    /// (repeatable).
+    #[arg(long = "kill", value_name = "ID@TICK")]
+    pub kills: Vec<String>,
+    /// SIGSTOP robot ID's agent at the start of TICK (repeatable). With `:SECS` it gets SIGCONT
+    /// after SECS seconds of wall time: shorter than --deadline changes nothing, longer makes
+    /// the robot fail as unresponsive at TICK.
+    #[arg(long = "hang", value_name = "ID@TICK[:SECS]")]
+    pub hangs: Vec<String>,
+    /// SIGCONT a hung agent at the start of TICK (repeatable). The lockstep world cannot reach
+    /// a later tick before the deadline expires, so a hang resumed at a later tick always
+    /// fails the robot (as unresponsive, at the hang's tick).
+    #[arg(long = "resume", value_name = "ID@TICK")]
+    pub resumes: Vec<String>,
+    /// Each tick, kill one random live agent with this probability (drawn from the run seed,
+    /// reproducible).
+    #[arg(long, value_name = "RATE")]
+    pub chaos: Option<f64>,
+    /// SIGKILL the world process at the start of TICK: the run ends without a result.
+    #[arg(long, value_name = "TICK")]
+    pub kill_world: Option<u64>,
+    /// Start a new agent for every killed one, resuming from the controller snapshot of the
+    /// last committed tick: the robot carries on as if nothing happened.
+    #[arg(long)]
+    pub respawn: bool,
+    /// Seconds the world waits for an agent's answer before it declares it unresponsive.
+    #[arg(long, value_name = "SECS", default_value_t = 2.0)]
+    pub deadline: f64,
+}
+
+impl FaultArgs {
+    pub fn specs(&self) -> FaultSpecs {
+        FaultSpecs {
+            kills: self.kills.clone(),
+            hangs: self.hangs.clone(),
+            resumes: self.resumes.clone(),
+            chaos: self.chaos,
+            kill_world: self.kill_world,
+            respawn: self.respawn,
+            deadline_s: Some(self.deadline),
+        }
+    }
+
+    /// The validated schedule for a run of `robots` robots.
+    pub fn schedule(&self, robots: u32) -> Result<FaultSchedule, world::faults::FaultError> {
+        FaultSchedule::parse(&self.specs(), robots)
+    }
+
+    /// The flags again, for handing the schedule to another process (the world server).
+    pub fn to_args(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        for k in &self.kills {
+            out.extend(["--kill".to_string(), k.clone()]);
+        }
+        for h in &self.hangs {
+            out.extend(["--hang".to_string(), h.clone()]);
+        }
+        for r in &self.resumes {
+            out.extend(["--resume".to_string(), r.clone()]);
+        }
+        if let Some(c) = self.chaos {
+            out.extend(["--chaos".to_string(), c.to_string()]);
+        }
+        if let Some(t) = self.kill_world {
+            out.extend(["--kill-world".to_string(), t.to_string()]);
+        }
+        if self.respawn {
+            out.push("--respawn".to_string());
+        }
+        out.extend(["--deadline".to_string(), self.deadline.to_string()]);
+        out
+    }
+}
+
+/// The in-process transport with a fault schedule: what a distributed run with the same
+/// schedule must equal.
+///
+/// - a kill fails the robot at its tick (cause `killed`); with `--respawn` the controller is
+///   replaced by one restored from its own snapshot (the last committed tick's, as in a
+///   distributed run) and the robot carries on;
+/// - a hang fails the robot as unresponsive at its tick when its predicted outcome says so
+///   ([`world::faults::Hang::fails`]), and changes nothing otherwise;
+/// - `--kill-world` ends the run with an error at its tick.
+pub struct FaultyInproc {
+    inner: InprocTransport,
+    injector: FaultInjector,
+    params: ControllerParams,
+    notes: Vec<FaultRecord>,
+    world_killed: Option<u64>,
+}
+
+impl FaultyInproc {
+    pub fn new(
+        inner: InprocTransport,
+        schedule: FaultSchedule,
+        seed: u64,
+        robots: u32,
+        params: &ControllerParams,
+    ) -> FaultyInproc {
+        FaultyInproc {
+            inner,
+            injector: FaultInjector::new(schedule, seed, robots),
+            params: *params,
+            notes: Vec::new(),
+            world_killed: None,
+        }
+    }
+}
+
+impl Transport for FaultyInproc {
+    fn name(&self) -> &'static str {
+        self.inner.name()
+    }
+
+    fn before_exchange(&mut self, tick: u64) -> Vec<RobotLoss> {
+        let mut losses = Vec::new();
+        for action in self.injector.at_tick(tick) {
+            match action {
+                FaultAction::KillWorld => self.world_killed = Some(tick),
+                FaultAction::Kill {
+                    robot,
+                    respawn: false,
+                    ..
+                } => losses.push(RobotLoss {
+                    robot,
+                    cause: LossCause::Killed,
+                    detection_ms: None,
+                }),
+                FaultAction::Kill {
+                    robot,
+                    respawn: true,
+                    ..
+                } => {
+                    self.inner.respawn(robot, &self.params);
+                    self.notes.push(FaultRecord {
+                        tick,
+                        robot,
+                        kind: LossCause::Respawned,
+                        detection_ms: None,
+                    });
+                }
+                FaultAction::Stop {
+                    robot, fails: true, ..
+                } => losses.push(RobotLoss {
+                    robot,
+                    cause: LossCause::Unresponsive,
+                    detection_ms: None,
+                }),
+                FaultAction::Stop { fails: false, .. } | FaultAction::Continue { .. } => {}
+            }
+        }
+        losses
+    }
+
+    fn exchange(
+        &mut self,
+        tick: u64,
+        frames: &[SensorFrame],
+        live: &[bool],
+        commands: &mut [Command],
+    ) -> Result<Vec<RobotLoss>, TransportError> {
+        if let Some(t) = self.world_killed {
+            return Err(TransportError::Failed(format!(
+                "the world was killed at tick {t} (--kill-world)"
+            )));
+        }
+        self.inner.exchange(tick, frames, live, commands)
+    }
+
+    fn fault_notes(&mut self) -> Vec<FaultRecord> {
+        std::mem::take(&mut self.notes)
+    }
+}
+
+static STOP: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn on_stop_signal(_: nix::libc::c_int) {
+    STOP.store(true, Ordering::SeqCst);
+}
+
+/// Installs SIGINT and SIGTERM handlers that ask for an orderly stop, and returns the flag
+/// they set (the session polls it once per tick). A second signal is handled the same way:
+/// the stop is already under way and bounded.
+pub fn stop_on_signals() -> &'static AtomicBool {
+    use nix::sys::signal::{SaFlags, SigAction, SigHandler, SigSet, Signal, sigaction};
+    let action = SigAction::new(
+        SigHandler::Handler(on_stop_signal),
+        SaFlags::SA_RESTART,
+        SigSet::empty(),
+    );
+    for sig in [Signal::SIGINT, Signal::SIGTERM] {
+        // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+        if let Err(e) = unsafe { sigaction(sig, &action) } {
+            tracing::warn!("cannot install a {sig} handler: {e}");
+        }
+    }
+    &STOP
+}
+
+/// One in-process run with a fault schedule (none is the plain oracle run).
+pub fn run_inproc(
+    args: &crate::cli::ScenarioArgs,
+    seed: u64,
+    faults: &FaultArgs,
+    stop: &AtomicBool,
+) -> Result<world::session::RunResult, Box<dyn std::error::Error>> {
+    use world::World;
+    use world::session::{self, SessionConfig, Unobserved};
+
+    let scenario = args.scenario()?;
+    let mut world = World::new(&scenario, seed)?;
+    let robots = world.robot_count() as u32;
+    let schedule = faults.schedule(robots)?;
+    let inner = InprocTransport::new(robots, &scenario.controller, seed);
+    let mut transport = FaultyInproc::new(inner, schedule, seed, robots, &scenario.controller);
+    let config = SessionConfig {
+        seed,
+        max_ticks: args.max_ticks,
+        until: args.until.into(),
+        failure_mode: args.on_failure.into(),
+    };
+    Ok(session::run(
+        &mut world,
+        &mut transport,
+        &config,
+        args.variant.name(),
+        &mut Unobserved,
+        stop,
+    )?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn transport(args: FaultArgs, robots: u32) -> FaultyInproc {
+        let params = ControllerParams::default();
+        let schedule = args.schedule(robots).unwrap();
+        FaultyInproc::new(
+            InprocTransport::new(robots, &params, 5),
+            schedule,
+            5,
+            robots,
+            &params,
+        )
+    }
+
+    fn args() -> FaultArgs {
+        FaultArgs {
+            deadline: 2.0,
+            ..FaultArgs::default()
+        }
+    }
+
+    #[test]
+    fn kills_and_failing_hangs_are_losses_at_their_tick() {
+        let mut t = transport(
+            FaultArgs {
+                kills: vec!["2@3".into()],
+                hangs: vec!["4@3".into(), "5@6:0.1".into(), "6@6:2.5".into()],
+                resumes: vec!["4@9".into()],
+                ..args()
+            },
+            8,
+        );
+        let mut seen = Vec::new();
+        for tick in 1..=10 {
+            for l in t.before_exchange(tick) {
+                seen.push((tick, l.robot, l.cause));
+            }
+        }
+        assert_eq!(
+            seen,
+            vec![
+                (3, 2, LossCause::Killed),
+                (3, 4, LossCause::Unresponsive),
+                (6, 6, LossCause::Unresponsive),
+            ]
+        );
+        assert!(t.fault_notes().is_empty());
+    }
+
+    #[test]
+    fn respawned_kills_are_notes_not_losses() {
+        let mut t = transport(
+            FaultArgs {
+                kills: vec!["2@3".into(), "2@7".into()],
+                respawn: true,
+                ..args()
+            },
+            4,
+        );
+        for tick in 1..=10 {
+            assert!(t.before_exchange(tick).is_empty());
+        }
+        let notes: Vec<_> = t
+            .fault_notes()
+            .iter()
+            .map(|f| (f.tick, f.robot, f.kind))
+            .collect();
+        assert_eq!(
+            notes,
+            vec![(3, 2, LossCause::Respawned), (7, 2, LossCause::Respawned)]
+        );
+    }
+
+    #[test]
+    fn killing_the_world_fails_the_exchange() {
+        let mut t = transport(
+            FaultArgs {
+                kill_world: Some(2),
+                ..args()
+            },
+            2,
+        );
+        let frames = [SensorFrame::EMPTY; 2];
+        let mut commands = [Command::idle(1), Command::idle(2)];
+        assert!(t.before_exchange(1).is_empty());
+        assert!(t.before_exchange(2).is_empty());
+        let e = t
+            .exchange(2, &frames, &[true, true], &mut commands)
+            .unwrap_err();
+        assert!(e.to_string().contains("killed at tick 2"), "{e}");
+    }
+
+    #[test]
+    fn flags_round_trip() {
+        let a = FaultArgs {
+            kills: vec!["1@5".into()],
+            hangs: vec!["2@6:0.3".into()],
+            resumes: vec![],
+            chaos: Some(0.01),
+            kill_world: Some(9),
+            respawn: true,
+            deadline: 0.5,
+        };
+        #[derive(clap::Parser)]
+        struct P {
+            #[command(flatten)]
+            f: FaultArgs,
+        }
+        use clap::Parser;
+        let back = P::try_parse_from(std::iter::once("p".to_string()).chain(a.to_args())).unwrap();
+        assert_eq!(back.f.specs(), a.specs());
+    }
+}
