@@ -305,6 +305,25 @@ impl Grid {
         self.insert(i, p);
     }
 
+    /// Calls `visit` with every robot filed in a cell that reaches within `radius` of `p`
+    /// (and possibly a few further away).
+    pub(crate) fn all_within(&self, p: [f64; 2], radius: f64, mut visit: impl FnMut(usize)) {
+        let span = (radius / self.cell).ceil();
+        let span = if span.is_finite() && span >= 1.0 {
+            (span as usize).min(self.nx.max(self.ny))
+        } else {
+            1
+        };
+        let (ix, iy) = self.coords(p);
+        for y in iy.saturating_sub(span)..=(iy + span).min(self.ny - 1) {
+            for x in ix.saturating_sub(span)..=(ix + span).min(self.nx - 1) {
+                for &j in &self.cells[y * self.nx + x] {
+                    visit(j as usize);
+                }
+            }
+        }
+    }
+
     /// Calls `visit` with every robot filed near `p` (within one cell), until it returns
     /// false; returns whether every call returned true.
     pub(crate) fn all_near(&self, p: [f64; 2], mut visit: impl FnMut(usize) -> bool) -> bool {
@@ -355,27 +374,18 @@ fn wrap_angle(a: f64) -> f64 {
     }
 }
 
-/// What a moving robot already overlapped before its move (hand-placed poses only): those
-/// overlaps may stay but must not deepen.
-#[derive(Default)]
-struct StartOverlaps {
-    floor: Option<f64>,
-    boxes: Vec<(usize, f64)>,
-    robots: Vec<(usize, f64)>,
-}
-
-fn allowed(clearance: f64, start: Option<f64>) -> bool {
-    clearance >= 0.0 || start.is_some_and(|s| clearance >= s)
-}
+/// Slack added to a move's travel bound when picking the obstacles it could reach, far
+/// above any rounding in the clearance arithmetic.
+const CANDIDATE_SLACK: f64 = 1e-6;
 
 pub struct Mover {
     wheel_base: f64,
     dt: f64,
+    radius: f64,
+    gripper: f64,
     contact: Option<Contact>,
     grid: Option<Grid>,
     footprints: Vec<Footprint>,
-    scenario_radius: f64,
-    scenario_gripper: f64,
 }
 
 impl Mover {
@@ -383,17 +393,17 @@ impl Mover {
         Mover {
             wheel_base: scenario.robots.wheel_base,
             dt: scenario.dt(),
+            radius: scenario.robots.body_radius,
+            gripper: scenario.robots.gripper_radius,
             contact: None,
             grid: None,
             footprints: Vec::new(),
-            scenario_radius: scenario.robots.body_radius,
-            scenario_gripper: scenario.robots.gripper_radius,
         }
     }
 
     /// The box geometry is compiled on first use, since the arena arrives with the first
-    /// call; a different arena (same bounds and box count) would be a caller bug, but it is
-    /// detected and recompiled rather than trusted.
+    /// call; a different arena (other bounds or box count) is detected and recompiled
+    /// rather than trusted.
     fn prepare(&mut self, arena: &Arena) {
         let stale = match &self.contact {
             None => true,
@@ -403,8 +413,8 @@ impl Mover {
         };
         if stale {
             let contact = Contact {
-                radius: self.scenario_radius,
-                gripper: self.scenario_gripper,
+                radius: self.radius,
+                gripper: self.gripper,
                 boxes: arena.obstacles.iter().map(BoxShape::new).collect(),
                 min: arena.min,
                 max: arena.max,
@@ -446,18 +456,12 @@ impl Mover {
             if !(start.x.is_finite() && start.y.is_finite() && start.yaw.is_finite()) {
                 continue;
             }
-            let mut mv = Move {
-                contact,
-                grid: &*grid,
-                bodies: &*bodies,
-                footprints: &self.footprints,
-                i,
-                start: StartOverlaps::default(),
-            };
-            mv.record_start_overlaps(&start);
-            let end = mv.resolve(start, v, w, self.dt);
-            drop(mv);
-            let mut end = end;
+            // No point of the footprint moves further than this during the move: the body
+            // centre runs along an arc of length |v| dt, and the nub (at R from the centre)
+            // also swings by at most R |omega| dt, in the arc or in the turn on the spot.
+            let travel = v.abs() * self.dt + contact.radius * w.abs() * self.dt;
+            let mv = Move::new(contact, grid, bodies, &self.footprints, i, &start, travel);
+            let mut end = mv.resolve(start, v, w, self.dt);
             end.yaw = wrap_angle(end.yaw);
             bodies[i].pose = end;
             self.footprints[i] = contact.footprint(&end);
@@ -467,63 +471,78 @@ impl Mover {
 }
 
 /// One robot's move against the world as it stands.
+///
+/// Clearance is 1-Lipschitz in the footprint's centres (a minimum of distances), so an
+/// obstacle whose clearance at the start exceeds the move's travel bound cannot be reached
+/// during the move. Only the others are kept and checked at every trial pose, which makes
+/// the bisection cheap: a robot pressed against one wall tests that wall alone.
+///
+/// Each kept obstacle carries the lowest clearance it may be left at: 0 normally, or its
+/// (negative) clearance at the start when a hand-placed pose already overlaps it, so that
+/// such an overlap may persist or shrink but never deepen.
 struct Move<'a> {
     contact: &'a Contact,
-    grid: &'a Grid,
-    bodies: &'a [Body],
     footprints: &'a [Footprint],
-    i: usize,
-    start: StartOverlaps,
+    floor: Option<f64>,
+    boxes: Vec<(usize, f64)>,
+    robots: Vec<(usize, f64)>,
 }
 
-impl Move<'_> {
-    fn record_start_overlaps(&mut self, pose: &Pose) {
-        let c = self.contact;
-        let f = c.footprint(pose);
-        let floor = c.floor_clearance(&f);
-        if floor < 0.0 {
-            self.start.floor = Some(floor);
-        }
-        for k in 0..c.boxes.len() {
-            let cl = c.box_clearance(&f, k);
-            if cl < 0.0 {
-                self.start.boxes.push((k, cl));
-            }
-        }
+impl<'a> Move<'a> {
+    fn new(
+        contact: &'a Contact,
+        grid: &Grid,
+        bodies: &[Body],
+        footprints: &'a [Footprint],
+        i: usize,
+        start: &Pose,
+        travel: f64,
+    ) -> Move<'a> {
+        let bound = if travel.is_finite() { travel } else { f64::MAX } + CANDIDATE_SLACK;
+        let f = contact.footprint(start);
+        let floor_cl = contact.floor_clearance(&f);
+        let floor = (floor_cl <= bound).then_some(floor_cl.min(0.0));
+        let boxes = (0..contact.boxes.len())
+            .filter_map(|k| {
+                let cl = contact.box_clearance(&f, k);
+                (cl <= bound).then_some((k, cl.min(0.0)))
+            })
+            .collect();
         let mut robots = Vec::new();
-        self.grid.all_near(f.body, |j| {
-            if j != self.i && self.bodies[j].is_solid() {
-                let cl = c.robot_clearance(&f, &self.footprints[j]);
-                if cl < 0.0 {
-                    robots.push((j, cl));
+        grid.all_within(f.body, bound + 2.0 * contact.reach(), |j| {
+            if j != i && bodies[j].is_solid() {
+                let cl = contact.robot_clearance(&f, &footprints[j]);
+                if cl <= bound {
+                    robots.push((j, cl.min(0.0)));
                 }
             }
-            true
         });
-        self.start.robots = robots;
+        Move {
+            contact,
+            footprints,
+            floor,
+            boxes,
+            robots,
+        }
+    }
+
+    fn unobstructed(&self) -> bool {
+        self.floor.is_none() && self.boxes.is_empty() && self.robots.is_empty()
     }
 
     fn free(&self, pose: &Pose) -> bool {
         let c = self.contact;
         let f = c.footprint(pose);
-        if !allowed(c.floor_clearance(&f), self.start.floor) {
-            return false;
-        }
-        let start_of =
-            |list: &[(usize, f64)], k: usize| list.iter().find(|(j, _)| *j == k).map(|&(_, cl)| cl);
-        for k in 0..c.boxes.len() {
-            if !allowed(c.box_clearance(&f, k), start_of(&self.start.boxes, k)) {
-                return false;
-            }
-        }
-        self.grid.all_near(f.body, |j| {
-            j == self.i
-                || !self.bodies[j].is_solid()
-                || allowed(
-                    c.robot_clearance(&f, &self.footprints[j]),
-                    start_of(&self.start.robots, j),
-                )
-        })
+        self.floor
+            .is_none_or(|lowest| c.floor_clearance(&f) >= lowest)
+            && self
+                .boxes
+                .iter()
+                .all(|&(k, lowest)| c.box_clearance(&f, k) >= lowest)
+            && self
+                .robots
+                .iter()
+                .all(|&(j, lowest)| c.robot_clearance(&f, &self.footprints[j]) >= lowest)
     }
 
     /// The largest fraction of the path `at` (from `at(0)`, which is free, to `at(1)`) that is
@@ -533,13 +552,21 @@ impl Move<'_> {
         let mut lo = 0.0;
         for k in 1..=n {
             let hi = k as f64 / n as f64;
-            let p = at(hi);
-            if self.free(&p) {
+            if self.free(&at(hi)) {
                 lo = hi;
                 continue;
             }
+            // A robot pressed against something usually cannot move at all: the finest step
+            // the bisection could take tells at once, and saves the other steps. (With a
+            // free set that is an interval, as it is for convex obstacles over short moves,
+            // the bisection would have ended at `lo` too.)
+            let finest = lo + (hi - lo) * 0.5f64.powi(BISECTION_STEPS as i32);
+            if !self.free(&at(finest)) {
+                return (at(lo), false);
+            }
+            let mut lo = finest;
             let mut hi = hi;
-            for _ in 0..BISECTION_STEPS {
+            for _ in 1..BISECTION_STEPS {
                 let mid = 0.5 * (lo + hi);
                 if self.free(&at(mid)) {
                     lo = mid;
@@ -553,6 +580,10 @@ impl Move<'_> {
     }
 
     fn resolve(&self, start: Pose, v: f64, w: f64, dt: f64) -> Pose {
+        let path = |s: f64| arc(start, v, w, dt * s);
+        if self.unobstructed() {
+            return path(1.0);
+        }
         let c = self.contact;
         let reach = c.reach();
         let step = 0.5 * c.radius;
@@ -565,7 +596,7 @@ impl Move<'_> {
             }
         };
         let travel = v.abs() * dt + w.abs() * dt * reach;
-        let (reached, complete) = self.farthest(|s| arc(start, v, w, dt * s), substeps(travel));
+        let (reached, complete) = self.farthest(path, substeps(travel));
         if complete || w == 0.0 {
             return reached;
         }
@@ -900,6 +931,43 @@ mod tests {
             }
         }
         worst
+    }
+
+    /// The study's 50 robots, placed in the nest and driven by changing random wheel speeds
+    /// for 3000 ticks: the grid must find every neighbour that matters in a real crowd.
+    #[test]
+    fn fifty_robots_in_the_nest_never_interpenetrate() {
+        use rand::{RngExt, SeedableRng};
+        let s = scenario();
+        let arena = arena_of(&s);
+        let mut bodies: Vec<Body> = crate::placement::place(&s, &arena, 11)
+            .unwrap()
+            .into_iter()
+            .enumerate()
+            .map(|(i, p)| body(i as u32 + 1, p.x, p.y, p.yaw))
+            .collect();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut wheels = vec![(0.0, 0.0); bodies.len()];
+        let mut mover = Mover::new(&s);
+        let mut moved = 0.0;
+        for tick in 0..3000 {
+            if tick % 40 == 0 {
+                for w in wheels.iter_mut() {
+                    *w = (
+                        rng.random::<f64>() * 40.0 - 15.0,
+                        rng.random::<f64>() * 40.0 - 15.0,
+                    );
+                }
+            }
+            let before = bodies[0].pose;
+            mover.advance(&arena, &mut bodies, &wheels);
+            moved += (bodies[0].pose.x - before.x).hypot(bodies[0].pose.y - before.y);
+            if tick % 10 == 0 {
+                let worst = oracle_clearance(&s, &arena, &bodies);
+                assert!(worst > -1e-9, "tick {tick}: interpenetration {worst}");
+            }
+        }
+        assert!(moved > 1.0, "robot 1 hardly moved ({moved} m)");
     }
 
     proptest! {
