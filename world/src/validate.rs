@@ -93,15 +93,16 @@ impl Rect {
     }
 }
 
-fn rect(prefix: &str, min: [f64; 2], max: [f64; 2]) -> Result<Rect, Problem> {
-    finite2(&format!("{prefix}.min"), min)?;
-    finite2(&format!("{prefix}.max"), max)?;
+/// A region given by two corner fields (`min_field`, `max_field`): finite, non-empty.
+fn rect(min_field: &str, max_field: &str, min: [f64; 2], max: [f64; 2]) -> Result<Rect, Problem> {
+    finite2(min_field, min)?;
+    finite2(max_field, max)?;
     for (k, axis) in ["x", "y"].iter().enumerate() {
         if min[k] >= max[k] {
             return fail(
-                format!("{prefix}.max"),
+                max_field,
                 format!(
-                    "must exceed {prefix}.min along {axis} ({} >= {}): the region would be empty",
+                    "must exceed {min_field} along {axis} ({} >= {}): the region would be empty",
                     min[k], max[k]
                 ),
             );
@@ -110,18 +111,26 @@ fn rect(prefix: &str, min: [f64; 2], max: [f64; 2]) -> Result<Rect, Problem> {
     Ok(Rect { min, max })
 }
 
-fn inside_arena(field: &str, arena: &Rect, r: &Rect, what: &str) -> Result<(), Problem> {
-    if arena.contains_rect(r) {
-        Ok(())
-    } else {
-        fail(
-            field,
-            format!(
-                "{what} [{:?}, {:?}] reaches outside the arena [{:?}, {:?}]",
-                r.min, r.max, arena.min, arena.max
-            ),
-        )
+/// Names whichever corner of `r` lies off the floor.
+fn inside_arena(
+    min_field: &str,
+    max_field: &str,
+    arena: &Rect,
+    r: &Rect,
+    what: &str,
+) -> Result<(), Problem> {
+    for (field, corner) in [(min_field, r.min), (max_field, r.max)] {
+        if !arena.contains(corner) {
+            return fail(
+                field,
+                format!(
+                    "{what} corner {corner:?} lies outside the arena [{:?}, {:?}]",
+                    arena.min, arena.max
+                ),
+            );
+        }
     }
+    Ok(())
 }
 
 fn check_box(i: usize, b: &BoxSpec, arena: &Rect) -> Result<(), Problem> {
@@ -172,7 +181,7 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
     positive("tick_rate", s.tick_rate)?;
 
     // Arena and boxes.
-    let arena = rect("arena", s.arena.min, s.arena.max)?;
+    let arena = rect("arena.min", "arena.max", s.arena.min, s.arena.max)?;
     for (i, b) in s.arena.boxes.iter().enumerate() {
         check_box(i, b, &arena)?;
     }
@@ -180,15 +189,13 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
     // Floor.
     unit_interval("floor.background", s.floor.background, "a grey level")?;
     for (i, r) in s.floor.rects.iter().enumerate() {
-        let prefix = format!("floor.rects[{i}]");
-        let fr = rect(&prefix, r.min, r.max)?;
-        inside_arena(
-            &format!("{prefix}.max"),
-            &arena,
-            &fr,
-            "the painted rectangle",
-        )?;
-        unit_interval(&format!("{prefix}.grey"), r.grey, "a grey level")?;
+        let (lo, hi) = (
+            format!("floor.rects[{i}].min"),
+            format!("floor.rects[{i}].max"),
+        );
+        let fr = rect(&lo, &hi, r.min, r.max)?;
+        inside_arena(&lo, &hi, &arena, &fr, "the painted rectangle's")?;
+        unit_interval(&format!("floor.rects[{i}].grey"), r.grey, "a grey level")?;
     }
 
     // Robots first: targets are checked against the body radius.
@@ -242,8 +249,8 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
     }
 
     // Nest.
-    let nest = rect("nest", s.nest.min, s.nest.max)?;
-    inside_arena("nest.max", &arena, &nest, "the nest")?;
+    let nest = rect("nest.min", "nest.max", s.nest.min, s.nest.max)?;
+    inside_arena("nest.min", "nest.max", &arena, &nest, "the nest's")?;
     finite2("nest.opening", s.nest.opening)?;
     if !arena.contains(s.nest.opening) {
         return fail(
@@ -262,14 +269,9 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
             "must be at least 1: every robot needs one draw",
         );
     }
-    let region = rect("robots.placement", rb.placement_min, rb.placement_max)
-        .map_err(|(field, p)| (field.replace("placement.", "placement_"), p))?;
-    inside_arena(
-        "robots.placement_max",
-        &arena,
-        &region,
-        "the placement region",
-    )?;
+    let (lo, hi) = ("robots.placement_min", "robots.placement_max");
+    let region = rect(lo, hi, rb.placement_min, rb.placement_max)?;
+    inside_arena(lo, hi, &arena, &region, "the placement region's")?;
     check_capacity(s, &region)?;
 
     // Proximity.
@@ -671,7 +673,23 @@ mod tests {
     }
 
     #[test]
+    fn floor_rect_outside_arena() {
+        check(
+            "min = [-2.0, -5.0]\nmax = [2.0, -1.0]\ngrey",
+            "min = [-20.0, -5.0]\nmax = [2.0, -1.0]\ngrey",
+            "floor.rects[0].min",
+            "outside the arena",
+        );
+    }
+
+    #[test]
     fn nest_outside_arena() {
+        check(
+            "min = [-2.0, -5.0]\nmax = [2.0, -1.0]\nopening",
+            "min = [-2.0, -5.0]\nmax = [2.0, 11.0]\nopening",
+            "nest.max",
+            "outside the arena",
+        );
         check(
             "opening = [0.0, -1.0]",
             "opening = [0.0, -11.0]",
@@ -702,7 +720,13 @@ mod tests {
             "placement_max = [2.0, -1.0]",
             "placement_max = [-3.0, -1.0]",
             "robots.placement_max",
-            "empty",
+            "must exceed robots.placement_min along x",
+        );
+        check(
+            "placement_min = [-2.0, -5.0]",
+            "placement_min = [-2.0, -5.5]",
+            "robots.placement_min",
+            "outside the arena",
         );
     }
 
