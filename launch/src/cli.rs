@@ -16,6 +16,10 @@ pub struct Cli {
 pub enum Command {
     /// Run one experiment.
     Run(crate::run::RunArgs),
+    /// Run many seeds (optionally sweeping a parameter) into a folder; resumable.
+    Batch(crate::batch::BatchArgs),
+    /// Statistics, plots and report.md for a batch folder.
+    Report(crate::report::ReportArgs),
 }
 
 /// Logs go to stderr, filtered like `RUST_LOG` (default: info).

@@ -1,10 +1,13 @@
 //! `launch`: runs chain-formation experiments, in one process or as a world server with one
 //! process per robot, and turns batches of runs into the study's statistics.
 
+mod batch;
 mod cli;
 mod faults;
 mod inproc;
+mod report;
 mod run;
+mod stats;
 mod summary;
 
 use std::process::ExitCode;
@@ -16,6 +19,8 @@ fn main() -> ExitCode {
     cli::init_tracing();
     let outcome = match cli.command {
         cli::Command::Run(args) => run::main(args),
+        cli::Command::Batch(args) => batch::main(args),
+        cli::Command::Report(args) => report::main(args),
     };
     match outcome {
         Ok(code) => code,
