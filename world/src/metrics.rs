@@ -13,8 +13,8 @@
 //!   alive robots whose last reported state is spot reached, chain end, member or junction
 //!   (codes 1 to 4): a failed robot relays nothing, so it cannot be part of a chain that
 //!   works. Two nodes are linked when each hears the other as RAB defines hearing (centre
-//!   distance below the range, and the segment between their emitters clear of boxes taller
-//!   than the emitters and of every third solid robot's body and gripper nub). A component
+//!   distance below the range, and the segment between their emitters clear of boxes that
+//!   reach the emitters' height and of every third solid robot's body and gripper nub). A component
 //!   reaches the opening when one of its robots is within hearing distance of the opening's
 //!   centre (same range and line-of-sight test, with the opening as the other end).
 //!
@@ -66,7 +66,8 @@ pub struct Hearing {
     range: f64,
     radius: f64,
     gripper: f64,
-    /// Only the boxes taller than the emitters: lower ones let messages pass over them.
+    /// Only the boxes that reach the emitters' height (bounds included, as ARGoS's engine
+    /// compares it): lower ones let messages pass over them.
     boxes: Vec<BoxShape>,
 }
 
@@ -80,7 +81,7 @@ impl Hearing {
             boxes: arena
                 .obstacles
                 .iter()
-                .filter(|o| o.height > h)
+                .filter(|o| o.height >= h)
                 .map(BoxShape::new)
                 .collect(),
         }
@@ -516,9 +517,12 @@ mod tests {
         };
         b[6].liveness = Liveness::Removed;
         assert!(hearing.can_hear(&b, 0, 1));
-        // A box exactly as tall as the emitters does not block; a taller one does.
-        arena.obstacles[0].height = s.rab.height;
+        // A box just below the emitters does not block; one exactly as tall does (ARGoS
+        // includes the bounds), and so does a taller one.
+        arena.obstacles[0].height = s.rab.height * (1.0 - 1e-12);
         assert!(Hearing::new(&s, &arena).can_hear(&b, 3, 4));
+        arena.obstacles[0].height = s.rab.height;
+        assert!(!Hearing::new(&s, &arena).can_hear(&b, 3, 4));
         arena.obstacles[0].height = 0.5;
         assert!(!Hearing::new(&s, &arena).can_hear(&b, 3, 4));
         // Five links along the line, minus the one the tall box now blocks; the removed

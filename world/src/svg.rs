@@ -170,7 +170,7 @@ pub fn render_parts(
             o.centre[1],
             o.yaw.to_degrees(),
             // Boxes lower than the RAB emitters are drawn faint: messages pass over them.
-            if o.height > scenario.rab.height {
+            if o.height >= scenario.rab.height {
                 1.0
             } else {
                 0.4
