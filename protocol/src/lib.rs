@@ -5,20 +5,24 @@
 //! live in iceoryx2 shared memory). The zero-copy derives are behind the `ipc` feature so the
 //! pure simulation and controller libraries build and test without iceoryx2.
 
-mod frame;
 mod command;
+#[cfg(feature = "ipc")]
+pub mod control;
+mod frame;
 mod params;
 pub mod services;
 
 pub use command::{Command, CommandTiming, ControllerSnapshot, SNAPSHOT_BYTES};
 pub use frame::{
-    FrameTiming, ProximityReading, RabReading, ScanReading, SensorFrame, GROUND_SENSORS,
-    PROXIMITY_SENSORS, RAB_CAPACITY, RAB_PAYLOAD_BYTES, SCANNER_CAPACITY,
+    FrameTiming, GROUND_SENSORS, PROXIMITY_SENSORS, ProximityReading, RAB_CAPACITY,
+    RAB_PAYLOAD_BYTES, RabReading, SCANNER_CAPACITY, ScanReading, SensorFrame,
 };
 pub use params::{ControllerParams, ControllerVariant};
 
 /// Bumped whenever a wire type changes layout or meaning; checked when an agent joins.
-pub const PROTOCOL_VERSION: u32 = 1;
+///
+/// 2: the run's control block (`control`): doorbell, arrival counter and join slots.
+pub const PROTOCOL_VERSION: u32 = 2;
 
 /// Controller state codes as broadcast in RAB byte 1 (SPEC section 4).
 pub mod state_code {

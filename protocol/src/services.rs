@@ -1,7 +1,11 @@
-//! iceoryx2 service names. Every name lives under `chainsim/<run id>/`, so two runs on one
-//! machine never see each other's services.
+//! iceoryx2 service names and the per-run iceoryx2 configuration. Every name lives under
+//! `chainsim/<run id>/`, and every file iceoryx2 creates for a run carries the run id in its
+//! name (the configuration's global prefix), so two runs on one machine never see each other
+//! and a finished run can be checked for leftovers by name.
 
-/// A run id is embedded in service names: keep it to characters every backend accepts.
+/// A run id is embedded in service and file names: keep it to characters every backend
+/// accepts. It never contains '.', which is what makes the file prefix `cs_<run>.` unambiguous
+/// (run `a` cannot claim the files of run `a_b`).
 pub fn validate_run_id(run: &str) -> Result<(), String> {
     if run.is_empty() || run.len() > 48 {
         return Err(format!("run id {run:?} must be 1 to 48 characters long"));
@@ -19,4 +23,98 @@ pub fn validate_run_id(run: &str) -> Result<(), String> {
 
 pub fn service_name(run: &str, leaf: &str) -> String {
     format!("chainsim/{run}/{leaf}")
+}
+
+/// World to robot `id`: its sensor frame, one per tick. One service per robot, because a
+/// shared service would copy every frame into every agent's queue (50 x 50 per tick).
+pub fn frames(run: &str, id: u32) -> String {
+    service_name(run, &format!("frames/{id}"))
+}
+
+/// Robot `id` to world: its command, one per tick. One service per robot, so that the world
+/// knows who sent a command even when the command itself names another robot.
+pub fn commands(run: &str, id: u32) -> String {
+    service_name(run, &format!("commands/{id}"))
+}
+
+/// The prefix of every file iceoryx2 creates for this run.
+pub fn file_prefix(run: &str) -> String {
+    format!("cs_{run}.")
+}
+
+/// The run's control block (see [`crate::control`]): in `/dev/shm`, named with the run id.
+pub fn control_path(run: &str) -> std::path::PathBuf {
+    std::path::PathBuf::from(format!("/dev/shm/chainsim_{run}.control"))
+}
+
+#[cfg(feature = "ipc")]
+pub use ipc::*;
+
+#[cfg(feature = "ipc")]
+mod ipc {
+    use iceoryx2::prelude::*;
+
+    /// The iceoryx2 configuration of one run, built in code so that no process depends on a
+    /// config file (and none warns about a missing one). Its prefix puts the run id into the
+    /// name of every file in `/dev/shm` and `/tmp/iceoryx2`.
+    pub fn run_config(run: &str) -> Result<Config, String> {
+        super::validate_run_id(run)?;
+        let mut cfg = Config::default();
+        cfg.global.prefix = FileName::new(super::file_prefix(run).as_bytes())
+            .map_err(|e| format!("run id {run:?} gives no valid file prefix: {e:?}"))?;
+        Ok(cfg)
+    }
+
+    /// What [`clean_run`] found.
+    #[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
+    pub struct Cleanup {
+        /// Nodes of the run whose process is gone; their resources were removed.
+        pub dead_nodes: usize,
+        /// Nodes of the run still alive.
+        pub alive_nodes: usize,
+    }
+
+    /// Removes, through iceoryx2, every resource of run `run` that belongs to a dead process;
+    /// when no node of the run is alive any more it also removes the run's global management
+    /// segment (the one file iceoryx2 keeps after its last node is gone). Never deletes folders
+    /// by hand: other runs may live there.
+    pub fn clean_run(run: &str) -> Result<Cleanup, String> {
+        let cfg = run_config(run)?;
+        let mut dead = Vec::new();
+        let mut found = Cleanup::default();
+        Node::<ipc::Service>::list(&cfg, |state| {
+            match state {
+                NodeState::Dead(d) => dead.push(d),
+                NodeState::Alive(_) | NodeState::Inaccessible(_) | NodeState::Undefined(_) => {
+                    found.alive_nodes += 1
+                }
+            }
+            CallbackProgression::Continue
+        })
+        .map_err(|e| format!("cannot list the nodes of run {run}: {e:?}"))?;
+        for d in dead {
+            found.dead_nodes += 1;
+            if let Err(e) = d.try_remove_stale_resources() {
+                return Err(format!("cannot clean a dead node of run {run}: {e:?}"));
+            }
+        }
+        if found.alive_nodes == 0 {
+            // SAFETY: no node of this run's domain (its prefix) is alive, so no process uses
+            // the segment; a process that starts later creates a fresh one.
+            unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&cfg) }
+                .map_err(|e| format!("cannot remove the management segment of run {run}: {e:?}"))?;
+        }
+        Ok(found)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn prefixes_of_different_runs_never_contain_each_other() {
+        assert!(!file_prefix("a_b").starts_with(&file_prefix("a")));
+        assert!(validate_run_id("a.b").is_err());
+    }
 }

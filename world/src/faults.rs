@@ -890,3 +890,428 @@ mod tests {
         assert_eq!(inj.live_robots(), vec![1, 2, 3, 4]);
     }
 }
+
+#[cfg(feature = "server")]
+pub use distributed::{FaultFlags, FaultyShm, RespawnRequest};
+
+/// The distributed run's side: real signals to the agents' processes, sent by the world
+/// server at the start of the scheduled tick (it knows every agent's pid from the join).
+///
+/// - A kill is SIGKILL, then a wait (bounded) until the process is gone or a zombie; the
+///   robot fails at the scheduled tick whatever that wait measured, which is the detection
+///   latency in the fault log.
+/// - With `--respawn`, the world frees the robot's slot, stores the snapshot of the last
+///   committed tick in it, asks the launcher for a new agent (a `respawn {..}` event line on
+///   stdout), and waits for it to join before the tick's frames go out: the new agent
+///   answers this tick's frame from the snapshot, so nothing of the robot is lost.
+/// - A hang is SIGSTOP (and a wait until the process is stopped); the exchange's deadline
+///   decides whether the robot fails. `ID@TICK:SECS` hangs are resumed by a timer thread,
+///   `--resume` ones at their tick; every agent still stopped is resumed when the run ends,
+///   so that it sees the end and exits.
+/// - `--kill-world` is the world sending itself SIGKILL at the start of that tick.
+#[cfg(feature = "server")]
+mod distributed {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::thread::JoinHandle;
+    use std::time::{Duration, Instant};
+
+    use nix::sys::signal::{Signal, kill};
+    use nix::unistd::Pid;
+    use protocol::{Command, ControllerSnapshot, PROTOCOL_VERSION, SensorFrame};
+    use serde::{Deserialize, Serialize};
+
+    use super::{FaultAction, FaultInjector, FaultSchedule, FaultSpecs};
+    use crate::server::ShmTransport;
+    use crate::session::{FaultRecord, LossCause, RobotLoss, Transport, TransportError};
+
+    /// How long a killed process may take to disappear before the world stops watching (it
+    /// fails the robot at the scheduled tick either way).
+    const KILL_WAIT: Duration = Duration::from_secs(1);
+    /// How long a SIGSTOPped process may take to stop.
+    const STOP_WAIT: Duration = Duration::from_millis(200);
+    /// How long the world waits for a respawned agent to join.
+    const RESPAWN_TIMEOUT: Duration = Duration::from_secs(10);
+
+    /// The fault flags the world server takes (its `--deadline` is its own).
+    #[derive(clap::Args, Clone, Debug, Default, PartialEq)]
+    pub struct FaultFlags {
+        /// SIGKILL robot ID's agent at the start of TICK; the robot fails at that tick
+        /// (repeatable).
+        #[arg(long = "kill", value_name = "ID@TICK")]
+        pub kills: Vec<String>,
+        /// SIGSTOP robot ID's agent at the start of TICK (repeatable). With `:SECS` it gets
+        /// SIGCONT after SECS seconds of wall time: shorter than the deadline changes
+        /// nothing, longer makes the robot fail as unresponsive at TICK.
+        #[arg(long = "hang", value_name = "ID@TICK[:SECS]")]
+        pub hangs: Vec<String>,
+        /// SIGCONT a hung agent at the start of TICK (repeatable). The lockstep world cannot
+        /// reach a later tick before the deadline expires, so a hang resumed at a later tick
+        /// always fails the robot (as unresponsive, at the hang's tick).
+        #[arg(long = "resume", value_name = "ID@TICK")]
+        pub resumes: Vec<String>,
+        /// Each tick, kill one random live agent with this probability (drawn from the run
+        /// seed, reproducible).
+        #[arg(long, value_name = "RATE")]
+        pub chaos: Option<f64>,
+        /// SIGKILL the world process at the start of TICK: the run ends without a result.
+        #[arg(long, value_name = "TICK")]
+        pub kill_world: Option<u64>,
+        /// Start a new agent for every killed one, resuming from the controller snapshot of
+        /// the last committed tick: the robot carries on as if nothing happened.
+        #[arg(long)]
+        pub respawn: bool,
+    }
+
+    impl FaultFlags {
+        pub fn specs(&self, deadline: Duration) -> FaultSpecs {
+            FaultSpecs {
+                kills: self.kills.clone(),
+                hangs: self.hangs.clone(),
+                resumes: self.resumes.clone(),
+                chaos: self.chaos,
+                kill_world: self.kill_world,
+                respawn: self.respawn,
+                deadline_s: Some(deadline.as_secs_f64()),
+            }
+        }
+
+        /// The flags again, for handing them to another process.
+        pub fn to_args(&self) -> Vec<String> {
+            let mut out = Vec::new();
+            for k in &self.kills {
+                out.extend(["--kill".to_string(), k.clone()]);
+            }
+            for h in &self.hangs {
+                out.extend(["--hang".to_string(), h.clone()]);
+            }
+            for r in &self.resumes {
+                out.extend(["--resume".to_string(), r.clone()]);
+            }
+            if let Some(c) = self.chaos {
+                out.extend(["--chaos".to_string(), c.to_string()]);
+            }
+            if let Some(t) = self.kill_world {
+                out.extend(["--kill-world".to_string(), t.to_string()]);
+            }
+            if self.respawn {
+                out.push("--respawn".to_string());
+            }
+            out
+        }
+    }
+
+    /// The world's request to the launcher: start a new agent for `robot` (event `respawn`).
+    #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+    pub struct RespawnRequest {
+        pub robot: u32,
+        pub tick: u64,
+    }
+
+    /// The state letter of `/proc/PID/stat` (`None`: no such process).
+    fn proc_state(pid: u32) -> Option<char> {
+        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+        stat.rsplit_once(')')
+            .and_then(|(_, rest)| rest.trim_start().chars().next())
+    }
+
+    /// Waits until `pid` is gone or a zombie; returns how long that took.
+    fn await_gone(pid: u32, sent: Instant) -> Option<Duration> {
+        while sent.elapsed() < KILL_WAIT {
+            match proc_state(pid) {
+                None | Some('Z') | Some('X') => return Some(sent.elapsed()),
+                _ => std::thread::sleep(Duration::from_micros(200)),
+            }
+        }
+        None
+    }
+
+    fn await_stopped(pid: u32) -> bool {
+        let sent = Instant::now();
+        while sent.elapsed() < STOP_WAIT {
+            match proc_state(pid) {
+                Some('T') | Some('t') => return true,
+                None | Some('Z') | Some('X') => return false,
+                _ => std::thread::sleep(Duration::from_micros(200)),
+            }
+        }
+        false
+    }
+
+    fn signal(pid: u32, sig: Signal) {
+        if pid == 0 {
+            return;
+        }
+        if let Err(e) = kill(Pid::from_raw(pid as i32), sig) {
+            tracing::warn!(pid, "cannot send {sig}: {e}");
+        }
+    }
+
+    /// The world server's transport with a fault schedule.
+    pub struct FaultyShm {
+        /// `None` only once finished. Dropped after our own Drop has resumed stopped agents.
+        inner: Option<ShmTransport>,
+        injector: FaultInjector,
+        /// Per robot: the snapshot of its last committed command.
+        snapshots: Vec<ControllerSnapshot>,
+        /// Per robot: its agent is SIGSTOPped and not resumed yet.
+        stopped: Vec<bool>,
+        timers: Vec<JoinHandle<()>>,
+        cancel: Arc<AtomicBool>,
+        notes: Vec<FaultRecord>,
+        /// Whether a launcher reads our event lines (and so can respawn agents).
+        events: bool,
+    }
+
+    impl FaultyShm {
+        pub fn new(
+            inner: ShmTransport,
+            schedule: FaultSchedule,
+            seed: u64,
+            events: bool,
+        ) -> FaultyShm {
+            let robots = inner.robot_count();
+            if schedule.respawn && !events {
+                tracing::warn!(
+                    "--respawn needs a launcher to start new agents; without one a killed robot fails"
+                );
+            }
+            FaultyShm {
+                inner: Some(inner),
+                injector: FaultInjector::new(schedule, seed, robots as u32),
+                snapshots: vec![ControllerSnapshot::EMPTY; robots],
+                stopped: vec![false; robots],
+                timers: Vec::new(),
+                cancel: Arc::new(AtomicBool::new(false)),
+                notes: Vec::new(),
+                events,
+            }
+        }
+
+        pub fn inner_mut(&mut self) -> &mut ShmTransport {
+            self.inner
+                .as_mut()
+                .expect("the transport lives until finish")
+        }
+
+        /// Ends the run: resumes every stopped agent (so it sees the end), then lets the
+        /// inner transport tell the agents and wait for them.
+        pub fn finish(mut self) {
+            self.release();
+            if let Some(inner) = self.inner.take() {
+                inner.finish();
+            }
+        }
+
+        fn inner(&self) -> &ShmTransport {
+            self.inner
+                .as_ref()
+                .expect("the transport lives until finish")
+        }
+
+        fn release(&mut self) {
+            self.cancel.store(true, Ordering::SeqCst);
+            for t in self.timers.drain(..) {
+                let _ = t.join();
+            }
+            let Some(inner) = self.inner.as_ref() else {
+                return;
+            };
+            for i in 0..self.stopped.len() {
+                if std::mem::take(&mut self.stopped[i]) {
+                    signal(inner.agent_pid(i), Signal::SIGCONT);
+                }
+            }
+        }
+
+        fn kill_agent(&mut self, robot: u32) -> Option<Duration> {
+            let i = robot as usize - 1;
+            let pid = self.inner().agent_pid(i);
+            let sent = Instant::now();
+            signal(pid, Signal::SIGKILL);
+            self.stopped[i] = false;
+            let took = await_gone(pid, sent);
+            if took.is_none() {
+                tracing::warn!(
+                    robot,
+                    pid,
+                    "a killed agent is still there after {KILL_WAIT:?}"
+                );
+            }
+            took
+        }
+
+        /// Replaces robot `robot`'s dead agent: frees its slot with the last committed
+        /// snapshot, asks the launcher for a new agent, and waits for it to join.
+        fn respawn(&mut self, robot: u32, tick: u64) -> Result<u32, String> {
+            let i = robot as usize - 1;
+            let control = self.inner().control();
+            // Tick 1 has no committed tick before it: the new agent starts fresh.
+            let (from, snapshot) = if tick > 1 {
+                (tick - 1, self.snapshots[i])
+            } else {
+                (0, ControllerSnapshot::EMPTY)
+            };
+            control.set_resume(i, from, &snapshot);
+            control.release_slot(i);
+            if !self.events {
+                return Err("no launcher to start a new agent".to_string());
+            }
+            crate::server::progress::emit("respawn", &RespawnRequest { robot, tick });
+            let until = Instant::now() + RESPAWN_TIMEOUT;
+            loop {
+                let bell = control.world_bell();
+                if let Some(version) = control.agent_protocol(i) {
+                    let pid = control.agent_pid(i);
+                    if version != PROTOCOL_VERSION {
+                        control.refuse(
+                            i,
+                            &format!(
+                                "the agent speaks protocol version {version}, this world speaks {PROTOCOL_VERSION}"
+                            ),
+                        );
+                        control.ring();
+                        return Err(format!("the new agent (pid {pid}) was refused"));
+                    }
+                    control.accept(i);
+                    control.ring();
+                    return Ok(pid);
+                }
+                let now = Instant::now();
+                if now >= until {
+                    return Err(format!("no new agent joined within {RESPAWN_TIMEOUT:?}"));
+                }
+                control.wait_world_bell(bell, (until - now).min(Duration::from_millis(20)));
+            }
+        }
+    }
+
+    impl Drop for FaultyShm {
+        fn drop(&mut self) {
+            // An error or a panic: resume stopped agents before the inner transport tells
+            // them the run is over.
+            self.release();
+        }
+    }
+
+    impl Transport for FaultyShm {
+        fn name(&self) -> &'static str {
+            self.inner().name()
+        }
+
+        fn before_exchange(&mut self, tick: u64) -> Vec<RobotLoss> {
+            let mut losses = self.inner_mut().before_exchange(tick);
+            for action in self.injector.at_tick(tick) {
+                match action {
+                    FaultAction::KillWorld => {
+                        tracing::warn!(tick, "--kill-world: the world kills itself");
+                        let _ = nix::sys::signal::raise(Signal::SIGKILL);
+                    }
+                    FaultAction::Kill {
+                        robot,
+                        chaos,
+                        respawn,
+                    } => {
+                        let took = self.kill_agent(robot);
+                        let detection_ms = took.map(|d| d.as_secs_f64() * 1e3);
+                        tracing::info!(robot, tick, chaos, ?detection_ms, "killed an agent");
+                        if respawn {
+                            let started = Instant::now();
+                            match self.respawn(robot, tick) {
+                                Ok(pid) => {
+                                    self.inner_mut().set_agent_pid(robot as usize - 1, pid);
+                                    tracing::info!(
+                                        robot,
+                                        tick,
+                                        pid,
+                                        ms = started.elapsed().as_secs_f64() * 1e3,
+                                        "a new agent took over"
+                                    );
+                                    self.notes.push(FaultRecord {
+                                        tick,
+                                        robot,
+                                        kind: LossCause::Respawned,
+                                        detection_ms,
+                                    });
+                                    continue;
+                                }
+                                Err(e) => {
+                                    tracing::warn!(robot, tick, "respawn failed: {e}");
+                                    self.injector.note_lost(robot);
+                                }
+                            }
+                        }
+                        losses.push(RobotLoss {
+                            robot,
+                            cause: LossCause::Killed,
+                            detection_ms,
+                        });
+                    }
+                    FaultAction::Stop {
+                        robot,
+                        resume_after,
+                        ..
+                    } => {
+                        let i = robot as usize - 1;
+                        let pid = self.inner().agent_pid(i);
+                        signal(pid, Signal::SIGSTOP);
+                        self.stopped[i] = true;
+                        if !await_stopped(pid) {
+                            tracing::warn!(
+                                robot,
+                                pid,
+                                "a hung agent did not stop in {STOP_WAIT:?}"
+                            );
+                        }
+                        tracing::info!(robot, tick, pid, ?resume_after, "hung an agent");
+                        if let Some(after) = resume_after {
+                            let cancel = self.cancel.clone();
+                            self.timers.push(std::thread::spawn(move || {
+                                let until = Instant::now() + after;
+                                while Instant::now() < until && !cancel.load(Ordering::SeqCst) {
+                                    std::thread::sleep(
+                                        (until - Instant::now()).min(Duration::from_millis(5)),
+                                    );
+                                }
+                                signal(pid, Signal::SIGCONT);
+                            }));
+                        }
+                    }
+                    FaultAction::Continue { robot } => {
+                        let i = robot as usize - 1;
+                        if std::mem::take(&mut self.stopped[i]) {
+                            signal(self.inner().agent_pid(i), Signal::SIGCONT);
+                            tracing::info!(robot, tick, "resumed an agent");
+                        }
+                    }
+                }
+            }
+            losses
+        }
+
+        fn exchange(
+            &mut self,
+            tick: u64,
+            frames: &[SensorFrame],
+            live: &[bool],
+            commands: &mut [Command],
+        ) -> Result<Vec<RobotLoss>, TransportError> {
+            let losses = self.inner_mut().exchange(tick, frames, live, commands)?;
+            for l in &losses {
+                self.injector.note_lost(l.robot);
+            }
+            for (i, c) in commands.iter().enumerate() {
+                if live[i] && c.tick == tick {
+                    self.snapshots[i] = c.snapshot;
+                }
+            }
+            Ok(losses)
+        }
+
+        fn fault_notes(&mut self) -> Vec<FaultRecord> {
+            let mut notes = self.inner_mut().fault_notes();
+            notes.append(&mut self.notes);
+            notes
+        }
+    }
+}

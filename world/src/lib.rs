@@ -15,6 +15,8 @@ pub mod motion;
 pub mod placement;
 pub mod scenario;
 pub mod sensors;
+#[cfg(feature = "server")]
+pub mod server;
 pub mod session;
 pub mod sim;
 pub mod svg;

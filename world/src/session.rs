@@ -183,18 +183,13 @@ pub fn run(
             interrupted = true;
             break;
         }
-        let mut losses = transport.before_exchange(tick);
+        // Robots lost to injected faults fail before the exchange, so no frame goes to (and
+        // no answer is awaited from) an agent that was just killed.
+        let injected = transport.before_exchange(tick);
+        record_losses(world, config, tick, injected, &mut faults)?;
         mark_live(world, &mut live);
-        losses.extend(transport.exchange(tick, &frames, &live, &mut commands)?);
-        for loss in losses {
-            world.fail(loss.robot, config.failure_mode)?;
-            faults.push(FaultRecord {
-                tick,
-                robot: loss.robot,
-                kind: loss.cause,
-                detection_ms: loss.detection_ms,
-            });
-        }
+        let lost = transport.exchange(tick, &frames, &live, &mut commands)?;
+        record_losses(world, config, tick, lost, &mut faults)?;
     }
     let wall_s = started.elapsed().as_secs_f64();
     faults.extend(transport.fault_notes());
@@ -231,6 +226,34 @@ pub fn run(
         wall_s,
         ticks_per_s: world.tick() as f64 / wall_s.max(1e-9),
     })
+}
+
+fn record_losses(
+    world: &mut World,
+    config: &SessionConfig,
+    tick: u64,
+    losses: Vec<RobotLoss>,
+    faults: &mut Vec<FaultRecord>,
+) -> Result<(), WorldError> {
+    for loss in losses {
+        // One record per robot: a loss found again (say, killed and then seen dead) is not a
+        // second fault.
+        let already_failed = world
+            .bodies()
+            .get((loss.robot as usize).wrapping_sub(1))
+            .is_some_and(|b| !b.is_alive());
+        if already_failed {
+            continue;
+        }
+        world.fail(loss.robot, config.failure_mode)?;
+        faults.push(FaultRecord {
+            tick,
+            robot: loss.robot,
+            kind: loss.cause,
+            detection_ms: loss.detection_ms,
+        });
+    }
+    Ok(())
 }
 
 fn mark_live(world: &World, live: &mut [bool]) {

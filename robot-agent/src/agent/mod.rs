@@ -1,0 +1,352 @@
+//! The agent's side of the distributed lockstep (the world's side is `world::server`, the
+//! shared layout `protocol::control`).
+//!
+//! An agent joins through its robot's slot in the run's control block, receives everything it
+//! needs from the world (controller parameters, run seed, a snapshot to resume from), then
+//! answers one frame per tick: it sleeps on the doorbell, drains its frame subscriber, runs
+//! the controller, publishes the command, and only then counts itself in. It never reads a
+//! scenario file, so it cannot disagree with the world.
+//!
+//! It never outlives its run by more than a second: the world's `ENDED`/`ABORTED` phase rings
+//! it awake at once; a world that dies without saying so is found by the control block's lock
+//! after at most one [`IDLE_CHECK`]; a dead launcher takes it along through `PDEATHSIG`.
+
+mod brain;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use protocol::control::{self, ControlBlock, OpenError, Wake};
+use protocol::{Command, PROTOCOL_VERSION, SensorFrame, services};
+
+pub use brain::{Brain, ControllerKind, Misbehave};
+
+/// How long an agent sleeps before it checks that the world still lives.
+pub const IDLE_CHECK: Duration = Duration::from_millis(200);
+/// How often an agent looks for a world that is not there yet.
+const APPEAR_POLL: Duration = Duration::from_millis(20);
+
+#[derive(Debug, thiserror::Error)]
+pub enum AgentError {
+    #[error("{0}")]
+    Setup(String),
+    #[error("iceoryx2: {0}")]
+    Ipc(String),
+    #[error("the world refused robot {robot}: {reason}")]
+    Refused { robot: u32, reason: String },
+    #[error("the world of run {0} is gone")]
+    WorldGone(String),
+    #[error("the world of run {0} aborted the run")]
+    WorldAborted(String),
+}
+
+fn ipc_err<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> AgentError + '_ {
+    move |e| AgentError::Ipc(format!("{what}: {e:?}"))
+}
+
+#[derive(Clone, Debug)]
+pub struct AgentOptions {
+    pub run: String,
+    pub robot: u32,
+    /// The protocol version announced at join (a test overrides it to be refused).
+    pub protocol_version: u32,
+    /// How long to wait for the world to appear and to answer the join.
+    pub connect_timeout: Duration,
+}
+
+/// How the agent's run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Ending {
+    /// The world finished the run.
+    Finished,
+    /// A signal asked this agent to stop.
+    Stopped,
+}
+
+/// What the world handed over at join.
+pub struct Welcome {
+    pub params: protocol::ControllerParams,
+    pub run_seed: u64,
+    /// The tick and snapshot to resume from, for a restarted agent.
+    pub resume: Option<(u64, protocol::ControllerSnapshot)>,
+}
+
+/// A joined agent. Ports are declared before the node: they must go first.
+pub struct Agent {
+    frames: Subscriber<ipc::Service, SensorFrame, ()>,
+    commands: Publisher<ipc::Service, Command, ()>,
+    _node: Node<ipc::Service>,
+    control: ControlBlock,
+    run: String,
+    robot: u32,
+    welcome: Welcome,
+}
+
+impl Agent {
+    /// Finds the run's world, opens this robot's services and asks to join. Refuses a world
+    /// of another protocol version, and reports the world's refusal in its own words.
+    pub fn join(opts: &AgentOptions, stop: &AtomicBool) -> Result<Agent, AgentError> {
+        services::validate_run_id(&opts.run).map_err(AgentError::Setup)?;
+        let started = Instant::now();
+        let control = find_world(opts, started, stop)?;
+        if opts.robot == 0 || opts.robot > control.robots() {
+            return Err(AgentError::Setup(format!(
+                "robot {} does not exist: run {} has robots 1 to {}",
+                opts.robot,
+                opts.run,
+                control.robots()
+            )));
+        }
+        let index = opts.robot as usize - 1;
+        if !control.compatible() {
+            // The layouts may differ: ask only through the frozen part of the slot, so that
+            // the world logs the refusal too, then stop.
+            let own = format!(
+                "the world speaks protocol version {}, this agent {}",
+                control.world_protocol(),
+                PROTOCOL_VERSION
+            );
+            return match control.request_join(index, opts.protocol_version, std::process::id()) {
+                Ok(()) => Err(await_answer(&control, opts, started, stop).err().unwrap_or(
+                    AgentError::Refused {
+                        robot: opts.robot,
+                        reason: own,
+                    },
+                )),
+                Err(_) => Err(AgentError::Refused {
+                    robot: opts.robot,
+                    reason: own,
+                }),
+            };
+        }
+        let (node, frames, commands) = open_ports(opts)?;
+        if let Err(holder) = control.request_join(index, opts.protocol_version, std::process::id())
+        {
+            return Err(AgentError::Setup(format!(
+                "robot {} already has an agent (pid {holder})",
+                opts.robot
+            )));
+        }
+        await_answer(&control, opts, started, stop)?;
+        let welcome = Welcome {
+            params: control.params(),
+            run_seed: control.run_seed(),
+            resume: control.resume(index),
+        };
+        tracing::debug!(robot = opts.robot, run = %opts.run, "joined");
+        Ok(Agent {
+            frames,
+            commands,
+            _node: node,
+            control,
+            run: opts.run.clone(),
+            robot: opts.robot,
+            welcome,
+        })
+    }
+
+    pub fn welcome(&self) -> &Welcome {
+        &self.welcome
+    }
+
+    /// Answers frames until the run ends. Blocks on the doorbell between frames; never spins.
+    pub fn serve(self, brain: &mut Brain, stop: &AtomicBool) -> Result<Ending, AgentError> {
+        let index = self.robot as usize - 1;
+        let mut last_tick = 0u64;
+        let mut command = Command::idle(self.robot);
+        loop {
+            let bell = self.control.doorbell();
+            let mut newest = None;
+            while let Some(s) = self.frames.receive().map_err(ipc_err("receive a frame"))? {
+                if s.payload().tick > last_tick {
+                    newest = Some(s);
+                }
+            }
+            if let Some(frame) = newest {
+                let frame_received_ns = monotonic_ns();
+                brain.step(frame.payload(), &mut command);
+                let published = monotonic_ns();
+                command.timing.frame_received_ns = frame_received_ns;
+                command.timing.compute_ns = published - frame_received_ns;
+                command.timing.command_published_ns = published;
+                let tick = frame.payload().tick;
+                drop(frame);
+                let sample = self
+                    .commands
+                    .loan_uninit()
+                    .map_err(ipc_err("loan a command"))?;
+                sample
+                    .write_payload(command)
+                    .send()
+                    .map_err(ipc_err("send a command"))?;
+                // Publish first, count in second: a complete count means every command is in.
+                self.control.arrive(index, tick);
+                last_tick = tick;
+                continue;
+            }
+            match self.control.phase() {
+                control::phase::ENDED => return Ok(Ending::Finished),
+                control::phase::ABORTED => return Err(AgentError::WorldAborted(self.run.clone())),
+                _ => {}
+            }
+            if stop.load(Ordering::Relaxed) {
+                return Ok(Ending::Stopped);
+            }
+            if self.control.wait_doorbell(bell, IDLE_CHECK) == Wake::TimedOut
+                && !self.control.world_alive()
+            {
+                return Err(AgentError::WorldGone(self.run.clone()));
+            }
+        }
+    }
+}
+
+/// Waits (bounded, sleeping) for the run's control block: an agent may start before its world
+/// is ready. A stale block of a crashed world is not a world.
+fn find_world(
+    opts: &AgentOptions,
+    started: Instant,
+    stop: &AtomicBool,
+) -> Result<ControlBlock, AgentError> {
+    let path = services::control_path(&opts.run);
+    loop {
+        match ControlBlock::open(&path) {
+            Ok(cb) if cb.world_alive() => {
+                if cb.run_id() != opts.run {
+                    return Err(AgentError::Setup(format!(
+                        "{} belongs to run {:?}, not {:?}",
+                        path.display(),
+                        cb.run_id(),
+                        opts.run
+                    )));
+                }
+                return Ok(cb);
+            }
+            Ok(_) | Err(OpenError::NotReady) => {}
+            Err(e) => return Err(AgentError::Setup(e.to_string())),
+        }
+        if stop.load(Ordering::Relaxed) || started.elapsed() >= opts.connect_timeout {
+            return Err(AgentError::Setup(format!(
+                "no world serves run {:?}: {} did not appear within {:.1} s (wrong run id?)",
+                opts.run,
+                path.display(),
+                opts.connect_timeout.as_secs_f64()
+            )));
+        }
+        std::thread::sleep(APPEAR_POLL);
+    }
+}
+
+fn await_answer(
+    control: &ControlBlock,
+    opts: &AgentOptions,
+    started: Instant,
+    stop: &AtomicBool,
+) -> Result<(), AgentError> {
+    let index = opts.robot as usize - 1;
+    loop {
+        let bell = control.doorbell();
+        match control.join_state(index) {
+            control::join::ACCEPTED => return Ok(()),
+            control::join::REFUSED => {
+                let reason = control.refusal(index);
+                control.release_slot(index);
+                return Err(AgentError::Refused {
+                    robot: opts.robot,
+                    reason,
+                });
+            }
+            _ => {}
+        }
+        if !control.world_alive() {
+            return Err(AgentError::WorldGone(opts.run.clone()));
+        }
+        if stop.load(Ordering::Relaxed) || started.elapsed() >= opts.connect_timeout * 2 {
+            control.release_slot(index);
+            return Err(AgentError::Setup(format!(
+                "the world of run {} did not answer robot {}'s join",
+                opts.run, opts.robot
+            )));
+        }
+        control.wait_doorbell(bell, IDLE_CHECK);
+    }
+}
+
+type Ports = (
+    Node<ipc::Service>,
+    Subscriber<ipc::Service, SensorFrame, ()>,
+    Publisher<ipc::Service, Command, ()>,
+);
+
+/// Opens (never creates) this robot's services: the world created them with the limits the
+/// whole run needs.
+fn open_ports(opts: &AgentOptions) -> Result<Ports, AgentError> {
+    let cfg = services::run_config(&opts.run).map_err(AgentError::Setup)?;
+    let node = NodeBuilder::new()
+        .name(&NodeName::new(&format!("agent-{}", opts.robot)).map_err(ipc_err("node name"))?)
+        .config(&cfg)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(ipc_err("cannot create the agent's node"))?;
+    let frames_name = services::frames(&opts.run, opts.robot);
+    let frames = node
+        .service_builder(
+            &frames_name
+                .as_str()
+                .try_into()
+                .map_err(ipc_err("service name"))?,
+        )
+        .publish_subscribe::<SensorFrame>()
+        .open()
+        .map_err(ipc_err(&frames_name))?
+        .subscriber_builder()
+        .buffer_size(2)
+        .create()
+        .map_err(ipc_err(&format!("subscriber of {frames_name}")))?;
+    let commands_name = services::commands(&opts.run, opts.robot);
+    let commands = node
+        .service_builder(
+            &commands_name
+                .as_str()
+                .try_into()
+                .map_err(ipc_err("service name"))?,
+        )
+        .publish_subscribe::<Command>()
+        .open()
+        .map_err(ipc_err(&commands_name))?
+        .publisher_builder()
+        .create()
+        .map_err(ipc_err(&format!("publisher of {commands_name}")))?;
+    Ok((node, frames, commands))
+}
+
+/// CLOCK_MONOTONIC in nanoseconds, the clock every process of the host shares.
+pub fn monotonic_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes the timespec we own.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+/// When the launcher started us (it says so in `CHAINSIM_PARENT_PID`), its death is ours, so
+/// that no agent outlives a crashed launcher. A world started by hand is watched through the
+/// control block's lock instead, and a shell that started the agent may well exit first.
+pub fn die_with_launcher() {
+    let Some(parent) = std::env::var("CHAINSIM_PARENT_PID")
+        .ok()
+        .and_then(|p| p.parse::<i32>().ok())
+    else {
+        return;
+    };
+    let _ = nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGTERM);
+    // The launcher may have died before the prctl took effect.
+    if nix::unistd::getppid().as_raw() != parent {
+        std::process::exit(1);
+    }
+}

@@ -1,0 +1,99 @@
+//! `robot-agent --run RUN --robot ID`: one robot's controller in its own process. It joins the
+//! run's world, then answers one sensor frame per tick with a command (see `agent`).
+
+mod agent;
+
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use agent::{Agent, AgentOptions, Brain, ControllerKind, Misbehave};
+use clap::Parser;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "robot-agent",
+    version,
+    about = "One robot's controller, as its own process"
+)]
+struct Args {
+    /// The run to join (the world's `--run`).
+    #[arg(long)]
+    run: String,
+    /// This agent's robot id, 1..=N.
+    #[arg(long)]
+    robot: u32,
+    /// Seconds to wait for the world to appear and accept the join.
+    #[arg(long, default_value_t = 10.0)]
+    connect_timeout: f64,
+    /// What answers the frames: `null` does nothing (the IPC floor of `launch bench`).
+    #[arg(long, value_enum, default_value_t = ControllerKind::Chain)]
+    controller: ControllerKind,
+    /// Send bad commands on purpose (for tests of the world's input checks).
+    #[arg(long, value_enum, hide = true)]
+    misbehave: Option<Misbehave>,
+    /// Announce another protocol version at join (for the refusal test).
+    #[arg(long, hide = true, default_value_t = protocol::PROTOCOL_VERSION)]
+    protocol_version: u32,
+}
+
+/// Set by SIGINT or SIGTERM: the agent leaves cleanly at its next wake-up.
+static STOP: AtomicBool = AtomicBool::new(false);
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    init_tracing();
+    match run(&args) {
+        Ok(agent::Ending::Finished) | Ok(agent::Ending::Stopped) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("robot-agent {}: error: {e}", args.robot);
+            ExitCode::from(match e {
+                agent::AgentError::WorldGone(_) | agent::AgentError::WorldAborted(_) => 1,
+                _ => 2,
+            })
+        }
+    }
+}
+
+fn run(args: &Args) -> Result<agent::Ending, agent::AgentError> {
+    agent::die_with_launcher();
+    stop_on_signals();
+    let options = AgentOptions {
+        run: args.run.clone(),
+        robot: args.robot,
+        protocol_version: args.protocol_version,
+        connect_timeout: Duration::from_secs_f64(args.connect_timeout),
+    };
+    let agent = Agent::join(&options, &STOP)?;
+    let mut brain = Brain::new(args.robot, args.controller, agent.welcome(), args.misbehave)?;
+    agent.serve(&mut brain, &STOP)
+}
+
+extern "C" fn on_signal(_: nix::libc::c_int) {
+    STOP.store(true, Ordering::Relaxed);
+}
+
+fn stop_on_signals() {
+    use nix::sys::signal::{SaFlags, SigAction, SigHandler, SigSet, Signal, sigaction};
+    let action = SigAction::new(
+        SigHandler::Handler(on_signal),
+        SaFlags::empty(),
+        SigSet::empty(),
+    );
+    for sig in [Signal::SIGINT, Signal::SIGTERM] {
+        // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+        let _ = unsafe { sigaction(sig, &action) };
+    }
+}
+
+/// Logs on stderr, filtered like `RUST_LOG` (default: warnings only: fifty agents share one
+/// terminal).
+fn init_tracing() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .init();
+}

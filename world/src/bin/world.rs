@@ -1,0 +1,242 @@
+//! `world --run RUN`: the world server of a distributed run. It owns the ground truth, creates
+//! every service of the run, waits for one robot-agent per robot, then drives the lockstep
+//! (see `world::server`). Started by `launch run`, or by hand (`launch/scripts/run-50-agents.sh`).
+
+use std::error::Error;
+use std::io::{Read, Write};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use clap::{Parser, ValueEnum};
+use protocol::services;
+use world::server::progress::{self, Progress, Sink};
+use world::server::{ServerOptions, ShmTransport, raise_fd_limit};
+use world::session::{self, RunResult, SessionConfig, StopAt};
+use world::{FailureMode, Scenario, World};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "world",
+    version,
+    about = "World server of a distributed chain-formation run"
+)]
+struct Args {
+    /// Run id: every service and shared-memory file of the run is named with it.
+    #[arg(long)]
+    run: String,
+    /// Scenario file (TOML), or `-` for standard input; the study's arena when omitted.
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// Override a scenario value, e.g. `--set rab.range=1.2` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    overrides: Vec<String>,
+    /// Number of robots (same as `--set robots.count=N`).
+    #[arg(long, alias = "agents")]
+    robots: Option<u32>,
+    /// The variant's name, for the report (its settings come with the scenario).
+    #[arg(long, default_value = "reference")]
+    variant: String,
+    /// Run seed: placement, and every controller's random stream (handed to the agents).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    #[arg(long, default_value_t = 60_000)]
+    max_ticks: u64,
+    #[arg(long, value_enum, default_value_t = Until::Completion)]
+    until: Until,
+    #[arg(long, value_enum, default_value_t = OnFailure::Inert)]
+    on_failure: OnFailure,
+    /// Seconds to wait for every agent to join.
+    #[arg(long, default_value_t = 20.0)]
+    join_timeout: f64,
+    /// Seconds a tick waits for an agent before declaring it unresponsive.
+    #[arg(long, default_value_t = 2.0)]
+    deadline: f64,
+    /// Write the result as one JSON object.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Progress lines on stderr, once a second.
+    #[arg(long)]
+    progress: bool,
+    /// Machine-readable lines on stdout (`ready`, `progress {..}`, `result {..}`): for the
+    /// launcher.
+    #[arg(long, hide = true)]
+    events: bool,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum Until {
+    Completion,
+    Connected,
+    Never,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum OnFailure {
+    Inert,
+    Remove,
+}
+
+/// Set by SIGINT or SIGTERM: the session stops after the current tick and reports.
+static STOP: AtomicBool = AtomicBool::new(false);
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    init_tracing();
+    let outcome = serve(&args);
+    // Whatever happened, remove what this run's dead processes left (ours included).
+    if let Err(e) = services::clean_run(&args.run) {
+        tracing::warn!("cleanup of run {}: {e}", args.run);
+    }
+    match outcome {
+        Ok(result) => match report(&args, &result) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => fail(&*e),
+        },
+        Err(e) => fail(&*e),
+    }
+}
+
+fn serve(args: &Args) -> Result<RunResult, Box<dyn Error>> {
+    die_with_launcher();
+    stop_on_signals()?;
+    raise_fd_limit()?;
+    let scenario = load_scenario(args)?;
+    let mut world = World::new(&scenario, args.seed)?;
+    let options = ServerOptions {
+        join_timeout: Duration::from_secs_f64(args.join_timeout),
+        deadline: Duration::from_secs_f64(args.deadline),
+    };
+    let robots = world.robot_count() as u32;
+    let mut transport =
+        ShmTransport::create(&args.run, robots, args.seed, &scenario.controller, options)?;
+    if args.events {
+        progress::emit("ready", &std::process::id());
+    }
+    transport.await_agents(&STOP)?;
+    let config = SessionConfig {
+        seed: args.seed,
+        max_ticks: args.max_ticks,
+        until: match args.until {
+            Until::Completion => StopAt::Completion,
+            Until::Connected => StopAt::Connected,
+            Until::Never => StopAt::Never,
+        },
+        failure_mode: match args.on_failure {
+            OnFailure::Inert => FailureMode::Inert,
+            OnFailure::Remove => FailureMode::Remove,
+        },
+    };
+    let sink = match (args.events, args.progress) {
+        (true, _) => Sink::Events,
+        (false, true) => Sink::Stderr,
+        (false, false) => Sink::Off,
+    };
+    let result = session::run(
+        &mut world,
+        &mut transport,
+        &config,
+        &args.variant,
+        &mut Progress::new(sink),
+        &STOP,
+    )?;
+    transport.finish();
+    Ok(result)
+}
+
+fn load_scenario(args: &Args) -> Result<Scenario, Box<dyn Error>> {
+    let mut overrides = Vec::new();
+    if let Some(n) = args.robots {
+        overrides.push(format!("robots.count={n}"));
+    }
+    overrides.extend(args.overrides.iter().cloned());
+    Ok(match args.scenario.as_deref() {
+        Some(p) if p.as_os_str() == "-" => {
+            let mut text = String::new();
+            std::io::stdin().read_to_string(&mut text)?;
+            Scenario::from_toml_str(&text, "standard input", &overrides)?
+        }
+        other => Scenario::load_or_default(other, &overrides)?,
+    })
+}
+
+fn report(args: &Args, result: &RunResult) -> Result<(), Box<dyn Error>> {
+    if let Some(path) = &args.json {
+        let tmp = path.with_extension("json.tmp");
+        let mut f = std::fs::File::create(&tmp)?;
+        serde_json::to_writer_pretty(&mut f, result)?;
+        f.write_all(b"\n")?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)?;
+    }
+    if args.events {
+        progress::emit("result", result);
+    } else {
+        println!(
+            "{} after {} ticks ({} robots, seed {}): digest {}, {:.0} ticks/s",
+            if result.completed {
+                "completed"
+            } else {
+                "not completed"
+            },
+            result.ticks,
+            result.robots,
+            result.seed,
+            result.digest,
+            result.ticks_per_s
+        );
+    }
+    Ok(())
+}
+
+fn fail(e: &dyn Error) -> ExitCode {
+    eprintln!("world: error: {e}");
+    ExitCode::from(2)
+}
+
+/// When the launcher started us (it says so in `CHAINSIM_PARENT_PID`), its death is ours: an
+/// orderly stop, so that the agents are told and the run's files removed.
+fn die_with_launcher() {
+    let Some(parent) = std::env::var("CHAINSIM_PARENT_PID")
+        .ok()
+        .and_then(|p| p.parse::<i32>().ok())
+    else {
+        return;
+    };
+    let _ = nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGTERM);
+    // The launcher may have died before the prctl took effect.
+    if nix::unistd::getppid().as_raw() != parent {
+        STOP.store(true, Ordering::Relaxed);
+    }
+}
+
+extern "C" fn on_signal(_: nix::libc::c_int) {
+    STOP.store(true, Ordering::Relaxed);
+}
+
+fn stop_on_signals() -> nix::Result<()> {
+    use nix::sys::signal::{SaFlags, SigAction, SigHandler, SigSet, Signal, sigaction};
+    let action = SigAction::new(
+        SigHandler::Handler(on_signal),
+        SaFlags::empty(),
+        SigSet::empty(),
+    );
+    for sig in [Signal::SIGINT, Signal::SIGTERM] {
+        // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+        unsafe { sigaction(sig, &action) }?;
+    }
+    Ok(())
+}
+
+/// Logs on stderr, filtered like `RUST_LOG` (default: warnings only, since fifty agents and a
+/// world share one terminal).
+fn init_tracing() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .init();
+}

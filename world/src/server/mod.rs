@@ -1,0 +1,473 @@
+//! The world server's side of the distributed lockstep: one world process, one robot-agent
+//! process per robot, frames and commands over iceoryx2, wake-ups through the run's control
+//! block ([`protocol::control`]).
+//!
+//! Why it looks like this (figures in `docs/transport.md`, measured on the 2-core machine):
+//! - Every service is created here, before any agent exists, and agents only open them: QoS
+//!   given at open is a minimum, so an agent that created a service first would fix its limits
+//!   too low for everyone else.
+//! - One frame service and one command service per robot: a shared frame service would copy
+//!   all 50 frames into all 50 queues, and a per-robot command service tells the world who
+//!   sent a command even when the command itself claims another robot (which the world then
+//!   counts as `wrong_robot`, via [`crate::World`]'s own checks).
+//! - Wake-ups are not iceoryx2 events: an event costs one syscall per listener, which capped
+//!   the lockstep near 2,000 ticks/s. One futex doorbell wakes every agent with one syscall and
+//!   the last arrival alone wakes the world, which roughly doubled the rate.
+//! - Every wait is bounded. A tick waits in slices ([`SLICE`]); after each slice the server
+//!   looks for dead agents among the missing ones, and after the deadline it gives up on the
+//!   rest as unresponsive. The run goes on without them, and their late answers are not
+//!   counted.
+//! - A command is taken only if its agent's slot says it answered this tick, so the commands
+//!   the session applies are exactly one per live robot per tick, in robot-id order: the same
+//!   inputs as the in-process oracle, hence the same digest.
+//!
+//! Issue 5 (faults) plugs in at [`ShmTransport::before_exchange`] and at the two places
+//! marked "fault hooks" (loss detection, slot release for a restarted agent); issue 6
+//! (latency) reads the timestamps the frames and commands already carry.
+
+mod join;
+mod procs;
+pub mod progress;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use protocol::control::{self, ControlBlock, Wake};
+use protocol::{Command, ControllerParams, SNAPSHOT_BYTES, SensorFrame, services};
+
+use crate::session::{LossCause, RobotLoss, Transport, TransportError};
+
+pub use procs::{monotonic_ns, raise_fd_limit};
+
+/// How often a waiting world looks for dead agents among the missing ones.
+pub const SLICE: Duration = Duration::from_millis(10);
+
+/// Agents get this long to leave after the world ends, before the world cleans up.
+const LEAVE_GRACE: Duration = Duration::from_millis(1000);
+
+#[derive(Debug, thiserror::Error)]
+pub enum ServerError {
+    #[error("{0}")]
+    Setup(String),
+    #[error("iceoryx2: {0}")]
+    Ipc(String),
+    #[error("{0}")]
+    Join(String),
+    #[error("interrupted while waiting for agents")]
+    Interrupted,
+}
+
+fn ipc_err<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> ServerError + '_ {
+    move |e| ServerError::Ipc(format!("{what}: {e:?}"))
+}
+
+#[derive(Clone, Debug)]
+pub struct ServerOptions {
+    /// How long the world waits for every agent to join.
+    pub join_timeout: Duration,
+    /// How long a tick waits for an agent before declaring it unresponsive.
+    pub deadline: Duration,
+}
+
+impl Default for ServerOptions {
+    fn default() -> Self {
+        ServerOptions {
+            join_timeout: Duration::from_secs(20),
+            deadline: Duration::from_secs(2),
+        }
+    }
+}
+
+type FramePub = Publisher<ipc::Service, SensorFrame, ()>;
+type CommandSub = Subscriber<ipc::Service, Command, ()>;
+
+/// Bad input seen from one robot, logged once per kind so that a misbehaving agent cannot
+/// flood the log (the world counts every occurrence in `command_issues`).
+#[derive(Default, Clone, Copy)]
+struct Logged {
+    wrong_tick: bool,
+    wrong_robot: bool,
+    wheels: bool,
+    snapshot: bool,
+}
+
+/// The world server's transport. Created before any agent starts; [`ShmTransport::await_agents`]
+/// waits for all of them; then `session::run` drives it tick by tick.
+pub struct ShmTransport {
+    // Ports before the node: fields drop in order, and a node must outlive its ports.
+    frames: Vec<FramePub>,
+    commands: Vec<CommandSub>,
+    _node: Node<ipc::Service>,
+    control: ControlBlock,
+    run: String,
+    robots: usize,
+    pids: Vec<u32>,
+    options: ServerOptions,
+    logged: Vec<Logged>,
+    /// Snapshots with a length beyond the buffer, repaired to "no snapshot".
+    malformed_snapshots: u64,
+    finished: bool,
+}
+
+impl ShmTransport {
+    /// Creates the run's iceoryx2 services and control block. Stale resources of a crashed
+    /// earlier run with the same id are removed first, through iceoryx2.
+    pub fn create(
+        run: &str,
+        robots: u32,
+        run_seed: u64,
+        params: &ControllerParams,
+        options: ServerOptions,
+    ) -> Result<ShmTransport, ServerError> {
+        let cfg = services::run_config(run).map_err(ServerError::Setup)?;
+        let stale = services::clean_run(run).map_err(ServerError::Setup)?;
+        if stale.dead_nodes > 0 {
+            tracing::info!(
+                run,
+                nodes = stale.dead_nodes,
+                "removed stale resources of a crashed run"
+            );
+        }
+        if stale.alive_nodes > 0 {
+            return Err(ServerError::Setup(format!(
+                "run id {run} is in use: {} live iceoryx2 nodes belong to it",
+                stale.alive_nodes
+            )));
+        }
+        let path = services::control_path(run);
+        if ControlBlock::remove_stale(&path).map_err(|e| ServerError::Setup(e.to_string()))? {
+            tracing::info!(run, "removed the stale control block of a crashed run");
+        }
+        let node = NodeBuilder::new()
+            .name(&NodeName::new("world").map_err(ipc_err("node name"))?)
+            .config(&cfg)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(ipc_err("cannot create the world's node"))?;
+        let mut frames = Vec::with_capacity(robots as usize);
+        let mut commands = Vec::with_capacity(robots as usize);
+        for id in 1..=robots {
+            frames.push(create_frames(&node, run, id)?);
+            commands.push(create_commands(&node, run, id)?);
+        }
+        // Last: agents look for the control block and find everything else ready.
+        let control = ControlBlock::create(&path, run, robots, run_seed, params)
+            .map_err(|e| ServerError::Setup(format!("control block {}: {e}", path.display())))?;
+        Ok(ShmTransport {
+            frames,
+            commands,
+            _node: node,
+            control,
+            run: run.to_string(),
+            robots: robots as usize,
+            pids: vec![0; robots as usize],
+            options,
+            logged: vec![Logged::default(); robots as usize],
+            malformed_snapshots: 0,
+            finished: false,
+        })
+    }
+
+    pub fn run_id(&self) -> &str {
+        &self.run
+    }
+
+    pub fn robot_count(&self) -> usize {
+        self.robots
+    }
+
+    /// The pid of robot index `i`'s agent (0 before it joined). Fault injection signals it.
+    pub fn agent_pid(&self, i: usize) -> u32 {
+        self.pids[i]
+    }
+
+    /// Fault hook: a restarted agent took over robot index `i`.
+    pub fn set_agent_pid(&mut self, i: usize, pid: u32) {
+        self.pids[i] = pid;
+        self.logged[i] = Logged::default();
+    }
+
+    /// The run's control block, for fault hooks that re-run the join handshake of one robot.
+    pub fn control(&self) -> &ControlBlock {
+        &self.control
+    }
+
+    /// Waits until every robot's agent has joined. Refuses agents of another protocol
+    /// version, with a message both sides log. Fails after the join timeout, naming the
+    /// missing robots.
+    pub fn await_agents(&mut self, stop: &AtomicBool) -> Result<(), ServerError> {
+        let mut desk = join::Desk::new(self.robots);
+        let deadline = Instant::now() + self.options.join_timeout;
+        loop {
+            let bell = self.control.world_bell();
+            if desk.serve(&self.control, &mut self.pids) {
+                self.control.ring();
+            }
+            if desk.all_joined() {
+                break;
+            }
+            if stop.load(Ordering::Relaxed) {
+                return Err(ServerError::Interrupted);
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                return Err(ServerError::Join(
+                    desk.missing_report(self.options.join_timeout),
+                ));
+            }
+            if self
+                .control
+                .wait_world_bell(bell, (deadline - now).min(SLICE * 10))
+                == Wake::TimedOut
+            {
+                desk.forget_dead(&self.control, &mut self.pids);
+            }
+        }
+        tracing::info!(robots = self.robots, "every agent joined");
+        self.control.set_phase(control::phase::RUNNING);
+        Ok(())
+    }
+
+    /// Ends the run: agents see the phase and exit, then the world removes the run's
+    /// resources through iceoryx2 once they are gone.
+    pub fn finish(mut self) {
+        self.finished = true;
+        self.control.set_phase(control::phase::ENDED);
+        self.await_agents_gone();
+        if self.malformed_snapshots > 0 {
+            tracing::warn!(
+                count = self.malformed_snapshots,
+                "malformed snapshots were repaired"
+            );
+        }
+    }
+
+    fn await_agents_gone(&self) {
+        let until = Instant::now() + LEAVE_GRACE;
+        while Instant::now() < until && self.pids.iter().any(|&p| p != 0 && procs::alive(p)) {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+
+    /// Snapshots repaired so far (length beyond the buffer).
+    pub fn malformed_snapshots(&self) -> u64 {
+        self.malformed_snapshots
+    }
+
+    fn publish(&mut self, i: usize, frame: &SensorFrame) -> Result<(), TransportError> {
+        let sample = self.frames[i]
+            .loan_uninit()
+            .map_err(|e| TransportError::Failed(format!("loan for robot {}: {e:?}", i + 1)))?;
+        let mut sample = sample.write_payload(*frame);
+        sample.payload_mut().timing.world_publish_ns = monotonic_ns();
+        sample
+            .send()
+            .map_err(|e| TransportError::Failed(format!("frame to robot {}: {e:?}", i + 1)))?;
+        Ok(())
+    }
+
+    /// Robot index `i`'s answer to `tick`: the sample for this tick if there is one, else the
+    /// newest (a wrong-tick answer, which the world counts and refuses).
+    fn take_command(&mut self, i: usize, tick: u64) -> Result<Option<Command>, TransportError> {
+        let mut chosen: Option<Command> = None;
+        while let Some(s) = self.commands[i]
+            .receive()
+            .map_err(|e| TransportError::Failed(format!("command of robot {}: {e:?}", i + 1)))?
+        {
+            let c = *s.payload();
+            if chosen.is_none_or(|prev| prev.tick != tick) {
+                chosen = Some(c);
+            }
+        }
+        Ok(chosen)
+    }
+
+    fn inspect(&mut self, i: usize, tick: u64, c: &mut Command) {
+        let id = i as u32 + 1;
+        let log = &mut self.logged[i];
+        if c.tick != tick && !log.wrong_tick {
+            log.wrong_tick = true;
+            tracing::warn!(
+                robot = id,
+                tick,
+                got = c.tick,
+                "command for another tick: refused and counted"
+            );
+        }
+        if c.robot_id != id && !log.wrong_robot {
+            log.wrong_robot = true;
+            tracing::warn!(
+                robot = id,
+                got = c.robot_id,
+                "command names another robot: refused and counted"
+            );
+        }
+        let bad_wheel = |v: f64| !v.is_finite() || v.abs() > crate::sim::MAX_WHEEL_SPEED_CM_S;
+        if (bad_wheel(c.left_cm_s) || bad_wheel(c.right_cm_s)) && !log.wheels {
+            log.wheels = true;
+            tracing::warn!(
+                robot = id,
+                left = c.left_cm_s,
+                right = c.right_cm_s,
+                "impossible wheel speeds: repaired and counted"
+            );
+        }
+        if c.snapshot.len as usize > SNAPSHOT_BYTES {
+            self.malformed_snapshots += 1;
+            if !log.snapshot {
+                log.snapshot = true;
+                tracing::warn!(
+                    robot = id,
+                    len = c.snapshot.len,
+                    "malformed snapshot: dropped"
+                );
+            }
+            c.snapshot = protocol::ControllerSnapshot::EMPTY;
+        }
+    }
+}
+
+impl Transport for ShmTransport {
+    fn name(&self) -> &'static str {
+        "shm"
+    }
+
+    fn exchange(
+        &mut self,
+        tick: u64,
+        frames: &[SensorFrame],
+        live: &[bool],
+        commands: &mut [Command],
+    ) -> Result<Vec<RobotLoss>, TransportError> {
+        let mut pending: Vec<usize> = (0..self.robots).filter(|&i| live[i]).collect();
+        self.control.arm(tick, pending.len() as u32);
+        for &i in &pending {
+            self.publish(i, &frames[i])?;
+        }
+        let published = Instant::now();
+        self.control.ring();
+        let mut losses = Vec::new();
+        let mut answered = Vec::with_capacity(pending.len());
+        loop {
+            let bell = self.control.world_bell();
+            pending.retain(|&i| {
+                let done = self.control.arrived(i) == tick;
+                if done {
+                    answered.push(i);
+                }
+                !done
+            });
+            if pending.is_empty() {
+                break;
+            }
+            let waited = published.elapsed();
+            if waited >= self.options.deadline {
+                // Fault hook: unresponsive agents.
+                for &i in &pending {
+                    tracing::warn!(
+                        robot = i + 1,
+                        tick,
+                        "no answer within the deadline: unresponsive"
+                    );
+                    losses.push(RobotLoss {
+                        robot: i as u32 + 1,
+                        cause: LossCause::Unresponsive,
+                        detection_ms: Some(waited.as_secs_f64() * 1e3),
+                    });
+                }
+                break;
+            }
+            let slice = SLICE.min(self.options.deadline - waited);
+            if self.control.wait_world_bell(bell, slice) == Wake::TimedOut {
+                // Fault hook: dead agents.
+                let pids = &self.pids;
+                pending.retain(|&i| {
+                    if procs::alive(pids[i]) {
+                        return true;
+                    }
+                    tracing::warn!(robot = i + 1, tick, pid = pids[i], "agent died");
+                    losses.push(RobotLoss {
+                        robot: i as u32 + 1,
+                        cause: LossCause::Died,
+                        detection_ms: Some(published.elapsed().as_secs_f64() * 1e3),
+                    });
+                    false
+                });
+            }
+        }
+        answered.sort_unstable();
+        for i in answered {
+            match self.take_command(i, tick)? {
+                Some(mut c) => {
+                    self.inspect(i, tick, &mut c);
+                    commands[i] = c;
+                }
+                None => {
+                    // Counted in without a command: leave the previous one, which the world
+                    // refuses as an answer to another tick.
+                    tracing::warn!(robot = i + 1, tick, "arrival without a command");
+                }
+            }
+        }
+        Ok(losses)
+    }
+}
+
+impl Drop for ShmTransport {
+    fn drop(&mut self) {
+        if !self.finished {
+            // An error or a panic: tell the agents at once instead of letting them time out.
+            self.control.set_phase(control::phase::ABORTED);
+            self.await_agents_gone();
+        }
+        self.frames.clear();
+        self.commands.clear();
+        // The node itself goes with the struct; what it leaves is cleaned by the next start
+        // or by the launcher (`services::clean_run`), which also sees the agents' nodes.
+    }
+}
+
+fn create_frames(node: &Node<ipc::Service>, run: &str, id: u32) -> Result<FramePub, ServerError> {
+    let name = services::frames(run, id);
+    let svc = node
+        .service_builder(&name.as_str().try_into().map_err(ipc_err("service name"))?)
+        .publish_subscribe::<SensorFrame>()
+        .max_publishers(1)
+        // Room for a restarted agent while the dead one's port is not yet reclaimed.
+        .max_subscribers(4)
+        .max_nodes(6)
+        .subscriber_max_buffer_size(2)
+        .history_size(0)
+        .enable_safe_overflow(true)
+        .create()
+        .map_err(ipc_err(&name))?;
+    svc.publisher_builder()
+        .create()
+        .map_err(ipc_err(&format!("publisher of {name}")))
+}
+
+fn create_commands(
+    node: &Node<ipc::Service>,
+    run: &str,
+    id: u32,
+) -> Result<CommandSub, ServerError> {
+    let name = services::commands(run, id);
+    let svc = node
+        .service_builder(&name.as_str().try_into().map_err(ipc_err("service name"))?)
+        .publish_subscribe::<Command>()
+        .max_publishers(4)
+        .max_subscribers(1)
+        .max_nodes(6)
+        .subscriber_max_buffer_size(4)
+        .history_size(0)
+        .enable_safe_overflow(true)
+        .create()
+        .map_err(ipc_err(&name))?;
+    svc.subscriber_builder()
+        .buffer_size(4)
+        .create()
+        .map_err(ipc_err(&format!("subscriber of {name}")))
+}
