@@ -63,6 +63,9 @@ struct Args {
     /// launcher.
     #[arg(long, hide = true)]
     events: bool,
+    /// Faults to inject (issue 5); `--deadline` above is the hang deadline.
+    #[command(flatten)]
+    faults: world::faults::FaultFlags,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -109,12 +112,15 @@ fn serve(args: &Args) -> Result<RunResult, Box<dyn Error>> {
         deadline: Duration::from_secs_f64(args.deadline),
     };
     let robots = world.robot_count() as u32;
-    let mut transport =
+    let schedule =
+        world::faults::FaultSchedule::parse(&args.faults.specs(options.deadline), robots)?;
+    let transport =
         ShmTransport::create(&args.run, robots, args.seed, &scenario.controller, options)?;
+    let mut transport = world::faults::FaultyShm::new(transport, schedule, args.seed, args.events);
     if args.events {
         progress::emit("ready", &std::process::id());
     }
-    transport.await_agents(&STOP)?;
+    transport.inner_mut().await_agents(&STOP)?;
     let config = SessionConfig {
         seed: args.seed,
         max_ticks: args.max_ticks,
