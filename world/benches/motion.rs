@@ -7,33 +7,12 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use protocol::state_code;
-use world::arena::{Arena, Obstacle};
+use world::arena::Arena;
 use world::body::{Body, Liveness};
 use world::metrics::MetricsTracker;
 use world::motion::Mover;
 use world::placement::place;
 use world::scenario::Scenario;
-
-/// The scenario's boxes as the world compiles them (kept here so the bench does not depend
-/// on `Arena::new`'s other work: floor and targets).
-fn arena_of(s: &Scenario) -> Arena {
-    Arena {
-        min: s.arena.min,
-        max: s.arena.max,
-        obstacles: s
-            .arena
-            .boxes
-            .iter()
-            .map(|b| Obstacle {
-                name: b.name.clone(),
-                centre: b.centre,
-                half_extents: [b.size[0] / 2.0, b.size[1] / 2.0],
-                yaw: b.yaw_deg.to_radians(),
-                height: b.height,
-            })
-            .collect(),
-    }
-}
 
 fn bodies(s: &Scenario, arena: &Arena) -> Vec<Body> {
     place(s, arena, 1)
@@ -66,7 +45,7 @@ fn motion(c: &mut Criterion) {
     for count in [50u32, 200] {
         let mut s = Scenario::default_landmarks();
         s.robots.count = count;
-        let arena = arena_of(&s);
+        let arena = Arena::new(&s);
         let mut b = bodies(&s, &arena);
         let w = wheels(b.len());
         let mut mover = Mover::new(&s);
@@ -82,7 +61,7 @@ fn motion(c: &mut Criterion) {
 
 fn metrics(c: &mut Criterion) {
     let s = Scenario::default_landmarks();
-    let arena = arena_of(&s);
+    let arena = Arena::new(&s);
     let mut b = bodies(&s, &arena);
     // Worst case: every robot a chain node and every target held, so the graph is built.
     for (t, body) in s.targets.iter().zip(b.iter_mut()) {

@@ -191,7 +191,6 @@ pub struct MetricsTracker {
     targets: Vec<([f64; 2], f64)>,
     opening: [f64; 2],
     scenario: Scenario,
-    hearing: Option<Hearing>,
 }
 
 impl MetricsTracker {
@@ -208,7 +207,6 @@ impl MetricsTracker {
                 .collect(),
             opening: scenario.nest.opening,
             scenario: scenario.clone(),
-            hearing: None,
         }
     }
 
@@ -272,9 +270,9 @@ impl MetricsTracker {
             }
             on.push(here);
         }
-        let hearing = self
-            .hearing
-            .get_or_insert_with(|| Hearing::new(&self.scenario, arena));
+        // Rebuilt rather than cached: boxes may be added mid-run, and this costs a sine and
+        // cosine per box next to the hundreds of line-of-sight tests below.
+        let hearing = Hearing::new(&self.scenario, arena);
         let mut parent: Vec<usize> = (0..nodes.len()).collect();
         for k in 0..nodes.len() {
             for l in k + 1..nodes.len() {
@@ -312,33 +310,12 @@ impl MetricsTracker {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::arena::Obstacle;
     use crate::body::{Liveness, Pose};
-    use crate::scenario::DEFAULT_SCENARIO_TOML;
+    use crate::scenario::{BoxSpec, DEFAULT_SCENARIO_TOML};
     use protocol::state_code::*;
 
     fn scenario() -> Scenario {
         Scenario::from_toml_str(DEFAULT_SCENARIO_TOML, "test", &[]).unwrap()
-    }
-
-    /// The scenario's arena, built here so these tests do not wait for `Arena::new`.
-    fn arena_of(s: &Scenario) -> Arena {
-        Arena {
-            min: s.arena.min,
-            max: s.arena.max,
-            obstacles: s
-                .arena
-                .boxes
-                .iter()
-                .map(|b| Obstacle {
-                    name: b.name.clone(),
-                    centre: b.centre,
-                    half_extents: [b.size[0] / 2.0, b.size[1] / 2.0],
-                    yaw: b.yaw_deg.to_radians(),
-                    height: b.height,
-                })
-                .collect(),
-        }
     }
 
     fn bodies(points: &[[f64; 2]]) -> Vec<Body> {
@@ -365,17 +342,16 @@ mod tests {
         s.targets.truncate(1);
         s.targets[0].centre = [3.0, 0.0];
         s.nest.opening = [-3.0, 0.0];
-        let arena = Arena {
-            min: [-4.0, -2.0],
-            max: [4.0, 2.0],
-            obstacles: vec![Obstacle {
-                name: "low".into(),
-                centre: [1.875, 0.0],
-                half_extents: [0.1, 0.1],
-                yaw: 0.0,
-                height: 0.05,
-            }],
-        };
+        s.arena.min = [-4.0, -2.0];
+        s.arena.max = [4.0, 2.0];
+        s.arena.boxes = vec![BoxSpec {
+            name: "low".into(),
+            centre: [1.875, 0.0],
+            size: [0.2, 0.2],
+            yaw_deg: 0.0,
+            height: 0.05,
+        }];
+        let arena = crate::motion::test_arena(&s);
         (s, arena)
     }
 
@@ -397,7 +373,7 @@ mod tests {
         let mut s = scenario();
         // A radius whose square is exact, so the rim can be hit exactly.
         s.targets[0].radius = 0.5;
-        let arena = arena_of(&s);
+        let arena = crate::motion::test_arena(&s);
         let mut m = MetricsTracker::new(&s);
         let mut b = bodies(&[[0.0, -3.0], [-3.5, -4.5 + 0.4999]]);
         let states = [EXPLORER, EXPLORER];
@@ -536,7 +512,7 @@ mod tests {
     #[test]
     fn rotated_boxes_block_along_their_true_outline() {
         let s = scenario();
-        let arena = arena_of(&s);
+        let arena = crate::motion::test_arena(&s);
         let hearing = Hearing::new(&s, &arena);
         // Across the centre of "obstacle north" (1.5 x 1.5 at 60 deg): blocked.
         let b = bodies(&[[-0.7, 3.0], [0.7, 3.0]]);

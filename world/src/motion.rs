@@ -82,6 +82,8 @@ fn signed_distance_local(p: [f64; 2], centre: [f64; 2], half: [f64; 2], c: f64, 
 pub(crate) struct BoxShape {
     centre: [f64; 2],
     half: [f64; 2],
+    /// Kept to tell whether an obstacle changed since the shape was compiled.
+    yaw: f64,
     cos: f64,
     sin: f64,
     /// Distance from the centre to a corner, for a cheap rejection test.
@@ -94,6 +96,7 @@ impl BoxShape {
         BoxShape {
             centre: o.centre,
             half: o.half_extents,
+            yaw: o.yaw,
             cos,
             sin,
             circumradius: o.half_extents[0].hypot(o.half_extents[1]),
@@ -402,16 +405,26 @@ impl Mover {
     }
 
     /// The box geometry is compiled on first use, since the arena arrives with the first
-    /// call; a different arena (other bounds or box count) is detected and recompiled
-    /// rather than trusted.
+    /// call, and again whenever a box was added or moved (`Arena::add_box` exists for fault
+    /// scenarios): comparing a few numbers per box each tick is cheaper than trusting the
+    /// caller.
     fn prepare(&mut self, arena: &Arena) {
         let stale = match &self.contact {
             None => true,
             Some(c) => {
-                c.min != arena.min || c.max != arena.max || c.boxes.len() != arena.obstacles.len()
+                c.min != arena.min
+                    || c.max != arena.max
+                    || c.boxes.len() != arena.obstacles.len()
+                    || c.boxes.iter().zip(&arena.obstacles).any(|(b, o)| {
+                        b.centre != o.centre || b.half != o.half_extents || b.yaw != o.yaw
+                    })
             }
         };
         if stale {
+            let bounds_changed = self
+                .contact
+                .as_ref()
+                .is_none_or(|c| c.min != arena.min || c.max != arena.max);
             let contact = Contact {
                 radius: self.radius,
                 gripper: self.gripper,
@@ -419,7 +432,9 @@ impl Mover {
                 min: arena.min,
                 max: arena.max,
             };
-            self.grid = Some(Grid::new(arena.min, arena.max, contact.reach()));
+            if bounds_changed || self.grid.is_none() {
+                self.grid = Some(Grid::new(arena.min, arena.max, contact.reach()));
+            }
             self.contact = Some(contact);
         }
     }
@@ -620,38 +635,47 @@ impl<'a> Move<'a> {
     }
 }
 
+/// The scenario's arena, for unit tests across the crate. `Arena::new` belongs to the
+/// sensors' side and may grow fields; building through the scenario keeps every test of
+/// motion, placement, metrics and pictures to this one constructor.
+#[cfg(test)]
+pub(crate) fn test_arena(s: &Scenario) -> Arena {
+    Arena {
+        min: s.arena.min,
+        max: s.arena.max,
+        obstacles: s
+            .arena
+            .boxes
+            .iter()
+            .map(|b| Obstacle {
+                name: b.name.clone(),
+                centre: b.centre,
+                half_extents: [b.size[0] * 0.5, b.size[1] * 0.5],
+                yaw: b.yaw_deg.to_radians(),
+                height: b.height,
+            })
+            .collect(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::body::Liveness;
-    use crate::scenario::DEFAULT_SCENARIO_TOML;
+    use crate::scenario::{BoxSpec, DEFAULT_SCENARIO_TOML};
     use proptest::prelude::*;
 
     fn scenario() -> Scenario {
         Scenario::from_toml_str(DEFAULT_SCENARIO_TOML, "test", &[]).unwrap()
     }
 
-    fn obstacle(name: &str, centre: [f64; 2], size: [f64; 2], yaw_deg: f64) -> Obstacle {
-        Obstacle {
+    fn box_spec(name: &str, centre: [f64; 2], size: [f64; 2], yaw_deg: f64) -> BoxSpec {
+        BoxSpec {
             name: name.into(),
             centre,
-            half_extents: [size[0] / 2.0, size[1] / 2.0],
-            yaw: yaw_deg.to_radians(),
+            size,
+            yaw_deg,
             height: 1.0,
-        }
-    }
-
-    /// The scenario's arena, built here so these tests do not wait for `Arena::new`.
-    fn arena_of(s: &Scenario) -> Arena {
-        Arena {
-            min: s.arena.min,
-            max: s.arena.max,
-            obstacles: s
-                .arena
-                .boxes
-                .iter()
-                .map(|b| obstacle(&b.name, b.centre, b.size, b.yaw_deg))
-                .collect(),
         }
     }
 
@@ -679,7 +703,7 @@ mod tests {
     #[test]
     fn straight_ten_ticks_is_ten_cm() {
         let s = scenario();
-        let arena = arena_of(&s);
+        let arena = crate::motion::test_arena(&s);
         for yaw in [0.0, 0.7, -2.5, std::f64::consts::PI] {
             let mut mover = Mover::new(&s);
             let mut bodies = [body(1, 0.0, 0.0, yaw)];
@@ -695,7 +719,7 @@ mod tests {
     #[test]
     fn opposite_wheels_turn_clockwise_on_the_spot() {
         let s = scenario();
-        let arena = arena_of(&s);
+        let arena = crate::motion::test_arena(&s);
         let mut mover = Mover::new(&s);
         let mut bodies = [body(1, 0.3, 0.2, 0.5)];
         run(&mut mover, &arena, &mut bodies, &[(10.0, -10.0)], 10);
@@ -736,7 +760,7 @@ mod tests {
     #[test]
     fn a_robot_driven_into_a_wall_stops_outside_it() {
         let s = scenario();
-        let arena = arena_of(&s);
+        let arena = crate::motion::test_arena(&s);
         let mut mover = Mover::new(&s);
         // Facing the east perimeter wall (inner face x = 3.95) in the side corridor.
         let mut bodies = [body(1, 3.0, 0.0, 0.0)];
@@ -751,7 +775,7 @@ mod tests {
     #[test]
     fn a_robot_against_a_wall_can_still_turn_away() {
         let s = scenario();
-        let arena = arena_of(&s);
+        let arena = crate::motion::test_arena(&s);
         let mut mover = Mover::new(&s);
         let mut bodies = [body(1, 3.0, 0.0, 0.0)];
         run(&mut mover, &arena, &mut bodies, &[(10.0, 10.0)], 200);
@@ -765,7 +789,7 @@ mod tests {
     #[test]
     fn robots_stop_at_each_other_in_id_order() {
         let s = scenario();
-        let arena = arena_of(&s);
+        let arena = crate::motion::test_arena(&s);
         let mut mover = Mover::new(&s);
         // Two robots facing each other, 0.3 m apart, both driving forwards.
         let mut bodies = [
@@ -787,7 +811,7 @@ mod tests {
     #[test]
     fn failed_inert_bodies_block_and_removed_ones_do_not() {
         let s = scenario();
-        let arena = arena_of(&s);
+        let arena = crate::motion::test_arena(&s);
         for (liveness, blocked) in [(Liveness::FailedInert, true), (Liveness::Removed, false)] {
             let mut mover = Mover::new(&s);
             let mut bodies = [body(1, 0.0, 0.0, 0.0), body(2, 0.3, 0.0, 0.0)];
@@ -811,12 +835,36 @@ mod tests {
     }
 
     #[test]
+    fn a_box_added_mid_run_blocks() {
+        let s = scenario();
+        let mut arena = test_arena(&s);
+        let mut mover = Mover::new(&s);
+        let mut bodies = [body(1, 0.0, 0.0, 0.0)];
+        mover.advance(&arena, &mut bodies, &[(10.0, 10.0)]);
+        arena.obstacles.push(Obstacle {
+            name: "dropped".into(),
+            centre: [0.3, 0.0],
+            half_extents: [0.05, 0.3],
+            yaw: 0.0,
+            height: 1.0,
+        });
+        run(&mut mover, &arena, &mut bodies, &[(10.0, 10.0)], 50);
+        let front = bodies[0].pose.x + s.robots.body_radius + s.robots.gripper_radius;
+        assert!(front <= 0.25 && front > 0.25 - 1e-9, "{front}");
+        // Moved further away, same count: noticed too, the robot may follow.
+        arena.obstacles.last_mut().unwrap().centre = [0.5, 0.0];
+        run(&mut mover, &arena, &mut bodies, &[(10.0, 10.0)], 50);
+        let front = bodies[0].pose.x + s.robots.body_radius + s.robots.gripper_radius;
+        assert!(front <= 0.45 && front > 0.45 - 1e-9, "{front}");
+    }
+
+    #[test]
     fn nothing_is_tunnelled_through() {
         // One tick per second at 100 cm/s: a 1 m move across the 0.1 m room wall, whose far
         // side is free, so only the sub-steps can notice the wall.
         let text = DEFAULT_SCENARIO_TOML.replacen("tick_rate = 10.0", "tick_rate = 1.0", 1);
         let s = Scenario::from_toml_str(&text, "test", &[]).unwrap();
-        let arena = arena_of(&s);
+        let arena = crate::motion::test_arena(&s);
         let mut mover = Mover::new(&s);
         let mut bodies = [body(1, 1.375, 0.5, std::f64::consts::FRAC_PI_2)];
         mover.advance(&arena, &mut bodies, &[(100.0, 100.0)]);
@@ -828,7 +876,7 @@ mod tests {
     #[test]
     fn overlapping_start_may_move_out_but_not_deeper() {
         let s = scenario();
-        let arena = arena_of(&s);
+        let arena = crate::motion::test_arena(&s);
         let mut mover = Mover::new(&s);
         // The nub pokes 5 mm into the east perimeter wall (as in ARGoS's prox_wall_gap case).
         let x = 3.95 - s.robots.body_radius - s.robots.gripper_radius + 0.005;
@@ -842,7 +890,7 @@ mod tests {
     #[test]
     fn bad_wheel_input_does_not_panic() {
         let s = scenario();
-        let arena = arena_of(&s);
+        let arena = crate::motion::test_arena(&s);
         let mut mover = Mover::new(&s);
         let mut bodies = [body(1, 0.0, 0.0, 0.0), body(2, 1.0, 0.0, 0.0)];
         mover.advance(&arena, &mut bodies, &[(f64::NAN, f64::INFINITY)]);
@@ -939,7 +987,7 @@ mod tests {
     fn fifty_robots_in_the_nest_never_interpenetrate() {
         use rand::{RngExt, SeedableRng};
         let s = scenario();
-        let arena = arena_of(&s);
+        let arena = crate::motion::test_arena(&s);
         let mut bodies: Vec<Body> = crate::placement::place(&s, &arena, 11)
             .unwrap()
             .into_iter()
@@ -983,17 +1031,17 @@ mod tests {
         ) {
             let text = DEFAULT_SCENARIO_TOML;
             let s = Scenario::from_toml_str(text, "test", &[]).unwrap();
-            let arena = Arena {
-                min: [-0.6, -0.6],
-                max: [0.6, 0.6],
-                obstacles: vec![
-                    obstacle("n", [0.0, 0.55], [1.2, 0.1], 0.0),
-                    obstacle("s", [0.0, -0.55], [1.2, 0.1], 0.0),
-                    obstacle("e", [0.55, 0.0], [0.1, 1.2], 0.0),
-                    obstacle("w", [-0.55, 0.0], [0.1, 1.2], 0.0),
-                    obstacle("pillar", [0.22, 0.25], [0.12, 0.15], 33.0),
-                ],
-            };
+            let mut s = s;
+            s.arena.min = [-0.6, -0.6];
+            s.arena.max = [0.6, 0.6];
+            s.arena.boxes = vec![
+                box_spec("n", [0.0, 0.55], [1.2, 0.1], 0.0),
+                box_spec("s", [0.0, -0.55], [1.2, 0.1], 0.0),
+                box_spec("e", [0.55, 0.0], [0.1, 1.2], 0.0),
+                box_spec("w", [-0.55, 0.0], [0.1, 1.2], 0.0),
+                box_spec("pillar", [0.22, 0.25], [0.12, 0.15], 33.0),
+            ];
+            let arena = test_arena(&s);
             // Ten robots on a free lattice, headings from the seed.
             let mut bodies: Vec<Body> = (0..10)
                 .map(|k| {

@@ -75,37 +75,16 @@ pub fn place(scenario: &Scenario, arena: &Arena, seed: u64) -> Result<Vec<Pose>,
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::arena::Obstacle;
     use crate::scenario::DEFAULT_SCENARIO_TOML;
 
     fn scenario() -> Scenario {
         Scenario::from_toml_str(DEFAULT_SCENARIO_TOML, "test", &[]).unwrap()
     }
 
-    /// The scenario's arena, built here so these tests do not wait for `Arena::new`.
-    fn arena_of(s: &Scenario) -> Arena {
-        Arena {
-            min: s.arena.min,
-            max: s.arena.max,
-            obstacles: s
-                .arena
-                .boxes
-                .iter()
-                .map(|b| Obstacle {
-                    name: b.name.clone(),
-                    centre: b.centre,
-                    half_extents: [b.size[0] / 2.0, b.size[1] / 2.0],
-                    yaw: b.yaw_deg.to_radians(),
-                    height: b.height,
-                })
-                .collect(),
-        }
-    }
-
     #[test]
     fn fifty_robots_in_the_nest_without_overlap() {
         let s = scenario();
-        let arena = arena_of(&s);
+        let arena = crate::motion::test_arena(&s);
         let c = Contact::new(&s, &arena);
         for seed in 0..20 {
             let poses = place(&s, &arena, seed).unwrap();
@@ -131,7 +110,7 @@ mod tests {
     #[test]
     fn the_seed_decides_everything() {
         let s = scenario();
-        let arena = arena_of(&s);
+        let arena = crate::motion::test_arena(&s);
         let a = place(&s, &arena, 7).unwrap();
         assert_eq!(a, place(&s, &arena, 7).unwrap());
         assert_ne!(a, place(&s, &arena, 8).unwrap());
@@ -142,7 +121,7 @@ mod tests {
     #[test]
     fn seed_one_is_stable() {
         let s = scenario();
-        let p = place(&s, &arena_of(&s), 1).unwrap()[0];
+        let p = place(&s, &crate::motion::test_arena(&s), 1).unwrap()[0];
         let bits = [p.x.to_bits(), p.y.to_bits(), p.yaw.to_bits()];
         assert_eq!(bits, PINNED_SEED_ONE, "{p:?}");
     }
@@ -161,7 +140,7 @@ mod tests {
         s.robots.placement_min = [-0.25, -0.25];
         s.robots.placement_max = [0.25, 0.25];
         s.robots.placement_attempts = 50;
-        let e = place(&s, &arena_of(&s), 3).unwrap_err();
+        let e = place(&s, &crate::motion::test_arena(&s), 3).unwrap_err();
         let PlacementError::NoRoom { robot, attempts } = e;
         assert!(robot > 1 && robot <= 40, "robot {robot}");
         assert_eq!(attempts, 50);

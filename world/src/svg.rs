@@ -306,32 +306,11 @@ pub fn render_parts(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::arena::Obstacle;
     use crate::body::Pose;
     use crate::scenario::DEFAULT_SCENARIO_TOML;
 
     fn scenario() -> Scenario {
         Scenario::from_toml_str(DEFAULT_SCENARIO_TOML, "test", &[]).unwrap()
-    }
-
-    /// The scenario's arena, built here so these tests do not wait for `Arena::new`.
-    fn arena_of(s: &Scenario) -> Arena {
-        Arena {
-            min: s.arena.min,
-            max: s.arena.max,
-            obstacles: s
-                .arena
-                .boxes
-                .iter()
-                .map(|b| Obstacle {
-                    name: b.name.clone(),
-                    centre: b.centre,
-                    half_extents: [b.size[0] / 2.0, b.size[1] / 2.0],
-                    yaw: b.yaw_deg.to_radians(),
-                    height: b.height,
-                })
-                .collect(),
-        }
     }
 
     /// Every tag closed in order: enough XML to catch a broken template.
@@ -366,7 +345,7 @@ mod tests {
     fn one_robot_shape_per_robot_and_well_formed() {
         let mut s = scenario();
         s.name = "a <tricky> & \"quoted\" name".into();
-        let arena = arena_of(&s);
+        let arena = crate::motion::test_arena(&s);
         let mut bodies: Vec<Body> = (0..12)
             .map(|i| Body {
                 id: i + 1,
