@@ -3,7 +3,8 @@
 //!
 //! OWNER: world-sim helper (floor/targets) and world-sensors helper (box geometry for rays).
 
-use crate::scenario::Scenario;
+use crate::geometry::{BoxGeom, RobotShape};
+use crate::scenario::{BoxSpec, FloorRect, Scenario, TargetSpec};
 
 /// A static box, ready for ray and contact queries.
 #[derive(Clone, Debug)]
@@ -11,25 +12,153 @@ pub struct Obstacle {
     pub name: String,
     pub centre: [f64; 2],
     pub half_extents: [f64; 2],
+    /// Radians, counter-clockwise.
     pub yaw: f64,
     pub height: f64,
+}
+
+impl Obstacle {
+    pub fn from_spec(spec: &BoxSpec) -> Obstacle {
+        Obstacle {
+            name: spec.name.clone(),
+            centre: spec.centre,
+            half_extents: [spec.size[0] * 0.5, spec.size[1] * 0.5],
+            yaw: spec.yaw_deg.to_radians(),
+            height: spec.height,
+        }
+    }
+
+    pub fn geom(&self) -> BoxGeom {
+        BoxGeom::new(self.centre, self.half_extents, self.yaw, self.height)
+    }
 }
 
 pub struct Arena {
     pub min: [f64; 2],
     pub max: [f64; 2],
     pub obstacles: Vec<Obstacle>,
+    pub floor_background: f64,
+    /// Painted rectangles, bounds included; a later one is painted over an earlier one.
+    pub floor_rects: Vec<FloorRect>,
+    /// Discs; a point is on one when its squared distance to the centre is below radius^2.
+    pub targets: Vec<TargetSpec>,
 }
 
 impl Arena {
     pub fn new(scenario: &Scenario) -> Arena {
-        let _ = scenario;
-        todo!("compile boxes, floor and targets")
+        Arena {
+            min: scenario.arena.min,
+            max: scenario.arena.max,
+            obstacles: scenario
+                .arena
+                .boxes
+                .iter()
+                .map(Obstacle::from_spec)
+                .collect(),
+            floor_background: scenario.floor.background,
+            floor_rects: scenario.floor.rects.clone(),
+            targets: scenario.targets.clone(),
+        }
     }
 
-    /// Grey level of the floor at a point: 0 black, 1 white.
+    /// Adds a box after construction (fault scenarios, hand-placed test cases). Ray queries
+    /// notice it on their next tick: the sensors rebuild their box index whenever
+    /// `obstacles` changes.
+    pub fn add_box(&mut self, spec: BoxSpec) {
+        self.obstacles.push(Obstacle::from_spec(&spec));
+    }
+
+    /// Grey level of the floor at a point: 0 black, 1 white. Targets lie on top of everything,
+    /// then the rectangles, the last one topmost, then the background, as the landmarks loop
+    /// functions paint it.
     pub fn grey_at(&self, x: f64, y: f64) -> f64 {
-        let _ = (x, y);
-        todo!()
+        for t in &self.targets {
+            let dx = x - t.centre[0];
+            let dy = y - t.centre[1];
+            if dx * dx + dy * dy < t.radius * t.radius {
+                return t.grey;
+            }
+        }
+        for r in self.floor_rects.iter().rev() {
+            if x >= r.min[0] && x <= r.max[0] && y >= r.min[1] && y <= r.max[1] {
+                return r.grey;
+            }
+        }
+        self.floor_background
+    }
+}
+
+/// How far from a robot's centre any of its sensors can touch a box: the longest scanner or
+/// proximity ray from the body surface, or a RAB line of sight to a robot at the edge of the
+/// range (the ray ends inside that robot, so never beyond its centre).
+pub fn sensing_reach(s: &Scenario) -> f64 {
+    let shape = RobotShape::from_scenario(s);
+    let rays = shape.radius
+        + s.scanner
+            .long_range
+            .max(s.scanner.short_range)
+            .max(s.proximity.range);
+    rays.max(s.rab.range) + 1e-6
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grey_levels_of_the_landmarks_floor() {
+        let s = Scenario::default_landmarks();
+        let a = Arena::new(&s);
+        assert_eq!(a.obstacles.len(), 17);
+        let nest = 0.898039275524663;
+        assert_eq!(a.grey_at(0.0, -3.0), nest);
+        // Nest bounds are inclusive.
+        assert_eq!(a.grey_at(2.0, -1.0), nest);
+        assert_eq!(a.grey_at(-2.0, -5.0), nest);
+        assert_eq!(a.grey_at(0.0, -0.999), 1.0);
+        // Target discs are strict.
+        assert_eq!(a.grey_at(-3.5, -4.5), 0.0);
+        assert_eq!(a.grey_at(-3.5 + 0.299, -4.5), 0.0);
+        assert_eq!(a.grey_at(1.0 + 0.3, 4.5), 1.0);
+        assert_eq!(a.grey_at(0.0, 0.0), 1.0);
+    }
+
+    #[test]
+    fn later_rects_paint_over_earlier_ones_and_targets_over_rects() {
+        let mut s = Scenario::default_landmarks();
+        s.floor.rects.push(FloorRect {
+            name: "patch".into(),
+            min: [-1.0, -4.0],
+            max: [0.0, -3.0],
+            grey: 0.5,
+        });
+        s.targets.push(TargetSpec {
+            centre: [-0.5, -3.5],
+            radius: 0.1,
+            grey: 0.25,
+        });
+        let a = Arena::new(&s);
+        assert_eq!(a.grey_at(-0.9, -3.9), 0.5);
+        assert_eq!(a.grey_at(-0.5, -3.5), 0.25);
+        assert_eq!(a.grey_at(1.0, -2.0), 0.898039275524663);
+    }
+
+    #[test]
+    fn added_boxes_are_kept() {
+        let s = Scenario::default_landmarks();
+        let mut a = Arena::new(&s);
+        a.add_box(BoxSpec {
+            name: "extra".into(),
+            centre: [0.0, 0.0],
+            size: [0.2, 0.4],
+            yaw_deg: 90.0,
+            height: 0.5,
+        });
+        assert_eq!(a.obstacles.len(), 18);
+        let o = &a.obstacles[17];
+        assert_eq!(o.half_extents, [0.1, 0.2]);
+        assert!((o.yaw - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+        let index = crate::geometry::BoxIndex::for_arena(&a, 1.0);
+        assert!(index.candidates([0.5, 0.0]).contains(&17));
     }
 }

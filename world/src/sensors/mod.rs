@@ -1,19 +1,145 @@
 //! The foot-bot's sensors (SPEC section 3), computed from the world's ground truth.
 //!
 //! OWNER: world-sensors helper.
+//!
+//! Everything is reproduced from ARGoS's own sensor models, checked against its golden readings
+//! by `launch conformance` (see `golden`). One tick costs one pass over the robots: each robot
+//! gathers the robots and boxes its sensors can reach from a grid, culls them per sensor by
+//! distance and by the narrow fan its scanner rays sweep in a tick, and only then casts rays.
+//! All buffers are kept between ticks, so the hot path does not allocate.
 
-use protocol::{SensorFrame, RAB_PAYLOAD_BYTES};
+pub mod golden;
+pub mod ground;
+pub mod proximity;
+pub mod rab;
+pub mod scanner;
 
-use crate::arena::Arena;
+use protocol::{
+    PROXIMITY_SENSORS, ProximityReading, RAB_PAYLOAD_BYTES, RabReading, ScanReading, SensorFrame,
+};
+
+use crate::arena::{Arena, sensing_reach};
 use crate::body::Body;
+use crate::geometry::{BoxIndex, RobotGrid, RobotShape, Vec2, cross, dot, rotate, sub, yaw_cs};
 use crate::scenario::Scenario;
 
-pub struct SensorRig {}
+use self::scanner::{MAX_RAYS, Turret};
+
+/// One solid robot as the sensors see it this tick.
+#[derive(Clone, Copy, Debug, Default)]
+struct Solid {
+    centre: Vec2,
+    /// cos, sin of the heading.
+    cs: Vec2,
+    gripper: Vec2,
+    yaw: f64,
+    /// Orientation quaternion, as ARGoS's RAB sensor uses it (live robots only).
+    quat: rab::Quat,
+    alive: bool,
+}
+
+/// A robot near the one being sensed.
+#[derive(Clone, Copy, Debug)]
+struct Near {
+    index: u32,
+    /// Centre relative to the sensing robot's centre, and its distance.
+    rel: Vec2,
+    dist: f64,
+}
+
+/// A box near the one being sensed.
+#[derive(Clone, Copy, Debug)]
+struct NearBox {
+    index: u32,
+    dist: f64,
+}
+
+/// Which side of a scanner line a candidate may lie on.
+#[derive(Clone, Copy, Debug)]
+struct LineCandidate {
+    index: u32,
+    forward: bool,
+    backward: bool,
+}
+
+pub struct SensorRig {
+    shape: RobotShape,
+    prox_dirs: [Vec2; PROXIMITY_SENSORS],
+    prox_angles: [f64; PROXIMITY_SENSORS],
+    prox_count: usize,
+    prox_range: f64,
+    prox_height: f64,
+    ground_offsets: [Vec2; 4],
+    turret: Turret,
+    short_range: f64,
+    long_range: f64,
+    long_min: f64,
+    scan_height: f64,
+    rab_range: f64,
+    rab_height: f64,
+    /// Radius around a robot within which other robots can matter to any of its sensors.
+    gather: f64,
+    /// Radius within which boxes can matter.
+    box_reach: f64,
+    grid: RobotGrid,
+    grid_bounds: (Vec2, Vec2),
+    solids: Vec<Solid>,
+    near: Vec<Near>,
+    near_boxes: Vec<NearBox>,
+    fwd: Vec<LineCandidate>,
+    partners: Vec<u32>,
+    /// The arena's boxes prepared for ray casts, and the obstacles they were built from, so
+    /// that a box added (or moved) between ticks is picked up.
+    boxes: BoxIndex,
+    boxes_from: Vec<(Vec2, Vec2, f64, f64)>,
+    boxes_bounds: (Vec2, Vec2),
+}
 
 impl SensorRig {
     pub fn new(scenario: &Scenario, robots: usize) -> SensorRig {
-        let _ = (scenario, robots);
-        todo!()
+        let shape = RobotShape::from_scenario(scenario);
+        let p = &scenario.proximity;
+        let prox_count = (p.count as usize).min(PROXIMITY_SENSORS);
+        let mut prox_dirs = [[0.0; 2]; PROXIMITY_SENSORS];
+        let mut prox_angles = [0.0; PROXIMITY_SENSORS];
+        for i in 0..prox_count {
+            prox_angles[i] = proximity::sensor_angle(p.first_angle_deg, p.spacing_deg, i);
+            prox_dirs[i] = yaw_cs(prox_angles[i]);
+        }
+        let s = &scenario.scanner;
+        let e = shape.extent();
+        let longest = s.long_range.max(s.short_range).max(p.range);
+        let gather = (shape.radius + longest + e).max(scenario.rab.range + 2.0 * e) + 1e-9;
+        let min = scenario.arena.min;
+        let max = scenario.arena.max;
+        SensorRig {
+            shape,
+            prox_dirs,
+            prox_angles,
+            prox_count,
+            prox_range: p.range,
+            prox_height: p.height,
+            ground_offsets: scenario.ground.offsets,
+            turret: Turret::new(s, scenario.dt()),
+            short_range: s.short_range,
+            long_range: s.long_range,
+            long_min: s.long_min,
+            scan_height: s.height,
+            rab_range: scenario.rab.range,
+            rab_height: scenario.rab.height,
+            gather,
+            box_reach: sensing_reach(scenario),
+            grid: RobotGrid::new(min, max, gather),
+            grid_bounds: (min, max),
+            solids: Vec::with_capacity(robots),
+            near: Vec::with_capacity(64),
+            near_boxes: Vec::with_capacity(32),
+            fwd: Vec::with_capacity(32),
+            partners: Vec::with_capacity(64),
+            boxes: BoxIndex::default(),
+            boxes_from: Vec::new(),
+            boxes_bounds: ([f64::NAN; 2], [f64::NAN; 2]),
+        }
     }
 
     /// Fills `frames[i]` with what robot `i + 1` senses at `tick`, bodies as they are after
@@ -27,7 +153,395 @@ impl SensorRig {
         payloads: &[[u8; RAB_PAYLOAD_BYTES]],
         frames: &mut [SensorFrame],
     ) {
-        let _ = (tick, arena, bodies, payloads, frames);
-        todo!()
+        self.turret.set_tick(tick);
+        if (arena.min, arena.max) != self.grid_bounds {
+            self.grid = RobotGrid::new(arena.min, arena.max, self.gather);
+            self.grid_bounds = (arena.min, arena.max);
+        }
+        self.grid.rebuild(bodies);
+        self.solids.clear();
+        for b in bodies {
+            let centre = [b.pose.x, b.pose.y];
+            let cs = yaw_cs(b.pose.yaw);
+            let alive = b.is_alive();
+            self.solids.push(Solid {
+                centre,
+                cs,
+                gripper: self.shape.gripper_centre(centre, cs),
+                yaw: b.pose.yaw,
+                quat: if alive {
+                    rab::yaw_quat(b.pose.yaw)
+                } else {
+                    [1.0, 0.0, 0.0, 0.0]
+                },
+                alive,
+            });
+        }
+        let key = |o: &crate::arena::Obstacle| (o.centre, o.half_extents, o.yaw, o.height);
+        let stale = self.boxes_from.len() != arena.obstacles.len()
+            || self.boxes_bounds != (arena.min, arena.max)
+            || self
+                .boxes_from
+                .iter()
+                .zip(&arena.obstacles)
+                .any(|(k, o)| *k != key(o));
+        if stale {
+            self.boxes = BoxIndex::for_arena(arena, self.box_reach);
+            self.boxes_from.clear();
+            self.boxes_from.extend(arena.obstacles.iter().map(key));
+            self.boxes_bounds = (arena.min, arena.max);
+        }
+        let n = bodies.len().min(frames.len());
+        for (i, frame) in frames.iter_mut().enumerate().take(n) {
+            if bodies[i].is_alive() {
+                frame.tick = tick;
+                frame.robot_id = bodies[i].id;
+                frame.clear_rab();
+            }
+        }
+        let index = std::mem::take(&mut self.boxes);
+        for i in 0..n {
+            if self.solids[i].alive {
+                self.sense_one(i, arena, &index, payloads, frames);
+            }
+        }
+        self.boxes = index;
+    }
+
+    fn sense_one(
+        &mut self,
+        i: usize,
+        arena: &Arena,
+        index: &BoxIndex,
+        payloads: &[[u8; RAB_PAYLOAD_BYTES]],
+        frames: &mut [SensorFrame],
+    ) {
+        let me = self.solids[i];
+        let c = me.centre;
+        // Gather.
+        self.near.clear();
+        let g2 = self.gather * self.gather;
+        let solids = &self.solids;
+        let near = &mut self.near;
+        self.grid.for_each_near(c, |j| {
+            if j != i && j < solids.len() {
+                let rel = sub(solids[j].centre, c);
+                let d2 = dot(rel, rel);
+                if d2 < g2 {
+                    near.push(Near {
+                        index: j as u32,
+                        rel,
+                        dist: d2.sqrt(),
+                    });
+                }
+            }
+        });
+        self.near_boxes.clear();
+        for &b in index.candidates(c) {
+            let dist = index.geoms[b as usize].distance_to(c);
+            if dist < self.box_reach {
+                self.near_boxes.push(NearBox { index: b, dist });
+            }
+        }
+
+        let frame = &mut frames[i];
+        self.proximity(c, me.cs, index, frame);
+        ground::sense(arena, c, me.cs, &self.ground_offsets, &mut frame.ground);
+        self.scanner(c, me.yaw, index, frame);
+        self.rab(i, index, payloads, frames);
+    }
+
+    fn proximity(&self, c: Vec2, cs: Vec2, index: &BoxIndex, frame: &mut SensorFrame) {
+        let r = self.shape.radius;
+        let e = self.shape.extent();
+        let reach = r + self.prox_range;
+        let robots_block = self.prox_height <= self.shape.height;
+        let mut any = false;
+        if robots_block {
+            any = self.near.iter().any(|n| n.dist - e < reach + CULL_MARGIN);
+        }
+        any = any
+            || self.near_boxes.iter().any(|b| {
+                b.dist < reach + CULL_MARGIN
+                    && index.geoms[b.index as usize].blocks_at(self.prox_height)
+            });
+        for k in 0..PROXIMITY_SENSORS {
+            frame.proximity[k] = ProximityReading {
+                value: 0.0,
+                angle: self.prox_angles[k],
+            };
+        }
+        if !any {
+            return;
+        }
+        let reach_end = r + self.prox_range;
+        for k in 0..self.prox_count {
+            let dir = rotate(self.prox_dirs[k], cs);
+            let a = [c[0] + r * dir[0], c[1] + r * dir[1]];
+            let b = [c[0] + reach_end * dir[0], c[1] + reach_end * dir[1]];
+            let mut best = 1.0;
+            let mut hit = false;
+            if robots_block {
+                for n in &self.near {
+                    if n.dist - e >= reach + CULL_MARGIN {
+                        continue;
+                    }
+                    let s = &self.solids[n.index as usize];
+                    if let Some(t) = self.shape.segment_entry(a, b, s.centre, s.gripper) {
+                        if t < best {
+                            best = t;
+                            hit = true;
+                        }
+                    }
+                }
+            }
+            for nb in &self.near_boxes {
+                let g = &index.geoms[nb.index as usize];
+                if nb.dist >= reach + CULL_MARGIN || !g.blocks_at(self.prox_height) {
+                    continue;
+                }
+                if let Some(t) = g.segment_entry(a, b) {
+                    if t < best {
+                        best = t;
+                        hit = true;
+                    }
+                }
+            }
+            let len = dot(sub(b, a), sub(b, a)).sqrt();
+            frame.proximity[k].value = proximity::reading(hit.then_some(best * len));
+        }
+    }
+
+    fn scanner(&mut self, c: Vec2, yaw: f64, index: &BoxIndex, frame: &mut SensorFrame) {
+        let t = &self.turret;
+        let n = t.n;
+        let mut short = [0.0; 2 * MAX_RAYS];
+        let mut long = [0.0; 2 * MAX_RAYS];
+        // As CalculateRays*: ray 0 along the heading plus the turret angle, each next ray the
+        // previous one turned by the span; the long-range sensors along the perpendicular.
+        let mut dirs = [[0.0; 2]; MAX_RAYS];
+        dirs[0] = yaw_cs(yaw + t.start);
+        for k in 1..n {
+            dirs[k] = rotate(dirs[k - 1], t.span_cs);
+        }
+        let mid = rotate(dirs[0], t.half_cs);
+        let perp = |v: Vec2| [-v[1], v[0]];
+        let mut pdirs = [[0.0; 2]; MAX_RAYS];
+        for (p, d) in pdirs.iter_mut().zip(&dirs[..n]) {
+            *p = perp(*d);
+        }
+        self.scan_line(c, mid, &dirs[..n], self.short_range, 0.0, index, &mut short);
+        let (range, min) = (self.long_range, self.long_min);
+        self.scan_line(c, perp(mid), &pdirs[..n], range, min, index, &mut long);
+        let emit = |slots: &[scanner::Slot], values: &[f64], out: &mut [ScanReading]| {
+            for (o, s) in out.iter_mut().zip(slots) {
+                *o = ScanReading {
+                    angle: s.angle,
+                    distance_cm: values[s.source as usize],
+                };
+            }
+        };
+        let ss = self.turret.short.as_slice();
+        let ls = self.turret.long.as_slice();
+        emit(ss, &short, &mut frame.scanner_short);
+        emit(ls, &long, &mut frame.scanner_long);
+        frame.scanner_short_len = ss.len() as u32;
+        frame.scanner_long_len = ls.len() as u32;
+    }
+
+    /// Casts the rays of the two opposite sensors that share a line: `dirs[k]` (readings
+    /// `out[k]`) and `-dirs[k]` (readings `out[n + k]`). `mid` is the fan's central direction.
+    #[allow(clippy::too_many_arguments)]
+    fn scan_line(
+        &mut self,
+        c: Vec2,
+        mid: Vec2,
+        dirs: &[Vec2],
+        range: f64,
+        min: f64,
+        index: &BoxIndex,
+        out: &mut [f64; 2 * MAX_RAYS],
+    ) {
+        let n = dirs.len();
+        let r = self.shape.radius;
+        let e = self.shape.extent();
+        let reach = r + range;
+        // A ray within `half_width` of `mid` strays at most reach * half_width from the line.
+        let slack = reach * self.turret.half_width.min(1.0) + CULL_MARGIN;
+        self.fwd.clear();
+        if (0.0..=self.shape.height).contains(&self.scan_height) {
+            for nb in &self.near {
+                if nb.dist - e >= reach + CULL_MARGIN || cross(mid, nb.rel).abs() > e + slack {
+                    continue;
+                }
+                let along = dot(mid, nb.rel);
+                self.fwd.push(LineCandidate {
+                    index: nb.index,
+                    forward: along > -e - slack,
+                    backward: along < e + slack,
+                });
+            }
+        }
+        let robots = self.fwd.len();
+        let normal = [-mid[1], mid[0]];
+        for nb in &self.near_boxes {
+            let g = &index.geoms[nb.index as usize];
+            if nb.dist >= reach + CULL_MARGIN || !g.blocks_at(self.scan_height) {
+                continue;
+            }
+            let rel = sub(g.centre, c);
+            if dot(normal, rel).abs() > g.extent_along(normal) + slack {
+                continue;
+            }
+            let along = dot(mid, rel);
+            let ext = g.extent_along(mid);
+            self.fwd.push(LineCandidate {
+                index: nb.index,
+                forward: along + ext > -slack,
+                backward: along - ext < slack,
+            });
+        }
+        for (k, d) in dirs.iter().enumerate() {
+            for (side, dir) in [(0, *d), (n, [-d[0], -d[1]])] {
+                let forward = side == 0;
+                let a = [c[0] + r * dir[0], c[1] + r * dir[1]];
+                let b = [c[0] + reach * dir[0], c[1] + reach * dir[1]];
+                let mut best = 1.0;
+                let mut hit = false;
+                for (m, cand) in self.fwd.iter().enumerate() {
+                    if (forward && !cand.forward) || (!forward && !cand.backward) {
+                        continue;
+                    }
+                    let found = if m < robots {
+                        let s = &self.solids[cand.index as usize];
+                        self.shape.segment_entry(a, b, s.centre, s.gripper)
+                    } else {
+                        index.geoms[cand.index as usize].segment_entry(a, b)
+                    };
+                    if let Some(t) = found {
+                        if t < best {
+                            best = t;
+                            hit = true;
+                        }
+                    }
+                }
+                let len = dot(sub(b, a), sub(b, a)).sqrt();
+                out[side + k] = scanner::reading(hit.then_some(best * len), min);
+            }
+        }
+    }
+
+    /// Messages between robot `i` and the live robots of higher index in range: the line of
+    /// sight is decided once per pair from the lower index, as ARGoS's RAB medium does, and
+    /// each side receives the other's payload. Receivers' lists come out in sender order
+    /// because pairs are visited with the lower index outer and the higher inner, ascending.
+    fn rab(
+        &mut self,
+        i: usize,
+        index: &BoxIndex,
+        payloads: &[[u8; RAB_PAYLOAD_BYTES]],
+        frames: &mut [SensorFrame],
+    ) {
+        self.partners.clear();
+        for (m, nb) in self.near.iter().enumerate() {
+            let j = nb.index as usize;
+            if j > i && j < frames.len() && self.solids[j].alive && nb.dist < self.rab_range {
+                self.partners.push(m as u32);
+            }
+        }
+        if self.partners.is_empty() {
+            return;
+        }
+        let near = &self.near;
+        self.partners
+            .sort_unstable_by_key(|&m| near[m as usize].index);
+        let qi = self.solids[i].quat;
+        for &m in &self.partners {
+            let nb = self.near[m as usize];
+            let j = nb.index as usize;
+            if !self.visible(i, nb, index) {
+                continue;
+            }
+            let qj = self.solids[j].quat;
+            let (range_cm, bearing) = rab::range_bearing(qi, nb.rel);
+            frames[i].push_rab(RabReading {
+                range_cm,
+                bearing,
+                data: payloads.get(j).copied().unwrap_or_default(),
+                _reserved: [0; 6],
+            });
+            let (range_cm, bearing) = rab::range_bearing(qj, [-nb.rel[0], -nb.rel[1]]);
+            frames[j].push_rab(RabReading {
+                range_cm,
+                bearing,
+                data: payloads.get(i).copied().unwrap_or_default(),
+                _reserved: [0; 6],
+            });
+        }
+    }
+
+    /// Line of sight from robot `i` to its neighbour `to` (see `geometry::line_of_sight`),
+    /// using the neighbours and boxes already gathered for `i`.
+    fn visible(&self, i: usize, to: Near, index: &BoxIndex) -> bool {
+        let a = self.solids[i].centre;
+        let target = self.solids[to.index as usize];
+        let b = target.centre;
+        let Some(t_to) = self.shape.segment_entry(a, b, b, target.gripper) else {
+            return true;
+        };
+        let z = self.rab_height;
+        let len = to.dist;
+        let s_to = t_to * len;
+        let u = if len > 0.0 {
+            [to.rel[0] / len, to.rel[1] / len]
+        } else {
+            [1.0, 0.0]
+        };
+        let normal = [-u[1], u[0]];
+        for nb in &self.near_boxes {
+            if nb.dist >= s_to + CULL_MARGIN {
+                continue;
+            }
+            let g = &index.geoms[nb.index as usize];
+            if !g.blocks_at(z) {
+                continue;
+            }
+            let rel = sub(g.centre, a);
+            if dot(normal, rel).abs() > g.extent_along(normal) + CULL_MARGIN {
+                continue;
+            }
+            if g.segment_entry(a, b).is_some_and(|t| t < t_to) {
+                return false;
+            }
+        }
+        if !(0.0..=self.shape.height).contains(&z) {
+            return true;
+        }
+        let e = self.shape.extent() + CULL_MARGIN;
+        for nb in &self.near {
+            if nb.index == to.index || nb.dist - e >= s_to {
+                continue;
+            }
+            let along = dot(nb.rel, u);
+            if along < -e || along > s_to + e || cross(u, nb.rel).abs() > e {
+                continue;
+            }
+            let s = &self.solids[nb.index as usize];
+            if self
+                .shape
+                .segment_entry(a, b, s.centre, s.gripper)
+                .is_some_and(|t| t < t_to)
+            {
+                return false;
+            }
+        }
+        true
     }
 }
+
+/// Culling keeps anything within this of a ray (m): far above rounding, so that a candidate
+/// Chipmunk would graze is never culled.
+const CULL_MARGIN: f64 = 1e-7;
+
+#[cfg(test)]
+mod tests;

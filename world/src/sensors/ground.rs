@@ -1,0 +1,54 @@
+//! The foot-bot's four motor ground sensors: the floor's grey level under fixed points of the
+//! robot frame.
+
+use crate::arena::Arena;
+use crate::geometry::{Vec2, rotate};
+
+/// Fills `out[k]` with the grey level under offset `k` of a robot at `centre` heading `cs`.
+#[inline]
+pub fn sense(arena: &Arena, centre: Vec2, cs: Vec2, offsets: &[Vec2; 4], out: &mut [f64; 4]) {
+    for (o, v) in offsets.iter().zip(out.iter_mut()) {
+        let p = rotate(*o, cs);
+        *v = arena.grey_at(centre[0] + p[0], centre[1] + p[1]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::yaw_cs;
+    use crate::scenario::Scenario;
+
+    const NEST: f64 = 0.898039275524663;
+
+    fn read(x: f64, y: f64, yaw_deg: f64) -> [f64; 4] {
+        let s = Scenario::default_landmarks();
+        let a = Arena::new(&s);
+        let mut out = [9.0; 4];
+        sense(
+            &a,
+            [x, y],
+            yaw_cs(yaw_deg.to_radians()),
+            &s.ground.offsets,
+            &mut out,
+        );
+        out
+    }
+
+    #[test]
+    fn white_nest_and_target() {
+        assert_eq!(read(0.0, 0.0, 0.0), [1.0; 4]);
+        assert_eq!(read(0.0, -3.0, 37.0), [NEST; 4]);
+        assert_eq!(read(-3.5, -4.5, 0.0), [0.0; 4]);
+    }
+
+    #[test]
+    fn straddling_edges() {
+        // On the nest's north edge facing +x: the left sensors (1, 2) are outside.
+        assert_eq!(read(0.0, -1.0, 0.0), [1.0, 1.0, NEST, NEST]);
+        // Facing +y: the front sensors (1, 4) are outside.
+        assert_eq!(read(0.0, -1.0, 90.0), [1.0, NEST, NEST, 1.0]);
+        // 0.25 m east of a target's centre facing +x: only the back sensors are on it.
+        assert_eq!(read(1.25, 4.5, 0.0), [1.0, 0.0, 0.0, 1.0]);
+    }
+}

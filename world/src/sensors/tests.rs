@@ -1,0 +1,397 @@
+//! Sensor tests: hand-computed cases for each sensor, then ARGoS's golden readings, sensed
+//! directly through the rig (no motion), so they hold whatever the motion model does.
+
+use std::f64::consts::PI;
+use std::path::PathBuf;
+
+use protocol::{RAB_PAYLOAD_BYTES, SensorFrame};
+
+use super::golden::{CaseReport, GoldenFile, Tolerances};
+use super::*;
+use crate::body::{Liveness, Pose};
+use crate::scenario::{BoxSpec, ScannerMode};
+
+fn scenario(boxes: &[BoxSpec]) -> Scenario {
+    let mut s = Scenario::default_landmarks();
+    s.arena.boxes = boxes.to_vec();
+    s.scanner.mode = ScannerMode::Angle;
+    s.scanner.value = 0.0;
+    s
+}
+
+fn wall(name: &str, centre: [f64; 2], size: [f64; 2], height: f64) -> BoxSpec {
+    BoxSpec {
+        name: name.into(),
+        centre,
+        size,
+        yaw_deg: 0.0,
+        height,
+    }
+}
+
+fn body(id: u32, x: f64, y: f64, yaw_deg: f64) -> Body {
+    Body {
+        id,
+        pose: Pose {
+            x,
+            y,
+            yaw: yaw_deg.to_radians(),
+        },
+        liveness: Liveness::Alive,
+        failed_at: None,
+    }
+}
+
+fn payloads(bodies: &[Body]) -> Vec<[u8; RAB_PAYLOAD_BYTES]> {
+    bodies
+        .iter()
+        .map(|b| {
+            let mut p = [0; RAB_PAYLOAD_BYTES];
+            p[0] = b.id as u8;
+            p
+        })
+        .collect()
+}
+
+fn sense(s: &Scenario, bodies: &[Body], tick: u64) -> Vec<SensorFrame> {
+    let arena = Arena::new(s);
+    let mut rig = SensorRig::new(s, bodies.len());
+    let mut frames = vec![SensorFrame::EMPTY; bodies.len()];
+    rig.sense(tick, &arena, bodies, &payloads(bodies), &mut frames);
+    frames
+}
+
+const R: f64 = 0.0850367546081543;
+
+fn expected_proximity(d: f64) -> f64 {
+    if d < 0.009889556 {
+        1.0
+    } else {
+        (0.0100527 / (d + 0.000163144)).min(1.0)
+    }
+}
+
+#[test]
+fn proximity_facing_a_wall_follows_the_foot_bot_curve() {
+    for gap in [0.005, 0.02, 0.05, 0.09] {
+        let face = R + gap;
+        let s = scenario(&[wall("w", [face + 0.5, 0.0], [1.0, 2.0], 1.0)]);
+        let f = &sense(&s, &[body(1, 0.0, 0.0, 0.0)], 1)[0];
+        for (k, deg) in [(0usize, 7.5f64), (1, 22.5), (2, 37.5), (3, 52.5)] {
+            let a = deg.to_radians();
+            // Along the ray from the body surface to the plane x = face.
+            let d = (face - R * a.cos()) / a.cos();
+            let want = if d < 0.10000000149011612 {
+                expected_proximity(d)
+            } else {
+                0.0
+            };
+            let mirror = 23 - k;
+            assert!(
+                (f.proximity[k].value - want).abs() < 1e-12,
+                "gap {gap} sensor {k}"
+            );
+            assert!((f.proximity[mirror].value - want).abs() < 1e-12);
+            assert!((f.proximity[k].angle - a).abs() < 1e-15);
+            assert!((f.proximity[mirror].angle + a).abs() < 1e-15);
+        }
+        for k in 6..18 {
+            assert_eq!(
+                f.proximity[k].value, 0.0,
+                "sensor {k} looks away from the wall"
+            );
+        }
+    }
+}
+
+#[test]
+fn proximity_ignores_low_boxes_and_own_gripper_but_sees_others_gripper() {
+    // A 5 cm box is below the 6 cm ring.
+    let s = scenario(&[wall("low", [R + 0.02 + 0.5, 0.0], [1.0, 2.0], 0.05)]);
+    let f = &sense(&s, &[body(1, 0.0, 0.0, 0.0)], 1)[0];
+    assert!(f.proximity.iter().all(|p| p.value == 0.0));
+    // fb2 faces fb1 (yaw 7.5): its sensor 12 (index 11, at 172.5 deg) looks straight at
+    // fb1's gripper tip, 2 cm away (golden case prox_gripper_hit).
+    let s = scenario(&[]);
+    let x2 = 0.2000735092163086;
+    let f = sense(&s, &[body(1, 0.0, 0.0, 0.0), body(2, x2, 0.0, 7.5)], 1);
+    let d = (x2 - R) - (R + 0.009999999776482582);
+    assert!((f[1].proximity[11].value - expected_proximity(d)).abs() < 1e-9);
+    // fb1's own gripper never shows in its own readings.
+    let alone = &sense(&s, &[body(1, 0.0, 0.0, 0.0)], 1)[0];
+    assert!(alone.proximity.iter().all(|p| p.value == 0.0));
+}
+
+#[test]
+fn scanner_reports_distances_too_close_and_nothing() {
+    // Wall 5 cm in front; a box 8 cm to the left; nothing to the right or behind.
+    let s = scenario(&[
+        wall("front", [R + 0.05 + 0.05, 0.0], [0.1, 2.0], 1.0),
+        wall("left", [0.0, R + 0.08 + 0.05], [0.1, 0.1], 1.0),
+    ]);
+    let f = &sense(&s, &[body(1, 0.0, 0.0, 0.0)], 1)[0];
+    let short = f.scanner_short();
+    let long = f.scanner_long();
+    assert_eq!(short.len(), 2);
+    assert_eq!(long.len(), 2);
+    assert_eq!(short[0].angle, 0.0);
+    assert!((short[0].distance_cm - 5.0).abs() < 1e-9);
+    assert_eq!(short[1].angle, PI);
+    assert_eq!(short[1].distance_cm, -2.0);
+    // Sorted by angle: -pi/2 (right, nothing) then +pi/2 (left, 8 cm < 12 cm).
+    assert_eq!(long[0].angle, -PI / 2.0);
+    assert_eq!(long[0].distance_cm, -2.0);
+    assert_eq!(long[1].angle, PI / 2.0);
+    assert_eq!(long[1].distance_cm, -1.0);
+}
+
+#[test]
+fn scanner_rotates_six_rays_per_tick() {
+    let mut s = scenario(&[wall("front", [R + 0.1 + 0.05, 0.0], [0.1, 4.0], 1.0)]);
+    s.scanner.mode = ScannerMode::Rpm;
+    s.scanner.value = 2.0 * PI;
+    let f = &sense(&s, &[body(1, 0.0, 0.0, 0.0)], 1)[0];
+    let short = f.scanner_short();
+    assert_eq!(short.len(), 12);
+    let step = 2.0 * PI * PI / 30.0 * 0.1 / 6.0;
+    for k in 0..6 {
+        let r = short[5 + k];
+        assert!((r.angle - k as f64 * step).abs() < 1e-15);
+        let want = (R + 0.1) / (k as f64 * step).cos() - R;
+        assert!((r.distance_cm - want * 100.0).abs() < 1e-9);
+    }
+    assert!(short.windows(2).all(|w| w[0].angle < w[1].angle));
+}
+
+#[test]
+fn ground_in_frames() {
+    let s = Scenario::default_landmarks();
+    let f = sense(
+        &s,
+        &[
+            body(1, 0.0, 0.0, 0.0),
+            body(2, 0.0, -3.0, 0.0),
+            body(3, -3.5, -4.5, 10.0),
+        ],
+        1,
+    );
+    assert_eq!(f[0].ground, [1.0; 4]);
+    assert_eq!(f[1].ground, [0.898039275524663; 4]);
+    assert_eq!(f[2].ground, [0.0; 4]);
+}
+
+#[test]
+fn rab_range_occlusion_order_and_bearing() {
+    let s = scenario(&[]);
+    // In range (strictly), beyond, exactly at range.
+    let f = sense(&s, &[body(1, 0.0, 0.0, 0.0), body(2, 1.49, 0.0, 90.0)], 2);
+    assert_eq!(f[0].rab().len(), 1);
+    assert!((f[0].rab()[0].range_cm - 149.0).abs() < 1e-9);
+    assert_eq!(f[0].rab()[0].data[0], 2);
+    assert_eq!(f[1].rab()[0].data[0], 1);
+    // fb1 is behind-left of fb2 (heading +y): bearing +pi/2.
+    assert!((f[1].rab()[0].bearing - PI / 2.0).abs() < 1e-12);
+    assert!(f[0].rab()[0].bearing.abs() < 1e-15);
+    let f = sense(&s, &[body(1, -0.75, 0.0, 0.0), body(2, 0.75, 0.0, 0.0)], 2);
+    assert!(f[0].rab().is_empty() && f[1].rab().is_empty());
+    let f = sense(&s, &[body(1, 0.0, 0.0, 0.0), body(2, 1.51, 0.0, 0.0)], 2);
+    assert!(f[0].rab().is_empty());
+    // Bearing sign: a sender to the receiver's right is negative.
+    let f = sense(&s, &[body(1, 0.0, 0.0, 90.0), body(2, 1.0, 0.0, 0.0)], 2);
+    assert!((f[0].rab()[0].bearing + PI / 2.0).abs() < 1e-12);
+    assert_eq!(f[1].rab()[0].bearing, PI);
+    // A third robot in between occludes; the middle one hears both, in sender order.
+    let line = [
+        body(1, -0.5, 0.0, 0.0),
+        body(2, 0.0, 0.0, 0.0),
+        body(3, 0.5, 0.0, 0.0),
+    ];
+    let f = sense(&s, &line, 2);
+    assert_eq!(
+        f[0].rab().iter().map(|r| r.data[0]).collect::<Vec<_>>(),
+        vec![2]
+    );
+    assert_eq!(
+        f[1].rab().iter().map(|r| r.data[0]).collect::<Vec<_>>(),
+        vec![1, 3]
+    );
+    assert_eq!(
+        f[2].rab().iter().map(|r| r.data[0]).collect::<Vec<_>>(),
+        vec![2]
+    );
+    // A tall box in between occludes; a low one does not.
+    for (h, heard) in [(0.5, false), (0.05, true)] {
+        let s = scenario(&[wall("b", [0.0, 0.0], [0.2, 0.2], h)]);
+        let f = sense(&s, &[body(1, -0.6, 0.0, 0.0), body(2, 0.6, 0.0, 0.0)], 2);
+        assert_eq!(!f[0].rab().is_empty(), heard, "box {h} m tall");
+        assert_eq!(!f[1].rab().is_empty(), heard);
+    }
+}
+
+#[test]
+fn failed_robots_block_but_stay_silent_and_removed_ones_vanish() {
+    let s = scenario(&[]);
+    let mut line = vec![
+        body(1, -0.5, 0.0, 0.0),
+        body(2, 0.0, 0.0, 0.0),
+        body(3, 0.5, 0.0, 0.0),
+    ];
+    line[1].liveness = Liveness::FailedInert;
+    let f = sense(&s, &line, 2);
+    assert!(f[0].rab().is_empty(), "the inert body still occludes");
+    assert!(f[2].rab().is_empty());
+    assert_eq!(f[1].tick, 0, "a failed robot gets no frame");
+    line[1].liveness = Liveness::Removed;
+    let f = sense(&s, &line, 2);
+    assert_eq!(f[0].rab().len(), 1);
+    assert_eq!(f[0].rab()[0].data[0], 3);
+    // An inert body is still seen by the scanner.
+    let mut pair = vec![body(1, 0.0, 0.0, 0.0), body(2, 0.3, 0.0, 0.0)];
+    pair[1].liveness = Liveness::FailedInert;
+    let f = sense(&s, &pair, 1);
+    let want = (0.3 - 2.0 * R) * 100.0;
+    assert!((f[0].scanner_short()[0].distance_cm - want).abs() < 1e-9);
+}
+
+#[test]
+fn crowd_matches_brute_force() {
+    // Many robots: the grid, culling and index give what testing everything would.
+    let s = Scenario::default_landmarks();
+    let mut bodies = Vec::new();
+    let mut k = 0;
+    for i in 0..9 {
+        for j in 0..6 {
+            k += 1;
+            let x = -1.8 + i as f64 * 0.43 + ((k * 7) % 5) as f64 * 0.01;
+            let y = -4.7 + j as f64 * 0.6 + ((k * 3) % 7) as f64 * 0.01;
+            bodies.push(body(k, x, y, (k * 37 % 360) as f64));
+        }
+    }
+    let arena = Arena::new(&s);
+    let mut rig = SensorRig::new(&s, bodies.len());
+    let mut frames = vec![SensorFrame::EMPTY; bodies.len()];
+    let shape = RobotShape::from_scenario(&s);
+    let index = BoxIndex::for_arena(&arena, 2.0);
+    for tick in [1, 2, 30, 31] {
+        rig.sense(tick, &arena, &bodies, &payloads(&bodies), &mut frames);
+        for (i, f) in frames.iter().enumerate() {
+            let heard: Vec<u8> = f.rab().iter().map(|r| r.data[0]).collect();
+            let mut want = Vec::new();
+            for (j, o) in bodies.iter().enumerate() {
+                let d = ((o.pose.x - bodies[i].pose.x).powi(2)
+                    + (o.pose.y - bodies[i].pose.y).powi(2))
+                .sqrt();
+                let (a, b) = if i < j { (i, j) } else { (j, i) };
+                if j != i
+                    && d < s.rab.range
+                    && crate::geometry::line_of_sight(&index, &bodies, &shape, a, b, s.rab.height)
+                {
+                    want.push(o.id as u8);
+                }
+            }
+            assert_eq!(heard, want, "robot {}", i + 1);
+            // Scanner short ray 0 against a brute-force cast.
+            let slots = rig.turret.short.as_slice();
+            let (pos, _) = slots
+                .iter()
+                .enumerate()
+                .find(|(_, sl)| sl.source == 0)
+                .expect("ray 0 is listed");
+            let yaw = bodies[i].pose.yaw;
+            let last = slots[pos].angle;
+            let dir = yaw_cs(yaw + last);
+            let c = [bodies[i].pose.x, bodies[i].pose.y];
+            let origin = [c[0] + R * dir[0], c[1] + R * dir[1]];
+            let mut best: Option<f64> = None;
+            let mut consider = |d: Option<f64>| {
+                if let Some(d) = d {
+                    best = Some(best.map_or(d, |b: f64| b.min(d)));
+                }
+            };
+            for (j, o) in bodies.iter().enumerate() {
+                if j != i {
+                    let oc = [o.pose.x, o.pose.y];
+                    let g = shape.gripper_centre(oc, yaw_cs(o.pose.yaw));
+                    consider(shape.ray_entry(origin, dir, s.scanner.short_range, oc, g));
+                }
+            }
+            for g in &index.geoms {
+                consider(g.ray_entry(origin, dir, s.scanner.short_range));
+            }
+            let want = scanner::reading(best, 0.0);
+            assert!(
+                (f.scanner_short[pos].distance_cm - want).abs() < 1e-9,
+                "robot {}",
+                i + 1
+            );
+        }
+    }
+}
+
+/// Where ARGoS's golden readings are: `CHAINSIM_ARGOS_GOLDEN`, or `shared/argos-golden`
+/// beside the repository.
+pub fn golden_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("CHAINSIM_ARGOS_GOLDEN") {
+        return PathBuf::from(d);
+    }
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/argos-golden")
+}
+
+#[test]
+fn golden_readings_through_the_rig() {
+    let dir = golden_dir();
+    let tol = Tolerances::default();
+    let base = Scenario::default_landmarks();
+    let mut failures = Vec::new();
+    let mut cases = 0;
+    for name in ["proximity", "ground", "rab", "scanner"] {
+        let path = dir.join(format!("{name}.json"));
+        let text = std::fs::read_to_string(&path)
+            .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+        let file = GoldenFile::parse(&text, &path.display().to_string()).expect("parses");
+        for case in &file.cases {
+            cases += 1;
+            let s = case.scenario(&file, &base).expect("placeable");
+            let arena = Arena::new(&s);
+            let mut rig = SensorRig::new(&s, case.robots.len());
+            let bodies: Vec<Body> = case
+                .poses()
+                .into_iter()
+                .enumerate()
+                .map(|(i, pose)| Body {
+                    id: i as u32 + 1,
+                    pose,
+                    liveness: Liveness::Alive,
+                    failed_at: None,
+                })
+                .collect();
+            let mut frames = vec![SensorFrame::EMPTY; bodies.len()];
+            let mut report = CaseReport::new(&case.name);
+            let mut next = case.readings.iter().peekable();
+            for tick in 1..=case.last_tick() {
+                let pl: Vec<_> = (0..bodies.len()).map(|k| case.payload(k, tick)).collect();
+                rig.sense(tick, &arena, &bodies, &pl, &mut frames);
+                if let Some(r) = next.next_if(|r| r.tick == tick) {
+                    for (k, want) in r.robots.iter().enumerate() {
+                        if let Some(want) = want {
+                            report.compare(
+                                tick,
+                                &case.robots[k].id,
+                                want,
+                                &frames[k],
+                                bodies[k].pose,
+                                &s.ground.offsets,
+                                &tol,
+                            );
+                        }
+                    }
+                }
+            }
+            if !report.passed() {
+                failures.push(format!("{}: {:#?}", case.name, report.mismatches));
+            }
+        }
+    }
+    assert_eq!(cases, 35);
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
