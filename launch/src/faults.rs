@@ -5,42 +5,21 @@
 //! The schedule's meaning is documented once, in [`world::faults`].
 
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
 
 use clap::Args;
 use protocol::{Command, ControllerParams, SensorFrame};
-use world::faults::{FaultAction, FaultInjector, FaultSchedule, FaultSpecs};
+use world::faults::{FaultAction, FaultFlags, FaultInjector, FaultSchedule, FaultSpecs};
 use world::session::{FaultRecord, LossCause, RobotLoss, Transport, TransportError};
 
 use crate::inproc::InprocTransport;
 
-/// Faults to inject into a run. Robot ids are 1..=N; ticks start at 1.
+/// Faults to inject into a run. Robot ids are 1..=N; ticks start at 1. The flags are the
+/// world server's own ([`FaultFlags`]), plus the deadline.
 #[derive(Args, Clone, Debug, Default)]
 pub struct FaultArgs {
-    /// SIGKILL robot ID's agent at the start of TICK; the robot fails at that tick
-    /// (repeatable).
-    #[arg(long = "kill", value_name = "ID@TICK")]
-    pub kills: Vec<String>,
-    /// SIGSTOP robot ID's agent at the start of TICK (repeatable). With `:SECS` it gets SIGCONT
-    /// after SECS seconds of wall time: shorter than --deadline changes nothing, longer makes
-    /// the robot fail as unresponsive at TICK.
-    #[arg(long = "hang", value_name = "ID@TICK[:SECS]")]
-    pub hangs: Vec<String>,
-    /// SIGCONT a hung agent at the start of TICK (repeatable). The lockstep world cannot reach
-    /// a later tick before the deadline expires, so a hang resumed at a later tick always
-    /// fails the robot (as unresponsive, at the hang's tick).
-    #[arg(long = "resume", value_name = "ID@TICK")]
-    pub resumes: Vec<String>,
-    /// Each tick, kill one random live agent with this probability (drawn from the run seed,
-    /// reproducible).
-    #[arg(long, value_name = "RATE")]
-    pub chaos: Option<f64>,
-    /// SIGKILL the world process at the start of TICK: the run ends without a result.
-    #[arg(long, value_name = "TICK")]
-    pub kill_world: Option<u64>,
-    /// Start a new agent for every killed one, resuming from the controller snapshot of the
-    /// last committed tick: the robot carries on as if nothing happened.
-    #[arg(long)]
-    pub respawn: bool,
+    #[command(flatten)]
+    pub flags: FaultFlags,
     /// Seconds the world waits for an agent's answer before it declares it unresponsive.
     #[arg(long, value_name = "SECS", default_value_t = 2.0)]
     pub deadline: f64,
@@ -48,15 +27,9 @@ pub struct FaultArgs {
 
 impl FaultArgs {
     pub fn specs(&self) -> FaultSpecs {
-        FaultSpecs {
-            kills: self.kills.clone(),
-            hangs: self.hangs.clone(),
-            resumes: self.resumes.clone(),
-            chaos: self.chaos,
-            kill_world: self.kill_world,
-            respawn: self.respawn,
-            deadline_s: Some(self.deadline),
-        }
+        let mut specs = self.flags.specs(Duration::ZERO);
+        specs.deadline_s = Some(self.deadline);
+        specs
     }
 
     /// The validated schedule for a run of `robots` robots.
@@ -64,27 +37,9 @@ impl FaultArgs {
         FaultSchedule::parse(&self.specs(), robots)
     }
 
-    /// The flags again, for handing the schedule to another process (the world server).
+    /// The flags again, `--deadline` included, for the world server's command line.
     pub fn to_args(&self) -> Vec<String> {
-        let mut out = Vec::new();
-        for k in &self.kills {
-            out.extend(["--kill".to_string(), k.clone()]);
-        }
-        for h in &self.hangs {
-            out.extend(["--hang".to_string(), h.clone()]);
-        }
-        for r in &self.resumes {
-            out.extend(["--resume".to_string(), r.clone()]);
-        }
-        if let Some(c) = self.chaos {
-            out.extend(["--chaos".to_string(), c.to_string()]);
-        }
-        if let Some(t) = self.kill_world {
-            out.extend(["--kill-world".to_string(), t.to_string()]);
-        }
-        if self.respawn {
-            out.push("--respawn".to_string());
-        }
+        let mut out = self.flags.to_args();
         out.extend(["--deadline".to_string(), self.deadline.to_string()]);
         out
     }
@@ -263,22 +218,22 @@ mod tests {
         )
     }
 
-    fn args() -> FaultArgs {
+    fn args(flags: FaultFlags) -> FaultArgs {
         FaultArgs {
+            flags,
             deadline: 2.0,
-            ..FaultArgs::default()
         }
     }
 
     #[test]
     fn kills_and_failing_hangs_are_losses_at_their_tick() {
         let mut t = transport(
-            FaultArgs {
+            args(FaultFlags {
                 kills: vec!["2@3".into()],
                 hangs: vec!["4@3".into(), "5@6:0.1".into(), "6@6:2.5".into()],
                 resumes: vec!["4@9".into()],
-                ..args()
-            },
+                ..FaultFlags::default()
+            }),
             8,
         );
         let mut seen = Vec::new();
@@ -301,11 +256,11 @@ mod tests {
     #[test]
     fn respawned_kills_are_notes_not_losses() {
         let mut t = transport(
-            FaultArgs {
+            args(FaultFlags {
                 kills: vec!["2@3".into(), "2@7".into()],
                 respawn: true,
-                ..args()
-            },
+                ..FaultFlags::default()
+            }),
             4,
         );
         for tick in 1..=10 {
@@ -325,10 +280,10 @@ mod tests {
     #[test]
     fn killing_the_world_fails_the_exchange() {
         let mut t = transport(
-            FaultArgs {
+            args(FaultFlags {
                 kill_world: Some(2),
-                ..args()
-            },
+                ..FaultFlags::default()
+            }),
             2,
         );
         let frames = [SensorFrame::EMPTY; 2];
@@ -344,12 +299,14 @@ mod tests {
     #[test]
     fn flags_round_trip() {
         let a = FaultArgs {
-            kills: vec!["1@5".into()],
-            hangs: vec!["2@6:0.3".into()],
-            resumes: vec![],
-            chaos: Some(0.01),
-            kill_world: Some(9),
-            respawn: true,
+            flags: FaultFlags {
+                kills: vec!["1@5".into()],
+                hangs: vec!["2@6:0.3".into()],
+                resumes: vec![],
+                chaos: Some(0.01),
+                kill_world: Some(9),
+                respawn: true,
+            },
             deadline: 0.5,
         };
         #[derive(clap::Parser)]
