@@ -20,6 +20,7 @@ pub mod server;
 pub mod session;
 pub mod sim;
 pub mod svg;
+pub mod trace;
 mod validate;
 
 pub use body::{Body, FailureMode, Liveness, Pose};

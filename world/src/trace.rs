@@ -1,0 +1,1285 @@
+//! Recorded runs: the trace file format, its writer (an [`Observer`]) and its reader.
+//!
+//! A trace is what the snapshot and replay commands draw from, so it has to say everything
+//! they show without the world that made it: it carries the scenario (as TOML), the seed and
+//! the versions in its header, and per recorded tick every robot's exact pose (f64, so a
+//! trace can be compared with a run bit for bit), state, liveness, the chain links and the
+//! metrics.
+//!
+//! # Layout (format version 1)
+//!
+//! ```text
+//! raw:   magic "CHAINTRC" (8 bytes) | format version u16 LE | reserved u16
+//! zlib:  header record | frame record* | end record
+//! record: kind u8 | payload length u32 LE | payload
+//! ```
+//!
+//! * header (kind 1): [`TraceHeader`] as JSON, so that fields can be added without a
+//!   version bump;
+//! * frame (kind 2): tick u64, then one 34-byte block per robot (x, y, yaw as f64, state u8,
+//!   flags u8, failed_at u64 or `u64::MAX`) XOR-ed with the previous frame's blocks, then
+//!   robots in chain u32, first target, completion and connected completion ticks (u64,
+//!   `u64::MAX` for none), a byte of chain flags (1 connected now, 2 chain broken), target
+//!   count u16 and one byte per target, link count u32 and `(a, b)` robot id pairs as u32.
+//! * end (kind 3): final tick u64, frame count u64, digest length u16 and digest text.
+//!
+//! The XOR against the previous frame is what makes the format compact: stopped robots (the
+//! whole chain) become runs of zero bytes, and a moving robot's sign, exponent and high
+//! mantissa bytes mostly cancel, which deflate then squeezes. Integers are little endian.
+//!
+//! The writer flushes the compressor every [`FLUSH_EVERY`] frames, so a trace cut short (a
+//! killed process, a full disk) still holds everything up to a recent frame: the reader gives
+//! back every complete frame and then reports where and how the file ends
+//! ([`Trace::damage`]); [`Trace::open_strict`] turns that into an error instead.
+
+use std::fs::File;
+use std::io::{self, BufReader, BufWriter, Read, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+use flate2::Compression;
+use flate2::read::ZlibDecoder;
+use flate2::write::ZlibEncoder;
+use protocol::SensorFrame;
+use serde::{Deserialize, Serialize};
+
+use crate::body::{Body, Liveness, Pose};
+use crate::metrics::Metrics;
+use crate::scenario::Scenario;
+use crate::session::{self, Observer, RunResult, SessionConfig, SessionError, Transport};
+use crate::sim::World;
+
+pub const MAGIC: [u8; 8] = *b"CHAINTRC";
+pub const FORMAT_VERSION: u16 = 1;
+/// Frames between compressor flushes: what a killed writer can lose at most.
+pub const FLUSH_EVERY: u64 = 64;
+
+const KIND_HEADER: u8 = 1;
+const KIND_FRAME: u8 = 2;
+const KIND_END: u8 = 3;
+const ROBOT_BLOCK: usize = 34;
+const NONE_TICK: u64 = u64::MAX;
+/// Sanity limits, so a corrupt length cannot ask for gigabytes.
+const MAX_HEADER_BYTES: u32 = 16 << 20;
+const MAX_FRAME_BYTES: u32 = 256 << 20;
+
+const FLAG_IN_CHAIN: u8 = 1;
+const FLAG_FAILED_INERT: u8 = 2;
+const FLAG_REMOVED: u8 = 4;
+
+/// What a trace says about the run that made it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TraceHeader {
+    /// `CARGO_PKG_VERSION` of the world crate that wrote the trace.
+    pub chainsim_version: String,
+    pub protocol_version: u32,
+    pub scenario_name: String,
+    /// [`Scenario::to_toml_string`]: enough to redraw the arena and to rerun the experiment.
+    pub scenario_toml: String,
+    pub seed: u64,
+    pub robots: u32,
+    /// Every `trace_every`-th tick is recorded (tick 0, the placement, always is, and so is
+    /// the final tick).
+    pub trace_every: u64,
+    pub variant: String,
+    pub transport: String,
+    /// How [`TraceFrame::links`] were computed, in words.
+    pub links_rule: String,
+}
+
+impl TraceHeader {
+    /// The scenario the trace was recorded with, parsed back.
+    pub fn scenario(&self) -> Result<Scenario, crate::scenario::ScenarioError> {
+        Scenario::from_toml_str(&self.scenario_toml, "the trace header", &[])
+    }
+}
+
+/// One robot at one recorded tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RobotRecord {
+    pub x: f64,
+    pub y: f64,
+    pub yaw: f64,
+    /// Controller state code (`protocol::state_code`).
+    pub state: u8,
+    pub in_chain: bool,
+    pub liveness: Liveness,
+    pub failed_at: Option<u64>,
+}
+
+impl RobotRecord {
+    pub fn from_body(body: &Body, state: u8, in_chain: bool) -> RobotRecord {
+        RobotRecord {
+            x: body.pose.x,
+            y: body.pose.y,
+            yaw: body.pose.yaw,
+            state,
+            in_chain,
+            liveness: body.liveness,
+            failed_at: body.failed_at,
+        }
+    }
+
+    pub fn is_alive(&self) -> bool {
+        self.liveness == Liveness::Alive
+    }
+}
+
+/// Everything recorded about one tick. `robots[i]` is robot `i + 1`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TraceFrame {
+    pub tick: u64,
+    pub robots: Vec<RobotRecord>,
+    pub robots_in_chain: u32,
+    pub first_target_tick: Option<u64>,
+    pub completion_tick: Option<u64>,
+    pub connected_completion_tick: Option<u64>,
+    /// The connected-completion condition holds at this tick.
+    pub connected_now: bool,
+    /// Connected completion was reached once and no longer holds.
+    pub chain_broken: bool,
+    pub targets_occupied: Vec<bool>,
+    /// Pairs of robot ids `(a, b)`, `a < b`, of chain robots that hear each other.
+    pub links: Vec<(u32, u32)>,
+}
+
+impl TraceFrame {
+    /// The world as it is now.
+    pub fn from_world(world: &World) -> TraceFrame {
+        let robots: Vec<RobotRecord> = world
+            .bodies()
+            .iter()
+            .zip(world.states())
+            .zip(world.in_chain())
+            .map(|((b, &s), &c)| RobotRecord::from_body(b, s, c))
+            .collect();
+        let m = world.metrics();
+        TraceFrame {
+            tick: world.tick(),
+            links: crate::metrics::chain_links(
+                world.scenario(),
+                world.arena(),
+                world.bodies(),
+                world.states(),
+            ),
+            robots,
+            robots_in_chain: m.robots_in_chain,
+            first_target_tick: m.first_target_tick,
+            completion_tick: m.completion_tick,
+            connected_completion_tick: m.connected_completion_tick,
+            connected_now: m.connected_now,
+            chain_broken: m.chain_broken,
+            targets_occupied: m.targets_occupied.clone(),
+        }
+    }
+
+    pub fn targets_occupied_count(&self) -> usize {
+        self.targets_occupied.iter().filter(|&&o| o).count()
+    }
+
+    /// The bodies as the world held them, for drawing code written against a `World`.
+    pub fn bodies(&self) -> Vec<Body> {
+        self.robots
+            .iter()
+            .enumerate()
+            .map(|(i, r)| Body {
+                id: i as u32 + 1,
+                pose: Pose {
+                    x: r.x,
+                    y: r.y,
+                    yaw: r.yaw,
+                },
+                liveness: r.liveness,
+                failed_at: r.failed_at,
+            })
+            .collect()
+    }
+
+    pub fn states(&self) -> Vec<u8> {
+        self.robots.iter().map(|r| r.state).collect()
+    }
+
+    pub fn in_chain(&self) -> Vec<bool> {
+        self.robots.iter().map(|r| r.in_chain).collect()
+    }
+
+    /// The recorded metrics; what a trace does not hold (the count frozen at completion,
+    /// the failed members) is left at its default.
+    pub fn metrics(&self) -> Metrics {
+        Metrics {
+            first_target_tick: self.first_target_tick,
+            completion_tick: self.completion_tick,
+            connected_completion_tick: self.connected_completion_tick,
+            robots_in_chain: self.robots_in_chain,
+            targets_occupied: self.targets_occupied.clone(),
+            connected_now: self.connected_now,
+            chain_broken: self.chain_broken,
+            ..Metrics::default()
+        }
+    }
+}
+
+/// The end record: how the run finished, so a reader can tell a whole trace from a cut one.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TraceEnd {
+    pub final_tick: u64,
+    pub frames: u64,
+    pub digest: String,
+}
+
+/// Why a trace could not be written or read. Every message names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum TraceError {
+    #[error("trace {path}: {source}")]
+    Io { path: String, source: io::Error },
+    #[error("{path} is not a chainsim trace (its first bytes are {found:02x?}, not \"CHAINTRC\")")]
+    BadMagic { path: String, found: Vec<u8> },
+    #[error(
+        "trace {path}: format version {found}, but this build reads version {FORMAT_VERSION} \
+         (re-record it, or use the chainsim that wrote it)"
+    )]
+    Version { path: String, found: u16 },
+    #[error("trace {path}: truncated {}: {what}", after(*.after_tick))]
+    Truncated {
+        path: String,
+        /// The last tick read completely, if any.
+        after_tick: Option<u64>,
+        what: String,
+    },
+    #[error("trace {path}: corrupt {}: {what}", after(*.after_tick))]
+    Corrupt {
+        path: String,
+        after_tick: Option<u64>,
+        what: String,
+    },
+}
+
+fn after(tick: Option<u64>) -> String {
+    match tick {
+        Some(t) => format!("after tick {t} (the last complete frame)"),
+        None => "before the first frame".to_string(),
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Writing
+
+/// Writes a trace to any byte sink. Most callers want [`TraceRecorder`], which feeds it from a
+/// running world.
+pub struct TraceWriter<W: Write> {
+    out: ZlibEncoder<W>,
+    path: String,
+    robots: usize,
+    previous: Vec<u8>,
+    frames: u64,
+    last_tick: Option<u64>,
+    buf: Vec<u8>,
+}
+
+impl TraceWriter<BufWriter<File>> {
+    pub fn create(path: &Path, header: &TraceHeader) -> Result<Self, TraceError> {
+        let name = path.display().to_string();
+        let file = File::create(path).map_err(|source| TraceError::Io {
+            path: name.clone(),
+            source,
+        })?;
+        TraceWriter::new(BufWriter::new(file), &name, header)
+    }
+}
+
+impl<W: Write> TraceWriter<W> {
+    /// `name` is what errors call the sink.
+    pub fn new(mut sink: W, name: &str, header: &TraceHeader) -> Result<Self, TraceError> {
+        let io = |source| TraceError::Io {
+            path: name.to_string(),
+            source,
+        };
+        sink.write_all(&MAGIC).map_err(io)?;
+        sink.write_all(&FORMAT_VERSION.to_le_bytes()).map_err(io)?;
+        sink.write_all(&[0, 0]).map_err(io)?;
+        let mut w = TraceWriter {
+            out: ZlibEncoder::new(sink, Compression::default()),
+            path: name.to_string(),
+            robots: header.robots as usize,
+            previous: vec![0; header.robots as usize * ROBOT_BLOCK],
+            frames: 0,
+            last_tick: None,
+            buf: Vec::new(),
+        };
+        let json = serde_json::to_vec(header).expect("a header always serialises");
+        w.record(KIND_HEADER, &json)?;
+        Ok(w)
+    }
+
+    fn io(&self, source: io::Error) -> TraceError {
+        TraceError::Io {
+            path: self.path.clone(),
+            source,
+        }
+    }
+
+    fn record(&mut self, kind: u8, payload: &[u8]) -> Result<(), TraceError> {
+        let len = u32::try_from(payload.len()).map_err(|_| {
+            self.io(io::Error::new(
+                io::ErrorKind::InvalidInput,
+                "a record over 4 GiB",
+            ))
+        })?;
+        let mut head = [0u8; 5];
+        head[0] = kind;
+        head[1..].copy_from_slice(&len.to_le_bytes());
+        self.out.write_all(&head).map_err(|e| self.io(e))?;
+        self.out.write_all(payload).map_err(|e| self.io(e))
+    }
+
+    /// Appends one frame. Frames must come in increasing tick order and hold one record per
+    /// robot of the header.
+    pub fn write_frame(&mut self, frame: &TraceFrame) -> Result<(), TraceError> {
+        if frame.robots.len() != self.robots {
+            return Err(self.io(io::Error::new(
+                io::ErrorKind::InvalidInput,
+                format!(
+                    "frame of tick {} has {} robots, the header says {}",
+                    frame.tick,
+                    frame.robots.len(),
+                    self.robots
+                ),
+            )));
+        }
+        if self.last_tick.is_some_and(|t| frame.tick <= t) {
+            return Err(self.io(io::Error::new(
+                io::ErrorKind::InvalidInput,
+                format!(
+                    "frame of tick {} after tick {:?}",
+                    frame.tick, self.last_tick
+                ),
+            )));
+        }
+        let mut buf = std::mem::take(&mut self.buf);
+        buf.clear();
+        buf.extend_from_slice(&frame.tick.to_le_bytes());
+        let start = buf.len();
+        for r in &frame.robots {
+            buf.extend_from_slice(&r.x.to_bits().to_le_bytes());
+            buf.extend_from_slice(&r.y.to_bits().to_le_bytes());
+            buf.extend_from_slice(&r.yaw.to_bits().to_le_bytes());
+            buf.push(r.state);
+            let mut flags = if r.in_chain { FLAG_IN_CHAIN } else { 0 };
+            flags |= match r.liveness {
+                Liveness::Alive => 0,
+                Liveness::FailedInert => FLAG_FAILED_INERT,
+                Liveness::Removed => FLAG_REMOVED,
+            };
+            buf.push(flags);
+            buf.extend_from_slice(&r.failed_at.unwrap_or(NONE_TICK).to_le_bytes());
+        }
+        for (b, p) in buf[start..].iter_mut().zip(self.previous.iter_mut()) {
+            let raw = *b;
+            *b ^= *p;
+            *p = raw;
+        }
+        buf.extend_from_slice(&frame.robots_in_chain.to_le_bytes());
+        for t in [
+            frame.first_target_tick,
+            frame.completion_tick,
+            frame.connected_completion_tick,
+        ] {
+            buf.extend_from_slice(&t.unwrap_or(NONE_TICK).to_le_bytes());
+        }
+        buf.push(frame.connected_now as u8 | (frame.chain_broken as u8) << 1);
+        let targets = u16::try_from(frame.targets_occupied.len()).unwrap_or(u16::MAX);
+        buf.extend_from_slice(&targets.to_le_bytes());
+        buf.extend(
+            frame.targets_occupied[..targets as usize]
+                .iter()
+                .map(|&o| o as u8),
+        );
+        buf.extend_from_slice(&(frame.links.len() as u32).to_le_bytes());
+        for &(a, b) in &frame.links {
+            buf.extend_from_slice(&a.to_le_bytes());
+            buf.extend_from_slice(&b.to_le_bytes());
+        }
+        let result = self.record(KIND_FRAME, &buf);
+        self.buf = buf;
+        result?;
+        self.frames += 1;
+        self.last_tick = Some(frame.tick);
+        if self.frames.is_multiple_of(FLUSH_EVERY) {
+            self.out.flush().map_err(|e| self.io(e))?;
+        }
+        Ok(())
+    }
+
+    pub fn last_tick(&self) -> Option<u64> {
+        self.last_tick
+    }
+
+    pub fn frames(&self) -> u64 {
+        self.frames
+    }
+
+    /// Writes the end record and closes the compressed stream; returns the sink.
+    pub fn finish(mut self, digest: &str) -> Result<W, TraceError> {
+        let mut payload = Vec::with_capacity(18 + digest.len());
+        payload.extend_from_slice(&self.last_tick.unwrap_or(0).to_le_bytes());
+        payload.extend_from_slice(&self.frames.to_le_bytes());
+        let digest = &digest.as_bytes()[..digest.len().min(u16::MAX as usize)];
+        payload.extend_from_slice(&(digest.len() as u16).to_le_bytes());
+        payload.extend_from_slice(digest);
+        self.record(KIND_END, &payload)?;
+        let path = self.path.clone();
+        let io = |source| TraceError::Io {
+            path: path.clone(),
+            source,
+        };
+        let mut sink = self.out.finish().map_err(io)?;
+        sink.flush().map_err(io)?;
+        Ok(sink)
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Recording a run
+
+/// What the command line asks for: `--trace FILE --trace-every K`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct TraceOptions {
+    pub path: PathBuf,
+    /// Record every `every`-th tick (at least 1).
+    pub every: u64,
+}
+
+impl TraceOptions {
+    pub fn new(path: impl Into<PathBuf>, every: u64) -> TraceOptions {
+        TraceOptions {
+            path: path.into(),
+            every: every.max(1),
+        }
+    }
+
+    /// The one line a runner needs: creates the file, writes the header and the placement
+    /// (tick 0). Pass the recorder to `session::run` as its observer (or inside a [`Tee`]),
+    /// then call [`TraceRecorder::finish`] with the world once the run returns.
+    pub fn start(
+        &self,
+        world: &World,
+        seed: u64,
+        variant: &str,
+        transport: &str,
+    ) -> Result<TraceRecorder, TraceError> {
+        TraceRecorder::create(&self.path, world, seed, self.every, variant, transport)
+    }
+}
+
+/// Records a run as it goes. It only reads the world, so recording never changes a digest.
+///
+/// Write errors cannot stop the run (an observer returns nothing): the first one is kept,
+/// recording stops, and [`TraceRecorder::finish`] returns it.
+pub struct TraceRecorder {
+    writer: Option<TraceWriter<BufWriter<File>>>,
+    every: u64,
+    error: Option<TraceError>,
+}
+
+/// What a finished recording wrote.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TraceSummary {
+    pub path: PathBuf,
+    pub frames: u64,
+    pub final_tick: u64,
+    pub bytes: u64,
+}
+
+impl TraceRecorder {
+    pub fn create(
+        path: &Path,
+        world: &World,
+        seed: u64,
+        every: u64,
+        variant: &str,
+        transport: &str,
+    ) -> Result<TraceRecorder, TraceError> {
+        let every = every.max(1);
+        let header = header_for(world, seed, every, variant, transport);
+        let mut writer = TraceWriter::create(path, &header)?;
+        writer.write_frame(&TraceFrame::from_world(world))?;
+        Ok(TraceRecorder {
+            writer: Some(writer),
+            every,
+            error: None,
+        })
+    }
+
+    fn record(&mut self, world: &World) {
+        if self.error.is_some() {
+            return;
+        }
+        let Some(w) = self.writer.as_mut() else {
+            return;
+        };
+        if w.last_tick().is_some_and(|t| t >= world.tick()) {
+            return;
+        }
+        if let Err(e) = w.write_frame(&TraceFrame::from_world(world)) {
+            self.error = Some(e);
+        }
+    }
+
+    /// Records the final tick if thinning skipped it, writes the end record (with the run's
+    /// digest) and closes the file.
+    pub fn finish(mut self, world: &World) -> Result<TraceSummary, TraceError> {
+        self.record(world);
+        if let Some(e) = self.error.take() {
+            return Err(e);
+        }
+        let w = self.writer.take().expect("finish is called once");
+        let frames = w.frames();
+        let final_tick = w.last_tick().unwrap_or(0);
+        let path = PathBuf::from(&w.path);
+        let sink = w.finish(&world.digest_hex())?;
+        let file = sink.into_inner().map_err(|e| TraceError::Io {
+            path: path.display().to_string(),
+            source: e.into_error(),
+        })?;
+        let bytes = file.metadata().map(|m| m.len()).unwrap_or(0);
+        Ok(TraceSummary {
+            path,
+            frames,
+            final_tick,
+            bytes,
+        })
+    }
+}
+
+impl Observer for TraceRecorder {
+    fn on_tick(&mut self, world: &World, _frames: &[SensorFrame]) {
+        if world.tick().is_multiple_of(self.every) {
+            self.record(world);
+        }
+    }
+}
+
+/// A run that fails either as a run or as a recording.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordedRunError {
+    #[error(transparent)]
+    Session(#[from] SessionError),
+    #[error(transparent)]
+    Trace(#[from] TraceError),
+}
+
+/// [`session::run`], recording a trace when `trace` is given: what a runner calls instead of
+/// `session::run` so that `--trace` needs no further code. `observer` still sees every tick.
+/// A trace that cannot be created fails the run before its first tick; one that fails later
+/// fails it after the last (the run itself is never disturbed).
+pub fn run_session(
+    trace: Option<&TraceOptions>,
+    world: &mut World,
+    transport: &mut dyn Transport,
+    config: &SessionConfig,
+    variant: &str,
+    observer: &mut dyn Observer,
+    stop: &AtomicBool,
+) -> Result<RunResult, RecordedRunError> {
+    let Some(options) = trace else {
+        return Ok(session::run(
+            world, transport, config, variant, observer, stop,
+        )?);
+    };
+    let mut recorder = options.start(world, config.seed, variant, transport.name())?;
+    let result = session::run(
+        world,
+        transport,
+        config,
+        variant,
+        &mut Tee(&mut recorder, observer),
+        stop,
+    )?;
+    let summary = recorder.finish(world)?;
+    tracing::info!(
+        path = %summary.path.display(),
+        frames = summary.frames,
+        bytes = summary.bytes,
+        "trace written"
+    );
+    Ok(result)
+}
+
+/// Two observers as one, e.g. a progress line and a recorder.
+pub struct Tee<'a>(pub &'a mut dyn Observer, pub &'a mut dyn Observer);
+
+impl Observer for Tee<'_> {
+    fn on_tick(&mut self, world: &World, frames: &[SensorFrame]) {
+        self.0.on_tick(world, frames);
+        self.1.on_tick(world, frames);
+    }
+}
+
+pub fn header_for(
+    world: &World,
+    seed: u64,
+    every: u64,
+    variant: &str,
+    transport: &str,
+) -> TraceHeader {
+    TraceHeader {
+        chainsim_version: env!("CARGO_PKG_VERSION").to_string(),
+        protocol_version: protocol::PROTOCOL_VERSION,
+        scenario_name: world.scenario().name.clone(),
+        scenario_toml: world.scenario().to_toml_string(),
+        seed,
+        robots: world.robot_count() as u32,
+        trace_every: every.max(1),
+        variant: variant.to_string(),
+        transport: transport.to_string(),
+        links_rule: LINKS_RULE.to_string(),
+    }
+}
+
+/// What [`TraceHeader::links_rule`] says for traces made by this build.
+pub const LINKS_RULE: &str = "metrics::chain_links: alive robots in states 1-4 that hear each \
+    other as RAB decides (range, line of sight past tall boxes, bodies and grippers)";
+
+// ---------------------------------------------------------------------------------------------
+// Reading
+
+/// Reads a trace frame by frame.
+pub struct TraceReader<R: Read> {
+    input: ZlibDecoder<R>,
+    path: String,
+    header: TraceHeader,
+    previous: Vec<u8>,
+    last_tick: Option<u64>,
+    frames: u64,
+    end: Option<TraceEnd>,
+}
+
+impl TraceReader<BufReader<File>> {
+    pub fn open(path: &Path) -> Result<Self, TraceError> {
+        let name = path.display().to_string();
+        let file = File::open(path).map_err(|source| TraceError::Io {
+            path: name.clone(),
+            source,
+        })?;
+        TraceReader::new(BufReader::new(file), &name)
+    }
+}
+
+/// Reads until `buf` is full or the input ends; returns how much was read.
+fn read_full(r: &mut impl Read, buf: &mut [u8]) -> io::Result<usize> {
+    let mut n = 0;
+    while n < buf.len() {
+        match r.read(&mut buf[n..]) {
+            Ok(0) => break,
+            Ok(k) => n += k,
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+            // flate2's word for compressed data that stops early: a cut file, not an I/O
+            // failure; the caller reports it by where it happened.
+            Err(e) if e.kind() == io::ErrorKind::UnexpectedEof => break,
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(n)
+}
+
+impl<R: Read> TraceReader<R> {
+    /// Checks the magic and version and reads the header. `name` is what errors call the
+    /// source.
+    pub fn new(mut input: R, name: &str) -> Result<Self, TraceError> {
+        let path = name.to_string();
+        let mut prefix = [0u8; 12];
+        let got = read_full(&mut input, &mut prefix).map_err(|source| TraceError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        if got < 8 || prefix[..8] != MAGIC {
+            return Err(TraceError::BadMagic {
+                path,
+                found: prefix[..got.min(8)].to_vec(),
+            });
+        }
+        if got < 12 {
+            return Err(TraceError::Truncated {
+                path,
+                after_tick: None,
+                what: "in the file prefix".into(),
+            });
+        }
+        let version = u16::from_le_bytes([prefix[8], prefix[9]]);
+        if version != FORMAT_VERSION {
+            return Err(TraceError::Version {
+                path,
+                found: version,
+            });
+        }
+        let mut input = ZlibDecoder::new(input);
+        let header = match read_record(&mut input, &path, None, MAX_HEADER_BYTES)? {
+            Some((KIND_HEADER, payload)) => serde_json::from_slice::<TraceHeader>(&payload)
+                .map_err(|e| TraceError::Corrupt {
+                    path: path.clone(),
+                    after_tick: None,
+                    what: format!("header: {e}"),
+                })?,
+            Some((kind, _)) => {
+                return Err(TraceError::Corrupt {
+                    path,
+                    after_tick: None,
+                    what: format!("the first record is of kind {kind}, not a header"),
+                });
+            }
+            None => {
+                return Err(TraceError::Truncated {
+                    path,
+                    after_tick: None,
+                    what: "before the header".into(),
+                });
+            }
+        };
+        Ok(TraceReader {
+            input,
+            previous: vec![0; header.robots as usize * ROBOT_BLOCK],
+            path,
+            header,
+            last_tick: None,
+            frames: 0,
+            end: None,
+        })
+    }
+
+    pub fn header(&self) -> &TraceHeader {
+        &self.header
+    }
+
+    pub fn path(&self) -> &str {
+        &self.path
+    }
+
+    /// The end record, once [`next_frame`](Self::next_frame) has returned `Ok(None)`.
+    pub fn end(&self) -> Option<&TraceEnd> {
+        self.end.as_ref()
+    }
+
+    fn corrupt(&self, what: String) -> TraceError {
+        TraceError::Corrupt {
+            path: self.path.clone(),
+            after_tick: self.last_tick,
+            what,
+        }
+    }
+
+    /// The next frame, or `None` after the end record. A file that stops before its end
+    /// record is an error ([`TraceError::Truncated`]) naming the last complete tick.
+    pub fn next_frame(&mut self) -> Result<Option<TraceFrame>, TraceError> {
+        if self.end.is_some() {
+            return Ok(None);
+        }
+        let Some((kind, payload)) =
+            read_record(&mut self.input, &self.path, self.last_tick, MAX_FRAME_BYTES)?
+        else {
+            return Err(TraceError::Truncated {
+                path: self.path.clone(),
+                after_tick: self.last_tick,
+                what: "the end record is missing (the run was cut short or the file was \
+                       copied while being written)"
+                    .into(),
+            });
+        };
+        match kind {
+            KIND_FRAME => {
+                let frame = self.decode_frame(&payload)?;
+                self.last_tick = Some(frame.tick);
+                self.frames += 1;
+                Ok(Some(frame))
+            }
+            KIND_END => {
+                let mut c = Cursor::new(&payload);
+                let end = (|| {
+                    let final_tick = c.u64()?;
+                    let frames = c.u64()?;
+                    let n = c.u16()? as usize;
+                    let digest = String::from_utf8_lossy(c.take(n)?).into_owned();
+                    c.done()?;
+                    Some(TraceEnd {
+                        final_tick,
+                        frames,
+                        digest,
+                    })
+                })()
+                .ok_or_else(|| self.corrupt("end record".into()))?;
+                if end.frames != self.frames {
+                    return Err(self.corrupt(format!(
+                        "the end record counts {} frames, the file holds {}",
+                        end.frames, self.frames
+                    )));
+                }
+                // Nothing may follow the end record, and the zlib trailer must be whole:
+                // a file cut inside its last bytes is still a cut file.
+                let mut probe = [0u8; 1];
+                match self.input.read(&mut probe) {
+                    Ok(0) => {}
+                    Ok(_) => return Err(self.corrupt("data after the end record".into())),
+                    Err(e) if e.kind() == io::ErrorKind::UnexpectedEof => {
+                        return Err(TraceError::Truncated {
+                            path: self.path.clone(),
+                            after_tick: self.last_tick,
+                            what: "in the checksum after the end record".into(),
+                        });
+                    }
+                    Err(e) => return Err(self.corrupt(format!("compressed data: {e}"))),
+                }
+                self.end = Some(end);
+                Ok(None)
+            }
+            other => Err(self.corrupt(format!("unknown record kind {other}"))),
+        }
+    }
+
+    fn decode_frame(&mut self, payload: &[u8]) -> Result<TraceFrame, TraceError> {
+        let n = self.header.robots as usize;
+        let mut c = Cursor::new(payload);
+        let bad = |this: &Self, what: &str| this.corrupt(format!("frame record: {what}"));
+        let tick = c.u64().ok_or_else(|| bad(self, "too short"))?;
+        if self.last_tick.is_some_and(|t| tick <= t) {
+            return Err(bad(self, &format!("tick {tick} does not increase")));
+        }
+        let block = c
+            .take(n * ROBOT_BLOCK)
+            .ok_or_else(|| bad(self, "too short for the robots"))?;
+        let mut robots = Vec::with_capacity(n);
+        for (i, (raw, prev)) in block
+            .chunks_exact(ROBOT_BLOCK)
+            .zip(self.previous.chunks_exact_mut(ROBOT_BLOCK))
+            .enumerate()
+        {
+            for (p, b) in prev.iter_mut().zip(raw) {
+                *p ^= *b;
+            }
+            let f64_at =
+                |o: usize| f64::from_bits(u64::from_le_bytes(prev[o..o + 8].try_into().unwrap()));
+            let flags = prev[25];
+            let liveness = match flags & (FLAG_FAILED_INERT | FLAG_REMOVED) {
+                0 => Liveness::Alive,
+                FLAG_FAILED_INERT => Liveness::FailedInert,
+                FLAG_REMOVED => Liveness::Removed,
+                _ => {
+                    return Err(bad(
+                        self,
+                        &format!("robot {} has contradictory flags", i + 1),
+                    ));
+                }
+            };
+            let failed_at = u64::from_le_bytes(prev[26..34].try_into().unwrap());
+            robots.push(RobotRecord {
+                x: f64_at(0),
+                y: f64_at(8),
+                yaw: f64_at(16),
+                state: prev[24],
+                in_chain: flags & FLAG_IN_CHAIN != 0,
+                liveness,
+                failed_at: (failed_at != NONE_TICK).then_some(failed_at),
+            });
+        }
+        let rest = (|| {
+            let robots_in_chain = c.u32()?;
+            let mut ticks = [None; 3];
+            for t in &mut ticks {
+                let v = c.u64()?;
+                *t = (v != NONE_TICK).then_some(v);
+            }
+            let chain_flags = c.take(1)?[0];
+            let targets = c.u16()? as usize;
+            let targets_occupied = c.take(targets)?.iter().map(|&b| b != 0).collect();
+            let links_n = c.u32()? as usize;
+            if links_n > c.remaining() / 8 {
+                return None;
+            }
+            let mut links = Vec::with_capacity(links_n);
+            for _ in 0..links_n {
+                links.push((c.u32()?, c.u32()?));
+            }
+            c.done()?;
+            Some((robots_in_chain, ticks, chain_flags, targets_occupied, links))
+        })();
+        let Some((robots_in_chain, ticks, chain_flags, targets_occupied, links)) = rest else {
+            return Err(bad(self, &format!("tick {tick}: bad metrics or links")));
+        };
+        Ok(TraceFrame {
+            tick,
+            robots,
+            robots_in_chain,
+            first_target_tick: ticks[0],
+            completion_tick: ticks[1],
+            connected_completion_tick: ticks[2],
+            connected_now: chain_flags & 1 != 0,
+            chain_broken: chain_flags & 2 != 0,
+            targets_occupied,
+            links,
+        })
+    }
+}
+
+/// One record, `None` at a clean end of input (between records).
+fn read_record(
+    input: &mut impl Read,
+    path: &str,
+    after_tick: Option<u64>,
+    max_len: u32,
+) -> Result<Option<(u8, Vec<u8>)>, TraceError> {
+    let fail = |e: io::Error| {
+        if e.kind() == io::ErrorKind::InvalidInput || e.kind() == io::ErrorKind::InvalidData {
+            TraceError::Corrupt {
+                path: path.to_string(),
+                after_tick,
+                what: format!("compressed data: {e}"),
+            }
+        } else {
+            TraceError::Io {
+                path: path.to_string(),
+                source: e,
+            }
+        }
+    };
+    let truncated = |what: &str| TraceError::Truncated {
+        path: path.to_string(),
+        after_tick,
+        what: what.to_string(),
+    };
+    let mut head = [0u8; 5];
+    let got = read_full(input, &mut head).map_err(fail)?;
+    if got == 0 {
+        return Ok(None);
+    }
+    if got < head.len() {
+        return Err(truncated("in the middle of a record"));
+    }
+    let len = u32::from_le_bytes(head[1..].try_into().unwrap());
+    if len > max_len {
+        return Err(TraceError::Corrupt {
+            path: path.to_string(),
+            after_tick,
+            what: format!("a record claims {len} bytes"),
+        });
+    }
+    let mut payload = vec![0; len as usize];
+    let got = read_full(input, &mut payload).map_err(fail)?;
+    if got < payload.len() {
+        return Err(truncated("in the middle of a record"));
+    }
+    Ok(Some((head[0], payload)))
+}
+
+struct Cursor<'a> {
+    data: &'a [u8],
+    at: usize,
+}
+
+impl<'a> Cursor<'a> {
+    fn new(data: &'a [u8]) -> Self {
+        Cursor { data, at: 0 }
+    }
+    fn take(&mut self, n: usize) -> Option<&'a [u8]> {
+        let end = self.at.checked_add(n)?;
+        let s = self.data.get(self.at..end)?;
+        self.at = end;
+        Some(s)
+    }
+    fn u16(&mut self) -> Option<u16> {
+        Some(u16::from_le_bytes(self.take(2)?.try_into().ok()?))
+    }
+    fn u32(&mut self) -> Option<u32> {
+        Some(u32::from_le_bytes(self.take(4)?.try_into().ok()?))
+    }
+    fn u64(&mut self) -> Option<u64> {
+        Some(u64::from_le_bytes(self.take(8)?.try_into().ok()?))
+    }
+    fn remaining(&self) -> usize {
+        self.data.len() - self.at
+    }
+    fn done(&self) -> Option<()> {
+        (self.at == self.data.len()).then_some(())
+    }
+}
+
+/// A whole trace in memory.
+#[derive(Debug)]
+pub struct Trace {
+    pub path: String,
+    pub header: TraceHeader,
+    pub frames: Vec<TraceFrame>,
+    /// `None` when the file was cut short.
+    pub end: Option<TraceEnd>,
+    /// Why reading stopped before the end record, if it did: `frames` holds every frame
+    /// before that point.
+    pub damage: Option<TraceError>,
+}
+
+impl Trace {
+    /// Reads every complete frame. Only an unreadable prefix or header is an error; a file
+    /// cut short or damaged later gives the frames before the damage, with
+    /// [`Trace::damage`] saying what happened.
+    pub fn open(path: &Path) -> Result<Trace, TraceError> {
+        let reader = TraceReader::open(path)?;
+        Ok(Trace::read_all(reader))
+    }
+
+    /// Like [`Trace::open`], but a damaged or truncated file is an error.
+    pub fn open_strict(path: &Path) -> Result<Trace, TraceError> {
+        let mut t = Trace::open(path)?;
+        match t.damage.take() {
+            Some(e) => Err(e),
+            None => Ok(t),
+        }
+    }
+
+    pub fn read_all<R: Read>(mut reader: TraceReader<R>) -> Trace {
+        let mut frames = Vec::new();
+        let damage = loop {
+            match reader.next_frame() {
+                Ok(Some(f)) => frames.push(f),
+                Ok(None) => break None,
+                Err(e) => break Some(e),
+            }
+        };
+        Trace {
+            path: reader.path.clone(),
+            end: reader.end.clone(),
+            header: reader.header,
+            frames,
+            damage,
+        }
+    }
+
+    /// The frame recorded at `tick`, or else the last one before it.
+    pub fn frame_at(&self, tick: u64) -> Option<&TraceFrame> {
+        let i = self.frames.partition_point(|f| f.tick <= tick);
+        i.checked_sub(1).map(|i| &self.frames[i])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn header(robots: u32) -> TraceHeader {
+        TraceHeader {
+            chainsim_version: "test".into(),
+            protocol_version: protocol::PROTOCOL_VERSION,
+            scenario_name: "landmarks".into(),
+            scenario_toml: Scenario::default_landmarks().to_toml_string(),
+            seed: 7,
+            robots,
+            trace_every: 1,
+            variant: "reference".into(),
+            transport: "test".into(),
+            links_rule: LINKS_RULE.into(),
+        }
+    }
+
+    /// Robots wandering on a deterministic pseudo-random walk, a few of them stopping as
+    /// beacons and one failing.
+    pub(crate) fn synthetic(robots: u32, ticks: u64) -> (TraceHeader, Vec<TraceFrame>) {
+        let mut frames = Vec::new();
+        let mut rs: Vec<RobotRecord> = (0..robots)
+            .map(|i| RobotRecord {
+                x: -1.5 + 0.3 * (i % 10) as f64,
+                y: -4.5 + 0.3 * (i / 10) as f64,
+                yaw: 0.1 * i as f64,
+                state: 0,
+                in_chain: false,
+                liveness: Liveness::Alive,
+                failed_at: None,
+            })
+            .collect();
+        for tick in 0..=ticks {
+            for (i, r) in rs.iter_mut().enumerate() {
+                if r.state == 2 || !r.is_alive() {
+                    continue;
+                }
+                r.yaw += 0.05 * ((i as f64 + tick as f64 * 0.37).sin());
+                r.x += 0.01 * r.yaw.cos();
+                r.y += 0.01 * r.yaw.sin();
+                if tick > 20 && i % 3 == 0 {
+                    r.state = 2;
+                    r.in_chain = true;
+                } else if tick > 5 {
+                    r.state = 7;
+                }
+                if tick == 30 && i == 1 {
+                    r.liveness = Liveness::FailedInert;
+                    r.failed_at = Some(tick);
+                }
+            }
+            let in_chain = rs.iter().filter(|r| r.in_chain).count() as u32;
+            frames.push(TraceFrame {
+                tick,
+                // Any pairs will do here: consecutive chain robots.
+                links: {
+                    let ids: Vec<u32> = (1..=robots)
+                        .filter(|&i| rs[i as usize - 1].state == 2)
+                        .collect();
+                    ids.windows(2).map(|w| (w[0], w[1])).collect()
+                },
+                connected_now: tick > 50,
+                chain_broken: false,
+                robots: rs.clone(),
+                robots_in_chain: in_chain,
+                first_target_tick: (tick > 40).then_some(41),
+                completion_tick: None,
+                connected_completion_tick: None,
+                targets_occupied: vec![tick > 40, false, false, false, false],
+            });
+        }
+        (header(robots), frames)
+    }
+
+    fn encode(header: &TraceHeader, frames: &[TraceFrame]) -> Vec<u8> {
+        let mut w = TraceWriter::new(Vec::new(), "mem", header).unwrap();
+        for f in frames {
+            w.write_frame(f).unwrap();
+        }
+        w.finish("abc").unwrap()
+    }
+
+    fn decode(bytes: &[u8]) -> Result<Trace, TraceError> {
+        Ok(Trace::read_all(TraceReader::new(bytes, "mem.trace")?))
+    }
+
+    #[test]
+    fn round_trip_is_exact() {
+        let (h, frames) = synthetic(20, 60);
+        let bytes = encode(&h, &frames);
+        let t = decode(&bytes).unwrap();
+        assert!(t.damage.is_none(), "{:?}", t.damage);
+        assert_eq!(t.header, h);
+        assert_eq!(t.frames, frames);
+        let end = t.end.unwrap();
+        assert_eq!(end.final_tick, 60);
+        assert_eq!(end.frames, 61);
+        assert_eq!(end.digest, "abc");
+        assert!(
+            frames.iter().any(|f| !f.links.is_empty()),
+            "the sample has links"
+        );
+    }
+
+    /// A worst case: two thirds of the swarm turn every tick, so their low mantissa bytes
+    /// are noise. Real runs, where most robots wait or stand in the chain, do much better.
+    #[test]
+    fn compact() {
+        let (h, frames) = synthetic(50, 400);
+        let bytes = encode(&h, &frames);
+        let raw = frames.len() * 50 * ROBOT_BLOCK;
+        assert!(bytes.len() * 2 < raw, "{} bytes for {raw} raw", bytes.len());
+    }
+
+    #[test]
+    fn foreign_file_is_refused_by_name() {
+        let e = decode(b"PK\x03\x04 not a trace at all").unwrap_err();
+        let msg = e.to_string();
+        assert!(matches!(e, TraceError::BadMagic { .. }), "{msg}");
+        assert!(
+            msg.contains("mem.trace") && msg.contains("not a chainsim trace"),
+            "{msg}"
+        );
+        assert!(matches!(
+            decode(b"").unwrap_err(),
+            TraceError::BadMagic { .. }
+        ));
+    }
+
+    #[test]
+    fn other_version_is_refused() {
+        let (h, frames) = synthetic(3, 3);
+        let mut bytes = encode(&h, &frames);
+        bytes[8] = 9;
+        let msg = decode(&bytes).unwrap_err().to_string();
+        assert!(
+            msg.contains("format version 9") && msg.contains("reads version 1"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn every_truncation_reads_up_to_the_last_complete_frame() {
+        let (h, frames) = synthetic(10, 300);
+        let bytes = encode(&h, &frames);
+        for cut in (0..bytes.len()).step_by(97).chain([bytes.len() - 1]) {
+            match decode(&bytes[..cut]) {
+                Err(e) => {
+                    let msg = e.to_string();
+                    assert!(msg.contains("mem.trace"), "{msg}");
+                }
+                Ok(t) => {
+                    let damage = t.damage.expect("a cut file is never whole");
+                    assert!(
+                        matches!(
+                            damage,
+                            TraceError::Truncated { .. } | TraceError::Corrupt { .. }
+                        ),
+                        "{damage}"
+                    );
+                    assert_eq!(&frames[..t.frames.len()], &t.frames[..]);
+                    let msg = damage.to_string();
+                    match t.frames.last() {
+                        Some(f) => {
+                            assert!(msg.contains(&format!("after tick {}", f.tick)), "{msg}")
+                        }
+                        None => assert!(msg.contains("before the first frame"), "{msg}"),
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn flushes_make_a_killed_writer_readable() {
+        let (h, frames) = synthetic(10, 200);
+        let mut w = TraceWriter::new(Vec::new(), "mem", &h).unwrap();
+        for f in &frames {
+            w.write_frame(f).unwrap();
+        }
+        // The writer is never finished: what reached the sink is what a killed process
+        // leaves behind.
+        let bytes = w.out.get_ref().clone();
+        let t = decode(&bytes).unwrap();
+        assert!(t.frames.len() as u64 >= (201 / FLUSH_EVERY) * FLUSH_EVERY);
+        assert_eq!(&frames[..t.frames.len()], &t.frames[..]);
+        let msg = t.damage.unwrap().to_string();
+        assert!(
+            msg.contains("truncated after tick") && msg.contains("end record"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn corrupt_bytes_never_panic() {
+        let (h, frames) = synthetic(6, 100);
+        let bytes = encode(&h, &frames);
+        let mut state = 12345u64;
+        for _ in 0..300 {
+            let mut b = bytes.clone();
+            for _ in 0..3 {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let i = 12 + (state >> 33) as usize % (b.len() - 12);
+                b[i] ^= (state >> 20) as u8 | 1;
+            }
+            if let Ok(t) = decode(&b) {
+                for (f, g) in t.frames.iter().zip(&frames) {
+                    assert_eq!(f.robots.len(), g.robots.len());
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn frame_at_picks_the_last_frame_not_after() {
+        let (h, mut frames) = synthetic(2, 30);
+        frames.retain(|f| f.tick % 10 == 0);
+        let t = decode(&encode(&h, &frames)).unwrap();
+        assert_eq!(t.frame_at(10).unwrap().tick, 10);
+        assert_eq!(t.frame_at(19).unwrap().tick, 10);
+        assert_eq!(t.frame_at(99).unwrap().tick, 30);
+    }
+}
