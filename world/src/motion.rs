@@ -635,27 +635,11 @@ impl<'a> Move<'a> {
     }
 }
 
-/// The scenario's arena, for unit tests across the crate. `Arena::new` belongs to the
-/// sensors' side and may grow fields; building through the scenario keeps every test of
-/// motion, placement, metrics and pictures to this one constructor.
+/// The scenario's arena, for unit tests across the crate: the one place tests of motion,
+/// placement, metrics and pictures build an arena.
 #[cfg(test)]
 pub(crate) fn test_arena(s: &Scenario) -> Arena {
-    Arena {
-        min: s.arena.min,
-        max: s.arena.max,
-        obstacles: s
-            .arena
-            .boxes
-            .iter()
-            .map(|b| Obstacle {
-                name: b.name.clone(),
-                centre: b.centre,
-                half_extents: [b.size[0] * 0.5, b.size[1] * 0.5],
-                yaw: b.yaw_deg.to_radians(),
-                height: b.height,
-            })
-            .collect(),
-    }
+    Arena::new(s)
 }
 
 #[cfg(test)]
