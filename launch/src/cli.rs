@@ -16,6 +16,10 @@ pub struct Cli {
 pub enum Command {
     /// Run one experiment.
     Run(crate::run::RunArgs),
+    /// Draw one tick of a trace (`run --trace`) as an SVG picture.
+    Snapshot(crate::trace_cmd::SnapshotArgs),
+    /// Turn a trace into one self-contained HTML page that plays the run.
+    Replay(crate::trace_cmd::ReplayArgs),
     /// Run many seeds (optionally sweeping a parameter) into a folder; resumable.
     Batch(crate::batch::BatchArgs),
     /// Statistics, plots and report.md for a batch folder.

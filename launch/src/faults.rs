@@ -175,10 +175,11 @@ pub fn run_inproc(
     args: &crate::cli::ScenarioArgs,
     seed: u64,
     faults: &FaultArgs,
+    trace: Option<&world::trace::TraceOptions>,
     stop: &AtomicBool,
 ) -> Result<world::session::RunResult, Box<dyn std::error::Error>> {
     use world::World;
-    use world::session::{self, SessionConfig, Unobserved};
+    use world::session::{SessionConfig, Unobserved};
 
     let scenario = args.scenario()?;
     let mut world = World::new(&scenario, seed)?;
@@ -192,7 +193,8 @@ pub fn run_inproc(
         until: args.until.into(),
         failure_mode: args.on_failure.into(),
     };
-    Ok(session::run(
+    Ok(world::trace::run_session(
+        trace,
         &mut world,
         &mut transport,
         &config,

@@ -9,6 +9,7 @@ mod report;
 mod run;
 mod stats;
 mod summary;
+mod trace_cmd;
 
 use std::process::ExitCode;
 
@@ -19,6 +20,8 @@ fn main() -> ExitCode {
     cli::init_tracing();
     let outcome = match cli.command {
         cli::Command::Run(args) => run::main(args),
+        cli::Command::Snapshot(args) => trace_cmd::snapshot(args),
+        cli::Command::Replay(args) => trace_cmd::replay(args),
         cli::Command::Batch(args) => batch::main(args),
         cli::Command::Report(args) => report::main(args),
     };

@@ -34,6 +34,8 @@ pub struct RunArgs {
     pub json: Option<PathBuf>,
     #[command(flatten)]
     pub faults: crate::faults::FaultArgs,
+    #[command(flatten)]
+    pub trace: crate::trace_cmd::TraceArgs,
 }
 
 pub fn main(args: RunArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
@@ -42,6 +44,7 @@ pub fn main(args: RunArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
             &args.scenario,
             args.seed,
             &args.faults,
+            args.trace.options().as_ref(),
             crate::faults::stop_on_signals(),
         )?,
         TransportKind::Shm => return Err("the shm transport is not built yet".into()),
