@@ -16,13 +16,23 @@ use crate::inproc::InprocTransport;
 
 /// Faults to inject into a run. Robot ids are 1..=N; ticks start at 1. The flags are the
 /// world server's own ([`FaultFlags`]), plus the deadline.
-#[derive(Args, Clone, Debug, Default)]
+#[derive(Args, Clone, Debug)]
 pub struct FaultArgs {
     #[command(flatten)]
     pub flags: FaultFlags,
     /// Seconds the world waits for an agent's answer before it declares it unresponsive.
     #[arg(long, value_name = "SECS", default_value_t = 2.0)]
     pub deadline: f64,
+}
+
+/// No fault, and the default deadline.
+impl Default for FaultArgs {
+    fn default() -> Self {
+        FaultArgs {
+            flags: FaultFlags::default(),
+            deadline: world::faults::DEFAULT_DEADLINE.as_secs_f64(),
+        }
+    }
 }
 
 impl FaultArgs {
