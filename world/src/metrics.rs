@@ -27,9 +27,9 @@
 
 use protocol::state_code;
 
-use crate::arena::Arena;
+use crate::arena::{Arena, sensing_reach};
 use crate::body::Body;
-use crate::motion::BoxShape;
+use crate::geometry::{BoxIndex, RobotShape, dot, line_of_sight, sub, yaw_cs};
 use crate::scenario::Scenario;
 
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
@@ -61,89 +61,101 @@ pub fn is_chain_node(code: u8) -> bool {
     code == state_code::SPOT_REACHED || state_code::is_beacon(code)
 }
 
-/// Who can hear whom, as RAB decides it: range and line of sight at the emitters' height.
+/// Who can hear whom, as RAB decides it. Robot pairs go through the sensors' own
+/// `geometry::line_of_sight` (cast from the lower index, as ARGoS and the RAB sensor do) with
+/// the sensors' range arithmetic, so that a link in the chain graph is exactly a pair that
+/// exchanges messages. The nest opening is a point, not a robot; its test uses the same
+/// segment primitives.
 pub struct Hearing {
     range: f64,
-    radius: f64,
-    gripper: f64,
-    /// Only the boxes that reach the emitters' height (bounds included, as ARGoS's engine
-    /// compares it): lower ones let messages pass over them.
-    boxes: Vec<BoxShape>,
+    height: f64,
+    shape: RobotShape,
+    index: BoxIndex,
 }
 
 impl Hearing {
     pub fn new(scenario: &Scenario, arena: &Arena) -> Hearing {
-        let h = scenario.rab.height;
         Hearing {
             range: scenario.rab.range,
-            radius: scenario.robots.body_radius,
-            gripper: scenario.robots.gripper_radius,
-            boxes: arena
-                .obstacles
-                .iter()
-                .filter(|o| o.height >= h)
-                .map(BoxShape::new)
-                .collect(),
+            height: scenario.rab.height,
+            shape: RobotShape::from_scenario(scenario),
+            // Complete within the RAB range of any robot, which bounds every segment tested.
+            index: BoxIndex::for_arena(arena, sensing_reach(scenario)),
         }
     }
 
-    /// Whether a message sent from body `from`'s emitter reaches point `to`, with bodies
-    /// `a` and `b` (the two ends) not counted as occluders.
-    fn clear(&self, bodies: &[Body], from: [f64; 2], to: [f64; 2], a: usize, b: usize) -> bool {
-        let d = (to[0] - from[0]).hypot(to[1] - from[1]);
-        // NaN (a body with a non-finite pose) hears nothing.
-        if d.is_nan() || d >= self.range {
-            return false;
-        }
-        if self.boxes.iter().any(|bx| bx.segment_hits(from, to)) {
-            return false;
-        }
-        let (lo_x, hi_x) = (from[0].min(to[0]), from[0].max(to[0]));
-        let (lo_y, hi_y) = (from[1].min(to[1]), from[1].max(to[1]));
-        let reach = self.radius + 2.0 * self.gripper;
-        !bodies.iter().enumerate().any(|(j, body)| {
-            if j == a || j == b || !body.is_solid() {
-                return false;
-            }
-            let p = body.pose;
-            // Cheap rejection: the body is nowhere near the segment's bounding box.
-            if p.x + reach < lo_x || p.x - reach > hi_x || p.y + reach < lo_y || p.y - reach > hi_y
-            {
-                return false;
-            }
-            let nub = [
-                p.x + self.radius * p.yaw.cos(),
-                p.y + self.radius * p.yaw.sin(),
-            ];
-            segment_point_distance(from, to, [p.x, p.y]) < self.radius
-                || segment_point_distance(from, to, nub) < self.gripper
-        })
+    fn in_range(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+        let rel = sub(b, a);
+        // NaN (a body with a non-finite pose) is never in range.
+        dot(rel, rel).sqrt() < self.range
     }
 
     /// Whether robots `a` and `b` (indices into `bodies`) hear each other.
     pub fn can_hear(&self, bodies: &[Body], a: usize, b: usize) -> bool {
-        let (pa, pb) = (bodies[a].pose, bodies[b].pose);
-        a != b && self.clear(bodies, [pa.x, pa.y], [pb.x, pb.y], a, b)
+        let (lo, hi) = (a.min(b), a.max(b));
+        let (Some(p), Some(q)) = (bodies.get(lo), bodies.get(hi)) else {
+            return false;
+        };
+        lo != hi
+            && self.in_range([p.pose.x, p.pose.y], [q.pose.x, q.pose.y])
+            && line_of_sight(&self.index, bodies, &self.shape, lo, hi, self.height)
     }
 
-    /// Whether robot `a` is within hearing distance of point `p`.
+    /// Whether robot `a` is within hearing distance of point `p`: in range, and the segment
+    /// from its emitter to `p` clear of boxes reaching the emitters' height and of every
+    /// other solid robot.
     pub fn reaches(&self, bodies: &[Body], a: usize, p: [f64; 2]) -> bool {
-        let pa = bodies[a].pose;
-        self.clear(bodies, [pa.x, pa.y], p, a, a)
+        let Some(body) = bodies.get(a) else {
+            return false;
+        };
+        let ca = [body.pose.x, body.pose.y];
+        if !self.in_range(ca, p) {
+            return false;
+        }
+        for &k in self.index.candidates(ca) {
+            let g = &self.index.geoms[k as usize];
+            if g.blocks_at(self.height) && g.segment_entry(ca, p).is_some() {
+                return false;
+            }
+        }
+        if !(0.0..=self.shape.height).contains(&self.height) {
+            return true;
+        }
+        !bodies.iter().enumerate().any(|(k, c)| {
+            if k == a || !c.is_solid() {
+                return false;
+            }
+            let cc = [c.pose.x, c.pose.y];
+            let gc = self.shape.gripper_centre(cc, yaw_cs(c.pose.yaw));
+            self.shape.segment_entry(ca, p, cc, gc).is_some()
+        })
     }
 }
 
-/// Distance from `p` to the segment from `a` to `b`.
-fn segment_point_distance(a: [f64; 2], b: [f64; 2], p: [f64; 2]) -> f64 {
-    let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
-    let (px, py) = (p[0] - a[0], p[1] - a[1]);
-    let len2 = ex * ex + ey * ey;
-    let t = if len2 > 0.0 {
-        ((px * ex + py * ey) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (px - t * ex).hypot(py - t * ey)
+/// What the occluder index was built from, to tell when boxes were added or moved.
+fn obstacles_key(arena: &Arena) -> Vec<[f64; 6]> {
+    arena
+        .obstacles
+        .iter()
+        .map(|o| {
+            [
+                o.centre[0],
+                o.centre[1],
+                o.half_extents[0],
+                o.half_extents[1],
+                o.yaw,
+                o.height,
+            ]
+        })
+        .chain(std::iter::once([
+            arena.min[0],
+            arena.min[1],
+            arena.max[0],
+            arena.max[1],
+            0.0,
+            0.0,
+        ]))
+        .collect()
 }
 
 /// Indices of the bodies that are chain-graph nodes: alive, in a chain state.
@@ -191,6 +203,8 @@ pub struct MetricsTracker {
     targets: Vec<([f64; 2], f64)>,
     opening: [f64; 2],
     scenario: Scenario,
+    /// The occluder index, and the boxes it was built from.
+    hearing: Option<(Hearing, Vec<[f64; 6]>)>,
 }
 
 impl MetricsTracker {
@@ -207,6 +221,7 @@ impl MetricsTracker {
                 .collect(),
             opening: scenario.nest.opening,
             scenario: scenario.clone(),
+            hearing: None,
         }
     }
 
@@ -270,9 +285,14 @@ impl MetricsTracker {
             }
             on.push(here);
         }
-        // Rebuilt rather than cached: boxes may be added mid-run, and this costs a sine and
-        // cosine per box next to the hundreds of line-of-sight tests below.
-        let hearing = Hearing::new(&self.scenario, arena);
+        // Boxes may be added or moved mid-run (`Arena::add_box`): rebuilt when they change.
+        let key = obstacles_key(arena);
+        if self.hearing.as_ref().is_none_or(|(_, k)| *k != key) {
+            self.hearing = Some((Hearing::new(&self.scenario, arena), key));
+        }
+        let Some((hearing, _)) = self.hearing.as_ref() else {
+            return false;
+        };
         let mut parent: Vec<usize> = (0..nodes.len()).collect();
         for k in 0..nodes.len() {
             for l in k + 1..nodes.len() {
@@ -509,14 +529,87 @@ mod tests {
         );
     }
 
+    /// A link in the chain graph is exactly a pair that exchanges RAB messages: checked
+    /// against the sensors for crowds scattered over the whole arena, some robots failed
+    /// (they still occlude) and some removed.
+    #[test]
+    fn links_are_exactly_the_pairs_the_rab_sensor_connects() {
+        use crate::sensors::SensorRig;
+        use protocol::{RAB_PAYLOAD_BYTES, SensorFrame};
+        let mut s = scenario();
+        s.robots.placement_min = s.arena.min;
+        s.robots.placement_max = s.arena.max;
+        s.robots.count = 120;
+        let arena = crate::motion::test_arena(&s);
+        let hearing = Hearing::new(&s, &arena);
+        let mut pairs = 0;
+        for seed in 0..4 {
+            let mut b: Vec<Body> = crate::placement::place(&s, &arena, seed)
+                .unwrap()
+                .into_iter()
+                .enumerate()
+                .map(|(i, pose)| Body {
+                    id: i as u32 + 1,
+                    pose,
+                    liveness: Liveness::Alive,
+                    failed_at: None,
+                })
+                .collect();
+            for k in (0..b.len()).step_by(9) {
+                b[k].liveness = Liveness::FailedInert;
+            }
+            for k in (4..b.len()).step_by(13) {
+                b[k].liveness = Liveness::Removed;
+            }
+            let mut payloads = vec![[0u8; RAB_PAYLOAD_BYTES]; b.len()];
+            for (i, p) in payloads.iter_mut().enumerate() {
+                p[0] = i as u8 + 1;
+            }
+            let mut frames = vec![SensorFrame::EMPTY; b.len()];
+            let mut rig = SensorRig::new(&s, b.len());
+            rig.sense(1, &arena, &b, &payloads, &mut frames);
+            for i in 0..b.len() {
+                if !b[i].is_alive() {
+                    continue;
+                }
+                let heard: Vec<usize> = frames[i]
+                    .rab()
+                    .iter()
+                    .map(|r| r.data[0] as usize - 1)
+                    .collect();
+                for j in 0..b.len() {
+                    if j == i || !b[j].is_alive() {
+                        continue;
+                    }
+                    let graph = hearing.can_hear(&b, i, j);
+                    assert_eq!(
+                        graph,
+                        heard.contains(&j),
+                        "seed {seed}: robots {} and {}",
+                        i + 1,
+                        j + 1
+                    );
+                    pairs += usize::from(graph);
+                }
+            }
+        }
+        assert!(
+            pairs > 500,
+            "only {pairs} hearing pairs: the check saw too little"
+        );
+    }
+
     #[test]
     fn rotated_boxes_block_along_their_true_outline() {
         let s = scenario();
         let arena = crate::motion::test_arena(&s);
         let hearing = Hearing::new(&s, &arena);
-        // Across the centre of "obstacle north" (1.5 x 1.5 at 60 deg): blocked.
-        let b = bodies(&[[-0.7, 3.0], [0.7, 3.0]]);
+        // Through "obstacle north" (1.5 x 1.5 at 60 deg), 0.22 m deep, from two robots
+        // outside it: blocked. (A robot inside a box would not be: ARGoS's engine never hits
+        // a shape that contains the ray's start.)
+        let b = bodies(&[[-0.95, 3.5], [0.45, 3.9]]);
         assert!(!hearing.can_hear(&b, 0, 1));
+        assert!(!hearing.can_hear(&b, 1, 0));
         // Its top corner, turned by 60 deg, is at (-0.27, 4.0245); an axis-aligned box would
         // end at y = 3.75.
         let b = bodies(&[[-0.6, 4.0], [0.6, 4.0]]);

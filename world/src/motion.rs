@@ -107,41 +107,6 @@ impl BoxShape {
         signed_distance_local(p, self.centre, self.half, self.cos, self.sin)
     }
 
-    /// Whether the segment from `a` to `b` meets the closed box (slab clipping in the box's
-    /// frame).
-    pub(crate) fn segment_hits(&self, a: [f64; 2], b: [f64; 2]) -> bool {
-        let local = |p: [f64; 2]| {
-            let dx = p[0] - self.centre[0];
-            let dy = p[1] - self.centre[1];
-            [
-                dx * self.cos + dy * self.sin,
-                -dx * self.sin + dy * self.cos,
-            ]
-        };
-        let (la, lb) = (local(a), local(b));
-        let (mut t0, mut t1) = (0.0f64, 1.0f64);
-        for k in 0..2 {
-            let d = lb[k] - la[k];
-            let h = self.half[k];
-            if d == 0.0 {
-                if la[k].abs() > h {
-                    return false;
-                }
-            } else {
-                let (mut lo, mut hi) = ((-h - la[k]) / d, (h - la[k]) / d);
-                if lo > hi {
-                    std::mem::swap(&mut lo, &mut hi);
-                }
-                t0 = t0.max(lo);
-                t1 = t1.min(hi);
-                if t0 > t1 {
-                    return false;
-                }
-            }
-        }
-        true
-    }
-
     /// Clearance between a disc and the box: negative when they overlap.
     fn disc_clearance(&self, p: [f64; 2], r: f64) -> f64 {
         let far = (p[0] - self.centre[0]).hypot(p[1] - self.centre[1]) - self.circumradius - r;
