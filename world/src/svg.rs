@@ -390,6 +390,19 @@ mod tests {
         assert!(svg.contains("matrix(80 0 0 -80 "));
     }
 
+    #[test]
+    fn render_draws_a_placed_world() {
+        let s = scenario();
+        let mut world = World::new(&s, 4).unwrap();
+        world.fail(7, crate::FailureMode::Inert).unwrap();
+        world.fail(9, crate::FailureMode::Remove).unwrap();
+        let svg = render(&world);
+        assert_well_formed(&svg);
+        assert_eq!(svg.matches(r#"<circle class="robot"#).count(), 49);
+        assert_eq!(svg.matches(r#"class="robot failed""#).count(), 1);
+        assert!(svg.contains("robots alive 48 of 50"));
+    }
+
     fn attr(svg: &str, marker: &str, name: &str) -> f64 {
         let at = svg.find(marker).unwrap();
         let rest = &svg[at..];
