@@ -1,10 +1,12 @@
 // Injected after the replay's own script by tests/tests/trace.rs, which also sets
 // `window.chainsimExpect` from the trace file it read in Rust:
-//   { tick, robots: [{id, x, y, state, failed, removed}], stale: [[x, y], ...], radius }
+//   { tick, robots: [{id, x, y, state, failed, removed}], stale: [[x, y], ...], play }
 // It steps the player to that tick and checks, by reading canvas pixels, that every robot is
 // drawn at its recorded pose in its state's colour, and that no robot is drawn at `stale`
 // points (where robots were at another tick and none is now). The verdict goes into
-// <pre id="chainsim-result"> as JSON, which the test reads from Chromium's --dump-dom.
+// <pre id="chainsim-result"> as JSON, which the test reads from Chromium's --dump-dom. With
+// `play` set it then plays for a second and reports the tick reached in
+// <pre id="chainsim-played">.
 (function () {
   const out = { ok: false, checked: 0, stale_checked: 0, errors: [] };
   const fail = (m) => { if (out.errors.length < 20) out.errors.push(m); };
@@ -56,4 +58,18 @@
   pre.id = "chainsim-result";
   pre.textContent = JSON.stringify(out);
   document.body.appendChild(pre);
+  // Then press play: one (virtual) second at 10x real time should move the player about
+  // 100 ticks on from the seek.
+  if (window.chainsimExpect.play) {
+    const cs = window.chainsim;
+    cs.setSpeed(10);
+    cs.play();
+    setTimeout(() => {
+      const played = document.createElement("pre");
+      played.id = "chainsim-played";
+      played.textContent = JSON.stringify({ tick: cs.currentTick(), playing: cs.isPlaying() });
+      cs.pause();
+      document.body.appendChild(played);
+    }, 1000);
+  }
 })();

@@ -361,6 +361,25 @@ fn cut_and_foreign_traces_give_clear_errors() {
 // ---------------------------------------------------------------------------------------------
 // The browser test
 
+/// The JSON text of `<pre id="{id}">` in a dumped DOM.
+fn dumped_json(dom: &str, id: &str) -> serde_json::Value {
+    let marker = format!(r#"<pre id="{id}">"#);
+    // The last one: the check script, dumped with the page, may name the marker too.
+    let start = dom.rfind(&marker).unwrap_or_else(|| {
+        panic!(
+            "no {id} in the page:\n{}",
+            &dom[dom.len().saturating_sub(3000)..]
+        )
+    }) + marker.len();
+    let text = &dom[start..start + dom[start..].find("</pre>").unwrap()];
+    let text = text
+        .replace("&lt;", "<")
+        .replace("&gt;", ">")
+        .replace("&quot;", "\"")
+        .replace("&amp;", "&");
+    serde_json::from_str(&text).unwrap()
+}
+
 fn chromium() -> Option<PathBuf> {
     if let Some(p) = std::env::var_os("CHROMIUM") {
         return Some(PathBuf::from(p));
@@ -473,33 +492,35 @@ fn headless_chromium_draws_the_robots_of_the_chosen_tick() {
         stale.len() >= 3 && robots.len() == 16,
         "the run is too short for the test to mean much"
     );
-    let expect = serde_json::json!({ "tick": 1000, "robots": robots, "stale": stale });
     let html = std::fs::read_to_string(&html_path).unwrap();
-    let injected = format!(
-        "<script>window.chainsimExpect = {expect};</script>\n<script>{}</script>\n</body>",
-        include_str!("../browser/replay_check.js")
-    );
-    let page = dir.join("replay_check.html");
-    std::fs::write(&page, html.replacen("</body>", &injected, 1)).unwrap();
+    let page_for = |name: &str, play: bool| {
+        let expect = serde_json::json!({
+            "tick": 1000, "robots": robots, "stale": stale, "play": play,
+        });
+        let injected = format!(
+            "<script>window.chainsimExpect = {expect};</script>\n<script>{}</script>\n</body>",
+            include_str!("../browser/replay_check.js")
+        );
+        let page = dir.join(name);
+        std::fs::write(&page, html.replacen("</body>", &injected, 1)).unwrap();
+        page
+    };
 
-    let dom = headless(&chromium, &page, &["--dump-dom".into()]);
-    let marker = r#"<pre id="chainsim-result">"#;
-    // The last one: the check script, dumped with the page, names the marker too.
-    let start = dom.rfind(marker).unwrap_or_else(|| {
-        panic!(
-            "no verdict in the page:\n{}",
-            &dom[dom.len().saturating_sub(3000)..]
-        )
-    }) + marker.len();
-    let text = &dom[start..start + dom[start..].find("</pre>").unwrap()];
-    let text = text
-        .replace("&lt;", "<")
-        .replace("&gt;", ">")
-        .replace("&quot;", "\"")
-        .replace("&amp;", "&");
-    let verdict: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let dom = headless(
+        &chromium,
+        &page_for("replay_check.html", true),
+        &["--dump-dom".into()],
+    );
+    let verdict = dumped_json(&dom, "chainsim-result");
     assert_eq!(verdict["ok"], true, "{verdict:#}");
     assert_eq!(verdict["checked"], 16);
+    let played = dumped_json(&dom, "chainsim-played");
+    let reached = played["tick"].as_u64().unwrap();
+    assert!(
+        (1040..=1160).contains(&reached) && played["playing"] == true,
+        "after a second of play at 10x from tick 1000: {played}"
+    );
+    let page = page_for("replay_shot.html", false);
 
     let artifacts = target_dir().join("test-artifacts");
     std::fs::create_dir_all(&artifacts).unwrap();
