@@ -24,6 +24,8 @@ pub enum Command {
     Batch(crate::batch::BatchArgs),
     /// Statistics, plots and report.md for a batch folder.
     Report(crate::report::ReportArgs),
+    /// Ticks per second in process, distributed, and at the IPC floor (null controllers).
+    Bench(crate::shm::bench::BenchArgs),
 }
 
 /// Logs go to stderr, filtered like `RUST_LOG` (default: info).

@@ -7,6 +7,7 @@ mod faults;
 mod inproc;
 mod report;
 mod run;
+mod shm;
 mod stats;
 mod summary;
 mod trace_cmd;
@@ -24,6 +25,7 @@ fn main() -> ExitCode {
         cli::Command::Replay(args) => trace_cmd::replay(args),
         cli::Command::Batch(args) => batch::main(args),
         cli::Command::Report(args) => report::main(args),
+        cli::Command::Bench(args) => shm::bench::main(args),
     };
     match outcome {
         Ok(code) => code,

@@ -27,7 +27,7 @@ pub struct RunArgs {
     /// Run seed: placement and every controller's random stream derive from it.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    #[arg(long, value_enum, default_value_t = TransportKind::Inproc)]
+    #[arg(long, value_enum, default_value_t = TransportKind::Shm)]
     pub transport: TransportKind,
     /// Write the result as one JSON object.
     #[arg(long)]
@@ -36,6 +36,8 @@ pub struct RunArgs {
     pub faults: crate::faults::FaultArgs,
     #[command(flatten)]
     pub trace: crate::trace_cmd::TraceArgs,
+    #[command(flatten)]
+    pub shm: crate::shm::ShmArgs,
 }
 
 pub fn main(args: RunArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
@@ -47,7 +49,16 @@ pub fn main(args: RunArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
             args.trace.options().as_ref(),
             crate::faults::stop_on_signals(),
         )?,
-        TransportKind::Shm => return Err("the shm transport is not built yet".into()),
+        TransportKind::Shm => {
+            let mut options = args.shm.options()?;
+            options.world_args = args.faults.to_args();
+            crate::shm::run_shm_with(
+                &args.scenario,
+                args.seed,
+                &options,
+                crate::faults::stop_on_signals(),
+            )?
+        }
     };
     summary::print(&result);
     if let Some(path) = &args.json {

@@ -65,6 +65,19 @@ mod ipc {
         Ok(cfg)
     }
 
+    /// An agent's configuration: the run's, without the node-level scans for dead nodes. Fifty
+    /// agents starting at once each scanned every node (quadratic), and a node still being
+    /// created looked dead to them: iceoryx2 then fell back to its global configuration (wrong
+    /// prefix, a warning per agent). The world cleans the run at its start and end, the
+    /// launcher after the last process; opening a service still reclaims that service's dead
+    /// ports, which a restarted agent needs.
+    pub fn agent_config(run: &str) -> Result<Config, String> {
+        let mut cfg = run_config(run)?;
+        cfg.global.node.cleanup_dead_nodes_on_creation = false;
+        cfg.global.node.cleanup_dead_nodes_on_destruction = false;
+        Ok(cfg)
+    }
+
     /// What [`clean_run`] found.
     #[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
     pub struct Cleanup {

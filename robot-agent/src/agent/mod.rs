@@ -284,7 +284,7 @@ type Ports = (
 /// Opens (never creates) this robot's services: the world created them with the limits the
 /// whole run needs.
 fn open_ports(opts: &AgentOptions) -> Result<Ports, AgentError> {
-    let cfg = services::run_config(&opts.run).map_err(AgentError::Setup)?;
+    let cfg = services::agent_config(&opts.run).map_err(AgentError::Setup)?;
     let node = NodeBuilder::new()
         .name(&NodeName::new(&format!("agent-{}", opts.robot)).map_err(ipc_err("node name"))?)
         .config(&cfg)
