@@ -29,7 +29,7 @@ use protocol::state_code;
 
 use crate::arena::{Arena, sensing_reach};
 use crate::body::Body;
-use crate::geometry::{BoxIndex, RobotShape, dot, line_of_sight, sub, yaw_cs};
+use crate::geometry::{BoxIndex, RobotShape, Vec2, dot, line_of_sight, sub, yaw_cs};
 use crate::scenario::Scenario;
 
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
@@ -61,7 +61,7 @@ pub fn is_chain_node(code: u8) -> bool {
     code == state_code::SPOT_REACHED || state_code::is_beacon(code)
 }
 
-/// Who can hear whom, as RAB decides it. Robot pairs go through the sensors' own
+/// Who can hear whom, as RAB decides it. Robot pairs follow the sensors' own
 /// `geometry::line_of_sight` (cast from the lower index, as ARGoS and the RAB sensor do) with
 /// the sensors' range arithmetic, so that a link in the chain graph is exactly a pair that
 /// exchanges messages. The nest opening is a point, not a robot; its test uses the same
@@ -72,6 +72,10 @@ pub struct Hearing {
     shape: RobotShape,
     index: BoxIndex,
 }
+
+/// Third robots further than this beyond their extent from a segment are not tested: far
+/// above the rounding of the segment queries, far below any robot's size.
+const CULL_MARGIN: f64 = 1e-6;
 
 impl Hearing {
     pub fn new(scenario: &Scenario, arena: &Arena) -> Hearing {
@@ -90,7 +94,9 @@ impl Hearing {
         dot(rel, rel).sqrt() < self.range
     }
 
-    /// Whether robots `a` and `b` (indices into `bodies`) hear each other.
+    /// Whether robots `a` and `b` (indices into `bodies`) hear each other, straight through
+    /// `geometry::line_of_sight`: the reference for [`HearingView::can_hear`], and enough for
+    /// a single question.
     pub fn can_hear(&self, bodies: &[Body], a: usize, b: usize) -> bool {
         let (lo, hi) = (a.min(b), a.max(b));
         let (Some(p), Some(q)) = (bodies.get(lo), bodies.get(hi)) else {
@@ -101,35 +107,125 @@ impl Hearing {
             && line_of_sight(&self.index, bodies, &self.shape, lo, hi, self.height)
     }
 
+    /// Whether robot `a` is within hearing distance of point `p`.
+    pub fn reaches(&self, bodies: &[Body], a: usize, p: [f64; 2]) -> bool {
+        self.view(bodies).reaches(a, p)
+    }
+
+    /// The bodies as they stand, prepared for many questions: each robot's gripper centre is
+    /// computed once instead of once per pair asked.
+    pub fn view<'a>(&'a self, bodies: &'a [Body]) -> HearingView<'a> {
+        let centres: Vec<Vec2> = bodies.iter().map(|b| [b.pose.x, b.pose.y]).collect();
+        let grippers = bodies
+            .iter()
+            .zip(&centres)
+            .map(|(b, &c)| self.shape.gripper_centre(c, yaw_cs(b.pose.yaw)))
+            .collect();
+        HearingView {
+            hearing: self,
+            bodies,
+            centres,
+            grippers,
+        }
+    }
+}
+
+/// [`Hearing`] over one set of poses.
+pub struct HearingView<'a> {
+    hearing: &'a Hearing,
+    bodies: &'a [Body],
+    centres: Vec<Vec2>,
+    grippers: Vec<Vec2>,
+}
+
+impl HearingView<'_> {
+    /// Whether a third solid robot (not `skip_a` or `skip_b`) is entered by the segment
+    /// `a -> b` before fraction `before`.
+    fn third_robot_blocks(&self, a: Vec2, b: Vec2, skip: [usize; 2], before: f64) -> bool {
+        let h = self.hearing;
+        let reach = h.shape.extent() + CULL_MARGIN;
+        self.bodies.iter().enumerate().any(|(k, body)| {
+            if skip.contains(&k) || !body.is_solid() {
+                return false;
+            }
+            let c = self.centres[k];
+            // A disc the segment enters is within its radius of the segment; the others
+            // cannot answer yes.
+            if segment_point_distance(a, b, c) > reach {
+                return false;
+            }
+            h.shape
+                .segment_entry(a, b, c, self.grippers[k])
+                .is_some_and(|t| t < before)
+        })
+    }
+
+    /// Whether robots `a` and `b` hear each other: the same answer as
+    /// [`Hearing::can_hear`] (the tests compare them), with third robots far from the
+    /// segment skipped.
+    pub fn can_hear(&self, a: usize, b: usize) -> bool {
+        let h = self.hearing;
+        let (lo, hi) = (a.min(b), a.max(b));
+        if lo == hi || hi >= self.bodies.len() {
+            return false;
+        }
+        let (ca, cb) = (self.centres[lo], self.centres[hi]);
+        if !h.in_range(ca, cb) {
+            return false;
+        }
+        // As `geometry::line_of_sight`: the ray must enter the receiver before anything
+        // else; a ray that never enters it is not blocked.
+        let Some(t_to) = h.shape.segment_entry(ca, cb, cb, self.grippers[hi]) else {
+            return true;
+        };
+        for &k in h.index.candidates(ca) {
+            let g = &h.index.geoms[k as usize];
+            if g.blocks_at(h.height) && g.segment_entry(ca, cb).is_some_and(|t| t < t_to) {
+                return false;
+            }
+        }
+        if !(0.0..=h.shape.height).contains(&h.height) {
+            return true;
+        }
+        !self.third_robot_blocks(ca, cb, [lo, hi], t_to)
+    }
+
     /// Whether robot `a` is within hearing distance of point `p`: in range, and the segment
     /// from its emitter to `p` clear of boxes reaching the emitters' height and of every
     /// other solid robot.
-    pub fn reaches(&self, bodies: &[Body], a: usize, p: [f64; 2]) -> bool {
-        let Some(body) = bodies.get(a) else {
+    pub fn reaches(&self, a: usize, p: Vec2) -> bool {
+        let h = self.hearing;
+        let Some(&ca) = self.centres.get(a) else {
             return false;
         };
-        let ca = [body.pose.x, body.pose.y];
-        if !self.in_range(ca, p) {
+        if !h.in_range(ca, p) {
             return false;
         }
-        for &k in self.index.candidates(ca) {
-            let g = &self.index.geoms[k as usize];
-            if g.blocks_at(self.height) && g.segment_entry(ca, p).is_some() {
+        for &k in h.index.candidates(ca) {
+            let g = &h.index.geoms[k as usize];
+            if g.blocks_at(h.height) && g.segment_entry(ca, p).is_some() {
                 return false;
             }
         }
-        if !(0.0..=self.shape.height).contains(&self.height) {
+        if !(0.0..=h.shape.height).contains(&h.height) {
             return true;
         }
-        !bodies.iter().enumerate().any(|(k, c)| {
-            if k == a || !c.is_solid() {
-                return false;
-            }
-            let cc = [c.pose.x, c.pose.y];
-            let gc = self.shape.gripper_centre(cc, yaw_cs(c.pose.yaw));
-            self.shape.segment_entry(ca, p, cc, gc).is_some()
-        })
+        !self.third_robot_blocks(ca, p, [a, a], f64::INFINITY)
     }
+}
+
+/// Distance from `p` to the segment from `a` to `b`.
+fn segment_point_distance(a: Vec2, b: Vec2, p: Vec2) -> f64 {
+    let e = sub(b, a);
+    let q = sub(p, a);
+    let len2 = dot(e, e);
+    let t = if len2 > 0.0 {
+        (dot(q, e) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let d = [q[0] - t * e[0], q[1] - t * e[1]];
+    dot(d, d).sqrt()
 }
 
 /// What the occluder index was built from, to tell when boxes were added or moved.
@@ -177,11 +273,12 @@ pub fn chain_links(
     states: &[u8],
 ) -> Vec<(u32, u32)> {
     let hearing = Hearing::new(scenario, arena);
+    let view = hearing.view(bodies);
     let nodes = chain_nodes(bodies, states);
     let mut links = Vec::new();
     for (k, &a) in nodes.iter().enumerate() {
         for &b in &nodes[k + 1..] {
-            if hearing.can_hear(bodies, a, b) {
+            if view.can_hear(a, b) {
                 links.push((bodies[a].id, bodies[b].id));
             }
         }
@@ -293,14 +390,14 @@ impl MetricsTracker {
         let Some((hearing, _)) = self.hearing.as_ref() else {
             return false;
         };
+        let view = hearing.view(bodies);
         let mut parent: Vec<usize> = (0..nodes.len()).collect();
         for k in 0..nodes.len() {
             for l in k + 1..nodes.len() {
-                if hearing.can_hear(bodies, nodes[k], nodes[l]) {
-                    let (rk, rl) = (find(&mut parent, k), find(&mut parent, l));
-                    if rk != rl {
-                        parent[rk.max(rl)] = rk.min(rl);
-                    }
+                // A pair already joined gains nothing from its own link: skip the test.
+                let (rk, rl) = (find(&mut parent, k), find(&mut parent, l));
+                if rk != rl && view.can_hear(nodes[k], nodes[l]) {
+                    parent[rk.max(rl)] = rk.min(rl);
                 }
             }
         }
@@ -308,7 +405,7 @@ impl MetricsTracker {
         let mut tried = vec![false; nodes.len()];
         for (k, &node) in nodes.iter().enumerate() {
             let root = find(&mut parent, k);
-            if tried[root] || !hearing.reaches(bodies, node, opening) {
+            if tried[root] || !view.reaches(node, opening) {
                 continue;
             }
             tried[root] = true;
@@ -485,16 +582,23 @@ mod tests {
         assert_eq!(m.metrics().connected_completion_tick, None);
     }
 
+    /// The reference answer, checked against the prepared view.
+    fn both(hearing: &Hearing, b: &[Body], i: usize, j: usize) -> bool {
+        let reference = hearing.can_hear(b, i, j);
+        assert_eq!(reference, hearing.view(b).can_hear(i, j), "robots {i} {j}");
+        reference
+    }
+
     #[test]
     fn third_robots_and_tall_boxes_occlude_low_boxes_do_not() {
         let (s, mut arena) = line_scenario();
         let mut b = line();
         let hearing = Hearing::new(&s, &arena);
-        assert!(hearing.can_hear(&b, 0, 1));
-        assert!(hearing.can_hear(&b, 3, 4), "over the low box");
+        assert!(both(&hearing, &b, 0, 1));
+        assert!(both(&hearing, &b, 3, 4), "over the low box");
         // A third robot (an explorer, not even a chain node) between 1 and 2.
         b.push(bodies(&[[-1.875, 0.05]])[0]);
-        assert!(!hearing.can_hear(&b, 0, 1));
+        assert!(!both(&hearing, &b, 0, 1));
         // Its gripper nub alone: body just clear of the segment, nub across it.
         let r = s.robots.body_radius;
         b[6].pose = Pose {
@@ -502,9 +606,9 @@ mod tests {
             y: r + 0.005,
             yaw: -std::f64::consts::FRAC_PI_2,
         };
-        assert!(!hearing.can_hear(&b, 0, 1), "the nub blocks");
+        assert!(!both(&hearing, &b, 0, 1), "the nub blocks");
         b[6].pose.yaw = std::f64::consts::FRAC_PI_2;
-        assert!(hearing.can_hear(&b, 0, 1), "nub turned away");
+        assert!(both(&hearing, &b, 0, 1), "nub turned away");
         // A removed body does not occlude.
         b[6].pose = Pose {
             x: -1.875,
@@ -512,15 +616,15 @@ mod tests {
             yaw: 0.0,
         };
         b[6].liveness = Liveness::Removed;
-        assert!(hearing.can_hear(&b, 0, 1));
+        assert!(both(&hearing, &b, 0, 1));
         // A box just below the emitters does not block; one exactly as tall does (ARGoS
         // includes the bounds), and so does a taller one.
         arena.obstacles[0].height = s.rab.height * (1.0 - 1e-12);
-        assert!(Hearing::new(&s, &arena).can_hear(&b, 3, 4));
+        assert!(both(&Hearing::new(&s, &arena), &b, 3, 4));
         arena.obstacles[0].height = s.rab.height;
-        assert!(!Hearing::new(&s, &arena).can_hear(&b, 3, 4));
+        assert!(!both(&Hearing::new(&s, &arena), &b, 3, 4));
         arena.obstacles[0].height = 0.5;
-        assert!(!Hearing::new(&s, &arena).can_hear(&b, 3, 4));
+        assert!(!both(&Hearing::new(&s, &arena), &b, 3, 4));
         // Five links along the line, minus the one the tall box now blocks; the removed
         // robot is no node.
         assert_eq!(
@@ -566,6 +670,7 @@ mod tests {
                 p[0] = i as u8 + 1;
             }
             let mut frames = vec![SensorFrame::EMPTY; b.len()];
+            let view = hearing.view(&b);
             let mut rig = SensorRig::new(&s, b.len());
             rig.sense(1, &arena, &b, &payloads, &mut frames);
             for i in 0..b.len() {
@@ -582,6 +687,13 @@ mod tests {
                         continue;
                     }
                     let graph = hearing.can_hear(&b, i, j);
+                    assert_eq!(
+                        graph,
+                        view.can_hear(i, j),
+                        "view, robots {} {}",
+                        i + 1,
+                        j + 1
+                    );
                     assert_eq!(
                         graph,
                         heard.contains(&j),
