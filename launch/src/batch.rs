@@ -19,7 +19,6 @@ use std::collections::HashSet;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -225,10 +224,8 @@ struct Job {
     args: ScenarioArgs,
 }
 
-enum Event {
-    Started(usize),
-    Finished(usize, Result<Box<RunResult>, String>),
-}
+/// A run's outcome, sent from its thread to the main thread, which alone writes records.
+struct Finished(usize, Result<Box<RunResult>, String>);
 
 /// Signals received; the handler only counts, everything else reads the count.
 static SIGNALS: AtomicUsize = AtomicUsize::new(0);
@@ -416,7 +413,10 @@ fn batch(args: BatchArgs) -> Result<ExitCode, BoxError> {
     let mut appender = store::Appender::open(dir, &rows, &notes)?;
     let session_index = manifest.sessions.len();
     manifest.sessions.push(Session {
-        command: std::env::args().collect(),
+        // `launch`, not this machine's path to it, so the command can be copied.
+        command: std::iter::once("launch".to_string())
+            .chain(std::env::args().skip(1))
+            .collect(),
         started_unix_s: unix_now(),
         jobs: args.jobs,
         planned: jobs.len(),
@@ -466,102 +466,82 @@ fn batch(args: BatchArgs) -> Result<ExitCode, BoxError> {
 
     install_signal_handlers();
     let started = Instant::now();
-    let next = AtomicUsize::new(0);
     let drain = AtomicBool::new(false);
     let mut recorded = 0usize;
     let mut failures: Vec<String> = Vec::new();
     let mut write_error: Option<BoxError> = None;
-    let running = Mutex::new(HashSet::new());
-    let (tx, rx) = mpsc::channel::<Event>();
+    let (tx, rx) = mpsc::channel::<Finished>();
+    // The main thread launches every run itself, one thread per run, and only after it has
+    // recorded the runs before: a stop request (signal, --stop-after, a write error) then
+    // takes effect before the next launch, never after a worker has raced ahead.
     std::thread::scope(|scope| {
-        for _ in 0..args.jobs.min(jobs.len()) {
-            let tx = tx.clone();
-            let (jobs, next, drain) = (&jobs, &next, &drain);
-            let transport = args.transport;
-            scope.spawn(move || {
-                loop {
-                    if drain.load(Ordering::SeqCst) || SIGNALS.load(Ordering::SeqCst) > 0 {
-                        break;
-                    }
-                    let i = next.fetch_add(1, Ordering::SeqCst);
-                    let Some(job) = jobs.get(i) else { break };
-                    let _ = tx.send(Event::Started(i));
-                    let r = run_one(job, transport, &ABORT);
-                    if tx.send(Event::Finished(i, r.map(Box::new))).is_err() {
-                        break;
-                    }
-                }
-            });
-        }
-        drop(tx);
+        let mut next = 0usize;
+        let mut in_flight = 0usize;
         let mut told_drain = false;
         let mut told_abort = false;
         loop {
             let signals = SIGNALS.load(Ordering::SeqCst);
+            let draining = signals > 0 || drain.load(Ordering::SeqCst);
+            while !draining && in_flight < args.jobs && next < jobs.len() {
+                let (i, tx, job) = (next, tx.clone(), &jobs[next]);
+                let transport = args.transport;
+                scope.spawn(move || {
+                    let r = run_one(job, transport, &ABORT).map(Box::new);
+                    let _ = tx.send(Finished(i, r));
+                });
+                bar.set_message(job.label.clone());
+                next += 1;
+                in_flight += 1;
+            }
+            if in_flight == 0 {
+                break;
+            }
             if signals >= 1 && !told_drain {
                 told_drain = true;
-                let n = running.lock().map_or(0, |r| r.len());
                 say(format!(
-                    "batch: stopping: no new runs; waiting for {n} running (signal again to abandon them)"
+                    "batch: stopping: no new runs; waiting for {in_flight} running (signal again to abandon them)"
                 ));
             }
             if signals >= 2 && !told_abort {
                 told_abort = true;
                 say("batch: abandoning the running runs (they will not be recorded)".into());
             }
-            let event = match rx.recv_timeout(Duration::from_millis(200)) {
-                Ok(e) => e,
-                Err(mpsc::RecvTimeoutError::Timeout) => continue,
-                Err(mpsc::RecvTimeoutError::Disconnected) => break,
+            let Finished(i, result) = match rx.recv_timeout(Duration::from_millis(200)) {
+                Ok(f) => f,
+                Err(_) => continue,
             };
-            match event {
-                Event::Started(i) => {
-                    if let Ok(mut r) = running.lock() {
-                        r.insert(i);
-                    }
-                    bar.set_message(jobs[i].label.clone());
+            in_flight -= 1;
+            let job = &jobs[i];
+            match result {
+                Ok(r) if r.interrupted => {
+                    say(format!(
+                        "batch: {} abandoned at tick {} (not recorded)",
+                        job.label, r.ticks
+                    ));
                 }
-                Event::Finished(i, result) => {
-                    if let Ok(mut r) = running.lock() {
-                        r.remove(&i);
-                    }
-                    let job = &jobs[i];
-                    match result {
-                        Ok(r) if r.interrupted => {
-                            say(format!(
-                                "batch: {} abandoned at tick {} (not recorded)",
-                                job.label, r.ticks
-                            ));
-                        }
-                        Ok(r) => {
-                            if write_error.is_some() {
-                                continue;
-                            }
-                            match appender.append(job.sweep_value, &r) {
-                                Ok(_) => {
-                                    recorded += 1;
-                                    bar.inc(1);
-                                    say(format!(
-                                        "[{}/{total}] {}: {}",
-                                        already + recorded,
-                                        job.label,
-                                        outcome_text(&r)
-                                    ));
-                                    if args.stop_after.is_some_and(|n| recorded >= n) {
-                                        drain.store(true, Ordering::SeqCst);
-                                    }
-                                }
-                                Err(e) => {
-                                    drain.store(true, Ordering::SeqCst);
-                                    write_error = Some(e.into());
-                                }
-                            }
-                        }
-                        Err(e) => {
-                            say(format!("batch: {} failed: {e}", job.label));
-                            failures.push(format!("{}: {e}", job.label));
+                Ok(_) if write_error.is_some() => {}
+                Ok(r) => match appender.append(job.sweep_value, &r) {
+                    Ok(_) => {
+                        recorded += 1;
+                        bar.inc(1);
+                        say(format!(
+                            "[{}/{total}] {}: {}",
+                            already + recorded,
+                            job.label,
+                            outcome_text(&r)
+                        ));
+                        if args.stop_after.is_some_and(|n| recorded >= n) {
+                            drain.store(true, Ordering::SeqCst);
                         }
                     }
+                    Err(e) => {
+                        drain.store(true, Ordering::SeqCst);
+                        write_error = Some(e.into());
+                    }
+                },
+                Err(e) => {
+                    say(format!("batch: {} failed: {e}", job.label));
+                    failures.push(format!("{}: {e}", job.label));
                 }
             }
         }

@@ -360,6 +360,9 @@ fn metrics_table(md: &mut String, metrics: &[MetricStats]) {
             None => Default::default(),
         };
         let within = match (s.within_horizon, s.fraction_within_horizon) {
+            (Some(k), Some(f)) if s.within_horizon_is_lower_bound => {
+                format!("≥ {k} (≥ {}; some runs stopped earlier)", pct(f))
+            }
             (Some(k), Some(f)) => format!("{k} ({})", pct(f)),
             _ => "-".into(),
         };

@@ -91,6 +91,9 @@ pub struct MetricStats {
     /// Runs whose event happened by tick 30,000, and their fraction of all runs (ticks only).
     pub within_horizon: Option<usize>,
     pub fraction_within_horizon: Option<f64>,
+    /// Some censored run stopped before tick 30,000 (e.g. connected completion when runs end
+    /// at completion), so the fraction is only a lower bound.
+    pub within_horizon_is_lower_bound: bool,
     /// Quantiles over all runs with censored ones above every observed value; `None` when
     /// the quantile falls among censored runs, or when censoring happened before some
     /// observed event (then the ordering assumption fails and no honest value exists).
@@ -141,6 +144,8 @@ pub fn metric_stats(m: &Metric, rows: &[Row]) -> MetricStats {
         summary: stats::summary(&observed),
         within_horizon: within,
         fraction_within_horizon: fraction,
+        within_horizon_is_lower_bound: m.kind == Kind::Ticks
+            && censored_rows.iter().any(|r| r.ticks < HORIZON),
         all_runs_q1: q(0.25),
         all_runs_median: q(0.5),
         all_runs_q3: q(0.75),
