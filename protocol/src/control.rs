@@ -240,6 +240,9 @@ pub struct ControlBlock {
 // SAFETY: every field another process may change is an atomic; the rest is written once
 // before MAGIC is published. The mapping stays valid for the value's lifetime.
 unsafe impl Send for ControlBlock {}
+// SAFETY: as for Send: shared access goes through atomics or read-only fields, and the
+// non-atomic slot fields are written under the join protocol's Release/Acquire ordering.
+unsafe impl Sync for ControlBlock {}
 
 fn lock(file: &File, how: libc::c_int) -> io::Result<()> {
     // SAFETY: flock on an fd we own.

@@ -27,7 +27,7 @@ impl Desk {
     /// rings, so the waiting agents see their answer).
     pub fn serve(&mut self, control: &ControlBlock, pids: &mut [u32]) -> bool {
         let mut answered = false;
-        for i in 0..self.joined.len() {
+        for (i, slot_pid) in pids.iter_mut().enumerate() {
             let Some(version) = control.agent_protocol(i) else {
                 continue;
             };
@@ -36,7 +36,7 @@ impl Desk {
             if version == PROTOCOL_VERSION {
                 control.accept(i);
                 self.joined[i] = true;
-                pids[i] = pid;
+                *slot_pid = pid;
                 tracing::debug!(robot = i + 1, pid, "agent joined");
             } else {
                 let reason = format!(
@@ -53,15 +53,15 @@ impl Desk {
     /// Frees the slots of accepted agents that died before the run started, so that another
     /// agent can take the robot.
     pub fn forget_dead(&mut self, control: &ControlBlock, pids: &mut [u32]) {
-        for i in 0..self.joined.len() {
-            if self.joined[i] && !super::procs::alive(pids[i]) {
+        for (i, pid) in pids.iter_mut().enumerate() {
+            if self.joined[i] && !super::procs::alive(*pid) {
                 tracing::warn!(
                     robot = i + 1,
-                    pid = pids[i],
+                    pid = *pid,
                     "a joined agent died before the start"
                 );
                 self.joined[i] = false;
-                pids[i] = 0;
+                *pid = 0;
                 control.release_slot(i);
             } else if !self.joined[i] && control.join_state(i) == join::REFUSED {
                 // A refused agent that died before freeing its slot.
