@@ -75,9 +75,16 @@ mod tests {
             failure_mode: FailureMode::Inert,
         };
         let stop = AtomicBool::new(false);
-        session::run(&mut world, &mut t, &cfg, "reference", &mut Unobserved, &stop)
-            .unwrap()
-            .digest
+        session::run(
+            &mut world,
+            &mut t,
+            &cfg,
+            "reference",
+            &mut Unobserved,
+            &stop,
+        )
+        .unwrap()
+        .digest
     }
 
     #[test]

@@ -10,12 +10,19 @@ fn tick_or_dash(t: Option<u64>) -> String {
 }
 
 pub fn print(r: &RunResult) {
-    let status = if r.completed { "completed" } else { "not completed" };
+    let status = if r.completed {
+        "completed"
+    } else {
+        "not completed"
+    };
     println!(
         "{status} after {} ticks ({} robots, seed {}, {} transport, {} variant)",
         r.ticks, r.robots, r.seed, r.transport, r.variant
     );
-    println!("  completion tick            {}", tick_or_dash(r.completion_tick));
+    println!(
+        "  completion tick            {}",
+        tick_or_dash(r.completion_tick)
+    );
     println!(
         "  connected completion tick  {}",
         tick_or_dash(r.connected_completion_tick)

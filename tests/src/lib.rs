@@ -63,7 +63,8 @@ pub fn run_id(test: &str) -> String {
         .filter(|c| c.is_ascii_alphanumeric())
         .take(12)
         .collect();
-    format!("t{}{}x{}", short, std::process::id(), n)
+    // The closing "z" keeps run 1 from matching run 10 in the leftover checks.
+    format!("t{}{}x{}z", short, std::process::id(), n)
 }
 
 /// Files in `/dev/shm` and `/tmp/iceoryx2` whose names contain `run`: a finished run must

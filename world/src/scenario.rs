@@ -224,14 +224,11 @@ impl Scenario {
         };
         // Parse the file as written first, so that its own mistakes are reported with its
         // own line numbers.
-        let mut scenario: Scenario = toml::from_str(text).map_err(|e| {
-            err(
-                "",
-                e.to_string().trim_end().replace('\n', "\n    "),
-            )
-        })?;
+        let mut scenario: Scenario = toml::from_str(text)
+            .map_err(|e| err("", e.to_string().trim_end().replace('\n', "\n    ")))?;
         if !overrides.is_empty() {
-            let mut table: toml::Table = toml::from_str(text).map_err(|e| err("", e.to_string()))?;
+            let mut table: toml::Table =
+                toml::from_str(text).map_err(|e| err("", e.to_string()))?;
             for ov in overrides {
                 apply_override(&mut table, ov).map_err(|(field, problem)| err(&field, problem))?;
             }
@@ -296,10 +293,7 @@ pub fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), (String
         match entry {
             toml::Value::Table(t) => cur = t,
             _ => {
-                return Err((
-                    key.to_string(),
-                    format!("`{part}` is a value, not a table"),
-                ));
+                return Err((key.to_string(), format!("`{part}` is a value, not a table")));
             }
         }
     }

@@ -1,13 +1,13 @@
 //! The world: one tick from commands to sensor frames.
 
-use protocol::{Command, SensorFrame, RAB_PAYLOAD_BYTES};
+use protocol::{Command, RAB_PAYLOAD_BYTES, SensorFrame};
 
 use crate::arena::Arena;
 use crate::body::{Body, FailureMode, Liveness, Pose};
 use crate::digest::Digest;
 use crate::metrics::{Metrics, MetricsTracker};
 use crate::motion::Mover;
-use crate::placement::{place, PlacementError};
+use crate::placement::{PlacementError, place};
 use crate::scenario::Scenario;
 use crate::sensors::SensorRig;
 
@@ -130,7 +130,8 @@ impl World {
             self.apply_command(i, cmd);
         }
         self.tick += 1;
-        self.mover.advance(&self.arena, &mut self.bodies, &self.wheels);
+        self.mover
+            .advance(&self.arena, &mut self.bodies, &self.wheels);
         self.rig
             .sense(self.tick, &self.arena, &self.bodies, &self.payloads, frames);
         self.metrics.update(
@@ -140,8 +141,13 @@ impl World {
             &self.states,
             &self.in_chain,
         );
-        self.digest
-            .fold_tick(self.tick, &self.bodies, &self.states, &self.in_chain, &self.payloads);
+        self.digest.fold_tick(
+            self.tick,
+            &self.bodies,
+            &self.states,
+            &self.in_chain,
+            &self.payloads,
+        );
         Ok(())
     }
 
