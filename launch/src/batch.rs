@@ -200,7 +200,7 @@ fn params(args: &BatchArgs, sweep: Option<&Sweep>) -> Result<Params, BoxError> {
 
 /// Says which parameters differ, since "different parameters" alone would leave the user
 /// diffing JSON by eye.
-fn describe_difference(old: &Params, new: &Params) -> String {
+pub fn describe_difference(old: &Params, new: &Params) -> String {
     let a = serde_json::to_value(old).unwrap_or_default();
     let b = serde_json::to_value(new).unwrap_or_default();
     let mut diffs = Vec::new();
@@ -222,6 +222,21 @@ struct Job {
     /// `seed 3` or `rab.range=1.2 seed 3`, for progress lines.
     label: String,
     args: ScenarioArgs,
+}
+
+/// Tells the user once about each stop stage reached (`told` counts the stages told).
+fn announce(told: &mut usize, in_flight: usize, say: &dyn Fn(String)) {
+    let signals = SIGNALS.load(Ordering::SeqCst);
+    if signals >= 1 && *told < 1 {
+        *told = 1;
+        say(format!(
+            "batch: stopping: no new runs; waiting for {in_flight} running (signal again to abandon them)"
+        ));
+    }
+    if signals >= 2 && *told < 2 {
+        *told = 2;
+        say("batch: abandoning the running runs (they will not be recorded)".into());
+    }
 }
 
 /// A run's outcome, sent from its thread to the main thread, which alone writes records.
@@ -258,9 +273,10 @@ fn run_one(job: &Job, transport: TransportKind, stop: &AtomicBool) -> Result<Run
         TransportKind::Inproc => {
             crate::run::run_inproc(&job.args, job.seed, stop).map_err(|e| e.to_string())
         }
-        // TODO(batch): call crate::shm::run_shm(&job.args, job.seed, None, stop) once the
-        // transport engineer lands launch/src/shm/; `main` refuses shm before this point.
-        TransportKind::Shm => Err(SHM_MISSING.to_string()),
+        // A fresh run id per run, so parallel runs never share iceoryx2 services.
+        TransportKind::Shm => {
+            crate::shm::run_shm(&job.args, job.seed, None, stop).map_err(|e| e.to_string())
+        }
     }));
     match outcome {
         Ok(r) => r,
@@ -274,9 +290,6 @@ fn run_one(job: &Job, transport: TransportKind, stop: &AtomicBool) -> Result<Run
         )),
     }
 }
-
-const SHM_MISSING: &str =
-    "the shm transport is not available in this build yet; use --transport inproc";
 
 fn outcome_text(r: &RunResult) -> String {
     let chain = format!("{} robots in chain", r.robots_in_chain);
@@ -302,9 +315,6 @@ pub fn main(args: BatchArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
 fn batch(args: BatchArgs) -> Result<ExitCode, BoxError> {
     if args.jobs == 0 {
         return Err("--jobs must be at least 1".into());
-    }
-    if args.transport == TransportKind::Shm {
-        return Err(SHM_MISSING.into());
     }
     let sweep = args
         .sweep
@@ -477,8 +487,7 @@ fn batch(args: BatchArgs) -> Result<ExitCode, BoxError> {
     std::thread::scope(|scope| {
         let mut next = 0usize;
         let mut in_flight = 0usize;
-        let mut told_drain = false;
-        let mut told_abort = false;
+        let mut told = 0usize;
         loop {
             let signals = SIGNALS.load(Ordering::SeqCst);
             let draining = signals > 0 || drain.load(Ordering::SeqCst);
@@ -496,20 +505,13 @@ fn batch(args: BatchArgs) -> Result<ExitCode, BoxError> {
             if in_flight == 0 {
                 break;
             }
-            if signals >= 1 && !told_drain {
-                told_drain = true;
-                say(format!(
-                    "batch: stopping: no new runs; waiting for {in_flight} running (signal again to abandon them)"
-                ));
-            }
-            if signals >= 2 && !told_abort {
-                told_abort = true;
-                say("batch: abandoning the running runs (they will not be recorded)".into());
-            }
+            announce(&mut told, in_flight, &say);
             let Finished(i, result) = match rx.recv_timeout(Duration::from_millis(200)) {
                 Ok(f) => f,
                 Err(_) => continue,
             };
+            // Said before the run's own line, so the log reads in the order things happened.
+            announce(&mut told, in_flight, &say);
             in_flight -= 1;
             let job = &jobs[i];
             match result {

@@ -382,3 +382,71 @@ fn bad_folders_and_files_are_clear_errors() {
     assert!(stderr(&o).contains("no batch.json"), "{}", stderr(&o));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The in-process run is the oracle: a distributed batch of the same runs must record the
+/// same digests, and `launch report --against` must say so.
+#[test]
+fn shm_and_inproc_batches_record_the_same_digests() {
+    let inproc = out_dir("against-inproc");
+    let shm = out_dir("against-shm");
+    let args = |dir: &Path, transport: &str| -> Vec<String> {
+        [
+            "batch",
+            "--seeds",
+            "1,2",
+            "--jobs",
+            "2",
+            "--robots",
+            "10",
+            "--max-ticks",
+            "600",
+            "--transport",
+            transport,
+            "--out",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([dir.display().to_string()])
+        .collect()
+    };
+    let o = launch(&args(&inproc, "inproc"));
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let o = launch(&args(&shm, "shm"));
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(jsonl(&shm).iter().all(|r| r["transport"] == "shm"));
+    let o = launch(&[
+        "report".into(),
+        shm.display().to_string(),
+        "--against".into(),
+        inproc.display().to_string(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let report: Value =
+        serde_json::from_str(&std::fs::read_to_string(shm.join("report.json")).unwrap()).unwrap();
+    let d = &report["digests"];
+    assert_eq!(d["common_runs"], 2, "{d}");
+    assert_eq!(d["equal"], 2, "{d}");
+    assert!(d["parameter_differences"].is_null(), "{d}");
+    let md = std::fs::read_to_string(shm.join("report.md")).unwrap();
+    assert!(md.contains("identical bit for bit"), "{md}");
+
+    // A folder of other runs is compared too, and the difference is stated, not hidden.
+    let mut other = args(&out_dir("against-other"), "inproc");
+    let at = other.iter().position(|a| a == "--max-ticks").unwrap();
+    other[at + 1] = "300".into();
+    let other_dir = PathBuf::from(other.last().unwrap());
+    let o = launch(&other);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let o = launch(&[
+        "report".into(),
+        inproc.display().to_string(),
+        "--against".into(),
+        other_dir.display().to_string(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let md = std::fs::read_to_string(inproc.join("report.md")).unwrap();
+    assert!(md.contains("differ in more than the transport"), "{md}");
+    for d in [inproc, shm, other_dir] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}

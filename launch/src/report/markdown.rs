@@ -5,8 +5,8 @@ use std::fmt::Write;
 
 use super::plots::Plot;
 use super::{
-    CorrelationStats, HORIZON, Kind, MetricStats, Report, STUDY_CHAIN_MAX, STUDY_CHAIN_MIN,
-    StudyComparison, SweepStats,
+    CorrelationStats, DigestComparison, HORIZON, Kind, MetricStats, Report, STUDY_CHAIN_MAX,
+    STUDY_CHAIN_MIN, StudyComparison, SweepStats,
 };
 use crate::stats::Correlation;
 
@@ -70,6 +70,9 @@ pub fn render(r: &Report, plots: &[Plot]) -> String {
         r.dir, r.rows
     );
     configuration(&mut md, r);
+    if let Some(d) = &r.digests {
+        digests(&mut md, d);
+    }
     match &r.sweep {
         None => {
             if let Some(s) = &r.study {
@@ -595,4 +598,42 @@ fn sweep(md: &mut String, sw: &SweepStats, max_ticks: u64) {
         let _ = writeln!(md, "{}", line(m.title, c));
     }
     md.push('\n');
+}
+
+fn digests(md: &mut String, d: &DigestComparison) {
+    let _ = writeln!(
+        md,
+        "## Digests against `{}` ({})\n",
+        d.other_dir, d.other_transport
+    );
+    if let Some(diff) = &d.parameter_differences {
+        let _ = writeln!(
+            md,
+            "**The two folders differ in more than the transport** ({diff}), so equal digests \
+             are not expected.\n"
+        );
+    }
+    let verdict = if d.common_runs == 0 {
+        "no run is recorded in both folders, so nothing was compared".to_string()
+    } else if d.differing.is_empty() {
+        format!(
+            "all {} runs recorded in both folders have the same final-state digest: the runs \
+             are identical bit for bit",
+            d.common_runs
+        )
+    } else {
+        format!(
+            "{} of {} runs recorded in both folders have different digests",
+            d.differing.len(),
+            d.common_runs
+        )
+    };
+    let _ = writeln!(md, "{verdict}.\n");
+    if !d.differing.is_empty() {
+        let _ = writeln!(md, "| run | digest here | digest there |\n|---|---|---|");
+        for (run, a, b) in &d.differing {
+            let _ = writeln!(md, "| {run} | `{a}` | `{b}` |");
+        }
+        md.push('\n');
+    }
 }

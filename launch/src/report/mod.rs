@@ -23,6 +23,65 @@ use crate::stats::{self, Correlation, LinearFit, Summary};
 pub struct ReportArgs {
     /// A folder written by `launch batch`.
     pub dir: PathBuf,
+    /// Another batch folder of the same runs (typically the other transport): every run
+    /// recorded in both must have the same digest, since the in-process run is the oracle
+    /// that a distributed run must equal bit for bit. Exit status 1 when one differs.
+    #[arg(long, value_name = "DIR")]
+    pub against: Option<PathBuf>,
+}
+
+/// Runs recorded in both folders, compared digest by digest.
+#[derive(Clone, Debug, Serialize)]
+pub struct DigestComparison {
+    pub other_dir: String,
+    pub other_transport: String,
+    /// Parameters that differ besides the transport (the comparison means little then).
+    pub parameter_differences: Option<String>,
+    pub common_runs: usize,
+    pub equal: usize,
+    /// (run, digest here, digest there).
+    pub differing: Vec<(String, String, String)>,
+}
+
+fn run_label(r: &Row) -> String {
+    match r.sweep_value {
+        Some(v) => format!("value {v} seed {}", r.seed),
+        None => format!("seed {}", r.seed),
+    }
+}
+
+pub fn compare_digests(
+    manifest: &Manifest,
+    rows: &[Row],
+    other_dir: &Path,
+    other: &Manifest,
+    other_rows: &[Row],
+) -> DigestComparison {
+    let mut theirs = other.params.clone();
+    theirs.transport = manifest.params.transport.clone();
+    let diff = crate::batch::describe_difference(&manifest.params, &theirs);
+    let by_key: BTreeMap<_, &Row> = other_rows.iter().map(|r| (r.key(), r)).collect();
+    let mut common = 0;
+    let mut equal = 0;
+    let mut differing = Vec::new();
+    for r in rows {
+        if let Some(o) = by_key.get(&r.key()) {
+            common += 1;
+            if o.digest == r.digest {
+                equal += 1;
+            } else {
+                differing.push((run_label(r), r.digest.clone(), o.digest.clone()));
+            }
+        }
+    }
+    DigestComparison {
+        other_dir: other_dir.display().to_string(),
+        other_transport: other.params.transport.clone(),
+        parameter_differences: (!diff.is_empty()).then_some(diff),
+        common_runs: common,
+        equal,
+        differing,
+    }
 }
 
 /// The study's horizon for "completed within": about 75 % of its runs finished by then.
@@ -278,6 +337,7 @@ pub struct Report {
     pub correlation: CorrelationStats,
     pub study: Option<StudyComparison>,
     pub sweep: Option<SweepStats>,
+    pub digests: Option<DigestComparison>,
 }
 
 /// Why a configuration is not the study's, or Ok when it is: only then is the comparison a
@@ -335,6 +395,7 @@ pub fn analyse(
         correlation,
         study,
         sweep,
+        digests: None,
         manifest,
     }
 }
@@ -440,7 +501,18 @@ pub fn main(args: ReportArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
             notes.duplicates.len()
         );
     }
-    let report = analyse(&args.dir, manifest, &rows, &notes);
+    let mut report = analyse(&args.dir, manifest, &rows, &notes);
+    if let Some(other_dir) = &args.against {
+        let (other, other_rows, _) =
+            crate::batch::load(other_dir).map_err(|e| e as Box<dyn std::error::Error>)?;
+        report.digests = Some(compare_digests(
+            &report.manifest,
+            &rows,
+            other_dir,
+            &other,
+            &other_rows,
+        ));
+    }
     let plot_dir = args.dir.join("plots");
     std::fs::create_dir_all(&plot_dir)
         .map_err(|e| format!("cannot create {}: {e}", plot_dir.display()))?;
@@ -456,6 +528,15 @@ pub fn main(args: ReportArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
         args.dir.join("report.md").display(),
         plots.len()
     );
+    if let Some(d) = &report.digests {
+        eprintln!(
+            "report: digests against {} ({}): {} of {} common runs equal",
+            d.other_dir, d.other_transport, d.equal, d.common_runs
+        );
+        if !d.differing.is_empty() {
+            return Ok(ExitCode::from(1));
+        }
+    }
     Ok(ExitCode::SUCCESS)
 }
 
