@@ -212,8 +212,9 @@ impl BoxGeom {
         let axis = [b[1] - a[1], a[0] - b[0]];
         let offset = [a[0] + b[0] - bb[2] - bb[0], a[1] + b[1] - bb[3] - bb[1]];
         let extents = [bb[2] - bb[0], bb[3] - bb[1]];
-        if !(dot(axis, offset).abs() < (axis[0] * extents[0]).abs() + (axis[1] * extents[1]).abs())
-        {
+        let spread = (axis[0] * extents[0]).abs() + (axis[1] * extents[1]).abs();
+        // Strict, and false for NaN, as in C.
+        if dot(axis, offset).abs().partial_cmp(&spread) != Some(std::cmp::Ordering::Less) {
             return None;
         }
         let mut hit = None;
@@ -225,7 +226,8 @@ impl BoxGeom {
             }
             let bn = dot(b, n);
             let t = (self.offsets[i] - an) / (bn - an);
-            // As in C, NaN passes this test and fails the extent test below.
+            // As in C, NaN passes this test (and then fails the extent test below).
+            #[allow(clippy::manual_range_contains)]
             if t < 0.0 || 1.0 < t {
                 continue;
             }
@@ -749,9 +751,9 @@ mod tests {
         /// outside the shape, where both libraries answer the same question.
         #[test]
         fn casts_agree_with_parry(
-            ox in -3.0f64..3.0, oy in -3.0f64..3.0, ang in 0.0f64..6.283,
+            ox in -3.0f64..3.0, oy in -3.0f64..3.0, ang in 0.0f64..std::f64::consts::TAU,
             cx in -1.0f64..1.0, cy in -1.0f64..1.0, hx in 0.05f64..1.0, hy in 0.05f64..1.0,
-            yaw in 0.0f64..6.283, r in 0.05f64..1.0,
+            yaw in 0.0f64..std::f64::consts::TAU, r in 0.05f64..1.0,
         ) {
             use parry2d::math::{Isometry, Point, Vector};
             use parry2d::query::{Ray, RayCast};

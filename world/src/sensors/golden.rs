@@ -478,13 +478,11 @@ fn parse_frame(v: &Value, path: &str, number: u8) -> Fr<GoldenFrame> {
             return Err(fe(p, format!("is {id}, but the robot's id says {number}")));
         }
     }
-    if let Some(bg) = m.get("base_ground") {
-        if !bg.is_array() {
-            return Err(fe(
-                join(path, "base_ground"),
-                format!("expected a list, found {}", kind(bg)),
-            ));
-        }
+    if let Some(bg) = m.get("base_ground").filter(|bg| !bg.is_array()) {
+        return Err(fe(
+            join(path, "base_ground"),
+            format!("expected a list, found {}", kind(bg)),
+        ));
     }
     let pairs = |key: &str, a: &str, b: &str| -> Fr<Vec<[f64; 2]>> {
         let mut out = Vec::new();
@@ -764,6 +762,7 @@ impl CaseReport {
     }
 
     /// Compares robot `robot`'s frame (and pose) at `tick` with ARGoS's.
+    #[allow(clippy::too_many_arguments)]
     pub fn compare(
         &mut self,
         tick: u64,
@@ -783,7 +782,9 @@ impl CaseReport {
          -> Option<String> {
             let dev = (want - have).abs();
             report.worst(sensor, quantity, dev);
-            (!(dev <= limit)).then(|| format!("{quantity}: ARGoS {want:.17}, ours {have:.17}"))
+            // NaN is outside every tolerance.
+            (dev.is_nan() || dev > limit)
+                .then(|| format!("{quantity}: ARGoS {want:.17}, ours {have:.17}"))
         };
         // Proximity.
         self.stats("proximity").readings += expected.proximity.len() as u64;

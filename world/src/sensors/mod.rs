@@ -283,15 +283,21 @@ impl SensorRig {
             let mut hit = false;
             if robots_block {
                 for n in &self.near {
-                    if n.dist - e >= reach + CULL_MARGIN {
+                    // Out of reach, behind the sensor, or off to the side of its ray.
+                    let maybe = (n.dist - e < reach + CULL_MARGIN)
+                        & (dot(dir, n.rel) >= -e)
+                        & (cross(dir, n.rel).abs() <= e + CULL_MARGIN);
+                    if !maybe {
                         continue;
                     }
                     let s = &self.solids[n.index as usize];
-                    if let Some(t) = self.shape.segment_entry(a, b, s.centre, s.gripper) {
-                        if t < best {
-                            best = t;
-                            hit = true;
-                        }
+                    if let Some(t) = self
+                        .shape
+                        .segment_entry(a, b, s.centre, s.gripper)
+                        .filter(|&t| t < best)
+                    {
+                        best = t;
+                        hit = true;
                     }
                 }
             }
@@ -300,11 +306,9 @@ impl SensorRig {
                 if nb.dist >= reach + CULL_MARGIN || !g.blocks_at(self.prox_height) {
                     continue;
                 }
-                if let Some(t) = g.segment_entry(a, b) {
-                    if t < best {
-                        best = t;
-                        hit = true;
-                    }
+                if let Some(t) = g.segment_entry(a, b).filter(|&t| t < best) {
+                    best = t;
+                    hit = true;
                 }
             }
             let len = dot(sub(b, a), sub(b, a)).sqrt();
@@ -371,7 +375,9 @@ impl SensorRig {
         self.fwd.clear();
         if (0.0..=self.shape.height).contains(&self.scan_height) {
             for nb in &self.near {
-                if nb.dist - e >= reach + CULL_MARGIN || cross(mid, nb.rel).abs() > e + slack {
+                let maybe =
+                    (nb.dist - e < reach + CULL_MARGIN) & (cross(mid, nb.rel).abs() <= e + slack);
+                if !maybe {
                     continue;
                 }
                 let along = dot(mid, nb.rel);
@@ -418,11 +424,9 @@ impl SensorRig {
                     } else {
                         index.geoms[cand.index as usize].segment_entry(a, b)
                     };
-                    if let Some(t) = found {
-                        if t < best {
-                            best = t;
-                            hit = true;
-                        }
+                    if let Some(t) = found.filter(|&t| t < best) {
+                        best = t;
+                        hit = true;
                     }
                 }
                 let len = dot(sub(b, a), sub(b, a)).sqrt();
@@ -486,32 +490,37 @@ impl SensorRig {
         let a = self.solids[i].centre;
         let target = self.solids[to.index as usize];
         let b = target.centre;
-        let Some(t_to) = self.shape.segment_entry(a, b, b, target.gripper) else {
-            return true;
-        };
         let z = self.rab_height;
         let len = to.dist;
-        let s_to = t_to * len;
         let u = if len > 0.0 {
             [to.rel[0] / len, to.rel[1] / len]
         } else {
             [1.0, 0.0]
         };
         let normal = [-u[1], u[0]];
+        // Where the segment enters the target, computed only once something might be in
+        // front of it: most pairs have nothing near their segment.
+        let mut t_to: Option<Option<f64>> = None;
+        let entry = |t_to: &mut Option<Option<f64>>| {
+            *t_to.get_or_insert_with(|| self.shape.segment_entry(a, b, b, target.gripper))
+        };
         for nb in &self.near_boxes {
-            if nb.dist >= s_to + CULL_MARGIN {
-                continue;
-            }
             let g = &index.geoms[nb.index as usize];
-            if !g.blocks_at(z) {
-                continue;
-            }
             let rel = sub(g.centre, a);
-            if dot(normal, rel).abs() > g.extent_along(normal) + CULL_MARGIN {
+            // Anything hit before the target is closer than its centre. Non-short-circuit
+            // `&` keeps this one predictable branch.
+            let maybe = (nb.dist < len + CULL_MARGIN)
+                & g.blocks_at(z)
+                & (dot(normal, rel).abs() <= g.extent_along(normal) + CULL_MARGIN);
+            if !maybe {
                 continue;
             }
-            if g.segment_entry(a, b).is_some_and(|t| t < t_to) {
-                return false;
+            let Some(t) = g.segment_entry(a, b) else {
+                continue;
+            };
+            match entry(&mut t_to) {
+                Some(t_target) if t >= t_target => {}
+                _ => return false,
             }
         }
         if !(0.0..=self.shape.height).contains(&z) {
@@ -519,20 +528,22 @@ impl SensorRig {
         }
         let e = self.shape.extent() + CULL_MARGIN;
         for nb in &self.near {
-            if nb.index == to.index || nb.dist - e >= s_to {
-                continue;
-            }
             let along = dot(nb.rel, u);
-            if along < -e || along > s_to + e || cross(u, nb.rel).abs() > e {
+            let maybe = (nb.dist - e < len)
+                & (along >= -e)
+                & (along <= len + e)
+                & (cross(u, nb.rel).abs() <= e)
+                & (nb.index != to.index);
+            if !maybe {
                 continue;
             }
             let s = &self.solids[nb.index as usize];
-            if self
-                .shape
-                .segment_entry(a, b, s.centre, s.gripper)
-                .is_some_and(|t| t < t_to)
-            {
-                return false;
+            let Some(t) = self.shape.segment_entry(a, b, s.centre, s.gripper) else {
+                continue;
+            };
+            match entry(&mut t_to) {
+                Some(t_target) if t >= t_target => {}
+                _ => return false,
             }
         }
         true

@@ -279,7 +279,7 @@ mod tests {
         // The +pi entry is sensor 2's first ray.
         assert_eq!(t.short.slots[11].source, 6);
         let l = angles(&t.long);
-        assert_eq!(l[0], -1.5707963267948966);
+        assert_eq!(l[0], -HALF_PI);
         assert_eq!(l[11], 1.6256274623565037);
         t.set_tick(2);
         assert_eq!(angles(&t.short)[6], 0.06579736267392905);
