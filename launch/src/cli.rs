@@ -26,6 +26,8 @@ pub enum Command {
     Report(crate::report::ReportArgs),
     /// Ticks per second in process, distributed, and at the IPC floor (null controllers).
     Bench(crate::shm::bench::BenchArgs),
+    /// Compare the world's sensors with ARGoS's golden readings (argos-golden/*.json).
+    Conformance(crate::conformance::ConformanceArgs),
 }
 
 /// Logs go to stderr, filtered like `RUST_LOG` (default: info).

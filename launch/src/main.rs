@@ -3,6 +3,7 @@
 
 mod batch;
 mod cli;
+mod conformance;
 mod faults;
 mod inproc;
 mod report;
@@ -26,6 +27,7 @@ fn main() -> ExitCode {
         cli::Command::Batch(args) => batch::main(args),
         cli::Command::Report(args) => report::main(args),
         cli::Command::Bench(args) => shm::bench::main(args),
+        cli::Command::Conformance(args) => Ok(conformance::main(args)),
     };
     match outcome {
         Ok(code) => code,

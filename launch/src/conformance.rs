@@ -1,0 +1,231 @@
+//! `launch conformance`: replays ARGoS's golden sensor cases through the real world code
+//! (`World::with_poses` and `World::step`, the path every run takes) and compares every
+//! reading with what ARGoS read (issue 9).
+//!
+//! A case is refused, not compared, when its file is malformed or its robots could not have
+//! stood where it says (inside a box, or overlapping another robot): the message names the
+//! file, the case and the field or robot. The last line is always `N passed, M failed`, in
+//! cases; the exit code is non-zero when any case failed or was refused.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use protocol::{Command, SensorFrame};
+use serde::Serialize;
+use world::sensors::golden::{CaseReport, GoldenCase, GoldenFile, SENSORS, Tolerances};
+use world::{Scenario, World};
+
+#[derive(clap::Args, Clone, Debug)]
+pub struct ConformanceArgs {
+    /// Golden files (`argos-golden/*.json`).
+    #[arg(required = true, value_name = "FILE.json")]
+    pub files: Vec<PathBuf>,
+    /// Write the full comparison (every case, sensor and mismatch) here as JSON.
+    #[arg(long, value_name = "OUT")]
+    pub json: Option<PathBuf>,
+    /// Largest accepted deviation of a proximity or ground value.
+    #[arg(long, default_value_t = 1e-6)]
+    pub tol_value: f64,
+    /// Largest accepted deviation of a distance or range, in cm.
+    #[arg(long, default_value_t = 1e-4)]
+    pub tol_distance: f64,
+    /// Largest accepted deviation of an angle, in rad.
+    #[arg(long, default_value_t = 1e-6)]
+    pub tol_angle: f64,
+    /// Print every reading outside tolerance, not only the first few of each case.
+    #[arg(long)]
+    pub verbose: bool,
+}
+
+#[derive(Serialize)]
+struct FileReport {
+    file: String,
+    /// Set when the file could not be read or parsed; then it has no cases.
+    error: Option<String>,
+    cases: Vec<CaseReport>,
+}
+
+#[derive(Serialize)]
+struct Report {
+    tolerances: Tolerances,
+    files: Vec<FileReport>,
+    passed: u64,
+    failed: u64,
+}
+
+/// Mismatches printed per case unless `--verbose`.
+const SHOWN: usize = 5;
+
+pub fn main(args: ConformanceArgs) -> ExitCode {
+    let tol = Tolerances {
+        value: args.tol_value,
+        distance_cm: args.tol_distance,
+        angle: args.tol_angle,
+    };
+    if ![tol.value, tol.distance_cm, tol.angle]
+        .iter()
+        .all(|t| t.is_finite() && *t >= 0.0)
+    {
+        eprintln!("launch conformance: tolerances must be finite and not negative");
+        println!("0 passed, 0 failed");
+        return ExitCode::from(2);
+    }
+    let base = Scenario::default_landmarks();
+    let mut report = Report {
+        tolerances: tol,
+        files: Vec::new(),
+        passed: 0,
+        failed: 0,
+    };
+    for path in &args.files {
+        let name = path.display().to_string();
+        let parsed = std::fs::read_to_string(path)
+            .map_err(|e| format!("{name}: cannot read the file: {e}"))
+            .and_then(|text| GoldenFile::parse(&text, &name).map_err(|e| e.to_string()));
+        let file = match parsed {
+            Ok(f) => f,
+            Err(e) => {
+                println!("{e}");
+                // A file that cannot be read counts as one failed case: nothing was checked.
+                report.failed += 1;
+                report.files.push(FileReport {
+                    file: name,
+                    error: Some(e),
+                    cases: Vec::new(),
+                });
+                continue;
+            }
+        };
+        println!("{name}: {} cases", file.cases.len());
+        let mut cases = Vec::new();
+        for case in &file.cases {
+            let r = run_case(&file, case, &base, &tol);
+            print_case(&r, args.verbose);
+            if r.passed() {
+                report.passed += 1;
+            } else {
+                report.failed += 1;
+            }
+            cases.push(r);
+        }
+        report.files.push(FileReport {
+            file: name,
+            error: None,
+            cases,
+        });
+    }
+    let mut code = if report.failed == 0 {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    };
+    if let Some(out) = &args.json {
+        let written = serde_json::to_string_pretty(&report)
+            .map_err(|e| e.to_string())
+            .and_then(|text| std::fs::write(out, text + "\n").map_err(|e| e.to_string()));
+        if let Err(e) = written {
+            eprintln!("launch conformance: cannot write {}: {e}", out.display());
+            code = ExitCode::from(2);
+        }
+    }
+    println!("{} passed, {} failed", report.passed, report.failed);
+    code
+}
+
+/// Runs one case through the world and compares every listed tick.
+fn run_case(file: &GoldenFile, case: &GoldenCase, base: &Scenario, tol: &Tolerances) -> CaseReport {
+    let mut report = CaseReport::new(&case.name);
+    let scenario = match case.scenario(file, base) {
+        Ok(s) => s,
+        Err(e) => {
+            report.error = Some(e.to_string());
+            return report;
+        }
+    };
+    let mut world = World::with_poses(&scenario, &case.poses());
+    let n = world.robot_count();
+    let mut frames = vec![SensorFrame::EMPTY; n];
+    let mut commands: Vec<Command> = (1..=n as u32).map(Command::idle).collect();
+    let mut expected = case.readings.iter().peekable();
+    while world.tick() < case.last_tick() {
+        let producing = world.tick() + 1;
+        for (k, cmd) in commands.iter_mut().enumerate() {
+            // The case's controller: wheels at 0, and from its first step on, its number
+            // in RAB byte 1 (so the step that produces tick 2 carries it).
+            cmd.tick = world.tick();
+            cmd.rab_payload = case.payload(k, producing);
+        }
+        if let Err(e) = world.step(&commands, &mut frames) {
+            report.error = Some(format!(
+                "{}: case `{}`: the world refused tick {producing}: {e}",
+                file.file, case.name
+            ));
+            return report;
+        }
+        let tick = world.tick();
+        if let Some(r) = expected.next_if(|r| r.tick == tick) {
+            for (k, want) in r.robots.iter().enumerate() {
+                let Some(want) = want else { continue };
+                let pose = world.bodies()[k].pose;
+                report.compare(
+                    tick,
+                    &case.robots[k].id,
+                    want,
+                    &frames[k],
+                    pose,
+                    &scenario.ground.offsets,
+                    tol,
+                );
+            }
+        }
+    }
+    report
+}
+
+fn print_case(r: &CaseReport, verbose: bool) {
+    let verdict = if r.passed() { "ok" } else { "FAILED" };
+    println!("  case {}: {verdict}", r.name);
+    if let Some(e) = &r.error {
+        println!("    refused: {e}");
+        return;
+    }
+    for sensor in SENSORS {
+        let Some(s) = r.sensors.get(sensor) else {
+            continue;
+        };
+        if s.readings == 0 && s.outside == 0 {
+            continue;
+        }
+        println!(
+            "    {sensor:<14} {:>4} readings, {:>3} outside, worst {}",
+            s.readings,
+            s.outside,
+            worst(&s.worst)
+        );
+    }
+    let shown = if verbose { usize::MAX } else { SHOWN };
+    for m in r.mismatches.iter().take(shown) {
+        let at = m.index.map(|i| format!("[{i}]")).unwrap_or_default();
+        println!(
+            "    tick {} {} {}{at}: {}",
+            m.tick, m.robot, m.sensor, m.what
+        );
+    }
+    if r.mismatches.len() > shown {
+        println!(
+            "    ... {} more (--verbose or --json to see all)",
+            r.mismatches.len() - shown
+        );
+    }
+}
+
+fn worst(w: &BTreeMap<String, f64>) -> String {
+    if w.is_empty() {
+        return "-".into();
+    }
+    w.iter()
+        .map(|(q, v)| format!("{q} {v:.2e}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}

@@ -1,0 +1,130 @@
+//! `launch conformance` end to end: the four golden files pass at the default tolerances, and
+//! malformed or impossible cases are refused with messages that say where.
+
+use std::path::PathBuf;
+use std::process::Output;
+
+use chainsim_tests::bin;
+
+/// ARGoS's golden readings: `CHAINSIM_ARGOS_GOLDEN`, or `shared/argos-golden` beside the
+/// repository.
+fn golden_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("CHAINSIM_ARGOS_GOLDEN") {
+        return PathBuf::from(d);
+    }
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/argos-golden")
+}
+
+fn golden(name: &str) -> PathBuf {
+    let p = golden_dir().join(format!("{name}.json"));
+    assert!(p.exists(), "golden file {} is missing", p.display());
+    p
+}
+
+fn conformance(args: &[&std::ffi::OsStr]) -> Output {
+    std::process::Command::new(bin("launch"))
+        .arg("conformance")
+        .args(args)
+        .output()
+        .expect("launch runs")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// A scratch file with `text`, unique to this test process.
+fn scratch(name: &str, text: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("chainsim-conformance-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let p = dir.join(name);
+    std::fs::write(&p, text).expect("write scratch file");
+    p
+}
+
+fn last_line(s: &str) -> &str {
+    s.lines().last().unwrap_or("")
+}
+
+#[test]
+fn all_golden_files_pass_at_default_tolerances() {
+    let files: Vec<PathBuf> = ["proximity", "ground", "rab", "scanner"]
+        .iter()
+        .map(|n| golden(n))
+        .collect();
+    let json = scratch("report.json", "");
+    let mut args: Vec<&std::ffi::OsStr> = files.iter().map(|p| p.as_os_str()).collect();
+    args.push("--json".as_ref());
+    args.push(json.as_os_str());
+    let out = conformance(&args);
+    let text = stdout(&out);
+    assert!(
+        out.status.success(),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(last_line(&text), "35 passed, 0 failed", "{text}");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).expect("json written")).expect("json");
+    assert_eq!(report["passed"], 35);
+    assert_eq!(report["files"].as_array().map(Vec::len), Some(4));
+    let rab_case = &report["files"][2]["cases"][4];
+    assert_eq!(rab_case["name"], "rab_line3_0.5");
+    assert!(rab_case["sensors"]["rab"]["readings"].as_u64() > Some(0));
+}
+
+#[test]
+fn a_tight_tolerance_fails_and_says_where() {
+    // The scanner's distances deviate from ARGoS's by ~1e-13 cm: a zero tolerance must catch it.
+    let f = golden("scanner");
+    let out = conformance(&[f.as_os_str(), "--tol-distance".as_ref(), "0".as_ref()]);
+    let text = stdout(&out);
+    assert!(!out.status.success());
+    assert!(text.contains("FAILED"), "{text}");
+    assert!(text.contains("distance_cm: ARGoS"), "{text}");
+    assert!(last_line(&text).ends_with("failed") && !last_line(&text).ends_with(" 0 failed"));
+}
+
+#[test]
+fn a_truncated_file_is_refused() {
+    let text = std::fs::read_to_string(golden("rab")).expect("read");
+    let cut = scratch("truncated.json", &text[..text.len() / 2]);
+    let out = conformance(&[cut.as_os_str()]);
+    let s = stdout(&out);
+    assert!(!out.status.success());
+    assert!(s.contains("truncated.json"), "{s}");
+    assert!(s.contains("not valid JSON"), "{s}");
+    assert_eq!(last_line(&s), "0 passed, 1 failed");
+}
+
+#[test]
+fn a_wrong_field_type_names_file_case_and_field() {
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(golden("ground")).expect("read"))
+            .expect("json");
+    v["cases"][1]["robots"][0]["x"] = serde_json::Value::String("far".into());
+    let bad = scratch("wrong_type.json", &v.to_string());
+    let out = conformance(&[bad.as_os_str()]);
+    let s = stdout(&out);
+    assert!(!out.status.success());
+    assert!(s.contains("wrong_type.json"), "{s}");
+    assert!(s.contains("case `ground_on_target_centre`"), "{s}");
+    assert!(s.contains("field `robots[0].x`"), "{s}");
+    assert!(s.contains("expected a number, found a string"), "{s}");
+}
+
+#[test]
+fn overlapping_robots_are_refused_but_other_cases_still_run() {
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(golden("rab")).expect("read")).expect("json");
+    // rab_pair_1.00: put fb2 10 cm from fb1, well inside its body.
+    assert_eq!(v["cases"][0]["name"], "rab_pair_1.00");
+    v["cases"][0]["robots"][1]["x"] = serde_json::json!(-0.65);
+    let bad = scratch("overlap.json", &v.to_string());
+    let out = conformance(&[bad.as_os_str()]);
+    let s = stdout(&out);
+    assert!(!out.status.success());
+    assert!(s.contains("case `rab_pair_1.00`"), "{s}");
+    assert!(s.contains("robot `fb2` overlaps robot `fb1`"), "{s}");
+    assert_eq!(last_line(&s), "9 passed, 1 failed", "{s}");
+}
