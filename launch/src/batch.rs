@@ -544,6 +544,12 @@ fn batch(args: BatchArgs) -> Result<ExitCode, BoxError> {
                 Err(e) => {
                     say(format!("batch: {} failed: {e}", job.label));
                     failures.push(format!("{}: {e}", job.label));
+                    // Three failures before any success is a setup problem (a missing
+                    // binary, a bad scenario), not bad luck: stop rather than fail every run.
+                    if recorded == 0 && failures.len() >= 3 && !drain.load(Ordering::SeqCst) {
+                        drain.store(true, Ordering::SeqCst);
+                        say("batch: stopping: every run so far has failed".into());
+                    }
                 }
             }
         }

@@ -300,7 +300,8 @@ fn study(md: &mut String, s: &StudyComparison, subset: Option<&str>) {
     .join(", ");
     let _ = writeln!(
         md,
-        "- **Correlation of completion time with robots in chain:** {}{}.",
+        "- **Correlation of completion time with robots in chain** ({} completed runs): {}{}.",
+        c.pairs,
         if tests.is_empty() {
             String::new()
         } else {
@@ -614,10 +615,10 @@ fn digests(md: &mut String, d: &DigestComparison) {
         );
     }
     let verdict = if d.common_runs == 0 {
-        "no run is recorded in both folders, so nothing was compared".to_string()
+        "No run is recorded in both folders, so nothing was compared".to_string()
     } else if d.differing.is_empty() {
         format!(
-            "all {} runs recorded in both folders have the same final-state digest: the runs \
+            "All {} runs recorded in both folders have the same final-state digest: the runs \
              are identical bit for bit",
             d.common_runs
         )

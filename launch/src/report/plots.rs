@@ -383,7 +383,8 @@ fn sweep_metric(
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(60)
-        .build_cartesian_2d(x_range(sweep), 0.0..top * 1.05)?;
+        // Headroom above the data for the legend, so it never hides a marker.
+        .build_cartesian_2d(x_range(sweep), 0.0..top * 1.3)?;
     chart
         .configure_mesh()
         .x_label_formatter(&short_label)
@@ -425,7 +426,9 @@ fn sweep_metric(
     let unknown: Vec<(f64, f64)> = stats
         .iter()
         .filter(|(_, s)| s.all_runs_median.is_none())
-        .map(|(v, _)| (*v, top))
+        // A censored time is beyond the limit, drawn at it; a missing count has no value,
+        // drawn on the axis.
+        .map(|(v, _)| (*v, if m.kind == Kind::Ticks { top } else { 0.0 }))
         .collect();
     if !unknown.is_empty() {
         chart
