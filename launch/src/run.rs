@@ -52,6 +52,7 @@ pub fn main(args: RunArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
         TransportKind::Shm => {
             let mut options = args.shm.options()?;
             options.world_args = args.faults.to_args();
+            options.world_args.extend(args.trace.to_args());
             crate::shm::run_shm_with(
                 &args.scenario,
                 args.seed,

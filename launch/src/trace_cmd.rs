@@ -36,10 +36,6 @@ impl TraceArgs {
 
     /// The same flags for a child process: the world server of a distributed run records
     /// the trace, since it holds the world.
-    #[allow(
-        dead_code,
-        reason = "for the shm runner, which passes them to the world server"
-    )]
     pub fn to_args(&self) -> Vec<String> {
         match &self.trace {
             Some(p) => vec![

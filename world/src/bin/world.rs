@@ -13,7 +13,7 @@ use clap::{Parser, ValueEnum};
 use protocol::services;
 use world::server::progress::{self, Progress, Sink};
 use world::server::{ServerOptions, ShmTransport, raise_fd_limit};
-use world::session::{self, RunResult, SessionConfig, StopAt};
+use world::session::{RunResult, SessionConfig, StopAt};
 use world::{FailureMode, Scenario, World};
 
 #[derive(Parser, Debug)]
@@ -56,6 +56,14 @@ struct Args {
     /// Write the result as one JSON object.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// Record the run into this trace file (for `launch snapshot` and `launch replay`): the
+    /// world server records, since it holds the world.
+    #[arg(long, value_name = "FILE")]
+    trace: Option<PathBuf>,
+    /// Record only every K-th tick (placement and the final tick are always recorded).
+    #[arg(long, value_name = "K", default_value_t = 1, requires = "trace",
+          value_parser = clap::value_parser!(u64).range(1..))]
+    trace_every: u64,
     /// Progress lines on stderr, once a second.
     #[arg(long)]
     progress: bool,
@@ -139,7 +147,12 @@ fn serve(args: &Args) -> Result<RunResult, Box<dyn Error>> {
         (false, true) => Sink::Stderr,
         (false, false) => Sink::Off,
     };
-    let result = session::run(
+    let trace = args
+        .trace
+        .as_ref()
+        .map(|p| world::trace::TraceOptions::new(p, args.trace_every));
+    let result = world::trace::run_session(
+        trace.as_ref(),
         &mut world,
         &mut transport,
         &config,
