@@ -6,6 +6,7 @@ mod cli;
 mod conformance;
 mod faults;
 mod inproc;
+mod latency_report;
 mod report;
 mod run;
 mod shm;

@@ -38,9 +38,12 @@ pub struct RunArgs {
     pub trace: crate::trace_cmd::TraceArgs,
     #[command(flatten)]
     pub shm: crate::shm::ShmArgs,
+    #[command(flatten)]
+    pub latency: crate::latency_report::LatencyArgs,
 }
 
 pub fn main(args: RunArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
+    let mut latency = None;
     let result = match args.transport {
         TransportKind::Inproc => crate::faults::run_inproc(
             &args.scenario,
@@ -53,17 +56,36 @@ pub fn main(args: RunArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
             let mut options = args.shm.options()?;
             options.world_args = args.faults.to_args();
             options.world_args.extend(args.trace.to_args());
-            crate::shm::run_shm_with(
+            options.latency = args.latency.enabled();
+            let (result, l) = crate::shm::run_shm_measured(
                 &args.scenario,
                 args.seed,
                 &options,
                 crate::faults::stop_on_signals(),
-            )?
+            )?;
+            latency = l;
+            result
         }
     };
     summary::print(&result);
     if let Some(path) = &args.json {
         summary::write_json(path, &result)?;
+    }
+    if let Some(l) = &latency {
+        print!("{}", crate::latency_report::table(l));
+        let out = crate::latency_report::outputs(
+            args.latency.latency_out.as_deref(),
+            args.json.as_deref(),
+        );
+        if let Some(out) = out {
+            crate::latency_report::write_all(l, &out)?;
+            println!(
+                "latency written to {}, {} and {}",
+                out.json.display(),
+                out.csv.display(),
+                out.svg.display()
+            );
+        }
     }
     if result.interrupted {
         return Ok(ExitCode::from(130));

@@ -10,6 +10,7 @@ pub mod body;
 pub mod digest;
 pub mod faults;
 pub mod geometry;
+pub mod latency;
 pub mod metrics;
 pub mod motion;
 pub mod placement;

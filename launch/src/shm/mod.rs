@@ -31,6 +31,7 @@ use nix::unistd::Pid;
 use protocol::control::ControlBlock;
 use protocol::services;
 use serde::Deserialize;
+use world::latency::LatencySummary;
 use world::server::progress::ProgressEvent;
 use world::session::RunResult;
 
@@ -77,6 +78,8 @@ pub struct ShmOptions {
     pub misbehave: HashMap<u32, String>,
     /// More flags for the world (fault schedules).
     pub world_args: Vec<String>,
+    /// Issue 6: have the world measure latencies ([`run_shm_measured`] returns them).
+    pub latency: bool,
 }
 
 impl ShmArgs {
@@ -97,6 +100,7 @@ impl ShmArgs {
             controller: self.controller,
             misbehave,
             world_args: Vec::new(),
+            latency: false,
         })
     }
 }
@@ -125,6 +129,16 @@ pub fn run_shm_with(
     options: &ShmOptions,
     stop: &AtomicBool,
 ) -> Result<RunResult, Box<dyn Error>> {
+    run_shm_measured(args, seed, options, stop).map(|(r, _)| r)
+}
+
+/// One distributed run, with the world's latency summary when `options.latency` is set.
+pub fn run_shm_measured(
+    args: &ScenarioArgs,
+    seed: u64,
+    options: &ShmOptions,
+    stop: &AtomicBool,
+) -> Result<(RunResult, Option<LatencySummary>), Box<dyn Error>> {
     let run = options.run_id.clone().unwrap_or_else(fresh_run_id);
     services::validate_run_id(&run)?;
     let scenario = args.scenario()?;
@@ -134,7 +148,8 @@ pub fn run_shm_with(
     for id in 1..=scenario.robots.count {
         procs.start_agent(id)?;
     }
-    procs.supervise(stop)
+    let result = procs.supervise(stop)?;
+    Ok((result, procs.latency.take().map(|l| *l)))
 }
 
 /// Unique on this machine for as long as it matters: pid and time.
@@ -187,6 +202,7 @@ enum Event {
     Ready,
     Progress(ProgressEvent),
     Result(Box<RunResult>),
+    Latency(Box<LatencySummary>),
     Respawn { robot: u32 },
     Closed,
 }
@@ -208,6 +224,9 @@ fn read_events(stdout: ChildStdout) -> Receiver<Event> {
                 "result" => serde_json::from_str(body)
                     .ok()
                     .map(|r| Event::Result(Box::new(r))),
+                "latency" => serde_json::from_str(body)
+                    .ok()
+                    .map(|l| Event::Latency(Box::new(l))),
                 "respawn" => serde_json::from_str::<RespawnEvent>(body)
                     .ok()
                     .map(|r| Event::Respawn { robot: r.robot }),
@@ -236,6 +255,7 @@ struct Procs {
     world: Option<Child>,
     events: Option<Receiver<Event>>,
     agents: Vec<(u32, Child)>,
+    latency: Option<Box<LatencySummary>>,
 }
 
 impl Procs {
@@ -247,6 +267,7 @@ impl Procs {
             world: None,
             events: None,
             agents: Vec::new(),
+            latency: None,
         }
     }
 
@@ -259,6 +280,7 @@ impl Procs {
             .args(["--until", until_flag(args)])
             .args(["--on-failure", on_failure_flag(args)])
             .args(&self.options.world_args)
+            .args(self.options.latency.then_some("--latency"))
             .env("CHAINSIM_PARENT_PID", std::process::id().to_string())
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
@@ -344,6 +366,7 @@ impl Procs {
                     eprintln!("[{}] {}", self.run, p.line())
                 }
                 Ok(Event::Result(r)) => result = Some(r),
+                Ok(Event::Latency(l)) => self.latency = Some(l),
                 Ok(Event::Respawn { robot }) => {
                     // Fault hook (issue 5): the world freed the robot's slot for a new agent.
                     self.reap_agent(robot);
@@ -376,6 +399,7 @@ impl Procs {
             while let Ok(e) = rx.recv_timeout(Duration::from_millis(500)) {
                 match e {
                     Event::Result(r) => result = Some(r),
+                    Event::Latency(l) => self.latency = Some(l),
                     Event::Closed => break,
                     _ => {}
                 }

@@ -11,6 +11,7 @@ use std::time::Duration;
 
 use clap::{Parser, ValueEnum};
 use protocol::services;
+use world::latency::LatencySummary;
 use world::server::progress::{self, Progress, Sink};
 use world::server::{ServerOptions, ShmTransport, raise_fd_limit};
 use world::session::{RunResult, SessionConfig, StopAt};
@@ -71,6 +72,13 @@ struct Args {
     /// launcher.
     #[arg(long, hide = true)]
     events: bool,
+    /// Measure latencies (issue 6): a `latency {..}` event for the launcher, and the summary
+    /// as JSON with `--latency-json`.
+    #[arg(long)]
+    latency: bool,
+    /// Write the latency summary (`world::latency::LatencySummary`) as JSON.
+    #[arg(long, value_name = "PATH", requires = "latency")]
+    latency_json: Option<PathBuf>,
     /// Faults to inject (issue 5); `--deadline` above is the hang deadline.
     #[command(flatten)]
     faults: world::faults::FaultFlags,
@@ -101,7 +109,7 @@ fn main() -> ExitCode {
         tracing::warn!("cleanup of run {}: {e}", args.run);
     }
     match outcome {
-        Ok(result) => match report(&args, &result) {
+        Ok((result, latency)) => match report(&args, &result, latency.as_ref()) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => fail(&*e),
         },
@@ -109,7 +117,7 @@ fn main() -> ExitCode {
     }
 }
 
-fn serve(args: &Args) -> Result<RunResult, Box<dyn Error>> {
+fn serve(args: &Args) -> Result<(RunResult, Option<LatencySummary>), Box<dyn Error>> {
     die_with_launcher();
     stop_on_signals()?;
     raise_fd_limit()?;
@@ -129,6 +137,9 @@ fn serve(args: &Args) -> Result<RunResult, Box<dyn Error>> {
         progress::emit("ready", &std::process::id());
     }
     transport.inner_mut().await_agents(&STOP)?;
+    if args.latency {
+        transport.inner_mut().enable_latency();
+    }
     let config = SessionConfig {
         seed: args.seed,
         max_ticks: args.max_ticks,
@@ -160,8 +171,9 @@ fn serve(args: &Args) -> Result<RunResult, Box<dyn Error>> {
         &mut Progress::new(sink),
         &STOP,
     )?;
+    let latency = transport.inner_mut().latency_summary();
     transport.finish();
-    Ok(result)
+    Ok((result, latency))
 }
 
 fn load_scenario(args: &Args) -> Result<Scenario, Box<dyn Error>> {
@@ -180,7 +192,18 @@ fn load_scenario(args: &Args) -> Result<Scenario, Box<dyn Error>> {
     })
 }
 
-fn report(args: &Args, result: &RunResult) -> Result<(), Box<dyn Error>> {
+fn report(
+    args: &Args,
+    result: &RunResult,
+    latency: Option<&LatencySummary>,
+) -> Result<(), Box<dyn Error>> {
+    if let (Some(path), Some(l)) = (&args.latency_json, latency) {
+        std::fs::write(path, serde_json::to_string_pretty(l)? + "\n")?;
+    }
+    if let (true, Some(l)) = (args.events, latency) {
+        // Before the result: the launcher stops reading once it has the result.
+        progress::emit("latency", l);
+    }
     if let Some(path) = &args.json {
         let tmp = path.with_extension("json.tmp");
         let mut f = std::fs::File::create(&tmp)?;

@@ -38,6 +38,7 @@ use iceoryx2::prelude::*;
 use protocol::control::{self, ControlBlock, Wake};
 use protocol::{Command, ControllerParams, SNAPSHOT_BYTES, SensorFrame, services};
 
+use crate::latency::{AgentSample, LatencyRecorder, LatencySummary};
 use crate::session::{LossCause, RobotLoss, Transport, TransportError};
 
 pub use procs::{monotonic_ns, raise_fd_limit};
@@ -110,6 +111,17 @@ pub struct ShmTransport {
     /// Snapshots with a length beyond the buffer, repaired to "no snapshot".
     malformed_snapshots: u64,
     finished: bool,
+    /// Issue 6: latency measurement, when enabled.
+    latency: Option<Latency>,
+}
+
+/// The world's side of latency measurement: the recorder, and per robot the publish time of
+/// its current frame.
+struct Latency {
+    recorder: LatencyRecorder,
+    published_ns: Vec<u64>,
+    /// When the previous exchange ended: the gap to the next one is the world's own work.
+    last_end_ns: Option<u64>,
 }
 
 impl ShmTransport {
@@ -168,6 +180,7 @@ impl ShmTransport {
             logged: vec![Logged::default(); robots as usize],
             malformed_snapshots: 0,
             finished: false,
+            latency: None,
         })
     }
 
@@ -252,21 +265,38 @@ impl ShmTransport {
         }
     }
 
+    /// Issue 6: measure latencies from now on (see [`crate::latency`]). Only timestamps the
+    /// frames and commands carry anyway are read; the simulation never sees any of it.
+    pub fn enable_latency(&mut self) {
+        self.latency = Some(Latency {
+            recorder: LatencyRecorder::new(self.name(), self.robots),
+            published_ns: vec![0; self.robots],
+            last_end_ns: None,
+        });
+    }
+
+    /// The latencies measured so far, if enabled.
+    pub fn latency_summary(&self) -> Option<LatencySummary> {
+        self.latency.as_ref().map(|l| l.recorder.summary())
+    }
+
     /// Snapshots repaired so far (length beyond the buffer).
     pub fn malformed_snapshots(&self) -> u64 {
         self.malformed_snapshots
     }
 
-    fn publish(&mut self, i: usize, frame: &SensorFrame) -> Result<(), TransportError> {
+    /// Publishes robot index `i`'s frame; returns its publish timestamp.
+    fn publish(&mut self, i: usize, frame: &SensorFrame) -> Result<u64, TransportError> {
         let sample = self.frames[i]
             .loan_uninit()
             .map_err(|e| TransportError::Failed(format!("loan for robot {}: {e:?}", i + 1)))?;
         let mut sample = sample.write_payload(*frame);
-        sample.payload_mut().timing.world_publish_ns = monotonic_ns();
+        let now = monotonic_ns();
+        sample.payload_mut().timing.world_publish_ns = now;
         sample
             .send()
             .map_err(|e| TransportError::Failed(format!("frame to robot {}: {e:?}", i + 1)))?;
-        Ok(())
+        Ok(now)
     }
 
     /// Robot index `i`'s answer to `tick`: the sample for this tick if there is one, else the
@@ -344,15 +374,26 @@ impl Transport for ShmTransport {
     ) -> Result<Vec<RobotLoss>, TransportError> {
         let mut pending: Vec<usize> = (0..self.robots).filter(|&i| live[i]).collect();
         self.control.arm(tick, pending.len() as u32);
+        let measuring = self.latency.is_some();
+        let mut first_publish_ns = 0;
         for &i in &pending {
-            self.publish(i, &frames[i])?;
+            let at = self.publish(i, &frames[i])?;
+            if let Some(l) = self.latency.as_mut() {
+                l.published_ns[i] = at;
+                if first_publish_ns == 0 {
+                    first_publish_ns = at;
+                }
+            }
         }
         let published = Instant::now();
         self.control.ring();
         let mut losses = Vec::new();
         let mut answered = Vec::with_capacity(pending.len());
+        // Issue 6: when the world saw each arrival (one clock read per look, not per robot).
+        let mut received_ns: Vec<(usize, u64)> = Vec::new();
         loop {
             let bell = self.control.world_bell();
+            let seen = answered.len();
             pending.retain(|&i| {
                 let done = self.control.arrived(i) == tick;
                 if done {
@@ -360,6 +401,10 @@ impl Transport for ShmTransport {
                 }
                 !done
             });
+            if measuring && answered.len() > seen {
+                let now = monotonic_ns();
+                received_ns.extend(answered[seen..].iter().map(|&i| (i, now)));
+            }
             if pending.is_empty() {
                 break;
             }
@@ -398,11 +443,36 @@ impl Transport for ShmTransport {
                 });
             }
         }
+        // Issue 6: the barrier ends with the last receipt (or the give-up), and the world's
+        // own work is the gap since the previous exchange ended.
+        let tick_times = self.latency.as_mut().map(|l| {
+            let end = received_ns
+                .iter()
+                .map(|&(_, t)| t)
+                .max()
+                .unwrap_or_else(monotonic_ns);
+            let step = l.last_end_ns.map(|e| first_publish_ns.saturating_sub(e));
+            l.last_end_ns = Some(end);
+            (step, end.saturating_sub(first_publish_ns))
+        });
         answered.sort_unstable();
-        for i in answered {
+        received_ns.sort_unstable();
+        for (k, i) in answered.into_iter().enumerate() {
             match self.take_command(i, tick)? {
                 Some(mut c) => {
                     self.inspect(i, tick, &mut c);
+                    if let Some(l) = self.latency.as_mut() {
+                        l.recorder.record_agent(
+                            i,
+                            &AgentSample {
+                                world_publish_ns: l.published_ns[i],
+                                frame_received_ns: c.timing.frame_received_ns,
+                                compute_ns: c.timing.compute_ns,
+                                command_published_ns: c.timing.command_published_ns,
+                                world_received_ns: received_ns[k].1,
+                            },
+                        );
+                    }
                     commands[i] = c;
                 }
                 None => {
@@ -411,6 +481,9 @@ impl Transport for ShmTransport {
                     tracing::warn!(robot = i + 1, tick, "arrival without a command");
                 }
             }
+        }
+        if let (Some(l), Some((step, barrier))) = (self.latency.as_mut(), tick_times) {
+            l.recorder.record_tick(step, barrier);
         }
         Ok(losses)
     }
