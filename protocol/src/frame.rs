@@ -92,17 +92,28 @@ impl SensorFrame {
         rab_len: 0,
         rab_overflow: 0,
         _reserved: 0,
-        proximity: [ProximityReading { value: 0.0, angle: 0.0 }; PROXIMITY_SENSORS],
+        proximity: [ProximityReading {
+            value: 0.0,
+            angle: 0.0,
+        }; PROXIMITY_SENSORS],
         ground: [1.0; GROUND_SENSORS],
-        scanner_short: [ScanReading { angle: 0.0, distance_cm: 0.0 }; SCANNER_CAPACITY],
-        scanner_long: [ScanReading { angle: 0.0, distance_cm: 0.0 }; SCANNER_CAPACITY],
+        scanner_short: [ScanReading {
+            angle: 0.0,
+            distance_cm: 0.0,
+        }; SCANNER_CAPACITY],
+        scanner_long: [ScanReading {
+            angle: 0.0,
+            distance_cm: 0.0,
+        }; SCANNER_CAPACITY],
         rab: [RabReading {
             range_cm: 0.0,
             bearing: 0.0,
             data: [0; RAB_PAYLOAD_BYTES],
             _reserved: [0; 6],
         }; RAB_CAPACITY],
-        timing: FrameTiming { world_publish_ns: 0 },
+        timing: FrameTiming {
+            world_publish_ns: 0,
+        },
     };
 
     pub fn scanner_short(&self) -> &[ScanReading] {

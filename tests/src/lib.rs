@@ -104,7 +104,10 @@ pub fn leftover_processes(run: &str) -> Vec<String> {
     let me = std::process::id().to_string();
     for e in entries.flatten() {
         let name = e.file_name();
-        let Some(pid) = name.to_str().filter(|s| s.chars().all(|c| c.is_ascii_digit())) else {
+        let Some(pid) = name
+            .to_str()
+            .filter(|s| s.chars().all(|c| c.is_ascii_digit()))
+        else {
             continue;
         };
         if pid == me {
