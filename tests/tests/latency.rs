@@ -1,0 +1,112 @@
+//! Latency measurement end to end (issue 6), with real processes: measuring never changes the
+//! run, the summary holds one sample per live agent per tick, and its files are written and
+//! parse with every field.
+
+use std::path::PathBuf;
+use std::process::{Command, Output, Stdio};
+
+use chainsim_tests::{bin, leftover_files, leftover_processes, run_id};
+use serde_json::Value;
+
+fn scratch() -> PathBuf {
+    let exe = std::env::current_exe().unwrap();
+    let dir = exe
+        .ancestors()
+        .nth(3)
+        .unwrap()
+        .join("test-scratch")
+        .join("latency");
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn text(out: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
+}
+
+/// One `launch run` over shm; returns its output and result JSON.
+fn run(run: &str, robots: u32, ticks: u64, extra: &[&str]) -> (Output, Value) {
+    let json = scratch().join(format!("{run}.json"));
+    let out = Command::new(bin("launch"))
+        .args(["run", "--transport", "shm", "--until", "never", "--quiet"])
+        .args(["--robots", &robots.to_string()])
+        .args(["--max-ticks", &ticks.to_string()])
+        .args(["--seed", "3", "--run-id", run])
+        .arg("--json")
+        .arg(&json)
+        .args(extra)
+        .env("RUST_LOG", "warn")
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "launch run failed:\n{}", text(&out));
+    let v = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert!(leftover_files(run).is_empty(), "{:?}", leftover_files(run));
+    assert!(leftover_processes(run).is_empty());
+    (out, v)
+}
+
+#[test]
+fn measuring_does_not_change_the_digest_and_counts_one_sample_per_agent_per_tick() {
+    let (robots, ticks) = (6u32, 800u64);
+    let off = run_id("latencyoff");
+    let on = run_id("latencyon");
+    let out_dir = scratch().join(format!("{on}-files"));
+    let _ = std::fs::remove_dir_all(&out_dir);
+    let (plain_out, plain) = run(&off, robots, ticks, &["--no-latency"]);
+    let (measured_out, measured) = run(
+        &on,
+        robots,
+        ticks,
+        &["--latency", "--latency-out", out_dir.to_str().unwrap()],
+    );
+    assert_eq!(plain["digest"], measured["digest"]);
+    assert_eq!(plain["ticks"], measured["ticks"]);
+    assert!(!text(&plain_out).contains("latency ("));
+    let printed = text(&measured_out);
+    assert!(
+        printed.contains("barrier") && printed.contains("slowest agents"),
+        "{printed}"
+    );
+
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("latency.json")).unwrap())
+            .unwrap();
+    // The session exchanges after every tick but the last.
+    let exchanges = ticks - 1;
+    assert_eq!(summary["ticks"], exchanges);
+    assert_eq!(summary["samples"], exchanges * robots as u64);
+    assert_eq!(summary["robots"], robots);
+    for key in ["transport", "metrics", "agents", "slowest"] {
+        assert!(summary.get(key).is_some(), "missing {key}");
+    }
+    for m in summary["metrics"].as_array().unwrap() {
+        let name = m["metric"].as_str().unwrap();
+        let expect = match name {
+            "barrier" => exchanges,
+            "world_step" => exchanges - 1,
+            _ => exchanges * robots as u64,
+        };
+        assert_eq!(m["count"], expect, "{name}");
+        for key in ["p50_us", "p90_us", "p99_us", "p999_us", "max_us", "cdf"] {
+            assert!(m.get(key).is_some(), "{name} lacks {key}");
+        }
+        assert!(m["p50_us"].as_f64().unwrap() <= m["max_us"].as_f64().unwrap());
+    }
+    let agents = summary["agents"].as_array().unwrap();
+    assert_eq!(agents.len(), robots as usize);
+    for a in agents {
+        assert_eq!(a["samples"], exchanges);
+        for m in ["round_trip", "compute", "transport", "wake", "answer"] {
+            assert_eq!(a[m]["count"], exchanges, "robot {} {m}", a["robot"]);
+        }
+    }
+    let csv = std::fs::read_to_string(out_dir.join("latency.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 7 + robots as usize * 5);
+    let svg = std::fs::read_to_string(out_dir.join("latency.svg")).unwrap();
+    assert!(svg.starts_with("<svg"));
+}
