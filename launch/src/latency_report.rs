@@ -18,8 +18,8 @@ pub struct LatencyArgs {
     /// barrier and world step, per agent and overall. On by default; it costs well under 2 %.
     #[arg(long, overrides_with = "no_latency")]
     pub latency: bool,
-    /// Do not measure latencies.
-    #[arg(long)]
+    /// Do not measure latencies (the last of `--latency` and `--no-latency` wins).
+    #[arg(long, overrides_with = "latency")]
     pub no_latency: bool,
     /// Write latency.json, latency.csv and latency.svg into this folder (default: beside
     /// `--json`, when given).
@@ -28,10 +28,9 @@ pub struct LatencyArgs {
 }
 
 impl LatencyArgs {
-    /// Whether to measure: on unless `--no-latency` (an explicit `--latency` wins when it
-    /// comes last).
+    /// Whether to measure: on unless `--no-latency` came last.
     pub fn enabled(&self) -> bool {
-        self.latency || !self.no_latency
+        !self.no_latency
     }
 }
 
