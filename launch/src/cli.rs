@@ -6,7 +6,11 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use world::{FailureMode, Scenario, session::StopAt};
 
 #[derive(Parser)]
-#[command(name = "launch", version, about = "Chain-formation experiments: runs, faults, latency, batches")]
+#[command(
+    name = "launch",
+    version,
+    about = "Chain-formation experiments: runs, faults, latency, batches"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -16,6 +20,8 @@ pub struct Cli {
 pub enum Command {
     /// Run one experiment.
     Run(crate::run::RunArgs),
+    /// Many chaos runs back to back: counts kills, world hangs, crashes and leaked files.
+    Soak(crate::soak::SoakArgs),
     /// Draw one tick of a trace (`run --trace`) as an SVG picture.
     Snapshot(crate::trace_cmd::SnapshotArgs),
     /// Turn a trace into one self-contained HTML page that plays the run.

@@ -10,6 +10,7 @@ mod latency_report;
 mod report;
 mod run;
 mod shm;
+mod soak;
 mod stats;
 mod summary;
 mod trace_cmd;
@@ -23,6 +24,7 @@ fn main() -> ExitCode {
     cli::init_tracing();
     let outcome = match cli.command {
         cli::Command::Run(args) => run::main(args),
+        cli::Command::Soak(args) => soak::main(args),
         cli::Command::Snapshot(args) => trace_cmd::snapshot(args),
         cli::Command::Replay(args) => trace_cmd::replay(args),
         cli::Command::Batch(args) => batch::main(args),

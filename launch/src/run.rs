@@ -5,8 +5,8 @@ use std::process::ExitCode;
 use std::sync::atomic::AtomicBool;
 
 use clap::{Args, ValueEnum};
-use world::session::{self, RunResult, SessionConfig, Unobserved};
 use world::World;
+use world::session::{self, RunResult, SessionConfig, Unobserved};
 
 use crate::cli::ScenarioArgs;
 use crate::inproc::InprocTransport;
