@@ -124,6 +124,16 @@ impl From<OnFailure> for FailureMode {
 }
 
 impl ScenarioArgs {
+    /// How a run of these arguments ends, for `session::run`.
+    pub fn session_config(&self, seed: u64) -> world::session::SessionConfig {
+        world::session::SessionConfig {
+            seed,
+            max_ticks: self.max_ticks,
+            until: self.until.into(),
+            failure_mode: self.on_failure.into(),
+        }
+    }
+
     /// The scenario with every override applied, the variant's included.
     pub fn scenario(&self) -> Result<Scenario, world::scenario::ScenarioError> {
         let mut overrides = Vec::new();

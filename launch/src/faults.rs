@@ -189,7 +189,7 @@ pub fn run_inproc(
     stop: &AtomicBool,
 ) -> Result<world::session::RunResult, Box<dyn std::error::Error>> {
     use world::World;
-    use world::session::{SessionConfig, Unobserved};
+    use world::session::Unobserved;
 
     let scenario = args.scenario()?;
     let mut world = World::new(&scenario, seed)?;
@@ -197,12 +197,7 @@ pub fn run_inproc(
     let schedule = faults.schedule(robots)?;
     let inner = InprocTransport::new(robots, &scenario.controller, seed);
     let mut transport = FaultyInproc::new(inner, schedule, seed, robots, &scenario.controller);
-    let config = SessionConfig {
-        seed,
-        max_ticks: args.max_ticks,
-        until: args.until.into(),
-        failure_mode: args.on_failure.into(),
-    };
+    let config = args.session_config(seed);
     Ok(world::trace::run_session(
         trace,
         &mut world,

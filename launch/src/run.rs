@@ -6,7 +6,7 @@ use std::sync::atomic::AtomicBool;
 
 use clap::{Args, ValueEnum};
 use world::World;
-use world::session::{self, RunResult, SessionConfig, Unobserved};
+use world::session::{self, RunResult, Unobserved};
 
 use crate::cli::ScenarioArgs;
 use crate::inproc::InprocTransport;
@@ -103,12 +103,7 @@ pub fn run_inproc(
     let mut world = World::new(&scenario, seed)?;
     let mut transport =
         InprocTransport::new(world.robot_count() as u32, &scenario.controller, seed);
-    let config = SessionConfig {
-        seed,
-        max_ticks: args.max_ticks,
-        until: args.until.into(),
-        failure_mode: args.on_failure.into(),
-    };
+    let config = args.session_config(seed);
     let result = session::run(
         &mut world,
         &mut transport,

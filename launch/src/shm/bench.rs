@@ -17,7 +17,7 @@ use clap::Args;
 use serde::Serialize;
 use world::World;
 use world::latency::{LatencySummary, Metric, TimedTransport};
-use world::session::{self, RunResult, SessionConfig, Unobserved};
+use world::session::{self, RunResult, Unobserved};
 
 use super::{AgentController, ShmOptions, run_shm_measured};
 use crate::cli::{ScenarioArgs, Until};
@@ -143,12 +143,7 @@ fn inproc_timed(
     let n = world.robot_count();
     let inner = InprocTransport::new(n as u32, &scenario.controller, seed);
     let mut transport = TimedTransport::new(inner, n);
-    let config = SessionConfig {
-        seed,
-        max_ticks: args.max_ticks,
-        until: args.until.into(),
-        failure_mode: args.on_failure.into(),
-    };
+    let config = args.session_config(seed);
     let result = session::run(
         &mut world,
         &mut transport,
