@@ -89,6 +89,10 @@ pub struct ScenarioArgs {
     /// What a failed robot's body becomes.
     #[arg(long, value_enum, default_value_t = OnFailure::Inert)]
     pub on_failure: OnFailure,
+    /// Threads the world senses a tick on (0: one per CPU, or the CPUs shared out among a
+    /// batch's jobs). The run is the same bit for bit whatever the count.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub world_threads: usize,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -124,6 +128,25 @@ impl From<OnFailure> for FailureMode {
 }
 
 impl ScenarioArgs {
+    /// The world's sensing threads: `--world-threads`, or one per CPU.
+    pub fn world_threads(&self) -> usize {
+        match self.world_threads {
+            0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+            n => n,
+        }
+    }
+
+    /// A world for these arguments, sensing on [`ScenarioArgs::world_threads`] threads.
+    pub fn world(
+        &self,
+        scenario: &Scenario,
+        seed: u64,
+    ) -> Result<world::World, world::sim::WorldError> {
+        let mut world = world::World::new(scenario, seed)?;
+        world.set_threads(self.world_threads())?;
+        Ok(world)
+    }
+
     /// How a run of these arguments ends, for `session::run`.
     pub fn session_config(&self, seed: u64) -> world::session::SessionConfig {
         world::session::SessionConfig {

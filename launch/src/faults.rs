@@ -188,11 +188,10 @@ pub fn run_inproc(
     trace: Option<&world::trace::TraceOptions>,
     stop: &AtomicBool,
 ) -> Result<world::session::RunResult, Box<dyn std::error::Error>> {
-    use world::World;
     use world::session::Unobserved;
 
     let scenario = args.scenario()?;
-    let mut world = World::new(&scenario, seed)?;
+    let mut world = args.world(&scenario, seed)?;
     let robots = world.robot_count() as u32;
     let schedule = faults.schedule(robots)?;
     let inner = InprocTransport::new(robots, &scenario.controller, seed);

@@ -5,7 +5,6 @@ use std::process::ExitCode;
 use std::sync::atomic::AtomicBool;
 
 use clap::{Args, ValueEnum};
-use world::World;
 use world::session::{self, RunResult, Unobserved};
 
 use crate::cli::ScenarioArgs;
@@ -100,7 +99,7 @@ pub fn run_inproc(
     stop: &AtomicBool,
 ) -> Result<RunResult, Box<dyn std::error::Error>> {
     let scenario = args.scenario()?;
-    let mut world = World::new(&scenario, seed)?;
+    let mut world = args.world(&scenario, seed)?;
     let mut transport =
         InprocTransport::new(world.robot_count() as u32, &scenario.controller, seed);
     let config = args.session_config(seed);

@@ -4,6 +4,9 @@
 //! landmarks arena side by side, 50 robots in each nest. The budget is 150 us for 50 robots
 //! and at most 12 times that for 500.
 //!
+//! The whole step is also timed with sensing shared by two threads, as the world server runs
+//! it (its agents wait while it steps, so both cores are free).
+//!
 //! `cargo bench -p world --bench tick`
 
 use std::hint::black_box;
@@ -105,13 +108,18 @@ fn sensing(c: &mut Criterion) {
 }
 
 fn world_step(c: &mut Criterion) {
-    for tiles in [1, 10] {
+    for (tiles, threads) in [(1, 1), (1, 2), (10, 1), (10, 2)] {
         let (s, poses) = crowd(tiles);
         let mut world = World::with_poses(&s, &poses);
+        world.set_threads(threads).expect("sensing threads");
         let n = world.robot_count();
         let mut frames = vec![SensorFrame::EMPTY; n];
         let mut commands: Vec<Command> = (1..=n as u32).map(Command::idle).collect();
-        c.bench_function(&format!("world step {n} robots"), |b| {
+        let name = match threads {
+            1 => format!("world step {n} robots"),
+            t => format!("world step {n} robots, {t} sensing threads"),
+        };
+        c.bench_function(&name, |b| {
             b.iter(|| {
                 let t = world.tick();
                 for (k, cmd) in commands.iter_mut().enumerate() {

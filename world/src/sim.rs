@@ -21,6 +21,8 @@ pub enum WorldError {
     FrameCount { expected: usize, got: usize },
     #[error("robot {0} does not exist")]
     NoSuchRobot(u32),
+    #[error("{0}")]
+    Threads(String),
 }
 
 /// Commands the world refused or repaired, by reason. A distributed run reports them; a
@@ -98,6 +100,17 @@ impl World {
             in_chain: vec![false; n],
             issues: CommandIssues::default(),
         }
+    }
+
+    /// Senses each tick on `threads` threads (see [`SensorRig::set_threads`]): the run is the
+    /// same bit for bit whatever the count, only faster where cores are free.
+    pub fn set_threads(&mut self, threads: usize) -> Result<(), WorldError> {
+        self.rig.set_threads(threads).map_err(WorldError::Threads)
+    }
+
+    /// Threads a tick's sensing runs on.
+    pub fn threads(&self) -> usize {
+        self.rig.threads()
     }
 
     /// One tick, in ARGoS's order: apply the commands of the previous controller step (wheels
@@ -240,5 +253,52 @@ impl World {
 
     pub fn command_issues(&self) -> CommandIssues {
         self.issues
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Steps a crowded nest with commands that keep robots turning and bumping, and returns
+    /// every frame of every tick as text (Debug of f64 tells -0.0 from 0.0) and the digest.
+    fn run(threads: usize, ticks: u64) -> (Vec<String>, String) {
+        let mut s = Scenario::default_landmarks();
+        s.robots.count = 60;
+        let mut world = World::new(&s, 7).unwrap();
+        world.set_threads(threads).unwrap();
+        assert_eq!(world.threads(), threads.max(1));
+        let n = world.robot_count();
+        let mut frames = vec![SensorFrame::EMPTY; n];
+        let mut commands: Vec<Command> = (1..=n as u32).map(Command::idle).collect();
+        let mut seen = Vec::new();
+        for _ in 0..ticks {
+            let t = world.tick();
+            for (k, c) in commands.iter_mut().enumerate() {
+                c.tick = t;
+                let phase = ((t as usize + 3 * k) / 40) % 4;
+                (c.left_cm_s, c.right_cm_s) =
+                    [(10.0, 10.0), (8.0, 12.0), (10.0, -10.0), (12.0, 9.0)][phase];
+                c.rab_payload[0] = (k + 1) as u8;
+                c.rab_payload[1] = t as u8;
+            }
+            if t == ticks / 2 {
+                world.fail(5, FailureMode::Inert).unwrap();
+            }
+            world.step(&commands, &mut frames).unwrap();
+            seen.push(format!("{frames:?}"));
+        }
+        (seen, world.digest_hex())
+    }
+
+    #[test]
+    fn sensing_threads_change_nothing() {
+        let (one, d1) = run(1, 120);
+        let (two, d2) = run(2, 120);
+        let (three, d3) = run(3, 120);
+        for (t, ((a, b), c)) in one.iter().zip(&two).zip(&three).enumerate() {
+            assert!(a == b && a == c, "frames differ at tick {}", t + 1);
+        }
+        assert_eq!((&d1, &d1), (&d2, &d3));
     }
 }

@@ -31,6 +31,7 @@ use nix::unistd::Pid;
 use protocol::control::ControlBlock;
 use protocol::services;
 use serde::Deserialize;
+use world::Scenario;
 use world::latency::LatencySummary;
 use world::server::progress::ProgressEvent;
 use world::session::RunResult;
@@ -139,9 +140,21 @@ pub fn run_shm_measured(
     options: &ShmOptions,
     stop: &AtomicBool,
 ) -> Result<(RunResult, Option<LatencySummary>), Box<dyn Error>> {
+    run_shm_scenario(args, &args.scenario()?, seed, options, stop)
+}
+
+/// [`run_shm_measured`] of a scenario already resolved (the bench's scaled arenas): the world
+/// gets `scenario` instead of `args`' own, and `args` give only the tick limit, the variant's
+/// name, the stop condition and the failure mode.
+pub fn run_shm_scenario(
+    args: &ScenarioArgs,
+    scenario: &Scenario,
+    seed: u64,
+    options: &ShmOptions,
+    stop: &AtomicBool,
+) -> Result<(RunResult, Option<LatencySummary>), Box<dyn Error>> {
     let run = options.run_id.clone().unwrap_or_else(fresh_run_id);
     services::validate_run_id(&run)?;
-    let scenario = args.scenario()?;
     let mut procs = Procs::new(&run, Binaries::locate()?, options);
     procs.start_world(args, seed, &scenario.to_toml_string())?;
     procs.await_ready(stop)?;
@@ -279,6 +292,7 @@ impl Procs {
             .args(["--variant", args.variant.name()])
             .args(["--until", until_flag(args)])
             .args(["--on-failure", on_failure_flag(args)])
+            .args(["--threads", &args.world_threads().to_string()])
             .args(&self.options.world_args)
             .args(self.options.latency.then_some("--latency"))
             .env("CHAINSIM_PARENT_PID", std::process::id().to_string())

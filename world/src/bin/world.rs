@@ -48,6 +48,10 @@ struct Args {
     until: Until,
     #[arg(long, value_enum, default_value_t = OnFailure::Inert)]
     on_failure: OnFailure,
+    /// Threads the world senses a tick on (0: one per CPU): its agents wait while it steps,
+    /// so the cores are free. The run is the same bit for bit whatever the count.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    threads: usize,
     /// Seconds to wait for every agent to join.
     #[arg(long, default_value_t = 20.0)]
     join_timeout: f64,
@@ -123,6 +127,10 @@ fn serve(args: &Args) -> Result<(RunResult, Option<LatencySummary>), Box<dyn Err
     raise_fd_limit()?;
     let scenario = load_scenario(args)?;
     let mut world = World::new(&scenario, args.seed)?;
+    world.set_threads(match args.threads {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        n => n,
+    })?;
     let options = ServerOptions {
         join_timeout: Duration::from_secs_f64(args.join_timeout),
         deadline: Duration::from_secs_f64(args.deadline),

@@ -62,7 +62,8 @@ struct LineCandidate {
     backward: bool,
 }
 
-pub struct SensorRig {
+/// What the sensors are, fixed for a run: read by every sensing thread at once.
+struct Optics {
     shape: RobotShape,
     prox_dirs: [Vec2; PROXIMITY_SENSORS],
     prox_angles: [f64; PROXIMITY_SENSORS],
@@ -70,7 +71,6 @@ pub struct SensorRig {
     prox_range: f64,
     prox_height: f64,
     ground_offsets: [Vec2; 4],
-    turret: Turret,
     short_range: f64,
     long_range: f64,
     long_min: f64,
@@ -81,18 +81,59 @@ pub struct SensorRig {
     gather: f64,
     /// Radius within which boxes can matter.
     box_reach: f64,
-    grid: RobotGrid,
-    grid_bounds: (Vec2, Vec2),
-    solids: Vec<Solid>,
+}
+
+/// One thread's working lists, kept between ticks so that the hot path does not allocate.
+#[derive(Default)]
+struct Scratch {
     near: Vec<Near>,
     near_boxes: Vec<NearBox>,
     fwd: Vec<LineCandidate>,
     partners: Vec<u32>,
+}
+
+/// A robot heard over range and bearing: the sender's index and its centre relative to the
+/// receiver's.
+#[derive(Clone, Copy, Debug)]
+struct Heard {
+    from: u32,
+    rel: Vec2,
+}
+
+/// Below this many robots a tick is sensed on one thread: handing work to another thread
+/// costs more than it saves.
+const PARALLEL_MIN: usize = 16;
+
+pub struct SensorRig {
+    optics: Optics,
+    turret: Turret,
+    grid: RobotGrid,
+    grid_bounds: (Vec2, Vec2),
+    solids: Vec<Solid>,
+    scratch: Scratch,
+    /// Per robot, the higher-index robots it can message (line of sight decided from the lower
+    /// index, as ARGoS's medium does), and the lower-index robots that can message it.
+    heard_up: Vec<Vec<Heard>>,
+    heard_down: Vec<Vec<Heard>>,
     /// The arena's boxes prepared for ray casts, and the obstacles they were built from, so
     /// that a box added (or moved) between ticks is picked up.
     boxes: BoxIndex,
     boxes_from: Vec<(Vec2, Vec2, f64, f64)>,
     boxes_bounds: (Vec2, Vec2),
+    /// Threads that share a tick's sensing; `None` senses on the caller's thread.
+    pool: Option<rayon::ThreadPool>,
+}
+
+/// Everything one tick's sensing reads, shared by the threads that sense it.
+struct Scene<'a> {
+    optics: &'a Optics,
+    turret: &'a Turret,
+    grid: &'a RobotGrid,
+    solids: &'a [Solid],
+    boxes: &'a BoxIndex,
+    arena: &'a Arena,
+    /// Robots with a frame this tick: `min(bodies, frames)`.
+    n: usize,
 }
 
 impl SensorRig {
@@ -113,33 +154,59 @@ impl SensorRig {
         let min = scenario.arena.min;
         let max = scenario.arena.max;
         SensorRig {
-            shape,
-            prox_dirs,
-            prox_angles,
-            prox_count,
-            prox_range: p.range,
-            prox_height: p.height,
-            ground_offsets: scenario.ground.offsets,
+            optics: Optics {
+                shape,
+                prox_dirs,
+                prox_angles,
+                prox_count,
+                prox_range: p.range,
+                prox_height: p.height,
+                ground_offsets: scenario.ground.offsets,
+                short_range: s.short_range,
+                long_range: s.long_range,
+                long_min: s.long_min,
+                scan_height: s.height,
+                rab_range: scenario.rab.range,
+                rab_height: scenario.rab.height,
+                gather,
+                box_reach: sensing_reach(scenario),
+            },
             turret: Turret::new(s, scenario.dt()),
-            short_range: s.short_range,
-            long_range: s.long_range,
-            long_min: s.long_min,
-            scan_height: s.height,
-            rab_range: scenario.rab.range,
-            rab_height: scenario.rab.height,
-            gather,
-            box_reach: sensing_reach(scenario),
             grid: RobotGrid::new(min, max, gather),
             grid_bounds: (min, max),
             solids: Vec::with_capacity(robots),
-            near: Vec::with_capacity(64),
-            near_boxes: Vec::with_capacity(32),
-            fwd: Vec::with_capacity(32),
-            partners: Vec::with_capacity(64),
+            scratch: Scratch::default(),
+            heard_up: Vec::new(),
+            heard_down: Vec::new(),
             boxes: BoxIndex::default(),
             boxes_from: Vec::new(),
             boxes_bounds: ([f64::NAN; 2], [f64::NAN; 2]),
+            pool: None,
         }
+    }
+
+    /// Senses each tick on `threads` threads (1: on the caller's own). The readings are the
+    /// same bit for bit whatever the count: every robot's frame is computed by one thread from
+    /// the same inputs, and range-and-bearing lists are assembled in sender order afterwards.
+    /// Worth it where the world has a core to itself while it steps, as the world server does
+    /// while its agents wait for their frames.
+    pub fn set_threads(&mut self, threads: usize) -> Result<(), String> {
+        self.pool = match threads {
+            0 | 1 => None,
+            t => Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(t)
+                    .thread_name(|k| format!("sensing-{k}"))
+                    .build()
+                    .map_err(|e| format!("cannot start {t} sensing threads: {e}"))?,
+            ),
+        };
+        Ok(())
+    }
+
+    /// Threads a tick's sensing runs on.
+    pub fn threads(&self) -> usize {
+        self.pool.as_ref().map_or(1, |p| p.current_num_threads())
     }
 
     /// Fills `frames[i]` with what robot `i + 1` senses at `tick`, bodies as they are after
@@ -155,19 +222,20 @@ impl SensorRig {
     ) {
         self.turret.set_tick(tick);
         if (arena.min, arena.max) != self.grid_bounds {
-            self.grid = RobotGrid::new(arena.min, arena.max, self.gather);
+            self.grid = RobotGrid::new(arena.min, arena.max, self.optics.gather);
             self.grid_bounds = (arena.min, arena.max);
         }
         self.grid.rebuild(bodies);
         self.solids.clear();
-        for b in bodies {
+        let shape = &self.optics.shape;
+        self.solids.extend(bodies.iter().map(|b| {
             let centre = [b.pose.x, b.pose.y];
             let cs = yaw_cs(b.pose.yaw);
             let alive = b.is_alive();
-            self.solids.push(Solid {
+            Solid {
                 centre,
                 cs,
-                gripper: self.shape.gripper_centre(centre, cs),
+                gripper: shape.gripper_centre(centre, cs),
                 yaw: b.pose.yaw,
                 quat: if alive {
                     rab::yaw_quat(b.pose.yaw)
@@ -175,8 +243,90 @@ impl SensorRig {
                     [1.0, 0.0, 0.0, 0.0]
                 },
                 alive,
-            });
+            }
+        }));
+        self.refresh_boxes(arena);
+        let n = bodies.len().min(frames.len());
+        for (i, frame) in frames.iter_mut().enumerate().take(n) {
+            if bodies[i].is_alive() {
+                frame.tick = tick;
+                frame.robot_id = bodies[i].id;
+                frame.clear_rab();
+            }
         }
+        for list in [&mut self.heard_up, &mut self.heard_down] {
+            list.resize_with(n.max(list.len()), Vec::new);
+            list.iter_mut().for_each(Vec::clear);
+        }
+        let scene = Scene {
+            optics: &self.optics,
+            turret: &self.turret,
+            grid: &self.grid,
+            solids: &self.solids,
+            boxes: &self.boxes,
+            arena,
+            n,
+        };
+        let frames = &mut frames[..n];
+        let up = &mut self.heard_up[..n];
+        match &self.pool {
+            Some(pool) if n >= PARALLEL_MIN => pool.install(|| {
+                use rayon::prelude::*;
+                frames
+                    .par_iter_mut()
+                    .zip(up.par_iter_mut())
+                    .enumerate()
+                    .for_each_init(Scratch::default, |scratch, (i, (frame, up))| {
+                        scene.sense_one(i, scratch, frame, up)
+                    });
+            }),
+            _ => {
+                for (i, (frame, up)) in frames.iter_mut().zip(up.iter_mut()).enumerate() {
+                    scene.sense_one(i, &mut self.scratch, frame, up);
+                }
+            }
+        }
+        // Who hears whom from below, in ascending sender order.
+        for i in 0..n {
+            for k in 0..self.heard_up[i].len() {
+                let h = self.heard_up[i][k];
+                self.heard_down[h.from as usize].push(Heard {
+                    from: i as u32,
+                    rel: [-h.rel[0], -h.rel[1]],
+                });
+            }
+        }
+        let down = &self.heard_down[..n];
+        let up = &self.heard_up[..n];
+        let solids = &self.solids;
+        let deliver = |r: usize, frame: &mut SensorFrame| {
+            let q = solids[r].quat;
+            for h in down[r].iter().chain(&up[r]) {
+                let (range_cm, bearing) = rab::range_bearing(q, h.rel);
+                frame.push_rab(RabReading {
+                    range_cm,
+                    bearing,
+                    data: payloads.get(h.from as usize).copied().unwrap_or_default(),
+                    _reserved: [0; 6],
+                });
+            }
+        };
+        match &self.pool {
+            Some(pool) if n >= PARALLEL_MIN => pool.install(|| {
+                use rayon::prelude::*;
+                frames
+                    .par_iter_mut()
+                    .enumerate()
+                    .for_each(|(r, f)| deliver(r, f));
+            }),
+            _ => frames
+                .iter_mut()
+                .enumerate()
+                .for_each(|(r, f)| deliver(r, f)),
+        }
+    }
+
+    fn refresh_boxes(&mut self, arena: &Arena) {
         let key = |o: &crate::arena::Obstacle| (o.centre, o.half_extents, o.yaw, o.height);
         let stale = self.boxes_from.len() != arena.obstacles.len()
             || self.boxes_bounds != (arena.min, arena.max)
@@ -186,43 +336,29 @@ impl SensorRig {
                 .zip(&arena.obstacles)
                 .any(|(k, o)| *k != key(o));
         if stale {
-            self.boxes = BoxIndex::for_arena(arena, self.box_reach);
+            self.boxes = BoxIndex::for_arena(arena, self.optics.box_reach);
             self.boxes_from.clear();
             self.boxes_from.extend(arena.obstacles.iter().map(key));
             self.boxes_bounds = (arena.min, arena.max);
         }
-        let n = bodies.len().min(frames.len());
-        for (i, frame) in frames.iter_mut().enumerate().take(n) {
-            if bodies[i].is_alive() {
-                frame.tick = tick;
-                frame.robot_id = bodies[i].id;
-                frame.clear_rab();
-            }
-        }
-        let index = std::mem::take(&mut self.boxes);
-        for i in 0..n {
-            if self.solids[i].alive {
-                self.sense_one(i, arena, &index, payloads, frames);
-            }
-        }
-        self.boxes = index;
     }
+}
 
-    fn sense_one(
-        &mut self,
-        i: usize,
-        arena: &Arena,
-        index: &BoxIndex,
-        payloads: &[[u8; RAB_PAYLOAD_BYTES]],
-        frames: &mut [SensorFrame],
-    ) {
+impl Scene<'_> {
+    /// Robot `i`'s proximity, ground and scanner readings into `frame`, and into `up` the
+    /// higher-index robots that can message it, by line of sight decided from `i`.
+    fn sense_one(&self, i: usize, s: &mut Scratch, frame: &mut SensorFrame, up: &mut Vec<Heard>) {
         let me = self.solids[i];
+        if !me.alive {
+            return;
+        }
+        let o = self.optics;
         let c = me.centre;
         // Gather.
-        self.near.clear();
-        let g2 = self.gather * self.gather;
-        let solids = &self.solids;
-        let near = &mut self.near;
+        s.near.clear();
+        let g2 = o.gather * o.gather;
+        let solids = self.solids;
+        let near = &mut s.near;
         self.grid.for_each_near(c, |j| {
             if j != i && j < solids.len() {
                 let rel = sub(solids[j].centre, c);
@@ -236,53 +372,54 @@ impl SensorRig {
                 }
             }
         });
-        self.near_boxes.clear();
-        for &b in index.candidates(c) {
-            let dist = index.geoms[b as usize].distance_to(c);
-            if dist < self.box_reach {
-                self.near_boxes.push(NearBox { index: b, dist });
+        s.near_boxes.clear();
+        for &b in self.boxes.candidates(c) {
+            let dist = self.boxes.geoms[b as usize].distance_to(c);
+            if dist < o.box_reach {
+                s.near_boxes.push(NearBox { index: b, dist });
             }
         }
 
-        let frame = &mut frames[i];
-        self.proximity(c, me.cs, index, frame);
-        ground::sense(arena, c, me.cs, &self.ground_offsets, &mut frame.ground);
-        self.scanner(c, me.yaw, index, frame);
-        self.rab(i, index, payloads, frames);
+        self.proximity(s, c, me.cs, frame);
+        ground::sense(self.arena, c, me.cs, &o.ground_offsets, &mut frame.ground);
+        self.scanner(s, c, me.yaw, frame);
+        self.rab(i, s, up);
     }
 
-    fn proximity(&self, c: Vec2, cs: Vec2, index: &BoxIndex, frame: &mut SensorFrame) {
-        let r = self.shape.radius;
-        let e = self.shape.extent();
-        let reach = r + self.prox_range;
-        let robots_block = self.prox_height <= self.shape.height;
+    fn proximity(&self, s: &Scratch, c: Vec2, cs: Vec2, frame: &mut SensorFrame) {
+        let o = self.optics;
+        let index = self.boxes;
+        let r = o.shape.radius;
+        let e = o.shape.extent();
+        let reach = r + o.prox_range;
+        let robots_block = o.prox_height <= o.shape.height;
         let mut any = false;
         if robots_block {
-            any = self.near.iter().any(|n| n.dist - e < reach + CULL_MARGIN);
+            any = s.near.iter().any(|n| n.dist - e < reach + CULL_MARGIN);
         }
         any = any
-            || self.near_boxes.iter().any(|b| {
+            || s.near_boxes.iter().any(|b| {
                 b.dist < reach + CULL_MARGIN
-                    && index.geoms[b.index as usize].blocks_at(self.prox_height)
+                    && index.geoms[b.index as usize].blocks_at(o.prox_height)
             });
         for k in 0..PROXIMITY_SENSORS {
             frame.proximity[k] = ProximityReading {
                 value: 0.0,
-                angle: self.prox_angles[k],
+                angle: o.prox_angles[k],
             };
         }
         if !any {
             return;
         }
-        let reach_end = r + self.prox_range;
-        for k in 0..self.prox_count {
-            let dir = rotate(self.prox_dirs[k], cs);
+        let reach_end = r + o.prox_range;
+        for k in 0..o.prox_count {
+            let dir = rotate(o.prox_dirs[k], cs);
             let a = [c[0] + r * dir[0], c[1] + r * dir[1]];
             let b = [c[0] + reach_end * dir[0], c[1] + reach_end * dir[1]];
             let mut best = 1.0;
             let mut hit = false;
             if robots_block {
-                for n in &self.near {
+                for n in &s.near {
                     // Out of reach, behind the sensor, or off to the side of its ray.
                     let maybe = (n.dist - e < reach + CULL_MARGIN)
                         & (dot(dir, n.rel) >= -e)
@@ -290,10 +427,10 @@ impl SensorRig {
                     if !maybe {
                         continue;
                     }
-                    let s = &self.solids[n.index as usize];
-                    if let Some(t) = self
+                    let other = &self.solids[n.index as usize];
+                    if let Some(t) = o
                         .shape
-                        .segment_entry(a, b, s.centre, s.gripper)
+                        .segment_entry(a, b, other.centre, other.gripper)
                         .filter(|&t| t < best)
                     {
                         best = t;
@@ -301,9 +438,9 @@ impl SensorRig {
                     }
                 }
             }
-            for nb in &self.near_boxes {
+            for nb in &s.near_boxes {
                 let g = &index.geoms[nb.index as usize];
-                if nb.dist >= reach + CULL_MARGIN || !g.blocks_at(self.prox_height) {
+                if nb.dist >= reach + CULL_MARGIN || !g.blocks_at(o.prox_height) {
                     continue;
                 }
                 if let Some(t) = g.segment_entry(a, b).filter(|&t| t < best) {
@@ -316,8 +453,9 @@ impl SensorRig {
         }
     }
 
-    fn scanner(&mut self, c: Vec2, yaw: f64, index: &BoxIndex, frame: &mut SensorFrame) {
-        let t = &self.turret;
+    fn scanner(&self, s: &mut Scratch, c: Vec2, yaw: f64, frame: &mut SensorFrame) {
+        let o = self.optics;
+        let t = self.turret;
         let n = t.n;
         let mut short = [0.0; 2 * MAX_RAYS];
         let mut long = [0.0; 2 * MAX_RAYS];
@@ -334,9 +472,9 @@ impl SensorRig {
         for (p, d) in pdirs.iter_mut().zip(&dirs[..n]) {
             *p = perp(*d);
         }
-        self.scan_line(c, mid, &dirs[..n], self.short_range, 0.0, index, &mut short);
-        let (range, min) = (self.long_range, self.long_min);
-        self.scan_line(c, perp(mid), &pdirs[..n], range, min, index, &mut long);
+        self.scan_line(s, c, mid, &dirs[..n], o.short_range, 0.0, &mut short);
+        let (range, min) = (o.long_range, o.long_min);
+        self.scan_line(s, c, perp(mid), &pdirs[..n], range, min, &mut long);
         let emit = |slots: &[scanner::Slot], values: &[f64], out: &mut [ScanReading]| {
             for (o, s) in out.iter_mut().zip(slots) {
                 *o = ScanReading {
@@ -345,8 +483,8 @@ impl SensorRig {
                 };
             }
         };
-        let ss = self.turret.short.as_slice();
-        let ls = self.turret.long.as_slice();
+        let ss = t.short.as_slice();
+        let ls = t.long.as_slice();
         emit(ss, &short, &mut frame.scanner_short);
         emit(ls, &long, &mut frame.scanner_long);
         frame.scanner_short_len = ss.len() as u32;
@@ -357,42 +495,44 @@ impl SensorRig {
     /// `out[k]`) and `-dirs[k]` (readings `out[n + k]`). `mid` is the fan's central direction.
     #[allow(clippy::too_many_arguments)]
     fn scan_line(
-        &mut self,
+        &self,
+        s: &mut Scratch,
         c: Vec2,
         mid: Vec2,
         dirs: &[Vec2],
         range: f64,
         min: f64,
-        index: &BoxIndex,
         out: &mut [f64; 2 * MAX_RAYS],
     ) {
+        let o = self.optics;
+        let index = self.boxes;
         let n = dirs.len();
-        let r = self.shape.radius;
-        let e = self.shape.extent();
+        let r = o.shape.radius;
+        let e = o.shape.extent();
         let reach = r + range;
         // A ray within `half_width` of `mid` strays at most reach * half_width from the line.
         let slack = reach * self.turret.half_width.min(1.0) + CULL_MARGIN;
-        self.fwd.clear();
-        if (0.0..=self.shape.height).contains(&self.scan_height) {
-            for nb in &self.near {
+        s.fwd.clear();
+        if (0.0..=o.shape.height).contains(&o.scan_height) {
+            for nb in &s.near {
                 let maybe =
                     (nb.dist - e < reach + CULL_MARGIN) & (cross(mid, nb.rel).abs() <= e + slack);
                 if !maybe {
                     continue;
                 }
                 let along = dot(mid, nb.rel);
-                self.fwd.push(LineCandidate {
+                s.fwd.push(LineCandidate {
                     index: nb.index,
                     forward: along > -e - slack,
                     backward: along < e + slack,
                 });
             }
         }
-        let robots = self.fwd.len();
+        let robots = s.fwd.len();
         let normal = [-mid[1], mid[0]];
-        for nb in &self.near_boxes {
+        for nb in &s.near_boxes {
             let g = &index.geoms[nb.index as usize];
-            if nb.dist >= reach + CULL_MARGIN || !g.blocks_at(self.scan_height) {
+            if nb.dist >= reach + CULL_MARGIN || !g.blocks_at(o.scan_height) {
                 continue;
             }
             let rel = sub(g.centre, c);
@@ -401,7 +541,7 @@ impl SensorRig {
             }
             let along = dot(mid, rel);
             let ext = g.extent_along(mid);
-            self.fwd.push(LineCandidate {
+            s.fwd.push(LineCandidate {
                 index: nb.index,
                 forward: along + ext > -slack,
                 backward: along - ext < slack,
@@ -414,13 +554,13 @@ impl SensorRig {
                 let b = [c[0] + reach * dir[0], c[1] + reach * dir[1]];
                 let mut best = 1.0;
                 let mut hit = false;
-                for (m, cand) in self.fwd.iter().enumerate() {
+                for (m, cand) in s.fwd.iter().enumerate() {
                     if (forward && !cand.forward) || (!forward && !cand.backward) {
                         continue;
                     }
                     let found = if m < robots {
-                        let s = &self.solids[cand.index as usize];
-                        self.shape.segment_entry(a, b, s.centre, s.gripper)
+                        let other = &self.solids[cand.index as usize];
+                        o.shape.segment_entry(a, b, other.centre, other.gripper)
                     } else {
                         index.geoms[cand.index as usize].segment_entry(a, b)
                     };
@@ -435,62 +575,43 @@ impl SensorRig {
         }
     }
 
-    /// Messages between robot `i` and the live robots of higher index in range: the line of
-    /// sight is decided once per pair from the lower index, as ARGoS's RAB medium does, and
-    /// each side receives the other's payload. Receivers' lists come out in sender order
-    /// because pairs are visited with the lower index outer and the higher inner, ascending.
-    fn rab(
-        &mut self,
-        i: usize,
-        index: &BoxIndex,
-        payloads: &[[u8; RAB_PAYLOAD_BYTES]],
-        frames: &mut [SensorFrame],
-    ) {
-        self.partners.clear();
-        for (m, nb) in self.near.iter().enumerate() {
+    /// The live robots of higher index than `i` in range and in sight, into `up` in ascending
+    /// index order: the line of sight is decided once per pair from the lower index, as ARGoS's
+    /// RAB medium does, and both sides then hear each other. The messages themselves are
+    /// delivered once every robot's list is known (see [`SensorRig::sense`]).
+    fn rab(&self, i: usize, s: &mut Scratch, up: &mut Vec<Heard>) {
+        s.partners.clear();
+        for (m, nb) in s.near.iter().enumerate() {
             let j = nb.index as usize;
-            if j > i && j < frames.len() && self.solids[j].alive && nb.dist < self.rab_range {
-                self.partners.push(m as u32);
+            if j > i && j < self.n && self.solids[j].alive && nb.dist < self.optics.rab_range {
+                s.partners.push(m as u32);
             }
         }
-        if self.partners.is_empty() {
+        if s.partners.is_empty() {
             return;
         }
-        let near = &self.near;
-        self.partners
-            .sort_unstable_by_key(|&m| near[m as usize].index);
-        let qi = self.solids[i].quat;
-        for &m in &self.partners {
-            let nb = self.near[m as usize];
-            let j = nb.index as usize;
-            if !self.visible(i, nb, index) {
-                continue;
+        let near = &s.near;
+        s.partners.sort_unstable_by_key(|&m| near[m as usize].index);
+        for &m in &s.partners {
+            let nb = s.near[m as usize];
+            if self.visible(s, i, nb) {
+                up.push(Heard {
+                    from: nb.index,
+                    rel: nb.rel,
+                });
             }
-            let qj = self.solids[j].quat;
-            let (range_cm, bearing) = rab::range_bearing(qi, nb.rel);
-            frames[i].push_rab(RabReading {
-                range_cm,
-                bearing,
-                data: payloads.get(j).copied().unwrap_or_default(),
-                _reserved: [0; 6],
-            });
-            let (range_cm, bearing) = rab::range_bearing(qj, [-nb.rel[0], -nb.rel[1]]);
-            frames[j].push_rab(RabReading {
-                range_cm,
-                bearing,
-                data: payloads.get(i).copied().unwrap_or_default(),
-                _reserved: [0; 6],
-            });
         }
     }
 
     /// Line of sight from robot `i` to its neighbour `to` (see `geometry::line_of_sight`),
     /// using the neighbours and boxes already gathered for `i`.
-    fn visible(&self, i: usize, to: Near, index: &BoxIndex) -> bool {
+    fn visible(&self, s: &Scratch, i: usize, to: Near) -> bool {
+        let o = self.optics;
+        let index = self.boxes;
         let a = self.solids[i].centre;
         let target = self.solids[to.index as usize];
         let b = target.centre;
-        let z = self.rab_height;
+        let z = o.rab_height;
         let len = to.dist;
         let u = if len > 0.0 {
             [to.rel[0] / len, to.rel[1] / len]
@@ -502,9 +623,9 @@ impl SensorRig {
         // front of it: most pairs have nothing near their segment.
         let mut t_to: Option<Option<f64>> = None;
         let entry = |t_to: &mut Option<Option<f64>>| {
-            *t_to.get_or_insert_with(|| self.shape.segment_entry(a, b, b, target.gripper))
+            *t_to.get_or_insert_with(|| o.shape.segment_entry(a, b, b, target.gripper))
         };
-        for nb in &self.near_boxes {
+        for nb in &s.near_boxes {
             let g = &index.geoms[nb.index as usize];
             let rel = sub(g.centre, a);
             // Anything hit before the target is closer than its centre. Non-short-circuit
@@ -523,11 +644,11 @@ impl SensorRig {
                 _ => return false,
             }
         }
-        if !(0.0..=self.shape.height).contains(&z) {
+        if !(0.0..=o.shape.height).contains(&z) {
             return true;
         }
-        let e = self.shape.extent() + CULL_MARGIN;
-        for nb in &self.near {
+        let e = o.shape.extent() + CULL_MARGIN;
+        for nb in &s.near {
             let along = dot(nb.rel, u);
             let maybe = (nb.dist - e < len)
                 & (along >= -e)
@@ -537,8 +658,8 @@ impl SensorRig {
             if !maybe {
                 continue;
             }
-            let s = &self.solids[nb.index as usize];
-            let Some(t) = self.shape.segment_entry(a, b, s.centre, s.gripper) else {
+            let other = &self.solids[nb.index as usize];
+            let Some(t) = o.shape.segment_entry(a, b, other.centre, other.gripper) else {
                 continue;
             };
             match entry(&mut t_to) {
