@@ -255,6 +255,64 @@ impl Scenario {
     pub fn to_toml_string(&self) -> String {
         toml::to_string(self).unwrap_or_default()
     }
+
+    /// The same arena `factor` times larger in the plane, for throughput studies at constant
+    /// density: with `factor = sqrt(n / count)`, `n` robots get the floor, nest and placement
+    /// region per robot that `count` robots have here, so a bench of more robots measures
+    /// more robots rather than a more crowded nest (whose sensing and messages grow with the
+    /// square of the count).
+    ///
+    /// Every position and extent in the floor plane is multiplied by `factor` about the
+    /// origin: the arena's corners, every box's centre and both of its extents, the painted
+    /// rectangles, the targets' centres, the nest (corners and opening) and the placement
+    /// region. This is a similarity, so every relation the file's geometry has survives it
+    /// exactly: what lay inside a region still does, walls that met still meet (whether at
+    /// centre lines or at faces), perimeter walls still straddle the edge, the nest opening
+    /// widens with the nest, and the floor free of boxes grows by exactly `factor^2`.
+    ///
+    /// Wall thickness is scaled too (0.1 m becomes 0.2 m at `factor = 2`), deliberately:
+    /// keeping it would need a rule for which extent of a box is its thickness (the study's
+    /// obstacles are 1 m x 1.5 m boxes, not walls), would make free area grow by slightly more
+    /// than `factor^2`, and would open gaps wherever a wall ends at another wall's face. A
+    /// thicker wall costs the same to sense: rays and line of sight meet its surface, and the
+    /// cost is per box, not per square metre of box.
+    ///
+    /// What belongs to the robot or to the experiment's rules is unchanged: robot dimensions
+    /// and ground-sensor offsets, sensor and RAB ranges, box heights and yaws, target radii (a
+    /// target is a spot a robot must reach, not a region that grows with the floor), grey
+    /// levels, the tick rate, the robot count and the controller's parameters (d_chain too).
+    /// The name says the factor unless it is 1, where the result equals `self`.
+    ///
+    /// Pure: nothing is validated here. For `factor >= 1` a valid scenario stays valid (every
+    /// clearance only grows); for other factors, or to be sure, call [`Scenario::validate`].
+    pub fn scaled(&self, factor: f64) -> Scenario {
+        let p = |v: [f64; 2]| [v[0] * factor, v[1] * factor];
+        let mut s = self.clone();
+        if factor != 1.0 {
+            let shown = format!("{factor:.3}");
+            let shown = shown.trim_end_matches('0').trim_end_matches('.');
+            s.name = format!("{}, scaled x{shown}", self.name);
+        }
+        s.arena.min = p(s.arena.min);
+        s.arena.max = p(s.arena.max);
+        for b in &mut s.arena.boxes {
+            b.centre = p(b.centre);
+            b.size = p(b.size);
+        }
+        for r in &mut s.floor.rects {
+            r.min = p(r.min);
+            r.max = p(r.max);
+        }
+        for t in &mut s.targets {
+            t.centre = p(t.centre);
+        }
+        s.nest.min = p(s.nest.min);
+        s.nest.max = p(s.nest.max);
+        s.nest.opening = p(s.nest.opening);
+        s.robots.placement_min = p(s.robots.placement_min);
+        s.robots.placement_max = p(s.robots.placement_max);
+        s
+    }
 }
 
 /// Sets `a.b.c = value` in a TOML table. The value is parsed as TOML (so `1.2`, `true`,
@@ -298,4 +356,93 @@ pub fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), (String
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arena::Arena;
+
+    fn area(min: [f64; 2], max: [f64; 2]) -> f64 {
+        (max[0] - min[0]) * (max[1] - min[1])
+    }
+
+    #[test]
+    fn scaled_by_one_is_the_original() {
+        let s = Scenario::default_landmarks();
+        assert_eq!(s.scaled(1.0), s);
+    }
+
+    #[test]
+    fn scaled_by_two_is_valid_and_places_200_robots() {
+        let base = Scenario::default_landmarks();
+        let mut s = base.scaled(2.0);
+        s.robots.count = 200;
+        s.validate().unwrap();
+        assert_eq!(s.name, "landmarks, scaled x2");
+        let poses = crate::placement::place(&s, &Arena::new(&s), 1).unwrap();
+        assert_eq!(poses.len(), 200);
+        let (lo, hi) = (s.robots.placement_min, s.robots.placement_max);
+        for q in &poses {
+            assert!((lo[0]..=hi[0]).contains(&q.x) && (lo[1]..=hi[1]).contains(&q.y));
+        }
+        // Areas grow by factor^2; what belongs to the robot and the rules does not change.
+        let f2 = 4.0;
+        assert_eq!(
+            area(s.arena.min, s.arena.max),
+            f2 * area(base.arena.min, base.arena.max)
+        );
+        assert_eq!(
+            area(s.nest.min, s.nest.max),
+            f2 * area(base.nest.min, base.nest.max)
+        );
+        assert_eq!(
+            area(s.robots.placement_min, s.robots.placement_max),
+            f2 * area(base.robots.placement_min, base.robots.placement_max)
+        );
+        for (a, b) in s.arena.boxes.iter().zip(&base.arena.boxes) {
+            assert_eq!(
+                a.size[0] * a.size[1],
+                f2 * b.size[0] * b.size[1],
+                "{}",
+                a.name
+            );
+            assert_eq!((a.yaw_deg, a.height), (b.yaw_deg, b.height));
+        }
+        for (a, b) in s.targets.iter().zip(&base.targets) {
+            assert_eq!(a.centre, [2.0 * b.centre[0], 2.0 * b.centre[1]]);
+            assert_eq!(a.radius, b.radius);
+        }
+        assert_eq!(s.nest.opening, [0.0, -2.0]);
+        assert_eq!(
+            (
+                &s.robots.body_radius,
+                &s.proximity,
+                &s.scanner,
+                &s.rab,
+                &s.ground
+            ),
+            (
+                &base.robots.body_radius,
+                &base.proximity,
+                &base.scanner,
+                &base.rab,
+                &base.ground
+            )
+        );
+        assert_eq!(
+            (s.tick_rate, &s.controller),
+            (base.tick_rate, &base.controller)
+        );
+    }
+
+    /// The world server gets the scenario as TOML: a scaled one must come back bit for bit,
+    /// or the distributed and in-process digests of a bench could not agree.
+    #[test]
+    fn scaled_survives_toml() {
+        let mut s = Scenario::default_landmarks().scaled((100.0f64 / 50.0).sqrt());
+        s.robots.count = 100;
+        let back = Scenario::from_toml_str(&s.to_toml_string(), "test", &[]).unwrap();
+        assert_eq!(back, s);
+    }
 }
