@@ -7,19 +7,27 @@
 //! The barrier is the world's wait from the first frame published to the last command
 //! received (issue 6, `world::latency`); in process it is the time the controllers take, one
 //! after the other, inside the exchange.
+//!
+//! Issue 6 asks for per-tick cost growing no faster than linearly from 50 to 200 robots, on
+//! larger arenas as needed: weak scaling. So by default (`--density constant`) a count above
+//! the scenario's own is run on the scenario scaled by `sqrt(N / count)`
+//! ([`Scenario::scaled`]), which keeps the robots per square metre of floor, nest and
+//! placement region; `--density study` keeps the scenario's arena for every count, crowding
+//! 200 robots into the nest laid out for 50. Every configuration of one count runs the very
+//! same resolved scenario: the in-process runner gets the value, the world server its TOML.
 
 use std::error::Error;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::AtomicBool;
 
-use clap::Args;
+use clap::{Args, ValueEnum};
 use serde::Serialize;
-use world::World;
 use world::latency::{LatencySummary, Metric, TimedTransport};
 use world::session::{self, RunResult, Unobserved};
+use world::{Scenario, World};
 
-use super::{AgentController, ShmOptions, run_shm_measured};
+use super::{AgentController, ShmOptions, run_shm_scenario};
 use crate::cli::{ScenarioArgs, Until};
 use crate::inproc::InprocTransport;
 
@@ -28,9 +36,13 @@ pub struct BenchArgs {
     /// The scenario. `--robots N` measures N robots only; otherwise `--robot-counts`.
     #[command(flatten)]
     pub scenario: ScenarioArgs,
-    /// Robot counts to measure (the study's arena places 200 robots in its nest).
+    /// Robot counts to measure.
     #[arg(long, value_delimiter = ',', default_value = "10,50,100,200")]
     pub robot_counts: Vec<u32>,
+    /// How the arena grows with the robot count: `constant` scales it by sqrt(N / the
+    /// scenario's robots.count) above that count, `study` keeps it for every count.
+    #[arg(long, value_enum, default_value_t = Density::Constant)]
+    pub density: Density,
     /// Ticks per measured run (the scenario's `--max-ticks` and `--until` are ignored).
     #[arg(long, default_value_t = 2000)]
     pub ticks: u64,
@@ -49,6 +61,36 @@ pub struct BenchArgs {
     /// Also write the markdown tables to this file.
     #[arg(long)]
     pub markdown: Option<PathBuf>,
+}
+
+/// How the arena of a robot count is chosen.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Density {
+    /// Robots per square metre as in the scenario (weak scaling): above the scenario's own
+    /// robot count the arena is scaled by sqrt(N / count); at or below it, unchanged (a
+    /// smaller arena than the one laid out would squeeze targets and walls together).
+    Constant,
+    /// The scenario's arena for every count: more robots crowd the same nest.
+    Study,
+}
+
+impl Density {
+    /// The factor the scenario is scaled by for `robots` robots, when it was laid out for
+    /// `reference`.
+    fn scale(self, robots: u32, reference: u32) -> f64 {
+        match self {
+            Density::Constant if robots > reference => (robots as f64 / reference as f64).sqrt(),
+            Density::Constant | Density::Study => 1.0,
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            Density::Constant => "constant",
+            Density::Study => "study",
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -75,6 +117,8 @@ impl Config {
 #[derive(Clone, Debug, Serialize)]
 struct Cell {
     robots: u32,
+    /// The factor the scenario's plane was scaled by for this count ([`Scenario::scaled`]).
+    scale: f64,
     config: Config,
     name: &'static str,
     /// Of the median run.
@@ -91,6 +135,7 @@ struct Cell {
 #[derive(Clone, Debug, Serialize)]
 struct Ratios {
     robots: u32,
+    scale: f64,
     /// Ticks/s of the IPC floor over the distributed chain run (issue 6: at most 1.3).
     floor_over_full: f64,
     /// Ticks/s in process over the distributed chain run.
@@ -105,6 +150,9 @@ struct Scaling {
     config: Config,
     from: u32,
     to: u32,
+    /// The arena scales of `from` and `to`.
+    from_scale: f64,
+    to_scale: f64,
     /// Per-tick cost at `to` over the one at `from`.
     cost_ratio: f64,
     /// `to / from`: what linear growth would give.
@@ -116,6 +164,9 @@ struct Bench {
     ticks: u64,
     seed: u64,
     repeat: usize,
+    density: Density,
+    /// The scenario's own robot count, which `density: constant` scales from.
+    reference_robots: u32,
     cpus: usize,
     /// /proc/loadavg before and after: benchmarks on a loaded machine are noisy.
     load_before: String,
@@ -135,11 +186,11 @@ fn loadavg() -> String {
 /// One in-process run, its exchanges timed from outside.
 fn inproc_timed(
     args: &ScenarioArgs,
+    scenario: &Scenario,
     seed: u64,
     stop: &AtomicBool,
 ) -> Result<(RunResult, LatencySummary), Box<dyn Error>> {
-    let scenario = args.scenario()?;
-    let mut world = World::new(&scenario, seed)?;
+    let mut world = World::new(scenario, seed)?;
     let n = world.robot_count();
     let inner = InprocTransport::new(n as u32, &scenario.controller, seed);
     let mut transport = TimedTransport::new(inner, n);
@@ -155,9 +206,11 @@ fn inproc_timed(
     Ok((result, transport.recorder().summary()))
 }
 
+/// One run of `scenario`; `args` give the tick limit, the variant's name and when to stop.
 fn run_one(
     config: Config,
-    scenario: &ScenarioArgs,
+    args: &ScenarioArgs,
+    scenario: &Scenario,
     seed: u64,
     stop: &AtomicBool,
 ) -> Result<(RunResult, Option<LatencySummary>), Box<dyn Error>> {
@@ -168,18 +221,30 @@ fn run_one(
     };
     Ok(match config {
         Config::InProcess => {
-            let (r, l) = inproc_timed(scenario, seed, stop)?;
+            let (r, l) = inproc_timed(args, scenario, seed, stop)?;
             (r, Some(l))
         }
-        Config::Distributed => {
-            run_shm_measured(scenario, seed, &shm(AgentController::Chain, true), stop)?
-        }
-        Config::IpcFloor => {
-            run_shm_measured(scenario, seed, &shm(AgentController::Null, true), stop)?
-        }
-        Config::DistributedUnmeasured => {
-            run_shm_measured(scenario, seed, &shm(AgentController::Chain, false), stop)?
-        }
+        Config::Distributed => run_shm_scenario(
+            args,
+            scenario,
+            seed,
+            &shm(AgentController::Chain, true),
+            stop,
+        )?,
+        Config::IpcFloor => run_shm_scenario(
+            args,
+            scenario,
+            seed,
+            &shm(AgentController::Null, true),
+            stop,
+        )?,
+        Config::DistributedUnmeasured => run_shm_scenario(
+            args,
+            scenario,
+            seed,
+            &shm(AgentController::Chain, false),
+            stop,
+        )?,
     })
 }
 
@@ -193,11 +258,41 @@ fn p(
         .map(|s| f(&s.stats))
 }
 
+/// The scenario of `robots` robots: `base` with that count, scaled as `density` says, and
+/// validated again (the count and the scale are set after `base`'s own validation).
+fn scenario_for(
+    base: &Scenario,
+    robots: u32,
+    density: Density,
+) -> Result<(Scenario, f64), Box<dyn Error>> {
+    let scale = density.scale(robots, base.robots.count);
+    let mut scenario = base.scaled(scale);
+    scenario.robots.count = robots;
+    scenario.validate().map_err(|(field, problem)| {
+        format!(
+            "scenario `{}` with {robots} robots (density {}, arena x{scale:.3}): field \
+             `{field}`: {problem}",
+            base.name,
+            density.name()
+        )
+    })?;
+    Ok((scenario, scale))
+}
+
 pub fn main(args: BenchArgs) -> Result<ExitCode, Box<dyn Error>> {
     let counts = match args.scenario.robots {
         Some(n) => vec![n],
         None => args.robot_counts.clone(),
     };
+    // The scenario as given, its own robot count included: the reference for the density.
+    let base = ScenarioArgs {
+        robots: None,
+        ..args.scenario.clone()
+    }
+    .scenario()?;
+    let mut run_args = args.scenario.clone();
+    run_args.max_ticks = args.ticks;
+    run_args.until = Until::Never;
     let mut configs = vec![Config::InProcess, Config::Distributed, Config::IpcFloor];
     if args.overhead {
         configs.push(Config::DistributedUnmeasured);
@@ -206,16 +301,13 @@ pub fn main(args: BenchArgs) -> Result<ExitCode, Box<dyn Error>> {
     let load_before = loadavg();
     let mut cells = Vec::new();
     for &robots in &counts {
-        let mut scenario = args.scenario.clone();
-        scenario.max_ticks = args.ticks;
-        scenario.until = Until::Never;
-        scenario.robots = Some(robots);
+        let (scenario, scale) = scenario_for(&base, robots, args.density)?;
         for &config in &configs {
             let mut runs = Vec::new();
             for _ in 0..args.repeat.max(1) {
-                let (r, l) = run_one(config, &scenario, args.seed, &stop)?;
+                let (r, l) = run_one(config, &run_args, &scenario, args.seed, &stop)?;
                 eprintln!(
-                    "{robots} robots, {}: {:.0} ticks/s (load {})",
+                    "{robots} robots, arena x{scale:.3}, {}: {:.0} ticks/s (load {})",
                     config.name(),
                     r.ticks_per_s,
                     loadavg()
@@ -227,6 +319,7 @@ pub fn main(args: BenchArgs) -> Result<ExitCode, Box<dyn Error>> {
             let l = l.as_ref();
             cells.push(Cell {
                 robots,
+                scale,
                 config,
                 name: config.name(),
                 ticks_per_s: r.ticks_per_s,
@@ -251,6 +344,7 @@ pub fn main(args: BenchArgs) -> Result<ExitCode, Box<dyn Error>> {
             );
             Some(Ratios {
                 robots: n,
+                scale: d.scale,
                 floor_over_full: f.ticks_per_s / d.ticks_per_s,
                 inproc_over_full: i.ticks_per_s / d.ticks_per_s,
                 measured_over_unmeasured: cell(n, Config::DistributedUnmeasured)
@@ -271,6 +365,8 @@ pub fn main(args: BenchArgs) -> Result<ExitCode, Box<dyn Error>> {
                     config,
                     from,
                     to,
+                    from_scale: a.scale,
+                    to_scale: b.scale,
                     cost_ratio: b.us_per_tick / a.us_per_tick,
                     linear_ratio: to as f64 / from as f64,
                 });
@@ -281,6 +377,8 @@ pub fn main(args: BenchArgs) -> Result<ExitCode, Box<dyn Error>> {
         ticks: args.ticks,
         seed: args.seed,
         repeat: args.repeat.max(1),
+        density: args.density,
+        reference_robots: base.robots.count,
         cpus: std::thread::available_parallelism().map_or(1, |n| n.get()),
         load_before,
         load_after: loadavg(),
@@ -309,12 +407,25 @@ fn markdown(b: &Bench) -> String {
         "{} ticks per run, seed {}, median of {} run(s), {} CPUs, load {} (before) / {} (after)\n\n",
         b.ticks, b.seed, b.repeat, b.cpus, b.load_before, b.load_after
     );
-    s += "| robots | configuration | ticks/s | us/tick | barrier p50 us | barrier p99 us | world step p50 us | compute p50 us |\n";
-    s += "|---:|---|---:|---:|---:|---:|---:|---:|\n";
+    s += &match b.density {
+        Density::Constant => format!(
+            "Density constant: above {r} robots the arena is scaled by sqrt(robots / {r}) \
+             (the scale column), so every robot has the floor a robot of the {r}-robot \
+             scenario has.\n\n",
+            r = b.reference_robots
+        ),
+        Density::Study => format!(
+            "Density study: the scenario's arena (laid out for {} robots) for every count.\n\n",
+            b.reference_robots
+        ),
+    };
+    s += "| robots | arena scale | configuration | ticks/s | us/tick | barrier p50 us | barrier p99 us | world step p50 us | compute p50 us |\n";
+    s += "|---:|---:|---|---:|---:|---:|---:|---:|---:|\n";
     for c in &b.cells {
         s += &format!(
-            "| {} | {} | {:.0} | {:.0} | {} | {} | {} | {} |\n",
+            "| {} | {:.3} | {} | {:.0} | {:.0} | {} | {} | {} | {} |\n",
             c.robots,
+            c.scale,
             c.name,
             c.ticks_per_s,
             c.us_per_tick,
@@ -324,12 +435,13 @@ fn markdown(b: &Bench) -> String {
             c.compute_p50_us.map_or("-".into(), |v| format!("{v:.1}")),
         );
     }
-    s += "\n| robots | IPC floor / distributed (ticks/s) | in-process / distributed | measured / unmeasured | digests agree |\n";
-    s += "|---:|---:|---:|---:|---|\n";
+    s += "\n| robots | arena scale | IPC floor / distributed (ticks/s) | in-process / distributed | measured / unmeasured | digests agree |\n";
+    s += "|---:|---:|---:|---:|---:|---|\n";
     for r in &b.ratios {
         s += &format!(
-            "| {} | {:.2}x | {:.2}x | {} | {} |\n",
+            "| {} | {:.3} | {:.2}x | {:.2}x | {} | {} |\n",
             r.robots,
+            r.scale,
             r.floor_over_full,
             r.inproc_over_full,
             r.measured_over_unmeasured
@@ -341,11 +453,13 @@ fn markdown(b: &Bench) -> String {
         s += "\n| configuration | per-tick cost growth | linear would be |\n|---|---:|---:|\n";
         for g in &b.scaling {
             s += &format!(
-                "| {} | {:.2}x ({} -> {} robots) | {:.2}x |\n",
+                "| {} | {:.2}x ({} -> {} robots, arena x{:.3} -> x{:.3}) | {:.2}x |\n",
                 g.config.name(),
                 g.cost_ratio,
                 g.from,
                 g.to,
+                g.from_scale,
+                g.to_scale,
                 g.linear_ratio
             );
         }
@@ -358,9 +472,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn markdown_has_every_cell_and_ratio() {
-        let cell = |robots, config: Config, tps: f64| Cell {
+    fn markdown_has_every_cell_ratio_and_scale() {
+        let cell = |robots, scale, config: Config, tps: f64| Cell {
             robots,
+            scale,
             config,
             name: config.name(),
             ticks_per_s: tps,
@@ -372,30 +487,93 @@ mod tests {
             compute_p50_us: None,
             digest: "d".into(),
         };
+        let ratios = |robots, scale| Ratios {
+            robots,
+            scale,
+            floor_over_full: 1.1,
+            inproc_over_full: 1.8,
+            measured_over_unmeasured: None,
+            digests_agree: true,
+        };
         let b = Bench {
             ticks: 10,
             seed: 1,
             repeat: 1,
+            density: Density::Constant,
+            reference_robots: 50,
             cpus: 2,
             load_before: "1 1 1".into(),
             load_after: "1 1 1".into(),
             command: "launch bench".into(),
             cells: vec![
-                cell(10, Config::InProcess, 9000.0),
-                cell(10, Config::Distributed, 5000.0),
+                cell(50, 1.0, Config::InProcess, 9000.0),
+                cell(50, 1.0, Config::Distributed, 5000.0),
+                cell(200, 2.0, Config::InProcess, 2000.0),
+                cell(200, 2.0, Config::Distributed, 1000.0),
             ],
-            ratios: vec![Ratios {
-                robots: 10,
-                floor_over_full: 1.1,
-                inproc_over_full: 1.8,
-                measured_over_unmeasured: None,
-                digests_agree: true,
+            ratios: vec![ratios(50, 1.0), ratios(200, 2.0)],
+            scaling: vec![Scaling {
+                config: Config::InProcess,
+                from: 50,
+                to: 200,
+                from_scale: 1.0,
+                to_scale: 2.0,
+                cost_ratio: 4.5,
+                linear_ratio: 4.0,
             }],
-            scaling: vec![],
         };
         let md = markdown(&b);
-        assert_eq!(md.matches("\n| 10 |").count(), 3, "{md}");
+        assert!(md.contains("Density constant"), "{md}");
+        assert!(md.contains("sqrt(robots / 50)"), "{md}");
+        // Two cells and one ratio row per count, each with its arena scale.
+        assert_eq!(md.matches("\n| 50 | 1.000 |").count(), 3, "{md}");
+        assert_eq!(md.matches("\n| 200 | 2.000 |").count(), 3, "{md}");
+        assert!(
+            md.contains("| robots | arena scale | configuration |"),
+            "{md}"
+        );
         assert!(md.contains("1.10x") && md.contains("| yes |"));
-        serde_json::to_string(&b).unwrap();
+        assert!(
+            md.contains("4.50x (50 -> 200 robots, arena x1.000 -> x2.000)"),
+            "{md}"
+        );
+        let json: serde_json::Value = serde_json::to_value(&b).unwrap();
+        assert_eq!(json["density"], "constant");
+        assert_eq!(json["reference_robots"], 50);
+        assert_eq!(json["cells"][2]["scale"], 2.0);
+        assert_eq!(json["ratios"][1]["scale"], 2.0);
+
+        let study = markdown(&Bench {
+            density: Density::Study,
+            ..b
+        });
+        assert!(study.contains("Density study"), "{study}");
+    }
+
+    #[test]
+    fn constant_density_scales_above_the_reference_only() {
+        assert_eq!(Density::Constant.scale(10, 50), 1.0);
+        assert_eq!(Density::Constant.scale(50, 50), 1.0);
+        assert_eq!(Density::Constant.scale(100, 50), 2.0f64.sqrt());
+        assert_eq!(Density::Constant.scale(200, 50), 2.0);
+        assert_eq!(Density::Study.scale(200, 50), 1.0);
+    }
+
+    #[test]
+    fn every_count_gets_a_valid_scenario() {
+        let base = Scenario::default_landmarks();
+        for density in [Density::Constant, Density::Study] {
+            for n in [10, 50, 100, 200] {
+                let (s, scale) = scenario_for(&base, n, density).unwrap();
+                let mut want = base.scaled(scale);
+                want.robots.count = n;
+                assert_eq!(s, want);
+            }
+        }
+        // Study density refuses what only a larger arena holds; constant density takes it.
+        let e = scenario_for(&base, 800, Density::Study).unwrap_err();
+        assert!(e.to_string().contains("robots.count"), "{e}");
+        let (s, scale) = scenario_for(&base, 800, Density::Constant).unwrap();
+        assert_eq!((s.robots.count, scale), (800, 4.0));
     }
 }
