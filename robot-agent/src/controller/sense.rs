@@ -286,10 +286,17 @@ pub fn scanner_repulsion(
 /// The proximity obstacle term: the sum of every reading's `(value, angle + pi)`, rescaled to
 /// `gain`. With nothing near, the sum is zero, its angle 0, and the term a forward push
 /// `(gain, 0)`: the reference's behaviour, which the wheel law relies on to go straight.
+///
+/// Readings of zero (at a finite angle) are skipped: most ticks most sensors see nothing, and
+/// their terms are signed zeros, which leave a sum that starts at +0 exactly as it was (`x + -0 == x`, and
+/// `+0 + -0 == +0`), so skipping them saves two trigonometric calls each and changes no bit.
 pub fn obstacle_term(proximity: &[ProximityReading], gain: f64) -> Vec2 {
-    let sum = proximity.iter().fold(Vec2::ZERO, |acc, r| {
-        acc + Vec2::from_polar(r.value, r.angle + PI)
-    });
+    let sum = proximity
+        .iter()
+        .filter(|r| r.value != 0.0 || !r.angle.is_finite())
+        .fold(Vec2::ZERO, |acc, r| {
+            acc + Vec2::from_polar(r.value, r.angle + PI)
+        });
     sum.rescaled(gain)
 }
 
@@ -418,6 +425,39 @@ mod tests {
         ring[0].value = 1.0; // 7.5 deg to the left of the front
         let term = obstacle_term(&ring, 2.0);
         assert!(close(term, Vec2::from_polar(2.0, 7.5f64.to_radians() + PI)));
+    }
+
+    #[test]
+    fn skipping_zero_readings_changes_no_bit() {
+        let naive = |ring: &[ProximityReading], gain: f64| {
+            ring.iter()
+                .fold(Vec2::ZERO, |acc, r| {
+                    acc + Vec2::from_polar(r.value, r.angle + PI)
+                })
+                .rescaled(gain)
+        };
+        let values = [0.0, -0.0, 0.3, 1.0, 0.05, 0.9999, 1e-300];
+        let mut ring = [ProximityReading::default(); 24];
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..2000 {
+            for (i, r) in ring.iter_mut().enumerate() {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                r.angle = (7.5 + 15.0 * i as f64).to_radians();
+                r.value = if state.is_multiple_of(3) {
+                    values[(state >> 8) as usize % values.len()]
+                } else {
+                    0.0
+                };
+            }
+            let (a, b) = (obstacle_term(&ring, 2.0), naive(&ring, 2.0));
+            assert_eq!(
+                (a.x.to_bits(), a.y.to_bits()),
+                (b.x.to_bits(), b.y.to_bits()),
+                "{ring:?}"
+            );
+        }
     }
 
     #[test]
