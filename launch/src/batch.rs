@@ -398,13 +398,6 @@ fn batch(args: BatchArgs) -> Result<ExitCode, BoxError> {
         }
     }
 
-    // Jobs share the CPUs: each world senses on its share unless told otherwise.
-    let share = std::thread::available_parallelism().map_or(1, |n| n.get()) / args.jobs;
-    for (_, a) in &mut configs {
-        if a.world_threads == 0 {
-            a.world_threads = share.max(1);
-        }
-    }
     let done: HashSet<RunKey> = rows.iter().map(Row::key).collect();
     let mut jobs = Vec::new();
     let mut already = 0usize;

@@ -89,9 +89,11 @@ pub struct ScenarioArgs {
     /// What a failed robot's body becomes.
     #[arg(long, value_enum, default_value_t = OnFailure::Inert)]
     pub on_failure: OnFailure,
-    /// Threads the world senses a tick on (0: one per CPU, or the CPUs shared out among a
-    /// batch's jobs). The run is the same bit for bit whatever the count.
-    #[arg(long, value_name = "N", default_value_t = 0)]
+    /// Threads the world senses a tick on (0: one per CPU). The run is the same bit for bit
+    /// whatever the count. One is the default: on the 2-core virtual machine handing work to a
+    /// second thread cost more than it saved (docs/latency.md), and on one thread a
+    /// distributed world sends each group of frames as soon as it has sensed it.
+    #[arg(long, value_name = "N", default_value_t = 1)]
     pub world_threads: usize,
 }
 

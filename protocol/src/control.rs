@@ -20,6 +20,13 @@
 //! 4. the world trusts the per-robot `arrived` tick, not the count alone, so an agent that
 //!    counted itself twice cannot end a tick early: the count only decides who wakes the world.
 //!
+//! Doorbell groups (protocol version 3): robots are grouped by id, `bell_group` to a group, and
+//! each agent sleeps on the doorbell with its group's bit (`FUTEX_WAIT_BITSET`). The world can
+//! then wake one group as soon as that group's frames are out ([`ControlBlock::ring_robots`]),
+//! while it still senses the rest: the agents of the first groups answer on the other core
+//! instead of that core idling through the world's step. A ring of every group
+//! ([`ControlBlock::ring`]) still wakes everyone with one syscall.
+//!
 //! Every wait is a futex wait with a timeout; no process spins. The world holds an exclusive
 //! `flock` on the file for its whole life, which gives agents a liveness check that works
 //! whether or not the world is their parent, and even when it is a zombie.
@@ -43,6 +50,9 @@ use crate::{ControllerParams, ControllerSnapshot, PROTOCOL_VERSION};
 pub const MAGIC: u64 = 0x4348_5349_4d43_4231;
 /// Room for a refusal's text.
 pub const REASON_BYTES: usize = 112;
+/// Robots per doorbell group unless the world says otherwise: small enough that the first
+/// agents start early, large enough that ringing costs a handful of syscalls per tick.
+pub const DEFAULT_BELL_GROUP: u32 = 4;
 /// The arrival counter holds the expected count in 16 bits.
 pub const MAX_ROBOTS: u32 = u16::MAX as u32;
 
@@ -81,7 +91,8 @@ struct Header {
     slots_offset: u32,
     slot_size: u32,
     world_pid: u32,
-    _reserved: u32,
+    /// Protocol version 3: robots per doorbell group (see [`ControlBlock::ring_robots`]).
+    bell_group: u32,
     run_id: [u8; 64],
     // Protocol version 2.
     run_seed: u64,
@@ -175,6 +186,60 @@ pub fn futex_wait(word: &AtomicU32, seen: u32, timeout: Duration) -> Wake {
 }
 
 /// `FUTEX_WAKE` for up to `n` waiters of `word`.
+/// `FUTEX_WAIT_BITSET`: as [`futex_wait`], but only a wake whose bits meet `bits` wakes it.
+/// Its timeout is absolute on CLOCK_MONOTONIC.
+pub fn futex_wait_bits(word: &AtomicU32, seen: u32, timeout: Duration, bits: u32) -> Wake {
+    let mut now = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes the timespec we own.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut now) };
+    let nanos = now.tv_nsec as u64 + timeout.subsec_nanos() as u64;
+    let at = libc::timespec {
+        tv_sec: now.tv_sec
+            + timeout.as_secs() as libc::time_t
+            + (nanos / 1_000_000_000) as libc::time_t,
+        tv_nsec: (nanos % 1_000_000_000) as libc::c_long,
+    };
+    // SAFETY: as in `futex_wait`.
+    let r = unsafe {
+        libc::syscall(
+            libc::SYS_futex,
+            word.as_ptr(),
+            libc::FUTEX_WAIT_BITSET,
+            seen,
+            &at as *const libc::timespec,
+            std::ptr::null::<u32>(),
+            bits,
+        )
+    };
+    if r == 0 {
+        return Wake::Changed;
+    }
+    match io::Error::last_os_error().raw_os_error() {
+        Some(libc::ETIMEDOUT) => Wake::TimedOut,
+        Some(libc::EINTR) => Wake::Interrupted,
+        _ => Wake::Changed,
+    }
+}
+
+/// `FUTEX_WAKE_BITSET`: wakes up to `n` waiters whose bits meet `bits`.
+pub fn futex_wake_bits(word: &AtomicU32, n: i32, bits: u32) {
+    // SAFETY: as in `futex_wake`.
+    unsafe {
+        libc::syscall(
+            libc::SYS_futex,
+            word.as_ptr(),
+            libc::FUTEX_WAKE_BITSET,
+            n,
+            std::ptr::null::<libc::timespec>(),
+            std::ptr::null::<u32>(),
+            bits,
+        );
+    }
+}
+
 pub fn futex_wake(word: &AtomicU32, n: i32) {
     // SAFETY: as in `futex_wait`; FUTEX_WAKE reads nothing but the address.
     unsafe {
@@ -283,6 +348,18 @@ impl ControlBlock {
         run_seed: u64,
         params: &ControllerParams,
     ) -> io::Result<ControlBlock> {
+        Self::create_grouped(path, run, robots, run_seed, params, DEFAULT_BELL_GROUP)
+    }
+
+    /// As [`Self::create`], with `bell_group` robots per doorbell group (at least 1).
+    pub fn create_grouped(
+        path: &Path,
+        run: &str,
+        robots: u32,
+        run_seed: u64,
+        params: &ControllerParams,
+        bell_group: u32,
+    ) -> io::Result<ControlBlock> {
         if robots > MAX_ROBOTS {
             return Err(io::Error::other(format!(
                 "{robots} robots: the control block holds at most {MAX_ROBOTS}"
@@ -324,6 +401,7 @@ impl ControlBlock {
             h.slots_offset = slots_offset() as u32;
             h.slot_size = std::mem::size_of::<Slot>() as u32;
             h.world_pid = std::process::id();
+            h.bell_group = bell_group.max(1);
             let id = run.as_bytes();
             h.run_id[..id.len().min(63)].copy_from_slice(&id[..id.len().min(63)]);
             h.run_seed = run_seed;
@@ -502,6 +580,44 @@ impl ControlBlock {
     pub fn ring(&self) {
         self.block().doorbell.0.fetch_add(1, Ordering::Release);
         futex_wake(&self.block().doorbell.0, i32::MAX);
+    }
+
+    /// Robots per doorbell group.
+    pub fn bell_group(&self) -> u32 {
+        self.header().bell_group.max(1)
+    }
+
+    /// The doorbell bit robot index `index` sleeps on for its frames.
+    pub fn bell_bit(&self, index: usize) -> u32 {
+        1 << ((index / self.bell_group() as usize) % 32)
+    }
+
+    /// World: wakes the agents of robot indices `first..end` (and of any group sharing their
+    /// bits, 32 groups apart), with one syscall.
+    pub fn ring_robots(&self, first: usize, end: usize) {
+        if first >= end {
+            return;
+        }
+        let g = self.bell_group() as usize;
+        let groups = (first / g)..=((end - 1) / g);
+        let bits = if groups.clone().count() >= 32 {
+            u32::MAX
+        } else {
+            groups.fold(0u32, |b, k| b | 1 << (k % 32))
+        };
+        self.block().doorbell.0.fetch_add(1, Ordering::Release);
+        futex_wake_bits(&self.block().doorbell.0, i32::MAX, bits);
+    }
+
+    /// Agent of robot index `index`: sleeps until its group is rung (or any ring of all),
+    /// or the doorbell moved past `seen`, or the timeout.
+    pub fn wait_frame_bell(&self, index: usize, seen: u32, timeout: Duration) -> Wake {
+        futex_wait_bits(
+            &self.block().doorbell.0,
+            seen,
+            timeout,
+            self.bell_bit(index),
+        )
     }
 
     /// Agent: read before draining the frame subscriber, then pass to [`Self::wait_doorbell`].

@@ -22,7 +22,9 @@ pub use params::{ControllerParams, ControllerVariant};
 /// Bumped whenever a wire type changes layout or meaning; checked when an agent joins.
 ///
 /// 2: the run's control block (`control`): doorbell, arrival counter and join slots.
-pub const PROTOCOL_VERSION: u32 = 2;
+/// 3: doorbell groups: agents sleep on their group's bit, and frames may come before the
+///    ring of the whole tick.
+pub const PROTOCOL_VERSION: u32 = 3;
 
 /// Controller state codes as broadcast in RAB byte 1 (SPEC section 4).
 pub mod state_code {

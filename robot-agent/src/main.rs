@@ -32,9 +32,34 @@ struct Args {
     /// Send bad commands on purpose (for tests of the world's input checks).
     #[arg(long, value_enum, hide = true)]
     misbehave: Option<Misbehave>,
+    /// Linux scheduling class of this agent. `batch` (the default) never preempts the world
+    /// when the world wakes it: the world wakes the first agents while it still senses the
+    /// others, and an agent that took the world's core would hold up every other agent.
+    #[arg(long, value_enum, default_value_t = Scheduling::Batch)]
+    scheduling: Scheduling,
     /// Announce another protocol version at join (for the refusal test).
     #[arg(long, hide = true, default_value_t = protocol::PROTOCOL_VERSION)]
     protocol_version: u32,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum Scheduling {
+    /// SCHED_BATCH: runs as much as before, but a wake-up never preempts a running process.
+    Batch,
+    /// SCHED_OTHER, the default class.
+    Normal,
+}
+
+/// Moves this process to SCHED_BATCH (no privilege needed); on failure it stays as it was.
+fn be_batch() {
+    let param = libc::sched_param { sched_priority: 0 };
+    // SAFETY: plain syscall on this process with a parameter we own.
+    if unsafe { libc::sched_setscheduler(0, libc::SCHED_BATCH, &param) } != 0 {
+        tracing::warn!(
+            "cannot switch to SCHED_BATCH: {}",
+            std::io::Error::last_os_error()
+        );
+    }
 }
 
 /// Set by SIGINT or SIGTERM: the agent leaves cleanly at its next wake-up.
@@ -58,6 +83,9 @@ fn main() -> ExitCode {
 fn run(args: &Args) -> Result<agent::Ending, agent::AgentError> {
     agent::die_with_launcher();
     stop_on_signals();
+    if args.scheduling == Scheduling::Batch {
+        be_batch();
+    }
     let options = AgentOptions {
         run: args.run.clone(),
         robot: args.robot,

@@ -493,6 +493,25 @@ impl FaultInjector {
         }
     }
 
+    /// Whether tick `tick` may bring any action, without taking them: a transport sends no
+    /// frame early at such a tick, so that a fault strikes before the tick's frames go out, as
+    /// in process.
+    pub fn may_act_at(&self, tick: u64) -> bool {
+        let s = &self.schedule;
+        s.kill_world == Some(tick)
+            || s.kills[self.next_kill.min(s.kills.len())..]
+                .iter()
+                .take_while(|k| k.tick <= tick)
+                .any(|k| k.tick == tick)
+            || s.hangs[self.next_hang.min(s.hangs.len())..]
+                .iter()
+                .take_while(|h| h.tick <= tick)
+                .any(|h| h.tick == tick)
+            || s.hangs.iter().any(|h| h.resume == Resume::AtTick(tick))
+            || (s.chaos > 0.0
+                && chaos_victim(self.seed, tick, s.chaos, &self.live_robots()).is_some())
+    }
+
     /// The actions of tick `tick`, in this order: the world's kill, scheduled kills (by
     /// robot), the chaos kill, hangs (by robot), resumes. Ticks must be asked in increasing
     /// order (each at most once). Kills (without respawn) and failing hangs take the robot
@@ -1197,6 +1216,18 @@ mod distributed {
     impl Transport for FaultyShm {
         fn name(&self) -> &'static str {
             self.inner().name()
+        }
+
+        fn early_frames(
+            &mut self,
+            tick: u64,
+            ready: &[SensorFrame],
+            live: &[bool],
+        ) -> Result<(), TransportError> {
+            if self.injector.may_act_at(tick) {
+                return Ok(());
+            }
+            self.inner_mut().early_frames(tick, ready, live)
         }
 
         fn before_exchange(&mut self, tick: u64) -> Vec<RobotLoss> {

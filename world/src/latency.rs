@@ -469,6 +469,15 @@ impl<T: Transport> Transport for TimedTransport<T> {
         self.inner.before_exchange(tick)
     }
 
+    fn early_frames(
+        &mut self,
+        tick: u64,
+        ready: &[SensorFrame],
+        live: &[bool],
+    ) -> Result<(), TransportError> {
+        self.inner.early_frames(tick, ready, live)
+    }
+
     fn exchange(
         &mut self,
         tick: u64,

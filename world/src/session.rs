@@ -55,6 +55,20 @@ pub trait Transport {
         Vec::new()
     }
 
+    /// A growing prefix `ready` of tick `tick`'s frames is final while the world still senses
+    /// the rest: a transport may send those frames now, so that their robots think while the
+    /// world works on. `live` is who gets a frame, as at the exchange that follows, unless
+    /// [`Transport::before_exchange`] injects a fault at this tick (a transport that injects
+    /// faults sends nothing early at such ticks).
+    fn early_frames(
+        &mut self,
+        _tick: u64,
+        _ready: &[SensorFrame],
+        _live: &[bool],
+    ) -> Result<(), TransportError> {
+        Ok(())
+    }
+
     /// Delivers `frames` (all of tick `tick`) to every robot with `live[i]` and fills
     /// `commands[i]` with robot `i + 1`'s answer. Returns the robots found dead or
     /// unresponsive; their commands are ignored from now on.
@@ -167,7 +181,15 @@ pub fn run(
     let mut faults = Vec::new();
     let mut interrupted = false;
     loop {
-        world.step(&commands, &mut frames)?;
+        mark_live(world, &mut live);
+        let next = world.tick() + 1;
+        let mut early: Result<(), TransportError> = Ok(());
+        world.step_with(&commands, &mut frames, &mut |ready| {
+            if early.is_ok() {
+                early = transport.early_frames(next, ready, &live);
+            }
+        })?;
+        early?;
         observer.on_tick(world, &frames);
         let tick = world.tick();
         let metrics = world.metrics();

@@ -122,6 +122,18 @@ impl World {
         commands: &[Command],
         frames: &mut [SensorFrame],
     ) -> Result<(), WorldError> {
+        self.step_with(commands, frames, &mut |_| {})
+    }
+
+    /// As [`Self::step`], telling `ready` whenever a longer prefix of `frames` is final (see
+    /// [`SensorRig::sense_with`]): the world's metrics and digest come after the last frame,
+    /// so a transport that sends frames from `ready` overlaps them with its robots' thinking.
+    pub fn step_with(
+        &mut self,
+        commands: &[Command],
+        frames: &mut [SensorFrame],
+        ready: &mut dyn FnMut(&[SensorFrame]),
+    ) -> Result<(), WorldError> {
         let n = self.bodies.len();
         if commands.len() != n {
             return Err(WorldError::CommandCount {
@@ -145,8 +157,14 @@ impl World {
         self.tick += 1;
         self.mover
             .advance(&self.arena, &mut self.bodies, &self.wheels);
-        self.rig
-            .sense(self.tick, &self.arena, &self.bodies, &self.payloads, frames);
+        self.rig.sense_with(
+            self.tick,
+            &self.arena,
+            &self.bodies,
+            &self.payloads,
+            frames,
+            ready,
+        );
         self.metrics.update(
             self.tick,
             &self.arena,

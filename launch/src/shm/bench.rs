@@ -23,11 +23,11 @@ use std::sync::atomic::AtomicBool;
 
 use clap::{Args, ValueEnum};
 use serde::Serialize;
+use world::Scenario;
 use world::latency::{LatencySummary, Metric, TimedTransport};
 use world::session::{self, RunResult, Unobserved};
-use world::{Scenario, World};
 
-use super::{AgentController, ShmOptions, run_shm_scenario};
+use super::{AgentController, AgentScheduling, ShmOptions, run_shm_scenario};
 use crate::cli::{ScenarioArgs, Until};
 use crate::inproc::InprocTransport;
 
@@ -55,6 +55,11 @@ pub struct BenchArgs {
     /// costs.
     #[arg(long)]
     pub overhead: bool,
+    /// Also run the chain controller the way session 1 woke its agents (one doorbell ring per
+    /// tick, after the whole step; agents in SCHED_OTHER), to show what doorbell groups and
+    /// SCHED_BATCH bought.
+    #[arg(long)]
+    pub before: bool,
     /// Also write the figures as JSON.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -101,6 +106,9 @@ enum Config {
     IpcFloor,
     /// The distributed chain run without latency measurement (`--overhead`).
     DistributedUnmeasured,
+    /// The distributed chain run as session 1 built it (`--before`): one doorbell ring per
+    /// tick after the world's whole step, agents in Linux's default scheduling class.
+    DistributedBefore,
 }
 
 impl Config {
@@ -110,6 +118,9 @@ impl Config {
             Config::Distributed => "distributed, chain controller",
             Config::IpcFloor => "distributed, null controller (IPC floor)",
             Config::DistributedUnmeasured => "distributed, chain controller, latency off",
+            Config::DistributedBefore => {
+                "distributed, chain controller, one ring per tick, SCHED_OTHER (before)"
+            }
         }
     }
 }
@@ -142,6 +153,9 @@ struct Ratios {
     inproc_over_full: f64,
     /// Ticks/s measured over unmeasured (`--overhead`): what latency measurement costs.
     measured_over_unmeasured: Option<f64>,
+    /// Ticks/s of the distributed chain run over session 1's way of waking agents
+    /// (`--before`).
+    after_over_before: Option<f64>,
     digests_agree: bool,
 }
 
@@ -190,7 +204,7 @@ fn inproc_timed(
     seed: u64,
     stop: &AtomicBool,
 ) -> Result<(RunResult, LatencySummary), Box<dyn Error>> {
-    let mut world = World::new(scenario, seed)?;
+    let mut world = args.world(scenario, seed)?;
     let n = world.robot_count();
     let inner = InprocTransport::new(n as u32, &scenario.controller, seed);
     let mut transport = TimedTransport::new(inner, n);
@@ -236,6 +250,17 @@ fn run_one(
             scenario,
             seed,
             &shm(AgentController::Null, true),
+            stop,
+        )?,
+        Config::DistributedBefore => run_shm_scenario(
+            args,
+            scenario,
+            seed,
+            &ShmOptions {
+                bell_group: Some(scenario.robots.count.max(1)),
+                agent_scheduling: Some(AgentScheduling::Normal),
+                ..shm(AgentController::Chain, true)
+            },
             stop,
         )?,
         Config::DistributedUnmeasured => run_shm_scenario(
@@ -297,6 +322,9 @@ pub fn main(args: BenchArgs) -> Result<ExitCode, Box<dyn Error>> {
     if args.overhead {
         configs.push(Config::DistributedUnmeasured);
     }
+    if args.before {
+        configs.push(Config::DistributedBefore);
+    }
     let stop = AtomicBool::new(false);
     let load_before = loadavg();
     let mut cells = Vec::new();
@@ -349,7 +377,10 @@ pub fn main(args: BenchArgs) -> Result<ExitCode, Box<dyn Error>> {
                 inproc_over_full: i.ticks_per_s / d.ticks_per_s,
                 measured_over_unmeasured: cell(n, Config::DistributedUnmeasured)
                     .map(|u| d.ticks_per_s / u.ticks_per_s),
-                digests_agree: i.digest == d.digest,
+                after_over_before: cell(n, Config::DistributedBefore)
+                    .map(|o| d.ticks_per_s / o.ticks_per_s),
+                digests_agree: i.digest == d.digest
+                    && cell(n, Config::DistributedBefore).is_none_or(|o| o.digest == d.digest),
             })
         })
         .collect();
@@ -435,17 +466,19 @@ fn markdown(b: &Bench) -> String {
             c.compute_p50_us.map_or("-".into(), |v| format!("{v:.1}")),
         );
     }
-    s += "\n| robots | arena scale | IPC floor / distributed (ticks/s) | in-process / distributed | measured / unmeasured | digests agree |\n";
-    s += "|---:|---:|---:|---:|---:|---|\n";
+    s += "\n| robots | arena scale | IPC floor / distributed (ticks/s) | in-process / distributed | measured / unmeasured | after / before | digests agree |\n";
+    s += "|---:|---:|---:|---:|---:|---:|---|\n";
     for r in &b.ratios {
         s += &format!(
-            "| {} | {:.3} | {:.2}x | {:.2}x | {} | {} |\n",
+            "| {} | {:.3} | {:.2}x | {:.2}x | {} | {} | {} |\n",
             r.robots,
             r.scale,
             r.floor_over_full,
             r.inproc_over_full,
             r.measured_over_unmeasured
                 .map_or("-".into(), |v| format!("{v:.3}")),
+            r.after_over_before
+                .map_or("-".into(), |v| format!("{v:.2}x")),
             if r.digests_agree { "yes" } else { "NO" }
         );
     }
@@ -493,6 +526,7 @@ mod tests {
             floor_over_full: 1.1,
             inproc_over_full: 1.8,
             measured_over_unmeasured: None,
+            after_over_before: None,
             digests_agree: true,
         };
         let b = Bench {

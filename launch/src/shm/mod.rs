@@ -51,6 +51,14 @@ pub enum AgentController {
     Null,
 }
 
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum AgentScheduling {
+    /// SCHED_BATCH: a woken agent never preempts the world.
+    Batch,
+    /// SCHED_OTHER: Linux's default class.
+    Normal,
+}
+
 /// Flags of the distributed transport on `launch run`.
 #[derive(Args, Clone, Debug, Default)]
 pub struct ShmArgs {
@@ -63,6 +71,13 @@ pub struct ShmArgs {
     /// What the agents run (`null`: the IPC floor).
     #[arg(long, value_enum, hide = true)]
     pub controller: Option<AgentController>,
+    /// Robots per doorbell group: the world wakes each group's agents as soon as their frames
+    /// are out (the number of robots: one ring per tick, after the world's whole step).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    pub bell_group: Option<u32>,
+    /// Scheduling class of the agents: `batch` (default) never preempts the world.
+    #[arg(long, value_enum)]
+    pub agent_scheduling: Option<AgentScheduling>,
     /// Make robot ID's agent send bad commands: `ID:wrong-tick|nan-wheels|huge-wheels|
     /// wrong-robot|bad-snapshot` (repeatable; for tests).
     #[arg(long, value_name = "ID:KIND", hide = true)]
@@ -81,6 +96,10 @@ pub struct ShmOptions {
     pub world_args: Vec<String>,
     /// Issue 6: have the world measure latencies ([`run_shm_measured`] returns them).
     pub latency: bool,
+    /// Robots per doorbell group (the world's default when `None`).
+    pub bell_group: Option<u32>,
+    /// The agents' scheduling class (the agent's default when `None`).
+    pub agent_scheduling: Option<AgentScheduling>,
 }
 
 impl ShmArgs {
@@ -102,6 +121,8 @@ impl ShmArgs {
             misbehave,
             world_args: Vec::new(),
             latency: false,
+            bell_group: self.bell_group,
+            agent_scheduling: self.agent_scheduling,
         })
     }
 }
@@ -294,6 +315,13 @@ impl Procs {
             .args(["--on-failure", on_failure_flag(args)])
             .args(["--threads", &args.world_threads().to_string()])
             .args(&self.options.world_args)
+            .args(
+                self.options
+                    .bell_group
+                    .map(|g| ["--bell-group".to_string(), g.to_string()])
+                    .into_iter()
+                    .flatten(),
+            )
             .args(self.options.latency.then_some("--latency"))
             .env("CHAINSIM_PARENT_PID", std::process::id().to_string())
             .stdin(Stdio::piped())
@@ -350,6 +378,13 @@ impl Procs {
                 AgentController::Null => "null",
             };
             cmd.args(["--controller", name]);
+        }
+        if let Some(s) = self.options.agent_scheduling {
+            let name = match s {
+                AgentScheduling::Batch => "batch",
+                AgentScheduling::Normal => "normal",
+            };
+            cmd.args(["--scheduling", name]);
         }
         if let Some(kind) = self.options.misbehave.get(&robot) {
             cmd.args(["--misbehave", kind]);

@@ -195,7 +195,7 @@ impl Agent {
             if stop.load(Ordering::Relaxed) {
                 return Ok(Ending::Stopped);
             }
-            if self.control.wait_doorbell(bell, IDLE_CHECK) == Wake::TimedOut
+            if self.control.wait_frame_bell(index, bell, IDLE_CHECK) == Wake::TimedOut
                 && !self.control.world_alive()
             {
                 return Err(AgentError::WorldGone(self.run.clone()));

@@ -48,10 +48,16 @@ struct Args {
     until: Until,
     #[arg(long, value_enum, default_value_t = OnFailure::Inert)]
     on_failure: OnFailure,
-    /// Threads the world senses a tick on (0: one per CPU): its agents wait while it steps,
-    /// so the cores are free. The run is the same bit for bit whatever the count.
-    #[arg(long, value_name = "N", default_value_t = 0)]
+    /// Threads the world senses a tick on (0: one per CPU). The run is the same bit for bit
+    /// whatever the count; on one thread (the default) each group of frames goes out as soon
+    /// as it is sensed, which overlaps the agents' thinking with the world's step.
+    #[arg(long, value_name = "N", default_value_t = 1)]
     threads: usize,
+    /// Robots per doorbell group: the world wakes each group's agents as soon as that group's
+    /// frames are out, and senses the next group meanwhile.
+    #[arg(long, value_name = "N", default_value_t = protocol::control::DEFAULT_BELL_GROUP,
+          value_parser = clap::value_parser!(u32).range(1..))]
+    bell_group: u32,
     /// Seconds to wait for every agent to join.
     #[arg(long, default_value_t = 20.0)]
     join_timeout: f64,
@@ -134,6 +140,7 @@ fn serve(args: &Args) -> Result<(RunResult, Option<LatencySummary>), Box<dyn Err
     let options = ServerOptions {
         join_timeout: Duration::from_secs_f64(args.join_timeout),
         deadline: Duration::from_secs_f64(args.deadline),
+        bell_group: args.bell_group,
     };
     let robots = world.robot_count() as u32;
     let schedule =

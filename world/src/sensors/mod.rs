@@ -220,6 +220,21 @@ impl SensorRig {
         payloads: &[[u8; RAB_PAYLOAD_BYTES]],
         frames: &mut [SensorFrame],
     ) {
+        self.sense_with(tick, arena, bodies, payloads, frames, &mut |_| {});
+    }
+
+    /// As [`Self::sense`], telling `ready` each time a longer prefix of `frames` is final. On
+    /// one thread robots are finished in id order, one call per robot, so a transport can
+    /// send the first frames while the rest are sensed; on several, one call at the end.
+    pub fn sense_with(
+        &mut self,
+        tick: u64,
+        arena: &Arena,
+        bodies: &[Body],
+        payloads: &[[u8; RAB_PAYLOAD_BYTES]],
+        frames: &mut [SensorFrame],
+        ready: &mut dyn FnMut(&[SensorFrame]),
+    ) {
         self.turret.set_tick(tick);
         if (arena.min, arena.max) != self.grid_bounds {
             self.grid = RobotGrid::new(arena.min, arena.max, self.optics.gather);
@@ -267,41 +282,12 @@ impl SensorRig {
             arena,
             n,
         };
-        let frames = &mut frames[..n];
-        let up = &mut self.heard_up[..n];
-        match &self.pool {
-            Some(pool) if n >= PARALLEL_MIN => pool.install(|| {
-                use rayon::prelude::*;
-                frames
-                    .par_iter_mut()
-                    .zip(up.par_iter_mut())
-                    .enumerate()
-                    .for_each_init(Scratch::default, |scratch, (i, (frame, up))| {
-                        scene.sense_one(i, scratch, frame, up)
-                    });
-            }),
-            _ => {
-                for (i, (frame, up)) in frames.iter_mut().zip(up.iter_mut()).enumerate() {
-                    scene.sense_one(i, &mut self.scratch, frame, up);
-                }
-            }
-        }
-        // Who hears whom from below, in ascending sender order.
-        for i in 0..n {
-            for k in 0..self.heard_up[i].len() {
-                let h = self.heard_up[i][k];
-                self.heard_down[h.from as usize].push(Heard {
-                    from: i as u32,
-                    rel: [-h.rel[0], -h.rel[1]],
-                });
-            }
-        }
-        let down = &self.heard_down[..n];
-        let up = &self.heard_up[..n];
         let solids = &self.solids;
-        let deliver = |r: usize, frame: &mut SensorFrame| {
+        // Robot `r`'s messages: from the lower indices that see it, then from the higher ones
+        // it sees, both in ascending sender order.
+        let deliver = |r: usize, down: &[Heard], up: &[Heard], frame: &mut SensorFrame| {
             let q = solids[r].quat;
-            for h in down[r].iter().chain(&up[r]) {
+            for h in down.iter().chain(up) {
                 let (range_cm, bearing) = rab::range_bearing(q, h.rel);
                 frame.push_rab(RabReading {
                     range_cm,
@@ -311,19 +297,41 @@ impl SensorRig {
                 });
             }
         };
-        match &self.pool {
-            Some(pool) if n >= PARALLEL_MIN => pool.install(|| {
-                use rayon::prelude::*;
-                frames
-                    .par_iter_mut()
-                    .enumerate()
-                    .for_each(|(r, f)| deliver(r, f));
-            }),
-            _ => frames
-                .iter_mut()
+        let (up, down) = (&mut self.heard_up[..n], &mut self.heard_down[..n]);
+        let Some(pool) = self.pool.as_ref().filter(|_| n >= PARALLEL_MIN) else {
+            // In id order: when robot `r` is sensed, every lower robot has said whether it
+            // sees `r`, so `r`'s frame is final at once.
+            for r in 0..n {
+                scene.sense_one(r, &mut self.scratch, &mut frames[r], &mut up[r]);
+                hand_down(r, up, down);
+                deliver(r, &down[r], &up[r], &mut frames[r]);
+                ready(&frames[..=r]);
+            }
+            return;
+        };
+        let frames = &mut frames[..n];
+        pool.install(|| {
+            use rayon::prelude::*;
+            frames
+                .par_iter_mut()
+                .zip(up.par_iter_mut())
                 .enumerate()
-                .for_each(|(r, f)| deliver(r, f)),
+                .for_each_init(Scratch::default, |scratch, (i, (frame, up))| {
+                    scene.sense_one(i, scratch, frame, up)
+                });
+        });
+        for r in 0..n {
+            hand_down(r, up, down);
         }
+        let (up, down) = (&*up, &*down);
+        pool.install(|| {
+            use rayon::prelude::*;
+            frames
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(r, f)| deliver(r, &down[r], &up[r], f));
+        });
+        ready(frames);
     }
 
     fn refresh_boxes(&mut self, arena: &Arena) {
@@ -341,6 +349,16 @@ impl SensorRig {
             self.boxes_from.extend(arena.obstacles.iter().map(key));
             self.boxes_bounds = (arena.min, arena.max);
         }
+    }
+}
+
+/// Robot `r`'s sighting of each higher robot, as that robot's sighting of `r`.
+fn hand_down(r: usize, up: &[Vec<Heard>], down: &mut [Vec<Heard>]) {
+    for h in &up[r] {
+        down[h.from as usize].push(Heard {
+            from: r as u32,
+            rel: [-h.rel[0], -h.rel[1]],
+        });
     }
 }
 

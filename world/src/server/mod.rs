@@ -71,6 +71,8 @@ pub struct ServerOptions {
     pub join_timeout: Duration,
     /// How long a tick waits for an agent before declaring it unresponsive.
     pub deadline: Duration,
+    /// Robots per doorbell group: each group is woken as soon as its frames are out.
+    pub bell_group: u32,
 }
 
 impl Default for ServerOptions {
@@ -78,6 +80,7 @@ impl Default for ServerOptions {
         ServerOptions {
             join_timeout: Duration::from_secs(20),
             deadline: Duration::from_secs(2),
+            bell_group: control::DEFAULT_BELL_GROUP,
         }
     }
 }
@@ -113,6 +116,18 @@ pub struct ShmTransport {
     finished: bool,
     /// Issue 6: latency measurement, when enabled.
     latency: Option<Latency>,
+    /// The tick whose frames are going out while the world still senses the rest.
+    outgoing: Option<Outgoing>,
+}
+
+/// How far the frames of one tick have gone out: published up to `sent`, doorbell groups rung
+/// up to `rung` (robot indices).
+#[derive(Clone, Copy, Debug)]
+struct Outgoing {
+    tick: u64,
+    sent: usize,
+    rung: usize,
+    first_publish_ns: u64,
 }
 
 /// The world's side of latency measurement: the recorder, and per robot the publish time of
@@ -166,8 +181,11 @@ impl ShmTransport {
             commands.push(create_commands(&node, run, id)?);
         }
         // Last: agents look for the control block and find everything else ready.
-        let control = ControlBlock::create(&path, run, robots, run_seed, params)
-            .map_err(|e| ServerError::Setup(format!("control block {}: {e}", path.display())))?;
+        let control =
+            ControlBlock::create_grouped(&path, run, robots, run_seed, params, options.bell_group)
+                .map_err(|e| {
+                    ServerError::Setup(format!("control block {}: {e}", path.display()))
+                })?;
         Ok(ShmTransport {
             frames,
             commands,
@@ -181,6 +199,7 @@ impl ShmTransport {
             malformed_snapshots: 0,
             finished: false,
             latency: None,
+            outgoing: None,
         })
     }
 
@@ -299,6 +318,61 @@ impl ShmTransport {
         Ok(now)
     }
 
+    /// Publishes the live robots' frames in `frames[from..]` of tick `tick`, opening the tick
+    /// first if this is its first frame out, and rings every doorbell group whose frames are
+    /// all out (all of them when `last`).
+    fn send_frames(
+        &mut self,
+        tick: u64,
+        frames: &[SensorFrame],
+        live: &[bool],
+        last: bool,
+    ) -> Result<Outgoing, TransportError> {
+        let mut out = match self.outgoing {
+            Some(o) if o.tick == tick => o,
+            _ => {
+                let expected = live.iter().take(self.robots).filter(|&&l| l).count();
+                self.control.arm(tick, expected as u32);
+                Outgoing {
+                    tick,
+                    sent: 0,
+                    rung: 0,
+                    first_publish_ns: 0,
+                }
+            }
+        };
+        let end = frames.len().min(self.robots);
+        for i in out.sent..end {
+            if !live[i] {
+                continue;
+            }
+            let at = self.publish(i, &frames[i])?;
+            if out.first_publish_ns == 0 {
+                out.first_publish_ns = at;
+            }
+            if let Some(l) = self.latency.as_mut() {
+                l.published_ns[i] = at;
+            }
+        }
+        out.sent = out.sent.max(end);
+        let group = self.control.bell_group() as usize;
+        let ring_to = if last {
+            self.robots
+        } else {
+            out.sent / group * group
+        };
+        if ring_to > out.rung {
+            if out.rung == 0 && ring_to == self.robots {
+                self.control.ring();
+            } else {
+                self.control.ring_robots(out.rung, ring_to);
+            }
+            out.rung = ring_to;
+        }
+        self.outgoing = Some(out);
+        Ok(out)
+    }
+
     /// Robot index `i`'s answer to `tick`: the sample for this tick if there is one, else the
     /// newest (a wrong-tick answer, which the world counts and refuses).
     fn take_command(&mut self, i: usize, tick: u64) -> Result<Option<Command>, TransportError> {
@@ -313,6 +387,38 @@ impl ShmTransport {
             }
         }
         Ok(chosen)
+    }
+
+    /// Takes robot index `i`'s answer to `tick` into `commands[i]`, checked; `received_ns` is
+    /// when the world saw its arrival (0 when not measuring).
+    fn collect(
+        &mut self,
+        i: usize,
+        tick: u64,
+        received_ns: u64,
+        commands: &mut [Command],
+    ) -> Result<(), TransportError> {
+        let Some(mut c) = self.take_command(i, tick)? else {
+            // Counted in without a command: leave the previous one, which the world refuses
+            // as an answer to another tick.
+            tracing::warn!(robot = i + 1, tick, "arrival without a command");
+            return Ok(());
+        };
+        self.inspect(i, tick, &mut c);
+        if let Some(l) = self.latency.as_mut() {
+            l.recorder.record_agent(
+                i,
+                &AgentSample {
+                    world_publish_ns: l.published_ns[i],
+                    frame_received_ns: c.timing.frame_received_ns,
+                    compute_ns: c.timing.compute_ns,
+                    command_published_ns: c.timing.command_published_ns,
+                    world_received_ns: received_ns,
+                },
+            );
+        }
+        commands[i] = c;
+        Ok(())
     }
 
     fn inspect(&mut self, i: usize, tick: u64, c: &mut Command) {
@@ -365,6 +471,17 @@ impl Transport for ShmTransport {
         "shm"
     }
 
+    /// Sends each doorbell group's frames as soon as the world has them: the group's agents
+    /// then think on the other core while the world senses the next group.
+    fn early_frames(
+        &mut self,
+        tick: u64,
+        ready: &[SensorFrame],
+        live: &[bool],
+    ) -> Result<(), TransportError> {
+        self.send_frames(tick, ready, live, false).map(|_| ())
+    }
+
     fn exchange(
         &mut self,
         tick: u64,
@@ -373,24 +490,16 @@ impl Transport for ShmTransport {
         commands: &mut [Command],
     ) -> Result<Vec<RobotLoss>, TransportError> {
         let mut pending: Vec<usize> = (0..self.robots).filter(|&i| live[i]).collect();
-        self.control.arm(tick, pending.len() as u32);
         let measuring = self.latency.is_some();
-        let mut first_publish_ns = 0;
-        for &i in &pending {
-            let at = self.publish(i, &frames[i])?;
-            if let Some(l) = self.latency.as_mut() {
-                l.published_ns[i] = at;
-                if first_publish_ns == 0 {
-                    first_publish_ns = at;
-                }
-            }
-        }
+        let out = self.send_frames(tick, frames, live, true)?;
+        self.outgoing = None;
+        let first_publish_ns = out.first_publish_ns;
         let published = Instant::now();
-        self.control.ring();
         let mut losses = Vec::new();
         let mut answered = Vec::with_capacity(pending.len());
-        // Issue 6: when the world saw each arrival (one clock read per look, not per robot).
-        let mut received_ns: Vec<(usize, u64)> = Vec::new();
+        // Issue 6: when the world saw the last arrival (one clock read per look, not per
+        // robot).
+        let mut last_received_ns = None;
         loop {
             let bell = self.control.world_bell();
             let seen = answered.len();
@@ -401,9 +510,15 @@ impl Transport for ShmTransport {
                 }
                 !done
             });
-            if measuring && answered.len() > seen {
-                let now = monotonic_ns();
-                received_ns.extend(answered[seen..].iter().map(|&i| (i, now)));
+            if answered.len() > seen {
+                // Taken at once: the agents of the first doorbell groups answered while the
+                // world was still stepping, and draining them now keeps their share of the
+                // work out of the wait for the last one.
+                let now = if measuring { monotonic_ns() } else { 0 };
+                last_received_ns = Some(now);
+                for &i in &answered[seen..] {
+                    self.collect(i, tick, now, commands)?;
+                }
             }
             if pending.is_empty() {
                 break;
@@ -446,42 +561,11 @@ impl Transport for ShmTransport {
         // Issue 6: the barrier ends with the last receipt (or the give-up), and the world's
         // own work is the gap since the previous exchange ended.
         let tick_times = self.latency.as_mut().map(|l| {
-            let end = received_ns
-                .iter()
-                .map(|&(_, t)| t)
-                .max()
-                .unwrap_or_else(monotonic_ns);
+            let end = last_received_ns.unwrap_or_else(monotonic_ns);
             let step = l.last_end_ns.map(|e| first_publish_ns.saturating_sub(e));
             l.last_end_ns = Some(end);
             (step, end.saturating_sub(first_publish_ns))
         });
-        answered.sort_unstable();
-        received_ns.sort_unstable();
-        for (k, i) in answered.into_iter().enumerate() {
-            match self.take_command(i, tick)? {
-                Some(mut c) => {
-                    self.inspect(i, tick, &mut c);
-                    if let Some(l) = self.latency.as_mut() {
-                        l.recorder.record_agent(
-                            i,
-                            &AgentSample {
-                                world_publish_ns: l.published_ns[i],
-                                frame_received_ns: c.timing.frame_received_ns,
-                                compute_ns: c.timing.compute_ns,
-                                command_published_ns: c.timing.command_published_ns,
-                                world_received_ns: received_ns[k].1,
-                            },
-                        );
-                    }
-                    commands[i] = c;
-                }
-                None => {
-                    // Counted in without a command: leave the previous one, which the world
-                    // refuses as an answer to another tick.
-                    tracing::warn!(robot = i + 1, tick, "arrival without a command");
-                }
-            }
-        }
         if let (Some(l), Some((step, barrier))) = (self.latency.as_mut(), tick_times) {
             l.recorder.record_tick(step, barrier);
         }
