@@ -847,6 +847,50 @@ mod tests {
         assert!(!p.exists());
     }
 
+    /// A group's ring wakes that group's sleepers and no other group's; a ring of all wakes
+    /// everyone.
+    #[test]
+    fn doorbell_groups_wake_only_their_agents() {
+        let p = path("groups");
+        let world =
+            ControlBlock::create_grouped(&p, "groups", 8, 1, &Default::default(), 4).unwrap();
+        assert_eq!(
+            (world.bell_bit(0), world.bell_bit(3), world.bell_bit(4)),
+            (1, 1, 2)
+        );
+        let sleeper = |index: usize| {
+            let cb = ControlBlock::open(&p).unwrap();
+            let bell = cb.doorbell();
+            std::thread::spawn(move || {
+                let started = Instant::now();
+                let wake = cb.wait_frame_bell(index, bell, Duration::from_millis(1000));
+                (wake, started.elapsed())
+            })
+        };
+        // The sleepers read the doorbell before the ring and are asleep long before it.
+        let (first, second) = (sleeper(1), sleeper(6));
+        std::thread::sleep(Duration::from_millis(200));
+        world.ring_robots(0, 4);
+        let (wake, took) = first.join().unwrap();
+        assert_eq!(wake, Wake::Changed);
+        assert!(
+            took < Duration::from_millis(900),
+            "group 0 woke after {took:?}"
+        );
+        let (wake, _) = second.join().unwrap();
+        assert_eq!(
+            wake,
+            Wake::TimedOut,
+            "group 1 must sleep through group 0's ring"
+        );
+
+        let third = sleeper(6);
+        std::thread::sleep(Duration::from_millis(200));
+        world.ring();
+        assert_eq!(third.join().unwrap().0, Wake::Changed);
+        drop(world);
+    }
+
     /// The barrier with fake agents on threads: every tick completes only once every live
     /// robot arrived, the last arrival wakes the world, and nobody spins.
     #[test]

@@ -888,6 +888,32 @@ mod tests {
         }
     }
 
+    /// A transport sends frames early only at ticks `may_act_at` calls quiet: it must never
+    /// call a tick quiet that brings an action, and it must call most ticks quiet.
+    #[test]
+    fn ticks_with_actions_are_never_called_quiet() {
+        let schedule = parse(FaultSpecs {
+            kills: vec!["2@3".into(), "7@9".into()],
+            hangs: vec!["4@3".into(), "5@4:0.1".into()],
+            resumes: vec!["4@6".into()],
+            chaos: Some(0.05),
+            kill_world: Some(50),
+            ..specs()
+        })
+        .unwrap();
+        let mut inj = FaultInjector::new(schedule, 42, 10);
+        let mut quiet = 0;
+        for t in 1..=60 {
+            let may = inj.may_act_at(t);
+            let acts = !inj.at_tick(t).is_empty();
+            assert!(may || !acts, "tick {t} brings actions but was called quiet");
+            quiet += usize::from(!may);
+        }
+        assert!(quiet > 40, "only {quiet} of 60 ticks quiet");
+        let none = FaultInjector::new(parse(specs()).unwrap(), 1, 10);
+        assert!((1..=100).all(|t| !none.may_act_at(t)));
+    }
+
     #[test]
     fn with_respawn_kills_keep_robots_live() {
         let schedule = parse(FaultSpecs {
@@ -1080,6 +1106,8 @@ mod distributed {
         notes: Vec<FaultRecord>,
         /// Whether a launcher reads our event lines (and so can respawn agents).
         events: bool,
+        /// The last tick asked about early frames, and whether it may bring a fault.
+        quiet_tick: Option<(u64, bool)>,
     }
 
     impl FaultyShm {
@@ -1104,6 +1132,7 @@ mod distributed {
                 cancel: Arc::new(AtomicBool::new(false)),
                 notes: Vec::new(),
                 events,
+                quiet_tick: None,
             }
         }
 
@@ -1224,7 +1253,15 @@ mod distributed {
             ready: &[SensorFrame],
             live: &[bool],
         ) -> Result<(), TransportError> {
-            if self.injector.may_act_at(tick) {
+            let acts = match self.quiet_tick {
+                Some((t, acts)) if t == tick => acts,
+                _ => {
+                    let acts = self.injector.may_act_at(tick);
+                    self.quiet_tick = Some((tick, acts));
+                    acts
+                }
+            };
+            if acts {
                 return Ok(());
             }
             self.inner_mut().early_frames(tick, ready, live)

@@ -71,7 +71,8 @@ pub struct ServerOptions {
     pub join_timeout: Duration,
     /// How long a tick waits for an agent before declaring it unresponsive.
     pub deadline: Duration,
-    /// Robots per doorbell group: each group is woken as soon as its frames are out.
+    /// Robots per doorbell group: each group is woken as soon as its frames are out. Raised
+    /// to `robots / 32` (rounded up) when smaller, so that no two groups share a futex bit.
     pub bell_group: u32,
 }
 
@@ -181,8 +182,10 @@ impl ShmTransport {
             commands.push(create_commands(&node, run, id)?);
         }
         // Last: agents look for the control block and find everything else ready.
+        // At most 32 groups, one futex bit each: a shared bit would wake another group early.
+        let bell_group = options.bell_group.max(robots.div_ceil(32));
         let control =
-            ControlBlock::create_grouped(&path, run, robots, run_seed, params, options.bell_group)
+            ControlBlock::create_grouped(&path, run, robots, run_seed, params, bell_group)
                 .map_err(|e| {
                     ServerError::Setup(format!("control block {}: {e}", path.display()))
                 })?;
@@ -373,8 +376,10 @@ impl ShmTransport {
         Ok(out)
     }
 
-    /// Robot index `i`'s answer to `tick`: the sample for this tick if there is one, else the
-    /// newest (a wrong-tick answer, which the world counts and refuses).
+    /// Robot index `i`'s answer to `tick`: the first sample for this tick if there is one,
+    /// else the newest (a wrong-tick answer, which the world counts and refuses). Reading
+    /// stops at the answer: anything an agent sent after it is older than the next tick's
+    /// answer, so the next look passes over it, and a well-behaved agent costs one receive.
     fn take_command(&mut self, i: usize, tick: u64) -> Result<Option<Command>, TransportError> {
         let mut chosen: Option<Command> = None;
         while let Some(s) = self.commands[i]
@@ -382,8 +387,9 @@ impl ShmTransport {
             .map_err(|e| TransportError::Failed(format!("command of robot {}: {e:?}", i + 1)))?
         {
             let c = *s.payload();
-            if chosen.is_none_or(|prev| prev.tick != tick) {
-                chosen = Some(c);
+            chosen = Some(c);
+            if c.tick == tick {
+                break;
             }
         }
         Ok(chosen)
