@@ -155,26 +155,25 @@ pub enum Wake {
     Interrupted,
 }
 
-/// `FUTEX_WAIT` on a word in shared memory (no `FUTEX_PRIVATE_FLAG`: other processes wake
-/// it). Returns at once when the word no longer holds `seen`.
-pub fn futex_wait(word: &AtomicU32, seen: u32, timeout: Duration) -> Wake {
-    let ts = libc::timespec {
-        tv_sec: timeout.as_secs() as libc::time_t,
-        tv_nsec: timeout.subsec_nanos() as libc::c_long,
-    };
+/// One `futex(2)` call on a word in shared memory (no `FUTEX_PRIVATE_FLAG`: other processes
+/// wake it).
+fn futex(word: &AtomicU32, op: i32, val: u32, timeout: Option<&libc::timespec>, bits: u32) -> i64 {
     // SAFETY: the word is a live AtomicU32 in a mapping that outlives the call; the kernel
-    // only reads it and the timespec.
-    let r = unsafe {
+    // only reads it and the timespec, which outlives the call too.
+    unsafe {
         libc::syscall(
             libc::SYS_futex,
             word.as_ptr(),
-            libc::FUTEX_WAIT,
-            seen,
-            &ts as *const libc::timespec,
+            op,
+            val,
+            timeout.map_or(std::ptr::null(), |t| t as *const libc::timespec),
             std::ptr::null::<u32>(),
-            0u32,
+            bits,
         )
-    };
+    }
+}
+
+fn wait_outcome(r: i64) -> Wake {
     if r == 0 {
         return Wake::Changed;
     }
@@ -185,9 +184,18 @@ pub fn futex_wait(word: &AtomicU32, seen: u32, timeout: Duration) -> Wake {
     }
 }
 
-/// `FUTEX_WAKE` for up to `n` waiters of `word`.
+/// `FUTEX_WAIT`: sleeps while the word holds `seen`, for at most `timeout`. Returns at once
+/// when the word no longer holds `seen`.
+pub fn futex_wait(word: &AtomicU32, seen: u32, timeout: Duration) -> Wake {
+    let ts = libc::timespec {
+        tv_sec: timeout.as_secs() as libc::time_t,
+        tv_nsec: timeout.subsec_nanos() as libc::c_long,
+    };
+    wait_outcome(futex(word, libc::FUTEX_WAIT, seen, Some(&ts), 0))
+}
+
 /// `FUTEX_WAIT_BITSET`: as [`futex_wait`], but only a wake whose bits meet `bits` wakes it.
-/// Its timeout is absolute on CLOCK_MONOTONIC.
+/// (The kernel takes this one's timeout as a deadline on CLOCK_MONOTONIC.)
 pub fn futex_wait_bits(word: &AtomicU32, seen: u32, timeout: Duration, bits: u32) -> Wake {
     let mut now = libc::timespec {
         tv_sec: 0,
@@ -202,57 +210,17 @@ pub fn futex_wait_bits(word: &AtomicU32, seen: u32, timeout: Duration, bits: u32
             + (nanos / 1_000_000_000) as libc::time_t,
         tv_nsec: (nanos % 1_000_000_000) as libc::c_long,
     };
-    // SAFETY: as in `futex_wait`.
-    let r = unsafe {
-        libc::syscall(
-            libc::SYS_futex,
-            word.as_ptr(),
-            libc::FUTEX_WAIT_BITSET,
-            seen,
-            &at as *const libc::timespec,
-            std::ptr::null::<u32>(),
-            bits,
-        )
-    };
-    if r == 0 {
-        return Wake::Changed;
-    }
-    match io::Error::last_os_error().raw_os_error() {
-        Some(libc::ETIMEDOUT) => Wake::TimedOut,
-        Some(libc::EINTR) => Wake::Interrupted,
-        _ => Wake::Changed,
-    }
+    wait_outcome(futex(word, libc::FUTEX_WAIT_BITSET, seen, Some(&at), bits))
 }
 
 /// `FUTEX_WAKE_BITSET`: wakes up to `n` waiters whose bits meet `bits`.
 pub fn futex_wake_bits(word: &AtomicU32, n: i32, bits: u32) {
-    // SAFETY: as in `futex_wake`.
-    unsafe {
-        libc::syscall(
-            libc::SYS_futex,
-            word.as_ptr(),
-            libc::FUTEX_WAKE_BITSET,
-            n,
-            std::ptr::null::<libc::timespec>(),
-            std::ptr::null::<u32>(),
-            bits,
-        );
-    }
+    futex(word, libc::FUTEX_WAKE_BITSET, n as u32, None, bits);
 }
 
+/// `FUTEX_WAKE` for up to `n` waiters of `word`.
 pub fn futex_wake(word: &AtomicU32, n: i32) {
-    // SAFETY: as in `futex_wait`; FUTEX_WAKE reads nothing but the address.
-    unsafe {
-        libc::syscall(
-            libc::SYS_futex,
-            word.as_ptr(),
-            libc::FUTEX_WAKE,
-            n,
-            std::ptr::null::<libc::timespec>(),
-            std::ptr::null::<u32>(),
-            0u32,
-        );
-    }
+    futex(word, libc::FUTEX_WAKE, n as u32, None, 0);
 }
 
 /// How an agent's arrival was taken.
