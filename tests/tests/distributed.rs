@@ -220,6 +220,7 @@ fn bad_commands_are_counted_not_fatal() {
     assert_eq!(issues["wrong_robot"], 299, "{issues}");
     assert_eq!(issues["non_finite_wheels"], 2 * 299, "{issues}");
     assert_eq!(issues["clamped_wheels"], 2 * 299, "{issues}");
+    assert_eq!(issues["malformed_snapshots"], 299, "{issues}");
     assert_clean(&id);
 }
 

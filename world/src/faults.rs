@@ -963,7 +963,7 @@ mod distributed {
 
     use nix::sys::signal::{Signal, kill};
     use nix::unistd::Pid;
-    use protocol::{Command, ControllerSnapshot, PROTOCOL_VERSION, SensorFrame};
+    use protocol::{Command, ControllerSnapshot, PROTOCOL_VERSION, SNAPSHOT_BYTES, SensorFrame};
     use serde::{Deserialize, Serialize};
 
     use super::{FaultAction, FaultInjector, FaultSchedule, FaultSpecs};
@@ -1369,7 +1369,8 @@ mod distributed {
                 self.injector.note_lost(l.robot);
             }
             for (i, c) in commands.iter().enumerate() {
-                if live[i] && c.tick == tick {
+                // A malformed snapshot (counted by the world) is no state to restart from.
+                if live[i] && c.tick == tick && c.snapshot.len as usize <= SNAPSHOT_BYTES {
                     self.snapshots[i] = c.snapshot;
                 }
             }

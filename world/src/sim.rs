@@ -37,6 +37,10 @@ pub struct CommandIssues {
     pub wrong_robot: u64,
     /// A command answering another tick's frame: ignored (the robot stops).
     pub wrong_tick: u64,
+    /// A controller snapshot longer than its buffer: never stored for a restart (the robot
+    /// itself goes on).
+    #[serde(default)]
+    pub malformed_snapshots: u64,
 }
 
 /// The foot-bot's wheels cannot go faster than this (cm/s); the reference controller never
@@ -184,6 +188,9 @@ impl World {
 
     fn apply_command(&mut self, i: usize, cmd: &Command) {
         let id = i as u32 + 1;
+        if cmd.snapshot.len as usize > protocol::SNAPSHOT_BYTES {
+            self.issues.malformed_snapshots += 1;
+        }
         if cmd.robot_id != id {
             self.issues.wrong_robot += 1;
             self.wheels[i] = (0.0, 0.0);

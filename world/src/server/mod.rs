@@ -112,8 +112,6 @@ pub struct ShmTransport {
     pids: Vec<u32>,
     options: ServerOptions,
     logged: Vec<Logged>,
-    /// Snapshots with a length beyond the buffer, repaired to "no snapshot".
-    malformed_snapshots: u64,
     finished: bool,
     /// Issue 6: latency measurement, when enabled.
     latency: Option<Latency>,
@@ -199,7 +197,6 @@ impl ShmTransport {
             pids: vec![0; robots as usize],
             options,
             logged: vec![Logged::default(); robots as usize],
-            malformed_snapshots: 0,
             finished: false,
             latency: None,
             outgoing: None,
@@ -272,12 +269,6 @@ impl ShmTransport {
         self.finished = true;
         self.control.set_phase(control::phase::ENDED);
         self.await_agents_gone();
-        if self.malformed_snapshots > 0 {
-            tracing::warn!(
-                count = self.malformed_snapshots,
-                "malformed snapshots were repaired"
-            );
-        }
     }
 
     fn await_agents_gone(&self) {
@@ -300,11 +291,6 @@ impl ShmTransport {
     /// The latencies measured so far, if enabled.
     pub fn latency_summary(&self) -> Option<LatencySummary> {
         self.latency.as_ref().map(|l| l.recorder.summary())
-    }
-
-    /// Snapshots repaired so far (length beyond the buffer).
-    pub fn malformed_snapshots(&self) -> u64 {
-        self.malformed_snapshots
     }
 
     /// Publishes robot index `i`'s frame; returns its publish timestamp.
@@ -457,17 +443,13 @@ impl ShmTransport {
                 "impossible wheel speeds: repaired and counted"
             );
         }
-        if c.snapshot.len as usize > SNAPSHOT_BYTES {
-            self.malformed_snapshots += 1;
-            if !log.snapshot {
-                log.snapshot = true;
-                tracing::warn!(
-                    robot = id,
-                    len = c.snapshot.len,
-                    "malformed snapshot: dropped"
-                );
-            }
-            c.snapshot = protocol::ControllerSnapshot::EMPTY;
+        if c.snapshot.len as usize > SNAPSHOT_BYTES && !log.snapshot {
+            log.snapshot = true;
+            tracing::warn!(
+                robot = id,
+                len = c.snapshot.len,
+                "malformed snapshot: never stored for a restart, and counted"
+            );
         }
     }
 }
