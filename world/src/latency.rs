@@ -161,11 +161,25 @@ impl AgentHistograms {
     }
 }
 
+/// Ticks of agent samples buffered before they go into the histograms.
+const BATCH_TICKS: usize = 64;
+
 /// Collects a run's latencies. Feed it from the transport; take the summary at the end.
+///
+/// Agent samples are buffered for [`BATCH_TICKS`] ticks and then put into the histograms agent
+/// by agent: recorded one by one as they came, the ten counters each sample touches (five
+/// per-agent, five overall) were cache misses, since 200 agents' histograms and the agents'
+/// own processes push each other out of the caches between ticks. That cost 10 % of the
+/// distributed run's throughput at 200 robots; in batches the same counts cost a fraction.
 pub struct LatencyRecorder {
     transport: String,
     agents: Vec<AgentHistograms>,
     overall: [Histogram<u64>; 7],
+    /// Agent samples not yet in the histograms, a row of `agents.len()` per tick: the
+    /// per-agent metrics' values, `None` for an agent that did not answer.
+    batch: Vec<Option<[u64; 5]>>,
+    /// Rows of `batch` complete; the next row is the current tick's.
+    rows: usize,
     ticks: u64,
     samples: u64,
     /// The agent whose command was published last in the tick being recorded.
@@ -179,6 +193,8 @@ impl LatencyRecorder {
             transport: transport.to_string(),
             agents: (0..robots).map(|_| AgentHistograms::new()).collect(),
             overall: std::array::from_fn(|_| histogram(OVERALL_SIGFIG)),
+            batch: vec![None; robots * BATCH_TICKS],
+            rows: 0,
             ticks: 0,
             samples: 0,
             last_this_tick: None,
@@ -188,21 +204,39 @@ impl LatencyRecorder {
     /// Robot index `index` answered this tick with these timestamps. Call once per live
     /// agent that answered, then [`Self::record_tick`] once.
     pub fn record_agent(&mut self, index: usize, s: &AgentSample) {
-        let Some(a) = self.agents.get_mut(index) else {
+        let n = self.agents.len();
+        if index >= n {
             return;
-        };
-        for (k, m) in Metric::PER_AGENT.into_iter().enumerate() {
-            let v = s.value(m);
-            a.by_metric[k].saturating_record(v);
-            self.overall[m.index()].saturating_record(v);
         }
-        self.samples += 1;
+        let slot = &mut self.batch[self.rows * n + index];
+        if slot.is_none() {
+            self.samples += 1;
+        }
+        *slot = Some(Metric::PER_AGENT.map(|m| s.value(m)));
         if self
             .last_this_tick
             .is_none_or(|(t, _)| s.command_published_ns >= t)
         {
             self.last_this_tick = Some((s.command_published_ns, index));
         }
+    }
+
+    /// Puts the buffered agent samples into the histograms, one agent at a time.
+    fn flush(&mut self) {
+        let n = self.agents.len();
+        let rows = (self.rows + 1).min(BATCH_TICKS);
+        for (i, a) in self.agents.iter_mut().enumerate() {
+            for row in 0..rows {
+                let Some(values) = self.batch[row * n + i].take() else {
+                    continue;
+                };
+                for (k, m) in Metric::PER_AGENT.into_iter().enumerate() {
+                    a.by_metric[k].saturating_record(values[k]);
+                    self.overall[m.index()].saturating_record(values[k]);
+                }
+            }
+        }
+        self.rows = 0;
     }
 
     /// Ends a tick: its barrier wait and the world's own work before it (`None` when unknown,
@@ -216,6 +250,10 @@ impl LatencyRecorder {
             self.agents[i].last += 1;
         }
         self.ticks += 1;
+        self.rows += 1;
+        if self.rows == BATCH_TICKS {
+            self.flush();
+        }
     }
 
     /// Ticks recorded so far.
@@ -224,16 +262,19 @@ impl LatencyRecorder {
     }
 
     /// Samples of robot index `index` so far (one per tick it answered).
-    pub fn agent_samples(&self, index: usize) -> u64 {
+    pub fn agent_samples(&mut self, index: usize) -> u64 {
+        self.flush();
         self.agents.get(index).map_or(0, |a| a.by_metric[0].len())
     }
 
     /// Samples of `metric` over every agent (per-agent metrics) or every tick.
-    pub fn overall_samples(&self, metric: Metric) -> u64 {
+    pub fn overall_samples(&mut self, metric: Metric) -> u64 {
+        self.flush();
         self.overall[metric.index()].len()
     }
 
-    pub fn summary(&self) -> LatencySummary {
+    pub fn summary(&mut self) -> LatencySummary {
+        self.flush();
         let metrics = Metric::ALL
             .into_iter()
             .map(|m| {
@@ -451,8 +492,8 @@ impl<T: Transport> TimedTransport<T> {
         }
     }
 
-    pub fn recorder(&self) -> &LatencyRecorder {
-        &self.recorder
+    pub fn recorder(&mut self) -> &mut LatencyRecorder {
+        &mut self.recorder
     }
 
     pub fn into_parts(self) -> (T, LatencyRecorder) {

@@ -289,8 +289,8 @@ impl ShmTransport {
     }
 
     /// The latencies measured so far, if enabled.
-    pub fn latency_summary(&self) -> Option<LatencySummary> {
-        self.latency.as_ref().map(|l| l.recorder.summary())
+    pub fn latency_summary(&mut self) -> Option<LatencySummary> {
+        self.latency.as_mut().map(|l| l.recorder.summary())
     }
 
     /// Publishes robot index `i`'s frame; returns its publish timestamp.
