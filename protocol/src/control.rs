@@ -21,11 +21,13 @@
 //!    counted itself twice cannot end a tick early: the count only decides who wakes the world.
 //!
 //! Doorbell groups (protocol version 3): robots are grouped by id, `bell_group` to a group, and
-//! each agent sleeps on the doorbell with its group's bit (`FUTEX_WAIT_BITSET`). The world can
-//! then wake one group as soon as that group's frames are out ([`ControlBlock::ring_robots`]),
-//! while it still senses the rest: the agents of the first groups answer on the other core
-//! instead of that core idling through the world's step. A ring of every group
-//! ([`ControlBlock::ring`]) still wakes everyone with one syscall.
+//! each group has its own futex word ([`BELLS`] of them, group `k` on word `k % BELLS`), on
+//! which its agents sleep for their frames. The world can then wake one group as soon as that
+//! group's frames are out ([`ControlBlock::ring_robots`]), while it still senses the rest: the
+//! agents of the first groups answer on the other core instead of that core idling through the
+//! world's step. Separate words also keep each wake-up's walk of the kernel's waiter list to
+//! the group itself, where one shared word made every ring walk all the agents.
+//! [`ControlBlock::ring`] rings the main doorbell and every group.
 //!
 //! Every wait is a futex wait with a timeout; no process spins. The world holds an exclusive
 //! `flock` on the file for its whole life, which gives agents a liveness check that works
@@ -53,6 +55,8 @@ pub const REASON_BYTES: usize = 112;
 /// Robots per doorbell group unless the world says otherwise: small enough that the first
 /// agents start early, large enough that ringing costs a handful of syscalls per tick.
 pub const DEFAULT_BELL_GROUP: u32 = 4;
+/// Group doorbells in the control block.
+pub const BELLS: usize = 32;
 /// The arrival counter holds the expected count in 16 bits.
 pub const MAX_ROBOTS: u32 = u16::MAX as u32;
 
@@ -109,6 +113,8 @@ struct Block {
     collect: CacheLine<AtomicU64>,
     /// Agents to world: bumped by the last arrival of a tick and by every join request.
     world_bell: CacheLine<AtomicU32>,
+    /// Protocol version 3: world to one doorbell group, bumped when its frames are out.
+    bells: [CacheLine<AtomicU32>; BELLS],
 }
 
 /// One robot's slot. Each on its own cache lines, since its agent writes it every tick.
@@ -192,30 +198,6 @@ pub fn futex_wait(word: &AtomicU32, seen: u32, timeout: Duration) -> Wake {
         tv_nsec: timeout.subsec_nanos() as libc::c_long,
     };
     wait_outcome(futex(word, libc::FUTEX_WAIT, seen, Some(&ts), 0))
-}
-
-/// `FUTEX_WAIT_BITSET`: as [`futex_wait`], but only a wake whose bits meet `bits` wakes it.
-/// (The kernel takes this one's timeout as a deadline on CLOCK_MONOTONIC.)
-pub fn futex_wait_bits(word: &AtomicU32, seen: u32, timeout: Duration, bits: u32) -> Wake {
-    let mut now = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime writes the timespec we own.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut now) };
-    let nanos = now.tv_nsec as u64 + timeout.subsec_nanos() as u64;
-    let at = libc::timespec {
-        tv_sec: now.tv_sec
-            + timeout.as_secs() as libc::time_t
-            + (nanos / 1_000_000_000) as libc::time_t,
-        tv_nsec: (nanos % 1_000_000_000) as libc::c_long,
-    };
-    wait_outcome(futex(word, libc::FUTEX_WAIT_BITSET, seen, Some(&at), bits))
-}
-
-/// `FUTEX_WAKE_BITSET`: wakes up to `n` waiters whose bits meet `bits`.
-pub fn futex_wake_bits(word: &AtomicU32, n: i32, bits: u32) {
-    futex(word, libc::FUTEX_WAKE_BITSET, n as u32, None, bits);
 }
 
 /// `FUTEX_WAKE` for up to `n` waiters of `word`.
@@ -544,10 +526,18 @@ impl ControlBlock {
             .store(pack(tick, expected, 0), Ordering::Release);
     }
 
-    /// World: wakes every agent with one syscall.
+    /// World: wakes every agent: those waiting for a join answer or a phase on the main
+    /// doorbell, and every group's.
     pub fn ring(&self) {
         self.block().doorbell.0.fetch_add(1, Ordering::Release);
         futex_wake(&self.block().doorbell.0, i32::MAX);
+        let groups = (self.robots as usize)
+            .div_ceil(self.bell_group() as usize)
+            .clamp(1, BELLS);
+        for bell in &self.block().bells[..groups] {
+            bell.0.fetch_add(1, Ordering::Release);
+            futex_wake(&bell.0, i32::MAX);
+        }
     }
 
     /// Robots per doorbell group.
@@ -555,37 +545,36 @@ impl ControlBlock {
         self.header().bell_group.max(1)
     }
 
-    /// The doorbell bit robot index `index` sleeps on for its frames.
-    pub fn bell_bit(&self, index: usize) -> u32 {
-        1 << ((index / self.bell_group() as usize) % 32)
+    /// The group doorbell robot index `index` sleeps on for its frames.
+    fn group_bell(&self, index: usize) -> &AtomicU32 {
+        &self.block().bells[(index / self.bell_group() as usize) % BELLS].0
     }
 
     /// World: wakes the agents of robot indices `first..end` (and of any group sharing their
-    /// bits, 32 groups apart), with one syscall.
+    /// doorbells, [`BELLS`] groups apart), one syscall per group.
     pub fn ring_robots(&self, first: usize, end: usize) {
         if first >= end {
             return;
         }
         let g = self.bell_group() as usize;
         let groups = (first / g)..=((end - 1) / g);
-        let bits = if groups.clone().count() >= 32 {
-            u32::MAX
-        } else {
-            groups.fold(0u32, |b, k| b | 1 << (k % 32))
-        };
-        self.block().doorbell.0.fetch_add(1, Ordering::Release);
-        futex_wake_bits(&self.block().doorbell.0, i32::MAX, bits);
+        for k in groups.take(BELLS) {
+            let bell = &self.block().bells[k % BELLS].0;
+            bell.fetch_add(1, Ordering::Release);
+            futex_wake(bell, i32::MAX);
+        }
     }
 
-    /// Agent of robot index `index`: sleeps until its group is rung (or any ring of all),
-    /// or the doorbell moved past `seen`, or the timeout.
+    /// Agent of robot index `index`: read before draining the frame subscriber, then pass to
+    /// [`Self::wait_frame_bell`].
+    pub fn frame_bell(&self, index: usize) -> u32 {
+        self.group_bell(index).load(Ordering::Acquire)
+    }
+
+    /// Agent of robot index `index`: sleeps until its group is rung (or everyone is), or the
+    /// timeout.
     pub fn wait_frame_bell(&self, index: usize, seen: u32, timeout: Duration) -> Wake {
-        futex_wait_bits(
-            &self.block().doorbell.0,
-            seen,
-            timeout,
-            self.bell_bit(index),
-        )
+        futex_wait(self.group_bell(index), seen, timeout)
     }
 
     /// Agent: read before draining the frame subscriber, then pass to [`Self::wait_doorbell`].
@@ -822,13 +811,10 @@ mod tests {
         let p = path("groups");
         let world =
             ControlBlock::create_grouped(&p, "groups", 8, 1, &Default::default(), 4).unwrap();
-        assert_eq!(
-            (world.bell_bit(0), world.bell_bit(3), world.bell_bit(4)),
-            (1, 1, 2)
-        );
+        assert_eq!(world.bell_group(), 4);
         let sleeper = |index: usize| {
             let cb = ControlBlock::open(&p).unwrap();
-            let bell = cb.doorbell();
+            let bell = cb.frame_bell(index);
             std::thread::spawn(move || {
                 let started = Instant::now();
                 let wake = cb.wait_frame_bell(index, bell, Duration::from_millis(1000));

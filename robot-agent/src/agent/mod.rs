@@ -158,7 +158,7 @@ impl Agent {
         let mut last_tick = 0u64;
         let mut command = Command::idle(self.robot);
         loop {
-            let bell = self.control.doorbell();
+            let bell = self.control.frame_bell(index);
             let mut newest = None;
             while let Some(s) = self.frames.receive().map_err(ipc_err("receive a frame"))? {
                 if s.payload().tick > last_tick {
