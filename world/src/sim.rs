@@ -316,6 +316,55 @@ mod tests {
         (seen, world.digest_hex())
     }
 
+    /// Why the world's step grows faster than the robot count on arenas scaled to constant
+    /// density: robots near the nest's walls have fewer neighbours, and a larger nest has
+    /// fewer of them, so each robot has more neighbours to sense and to check lines of sight
+    /// against. Prints neighbours per robot and the step's cost for still robots.
+    /// `cargo test -p world --release --lib neighbourhoods -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn neighbourhoods_at_constant_density() {
+        for (n, scale) in [(50u32, 1.0f64), (100, 2f64.sqrt()), (200, 2.0)] {
+            let mut s = Scenario::default_landmarks().scaled(scale);
+            s.robots.count = n;
+            let mut world = World::new(&s, 1).unwrap();
+            let mut frames = vec![SensorFrame::EMPTY; n as usize];
+            let mut commands: Vec<Command> = (1..=n).map(Command::idle).collect();
+            let mut step = |world: &mut World, frames: &mut [SensorFrame]| {
+                let t = world.tick();
+                commands.iter_mut().for_each(|c| c.tick = t);
+                world.step(&commands, frames).unwrap();
+            };
+            step(&mut world, &mut frames);
+            let ticks = 200;
+            let started = std::time::Instant::now();
+            for _ in 0..ticks {
+                step(&mut world, &mut frames);
+            }
+            let us = started.elapsed().as_secs_f64() * 1e6 / ticks as f64;
+            let within = |r: f64| {
+                let b = world.bodies();
+                let pairs = b
+                    .iter()
+                    .flat_map(|x| b.iter().map(move |y| (x, y)))
+                    .filter(|(x, y)| {
+                        let (dx, dy) = (x.pose.x - y.pose.x, x.pose.y - y.pose.y);
+                        dx * dx + dy * dy < r * r
+                    })
+                    .count();
+                (pairs - b.len()) as f64 / b.len() as f64
+            };
+            let heard = frames.iter().map(|f| f.rab_len as f64).sum::<f64>() / n as f64;
+            eprintln!(
+                "{n} robots, arena x{scale:.3}: neighbours within 1.5 m {:.1}, within 2 m {:.1}, \
+                 messages heard {heard:.1}; step {us:.0} us ({:.2} us per robot)",
+                within(1.5),
+                within(2.0),
+                us / n as f64
+            );
+        }
+    }
+
     #[test]
     fn sensing_threads_change_nothing() {
         let (one, d1) = run(1, 120);
