@@ -67,58 +67,6 @@ pub fn run_id(test: &str) -> String {
     format!("t{}{}x{}z", short, std::process::id(), n)
 }
 
-/// Files in `/dev/shm` and `/tmp/iceoryx2` whose names contain `run`: a finished run must
-/// leave none.
-pub fn leftover_files(run: &str) -> Vec<PathBuf> {
-    let mut found = Vec::new();
-    for root in ["/dev/shm", "/tmp/iceoryx2"] {
-        collect(Path::new(root), run, &mut found);
-    }
-    found
-}
-
-fn collect(dir: &Path, run: &str, found: &mut Vec<PathBuf>) {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return;
-    };
-    for e in entries.flatten() {
-        let p = e.path();
-        if p.file_name()
-            .and_then(|s| s.to_str())
-            .is_some_and(|s| s.contains(run))
-        {
-            found.push(p.clone());
-        }
-        if p.is_dir() {
-            collect(&p, run, found);
-        }
-    }
-}
-
-/// Processes whose command line mentions `run`: a finished run must leave none.
-pub fn leftover_processes(run: &str) -> Vec<String> {
-    let mut found = Vec::new();
-    let Ok(entries) = std::fs::read_dir("/proc") else {
-        return found;
-    };
-    let me = std::process::id().to_string();
-    for e in entries.flatten() {
-        let name = e.file_name();
-        let Some(pid) = name
-            .to_str()
-            .filter(|s| s.chars().all(|c| c.is_ascii_digit()))
-        else {
-            continue;
-        };
-        if pid == me {
-            continue;
-        }
-        if let Ok(cmdline) = std::fs::read(e.path().join("cmdline")) {
-            let cmdline = String::from_utf8_lossy(&cmdline).replace('\0', " ");
-            if cmdline.contains(run) {
-                found.push(format!("{pid}: {cmdline}"));
-            }
-        }
-    }
-    found
-}
+/// Files in `/dev/shm` and `/tmp/iceoryx2` whose names contain `run`, and processes other
+/// than this one whose command line mentions it: a finished run must leave none.
+pub use protocol::services::{leftover_files, leftover_processes};
