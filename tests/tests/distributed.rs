@@ -138,6 +138,29 @@ fn fifty_agents_give_the_in_process_digest() {
     assert_clean(&id);
 }
 
+/// However the frames go out (one robot per doorbell group, groups that do not divide the
+/// robots, one ring for all, agents in either scheduling class, sensing on two threads), the
+/// run is the in-process one.
+#[test]
+fn doorbell_groups_and_scheduling_change_nothing() {
+    let _serial = serial();
+    let oracle_id = run_id("groupsoracle");
+    let oracle = digest(&run("inproc", &oracle_id, 23, 600, 31, &[]));
+    let cases: [&[&str]; 5] = [
+        &["--bell-group", "1"],
+        &["--bell-group", "7"],
+        &["--bell-group", "23"],
+        &["--agent-scheduling", "normal"],
+        &["--world-threads", "2"],
+    ];
+    for extra in cases {
+        let id = run_id("groups");
+        let shm = run("shm", &id, 23, 600, 31, extra);
+        assert_eq!(digest(&shm), oracle, "{extra:?} changed the run");
+        assert_clean(&id);
+    }
+}
+
 #[test]
 fn two_concurrent_runs_give_their_solo_digests() {
     let _serial = serial();
