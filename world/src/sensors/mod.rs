@@ -390,6 +390,10 @@ impl Scene<'_> {
                 }
             }
         });
+        // Nearest first, so that every per-sensor loop below stops at its reach instead of
+        // culling the whole list. No reading depends on this order: each is a minimum or an
+        // "any" over the candidates, and messages are ordered by sender index.
+        s.near.sort_unstable_by(|a, b| a.dist.total_cmp(&b.dist));
         s.near_boxes.clear();
         for &b in self.boxes.candidates(c) {
             let dist = self.boxes.geoms[b as usize].distance_to(c);
@@ -437,7 +441,8 @@ impl Scene<'_> {
             let mut best = 1.0;
             let mut hit = false;
             if robots_block {
-                for n in &s.near {
+                let in_reach = |n: &&Near| n.dist - e < reach + CULL_MARGIN;
+                for n in s.near.iter().take_while(in_reach) {
                     // Out of reach, behind the sensor, or off to the side of its ray.
                     let maybe = (n.dist - e < reach + CULL_MARGIN)
                         & (dot(dir, n.rel) >= -e)
@@ -532,7 +537,8 @@ impl Scene<'_> {
         let slack = reach * self.turret.half_width.min(1.0) + CULL_MARGIN;
         s.fwd.clear();
         if (0.0..=o.shape.height).contains(&o.scan_height) {
-            for nb in &s.near {
+            let in_reach = |nb: &&Near| nb.dist - e < reach + CULL_MARGIN;
+            for nb in s.near.iter().take_while(in_reach) {
                 let maybe =
                     (nb.dist - e < reach + CULL_MARGIN) & (cross(mid, nb.rel).abs() <= e + slack);
                 if !maybe {
@@ -666,7 +672,7 @@ impl Scene<'_> {
             return true;
         }
         let e = o.shape.extent() + CULL_MARGIN;
-        for nb in &s.near {
+        for nb in s.near.iter().take_while(|nb| nb.dist - e < len) {
             let along = dot(nb.rel, u);
             let maybe = (nb.dist - e < len)
                 & (along >= -e)
