@@ -2,7 +2,7 @@
 //! that a run left nothing behind.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Command, Output};
 use std::sync::OnceLock;
 use std::sync::atomic::{AtomicU32, Ordering};
 
@@ -52,6 +52,27 @@ pub fn bin(name: &str) -> PathBuf {
     let path = dir.join(name);
     assert!(path.exists(), "binary {} was not built", path.display());
     path
+}
+
+/// `<target>/test-scratch/<name>`, created if missing: where a test leaves its files for
+/// inspection.
+pub fn scratch_dir(name: &str) -> PathBuf {
+    let dir = profile_dir()
+        .parent()
+        .expect("target dir")
+        .join("test-scratch")
+        .join(name);
+    std::fs::create_dir_all(&dir).expect("scratch folder");
+    dir
+}
+
+/// A process's stdout and stderr together, for assertion messages.
+pub fn text(out: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
 }
 
 /// A run id no other test (in this or another test process) uses.

@@ -10,7 +10,7 @@ use std::process::{Child, Command, Output, Stdio};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use chainsim_tests::{bin, leftover_files, leftover_processes, run_id};
+use chainsim_tests::{bin, leftover_files, leftover_processes, run_id, scratch_dir, text};
 use serde_json::Value;
 
 static SERIAL: Mutex<()> = Mutex::new(());
@@ -20,23 +20,7 @@ fn serial() -> std::sync::MutexGuard<'static, ()> {
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let dir = exe
-        .ancestors()
-        .nth(3)
-        .unwrap()
-        .join("test-scratch")
-        .join("distributed");
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(format!("{name}.json"))
-}
-
-fn text(out: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    )
+    scratch_dir("distributed").join(format!("{name}.json"))
 }
 
 /// `launch run` arguments for one run; `run` is the run id for shm (and names the JSON).

@@ -10,21 +10,13 @@ use std::path::PathBuf;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use chainsim_tests::{bin, leftover_files, leftover_processes, run_id};
+use chainsim_tests::{bin, leftover_files, leftover_processes, run_id, scratch_dir, text};
 use serde_json::Value;
 
 const ROBOTS: &str = "12";
 
 fn scratch(name: &str) -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let dir = exe
-        .ancestors()
-        .nth(3)
-        .unwrap()
-        .join("test-scratch")
-        .join("faults");
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(format!("{name}.json"))
+    scratch_dir("faults").join(format!("{name}.json"))
 }
 
 fn launch(args: &[String]) -> Output {
@@ -34,14 +26,6 @@ fn launch(args: &[String]) -> Output {
         .stdin(Stdio::null())
         .output()
         .expect("launch runs")
-}
-
-fn text(out: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    )
 }
 
 /// One run; returns its JSON result. `transport` is `inproc` or `shm`.

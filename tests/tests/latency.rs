@@ -5,27 +5,11 @@
 use std::path::PathBuf;
 use std::process::{Command, Output, Stdio};
 
-use chainsim_tests::{bin, leftover_files, leftover_processes, run_id};
+use chainsim_tests::{bin, leftover_files, leftover_processes, run_id, scratch_dir, text};
 use serde_json::Value;
 
 fn scratch() -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let dir = exe
-        .ancestors()
-        .nth(3)
-        .unwrap()
-        .join("test-scratch")
-        .join("latency");
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn text(out: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    )
+    scratch_dir("latency")
 }
 
 /// One `launch run` over shm; returns its output and result JSON.

@@ -8,7 +8,7 @@ use std::process::{Command, Output, Stdio};
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
-use chainsim_tests::bin;
+use chainsim_tests::{bin, scratch_dir};
 use protocol::{Command as RobotCommand, SensorFrame};
 use robot_agent::Controller;
 use world::body::Pose;
@@ -20,7 +20,7 @@ use world::{FailureMode, Liveness, Scenario, World};
 
 /// A scratch folder per test, under the target directory, left behind for inspection.
 fn scratch(test: &str) -> PathBuf {
-    let dir = target_dir().join("test-scratch").join(test);
+    let dir = scratch_dir(test);
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
