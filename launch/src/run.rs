@@ -98,10 +98,24 @@ pub fn run_inproc(
     seed: u64,
     stop: &AtomicBool,
 ) -> Result<RunResult, Box<dyn std::error::Error>> {
-    let scenario = args.scenario()?;
-    let mut world = args.world(&scenario, seed)?;
-    let mut transport =
-        InprocTransport::new(world.robot_count() as u32, &scenario.controller, seed);
+    run_inproc_through(args, &args.scenario()?, seed, stop, |t| t).map(|(r, _)| r)
+}
+
+/// One in-process run of `scenario` through `wrap(controllers)`, which is handed back (the
+/// bench wraps them in a timer).
+pub fn run_inproc_through<T: session::Transport>(
+    args: &ScenarioArgs,
+    scenario: &world::Scenario,
+    seed: u64,
+    stop: &AtomicBool,
+    wrap: impl FnOnce(InprocTransport) -> T,
+) -> Result<(RunResult, T), Box<dyn std::error::Error>> {
+    let mut world = args.world(scenario, seed)?;
+    let mut transport = wrap(InprocTransport::new(
+        world.robot_count() as u32,
+        &scenario.controller,
+        seed,
+    ));
     let config = args.session_config(seed);
     let result = session::run(
         &mut world,
@@ -111,5 +125,5 @@ pub fn run_inproc(
         &mut Unobserved,
         stop,
     )?;
-    Ok(result)
+    Ok((result, transport))
 }

@@ -25,11 +25,10 @@ use clap::{Args, ValueEnum};
 use serde::Serialize;
 use world::Scenario;
 use world::latency::{LatencySummary, Metric, TimedTransport};
-use world::session::{self, RunResult, Unobserved};
+use world::session::RunResult;
 
 use super::{AgentController, AgentScheduling, ShmOptions, run_shm_scenario};
 use crate::cli::{ScenarioArgs, Until};
-use crate::inproc::InprocTransport;
 
 #[derive(Args, Debug)]
 pub struct BenchArgs {
@@ -204,20 +203,10 @@ fn inproc_timed(
     seed: u64,
     stop: &AtomicBool,
 ) -> Result<(RunResult, LatencySummary), Box<dyn Error>> {
-    let mut world = args.world(scenario, seed)?;
-    let n = world.robot_count();
-    let inner = InprocTransport::new(n as u32, &scenario.controller, seed);
-    let mut transport = TimedTransport::new(inner, n);
-    let config = args.session_config(seed);
-    let result = session::run(
-        &mut world,
-        &mut transport,
-        &config,
-        args.variant.name(),
-        &mut Unobserved,
-        stop,
-    )?;
-    Ok((result, transport.recorder().summary()))
+    let n = scenario.robots.count as usize;
+    let (result, mut timed) =
+        crate::run::run_inproc_through(args, scenario, seed, stop, |t| TimedTransport::new(t, n))?;
+    Ok((result, timed.recorder().summary()))
 }
 
 /// One run of `scenario`; `args` give the tick limit, the variant's name and when to stop.
