@@ -94,3 +94,81 @@ fn measuring_does_not_change_the_digest_and_counts_one_sample_per_agent_per_tick
     let svg = std::fs::read_to_string(out_dir.join("latency.svg")).unwrap();
     assert!(svg.starts_with("<svg"));
 }
+
+/// `launch bench` end to end at toy sizes: every configuration of every count is measured and
+/// reported, the distributed runs agree with the in-process one, the lockstep alone simulates
+/// nothing, and no run leaves a process or a file behind.
+#[test]
+fn bench_measures_every_configuration_side_by_side() {
+    let json = scratch().join("bench.json");
+    let child = Command::new(bin("launch"))
+        .args(["bench", "--robot-counts", "3,6", "--ticks", "300", "--json"])
+        .arg(&json)
+        .env("RUST_LOG", "warn")
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The bench names its runs after its own pid (`r<pid>-...`).
+    let runs = format!("r{}-", child.id());
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "launch bench failed:\n{}", text(&out));
+    let printed = text(&out);
+    assert!(
+        printed.contains("lockstep alone / distributed"),
+        "{printed}"
+    );
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let cells = v["cells"].as_array().unwrap();
+    let configs = ["in_process", "distributed", "ipc_floor", "bare"];
+    assert_eq!(cells.len(), 2 * configs.len(), "{cells:?}");
+    for robots in [3, 6] {
+        for config in configs {
+            let c = cells
+                .iter()
+                .find(|c| c["robots"] == robots && c["config"] == config)
+                .unwrap_or_else(|| panic!("no {config} cell for {robots} robots"));
+            assert!(c["ticks_per_s"].as_f64().unwrap() > 0.0, "{c}");
+            // Nothing is simulated in the lockstep alone; everything else simulates the same.
+            assert_eq!(c["digest"] == "", config == "bare", "{c}");
+        }
+        let r = v["ratios"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["robots"] == robots)
+            .unwrap();
+        assert_eq!(r["digests_agree"], true, "{r}");
+        assert!(r["bare_over_full"].as_f64().unwrap() > 0.0, "{r}");
+    }
+    assert_eq!(v["scaling"].as_array().unwrap().len(), configs.len());
+    assert!(
+        leftover_files(&runs).is_empty(),
+        "{:?}",
+        leftover_files(&runs)
+    );
+    assert!(leftover_processes(&runs).is_empty());
+}
+
+/// A bare world runs no world, so it has nothing to inject faults into: refused, by name.
+#[test]
+fn a_bare_world_refuses_faults() {
+    let run = run_id("barefaults");
+    let out = Command::new(bin("world"))
+        .args(["--run", &run, "--robots", "2", "--bare", "--kill", "1@5"])
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let printed = text(&out);
+    assert!(
+        printed.contains("--bare") && printed.contains("fault"),
+        "{printed}"
+    );
+    assert!(
+        leftover_files(&run).is_empty(),
+        "{:?}",
+        leftover_files(&run)
+    );
+}

@@ -6,6 +6,7 @@
 //! for bit.
 
 pub mod arena;
+pub mod bare;
 pub mod body;
 pub mod digest;
 pub mod faults;

@@ -103,6 +103,9 @@ enum Config {
     InProcess,
     Distributed,
     IpcFloor,
+    /// Null agents and no world (`world --bare`): the lockstep alone, what the transport and
+    /// the operating system cost by themselves.
+    Bare,
     /// The distributed chain run without latency measurement (`--overhead`).
     DistributedUnmeasured,
     /// The distributed chain run as session 1 built it (`--before`): one doorbell ring per
@@ -116,6 +119,7 @@ impl Config {
             Config::InProcess => "in-process",
             Config::Distributed => "distributed, chain controller",
             Config::IpcFloor => "distributed, null controller (IPC floor)",
+            Config::Bare => "null controller, no world (lockstep alone)",
             Config::DistributedUnmeasured => "distributed, chain controller, latency off",
             Config::DistributedBefore => {
                 "distributed, chain controller, one ring per tick, SCHED_OTHER (before)"
@@ -150,6 +154,9 @@ struct Ratios {
     floor_over_full: f64,
     /// Ticks/s in process over the distributed chain run.
     inproc_over_full: f64,
+    /// Ticks/s of the lockstep alone over the distributed chain run: how much of the
+    /// distributed tick is the world's and the controllers' work.
+    bare_over_full: Option<f64>,
     /// Ticks/s measured over unmeasured (`--overhead`): what latency measurement costs.
     measured_over_unmeasured: Option<f64>,
     /// Ticks/s of the distributed chain run over session 1's way of waking agents
@@ -241,6 +248,16 @@ fn run_one(
             &shm(AgentController::Null, true),
             stop,
         )?,
+        Config::Bare => run_shm_scenario(
+            args,
+            scenario,
+            seed,
+            &ShmOptions {
+                world_args: vec!["--bare".into()],
+                ..shm(AgentController::Null, true)
+            },
+            stop,
+        )?,
         Config::DistributedBefore => run_shm_scenario(
             args,
             scenario,
@@ -307,7 +324,12 @@ pub fn main(args: BenchArgs) -> Result<ExitCode, Box<dyn Error>> {
     let mut run_args = args.scenario.clone();
     run_args.max_ticks = args.ticks;
     run_args.until = Until::Never;
-    let mut configs = vec![Config::InProcess, Config::Distributed, Config::IpcFloor];
+    let mut configs = vec![
+        Config::InProcess,
+        Config::Distributed,
+        Config::IpcFloor,
+        Config::Bare,
+    ];
     if args.overhead {
         configs.push(Config::DistributedUnmeasured);
     }
@@ -364,6 +386,7 @@ pub fn main(args: BenchArgs) -> Result<ExitCode, Box<dyn Error>> {
                 scale: d.scale,
                 floor_over_full: f.ticks_per_s / d.ticks_per_s,
                 inproc_over_full: i.ticks_per_s / d.ticks_per_s,
+                bare_over_full: cell(n, Config::Bare).map(|b| b.ticks_per_s / d.ticks_per_s),
                 measured_over_unmeasured: cell(n, Config::DistributedUnmeasured)
                     .map(|u| d.ticks_per_s / u.ticks_per_s),
                 after_over_before: cell(n, Config::DistributedBefore)
@@ -455,15 +478,16 @@ fn markdown(b: &Bench) -> String {
             c.compute_p50_us.map_or("-".into(), |v| format!("{v:.1}")),
         );
     }
-    s += "\n| robots | arena scale | IPC floor / distributed (ticks/s) | in-process / distributed | measured / unmeasured | after / before | digests agree |\n";
-    s += "|---:|---:|---:|---:|---:|---:|---|\n";
+    s += "\n| robots | arena scale | IPC floor / distributed (ticks/s) | in-process / distributed | lockstep alone / distributed | measured / unmeasured | after / before | digests agree |\n";
+    s += "|---:|---:|---:|---:|---:|---:|---:|---|\n";
     for r in &b.ratios {
         s += &format!(
-            "| {} | {:.3} | {:.2}x | {:.2}x | {} | {} | {} |\n",
+            "| {} | {:.3} | {:.2}x | {:.2}x | {} | {} | {} | {} |\n",
             r.robots,
             r.scale,
             r.floor_over_full,
             r.inproc_over_full,
+            r.bare_over_full.map_or("-".into(), |v| format!("{v:.2}x")),
             r.measured_over_unmeasured
                 .map_or("-".into(), |v| format!("{v:.3}")),
             r.after_over_before
@@ -514,6 +538,7 @@ mod tests {
             scale,
             floor_over_full: 1.1,
             inproc_over_full: 1.8,
+            bare_over_full: Some(1.7),
             measured_over_unmeasured: None,
             after_over_before: None,
             digests_agree: true,
@@ -555,7 +580,7 @@ mod tests {
             md.contains("| robots | arena scale | configuration |"),
             "{md}"
         );
-        assert!(md.contains("1.10x") && md.contains("| yes |"));
+        assert!(md.contains("1.10x") && md.contains("1.70x") && md.contains("| yes |"));
         assert!(
             md.contains("4.50x (50 -> 200 robots, arena x1.000 -> x2.000)"),
             "{md}"

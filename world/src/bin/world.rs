@@ -89,6 +89,12 @@ struct Args {
     /// Write the latency summary (`world::latency::LatencySummary`) as JSON.
     #[arg(long, value_name = "PATH", requires = "latency")]
     latency_json: Option<PathBuf>,
+    /// Run the lockstep alone: empty frames out, answers in and dropped, no world behind
+    /// them (`world::bare`). With null agents this is what the transport and the operating
+    /// system cost by themselves, the rate no simulation can beat here. The result's digest
+    /// is empty: nothing was simulated.
+    #[arg(long, conflicts_with = "trace")]
+    bare: bool,
     /// Faults to inject (issue 5); `--deadline` above is the hang deadline.
     #[command(flatten)]
     faults: world::faults::FaultFlags,
@@ -145,6 +151,9 @@ fn serve(args: &Args) -> Result<(RunResult, Option<LatencySummary>), Box<dyn Err
     let robots = world.robot_count() as u32;
     let schedule =
         world::faults::FaultSchedule::parse(&args.faults.specs(options.deadline), robots)?;
+    if args.bare && !schedule.is_empty() {
+        return Err("--bare runs no world, so it injects no faults: drop the fault flags".into());
+    }
     let transport =
         ShmTransport::create(&args.run, robots, args.seed, &scenario.controller, options)?;
     let mut transport = world::faults::FaultyShm::new(transport, schedule, args.seed, args.events);
@@ -154,6 +163,12 @@ fn serve(args: &Args) -> Result<(RunResult, Option<LatencySummary>), Box<dyn Err
     transport.inner_mut().await_agents(&STOP)?;
     if args.latency {
         transport.inner_mut().enable_latency();
+    }
+    if args.bare {
+        let result = bare(args, &world, transport.inner_mut())?;
+        let latency = transport.inner_mut().latency_summary();
+        transport.finish();
+        return Ok((result, latency));
     }
     let config = SessionConfig {
         seed: args.seed,
@@ -189,6 +204,37 @@ fn serve(args: &Args) -> Result<(RunResult, Option<LatencySummary>), Box<dyn Err
     let latency = transport.inner_mut().latency_summary();
     transport.finish();
     Ok((result, latency))
+}
+
+/// `--bare`: the lockstep alone, reported as a run in which nothing happened.
+fn bare(
+    args: &Args,
+    world: &World,
+    transport: &mut ShmTransport,
+) -> Result<RunResult, Box<dyn Error>> {
+    let run = world::bare::run(transport, world.robot_count(), args.max_ticks, &STOP)?;
+    Ok(RunResult {
+        transport: world::session::Transport::name(transport).to_string(),
+        scenario: world.scenario().name.clone(),
+        variant: args.variant.clone(),
+        seed: args.seed,
+        robots: world.robot_count() as u32,
+        ticks: run.ticks,
+        max_ticks: args.max_ticks,
+        completed: false,
+        completion_tick: None,
+        connected_completion_tick: None,
+        first_target_tick: None,
+        robots_in_chain: 0,
+        failed_robots: run.lost,
+        failed_in_chain: Vec::new(),
+        faults: Vec::new(),
+        command_issues: Default::default(),
+        interrupted: run.ticks < args.max_ticks,
+        digest: String::new(),
+        wall_s: run.wall_s,
+        ticks_per_s: run.ticks as f64 / run.wall_s.max(1e-9),
+    })
 }
 
 fn load_scenario(args: &Args) -> Result<Scenario, Box<dyn Error>> {
