@@ -65,6 +65,7 @@ mod tests {
     use crate::session::{LossCause, RobotLoss};
 
     /// Checks that every tick's frames are numbered and addressed, and drops robot 2 at tick 3.
+    #[derive(Default)]
     struct Counting {
         exchanges: u64,
         frames_seen: u64,
@@ -101,10 +102,7 @@ mod tests {
 
     #[test]
     fn exchanges_every_tick_and_stops_sending_to_the_lost() {
-        let mut t = Counting {
-            exchanges: 0,
-            frames_seen: 0,
-        };
+        let mut t = Counting::default();
         let run = run(&mut t, 3, 5, &AtomicBool::new(false)).unwrap();
         assert_eq!((run.ticks, run.lost), (5, 1));
         assert_eq!(t.exchanges, 5);
@@ -114,10 +112,7 @@ mod tests {
 
     #[test]
     fn a_stop_ends_it_before_the_first_tick() {
-        let mut t = Counting {
-            exchanges: 0,
-            frames_seen: 0,
-        };
+        let mut t = Counting::default();
         let run = run(&mut t, 3, 5, &AtomicBool::new(true)).unwrap();
         assert_eq!((run.ticks, t.exchanges), (0, 0));
     }
