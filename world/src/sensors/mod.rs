@@ -42,9 +42,37 @@ struct Solid {
 #[derive(Clone, Copy, Debug)]
 struct Near {
     index: u32,
+    /// `dist` in rings of [`Optics::ring_width`], rounded down: the key `near` is ordered by.
+    ring: u32,
     /// Centre relative to the sensing robot's centre, and its distance.
     rel: Vec2,
     dist: f64,
+}
+
+/// Distance rings a robot's gather radius is cut into (see [`ring_order`]).
+const RINGS: usize = 64;
+
+/// Orders `from` by ring into `to`, in one counting pass: every per-sensor loop then stops at
+/// the first ring beyond its reach ([`Optics::ring_limit`]). A comparison sort by exact
+/// distance did the same and cost more (a sixth of all sensing among 200 robots). Each loop
+/// still checks every candidate's exact distance, and no reading depends on the order in
+/// which candidates come (each is a minimum or an "any"), so the readings are the same bit for
+/// bit.
+fn ring_order(from: &[Near], to: &mut Vec<Near>) {
+    let mut start = [0u32; RINGS + 2];
+    for n in from {
+        start[n.ring as usize + 1] += 1;
+    }
+    for r in 1..start.len() {
+        start[r] += start[r - 1];
+    }
+    to.clear();
+    to.extend_from_slice(from);
+    for n in from {
+        let slot = &mut start[n.ring as usize];
+        to[*slot as usize] = *n;
+        *slot += 1;
+    }
 }
 
 /// A box near the one being sensed.
@@ -79,13 +107,25 @@ struct Optics {
     rab_height: f64,
     /// Radius around a robot within which other robots can matter to any of its sensors.
     gather: f64,
+    /// Width of one of the [`RINGS`] distance rings the gather radius is cut into.
+    ring_width: f64,
     /// Radius within which boxes can matter.
     box_reach: f64,
+}
+
+impl Optics {
+    /// The last ring that can hold a robot closer than `dist`, with one ring of slack for
+    /// rounding: the culling tests subtract where this adds.
+    fn ring_limit(&self, dist: f64) -> u32 {
+        (dist / self.ring_width) as u32 + 1
+    }
 }
 
 /// One thread's working lists, kept between ticks so that the hot path does not allocate.
 #[derive(Default)]
 struct Scratch {
+    /// The gathered robots in the grid's order, then in ring order in `near`.
+    gathered: Vec<Near>,
     near: Vec<Near>,
     near_boxes: Vec<NearBox>,
     fwd: Vec<LineCandidate>,
@@ -169,6 +209,7 @@ impl SensorRig {
                 rab_range: scenario.rab.range,
                 rab_height: scenario.rab.height,
                 gather,
+                ring_width: gather / RINGS as f64,
                 box_reach: sensing_reach(scenario),
             },
             turret: Turret::new(s, scenario.dt()),
@@ -373,27 +414,28 @@ impl Scene<'_> {
         let o = self.optics;
         let c = me.centre;
         // Gather.
-        s.near.clear();
+        s.gathered.clear();
         let g2 = o.gather * o.gather;
         let solids = self.solids;
-        let near = &mut s.near;
+        let gathered = &mut s.gathered;
         self.grid.for_each_near(c, |j| {
             if j != i && j < solids.len() {
                 let rel = sub(solids[j].centre, c);
                 let d2 = dot(rel, rel);
                 if d2 < g2 {
-                    near.push(Near {
+                    let dist = d2.sqrt();
+                    gathered.push(Near {
                         index: j as u32,
+                        ring: ((dist / o.ring_width) as u32).min(RINGS as u32),
                         rel,
-                        dist: d2.sqrt(),
+                        dist,
                     });
                 }
             }
         });
-        // Nearest first, so that every per-sensor loop below stops at its reach instead of
-        // culling the whole list. No reading depends on this order: each is a minimum or an
-        // "any" over the candidates, and messages are ordered by sender index.
-        s.near.sort_unstable_by(|a, b| a.dist.total_cmp(&b.dist));
+        // Nearest rings first, so that every per-sensor loop below stops at its reach instead
+        // of culling the whole list.
+        ring_order(&s.gathered, &mut s.near);
         s.near_boxes.clear();
         for &b in self.boxes.candidates(c) {
             let dist = self.boxes.geoms[b as usize].distance_to(c);
@@ -441,8 +483,8 @@ impl Scene<'_> {
             let mut best = 1.0;
             let mut hit = false;
             if robots_block {
-                let in_reach = |n: &&Near| n.dist - e < reach + CULL_MARGIN;
-                for n in s.near.iter().take_while(in_reach) {
+                let limit = o.ring_limit(reach + CULL_MARGIN + e);
+                for n in s.near.iter().take_while(|n| n.ring <= limit) {
                     // Out of reach, behind the sensor, or off to the side of its ray.
                     let maybe = (n.dist - e < reach + CULL_MARGIN)
                         & (dot(dir, n.rel) >= -e)
@@ -537,8 +579,8 @@ impl Scene<'_> {
         let slack = reach * self.turret.half_width.min(1.0) + CULL_MARGIN;
         s.fwd.clear();
         if (0.0..=o.shape.height).contains(&o.scan_height) {
-            let in_reach = |nb: &&Near| nb.dist - e < reach + CULL_MARGIN;
-            for nb in s.near.iter().take_while(in_reach) {
+            let limit = o.ring_limit(reach + CULL_MARGIN + e);
+            for nb in s.near.iter().take_while(|nb| nb.ring <= limit) {
                 let maybe =
                     (nb.dist - e < reach + CULL_MARGIN) & (cross(mid, nb.rel).abs() <= e + slack);
                 if !maybe {
@@ -672,7 +714,8 @@ impl Scene<'_> {
             return true;
         }
         let e = o.shape.extent() + CULL_MARGIN;
-        for nb in s.near.iter().take_while(|nb| nb.dist - e < len) {
+        let limit = o.ring_limit(len + e);
+        for nb in s.near.iter().take_while(|nb| nb.ring <= limit) {
             let along = dot(nb.rel, u);
             let maybe = (nb.dist - e < len)
                 & (along >= -e)
