@@ -9,6 +9,8 @@ mod command;
 #[cfg(feature = "ipc")]
 pub mod control;
 mod frame;
+#[cfg(feature = "ipc")]
+pub mod logging;
 mod params;
 pub mod services;
 

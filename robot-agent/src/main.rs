@@ -67,7 +67,7 @@ static STOP: AtomicBool = AtomicBool::new(false);
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    init_tracing();
+    protocol::logging::init_stderr();
     match run(&args) {
         Ok(agent::Ending::Finished) | Ok(agent::Ending::Stopped) => ExitCode::SUCCESS,
         Err(e) => {
@@ -112,16 +112,4 @@ fn stop_on_signals() {
         // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
         let _ = unsafe { sigaction(sig, &action) };
     }
-}
-
-/// Logs on stderr, filtered like `RUST_LOG` (default: warnings only: fifty agents share one
-/// terminal).
-fn init_tracing() {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
-    tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .with_target(false)
-        .init();
 }

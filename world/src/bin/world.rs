@@ -118,7 +118,7 @@ static STOP: AtomicBool = AtomicBool::new(false);
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    init_tracing();
+    protocol::logging::init_stderr();
     let outcome = serve(&args);
     // Whatever happened, remove what this run's dead processes left (ours included).
     if let Err(e) = services::clean_run(&args.run) {
@@ -330,16 +330,4 @@ fn stop_on_signals() -> nix::Result<()> {
         unsafe { sigaction(sig, &action) }?;
     }
     Ok(())
-}
-
-/// Logs on stderr, filtered like `RUST_LOG` (default: warnings only, since fifty agents and a
-/// world share one terminal).
-fn init_tracing() {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
-    tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .with_target(false)
-        .init();
 }
