@@ -190,11 +190,55 @@ struct Bench {
     cpus: usize,
     /// /proc/loadavg before and after: benchmarks on a loaded machine are noisy.
     load_before: String,
+    /// How the machine's idle CPUs wait, when Linux says (see [`CpuIdle`]).
+    cpu_idle: Option<CpuIdle>,
     load_after: String,
     command: String,
     cells: Vec<Cell>,
     ratios: Vec<Ratios>,
     scaling: Vec<Scaling>,
+}
+
+/// The machine's cpuidle driver and, for the guest `haltpoll` driver of virtual machines, how
+/// long an idle virtual CPU polls before it halts. At 0 every idle CPU halts at once, and each
+/// of the lockstep's wake-ups that finds one idle waits tens of microseconds for it: worth
+/// 14-23 % of the distributed figures on the 2-core machine (docs/latency.md).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+struct CpuIdle {
+    driver: String,
+    guest_halt_poll_ns: Option<u64>,
+}
+
+impl CpuIdle {
+    fn read() -> Option<CpuIdle> {
+        let driver = std::fs::read_to_string("/sys/devices/system/cpu/cpuidle/current_driver")
+            .ok()?
+            .trim()
+            .to_string();
+        let guest_halt_poll_ns =
+            std::fs::read_to_string("/sys/module/haltpoll/parameters/guest_halt_poll_ns")
+                .ok()
+                .and_then(|v| v.trim().parse().ok());
+        Some(CpuIdle {
+            driver,
+            guest_halt_poll_ns,
+        })
+    }
+
+    fn describe(&self) -> String {
+        match self.guest_halt_poll_ns {
+            Some(0) => format!(
+                "CPU idle: {}, guest halt polling off (an idle virtual CPU halts at once, and \
+                 waking it costs tens of microseconds; docs/latency.md).\n\n",
+                self.driver
+            ),
+            Some(ns) => format!(
+                "CPU idle: {}, guest halt polling up to {ns} ns.\n\n",
+                self.driver
+            ),
+            None => format!("CPU idle: {}.\n\n", self.driver),
+        }
+    }
 }
 
 fn loadavg() -> String {
@@ -424,6 +468,7 @@ pub fn main(args: BenchArgs) -> Result<ExitCode, Box<dyn Error>> {
         reference_robots: base.robots.count,
         cpus: std::thread::available_parallelism().map_or(1, |n| n.get()),
         load_before,
+        cpu_idle: CpuIdle::read(),
         load_after: loadavg(),
         command: std::env::args().collect::<Vec<_>>().join(" "),
         cells,
@@ -450,6 +495,9 @@ fn markdown(b: &Bench) -> String {
         "{} ticks per run, seed {}, median of {} run(s), {} CPUs, load {} (before) / {} (after)\n\n",
         b.ticks, b.seed, b.repeat, b.cpus, b.load_before, b.load_after
     );
+    if let Some(idle) = &b.cpu_idle {
+        s += &idle.describe();
+    }
     s += &match b.density {
         Density::Constant => format!(
             "Density constant: above {r} robots the arena is scaled by sqrt(robots / {r}) \
@@ -551,6 +599,10 @@ mod tests {
             reference_robots: 50,
             cpus: 2,
             load_before: "1 1 1".into(),
+            cpu_idle: Some(CpuIdle {
+                driver: "haltpoll".into(),
+                guest_halt_poll_ns: Some(0),
+            }),
             load_after: "1 1 1".into(),
             command: "launch bench".into(),
             cells: vec![
@@ -572,6 +624,10 @@ mod tests {
         };
         let md = markdown(&b);
         assert!(md.contains("Density constant"), "{md}");
+        assert!(
+            md.contains("CPU idle: haltpoll, guest halt polling off"),
+            "{md}"
+        );
         assert!(md.contains("sqrt(robots / 50)"), "{md}");
         // Two cells and one ratio row per count, each with its arena scale.
         assert_eq!(md.matches("\n| 50 | 1.000 |").count(), 3, "{md}");
