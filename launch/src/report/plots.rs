@@ -96,6 +96,23 @@ fn root(path: &Path) -> DrawingArea<SVGBackend<'_>, Shift> {
     root
 }
 
+/// Draws the legend, in the house style, at `at`, and writes the file.
+fn finish<'a, CT: CoordTranslate>(
+    root: &DrawingArea<SVGBackend<'a>, Shift>,
+    chart: &mut ChartContext<'a, SVGBackend<'a>, CT>,
+    at: SeriesLabelPosition,
+) -> DrawResult<()> {
+    chart
+        .configure_series_labels()
+        .position(at)
+        .background_style(WHITE.mix(0.9))
+        .border_style(GUIDE)
+        .label_font((FONT, 14))
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
+
 fn censored_note(s: &MetricStats) -> String {
     if s.censored == 0 {
         String::new()
@@ -271,15 +288,7 @@ fn ecdf(path: &Path, s: &MetricStats, values: &[f64], max_ticks: u64) -> DrawRes
         ))?
         .label(format!("this batch ({n} runs)"))
         .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BAR.stroke_width(2)));
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE.mix(0.9))
-        .border_style(GUIDE)
-        .label_font((FONT, 14))
-        .draw()?;
-    root.present()?;
-    Ok(())
+    finish(&root, &mut chart, SeriesLabelPosition::LowerRight)
 }
 
 fn scatter(path: &Path, report: &Report, rows: &[Row]) -> DrawResult<()> {
@@ -336,15 +345,7 @@ fn scatter(path: &Path, report: &Report, rows: &[Row]) -> DrawResult<()> {
             ))
             .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], LINE.stroke_width(2)));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.9))
-        .border_style(GUIDE)
-        .label_font((FONT, 14))
-        .draw()?;
-    root.present()?;
-    Ok(())
+    finish(&root, &mut chart, SeriesLabelPosition::UpperLeft)
 }
 
 fn x_range(sweep: &super::SweepStats) -> std::ops::Range<f64> {
@@ -443,15 +444,7 @@ fn sweep_metric(
             })
             .legend(|(x, y)| TriangleMarker::new((x + 10, y), 6, LINE.stroke_width(2)));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.9))
-        .border_style(GUIDE)
-        .label_font((FONT, 14))
-        .draw()?;
-    root.present()?;
-    Ok(())
+    finish(&root, &mut chart, SeriesLabelPosition::UpperLeft)
 }
 
 fn sweep_fraction(path: &Path, sweep: &super::SweepStats, max_ticks: u64) -> DrawResult<()> {
@@ -490,15 +483,7 @@ fn sweep_fraction(path: &Path, sweep: &super::SweepStats, max_ticks: u64) -> Dra
             .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], LINE.stroke_width(2)));
         chart.draw_series(by_horizon.iter().map(|p| Circle::new(*p, 4, LINE.filled())))?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE.mix(0.9))
-        .border_style(GUIDE)
-        .label_font((FONT, 14))
-        .draw()?;
-    root.present()?;
-    Ok(())
+    finish(&root, &mut chart, SeriesLabelPosition::LowerRight)
 }
 
 fn sweep_ecdf(
@@ -539,15 +524,7 @@ fn sweep_ecdf(
             .label(format!("{} = {} ({} runs)", sweep.key, p.label, p.runs))
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(2)));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE.mix(0.9))
-        .border_style(GUIDE)
-        .label_font((FONT, 14))
-        .draw()?;
-    root.present()?;
-    Ok(())
+    finish(&root, &mut chart, SeriesLabelPosition::LowerRight)
 }
 
 #[cfg(test)]
