@@ -100,12 +100,18 @@ pub fn pearson(x: &[f64], y: &[f64]) -> Option<Correlation> {
     t_test(r, x.len())
 }
 
-fn pearson_r(x: &[f64], y: &[f64]) -> Option<f64> {
-    assert_eq!(x.len(), y.len(), "paired samples");
+/// Means and centred sums of squares and products of paired samples (non-empty), which both
+/// Pearson's r and the least-squares fit are made of.
+struct Moments {
+    mx: f64,
+    my: f64,
+    sxy: f64,
+    sxx: f64,
+    syy: f64,
+}
+
+fn moments(x: &[f64], y: &[f64]) -> Moments {
     let n = x.len();
-    if n < 3 {
-        return None;
-    }
     let mx = x.iter().sum::<f64>() / n as f64;
     let my = y.iter().sum::<f64>() / n as f64;
     let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
@@ -114,6 +120,22 @@ fn pearson_r(x: &[f64], y: &[f64]) -> Option<f64> {
         sxx += (a - mx).powi(2);
         syy += (b - my).powi(2);
     }
+    Moments {
+        mx,
+        my,
+        sxy,
+        sxx,
+        syy,
+    }
+}
+
+fn pearson_r(x: &[f64], y: &[f64]) -> Option<f64> {
+    assert_eq!(x.len(), y.len(), "paired samples");
+    let n = x.len();
+    if n < 3 {
+        return None;
+    }
+    let Moments { sxy, sxx, syy, .. } = moments(x, y);
     if sxx == 0.0 || syy == 0.0 {
         return None;
     }
@@ -263,14 +285,13 @@ pub fn linear_fit(x: &[f64], y: &[f64]) -> Option<LinearFit> {
     if n < 2 {
         return None;
     }
-    let mx = x.iter().sum::<f64>() / n as f64;
-    let my = y.iter().sum::<f64>() / n as f64;
-    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
-    for (a, b) in x.iter().zip(y) {
-        sxy += (a - mx) * (b - my);
-        sxx += (a - mx).powi(2);
-        syy += (b - my).powi(2);
-    }
+    let Moments {
+        mx,
+        my,
+        sxy,
+        sxx,
+        syy,
+    } = moments(x, y);
     if sxx == 0.0 {
         return None;
     }
