@@ -101,9 +101,13 @@ fn measuring_does_not_change_the_digest_and_counts_one_sample_per_agent_per_tick
 #[test]
 fn bench_measures_every_configuration_side_by_side() {
     let json = scratch().join("bench.json");
+    let svg = scratch().join("bench.svg");
+    let _ = std::fs::remove_file(&svg);
     let child = Command::new(bin("launch"))
         .args(["bench", "--robot-counts", "3,6", "--ticks", "300", "--json"])
         .arg(&json)
+        .arg("--svg")
+        .arg(&svg)
         .env("RUST_LOG", "warn")
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
@@ -143,6 +147,15 @@ fn bench_measures_every_configuration_side_by_side() {
         assert!(r["bare_over_full"].as_f64().unwrap() > 0.0, "{r}");
     }
     assert_eq!(v["scaling"].as_array().unwrap().len(), configs.len());
+    let drawn = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        drawn.starts_with("<svg"),
+        "{}",
+        &drawn[..drawn.len().min(200)]
+    );
+    for name in ["in-process", "lockstep alone", "4,000 ticks/s"] {
+        assert!(drawn.contains(name), "the plot lacks {name}");
+    }
     assert!(
         leftover_files(&runs).is_empty(),
         "{:?}",

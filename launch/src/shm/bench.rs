@@ -1,8 +1,10 @@
-//! `launch bench`: ticks per second and barrier waits of the same scenario three ways, for
+//! `launch bench`: ticks per second and barrier waits of the same scenario four ways, for
 //! several robot counts, in one invocation on one machine state: in process (the oracle),
-//! distributed with the chain controller, and distributed with a controller that does nothing
-//! (the IPC floor: the lockstep's own cost plus the world's step). The ratio of the last two is
-//! what the controllers cost beyond the floor; the digests of the first two must agree.
+//! distributed with the chain controller, distributed with a controller that does nothing
+//! (the IPC floor: the lockstep's own cost plus the world's step), and null controllers with no
+//! world at all (`world --bare`, the lockstep alone: the bound no simulation can beat there).
+//! The ratio of the second and third is what the controllers cost beyond the floor; the
+//! digests of the first three must agree.
 //!
 //! The barrier is the world's wait from the first frame published to the last command
 //! received (issue 6, `world::latency`); in process it is the time the controllers take, one
@@ -28,6 +30,8 @@ use world::latency::{LatencySummary, Metric, TimedTransport};
 use world::session::RunResult;
 
 use super::{AgentController, AgentScheduling, ShmOptions, run_shm_scenario};
+
+mod plot;
 use crate::cli::{ScenarioArgs, Until};
 
 #[derive(Args, Debug)]
@@ -65,6 +69,9 @@ pub struct BenchArgs {
     /// Also write the markdown tables to this file.
     #[arg(long)]
     pub markdown: Option<PathBuf>,
+    /// Also draw the cost per tick of every configuration against the robot count (SVG).
+    #[arg(long)]
+    pub svg: Option<PathBuf>,
 }
 
 /// How the arena of a robot count is chosen.
@@ -482,6 +489,9 @@ pub fn main(args: BenchArgs) -> Result<ExitCode, Box<dyn Error>> {
     }
     if let Some(path) = &args.json {
         std::fs::write(path, serde_json::to_string_pretty(&bench)? + "\n")?;
+    }
+    if let Some(path) = &args.svg {
+        plot::write_svg(&bench, path).map_err(|e| format!("{}: {e}", path.display()))?;
     }
     Ok(ExitCode::SUCCESS)
 }
