@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Starts a distributed run by hand: one world server and one robot-agent per robot, what
 # `launch run` does for you. Usage:
-#   launch/scripts/run-50-agents.sh [RUN_ID] [SEED] [ROBOTS]     (extra world flags: WORLD_ARGS)
+#   launch/scripts/run-50-agents.sh [RUN_ID] [SEED] [ROBOTS]     (extra flags: WORLD_ARGS, AGENT_ARGS)
 # Binaries come from target/release (override with BIN=...). Ctrl-C stops the run in order.
 set -euo pipefail
 RUN=${1:-byhand$$}
@@ -14,7 +14,7 @@ BIN=${BIN:-$(cd "$(dirname "$0")/../.." && pwd)/target/release}
 WORLD=$!
 AGENTS=()
 for id in $(seq 1 "$ROBOTS"); do
-  "$BIN/robot-agent" --run "$RUN" --robot "$id" &
+  "$BIN/robot-agent" --run "$RUN" --robot "$id" ${AGENT_ARGS:-} &
   AGENTS+=($!)
 done
 # Ctrl-C reaches every process of the foreground group: the world stops after its tick and

@@ -275,6 +275,11 @@ fn report(
     }
     if args.events {
         progress::emit("result", result);
+    } else if args.bare {
+        println!(
+            "lockstep alone (--bare) for {} ticks ({} robots, {} agents lost): {:.0} ticks/s",
+            result.ticks, result.robots, result.failed_robots, result.ticks_per_s
+        );
     } else {
         println!(
             "{} after {} ticks ({} robots, seed {}): digest {}, {:.0} ticks/s",
