@@ -235,9 +235,18 @@ pub fn write_svg(s: &LatencySummary, path: &Path) -> Result<(), Box<dyn Error>> 
             ))
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(2)));
     }
+    legend_and_write(&root, &mut chart, SeriesLabelPosition::LowerRight)
+}
+
+/// Draws the legend at `at` in the style of the latency and bench plots, and writes the file.
+pub(crate) fn legend_and_write<'a, CT: CoordTranslate>(
+    root: &DrawingArea<SVGBackend<'a>, plotters::coord::Shift>,
+    chart: &mut ChartContext<'a, SVGBackend<'a>, CT>,
+    at: SeriesLabelPosition,
+) -> Result<(), Box<dyn Error>> {
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
+        .position(at)
         .background_style(WHITE.mix(0.9))
         .border_style(BLACK)
         .label_font(("sans-serif", 13))

@@ -93,13 +93,5 @@ pub fn write_svg(b: &Bench, path: &Path) -> Result<(), Box<dyn Error>> {
             ))?;
         }
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.9))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 13))
-        .draw()?;
-    root.present()?;
-    Ok(())
+    crate::latency_report::legend_and_write(&root, &mut chart, SeriesLabelPosition::UpperLeft)
 }
