@@ -395,3 +395,57 @@ fn golden_readings_through_the_rig() {
     assert_eq!(cases, 35);
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+mod ring_order {
+    use proptest::prelude::*;
+
+    use super::super::{Near, RINGS, ring_order};
+    use crate::scenario::Scenario;
+    use crate::sensors::SensorRig;
+
+    proptest! {
+        /// The ring order keeps every robot, orders them by ring and, within a ring, as they
+        /// were gathered; and every cut-off's prefix holds every robot that the loop's exact
+        /// test keeps, so a culling loop over the prefix sees what one over the whole list
+        /// would.
+        #[test]
+        fn every_cut_off_keeps_every_robot_in_reach(
+            fractions in prop::collection::vec(0.0f64..1.0, 0..90),
+            reach_fraction in 0.0f64..1.1,
+        ) {
+            let rig = SensorRig::new(&Scenario::default_landmarks(), 50);
+            let o = &rig.optics;
+            let e = o.shape.extent();
+            let from: Vec<Near> = fractions
+                .iter()
+                .enumerate()
+                .map(|(k, f)| {
+                    let dist = f * o.gather;
+                    Near {
+                        index: k as u32,
+                        ring: ((dist / o.ring_width) as u32).min(RINGS as u32),
+                        rel: [dist, 0.0],
+                        dist,
+                    }
+                })
+                .collect();
+            let mut to = Vec::new();
+            ring_order(&from, &mut to);
+            prop_assert_eq!(to.len(), from.len());
+            for w in to.windows(2) {
+                prop_assert!(
+                    w[0].ring < w[1].ring || (w[0].ring == w[1].ring && w[0].index < w[1].index)
+                );
+            }
+            let reach = reach_fraction * o.gather;
+            let limit = o.ring_limit(reach + 1e-7 + e);
+            let prefix = to.iter().take_while(|n| n.ring <= limit).count();
+            let kept = to.iter().filter(|n| n.dist - e < reach + 1e-7).count();
+            let kept_in_prefix = to[..prefix]
+                .iter()
+                .filter(|n| n.dist - e < reach + 1e-7)
+                .count();
+            prop_assert_eq!(kept_in_prefix, kept);
+        }
+    }
+}
