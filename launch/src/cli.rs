@@ -36,17 +36,6 @@ pub enum Command {
     Conformance(crate::conformance::ConformanceArgs),
 }
 
-/// Logs go to stderr, filtered like `RUST_LOG` (default: info).
-pub fn init_tracing() {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
-    tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .with_target(false)
-        .init();
-}
-
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Variant {
     /// The reference code's behaviour, which produced the study's numbers.

@@ -21,7 +21,7 @@ use clap::Parser;
 
 fn main() -> ExitCode {
     let cli = cli::Cli::parse();
-    cli::init_tracing();
+    protocol::logging::init_stderr("info");
     let outcome = match cli.command {
         cli::Command::Run(args) => run::main(args),
         cli::Command::Soak(args) => soak::main(args),

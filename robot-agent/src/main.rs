@@ -67,7 +67,7 @@ static STOP: AtomicBool = AtomicBool::new(false);
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    protocol::logging::init_stderr();
+    protocol::logging::init_stderr("warn");
     match run(&args) {
         Ok(agent::Ending::Finished) | Ok(agent::Ending::Stopped) => ExitCode::SUCCESS,
         Err(e) => {

@@ -118,7 +118,7 @@ static STOP: AtomicBool = AtomicBool::new(false);
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    protocol::logging::init_stderr();
+    protocol::logging::init_stderr("warn");
     let outcome = serve(&args);
     // Whatever happened, remove what this run's dead processes left (ours included).
     if let Err(e) = services::clean_run(&args.run) {
