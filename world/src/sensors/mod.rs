@@ -117,7 +117,7 @@ impl Optics {
     /// The last ring that can hold a robot closer than `dist`, with one ring of slack for
     /// rounding: the culling tests subtract where this adds.
     fn ring_limit(&self, dist: f64) -> u32 {
-        (dist / self.ring_width) as u32 + 1
+        ((dist / self.ring_width) as u32).saturating_add(1)
     }
 }
 
