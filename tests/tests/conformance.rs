@@ -6,17 +6,8 @@ use std::process::Output;
 
 use chainsim_tests::bin;
 
-/// ARGoS's golden readings: `CHAINSIM_ARGOS_GOLDEN`, or `shared/argos-golden` beside the
-/// repository.
-fn golden_dir() -> PathBuf {
-    if let Some(d) = std::env::var_os("CHAINSIM_ARGOS_GOLDEN") {
-        return PathBuf::from(d);
-    }
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/argos-golden")
-}
-
 fn golden(name: &str) -> PathBuf {
-    let p = golden_dir().join(format!("{name}.json"));
+    let p = world::sensors::golden::shipped_dir().join(format!("{name}.json"));
     assert!(p.exists(), "golden file {} is missing", p.display());
     p
 }

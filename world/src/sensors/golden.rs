@@ -16,6 +16,13 @@ use crate::body::Pose;
 use crate::geometry::BoxGeom;
 use crate::scenario::{BoxSpec, ScannerMode, Scenario};
 
+/// The golden readings shipped with the checkout (`tests/data/argos-golden/`): ARGoS's own
+/// figures, kept as test data so that the tests and `launch conformance` need nothing outside
+/// the clone. A path in the source tree, so it serves a checkout, not an installed binary.
+pub fn shipped_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data/argos-golden")
+}
+
 /// Why a golden file was refused.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GoldenError {

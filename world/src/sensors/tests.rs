@@ -328,18 +328,9 @@ fn crowd_matches_brute_force() {
     }
 }
 
-/// Where ARGoS's golden readings are: `CHAINSIM_ARGOS_GOLDEN`, or `shared/argos-golden`
-/// beside the repository.
-pub fn golden_dir() -> PathBuf {
-    if let Some(d) = std::env::var_os("CHAINSIM_ARGOS_GOLDEN") {
-        return PathBuf::from(d);
-    }
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/argos-golden")
-}
-
 #[test]
 fn golden_readings_through_the_rig() {
-    let dir = golden_dir();
+    let dir = super::golden::shipped_dir();
     let tol = Tolerances::default();
     let base = Scenario::default_landmarks();
     let mut failures = Vec::new();
