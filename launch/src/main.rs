@@ -2,6 +2,7 @@
 //! process per robot, and turns batches of runs into the study's statistics.
 
 mod batch;
+mod binaries;
 mod cli;
 mod conformance;
 mod faults;

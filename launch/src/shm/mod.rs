@@ -19,7 +19,6 @@ use std::collections::HashMap;
 use std::error::Error;
 use std::io::{BufRead, BufReader, Write};
 use std::os::unix::process::CommandExt;
-use std::path::PathBuf;
 use std::process::{Child, ChildStdout, Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
@@ -36,6 +35,7 @@ use world::latency::LatencySummary;
 use world::server::progress::ProgressEvent;
 use world::session::RunResult;
 
+use crate::binaries::Binaries;
 use crate::cli::ScenarioArgs;
 
 /// How long the world may take to create the run's services.
@@ -193,42 +193,6 @@ fn fresh_run_id() -> String {
         .map(|d| d.as_nanos())
         .unwrap_or(0);
     format!("r{}-{:x}", std::process::id(), nanos % (1 << 40))
-}
-
-struct Binaries {
-    world: PathBuf,
-    agent: PathBuf,
-}
-
-impl Binaries {
-    /// The world and agent binaries live beside `launch` (one `cargo build`);
-    /// `CHAINSIM_BIN_DIR` points elsewhere.
-    fn locate() -> Result<Binaries, String> {
-        let dir = match std::env::var_os("CHAINSIM_BIN_DIR") {
-            Some(d) => PathBuf::from(d),
-            None => std::env::current_exe()
-                .map_err(|e| format!("cannot find launch's own path: {e}"))?
-                .parent()
-                .map(PathBuf::from)
-                .unwrap_or_default(),
-        };
-        let find = |name: &str| {
-            let p = dir.join(name);
-            if p.is_file() {
-                Ok(p)
-            } else {
-                Err(format!(
-                    "{} not found: build every binary (cargo build --release --workspace --bins) \
-                     or set CHAINSIM_BIN_DIR",
-                    p.display()
-                ))
-            }
-        };
-        Ok(Binaries {
-            world: find("world")?,
-            agent: find("robot-agent")?,
-        })
-    }
 }
 
 /// A line the world wrote on its stdout.
