@@ -380,14 +380,10 @@ fn dumped_json(dom: &str, id: &str) -> serde_json::Value {
     serde_json::from_str(&text).unwrap()
 }
 
-fn chromium() -> Option<PathBuf> {
-    if let Some(p) = std::env::var_os("CHROMIUM") {
-        return Some(PathBuf::from(p));
-    }
-    ["/usr/bin/chromium", "/usr/bin/chromium-browser"]
-        .into_iter()
-        .map(PathBuf::from)
-        .find(|p| p.exists())
+/// The Chromium that `build.rs` found (`CHROMIUM`, or Debian's `/usr/bin/chromium`): without
+/// one the browser test is compiled as ignored, with the reason, instead of passing unrun.
+fn chromium() -> PathBuf {
+    PathBuf::from(option_env!("CHAINSIM_CHROMIUM").unwrap_or("chromium"))
 }
 
 /// Runs headless Chromium on `page` with `extra` arguments; stdout, or a panic with stderr.
@@ -440,17 +436,12 @@ fn headless(chromium: &Path, page: &Path, extra: &[String]) -> String {
 }
 
 #[test]
+#[cfg_attr(
+    not(chromium),
+    ignore = "needs headless Chromium: apt-get install chromium (or set CHROMIUM=PATH)"
+)]
 fn headless_chromium_draws_the_robots_of_the_chosen_tick() {
-    let Some(chromium) = chromium() else {
-        if std::env::var("CI").is_ok_and(|v| v == "true") {
-            panic!("CI=true and no chromium at /usr/bin/chromium: `apt-get install -y chromium`");
-        }
-        eprintln!(
-            "SKIPPED headless_chromium_draws_the_robots_of_the_chosen_tick: no chromium \
-             (apt-get install -y chromium, or set CHROMIUM=/path); under CI=true this fails"
-        );
-        return;
-    };
+    let chromium = chromium();
     let dir = scratch("browser");
     let trace_path = recorded_run(&dir, 16, 1200, 2);
     let html_path = dir.join("replay.html");
