@@ -2,7 +2,6 @@
 //! directly through the rig (no motion), so they hold whatever the motion model does.
 
 use std::f64::consts::PI;
-use std::path::PathBuf;
 
 use protocol::{RAB_PAYLOAD_BYTES, SensorFrame};
 
