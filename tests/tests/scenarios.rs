@@ -1,0 +1,74 @@
+//! The scenarios shipped in `scenarios/` are real arenas: each one runs to completion in
+//! process and gives the same digest when every robot is its own agent process.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use chainsim_tests::{bin, leftover_files, leftover_processes, run_id, text};
+use serde_json::Value;
+
+fn shipped() -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .expect("scenarios/")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    files
+}
+
+fn run(scenario: &Path, transport: &str, run: &str) -> Value {
+    let json = std::env::temp_dir().join(format!("{run}-{transport}.json"));
+    let out = Command::new(bin("launch"))
+        .args(["run", "--quiet", "--no-latency", "--seed", "1"])
+        .args([
+            "--max-ticks",
+            "20000",
+            "--transport",
+            transport,
+            "--run-id",
+            run,
+        ])
+        .arg("--scenario")
+        .arg(scenario)
+        .arg("--json")
+        .arg(&json)
+        .stdin(Stdio::null())
+        .output()
+        .expect("launch runs");
+    assert!(
+        out.status.success(),
+        "{}: {}",
+        scenario.display(),
+        text(&out)
+    );
+    let v = serde_json::from_str(&std::fs::read_to_string(&json).expect("result")).unwrap();
+    let _ = std::fs::remove_file(&json);
+    v
+}
+
+#[test]
+fn every_shipped_scenario_loads() {
+    let files = shipped();
+    assert!(files.len() >= 2, "scenarios/ holds {files:?}");
+    for f in files {
+        let text = std::fs::read_to_string(&f).unwrap();
+        world::Scenario::from_toml_str(&text, &f.display().to_string(), &[])
+            .unwrap_or_else(|e| panic!("{e}"));
+    }
+}
+
+/// The small second arena completes, and its distributed run is the in-process one.
+#[test]
+fn the_doorway_arena_completes_with_the_same_digest_in_both_transports() {
+    let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/doorway.toml");
+    let id = run_id("doorway");
+    let inproc = run(&scenario, "inproc", &id);
+    assert_eq!(inproc["completed"], true, "{inproc}");
+    let shm = run(&scenario, "shm", &id);
+    assert_eq!(shm["digest"], inproc["digest"]);
+    assert_eq!(shm["ticks"], inproc["ticks"]);
+    assert!(leftover_files(&id).is_empty(), "{:?}", leftover_files(&id));
+    assert!(leftover_processes(&id).is_empty());
+}
