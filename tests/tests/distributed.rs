@@ -1,4 +1,4 @@
-//! The distributed lockstep end to end, with real processes (issue 4): a world server and one
+//! The distributed lockstep end to end, with real processes: a world server and one
 //! robot-agent process per robot over iceoryx2. Each test uses its own run id and checks at
 //! the end that no process and no shared-memory file of the run remain.
 //!

@@ -1,4 +1,4 @@
-//! Fault injection end to end, with real processes (issue 5): a world server and one agent
+//! Fault injection end to end, with real processes: a world server and one agent
 //! process per robot, faults sent as real signals. Each test uses its own run id and checks
 //! at the end that no process and no shared-memory file of the run remain.
 //!

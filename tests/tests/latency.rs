@@ -1,4 +1,4 @@
-//! Latency measurement end to end (issue 6), with real processes: measuring never changes the
+//! Latency measurement end to end, with real processes: measuring never changes the
 //! run, the summary holds one sample per live agent per tick, and its files are written and
 //! parse with every field.
 

@@ -1,4 +1,4 @@
-//! Latency measurement of the lockstep (issue 6): HDR histograms of where a tick's time goes,
+//! Latency measurement of the lockstep: HDR histograms of where a tick's time goes,
 //! per agent and overall, and the summary that `launch` prints and writes.
 //!
 //! Pure: no clock, no IPC. The transport hands in timestamps it already has (CLOCK_MONOTONIC

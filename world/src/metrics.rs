@@ -1,6 +1,4 @@
-//! The study's metrics (SPEC section 5), updated every tick.
-//!
-//! OWNER: world-sim helper.
+//! The study's metrics, updated every tick.
 //!
 //! Two completion criteria are tracked side by side, because the study's report promises
 //! more than its code checked:

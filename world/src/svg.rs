@@ -1,7 +1,5 @@
 //! An SVG picture of the world at one tick.
 //!
-//! OWNER: world-sim helper.
-//!
 //! Hand-written SVG text, no drawing crate: the picture is a handful of shapes, and plain
 //! text keeps it diffable and free of dependencies. The arena is drawn in world coordinates
 //! inside one group whose transform scales metres to pixels and flips y, so north is up

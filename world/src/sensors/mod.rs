@@ -1,6 +1,4 @@
-//! The foot-bot's sensors (SPEC section 3), computed from the world's ground truth.
-//!
-//! OWNER: world-sensors helper.
+//! The foot-bot's sensors, computed from the world's ground truth.
 //!
 //! Everything is reproduced from ARGoS's own sensor models, checked against its golden readings
 //! by `launch conformance` (see `golden`). One tick costs one pass over the robots: each robot
