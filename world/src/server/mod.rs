@@ -139,7 +139,8 @@ struct Latency {
 }
 
 impl ShmTransport {
-    /// Creates the run's iceoryx2 services and control block. Stale resources of a crashed
+    /// Creates the run's iceoryx2 services and control block. What crashed runs left on the
+    /// machine (any run id, [`services::clean_dead_runs`]) and stale resources of a crashed
     /// earlier run with the same id are removed first, through iceoryx2.
     pub fn create(
         run: &str,
@@ -149,6 +150,7 @@ impl ShmTransport {
         options: ServerOptions,
     ) -> Result<ShmTransport, ServerError> {
         let cfg = services::run_config(run).map_err(ServerError::Setup)?;
+        services::clean_dead_runs();
         let stale = services::clean_run(run).map_err(ServerError::Setup)?;
         if stale.dead_nodes > 0 {
             tracing::info!(
