@@ -1,7 +1,5 @@
 //! The static arena: boxes, floor colours, targets and nest, compiled from a scenario for fast
 //! queries.
-//!
-//! OWNER: world-sim helper (floor/targets) and world-sensors helper (box geometry for rays).
 
 use crate::geometry::{BoxGeom, RobotShape};
 use crate::scenario::{BoxSpec, FloorRect, Scenario, TargetSpec};

@@ -1,7 +1,5 @@
 //! The state digest: a hash folded tick by tick over every robot's exact pose bits and
 //! controller-visible state, so that two runs can be compared bit for bit.
-//!
-//! OWNER: world-sim helper.
 
 use protocol::RAB_PAYLOAD_BYTES;
 

@@ -271,6 +271,10 @@ pub struct BoxIndex {
 /// Upper bound on grid cells, so that a huge arena cannot exhaust memory.
 const MAX_BOX_CELLS: usize = 1 << 18;
 
+/// Upper bound on the entries of all cells' lists (16 MiB of them), so that many large boxes
+/// (or a long reach) cannot make every cell list every box: the cells grow instead.
+const MAX_BOX_ENTRIES: usize = 1 << 22;
+
 impl BoxIndex {
     pub fn new(geoms: Vec<BoxGeom>, min: Vec2, max: Vec2, reach: f64) -> BoxIndex {
         let reach = if reach.is_finite() {
@@ -284,7 +288,9 @@ impl BoxIndex {
         if !(w.is_finite() && h.is_finite()) {
             cell = f64::INFINITY;
         } else {
-            while (w / cell).ceil() * (h / cell).ceil() > MAX_BOX_CELLS as f64 {
+            while (w / cell).ceil() * (h / cell).ceil() > MAX_BOX_CELLS as f64
+                || entries_bound(&geoms, min, [w, h], cell, reach) > MAX_BOX_ENTRIES as f64
+            {
                 cell *= 2.0;
             }
         }
@@ -347,6 +353,32 @@ impl BoxIndex {
         let c = fy as usize * self.nx + fx as usize;
         &self.items[self.starts[c] as usize..self.starts[c + 1] as usize]
     }
+}
+
+/// At least how many cell entries a grid of `cell`-wide cells over `min + size` would hold:
+/// each box counted in every cell its bounding box, grown by `reach`, overlaps. A box whose
+/// bounds are not numbers counts in every cell.
+fn entries_bound(geoms: &[BoxGeom], min: Vec2, size: Vec2, cell: f64, reach: f64) -> f64 {
+    let n = [
+        (size[0] / cell).ceil().max(1.0),
+        (size[1] / cell).ceil().max(1.0),
+    ];
+    // Wider than `box_near_rect`'s own slack, so that the count never falls short.
+    let grow = reach * (1.0 + 1e-9) + 1e-9;
+    geoms
+        .iter()
+        .map(|g| {
+            let ext = [g.extent_along([1.0, 0.0]), g.extent_along([0.0, 1.0])];
+            (0..2)
+                .map(|k| {
+                    let lo = ((g.centre[k] - ext[k] - grow - min[k]) / cell).floor();
+                    let hi = ((g.centre[k] + ext[k] + grow - min[k]) / cell).floor();
+                    let span = hi.min(n[k] - 1.0) - lo.max(0.0) + 1.0;
+                    if span.is_nan() { n[k] } else { span.max(0.0) }
+                })
+                .product::<f64>()
+        })
+        .sum()
 }
 
 /// Conservative: whether the box's footprint comes within `reach` of the rectangle.
@@ -678,6 +710,19 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A thousand boxes, each as big as the arena, would put every box in every one of 2^18
+    /// cells (a gigabyte of lists): the cells grow instead, and the lists stay complete.
+    #[test]
+    fn box_index_entries_are_capped() {
+        let geoms: Vec<BoxGeom> = (0..1024)
+            .map(|i| BoxGeom::new([i as f64 * 0.1, 0.0], [1000.0, 1000.0], 0.0, 1.0))
+            .collect();
+        let idx = BoxIndex::new(geoms, [-1000.0, -1000.0], [1000.0, 1000.0], 10.0);
+        assert!(idx.items.len() <= MAX_BOX_ENTRIES, "{}", idx.items.len());
+        assert!(idx.nx * idx.ny <= MAX_BOX_CELLS);
+        assert_eq!(idx.candidates([5.0, 5.0]).len(), 1024);
     }
 
     #[test]

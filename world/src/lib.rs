@@ -12,6 +12,7 @@ pub mod digest;
 pub mod faults;
 pub mod geometry;
 pub mod latency;
+pub mod limits;
 pub mod metrics;
 pub mod motion;
 pub mod placement;

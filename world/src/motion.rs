@@ -1,7 +1,5 @@
 //! Differential-drive kinematics and the contact model.
 //!
-//! OWNER: world-sim helper.
-//!
 //! # Kinematics
 //!
 //! Wheel speeds arrive in cm/s; v = (l + r) / 2 and omega = (r - l) / wheel_base after
@@ -210,6 +208,15 @@ impl Grid {
         let mut cell = (2.0 * reach).max((w * h / MAX_GRID_CELLS).sqrt());
         if !(cell.is_finite() && cell > 0.0) {
             cell = 1.0;
+        }
+        if !(w.is_finite() && h.is_finite()) {
+            cell = f64::INFINITY;
+        }
+        // `w * h` overflows to infinity for extents far beyond any valid arena (validation
+        // refuses those, but hand-built scenarios skip it), and then the cell above says
+        // nothing: the cap holds for the product of the cell counts, whatever the extents.
+        while (w / cell).ceil() * (h / cell).ceil() > MAX_GRID_CELLS {
+            cell *= 2.0;
         }
         let count =
             |extent: f64| ((extent / cell).ceil() as usize).clamp(1, MAX_GRID_CELLS as usize);
@@ -859,6 +866,33 @@ mod tests {
                 yaw: 0.0
             }
         );
+    }
+
+    /// An arena of +-1e300 m once asked for 65536 x 65536 cells (a 100 GB allocation): its
+    /// area overflows to infinity. Validation refuses such arenas; the grid caps itself anyway.
+    #[test]
+    fn a_huge_or_infinite_arena_gets_a_small_grid() {
+        for (lo, hi) in [
+            (-1e300, 1e300),
+            (-1e150, 1e150),
+            (-1e6, 1e6),
+            (f64::MIN, f64::MAX),
+            (0.0, f64::INFINITY),
+            (f64::NAN, 1.0),
+        ] {
+            let g = Grid::new([lo, lo], [hi, hi], 0.1);
+            assert!(
+                (g.nx * g.ny) as f64 <= MAX_GRID_CELLS,
+                "{lo}..{hi}: {} x {} cells",
+                g.nx,
+                g.ny
+            );
+            let mut g = g;
+            g.clear(2);
+            g.insert(0, [0.0, 0.0]);
+            g.relocate(0, [hi, lo]);
+            assert!(g.all_near([1.0, 1.0], |_| true));
+        }
     }
 
     #[test]

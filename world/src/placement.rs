@@ -1,7 +1,5 @@
 //! Seeded initial placement (SPEC section 1).
 //!
-//! OWNER: world-sim helper.
-//!
 //! Robots are placed in id order, each by drawing a position uniformly in the placement
 //! region and a heading uniformly in [0, 2 pi), drawn again while the footprint (body and
 //! gripper nub, as in `motion`) would overlap a box, another robot or the floor's edge. The

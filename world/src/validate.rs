@@ -1,18 +1,22 @@
 //! Scenario checks that types cannot express.
 //!
-//! OWNER: world-sim helper.
-//!
 //! Serde already refuses unknown keys and wrong types; this refuses values that parse but
 //! would make the simulation meaningless or panic later: non-finite numbers (TOML accepts
 //! `nan` and `inf`), sizes that are not positive, regions that are empty or lie off the floor,
 //! grey levels and probabilities outside [0, 1], sensor settings the wire frame cannot carry,
-//! and more robots than the placement region can hold. Checks run in file order and the
+//! and more robots than the placement region can hold. Every count and extent that decides an
+//! allocation is held to its limit in [`crate::limits`] here, before anything is built from
+//! the scenario. Checks run in file order and the
 //! first failure is reported, with the field spelt as in the file (`arena.boxes[3].size`), so
 //! that the message points at the line to fix. Every comparison is written so that NaN fails
 //! it.
 
 use protocol::{PROXIMITY_SENSORS, SCANNER_CAPACITY};
 
+use crate::limits::{
+    MAX_ARENA_COORDINATE_M, MAX_BOX_SIZE_M, MAX_BOXES, MAX_FLOOR_RECTS, MAX_PLACEMENT_ATTEMPTS,
+    MAX_ROBOTS, MAX_TARGETS,
+};
 use crate::motion::signed_distance_to_box;
 use crate::scenario::{BoxSpec, ScannerMode, Scenario};
 use crate::sim::MAX_WHEEL_SPEED_CM_S;
@@ -133,6 +137,18 @@ fn inside_arena(
     Ok(())
 }
 
+/// A list of at most `max` entries.
+fn at_most(field: &str, len: usize, max: usize, what: &str) -> Result<(), Problem> {
+    if len <= max {
+        Ok(())
+    } else {
+        fail(
+            field,
+            format!("{len} {what} exceed the limit of {max} (world::limits)"),
+        )
+    }
+}
+
 fn check_box(i: usize, b: &BoxSpec, arena: &Rect) -> Result<(), Problem> {
     let f = |key: &str| format!("arena.boxes[{i}].{key}");
     let name = &b.name;
@@ -142,6 +158,16 @@ fn check_box(i: usize, b: &BoxSpec, arena: &Rect) -> Result<(), Problem> {
             f("size"),
             format!(
                 "box `{name}`: both extents must be positive, got {:?}",
+                b.size
+            ),
+        );
+    }
+    if b.size.iter().any(|&e| e > MAX_BOX_SIZE_M) {
+        return fail(
+            f("size"),
+            format!(
+                "box `{name}`: {:?} exceeds the limit of {MAX_BOX_SIZE_M} m per extent \
+                 (world::limits::MAX_BOX_SIZE_M)",
                 b.size
             ),
         );
@@ -182,12 +208,30 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
 
     // Arena and boxes.
     let arena = rect("arena.min", "arena.max", s.arena.min, s.arena.max)?;
+    for (field, corner) in [("arena.min", s.arena.min), ("arena.max", s.arena.max)] {
+        if corner.iter().any(|c| c.abs() > MAX_ARENA_COORDINATE_M) {
+            return fail(
+                field,
+                format!(
+                    "{corner:?} lies more than {MAX_ARENA_COORDINATE_M} m from the origin \
+                     (world::limits::MAX_ARENA_COORDINATE_M)"
+                ),
+            );
+        }
+    }
+    at_most("arena.boxes", s.arena.boxes.len(), MAX_BOXES, "boxes")?;
     for (i, b) in s.arena.boxes.iter().enumerate() {
         check_box(i, b, &arena)?;
     }
 
     // Floor.
     unit_interval("floor.background", s.floor.background, "a grey level")?;
+    at_most(
+        "floor.rects",
+        s.floor.rects.len(),
+        MAX_FLOOR_RECTS,
+        "painted rectangles",
+    )?;
     for (i, r) in s.floor.rects.iter().enumerate() {
         let (lo, hi) = (
             format!("floor.rects[{i}].min"),
@@ -213,6 +257,7 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
             "at least one target is needed: completion means every target holds a robot",
         );
     }
+    at_most("targets", s.targets.len(), MAX_TARGETS, "targets")?;
     for (i, t) in s.targets.iter().enumerate() {
         let f = |key: &str| format!("targets[{i}].{key}");
         finite2(&f("centre"), t.centre)?;
@@ -263,10 +308,29 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
     if rb.count == 0 {
         return fail("robots.count", "must be at least 1");
     }
+    if rb.count > MAX_ROBOTS {
+        return fail(
+            "robots.count",
+            format!(
+                "{} exceeds the limit of {MAX_ROBOTS} robots (world::limits::MAX_ROBOTS)",
+                rb.count
+            ),
+        );
+    }
     if rb.placement_attempts == 0 {
         return fail(
             "robots.placement_attempts",
             "must be at least 1: every robot needs one draw",
+        );
+    }
+    if rb.placement_attempts > MAX_PLACEMENT_ATTEMPTS {
+        return fail(
+            "robots.placement_attempts",
+            format!(
+                "{} exceeds the limit of {MAX_PLACEMENT_ATTEMPTS} draws per robot \
+                 (world::limits::MAX_PLACEMENT_ATTEMPTS)",
+                rb.placement_attempts
+            ),
         );
     }
     let (lo, hi) = ("robots.placement_min", "robots.placement_max");
@@ -344,6 +408,12 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
 
     // RAB.
     positive("rab.range", s.rab.range)?;
+    if !(s.rab.range * 100.0).is_finite() {
+        return fail(
+            "rab.range",
+            format!("{} m is too large to express in cm", s.rab.range),
+        );
+    }
     sensor_height("rab.height", s.rab.height, body_h)?;
 
     // Controller.
@@ -385,7 +455,35 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
         );
     }
     non_negative("controller.obstacle_gain", c.obstacle_gain)?;
-    Ok(())
+    all_finite(s)
+}
+
+/// The checks above name a specific problem for every number they look at; this catches a
+/// NaN or infinity in any number they do not (and in any field added later), by walking the
+/// scenario as TOML, whose paths are the file's.
+fn all_finite(s: &Scenario) -> Result<(), Problem> {
+    fn walk(path: &str, v: &toml::Value) -> Result<(), Problem> {
+        match v {
+            toml::Value::Float(x) => finite(path, *x),
+            toml::Value::Array(items) => items
+                .iter()
+                .enumerate()
+                .try_for_each(|(i, x)| walk(&format!("{path}[{i}]"), x)),
+            toml::Value::Table(t) => t.iter().try_for_each(|(k, x)| {
+                let key = if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}.{k}")
+                };
+                walk(&key, x)
+            }),
+            _ => Ok(()),
+        }
+    }
+    match toml::Value::try_from(s) {
+        Ok(v) => walk("", &v),
+        Err(e) => fail("", format!("cannot be written back as TOML: {e}")),
+    }
 }
 
 /// Sensors are mounted on the body, below its top: rays must be able to hit other robots.
@@ -834,6 +932,136 @@ mod tests {
             "controller.scanner_max",
             "scanner_min",
         );
+    }
+
+    fn overridden(overrides: &[&str]) -> ScenarioError {
+        let overrides: Vec<String> = overrides.iter().map(|o| o.to_string()).collect();
+        Scenario::from_toml_str(DEFAULT_SCENARIO_TOML, ORIGIN, &overrides).unwrap_err()
+    }
+
+    /// Refused for `field`, naming the file, the field and every one of `words`.
+    fn says(e: &ScenarioError, field: &str, words: &[&str]) {
+        assert_eq!(e.field, field, "wrong field in: {e}");
+        let shown = e.to_string();
+        assert!(shown.contains(ORIGIN) && shown.contains(field), "{shown}");
+        for w in words {
+            assert!(shown.contains(w), "no `{w}` in: {shown}");
+        }
+    }
+
+    /// This arena once aborted the process: its area overflowed, and the contact grid asked
+    /// for 103 GB.
+    #[test]
+    fn arena_beyond_the_coordinate_limit() {
+        let e = refused(&edited(
+            "min = [-4.0, -5.0]\nmax = [4.0, 5.0]",
+            "min = [-1e300, -1e300]\nmax = [1e300, 1e300]",
+        ));
+        says(
+            &e,
+            "arena.min",
+            &["1e300", "1000 m", "MAX_ARENA_COORDINATE_M"],
+        );
+        let e = overridden(&["arena.max=[5.0, 1000.5]"]);
+        says(&e, "arena.max", &["1000.5", "1000 m"]);
+    }
+
+    #[test]
+    fn robot_count_over_the_limit() {
+        let e = overridden(&["robots.count=10001"]);
+        says(
+            &e,
+            "robots.count",
+            &["10001", "limit of 10000", "MAX_ROBOTS"],
+        );
+        let e = overridden(&["robots.count=4000000000"]);
+        says(&e, "robots.count", &["4000000000", "limit of 10000"]);
+    }
+
+    #[test]
+    fn placement_attempts_over_the_limit() {
+        let e = overridden(&["robots.placement_attempts=100001"]);
+        says(
+            &e,
+            "robots.placement_attempts",
+            &["100001", "limit of 100000"],
+        );
+    }
+
+    fn many(table: &str, entry: &str, n: usize) -> String {
+        let mut text = DEFAULT_SCENARIO_TOML.to_string();
+        for _ in 0..n {
+            text.push_str(&format!("\n[[{table}]]\n{entry}\n"));
+        }
+        text
+    }
+
+    #[test]
+    fn too_many_boxes_rects_or_targets() {
+        let e = refused(&many(
+            "arena.boxes",
+            "name = \"b\"\ncentre = [0.0, 0.0]\nsize = [0.1, 0.1]\nheight = 0.5",
+            crate::limits::MAX_BOXES,
+        ));
+        says(&e, "arena.boxes", &["1041 boxes", "limit of 1024"]);
+        let e = refused(&many(
+            "floor.rects",
+            "name = \"r\"\nmin = [0.0, 0.0]\nmax = [0.1, 0.1]\ngrey = 0.5",
+            crate::limits::MAX_FLOOR_RECTS,
+        ));
+        says(
+            &e,
+            "floor.rects",
+            &["1025 painted rectangles", "limit of 1024"],
+        );
+        let e = refused(&many(
+            "targets",
+            "centre = [0.0, 3.0]\nradius = 0.3",
+            crate::limits::MAX_TARGETS,
+        ));
+        says(&e, "targets", &["261 targets", "limit of 256"]);
+    }
+
+    #[test]
+    fn box_larger_than_the_largest_arena() {
+        let e = overridden(&[
+            "arena.boxes=[{name = \"slab\", centre = [0.0, 0.0], size = [1e9, 1.0], height = 1.0}]",
+        ]);
+        says(&e, "arena.boxes[0].size", &["slab", "1000000000", "2000 m"]);
+    }
+
+    #[test]
+    fn huge_rab_range() {
+        let e = overridden(&["rab.range=1e307"]);
+        says(&e, "rab.range", &["too large"]);
+    }
+
+    /// Numbers the named checks do not look at are still held to be finite.
+    #[test]
+    fn non_finite_anywhere() {
+        let mut s = Scenario::default_landmarks();
+        s.proximity.first_angle_deg = f64::NAN;
+        let (field, problem) = super::all_finite(&s).unwrap_err();
+        assert_eq!(field, "proximity.first_angle_deg");
+        assert!(
+            problem.contains("finite") && problem.contains("NaN"),
+            "{problem}"
+        );
+        for (o, field) in [
+            (
+                "ground.offsets=[[0.06, 0.0116], [0.0116, 0.06], [-0.06, -0.0116], [0.0, nan]]",
+                "ground.offsets[3]",
+            ),
+            (
+                "arena.boxes=[{name = \"b\", centre = [0.0, 0.0], size = [1.0, 1.0], yaw_deg = inf, height = 1.0}]",
+                "arena.boxes[0].yaw_deg",
+            ),
+            ("nest.opening=[-inf, 0.0]", "nest.opening"),
+            ("proximity.spacing_deg=nan", "proximity.spacing_deg"),
+        ] {
+            let e = overridden(&[o]);
+            says(&e, field, &["finite"]);
+        }
     }
 
     #[test]

@@ -1,0 +1,51 @@
+//! Every size limit on what the world reads: scenario files, the scenario's counts and extents,
+//! and traces.
+//!
+//! Each of these numbers decides how much memory or time some input can make the simulator
+//! spend, so each is checked (by scenario validation or the trace reader) before anything of
+//! that size is allocated, and refused with an error naming the file, the field and the value.
+//! The values are generous: the study's arena uses a small fraction of each, and `launch bench`
+//! at constant density (the arena scaled by sqrt(N / 50)) stays far inside them up to thousands
+//! of robots.
+
+/// Largest scenario text accepted, in bytes (files, standard input, a trace's header): the
+/// study's scenario is under 5 KiB.
+pub const MAX_SCENARIO_BYTES: usize = 1 << 20;
+
+/// Most robots a scenario (`robots.count`) or a trace header may have. Every robot is an agent
+/// process in a distributed run; the study has 50, `launch bench` goes to 200. Below
+/// `protocol::control::MAX_ROBOTS`, what a run's control block can hold.
+pub const MAX_ROBOTS: u32 = 10_000;
+
+/// Every coordinate of `arena.min` and `arena.max` must lie within this many metres of the
+/// origin, so an arena side is at most twice this. The study's arena is 10 m wide; `launch
+/// bench` at constant density gives 10,000 robots an arena about 141 m wide.
+pub const MAX_ARENA_COORDINATE_M: f64 = 1000.0;
+
+/// Largest extent of a box (`arena.boxes[i].size`), in metres: a box may span the largest arena,
+/// no more.
+pub const MAX_BOX_SIZE_M: f64 = 2.0 * MAX_ARENA_COORDINATE_M;
+
+/// Most boxes (`arena.boxes`): every ray and line of sight is tested against the boxes near
+/// it, and scenario validation samples the placement region against every box.
+pub const MAX_BOXES: usize = 1024;
+
+/// Most painted floor rectangles (`floor.rects`): every ground reading looks through them.
+pub const MAX_FLOOR_RECTS: usize = 1024;
+
+/// Most targets (`targets`): every robot is checked against every target each tick.
+pub const MAX_TARGETS: usize = 256;
+
+/// Most draws per robot at placement (`robots.placement_attempts`; the study uses 1,000): the
+/// time a scenario with too little room takes to be refused.
+pub const MAX_PLACEMENT_ATTEMPTS: u32 = 100_000;
+
+/// Largest header record of a trace (JSON, the scenario's TOML inside it).
+pub const MAX_TRACE_HEADER_BYTES: u32 = 16 << 20;
+
+/// Largest frame record of a trace: [`MAX_ROBOTS`] robots take 340 KB of it (34 bytes each),
+/// the rest is room for chain links.
+pub const MAX_TRACE_FRAME_BYTES: u32 = 256 << 20;
+
+#[cfg(feature = "server")]
+const _: () = assert!(MAX_ROBOTS <= protocol::control::MAX_ROBOTS);
