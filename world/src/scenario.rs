@@ -6,10 +6,13 @@
 //! ignored typo would quietly change an experiment.
 
 use std::fmt;
+use std::io::Read;
 use std::path::Path;
 
 use protocol::ControllerParams;
 use serde::{Deserialize, Serialize};
+
+use crate::limits::MAX_SCENARIO_BYTES;
 
 /// The study's arena, compiled in so that a run needs no file.
 pub const DEFAULT_SCENARIO_TOML: &str = include_str!("../../scenarios/landmarks.toml");
@@ -188,14 +191,10 @@ impl Scenario {
             .expect("the built-in scenario is valid")
     }
 
-    /// Reads and validates a scenario file, then applies `key=value` overrides.
+    /// Reads and validates a scenario file (`-` is standard input), then applies `key=value`
+    /// overrides.
     pub fn load(path: &Path, overrides: &[String]) -> Result<Scenario, ScenarioError> {
-        let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
-            origin: origin.clone(),
-            field: String::new(),
-            problem: format!("cannot read the file: {e}"),
-        })?;
+        let (text, origin) = read_scenario_text(path)?;
         Scenario::from_toml_str(&text, &origin, overrides)
     }
 
@@ -222,6 +221,9 @@ impl Scenario {
             field: field.to_string(),
             problem,
         };
+        if text.len() > MAX_SCENARIO_BYTES {
+            return Err(err("", too_long()));
+        }
         // Parse the file as written first, so that its own mistakes are reported with its
         // own line numbers.
         let mut scenario: Scenario = toml::from_str(text)
@@ -313,6 +315,48 @@ impl Scenario {
         s.robots.placement_max = p(s.robots.placement_max);
         s
     }
+}
+
+fn too_long() -> String {
+    format!(
+        "longer than the limit of {MAX_SCENARIO_BYTES} bytes for a scenario \
+         (world::limits::MAX_SCENARIO_BYTES)"
+    )
+}
+
+/// The one reader of scenario text: a file, or standard input for `-`, read up to
+/// [`MAX_SCENARIO_BYTES`] and no further, so that `/dev/zero` or an endless pipe is refused
+/// instead of filling memory. Returns the text and what errors call its origin.
+pub fn read_scenario_text(path: &Path) -> Result<(String, String), ScenarioError> {
+    let stdin = path.as_os_str() == "-";
+    let origin = if stdin {
+        "standard input".to_string()
+    } else {
+        path.display().to_string()
+    };
+    let err = |problem: String| ScenarioError {
+        origin: origin.clone(),
+        field: String::new(),
+        problem,
+    };
+    let limit = MAX_SCENARIO_BYTES as u64 + 1;
+    let mut bytes = Vec::new();
+    let read = if stdin {
+        std::io::stdin().lock().take(limit).read_to_end(&mut bytes)
+    } else {
+        std::fs::File::open(path).and_then(|f| f.take(limit).read_to_end(&mut bytes))
+    };
+    read.map_err(|e| err(format!("cannot read the file: {e}")))?;
+    if bytes.len() > MAX_SCENARIO_BYTES {
+        return Err(err(too_long()));
+    }
+    let text = String::from_utf8(bytes).map_err(|e| {
+        err(format!(
+            "not UTF-8 text (invalid byte at offset {})",
+            e.utf8_error().valid_up_to()
+        ))
+    })?;
+    Ok((text, origin))
 }
 
 /// Sets `a.b.c = value` in a TOML table. The value is parsed as TOML (so `1.2`, `true`,
@@ -433,6 +477,48 @@ mod tests {
         assert_eq!(
             (s.tick_rate, &s.controller),
             (base.tick_rate, &base.controller)
+        );
+    }
+
+    /// `--scenario /dev/zero` once read until the kernel killed the process.
+    #[test]
+    fn an_endless_file_is_refused_at_the_size_limit() {
+        let e = Scenario::load(Path::new("/dev/zero"), &[]).unwrap_err();
+        let shown = e.to_string();
+        assert!(
+            shown.starts_with("scenario /dev/zero: ")
+                && shown.contains(&format!("limit of {MAX_SCENARIO_BYTES} bytes")),
+            "{shown}"
+        );
+    }
+
+    #[test]
+    fn oversized_or_binary_text_is_refused() {
+        let long = format!(
+            "{DEFAULT_SCENARIO_TOML}\n{}",
+            "#".repeat(MAX_SCENARIO_BYTES)
+        );
+        let e = Scenario::from_toml_str(&long, "big.toml", &[]).unwrap_err();
+        assert!(
+            e.to_string().contains("big.toml") && e.to_string().contains("limit of"),
+            "{e}"
+        );
+        let dir = std::env::temp_dir().join(format!("chainsim-scenario-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("binary.toml");
+        std::fs::write(&path, b"name = \"\xff\"").unwrap();
+        let e = Scenario::load(&path, &[]).unwrap_err().to_string();
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert!(
+            e.contains("binary.toml") && e.contains("not UTF-8 text"),
+            "{e}"
+        );
+        let e = Scenario::load(Path::new("/nonexistent/x.toml"), &[])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("/nonexistent/x.toml") && e.contains("cannot read"),
+            "{e}"
         );
     }
 
