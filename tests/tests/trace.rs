@@ -358,6 +358,82 @@ fn cut_and_foreign_traces_give_clear_errors() {
     assert!(!dir.join("x.html").exists());
 }
 
+/// The trace file with its decompressed content passed through `edit`, then recompressed.
+fn recompressed_with(bytes: &[u8], edit: impl FnOnce(&mut Vec<u8>)) -> Vec<u8> {
+    use std::io::{Read, Write};
+    let mut content = Vec::new();
+    flate2::read::ZlibDecoder::new(&bytes[12..])
+        .read_to_end(&mut content)
+        .unwrap();
+    edit(&mut content);
+    let mut z = flate2::write::ZlibEncoder::new(bytes[..12].to_vec(), flate2::Compression::fast());
+    z.write_all(&content).unwrap();
+    z.finish().unwrap()
+}
+
+/// A trace altered and recompressed (so that zlib's own checks pass) is caught by its
+/// content checksum: the commands show only the frames before the altered one, and say so;
+/// an altered header is refused outright.
+#[test]
+fn altered_traces_fail_their_checksum() {
+    let dir = scratch("altered");
+    let trace = recorded_run(&dir, 6, 300, 1);
+    let bytes = std::fs::read(&trace).unwrap();
+    let whole = Trace::open_strict(&trace).unwrap();
+
+    let altered = dir.join("altered.trace");
+    std::fs::write(
+        &altered,
+        recompressed_with(&bytes, |c| {
+            let at = c.len() * 3 / 5;
+            c[at] ^= 0x04;
+        }),
+    )
+    .unwrap();
+    let strict = Trace::open_strict(&altered).unwrap_err().to_string();
+    assert!(
+        strict.contains("altered.trace") && strict.contains("content checksum mismatch"),
+        "{strict}"
+    );
+    let shown = Trace::open(&altered).unwrap();
+    assert!(!shown.frames.is_empty() && shown.frames.len() < whole.frames.len());
+    assert_eq!(shown.frames[..], whole.frames[..shown.frames.len()]);
+    for args in [
+        vec!["snapshot", altered.to_str().unwrap(), "--out"],
+        vec!["replay", altered.to_str().unwrap(), "--out"],
+    ] {
+        let out_file = dir.join(format!("altered.{}", args[0]));
+        let mut args = args.clone();
+        args.push(out_file.to_str().unwrap());
+        let out = launch(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{args:?}: {err}");
+        assert!(
+            err.contains("warning")
+                && err.contains("content checksum mismatch in the frame record"),
+            "{err}"
+        );
+    }
+
+    let header = dir.join("header.trace");
+    std::fs::write(&header, recompressed_with(&bytes, |c| c[40] ^= 0x01)).unwrap();
+    let svg = dir.join("header.svg");
+    let out = launch(&[
+        "snapshot",
+        header.to_str().unwrap(),
+        "--out",
+        svg.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("header.trace")
+            && err.contains("content checksum mismatch in the header record"),
+        "{err}"
+    );
+    assert!(!svg.exists());
+}
+
 // ---------------------------------------------------------------------------------------------
 // The browser test
 

@@ -6,13 +6,21 @@
 //! trace can be compared with a run bit for bit), state, liveness, the chain links and the
 //! metrics.
 //!
-//! # Layout (format version 1)
+//! # Layout (format version 2)
 //!
 //! ```text
 //! raw:   magic "CHAINTRC" (8 bytes) | format version u16 LE | reserved u16
 //! zlib:  header record | frame record* | end record
-//! record: kind u8 | payload length u32 LE | payload
+//! record: kind u8 | payload length u32 LE | payload | checksum (16 bytes)
 //! ```
+//!
+//! A record's checksum is the first 16 bytes of the BLAKE3 hash of every record up to and
+//! including it (kind, length and payload; checksums excluded), from the header on. zlib's own
+//! Adler-32 only covers the compressed stream, so a trace decompressed, altered and
+//! recompressed would pass it; the chained hash does not, and it also catches records that
+//! were dropped, repeated or reordered. A record whose checksum does not match is reported
+//! ([`TraceError::Checksum`]) and neither it nor anything after it is given back; every record
+//! before it is covered by its own checksum. Version 1 traces (no checksums) are refused.
 //!
 //! * header (kind 1): [`TraceHeader`] as JSON, so that fields can be added without a
 //!   version bump;
@@ -31,6 +39,11 @@
 //! killed process, a full disk) still holds everything up to a recent frame: the reader gives
 //! back every complete frame and then reports where and how the file ends
 //! ([`Trace::damage`]); [`Trace::open_strict`] turns that into an error instead.
+//!
+//! Nothing the file says is trusted with memory: the robot count of the header is held to
+//! [`MAX_ROBOTS`], a record's length to [`MAX_TRACE_HEADER_BYTES`] or
+//! [`MAX_TRACE_FRAME_BYTES`], and buffers grow only as the decompressed bytes actually arrive,
+//! so a header claiming many robots in a small file allocates nothing for them.
 
 use std::fs::File;
 use std::io::{self, BufReader, BufWriter, Read, Write};
@@ -44,13 +57,14 @@ use protocol::SensorFrame;
 use serde::{Deserialize, Serialize};
 
 use crate::body::{Body, Liveness, Pose};
+use crate::limits::{MAX_ROBOTS, MAX_TRACE_FRAME_BYTES, MAX_TRACE_HEADER_BYTES};
 use crate::metrics::Metrics;
 use crate::scenario::Scenario;
 use crate::session::{self, Observer, RunResult, SessionConfig, SessionError, Transport};
 use crate::sim::World;
 
 pub const MAGIC: [u8; 8] = *b"CHAINTRC";
-pub const FORMAT_VERSION: u16 = 1;
+pub const FORMAT_VERSION: u16 = 2;
 /// Frames between compressor flushes: what a killed writer can lose at most.
 pub const FLUSH_EVERY: u64 = 64;
 
@@ -59,9 +73,8 @@ const KIND_FRAME: u8 = 2;
 const KIND_END: u8 = 3;
 const ROBOT_BLOCK: usize = 34;
 const NONE_TICK: u64 = u64::MAX;
-/// Sanity limits, so a corrupt length cannot ask for gigabytes.
-const MAX_HEADER_BYTES: u32 = 16 << 20;
-const MAX_FRAME_BYTES: u32 = 256 << 20;
+/// Bytes of the chained BLAKE3 hash stored after each record.
+const CHECKSUM_BYTES: usize = 16;
 
 const FLAG_IN_CHAIN: u8 = 1;
 const FLAG_FAILED_INERT: u8 = 2;
@@ -252,6 +265,35 @@ pub enum TraceError {
         after_tick: Option<u64>,
         what: String,
     },
+    #[error(
+        "trace {path}: content checksum mismatch in the {record} record {}: the file was \
+         altered after it was written",
+        after(*.after_tick)
+    )]
+    Checksum {
+        path: String,
+        after_tick: Option<u64>,
+        /// Which record failed: "header", "frame", "end" or its kind number.
+        record: String,
+    },
+}
+
+fn record_name(kind: u8) -> String {
+    match kind {
+        KIND_HEADER => "header".into(),
+        KIND_FRAME => "frame".into(),
+        KIND_END => "end".into(),
+        k => format!("kind {k}"),
+    }
+}
+
+/// Folds one record into the chained hash and returns the checksum stored after it.
+fn chain(hasher: &mut blake3::Hasher, head: &[u8; 5], payload: &[u8]) -> [u8; CHECKSUM_BYTES] {
+    hasher.update(head);
+    hasher.update(payload);
+    let mut check = [0u8; CHECKSUM_BYTES];
+    check.copy_from_slice(&hasher.finalize().as_bytes()[..CHECKSUM_BYTES]);
+    check
 }
 
 fn after(tick: Option<u64>) -> String {
@@ -274,6 +316,7 @@ pub struct TraceWriter<W: Write> {
     frames: u64,
     last_tick: Option<u64>,
     buf: Vec<u8>,
+    hasher: blake3::Hasher,
 }
 
 impl TraceWriter<BufWriter<File>> {
@@ -294,6 +337,15 @@ impl<W: Write> TraceWriter<W> {
             path: name.to_string(),
             source,
         };
+        if header.robots > MAX_ROBOTS {
+            return Err(io(io::Error::new(
+                io::ErrorKind::InvalidInput,
+                format!(
+                    "{} robots exceed the limit of {MAX_ROBOTS} (world::limits::MAX_ROBOTS)",
+                    header.robots
+                ),
+            )));
+        }
         sink.write_all(&MAGIC).map_err(io)?;
         sink.write_all(&FORMAT_VERSION.to_le_bytes()).map_err(io)?;
         sink.write_all(&[0, 0]).map_err(io)?;
@@ -305,6 +357,7 @@ impl<W: Write> TraceWriter<W> {
             frames: 0,
             last_tick: None,
             buf: Vec::new(),
+            hasher: blake3::Hasher::new(),
         };
         let json = serde_json::to_vec(header).expect("a header always serialises");
         w.record(KIND_HEADER, &json)?;
@@ -328,8 +381,10 @@ impl<W: Write> TraceWriter<W> {
         let mut head = [0u8; 5];
         head[0] = kind;
         head[1..].copy_from_slice(&len.to_le_bytes());
+        let check = chain(&mut self.hasher, &head, payload);
         self.out.write_all(&head).map_err(|e| self.io(e))?;
-        self.out.write_all(payload).map_err(|e| self.io(e))
+        self.out.write_all(payload).map_err(|e| self.io(e))?;
+        self.out.write_all(&check).map_err(|e| self.io(e))
     }
 
     /// Appends one frame. Frames must come in increasing tick order and hold one record per
@@ -648,10 +703,12 @@ pub struct TraceReader<R: Read> {
     input: ZlibDecoder<R>,
     path: String,
     header: TraceHeader,
+    /// The previous frame's robot blocks; empty until the first frame has arrived.
     previous: Vec<u8>,
     last_tick: Option<u64>,
     frames: u64,
     end: Option<TraceEnd>,
+    hasher: blake3::Hasher,
 }
 
 impl TraceReader<BufReader<File>> {
@@ -713,36 +770,50 @@ impl<R: Read> TraceReader<R> {
             });
         }
         let mut input = ZlibDecoder::new(input);
-        let header = match read_record(&mut input, &path, None, MAX_HEADER_BYTES)? {
-            Some((KIND_HEADER, payload)) => serde_json::from_slice::<TraceHeader>(&payload)
-                .map_err(|e| TraceError::Corrupt {
-                    path: path.clone(),
-                    after_tick: None,
-                    what: format!("header: {e}"),
-                })?,
-            Some((kind, _)) => {
-                return Err(TraceError::Corrupt {
-                    path,
-                    after_tick: None,
-                    what: format!("the first record is of kind {kind}, not a header"),
-                });
-            }
-            None => {
-                return Err(TraceError::Truncated {
-                    path,
-                    after_tick: None,
-                    what: "before the header".into(),
-                });
-            }
-        };
+        let mut hasher = blake3::Hasher::new();
+        let header =
+            match read_record(&mut input, &mut hasher, &path, None, MAX_TRACE_HEADER_BYTES)? {
+                Some((KIND_HEADER, payload)) => serde_json::from_slice::<TraceHeader>(&payload)
+                    .map_err(|e| TraceError::Corrupt {
+                        path: path.clone(),
+                        after_tick: None,
+                        what: format!("header: {e}"),
+                    })?,
+                Some((kind, _)) => {
+                    return Err(TraceError::Corrupt {
+                        path,
+                        after_tick: None,
+                        what: format!("the first record is of kind {kind}, not a header"),
+                    });
+                }
+                None => {
+                    return Err(TraceError::Truncated {
+                        path,
+                        after_tick: None,
+                        what: "before the header".into(),
+                    });
+                }
+            };
+        if header.robots > MAX_ROBOTS {
+            return Err(TraceError::Corrupt {
+                path,
+                after_tick: None,
+                what: format!(
+                    "the header claims {} robots, over the limit of {MAX_ROBOTS} \
+                     (world::limits::MAX_ROBOTS)",
+                    header.robots
+                ),
+            });
+        }
         Ok(TraceReader {
             input,
-            previous: vec![0; header.robots as usize * ROBOT_BLOCK],
+            previous: Vec::new(),
             path,
             header,
             last_tick: None,
             frames: 0,
             end: None,
+            hasher,
         })
     }
 
@@ -773,8 +844,13 @@ impl<R: Read> TraceReader<R> {
         if self.end.is_some() {
             return Ok(None);
         }
-        let Some((kind, payload)) =
-            read_record(&mut self.input, &self.path, self.last_tick, MAX_FRAME_BYTES)?
+        let Some((kind, payload)) = read_record(
+            &mut self.input,
+            &mut self.hasher,
+            &self.path,
+            self.last_tick,
+            MAX_TRACE_FRAME_BYTES,
+        )?
         else {
             return Err(TraceError::Truncated {
                 path: self.path.clone(),
@@ -845,6 +921,10 @@ impl<R: Read> TraceReader<R> {
         let block = c
             .take(n * ROBOT_BLOCK)
             .ok_or_else(|| bad(self, "too short for the robots"))?;
+        // Allocated only now that a frame proves the file holds that many robots.
+        if self.previous.len() != block.len() {
+            self.previous = vec![0; block.len()];
+        }
         let mut robots = Vec::with_capacity(n);
         for (i, (raw, prev)) in block
             .chunks_exact(ROBOT_BLOCK)
@@ -921,6 +1001,7 @@ impl<R: Read> TraceReader<R> {
 /// One record, `None` at a clean end of input (between records).
 fn read_record(
     input: &mut impl Read,
+    hasher: &mut blake3::Hasher,
     path: &str,
     after_tick: Option<u64>,
     max_len: u32,
@@ -960,12 +1041,38 @@ fn read_record(
             what: format!("a record claims {len} bytes"),
         });
     }
-    let mut payload = vec![0; len as usize];
-    let got = read_full(input, &mut payload).map_err(fail)?;
-    if got < payload.len() {
+    let payload = read_payload(input, len as usize).map_err(fail)?;
+    let mut stored = [0u8; CHECKSUM_BYTES];
+    if payload.len() < len as usize || read_full(input, &mut stored).map_err(fail)? < CHECKSUM_BYTES
+    {
         return Err(truncated("in the middle of a record"));
     }
+    if chain(hasher, &head, &payload) != stored {
+        return Err(TraceError::Checksum {
+            path: path.to_string(),
+            after_tick,
+            record: record_name(head[0]),
+        });
+    }
     Ok(Some((head[0], payload)))
+}
+
+/// Up to `len` bytes, fewer if the input ends first. The buffer grows with what arrives, not
+/// with what the length field claims.
+fn read_payload(input: &mut impl Read, len: usize) -> io::Result<Vec<u8>> {
+    const CHUNK: usize = 64 << 10;
+    let mut buf = Vec::new();
+    while buf.len() < len {
+        let at = buf.len();
+        let want = (len - at).min(CHUNK);
+        buf.resize(at + want, 0);
+        let got = read_full(input, &mut buf[at..])?;
+        buf.truncate(at + got);
+        if got < want {
+            break;
+        }
+    }
+    Ok(buf)
 }
 
 struct Cursor<'a> {
@@ -1194,7 +1301,7 @@ mod tests {
         bytes[8] = 9;
         let msg = decode(&bytes).unwrap_err().to_string();
         assert!(
-            msg.contains("format version 9") && msg.contains("reads version 1"),
+            msg.contains("format version 9") && msg.contains("reads version 2"),
             "{msg}"
         );
     }
@@ -1269,6 +1376,252 @@ mod tests {
                 for (f, g) in t.frames.iter().zip(&frames) {
                     assert_eq!(f.robots.len(), g.robots.len());
                 }
+            }
+        }
+    }
+
+    /// The zlib stream of a trace, decompressed.
+    fn content(bytes: &[u8]) -> Vec<u8> {
+        let mut out = Vec::new();
+        ZlibDecoder::new(&bytes[12..])
+            .read_to_end(&mut out)
+            .unwrap();
+        out
+    }
+
+    /// A trace file around `content`, compressed afresh: what someone who altered a trace
+    /// and recompressed it would write.
+    fn recompressed(content: &[u8]) -> Vec<u8> {
+        let mut out = Vec::new();
+        out.extend_from_slice(&MAGIC);
+        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        out.extend_from_slice(&[0, 0]);
+        let mut z = ZlibEncoder::new(out, Compression::fast());
+        z.write_all(content).unwrap();
+        z.finish().unwrap()
+    }
+
+    /// A trace made of these records, each with a correct checksum.
+    fn raw_trace(records: &[(u8, Vec<u8>)]) -> Vec<u8> {
+        let mut hasher = blake3::Hasher::new();
+        let mut content = Vec::new();
+        for (kind, payload) in records {
+            let mut head = [*kind, 0, 0, 0, 0];
+            head[1..].copy_from_slice(&(payload.len() as u32).to_le_bytes());
+            let check = chain(&mut hasher, &head, payload);
+            content.extend_from_slice(&head);
+            content.extend_from_slice(payload);
+            content.extend_from_slice(&check);
+        }
+        recompressed(&content)
+    }
+
+    #[test]
+    fn altered_and_recompressed_content_is_caught_by_the_checksum() {
+        let (h, frames) = synthetic(6, 100);
+        let plain = content(&encode(&h, &frames));
+        // A byte in the middle (a frame), then one in the header.
+        for at in [plain.len() / 2, 20] {
+            let mut altered = plain.clone();
+            altered[at] ^= 0x10;
+            let bytes = recompressed(&altered);
+            let (t, e) = match decode(&bytes) {
+                Ok(mut t) => {
+                    let e = t.damage.take().expect("an altered trace is damaged");
+                    (Some(t), e)
+                }
+                Err(e) => (None, e),
+            };
+            let msg = e.to_string();
+            assert!(matches!(e, TraceError::Checksum { .. }), "{msg}");
+            assert!(
+                msg.starts_with("trace mem.trace: content checksum mismatch in the "),
+                "{msg}"
+            );
+            if let Some(t) = t {
+                // Only the frames before the altered one come back, and they are intact.
+                assert!(t.frames.len() < frames.len() && !t.frames.is_empty());
+                assert_eq!(&frames[..t.frames.len()], &t.frames[..]);
+                let last = t.frames.last().unwrap().tick;
+                assert!(
+                    msg.contains(&format!("frame record after tick {last}")),
+                    "{msg}"
+                );
+            } else {
+                assert!(
+                    msg.contains("header record before the first frame"),
+                    "{msg}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn version_1_traces_are_refused_by_name() {
+        let (h, frames) = synthetic(2, 2);
+        let mut bytes = encode(&h, &frames);
+        bytes[8..10].copy_from_slice(&1u16.to_le_bytes());
+        let e = decode(&bytes).unwrap_err();
+        assert!(matches!(e, TraceError::Version { found: 1, .. }), "{e}");
+        let msg = e.to_string();
+        assert!(
+            msg.contains("mem.trace")
+                && msg.contains("format version 1")
+                && msg.contains("re-record"),
+            "{msg}"
+        );
+    }
+
+    /// A header claiming a billion robots once made the reader allocate 34 GB for them.
+    #[test]
+    fn a_header_over_the_robot_limit_is_refused() {
+        let mut h = header(1);
+        h.robots = 1_000_000_000;
+        let bytes = raw_trace(&[(KIND_HEADER, serde_json::to_vec(&h).unwrap())]);
+        let msg = decode(&bytes).unwrap_err().to_string();
+        assert!(
+            msg.contains("mem.trace")
+                && msg.contains("claims 1000000000 robots")
+                && msg.contains(&format!("limit of {MAX_ROBOTS}")),
+            "{msg}"
+        );
+        // The writer refuses it too, before allocating.
+        let e = TraceWriter::new(Vec::new(), "mem", &h).err().unwrap();
+        assert!(e.to_string().contains("exceed the limit"), "{e}");
+    }
+
+    /// A header within the limit but a file that cannot hold its robots: nothing is allocated
+    /// for them, and the short frame is reported.
+    #[test]
+    fn a_header_the_file_cannot_back_allocates_nothing() {
+        let h = header(MAX_ROBOTS);
+        let mut frame = 5u64.to_le_bytes().to_vec();
+        frame.extend_from_slice(&[0; 100]);
+        let bytes = raw_trace(&[
+            (KIND_HEADER, serde_json::to_vec(&h).unwrap()),
+            (KIND_FRAME, frame),
+        ]);
+        let reader = TraceReader::new(&bytes[..], "mem.trace").unwrap();
+        assert!(reader.previous.is_empty());
+        let t = Trace::read_all(reader);
+        let msg = t.damage.unwrap().to_string();
+        assert!(msg.contains("too short for the robots"), "{msg}");
+        // A record that claims more bytes than the file holds gets only what arrives.
+        let mut head = vec![KIND_FRAME];
+        head.extend_from_slice(&(MAX_TRACE_FRAME_BYTES).to_le_bytes());
+        let payload = read_payload(&mut &[7u8; 10][..], MAX_TRACE_FRAME_BYTES as usize).unwrap();
+        assert_eq!(payload.len(), 10);
+        assert!(payload.capacity() <= 64 << 10);
+    }
+
+    mod fuzz {
+        use super::*;
+        use proptest::prelude::*;
+
+        fn small_trace() -> (Vec<TraceFrame>, Vec<u8>) {
+            static TRACE: std::sync::OnceLock<(Vec<TraceFrame>, Vec<u8>)> =
+                std::sync::OnceLock::new();
+            TRACE
+                .get_or_init(|| {
+                    let (h, frames) = synthetic(4, 12);
+                    let bytes = encode(&h, &frames);
+                    (frames, bytes)
+                })
+                .clone()
+        }
+
+        /// Whatever a reader gives back is a prefix of what was written.
+        fn only_a_prefix(bytes: &[u8], frames: &[TraceFrame]) {
+            if let Ok(t) = decode(bytes) {
+                assert!(t.frames.len() <= frames.len());
+                assert_eq!(&frames[..t.frames.len()], &t.frames[..]);
+                if t.damage.is_none() {
+                    assert_eq!(t.frames.len(), frames.len());
+                }
+            }
+        }
+
+        #[derive(Clone, Debug)]
+        enum Edit {
+            Flip(usize, u8),
+            Insert(usize, u8),
+            Delete(usize),
+            Cut(usize),
+        }
+
+        fn edit() -> impl Strategy<Value = Edit> {
+            prop_oneof![
+                (any::<usize>(), 1u8..).prop_map(|(i, x)| Edit::Flip(i, x)),
+                (any::<usize>(), any::<u8>()).prop_map(|(i, x)| Edit::Insert(i, x)),
+                any::<usize>().prop_map(Edit::Delete),
+                any::<usize>().prop_map(Edit::Cut),
+            ]
+        }
+
+        fn apply(bytes: &mut Vec<u8>, edits: &[Edit]) {
+            for e in edits {
+                if bytes.is_empty() {
+                    return;
+                }
+                match *e {
+                    Edit::Flip(i, x) => {
+                        let i = i % bytes.len();
+                        bytes[i] ^= x;
+                    }
+                    Edit::Insert(i, x) => bytes.insert(i % (bytes.len() + 1), x),
+                    Edit::Delete(i) => {
+                        bytes.remove(i % bytes.len());
+                    }
+                    Edit::Cut(i) => bytes.truncate(i % bytes.len()),
+                }
+            }
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(256))]
+
+            #[test]
+            fn arbitrary_bytes_never_panic(mut bytes in proptest::collection::vec(any::<u8>(), 0..512),
+                                           with_prefix in any::<bool>()) {
+                if with_prefix {
+                    let mut b = MAGIC.to_vec();
+                    b.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+                    b.extend_from_slice(&[0, 0]);
+                    b.append(&mut bytes);
+                    bytes = b;
+                }
+                let _ = decode(&bytes);
+            }
+
+            #[test]
+            fn arbitrary_content_never_panics(content in proptest::collection::vec(any::<u8>(), 0..512)) {
+                let _ = decode(&recompressed(&content));
+            }
+
+            /// Edits of the compressed file: zlib or the checksums catch them, and nothing
+            /// altered is ever given back.
+            #[test]
+            fn edited_files_give_back_only_what_was_written(edits in proptest::collection::vec(edit(), 1..4)) {
+                let (frames, mut bytes) = small_trace();
+                let keep = bytes[..12].to_vec();
+                apply(&mut bytes, &edits);
+                only_a_prefix(&bytes, &frames);
+                // The same edits past the prefix, so that they reach the compressed data.
+                let mut tail = small_trace().1[12..].to_vec();
+                apply(&mut tail, &edits);
+                let mut b = keep;
+                b.extend_from_slice(&tail);
+                only_a_prefix(&b, &frames);
+            }
+
+            /// Edits of the decompressed content, recompressed: only the checksums stand
+            /// between them and the reader.
+            #[test]
+            fn edited_content_gives_back_only_what_was_written(edits in proptest::collection::vec(edit(), 1..4)) {
+                let (frames, bytes) = small_trace();
+                let mut plain = content(&bytes);
+                apply(&mut plain, &edits);
+                only_a_prefix(&recompressed(&plain), &frames);
             }
         }
     }
