@@ -225,3 +225,98 @@ fn check_message(m: &[u8; RAB_PAYLOAD_BYTES], robot_id: u32) -> Result<(), Snaps
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod fuzz {
+    //! A snapshot comes back from the world after a restart, through shared memory any agent
+    //! could have written: decoding must refuse or accept, never panic, and whatever it
+    //! accepts must be exactly what was stored.
+
+    use proptest::prelude::*;
+
+    use super::*;
+
+    fn params() -> ControllerParams {
+        ControllerParams::default()
+    }
+
+    /// What decode accepted encodes back to the very bytes it read.
+    fn accepted_round_trips(robot_id: u32, s: &ControllerSnapshot) {
+        if let Ok(c) = decode(robot_id, &params(), s) {
+            let back = encode(&c);
+            assert_eq!(back.len, s.len);
+            assert_eq!(back.format, s.format);
+            assert_eq!(back.bytes[..SNAPSHOT_LEN], s.bytes[..SNAPSHOT_LEN]);
+        }
+    }
+
+    fn snapshot() -> impl Strategy<Value = ControllerSnapshot> {
+        (
+            prop_oneof![Just(SNAPSHOT_LEN as u32), Just(0u32), any::<u32>()],
+            prop_oneof![Just(SNAPSHOT_FORMAT), any::<u32>()],
+            proptest::collection::vec(any::<u8>(), SNAPSHOT_BYTES),
+        )
+            .prop_map(|(len, format, bytes)| ControllerSnapshot {
+                len,
+                format,
+                bytes: bytes.try_into().unwrap(),
+            })
+    }
+
+    /// A controller in an arbitrary state a run could hold, and its snapshot.
+    fn valid() -> impl Strategy<Value = (u32, ControllerSnapshot)> {
+        (
+            1u32..=300,
+            any::<u64>(),
+            (0u8..=7, 0u16..=256, any::<[bool; 3]>()),
+            (-1i32..=20, -1i64..=100, any::<u64>(), -1i32..=255),
+            (-30.0..30.0f64, -30.0..30.0f64, any::<u64>()),
+        )
+            .prop_map(|(id, seed, (state, chain_id, flags), counters, wheels)| {
+                let mut c = Controller::new(id, &params(), seed);
+                c.state = State::from_code(state).unwrap_or(State::ExitNest);
+                c.chain_id = chain_id;
+                [c.stopped, c.spot_flag, c.in_chain] = flags;
+                (c.half_turn, c.no_stop_steps, c.steps, c.target_beacon) = counters;
+                c.wheels = (wheels.0, wheels.1);
+                c.rng.set_word_pos(u128::from(wheels.2));
+                (id, encode(&c))
+            })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(512))]
+
+        #[test]
+        fn arbitrary_snapshots_never_panic(id in prop_oneof![Just(1u32), any::<u32>()], s in snapshot()) {
+            let _ = decode(id, &params(), &s);
+            // The same bytes claiming to be robot `id`'s, so that the later checks are reached.
+            let mut own = s;
+            own.bytes[0..4].copy_from_slice(&id.to_le_bytes());
+            own.len = SNAPSHOT_LEN as u32;
+            own.format = SNAPSHOT_FORMAT;
+            accepted_round_trips(id, &own);
+        }
+
+        #[test]
+        fn valid_snapshots_round_trip((id, s) in valid()) {
+            let c = decode(id, &params(), &s);
+            prop_assert!(c.is_ok(), "{:?}", c.err());
+            accepted_round_trips(id, &s);
+        }
+
+        /// A valid snapshot with bytes changed: refused, or accepted as exactly those bytes.
+        #[test]
+        fn altered_snapshots_are_refused_or_exact((id, s) in valid(),
+                                                  edits in proptest::collection::vec((0..SNAPSHOT_BYTES, 1u8..), 1..4),
+                                                  len in prop_oneof![Just(SNAPSHOT_LEN as u32), any::<u32>()]) {
+            let mut s = s;
+            for (at, x) in edits {
+                s.bytes[at] ^= x;
+            }
+            s.len = len;
+            let _ = decode(id, &params(), &s);
+            accepted_round_trips(id, &s);
+        }
+    }
+}
