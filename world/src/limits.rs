@@ -47,5 +47,11 @@ pub const MAX_TRACE_HEADER_BYTES: u32 = 16 << 20;
 /// the rest is room for chain links.
 pub const MAX_TRACE_FRAME_BYTES: u32 = 256 << 20;
 
+/// Most robot records, chain links and target flags, over all frames, that a whole trace read
+/// into memory (`Trace::open`, what `launch snapshot` and `launch replay` use) may hold: about
+/// 50 bytes each, so under a gigabyte. A 50-robot run of 40,000 ticks recorded every tick
+/// holds 2 million; frames of tiny compressed size could otherwise claim memory without end.
+pub const MAX_TRACE_ENTRIES: u64 = 1 << 24;
+
 #[cfg(feature = "server")]
 const _: () = assert!(MAX_ROBOTS <= protocol::control::MAX_ROBOTS);

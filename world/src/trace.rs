@@ -43,7 +43,9 @@
 //! Nothing the file says is trusted with memory: the robot count of the header is held to
 //! [`MAX_ROBOTS`], a record's length to [`MAX_TRACE_HEADER_BYTES`] or
 //! [`MAX_TRACE_FRAME_BYTES`], and buffers grow only as the decompressed bytes actually arrive,
-//! so a header claiming many robots in a small file allocates nothing for them.
+//! so a header claiming many robots in a small file allocates nothing for them. A whole trace
+//! read into memory ([`Trace::open`]) holds at most [`MAX_TRACE_ENTRIES`] robot records,
+//! links and target flags, however well its frames compressed.
 
 use std::fs::File;
 use std::io::{self, BufReader, BufWriter, Read, Write};
@@ -57,7 +59,7 @@ use protocol::SensorFrame;
 use serde::{Deserialize, Serialize};
 
 use crate::body::{Body, Liveness, Pose};
-use crate::limits::{MAX_ROBOTS, MAX_TRACE_FRAME_BYTES, MAX_TRACE_HEADER_BYTES};
+use crate::limits::{MAX_ROBOTS, MAX_TRACE_ENTRIES, MAX_TRACE_FRAME_BYTES, MAX_TRACE_HEADER_BYTES};
 use crate::metrics::Metrics;
 use crate::scenario::Scenario;
 use crate::session::{self, Observer, RunResult, SessionConfig, SessionError, Transport};
@@ -275,6 +277,16 @@ pub enum TraceError {
         after_tick: Option<u64>,
         /// Which record failed: "header", "frame", "end" or its kind number.
         record: String,
+    },
+    #[error(
+        "trace {path}: too large to read whole {}: it holds more than {MAX_TRACE_ENTRIES} robot \
+         records, links and target flags (world::limits::MAX_TRACE_ENTRIES); record with a \
+         larger --trace-every",
+        after(*.after_tick)
+    )]
+    TooLarge {
+        path: String,
+        after_tick: Option<u64>,
     },
 }
 
@@ -1138,11 +1150,27 @@ impl Trace {
         }
     }
 
-    pub fn read_all<R: Read>(mut reader: TraceReader<R>) -> Trace {
-        let mut frames = Vec::new();
+    /// Reads frames until the end record, the first damage, or [`MAX_TRACE_ENTRIES`] robot
+    /// records, links and target flags in all, whichever comes first.
+    pub fn read_all<R: Read>(reader: TraceReader<R>) -> Trace {
+        Trace::read_at_most(reader, MAX_TRACE_ENTRIES)
+    }
+
+    fn read_at_most<R: Read>(mut reader: TraceReader<R>, limit: u64) -> Trace {
+        let mut frames: Vec<TraceFrame> = Vec::new();
+        let mut entries = 0u64;
         let damage = loop {
             match reader.next_frame() {
-                Ok(Some(f)) => frames.push(f),
+                Ok(Some(f)) => {
+                    entries += (f.robots.len() + f.links.len() + f.targets_occupied.len()) as u64;
+                    if entries > limit {
+                        break Some(TraceError::TooLarge {
+                            path: reader.path.clone(),
+                            after_tick: frames.last().map(|f| f.tick),
+                        });
+                    }
+                    frames.push(f)
+                }
                 Ok(None) => break None,
                 Err(e) => break Some(e),
             }
@@ -1512,6 +1540,28 @@ mod tests {
         let payload = read_payload(&mut &[7u8; 10][..], MAX_TRACE_FRAME_BYTES as usize).unwrap();
         assert_eq!(payload.len(), 10);
         assert!(payload.capacity() <= 64 << 10);
+    }
+
+    #[test]
+    fn a_trace_too_large_for_memory_gives_its_first_frames() {
+        let (h, frames) = synthetic(10, 30);
+        let bytes = encode(&h, &frames);
+        // Each frame holds 10 robots, 5 target flags and a few links.
+        let t = Trace::read_at_most(TraceReader::new(&bytes[..], "mem.trace").unwrap(), 100);
+        assert!(
+            !t.frames.is_empty() && t.frames.len() < 8,
+            "{}",
+            t.frames.len()
+        );
+        assert_eq!(&frames[..t.frames.len()], &t.frames[..]);
+        let msg = t.damage.unwrap().to_string();
+        let last = t.frames.last().unwrap().tick;
+        assert!(
+            msg.contains("mem.trace: too large to read whole")
+                && msg.contains(&format!("after tick {last}"))
+                && msg.contains("MAX_TRACE_ENTRIES"),
+            "{msg}"
+        );
     }
 
     mod fuzz {
