@@ -137,14 +137,14 @@ fn inside_arena(
     Ok(())
 }
 
-/// A list of at most `max` entries.
-fn at_most(field: &str, len: usize, max: usize, what: &str) -> Result<(), Problem> {
+/// A list of at most `max` entries; `limit` names the constant.
+fn at_most(field: &str, len: usize, max: usize, what: &str, limit: &str) -> Result<(), Problem> {
     if len <= max {
         Ok(())
     } else {
         fail(
             field,
-            format!("{len} {what} exceed the limit of {max} (world::limits)"),
+            format!("{len} {what} exceed the limit of {max} (world::limits::{limit})"),
         )
     }
 }
@@ -219,7 +219,13 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
             );
         }
     }
-    at_most("arena.boxes", s.arena.boxes.len(), MAX_BOXES, "boxes")?;
+    at_most(
+        "arena.boxes",
+        s.arena.boxes.len(),
+        MAX_BOXES,
+        "boxes",
+        "MAX_BOXES",
+    )?;
     for (i, b) in s.arena.boxes.iter().enumerate() {
         check_box(i, b, &arena)?;
     }
@@ -231,6 +237,7 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
         s.floor.rects.len(),
         MAX_FLOOR_RECTS,
         "painted rectangles",
+        "MAX_FLOOR_RECTS",
     )?;
     for (i, r) in s.floor.rects.iter().enumerate() {
         let (lo, hi) = (
@@ -257,7 +264,13 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
             "at least one target is needed: completion means every target holds a robot",
         );
     }
-    at_most("targets", s.targets.len(), MAX_TARGETS, "targets")?;
+    at_most(
+        "targets",
+        s.targets.len(),
+        MAX_TARGETS,
+        "targets",
+        "MAX_TARGETS",
+    )?;
     for (i, t) in s.targets.iter().enumerate() {
         let f = |key: &str| format!("targets[{i}].{key}");
         finite2(&f("centre"), t.centre)?;
@@ -1003,7 +1016,11 @@ mod tests {
             "name = \"b\"\ncentre = [0.0, 0.0]\nsize = [0.1, 0.1]\nheight = 0.5",
             crate::limits::MAX_BOXES,
         ));
-        says(&e, "arena.boxes", &["1041 boxes", "limit of 1024"]);
+        says(
+            &e,
+            "arena.boxes",
+            &["1041 boxes", "limit of 1024", "MAX_BOXES"],
+        );
         let e = refused(&many(
             "floor.rects",
             "name = \"r\"\nmin = [0.0, 0.0]\nmax = [0.1, 0.1]\ngrey = 0.5",
