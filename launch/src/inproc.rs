@@ -42,7 +42,9 @@ impl Transport for InprocTransport {
     ) -> Result<Vec<RobotLoss>, TransportError> {
         for (i, controller) in self.controllers.iter_mut().enumerate() {
             if live[i] {
-                controller.step(&frames[i], &mut commands[i]);
+                // Nothing reads a command's snapshot in process: a respawn restores from
+                // the controller's own (see `respawn`).
+                controller.step_without_snapshot(&frames[i], &mut commands[i]);
             }
         }
         Ok(Vec::new())

@@ -145,8 +145,17 @@ impl Controller {
 
     /// Sense, think, act for one tick: reads `frame` and writes every field of `out` (tick,
     /// robot id, wheels, message, reported state and in_chain flag, and the snapshot of the
-    /// state after this step). Timing fields are left alone.
+    /// state after this step). Timing fields are left alone. An agent sends the snapshot
+    /// every tick because the world keeps it to restart the robot from if the agent dies.
     pub fn step(&mut self, frame: &SensorFrame, out: &mut Command) {
+        self.step_without_snapshot(frame, out);
+        out.snapshot = self.snapshot();
+    }
+
+    /// As [`Self::step`], but `out` carries no snapshot (its length is set to 0): for a runner
+    /// that holds the controller itself and takes [`Self::snapshot`] only when it needs one,
+    /// as the in-process transport does. The command is otherwise the same bit for bit.
+    pub fn step_without_snapshot(&mut self, frame: &SensorFrame, out: &mut Command) {
         let mut percept = Percept {
             tick: frame.tick,
             position: classify_ground(&frame.ground),
@@ -231,7 +240,7 @@ impl Controller {
         out.right_cm_s = self.wheels.1;
         out.rab_payload = self.message;
         out._reserved2 = [0; 6];
-        out.snapshot = self.snapshot();
+        out.snapshot.len = 0;
     }
 
     fn enter(&mut self, to: State, tick: u64) {

@@ -25,6 +25,16 @@ impl Vec2 {
         }
     }
 
+    /// As [`Self::from_polar`], bit for bit, for angles that many robots share in a tick
+    /// (scanner slots, proximity sensors): their cosine and sine come from [`cos_sin`].
+    fn from_shared_polar(length: f64, angle: f64) -> Vec2 {
+        let (cos, sin) = cos_sin(angle);
+        Vec2 {
+            x: length * cos,
+            y: length * sin,
+        }
+    }
+
     /// The reference takes `atan2(0, 0) = 0` as the angle of a zero vector (SPEC: "the angle of a
     /// zero sum is 0"). A sum of zero-length vectors can come out as negative zeros, for which
     /// `atan2` gives ±pi, so any exactly zero vector is given angle 0 explicitly.
@@ -47,6 +57,37 @@ impl Vec2 {
             y: self.y * factor,
         }
     }
+}
+
+/// Slots of the per-thread memo of [`cos_sin`]: a power of two, comfortably more than the
+/// distinct angles of one tick (a few scanner slots and the proximity sensors).
+const TRIG_MEMO_SLOTS: usize = 256;
+
+/// `(angle.cos(), angle.sin())`, remembered per thread by the angle's bits. The readings'
+/// angles are the robot-frame angles of the scanner's slots and of the proximity sensors,
+/// the same for every robot in a tick: an in-process run steps every controller on one
+/// thread, so each angle's trigonometry is computed once a tick instead of once per robot.
+/// A remembered value is the one the same call computed, so nothing changes by a bit.
+fn cos_sin(angle: f64) -> (f64, f64) {
+    use std::cell::Cell;
+    thread_local! {
+        // Every slot starts as angle +0.0, whose cosine and sine are exactly 1 and 0.
+        static MEMO: [Cell<(u64, f64, f64)>; TRIG_MEMO_SLOTS] =
+            const { [const { Cell::new((0, 1.0, 0.0)) }; TRIG_MEMO_SLOTS] };
+    }
+    let key = angle.to_bits();
+    // Fibonacci hashing: the top bits of the product spread nearby angles across slots.
+    let slot = (key.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> (64 - TRIG_MEMO_SLOTS.trailing_zeros()))
+        as usize;
+    MEMO.with(|memo| {
+        let (k, cos, sin) = memo[slot].get();
+        if k == key {
+            return (cos, sin);
+        }
+        let (cos, sin) = (angle.cos(), angle.sin());
+        memo[slot].set((key, cos, sin));
+        (cos, sin)
+    })
 }
 
 impl Add for Vec2 {
@@ -256,7 +297,7 @@ pub fn scanner_repulsion(
     let mut sum = Vec2::ZERO;
     let mut count = 0u32;
     let mut push = |reading: &ScanReading| {
-        sum += Vec2::from_polar(
+        sum += Vec2::from_shared_polar(
             scanner_magnitude(reading.distance_cm, params),
             reading.angle + PI,
         );
@@ -295,7 +336,7 @@ pub fn obstacle_term(proximity: &[ProximityReading], gain: f64) -> Vec2 {
         .iter()
         .filter(|r| r.value != 0.0 || !r.angle.is_finite())
         .fold(Vec2::ZERO, |acc, r| {
-            acc + Vec2::from_polar(r.value, r.angle + PI)
+            acc + Vec2::from_shared_polar(r.value, r.angle + PI)
         });
     sum.rescaled(gain)
 }
