@@ -96,6 +96,36 @@ mod tests {
         assert_ne!(a, run(10, 8, 1500));
     }
 
+    /// A step without a snapshot writes the same command as a full step, bar the snapshot,
+    /// and leaves the controller in the same state.
+    #[test]
+    fn a_step_without_snapshot_is_a_step_less_its_snapshot() {
+        let (robots, seed) = (10u32, 4u64);
+        let s = scenario(robots);
+        let mut world = World::new(&s, seed).unwrap();
+        let mut full: Vec<Controller> = (1..=robots)
+            .map(|id| Controller::new(id, &s.controller, seed))
+            .collect();
+        let mut bare = full.clone();
+        let mut commands: Vec<Command> = (1..=robots).map(Command::idle).collect();
+        let mut frames = vec![SensorFrame::EMPTY; robots as usize];
+        for _ in 0..300 {
+            world.step(&commands, &mut frames).unwrap();
+            for i in 0..robots as usize {
+                let mut a = commands[i];
+                let mut b = commands[i];
+                full[i].step(&frames[i], &mut a);
+                bare[i].step_without_snapshot(&frames[i], &mut b);
+                assert_eq!(b.snapshot.len, 0);
+                assert_eq!(a.snapshot, full[i].snapshot());
+                assert_eq!(bare[i].snapshot(), full[i].snapshot());
+                b.snapshot = a.snapshot;
+                assert_eq!(a, b);
+                commands[i] = a;
+            }
+        }
+    }
+
     /// Controllers replaced mid-run by ones restored from their snapshots continue exactly:
     /// the digest equals the uninterrupted run's.
     #[test]

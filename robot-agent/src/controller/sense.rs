@@ -356,6 +356,28 @@ mod tests {
         (a.x - b.x).abs() < 1e-12 && (a.y - b.y).abs() < 1e-12
     }
 
+    /// The memo answers with the bits of a fresh computation: for angles that share a slot
+    /// and evict each other, for both zeros, and for values with no finite cosine.
+    #[test]
+    fn remembered_trigonometry_is_bit_identical() {
+        let bits = |(c, s): (f64, f64)| (c.to_bits(), s.to_bits());
+        let angles: Vec<f64> = (0..4 * TRIG_MEMO_SLOTS)
+            .map(|k| k as f64 * 0.001 - 1.0)
+            .chain([0.0, -0.0, PI, -PI, f64::NAN, f64::INFINITY, 1e300])
+            .collect();
+        for _ in 0..2 {
+            for &a in &angles {
+                assert_eq!(bits(cos_sin(a)), bits((a.cos(), a.sin())), "angle {a}");
+                let v = Vec2::from_shared_polar(0.7, a);
+                let w = Vec2::from_polar(0.7, a);
+                assert_eq!(
+                    (v.x.to_bits(), v.y.to_bits()),
+                    (w.x.to_bits(), w.y.to_bits())
+                );
+            }
+        }
+    }
+
     #[test]
     fn ground_classes_follow_the_reference_index_sets_and_order() {
         use Position::*;
