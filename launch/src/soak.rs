@@ -52,6 +52,8 @@ pub struct SoakReport {
     pub respawns: u64,
     pub unresponsive: u64,
     pub died: u64,
+    /// Robots failed because their control-block slot held garbage.
+    pub corrupt_slots: u64,
     pub world_hangs: u32,
     pub crashes: u32,
     /// Runs with --respawn compared with the fault-free in-process run, and how many differed.
@@ -95,6 +97,7 @@ pub fn main(mut args: SoakArgs) -> Result<ExitCode, Box<dyn std::error::Error>> 
                         }
                         LossCause::Unresponsive => report.unresponsive += 1,
                         LossCause::Died => report.died += 1,
+                        LossCause::CorruptSlot => report.corrupt_slots += 1,
                     }
                 }
                 // With --respawn (and no hang), the processes died and the robots did not:
@@ -231,6 +234,9 @@ fn print(r: &SoakReport) {
         r.kills, r.respawns
     );
     println!("  unresponsive / died    {} / {}", r.unresponsive, r.died);
+    if r.corrupt_slots > 0 {
+        println!("  corrupt slots          {}", r.corrupt_slots);
+    }
     if r.respawn_checked > 0 {
         println!(
             "  respawn digests        {} of {} equal to the fault-free run",

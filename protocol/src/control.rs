@@ -1,6 +1,6 @@
 //! The run's control block: the lockstep's wake-ups and the join handshake, in one small
-//! `MAP_SHARED` file `/dev/shm/chainsim_<run>.control` that the world creates and every agent
-//! maps.
+//! shared memory block that the world creates and every agent maps, published at
+//! `/dev/shm/chainsim_<run>.control`.
 //!
 //! Why not iceoryx2 events: an iceoryx2 `notify()` costs one syscall per listener, so waking
 //! 50 agents took about 0.6 ms and the lockstep topped out near 2,000 ticks/s on two cores
@@ -13,40 +13,80 @@
 //!    publishes every live robot's frame, then rings the doorbell ([`ControlBlock::ring`]);
 //! 2. an agent reads the doorbell value *before* it drains its subscriber, and sleeps on that
 //!    value with a timeout ([`ControlBlock::wait_doorbell`]), so no ring is ever lost;
-//! 3. an agent publishes its command first and only then counts itself in
-//!    ([`ControlBlock::arrive`]), so a complete count means every command is there. The one
-//!    that completes the count wakes the world; an arrival for a tick the world gave up on is
-//!    not counted;
+//! 3. an agent publishes its command first, then records the tick in its slot, and only then
+//!    counts itself in ([`ControlBlock::arrive`]), so a complete count means every command and
+//!    every slot is there (the converse does not hold: a slot may show the tick an instant
+//!    before its agent is counted). The one that completes the count wakes the world; an
+//!    arrival for a tick the world gave up on is not counted;
 //! 4. the world trusts the per-robot `arrived` tick, not the count alone, so an agent that
 //!    counted itself twice cannot end a tick early: the count only decides who wakes the world.
 //!
-//! Doorbell groups (protocol version 3): robots are grouped by id, `bell_group` to a group, and
-//! each group has its own futex word ([`BELLS`] of them, group `k` on word `k % BELLS`), on
-//! which its agents sleep for their frames. The world can then wake one group as soon as that
-//! group's frames are out ([`ControlBlock::ring_robots`]), while it still senses the rest: the
-//! agents of the first groups answer on the other core instead of that core idling through the
-//! world's step. Separate words also keep each wake-up's walk of the kernel's waiter list to
-//! the group itself, where one shared word made every ring walk all the agents.
-//! [`ControlBlock::ring`] rings the main doorbell and every group.
+//! Doorbell groups: robots are grouped by id, `bell_group` to a group, and each group has its
+//! own futex word ([`BELLS`] of them, group `k` on word `k % BELLS`), on which its agents sleep
+//! for their frames. The world can then wake one group as soon as that group's frames are out
+//! ([`ControlBlock::ring_robots`]), while it still senses the rest: the agents of the first
+//! groups answer on the other core instead of that core idling through the world's step.
+//! Separate words also keep each wake-up's walk of the kernel's waiter list to the group
+//! itself, where one shared word made every ring walk all the agents. [`ControlBlock::ring`]
+//! rings the main doorbell and every group.
 //!
 //! Every wait is a futex wait with a timeout; no process spins. The world holds an exclusive
-//! `flock` on the file for its whole life, which gives agents a liveness check that works
+//! `flock` on the block for its whole life, which gives agents a liveness check that works
 //! whether or not the world is their parent, and even when it is a zombie.
+//!
+//! # Trust
+//!
+//! Every agent can write anywhere in the block (it needs to write its slot and the counter,
+//! and shared memory has no finer protection), and an agent may be anyone's program. So the
+//! world treats the block as untrusted input, as it would a file:
+//! - **Layout.** The world keeps its own copy of the robot count, the slots' offset and size
+//!   and the mapped length, and never reads them back; an agent copies the header once, when
+//!   it opens the block ([`ControlBlock::open`] reads it with `pread`, validates it, and maps
+//!   only what the validated layout needs). Every index is bounded by the reader's own copy.
+//! - **Size.** The block is a `memfd` sealed with `F_SEAL_SHRINK | F_SEAL_GROW | F_SEAL_SEAL`:
+//!   its size is fixed for its life, so no process can truncate it under a mapping (which
+//!   would kill every mapper with `SIGBUS` at its next access), and nobody can add a write
+//!   seal that would keep new agents from mapping it. The path is a symlink to
+//!   `/proc/<world pid>/fd/<fd>`, renamed into place once the block is initialised, sealed and
+//!   locked: opening the path opens the world's memfd (a `set_len` through it fails with
+//!   `EPERM`), and replacing or removing the path touches no existing mapping. An agent maps
+//!   only a sealed block. A dangling symlink is a dead world's leftover
+//!   ([`ControlBlock::remove_stale`] removes it). The `flock` is taken on the memfd itself, so
+//!   it holds across every open of the symlink.
+//! - **Values.** Every word the world reads (join state, protocol, pid, arrived tick) is
+//!   checked by the world server before use; the counter and the world bell only decide when
+//!   the world looks, never what it concludes.
+//! - **The end.** Phase `ENDED`/`ABORTED` makes agents exit, so a forged end would silence
+//!   them while the world runs on. At creation the world draws a secret from the OS and puts
+//!   its BLAKE3 hash in the header; an agent copies the hash when it opens the block. The world
+//!   reveals the secret in the block right before it sets the phase, and an agent believes an
+//!   end only when the revealed bytes hash to its own copy ([`ControlBlock::world_said`]).
+//!
+//! Limits of that design: an agent that opens the block after another process rewrote the
+//! commitment in the header takes the forged one (the world never reads the header; only
+//! agents that opened before the tampering are protected from a forged end); a process
+//! writing garbage into a slot makes that slot's robot fail, it cannot be prevented; and a
+//! process that keeps changing the world bell makes the world look at the slots more often
+//! (busy, but still bounded by the deadline). An agent that does not take part in the run
+//! cannot reach the block through the path unless it may read the world's `/proc/<pid>/fd`
+//! (same user, or privileged).
 //!
 //! The first part of the header and of every slot is frozen across protocol versions, so that
 //! an agent of another version can still read the world's version and be refused with a
 //! message instead of misreading memory.
 
 use std::cell::UnsafeCell;
+use std::ffi::CString;
 use std::fs::{File, OpenOptions};
-use std::io;
-use std::os::fd::AsRawFd;
-use std::os::unix::fs::OpenOptionsExt;
+use std::io::{self, Read};
+use std::mem::{offset_of, size_of};
+use std::os::fd::{AsRawFd, FromRawFd};
+use std::os::unix::fs::{FileExt, MetadataExt};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 use std::time::Duration;
 
-use crate::{ControllerParams, ControllerSnapshot, PROTOCOL_VERSION};
+use crate::{ControllerParams, ControllerSnapshot, ControllerVariant, PROTOCOL_VERSION};
 
 /// "CHSIMCB1": marks an initialised control block; written last by the world.
 pub const MAGIC: u64 = 0x4348_5349_4d43_4231;
@@ -59,15 +99,22 @@ pub const DEFAULT_BELL_GROUP: u32 = 4;
 pub const BELLS: usize = 32;
 /// The arrival counter holds the expected count in 16 bits.
 pub const MAX_ROBOTS: u32 = u16::MAX as u32;
+/// The largest slot an agent maps for a world of another protocol version (whose slots it
+/// only uses through their frozen part): bounds the mapping a forged header can ask for.
+pub const MAX_FOREIGN_SLOT_BYTES: u32 = 4096;
+/// Bytes of the world's end secret.
+pub const SECRET_BYTES: usize = 32;
+/// The seals every control block carries; an agent maps no block without the first two.
+const SEALS: libc::c_int = libc::F_SEAL_SHRINK | libc::F_SEAL_GROW | libc::F_SEAL_SEAL;
 
 /// The run's phase, as agents see it.
 pub mod phase {
     /// Agents may join; no frame yet.
     pub const JOINING: u32 = 1;
     pub const RUNNING: u32 = 2;
-    /// The world finished the run: agents exit.
+    /// The world finished the run: agents exit (once the world's secret proves it).
     pub const ENDED: u32 = 3;
-    /// The world gave up (error, panic or signal): agents exit.
+    /// The world gave up (error, panic or signal): agents exit (once proven, as for `ENDED`).
     pub const ABORTED: u32 = 4;
 }
 
@@ -85,7 +132,8 @@ pub mod join {
 #[repr(C, align(64))]
 struct CacheLine<T>(T);
 
-/// Written once by the world before it publishes [`MAGIC`]; read-only afterwards.
+/// Written once by the world before it publishes [`MAGIC`]; read-only afterwards (agents copy
+/// it once, at open; the world never reads it back).
 #[repr(C)]
 struct Header {
     // Frozen across protocol versions.
@@ -101,6 +149,9 @@ struct Header {
     // Protocol version 2.
     run_seed: u64,
     params: ControllerParams,
+    // Protocol version 4.
+    /// BLAKE3 of the world's end secret (see [`ControlBlock::world_said`]).
+    end_commitment: [u8; SECRET_BYTES],
 }
 
 #[repr(C)]
@@ -115,29 +166,54 @@ struct Block {
     world_bell: CacheLine<AtomicU32>,
     /// Protocol version 3: world to one doorbell group, bumped when its frames are out.
     bells: [CacheLine<AtomicU32>; BELLS],
+    /// Protocol version 4: the world's end secret, zero until the world ends the run.
+    end_secret: CacheLine<[AtomicU64; SECRET_BYTES / 8]>,
 }
 
-/// One robot's slot. Each on its own cache lines, since its agent writes it every tick.
-#[repr(C, align(64))]
-struct Slot {
-    // Frozen across protocol versions.
+/// The part of a slot that is frozen across protocol versions.
+#[repr(C)]
+struct Frozen {
     join: AtomicU32,
     agent_protocol: AtomicU32,
     agent_pid: AtomicU32,
     _reserved: u32,
     /// Written by the world before it stores [`join::REFUSED`].
     reason: UnsafeCell<[u8; REASON_BYTES]>,
+}
+
+/// One robot's slot. Each on its own cache lines, since its agent writes it every tick.
+#[repr(C, align(64))]
+struct Slot {
+    frozen: Frozen,
     // Protocol version 2.
     /// The tick of the last frame this robot's agent answered and counted itself in for.
     arrived: AtomicU64,
-    /// For a restarted agent (issue 5): the tick and snapshot to resume from; tick 0 means
-    /// "start fresh".
+    /// For a restarted agent: the tick and snapshot to resume from; tick 0 means "start
+    /// fresh".
     resume_tick: AtomicU64,
     resume: UnsafeCell<ControllerSnapshot>,
 }
 
 const fn slots_offset() -> usize {
-    std::mem::size_of::<Block>().next_multiple_of(64)
+    size_of::<Block>().next_multiple_of(64)
+}
+
+/// Where the fields live, for tests that write into a running block from outside.
+#[doc(hidden)]
+pub mod layout {
+    use super::*;
+    pub const HEADER_BYTES: usize = size_of::<Header>();
+    pub const PHASE: usize = offset_of!(Block, phase);
+    pub const SLOTS: usize = slots_offset();
+    pub const SLOT_BYTES: usize = size_of::<Slot>();
+    pub const SLOT_JOIN: usize = offset_of!(Slot, frozen) + offset_of!(Frozen, join);
+    pub const SLOT_PROTOCOL: usize = offset_of!(Slot, frozen) + offset_of!(Frozen, agent_protocol);
+    pub const SLOT_PID: usize = offset_of!(Slot, frozen) + offset_of!(Frozen, agent_pid);
+    pub const SLOT_ARRIVED: usize = offset_of!(Slot, arrived);
+    /// The size of a block of `robots` robots.
+    pub const fn len(robots: usize) -> usize {
+        SLOTS + robots * SLOT_BYTES
+    }
 }
 
 fn pack(tick: u64, expected: u32, arrivals: u32) -> u64 {
@@ -222,10 +298,12 @@ pub enum Arrival {
 /// Why a control block could not be opened.
 #[derive(Debug)]
 pub enum OpenError {
-    /// No file, or not initialised yet: the world is not (yet) serving this run.
+    /// No file, a dead world's link, or not initialised yet: the world is not (yet) serving
+    /// this run.
     NotReady,
     Io(io::Error),
-    /// A file that is not a control block, or a truncated one.
+    /// A file that is not a control block, a truncated or unsealed one, or one whose header
+    /// is inconsistent.
     Corrupt(String),
 }
 
@@ -241,22 +319,66 @@ impl std::fmt::Display for OpenError {
 
 impl std::error::Error for OpenError {}
 
-/// A mapped control block: the world's (which owns the file and removes it when dropped) or an
-/// agent's.
+/// What the phase word says, once an agent checked it against the world's commitment.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Said {
+    /// The run goes on (or has not started).
+    Going,
+    /// The world ended the run, and proved it.
+    Ended,
+    /// The world gave up, and proved it.
+    Aborted,
+    /// The phase says `phase`, an end, but the revealed secret does not match: some other
+    /// process wrote it. Ignore it.
+    Unproven(u32),
+}
+
+/// The header as this process knows it: the world's own values, or what an agent copied
+/// (and validated) when it opened the block.
+#[derive(Clone, Debug)]
+struct Known {
+    protocol_version: u32,
+    robots: u32,
+    slots_offset: usize,
+    slot_size: usize,
+    bell_group: u32,
+    world_pid: u32,
+    run_id: String,
+    run_seed: u64,
+    params: ControllerParams,
+    commitment: [u8; SECRET_BYTES],
+    /// The layout is the one this build speaks, so whole slots and the whole block may be
+    /// used; otherwise only their frozen parts.
+    compatible: bool,
+}
+
+/// What only the world has.
+struct Owner {
+    /// `/proc/<pid>/fd/<fd>`: what the path links to while the world publishes it.
+    link: PathBuf,
+    secret: [u8; SECRET_BYTES],
+    /// Whether the path was put in place (only then is it the world's to remove).
+    published: bool,
+}
+
+/// A mapped control block: the world's (which publishes it and removes its path when dropped)
+/// or an agent's.
 pub struct ControlBlock {
     ptr: *mut u8,
+    /// The mapped length: the block's size for the world, what the validated layout needs for
+    /// an agent. Never read from shared memory.
     len: usize,
     file: File,
     path: PathBuf,
-    owner: bool,
-    robots: u32,
+    owner: Option<Owner>,
+    known: Known,
 }
 
-// SAFETY: every field another process may change is an atomic; the rest is written once
-// before MAGIC is published. The mapping stays valid for the value's lifetime.
+// SAFETY: every field another process may change is an atomic or is only accessed with
+// volatile copies of plain bytes; the layout this process relies on is its own copy. The
+// mapping stays valid (and its size fixed, by the seals) for the value's lifetime.
 unsafe impl Send for ControlBlock {}
-// SAFETY: as for Send: shared access goes through atomics or read-only fields, and the
-// non-atomic slot fields are written under the join protocol's Release/Acquire ordering.
+// SAFETY: as for Send: shared access goes through atomics or volatile byte copies.
 unsafe impl Sync for ControlBlock {}
 
 fn lock(file: &File, how: libc::c_int) -> io::Result<()> {
@@ -287,10 +409,108 @@ fn map(file: &File, len: usize) -> io::Result<*mut u8> {
     }
 }
 
+/// The seals on `file` (`None`: not a memfd, or sealing not allowed).
+fn seals(file: &File) -> Option<libc::c_int> {
+    // SAFETY: fcntl query on an fd we own.
+    let s = unsafe { libc::fcntl(file.as_raw_fd(), libc::F_GET_SEALS) };
+    (s >= 0).then_some(s)
+}
+
+/// A new anonymous, sealable memory file named `name` (shown in `/proc/*/fd` as
+/// `/memfd:<name> (deleted)`).
+fn memfd(name: &str) -> io::Result<File> {
+    let name = CString::new(name).map_err(io::Error::other)?;
+    // SAFETY: memfd_create with a valid C string; the fd is checked, then owned by the File.
+    let fd =
+        unsafe { libc::memfd_create(name.as_ptr(), libc::MFD_CLOEXEC | libc::MFD_ALLOW_SEALING) };
+    if fd < 0 {
+        return Err(io::Error::last_os_error());
+    }
+    // SAFETY: a fresh fd nobody else owns.
+    Ok(unsafe { File::from_raw_fd(fd) })
+}
+
+/// OS randomness for the end secret (not simulation randomness: nothing depends on its value).
+fn secret() -> io::Result<[u8; SECRET_BYTES]> {
+    let mut s = [0u8; SECRET_BYTES];
+    File::open("/dev/urandom")?.read_exact(&mut s)?;
+    Ok(s)
+}
+
+/// The memfd name a world gives the block published at `path`.
+fn memfd_name(path: &Path) -> String {
+    path.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "chainsim.control".into())
+}
+
+/// The world's memfd behind the link at `path`, opened read-only, when `path` links to
+/// `/proc/<pid>/fd/<fd>` and that fd is a memfd of this name; `None` for a dangling or
+/// foreign link (a dead world's leftover, or a pid reused by another process). Never opens
+/// anything but such a memfd.
+fn published_block(path: &Path) -> Option<File> {
+    let target = std::fs::read_link(path).ok()?;
+    let t = target.to_str()?;
+    let (pid, fd) = t.strip_prefix("/proc/")?.split_once("/fd/")?;
+    if pid.is_empty()
+        || fd.is_empty()
+        || !pid.bytes().all(|b| b.is_ascii_digit())
+        || !fd.bytes().all(|b| b.is_ascii_digit())
+    {
+        return None;
+    }
+    let what = std::fs::read_link(&target).ok()?;
+    let expected = format!("/memfd:{}", memfd_name(path));
+    if !what.to_str()?.starts_with(&expected) {
+        return None;
+    }
+    File::open(&target).ok()
+}
+
+fn read_u32(raw: &[u8], at: usize) -> u32 {
+    u32::from_ne_bytes(raw[at..at + 4].try_into().expect("4 bytes"))
+}
+
+fn read_u64(raw: &[u8], at: usize) -> u64 {
+    u64::from_ne_bytes(raw[at..at + 8].try_into().expect("8 bytes"))
+}
+
+/// The controller parameters in a header's bytes, or which byte makes them invalid (a `bool`
+/// must be 0 or 1).
+fn read_params(raw: &[u8]) -> Result<ControllerParams, String> {
+    let at = offset_of!(Header, params);
+    let variant = at + offset_of!(ControllerParams, variant);
+    let bools = [
+        (
+            "steer_on_edges",
+            offset_of!(ControllerVariant, steer_on_edges),
+        ),
+        (
+            "short_range_fixed",
+            offset_of!(ControllerVariant, short_range_fixed),
+        ),
+        (
+            "flag_relay_fixed",
+            offset_of!(ControllerVariant, flag_relay_fixed),
+        ),
+        ("_reserved", offset_of!(ControllerVariant, _reserved)),
+    ];
+    for (name, off) in bools {
+        let b = raw[variant + off];
+        if b > 1 {
+            return Err(format!("params.variant.{name} holds byte {b}, not a bool"));
+        }
+    }
+    let bytes = &raw[at..at + size_of::<ControllerParams>()];
+    // SAFETY: the slice is exactly one ControllerParams long; every field but the bools takes
+    // any bit pattern (f64, u32), and the bools were checked above.
+    Ok(unsafe { std::ptr::read_unaligned(bytes.as_ptr() as *const ControllerParams) })
+}
+
 impl ControlBlock {
     /// The world's side: creates the run's control block, replacing a stale one left by a
     /// crashed world of the same run id, and refusing when a live world already serves it.
-    /// The file appears under its final name only once it is initialised and locked.
+    /// The path appears only once the block is initialised, sealed and locked.
     pub fn create(
         path: &Path,
         run: &str,
@@ -316,128 +536,255 @@ impl ControlBlock {
             )));
         }
         Self::remove_stale(path)?;
-        let len = slots_offset() + robots as usize * std::mem::size_of::<Slot>();
-        let tmp = path.with_extension("control-new");
-        let _ = std::fs::remove_file(&tmp);
-        let file = OpenOptions::new()
-            .read(true)
-            .write(true)
-            .create_new(true)
-            .mode(0o600)
-            .open(&tmp)?;
+        let len = layout::len(robots as usize);
+        let file = memfd(&memfd_name(path))?;
         file.set_len(len as u64)?;
         lock(&file, libc::LOCK_EX | libc::LOCK_NB)?;
-        let ptr = match map(&file, len) {
-            Ok(p) => p,
-            Err(e) => {
-                let _ = std::fs::remove_file(&tmp);
-                return Err(e);
-            }
+        let ptr = map(&file, len)?;
+        let secret = secret()?;
+        let commitment = *blake3::hash(&secret).as_bytes();
+        let mut run_id = [0u8; 64];
+        let id = run.as_bytes();
+        run_id[..id.len().min(63)].copy_from_slice(&id[..id.len().min(63)]);
+        let known = Known {
+            protocol_version: PROTOCOL_VERSION,
+            robots,
+            slots_offset: slots_offset(),
+            slot_size: size_of::<Slot>(),
+            bell_group: bell_group.max(1),
+            world_pid: std::process::id(),
+            run_id: String::from_utf8_lossy(&run_id[..id.len().min(63)]).into_owned(),
+            run_seed,
+            params: *params,
+            commitment,
+            compatible: true,
         };
-        // Owner of the temporary name until the rename: an error on the way removes it.
-        let mut cb = ControlBlock {
+        let link = PathBuf::from(format!(
+            "/proc/{}/fd/{}",
+            std::process::id(),
+            file.as_raw_fd()
+        ));
+        let cb = ControlBlock {
             ptr,
             len,
             file,
-            path: tmp.clone(),
-            owner: true,
-            robots,
+            path: path.to_path_buf(),
+            owner: Some(Owner {
+                link,
+                secret,
+                published: false,
+            }),
+            known,
         };
-        // SAFETY: the mapping is fresh, zeroed by ftruncate, and nobody else has it yet.
+        // SAFETY: the mapping is fresh, zeroed by ftruncate, and nobody has opened it yet
+        // (the path does not exist); the header is written before MAGIC is published.
         unsafe {
             let h = &mut (*cb.block_mut()).header;
             h.protocol_version = PROTOCOL_VERSION;
             h.robots = robots;
-            h.slots_offset = slots_offset() as u32;
-            h.slot_size = std::mem::size_of::<Slot>() as u32;
-            h.world_pid = std::process::id();
-            h.bell_group = bell_group.max(1);
-            let id = run.as_bytes();
-            h.run_id[..id.len().min(63)].copy_from_slice(&id[..id.len().min(63)]);
+            h.slots_offset = cb.known.slots_offset as u32;
+            h.slot_size = cb.known.slot_size as u32;
+            h.world_pid = cb.known.world_pid;
+            h.bell_group = cb.known.bell_group;
+            h.run_id = run_id;
             h.run_seed = run_seed;
             h.params = *params;
+            h.end_commitment = commitment;
         }
         cb.block().phase.0.store(phase::JOINING, Ordering::Relaxed);
         cb.block().collect.0.store(pack(0, 0, 0), Ordering::Relaxed);
         for i in 0..robots as usize {
-            cb.slot(i).arrived.store(u64::MAX, Ordering::Relaxed);
+            if let Some(s) = cb.slot(i) {
+                s.arrived.store(u64::MAX, Ordering::Relaxed);
+            }
+        }
+        // SAFETY: fcntl on the memfd we own.
+        if unsafe { libc::fcntl(cb.file.as_raw_fd(), libc::F_ADD_SEALS, SEALS) } != 0 {
+            return Err(io::Error::last_os_error());
         }
         cb.block().header.magic.store(MAGIC, Ordering::Release);
-        std::fs::rename(&tmp, path)?;
-        cb.path = path.to_path_buf();
-        Ok(cb)
+        cb.publish()
+    }
+
+    /// Puts the link in place, atomically: a half-made block is never visible at the path.
+    fn publish(mut self) -> io::Result<ControlBlock> {
+        let owner = self.owner.as_mut().expect("the world publishes");
+        let tmp = self.path.with_extension("control-new");
+        let _ = std::fs::remove_file(&tmp);
+        std::os::unix::fs::symlink(&owner.link, &tmp)?;
+        if let Err(e) = std::fs::rename(&tmp, &self.path) {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(e);
+        }
+        owner.published = true;
+        Ok(self)
     }
 
     /// Removes the control block at `path` if no live world holds it (a crashed run's).
     /// Returns whether one was removed; errors when a live world holds it.
+    ///
+    /// A link whose target is gone, or is no longer this run's memfd (the world's pid now
+    /// names another process), is a dead world's leftover. A regular file (what worlds of
+    /// earlier versions made, or what someone put in the block's place) counts as held while
+    /// someone holds its lock. Anything else (a directory, say) is left alone, with an error.
     pub fn remove_stale(path: &Path) -> io::Result<bool> {
-        let file = match OpenOptions::new().read(true).write(true).open(path) {
-            Ok(f) => f,
+        let meta = match std::fs::symlink_metadata(path) {
+            Ok(m) => m,
             Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(false),
             Err(e) => return Err(e),
         };
-        match lock(&file, libc::LOCK_EX | libc::LOCK_NB) {
-            Ok(()) => {
-                std::fs::remove_file(path)?;
-                Ok(true)
+        let held = if meta.file_type().is_symlink() {
+            published_block(path)
+        } else if meta.file_type().is_file() {
+            match File::open(path) {
+                Ok(f) => Some(f),
+                Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(false),
+                Err(e) => return Err(e),
             }
-            Err(e) if e.raw_os_error() == Some(libc::EWOULDBLOCK) => Err(io::Error::new(
-                io::ErrorKind::AddrInUse,
-                format!("a live world already serves {}", path.display()),
-            )),
+        } else {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidData,
+                format!(
+                    "{} is neither a control block nor a link to one: not removed",
+                    path.display()
+                ),
+            ));
+        };
+        if let Some(file) = held {
+            match lock(&file, libc::LOCK_EX | libc::LOCK_NB) {
+                Ok(()) => {}
+                Err(e) if e.raw_os_error() == Some(libc::EWOULDBLOCK) => {
+                    return Err(io::Error::new(
+                        io::ErrorKind::AddrInUse,
+                        format!("a live world already serves {}", path.display()),
+                    ));
+                }
+                Err(e) => return Err(e),
+            }
+        }
+        match std::fs::remove_file(path) {
+            Ok(()) => Ok(true),
+            Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(false),
             Err(e) => Err(e),
         }
     }
 
-    /// An agent's side: maps the world's control block. Only the frozen fields are checked
-    /// here, so that a caller of another protocol version can still ask to join and be told
-    /// why it is refused.
+    /// An agent's side: maps the world's control block. The header is read once, validated
+    /// and kept; only a block sealed against resizing is mapped, and only as far as its
+    /// validated layout reaches. Only the frozen fields must agree with this build, so that a
+    /// caller of another protocol version can still ask to join and be told why it is refused
+    /// ([`Self::compatible`] says whether the rest may be used).
     pub fn open(path: &Path) -> Result<ControlBlock, OpenError> {
         let file = match OpenOptions::new().read(true).write(true).open(path) {
             Ok(f) => f,
             Err(e) if e.kind() == io::ErrorKind::NotFound => return Err(OpenError::NotReady),
             Err(e) => return Err(OpenError::Io(e)),
         };
-        let len = file.metadata().map_err(OpenError::Io)?.len() as usize;
-        let frozen = std::mem::offset_of!(Header, run_seed);
-        if len < frozen {
-            return Err(OpenError::Corrupt(format!(
-                "{} is too short for a control block",
-                path.display()
+        Self::from_file(file, path)
+    }
+
+    fn from_file(file: File, path: &Path) -> Result<ControlBlock, OpenError> {
+        let corrupt = |what: String| OpenError::Corrupt(format!("{}: {what}", path.display()));
+        let meta = file.metadata().map_err(OpenError::Io)?;
+        if !meta.file_type().is_file() {
+            return Err(corrupt("not a regular file".into()));
+        }
+        let len = meta.len();
+        let mut raw = [0u8; size_of::<Header>()];
+        let frozen = offset_of!(Header, run_seed);
+        if len < frozen as u64 {
+            return Err(corrupt(format!(
+                "{len} bytes, too short for a control block"
             )));
         }
+        let have = (len as usize).min(raw.len());
+        file.read_exact_at(&mut raw[..have], 0)
+            .map_err(OpenError::Io)?;
+        let magic = read_u64(&raw, offset_of!(Header, magic));
+        if magic != MAGIC {
+            return Err(corrupt(format!(
+                "not a chainsim control block (magic {magic:#018x})"
+            )));
+        }
+        let protocol_version = read_u32(&raw, offset_of!(Header, protocol_version));
+        let sealed = seals(&file).is_some_and(|s| {
+            s & (libc::F_SEAL_SHRINK | libc::F_SEAL_GROW)
+                == (libc::F_SEAL_SHRINK | libc::F_SEAL_GROW)
+        });
+        if !sealed {
+            return Err(corrupt(format!(
+                "not sealed against resizing, so it cannot be mapped safely (its world speaks \
+                 protocol version {protocol_version}, this build {PROTOCOL_VERSION})"
+            )));
+        }
+        let robots = read_u32(&raw, offset_of!(Header, robots));
+        let slots_off = read_u32(&raw, offset_of!(Header, slots_offset));
+        let slot_size = read_u32(&raw, offset_of!(Header, slot_size));
+        if robots > MAX_ROBOTS {
+            return Err(corrupt(format!(
+                "header says {robots} robots, at most {MAX_ROBOTS} fit"
+            )));
+        }
+        if slots_off % 64 != 0 || slot_size % 64 != 0 || (slot_size as usize) < size_of::<Frozen>()
+        {
+            return Err(corrupt(format!(
+                "header gives slots at offset {slots_off}, {slot_size} bytes each: not \
+                 cache-line aligned or too small"
+            )));
+        }
+        let compatible = protocol_version == PROTOCOL_VERSION
+            && slots_off as usize == slots_offset()
+            && slot_size as usize == size_of::<Slot>();
+        if !compatible && slot_size > MAX_FOREIGN_SLOT_BYTES {
+            return Err(corrupt(format!(
+                "header gives {slot_size}-byte slots, more than {MAX_FOREIGN_SLOT_BYTES}"
+            )));
+        }
+        let need =
+            (slots_off as u64 + robots as u64 * slot_size as u64).max(size_of::<Block>() as u64);
+        if len < need {
+            return Err(corrupt(format!(
+                "truncated ({len} of {need} bytes for {robots} robots)"
+            )));
+        }
+        let raw_id = &raw[offset_of!(Header, run_id)..offset_of!(Header, run_id) + 64];
+        let end = raw_id.iter().position(|&b| b == 0).unwrap_or(raw_id.len());
+        let (params, commitment) = if compatible {
+            let params = read_params(&raw).map_err(corrupt)?;
+            let at = offset_of!(Header, end_commitment);
+            let mut c = [0u8; SECRET_BYTES];
+            c.copy_from_slice(&raw[at..at + SECRET_BYTES]);
+            (params, c)
+        } else {
+            (ControllerParams::default(), [0u8; SECRET_BYTES])
+        };
+        let known = Known {
+            protocol_version,
+            robots,
+            slots_offset: slots_off as usize,
+            slot_size: slot_size as usize,
+            bell_group: read_u32(&raw, offset_of!(Header, bell_group)).max(1),
+            world_pid: read_u32(&raw, offset_of!(Header, world_pid)),
+            run_id: String::from_utf8_lossy(&raw_id[..end]).into_owned(),
+            run_seed: read_u64(&raw, offset_of!(Header, run_seed)),
+            params,
+            commitment,
+            compatible,
+        };
+        let len = need as usize;
         let ptr = map(&file, len).map_err(OpenError::Io)?;
-        let mut cb = ControlBlock {
+        Ok(ControlBlock {
             ptr,
             len,
             file,
             path: path.to_path_buf(),
-            owner: false,
-            robots: 0,
-        };
-        // SAFETY: at least the frozen header is mapped; magic is atomic and the other frozen
-        // fields are written before it is published.
-        let h = unsafe { &(*(ptr as *const Block)).header };
-        if h.magic.load(Ordering::Acquire) != MAGIC {
-            return Err(OpenError::Corrupt(format!(
-                "{} is not a chainsim control block",
-                path.display()
-            )));
-        }
-        let need = h.slots_offset as usize + h.robots as usize * h.slot_size as usize;
-        if len < need || (h.slot_size as usize) < std::mem::offset_of!(Slot, arrived) {
-            return Err(OpenError::Corrupt(format!(
-                "{} is truncated ({len} of {need} bytes)",
-                path.display()
-            )));
-        }
-        cb.robots = h.robots;
-        Ok(cb)
+            owner: None,
+            known,
+        })
     }
 
     fn block(&self) -> &Block {
-        // SAFETY: the mapping is at least a Block long whenever the versions agree; callers
-        // of version-specific accessors are behind `compatible()` (agents check it at join).
+        // SAFETY: the mapping is at least a Block long (checked at open; the world's is).
         unsafe { &*(self.ptr as *const Block) }
     }
 
@@ -445,67 +792,116 @@ impl ControlBlock {
         self.ptr as *mut Block
     }
 
-    fn header(&self) -> &Header {
-        &self.block().header
-    }
-
-    fn slot(&self, index: usize) -> &Slot {
+    /// The frozen part of robot index `index`'s slot. The index is the caller's (the world's
+    /// own loop, an agent's validated robot id), bounded by this process's own robot count.
+    fn frozen(&self, index: usize) -> &Frozen {
         assert!(
-            index < self.robots as usize,
+            index < self.known.robots as usize,
             "robot index {index} out of range"
         );
-        let h = self.header();
-        let off = h.slots_offset as usize + index * h.slot_size as usize;
-        // SAFETY: bounds checked against the mapped length at open/create.
-        unsafe { &*(self.ptr.add(off) as *const Slot) }
+        let off = self.known.slots_offset + index * self.known.slot_size;
+        debug_assert!(off + size_of::<Frozen>() <= self.len);
+        // SAFETY: in bounds of the mapping by the layout validated at open (or made by the
+        // world), 64-byte aligned; every field is an atomic or an UnsafeCell of bytes.
+        unsafe { &*(self.ptr.add(off) as *const Frozen) }
+    }
+
+    /// Robot index `index`'s whole slot, when the layout is this build's.
+    fn slot(&self, index: usize) -> Option<&Slot> {
+        let frozen = self.frozen(index);
+        // SAFETY: a compatible layout has whole slots of this build's size inside the mapping.
+        self.known
+            .compatible
+            .then(|| unsafe { &*(frozen as *const Frozen as *const Slot) })
     }
 
     /// Whether this block's layout is the one this build speaks.
     pub fn compatible(&self) -> bool {
-        self.world_protocol() == PROTOCOL_VERSION
-            && self.header().slot_size as usize == std::mem::size_of::<Slot>()
-            && self.len >= slots_offset() + self.robots as usize * std::mem::size_of::<Slot>()
+        self.known.compatible
     }
 
     pub fn world_protocol(&self) -> u32 {
-        self.header().protocol_version
+        self.known.protocol_version
     }
 
     pub fn robots(&self) -> u32 {
-        self.robots
+        self.known.robots
     }
 
     pub fn world_pid(&self) -> u32 {
-        self.header().world_pid
+        self.known.world_pid
     }
 
     pub fn run_id(&self) -> String {
-        let raw = &self.header().run_id;
-        let end = raw.iter().position(|&b| b == 0).unwrap_or(raw.len());
-        String::from_utf8_lossy(&raw[..end]).into_owned()
+        self.known.run_id.clone()
     }
 
     pub fn run_seed(&self) -> u64 {
-        self.header().run_seed
+        self.known.run_seed
     }
 
     pub fn params(&self) -> ControllerParams {
-        self.header().params
+        self.known.params
     }
 
+    /// The phase word as it stands; agents go by [`Self::world_said`].
     pub fn phase(&self) -> u32 {
         self.block().phase.0.load(Ordering::Acquire)
     }
 
-    /// World: sets the phase and rings, so that waiting agents see it at once.
+    /// World: sets the phase and rings, so that waiting agents see it at once. An end
+    /// (`ENDED`, `ABORTED`) reveals the world's secret first, which is what makes agents
+    /// believe it.
     pub fn set_phase(&self, p: u32) {
+        if let (Some(owner), true) = (&self.owner, p == phase::ENDED || p == phase::ABORTED) {
+            for (word, bytes) in self
+                .block()
+                .end_secret
+                .0
+                .iter()
+                .zip(owner.secret.chunks_exact(8))
+            {
+                word.store(
+                    u64::from_ne_bytes(bytes.try_into().expect("8 bytes")),
+                    Ordering::Relaxed,
+                );
+            }
+        }
         self.block().phase.0.store(p, Ordering::Release);
         self.ring();
     }
 
-    /// Agent: whether the world process still lives (it holds the file's lock until it
+    /// Agent: what the phase says, trusting an end only when the revealed secret hashes to the
+    /// commitment this agent copied at open.
+    pub fn world_said(&self) -> Said {
+        let p = self.phase();
+        if p != phase::ENDED && p != phase::ABORTED {
+            return Said::Going;
+        }
+        if !self.known.compatible {
+            return Said::Unproven(p);
+        }
+        let mut revealed = [0u8; SECRET_BYTES];
+        for (bytes, word) in revealed.chunks_exact_mut(8).zip(&self.block().end_secret.0) {
+            bytes.copy_from_slice(&word.load(Ordering::Acquire).to_ne_bytes());
+        }
+        if blake3::hash(&revealed).as_bytes() != &self.known.commitment {
+            return Said::Unproven(p);
+        }
+        if p == phase::ENDED {
+            Said::Ended
+        } else {
+            Said::Aborted
+        }
+    }
+
+    /// Agent: whether the world process still lives (it holds the block's lock until it
     /// exits; a zombie has already released it).
     pub fn world_alive(&self) -> bool {
+        if self.owner.is_some() {
+            // The world itself: a lock test on its own descriptor would convert its lock.
+            return true;
+        }
         match lock(&self.file, libc::LOCK_SH | libc::LOCK_NB) {
             Ok(()) => {
                 let _ = lock(&self.file, libc::LOCK_UN);
@@ -513,6 +909,32 @@ impl ControlBlock {
             }
             Err(_) => true,
         }
+    }
+
+    /// World: whether process `pid` (not the world itself) has this block open, which every
+    /// agent of the run has from its join to its exit. Reads `/proc/<pid>/fd`, so it needs
+    /// the same rights as `ls -l` there (the same user, or privileges).
+    pub fn held_by(&self, pid: u32) -> bool {
+        if pid == 0 || pid == std::process::id() {
+            return false;
+        }
+        let Ok(me) = self.file.metadata() else {
+            return false;
+        };
+        let Ok(fds) = std::fs::read_dir(format!("/proc/{pid}/fd")) else {
+            return false;
+        };
+        fds.flatten().any(|fd| {
+            std::fs::metadata(fd.path()).is_ok_and(|m| m.dev() == me.dev() && m.ino() == me.ino())
+        })
+    }
+
+    /// World: whether the path still links to this block (someone may have replaced or
+    /// removed it; the world's mapping does not care, but new agents cannot find the world).
+    pub fn still_published(&self) -> bool {
+        self.owner.as_ref().is_some_and(|o| {
+            o.published && std::fs::read_link(&self.path).is_ok_and(|t| t == o.link)
+        })
     }
 
     // ---- the lockstep -----------------------------------------------------------------
@@ -531,7 +953,7 @@ impl ControlBlock {
     pub fn ring(&self) {
         self.block().doorbell.0.fetch_add(1, Ordering::Release);
         futex_wake(&self.block().doorbell.0, i32::MAX);
-        let groups = (self.robots as usize)
+        let groups = (self.known.robots as usize)
             .div_ceil(self.bell_group() as usize)
             .clamp(1, BELLS);
         for bell in &self.block().bells[..groups] {
@@ -542,7 +964,7 @@ impl ControlBlock {
 
     /// Robots per doorbell group.
     pub fn bell_group(&self) -> u32 {
-        self.header().bell_group.max(1)
+        self.known.bell_group
     }
 
     /// The group doorbell robot index `index` sleeps on for its frames.
@@ -586,7 +1008,8 @@ impl ControlBlock {
         futex_wait(&self.block().doorbell.0, seen, timeout)
     }
 
-    /// World: read before checking the slots, then pass to [`Self::wait_world_bell`].
+    /// World: read before checking the slots, then pass to [`Self::wait_world_bell`]. Any
+    /// value will do: it only says when to look again.
     pub fn world_bell(&self) -> u32 {
         self.block().world_bell.0.load(Ordering::Acquire)
     }
@@ -601,9 +1024,12 @@ impl ControlBlock {
     }
 
     /// Agent of robot index `index`: counts itself in for `tick`, after publishing its
-    /// command.
+    /// command. The slot shows the tick before the count does.
     pub fn arrive(&self, index: usize, tick: u64) -> Arrival {
-        self.slot(index).arrived.store(tick, Ordering::Release);
+        let Some(slot) = self.slot(index) else {
+            return Arrival::Stale;
+        };
+        slot.arrived.store(tick, Ordering::Release);
         let collect = &self.block().collect.0;
         let mut c = collect.load(Ordering::Acquire);
         loop {
@@ -626,9 +1052,11 @@ impl ControlBlock {
         }
     }
 
-    /// World: the tick robot index `index` last answered (`u64::MAX`: none yet).
+    /// World: the tick robot index `index` last answered (`u64::MAX`: none yet). Written by
+    /// agents: any value may be there, and the world checks it.
     pub fn arrived(&self, index: usize) -> u64 {
-        self.slot(index).arrived.load(Ordering::Acquire)
+        self.slot(index)
+            .map_or(u64::MAX, |s| s.arrived.load(Ordering::Acquire))
     }
 
     /// World: whether the counter says tick `tick` is complete (a hint; the slots decide).
@@ -642,7 +1070,7 @@ impl ControlBlock {
     /// Agent: claims robot index `index`'s slot and asks the world to accept it. Fails with
     /// the holder's pid when another agent holds the slot.
     pub fn request_join(&self, index: usize, protocol: u32, pid: u32) -> Result<(), u32> {
-        let s = self.slot(index);
+        let s = self.frozen(index);
         match s.join.compare_exchange(
             join::EMPTY,
             join::REQUESTED,
@@ -659,19 +1087,21 @@ impl ControlBlock {
         }
     }
 
+    /// Robot index `index`'s join state (any value: agents write it).
     pub fn join_state(&self, index: usize) -> u32 {
-        self.slot(index).join.load(Ordering::Acquire)
+        self.frozen(index).join.load(Ordering::Acquire)
     }
 
-    /// The pid of the agent that claimed robot index `index`'s slot (0: none yet).
+    /// The pid robot index `index`'s slot names (0: none yet). A claim, not a fact: the world
+    /// checks it before it believes it.
     pub fn agent_pid(&self, index: usize) -> u32 {
-        self.slot(index).agent_pid.load(Ordering::Acquire)
+        self.frozen(index).agent_pid.load(Ordering::Acquire)
     }
 
     /// World: the protocol version robot index `index`'s agent declared, once the slot is
     /// [`join::REQUESTED`] and its pid is set.
     pub fn agent_protocol(&self, index: usize) -> Option<u32> {
-        let s = self.slot(index);
+        let s = self.frozen(index);
         (s.join.load(Ordering::Acquire) == join::REQUESTED
             && s.agent_pid.load(Ordering::Acquire) != 0)
             .then(|| s.agent_protocol.load(Ordering::Relaxed))
@@ -679,27 +1109,27 @@ impl ControlBlock {
 
     /// World: accepts robot index `index`'s agent; the caller rings.
     pub fn accept(&self, index: usize) {
-        self.slot(index)
+        self.frozen(index)
             .join
             .store(join::ACCEPTED, Ordering::Release);
     }
 
     /// World: refuses robot index `index`'s agent with `reason`; the caller rings.
     pub fn refuse(&self, index: usize, reason: &str) {
-        let s = self.slot(index);
+        let s = self.frozen(index);
         let mut buf = [0u8; REASON_BYTES];
         let n = reason.len().min(REASON_BYTES - 1);
         buf[..n].copy_from_slice(&reason.as_bytes()[..n]);
-        // SAFETY: only the world writes the reason, and only while the slot is REQUESTED,
-        // when the agent does not read it; the Release store below publishes it.
+        // SAFETY: plain bytes in the mapping; a racing writer can garble them, never make
+        // them invalid. The Release store below publishes them.
         unsafe { std::ptr::write_volatile(s.reason.get(), buf) };
         s.join.store(join::REFUSED, Ordering::Release);
     }
 
     /// Agent: the world's reason, once the slot is [`join::REFUSED`].
     pub fn refusal(&self, index: usize) -> String {
-        let s = self.slot(index);
-        // SAFETY: read after an Acquire load saw REFUSED; the world no longer writes it.
+        let s = self.frozen(index);
+        // SAFETY: plain bytes, copied out; read after an Acquire load saw REFUSED.
         let buf = unsafe { std::ptr::read_volatile(s.reason.get()) };
         let end = buf.iter().position(|&b| b == 0).unwrap_or(REASON_BYTES);
         String::from_utf8_lossy(&buf[..end]).into_owned()
@@ -708,25 +1138,28 @@ impl ControlBlock {
     /// Frees robot index `index`'s slot: an agent after reading its refusal, or the world for
     /// a dead agent whose robot may be restarted.
     pub fn release_slot(&self, index: usize) {
-        let s = self.slot(index);
+        let s = self.frozen(index);
         s.agent_pid.store(0, Ordering::Relaxed);
         s.join.store(join::EMPTY, Ordering::Release);
     }
 
-    /// World: what a restarted agent for robot index `index` resumes from (issue 5); set it
-    /// before accepting.
+    /// World: what a restarted agent for robot index `index` resumes from; set it before
+    /// accepting.
     pub fn set_resume(&self, index: usize, tick: u64, snapshot: &ControllerSnapshot) {
-        let s = self.slot(index);
-        // SAFETY: written by the world before it accepts the agent, read by the agent after.
+        let Some(s) = self.slot(index) else {
+            return;
+        };
+        // SAFETY: plain data (every bit pattern is a snapshot), written by the world before
+        // it accepts the agent, read by the agent after.
         unsafe { std::ptr::write_volatile(s.resume.get(), *snapshot) };
         s.resume_tick.store(tick, Ordering::Release);
     }
 
     /// Agent: the tick and snapshot to resume from, if the world gave one.
     pub fn resume(&self, index: usize) -> Option<(u64, ControllerSnapshot)> {
-        let s = self.slot(index);
+        let s = self.slot(index)?;
         let tick = s.resume_tick.load(Ordering::Acquire);
-        // SAFETY: see set_resume.
+        // SAFETY: see set_resume; the copy is validated by whoever decodes it.
         (tick != 0).then(|| (tick, unsafe { std::ptr::read_volatile(s.resume.get()) }))
     }
 
@@ -737,8 +1170,17 @@ impl ControlBlock {
 
 impl Drop for ControlBlock {
     fn drop(&mut self) {
-        if self.owner {
-            let _ = std::fs::remove_file(&self.path);
+        if let Some(owner) = &self.owner
+            && owner.published
+        {
+            if self.still_published() {
+                let _ = std::fs::remove_file(&self.path);
+            } else {
+                // Replaced during the run: whatever took the name is not a live world's (a
+                // live world's would be refused by remove_stale), and would be this run's
+                // leftover.
+                let _ = Self::remove_stale(&self.path);
+            }
         }
         // SAFETY: unmapping our own mapping once; no reference into it outlives self.
         unsafe { libc::munmap(self.ptr as *mut libc::c_void, self.len) };
@@ -748,6 +1190,7 @@ impl Drop for ControlBlock {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
     use std::sync::Arc;
     use std::time::Instant;
 
@@ -757,6 +1200,11 @@ mod tests {
             name,
             std::process::id()
         ))
+    }
+
+    /// Opens the block at `p` the way a tamperer would: read-write, through the path.
+    fn raw(p: &Path) -> File {
+        OpenOptions::new().read(true).write(true).open(p).unwrap()
     }
 
     #[test]
@@ -771,20 +1219,130 @@ mod tests {
         std::fs::write(&p, b"left by a crashed world").unwrap(); // nobody holds its lock
         let params = ControllerParams::default();
         let world = ControlBlock::create(&p, "stale", 3, 9, &params).unwrap();
+        assert!(
+            std::fs::symlink_metadata(&p)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
         let err = ControlBlock::create(&p, "stale", 3, 9, &params)
             .err()
             .unwrap();
         assert_eq!(err.kind(), io::ErrorKind::AddrInUse);
+        assert_eq!(
+            ControlBlock::remove_stale(&p).unwrap_err().kind(),
+            io::ErrorKind::AddrInUse
+        );
         let agent = ControlBlock::open(&p).unwrap();
         assert!(agent.compatible());
         assert!(agent.world_alive());
+        assert!(
+            world.held_by(std::process::id()) == false,
+            "never the world itself"
+        );
         assert_eq!(
             (agent.robots(), agent.run_seed(), agent.run_id()),
             (3, 9, "stale".into())
         );
         drop(world);
         assert!(!agent.world_alive());
-        assert!(!p.exists());
+        assert!(std::fs::symlink_metadata(&p).is_err(), "the link is gone");
+    }
+
+    /// What a dead world leaves is a dangling link, or a link to a pid that now names a
+    /// process without the block: both are stale.
+    #[test]
+    fn dangling_and_foreign_links_are_stale() {
+        let p = path("dangling");
+        let _ = std::fs::remove_file(&p);
+        std::os::unix::fs::symlink("/proc/999999999/fd/3", &p).unwrap();
+        assert!(matches!(ControlBlock::open(&p), Err(OpenError::NotReady)));
+        assert!(ControlBlock::remove_stale(&p).unwrap());
+        assert!(std::fs::symlink_metadata(&p).is_err());
+        // Our own stdin is no control block.
+        std::os::unix::fs::symlink(format!("/proc/{}/fd/0", std::process::id()), &p).unwrap();
+        assert!(ControlBlock::remove_stale(&p).unwrap());
+        assert!(
+            !ControlBlock::remove_stale(&p).unwrap(),
+            "nothing left to remove"
+        );
+        let dir = path("dir");
+        std::fs::create_dir_all(&dir).unwrap();
+        assert!(ControlBlock::remove_stale(&dir).is_err());
+        std::fs::remove_dir(&dir).unwrap();
+    }
+
+    /// Truncation through the path fails, replacing the path changes no mapping, and the world
+    /// still removes what took its name.
+    #[test]
+    fn truncation_fails_and_replacement_touches_no_mapping() {
+        let p = path("tamper");
+        let world = ControlBlock::create(&p, "tamper", 2, 1, &Default::default()).unwrap();
+        let agent = ControlBlock::open(&p).unwrap();
+        let err = raw(&p).set_len(0).unwrap_err();
+        assert_eq!(err.raw_os_error(), Some(libc::EPERM), "{err}");
+        assert_eq!(
+            raw(&p).set_len(1 << 20).unwrap_err().raw_os_error(),
+            Some(libc::EPERM)
+        );
+        assert!(world.still_published());
+        let tmp = p.with_extension("evil");
+        std::fs::write(&tmp, [0xffu8; 64]).unwrap();
+        std::fs::rename(&tmp, &p).unwrap();
+        assert!(!world.still_published());
+        // Both mappings work on.
+        world.arm(1, 2);
+        assert_eq!(agent.arrive(0, 1), Arrival::Counted);
+        assert_eq!(world.arrived(0), 1);
+        assert!(agent.world_alive());
+        assert!(matches!(ControlBlock::open(&p), Err(OpenError::Corrupt(_))));
+        drop(world);
+        assert!(
+            std::fs::symlink_metadata(&p).is_err(),
+            "the replacement went too"
+        );
+        assert!(!agent.world_alive());
+    }
+
+    /// Only the world can end the run: a phase written by anyone else is not believed.
+    #[test]
+    fn only_the_world_can_end_the_run() {
+        let p = path("end");
+        let world = ControlBlock::create(&p, "end", 2, 1, &Default::default()).unwrap();
+        let agent = ControlBlock::open(&p).unwrap();
+        assert_eq!(agent.world_said(), Said::Going);
+        for forged in [phase::ENDED, phase::ABORTED] {
+            raw(&p)
+                .write_all_at(&forged.to_ne_bytes(), layout::PHASE as u64)
+                .unwrap();
+            assert_eq!(agent.world_said(), Said::Unproven(forged));
+        }
+        // A forged secret is no better.
+        let secret_at = offset_of!(Block, end_secret) as u64;
+        raw(&p)
+            .write_all_at(&[7u8; SECRET_BYTES], secret_at)
+            .unwrap();
+        assert_eq!(agent.world_said(), Said::Unproven(phase::ABORTED));
+        world.set_phase(phase::RUNNING);
+        assert_eq!(agent.world_said(), Said::Going);
+        world.set_phase(phase::ENDED);
+        assert_eq!(agent.world_said(), Said::Ended);
+        world.set_phase(phase::ABORTED);
+        assert_eq!(agent.world_said(), Said::Aborted);
+    }
+
+    #[test]
+    fn only_a_process_holding_the_block_is_its_agent() {
+        let p = path("held");
+        let world = ControlBlock::create(&p, "held", 1, 1, &Default::default()).unwrap();
+        let mut child = std::process::Command::new("sleep")
+            .arg("5")
+            .spawn()
+            .unwrap();
+        assert!(!world.held_by(child.id()), "a process without the block");
+        assert!(!world.held_by(0));
+        let _ = child.kill();
+        let _ = child.wait();
     }
 
     #[test]
@@ -846,7 +1404,9 @@ mod tests {
     }
 
     /// The barrier with fake agents on threads: every tick completes only once every live
-    /// robot arrived, the last arrival wakes the world, and nobody spins.
+    /// robot arrived, the last arrival wakes the world, and nobody spins. The world waits for
+    /// the count, as the last arrival wakes it: a complete count implies every slot shows the
+    /// tick (an agent records its slot before it counts itself in), never the other way round.
     #[test]
     fn barrier_completes_every_tick_with_threads() {
         let p = path("barrier");
@@ -862,7 +1422,7 @@ mod tests {
                     let mut last = 0u64;
                     loop {
                         let bell = cb.doorbell();
-                        if cb.phase() == phase::ENDED {
+                        if cb.world_said() == Said::Ended {
                             return last;
                         }
                         let (t, _, _) = unpack(cb.block().collect.0.load(Ordering::Acquire));
@@ -882,8 +1442,10 @@ mod tests {
             world.ring();
             loop {
                 let bell = world.world_bell();
-                if (0..n).all(|i| world.arrived(i) == t) {
-                    assert!(world.count_complete(t));
+                if world.count_complete(t) {
+                    for i in 0..n {
+                        assert_eq!(world.arrived(i), t, "robot {i} counted, slot not set");
+                    }
                     break;
                 }
                 assert_ne!(
@@ -916,5 +1478,128 @@ mod tests {
         assert_ne!(world.arrived(1), 5); // ...but the slots show robot 2 is still missing
         assert_eq!(world.arrive(1, 5), Arrival::Surplus);
         assert_eq!(world.arrived(1), 5);
+    }
+
+    // ---- fuzzing: arbitrary bytes where a control block should be ------------------------
+
+    /// A memfd holding `bytes`, sealed against resizing when `seal`, and a path to it.
+    fn memfd_with(bytes: &[u8], seal: bool) -> (File, PathBuf) {
+        let f = memfd("chainsim_fuzz.control").unwrap();
+        f.write_all_at(bytes, 0).unwrap();
+        f.set_len(bytes.len() as u64).unwrap();
+        if seal {
+            // SAFETY: fcntl on our own memfd.
+            assert_eq!(
+                unsafe { libc::fcntl(f.as_raw_fd(), libc::F_ADD_SEALS, SEALS) },
+                0
+            );
+        }
+        let p = PathBuf::from(format!("/proc/self/fd/{}", f.as_raw_fd()));
+        (f, p)
+    }
+
+    /// Every read an agent or the world makes, on whatever `open` accepted.
+    fn read_everything(cb: &ControlBlock) {
+        let _ = (
+            cb.run_id(),
+            cb.run_seed(),
+            cb.params(),
+            cb.world_pid(),
+            cb.compatible(),
+        );
+        let _ = (
+            cb.world_said(),
+            cb.doorbell(),
+            cb.world_bell(),
+            cb.count_complete(3),
+        );
+        let _ = cb.world_alive();
+        for i in 0..(cb.robots() as usize).min(70) {
+            let _ = (cb.join_state(i), cb.agent_pid(i), cb.agent_protocol(i));
+            let _ = (cb.arrived(i), cb.resume(i), cb.refusal(i), cb.frame_bell(i));
+        }
+    }
+
+    /// Header fields: usually plausible, sometimes anything.
+    fn field(plausible: u32) -> impl Strategy<Value = u32> {
+        prop_oneof![3 => Just(plausible), 1 => 0u32..70, 1 => any::<u32>()]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+
+        /// `open` on arbitrary bytes of arbitrary length, with a planted magic and fields
+        /// that are often right: never a panic, never a mapping beyond what the bytes hold.
+        #[test]
+        fn open_survives_arbitrary_blocks(
+            mut bytes in proptest::collection::vec(any::<u8>(), 0..layout::len(6) + 200),
+            plant in any::<bool>(),
+            seal in prop_oneof![4 => Just(true), 1 => Just(false)],
+            protocol in field(PROTOCOL_VERSION),
+            robots in field(3),
+            offset in field(slots_offset() as u32),
+            size in field(size_of::<Slot>() as u32),
+            bell_group in any::<u32>(),
+        ) {
+            if plant && bytes.len() >= offset_of!(Header, run_seed) {
+                let mut put = |at: usize, v: &[u8]| {
+                    if at + v.len() <= bytes.len() {
+                        bytes[at..at + v.len()].copy_from_slice(v);
+                    }
+                };
+                put(offset_of!(Header, magic), &MAGIC.to_ne_bytes());
+                put(offset_of!(Header, protocol_version), &protocol.to_ne_bytes());
+                put(offset_of!(Header, robots), &robots.to_ne_bytes());
+                put(offset_of!(Header, slots_offset), &offset.to_ne_bytes());
+                put(offset_of!(Header, slot_size), &size.to_ne_bytes());
+                put(offset_of!(Header, bell_group), &bell_group.to_ne_bytes());
+            }
+            let (_f, p) = memfd_with(&bytes, seal);
+            match ControlBlock::open(&p) {
+                Ok(cb) => {
+                    prop_assert!(seal);
+                    prop_assert!(cb.len <= bytes.len());
+                    read_everything(&cb);
+                }
+                Err(OpenError::Corrupt(msg)) => prop_assert!(!msg.is_empty()),
+                Err(e) => prop_assert!(false, "unexpected {e}"),
+            }
+        }
+
+        /// The world's reads of slots an agent filled with arbitrary bytes (and of the rest
+        /// of the block past the header): never a panic, and the layout stays the world's own.
+        #[test]
+        fn world_reads_survive_arbitrary_slots(
+            garbage in proptest::collection::vec(any::<u8>(), layout::len(3) - layout::HEADER_BYTES),
+        ) {
+            let p = path("fuzzworld");
+            let world = ControlBlock::create(&p, "fuzzworld", 3, 1, &Default::default()).unwrap();
+            raw(&p).write_all_at(&garbage, layout::HEADER_BYTES as u64).unwrap();
+            read_everything(&world);
+            prop_assert_eq!(world.robots(), 3);
+            world.arm(2, 3);
+            world.ring();
+            world.ring_robots(0, 3);
+            let _ = world.wait_world_bell(world.world_bell().wrapping_add(1), Duration::ZERO);
+            world.set_phase(phase::ENDED);
+            let agent = ControlBlock::open(&p).unwrap();
+            prop_assert_eq!(agent.world_said(), Said::Ended);
+        }
+    }
+
+    #[test]
+    fn unsealed_and_short_files_are_refused_with_a_reason() {
+        let mut bytes = vec![0u8; layout::len(2)];
+        bytes[..8].copy_from_slice(&MAGIC.to_ne_bytes());
+        let (_f, p) = memfd_with(&bytes, false);
+        let Err(OpenError::Corrupt(msg)) = ControlBlock::open(&p) else {
+            panic!("an unsealed block was mapped");
+        };
+        assert!(msg.contains("not sealed"), "{msg}");
+        let (_f, p) = memfd_with(&bytes[..20], true);
+        let Err(OpenError::Corrupt(msg)) = ControlBlock::open(&p) else {
+            panic!("a short block was mapped");
+        };
+        assert!(msg.contains("too short"), "{msg}");
     }
 }

@@ -26,7 +26,9 @@ pub use params::{ControllerParams, ControllerVariant};
 /// 2: the run's control block (`control`): doorbell, arrival counter and join slots.
 /// 3: doorbell groups: agents sleep on their group's bit, and frames may come before the
 ///    ring of the whole tick.
-pub const PROTOCOL_VERSION: u32 = 3;
+/// 4: the control block is a sealed memfd behind a link, and carries the world's end
+///    commitment and secret.
+pub const PROTOCOL_VERSION: u32 = 4;
 
 /// Controller state codes as broadcast in RAB byte 1 (SPEC section 4).
 pub mod state_code {

@@ -27,6 +27,10 @@ pub enum LossCause {
     /// A kill survived by `--respawn`: a new agent took over from the last committed
     /// snapshot and the robot carried on. Logged as a fault, never returned as a loss.
     Respawned,
+    /// Its slot in the run's control block held values no agent of this protocol writes (a
+    /// join state, pid or tick the world never gave it), or its agent's claimed pid did not
+    /// check out; the world's log says which value.
+    CorruptSlot,
 }
 
 /// A robot the transport found lost during an exchange.

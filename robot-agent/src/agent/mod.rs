@@ -10,6 +10,11 @@
 //! It never outlives its run by more than a second: the world's `ENDED`/`ABORTED` phase rings
 //! it awake at once; a world that dies without saying so is found by the control block's lock
 //! after at most one [`IDLE_CHECK`]; a dead launcher takes it along through `PDEATHSIG`.
+//!
+//! Other agents can write the control block too, so an end is believed only when the world
+//! proves it ([`ControlBlock::world_said`]): a forged `ENDED` is logged once and ignored, and
+//! the agent goes on answering. Everything else it uses from the block's header (robot count,
+//! layout, parameters, seed) is the copy it took when it opened the block.
 
 mod brain;
 
@@ -19,7 +24,7 @@ use std::time::{Duration, Instant};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use protocol::control::{self, ControlBlock, OpenError, Wake};
+use protocol::control::{self, ControlBlock, OpenError, Said, Wake};
 use protocol::{Command, PROTOCOL_VERSION, SensorFrame, services};
 
 pub use brain::{Brain, ControllerKind, Misbehave};
@@ -157,6 +162,7 @@ impl Agent {
         let index = self.robot as usize - 1;
         let mut last_tick = 0u64;
         let mut command = Command::idle(self.robot);
+        let mut forged_end_logged = false;
         loop {
             let bell = self.control.frame_bell(index);
             let mut newest = None;
@@ -187,10 +193,19 @@ impl Agent {
                 last_tick = tick;
                 continue;
             }
-            match self.control.phase() {
-                control::phase::ENDED => return Ok(Ending::Finished),
-                control::phase::ABORTED => return Err(AgentError::WorldAborted(self.run.clone())),
-                _ => {}
+            match self.control.world_said() {
+                Said::Ended => return Ok(Ending::Finished),
+                Said::Aborted => return Err(AgentError::WorldAborted(self.run.clone())),
+                Said::Unproven(phase) if !forged_end_logged => {
+                    forged_end_logged = true;
+                    tracing::warn!(
+                        robot = self.robot,
+                        phase,
+                        "the control block says the run ended, but not with the world's \
+                         secret: ignored (another process wrote it)"
+                    );
+                }
+                Said::Unproven(_) | Said::Going => {}
             }
             if stop.load(Ordering::Relaxed) {
                 return Ok(Ending::Stopped);

@@ -3,16 +3,47 @@
 //! An agent claims its robot's slot with its protocol version and pid; the world accepts it
 //! or refuses it with a reason the agent prints. A refused agent frees the slot itself, so a
 //! correct agent can still join in time.
+//!
+//! Slots are agent-written: the world accepts a pid only once it checks out
+//! ([`AgentProc::verify`]) and belongs to no other robot, answers a slot only while it waits
+//! for that robot, and names a slot whose state is none of the protocol's in its timeout
+//! message.
 
 use std::time::Duration;
 
 use protocol::PROTOCOL_VERSION;
 use protocol::control::{ControlBlock, join};
 
+use super::procs::{self, AgentProc};
+
 pub struct Desk {
     joined: Vec<bool>,
     /// The last refusal per robot, for the join timeout's message.
     refused: Vec<Option<String>>,
+}
+
+/// Why the world refuses the agent in robot index `index`'s slot, which claims `pid` and
+/// `version`; else the agent, verified.
+pub fn check_claim(
+    control: &ControlBlock,
+    agents: &[Option<AgentProc>],
+    index: usize,
+    version: u32,
+    pid: u32,
+) -> Result<AgentProc, String> {
+    if version != PROTOCOL_VERSION {
+        return Err(format!(
+            "the agent speaks protocol version {version}, this world speaks {PROTOCOL_VERSION}"
+        ));
+    }
+    if let Some(other) = agents
+        .iter()
+        .enumerate()
+        .position(|(j, a)| j != index && a.as_ref().is_some_and(|a| a.pid() == pid && a.alive()))
+    {
+        return Err(format!("pid {pid} is already robot {}'s agent", other + 1));
+    }
+    AgentProc::verify(pid, control)
 }
 
 impl Desk {
@@ -23,28 +54,31 @@ impl Desk {
         }
     }
 
-    /// Answers every pending request; returns whether any was answered (then the caller
-    /// rings, so the waiting agents see their answer).
-    pub fn serve(&mut self, control: &ControlBlock, pids: &mut [u32]) -> bool {
+    /// Answers every pending request of a robot still without an agent; returns whether any
+    /// was answered (then the caller rings, so the waiting agents see their answer).
+    pub fn serve(&mut self, control: &ControlBlock, agents: &mut [Option<AgentProc>]) -> bool {
         let mut answered = false;
-        for (i, slot_pid) in pids.iter_mut().enumerate() {
+        for i in 0..agents.len() {
+            if self.joined[i] {
+                continue;
+            }
             let Some(version) = control.agent_protocol(i) else {
                 continue;
             };
             let pid = control.agent_pid(i);
             answered = true;
-            if version == PROTOCOL_VERSION {
-                control.accept(i);
-                self.joined[i] = true;
-                *slot_pid = pid;
-                tracing::debug!(robot = i + 1, pid, "agent joined");
-            } else {
-                let reason = format!(
-                    "the agent speaks protocol version {version}, this world speaks {PROTOCOL_VERSION}"
-                );
-                tracing::warn!(robot = i + 1, pid, "refused an agent: {reason}");
-                control.refuse(i, &reason);
-                self.refused[i] = Some(reason);
+            match check_claim(control, agents, i, version, pid) {
+                Ok(agent) => {
+                    control.accept(i);
+                    self.joined[i] = true;
+                    agents[i] = Some(agent);
+                    tracing::debug!(robot = i + 1, pid, "agent joined");
+                }
+                Err(reason) => {
+                    tracing::warn!(robot = i + 1, pid, "refused an agent: {reason}");
+                    control.refuse(i, &reason);
+                    self.refused[i] = Some(reason);
+                }
             }
         }
         answered
@@ -52,21 +86,21 @@ impl Desk {
 
     /// Frees the slots of accepted agents that died before the run started, so that another
     /// agent can take the robot.
-    pub fn forget_dead(&mut self, control: &ControlBlock, pids: &mut [u32]) {
-        for (i, pid) in pids.iter_mut().enumerate() {
-            if self.joined[i] && !super::procs::alive(*pid) {
+    pub fn forget_dead(&mut self, control: &ControlBlock, agents: &mut [Option<AgentProc>]) {
+        for (i, agent) in agents.iter_mut().enumerate() {
+            if self.joined[i] && !agent.as_ref().is_some_and(|a| a.alive()) {
                 tracing::warn!(
                     robot = i + 1,
-                    pid = *pid,
+                    pid = agent.as_ref().map(|a| a.pid()),
                     "a joined agent died before the start"
                 );
                 self.joined[i] = false;
-                *pid = 0;
+                *agent = None;
                 control.release_slot(i);
             } else if !self.joined[i] && control.join_state(i) == join::REFUSED {
-                // A refused agent that died before freeing its slot.
-                let pid = control.agent_pid(i);
-                if !super::procs::alive(pid) {
+                // A refused agent that died before freeing its slot. Only looked at, never
+                // signalled: the pid is the slot's claim.
+                if !procs::alive(control.agent_pid(i)) {
                     control.release_slot(i);
                 }
             }
@@ -77,12 +111,21 @@ impl Desk {
         self.joined.iter().all(|&j| j)
     }
 
-    pub fn missing_report(&self, waited: Duration) -> String {
+    pub fn missing_report(&self, control: &ControlBlock, waited: Duration) -> String {
         let missing: Vec<String> = (0..self.joined.len())
             .filter(|&i| !self.joined[i])
-            .map(|i| match &self.refused[i] {
-                Some(r) => format!("{} (refused: {r})", i + 1),
-                None => (i + 1).to_string(),
+            .map(|i| {
+                let state = control.join_state(i);
+                match &self.refused[i] {
+                    Some(r) => format!("{} (refused: {r})", i + 1),
+                    None if state > join::REFUSED => {
+                        format!(
+                            "{} (its slot holds join state {state}, no state of the protocol)",
+                            i + 1
+                        )
+                    }
+                    None => (i + 1).to_string(),
+                }
             })
             .collect();
         format!(

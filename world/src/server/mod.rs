@@ -20,6 +20,13 @@
 //! - A command is taken only if its agent's slot says it answered this tick, so the commands
 //!   the session applies are exactly one per live robot per tick, in robot-id order: the same
 //!   inputs as the in-process oracle, hence the same digest.
+//! - The control block is agent-writable, so the world reads it as untrusted input (see
+//!   [`protocol::control`]'s "Trust"): the layout is its own copy, a pid is believed only once
+//!   it checks out ([`procs::AgentProc`]), and a slot holding what no agent of the protocol
+//!   writes (a join state other than accepted, another pid than the one accepted, a tick the
+//!   world has not reached) fails its robot as [`LossCause::CorruptSlot`], with the value in
+//!   the log. A forged end or a replaced path cannot stop the run; a truncation through the
+//!   path fails.
 //!
 //! Issue 5 (faults) plugs in at [`ShmTransport::before_exchange`] and at the two places
 //! marked "fault hooks" (loss detection, slot release for a restarted agent); issue 6
@@ -41,7 +48,7 @@ use protocol::{Command, ControllerParams, SNAPSHOT_BYTES, SensorFrame, services}
 use crate::latency::{AgentSample, LatencyRecorder, LatencySummary};
 use crate::session::{LossCause, RobotLoss, Transport, TransportError};
 
-pub use procs::{monotonic_ns, raise_fd_limit};
+pub use procs::{AgentProc, monotonic_ns, raise_fd_limit};
 
 /// How often a waiting world looks for dead agents among the missing ones.
 pub const SLICE: Duration = Duration::from_millis(10);
@@ -109,7 +116,11 @@ pub struct ShmTransport {
     control: ControlBlock,
     run: String,
     robots: usize,
-    pids: Vec<u32>,
+    /// Per robot: its agent, once its claimed pid checked out.
+    agents: Vec<Option<AgentProc>>,
+    /// Per robot: why its slot or its new agent did not check out outside an exchange (a
+    /// respawn), reported as a loss at the next exchange.
+    corrupt: Vec<Option<String>>,
     options: ServerOptions,
     logged: Vec<Logged>,
     finished: bool,
@@ -194,7 +205,8 @@ impl ShmTransport {
             control,
             run: run.to_string(),
             robots: robots as usize,
-            pids: vec![0; robots as usize],
+            agents: (0..robots).map(|_| None).collect(),
+            corrupt: vec![None; robots as usize],
             options,
             logged: vec![Logged::default(); robots as usize],
             finished: false,
@@ -211,15 +223,37 @@ impl ShmTransport {
         self.robots
     }
 
-    /// The pid of robot index `i`'s agent (0 before it joined). Fault injection signals it.
+    /// The pid of robot index `i`'s agent while it lives (0 before it joined and once it
+    /// exited, so that no signal reaches whoever gets the pid next). Fault injection signals
+    /// it.
     pub fn agent_pid(&self, i: usize) -> u32 {
-        self.pids[i]
+        self.agents[i]
+            .as_ref()
+            .filter(|a| a.alive())
+            .map_or(0, |a| a.pid())
     }
 
-    /// Fault hook: a restarted agent took over robot index `i`.
+    /// Fault hook: a restarted agent, whose slot claims `pid`, took over robot index `i`. A
+    /// claim that does not check out fails the robot at the next exchange.
     pub fn set_agent_pid(&mut self, i: usize, pid: u32) {
-        self.pids[i] = pid;
         self.logged[i] = Logged::default();
+        match join::check_claim(
+            &self.control,
+            &self.agents,
+            i,
+            protocol::PROTOCOL_VERSION,
+            pid,
+        ) {
+            Ok(agent) => {
+                self.agents[i] = Some(agent);
+                self.corrupt[i] = None;
+            }
+            Err(reason) => {
+                tracing::warn!(robot = i + 1, pid, "the new agent is refused: {reason}");
+                self.agents[i] = None;
+                self.corrupt[i] = Some(reason);
+            }
+        }
     }
 
     /// The run's control block, for fault hooks that re-run the join handshake of one robot.
@@ -235,7 +269,7 @@ impl ShmTransport {
         let deadline = Instant::now() + self.options.join_timeout;
         loop {
             let bell = self.control.world_bell();
-            if desk.serve(&self.control, &mut self.pids) {
+            if desk.serve(&self.control, &mut self.agents) {
                 self.control.ring();
             }
             if desk.all_joined() {
@@ -247,7 +281,7 @@ impl ShmTransport {
             let now = Instant::now();
             if now >= deadline {
                 return Err(ServerError::Join(
-                    desk.missing_report(self.options.join_timeout),
+                    desk.missing_report(&self.control, self.options.join_timeout),
                 ));
             }
             if self
@@ -255,7 +289,7 @@ impl ShmTransport {
                 .wait_world_bell(bell, (deadline - now).min(SLICE * 10))
                 == Wake::TimedOut
             {
-                desk.forget_dead(&self.control, &mut self.pids);
+                desk.forget_dead(&self.control, &mut self.agents);
             }
         }
         tracing::info!(robots = self.robots, "every agent joined");
@@ -267,15 +301,37 @@ impl ShmTransport {
     /// resources through iceoryx2 once they are gone.
     pub fn finish(mut self) {
         self.finished = true;
+        self.warn_if_replaced();
         self.control.set_phase(control::phase::ENDED);
         self.await_agents_gone();
     }
 
     fn await_agents_gone(&self) {
         let until = Instant::now() + LEAVE_GRACE;
-        while Instant::now() < until && self.pids.iter().any(|&p| p != 0 && procs::alive(p)) {
+        while Instant::now() < until && self.agents.iter().flatten().any(|a| a.alive()) {
             std::thread::sleep(Duration::from_millis(5));
         }
+    }
+
+    fn warn_if_replaced(&self) {
+        if !self.control.still_published() {
+            tracing::warn!(
+                path = %self.control.path().display(),
+                "the control block's path was replaced or removed during the run: the world \
+                 served on through its own mapping, but new agents could not find it"
+            );
+        }
+    }
+
+    /// Why robot index `i`'s slot cannot be an answer to tick `tick` from the agent the world
+    /// accepted; `None` when it may be.
+    fn slot_fault(&self, i: usize, tick: u64) -> Option<String> {
+        slot_fault(
+            &self.control,
+            i,
+            self.agents[i].as_ref().map(|a| a.pid()),
+            tick,
+        )
     }
 
     /// Issue 6: measure latencies from now on (see [`crate::latency`]). Only timestamps the
@@ -454,6 +510,55 @@ impl ShmTransport {
     }
 }
 
+impl ShmTransport {
+    fn corrupt_loss(&self, i: usize, tick: u64, reason: &str, since: Option<Instant>) -> RobotLoss {
+        tracing::warn!(
+            robot = i + 1,
+            tick,
+            "robot {} fails: its slot in the control block is corrupt: {reason}",
+            i + 1
+        );
+        RobotLoss {
+            robot: i as u32 + 1,
+            cause: LossCause::CorruptSlot,
+            detection_ms: since.map(|s| s.elapsed().as_secs_f64() * 1e3),
+        }
+    }
+}
+
+/// Why robot index `i`'s slot, as it stands, cannot come from the agent the world accepted
+/// (pid `accepted`) during tick `tick`: a join state other than accepted, another pid, or an
+/// arrival at a tick the world has not reached. `None` when it may.
+pub fn slot_fault(
+    control: &ControlBlock,
+    i: usize,
+    accepted: Option<u32>,
+    tick: u64,
+) -> Option<String> {
+    let state = control.join_state(i);
+    if state != control::join::ACCEPTED {
+        return Some(format!(
+            "join state {state} where the world accepted the agent ({})",
+            control::join::ACCEPTED
+        ));
+    }
+    let pid = control.agent_pid(i);
+    if let Some(accepted) = accepted
+        && pid != accepted
+    {
+        return Some(format!(
+            "agent pid {pid} where the world accepted pid {accepted}"
+        ));
+    }
+    let arrived = control.arrived(i);
+    if arrived != u64::MAX && arrived > tick {
+        return Some(format!(
+            "arrived at tick {arrived} while the world is at tick {tick}"
+        ));
+    }
+    None
+}
+
 impl Transport for ShmTransport {
     fn name(&self) -> &'static str {
         "shm"
@@ -477,13 +582,19 @@ impl Transport for ShmTransport {
         live: &[bool],
         commands: &mut [Command],
     ) -> Result<Vec<RobotLoss>, TransportError> {
-        let mut pending: Vec<usize> = (0..self.robots).filter(|&i| live[i]).collect();
+        let mut losses = Vec::new();
+        let mut pending: Vec<usize> = Vec::with_capacity(self.robots);
+        for i in (0..self.robots).filter(|&i| live[i]) {
+            match self.corrupt[i].take() {
+                Some(reason) => losses.push(self.corrupt_loss(i, tick, &reason, None)),
+                None => pending.push(i),
+            }
+        }
         let measuring = self.latency.is_some();
         let out = self.send_frames(tick, frames, live, true)?;
         self.outgoing = None;
         let first_publish_ns = out.first_publish_ns;
         let published = Instant::now();
-        let mut losses = Vec::new();
         let mut answered = Vec::with_capacity(pending.len());
         // Issue 6: when the world saw the last arrival (one clock read per look, not per
         // robot).
@@ -491,13 +602,17 @@ impl Transport for ShmTransport {
         loop {
             let bell = self.control.world_bell();
             let seen = answered.len();
-            pending.retain(|&i| {
-                let done = self.control.arrived(i) == tick;
-                if done {
+            let mut still = Vec::with_capacity(pending.len());
+            for &i in &pending {
+                if let Some(reason) = self.slot_fault(i, tick) {
+                    losses.push(self.corrupt_loss(i, tick, &reason, Some(published)));
+                } else if self.control.arrived(i) == tick {
                     answered.push(i);
+                } else {
+                    still.push(i);
                 }
-                !done
-            });
+            }
+            pending = still;
             if answered.len() > seen {
                 // Taken at once: the agents of the first doorbell groups answered while the
                 // world was still stepping, and draining them now keeps their share of the
@@ -531,12 +646,12 @@ impl Transport for ShmTransport {
             let slice = SLICE.min(self.options.deadline - waited);
             if self.control.wait_world_bell(bell, slice) == Wake::TimedOut {
                 // Fault hook: dead agents.
-                let pids = &self.pids;
+                let agents = &self.agents;
                 pending.retain(|&i| {
-                    if procs::alive(pids[i]) {
+                    let Some(agent) = agents[i].as_ref().filter(|a| !a.alive()) else {
                         return true;
-                    }
-                    tracing::warn!(robot = i + 1, tick, pid = pids[i], "agent died");
+                    };
+                    tracing::warn!(robot = i + 1, tick, pid = agent.pid(), "agent died");
                     losses.push(RobotLoss {
                         robot: i as u32 + 1,
                         cause: LossCause::Died,
@@ -565,6 +680,7 @@ impl Drop for ShmTransport {
     fn drop(&mut self) {
         if !self.finished {
             // An error or a panic: tell the agents at once instead of letting them time out.
+            self.warn_if_replaced();
             self.control.set_phase(control::phase::ABORTED);
             self.await_agents_gone();
         }
@@ -615,4 +731,112 @@ fn create_commands(
         .buffer_size(4)
         .create()
         .map_err(ipc_err(&format!("subscriber of {name}")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+    use protocol::control::layout;
+    use std::os::unix::fs::FileExt;
+
+    fn block(name: &str, robots: u32) -> ControlBlock {
+        let path = std::path::PathBuf::from(format!(
+            "/dev/shm/chainsim_unit{name}{}.control",
+            std::process::id()
+        ));
+        ControlBlock::create(&path, name, robots, 1, &ControllerParams::default()).unwrap()
+    }
+
+    /// Writes `bytes` at `at` in the block, as any agent could.
+    fn scribble(control: &ControlBlock, at: usize, bytes: &[u8]) {
+        std::fs::OpenOptions::new()
+            .write(true)
+            .open(control.path())
+            .unwrap()
+            .write_all_at(bytes, at as u64)
+            .unwrap();
+    }
+
+    #[test]
+    fn a_slot_is_corrupt_only_when_no_agent_could_have_written_it() {
+        let control = block("slotfault", 2);
+        let me = std::process::id();
+        control
+            .request_join(0, protocol::PROTOCOL_VERSION, me)
+            .unwrap();
+        control.accept(0);
+        assert_eq!(
+            slot_fault(&control, 0, Some(me), 5),
+            None,
+            "not arrived yet"
+        );
+        control.arm(5, 1);
+        control.arrive(0, 5);
+        assert_eq!(slot_fault(&control, 0, Some(me), 5), None);
+        let why = slot_fault(&control, 0, Some(me + 1), 5).unwrap();
+        assert!(why.contains(&format!(
+            "agent pid {me} where the world accepted pid {}",
+            me + 1
+        )));
+        control.arrive(0, 9);
+        let why = slot_fault(&control, 0, Some(me), 5).unwrap();
+        assert!(
+            why.contains("arrived at tick 9 while the world is at tick 5"),
+            "{why}"
+        );
+        let why = slot_fault(&control, 1, None, 5).unwrap();
+        assert!(why.contains("join state 0"), "{why}");
+    }
+
+    #[test]
+    fn a_claimed_pid_must_check_out_before_the_desk_accepts_it() {
+        let control = block("desk", 2);
+        let mut agents: Vec<Option<AgentProc>> = vec![None, None];
+        let mut desk = join::Desk::new(2);
+        // Robot 1 claims the world's own pid, robot 2 the init process's.
+        control
+            .request_join(0, protocol::PROTOCOL_VERSION, std::process::id())
+            .unwrap();
+        control
+            .request_join(1, protocol::PROTOCOL_VERSION, 1)
+            .unwrap();
+        assert!(desk.serve(&control, &mut agents));
+        assert_eq!(control.join_state(0), control::join::REFUSED);
+        assert_eq!(control.join_state(1), control::join::REFUSED);
+        assert!(
+            control.refusal(1).contains("pid 1"),
+            "{}",
+            control.refusal(1)
+        );
+        assert!(agents.iter().all(Option::is_none));
+        let report = desk.missing_report(&control, Duration::from_secs(1));
+        assert!(report.contains("2 of 2 robots have no agent"), "{report}");
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+        /// The world's reads of slots full of arbitrary bytes (join desk, slot checks, loss
+        /// reports): never a panic, never an accepted pid that did not check out.
+        #[test]
+        fn the_world_survives_arbitrary_slots(
+            garbage in proptest::collection::vec(any::<u8>(), 3 * layout::SLOT_BYTES),
+            tick in any::<u64>(),
+        ) {
+            let control = block("fuzzslots", 3);
+            scribble(&control, layout::SLOTS, &garbage);
+            let mut agents: Vec<Option<AgentProc>> = vec![None, None, None];
+            let mut desk = join::Desk::new(3);
+            desk.serve(&control, &mut agents);
+            desk.forget_dead(&control, &mut agents);
+            let _ = desk.missing_report(&control, Duration::from_secs(1));
+            for (i, a) in agents.iter().enumerate() {
+                // Nothing in this test holds the block but the world itself.
+                prop_assert!(a.is_none(), "robot {} accepted pid {:?}", i + 1, a);
+                let _ = slot_fault(&control, i, Some(std::process::id()), tick);
+                let _ = slot_fault(&control, i, None, tick);
+            }
+        }
+    }
 }

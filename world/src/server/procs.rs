@@ -1,6 +1,10 @@
 //! Process facts the server needs: whether an agent still lives, the shared clock, and the
 //! open-file limit.
 
+use std::os::fd::{AsRawFd, FromRawFd, OwnedFd, RawFd};
+
+use protocol::control::ControlBlock;
+
 /// Whether process `pid` is alive. A zombie counts as dead: it will never answer again, and
 /// the world is not its parent, so it may stay a zombie until its parent reaps it.
 pub fn alive(pid: u32) -> bool {
@@ -14,6 +18,69 @@ pub fn alive(pid: u32) -> bool {
             .and_then(|(_, rest)| rest.trim_start().chars().next())
             .is_some_and(|state| state != 'Z' && state != 'X'),
         Err(_) => false,
+    }
+}
+
+/// An agent process the world accepted, pinned by a pidfd.
+///
+/// The pid comes from the agent's slot, which any process of the run can write. So the world
+/// takes it only for a live process, not the world itself, that has this run's control block
+/// open ([`ControlBlock::held_by`]: every agent has it from its join to its exit, and no
+/// bystander does). The pidfd is opened first and checked last, so the process that was
+/// looked at is the one it pins; from then on liveness is read from the pidfd, which a reused
+/// pid cannot fool. Signals still go by pid (`kill`): between a liveness check and a signal,
+/// the agent would have to exit and be reaped and its pid be reused.
+#[derive(Debug)]
+pub struct AgentProc {
+    pid: u32,
+    pidfd: OwnedFd,
+}
+
+impl AgentProc {
+    /// The agent claiming to be process `pid`, if that claim holds (see the type).
+    pub fn verify(pid: u32, control: &ControlBlock) -> Result<AgentProc, String> {
+        if pid == 0 {
+            return Err("its slot names no pid".into());
+        }
+        if pid == std::process::id() || pid > i32::MAX as u32 {
+            return Err(format!("its slot names pid {pid}, which no agent can have"));
+        }
+        // SAFETY: pidfd_open takes a pid and flags; the result is checked and then owned.
+        let fd = unsafe { libc::syscall(libc::SYS_pidfd_open, pid as libc::pid_t, 0) };
+        if fd < 0 {
+            return Err(format!(
+                "its slot names pid {pid}: {}",
+                std::io::Error::last_os_error()
+            ));
+        }
+        // SAFETY: a fresh descriptor nobody else owns.
+        let pidfd = unsafe { OwnedFd::from_raw_fd(fd as RawFd) };
+        let agent = AgentProc { pid, pidfd };
+        if !control.held_by(pid) {
+            return Err(format!(
+                "its slot names pid {pid}, a process without this run's control block open"
+            ));
+        }
+        if !agent.alive() {
+            return Err(format!("its slot names pid {pid}, which has exited"));
+        }
+        Ok(agent)
+    }
+
+    pub fn pid(&self) -> u32 {
+        self.pid
+    }
+
+    /// Whether the pinned process has not exited yet (a zombie has).
+    pub fn alive(&self) -> bool {
+        let mut p = libc::pollfd {
+            fd: self.pidfd.as_raw_fd(),
+            events: libc::POLLIN,
+            revents: 0,
+        };
+        // SAFETY: poll on one pollfd we own, without waiting.
+        let r = unsafe { libc::poll(&mut p, 1, 0) };
+        r == 0
     }
 }
 
@@ -43,9 +110,58 @@ pub fn raise_fd_limit() -> std::io::Result<u64> {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
     #[test]
     fn this_process_lives_and_pid_zero_does_not() {
         assert!(super::alive(std::process::id()));
         assert!(!super::alive(0));
+    }
+
+    /// A process that does not hold the control block is no agent, nor is the world, nor a
+    /// pid out of range; a process that holds it is, until it exits.
+    #[test]
+    fn only_a_live_holder_of_the_block_is_an_agent() {
+        use protocol::control::ControlBlock;
+        let path = std::path::PathBuf::from(format!(
+            "/dev/shm/chainsim_unitprocs{}.control",
+            std::process::id()
+        ));
+        let control = ControlBlock::create(&path, "procs", 1, 1, &Default::default()).unwrap();
+        for pid in [0, std::process::id(), u32::MAX, 1] {
+            assert!(AgentProc::verify(pid, &control).is_err(), "pid {pid}");
+        }
+        let mut bystander = std::process::Command::new("sleep")
+            .arg("5")
+            .spawn()
+            .unwrap();
+        let why = AgentProc::verify(bystander.id(), &control).unwrap_err();
+        assert!(why.contains("without this run's control block"), "{why}");
+        let _ = bystander.kill();
+        let _ = bystander.wait();
+        // A child that opened the block through the path (the shell keeps it open on fd 3),
+        // and says so.
+        let mut agent = std::process::Command::new("sh")
+            .arg("-c")
+            .arg(format!("exec 3<{}; echo open; read _", path.display()))
+            .stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut line = String::new();
+        std::io::BufRead::read_line(
+            &mut std::io::BufReader::new(agent.stdout.take().unwrap()),
+            &mut line,
+        )
+        .unwrap();
+        assert_eq!(line, "open\n");
+        let proc = AgentProc::verify(agent.id(), &control).unwrap();
+        assert!(proc.alive());
+        drop(agent.stdin.take());
+        agent.wait().unwrap();
+        assert!(
+            !proc.alive(),
+            "a reaped agent is dead, whoever gets its pid next"
+        );
     }
 }
