@@ -537,11 +537,12 @@ impl ControlBlock {
         }
         Self::remove_stale(path)?;
         let len = layout::len(robots as usize);
+        let secret = secret()?;
         let file = memfd(&memfd_name(path))?;
         file.set_len(len as u64)?;
         lock(&file, libc::LOCK_EX | libc::LOCK_NB)?;
+        // Nothing fails between the mapping and the value that unmaps it when dropped.
         let ptr = map(&file, len)?;
-        let secret = secret()?;
         let commitment = *blake3::hash(&secret).as_bytes();
         let mut run_id = [0u8; 64];
         let id = run.as_bytes();
@@ -725,7 +726,9 @@ impl ControlBlock {
                 "header says {robots} robots, at most {MAX_ROBOTS} fit"
             )));
         }
-        if slots_off % 64 != 0 || slot_size % 64 != 0 || (slot_size as usize) < size_of::<Frozen>()
+        if !slots_off.is_multiple_of(64)
+            || !slot_size.is_multiple_of(64)
+            || (slot_size as usize) < size_of::<Frozen>()
         {
             return Err(corrupt(format!(
                 "header gives slots at offset {slots_off}, {slot_size} bytes each: not \
@@ -1236,10 +1239,7 @@ mod tests {
         let agent = ControlBlock::open(&p).unwrap();
         assert!(agent.compatible());
         assert!(agent.world_alive());
-        assert!(
-            world.held_by(std::process::id()) == false,
-            "never the world itself"
-        );
+        assert!(!world.held_by(std::process::id()), "never the world itself");
         assert_eq!(
             (agent.robots(), agent.run_seed(), agent.run_id()),
             (3, 9, "stale".into())
@@ -1522,7 +1522,7 @@ mod tests {
 
     /// Header fields: usually plausible, sometimes anything.
     fn field(plausible: u32) -> impl Strategy<Value = u32> {
-        prop_oneof![3 => Just(plausible), 1 => 0u32..70, 1 => any::<u32>()]
+        prop_oneof![6 => Just(plausible), 1 => 0u32..70, 1 => any::<u32>()]
     }
 
     proptest! {
@@ -1533,7 +1533,8 @@ mod tests {
         #[test]
         fn open_survives_arbitrary_blocks(
             mut bytes in proptest::collection::vec(any::<u8>(), 0..layout::len(6) + 200),
-            plant in any::<bool>(),
+            plant in prop_oneof![4 => Just(true), 1 => Just(false)],
+            bools in any::<[bool; 4]>(),
             seal in prop_oneof![4 => Just(true), 1 => Just(false)],
             protocol in field(PROTOCOL_VERSION),
             robots in field(3),
@@ -1553,6 +1554,8 @@ mod tests {
                 put(offset_of!(Header, slots_offset), &offset.to_ne_bytes());
                 put(offset_of!(Header, slot_size), &size.to_ne_bytes());
                 put(offset_of!(Header, bell_group), &bell_group.to_ne_bytes());
+                let variant = offset_of!(Header, params) + offset_of!(ControllerParams, variant);
+                put(variant, &bools.map(u8::from));
             }
             let (_f, p) = memfd_with(&bytes, seal);
             match ControlBlock::open(&p) {

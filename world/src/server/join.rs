@@ -118,6 +118,10 @@ impl Desk {
                 let state = control.join_state(i);
                 match &self.refused[i] {
                     Some(r) => format!("{} (refused: {r})", i + 1),
+                    None if state == join::ACCEPTED => format!(
+                        "{} (its slot says accepted, but the world accepted no agent for it)",
+                        i + 1
+                    ),
                     None if state > join::REFUSED => {
                         format!(
                             "{} (its slot holds join state {state}, no state of the protocol)",
