@@ -19,7 +19,7 @@ use std::collections::HashSet;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
@@ -35,7 +35,8 @@ use store::{Manifest, Params, Row, RunKey, Session};
 pub struct BatchArgs {
     #[command(flatten)]
     pub scenario: ScenarioArgs,
-    /// Number of seeds, consecutive from `--seed`.
+    /// Number of seeds, consecutive from `--seed` (seeds times sweep values: at most 100000,
+    /// `MAX_RUNS`).
     #[arg(long, default_value_t = 50)]
     pub runs: u64,
     /// First seed of `--runs`.
@@ -44,8 +45,10 @@ pub struct BatchArgs {
     /// Explicit seeds instead of `--runs`/`--seed`, e.g. `--seeds 1,7,42`.
     #[arg(long, value_delimiter = ',', conflicts_with_all = ["runs", "seed"])]
     pub seeds: Vec<u64>,
-    /// Runs at once (threads for inproc; each shm run also starts its own agent processes).
-    #[arg(long, default_value_t = 1)]
+    /// Runs at once (threads for inproc; each shm run also starts its own agent processes);
+    /// 1 to 64 (`MAX_JOBS`).
+    #[arg(long, default_value_t = 1,
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=MAX_JOBS as u64))]
     pub jobs: usize,
     #[arg(long, value_enum, default_value_t = TransportKind::Inproc)]
     pub transport: TransportKind,
@@ -62,6 +65,14 @@ pub struct BatchArgs {
 }
 
 type BoxError = Box<dyn std::error::Error + Send + Sync>;
+
+/// The most runs one invocation plans (seeds times sweep values). Checked before anything is
+/// planned, so that a typo (`--runs 18446744073709551615`) is an error at once rather than
+/// gigabytes of plan; a resume may add up to as many again.
+pub const MAX_RUNS: u64 = 100_000;
+/// The most runs at once: each is a thread, and with `--transport shm` a world and one
+/// process per robot.
+pub const MAX_JOBS: usize = 64;
 
 /// A parsed `--sweep`.
 #[derive(Clone, Debug)]
@@ -149,8 +160,32 @@ impl Sweep {
     }
 }
 
-/// The seeds a command asks for, in order.
-fn seeds(args: &BatchArgs) -> Result<Vec<u64>, BoxError> {
+/// The seeds a command asks for, in order, for a batch of `values` sweep values (1 without a
+/// sweep): at most [`MAX_RUNS`] runs in all.
+fn seeds(args: &BatchArgs, values: usize) -> Result<Vec<u64>, BoxError> {
+    let count = if args.seeds.is_empty() {
+        args.runs
+    } else {
+        args.seeds.len() as u64
+    };
+    let total = count.saturating_mul(values as u64);
+    if total > MAX_RUNS {
+        let asked = if args.seeds.is_empty() {
+            format!("--runs {}", args.runs)
+        } else {
+            format!("{} --seeds", args.seeds.len())
+        };
+        let swept = if values > 1 {
+            format!(" times {values} sweep values: {total} runs,")
+        } else {
+            ":".to_string()
+        };
+        return Err(format!(
+            "{asked}{swept} more than the {MAX_RUNS} runs (MAX_RUNS) one invocation may plan; \
+             split the batch (a resume with more seeds adds to the folder)"
+        )
+        .into());
+    }
     let seeds: Vec<u64> = if args.seeds.is_empty() {
         if args.runs == 0 {
             return Err("--runs must be at least 1".into());
@@ -221,12 +256,13 @@ struct Job {
     sweep_value: Option<f64>,
     /// `seed 3` or `rab.range=1.2 seed 3`, for progress lines.
     label: String,
-    args: ScenarioArgs,
+    /// Index of the run's arguments among the batch's configurations.
+    config: usize,
 }
 
 /// Tells the user once about each stop stage reached (`told` counts the stages told).
 fn announce(told: &mut usize, in_flight: usize, say: &dyn Fn(String)) {
-    let signals = SIGNALS.load(Ordering::SeqCst);
+    let signals = crate::signals::count();
     if signals >= 1 && *told < 1 {
         *told = 1;
         say(format!(
@@ -242,40 +278,19 @@ fn announce(told: &mut usize, in_flight: usize, say: &dyn Fn(String)) {
 /// A run's outcome, sent from its thread to the main thread, which alone writes records.
 struct Finished(usize, Result<Box<RunResult>, String>);
 
-/// Signals received; the handler only counts, everything else reads the count.
-static SIGNALS: AtomicUsize = AtomicUsize::new(0);
-/// Set on the second signal: running sessions poll it once per tick.
-static ABORT: AtomicBool = AtomicBool::new(false);
-
-extern "C" fn on_signal(_: nix::libc::c_int) {
-    if SIGNALS.fetch_add(1, Ordering::SeqCst) >= 1 {
-        ABORT.store(true, Ordering::SeqCst);
-    }
-}
-
-fn install_signal_handlers() {
-    use nix::sys::signal::{SaFlags, SigAction, SigHandler, SigSet, Signal, sigaction};
-    let action = SigAction::new(
-        SigHandler::Handler(on_signal),
-        SaFlags::SA_RESTART,
-        SigSet::empty(),
-    );
-    for sig in [Signal::SIGINT, Signal::SIGTERM] {
-        // SAFETY: the handler only touches atomics, which is async-signal-safe.
-        if let Err(e) = unsafe { sigaction(sig, &action) } {
-            tracing::warn!("cannot install a {sig} handler: {e}");
-        }
-    }
-}
-
-fn run_one(job: &Job, transport: TransportKind, stop: &AtomicBool) -> Result<RunResult, String> {
+fn run_one(
+    job: &Job,
+    args: &ScenarioArgs,
+    transport: TransportKind,
+    stop: &AtomicBool,
+) -> Result<RunResult, String> {
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match transport {
         TransportKind::Inproc => {
-            crate::run::run_inproc(&job.args, job.seed, stop).map_err(|e| e.to_string())
+            crate::run::run_inproc(args, job.seed, stop).map_err(|e| e.to_string())
         }
         // A fresh run id per run, so parallel runs never share iceoryx2 services.
         TransportKind::Shm => {
-            crate::shm::run_shm(&job.args, job.seed, None, stop).map_err(|e| e.to_string())
+            crate::shm::run_shm(args, job.seed, None, stop).map_err(|e| e.to_string())
         }
     }));
     match outcome {
@@ -313,15 +328,13 @@ pub fn main(args: BatchArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
 }
 
 fn batch(args: BatchArgs) -> Result<ExitCode, BoxError> {
-    if args.jobs == 0 {
-        return Err("--jobs must be at least 1".into());
-    }
     let sweep = args
         .sweep
         .as_deref()
         .map(|s| Sweep::parse(s, &args.scenario))
         .transpose()?;
-    let seeds = seeds(&args)?;
+    let seeds = seeds(&args, sweep.as_ref().map_or(1, |s| s.values.len()))?;
+    protocol::args::check_output_dir("--out", &args.out)?;
     let params = params(&args, sweep.as_ref())?;
 
     // Every configuration is checked before anything runs, so a bad value fails at once
@@ -385,24 +398,26 @@ fn batch(args: BatchArgs) -> Result<ExitCode, BoxError> {
             dir.join(store::RUNS_JSONL).display()
         );
     }
-    for s in &seeds {
-        if !manifest.seeds.contains(s) {
-            manifest.seeds.push(*s);
-        }
-    }
+    let known: HashSet<u64> = manifest.seeds.iter().copied().collect();
+    manifest
+        .seeds
+        .extend(seeds.iter().filter(|s| !known.contains(s)));
     if let Some(sw) = &sweep {
-        for (raw, _) in &sw.values {
-            if !manifest.sweep_values.contains(raw) {
-                manifest.sweep_values.push(raw.clone());
-            }
-        }
+        let known: HashSet<String> = manifest.sweep_values.iter().cloned().collect();
+        manifest.sweep_values.extend(
+            sw.values
+                .iter()
+                .map(|(raw, _)| raw)
+                .filter(|raw| !known.contains(*raw))
+                .cloned(),
+        );
     }
 
     let done: HashSet<RunKey> = rows.iter().map(Row::key).collect();
     let mut jobs = Vec::new();
     let mut already = 0usize;
     for &seed in &seeds {
-        for (sv, a) in &configs {
+        for (config, (sv, _)) in configs.iter().enumerate() {
             let key = RunKey::new(sv.as_ref().map(|(_, v)| *v), seed);
             if done.contains(&key) {
                 already += 1;
@@ -416,7 +431,7 @@ fn batch(args: BatchArgs) -> Result<ExitCode, BoxError> {
                 seed,
                 sweep_value: sv.as_ref().map(|(_, v)| *v),
                 label,
-                args: a.clone(),
+                config,
             });
         }
     }
@@ -474,7 +489,7 @@ fn batch(args: BatchArgs) -> Result<ExitCode, BoxError> {
         ));
     }
 
-    install_signal_handlers();
+    crate::signals::stop_on_signals();
     let started = Instant::now();
     let drain = AtomicBool::new(false);
     let mut recorded = 0usize;
@@ -489,13 +504,14 @@ fn batch(args: BatchArgs) -> Result<ExitCode, BoxError> {
         let mut in_flight = 0usize;
         let mut told = 0usize;
         loop {
-            let signals = SIGNALS.load(Ordering::SeqCst);
-            let draining = signals > 0 || drain.load(Ordering::SeqCst);
+            let draining = crate::signals::count() > 0 || drain.load(Ordering::SeqCst);
             while !draining && in_flight < args.jobs && next < jobs.len() {
                 let (i, tx, job) = (next, tx.clone(), &jobs[next]);
+                let run_args = &configs[job.config].1;
                 let transport = args.transport;
                 scope.spawn(move || {
-                    let r = run_one(job, transport, &ABORT).map(Box::new);
+                    let r =
+                        run_one(job, run_args, transport, crate::signals::abandon()).map(Box::new);
                     let _ = tx.send(Finished(i, r));
                 });
                 bar.set_message(job.label.clone());
@@ -557,7 +573,7 @@ fn batch(args: BatchArgs) -> Result<ExitCode, BoxError> {
     bar.finish_and_clear();
 
     let wall = started.elapsed().as_secs_f64();
-    let interrupted = SIGNALS.load(Ordering::SeqCst) > 0 || drain.load(Ordering::SeqCst);
+    let interrupted = crate::signals::count() > 0 || drain.load(Ordering::SeqCst);
     let left = jobs.len() - recorded - failures.len();
     {
         let s = &mut manifest.sessions[session_index];
@@ -585,7 +601,7 @@ fn batch(args: BatchArgs) -> Result<ExitCode, BoxError> {
     }
     if left > 0 {
         eprintln!("batch: stopped with {left} runs to do; rerun the same command to resume");
-        return Ok(ExitCode::from(130));
+        return Ok(crate::signals::interrupted_exit_code());
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -626,11 +642,11 @@ mod tests {
     #[test]
     fn seeds_are_consecutive_from_seed_or_explicit() {
         let a = parse(&["--out", "x", "--runs", "3", "--seed", "10"]);
-        assert_eq!(seeds(&a).unwrap(), [10, 11, 12]);
+        assert_eq!(seeds(&a, 1).unwrap(), [10, 11, 12]);
         let a = parse(&["--out", "x", "--seeds", "5,1,9"]);
-        assert_eq!(seeds(&a).unwrap(), [5, 1, 9]);
+        assert_eq!(seeds(&a, 1).unwrap(), [5, 1, 9]);
         let a = parse(&["--out", "x", "--seeds", "5,5"]);
-        assert!(seeds(&a).is_err());
+        assert!(seeds(&a, 1).is_err());
         assert!(
             Wrap::try_parse_from(["batch", "--out", "x", "--seeds", "1", "--runs", "2"]).is_err()
         );
@@ -679,5 +695,35 @@ mod tests {
         assert!(Sweep::parse("rab.range", &a.scenario).is_err());
         let a = parse(&["--out", "x", "--robots", "30"]);
         assert!(Sweep::parse("robots=20,30", &a.scenario).is_err());
+    }
+
+    #[test]
+    fn runs_and_jobs_are_bounded_before_anything_is_planned() {
+        let a = parse(&["--out", "x", "--runs", "18446744073709551615"]);
+        let e = seeds(&a, 1).unwrap_err().to_string();
+        assert!(
+            e.contains("--runs 18446744073709551615:") && e.contains("100000 runs (MAX_RUNS)"),
+            "{e}"
+        );
+        let a = parse(&["--out", "x", "--runs", "100000"]);
+        assert_eq!(seeds(&a, 1).unwrap().len(), 100_000);
+        let e = seeds(&a, 2).unwrap_err().to_string();
+        assert!(e.contains("times 2 sweep values: 200000 runs"), "{e}");
+        let a = parse(&[
+            "--out",
+            "x",
+            "--seed",
+            "18446744073709551615",
+            "--runs",
+            "2",
+        ]);
+        assert!(seeds(&a, 1).unwrap_err().to_string().contains("overflows"));
+        for jobs in ["0", "65", "100000"] {
+            let e = Wrap::try_parse_from(["batch", "--out", "x", "--jobs", jobs])
+                .err()
+                .unwrap()
+                .to_string();
+            assert!(e.contains("--jobs") && e.contains(jobs), "{e}");
+        }
     }
 }

@@ -69,8 +69,8 @@ pub struct ScenarioArgs {
     /// Behaviour variant.
     #[arg(long, value_enum, default_value_t = Variant::Reference)]
     pub variant: Variant,
-    /// Tick limit.
-    #[arg(long, default_value_t = 60_000)]
+    /// Tick limit (1 or more).
+    #[arg(long, default_value_t = 60_000, value_parser = clap::value_parser!(u64).range(1..))]
     pub max_ticks: u64,
     /// When a run ends besides the tick limit.
     #[arg(long, value_enum, default_value_t = Until::Completion)]
@@ -78,11 +78,14 @@ pub struct ScenarioArgs {
     /// What a failed robot's body becomes.
     #[arg(long, value_enum, default_value_t = OnFailure::Inert)]
     pub on_failure: OnFailure,
-    /// Threads the world senses a tick on (0: one per CPU). The run is the same bit for bit
-    /// whatever the count. One is the default: on the 2-core virtual machine handing work to a
-    /// second thread cost more than it saved (docs/latency.md), and on one thread a
-    /// distributed world sends each group of frames as soon as it has sensed it.
-    #[arg(long, value_name = "N", default_value_t = 1)]
+    /// Threads the world senses a tick on (0: one per CPU; at most 64, `World::MAX_THREADS`).
+    /// The run is the same bit for bit whatever the count. One is the default: on the 2-core
+    /// virtual machine handing work to a second thread cost more than it saved
+    /// (docs/latency.md), and on one thread a distributed world sends each group of frames as
+    /// soon as it has sensed it.
+    #[arg(long, value_name = "N", default_value_t = 1,
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new()
+              .range(0..=world::World::MAX_THREADS as u64))]
     pub world_threads: usize,
 }
 
@@ -119,22 +122,14 @@ impl From<OnFailure> for FailureMode {
 }
 
 impl ScenarioArgs {
-    /// The world's sensing threads: `--world-threads`, or one per CPU.
-    pub fn world_threads(&self) -> usize {
-        match self.world_threads {
-            0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
-            n => n,
-        }
-    }
-
-    /// A world for these arguments, sensing on [`ScenarioArgs::world_threads`] threads.
+    /// A world for these arguments, sensing on `--world-threads` threads.
     pub fn world(
         &self,
         scenario: &Scenario,
         seed: u64,
     ) -> Result<world::World, world::sim::WorldError> {
         let mut world = world::World::new(scenario, seed)?;
-        world.set_threads(self.world_threads())?;
+        world.set_threads(self.world_threads)?;
         Ok(world)
     }
 
@@ -167,5 +162,56 @@ impl ScenarioArgs {
         }
         overrides.extend(self.overrides.iter().cloned());
         Scenario::load_or_default(self.scenario.as_deref(), &overrides)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    fn refusal(argv: &[&str]) -> String {
+        match Cli::try_parse_from(std::iter::once("launch").chain(argv.iter().copied())) {
+            Ok(_) => panic!("{argv:?} was accepted"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    /// Every flag in seconds goes through `protocol::args::positive_seconds`: a clear error
+    /// naming the flag and the value, never a panic.
+    #[test]
+    fn every_seconds_flag_refuses_what_is_not_a_sane_duration() {
+        let flags: [&[&str]; 3] = [
+            &["run", "--deadline"],
+            &["soak", "--deadline"],
+            &["soak", "--run-timeout"],
+        ];
+        for flag in flags {
+            for bad in ["nan", "inf", "1e300", "-1", "0", "x"] {
+                let arg = format!("{}={bad}", flag[1]);
+                let argv = [flag[0], &arg];
+                let e = refusal(&argv);
+                assert!(
+                    e.contains(flag[1]) && e.contains(&format!("'{bad}'")),
+                    "{argv:?}: {e}"
+                );
+            }
+        }
+        assert!(Cli::try_parse_from(["launch", "soak", "--run-timeout", "86400"]).is_ok());
+    }
+
+    #[test]
+    fn tick_limits_and_threads_are_bounded() {
+        let e = refusal(&["run", "--max-ticks", "0"]);
+        assert!(e.contains("--max-ticks") && e.contains("'0'"), "{e}");
+        let e = refusal(&["batch", "--out", "x", "--world-threads", "100000"]);
+        assert!(e.contains("--world-threads") && e.contains("100000"), "{e}");
+        assert!(Cli::try_parse_from(["launch", "run", "--world-threads", "64"]).is_ok());
+        // The world enforces the limit itself, for callers without the flag.
+        let mut w = world::World::new(&Scenario::default_landmarks(), 1).unwrap();
+        let e = w.set_threads(world::World::MAX_THREADS + 1).unwrap_err();
+        assert!(e.to_string().contains("at most 64"), "{e}");
+        w.set_threads(0).unwrap();
+        assert!((1..=world::World::MAX_THREADS).contains(&w.threads()));
     }
 }

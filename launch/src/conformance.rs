@@ -71,6 +71,15 @@ pub fn main(args: ConformanceArgs) -> ExitCode {
         println!("0 passed, 0 failed");
         return ExitCode::from(2);
     }
+    if let Some(Err(e)) = args
+        .json
+        .as_deref()
+        .map(|p| protocol::args::check_output_file("--json", p))
+    {
+        eprintln!("launch conformance: {e}");
+        println!("0 passed, 0 failed");
+        return ExitCode::from(2);
+    }
     let base = Scenario::default_landmarks();
     let mut report = Report {
         tolerances: tol,

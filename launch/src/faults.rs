@@ -1,10 +1,9 @@
 //! Fault injection on the command line (`--kill`, `--hang`, `--resume`, `--chaos`,
-//! `--kill-world`, `--respawn`, `--deadline`), the in-process transport's side of it, and the
-//! launcher's orderly stop on SIGINT/SIGTERM.
+//! `--kill-world`, `--respawn`, `--deadline`) and the in-process transport's side of it.
 //!
 //! The schedule's meaning is documented once, in [`world::faults`].
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use clap::Args;
@@ -20,9 +19,11 @@ use crate::inproc::InprocTransport;
 pub struct FaultArgs {
     #[command(flatten)]
     pub flags: FaultFlags,
-    /// Seconds the world waits for an agent's answer before it declares it unresponsive.
-    #[arg(long, value_name = "SECS", default_value_t = 2.0)]
-    pub deadline: f64,
+    /// Seconds the world waits for an agent's answer before it declares it unresponsive (more
+    /// than 0, at most a day).
+    #[arg(long, value_name = "SECS", default_value = "2",
+          value_parser = protocol::args::positive_seconds)]
+    pub deadline: Duration,
 }
 
 /// No fault, and the default deadline.
@@ -30,16 +31,14 @@ impl Default for FaultArgs {
     fn default() -> Self {
         FaultArgs {
             flags: FaultFlags::default(),
-            deadline: world::faults::DEFAULT_DEADLINE.as_secs_f64(),
+            deadline: world::faults::DEFAULT_DEADLINE,
         }
     }
 }
 
 impl FaultArgs {
     pub fn specs(&self) -> FaultSpecs {
-        let mut specs = self.flags.specs(Duration::ZERO);
-        specs.deadline_s = Some(self.deadline);
-        specs
+        self.flags.specs(self.deadline)
     }
 
     /// The validated schedule for a run of `robots` robots.
@@ -50,7 +49,10 @@ impl FaultArgs {
     /// The flags again, `--deadline` included, for the world server's command line.
     pub fn to_args(&self) -> Vec<String> {
         let mut out = self.flags.to_args();
-        out.extend(["--deadline".to_string(), self.deadline.to_string()]);
+        out.extend([
+            "--deadline".to_string(),
+            protocol::args::seconds_arg(self.deadline),
+        ]);
         out
     }
 }
@@ -155,31 +157,6 @@ impl Transport for FaultyInproc {
     }
 }
 
-static STOP: AtomicBool = AtomicBool::new(false);
-
-extern "C" fn on_stop_signal(_: nix::libc::c_int) {
-    STOP.store(true, Ordering::SeqCst);
-}
-
-/// Installs SIGINT and SIGTERM handlers that ask for an orderly stop, and returns the flag
-/// they set (the session polls it once per tick). A second signal is handled the same way:
-/// the stop is already under way and bounded.
-pub fn stop_on_signals() -> &'static AtomicBool {
-    use nix::sys::signal::{SaFlags, SigAction, SigHandler, SigSet, Signal, sigaction};
-    let action = SigAction::new(
-        SigHandler::Handler(on_stop_signal),
-        SaFlags::SA_RESTART,
-        SigSet::empty(),
-    );
-    for sig in [Signal::SIGINT, Signal::SIGTERM] {
-        // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
-        if let Err(e) = unsafe { sigaction(sig, &action) } {
-            tracing::warn!("cannot install a {sig} handler: {e}");
-        }
-    }
-    &STOP
-}
-
 /// One in-process run with a fault schedule (none is the plain oracle run).
 pub fn run_inproc(
     args: &crate::cli::ScenarioArgs,
@@ -227,7 +204,7 @@ mod tests {
     fn args(flags: FaultFlags) -> FaultArgs {
         FaultArgs {
             flags,
-            deadline: 2.0,
+            deadline: Duration::from_secs(2),
         }
     }
 
@@ -313,7 +290,7 @@ mod tests {
                 kill_world: Some(9),
                 respawn: true,
             },
-            deadline: 0.5,
+            deadline: Duration::from_millis(500),
         };
         #[derive(clap::Parser)]
         struct P {

@@ -61,14 +61,18 @@ pub fn outputs(dir: Option<&Path>, run_json: Option<&Path>) -> Option<Outputs> {
     })
 }
 
-/// Writes the JSON, CSV and SVG files.
+/// Writes the JSON, CSV and SVG files; an error names the file.
 pub fn write_all(s: &LatencySummary, out: &Outputs) -> Result<(), Box<dyn Error>> {
     if let Some(dir) = out.json.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)?;
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     }
-    std::fs::write(&out.json, serde_json::to_string_pretty(s)? + "\n")?;
-    write_csv(s, &out.csv)?;
-    write_svg(s, &out.svg)?;
+    protocol::args::write_atomic(
+        &out.json,
+        (serde_json::to_string_pretty(s)? + "\n").as_bytes(),
+    )?;
+    write_csv(s, &out.csv).map_err(|e| format!("{}: {e}", out.csv.display()))?;
+    write_svg(s, &out.svg).map_err(|e| format!("{}: {e}", out.svg.display()))?;
     Ok(())
 }
 

@@ -10,6 +10,7 @@ mod latency_report;
 mod report;
 mod run;
 mod shm;
+mod signals;
 mod soak;
 mod stats;
 mod summary;
@@ -25,8 +26,12 @@ fn main() -> ExitCode {
     let outcome = match cli.command {
         cli::Command::Run(args) => run::main(args),
         cli::Command::Soak(args) => soak::main(args),
-        cli::Command::Snapshot(args) => trace_cmd::snapshot(args),
-        cli::Command::Replay(args) => trace_cmd::replay(args),
+        cli::Command::Snapshot(args) => protocol::args::check_output_file("--out", &args.out)
+            .map_err(Into::into)
+            .and_then(|()| trace_cmd::snapshot(args)),
+        cli::Command::Replay(args) => protocol::args::check_output_file("--out", &args.out)
+            .map_err(Into::into)
+            .and_then(|()| trace_cmd::replay(args)),
         cli::Command::Batch(args) => batch::main(args),
         cli::Command::Report(args) => report::main(args),
         cli::Command::Bench(args) => shm::bench::main(args),

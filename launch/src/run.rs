@@ -41,7 +41,30 @@ pub struct RunArgs {
     pub latency: crate::latency_report::LatencyArgs,
 }
 
+/// Every file the run will write, checked before it starts: a result is never lost to a
+/// folder that does not exist at the end of a long run.
+fn check_outputs(args: &RunArgs) -> Result<(), String> {
+    use protocol::args::{check_output_dir, check_output_file};
+    if let Some(p) = &args.json {
+        check_output_file("--json", p)?;
+    }
+    if let Some(p) = &args.trace.trace {
+        check_output_file("--trace", p)?;
+    }
+    if args.transport == TransportKind::Shm && args.latency.enabled() {
+        if let Some(d) = &args.latency.latency_out {
+            check_output_dir("--latency-out", d)?;
+        } else if let Some(out) = crate::latency_report::outputs(None, args.json.as_deref()) {
+            for p in [&out.json, &out.csv, &out.svg] {
+                check_output_file("--json (the latency files beside it)", p)?;
+            }
+        }
+    }
+    Ok(())
+}
+
 pub fn main(args: RunArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
+    check_outputs(&args)?;
     let mut latency = None;
     let result = match args.transport {
         TransportKind::Inproc => crate::faults::run_inproc(
@@ -49,9 +72,13 @@ pub fn main(args: RunArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
             args.seed,
             &args.faults,
             args.trace.options().as_ref(),
-            crate::faults::stop_on_signals(),
+            crate::signals::stop_on_signals(),
         )?,
         TransportKind::Shm => {
+            // The world checks the schedule too; checked here, a typo is named before any
+            // process starts.
+            args.faults
+                .schedule(args.scenario.scenario()?.robots.count)?;
             let mut options = args.shm.options()?;
             options.world_args = args.faults.to_args();
             options.world_args.extend(args.trace.to_args());
@@ -60,7 +87,7 @@ pub fn main(args: RunArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
                 &args.scenario,
                 args.seed,
                 &options,
-                crate::faults::stop_on_signals(),
+                crate::signals::stop_on_signals(),
             )?;
             latency = l;
             result
@@ -87,7 +114,7 @@ pub fn main(args: RunArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
         }
     }
     if result.interrupted {
-        return Ok(ExitCode::from(130));
+        return Ok(crate::signals::interrupted_exit_code());
     }
     Ok(ExitCode::SUCCESS)
 }

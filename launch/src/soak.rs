@@ -33,9 +33,11 @@ pub struct SoakArgs {
     /// Seed of the first run; run i uses seed + i.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Seconds after which a run that has not ended counts as a world hang.
-    #[arg(long, default_value_t = 120.0)]
-    pub run_timeout: f64,
+    /// Seconds after which a run that has not ended counts as a world hang (more than 0, at
+    /// most a day).
+    #[arg(long, value_name = "SECS", default_value = "120",
+          value_parser = protocol::args::positive_seconds)]
+    pub run_timeout: Duration,
     /// Write the report as one JSON object.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -70,9 +72,21 @@ pub fn main(mut args: SoakArgs) -> Result<ExitCode, Box<dyn std::error::Error>> 
         flags.chaos = Some(0.005);
     }
     // Checked once here, so that a typo is not reported as N crashes.
+    if let Some(p) = &args.json {
+        protocol::args::check_output_file("--json", p)?;
+    }
+    if args.seed.checked_add(u64::from(args.runs)).is_none() {
+        return Err(format!(
+            "--seed {} with --runs {}: the seeds would pass {}",
+            args.seed,
+            args.runs,
+            u64::MAX
+        )
+        .into());
+    }
     let robots = args.scenario.scenario()?.robots.count;
     args.faults.schedule(robots)?;
-    let stop = crate::faults::stop_on_signals();
+    let stop = crate::signals::stop_on_signals();
     let started = Instant::now();
     let mut report = SoakReport::default();
     for i in 0..args.runs {
@@ -124,7 +138,7 @@ pub fn main(mut args: SoakArgs) -> Result<ExitCode, Box<dyn std::error::Error>> 
                     report.world_hangs += 1;
                     report.problems.push(format!(
                         "run {run} (seed {seed}): not ended after {} s",
-                        args.run_timeout
+                        args.run_timeout.as_secs_f64()
                     ));
                 }
             }
@@ -161,7 +175,10 @@ pub fn main(mut args: SoakArgs) -> Result<ExitCode, Box<dyn std::error::Error>> 
     report.wall_s = started.elapsed().as_secs_f64();
     print(&report);
     if let Some(path) = &args.json {
-        std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")?;
+        protocol::args::write_atomic(
+            path,
+            (serde_json::to_string_pretty(&report)? + "\n").as_bytes(),
+        )?;
     }
     let clean = report.world_hangs == 0
         && report.crashes == 0
@@ -169,7 +186,7 @@ pub fn main(mut args: SoakArgs) -> Result<ExitCode, Box<dyn std::error::Error>> 
         && report.leaked_files == 0
         && report.leaked_processes == 0;
     Ok(if stop.load(Ordering::SeqCst) {
-        ExitCode::from(130)
+        crate::signals::interrupted_exit_code()
     } else if clean {
         ExitCode::SUCCESS
     } else {
@@ -190,7 +207,7 @@ fn soak_one(
     let watchdog = {
         let (run_stop, hung, done) = (run_stop.clone(), hung.clone(), done.clone());
         let run = run.to_string();
-        let timeout = Duration::from_secs_f64(args.run_timeout);
+        let timeout = args.run_timeout;
         std::thread::spawn(move || {
             let until = Instant::now() + timeout;
             while !done.load(Ordering::SeqCst) {

@@ -1,6 +1,5 @@
 //! How a run's result is shown and stored.
 
-use std::io::Write;
 use std::path::Path;
 
 use world::session::RunResult;
@@ -56,14 +55,10 @@ pub fn print(r: &RunResult) {
     );
 }
 
-/// Writes atomically (temporary file, then rename) so a reader never sees half a result.
-pub fn write_json(path: &Path, r: &RunResult) -> std::io::Result<()> {
-    let tmp = path.with_extension("json.tmp");
-    {
-        let mut f = std::fs::File::create(&tmp)?;
-        serde_json::to_writer_pretty(&mut f, r)?;
-        f.write_all(b"\n")?;
-        f.sync_all()?;
-    }
-    std::fs::rename(&tmp, path)
+/// Writes atomically (temporary file, then rename) so a reader never sees half a result; an
+/// error names the path.
+pub fn write_json(path: &Path, r: &RunResult) -> Result<(), String> {
+    let text = serde_json::to_string_pretty(r)
+        .map_err(|e| format!("cannot encode the result for {}: {e}", path.display()))?;
+    protocol::args::write_atomic(path, (text + "\n").as_bytes())
 }

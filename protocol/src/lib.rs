@@ -5,10 +5,13 @@
 //! live in iceoryx2 shared memory). The zero-copy derives are behind the `ipc` feature so the
 //! pure simulation and controller libraries build and test without iceoryx2.
 
+pub mod args;
 mod command;
 #[cfg(feature = "ipc")]
 pub mod control;
 mod frame;
+#[cfg(feature = "ipc")]
+pub mod launcher;
 #[cfg(feature = "ipc")]
 pub mod logging;
 mod params;

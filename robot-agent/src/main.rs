@@ -23,9 +23,11 @@ struct Args {
     /// This agent's robot id, 1..=N.
     #[arg(long)]
     robot: u32,
-    /// Seconds to wait for the world to appear and accept the join.
-    #[arg(long, default_value_t = 10.0)]
-    connect_timeout: f64,
+    /// Seconds to wait for the world to appear and accept the join (more than 0, at most a
+    /// day).
+    #[arg(long, value_name = "SECS", default_value = "10",
+          value_parser = protocol::args::positive_seconds)]
+    connect_timeout: Duration,
     /// What answers the frames: `null` does nothing (the IPC floor of `launch bench`).
     #[arg(long, value_enum, default_value_t = ControllerKind::Chain)]
     controller: ControllerKind,
@@ -81,7 +83,10 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> Result<agent::Ending, agent::AgentError> {
-    agent::die_with_launcher();
+    // When the launcher started us, its death is ours, so that no agent outlives a crashed
+    // launcher: the agent leaves at its next wake-up, as on SIGTERM. A world started by hand
+    // is watched through the control block's lock instead.
+    protocol::launcher::watch_launcher(|| STOP.store(true, Ordering::Relaxed));
     stop_on_signals();
     if args.scheduling == Scheduling::Batch {
         be_batch();
@@ -90,7 +95,7 @@ fn run(args: &Args) -> Result<agent::Ending, agent::AgentError> {
         run: args.run.clone(),
         robot: args.robot,
         protocol_version: args.protocol_version,
-        connect_timeout: Duration::from_secs_f64(args.connect_timeout),
+        connect_timeout: args.connect_timeout,
     };
     let agent = Agent::join(&options, &STOP)?;
     let mut brain = Brain::new(args.robot, args.controller, agent.welcome(), args.misbehave)?;

@@ -55,6 +55,14 @@ pub enum FaultError {
         spec: String,
         extra: &'static str,
     },
+    #[error("--{flag} {spec:?}: {field} {problem}")]
+    Field {
+        flag: &'static str,
+        spec: String,
+        /// `ID`, `TICK` or `SECS`.
+        field: &'static str,
+        problem: String,
+    },
     #[error("--{flag} {spec:?}: robot {robot} does not exist (robots are 1..={robots})")]
     NoSuchRobot {
         flag: &'static str,
@@ -94,8 +102,12 @@ pub enum FaultError {
     },
     #[error("--chaos {0}: the rate is a probability per tick, in [0, 1]")]
     ChaosRate(f64),
-    #[error("--deadline {0}: must be a positive number of seconds")]
-    Deadline(f64),
+    #[error(
+        "--deadline {}: must be more than 0 and at most {} seconds",
+        .0.as_secs_f64(),
+        protocol::args::MAX_SECONDS
+    )]
+    Deadline(Duration),
     #[error("--kill-world 0: tick 0 never runs (the first exchanged tick is 1)")]
     KillWorldTickZero,
 }
@@ -174,8 +186,8 @@ pub struct FaultSpecs {
     pub chaos: Option<f64>,
     pub kill_world: Option<u64>,
     pub respawn: bool,
-    /// Seconds; [`DEFAULT_DEADLINE`] when `None`.
-    pub deadline_s: Option<f64>,
+    /// [`DEFAULT_DEADLINE`] when `None`.
+    pub deadline: Option<Duration>,
 }
 
 fn parse_at<'a>(
@@ -194,8 +206,24 @@ fn parse_at<'a>(
         Some(_) => return Err(malformed()),
         None => (rest, None),
     };
-    let robot: u32 = id.trim().parse().map_err(|_| malformed())?;
-    let tick: u64 = tick.trim().parse().map_err(|_| malformed())?;
+    let field = |field: &'static str, problem: String| FaultError::Field {
+        flag,
+        spec: spec.to_string(),
+        field,
+        problem,
+    };
+    let robot: u32 = id.trim().parse().map_err(|_| {
+        field(
+            "ID",
+            format!("{:?} is not a robot id (1 to {})", id.trim(), u32::MAX),
+        )
+    })?;
+    let tick: u64 = tick.trim().parse().map_err(|_| {
+        field(
+            "TICK",
+            format!("{:?} is not a tick (1 to {})", tick.trim(), u64::MAX),
+        )
+    })?;
     if tick == 0 {
         return Err(FaultError::TickZero {
             flag,
@@ -217,18 +245,12 @@ fn check_robot(flag: &'static str, spec: &str, robot: u32, robots: u32) -> Resul
     Ok(())
 }
 
-fn parse_secs(s: &str) -> Option<f64> {
-    let s = s.trim();
-    let s = s.strip_suffix('s').unwrap_or(s);
-    s.parse::<f64>().ok().filter(|d| d.is_finite() && *d >= 0.0)
-}
-
 impl FaultSchedule {
     /// Parses and validates `specs` for a run of `robots` robots.
     pub fn parse(specs: &FaultSpecs, robots: u32) -> Result<FaultSchedule, FaultError> {
-        let deadline = match specs.deadline_s {
+        let deadline = match specs.deadline {
             None => DEFAULT_DEADLINE,
-            Some(d) if d.is_finite() && d > 0.0 => Duration::from_secs_f64(d),
+            Some(d) if !d.is_zero() && d.as_secs_f64() <= protocol::args::MAX_SECONDS => d,
             Some(d) => return Err(FaultError::Deadline(d)),
         };
         let chaos = specs.chaos.unwrap_or(0.0);
@@ -264,15 +286,14 @@ impl FaultSchedule {
             check_robot("hang", spec, robot, robots)?;
             let resume = match secs {
                 None => Resume::Never,
-                Some(s) => {
-                    Resume::After(Duration::from_secs_f64(parse_secs(s).ok_or_else(|| {
-                        FaultError::Malformed {
-                            flag: "hang",
-                            spec: spec.clone(),
-                            extra: "[:SECS]",
-                        }
-                    })?))
-                }
+                Some(s) => Resume::After(protocol::args::seconds(s).map_err(|problem| {
+                    FaultError::Field {
+                        flag: "hang",
+                        spec: spec.clone(),
+                        field: "SECS",
+                        problem,
+                    }
+                })?),
             };
             hangs.push((
                 Hang {
@@ -607,7 +628,7 @@ mod tests {
             chaos: Some(0.01),
             kill_world: Some(900),
             respawn: false,
-            deadline_s: Some(0.5),
+            deadline: Some(Duration::from_millis(500)),
         })
         .unwrap();
         assert_eq!(
@@ -645,7 +666,7 @@ mod tests {
 
     #[test]
     fn rejects_malformed_specs() {
-        for bad in ["3", "3@", "@5", "x@5", "3@five", "3@5@6", "-1@5", "3@5:1"] {
+        for bad in ["3", "3@5:1"] {
             let e = parse(FaultSpecs {
                 kills: vec![bad.into()],
                 ..specs()
@@ -657,12 +678,53 @@ mod tests {
             );
             assert!(e.to_string().contains("expected ID@TICK"), "{e}");
         }
-        let e = parse(FaultSpecs {
-            hangs: vec!["3@5:soon".into()],
-            ..specs()
-        })
-        .unwrap_err();
-        assert!(e.to_string().contains("ID@TICK[:SECS]"), "{e}");
+        // Each field is named with the value it was given.
+        for (bad, field) in [
+            ("3@", "TICK"),
+            ("@5", "ID"),
+            ("x@5", "ID"),
+            ("3@five", "TICK"),
+            ("3@5@6", "TICK"),
+            ("-1@5", "ID"),
+            ("4294967296@5", "ID"),
+            ("3@18446744073709551616", "TICK"),
+        ] {
+            let e = parse(FaultSpecs {
+                kills: vec![bad.into()],
+                ..specs()
+            })
+            .unwrap_err();
+            assert!(
+                matches!(e, FaultError::Field { flag: "kill", field: f, .. } if f == field),
+                "{bad}: {e}"
+            );
+            assert!(
+                e.to_string()
+                    .starts_with(&format!("--kill {bad:?}: {field} ")),
+                "{e}"
+            );
+        }
+        for secs in ["soon", "1e300", "nan", "inf", "-1", "86401"] {
+            let spec = format!("3@50:{secs}");
+            let e = parse(FaultSpecs {
+                hangs: vec![spec.clone()],
+                ..specs()
+            })
+            .unwrap_err();
+            assert!(
+                matches!(
+                    e,
+                    FaultError::Field {
+                        flag: "hang",
+                        field: "SECS",
+                        ..
+                    }
+                ),
+                "{spec}: {e}"
+            );
+            let text = e.to_string();
+            assert!(text.contains(&spec) && text.contains(secs), "{text}");
+        }
     }
 
     #[test]
@@ -790,10 +852,10 @@ mod tests {
                 Err(FaultError::ChaosRate(_))
             ));
         }
-        for d in [0.0, -1.0, f64::INFINITY] {
+        for d in [Duration::ZERO, Duration::from_secs(86_401), Duration::MAX] {
             assert!(matches!(
                 parse(FaultSpecs {
-                    deadline_s: Some(d),
+                    deadline: Some(d),
                     ..specs()
                 }),
                 Err(FaultError::Deadline(_))
@@ -1017,7 +1079,7 @@ mod distributed {
                 chaos: self.chaos,
                 kill_world: self.kill_world,
                 respawn: self.respawn,
-                deadline_s: Some(deadline.as_secs_f64()),
+                deadline: Some(deadline),
             }
         }
 

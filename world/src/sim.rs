@@ -106,9 +106,27 @@ impl World {
         }
     }
 
-    /// Senses each tick on `threads` threads (see [`SensorRig::set_threads`]): the run is the
-    /// same bit for bit whatever the count, only faster where cores are free.
+    /// The most sensing threads a world takes. A tick's sensing is split among robots, so
+    /// threads beyond the cores only wait; a bound keeps a typo (`100000`) from starting
+    /// threads without end.
+    pub const MAX_THREADS: usize = 64;
+
+    /// Senses each tick on `threads` threads (see [`SensorRig::set_threads`]), 0 meaning one
+    /// per CPU (at most [`World::MAX_THREADS`]): the run is the same bit for bit whatever the
+    /// count, only faster where cores are free. More than [`World::MAX_THREADS`] is an error.
     pub fn set_threads(&mut self, threads: usize) -> Result<(), WorldError> {
+        let threads = match threads {
+            0 => std::thread::available_parallelism()
+                .map_or(1, |n| n.get())
+                .min(Self::MAX_THREADS),
+            t if t > Self::MAX_THREADS => {
+                return Err(WorldError::Threads(format!(
+                    "{t} sensing threads: at most {} (World::MAX_THREADS)",
+                    Self::MAX_THREADS
+                )));
+            }
+            t => t,
+        };
         self.rig.set_threads(threads).map_err(WorldError::Threads)
     }
 

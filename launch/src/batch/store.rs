@@ -102,6 +102,91 @@ impl Row {
     pub fn key(&self) -> RunKey {
         RunKey::new(self.sweep_value, self.seed)
     }
+
+    /// Whether the record is one a run can have produced: its figures agree with each other,
+    /// so that no report counts it two ways (completed, yet without a completion tick).
+    pub fn check(&self) -> Result<(), String> {
+        if self.completed != self.completion_tick.is_some() {
+            return Err(format!(
+                "field `completion_tick`: is {} but `completed` is {}",
+                tick_text(self.completion_tick),
+                self.completed
+            ));
+        }
+        if self.max_ticks == 0 {
+            return Err("field `max_ticks`: is 0 (a run has at least one tick)".into());
+        }
+        if self.ticks > self.max_ticks {
+            return Err(format!(
+                "field `ticks`: {} is more than `max_ticks` {}",
+                self.ticks, self.max_ticks
+            ));
+        }
+        for (field, tick) in [
+            ("completion_tick", self.completion_tick),
+            ("connected_completion_tick", self.connected_completion_tick),
+            ("first_target_tick", self.first_target_tick),
+        ] {
+            if let Some(t) = tick
+                && (t == 0 || t > self.ticks)
+            {
+                return Err(format!(
+                    "field `{field}`: tick {t} is not within the run's ticks 1..={}",
+                    self.ticks
+                ));
+            }
+        }
+        if self.robots == 0 {
+            return Err("field `robots`: is 0".into());
+        }
+        for (field, n) in [
+            ("robots_in_chain", self.robots_in_chain),
+            ("failed_robots", self.failed_robots),
+        ] {
+            if n > self.robots {
+                return Err(format!(
+                    "field `{field}`: {n} is more than `robots` {}",
+                    self.robots
+                ));
+            }
+        }
+        if !(self.wall_s.is_finite() && self.wall_s >= 0.0) {
+            return Err(format!(
+                "field `wall_s`: {} is not a time in seconds",
+                self.wall_s
+            ));
+        }
+        if self.interrupted {
+            return Err(
+                "field `interrupted`: is true, but a batch records only runs that ended".into(),
+            );
+        }
+        Ok(())
+    }
+}
+
+fn tick_text(t: Option<u64>) -> String {
+    t.map_or_else(|| "null".to_string(), |t| t.to_string())
+}
+
+/// One line of `runs.jsonl` as a checked record; the problem names the field at fault.
+fn parse_row(line: &[u8]) -> Result<Row, String> {
+    let text = std::str::from_utf8(line).map_err(|e| format!("not UTF-8 text: {e}"))?;
+    if text.trim().is_empty() {
+        return Err("empty line".to_string());
+    }
+    let mut de = serde_json::Deserializer::from_str(text);
+    let row: Row = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let field = e.path().to_string();
+        if field == "." {
+            e.inner().to_string()
+        } else {
+            format!("field `{field}`: {}", e.inner())
+        }
+    })?;
+    de.end().map_err(|e| e.to_string())?;
+    row.check()?;
+    Ok(row)
 }
 
 /// Identifies a run within a batch. Sweep values compare by their bits: they come from
@@ -244,9 +329,10 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), StoreError> {
     Ok(())
 }
 
-/// Reads every finished run. A malformed line is an error naming it, except the last line
-/// when it is cut short (no final newline, or unparseable): that is what a crash during an
-/// append leaves, and the run it held is simply not recorded.
+/// Reads every finished run. Only a last line without its newline is cut short: that is what
+/// a crash during an append leaves (the line and its newline go out in one write), and the run
+/// it held is simply not recorded. Any complete line that is not a valid run record is an
+/// error naming the file, the line and the field, since dropping it would lose a run quietly.
 pub fn read_rows(dir: &Path) -> Result<(Vec<Row>, ReadNotes), StoreError> {
     let path = dir.join(RUNS_JSONL);
     let bytes = match std::fs::read(&path) {
@@ -263,43 +349,25 @@ pub fn read_rows(dir: &Path) -> Result<(Vec<Row>, ReadNotes), StoreError> {
     let mut line_no = 0usize;
     while offset < bytes.len() {
         line_no += 1;
-        let end = bytes[offset..]
+        let Some(end) = bytes[offset..]
             .iter()
             .position(|&b| b == b'\n')
-            .map(|p| offset + p);
-        let line = &bytes[offset..end.unwrap_or(bytes.len())];
-        let is_last = end.is_none_or(|e| e + 1 >= bytes.len());
-        let parsed = std::str::from_utf8(line)
-            .map_err(|e| e.to_string())
-            .and_then(|s| {
-                if s.trim().is_empty() {
-                    Err("empty line".to_string())
-                } else {
-                    serde_json::from_str::<Row>(s).map_err(|e| e.to_string())
-                }
-            });
-        match parsed {
-            Ok(row) if end.is_some() => {
-                if seen.insert(row.key()) {
-                    rows.push(row);
-                } else {
-                    notes.duplicates.push(row.key());
-                }
-            }
-            Ok(_) | Err(_) if is_last => {
-                notes.truncated_tail = Some((line_no, offset as u64));
-                break;
-            }
-            Err(problem) => {
-                return Err(StoreError::BadLine {
-                    path,
-                    line: line_no,
-                    problem,
-                });
-            }
-            Ok(_) => unreachable!("a line without a newline is the last"),
+            .map(|p| offset + p)
+        else {
+            notes.truncated_tail = Some((line_no, offset as u64));
+            break;
+        };
+        let row = parse_row(&bytes[offset..end]).map_err(|problem| StoreError::BadLine {
+            path: path.clone(),
+            line: line_no,
+            problem,
+        })?;
+        if seen.insert(row.key()) {
+            rows.push(row);
+        } else {
+            notes.duplicates.push(row.key());
         }
-        offset = end.map_or(bytes.len(), |e| e + 1);
+        offset = end + 1;
     }
     Ok((rows, notes))
 }
@@ -384,7 +452,7 @@ impl Appender {
             result,
         })
         .map_err(|e| StoreError::Other(format!("cannot encode a run: {e}")))?;
-        let row: Row = serde_json::from_str(&line)
+        let row = parse_row(line.as_bytes())
             .map_err(|e| StoreError::Other(format!("a run record does not read back: {e}")))?;
         line.push('\n');
         self.jsonl
@@ -469,6 +537,63 @@ mod tests {
         std::fs::write(d.join(RUNS_JSONL), &text).unwrap();
         let e = read_rows(&d).unwrap_err().to_string();
         assert!(e.contains("runs.jsonl, line 2"), "{e}");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_complete_last_line_is_never_taken_for_a_cut_short_one() {
+        let d = dir("complete");
+        let bad_type = row_json(2).replace(r#""ticks":10"#, r#""ticks":"ten""#);
+        std::fs::write(d.join(RUNS_JSONL), format!("{}\n{bad_type}\n", row_json(1))).unwrap();
+        let e = read_rows(&d).unwrap_err().to_string();
+        assert!(
+            e.contains("runs.jsonl, line 2") && e.contains("field `ticks`"),
+            "{e}"
+        );
+        std::fs::write(d.join(RUNS_JSONL), format!("{}\nnot json\n", row_json(1))).unwrap();
+        let e = read_rows(&d).unwrap_err().to_string();
+        assert!(e.contains("runs.jsonl, line 2"), "{e}");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn inconsistent_records_are_errors_naming_the_field() {
+        let d = dir("inconsistent");
+        for (from, to, field) in [
+            (
+                r#""completion_tick":10"#,
+                r#""completion_tick":null"#,
+                "completion_tick",
+            ),
+            (
+                r#""completed":true"#,
+                r#""completed":false"#,
+                "completion_tick",
+            ),
+            (r#""ticks":10"#, r#""ticks":1000"#, "ticks"),
+            (
+                r#""first_target_tick":5"#,
+                r#""first_target_tick":11"#,
+                "first_target_tick",
+            ),
+            (
+                r#""robots_in_chain":3"#,
+                r#""robots_in_chain":11"#,
+                "robots_in_chain",
+            ),
+            (r#""robots":10"#, r#""robots":0"#, "robots"),
+            (r#""seed":1"#, r#""seed":-1"#, "seed"),
+            (r#""transport":"inproc","#, r#""#, "transport"),
+        ] {
+            let line = row_json(1).replace(from, to);
+            assert_ne!(line, row_json(1), "{from}");
+            std::fs::write(d.join(RUNS_JSONL), format!("{line}\n")).unwrap();
+            let e = read_rows(&d).unwrap_err().to_string();
+            assert!(
+                e.contains("runs.jsonl, line 1") && e.contains(&format!("`{field}`")),
+                "{from} -> {to}: {e}"
+            );
+        }
         let _ = std::fs::remove_dir_all(&d);
     }
 

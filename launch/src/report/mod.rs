@@ -489,9 +489,12 @@ fn order_key(v: f64) -> u64 {
 pub fn main(args: ReportArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
     let (manifest, rows, notes) =
         crate::batch::load(&args.dir).map_err(|e| e as Box<dyn std::error::Error>)?;
+    // The report, its JSON and its plots go into the folder itself.
+    protocol::args::check_output_dir("DIR", &args.dir)?;
+    protocol::args::check_output_dir("DIR (its plots folder)", &args.dir.join("plots"))?;
     if let Some((line, _)) = notes.truncated_tail {
         eprintln!(
-            "report: {}: line {line} is cut short (a crash while writing?) and is left out",
+            "report: {}: line {line} is cut short (no newline at its end: a crash while writing) and is left out",
             args.dir.join(crate::batch::store::RUNS_JSONL).display()
         );
     }
@@ -516,7 +519,8 @@ pub fn main(args: ReportArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
     let plot_dir = args.dir.join("plots");
     std::fs::create_dir_all(&plot_dir)
         .map_err(|e| format!("cannot create {}: {e}", plot_dir.display()))?;
-    let plots = plots::draw_all(&plot_dir, &report, &rows)?;
+    let plots = plots::draw_all(&plot_dir, &report, &rows)
+        .map_err(|e| format!("cannot draw the plots into {}: {e}", plot_dir.display()))?;
     let md = markdown::render(&report, &plots);
     write(&args.dir.join("report.md"), md.as_bytes())?;
     let mut json = serde_json::to_string_pretty(&report)?;

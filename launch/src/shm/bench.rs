@@ -46,8 +46,9 @@ pub struct BenchArgs {
     /// scenario's robots.count) above that count, `study` keeps it for every count.
     #[arg(long, value_enum, default_value_t = Density::Constant)]
     pub density: Density,
-    /// Ticks per measured run (the scenario's `--max-ticks` and `--until` are ignored).
-    #[arg(long, default_value_t = 2000)]
+    /// Ticks per measured run, 1 or more (the scenario's `--max-ticks` and `--until` are
+    /// ignored).
+    #[arg(long, default_value_t = 2000, value_parser = clap::value_parser!(u64).range(1..))]
     pub ticks: u64,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -362,6 +363,16 @@ fn scenario_for(
 }
 
 pub fn main(args: BenchArgs) -> Result<ExitCode, Box<dyn Error>> {
+    // Checked first: a bench takes minutes, and its figures must not be lost at the end.
+    for (flag, path) in [
+        ("--json", &args.json),
+        ("--markdown", &args.markdown),
+        ("--svg", &args.svg),
+    ] {
+        if let Some(p) = path {
+            protocol::args::check_output_file(flag, p)?;
+        }
+    }
     let counts = match args.scenario.robots {
         Some(n) => vec![n],
         None => args.robot_counts.clone(),
@@ -485,10 +496,13 @@ pub fn main(args: BenchArgs) -> Result<ExitCode, Box<dyn Error>> {
     let md = markdown(&bench);
     print!("{md}");
     if let Some(path) = &args.markdown {
-        std::fs::write(path, &md)?;
+        protocol::args::write_atomic(path, md.as_bytes())?;
     }
     if let Some(path) = &args.json {
-        std::fs::write(path, serde_json::to_string_pretty(&bench)? + "\n")?;
+        protocol::args::write_atomic(
+            path,
+            (serde_json::to_string_pretty(&bench)? + "\n").as_bytes(),
+        )?;
     }
     if let Some(path) = &args.svg {
         plot::write_svg(&bench, path).map_err(|e| format!("{}: {e}", path.display()))?;

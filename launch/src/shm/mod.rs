@@ -313,7 +313,7 @@ impl Procs {
             .args(["--variant", args.variant.name()])
             .args(["--until", until_flag(args)])
             .args(["--on-failure", on_failure_flag(args)])
-            .args(["--threads", &args.world_threads().to_string()])
+            .args(["--threads", &args.world_threads.to_string()])
             .args(&self.options.world_args)
             .args(
                 self.options
@@ -323,7 +323,10 @@ impl Procs {
                     .flatten(),
             )
             .args(self.options.latency.then_some("--latency"))
-            .env("CHAINSIM_PARENT_PID", std::process::id().to_string())
+            .env(
+                protocol::launcher::PARENT_PID_ENV,
+                std::process::id().to_string(),
+            )
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .process_group(0);
@@ -389,10 +392,13 @@ impl Procs {
         if let Some(kind) = self.options.misbehave.get(&robot) {
             cmd.args(["--misbehave", kind]);
         }
-        cmd.env("CHAINSIM_PARENT_PID", std::process::id().to_string())
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .process_group(0);
+        cmd.env(
+            protocol::launcher::PARENT_PID_ENV,
+            std::process::id().to_string(),
+        )
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .process_group(0);
         let child = cmd
             .spawn()
             .map_err(|e| format!("cannot start the agent of robot {robot}: {e}"))?;

@@ -333,20 +333,3 @@ pub fn monotonic_ns() -> u64 {
     unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
-
-/// When the launcher started us (it says so in `CHAINSIM_PARENT_PID`), its death is ours, so
-/// that no agent outlives a crashed launcher. A world started by hand is watched through the
-/// control block's lock instead, and a shell that started the agent may well exit first.
-pub fn die_with_launcher() {
-    let Some(parent) = std::env::var("CHAINSIM_PARENT_PID")
-        .ok()
-        .and_then(|p| p.parse::<i32>().ok())
-    else {
-        return;
-    };
-    let _ = nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGTERM);
-    // The launcher may have died before the prctl took effect.
-    if nix::unistd::getppid().as_raw() != parent {
-        std::process::exit(1);
-    }
-}

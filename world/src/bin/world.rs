@@ -3,7 +3,7 @@
 //! (see `world::server`). Started by `launch run`, or by hand (`launch/scripts/run-50-agents.sh`).
 
 use std::error::Error;
-use std::io::{Read, Write};
+use std::io::Read;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -42,28 +42,35 @@ struct Args {
     /// Run seed: placement, and every controller's random stream (handed to the agents).
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    #[arg(long, default_value_t = 60_000)]
+    /// Tick limit (1 or more).
+    #[arg(long, default_value_t = 60_000, value_parser = clap::value_parser!(u64).range(1..))]
     max_ticks: u64,
     #[arg(long, value_enum, default_value_t = Until::Completion)]
     until: Until,
     #[arg(long, value_enum, default_value_t = OnFailure::Inert)]
     on_failure: OnFailure,
-    /// Threads the world senses a tick on (0: one per CPU). The run is the same bit for bit
-    /// whatever the count; on one thread (the default) each group of frames goes out as soon
-    /// as it is sensed, which overlaps the agents' thinking with the world's step.
-    #[arg(long, value_name = "N", default_value_t = 1)]
+    /// Threads the world senses a tick on (0: one per CPU; at most 64, `World::MAX_THREADS`).
+    /// The run is the same bit for bit whatever the count; on one thread (the default) each
+    /// group of frames goes out as soon as it is sensed, which overlaps the agents' thinking
+    /// with the world's step.
+    #[arg(long, value_name = "N", default_value_t = 1,
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new()
+              .range(0..=World::MAX_THREADS as u64))]
     threads: usize,
     /// Robots per doorbell group: the world wakes each group's agents as soon as that group's
     /// frames are out, and senses the next group meanwhile.
     #[arg(long, value_name = "N", default_value_t = protocol::control::DEFAULT_BELL_GROUP,
           value_parser = clap::value_parser!(u32).range(1..))]
     bell_group: u32,
-    /// Seconds to wait for every agent to join.
-    #[arg(long, default_value_t = 20.0)]
-    join_timeout: f64,
-    /// Seconds a tick waits for an agent before declaring it unresponsive.
-    #[arg(long, default_value_t = 2.0)]
-    deadline: f64,
+    /// Seconds to wait for every agent to join (more than 0, at most a day).
+    #[arg(long, value_name = "SECS", default_value = "20",
+          value_parser = protocol::args::positive_seconds)]
+    join_timeout: Duration,
+    /// Seconds a tick waits for an agent before declaring it unresponsive (more than 0, at
+    /// most a day).
+    #[arg(long, value_name = "SECS", default_value = "2",
+          value_parser = protocol::args::positive_seconds)]
+    deadline: Duration,
     /// Write the result as one JSON object.
     #[arg(long)]
     json: Option<PathBuf>,
@@ -120,10 +127,7 @@ fn main() -> ExitCode {
     let args = Args::parse();
     protocol::logging::init_stderr("warn");
     let outcome = serve(&args);
-    // Whatever happened, remove what this run's dead processes left (ours included).
-    if let Err(e) = services::clean_run(&args.run) {
-        tracing::warn!("cleanup of run {}: {e}", args.run);
-    }
+    clean_up(&args.run);
     match outcome {
         Ok((result, latency)) => match report(&args, &result, latency.as_ref()) {
             Ok(()) => ExitCode::SUCCESS,
@@ -133,19 +137,55 @@ fn main() -> ExitCode {
     }
 }
 
+/// Checks every output path before the run, so that a result is never lost to a folder that
+/// does not exist.
+fn check_outputs(args: &Args) -> Result<(), String> {
+    use protocol::args::check_output_file;
+    for (flag, path) in [
+        ("--json", &args.json),
+        ("--trace", &args.trace),
+        ("--latency-json", &args.latency_json),
+    ] {
+        if let Some(p) = path {
+            check_output_file(flag, p)?;
+        }
+    }
+    Ok(())
+}
+
+/// How long the world waits, at its end, for the nodes of agents still leaving to be gone, so
+/// that it can remove the run's last file. After a launcher's death no one else cleans up.
+const CLEANUP_WAIT: Duration = Duration::from_secs(1);
+
+/// Whatever happened, removes what this run's dead processes left (ours included): again
+/// while agents still leave, for at most [`CLEANUP_WAIT`].
+fn clean_up(run: &str) {
+    let until = std::time::Instant::now() + CLEANUP_WAIT;
+    loop {
+        match services::clean_run(run) {
+            Ok(c) if c.alive_nodes > 0 && std::time::Instant::now() < until => {
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            Ok(_) => return,
+            Err(e) => {
+                tracing::warn!("cleanup of run {run}: {e}");
+                return;
+            }
+        }
+    }
+}
+
 fn serve(args: &Args) -> Result<(RunResult, Option<LatencySummary>), Box<dyn Error>> {
     die_with_launcher();
     stop_on_signals()?;
+    check_outputs(args)?;
     raise_fd_limit()?;
     let scenario = load_scenario(args)?;
     let mut world = World::new(&scenario, args.seed)?;
-    world.set_threads(match args.threads {
-        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
-        n => n,
-    })?;
+    world.set_threads(args.threads)?;
     let options = ServerOptions {
-        join_timeout: Duration::from_secs_f64(args.join_timeout),
-        deadline: Duration::from_secs_f64(args.deadline),
+        join_timeout: args.join_timeout,
+        deadline: args.deadline,
         bell_group: args.bell_group,
     };
     let robots = world.robot_count() as u32;
@@ -156,6 +196,10 @@ fn serve(args: &Args) -> Result<(RunResult, Option<LatencySummary>), Box<dyn Err
     }
     let transport =
         ShmTransport::create(&args.run, robots, args.seed, &scenario.controller, options)?;
+    if STOP.load(Ordering::Relaxed) {
+        // Stopped (or orphaned) while the services were created: no agent has joined yet.
+        return Err("stopped before the run started".into());
+    }
     let mut transport = world::faults::FaultyShm::new(transport, schedule, args.seed, args.events);
     if args.events {
         progress::emit("ready", &std::process::id());
@@ -259,19 +303,17 @@ fn report(
     latency: Option<&LatencySummary>,
 ) -> Result<(), Box<dyn Error>> {
     if let (Some(path), Some(l)) = (&args.latency_json, latency) {
-        std::fs::write(path, serde_json::to_string_pretty(l)? + "\n")?;
+        protocol::args::write_atomic(path, (serde_json::to_string_pretty(l)? + "\n").as_bytes())?;
     }
     if let (true, Some(l)) = (args.events, latency) {
         // Before the result: the launcher stops reading once it has the result.
         progress::emit("latency", l);
     }
     if let Some(path) = &args.json {
-        let tmp = path.with_extension("json.tmp");
-        let mut f = std::fs::File::create(&tmp)?;
-        serde_json::to_writer_pretty(&mut f, result)?;
-        f.write_all(b"\n")?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)?;
+        protocol::args::write_atomic(
+            path,
+            (serde_json::to_string_pretty(result)? + "\n").as_bytes(),
+        )?;
     }
     if args.events {
         progress::emit("result", result);
@@ -303,20 +345,10 @@ fn fail(e: &dyn Error) -> ExitCode {
     ExitCode::from(2)
 }
 
-/// When the launcher started us (it says so in `CHAINSIM_PARENT_PID`), its death is ours: an
-/// orderly stop, so that the agents are told and the run's files removed.
+/// When the launcher started us, its death is ours: an orderly stop, so that the agents are
+/// told and the run's files removed ([`protocol::launcher`]).
 fn die_with_launcher() {
-    let Some(parent) = std::env::var("CHAINSIM_PARENT_PID")
-        .ok()
-        .and_then(|p| p.parse::<i32>().ok())
-    else {
-        return;
-    };
-    let _ = nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGTERM);
-    // The launcher may have died before the prctl took effect.
-    if nix::unistd::getppid().as_raw() != parent {
-        STOP.store(true, Ordering::Relaxed);
-    }
+    protocol::launcher::watch_launcher(|| STOP.store(true, Ordering::Relaxed));
 }
 
 extern "C" fn on_signal(_: nix::libc::c_int) {
