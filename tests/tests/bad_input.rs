@@ -1,0 +1,414 @@
+//! Bad command-line input end to end, with the real binaries: every bad flag, fault spec,
+//! output path or batch record ends the command with a clear error naming the flag, file or
+//! field and the value, before any run starts, with no panic and nothing left behind. And the
+//! launcher's death and stop signals: SIGTERM is exit status 143, and a SIGKILLed launcher
+//! takes its world and agents with it.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use chainsim_tests::{bin, leftover_files, leftover_processes, run_id, text};
+use nix::sys::signal::{Signal, kill};
+use nix::unistd::Pid;
+use serde_json::Value;
+
+fn scratch(test: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("chainsim-{}", run_id(test)));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn output(binary: &str, args: &[&str]) -> Output {
+    Command::new(bin(binary))
+        .args(args)
+        .env("RUST_LOG", "warn")
+        .stdin(Stdio::null())
+        .output()
+        .expect("the binary runs")
+}
+
+/// Runs `binary args`, which must fail with status 2 and say every one of `words`; returns
+/// what it printed.
+fn refused(binary: &str, args: &[&str], words: &[&str]) -> String {
+    let out = output(binary, args);
+    let said = text(&out);
+    assert_eq!(out.status.code(), Some(2), "{binary} {args:?}:\n{said}");
+    assert!(
+        !said.contains("panicked") && !said.contains("RUST_BACKTRACE"),
+        "{binary} {args:?} panicked:\n{said}"
+    );
+    for w in words {
+        assert!(
+            said.contains(w),
+            "{binary} {args:?} does not say {w:?}:\n{said}"
+        );
+    }
+    said
+}
+
+/// Waits (at most `bound`) until `done` holds; returns whether it did.
+fn wait_for(bound: Duration, mut done: impl FnMut() -> bool) -> bool {
+    let until = Instant::now() + bound;
+    while !done() {
+        if Instant::now() >= until {
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    true
+}
+
+fn assert_clean(run: &str) {
+    wait_for(Duration::from_secs(10), || {
+        leftover_processes(run).is_empty() && leftover_files(run).is_empty()
+    });
+    assert_eq!(
+        leftover_processes(run),
+        Vec::<String>::new(),
+        "processes left"
+    );
+    assert_eq!(leftover_files(run), Vec::<PathBuf>::new(), "files left");
+}
+
+#[test]
+fn every_seconds_flag_refuses_nan_infinity_huge_and_negative_values() {
+    // `--flag=VALUE`, so that clap takes `-1` for a value rather than a flag.
+    for value in ["nan", "inf", "1e300", "-1", "0"] {
+        let quoted = format!("'{value}'");
+        for (sub, flag) in [
+            ("run", "--deadline"),
+            ("soak", "--deadline"),
+            ("soak", "--run-timeout"),
+        ] {
+            let arg = format!("{flag}={value}");
+            refused("launch", &[sub, &arg], &[flag, &quoted]);
+        }
+        for flag in ["--join-timeout", "--deadline"] {
+            let arg = format!("{flag}={value}");
+            refused("world", &["--run", "x", &arg], &[flag, &quoted]);
+        }
+        let arg = format!("--connect-timeout={value}");
+        refused(
+            "robot-agent",
+            &["--run", "x", "--robot", "1", &arg],
+            &["--connect-timeout", &quoted],
+        );
+    }
+}
+
+#[test]
+fn fault_specs_name_the_field_and_start_nothing() {
+    let run = run_id("faultspec");
+    for (flag, spec, field) in [
+        ("--hang", "3@50:1e300", "SECS"),
+        ("--hang", "3@50:nan", "SECS"),
+        ("--hang", "x@50", "ID"),
+        ("--kill", "3@99999999999999999999", "TICK"),
+        ("--resume", "3@soon", "TICK"),
+    ] {
+        refused(
+            "launch",
+            &["run", "--run-id", &run, "--quiet", flag, spec],
+            &[flag, spec, field],
+        );
+        refused("world", &["--run", &run, flag, spec], &[flag, spec, field]);
+    }
+    assert_clean(&run);
+}
+
+#[test]
+fn limits_on_runs_threads_and_ticks() {
+    let dir = scratch("limits");
+    let out = dir.join("batch");
+    let out_s = out.display().to_string();
+    refused(
+        "launch",
+        &["batch", "--runs", "18446744073709551615", "--out", &out_s],
+        &["--runs 18446744073709551615", "100000"],
+    );
+    refused(
+        "launch",
+        &[
+            "batch",
+            "--runs",
+            "60000",
+            "--sweep",
+            "robots=10,20",
+            "--out",
+            &out_s,
+        ],
+        &["120000 runs", "100000"],
+    );
+    refused(
+        "launch",
+        &["batch", "--jobs", "100000", "--out", &out_s],
+        &["--jobs", "100000"],
+    );
+    assert!(!out.exists(), "a refused batch created its folder");
+    for sub in ["run", "batch", "bench"] {
+        let mut args = vec![sub, "--world-threads", "100000"];
+        if sub == "batch" {
+            args.extend(["--out", &out_s]);
+        }
+        refused("launch", &args, &["--world-threads", "100000", "64"]);
+        let mut args = vec![sub, "--max-ticks", "0"];
+        if sub == "batch" {
+            args.extend(["--out", &out_s]);
+        }
+        refused("launch", &args, &["--max-ticks", "'0'"]);
+    }
+    refused("launch", &["bench", "--ticks", "0"], &["--ticks", "'0'"]);
+    refused(
+        "world",
+        &["--run", "x", "--threads", "100000"],
+        &["--threads", "100000"],
+    );
+    refused(
+        "world",
+        &["--run", "x", "--max-ticks", "0"],
+        &["--max-ticks", "'0'"],
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn output_paths_are_checked_before_the_run_starts() {
+    let run = run_id("outputs");
+    let dir = scratch("outputs");
+    let file = dir.join("a-file");
+    std::fs::write(&file, "").unwrap();
+    let d = dir.display().to_string();
+    let missing = "/nonexistent/dir/x.json";
+    let under_file = format!("{}/x.json", file.display());
+    // A long run: the error must come before it, not after.
+    let long = ["--run-id", run.as_str(), "--quiet", "--max-ticks", "60000"];
+    for (flag, path, says) in [
+        ("--json", missing, "does not exist"),
+        ("--json", d.as_str(), "is a folder"),
+        ("--json", under_file.as_str(), "is not a folder"),
+        ("--trace", missing, "does not exist"),
+        ("--latency-out", "/proc/x", "/proc"),
+    ] {
+        for transport in ["shm", "inproc"] {
+            if flag == "--latency-out" && transport == "inproc" {
+                continue;
+            }
+            let mut args = vec!["run", "--transport", transport, flag, path];
+            args.extend(long);
+            let said = refused("launch", &args, &[flag, path, says]);
+            assert!(!said.contains("completed after"), "the run ran:\n{said}");
+        }
+    }
+    for args in [
+        vec!["soak", "--runs", "1", "--json", missing],
+        vec!["bench", "--robots", "5", "--json", missing],
+        vec!["bench", "--robots", "5", "--markdown", missing],
+        vec!["bench", "--robots", "5", "--svg", missing],
+        vec!["snapshot", "t.trace", "--out", missing],
+        vec!["replay", "t.trace", "--out", missing],
+    ] {
+        refused("launch", &args, &[args[args.len() - 2], missing]);
+    }
+    refused(
+        "launch",
+        &["batch", "--runs", "1", "--out", &under_file],
+        &["--out", &under_file, "is not a folder"],
+    );
+    for flag in ["--json", "--trace"] {
+        refused("world", &["--run", &run, flag, missing], &[flag, missing]);
+    }
+    refused(
+        "world",
+        &["--run", &run, "--latency", "--latency-json", &d],
+        &["--latency-json", &d, "is a folder"],
+    );
+    let left: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left, vec![std::ffi::OsString::from("a-file")], "files left");
+    assert_clean(&run);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A small real batch folder to damage.
+fn small_batch(dir: &Path) {
+    let out = output(
+        "launch",
+        &[
+            "batch",
+            "--seeds",
+            "1,2",
+            "--transport",
+            "inproc",
+            "--robots",
+            "5",
+            "--max-ticks",
+            "200",
+            "--out",
+            &dir.display().to_string(),
+        ],
+    );
+    assert!(out.status.success(), "{}", text(&out));
+}
+
+fn lines(dir: &Path) -> Vec<Value> {
+    std::fs::read_to_string(dir.join("runs.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+fn write_lines(dir: &Path, rows: &[Value], tail: &str) {
+    let mut text: String = rows.iter().map(|r| format!("{r}\n")).collect();
+    text.push_str(tail);
+    std::fs::write(dir.join("runs.jsonl"), text).unwrap();
+}
+
+#[test]
+fn report_refuses_malformed_and_inconsistent_records() {
+    let dir = scratch("records");
+    small_batch(&dir);
+    let good = lines(&dir);
+    assert_eq!(good.len(), 2);
+    let d = dir.display().to_string();
+    let jsonl = dir.join("runs.jsonl").display().to_string();
+
+    // A complete last line of the wrong types is not a cut-short one.
+    let mut bad = good.clone();
+    bad[1]["ticks"] = "many".into();
+    write_lines(&dir, &bad, "");
+    refused("launch", &["report", &d], &[&jsonl, "line 2", "`ticks`"]);
+
+    // Completed, yet without a completion tick.
+    let mut bad = good.clone();
+    bad[0]["completed"] = true.into();
+    bad[0]["completion_tick"] = Value::Null;
+    write_lines(&dir, &bad, "");
+    refused(
+        "launch",
+        &["report", &d],
+        &[&jsonl, "line 1", "`completion_tick`", "`completed` is true"],
+    );
+    // The batch itself refuses to resume on it.
+    refused(
+        "launch",
+        &[
+            "batch",
+            "--seeds",
+            "1,2",
+            "--transport",
+            "inproc",
+            "--robots",
+            "5",
+            "--max-ticks",
+            "200",
+            "--out",
+            &d,
+        ],
+        &[&jsonl, "line 1", "`completion_tick`"],
+    );
+
+    // Only a last line without its newline is cut short: left out, with a note.
+    let text = serde_json::to_string(&good[1]).unwrap();
+    write_lines(&dir, &good[..1], &text[..text.len() / 2]);
+    let out = output("launch", &["report", &d]);
+    let said = chainsim_tests::text(&out);
+    assert!(out.status.success(), "{said}");
+    assert!(said.contains("line 2 is cut short"), "{said}");
+    assert!(said.contains("report: 1 runs"), "{said}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A distributed `launch run` that lasts until it is stopped, once its world and `robots`
+/// agents are all running.
+fn endless_run(run: &str, robots: u32, json: &Path) -> Child {
+    let child = Command::new(bin("launch"))
+        .args(["run", "--run-id", run, "--quiet", "--until", "never"])
+        .args(["--robots", &robots.to_string(), "--max-ticks", "100000000"])
+        .arg("--json")
+        .arg(json)
+        .env("RUST_LOG", "warn")
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("launch starts");
+    // The launcher (its command line names the run too), the world and every agent.
+    let all = robots as usize + 2;
+    assert!(
+        wait_for(Duration::from_secs(120), || leftover_processes(run).len()
+            >= all),
+        "the run did not start: {:?}",
+        leftover_processes(run)
+    );
+    child
+}
+
+#[test]
+fn sigterm_stops_a_run_in_order_with_status_143() {
+    let run = run_id("sigterm");
+    let dir = scratch("sigterm");
+    let json = dir.join("r.json");
+    let child = endless_run(&run, 4, &json);
+    kill(Pid::from_raw(child.id() as i32), Signal::SIGTERM).unwrap();
+    let out = child.wait_with_output().unwrap();
+    let said = text(&out);
+    assert_eq!(out.status.code(), Some(143), "{said}");
+    assert!(said.contains("interrupted"), "{said}");
+    let r: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(r["interrupted"], true);
+    assert_clean(&run);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_sigkilled_batch_launcher_takes_its_worlds_and_agents_with_it() {
+    let dir = scratch("batchkill");
+    let out = dir.join("batch");
+    let mut child = Command::new(bin("launch"))
+        .args(["batch", "--transport", "shm", "--runs", "2", "--jobs", "2"])
+        .args([
+            "--robots",
+            "4",
+            "--until",
+            "never",
+            "--max-ticks",
+            "100000000",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .env("RUST_LOG", "warn")
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("launch starts");
+    // A batch's runs are named after the launcher's pid (`r<pid>-...`).
+    let runs = format!("--run r{}-", child.id());
+    assert!(
+        wait_for(Duration::from_secs(120), || leftover_processes(&runs).len()
+            >= 2 * 5),
+        "the runs did not start: {:?}",
+        leftover_processes(&runs)
+    );
+    child.kill().unwrap();
+    child.wait().unwrap();
+    wait_for(Duration::from_secs(30), || {
+        leftover_processes(&runs).is_empty()
+    });
+    assert_eq!(
+        leftover_processes(&runs),
+        Vec::<String>::new(),
+        "processes left"
+    );
+    let files = format!("r{}-", child.id());
+    wait_for(Duration::from_secs(10), || {
+        leftover_files(&files).is_empty()
+    });
+    assert_eq!(leftover_files(&files), Vec::<PathBuf>::new(), "files left");
+    let _ = std::fs::remove_dir_all(&dir);
+}
