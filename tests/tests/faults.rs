@@ -272,7 +272,8 @@ fn sigterm_to_the_launcher_stops_in_order_and_keeps_the_result() {
     assert!(status.success());
     let out = child.wait_with_output().unwrap();
     let log = text(&out);
-    assert_eq!(out.status.code(), Some(130), "{log}");
+    // 128 + SIGTERM, the shell's convention.
+    assert_eq!(out.status.code(), Some(143), "{log}");
     let r: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert_eq!(r["interrupted"], true);
     assert!(r["ticks"].as_u64().unwrap() > 0);
