@@ -9,7 +9,7 @@
 //!
 //! It never outlives its run by more than a second: the world's `ENDED`/`ABORTED` phase rings
 //! it awake at once; a world that dies without saying so is found by the control block's lock
-//! after at most one [`IDLE_CHECK`]; a dead launcher takes it along through `PDEATHSIG`.
+//! after at most one [`IDLE_CHECK`]; a dead launcher takes it along (`protocol::launcher`).
 
 mod brain;
 
