@@ -201,7 +201,7 @@ fn the_next_start_removes_what_a_killed_run_left_and_no_live_run_is_touched() {
     )
     .unwrap();
     let status = runs.child(&live).wait().unwrap();
-    assert_eq!(status.code(), Some(130), "{}", Runs::log(&live));
+    assert_eq!(status.code(), Some(143), "{}", Runs::log(&live));
     let r = result(&live_json);
     assert_eq!(r["interrupted"], true, "{r}");
     assert_eq!(r["failed_robots"], 0, "{r}");

@@ -9,7 +9,7 @@
 //!
 //! It never outlives its run by more than a second: the world's `ENDED`/`ABORTED` phase rings
 //! it awake at once; a world that dies without saying so is found by the control block's lock
-//! after at most one [`IDLE_CHECK`]; a dead launcher takes it along through `PDEATHSIG`.
+//! after at most one [`IDLE_CHECK`]; a dead launcher takes it along (`protocol::launcher`).
 //!
 //! Other agents can write the control block too, so an end is believed only when the world
 //! proves it ([`ControlBlock::world_said`]): a forged `ENDED` is logged once and ignored, and
@@ -347,21 +347,4 @@ pub fn monotonic_ns() -> u64 {
     // SAFETY: clock_gettime writes the timespec we own.
     unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
-}
-
-/// When the launcher started us (it says so in `CHAINSIM_PARENT_PID`), its death is ours, so
-/// that no agent outlives a crashed launcher. A world started by hand is watched through the
-/// control block's lock instead, and a shell that started the agent may well exit first.
-pub fn die_with_launcher() {
-    let Some(parent) = std::env::var("CHAINSIM_PARENT_PID")
-        .ok()
-        .and_then(|p| p.parse::<i32>().ok())
-    else {
-        return;
-    };
-    let _ = nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGTERM);
-    // The launcher may have died before the prctl took effect.
-    if nix::unistd::getppid().as_raw() != parent {
-        std::process::exit(1);
-    }
 }
