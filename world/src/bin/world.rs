@@ -3,7 +3,6 @@
 //! (see `world::server`). Started by `launch run`, or by hand (`launch/scripts/run-50-agents.sh`).
 
 use std::error::Error;
-use std::io::Read;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -287,14 +286,11 @@ fn load_scenario(args: &Args) -> Result<Scenario, Box<dyn Error>> {
         overrides.push(format!("robots.count={n}"));
     }
     overrides.extend(args.overrides.iter().cloned());
-    Ok(match args.scenario.as_deref() {
-        Some(p) if p.as_os_str() == "-" => {
-            let mut text = String::new();
-            std::io::stdin().read_to_string(&mut text)?;
-            Scenario::from_toml_str(&text, "standard input", &overrides)?
-        }
-        other => Scenario::load_or_default(other, &overrides)?,
-    })
+    // `-` is standard input, read with the same size limit as a file.
+    Ok(Scenario::load_or_default(
+        args.scenario.as_deref(),
+        &overrides,
+    )?)
 }
 
 fn report(
