@@ -1,6 +1,6 @@
 //! `launch conformance`: replays ARGoS's golden sensor cases through the real world code
 //! (`World::with_poses` and `World::step`, the path every run takes) and compares every
-//! reading with what ARGoS read (issue 9).
+//! reading with what ARGoS read.
 //!
 //! A case is refused, not compared, when its file is malformed or its robots could not have
 //! stood where it says (inside a box, or overlapping another robot): the message names the

@@ -18,7 +18,7 @@ impl InprocTransport {
         }
     }
 
-    /// What a respawned agent does (issue 5): robot `id`'s controller is replaced by one
+    /// What a respawned agent does: robot `id`'s controller is replaced by one
     /// restored from its snapshot of the last committed tick.
     pub fn respawn(&mut self, id: u32, params: &ControllerParams) {
         let i = id as usize - 1;

@@ -7,11 +7,11 @@
 //! digests of the first three must agree.
 //!
 //! The barrier is the world's wait from the first frame published to the last command
-//! received (issue 6, `world::latency`); in process it is the time the controllers take, one
+//! received (`world::latency`); in process it is the time the controllers take, one
 //! after the other, inside the exchange.
 //!
-//! Issue 6 asks for per-tick cost growing no faster than linearly from 50 to 200 robots, on
-//! larger arenas as needed: weak scaling. So by default (`--density constant`) a count above
+//! The question is whether per-tick cost grows no faster than linearly from 50 to 200 robots,
+//! on larger arenas as needed: weak scaling. So by default (`--density constant`) a count above
 //! the scenario's own is run on the scenario scaled by `sqrt(N / count)`
 //! ([`Scenario::scaled`]), which keeps the robots per square metre of floor, nest and
 //! placement region; `--density study` keeps the scenario's arena for every count, crowding
@@ -59,9 +59,8 @@ pub struct BenchArgs {
     /// costs.
     #[arg(long)]
     pub overhead: bool,
-    /// Also run the chain controller the way session 1 woke its agents (one doorbell ring per
-    /// tick, after the whole step; agents in SCHED_OTHER), to show what doorbell groups and
-    /// SCHED_BATCH bought.
+    /// Also run the chain controller with one doorbell ring per tick, after the whole step, and
+    /// agents in SCHED_OTHER, to show what doorbell groups and SCHED_BATCH buy.
     #[arg(long)]
     pub before: bool,
     /// Also write the figures as JSON.
@@ -116,7 +115,7 @@ enum Config {
     Bare,
     /// The distributed chain run without latency measurement (`--overhead`).
     DistributedUnmeasured,
-    /// The distributed chain run as session 1 built it (`--before`): one doorbell ring per
+    /// The distributed chain run with the first design's wake-up (`--before`): one doorbell ring per
     /// tick after the world's whole step, agents in Linux's default scheduling class.
     DistributedBefore,
 }
@@ -158,7 +157,7 @@ struct Cell {
 struct Ratios {
     robots: u32,
     scale: f64,
-    /// Ticks/s of the IPC floor over the distributed chain run (issue 6: at most 1.3).
+    /// Ticks/s of the IPC floor over the distributed chain run (the target: at most 1.3).
     floor_over_full: f64,
     /// Ticks/s in process over the distributed chain run.
     inproc_over_full: f64,
@@ -167,7 +166,7 @@ struct Ratios {
     bare_over_full: Option<f64>,
     /// Ticks/s measured over unmeasured (`--overhead`): what latency measurement costs.
     measured_over_unmeasured: Option<f64>,
-    /// Ticks/s of the distributed chain run over session 1's way of waking agents
+    /// Ticks/s of the distributed chain run over one doorbell ring per tick
     /// (`--before`).
     after_over_before: Option<f64>,
     digests_agree: bool,

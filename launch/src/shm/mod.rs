@@ -94,7 +94,7 @@ pub struct ShmOptions {
     pub misbehave: HashMap<u32, String>,
     /// More flags for the world (fault schedules).
     pub world_args: Vec<String>,
-    /// Issue 6: have the world measure latencies ([`run_shm_measured`] returns them).
+    /// Have the world measure latencies ([`run_shm_measured`] returns them).
     pub latency: bool,
     /// Robots per doorbell group (the world's default when `None`).
     pub bell_group: Option<u32>,
@@ -387,7 +387,7 @@ impl Procs {
                 Ok(Event::Result(r)) => result = Some(r),
                 Ok(Event::Latency(l)) => self.latency = Some(l),
                 Ok(Event::Respawn { robot }) => {
-                    // Fault hook (issue 5): the world freed the robot's slot for a new agent.
+                    // Fault hook: the world freed the robot's slot for a new agent.
                     self.reap_agent(robot);
                     self.start_agent(robot)?;
                 }

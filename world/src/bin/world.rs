@@ -88,7 +88,7 @@ struct Args {
     /// launcher.
     #[arg(long, hide = true)]
     events: bool,
-    /// Measure latencies (issue 6): a `latency {..}` event for the launcher, and the summary
+    /// Measure latencies: a `latency {..}` event for the launcher, and the summary
     /// as JSON with `--latency-json`.
     #[arg(long)]
     latency: bool,
@@ -101,7 +101,7 @@ struct Args {
     /// is empty: nothing was simulated.
     #[arg(long, conflicts_with = "trace")]
     bare: bool,
-    /// Faults to inject (issue 5); `--deadline` above is the hang deadline.
+    /// Faults to inject; `--deadline` above is the hang deadline.
     #[command(flatten)]
     faults: world::faults::FaultFlags,
 }

@@ -28,9 +28,9 @@
 //!   the log. A forged end or a replaced path cannot stop the run; a truncation through the
 //!   path fails.
 //!
-//! Issue 5 (faults) plugs in at [`ShmTransport::before_exchange`] and at the two places
-//! marked "fault hooks" (loss detection, slot release for a restarted agent); issue 6
-//! (latency) reads the timestamps the frames and commands already carry.
+//! Fault injection plugs in at [`ShmTransport::before_exchange`] and at the two places
+//! marked "fault hooks" (loss detection, slot release for a restarted agent); latency
+//! measurement reads the timestamps the frames and commands already carry.
 
 mod join;
 mod procs;
@@ -124,7 +124,7 @@ pub struct ShmTransport {
     options: ServerOptions,
     logged: Vec<Logged>,
     finished: bool,
-    /// Issue 6: latency measurement, when enabled.
+    /// Latency measurement, when enabled.
     latency: Option<Latency>,
     /// The tick whose frames are going out while the world still senses the rest.
     outgoing: Option<Outgoing>,
@@ -336,7 +336,7 @@ impl ShmTransport {
         )
     }
 
-    /// Issue 6: measure latencies from now on (see [`crate::latency`]). Only timestamps the
+    /// Measures latencies from now on (see [`crate::latency`]). Only timestamps the
     /// frames and commands carry anyway are read; the simulation never sees any of it.
     pub fn enable_latency(&mut self) {
         self.latency = Some(Latency {
@@ -598,7 +598,7 @@ impl Transport for ShmTransport {
         let first_publish_ns = out.first_publish_ns;
         let published = Instant::now();
         let mut answered = Vec::with_capacity(pending.len());
-        // Issue 6: when the world saw the last arrival (one clock read per look, not per
+        // When the world saw the last arrival (one clock read per look, not per
         // robot).
         let mut last_received_ns = None;
         loop {
@@ -663,7 +663,7 @@ impl Transport for ShmTransport {
                 });
             }
         }
-        // Issue 6: the barrier ends with the last receipt (or the give-up), and the world's
+        // The barrier ends with the last receipt (or the give-up), and the world's
         // own work is the gap since the previous exchange ended.
         let tick_times = self.latency.as_mut().map(|l| {
             let end = last_received_ns.unwrap_or_else(monotonic_ns);

@@ -1,7 +1,7 @@
 //! `launch bench --svg`: the per-tick cost of every configuration against the robot count, on
 //! log-log axes, so that the bounds read at a glance: where each configuration sits above the
 //! lockstep alone, how far a line bends away from linear growth (dashed, from 50 robots), and
-//! where the 4,000 ticks/s of issue 6 would be.
+//! where 4,000 ticks/s, the target at 50 robots, would be.
 
 use std::error::Error;
 use std::path::Path;
@@ -10,7 +10,7 @@ use plotters::prelude::*;
 
 use super::{Bench, Config};
 
-/// 4,000 ticks/s, issue 6's target for 50 agents.
+/// 4,000 ticks/s, the target for 50 agents.
 const TARGET_US: f64 = 250.0;
 
 pub fn write_svg(b: &Bench, path: &Path) -> Result<(), Box<dyn Error>> {
@@ -64,7 +64,7 @@ pub fn write_svg(b: &Bench, path: &Path) -> Result<(), Box<dyn Error>> {
             [(x_lo, TARGET_US), (x_hi, TARGET_US)],
             guide.stroke_width(1),
         ))?
-        .label("250 us per tick = 4,000 ticks/s, issue 6's target at 50 robots")
+        .label("250 us per tick = 4,000 ticks/s, the target at 50 robots")
         .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], guide.stroke_width(1)));
     for (i, &config) in configs.iter().enumerate() {
         let colour = Palette99::pick(i).to_rgba();
