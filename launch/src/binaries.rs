@@ -1,9 +1,8 @@
 //! Where the `world` and `robot-agent` binaries of a distributed run are.
 //!
 //! They live beside `launch` in one build folder. `cargo run -p launch` builds only the
-//! launcher, so when cargo itself started this process (its parent is the `cargo` named in
-//! `CARGO`), the launcher first builds the workspace's binaries with the same profile and build
-//! folder: on a fresh clone the README's one command is enough, and after an edit the world and
+//! launcher, so when cargo runs it, the launcher first builds the workspace's binaries with the
+//! same profile and build folder: on a fresh clone the README's one command is enough, and after an edit the world and
 //! the agents are never older than the launcher. A build that is up to date costs cargo's
 //! no-op check, a fraction of a second. Started any other way (an installed binary, a test, a
 //! script), the launcher only looks, and `CHAINSIM_BIN_DIR` may point elsewhere.
@@ -25,7 +24,7 @@ impl Binaries {
                 let exe = std::env::current_exe()
                     .map_err(|e| format!("cannot find launch's own path: {e}"))?;
                 let dir = exe.parent().map(PathBuf::from).unwrap_or_default();
-                if let Some(cargo) = parent_cargo() {
+                if let Some(cargo) = cargo_running_launch() {
                     build_once(&cargo, &dir)?;
                 }
                 dir
@@ -51,14 +50,13 @@ impl Binaries {
     }
 }
 
-/// `CARGO`, when it names the very program that started this process (`cargo run`). A test or
-/// script run under cargo passes `CARGO` down to its children too, but is not cargo itself.
-fn parent_cargo() -> Option<PathBuf> {
+/// `CARGO`, when cargo runs this very package (`cargo run -p launch`). cargo replaces itself
+/// with the program it runs, so the sign is the package name cargo sets for it: a test or
+/// script run under cargo passes `CARGO` on to the launchers it starts too, but with its own
+/// package's name.
+fn cargo_running_launch() -> Option<PathBuf> {
     let cargo = PathBuf::from(std::env::var_os("CARGO")?);
-    let parent = nix::unistd::getppid();
-    let parent_exe = std::fs::read_link(format!("/proc/{parent}/exe")).ok()?;
-    let same = std::fs::canonicalize(&cargo).ok()? == std::fs::canonicalize(parent_exe).ok()?;
-    same.then_some(cargo)
+    (std::env::var("CARGO_PKG_NAME").ok()? == env!("CARGO_PKG_NAME")).then_some(cargo)
 }
 
 /// Builds the workspace's binaries into `profile_dir` (`<target>/<profile>`), once per
