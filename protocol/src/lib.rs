@@ -16,6 +16,8 @@ pub mod launcher;
 pub mod logging;
 mod params;
 pub mod services;
+#[cfg(feature = "ipc")]
+pub mod signals;
 
 pub use command::{Command, CommandTiming, ControllerSnapshot, SNAPSHOT_BYTES};
 pub use frame::{
@@ -32,6 +34,19 @@ pub use params::{ControllerParams, ControllerVariant};
 /// 4: the control block is a sealed memfd behind a link, and carries the world's end
 ///    commitment and secret.
 pub const PROTOCOL_VERSION: u32 = 4;
+
+/// CLOCK_MONOTONIC in nanoseconds, the clock of the timing fields in frames and commands: one
+/// clock for every process on the host, so that their timestamps compare across processes.
+#[cfg(feature = "ipc")]
+pub fn monotonic_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes the timespec we own.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
 
 /// Controller state codes as broadcast in RAB byte 1 (SPEC section 4).
 pub mod state_code {

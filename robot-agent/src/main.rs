@@ -4,7 +4,6 @@
 mod agent;
 
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use agent::{Agent, AgentOptions, Brain, ControllerKind, Misbehave};
@@ -64,9 +63,6 @@ fn be_batch() {
     }
 }
 
-/// Set by SIGINT or SIGTERM: the agent leaves cleanly at its next wake-up.
-static STOP: AtomicBool = AtomicBool::new(false);
-
 fn main() -> ExitCode {
     let args = Args::parse();
     protocol::logging::init_stderr("warn");
@@ -86,8 +82,9 @@ fn run(args: &Args) -> Result<agent::Ending, agent::AgentError> {
     // When the launcher started us, its death is ours, so that no agent outlives a crashed
     // launcher: the agent leaves at its next wake-up, as on SIGTERM. A world started by hand
     // is watched through the control block's lock instead.
-    protocol::launcher::watch_launcher(|| STOP.store(true, Ordering::Relaxed));
-    stop_on_signals();
+    protocol::launcher::watch_launcher(protocol::signals::request_stop);
+    // SIGINT or SIGTERM: the agent leaves cleanly at its next wake-up.
+    let stop = protocol::signals::stop_on_signals(protocol::signals::Interrupt::Wake);
     if args.scheduling == Scheduling::Batch {
         be_batch();
     }
@@ -97,24 +94,7 @@ fn run(args: &Args) -> Result<agent::Ending, agent::AgentError> {
         protocol_version: args.protocol_version,
         connect_timeout: args.connect_timeout,
     };
-    let agent = Agent::join(&options, &STOP)?;
+    let agent = Agent::join(&options, stop)?;
     let mut brain = Brain::new(args.robot, args.controller, agent.welcome(), args.misbehave)?;
-    agent.serve(&mut brain, &STOP)
-}
-
-extern "C" fn on_signal(_: nix::libc::c_int) {
-    STOP.store(true, Ordering::Relaxed);
-}
-
-fn stop_on_signals() {
-    use nix::sys::signal::{SaFlags, SigAction, SigHandler, SigSet, Signal, sigaction};
-    let action = SigAction::new(
-        SigHandler::Handler(on_signal),
-        SaFlags::empty(),
-        SigSet::empty(),
-    );
-    for sig in [Signal::SIGINT, Signal::SIGTERM] {
-        // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
-        let _ = unsafe { sigaction(sig, &action) };
-    }
+    agent.serve(&mut brain, stop)
 }

@@ -1115,17 +1115,10 @@ mod distributed {
         pub tick: u64,
     }
 
-    /// The state letter of `/proc/PID/stat` (`None`: no such process).
-    fn proc_state(pid: u32) -> Option<char> {
-        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
-        stat.rsplit_once(')')
-            .and_then(|(_, rest)| rest.trim_start().chars().next())
-    }
-
     /// Waits until `pid` is gone or a zombie; returns how long that took.
     fn await_gone(pid: u32, sent: Instant) -> Option<Duration> {
         while sent.elapsed() < KILL_WAIT {
-            match proc_state(pid) {
+            match crate::server::procs::state(pid) {
                 None | Some('Z') | Some('X') => return Some(sent.elapsed()),
                 _ => std::thread::sleep(Duration::from_micros(200)),
             }
@@ -1136,7 +1129,7 @@ mod distributed {
     fn await_stopped(pid: u32) -> bool {
         let sent = Instant::now();
         while sent.elapsed() < STOP_WAIT {
-            match proc_state(pid) {
+            match crate::server::procs::state(pid) {
                 Some('T') | Some('t') => return true,
                 None | Some('Z') | Some('X') => return false,
                 _ => std::thread::sleep(Duration::from_micros(200)),

@@ -25,7 +25,7 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use protocol::control::{self, ControlBlock, OpenError, Said, Wake};
-use protocol::{Command, PROTOCOL_VERSION, SensorFrame, services};
+use protocol::{Command, PROTOCOL_VERSION, SensorFrame, monotonic_ns, services};
 
 pub use brain::{Brain, ControllerKind, Misbehave};
 
@@ -336,15 +336,4 @@ fn open_ports(opts: &AgentOptions) -> Result<Ports, AgentError> {
         .create()
         .map_err(ipc_err(&format!("publisher of {commands_name}")))?;
     Ok((node, frames, commands))
-}
-
-/// CLOCK_MONOTONIC in nanoseconds, the clock every process of the host shares.
-pub fn monotonic_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime writes the timespec we own.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }

@@ -5,7 +5,7 @@
 use std::error::Error;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::Duration;
 
 use clap::{Parser, ValueEnum};
@@ -119,9 +119,6 @@ enum OnFailure {
     Remove,
 }
 
-/// Set by SIGINT or SIGTERM: the session stops after the current tick and reports.
-static STOP: AtomicBool = AtomicBool::new(false);
-
 fn main() -> ExitCode {
     let args = Args::parse();
     protocol::logging::init_stderr("warn");
@@ -175,8 +172,8 @@ fn clean_up(run: &str) {
 }
 
 fn serve(args: &Args) -> Result<(RunResult, Option<LatencySummary>), Box<dyn Error>> {
+    let stop = protocol::signals::stop_on_signals(protocol::signals::Interrupt::Wake);
     die_with_launcher();
-    stop_on_signals()?;
     check_outputs(args)?;
     raise_fd_limit()?;
     let scenario = load_scenario(args)?;
@@ -195,7 +192,7 @@ fn serve(args: &Args) -> Result<(RunResult, Option<LatencySummary>), Box<dyn Err
     }
     let transport =
         ShmTransport::create(&args.run, robots, args.seed, &scenario.controller, options)?;
-    if STOP.load(Ordering::Relaxed) {
+    if stop.load(Ordering::Relaxed) {
         // Stopped (or orphaned) while the services were created: no agent has joined yet.
         return Err("stopped before the run started".into());
     }
@@ -203,7 +200,7 @@ fn serve(args: &Args) -> Result<(RunResult, Option<LatencySummary>), Box<dyn Err
     if args.events {
         progress::emit("ready", &std::process::id());
     }
-    transport.inner_mut().await_agents(&STOP)?;
+    transport.inner_mut().await_agents(stop)?;
     if args.latency {
         transport.inner_mut().enable_latency();
     }
@@ -242,7 +239,7 @@ fn serve(args: &Args) -> Result<(RunResult, Option<LatencySummary>), Box<dyn Err
         &config,
         &args.variant,
         &mut Progress::new(sink),
-        &STOP,
+        stop,
     )?;
     let latency = transport.inner_mut().latency_summary();
     transport.finish();
@@ -255,7 +252,8 @@ fn bare(
     world: &World,
     transport: &mut ShmTransport,
 ) -> Result<RunResult, Box<dyn Error>> {
-    let run = world::bare::run(transport, world.robot_count(), args.max_ticks, &STOP)?;
+    let stop = protocol::signals::stop_on_signals(protocol::signals::Interrupt::Wake);
+    let run = world::bare::run(transport, world.robot_count(), args.max_ticks, stop)?;
     Ok(RunResult {
         transport: world::session::Transport::name(transport).to_string(),
         scenario: world.scenario().name.clone(),
@@ -344,23 +342,5 @@ fn fail(e: &dyn Error) -> ExitCode {
 /// When the launcher started us, its death is ours: an orderly stop, so that the agents are
 /// told and the run's files removed ([`protocol::launcher`]).
 fn die_with_launcher() {
-    protocol::launcher::watch_launcher(|| STOP.store(true, Ordering::Relaxed));
-}
-
-extern "C" fn on_signal(_: nix::libc::c_int) {
-    STOP.store(true, Ordering::Relaxed);
-}
-
-fn stop_on_signals() -> nix::Result<()> {
-    use nix::sys::signal::{SaFlags, SigAction, SigHandler, SigSet, Signal, sigaction};
-    let action = SigAction::new(
-        SigHandler::Handler(on_signal),
-        SaFlags::empty(),
-        SigSet::empty(),
-    );
-    for sig in [Signal::SIGINT, Signal::SIGTERM] {
-        // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
-        unsafe { sigaction(sig, &action) }?;
-    }
-    Ok(())
+    protocol::launcher::watch_launcher(protocol::signals::request_stop);
 }

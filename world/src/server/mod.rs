@@ -33,7 +33,7 @@
 //! measurement reads the timestamps the frames and commands already carry.
 
 mod join;
-mod procs;
+pub(crate) mod procs;
 pub mod progress;
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -48,7 +48,8 @@ use protocol::{Command, ControllerParams, SNAPSHOT_BYTES, SensorFrame, services}
 use crate::latency::{AgentSample, LatencyRecorder, LatencySummary};
 use crate::session::{LossCause, RobotLoss, Transport, TransportError};
 
-pub use procs::{AgentProc, monotonic_ns, raise_fd_limit};
+pub use procs::{AgentProc, raise_fd_limit};
+pub use protocol::monotonic_ns;
 
 /// How often a waiting world looks for dead agents among the missing ones.
 pub const SLICE: Duration = Duration::from_millis(10);

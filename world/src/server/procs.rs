@@ -1,5 +1,4 @@
-//! Process facts the server needs: whether an agent still lives, the shared clock, and the
-//! open-file limit.
+//! Process facts the server needs: whether an agent still lives, and the open-file limit.
 
 use std::os::fd::{AsRawFd, FromRawFd, OwnedFd, RawFd};
 
@@ -8,17 +7,16 @@ use protocol::control::ControlBlock;
 /// Whether process `pid` is alive. A zombie counts as dead: it will never answer again, and
 /// the world is not its parent, so it may stay a zombie until its parent reaps it.
 pub fn alive(pid: u32) -> bool {
-    if pid == 0 {
-        return false;
-    }
-    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
-        // The state follows the parenthesised command name, which may itself contain ')'.
-        Ok(stat) => stat
-            .rsplit_once(')')
-            .and_then(|(_, rest)| rest.trim_start().chars().next())
-            .is_some_and(|state| state != 'Z' && state != 'X'),
-        Err(_) => false,
-    }
+    pid != 0 && state(pid).is_some_and(|s| s != 'Z' && s != 'X')
+}
+
+/// The state letter of `/proc/PID/stat` (`R`, `S`, `T` stopped, `Z` zombie, ...); `None`: no
+/// such process.
+pub fn state(pid: u32) -> Option<char> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // The state follows the parenthesised command name, which may itself contain ')'.
+    stat.rsplit_once(')')
+        .and_then(|(_, rest)| rest.trim_start().chars().next())
 }
 
 /// An agent process the world accepted, pinned by a pidfd.
@@ -82,18 +80,6 @@ impl AgentProc {
         let r = unsafe { libc::poll(&mut p, 1, 0) };
         r == 0
     }
-}
-
-/// CLOCK_MONOTONIC in nanoseconds: one clock for every process on the host, so the
-/// timestamps in frames and commands can be compared across processes.
-pub fn monotonic_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime writes the timespec we own.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
 
 /// Raises the soft open-file limit to the hard one: the world holds about ten descriptors per
