@@ -293,10 +293,18 @@ mod ipc {
     /// Never fails: what cannot be removed is logged and left for a later start. Cheap when
     /// nothing is left: two folder listings and one node listing per other live run.
     pub fn clean_dead_runs() -> DeadRuns {
+        clean_dead_runs_among(|_| true)
+    }
+
+    /// [`clean_dead_runs`] for the runs whose id `among` accepts; a test cleans only its own.
+    fn clean_dead_runs_among(among: impl Fn(&str) -> bool) -> DeadRuns {
         let mut done = DeadRuns::default();
         for (run, files) in
             super::list_runs(Path::new(super::SHM_DIR), Path::new(super::ICEORYX2_ROOT))
         {
+            if !among(&run) {
+                continue;
+            }
             let removed = clean_if_dead(&run, &files);
             if removed > 0 {
                 done.runs += 1;
@@ -427,8 +435,8 @@ mod ipc {
             assert!(!any_younger(&[], NODELESS_GRACE));
         }
 
-        /// Only this process's own runs are looked at: the real cleanup also serves every
-        /// other dead run on the machine, which is its job.
+        /// Only this test's own runs are cleaned: other tests of this binary have control
+        /// blocks of their own at the same moment, with no node to protect them.
         #[test]
         fn only_dead_worlds_lose_their_control_block() {
             let params = ControllerParams::default();
@@ -445,8 +453,9 @@ mod ipc {
                 .unwrap();
             std::fs::write(super::super::control_path(&noded), b"not yet").unwrap();
 
-            let done = clean_dead_runs();
-            assert!(done.runs >= 1 && done.files >= 1, "{done:?}");
+            let ours = [dead.clone(), live.clone(), noded.clone()];
+            let done = clean_dead_runs_among(|r| ours.iter().any(|o| o == r));
+            assert_eq!((done.runs, done.files), (1, 1), "{done:?}");
             assert!(super::super::leftover_files(&dead).is_empty());
             assert_eq!(
                 super::super::leftover_files(&live),

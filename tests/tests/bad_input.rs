@@ -323,8 +323,8 @@ fn report_refuses_malformed_and_inconsistent_records() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// A distributed `launch run` that lasts until it is stopped, once its world and `robots`
-/// agents are all running.
+/// A distributed `launch run` that lasts until it is stopped, returned once its lockstep is
+/// under way (every one of its `robots` agents has answered a frame).
 fn endless_run(run: &str, robots: u32, json: &Path) -> Child {
     let child = Command::new(bin("launch"))
         .args(["run", "--run-id", run, "--quiet", "--until", "never"])
@@ -337,11 +337,11 @@ fn endless_run(run: &str, robots: u32, json: &Path) -> Child {
         .stderr(Stdio::piped())
         .spawn()
         .expect("launch starts");
-    // The launcher (its command line names the run too), the world and every agent.
-    let all = robots as usize + 2;
     assert!(
-        wait_for(Duration::from_secs(120), || leftover_processes(run).len()
-            >= all),
+        wait_for(Duration::from_secs(120), || chainsim_tests::is_running(
+            run,
+            robots as usize
+        )),
         "the run did not start: {:?}",
         leftover_processes(run)
     );

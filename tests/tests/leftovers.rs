@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 use chainsim_tests::{bin, leftover_files, leftover_processes, run_id, scratch_dir};
 use nix::sys::signal::{Signal, kill, killpg};
 use nix::unistd::Pid;
-use protocol::control::{ControlBlock, phase};
+use protocol::control::ControlBlock;
 use protocol::services::{control_path, file_prefix};
 use serde_json::Value;
 
@@ -92,11 +92,7 @@ fn kill_groups(launcher: &Child, id: &str, sig: Signal) {
 fn wait_running(runs: &mut Runs, id: &str) {
     let until = Instant::now() + PATIENCE;
     loop {
-        if let Ok(block) = ControlBlock::open(&control_path(id))
-            && block.compatible()
-            && block.phase() == phase::RUNNING
-            && (0..ROBOTS).all(|i| block.arrived(i) != u64::MAX)
-        {
+        if chainsim_tests::is_running(id, ROBOTS) {
             return;
         }
         if let Ok(Some(status)) = runs.child(id).try_wait() {

@@ -141,6 +141,53 @@ fn read_u32(block: &File, at: usize) -> u32 {
     u32::from_ne_bytes(b)
 }
 
+fn read_u64(block: &File, at: usize) -> u64 {
+    let mut b = [0u8; 8];
+    block.read_exact_at(&mut b, at as u64).unwrap();
+    u64::from_ne_bytes(b)
+}
+
+/// Every robot's last answered tick, as its slot says.
+fn arrivals(block: &File) -> Vec<u64> {
+    (0..ROBOTS)
+        .map(|r| {
+            read_u64(
+                block,
+                layout::SLOTS + r * layout::SLOT_BYTES + layout::SLOT_ARRIVED,
+            )
+        })
+        .collect()
+}
+
+/// Waits until the world has run two more ticks since `seen`, so that it has looked at every
+/// slot after the tampering: all robots but the two whose slots a write could reach must show
+/// an answer at least two ticks newer.
+fn await_two_ticks(block: &File, seen: &[u64], child: &mut Child) {
+    let until = Instant::now() + RUN_LIMIT;
+    loop {
+        let moved = arrivals(block)
+            .iter()
+            .zip(seen)
+            // u64::MAX is "no answer yet", tick -1 in effect: wrapping_add makes it 0.
+            .filter(|&(&now, &then)| now != u64::MAX && now >= then.wrapping_add(1) + 1)
+            .count();
+        if moved >= ROBOTS - 2 {
+            return;
+        }
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!(
+                "the run ended ({status}) before the world looked at the tampered block: {seen:?} then {:?}",
+                arrivals(block)
+            );
+        }
+        assert!(
+            Instant::now() < until,
+            "the run stopped ticking after the tampering"
+        );
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
 /// Opens the run's block through its path once every agent joined and the run is going,
 /// polling (nothing announces it; the launcher is quiet). The file stays open, so the block
 /// can still be read after the world is gone.
@@ -193,6 +240,8 @@ fn tampered(name: &str, tamper: impl FnOnce(&File, &Path)) -> (Value, String) {
     let mut child = launch(&a).spawn().unwrap();
     let block = await_running(&id, &mut child);
     tamper(&block, &control_path(&id));
+    let seen = arrivals(&block);
+    await_two_ticks(&block, &seen, &mut child);
     // Done while the world still ran: it holds the block's lock until it exits.
     assert!(
         matches!(
