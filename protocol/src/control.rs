@@ -47,7 +47,7 @@
 //!   its size is fixed for its life, so no process can truncate it under a mapping (which
 //!   would kill every mapper with `SIGBUS` at its next access), and nobody can add a write
 //!   seal that would keep new agents from mapping it. The path is a symlink to
-//!   `/proc/<world pid>/fd/<fd>`, renamed into place once the block is initialised, sealed and
+//!   `/proc/<world pid>/fd/<fd>`, created (atomically) once the block is initialised, sealed and
 //!   locked: opening the path opens the world's memfd (a `set_len` through it fails with
 //!   `EPERM`), and replacing or removing the path touches no existing mapping. An agent maps
 //!   only a sealed block. A dangling symlink is a dead world's leftover
@@ -607,15 +607,20 @@ impl ControlBlock {
         cb.publish()
     }
 
-    /// Puts the link in place, atomically: a half-made block is never visible at the path.
+    /// Puts the link in place, once the block is whole: creating a symlink is atomic, so no
+    /// half-made block is ever visible at the path, and it fails rather than replace a link
+    /// that another world of the same run id put there first.
     fn publish(mut self) -> io::Result<ControlBlock> {
         let owner = self.owner.as_mut().expect("the world publishes");
-        let tmp = self.path.with_extension("control-new");
-        let _ = std::fs::remove_file(&tmp);
-        std::os::unix::fs::symlink(&owner.link, &tmp)?;
-        if let Err(e) = std::fs::rename(&tmp, &self.path) {
-            let _ = std::fs::remove_file(&tmp);
-            return Err(e);
+        if let Err(e) = std::os::unix::fs::symlink(&owner.link, &self.path) {
+            return Err(if e.kind() == io::ErrorKind::AlreadyExists {
+                io::Error::new(
+                    io::ErrorKind::AddrInUse,
+                    format!("another world published {} first", self.path.display()),
+                )
+            } else {
+                e
+            });
         }
         owner.published = true;
         Ok(self)
@@ -774,6 +779,15 @@ impl ControlBlock {
             commitment,
             compatible,
         };
+        // The size read above came before the seals were checked, and whoever made the file
+        // may have shrunk it in between; sealed now, it can shrink no more, so this size holds
+        // for the mapping's life.
+        let sealed_len = file.metadata().map_err(OpenError::Io)?.len();
+        if sealed_len < need {
+            return Err(corrupt(format!(
+                "truncated ({sealed_len} of {need} bytes for {robots} robots)"
+            )));
+        }
         let len = need as usize;
         let ptr = map(&file, len).map_err(OpenError::Io)?;
         Ok(ControlBlock {
