@@ -11,9 +11,12 @@
 /// The environment variable carrying the launcher's pid to the processes it starts.
 pub const PARENT_PID_ENV: &str = "CHAINSIM_PARENT_PID";
 
-/// When [`PARENT_PID_ENV`] names our parent, calls `on_death` (from a watcher thread, or at
-/// once when the launcher is already gone) as soon as it has exited. Without the variable (a
-/// process started by hand) nothing is watched: a shell that started it may well exit first.
+/// When [`PARENT_PID_ENV`] names our parent, calls `on_death` (from a watcher thread) as soon
+/// as it has exited. It is called at once when the variable names a process that is no longer
+/// our parent (the launcher died before we looked) or when the kernel cannot watch it
+/// (`pidfd_open` fails: Linux before 5.3): a run whose launcher cannot be watched would
+/// outlive it. Without the variable (a process started by hand) nothing is watched: a shell
+/// that started it may well exit first.
 pub fn watch_launcher(on_death: fn()) {
     let Some(parent) = std::env::var(PARENT_PID_ENV)
         .ok()

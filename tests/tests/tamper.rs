@@ -169,7 +169,7 @@ fn await_two_ticks(block: &File, seen: &[u64], child: &mut Child) {
             .iter()
             .zip(seen)
             // u64::MAX is "no answer yet", tick -1 in effect: wrapping_add makes it 0.
-            .filter(|&(&now, &then)| now != u64::MAX && now >= then.wrapping_add(1) + 1)
+            .filter(|&(&now, &then)| now != u64::MAX && now > then.wrapping_add(1))
             .count();
         if moved >= ROBOTS - 2 {
             return;

@@ -868,8 +868,8 @@ mod tests {
         );
     }
 
-    /// An arena of +-1e300 m once asked for 65536 x 65536 cells (a 100 GB allocation): its
-    /// area overflows to infinity. Validation refuses such arenas; the grid caps itself anyway.
+    /// An arena of +-1e300 m, whose area overflows to infinity, gets a small grid, not
+    /// 65536 x 65536 cells (100 GB). Validation refuses such arenas; the grid caps itself anyway.
     #[test]
     fn a_huge_or_infinite_arena_gets_a_small_grid() {
         for (lo, hi) in [

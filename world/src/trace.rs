@@ -18,7 +18,8 @@
 //! including it (kind, length and payload; checksums excluded), from the header on. zlib's own
 //! Adler-32 only covers the compressed stream, so a trace decompressed, altered and
 //! recompressed would pass it; the chained hash does not, and it also catches records that
-//! were dropped, repeated or reordered. A record whose checksum does not match is reported
+//! were dropped, repeated or reordered. It is not a signature: whoever edits a trace on
+//! purpose can compute the hash again. It catches damage and careless edits. A record whose checksum does not match is reported
 //! ([`TraceError::Checksum`]) and neither it nor anything after it is given back; every record
 //! before it is covered by its own checksum. Version 1 traces (no checksums) are refused.
 //!
@@ -269,7 +270,7 @@ pub enum TraceError {
     },
     #[error(
         "trace {path}: content checksum mismatch in the {record} record {}: the file was \
-         altered after it was written",
+         damaged or edited after it was written",
         after(*.after_tick)
     )]
     Checksum {
@@ -1500,7 +1501,8 @@ mod tests {
         );
     }
 
-    /// A header claiming a billion robots once made the reader allocate 34 GB for them.
+    /// A header claiming a billion robots is refused before anything is allocated for them
+    /// (34 GB).
     #[test]
     fn a_header_over_the_robot_limit_is_refused() {
         let mut h = header(1);

@@ -962,8 +962,8 @@ mod tests {
         }
     }
 
-    /// This arena once aborted the process: its area overflowed, and the contact grid asked
-    /// for 103 GB.
+    /// An arena whose area overflows to infinity is refused by validation, before the
+    /// contact grid could ask for 103 GB.
     #[test]
     fn arena_beyond_the_coordinate_limit() {
         let e = refused(&edited(

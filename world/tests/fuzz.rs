@@ -237,7 +237,7 @@ proptest! {
     }
 }
 
-/// The arena that once made the contact grid ask for 103 GB: refused by validation, and cheap
+/// An arena whose area overflows (a 103 GB contact grid, uncapped): refused by validation, and cheap
 /// even when handed to the world without it.
 #[test]
 fn a_huge_arena_is_refused_without_allocating() {

@@ -605,17 +605,17 @@ impl Transport for ShmTransport {
         loop {
             let bell = self.control.world_bell();
             let seen = answered.len();
-            let mut still = Vec::with_capacity(pending.len());
-            for &i in &pending {
+            pending.retain(|&i| {
                 if let Some(reason) = self.slot_fault(i, tick) {
                     losses.push(self.corrupt_loss(i, tick, &reason, Some(published)));
+                    false
                 } else if self.control.arrived(i) == tick {
                     answered.push(i);
+                    false
                 } else {
-                    still.push(i);
+                    true
                 }
-            }
-            pending = still;
+            });
             if answered.len() > seen {
                 // Taken at once: the agents of the first doorbell groups answered while the
                 // world was still stepping, and draining them now keeps their share of the

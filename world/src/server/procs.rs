@@ -23,8 +23,9 @@ pub fn state(pid: u32) -> Option<char> {
 ///
 /// The pid comes from the agent's slot, which any process of the run can write. So the world
 /// takes it only for a live process, not the world itself, that has this run's control block
-/// open ([`ControlBlock::held_by`]: every agent has it from its join to its exit, and no
-/// bystander does). The pidfd is opened first and checked last, so the process that was
+/// open ([`ControlBlock::held_by`]: every agent has it from its join to its exit, and a
+/// bystander has it only if it opened the run's block on purpose, which any process of the
+/// same user can). The pidfd is opened first and checked last, so the process that was
 /// looked at is the one it pins; from then on liveness is read from the pidfd, which a reused
 /// pid cannot fool. Signals still go by pid (`kill`): between a liveness check and a signal,
 /// the agent would have to exit and be reaped and its pid be reused.
