@@ -118,7 +118,7 @@ pub fn snapshot(args: SnapshotArgs) -> Result<ExitCode> {
         );
     }
     let svg = render_snapshot(&trace, frame)?;
-    write_atomic(&args.out, svg.as_bytes())?;
+    protocol::args::write_atomic(&args.out, svg.as_bytes())?;
     println!(
         "snapshot of tick {} written to {}",
         frame.tick,
@@ -145,7 +145,7 @@ pub fn render_snapshot(trace: &Trace, frame: &TraceFrame) -> Result<String> {
 pub fn replay(args: ReplayArgs) -> Result<ExitCode> {
     let trace = open(&args.file)?;
     let html = render_replay(&trace, args.every, args.max_frames)?;
-    write_atomic(&args.out, html.as_bytes())?;
+    protocol::args::write_atomic(&args.out, html.as_bytes())?;
     println!(
         "replay of {} ({} bytes) written to {}",
         args.file.display(),
@@ -365,14 +365,6 @@ fn splice(template: &str, parts: &[(&str, &str)]) -> Result<String> {
 }
 
 /// A reader (or a browser reloading the page) never sees half a file.
-fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
-    std::fs::write(&tmp, bytes)?;
-    std::fs::rename(&tmp, path)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
