@@ -1025,7 +1025,7 @@ mod distributed {
 
     use nix::sys::signal::{Signal, kill};
     use nix::unistd::Pid;
-    use protocol::{Command, ControllerSnapshot, PROTOCOL_VERSION, SNAPSHOT_BYTES, SensorFrame};
+    use protocol::{Command, ControllerSnapshot, SNAPSHOT_BYTES, SensorFrame};
     use serde::{Deserialize, Serialize};
 
     use super::{FaultAction, FaultInjector, FaultSchedule, FaultSpecs};
@@ -1248,13 +1248,13 @@ mod distributed {
         /// snapshot, asks the launcher for a new agent, and waits for it to join.
         fn respawn(&mut self, robot: u32, tick: u64) -> Result<u32, String> {
             let i = robot as usize - 1;
-            let control = self.inner().control();
             // Tick 1 has no committed tick before it: the new agent starts fresh.
             let (from, snapshot) = if tick > 1 {
                 (tick - 1, self.snapshots[i])
             } else {
                 (0, ControllerSnapshot::EMPTY)
             };
+            let control = self.inner().control();
             control.set_resume(i, from, &snapshot);
             control.release_slot(i);
             if !self.events {
@@ -1263,22 +1263,24 @@ mod distributed {
             crate::server::progress::emit("respawn", &RespawnRequest { robot, tick });
             let until = Instant::now() + RESPAWN_TIMEOUT;
             loop {
+                let control = self.inner().control();
                 let bell = control.world_bell();
                 if let Some(version) = control.agent_protocol(i) {
                     let pid = control.agent_pid(i);
-                    if version != PROTOCOL_VERSION {
-                        control.refuse(
-                            i,
-                            &format!(
-                                "the agent speaks protocol version {version}, this world speaks {PROTOCOL_VERSION}"
-                            ),
-                        );
-                        control.ring();
-                        return Err(format!("the new agent (pid {pid}) was refused"));
-                    }
-                    control.accept(i);
-                    control.ring();
-                    return Ok(pid);
+                    let claim = self.inner_mut().claim_respawned(i, version, pid);
+                    let control = self.inner().control();
+                    return match claim {
+                        Ok(()) => {
+                            control.accept(i);
+                            control.ring();
+                            Ok(pid)
+                        }
+                        Err(reason) => {
+                            control.refuse(i, &reason);
+                            control.ring();
+                            Err(format!("the new agent (pid {pid}) was refused: {reason}"))
+                        }
+                    };
                 }
                 let now = Instant::now();
                 if now >= until {
@@ -1342,7 +1344,6 @@ mod distributed {
                             let started = Instant::now();
                             match self.respawn(robot, tick) {
                                 Ok(pid) => {
-                                    self.inner_mut().set_agent_pid(robot as usize - 1, pid);
                                     tracing::info!(
                                         robot,
                                         tick,

@@ -236,25 +236,21 @@ impl ShmTransport {
             .map_or(0, |a| a.pid())
     }
 
-    /// Fault hook: a restarted agent, whose slot claims `pid`, took over robot index `i`. A
-    /// claim that does not check out fails the robot at the next exchange.
-    pub fn set_agent_pid(&mut self, i: usize, pid: u32) {
+    /// Fault hook: a restarted agent, whose slot claims protocol `version` and `pid`, asks to
+    /// take over robot index `i`. Checked as at the join ([`join::check_claim`]); the caller
+    /// accepts the agent on `Ok` and refuses it, with the reason, otherwise.
+    pub fn claim_respawned(&mut self, i: usize, version: u32, pid: u32) -> Result<(), String> {
         self.logged[i] = Logged::default();
-        match join::check_claim(
-            &self.control,
-            &self.agents,
-            i,
-            protocol::PROTOCOL_VERSION,
-            pid,
-        ) {
+        match join::check_claim(&self.control, &self.agents, i, version, pid) {
             Ok(agent) => {
                 self.agents[i] = Some(agent);
                 self.corrupt[i] = None;
+                Ok(())
             }
             Err(reason) => {
                 tracing::warn!(robot = i + 1, pid, "the new agent is refused: {reason}");
                 self.agents[i] = None;
-                self.corrupt[i] = Some(reason);
+                Err(reason)
             }
         }
     }
