@@ -233,24 +233,26 @@ fn output_paths_are_checked_before_the_run_starts() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `launch batch` of two short runs into `dir`: the folder the record tests damage.
+fn small_batch_args(dir: &str) -> [&str; 11] {
+    [
+        "batch",
+        "--seeds",
+        "1,2",
+        "--transport",
+        "inproc",
+        "--robots",
+        "5",
+        "--max-ticks",
+        "200",
+        "--out",
+        dir,
+    ]
+}
+
 /// A small real batch folder to damage.
 fn small_batch(dir: &Path) {
-    let out = output(
-        "launch",
-        &[
-            "batch",
-            "--seeds",
-            "1,2",
-            "--transport",
-            "inproc",
-            "--robots",
-            "5",
-            "--max-ticks",
-            "200",
-            "--out",
-            &dir.display().to_string(),
-        ],
-    );
+    let out = output("launch", &small_batch_args(&dir.display().to_string()));
     assert!(out.status.success(), "{}", text(&out));
 }
 
@@ -296,19 +298,7 @@ fn report_refuses_malformed_and_inconsistent_records() {
     // The batch itself refuses to resume on it.
     refused(
         "launch",
-        &[
-            "batch",
-            "--seeds",
-            "1,2",
-            "--transport",
-            "inproc",
-            "--robots",
-            "5",
-            "--max-ticks",
-            "200",
-            "--out",
-            &d,
-        ],
+        &small_batch_args(&d),
         &[&jsonl, "line 1", "`completion_tick`"],
     );
 
