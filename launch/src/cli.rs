@@ -31,7 +31,7 @@ pub enum Command {
     /// Statistics, plots and report.md for a batch folder.
     Report(crate::report::ReportArgs),
     /// Ticks per second in process, distributed, and at the IPC floor (null controllers).
-    Bench(crate::shm::bench::BenchArgs),
+    Bench(crate::bench::BenchArgs),
     /// Compare the world's sensors with ARGoS's golden readings (argos-golden/*.json).
     Conformance(crate::conformance::ConformanceArgs),
 }

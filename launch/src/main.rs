@@ -2,6 +2,7 @@
 //! process per robot, and turns batches of runs into the study's statistics.
 
 mod batch;
+mod bench;
 mod binaries;
 mod cli;
 mod conformance;
@@ -35,7 +36,7 @@ fn main() -> ExitCode {
             .and_then(|()| trace_cmd::replay(args)),
         cli::Command::Batch(args) => batch::main(args),
         cli::Command::Report(args) => report::main(args),
-        cli::Command::Bench(args) => shm::bench::main(args),
+        cli::Command::Bench(args) => bench::main(args),
         cli::Command::Conformance(args) => Ok(conformance::main(args)),
     };
     match outcome {

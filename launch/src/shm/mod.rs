@@ -13,8 +13,6 @@
 //! check. Children run in their own process groups, so a Ctrl-C reaches the launcher alone,
 //! which turns it into an orderly stop of the world (SIGTERM: it still reports).
 
-pub mod bench;
-
 use std::collections::HashMap;
 use std::error::Error;
 use std::io::{BufRead, BufReader, Write};

@@ -29,7 +29,7 @@ use world::Scenario;
 use world::latency::{LatencySummary, Metric, TimedTransport};
 use world::session::RunResult;
 
-use super::{AgentController, AgentScheduling, ShmOptions, run_shm_scenario};
+use crate::shm::{AgentController, AgentScheduling, ShmOptions, run_shm_scenario};
 
 mod plot;
 use crate::cli::{ScenarioArgs, Until};
