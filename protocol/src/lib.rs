@@ -5,6 +5,7 @@
 //! live in iceoryx2 shared memory). The zero-copy derives are behind the `ipc` feature so the
 //! pure simulation and controller libraries build and test without iceoryx2.
 
+pub mod agent;
 pub mod args;
 mod command;
 #[cfg(feature = "ipc")]

@@ -6,8 +6,9 @@ mod agent;
 use std::process::ExitCode;
 use std::time::Duration;
 
-use agent::{Agent, AgentOptions, Brain, ControllerKind, Misbehave};
+use agent::{Agent, AgentOptions, Brain};
 use clap::Parser;
+use protocol::agent::{ControllerKind, Misbehave, Scheduling};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -41,14 +42,6 @@ struct Args {
     /// Announce another protocol version at join (for the refusal test).
     #[arg(long, hide = true, default_value_t = protocol::PROTOCOL_VERSION)]
     protocol_version: u32,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-enum Scheduling {
-    /// SCHED_BATCH: runs as much as before, but a wake-up never preempts a running process.
-    Batch,
-    /// SCHED_OTHER, the default class.
-    Normal,
 }
 
 /// Moves this process to SCHED_BATCH (no privilege needed); on failure it stays as it was.

@@ -29,7 +29,9 @@ use world::Scenario;
 use world::latency::{LatencySummary, Metric, TimedTransport};
 use world::session::RunResult;
 
-use crate::shm::{AgentController, AgentScheduling, ShmOptions, run_shm_scenario};
+use protocol::agent::{ControllerKind, Scheduling};
+
+use crate::shm::{ShmOptions, run_shm_scenario};
 
 mod plot;
 use crate::cli::{ScenarioArgs, Until};
@@ -289,23 +291,19 @@ fn run_one(
             args,
             scenario,
             seed,
-            &shm(AgentController::Chain, true),
+            &shm(ControllerKind::Chain, true),
             stop,
         )?,
-        Config::IpcFloor => run_shm_scenario(
-            args,
-            scenario,
-            seed,
-            &shm(AgentController::Null, true),
-            stop,
-        )?,
+        Config::IpcFloor => {
+            run_shm_scenario(args, scenario, seed, &shm(ControllerKind::Null, true), stop)?
+        }
         Config::Bare => run_shm_scenario(
             args,
             scenario,
             seed,
             &ShmOptions {
                 world_args: vec!["--bare".into()],
-                ..shm(AgentController::Null, true)
+                ..shm(ControllerKind::Null, true)
             },
             stop,
         )?,
@@ -315,8 +313,8 @@ fn run_one(
             seed,
             &ShmOptions {
                 bell_group: Some(scenario.robots.count.max(1)),
-                agent_scheduling: Some(AgentScheduling::Normal),
-                ..shm(AgentController::Chain, true)
+                agent_scheduling: Some(Scheduling::Normal),
+                ..shm(ControllerKind::Chain, true)
             },
             stop,
         )?,
@@ -324,7 +322,7 @@ fn run_one(
             args,
             scenario,
             seed,
-            &shm(AgentController::Chain, false),
+            &shm(ControllerKind::Chain, false),
             stop,
         )?,
     })

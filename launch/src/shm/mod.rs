@@ -22,9 +22,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
 
-use clap::{Args, ValueEnum};
+use clap::Args;
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
+use protocol::agent::{ControllerKind, Misbehave, Scheduling, flag_value};
 use protocol::control::ControlBlock;
 use protocol::services;
 use serde::Deserialize;
@@ -41,22 +42,6 @@ const READY_TIMEOUT: Duration = Duration::from_secs(60);
 /// Agents get this long to leave once the world is gone, then they are killed.
 const AGENT_GRACE: Duration = Duration::from_millis(1500);
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum AgentController {
-    /// The chain-formation controller.
-    Chain,
-    /// A controller that does nothing: the IPC floor.
-    Null,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum AgentScheduling {
-    /// SCHED_BATCH: a woken agent never preempts the world.
-    Batch,
-    /// SCHED_OTHER: Linux's default class.
-    Normal,
-}
-
 /// Flags of the distributed transport on `launch run`.
 #[derive(Args, Clone, Debug, Default)]
 pub struct ShmArgs {
@@ -68,14 +53,14 @@ pub struct ShmArgs {
     pub quiet: bool,
     /// What the agents run (`null`: the IPC floor).
     #[arg(long, value_enum, hide = true)]
-    pub controller: Option<AgentController>,
+    pub controller: Option<ControllerKind>,
     /// Robots per doorbell group: the world wakes each group's agents as soon as their frames
     /// are out (the number of robots: one ring per tick, after the world's whole step).
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     pub bell_group: Option<u32>,
     /// Scheduling class of the agents: `batch` (default) never preempts the world.
     #[arg(long, value_enum)]
-    pub agent_scheduling: Option<AgentScheduling>,
+    pub agent_scheduling: Option<Scheduling>,
     /// Make robot ID's agent send bad commands: `ID:wrong-tick|nan-wheels|huge-wheels|
     /// wrong-robot|bad-snapshot` (repeatable; for tests).
     #[arg(long, value_name = "ID:KIND", hide = true)]
@@ -87,9 +72,9 @@ pub struct ShmArgs {
 pub struct ShmOptions {
     pub run_id: Option<String>,
     pub progress: bool,
-    pub controller: Option<AgentController>,
+    pub controller: Option<ControllerKind>,
     /// Robot id to a `robot-agent --misbehave` kind.
-    pub misbehave: HashMap<u32, String>,
+    pub misbehave: HashMap<u32, Misbehave>,
     /// More flags for the world (fault schedules).
     pub world_args: Vec<String>,
     /// Have the world measure latencies ([`run_shm_measured`] returns them).
@@ -97,7 +82,7 @@ pub struct ShmOptions {
     /// Robots per doorbell group (the world's default when `None`).
     pub bell_group: Option<u32>,
     /// The agents' scheduling class (the agent's default when `None`).
-    pub agent_scheduling: Option<AgentScheduling>,
+    pub agent_scheduling: Option<Scheduling>,
 }
 
 impl ShmArgs {
@@ -110,7 +95,9 @@ impl ShmArgs {
             let id: u32 = id
                 .parse()
                 .map_err(|_| format!("--misbehave {m:?}: {id:?} is not a robot id"))?;
-            misbehave.insert(id, kind.to_string());
+            let kind = <Misbehave as clap::ValueEnum>::from_str(kind, false)
+                .map_err(|e| format!("--misbehave {m:?}: {e}"))?;
+            misbehave.insert(id, kind);
         }
         Ok(ShmOptions {
             run_id: self.run_id.clone(),
@@ -338,21 +325,13 @@ impl Procs {
         let mut cmd = Command::new(&self.bins.agent);
         cmd.args(["--run", &self.run, "--robot", &robot.to_string()]);
         if let Some(c) = self.options.controller {
-            let name = match c {
-                AgentController::Chain => "chain",
-                AgentController::Null => "null",
-            };
-            cmd.args(["--controller", name]);
+            cmd.args(["--controller", &flag_value(&c)]);
         }
         if let Some(s) = self.options.agent_scheduling {
-            let name = match s {
-                AgentScheduling::Batch => "batch",
-                AgentScheduling::Normal => "normal",
-            };
-            cmd.args(["--scheduling", name]);
+            cmd.args(["--scheduling", &flag_value(&s)]);
         }
         if let Some(kind) = self.options.misbehave.get(&robot) {
-            cmd.args(["--misbehave", kind]);
+            cmd.args(["--misbehave", &flag_value(kind)]);
         }
         cmd.env(
             protocol::launcher::PARENT_PID_ENV,

@@ -2,36 +2,12 @@
 //! the benchmark: the same lockstep with no thinking), and deliberate misbehaviour for the
 //! tests of the world's input checks.
 
-use clap::ValueEnum;
+use protocol::agent::{ControllerKind, Misbehave};
 use protocol::{Command, ControllerSnapshot, SensorFrame};
 
 use robot_agent::Controller;
 
 use super::{AgentError, Welcome};
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum ControllerKind {
-    /// The chain-formation controller (SPEC section 4).
-    Chain,
-    /// Answers every frame with stopped wheels and a silent message.
-    Null,
-}
-
-/// Bad commands, sent on purpose so that tests can check that the world counts and survives
-/// them.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum Misbehave {
-    /// Answer with another tick's number.
-    WrongTick,
-    /// NaN and infinite wheel speeds.
-    NanWheels,
-    /// Wheel speeds far beyond the foot-bot's.
-    HugeWheels,
-    /// Claim to be another robot.
-    WrongRobot,
-    /// A snapshot whose length exceeds its buffer.
-    BadSnapshot,
-}
 
 pub struct Brain {
     robot: u32,

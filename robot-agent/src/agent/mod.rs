@@ -27,7 +27,7 @@ use iceoryx2::prelude::*;
 use protocol::control::{self, ControlBlock, OpenError, Said, Wake};
 use protocol::{Command, PROTOCOL_VERSION, SensorFrame, monotonic_ns, services};
 
-pub use brain::{Brain, ControllerKind, Misbehave};
+pub use brain::Brain;
 
 /// How long an agent sleeps before it checks that the world still lives.
 pub const IDLE_CHECK: Duration = Duration::from_millis(200);
