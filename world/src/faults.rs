@@ -39,6 +39,7 @@ use std::time::Duration;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
 
 /// How long the world waits for an agent's answer before it declares it unresponsive.
 pub const DEFAULT_DEADLINE: Duration = Duration::from_secs(2);
@@ -110,10 +111,13 @@ pub enum FaultError {
     Deadline(Duration),
     #[error("--kill-world 0: tick 0 never runs (the first exchanged tick is 1)")]
     KillWorldTickZero,
+    #[error("the {list} of a fault schedule must be sorted by tick, then robot ({at} is not)")]
+    Unsorted { list: &'static str, at: String },
 }
 
 /// When a hung agent is resumed.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Resume {
     /// SIGCONT at the start of this tick (`--resume ID@TICK`).
     AtTick(u64),
@@ -123,7 +127,8 @@ pub enum Resume {
     Never,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Hang {
     pub robot: u32,
     pub tick: u64,
@@ -142,14 +147,17 @@ impl Hang {
 }
 
 /// A scheduled kill: robot `robot`'s agent dies at the start of tick `tick`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Kill {
     pub tick: u64,
     pub robot: u32,
 }
 
-/// Every fault of a run, validated.
-#[derive(Clone, Debug, PartialEq)]
+/// Every fault of a run, validated: by [`FaultSchedule::parse`] from the command line's form,
+/// or by [`FaultSchedule::check`] when it comes as data (a run spec).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct FaultSchedule {
     /// Sorted by tick, then robot.
     pub kills: Vec<Kill>,
@@ -245,40 +253,39 @@ fn check_robot(flag: &'static str, spec: &str, robot: u32, robots: u32) -> Resul
     Ok(())
 }
 
+fn check_deadline(deadline: Duration) -> Result<(), FaultError> {
+    if deadline.is_zero() || deadline.as_secs_f64() > protocol::args::MAX_SECONDS {
+        return Err(FaultError::Deadline(deadline));
+    }
+    Ok(())
+}
+
+fn check_scalars(chaos: f64, kill_world: Option<u64>) -> Result<(), FaultError> {
+    if !(0.0..=1.0).contains(&chaos) {
+        return Err(FaultError::ChaosRate(chaos));
+    }
+    if kill_world == Some(0) {
+        return Err(FaultError::KillWorldTickZero);
+    }
+    Ok(())
+}
+
 impl FaultSchedule {
-    /// Parses and validates `specs` for a run of `robots` robots.
+    /// Parses and validates `specs` for a run of `robots` robots. Errors name the flag and the
+    /// value as given.
     pub fn parse(specs: &FaultSpecs, robots: u32) -> Result<FaultSchedule, FaultError> {
-        let deadline = match specs.deadline {
-            None => DEFAULT_DEADLINE,
-            Some(d) if !d.is_zero() && d.as_secs_f64() <= protocol::args::MAX_SECONDS => d,
-            Some(d) => return Err(FaultError::Deadline(d)),
-        };
+        let deadline = specs.deadline.unwrap_or(DEFAULT_DEADLINE);
+        check_deadline(deadline)?;
         let chaos = specs.chaos.unwrap_or(0.0);
-        if !(0.0..=1.0).contains(&chaos) {
-            return Err(FaultError::ChaosRate(chaos));
-        }
-        if specs.kill_world == Some(0) {
-            return Err(FaultError::KillWorldTickZero);
-        }
+        check_scalars(chaos, specs.kill_world)?;
 
         let mut kills = Vec::new();
         for spec in &specs.kills {
             let (robot, tick, _) = parse_at("kill", spec, "")?;
             check_robot("kill", spec, robot, robots)?;
-            kills.push((Kill { tick, robot }, spec));
+            kills.push(Kill { tick, robot });
         }
-        kills.sort_by_key(|(k, _)| *k);
-        if !specs.respawn {
-            for (i, (k, spec)) in kills.iter().enumerate() {
-                if let Some((first, _)) = kills[..i].iter().find(|(f, _)| f.robot == k.robot) {
-                    return Err(FaultError::KilledTwice {
-                        spec: spec.to_string(),
-                        robot: k.robot,
-                        first: first.tick,
-                    });
-                }
-            }
-        }
+        kills.sort();
 
         let mut hangs: Vec<(Hang, &String)> = Vec::new();
         for spec in &specs.hangs {
@@ -346,12 +353,90 @@ impl FaultSchedule {
                 }
             }
         }
-        // A robot cannot be hung again before it is resumed.
-        for (i, (h, spec)) in hangs.iter().enumerate() {
-            for (prev, _) in &hangs[..i] {
-                if prev.robot != h.robot {
-                    continue;
+
+        let schedule = FaultSchedule {
+            kills,
+            hangs: hangs.into_iter().map(|(h, _)| h).collect(),
+            chaos,
+            kill_world: specs.kill_world,
+            respawn: specs.respawn,
+            deadline,
+        };
+        schedule.check(robots)?;
+        Ok(schedule)
+    }
+
+    /// Checks a schedule that comes as data (a run spec) for a run of `robots` robots by the
+    /// rules [`FaultSchedule::parse`] applies to the command line: robots exist, ticks start
+    /// at 1, lists are sorted, a robot is killed twice only with respawn and hung again only
+    /// once resumed, rates and durations are in range. Errors show the offending entry in its
+    /// command-line form.
+    pub fn check(&self, robots: u32) -> Result<(), FaultError> {
+        check_deadline(self.deadline)?;
+        check_scalars(self.chaos, self.kill_world)?;
+        for (i, k) in self.kills.iter().enumerate() {
+            let spec = format!("{}@{}", k.robot, k.tick);
+            check_robot("kill", &spec, k.robot, robots)?;
+            if k.tick == 0 {
+                return Err(FaultError::TickZero { flag: "kill", spec });
+            }
+            let earlier = &self.kills[..i];
+            if earlier.last().is_some_and(|prev| prev > k) {
+                return Err(FaultError::Unsorted {
+                    list: "kills",
+                    at: spec,
+                });
+            }
+            if !self.respawn
+                && let Some(first) = earlier.iter().find(|f| f.robot == k.robot)
+            {
+                return Err(FaultError::KilledTwice {
+                    spec,
+                    robot: k.robot,
+                    first: first.tick,
+                });
+            }
+        }
+        for (i, h) in self.hangs.iter().enumerate() {
+            let spec = format!("{}@{}", h.robot, h.tick);
+            check_robot("hang", &spec, h.robot, robots)?;
+            if h.tick == 0 {
+                return Err(FaultError::TickZero { flag: "hang", spec });
+            }
+            match h.resume {
+                Resume::AtTick(r) if r < h.tick => {
+                    return Err(FaultError::ResumeWithoutHang {
+                        spec: format!("{}@{r}", h.robot),
+                        robot: h.robot,
+                        tick: r,
+                    });
                 }
+                Resume::After(d) if d.as_secs_f64() > protocol::args::MAX_SECONDS => {
+                    return Err(FaultError::Field {
+                        flag: "hang",
+                        spec: format!("{spec}:{}", d.as_secs_f64()),
+                        field: "SECS",
+                        problem: format!(
+                            "{} seconds is more than the limit of {} s (one day)",
+                            d.as_secs_f64(),
+                            protocol::args::MAX_SECONDS
+                        ),
+                    });
+                }
+                _ => {}
+            }
+            let earlier = &self.hangs[..i];
+            if earlier
+                .last()
+                .is_some_and(|prev| (prev.tick, prev.robot) > (h.tick, h.robot))
+            {
+                return Err(FaultError::Unsorted {
+                    list: "hangs",
+                    at: spec,
+                });
+            }
+            // A robot cannot be hung again before it is resumed.
+            for prev in earlier.iter().filter(|p| p.robot == h.robot) {
                 let still_hung = match prev.resume {
                     Resume::AtTick(r) => r > h.tick,
                     // Resumed in wall time, within the tick when it is shorter than the
@@ -361,22 +446,14 @@ impl FaultSchedule {
                 };
                 if still_hung {
                     return Err(FaultError::HangWhileHung {
-                        spec: spec.to_string(),
+                        spec,
                         robot: h.robot,
                         since: prev.tick,
                     });
                 }
             }
         }
-
-        Ok(FaultSchedule {
-            kills: kills.into_iter().map(|(k, _)| k).collect(),
-            hangs: hangs.into_iter().map(|(h, _)| h).collect(),
-            chaos,
-            kill_world: specs.kill_world,
-            respawn: specs.respawn,
-            deadline,
-        })
+        Ok(())
     }
 
     /// Whether the schedule injects nothing.
@@ -861,6 +938,81 @@ mod tests {
                 Err(FaultError::Deadline(_))
             ));
         }
+    }
+
+    /// A schedule that comes as data (a run spec) is held to the command line's rules, and
+    /// every parsed schedule passes them, also after a trip through JSON.
+    #[test]
+    fn a_schedule_as_data_is_checked_like_the_flags() {
+        let good = parse(FaultSpecs {
+            kills: vec!["3@200".into(), "1@100".into()],
+            hangs: vec!["4@50".into(), "5@60:0.25".into()],
+            resumes: vec!["4@80".into()],
+            chaos: Some(0.01),
+            kill_world: Some(900),
+            ..specs()
+        })
+        .unwrap();
+        good.check(10).unwrap();
+        let json = serde_json::to_string(&good).unwrap();
+        let back: FaultSchedule = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, good);
+        let e = good.check(3).unwrap_err();
+        assert!(e.to_string().contains("robots are 1..=3"), "{e}");
+
+        let bad = |f: &dyn Fn(&mut FaultSchedule)| {
+            let mut s = good.clone();
+            f(&mut s);
+            s.check(10).unwrap_err()
+        };
+        let e = bad(&|s| s.kills.reverse());
+        assert!(
+            matches!(e, FaultError::Unsorted { list: "kills", .. }),
+            "{e}"
+        );
+        let e = bad(&|s| s.kills[1].robot = 1);
+        assert!(
+            matches!(e, FaultError::KilledTwice { first: 100, .. }),
+            "{e}"
+        );
+        let e = bad(&|s| s.kills[0].tick = 0);
+        assert!(
+            matches!(e, FaultError::TickZero { flag: "kill", .. }),
+            "{e}"
+        );
+        let e = bad(&|s| s.hangs[0].resume = Resume::AtTick(10));
+        assert!(
+            matches!(
+                e,
+                FaultError::ResumeWithoutHang {
+                    robot: 4,
+                    tick: 10,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        let e = bad(&|s| s.hangs[1].resume = Resume::After(Duration::from_secs(86_401)));
+        assert!(matches!(e, FaultError::Field { field: "SECS", .. }), "{e}");
+        let e = bad(&|s| s.hangs[1].robot = 4);
+        assert!(
+            matches!(e, FaultError::HangWhileHung { since: 50, .. }),
+            "{e}"
+        );
+        let e = bad(&|s| s.hangs.reverse());
+        assert!(
+            matches!(e, FaultError::Unsorted { list: "hangs", .. }),
+            "{e}"
+        );
+        assert!(matches!(bad(&|s| s.chaos = 2.0), FaultError::ChaosRate(_)));
+        assert!(matches!(
+            bad(&|s| s.kill_world = Some(0)),
+            FaultError::KillWorldTickZero
+        ));
+        assert!(matches!(
+            bad(&|s| s.deadline = Duration::ZERO),
+            FaultError::Deadline(_)
+        ));
     }
 
     #[test]
