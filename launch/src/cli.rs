@@ -144,7 +144,7 @@ impl ScenarioArgs {
     }
 
     /// The scenario with every override applied, the variant's included.
-    pub fn scenario(&self) -> Result<Scenario, world::scenario::ScenarioError> {
+    pub fn scenario(&self) -> Result<Scenario, world::sim::scenario::ScenarioError> {
         let mut overrides = Vec::new();
         if self.variant == Variant::Report {
             overrides.extend(

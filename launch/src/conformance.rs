@@ -13,7 +13,7 @@ use std::process::ExitCode;
 
 use protocol::{Command, SensorFrame};
 use serde::Serialize;
-use world::sensors::golden::{CaseReport, GoldenCase, GoldenFile, SENSORS, Tolerances};
+use world::sim::conformance::{CaseReport, GoldenCase, GoldenFile, SENSORS, Tolerances};
 use world::{Scenario, World};
 
 #[derive(clap::Args, Clone, Debug)]

@@ -7,7 +7,7 @@ use std::process::Output;
 use chainsim_tests::bin;
 
 fn golden(name: &str) -> PathBuf {
-    let p = world::sensors::golden::shipped_dir().join(format!("{name}.json"));
+    let p = world::sim::conformance::shipped_dir().join(format!("{name}.json"));
     assert!(p.exists(), "golden file {} is missing", p.display());
     p
 }

@@ -11,10 +11,10 @@ use std::time::{Duration, Instant};
 use chainsim_tests::{bin, scratch_dir};
 use protocol::{Command as RobotCommand, SensorFrame};
 use robot_agent::Controller;
-use world::body::Pose;
 use world::session::{
     Observer, RobotLoss, SessionConfig, StopAt, Transport, TransportError, Unobserved,
 };
+use world::sim::body::Pose;
 use world::trace::{self, Trace, TraceOptions};
 use world::{FailureMode, Liveness, Scenario, World};
 

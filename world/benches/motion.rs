@@ -7,12 +7,12 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use protocol::state_code;
-use world::arena::Arena;
-use world::body::{Body, Liveness};
-use world::metrics::MetricsTracker;
-use world::motion::Mover;
-use world::placement::place;
-use world::scenario::Scenario;
+use world::sim::arena::Arena;
+use world::sim::body::{Body, Liveness};
+use world::sim::metrics::MetricsTracker;
+use world::sim::motion::Mover;
+use world::sim::placement::place;
+use world::sim::scenario::Scenario;
 
 fn bodies(s: &Scenario, arena: &Arena) -> Vec<Body> {
     place(s, arena, 1)

@@ -14,11 +14,11 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use protocol::{Command, RAB_PAYLOAD_BYTES, SensorFrame};
 use world::World;
-use world::arena::Arena;
-use world::body::{Body, Liveness, Pose};
-use world::placement::place;
-use world::scenario::Scenario;
-use world::sensors::SensorRig;
+use world::sim::arena::Arena;
+use world::sim::body::{Body, Liveness, Pose};
+use world::sim::placement::place;
+use world::sim::scenario::Scenario;
+use world::sim::sensors::SensorRig;
 
 /// The study's scenario with the nest's robots, or `tiles` copies of it side by side
 /// (5 columns of 8 m, then further rows of 10 m) with 50 robots in each copy's nest.

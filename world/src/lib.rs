@@ -5,27 +5,15 @@
 //! shells around it, which is why a distributed run can be compared with an in-process one bit
 //! for bit.
 
-pub mod arena;
 pub mod bare;
-pub mod body;
-pub mod digest;
 pub mod faults;
-pub mod geometry;
 pub mod latency;
-pub mod limits;
-pub mod metrics;
-pub mod motion;
-pub mod placement;
-pub mod scenario;
-pub mod sensors;
 #[cfg(feature = "server")]
 pub mod server;
 pub mod session;
 pub mod sim;
-pub mod svg;
 pub mod trace;
-mod validate;
 
-pub use body::{Body, FailureMode, Liveness, Pose};
-pub use scenario::Scenario;
+pub use sim::body::{Body, FailureMode, Liveness, Pose};
+pub use sim::scenario::Scenario;
 pub use sim::{World, WorldError};

@@ -11,7 +11,7 @@ use std::time::Instant;
 use protocol::{Command, SensorFrame};
 use serde::{Deserialize, Serialize};
 
-use crate::body::FailureMode;
+use crate::sim::body::FailureMode;
 use crate::sim::{CommandIssues, World, WorldError};
 
 /// Why a robot stopped taking part.

@@ -59,12 +59,14 @@ use flate2::write::ZlibEncoder;
 use protocol::SensorFrame;
 use serde::{Deserialize, Serialize};
 
-use crate::body::{Body, Liveness, Pose};
-use crate::limits::{MAX_ROBOTS, MAX_TRACE_ENTRIES, MAX_TRACE_FRAME_BYTES, MAX_TRACE_HEADER_BYTES};
-use crate::metrics::Metrics;
-use crate::scenario::Scenario;
 use crate::session::{self, Observer, RunResult, SessionConfig, SessionError, Transport};
 use crate::sim::World;
+use crate::sim::body::{Body, Liveness, Pose};
+use crate::sim::limits::{
+    MAX_ROBOTS, MAX_TRACE_ENTRIES, MAX_TRACE_FRAME_BYTES, MAX_TRACE_HEADER_BYTES,
+};
+use crate::sim::metrics::Metrics;
+use crate::sim::scenario::Scenario;
 
 pub const MAGIC: [u8; 8] = *b"CHAINTRC";
 pub const FORMAT_VERSION: u16 = 2;
@@ -105,7 +107,7 @@ pub struct TraceHeader {
 
 impl TraceHeader {
     /// The scenario the trace was recorded with, parsed back.
-    pub fn scenario(&self) -> Result<Scenario, crate::scenario::ScenarioError> {
+    pub fn scenario(&self) -> Result<Scenario, crate::sim::scenario::ScenarioError> {
         Scenario::from_toml_str(&self.scenario_toml, "the trace header", &[])
     }
 }
@@ -172,7 +174,7 @@ impl TraceFrame {
         let m = world.metrics();
         TraceFrame {
             tick: world.tick(),
-            links: crate::metrics::chain_links(
+            links: crate::sim::metrics::chain_links(
                 world.scenario(),
                 world.arena(),
                 world.bodies(),
@@ -281,7 +283,7 @@ pub enum TraceError {
     },
     #[error(
         "trace {path}: too large to read whole {}: it holds more than {MAX_TRACE_ENTRIES} robot \
-         records, links and target flags (world::limits::MAX_TRACE_ENTRIES); record with a \
+         records, links and target flags (world::sim::limits::MAX_TRACE_ENTRIES); record with a \
          larger --trace-every",
         after(*.after_tick)
     )]
@@ -354,7 +356,7 @@ impl<W: Write> TraceWriter<W> {
             return Err(io(io::Error::new(
                 io::ErrorKind::InvalidInput,
                 format!(
-                    "{} robots exceed the limit of {MAX_ROBOTS} (world::limits::MAX_ROBOTS)",
+                    "{} robots exceed the limit of {MAX_ROBOTS} (world::sim::limits::MAX_ROBOTS)",
                     header.robots
                 ),
             )));
@@ -813,7 +815,7 @@ impl<R: Read> TraceReader<R> {
                 after_tick: None,
                 what: format!(
                     "the header claims {} robots, over the limit of {MAX_ROBOTS} \
-                     (world::limits::MAX_ROBOTS)",
+                     (world::sim::limits::MAX_ROBOTS)",
                     header.robots
                 ),
             });

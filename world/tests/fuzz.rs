@@ -1,6 +1,6 @@
 //! Fuzz tests of what the world reads: scenario text, `--set` overrides, robot commands and
 //! traces, with arbitrary bytes and values. None may panic, and each is measured by an
-//! allocation meter: the memory a case may take follows from the limits in `world::limits`,
+//! allocation meter: the memory a case may take follows from the limits in `world::sim::limits`,
 //! never from a number in the input.
 
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -9,9 +9,9 @@ use std::path::Path;
 
 use proptest::prelude::*;
 use protocol::{Command, ControllerSnapshot, SNAPSHOT_BYTES, SensorFrame};
-use world::limits::{MAX_ROBOTS, MAX_SCENARIO_BYTES};
-use world::scenario::{DEFAULT_SCENARIO_TOML, apply_override};
-use world::sim::MAX_WHEEL_SPEED_CM_S;
+use world::sim::body::MAX_WHEEL_SPEED_CM_S;
+use world::sim::limits::{MAX_ROBOTS, MAX_SCENARIO_BYTES};
+use world::sim::scenario::{DEFAULT_SCENARIO_TOML, apply_override};
 use world::trace::{FORMAT_VERSION, MAGIC, Trace, TraceReader};
 use world::{Scenario, World};
 

@@ -488,7 +488,7 @@ impl ShmTransport {
                 "command names another robot: refused and counted"
             );
         }
-        let bad_wheel = |v: f64| !v.is_finite() || v.abs() > crate::sim::MAX_WHEEL_SPEED_CM_S;
+        let bad_wheel = |v: f64| !v.is_finite() || v.abs() > crate::sim::body::MAX_WHEEL_SPEED_CM_S;
         if (bad_wheel(c.left_cm_s) || bad_wheel(c.right_cm_s)) && !log.wheels {
             log.wheels = true;
             tracing::warn!(

@@ -1,8 +1,8 @@
 //! The foot-bot's four motor ground sensors: the floor's grey level under fixed points of the
 //! robot frame.
 
-use crate::arena::Arena;
-use crate::geometry::{Vec2, rotate};
+use crate::sim::arena::Arena;
+use crate::sim::geometry::{Vec2, rotate};
 
 /// Fills `out[k]` with the grey level under offset `k` of a robot at `centre` heading `cs`.
 #[inline]
@@ -16,8 +16,8 @@ pub fn sense(arena: &Arena, centre: Vec2, cs: Vec2, offsets: &[Vec2; 4], out: &m
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::yaw_cs;
-    use crate::scenario::Scenario;
+    use crate::sim::geometry::yaw_cs;
+    use crate::sim::scenario::Scenario;
 
     const NEST: f64 = 0.898039275524663;
 

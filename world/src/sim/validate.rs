@@ -5,7 +5,7 @@
 //! `nan` and `inf`), sizes that are not positive, regions that are empty or lie off the floor,
 //! grey levels and probabilities outside [0, 1], sensor settings the wire frame cannot carry,
 //! and more robots than the placement region can hold. Every count and extent that decides an
-//! allocation is held to its limit in [`crate::limits`] here, before anything is built from
+//! allocation is held to its limit in [`crate::sim::limits`] here, before anything is built from
 //! the scenario. Checks run in file order and the
 //! first failure is reported, with the field spelt as in the file (`arena.boxes[3].size`), so
 //! that the message points at the line to fix. Every comparison is written so that NaN fails
@@ -13,13 +13,13 @@
 
 use protocol::{PROXIMITY_SENSORS, SCANNER_CAPACITY};
 
-use crate::limits::{
+use crate::sim::body::MAX_WHEEL_SPEED_CM_S;
+use crate::sim::limits::{
     MAX_ARENA_COORDINATE_M, MAX_BOX_SIZE_M, MAX_BOXES, MAX_FLOOR_RECTS, MAX_PLACEMENT_ATTEMPTS,
     MAX_ROBOTS, MAX_TARGETS,
 };
-use crate::motion::signed_distance_to_box;
-use crate::scenario::{BoxSpec, ScannerMode, Scenario};
-use crate::sim::MAX_WHEEL_SPEED_CM_S;
+use crate::sim::motion::signed_distance_to_box;
+use crate::sim::scenario::{BoxSpec, ScannerMode, Scenario};
 
 type Problem = (String, String);
 
@@ -144,7 +144,7 @@ fn at_most(field: &str, len: usize, max: usize, what: &str, limit: &str) -> Resu
     } else {
         fail(
             field,
-            format!("{len} {what} exceed the limit of {max} (world::limits::{limit})"),
+            format!("{len} {what} exceed the limit of {max} (world::sim::limits::{limit})"),
         )
     }
 }
@@ -167,7 +167,7 @@ fn check_box(i: usize, b: &BoxSpec, arena: &Rect) -> Result<(), Problem> {
             f("size"),
             format!(
                 "box `{name}`: {:?} exceeds the limit of {MAX_BOX_SIZE_M} m per extent \
-                 (world::limits::MAX_BOX_SIZE_M)",
+                 (world::sim::limits::MAX_BOX_SIZE_M)",
                 b.size
             ),
         );
@@ -214,7 +214,7 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
                 field,
                 format!(
                     "{corner:?} lies more than {MAX_ARENA_COORDINATE_M} m from the origin \
-                     (world::limits::MAX_ARENA_COORDINATE_M)"
+                     (world::sim::limits::MAX_ARENA_COORDINATE_M)"
                 ),
             );
         }
@@ -325,7 +325,7 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
         return fail(
             "robots.count",
             format!(
-                "{} exceeds the limit of {MAX_ROBOTS} robots (world::limits::MAX_ROBOTS)",
+                "{} exceeds the limit of {MAX_ROBOTS} robots (world::sim::limits::MAX_ROBOTS)",
                 rb.count
             ),
         );
@@ -341,7 +341,7 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
             "robots.placement_attempts",
             format!(
                 "{} exceeds the limit of {MAX_PLACEMENT_ATTEMPTS} draws per robot \
-                 (world::limits::MAX_PLACEMENT_ATTEMPTS)",
+                 (world::sim::limits::MAX_PLACEMENT_ATTEMPTS)",
                 rb.placement_attempts
             ),
         );
@@ -558,7 +558,7 @@ fn check_capacity(s: &Scenario, region: &Rect) -> Result<(), Problem> {
 
 #[cfg(test)]
 mod tests {
-    use crate::scenario::{DEFAULT_SCENARIO_TOML, Scenario, ScenarioError};
+    use crate::sim::scenario::{DEFAULT_SCENARIO_TOML, Scenario, ScenarioError};
 
     const ORIGIN: &str = "test.toml";
 
@@ -1014,7 +1014,7 @@ mod tests {
         let e = refused(&many(
             "arena.boxes",
             "name = \"b\"\ncentre = [0.0, 0.0]\nsize = [0.1, 0.1]\nheight = 0.5",
-            crate::limits::MAX_BOXES,
+            crate::sim::limits::MAX_BOXES,
         ));
         says(
             &e,
@@ -1024,7 +1024,7 @@ mod tests {
         let e = refused(&many(
             "floor.rects",
             "name = \"r\"\nmin = [0.0, 0.0]\nmax = [0.1, 0.1]\ngrey = 0.5",
-            crate::limits::MAX_FLOOR_RECTS,
+            crate::sim::limits::MAX_FLOOR_RECTS,
         ));
         says(
             &e,
@@ -1034,7 +1034,7 @@ mod tests {
         let e = refused(&many(
             "targets",
             "centre = [0.0, 3.0]\nradius = 0.3",
-            crate::limits::MAX_TARGETS,
+            crate::sim::limits::MAX_TARGETS,
         ));
         says(&e, "targets", &["261 targets", "limit of 256"]);
     }

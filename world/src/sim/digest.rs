@@ -3,7 +3,7 @@
 
 use protocol::RAB_PAYLOAD_BYTES;
 
-use crate::body::{Body, Liveness};
+use crate::sim::body::{Body, Liveness};
 
 pub struct Digest {
     hasher: blake3::Hasher,
@@ -67,7 +67,7 @@ impl Digest {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::body::Pose;
+    use crate::sim::body::Pose;
 
     fn bodies() -> Vec<Body> {
         (1..=3)

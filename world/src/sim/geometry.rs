@@ -15,8 +15,8 @@
 //! enough to move a proximity reading by 5e-5, fifty times the conformance tolerance. It is
 //! kept as an independent oracle in the tests below.
 
-use crate::body::Body;
-use crate::scenario::{BoxSpec, Scenario};
+use crate::sim::body::Body;
+use crate::sim::scenario::{BoxSpec, Scenario};
 
 pub type Vec2 = [f64; 2];
 
@@ -332,7 +332,7 @@ impl BoxIndex {
     }
 
     /// The arena's boxes, complete within `reach` of any query point.
-    pub fn for_arena(arena: &crate::arena::Arena, reach: f64) -> BoxIndex {
+    pub fn for_arena(arena: &crate::sim::arena::Arena, reach: f64) -> BoxIndex {
         let geoms = arena.obstacles.iter().map(|o| o.geom()).collect();
         BoxIndex::new(geoms, arena.min, arena.max, reach)
     }
@@ -630,7 +630,7 @@ pub fn yaw_cs(yaw: f64) -> Vec2 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::body::{Liveness, Pose};
+    use crate::sim::body::{Liveness, Pose};
     use proptest::prelude::*;
 
     fn body(i: u32, x: f64, y: f64, yaw: f64) -> Body {

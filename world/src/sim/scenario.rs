@@ -12,10 +12,10 @@ use std::path::Path;
 use protocol::ControllerParams;
 use serde::{Deserialize, Serialize};
 
-use crate::limits::MAX_SCENARIO_BYTES;
+use crate::sim::limits::MAX_SCENARIO_BYTES;
 
 /// The study's arena, compiled in so that a run needs no file.
-pub const DEFAULT_SCENARIO_TOML: &str = include_str!("../../scenarios/landmarks.toml");
+pub const DEFAULT_SCENARIO_TOML: &str = include_str!("../../../scenarios/landmarks.toml");
 pub const DEFAULT_SCENARIO_NAME: &str = "scenarios/landmarks.toml (built in)";
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -246,7 +246,7 @@ impl Scenario {
 
     /// Checks what types cannot: signs, ranges and relations between fields.
     pub fn validate(&self) -> Result<(), (String, String)> {
-        crate::validate::validate(self)
+        crate::sim::validate::validate(self)
     }
 
     pub fn dt(&self) -> f64 {
@@ -320,7 +320,7 @@ impl Scenario {
 fn too_long() -> String {
     format!(
         "longer than the limit of {MAX_SCENARIO_BYTES} bytes for a scenario \
-         (world::limits::MAX_SCENARIO_BYTES)"
+         (world::sim::limits::MAX_SCENARIO_BYTES)"
     )
 }
 
@@ -405,7 +405,7 @@ pub fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), (String
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::arena::Arena;
+    use crate::sim::arena::Arena;
 
     fn area(min: [f64; 2], max: [f64; 2]) -> f64 {
         (max[0] - min[0]) * (max[1] - min[1])
@@ -424,7 +424,7 @@ mod tests {
         s.robots.count = 200;
         s.validate().unwrap();
         assert_eq!(s.name, "landmarks, scaled x2");
-        let poses = crate::placement::place(&s, &Arena::new(&s), 1).unwrap();
+        let poses = crate::sim::placement::place(&s, &Arena::new(&s), 1).unwrap();
         assert_eq!(poses.len(), 200);
         let (lo, hi) = (s.robots.placement_min, s.robots.placement_max);
         for q in &poses {

@@ -1,8 +1,8 @@
 //! The static arena: boxes, floor colours, targets and nest, compiled from a scenario for fast
 //! queries.
 
-use crate::geometry::{BoxGeom, RobotShape};
-use crate::scenario::{BoxSpec, FloorRect, Scenario, TargetSpec};
+use crate::sim::geometry::{BoxGeom, RobotShape};
+use crate::sim::scenario::{BoxSpec, FloorRect, Scenario, TargetSpec};
 
 /// A static box, ready for ray and contact queries.
 #[derive(Clone, Debug)]
@@ -156,7 +156,7 @@ mod tests {
         let o = &a.obstacles[17];
         assert_eq!(o.half_extents, [0.1, 0.2]);
         assert!((o.yaw - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
-        let index = crate::geometry::BoxIndex::for_arena(&a, 1.0);
+        let index = crate::sim::geometry::BoxIndex::for_arena(&a, 1.0);
         assert!(index.candidates([0.5, 0.0]).contains(&17));
     }
 }

@@ -1,5 +1,9 @@
 //! Robot bodies: where each foot-bot is and whether it still takes part.
 
+/// The foot-bot's wheels cannot go faster than this (cm/s); the reference controller never
+/// asks for more than about 19.
+pub const MAX_WHEEL_SPEED_CM_S: f64 = 100.0;
+
 /// A planar pose: centre in metres, yaw in radians counter-clockwise from +x.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Pose {

@@ -13,10 +13,10 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::arena::Arena;
-use crate::body::Pose;
-use crate::motion::{Contact, Grid};
-use crate::scenario::Scenario;
+use crate::sim::arena::Arena;
+use crate::sim::body::Pose;
+use crate::sim::motion::{Contact, Grid};
+use crate::sim::scenario::Scenario;
 
 /// The ChaCha stream placement draws from: the bytes of "placemnt", far from any small
 /// number another consumer might pick.
@@ -73,7 +73,7 @@ pub fn place(scenario: &Scenario, arena: &Arena, seed: u64) -> Result<Vec<Pose>,
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scenario::DEFAULT_SCENARIO_TOML;
+    use crate::sim::scenario::DEFAULT_SCENARIO_TOML;
 
     fn scenario() -> Scenario {
         Scenario::from_toml_str(DEFAULT_SCENARIO_TOML, "test", &[]).unwrap()
@@ -82,7 +82,7 @@ mod tests {
     #[test]
     fn fifty_robots_in_the_nest_without_overlap() {
         let s = scenario();
-        let arena = crate::motion::test_arena(&s);
+        let arena = crate::sim::motion::test_arena(&s);
         let c = Contact::new(&s, &arena);
         for seed in 0..20 {
             let poses = place(&s, &arena, seed).unwrap();
@@ -108,7 +108,7 @@ mod tests {
     #[test]
     fn the_seed_decides_everything() {
         let s = scenario();
-        let arena = crate::motion::test_arena(&s);
+        let arena = crate::sim::motion::test_arena(&s);
         let a = place(&s, &arena, 7).unwrap();
         assert_eq!(a, place(&s, &arena, 7).unwrap());
         assert_ne!(a, place(&s, &arena, 8).unwrap());
@@ -119,7 +119,7 @@ mod tests {
     #[test]
     fn seed_one_is_stable() {
         let s = scenario();
-        let p = place(&s, &crate::motion::test_arena(&s), 1).unwrap()[0];
+        let p = place(&s, &crate::sim::motion::test_arena(&s), 1).unwrap()[0];
         let bits = [p.x.to_bits(), p.y.to_bits(), p.yaw.to_bits()];
         assert_eq!(bits, PINNED_SEED_ONE, "{p:?}");
     }
@@ -138,7 +138,7 @@ mod tests {
         s.robots.placement_min = [-0.25, -0.25];
         s.robots.placement_max = [0.25, 0.25];
         s.robots.placement_attempts = 50;
-        let e = place(&s, &crate::motion::test_arena(&s), 3).unwrap_err();
+        let e = place(&s, &crate::sim::motion::test_arena(&s), 3).unwrap_err();
         let PlacementError::NoRoom { robot, attempts } = e;
         assert!(robot > 1 && robot <= 40, "robot {robot}");
         assert_eq!(attempts, 50);

@@ -12,10 +12,10 @@ use std::fmt::Write;
 use protocol::state_code;
 
 use crate::World;
-use crate::arena::Arena;
-use crate::body::{Body, Liveness};
-use crate::metrics::{Metrics, chain_links};
-use crate::scenario::Scenario;
+use crate::sim::arena::Arena;
+use crate::sim::body::{Body, Liveness};
+use crate::sim::metrics::{Metrics, chain_links};
+use crate::sim::scenario::Scenario;
 
 /// Pixels per metre.
 const SCALE: f64 = 80.0;
@@ -304,8 +304,8 @@ pub fn render_parts(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::body::Pose;
-    use crate::scenario::DEFAULT_SCENARIO_TOML;
+    use crate::sim::body::Pose;
+    use crate::sim::scenario::DEFAULT_SCENARIO_TOML;
 
     fn scenario() -> Scenario {
         Scenario::from_toml_str(DEFAULT_SCENARIO_TOML, "test", &[]).unwrap()
@@ -343,7 +343,7 @@ mod tests {
     fn one_robot_shape_per_robot_and_well_formed() {
         let mut s = scenario();
         s.name = "a <tricky> & \"quoted\" name".into();
-        let arena = crate::motion::test_arena(&s);
+        let arena = crate::sim::motion::test_arena(&s);
         let mut bodies: Vec<Body> = (0..12)
             .map(|i| Body {
                 id: i + 1,

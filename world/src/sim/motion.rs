@@ -41,9 +41,9 @@
 //! wide, so a check looks at the 3 x 3 cells around the robot and a tick costs time linear in
 //! the number of robots.
 
-use crate::arena::{Arena, Obstacle};
-use crate::body::{Body, Pose};
-use crate::scenario::Scenario;
+use crate::sim::arena::{Arena, Obstacle};
+use crate::sim::body::{Body, Pose};
+use crate::sim::scenario::Scenario;
 
 /// Bisection steps when a move is cut short: 2^-32 of a sub-step of at most R / 2 leaves a
 /// gap to the obstacle below 1e-11 m.
@@ -617,8 +617,8 @@ pub(crate) fn test_arena(s: &Scenario) -> Arena {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::body::Liveness;
-    use crate::scenario::{BoxSpec, DEFAULT_SCENARIO_TOML};
+    use crate::sim::body::Liveness;
+    use crate::sim::scenario::{BoxSpec, DEFAULT_SCENARIO_TOML};
     use proptest::prelude::*;
 
     fn scenario() -> Scenario {
@@ -659,7 +659,7 @@ mod tests {
     #[test]
     fn straight_ten_ticks_is_ten_cm() {
         let s = scenario();
-        let arena = crate::motion::test_arena(&s);
+        let arena = crate::sim::motion::test_arena(&s);
         for yaw in [0.0, 0.7, -2.5, std::f64::consts::PI] {
             let mut mover = Mover::new(&s);
             let mut bodies = [body(1, 0.0, 0.0, yaw)];
@@ -675,7 +675,7 @@ mod tests {
     #[test]
     fn opposite_wheels_turn_clockwise_on_the_spot() {
         let s = scenario();
-        let arena = crate::motion::test_arena(&s);
+        let arena = crate::sim::motion::test_arena(&s);
         let mut mover = Mover::new(&s);
         let mut bodies = [body(1, 0.3, 0.2, 0.5)];
         run(&mut mover, &arena, &mut bodies, &[(10.0, -10.0)], 10);
@@ -716,7 +716,7 @@ mod tests {
     #[test]
     fn a_robot_driven_into_a_wall_stops_outside_it() {
         let s = scenario();
-        let arena = crate::motion::test_arena(&s);
+        let arena = crate::sim::motion::test_arena(&s);
         let mut mover = Mover::new(&s);
         // Facing the east perimeter wall (inner face x = 3.95) in the side corridor.
         let mut bodies = [body(1, 3.0, 0.0, 0.0)];
@@ -731,7 +731,7 @@ mod tests {
     #[test]
     fn a_robot_against_a_wall_can_still_turn_away() {
         let s = scenario();
-        let arena = crate::motion::test_arena(&s);
+        let arena = crate::sim::motion::test_arena(&s);
         let mut mover = Mover::new(&s);
         let mut bodies = [body(1, 3.0, 0.0, 0.0)];
         run(&mut mover, &arena, &mut bodies, &[(10.0, 10.0)], 200);
@@ -745,7 +745,7 @@ mod tests {
     #[test]
     fn robots_stop_at_each_other_in_id_order() {
         let s = scenario();
-        let arena = crate::motion::test_arena(&s);
+        let arena = crate::sim::motion::test_arena(&s);
         let mut mover = Mover::new(&s);
         // Two robots facing each other, 0.3 m apart, both driving forwards.
         let mut bodies = [
@@ -767,7 +767,7 @@ mod tests {
     #[test]
     fn failed_inert_bodies_block_and_removed_ones_do_not() {
         let s = scenario();
-        let arena = crate::motion::test_arena(&s);
+        let arena = crate::sim::motion::test_arena(&s);
         for (liveness, blocked) in [(Liveness::FailedInert, true), (Liveness::Removed, false)] {
             let mut mover = Mover::new(&s);
             let mut bodies = [body(1, 0.0, 0.0, 0.0), body(2, 0.3, 0.0, 0.0)];
@@ -820,7 +820,7 @@ mod tests {
         // side is free, so only the sub-steps can notice the wall.
         let text = DEFAULT_SCENARIO_TOML.replacen("tick_rate = 10.0", "tick_rate = 1.0", 1);
         let s = Scenario::from_toml_str(&text, "test", &[]).unwrap();
-        let arena = crate::motion::test_arena(&s);
+        let arena = crate::sim::motion::test_arena(&s);
         let mut mover = Mover::new(&s);
         let mut bodies = [body(1, 1.375, 0.5, std::f64::consts::FRAC_PI_2)];
         mover.advance(&arena, &mut bodies, &[(100.0, 100.0)]);
@@ -832,7 +832,7 @@ mod tests {
     #[test]
     fn overlapping_start_may_move_out_but_not_deeper() {
         let s = scenario();
-        let arena = crate::motion::test_arena(&s);
+        let arena = crate::sim::motion::test_arena(&s);
         let mut mover = Mover::new(&s);
         // The nub pokes 5 mm into the east perimeter wall (as in ARGoS's prox_wall_gap case).
         let x = 3.95 - s.robots.body_radius - s.robots.gripper_radius + 0.005;
@@ -846,7 +846,7 @@ mod tests {
     #[test]
     fn bad_wheel_input_does_not_panic() {
         let s = scenario();
-        let arena = crate::motion::test_arena(&s);
+        let arena = crate::sim::motion::test_arena(&s);
         let mut mover = Mover::new(&s);
         let mut bodies = [body(1, 0.0, 0.0, 0.0), body(2, 1.0, 0.0, 0.0)];
         mover.advance(&arena, &mut bodies, &[(f64::NAN, f64::INFINITY)]);
@@ -970,8 +970,8 @@ mod tests {
     fn fifty_robots_in_the_nest_never_interpenetrate() {
         use rand::{RngExt, SeedableRng};
         let s = scenario();
-        let arena = crate::motion::test_arena(&s);
-        let mut bodies: Vec<Body> = crate::placement::place(&s, &arena, 11)
+        let arena = crate::sim::motion::test_arena(&s);
+        let mut bodies: Vec<Body> = crate::sim::placement::place(&s, &arena, 11)
             .unwrap()
             .into_iter()
             .enumerate()

@@ -2,14 +2,14 @@
 
 use protocol::{Command, RAB_PAYLOAD_BYTES, SensorFrame};
 
-use crate::arena::Arena;
-use crate::body::{Body, FailureMode, Liveness, Pose};
-use crate::digest::Digest;
-use crate::metrics::{Metrics, MetricsTracker};
-use crate::motion::Mover;
-use crate::placement::{PlacementError, place};
-use crate::scenario::Scenario;
-use crate::sensors::SensorRig;
+use crate::sim::arena::Arena;
+use crate::sim::body::{Body, FailureMode, Liveness, MAX_WHEEL_SPEED_CM_S, Pose};
+use crate::sim::digest::Digest;
+use crate::sim::metrics::{Metrics, MetricsTracker};
+use crate::sim::motion::Mover;
+use crate::sim::placement::{PlacementError, place};
+use crate::sim::scenario::Scenario;
+use crate::sim::sensors::SensorRig;
 
 #[derive(Debug, thiserror::Error)]
 pub enum WorldError {
@@ -42,10 +42,6 @@ pub struct CommandIssues {
     #[serde(default)]
     pub malformed_snapshots: u64,
 }
-
-/// The foot-bot's wheels cannot go faster than this (cm/s); the reference controller never
-/// asks for more than about 19.
-pub const MAX_WHEEL_SPEED_CM_S: f64 = 100.0;
 
 pub struct World {
     scenario: Scenario,

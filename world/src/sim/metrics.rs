@@ -25,10 +25,10 @@
 
 use protocol::state_code;
 
-use crate::arena::{Arena, sensing_reach};
-use crate::body::Body;
-use crate::geometry::{BoxIndex, RobotShape, Vec2, dot, line_of_sight, sub, yaw_cs};
-use crate::scenario::Scenario;
+use crate::sim::arena::{Arena, sensing_reach};
+use crate::sim::body::Body;
+use crate::sim::geometry::{BoxIndex, RobotShape, Vec2, dot, line_of_sight, sub, yaw_cs};
+use crate::sim::scenario::Scenario;
 
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Metrics {
@@ -425,8 +425,8 @@ impl MetricsTracker {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::body::{Liveness, Pose};
-    use crate::scenario::{BoxSpec, DEFAULT_SCENARIO_TOML};
+    use crate::sim::body::{Liveness, Pose};
+    use crate::sim::scenario::{BoxSpec, DEFAULT_SCENARIO_TOML};
     use protocol::state_code::*;
 
     fn scenario() -> Scenario {
@@ -466,7 +466,7 @@ mod tests {
             yaw_deg: 0.0,
             height: 0.05,
         }];
-        let arena = crate::motion::test_arena(&s);
+        let arena = crate::sim::motion::test_arena(&s);
         (s, arena)
     }
 
@@ -488,7 +488,7 @@ mod tests {
         let mut s = scenario();
         // A radius whose square is exact, so the rim can be hit exactly.
         s.targets[0].radius = 0.5;
-        let arena = crate::motion::test_arena(&s);
+        let arena = crate::sim::motion::test_arena(&s);
         let mut m = MetricsTracker::new(&s);
         let mut b = bodies(&[[0.0, -3.0], [-3.5, -4.5 + 0.4999]]);
         let states = [EXPLORER, EXPLORER];
@@ -636,17 +636,17 @@ mod tests {
     /// (they still occlude) and some removed.
     #[test]
     fn links_are_exactly_the_pairs_the_rab_sensor_connects() {
-        use crate::sensors::SensorRig;
+        use crate::sim::sensors::SensorRig;
         use protocol::{RAB_PAYLOAD_BYTES, SensorFrame};
         let mut s = scenario();
         s.robots.placement_min = s.arena.min;
         s.robots.placement_max = s.arena.max;
         s.robots.count = 120;
-        let arena = crate::motion::test_arena(&s);
+        let arena = crate::sim::motion::test_arena(&s);
         let hearing = Hearing::new(&s, &arena);
         let mut pairs = 0;
         for seed in 0..4 {
-            let mut b: Vec<Body> = crate::placement::place(&s, &arena, seed)
+            let mut b: Vec<Body> = crate::sim::placement::place(&s, &arena, seed)
                 .unwrap()
                 .into_iter()
                 .enumerate()
@@ -712,7 +712,7 @@ mod tests {
     #[test]
     fn rotated_boxes_block_along_their_true_outline() {
         let s = scenario();
-        let arena = crate::motion::test_arena(&s);
+        let arena = crate::sim::motion::test_arena(&s);
         let hearing = Hearing::new(&s, &arena);
         // Through "obstacle north" (1.5 x 1.5 at 60 deg), 0.22 m deep, from two robots
         // outside it: blocked. (A robot inside a box would not be: ARGoS's engine never hits

@@ -12,9 +12,9 @@ use protocol::{RAB_PAYLOAD_BYTES, SensorFrame};
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
-use crate::body::Pose;
-use crate::geometry::BoxGeom;
-use crate::scenario::{BoxSpec, ScannerMode, Scenario};
+use crate::sim::body::Pose;
+use crate::sim::geometry::BoxGeom;
+use crate::sim::scenario::{BoxSpec, ScannerMode, Scenario};
 
 /// The golden readings shipped with the checkout (`tests/data/argos-golden/`): ARGoS's own
 /// figures, kept as test data so that the tests and `launch conformance` need nothing outside
@@ -987,8 +987,8 @@ impl CaseReport {
                     self,
                     "pose",
                     "yaw",
-                    crate::sensors::scanner::signed_normalize(p[2].to_radians()),
-                    crate::sensors::scanner::signed_normalize(pose.yaw),
+                    crate::sim::sensors::scanner::signed_normalize(p[2].to_radians()),
+                    crate::sim::sensors::scanner::signed_normalize(pose.yaw),
                     tol.angle,
                 ),
             ]

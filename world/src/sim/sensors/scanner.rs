@@ -10,8 +10,8 @@ use std::f64::consts::PI;
 
 use protocol::SCANNER_CAPACITY;
 
-use crate::geometry::Vec2;
-use crate::scenario::{ScannerMode, ScannerSpec};
+use crate::sim::geometry::Vec2;
+use crate::sim::scenario::{ScannerMode, ScannerSpec};
 
 const TWO_PI: f64 = 2.0 * PI;
 const HALF_PI: f64 = PI / 2.0;

@@ -5,10 +5,10 @@ use std::f64::consts::PI;
 
 use protocol::{RAB_PAYLOAD_BYTES, SensorFrame};
 
-use super::golden::{CaseReport, GoldenFile, Tolerances};
 use super::*;
-use crate::body::{Liveness, Pose};
-use crate::scenario::{BoxSpec, ScannerMode};
+use crate::sim::body::{Liveness, Pose};
+use crate::sim::conformance::{CaseReport, GoldenFile, Tolerances};
+use crate::sim::scenario::{BoxSpec, ScannerMode};
 
 fn scenario(boxes: &[BoxSpec]) -> Scenario {
     let mut s = Scenario::default_landmarks();
@@ -283,7 +283,14 @@ fn crowd_matches_brute_force() {
                 let (a, b) = if i < j { (i, j) } else { (j, i) };
                 if j != i
                     && d < s.rab.range
-                    && crate::geometry::line_of_sight(&index, &bodies, &shape, a, b, s.rab.height)
+                    && crate::sim::geometry::line_of_sight(
+                        &index,
+                        &bodies,
+                        &shape,
+                        a,
+                        b,
+                        s.rab.height,
+                    )
                 {
                     want.push(o.id as u8);
                 }
@@ -329,7 +336,7 @@ fn crowd_matches_brute_force() {
 
 #[test]
 fn golden_readings_through_the_rig() {
-    let dir = super::golden::shipped_dir();
+    let dir = crate::sim::conformance::shipped_dir();
     let tol = Tolerances::default();
     let base = Scenario::default_landmarks();
     let mut failures = Vec::new();
@@ -390,8 +397,8 @@ mod ring_order {
     use proptest::prelude::*;
 
     use super::super::{Near, RINGS, ring_order};
-    use crate::scenario::Scenario;
-    use crate::sensors::SensorRig;
+    use crate::sim::scenario::Scenario;
+    use crate::sim::sensors::SensorRig;
 
     proptest! {
         /// The ring order keeps every robot, orders them by ring and, within a ring, as they

@@ -1,12 +1,11 @@
 //! The foot-bot's sensors, computed from the world's ground truth.
 //!
 //! Everything is reproduced from ARGoS's own sensor models, checked against its golden readings
-//! by `launch conformance` (see `golden`). One tick costs one pass over the robots: each robot
+//! by `launch conformance` (see `crate::sim::conformance`). One tick costs one pass over the robots: each robot
 //! gathers the robots and boxes its sensors can reach from a grid, culls them per sensor by
 //! distance and by the narrow fan its scanner rays sweep in a tick, and only then casts rays.
 //! All buffers are kept between ticks, so the hot path does not allocate.
 
-pub mod golden;
 pub mod ground;
 pub mod proximity;
 pub mod rab;
@@ -16,10 +15,12 @@ use protocol::{
     PROXIMITY_SENSORS, ProximityReading, RAB_PAYLOAD_BYTES, RabReading, ScanReading, SensorFrame,
 };
 
-use crate::arena::{Arena, sensing_reach};
-use crate::body::Body;
-use crate::geometry::{BoxIndex, RobotGrid, RobotShape, Vec2, cross, dot, rotate, sub, yaw_cs};
-use crate::scenario::Scenario;
+use crate::sim::arena::{Arena, sensing_reach};
+use crate::sim::body::Body;
+use crate::sim::geometry::{
+    BoxIndex, RobotGrid, RobotShape, Vec2, cross, dot, rotate, sub, yaw_cs,
+};
+use crate::sim::scenario::Scenario;
 
 use self::scanner::{MAX_RAYS, Turret};
 
@@ -374,7 +375,7 @@ impl SensorRig {
     }
 
     fn refresh_boxes(&mut self, arena: &Arena) {
-        let key = |o: &crate::arena::Obstacle| (o.centre, o.half_extents, o.yaw, o.height);
+        let key = |o: &crate::sim::arena::Obstacle| (o.centre, o.half_extents, o.yaw, o.height);
         let stale = self.boxes_from.len() != arena.obstacles.len()
             || self.boxes_bounds != (arena.min, arena.max)
             || self
