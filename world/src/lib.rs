@@ -5,14 +5,12 @@
 //! shells around it, which is why a distributed run can be compared with an in-process one bit
 //! for bit.
 
-pub mod bare;
-pub mod faults;
-pub mod latency;
+pub mod run;
 #[cfg(feature = "server")]
 pub mod server;
-pub mod session;
 pub mod sim;
-pub mod trace;
+
+pub use run::{bare, faults, latency, session, trace};
 
 pub use sim::body::{Body, FailureMode, Liveness, Pose};
 pub use sim::scenario::Scenario;

@@ -45,8 +45,8 @@ use iceoryx2::prelude::*;
 use protocol::control::{self, ControlBlock, Wake};
 use protocol::{Command, ControllerParams, SNAPSHOT_BYTES, SensorFrame, services};
 
-use crate::latency::{AgentSample, LatencyRecorder, LatencySummary};
-use crate::session::{LossCause, RobotLoss, Transport, TransportError};
+use crate::run::latency::{AgentSample, LatencyRecorder, LatencySummary};
+use crate::run::session::{LossCause, RobotLoss, Transport, TransportError};
 
 pub use procs::{AgentProc, raise_fd_limit};
 pub use protocol::monotonic_ns;
@@ -333,7 +333,7 @@ impl ShmTransport {
         )
     }
 
-    /// Measures latencies from now on (see [`crate::latency`]). Only timestamps the
+    /// Measures latencies from now on (see [`crate::run::latency`]). Only timestamps the
     /// frames and commands carry anyway are read; the simulation never sees any of it.
     pub fn enable_latency(&mut self) {
         self.latency = Some(Latency {

@@ -11,7 +11,7 @@ use protocol::SensorFrame;
 use serde::{Deserialize, Serialize};
 
 use crate::World;
-use crate::session::Observer;
+use crate::run::session::Observer;
 
 /// One progress report. Key names are read by the launcher.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

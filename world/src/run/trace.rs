@@ -59,7 +59,7 @@ use flate2::write::ZlibEncoder;
 use protocol::SensorFrame;
 use serde::{Deserialize, Serialize};
 
-use crate::session::{self, Observer, RunResult, SessionConfig, SessionError, Transport};
+use crate::run::session::{self, Observer, RunResult, SessionConfig, SessionError, Transport};
 use crate::sim::World;
 use crate::sim::body::{Body, Liveness, Pose};
 use crate::sim::limits::{

@@ -7,7 +7,7 @@
 //! # Semantics (what both transports agree on)
 //!
 //! Tick `t`'s faults are injected after the frames of tick `t` are computed and before they are
-//! exchanged ([`crate::session::Transport::before_exchange`]). Ticks start at 1.
+//! exchanged ([`crate::run::session::Transport::before_exchange`]). Ticks start at 1.
 //!
 //! - **Kill** `ID@T`: the agent is killed (SIGKILL in a distributed run) at the start of tick
 //!   `T`; the robot is failed at tick `T`, whatever the detection latency, so the digest is
@@ -1182,7 +1182,7 @@ mod distributed {
 
     use super::{FaultAction, FaultInjector, FaultSchedule, FaultSpecs};
     use crate::server::ShmTransport;
-    use crate::session::{FaultRecord, LossCause, RobotLoss, Transport, TransportError};
+    use crate::run::session::{FaultRecord, LossCause, RobotLoss, Transport, TransportError};
 
     /// How long a killed process may take to disappear before the world stops watching (it
     /// fails the robot at the scheduled tick either way).

@@ -25,7 +25,7 @@
 use hdrhistogram::Histogram;
 use serde::{Deserialize, Serialize};
 
-use crate::session::{RobotLoss, Transport, TransportError};
+use crate::run::session::{RobotLoss, Transport, TransportError};
 use protocol::{Command, SensorFrame};
 
 /// Values above this are recorded as this (60 s): nothing in a run waits longer.
@@ -538,7 +538,7 @@ impl<T: Transport> Transport for TimedTransport<T> {
         out
     }
 
-    fn fault_notes(&mut self) -> Vec<crate::session::FaultRecord> {
+    fn fault_notes(&mut self) -> Vec<crate::run::session::FaultRecord> {
         self.inner.fault_notes()
     }
 }
