@@ -1,24 +1,41 @@
-//! Fault injection on the command line (`--kill`, `--hang`, `--resume`, `--chaos`,
-//! `--kill-world`, `--respawn`, `--deadline`) and the in-process transport's side of it.
+//! The fault flags (`--kill`, `--hang`, `--resume`, `--chaos`, `--kill-world`, `--respawn`,
+//! `--deadline`), turned into the run spec's validated schedule.
 //!
-//! The schedule's meaning is documented once, in [`world::faults`].
+//! The schedule's meaning is documented once, in [`world::run::faults`].
 
-use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use clap::Args;
-use protocol::{Command, ControllerParams, SensorFrame};
-use world::faults::{FaultAction, FaultFlags, FaultInjector, FaultSchedule, FaultSpecs};
-use world::session::{FaultRecord, LossCause, RobotLoss, Transport, TransportError};
+use world::run::faults::{DEFAULT_DEADLINE, FaultError, FaultSchedule, FaultSpecs};
 
-use crate::inproc::InprocTransport;
-
-/// Faults to inject into a run. Robot ids are 1..=N; ticks start at 1. The flags are the
-/// world server's own ([`FaultFlags`]), plus the deadline.
-#[derive(Args, Clone, Debug)]
+/// Faults to inject into a run. Robot ids are 1..=N; ticks start at 1.
+#[derive(Args, Clone, Debug, PartialEq)]
 pub struct FaultArgs {
-    #[command(flatten)]
-    pub flags: FaultFlags,
+    /// SIGKILL robot ID's agent at the start of TICK; the robot fails at that tick
+    /// (repeatable).
+    #[arg(long = "kill", value_name = "ID@TICK")]
+    pub kills: Vec<String>,
+    /// SIGSTOP robot ID's agent at the start of TICK (repeatable). With `:SECS` it gets
+    /// SIGCONT after SECS seconds of wall time: shorter than the deadline changes
+    /// nothing, longer makes the robot fail as unresponsive at TICK.
+    #[arg(long = "hang", value_name = "ID@TICK[:SECS]")]
+    pub hangs: Vec<String>,
+    /// SIGCONT a hung agent at the start of TICK (repeatable). The lockstep world cannot
+    /// reach a later tick before the deadline expires, so a hang resumed at a later tick
+    /// always fails the robot (as unresponsive, at the hang's tick).
+    #[arg(long = "resume", value_name = "ID@TICK")]
+    pub resumes: Vec<String>,
+    /// Each tick, kill one random live agent with this probability (drawn from the run
+    /// seed, reproducible).
+    #[arg(long, value_name = "RATE")]
+    pub chaos: Option<f64>,
+    /// SIGKILL the world process at the start of TICK: the run ends without a result.
+    #[arg(long, value_name = "TICK")]
+    pub kill_world: Option<u64>,
+    /// Start a new agent for every killed one, resuming from the controller snapshot of
+    /// the last committed tick: the robot carries on as if nothing happened.
+    #[arg(long)]
+    pub respawn: bool,
     /// Seconds the world waits for an agent's answer before it declares it unresponsive (more
     /// than 0, at most a day).
     #[arg(long, value_name = "SECS", default_value = "2",
@@ -30,275 +47,70 @@ pub struct FaultArgs {
 impl Default for FaultArgs {
     fn default() -> Self {
         FaultArgs {
-            flags: FaultFlags::default(),
-            deadline: world::faults::DEFAULT_DEADLINE,
+            kills: Vec::new(),
+            hangs: Vec::new(),
+            resumes: Vec::new(),
+            chaos: None,
+            kill_world: None,
+            respawn: false,
+            deadline: DEFAULT_DEADLINE,
         }
     }
 }
 
 impl FaultArgs {
     pub fn specs(&self) -> FaultSpecs {
-        self.flags.specs(self.deadline)
+        FaultSpecs {
+            kills: self.kills.clone(),
+            hangs: self.hangs.clone(),
+            resumes: self.resumes.clone(),
+            chaos: self.chaos,
+            kill_world: self.kill_world,
+            respawn: self.respawn,
+            deadline: Some(self.deadline),
+        }
     }
 
     /// The validated schedule for a run of `robots` robots.
-    pub fn schedule(&self, robots: u32) -> Result<FaultSchedule, world::faults::FaultError> {
+    pub fn schedule(&self, robots: u32) -> Result<FaultSchedule, FaultError> {
         FaultSchedule::parse(&self.specs(), robots)
     }
-
-    /// The flags again, `--deadline` included, for the world server's command line.
-    pub fn to_args(&self) -> Vec<String> {
-        let mut out = self.flags.to_args();
-        out.extend([
-            "--deadline".to_string(),
-            protocol::args::seconds_arg(self.deadline),
-        ]);
-        out
-    }
-}
-
-/// The in-process transport with a fault schedule: what a distributed run with the same
-/// schedule must equal.
-///
-/// - a kill fails the robot at its tick (cause `killed`); with `--respawn` the controller is
-///   replaced by one restored from its own snapshot (the last committed tick's, as in a
-///   distributed run) and the robot carries on;
-/// - a hang fails the robot as unresponsive at its tick when its predicted outcome says so
-///   ([`world::faults::Hang::fails`]), and changes nothing otherwise;
-/// - `--kill-world` ends the run with an error at its tick.
-pub struct FaultyInproc {
-    inner: InprocTransport,
-    injector: FaultInjector,
-    params: ControllerParams,
-    notes: Vec<FaultRecord>,
-    world_killed: Option<u64>,
-}
-
-impl FaultyInproc {
-    pub fn new(
-        inner: InprocTransport,
-        schedule: FaultSchedule,
-        seed: u64,
-        robots: u32,
-        params: &ControllerParams,
-    ) -> FaultyInproc {
-        FaultyInproc {
-            inner,
-            injector: FaultInjector::new(schedule, seed, robots),
-            params: *params,
-            notes: Vec::new(),
-            world_killed: None,
-        }
-    }
-}
-
-impl Transport for FaultyInproc {
-    fn name(&self) -> &'static str {
-        self.inner.name()
-    }
-
-    fn before_exchange(&mut self, tick: u64) -> Vec<RobotLoss> {
-        let mut losses = Vec::new();
-        for action in self.injector.at_tick(tick) {
-            match action {
-                FaultAction::KillWorld => self.world_killed = Some(tick),
-                FaultAction::Kill {
-                    robot,
-                    respawn: false,
-                    ..
-                } => losses.push(RobotLoss {
-                    robot,
-                    cause: LossCause::Killed,
-                    detection_ms: None,
-                }),
-                FaultAction::Kill {
-                    robot,
-                    respawn: true,
-                    ..
-                } => {
-                    self.inner.respawn(robot, &self.params);
-                    self.notes.push(FaultRecord {
-                        tick,
-                        robot,
-                        kind: LossCause::Respawned,
-                        detection_ms: None,
-                    });
-                }
-                FaultAction::Stop {
-                    robot, fails: true, ..
-                } => losses.push(RobotLoss {
-                    robot,
-                    cause: LossCause::Unresponsive,
-                    detection_ms: None,
-                }),
-                FaultAction::Stop { fails: false, .. } | FaultAction::Continue { .. } => {}
-            }
-        }
-        losses
-    }
-
-    fn exchange(
-        &mut self,
-        tick: u64,
-        frames: &[SensorFrame],
-        live: &[bool],
-        commands: &mut [Command],
-    ) -> Result<Vec<RobotLoss>, TransportError> {
-        if let Some(t) = self.world_killed {
-            return Err(TransportError::Failed(format!(
-                "the world was killed at tick {t} (--kill-world)"
-            )));
-        }
-        self.inner.exchange(tick, frames, live, commands)
-    }
-
-    fn fault_notes(&mut self) -> Vec<FaultRecord> {
-        std::mem::take(&mut self.notes)
-    }
-}
-
-/// One in-process run with a fault schedule (none is the plain oracle run).
-pub fn run_inproc(
-    args: &crate::cli::ScenarioArgs,
-    seed: u64,
-    faults: &FaultArgs,
-    trace: Option<&world::trace::TraceOptions>,
-    stop: &AtomicBool,
-) -> Result<world::session::RunResult, Box<dyn std::error::Error>> {
-    use world::session::Unobserved;
-
-    let scenario = args.scenario()?;
-    let mut world = args.world(&scenario, seed)?;
-    let robots = world.robot_count() as u32;
-    let schedule = faults.schedule(robots)?;
-    let inner = InprocTransport::new(robots, &scenario.controller, seed);
-    let mut transport = FaultyInproc::new(inner, schedule, seed, robots, &scenario.controller);
-    let config = args.session_config(seed);
-    Ok(world::trace::run_session(
-        trace,
-        &mut world,
-        &mut transport,
-        &config,
-        args.variant.name(),
-        &mut Unobserved,
-        stop,
-    )?)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use clap::Parser;
 
-    fn transport(args: FaultArgs, robots: u32) -> FaultyInproc {
-        let params = ControllerParams::default();
-        let schedule = args.schedule(robots).unwrap();
-        FaultyInproc::new(
-            InprocTransport::new(robots, &params, 5),
-            schedule,
-            5,
-            robots,
-            &params,
-        )
-    }
-
-    fn args(flags: FaultFlags) -> FaultArgs {
-        FaultArgs {
-            flags,
-            deadline: Duration::from_secs(2),
-        }
+    #[derive(Parser)]
+    struct P {
+        #[command(flatten)]
+        f: FaultArgs,
     }
 
     #[test]
-    fn kills_and_failing_hangs_are_losses_at_their_tick() {
-        let mut t = transport(
-            args(FaultFlags {
-                kills: vec!["2@3".into()],
-                hangs: vec!["4@3".into(), "5@6:0.1".into(), "6@6:2.5".into()],
-                resumes: vec!["4@9".into()],
-                ..FaultFlags::default()
-            }),
-            8,
-        );
-        let mut seen = Vec::new();
-        for tick in 1..=10 {
-            for l in t.before_exchange(tick) {
-                seen.push((tick, l.robot, l.cause));
-            }
-        }
+    fn the_flags_are_the_schedule() {
+        let p = P::try_parse_from([
+            "p",
+            "--kill",
+            "1@5",
+            "--hang",
+            "2@6:0.3",
+            "--chaos",
+            "0.01",
+            "--kill-world",
+            "9",
+            "--respawn",
+            "--deadline",
+            "0.5",
+        ])
+        .unwrap();
+        let s = p.f.schedule(3).unwrap();
         assert_eq!(
-            seen,
-            vec![
-                (3, 2, LossCause::Killed),
-                (3, 4, LossCause::Unresponsive),
-                (6, 6, LossCause::Unresponsive),
-            ]
+            s.to_string(),
+            "--kill 1@5 --hang 2@6:0.3 --chaos 0.01 --kill-world 9 --respawn --deadline 0.5"
         );
-        assert!(t.fault_notes().is_empty());
-    }
-
-    #[test]
-    fn respawned_kills_are_notes_not_losses() {
-        let mut t = transport(
-            args(FaultFlags {
-                kills: vec!["2@3".into(), "2@7".into()],
-                respawn: true,
-                ..FaultFlags::default()
-            }),
-            4,
-        );
-        for tick in 1..=10 {
-            assert!(t.before_exchange(tick).is_empty());
-        }
-        let notes: Vec<_> = t
-            .fault_notes()
-            .iter()
-            .map(|f| (f.tick, f.robot, f.kind))
-            .collect();
-        assert_eq!(
-            notes,
-            vec![(3, 2, LossCause::Respawned), (7, 2, LossCause::Respawned)]
-        );
-    }
-
-    #[test]
-    fn killing_the_world_fails_the_exchange() {
-        let mut t = transport(
-            args(FaultFlags {
-                kill_world: Some(2),
-                ..FaultFlags::default()
-            }),
-            2,
-        );
-        let frames = [SensorFrame::EMPTY; 2];
-        let mut commands = [Command::idle(1), Command::idle(2)];
-        assert!(t.before_exchange(1).is_empty());
-        assert!(t.before_exchange(2).is_empty());
-        let e = t
-            .exchange(2, &frames, &[true, true], &mut commands)
-            .unwrap_err();
-        assert!(e.to_string().contains("killed at tick 2"), "{e}");
-    }
-
-    #[test]
-    fn flags_round_trip() {
-        let a = FaultArgs {
-            flags: FaultFlags {
-                kills: vec!["1@5".into()],
-                hangs: vec!["2@6:0.3".into()],
-                resumes: vec![],
-                chaos: Some(0.01),
-                kill_world: Some(9),
-                respawn: true,
-            },
-            deadline: Duration::from_millis(500),
-        };
-        #[derive(clap::Parser)]
-        struct P {
-            #[command(flatten)]
-            f: FaultArgs,
-        }
-        use clap::Parser;
-        let back = P::try_parse_from(std::iter::once("p".to_string()).chain(a.to_args())).unwrap();
-        assert_eq!(back.f.specs(), a.specs());
+        assert_eq!(P::try_parse_from(["p"]).unwrap().f, FaultArgs::default());
+        assert!(FaultArgs::default().schedule(1).unwrap().is_empty());
     }
 }

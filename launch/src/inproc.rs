@@ -3,7 +3,7 @@
 
 use protocol::{Command, ControllerParams, SensorFrame};
 use robot_agent::Controller;
-use world::session::{RobotLoss, Transport, TransportError};
+use world::run::session::{RobotLoss, Transport, TransportError};
 
 pub struct InprocTransport {
     controllers: Vec<Controller>,
@@ -57,7 +57,8 @@ mod tests {
 
     use protocol::{Command, SensorFrame};
     use robot_agent::Controller;
-    use world::session::{self, SessionConfig, StopAt, Unobserved};
+    use world::run::Variant;
+    use world::run::session::{self, SessionConfig, StopRule, Unobserved};
     use world::{FailureMode, Scenario, World};
 
     use super::InprocTransport;
@@ -73,20 +74,14 @@ mod tests {
         let cfg = SessionConfig {
             seed,
             max_ticks: ticks,
-            until: StopAt::Never,
-            failure_mode: FailureMode::Inert,
+            stop: StopRule::Never,
+            on_failure: FailureMode::Inert,
+            variant: Variant::Reference,
         };
         let stop = AtomicBool::new(false);
-        session::run(
-            &mut world,
-            &mut t,
-            &cfg,
-            "reference",
-            &mut Unobserved,
-            &stop,
-        )
-        .unwrap()
-        .digest
+        session::run(&mut world, &mut t, &cfg, &mut Unobserved, &stop)
+            .unwrap()
+            .digest
     }
 
     #[test]

@@ -1,4 +1,4 @@
-//! `launch run --latency`: the world's latency summary ([`world::latency`]) as a printed
+//! `launch run --latency`: the world's latency summary ([`world::run::latency`]) as a printed
 //! table, JSON, CSV and an SVG plot of the latency CDFs.
 //!
 //! Files go beside `--json` (`<stem>.latency.json`, `.csv`, `.svg`) or into `--latency-out
@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use plotters::prelude::*;
-use world::latency::{LatencySummary, Metric, Percentiles};
+use world::run::latency::{LatencySummary, Metric, Percentiles};
 
 /// Latency flags of `launch run`.
 #[derive(Args, Clone, Debug, Default)]
@@ -262,7 +262,7 @@ pub(crate) fn legend_and_write<'a, CT: CoordTranslate>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use world::latency::{AgentSample, LatencyRecorder};
+    use world::run::latency::{AgentSample, LatencyRecorder};
 
     fn summary() -> LatencySummary {
         let mut r = LatencyRecorder::new("shm", 3);

@@ -11,7 +11,8 @@ mod inproc;
 mod latency_report;
 mod report;
 mod run;
-mod shm;
+mod runner;
+mod scenario_flags;
 mod signals;
 mod soak;
 mod stats;
@@ -27,6 +28,7 @@ fn main() -> ExitCode {
     protocol::logging::init_stderr("info");
     let outcome = match cli.command {
         cli::Command::Run(args) => run::main(args),
+        cli::Command::Spec(args) => run::print_spec(args),
         cli::Command::Soak(args) => soak::main(args),
         cli::Command::Snapshot(args) => protocol::args::check_output_file("--out", &args.out)
             .map_err(Into::into)

@@ -15,10 +15,13 @@ use std::time::{Duration, Instant};
 use clap::Args;
 use protocol::services::{leftover_files, leftover_processes};
 use serde::Serialize;
-use world::session::LossCause;
+use world::run::RunSpec;
+use world::run::faults::FaultSchedule;
+use world::run::session::{LossCause, RunResult};
 
-use crate::cli::ScenarioArgs;
 use crate::faults::FaultArgs;
+use crate::runner::{self, Exec};
+use crate::scenario_flags::ScenarioArgs;
 
 /// How long a hung world gets to stop in order before it is killed.
 const KILL_AFTER: Duration = Duration::from_secs(10);
@@ -69,9 +72,9 @@ pub struct SoakReport {
 }
 
 pub fn main(mut args: SoakArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
-    let flags = &mut args.faults.flags;
-    if flags.chaos.is_none() && flags.kills.is_empty() && flags.hangs.is_empty() {
-        flags.chaos = Some(0.005);
+    let faults = &mut args.faults;
+    if faults.chaos.is_none() && faults.kills.is_empty() && faults.hangs.is_empty() {
+        faults.chaos = Some(0.005);
     }
     // Checked once here, so that a typo is not reported as N crashes.
     if let Some(p) = &args.json {
@@ -86,8 +89,9 @@ pub fn main(mut args: SoakArgs) -> Result<ExitCode, Box<dyn std::error::Error>> 
         )
         .into());
     }
-    let robots = args.scenario.scenario()?.robots.count;
-    args.faults.schedule(robots)?;
+    let mut spec = args.scenario.spec(args.seed)?;
+    spec.faults = args.faults.schedule(spec.robots())?;
+    spec.check()?;
     let stop = crate::signals::stop_on_signals();
     let started = Instant::now();
     let mut report = SoakReport::default();
@@ -97,7 +101,11 @@ pub fn main(mut args: SoakArgs) -> Result<ExitCode, Box<dyn std::error::Error>> 
         }
         let run = format!("soak{}x{i}", std::process::id());
         let seed = args.seed + u64::from(i);
-        let outcome = soak_one(&args, &run, seed, stop);
+        let run_spec = RunSpec {
+            seed,
+            ..spec.clone()
+        };
+        let outcome = soak_one(&run_spec, &run, args.run_timeout, stop);
         report.runs += 1;
         match outcome {
             Ok((result, hung)) => {
@@ -116,16 +124,14 @@ pub fn main(mut args: SoakArgs) -> Result<ExitCode, Box<dyn std::error::Error>> 
                 }
                 // With --respawn (and no hang), the processes died and the robots did not:
                 // the digest must be the fault-free in-process run's.
-                if args.faults.flags.respawn && args.faults.flags.hangs.is_empty() && !hung {
+                if args.faults.respawn && args.faults.hangs.is_empty() && !hung {
                     report.respawn_checked += 1;
-                    let free = crate::faults::run_inproc(
-                        &args.scenario,
-                        seed,
-                        &FaultArgs::default(),
-                        None,
-                        &AtomicBool::new(false),
-                    );
-                    match free {
+                    let fault_free = RunSpec {
+                        faults: FaultSchedule::default(),
+                        ..run_spec
+                    };
+                    let free = runner::run(&fault_free, &Exec::InProcess, &AtomicBool::new(false));
+                    match free.map(|o| o.result) {
                         Ok(free) if free.digest == result.digest => {}
                         Ok(free) => {
                             report.respawn_mismatches += 1;
@@ -197,20 +203,20 @@ pub fn main(mut args: SoakArgs) -> Result<ExitCode, Box<dyn std::error::Error>> 
     })
 }
 
-/// One distributed run with a watchdog: returns the result and whether the watchdog fired.
+/// One distributed run with a watchdog (`timeout`): returns the result and whether the
+/// watchdog fired.
 fn soak_one(
-    args: &SoakArgs,
+    spec: &RunSpec,
     run: &str,
-    seed: u64,
+    timeout: Duration,
     stop: &'static AtomicBool,
-) -> Result<(world::session::RunResult, bool), Box<dyn std::error::Error>> {
+) -> Result<(RunResult, bool), Box<dyn std::error::Error>> {
     let run_stop = Arc::new(AtomicBool::new(false));
     let hung = Arc::new(AtomicBool::new(false));
     let done = Arc::new(AtomicBool::new(false));
     let watchdog = {
         let (run_stop, hung, done) = (run_stop.clone(), hung.clone(), done.clone());
         let run = run.to_string();
-        let timeout = args.run_timeout;
         std::thread::spawn(move || {
             let until = Instant::now() + timeout;
             while !done.load(Ordering::SeqCst) {
@@ -229,13 +235,11 @@ fn soak_one(
             }
         })
     };
-    let mut options = crate::shm::ShmOptions {
+    let exec = Exec::Distributed {
         run_id: Some(run.to_string()),
         progress: false,
-        ..crate::shm::ShmOptions::default()
     };
-    options.world_args = args.faults.to_args();
-    let result = crate::shm::run_shm_with(&args.scenario, seed, &options, &run_stop);
+    let result = runner::run(spec, &exec, &run_stop).map(|o| o.result);
     done.store(true, Ordering::SeqCst);
     let _ = watchdog.join();
     Ok((result?, hung.load(Ordering::SeqCst)))

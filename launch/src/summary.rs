@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use world::session::RunResult;
+use world::run::session::RunResult;
 
 fn tick_or_dash(t: Option<u64>) -> String {
     t.map_or_else(|| "-".to_string(), |t| t.to_string())

@@ -1,7 +1,7 @@
 //! `launch run --trace`, `launch snapshot` and `launch replay`: recording a run and looking at
 //! it afterwards, headless, as an SVG picture or a self-contained HTML player.
 //!
-//! The trace format and its recorder live in `world::trace`, so that the world server of a
+//! The trace format and its recorder live in `world::run::trace`, so that the world server of a
 //! distributed run records exactly what an in-process run does.
 
 use std::path::{Path, PathBuf};
@@ -11,7 +11,7 @@ use base64::Engine;
 use clap::Args;
 use protocol::state_code;
 use serde::Serialize;
-use world::trace::{Trace, TraceFrame, TraceOptions};
+use world::run::trace::{Trace, TraceFrame, TraceOptions};
 
 type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
 
@@ -32,20 +32,6 @@ impl TraceArgs {
         self.trace
             .as_ref()
             .map(|p| TraceOptions::new(p, self.trace_every))
-    }
-
-    /// The same flags for a child process: the world server of a distributed run records
-    /// the trace, since it holds the world.
-    pub fn to_args(&self) -> Vec<String> {
-        match &self.trace {
-            Some(p) => vec![
-                "--trace".into(),
-                p.display().to_string(),
-                "--trace-every".into(),
-                self.trace_every.to_string(),
-            ],
-            None => Vec::new(),
-        }
     }
 }
 

@@ -105,3 +105,41 @@ pub fn is_running(run: &str, robots: usize) -> bool {
             && (0..robots).all(|i| block.arrived(i) != u64::MAX)
     })
 }
+
+/// The run spec `launch spec FLAGS` prints: what a world started by hand reads on its stdin.
+pub fn spec(flags: &[&str]) -> String {
+    let out = Command::new(bin("launch"))
+        .arg("spec")
+        .args(flags)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .expect("launch spec runs");
+    assert!(
+        out.status.success(),
+        "launch spec {flags:?}:\n{}",
+        text(&out)
+    );
+    String::from_utf8(out.stdout).expect("a spec is text")
+}
+
+/// Starts a world server by hand for run `run`, as `launch/scripts/run-50-agents.sh` does,
+/// handing it `spec` on its stdin; its stdout and stderr are piped.
+pub fn start_world(run: &str, spec: &str) -> std::process::Child {
+    use std::io::Write;
+    use std::process::Stdio;
+    let mut world = Command::new(bin("world"))
+        .args(["--run", run])
+        .env("RUST_LOG", "warn")
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the world starts");
+    world
+        .stdin
+        .take()
+        .expect("a piped stdin")
+        .write_all(spec.as_bytes())
+        .expect("the world reads its spec");
+    world
+}

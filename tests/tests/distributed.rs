@@ -10,7 +10,9 @@ use std::process::{Child, Command, Output, Stdio};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use chainsim_tests::{bin, leftover_files, leftover_processes, run_id, scratch_dir, text};
+use chainsim_tests::{
+    bin, leftover_files, leftover_processes, run_id, scratch_dir, spec, start_world, text,
+};
 use serde_json::Value;
 
 static SERIAL: Mutex<()> = Mutex::new(());
@@ -233,15 +235,16 @@ fn bad_commands_are_counted_not_fatal() {
 
 /// Starts a world by hand, as `launch/scripts/run-50-agents.sh` does.
 fn world(run: &str, robots: u32, join_timeout: &str) -> Child {
-    Command::new(bin("world"))
-        .args(["--run", run, "--robots", &robots.to_string()])
-        .args(["--join-timeout", join_timeout, "--max-ticks", "100"])
-        .env("RUST_LOG", "warn")
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("the world starts")
+    let robots = robots.to_string();
+    let spec = spec(&[
+        "--robots",
+        &robots,
+        "--join-timeout",
+        join_timeout,
+        "--max-ticks",
+        "100",
+    ]);
+    start_world(run, &spec)
 }
 
 fn agent(run: &str, robot: u32, extra: &[&str]) -> Command {

@@ -5,7 +5,9 @@
 use std::path::PathBuf;
 use std::process::{Command, Output, Stdio};
 
-use chainsim_tests::{bin, leftover_files, leftover_processes, run_id, scratch_dir, text};
+use chainsim_tests::{
+    bin, leftover_files, leftover_processes, run_id, scratch_dir, spec, start_world, text,
+};
 use serde_json::Value;
 
 fn scratch() -> PathBuf {
@@ -164,14 +166,22 @@ fn bench_measures_every_configuration_side_by_side() {
     assert!(leftover_processes(&runs).is_empty());
 }
 
-/// A bare world runs no world, so it has nothing to inject faults into: refused, by name.
+/// A bare world runs no world, so it has nothing to inject faults into: refused, by name,
+/// by the launcher and by a world handed such a spec.
 #[test]
 fn a_bare_world_refuses_faults() {
     let run = run_id("barefaults");
-    let out = Command::new(bin("world"))
-        .args(["--run", &run, "--robots", "2", "--bare", "--kill", "1@5"])
+    let refused = Command::new(bin("launch"))
+        .args(["spec", "--robots", "2", "--bare", "--kill", "1@5"])
         .stdin(Stdio::null())
         .output()
+        .unwrap();
+    assert!(!refused.status.success());
+    assert!(text(&refused).contains("--bare"), "{}", text(&refused));
+    let mut spec: Value = serde_json::from_str(&spec(&["--robots", "2", "--bare"])).unwrap();
+    spec["faults"]["kills"] = serde_json::json!([{"tick": 5, "robot": 1}]);
+    let out = start_world(&run, &spec.to_string())
+        .wait_with_output()
         .unwrap();
     assert!(!out.status.success());
     let printed = text(&out);

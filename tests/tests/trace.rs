@@ -11,11 +11,12 @@ use std::time::{Duration, Instant};
 use chainsim_tests::{bin, scratch_dir};
 use protocol::{Command as RobotCommand, SensorFrame};
 use robot_agent::Controller;
-use world::session::{
-    Observer, RobotLoss, SessionConfig, StopAt, Transport, TransportError, Unobserved,
+use world::run::Variant;
+use world::run::session::{
+    Observer, RobotLoss, SessionConfig, StopRule, Transport, TransportError, Unobserved,
 };
+use world::run::trace::{self, Trace, TraceOptions};
 use world::sim::body::Pose;
-use world::trace::{self, Trace, TraceOptions};
 use world::{FailureMode, Liveness, Scenario, World};
 
 /// A scratch folder per test, under the target directory, left behind for inspection.
@@ -99,7 +100,7 @@ fn run(
     ticks: u64,
     trace: Option<&TraceOptions>,
     observer: &mut dyn Observer,
-) -> world::session::RunResult {
+) -> world::run::session::RunResult {
     let mut world = World::new(s, seed).unwrap();
     let mut transport = Controllers(
         (1..=s.robots.count)
@@ -109,15 +110,15 @@ fn run(
     let config = SessionConfig {
         seed,
         max_ticks: ticks,
-        until: StopAt::Never,
-        failure_mode: FailureMode::Inert,
+        stop: StopRule::Never,
+        on_failure: FailureMode::Inert,
+        variant: Variant::Reference,
     };
     trace::run_session(
         trace,
         &mut world,
         &mut transport,
         &config,
-        "reference",
         observer,
         &AtomicBool::new(false),
     )

@@ -4,13 +4,15 @@
 //! into the next tick's sensor frames. The world server and the in-process runner are thin
 //! shells around it, which is why a distributed run can be compared with an in-process one bit
 //! for bit.
+//!
+//! Three rooms: [`sim`] is the pure simulation; [`run`] runs an experiment (its spec, the
+//! lockstep loop and its transport trait, faults, latency, traces); [`server`] is the world
+//! server's side of a distributed run (iceoryx2 transport, joins, signals, events).
 
 pub mod run;
 #[cfg(feature = "server")]
 pub mod server;
 pub mod sim;
-
-pub use run::{bare, faults, latency, session, trace};
 
 pub use sim::body::{Body, FailureMode, Liveness, Pose};
 pub use sim::scenario::Scenario;

@@ -9,10 +9,10 @@ use std::path::Path;
 
 use proptest::prelude::*;
 use protocol::{Command, ControllerSnapshot, SNAPSHOT_BYTES, SensorFrame};
+use world::run::trace::{FORMAT_VERSION, MAGIC, Trace, TraceReader};
 use world::sim::body::MAX_WHEEL_SPEED_CM_S;
 use world::sim::limits::{MAX_ROBOTS, MAX_SCENARIO_BYTES};
 use world::sim::scenario::{DEFAULT_SCENARIO_TOML, apply_override};
-use world::trace::{FORMAT_VERSION, MAGIC, Trace, TraceReader};
 use world::{Scenario, World};
 
 // ---------------------------------------------------------------------------------------------

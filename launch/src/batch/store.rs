@@ -11,7 +11,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
-use world::session::RunResult;
+use world::run::session::RunResult;
 
 pub const MANIFEST: &str = "batch.json";
 pub const RUNS_JSONL: &str = "runs.jsonl";

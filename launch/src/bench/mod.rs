@@ -7,7 +7,7 @@
 //! digests of the first three must agree.
 //!
 //! The barrier is the world's wait from the first frame published to the last command
-//! received (`world::latency`); in process it is the time the controllers take, one
+//! received (`world::run::latency`); in process it is the time the controllers take, one
 //! after the other, inside the exchange.
 //!
 //! The question is whether per-tick cost grows no faster than linearly from 50 to 200 robots,
@@ -24,17 +24,17 @@ use std::process::ExitCode;
 use std::sync::atomic::AtomicBool;
 
 use clap::{Args, ValueEnum};
+use protocol::agent::{ControllerKind, Scheduling};
 use serde::Serialize;
 use world::Scenario;
-use world::latency::{LatencySummary, Metric, TimedTransport};
-use world::session::RunResult;
+use world::run::latency::{LatencySummary, Metric};
+use world::run::session::{RunResult, StopRule};
+use world::run::{AgentKind, RunSpec};
 
-use protocol::agent::{ControllerKind, Scheduling};
-
-use crate::shm::{ShmOptions, run_shm_scenario};
+use crate::runner::{self, Exec, Outcome};
+use crate::scenario_flags::ScenarioArgs;
 
 mod plot;
-use crate::cli::{ScenarioArgs, Until};
 
 #[derive(Args, Debug)]
 pub struct BenchArgs {
@@ -256,20 +256,25 @@ fn loadavg() -> String {
         .unwrap_or_default()
 }
 
-/// One in-process run, its exchanges timed from outside.
-fn inproc_timed(
-    args: &ScenarioArgs,
-    scenario: &Scenario,
-    seed: u64,
-    stop: &AtomicBool,
-) -> Result<(RunResult, LatencySummary), Box<dyn Error>> {
-    let n = scenario.robots.count as usize;
-    let (result, mut timed) =
-        crate::run::run_inproc_through(args, scenario, seed, stop, |t| TimedTransport::new(t, n))?;
-    Ok((result, timed.recorder().summary()))
+/// The spec of one configuration's run of `scenario`; `args` give the tick limit, the
+/// variant's name and when to stop.
+fn spec_for(config: Config, args: &ScenarioArgs, scenario: &Scenario, seed: u64) -> RunSpec {
+    let mut spec = args.spec_of(scenario.clone(), seed);
+    spec.latency = config != Config::DistributedUnmeasured;
+    let controller = match config {
+        Config::IpcFloor | Config::Bare => ControllerKind::Null,
+        _ => ControllerKind::Chain,
+    };
+    spec.agents.kind = AgentKind::Builtin(controller);
+    spec.lockstep.bare = config == Config::Bare;
+    if config == Config::DistributedBefore {
+        spec.lockstep.bell_group = Some(scenario.robots.count.max(1));
+        spec.agents.scheduling = Scheduling::Normal;
+    }
+    spec
 }
 
-/// One run of `scenario`; `args` give the tick limit, the variant's name and when to stop.
+/// One run of a configuration: in process (its exchanges timed from outside) or distributed.
 fn run_one(
     config: Config,
     args: &ScenarioArgs,
@@ -277,61 +282,22 @@ fn run_one(
     seed: u64,
     stop: &AtomicBool,
 ) -> Result<(RunResult, Option<LatencySummary>), Box<dyn Error>> {
-    let shm = |controller, latency| ShmOptions {
-        controller: Some(controller),
-        latency,
-        ..ShmOptions::default()
+    let exec = match config {
+        Config::InProcess => Exec::InProcess,
+        _ => Exec::Distributed {
+            run_id: None,
+            progress: false,
+        },
     };
-    Ok(match config {
-        Config::InProcess => {
-            let (r, l) = inproc_timed(args, scenario, seed, stop)?;
-            (r, Some(l))
-        }
-        Config::Distributed => run_shm_scenario(
-            args,
-            scenario,
-            seed,
-            &shm(ControllerKind::Chain, true),
-            stop,
-        )?,
-        Config::IpcFloor => {
-            run_shm_scenario(args, scenario, seed, &shm(ControllerKind::Null, true), stop)?
-        }
-        Config::Bare => run_shm_scenario(
-            args,
-            scenario,
-            seed,
-            &ShmOptions {
-                world_args: vec!["--bare".into()],
-                ..shm(ControllerKind::Null, true)
-            },
-            stop,
-        )?,
-        Config::DistributedBefore => run_shm_scenario(
-            args,
-            scenario,
-            seed,
-            &ShmOptions {
-                bell_group: Some(scenario.robots.count.max(1)),
-                agent_scheduling: Some(Scheduling::Normal),
-                ..shm(ControllerKind::Chain, true)
-            },
-            stop,
-        )?,
-        Config::DistributedUnmeasured => run_shm_scenario(
-            args,
-            scenario,
-            seed,
-            &shm(ControllerKind::Chain, false),
-            stop,
-        )?,
-    })
+    let Outcome { result, latency } =
+        runner::run(&spec_for(config, args, scenario, seed), &exec, stop)?;
+    Ok((result, latency))
 }
 
 fn p(
     l: Option<&LatencySummary>,
     m: Metric,
-    f: fn(&world::latency::Percentiles) -> f64,
+    f: fn(&world::run::latency::Percentiles) -> f64,
 ) -> Option<f64> {
     l.and_then(|l| l.metric(m))
         .filter(|s| s.stats.count > 0)
@@ -382,7 +348,7 @@ pub fn main(args: BenchArgs) -> Result<ExitCode, Box<dyn Error>> {
     .scenario()?;
     let mut run_args = args.scenario.clone();
     run_args.max_ticks = args.ticks;
-    run_args.until = Until::Never;
+    run_args.until = StopRule::Never;
     let mut configs = vec![
         Config::InProcess,
         Config::Distributed,

@@ -1,4 +1,5 @@
-//! Running an experiment: the lockstep loop ([`session`]) and the [`session::Transport`] it
+//! Running an experiment: its spec ([`RunSpec`]), which a launcher builds once and the world
+//! server reads from its standard input, the lockstep loop ([`session`]) and the [`session::Transport`] it
 //! drives, the fault schedule and its injector ([`faults`]), latency measurement
 //! ([`latency`]), traces ([`trace`]) and the lockstep alone ([`bare`]).
 
@@ -6,4 +7,7 @@ pub mod bare;
 pub mod faults;
 pub mod latency;
 pub mod session;
+pub mod spec;
 pub mod trace;
+
+pub use spec::{AgentKind, AgentSpec, Lockstep, MAX_SPEC_BYTES, RunSpec, SpecError, Variant};

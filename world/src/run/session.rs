@@ -11,6 +11,7 @@ use std::time::Instant;
 use protocol::{Command, SensorFrame};
 use serde::{Deserialize, Serialize};
 
+use crate::run::Variant;
 use crate::sim::body::FailureMode;
 use crate::sim::{CommandIssues, World, WorldError};
 
@@ -91,10 +92,11 @@ pub trait Transport {
     }
 }
 
-/// When a run ends, besides the tick limit.
+/// When a run ends, besides the tick limit (`--until`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
-pub enum StopAt {
+pub enum StopRule {
     /// The reference criterion: every target holds a robot.
     #[default]
     Completion,
@@ -104,12 +106,15 @@ pub enum StopAt {
     Never,
 }
 
-#[derive(Clone, Debug)]
+/// What the loop itself needs of a run's spec ([`crate::run::RunSpec::session`]).
+#[derive(Clone, Debug, PartialEq)]
 pub struct SessionConfig {
     pub seed: u64,
     pub max_ticks: u64,
-    pub until: StopAt,
-    pub failure_mode: FailureMode,
+    pub stop: StopRule,
+    pub on_failure: FailureMode,
+    /// Named in the result; its settings are already in the world's scenario.
+    pub variant: Variant,
 }
 
 /// Sees every tick, for progress lines and trace recording. Never changes the run.
@@ -173,7 +178,6 @@ pub fn run(
     world: &mut World,
     transport: &mut dyn Transport,
     config: &SessionConfig,
-    variant: &str,
     observer: &mut dyn Observer,
     stop: &AtomicBool,
 ) -> Result<RunResult, SessionError> {
@@ -197,10 +201,10 @@ pub fn run(
         observer.on_tick(world, &frames);
         let tick = world.tick();
         let metrics = world.metrics();
-        let done = match config.until {
-            StopAt::Completion => metrics.completion_tick.is_some(),
-            StopAt::Connected => metrics.connected_completion_tick.is_some(),
-            StopAt::Never => false,
+        let done = match config.stop {
+            StopRule::Completion => metrics.completion_tick.is_some(),
+            StopRule::Connected => metrics.connected_completion_tick.is_some(),
+            StopRule::Never => false,
         };
         if done || tick >= config.max_ticks {
             break;
@@ -231,7 +235,7 @@ pub fn run(
     Ok(RunResult {
         transport: transport.name().to_string(),
         scenario: world.scenario().name.clone(),
-        variant: variant.to_string(),
+        variant: config.variant.name().to_string(),
         seed: config.seed,
         robots: n as u32,
         ticks: world.tick(),
@@ -271,7 +275,7 @@ fn record_losses(
         if already_failed {
             continue;
         }
-        world.fail(loss.robot, config.failure_mode)?;
+        world.fail(loss.robot, config.on_failure)?;
         faults.push(FaultRecord {
             tick,
             robot: loss.robot,

@@ -24,7 +24,7 @@ pub struct Desk {
 
 /// Why the world refuses the agent in robot index `index`'s slot, which claims `pid` and
 /// `version`; else the agent, verified.
-pub fn check_claim(
+fn check_claim(
     control: &ControlBlock,
     agents: &[Option<AgentProc>],
     index: usize,
@@ -52,6 +52,20 @@ impl Desk {
             joined: vec![false; robots],
             refused: vec![None; robots],
         }
+    }
+
+    /// A desk for robot index `index` alone, every other robot joined: a restarted agent
+    /// taking over a robot during the run is checked and answered as at the start.
+    pub fn for_one(robots: usize, index: usize) -> Desk {
+        let mut desk = Desk::new(robots);
+        desk.joined.fill(true);
+        desk.joined[index] = false;
+        desk
+    }
+
+    /// Why robot index `index`'s last claim was refused, if it was.
+    pub fn refusal(&self, index: usize) -> Option<&str> {
+        self.refused[index].as_deref()
     }
 
     /// Answers every pending request of a robot still without an agent; returns whether any

@@ -32,6 +32,8 @@
 //! marked "fault hooks" (loss detection, slot release for a restarted agent); latency
 //! measurement reads the timestamps the frames and commands already carry.
 
+pub mod events;
+pub mod faults;
 mod join;
 pub(crate) mod procs;
 pub mod progress;
@@ -45,9 +47,12 @@ use iceoryx2::prelude::*;
 use protocol::control::{self, ControlBlock, Wake};
 use protocol::{Command, ControllerParams, SNAPSHOT_BYTES, SensorFrame, services};
 
+use crate::run::RunSpec;
 use crate::run::latency::{AgentSample, LatencyRecorder, LatencySummary};
 use crate::run::session::{LossCause, RobotLoss, Transport, TransportError};
 
+pub use events::{RespawnRequest, WorldEvent};
+pub use faults::FaultyShm;
 pub use procs::{AgentProc, raise_fd_limit};
 pub use protocol::monotonic_ns;
 
@@ -84,12 +89,16 @@ pub struct ServerOptions {
     pub bell_group: u32,
 }
 
-impl Default for ServerOptions {
-    fn default() -> Self {
+impl ServerOptions {
+    /// The options a run spec asks for.
+    pub fn of(spec: &RunSpec) -> ServerOptions {
         ServerOptions {
-            join_timeout: Duration::from_secs(20),
-            deadline: Duration::from_secs(2),
-            bell_group: control::DEFAULT_BELL_GROUP,
+            join_timeout: spec.lockstep.join_timeout,
+            deadline: spec.faults.deadline,
+            bell_group: spec
+                .lockstep
+                .bell_group
+                .unwrap_or(control::DEFAULT_BELL_GROUP),
         }
     }
 }
@@ -236,22 +245,32 @@ impl ShmTransport {
             .map_or(0, |a| a.pid())
     }
 
-    /// Fault hook: a restarted agent, whose slot claims protocol `version` and `pid`, asks to
-    /// take over robot index `i`. Checked as at the join ([`join::check_claim`]); the caller
-    /// accepts the agent on `Ok` and refuses it, with the reason, otherwise.
-    pub fn claim_respawned(&mut self, i: usize, version: u32, pid: u32) -> Result<(), String> {
+    /// Fault hook: waits, at most `timeout`, for a restarted agent to take over robot index
+    /// `i`, whose slot the caller freed. The claim goes through the join desk, as at the
+    /// start; returns the new agent's pid, or why no agent took over.
+    pub fn rejoin(&mut self, i: usize, timeout: Duration) -> Result<u32, String> {
+        self.agents[i] = None;
         self.logged[i] = Logged::default();
-        match join::check_claim(&self.control, &self.agents, i, version, pid) {
-            Ok(agent) => {
-                self.agents[i] = Some(agent);
+        let mut desk = join::Desk::for_one(self.robots, i);
+        let until = Instant::now() + timeout;
+        loop {
+            let bell = self.control.world_bell();
+            if desk.serve(&self.control, &mut self.agents) {
+                self.control.ring();
+            }
+            if let Some(agent) = self.agents[i].as_ref() {
                 self.corrupt[i] = None;
-                Ok(())
+                return Ok(agent.pid());
             }
-            Err(reason) => {
-                tracing::warn!(robot = i + 1, pid, "the new agent is refused: {reason}");
-                self.agents[i] = None;
-                Err(reason)
+            if let Some(reason) = desk.refusal(i) {
+                return Err(format!("the new agent was refused: {reason}"));
             }
+            let now = Instant::now();
+            if now >= until {
+                return Err(format!("no new agent joined within {timeout:?}"));
+            }
+            self.control
+                .wait_world_bell(bell, (until - now).min(Duration::from_millis(20)));
         }
     }
 

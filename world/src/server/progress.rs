@@ -1,15 +1,15 @@
 //! Progress of a running world, once a second: as a human line on stderr when the world was
-//! started by hand, or as an event line on stdout for the launcher, which shows it.
+//! started by hand, or as a [`WorldEvent::Progress`] on stdout for the launcher, which shows it.
 //!
 //! The world reports progress because only it knows the metrics; the launcher's line is a
 //! rendering of these events.
 
-use std::io::Write;
 use std::time::{Duration, Instant};
 
 use protocol::SensorFrame;
 use serde::{Deserialize, Serialize};
 
+use super::events::WorldEvent;
 use crate::World;
 use crate::run::session::Observer;
 
@@ -42,25 +42,14 @@ impl ProgressEvent {
     }
 }
 
-/// Where events go.
+/// Where progress goes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Sink {
-    /// `progress {json}` lines on stdout, for the launcher.
+    /// [`WorldEvent::Progress`] lines on stdout, for the launcher.
     Events,
     /// Human lines on stderr.
     Stderr,
     Off,
-}
-
-/// Writes `kind {json}` on stdout and flushes: the launcher reads stdout line by line.
-pub fn emit<T: Serialize>(kind: &str, value: &T) {
-    let mut out = std::io::stdout().lock();
-    let _ = writeln!(
-        out,
-        "{kind} {}",
-        serde_json::to_string(value).unwrap_or_else(|_| "null".into())
-    );
-    let _ = out.flush();
 }
 
 pub struct Progress {
@@ -102,7 +91,7 @@ impl Observer for Progress {
         self.last = Instant::now();
         self.last_tick = world.tick();
         match self.sink {
-            Sink::Events => emit("progress", &event),
+            Sink::Events => WorldEvent::Progress(event).emit(),
             Sink::Stderr => eprintln!("{}", event.line()),
             Sink::Off => {}
         }

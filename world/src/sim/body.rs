@@ -13,7 +13,9 @@ pub struct Pose {
 }
 
 /// What a failed robot's body becomes (`--on-failure`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "snake_case")]
 pub enum FailureMode {
     /// The body stays where it stopped: an inert obstacle that blocks rays and robots.
     #[default]

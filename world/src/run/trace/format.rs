@@ -1,4 +1,5 @@
-//! Recorded runs: the trace file format, its writer (an [`Observer`]) and its reader.
+//! The trace file format: its records, its writer and its reader (the recorder that writes
+//! one during a run is [`super::recorder`]).
 //!
 //! A trace is what the snapshot and replay commands draw from, so it has to say everything
 //! they show without the world that made it: it carries the scenario (as TOML), the seed and
@@ -50,16 +51,13 @@
 
 use std::fs::File;
 use std::io::{self, BufReader, BufWriter, Read, Write};
-use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicBool;
+use std::path::Path;
 
 use flate2::Compression;
 use flate2::read::ZlibDecoder;
 use flate2::write::ZlibEncoder;
-use protocol::SensorFrame;
 use serde::{Deserialize, Serialize};
 
-use crate::run::session::{self, Observer, RunResult, SessionConfig, SessionError, Transport};
 use crate::sim::World;
 use crate::sim::body::{Body, Liveness, Pose};
 use crate::sim::limits::{
@@ -488,6 +486,11 @@ impl<W: Write> TraceWriter<W> {
         self.frames
     }
 
+    /// What errors call the file being written.
+    pub fn path(&self) -> &str {
+        &self.path
+    }
+
     /// Writes the end record and closes the compressed stream; returns the sink.
     pub fn finish(mut self, digest: &str) -> Result<W, TraceError> {
         let mut payload = Vec::with_capacity(18 + digest.len());
@@ -505,204 +508,6 @@ impl<W: Write> TraceWriter<W> {
         let mut sink = self.out.finish().map_err(io)?;
         sink.flush().map_err(io)?;
         Ok(sink)
-    }
-}
-
-// ---------------------------------------------------------------------------------------------
-// Recording a run
-
-/// What the command line asks for: `--trace FILE --trace-every K`.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct TraceOptions {
-    pub path: PathBuf,
-    /// Record every `every`-th tick (at least 1).
-    pub every: u64,
-}
-
-impl TraceOptions {
-    pub fn new(path: impl Into<PathBuf>, every: u64) -> TraceOptions {
-        TraceOptions {
-            path: path.into(),
-            every: every.max(1),
-        }
-    }
-
-    /// The one line a runner needs: creates the file, writes the header and the placement
-    /// (tick 0). Pass the recorder to `session::run` as its observer (or inside a [`Tee`]),
-    /// then call [`TraceRecorder::finish`] with the world once the run returns.
-    pub fn start(
-        &self,
-        world: &World,
-        seed: u64,
-        variant: &str,
-        transport: &str,
-    ) -> Result<TraceRecorder, TraceError> {
-        TraceRecorder::create(&self.path, world, seed, self.every, variant, transport)
-    }
-}
-
-/// Records a run as it goes. It only reads the world, so recording never changes a digest.
-///
-/// Write errors cannot stop the run (an observer returns nothing): the first one is kept,
-/// recording stops, and [`TraceRecorder::finish`] returns it.
-pub struct TraceRecorder {
-    writer: Option<TraceWriter<BufWriter<File>>>,
-    every: u64,
-    error: Option<TraceError>,
-}
-
-/// What a finished recording wrote.
-#[derive(Clone, Debug, PartialEq)]
-pub struct TraceSummary {
-    pub path: PathBuf,
-    pub frames: u64,
-    pub final_tick: u64,
-    pub bytes: u64,
-}
-
-impl TraceRecorder {
-    pub fn create(
-        path: &Path,
-        world: &World,
-        seed: u64,
-        every: u64,
-        variant: &str,
-        transport: &str,
-    ) -> Result<TraceRecorder, TraceError> {
-        let every = every.max(1);
-        let header = header_for(world, seed, every, variant, transport);
-        let mut writer = TraceWriter::create(path, &header)?;
-        writer.write_frame(&TraceFrame::from_world(world))?;
-        Ok(TraceRecorder {
-            writer: Some(writer),
-            every,
-            error: None,
-        })
-    }
-
-    fn record(&mut self, world: &World) {
-        if self.error.is_some() {
-            return;
-        }
-        let Some(w) = self.writer.as_mut() else {
-            return;
-        };
-        if w.last_tick().is_some_and(|t| t >= world.tick()) {
-            return;
-        }
-        if let Err(e) = w.write_frame(&TraceFrame::from_world(world)) {
-            self.error = Some(e);
-        }
-    }
-
-    /// Records the final tick if thinning skipped it, writes the end record (with the run's
-    /// digest) and closes the file.
-    pub fn finish(mut self, world: &World) -> Result<TraceSummary, TraceError> {
-        self.record(world);
-        if let Some(e) = self.error.take() {
-            return Err(e);
-        }
-        let w = self.writer.take().expect("finish is called once");
-        let frames = w.frames();
-        let final_tick = w.last_tick().unwrap_or(0);
-        let path = PathBuf::from(&w.path);
-        let sink = w.finish(&world.digest_hex())?;
-        let file = sink.into_inner().map_err(|e| TraceError::Io {
-            path: path.display().to_string(),
-            source: e.into_error(),
-        })?;
-        let bytes = file.metadata().map(|m| m.len()).unwrap_or(0);
-        Ok(TraceSummary {
-            path,
-            frames,
-            final_tick,
-            bytes,
-        })
-    }
-}
-
-impl Observer for TraceRecorder {
-    fn on_tick(&mut self, world: &World, _frames: &[SensorFrame]) {
-        if world.tick().is_multiple_of(self.every) {
-            self.record(world);
-        }
-    }
-}
-
-/// A run that fails either as a run or as a recording.
-#[derive(Debug, thiserror::Error)]
-pub enum RecordedRunError {
-    #[error(transparent)]
-    Session(#[from] SessionError),
-    #[error(transparent)]
-    Trace(#[from] TraceError),
-}
-
-/// [`session::run`], recording a trace when `trace` is given: what a runner calls instead of
-/// `session::run` so that `--trace` needs no further code. `observer` still sees every tick.
-/// A trace that cannot be created fails the run before its first tick; one that fails later
-/// fails it after the last (the run itself is never disturbed).
-pub fn run_session(
-    trace: Option<&TraceOptions>,
-    world: &mut World,
-    transport: &mut dyn Transport,
-    config: &SessionConfig,
-    variant: &str,
-    observer: &mut dyn Observer,
-    stop: &AtomicBool,
-) -> Result<RunResult, RecordedRunError> {
-    let Some(options) = trace else {
-        return Ok(session::run(
-            world, transport, config, variant, observer, stop,
-        )?);
-    };
-    let mut recorder = options.start(world, config.seed, variant, transport.name())?;
-    let result = session::run(
-        world,
-        transport,
-        config,
-        variant,
-        &mut Tee(&mut recorder, observer),
-        stop,
-    )?;
-    let summary = recorder.finish(world)?;
-    tracing::info!(
-        path = %summary.path.display(),
-        frames = summary.frames,
-        bytes = summary.bytes,
-        "trace written"
-    );
-    Ok(result)
-}
-
-/// Two observers as one, e.g. a progress line and a recorder.
-pub struct Tee<'a>(pub &'a mut dyn Observer, pub &'a mut dyn Observer);
-
-impl Observer for Tee<'_> {
-    fn on_tick(&mut self, world: &World, frames: &[SensorFrame]) {
-        self.0.on_tick(world, frames);
-        self.1.on_tick(world, frames);
-    }
-}
-
-pub fn header_for(
-    world: &World,
-    seed: u64,
-    every: u64,
-    variant: &str,
-    transport: &str,
-) -> TraceHeader {
-    TraceHeader {
-        chainsim_version: env!("CARGO_PKG_VERSION").to_string(),
-        protocol_version: protocol::PROTOCOL_VERSION,
-        scenario_name: world.scenario().name.clone(),
-        scenario_toml: world.scenario().to_toml_string(),
-        seed,
-        robots: world.robot_count() as u32,
-        trace_every: every.max(1),
-        variant: variant.to_string(),
-        transport: transport.to_string(),
-        links_rule: LINKS_RULE.to_string(),
     }
 }
 

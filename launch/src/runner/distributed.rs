@@ -2,10 +2,10 @@
 //! service exists, starts one robot-agent per robot, shows the world's progress, takes its
 //! result, and leaves nothing behind.
 //!
-//! The world reports on its stdout, one event per line (`ready`, `progress {..}`,
-//! `result {..}`, `respawn {..}`), because only it knows the metrics and the result; the
-//! launcher renders them. The scenario goes to the world fully resolved (overrides and variant
-//! applied) on its stdin, so both sides cannot read a file differently.
+//! The world gets the run's spec on its stdin ([`RunSpec`], the scenario fully resolved), so
+//! that both sides run the very same experiment, and reports on its stdout, one
+//! [`WorldEvent`] per line, because only it knows the metrics and the result; the launcher
+//! renders them.
 //!
 //! Cleanup is the launcher's last duty whatever happened: reap every child, give agents a
 //! second after the world ends, kill stragglers, then remove what dead processes of this run
@@ -13,162 +13,54 @@
 //! check. Children run in their own process groups, so a Ctrl-C reaches the launcher alone,
 //! which turns it into an orderly stop of the world (SIGTERM: it still reports).
 
-use std::collections::HashMap;
 use std::error::Error;
-use std::io::{BufRead, BufReader, Write};
+use std::io::{BufReader, Write};
 use std::os::unix::process::CommandExt;
 use std::process::{Child, ChildStdout, Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
 
-use clap::Args;
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
-use protocol::agent::{ControllerKind, Misbehave, Scheduling, flag_value};
+use protocol::agent::flag_value;
 use protocol::control::ControlBlock;
 use protocol::services;
-use serde::Deserialize;
-use world::Scenario;
-use world::latency::LatencySummary;
-use world::server::progress::ProgressEvent;
-use world::session::RunResult;
+use world::run::latency::LatencySummary;
+use world::run::session::RunResult;
+use world::run::{AgentKind, RunSpec};
+use world::server::WorldEvent;
 
+use super::Outcome;
 use crate::binaries::Binaries;
-use crate::cli::ScenarioArgs;
 
 /// How long the world may take to create the run's services.
 const READY_TIMEOUT: Duration = Duration::from_secs(60);
 /// Agents get this long to leave once the world is gone, then they are killed.
 const AGENT_GRACE: Duration = Duration::from_millis(1500);
 
-/// Flags of the distributed transport on `launch run`.
-#[derive(Args, Clone, Debug, Default)]
-pub struct ShmArgs {
-    /// Run id, naming every service and shared-memory file of the run (default: a fresh one).
-    #[arg(long)]
-    pub run_id: Option<String>,
-    /// No progress line.
-    #[arg(long)]
-    pub quiet: bool,
-    /// What the agents run (`null`: the IPC floor).
-    #[arg(long, value_enum, hide = true)]
-    pub controller: Option<ControllerKind>,
-    /// Robots per doorbell group: the world wakes each group's agents as soon as their frames
-    /// are out (the number of robots: one ring per tick, after the world's whole step).
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
-    pub bell_group: Option<u32>,
-    /// Scheduling class of the agents: `batch` (default) never preempts the world.
-    #[arg(long, value_enum)]
-    pub agent_scheduling: Option<Scheduling>,
-    /// Make robot ID's agent send bad commands: `ID:wrong-tick|nan-wheels|huge-wheels|
-    /// wrong-robot|bad-snapshot` (repeatable; for tests).
-    #[arg(long, value_name = "ID:KIND", hide = true)]
-    pub misbehave: Vec<String>,
-}
-
-/// Everything `run_shm_with` needs besides the scenario and seed.
-#[derive(Clone, Debug, Default)]
-pub struct ShmOptions {
-    pub run_id: Option<String>,
-    pub progress: bool,
-    pub controller: Option<ControllerKind>,
-    /// Robot id to a `robot-agent --misbehave` kind.
-    pub misbehave: HashMap<u32, Misbehave>,
-    /// More flags for the world (fault schedules).
-    pub world_args: Vec<String>,
-    /// Have the world measure latencies ([`run_shm_measured`] returns them).
-    pub latency: bool,
-    /// Robots per doorbell group (the world's default when `None`).
-    pub bell_group: Option<u32>,
-    /// The agents' scheduling class (the agent's default when `None`).
-    pub agent_scheduling: Option<Scheduling>,
-}
-
-impl ShmArgs {
-    pub fn options(&self) -> Result<ShmOptions, String> {
-        let mut misbehave = HashMap::new();
-        for m in &self.misbehave {
-            let (id, kind) = m
-                .split_once(':')
-                .ok_or_else(|| format!("--misbehave {m:?}: expected ID:KIND"))?;
-            let id: u32 = id
-                .parse()
-                .map_err(|_| format!("--misbehave {m:?}: {id:?} is not a robot id"))?;
-            let kind = <Misbehave as clap::ValueEnum>::from_str(kind, false)
-                .map_err(|e| format!("--misbehave {m:?}: {e}"))?;
-            misbehave.insert(id, kind);
-        }
-        Ok(ShmOptions {
-            run_id: self.run_id.clone(),
-            progress: !self.quiet,
-            controller: self.controller,
-            misbehave,
-            world_args: Vec::new(),
-            latency: false,
-            bell_group: self.bell_group,
-            agent_scheduling: self.agent_scheduling,
-        })
-    }
-}
-
-/// One distributed run with default options (a fresh run id unless given, progress on).
-/// Shared with `launch batch --transport shm`.
-#[allow(dead_code)] // until `launch batch --transport shm` calls it
-pub fn run_shm(
-    args: &ScenarioArgs,
-    seed: u64,
-    run_id: Option<String>,
+/// One distributed run of `spec` under run id `run_id` (a fresh one when `None`), with the
+/// world's progress on stderr when `progress`. `stop` (set by a signal handler) stops it in
+/// order: the world finishes its tick and reports what it computed.
+pub fn run(
+    spec: &RunSpec,
+    run_id: Option<&str>,
+    progress: bool,
     stop: &AtomicBool,
-) -> Result<RunResult, Box<dyn Error>> {
-    let options = ShmOptions {
-        run_id,
-        ..ShmOptions::default()
-    };
-    run_shm_with(args, seed, &options, stop)
-}
-
-/// One distributed run. `stop` (set by a signal handler) stops it in order: the world finishes
-/// its tick and reports what it computed.
-pub fn run_shm_with(
-    args: &ScenarioArgs,
-    seed: u64,
-    options: &ShmOptions,
-    stop: &AtomicBool,
-) -> Result<RunResult, Box<dyn Error>> {
-    run_shm_measured(args, seed, options, stop).map(|(r, _)| r)
-}
-
-/// One distributed run, with the world's latency summary when `options.latency` is set.
-pub fn run_shm_measured(
-    args: &ScenarioArgs,
-    seed: u64,
-    options: &ShmOptions,
-    stop: &AtomicBool,
-) -> Result<(RunResult, Option<LatencySummary>), Box<dyn Error>> {
-    run_shm_scenario(args, &args.scenario()?, seed, options, stop)
-}
-
-/// [`run_shm_measured`] of a scenario already resolved (the bench's scaled arenas): the world
-/// gets `scenario` instead of `args`' own, and `args` give only the tick limit, the variant's
-/// name, the stop condition and the failure mode.
-pub fn run_shm_scenario(
-    args: &ScenarioArgs,
-    scenario: &Scenario,
-    seed: u64,
-    options: &ShmOptions,
-    stop: &AtomicBool,
-) -> Result<(RunResult, Option<LatencySummary>), Box<dyn Error>> {
-    let run = options.run_id.clone().unwrap_or_else(fresh_run_id);
+) -> Result<Outcome, Box<dyn Error>> {
+    let run = run_id.map_or_else(fresh_run_id, str::to_string);
     services::validate_run_id(&run)?;
-    let mut procs = Procs::new(&run, Binaries::locate()?, options);
-    procs.start_world(args, seed, &scenario.to_toml_string())?;
+    let mut procs = Procs::new(&run, Binaries::locate()?, spec, progress);
+    procs.start_world(&spec.to_json()?)?;
     procs.await_ready(stop)?;
-    for id in 1..=scenario.robots.count {
+    for id in 1..=spec.robots() {
         procs.start_agent(id)?;
     }
     let result = procs.supervise(stop)?;
-    Ok((result, procs.latency.take().map(|l| *l)))
+    Ok(Outcome {
+        result,
+        latency: procs.latency.take().map(|l| *l),
+    })
 }
 
 /// Unique on this machine for as long as it matters: pid and time.
@@ -180,47 +72,26 @@ fn fresh_run_id() -> String {
     format!("r{}-{:x}", std::process::id(), nanos % (1 << 40))
 }
 
-/// A line the world wrote on its stdout.
+/// What the reader of the world's stdout passes on.
 enum Event {
-    Ready,
-    Progress(ProgressEvent),
-    Result(Box<RunResult>),
-    Latency(Box<LatencySummary>),
-    Respawn { robot: u32 },
+    World(WorldEvent),
     Closed,
-}
-
-#[derive(Deserialize)]
-struct RespawnEvent {
-    robot: u32,
 }
 
 fn read_events(stdout: ChildStdout) -> Receiver<Event> {
     let (tx, rx) = mpsc::channel();
     std::thread::spawn(move || {
-        for line in BufReader::new(stdout).lines() {
-            let Ok(line) = line else { break };
-            let (kind, body) = line.split_once(' ').unwrap_or((line.as_str(), ""));
-            let event = match kind {
-                "ready" => Some(Event::Ready),
-                "progress" => serde_json::from_str(body).ok().map(Event::Progress),
-                "result" => serde_json::from_str(body)
-                    .ok()
-                    .map(|r| Event::Result(Box::new(r))),
-                "latency" => serde_json::from_str(body)
-                    .ok()
-                    .map(|l| Event::Latency(Box::new(l))),
-                "respawn" => serde_json::from_str::<RespawnEvent>(body)
-                    .ok()
-                    .map(|r| Event::Respawn { robot: r.robot }),
-                _ => {
-                    tracing::debug!("world: {line}");
-                    None
+        let mut input = BufReader::new(stdout);
+        loop {
+            let event = match WorldEvent::read(&mut input) {
+                Ok(Some(e)) => Event::World(e),
+                Ok(None) => break,
+                Err(e) => {
+                    tracing::warn!("world: {e}");
+                    continue;
                 }
             };
-            if let Some(e) = event
-                && tx.send(e).is_err()
-            {
+            if tx.send(event).is_err() {
                 return;
             }
         }
@@ -234,7 +105,8 @@ fn read_events(stdout: ChildStdout) -> Receiver<Event> {
 struct Procs {
     run: String,
     bins: Binaries,
-    options: ShmOptions,
+    spec: RunSpec,
+    progress: bool,
     world: Option<Child>,
     events: Option<Receiver<Event>>,
     agents: Vec<(u32, Child)>,
@@ -242,11 +114,12 @@ struct Procs {
 }
 
 impl Procs {
-    fn new(run: &str, bins: Binaries, options: &ShmOptions) -> Procs {
+    fn new(run: &str, bins: Binaries, spec: &RunSpec, progress: bool) -> Procs {
         Procs {
             run: run.to_string(),
             bins,
-            options: options.clone(),
+            spec: spec.clone(),
+            progress,
             world: None,
             events: None,
             agents: Vec::new(),
@@ -254,24 +127,9 @@ impl Procs {
         }
     }
 
-    fn start_world(&mut self, args: &ScenarioArgs, seed: u64, toml: &str) -> Result<(), String> {
+    fn start_world(&mut self, spec: &str) -> Result<(), String> {
         let mut cmd = Command::new(&self.bins.world);
-        cmd.args(["--run", &self.run, "--scenario", "-", "--events"])
-            .args(["--seed", &seed.to_string()])
-            .args(["--max-ticks", &args.max_ticks.to_string()])
-            .args(["--variant", args.variant.name()])
-            .args(["--until", until_flag(args)])
-            .args(["--on-failure", on_failure_flag(args)])
-            .args(["--threads", &args.world_threads.to_string()])
-            .args(&self.options.world_args)
-            .args(
-                self.options
-                    .bell_group
-                    .map(|g| ["--bell-group".to_string(), g.to_string()])
-                    .into_iter()
-                    .flatten(),
-            )
-            .args(self.options.latency.then_some("--latency"))
+        cmd.args(["--run", &self.run, "--events"])
             .env(
                 protocol::launcher::PARENT_PID_ENV,
                 std::process::id().to_string(),
@@ -286,9 +144,10 @@ impl Procs {
         let stdout = child.stdout.take();
         self.world = Some(child);
         if let Some(mut stdin) = stdin {
+            // Closed at the end of this block: the world reads the spec to its end.
             stdin
-                .write_all(toml.as_bytes())
-                .map_err(|e| format!("cannot hand the scenario to the world: {e}"))?;
+                .write_all(spec.as_bytes())
+                .map_err(|e| format!("cannot hand the run spec to the world: {e}"))?;
         }
         self.events = stdout.map(read_events);
         Ok(())
@@ -301,7 +160,7 @@ impl Procs {
         let events = self.events.as_ref().ok_or("no events from the world")?;
         loop {
             match events.recv_timeout(Duration::from_millis(100)) {
-                Ok(Event::Ready) => return Ok(()),
+                Ok(Event::World(WorldEvent::Ready { .. })) => return Ok(()),
                 Ok(Event::Closed) => {
                     let status = self.world.as_mut().and_then(|w| w.wait().ok());
                     return Err(format!(
@@ -322,16 +181,20 @@ impl Procs {
     }
 
     fn start_agent(&mut self, robot: u32) -> Result<(), String> {
-        let mut cmd = Command::new(&self.bins.agent);
+        let agents = &self.spec.agents;
+        let program = match agents.kind {
+            AgentKind::Builtin(_) => &self.bins.agent,
+        };
+        let mut cmd = Command::new(program);
         cmd.args(["--run", &self.run, "--robot", &robot.to_string()]);
-        if let Some(c) = self.options.controller {
-            cmd.args(["--controller", &flag_value(&c)]);
-        }
-        if let Some(s) = self.options.agent_scheduling {
-            cmd.args(["--scheduling", &flag_value(&s)]);
-        }
-        if let Some(kind) = self.options.misbehave.get(&robot) {
-            cmd.args(["--misbehave", &flag_value(kind)]);
+        match agents.kind {
+            AgentKind::Builtin(controller) => {
+                cmd.args(["--controller", &flag_value(&controller)])
+                    .args(["--scheduling", &flag_value(&agents.scheduling)]);
+                if let Some(kind) = agents.misbehave.get(&robot) {
+                    cmd.args(["--misbehave", &flag_value(kind)]);
+                }
+            }
         }
         cmd.env(
             protocol::launcher::PARENT_PID_ENV,
@@ -358,12 +221,13 @@ impl Procs {
                 None => Err(RecvTimeoutError::Disconnected),
             };
             match event {
-                Ok(Event::Progress(p)) if self.options.progress => {
+                Ok(Event::World(WorldEvent::Progress(p))) if self.progress => {
                     eprintln!("[{}] {}", self.run, p.line())
                 }
-                Ok(Event::Result(r)) => result = Some(r),
-                Ok(Event::Latency(l)) => self.latency = Some(l),
-                Ok(Event::Respawn { robot }) => {
+                Ok(Event::World(WorldEvent::Result(r))) => result = Some(r),
+                Ok(Event::World(WorldEvent::Latency(l))) => self.latency = Some(l),
+                Ok(Event::World(WorldEvent::Respawn(r))) => {
+                    let robot = r.robot;
                     // Fault hook: the world freed the robot's slot for a new agent.
                     self.reap_agent(robot);
                     self.start_agent(robot)?;
@@ -394,10 +258,10 @@ impl Procs {
         if let Some(rx) = self.events.take() {
             while let Ok(e) = rx.recv_timeout(Duration::from_millis(500)) {
                 match e {
-                    Event::Result(r) => result = Some(r),
-                    Event::Latency(l) => self.latency = Some(l),
+                    Event::World(WorldEvent::Result(r)) => result = Some(r),
+                    Event::World(WorldEvent::Latency(l)) => self.latency = Some(l),
                     Event::Closed => break,
-                    _ => {}
+                    Event::World(_) => {}
                 }
             }
         }
@@ -488,20 +352,5 @@ fn world_failed(status: ExitStatus) -> String {
             format!("the world server failed (exit code {code}; see its error above)")
         }
         _ => "the world server failed".to_string(),
-    }
-}
-
-fn until_flag(args: &ScenarioArgs) -> &'static str {
-    match args.until {
-        crate::cli::Until::Completion => "completion",
-        crate::cli::Until::Connected => "connected",
-        crate::cli::Until::Never => "never",
-    }
-}
-
-fn on_failure_flag(args: &ScenarioArgs) -> &'static str {
-    match args.on_failure {
-        crate::cli::OnFailure::Inert => "inert",
-        crate::cli::OnFailure::Remove => "remove",
     }
 }

@@ -1,0 +1,88 @@
+//! What a batch tells the user while it runs: a progress bar on a terminal (plain lines
+//! otherwise), one line per recorded run, and each stage of a stop once.
+
+use std::io::IsTerminal;
+use std::time::Duration;
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use world::run::session::RunResult;
+
+pub struct Progress {
+    bar: ProgressBar,
+    tty: bool,
+    /// Stop stages told so far (1: no new runs, 2: running runs abandoned).
+    told: usize,
+}
+
+impl Progress {
+    /// A bar of `total` runs, `already` of them recorded before.
+    pub fn new(total: u64, already: u64) -> Progress {
+        let tty = std::io::stderr().is_terminal();
+        let bar = if tty {
+            let b = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+            b.set_style(
+                ProgressStyle::with_template(
+                    "{elapsed_precise} [{bar:40.cyan/blue}] {pos}/{len} runs, ETA {eta} {msg}",
+                )
+                .unwrap_or_else(|_| ProgressStyle::default_bar())
+                .progress_chars("=> "),
+            );
+            b.set_position(already);
+            b.enable_steady_tick(Duration::from_millis(500));
+            b
+        } else {
+            ProgressBar::hidden()
+        };
+        Progress { bar, tty, told: 0 }
+    }
+
+    /// One line, above the bar on a terminal.
+    pub fn say(&self, msg: String) {
+        if self.tty {
+            self.bar.println(msg);
+        } else {
+            eprintln!("{msg}");
+        }
+    }
+
+    /// A run started.
+    pub fn started(&self, label: &str) {
+        self.bar.set_message(label.to_string());
+    }
+
+    /// A run was recorded.
+    pub fn recorded(&self) {
+        self.bar.inc(1);
+    }
+
+    /// Tells the user once about each stop stage the signals have reached.
+    pub fn announce_stop(&mut self, in_flight: usize) {
+        let signals = crate::signals::count();
+        if signals >= 1 && self.told < 1 {
+            self.told = 1;
+            self.say(format!(
+                "batch: stopping: no new runs; waiting for {in_flight} running (signal again to abandon them)"
+            ));
+        }
+        if signals >= 2 && self.told < 2 {
+            self.told = 2;
+            self.say("batch: abandoning the running runs (they will not be recorded)".into());
+        }
+    }
+
+    pub fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}
+
+/// A run's outcome in one line.
+pub fn outcome_text(r: &RunResult) -> String {
+    let chain = format!("{} robots in chain", r.robots_in_chain);
+    match r.completion_tick {
+        Some(t) => format!("completed at tick {t}, {chain}, {:.1} s", r.wall_s),
+        None => format!(
+            "not completed by tick {}, {chain}, {:.1} s",
+            r.ticks, r.wall_s
+        ),
+    }
+}

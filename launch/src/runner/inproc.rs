@@ -1,0 +1,268 @@
+//! A run in this process: the world and every controller, called in robot-id order (the
+//! oracle), with the spec's fault schedule injected as a distributed run injects it.
+//!
+//! The schedule's meaning is documented once, in [`world::run::faults`].
+
+use std::sync::atomic::AtomicBool;
+
+use protocol::agent::{ControllerKind, flag_value};
+use protocol::{Command, ControllerParams, SensorFrame};
+use world::World;
+use world::run::faults::{FaultAction, FaultInjector, FaultSchedule};
+use world::run::latency::TimedTransport;
+use world::run::session::{
+    FaultRecord, LossCause, RobotLoss, Transport, TransportError, Unobserved,
+};
+use world::run::trace::run_session;
+use world::run::{AgentKind, RunSpec};
+
+use super::Outcome;
+use crate::inproc::InprocTransport;
+
+/// The in-process transport with a fault schedule: what a distributed run with the same
+/// schedule must equal.
+///
+/// - a kill fails the robot at its tick (cause `killed`); with `--respawn` the controller is
+///   replaced by one restored from its own snapshot (the last committed tick's, as in a
+///   distributed run) and the robot carries on;
+/// - a hang fails the robot as unresponsive at its tick when its predicted outcome says so
+///   ([`world::run::faults::Hang::fails`]), and changes nothing otherwise;
+/// - `--kill-world` ends the run with an error at its tick.
+pub struct FaultyInproc {
+    inner: InprocTransport,
+    injector: FaultInjector,
+    params: ControllerParams,
+    notes: Vec<FaultRecord>,
+    world_killed: Option<u64>,
+}
+
+impl FaultyInproc {
+    pub fn new(
+        inner: InprocTransport,
+        schedule: FaultSchedule,
+        seed: u64,
+        robots: u32,
+        params: &ControllerParams,
+    ) -> FaultyInproc {
+        FaultyInproc {
+            inner,
+            injector: FaultInjector::new(schedule, seed, robots),
+            params: *params,
+            notes: Vec::new(),
+            world_killed: None,
+        }
+    }
+}
+
+impl Transport for FaultyInproc {
+    fn name(&self) -> &'static str {
+        self.inner.name()
+    }
+
+    fn before_exchange(&mut self, tick: u64) -> Vec<RobotLoss> {
+        let mut losses = Vec::new();
+        for action in self.injector.at_tick(tick) {
+            match action {
+                FaultAction::KillWorld => self.world_killed = Some(tick),
+                FaultAction::Kill {
+                    robot,
+                    respawn: false,
+                    ..
+                } => losses.push(RobotLoss {
+                    robot,
+                    cause: LossCause::Killed,
+                    detection_ms: None,
+                }),
+                FaultAction::Kill {
+                    robot,
+                    respawn: true,
+                    ..
+                } => {
+                    self.inner.respawn(robot, &self.params);
+                    self.notes.push(FaultRecord {
+                        tick,
+                        robot,
+                        kind: LossCause::Respawned,
+                        detection_ms: None,
+                    });
+                }
+                FaultAction::Stop {
+                    robot, fails: true, ..
+                } => losses.push(RobotLoss {
+                    robot,
+                    cause: LossCause::Unresponsive,
+                    detection_ms: None,
+                }),
+                FaultAction::Stop { fails: false, .. } | FaultAction::Continue { .. } => {}
+            }
+        }
+        losses
+    }
+
+    fn exchange(
+        &mut self,
+        tick: u64,
+        frames: &[SensorFrame],
+        live: &[bool],
+        commands: &mut [Command],
+    ) -> Result<Vec<RobotLoss>, TransportError> {
+        if let Some(t) = self.world_killed {
+            return Err(TransportError::Failed(format!(
+                "the world was killed at tick {t} (--kill-world)"
+            )));
+        }
+        self.inner.exchange(tick, frames, live, commands)
+    }
+
+    fn fault_notes(&mut self) -> Vec<FaultRecord> {
+        std::mem::take(&mut self.notes)
+    }
+}
+
+/// One in-process run of `spec`; with `spec.latency`, the exchanges are timed from outside
+/// ([`TimedTransport`]).
+pub fn run(spec: &RunSpec, stop: &AtomicBool) -> Result<Outcome, Box<dyn std::error::Error>> {
+    match spec.agents.kind {
+        AgentKind::Builtin(ControllerKind::Chain) => {}
+        AgentKind::Builtin(other) => {
+            return Err(format!(
+                "the {} controller runs in agent processes only: use --transport shm",
+                flag_value(&other)
+            )
+            .into());
+        }
+    }
+    if !spec.agents.misbehave.is_empty() || spec.lockstep.bare {
+        return Err("--misbehave and --bare need agent processes: use --transport shm".into());
+    }
+    let scenario = &spec.scenario;
+    let mut world = World::new(scenario, spec.seed)?;
+    world.set_threads(spec.world_threads)?;
+    let robots = world.robot_count() as u32;
+    let inner = InprocTransport::new(robots, &scenario.controller, spec.seed);
+    let faulty = FaultyInproc::new(
+        inner,
+        spec.faults.clone(),
+        spec.seed,
+        robots,
+        &scenario.controller,
+    );
+    let session = spec.session();
+    let trace = spec.trace.as_ref();
+    if spec.latency {
+        let mut timed = TimedTransport::new(faulty, robots as usize);
+        let result = run_session(
+            trace,
+            &mut world,
+            &mut timed,
+            &session,
+            &mut Unobserved,
+            stop,
+        )?;
+        let latency = Some(timed.recorder().summary());
+        Ok(Outcome { result, latency })
+    } else {
+        let mut faulty = faulty;
+        let result = run_session(
+            trace,
+            &mut world,
+            &mut faulty,
+            &session,
+            &mut Unobserved,
+            stop,
+        )?;
+        Ok(Outcome {
+            result,
+            latency: None,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use world::run::faults::FaultSpecs;
+
+    fn transport(specs: FaultSpecs, robots: u32) -> FaultyInproc {
+        let params = ControllerParams::default();
+        let schedule = FaultSchedule::parse(&specs, robots).unwrap();
+        FaultyInproc::new(
+            InprocTransport::new(robots, &params, 5),
+            schedule,
+            5,
+            robots,
+            &params,
+        )
+    }
+
+    #[test]
+    fn kills_and_failing_hangs_are_losses_at_their_tick() {
+        let mut t = transport(
+            FaultSpecs {
+                kills: vec!["2@3".into()],
+                hangs: vec!["4@3".into(), "5@6:0.1".into(), "6@6:2.5".into()],
+                resumes: vec!["4@9".into()],
+                ..FaultSpecs::default()
+            },
+            8,
+        );
+        let mut seen = Vec::new();
+        for tick in 1..=10 {
+            for l in t.before_exchange(tick) {
+                seen.push((tick, l.robot, l.cause));
+            }
+        }
+        assert_eq!(
+            seen,
+            vec![
+                (3, 2, LossCause::Killed),
+                (3, 4, LossCause::Unresponsive),
+                (6, 6, LossCause::Unresponsive),
+            ]
+        );
+        assert!(t.fault_notes().is_empty());
+    }
+
+    #[test]
+    fn respawned_kills_are_notes_not_losses() {
+        let mut t = transport(
+            FaultSpecs {
+                kills: vec!["2@3".into(), "2@7".into()],
+                respawn: true,
+                ..FaultSpecs::default()
+            },
+            4,
+        );
+        for tick in 1..=10 {
+            assert!(t.before_exchange(tick).is_empty());
+        }
+        let notes: Vec<_> = t
+            .fault_notes()
+            .iter()
+            .map(|f| (f.tick, f.robot, f.kind))
+            .collect();
+        assert_eq!(
+            notes,
+            vec![(3, 2, LossCause::Respawned), (7, 2, LossCause::Respawned)]
+        );
+    }
+
+    #[test]
+    fn killing_the_world_fails_the_exchange() {
+        let mut t = transport(
+            FaultSpecs {
+                kill_world: Some(2),
+                ..FaultSpecs::default()
+            },
+            2,
+        );
+        let frames = [SensorFrame::EMPTY; 2];
+        let mut commands = [Command::idle(1), Command::idle(2)];
+        assert!(t.before_exchange(1).is_empty());
+        assert!(t.before_exchange(2).is_empty());
+        let e = t
+            .exchange(2, &frames, &[true, true], &mut commands)
+            .unwrap_err();
+        assert!(e.to_string().contains("killed at tick 2"), "{e}");
+    }
+}
