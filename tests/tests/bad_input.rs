@@ -48,6 +48,26 @@ fn refused(binary: &str, args: &[&str], words: &[&str]) -> String {
     said
 }
 
+/// Starts a world of run `run` by hand with `spec` on its stdin, which it must refuse with
+/// status 2, saying every one of `words`.
+fn world_refuses(run: &str, spec: &str, words: &[&str]) {
+    let out = chainsim_tests::start_world(run, spec)
+        .wait_with_output()
+        .expect("the world runs");
+    let said = text(&out);
+    assert_eq!(out.status.code(), Some(2), "world given {spec}:\n{said}");
+    assert!(
+        !said.contains("panicked"),
+        "world given {spec} panicked:\n{said}"
+    );
+    for w in words {
+        assert!(
+            said.contains(w),
+            "world given {spec} does not say {w:?}:\n{said}"
+        );
+    }
+}
+
 /// Waits (at most `bound`) until `done` holds; returns whether it did.
 fn wait_for(bound: Duration, mut done: impl FnMut() -> bool) -> bool {
     let until = Instant::now() + bound;
@@ -85,10 +105,8 @@ fn every_seconds_flag_refuses_nan_infinity_huge_and_negative_values() {
             let arg = format!("{flag}={value}");
             refused("launch", &[sub, &arg], &[flag, &quoted]);
         }
-        for flag in ["--join-timeout", "--deadline"] {
-            let arg = format!("{flag}={value}");
-            refused("world", &["--run", "x", &arg], &[flag, &quoted]);
-        }
+        let arg = format!("--join-timeout={value}");
+        refused("launch", &["run", &arg], &["--join-timeout", &quoted]);
         let arg = format!("--connect-timeout={value}");
         refused(
             "robot-agent",
@@ -113,8 +131,23 @@ fn fault_specs_name_the_field_and_start_nothing() {
             &["run", "--run-id", &run, "--quiet", flag, spec],
             &[flag, spec, field],
         );
-        refused("world", &["--run", &run, flag, spec], &[flag, spec, field]);
     }
+    // A spec with a bad schedule, handed to the world by hand, is refused by the same rules.
+    world_refuses(
+        &run,
+        r#"{"faults": {"kills": [{"tick": 5, "robot": 51}]}}"#,
+        &["faults", "--kill", "51@5", "robots are 1..=50"],
+    );
+    world_refuses(
+        &run,
+        r#"{"faults": {"deadline": {"secs": 0, "nanos": 0}}}"#,
+        &["faults", "--deadline"],
+    );
+    world_refuses(
+        &run,
+        r#"{"lockstep": {"join_timeout": {"secs": 86401, "nanos": 0}}}"#,
+        &["lockstep.join_timeout", "86401"],
+    );
     assert_clean(&run);
 }
 
@@ -160,16 +193,16 @@ fn limits_on_runs_threads_and_ticks() {
         refused("launch", &args, &["--max-ticks", "'0'"]);
     }
     refused("launch", &["bench", "--ticks", "0"], &["--ticks", "'0'"]);
-    refused(
-        "world",
-        &["--run", "x", "--threads", "100000"],
-        &["--threads", "100000"],
+    let run = run_id("limits");
+    world_refuses(
+        &run,
+        r#"{"world_threads": 100000}"#,
+        &["world_threads", "100000", "64"],
     );
-    refused(
-        "world",
-        &["--run", "x", "--max-ticks", "0"],
-        &["--max-ticks", "'0'"],
-    );
+    world_refuses(&run, r#"{"max_ticks": 0}"#, &["max_ticks", "got 0"]);
+    world_refuses(&run, "", &["standard input", "empty"]);
+    world_refuses(&run, r#"{"seed": 1, "sede": 2}"#, &["unknown field `sede`"]);
+    assert_clean(&run);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -216,13 +249,15 @@ fn output_paths_are_checked_before_the_run_starts() {
         &["batch", "--runs", "1", "--out", &under_file],
         &["--out", &under_file, "is not a folder"],
     );
-    for flag in ["--json", "--trace"] {
-        refused("world", &["--run", &run, flag, missing], &[flag, missing]);
-    }
-    refused(
-        "world",
-        &["--run", &run, "--latency", "--latency-json", &d],
-        &["--latency-json", &d, "is a folder"],
+    world_refuses(
+        &run,
+        &format!(r#"{{"trace": {{"path": "{missing}"}}}}"#),
+        &["--trace", missing, "does not exist"],
+    );
+    world_refuses(
+        &run,
+        &format!(r#"{{"trace": {{"path": "{d}"}}}}"#),
+        &["--trace", &d, "is a folder"],
     );
     let left: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()
