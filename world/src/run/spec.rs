@@ -357,7 +357,7 @@ mod tests {
     #[test]
     fn a_spec_goes_through_json_unchanged() {
         let mut scenario =
-            Scenario::load_or_default(None, &["rab.range=1.23456789012345".into()]).unwrap();
+            Scenario::load_or_default(None, &["rab.range=1.63456789012345".into()]).unwrap();
         scenario.robots.count = 7;
         let mut spec = RunSpec::new(scenario, u64::MAX);
         spec.variant = Variant::Report;
@@ -379,7 +379,7 @@ mod tests {
         spec.lockstep.bell_group = Some(7);
         let back = read(&spec.to_json().unwrap()).unwrap();
         assert_eq!(back, spec);
-        assert_eq!(back.scenario.controller.rab_range, 123.456789012345);
+        assert_eq!(back.scenario.controller.rab_range, 1.63456789012345 * 100.0);
     }
 
     #[test]
