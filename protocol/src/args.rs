@@ -44,12 +44,6 @@ pub fn positive_seconds(text: &str) -> Result<Duration, String> {
     Ok(d)
 }
 
-/// A `Duration` as the seconds [`seconds`] reads back exactly, for handing a flag on to
-/// another process.
-pub fn seconds_arg(d: Duration) -> String {
-    d.as_secs_f64().to_string()
-}
-
 /// The folder a file path is written into (`.` for a bare file name).
 fn folder_of(path: &Path) -> PathBuf {
     match path.parent() {
@@ -191,10 +185,6 @@ mod tests {
             positive_seconds("0.25").unwrap(),
             Duration::from_millis(250)
         );
-        for d in [0.3, 2.0, 1e-9, 86_400.0] {
-            let d = Duration::from_secs_f64(d);
-            assert_eq!(seconds(&seconds_arg(d)).unwrap(), d);
-        }
     }
 
     fn scratch(name: &str) -> PathBuf {
