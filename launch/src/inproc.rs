@@ -1,53 +1,49 @@
-//! The in-process transport: every controller runs in this process, called in robot-id order.
-//! It is the oracle that a distributed run must equal bit for bit.
+//! The in-process transport of `launch run --transport inproc` and `launch batch`: the chain
+//! controller for every robot, in this process, through the one in-process runner
+//! ([`robot_agent::inproc::InprocTransport`], which any controller can use). It is the oracle
+//! that a distributed run must equal bit for bit.
 
 use protocol::{Command, ControllerParams, SensorFrame};
-use robot_agent::Controller;
+use robot_agent::ChainController;
 use world::session::{RobotLoss, Transport, TransportError};
 
+type Inner = robot_agent::inproc::InprocTransport<ChainController>;
+
 pub struct InprocTransport {
-    controllers: Vec<Controller>,
+    inner: Inner,
 }
 
 impl InprocTransport {
     pub fn new(robots: u32, params: &ControllerParams, seed: u64) -> InprocTransport {
         InprocTransport {
-            controllers: (1..=robots)
-                .map(|id| Controller::new(id, params, seed))
-                .collect(),
+            inner: Inner::new(robots, params, seed)
+                .expect("the chain controller builds for any parameters"),
         }
     }
 
-    /// What a respawned agent does: robot `id`'s controller is replaced by one
-    /// restored from its snapshot of the last committed tick.
-    pub fn respawn(&mut self, id: u32, params: &ControllerParams) {
-        let i = id as usize - 1;
-        let snapshot = self.controllers[i].snapshot();
-        self.controllers[i] = Controller::restore(id, params, &snapshot)
-            .expect("a controller restores from its own snapshot");
+    /// What a respawned agent does: robot `id`'s controller is replaced by one restored from
+    /// its snapshot of the last committed tick. (`params` are the transport's own, which it
+    /// was built with.)
+    pub fn respawn(&mut self, id: u32, _params: &ControllerParams) {
+        self.inner
+            .respawn(id)
+            .expect("the chain controller restores from its own snapshot");
     }
 }
 
 impl Transport for InprocTransport {
     fn name(&self) -> &'static str {
-        "inproc"
+        self.inner.name()
     }
 
     fn exchange(
         &mut self,
-        _tick: u64,
+        tick: u64,
         frames: &[SensorFrame],
         live: &[bool],
         commands: &mut [Command],
     ) -> Result<Vec<RobotLoss>, TransportError> {
-        for (i, controller) in self.controllers.iter_mut().enumerate() {
-            if live[i] {
-                // Nothing reads a command's snapshot in process: a respawn restores from
-                // the controller's own (see `respawn`).
-                controller.step_without_snapshot(&frames[i], &mut commands[i]);
-            }
-        }
-        Ok(Vec::new())
+        self.inner.exchange(tick, frames, live, commands)
     }
 }
 
@@ -56,8 +52,8 @@ mod tests {
     use std::sync::atomic::AtomicBool;
 
     use protocol::{Command, SensorFrame};
-    use robot_agent::Controller;
-    use world::session::{self, SessionConfig, StopAt, Unobserved};
+    use robot_agent::ChainController;
+    use world::session::{self, SessionConfig, StopAt, Transport, Unobserved};
     use world::{FailureMode, Scenario, World};
 
     use super::InprocTransport;
@@ -96,33 +92,33 @@ mod tests {
         assert_ne!(a, run(10, 8, 1500));
     }
 
-    /// A step without a snapshot writes the same command as a full step, bar the snapshot,
-    /// and leaves the controller in the same state.
+    /// The generic runner with the chain controller is the chain controller stepped by hand,
+    /// bit for bit, and a respawn in the middle changes nothing.
     #[test]
-    fn a_step_without_snapshot_is_a_step_less_its_snapshot() {
+    fn the_runner_steps_as_the_controller_does() {
         let (robots, seed) = (10u32, 4u64);
         let s = scenario(robots);
         let mut world = World::new(&s, seed).unwrap();
-        let mut full: Vec<Controller> = (1..=robots)
-            .map(|id| Controller::new(id, &s.controller, seed))
+        let mut by_hand: Vec<ChainController> = (1..=robots)
+            .map(|id| ChainController::new(id, &s.controller, seed))
             .collect();
-        let mut bare = full.clone();
+        let mut runner = InprocTransport::new(robots, &s.controller, seed);
         let mut commands: Vec<Command> = (1..=robots).map(Command::idle).collect();
+        let mut theirs = commands.clone();
         let mut frames = vec![SensorFrame::EMPTY; robots as usize];
-        for _ in 0..300 {
+        let live = vec![true; robots as usize];
+        for tick in 1..=300u64 {
             world.step(&commands, &mut frames).unwrap();
-            for i in 0..robots as usize {
-                let mut a = commands[i];
-                let mut b = commands[i];
-                full[i].step(&frames[i], &mut a);
-                bare[i].step_without_snapshot(&frames[i], &mut b);
-                assert_eq!(b.snapshot.len, 0);
-                assert_eq!(a.snapshot, full[i].snapshot());
-                assert_eq!(bare[i].snapshot(), full[i].snapshot());
-                b.snapshot = a.snapshot;
-                assert_eq!(a, b);
-                commands[i] = a;
+            if tick == 150 {
+                runner.respawn(3, &s.controller);
             }
+            for i in 0..robots as usize {
+                by_hand[i].step(&frames[i], &mut commands[i]);
+            }
+            runner
+                .exchange(world.tick(), &frames, &live, &mut theirs)
+                .unwrap();
+            assert_eq!(commands, theirs, "tick {tick}");
         }
     }
 
@@ -133,8 +129,8 @@ mod tests {
         let (robots, seed, ticks, cut) = (10u32, 3u64, 1500u64, 700u64);
         let s = scenario(robots);
         let mut world = World::new(&s, seed).unwrap();
-        let mut controllers: Vec<Controller> = (1..=robots)
-            .map(|id| Controller::new(id, &s.controller, seed))
+        let mut controllers: Vec<ChainController> = (1..=robots)
+            .map(|id| ChainController::new(id, &s.controller, seed))
             .collect();
         let mut commands: Vec<Command> = (1..=robots).map(Command::idle).collect();
         let mut frames = vec![SensorFrame::EMPTY; robots as usize];
@@ -144,7 +140,9 @@ mod tests {
                 controllers = controllers
                     .iter()
                     .zip(1..)
-                    .map(|(c, id)| Controller::restore(id, &s.controller, &c.snapshot()).unwrap())
+                    .map(|(c, id)| {
+                        ChainController::restore(id, &s.controller, &c.snapshot()).unwrap()
+                    })
                     .collect();
             }
             if world.tick() < ticks {

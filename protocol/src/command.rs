@@ -5,38 +5,44 @@ use iceoryx2::prelude::ZeroCopySend;
 
 use crate::frame::RAB_PAYLOAD_BYTES;
 
-/// Room for a controller's whole state, generator included.
-pub const SNAPSHOT_BYTES: usize = 192;
+/// The most bytes one controller snapshot may hold: the room per buffer of each robot's
+/// snapshot area in the run's control block (`crate::control`). A command that claims a longer
+/// snapshot is bad input: the world counts it (`malformed_snapshots`) and never restarts the
+/// robot from it. 64 KiB holds the chain controller's 132 bytes many times over and a script
+/// controller's state of some tens of KiB; each robot's area is twice this (two buffers),
+/// mapped lazily, so a run pays in memory only for the pages its controllers write.
+pub const SNAPSHOT_BYTES: usize = 64 * 1024;
 
-/// A controller's complete state, opaque to the world: it is stored with every committed tick
-/// so that a restarted agent can continue exactly where the dead one stopped.
+/// Where a controller's snapshot of one tick is, opaque to the world: the bytes lie in the
+/// robot's snapshot area of the control block, in buffer `tick % 2`, written by the agent
+/// before it sends the command. The world keeps only this reference of every committed tick
+/// (16 bytes per robot), and reads the bytes only when it restarts the robot, checking them
+/// against the checksum first: a restarted agent continues exactly where the dead one
+/// stopped.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
-#[cfg_attr(feature = "ipc", type_name("chainsim::ControllerSnapshot"))]
-pub struct ControllerSnapshot {
-    /// Bytes in use; 0 means "no snapshot".
+#[cfg_attr(feature = "ipc", type_name("chainsim::SnapshotRef"))]
+pub struct SnapshotRef {
+    /// Bytes in use; 0 means "no snapshot" (a controller with no state, or a run without
+    /// restarts). Written by agents: anything above [`SNAPSHOT_BYTES`] is malformed.
     pub len: u32,
-    /// Layout version of the controller that wrote it.
-    pub format: u32,
-    pub bytes: [u8; SNAPSHOT_BYTES],
+    pub _reserved: u32,
+    /// The first 8 bytes of the BLAKE3 hash of the snapshot's bytes (`control::checksum`).
+    pub checksum: u64,
 }
 
-impl ControllerSnapshot {
-    pub const EMPTY: ControllerSnapshot = ControllerSnapshot {
+impl SnapshotRef {
+    pub const NONE: SnapshotRef = SnapshotRef {
         len: 0,
-        format: 0,
-        bytes: [0; SNAPSHOT_BYTES],
+        _reserved: 0,
+        checksum: 0,
     };
 
-    pub fn as_bytes(&self) -> &[u8] {
-        &self.bytes[..(self.len as usize).min(SNAPSHOT_BYTES)]
-    }
-}
-
-impl Default for ControllerSnapshot {
-    fn default() -> Self {
-        Self::EMPTY
+    /// Whether the length is within [`SNAPSHOT_BYTES`]: the only check the world makes at
+    /// commit time.
+    pub fn in_bounds(&self) -> bool {
+        self.len as usize <= SNAPSHOT_BYTES
     }
 }
 
@@ -73,7 +79,9 @@ pub struct Command {
     /// The 10-byte range-and-bearing broadcast.
     pub rab_payload: [u8; RAB_PAYLOAD_BYTES],
     pub _reserved2: [u8; 6],
-    pub snapshot: ControllerSnapshot,
+    /// The controller's snapshot after this step, for a restart (set by the agent runner,
+    /// never by the controller; [`SnapshotRef::NONE`] in process).
+    pub snapshot: SnapshotRef,
     pub timing: CommandTiming,
 }
 
@@ -90,7 +98,7 @@ impl Command {
             right_cm_s: 0.0,
             rab_payload: [0; RAB_PAYLOAD_BYTES],
             _reserved2: [0; 6],
-            snapshot: ControllerSnapshot::EMPTY,
+            snapshot: SnapshotRef::NONE,
             timing: CommandTiming::default(),
         }
     }

@@ -86,7 +86,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 use std::time::Duration;
 
-use crate::{ControllerParams, ControllerSnapshot, ControllerVariant, PROTOCOL_VERSION};
+use crate::{ControllerParams, ControllerVariant, PROTOCOL_VERSION, SNAPSHOT_BYTES, SnapshotRef};
 
 /// "CHSIMCB1": marks an initialised control block; written last by the world.
 pub const MAGIC: u64 = 0x4348_5349_4d43_4231;
@@ -191,11 +191,32 @@ struct Slot {
     /// For a restarted agent: the tick and snapshot to resume from; tick 0 means "start
     /// fresh".
     resume_tick: AtomicU64,
-    resume: UnsafeCell<ControllerSnapshot>,
+    /// Protocol version 5: the snapshot of `resume_tick`, in buffer `resume_tick % 2` of the
+    /// robot's snapshot area.
+    resume: UnsafeCell<SnapshotRef>,
 }
 
 const fn slots_offset() -> usize {
     size_of::<Block>().next_multiple_of(64)
+}
+
+/// Bytes of one robot's snapshot area: two buffers of [`SNAPSHOT_BYTES`], one for even
+/// ticks and one for odd ones, so that the snapshot of the last committed tick stays whole
+/// while the agent writes the next one.
+const SNAPSHOT_AREA: usize = 2 * SNAPSHOT_BYTES;
+
+/// Where the snapshot areas start: after the slots, on a page of their own. Derived from the
+/// robot count and this build's layout, never read from the block.
+const fn snapshots_offset(robots: usize) -> usize {
+    (slots_offset() + robots * size_of::<Slot>()).next_multiple_of(4096)
+}
+
+/// The first 8 bytes of the BLAKE3 hash of `bytes`: what a [`SnapshotRef`] carries, so that
+/// snapshot bytes changed after their tick was committed are found before a restarted agent
+/// takes them.
+pub fn checksum(bytes: &[u8]) -> u64 {
+    let hash = blake3::hash(bytes);
+    u64::from_le_bytes(hash.as_bytes()[..8].try_into().expect("8 bytes"))
 }
 
 /// Where the fields live, for tests that write into a running block from outside.
@@ -210,9 +231,17 @@ pub mod layout {
     pub const SLOT_PROTOCOL: usize = offset_of!(Slot, frozen) + offset_of!(Frozen, agent_protocol);
     pub const SLOT_PID: usize = offset_of!(Slot, frozen) + offset_of!(Frozen, agent_pid);
     pub const SLOT_ARRIVED: usize = offset_of!(Slot, arrived);
-    /// The size of a block of `robots` robots.
-    pub const fn len(robots: usize) -> usize {
+    /// Where the slots of a block of `robots` robots end.
+    pub const fn slots_end(robots: usize) -> usize {
         SLOTS + robots * SLOT_BYTES
+    }
+    /// Where robot index `index`'s snapshot area starts, in a block of `robots` robots.
+    pub const fn snapshot_area(robots: usize, index: usize) -> usize {
+        snapshots_offset(robots) + index * SNAPSHOT_AREA
+    }
+    /// The size of a block of `robots` robots, snapshot areas included.
+    pub const fn len(robots: usize) -> usize {
+        snapshot_area(robots, robots)
     }
 }
 
@@ -748,8 +777,12 @@ impl ControlBlock {
                 "header gives {slot_size}-byte slots, more than {MAX_FOREIGN_SLOT_BYTES}"
             )));
         }
-        let need =
-            (slots_off as u64 + robots as u64 * slot_size as u64).max(size_of::<Block>() as u64);
+        let need = if compatible {
+            layout::len(robots as usize) as u64
+        } else {
+            slots_off as u64 + robots as u64 * slot_size as u64
+        }
+        .max(size_of::<Block>() as u64);
         if len < need {
             return Err(corrupt(format!(
                 "truncated ({len} of {need} bytes for {robots} robots)"
@@ -1160,24 +1193,116 @@ impl ControlBlock {
         s.join.store(join::EMPTY, Ordering::Release);
     }
 
-    /// World: what a restarted agent for robot index `index` resumes from; set it before
-    /// accepting.
-    pub fn set_resume(&self, index: usize, tick: u64, snapshot: &ControllerSnapshot) {
+    /// Robot index `index`'s snapshot buffer for tick `tick` (buffer `tick % 2`), as a raw
+    /// pointer to [`SNAPSHOT_BYTES`] bytes, when the layout is this build's.
+    fn snapshot_buffer(&self, index: usize, tick: u64) -> Option<*mut u8> {
+        self.slot(index)?;
+        let at = layout::snapshot_area(self.known.robots as usize, index)
+            + (tick % 2) as usize * SNAPSHOT_BYTES;
+        debug_assert!(at + SNAPSHOT_BYTES <= self.len);
+        // SAFETY: a compatible block is mapped as far as `layout::len(robots)` (checked at
+        // open; the world made it so), and the index is below the robot count (`slot`).
+        Some(unsafe { self.ptr.add(at) })
+    }
+
+    /// Agent of robot index `index`: stores its controller's snapshot after the step of tick
+    /// `tick` in the buffer of that tick, and returns the reference its command carries.
+    /// Fails when the snapshot is longer than [`SNAPSHOT_BYTES`] or the layout is not this
+    /// build's.
+    pub fn write_snapshot(
+        &self,
+        index: usize,
+        tick: u64,
+        bytes: &[u8],
+    ) -> Result<SnapshotRef, String> {
+        if bytes.len() > SNAPSHOT_BYTES {
+            return Err(format!(
+                "a snapshot of {} bytes exceeds the limit of {SNAPSHOT_BYTES} \
+                 (protocol::SNAPSHOT_BYTES)",
+                bytes.len()
+            ));
+        }
+        let buffer = self
+            .snapshot_buffer(index, tick)
+            .ok_or("the control block's layout is not this build's")?;
+        // SAFETY: in bounds (see snapshot_buffer); plain bytes, any pattern valid. Other
+        // processes can write the same bytes, which only ever changes what the checksum
+        // finds at a restart.
+        unsafe { std::ptr::copy_nonoverlapping(bytes.as_ptr(), buffer, bytes.len()) };
+        Ok(SnapshotRef {
+            len: bytes.len() as u32,
+            _reserved: 0,
+            checksum: checksum(bytes),
+        })
+    }
+
+    /// A copy of the `len` bytes (at most [`SNAPSHOT_BYTES`]) of robot index `index`'s
+    /// snapshot buffer of tick `tick`, checked against `snapshot`'s checksum.
+    fn read_snapshot(
+        &self,
+        index: usize,
+        tick: u64,
+        snapshot: &SnapshotRef,
+    ) -> Result<Vec<u8>, String> {
+        if !snapshot.in_bounds() {
+            return Err(format!(
+                "its snapshot claims {} bytes, more than the limit of {SNAPSHOT_BYTES}",
+                snapshot.len
+            ));
+        }
+        let buffer = self
+            .snapshot_buffer(index, tick)
+            .ok_or("the control block's layout is not this build's")?;
+        let mut bytes = vec![0u8; snapshot.len as usize];
+        // SAFETY: in bounds (see snapshot_buffer, and the length was checked); plain bytes.
+        unsafe { std::ptr::copy_nonoverlapping(buffer, bytes.as_mut_ptr(), bytes.len()) };
+        let found = checksum(&bytes);
+        if found != snapshot.checksum {
+            return Err(format!(
+                "its snapshot of tick {tick} changed after the tick was committed (checksum \
+                 {found:#018x}, committed {:#018x})",
+                snapshot.checksum
+            ));
+        }
+        Ok(bytes)
+    }
+
+    /// World: what a restarted agent for robot index `index` resumes from (tick 0: start
+    /// fresh); set it before accepting. The snapshot of `tick` is checked against its
+    /// committed reference first: an error says why it cannot be resumed from.
+    pub fn set_resume(
+        &self,
+        index: usize,
+        tick: u64,
+        snapshot: &SnapshotRef,
+    ) -> Result<(), String> {
         let Some(s) = self.slot(index) else {
-            return;
+            return Err("the control block's layout is not this build's".into());
         };
-        // SAFETY: plain data (every bit pattern is a snapshot), written by the world before
+        if tick != 0 {
+            self.read_snapshot(index, tick, snapshot)?;
+        }
+        // SAFETY: plain data (every bit pattern is a reference), written by the world before
         // it accepts the agent, read by the agent after.
         unsafe { std::ptr::write_volatile(s.resume.get(), *snapshot) };
         s.resume_tick.store(tick, Ordering::Release);
+        Ok(())
     }
 
-    /// Agent: the tick and snapshot to resume from, if the world gave one.
-    pub fn resume(&self, index: usize) -> Option<(u64, ControllerSnapshot)> {
+    /// Agent: the tick to resume from and a copy of its snapshot, if the world gave one; an
+    /// error when the slot's reference or the bytes do not check out.
+    pub fn resume(&self, index: usize) -> Option<Result<(u64, Vec<u8>), String>> {
         let s = self.slot(index)?;
         let tick = s.resume_tick.load(Ordering::Acquire);
-        // SAFETY: see set_resume; the copy is validated by whoever decodes it.
-        (tick != 0).then(|| (tick, unsafe { std::ptr::read_volatile(s.resume.get()) }))
+        if tick == 0 {
+            return None;
+        }
+        // SAFETY: see set_resume; the copy is validated below and by whoever decodes it.
+        let snapshot = unsafe { std::ptr::read_volatile(s.resume.get()) };
+        Some(
+            self.read_snapshot(index, tick, &snapshot)
+                .map(|b| (tick, b)),
+        )
     }
 
     pub fn path(&self) -> &Path {
@@ -1480,6 +1605,41 @@ mod tests {
         );
     }
 
+    /// A snapshot written for one tick survives the next tick's (the other buffer), resumes
+    /// exactly, and is refused once its bytes changed or its length is out of bounds.
+    #[test]
+    fn a_snapshot_resumes_only_as_committed() {
+        let p = path("snapshots");
+        let world = ControlBlock::create(&p, "snapshots", 2, 1, &Default::default()).unwrap();
+        let agent = ControlBlock::open(&p).unwrap();
+        let big = vec![0x5a; SNAPSHOT_BYTES];
+        let r7 = agent.write_snapshot(1, 7, &big).unwrap();
+        let r8 = agent.write_snapshot(1, 8, b"eight").unwrap();
+        let e = agent
+            .write_snapshot(1, 9, &vec![0; SNAPSHOT_BYTES + 1])
+            .unwrap_err();
+        assert!(e.contains("exceeds the limit of 65536"), "{e}");
+        world.set_resume(1, 7, &r7).unwrap();
+        assert_eq!(agent.resume(1), Some(Ok((7, big))));
+        world.set_resume(1, 8, &r8).unwrap();
+        assert_eq!(agent.resume(1), Some(Ok((8, b"eight".to_vec()))));
+        // Tick 8 is in buffer 0; a byte changed after its commit is found by both sides.
+        raw(&p)
+            .write_all_at(b"E", layout::snapshot_area(2, 1) as u64)
+            .unwrap();
+        let e = world.set_resume(1, 8, &r8).unwrap_err();
+        assert!(e.contains("changed after the tick was committed"), "{e}");
+        assert!(matches!(agent.resume(1), Some(Err(_))));
+        let too_long = SnapshotRef {
+            len: u32::MAX,
+            ..r8
+        };
+        let e = world.set_resume(1, 9, &too_long).unwrap_err();
+        assert!(e.contains("more than the limit"), "{e}");
+        world.set_resume(0, 0, &SnapshotRef::NONE).unwrap();
+        assert_eq!(agent.resume(0), None);
+    }
+
     #[test]
     fn late_and_surplus_arrivals_are_not_counted() {
         let p = path("late");
@@ -1498,9 +1658,14 @@ mod tests {
 
     /// A memfd holding `bytes`, sealed against resizing when `seal`, and a path to it.
     fn memfd_with(bytes: &[u8], seal: bool) -> (File, PathBuf) {
+        memfd_sized(bytes, bytes.len(), seal)
+    }
+
+    /// As [`memfd_with`], zero-filled (or cut) to `len` bytes.
+    fn memfd_sized(bytes: &[u8], len: usize, seal: bool) -> (File, PathBuf) {
         let f = memfd("chainsim_fuzz.control").unwrap();
         f.write_all_at(bytes, 0).unwrap();
-        f.set_len(bytes.len() as u64).unwrap();
+        f.set_len(len as u64).unwrap();
         if seal {
             // SAFETY: fcntl on our own memfd.
             assert_eq!(
@@ -1531,6 +1696,7 @@ mod tests {
         for i in 0..(cb.robots() as usize).min(70) {
             let _ = (cb.join_state(i), cb.agent_pid(i), cb.agent_protocol(i));
             let _ = (cb.arrived(i), cb.resume(i), cb.refusal(i), cb.frame_bell(i));
+            let _ = cb.write_snapshot(i, 3, &[7; 40]);
         }
     }
 
@@ -1546,7 +1712,10 @@ mod tests {
         /// that are often right: never a panic, never a mapping beyond what the bytes hold.
         #[test]
         fn open_survives_arbitrary_blocks(
-            mut bytes in proptest::collection::vec(any::<u8>(), 0..layout::len(6) + 200),
+            mut bytes in proptest::collection::vec(any::<u8>(), 0..layout::slots_end(6) + 200),
+            // Often as long as a whole block with snapshot areas, which random bytes would
+            // take long to fill.
+            whole in prop_oneof![2 => Just(true), 1 => Just(false)],
             plant in prop_oneof![4 => Just(true), 1 => Just(false)],
             bools in any::<[bool; 4]>(),
             seal in prop_oneof![4 => Just(true), 1 => Just(false)],
@@ -1571,11 +1740,12 @@ mod tests {
                 let variant = offset_of!(Header, params) + offset_of!(ControllerParams, variant);
                 put(variant, &bools.map(u8::from));
             }
-            let (_f, p) = memfd_with(&bytes, seal);
+            let len = if whole { bytes.len().max(layout::len(robots.min(6) as usize)) } else { bytes.len() };
+            let (_f, p) = memfd_sized(&bytes, len, seal);
             match ControlBlock::open(&p) {
                 Ok(cb) => {
                     prop_assert!(seal);
-                    prop_assert!(cb.len <= bytes.len());
+                    prop_assert!(cb.len <= len);
                     read_everything(&cb);
                 }
                 Err(OpenError::Corrupt(msg)) => prop_assert!(!msg.is_empty()),
@@ -1587,7 +1757,7 @@ mod tests {
         /// of the block past the header): never a panic, and the layout stays the world's own.
         #[test]
         fn world_reads_survive_arbitrary_slots(
-            garbage in proptest::collection::vec(any::<u8>(), layout::len(3) - layout::HEADER_BYTES),
+            garbage in proptest::collection::vec(any::<u8>(), layout::slots_end(3) - layout::HEADER_BYTES),
         ) {
             let p = path("fuzzworld");
             let world = ControlBlock::create(&p, "fuzzworld", 3, 1, &Default::default()).unwrap();

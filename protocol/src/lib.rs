@@ -19,7 +19,7 @@ pub mod services;
 #[cfg(feature = "ipc")]
 pub mod signals;
 
-pub use command::{Command, CommandTiming, ControllerSnapshot, SNAPSHOT_BYTES};
+pub use command::{Command, CommandTiming, SNAPSHOT_BYTES, SnapshotRef};
 pub use frame::{
     FrameTiming, GROUND_SENSORS, PROXIMITY_SENSORS, ProximityReading, RAB_CAPACITY,
     RAB_PAYLOAD_BYTES, RabReading, SCANNER_CAPACITY, ScanReading, SensorFrame,
@@ -33,7 +33,9 @@ pub use params::{ControllerParams, ControllerVariant};
 ///    ring of the whole tick.
 /// 4: the control block is a sealed memfd behind a link, and carries the world's end
 ///    commitment and secret.
-pub const PROTOCOL_VERSION: u32 = 4;
+/// 5: snapshots of any size up to `SNAPSHOT_BYTES` live in each robot's snapshot area of the
+///    control block; a command carries only a reference to its tick's snapshot.
+pub const PROTOCOL_VERSION: u32 = 5;
 
 /// CLOCK_MONOTONIC in nanoseconds, the clock of the timing fields in frames and commands: one
 /// clock for every process on the host, so that their timestamps compare across processes.

@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 use chainsim_tests::{bin, scratch_dir};
 use protocol::{Command as RobotCommand, SensorFrame};
-use robot_agent::Controller;
+use robot_agent::ChainController;
 use world::body::Pose;
 use world::session::{
     Observer, RobotLoss, SessionConfig, StopAt, Transport, TransportError, Unobserved,
@@ -57,7 +57,7 @@ fn scenario(robots: u32) -> Scenario {
 
 /// The in-process oracle's transport, rebuilt here from the controller library so that the
 /// test can hold the world and its observers.
-struct Controllers(Vec<Controller>);
+struct Controllers(Vec<ChainController>);
 
 impl Transport for Controllers {
     fn name(&self) -> &'static str {
@@ -103,7 +103,7 @@ fn run(
     let mut world = World::new(s, seed).unwrap();
     let mut transport = Controllers(
         (1..=s.robots.count)
-            .map(|id| Controller::new(id, &s.controller, seed))
+            .map(|id| ChainController::new(id, &s.controller, seed))
             .collect(),
     );
     let config = SessionConfig {

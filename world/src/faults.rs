@@ -1025,7 +1025,7 @@ mod distributed {
 
     use nix::sys::signal::{Signal, kill};
     use nix::unistd::Pid;
-    use protocol::{Command, ControllerSnapshot, SNAPSHOT_BYTES, SensorFrame};
+    use protocol::{Command, SensorFrame, SnapshotRef};
     use serde::{Deserialize, Serialize};
 
     use super::{FaultAction, FaultInjector, FaultSchedule, FaultSpecs};
@@ -1152,8 +1152,9 @@ mod distributed {
         /// `None` only once finished. Dropped after our own Drop has resumed stopped agents.
         inner: Option<ShmTransport>,
         injector: FaultInjector,
-        /// Per robot: the snapshot of its last committed command.
-        snapshots: Vec<ControllerSnapshot>,
+        /// Per robot: the snapshot reference of its last committed command (the bytes stay
+        /// in the robot's snapshot area until a respawn checks and hands them over).
+        snapshots: Vec<SnapshotRef>,
         /// Per robot: its agent is SIGSTOPped and not resumed yet.
         stopped: Vec<bool>,
         timers: Vec<JoinHandle<()>>,
@@ -1181,7 +1182,7 @@ mod distributed {
             FaultyShm {
                 inner: Some(inner),
                 injector: FaultInjector::new(schedule, seed, robots as u32),
-                snapshots: vec![ControllerSnapshot::EMPTY; robots],
+                snapshots: vec![SnapshotRef::NONE; robots],
                 stopped: vec![false; robots],
                 timers: Vec::new(),
                 cancel: Arc::new(AtomicBool::new(false)),
@@ -1252,11 +1253,13 @@ mod distributed {
             let (from, snapshot) = if tick > 1 {
                 (tick - 1, self.snapshots[i])
             } else {
-                (0, ControllerSnapshot::EMPTY)
+                (0, SnapshotRef::NONE)
             };
             let control = self.inner().control();
-            control.set_resume(i, from, &snapshot);
+            // Bytes that changed since their tick was committed are no state to restart from.
+            let resumable = control.set_resume(i, from, &snapshot);
             control.release_slot(i);
+            resumable.map_err(|e| format!("robot {robot} cannot be resumed: {e}"))?;
             if !self.events {
                 return Err("no launcher to start a new agent".to_string());
             }
@@ -1426,7 +1429,7 @@ mod distributed {
             }
             for (i, c) in commands.iter().enumerate() {
                 // A malformed snapshot (counted by the world) is no state to restart from.
-                if live[i] && c.tick == tick && c.snapshot.len as usize <= SNAPSHOT_BYTES {
+                if live[i] && c.tick == tick && c.snapshot.in_bounds() {
                     self.snapshots[i] = c.snapshot;
                 }
             }

@@ -8,7 +8,7 @@ use std::cell::Cell;
 use std::path::Path;
 
 use proptest::prelude::*;
-use protocol::{Command, ControllerSnapshot, SNAPSHOT_BYTES, SensorFrame};
+use protocol::{Command, SNAPSHOT_BYTES, SensorFrame, SnapshotRef};
 use world::limits::{MAX_ROBOTS, MAX_SCENARIO_BYTES};
 use world::scenario::{DEFAULT_SCENARIO_TOML, apply_override};
 use world::sim::MAX_WHEEL_SPEED_CM_S;
@@ -372,10 +372,10 @@ proptest! {
                     cmd.state = c.state;
                     cmd.in_chain = c.in_chain;
                     cmd.rab_payload = c.payload;
-                    cmd.snapshot = ControllerSnapshot {
+                    cmd.snapshot = SnapshotRef {
                         len: c.snapshot_len,
-                        format: c.snapshot_format,
-                        bytes: [c.snapshot_fill; SNAPSHOT_BYTES],
+                        _reserved: c.snapshot_format,
+                        checksum: u64::from(c.snapshot_fill),
                     };
                     cmd
                 })

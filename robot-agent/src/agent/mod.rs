@@ -1,5 +1,34 @@
 //! The agent's side of the distributed lockstep (the world's side is `world::server`, the
-//! shared layout `protocol::control`).
+//! shared layout `protocol::control`), and the runner that puts a [`Controller`] into it: a
+//! user's agent binary is a `main` that calls [`run`] (or [`run_with`]), and `launch run
+//! --agent-bin PATH` starts it as every robot's agent.
+//!
+//! ```no_run
+//! use robot_agent::{Controller, ControllerError, Setup};
+//! use protocol::{Command, SensorFrame};
+//!
+//! struct Still;
+//!
+//! impl Controller for Still {
+//!     fn new(_: &Setup<'_>) -> Result<Self, ControllerError> {
+//!         Ok(Still)
+//!     }
+//!     fn restore(_: &Setup<'_>, _: &[u8]) -> Result<Self, ControllerError> {
+//!         Ok(Still)
+//!     }
+//!     fn step(&mut self, _: &SensorFrame, out: &mut Command) -> Result<(), ControllerError> {
+//!         (out.left_cm_s, out.right_cm_s) = (0.0, 0.0);
+//!         Ok(())
+//!     }
+//!     fn snapshot(&self, _: &mut Vec<u8>) -> Result<(), ControllerError> {
+//!         Ok(())
+//!     }
+//! }
+//!
+//! fn main() -> std::process::ExitCode {
+//!     robot_agent::agent::run::<Still>()
+//! }
+//! ```
 //!
 //! An agent joins through its robot's slot in the run's control block, receives everything it
 //! needs from the world (controller parameters, run seed, a snapshot to resume from), then
@@ -16,7 +45,8 @@
 //! the agent goes on answering. Everything else it uses from the block's header (robot count,
 //! layout, parameters, seed) is the copy it took when it opened the block.
 
-mod brain;
+mod misbehave;
+mod run;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -25,19 +55,36 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use protocol::control::{self, ControlBlock, OpenError, Said, Wake};
-use protocol::{Command, PROTOCOL_VERSION, SensorFrame, monotonic_ns, services};
+use protocol::{Command, PROTOCOL_VERSION, SNAPSHOT_BYTES, SensorFrame, monotonic_ns, services};
 
-pub use brain::{Brain, ControllerKind, Misbehave};
+use crate::{Controller, ControllerError};
+
+/// The `clap` this crate's [`AgentArgs`] derive with, for a `main` that flattens them into
+/// its own flags.
+pub use clap;
+pub use misbehave::Misbehave;
+pub use run::{AgentArgs, Resume, Scheduling, boxed, run, run_with, try_run_with};
 
 /// How long an agent sleeps before it checks that the world still lives.
 pub const IDLE_CHECK: Duration = Duration::from_millis(200);
 /// How often an agent looks for a world that is not there yet.
 const APPEAR_POLL: Duration = Duration::from_millis(20);
 
+/// Why an agent ended before its run did.
 #[derive(Debug, thiserror::Error)]
 pub enum AgentError {
     #[error("{0}")]
     Setup(String),
+    /// The controller failed to build, step or snapshot.
+    #[error(transparent)]
+    Controller(#[from] ControllerError),
+    /// The controller could not be restored from the world's snapshot.
+    #[error("cannot resume robot {robot} at tick {tick}: {source}")]
+    Resume {
+        robot: u32,
+        tick: u64,
+        source: ControllerError,
+    },
     #[error("iceoryx2: {0}")]
     Ipc(String),
     #[error("the world refused robot {robot}: {reason}")]
@@ -48,10 +95,22 @@ pub enum AgentError {
     WorldAborted(String),
 }
 
+impl AgentError {
+    /// The exit status an agent process ends with: 1 when the world went away or gave up (the
+    /// agent did nothing wrong), 2 for everything else.
+    pub fn exit_status(&self) -> u8 {
+        match self {
+            AgentError::WorldGone(_) | AgentError::WorldAborted(_) => 1,
+            _ => 2,
+        }
+    }
+}
+
 fn ipc_err<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> AgentError + '_ {
     move |e| AgentError::Ipc(format!("{what}: {e:?}"))
 }
 
+/// How to join: [`AgentArgs`] without the controller's side.
 #[derive(Clone, Debug)]
 pub struct AgentOptions {
     pub run: String,
@@ -75,8 +134,9 @@ pub enum Ending {
 pub struct Welcome {
     pub params: protocol::ControllerParams,
     pub run_seed: u64,
-    /// The tick and snapshot to resume from, for a restarted agent.
-    pub resume: Option<(u64, protocol::ControllerSnapshot)>,
+    /// The tick and snapshot to resume from, for a restarted agent (checked against the
+    /// checksum the dead agent's command carried).
+    pub resume: Option<(u64, Vec<u8>)>,
 }
 
 /// A joined agent. Ports are declared before the node: they must go first.
@@ -136,10 +196,16 @@ impl Agent {
             )));
         }
         await_answer(&control, opts, started, stop)?;
+        let resume = control.resume(index).transpose().map_err(|e| {
+            AgentError::Setup(format!(
+                "the world's snapshot for robot {} cannot be resumed from: {e}",
+                opts.robot
+            ))
+        })?;
         let welcome = Welcome {
             params: control.params(),
             run_seed: control.run_seed(),
-            resume: control.resume(index),
+            resume,
         };
         tracing::debug!(robot = opts.robot, run = %opts.run, "joined");
         Ok(Agent {
@@ -157,11 +223,19 @@ impl Agent {
         &self.welcome
     }
 
-    /// Answers frames until the run ends. Blocks on the doorbell between frames; never spins.
-    pub fn serve(self, brain: &mut Brain, stop: &AtomicBool) -> Result<Ending, AgentError> {
+    /// Answers frames with `controller` until the run ends: per frame one step, then the
+    /// snapshot into this robot's snapshot buffer of the tick, then the command (spoiled by
+    /// `misbehave`, for tests). Blocks on the doorbell between frames; never spins.
+    pub fn serve(
+        self,
+        controller: &mut dyn Controller,
+        misbehave: Option<Misbehave>,
+        stop: &AtomicBool,
+    ) -> Result<Ending, AgentError> {
         let index = self.robot as usize - 1;
         let mut last_tick = 0u64;
         let mut command = Command::idle(self.robot);
+        let mut snapshot = Vec::new();
         let mut forged_end_logged = false;
         loop {
             let bell = self.control.frame_bell(index);
@@ -173,13 +247,30 @@ impl Agent {
             }
             if let Some(frame) = newest {
                 let frame_received_ns = monotonic_ns();
-                brain.step(frame.payload(), &mut command);
+                let tick = frame.payload().tick;
+                command.tick = tick;
+                command.robot_id = self.robot;
+                controller.step(frame.payload(), &mut command)?;
+                drop(frame);
+                snapshot.clear();
+                controller.snapshot(&mut snapshot)?;
+                if snapshot.len() > SNAPSHOT_BYTES {
+                    return Err(ControllerError::SnapshotTooLarge {
+                        len: snapshot.len(),
+                    }
+                    .into());
+                }
+                command.snapshot = self
+                    .control
+                    .write_snapshot(index, tick, &snapshot)
+                    .map_err(AgentError::Setup)?;
+                if let Some(m) = misbehave {
+                    m.apply(self.robot, &mut command);
+                }
                 let published = monotonic_ns();
                 command.timing.frame_received_ns = frame_received_ns;
                 command.timing.compute_ns = published - frame_received_ns;
                 command.timing.command_published_ns = published;
-                let tick = frame.payload().tick;
-                drop(frame);
                 let sample = self
                     .commands
                     .loan_uninit()

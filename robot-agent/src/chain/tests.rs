@@ -4,13 +4,14 @@ use std::collections::BTreeSet;
 
 use proptest::prelude::*;
 use protocol::{
-    Command, ControllerParams, ControllerSnapshot, ControllerVariant, RAB_PAYLOAD_BYTES,
-    RabReading, SNAPSHOT_BYTES, ScanReading, SensorFrame, state_code,
+    Command, ControllerParams, ControllerVariant, RAB_PAYLOAD_BYTES, RabReading, ScanReading,
+    SensorFrame, state_code,
 };
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::*;
+use crate::CONTROLLER_STREAM_BASE;
 
 const GREY: f64 = 0.898039275524663;
 const OUT: [f64; 4] = [1.0; 4];
@@ -58,7 +59,7 @@ fn frame(tick: u64, ground: [f64; 4], rab: &[RabReading]) -> SensorFrame {
 
 /// One controller and its command block, stepped through consecutive ticks.
 struct Bot {
-    c: Controller,
+    c: ChainController,
     out: Command,
     tick: u64,
 }
@@ -70,7 +71,7 @@ impl Bot {
 
     fn with(id: u32, params: &ControllerParams, seed: u64) -> Bot {
         Bot {
-            c: Controller::new(id, params, seed),
+            c: ChainController::new(id, params, seed),
             out: Command::idle(id),
             tick: 0,
         }
@@ -767,14 +768,18 @@ fn script(seed: u64, ticks: u64) -> Vec<SensorFrame> {
         .collect()
 }
 
-fn run_script(params: &ControllerParams, frames: &[SensorFrame]) -> Vec<Command> {
-    let mut c = Controller::new(4, params, 2024);
+/// The commands of robot 4 through `frames`, each with the snapshot taken after its step.
+fn run_script(
+    params: &ControllerParams,
+    frames: &[SensorFrame],
+) -> Vec<(Command, [u8; SNAPSHOT_LEN])> {
+    let mut c = ChainController::new(4, params, 2024);
     let mut out = Command::idle(4);
     frames
         .iter()
         .map(|f| {
             c.step(f, &mut out);
-            out
+            (out, c.snapshot())
         })
         .collect()
 }
@@ -799,7 +804,7 @@ fn restored_controller_continues_with_bit_identical_commands() {
     let params = script_params();
     let frames = script(17, 800);
     let reference = run_script(&params, &frames);
-    let visited: BTreeSet<u8> = reference.iter().map(|c| c.state).collect();
+    let visited: BTreeSet<u8> = reference.iter().map(|(c, _)| c.state).collect();
     assert_eq!(
         visited.len(),
         7,
@@ -807,13 +812,12 @@ fn restored_controller_continues_with_bit_identical_commands() {
     );
 
     for cut in [1usize, 137, 400, 799] {
-        // Restore from the snapshot the command of tick cut - 1 carries, as a runner would.
-        let snapshot = reference[cut - 1].snapshot;
-        let mut c = Controller::restore(4, &params, &snapshot).unwrap();
-        let mut out = reference[cut - 1];
+        // Restore from the snapshot taken after tick cut - 1, as a runner would.
+        let (mut out, snapshot) = reference[cut - 1];
+        let mut c = ChainController::restore(4, &params, &snapshot).unwrap();
         for (t, f) in frames.iter().enumerate().skip(cut) {
             c.step(f, &mut out);
-            assert!(same_bits(&out, &reference[t]), "cut {cut}, tick {t}");
+            assert!(same_bits(&out, &reference[t].0), "cut {cut}, tick {t}");
         }
     }
 }
@@ -826,11 +830,11 @@ fn restore_into_a_fresh_command_block_gives_the_same_commands() {
     let frames = script(23, 300);
     let reference = run_script(&params, &frames);
     let cut = 150;
-    let mut c = Controller::restore(4, &params, &reference[cut - 1].snapshot).unwrap();
+    let mut c = ChainController::restore(4, &params, &reference[cut - 1].1).unwrap();
     let mut out = Command::idle(4);
     for (t, f) in frames.iter().enumerate().skip(cut) {
         c.step(f, &mut out);
-        assert!(same_bits(&out, &reference[t]), "tick {t}");
+        assert!(same_bits(&out, &reference[t].0), "tick {t}");
     }
 }
 
@@ -838,20 +842,52 @@ fn restore_into_a_fresh_command_block_gives_the_same_commands() {
 fn snapshot_round_trips_at_every_tick() {
     let params = script_params();
     let frames = script(5, 300);
-    let mut c = Controller::new(4, &params, 1);
+    let mut c = ChainController::new(4, &params, 1);
     let mut out = Command::idle(4);
     for f in &frames {
         c.step(f, &mut out);
         assert_eq!(
             out.snapshot,
-            c.snapshot(),
-            "the command carries the state after the step"
+            protocol::SnapshotRef::NONE,
+            "the runner's field"
         );
-        let restored = Controller::restore(4, &params, &out.snapshot).unwrap();
-        assert_eq!(restored.snapshot(), out.snapshot);
-        assert_eq!(out.snapshot.len as usize, SNAPSHOT_LEN);
-        assert_eq!(out.snapshot.format, SNAPSHOT_FORMAT);
+        let snapshot = c.snapshot();
+        let restored = ChainController::restore(4, &params, &snapshot).unwrap();
+        assert_eq!(restored.snapshot(), snapshot);
+        assert_eq!(snapshot[128..], SNAPSHOT_FORMAT.to_le_bytes());
     }
+}
+
+/// The trait's snapshot is the inherent one, and restoring through the trait continues as
+/// the inherent restore does.
+#[test]
+fn the_trait_snapshot_is_the_controllers_own() {
+    let params = script_params();
+    let frames = script(9, 200);
+    let mut c = ChainController::new(4, &params, 2024);
+    let mut out = Command::idle(4);
+    let mut bytes = Vec::new();
+    for f in &frames[..100] {
+        Controller::step(&mut c, f, &mut out).unwrap();
+    }
+    Controller::snapshot(&c, &mut bytes).unwrap();
+    assert_eq!(bytes[..], c.snapshot()[..]);
+    let setup = Setup {
+        robot: 4,
+        params: &params,
+        run_seed: 2024,
+    };
+    let mut restored = <ChainController as Controller>::restore(&setup, &bytes).unwrap();
+    let mut again = out;
+    for f in &frames[100..] {
+        c.step(f, &mut out);
+        Controller::step(&mut restored, f, &mut again).unwrap();
+        assert!(same_bits(&out, &again));
+    }
+    let e = <ChainController as Controller>::restore(&setup, &[])
+        .err()
+        .unwrap();
+    assert!(e.to_string().contains("snapshot is empty"), "{e}");
 }
 
 #[test]
@@ -860,38 +896,35 @@ fn restore_refuses_malformed_snapshots() {
     let mut bot = Bot::released(6, ControllerVariant::REFERENCE);
     bot.become_chain_end(2);
     let good = bot.c.snapshot();
-    assert!(Controller::restore(6, &params, &good).is_ok());
+    assert!(ChainController::restore(6, &params, &good).is_ok());
 
     assert_eq!(
-        Controller::restore(6, &params, &ControllerSnapshot::EMPTY).err(),
+        ChainController::restore(6, &params, &[]).err(),
         Some(SnapshotError::Empty)
     );
-    let foreign = ControllerSnapshot { format: 9, ..good };
+    let mut foreign = good;
+    foreign[128..].copy_from_slice(&9u32.to_le_bytes());
     assert_eq!(
-        Controller::restore(6, &params, &foreign).err(),
+        ChainController::restore(6, &params, &foreign).err(),
         Some(SnapshotError::Format {
             found: 9,
             expected: SNAPSHOT_FORMAT
         })
     );
-    let malformed = |s: &ControllerSnapshot, id: u32| {
+    let malformed = |s: &[u8], id: u32| {
         matches!(
-            Controller::restore(id, &params, s),
+            ChainController::restore(id, &params, s),
             Err(SnapshotError::Malformed(_))
         )
     };
     assert!(malformed(&good, 7), "another robot's snapshot");
-    assert!(malformed(&ControllerSnapshot { len: 127, ..good }, 6));
-    assert!(malformed(
-        &ControllerSnapshot {
-            len: 10_000,
-            ..good
-        },
-        6
-    ));
+    assert!(malformed(&good[..SNAPSHOT_LEN - 1], 6));
+    let mut long = good.to_vec();
+    long.resize(10_000, 0);
+    assert!(malformed(&long, 6));
     let corrupt = |at: usize, value: u8| {
         let mut s = good;
-        s.bytes[at] = value;
+        s[at] = value;
         s
     };
     assert!(malformed(&corrupt(4, 6), 6), "attaching is never entered");
@@ -903,27 +936,27 @@ fn restore_refuses_malformed_snapshots() {
         "half turn beyond half_turn_ticks"
     );
     let mut nan_wheel = good;
-    nan_wheel.bytes[40..48].copy_from_slice(&f64::NAN.to_le_bytes());
+    nan_wheel[40..48].copy_from_slice(&f64::NAN.to_le_bytes());
     assert!(malformed(&nan_wheel, 6), "wheel speed not finite");
     assert!(malformed(&corrupt(60, 1), 6), "message tail");
     assert!(malformed(&corrupt(104, 0), 6), "another stream");
     assert!(malformed(&corrupt(127, 1), 6), "word position beyond 2^68");
     assert!(malformed(&corrupt(7, 1), 6), "padding");
-    // Bytes beyond the length are not part of the snapshot.
-    assert!(Controller::restore(6, &params, &corrupt(SNAPSHOT_LEN, 0xff)).is_ok());
 }
 
 proptest! {
     #[test]
     fn restore_never_panics_on_random_bytes(
-        len in prop_oneof![Just(SNAPSHOT_LEN as u32), 0u32..400, any::<u32>()],
-        format in prop_oneof![Just(SNAPSHOT_FORMAT), any::<u32>()],
-        bytes in prop::collection::vec(any::<u8>(), SNAPSHOT_BYTES),
+        bytes in prop::collection::vec(any::<u8>(), 0..400),
+        format in prop_oneof![Just(Some(SNAPSHOT_FORMAT)), Just(None)],
         id in 0u32..64,
     ) {
-        let mut snapshot = ControllerSnapshot { len, format, bytes: [0; SNAPSHOT_BYTES] };
-        snapshot.bytes.copy_from_slice(&bytes);
-        let _ = Controller::restore(id, &ControllerParams::default(), &snapshot);
+        let mut snapshot = bytes;
+        if let Some(f) = format {
+            snapshot.resize(SNAPSHOT_LEN, 0);
+            snapshot[128..].copy_from_slice(&f.to_le_bytes());
+        }
+        let _ = ChainController::restore(id, &ControllerParams::default(), &snapshot);
     }
 
     #[test]
@@ -934,9 +967,9 @@ proptest! {
     ) {
         let params = script_params();
         let commands = run_script(&params, &script(ticks as u64, ticks as u64 + 1));
-        let mut snapshot = commands.last().unwrap().snapshot;
-        snapshot.bytes[at] = value;
-        if let Ok(mut c) = Controller::restore(4, &params, &snapshot) {
+        let mut snapshot = commands.last().unwrap().1;
+        snapshot[at] = value;
+        if let Ok(mut c) = ChainController::restore(4, &params, &snapshot) {
             // Whatever it accepted must run.
             let mut out = Command::idle(4);
             for f in script(99, 20) {

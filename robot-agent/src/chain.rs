@@ -1,6 +1,6 @@
 //! The chain-formation controller of SPEC section 4: sense, think, act once per tick, identical
-//! in every robot. The public API below is the contract with the runners (the in-process oracle
-//! and the agent binary), which must get bit-identical commands from it.
+//! in every robot. It implements [`crate::Controller`], through which both runners (the
+//! in-process oracle and the agent process) drive it and must get bit-identical commands.
 //!
 //! By default it is the reference behaviour, the study's Lua controller with its quirks, since
 //! that is what produced the published numbers; each place where the report's wording differs
@@ -16,9 +16,10 @@ mod tests;
 
 use std::fmt;
 
-use protocol::{Command, ControllerParams, ControllerSnapshot, RAB_PAYLOAD_BYTES, SensorFrame};
-use rand::SeedableRng;
+use protocol::{Command, ControllerParams, RAB_PAYLOAD_BYTES, SensorFrame};
 use rand_chacha::ChaCha8Rng;
+
+use crate::api::{Controller, ControllerError, Setup, SnapshotError};
 
 pub use act::{EdgeAction, edge_action, wheel_speeds};
 pub use sense::{
@@ -29,21 +30,6 @@ pub use snapshot::{SNAPSHOT_FORMAT, SNAPSHOT_LEN};
 
 use act::EdgeAction as Edge;
 use think::Percept;
-
-/// Robot `i` draws from ChaCha8 stream `CONTROLLER_STREAM_BASE + i` of the run seed. The base
-/// keeps the controllers' streams clear of small stream numbers that world-side generators
-/// seeded from the same run seed are likely to use.
-pub const CONTROLLER_STREAM_BASE: u64 = 1 << 32;
-
-#[derive(Debug, thiserror::Error, PartialEq)]
-pub enum SnapshotError {
-    #[error("snapshot is empty")]
-    Empty,
-    #[error("snapshot format {found} is not the controller's format {expected}")]
-    Format { found: u32, expected: u32 },
-    #[error("snapshot is malformed: {0}")]
-    Malformed(String),
-}
 
 /// The controller states; the discriminants are the codes broadcast in message byte 1.
 /// ("Attaching", code 6, existed in the reference but was never entered.)
@@ -88,8 +74,9 @@ impl fmt::Display for State {
     }
 }
 
+/// The study's chain-formation controller.
 #[derive(Clone, Debug)]
-pub struct Controller {
+pub struct ChainController {
     robot_id: u32,
     params: ControllerParams,
     rng: ChaCha8Rng,
@@ -115,13 +102,17 @@ pub struct Controller {
     message: [u8; RAB_PAYLOAD_BYTES],
 }
 
-impl Controller {
+impl ChainController {
     /// A controller for robot `robot_id` in a run seeded with `run_seed`; its random stream is
-    /// derived from both.
-    pub fn new(robot_id: u32, params: &ControllerParams, run_seed: u64) -> Controller {
-        let mut rng = ChaCha8Rng::seed_from_u64(run_seed);
-        rng.set_stream(Self::stream(robot_id));
-        Controller {
+    /// derived from both ([`Setup::rng`]).
+    pub fn new(robot_id: u32, params: &ControllerParams, run_seed: u64) -> ChainController {
+        let rng = Setup {
+            robot: robot_id,
+            params,
+            run_seed,
+        }
+        .rng();
+        ChainController {
             robot_id,
             params: *params,
             rng,
@@ -139,23 +130,10 @@ impl Controller {
         }
     }
 
-    fn stream(robot_id: u32) -> u64 {
-        CONTROLLER_STREAM_BASE + u64::from(robot_id)
-    }
-
-    /// Sense, think, act for one tick: reads `frame` and writes every field of `out` (tick,
-    /// robot id, wheels, message, reported state and in_chain flag, and the snapshot of the
-    /// state after this step). Timing fields are left alone. An agent sends the snapshot
-    /// every tick because the world keeps it to restart the robot from if the agent dies.
+    /// Sense, think, act for one tick: reads `frame` and writes every field of `out` but the
+    /// snapshot reference and the timing (tick, robot id, wheels, message, reported state and
+    /// in_chain flag). The runner takes [`Self::snapshot`] when it needs one.
     pub fn step(&mut self, frame: &SensorFrame, out: &mut Command) {
-        self.step_without_snapshot(frame, out);
-        out.snapshot = self.snapshot();
-    }
-
-    /// As [`Self::step`], but `out` carries no snapshot (its length is set to 0): for a runner
-    /// that holds the controller itself and takes [`Self::snapshot`] only when it needs one,
-    /// as the in-process transport does. The command is otherwise the same bit for bit.
-    pub fn step_without_snapshot(&mut self, frame: &SensorFrame, out: &mut Command) {
         let mut percept = Percept {
             tick: frame.tick,
             position: classify_ground(&frame.ground),
@@ -240,7 +218,6 @@ impl Controller {
         out.right_cm_s = self.wheels.1;
         out.rab_payload = self.message;
         out._reserved2 = [0; 6];
-        out.snapshot.len = 0;
     }
 
     fn enter(&mut self, to: State, tick: u64) {
@@ -254,8 +231,8 @@ impl Controller {
         i32::try_from(self.params.half_turn_ticks).unwrap_or(i32::MAX)
     }
 
-    /// The whole state, generator included.
-    pub fn snapshot(&self) -> ControllerSnapshot {
+    /// The whole state, generator included ([`SNAPSHOT_LEN`] bytes, layout in `snapshot.rs`).
+    pub fn snapshot(&self) -> [u8; SNAPSHOT_LEN] {
         snapshot::encode(self)
     }
 
@@ -263,8 +240,8 @@ impl Controller {
     pub fn restore(
         robot_id: u32,
         params: &ControllerParams,
-        snapshot: &ControllerSnapshot,
-    ) -> Result<Controller, SnapshotError> {
+        snapshot: &[u8],
+    ) -> Result<ChainController, SnapshotError> {
         snapshot::decode(robot_id, params, snapshot)
     }
 
@@ -306,5 +283,33 @@ impl Controller {
     /// The last message broadcast.
     pub fn message(&self) -> [u8; RAB_PAYLOAD_BYTES] {
         self.message
+    }
+}
+
+impl Controller for ChainController {
+    fn new(setup: &Setup<'_>) -> Result<Self, ControllerError> {
+        Ok(ChainController::new(
+            setup.robot,
+            setup.params,
+            setup.run_seed,
+        ))
+    }
+
+    fn restore(setup: &Setup<'_>, snapshot: &[u8]) -> Result<Self, ControllerError> {
+        Ok(ChainController::restore(
+            setup.robot,
+            setup.params,
+            snapshot,
+        )?)
+    }
+
+    fn step(&mut self, frame: &SensorFrame, out: &mut Command) -> Result<(), ControllerError> {
+        ChainController::step(self, frame, out);
+        Ok(())
+    }
+
+    fn snapshot(&self, out: &mut Vec<u8>) -> Result<(), ControllerError> {
+        out.extend_from_slice(&ChainController::snapshot(self));
+        Ok(())
     }
 }

@@ -10,7 +10,7 @@ use protocol::RabReading;
 use rand::RngExt;
 
 use super::sense::{Neighbourhood, Position, Vec2};
-use super::{Controller, State};
+use super::{ChainController, State};
 
 /// One tick's percepts and the two vectors the behaviours may change.
 pub(super) struct Percept<'a> {
@@ -24,7 +24,7 @@ pub(super) struct Percept<'a> {
     pub repulsion: Vec2,
 }
 
-impl Controller {
+impl ChainController {
     pub(super) fn think(&mut self, p: &mut Percept<'_>) {
         if self.state == State::ChainFollowing {
             self.chain_following(p);

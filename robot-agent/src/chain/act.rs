@@ -1,5 +1,5 @@
 //! Act: the pieces of SPEC section 4 "Act" that are pure functions; the sequence itself is in
-//! `Controller::act`.
+//! `ChainController::act`.
 
 use std::f64::consts::{FRAC_PI_2, PI};
 

@@ -26,29 +26,30 @@
 //! | 72 | 32 | ChaCha8 seed |
 //! | 104 | 8 | ChaCha8 stream |
 //! | 112 | 16 | ChaCha8 word position (u128, below 2^68) |
+//! | 128 | 4 | layout version, [`SNAPSHOT_FORMAT`] |
+//!
+//! (Bytes 72 to 128 are [`crate::RngState`]'s layout.)
 
-use protocol::{ControllerParams, ControllerSnapshot, RAB_PAYLOAD_BYTES, SNAPSHOT_BYTES};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
+use protocol::{ControllerParams, RAB_PAYLOAD_BYTES, SNAPSHOT_BYTES};
 
-use super::{Controller, SnapshotError, State};
+use super::{ChainController, SnapshotError, State};
+use crate::api::RngState;
 
 /// Layout version; bump on any change to the table above.
-pub const SNAPSHOT_FORMAT: u32 = 1;
-/// Bytes in use in a snapshot of this format.
-pub const SNAPSHOT_LEN: usize = 128;
+pub const SNAPSHOT_FORMAT: u32 = 2;
+/// Bytes of a snapshot of this format.
+pub const SNAPSHOT_LEN: usize = 132;
 
 const _: () = assert!(SNAPSHOT_LEN <= SNAPSHOT_BYTES);
 
 const STOPPED: u8 = 1 << 0;
 const SPOT_FLAG: u8 = 1 << 1;
 const IN_CHAIN: u8 = 1 << 2;
+const RNG_AT: usize = 72;
+const FORMAT_AT: usize = 128;
 
-/// ChaCha8's word position is a 68-bit number; anything above would not survive a round trip.
-const WORD_POS_LIMIT: u128 = 1 << 68;
-
-pub(super) fn encode(c: &Controller) -> ControllerSnapshot {
-    let mut b = [0u8; SNAPSHOT_BYTES];
+pub(super) fn encode(c: &ChainController) -> [u8; SNAPSHOT_LEN] {
+    let mut b = [0u8; SNAPSHOT_LEN];
     b[0..4].copy_from_slice(&c.robot_id.to_le_bytes());
     b[4] = c.state.code();
     b[5] = (if c.stopped { STOPPED } else { 0 })
@@ -62,14 +63,11 @@ pub(super) fn encode(c: &Controller) -> ControllerSnapshot {
     b[40..48].copy_from_slice(&c.wheels.0.to_le_bytes());
     b[48..56].copy_from_slice(&c.wheels.1.to_le_bytes());
     b[56..66].copy_from_slice(&c.message);
-    b[72..104].copy_from_slice(&c.rng.get_seed());
-    b[104..112].copy_from_slice(&c.rng.get_stream().to_le_bytes());
-    b[112..128].copy_from_slice(&c.rng.get_word_pos().to_le_bytes());
-    ControllerSnapshot {
-        len: SNAPSHOT_LEN as u32,
-        format: SNAPSHOT_FORMAT,
-        bytes: b,
-    }
+    let mut rng = [0u8; RngState::LEN];
+    RngState::write(&c.rng, &mut rng);
+    b[RNG_AT..RNG_AT + RngState::LEN].copy_from_slice(&rng);
+    b[FORMAT_AT..FORMAT_AT + 4].copy_from_slice(&SNAPSHOT_FORMAT.to_le_bytes());
+    b
 }
 
 fn malformed(what: impl Into<String>) -> SnapshotError {
@@ -100,9 +98,6 @@ impl Reader<'_> {
     fn u64(&self, at: usize) -> u64 {
         u64::from_le_bytes(self.array(at))
     }
-    fn u128(&self, at: usize) -> u128 {
-        u128::from_le_bytes(self.array(at))
-    }
     fn f64(&self, at: usize) -> f64 {
         f64::from_le_bytes(self.array(at))
     }
@@ -116,24 +111,25 @@ impl Reader<'_> {
 pub(super) fn decode(
     robot_id: u32,
     params: &ControllerParams,
-    snapshot: &ControllerSnapshot,
-) -> Result<Controller, SnapshotError> {
-    if snapshot.len == 0 {
+    snapshot: &[u8],
+) -> Result<ChainController, SnapshotError> {
+    if snapshot.is_empty() {
         return Err(SnapshotError::Empty);
     }
-    if snapshot.format != SNAPSHOT_FORMAT {
+    if snapshot.len() != SNAPSHOT_LEN {
+        return Err(malformed(format!(
+            "length {} is not {SNAPSHOT_LEN}",
+            snapshot.len()
+        )));
+    }
+    let r = Reader(snapshot);
+    let format = r.u32(FORMAT_AT);
+    if format != SNAPSHOT_FORMAT {
         return Err(SnapshotError::Format {
-            found: snapshot.format,
+            found: format,
             expected: SNAPSHOT_FORMAT,
         });
     }
-    if snapshot.len as usize != SNAPSHOT_LEN {
-        return Err(malformed(format!(
-            "length {} is not {SNAPSHOT_LEN}",
-            snapshot.len
-        )));
-    }
-    let r = Reader(&snapshot.bytes[..SNAPSHOT_LEN]);
 
     let stored_id = r.u32(0);
     if stored_id != robot_id {
@@ -178,21 +174,9 @@ pub(super) fn decode(
     let message: [u8; RAB_PAYLOAD_BYTES] = r.array(56);
     check_message(&message, robot_id)?;
 
-    let stream = r.u64(104);
-    if stream != Controller::stream(robot_id) {
-        return Err(malformed(format!(
-            "random stream {stream} is not robot {robot_id}'s"
-        )));
-    }
-    let word_pos = r.u128(112);
-    if word_pos >= WORD_POS_LIMIT {
-        return Err(malformed("random word position beyond 2^68"));
-    }
-    let mut rng = ChaCha8Rng::from_seed(r.array(72));
-    rng.set_stream(stream);
-    rng.set_word_pos(word_pos);
+    let rng = RngState::read(&r.array(RNG_AT), robot_id)?;
 
-    Ok(Controller {
+    Ok(ChainController {
         robot_id,
         params: *params,
         rng,
@@ -241,30 +225,22 @@ mod fuzz {
     }
 
     /// What decode accepted encodes back to the very bytes it read.
-    fn accepted_round_trips(robot_id: u32, s: &ControllerSnapshot) {
+    fn accepted_round_trips(robot_id: u32, s: &[u8]) {
         if let Ok(c) = decode(robot_id, &params(), s) {
-            let back = encode(&c);
-            assert_eq!(back.len, s.len);
-            assert_eq!(back.format, s.format);
-            assert_eq!(back.bytes[..SNAPSHOT_LEN], s.bytes[..SNAPSHOT_LEN]);
+            assert_eq!(encode(&c)[..], s[..]);
         }
     }
 
-    fn snapshot() -> impl Strategy<Value = ControllerSnapshot> {
-        (
-            prop_oneof![Just(SNAPSHOT_LEN as u32), Just(0u32), any::<u32>()],
-            prop_oneof![Just(SNAPSHOT_FORMAT), any::<u32>()],
-            proptest::collection::vec(any::<u8>(), SNAPSHOT_BYTES),
-        )
-            .prop_map(|(len, format, bytes)| ControllerSnapshot {
-                len,
-                format,
-                bytes: bytes.try_into().unwrap(),
-            })
+    /// Arbitrary bytes, usually as long as a snapshot, sometimes of any length.
+    fn snapshot() -> impl Strategy<Value = Vec<u8>> {
+        prop_oneof![
+            4 => proptest::collection::vec(any::<u8>(), SNAPSHOT_LEN),
+            1 => proptest::collection::vec(any::<u8>(), 0..400),
+        ]
     }
 
     /// A controller in an arbitrary state a run could hold, and its snapshot.
-    fn valid() -> impl Strategy<Value = (u32, ControllerSnapshot)> {
+    fn valid() -> impl Strategy<Value = (u32, Vec<u8>)> {
         (
             1u32..=300,
             any::<u64>(),
@@ -273,14 +249,14 @@ mod fuzz {
             (-30.0..30.0f64, -30.0..30.0f64, any::<u64>()),
         )
             .prop_map(|(id, seed, (state, chain_id, flags), counters, wheels)| {
-                let mut c = Controller::new(id, &params(), seed);
+                let mut c = ChainController::new(id, &params(), seed);
                 c.state = State::from_code(state).unwrap_or(State::ExitNest);
                 c.chain_id = chain_id;
                 [c.stopped, c.spot_flag, c.in_chain] = flags;
                 (c.half_turn, c.no_stop_steps, c.steps, c.target_beacon) = counters;
                 c.wheels = (wheels.0, wheels.1);
                 c.rng.set_word_pos(u128::from(wheels.2));
-                (id, encode(&c))
+                (id, encode(&c).to_vec())
             })
     }
 
@@ -292,9 +268,9 @@ mod fuzz {
             let _ = decode(id, &params(), &s);
             // The same bytes claiming to be robot `id`'s, so that the later checks are reached.
             let mut own = s;
-            own.bytes[0..4].copy_from_slice(&id.to_le_bytes());
-            own.len = SNAPSHOT_LEN as u32;
-            own.format = SNAPSHOT_FORMAT;
+            own.resize(SNAPSHOT_LEN, 0);
+            own[0..4].copy_from_slice(&id.to_le_bytes());
+            own[FORMAT_AT..FORMAT_AT + 4].copy_from_slice(&SNAPSHOT_FORMAT.to_le_bytes());
             accepted_round_trips(id, &own);
         }
 
@@ -308,13 +284,13 @@ mod fuzz {
         /// A valid snapshot with bytes changed: refused, or accepted as exactly those bytes.
         #[test]
         fn altered_snapshots_are_refused_or_exact((id, s) in valid(),
-                                                  edits in proptest::collection::vec((0..SNAPSHOT_BYTES, 1u8..), 1..4),
-                                                  len in prop_oneof![Just(SNAPSHOT_LEN as u32), any::<u32>()]) {
+                                                  edits in proptest::collection::vec((0..SNAPSHOT_LEN, 1u8..), 1..4),
+                                                  len in prop_oneof![3 => Just(SNAPSHOT_LEN), 1 => 0..400usize]) {
             let mut s = s;
             for (at, x) in edits {
-                s.bytes[at] ^= x;
+                s[at] ^= x;
             }
-            s.len = len;
+            s.resize(len, 0);
             let _ = decode(id, &params(), &s);
             accepted_round_trips(id, &s);
         }
