@@ -4,7 +4,8 @@
 
 use std::process::ExitCode;
 
-use clap::{Parser, ValueEnum};
+use clap::Parser;
+use protocol::agent::ControllerKind;
 use robot_agent::agent::{self, AgentArgs};
 use robot_agent::{ChainController, NullController};
 
@@ -20,14 +21,6 @@ struct Args {
     /// What answers the frames: `null` does nothing (the IPC floor of `launch bench`).
     #[arg(long, value_enum, default_value_t = ControllerKind::Chain)]
     controller: ControllerKind,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-enum ControllerKind {
-    /// The chain-formation controller (SPEC section 4).
-    Chain,
-    /// Answers every frame with stopped wheels and a silent message.
-    Null,
 }
 
 fn main() -> ExitCode {

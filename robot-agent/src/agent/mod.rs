@@ -63,7 +63,8 @@ use crate::{Controller, ControllerError};
 /// its own flags.
 pub use clap;
 pub use misbehave::Misbehave;
-pub use run::{AgentArgs, Resume, Scheduling, boxed, run, run_with, try_run_with};
+pub use protocol::agent::Scheduling;
+pub use run::{AgentArgs, Resume, boxed, run, run_with, try_run_with};
 
 /// How long an agent sleeps before it checks that the world still lives.
 pub const IDLE_CHECK: Duration = Duration::from_millis(200);
@@ -265,7 +266,7 @@ impl Agent {
                     .write_snapshot(index, tick, &snapshot)
                     .map_err(AgentError::Setup)?;
                 if let Some(m) = misbehave {
-                    m.apply(self.robot, &mut command);
+                    misbehave::apply(m, self.robot, &mut command);
                 }
                 let published = monotonic_ns();
                 command.timing.frame_received_ns = frame_received_ns;

@@ -6,7 +6,8 @@ use std::path::Path;
 use std::process::ExitCode;
 use std::time::Duration;
 
-use clap::{Args, CommandFactory, FromArgMatches, Parser, ValueEnum};
+use clap::{Args, CommandFactory, FromArgMatches, Parser};
+use protocol::agent::Scheduling;
 
 use super::{Agent, AgentError, AgentOptions, Ending, Misbehave};
 use crate::{Controller, ControllerError, Setup};
@@ -38,14 +39,6 @@ pub struct AgentArgs {
     /// Announce another protocol version at join (for the refusal test).
     #[arg(long, hide = true, default_value_t = protocol::PROTOCOL_VERSION)]
     pub protocol_version: u32,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum Scheduling {
-    /// SCHED_BATCH: runs as much as before, but a wake-up never preempts a running process.
-    Batch,
-    /// SCHED_OTHER, the default class.
-    Normal,
 }
 
 /// The agent flags alone, as the whole command line.
