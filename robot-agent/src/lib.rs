@@ -6,6 +6,7 @@
 //! shell that feeds it frames from shared memory.
 
 pub mod controller;
+pub mod lua;
 
 pub use controller::{
     CONTROLLER_STREAM_BASE, Controller, Position, SNAPSHOT_FORMAT, SNAPSHOT_LEN, SnapshotError,

@@ -1,0 +1,536 @@
+//! ARGoS Lua controllers: runs a foot-bot controller script written for ARGoS 3 (Lua 5.3) on
+//! this simulator's sensor frames, one Lua state per robot.
+//!
+//! # What the script sees
+//!
+//! The global `robot` table of ARGoS's Lua controller, with ARGoS's names, types, units and
+//! 1-based tables (the layout follows ARGoS's `lua_controller.cpp` and the foot-bot device
+//! wrappers):
+//!
+//! - `robot.id`: the entity id, a string: the configured prefix followed by the robot's number
+//!   (`rescuer1`).
+//! - `robot.proximity[1..24]`: `{angle, value}`; written in place every tick.
+//! - `robot.motor_ground[1..4]`: `{offset, value}`; `offset` is `{x, y}` in cm, the foot-bot's
+//!   (6.3, 1.16), (-6.3, 1.16), (-6.3, -1.16), (6.3, -1.16) (ARGoS gives a vector userdata with
+//!   the same `.x` and `.y`); `value` written in place every tick.
+//! - `robot.distance_scanner`: `enable()`, `disable()`, `set_rpm(n)`, `set_angle(a)`, and
+//!   `short_range` / `long_range`, new tables every tick (as ARGoS makes them) of
+//!   `{angle, distance}`, distance in cm, -1 too close, -2 nothing.
+//! - `robot.range_and_bearing[i]`: one new table per message heard every tick, as ARGoS makes
+//!   them: `{range (cm), horizontal_bearing, vertical_bearing (0 in this 2D world), data}`, `data`
+//!   a 1-based table of 10 bytes as Lua floats; entries past the new count are set to nil.
+//!   `set_data(table)` (exactly 10 numbers), `set_data(i, value)`, `clear_data()`.
+//! - `robot.wheels.set_velocity(left, right)`, cm/s.
+//! - `robot.leds.set_single_color(i, color)` / `(i, r, g, b)` and `set_all_colors(color)` /
+//!   `(r, g, b)`, with ARGoS's colour names and `"r,g,b[,a]"` strings; i in 1..13.
+//! - `robot.random`: `uniform()`, `uniform(max)`, `uniform(min, max)`, `uniform_int(max)`,
+//!   `uniform_int(min, max)` (a float in [min, max), as ARGoS returns it), `bernoulli([p])` (a
+//!   boolean; p defaults to 0.5), `gaussian(stddev [, mean])`, `exponential(mean)`,
+//!   `poisson(mean)` (an integer), with ARGoS's formulas on this engine's generator.
+//! - `robot.params`: the scenario's parameters, every value a string as ARGoS gives the XML
+//!   attributes of `<params>` (`script` included).
+//! - `log(...)` and `logerr(...)`: one line each, on the tracing target `lua` (`log` at debug,
+//!   `logerr` at info level, so that fifty robots do not flood a terminal;
+//!   `RUST_LOG=lua=debug` shows both). `print` is `log`.
+//!
+//! `init` runs once after the script has loaded, `step` every tick after the readings are
+//! written, `reset` and `destroy` when the runner calls [`LuaController::reset`] and
+//! [`LuaController::destroy`] (a script without them gets a no-op). Whatever the script leaves
+//! in `robot.in_chain` after a step is the robot's "in chain" flag (a number other than 0, as the
+//! study's loop functions read it).
+//!
+//! # The sandbox
+//!
+//! Lua 5.3 with its base, `string`, `table`, `math`, `utf8`, `coroutine` and `package`
+//! libraries, plus what stock Lua 5.3 (built with `LUA_COMPAT_5_2`, as ARGoS links it) adds:
+//! `math.pow`, `math.ldexp`, `math.frexp`, `math.cosh`, `math.sinh`, `math.tanh`, `math.log10`,
+//! `math.atan2`, the `bit32` library and the `__ipairs` metamethod. Besides:
+//!
+//! - `dofile`, `loadfile` and `require` resolve relative paths against the working folder (the
+//!   folder ARGoS was started in; [`LuaConfig::work_dir`]); `require` searches the script's own
+//!   folder first, then the working folder (`?.lua`, `?/init.lua`), as ARGoS sets
+//!   `package.path`. Only source files load (no bytecode, no C modules); `load` takes text only.
+//! - Randomness: `robot.random.*` draws from ChaCha8 stream [`LUA_RANDOM_STREAM_BASE`] + robot
+//!   number of the run seed, `math.random` from stream [`LUA_MATH_STREAM_BASE`] + robot number;
+//!   `math.randomseed(x)` restarts the latter from the run seed and `x`, so a script that seeds
+//!   itself still gives the same run for the same run seed.
+//! - `os` holds only `time()` (whole simulated seconds since the start), `clock()` (simulated
+//!   seconds) and `difftime`; `io` and `debug` are absent except `debug.traceback`.
+//! - Each call into the script (loading, `init`, `step`, `reset`, `destroy`) may execute at
+//!   most [`LUA_INSTRUCTION_BUDGET`] Lua instructions, counted every [`HOOK_INTERVAL`]; a
+//!   script that exceeds it stops with [`LuaError::Budget`] (`pcall` cannot swallow it), and
+//!   since the count is of instructions, the same script stops at the same tick on every
+//!   machine. A single library call that runs long (a pathological `string.find` pattern) is
+//!   not interrupted. A state may hold at most [`LUA_MEMORY_LIMIT`] bytes.
+//!
+//! What stays outside determinism, as in Lua itself and in ARGoS: the order in which
+//! `pairs`/`next` visit string, table or function keys (Lua seeds its string hashes from
+//! addresses), `tostring` of tables and functions, and `collectgarbage("count")`. A script
+//! whose decisions depend on them differs between runs; the study's script does not.
+//!
+//! # Snapshots
+//!
+//! [`LuaController::snapshot`] captures the script's data (everything reachable from the
+//! globals, `package.loaded`, metatables and the upvalues of the functions the script defined
+//! while loading), and the engine's own state (actuator settings, both generators), as bytes;
+//! [`LuaController::restore`] loads the script again (which recreates its functions), then puts
+//! that data back, so the restored controller continues where the captured one stopped. See
+//! [`snapshot`] for what it cannot capture.
+
+mod random;
+mod robot;
+mod sandbox;
+pub mod snapshot;
+
+#[cfg(test)]
+mod tests;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use mlua::{HookTriggers, Lua, LuaOptions, StdLib, Value, VmState};
+use protocol::{Command, SensorFrame};
+
+pub use robot::{Actuators, FOOTBOT_LEDS, Rgb, ScannerDrive, ScannerSetting};
+pub use snapshot::{LUA_SNAPSHOT_FORMAT, LUA_SNAPSHOT_MAX_BYTES};
+
+/// `robot.random` of robot i draws from ChaCha8 stream `LUA_RANDOM_STREAM_BASE + i` of the run
+/// seed: clear of the Rust controller's streams (`CONTROLLER_STREAM_BASE` = 2^32) and of small
+/// stream numbers.
+pub const LUA_RANDOM_STREAM_BASE: u64 = 2 << 32;
+/// `math.random` of robot i draws from ChaCha8 stream `LUA_MATH_STREAM_BASE + i`.
+pub const LUA_MATH_STREAM_BASE: u64 = 3 << 32;
+/// Lua instructions one call into the script may execute (about a tenth of a second to a
+/// second on a current core); the study's `step` needs a few thousand.
+pub const LUA_INSTRUCTION_BUDGET: u64 = 50_000_000;
+/// Instructions between two looks at the budget.
+pub const HOOK_INTERVAL: u32 = 10_000;
+/// Bytes one robot's Lua state may allocate.
+pub const LUA_MEMORY_LIMIT: usize = 256 << 20;
+/// The entity id prefix ARGoS experiments conventionally give foot-bots when none is set.
+pub const DEFAULT_ID_PREFIX: &str = "fb";
+
+/// Everything a Lua controller is made from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LuaConfig {
+    /// The controller script.
+    pub script: PathBuf,
+    /// The folder relative paths in `dofile`, `loadfile` and `require` resolve against: the
+    /// folder ARGoS was started in (for the study, the folder of `landmarks.argos`).
+    pub work_dir: PathBuf,
+    /// The robot's number (1-based in the scenarios).
+    pub robot_id: u32,
+    /// `robot.id` is this prefix followed by the robot's number.
+    pub id_prefix: String,
+    /// `robot.params`, as strings; `script` is added when absent.
+    pub params: BTreeMap<String, String>,
+    /// The run seed.
+    pub seed: u64,
+    /// Ticks per simulated second, for `os.time` and `os.clock`.
+    pub tick_rate: f64,
+}
+
+impl LuaConfig {
+    /// A configuration with the defaults: the working folder is the script's folder, no
+    /// parameters, 10 ticks per second.
+    pub fn new(script: impl Into<PathBuf>, robot_id: u32, seed: u64) -> LuaConfig {
+        let script = script.into();
+        let work_dir = script
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| PathBuf::from("."));
+        LuaConfig {
+            script,
+            work_dir,
+            robot_id,
+            id_prefix: DEFAULT_ID_PREFIX.to_string(),
+            params: BTreeMap::new(),
+            seed,
+            tick_rate: 10.0,
+        }
+    }
+
+    /// `robot.id`.
+    pub fn entity_id(&self) -> String {
+        format!("{}{}", self.id_prefix, self.robot_id)
+    }
+}
+
+/// Which call into the script failed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Phase {
+    Load,
+    Init,
+    Step,
+    Reset,
+    Destroy,
+}
+
+impl std::fmt::Display for Phase {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Phase::Load => "loading",
+            Phase::Init => "init",
+            Phase::Step => "step",
+            Phase::Reset => "reset",
+            Phase::Destroy => "destroy",
+        })
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum LuaError {
+    #[error("Lua script {path}: {problem}")]
+    Script { path: String, problem: String },
+    /// The message starts with `file:line:`.
+    #[error("Lua syntax error: {message}")]
+    Syntax { message: String },
+    /// `message` carries Lua's message and its stack traceback.
+    #[error("robot {robot}: Lua error in {phase} (tick {tick}): {message}")]
+    Runtime {
+        robot: u32,
+        phase: Phase,
+        tick: u64,
+        message: String,
+    },
+    #[error(
+        "robot {robot}: Lua {phase} (tick {tick}) ran more than LUA_INSTRUCTION_BUDGET ({budget}) instructions, stopped: {traceback}"
+    )]
+    Budget {
+        robot: u32,
+        phase: Phase,
+        tick: u64,
+        budget: u64,
+        traceback: String,
+    },
+    #[error(
+        "robot {robot}: Lua {phase} (tick {tick}) needed more than LUA_MEMORY_LIMIT ({limit} bytes)"
+    )]
+    Memory {
+        robot: u32,
+        phase: Phase,
+        tick: u64,
+        limit: usize,
+    },
+    /// State a snapshot cannot hold; `path` names where it is (`sensed[3].co`).
+    #[error("Lua snapshot: {path} holds {what}, which a snapshot cannot capture ({why})")]
+    Unsnapshottable {
+        path: String,
+        what: String,
+        why: &'static str,
+    },
+    #[error("Lua snapshot of {len} bytes is larger than LUA_SNAPSHOT_MAX_BYTES ({max})")]
+    SnapshotTooLarge { len: usize, max: usize },
+    #[error("Lua snapshot is malformed: {0}")]
+    Malformed(String),
+    #[error("Lua engine: {0}")]
+    Engine(String),
+}
+
+/// The engine's counters, kept in the Lua state's app data so that callbacks reach them.
+struct Budget {
+    used: u64,
+    exhausted: bool,
+}
+
+/// The tick and robot that `log`, `os.clock` and errors refer to.
+#[derive(Clone, Copy)]
+pub(crate) struct Clock {
+    pub robot: u32,
+    pub tick: u64,
+    pub tick_rate: f64,
+}
+
+/// One robot's ARGoS Lua controller.
+pub struct LuaController {
+    lua: Lua,
+    robot_id: u32,
+    known: snapshot::Known,
+    tick: u64,
+}
+
+impl std::fmt::Debug for LuaController {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LuaController")
+            .field("robot_id", &self.robot_id)
+            .field("tick", &self.tick)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Loads the script as a controller would (its files, its requires, `init`) and drops it: for
+/// a launcher to refuse a broken script before the run starts.
+pub fn check(cfg: &LuaConfig) -> Result<(), LuaError> {
+    LuaController::new(cfg).map(drop)
+}
+
+impl LuaController {
+    /// A new state, the `robot` table, the script loaded and its `init` run.
+    pub fn new(cfg: &LuaConfig) -> Result<LuaController, LuaError> {
+        let mut c = LuaController::load(cfg)?;
+        c.call(Phase::Init, "init", true)?;
+        Ok(c)
+    }
+
+    /// Everything but `init`: a state with the script's functions defined, the starting point
+    /// of both [`Self::new`] and [`Self::restore`].
+    fn load(cfg: &LuaConfig) -> Result<LuaController, LuaError> {
+        let engine = |e: mlua::Error| LuaError::Engine(e.to_string());
+        let lua = Lua::new_with(
+            StdLib::COROUTINE
+                | StdLib::TABLE
+                | StdLib::STRING
+                | StdLib::UTF8
+                | StdLib::MATH
+                | StdLib::PACKAGE
+                | StdLib::OS,
+            LuaOptions::default(),
+        )
+        .map_err(engine)?;
+        lua.set_memory_limit(LUA_MEMORY_LIMIT).map_err(engine)?;
+        lua.set_app_data(Budget {
+            used: 0,
+            exhausted: false,
+        });
+        lua.set_app_data(Clock {
+            robot: cfg.robot_id,
+            tick: 0,
+            tick_rate: cfg.tick_rate,
+        });
+        // The global hook, unlike a thread's, also runs in coroutines the script creates.
+        lua.set_global_hook(
+            HookTriggers::new().every_nth_instruction(HOOK_INTERVAL),
+            |lua, _| {
+                let mut b = lua
+                    .app_data_mut::<Budget>()
+                    .expect("the budget is set at creation");
+                b.used += u64::from(HOOK_INTERVAL);
+                if b.used > LUA_INSTRUCTION_BUDGET || b.exhausted {
+                    b.exhausted = true;
+                    return Err(mlua::Error::runtime(budget_message()));
+                }
+                Ok(VmState::Continue)
+            },
+        )
+        .map_err(engine)?;
+        sandbox::install(&lua, cfg).map_err(engine)?;
+        random::install(&lua, cfg).map_err(engine)?;
+        robot::install(&lua, cfg).map_err(engine)?;
+
+        let mut c = LuaController {
+            lua,
+            robot_id: cfg.robot_id,
+            known: snapshot::Known::default(),
+            tick: 0,
+        };
+        let chunk = sandbox::load_file(&c.lua, &cfg.script, None).map_err(|e| match e {
+            sandbox::LoadError::Io(problem) => LuaError::Script {
+                path: cfg.script.display().to_string(),
+                problem,
+            },
+            sandbox::LoadError::Lua(e) => c.classify(Phase::Load, e),
+        })?;
+        c.run(Phase::Load, || chunk.call::<()>(()))?;
+        for name in ["init", "step"] {
+            if !matches!(c.lua.globals().raw_get(name), Ok(Value::Function(_))) {
+                return Err(LuaError::Script {
+                    path: cfg.script.display().to_string(),
+                    problem: format!("defines no function `{name}` (ARGoS calls it)"),
+                });
+            }
+        }
+        c.known = snapshot::Known::collect(&c.lua).map_err(engine)?;
+        Ok(c)
+    }
+
+    /// Writes `frame` into the `robot` table, runs `step`, and writes every field of `out`:
+    /// tick, robot id, wheels, message, state, in_chain (the snapshot length is set to 0; see
+    /// [`Self::snapshot`]). Timing fields are left alone.
+    ///
+    /// `state` is `robot.state` when that is an integer in 0..=255, or `robot.state.encoding`
+    /// when `robot.state` is a table holding one (the study's script keeps its state so), else
+    /// 0. An error leaves `out` untouched; the runner fails the robot at this tick.
+    pub fn step(&mut self, frame: &SensorFrame, out: &mut Command) -> Result<(), LuaError> {
+        self.tick = frame.tick;
+        self.set_clock();
+        let lua = self.lua.clone();
+        self.run(Phase::Step, || robot::write_readings(&lua, frame))?;
+        self.call(Phase::Step, "step", true)?;
+        let (state, in_chain) = robot::read_flags(&self.lua);
+        let act = self.actuators();
+        out.tick = frame.tick;
+        out.robot_id = self.robot_id;
+        out.state = state;
+        out.in_chain = u8::from(in_chain);
+        out._reserved = [0; 2];
+        out.left_cm_s = act.wheels.0;
+        out.right_cm_s = act.wheels.1;
+        out.rab_payload = act.rab_data;
+        out._reserved2 = [0; 6];
+        out.snapshot.len = 0;
+        Ok(())
+    }
+
+    /// Runs the script's `reset`, as ARGoS does when an experiment is reset.
+    pub fn reset(&mut self) -> Result<(), LuaError> {
+        self.call(Phase::Reset, "reset", false)
+    }
+
+    /// Runs the script's `destroy`, as ARGoS does when the robot is removed.
+    pub fn destroy(&mut self) -> Result<(), LuaError> {
+        self.call(Phase::Destroy, "destroy", false)
+    }
+
+    /// The actuator settings the script has made so far (they persist between ticks, as ARGoS
+    /// actuators do). Wheels and message travel in [`Command`]; the LEDs and the distance
+    /// scanner's settings have no field in it yet, so a runner reads them here.
+    pub fn actuators(&self) -> Actuators {
+        *self
+            .lua
+            .app_data_ref::<Actuators>()
+            .expect("actuators are set at creation")
+    }
+
+    pub fn robot_id(&self) -> u32 {
+        self.robot_id
+    }
+
+    /// The tick of the last step (0 before the first).
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+
+    /// The script's data and the engine's state, at most [`LUA_SNAPSHOT_MAX_BYTES`] bytes.
+    pub fn snapshot(&self) -> Result<Vec<u8>, LuaError> {
+        snapshot::encode(self)
+    }
+
+    /// A controller that continues exactly where the one that wrote `bytes` stopped: the
+    /// script is loaded again (not initialised), then its data put back. `cfg` must be the
+    /// configuration the snapshot's controller was made with.
+    pub fn restore(cfg: &LuaConfig, bytes: &[u8]) -> Result<LuaController, LuaError> {
+        let mut c = LuaController::load(cfg)?;
+        snapshot::decode(&mut c, bytes)?;
+        c.set_clock();
+        Ok(c)
+    }
+
+    fn set_clock(&self) {
+        if let Some(mut clock) = self.lua.app_data_mut::<Clock>() {
+            clock.tick = self.tick;
+        }
+    }
+
+    /// Calls the global function `name`; a missing one is an error when `required`.
+    fn call(&mut self, phase: Phase, name: &str, required: bool) -> Result<(), LuaError> {
+        let f = match self.lua.globals().get::<Value>(name) {
+            Ok(Value::Function(f)) => f,
+            Ok(Value::Nil) if !required => return Ok(()),
+            Ok(other) => {
+                return Err(LuaError::Runtime {
+                    robot: self.robot_id,
+                    phase,
+                    tick: self.tick,
+                    message: format!(
+                        "the global `{name}` is a {}, not a function",
+                        other.type_name()
+                    ),
+                });
+            }
+            Err(e) => return Err(self.classify(phase, e)),
+        };
+        self.run(phase, || f.call::<()>(()))
+    }
+
+    /// Runs `body` with a fresh instruction budget and turns its failure into a [`LuaError`].
+    fn run<T>(&self, phase: Phase, body: impl FnOnce() -> mlua::Result<T>) -> Result<T, LuaError> {
+        if let Some(mut b) = self.lua.app_data_mut::<Budget>() {
+            b.used = 0;
+            b.exhausted = false;
+        }
+        let result = body();
+        let exhausted = self
+            .lua
+            .app_data_ref::<Budget>()
+            .is_some_and(|b| b.exhausted);
+        match result {
+            Ok(v) if !exhausted => Ok(v),
+            Ok(_) => Err(LuaError::Budget {
+                robot: self.robot_id,
+                phase,
+                tick: self.tick,
+                budget: LUA_INSTRUCTION_BUDGET,
+                traceback: String::new(),
+            }),
+            Err(e) if exhausted => Err(LuaError::Budget {
+                robot: self.robot_id,
+                phase,
+                tick: self.tick,
+                budget: LUA_INSTRUCTION_BUDGET,
+                traceback: traceback_of(&e),
+            }),
+            Err(e) => Err(self.classify(phase, e)),
+        }
+    }
+
+    fn classify(&self, phase: Phase, e: mlua::Error) -> LuaError {
+        match root_cause(&e) {
+            mlua::Error::SyntaxError { message, .. } => LuaError::Syntax {
+                message: message.clone(),
+            },
+            mlua::Error::MemoryError(_) => LuaError::Memory {
+                robot: self.robot_id,
+                phase,
+                tick: self.tick,
+                limit: LUA_MEMORY_LIMIT,
+            },
+            _ => LuaError::Runtime {
+                robot: self.robot_id,
+                phase,
+                tick: self.tick,
+                message: e.to_string().trim_end().to_string(),
+            },
+        }
+    }
+
+    pub(crate) fn lua(&self) -> &Lua {
+        &self.lua
+    }
+}
+
+fn budget_message() -> String {
+    format!("instruction budget exhausted (LUA_INSTRUCTION_BUDGET = {LUA_INSTRUCTION_BUDGET})")
+}
+
+fn root_cause(e: &mlua::Error) -> &mlua::Error {
+    match e {
+        mlua::Error::CallbackError { cause, .. } => root_cause(cause),
+        mlua::Error::WithContext { cause, .. } => root_cause(cause),
+        other => other,
+    }
+}
+
+/// The stack traceback part of an error's text.
+fn traceback_of(e: &mlua::Error) -> String {
+    let text = e.to_string();
+    match text.find("stack traceback:") {
+        Some(at) => text[at..].trim_end().to_string(),
+        None => text.trim_end().to_string(),
+    }
+}
+
+/// Calls `f` as the script's `pcall` does, but lets an exhausted budget through: a script
+/// cannot catch the error that stops it.
+pub(crate) fn budget_exhausted(lua: &Lua) -> bool {
+    lua.app_data_ref::<Budget>().is_some_and(|b| b.exhausted)
+}
+
+pub(crate) fn budget_error() -> mlua::Error {
+    mlua::Error::runtime(budget_message())
+}
+
+/// The current clock, for callbacks.
+pub(crate) fn clock(lua: &Lua) -> Clock {
+    *lua.app_data_ref::<Clock>()
+        .expect("the clock is set at creation")
+}

@@ -1,0 +1,553 @@
+//! The Lua environment around the `robot` table: what stock Lua 5.3 with `LUA_COMPAT_5_2`
+//! provides beyond the vendored build, file loading relative to the working folder, the
+//! deterministic `os`, logging, and the guards that keep the instruction budget uncatchable.
+
+use std::path::{Path, PathBuf};
+
+use mlua::chunk::ChunkMode;
+use mlua::{Function, Lua, MultiValue, Table, Value, Variadic};
+
+use super::{LuaConfig, budget_error, budget_exhausted, clock};
+
+pub(super) enum LoadError {
+    /// The file cannot be read: the reason.
+    Io(String),
+    Lua(mlua::Error),
+}
+
+/// Loads a Lua source file as `luaL_loadfile` does (a first line starting with `#` and a UTF-8
+/// byte order mark are skipped), named `@path` so that messages read `path:line:`. Bytecode is
+/// refused: a crafted chunk can crash the interpreter.
+pub(super) fn load_file(lua: &Lua, path: &Path, env: Option<Table>) -> Result<Function, LoadError> {
+    let mut bytes = std::fs::read(path).map_err(|e| LoadError::Io(format!("cannot read: {e}")))?;
+    if bytes.starts_with(b"\xEF\xBB\xBF") {
+        bytes.drain(..3);
+    }
+    if bytes.first() == Some(&b'#') {
+        // Keep the newline so that line numbers stay right.
+        let end = bytes
+            .iter()
+            .position(|&b| b == b'\n')
+            .unwrap_or(bytes.len());
+        bytes.drain(..end);
+    }
+    let mut chunk = lua
+        .load(bytes)
+        .set_name(format!("@{}", path.display()))
+        .set_mode(ChunkMode::Text);
+    if let Some(env) = env {
+        chunk = chunk.set_environment(env);
+    }
+    chunk.into_function().map_err(LoadError::Lua)
+}
+
+fn resolve(work_dir: &Path, name: &str) -> PathBuf {
+    let p = Path::new(name);
+    if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        work_dir.join(p)
+    }
+}
+
+pub(super) fn install(lua: &Lua, cfg: &LuaConfig) -> mlua::Result<()> {
+    let g = lua.globals();
+    install_math(lua, &g)?;
+    super::sandbox::bit32::install(lua, &g)?;
+    install_files(lua, &g, cfg)?;
+    install_os(lua, &g)?;
+    install_log(lua, &g)?;
+    install_guards(lua, &g)?;
+    Ok(())
+}
+
+fn number(v: &Value, fname: &str, pos: usize) -> mlua::Result<f64> {
+    match v {
+        Value::Integer(i) => Ok(*i as f64),
+        Value::Number(n) => Ok(*n),
+        other => Err(mlua::Error::runtime(format!(
+            "bad argument #{pos} to '{fname}' (number expected, got {})",
+            other.type_name()
+        ))),
+    }
+}
+
+/// `math.pow`, `ldexp`, `frexp`, `cosh`, `sinh`, `tanh`, `log10`, `atan2` as `lmathlib.c`
+/// defines them under `LUA_COMPAT_MATHLIB`: the C library's functions on doubles.
+fn install_math(lua: &Lua, g: &Table) -> mlua::Result<()> {
+    let math: Table = g.get("math")?;
+    let unary = |name: &'static str, f: fn(f64) -> f64| -> mlua::Result<()> {
+        math.raw_set(
+            name,
+            lua.create_function(move |_, x: Value| number(&x, name, 1).map(f))?,
+        )
+    };
+    unary("cosh", f64::cosh)?;
+    unary("sinh", f64::sinh)?;
+    unary("tanh", f64::tanh)?;
+    unary("log10", f64::log10)?;
+    math.raw_set(
+        "pow",
+        lua.create_function(|_, (x, y): (Value, Value)| {
+            Ok(number(&x, "pow", 1)?.powf(number(&y, "pow", 2)?))
+        })?,
+    )?;
+    math.raw_set(
+        "frexp",
+        lua.create_function(|_, x: Value| {
+            let (m, e) = libm::frexp(number(&x, "frexp", 1)?);
+            Ok((m, i64::from(e)))
+        })?,
+    )?;
+    math.raw_set(
+        "ldexp",
+        lua.create_function(|_, (x, e): (Value, Value)| {
+            let x = number(&x, "ldexp", 1)?;
+            let e = match e {
+                Value::Integer(i) => i,
+                Value::Number(n) if n.fract() == 0.0 && n.abs() < 9.2e18 => n as i64,
+                Value::Number(_) => {
+                    return Err(mlua::Error::runtime(
+                        "bad argument #2 to 'ldexp' (number has no integer representation)",
+                    ));
+                }
+                other => {
+                    return Err(mlua::Error::runtime(format!(
+                        "bad argument #2 to 'ldexp' (number expected, got {})",
+                        other.type_name()
+                    )));
+                }
+            };
+            // lmathlib casts the exponent to a C int.
+            Ok(libm::ldexp(x, e as i32))
+        })?,
+    )?;
+    // lmathlib registers `atan2` as the same C function as `atan`.
+    let atan: Value = math.raw_get("atan")?;
+    math.raw_set("atan2", atan)?;
+    Ok(())
+}
+
+/// `dofile`, `loadfile`, text-only `load`, and `require` through the script's folder and the
+/// working folder (Lua files only).
+fn install_files(lua: &Lua, g: &Table, cfg: &LuaConfig) -> mlua::Result<()> {
+    let work_dir = cfg.work_dir.clone();
+    let lua_error = |e: LoadError| match e {
+        LoadError::Io(why) => mlua::Error::runtime(why),
+        LoadError::Lua(e) => e,
+    };
+
+    let wd = work_dir.clone();
+    g.raw_set(
+        "dofile",
+        lua.create_function(move |lua, name: Option<String>| {
+            let name = name.ok_or_else(|| {
+                mlua::Error::runtime("dofile: reading standard input is not available")
+            })?;
+            let path = resolve(&wd, &name);
+            let f = load_file(lua, &path, None).map_err(|e| match e {
+                LoadError::Io(why) => mlua::Error::runtime(format!("cannot open {name}: {why}")),
+                LoadError::Lua(e) => e,
+            })?;
+            f.call::<MultiValue>(())
+        })?,
+    )?;
+
+    let wd = work_dir.clone();
+    g.raw_set(
+        "loadfile",
+        lua.create_function(move |lua, args: Variadic<Value>| {
+            let name = match args.first() {
+                Some(Value::String(s)) => s.to_str()?.to_string(),
+                _ => {
+                    return Err(mlua::Error::runtime(
+                        "loadfile: a file name is needed (standard input is not available)",
+                    ));
+                }
+            };
+            let env = match args.get(2) {
+                Some(Value::Table(t)) => Some(t.clone()),
+                _ => None,
+            };
+            match load_file(lua, &resolve(&wd, &name), env) {
+                Ok(f) => Ok((Value::Function(f), Value::Nil)),
+                Err(e) => {
+                    let msg = match e {
+                        LoadError::Io(why) => format!("cannot open {name}: {why}"),
+                        LoadError::Lua(e) => e.to_string(),
+                    };
+                    Ok((Value::Nil, Value::String(lua.create_string(msg)?)))
+                }
+            }
+        })?,
+    )?;
+
+    let load: Function = g.raw_get("load")?;
+    g.raw_set(
+        "load",
+        lua.create_function(move |lua, args: Variadic<Value>| {
+            let mut args: Vec<Value> = args.into_iter().collect();
+            if args.len() < 2 {
+                args.resize(2, Value::Nil);
+            }
+            let text = Value::String(lua.create_string("t")?);
+            if args.len() < 3 {
+                args.push(text);
+            } else {
+                args[2] = text;
+            }
+            load.call::<MultiValue>(MultiValue::from_iter(args))
+        })?,
+    )?;
+
+    // package.path as ARGoS sets it (the script's folder first), with the default `./?.lua`
+    // entries made relative to the working folder.
+    let script_dir = match cfg.script.parent() {
+        Some(p) if !p.as_os_str().is_empty() => resolve(&work_dir, &p.display().to_string()),
+        _ => work_dir.clone(),
+    };
+    let templates: Vec<String> = [&script_dir, &work_dir]
+        .iter()
+        .flat_map(|d| {
+            [
+                d.join("?.lua").display().to_string(),
+                d.join("?").join("init.lua").display().to_string(),
+            ]
+        })
+        .collect();
+    let package: Table = g.raw_get("package")?;
+    package.raw_set("path", templates.join(";"))?;
+    package.raw_set("cpath", "")?;
+    package.raw_set("loadlib", Value::Nil)?;
+    let searchers: Table = package.raw_get("searchers")?;
+    let preload: Value = searchers.raw_get(1)?;
+    let searcher = lua.create_function(move |lua, name: String| {
+        let file = name.replace('.', "/");
+        let mut tried = String::new();
+        for t in &templates {
+            let path = PathBuf::from(t.replace('?', &file));
+            if path.is_file() {
+                let f = load_file(lua, &path, None).map_err(lua_error)?;
+                return Ok((
+                    Value::Function(f),
+                    Value::String(lua.create_string(path.display().to_string())?),
+                ));
+            }
+            tried.push_str(&format!("\n\tno file '{}'", path.display()));
+        }
+        Ok((Value::String(lua.create_string(tried)?), Value::Nil))
+    })?;
+    let list = lua.create_table()?;
+    list.raw_set(1, preload)?;
+    list.raw_set(2, searcher)?;
+    package.raw_set("searchers", list)?;
+    Ok(())
+}
+
+/// `os` with simulated time only.
+fn install_os(lua: &Lua, g: &Table) -> mlua::Result<()> {
+    let os = lua.create_table()?;
+    os.raw_set(
+        "time",
+        lua.create_function(|lua, t: Value| {
+            if !t.is_nil() {
+                return Err(mlua::Error::runtime(
+                    "os.time with a date table is not available (only simulated time is)",
+                ));
+            }
+            let c = clock(lua);
+            Ok((c.tick as f64 / c.tick_rate).floor() as i64)
+        })?,
+    )?;
+    os.raw_set(
+        "clock",
+        lua.create_function(|lua, ()| {
+            let c = clock(lua);
+            Ok(c.tick as f64 / c.tick_rate)
+        })?,
+    )?;
+    os.raw_set(
+        "difftime",
+        lua.create_function(|_, (a, b): (Value, Option<Value>)| {
+            let b = match b {
+                Some(v) => number(&v, "difftime", 2)?,
+                None => 0.0,
+            };
+            Ok(number(&a, "difftime", 1)? - b)
+        })?,
+    )?;
+    g.raw_set("os", os)?;
+    let debug = lua.create_table()?;
+    debug.raw_set(
+        "traceback",
+        lua.create_function(|lua, args: Variadic<Value>| {
+            match args.first() {
+                Some(Value::String(_)) | Some(Value::Nil) | None => {}
+                Some(other) => return Ok(other.clone()),
+            }
+            let msg = match args.first() {
+                Some(Value::String(s)) => Some(s.to_str()?.to_string()),
+                _ => None,
+            };
+            let level = match args.get(1) {
+                Some(Value::Integer(l)) => (*l).max(0) as usize,
+                _ => 1,
+            };
+            Ok(Value::String(lua.traceback(msg.as_deref(), level)?))
+        })?,
+    )?;
+    g.raw_set("debug", debug)?;
+    g.raw_set("io", Value::Nil)?;
+    Ok(())
+}
+
+/// One line from the arguments, as ARGoS's logger writes them (booleans as 1 or 0, other
+/// values that are not numbers or strings by their type name).
+pub(super) fn log_line(args: &[Value]) -> mlua::Result<String> {
+    let mut line = String::new();
+    for v in args {
+        match v {
+            Value::Boolean(b) => line.push(if *b { '1' } else { '0' }),
+            Value::Integer(_) | Value::Number(_) | Value::String(_) => {
+                line.push_str(&v.to_string()?)
+            }
+            other => line.push_str(other.type_name()),
+        }
+    }
+    Ok(line)
+}
+
+fn install_log(lua: &Lua, g: &Table) -> mlua::Result<()> {
+    let log = lua.create_function(|lua, args: Variadic<Value>| {
+        let c = clock(lua);
+        let line = log_line(&args)?;
+        tracing::debug!(target: "lua", robot = c.robot, tick = c.tick, "{line}");
+        Ok(())
+    })?;
+    g.raw_set("print", log.clone())?;
+    g.raw_set("log", log)?;
+    g.raw_set(
+        "logerr",
+        lua.create_function(|lua, args: Variadic<Value>| {
+            let c = clock(lua);
+            let line = log_line(&args)?;
+            tracing::info!(target: "lua", robot = c.robot, tick = c.tick, "{line}");
+            Ok(())
+        })?,
+    )?;
+    Ok(())
+}
+
+/// `pcall`, `xpcall` and `coroutine.resume` that re-raise an exhausted budget, and `ipairs`
+/// that honours `__ipairs` (`LUA_COMPAT_IPAIRS`). Written in Lua so that a coroutine may still
+/// yield inside a `pcall`.
+fn install_guards(lua: &Lua, g: &Table) -> mlua::Result<()> {
+    let check = lua.create_function(|lua, ()| {
+        if budget_exhausted(lua) {
+            Err(budget_error())
+        } else {
+            Ok(())
+        }
+    })?;
+    lua.load(
+        r#"
+        local check, pcall, xpcall, resume, ipairs, getmetatable, rawget, type =
+            ...
+        local tostring = tostring
+        -- An error raised by the engine's functions arrives as a userdata: give the script
+        -- its message, as ARGoS's C functions give one.
+        local function pass(ok, ...)
+            check()
+            if not ok and type((...)) == "userdata" then return false, tostring((...)) end
+            return ok, ...
+        end
+        _G.pcall = function(...) return pass(pcall(...)) end
+        _G.xpcall = function(...) return pass(xpcall(...)) end
+        coroutine.resume = function(...) return pass(resume(...)) end
+        _G.ipairs = function(t)
+            local mt = getmetatable(t)
+            local h = type(mt) == "table" and rawget(mt, "__ipairs")
+            if h then
+                local f, s, i = h(t)
+                return f, s, i
+            end
+            return ipairs(t)
+        end
+        "#,
+    )
+    .set_name("=chainsim sandbox")
+    .call::<()>((
+        check,
+        g.raw_get::<Value>("pcall")?,
+        g.raw_get::<Value>("xpcall")?,
+        g.raw_get::<Table>("coroutine")?
+            .raw_get::<Value>("resume")?,
+        g.raw_get::<Value>("ipairs")?,
+        // The raw metatable, as luaL_getmetafield reads it (not `__metatable`).
+        lua.create_function(|_, v: Value| {
+            Ok(match v {
+                Value::Table(t) => t.metatable().map(Value::Table).unwrap_or(Value::Nil),
+                _ => Value::Nil,
+            })
+        })?,
+        g.raw_get::<Value>("rawget")?,
+        g.raw_get::<Value>("type")?,
+    ))
+}
+
+pub(super) mod bit32 {
+    //! Lua 5.2's `bit32`, as `lbitlib.c` defines it under `LUA_COMPAT_BITLIB`: numbers are
+    //! taken as integers modulo 2^32 and results are unsigned 32-bit integers.
+
+    use mlua::{Lua, Table, Value, Variadic};
+
+    const BITS: i64 = 32;
+    const ALL: u64 = 0xFFFF_FFFF;
+
+    fn arg(v: Option<&Value>, name: &str, pos: usize) -> mlua::Result<u64> {
+        match v {
+            Some(Value::Integer(i)) => Ok(*i as u64 & ALL),
+            Some(Value::Number(n)) if n.fract() == 0.0 && n.abs() < 9.2e18 => {
+                Ok(*n as i64 as u64 & ALL)
+            }
+            Some(Value::Number(_)) => Err(mlua::Error::runtime(format!(
+                "bad argument #{pos} to '{name}' (number has no integer representation)"
+            ))),
+            Some(other) => Err(mlua::Error::runtime(format!(
+                "bad argument #{pos} to '{name}' (number expected, got {})",
+                other.type_name()
+            ))),
+            None => Err(mlua::Error::runtime(format!(
+                "bad argument #{pos} to '{name}' (number expected, got no value)"
+            ))),
+        }
+    }
+
+    fn int(v: Option<&Value>, name: &str, pos: usize) -> mlua::Result<i64> {
+        match v {
+            Some(Value::Integer(i)) => Ok(*i),
+            Some(Value::Number(n)) if n.fract() == 0.0 && n.abs() < 9.2e18 => Ok(*n as i64),
+            _ => arg(v, name, pos).map(|u| u as i64),
+        }
+    }
+
+    fn fold(args: &[Value], name: &str, init: u64, f: fn(u64, u64) -> u64) -> mlua::Result<u64> {
+        let mut r = init;
+        for (i, v) in args.iter().enumerate() {
+            r = f(r, arg(Some(v), name, i + 1)?);
+        }
+        Ok(r & ALL)
+    }
+
+    fn shift(r: u64, i: i64) -> u64 {
+        if i < 0 {
+            if i <= -BITS { 0 } else { (r >> (-i)) & ALL }
+        } else if i >= BITS {
+            0
+        } else {
+            (r << i) & ALL
+        }
+    }
+
+    fn rotate(r: u64, i: i64) -> u64 {
+        let i = (i & (BITS - 1)) as u32;
+        let r = r as u32;
+        u64::from(r.rotate_left(i))
+    }
+
+    /// lbitlib's `fieldargs`: field and width, checked.
+    fn field(args: &[Value], name: &str, fpos: usize) -> mlua::Result<(u32, u32)> {
+        let f = int(args.get(fpos - 1), name, fpos)?;
+        let w = match args.get(fpos) {
+            None | Some(Value::Nil) => 1,
+            v => int(v, name, fpos + 1)?,
+        };
+        if f < 0 {
+            return Err(mlua::Error::runtime(format!(
+                "bad argument #{fpos} to '{name}' (field cannot be negative)"
+            )));
+        }
+        if w <= 0 {
+            return Err(mlua::Error::runtime(format!(
+                "bad argument #{} to '{name}' (width must be positive)",
+                fpos + 1
+            )));
+        }
+        if f + w > BITS {
+            return Err(mlua::Error::runtime(format!(
+                "trying to access non-existent bits in '{name}'"
+            )));
+        }
+        Ok((f as u32, w as u32))
+    }
+
+    fn mask(w: u32) -> u64 {
+        (ALL >> (BITS as u32 - w)) & ALL
+    }
+
+    fn u(x: u64) -> Value {
+        Value::Integer(x as i64)
+    }
+
+    pub fn install(lua: &Lua, g: &Table) -> mlua::Result<()> {
+        let t = lua.create_table()?;
+        macro_rules! def {
+            ($name:literal, |$args:ident| $body:expr) => {
+                t.raw_set(
+                    $name,
+                    lua.create_function(|_, $args: Variadic<Value>| -> mlua::Result<Value> {
+                        $body
+                    })?,
+                )?;
+            };
+        }
+        def!("band", |a| Ok(u(fold(&a, "band", ALL, |r, x| r & x)?)));
+        def!("bor", |a| Ok(u(fold(&a, "bor", 0, |r, x| r | x)?)));
+        def!("bxor", |a| Ok(u(fold(&a, "bxor", 0, |r, x| r ^ x)?)));
+        def!("btest", |a| Ok(Value::Boolean(
+            fold(&a, "btest", ALL, |r, x| r & x)? != 0
+        )));
+        def!("bnot", |a| Ok(u(!arg(a.first(), "bnot", 1)? & ALL)));
+        def!("lshift", |a| Ok(u(shift(
+            arg(a.first(), "lshift", 1)?,
+            int(a.get(1), "lshift", 2)?
+        ))));
+        def!("rshift", |a| Ok(u(shift(
+            arg(a.first(), "rshift", 1)?,
+            int(a.get(1), "rshift", 2)?.saturating_neg()
+        ))));
+        def!("arshift", |a| {
+            let r = arg(a.first(), "arshift", 1)?;
+            let i = int(a.get(1), "arshift", 2)?;
+            if i < 0 || r & (1 << 31) == 0 {
+                Ok(u(shift(r, i.saturating_neg())))
+            } else if i >= BITS {
+                Ok(u(ALL))
+            } else {
+                Ok(u(((r >> i) | !(ALL >> i)) & ALL))
+            }
+        });
+        def!("lrotate", |a| Ok(u(rotate(
+            arg(a.first(), "lrotate", 1)?,
+            int(a.get(1), "lrotate", 2)?
+        ))));
+        def!("rrotate", |a| Ok(u(rotate(
+            arg(a.first(), "rrotate", 1)?,
+            int(a.get(1), "rrotate", 2)?.wrapping_neg()
+        ))));
+        def!("extract", |a| {
+            let r = arg(a.first(), "extract", 1)?;
+            let (f, w) = field(&a, "extract", 2)?;
+            Ok(u((r >> f) & mask(w)))
+        });
+        def!("replace", |a| {
+            let r = arg(a.first(), "replace", 1)?;
+            let v = arg(a.get(1), "replace", 2)?;
+            let (f, w) = field(&a, "replace", 3)?;
+            let m = mask(w);
+            Ok(u(((r & !(m << f)) | ((v & m) << f)) & ALL))
+        });
+        g.raw_set("bit32", t)?;
+        Ok(())
+    }
+}

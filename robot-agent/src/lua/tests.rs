@@ -1,0 +1,537 @@
+//! Tests of the Lua engine against the scripts in `tests/data/lua/`.
+
+use std::path::PathBuf;
+
+use mlua::{Table, Value};
+use protocol::{Command, RabReading, ScanReading, SensorFrame};
+
+use super::*;
+
+fn script(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../tests/data/lua")
+        .join(name)
+}
+
+fn config(name: &str, robot: u32, seed: u64) -> LuaConfig {
+    let mut cfg = LuaConfig::new(script(name), robot, seed);
+    cfg.id_prefix = "rescuer".to_string();
+    cfg
+}
+
+fn with_param(mut cfg: LuaConfig, key: &str, value: &str) -> LuaConfig {
+    cfg.params.insert(key.to_string(), value.to_string());
+    cfg
+}
+
+/// A frame with something in every field, varying with the tick.
+fn frame(tick: u64, robot: u32) -> SensorFrame {
+    let mut f = SensorFrame::EMPTY;
+    f.tick = tick;
+    f.robot_id = robot;
+    for (i, p) in f.proximity.iter_mut().enumerate() {
+        p.value = ((tick as f64 * 0.37 + i as f64 * 0.11).sin()).abs();
+        p.angle = robot::proximity_angle_for_tests(i);
+    }
+    f.ground = if tick % 7 == 0 {
+        [0.0; 4]
+    } else {
+        [1.0, 0.898, 1.0, 0.898]
+    };
+    f.scanner_short_len = 2;
+    f.scanner_short[0] = ScanReading {
+        angle: -1.0,
+        distance_cm: 12.5,
+    };
+    f.scanner_short[1] = ScanReading {
+        angle: 2.0,
+        distance_cm: -2.0,
+    };
+    f.scanner_long_len = 1;
+    f.scanner_long[0] = ScanReading {
+        angle: 0.5,
+        distance_cm: -1.0,
+    };
+    if tick % 3 != 0 {
+        for k in 0..2u8 {
+            let mut data = [0u8; 10];
+            data[0] = 10 + k;
+            data[9] = 200 + k;
+            f.push_rab(RabReading {
+                range_cm: 40.0 + f64::from(k) + tick as f64,
+                bearing: -0.25 * f64::from(k + 1),
+                data,
+                _reserved: [0; 6],
+            });
+        }
+    }
+    f
+}
+
+fn seen(c: &LuaController) -> Table {
+    c.lua()
+        .globals()
+        .get("seen")
+        .expect("the script keeps `seen`")
+}
+
+fn num(t: &Table, path: &[&str]) -> f64 {
+    let mut t = t.clone();
+    for k in &path[..path.len() - 1] {
+        t = t.get(*k).unwrap();
+    }
+    t.get(path[path.len() - 1]).unwrap()
+}
+
+fn run(c: &mut LuaController, ticks: std::ops::RangeInclusive<u64>) -> Vec<Command> {
+    ticks
+        .map(|t| {
+            let mut out = Command::idle(c.robot_id());
+            c.step(&frame(t, c.robot_id()), &mut out).unwrap();
+            out
+        })
+        .collect()
+}
+
+#[test]
+fn the_script_sees_argos_names_types_and_units() {
+    let cfg = with_param(config("api.lua", 3, 1), "gain", "2.5");
+    let mut c = LuaController::new(&cfg).unwrap();
+    let s = seen(&c);
+    assert_eq!(s.get::<String>("id").unwrap(), "rescuer3");
+    assert_eq!(s.get::<String>("id_type").unwrap(), "string");
+    assert_eq!(s.get::<String>("params_gain").unwrap(), "2.5");
+    assert_eq!(
+        s.get::<String>("params_script").unwrap(),
+        cfg.script.display().to_string()
+    );
+    assert_eq!(num(&s, &["n_proximity"]), 24.0);
+    assert_eq!(num(&s, &["n_ground"]), 4.0);
+    let o1: Table = s.get("offset1").unwrap();
+    assert_eq!(
+        (o1.get::<f64>(1).unwrap(), o1.get::<f64>(2).unwrap()),
+        (6.3, 1.16)
+    );
+    let o3: Table = s.get("offset3").unwrap();
+    assert_eq!(
+        (o3.get::<f64>(1).unwrap(), o3.get::<f64>(2).unwrap()),
+        (-6.3, -1.16)
+    );
+    assert!((num(&s, &["prox1_angle"]) - 7.5f64.to_radians()).abs() < 1e-12);
+    assert!((num(&s, &["prox24_angle"]) + 7.5f64.to_radians()).abs() < 1e-12);
+    let act = c.actuators();
+    assert_eq!(act.rab_data, [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]);
+    assert_eq!(act.leds[0], Rgb(255, 0, 0));
+    assert_eq!(act.leds[1], Rgb(1, 2, 3));
+    assert_eq!(act.leds[12], Rgb(0, 0, 255));
+    assert_eq!(
+        act.scanner,
+        ScannerSetting {
+            enabled: true,
+            drive: ScannerDrive::Rpm(2.0 * std::f64::consts::PI)
+        }
+    );
+
+    let f = frame(1, 3);
+    let mut out = Command::idle(3);
+    c.step(&f, &mut out).unwrap();
+    let s = seen(&c);
+    let prox: Table = s.get("prox").unwrap();
+    assert_eq!(prox.raw_len(), 24);
+    for i in 0..24 {
+        let e: Table = prox.get(i + 1).unwrap();
+        assert_eq!(e.get::<f64>(1).unwrap(), f.proximity[i].value);
+        assert_eq!(e.get::<f64>(2).unwrap(), f.proximity[i].angle);
+    }
+    let ground: Vec<f64> = s
+        .get::<Table>("ground")
+        .unwrap()
+        .sequence_values()
+        .map(|v| v.unwrap())
+        .collect();
+    assert_eq!(ground, f.ground.to_vec());
+    let short: Table = s.get("short").unwrap();
+    assert_eq!(short.raw_len(), 2);
+    let s2: Table = short.get(2).unwrap();
+    assert_eq!(
+        (s2.get::<f64>(1).unwrap(), s2.get::<f64>(2).unwrap()),
+        (2.0, -2.0)
+    );
+    let long: Table = s.get("long").unwrap();
+    let l1: Table = long.get(1).unwrap();
+    assert_eq!(
+        (l1.get::<f64>(1).unwrap(), l1.get::<f64>(2).unwrap()),
+        (0.5, -1.0)
+    );
+    let rab: Table = s.get("rab").unwrap();
+    assert_eq!(rab.raw_len(), 2);
+    let m2: Table = rab.get(2).unwrap();
+    assert_eq!(m2.get::<f64>(1).unwrap(), 42.0);
+    assert_eq!(m2.get::<f64>(2).unwrap(), -0.5);
+    assert_eq!(m2.get::<f64>(3).unwrap(), 0.0);
+    assert_eq!(m2.get::<f64>(4).unwrap(), 10.0);
+    assert_eq!(m2.get::<f64>(5).unwrap(), 11.0);
+    assert_eq!(m2.get::<f64>(6).unwrap(), 201.0);
+    // Bytes are Lua floats, as ARGoS pushes them.
+    assert_eq!(m2.get::<String>(7).unwrap(), "float");
+
+    let r: Table = s.get("random").unwrap();
+    let u0 = num(&r, &["u0"]);
+    assert!((0.0..=1.0).contains(&u0));
+    assert!((0.0..=5.0).contains(&num(&r, &["u1"])));
+    assert!((-2.0..=-1.0).contains(&num(&r, &["u2"])));
+    let i1 = num(&r, &["i1"]);
+    assert!(i1.fract() == 0.0 && (0.0..=4.0).contains(&i1));
+    assert!(matches!(r.get::<Value>("i1").unwrap(), Value::Number(_)));
+    assert!((10.0..=12.0).contains(&num(&r, &["i2"])));
+    assert!(matches!(r.get::<Value>("b0").unwrap(), Value::Boolean(_)));
+    assert!(r.get::<bool>("b1").unwrap());
+    assert!(!r.get::<bool>("bz").unwrap());
+    assert!(num(&r, &["e"]) >= 0.0);
+    assert!(matches!(r.get::<Value>("p").unwrap(), Value::Integer(p) if p >= 0));
+    assert!((0.0..1.0).contains(&num(&r, &["m0"])));
+    assert!(matches!(
+        r.get::<Value>("m1").unwrap(),
+        Value::Integer(1..=6)
+    ));
+    assert!(matches!(
+        r.get::<Value>("m2").unwrap(),
+        Value::Integer(-3..=3)
+    ));
+
+    let k: Table = s.get("compat").unwrap();
+    assert_eq!(num(&k, &["pow"]), 1024.0);
+    assert_eq!(num(&k, &["ldexp"]), 12.0);
+    let frexp: Table = k.get("frexp").unwrap();
+    assert_eq!(frexp.get::<f64>(1).unwrap(), 0.75);
+    assert_eq!(frexp.get::<i64>(2).unwrap(), 6);
+    assert_eq!(num(&k, &["cosh"]), 1.0);
+    assert_eq!(num(&k, &["sinh"]), 0.0);
+    assert_eq!(num(&k, &["tanh"]), 0.0);
+    assert_eq!(num(&k, &["log10"]), 3.0);
+    assert_eq!(num(&k, &["atan2"]), std::f64::consts::FRAC_PI_4);
+    for (name, want) in [
+        ("band", 0x0F),
+        ("bor", 7),
+        ("bxor", 2),
+        ("bnot", 0xFFFF_FFFF),
+        ("lshift", 0x8000_0000),
+        ("rshift", 1),
+        ("arshift", 0xF800_0000),
+        ("lrotate", 3),
+        ("extract", 0xF),
+        ("replace", 0x500),
+    ] {
+        assert_eq!(k.get::<i64>(name).unwrap(), want, "bit32.{name}");
+    }
+    assert!(k.get::<bool>("btest").unwrap());
+    assert_eq!(num(&k, &["clock"]), 0.1);
+    assert_eq!(k.get::<i64>("time").unwrap(), 0);
+
+    // set_data(1, 10 + 256) keeps the low byte; set_data(2, 77.9) truncates.
+    assert_eq!(out.rab_payload, [10, 77, 3, 4, 5, 6, 7, 8, 9, 10]);
+    assert_eq!(
+        (out.left_cm_s, out.right_cm_s),
+        (f.proximity[0].value * 10.0, -3.5)
+    );
+    assert_eq!(
+        (out.tick, out.robot_id, out.state, out.in_chain),
+        (1, 3, 7, 0)
+    );
+
+    // Tick 7 is on black: the script locks and disables the scanner, and joins the chain.
+    let cmds = run(&mut c, 2..=7);
+    assert_eq!(cmds[5].in_chain, 1);
+    assert_eq!(
+        c.actuators().scanner,
+        ScannerSetting {
+            enabled: false,
+            drive: ScannerDrive::Angle(std::f64::consts::FRAC_PI_2)
+        }
+    );
+    // Tick 6 heard nothing: the message was cleared before byte 2 was set.
+    assert_eq!(cmds[4].rab_payload, [0, 77, 0, 0, 0, 0, 0, 0, 0, 0]);
+
+    c.reset().unwrap();
+    c.reset().unwrap();
+    assert_eq!(seen(&c).get::<i64>("reset").unwrap(), 2);
+    c.destroy().unwrap();
+    assert!(seen(&c).get::<bool>("destroyed").unwrap());
+}
+
+#[test]
+fn readings_tables_follow_argos() {
+    let mut c = LuaController::new(&config("api.lua", 1, 1)).unwrap();
+    run(&mut c, 1..=2);
+    let robot: Table = c.lua().globals().get("robot").unwrap();
+    let rab: Table = robot.get("range_and_bearing").unwrap();
+    assert_eq!(rab.raw_len(), 2);
+    // Tick 3 hears nothing: the old entries are gone, the functions stay.
+    run(&mut c, 3..=3);
+    assert_eq!(rab.raw_len(), 0);
+    assert!(matches!(
+        rab.get::<Value>("set_data").unwrap(),
+        Value::Function(_)
+    ));
+    // Proximity entries are the same tables from tick to tick, scanner lists new ones.
+    let prox: Table = robot.get("proximity").unwrap();
+    let e1 = prox.get::<Table>(1).unwrap().to_pointer();
+    let sr = robot
+        .get::<Table>("distance_scanner")
+        .unwrap()
+        .get::<Table>("short_range")
+        .unwrap()
+        .to_pointer();
+    run(&mut c, 4..=4);
+    assert_eq!(prox.get::<Table>(1).unwrap().to_pointer(), e1);
+    let sr2 = robot
+        .get::<Table>("distance_scanner")
+        .unwrap()
+        .get::<Table>("short_range")
+        .unwrap()
+        .to_pointer();
+    assert_ne!(sr, sr2);
+}
+
+#[test]
+fn the_sandbox_keeps_out_files_processes_and_bytecode() {
+    let c = LuaController::new(&config("sandbox.lua", 1, 1)).unwrap();
+    let s = seen(&c);
+    for key in [
+        "io",
+        "execute",
+        "getenv",
+        "debug_getinfo",
+        "loadstring",
+        "unpack",
+        "binary_refused",
+        "loadlib",
+    ] {
+        assert!(s.get::<bool>(key).unwrap(), "{key}");
+    }
+    assert_eq!(s.get::<String>("traceback").unwrap(), "string");
+    assert!(s.get::<String>("binary_err").unwrap().contains("binary"));
+    assert_eq!(s.get::<i64>("text").unwrap(), 2);
+    assert_eq!(s.get::<String>("cpath").unwrap(), "");
+    assert_eq!(s.get::<String>("version").unwrap(), "Lua 5.3");
+    assert_eq!(s.get::<i64>("ipairs_meta").unwrap(), 1 + 2 + 3);
+    let missing = s.get::<String>("missing_dofile").unwrap();
+    assert!(
+        missing.contains("cannot open no/such/file.lua"),
+        "{missing}"
+    );
+}
+
+#[test]
+fn a_script_that_stops_stays_stopped_and_counts_in_the_chain() {
+    let mut c = LuaController::new(&config("stops.lua", 1, 1)).unwrap();
+    let mut f = SensorFrame::EMPTY;
+    let mut wheels = Vec::new();
+    for t in 1..=20u64 {
+        f.tick = t;
+        // An obstacle approaches, then moves away again at tick 15.
+        f.proximity[0].value = if t < 15 { t as f64 / 20.0 } else { 0.0 };
+        let mut out = Command::idle(1);
+        c.step(&f, &mut out).unwrap();
+        wheels.push((out.left_cm_s, out.right_cm_s, out.in_chain));
+    }
+    assert!(wheels[..10].iter().all(|w| *w == (10.0, 10.0, 0)));
+    assert!(wheels[10..].iter().all(|w| *w == (0.0, 0.0, 1)));
+    assert_eq!(
+        c.actuators().scanner,
+        ScannerSetting {
+            enabled: true,
+            drive: ScannerDrive::Angle(0.0)
+        }
+    );
+}
+
+#[test]
+fn same_seed_same_commands_other_seed_other_commands() {
+    let a = run(
+        &mut LuaController::new(&config("stateful.lua", 4, 9)).unwrap(),
+        1..=200,
+    );
+    let b = run(
+        &mut LuaController::new(&config("stateful.lua", 4, 9)).unwrap(),
+        1..=200,
+    );
+    let other_seed = run(
+        &mut LuaController::new(&config("stateful.lua", 4, 10)).unwrap(),
+        1..=200,
+    );
+    let other_robot = run(
+        &mut LuaController::new(&config("stateful.lua", 5, 9)).unwrap(),
+        1..=200,
+    );
+    assert_eq!(a, b);
+    assert_ne!(a, other_seed);
+    assert_ne!(
+        a.iter().map(|c| c.left_cm_s).collect::<Vec<_>>(),
+        other_robot.iter().map(|c| c.left_cm_s).collect::<Vec<_>>()
+    );
+}
+
+#[test]
+fn a_restored_controller_continues_bit_for_bit() {
+    let cfg = config("stateful.lua", 2, 77);
+    let mut a = LuaController::new(&cfg).unwrap();
+    run(&mut a, 1..=100);
+    let snap = a.snapshot().unwrap();
+    assert!(snap.len() <= LUA_SNAPSHOT_MAX_BYTES);
+    let mut b = LuaController::restore(&cfg, &snap).unwrap();
+    assert_eq!(b.tick(), 100);
+    assert_eq!(b.actuators(), a.actuators());
+    let rest_a = run(&mut a, 101..=300);
+    let rest_b = run(&mut b, 101..=300);
+    assert_eq!(rest_a, rest_b);
+    // A snapshot of the restored one restores again, and the chain goes on.
+    let mut c = LuaController::restore(&cfg, &b.snapshot().unwrap()).unwrap();
+    assert_eq!(run(&mut a, 301..=350), run(&mut c, 301..=350));
+    // State the test can see directly: the shared table, the cycle, the closure's local.
+    let g = c.lua().globals();
+    let states: Table = g.get("STATES").unwrap();
+    let robot: Table = g.get("robot").unwrap();
+    let state: Table = robot.get("state").unwrap();
+    let is_a = state.to_pointer() == states.get::<Table>("A").unwrap().to_pointer();
+    let is_b = state.to_pointer() == states.get::<Table>("B").unwrap().to_pointer();
+    assert!(is_a || is_b);
+    assert!(matches!(
+        g.get::<Value>("counter").unwrap(),
+        Value::Integer(350)
+    ));
+    assert_eq!(
+        g.get::<mlua::LuaString>("bytes")
+            .unwrap()
+            .as_bytes()
+            .to_vec(),
+        b"a\0b\xff"
+    );
+}
+
+#[test]
+fn a_snapshot_for_another_robot_or_damaged_is_refused() {
+    let cfg = config("stateful.lua", 2, 77);
+    let mut a = LuaController::new(&cfg).unwrap();
+    run(&mut a, 1..=10);
+    let snap = a.snapshot().unwrap();
+    let err = LuaController::restore(&config("stateful.lua", 3, 77), &snap).unwrap_err();
+    assert!(
+        err.to_string().contains("robot 2's, not robot 3's"),
+        "{err}"
+    );
+    for cut in [0, 5, 40, snap.len() / 2, snap.len() - 1] {
+        let err = LuaController::restore(&cfg, &snap[..cut]).unwrap_err();
+        assert!(matches!(err, LuaError::Malformed(_)), "cut at {cut}: {err}");
+    }
+    let mut longer = snap.clone();
+    longer.push(0);
+    assert!(matches!(
+        LuaController::restore(&cfg, &longer),
+        Err(LuaError::Malformed(_))
+    ));
+    let mut flipped = snap.clone();
+    let last = flipped.len() - 1;
+    flipped[last] = 0x42;
+    assert!(LuaController::restore(&cfg, &flipped).is_err());
+    let huge = vec![0u8; LUA_SNAPSHOT_MAX_BYTES + 1];
+    assert!(matches!(
+        LuaController::restore(&cfg, &huge),
+        Err(LuaError::SnapshotTooLarge { .. })
+    ));
+}
+
+#[test]
+fn a_syntax_error_names_file_and_line_before_the_run() {
+    let cfg = config("syntax_error.lua", 1, 1);
+    let err = check(&cfg).unwrap_err();
+    let LuaError::Syntax { message } = &err else {
+        panic!("{err}");
+    };
+    assert!(message.contains("syntax_error.lua:5:"), "{message}");
+    let missing = check(&config("no_such_script.lua", 1, 1)).unwrap_err();
+    assert!(matches!(missing, LuaError::Script { .. }), "{missing}");
+    assert!(
+        missing.to_string().contains("no_such_script.lua"),
+        "{missing}"
+    );
+    let no_step = check(&config("lib/vec.lua", 1, 1)).unwrap_err();
+    assert!(
+        no_step.to_string().contains("defines no function `init`"),
+        "{no_step}"
+    );
+    assert!(check(&config("api.lua", 1, 1)).is_ok());
+}
+
+#[test]
+fn a_runtime_error_carries_tick_and_traceback() {
+    let mut c = LuaController::new(&config("runtime_error.lua", 6, 1)).unwrap();
+    let mut out = Command::idle(6);
+    c.step(&frame(1, 6), &mut out).unwrap();
+    c.step(&frame(2, 6), &mut out).unwrap();
+    let err = c.step(&frame(3, 6), &mut out).unwrap_err();
+    let LuaError::Runtime {
+        robot,
+        phase,
+        tick,
+        message,
+    } = &err
+    else {
+        panic!("{err}");
+    };
+    assert_eq!((*robot, *phase, *tick), (6, Phase::Step, 3));
+    assert!(message.contains("runtime_error.lua:2:"), "{message}");
+    assert!(message.contains("stack traceback"), "{message}");
+    assert!(
+        message.contains("in upvalue 'deeper'") || message.contains("deeper"),
+        "{message}"
+    );
+    assert_eq!(out.tick, 2, "a failed step leaves the command alone");
+}
+
+#[test]
+fn an_endless_loop_is_stopped_by_the_budget() {
+    for how in ["plain", "pcall", "coroutine"] {
+        let cfg = with_param(config("endless.lua", 1, 1), "how", how);
+        let mut c = LuaController::new(&cfg).unwrap();
+        let err = c.step(&frame(1, 1), &mut Command::idle(1)).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                LuaError::Budget {
+                    phase: Phase::Step,
+                    tick: 1,
+                    budget: LUA_INSTRUCTION_BUDGET,
+                    ..
+                }
+            ),
+            "{how}: {err}"
+        );
+        assert!(err.to_string().contains("LUA_INSTRUCTION_BUDGET"), "{err}");
+    }
+}
+
+#[test]
+fn state_a_snapshot_cannot_hold_is_named() {
+    let cases = [
+        (
+            "closure",
+            "jobs.tick",
+            "a function made after the script loaded",
+        ),
+        ("coroutine", "jobs.worker", "a coroutine"),
+    ];
+    for (what, path, kind) in cases {
+        let cfg = with_param(config("unsupported.lua", 1, 1), "what", what);
+        let mut c = LuaController::new(&cfg).unwrap();
+        run(&mut c, 1..=1);
+        let err = c.snapshot().unwrap_err();
+        let LuaError::Unsnapshottable {
+            path: p, what: w, ..
+        } = &err
+        else {
+            panic!("{what}: {err}");
+        };
+        assert_eq!((p.as_str(), w.as_str()), (path, kind), "{err}");
+    }
+}

@@ -1,0 +1,14 @@
+-- `robot.params.how` picks the loop: plain, inside pcall, or inside a coroutine.
+function init() end
+
+function step()
+  local how = robot.params.how
+  if how == "plain" then
+    while true do end
+  elseif how == "pcall" then
+    while true do pcall(function() while true do end end) end
+  elseif how == "coroutine" then
+    local co = coroutine.create(function() while true do end end)
+    while true do coroutine.resume(co) end
+  end
+end

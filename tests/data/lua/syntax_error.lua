@@ -1,0 +1,6 @@
+function init()
+end
+
+function step()
+  local x = = 1
+end
