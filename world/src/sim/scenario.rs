@@ -5,6 +5,7 @@
 //! refused with an error naming the file, the field and the problem, because a silently
 //! ignored typo would quietly change an experiment.
 
+use std::collections::BTreeMap;
 use std::fmt;
 use std::io::Read;
 use std::path::Path;
@@ -33,6 +34,60 @@ pub struct Scenario {
     pub ground: GroundSpec,
     pub rab: RabSpec,
     pub controller: ControllerParams,
+    /// An ARGoS Lua controller to run instead of the built-in one; absent by default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lua: Option<LuaSpec>,
+}
+
+/// An ARGoS Lua controller script and what ARGoS gave it (`[lua]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LuaSpec {
+    /// The script; a relative path is relative to the scenario file's folder.
+    pub script: String,
+    /// The folder `dofile` and `require` resolve relative paths against, ARGoS's working
+    /// folder; relative to the scenario file's folder, which is the default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub work_dir: Option<String>,
+    /// Robot i's `robot.id` is this prefix followed by i.
+    pub id_prefix: String,
+    /// `robot.params`: strings, numbers or booleans, which the script sees as strings (the
+    /// attributes of ARGoS's `<params>`).
+    #[serde(default)]
+    pub params: BTreeMap<String, toml::Value>,
+}
+
+impl LuaSpec {
+    /// `params` as the script sees them: every value its text.
+    pub fn param_strings(&self) -> BTreeMap<String, String> {
+        self.params
+            .iter()
+            .map(|(k, v)| {
+                let text = match v {
+                    toml::Value::String(s) => s.clone(),
+                    other => other.to_string(),
+                };
+                (k.clone(), text)
+            })
+            .collect()
+    }
+
+    /// Makes `script` and `work_dir` relative to `base` (the scenario file's folder) when they
+    /// are relative, and sets `work_dir` to `base` when absent.
+    pub fn resolve_paths(&mut self, base: &Path) {
+        let join = |p: &str| {
+            if Path::new(p).is_absolute() {
+                p.to_string()
+            } else {
+                base.join(p).display().to_string()
+            }
+        };
+        self.script = join(&self.script);
+        self.work_dir = Some(match &self.work_dir {
+            Some(w) => join(w),
+            None => base.display().to_string(),
+        });
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -193,9 +248,19 @@ impl Scenario {
 
     /// Reads and validates a scenario file (`-` is standard input), then applies `key=value`
     /// overrides.
+    /// A `[lua]` script and working folder given relative are taken relative to the file's
+    /// folder (the current folder for standard input).
     pub fn load(path: &Path, overrides: &[String]) -> Result<Scenario, ScenarioError> {
         let (text, origin) = read_scenario_text(path)?;
-        Scenario::from_toml_str(&text, &origin, overrides)
+        let mut s = Scenario::from_toml_str(&text, &origin, overrides)?;
+        if let Some(lua) = &mut s.lua {
+            let base = match path.parent() {
+                Some(p) if path != Path::new("-") && !p.as_os_str().is_empty() => p,
+                _ => Path::new("."),
+            };
+            lua.resolve_paths(base);
+        }
+        Ok(s)
     }
 
     /// `path` or, when `None`, the built-in study arena; then the overrides.
@@ -379,6 +444,11 @@ pub fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), (String
     let mut cur = table;
     for (i, part) in parts.iter().enumerate() {
         let last = i + 1 == parts.len();
+        // A Lua script's parameters are its own: `lua.params.NAME` may add one.
+        if last && parts[..i] == ["lua", "params"] && !cur.contains_key(*part) {
+            cur.insert(part.to_string(), value);
+            return Ok(());
+        }
         let Some(entry) = cur.get_mut(*part) else {
             return Err((key.to_string(), "no such key in the scenario".into()));
         };
@@ -530,5 +600,67 @@ mod tests {
         s.robots.count = 100;
         let back = Scenario::from_toml_str(&s.to_toml_string(), "test", &[]).unwrap();
         assert_eq!(back, s);
+    }
+
+    const LUA: &str = r#"
+[lua]
+script = "Scripts/controller.lua"
+id_prefix = "rescuer"
+[lua.params]
+gain = 2.5
+label = "fast"
+steps = 3
+on = true
+"#;
+
+    #[test]
+    fn a_lua_table_loads_with_paths_from_the_file_s_folder_and_params_as_text() {
+        assert_eq!(Scenario::default_landmarks().lua, None);
+        let dir =
+            std::env::temp_dir().join(format!("chainsim-scenario-lua-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("lua.toml");
+        std::fs::write(&path, format!("{DEFAULT_SCENARIO_TOML}{LUA}")).unwrap();
+        let s = Scenario::load(&path, &["lua.params.extra=word".to_string()]);
+        std::fs::remove_dir_all(&dir).unwrap();
+        let s = s.unwrap();
+        let lua = s.lua.as_ref().unwrap();
+        assert_eq!(
+            lua.script,
+            dir.join("Scripts/controller.lua").display().to_string()
+        );
+        assert_eq!(
+            lua.work_dir.as_deref(),
+            Some(dir.display().to_string().as_str())
+        );
+        let p = lua.param_strings();
+        assert_eq!(p["gain"], "2.5");
+        assert_eq!(p["label"], "fast");
+        assert_eq!(p["steps"], "3");
+        assert_eq!(p["on"], "true");
+        assert_eq!(p["extra"], "word");
+        // The world server gets the scenario as TOML.
+        let back = Scenario::from_toml_str(&s.to_toml_string(), "test", &[]).unwrap();
+        assert_eq!(back, s);
+    }
+
+    #[test]
+    fn a_bad_lua_table_is_refused_naming_the_field() {
+        let text = format!("{DEFAULT_SCENARIO_TOML}{LUA}");
+        for (set, field) in [
+            ("lua.script=\"\"", "lua.script"),
+            ("lua.id_prefix=\"two words\"", "lua.id_prefix"),
+            ("lua.work_dir=\"\"", "lua.work_dir"),
+            ("lua.params.gain=[1, 2]", "lua.params.gain"),
+        ] {
+            let e = Scenario::from_toml_str(&text, "lua.toml", &[set.to_string()]).unwrap_err();
+            assert_eq!(e.field, field, "{e}");
+        }
+        let typo = text.replace("[lua]\n", "[lua]\nscrpit = 1\n");
+        let e = Scenario::from_toml_str(&typo, "lua.toml", &[]).unwrap_err();
+        assert!(e.to_string().contains("scrpit"), "{e}");
+        let no_prefix = text.replace("id_prefix = \"rescuer\"\n", "");
+        let e = Scenario::from_toml_str(&no_prefix, "lua.toml", &[]).unwrap_err();
+        assert!(e.to_string().contains("id_prefix"), "{e}");
     }
 }

@@ -197,6 +197,58 @@ fn box_signed_distance(b: &BoxSpec, p: [f64; 2]) -> f64 {
     )
 }
 
+/// `[lua]`: the script must be named; ids and parameter names must be usable as ARGoS uses
+/// them (an entity id is a word, a parameter an XML attribute name).
+fn check_lua(lua: &crate::sim::scenario::LuaSpec) -> Result<(), Problem> {
+    if lua.script.trim().is_empty() {
+        return fail("lua.script", "must name the controller script");
+    }
+    if lua.work_dir.as_deref().is_some_and(|w| w.trim().is_empty()) {
+        return fail(
+            "lua.work_dir",
+            "must not be empty (leave it out for the scenario's folder)",
+        );
+    }
+    if lua.id_prefix.is_empty()
+        || lua
+            .id_prefix
+            .chars()
+            .any(|c| c.is_whitespace() || c.is_control())
+    {
+        return fail(
+            "lua.id_prefix",
+            format!(
+                "{:?} must be a non-empty word without spaces (robot.id is this prefix and the robot's number)",
+                lua.id_prefix
+            ),
+        );
+    }
+    for (k, v) in &lua.params {
+        let field = format!("lua.params.{k}");
+        if k.is_empty() || k.chars().any(|c| c.is_whitespace() || c.is_control()) {
+            return fail(
+                field,
+                "a parameter name must be a non-empty word without spaces",
+            );
+        }
+        if !matches!(
+            v,
+            toml::Value::String(_)
+                | toml::Value::Integer(_)
+                | toml::Value::Float(_)
+                | toml::Value::Boolean(_)
+        ) {
+            return fail(
+                field,
+                format!(
+                    "{v} must be a string, a number or a boolean: the script sees it as a string, as ARGoS gives <params> attributes"
+                ),
+            );
+        }
+    }
+    Ok(())
+}
+
 pub fn validate(s: &Scenario) -> Result<(), Problem> {
     if s.name.trim().is_empty() {
         return fail(
@@ -468,6 +520,9 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
         );
     }
     non_negative("controller.obstacle_gain", c.obstacle_gain)?;
+    if let Some(lua) = &s.lua {
+        check_lua(lua)?;
+    }
     all_finite(s)
 }
 
