@@ -34,6 +34,8 @@ pub enum Command {
     Bench(crate::shm::bench::BenchArgs),
     /// Compare the world's sensors with ARGoS's golden readings (argos-golden/*.json).
     Conformance(crate::conformance::ConformanceArgs),
+    /// Turn an ARGoS experiment file (.argos) into a scenario, onto a base scenario.
+    ImportArgos(crate::argos::ImportArgs),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]

@@ -1,6 +1,7 @@
 //! `launch`: runs chain-formation experiments, in one process or as a world server with one
 //! process per robot, and turns batches of runs into the study's statistics.
 
+mod argos;
 mod batch;
 mod binaries;
 mod cli;
@@ -37,6 +38,7 @@ fn main() -> ExitCode {
         cli::Command::Report(args) => report::main(args),
         cli::Command::Bench(args) => shm::bench::main(args),
         cli::Command::Conformance(args) => Ok(conformance::main(args)),
+        cli::Command::ImportArgos(args) => argos::main(args),
     };
     match outcome {
         Ok(code) => code,

@@ -1,0 +1,176 @@
+use std::path::{Path, PathBuf};
+
+use super::*;
+
+fn data(rel: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../tests/data")
+        .join(rel)
+}
+
+/// The doorway arena (6 m x 3 m) as the base: its floor and targets fit the small files.
+fn import_text(text: &str, script: Option<&Path>) -> Result<Import, String> {
+    let base = Scenario::load(&data("../../scenarios/doorway.toml"), &[]).unwrap();
+    import(text, "test.argos", &data("argos"), &base, script)
+}
+
+#[test]
+fn the_study_arena_imports_to_the_study_scenario() {
+    let file = data("argos/study-arena.argos");
+    let text = std::fs::read_to_string(&file).unwrap();
+    let origin = file.display().to_string();
+    let base = Scenario::default_landmarks();
+    let im = import(&text, &origin, &data("argos"), &base, None).unwrap();
+    let s = &im.scenario;
+    assert_eq!((s.arena.min, s.arena.max), (base.arena.min, base.arena.max));
+    assert_eq!(s.arena.boxes.len(), base.arena.boxes.len());
+    for (got, want) in s.arena.boxes.iter().zip(&base.arena.boxes) {
+        assert_eq!(
+            (got.centre, got.size, got.yaw_deg, got.height),
+            (want.centre, want.size, want.yaw_deg, want.height),
+            "{} against {}",
+            got.name,
+            want.name
+        );
+    }
+    assert_eq!(s.arena.boxes[0].name, "north_edge");
+    assert_eq!(s.robots, base.robots);
+    assert_eq!(s.rab, base.rab);
+    assert_eq!(s.tick_rate, base.tick_rate);
+    assert_eq!(
+        (&s.floor, &s.targets, &s.nest),
+        (&base.floor, &base.targets, &base.nest)
+    );
+    assert_eq!(s.controller, base.controller);
+    let lua = s.lua.as_ref().unwrap();
+    assert_eq!(
+        Path::new(&lua.script),
+        std::path::absolute(data("argos/../lua/stops.lua")).unwrap()
+    );
+    assert_eq!(
+        Path::new(lua.work_dir.as_deref().unwrap()),
+        std::path::absolute(data("argos")).unwrap()
+    );
+    assert_eq!(lua.id_prefix, "bot");
+    assert_eq!(lua.param_strings()["gain"], "2.5");
+    assert_eq!((im.random_seed, im.length_s), (Some(7), 3000.0));
+    let w = im.warnings.join("\n");
+    for expected in [
+        "<loop_functions> not imported",
+        "<physics_engines> not imported",
+        "<media> not imported",
+    ] {
+        assert!(w.contains(expected), "{expected} missing from:\n{w}");
+    }
+    assert_eq!(im.warnings.len(), 3, "{w}");
+
+    let rendered = render(&im, &origin, "the study");
+    assert!(
+        rendered.contains("--seed 7") && rendered.contains("--max-ticks 30000"),
+        "{rendered}"
+    );
+    let back = Scenario::from_toml_str(&rendered, "rendered", &[]).unwrap();
+    assert_eq!(&back, s);
+    // What it names is a script the engine loads.
+    let mut cfg = robot_agent::lua::LuaConfig::new(&lua.script, 1, 0);
+    cfg.work_dir = PathBuf::from(lua.work_dir.clone().unwrap());
+    assert!(robot_agent::lua::check(&cfg).is_ok());
+}
+
+const OLD_STYLE: &str = r#"<?xml version="1.0"?>
+<argos-configuration>
+  <framework><experiment ticks_per_second="5" /></framework>
+  <controllers>
+    <lua_controller id="c">
+      <sensors>
+        <footbot_light implementation="rot_z_only"/>
+        <footbot_proximity implementation="default" noise_level="0.05"/>
+      </sensors>
+      <params alpha="1"/>
+    </lua_controller>
+    <footbot_diffusion_controller id="cpp"/>
+  </controllers>
+  <arena size="6,3,1">
+    <box id="crate" position="1,0,0" orientation="30,0,0" size="0.5,0.5,0.5" movable="true"/>
+    <box id="ramp" size="0.5,0.5,0.5"><body position="0,1,0.2" orientation="0,10,0"/></box>
+    <cylinder id="pillar" radius="0.1" height="1"><body position="0,1,0" orientation="0,0,0"/></cylinder>
+    <distribute>
+      <position method="gaussian" mean="0,0,0" std_dev="1,1,0"/>
+      <orientation method="constant" values="0,0,0"/>
+      <entity quantity="12" max_trials="5">
+        <foot-bot id="fb" controller="c"/>
+      </entity>
+    </distribute>
+  </arena>
+  <visualization/>
+</argos-configuration>
+"#;
+
+#[test]
+fn an_old_style_file_imports_and_every_unread_part_is_named() {
+    let im = import_text(OLD_STYLE, None).unwrap();
+    let s = &im.scenario;
+    assert_eq!((s.arena.min, s.arena.max), ([-3.0, -1.5], [3.0, 1.5]));
+    assert_eq!(s.arena.boxes.len(), 2);
+    let crate_box = &s.arena.boxes[0];
+    assert_eq!(
+        (crate_box.centre, crate_box.yaw_deg, crate_box.height),
+        ([1.0, 0.0], 30.0, 0.5)
+    );
+    assert_eq!(s.robots.count, 12);
+    assert_eq!(s.tick_rate, 5.0);
+    // The placement was not uniform: the base scenario's region stays.
+    let base = Scenario::load(&data("../../scenarios/doorway.toml"), &[]).unwrap();
+    assert_eq!(s.robots.placement_min, base.robots.placement_min);
+    assert_eq!(s.lua, None, "no script named and no --script");
+    let w = im.warnings.join("\n");
+    for expected in [
+        "test.argos:7: <footbot_light> sensor not simulated",
+        "test.argos:8: <footbot_proximity> attributes not imported: noise_level=\"0.05\"",
+        "test.argos:12: <footbot_diffusion_controller> not imported",
+        "test.argos:15: <box> movable=\"true\"",
+        "test.argos:16: <body> orientation [0.0, 10.0, 0.0]",
+        "test.argos:16: <body> position z = 0.2",
+        "test.argos:17: <cylinder> not imported",
+        "test.argos:19: <position> method \"gaussian\"",
+        "test.argos:20: <orientation> headings are drawn uniformly",
+        "test.argos:21: <entity> max_trials=\"5\"",
+        "test.argos:21: <entity> base_num 0",
+        "names no script",
+        "<visualization> not imported: drawing only",
+    ] {
+        assert!(w.contains(expected), "`{expected}` missing from:\n{w}");
+    }
+
+    let script = data("lua/stops.lua");
+    let im = import_text(OLD_STYLE, Some(&script)).unwrap();
+    let lua = im.scenario.lua.unwrap();
+    assert_eq!(lua.id_prefix, "fb");
+    assert_eq!(lua.param_strings()["alpha"], "1");
+    assert!(lua.script.ends_with("stops.lua"));
+}
+
+#[test]
+fn a_broken_file_is_refused_with_line_and_attribute() {
+    let bad_size = OLD_STYLE.replace("size=\"6,3,1\"", "size=\"6,four,1\"");
+    let e = import_text(&bad_size, None).unwrap_err();
+    assert!(
+        e.contains("test.argos:14: <arena> attribute `size`") && e.contains("\"four\""),
+        "{e}"
+    );
+    let e = import_text(
+        &OLD_STYLE.replace("quantity=\"12\"", "quantity=\"-1\""),
+        None,
+    )
+    .unwrap_err();
+    assert!(e.contains("<entity> attribute `quantity`"), "{e}");
+    let e = import_text("<argos-configuration>", None).unwrap_err();
+    assert!(e.contains("test.argos: not XML"), "{e}");
+    let e = import_text("<scenario/>", None).unwrap_err();
+    assert!(e.contains("not <argos-configuration>"), "{e}");
+    let e = import_text(&OLD_STYLE.replace("ticks_per_second=\"5\"", ""), None).unwrap_err();
+    assert!(e.contains("`ticks_per_second`: missing"), "{e}");
+    // Robots that do not fit the arena make an invalid scenario, refused as such.
+    let e = import_text(&OLD_STYLE.replace("size=\"6,3,1\"", "size=\"1,1,1\""), None).unwrap_err();
+    assert!(e.contains("not valid"), "{e}");
+}
