@@ -24,7 +24,7 @@
 //! - `robot.leds.set_single_color(i, color)` / `(i, r, g, b)` and `set_all_colors(color)` /
 //!   `(r, g, b)`, with ARGoS's colour names and `"r,g,b[,a]"` strings; i in 1..13.
 //! - `robot.random`: `uniform()`, `uniform(max)`, `uniform(min, max)`, `uniform_int(max)`,
-//!   `uniform_int(min, max)` (a float in [min, max), as ARGoS returns it), `bernoulli([p])` (a
+//!   `uniform_int(min, max)` (a whole number returned as a float, as ARGoS returns it), `bernoulli([p])` (a
 //!   boolean; p defaults to 0.5), `gaussian(stddev [, mean])`, `exponential(mean)`,
 //!   `poisson(mean)` (an integer), with ARGoS's formulas on this engine's generator.
 //! - `robot.params`: the scenario's parameters, every value a string as ARGoS gives the XML
@@ -474,15 +474,20 @@ impl LuaController {
     }
 
     fn classify(&self, phase: Phase, e: mlua::Error) -> LuaError {
-        match root_cause(&e) {
-            mlua::Error::SyntaxError { message, .. } => LuaError::Syntax {
-                message: message.clone(),
-            },
-            mlua::Error::MemoryError(_) => LuaError::Memory {
+        // Lua's auxiliary library reports a failed buffer allocation as a runtime error.
+        let out_of_memory = matches!(root_cause(&e), mlua::Error::MemoryError(_))
+            || e.to_string().contains("not enough memory");
+        if out_of_memory {
+            return LuaError::Memory {
                 robot: self.robot_id,
                 phase,
                 tick: self.tick,
                 limit: LUA_MEMORY_LIMIT,
+            };
+        }
+        match root_cause(&e) {
+            mlua::Error::SyntaxError { message, .. } => LuaError::Syntax {
+                message: message.clone(),
             },
             _ => LuaError::Runtime {
                 robot: self.robot_id,

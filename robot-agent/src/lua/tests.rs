@@ -33,7 +33,7 @@ fn frame(tick: u64, robot: u32) -> SensorFrame {
         p.value = ((tick as f64 * 0.37 + i as f64 * 0.11).sin()).abs();
         p.angle = robot::proximity_angle_for_tests(i);
     }
-    f.ground = if tick % 7 == 0 {
+    f.ground = if tick.is_multiple_of(7) {
         [0.0; 4]
     } else {
         [1.0, 0.898, 1.0, 0.898]
@@ -52,7 +52,7 @@ fn frame(tick: u64, robot: u32) -> SensorFrame {
         angle: 0.5,
         distance_cm: -1.0,
     };
-    if tick % 3 != 0 {
+    if !tick.is_multiple_of(3) {
         for k in 0..2u8 {
             let mut data = [0u8; 10];
             data[0] = 10 + k;
@@ -509,6 +509,26 @@ fn an_endless_loop_is_stopped_by_the_budget() {
         );
         assert!(err.to_string().contains("LUA_INSTRUCTION_BUDGET"), "{err}");
     }
+}
+
+#[test]
+fn a_script_that_fills_memory_is_stopped_at_the_limit() {
+    let cfg = with_param(config("endless.lua", 2, 1), "how", "memory");
+    let mut c = LuaController::new(&cfg).unwrap();
+    let err = c.step(&frame(1, 2), &mut Command::idle(2)).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            LuaError::Memory {
+                robot: 2,
+                phase: Phase::Step,
+                tick: 1,
+                limit: LUA_MEMORY_LIMIT
+            }
+        ),
+        "{err}"
+    );
+    assert!(err.to_string().contains("LUA_MEMORY_LIMIT"), "{err}");
 }
 
 #[test]

@@ -1,4 +1,5 @@
--- `robot.params.how` picks the loop: plain, inside pcall, or inside a coroutine.
+-- `robot.params.how` picks the loop: plain, inside pcall, inside a coroutine, or one that
+-- fills memory.
 function init() end
 
 function step()
@@ -10,5 +11,8 @@ function step()
   elseif how == "coroutine" then
     local co = coroutine.create(function() while true do end end)
     while true do coroutine.resume(co) end
+  elseif how == "memory" then
+    local t = {}
+    while true do t[#t + 1] = string.rep("x", 1000000) .. #t end
   end
 end
