@@ -227,6 +227,29 @@ pub enum LuaError {
     Engine(String),
 }
 
+/// How a runner of [`crate::Controller`]s reports a Lua failure: load failures are setup
+/// errors, failures of a call into the script step errors at their tick, and a snapshot the
+/// engine refuses to write or read a snapshot error.
+impl From<LuaError> for crate::ControllerError {
+    fn from(e: LuaError) -> Self {
+        use crate::ControllerError as C;
+        match e {
+            LuaError::Script { .. } | LuaError::Syntax { .. } | LuaError::Engine(_) => {
+                C::Setup(e.to_string())
+            }
+            LuaError::Runtime { tick, .. }
+            | LuaError::Budget { tick, .. }
+            | LuaError::Memory { tick, .. } => C::Step {
+                tick,
+                reason: e.to_string(),
+            },
+            LuaError::Unsnapshottable { .. } => C::Snapshot(e.to_string()),
+            LuaError::SnapshotTooLarge { len, .. } => C::SnapshotTooLarge { len },
+            LuaError::Malformed(m) => C::Restore(crate::SnapshotError::Malformed(m)),
+        }
+    }
+}
+
 /// The engine's counters, kept in the Lua state's app data so that callbacks reach them.
 struct Budget {
     used: u64,
@@ -343,9 +366,9 @@ impl LuaController {
         Ok(c)
     }
 
-    /// Writes `frame` into the `robot` table, runs `step`, and writes every field of `out`:
-    /// tick, robot id, wheels, message, state, in_chain (the snapshot length is set to 0; see
-    /// [`Self::snapshot`]). Timing fields are left alone.
+    /// Writes `frame` into the `robot` table, runs `step`, and writes tick, robot id, wheels,
+    /// message, state and in_chain into `out`; `snapshot` and `timing` are the runner's (see
+    /// [`Self::snapshot`]).
     ///
     /// `state` is `robot.state` when that is an integer in 0..=255, or `robot.state.encoding`
     /// when `robot.state` is a table holding one (the study's script keeps its state so), else
@@ -367,7 +390,6 @@ impl LuaController {
         out.right_cm_s = act.wheels.1;
         out.rab_payload = act.rab_data;
         out._reserved2 = [0; 6];
-        out.snapshot.len = 0;
         Ok(())
     }
 

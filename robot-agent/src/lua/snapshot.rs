@@ -46,8 +46,9 @@ use protocol::RAB_PAYLOAD_BYTES;
 
 /// Layout version; bump on any change to the layout above.
 pub const LUA_SNAPSHOT_FORMAT: u32 = 1;
-/// The largest snapshot a controller writes or reads. The study's script needs about 10 KiB.
-pub const LUA_SNAPSHOT_MAX_BYTES: usize = 1 << 20;
+/// The largest snapshot a controller writes or reads: what a run stores per robot
+/// ([`protocol::SNAPSHOT_BYTES`]). The study's script needs about 9 KiB.
+pub const LUA_SNAPSHOT_MAX_BYTES: usize = protocol::SNAPSHOT_BYTES;
 
 const MAGIC: &[u8; 6] = b"CSLUA\0";
 
