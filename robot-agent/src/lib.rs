@@ -16,6 +16,7 @@
 
 mod api;
 pub mod chain;
+pub mod lua;
 
 #[cfg(feature = "agent")]
 pub mod agent;
