@@ -52,6 +52,8 @@ pub struct BatchArgs {
     pub jobs: usize,
     #[arg(long, value_enum, default_value_t = TransportKind::Inproc)]
     pub transport: TransportKind,
+    #[command(flatten)]
+    pub agents: crate::cli::AgentBinArgs,
     /// The batch's folder: created if missing, resumed if it holds the same batch.
     #[arg(long)]
     pub out: PathBuf,
@@ -228,6 +230,7 @@ fn params(args: &BatchArgs, sweep: Option<&Sweep>) -> Result<Params, BoxError> {
         until: format!("{:?}", args.scenario.until).to_lowercase(),
         on_failure: format!("{:?}", args.scenario.on_failure).to_lowercase(),
         transport: transport_name(args.transport).to_string(),
+        agent: args.agents.identity()?,
         sweep_key: sweep.map(|s| s.key.clone()),
         sweep_scales_d_chain: sweep.is_some_and(|s| s.scales_d_chain),
     })
@@ -282,6 +285,7 @@ fn run_one(
     job: &Job,
     args: &ScenarioArgs,
     transport: TransportKind,
+    agents: &crate::cli::AgentBinArgs,
     stop: &AtomicBool,
 ) -> Result<RunResult, String> {
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match transport {
@@ -290,7 +294,7 @@ fn run_one(
         }
         // A fresh run id per run, so parallel runs never share iceoryx2 services.
         TransportKind::Shm => {
-            crate::shm::run_shm(args, job.seed, None, stop).map_err(|e| e.to_string())
+            crate::shm::run_shm(args, job.seed, None, agents, stop).map_err(|e| e.to_string())
         }
     }));
     match outcome {
@@ -328,6 +332,8 @@ pub fn main(args: BatchArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
 }
 
 fn batch(args: BatchArgs) -> Result<ExitCode, BoxError> {
+    args.agents
+        .check_transport(args.transport == TransportKind::Shm)?;
     let sweep = args
         .sweep
         .as_deref()
@@ -508,10 +514,10 @@ fn batch(args: BatchArgs) -> Result<ExitCode, BoxError> {
             while !draining && in_flight < args.jobs && next < jobs.len() {
                 let (i, tx, job) = (next, tx.clone(), &jobs[next]);
                 let run_args = &configs[job.config].1;
-                let transport = args.transport;
+                let (transport, agents) = (args.transport, &args.agents);
                 scope.spawn(move || {
-                    let r =
-                        run_one(job, run_args, transport, crate::signals::abandon()).map(Box::new);
+                    let r = run_one(job, run_args, transport, agents, crate::signals::abandon())
+                        .map(Box::new);
                     let _ = tx.send(Finished(i, r));
                 });
                 bar.set_message(job.label.clone());

@@ -38,6 +38,8 @@ pub struct RunArgs {
     #[command(flatten)]
     pub shm: crate::shm::ShmArgs,
     #[command(flatten)]
+    pub agents: crate::cli::AgentBinArgs,
+    #[command(flatten)]
     pub latency: crate::latency_report::LatencyArgs,
 }
 
@@ -65,6 +67,8 @@ fn check_outputs(args: &RunArgs) -> Result<(), String> {
 
 pub fn main(args: RunArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
     check_outputs(&args)?;
+    args.agents
+        .check_transport(args.transport == TransportKind::Shm)?;
     let mut latency = None;
     let result = match args.transport {
         TransportKind::Inproc => crate::faults::run_inproc(
@@ -80,6 +84,7 @@ pub fn main(args: RunArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
             args.faults
                 .schedule(args.scenario.scenario()?.robots.count)?;
             let mut options = args.shm.options()?;
+            options.agents = args.agents.clone();
             options.world_args = args.faults.to_args();
             options.world_args.extend(args.trace.to_args());
             options.latency = args.latency.enabled();

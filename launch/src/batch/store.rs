@@ -36,6 +36,10 @@ pub struct Params {
     pub until: String,
     pub on_failure: String,
     pub transport: String,
+    /// The agent program (`--agent-bin`: path, BLAKE3 of the file, `--agent-arg`s); absent
+    /// for `robot-agent`, which is what folders without the field hold.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub agent: Option<String>,
     pub sweep_key: Option<String>,
     /// Whether a `rab.range` sweep scales `controller.d_chain` with the range.
     pub sweep_scales_d_chain: bool,

@@ -88,6 +88,8 @@ pub struct ShmArgs {
 #[derive(Clone, Debug, Default)]
 pub struct ShmOptions {
     pub run_id: Option<String>,
+    /// The agents' program and extra arguments (`robot-agent` when no `--agent-bin`).
+    pub agents: crate::cli::AgentBinArgs,
     pub progress: bool,
     pub controller: Option<AgentController>,
     /// Robot id to a `robot-agent --misbehave` kind.
@@ -119,6 +121,7 @@ impl ShmArgs {
             progress: !self.quiet,
             controller: self.controller,
             misbehave,
+            agents: Default::default(),
             world_args: Vec::new(),
             latency: false,
             bell_group: self.bell_group,
@@ -127,17 +130,18 @@ impl ShmArgs {
     }
 }
 
-/// One distributed run with default options (a fresh run id unless given, progress on).
-/// Shared with `launch batch --transport shm`.
-#[allow(dead_code)] // until `launch batch --transport shm` calls it
+/// One distributed run with default options (a fresh run id unless given, progress on) and
+/// `agents` as every robot's agent. Shared with `launch batch --transport shm`.
 pub fn run_shm(
     args: &ScenarioArgs,
     seed: u64,
     run_id: Option<String>,
+    agents: &crate::cli::AgentBinArgs,
     stop: &AtomicBool,
 ) -> Result<RunResult, Box<dyn Error>> {
     let options = ShmOptions {
         run_id,
+        agents: agents.clone(),
         ..ShmOptions::default()
     };
     run_shm_with(args, seed, &options, stop)
@@ -337,7 +341,13 @@ impl Procs {
     }
 
     fn start_agent(&mut self, robot: u32) -> Result<(), String> {
-        let mut cmd = Command::new(&self.bins.agent);
+        let program = self
+            .options
+            .agents
+            .agent_bin
+            .as_ref()
+            .unwrap_or(&self.bins.agent);
+        let mut cmd = Command::new(program);
         cmd.args(["--run", &self.run, "--robot", &robot.to_string()]);
         if let Some(c) = self.options.controller {
             let name = match c {
@@ -356,6 +366,7 @@ impl Procs {
         if let Some(kind) = self.options.misbehave.get(&robot) {
             cmd.args(["--misbehave", kind]);
         }
+        cmd.args(&self.options.agents.agent_args);
         cmd.env(
             protocol::launcher::PARENT_PID_ENV,
             std::process::id().to_string(),
@@ -363,9 +374,12 @@ impl Procs {
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .process_group(0);
-        let child = cmd
-            .spawn()
-            .map_err(|e| format!("cannot start the agent of robot {robot}: {e}"))?;
+        let child = cmd.spawn().map_err(|e| {
+            format!(
+                "cannot start the agent of robot {robot} ({}): {e}",
+                program.display()
+            )
+        })?;
         self.agents.push((robot, child));
         Ok(())
     }
