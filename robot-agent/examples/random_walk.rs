@@ -33,7 +33,7 @@ const FORMAT: u32 = 1;
 const RNG_AT: usize = 16;
 const SNAPSHOT_LEN: usize = RNG_AT + RngState::LEN;
 
-struct RandomWalk {
+pub struct RandomWalk {
     robot: u32,
     speed: f64,
     rng: ChaCha8Rng,
