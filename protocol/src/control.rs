@@ -30,6 +30,16 @@
 //! itself, where one shared word made every ring walk all the agents. [`ControlBlock::ring`]
 //! rings the main doorbell and every group.
 //!
+//! Snapshots: after the slots, each robot has a snapshot area of two buffers of
+//! [`SNAPSHOT_BYTES`], for even and odd ticks ([`ControlBlock::write_snapshot`]). An agent
+//! writes its controller's snapshot after each step into the buffer of the tick, and its
+//! command carries only a [`SnapshotRef`] (length and checksum), which is all the world keeps
+//! of a committed tick. At a respawn at tick `T` the agent of `T` was killed before its frame
+//! went out, so buffer `(T - 1) % 2` holds tick `T - 1`'s snapshot whole; the world checks it
+//! against the committed checksum ([`ControlBlock::set_resume`]), and the new agent checks it
+//! again when it copies it ([`ControlBlock::resume`]). The areas are mapped lazily: only the
+//! pages controllers write take memory.
+//!
 //! Every wait is a futex wait with a timeout; no process spins. The world holds an exclusive
 //! `flock` on the block for its whole life, which gives agents a liveness check that works
 //! whether or not the world is their parent, and even when it is a zombie.
