@@ -6,13 +6,14 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use protocol::state_code;
+use protocol::{RAB_PAYLOAD_BYTES, SensorFrame, state_code};
 use world::sim::arena::Arena;
 use world::sim::body::{Body, Liveness};
 use world::sim::metrics::MetricsTracker;
 use world::sim::motion::Mover;
 use world::sim::placement::place;
 use world::sim::scenario::Scenario;
+use world::sim::sensors::SensorRig;
 
 fn bodies(s: &Scenario, arena: &Arena) -> Vec<Body> {
     place(s, arena, 1)
@@ -71,18 +72,28 @@ fn metrics(c: &mut Criterion) {
     let states = vec![state_code::CHAIN_MEMBER; b.len()];
     let in_chain = vec![true; b.len()];
     let mut tracker = MetricsTracker::new(&s);
+    // The tick's hearing, as the world hands it over: the sensors' own.
+    let mut rig = SensorRig::new(&s, b.len());
+    let mut frames = vec![SensorFrame::EMPTY; b.len()];
+    rig.sense(
+        1,
+        &arena,
+        &b,
+        &vec![[0; RAB_PAYLOAD_BYTES]; b.len()],
+        &mut frames,
+    );
     let mut tick = 0;
     c.bench_function("metrics/update/50 all chain", |bench| {
         bench.iter(|| {
             tick += 1;
-            tracker.update(tick, &arena, black_box(&b), &states, &in_chain)
+            tracker.update(tick, black_box(&b), &states, &in_chain, &rig)
         })
     });
     let states = vec![state_code::EXPLORER; b.len()];
     c.bench_function("metrics/update/50 explorers", |bench| {
         bench.iter(|| {
             tick += 1;
-            tracker.update(tick, &arena, black_box(&b), &states, &in_chain)
+            tracker.update(tick, black_box(&b), &states, &in_chain, &rig)
         })
     });
 }

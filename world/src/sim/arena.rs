@@ -1,7 +1,7 @@
 //! The static arena: boxes, floor colours, targets and nest, compiled from a scenario for fast
 //! queries.
 
-use crate::sim::geometry::{BoxGeom, RobotShape};
+use crate::sim::geometry::{BoxGeom, BoxIndex, RobotShape};
 use crate::sim::scenario::{BoxSpec, FloorRect, Scenario, TargetSpec};
 
 /// A static box, ready for ray and contact queries.
@@ -28,6 +28,40 @@ impl Obstacle {
 
     pub fn geom(&self) -> BoxGeom {
         BoxGeom::new(self.centre, self.half_extents, self.yaw, self.height)
+    }
+}
+
+/// What a compiled box index depends on: the floor's bounds and each box's placement and
+/// height. Kept beside anything built from the arena's boxes, so that a box added or moved
+/// between ticks (`Arena::add_box`, or a test editing `obstacles`) is noticed.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Layout {
+    bounds: [f64; 4],
+    boxes: Vec<[f64; 6]>,
+}
+
+impl Layout {
+    fn key(o: &Obstacle) -> [f64; 6] {
+        let (c, h) = (o.centre, o.half_extents);
+        [c[0], c[1], h[0], h[1], o.yaw, o.height]
+    }
+
+    pub fn of(arena: &Arena) -> Layout {
+        Layout {
+            bounds: [arena.min[0], arena.min[1], arena.max[0], arena.max[1]],
+            boxes: arena.obstacles.iter().map(Layout::key).collect(),
+        }
+    }
+
+    /// Whether `arena` is still laid out as when this was taken (without allocating).
+    pub fn matches(&self, arena: &Arena) -> bool {
+        self.bounds == [arena.min[0], arena.min[1], arena.max[0], arena.max[1]]
+            && self.boxes.len() == arena.obstacles.len()
+            && self
+                .boxes
+                .iter()
+                .zip(&arena.obstacles)
+                .all(|(k, o)| *k == Layout::key(o))
     }
 }
 
@@ -66,6 +100,13 @@ impl Arena {
         self.obstacles.push(Obstacle::from_spec(&spec));
     }
 
+    /// The boxes prepared for ray and contact queries, each cell's list complete within
+    /// `reach` of any point in the cell.
+    pub fn box_index(&self, reach: f64) -> BoxIndex {
+        let geoms = self.obstacles.iter().map(Obstacle::geom).collect();
+        BoxIndex::new(geoms, self.min, self.max, reach)
+    }
+
     /// Grey level of the floor at a point: 0 black, 1 white. Targets lie on top of everything,
     /// then the rectangles, the last one topmost, then the background, as the landmarks loop
     /// functions paint it.
@@ -86,11 +127,20 @@ impl Arena {
     }
 }
 
+/// The foot-bot's solid outline as the scenario gives it.
+pub fn robot_shape(s: &Scenario) -> RobotShape {
+    RobotShape {
+        radius: s.robots.body_radius,
+        gripper_radius: s.robots.gripper_radius,
+        height: s.robots.body_height,
+    }
+}
+
 /// How far from a robot's centre any of its sensors can touch a box: the longest scanner or
 /// proximity ray from the body surface, or a RAB line of sight to a robot at the edge of the
 /// range (the ray ends inside that robot, so never beyond its centre).
 pub fn sensing_reach(s: &Scenario) -> f64 {
-    let shape = RobotShape::from_scenario(s);
+    let shape = robot_shape(s);
     let rays = shape.radius
         + s.scanner
             .long_range
@@ -156,7 +206,7 @@ mod tests {
         let o = &a.obstacles[17];
         assert_eq!(o.half_extents, [0.1, 0.2]);
         assert!((o.yaw - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
-        let index = crate::sim::geometry::BoxIndex::for_arena(&a, 1.0);
+        let index = a.box_index(1.0);
         assert!(index.candidates([0.5, 0.0]).contains(&17));
     }
 }

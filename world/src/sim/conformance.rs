@@ -12,8 +12,8 @@ use protocol::{RAB_PAYLOAD_BYTES, SensorFrame};
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
+use crate::sim::arena::Obstacle;
 use crate::sim::body::Pose;
-use crate::sim::geometry::BoxGeom;
 use crate::sim::scenario::{BoxSpec, ScannerMode, Scenario};
 
 /// The golden readings shipped with the checkout (`tests/data/argos-golden/`): ARGoS's own
@@ -604,7 +604,7 @@ impl GoldenCase {
         let r = s.robots.body_radius;
         for (i, a) in self.robots.iter().enumerate() {
             for b in &s.arena.boxes {
-                if BoxGeom::from_spec(b).distance_to([a.x, a.y]) < r {
+                if Obstacle::from_spec(b).geom().distance_to([a.x, a.y]) < r {
                     return Err(self.err(
                         file,
                         format!("robots[{i}]"),

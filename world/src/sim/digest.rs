@@ -7,6 +7,8 @@ use crate::sim::body::{Body, Liveness};
 
 pub struct Digest {
     hasher: blake3::Hasher,
+    /// One tick's bytes, kept between ticks so that folding does not allocate.
+    buf: Vec<u8>,
 }
 
 impl Default for Digest {
@@ -19,6 +21,7 @@ impl Digest {
     pub fn new() -> Digest {
         Digest {
             hasher: blake3::Hasher::new(),
+            buf: Vec::new(),
         }
     }
 
@@ -36,26 +39,30 @@ impl Digest {
         in_chain: &[bool],
         payloads: &[[u8; RAB_PAYLOAD_BYTES]],
     ) {
-        let h = &mut self.hasher;
-        h.update(&tick.to_le_bytes());
-        h.update(&(bodies.len() as u64).to_le_bytes());
+        // One buffer per tick, hashed at once: the same bytes in the same order as one
+        // update per field, without the hasher's per-call overhead.
+        let buf = &mut self.buf;
+        buf.clear();
+        buf.extend_from_slice(&tick.to_le_bytes());
+        buf.extend_from_slice(&(bodies.len() as u64).to_le_bytes());
         for (i, b) in bodies.iter().enumerate() {
-            h.update(&b.id.to_le_bytes());
-            h.update(&b.pose.x.to_le_bytes());
-            h.update(&b.pose.y.to_le_bytes());
-            h.update(&b.pose.yaw.to_le_bytes());
+            buf.extend_from_slice(&b.id.to_le_bytes());
+            buf.extend_from_slice(&b.pose.x.to_le_bytes());
+            buf.extend_from_slice(&b.pose.y.to_le_bytes());
+            buf.extend_from_slice(&b.pose.yaw.to_le_bytes());
             let liveness: u8 = match b.liveness {
                 Liveness::Alive => 0,
                 Liveness::FailedInert => 1,
                 Liveness::Removed => 2,
             };
-            h.update(&[
+            buf.extend_from_slice(&[
                 liveness,
                 states.get(i).copied().unwrap_or(0),
                 u8::from(in_chain.get(i).copied().unwrap_or(false)),
             ]);
-            h.update(&payloads.get(i).copied().unwrap_or([0; RAB_PAYLOAD_BYTES]));
+            buf.extend_from_slice(&payloads.get(i).copied().unwrap_or([0; RAB_PAYLOAD_BYTES]));
         }
+        self.hasher.update(buf);
     }
 
     /// The digest so far, as 64 hex digits.

@@ -15,10 +15,12 @@
 //! enough to move a proximity reading by 5e-5, fifty times the conformance tolerance. It is
 //! kept as an independent oracle in the tests below.
 
-use crate::sim::body::Body;
-use crate::sim::scenario::{BoxSpec, Scenario};
-
 pub type Vec2 = [f64; 2];
+
+/// Culling keeps anything within this of a ray or segment (m): far above the rounding of
+/// the casts, so that a candidate Chipmunk would graze is never culled, and far below any
+/// robot's or box's size.
+pub const CULL_MARGIN: f64 = 1e-7;
 
 #[inline]
 pub fn sub(a: Vec2, b: Vec2) -> Vec2 {
@@ -94,7 +96,7 @@ pub struct BoxGeom {
     pub half: Vec2,
     pub height: f64,
     /// Radius of the circle around `centre` that holds the whole footprint.
-    pub bound: f64,
+    pub circumradius: f64,
     /// World vertices in Chipmunk's (clockwise) order, the edges' outward normals and plane
     /// offsets, and the bounding box (left, bottom, right, top).
     verts: [Vec2; 4],
@@ -147,21 +149,12 @@ impl BoxGeom {
             axis: [c, s],
             half,
             height,
-            bound: (half[0] * half[0] + half[1] * half[1]).sqrt(),
+            circumradius: half[0].hypot(half[1]),
             verts,
             normals,
             offsets,
             bb,
         }
-    }
-
-    pub fn from_spec(spec: &BoxSpec) -> BoxGeom {
-        BoxGeom::new(
-            spec.centre,
-            [spec.size[0] * 0.5, spec.size[1] * 0.5],
-            spec.yaw_deg.to_radians(),
-            spec.height,
-        )
     }
 
     /// A world vector in the box's frame.
@@ -176,12 +169,31 @@ impl BoxGeom {
         (0.0..=self.height).contains(&z)
     }
 
+    /// Signed distance from `p` to the footprint: negative inside, the depth.
+    pub fn signed_distance(&self, p: Vec2) -> f64 {
+        let q = self.to_local(sub(p, self.centre));
+        let qx = q[0].abs() - self.half[0];
+        let qy = q[1].abs() - self.half[1];
+        let outside = qx.max(0.0).hypot(qy.max(0.0));
+        let inside = qx.max(qy).min(0.0);
+        outside + inside
+    }
+
     /// Distance from `p` to the footprint (0 inside).
     pub fn distance_to(&self, p: Vec2) -> f64 {
-        let q = self.to_local(sub(p, self.centre));
-        let dx = (q[0].abs() - self.half[0]).max(0.0);
-        let dy = (q[1].abs() - self.half[1]).max(0.0);
-        (dx * dx + dy * dy).sqrt()
+        self.signed_distance(p).max(0.0)
+    }
+
+    /// Clearance between the disc of radius `r` at `p` and the footprint: negative when they
+    /// overlap. Far from the box it is only a lower bound (the distance to the circumcircle),
+    /// which is all a test for overlap needs.
+    #[inline]
+    pub fn disc_clearance(&self, p: Vec2, r: f64) -> f64 {
+        let far = (p[0] - self.centre[0]).hypot(p[1] - self.centre[1]) - self.circumradius - r;
+        if far > 0.0 {
+            return far;
+        }
+        self.signed_distance(p) - r
     }
 
     /// Half the footprint's extent along the unit direction `u`.
@@ -331,15 +343,14 @@ impl BoxIndex {
         }
     }
 
-    /// The arena's boxes, complete within `reach` of any query point.
-    pub fn for_arena(arena: &crate::sim::arena::Arena, reach: f64) -> BoxIndex {
-        let geoms = arena.obstacles.iter().map(|o| o.geom()).collect();
-        BoxIndex::new(geoms, arena.min, arena.max, reach)
-    }
-
     /// How far from a query point the returned candidates are guaranteed to be complete.
     pub fn reach(&self) -> f64 {
         self.reach
+    }
+
+    /// Every box, in index order.
+    pub fn all(&self) -> &[u32] {
+        &self.all
     }
 
     /// Every box within `reach` of `p` (and maybe a few more); all boxes when `p` is outside
@@ -403,14 +414,6 @@ pub struct RobotShape {
 }
 
 impl RobotShape {
-    pub fn from_scenario(s: &Scenario) -> RobotShape {
-        RobotShape {
-            radius: s.robots.body_radius,
-            gripper_radius: s.robots.gripper_radius,
-            height: s.robots.body_height,
-        }
-    }
-
     /// Radius around the centre that holds the body and the gripper.
     pub fn extent(&self) -> f64 {
         self.radius + self.gripper_radius.max(0.0)
@@ -459,166 +462,149 @@ impl RobotShape {
     }
 }
 
-/// A uniform grid of robot centres, rebuilt every tick by a counting sort into buffers that
-/// are reused, so that finding the robots near one costs the same whatever the swarm's size.
-#[derive(Clone, Debug, Default)]
+/// A uniform grid of robot indices, so that finding the robots near a point costs the same
+/// whatever the swarm's size. Robots are filed one by one and may be moved to another cell
+/// (motion moves them one at a time); each cell lists its robots in the order they were
+/// filed, so a grid filed in index order visits a cell's robots in index order.
+#[derive(Clone, Debug)]
 pub struct RobotGrid {
-    min: Vec2,
+    origin: Vec2,
     cell: f64,
     nx: usize,
     ny: usize,
-    cell_of: Vec<u32>,
-    starts: Vec<u32>,
-    fill: Vec<u32>,
-    order: Vec<u32>,
+    cells: Vec<Vec<u32>>,
+    /// The cell each robot is filed in, or `usize::MAX` when it is not in the grid.
+    slot: Vec<usize>,
+    /// Cells that hold something, so that clearing costs only what was filed.
+    used: Vec<usize>,
 }
 
-/// Upper bound on robot-grid cells.
-const MAX_ROBOT_CELLS: usize = 1 << 16;
+/// The grid never has more cells than this, whatever the arena's size.
+const MAX_GRID_CELLS: f64 = 65536.0;
 
 impl RobotGrid {
-    /// A grid over `[min, max]` whose cells are at least `cell` wide, so that every robot
-    /// within `cell` of a point is in the 3 x 3 block of cells around it.
+    /// A grid over `[min, max]` whose cells are at least `cell` wide (wider where the arena
+    /// would need more than [`MAX_GRID_CELLS`]): every robot within `cell` of a point is in
+    /// the 3 x 3 block of cells around it.
     pub fn new(min: Vec2, max: Vec2, cell: f64) -> RobotGrid {
         let w = (max[0] - min[0]).max(0.0);
         let h = (max[1] - min[1]).max(0.0);
-        let mut cell = if cell.is_finite() && cell > 0.0 {
-            cell
-        } else {
-            1.0
-        };
-        let (nx, ny) = if w.is_finite() && h.is_finite() {
-            while (w / cell).ceil() * (h / cell).ceil() > MAX_ROBOT_CELLS as f64 {
-                cell *= 2.0;
-            }
-            (
-                ((w / cell).ceil() as usize).max(1),
-                ((h / cell).ceil() as usize).max(1),
-            )
-        } else {
-            (1, 1)
-        };
+        let mut cell = cell.max((w * h / MAX_GRID_CELLS).sqrt());
+        if !(cell.is_finite() && cell > 0.0) {
+            cell = 1.0;
+        }
+        if !(w.is_finite() && h.is_finite()) {
+            cell = f64::INFINITY;
+        }
+        // `w * h` overflows to infinity for extents far beyond any valid arena (validation
+        // refuses those, but hand-built scenarios skip it), and then the cell above says
+        // nothing: the cap holds for the product of the cell counts, whatever the extents.
+        while (w / cell).ceil() * (h / cell).ceil() > MAX_GRID_CELLS {
+            cell *= 2.0;
+        }
+        let count =
+            |extent: f64| ((extent / cell).ceil() as usize).clamp(1, MAX_GRID_CELLS as usize);
+        let (nx, ny) = (count(w), count(h));
         RobotGrid {
-            min,
+            origin: min,
             cell,
             nx,
             ny,
-            cell_of: Vec::new(),
-            starts: vec![0; nx * ny + 1],
-            fill: Vec::new(),
-            order: Vec::new(),
+            cells: vec![Vec::new(); nx * ny],
+            slot: Vec::new(),
+            used: Vec::new(),
         }
     }
 
-    /// Cell coordinates of `p`, clamped to the grid: clamping never separates two points by
-    /// more than one cell if they were within one cell width, so queries stay complete.
-    #[inline]
+    /// Cells the grid has, across and up.
+    pub fn shape(&self) -> (usize, usize) {
+        (self.nx, self.ny)
+    }
+
     fn coords(&self, p: Vec2) -> (usize, usize) {
-        let fx = ((p[0] - self.min[0]) / self.cell).floor();
-        let fy = ((p[1] - self.min[1]) / self.cell).floor();
-        // `as` saturates and maps NaN to 0.
-        let cx = (fx.max(0.0) as usize).min(self.nx - 1);
-        let cy = (fy.max(0.0) as usize).min(self.ny - 1);
-        (cx, cy)
+        // `as` saturates (NaN becomes 0), and clamping keeps far-off points in edge cells,
+        // which is still correct: clamping never moves two points further apart in cells.
+        let ix =
+            (((p[0] - self.origin[0]) / self.cell).floor() as i64).clamp(0, self.nx as i64 - 1);
+        let iy =
+            (((p[1] - self.origin[1]) / self.cell).floor() as i64).clamp(0, self.ny as i64 - 1);
+        (ix as usize, iy as usize)
     }
 
-    /// Re-sorts the solid bodies into their cells (a counting sort; each cell lists its
-    /// robots in index order).
-    pub fn rebuild(&mut self, bodies: &[Body]) {
-        let ncell = self.nx * self.ny;
-        self.cell_of.clear();
-        self.starts.clear();
-        self.starts.resize(ncell + 1, 0);
-        for b in bodies {
-            if b.is_solid() {
-                let (cx, cy) = self.coords([b.pose.x, b.pose.y]);
-                let c = cy * self.nx + cx;
-                self.cell_of.push(c as u32);
-                self.starts[c + 1] += 1;
-            } else {
-                self.cell_of.push(u32::MAX);
-            }
+    /// Empties the grid, for `robots` robots to be filed.
+    pub fn clear(&mut self, robots: usize) {
+        for &c in &self.used {
+            self.cells[c].clear();
         }
-        for c in 0..ncell {
-            self.starts[c + 1] += self.starts[c];
-        }
-        self.fill.clear();
-        self.fill.extend_from_slice(&self.starts[..ncell]);
-        self.order.clear();
-        self.order.resize(self.starts[ncell] as usize, 0);
-        for (i, &c) in self.cell_of.iter().enumerate() {
-            if c != u32::MAX {
-                let slot = &mut self.fill[c as usize];
-                self.order[*slot as usize] = i as u32;
-                *slot += 1;
-            }
-        }
+        self.used.clear();
+        self.slot.clear();
+        self.slot.resize(robots, usize::MAX);
     }
 
-    /// Calls `f` with the index of every solid body in the 3 x 3 cells around `p`.
-    #[inline]
-    pub fn for_each_near(&self, p: Vec2, mut f: impl FnMut(usize)) {
-        let (cx, cy) = self.coords(p);
-        let x0 = cx.saturating_sub(1);
-        let x1 = (cx + 1).min(self.nx - 1);
-        let y0 = cy.saturating_sub(1);
-        let y1 = (cy + 1).min(self.ny - 1);
-        for y in y0..=y1 {
-            let row = y * self.nx;
-            let a = self.starts[row + x0] as usize;
-            let b = self.starts[row + x1 + 1] as usize;
-            for &i in &self.order[a..b] {
-                f(i as usize);
-            }
+    pub fn insert(&mut self, i: usize, p: Vec2) {
+        let (ix, iy) = self.coords(p);
+        let c = iy * self.nx + ix;
+        if self.cells[c].is_empty() {
+            self.used.push(c);
         }
+        self.cells[c].push(i as u32);
+        if i >= self.slot.len() {
+            self.slot.resize(i + 1, usize::MAX);
+        }
+        self.slot[i] = c;
     }
-}
 
-/// Whether robots `from` and `to` see each other at height `z`, as ARGoS's RAB medium decides
-/// it: a ray from `from`'s centre to `to`'s centre (ignoring `from`'s own body) must meet
-/// `to`'s body or gripper before anything else: a box at least `z` tall or a third solid
-/// robot. ARGoS casts this ray once per pair, from the robot of lower index, and uses the
-/// answer both ways.
-pub fn line_of_sight(
-    index: &BoxIndex,
-    bodies: &[Body],
-    shape: &RobotShape,
-    from: usize,
-    to: usize,
-    z: f64,
-) -> bool {
-    let (Some(a), Some(b)) = (bodies.get(from), bodies.get(to)) else {
-        return false;
-    };
-    let ca = [a.pose.x, a.pose.y];
-    let cb = [b.pose.x, b.pose.y];
-    let gb = shape.gripper_centre(cb, yaw_cs(b.pose.yaw));
-    let Some(t_to) = shape.segment_entry(ca, cb, cb, gb) else {
-        return true;
-    };
-    for &bi in index.candidates(ca) {
-        let g = &index.geoms[bi as usize];
-        if g.blocks_at(z) && g.segment_entry(ca, cb).is_some_and(|t| t < t_to) {
-            return false;
+    /// Files robot `i` under its new position.
+    pub fn relocate(&mut self, i: usize, p: Vec2) {
+        let (ix, iy) = self.coords(p);
+        let c = iy * self.nx + ix;
+        let old = self.slot.get(i).copied().unwrap_or(usize::MAX);
+        if old == c {
+            return;
         }
-    }
-    if !(0.0..=shape.height).contains(&z) {
-        return true;
-    }
-    for (k, c) in bodies.iter().enumerate() {
-        if k == from || k == to || !c.is_solid() {
-            continue;
-        }
-        let cc = [c.pose.x, c.pose.y];
-        let gc = shape.gripper_centre(cc, yaw_cs(c.pose.yaw));
-        if shape
-            .segment_entry(ca, cb, cc, gc)
-            .is_some_and(|t| t < t_to)
+        if old != usize::MAX
+            && let Some(k) = self.cells[old].iter().position(|&j| j as usize == i)
         {
-            return false;
+            self.cells[old].swap_remove(k);
+        }
+        self.insert(i, p);
+    }
+
+    /// Calls `visit` with every robot filed in a cell that reaches within `radius` of `p`
+    /// (and possibly a few further away), row by row.
+    #[inline]
+    pub fn for_each_within(&self, p: Vec2, radius: f64, mut visit: impl FnMut(usize)) {
+        let span = (radius / self.cell).ceil();
+        let span = if span.is_finite() && span >= 1.0 {
+            (span as usize).min(self.nx.max(self.ny))
+        } else {
+            1
+        };
+        let (ix, iy) = self.coords(p);
+        for y in iy.saturating_sub(span)..=(iy + span).min(self.ny - 1) {
+            for x in ix.saturating_sub(span)..=(ix + span).min(self.nx - 1) {
+                for &j in &self.cells[y * self.nx + x] {
+                    visit(j as usize);
+                }
+            }
         }
     }
-    true
+
+    /// Calls `visit` with every robot filed near `p` (within one cell), until it returns
+    /// false; returns whether every call returned true.
+    pub fn all_near(&self, p: Vec2, mut visit: impl FnMut(usize) -> bool) -> bool {
+        let (ix, iy) = self.coords(p);
+        for y in iy.saturating_sub(1)..=(iy + 1).min(self.ny - 1) {
+            for x in ix.saturating_sub(1)..=(ix + 1).min(self.nx - 1) {
+                for &j in &self.cells[y * self.nx + x] {
+                    if !visit(j as usize) {
+                        return false;
+                    }
+                }
+            }
+        }
+        true
+    }
 }
 
 #[inline]
@@ -630,17 +616,7 @@ pub fn yaw_cs(yaw: f64) -> Vec2 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::body::{Liveness, Pose};
     use proptest::prelude::*;
-
-    fn body(i: u32, x: f64, y: f64, yaw: f64) -> Body {
-        Body {
-            id: i,
-            pose: Pose { x, y, yaw },
-            liveness: Liveness::Alive,
-            failed_at: None,
-        }
-    }
 
     #[test]
     fn disc_entry_and_start_inside() {
@@ -727,26 +703,30 @@ mod tests {
 
     #[test]
     fn robot_grid_finds_every_neighbour() {
-        let mut bodies = Vec::new();
-        let mut k = 0u32;
+        let mut points = Vec::new();
         for i in 0..20 {
             for j in 0..15 {
-                k += 1;
                 let x = -4.5 + i as f64 * 0.47 + (j as f64 * 0.13).sin() * 0.1;
                 let y = -4.0 + j as f64 * 0.61;
-                bodies.push(body(k, x, y, 0.0));
+                points.push([x, y]);
             }
         }
-        bodies[7].liveness = Liveness::Removed;
         let mut grid = RobotGrid::new([-4.0, -5.0], [4.0, 5.0], 1.2);
-        grid.rebuild(&bodies);
-        for (i, b) in bodies.iter().enumerate() {
-            let p = [b.pose.x, b.pose.y];
+        grid.clear(points.len());
+        for (i, &p) in points.iter().enumerate() {
+            if i != 7 {
+                grid.insert(i, p);
+            }
+        }
+        // Moved across cells, and back.
+        grid.relocate(11, [3.9, 4.9]);
+        grid.relocate(11, points[11]);
+        for (i, &p) in points.iter().enumerate() {
             let mut found = Vec::new();
-            grid.for_each_near(p, |j| found.push(j));
-            for (j, o) in bodies.iter().enumerate() {
-                let d = ((o.pose.x - p[0]).powi(2) + (o.pose.y - p[1]).powi(2)).sqrt();
-                if d < 1.2 && o.is_solid() {
+            grid.for_each_within(p, 1.2, |j| found.push(j));
+            for (j, q) in points.iter().enumerate() {
+                let d = ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt();
+                if d < 1.2 && j != 7 {
                     assert!(found.contains(&j), "{j} not found near {i}");
                 }
             }
@@ -758,37 +738,49 @@ mod tests {
         }
     }
 
+    /// An arena of +-1e300 m, whose area overflows to infinity, gets a small grid, not
+    /// 65536 x 65536 cells (100 GB). Validation refuses such arenas; the grid caps itself
+    /// anyway.
     #[test]
-    fn line_of_sight_through_third_robot_and_boxes() {
-        let shape = RobotShape {
-            radius: 0.085,
-            gripper_radius: 0.01,
-            height: 0.147,
-        };
-        let bodies = vec![
-            body(1, -0.5, 0.0, 0.0),
-            body(2, 0.0, 0.0, 0.0),
-            body(3, 0.5, 0.0, 0.0),
-            body(4, 0.0, 1.0, 0.0),
+    fn a_huge_or_infinite_arena_gets_a_small_grid() {
+        for (lo, hi) in [
+            (-1e300, 1e300),
+            (-1e150, 1e150),
+            (-1e6, 1e6),
+            (f64::MIN, f64::MAX),
+            (0.0, f64::INFINITY),
+            (f64::NAN, 1.0),
+        ] {
+            let g = RobotGrid::new([lo, lo], [hi, hi], 0.1);
+            let (nx, ny) = g.shape();
+            assert!(
+                (nx * ny) as f64 <= MAX_GRID_CELLS,
+                "{lo}..{hi}: {nx} x {ny} cells"
+            );
+            let mut g = g;
+            g.clear(2);
+            g.insert(0, [0.0, 0.0]);
+            g.relocate(0, [hi, lo]);
+            assert!(g.all_near([1.0, 1.0], |_| true));
+        }
+    }
+
+    #[test]
+    fn signed_distance_to_a_rotated_box() {
+        let yaw = 60f64.to_radians();
+        let g = BoxGeom::new([0.0, 3.0], [0.75, 0.75], yaw, 1.0);
+        assert!((g.signed_distance([0.0, 3.0]) + 0.75).abs() < 1e-15);
+        // Along the box's own x axis.
+        let p = [yaw.cos() * 1.0, 3.0 + yaw.sin() * 1.0];
+        assert!((g.signed_distance(p) - 0.25).abs() < 1e-12);
+        // Beyond a corner.
+        let corner = [0.75 + 0.3, 0.75 + 0.4];
+        let p = [
+            corner[0] * yaw.cos() - corner[1] * yaw.sin(),
+            3.0 + corner[0] * yaw.sin() + corner[1] * yaw.cos(),
         ];
-        let none = BoxIndex::new(vec![], [-4.0, -4.0], [4.0, 4.0], 2.0);
-        assert!(!line_of_sight(&none, &bodies, &shape, 0, 2, 0.1));
-        assert!(line_of_sight(&none, &bodies, &shape, 0, 1, 0.1));
-        assert!(line_of_sight(&none, &bodies, &shape, 0, 3, 0.1));
-        let tall = BoxIndex::new(
-            vec![BoxGeom::new([-0.25, 0.5], [0.05, 0.05], 0.0, 0.5)],
-            [-4.0, -4.0],
-            [4.0, 4.0],
-            2.0,
-        );
-        assert!(!line_of_sight(&tall, &bodies, &shape, 0, 3, 0.1));
-        let low = BoxIndex::new(
-            vec![BoxGeom::new([-0.25, 0.5], [0.05, 0.05], 0.0, 0.05)],
-            [-4.0, -4.0],
-            [4.0, 4.0],
-            2.0,
-        );
-        assert!(line_of_sight(&low, &bodies, &shape, 0, 3, 0.1));
+        assert!((g.signed_distance(p) - 0.5).abs() < 1e-12);
+        assert_eq!(g.distance_to([0.1, 3.0]), 0.0);
     }
 
     proptest! {

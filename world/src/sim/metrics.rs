@@ -25,9 +25,9 @@
 
 use protocol::state_code;
 
-use crate::sim::arena::{Arena, sensing_reach};
+use crate::sim::arena::Arena;
 use crate::sim::body::Body;
-use crate::sim::geometry::{BoxIndex, RobotShape, Vec2, dot, line_of_sight, sub, yaw_cs};
+use crate::sim::hearing::{Hearing, Hears};
 use crate::sim::scenario::Scenario;
 
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
@@ -59,199 +59,6 @@ pub fn is_chain_node(code: u8) -> bool {
     code == state_code::SPOT_REACHED || state_code::is_beacon(code)
 }
 
-/// Who can hear whom, as RAB decides it. Robot pairs follow the sensors' own
-/// `geometry::line_of_sight` (cast from the lower index, as ARGoS and the RAB sensor do) with
-/// the sensors' range arithmetic, so that a link in the chain graph is exactly a pair that
-/// exchanges messages. The nest opening is a point, not a robot; its test uses the same
-/// segment primitives.
-pub struct Hearing {
-    range: f64,
-    height: f64,
-    shape: RobotShape,
-    index: BoxIndex,
-}
-
-/// Third robots further than this beyond their extent from a segment are not tested: far
-/// above the rounding of the segment queries, far below any robot's size.
-const CULL_MARGIN: f64 = 1e-6;
-
-impl Hearing {
-    pub fn new(scenario: &Scenario, arena: &Arena) -> Hearing {
-        Hearing {
-            range: scenario.rab.range,
-            height: scenario.rab.height,
-            shape: RobotShape::from_scenario(scenario),
-            // Complete within the RAB range of any robot, which bounds every segment tested.
-            index: BoxIndex::for_arena(arena, sensing_reach(scenario)),
-        }
-    }
-
-    fn in_range(&self, a: [f64; 2], b: [f64; 2]) -> bool {
-        let rel = sub(b, a);
-        // NaN (a body with a non-finite pose) is never in range.
-        dot(rel, rel).sqrt() < self.range
-    }
-
-    /// Whether robots `a` and `b` (indices into `bodies`) hear each other, straight through
-    /// `geometry::line_of_sight`: the reference for [`HearingView::can_hear`], and enough for
-    /// a single question.
-    pub fn can_hear(&self, bodies: &[Body], a: usize, b: usize) -> bool {
-        let (lo, hi) = (a.min(b), a.max(b));
-        let (Some(p), Some(q)) = (bodies.get(lo), bodies.get(hi)) else {
-            return false;
-        };
-        lo != hi
-            && self.in_range([p.pose.x, p.pose.y], [q.pose.x, q.pose.y])
-            && line_of_sight(&self.index, bodies, &self.shape, lo, hi, self.height)
-    }
-
-    /// Whether robot `a` is within hearing distance of point `p`.
-    pub fn reaches(&self, bodies: &[Body], a: usize, p: [f64; 2]) -> bool {
-        self.view(bodies).reaches(a, p)
-    }
-
-    /// The bodies as they stand, prepared for many questions: each robot's gripper centre is
-    /// computed once instead of once per pair asked.
-    pub fn view<'a>(&'a self, bodies: &'a [Body]) -> HearingView<'a> {
-        let centres: Vec<Vec2> = bodies.iter().map(|b| [b.pose.x, b.pose.y]).collect();
-        let grippers = bodies
-            .iter()
-            .zip(&centres)
-            .map(|(b, &c)| self.shape.gripper_centre(c, yaw_cs(b.pose.yaw)))
-            .collect();
-        HearingView {
-            hearing: self,
-            bodies,
-            centres,
-            grippers,
-        }
-    }
-}
-
-/// [`Hearing`] over one set of poses.
-pub struct HearingView<'a> {
-    hearing: &'a Hearing,
-    bodies: &'a [Body],
-    centres: Vec<Vec2>,
-    grippers: Vec<Vec2>,
-}
-
-impl HearingView<'_> {
-    /// Whether a third solid robot (not `skip_a` or `skip_b`) is entered by the segment
-    /// `a -> b` before fraction `before`.
-    fn third_robot_blocks(&self, a: Vec2, b: Vec2, skip: [usize; 2], before: f64) -> bool {
-        let h = self.hearing;
-        let reach = h.shape.extent() + CULL_MARGIN;
-        self.bodies.iter().enumerate().any(|(k, body)| {
-            if skip.contains(&k) || !body.is_solid() {
-                return false;
-            }
-            let c = self.centres[k];
-            // A disc the segment enters is within its radius of the segment; the others
-            // cannot answer yes.
-            if segment_point_distance(a, b, c) > reach {
-                return false;
-            }
-            h.shape
-                .segment_entry(a, b, c, self.grippers[k])
-                .is_some_and(|t| t < before)
-        })
-    }
-
-    /// Whether robots `a` and `b` hear each other: the same answer as
-    /// [`Hearing::can_hear`] (the tests compare them), with third robots far from the
-    /// segment skipped.
-    pub fn can_hear(&self, a: usize, b: usize) -> bool {
-        let h = self.hearing;
-        let (lo, hi) = (a.min(b), a.max(b));
-        if lo == hi || hi >= self.bodies.len() {
-            return false;
-        }
-        let (ca, cb) = (self.centres[lo], self.centres[hi]);
-        if !h.in_range(ca, cb) {
-            return false;
-        }
-        // As `geometry::line_of_sight`: the ray must enter the receiver before anything
-        // else; a ray that never enters it is not blocked.
-        let Some(t_to) = h.shape.segment_entry(ca, cb, cb, self.grippers[hi]) else {
-            return true;
-        };
-        for &k in h.index.candidates(ca) {
-            let g = &h.index.geoms[k as usize];
-            if g.blocks_at(h.height) && g.segment_entry(ca, cb).is_some_and(|t| t < t_to) {
-                return false;
-            }
-        }
-        if !(0.0..=h.shape.height).contains(&h.height) {
-            return true;
-        }
-        !self.third_robot_blocks(ca, cb, [lo, hi], t_to)
-    }
-
-    /// Whether robot `a` is within hearing distance of point `p`: in range, and the segment
-    /// from its emitter to `p` clear of boxes reaching the emitters' height and of every
-    /// other solid robot.
-    pub fn reaches(&self, a: usize, p: Vec2) -> bool {
-        let h = self.hearing;
-        let Some(&ca) = self.centres.get(a) else {
-            return false;
-        };
-        if !h.in_range(ca, p) {
-            return false;
-        }
-        for &k in h.index.candidates(ca) {
-            let g = &h.index.geoms[k as usize];
-            if g.blocks_at(h.height) && g.segment_entry(ca, p).is_some() {
-                return false;
-            }
-        }
-        if !(0.0..=h.shape.height).contains(&h.height) {
-            return true;
-        }
-        !self.third_robot_blocks(ca, p, [a, a], f64::INFINITY)
-    }
-}
-
-/// Distance from `p` to the segment from `a` to `b`.
-fn segment_point_distance(a: Vec2, b: Vec2, p: Vec2) -> f64 {
-    let e = sub(b, a);
-    let q = sub(p, a);
-    let len2 = dot(e, e);
-    let t = if len2 > 0.0 {
-        (dot(q, e) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    let d = [q[0] - t * e[0], q[1] - t * e[1]];
-    dot(d, d).sqrt()
-}
-
-/// What the occluder index was built from, to tell when boxes were added or moved.
-fn obstacles_key(arena: &Arena) -> Vec<[f64; 6]> {
-    arena
-        .obstacles
-        .iter()
-        .map(|o| {
-            [
-                o.centre[0],
-                o.centre[1],
-                o.half_extents[0],
-                o.half_extents[1],
-                o.yaw,
-                o.height,
-            ]
-        })
-        .chain(std::iter::once([
-            arena.min[0],
-            arena.min[1],
-            arena.max[0],
-            arena.max[1],
-            0.0,
-            0.0,
-        ]))
-        .collect()
-}
-
 /// Indices of the bodies that are chain-graph nodes: alive, in a chain state.
 fn chain_nodes(bodies: &[Body], states: &[u8]) -> Vec<usize> {
     bodies
@@ -276,7 +83,7 @@ pub fn chain_links(
     let mut links = Vec::new();
     for (k, &a) in nodes.iter().enumerate() {
         for &b in &nodes[k + 1..] {
-            if view.can_hear(a, b) {
+            if view.hears(a, b) {
                 links.push((bodies[a].id, bodies[b].id));
             }
         }
@@ -297,9 +104,6 @@ pub struct MetricsTracker {
     /// Target centres and squared radii.
     targets: Vec<([f64; 2], f64)>,
     opening: [f64; 2],
-    scenario: Scenario,
-    /// The occluder index, and the boxes it was built from.
-    hearing: Option<(Hearing, Vec<[f64; 6]>)>,
 }
 
 impl MetricsTracker {
@@ -315,8 +119,6 @@ impl MetricsTracker {
                 .map(|t| (t.centre, t.radius * t.radius))
                 .collect(),
             opening: scenario.nest.opening,
-            scenario: scenario.clone(),
-            hearing: None,
         }
     }
 
@@ -326,13 +128,17 @@ impl MetricsTracker {
         dx * dx + dy * dy < r2
     }
 
+    /// Folds in one tick: `bodies` as they are after the tick's motion, and `hearing` the
+    /// tick's can-hear relation over them (the sensors' own, [`SensorRig`]'s, in a run).
+    ///
+    /// [`SensorRig`]: crate::sim::sensors::SensorRig
     pub fn update(
         &mut self,
         tick: u64,
-        arena: &Arena,
         bodies: &[Body],
         states: &[u8],
         in_chain: &[bool],
+        hearing: &dyn Hears,
     ) {
         for t in 0..self.targets.len() {
             let occupied = bodies.iter().any(|b| b.is_solid() && self.on_target(t, b));
@@ -356,7 +162,7 @@ impl MetricsTracker {
             .map(|(b, _)| b.id)
             .collect();
 
-        let connected = self.connected(arena, bodies, states);
+        let connected = self.connected(bodies, states, hearing);
         let m = &mut self.metrics;
         m.connected_now = connected;
         if connected && m.connected_completion_tick.is_none() {
@@ -367,7 +173,7 @@ impl MetricsTracker {
 
     /// Whether one component of the chain graph hears the nest opening and holds a robot on
     /// every target.
-    fn connected(&mut self, arena: &Arena, bodies: &[Body], states: &[u8]) -> bool {
+    fn connected(&self, bodies: &[Body], states: &[u8], view: &dyn Hears) -> bool {
         let nodes = chain_nodes(bodies, states);
         // Which nodes sit on each target; a target with none rules the tick out at once.
         let mut on: Vec<Vec<usize>> = Vec::with_capacity(self.targets.len());
@@ -380,21 +186,12 @@ impl MetricsTracker {
             }
             on.push(here);
         }
-        // Boxes may be added or moved mid-run (`Arena::add_box`): rebuilt when they change.
-        let key = obstacles_key(arena);
-        if self.hearing.as_ref().is_none_or(|(_, k)| *k != key) {
-            self.hearing = Some((Hearing::new(&self.scenario, arena), key));
-        }
-        let Some((hearing, _)) = self.hearing.as_ref() else {
-            return false;
-        };
-        let view = hearing.view(bodies);
         let mut parent: Vec<usize> = (0..nodes.len()).collect();
         for k in 0..nodes.len() {
             for l in k + 1..nodes.len() {
                 // A pair already joined gains nothing from its own link: skip the test.
                 let (rk, rl) = (find(&mut parent, k), find(&mut parent, l));
-                if rk != rl && view.can_hear(nodes[k], nodes[l]) {
+                if rk != rl && view.hears(nodes[k], nodes[l]) {
                     parent[rk.max(rl)] = rk.min(rl);
                 }
             }
@@ -431,6 +228,19 @@ mod tests {
 
     fn scenario() -> Scenario {
         Scenario::from_toml_str(DEFAULT_SCENARIO_TOML, "test", &[]).unwrap()
+    }
+
+    /// One tick's update, with hearing decided from the bodies alone.
+    fn update(
+        m: &mut MetricsTracker,
+        tick: u64,
+        (s, arena): (&Scenario, &Arena),
+        b: &[Body],
+        states: &[u8],
+        in_chain: &[bool],
+    ) {
+        let hearing = Hearing::new(s, arena);
+        m.update(tick, b, states, in_chain, &hearing.view(b));
     }
 
     fn bodies(points: &[[f64; 2]]) -> Vec<Body> {
@@ -492,7 +302,7 @@ mod tests {
         let mut m = MetricsTracker::new(&s);
         let mut b = bodies(&[[0.0, -3.0], [-3.5, -4.5 + 0.4999]]);
         let states = [EXPLORER, EXPLORER];
-        m.update(1, &arena, &b, &states, &[true, false]);
+        update(&mut m, 1, (&s, &arena), &b, &states, &[true, false]);
         let got = m.metrics().clone();
         assert_eq!(got.first_target_tick, Some(1));
         assert_eq!(got.targets_occupied, vec![true, false, false, false, false]);
@@ -501,7 +311,7 @@ mod tests {
 
         // The disc test is strict: exactly on the rim is off.
         b[1].pose.y = -4.0;
-        m.update(2, &arena, &b, &states, &[true, false]);
+        update(&mut m, 2, (&s, &arena), &b, &states, &[true, false]);
         assert!(!m.metrics().targets_occupied[0]);
         assert_eq!(m.metrics().first_target_tick, Some(1));
 
@@ -510,18 +320,25 @@ mod tests {
         // A failed inert robot still occupies its target; it does not count as alive.
         b[4].liveness = Liveness::FailedInert;
         let states = [SPOT_REACHED; 5];
-        m.update(3, &arena, &b, &states, &[true, true, false, true, true]);
+        update(
+            &mut m,
+            3,
+            (&s, &arena),
+            &b,
+            &states,
+            &[true, true, false, true, true],
+        );
         assert_eq!(m.metrics().completion_tick, Some(3));
         assert_eq!(m.metrics().robots_in_chain_at_completion, Some(4));
         assert_eq!(m.metrics().failed_in_chain, vec![5]);
-        m.update(4, &arena, &b, &states, &[true; 5]);
+        update(&mut m, 4, (&s, &arena), &b, &states, &[true; 5]);
         assert_eq!(m.metrics().completion_tick, Some(3));
         assert_eq!(m.metrics().robots_in_chain, 5);
         assert_eq!(m.metrics().robots_in_chain_at_completion, Some(4));
 
         // Removed bodies are gone.
         b[4].liveness = Liveness::Removed;
-        m.update(5, &arena, &b, &states, &[true; 5]);
+        update(&mut m, 5, (&s, &arena), &b, &states, &[true; 5]);
         assert!(!m.metrics().targets_occupied[4]);
     }
 
@@ -538,25 +355,25 @@ mod tests {
             CHAIN_MEMBER,
             SPOT_REACHED,
         ];
-        m.update(1, &arena, &b, &states, &[false; 6]);
+        update(&mut m, 1, (&s, &arena), &b, &states, &[false; 6]);
         assert_eq!(m.metrics().completion_tick, Some(1));
         assert_eq!(m.metrics().connected_completion_tick, Some(1));
         assert!(m.metrics().connected_now && !m.metrics().chain_broken);
 
         // A middle robot that is not a chain state breaks the line (explorers are no nodes).
         states[2] = EXPLORER;
-        m.update(2, &arena, &b, &states, &[false; 6]);
+        update(&mut m, 2, (&s, &arena), &b, &states, &[false; 6]);
         assert!(!m.metrics().connected_now && m.metrics().chain_broken);
         assert_eq!(m.metrics().connected_completion_tick, Some(1));
 
         // Back in the chain but failed: failed robots relay nothing.
         states[2] = CHAIN_MEMBER;
         b[2].liveness = Liveness::FailedInert;
-        m.update(3, &arena, &b, &states, &[false; 6]);
+        update(&mut m, 3, (&s, &arena), &b, &states, &[false; 6]);
         assert!(m.metrics().chain_broken);
 
         b[2].liveness = Liveness::Alive;
-        m.update(4, &arena, &b, &states, &[false; 6]);
+        update(&mut m, 4, (&s, &arena), &b, &states, &[false; 6]);
         assert!(m.metrics().connected_now && !m.metrics().chain_broken);
     }
 
@@ -575,16 +392,15 @@ mod tests {
             CHAIN_MEMBER,
             SPOT_REACHED,
         ];
-        m.update(1, &arena, &b, &states, &[false; 6]);
+        update(&mut m, 1, (&s, &arena), &b, &states, &[false; 6]);
         assert_eq!(m.metrics().completion_tick, Some(1));
         assert_eq!(m.metrics().connected_completion_tick, None);
     }
 
-    /// The reference answer, checked against the prepared view.
     fn both(hearing: &Hearing, b: &[Body], i: usize, j: usize) -> bool {
-        let reference = hearing.can_hear(b, i, j);
-        assert_eq!(reference, hearing.view(b).can_hear(i, j), "robots {i} {j}");
-        reference
+        let view = hearing.view(b);
+        assert_eq!(view.hears(i, j), view.hears(j, i), "robots {i} {j}");
+        view.hears(i, j)
     }
 
     #[test]
@@ -636,6 +452,7 @@ mod tests {
     /// (they still occlude) and some removed.
     #[test]
     fn links_are_exactly_the_pairs_the_rab_sensor_connects() {
+        use crate::sim::hearing::Hears as _;
         use crate::sim::sensors::SensorRig;
         use protocol::{RAB_PAYLOAD_BYTES, SensorFrame};
         let mut s = scenario();
@@ -684,11 +501,11 @@ mod tests {
                     if j == i || !b[j].is_alive() {
                         continue;
                     }
-                    let graph = hearing.can_hear(&b, i, j);
+                    let graph = view.hears(i, j);
                     assert_eq!(
                         graph,
-                        view.can_hear(i, j),
-                        "view, robots {} {}",
+                        rig.hears(i, j),
+                        "the rig's own, robots {} {}",
                         i + 1,
                         j + 1
                     );
@@ -718,13 +535,13 @@ mod tests {
         // outside it: blocked. (A robot inside a box would not be: ARGoS's engine never hits
         // a shape that contains the ray's start.)
         let b = bodies(&[[-0.95, 3.5], [0.45, 3.9]]);
-        assert!(!hearing.can_hear(&b, 0, 1));
-        assert!(!hearing.can_hear(&b, 1, 0));
+        assert!(!hearing.view(&b).hears(0, 1));
+        assert!(!hearing.view(&b).hears(1, 0));
         // Its top corner, turned by 60 deg, is at (-0.27, 4.0245); an axis-aligned box would
         // end at y = 3.75.
         let b = bodies(&[[-0.6, 4.0], [0.6, 4.0]]);
-        assert!(!hearing.can_hear(&b, 0, 1));
+        assert!(!hearing.view(&b).hears(0, 1));
         let b = bodies(&[[-0.6, 4.05], [0.6, 4.05]]);
-        assert!(hearing.can_hear(&b, 0, 1));
+        assert!(hearing.view(&b).hears(0, 1));
     }
 }

@@ -13,6 +13,7 @@ pub mod body;
 pub mod conformance;
 pub mod digest;
 pub mod geometry;
+pub mod hearing;
 pub mod limits;
 pub mod metrics;
 pub mod motion;

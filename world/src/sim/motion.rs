@@ -41,8 +41,9 @@
 //! wide, so a check looks at the 3 x 3 cells around the robot and a tick costs time linear in
 //! the number of robots.
 
-use crate::sim::arena::{Arena, Obstacle};
+use crate::sim::arena::{Arena, Layout};
 use crate::sim::body::{Body, Pose};
+use crate::sim::geometry::{BoxGeom, BoxIndex, RobotGrid, Vec2};
 use crate::sim::scenario::Scenario;
 
 /// Bisection steps when a move is cut short: 2^-32 of a sub-step of at most R / 2 leaves a
@@ -53,74 +54,17 @@ const BISECTION_STEPS: u32 = 32;
 /// rate) costs bounded time per robot.
 const MAX_SUBSTEPS: u32 = 4096;
 
-/// The grid never has more cells than this, whatever the arena's size.
-const MAX_GRID_CELLS: f64 = 65536.0;
-
-/// Signed distance from `p` to a box (negative inside): `half` the half extents along the
-/// box's own axes, turned by `yaw` radians about `centre`.
-pub fn signed_distance_to_box(p: [f64; 2], centre: [f64; 2], half: [f64; 2], yaw: f64) -> f64 {
-    let (s, c) = yaw.sin_cos();
-    signed_distance_local(p, centre, half, c, s)
-}
-
-fn signed_distance_local(p: [f64; 2], centre: [f64; 2], half: [f64; 2], c: f64, s: f64) -> f64 {
-    let dx = p[0] - centre[0];
-    let dy = p[1] - centre[1];
-    let lx = dx * c + dy * s;
-    let ly = -dx * s + dy * c;
-    let qx = lx.abs() - half[0];
-    let qy = ly.abs() - half[1];
-    let outside = qx.max(0.0).hypot(qy.max(0.0));
-    let inside = qx.max(qy).min(0.0);
-    outside + inside
-}
-
-/// A box with its rotation precomputed, for contact queries.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct BoxShape {
-    centre: [f64; 2],
-    half: [f64; 2],
-    /// Kept to tell whether an obstacle changed since the shape was compiled.
-    yaw: f64,
-    cos: f64,
-    sin: f64,
-    /// Distance from the centre to a corner, for a cheap rejection test.
-    circumradius: f64,
-}
-
-impl BoxShape {
-    pub(crate) fn new(o: &Obstacle) -> BoxShape {
-        let (sin, cos) = o.yaw.sin_cos();
-        BoxShape {
-            centre: o.centre,
-            half: o.half_extents,
-            yaw: o.yaw,
-            cos,
-            sin,
-            circumradius: o.half_extents[0].hypot(o.half_extents[1]),
-        }
-    }
-
-    pub(crate) fn signed_distance(&self, p: [f64; 2]) -> f64 {
-        signed_distance_local(p, self.centre, self.half, self.cos, self.sin)
-    }
-
-    /// Clearance between a disc and the box: negative when they overlap.
-    fn disc_clearance(&self, p: [f64; 2], r: f64) -> f64 {
-        let far = (p[0] - self.centre[0]).hypot(p[1] - self.centre[1]) - self.circumradius - r;
-        if far > 0.0 {
-            // A lower bound is enough: it only matters whether the value is negative.
-            return far;
-        }
-        self.signed_distance(p) - r
-    }
-}
+/// How far beyond a footprint's reach the box index lists every box: a move whose travel
+/// bound stays within it looks only at its cell's boxes, a longer one at every box.
+/// A robot at 100 cm/s (the wheels' limit) at 10 ticks per second travels 0.1 m and swings
+/// its nub by less than 0.13 m.
+const BOX_LOOKAHEAD: f64 = 0.25;
 
 /// Where a robot's solid parts are: the body disc and the gripper nub.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Footprint {
-    pub body: [f64; 2],
-    pub nub: [f64; 2],
+    pub body: Vec2,
+    pub nub: Vec2,
 }
 
 /// The contact geometry shared by motion and placement: robot shape, boxes and floor.
@@ -128,17 +72,22 @@ pub(crate) struct Footprint {
 pub(crate) struct Contact {
     pub radius: f64,
     pub gripper: f64,
-    pub boxes: Vec<BoxShape>,
-    pub min: [f64; 2],
-    pub max: [f64; 2],
+    pub boxes: BoxIndex,
+    pub min: Vec2,
+    pub max: Vec2,
 }
 
 impl Contact {
     pub(crate) fn new(scenario: &Scenario, arena: &Arena) -> Contact {
+        let robots = &scenario.robots;
+        Contact::with_shape(robots.body_radius, robots.gripper_radius, arena)
+    }
+
+    fn with_shape(radius: f64, gripper: f64, arena: &Arena) -> Contact {
         Contact {
-            radius: scenario.robots.body_radius,
-            gripper: scenario.robots.gripper_radius,
-            boxes: arena.obstacles.iter().map(BoxShape::new).collect(),
+            radius,
+            gripper,
+            boxes: arena.box_index(radius + gripper + BOX_LOOKAHEAD),
             min: arena.min,
             max: arena.max,
         }
@@ -159,7 +108,7 @@ impl Contact {
 
     /// How far the footprint stays inside the floor rectangle (negative when it pokes out).
     pub(crate) fn floor_clearance(&self, f: &Footprint) -> f64 {
-        let inside = |p: [f64; 2], r: f64| {
+        let inside = |p: Vec2, r: f64| {
             (p[0] - r - self.min[0])
                 .min(self.max[0] - p[0] - r)
                 .min(p[1] - r - self.min[1])
@@ -169,150 +118,25 @@ impl Contact {
     }
 
     pub(crate) fn box_clearance(&self, f: &Footprint, k: usize) -> f64 {
-        let b = &self.boxes[k];
+        let b: &BoxGeom = &self.boxes.geoms[k];
         b.disc_clearance(f.body, self.radius)
             .min(b.disc_clearance(f.nub, self.gripper))
     }
 
     /// Clearance between two robots' footprints.
     pub(crate) fn robot_clearance(&self, a: &Footprint, b: &Footprint) -> f64 {
-        let d = |p: [f64; 2], q: [f64; 2]| (p[0] - q[0]).hypot(p[1] - q[1]);
+        let d = |p: Vec2, q: Vec2| (p[0] - q[0]).hypot(p[1] - q[1]);
         let (r, g) = (self.radius, self.gripper);
         (d(a.body, b.body) - 2.0 * r)
             .min(d(a.body, b.nub) - r - g)
             .min(d(a.nub, b.body) - g - r)
             .min(d(a.nub, b.nub) - 2.0 * g)
     }
-}
 
-/// A uniform grid of robot indices, so that neighbour queries cost O(1) per robot.
-#[derive(Clone, Debug)]
-pub(crate) struct Grid {
-    origin: [f64; 2],
-    cell: f64,
-    nx: usize,
-    ny: usize,
-    cells: Vec<Vec<u32>>,
-    /// The cell each robot is filed in, or `usize::MAX` when it is not in the grid.
-    slot: Vec<usize>,
-    /// Cells that hold something, so that clearing costs only what was filed.
-    used: Vec<usize>,
-}
-
-impl Grid {
-    /// A grid over `[min, max]` whose cells are at least `reach * 2` wide: any two
-    /// footprints that can touch lie in neighbouring cells.
-    pub(crate) fn new(min: [f64; 2], max: [f64; 2], reach: f64) -> Grid {
-        let w = (max[0] - min[0]).max(0.0);
-        let h = (max[1] - min[1]).max(0.0);
-        let mut cell = (2.0 * reach).max((w * h / MAX_GRID_CELLS).sqrt());
-        if !(cell.is_finite() && cell > 0.0) {
-            cell = 1.0;
-        }
-        if !(w.is_finite() && h.is_finite()) {
-            cell = f64::INFINITY;
-        }
-        // `w * h` overflows to infinity for extents far beyond any valid arena (validation
-        // refuses those, but hand-built scenarios skip it), and then the cell above says
-        // nothing: the cap holds for the product of the cell counts, whatever the extents.
-        while (w / cell).ceil() * (h / cell).ceil() > MAX_GRID_CELLS {
-            cell *= 2.0;
-        }
-        let count =
-            |extent: f64| ((extent / cell).ceil() as usize).clamp(1, MAX_GRID_CELLS as usize);
-        let (nx, ny) = (count(w), count(h));
-        Grid {
-            origin: min,
-            cell,
-            nx,
-            ny,
-            cells: vec![Vec::new(); nx * ny],
-            slot: Vec::new(),
-            used: Vec::new(),
-        }
-    }
-
-    fn coords(&self, p: [f64; 2]) -> (usize, usize) {
-        // `as` saturates (NaN becomes 0), and clamping keeps far-off points in edge cells,
-        // which is still correct: clamping never moves two points further apart in cells.
-        let ix =
-            (((p[0] - self.origin[0]) / self.cell).floor() as i64).clamp(0, self.nx as i64 - 1);
-        let iy =
-            (((p[1] - self.origin[1]) / self.cell).floor() as i64).clamp(0, self.ny as i64 - 1);
-        (ix as usize, iy as usize)
-    }
-
-    pub(crate) fn clear(&mut self, robots: usize) {
-        for &c in &self.used {
-            self.cells[c].clear();
-        }
-        self.used.clear();
-        self.slot.clear();
-        self.slot.resize(robots, usize::MAX);
-    }
-
-    pub(crate) fn insert(&mut self, i: usize, p: [f64; 2]) {
-        let (ix, iy) = self.coords(p);
-        let c = iy * self.nx + ix;
-        if self.cells[c].is_empty() {
-            self.used.push(c);
-        }
-        self.cells[c].push(i as u32);
-        if i >= self.slot.len() {
-            self.slot.resize(i + 1, usize::MAX);
-        }
-        self.slot[i] = c;
-    }
-
-    /// Files robot `i` under its new position.
-    pub(crate) fn relocate(&mut self, i: usize, p: [f64; 2]) {
-        let (ix, iy) = self.coords(p);
-        let c = iy * self.nx + ix;
-        let old = self.slot.get(i).copied().unwrap_or(usize::MAX);
-        if old == c {
-            return;
-        }
-        if old != usize::MAX
-            && let Some(k) = self.cells[old].iter().position(|&j| j as usize == i)
-        {
-            self.cells[old].swap_remove(k);
-        }
-        self.insert(i, p);
-    }
-
-    /// Calls `visit` with every robot filed in a cell that reaches within `radius` of `p`
-    /// (and possibly a few further away).
-    pub(crate) fn all_within(&self, p: [f64; 2], radius: f64, mut visit: impl FnMut(usize)) {
-        let span = (radius / self.cell).ceil();
-        let span = if span.is_finite() && span >= 1.0 {
-            (span as usize).min(self.nx.max(self.ny))
-        } else {
-            1
-        };
-        let (ix, iy) = self.coords(p);
-        for y in iy.saturating_sub(span)..=(iy + span).min(self.ny - 1) {
-            for x in ix.saturating_sub(span)..=(ix + span).min(self.nx - 1) {
-                for &j in &self.cells[y * self.nx + x] {
-                    visit(j as usize);
-                }
-            }
-        }
-    }
-
-    /// Calls `visit` with every robot filed near `p` (within one cell), until it returns
-    /// false; returns whether every call returned true.
-    pub(crate) fn all_near(&self, p: [f64; 2], mut visit: impl FnMut(usize) -> bool) -> bool {
-        let (ix, iy) = self.coords(p);
-        for y in iy.saturating_sub(1)..=(iy + 1).min(self.ny - 1) {
-            for x in ix.saturating_sub(1)..=(ix + 1).min(self.nx - 1) {
-                for &j in &self.cells[y * self.nx + x] {
-                    if !visit(j as usize) {
-                        return false;
-                    }
-                }
-            }
-        }
-        true
+    /// A grid over the floor in which any two footprints that can touch lie in
+    /// neighbouring cells.
+    pub(crate) fn grid(&self) -> RobotGrid {
+        RobotGrid::new(self.min, self.max, 2.0 * self.reach())
     }
 }
 
@@ -359,8 +183,16 @@ pub struct Mover {
     radius: f64,
     gripper: f64,
     contact: Option<Contact>,
-    grid: Option<Grid>,
+    /// What `contact` was compiled from, to notice a box added or moved between ticks.
+    layout: Layout,
+    grid: Option<RobotGrid>,
+    /// Each body's footprint, and the pose it was computed from: a body that did not move
+    /// since the last tick keeps its footprint, without a new sine and cosine.
     footprints: Vec<Footprint>,
+    footprint_poses: Vec<Pose>,
+    /// The obstacles one move keeps, reused from robot to robot.
+    near_boxes: Vec<(usize, f64)>,
+    near_robots: Vec<(usize, f64)>,
 }
 
 impl Mover {
@@ -371,8 +203,12 @@ impl Mover {
             radius: scenario.robots.body_radius,
             gripper: scenario.robots.gripper_radius,
             contact: None,
+            layout: Layout::default(),
             grid: None,
             footprints: Vec::new(),
+            footprint_poses: Vec::new(),
+            near_boxes: Vec::new(),
+            near_robots: Vec::new(),
         }
     }
 
@@ -381,34 +217,19 @@ impl Mover {
     /// scenarios): comparing a few numbers per box each tick is cheaper than trusting the
     /// caller.
     fn prepare(&mut self, arena: &Arena) {
-        let stale = match &self.contact {
-            None => true,
-            Some(c) => {
-                c.min != arena.min
-                    || c.max != arena.max
-                    || c.boxes.len() != arena.obstacles.len()
-                    || c.boxes.iter().zip(&arena.obstacles).any(|(b, o)| {
-                        b.centre != o.centre || b.half != o.half_extents || b.yaw != o.yaw
-                    })
-            }
-        };
-        if stale {
-            let bounds_changed = self
-                .contact
-                .as_ref()
-                .is_none_or(|c| c.min != arena.min || c.max != arena.max);
-            let contact = Contact {
-                radius: self.radius,
-                gripper: self.gripper,
-                boxes: arena.obstacles.iter().map(BoxShape::new).collect(),
-                min: arena.min,
-                max: arena.max,
-            };
-            if bounds_changed || self.grid.is_none() {
-                self.grid = Some(Grid::new(arena.min, arena.max, contact.reach()));
-            }
-            self.contact = Some(contact);
+        if self.contact.is_some() && self.layout.matches(arena) {
+            return;
         }
+        let bounds_changed = self
+            .contact
+            .as_ref()
+            .is_none_or(|c| c.min != arena.min || c.max != arena.max);
+        let contact = Contact::with_shape(self.radius, self.gripper, arena);
+        if bounds_changed || self.grid.is_none() {
+            self.grid = Some(contact.grid());
+        }
+        self.contact = Some(contact);
+        self.layout = Layout::of(arena);
     }
 
     /// Moves every live body by one tick of its wheel speeds (cm/s), in robot-id order.
@@ -420,9 +241,21 @@ impl Mover {
             return;
         };
         grid.clear(bodies.len());
-        self.footprints.clear();
+        self.footprints.truncate(bodies.len());
+        self.footprint_poses.truncate(bodies.len());
         for (i, b) in bodies.iter().enumerate() {
-            self.footprints.push(contact.footprint(&b.pose));
+            let bits = |p: &Pose| [p.x.to_bits(), p.y.to_bits(), p.yaw.to_bits()];
+            match self.footprint_poses.get(i) {
+                Some(p) if bits(p) == bits(&b.pose) => {}
+                Some(_) => {
+                    self.footprints[i] = contact.footprint(&b.pose);
+                    self.footprint_poses[i] = b.pose;
+                }
+                None => {
+                    self.footprints.push(contact.footprint(&b.pose));
+                    self.footprint_poses.push(b.pose);
+                }
+            }
             if b.is_solid() {
                 grid.insert(i, [b.pose.x, b.pose.y]);
             }
@@ -447,11 +280,20 @@ impl Mover {
             // centre runs along an arc of length |v| dt, and the nub (at R from the centre)
             // also swings by at most R |omega| dt, in the arc or in the turn on the spot.
             let travel = v.abs() * self.dt + contact.radius * w.abs() * self.dt;
-            let mv = Move::new(contact, grid, bodies, &self.footprints, i, &start, travel);
+            let mv = Move::new(
+                contact,
+                grid,
+                bodies,
+                &self.footprints,
+                i,
+                travel,
+                (&mut self.near_boxes, &mut self.near_robots),
+            );
             let mut end = mv.resolve(start, v, w, self.dt);
             end.yaw = wrap_angle(end.yaw);
             bodies[i].pose = end;
             self.footprints[i] = contact.footprint(&end);
+            self.footprint_poses[i] = end;
             grid.relocate(i, [end.x, end.y]);
         }
     }
@@ -471,34 +313,53 @@ struct Move<'a> {
     contact: &'a Contact,
     footprints: &'a [Footprint],
     floor: Option<f64>,
-    boxes: Vec<(usize, f64)>,
-    robots: Vec<(usize, f64)>,
+    boxes: &'a [(usize, f64)],
+    robots: &'a [(usize, f64)],
 }
 
 impl<'a> Move<'a> {
+    /// Robot `i`'s move from its footprint `footprints[i]`, keeping the obstacles it could
+    /// reach in the buffers `near`.
     fn new(
         contact: &'a Contact,
-        grid: &Grid,
+        grid: &RobotGrid,
         bodies: &[Body],
         footprints: &'a [Footprint],
         i: usize,
-        start: &Pose,
         travel: f64,
+        near: (&'a mut Vec<(usize, f64)>, &'a mut Vec<(usize, f64)>),
     ) -> Move<'a> {
         let bound = if travel.is_finite() { travel } else { f64::MAX } + CANDIDATE_SLACK;
-        let f = contact.footprint(start);
+        let f = footprints[i];
         let floor_cl = contact.floor_clearance(&f);
         let floor = (floor_cl <= bound).then_some(floor_cl.min(0.0));
-        let boxes = (0..contact.boxes.len())
-            .filter_map(|k| {
-                let cl = contact.box_clearance(&f, k);
-                (cl <= bound).then_some((k, cl.min(0.0)))
-            })
-            .collect();
-        let mut robots = Vec::new();
-        grid.all_within(f.body, bound + 2.0 * contact.reach(), |j| {
+        let (boxes, robots) = near;
+        boxes.clear();
+        // The index lists every box within its reach of the cell; a longer move checks all.
+        let candidates = if bound + contact.reach() <= contact.boxes.reach() {
+            contact.boxes.candidates(f.body)
+        } else {
+            contact.boxes.all()
+        };
+        for &k in candidates {
+            let cl = contact.box_clearance(&f, k as usize);
+            if cl <= bound {
+                boxes.push((k as usize, cl.min(0.0)));
+            }
+        }
+        robots.clear();
+        // Two footprints' clearance is at least their centres' distance less both reaches:
+        // a robot further than this cannot be reached, whatever its clearance's rounding.
+        let radius = bound + 2.0 * contact.reach();
+        let far2 = radius * radius * (1.0 + 1e-9);
+        grid.for_each_within(f.body, radius, |j| {
             if j != i && bodies[j].is_solid() {
-                let cl = contact.robot_clearance(&f, &footprints[j]);
+                let o = &footprints[j];
+                let (dx, dy) = (o.body[0] - f.body[0], o.body[1] - f.body[1]);
+                if dx * dx + dy * dy > far2 {
+                    return;
+                }
+                let cl = contact.robot_clearance(&f, o);
                 if cl <= bound {
                     robots.push((j, cl.min(0.0)));
                 }
@@ -617,6 +478,7 @@ pub(crate) fn test_arena(s: &Scenario) -> Arena {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sim::arena::Obstacle;
     use crate::sim::body::Liveness;
     use crate::sim::scenario::{BoxSpec, DEFAULT_SCENARIO_TOML};
     use proptest::prelude::*;
@@ -866,50 +728,6 @@ mod tests {
                 yaw: 0.0
             }
         );
-    }
-
-    /// An arena of +-1e300 m, whose area overflows to infinity, gets a small grid, not
-    /// 65536 x 65536 cells (100 GB). Validation refuses such arenas; the grid caps itself anyway.
-    #[test]
-    fn a_huge_or_infinite_arena_gets_a_small_grid() {
-        for (lo, hi) in [
-            (-1e300, 1e300),
-            (-1e150, 1e150),
-            (-1e6, 1e6),
-            (f64::MIN, f64::MAX),
-            (0.0, f64::INFINITY),
-            (f64::NAN, 1.0),
-        ] {
-            let g = Grid::new([lo, lo], [hi, hi], 0.1);
-            assert!(
-                (g.nx * g.ny) as f64 <= MAX_GRID_CELLS,
-                "{lo}..{hi}: {} x {} cells",
-                g.nx,
-                g.ny
-            );
-            let mut g = g;
-            g.clear(2);
-            g.insert(0, [0.0, 0.0]);
-            g.relocate(0, [hi, lo]);
-            assert!(g.all_near([1.0, 1.0], |_| true));
-        }
-    }
-
-    #[test]
-    fn signed_distance_to_a_rotated_box() {
-        let half = [0.75, 0.75];
-        let yaw = 60f64.to_radians();
-        assert!((signed_distance_to_box([0.0, 3.0], [0.0, 3.0], half, yaw) + 0.75).abs() < 1e-15);
-        // Along the box's own x axis.
-        let p = [yaw.cos() * 1.0, 3.0 + yaw.sin() * 1.0];
-        assert!((signed_distance_to_box(p, [0.0, 3.0], half, yaw) - 0.25).abs() < 1e-12);
-        // Beyond a corner.
-        let corner = [0.75 + 0.3, 0.75 + 0.4];
-        let p = [
-            corner[0] * yaw.cos() - corner[1] * yaw.sin(),
-            3.0 + corner[0] * yaw.sin() + corner[1] * yaw.cos(),
-        ];
-        assert!((signed_distance_to_box(p, [0.0, 3.0], half, yaw) - 0.5).abs() < 1e-12);
     }
 
     /// An independent overlap oracle: the distance from a disc centre to a box is computed

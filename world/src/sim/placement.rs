@@ -15,7 +15,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::sim::arena::Arena;
 use crate::sim::body::Pose;
-use crate::sim::motion::{Contact, Grid};
+use crate::sim::motion::Contact;
 use crate::sim::scenario::Scenario;
 
 /// The ChaCha stream placement draws from: the bytes of "placemnt", far from any small
@@ -31,7 +31,7 @@ pub enum PlacementError {
 pub fn place(scenario: &Scenario, arena: &Arena, seed: u64) -> Result<Vec<Pose>, PlacementError> {
     let spec = &scenario.robots;
     let contact = Contact::new(scenario, arena);
-    let mut grid = Grid::new(arena.min, arena.max, contact.reach());
+    let mut grid = contact.grid();
     let n = spec.count as usize;
     grid.clear(n);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -50,7 +50,7 @@ pub fn place(scenario: &Scenario, arena: &Arena, seed: u64) -> Result<Vec<Pose>,
             let pose = Pose { x, y, yaw };
             let f = contact.footprint(&pose);
             let free = contact.floor_clearance(&f) >= 0.0
-                && (0..contact.boxes.len()).all(|k| contact.box_clearance(&f, k) >= 0.0)
+                && (0..contact.boxes.geoms.len()).all(|k| contact.box_clearance(&f, k) >= 0.0)
                 && grid.all_near(f.body, |j| contact.robot_clearance(&f, &prints[j]) >= 0.0);
             if free {
                 placed = Some((pose, f));
@@ -95,7 +95,7 @@ mod tests {
                 assert!((0.0..std::f64::consts::TAU).contains(&p.yaw), "{p:?}");
                 let f = c.footprint(p);
                 assert!(c.floor_clearance(&f) >= 0.0);
-                for k in 0..c.boxes.len() {
+                for k in 0..c.boxes.geoms.len() {
                     assert!(c.box_clearance(&f, k) >= 0.0, "robot {} in box {k}", i + 1);
                 }
                 for q in &poses[..i] {

@@ -14,11 +14,11 @@
 use protocol::{PROXIMITY_SENSORS, SCANNER_CAPACITY};
 
 use crate::sim::body::MAX_WHEEL_SPEED_CM_S;
+use crate::sim::geometry::BoxGeom;
 use crate::sim::limits::{
     MAX_ARENA_COORDINATE_M, MAX_BOX_SIZE_M, MAX_BOXES, MAX_FLOOR_RECTS, MAX_PLACEMENT_ATTEMPTS,
     MAX_ROBOTS, MAX_TARGETS,
 };
-use crate::sim::motion::signed_distance_to_box;
 use crate::sim::scenario::{BoxSpec, ScannerMode, Scenario};
 
 type Problem = (String, String);
@@ -188,12 +188,12 @@ fn check_box(i: usize, b: &BoxSpec, arena: &Rect) -> Result<(), Problem> {
     Ok(())
 }
 
-fn box_signed_distance(b: &BoxSpec, p: [f64; 2]) -> f64 {
-    signed_distance_to_box(
-        p,
+fn box_geom(b: &BoxSpec) -> BoxGeom {
+    BoxGeom::new(
         b.centre,
         [b.size[0] / 2.0, b.size[1] / 2.0],
         b.yaw_deg.to_radians(),
+        b.height,
     )
 }
 
@@ -293,7 +293,7 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
         // the signed distance away (boxes are convex); beyond the radius no robot centre can
         // ever be on the target, and the run could never complete.
         for b in &s.arena.boxes {
-            let sd = box_signed_distance(b, t.centre);
+            let sd = box_geom(b).signed_distance(t.centre);
             if rb.body_radius - sd >= t.radius {
                 return fail(
                     f("centre"),
@@ -519,16 +519,13 @@ fn check_capacity(s: &Scenario, region: &Rect) -> Result<(), Problem> {
     let rb = &s.robots;
     let w = region.max[0] - region.min[0];
     let h = region.max[1] - region.min[1];
+    let boxes: Vec<BoxGeom> = s.arena.boxes.iter().map(box_geom).collect();
     let mut free = 0usize;
     for iy in 0..AREA_SAMPLES {
         let y = region.min[1] + (iy as f64 + 0.5) / AREA_SAMPLES as f64 * h;
         for ix in 0..AREA_SAMPLES {
             let x = region.min[0] + (ix as f64 + 0.5) / AREA_SAMPLES as f64 * w;
-            if s.arena
-                .boxes
-                .iter()
-                .all(|b| box_signed_distance(b, [x, y]) > 0.0)
-            {
+            if boxes.iter().all(|b| b.signed_distance([x, y]) > 0.0) {
                 free += 1;
             }
         }

@@ -183,12 +183,13 @@ impl World {
             frames,
             ready,
         );
+        // The chain graph's links are the pairs the sensors just delivered messages between.
         self.metrics.update(
             self.tick,
-            &self.arena,
             &self.bodies,
             &self.states,
             &self.in_chain,
+            &self.rig,
         );
         self.digest.fold_tick(
             self.tick,

@@ -15,11 +15,12 @@ use protocol::{
     PROXIMITY_SENSORS, ProximityReading, RAB_PAYLOAD_BYTES, RabReading, ScanReading, SensorFrame,
 };
 
-use crate::sim::arena::{Arena, sensing_reach};
+use crate::sim::arena::{Arena, Layout, robot_shape, sensing_reach};
 use crate::sim::body::Body;
 use crate::sim::geometry::{
-    BoxIndex, RobotGrid, RobotShape, Vec2, cross, dot, rotate, sub, yaw_cs,
+    BoxIndex, CULL_MARGIN, RobotGrid, RobotShape, Vec2, cross, dot, rotate, sub, yaw_cs,
 };
+use crate::sim::hearing::{Hears, line_of_sight};
 use crate::sim::scenario::Scenario;
 
 use self::scanner::{MAX_RAYS, Turret};
@@ -35,6 +36,8 @@ struct Solid {
     /// Orientation quaternion, as ARGoS's RAB sensor uses it (live robots only).
     quat: rab::Quat,
     alive: bool,
+    /// Whether it blocks rays (alive or failed inert).
+    solid: bool,
 }
 
 /// A robot near the one being sensed.
@@ -157,8 +160,7 @@ pub struct SensorRig {
     /// The arena's boxes prepared for ray casts, and the obstacles they were built from, so
     /// that a box added (or moved) between ticks is picked up.
     boxes: BoxIndex,
-    boxes_from: Vec<(Vec2, Vec2, f64, f64)>,
-    boxes_bounds: (Vec2, Vec2),
+    boxes_from: Layout,
     /// Threads that share a tick's sensing; `None` senses on the caller's thread.
     pool: Option<rayon::ThreadPool>,
 }
@@ -177,7 +179,7 @@ struct Scene<'a> {
 
 impl SensorRig {
     pub fn new(scenario: &Scenario, robots: usize) -> SensorRig {
-        let shape = RobotShape::from_scenario(scenario);
+        let shape = robot_shape(scenario);
         let p = &scenario.proximity;
         let prox_count = (p.count as usize).min(PROXIMITY_SENSORS);
         let mut prox_dirs = [[0.0; 2]; PROXIMITY_SENSORS];
@@ -219,8 +221,7 @@ impl SensorRig {
             heard_up: Vec::new(),
             heard_down: Vec::new(),
             boxes: BoxIndex::default(),
-            boxes_from: Vec::new(),
-            boxes_bounds: ([f64::NAN; 2], [f64::NAN; 2]),
+            boxes_from: Layout::default(),
             pool: None,
         }
     }
@@ -280,7 +281,12 @@ impl SensorRig {
             self.grid = RobotGrid::new(arena.min, arena.max, self.optics.gather);
             self.grid_bounds = (arena.min, arena.max);
         }
-        self.grid.rebuild(bodies);
+        self.grid.clear(bodies.len());
+        for (i, b) in bodies.iter().enumerate() {
+            if b.is_solid() {
+                self.grid.insert(i, [b.pose.x, b.pose.y]);
+            }
+        }
         self.solids.clear();
         let shape = &self.optics.shape;
         self.solids.extend(bodies.iter().map(|b| {
@@ -298,6 +304,7 @@ impl SensorRig {
                     [1.0, 0.0, 0.0, 0.0]
                 },
                 alive,
+                solid: b.is_solid(),
             }
         }));
         self.refresh_boxes(arena);
@@ -375,21 +382,62 @@ impl SensorRig {
     }
 
     fn refresh_boxes(&mut self, arena: &Arena) {
-        let key = |o: &crate::sim::arena::Obstacle| (o.centre, o.half_extents, o.yaw, o.height);
-        let stale = self.boxes_from.len() != arena.obstacles.len()
-            || self.boxes_bounds != (arena.min, arena.max)
-            || self
-                .boxes_from
-                .iter()
-                .zip(&arena.obstacles)
-                .any(|(k, o)| *k != key(o));
-        if stale {
-            self.boxes = BoxIndex::for_arena(arena, self.optics.box_reach);
-            self.boxes_from.clear();
-            self.boxes_from.extend(arena.obstacles.iter().map(key));
-            self.boxes_bounds = (arena.min, arena.max);
+        if !self.boxes_from.matches(arena) {
+            self.boxes = arena.box_index(self.optics.box_reach);
+            self.boxes_from = Layout::of(arena);
         }
     }
+}
+
+/// The can-hear relation of the last sensed tick: the pairs whose messages the sensors
+/// delivered, so that the metrics' chain graph never decides a line of sight again.
+impl Hears for SensorRig {
+    fn hears(&self, a: usize, b: usize) -> bool {
+        let (lo, hi) = (a.min(b), a.max(b));
+        self.heard_up
+            .get(lo)
+            .is_some_and(|up| up.binary_search_by_key(&(hi as u32), |h| h.from).is_ok())
+    }
+
+    fn reaches(&self, a: usize, p: Vec2) -> bool {
+        let o = &self.optics;
+        let Some(me) = self.solids.get(a) else {
+            return false;
+        };
+        let c = me.centre;
+        let rel = sub(p, c);
+        // NaN (a body with a non-finite pose) is never in range.
+        if !(dot(rel, rel).sqrt() < o.rab_range) {
+            return false;
+        }
+        let reach = o.shape.extent() + CULL_MARGIN;
+        let boxes = self
+            .boxes
+            .candidates(c)
+            .iter()
+            .map(|&k| &self.boxes.geoms[k as usize]);
+        let robots = self
+            .solids
+            .iter()
+            .enumerate()
+            .filter(|&(k, s)| k != a && s.solid && segment_point_distance(c, p, s.centre) <= reach)
+            .map(|(_, s)| (s.centre, s.gripper));
+        line_of_sight(c, p, None, &o.shape, o.rab_height, boxes, robots)
+    }
+}
+
+/// Distance from `p` to the segment from `a` to `b`.
+fn segment_point_distance(a: Vec2, b: Vec2, p: Vec2) -> f64 {
+    let e = sub(b, a);
+    let q = sub(p, a);
+    let len2 = dot(e, e);
+    let t = if len2 > 0.0 {
+        (dot(q, e) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let d = [q[0] - t * e[0], q[1] - t * e[1]];
+    dot(d, d).sqrt()
 }
 
 /// Robot `r`'s sighting of each higher robot, as that robot's sighting of `r`.
@@ -417,7 +465,7 @@ impl Scene<'_> {
         let g2 = o.gather * o.gather;
         let solids = self.solids;
         let gathered = &mut s.gathered;
-        self.grid.for_each_near(c, |j| {
+        self.grid.for_each_within(c, o.gather, |j| {
             if j != i && j < solids.len() {
                 let rel = sub(solids[j].centre, c);
                 let d2 = dot(rel, rel);
@@ -668,15 +716,15 @@ impl Scene<'_> {
         }
     }
 
-    /// Line of sight from robot `i` to its neighbour `to` (see `geometry::line_of_sight`),
-    /// using the neighbours and boxes already gathered for `i`.
+    /// Line of sight from robot `i` to its neighbour `to` ([`line_of_sight`]), with the
+    /// neighbours and boxes already gathered for `i` as candidates, culled to those near the
+    /// segment.
     fn visible(&self, s: &Scratch, i: usize, to: Near) -> bool {
         let o = self.optics;
         let index = self.boxes;
         let a = self.solids[i].centre;
         let target = self.solids[to.index as usize];
         let b = target.centre;
-        let z = o.rab_height;
         let len = to.dist;
         let u = if len > 0.0 {
             [to.rel[0] / len, to.rel[1] / len]
@@ -684,62 +732,42 @@ impl Scene<'_> {
             [1.0, 0.0]
         };
         let normal = [-u[1], u[0]];
-        // Where the segment enters the target, computed only once something might be in
-        // front of it: most pairs have nothing near their segment.
-        let mut t_to: Option<Option<f64>> = None;
-        let entry = |t_to: &mut Option<Option<f64>>| {
-            *t_to.get_or_insert_with(|| o.shape.segment_entry(a, b, b, target.gripper))
-        };
-        for nb in &s.near_boxes {
+        // Anything hit before the target is closer than its centre. Non-short-circuit `&`
+        // keeps each test one predictable branch.
+        let boxes = s.near_boxes.iter().filter_map(|nb| {
             let g = &index.geoms[nb.index as usize];
             let rel = sub(g.centre, a);
-            // Anything hit before the target is closer than its centre. Non-short-circuit
-            // `&` keeps this one predictable branch.
             let maybe = (nb.dist < len + CULL_MARGIN)
-                & g.blocks_at(z)
                 & (dot(normal, rel).abs() <= g.extent_along(normal) + CULL_MARGIN);
-            if !maybe {
-                continue;
-            }
-            let Some(t) = g.segment_entry(a, b) else {
-                continue;
-            };
-            match entry(&mut t_to) {
-                Some(t_target) if t >= t_target => {}
-                _ => return false,
-            }
-        }
-        if !(0.0..=o.shape.height).contains(&z) {
-            return true;
-        }
+            maybe.then_some(g)
+        });
         let e = o.shape.extent() + CULL_MARGIN;
         let limit = o.ring_limit(len + e);
-        for nb in s.near.iter().take_while(|nb| nb.ring <= limit) {
-            let along = dot(nb.rel, u);
-            let maybe = (nb.dist - e < len)
-                & (along >= -e)
-                & (along <= len + e)
-                & (cross(u, nb.rel).abs() <= e)
-                & (nb.index != to.index);
-            if !maybe {
-                continue;
-            }
-            let other = &self.solids[nb.index as usize];
-            let Some(t) = o.shape.segment_entry(a, b, other.centre, other.gripper) else {
-                continue;
-            };
-            match entry(&mut t_to) {
-                Some(t_target) if t >= t_target => {}
-                _ => return false,
-            }
-        }
-        true
+        let robots = s
+            .near
+            .iter()
+            .take_while(move |nb| nb.ring <= limit)
+            .filter_map(|nb| {
+                let along = dot(nb.rel, u);
+                let maybe = (nb.dist - e < len)
+                    & (along >= -e)
+                    & (along <= len + e)
+                    & (cross(u, nb.rel).abs() <= e)
+                    & (nb.index != to.index);
+                let other = &self.solids[nb.index as usize];
+                maybe.then_some((other.centre, other.gripper))
+            });
+        line_of_sight(
+            a,
+            b,
+            Some((b, target.gripper)),
+            &o.shape,
+            o.rab_height,
+            boxes,
+            robots,
+        )
     }
 }
-
-/// Culling keeps anything within this of a ray (m): far above rounding, so that a candidate
-/// Chipmunk would graze is never culled.
-const CULL_MARGIN: f64 = 1e-7;
 
 #[cfg(test)]
 mod tests;

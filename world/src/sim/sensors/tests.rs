@@ -269,8 +269,9 @@ fn crowd_matches_brute_force() {
     let arena = Arena::new(&s);
     let mut rig = SensorRig::new(&s, bodies.len());
     let mut frames = vec![SensorFrame::EMPTY; bodies.len()];
-    let shape = RobotShape::from_scenario(&s);
-    let index = BoxIndex::for_arena(&arena, 2.0);
+    let shape = crate::sim::arena::robot_shape(&s);
+    let index = arena.box_index(2.0);
+    let hearing = crate::sim::hearing::Hearing::new(&s, &arena);
     for tick in [1, 2, 30, 31] {
         rig.sense(tick, &arena, &bodies, &payloads(&bodies), &mut frames);
         for (i, f) in frames.iter().enumerate() {
@@ -280,17 +281,9 @@ fn crowd_matches_brute_force() {
                 let d = ((o.pose.x - bodies[i].pose.x).powi(2)
                     + (o.pose.y - bodies[i].pose.y).powi(2))
                 .sqrt();
-                let (a, b) = if i < j { (i, j) } else { (j, i) };
                 if j != i
                     && d < s.rab.range
-                    && crate::sim::geometry::line_of_sight(
-                        &index,
-                        &bodies,
-                        &shape,
-                        a,
-                        b,
-                        s.rab.height,
-                    )
+                    && crate::sim::hearing::Hears::hears(&hearing.view(&bodies), i, j)
                 {
                     want.push(o.id as u8);
                 }

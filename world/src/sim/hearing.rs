@@ -1,0 +1,252 @@
+//! Who hears whom over range and bearing: the one line-of-sight test, as ARGoS's RAB medium
+//! decides it, shared by the sensors (which decide every pair once per tick) and the metrics
+//! (whose chain graph is exactly the pairs that exchanged messages that tick).
+//!
+//! ARGoS casts one ray per pair, from the robot of lower index to the other's emitter, and
+//! ignores the sender's own body; the pair hears each other when the first thing the ray
+//! enters is the receiver (body or gripper), or nothing at all. So a box or a third robot
+//! blocks when the ray enters it strictly before the receiver, and a ray that never enters
+//! the receiver (it starts inside it) is blocked by anything it enters.
+
+use crate::sim::arena::{Arena, robot_shape, sensing_reach};
+use crate::sim::body::Body;
+use crate::sim::geometry::{BoxGeom, BoxIndex, CULL_MARGIN, RobotShape, Vec2, dot, sub, yaw_cs};
+use crate::sim::scenario::Scenario;
+
+/// Whether the segment `a -> b` at height `z` reaches its end unblocked: `target` is the
+/// receiver's body centre and gripper centre (`None` when `b` is a point, which anything the
+/// segment enters blocks). `boxes` and `robots` (third robots' centres and grippers) are the
+/// candidates the caller could not rule out; any superset of those the segment enters gives
+/// the same answer. Where the segment enters the receiver is computed only once something
+/// else is entered: most pairs have nothing near their segment.
+pub fn line_of_sight<'b>(
+    a: Vec2,
+    b: Vec2,
+    target: Option<(Vec2, Vec2)>,
+    shape: &RobotShape,
+    z: f64,
+    boxes: impl IntoIterator<Item = &'b BoxGeom>,
+    robots: impl IntoIterator<Item = (Vec2, Vec2)>,
+) -> bool {
+    let mut t_to: Option<Option<f64>> = None;
+    let mut blocked_at = |t: f64| {
+        let entry = *t_to.get_or_insert_with(|| {
+            target.and_then(|(centre, gripper)| shape.segment_entry(a, b, centre, gripper))
+        });
+        !matches!(entry, Some(t_target) if t >= t_target)
+    };
+    for g in boxes {
+        if !g.blocks_at(z) {
+            continue;
+        }
+        if let Some(t) = g.segment_entry(a, b)
+            && blocked_at(t)
+        {
+            return false;
+        }
+    }
+    if !(0.0..=shape.height).contains(&z) {
+        return true;
+    }
+    for (centre, gripper) in robots {
+        if let Some(t) = shape.segment_entry(a, b, centre, gripper)
+            && blocked_at(t)
+        {
+            return false;
+        }
+    }
+    true
+}
+
+/// The can-hear relation of one tick.
+pub trait Hears {
+    /// Whether robots `a` and `b` (indices) hear each other: both alive, centres closer than
+    /// the range, and in sight.
+    fn hears(&self, a: usize, b: usize) -> bool;
+
+    /// Whether robot `a` is within hearing distance of the point `p`: in range, and the
+    /// segment from its emitter to `p` clear of boxes reaching the emitters' height and of
+    /// every other solid robot.
+    fn reaches(&self, a: usize, p: Vec2) -> bool;
+}
+
+/// Hearing computed on demand from the bodies alone, for a question outside a tick (the
+/// chain links of a picture) and for tests: the same [`line_of_sight`], with every solid
+/// robot near the segment as a candidate.
+pub struct Hearing {
+    range: f64,
+    height: f64,
+    shape: RobotShape,
+    index: BoxIndex,
+}
+
+impl Hearing {
+    pub fn new(scenario: &Scenario, arena: &Arena) -> Hearing {
+        Hearing {
+            range: scenario.rab.range,
+            height: scenario.rab.height,
+            shape: robot_shape(scenario),
+            // Complete within the RAB range of any robot, which bounds every segment tested.
+            index: arena.box_index(sensing_reach(scenario)),
+        }
+    }
+
+    /// The bodies as they stand, prepared for many questions: each robot's gripper centre is
+    /// computed once instead of once per pair asked.
+    pub fn view<'a>(&'a self, bodies: &'a [Body]) -> HearingView<'a> {
+        let centres: Vec<Vec2> = bodies.iter().map(|b| [b.pose.x, b.pose.y]).collect();
+        let grippers = bodies
+            .iter()
+            .zip(&centres)
+            .map(|(b, &c)| self.shape.gripper_centre(c, yaw_cs(b.pose.yaw)))
+            .collect();
+        HearingView {
+            hearing: self,
+            bodies,
+            centres,
+            grippers,
+        }
+    }
+}
+
+/// [`Hearing`] over one set of poses.
+pub struct HearingView<'a> {
+    hearing: &'a Hearing,
+    bodies: &'a [Body],
+    centres: Vec<Vec2>,
+    grippers: Vec<Vec2>,
+}
+
+impl HearingView<'_> {
+    fn in_range(&self, a: Vec2, b: Vec2) -> bool {
+        let rel = sub(b, a);
+        // NaN (a body with a non-finite pose) is never in range.
+        dot(rel, rel).sqrt() < self.hearing.range
+    }
+
+    /// `a -> b` from robot `from`, `to` the receiving robot if any.
+    fn clear(&self, from: usize, to: Option<usize>, b: Vec2) -> bool {
+        let h = self.hearing;
+        let a = self.centres[from];
+        let reach = h.shape.extent() + CULL_MARGIN;
+        let boxes = h
+            .index
+            .candidates(a)
+            .iter()
+            .map(|&k| &h.index.geoms[k as usize]);
+        let robots = self
+            .bodies
+            .iter()
+            .enumerate()
+            .filter(|&(k, body)| {
+                // A disc the segment enters is within its radius of the segment.
+                k != from
+                    && Some(k) != to
+                    && body.is_solid()
+                    && segment_point_distance(a, b, self.centres[k]) <= reach
+            })
+            .map(|(k, _)| (self.centres[k], self.grippers[k]));
+        let target = to.map(|t| (self.centres[t], self.grippers[t]));
+        line_of_sight(a, b, target, &h.shape, h.height, boxes, robots)
+    }
+}
+
+impl Hears for HearingView<'_> {
+    fn hears(&self, a: usize, b: usize) -> bool {
+        let (lo, hi) = (a.min(b), a.max(b));
+        if lo == hi || hi >= self.bodies.len() {
+            return false;
+        }
+        if !(self.bodies[lo].is_alive() && self.bodies[hi].is_alive()) {
+            return false;
+        }
+        let cb = self.centres[hi];
+        self.in_range(self.centres[lo], cb) && self.clear(lo, Some(hi), cb)
+    }
+
+    fn reaches(&self, a: usize, p: Vec2) -> bool {
+        let Some(&ca) = self.centres.get(a) else {
+            return false;
+        };
+        self.in_range(ca, p) && self.clear(a, None, p)
+    }
+}
+
+/// Distance from `p` to the segment from `a` to `b`.
+fn segment_point_distance(a: Vec2, b: Vec2, p: Vec2) -> f64 {
+    let e = sub(b, a);
+    let q = sub(p, a);
+    let len2 = dot(e, e);
+    let t = if len2 > 0.0 {
+        (dot(q, e) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let d = [q[0] - t * e[0], q[1] - t * e[1]];
+    dot(d, d).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::body::{Liveness, Pose};
+
+    fn body(i: u32, x: f64, y: f64) -> Body {
+        Body {
+            id: i,
+            pose: Pose { x, y, yaw: 0.0 },
+            liveness: Liveness::Alive,
+            failed_at: None,
+        }
+    }
+
+    #[test]
+    fn third_robots_and_tall_boxes_block_low_boxes_do_not() {
+        let shape = RobotShape {
+            radius: 0.085,
+            gripper_radius: 0.01,
+            height: 0.147,
+        };
+        let bodies = [
+            body(1, -0.5, 0.0),
+            body(2, 0.0, 0.0),
+            body(3, 0.5, 0.0),
+            body(4, 0.0, 1.0),
+        ];
+        let c = |i: usize| [bodies[i].pose.x, bodies[i].pose.y];
+        let g = |i: usize| shape.gripper_centre(c(i), [1.0, 0.0]);
+        let sight = |from: usize, to: usize, boxes: &[BoxGeom]| {
+            let robots = (0..bodies.len())
+                .filter(|&k| k != from && k != to)
+                .map(|k| (c(k), g(k)));
+            line_of_sight(
+                c(from),
+                c(to),
+                Some((c(to), g(to))),
+                &shape,
+                0.1,
+                boxes,
+                robots,
+            )
+        };
+        assert!(!sight(0, 2, &[]));
+        assert!(sight(0, 1, &[]));
+        assert!(sight(0, 3, &[]));
+        let tall = [BoxGeom::new([-0.25, 0.5], [0.05, 0.05], 0.0, 0.5)];
+        assert!(!sight(0, 3, &tall));
+        let low = [BoxGeom::new([-0.25, 0.5], [0.05, 0.05], 0.0, 0.05)];
+        assert!(sight(0, 3, &low));
+        // Starting inside the receiver: anything entered blocks, as in ARGoS.
+        let inside = |boxes: &[BoxGeom]| {
+            let a = [0.01, 0.0];
+            line_of_sight(a, c(1), Some((c(1), g(1))), &shape, 0.1, boxes, [])
+        };
+        assert!(inside(&[]));
+        assert!(!inside(&[BoxGeom::new(
+            [0.005, 0.0],
+            [0.001, 0.05],
+            0.0,
+            1.0
+        )]));
+    }
+}
