@@ -27,7 +27,12 @@ impl Obstacle {
     }
 
     pub fn geom(&self) -> BoxGeom {
-        BoxGeom::new(self.centre, self.half_extents, self.yaw, self.height)
+        BoxGeom::new(
+            self.centre.into(),
+            self.half_extents.into(),
+            self.yaw,
+            self.height,
+        )
     }
 }
 
@@ -104,7 +109,7 @@ impl Arena {
     /// `reach` of any point in the cell.
     pub fn box_index(&self, reach: f64) -> BoxIndex {
         let geoms = self.obstacles.iter().map(Obstacle::geom).collect();
-        BoxIndex::new(geoms, self.min, self.max, reach)
+        BoxIndex::new(geoms, self.min.into(), self.max.into(), reach)
     }
 
     /// Grey level of the floor at a point: 0 black, 1 white. Targets lie on top of everything,
@@ -207,6 +212,6 @@ mod tests {
         assert_eq!(o.half_extents, [0.1, 0.2]);
         assert!((o.yaw - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
         let index = a.box_index(1.0);
-        assert!(index.candidates([0.5, 0.0]).contains(&17));
+        assert!(index.candidates(&[0.5, 0.0].into()).contains(&17));
     }
 }

@@ -1,15 +1,36 @@
 //! Robot bodies: where each foot-bot is and whether it still takes part.
 
+use crate::sim::geometry::{Point, heading};
+use nalgebra::{Isometry2, Translation2};
+
 /// The foot-bot's wheels cannot go faster than this (cm/s); the reference controller never
 /// asks for more than about 19.
 pub const MAX_WHEEL_SPEED_CM_S: f64 = 100.0;
 
 /// A planar pose: centre in metres, yaw in radians counter-clockwise from +x.
+///
+/// This is the state a body carries from tick to tick, and the digest hashes its bits: the
+/// yaw is kept as the angle motion integrated (wrapped only when it leaves [-pi, pi]), which
+/// an `Isometry2` (a cosine and a sine) could not give back bit for bit. Every query works
+/// on [`Pose::isometry`], or on the centre and the heading it is made of.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Pose {
     pub x: f64,
     pub y: f64,
     pub yaw: f64,
+}
+
+impl Pose {
+    #[inline]
+    pub fn centre(&self) -> Point {
+        Point::new(self.x, self.y)
+    }
+
+    /// The pose as nalgebra's rigid motion, its rotation from one `sin_cos` of the yaw.
+    #[inline]
+    pub fn isometry(&self) -> Isometry2<f64> {
+        Isometry2::from_parts(Translation2::new(self.x, self.y), heading(self.yaw))
+    }
 }
 
 /// What a failed robot's body becomes (`--on-failure`).

@@ -14,6 +14,7 @@ use serde_json::{Map, Value};
 
 use crate::sim::arena::Obstacle;
 use crate::sim::body::Pose;
+use crate::sim::geometry::Point;
 use crate::sim::scenario::{BoxSpec, ScannerMode, Scenario};
 
 /// The golden readings shipped with the checkout (`tests/data/argos-golden/`): ARGoS's own
@@ -604,7 +605,11 @@ impl GoldenCase {
         let r = s.robots.body_radius;
         for (i, a) in self.robots.iter().enumerate() {
             for b in &s.arena.boxes {
-                if Obstacle::from_spec(b).geom().distance_to([a.x, a.y]) < r {
+                if Obstacle::from_spec(b)
+                    .geom()
+                    .distance_to(&Point::new(a.x, a.y))
+                    < r
+                {
                     return Err(self.err(
                         file,
                         format!("robots[{i}]"),

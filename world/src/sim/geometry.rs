@@ -10,38 +10,42 @@
 //! - a box or a robot blocks a ray at height z only when z is within its vertical extent,
 //!   bounds included (the engine compares the hit point's z with the model's bounding box).
 //!
-//! The casts are analytic and in f64. parry2d, the workspace's collision library, is f32
-//! only (its `Real` is `f32`), which is about 5e-7 m of rounding at the arena's coordinates:
-//! enough to move a proximity reading by 5e-5, fifty times the conformance tolerance. It is
-//! kept as an independent oracle in the tests below.
+//! Points, vectors and poses are nalgebra's (`Point2`, `Vector2`, `Isometry2`, a heading as
+//! a `UnitComplex`), and boxes are parry2d's `Cuboid` at an `Isometry2`. The ray casts are a
+//! thin layer of their own over those shapes, because ARGoS's answers depend on Chipmunk's
+//! semantics and its exact arithmetic, which parry's `RayCast` does not share: parry reports
+//! a ray starting inside a solid shape as a hit at 0, and its casts round differently in the
+//! last bit, which moves scanner readings and, through the controller, the trajectory's
+//! digest. parry's queries serve where their answer is the same or rounding cannot matter:
+//! the boxes' bounding boxes for the index, and the casts' oracle in the tests below.
 
-pub type Vec2 = [f64; 2];
+use nalgebra::{Isometry2, Point2, Translation2, UnitComplex, Vector2};
+use parry2d_f64::bounding_volume::Aabb;
+use parry2d_f64::shape::Cuboid;
+
+/// A position in the arena (m).
+pub type Point = Point2<f64>;
+/// A displacement or a direction (m, or unit length).
+pub type Vector = Vector2<f64>;
+/// A heading: the rotation from the world's +x axis.
+pub type Heading = UnitComplex<f64>;
 
 /// Culling keeps anything within this of a ray or segment (m): far above the rounding of
 /// the casts, so that a candidate Chipmunk would graze is never culled, and far below any
 /// robot's or box's size.
 pub const CULL_MARGIN: f64 = 1e-7;
 
+/// The heading of `yaw` radians, its cosine and sine from one `sin_cos`.
 #[inline]
-pub fn sub(a: Vec2, b: Vec2) -> Vec2 {
-    [a[0] - b[0], a[1] - b[1]]
+pub fn heading(yaw: f64) -> Heading {
+    let (s, c) = yaw.sin_cos();
+    UnitComplex::from_cos_sin_unchecked(c, s)
 }
 
+/// The unit vector a heading points along.
 #[inline]
-pub fn dot(a: Vec2, b: Vec2) -> f64 {
-    a[0] * b[0] + a[1] * b[1]
-}
-
-/// z component of the 3D cross product: positive when `b` is counter-clockwise of `a`.
-#[inline]
-pub fn cross(a: Vec2, b: Vec2) -> f64 {
-    a[0] * b[1] - a[1] * b[0]
-}
-
-/// `v` rotated by the angle whose cosine and sine are `cs`.
-#[inline]
-pub fn rotate(v: Vec2, cs: Vec2) -> Vec2 {
-    [cs[0] * v[0] - cs[1] * v[1], cs[1] * v[0] + cs[0] * v[1]]
+pub fn direction(h: &Heading) -> Vector {
+    Vector::new(h.re, h.im)
 }
 
 /// Chipmunk 6.0.2's `circleSegmentQuery`, operation for operation: the fraction `t` of the
@@ -49,12 +53,12 @@ pub fn rotate(v: Vec2, cs: Vec2) -> Vec2 {
 /// so a disc containing `a` is not hit; a segment starting on the circle and heading in is hit
 /// at 0.
 #[inline]
-pub fn segment_disc(a: Vec2, b: Vec2, centre: Vec2, r: f64) -> Option<f64> {
-    let a = sub(a, centre);
-    let b = sub(b, centre);
-    let aa = dot(a, a);
-    let ab = dot(a, b);
-    let qa = aa - 2.0 * ab + dot(b, b);
+pub fn segment_disc(a: &Point, b: &Point, centre: &Point, r: f64) -> Option<f64> {
+    let a = a - centre;
+    let b = b - centre;
+    let aa = a.dot(&a);
+    let ab = a.dot(&b);
+    let qa = aa - 2.0 * ab + b.dot(&b);
     let qb = -2.0 * aa + 2.0 * ab;
     let qc = aa - r * r;
     let det = qb * qb - 4.0 * qa * qc;
@@ -67,70 +71,47 @@ pub fn segment_disc(a: Vec2, b: Vec2, centre: Vec2, r: f64) -> Option<f64> {
     None
 }
 
-/// Distance along the unit direction `dir` from `origin` at which the ray enters the disc, if
-/// that is in `[0, len)`: the geometric question, for callers that do not need Chipmunk's
-/// exact rounding.
-#[inline]
-pub fn ray_disc(origin: Vec2, dir: Vec2, len: f64, centre: Vec2, r: f64) -> Option<f64> {
-    let w = sub(centre, origin);
-    let b = dot(w, dir);
-    let c = dot(w, w) - r * r;
-    if c < 0.0 || (b < 0.0 && c > 0.0) || b - r >= len {
-        return None;
-    }
-    let disc = b * b - c;
-    if disc < 0.0 {
-        return None;
-    }
-    let s = b - disc.sqrt();
-    (s >= 0.0 && s < len).then_some(s)
-}
-
-/// A static box prepared for ray queries: its own axes, half extents and height, and the
-/// polygon exactly as dynamics2d hands it to Chipmunk.
+/// A static box: parry's cuboid at its pose, its height, and the polygon exactly as
+/// dynamics2d hands it to Chipmunk, for the casts.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BoxGeom {
-    pub centre: Vec2,
-    /// Unit vector of the box's local x axis; its local y axis is this turned by +90 degrees.
-    pub axis: Vec2,
-    pub half: Vec2,
+    pub cuboid: Cuboid,
+    pub pose: Isometry2<f64>,
     pub height: f64,
-    /// Radius of the circle around `centre` that holds the whole footprint.
+    /// Radius of the circle around the centre that holds the whole footprint.
     pub circumradius: f64,
     /// World vertices in Chipmunk's (clockwise) order, the edges' outward normals and plane
     /// offsets, and the bounding box (left, bottom, right, top).
-    verts: [Vec2; 4],
-    normals: [Vec2; 4],
+    verts: [Point; 4],
+    normals: [Vector; 4],
     offsets: [f64; 4],
     bb: [f64; 4],
 }
 
 impl BoxGeom {
-    pub fn new(centre: Vec2, half: Vec2, yaw: f64, height: f64) -> BoxGeom {
-        let (s, c) = yaw.sin_cos();
-        let half = [half[0].abs(), half[1].abs()];
+    /// A box centred at `centre`, `half` its half extents along its own axes, turned by `yaw`
+    /// radians.
+    pub fn new(centre: Point, half: Vector, yaw: f64, height: f64) -> BoxGeom {
+        let cuboid = Cuboid::new(half.abs());
+        let half = cuboid.half_extents;
         // CDynamics2DBoxModel: a static body; the vertices rotated by cpvforangle(yaw) and
         // offset by the position in cpPolyShapeNew; setUpVerts computes the planes.
-        let rot = [c, s];
-        let local = [
-            [-half[0], -half[1]],
-            [-half[0], half[1]],
-            [half[0], half[1]],
-            [half[0], -half[1]],
-        ];
-        let mut verts = [[0.0; 2]; 4];
-        for (v, l) in verts.iter_mut().zip(local) {
-            let r = [l[0] * rot[0] - l[1] * rot[1], l[0] * rot[1] + l[1] * rot[0]];
-            *v = [centre[0] + r[0], centre[1] + r[1]];
-        }
-        let mut normals = [[0.0; 2]; 4];
+        let pose = Isometry2::from_parts(Translation2::from(centre.coords), heading(yaw));
+        let verts = [
+            Vector::new(-half.x, -half.y),
+            Vector::new(-half.x, half.y),
+            Vector::new(half.x, half.y),
+            Vector::new(half.x, -half.y),
+        ]
+        .map(|l| pose * Point::from(l));
+        let mut normals = [Vector::zeros(); 4];
         let mut offsets = [0.0; 4];
         for i in 0..4 {
-            let e = sub(verts[(i + 1) % 4], verts[i]);
-            let p = [-e[1], e[0]];
-            let k = 1.0 / dot(p, p).sqrt();
-            normals[i] = [p[0] * k, p[1] * k];
-            offsets[i] = dot(normals[i], verts[i]);
+            let e = verts[(i + 1) % 4] - verts[i];
+            let p = Vector::new(-e.y, e.x);
+            let k = 1.0 / p.dot(&p).sqrt();
+            normals[i] = p * k;
+            offsets[i] = normals[i].dot(&verts[i].coords);
         }
         let mut bb = [
             f64::INFINITY,
@@ -139,17 +120,16 @@ impl BoxGeom {
             f64::NEG_INFINITY,
         ];
         for v in &verts {
-            bb[0] = bb[0].min(v[0]);
-            bb[1] = bb[1].min(v[1]);
-            bb[2] = bb[2].max(v[0]);
-            bb[3] = bb[3].max(v[1]);
+            bb[0] = bb[0].min(v.x);
+            bb[1] = bb[1].min(v.y);
+            bb[2] = bb[2].max(v.x);
+            bb[3] = bb[3].max(v.y);
         }
         BoxGeom {
-            centre,
-            axis: [c, s],
-            half,
+            cuboid,
+            pose,
             height,
-            circumradius: half[0].hypot(half[1]),
+            circumradius: half.x.hypot(half.y),
             verts,
             normals,
             offsets,
@@ -157,10 +137,27 @@ impl BoxGeom {
         }
     }
 
+    #[inline]
+    pub fn centre(&self) -> Point {
+        Point::from(self.pose.translation.vector)
+    }
+
+    /// Unit vector of the box's local x axis; its local y axis is this turned by +90 degrees.
+    #[inline]
+    pub fn axis(&self) -> Vector {
+        direction(&self.pose.rotation)
+    }
+
+    /// The footprint's bounding box, from parry.
+    pub fn aabb(&self) -> Aabb {
+        self.cuboid.aabb(&self.pose)
+    }
+
     /// A world vector in the box's frame.
     #[inline]
-    pub fn to_local(&self, v: Vec2) -> Vec2 {
-        [dot(v, self.axis), cross(self.axis, v)]
+    pub fn to_local(&self, v: &Vector) -> Vector {
+        let axis = self.axis();
+        Vector::new(v.dot(&axis), axis.perp(v))
     }
 
     /// Whether a ray at height `z` can be stopped by this box.
@@ -169,18 +166,21 @@ impl BoxGeom {
         (0.0..=self.height).contains(&z)
     }
 
-    /// Signed distance from `p` to the footprint: negative inside, the depth.
-    pub fn signed_distance(&self, p: Vec2) -> f64 {
-        let q = self.to_local(sub(p, self.centre));
-        let qx = q[0].abs() - self.half[0];
-        let qy = q[1].abs() - self.half[1];
+    /// Signed distance from `p` to the footprint: negative inside, the depth. Written out
+    /// rather than parry's projection, whose last bit differs: the contact model bisects on
+    /// this value's sign.
+    pub fn signed_distance(&self, p: &Point) -> f64 {
+        let q = self.to_local(&(p - self.centre()));
+        let half = self.cuboid.half_extents;
+        let qx = q.x.abs() - half.x;
+        let qy = q.y.abs() - half.y;
         let outside = qx.max(0.0).hypot(qy.max(0.0));
         let inside = qx.max(qy).min(0.0);
         outside + inside
     }
 
     /// Distance from `p` to the footprint (0 inside).
-    pub fn distance_to(&self, p: Vec2) -> f64 {
+    pub fn distance_to(&self, p: &Point) -> f64 {
         self.signed_distance(p).max(0.0)
     }
 
@@ -188,8 +188,9 @@ impl BoxGeom {
     /// overlap. Far from the box it is only a lower bound (the distance to the circumcircle),
     /// which is all a test for overlap needs.
     #[inline]
-    pub fn disc_clearance(&self, p: Vec2, r: f64) -> f64 {
-        let far = (p[0] - self.centre[0]).hypot(p[1] - self.centre[1]) - self.circumradius - r;
+    pub fn disc_clearance(&self, p: &Point, r: f64) -> f64 {
+        let c = self.centre();
+        let far = (p.x - c.x).hypot(p.y - c.y) - self.circumradius - r;
         if far > 0.0 {
             return far;
         }
@@ -198,8 +199,9 @@ impl BoxGeom {
 
     /// Half the footprint's extent along the unit direction `u`.
     #[inline]
-    pub fn extent_along(&self, u: Vec2) -> f64 {
-        self.half[0] * dot(u, self.axis).abs() + self.half[1] * cross(self.axis, u).abs()
+    pub fn extent_along(&self, u: &Vector) -> f64 {
+        let (axis, half) = (self.axis(), self.cuboid.half_extents);
+        half.x * u.dot(&axis).abs() + half.y * axis.perp(u).abs()
     }
 
     /// The fraction `t` of the segment `a -> b` at which it enters the box, as ARGoS's
@@ -210,43 +212,38 @@ impl BoxGeom {
     /// its extent (bounds included), and the last face found wins. A box containing `a` is
     /// never hit.
     #[inline]
-    pub fn segment_entry(&self, a: Vec2, b: Vec2) -> Option<f64> {
+    pub fn segment_entry(&self, a: &Point, b: &Point) -> Option<f64> {
         let bb = &self.bb;
-        let seg = [
-            a[0].min(b[0]),
-            a[1].min(b[1]),
-            a[0].max(b[0]),
-            a[1].max(b[1]),
-        ];
+        let seg = [a.x.min(b.x), a.y.min(b.y), a.x.max(b.x), a.y.max(b.y)];
         if !(bb[0] <= seg[2] && seg[0] <= bb[2] && bb[1] <= seg[3] && seg[1] <= bb[3]) {
             return None;
         }
-        let axis = [b[1] - a[1], a[0] - b[0]];
-        let offset = [a[0] + b[0] - bb[2] - bb[0], a[1] + b[1] - bb[3] - bb[1]];
+        let axis = Vector::new(b.y - a.y, a.x - b.x);
+        let offset = Vector::new(a.x + b.x - bb[2] - bb[0], a.y + b.y - bb[3] - bb[1]);
         let extents = [bb[2] - bb[0], bb[3] - bb[1]];
-        let spread = (axis[0] * extents[0]).abs() + (axis[1] * extents[1]).abs();
+        let spread = (axis.x * extents[0]).abs() + (axis.y * extents[1]).abs();
         // Strict, and false for NaN, as in C.
-        if dot(axis, offset).abs().partial_cmp(&spread) != Some(std::cmp::Ordering::Less) {
+        if axis.dot(&offset).abs().partial_cmp(&spread) != Some(std::cmp::Ordering::Less) {
             return None;
         }
         let mut hit = None;
         for i in 0..4 {
             let n = self.normals[i];
-            let an = dot(a, n);
+            let an = a.coords.dot(&n);
             if self.offsets[i] > an {
                 continue;
             }
-            let bn = dot(b, n);
+            let bn = b.coords.dot(&n);
             let t = (self.offsets[i] - an) / (bn - an);
             // As in C, NaN passes this test (and then fails the extent test below).
             #[allow(clippy::manual_range_contains)]
             if t < 0.0 || 1.0 < t {
                 continue;
             }
-            let point = [a[0] * (1.0 - t) + b[0] * t, a[1] * (1.0 - t) + b[1] * t];
-            let dt = -cross(n, point);
-            let dt_min = -cross(n, self.verts[i]);
-            let dt_max = -cross(n, self.verts[(i + 1) % 4]);
+            let point = a.coords * (1.0 - t) + b.coords * t;
+            let dt = -n.perp(&point);
+            let dt_min = -n.perp(&self.verts[i].coords);
+            let dt_max = -n.perp(&self.verts[(i + 1) % 4].coords);
             if dt_min <= dt && dt <= dt_max {
                 hit = Some(t);
             }
@@ -256,9 +253,9 @@ impl BoxGeom {
 
     /// Entry distance of a world ray along the unit direction `dir`, if in `[0, len)`.
     #[inline]
-    pub fn ray_entry(&self, origin: Vec2, dir: Vec2, len: f64) -> Option<f64> {
-        let b = [origin[0] + len * dir[0], origin[1] + len * dir[1]];
-        self.segment_entry(origin, b)
+    pub fn ray_entry(&self, origin: &Point, dir: &Vector, len: f64) -> Option<f64> {
+        let b = origin + dir * len;
+        self.segment_entry(origin, &b)
             .map(|t| t * len)
             .filter(|&s| s < len)
     }
@@ -270,7 +267,7 @@ impl BoxGeom {
 pub struct BoxIndex {
     pub geoms: Vec<BoxGeom>,
     reach: f64,
-    min: Vec2,
+    min: Point,
     cell: f64,
     nx: usize,
     ny: usize,
@@ -288,14 +285,14 @@ const MAX_BOX_CELLS: usize = 1 << 18;
 const MAX_BOX_ENTRIES: usize = 1 << 22;
 
 impl BoxIndex {
-    pub fn new(geoms: Vec<BoxGeom>, min: Vec2, max: Vec2, reach: f64) -> BoxIndex {
+    pub fn new(geoms: Vec<BoxGeom>, min: Point, max: Point, reach: f64) -> BoxIndex {
         let reach = if reach.is_finite() {
             reach.max(0.0)
         } else {
             0.0
         };
-        let w = (max[0] - min[0]).max(0.0);
-        let h = (max[1] - min[1]).max(0.0);
+        let w = (max.x - min.x).max(0.0);
+        let h = (max.y - min.y).max(0.0);
         let mut cell = 0.5_f64;
         if !(w.is_finite() && h.is_finite()) {
             cell = f64::INFINITY;
@@ -320,8 +317,8 @@ impl BoxIndex {
         starts.push(0);
         for cy in 0..ny {
             for cx in 0..nx {
-                let lo = [min[0] + cx as f64 * cell, min[1] + cy as f64 * cell];
-                let hi = [lo[0] + cell, lo[1] + cell];
+                let lo = Point::new(min.x + cx as f64 * cell, min.y + cy as f64 * cell);
+                let hi = Point::new(lo.x + cell, lo.y + cell);
                 for (b, g) in geoms.iter().enumerate() {
                     if !cell.is_finite() || box_near_rect(g, lo, hi, reach) {
                         items.push(b as u32);
@@ -355,9 +352,9 @@ impl BoxIndex {
 
     /// Every box within `reach` of `p` (and maybe a few more); all boxes when `p` is outside
     /// the grid, where the per-cell lists promise nothing.
-    pub fn candidates(&self, p: Vec2) -> &[u32] {
-        let fx = (p[0] - self.min[0]) / self.cell;
-        let fy = (p[1] - self.min[1]) / self.cell;
+    pub fn candidates(&self, p: &Point) -> &[u32] {
+        let fx = (p.x - self.min.x) / self.cell;
+        let fy = (p.y - self.min.y) / self.cell;
         if !(fx >= 0.0 && fy >= 0.0 && fx < self.nx as f64 && fy < self.ny as f64) {
             return &self.all;
         }
@@ -369,7 +366,7 @@ impl BoxIndex {
 /// At least how many cell entries a grid of `cell`-wide cells over `min + size` would hold:
 /// each box counted in every cell its bounding box, grown by `reach`, overlaps. A box whose
 /// bounds are not numbers counts in every cell.
-fn entries_bound(geoms: &[BoxGeom], min: Vec2, size: Vec2, cell: f64, reach: f64) -> f64 {
+fn entries_bound(geoms: &[BoxGeom], min: Point, size: [f64; 2], cell: f64, reach: f64) -> f64 {
     let n = [
         (size[0] / cell).ceil().max(1.0),
         (size[1] / cell).ceil().max(1.0),
@@ -379,11 +376,11 @@ fn entries_bound(geoms: &[BoxGeom], min: Vec2, size: Vec2, cell: f64, reach: f64
     geoms
         .iter()
         .map(|g| {
-            let ext = [g.extent_along([1.0, 0.0]), g.extent_along([0.0, 1.0])];
+            let bb = g.aabb();
             (0..2)
                 .map(|k| {
-                    let lo = ((g.centre[k] - ext[k] - grow - min[k]) / cell).floor();
-                    let hi = ((g.centre[k] + ext[k] + grow - min[k]) / cell).floor();
+                    let lo = ((bb.mins[k] - grow - min[k]) / cell).floor();
+                    let hi = ((bb.maxs[k] + grow - min[k]) / cell).floor();
                     let span = hi.min(n[k] - 1.0) - lo.max(0.0) + 1.0;
                     if span.is_nan() { n[k] } else { span.max(0.0) }
                 })
@@ -393,15 +390,10 @@ fn entries_bound(geoms: &[BoxGeom], min: Vec2, size: Vec2, cell: f64, reach: f64
 }
 
 /// Conservative: whether the box's footprint comes within `reach` of the rectangle.
-fn box_near_rect(g: &BoxGeom, lo: Vec2, hi: Vec2, reach: f64) -> bool {
-    let ex = g.extent_along([1.0, 0.0]);
-    let ey = g.extent_along([0.0, 1.0]);
-    let dx = (lo[0] - (g.centre[0] + ex))
-        .max((g.centre[0] - ex) - hi[0])
-        .max(0.0);
-    let dy = (lo[1] - (g.centre[1] + ey))
-        .max((g.centre[1] - ey) - hi[1])
-        .max(0.0);
+fn box_near_rect(g: &BoxGeom, lo: Point, hi: Point, reach: f64) -> bool {
+    let bb = g.aabb();
+    let dx = (lo.x - bb.maxs.x).max(bb.mins.x - hi.x).max(0.0);
+    let dy = (lo.y - bb.maxs.y).max(bb.mins.y - hi.y).max(0.0);
     dx * dx + dy * dy <= reach * reach * (1.0 + 1e-12) + 1e-12
 }
 
@@ -419,19 +411,22 @@ impl RobotShape {
         self.radius + self.gripper_radius.max(0.0)
     }
 
-    /// Centre of the gripper disc of a robot at `centre` heading along the unit vector `cs`.
+    /// Centre of the gripper disc of a robot at `centre` heading along `h`.
     #[inline]
-    pub fn gripper_centre(&self, centre: Vec2, cs: Vec2) -> Vec2 {
-        [
-            centre[0] + self.radius * cs[0],
-            centre[1] + self.radius * cs[1],
-        ]
+    pub fn gripper_centre(&self, centre: &Point, h: &Heading) -> Point {
+        centre + direction(h) * self.radius
     }
 
     /// The fraction of the segment `a -> b` at which it enters the robot (body or gripper),
     /// if in `[0, 1]`.
     #[inline]
-    pub fn segment_entry(&self, a: Vec2, b: Vec2, centre: Vec2, gripper: Vec2) -> Option<f64> {
+    pub fn segment_entry(
+        &self,
+        a: &Point,
+        b: &Point,
+        centre: &Point,
+        gripper: &Point,
+    ) -> Option<f64> {
         let body = segment_disc(a, b, centre, self.radius);
         let grip = if self.gripper_radius > 0.0 {
             segment_disc(a, b, gripper, self.gripper_radius)
@@ -449,14 +444,14 @@ impl RobotShape {
     #[inline]
     pub fn ray_entry(
         &self,
-        origin: Vec2,
-        dir: Vec2,
+        origin: &Point,
+        dir: &Vector,
         len: f64,
-        centre: Vec2,
-        gripper: Vec2,
+        centre: &Point,
+        gripper: &Point,
     ) -> Option<f64> {
-        let b = [origin[0] + len * dir[0], origin[1] + len * dir[1]];
-        self.segment_entry(origin, b, centre, gripper)
+        let b = origin + dir * len;
+        self.segment_entry(origin, &b, centre, gripper)
             .map(|t| t * len)
             .filter(|&s| s < len)
     }
@@ -468,7 +463,7 @@ impl RobotShape {
 /// filed, so a grid filed in index order visits a cell's robots in index order.
 #[derive(Clone, Debug)]
 pub struct RobotGrid {
-    origin: Vec2,
+    origin: Point,
     cell: f64,
     nx: usize,
     ny: usize,
@@ -486,9 +481,9 @@ impl RobotGrid {
     /// A grid over `[min, max]` whose cells are at least `cell` wide (wider where the arena
     /// would need more than [`MAX_GRID_CELLS`]): every robot within `cell` of a point is in
     /// the 3 x 3 block of cells around it.
-    pub fn new(min: Vec2, max: Vec2, cell: f64) -> RobotGrid {
-        let w = (max[0] - min[0]).max(0.0);
-        let h = (max[1] - min[1]).max(0.0);
+    pub fn new(min: Point, max: Point, cell: f64) -> RobotGrid {
+        let w = (max.x - min.x).max(0.0);
+        let h = (max.y - min.y).max(0.0);
         let mut cell = cell.max((w * h / MAX_GRID_CELLS).sqrt());
         if !(cell.is_finite() && cell > 0.0) {
             cell = 1.0;
@@ -521,13 +516,11 @@ impl RobotGrid {
         (self.nx, self.ny)
     }
 
-    fn coords(&self, p: Vec2) -> (usize, usize) {
+    fn coords(&self, p: &Point) -> (usize, usize) {
         // `as` saturates (NaN becomes 0), and clamping keeps far-off points in edge cells,
         // which is still correct: clamping never moves two points further apart in cells.
-        let ix =
-            (((p[0] - self.origin[0]) / self.cell).floor() as i64).clamp(0, self.nx as i64 - 1);
-        let iy =
-            (((p[1] - self.origin[1]) / self.cell).floor() as i64).clamp(0, self.ny as i64 - 1);
+        let ix = (((p.x - self.origin.x) / self.cell).floor() as i64).clamp(0, self.nx as i64 - 1);
+        let iy = (((p.y - self.origin.y) / self.cell).floor() as i64).clamp(0, self.ny as i64 - 1);
         (ix as usize, iy as usize)
     }
 
@@ -541,7 +534,7 @@ impl RobotGrid {
         self.slot.resize(robots, usize::MAX);
     }
 
-    pub fn insert(&mut self, i: usize, p: Vec2) {
+    pub fn insert(&mut self, i: usize, p: &Point) {
         let (ix, iy) = self.coords(p);
         let c = iy * self.nx + ix;
         if self.cells[c].is_empty() {
@@ -555,7 +548,7 @@ impl RobotGrid {
     }
 
     /// Files robot `i` under its new position.
-    pub fn relocate(&mut self, i: usize, p: Vec2) {
+    pub fn relocate(&mut self, i: usize, p: &Point) {
         let (ix, iy) = self.coords(p);
         let c = iy * self.nx + ix;
         let old = self.slot.get(i).copied().unwrap_or(usize::MAX);
@@ -573,7 +566,7 @@ impl RobotGrid {
     /// Calls `visit` with every robot filed in a cell that reaches within `radius` of `p`
     /// (and possibly a few further away), row by row.
     #[inline]
-    pub fn for_each_within(&self, p: Vec2, radius: f64, mut visit: impl FnMut(usize)) {
+    pub fn for_each_within(&self, p: &Point, radius: f64, mut visit: impl FnMut(usize)) {
         let span = (radius / self.cell).ceil();
         let span = if span.is_finite() && span >= 1.0 {
             (span as usize).min(self.nx.max(self.ny))
@@ -592,7 +585,7 @@ impl RobotGrid {
 
     /// Calls `visit` with every robot filed near `p` (within one cell), until it returns
     /// false; returns whether every call returned true.
-    pub fn all_near(&self, p: Vec2, mut visit: impl FnMut(usize) -> bool) -> bool {
+    pub fn all_near(&self, p: &Point, mut visit: impl FnMut(usize) -> bool) -> bool {
         let (ix, iy) = self.coords(p);
         for y in iy.saturating_sub(1)..=(iy + 1).min(self.ny - 1) {
             for x in ix.saturating_sub(1)..=(ix + 1).min(self.nx - 1) {
@@ -607,71 +600,76 @@ impl RobotGrid {
     }
 }
 
-#[inline]
-pub fn yaw_cs(yaw: f64) -> Vec2 {
-    let (s, c) = yaw.sin_cos();
-    [c, s]
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use proptest::prelude::*;
 
+    fn p(x: f64, y: f64) -> Point {
+        Point::new(x, y)
+    }
+
+    fn v(x: f64, y: f64) -> Vector {
+        Vector::new(x, y)
+    }
+
+    /// Entry distance into a disc along a unit direction, if in `[0, len)`.
+    fn disc(origin: Point, dir: Vector, len: f64, centre: Point, r: f64) -> Option<f64> {
+        segment_disc(&origin, &(origin + dir * len), &centre, r)
+            .map(|t| t * len)
+            .filter(|&s| s < len)
+    }
+
     #[test]
     fn disc_entry_and_start_inside() {
-        let d = ray_disc([0.0, 0.0], [1.0, 0.0], 10.0, [5.0, 0.0], 1.0);
-        assert_eq!(d, Some(4.0));
-        // Starting inside: no hit, as in Chipmunk.
         assert_eq!(
-            ray_disc([5.0, 0.0], [1.0, 0.0], 10.0, [5.0, 0.0], 1.0),
-            None
+            disc(p(0.0, 0.0), v(1.0, 0.0), 10.0, p(5.0, 0.0), 1.0),
+            Some(4.0)
         );
+        // Starting inside: no hit, as in Chipmunk.
+        assert_eq!(disc(p(5.0, 0.0), v(1.0, 0.0), 10.0, p(5.0, 0.0), 1.0), None);
         // Behind, beyond, and exactly at the end: no hit.
         assert_eq!(
-            ray_disc([0.0, 0.0], [-1.0, 0.0], 10.0, [5.0, 0.0], 1.0),
+            disc(p(0.0, 0.0), v(-1.0, 0.0), 10.0, p(5.0, 0.0), 1.0),
             None
         );
-        assert_eq!(ray_disc([0.0, 0.0], [1.0, 0.0], 3.0, [5.0, 0.0], 1.0), None);
-        assert_eq!(ray_disc([0.0, 0.0], [1.0, 0.0], 4.0, [5.0, 0.0], 1.0), None);
+        assert_eq!(disc(p(0.0, 0.0), v(1.0, 0.0), 3.0, p(5.0, 0.0), 1.0), None);
+        assert_eq!(disc(p(0.0, 0.0), v(1.0, 0.0), 4.0, p(5.0, 0.0), 1.0), None);
         // On the circle heading in: hit at 0; heading out: none.
         assert_eq!(
-            ray_disc([4.0, 0.0], [1.0, 0.0], 1.0, [5.0, 0.0], 1.0),
+            disc(p(4.0, 0.0), v(1.0, 0.0), 1.0, p(5.0, 0.0), 1.0),
             Some(0.0)
         );
-        assert_eq!(
-            ray_disc([4.0, 0.0], [-1.0, 0.0], 1.0, [5.0, 0.0], 1.0),
-            None
-        );
+        assert_eq!(disc(p(4.0, 0.0), v(-1.0, 0.0), 1.0, p(5.0, 0.0), 1.0), None);
     }
 
     #[test]
     fn box_entry_faces_corners_and_inside() {
-        let g = BoxGeom::new([0.0, 0.0], [1.0, 0.5], 0.0, 1.0);
-        assert_eq!(g.ray_entry([-3.0, 0.0], [1.0, 0.0], 10.0), Some(2.0));
-        assert_eq!(g.ray_entry([0.0, 2.0], [0.0, -1.0], 10.0), Some(1.5));
-        assert_eq!(g.ray_entry([0.0, 0.0], [1.0, 0.0], 10.0), None);
-        assert_eq!(g.ray_entry([-3.0, 0.6], [1.0, 0.0], 10.0), None);
+        let g = BoxGeom::new(p(0.0, 0.0), v(1.0, 0.5), 0.0, 1.0);
+        assert_eq!(g.ray_entry(&p(-3.0, 0.0), &v(1.0, 0.0), 10.0), Some(2.0));
+        assert_eq!(g.ray_entry(&p(0.0, 2.0), &v(0.0, -1.0), 10.0), Some(1.5));
+        assert_eq!(g.ray_entry(&p(0.0, 0.0), &v(1.0, 0.0), 10.0), None);
+        assert_eq!(g.ray_entry(&p(-3.0, 0.6), &v(1.0, 0.0), 10.0), None);
         // A ray running exactly along an edge is rejected by the strict bounding-box test, as
         // ARGoS rejects fb1's long-range ray along the wall's end in golden `rab_pair_1.00`.
-        assert_eq!(g.ray_entry([-3.0, 0.5], [1.0, 0.0], 10.0), None);
+        assert_eq!(g.ray_entry(&p(-3.0, 0.5), &v(1.0, 0.0), 10.0), None);
         // Crossing the face's end point obliquely is a hit (face bounds included).
-        let s = g.ray_entry([-1.6, 1.3], [0.6, -0.8], 10.0).unwrap();
+        let s = g.ray_entry(&p(-1.6, 1.3), &v(0.6, -0.8), 10.0).unwrap();
         assert!((s - 1.0).abs() < 1e-12);
         // Rotated by 90 degrees the long side is along y.
-        let r = BoxGeom::new([0.0, 0.0], [1.0, 0.5], std::f64::consts::FRAC_PI_2, 1.0);
-        let s = r.ray_entry([-3.0, 0.0], [1.0, 0.0], 10.0).unwrap();
+        let r = BoxGeom::new(p(0.0, 0.0), v(1.0, 0.5), std::f64::consts::FRAC_PI_2, 1.0);
+        let s = r.ray_entry(&p(-3.0, 0.0), &v(1.0, 0.0), 10.0).unwrap();
         assert!((s - 2.5).abs() < 1e-12);
-        assert!((r.distance_to([0.0, 3.0]) - 2.0).abs() < 1e-12);
+        assert!((r.distance_to(&p(0.0, 3.0)) - 2.0).abs() < 1e-12);
     }
 
     #[test]
     fn box_index_lists_are_complete() {
         let geoms = vec![
-            BoxGeom::new([0.0, 0.0], [0.1, 0.1], 0.3, 1.0),
-            BoxGeom::new([3.0, 3.0], [0.5, 0.1], 0.0, 1.0),
+            BoxGeom::new(p(0.0, 0.0), v(0.1, 0.1), 0.3, 1.0),
+            BoxGeom::new(p(3.0, 3.0), v(0.5, 0.1), 0.0, 1.0),
         ];
-        let idx = BoxIndex::new(geoms, [-4.0, -4.0], [4.0, 4.0], 1.0);
+        let idx = BoxIndex::new(geoms, p(-4.0, -4.0), p(4.0, 4.0), 1.0);
         for &(x, y) in &[
             (0.0, 0.0),
             (1.05, 0.0),
@@ -679,9 +677,9 @@ mod tests {
             (-3.9, 3.9),
             (10.0, 0.0),
         ] {
-            let c = idx.candidates([x, y]);
+            let c = idx.candidates(&p(x, y));
             for (b, g) in idx.geoms.iter().enumerate() {
-                if g.distance_to([x, y]) <= 1.0 {
+                if g.distance_to(&p(x, y)) <= 1.0 {
                     assert!(c.contains(&(b as u32)), "box {b} missing at ({x},{y})");
                 }
             }
@@ -693,12 +691,12 @@ mod tests {
     #[test]
     fn box_index_entries_are_capped() {
         let geoms: Vec<BoxGeom> = (0..1024)
-            .map(|i| BoxGeom::new([i as f64 * 0.1, 0.0], [1000.0, 1000.0], 0.0, 1.0))
+            .map(|i| BoxGeom::new(p(i as f64 * 0.1, 0.0), v(1000.0, 1000.0), 0.0, 1.0))
             .collect();
-        let idx = BoxIndex::new(geoms, [-1000.0, -1000.0], [1000.0, 1000.0], 10.0);
+        let idx = BoxIndex::new(geoms, p(-1000.0, -1000.0), p(1000.0, 1000.0), 10.0);
         assert!(idx.items.len() <= MAX_BOX_ENTRIES, "{}", idx.items.len());
         assert!(idx.nx * idx.ny <= MAX_BOX_CELLS);
-        assert_eq!(idx.candidates([5.0, 5.0]).len(), 1024);
+        assert_eq!(idx.candidates(&p(5.0, 5.0)).len(), 1024);
     }
 
     #[test]
@@ -708,25 +706,24 @@ mod tests {
             for j in 0..15 {
                 let x = -4.5 + i as f64 * 0.47 + (j as f64 * 0.13).sin() * 0.1;
                 let y = -4.0 + j as f64 * 0.61;
-                points.push([x, y]);
+                points.push(p(x, y));
             }
         }
-        let mut grid = RobotGrid::new([-4.0, -5.0], [4.0, 5.0], 1.2);
+        let mut grid = RobotGrid::new(p(-4.0, -5.0), p(4.0, 5.0), 1.2);
         grid.clear(points.len());
-        for (i, &p) in points.iter().enumerate() {
+        for (i, q) in points.iter().enumerate() {
             if i != 7 {
-                grid.insert(i, p);
+                grid.insert(i, q);
             }
         }
         // Moved across cells, and back.
-        grid.relocate(11, [3.9, 4.9]);
-        grid.relocate(11, points[11]);
-        for (i, &p) in points.iter().enumerate() {
+        grid.relocate(11, &p(3.9, 4.9));
+        grid.relocate(11, &points[11]);
+        for (i, q) in points.iter().enumerate() {
             let mut found = Vec::new();
-            grid.for_each_within(p, 1.2, |j| found.push(j));
-            for (j, q) in points.iter().enumerate() {
-                let d = ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt();
-                if d < 1.2 && j != 7 {
+            grid.for_each_within(q, 1.2, |j| found.push(j));
+            for (j, o) in points.iter().enumerate() {
+                if (o - q).norm() < 1.2 && j != 7 {
                     assert!(found.contains(&j), "{j} not found near {i}");
                 }
             }
@@ -751,7 +748,7 @@ mod tests {
             (0.0, f64::INFINITY),
             (f64::NAN, 1.0),
         ] {
-            let g = RobotGrid::new([lo, lo], [hi, hi], 0.1);
+            let g = RobotGrid::new(p(lo, lo), p(hi, hi), 0.1);
             let (nx, ny) = g.shape();
             assert!(
                 (nx * ny) as f64 <= MAX_GRID_CELLS,
@@ -759,77 +756,72 @@ mod tests {
             );
             let mut g = g;
             g.clear(2);
-            g.insert(0, [0.0, 0.0]);
-            g.relocate(0, [hi, lo]);
-            assert!(g.all_near([1.0, 1.0], |_| true));
+            g.insert(0, &p(0.0, 0.0));
+            g.relocate(0, &p(hi, lo));
+            assert!(g.all_near(&p(1.0, 1.0), |_| true));
         }
     }
 
     #[test]
     fn signed_distance_to_a_rotated_box() {
         let yaw = 60f64.to_radians();
-        let g = BoxGeom::new([0.0, 3.0], [0.75, 0.75], yaw, 1.0);
-        assert!((g.signed_distance([0.0, 3.0]) + 0.75).abs() < 1e-15);
+        let g = BoxGeom::new(p(0.0, 3.0), v(0.75, 0.75), yaw, 1.0);
+        assert!((g.signed_distance(&p(0.0, 3.0)) + 0.75).abs() < 1e-15);
         // Along the box's own x axis.
-        let p = [yaw.cos() * 1.0, 3.0 + yaw.sin() * 1.0];
-        assert!((g.signed_distance(p) - 0.25).abs() < 1e-12);
+        let q = p(yaw.cos() * 1.0, 3.0 + yaw.sin() * 1.0);
+        assert!((g.signed_distance(&q) - 0.25).abs() < 1e-12);
         // Beyond a corner.
-        let corner = [0.75 + 0.3, 0.75 + 0.4];
-        let p = [
-            corner[0] * yaw.cos() - corner[1] * yaw.sin(),
-            3.0 + corner[0] * yaw.sin() + corner[1] * yaw.cos(),
-        ];
-        assert!((g.signed_distance(p) - 0.5).abs() < 1e-12);
-        assert_eq!(g.distance_to([0.1, 3.0]), 0.0);
+        let q = p(0.0, 3.0) + heading(yaw) * v(0.75 + 0.3, 0.75 + 0.4);
+        assert!((g.signed_distance(&q) - 0.5).abs() < 1e-12);
+        assert_eq!(g.distance_to(&p(0.1, 3.0)), 0.0);
     }
 
     proptest! {
-        /// The analytic casts agree with parry2d's (f32) to its precision, for rays starting
-        /// outside the shape, where both libraries answer the same question.
+        /// The Chipmunk casts agree with parry's, for rays starting outside the shape, where
+        /// both libraries answer the same question (parry hits a ray starting inside at 0,
+        /// Chipmunk not at all); and the signed distance with parry's point projection.
         #[test]
         fn casts_agree_with_parry(
             ox in -3.0f64..3.0, oy in -3.0f64..3.0, ang in 0.0f64..std::f64::consts::TAU,
             cx in -1.0f64..1.0, cy in -1.0f64..1.0, hx in 0.05f64..1.0, hy in 0.05f64..1.0,
             yaw in 0.0f64..std::f64::consts::TAU, r in 0.05f64..1.0,
         ) {
-            use parry2d::math::{Isometry, Point, Vector};
-            use parry2d::query::{Ray, RayCast};
-            use parry2d::shape::{Ball, Cuboid};
-            let dir = [ang.cos(), ang.sin()];
+            use parry2d_f64::query::{PointQuery, Ray, RayCast};
+            use parry2d_f64::shape::Ball;
+            let origin = p(ox, oy);
+            let dir = direction(&heading(ang));
             let len = 5.0;
-            let ray = Ray::new(Point::new(ox as f32, oy as f32), Vector::new(dir[0] as f32, dir[1] as f32));
-            let g = BoxGeom::new([cx, cy], [hx, hy], yaw, 1.0);
-            if g.distance_to([ox, oy]) > 1e-3 {
-                let iso = Isometry::new(Vector::new(cx as f32, cy as f32), yaw as f32);
-                let theirs = Cuboid::new(Vector::new(hx as f32, hy as f32)).cast_ray(&iso, &ray, len as f32, true);
-                let ours = g.ray_entry([ox, oy], dir, len);
+            let ray = Ray::new(origin, dir);
+            let g = BoxGeom::new(p(cx, cy), v(hx, hy), yaw, 1.0);
+            let projected = g.cuboid.distance_to_point(&g.pose, &origin, true);
+            prop_assert!((g.distance_to(&origin) - projected).abs() < 1e-12);
+            if g.distance_to(&origin) > 1e-6 {
+                let theirs = g.cuboid.cast_ray(&g.pose, &ray, len, true);
+                let ours = g.ray_entry(&origin, &dir, len);
                 match (ours, theirs) {
-                    (Some(a), Some(b)) => prop_assert!((a - b as f64).abs() < 1e-4, "{a} vs {b}"),
+                    (Some(a), Some(b)) => prop_assert!((a - b).abs() < 1e-9, "{a} vs {b}"),
                     (None, None) => {}
-                    // Grazing a corner or the ray's end: the f32 answer may differ.
+                    // Grazing a corner or the ray's end: the answers may differ.
                     (a, b) => {
-                        let s = a.unwrap_or_else(|| b.unwrap() as f64);
-                        let p = [ox + s * dir[0], oy + s * dir[1]];
-                        let q = g.to_local(sub(p, g.centre));
-                        let corner = (q[0].abs() - hx).abs() < 1e-3 && (q[1].abs() - hy).abs() < 1e-3;
-                        prop_assert!(corner || (s - len).abs() < 1e-3, "{a:?} vs {b:?}");
+                        let s = a.or(b).unwrap();
+                        let q = g.to_local(&(origin + dir * s - g.centre()));
+                        let corner = (q.x.abs() - hx).abs() < 1e-6 && (q.y.abs() - hy).abs() < 1e-6;
+                        prop_assert!(corner || (s - len).abs() < 1e-6, "{a:?} vs {b:?}");
                     }
                 }
             }
-            let dc = ((ox - cx).powi(2) + (oy - cy).powi(2)).sqrt();
-            if dc > r + 1e-3 {
-                let iso = Isometry::translation(cx as f32, cy as f32);
-                let theirs = Ball::new(r as f32).cast_ray(&iso, &ray, len as f32, true);
-                let ours = ray_disc([ox, oy], dir, len, [cx, cy], r);
+            let centre = p(cx, cy);
+            if (origin - centre).norm() > r + 1e-6 {
+                let iso = Isometry2::translation(cx, cy);
+                let theirs = Ball::new(r).cast_ray(&iso, &ray, len, true);
+                let ours = disc(origin, dir, len, centre, r);
                 match (ours, theirs) {
-                    (Some(a), Some(b)) => prop_assert!((a - b as f64).abs() < 1e-4, "{a} vs {b}"),
+                    (Some(a), Some(b)) => prop_assert!((a - b).abs() < 1e-9, "{a} vs {b}"),
                     (None, None) => {}
                     (a, b) => {
-                        let s = a.unwrap_or_else(|| b.unwrap() as f64);
-                        let p = [ox + s * dir[0], oy + s * dir[1]];
-                        let w = sub([cx, cy], [ox, oy]);
-                        let tangent = (cross(dir, w).abs() - r).abs() < 1e-3;
-                        prop_assert!(tangent || (s - len).abs() < 1e-3, "{a:?} vs {b:?} at {p:?}");
+                        let s = a.or(b).unwrap();
+                        let tangent = (dir.perp(&(centre - origin)).abs() - r).abs() < 1e-6;
+                        prop_assert!(tangent || (s - len).abs() < 1e-6, "{a:?} vs {b:?}");
                     }
                 }
             }

@@ -10,7 +10,7 @@
 
 use crate::sim::arena::{Arena, robot_shape, sensing_reach};
 use crate::sim::body::Body;
-use crate::sim::geometry::{BoxGeom, BoxIndex, CULL_MARGIN, RobotShape, Vec2, dot, sub, yaw_cs};
+use crate::sim::geometry::{BoxGeom, BoxIndex, CULL_MARGIN, Point, RobotShape, heading};
 use crate::sim::scenario::Scenario;
 
 /// Whether the segment `a -> b` at height `z` reaches its end unblocked: `target` is the
@@ -20,18 +20,18 @@ use crate::sim::scenario::Scenario;
 /// the same answer. Where the segment enters the receiver is computed only once something
 /// else is entered: most pairs have nothing near their segment.
 pub fn line_of_sight<'b>(
-    a: Vec2,
-    b: Vec2,
-    target: Option<(Vec2, Vec2)>,
+    a: &Point,
+    b: &Point,
+    target: Option<(Point, Point)>,
     shape: &RobotShape,
     z: f64,
     boxes: impl IntoIterator<Item = &'b BoxGeom>,
-    robots: impl IntoIterator<Item = (Vec2, Vec2)>,
+    robots: impl IntoIterator<Item = (Point, Point)>,
 ) -> bool {
     let mut t_to: Option<Option<f64>> = None;
     let mut blocked_at = |t: f64| {
         let entry = *t_to.get_or_insert_with(|| {
-            target.and_then(|(centre, gripper)| shape.segment_entry(a, b, centre, gripper))
+            target.and_then(|(centre, gripper)| shape.segment_entry(a, b, &centre, &gripper))
         });
         !matches!(entry, Some(t_target) if t >= t_target)
     };
@@ -49,7 +49,7 @@ pub fn line_of_sight<'b>(
         return true;
     }
     for (centre, gripper) in robots {
-        if let Some(t) = shape.segment_entry(a, b, centre, gripper)
+        if let Some(t) = shape.segment_entry(a, b, &centre, &gripper)
             && blocked_at(t)
         {
             return false;
@@ -67,7 +67,7 @@ pub trait Hears {
     /// Whether robot `a` is within hearing distance of the point `p`: in range, and the
     /// segment from its emitter to `p` clear of boxes reaching the emitters' height and of
     /// every other solid robot.
-    fn reaches(&self, a: usize, p: Vec2) -> bool;
+    fn reaches(&self, a: usize, p: &Point) -> bool;
 }
 
 /// Hearing computed on demand from the bodies alone, for a question outside a tick (the
@@ -94,11 +94,11 @@ impl Hearing {
     /// The bodies as they stand, prepared for many questions: each robot's gripper centre is
     /// computed once instead of once per pair asked.
     pub fn view<'a>(&'a self, bodies: &'a [Body]) -> HearingView<'a> {
-        let centres: Vec<Vec2> = bodies.iter().map(|b| [b.pose.x, b.pose.y]).collect();
+        let centres: Vec<Point> = bodies.iter().map(|b| b.pose.centre()).collect();
         let grippers = bodies
             .iter()
             .zip(&centres)
-            .map(|(b, &c)| self.shape.gripper_centre(c, yaw_cs(b.pose.yaw)))
+            .map(|(b, c)| self.shape.gripper_centre(c, &heading(b.pose.yaw)))
             .collect();
         HearingView {
             hearing: self,
@@ -113,21 +113,21 @@ impl Hearing {
 pub struct HearingView<'a> {
     hearing: &'a Hearing,
     bodies: &'a [Body],
-    centres: Vec<Vec2>,
-    grippers: Vec<Vec2>,
+    centres: Vec<Point>,
+    grippers: Vec<Point>,
 }
 
 impl HearingView<'_> {
-    fn in_range(&self, a: Vec2, b: Vec2) -> bool {
-        let rel = sub(b, a);
+    fn in_range(&self, a: &Point, b: &Point) -> bool {
+        let rel = b - a;
         // NaN (a body with a non-finite pose) is never in range.
-        dot(rel, rel).sqrt() < self.hearing.range
+        rel.dot(&rel).sqrt() < self.hearing.range
     }
 
     /// `a -> b` from robot `from`, `to` the receiving robot if any.
-    fn clear(&self, from: usize, to: Option<usize>, b: Vec2) -> bool {
+    fn clear(&self, from: usize, to: Option<usize>, b: &Point) -> bool {
         let h = self.hearing;
-        let a = self.centres[from];
+        let a = &self.centres[from];
         let reach = h.shape.extent() + CULL_MARGIN;
         let boxes = h
             .index
@@ -143,7 +143,7 @@ impl HearingView<'_> {
                 k != from
                     && Some(k) != to
                     && body.is_solid()
-                    && segment_point_distance(a, b, self.centres[k]) <= reach
+                    && segment_point_distance(a, b, &self.centres[k]) <= reach
             })
             .map(|(k, _)| (self.centres[k], self.grippers[k]));
         let target = to.map(|t| (self.centres[t], self.grippers[t]));
@@ -160,12 +160,12 @@ impl Hears for HearingView<'_> {
         if !(self.bodies[lo].is_alive() && self.bodies[hi].is_alive()) {
             return false;
         }
-        let cb = self.centres[hi];
-        self.in_range(self.centres[lo], cb) && self.clear(lo, Some(hi), cb)
+        let cb = &self.centres[hi];
+        self.in_range(&self.centres[lo], cb) && self.clear(lo, Some(hi), cb)
     }
 
-    fn reaches(&self, a: usize, p: Vec2) -> bool {
-        let Some(&ca) = self.centres.get(a) else {
+    fn reaches(&self, a: usize, p: &Point) -> bool {
+        let Some(ca) = self.centres.get(a) else {
             return false;
         };
         self.in_range(ca, p) && self.clear(a, None, p)
@@ -173,23 +173,23 @@ impl Hears for HearingView<'_> {
 }
 
 /// Distance from `p` to the segment from `a` to `b`.
-fn segment_point_distance(a: Vec2, b: Vec2, p: Vec2) -> f64 {
-    let e = sub(b, a);
-    let q = sub(p, a);
-    let len2 = dot(e, e);
+pub(crate) fn segment_point_distance(a: &Point, b: &Point, p: &Point) -> f64 {
+    let e = b - a;
+    let q = p - a;
+    let len2 = e.dot(&e);
     let t = if len2 > 0.0 {
-        (dot(q, e) / len2).clamp(0.0, 1.0)
+        (q.dot(&e) / len2).clamp(0.0, 1.0)
     } else {
         0.0
     };
-    let d = [q[0] - t * e[0], q[1] - t * e[1]];
-    dot(d, d).sqrt()
+    (q - e * t).norm()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::sim::body::{Liveness, Pose};
+    use crate::sim::geometry::{Heading, Vector};
 
     fn body(i: u32, x: f64, y: f64) -> Body {
         Body {
@@ -213,15 +213,15 @@ mod tests {
             body(3, 0.5, 0.0),
             body(4, 0.0, 1.0),
         ];
-        let c = |i: usize| [bodies[i].pose.x, bodies[i].pose.y];
-        let g = |i: usize| shape.gripper_centre(c(i), [1.0, 0.0]);
+        let c = |i: usize| bodies[i].pose.centre();
+        let g = |i: usize| shape.gripper_centre(&c(i), &Heading::identity());
         let sight = |from: usize, to: usize, boxes: &[BoxGeom]| {
             let robots = (0..bodies.len())
                 .filter(|&k| k != from && k != to)
                 .map(|k| (c(k), g(k)));
             line_of_sight(
-                c(from),
-                c(to),
+                &c(from),
+                &c(to),
                 Some((c(to), g(to))),
                 &shape,
                 0.1,
@@ -232,19 +232,29 @@ mod tests {
         assert!(!sight(0, 2, &[]));
         assert!(sight(0, 1, &[]));
         assert!(sight(0, 3, &[]));
-        let tall = [BoxGeom::new([-0.25, 0.5], [0.05, 0.05], 0.0, 0.5)];
+        let tall = [BoxGeom::new(
+            Point::new(-0.25, 0.5),
+            Vector::new(0.05, 0.05),
+            0.0,
+            0.5,
+        )];
         assert!(!sight(0, 3, &tall));
-        let low = [BoxGeom::new([-0.25, 0.5], [0.05, 0.05], 0.0, 0.05)];
+        let low = [BoxGeom::new(
+            Point::new(-0.25, 0.5),
+            Vector::new(0.05, 0.05),
+            0.0,
+            0.05,
+        )];
         assert!(sight(0, 3, &low));
         // Starting inside the receiver: anything entered blocks, as in ARGoS.
         let inside = |boxes: &[BoxGeom]| {
-            let a = [0.01, 0.0];
-            line_of_sight(a, c(1), Some((c(1), g(1))), &shape, 0.1, boxes, [])
+            let a = Point::new(0.01, 0.0);
+            line_of_sight(&a, &c(1), Some((c(1), g(1))), &shape, 0.1, boxes, [])
         };
         assert!(inside(&[]));
         assert!(!inside(&[BoxGeom::new(
-            [0.005, 0.0],
-            [0.001, 0.05],
+            Point::new(0.005, 0.0),
+            Vector::new(0.001, 0.05),
             0.0,
             1.0
         )]));

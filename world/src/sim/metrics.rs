@@ -27,6 +27,7 @@ use protocol::state_code;
 
 use crate::sim::arena::Arena;
 use crate::sim::body::Body;
+use crate::sim::geometry::Point;
 use crate::sim::hearing::{Hearing, Hears};
 use crate::sim::scenario::Scenario;
 
@@ -196,11 +197,11 @@ impl MetricsTracker {
                 }
             }
         }
-        let opening = self.opening;
+        let opening = Point::from(self.opening);
         let mut tried = vec![false; nodes.len()];
         for (k, &node) in nodes.iter().enumerate() {
             let root = find(&mut parent, k);
-            if tried[root] || !view.reaches(node, opening) {
+            if tried[root] || !view.reaches(node, &opening) {
                 continue;
             }
             tried[root] = true;
@@ -497,8 +498,8 @@ mod tests {
                     .iter()
                     .map(|r| r.data[0] as usize - 1)
                     .collect();
-                for j in 0..b.len() {
-                    if j == i || !b[j].is_alive() {
+                for (j, other) in b.iter().enumerate() {
+                    if j == i || !other.is_alive() {
                         continue;
                     }
                     let graph = view.hears(i, j);

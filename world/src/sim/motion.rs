@@ -43,7 +43,7 @@
 
 use crate::sim::arena::{Arena, Layout};
 use crate::sim::body::{Body, Pose};
-use crate::sim::geometry::{BoxGeom, BoxIndex, RobotGrid, Vec2};
+use crate::sim::geometry::{BoxGeom, BoxIndex, Point, RobotGrid, direction, heading};
 use crate::sim::scenario::Scenario;
 
 /// Bisection steps when a move is cut short: 2^-32 of a sub-step of at most R / 2 leaves a
@@ -63,8 +63,8 @@ const BOX_LOOKAHEAD: f64 = 0.25;
 /// Where a robot's solid parts are: the body disc and the gripper nub.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Footprint {
-    pub body: Vec2,
-    pub nub: Vec2,
+    pub body: Point,
+    pub nub: Point,
 }
 
 /// The contact geometry shared by motion and placement: robot shape, boxes and floor.
@@ -73,8 +73,8 @@ pub(crate) struct Contact {
     pub radius: f64,
     pub gripper: f64,
     pub boxes: BoxIndex,
-    pub min: Vec2,
-    pub max: Vec2,
+    pub min: Point,
+    pub max: Point,
 }
 
 impl Contact {
@@ -88,8 +88,8 @@ impl Contact {
             radius,
             gripper,
             boxes: arena.box_index(radius + gripper + BOX_LOOKAHEAD),
-            min: arena.min,
-            max: arena.max,
+            min: arena.min.into(),
+            max: arena.max.into(),
         }
     }
 
@@ -99,33 +99,33 @@ impl Contact {
     }
 
     pub(crate) fn footprint(&self, p: &Pose) -> Footprint {
-        let (s, c) = p.yaw.sin_cos();
+        let body = p.centre();
         Footprint {
-            body: [p.x, p.y],
-            nub: [p.x + self.radius * c, p.y + self.radius * s],
+            body,
+            nub: body + direction(&heading(p.yaw)) * self.radius,
         }
     }
 
     /// How far the footprint stays inside the floor rectangle (negative when it pokes out).
     pub(crate) fn floor_clearance(&self, f: &Footprint) -> f64 {
-        let inside = |p: Vec2, r: f64| {
-            (p[0] - r - self.min[0])
-                .min(self.max[0] - p[0] - r)
-                .min(p[1] - r - self.min[1])
-                .min(self.max[1] - p[1] - r)
+        let inside = |p: &Point, r: f64| {
+            (p.x - r - self.min.x)
+                .min(self.max.x - p.x - r)
+                .min(p.y - r - self.min.y)
+                .min(self.max.y - p.y - r)
         };
-        inside(f.body, self.radius).min(inside(f.nub, self.gripper))
+        inside(&f.body, self.radius).min(inside(&f.nub, self.gripper))
     }
 
     pub(crate) fn box_clearance(&self, f: &Footprint, k: usize) -> f64 {
         let b: &BoxGeom = &self.boxes.geoms[k];
-        b.disc_clearance(f.body, self.radius)
-            .min(b.disc_clearance(f.nub, self.gripper))
+        b.disc_clearance(&f.body, self.radius)
+            .min(b.disc_clearance(&f.nub, self.gripper))
     }
 
     /// Clearance between two robots' footprints.
     pub(crate) fn robot_clearance(&self, a: &Footprint, b: &Footprint) -> f64 {
-        let d = |p: Vec2, q: Vec2| (p[0] - q[0]).hypot(p[1] - q[1]);
+        let d = |p: Point, q: Point| (p.x - q.x).hypot(p.y - q.y);
         let (r, g) = (self.radius, self.gripper);
         (d(a.body, b.body) - 2.0 * r)
             .min(d(a.body, b.nub) - r - g)
@@ -191,8 +191,8 @@ pub struct Mover {
     footprints: Vec<Footprint>,
     footprint_poses: Vec<Pose>,
     /// The obstacles one move keeps, reused from robot to robot.
-    near_boxes: Vec<(usize, f64)>,
-    near_robots: Vec<(usize, f64)>,
+    near_boxes: Vec<Kept>,
+    near_robots: Vec<Kept>,
 }
 
 impl Mover {
@@ -223,7 +223,7 @@ impl Mover {
         let bounds_changed = self
             .contact
             .as_ref()
-            .is_none_or(|c| c.min != arena.min || c.max != arena.max);
+            .is_none_or(|c| c.min != arena.min.into() || c.max != arena.max.into());
         let contact = Contact::with_shape(self.radius, self.gripper, arena);
         if bounds_changed || self.grid.is_none() {
             self.grid = Some(contact.grid());
@@ -257,7 +257,7 @@ impl Mover {
                 }
             }
             if b.is_solid() {
-                grid.insert(i, [b.pose.x, b.pose.y]);
+                grid.insert(i, &b.pose.centre());
             }
         }
         for i in 0..bodies.len() {
@@ -294,7 +294,7 @@ impl Mover {
             bodies[i].pose = end;
             self.footprints[i] = contact.footprint(&end);
             self.footprint_poses[i] = end;
-            grid.relocate(i, [end.x, end.y]);
+            grid.relocate(i, &end.centre());
         }
     }
 }
@@ -313,9 +313,12 @@ struct Move<'a> {
     contact: &'a Contact,
     footprints: &'a [Footprint],
     floor: Option<f64>,
-    boxes: &'a [(usize, f64)],
-    robots: &'a [(usize, f64)],
+    boxes: &'a [Kept],
+    robots: &'a [Kept],
 }
+
+/// An obstacle a move keeps (its index) and the lowest clearance it may be left at.
+type Kept = (usize, f64);
 
 impl<'a> Move<'a> {
     /// Robot `i`'s move from its footprint `footprints[i]`, keeping the obstacles it could
@@ -327,7 +330,7 @@ impl<'a> Move<'a> {
         footprints: &'a [Footprint],
         i: usize,
         travel: f64,
-        near: (&'a mut Vec<(usize, f64)>, &'a mut Vec<(usize, f64)>),
+        near: (&'a mut Vec<Kept>, &'a mut Vec<Kept>),
     ) -> Move<'a> {
         let bound = if travel.is_finite() { travel } else { f64::MAX } + CANDIDATE_SLACK;
         let f = footprints[i];
@@ -337,7 +340,7 @@ impl<'a> Move<'a> {
         boxes.clear();
         // The index lists every box within its reach of the cell; a longer move checks all.
         let candidates = if bound + contact.reach() <= contact.boxes.reach() {
-            contact.boxes.candidates(f.body)
+            contact.boxes.candidates(&f.body)
         } else {
             contact.boxes.all()
         };
@@ -352,10 +355,10 @@ impl<'a> Move<'a> {
         // a robot further than this cannot be reached, whatever its clearance's rounding.
         let radius = bound + 2.0 * contact.reach();
         let far2 = radius * radius * (1.0 + 1e-9);
-        grid.for_each_within(f.body, radius, |j| {
+        grid.for_each_within(&f.body, radius, |j| {
             if j != i && bodies[j].is_solid() {
                 let o = &footprints[j];
-                let (dx, dy) = (o.body[0] - f.body[0], o.body[1] - f.body[1]);
+                let (dx, dy) = (o.body.x - f.body.x, o.body.y - f.body.y);
                 if dx * dx + dy * dy > far2 {
                     return;
                 }

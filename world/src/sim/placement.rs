@@ -51,7 +51,7 @@ pub fn place(scenario: &Scenario, arena: &Arena, seed: u64) -> Result<Vec<Pose>,
             let f = contact.footprint(&pose);
             let free = contact.floor_clearance(&f) >= 0.0
                 && (0..contact.boxes.geoms.len()).all(|k| contact.box_clearance(&f, k) >= 0.0)
-                && grid.all_near(f.body, |j| contact.robot_clearance(&f, &prints[j]) >= 0.0);
+                && grid.all_near(&f.body, |j| contact.robot_clearance(&f, &prints[j]) >= 0.0);
             if free {
                 placed = Some((pose, f));
                 break;
@@ -63,7 +63,7 @@ pub fn place(scenario: &Scenario, arena: &Arena, seed: u64) -> Result<Vec<Pose>,
                 attempts: spec.placement_attempts,
             });
         };
-        grid.insert(poses.len(), [pose.x, pose.y]);
+        grid.insert(poses.len(), &pose.centre());
         poses.push(pose);
         prints.push(f);
     }

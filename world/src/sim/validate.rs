@@ -14,7 +14,7 @@
 use protocol::{PROXIMITY_SENSORS, SCANNER_CAPACITY};
 
 use crate::sim::body::MAX_WHEEL_SPEED_CM_S;
-use crate::sim::geometry::BoxGeom;
+use crate::sim::geometry::{BoxGeom, Point, Vector};
 use crate::sim::limits::{
     MAX_ARENA_COORDINATE_M, MAX_BOX_SIZE_M, MAX_BOXES, MAX_FLOOR_RECTS, MAX_PLACEMENT_ATTEMPTS,
     MAX_ROBOTS, MAX_TARGETS,
@@ -190,8 +190,8 @@ fn check_box(i: usize, b: &BoxSpec, arena: &Rect) -> Result<(), Problem> {
 
 fn box_geom(b: &BoxSpec) -> BoxGeom {
     BoxGeom::new(
-        b.centre,
-        [b.size[0] / 2.0, b.size[1] / 2.0],
+        b.centre.into(),
+        Vector::new(b.size[0] / 2.0, b.size[1] / 2.0),
         b.yaw_deg.to_radians(),
         b.height,
     )
@@ -293,7 +293,7 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
         // the signed distance away (boxes are convex); beyond the radius no robot centre can
         // ever be on the target, and the run could never complete.
         for b in &s.arena.boxes {
-            let sd = box_geom(b).signed_distance(t.centre);
+            let sd = box_geom(b).signed_distance(&t.centre.into());
             if rb.body_radius - sd >= t.radius {
                 return fail(
                     f("centre"),
@@ -525,7 +525,10 @@ fn check_capacity(s: &Scenario, region: &Rect) -> Result<(), Problem> {
         let y = region.min[1] + (iy as f64 + 0.5) / AREA_SAMPLES as f64 * h;
         for ix in 0..AREA_SAMPLES {
             let x = region.min[0] + (ix as f64 + 0.5) / AREA_SAMPLES as f64 * w;
-            if boxes.iter().all(|b| b.signed_distance([x, y]) > 0.0) {
+            if boxes
+                .iter()
+                .all(|b| b.signed_distance(&Point::new(x, y)) > 0.0)
+            {
                 free += 1;
             }
         }

@@ -2,21 +2,27 @@
 //! robot frame.
 
 use crate::sim::arena::Arena;
-use crate::sim::geometry::{Vec2, rotate};
+use crate::sim::geometry::{Heading, Point, Vector};
 
-/// Fills `out[k]` with the grey level under offset `k` of a robot at `centre` heading `cs`.
+/// Fills `out[k]` with the grey level under offset `k` of a robot at `centre` heading `h`.
 #[inline]
-pub fn sense(arena: &Arena, centre: Vec2, cs: Vec2, offsets: &[Vec2; 4], out: &mut [f64; 4]) {
+pub fn sense(
+    arena: &Arena,
+    centre: &Point,
+    h: &Heading,
+    offsets: &[Vector; 4],
+    out: &mut [f64; 4],
+) {
     for (o, v) in offsets.iter().zip(out.iter_mut()) {
-        let p = rotate(*o, cs);
-        *v = arena.grey_at(centre[0] + p[0], centre[1] + p[1]);
+        let p = centre + h * o;
+        *v = arena.grey_at(p.x, p.y);
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::geometry::yaw_cs;
+    use crate::sim::geometry::heading;
     use crate::sim::scenario::Scenario;
 
     const NEST: f64 = 0.898039275524663;
@@ -27,9 +33,9 @@ mod tests {
         let mut out = [9.0; 4];
         sense(
             &a,
-            [x, y],
-            yaw_cs(yaw_deg.to_radians()),
-            &s.ground.offsets,
+            &Point::new(x, y),
+            &heading(yaw_deg.to_radians()),
+            &s.ground.offsets.map(Vector::from),
             &mut out,
         );
         out

@@ -18,7 +18,7 @@ use protocol::{
 use crate::sim::arena::{Arena, Layout, robot_shape, sensing_reach};
 use crate::sim::body::Body;
 use crate::sim::geometry::{
-    BoxIndex, CULL_MARGIN, RobotGrid, RobotShape, Vec2, cross, dot, rotate, sub, yaw_cs,
+    BoxIndex, CULL_MARGIN, Heading, Point, RobotGrid, RobotShape, Vector, direction, heading,
 };
 use crate::sim::hearing::{Hears, line_of_sight};
 use crate::sim::scenario::Scenario;
@@ -28,10 +28,9 @@ use self::scanner::{MAX_RAYS, Turret};
 /// One solid robot as the sensors see it this tick.
 #[derive(Clone, Copy, Debug, Default)]
 struct Solid {
-    centre: Vec2,
-    /// cos, sin of the heading.
-    cs: Vec2,
-    gripper: Vec2,
+    centre: Point,
+    heading: Heading,
+    gripper: Point,
     yaw: f64,
     /// Orientation quaternion, as ARGoS's RAB sensor uses it (live robots only).
     quat: rab::Quat,
@@ -47,7 +46,7 @@ struct Near {
     /// `dist` in rings of [`Optics::ring_width`], rounded down: the key `near` is ordered by.
     ring: u32,
     /// Centre relative to the sensing robot's centre, and its distance.
-    rel: Vec2,
+    rel: Vector,
     dist: f64,
 }
 
@@ -95,12 +94,12 @@ struct LineCandidate {
 /// What the sensors are, fixed for a run: read by every sensing thread at once.
 struct Optics {
     shape: RobotShape,
-    prox_dirs: [Vec2; PROXIMITY_SENSORS],
+    prox_dirs: [Vector; PROXIMITY_SENSORS],
     prox_angles: [f64; PROXIMITY_SENSORS],
     prox_count: usize,
     prox_range: f64,
     prox_height: f64,
-    ground_offsets: [Vec2; 4],
+    ground_offsets: [Vector; 4],
     short_range: f64,
     long_range: f64,
     long_min: f64,
@@ -139,7 +138,7 @@ struct Scratch {
 #[derive(Clone, Copy, Debug)]
 struct Heard {
     from: u32,
-    rel: Vec2,
+    rel: Vector,
 }
 
 /// Below this many robots a tick is sensed on one thread: handing work to another thread
@@ -150,7 +149,7 @@ pub struct SensorRig {
     optics: Optics,
     turret: Turret,
     grid: RobotGrid,
-    grid_bounds: (Vec2, Vec2),
+    grid_bounds: ([f64; 2], [f64; 2]),
     solids: Vec<Solid>,
     scratch: Scratch,
     /// Per robot, the higher-index robots it can message (line of sight decided from the lower
@@ -182,11 +181,11 @@ impl SensorRig {
         let shape = robot_shape(scenario);
         let p = &scenario.proximity;
         let prox_count = (p.count as usize).min(PROXIMITY_SENSORS);
-        let mut prox_dirs = [[0.0; 2]; PROXIMITY_SENSORS];
+        let mut prox_dirs = [Vector::zeros(); PROXIMITY_SENSORS];
         let mut prox_angles = [0.0; PROXIMITY_SENSORS];
         for i in 0..prox_count {
             prox_angles[i] = proximity::sensor_angle(p.first_angle_deg, p.spacing_deg, i);
-            prox_dirs[i] = yaw_cs(prox_angles[i]);
+            prox_dirs[i] = direction(&heading(prox_angles[i]));
         }
         let s = &scenario.scanner;
         let e = shape.extent();
@@ -202,7 +201,7 @@ impl SensorRig {
                 prox_count,
                 prox_range: p.range,
                 prox_height: p.height,
-                ground_offsets: scenario.ground.offsets,
+                ground_offsets: scenario.ground.offsets.map(Vector::from),
                 short_range: s.short_range,
                 long_range: s.long_range,
                 long_min: s.long_min,
@@ -214,7 +213,7 @@ impl SensorRig {
                 box_reach: sensing_reach(scenario),
             },
             turret: Turret::new(s, scenario.dt()),
-            grid: RobotGrid::new(min, max, gather),
+            grid: RobotGrid::new(min.into(), max.into(), gather),
             grid_bounds: (min, max),
             solids: Vec::with_capacity(robots),
             scratch: Scratch::default(),
@@ -278,25 +277,25 @@ impl SensorRig {
     ) {
         self.turret.set_tick(tick);
         if (arena.min, arena.max) != self.grid_bounds {
-            self.grid = RobotGrid::new(arena.min, arena.max, self.optics.gather);
+            self.grid = RobotGrid::new(arena.min.into(), arena.max.into(), self.optics.gather);
             self.grid_bounds = (arena.min, arena.max);
         }
         self.grid.clear(bodies.len());
         for (i, b) in bodies.iter().enumerate() {
             if b.is_solid() {
-                self.grid.insert(i, [b.pose.x, b.pose.y]);
+                self.grid.insert(i, &b.pose.centre());
             }
         }
         self.solids.clear();
         let shape = &self.optics.shape;
         self.solids.extend(bodies.iter().map(|b| {
-            let centre = [b.pose.x, b.pose.y];
-            let cs = yaw_cs(b.pose.yaw);
+            let centre = b.pose.centre();
+            let heading = heading(b.pose.yaw);
             let alive = b.is_alive();
             Solid {
                 centre,
-                cs,
-                gripper: shape.gripper_centre(centre, cs),
+                heading,
+                gripper: shape.gripper_centre(&centre, &heading),
                 yaw: b.pose.yaw,
                 quat: if alive {
                     rab::yaw_quat(b.pose.yaw)
@@ -335,7 +334,7 @@ impl SensorRig {
         let deliver = |r: usize, down: &[Heard], up: &[Heard], frame: &mut SensorFrame| {
             let q = solids[r].quat;
             for h in down.iter().chain(up) {
-                let (range_cm, bearing) = rab::range_bearing(q, h.rel);
+                let (range_cm, bearing) = rab::range_bearing(q, &h.rel);
                 frame.push_rab(RabReading {
                     range_cm,
                     bearing,
@@ -399,45 +398,46 @@ impl Hears for SensorRig {
             .is_some_and(|up| up.binary_search_by_key(&(hi as u32), |h| h.from).is_ok())
     }
 
-    fn reaches(&self, a: usize, p: Vec2) -> bool {
+    fn reaches(&self, a: usize, p: &Point) -> bool {
         let o = &self.optics;
         let Some(me) = self.solids.get(a) else {
             return false;
         };
         let c = me.centre;
-        let rel = sub(p, c);
+        let rel = p - c;
         // NaN (a body with a non-finite pose) is never in range.
-        if !(dot(rel, rel).sqrt() < o.rab_range) {
+        if rel.dot(&rel).sqrt().partial_cmp(&o.rab_range) != Some(std::cmp::Ordering::Less) {
             return false;
         }
         let reach = o.shape.extent() + CULL_MARGIN;
         let boxes = self
             .boxes
-            .candidates(c)
+            .candidates(&c)
             .iter()
             .map(|&k| &self.boxes.geoms[k as usize]);
         let robots = self
             .solids
             .iter()
             .enumerate()
-            .filter(|&(k, s)| k != a && s.solid && segment_point_distance(c, p, s.centre) <= reach)
+            .filter(|&(k, s)| {
+                k != a && s.solid && segment_point_distance(&c, p, &s.centre) <= reach
+            })
             .map(|(_, s)| (s.centre, s.gripper));
-        line_of_sight(c, p, None, &o.shape, o.rab_height, boxes, robots)
+        line_of_sight(&c, p, None, &o.shape, o.rab_height, boxes, robots)
     }
 }
 
 /// Distance from `p` to the segment from `a` to `b`.
-fn segment_point_distance(a: Vec2, b: Vec2, p: Vec2) -> f64 {
-    let e = sub(b, a);
-    let q = sub(p, a);
-    let len2 = dot(e, e);
+fn segment_point_distance(a: &Point, b: &Point, p: &Point) -> f64 {
+    let e = b - a;
+    let q = p - a;
+    let len2 = e.dot(&e);
     let t = if len2 > 0.0 {
-        (dot(q, e) / len2).clamp(0.0, 1.0)
+        (q.dot(&e) / len2).clamp(0.0, 1.0)
     } else {
         0.0
     };
-    let d = [q[0] - t * e[0], q[1] - t * e[1]];
-    dot(d, d).sqrt()
+    (q - e * t).norm()
 }
 
 /// Robot `r`'s sighting of each higher robot, as that robot's sighting of `r`.
@@ -445,7 +445,7 @@ fn hand_down(r: usize, up: &[Vec<Heard>], down: &mut [Vec<Heard>]) {
     for h in &up[r] {
         down[h.from as usize].push(Heard {
             from: r as u32,
-            rel: [-h.rel[0], -h.rel[1]],
+            rel: -h.rel,
         });
     }
 }
@@ -465,10 +465,10 @@ impl Scene<'_> {
         let g2 = o.gather * o.gather;
         let solids = self.solids;
         let gathered = &mut s.gathered;
-        self.grid.for_each_within(c, o.gather, |j| {
+        self.grid.for_each_within(&c, o.gather, |j| {
             if j != i && j < solids.len() {
-                let rel = sub(solids[j].centre, c);
-                let d2 = dot(rel, rel);
+                let rel = solids[j].centre - c;
+                let d2 = rel.dot(&rel);
                 if d2 < g2 {
                     let dist = d2.sqrt();
                     gathered.push(Near {
@@ -484,20 +484,26 @@ impl Scene<'_> {
         // of culling the whole list.
         ring_order(&s.gathered, &mut s.near);
         s.near_boxes.clear();
-        for &b in self.boxes.candidates(c) {
-            let dist = self.boxes.geoms[b as usize].distance_to(c);
+        for &b in self.boxes.candidates(&c) {
+            let dist = self.boxes.geoms[b as usize].distance_to(&c);
             if dist < o.box_reach {
                 s.near_boxes.push(NearBox { index: b, dist });
             }
         }
 
-        self.proximity(s, c, me.cs, frame);
-        ground::sense(self.arena, c, me.cs, &o.ground_offsets, &mut frame.ground);
-        self.scanner(s, c, me.yaw, frame);
+        self.proximity(s, &c, &me.heading, frame);
+        ground::sense(
+            self.arena,
+            &c,
+            &me.heading,
+            &o.ground_offsets,
+            &mut frame.ground,
+        );
+        self.scanner(s, &c, me.yaw, frame);
         self.rab(i, s, up);
     }
 
-    fn proximity(&self, s: &Scratch, c: Vec2, cs: Vec2, frame: &mut SensorFrame) {
+    fn proximity(&self, s: &Scratch, c: &Point, h: &Heading, frame: &mut SensorFrame) {
         let o = self.optics;
         let index = self.boxes;
         let r = o.shape.radius;
@@ -524,9 +530,9 @@ impl Scene<'_> {
         }
         let reach_end = r + o.prox_range;
         for k in 0..o.prox_count {
-            let dir = rotate(o.prox_dirs[k], cs);
-            let a = [c[0] + r * dir[0], c[1] + r * dir[1]];
-            let b = [c[0] + reach_end * dir[0], c[1] + reach_end * dir[1]];
+            let dir = h * o.prox_dirs[k];
+            let a = c + dir * r;
+            let b = c + dir * reach_end;
             let mut best = 1.0;
             let mut hit = false;
             if robots_block {
@@ -534,15 +540,15 @@ impl Scene<'_> {
                 for n in s.near.iter().take_while(|n| n.ring <= limit) {
                     // Out of reach, behind the sensor, or off to the side of its ray.
                     let maybe = (n.dist - e < reach + CULL_MARGIN)
-                        & (dot(dir, n.rel) >= -e)
-                        & (cross(dir, n.rel).abs() <= e + CULL_MARGIN);
+                        & (dir.dot(&n.rel) >= -e)
+                        & (dir.perp(&n.rel).abs() <= e + CULL_MARGIN);
                     if !maybe {
                         continue;
                     }
                     let other = &self.solids[n.index as usize];
                     if let Some(t) = o
                         .shape
-                        .segment_entry(a, b, other.centre, other.gripper)
+                        .segment_entry(&a, &b, &other.centre, &other.gripper)
                         .filter(|&t| t < best)
                     {
                         best = t;
@@ -555,17 +561,17 @@ impl Scene<'_> {
                 if nb.dist >= reach + CULL_MARGIN || !g.blocks_at(o.prox_height) {
                     continue;
                 }
-                if let Some(t) = g.segment_entry(a, b).filter(|&t| t < best) {
+                if let Some(t) = g.segment_entry(&a, &b).filter(|&t| t < best) {
                     best = t;
                     hit = true;
                 }
             }
-            let len = dot(sub(b, a), sub(b, a)).sqrt();
+            let len = (b - a).dot(&(b - a)).sqrt();
             frame.proximity[k].value = proximity::reading(hit.then_some(best * len));
         }
     }
 
-    fn scanner(&self, s: &mut Scratch, c: Vec2, yaw: f64, frame: &mut SensorFrame) {
+    fn scanner(&self, s: &mut Scratch, c: &Point, yaw: f64, frame: &mut SensorFrame) {
         let o = self.optics;
         let t = self.turret;
         let n = t.n;
@@ -573,14 +579,14 @@ impl Scene<'_> {
         let mut long = [0.0; 2 * MAX_RAYS];
         // As CalculateRays*: ray 0 along the heading plus the turret angle, each next ray the
         // previous one turned by the span; the long-range sensors along the perpendicular.
-        let mut dirs = [[0.0; 2]; MAX_RAYS];
-        dirs[0] = yaw_cs(yaw + t.start);
+        let mut dirs = [Vector::zeros(); MAX_RAYS];
+        dirs[0] = direction(&heading(yaw + t.start));
         for k in 1..n {
-            dirs[k] = rotate(dirs[k - 1], t.span_cs);
+            dirs[k] = t.span * dirs[k - 1];
         }
-        let mid = rotate(dirs[0], t.half_cs);
-        let perp = |v: Vec2| [-v[1], v[0]];
-        let mut pdirs = [[0.0; 2]; MAX_RAYS];
+        let mid = t.half * dirs[0];
+        let perp = |v: Vector| Vector::new(-v.y, v.x);
+        let mut pdirs = [Vector::zeros(); MAX_RAYS];
         for (p, d) in pdirs.iter_mut().zip(&dirs[..n]) {
             *p = perp(*d);
         }
@@ -609,9 +615,9 @@ impl Scene<'_> {
     fn scan_line(
         &self,
         s: &mut Scratch,
-        c: Vec2,
-        mid: Vec2,
-        dirs: &[Vec2],
+        c: &Point,
+        mid: Vector,
+        dirs: &[Vector],
         range: f64,
         min: f64,
         out: &mut [f64; 2 * MAX_RAYS],
@@ -629,11 +635,11 @@ impl Scene<'_> {
             let limit = o.ring_limit(reach + CULL_MARGIN + e);
             for nb in s.near.iter().take_while(|nb| nb.ring <= limit) {
                 let maybe =
-                    (nb.dist - e < reach + CULL_MARGIN) & (cross(mid, nb.rel).abs() <= e + slack);
+                    (nb.dist - e < reach + CULL_MARGIN) & (mid.perp(&nb.rel).abs() <= e + slack);
                 if !maybe {
                     continue;
                 }
-                let along = dot(mid, nb.rel);
+                let along = mid.dot(&nb.rel);
                 s.fwd.push(LineCandidate {
                     index: nb.index,
                     forward: along > -e - slack,
@@ -642,18 +648,18 @@ impl Scene<'_> {
             }
         }
         let robots = s.fwd.len();
-        let normal = [-mid[1], mid[0]];
+        let normal = Vector::new(-mid.y, mid.x);
         for nb in &s.near_boxes {
             let g = &index.geoms[nb.index as usize];
             if nb.dist >= reach + CULL_MARGIN || !g.blocks_at(o.scan_height) {
                 continue;
             }
-            let rel = sub(g.centre, c);
-            if dot(normal, rel).abs() > g.extent_along(normal) + slack {
+            let rel = g.centre() - c;
+            if normal.dot(&rel).abs() > g.extent_along(&normal) + slack {
                 continue;
             }
-            let along = dot(mid, rel);
-            let ext = g.extent_along(mid);
+            let along = mid.dot(&rel);
+            let ext = g.extent_along(&mid);
             s.fwd.push(LineCandidate {
                 index: nb.index,
                 forward: along + ext > -slack,
@@ -661,10 +667,10 @@ impl Scene<'_> {
             });
         }
         for (k, d) in dirs.iter().enumerate() {
-            for (side, dir) in [(0, *d), (n, [-d[0], -d[1]])] {
+            for (side, dir) in [(0, *d), (n, -d)] {
                 let forward = side == 0;
-                let a = [c[0] + r * dir[0], c[1] + r * dir[1]];
-                let b = [c[0] + reach * dir[0], c[1] + reach * dir[1]];
+                let a = c + dir * r;
+                let b = c + dir * reach;
                 let mut best = 1.0;
                 let mut hit = false;
                 for (m, cand) in s.fwd.iter().enumerate() {
@@ -673,16 +679,16 @@ impl Scene<'_> {
                     }
                     let found = if m < robots {
                         let other = &self.solids[cand.index as usize];
-                        o.shape.segment_entry(a, b, other.centre, other.gripper)
+                        o.shape.segment_entry(&a, &b, &other.centre, &other.gripper)
                     } else {
-                        index.geoms[cand.index as usize].segment_entry(a, b)
+                        index.geoms[cand.index as usize].segment_entry(&a, &b)
                     };
                     if let Some(t) = found.filter(|&t| t < best) {
                         best = t;
                         hit = true;
                     }
                 }
-                let len = dot(sub(b, a), sub(b, a)).sqrt();
+                let len = (b - a).dot(&(b - a)).sqrt();
                 out[side + k] = scanner::reading(hit.then_some(best * len), min);
             }
         }
@@ -726,19 +732,15 @@ impl Scene<'_> {
         let target = self.solids[to.index as usize];
         let b = target.centre;
         let len = to.dist;
-        let u = if len > 0.0 {
-            [to.rel[0] / len, to.rel[1] / len]
-        } else {
-            [1.0, 0.0]
-        };
-        let normal = [-u[1], u[0]];
+        let u = if len > 0.0 { to.rel / len } else { Vector::x() };
+        let normal = Vector::new(-u.y, u.x);
         // Anything hit before the target is closer than its centre. Non-short-circuit `&`
         // keeps each test one predictable branch.
         let boxes = s.near_boxes.iter().filter_map(|nb| {
             let g = &index.geoms[nb.index as usize];
-            let rel = sub(g.centre, a);
+            let rel = g.centre() - a;
             let maybe = (nb.dist < len + CULL_MARGIN)
-                & (dot(normal, rel).abs() <= g.extent_along(normal) + CULL_MARGIN);
+                & (normal.dot(&rel).abs() <= g.extent_along(&normal) + CULL_MARGIN);
             maybe.then_some(g)
         });
         let e = o.shape.extent() + CULL_MARGIN;
@@ -748,18 +750,18 @@ impl Scene<'_> {
             .iter()
             .take_while(move |nb| nb.ring <= limit)
             .filter_map(|nb| {
-                let along = dot(nb.rel, u);
+                let along = nb.rel.dot(&u);
                 let maybe = (nb.dist - e < len)
                     & (along >= -e)
                     & (along <= len + e)
-                    & (cross(u, nb.rel).abs() <= e)
+                    & (u.perp(&nb.rel).abs() <= e)
                     & (nb.index != to.index);
                 let other = &self.solids[nb.index as usize];
                 maybe.then_some((other.centre, other.gripper))
             });
         line_of_sight(
-            a,
-            b,
+            &a,
+            &b,
             Some((b, target.gripper)),
             &o.shape,
             o.rab_height,

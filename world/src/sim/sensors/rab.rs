@@ -7,6 +7,8 @@
 
 use std::f64::consts::PI;
 
+use crate::sim::geometry::Vector;
+
 /// w, x, y, z.
 pub type Quat = [f64; 4];
 
@@ -40,8 +42,8 @@ fn rotate_by_inverse(v: [f64; 3], q: Quat) -> [f64; 3] {
 /// Range (cm) and horizontal bearing (rad, in [-pi, pi]) of a sender seen from a receiver
 /// with orientation `q`; `d` is sender minus receiver, both emitters at the same height.
 #[inline]
-pub fn range_bearing(q: Quat, d: [f64; 2]) -> (f64, f64) {
-    let v = rotate_by_inverse([d[0], d[1], 0.0], q);
+pub fn range_bearing(q: Quat, d: &Vector) -> (f64, f64) {
+    let v = rotate_by_inverse([d.x, d.y, 0.0], q);
     let range = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt() * 100.0;
     let mut bearing = v[1].atan2(v[0]);
     // SignedNormalize; atan2 is already within [-pi, pi], both ends included.
@@ -60,27 +62,27 @@ mod tests {
     #[test]
     fn bearings_match_golden_bits() {
         // rab_bearing: receiver heading 90 deg, sender 1 m to its east: to its right.
-        let (r, b) = range_bearing(yaw_quat(90f64.to_radians()), [1.0, 0.0]);
+        let (r, b) = range_bearing(yaw_quat(90f64.to_radians()), &Vector::new(1.0, 0.0));
         assert_eq!(r, 100.0);
         assert_eq!(b, -1.5707963267948963);
         // rab_pair_1.00: receiver heading 90 deg, sender 1 m to its west: to its left.
-        let (_, b) = range_bearing(yaw_quat(90f64.to_radians()), [-1.0, 0.0]);
+        let (_, b) = range_bearing(yaw_quat(90f64.to_radians()), &Vector::new(-1.0, 0.0));
         assert_eq!(b, 1.5707963267948968);
         // Straight behind a receiver heading 0: +pi, not -pi.
-        let (_, b) = range_bearing(yaw_quat(0.0), [-0.5, 0.0]);
+        let (_, b) = range_bearing(yaw_quat(0.0), &Vector::new(-0.5, 0.0));
         assert_eq!(b, PI);
-        let (r, b) = range_bearing(yaw_quat(0.0), [-0.3, -0.5]);
+        let (r, b) = range_bearing(yaw_quat(0.0), &Vector::new(-0.3, -0.5));
         assert_eq!(r, 58.309518948453);
         assert_eq!(b, -2.1112158270654806);
     }
 
     #[test]
     fn bearing_sign_is_counter_clockwise() {
-        let (_, left) = range_bearing(yaw_quat(0.0), [0.0, 1.0]);
-        let (_, right) = range_bearing(yaw_quat(0.0), [0.0, -1.0]);
+        let (_, left) = range_bearing(yaw_quat(0.0), &Vector::new(0.0, 1.0));
+        let (_, right) = range_bearing(yaw_quat(0.0), &Vector::new(0.0, -1.0));
         assert!((left - PI / 2.0).abs() < 1e-15);
         assert!((right + PI / 2.0).abs() < 1e-15);
-        let (_, ahead) = range_bearing(yaw_quat(1.0), [1f64.cos(), 1f64.sin()]);
+        let (_, ahead) = range_bearing(yaw_quat(1.0), &Vector::new(1f64.cos(), 1f64.sin()));
         assert!(ahead.abs() < 1e-15);
     }
 }

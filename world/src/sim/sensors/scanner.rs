@@ -10,7 +10,7 @@ use std::f64::consts::PI;
 
 use protocol::SCANNER_CAPACITY;
 
-use crate::sim::geometry::Vec2;
+use crate::sim::geometry::{Heading, heading};
 use crate::sim::scenario::{ScannerMode, ScannerSpec};
 
 const TWO_PI: f64 = 2.0 * PI;
@@ -111,13 +111,13 @@ pub struct Turret {
     last: f64,
     rotation: f64,
     /// For the current tick: ray 0 of the first short-range sensor points at `start` in the
-    /// robot frame, and ray k + 1 is ray k turned by the angle whose cosine and sine are
-    /// `span_cs` (ARGoS builds the fan by repeated rotation, and so do we).
+    /// robot frame, and ray k + 1 is ray k turned by `span` (ARGoS builds the fan by repeated
+    /// rotation, and so do we).
     pub start: f64,
-    pub span_cs: Vec2,
+    pub span: Heading,
     pub n: usize,
     /// The fan's centre relative to ray 0, and its half-width, for culling.
-    pub half_cs: Vec2,
+    pub half: Heading,
     pub half_width: f64,
     pub short: SortedSlots,
     pub long: SortedSlots,
@@ -149,9 +149,9 @@ impl Turret {
             last: 0.0,
             rotation: 0.0,
             start: 0.0,
-            span_cs: [1.0, 0.0],
+            span: Heading::identity(),
             n: 1,
-            half_cs: [1.0, 0.0],
+            half: Heading::identity(),
             half_width: 0.0,
             short: SortedSlots::default(),
             long: SortedSlots::default(),
@@ -192,8 +192,8 @@ impl Turret {
         if let Some(a) = self.locked {
             self.n = 1;
             self.start = a;
-            self.span_cs = [1.0, 0.0];
-            self.half_cs = [1.0, 0.0];
+            self.span = Heading::identity();
+            self.half = Heading::identity();
             self.half_width = 0.0;
             let a0 = signed_normalize(a);
             let a1 = signed_normalize(a0 + HALF_PI);
@@ -210,9 +210,9 @@ impl Turret {
         let last = self.last;
         let span = unsigned_normalize(self.rotation - last) / n as f64;
         self.start = last;
-        self.span_cs = cs(span);
+        self.span = heading(span);
         let half = (n - 1) as f64 * 0.5 * span;
-        self.half_cs = cs(half);
+        self.half = heading(half);
         self.half_width = half;
         let fan = |list: &mut SortedSlots, start: f64, base: usize| {
             let mut a = signed_normalize(start);
@@ -227,12 +227,6 @@ impl Turret {
         fan(&mut self.long, last + HALF_PI, 0);
         fan(&mut self.long, last + HALF_PI + PI, n);
     }
-}
-
-#[inline]
-fn cs(a: f64) -> Vec2 {
-    let (s, c) = a.sin_cos();
-    [c, s]
 }
 
 /// A scanner reading in cm from a hit distance in metres: -1 when the hit is not beyond

@@ -298,9 +298,8 @@ fn crowd_matches_brute_force() {
                 .expect("ray 0 is listed");
             let yaw = bodies[i].pose.yaw;
             let last = slots[pos].angle;
-            let dir = yaw_cs(yaw + last);
-            let c = [bodies[i].pose.x, bodies[i].pose.y];
-            let origin = [c[0] + R * dir[0], c[1] + R * dir[1]];
+            let dir = direction(&heading(yaw + last));
+            let origin = bodies[i].pose.centre() + dir * R;
             let mut best: Option<f64> = None;
             let mut consider = |d: Option<f64>| {
                 if let Some(d) = d {
@@ -309,13 +308,13 @@ fn crowd_matches_brute_force() {
             };
             for (j, o) in bodies.iter().enumerate() {
                 if j != i {
-                    let oc = [o.pose.x, o.pose.y];
-                    let g = shape.gripper_centre(oc, yaw_cs(o.pose.yaw));
-                    consider(shape.ray_entry(origin, dir, s.scanner.short_range, oc, g));
+                    let oc = o.pose.centre();
+                    let g = shape.gripper_centre(&oc, &heading(o.pose.yaw));
+                    consider(shape.ray_entry(&origin, &dir, s.scanner.short_range, &oc, &g));
                 }
             }
             for g in &index.geoms {
-                consider(g.ray_entry(origin, dir, s.scanner.short_range));
+                consider(g.ray_entry(&origin, &dir, s.scanner.short_range));
             }
             let want = scanner::reading(best, 0.0);
             assert!(
@@ -390,6 +389,7 @@ mod ring_order {
     use proptest::prelude::*;
 
     use super::super::{Near, RINGS, ring_order};
+    use crate::sim::geometry::Vector;
     use crate::sim::scenario::Scenario;
     use crate::sim::sensors::SensorRig;
 
@@ -414,7 +414,7 @@ mod ring_order {
                     Near {
                         index: k as u32,
                         ring: ((dist / o.ring_width) as u32).min(RINGS as u32),
-                        rel: [dist, 0.0],
+                        rel: Vector::new(dist, 0.0),
                         dist,
                     }
                 })
