@@ -1,5 +1,6 @@
-//! Ray casting and line of sight against boxes and robot bodies, with a spatial grid so that
-//! cost grows linearly with the number of robots.
+//! Shapes and ray casts against boxes and robot bodies, with spatial indexes (a box index and
+//! a robot grid) so that cost grows linearly with the number of robots. The lowest module of
+//! the simulation: it imports nothing else of it.
 //!
 //! The queries reproduce what ARGoS's dynamics2d engine (Chipmunk 6.0) answers, because the
 //! golden readings were produced by it:
@@ -14,10 +15,11 @@
 //! a `UnitComplex`), and boxes are parry2d's `Cuboid` at an `Isometry2`. The ray casts are a
 //! thin layer of their own over those shapes, because ARGoS's answers depend on Chipmunk's
 //! semantics and its exact arithmetic, which parry's `RayCast` does not share: parry reports
-//! a ray starting inside a solid shape as a hit at 0, and its casts round differently in the
-//! last bit, which moves scanner readings and, through the controller, the trajectory's
-//! digest. parry's queries serve where their answer is the same or rounding cannot matter:
-//! the boxes' bounding boxes for the index, and the casts' oracle in the tests below.
+//! a ray starting inside a solid shape as a hit at 0, and its casts are other operations, so
+//! their last bit need not match, and a last bit moves scanner readings and, through the
+//! controller, the trajectory's digest. parry's queries serve where rounding cannot matter:
+//! the boxes' bounding boxes for the index, and an oracle for the casts and the signed
+//! distance in the tests below.
 
 use nalgebra::{Isometry2, Point2, Translation2, UnitComplex, Vector2};
 use parry2d_f64::bounding_volume::Aabb;
