@@ -269,8 +269,9 @@ fn crowd_matches_brute_force() {
     let arena = Arena::new(&s);
     let mut rig = SensorRig::new(&s, bodies.len());
     let mut frames = vec![SensorFrame::EMPTY; bodies.len()];
-    let shape = RobotShape::from_scenario(&s);
-    let index = BoxIndex::for_arena(&arena, 2.0);
+    let shape = crate::sim::arena::robot_shape(&s);
+    let index = arena.box_index(2.0);
+    let hearing = crate::sim::hearing::Hearing::new(&s, &arena);
     for tick in [1, 2, 30, 31] {
         rig.sense(tick, &arena, &bodies, &payloads(&bodies), &mut frames);
         for (i, f) in frames.iter().enumerate() {
@@ -280,17 +281,9 @@ fn crowd_matches_brute_force() {
                 let d = ((o.pose.x - bodies[i].pose.x).powi(2)
                     + (o.pose.y - bodies[i].pose.y).powi(2))
                 .sqrt();
-                let (a, b) = if i < j { (i, j) } else { (j, i) };
                 if j != i
                     && d < s.rab.range
-                    && crate::sim::geometry::line_of_sight(
-                        &index,
-                        &bodies,
-                        &shape,
-                        a,
-                        b,
-                        s.rab.height,
-                    )
+                    && crate::sim::hearing::Hears::hears(&hearing.view(&bodies), i, j)
                 {
                     want.push(o.id as u8);
                 }
@@ -305,9 +298,8 @@ fn crowd_matches_brute_force() {
                 .expect("ray 0 is listed");
             let yaw = bodies[i].pose.yaw;
             let last = slots[pos].angle;
-            let dir = yaw_cs(yaw + last);
-            let c = [bodies[i].pose.x, bodies[i].pose.y];
-            let origin = [c[0] + R * dir[0], c[1] + R * dir[1]];
+            let dir = direction(&heading(yaw + last));
+            let origin = bodies[i].pose.centre() + dir * R;
             let mut best: Option<f64> = None;
             let mut consider = |d: Option<f64>| {
                 if let Some(d) = d {
@@ -316,13 +308,13 @@ fn crowd_matches_brute_force() {
             };
             for (j, o) in bodies.iter().enumerate() {
                 if j != i {
-                    let oc = [o.pose.x, o.pose.y];
-                    let g = shape.gripper_centre(oc, yaw_cs(o.pose.yaw));
-                    consider(shape.ray_entry(origin, dir, s.scanner.short_range, oc, g));
+                    let oc = o.pose.centre();
+                    let g = shape.gripper_centre(&oc, &heading(o.pose.yaw));
+                    consider(shape.ray_entry(&origin, &dir, s.scanner.short_range, &oc, &g));
                 }
             }
             for g in &index.geoms {
-                consider(g.ray_entry(origin, dir, s.scanner.short_range));
+                consider(g.ray_entry(&origin, &dir, s.scanner.short_range));
             }
             let want = scanner::reading(best, 0.0);
             assert!(
@@ -397,6 +389,7 @@ mod ring_order {
     use proptest::prelude::*;
 
     use super::super::{Near, RINGS, ring_order};
+    use crate::sim::geometry::Vector;
     use crate::sim::scenario::Scenario;
     use crate::sim::sensors::SensorRig;
 
@@ -421,7 +414,7 @@ mod ring_order {
                     Near {
                         index: k as u32,
                         ring: ((dist / o.ring_width) as u32).min(RINGS as u32),
-                        rel: [dist, 0.0],
+                        rel: Vector::new(dist, 0.0),
                         dist,
                     }
                 })
