@@ -233,7 +233,22 @@ impl ScenarioArgs {
             overrides.push(format!("robots.count={n}"));
         }
         overrides.extend(self.overrides.iter().cloned());
-        Scenario::load_or_default(self.scenario.as_deref(), &overrides)
+        let scenario = Scenario::load_or_default(self.scenario.as_deref(), &overrides)?;
+        if let Some(lua) = &scenario.lua {
+            return Err(world::sim::scenario::ScenarioError {
+                origin: self
+                    .scenario
+                    .as_ref()
+                    .map_or_else(|| "(default)".to_string(), |p| p.display().to_string()),
+                field: "lua".into(),
+                problem: format!(
+                    "names the script {}, but launch cannot run Lua controllers yet \
+                     (docs/controllers.md): remove the [lua] table to run the chain controller",
+                    lua.script
+                ),
+            });
+        }
+        Ok(scenario)
     }
 }
 
@@ -247,6 +262,27 @@ mod tests {
             Ok(_) => panic!("{argv:?} was accepted"),
             Err(e) => e.to_string(),
         }
+    }
+
+    /// A scenario naming a Lua script is refused, not run with the chain controller instead.
+    #[test]
+    fn a_lua_scenario_is_refused_until_lua_runs() {
+        let dir = std::env::temp_dir().join(format!("chainsim-cli-lua-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("lua.toml");
+        let text = format!(
+            "{}\n[lua]\nscript = \"controller.lua\"\nid_prefix = \"fb\"\n",
+            world::sim::scenario::DEFAULT_SCENARIO_TOML
+        );
+        std::fs::write(&path, text).unwrap();
+        let cli =
+            Cli::try_parse_from(["launch", "run", "--scenario", path.to_str().unwrap()]).unwrap();
+        let Command::Run(run) = cli.command else {
+            panic!("not a run")
+        };
+        let e = run.scenario.scenario().unwrap_err().to_string();
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert!(e.contains("`lua`") && e.contains("cannot run Lua"), "{e}");
     }
 
     /// Every flag in seconds goes through `protocol::args::positive_seconds`: a clear error
