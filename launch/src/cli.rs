@@ -35,6 +35,8 @@ pub enum Command {
     Bench(crate::bench::BenchArgs),
     /// Compare the world's sensors with ARGoS's golden readings (argos-golden/*.json).
     Conformance(crate::conformance::ConformanceArgs),
+    /// Turn an ARGoS experiment file (.argos) into a scenario, onto a base scenario.
+    ImportArgos(crate::argos::ImportArgs),
 }
 
 #[cfg(test)]
@@ -47,6 +49,27 @@ mod tests {
             Ok(_) => panic!("{argv:?} was accepted"),
             Err(e) => e.to_string(),
         }
+    }
+
+    /// A scenario naming a Lua script is refused, not run with the chain controller instead.
+    #[test]
+    fn a_lua_scenario_is_refused_until_lua_runs() {
+        let dir = std::env::temp_dir().join(format!("chainsim-cli-lua-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("lua.toml");
+        let text = format!(
+            "{}\n[lua]\nscript = \"controller.lua\"\nid_prefix = \"fb\"\n",
+            world::sim::scenario::DEFAULT_SCENARIO_TOML
+        );
+        std::fs::write(&path, text).unwrap();
+        let cli =
+            Cli::try_parse_from(["launch", "run", "--scenario", path.to_str().unwrap()]).unwrap();
+        let Command::Run(run) = cli.command else {
+            panic!("not a run")
+        };
+        let e = run.scenario.scenario().unwrap_err().to_string();
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert!(e.contains("`lua`") && e.contains("cannot run Lua"), "{e}");
     }
 
     /// Every flag in seconds goes through `protocol::args::positive_seconds`: a clear error
@@ -70,6 +93,45 @@ mod tests {
             }
         }
         assert!(Cli::try_parse_from(["launch", "soak", "--run-timeout", "86400"]).is_ok());
+    }
+
+    /// `--agent-bin` names a file this user can execute, or the flag and the reason.
+    #[test]
+    fn agent_bin_must_be_an_executable_file() {
+        let e = refusal(&["run", "--agent-bin", "/nonexistent/agent"]);
+        assert!(
+            e.contains("--agent-bin")
+                && e.contains("/nonexistent/agent")
+                && e.contains("No such file"),
+            "{e}"
+        );
+        let e = refusal(&["run", "--agent-bin", "/tmp"]);
+        assert!(e.contains("--agent-bin") && e.contains("not a file"), "{e}");
+        let plain = std::env::temp_dir().join(format!("chainsim-agent-bin-{}", std::process::id()));
+        std::fs::write(&plain, "not a program").unwrap();
+        let e = refusal(&["run", "--agent-bin", plain.to_str().unwrap()]);
+        std::fs::remove_file(&plain).unwrap();
+        assert!(
+            e.contains("--agent-bin") && e.contains("not executable"),
+            "{e}"
+        );
+        let Ok(cli) = Cli::try_parse_from(["launch", "run", "--agent-bin", "/bin/true"]) else {
+            panic!("/bin/true is an executable file");
+        };
+        let Command::Run(run) = cli.command else {
+            panic!("not a run");
+        };
+        assert!(
+            run.agents
+                .agent_bin
+                .as_ref()
+                .is_some_and(|p| p.is_absolute())
+        );
+        let e = run.agents.check_transport(false).unwrap_err();
+        assert!(
+            e.contains("--agent-bin") && e.contains("--transport shm"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -1,6 +1,8 @@
 //! `launch`: runs chain-formation experiments, in one process or as a world server with one
 //! process per robot, and turns batches of runs into the study's statistics.
 
+mod agent_flags;
+mod argos;
 mod batch;
 mod bench;
 mod binaries;
@@ -40,6 +42,7 @@ fn main() -> ExitCode {
         cli::Command::Report(args) => report::main(args),
         cli::Command::Bench(args) => bench::main(args),
         cli::Command::Conformance(args) => Ok(conformance::main(args)),
+        cli::Command::ImportArgos(args) => argos::main(args),
     };
     match outcome {
         Ok(code) => code,

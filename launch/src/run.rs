@@ -33,6 +33,8 @@ pub struct RunArgs {
     #[command(flatten)]
     pub distributed: DistributedArgs,
     #[command(flatten)]
+    pub agents: crate::agent_flags::AgentBinArgs,
+    #[command(flatten)]
     pub latency: crate::latency_report::LatencyArgs,
 }
 
@@ -94,7 +96,9 @@ impl RunArgs {
         // bench alone).
         spec.latency = self.transport == TransportKind::Shm && self.latency.enabled();
         let d = &self.distributed;
-        spec.agents.kind = AgentKind::Builtin(d.controller);
+        self.agents
+            .check_transport(self.transport == TransportKind::Shm)?;
+        spec.agents.kind = self.agents.kind(AgentKind::Builtin(d.controller));
         spec.agents.scheduling = d.agent_scheduling;
         spec.agents.misbehave = d.misbehave.iter().copied().collect::<BTreeMap<_, _>>();
         spec.lockstep.bell_group = d.bell_group;

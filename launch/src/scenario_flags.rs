@@ -59,7 +59,22 @@ impl ScenarioArgs {
             overrides.push(format!("robots.count={n}"));
         }
         overrides.extend(self.overrides.iter().cloned());
-        Scenario::load_or_default(self.scenario.as_deref(), &overrides)
+        let scenario = Scenario::load_or_default(self.scenario.as_deref(), &overrides)?;
+        if let Some(lua) = &scenario.lua {
+            return Err(ScenarioError {
+                origin: self
+                    .scenario
+                    .as_ref()
+                    .map_or_else(|| "(default)".to_string(), |p| p.display().to_string()),
+                field: "lua".into(),
+                problem: format!(
+                    "names the script {}, but launch cannot run Lua controllers yet \
+                     (docs/controllers.md): remove the [lua] table to run the chain controller",
+                    lua.script
+                ),
+            });
+        }
+        Ok(scenario)
     }
 
     /// The spec of a run of these flags with `seed`: no fault, no trace, no latency, the

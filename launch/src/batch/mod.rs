@@ -53,6 +53,8 @@ pub struct BatchArgs {
     pub jobs: usize,
     #[arg(long, value_enum, default_value_t = TransportKind::Inproc)]
     pub transport: TransportKind,
+    #[command(flatten)]
+    pub agents: crate::agent_flags::AgentBinArgs,
     /// The batch's folder: created if missing, resumed if it holds the same batch.
     #[arg(long)]
     pub out: PathBuf,

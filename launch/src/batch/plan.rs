@@ -165,6 +165,7 @@ fn params(args: &BatchArgs, sweep: Option<&Sweep>) -> Result<Params, BoxError> {
         until: flag_value(&args.scenario.until),
         on_failure: flag_value(&args.scenario.on_failure),
         transport: flag_value(&args.transport),
+        agent: args.agents.identity()?,
         sweep_key: sweep.map(|s| s.key.clone()),
         sweep_scales_d_chain: sweep.is_some_and(|s| s.scales_d_chain),
     })
@@ -218,12 +219,18 @@ impl Plan {
             .transpose()?;
         let seeds = seeds(args, sweep.as_ref().map_or(1, |s| s.values.len()))?;
         protocol::args::check_output_dir("--out", &args.out)?;
+        args.agents
+            .check_transport(args.transport == TransportKind::Shm)?;
         let params = params(args, sweep.as_ref())?;
         let mut configs = Vec::new();
+        let agents = |mut spec: RunSpec| {
+            spec.agents.kind = args.agents.kind(spec.agents.kind);
+            spec
+        };
         match &sweep {
             None => configs.push(Config {
                 sweep_value: None,
-                spec: args.scenario.spec(0)?,
+                spec: agents(args.scenario.spec(0)?),
             }),
             Some(sw) => {
                 for (raw, v) in &sw.values {
@@ -233,7 +240,7 @@ impl Plan {
                         .map_err(|e| format!("--sweep {}={raw}: {e}", sw.key))?;
                     configs.push(Config {
                         sweep_value: Some((raw.clone(), *v)),
-                        spec,
+                        spec: agents(spec),
                     });
                 }
             }

@@ -182,19 +182,21 @@ impl Procs {
 
     fn start_agent(&mut self, robot: u32) -> Result<(), String> {
         let agents = &self.spec.agents;
-        let program = match agents.kind {
+        let program = match &agents.kind {
             AgentKind::Builtin(_) => &self.bins.agent,
+            AgentKind::Program { path, .. } => path,
         };
         let mut cmd = Command::new(program);
         cmd.args(["--run", &self.run, "--robot", &robot.to_string()]);
-        match agents.kind {
-            AgentKind::Builtin(controller) => {
-                cmd.args(["--controller", &flag_value(&controller)])
-                    .args(["--scheduling", &flag_value(&agents.scheduling)]);
-                if let Some(kind) = agents.misbehave.get(&robot) {
-                    cmd.args(["--misbehave", &flag_value(kind)]);
-                }
-            }
+        if let AgentKind::Builtin(controller) = agents.kind {
+            cmd.args(["--controller", &flag_value(&controller)]);
+        }
+        cmd.args(["--scheduling", &flag_value(&agents.scheduling)]);
+        if let Some(kind) = agents.misbehave.get(&robot) {
+            cmd.args(["--misbehave", &flag_value(kind)]);
+        }
+        if let AgentKind::Program { args, .. } = &agents.kind {
+            cmd.args(args);
         }
         cmd.env(
             protocol::launcher::PARENT_PID_ENV,
@@ -203,9 +205,12 @@ impl Procs {
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .process_group(0);
-        let child = cmd
-            .spawn()
-            .map_err(|e| format!("cannot start the agent of robot {robot}: {e}"))?;
+        let child = cmd.spawn().map_err(|e| {
+            format!(
+                "cannot start the agent of robot {robot} ({}): {e}",
+                program.display()
+            )
+        })?;
         self.agents.push((robot, child));
         Ok(())
     }

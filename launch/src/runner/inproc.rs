@@ -122,12 +122,20 @@ impl Transport for FaultyInproc {
 /// One in-process run of `spec`; with `spec.latency`, the exchanges are timed from outside
 /// ([`TimedTransport`]).
 pub fn run(spec: &RunSpec, stop: &AtomicBool) -> Result<Outcome, Box<dyn std::error::Error>> {
-    match spec.agents.kind {
+    match &spec.agents.kind {
         AgentKind::Builtin(ControllerKind::Chain) => {}
         AgentKind::Builtin(other) => {
             return Err(format!(
                 "the {} controller runs in agent processes only: use --transport shm",
-                flag_value(&other)
+                flag_value(other)
+            )
+            .into());
+        }
+        AgentKind::Program { path, .. } => {
+            return Err(format!(
+                "--agent-bin {}: agent programs run only in distributed runs (--transport shm); \
+                 in process, only the chain controller runs (docs/controllers.md)",
+                path.display()
             )
             .into());
         }

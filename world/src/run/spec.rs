@@ -14,9 +14,11 @@
 
 use std::collections::BTreeMap;
 use std::io::Read;
+use std::path::PathBuf;
 use std::time::Duration;
 
 use protocol::agent::{ControllerKind, Misbehave, Scheduling};
+
 use serde::{Deserialize, Serialize};
 
 use crate::run::faults::{FaultError, FaultSchedule};
@@ -83,6 +85,10 @@ impl Variant {
 pub enum AgentKind {
     /// The workspace's `robot-agent` with one of its built-in controllers.
     Builtin(ControllerKind),
+    /// A program of the user's (`launch run --agent-bin`), whose `main` calls
+    /// `robot_agent::agent::run` with a controller of its own: started with the standard agent
+    /// flags, then `args`. Distributed runs only.
+    Program { path: PathBuf, args: Vec<String> },
 }
 
 impl Default for AgentKind {

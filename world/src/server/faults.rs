@@ -22,7 +22,7 @@ use std::time::{Duration, Instant};
 
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
-use protocol::{Command, ControllerSnapshot, SNAPSHOT_BYTES, SensorFrame};
+use protocol::{Command, SensorFrame, SnapshotRef};
 
 use super::ShmTransport;
 use super::events::{RespawnRequest, WorldEvent};
@@ -75,7 +75,7 @@ pub struct FaultyShm {
     inner: Option<ShmTransport>,
     injector: FaultInjector,
     /// Per robot: the snapshot of its last committed command.
-    snapshots: Vec<ControllerSnapshot>,
+    snapshots: Vec<SnapshotRef>,
     /// Per robot: its agent is SIGSTOPped and not resumed yet.
     stopped: Vec<bool>,
     timers: Vec<JoinHandle<()>>,
@@ -98,7 +98,7 @@ impl FaultyShm {
         FaultyShm {
             inner: Some(inner),
             injector: FaultInjector::new(schedule, seed, robots as u32),
-            snapshots: vec![ControllerSnapshot::EMPTY; robots],
+            snapshots: vec![SnapshotRef::NONE; robots],
             stopped: vec![false; robots],
             timers: Vec::new(),
             cancel: Arc::new(AtomicBool::new(false)),
@@ -169,11 +169,13 @@ impl FaultyShm {
         let (from, snapshot) = if tick > 1 {
             (tick - 1, self.snapshots[i])
         } else {
-            (0, ControllerSnapshot::EMPTY)
+            (0, SnapshotRef::NONE)
         };
         let control = self.inner().control();
-        control.set_resume(i, from, &snapshot);
+        // Bytes that changed since their tick was committed are no state to restart from.
+        let resumable = control.set_resume(i, from, &snapshot);
         control.release_slot(i);
+        resumable.map_err(|e| format!("robot {robot} cannot be resumed: {e}"))?;
         if !self.events {
             return Err("no launcher to start a new agent".to_string());
         }
@@ -313,7 +315,7 @@ impl Transport for FaultyShm {
         }
         for (i, c) in commands.iter().enumerate() {
             // A malformed snapshot (counted by the world) is no state to restart from.
-            if live[i] && c.tick == tick && c.snapshot.len as usize <= SNAPSHOT_BYTES {
+            if live[i] && c.tick == tick && c.snapshot.in_bounds() {
                 self.snapshots[i] = c.snapshot;
             }
         }

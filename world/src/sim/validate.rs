@@ -14,11 +14,11 @@
 use protocol::{PROXIMITY_SENSORS, SCANNER_CAPACITY};
 
 use crate::sim::body::MAX_WHEEL_SPEED_CM_S;
+use crate::sim::geometry::{BoxGeom, Point, Vector};
 use crate::sim::limits::{
     MAX_ARENA_COORDINATE_M, MAX_BOX_SIZE_M, MAX_BOXES, MAX_FLOOR_RECTS, MAX_PLACEMENT_ATTEMPTS,
     MAX_ROBOTS, MAX_TARGETS,
 };
-use crate::sim::motion::signed_distance_to_box;
 use crate::sim::scenario::{BoxSpec, ScannerMode, Scenario};
 
 type Problem = (String, String);
@@ -188,13 +188,65 @@ fn check_box(i: usize, b: &BoxSpec, arena: &Rect) -> Result<(), Problem> {
     Ok(())
 }
 
-fn box_signed_distance(b: &BoxSpec, p: [f64; 2]) -> f64 {
-    signed_distance_to_box(
-        p,
-        b.centre,
-        [b.size[0] / 2.0, b.size[1] / 2.0],
+fn box_geom(b: &BoxSpec) -> BoxGeom {
+    BoxGeom::new(
+        b.centre.into(),
+        Vector::new(b.size[0] / 2.0, b.size[1] / 2.0),
         b.yaw_deg.to_radians(),
+        b.height,
     )
+}
+
+/// `[lua]`: the script must be named; ids and parameter names must be usable as ARGoS uses
+/// them (an entity id is a word, a parameter an XML attribute name).
+fn check_lua(lua: &crate::sim::scenario::LuaSpec) -> Result<(), Problem> {
+    if lua.script.trim().is_empty() {
+        return fail("lua.script", "must name the controller script");
+    }
+    if lua.work_dir.as_deref().is_some_and(|w| w.trim().is_empty()) {
+        return fail(
+            "lua.work_dir",
+            "must not be empty (leave it out for the scenario's folder)",
+        );
+    }
+    if lua.id_prefix.is_empty()
+        || lua
+            .id_prefix
+            .chars()
+            .any(|c| c.is_whitespace() || c.is_control())
+    {
+        return fail(
+            "lua.id_prefix",
+            format!(
+                "{:?} must be a non-empty word without spaces (robot.id is this prefix and the robot's number)",
+                lua.id_prefix
+            ),
+        );
+    }
+    for (k, v) in &lua.params {
+        let field = format!("lua.params.{k}");
+        if k.is_empty() || k.chars().any(|c| c.is_whitespace() || c.is_control()) {
+            return fail(
+                field,
+                "a parameter name must be a non-empty word without spaces",
+            );
+        }
+        if !matches!(
+            v,
+            toml::Value::String(_)
+                | toml::Value::Integer(_)
+                | toml::Value::Float(_)
+                | toml::Value::Boolean(_)
+        ) {
+            return fail(
+                field,
+                format!(
+                    "{v} must be a string, a number or a boolean: the script sees it as a string, as ARGoS gives <params> attributes"
+                ),
+            );
+        }
+    }
+    Ok(())
 }
 
 pub fn validate(s: &Scenario) -> Result<(), Problem> {
@@ -293,7 +345,7 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
         // the signed distance away (boxes are convex); beyond the radius no robot centre can
         // ever be on the target, and the run could never complete.
         for b in &s.arena.boxes {
-            let sd = box_signed_distance(b, t.centre);
+            let sd = box_geom(b).signed_distance(&t.centre.into());
             if rb.body_radius - sd >= t.radius {
                 return fail(
                     f("centre"),
@@ -468,6 +520,9 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
         );
     }
     non_negative("controller.obstacle_gain", c.obstacle_gain)?;
+    if let Some(lua) = &s.lua {
+        check_lua(lua)?;
+    }
     all_finite(s)
 }
 
@@ -519,15 +574,15 @@ fn check_capacity(s: &Scenario, region: &Rect) -> Result<(), Problem> {
     let rb = &s.robots;
     let w = region.max[0] - region.min[0];
     let h = region.max[1] - region.min[1];
+    let boxes: Vec<BoxGeom> = s.arena.boxes.iter().map(box_geom).collect();
     let mut free = 0usize;
     for iy in 0..AREA_SAMPLES {
         let y = region.min[1] + (iy as f64 + 0.5) / AREA_SAMPLES as f64 * h;
         for ix in 0..AREA_SAMPLES {
             let x = region.min[0] + (ix as f64 + 0.5) / AREA_SAMPLES as f64 * w;
-            if s.arena
-                .boxes
+            if boxes
                 .iter()
-                .all(|b| box_signed_distance(b, [x, y]) > 0.0)
+                .all(|b| b.signed_distance(&Point::new(x, y)) > 0.0)
             {
                 free += 1;
             }
