@@ -12,6 +12,11 @@
 /// study's scenario is under 5 KiB.
 pub const MAX_SCENARIO_BYTES: usize = 1 << 20;
 
+/// Smallest wheel base (`robots.wheel_base`), in metres: the turn rate is the wheels'
+/// difference over the base, so a base near zero would turn a robot by a non-finite angle in
+/// one tick. The foot-bot's is 0.14 m.
+pub const MIN_WHEEL_BASE_M: f64 = 1e-3;
+
 /// Most robots a scenario (`robots.count`) or a trace header may have. Every robot is an agent
 /// process in a distributed run; the study has 50, `launch bench` goes to 200. Below
 /// `protocol::control::MAX_ROBOTS`, what a run's control block can hold.

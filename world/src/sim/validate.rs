@@ -17,7 +17,7 @@ use crate::sim::body::MAX_WHEEL_SPEED_CM_S;
 use crate::sim::geometry::{BoxGeom, Point, Vector};
 use crate::sim::limits::{
     MAX_ARENA_COORDINATE_M, MAX_BOX_SIZE_M, MAX_BOXES, MAX_FLOOR_RECTS, MAX_PLACEMENT_ATTEMPTS,
-    MAX_ROBOTS, MAX_TARGETS,
+    MAX_ROBOTS, MAX_TARGETS, MIN_WHEEL_BASE_M,
 };
 use crate::sim::scenario::{BoxSpec, ScannerMode, Scenario};
 
@@ -306,6 +306,15 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
     positive("robots.body_radius", rb.body_radius)?;
     positive("robots.body_height", rb.body_height)?;
     positive("robots.wheel_base", rb.wheel_base)?;
+    if rb.wheel_base < MIN_WHEEL_BASE_M {
+        return fail(
+            "robots.wheel_base",
+            format!(
+                "{} m is below the smallest wheel base, {MIN_WHEEL_BASE_M} m",
+                rb.wheel_base
+            ),
+        );
+    }
     // Zero is allowed: a robot without a gripper nub.
     non_negative("robots.gripper_radius", rb.gripper_radius)?;
 
@@ -688,6 +697,21 @@ mod tests {
         let e = Scenario::from_toml_str(DEFAULT_SCENARIO_TOML, ORIGIN, &["rab.rang=1.2".into()])
             .unwrap_err();
         assert_eq!(e.field, "rab.rang");
+    }
+
+    /// A wheel base near zero (the fuzzer found a subnormal one) would make the turn rate,
+    /// and so the pose, non-finite: refused with the field named.
+    #[test]
+    fn a_vanishing_wheel_base_is_refused() {
+        for v in ["5.792902930341e-311", "1e-9"] {
+            let e = Scenario::from_toml_str(
+                DEFAULT_SCENARIO_TOML,
+                ORIGIN,
+                &[format!("robots.wheel_base={v}")],
+            )
+            .unwrap_err();
+            assert_eq!(e.field, "robots.wheel_base", "{e}");
+        }
     }
 
     #[test]
