@@ -18,6 +18,9 @@ pub struct Cli {
 pub enum Command {
     /// Run one experiment.
     Run(crate::run::RunArgs),
+    /// Serve one host of a run across hosts (`run --hosts`): start this host's agents and
+    /// bridge them to the world over Zenoh.
+    Host(crate::host::HostArgs),
     /// Print the run spec (JSON) that `run` with the same flags executes, for starting a
     /// world server by hand: `launch spec --robots 5 | world --run R`.
     Spec(crate::run::RunArgs),

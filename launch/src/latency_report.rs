@@ -111,6 +111,20 @@ pub fn table(s: &LatencySummary) -> String {
             m.metric.meaning()
         );
     }
+    if !s.hosts.is_empty() {
+        out += "  per host: the network's share of each tick, and the whole round trip to it:\n";
+        for h in &s.hosts {
+            out += &format!(
+                "    host {:<16} network p50 {} p99 {}, round trip p50 {} p99 {} ({} ticks)\n",
+                h.host,
+                fmt_us(h.network.p50_us),
+                fmt_us(h.network.p99_us),
+                fmt_us(h.round_trip.p50_us),
+                fmt_us(h.round_trip.p99_us),
+                h.network.count
+            );
+        }
+    }
     if !s.slowest.is_empty() {
         out += "  slowest agents (answer p99; wake and compute p99; ticks it was the last):\n";
         for a in &s.slowest {

@@ -9,6 +9,7 @@ mod binaries;
 mod cli;
 mod conformance;
 mod faults;
+mod host;
 mod inproc;
 mod latency_report;
 mod report;
@@ -30,6 +31,7 @@ fn main() -> ExitCode {
     protocol::logging::init_stderr("info");
     let outcome = match cli.command {
         cli::Command::Run(args) => run::main(args),
+        cli::Command::Host(args) => host::main(args),
         cli::Command::Spec(args) => run::print_spec(args),
         cli::Command::Soak(args) => soak::main(args),
         cli::Command::Snapshot(args) => protocol::args::check_output_file("--out", &args.out)

@@ -66,6 +66,11 @@ pub struct DistributedArgs {
     /// the operating system cost by themselves; the result's digest is empty.
     #[arg(long, hide = true)]
     pub bare: bool,
+    /// Run the agents on other hosts, as this file says (TOML: the world's Zenoh endpoint,
+    /// and each host's name, endpoint and robots; see docs/hosts.md). Each host runs
+    /// `launch host`.
+    #[arg(long, value_name = "HOSTS.toml")]
+    pub hosts: Option<PathBuf>,
     /// Make robot ID's agent send bad commands: `ID:wrong-tick|nan-wheels|huge-wheels|
     /// wrong-robot|bad-snapshot` (repeatable; for tests).
     #[arg(long, value_name = "ID:KIND", hide = true, value_parser = misbehave)]
@@ -104,6 +109,12 @@ impl RunArgs {
         spec.lockstep.bell_group = d.bell_group;
         spec.lockstep.join_timeout = d.join_timeout;
         spec.lockstep.bare = d.bare;
+        if let Some(path) = &d.hosts {
+            if self.transport != TransportKind::Shm {
+                return Err("--hosts runs the agents as processes: drop --transport inproc".into());
+            }
+            spec.hosts = Some(world::run::hosts::HostsPlan::load(path)?);
+        }
         spec.check()?;
         Ok(spec)
     }

@@ -120,6 +120,7 @@ pub fn main(mut args: SoakArgs) -> Result<ExitCode, Box<dyn std::error::Error>> 
                         LossCause::Unresponsive => report.unresponsive += 1,
                         LossCause::Died => report.died += 1,
                         LossCause::CorruptSlot => report.corrupt_slots += 1,
+                        LossCause::HostLost => report.died += 1,
                     }
                 }
                 // With --respawn (and no hang), the processes died and the robots did not:

@@ -53,8 +53,11 @@ pub fn run(
     let mut procs = Procs::new(&run, Binaries::locate()?, spec, progress);
     procs.start_world(&spec.to_json()?)?;
     procs.await_ready(stop)?;
-    for id in 1..=spec.robots() {
-        procs.start_agent(id)?;
+    // Across hosts, each host's bridge starts its own agents.
+    if spec.hosts.is_none() {
+        for id in 1..=spec.robots() {
+            procs.start_agent(id)?;
+        }
     }
     let result = procs.supervise(stop)?;
     Ok(Outcome {

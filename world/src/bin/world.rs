@@ -16,6 +16,7 @@ use world::World;
 use world::run::RunSpec;
 use world::run::latency::LatencySummary;
 use world::run::session::RunResult;
+use world::server::hosts::HostsTransport;
 use world::server::progress::{Progress, Sink};
 use world::server::{FaultyShm, ServerOptions, ShmTransport, WorldEvent, raise_fd_limit};
 
@@ -108,6 +109,9 @@ fn serve(
     raise_fd_limit()?;
     let mut world = World::new(&spec.scenario, spec.seed)?;
     world.set_threads(spec.world_threads)?;
+    if let Some(plan) = &spec.hosts {
+        return serve_hosts(args, spec, plan, &mut world, stop);
+    }
     let robots = world.robot_count() as u32;
     let transport = ShmTransport::create(
         &args.run,
@@ -153,6 +157,40 @@ fn serve(
     Ok((result, latency))
 }
 
+/// A run whose agents are on other hosts, behind their bridges (`world::server::hosts`).
+fn serve_hosts(
+    args: &Args,
+    spec: &RunSpec,
+    plan: &world::run::hosts::HostsPlan,
+    world: &mut World,
+    stop: &AtomicBool,
+) -> Result<(RunResult, Option<LatencySummary>), Box<dyn Error>> {
+    let mut transport = HostsTransport::create(&args.run, spec, plan)?;
+    if args.events {
+        WorldEvent::Ready {
+            pid: std::process::id(),
+        }
+        .emit();
+    }
+    transport.await_hosts(stop)?;
+    let sink = if args.events {
+        Sink::Events
+    } else {
+        Sink::Stderr
+    };
+    let result = world::run::trace::run_session(
+        spec.trace.as_ref(),
+        world,
+        &mut transport,
+        &spec.session(),
+        &mut Progress::new(sink),
+        stop,
+    )?;
+    let latency = spec.latency.then(|| transport.latency_summary());
+    transport.finish();
+    Ok((result, latency))
+}
+
 /// The lockstep alone, reported as a run in which nothing happened.
 fn bare(
     spec: &RunSpec,
@@ -178,6 +216,7 @@ fn bare(
         failed_in_chain: Vec::new(),
         faults: Vec::new(),
         command_issues: Default::default(),
+        network_issues: None,
         interrupted: run.ticks < spec.max_ticks,
         digest: String::new(),
         wall_s: run.wall_s,

@@ -331,6 +331,7 @@ impl LatencyRecorder {
             metrics,
             agents,
             slowest,
+            hosts: Vec::new(),
         }
     }
 }
@@ -352,7 +353,7 @@ fn us(ns: u64) -> f64 {
 }
 
 impl Percentiles {
-    fn of<T: hdrhistogram::Counter>(h: &Histogram<T>) -> Percentiles {
+    pub(crate) fn of<T: hdrhistogram::Counter>(h: &Histogram<T>) -> Percentiles {
         if h.is_empty() {
             return Percentiles::default();
         }
@@ -464,6 +465,9 @@ pub struct LatencySummary {
     pub metrics: Vec<MetricSummary>,
     pub agents: Vec<AgentSummary>,
     pub slowest: Vec<SlowAgent>,
+    /// Per host of a run across hosts: the network's share of each tick.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub hosts: Vec<crate::run::hosts::HostLatency>,
 }
 
 impl LatencySummary {

@@ -5,6 +5,7 @@
 
 pub mod bare;
 pub mod faults;
+pub mod hosts;
 pub mod latency;
 pub mod session;
 pub mod spec;

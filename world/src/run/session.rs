@@ -12,6 +12,7 @@ use protocol::{Command, SensorFrame};
 use serde::{Deserialize, Serialize};
 
 use crate::run::Variant;
+use crate::run::hosts::NetworkIssues;
 use crate::sim::body::FailureMode;
 use crate::sim::{CommandIssues, World, WorldError};
 
@@ -32,6 +33,10 @@ pub enum LossCause {
     /// join state, pid or tick the world never gave it), or its agent's claimed pid did not
     /// check out; the world's log says which value.
     CorruptSlot,
+    /// Its host's bridge went away (the process ended and its Zenoh session with it): every
+    /// robot of the host fails at once. A link that goes quiet instead makes its robots
+    /// unresponsive at the deadline.
+    HostLost,
 }
 
 /// A robot the transport found lost during an exchange.
@@ -89,6 +94,11 @@ pub trait Transport {
     /// once, when the run ends.
     fn fault_notes(&mut self) -> Vec<FaultRecord> {
         Vec::new()
+    }
+
+    /// Messages from the network refused during the run (transports over a network only).
+    fn network_issues(&self) -> Option<NetworkIssues> {
+        None
     }
 }
 
@@ -157,6 +167,9 @@ pub struct RunResult {
     pub failed_in_chain: Vec<u32>,
     pub faults: Vec<FaultRecord>,
     pub command_issues: CommandIssues,
+    /// Messages from other hosts that were refused (runs across hosts only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub network_issues: Option<NetworkIssues>,
     /// Stopped early by a signal: the figures are those of the last tick computed.
     pub interrupted: bool,
     pub digest: String,
@@ -251,6 +264,7 @@ pub fn run(
         failed_in_chain,
         faults,
         command_issues: world.command_issues(),
+        network_issues: transport.network_issues(),
         interrupted,
         digest: world.digest_hex(),
         wall_s,

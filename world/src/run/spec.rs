@@ -22,6 +22,7 @@ use protocol::agent::{ControllerKind, Misbehave, Scheduling};
 use serde::{Deserialize, Serialize};
 
 use crate::run::faults::{FaultError, FaultSchedule};
+use crate::run::hosts::HostsPlan;
 use crate::run::session::{SessionConfig, StopRule};
 use crate::run::trace::TraceOptions;
 use crate::sim::body::FailureMode;
@@ -163,6 +164,9 @@ pub struct RunSpec {
     pub latency: bool,
     pub agents: AgentSpec,
     pub lockstep: Lockstep,
+    /// Robots on other hosts, each host's agents behind its bridge (`launch run --hosts`);
+    /// `None`: every agent on the world's machine.
+    pub hosts: Option<HostsPlan>,
 }
 
 impl Default for RunSpec {
@@ -205,6 +209,7 @@ impl RunSpec {
             latency: false,
             agents: AgentSpec::default(),
             lockstep: Lockstep::default(),
+            hosts: None,
         }
     }
 
@@ -271,6 +276,18 @@ impl RunSpec {
                 "agents.misbehave",
                 format!("robot {id} does not exist (robots are 1..={robots})"),
             ));
+        }
+        if let Some(plan) = &self.hosts {
+            plan.check(robots).map_err(|e| field("hosts", e))?;
+            if self.lockstep.bare {
+                return Err(field("hosts", "--bare runs on one machine: drop --hosts"));
+            }
+            if !self.faults.hangs.is_empty() || self.faults.respawn {
+                return Err(field(
+                    "hosts",
+                    "a run across hosts injects kills, not hangs or respawns",
+                ));
+            }
         }
         if self.lockstep.bare {
             if !self.faults.is_empty() {

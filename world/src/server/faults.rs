@@ -38,7 +38,7 @@ const STOP_WAIT: Duration = Duration::from_millis(200);
 const RESPAWN_TIMEOUT: Duration = Duration::from_secs(10);
 
 /// Waits until `pid` is gone or a zombie; returns how long that took.
-fn await_gone(pid: u32, sent: Instant) -> Option<Duration> {
+pub(crate) fn await_gone(pid: u32, sent: Instant) -> Option<Duration> {
     while sent.elapsed() < KILL_WAIT {
         match crate::server::procs::state(pid) {
             None | Some('Z') | Some('X') => return Some(sent.elapsed()),

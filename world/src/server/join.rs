@@ -63,6 +63,15 @@ impl Desk {
         desk
     }
 
+    /// A desk for the robots with `wanted[i]` alone, as if every other robot had joined.
+    pub fn for_some(wanted: &[bool]) -> Desk {
+        let mut desk = Desk::new(wanted.len());
+        for (j, w) in desk.joined.iter_mut().zip(wanted) {
+            *j = !w;
+        }
+        desk
+    }
+
     /// Why robot index `index`'s last claim was refused, if it was.
     pub fn refusal(&self, index: usize) -> Option<&str> {
         self.refused[index].as_deref()

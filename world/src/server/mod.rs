@@ -34,6 +34,7 @@
 
 pub mod events;
 pub mod faults;
+pub mod hosts;
 mod join;
 pub(crate) mod procs;
 pub mod progress;
@@ -138,6 +139,9 @@ pub struct ShmTransport {
     latency: Option<Latency>,
     /// The tick whose frames are going out while the world still senses the rest.
     outgoing: Option<Outgoing>,
+    /// The robots whose agents join here, when not all of them (a host bridge serves the
+    /// robots of its host only).
+    served: Option<Vec<bool>>,
 }
 
 /// How far the frames of one tick have gone out: published up to `sent`, doorbell groups rung
@@ -224,6 +228,7 @@ impl ShmTransport {
             finished: false,
             latency: None,
             outgoing: None,
+            served: None,
         })
     }
 
@@ -279,11 +284,26 @@ impl ShmTransport {
         &self.control
     }
 
+    /// Awaits agents for `robots` (ids) alone: the others are served elsewhere, and the
+    /// exchanges that follow never have them live.
+    pub fn serve_only(&mut self, robots: &[u32]) {
+        let mut served = vec![false; self.robots];
+        for &r in robots {
+            if let Some(s) = served.get_mut((r as usize).wrapping_sub(1)) {
+                *s = true;
+            }
+        }
+        self.served = Some(served);
+    }
+
     /// Waits until every robot's agent has joined. Refuses agents of another protocol
     /// version, with a message both sides log. Fails after the join timeout, naming the
     /// missing robots.
     pub fn await_agents(&mut self, stop: &AtomicBool) -> Result<(), ServerError> {
-        let mut desk = join::Desk::new(self.robots);
+        let mut desk = match &self.served {
+            Some(served) => join::Desk::for_some(served),
+            None => join::Desk::new(self.robots),
+        };
         let deadline = Instant::now() + self.options.join_timeout;
         loop {
             let bell = self.control.world_bell();

@@ -1,0 +1,201 @@
+//! `launch host`: one host of a run across hosts. It connects to the world's Zenoh endpoint,
+//! takes the run's spec from the world's welcome, starts one agent per robot of this host,
+//! and bridges them to the world until the run ends (`world::server::hosts`).
+//!
+//! The host's agents and shared-memory files are named with a run id of their own (the run's
+//! and the host's name), so several hosts can share one machine. Cleanup is as in a run on one
+//! machine: reap every agent, kill stragglers, remove what dead processes of the host left.
+
+use std::error::Error;
+use std::os::unix::process::CommandExt;
+use std::process::{Child, Command, ExitCode, Stdio};
+use std::time::{Duration, Instant};
+
+use clap::Args;
+use protocol::agent::flag_value;
+use world::run::{AgentKind, RunSpec};
+use world::server::hosts::{Bridge, BridgeEnd, BridgeOptions};
+use world::server::{ShmTransport, raise_fd_limit};
+
+use crate::binaries::Binaries;
+
+/// Agents get this long to leave once the run ends, then they are killed.
+const AGENT_GRACE: Duration = Duration::from_millis(1500);
+
+#[derive(Args, Debug)]
+pub struct HostArgs {
+    /// This host's name in the world's hosts file.
+    #[arg(long)]
+    pub name: String,
+    /// The Zenoh endpoint this host listens on, as the hosts file gives it
+    /// (`tcp/ADDRESS:PORT`).
+    #[arg(long, value_name = "ENDPOINT")]
+    pub listen: String,
+    /// The world's Zenoh endpoint (`world` in the hosts file).
+    #[arg(long, value_name = "ENDPOINT")]
+    pub world: String,
+    /// Seconds to wait for the world's welcome (more than 0, at most a day).
+    #[arg(long, value_name = "SECS", default_value = "60",
+          value_parser = protocol::args::positive_seconds)]
+    pub join_timeout: Duration,
+}
+
+/// The host's agent processes. Dropping it kills and reaps whatever still runs and removes
+/// what the host's dead processes left.
+struct Agents {
+    run: String,
+    bins: Binaries,
+    spec: RunSpec,
+    children: Vec<(u32, Child)>,
+}
+
+impl Agents {
+    fn start(&mut self, robot: u32) -> Result<(), String> {
+        let agents = &self.spec.agents;
+        let program = match &agents.kind {
+            AgentKind::Builtin(_) => &self.bins.agent,
+            AgentKind::Program { path, .. } => path,
+        };
+        let mut cmd = Command::new(program);
+        cmd.args(["--run", &self.run, "--robot", &robot.to_string()]);
+        if let AgentKind::Builtin(controller) = agents.kind {
+            cmd.args(["--controller", &flag_value(&controller)]);
+        }
+        cmd.args(["--scheduling", &flag_value(&agents.scheduling)]);
+        if let Some(kind) = agents.misbehave.get(&robot) {
+            cmd.args(["--misbehave", &flag_value(kind)]);
+        }
+        if let AgentKind::Program { args, .. } = &agents.kind {
+            cmd.args(args);
+        }
+        cmd.env(
+            protocol::launcher::PARENT_PID_ENV,
+            std::process::id().to_string(),
+        )
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .process_group(0);
+        let child = cmd.spawn().map_err(|e| {
+            format!(
+                "cannot start the agent of robot {robot} ({}): {e}",
+                program.display()
+            )
+        })?;
+        self.children.push((robot, child));
+        Ok(())
+    }
+
+    /// Agents leave on their own once the bridge ends the local run; stragglers are killed.
+    fn finish(&mut self) {
+        let until = Instant::now() + AGENT_GRACE;
+        while !self.children.is_empty() && Instant::now() < until {
+            self.children
+                .retain_mut(|(_, c)| !matches!(c.try_wait(), Ok(Some(_))));
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        for (robot, mut c) in self.children.drain(..) {
+            tracing::warn!(
+                robot,
+                pid = c.id(),
+                "agent still running after the run: killed"
+            );
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+impl Drop for Agents {
+    fn drop(&mut self) {
+        self.finish();
+        crate::runner::distributed::clean_up(&self.run);
+    }
+}
+
+pub fn main(args: HostArgs) -> Result<ExitCode, Box<dyn Error>> {
+    world::run::hosts::check_endpoint("--listen", &args.listen)?;
+    world::run::hosts::check_endpoint("--world", &args.world)?;
+    let stop = crate::signals::stop_on_signals();
+    let bins = Binaries::locate()?;
+    let mut bridge = Bridge::connect(&BridgeOptions {
+        host: args.name.clone(),
+        listen: args.listen.clone(),
+        world: args.world.clone(),
+        join_timeout: args.join_timeout,
+    })?;
+    let welcome = bridge.join(stop, args.join_timeout)?;
+    let local_run = bridge.local_run()?;
+    eprintln!(
+        "host {}: joined run {} with robots {} (local run id {local_run})",
+        args.name,
+        welcome.run,
+        world::run::hosts::format_ranges(&welcome.robots)
+    );
+    let outcome = serve(
+        &mut bridge,
+        &welcome.spec,
+        &welcome.robots,
+        &local_run,
+        bins,
+        stop,
+    );
+    if let Err(e) = &outcome {
+        bridge.give_up(0, &e.to_string());
+    }
+    let issues = bridge.issues();
+    if issues.total() > 0 {
+        eprintln!(
+            "host {}: refused messages from the network: {issues:?}",
+            args.name
+        );
+    }
+    bridge.close();
+    match outcome? {
+        BridgeEnd::Finished => {
+            eprintln!("host {}: the run ended", args.name);
+            Ok(ExitCode::SUCCESS)
+        }
+        BridgeEnd::Dropped(why) => {
+            Err(format!("host {}: dropped from the run: {why}", args.name).into())
+        }
+    }
+}
+
+fn serve(
+    bridge: &mut Bridge,
+    spec: &RunSpec,
+    robots: &[u32],
+    local_run: &str,
+    bins: Binaries,
+    stop: &std::sync::atomic::AtomicBool,
+) -> Result<BridgeEnd, Box<dyn Error>> {
+    raise_fd_limit()?;
+    let mut local = ShmTransport::create(
+        local_run,
+        spec.robots(),
+        spec.seed,
+        &spec.scenario.controller,
+        Bridge::local_options(spec),
+    )?;
+    local.serve_only(robots);
+    let mut agents = Agents {
+        run: local_run.to_string(),
+        bins,
+        spec: spec.clone(),
+        children: Vec::new(),
+    };
+    for &r in robots {
+        agents.start(r)?;
+    }
+    local.await_agents(stop)?;
+    bridge.ready()?;
+    let end = bridge.serve(&mut local, stop)?;
+    if end == BridgeEnd::Finished {
+        local.finish();
+    } else {
+        // Dropping the transport tells the agents the run was aborted.
+        drop(local);
+    }
+    agents.finish();
+    Ok(end)
+}

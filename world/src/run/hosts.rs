@@ -1,0 +1,323 @@
+//! Which robots run on which host: the hosts file of `launch run --hosts HOSTS.toml`.
+//!
+//! ```toml
+//! # Where the world listens; every bridge connects here.
+//! world = "tcp/10.0.0.1:7447"
+//!
+//! [[host]]
+//! name = "alpha"
+//! endpoint = "tcp/10.0.0.2:7447"   # where this host's bridge listens
+//! robots = "1-25"
+//!
+//! [[host]]
+//! name = "beta"
+//! endpoint = "tcp/10.0.0.3:7447"
+//! robots = "26-50"
+//! ```
+//!
+//! Pure data, checked here: the world and every bridge read the same plan from the run's
+//! spec, so a robot can never be served twice or by nobody.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+/// Longest host name: it goes into the local run id of the host's agents.
+pub const MAX_HOST_NAME: usize = 16;
+
+/// One host of a run.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HostPlan {
+    pub name: String,
+    /// The Zenoh endpoint its bridge listens on (`tcp/ADDRESS:PORT`).
+    pub endpoint: String,
+    /// Its robots' ids, ascending.
+    #[serde(with = "robot_ranges")]
+    pub robots: Vec<u32>,
+}
+
+/// Every host of a run, and where the world listens.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HostsPlan {
+    /// The world's Zenoh endpoint (`tcp/ADDRESS:PORT`).
+    pub world: String,
+    #[serde(rename = "host")]
+    pub hosts: Vec<HostPlan>,
+}
+
+impl HostsPlan {
+    /// Reads a hosts file: TOML, every key checked ([`HostsPlan::check`] needs the robot
+    /// count and comes later).
+    pub fn load(path: &Path) -> Result<HostsPlan, String> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("hosts file {}: {e}", path.display()))?;
+        HostsPlan::from_toml(&text).map_err(|e| format!("hosts file {}: {e}", path.display()))
+    }
+
+    pub fn from_toml(text: &str) -> Result<HostsPlan, String> {
+        toml::from_str(text).map_err(|e| e.to_string())
+    }
+
+    /// The host that serves robot `robot`.
+    pub fn host_of(&self, robot: u32) -> Option<&HostPlan> {
+        self.hosts
+            .iter()
+            .find(|h| h.robots.binary_search(&robot).is_ok())
+    }
+
+    pub fn host(&self, name: &str) -> Option<&HostPlan> {
+        self.hosts.iter().find(|h| h.name == name)
+    }
+
+    /// Holds the plan to a run of `robots` robots: valid names and endpoints, every robot on
+    /// exactly one host.
+    pub fn check(&self, robots: u32) -> Result<(), String> {
+        check_endpoint("world", &self.world)?;
+        if self.hosts.is_empty() {
+            return Err("no [[host]]: a run across hosts needs one at least".into());
+        }
+        let mut owner = vec![None::<&str>; robots as usize];
+        for (i, h) in self.hosts.iter().enumerate() {
+            check_name(&h.name)?;
+            if self.hosts[..i].iter().any(|o| o.name == h.name) {
+                return Err(format!("host {:?} is named twice", h.name));
+            }
+            check_endpoint(&format!("host {:?}: endpoint", h.name), &h.endpoint)?;
+            if h.robots.is_empty() {
+                return Err(format!("host {:?} has no robots", h.name));
+            }
+            for &r in &h.robots {
+                let slot = owner.get_mut((r as usize).wrapping_sub(1)).ok_or_else(|| {
+                    format!(
+                        "host {:?}: robot {r} does not exist (robots are 1..={robots})",
+                        h.name
+                    )
+                })?;
+                if let Some(other) = slot {
+                    return Err(format!(
+                        "robot {r} is on host {other:?} and on {:?}",
+                        h.name
+                    ));
+                }
+                *slot = Some(&h.name);
+            }
+        }
+        let missing: Vec<String> = owner
+            .iter()
+            .enumerate()
+            .filter(|(_, o)| o.is_none())
+            .map(|(i, _)| (i + 1).to_string())
+            .collect();
+        if !missing.is_empty() {
+            return Err(format!(
+                "robots {} are on no host: every robot of a run across hosts needs one",
+                missing.join(", ")
+            ));
+        }
+        Ok(())
+    }
+}
+
+fn check_name(name: &str) -> Result<(), String> {
+    let ok = !name.is_empty()
+        && name.len() <= MAX_HOST_NAME
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+    if ok {
+        Ok(())
+    } else {
+        Err(format!(
+            "host name {name:?} must be 1 to {MAX_HOST_NAME} ASCII letters, digits, '-' or '_'"
+        ))
+    }
+}
+
+/// `tcp/ADDRESS:PORT` with a port: the only kind of endpoint the build has.
+pub fn check_endpoint(what: &str, endpoint: &str) -> Result<(), String> {
+    let refuse = |why: &str| {
+        Err(format!(
+            "{what} {endpoint:?}: {why} (want tcp/ADDRESS:PORT)"
+        ))
+    };
+    let Some(rest) = endpoint.strip_prefix("tcp/") else {
+        return refuse("not a TCP endpoint");
+    };
+    let Some((addr, port)) = rest.rsplit_once(':') else {
+        return refuse("no port");
+    };
+    if addr.is_empty() || port.parse::<u16>().is_err() {
+        return refuse("no address or no valid port");
+    }
+    if rest.contains(['#', '?', ' ', ',', '"']) {
+        return refuse("not a plain address");
+    }
+    Ok(())
+}
+
+/// Messages from the network that the world refused, by reason (runs across hosts only):
+/// each one counted, none of them applied.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct NetworkIssues {
+    /// Did not decode: not a message of the protocol, truncated, a count beyond its limit.
+    pub undecodable: u64,
+    /// Longer than any message its sender may send.
+    pub too_large: u64,
+    /// From a host the plan does not name, or whose key and head disagree.
+    pub unknown_host: u64,
+    /// For another run, or from another epoch of the host than the one admitted (a bridge
+    /// restarted behind the world's back).
+    pub other_run: u64,
+    /// For a tick other than the one awaited: late answers after a deadline among them.
+    pub wrong_tick: u64,
+    /// From a host already lost, or a bridge that tried to join once the run had started.
+    pub from_lost_host: u64,
+    /// Decoded, but not what the world awaited: a message of the wrong kind, or answers that
+    /// do not match the frames sent (a robot missing, twice, or not the host's).
+    pub malformed: u64,
+}
+
+impl NetworkIssues {
+    pub fn total(&self) -> u64 {
+        self.undecodable
+            + self.too_large
+            + self.unknown_host
+            + self.other_run
+            + self.wrong_tick
+            + self.from_lost_host
+            + self.malformed
+    }
+}
+
+/// One host's share of the run's ticks, from the world's side.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HostLatency {
+    pub host: String,
+    /// The network's share of each tick: the world's round trip less the bridge's own time.
+    pub network: crate::run::latency::Percentiles,
+    /// Frames out to commands in, on the world's clock.
+    pub round_trip: crate::run::latency::Percentiles,
+}
+
+/// Robot ids as text: `"1-5,9"`.
+mod robot_ranges {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(robots: &[u32], out: S) -> Result<S::Ok, S::Error> {
+        out.serialize_str(&super::format_ranges(robots))
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(input: D) -> Result<Vec<u32>, D::Error> {
+        let text = String::deserialize(input)?;
+        super::parse_ranges(&text).map_err(serde::de::Error::custom)
+    }
+}
+
+/// Parses `"1-5,9"` into ascending ids, each once.
+pub fn parse_ranges(text: &str) -> Result<Vec<u32>, String> {
+    let mut ids = Vec::new();
+    for part in text.split(',').map(str::trim) {
+        let id = |s: &str| {
+            s.trim()
+                .parse::<u32>()
+                .ok()
+                .filter(|&n| (1..=crate::sim::limits::MAX_ROBOTS).contains(&n))
+                .ok_or_else(|| format!("robots {text:?}: {s:?} is no robot id"))
+        };
+        let (a, b) = match part.split_once('-') {
+            Some((a, b)) => (id(a)?, id(b)?),
+            None => (id(part)?, id(part)?),
+        };
+        if a > b {
+            return Err(format!("robots {text:?}: range {part:?} runs backwards"));
+        }
+        ids.extend(a..=b);
+    }
+    ids.sort_unstable();
+    if let Some(w) = ids.windows(2).find(|w| w[0] == w[1]) {
+        return Err(format!("robots {text:?}: robot {} twice", w[0]));
+    }
+    Ok(ids)
+}
+
+/// The inverse of [`parse_ranges`].
+pub fn format_ranges(ids: &[u32]) -> String {
+    let mut parts = Vec::new();
+    let mut i = 0;
+    while i < ids.len() {
+        let mut j = i;
+        while j + 1 < ids.len() && ids[j + 1] == ids[j] + 1 {
+            j += 1;
+        }
+        parts.push(if i == j {
+            ids[i].to_string()
+        } else {
+            format!("{}-{}", ids[i], ids[j])
+        });
+        i = j + 1;
+    }
+    parts.join(",")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TWO: &str = r#"
+        world = "tcp/127.0.0.1:7447"
+        [[host]]
+        name = "alpha"
+        endpoint = "tcp/127.0.0.1:7448"
+        robots = "1-3,7"
+        [[host]]
+        name = "beta"
+        endpoint = "tcp/127.0.0.1:7449"
+        robots = "4-6"
+    "#;
+
+    #[test]
+    fn a_plan_reads_and_checks() {
+        let p = HostsPlan::from_toml(TWO).unwrap();
+        assert_eq!(p.hosts[0].robots, [1, 2, 3, 7]);
+        p.check(7).unwrap();
+        assert_eq!(p.host_of(7).unwrap().name, "alpha");
+        assert_eq!(p.host_of(5).unwrap().name, "beta");
+        let back: HostsPlan = serde_json::from_str(&serde_json::to_string(&p).unwrap()).unwrap();
+        assert_eq!(back, p);
+        assert_eq!(format_ranges(&[1, 2, 3, 5, 7, 8]), "1-3,5,7-8");
+    }
+
+    #[test]
+    fn bad_plans_are_named() {
+        let p = HostsPlan::from_toml(TWO).unwrap();
+        let e = p.check(8).unwrap_err();
+        assert!(e.contains("robots 8 are on no host"), "{e}");
+        let e = p.check(6).unwrap_err();
+        assert!(e.contains("robot 7 does not exist"), "{e}");
+        for (from, to, want) in [
+            (
+                "\"4-6\"",
+                "\"3-6\"",
+                "robot 3 is on host \"alpha\" and on \"beta\"",
+            ),
+            ("beta", "alpha", "named twice"),
+            ("7449", "x", "no valid port"),
+            ("tcp/127.0.0.1:7447", "udp/1:2", "not a TCP endpoint"),
+            ("\"beta\"", "\"no good\"", "host name"),
+        ] {
+            let p = HostsPlan::from_toml(&TWO.replacen(from, to, 1)).unwrap();
+            let e = p.check(7).unwrap_err();
+            assert!(e.contains(want), "{from} -> {to}: {e}");
+        }
+        for (text, want) in [("5-2", "backwards"), ("1,1", "twice"), ("0", "no robot id")] {
+            assert!(parse_ranges(text).unwrap_err().contains(want), "{text}");
+        }
+        let e =
+            HostsPlan::from_toml(&TWO.replace("robots = \"4-6\"", "robots = \"x\"")).unwrap_err();
+        assert!(e.contains("\"x\" is no robot id"), "{e}");
+        let e = HostsPlan::from_toml(&format!("{TWO}\nport = 1")).unwrap_err();
+        assert!(e.contains("unknown field"), "{e}");
+    }
+}

@@ -1,0 +1,456 @@
+//! A host's side of a run across hosts: the bridge between the world (over Zenoh) and the
+//! host's agents (over iceoryx2, exactly as on the world's machine).
+//!
+//! The bridge is a world server without a world: its [`ShmTransport`] is driven by the frames
+//! that arrive from the world, one message per tick, instead of by a local simulation, and
+//! what the exchange returns (commands, robots lost on this host) goes back as one message.
+//! Everything from the network is checked first ([`wire::decode`], then run, host, epoch,
+//! tick and robots); what does not fit is counted and dropped, and the world's deadline
+//! decides.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
+use std::time::{Duration, Instant};
+
+use protocol::{Command, SensorFrame, monotonic_ns};
+use zenoh::Wait;
+use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::{Publisher, Subscriber};
+
+use super::link::{self, Incoming};
+use super::wire::{self, Answer, Body, Envelope};
+use crate::run::RunSpec;
+use crate::run::hosts::NetworkIssues;
+use crate::run::session::Transport;
+use crate::server::{ServerOptions, ShmTransport};
+
+/// How often a joining bridge repeats its hello.
+const HELLO_EVERY: Duration = Duration::from_millis(250);
+
+/// Where a bridge listens and whom it serves.
+#[derive(Clone, Debug)]
+pub struct BridgeOptions {
+    /// The host's name in the run's hosts file.
+    pub host: String,
+    /// The bridge's own endpoint.
+    pub listen: String,
+    /// The world's endpoint.
+    pub world: String,
+    /// How long it waits for the world's welcome.
+    pub join_timeout: Duration,
+}
+
+/// What the world's welcome told the bridge.
+#[derive(Clone, Debug)]
+pub struct Welcome {
+    pub run: String,
+    pub spec: RunSpec,
+    /// This host's robots.
+    pub robots: Vec<u32>,
+}
+
+/// How a bridge's run ended.
+#[derive(Debug, PartialEq, Eq)]
+pub enum BridgeEnd {
+    /// The world ended the run.
+    Finished,
+    /// The world refused the bridge, stopped, or went away; the reason.
+    Dropped(String),
+}
+
+/// A host's bridge (see the module documentation).
+pub struct Bridge {
+    _messages: Subscriber<()>,
+    world_watch: Option<Subscriber<()>>,
+    token: Option<LivelinessToken>,
+    up: Publisher<'static>,
+    session: zenoh::Session,
+    inbox: Receiver<Incoming>,
+    tx: mpsc::Sender<Incoming>,
+    host: String,
+    epoch: u64,
+    run: String,
+    robots: Vec<u32>,
+    issues: NetworkIssues,
+    logged: bool,
+}
+
+/// Kills robot `robot`'s agent (SIGKILL) and waits, boundedly, until it is gone: the
+/// world's kill of a remote robot.
+fn kill_agent(local: &ShmTransport, robot: u32) {
+    let pid = local.agent_pid(robot as usize - 1);
+    if pid == 0 {
+        return;
+    }
+    let sent = Instant::now();
+    if let Err(e) = nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(pid as i32),
+        nix::sys::signal::Signal::SIGKILL,
+    ) {
+        tracing::warn!(robot, pid, "cannot kill the agent: {e}");
+        return;
+    }
+    match crate::server::faults::await_gone(pid, sent) {
+        Some(took) => tracing::info!(robot, pid, ms = took.as_secs_f64() * 1e3, "killed an agent"),
+        None => tracing::warn!(robot, pid, "a killed agent is still there"),
+    }
+}
+
+/// A random epoch: a restarted bridge is never taken for the one the world admitted.
+fn fresh_epoch() -> u64 {
+    let mut b = [0u8; 8];
+    if let Ok(mut f) = std::fs::File::open("/dev/urandom") {
+        let _ = std::io::Read::read_exact(&mut f, &mut b);
+    }
+    let mixed = u64::from_le_bytes(b) ^ monotonic_ns() ^ (u64::from(std::process::id()) << 32);
+    mixed.max(1)
+}
+
+impl Bridge {
+    /// Opens the bridge's session: listens on its endpoint, connects to the world's.
+    pub fn connect(options: &BridgeOptions) -> Result<Bridge, String> {
+        crate::run::hosts::check_endpoint("--listen", &options.listen)?;
+        crate::run::hosts::check_endpoint("--world", &options.world)?;
+        let session = link::open(&options.listen, std::slice::from_ref(&options.world))?;
+        let (tx, inbox) = mpsc::channel();
+        let messages = link::subscribe(&session, &link::down_key(&options.host), tx.clone())?;
+        let up = link::publisher(&session, link::up_key(&options.host))?;
+        Ok(Bridge {
+            _messages: messages,
+            world_watch: None,
+            token: None,
+            up,
+            session,
+            inbox,
+            tx,
+            host: options.host.clone(),
+            epoch: fresh_epoch(),
+            run: String::new(),
+            robots: Vec::new(),
+            issues: NetworkIssues::default(),
+            logged: false,
+        })
+    }
+
+    fn send(&self, tick: u64, body: Body) -> Result<(), String> {
+        let m = Envelope {
+            run: self.run.clone(),
+            host: self.host.clone(),
+            epoch: self.epoch,
+            tick,
+            body,
+        };
+        link::put(&self.up, wire::encode(&m), "to the world")
+    }
+
+    fn refuse_input(&mut self, count: fn(&mut NetworkIssues), why: &str) {
+        count(&mut self.issues);
+        if !self.logged {
+            self.logged = true;
+            tracing::warn!("refused a message from the network: {why} (further ones are counted)");
+        }
+    }
+
+    /// Decodes a message on the bridge's key, of at most `limit` bytes, and checks its head.
+    fn admit(&mut self, bytes: &[u8], limit: usize) -> Option<Envelope> {
+        if bytes.len() > limit {
+            self.refuse_input(
+                |n| n.too_large += 1,
+                &format!("{} bytes, more than {limit}", bytes.len()),
+            );
+            return None;
+        }
+        let m = match wire::decode(bytes, limit, self.robots.len().max(1)) {
+            Ok(m) => m,
+            Err(e) => {
+                self.refuse_input(|n| n.undecodable += 1, &e.to_string());
+                return None;
+            }
+        };
+        if m.host != self.host {
+            self.refuse_input(
+                |n| n.unknown_host += 1,
+                &format!("a message for host {:?}", m.host),
+            );
+            return None;
+        }
+        if m.epoch != self.epoch || (!self.run.is_empty() && m.run != self.run) {
+            self.refuse_input(
+                |n| n.other_run += 1,
+                &format!("a message of run {:?}, epoch {:x}", m.run, m.epoch),
+            );
+            return None;
+        }
+        Some(m)
+    }
+
+    /// Says hello until the world welcomes this bridge; returns the run's spec and this
+    /// host's robots. From then on the bridge's liveliness token tells the world it lives.
+    pub fn join(&mut self, stop: &AtomicBool, timeout: Duration) -> Result<Welcome, String> {
+        let until = Instant::now() + timeout;
+        let mut next_hello = Instant::now();
+        loop {
+            if stop.load(Ordering::Relaxed) {
+                return Err("stopped before the world welcomed this host".into());
+            }
+            let now = Instant::now();
+            if now >= until {
+                return Err(format!(
+                    "no welcome from the world within {:.1} s: is it running, with this host \
+                     ({}) in its hosts file?",
+                    timeout.as_secs_f64(),
+                    self.host
+                ));
+            }
+            if now >= next_hello {
+                self.send(0, Body::Hello)?;
+                next_hello = now + HELLO_EVERY;
+            }
+            let wait = next_hello
+                .min(until)
+                .saturating_duration_since(Instant::now());
+            let bytes = match self.inbox.recv_timeout(wait) {
+                Ok(Incoming::Message { bytes, .. }) => bytes,
+                Ok(Incoming::Gone { .. }) | Err(RecvTimeoutError::Timeout) => continue,
+                Err(RecvTimeoutError::Disconnected) => {
+                    return Err("the Zenoh session closed".into());
+                }
+            };
+            let limit = crate::run::MAX_SPEC_BYTES + wire::MAX_HEAD_BYTES;
+            let Some(m) = self.admit(&bytes, limit) else {
+                continue;
+            };
+            match m.body {
+                Body::Welcome { spec } => {
+                    let spec = RunSpec::read(spec.as_bytes(), "the world's welcome")
+                        .map_err(|e| e.to_string())?;
+                    let robots = spec
+                        .hosts
+                        .as_ref()
+                        .and_then(|p| p.host(&self.host))
+                        .map(|h| h.robots.clone())
+                        .ok_or_else(|| format!("the world's spec has no host {:?}", self.host))?;
+                    protocol::services::validate_run_id(&m.run)?;
+                    self.run = m.run.clone();
+                    self.robots = robots.clone();
+                    self.watch_world()?;
+                    return Ok(Welcome {
+                        run: m.run,
+                        spec,
+                        robots,
+                    });
+                }
+                Body::Refused { reason } => {
+                    return Err(format!("the world refused this host: {reason}"));
+                }
+                _ => {
+                    self.refuse_input(|n| n.malformed += 1, "a message out of place while joining")
+                }
+            }
+        }
+    }
+
+    fn watch_world(&mut self) -> Result<(), String> {
+        self.world_watch = Some(link::watch_tokens(
+            &self.session,
+            &link::world_token(&self.run),
+            self.tx.clone(),
+        )?);
+        self.token = Some(
+            self.session
+                .liveliness()
+                .declare_token(link::host_token(&self.host, self.epoch))
+                .wait()
+                .map_err(|e| format!("cannot declare the host's token: {e}"))?,
+        );
+        Ok(())
+    }
+
+    /// The run id of this host's agents: the run's, with the host's name, so that two hosts
+    /// on one machine never share a file.
+    pub fn local_run(&self) -> Result<String, String> {
+        let local = format!("{}-{}", self.run, self.host);
+        protocol::services::validate_run_id(&local)
+            .map_err(|e| format!("the run id and the host name together: {e}"))?;
+        Ok(local)
+    }
+
+    /// The local side's options: the spec's, with a deadline a fifth shorter than the world's,
+    /// so that a silent agent is reported by the bridge before the world gives up on the host.
+    pub fn local_options(spec: &RunSpec) -> ServerOptions {
+        let mut o = ServerOptions::of(spec);
+        o.deadline = spec.faults.deadline.mul_f64(0.8);
+        o
+    }
+
+    /// Every agent joined: the run may start.
+    pub fn ready(&self) -> Result<(), String> {
+        self.send(0, Body::Ready)
+    }
+
+    /// This bridge cannot take part, and why; the world stops the run (while joining) or loses
+    /// the host (during it).
+    pub fn give_up(&self, tick: u64, reason: &str) {
+        if let Err(e) = self.send(
+            tick,
+            Body::Refused {
+                reason: reason.to_string(),
+            },
+        ) {
+            tracing::warn!("{e}");
+        }
+    }
+
+    /// Messages from the network this bridge refused.
+    pub fn issues(&self) -> NetworkIssues {
+        self.issues
+    }
+
+    /// Serves the run: each frames message through `local`, each answer back, until the world
+    /// ends the run or drops the bridge.
+    pub fn serve(
+        &mut self,
+        local: &mut ShmTransport,
+        stop: &AtomicBool,
+    ) -> Result<BridgeEnd, String> {
+        let n = local.robot_count();
+        let mut frames = vec![SensorFrame::EMPTY; n];
+        let mut live = vec![false; n];
+        let mut commands: Vec<Command> = (1..=n as u32).map(Command::idle).collect();
+        let mut killed = vec![false; n];
+        let mut last_tick = 0u64;
+        let limit = self.robots.len() * wire::MAX_FRAME_BYTES + wire::MAX_HEAD_BYTES;
+        let world_token = link::world_token(&self.run);
+        loop {
+            if stop.load(Ordering::Relaxed) {
+                self.give_up(last_tick + 1, "the bridge was stopped");
+                return Ok(BridgeEnd::Dropped("stopped".into()));
+            }
+            let bytes = match self.inbox.recv_timeout(Duration::from_millis(100)) {
+                Ok(Incoming::Message { bytes, .. }) => bytes,
+                Ok(Incoming::Gone { key }) if key == world_token => {
+                    return Ok(BridgeEnd::Dropped("the world went away".into()));
+                }
+                Ok(Incoming::Gone { .. }) | Err(RecvTimeoutError::Timeout) => continue,
+                Err(RecvTimeoutError::Disconnected) => {
+                    return Err("the Zenoh session closed".into());
+                }
+            };
+            let Some(m) = self.admit(&bytes, limit) else {
+                continue;
+            };
+            let (kill_list, tick_frames) = match m.body {
+                Body::End => return Ok(BridgeEnd::Finished),
+                Body::Refused { reason } => return Ok(BridgeEnd::Dropped(reason)),
+                Body::Frames { kill, frames } => (kill, frames),
+                _ => {
+                    self.refuse_input(
+                        |n| n.malformed += 1,
+                        "a message out of place during the run",
+                    );
+                    continue;
+                }
+            };
+            let tick = m.tick;
+            if tick <= last_tick {
+                self.refuse_input(
+                    |n| n.wrong_tick += 1,
+                    &format!("frames for tick {tick} after tick {last_tick}"),
+                );
+                continue;
+            }
+            if let Err(why) = self.check_frames(tick, &kill_list, &tick_frames, &killed) {
+                self.refuse_input(|n| n.malformed += 1, &why);
+                continue;
+            }
+            let received_ns = monotonic_ns();
+            for &r in &kill_list {
+                let i = r as usize - 1;
+                if !killed[i] {
+                    kill_agent(local, r);
+                    killed[i] = true;
+                }
+            }
+            live.fill(false);
+            for f in &tick_frames {
+                let i = f.robot_id as usize - 1;
+                live[i] = true;
+                frames[i] = *f;
+            }
+            let losses = local
+                .exchange(tick, &frames, &live, &mut commands)
+                .map_err(|e| e.to_string())?;
+            let answers = tick_frames
+                .iter()
+                .map(|f| {
+                    let robot = f.robot_id;
+                    match losses.iter().find(|l| l.robot == robot) {
+                        Some(l) => {
+                            killed[robot as usize - 1] = true;
+                            Answer::Lost {
+                                robot,
+                                cause: l.cause,
+                                detection_ms: l.detection_ms,
+                            }
+                        }
+                        None => Answer::Command {
+                            robot,
+                            command: commands[robot as usize - 1],
+                        },
+                    }
+                })
+                .collect();
+            self.send(
+                tick,
+                Body::Commands {
+                    received_ns,
+                    sent_ns: monotonic_ns(),
+                    answers,
+                },
+            )?;
+            last_tick = tick;
+        }
+    }
+
+    /// Whether a tick's frames and kills name this host's robots only, each once, none
+    /// already gone, every frame of the tick.
+    fn check_frames(
+        &self,
+        tick: u64,
+        kill: &[u32],
+        frames: &[SensorFrame],
+        killed: &[bool],
+    ) -> Result<(), String> {
+        let ours = |r: u32| self.robots.binary_search(&r).is_ok();
+        if let Some(r) = kill.iter().find(|&&r| !ours(r)) {
+            return Err(format!("a kill of robot {r}, which is not this host's"));
+        }
+        let mut seen = vec![false; killed.len()];
+        for f in frames {
+            let r = f.robot_id;
+            if !ours(r) {
+                return Err(format!("a frame for robot {r}, which is not this host's"));
+            }
+            let i = r as usize - 1;
+            if i >= killed.len() || std::mem::replace(&mut seen[i], true) {
+                return Err(format!("two frames for robot {r}"));
+            }
+            if killed[i] || kill.contains(&r) {
+                return Err(format!("a frame for robot {r}, whose agent is gone"));
+            }
+            if f.tick != tick {
+                return Err(format!(
+                    "a frame of tick {} in the message of tick {tick}",
+                    f.tick
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Closes the session: the world sees the token go.
+    pub fn close(self) {
+        drop(self.token);
+        let _ = self.session.close().wait();
+    }
+}
