@@ -333,11 +333,10 @@ impl Drop for Net {
 /// endpoints and the file that names them.
 struct Cluster {
     hosts: Vec<Host>,
-    world: String,
     file: PathBuf,
 }
 
-fn cluster(run: &str, net: &Net, robots: &[&'static str]) -> Cluster {
+fn cluster(run: &str, robots: &[&'static str]) -> Cluster {
     let hosts: Vec<Host> = robots
         .iter()
         .enumerate()
@@ -348,20 +347,17 @@ fn cluster(run: &str, net: &Net, robots: &[&'static str]) -> Cluster {
         })
         .collect();
     // The world listens on every address it has; each host connects to its own side.
-    let world = "0.0.0.0:7447".to_string();
-    let file = hosts_file(run, &world, &hosts);
-    let _ = net;
-    Cluster { hosts, world, file }
+    let file = hosts_file(run, "0.0.0.0:7447", &hosts);
+    Cluster { hosts, file }
 }
 
 /// `launch run --hosts` in the world's namespace, its output piped.
-fn start_world_run(net: &Net, c: &Cluster, run: &str, flags: &[String], json: &PathBuf) -> Child {
+fn start_world_run(net: &Net, c: &Cluster, flags: &[String], json: &PathBuf) -> Child {
     let mut argv = net.in_world();
     argv.push(bin("launch").display().to_string());
     argv.extend(flags.iter().cloned());
     argv.extend(["--hosts".into(), c.file.display().to_string()]);
     argv.extend(["--json".into(), json.display().to_string()]);
-    let _ = run;
     Command::new(&argv[0])
         .args(&argv[1..])
         .env("RUST_LOG", "warn")
@@ -392,13 +388,12 @@ fn simulated_hosts_give_the_in_process_digest() {
     let run = run_id("hostsns");
     let expected = oracle(&run, 10, 300, 5);
     let net = Net::new(&run, 2);
-    let c = cluster(&run, &net, &["1-4", "5-10"]);
+    let c = cluster(&run, &["1-4", "5-10"]);
     let json = scratch_dir("hosts").join(format!("{run}-hosts.json"));
     let mut procs = Reaper(start_bridges(&net, &c));
     procs.0.push(start_world_run(
         &net,
         &c,
-        &run,
         &run_flags(&run, 10, 300, 5),
         &json,
     ));
@@ -498,10 +493,10 @@ fn a_killed_host_fails_its_robots_and_cannot_rejoin() {
     let _serial = serial();
     let run = run_id("hostskill");
     let net = Net::new(&run, 2);
-    let c = cluster(&run, &net, &["1-4", "5-8"]);
+    let c = cluster(&run, &["1-4", "5-8"]);
     let json = scratch_dir("hosts").join(format!("{run}-hosts.json"));
     let mut bridges = Reaper(start_bridges(&net, &c));
-    let mut world = start_world_run(&net, &c, &run, &long_run_flags(&run, 8), &json);
+    let mut world = start_world_run(&net, &c, &long_run_flags(&run, 8), &json);
     let lines = lines_of(&mut world);
     let mut seen = Vec::new();
     await_progress(&lines, &run, &mut seen);
@@ -561,10 +556,10 @@ fn a_link_down_is_found_by_the_deadline() {
     let _serial = serial();
     let run = run_id("hostslink");
     let net = Net::new(&run, 2);
-    let c = cluster(&run, &net, &["1-4", "5-8"]);
+    let c = cluster(&run, &["1-4", "5-8"]);
     let json = scratch_dir("hosts").join(format!("{run}-hosts.json"));
     let mut bridges = Reaper(start_bridges(&net, &c));
-    let mut world = start_world_run(&net, &c, &run, &long_run_flags(&run, 8), &json);
+    let mut world = start_world_run(&net, &c, &long_run_flags(&run, 8), &json);
     let lines = lines_of(&mut world);
     let mut seen = Vec::new();
     await_progress(&lines, &run, &mut seen);
