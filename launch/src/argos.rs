@@ -595,6 +595,21 @@ pub fn render(import: &Import, origin: &str, base: &str) -> String {
     h
 }
 
+/// Reads the experiment file at `path` onto `base`: what `launch run --argos` runs. The
+/// script the file names is relative to the file's folder, as are its working folder.
+pub fn import_file(path: &Path, base: &Scenario) -> Result<Import, String> {
+    let origin = path.display().to_string();
+    let text = read_limited(path)?;
+    import(&text, &origin, &folder_of(path), base, None)
+}
+
+fn folder_of(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
 pub fn main(args: ImportArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
     protocol::args::check_output_file("--out", &args.out)?;
     let origin = args.file.display().to_string();
@@ -606,11 +621,13 @@ pub fn main(args: ImportArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
             world::sim::scenario::DEFAULT_SCENARIO_NAME.to_string(),
         ),
     };
-    let folder = match args.file.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let import = import(&text, &origin, &folder, &base, args.script.as_deref())?;
+    let import = import(
+        &text,
+        &origin,
+        &folder_of(&args.file),
+        &base,
+        args.script.as_deref(),
+    )?;
     for w in &import.warnings {
         eprintln!("launch: warning: {w}");
     }

@@ -51,9 +51,10 @@ mod tests {
         }
     }
 
-    /// A scenario naming a Lua script is refused, not run with the chain controller instead.
+    /// A scenario naming a Lua script runs it: the spec's agents are the Lua controller, with
+    /// the script relative to the scenario's folder; another controller is refused.
     #[test]
-    fn a_lua_scenario_is_refused_until_lua_runs() {
+    fn a_lua_scenario_runs_its_script() {
         let dir = std::env::temp_dir().join(format!("chainsim-cli-lua-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("lua.toml");
@@ -62,14 +63,29 @@ mod tests {
             world::sim::scenario::DEFAULT_SCENARIO_TOML
         );
         std::fs::write(&path, text).unwrap();
-        let cli =
-            Cli::try_parse_from(["launch", "run", "--scenario", path.to_str().unwrap()]).unwrap();
-        let Command::Run(run) = cli.command else {
-            panic!("not a run")
+        let spec = |extra: &[&str]| {
+            let argv = ["launch", "run", "--scenario", path.to_str().unwrap()];
+            let cli = Cli::try_parse_from(argv.iter().chain(extra)).unwrap();
+            let Command::Run(run) = cli.command else {
+                panic!("not a run")
+            };
+            run.spec().map_err(|e| e.to_string())
         };
-        let e = run.scenario.scenario().unwrap_err().to_string();
+        let s = spec(&[]);
+        let refused = spec(&["--controller", "null"]);
         std::fs::remove_dir_all(&dir).unwrap();
-        assert!(e.contains("`lua`") && e.contains("cannot run Lua"), "{e}");
+        let s = s.unwrap();
+        assert_eq!(
+            s.agents.kind,
+            world::run::AgentKind::Builtin(protocol::agent::ControllerKind::Lua)
+        );
+        let lua = s.scenario.lua.unwrap();
+        assert_eq!(lua.script, dir.join("controller.lua").display().to_string());
+        let e = refused.unwrap_err();
+        assert!(
+            e.contains("agents.kind") && e.contains("controller.lua"),
+            "{e}"
+        );
     }
 
     /// Every flag in seconds goes through `protocol::args::positive_seconds`: a clear error

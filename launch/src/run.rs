@@ -98,7 +98,12 @@ impl RunArgs {
         let d = &self.distributed;
         self.agents
             .check_transport(self.transport == TransportKind::Shm)?;
-        spec.agents.kind = self.agents.kind(AgentKind::Builtin(d.controller));
+        // `--controller` is the chain controller unless set; the scenario may have chosen Lua.
+        let builtin = match d.controller {
+            ControllerKind::Chain => spec.agents.kind.clone(),
+            other => AgentKind::Builtin(other),
+        };
+        spec.agents.kind = self.agents.kind(builtin);
         spec.agents.scheduling = d.agent_scheduling;
         spec.agents.misbehave = d.misbehave.iter().copied().collect::<BTreeMap<_, _>>();
         spec.lockstep.bell_group = d.bell_group;

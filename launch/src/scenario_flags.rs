@@ -1,14 +1,17 @@
-//! The flags every run command takes: what is simulated (`--scenario`, `--set`, `--robots`,
-//! `--variant`) and by which rules it runs (`--max-ticks`, `--until`, `--on-failure`,
-//! `--world-threads`), turned into a run spec.
+//! The flags every run command takes: what is simulated (`--scenario`, `--argos`, `--set`,
+//! `--robots`, `--variant`), what controls the robots (`--lua`, or the scenario's `[lua]`
+//! table, else the chain controller) and by which rules it runs (`--max-ticks`, `--until`,
+//! `--on-failure`, `--world-threads`), turned into a run spec.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use clap::Args;
+use protocol::agent::ControllerKind;
 use world::run::session::StopRule;
 use world::run::spec::DEFAULT_MAX_TICKS;
-use world::run::{RunSpec, Variant};
-use world::sim::scenario::ScenarioError;
+use world::run::{AgentKind, RunSpec, Variant};
+use world::sim::scenario::{LuaSpec, ScenarioError};
 use world::{FailureMode, Scenario};
 
 /// What is simulated, and by which rules.
@@ -17,6 +20,17 @@ pub struct ScenarioArgs {
     /// Scenario file (TOML); the study's arena when omitted.
     #[arg(long)]
     pub scenario: Option<PathBuf>,
+    /// An ARGoS experiment file (.argos), read as `launch import-argos` reads it: arena,
+    /// boxes, robots and Lua script from the file, what ARGoS's C++ loop functions did
+    /// (floor, targets, nest) from `--scenario` (the study's arena by default).
+    #[arg(long, value_name = "FILE")]
+    pub argos: Option<PathBuf>,
+    /// Run this ARGoS Lua controller script as every robot's controller (docs/controllers.md).
+    /// The current folder is ARGoS's working folder: the script's `dofile` and `require`
+    /// resolve against it. Sets the scenario's `[lua]` table, so `--set lua.id_prefix=rescuer`
+    /// and `--set lua.params.NAME=VALUE` apply.
+    #[arg(long, value_name = "SCRIPT")]
+    pub lua: Option<PathBuf>,
     /// Override a scenario value, e.g. `--set rab.range=1.2` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub overrides: Vec<String>,
@@ -59,22 +73,56 @@ impl ScenarioArgs {
             overrides.push(format!("robots.count={n}"));
         }
         overrides.extend(self.overrides.iter().cloned());
-        let scenario = Scenario::load_or_default(self.scenario.as_deref(), &overrides)?;
-        if let Some(lua) = &scenario.lua {
-            return Err(ScenarioError {
-                origin: self
-                    .scenario
-                    .as_ref()
-                    .map_or_else(|| "(default)".to_string(), |p| p.display().to_string()),
-                field: "lua".into(),
-                problem: format!(
-                    "names the script {}, but launch cannot run Lua controllers yet \
-                     (docs/controllers.md): remove the [lua] table to run the chain controller",
-                    lua.script
+        if self.argos.is_none() && self.lua.is_none() {
+            return Scenario::load_or_default(self.scenario.as_deref(), &overrides);
+        }
+        // The file (or the ARGoS file) and the script first, so that the overrides reach the
+        // `[lua]` table these flags make.
+        let mut base = Scenario::load_or_default(self.scenario.as_deref(), &[])?;
+        let mut origin = self
+            .scenario
+            .as_ref()
+            .map_or_else(|| "(default)".to_string(), |p| p.display().to_string());
+        if let Some(file) = &self.argos {
+            origin = file.display().to_string();
+            let import =
+                crate::argos::import_file(file, &base).map_err(|problem| ScenarioError {
+                    origin: origin.clone(),
+                    field: String::new(),
+                    problem,
+                })?;
+            static WARNED: AtomicBool = AtomicBool::new(false);
+            if !WARNED.swap(true, Ordering::Relaxed) {
+                for w in &import.warnings {
+                    eprintln!("launch: warning: {w}");
+                }
+            }
+            base = import.scenario;
+        }
+        if let Some(script) = &self.lua {
+            let err = |problem: String| ScenarioError {
+                origin: "--lua".into(),
+                field: "lua.script".into(),
+                problem,
+            };
+            let script = absolute(script).map_err(&err)?;
+            let work_dir = std::env::current_dir()
+                .map_err(|e| err(format!("cannot tell the current folder: {e}")))?;
+            let (id_prefix, params) = match base.lua.take() {
+                Some(l) => (l.id_prefix, l.params),
+                None => (
+                    robot_agent::lua::DEFAULT_ID_PREFIX.to_string(),
+                    Default::default(),
                 ),
+            };
+            base.lua = Some(LuaSpec {
+                script: script.display().to_string(),
+                work_dir: Some(work_dir.display().to_string()),
+                id_prefix,
+                params,
             });
         }
-        Ok(scenario)
+        Scenario::from_toml_str(&base.to_toml_string(), &origin, &overrides)
     }
 
     /// The spec of a run of these flags with `seed`: no fault, no trace, no latency, the
@@ -86,13 +134,26 @@ impl ScenarioArgs {
     /// [`ScenarioArgs::spec`] of a scenario resolved elsewhere (the bench's scaled arenas):
     /// these flags give the rules and the variant's name only.
     pub fn spec_of(&self, scenario: Scenario, seed: u64) -> RunSpec {
-        RunSpec {
+        let mut spec = RunSpec {
             variant: self.variant,
             max_ticks: self.max_ticks,
             stop: self.until,
             on_failure: self.on_failure,
             world_threads: self.world_threads,
             ..RunSpec::new(scenario, seed)
+        };
+        if spec.scenario.lua.is_some() {
+            spec.agents.kind = AgentKind::Builtin(ControllerKind::Lua);
         }
+        spec
     }
+}
+
+/// `path` as an absolute path to an existing file: agents started elsewhere find it too.
+fn absolute(path: &Path) -> Result<PathBuf, String> {
+    let meta = std::fs::metadata(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    if !meta.is_file() {
+        return Err(format!("{}: not a file", path.display()));
+    }
+    std::fs::canonicalize(path).map_err(|e| format!("{}: cannot resolve it: {e}", path.display()))
 }

@@ -17,6 +17,9 @@ pub enum ControllerKind {
     Chain,
     /// Answers every frame with stopped wheels and a silent message: the IPC floor.
     Null,
+    /// An ARGoS Lua controller script, one Lua state per robot; the script and what ARGoS
+    /// gives it come from the scenario's `[lua]` table (`robot-agent --lua-script ...`).
+    Lua,
 }
 
 /// Linux scheduling class of an agent process (`robot-agent --scheduling`).

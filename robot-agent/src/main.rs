@@ -2,12 +2,15 @@
 //! run's world, then answers one sensor frame per tick with a command (see
 //! `robot_agent::agent`). A user's agent is the same few lines with its own controller.
 
+use std::collections::BTreeMap;
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::Parser;
+use clap::{Args, Parser};
 use protocol::agent::ControllerKind;
 use robot_agent::agent::{self, AgentArgs};
-use robot_agent::{ChainController, NullController};
+use robot_agent::lua::{LuaConfig, LuaRobot};
+use robot_agent::{ChainController, ControllerError, NullController};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -15,18 +18,86 @@ use robot_agent::{ChainController, NullController};
     version,
     about = "One robot's controller, as its own process"
 )]
-struct Args {
+struct Cli {
     #[command(flatten)]
     agent: AgentArgs,
-    /// What answers the frames: `null` does nothing (the IPC floor of `launch bench`).
+    /// What answers the frames: `null` does nothing (the IPC floor of `launch bench`), `lua`
+    /// runs the script `--lua-script` names.
     #[arg(long, value_enum, default_value_t = ControllerKind::Chain)]
     controller: ControllerKind,
+    #[command(flatten)]
+    lua: LuaArgs,
+}
+
+/// The script of `--controller lua` and what ARGoS gives it; the launcher passes the values
+/// of the scenario's `[lua]` table.
+#[derive(Args, Debug)]
+struct LuaArgs {
+    /// The controller script.
+    #[arg(long, value_name = "PATH")]
+    lua_script: Option<PathBuf>,
+    /// The folder `dofile` and `require` resolve relative paths against (the script's folder
+    /// by default).
+    #[arg(long, value_name = "DIR")]
+    lua_work_dir: Option<PathBuf>,
+    /// `robot.id` is this prefix followed by the robot's number.
+    #[arg(long, value_name = "PREFIX", default_value = robot_agent::lua::DEFAULT_ID_PREFIX)]
+    lua_id_prefix: String,
+    /// One of `robot.params` (repeatable).
+    #[arg(long = "lua-param", value_name = "KEY=VALUE", value_parser = param)]
+    lua_params: Vec<(String, String)>,
+    /// Ticks per simulated second, for the script's `os.clock` and `os.time`.
+    #[arg(long, value_name = "HZ", default_value_t = 10.0)]
+    lua_tick_rate: f64,
+    /// Capture the script's state after every step, for a run that restarts agents (the
+    /// world resumes a new agent from it); without it no snapshot is taken.
+    #[arg(long)]
+    lua_snapshots: bool,
+}
+
+fn param(text: &str) -> Result<(String, String), String> {
+    text.split_once('=')
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .ok_or_else(|| format!("{text:?}: expected KEY=VALUE"))
+}
+
+impl LuaArgs {
+    /// The run's configuration, robot and seed left to the build.
+    fn template(&self) -> Result<LuaConfig, ControllerError> {
+        let script = self.lua_script.as_ref().ok_or_else(|| {
+            ControllerError::Setup("--controller lua needs --lua-script PATH".into())
+        })?;
+        let mut cfg = LuaConfig::new(script, 0, 0);
+        if let Some(dir) = &self.lua_work_dir {
+            cfg.work_dir = dir.clone();
+        }
+        cfg.id_prefix = self.lua_id_prefix.clone();
+        cfg.params = self.lua_params.iter().cloned().collect::<BTreeMap<_, _>>();
+        if !(self.lua_tick_rate.is_finite() && self.lua_tick_rate > 0.0) {
+            return Err(ControllerError::Setup(format!(
+                "--lua-tick-rate {}: must be a positive number",
+                self.lua_tick_rate
+            )));
+        }
+        cfg.tick_rate = self.lua_tick_rate;
+        Ok(cfg)
+    }
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
-    agent::run_with(&args.agent, |setup, resume| match args.controller {
+    let cli = Cli::parse();
+    agent::run_with(&cli.agent, |setup, resume| match cli.controller {
         ControllerKind::Chain => agent::boxed::<ChainController>(setup, resume),
         ControllerKind::Null => agent::boxed::<NullController>(setup, resume),
+        ControllerKind::Lua => {
+            let template = cli.lua.template()?;
+            let robot = LuaRobot::build(
+                &template,
+                setup,
+                resume.map(|r| r.snapshot),
+                cli.lua.lua_snapshots,
+            )?;
+            Ok(Box::new(robot))
+        }
     })
 }

@@ -14,11 +14,12 @@
 //! which turns it into an orderly stop of the world (SIGTERM: it still reports).
 
 use std::error::Error;
-use std::io::{BufReader, Write};
+use std::io::{BufRead, BufReader, Write};
 use std::os::unix::process::CommandExt;
-use std::process::{Child, ChildStdout, Command, ExitStatus, Stdio};
+use std::process::{Child, ChildStderr, ChildStdout, Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use nix::sys::signal::{Signal, kill};
@@ -31,13 +32,17 @@ use world::run::session::RunResult;
 use world::run::{AgentKind, RunSpec};
 use world::server::WorldEvent;
 
-use super::Outcome;
+use super::{Detail, Outcome};
 use crate::binaries::Binaries;
 
 /// How long the world may take to create the run's services.
 const READY_TIMEOUT: Duration = Duration::from_secs(60);
 /// Agents get this long to leave once the world is gone, then they are killed.
 const AGENT_GRACE: Duration = Duration::from_millis(1500);
+/// The most of an agent's error message kept for the fault log (a deep Lua traceback).
+const MAX_DETAIL_BYTES: usize = 16 << 10;
+/// What the agent runner prints before its error (`robot-agent 3: error: ...`).
+const ERROR_MARK: &str = ": error: ";
 
 /// One distributed run of `spec` under run id `run_id` (a fresh one when `None`), with the
 /// world's progress on stderr when `progress`. `stop` (set by a signal handler) stops it in
@@ -56,7 +61,9 @@ pub fn run(
     for id in 1..=spec.robots() {
         procs.start_agent(id)?;
     }
-    let result = procs.supervise(stop)?;
+    let mut result = procs.supervise(stop)?;
+    let details = procs.agent_errors();
+    super::attach_details(&mut result, details);
     Ok(Outcome {
         result,
         latency: procs.latency.take().map(|l| *l),
@@ -110,7 +117,38 @@ struct Procs {
     world: Option<Child>,
     events: Option<Receiver<Event>>,
     agents: Vec<(u32, Child)>,
+    /// Every agent's standard error, passed on line by line; each reader ends with the
+    /// agent's error message, if it printed one.
+    stderr: Vec<(u32, JoinHandle<Option<String>>)>,
     latency: Option<Box<LatencySummary>>,
+}
+
+/// Passes an agent's standard error on to the launcher's, and keeps what follows the agent
+/// runner's error mark (the error and, for a Lua script, its traceback).
+fn read_stderr(stderr: ChildStderr) -> Option<String> {
+    let mut error: Option<String> = None;
+    for line in BufReader::new(stderr).lines() {
+        let Ok(line) = line else { break };
+        eprintln!("{line}");
+        match (&mut error, line.find(ERROR_MARK)) {
+            (None, Some(at)) => error = Some(line[at + ERROR_MARK.len()..].to_string()),
+            (Some(e), _) if e.len() < MAX_DETAIL_BYTES => {
+                e.push('\n');
+                e.push_str(&line);
+            }
+            _ => {}
+        }
+    }
+    error.map(|mut e| {
+        if e.len() > MAX_DETAIL_BYTES {
+            let mut cut = MAX_DETAIL_BYTES;
+            while !e.is_char_boundary(cut) {
+                cut -= 1;
+            }
+            e.truncate(cut);
+        }
+        e
+    })
 }
 
 impl Procs {
@@ -123,8 +161,21 @@ impl Procs {
             world: None,
             events: None,
             agents: Vec::new(),
+            stderr: Vec::new(),
             latency: None,
         }
+    }
+
+    /// What the agents that printed an error said, once every agent has ended.
+    fn agent_errors(&mut self) -> Vec<Detail> {
+        self.finish_agents();
+        self.stderr
+            .drain(..)
+            .filter_map(|(robot, reader)| {
+                let text = reader.join().ok().flatten()?;
+                Some(Detail { robot, text })
+            })
+            .collect()
     }
 
     fn start_world(&mut self, spec: &str) -> Result<(), String> {
@@ -195,6 +246,18 @@ impl Procs {
         if let Some(kind) = agents.misbehave.get(&robot) {
             cmd.args(["--misbehave", &flag_value(kind)]);
         }
+        if let Some(lua) = super::lua_template(&self.spec) {
+            cmd.arg("--lua-script").arg(&lua.script);
+            cmd.arg("--lua-work-dir").arg(&lua.work_dir);
+            cmd.args(["--lua-id-prefix", &lua.id_prefix]);
+            for (k, v) in &lua.params {
+                cmd.arg(format!("--lua-param={k}={v}"));
+            }
+            cmd.arg(format!("--lua-tick-rate={}", lua.tick_rate));
+            if self.spec.faults.respawn {
+                cmd.arg("--lua-snapshots");
+            }
+        }
         if let AgentKind::Program { args, .. } = &agents.kind {
             cmd.args(args);
         }
@@ -204,14 +267,23 @@ impl Procs {
         )
         .stdin(Stdio::null())
         .stdout(Stdio::null())
+        .stderr(Stdio::piped())
         .process_group(0);
-        let child = cmd.spawn().map_err(|e| {
+        let mut child = cmd.spawn().map_err(|e| {
             format!(
                 "cannot start the agent of robot {robot} ({}): {e}",
                 program.display()
             )
         })?;
+        let stderr = child.stderr.take();
         self.agents.push((robot, child));
+        if let Some(stderr) = stderr {
+            let reader = std::thread::Builder::new()
+                .name(format!("agent-{robot}-stderr"))
+                .spawn(move || read_stderr(stderr))
+                .map_err(|e| format!("cannot read the stderr of robot {robot}'s agent: {e}"))?;
+            self.stderr.push((robot, reader));
+        }
         Ok(())
     }
 

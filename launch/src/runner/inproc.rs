@@ -7,6 +7,7 @@ use std::sync::atomic::AtomicBool;
 
 use protocol::agent::{ControllerKind, flag_value};
 use protocol::{Command, ControllerParams, SensorFrame};
+use robot_agent::lua::LuaSwarm;
 use world::World;
 use world::run::faults::{FaultAction, FaultInjector, FaultSchedule};
 use world::run::latency::TimedTransport;
@@ -16,8 +17,16 @@ use world::run::session::{
 use world::run::trace::run_session;
 use world::run::{AgentKind, RunSpec};
 
-use super::Outcome;
+use super::{Detail, Outcome};
 use crate::inproc::InprocTransport;
+
+/// What answers the frames in process.
+pub enum Controllers {
+    /// The chain controller, every robot in turn.
+    Chain(InprocTransport),
+    /// A Lua script, every robot's state on the worker threads that own them.
+    Lua(LuaSwarm),
+}
 
 /// The in-process transport with a fault schedule: what a distributed run with the same
 /// schedule must equal.
@@ -27,18 +36,23 @@ use crate::inproc::InprocTransport;
 ///   distributed run) and the robot carries on;
 /// - a hang fails the robot as unresponsive at its tick when its predicted outcome says so
 ///   ([`world::run::faults::Hang::fails`]), and changes nothing otherwise;
-/// - `--kill-world` ends the run with an error at its tick.
+/// - `--kill-world` ends the run with an error at its tick;
+/// - a controller that fails (a Lua script's error, its instruction budget, a snapshot it
+///   cannot take, a respawn it cannot restore) fails its robot at that tick as a dead agent
+///   (`died`), with the controller's words as the fault's detail, as a distributed run's
+///   agent would print them.
 pub struct FaultyInproc {
-    inner: InprocTransport,
+    inner: Controllers,
     injector: FaultInjector,
     params: ControllerParams,
     notes: Vec<FaultRecord>,
+    details: Vec<Detail>,
     world_killed: Option<u64>,
 }
 
 impl FaultyInproc {
     pub fn new(
-        inner: InprocTransport,
+        inner: Controllers,
         schedule: FaultSchedule,
         seed: u64,
         robots: u32,
@@ -49,14 +63,32 @@ impl FaultyInproc {
             injector: FaultInjector::new(schedule, seed, robots),
             params: *params,
             notes: Vec::new(),
+            details: Vec::new(),
             world_killed: None,
+        }
+    }
+
+    /// What the controllers said as their robots failed.
+    pub fn take_details(&mut self) -> Vec<Detail> {
+        std::mem::take(&mut self.details)
+    }
+
+    fn died(&mut self, robot: u32, error: impl ToString) -> RobotLoss {
+        self.details.push(Detail {
+            robot,
+            text: error.to_string(),
+        });
+        RobotLoss {
+            robot,
+            cause: LossCause::Died,
+            detection_ms: None,
         }
     }
 }
 
 impl Transport for FaultyInproc {
     fn name(&self) -> &'static str {
-        self.inner.name()
+        "inproc"
     }
 
     fn before_exchange(&mut self, tick: u64) -> Vec<RobotLoss> {
@@ -78,13 +110,26 @@ impl Transport for FaultyInproc {
                     respawn: true,
                     ..
                 } => {
-                    self.inner.respawn(robot, &self.params);
-                    self.notes.push(FaultRecord {
-                        tick,
-                        robot,
-                        kind: LossCause::Respawned,
-                        detection_ms: None,
-                    });
+                    let restored = match &mut self.inner {
+                        Controllers::Chain(c) => {
+                            c.respawn(robot, &self.params);
+                            Ok(())
+                        }
+                        Controllers::Lua(swarm) => swarm.respawn(robot),
+                    };
+                    match restored {
+                        Ok(()) => self.notes.push(FaultRecord {
+                            tick,
+                            robot,
+                            kind: LossCause::Respawned,
+                            detection_ms: None,
+                            detail: None,
+                        }),
+                        Err(e) => {
+                            let loss = self.died(robot, e);
+                            losses.push(loss);
+                        }
+                    }
                 }
                 FaultAction::Stop {
                     robot, fails: true, ..
@@ -111,7 +156,18 @@ impl Transport for FaultyInproc {
                 "the world was killed at tick {t} (--kill-world)"
             )));
         }
-        self.inner.exchange(tick, frames, live, commands)
+        match &mut self.inner {
+            Controllers::Chain(c) => c.exchange(tick, frames, live, commands),
+            Controllers::Lua(swarm) => {
+                let failed = swarm
+                    .step(tick, frames, live, commands)
+                    .map_err(TransportError::Failed)?;
+                Ok(failed
+                    .into_iter()
+                    .map(|(robot, e)| self.died(robot, e))
+                    .collect())
+            }
+        }
     }
 
     fn fault_notes(&mut self) -> Vec<FaultRecord> {
@@ -123,7 +179,7 @@ impl Transport for FaultyInproc {
 /// ([`TimedTransport`]).
 pub fn run(spec: &RunSpec, stop: &AtomicBool) -> Result<Outcome, Box<dyn std::error::Error>> {
     match &spec.agents.kind {
-        AgentKind::Builtin(ControllerKind::Chain) => {}
+        AgentKind::Builtin(ControllerKind::Chain | ControllerKind::Lua) => {}
         AgentKind::Builtin(other) => {
             return Err(format!(
                 "the {} controller runs in agent processes only: use --transport shm",
@@ -147,7 +203,19 @@ pub fn run(spec: &RunSpec, stop: &AtomicBool) -> Result<Outcome, Box<dyn std::er
     let mut world = World::new(scenario, spec.seed)?;
     world.set_threads(spec.world_threads)?;
     let robots = world.robot_count() as u32;
-    let inner = InprocTransport::new(robots, &scenario.controller, spec.seed);
+    let inner = match super::lua_template(spec) {
+        Some(template) => Controllers::Lua(LuaSwarm::new(
+            &template.for_robot(0, spec.seed),
+            robots,
+            lua_threads(),
+            spec.faults.respawn,
+        )),
+        None => Controllers::Chain(InprocTransport::new(
+            robots,
+            &scenario.controller,
+            spec.seed,
+        )),
+    };
     let faulty = FaultyInproc::new(
         inner,
         spec.faults.clone(),
@@ -159,7 +227,7 @@ pub fn run(spec: &RunSpec, stop: &AtomicBool) -> Result<Outcome, Box<dyn std::er
     let trace = spec.trace.as_ref();
     if spec.latency {
         let mut timed = TimedTransport::new(faulty, robots as usize);
-        let result = run_session(
+        let mut result = run_session(
             trace,
             &mut world,
             &mut timed,
@@ -168,10 +236,12 @@ pub fn run(spec: &RunSpec, stop: &AtomicBool) -> Result<Outcome, Box<dyn std::er
             stop,
         )?;
         let latency = Some(timed.recorder().summary());
+        let (mut faulty, _) = timed.into_parts();
+        super::attach_details(&mut result, faulty.take_details());
         Ok(Outcome { result, latency })
     } else {
         let mut faulty = faulty;
-        let result = run_session(
+        let mut result = run_session(
             trace,
             &mut world,
             &mut faulty,
@@ -179,11 +249,17 @@ pub fn run(spec: &RunSpec, stop: &AtomicBool) -> Result<Outcome, Box<dyn std::er
             &mut Unobserved,
             stop,
         )?;
+        super::attach_details(&mut result, faulty.take_details());
         Ok(Outcome {
             result,
             latency: None,
         })
     }
+}
+
+/// Worker threads for a swarm of Lua states: one per core (the world waits while they step).
+fn lua_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
 #[cfg(test)]
@@ -195,7 +271,7 @@ mod tests {
         let params = ControllerParams::default();
         let schedule = FaultSchedule::parse(&specs, robots).unwrap();
         FaultyInproc::new(
-            InprocTransport::new(robots, &params, 5),
+            Controllers::Chain(InprocTransport::new(robots, &params, 5)),
             schedule,
             5,
             robots,

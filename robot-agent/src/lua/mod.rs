@@ -79,8 +79,10 @@
 
 mod random;
 mod robot;
+mod robot_controller;
 mod sandbox;
 pub mod snapshot;
+pub mod swarm;
 
 #[cfg(test)]
 mod tests;
@@ -92,7 +94,9 @@ use mlua::{HookTriggers, Lua, LuaOptions, StdLib, Value, VmState};
 use protocol::{Command, SensorFrame};
 
 pub use robot::{Actuators, FOOTBOT_LEDS, Rgb, ScannerDrive, ScannerSetting};
+pub use robot_controller::LuaRobot;
 pub use snapshot::{LUA_SNAPSHOT_FORMAT, LUA_SNAPSHOT_MAX_BYTES};
+pub use swarm::LuaSwarm;
 
 /// `robot.random` of robot i draws from ChaCha8 stream `LUA_RANDOM_STREAM_BASE + i` of the run
 /// seed: clear of the Rust controller's streams (`CONTROLLER_STREAM_BASE` = 2^32) and of small
@@ -147,6 +151,16 @@ impl LuaConfig {
             params: BTreeMap::new(),
             seed,
             tick_rate: 10.0,
+        }
+    }
+
+    /// This configuration for robot `robot` of a run seeded with `seed`: what a runner makes
+    /// of one template per run.
+    pub fn for_robot(&self, robot: u32, seed: u64) -> LuaConfig {
+        LuaConfig {
+            robot_id: robot,
+            seed,
+            ..self.clone()
         }
     }
 

@@ -555,3 +555,54 @@ fn state_a_snapshot_cannot_hold_is_named() {
         assert_eq!((p.as_str(), w.as_str()), (path, kind), "{err}");
     }
 }
+
+/// The swarm's commands are each robot's own controller's, stepped by hand, whatever the
+/// number of worker threads; a respawn from the snapshot changes nothing.
+#[test]
+fn a_swarm_steps_as_its_robots_do_whatever_its_threads() {
+    let (robots, seed) = (5u32, 8u64);
+    let template = config("stateful.lua", 0, seed);
+    let mut by_hand: Vec<LuaController> = (1..=robots)
+        .map(|id| LuaController::new(&template.for_robot(id, seed)).unwrap())
+        .collect();
+    let mut swarms = [
+        LuaSwarm::new(&template, robots, 1, true),
+        LuaSwarm::new(&template, robots, 3, true),
+    ];
+    let live = vec![true; robots as usize];
+    let mut want: Vec<Command> = (1..=robots).map(Command::idle).collect();
+    let mut got = vec![want.clone(), want.clone()];
+    for tick in 1..=40u64 {
+        let frames: Vec<SensorFrame> = (1..=robots).map(|id| frame(tick, id)).collect();
+        for (c, (f, out)) in by_hand.iter_mut().zip(frames.iter().zip(&mut want)) {
+            c.step(f, out).unwrap();
+        }
+        for (s, out) in swarms.iter_mut().zip(&mut got) {
+            if tick == 20 {
+                s.respawn(2).unwrap();
+            }
+            assert!(s.step(tick, &frames, &live, out).unwrap().is_empty());
+            assert_eq!(*out, want, "tick {tick}");
+        }
+    }
+}
+
+/// A robot whose script fails is reported once, at its tick, with its error; the others go
+/// on.
+#[test]
+fn a_swarm_reports_a_failed_robot_once() {
+    let robots = 3u32;
+    let mut swarm = LuaSwarm::new(&config("runtime_error.lua", 0, 1), robots, 2, false);
+    let mut commands: Vec<Command> = (1..=robots).map(Command::idle).collect();
+    let mut live = vec![true; robots as usize];
+    live[1] = false;
+    let mut failed = Vec::new();
+    for tick in 1..=5u64 {
+        let frames: Vec<SensorFrame> = (1..=robots).map(|id| frame(tick, id)).collect();
+        for (robot, e) in swarm.step(tick, &frames, &live, &mut commands).unwrap() {
+            assert!(e.to_string().contains("stack traceback"), "{e}");
+            failed.push((tick, robot));
+        }
+    }
+    assert_eq!(failed, vec![(3, 1), (3, 3)]);
+}

@@ -133,6 +133,10 @@ pub struct FaultRecord {
     pub robot: u32,
     pub kind: LossCause,
     pub detection_ms: Option<f64>,
+    /// What the robot's controller said when it failed (a script's error and its traceback),
+    /// when it said anything: attached by the runner, which hears the controller.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub detail: Option<String>,
 }
 
 /// Everything a run reports. The key names are a public interface (scripts read the JSON):
@@ -281,6 +285,7 @@ fn record_losses(
             robot: loss.robot,
             kind: loss.cause,
             detection_ms: loss.detection_ms,
+            detail: None,
         });
     }
     Ok(())

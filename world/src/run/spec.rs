@@ -272,6 +272,7 @@ impl RunSpec {
                 format!("robot {id} does not exist (robots are 1..={robots})"),
             ));
         }
+        self.check_lua()?;
         if self.lockstep.bare {
             if !self.faults.is_empty() {
                 return Err(field(
@@ -287,6 +288,39 @@ impl RunSpec {
             }
         }
         Ok(())
+    }
+
+    /// A Lua controller and the scenario's `[lua]` table go together: the table says what the
+    /// `lua` agents run, and a scenario that names a script is never run by another
+    /// controller instead.
+    fn check_lua(&self) -> Result<(), SpecError> {
+        let lua_agents = self.agents.kind == AgentKind::Builtin(ControllerKind::Lua);
+        match (&self.scenario.lua, lua_agents) {
+            (Some(_), true) | (None, false) => Ok(()),
+            (None, true) => Err(field(
+                "agents.kind",
+                "the lua controller runs the scenario's [lua] script, and the scenario has no \
+                 [lua] table (launch run --lua SCRIPT sets one)",
+            )),
+            (Some(lua), false) => Err(field(
+                "agents.kind",
+                format!(
+                    "the scenario's [lua] table names the script {}, so the agents must be the \
+                     lua controller, not {}",
+                    lua.script,
+                    match &self.agents.kind {
+                        AgentKind::Builtin(k) => {
+                            format!(
+                                "the built-in {} controller",
+                                format!("{k:?}").to_lowercase()
+                            )
+                        }
+                        AgentKind::Program { path, .. } =>
+                            format!("--agent-bin {}", path.display()),
+                    }
+                ),
+            )),
+        }
     }
 
     /// Reads a spec (JSON) from `input`, at most [`MAX_SPEC_BYTES`], and checks it; `origin`
@@ -433,6 +467,10 @@ mod tests {
             (
                 r#"{"faults": {"chaos": 0.1}, "lockstep": {"bare": true}}"#,
                 "--bare",
+            ),
+            (
+                r#"{"agents": {"kind": {"builtin": "lua"}}}"#,
+                "field `agents.kind`: the lua controller runs the scenario's [lua] script",
             ),
         ] {
             let e = read(text).unwrap_err().to_string();

@@ -249,6 +249,7 @@ impl Transport for FaultyShm {
                                     robot,
                                     kind: LossCause::Respawned,
                                     detection_ms,
+                                    detail: None,
                                 });
                                 continue;
                             }

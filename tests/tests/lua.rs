@@ -1,0 +1,284 @@
+//! ARGoS Lua controllers end to end, with real processes: `launch run --lua` in process and
+//! with one agent process per robot, the answers to broken scripts, faults, and
+//! `launch run --argos`. The scripts are the tests' own (`tests/data/lua/`); the launcher
+//! runs from that folder, as ARGoS runs from the experiment's, so `dofile` finds their
+//! helpers. Each test uses its own run id and checks that nothing of its runs is left.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use chainsim_tests::{bin, leftover_files, leftover_processes, run_id, scratch_dir, text};
+use serde_json::Value;
+
+const ROBOTS: &str = "6";
+
+fn data(folder: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("data")
+        .join(folder)
+}
+
+fn launch(args: &[String]) -> Output {
+    Command::new(bin("launch"))
+        .args(args)
+        .current_dir(data("lua"))
+        .env("RUST_LOG", "warn")
+        .stdin(Stdio::null())
+        .output()
+        .expect("launch runs")
+}
+
+/// The arguments of a short run of `script` (in `tests/data/lua/`) on `transport`.
+fn args(transport: &str, run: &str, script: &str, ticks: u64, extra: &[&str]) -> Vec<String> {
+    let json = scratch_dir("lua").join(format!("{run}-{transport}.json"));
+    let mut a: Vec<String> = [
+        "run",
+        "--lua",
+        script,
+        "--transport",
+        transport,
+        "--robots",
+        ROBOTS,
+        "--until",
+        "never",
+    ]
+    .map(String::from)
+    .to_vec();
+    if !extra.contains(&"--seed") {
+        a.extend(["--seed".into(), "3".into()]);
+    }
+    a.extend(["--max-ticks".into(), ticks.to_string()]);
+    a.extend(["--json".into(), json.display().to_string()]);
+    if transport == "shm" {
+        a.extend(["--run-id".into(), run.into(), "--quiet".into()]);
+    }
+    a.extend(extra.iter().map(|s| s.to_string()));
+    a
+}
+
+/// One run that must succeed; its JSON result.
+fn run(transport: &str, run: &str, script: &str, ticks: u64, extra: &[&str]) -> Value {
+    let a = args(transport, run, script, ticks, extra);
+    let out = launch(&a);
+    assert!(out.status.success(), "launch {a:?} failed:\n{}", text(&out));
+    let json = a[a.iter().position(|x| x == "--json").unwrap() + 1].clone();
+    serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap()
+}
+
+fn assert_clean(run: &str) {
+    let until = Instant::now() + Duration::from_secs(3);
+    while Instant::now() < until && !leftover_processes(run).is_empty() {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert_eq!(
+        leftover_processes(run),
+        Vec::<String>::new(),
+        "processes left"
+    );
+    assert_eq!(leftover_files(run), Vec::<PathBuf>::new(), "files left");
+}
+
+fn digest(r: &Value) -> &str {
+    r["digest"].as_str().unwrap()
+}
+
+/// `(tick, robot, kind)` of every fault.
+fn faults(r: &Value) -> Vec<(u64, u64, String)> {
+    r["faults"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| {
+            (
+                f["tick"].as_u64().unwrap(),
+                f["robot"].as_u64().unwrap(),
+                f["kind"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect()
+}
+
+fn detail(r: &Value, robot: u64) -> String {
+    r["faults"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|f| f["robot"] == robot)
+        .and_then(|f| f["detail"].as_str())
+        .unwrap_or_else(|| panic!("no fault detail for robot {robot}: {r}"))
+        .to_string()
+}
+
+/// The script that touches the whole API runs the same in process (on worker threads) and
+/// with one agent per robot, bit for bit; another seed is another run.
+#[test]
+fn in_process_and_distributed_digests_agree() {
+    let id = run_id("luadigest");
+    let shm = run("shm", &id, "wander.lua", 300, &[]);
+    assert_clean(&id);
+    let inproc = run("inproc", &id, "wander.lua", 300, &[]);
+    assert_eq!(shm["ticks"], 300);
+    assert_eq!(shm["failed_robots"], 0, "{shm}");
+    assert_eq!(digest(&shm), digest(&inproc));
+    let other = run("inproc", &id, "wander.lua", 300, &["--seed", "4"]);
+    assert_ne!(digest(&other), digest(&inproc));
+}
+
+/// A script that does not parse is refused before anything starts, naming file and line.
+#[test]
+fn a_syntax_error_is_refused_before_the_run() {
+    let id = run_id("luasyntax");
+    let a = args("shm", &id, "syntax_error.lua", 50, &[]);
+    let out = launch(&a);
+    assert!(!out.status.success(), "accepted:\n{}", text(&out));
+    let all = text(&out);
+    assert!(all.contains("syntax_error.lua:5:"), "{all}");
+    assert!(all.contains("does not load"), "{all}");
+    assert_clean(&id);
+}
+
+/// A runtime error in `step` fails that robot at that tick, its traceback in the fault log,
+/// and the run goes on: the same in both transports.
+#[test]
+fn a_runtime_error_fails_one_robot_with_its_traceback() {
+    let id = run_id("luaerror");
+    let fail = [
+        "--set",
+        "lua.params.fail=error",
+        "--set",
+        "lua.params.victim=2",
+        "--set",
+        "lua.params.at=20",
+    ];
+    let shm = run("shm", &id, "wander.lua", 60, &fail);
+    assert_clean(&id);
+    let inproc = run("inproc", &id, "wander.lua", 60, &fail);
+    for r in [&shm, &inproc] {
+        assert_eq!(faults(r), vec![(20, 2, "died".to_string())], "{r}");
+        assert_eq!(r["ticks"], 60);
+        let d = detail(r, 2);
+        assert!(d.contains("tick 20"), "{d}");
+        assert!(d.contains("wander.lua:17:"), "{d}");
+        assert!(d.contains("stack traceback:"), "{d}");
+        assert!(d.contains("in function 'step'"), "{d}");
+    }
+    assert_eq!(detail(&shm, 2), detail(&inproc, 2));
+    assert_eq!(digest(&shm), digest(&inproc));
+}
+
+/// An endless loop is stopped by the instruction budget, in the agent as in process, and
+/// named as such.
+#[test]
+fn an_endless_loop_is_stopped_and_named() {
+    let id = run_id("lualoop");
+    let fail = [
+        "--set",
+        "lua.params.fail=loop",
+        "--set",
+        "lua.params.victim=4",
+        "--set",
+        "lua.params.at=10",
+    ];
+    let shm = run("shm", &id, "wander.lua", 30, &fail);
+    assert_clean(&id);
+    let inproc = run("inproc", &id, "wander.lua", 30, &fail);
+    for r in [&shm, &inproc] {
+        assert_eq!(faults(r), vec![(10, 4, "died".to_string())], "{r}");
+        let d = detail(r, 4);
+        assert!(d.contains("LUA_INSTRUCTION_BUDGET"), "{d}");
+        assert!(d.contains("tick 10"), "{d}");
+    }
+    assert_eq!(digest(&shm), digest(&inproc));
+}
+
+/// A killed Lua agent respawned from its snapshot continues exactly: the digest is the
+/// fault-free run's, in both transports.
+#[test]
+fn a_respawned_lua_agent_continues_exactly() {
+    let id = run_id("luarespawn");
+    let free = run("inproc", &id, "wander.lua", 200, &[]);
+    let kill = ["--kill", "3@80", "--kill", "5@81", "--respawn"];
+    let shm = run("shm", &id, "wander.lua", 200, &kill);
+    assert_clean(&id);
+    let inproc = run("inproc", &id, "wander.lua", 200, &kill);
+    for r in [&shm, &inproc] {
+        assert_eq!(
+            faults(r),
+            vec![
+                (80, 3, "respawned".to_string()),
+                (81, 5, "respawned".to_string())
+            ],
+            "{r}"
+        );
+        assert_eq!(r["failed_robots"], 0);
+        assert_eq!(digest(r), digest(&free));
+    }
+}
+
+/// Kills, hangs and chaos strike Lua agents as any agent, with the same outcome in both
+/// transports.
+#[test]
+fn kills_hangs_and_chaos_strike_lua_agents() {
+    let id = run_id("luafaults");
+    let faults_flags = [
+        "--kill",
+        "2@30",
+        "--hang",
+        "6@40:5",
+        "--deadline",
+        "0.5",
+        "--chaos",
+        "0.02",
+    ];
+    let shm = run("shm", &id, "wander.lua", 120, &faults_flags);
+    assert_clean(&id);
+    let inproc = run("inproc", &id, "wander.lua", 120, &faults_flags);
+    assert_eq!(faults(&shm), faults(&inproc));
+    let f = faults(&shm);
+    assert!(f.contains(&(30, 2, "killed".to_string())), "{f:?}");
+    assert!(f.contains(&(40, 6, "unresponsive".to_string())), "{f:?}");
+    assert_eq!(digest(&shm), digest(&inproc));
+}
+
+/// `launch run --argos` reads the experiment file (arena, boxes, robots, and the script it
+/// names, relative to its folder) and runs it with the study's loop-function parts.
+#[test]
+fn an_argos_experiment_file_runs() {
+    let id = run_id("luaargos");
+    let file = data("argos").join("study-arena.argos");
+    let mut results = Vec::new();
+    for transport in ["inproc", "shm"] {
+        let json = scratch_dir("lua").join(format!("{id}-argos-{transport}.json"));
+        let mut a: Vec<String> = [
+            "run",
+            "--argos",
+            file.to_str().unwrap(),
+            "--robots",
+            "4",
+            "--max-ticks",
+            "80",
+            "--until",
+            "never",
+            "--transport",
+            transport,
+            "--json",
+            json.to_str().unwrap(),
+        ]
+        .map(String::from)
+        .to_vec();
+        if transport == "shm" {
+            a.extend(["--run-id".into(), id.clone(), "--quiet".into()]);
+        }
+        let out = launch(&a);
+        assert!(out.status.success(), "launch {a:?} failed:\n{}", text(&out));
+        let r: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        assert_eq!(
+            (r["robots"].as_u64(), r["ticks"].as_u64()),
+            (Some(4), Some(80))
+        );
+        results.push(r);
+    }
+    assert_clean(&id);
+    assert_eq!(digest(&results[0]), digest(&results[1]));
+}
