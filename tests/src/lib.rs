@@ -16,36 +16,41 @@ fn profile_dir() -> PathBuf {
         .to_path_buf()
 }
 
+/// Runs `cargo build ARGS` with this test binary's profile and target folder, so that what it
+/// builds sits beside the binaries the tests use; the error is cargo's output.
+pub fn cargo_build(args: &[&str]) -> Result<(), String> {
+    let dir = profile_dir();
+    let target = dir.parent().expect("target dir");
+    let mut cmd = Command::new(env!("CARGO"));
+    cmd.arg("build")
+        .args(args)
+        .arg("--target-dir")
+        .arg(target)
+        .current_dir(env!("CARGO_MANIFEST_DIR"));
+    match dir.file_name().and_then(|s| s.to_str()) {
+        Some("debug") | None => {}
+        Some("release") => {
+            cmd.arg("--release");
+        }
+        Some(other) => {
+            cmd.args(["--profile", other]);
+        }
+    }
+    let out = cmd.output().map_err(|e| format!("cannot run cargo: {e}"))?;
+    if out.status.success() {
+        Ok(())
+    } else {
+        Err(String::from_utf8_lossy(&out.stderr).into_owned())
+    }
+}
+
 /// Path of one of the workspace's binaries (`launch`, `world`, `robot-agent`), built on first
 /// use with the same profile and target directory as the tests, so that `cargo test` alone
 /// is enough on a fresh checkout.
 pub fn bin(name: &str) -> PathBuf {
     static BUILT: OnceLock<Result<(), String>> = OnceLock::new();
     let dir = profile_dir();
-    let built = BUILT.get_or_init(|| {
-        let target = dir.parent().expect("target dir");
-        let mut cmd = Command::new(env!("CARGO"));
-        cmd.args(["build", "--bins", "--workspace"])
-            .arg("--target-dir")
-            .arg(target)
-            .current_dir(env!("CARGO_MANIFEST_DIR"));
-        match dir.file_name().and_then(|s| s.to_str()) {
-            Some("debug") => {}
-            Some("release") => {
-                cmd.arg("--release");
-            }
-            Some(other) => {
-                cmd.args(["--profile", other]);
-            }
-            None => {}
-        }
-        let out = cmd.output().map_err(|e| format!("cannot run cargo: {e}"))?;
-        if out.status.success() {
-            Ok(())
-        } else {
-            Err(String::from_utf8_lossy(&out.stderr).into_owned())
-        }
-    });
+    let built = BUILT.get_or_init(|| cargo_build(&["--bins", "--workspace"]));
     if let Err(e) = built {
         panic!("building the workspace binaries failed:\n{e}");
     }

@@ -9,7 +9,9 @@ use std::sync::OnceLock;
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
-use chainsim_tests::{bin, leftover_files, leftover_processes, run_id, scratch_dir, text};
+use chainsim_tests::{
+    bin, cargo_build, leftover_files, leftover_processes, run_id, scratch_dir, text,
+};
 use serde_json::Value;
 
 /// The example itself, compiled into this test too, for the in-process comparison.
@@ -28,28 +30,11 @@ fn example() -> PathBuf {
     static BUILT: OnceLock<Result<PathBuf, String>> = OnceLock::new();
     BUILT
         .get_or_init(|| {
-            let launch = bin("launch");
-            let profile_dir = launch.parent().expect("profile folder").to_path_buf();
-            let target = profile_dir.parent().expect("target folder");
-            let mut cmd = Command::new(env!("CARGO"));
-            cmd.args(["build", "--workspace", "--example", "random_walk"])
-                .arg("--target-dir")
-                .arg(target)
-                .current_dir(env!("CARGO_MANIFEST_DIR"));
-            match profile_dir.file_name().and_then(|s| s.to_str()) {
-                Some("debug") => {}
-                Some("release") => {
-                    cmd.arg("--release");
-                }
-                Some(other) => {
-                    cmd.args(["--profile", other]);
-                }
-                None => {}
-            }
-            let out = cmd.output().map_err(|e| format!("cannot run cargo: {e}"))?;
-            if !out.status.success() {
-                return Err(String::from_utf8_lossy(&out.stderr).into_owned());
-            }
+            cargo_build(&["--workspace", "--example", "random_walk"])?;
+            let profile_dir = bin("launch")
+                .parent()
+                .expect("profile folder")
+                .to_path_buf();
             Ok(profile_dir.join("examples").join("random_walk"))
         })
         .clone()
