@@ -30,7 +30,7 @@ impl AgentBinArgs {
         match (&self.agent_bin, self.agent_args.first()) {
             (Some(p), _) => Err(format!(
                 "--agent-bin {}: agent programs run only in distributed runs (--transport \
-                 shm); in process, only the chain controller runs (docs/controllers.md)",
+                 shm); in process, only the chain controller and Lua scripts run (docs/controllers.md)",
                 p.display()
             )),
             (None, Some(a)) => Err(format!(

@@ -190,7 +190,7 @@ pub fn run(spec: &RunSpec, stop: &AtomicBool) -> Result<Outcome, Box<dyn std::er
         AgentKind::Program { path, .. } => {
             return Err(format!(
                 "--agent-bin {}: agent programs run only in distributed runs (--transport shm); \
-                 in process, only the chain controller runs (docs/controllers.md)",
+                 in process, only the chain controller and Lua scripts run (docs/controllers.md)",
                 path.display()
             )
             .into());

@@ -29,9 +29,9 @@
 //!   `poisson(mean)` (an integer), with ARGoS's formulas on this engine's generator.
 //! - `robot.params`: the scenario's parameters, every value a string as ARGoS gives the XML
 //!   attributes of `<params>` (`script` included).
-//! - `log(...)` and `logerr(...)`: one line each, on the tracing target `lua` (`log` at debug,
-//!   `logerr` at info level, so that fifty robots do not flood a terminal;
-//!   `RUST_LOG=lua=debug` shows both). `print` is `log`.
+//! - `log(...)` and `logerr(...)`: one line each, on the tracing target `lua` at debug level
+//!   (`logerr`'s lines marked `err`), so that fifty robots logging every tick neither flood
+//!   a terminal nor cost a formatted line; `RUST_LOG=lua=debug` shows both. `print` is `log`.
 //!
 //! `init` runs once after the script has loaded, `step` every tick after the readings are
 //! written, `reset` and `destroy` when the runner calls [`LuaController::reset`] and

@@ -317,11 +317,16 @@ pub(super) fn log_line(args: &[Value]) -> mlua::Result<String> {
     Ok(line)
 }
 
+/// `log` and `logerr` (both on target `lua` at debug level, `logerr` marked `err`): the
+/// line is made only when it will be written, so a script that logs every tick costs nothing
+/// more unless `RUST_LOG=lua=debug` asks for it.
 fn install_log(lua: &Lua, g: &Table) -> mlua::Result<()> {
     let log = lua.create_function(|lua, args: Variadic<Value>| {
-        let c = clock(lua);
-        let line = log_line(&args)?;
-        tracing::debug!(target: "lua", robot = c.robot, tick = c.tick, "{line}");
+        if tracing::enabled!(target: "lua", tracing::Level::DEBUG) {
+            let c = clock(lua);
+            let line = log_line(&args)?;
+            tracing::debug!(target: "lua", robot = c.robot, tick = c.tick, "{line}");
+        }
         Ok(())
     })?;
     g.raw_set("print", log.clone())?;
@@ -329,9 +334,11 @@ fn install_log(lua: &Lua, g: &Table) -> mlua::Result<()> {
     g.raw_set(
         "logerr",
         lua.create_function(|lua, args: Variadic<Value>| {
-            let c = clock(lua);
-            let line = log_line(&args)?;
-            tracing::info!(target: "lua", robot = c.robot, tick = c.tick, "{line}");
+            if tracing::enabled!(target: "lua", tracing::Level::DEBUG) {
+                let c = clock(lua);
+                let line = log_line(&args)?;
+                tracing::debug!(target: "lua", robot = c.robot, tick = c.tick, err = true, "{line}");
+            }
             Ok(())
         })?,
     )?;
