@@ -38,15 +38,15 @@ fn args(transport: &str, run: &str, script: &str, ticks: u64, extra: &[&str]) ->
         script,
         "--transport",
         transport,
-        "--robots",
-        ROBOTS,
         "--until",
         "never",
     ]
     .map(String::from)
     .to_vec();
-    if !extra.contains(&"--seed") {
-        a.extend(["--seed".into(), "3".into()]);
+    for (flag, default) in [("--seed", "3"), ("--robots", ROBOTS)] {
+        if !extra.contains(&flag) {
+            a.extend([flag.into(), default.into()]);
+        }
     }
     a.extend(["--max-ticks".into(), ticks.to_string()]);
     a.extend(["--json".into(), json.display().to_string()]);
@@ -281,4 +281,33 @@ fn an_argos_experiment_file_runs() {
     }
     assert_clean(&id);
     assert_eq!(digest(&results[0]), digest(&results[1]));
+}
+
+/// State a snapshot cannot hold fails the robot at its first snapshot, naming it, and a kill
+/// scheduled for the dead robot strikes nobody: the same in both transports.
+#[test]
+fn state_a_snapshot_cannot_hold_is_named_at_the_first_snapshot() {
+    let id = run_id("luasnap");
+    let flags = [
+        "--set",
+        "lua.params.what=coroutine",
+        "--kill",
+        "2@20",
+        "--respawn",
+        "--robots",
+        "2",
+    ];
+    let shm = run("shm", &id, "unsupported.lua", 40, &flags);
+    assert_clean(&id);
+    let inproc = run("inproc", &id, "unsupported.lua", 40, &flags);
+    for r in [&shm, &inproc] {
+        assert_eq!(
+            faults(r),
+            vec![(1, 1, "died".to_string()), (1, 2, "died".to_string())],
+            "{r}"
+        );
+        let d = detail(r, 2);
+        assert!(d.contains("jobs.worker holds a coroutine"), "{d}");
+    }
+    assert_eq!(digest(&shm), digest(&inproc));
 }

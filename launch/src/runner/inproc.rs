@@ -73,7 +73,10 @@ impl FaultyInproc {
         std::mem::take(&mut self.details)
     }
 
+    /// A robot lost to its controller: no more faults strike it (the chaos draw depends on
+    /// who is live, as in a distributed run, whose injector hears of every loss).
     fn died(&mut self, robot: u32, error: impl ToString) -> RobotLoss {
+        self.injector.note_lost(robot);
         self.details.push(Detail {
             robot,
             text: error.to_string(),
