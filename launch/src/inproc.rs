@@ -1,13 +1,13 @@
 //! The in-process transport of `launch run --transport inproc` and `launch batch`: the chain
-//! controller for every robot, in this process, through the one in-process runner
+//! controller the scenario asks for ([`ChainFormation`]) for every robot, in this process, through the one in-process runner
 //! ([`robot_agent::inproc::InprocTransport`], which any controller can use). It is the oracle
 //! that a distributed run must equal bit for bit.
 
 use protocol::{Command, ControllerParams, SensorFrame};
-use robot_agent::ChainController;
+use robot_agent::ChainFormation;
 use world::run::session::{RobotLoss, Transport, TransportError};
 
-type Inner = robot_agent::inproc::InprocTransport<ChainController>;
+type Inner = robot_agent::inproc::InprocTransport<ChainFormation>;
 
 pub struct InprocTransport {
     inner: Inner,

@@ -532,7 +532,7 @@ fn read_params(raw: &[u8]) -> Result<ControllerParams, String> {
             "flag_relay_fixed",
             offset_of!(ControllerVariant, flag_relay_fixed),
         ),
-        ("_reserved", offset_of!(ControllerVariant, _reserved)),
+        ("lean", offset_of!(ControllerVariant, lean)),
     ];
     for (name, off) in bools {
         let b = raw[variant + off];

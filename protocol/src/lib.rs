@@ -25,7 +25,7 @@ pub use frame::{
     FrameTiming, GROUND_SENSORS, PROXIMITY_SENSORS, ProximityReading, RAB_CAPACITY,
     RAB_PAYLOAD_BYTES, RabReading, SCANNER_CAPACITY, ScanReading, SensorFrame,
 };
-pub use params::{ControllerParams, ControllerVariant};
+pub use params::{ControllerParams, ControllerVariant, LEAN_MAX_HOP, LeanParams};
 
 /// Bumped whenever a wire type changes layout or meaning; checked when an agent joins.
 ///
@@ -36,7 +36,8 @@ pub use params::{ControllerParams, ControllerVariant};
 ///    commitment and secret.
 /// 5: snapshots of any size up to `SNAPSHOT_BYTES` live in each robot's snapshot area of the
 ///    control block; a command carries only a reference to its tick's snapshot.
-pub const PROTOCOL_VERSION: u32 = 5;
+/// 6: the controller parameters carry the lean controller's (`LeanParams`, `variant.lean`).
+pub const PROTOCOL_VERSION: u32 = 6;
 
 /// CLOCK_MONOTONIC in nanoseconds, the clock of the timing fields in frames and commands: one
 /// clock for every process on the host, so that their timestamps compare across processes.

@@ -22,8 +22,9 @@ pub struct ControllerVariant {
     /// Relay the spot flag only when it is really set (the reference tests the byte as a Lua
     /// truth value, and 0 is true in Lua).
     pub flag_relay_fixed: bool,
-    #[serde(skip)]
-    pub _reserved: bool,
+    /// Run the lean chain controller (robot-agent's `lean` module, tuned by
+    /// [`LeanParams`]) instead of the study's; the three switches above do not apply to it.
+    pub lean: bool,
 }
 
 impl ControllerVariant {
@@ -31,15 +32,80 @@ impl ControllerVariant {
         steer_on_edges: false,
         short_range_fixed: false,
         flag_relay_fixed: false,
-        _reserved: false,
+        lean: false,
     };
     /// The report's own wording, everywhere it differs from the reference code.
     pub const REPORT: ControllerVariant = ControllerVariant {
         steer_on_edges: true,
         short_range_fixed: true,
         flag_relay_fixed: true,
-        _reserved: false,
+        lean: false,
     };
+    /// The lean chain controller.
+    pub const LEAN: ControllerVariant = ControllerVariant {
+        lean: true,
+        ..ControllerVariant::REFERENCE
+    };
+}
+
+/// The highest hop count the lean controller's message can carry; one more means "cut off".
+pub const LEAN_MAX_HOP: u8 = 254;
+
+/// The lean chain controller's own parameters (`[controller.lean]`); it shares the wheel
+/// law, the obstacle and scanner terms and `d_chain` with the study's controller, which
+/// ignores these.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(feature = "ipc", type_name("chainsim::LeanParams"))]
+pub struct LeanParams {
+    /// Per-tick probability that an explorer at the edge of the chain network joins it,
+    /// before the crowding factor.
+    pub join_probability: f64,
+    /// Weight of the crowding factor: the join probability is multiplied by
+    /// `1 - crowding * nodes / (messages + 1)`. 0 turns the rule off.
+    pub crowding: f64,
+    /// How much an explorer heads away from the robots it hears (dispersal), from 0 (straight
+    /// on, as the study's explorers) to 1.
+    pub outward_bias: f64,
+    /// Robot i leaves the nest at step `release_interval * i`.
+    pub release_interval: u32,
+    /// Ticks an explorer walks after leaving the nest or a chain before it may join one.
+    pub explore_ticks: u32,
+    /// Ticks a chain tail that leads to no target waits before it leaves the chain.
+    pub prune_ticks: u32,
+    /// Hop count at which a beacon takes itself for cut off from the nest keeper (a cut-off
+    /// part of a chain counts its hops up to here, then says so).
+    pub lost_hop: u32,
+    /// The robot that waits in the nest as the keeper's reserve (0: none).
+    pub reserve_robot: u32,
+    /// Ticks the reserve goes without hearing the keeper before it takes over.
+    pub keeper_patience: u32,
+    /// 1: robots in the nest head for the keeper, or for the robot in the nest fewest hops
+    /// from it; 0: they walk as explorers do.
+    pub nest_guidance: u32,
+    /// 1: a beacon that is cut off from the keeper and withdrawable leaves at once instead of
+    /// waiting `prune_ticks`; 0: it waits like any other tail.
+    pub lost_leave: u32,
+}
+
+impl Default for LeanParams {
+    fn default() -> Self {
+        LeanParams {
+            join_probability: 0.05,
+            crowding: 1.0,
+            outward_bias: 1.0,
+            release_interval: 10,
+            explore_ticks: 50,
+            prune_ticks: 300,
+            lost_hop: 40,
+            reserve_robot: 2,
+            keeper_patience: 50,
+            nest_guidance: 1,
+            lost_leave: 0,
+        }
+    }
 }
 
 /// The chain-formation controller's parameters (SPEC section 4). Distances in cm, as the
@@ -79,6 +145,7 @@ pub struct ControllerParams {
     /// since "no beacon heard" reads as this range + 1.
     #[serde(skip)]
     pub rab_range: f64,
+    pub lean: LeanParams,
     pub variant: ControllerVariant,
 }
 
@@ -99,6 +166,7 @@ impl Default for ControllerParams {
             half_turn_ticks: 20,
             _reserved: 0,
             rab_range: 150.0,
+            lean: LeanParams::default(),
             variant: ControllerVariant::REFERENCE,
         }
     }

@@ -3,8 +3,9 @@
 //! As in ARGoS's controller interface, a controller sees one tick's sensor readings
 //! ([`protocol::SensorFrame`]) and writes one tick's actuator settings
 //! ([`protocol::Command`]); it never sees the world. Every controller implements
-//! [`Controller`]; this crate has two, the study's chain-formation controller
-//! ([`ChainController`], SPEC section 4) and [`NullController`].
+//! [`Controller`]; this crate has three, the study's chain-formation controller
+//! ([`ChainController`], SPEC section 4), the lean chain controller ([`LeanController`]) and
+//! [`NullController`]; [`ChainFormation`] is whichever of the first two a scenario asks for.
 //!
 //! A controller runs in one of two ways, with the same results bit for bit:
 //! - [`agent::run`] (feature `agent`, on by default): a robot's own process, joined to a
@@ -16,6 +17,8 @@
 
 mod api;
 pub mod chain;
+mod chain_formation;
+pub mod lean;
 pub mod lua;
 
 #[cfg(feature = "agent")]
@@ -28,3 +31,5 @@ pub use api::{
     SnapshotError,
 };
 pub use chain::{ChainController, Position, SNAPSHOT_FORMAT, SNAPSHOT_LEN, State};
+pub use chain_formation::ChainFormation;
+pub use lean::LeanController;

@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use clap::Parser;
 use protocol::agent::ControllerKind;
 use robot_agent::agent::{self, AgentArgs};
-use robot_agent::{ChainController, NullController};
+use robot_agent::{ChainFormation, NullController};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -26,7 +26,7 @@ struct Args {
 fn main() -> ExitCode {
     let args = Args::parse();
     agent::run_with(&args.agent, |setup, resume| match args.controller {
-        ControllerKind::Chain => agent::boxed::<ChainController>(setup, resume),
+        ControllerKind::Chain => agent::boxed::<ChainFormation>(setup, resume),
         ControllerKind::Null => agent::boxed::<NullController>(setup, resume),
     })
 }

@@ -51,6 +51,9 @@ pub enum Variant {
     /// The report's own wording: steering on edges, short-range scanner readings as such,
     /// the flag relayed only when set, and the scanner at 2 pi rad/s.
     Report,
+    /// The lean chain controller (robot-agent's `lean` module, tuned by `[controller.lean]`):
+    /// a nest keeper, joining at the chain's edge, unneeded tails withdrawn.
+    Lean,
 }
 
 impl Variant {
@@ -59,6 +62,7 @@ impl Variant {
         match self {
             Variant::Reference => "reference",
             Variant::Report => "report",
+            Variant::Lean => "lean",
         }
     }
 
@@ -72,6 +76,7 @@ impl Variant {
                 "controller.variant.flag_relay_fixed=true",
                 "scanner.mode=\"rad_per_s\"",
             ],
+            Variant::Lean => &["controller.variant.lean=true"],
         }
     }
 }

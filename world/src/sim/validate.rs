@@ -529,10 +529,45 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
         );
     }
     non_negative("controller.obstacle_gain", c.obstacle_gain)?;
+    check_lean(&c.lean)?;
     if let Some(lua) = &s.lua {
         check_lua(lua)?;
     }
     all_finite(s)
+}
+
+/// The lean controller's `[controller.lean]`: probabilities and weights in [0, 1], switches 0
+/// or 1, and a hop count that fits its one byte.
+fn check_lean(l: &protocol::LeanParams) -> Result<(), Problem> {
+    for (field, v, what) in [
+        ("join_probability", l.join_probability, "a probability"),
+        ("crowding", l.crowding, "a weight"),
+        ("outward_bias", l.outward_bias, "a weight"),
+    ] {
+        unit_interval(&format!("controller.lean.{field}"), v, what)?;
+    }
+    for (field, v) in [
+        ("nest_guidance", l.nest_guidance),
+        ("lost_leave", l.lost_leave),
+    ] {
+        if v > 1 {
+            return fail(
+                format!("controller.lean.{field}"),
+                format!("{v} is neither 0 (off) nor 1 (on)"),
+            );
+        }
+    }
+    let max_hop = u32::from(protocol::LEAN_MAX_HOP);
+    if !(2..=max_hop).contains(&l.lost_hop) {
+        return fail(
+            "controller.lean.lost_hop",
+            format!(
+                "{} is not in 2..={max_hop}: a hop count travels as one byte",
+                l.lost_hop
+            ),
+        );
+    }
+    Ok(())
 }
 
 /// The checks above name a specific problem for every number they look at; this catches a

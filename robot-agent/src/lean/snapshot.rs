@@ -1,0 +1,187 @@
+//! The lean controller's whole state as a fixed little-endian byte layout, so that a
+//! restarted agent continues bit for bit (`--respawn`). Its format number differs from the
+//! study controller's, so that neither restores from the other's snapshot.
+//!
+//! | offset | size | field |
+//! |---|---|---|
+//! | 0 | 4 | robot id |
+//! | 4 | 4 | layout version, [`LEAN_SNAPSHOT_FORMAT`] |
+//! | 8 | 1 | role code |
+//! | 9 | 1 | flags: bit 0 needed, bit 1 tail |
+//! | 10 | 1 | hop count |
+//! | 11 | 1 | parent id |
+//! | 12 | 4 | explorer countdown |
+//! | 16 | 4 | prune counter |
+//! | 20 | 4 | reserve's keeper silence (`u32::MAX`: never heard) |
+//! | 24 | 1 | target hop |
+//! | 25 | 7 | zero |
+//! | 32 | 8 | step counter |
+//! | 40 | 8 | left wheel (f64) |
+//! | 48 | 8 | right wheel (f64) |
+//! | 56 | 10 | last message |
+//! | 66 | 6 | zero |
+//! | 72 | 56 | random generator ([`crate::RngState`]) |
+
+use protocol::{ControllerParams, RAB_PAYLOAD_BYTES, SNAPSHOT_BYTES};
+
+use super::message::{ALL_FLAGS, Message};
+use super::{LeanController, Role};
+use crate::api::{RngState, SnapshotError};
+
+/// Layout version ("LN" and version 2); bump on any change to the table above.
+pub const LEAN_SNAPSHOT_FORMAT: u32 = 0x4c4e_0002;
+/// Bytes of a snapshot of this format.
+pub const LEAN_SNAPSHOT_LEN: usize = 128;
+
+const _: () = assert!(LEAN_SNAPSHOT_LEN <= SNAPSHOT_BYTES);
+
+const NEEDED: u8 = 1 << 0;
+const TAIL: u8 = 1 << 1;
+const RNG_AT: usize = 72;
+
+pub(super) fn encode(c: &LeanController) -> [u8; LEAN_SNAPSHOT_LEN] {
+    let mut b = [0u8; LEAN_SNAPSHOT_LEN];
+    b[0..4].copy_from_slice(&c.robot_id.to_le_bytes());
+    b[4..8].copy_from_slice(&LEAN_SNAPSHOT_FORMAT.to_le_bytes());
+    b[8] = c.role.code();
+    b[9] = (if c.needed { NEEDED } else { 0 }) | (if c.tail { TAIL } else { 0 });
+    b[10] = c.hop;
+    b[11] = c.parent;
+    b[12..16].copy_from_slice(&c.explore_left.to_le_bytes());
+    b[16..20].copy_from_slice(&c.prune_count.to_le_bytes());
+    b[20..24].copy_from_slice(&c.keeper_silence.to_le_bytes());
+    b[24] = c.target_hop;
+    b[32..40].copy_from_slice(&c.steps.to_le_bytes());
+    b[40..48].copy_from_slice(&c.wheels.0.to_le_bytes());
+    b[48..56].copy_from_slice(&c.wheels.1.to_le_bytes());
+    b[56..66].copy_from_slice(&c.message);
+    let mut rng = [0u8; RngState::LEN];
+    RngState::write(&c.rng, &mut rng);
+    b[RNG_AT..RNG_AT + RngState::LEN].copy_from_slice(&rng);
+    b
+}
+
+fn malformed(what: impl Into<String>) -> SnapshotError {
+    SnapshotError::Malformed(what.into())
+}
+
+fn array<const N: usize>(b: &[u8], at: usize) -> [u8; N] {
+    b[at..at + N].try_into().expect("length checked")
+}
+
+fn u32_at(b: &[u8], at: usize) -> u32 {
+    u32::from_le_bytes(array(b, at))
+}
+
+fn f64_at(b: &[u8], at: usize) -> f64 {
+    f64::from_le_bytes(array(b, at))
+}
+
+/// Checks every field against what a lean controller can be in; anything else is refused.
+pub(super) fn decode(
+    robot_id: u32,
+    params: &ControllerParams,
+    b: &[u8],
+) -> Result<LeanController, SnapshotError> {
+    if b.is_empty() {
+        return Err(SnapshotError::Empty);
+    }
+    if b.len() < 8 {
+        return Err(malformed(format!(
+            "length {} is not {LEAN_SNAPSHOT_LEN}",
+            b.len()
+        )));
+    }
+    let format = u32_at(b, 4);
+    if format != LEAN_SNAPSHOT_FORMAT {
+        return Err(SnapshotError::Format {
+            found: format,
+            expected: LEAN_SNAPSHOT_FORMAT,
+        });
+    }
+    if b.len() != LEAN_SNAPSHOT_LEN {
+        return Err(malformed(format!(
+            "length {} is not {LEAN_SNAPSHOT_LEN}",
+            b.len()
+        )));
+    }
+    let stored_id = u32_at(b, 0);
+    if stored_id != robot_id {
+        return Err(malformed(format!(
+            "written by robot {stored_id}, restored as robot {robot_id}"
+        )));
+    }
+    let role =
+        Role::from_code(b[8]).ok_or_else(|| malformed(format!("unknown role code {}", b[8])))?;
+    let flags = b[9];
+    if flags & !(NEEDED | TAIL) != 0 {
+        return Err(malformed(format!("unknown flag bits {flags:#04x}")));
+    }
+    if b[25..32].iter().chain(&b[66..72]).any(|&x| x != 0) {
+        return Err(malformed("nonzero padding"));
+    }
+    let (hop, parent) = (b[10], b[11]);
+    let counts = role.is_chain_robot() || matches!(role, Role::Nest | Role::Reserve);
+    if (!role.is_chain_robot() && (parent != 0 || flags != 0)) || (!counts && hop != 0) {
+        return Err(malformed(format!(
+            "a {role} with hop {hop}, parent {parent}, flags {flags:#04x}"
+        )));
+    }
+    let explore_left = u32_at(b, 12);
+    let most = params.lean.explore_ticks.max(super::KEEPER_STEP_OUT_TICKS);
+    if explore_left > most {
+        return Err(malformed(format!(
+            "explorer countdown {explore_left} above {most}"
+        )));
+    }
+    let prune_count = u32_at(b, 16);
+    if prune_count > params.lean.prune_ticks {
+        return Err(malformed(format!(
+            "prune counter {prune_count} above {}",
+            params.lean.prune_ticks
+        )));
+    }
+    let keeper_silence = u32_at(b, 20);
+    let steps = u64::from_le_bytes(array(b, 32));
+    let wheels = (f64_at(b, 40), f64_at(b, 48));
+    if !(wheels.0.is_finite() && wheels.1.is_finite()) {
+        return Err(malformed("wheel speeds are not finite"));
+    }
+    let message: [u8; RAB_PAYLOAD_BYTES] = array(b, 56);
+    check_message(&message, robot_id)?;
+    let rng = RngState::read(&array(b, RNG_AT), robot_id)?;
+    Ok(LeanController {
+        robot_id,
+        params: *params,
+        rng,
+        role,
+        hop,
+        parent,
+        target_hop: b[24],
+        needed: flags & NEEDED != 0,
+        tail: flags & TAIL != 0,
+        explore_left,
+        prune_count,
+        keeper_silence,
+        steps,
+        wheels,
+        message,
+    })
+}
+
+/// The message is all zeros (nothing sent yet) or one this robot can have sent.
+fn check_message(m: &[u8; RAB_PAYLOAD_BYTES], robot_id: u32) -> Result<(), SnapshotError> {
+    if m.iter().all(|&b| b == 0) {
+        return Ok(());
+    }
+    let decoded = Message::decode(m);
+    let known_state = matches!(decoded.state, 0..=5 | 7);
+    if decoded.id != robot_id as u8
+        || !known_state
+        || decoded.flags & !ALL_FLAGS != 0
+        || m[6..].iter().any(|&b| b != 0)
+    {
+        return Err(malformed(format!("message {m:?} is not this robot's")));
+    }
+    Ok(())
+}
