@@ -10,7 +10,7 @@ use clap::{Args, Parser};
 use protocol::agent::ControllerKind;
 use robot_agent::agent::{self, AgentArgs};
 use robot_agent::lua::{LuaConfig, LuaRobot};
-use robot_agent::{ChainController, ControllerError, NullController};
+use robot_agent::{ChainFormation, ControllerError, NullController};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -87,7 +87,7 @@ impl LuaArgs {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     agent::run_with(&cli.agent, |setup, resume| match cli.controller {
-        ControllerKind::Chain => agent::boxed::<ChainController>(setup, resume),
+        ControllerKind::Chain => agent::boxed::<ChainFormation>(setup, resume),
         ControllerKind::Null => agent::boxed::<NullController>(setup, resume),
         ControllerKind::Lua => {
             let template = cli.lua.template()?;
