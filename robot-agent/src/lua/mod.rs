@@ -29,9 +29,9 @@
 //!   `poisson(mean)` (an integer), with ARGoS's formulas on this engine's generator.
 //! - `robot.params`: the scenario's parameters, every value a string as ARGoS gives the XML
 //!   attributes of `<params>` (`script` included).
-//! - `log(...)` and `logerr(...)`: one line each, on the tracing target `lua` (`log` at debug,
-//!   `logerr` at info level, so that fifty robots do not flood a terminal;
-//!   `RUST_LOG=lua=debug` shows both). `print` is `log`.
+//! - `log(...)` and `logerr(...)`: one line each, on the tracing target `lua` at debug level
+//!   (`logerr`'s lines marked `err`), so that fifty robots logging every tick neither flood
+//!   a terminal nor cost a formatted line; `RUST_LOG=lua=debug` shows both. `print` is `log`.
 //!
 //! `init` runs once after the script has loaded, `step` every tick after the readings are
 //! written, `reset` and `destroy` when the runner calls [`LuaController::reset`] and
@@ -79,8 +79,10 @@
 
 mod random;
 mod robot;
+mod robot_controller;
 mod sandbox;
 pub mod snapshot;
+pub mod swarm;
 
 #[cfg(test)]
 mod tests;
@@ -92,7 +94,9 @@ use mlua::{HookTriggers, Lua, LuaOptions, StdLib, Value, VmState};
 use protocol::{Command, SensorFrame};
 
 pub use robot::{Actuators, FOOTBOT_LEDS, Rgb, ScannerDrive, ScannerSetting};
+pub use robot_controller::LuaRobot;
 pub use snapshot::{LUA_SNAPSHOT_FORMAT, LUA_SNAPSHOT_MAX_BYTES};
+pub use swarm::LuaSwarm;
 
 /// `robot.random` of robot i draws from ChaCha8 stream `LUA_RANDOM_STREAM_BASE + i` of the run
 /// seed: clear of the Rust controller's streams (`CONTROLLER_STREAM_BASE` = 2^32) and of small
@@ -147,6 +151,16 @@ impl LuaConfig {
             params: BTreeMap::new(),
             seed,
             tick_rate: 10.0,
+        }
+    }
+
+    /// This configuration for robot `robot` of a run seeded with `seed`: what a runner makes
+    /// of one template per run.
+    pub fn for_robot(&self, robot: u32, seed: u64) -> LuaConfig {
+        LuaConfig {
+            robot_id: robot,
+            seed,
+            ..self.clone()
         }
     }
 

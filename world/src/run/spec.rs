@@ -52,6 +52,9 @@ pub enum Variant {
     /// The report's own wording: steering on edges, short-range scanner readings as such,
     /// the flag relayed only when set, and the scanner at 2 pi rad/s.
     Report,
+    /// The lean chain controller (robot-agent's `lean` module, tuned by `[controller.lean]`):
+    /// a nest keeper, joining at the chain's edge, unneeded tails withdrawn.
+    Lean,
 }
 
 impl Variant {
@@ -60,6 +63,7 @@ impl Variant {
         match self {
             Variant::Reference => "reference",
             Variant::Report => "report",
+            Variant::Lean => "lean",
         }
     }
 
@@ -73,6 +77,7 @@ impl Variant {
                 "controller.variant.flag_relay_fixed=true",
                 "scanner.mode=\"rad_per_s\"",
             ],
+            Variant::Lean => &["controller.variant.lean=true"],
         }
     }
 }
@@ -277,6 +282,7 @@ impl RunSpec {
                 format!("robot {id} does not exist (robots are 1..={robots})"),
             ));
         }
+        self.check_lua()?;
         if let Some(plan) = &self.hosts {
             plan.check(robots).map_err(|e| field("hosts", e))?;
             if self.lockstep.bare {
@@ -304,6 +310,39 @@ impl RunSpec {
             }
         }
         Ok(())
+    }
+
+    /// A Lua controller and the scenario's `[lua]` table go together: the table says what the
+    /// `lua` agents run, and a scenario that names a script is never run by another
+    /// controller instead.
+    fn check_lua(&self) -> Result<(), SpecError> {
+        let lua_agents = self.agents.kind == AgentKind::Builtin(ControllerKind::Lua);
+        match (&self.scenario.lua, lua_agents) {
+            (Some(_), true) | (None, false) => Ok(()),
+            (None, true) => Err(field(
+                "agents.kind",
+                "the lua controller runs the scenario's [lua] script, and the scenario has no \
+                 [lua] table (launch run --lua SCRIPT sets one)",
+            )),
+            (Some(lua), false) => Err(field(
+                "agents.kind",
+                format!(
+                    "the scenario's [lua] table names the script {}, so the agents must be the \
+                     lua controller, not {}",
+                    lua.script,
+                    match &self.agents.kind {
+                        AgentKind::Builtin(k) => {
+                            format!(
+                                "the built-in {} controller",
+                                format!("{k:?}").to_lowercase()
+                            )
+                        }
+                        AgentKind::Program { path, .. } =>
+                            format!("--agent-bin {}", path.display()),
+                    }
+                ),
+            )),
+        }
     }
 
     /// Reads a spec (JSON) from `input`, at most [`MAX_SPEC_BYTES`], and checks it; `origin`
@@ -450,6 +489,10 @@ mod tests {
             (
                 r#"{"faults": {"chaos": 0.1}, "lockstep": {"bare": true}}"#,
                 "--bare",
+            ),
+            (
+                r#"{"agents": {"kind": {"builtin": "lua"}}}"#,
+                "field `agents.kind`: the lua controller runs the scenario's [lua] script",
             ),
         ] {
             let e = read(text).unwrap_err().to_string();
