@@ -166,11 +166,18 @@ impl Procs {
         }
     }
 
-    /// What the agents that printed an error said, once every agent has ended.
+    /// What the agents that printed an error said, once every agent has ended. A reader
+    /// whose pipe stays open (a child the agent left behind holds it) is not waited for
+    /// longer than [`AGENT_GRACE`].
     fn agent_errors(&mut self) -> Vec<Detail> {
         self.finish_agents();
+        let until = Instant::now() + AGENT_GRACE;
+        while Instant::now() < until && self.stderr.iter().any(|(_, r)| !r.is_finished()) {
+            std::thread::sleep(Duration::from_millis(5));
+        }
         self.stderr
             .drain(..)
+            .filter(|(_, reader)| reader.is_finished())
             .filter_map(|(robot, reader)| {
                 let text = reader.join().ok().flatten()?;
                 Some(Detail { robot, text })
