@@ -58,8 +58,11 @@ pub fn run(
     let mut procs = Procs::new(&run, Binaries::locate()?, spec, progress);
     procs.start_world(&spec.to_json()?)?;
     procs.await_ready(stop)?;
-    for id in 1..=spec.robots() {
-        procs.start_agent(id)?;
+    // Across hosts, each host's bridge starts its own agents.
+    if spec.hosts.is_none() {
+        for id in 1..=spec.robots() {
+            procs.start_agent(id)?;
+        }
     }
     let mut result = procs.supervise(stop)?;
     let details = procs.agent_errors();
