@@ -8,16 +8,16 @@
 
 use std::error::Error;
 use std::os::unix::process::CommandExt;
-use std::process::{Child, Command, ExitCode, Stdio};
+use std::process::{Child, ExitCode, Stdio};
 use std::time::{Duration, Instant};
 
 use clap::Args;
-use protocol::agent::flag_value;
-use world::run::{AgentKind, RunSpec};
+use world::run::RunSpec;
 use world::server::hosts::{Bridge, BridgeEnd, BridgeOptions};
 use world::server::{ShmTransport, raise_fd_limit};
 
 use crate::binaries::Binaries;
+use crate::runner::distributed::agent_command;
 
 /// Agents get this long to leave once the run ends, then they are killed.
 const AGENT_GRACE: Duration = Duration::from_millis(1500);
@@ -51,23 +51,7 @@ struct Agents {
 
 impl Agents {
     fn start(&mut self, robot: u32) -> Result<(), String> {
-        let agents = &self.spec.agents;
-        let program = match &agents.kind {
-            AgentKind::Builtin(_) => &self.bins.agent,
-            AgentKind::Program { path, .. } => path,
-        };
-        let mut cmd = Command::new(program);
-        cmd.args(["--run", &self.run, "--robot", &robot.to_string()]);
-        if let AgentKind::Builtin(controller) = agents.kind {
-            cmd.args(["--controller", &flag_value(&controller)]);
-        }
-        cmd.args(["--scheduling", &flag_value(&agents.scheduling)]);
-        if let Some(kind) = agents.misbehave.get(&robot) {
-            cmd.args(["--misbehave", &flag_value(kind)]);
-        }
-        if let AgentKind::Program { args, .. } = &agents.kind {
-            cmd.args(args);
-        }
+        let (program, mut cmd) = agent_command(&self.spec, &self.bins, &self.run, robot);
         cmd.env(
             protocol::launcher::PARENT_PID_ENV,
             std::process::id().to_string(),

@@ -242,35 +242,7 @@ impl Procs {
     }
 
     fn start_agent(&mut self, robot: u32) -> Result<(), String> {
-        let agents = &self.spec.agents;
-        let program = match &agents.kind {
-            AgentKind::Builtin(_) => &self.bins.agent,
-            AgentKind::Program { path, .. } => path,
-        };
-        let mut cmd = Command::new(program);
-        cmd.args(["--run", &self.run, "--robot", &robot.to_string()]);
-        if let AgentKind::Builtin(controller) = agents.kind {
-            cmd.args(["--controller", &flag_value(&controller)]);
-        }
-        cmd.args(["--scheduling", &flag_value(&agents.scheduling)]);
-        if let Some(kind) = agents.misbehave.get(&robot) {
-            cmd.args(["--misbehave", &flag_value(kind)]);
-        }
-        if let Some(lua) = super::lua_template(&self.spec) {
-            cmd.arg("--lua-script").arg(&lua.script);
-            cmd.arg("--lua-work-dir").arg(&lua.work_dir);
-            cmd.args(["--lua-id-prefix", &lua.id_prefix]);
-            for (k, v) in &lua.params {
-                cmd.arg(format!("--lua-param={k}={v}"));
-            }
-            cmd.arg(format!("--lua-tick-rate={}", lua.tick_rate));
-            if self.spec.faults.respawn {
-                cmd.arg("--lua-snapshots");
-            }
-        }
-        if let AgentKind::Program { args, .. } = &agents.kind {
-            cmd.args(args);
-        }
+        let (program, mut cmd) = agent_command(&self.spec, &self.bins, &self.run, robot);
         cmd.env(
             protocol::launcher::PARENT_PID_ENV,
             std::process::id().to_string(),
@@ -410,6 +382,48 @@ impl Drop for Procs {
         self.finish_agents();
         clean_up(&self.run);
     }
+}
+
+/// The command line of robot `robot`'s agent in run `run`: the program the spec's agent kind
+/// names and the flags every agent takes (controller, scheduling, misbehaviour, the Lua
+/// script's settings, a user program's own arguments). The launcher and the host bridge both
+/// start agents with it, so that an agent starts the same wherever it runs.
+pub fn agent_command(
+    spec: &RunSpec,
+    bins: &Binaries,
+    run: &str,
+    robot: u32,
+) -> (std::path::PathBuf, Command) {
+    let agents = &spec.agents;
+    let program = match &agents.kind {
+        AgentKind::Builtin(_) => bins.agent.clone(),
+        AgentKind::Program { path, .. } => path.clone(),
+    };
+    let mut cmd = Command::new(&program);
+    cmd.args(["--run", run, "--robot", &robot.to_string()]);
+    if let AgentKind::Builtin(controller) = agents.kind {
+        cmd.args(["--controller", &flag_value(&controller)]);
+    }
+    cmd.args(["--scheduling", &flag_value(&agents.scheduling)]);
+    if let Some(kind) = agents.misbehave.get(&robot) {
+        cmd.args(["--misbehave", &flag_value(kind)]);
+    }
+    if let Some(lua) = super::lua_template(spec) {
+        cmd.arg("--lua-script").arg(&lua.script);
+        cmd.arg("--lua-work-dir").arg(&lua.work_dir);
+        cmd.args(["--lua-id-prefix", &lua.id_prefix]);
+        for (k, v) in &lua.params {
+            cmd.arg(format!("--lua-param={k}={v}"));
+        }
+        cmd.arg(format!("--lua-tick-rate={}", lua.tick_rate));
+        if spec.faults.respawn {
+            cmd.arg("--lua-snapshots");
+        }
+    }
+    if let AgentKind::Program { args, .. } = &agents.kind {
+        cmd.args(args);
+    }
+    (program, cmd)
 }
 
 /// Removes what dead processes of run `run` left: iceoryx2 resources through iceoryx2, and a
