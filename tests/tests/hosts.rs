@@ -7,7 +7,7 @@
 //! /dev/shm and /tmp/iceoryx2, so that nothing but the network is shared. The namespaces are
 //! named with the run id and removed however the test ends.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
@@ -352,7 +352,7 @@ fn cluster(run: &str, robots: &[&'static str]) -> Cluster {
 }
 
 /// `launch run --hosts` in the world's namespace, its output piped.
-fn start_world_run(net: &Net, c: &Cluster, flags: &[String], json: &PathBuf) -> Child {
+fn start_world_run(net: &Net, c: &Cluster, flags: &[String], json: &Path) -> Child {
     let mut argv = net.in_world();
     argv.push(bin("launch").display().to_string());
     argv.extend(flags.iter().cloned());
