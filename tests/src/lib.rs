@@ -148,3 +148,39 @@ pub fn start_world(run: &str, spec: &str) -> std::process::Child {
         .expect("the world reads its spec");
     world
 }
+
+/// Asserts that run `run` left no process and no shared-memory file. Agents leave within a
+/// second of the world's end, so processes get a few seconds to go first.
+pub fn assert_clean(run: &str) {
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(3);
+    while std::time::Instant::now() < until && !leftover_processes(run).is_empty() {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    assert_eq!(
+        leftover_processes(run),
+        Vec::<String>::new(),
+        "processes left"
+    );
+    assert_eq!(leftover_files(run), Vec::<PathBuf>::new(), "files left");
+}
+
+/// The digest of a run's JSON result.
+pub fn digest(r: &serde_json::Value) -> &str {
+    r["digest"].as_str().expect("a result has a digest")
+}
+
+/// `(tick, robot, kind)` of every fault in a run's JSON result.
+pub fn faults(r: &serde_json::Value) -> Vec<(u64, u64, String)> {
+    r["faults"]
+        .as_array()
+        .expect("a result has a fault list")
+        .iter()
+        .map(|f| {
+            (
+                f["tick"].as_u64().unwrap(),
+                f["robot"].as_u64().unwrap(),
+                f["kind"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect()
+}

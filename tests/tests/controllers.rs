@@ -7,11 +7,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::sync::OnceLock;
 use std::sync::atomic::AtomicBool;
-use std::time::{Duration, Instant};
 
-use chainsim_tests::{
-    bin, cargo_build, leftover_files, leftover_processes, run_id, scratch_dir, text,
-};
+use chainsim_tests::{assert_clean, bin, cargo_build, digest, faults, run_id, scratch_dir, text};
 use serde_json::Value;
 
 /// The example itself, compiled into this test too, for the in-process comparison.
@@ -70,40 +67,6 @@ fn run(id: &str, agent: &Path, extra: &[&str]) -> Value {
         text(&out)
     );
     serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap()
-}
-
-fn assert_clean(run: &str) {
-    // Agents leave within a second of the world's end; the launcher has reaped them.
-    let until = Instant::now() + Duration::from_secs(3);
-    while Instant::now() < until && !leftover_processes(run).is_empty() {
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    assert_eq!(
-        leftover_processes(run),
-        Vec::<String>::new(),
-        "processes left"
-    );
-    assert_eq!(leftover_files(run), Vec::<PathBuf>::new(), "files left");
-}
-
-fn digest(r: &Value) -> &str {
-    r["digest"].as_str().unwrap()
-}
-
-/// `(tick, robot, kind)` of every fault.
-fn faults(r: &Value) -> Vec<(u64, u64, String)> {
-    r["faults"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|f| {
-            (
-                f["tick"].as_u64().unwrap(),
-                f["robot"].as_u64().unwrap(),
-                f["kind"].as_str().unwrap().to_string(),
-            )
-        })
-        .collect()
 }
 
 /// The same run in this process, through the library's in-process runner.

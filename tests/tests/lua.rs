@@ -6,9 +6,8 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
 
-use chainsim_tests::{bin, leftover_files, leftover_processes, run_id, scratch_dir, text};
+use chainsim_tests::{assert_clean, bin, digest, faults, run_id, scratch_dir, text};
 use serde_json::Value;
 
 const ROBOTS: &str = "6";
@@ -64,39 +63,6 @@ fn run(transport: &str, run: &str, script: &str, ticks: u64, extra: &[&str]) -> 
     assert!(out.status.success(), "launch {a:?} failed:\n{}", text(&out));
     let json = a[a.iter().position(|x| x == "--json").unwrap() + 1].clone();
     serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap()
-}
-
-fn assert_clean(run: &str) {
-    let until = Instant::now() + Duration::from_secs(3);
-    while Instant::now() < until && !leftover_processes(run).is_empty() {
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    assert_eq!(
-        leftover_processes(run),
-        Vec::<String>::new(),
-        "processes left"
-    );
-    assert_eq!(leftover_files(run), Vec::<PathBuf>::new(), "files left");
-}
-
-fn digest(r: &Value) -> &str {
-    r["digest"].as_str().unwrap()
-}
-
-/// `(tick, robot, kind)` of every fault.
-fn faults(r: &Value) -> Vec<(u64, u64, String)> {
-    r["faults"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|f| {
-            (
-                f["tick"].as_u64().unwrap(),
-                f["robot"].as_u64().unwrap(),
-                f["kind"].as_str().unwrap().to_string(),
-            )
-        })
-        .collect()
 }
 
 fn detail(r: &Value, robot: u64) -> String {
