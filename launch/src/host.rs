@@ -9,7 +9,7 @@
 use std::error::Error;
 use std::os::unix::process::CommandExt;
 use std::process::{Child, ExitCode, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use clap::Args;
 use world::run::RunSpec;
@@ -17,10 +17,7 @@ use world::server::hosts::{Bridge, BridgeEnd, BridgeOptions};
 use world::server::{ShmTransport, raise_fd_limit};
 
 use crate::binaries::Binaries;
-use crate::runner::distributed::agent_command;
-
-/// Agents get this long to leave once the run ends, then they are killed.
-const AGENT_GRACE: Duration = Duration::from_millis(1500);
+use crate::runner::distributed::{agent_command, finish_agents};
 
 #[derive(Args, Debug)]
 pub struct HostArgs {
@@ -71,21 +68,7 @@ impl Agents {
 
     /// Agents leave on their own once the bridge ends the local run; stragglers are killed.
     fn finish(&mut self) {
-        let until = Instant::now() + AGENT_GRACE;
-        while !self.children.is_empty() && Instant::now() < until {
-            self.children
-                .retain_mut(|(_, c)| !matches!(c.try_wait(), Ok(Some(_))));
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        for (robot, mut c) in self.children.drain(..) {
-            tracing::warn!(
-                robot,
-                pid = c.id(),
-                "agent still running after the run: killed"
-            );
-            let _ = c.kill();
-            let _ = c.wait();
-        }
+        finish_agents(&mut self.children);
     }
 }
 

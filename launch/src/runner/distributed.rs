@@ -350,21 +350,7 @@ impl Procs {
 
     /// Agents leave on their own within a second of the world's end; stragglers are killed.
     fn finish_agents(&mut self) {
-        let until = Instant::now() + AGENT_GRACE;
-        while !self.agents.is_empty() && Instant::now() < until {
-            self.agents
-                .retain_mut(|(_, c)| !matches!(c.try_wait(), Ok(Some(_))));
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        for (robot, mut c) in self.agents.drain(..) {
-            tracing::warn!(
-                robot,
-                pid = c.id(),
-                "agent still running after the world ended: killed"
-            );
-            let _ = c.kill();
-            let _ = c.wait();
-        }
+        finish_agents(&mut self.agents);
     }
 }
 
@@ -381,6 +367,25 @@ impl Drop for Procs {
         }
         self.finish_agents();
         clean_up(&self.run);
+    }
+}
+
+/// Waits up to [`AGENT_GRACE`] for `agents` to leave on their own, then kills and reaps the
+/// stragglers; the launcher and the host bridge end their agents with it.
+pub fn finish_agents(agents: &mut Vec<(u32, Child)>) {
+    let until = Instant::now() + AGENT_GRACE;
+    while !agents.is_empty() && Instant::now() < until {
+        agents.retain_mut(|(_, c)| !matches!(c.try_wait(), Ok(Some(_))));
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    for (robot, mut c) in agents.drain(..) {
+        tracing::warn!(
+            robot,
+            pid = c.id(),
+            "agent still running after the run ended: killed"
+        );
+        let _ = c.kill();
+        let _ = c.wait();
     }
 }
 
