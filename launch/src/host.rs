@@ -17,7 +17,7 @@ use world::server::hosts::{Bridge, BridgeEnd, BridgeOptions};
 use world::server::{ShmTransport, raise_fd_limit};
 
 use crate::binaries::Binaries;
-use crate::runner::distributed::{agent_command, finish_agents};
+use crate::runner::distributed::{agent_command, finish_agents, reap_agent};
 
 #[derive(Args, Debug)]
 pub struct HostArgs {
@@ -64,6 +64,12 @@ impl Agents {
         })?;
         self.children.push((robot, child));
         Ok(())
+    }
+
+    /// Starts a new agent for `robot` after the bridge killed its old one (a respawn).
+    fn replace(&mut self, robot: u32) -> Result<(), String> {
+        reap_agent(&mut self.children, robot);
+        self.start(robot)
     }
 
     /// Agents leave on their own once the bridge ends the local run; stragglers are killed.
@@ -156,7 +162,7 @@ fn serve(
     }
     local.await_agents(stop)?;
     bridge.ready()?;
-    let end = bridge.serve(&mut local, stop)?;
+    let end = bridge.serve(&mut local, &mut |robot| agents.replace(robot), stop)?;
     if end == BridgeEnd::Finished {
         local.finish();
     } else {

@@ -47,10 +47,15 @@ pub fn cargo_build(args: &[&str]) -> Result<(), String> {
 /// Path of one of the workspace's binaries (`launch`, `world`, `robot-agent`), built on first
 /// use with the same profile and target directory as the tests, so that `cargo test` alone
 /// is enough on a fresh checkout.
+///
+/// `--tests` is there for speed, not for the test binaries: with it cargo resolves features
+/// with the dev-dependencies, as `cargo test` did, so the binaries reuse every library
+/// `cargo test` already compiled. Without it a fresh checkout compiles the dependencies
+/// (Zenoh among them) a second time, about six minutes on two cores.
 pub fn bin(name: &str) -> PathBuf {
     static BUILT: OnceLock<Result<(), String>> = OnceLock::new();
     let dir = profile_dir();
-    let built = BUILT.get_or_init(|| cargo_build(&["--bins", "--workspace"]));
+    let built = BUILT.get_or_init(|| cargo_build(&["--bins", "--tests", "--workspace"]));
     if let Err(e) = built {
         panic!("building the workspace binaries failed:\n{e}");
     }

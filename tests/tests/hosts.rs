@@ -415,6 +415,39 @@ fn simulated_hosts_give_the_in_process_digest() {
     assert_clean(&run);
 }
 
+#[test]
+fn respawns_on_simulated_hosts_give_the_fault_free_digest() {
+    let _serial = serial();
+    let run = run_id("hostsrespawn");
+    let expected = oracle(&run, 10, 300, 5);
+    let net = Net::new(&run, 2);
+    let c = cluster(&run, &["1-4", "5-10"]);
+    let json = scratch_dir("hosts").join(format!("{run}-hosts.json"));
+    let mut flags = run_flags(&run, 10, 300, 5);
+    flags.extend(["--kill", "2@100", "--kill", "7@200", "--respawn"].map(String::from));
+    let mut procs = Reaper(start_bridges(&net, &c));
+    procs.0.push(start_world_run(&net, &c, &flags, &json));
+    let world = procs.0.pop().unwrap();
+    let out = bridge_output(world, Duration::from_secs(60));
+    let result = json_of(&out, &json);
+    for b in procs.0.drain(..) {
+        let out = bridge_output(b, Duration::from_secs(10));
+        assert!(out.status.success(), "a bridge failed:\n{}", text(&out));
+    }
+    assert_eq!(
+        faults_of(&result),
+        [(2, "respawned".to_string()), (7, "respawned".to_string())],
+        "{result}"
+    );
+    assert_eq!(result["failed_robots"], 0, "{result}");
+    assert_eq!(
+        result["digest"], expected["digest"],
+        "respawned agents on hosts vs a fault-free run in process"
+    );
+    drop(net);
+    assert_clean(&run);
+}
+
 /// The world's stderr, line by line, from a thread.
 fn lines_of(child: &mut Child) -> std::sync::mpsc::Receiver<String> {
     use std::io::BufRead;

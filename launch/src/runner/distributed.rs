@@ -338,14 +338,7 @@ impl Procs {
     }
 
     fn reap_agent(&mut self, robot: u32) {
-        self.agents.retain_mut(|(r, c)| {
-            if *r != robot {
-                return true;
-            }
-            let _ = c.kill();
-            let _ = c.wait();
-            false
-        });
+        reap_agent(&mut self.agents, robot);
     }
 
     /// Agents leave on their own within a second of the world's end; stragglers are killed.
@@ -368,6 +361,18 @@ impl Drop for Procs {
         self.finish_agents();
         clean_up(&self.run);
     }
+}
+
+/// Kills and reaps robot `robot`'s agent among `agents` (before a respawn starts a new one).
+pub fn reap_agent(agents: &mut Vec<(u32, Child)>, robot: u32) {
+    agents.retain_mut(|(r, c)| {
+        if *r != robot {
+            return true;
+        }
+        let _ = c.kill();
+        let _ = c.wait();
+        false
+    });
 }
 
 /// Waits up to [`AGENT_GRACE`] for `agents` to leave on their own, then kills and reaps the

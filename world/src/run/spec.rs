@@ -288,10 +288,10 @@ impl RunSpec {
             if self.lockstep.bare {
                 return Err(field("hosts", "--bare runs on one machine: drop --hosts"));
             }
-            if !self.faults.hangs.is_empty() || self.faults.respawn {
+            if !self.faults.hangs.is_empty() {
                 return Err(field(
                     "hosts",
-                    "a run across hosts injects kills, not hangs or respawns",
+                    "a run across hosts injects kills and respawns, not hangs",
                 ));
             }
         }

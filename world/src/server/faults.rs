@@ -35,7 +35,7 @@ const KILL_WAIT: Duration = Duration::from_secs(1);
 /// How long a SIGSTOPped process may take to stop.
 const STOP_WAIT: Duration = Duration::from_millis(200);
 /// How long the world waits for a respawned agent to join.
-const RESPAWN_TIMEOUT: Duration = Duration::from_secs(10);
+pub(crate) const RESPAWN_TIMEOUT: Duration = Duration::from_secs(10);
 
 /// Waits until `pid` is gone or a zombie; returns how long that took.
 pub(crate) fn await_gone(pid: u32, sent: Instant) -> Option<Duration> {
@@ -46,6 +46,60 @@ pub(crate) fn await_gone(pid: u32, sent: Instant) -> Option<Duration> {
         }
     }
     None
+}
+
+/// Sends `pid` SIGKILL and waits until it is gone; how long that took, `None` if it was still
+/// there after [`KILL_WAIT`] (the robot fails, or is replaced, at its tick either way).
+pub(crate) fn kill_and_await(pid: u32) -> Option<Duration> {
+    let sent = Instant::now();
+    signal(pid, Signal::SIGKILL);
+    let took = await_gone(pid, sent);
+    if took.is_none() {
+        tracing::warn!(pid, "a killed agent is still there after {KILL_WAIT:?}");
+    }
+    took
+}
+
+/// Per robot, the snapshot of its last committed command: what a new agent resumes from.
+/// The world's [`FaultyShm`] and a host's bridge both keep one.
+pub(crate) struct Committed(Vec<SnapshotRef>);
+
+impl Committed {
+    pub(crate) fn new(robots: usize) -> Committed {
+        Committed(vec![SnapshotRef::NONE; robots])
+    }
+
+    /// Records the snapshots of tick `tick`'s commands of live robots.
+    pub(crate) fn record(&mut self, tick: u64, live: &[bool], commands: &[Command]) {
+        for (i, c) in commands.iter().enumerate() {
+            // A malformed snapshot (counted by the world) is no state to restart from.
+            if live[i] && c.tick == tick && c.snapshot.in_bounds() {
+                self.0[i] = c.snapshot;
+            }
+        }
+    }
+
+    /// Frees robot `robot`'s slot in `shm` for a new agent that resumes at tick `tick` from
+    /// the last committed snapshot (tick 1 has none: the new agent starts fresh). The dead
+    /// agent must be gone.
+    pub(crate) fn free_slot(
+        &self,
+        shm: &ShmTransport,
+        robot: u32,
+        tick: u64,
+    ) -> Result<(), String> {
+        let i = robot as usize - 1;
+        let (from, snapshot) = if tick > 1 {
+            (tick - 1, self.0[i])
+        } else {
+            (0, SnapshotRef::NONE)
+        };
+        let control = shm.control();
+        // Bytes that changed since their tick was committed are no state to restart from.
+        let resumable = control.set_resume(i, from, &snapshot);
+        control.release_slot(i);
+        resumable.map_err(|e| format!("robot {robot} cannot be resumed: {e}"))
+    }
 }
 
 fn await_stopped(pid: u32) -> bool {
@@ -74,8 +128,7 @@ pub struct FaultyShm {
     /// `None` only once finished. Dropped after our own Drop has resumed stopped agents.
     inner: Option<ShmTransport>,
     injector: FaultInjector,
-    /// Per robot: the snapshot of its last committed command.
-    snapshots: Vec<SnapshotRef>,
+    committed: Committed,
     /// Per robot: its agent is SIGSTOPped and not resumed yet.
     stopped: Vec<bool>,
     timers: Vec<JoinHandle<()>>,
@@ -98,7 +151,7 @@ impl FaultyShm {
         FaultyShm {
             inner: Some(inner),
             injector: FaultInjector::new(schedule, seed, robots as u32),
-            snapshots: vec![SnapshotRef::NONE; robots],
+            committed: Committed::new(robots),
             stopped: vec![false; robots],
             timers: Vec::new(),
             cancel: Arc::new(AtomicBool::new(false)),
@@ -146,36 +199,15 @@ impl FaultyShm {
 
     fn kill_agent(&mut self, robot: u32) -> Option<Duration> {
         let i = robot as usize - 1;
-        let pid = self.inner().agent_pid(i);
-        let sent = Instant::now();
-        signal(pid, Signal::SIGKILL);
         self.stopped[i] = false;
-        let took = await_gone(pid, sent);
-        if took.is_none() {
-            tracing::warn!(
-                robot,
-                pid,
-                "a killed agent is still there after {KILL_WAIT:?}"
-            );
-        }
-        took
+        kill_and_await(self.inner().agent_pid(i))
     }
 
     /// Replaces robot `robot`'s dead agent: frees its slot with the last committed
     /// snapshot, asks the launcher for a new agent, and waits for it to join.
     fn respawn(&mut self, robot: u32, tick: u64) -> Result<u32, String> {
         let i = robot as usize - 1;
-        // Tick 1 has no committed tick before it: the new agent starts fresh.
-        let (from, snapshot) = if tick > 1 {
-            (tick - 1, self.snapshots[i])
-        } else {
-            (0, SnapshotRef::NONE)
-        };
-        let control = self.inner().control();
-        // Bytes that changed since their tick was committed are no state to restart from.
-        let resumable = control.set_resume(i, from, &snapshot);
-        control.release_slot(i);
-        resumable.map_err(|e| format!("robot {robot} cannot be resumed: {e}"))?;
+        self.committed.free_slot(self.inner(), robot, tick)?;
         if !self.events {
             return Err("no launcher to start a new agent".to_string());
         }
@@ -314,12 +346,7 @@ impl Transport for FaultyShm {
         for l in &losses {
             self.injector.note_lost(l.robot);
         }
-        for (i, c) in commands.iter().enumerate() {
-            // A malformed snapshot (counted by the world) is no state to restart from.
-            if live[i] && c.tick == tick && c.snapshot.in_bounds() {
-                self.snapshots[i] = c.snapshot;
-            }
-        }
+        self.committed.record(tick, live, commands);
         Ok(losses)
     }
 

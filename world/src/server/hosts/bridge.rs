@@ -21,7 +21,8 @@ use super::link::{self, Incoming};
 use super::wire::{self, Answer, Body, Envelope};
 use crate::run::RunSpec;
 use crate::run::hosts::NetworkIssues;
-use crate::run::session::Transport;
+use crate::run::session::{LossCause, RobotLoss, Transport};
+use crate::server::faults::{self, Committed};
 use crate::server::{ServerOptions, ShmTransport};
 
 /// How often a joining bridge repeats its hello.
@@ -76,24 +77,38 @@ pub struct Bridge {
 }
 
 /// Kills robot `robot`'s agent (SIGKILL) and waits, boundedly, until it is gone: the
-/// world's kill of a remote robot.
-fn kill_agent(local: &ShmTransport, robot: u32) {
+/// world's kill of a remote robot. How long it took to go, in ms.
+fn kill_agent(local: &ShmTransport, robot: u32) -> Option<f64> {
     let pid = local.agent_pid(robot as usize - 1);
     if pid == 0 {
-        return;
+        return None;
     }
-    let sent = Instant::now();
-    if let Err(e) = nix::sys::signal::kill(
-        nix::unistd::Pid::from_raw(pid as i32),
-        nix::sys::signal::Signal::SIGKILL,
-    ) {
-        tracing::warn!(robot, pid, "cannot kill the agent: {e}");
-        return;
-    }
-    match crate::server::faults::await_gone(pid, sent) {
-        Some(took) => tracing::info!(robot, pid, ms = took.as_secs_f64() * 1e3, "killed an agent"),
-        None => tracing::warn!(robot, pid, "a killed agent is still there"),
-    }
+    let ms = faults::kill_and_await(pid).map(|took| took.as_secs_f64() * 1e3);
+    tracing::info!(robot, pid, ?ms, "killed an agent");
+    ms
+}
+
+/// Replaces robot `robot`'s agent, which the world killed at `tick` with `--respawn`: kills
+/// it, frees its slot with the last committed snapshot, has `start` start a new agent and
+/// waits for it to join, as the world does on its own machine ([`faults::FaultyShm`]). The
+/// old agent's time to go, in ms; or why the robot is lost.
+fn respawn_agent(
+    local: &mut ShmTransport,
+    committed: &Committed,
+    robot: u32,
+    tick: u64,
+    start: &mut dyn FnMut(u32) -> Result<(), String>,
+) -> Result<Option<f64>, (String, Option<f64>)> {
+    let ms = kill_agent(local, robot);
+    committed
+        .free_slot(local, robot, tick)
+        .and_then(|()| start(robot))
+        .and_then(|()| local.rejoin(robot as usize - 1, faults::RESPAWN_TIMEOUT))
+        .map(|pid| {
+            tracing::info!(robot, tick, pid, "a new agent took over");
+            ms
+        })
+        .map_err(|e| (e, ms))
 }
 
 /// A random epoch: a restarted bridge is never taken for the one the world admitted.
@@ -307,13 +322,15 @@ impl Bridge {
     }
 
     /// Serves the run: each frames message through `local`, each answer back, until the world
-    /// ends the run or drops the bridge.
+    /// ends the run or drops the bridge. `start` starts a new agent for a robot (a respawn).
     pub fn serve(
         &mut self,
         local: &mut ShmTransport,
+        start: &mut dyn FnMut(u32) -> Result<(), String>,
         stop: &AtomicBool,
     ) -> Result<BridgeEnd, String> {
         let n = local.robot_count();
+        let mut committed = Committed::new(n);
         let mut frames = vec![SensorFrame::EMPTY; n];
         let mut live = vec![false; n];
         let mut commands: Vec<Command> = (1..=n as u32).map(Command::idle).collect();
@@ -339,10 +356,14 @@ impl Bridge {
             let Some(m) = self.admit(&bytes, limit) else {
                 continue;
             };
-            let (kill_list, tick_frames) = match m.body {
+            let (kill_list, respawn_list, tick_frames) = match m.body {
                 Body::End => return Ok(BridgeEnd::Finished),
                 Body::Refused { reason } => return Ok(BridgeEnd::Dropped(reason)),
-                Body::Frames { kill, frames } => (kill, frames),
+                Body::Frames {
+                    kill,
+                    respawn,
+                    frames,
+                } => (kill, respawn, frames),
                 _ => {
                     self.refuse_input(
                         |n| n.malformed += 1,
@@ -359,7 +380,9 @@ impl Bridge {
                 );
                 continue;
             }
-            if let Err(why) = self.check_frames(tick, &kill_list, &tick_frames, &killed) {
+            if let Err(why) =
+                self.check_frames(tick, &kill_list, &respawn_list, &tick_frames, &killed)
+            {
                 self.refuse_input(|n| n.malformed += 1, &why);
                 continue;
             }
@@ -377,26 +400,48 @@ impl Bridge {
                 live[i] = true;
                 frames[i] = *f;
             }
-            let losses = local
+            // Robots a new agent took over, with the old agent's time to go; the others lost.
+            let mut took: Vec<(u32, Option<f64>)> = Vec::new();
+            let mut failed: Vec<RobotLoss> = Vec::new();
+            for &robot in &respawn_list {
+                match respawn_agent(local, &committed, robot, tick, start) {
+                    Ok(ms) => took.push((robot, ms)),
+                    Err((e, detection_ms)) => {
+                        tracing::warn!(robot, tick, "respawn failed: {e}");
+                        live[robot as usize - 1] = false;
+                        failed.push(RobotLoss {
+                            robot,
+                            cause: LossCause::Killed,
+                            detection_ms,
+                        });
+                    }
+                }
+            }
+            let mut losses = local
                 .exchange(tick, &frames, &live, &mut commands)
                 .map_err(|e| e.to_string())?;
+            committed.record(tick, &live, &commands);
+            losses.append(&mut failed);
             let answers = tick_frames
                 .iter()
                 .map(|f| {
                     let robot = f.robot_id;
-                    match losses.iter().find(|l| l.robot == robot) {
-                        Some(l) => {
-                            killed[robot as usize - 1] = true;
-                            Answer::Lost {
-                                robot,
-                                cause: l.cause,
-                                detection_ms: l.detection_ms,
-                            }
-                        }
-                        None => Answer::Command {
+                    let command = commands[robot as usize - 1];
+                    if let Some(l) = losses.iter().find(|l| l.robot == robot) {
+                        killed[robot as usize - 1] = true;
+                        return Answer::Lost {
                             robot,
-                            command: commands[robot as usize - 1],
+                            cause: l.cause,
+                            detection_ms: l.detection_ms,
+                        };
+                    }
+                    match took.iter().find(|(r, _)| *r == robot) {
+                        Some((_, detection_ms)) => Answer::Respawned {
+                            robot,
+                            command,
+                            detection_ms: *detection_ms,
                         },
+                        _ => Answer::Command { robot, command },
                     }
                 })
                 .collect();
@@ -412,18 +457,28 @@ impl Bridge {
         }
     }
 
-    /// Whether a tick's frames and kills name this host's robots only, each once, none
-    /// already gone, every frame of the tick.
+    /// Whether a tick's frames, kills and respawns name this host's robots only, each once,
+    /// none already gone, every frame of the tick, a frame for each respawn.
     fn check_frames(
         &self,
         tick: u64,
         kill: &[u32],
+        respawn: &[u32],
         frames: &[SensorFrame],
         killed: &[bool],
     ) -> Result<(), String> {
         let ours = |r: u32| self.robots.binary_search(&r).is_ok();
-        if let Some(r) = kill.iter().find(|&&r| !ours(r)) {
+        if let Some(r) = kill.iter().chain(respawn).find(|&&r| !ours(r)) {
             return Err(format!("a kill of robot {r}, which is not this host's"));
+        }
+        if let Some(r) = respawn.iter().find(|&&r| {
+            kill.contains(&r)
+                || respawn.iter().filter(|&&x| x == r).count() > 1
+                || !frames.iter().any(|f| f.robot_id == r)
+        }) {
+            return Err(format!(
+                "a respawn of robot {r} killed in the same tick, twice, or without its frame"
+            ));
         }
         let mut seen = vec![false; killed.len()];
         for f in frames {

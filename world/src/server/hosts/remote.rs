@@ -12,6 +12,9 @@
 //!   are unresponsive, and their host is lost from that tick on.
 //! - Kills of remote robots travel with the tick's frames; the bridge kills the agent before
 //!   it hands out the frames, and the robot fails at the scheduled tick as in any other run.
+//!   With `--respawn` the robot keeps its frame: the bridge replaces the agent by one resumed
+//!   from the last committed tick, as the world does on its own machine, and the new agent's
+//!   answer is the robot's command of the tick.
 
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -30,7 +33,7 @@ use crate::run::RunSpec;
 use crate::run::faults::{FaultAction, FaultInjector};
 use crate::run::hosts::{HostPlan, HostsPlan, NetworkIssues};
 use crate::run::latency::{LatencyRecorder, LatencySummary};
-use crate::run::session::{LossCause, RobotLoss, Transport, TransportError};
+use crate::run::session::{FaultRecord, LossCause, RobotLoss, Transport, TransportError};
 use crate::server::ServerError;
 
 /// How long the world waits at the end for bridges to leave.
@@ -56,6 +59,10 @@ struct RemoteHost {
     awaiting: Option<Vec<u32>>,
     /// Kills to send with the next frames.
     kills: Vec<u32>,
+    /// Kills with respawn to send with the next frames.
+    respawns: Vec<u32>,
+    /// The respawns sent with this tick's frames: these robots answer as new agents.
+    respawning: Vec<u32>,
     /// When this tick's frames went out (world clock).
     sent_ns: u64,
 }
@@ -84,6 +91,8 @@ pub struct HostsTransport {
     ticks: LatencyRecorder,
     last_end_ns: Option<u64>,
     finished: bool,
+    /// Respawns that took, for the fault log.
+    notes: Vec<FaultRecord>,
 }
 
 impl HostsTransport {
@@ -112,6 +121,8 @@ impl HostsTransport {
                 stage: Stage::Waiting,
                 awaiting: None,
                 kills: Vec::new(),
+                respawns: Vec::new(),
+                respawning: Vec::new(),
                 sent_ns: 0,
             });
         }
@@ -138,6 +149,7 @@ impl HostsTransport {
             ticks: LatencyRecorder::new("hosts", robots as usize),
             last_end_ns: None,
             finished: false,
+            notes: Vec::new(),
         })
     }
 
@@ -453,9 +465,39 @@ impl HostsTransport {
             );
             return;
         }
+        let respawning = &self.hosts[h].respawning;
+        if let Some(a) = answers.iter().find(|a| match a {
+            Answer::Command { robot, .. } => respawning.contains(robot),
+            Answer::Respawned { robot, .. } => !respawning.contains(robot),
+            Answer::Lost { .. } => false,
+        }) {
+            self.refuse(
+                "malformed",
+                &format!(
+                    "host {name}: robot {}'s answer does not match its respawn order ({respawning:?})",
+                    a.robot()
+                ),
+            );
+            return;
+        }
         for a in answers {
             match a {
                 Answer::Command { robot, command } => commands[robot as usize - 1] = command,
+                Answer::Respawned {
+                    robot,
+                    command,
+                    detection_ms,
+                } => {
+                    tracing::info!(robot, tick, host = %name, "a new agent took over");
+                    commands[robot as usize - 1] = command;
+                    self.notes.push(FaultRecord {
+                        tick,
+                        robot,
+                        kind: LossCause::Respawned,
+                        detection_ms,
+                        detail: None,
+                    });
+                }
                 Answer::Lost {
                     robot,
                     cause,
@@ -500,7 +542,7 @@ impl Transport for HostsTransport {
                     tracing::warn!(tick, "--kill-world: the world kills itself");
                     let _ = nix::sys::signal::raise(nix::sys::signal::Signal::SIGKILL);
                 }
-                FaultAction::Kill { robot, .. } => {
+                FaultAction::Kill { robot, respawn, .. } => {
                     let Some(h) = self
                         .hosts
                         .iter()
@@ -511,7 +553,11 @@ impl Transport for HostsTransport {
                     if matches!(self.hosts[h].stage, Stage::Lost(_)) {
                         continue;
                     }
-                    tracing::info!(robot, tick, host = %self.hosts[h].plan.name, "killing a remote agent");
+                    tracing::info!(robot, tick, respawn, host = %self.hosts[h].plan.name, "killing a remote agent");
+                    if respawn {
+                        self.hosts[h].respawns.push(robot);
+                        continue;
+                    }
                     self.hosts[h].kills.push(robot);
                     self.injector.note_lost(robot);
                     losses.push(RobotLoss {
@@ -549,9 +595,13 @@ impl Transport for HostsTransport {
                 .filter(|&r| live.get(r as usize - 1).copied().unwrap_or(false))
                 .collect();
             let kill = std::mem::take(&mut self.hosts[h].kills);
+            let mut respawn = std::mem::take(&mut self.hosts[h].respawns);
+            // A robot lost before its respawn's exchange has nothing left to replace.
+            respawn.retain(|r| robots.contains(r));
             if robots.is_empty() && kill.is_empty() {
                 continue;
             }
+            self.hosts[h].respawning = respawn.clone();
             let now = monotonic_ns();
             let out: Vec<SensorFrame> = robots
                 .iter()
@@ -563,8 +613,16 @@ impl Transport for HostsTransport {
                 .collect();
             self.hosts[h].sent_ns = now;
             self.hosts[h].awaiting = Some(robots);
-            self.send(h, tick, Body::Frames { kill, frames: out })
-                .map_err(TransportError::Failed)?;
+            self.send(
+                h,
+                tick,
+                Body::Frames {
+                    kill,
+                    respawn,
+                    frames: out,
+                },
+            )
+            .map_err(TransportError::Failed)?;
         }
         loop {
             if self.hosts.iter().all(|h| h.awaiting.is_none()) {
@@ -654,6 +712,10 @@ impl Transport for HostsTransport {
         self.last_end_ns = Some(end);
         self.ticks.record_tick(step, end.saturating_sub(started_ns));
         Ok(losses)
+    }
+
+    fn fault_notes(&mut self) -> Vec<FaultRecord> {
+        std::mem::take(&mut self.notes)
     }
 
     fn network_issues(&self) -> Option<NetworkIssues> {

@@ -38,9 +38,12 @@ pub enum Body {
     /// Either way: the other side is not (or no longer) part of the run, and why.
     Refused { reason: String },
     /// World to host: the frames of one tick for the host's live robots, after the kills
-    /// scheduled at that tick.
+    /// scheduled at that tick. A robot in `respawn` (a kill with `--respawn`) keeps its
+    /// frame: the bridge replaces its agent by one resumed from the last committed tick, and
+    /// the new agent answers.
     Frames {
         kill: Vec<u32>,
+        respawn: Vec<u32>,
         frames: Vec<SensorFrame>,
     },
     /// Host to world: the answers of the robots of one tick's frames, with the bridge's own
@@ -66,12 +69,21 @@ pub enum Answer {
         cause: LossCause,
         detection_ms: Option<f64>,
     },
+    /// A new agent took over robot `robot` (asked for in [`Body::Frames`]'s `respawn`) and
+    /// sent `command`; the old one took `detection_ms` to go.
+    Respawned {
+        robot: u32,
+        command: Command,
+        detection_ms: Option<f64>,
+    },
 }
 
 impl Answer {
     pub fn robot(&self) -> u32 {
         match self {
-            Answer::Command { robot, .. } | Answer::Lost { robot, .. } => *robot,
+            Answer::Command { robot, .. }
+            | Answer::Lost { robot, .. }
+            | Answer::Respawned { robot, .. } => *robot,
         }
     }
 }
@@ -99,6 +111,7 @@ const KIND_END: u8 = 7;
 
 const ANSWER_COMMAND: u8 = 1;
 const ANSWER_LOST: u8 = 2;
+const ANSWER_RESPAWNED: u8 = 3;
 
 /// Bytes of one encoded frame at its largest, for size limits.
 pub const MAX_FRAME_BYTES: usize = 8 * 4
@@ -358,10 +371,16 @@ pub fn encode(m: &Envelope) -> Vec<u8> {
         Body::Hello | Body::Ready | Body::End => {}
         Body::Welcome { spec } => w.text(spec),
         Body::Refused { reason } => w.text(reason),
-        Body::Frames { kill, frames } => {
-            w.len(kill.len());
-            for k in kill {
-                w.u32(*k);
+        Body::Frames {
+            kill,
+            respawn,
+            frames,
+        } => {
+            for list in [kill, respawn] {
+                w.len(list.len());
+                for r in list {
+                    w.u32(*r);
+                }
             }
             w.len(frames.len());
             for f in frames {
@@ -391,6 +410,16 @@ pub fn encode(m: &Envelope) -> Vec<u8> {
                         w.u8(ANSWER_LOST);
                         w.u32(*robot);
                         w.u8(cause_code(*cause));
+                        w.f64(detection_ms.unwrap_or(f64::NAN));
+                    }
+                    Answer::Respawned {
+                        robot,
+                        command,
+                        detection_ms,
+                    } => {
+                        w.u8(ANSWER_RESPAWNED);
+                        w.u32(*robot);
+                        put_command(&mut w, command);
                         w.f64(detection_ms.unwrap_or(f64::NAN));
                     }
                 }
@@ -434,11 +463,19 @@ pub fn decode(bytes: &[u8], max_bytes: usize, max_robots: usize) -> Result<Envel
             let kill = (0..n)
                 .map(|_| r.u32("kill"))
                 .collect::<Result<Vec<_>, _>>()?;
+            let n = r.count("respawns", max_robots, 4)?;
+            let respawn = (0..n)
+                .map(|_| r.u32("respawn"))
+                .collect::<Result<Vec<_>, _>>()?;
             let n = r.count("frames", max_robots, 8)?;
             let frames = (0..n)
                 .map(|_| get_frame(r))
                 .collect::<Result<Vec<_>, _>>()?;
-            Body::Frames { kill, frames }
+            Body::Frames {
+                kill,
+                respawn,
+                frames,
+            }
         }
         KIND_COMMANDS => {
             let received_ns = r.u64("received time")?;
@@ -459,6 +496,15 @@ pub fn decode(bytes: &[u8], max_bytes: usize, max_robots: usize) -> Result<Envel
                         Answer::Lost {
                             robot,
                             cause,
+                            detection_ms: ms.is_finite().then_some(ms),
+                        }
+                    }
+                    ANSWER_RESPAWNED => {
+                        let command = get_command(r)?;
+                        let ms = r.f64("detection time")?;
+                        Answer::Respawned {
+                            robot,
+                            command,
                             detection_ms: ms.is_finite().then_some(ms),
                         }
                     }
@@ -551,6 +597,11 @@ mod tests {
                         cause: LossCause::Unresponsive,
                         detection_ms: None,
                     },
+                    Answer::Respawned {
+                        robot: 7,
+                        command: Command::idle(7),
+                        detection_ms: Some(0.25),
+                    },
                 ],
             },
         }
@@ -565,6 +616,7 @@ mod tests {
             tick: 9,
             body: Body::Frames {
                 kill: vec![2],
+                respawn: vec![1],
                 frames: vec![frame(1, 9), frame(2, 9)],
             },
         };
@@ -620,7 +672,7 @@ mod tests {
         let e = decode(&good, 10, 10).unwrap_err().to_string();
         assert!(e.contains("more than the limit of 10"), "{e}");
         let e = decode(&good, 1 << 20, 2).unwrap_err().to_string();
-        assert!(e.contains("answers: 3 is more than the limit of 2"), "{e}");
+        assert!(e.contains("answers: 4 is more than the limit of 2"), "{e}");
         let mut m = encode(&Envelope {
             run: "r".into(),
             host: "h".into(),
@@ -628,11 +680,12 @@ mod tests {
             tick: 1,
             body: Body::Frames {
                 kill: vec![],
+                respawn: vec![],
                 frames: vec![frame(1, 1)],
             },
         });
         // The short scanner's count, just after the ground sensors.
-        let at = 4 + 1 + 5 + 5 + 16 + 4 + 4 + 8 + 4 + 4 + 24 * 16 + 4 * 8;
+        let at = 4 + 1 + 5 + 5 + 16 + 4 + 4 + 4 + 8 + 4 + 4 + 24 * 16 + 4 * 8;
         m[at..at + 4].copy_from_slice(&13u32.to_le_bytes());
         let e = decode(&m, 1 << 20, 10).unwrap_err().to_string();
         assert!(
