@@ -85,6 +85,29 @@ fn json_of(out: &Output, json: &PathBuf) -> Value {
     serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap()
 }
 
+/// The world's result once every bridge has left; a failed world or bridge panics with what
+/// all of them said, since a bridge's output tells why a world gave up on its host.
+fn result_with_bridges(world: &Output, json: &PathBuf, bridges: Vec<Child>) -> Value {
+    let bridges: Vec<Output> = bridges
+        .into_iter()
+        .map(|b| bridge_output(b, Duration::from_secs(30)))
+        .collect();
+    let all = || {
+        let mut t = format!("world:\n{}", text(world));
+        for (i, b) in bridges.iter().enumerate() {
+            t += &format!("\nbridge {i} ({}):\n{}", b.status, text(b));
+        }
+        t
+    };
+    assert!(world.status.success(), "launch run failed:\n{}", all());
+    assert!(
+        bridges.iter().all(|b| b.status.success()),
+        "a bridge failed:\n{}",
+        all()
+    );
+    serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap()
+}
+
 /// The in-process oracle's result for the same run.
 fn oracle(run: &str, robots: u32, ticks: u64, seed: u64) -> Value {
     let json = scratch_dir("hosts").join(format!("{run}-inproc.json"));
@@ -190,11 +213,7 @@ fn two_hosts_on_loopback_give_the_in_process_digest() {
         .stdin(Stdio::null())
         .output()
         .unwrap();
-    let result = json_of(&out, &json);
-    for b in bridges.0.drain(..) {
-        let out = bridge_output(b, Duration::from_secs(10));
-        assert!(out.status.success(), "a bridge failed:\n{}", text(&out));
-    }
+    let result = result_with_bridges(&out, &json, bridges.0.drain(..).collect());
     assert_eq!(result["transport"], "hosts");
     assert_eq!(result["ticks"], 300);
     assert_eq!(result["faults"], serde_json::json!([]));
@@ -399,11 +418,7 @@ fn simulated_hosts_give_the_in_process_digest() {
     ));
     let world = procs.0.pop().unwrap();
     let out = bridge_output(world, Duration::from_secs(60));
-    let result = json_of(&out, &json);
-    for b in procs.0.drain(..) {
-        let out = bridge_output(b, Duration::from_secs(10));
-        assert!(out.status.success(), "a bridge failed:\n{}", text(&out));
-    }
+    let result = result_with_bridges(&out, &json, procs.0.drain(..).collect());
     assert_eq!(result["transport"], "hosts");
     assert_eq!(result["ticks"], 300);
     assert_eq!(
@@ -429,11 +444,7 @@ fn respawns_on_simulated_hosts_give_the_fault_free_digest() {
     procs.0.push(start_world_run(&net, &c, &flags, &json));
     let world = procs.0.pop().unwrap();
     let out = bridge_output(world, Duration::from_secs(60));
-    let result = json_of(&out, &json);
-    for b in procs.0.drain(..) {
-        let out = bridge_output(b, Duration::from_secs(10));
-        assert!(out.status.success(), "a bridge failed:\n{}", text(&out));
-    }
+    let result = result_with_bridges(&out, &json, procs.0.drain(..).collect());
     assert_eq!(
         faults_of(&result),
         [(2, "respawned".to_string()), (7, "respawned".to_string())],
