@@ -26,6 +26,11 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
+/// Lua states allocate and free a few hundred small objects per robot step; mimalloc serves
+/// them in about a third of glibc malloc's instructions (docs/performance.md, "Lua controllers").
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn main() -> ExitCode {
     let cli = cli::Cli::parse();
     protocol::logging::init_stderr("info");

@@ -12,6 +12,11 @@ use robot_agent::agent::{self, AgentArgs};
 use robot_agent::lua::{LuaConfig, LuaRobot};
 use robot_agent::{ChainFormation, ControllerError, NullController};
 
+/// A Lua controller's step allocates and frees a few hundred small objects; mimalloc serves
+/// them in about a third of glibc malloc's instructions (docs/performance.md, "Lua controllers").
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 #[derive(Parser, Debug)]
 #[command(
     name = "robot-agent",

@@ -1,10 +1,11 @@
 //! The `robot` table: the foot-bot's devices as ARGoS's Lua wrappers lay them out, the
 //! actuator functions, and the per-tick writing of a [`SensorFrame`] into it.
 //!
-//! Readings are written as ARGoS writes them, through the same (non-raw) table accesses, so a
-//! script sees the same tables: proximity and motor-ground entries are updated in place, the
+//! Readings are written as ARGoS writes them, so a script sees the same tables: proximity and
+//! motor-ground entries are updated in place (through non-raw accesses, as ARGoS's), the
 //! scanner's `short_range` / `long_range` and the range-and-bearing entries are new tables
-//! every tick.
+//! every tick (filled with raw writes: a table made this tick has no metatable, so the raw
+//! write is the same as ARGoS's `lua_settable`).
 
 use std::ffi::CStr;
 
@@ -164,6 +165,7 @@ fn colour_args(args: &[Value], fname: &str, first: usize) -> mlua::Result<Rgb> {
 
 pub(super) fn install(lua: &Lua, cfg: &LuaConfig) -> mlua::Result<()> {
     lua.set_app_data(Actuators::default());
+    lua.set_app_data(Keys::intern(lua)?);
     let robot: Table = lua.globals().raw_get("robot")?;
     robot.raw_set("id", cfg.entity_id())?;
 
@@ -385,79 +387,171 @@ unsafe fn need_table(l: *mut ffi::lua_State, what: &CStr) {
     }
 }
 
-/// Sets `t[key] = x` for the table at the top of the stack.
-unsafe fn set_number(l: *mut ffi::lua_State, key: &CStr, x: f64) {
-    unsafe {
-        ffi::lua_pushnumber(l, x);
-        ffi::lua_setfield(l, -2, key.as_ptr());
+/// The field names written every tick. They are interned once, at [`install`], and held in
+/// the registry, so that pushing one is an array read rather than hashing and comparing a C
+/// string (`lua_setfield`), about a tenth of the cost of writing a tick's readings.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(usize)]
+enum Key {
+    Proximity,
+    MotorGround,
+    DistanceScanner,
+    RangeAndBearing,
+    Value,
+    Angle,
+    ShortRange,
+    LongRange,
+    Distance,
+    Range,
+    HorizontalBearing,
+    VerticalBearing,
+    Data,
+}
+
+const KEY_NAMES: [&CStr; 13] = [
+    c"proximity",
+    c"motor_ground",
+    c"distance_scanner",
+    c"range_and_bearing",
+    c"value",
+    c"angle",
+    c"short_range",
+    c"long_range",
+    c"distance",
+    c"range",
+    c"horizontal_bearing",
+    c"vertical_bearing",
+    c"data",
+];
+
+/// The registry references of [`KEY_NAMES`], in the state's app data.
+#[derive(Clone, Copy)]
+struct Keys([ffi::lua_Integer; KEY_NAMES.len()]);
+
+impl Keys {
+    fn intern(lua: &Lua) -> mlua::Result<Keys> {
+        let mut refs = [0; KEY_NAMES.len()];
+        // SAFETY: pushes and references strings; an allocation failure raises inside the
+        // protected call and skips no destructor (`refs` is plain data).
+        unsafe {
+            lua.exec_raw::<()>((), |l| {
+                for (r, name) in refs.iter_mut().zip(KEY_NAMES) {
+                    ffi::lua_pushstring(l, name.as_ptr());
+                    *r = ffi::lua_Integer::from(ffi::luaL_ref(l, ffi::LUA_REGISTRYINDEX));
+                }
+            })?;
+        }
+        Ok(Keys(refs))
+    }
+
+    /// Pushes the key's string.
+    unsafe fn push(&self, l: *mut ffi::lua_State, key: Key) {
+        unsafe {
+            ffi::lua_rawgeti(l, ffi::LUA_REGISTRYINDEX, self.0[key as usize]);
+        }
+    }
+
+    /// `t[key]` for the table at the top of the stack, pushed (metamethods honoured, as
+    /// `lua_getfield`).
+    unsafe fn get(&self, l: *mut ffi::lua_State, key: Key) {
+        unsafe {
+            self.push(l, key);
+            ffi::lua_gettable(l, -2);
+        }
+    }
+
+    /// `t[key] = x` for the table at the top of the stack (metamethods honoured, as
+    /// `lua_setfield`): for the tables a script keeps between ticks.
+    unsafe fn set(&self, l: *mut ffi::lua_State, key: Key, x: f64) {
+        unsafe {
+            self.push(l, key);
+            ffi::lua_pushnumber(l, x);
+            ffi::lua_settable(l, -3);
+        }
+    }
+
+    /// `t[key] = x` for a table made this tick: it has no metatable, so the raw write is the
+    /// same as `lua_setfield`'s, without the look for a `__newindex`.
+    unsafe fn set_fresh(&self, l: *mut ffi::lua_State, key: Key, x: f64) {
+        unsafe {
+            self.push(l, key);
+            ffi::lua_pushnumber(l, x);
+            ffi::lua_rawset(l, -3);
+        }
     }
 }
 
-/// Writes one tick's readings into `robot`, as ARGoS's sensors' `ReadingsToLuaState` do.
+/// Writes one tick's readings into `robot`, as ARGoS's sensors' `ReadingsToLuaState` do:
+/// proximity and motor-ground values in place, new scanner and range-and-bearing tables.
 pub(super) fn write_readings(lua: &Lua, frame: &SensorFrame) -> mlua::Result<()> {
-    // SAFETY: the closure runs in a protected call; it holds only references to `frame`, so a
-    // Lua error raised inside skips no destructor.
+    let keys = *lua
+        .app_data_ref::<Keys>()
+        .expect("the keys are interned at creation");
+    // SAFETY: the closure runs in a protected call; it holds only references to `frame` and
+    // plain data, so a Lua error raised inside skips no destructor.
     unsafe {
         lua.exec_raw::<()>((), |l| {
             ffi::lua_getglobal(l, c"robot".as_ptr());
             need_table(l, c"robot");
 
-            ffi::lua_getfield(l, -1, c"proximity".as_ptr());
+            keys.get(l, Key::Proximity);
             need_table(l, c"robot.proximity");
             for (i, r) in frame.proximity.iter().enumerate() {
                 ffi::lua_pushinteger(l, i as ffi::lua_Integer + 1);
                 ffi::lua_gettable(l, -2);
                 need_table(l, c"a robot.proximity entry");
-                set_number(l, c"value", r.value);
-                set_number(l, c"angle", r.angle);
+                keys.set(l, Key::Value, r.value);
+                keys.set(l, Key::Angle, r.angle);
                 ffi::lua_settop(l, -2);
             }
             ffi::lua_settop(l, -2);
 
-            ffi::lua_getfield(l, -1, c"motor_ground".as_ptr());
+            keys.get(l, Key::MotorGround);
             need_table(l, c"robot.motor_ground");
             for (i, v) in frame.ground.iter().enumerate() {
                 ffi::lua_pushinteger(l, i as ffi::lua_Integer + 1);
                 ffi::lua_gettable(l, -2);
                 need_table(l, c"a robot.motor_ground entry");
-                set_number(l, c"value", *v);
+                keys.set(l, Key::Value, *v);
                 ffi::lua_settop(l, -2);
             }
             ffi::lua_settop(l, -2);
 
-            ffi::lua_getfield(l, -1, c"distance_scanner".as_ptr());
+            keys.get(l, Key::DistanceScanner);
             need_table(l, c"robot.distance_scanner");
             for (key, list) in [
-                (c"short_range", frame.scanner_short()),
-                (c"long_range", frame.scanner_long()),
+                (Key::ShortRange, frame.scanner_short()),
+                (Key::LongRange, frame.scanner_long()),
             ] {
+                keys.push(l, key);
                 ffi::lua_createtable(l, list.len() as i32, 0);
                 for (i, r) in list.iter().enumerate() {
                     ffi::lua_createtable(l, 0, 2);
-                    set_number(l, c"angle", r.angle);
-                    set_number(l, c"distance", r.distance_cm);
+                    keys.set_fresh(l, Key::Angle, r.angle);
+                    keys.set_fresh(l, Key::Distance, r.distance_cm);
                     ffi::lua_rawseti(l, -2, i as ffi::lua_Integer + 1);
                 }
-                ffi::lua_setfield(l, -2, key.as_ptr());
+                ffi::lua_settable(l, -3);
             }
             ffi::lua_settop(l, -2);
 
-            ffi::lua_getfield(l, -1, c"range_and_bearing".as_ptr());
+            keys.get(l, Key::RangeAndBearing);
             need_table(l, c"robot.range_and_bearing");
             let before = ffi::lua_rawlen(l, -1);
             let heard = frame.rab();
             for (i, m) in heard.iter().enumerate() {
                 ffi::lua_pushinteger(l, i as ffi::lua_Integer + 1);
                 ffi::lua_createtable(l, 0, 4);
-                set_number(l, c"range", m.range_cm);
-                set_number(l, c"horizontal_bearing", m.bearing);
-                set_number(l, c"vertical_bearing", 0.0);
+                keys.set_fresh(l, Key::Range, m.range_cm);
+                keys.set_fresh(l, Key::HorizontalBearing, m.bearing);
+                keys.set_fresh(l, Key::VerticalBearing, 0.0);
+                keys.push(l, Key::Data);
                 ffi::lua_createtable(l, RAB_PAYLOAD_BYTES as i32, 0);
                 for (j, b) in m.data.iter().enumerate() {
                     ffi::lua_pushnumber(l, f64::from(*b));
                     ffi::lua_rawseti(l, -2, j as ffi::lua_Integer + 1);
                 }
-                ffi::lua_setfield(l, -2, c"data".as_ptr());
+                ffi::lua_rawset(l, -3);
                 ffi::lua_settable(l, -3);
             }
             for i in heard.len() + 1..=before {
