@@ -17,6 +17,9 @@ use protocol::control::{ControlBlock, join};
 use super::procs::{self, AgentProc};
 
 pub struct Desk {
+    /// The robots this desk awaits agents for; the others are served elsewhere (another
+    /// host, or the rest of a running run), and the desk never touches their slots.
+    wanted: Vec<bool>,
     joined: Vec<bool>,
     /// The last refusal per robot, for the join timeout's message.
     refused: Vec<Option<String>>,
@@ -48,28 +51,24 @@ fn check_claim(
 
 impl Desk {
     pub fn new(robots: usize) -> Desk {
-        Desk {
-            joined: vec![false; robots],
-            refused: vec![None; robots],
-        }
+        Desk::for_some(&vec![true; robots])
     }
 
-    /// A desk for robot index `index` alone, every other robot joined: a restarted agent
-    /// taking over a robot during the run is checked and answered as at the start.
+    /// A desk for robot index `index` alone: a restarted agent taking over a robot during
+    /// the run is checked and answered as at the start.
     pub fn for_one(robots: usize, index: usize) -> Desk {
-        let mut desk = Desk::new(robots);
-        desk.joined.fill(true);
-        desk.joined[index] = false;
-        desk
+        let mut wanted = vec![false; robots];
+        wanted[index] = true;
+        Desk::for_some(&wanted)
     }
 
-    /// A desk for the robots with `wanted[i]` alone, as if every other robot had joined.
+    /// A desk for the robots with `wanted[i]` alone.
     pub fn for_some(wanted: &[bool]) -> Desk {
-        let mut desk = Desk::new(wanted.len());
-        for (j, w) in desk.joined.iter_mut().zip(wanted) {
-            *j = !w;
+        Desk {
+            wanted: wanted.to_vec(),
+            joined: vec![false; wanted.len()],
+            refused: vec![None; wanted.len()],
         }
-        desk
     }
 
     /// Why robot index `index`'s last claim was refused, if it was.
@@ -82,7 +81,7 @@ impl Desk {
     pub fn serve(&mut self, control: &ControlBlock, agents: &mut [Option<AgentProc>]) -> bool {
         let mut answered = false;
         for i in 0..agents.len() {
-            if self.joined[i] {
+            if !self.wanted[i] || self.joined[i] {
                 continue;
             }
             let Some(version) = control.agent_protocol(i) else {
@@ -111,6 +110,9 @@ impl Desk {
     /// agent can take the robot.
     pub fn forget_dead(&mut self, control: &ControlBlock, agents: &mut [Option<AgentProc>]) {
         for (i, agent) in agents.iter_mut().enumerate() {
+            if !self.wanted[i] {
+                continue;
+            }
             if self.joined[i] && !agent.as_ref().is_some_and(|a| a.alive()) {
                 tracing::warn!(
                     robot = i + 1,
@@ -131,12 +133,12 @@ impl Desk {
     }
 
     pub fn all_joined(&self) -> bool {
-        self.joined.iter().all(|&j| j)
+        self.joined.iter().zip(&self.wanted).all(|(&j, &w)| j || !w)
     }
 
     pub fn missing_report(&self, control: &ControlBlock, waited: Duration) -> String {
         let missing: Vec<String> = (0..self.joined.len())
-            .filter(|&i| !self.joined[i])
+            .filter(|&i| self.wanted[i] && !self.joined[i])
             .map(|i| {
                 let state = control.join_state(i);
                 match &self.refused[i] {
@@ -159,7 +161,7 @@ impl Desk {
             "join timeout after {:.1} s: {} of {} robots have no agent: {}",
             waited.as_secs_f64(),
             missing.len(),
-            self.joined.len(),
+            self.wanted.iter().filter(|&&w| w).count(),
             missing.join(", ")
         )
     }

@@ -852,6 +852,33 @@ mod tests {
         assert!(report.contains("2 of 2 robots have no agent"), "{report}");
     }
 
+    /// A host's desk awaits its own robots only: a quiet slice (which looks for agents that
+    /// died before the start) must not take the robots of other hosts for dead agents, or the
+    /// host would wait for them until its join timeout.
+    #[test]
+    fn a_desk_for_some_robots_never_waits_for_the_others() {
+        let control = block("desksome", 3);
+        let mut agents: Vec<Option<AgentProc>> = vec![None, None, None];
+        let mut desk = join::Desk::for_some(&[false, true, false]);
+        desk.forget_dead(&control, &mut agents);
+        assert!(!desk.all_joined());
+        let report = desk.missing_report(&control, Duration::from_secs(1));
+        assert!(
+            report.contains("1 of 1 robots have no agent: 2"),
+            "{report}"
+        );
+        control
+            .request_join(1, protocol::PROTOCOL_VERSION, std::process::id())
+            .unwrap();
+        desk.serve(&control, &mut agents);
+        // The world's own pid is refused; what matters is that robots 1 and 3 are untouched.
+        assert_eq!(control.join_state(0), 0);
+        assert_eq!(control.join_state(2), 0);
+        desk.forget_dead(&control, &mut agents);
+        let report = desk.missing_report(&control, Duration::from_secs(1));
+        assert!(report.contains("1 of 1 robots"), "{report}");
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
 
