@@ -37,7 +37,8 @@ pub use params::{ControllerParams, ControllerVariant, LEAN_MAX_HOP, LeanParams};
 /// 5: snapshots of any size up to `SNAPSHOT_BYTES` live in each robot's snapshot area of the
 ///    control block; a command carries only a reference to its tick's snapshot.
 /// 6: the controller parameters carry the lean controller's (`LeanParams`, `variant.lean`).
-pub const PROTOCOL_VERSION: u32 = 6;
+/// 7: `LeanParams` carries `bridge` and `holder_prune_ticks`.
+pub const PROTOCOL_VERSION: u32 = 7;
 
 /// CLOCK_MONOTONIC in nanoseconds, the clock of the timing fields in frames and commands: one
 /// clock for every process on the host, so that their timestamps compare across processes.

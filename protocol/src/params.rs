@@ -88,6 +88,13 @@ pub struct LeanParams {
     /// 1: a beacon that is cut off from the keeper and withdrawable leaves at once instead of
     /// waiting `prune_ticks`; 0: it waits like any other tail.
     pub lost_leave: u32,
+    /// 1: an explorer that hears both a chain robot connected to the keeper and one of a
+    /// target holder's own chain joins at once, whatever its distance to them: it links the
+    /// two. 0: it joins only by the edge rule.
+    pub bridge: u32,
+    /// Ticks a tip of a target holder's own chain (cut off from the keeper) waits before it
+    /// leaves; `prune_ticks` governs every other tail.
+    pub holder_prune_ticks: u32,
 }
 
 impl Default for LeanParams {
@@ -104,6 +111,8 @@ impl Default for LeanParams {
             keeper_patience: 50,
             nest_guidance: 1,
             lost_leave: 0,
+            bridge: 1,
+            holder_prune_ticks: 300,
         }
     }
 }

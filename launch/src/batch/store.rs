@@ -12,6 +12,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use world::run::session::RunResult;
+use world::sim::metrics::Outage;
 
 pub const MANIFEST: &str = "batch.json";
 pub const RUNS_JSONL: &str = "runs.jsonl";
@@ -100,6 +101,8 @@ pub struct Row {
     pub transport: String,
     #[serde(default)]
     pub interrupted: bool,
+    #[serde(default)]
+    pub outages: Vec<Outage>,
 }
 
 impl Row {
@@ -159,6 +162,20 @@ impl Row {
                 "field `wall_s`: {} is not a time in seconds",
                 self.wall_s
             ));
+        }
+        for o in &self.outages {
+            let regained_ok = o
+                .regained_tick
+                .is_none_or(|r| r > o.lost_tick && r <= self.ticks);
+            if o.lost_tick == 0 || o.lost_tick > self.ticks || !regained_ok {
+                return Err(format!(
+                    "field `outages`: lost at tick {}, regained at {}, is not a stretch \
+                     within the run's ticks 1..={}",
+                    o.lost_tick,
+                    tick_text(o.regained_tick),
+                    self.ticks
+                ));
+            }
         }
         if self.interrupted {
             return Err(

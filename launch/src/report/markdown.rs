@@ -5,8 +5,8 @@ use std::fmt::Write;
 
 use super::plots::Plot;
 use super::{
-    CorrelationStats, DigestComparison, HORIZON, Kind, MetricStats, Report, STUDY_CHAIN_MAX,
-    STUDY_CHAIN_MIN, StudyComparison, SweepStats,
+    CorrelationStats, DigestComparison, HORIZON, Kind, MetricStats, RepairStats, Report,
+    STUDY_CHAIN_MAX, STUDY_CHAIN_MIN, StudyComparison, SweepStats,
 };
 use crate::stats::Correlation;
 
@@ -80,6 +80,7 @@ pub fn render(r: &Report, plots: &[Plot]) -> String {
                 study(&mut md, s, None);
             }
             metrics_table(&mut md, &r.metrics);
+            repair(&mut md, &r.repair);
             correlation(&mut md, &r.correlation);
             figures(&mut md, plots);
             notes(&mut md, r);
@@ -381,6 +382,50 @@ fn metrics_table(md: &mut String, metrics: &[MetricStats]) {
         );
     }
     md.push('\n');
+}
+
+fn repair(md: &mut String, r: &RepairStats) {
+    if r.outages == 0 {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "## Repair
+"
+    );
+    let _ = writeln!(
+        md,
+        "An outage is a stretch of ticks after connected completion in which the nest is not \
+         connected to every target; its repair time is the ticks until it is again.\n"
+    );
+    let _ = writeln!(
+        md,
+        "{} of {} connected runs lost the connection at least once: {} outages, {} repaired.\n",
+        r.runs_with_outage, r.runs_connected, r.outages, r.regained
+    );
+    if let Some(t) = &r.repair_ticks {
+        let _ = writeln!(
+            md,
+            "Repair time (ticks): median {}, quartiles {} to {}, min {}, max {}.\n",
+            num(t.median, Kind::Ticks),
+            num(t.q1, Kind::Ticks),
+            num(t.q3, Kind::Ticks),
+            num(t.min, Kind::Ticks),
+            num(t.max, Kind::Ticks)
+        );
+    }
+    if !r.open.is_empty() {
+        let open: Vec<String> = r
+            .open
+            .iter()
+            .map(|(seed, t)| format!("seed {seed}: {t} ticks"))
+            .collect();
+        let _ = writeln!(
+            md,
+            "Not repaired by the run's end (and how long they had lasted): {}.\n",
+            open.join(", ")
+        );
+    }
 }
 
 fn corr_row(md: &mut String, name: &str, c: &Option<Correlation>, stat: &str) {

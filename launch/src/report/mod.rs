@@ -299,6 +299,50 @@ fn study_comparison(rows: &[Row], same: Result<(), String>, max_ticks: u64) -> S
     }
 }
 
+/// How the chains repaired: every loss of the connection after connected completion (an
+/// outage) over the runs, and how long each took to connect again. Only runs that go on
+/// after connected completion (`--until never`, say) can have outages.
+#[derive(Clone, Debug, Serialize)]
+pub struct RepairStats {
+    /// Runs that reached connected completion.
+    pub runs_connected: usize,
+    pub runs_with_outage: usize,
+    pub outages: usize,
+    pub regained: usize,
+    /// Ticks from loss to reconnection, over the regained outages.
+    pub repair_ticks: Option<Summary>,
+    /// Outages open at their run's end: (seed, ticks they had lasted by then).
+    pub open: Vec<(u64, u64)>,
+}
+
+pub fn repair_stats(rows: &[Row]) -> RepairStats {
+    let repairs: Vec<f64> = rows
+        .iter()
+        .flat_map(|r| r.outages.iter().filter_map(|o| o.repair_ticks()))
+        .map(|t| t as f64)
+        .collect();
+    let open = rows
+        .iter()
+        .flat_map(|r| {
+            r.outages
+                .iter()
+                .filter(|o| o.regained_tick.is_none())
+                .map(|o| (r.seed, r.ticks + 1 - o.lost_tick))
+        })
+        .collect();
+    RepairStats {
+        runs_connected: rows
+            .iter()
+            .filter(|r| r.connected_completion_tick.is_some())
+            .count(),
+        runs_with_outage: rows.iter().filter(|r| !r.outages.is_empty()).count(),
+        outages: rows.iter().map(|r| r.outages.len()).sum(),
+        regained: repairs.len(),
+        repair_ticks: stats::summary(&repairs),
+        open,
+    }
+}
+
 /// One value of a sweep.
 #[derive(Clone, Debug, Serialize)]
 pub struct SweepPoint {
@@ -335,6 +379,7 @@ pub struct Report {
     pub truncated_last_line: Option<usize>,
     pub metrics: Vec<MetricStats>,
     pub correlation: CorrelationStats,
+    pub repair: RepairStats,
     pub study: Option<StudyComparison>,
     pub sweep: Option<SweepStats>,
     pub digests: Option<DigestComparison>,
@@ -393,6 +438,7 @@ pub fn analyse(
         truncated_last_line: notes.truncated_tail.map(|(l, _)| l),
         metrics,
         correlation,
+        repair: repair_stats(rows),
         study,
         sweep,
         digests: None,
@@ -569,7 +615,38 @@ mod tests {
             digest: String::new(),
             transport: "inproc".into(),
             interrupted: false,
+            outages: Vec::new(),
         }
+    }
+
+    #[test]
+    fn repair_counts_regained_and_open_outages() {
+        use world::sim::metrics::Outage;
+        let mut a = row(1, Some(200), 10, 1000);
+        a.connected_completion_tick = Some(300);
+        a.outages = vec![
+            Outage {
+                lost_tick: 400,
+                regained_tick: Some(450),
+            },
+            Outage {
+                lost_tick: 600,
+                regained_tick: Some(750),
+            },
+        ];
+        let mut b = row(2, Some(200), 10, 1000);
+        b.connected_completion_tick = Some(300);
+        b.outages = vec![Outage {
+            lost_tick: 901,
+            regained_tick: None,
+        }];
+        let c = row(3, Some(200), 10, 1000);
+        let r = repair_stats(&[a, b, c]);
+        assert_eq!((r.runs_connected, r.runs_with_outage), (2, 2));
+        assert_eq!((r.outages, r.regained), (3, 2));
+        let t = r.repair_ticks.expect("two repairs");
+        assert_eq!((t.min, t.max, t.median), (50.0, 150.0, 100.0));
+        assert_eq!(r.open, vec![(2, 100)]);
     }
 
     #[test]

@@ -94,6 +94,9 @@ pub struct Hearing {
     /// The chain robot with the lowest hop count that is connected to the keeper (ties: the
     /// closest).
     pub inward: Option<Contact>,
+    /// The closest chain robot of a target holder's own chain: cut off from the keeper, with
+    /// a target hop (the holder itself included).
+    pub holder_chain: Option<Contact>,
     /// The lowest count of hops to a target holder heard ([`LOST`]: none).
     pub min_target_hop: u8,
     /// Whether a chain robot farther from a target holder than `my_target_hop` is heard.
@@ -161,6 +164,9 @@ impl Hearing {
             if m.parent == me && m.id != me {
                 h.children += 1;
                 h.needed_child |= m.flags & NEEDED != 0;
+            }
+            if m.hop == LOST && m.target_hop != LOST {
+                closer(&mut h.holder_chain, c);
             }
             h.min_target_hop = h.min_target_hop.min(m.target_hop);
             h.farther_from_target |= m.target_hop != LOST && m.target_hop > my_target_hop;

@@ -34,6 +34,10 @@
 //!   as at the keeper's, its robots count links to the holder (the target hop), and its tips
 //!   withdraw like tails. When the two chains meet, hop counts flow in from the keeper's side,
 //!   the holder's parents point inward, and what does not lead to the holder withdraws.
+//! - **Bridging.** An explorer that hears both the keeper's network and a target holder's own
+//!   chain stops at once, wherever it is: the two chains do not hear each other, and it links
+//!   them. Random joining at the two chains' edges rarely meets in the middle of a gap; this
+//!   closes it, and closes the gap a dead beacon leaves.
 //! - **Dispersal.** An explorer heads away from the robots it hears (each pushing the more the
 //!   closer it is), so that explorers spread over the arena instead of following each other.
 
@@ -243,12 +247,14 @@ impl LeanController {
                     self.explore_left = 0;
                     return self.in_nest(frame, position, heard);
                 }
+                if position == Position::OutOfNest && self.bridges(heard) {
+                    self.join(tick);
+                    return None;
+                }
                 if self.explore_left > 0 {
                     self.explore_left -= 1;
                 } else if position == Position::OutOfNest && self.may_join(heard) {
-                    self.enter(Role::Beacon, tick);
-                    self.hop = LOST;
-                    self.prune_count = 0;
+                    self.join(tick);
                     return None;
                 }
                 let away = (heard.dispersal != Vec2::ZERO).then(|| heard.dispersal.angle());
@@ -278,7 +284,12 @@ impl LeanController {
                 } else {
                     self.prune_count = 0;
                 }
-                if self.prune_count > self.params.lean.prune_ticks {
+                let patience = if lost && self.target_hop != LOST {
+                    self.params.lean.holder_prune_ticks
+                } else {
+                    self.params.lean.prune_ticks
+                };
+                if self.prune_count > patience {
                     self.leave(tick);
                     return Some(self.walk(frame, position, None));
                 }
@@ -308,6 +319,20 @@ impl LeanController {
         let crowding = f64::from(heard.nodes) / f64::from(heard.messages + 1);
         let p = lean.join_probability * (1.0 - lean.crowding * crowding);
         self.rng.random::<f64>() < p
+    }
+
+    /// The bridge rule: an explorer that hears the keeper's network and a target holder's own
+    /// chain stands between two chains that do not hear each other (else the holder's would
+    /// count hops to the keeper): stopping there links them.
+    fn bridges(&self, heard: &Hearing) -> bool {
+        self.params.lean.bridge == 1 && heard.inward.is_some() && heard.holder_chain.is_some()
+    }
+
+    /// An explorer stops as a beacon; its hop count comes from this tick's messages.
+    fn join(&mut self, tick: u64) {
+        self.enter(Role::Beacon, tick);
+        self.hop = LOST;
+        self.prune_count = 0;
     }
 
     /// A beacon leaves the chain and explores again.

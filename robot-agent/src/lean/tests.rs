@@ -521,3 +521,62 @@ proptest! {
         }
     }
 }
+
+fn holder_chain_beacon(id: u8, target_hop: u8) -> Message {
+    Message {
+        target_hop,
+        ..beacon(id, LOST, 0)
+    }
+}
+
+#[test]
+fn an_explorer_between_the_keepers_chain_and_a_holders_links_them_at_once() {
+    let mut p = params();
+    p.lean.release_interval = 0;
+    p.lean.join_probability = 0.0;
+    let both = [
+        reading(beacon(4, 3, 2), 60.0, 0.0),
+        reading(holder_chain_beacon(5, 2), 100.0, 3.0),
+    ];
+    let mut b = Bot::with(6, &p);
+    b.step(OUT, &[reading(keeper(1), 60.0, 0.0)]);
+    assert_eq!(b.c.role(), Role::Explorer);
+    // Either chain alone: the edge rule, which never joins at join probability 0.
+    b.step(OUT, &both[..1]);
+    b.step(OUT, &both[1..]);
+    assert_eq!(b.c.role(), Role::Explorer);
+    // Both: a beacon at once, though close to one of them and still in its explore ticks.
+    b.step(OUT, &both);
+    assert_eq!(b.c.role(), Role::Beacon);
+    assert_eq!((b.c.hop(), b.c.parent()), (4, 4));
+    assert_eq!(b.sent().target_hop, 3);
+
+    p.lean.bridge = 0;
+    let mut b = Bot::with(6, &p);
+    b.step(OUT, &[reading(keeper(1), 60.0, 0.0)]);
+    b.step(OUT, &both);
+    assert_eq!(b.c.role(), Role::Explorer, "the rule switched off");
+}
+
+#[test]
+fn a_tip_of_a_holders_own_chain_waits_holder_prune_ticks() {
+    let mut p = params();
+    p.lean.prune_ticks = 5;
+    p.lean.holder_prune_ticks = 30;
+    let mut b = beacon_bot(&p);
+    let holder = reading(
+        Message {
+            target_hop: 0,
+            ..node(9, state_code::SPOT_REACHED, LOST, 0, 0)
+        },
+        100.0,
+        0.0,
+    );
+    for _ in 0..30 {
+        b.step(OUT, &[holder]);
+        assert_eq!(b.c.role(), Role::Beacon);
+        assert_eq!((b.c.hop(), b.sent().target_hop), (LOST, 1));
+    }
+    b.step(OUT, &[holder]);
+    assert_eq!(b.c.role(), Role::Explorer);
+}

@@ -214,6 +214,7 @@ fn bare(
         robots_in_chain: 0,
         failed_robots: run.lost,
         failed_in_chain: Vec::new(),
+        outages: Vec::new(),
         faults: Vec::new(),
         command_issues: Default::default(),
         network_issues: None,

@@ -14,6 +14,7 @@ use serde::{Deserialize, Serialize};
 use crate::run::Variant;
 use crate::run::hosts::NetworkIssues;
 use crate::sim::body::FailureMode;
+use crate::sim::metrics::Outage;
 use crate::sim::{CommandIssues, World, WorldError};
 
 /// Why a robot stopped taking part.
@@ -169,6 +170,10 @@ pub struct RunResult {
     pub failed_robots: u32,
     /// Ids of robots in chain that have failed: a chain with a dead member is broken.
     pub failed_in_chain: Vec<u32>,
+    /// Each loss of the connection after connected completion, and when it came back: the
+    /// chain's repair times.
+    #[serde(default)]
+    pub outages: Vec<Outage>,
     pub faults: Vec<FaultRecord>,
     pub command_issues: CommandIssues,
     /// Messages from other hosts that were refused (runs across hosts only).
@@ -266,6 +271,7 @@ pub fn run(
             .unwrap_or(metrics.robots_in_chain),
         failed_robots: world.bodies().iter().filter(|b| !b.is_alive()).count() as u32,
         failed_in_chain,
+        outages: metrics.outages.clone(),
         faults,
         command_issues: world.command_issues(),
         network_issues: transport.network_issues(),

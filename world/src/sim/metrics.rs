@@ -53,6 +53,26 @@ pub struct Metrics {
     pub chain_broken: bool,
     /// Ids of robots that set their in_chain flag and have since failed.
     pub failed_in_chain: Vec<u32>,
+    /// Every time the connected-completion condition stopped holding after it was first
+    /// reached, in order: how long the chain took to connect again is the repair time.
+    pub outages: Vec<Outage>,
+}
+
+/// A stretch of ticks during which a chain that had connected the nest to every target was
+/// not connected.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Outage {
+    /// The first tick without the connection.
+    pub lost_tick: u64,
+    /// The first tick with it again; `None` while (or if, by the run's end) it is not.
+    pub regained_tick: Option<u64>,
+}
+
+impl Outage {
+    /// Ticks from losing the connection to regaining it.
+    pub fn repair_ticks(&self) -> Option<u64> {
+        self.regained_tick.map(|r| r - self.lost_tick)
+    }
 }
 
 /// Whether a reported state makes a robot a node of the chain graph.
@@ -165,6 +185,18 @@ impl MetricsTracker {
 
         let connected = self.connected(bodies, states, hearing);
         let m = &mut self.metrics;
+        if m.connected_completion_tick.is_some() && connected != m.connected_now {
+            if connected {
+                if let Some(open) = m.outages.last_mut() {
+                    open.regained_tick = Some(tick);
+                }
+            } else {
+                m.outages.push(Outage {
+                    lost_tick: tick,
+                    regained_tick: None,
+                });
+            }
+        }
         m.connected_now = connected;
         if connected && m.connected_completion_tick.is_none() {
             m.connected_completion_tick = Some(tick);
@@ -376,6 +408,45 @@ mod tests {
         b[2].liveness = Liveness::Alive;
         update(&mut m, 4, (&s, &arena), &b, &states, &[false; 6]);
         assert!(m.metrics().connected_now && !m.metrics().chain_broken);
+        // One outage, from the tick the line broke to the tick it held again.
+        let first = Outage {
+            lost_tick: 2,
+            regained_tick: Some(4),
+        };
+        assert_eq!(m.metrics().outages, vec![first]);
+        assert_eq!(first.repair_ticks(), Some(2));
+
+        // A second break stays open until the line is whole again.
+        b[3].liveness = Liveness::Removed;
+        update(&mut m, 7, (&s, &arena), &b, &states, &[false; 6]);
+        update(&mut m, 8, (&s, &arena), &b, &states, &[false; 6]);
+        let open = Outage {
+            lost_tick: 7,
+            regained_tick: None,
+        };
+        assert_eq!(m.metrics().outages, vec![first, open]);
+        assert_eq!(open.repair_ticks(), None);
+    }
+
+    #[test]
+    fn no_outage_before_the_first_connection() {
+        let (s, arena) = line_scenario();
+        let mut m = MetricsTracker::new(&s);
+        let b = line();
+        let mut states = [
+            CHAIN_END,
+            CHAIN_MEMBER,
+            EXPLORER,
+            CHAIN_MEMBER,
+            CHAIN_MEMBER,
+            SPOT_REACHED,
+        ];
+        update(&mut m, 1, (&s, &arena), &b, &states, &[false; 6]);
+        states[2] = CHAIN_MEMBER;
+        update(&mut m, 2, (&s, &arena), &b, &states, &[false; 6]);
+        update(&mut m, 3, (&s, &arena), &b, &states, &[false; 6]);
+        assert_eq!(m.metrics().connected_completion_tick, Some(2));
+        assert!(m.metrics().outages.is_empty());
     }
 
     #[test]

@@ -549,6 +549,7 @@ fn check_lean(l: &protocol::LeanParams) -> Result<(), Problem> {
     for (field, v) in [
         ("nest_guidance", l.nest_guidance),
         ("lost_leave", l.lost_leave),
+        ("bridge", l.bridge),
     ] {
         if v > 1 {
             return fail(
