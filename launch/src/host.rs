@@ -7,7 +7,6 @@
 //! machine: reap every agent, kill stragglers, remove what dead processes of the host left.
 
 use std::error::Error;
-use std::os::unix::process::CommandExt;
 use std::process::{Child, ExitCode, Stdio};
 use std::time::Duration;
 
@@ -17,7 +16,7 @@ use world::server::hosts::{Bridge, BridgeEnd, BridgeOptions};
 use world::server::{ShmTransport, raise_fd_limit};
 
 use crate::binaries::Binaries;
-use crate::runner::distributed::{agent_command, finish_agents, reap_agent};
+use crate::runner::distributed::{finish_agents, reap_agent, spawn_agent};
 
 #[derive(Args, Debug)]
 pub struct HostArgs {
@@ -48,20 +47,7 @@ struct Agents {
 
 impl Agents {
     fn start(&mut self, robot: u32) -> Result<(), String> {
-        let (program, mut cmd) = agent_command(&self.spec, &self.bins, &self.run, robot);
-        cmd.env(
-            protocol::launcher::PARENT_PID_ENV,
-            std::process::id().to_string(),
-        )
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .process_group(0);
-        let child = cmd.spawn().map_err(|e| {
-            format!(
-                "cannot start the agent of robot {robot} ({}): {e}",
-                program.display()
-            )
-        })?;
+        let child = spawn_agent(&self.spec, &self.bins, &self.run, robot, Stdio::inherit())?;
         self.children.push((robot, child));
         Ok(())
     }

@@ -242,21 +242,7 @@ impl Procs {
     }
 
     fn start_agent(&mut self, robot: u32) -> Result<(), String> {
-        let (program, mut cmd) = agent_command(&self.spec, &self.bins, &self.run, robot);
-        cmd.env(
-            protocol::launcher::PARENT_PID_ENV,
-            std::process::id().to_string(),
-        )
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .process_group(0);
-        let mut child = cmd.spawn().map_err(|e| {
-            format!(
-                "cannot start the agent of robot {robot} ({}): {e}",
-                program.display()
-            )
-        })?;
+        let mut child = spawn_agent(&self.spec, &self.bins, &self.run, robot, Stdio::piped())?;
         let stderr = child.stderr.take();
         self.agents.push((robot, child));
         if let Some(stderr) = stderr {
@@ -434,6 +420,33 @@ pub fn agent_command(
         cmd.args(args);
     }
     (program, cmd)
+}
+
+/// Starts robot `robot`'s agent in run `run` ([`agent_command`]) in a process group of its own,
+/// told its parent's pid, with no stdin or stdout and `stderr` as given: the launcher reads
+/// it, a host bridge lets it through.
+pub fn spawn_agent(
+    spec: &RunSpec,
+    bins: &Binaries,
+    run: &str,
+    robot: u32,
+    stderr: Stdio,
+) -> Result<Child, String> {
+    let (program, mut cmd) = agent_command(spec, bins, run, robot);
+    cmd.env(
+        protocol::launcher::PARENT_PID_ENV,
+        std::process::id().to_string(),
+    )
+    .stdin(Stdio::null())
+    .stdout(Stdio::null())
+    .stderr(stderr)
+    .process_group(0);
+    cmd.spawn().map_err(|e| {
+        format!(
+            "cannot start the agent of robot {robot} ({}): {e}",
+            program.display()
+        )
+    })
 }
 
 /// Removes what dead processes of run `run` left: iceoryx2 resources through iceoryx2, and a
