@@ -72,13 +72,18 @@ pub struct Command {
     pub state: u8,
     /// The study's "robots in chain" flag: set once the robot first became a chain end.
     pub in_chain: u8,
-    pub _reserved: [u8; 2],
+    /// The distance scanner's drive: a [`ScannerDrive`] code (see [`Command::scanner`]), with
+    /// its value in `scanner_value`.
+    pub scanner_drive: u8,
+    pub _reserved: u8,
     /// Wheel speeds in cm/s.
     pub left_cm_s: f64,
     pub right_cm_s: f64,
     /// The 10-byte range-and-bearing broadcast.
     pub rab_payload: [u8; RAB_PAYLOAD_BYTES],
     pub _reserved2: [u8; 6],
+    /// The locked angle (rad) or the turning speed (rad/s) of `scanner_drive`.
+    pub scanner_value: f64,
     /// The controller's snapshot after this step, for a restart (set by the agent runner,
     /// never by the controller; [`SnapshotRef::NONE`] in process).
     pub snapshot: SnapshotRef,
@@ -93,13 +98,69 @@ impl Command {
             robot_id,
             state: 0,
             in_chain: 0,
-            _reserved: [0; 2],
+            scanner_drive: ScannerDrive::SCENARIO,
+            _reserved: 0,
             left_cm_s: 0.0,
             right_cm_s: 0.0,
             rab_payload: [0; RAB_PAYLOAD_BYTES],
             _reserved2: [0; 6],
+            scanner_value: 0.0,
             snapshot: SnapshotRef::NONE,
             timing: CommandTiming::default(),
         }
     }
+
+    /// The scanner drive this command asks for; `None` for a code no drive has (a misbehaving
+    /// agent's), which the world counts and ignores.
+    pub fn scanner(&self) -> Option<ScannerDrive> {
+        let v = self.scanner_value;
+        Some(match self.scanner_drive {
+            ScannerDrive::SCENARIO => ScannerDrive::Scenario,
+            ScannerDrive::OFF => ScannerDrive::Off,
+            ScannerDrive::ANGLE => ScannerDrive::Angle(v),
+            ScannerDrive::TURNING => ScannerDrive::Turning(v),
+            _ => return None,
+        })
+    }
+
+    pub fn set_scanner(&mut self, drive: ScannerDrive) {
+        (self.scanner_drive, self.scanner_value) = match drive {
+            ScannerDrive::Scenario => (ScannerDrive::SCENARIO, 0.0),
+            ScannerDrive::Off => (ScannerDrive::OFF, 0.0),
+            ScannerDrive::Angle(a) => (ScannerDrive::ANGLE, a),
+            ScannerDrive::Turning(w) => (ScannerDrive::TURNING, w),
+        };
+    }
+}
+
+/// What a robot's controller does with its distance scanner's turret, as ARGoS's foot-bot
+/// distance-scanner actuator leaves it after a step (its mode, rotation and speed), applied
+/// before the next tick's readings. The study's controllers never drive the scanner: they send
+/// `Scenario`, and the turret turns as the scenario's `[scanner]` table says, the same for
+/// every robot. A Lua script's `enable`, `disable`, `set_angle` and `set_rpm` send the others.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ScannerDrive {
+    /// As the scenario's `[scanner]` table says.
+    Scenario,
+    /// Switched off: no readings (ARGoS's `MODE_OFF`).
+    Off,
+    /// Locked at this angle, rad, from the robot's heading (`MODE_POSITION_CONTROL`).
+    Angle(f64),
+    /// Turning at this speed, rad/s (`MODE_SPEED_CONTROL`; `set_rpm(n)` is n * pi / 30).
+    Turning(f64),
+}
+
+impl ScannerDrive {
+    /// ARGoS's `RPM_TO_RADIANS_PER_SEC`: `set_rpm(n)` turns at n times this, rad/s.
+    pub const RPM_TO_RAD_PER_S: f64 = std::f64::consts::PI / 30.0;
+
+    /// What ARGoS's `set_rpm(n)` asks for.
+    pub fn rpm(n: f64) -> ScannerDrive {
+        ScannerDrive::Turning(n * Self::RPM_TO_RAD_PER_S)
+    }
+
+    pub const SCENARIO: u8 = 0;
+    pub const OFF: u8 = 1;
+    pub const ANGLE: u8 = 2;
+    pub const TURNING: u8 = 3;
 }

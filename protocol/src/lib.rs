@@ -20,7 +20,7 @@ pub mod services;
 #[cfg(feature = "ipc")]
 pub mod signals;
 
-pub use command::{Command, CommandTiming, SNAPSHOT_BYTES, SnapshotRef};
+pub use command::{Command, CommandTiming, SNAPSHOT_BYTES, ScannerDrive, SnapshotRef};
 pub use frame::{
     FrameTiming, GROUND_SENSORS, PROXIMITY_SENSORS, ProximityReading, RAB_CAPACITY,
     RAB_PAYLOAD_BYTES, RabReading, SCANNER_CAPACITY, ScanReading, SensorFrame,
@@ -38,7 +38,8 @@ pub use params::{ControllerParams, ControllerVariant, LEAN_MAX_HOP, LeanParams};
 ///    control block; a command carries only a reference to its tick's snapshot.
 /// 6: the controller parameters carry the lean controller's (`LeanParams`, `variant.lean`).
 /// 7: `LeanParams` carries `bridge` and `holder_prune_ticks`.
-pub const PROTOCOL_VERSION: u32 = 7;
+/// 8: a command carries the distance scanner's drive (`scanner_drive`, `scanner_value`).
+pub const PROTOCOL_VERSION: u32 = 8;
 
 /// CLOCK_MONOTONIC in nanoseconds, the clock of the timing fields in frames and commands: one
 /// clock for every process on the host, so that their timestamps compare across processes.

@@ -16,7 +16,7 @@ mod tests;
 
 use std::fmt;
 
-use protocol::{Command, ControllerParams, RAB_PAYLOAD_BYTES, SensorFrame};
+use protocol::{Command, ControllerParams, RAB_PAYLOAD_BYTES, ScannerDrive, SensorFrame};
 use rand_chacha::ChaCha8Rng;
 
 use crate::api::{Controller, ControllerError, Setup, SnapshotError};
@@ -213,7 +213,8 @@ impl ChainController {
         out.robot_id = self.robot_id;
         out.state = self.state.code();
         out.in_chain = u8::from(self.in_chain);
-        out._reserved = [0; 2];
+        out._reserved = 0;
+        out.set_scanner(ScannerDrive::Scenario);
         out.left_cm_s = self.wheels.0;
         out.right_cm_s = self.wheels.1;
         out.rab_payload = self.message;

@@ -8,7 +8,7 @@ use std::cell::Cell;
 use std::path::Path;
 
 use proptest::prelude::*;
-use protocol::{Command, SNAPSHOT_BYTES, SensorFrame, SnapshotRef};
+use protocol::{Command, SNAPSHOT_BYTES, ScannerDrive, SensorFrame, SnapshotRef};
 use world::run::trace::{FORMAT_VERSION, MAGIC, Trace, TraceReader};
 use world::sim::body::MAX_WHEEL_SPEED_CM_S;
 use world::sim::limits::{MAX_ROBOTS, MAX_SCENARIO_BYTES};
@@ -297,6 +297,8 @@ struct Cmd {
     snapshot_len: u32,
     snapshot_format: u32,
     snapshot_fill: u8,
+    scanner_drive: u8,
+    scanner_value: f64,
 }
 
 fn cmd() -> impl Strategy<Value = Cmd> {
@@ -323,6 +325,10 @@ fn cmd() -> impl Strategy<Value = Cmd> {
             any::<u32>(),
             any::<u8>(),
         ),
+        (
+            prop_oneof![0..4u8, any::<u8>()],
+            prop_oneof![special_f64(), -1e3..1e3f64],
+        ),
     )
         .prop_map(
             |(
@@ -330,6 +336,7 @@ fn cmd() -> impl Strategy<Value = Cmd> {
                 (left, right),
                 (state, in_chain, payload),
                 (snapshot_len, snapshot_format, snapshot_fill),
+                (scanner_drive, scanner_value),
             )| Cmd {
                 tick_ok,
                 tick,
@@ -343,6 +350,8 @@ fn cmd() -> impl Strategy<Value = Cmd> {
                 snapshot_len,
                 snapshot_format,
                 snapshot_fill,
+                scanner_drive,
+                scanner_value,
             },
         )
 }
@@ -377,6 +386,7 @@ proptest! {
                         _reserved: c.snapshot_format,
                         checksum: u64::from(c.snapshot_fill),
                     };
+                    (cmd.scanner_drive, cmd.scanner_value) = (c.scanner_drive, c.scanner_value);
                     cmd
                 })
                 .collect();
@@ -395,6 +405,10 @@ proptest! {
                         } else if v.abs() > MAX_WHEEL_SPEED_CM_S {
                             expected.clamped_wheels += 1;
                         }
+                    }
+                    let value_used = matches!(c.scanner_drive, ScannerDrive::ANGLE | ScannerDrive::TURNING);
+                    if c.scanner_drive > ScannerDrive::TURNING || (value_used && !c.scanner_value.is_finite()) {
+                        expected.bad_scanner += 1;
                     }
                 }
             }

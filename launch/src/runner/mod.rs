@@ -90,48 +90,42 @@ fn check_lua(spec: &RunSpec) -> Result<(), Box<dyn Error>> {
     Ok(())
 }
 
-/// The world's distance scanner turns (or stays locked) as the scenario's `[scanner]` table
-/// says, the same for every robot and the whole run, and is always on: a command carries no
-/// scanner setting. What a script asks for in `init` is compared with it, so that a script
-/// that wants another scanner is told how to get it.
+/// A script's scanner calls reach the world in its commands, so they apply from the tick after
+/// the step that made them; the calls in `init` come before any command, and tick 1's readings
+/// follow the scenario's `[scanner]` table. Robot 1's `init` is compared with it, so that a
+/// script that starts with another scanner is told how to have it from tick 1 as well.
 fn scanner_mismatch(
     script: &robot_agent::lua::ScannerSetting,
     world: &world::sim::scenario::ScannerSpec,
 ) -> Option<String> {
-    use robot_agent::lua::ScannerDrive;
-    use world::sim::scenario::ScannerMode;
-    if !script.enabled {
-        return Some(
-            "robot 1's script leaves the distance scanner disabled after init, but the world's \
-             scanner always reads (as the scenario's [scanner] table says): its readings are \
-             there all the same"
-                .into(),
-        );
-    }
-    let same = match (script.drive, world.mode) {
-        (ScannerDrive::Angle(a), ScannerMode::Angle) => {
-            let wrap = |x: f64| x.rem_euclid(2.0 * std::f64::consts::PI);
-            (wrap(a) - wrap(world.value)).abs() < 1e-9
-        }
-        (ScannerDrive::Rpm(rpm), ScannerMode::Rpm | ScannerMode::RadPerS) => {
-            (rpm * std::f64::consts::PI / 30.0 - world.omega()).abs() < 1e-9
-        }
+    use protocol::ScannerDrive;
+    let wrap = |x: f64| x.rem_euclid(2.0 * std::f64::consts::PI);
+    let same = match (script.drive, world.drive()) {
+        (ScannerDrive::Angle(a), ScannerDrive::Angle(b)) => (wrap(a) - wrap(b)).abs() < 1e-9,
+        (ScannerDrive::Turning(a), ScannerDrive::Turning(b)) => (a - b).abs() < 1e-9,
         _ => false,
     };
     if same {
         return None;
     }
-    let asked = match script.drive {
-        ScannerDrive::Angle(a) => format!("locked at {a} rad (set_angle)"),
-        ScannerDrive::Rpm(rpm) => format!("turning at set_rpm({rpm})"),
-    };
-    let hint = match script.drive {
-        ScannerDrive::Angle(a) => format!("--set scanner.mode=angle --set scanner.value={a}"),
-        ScannerDrive::Rpm(rpm) => format!("--set scanner.mode=rpm --set scanner.value={rpm}"),
+    let (asked, hint) = match script.drive {
+        ScannerDrive::Scenario | ScannerDrive::Off => (
+            "switched off (ARGoS's start: no enable, set_rpm or set_angle)".to_string(),
+            "no scenario table switches it off; tick 1 alone has readings".to_string(),
+        ),
+        ScannerDrive::Angle(a) => (
+            format!("locked at {a} rad"),
+            format!("--set scanner.mode=angle --set scanner.value={a}"),
+        ),
+        ScannerDrive::Turning(w) => (
+            format!("turning at {w} rad/s"),
+            format!("--set scanner.mode=rad_per_s --set scanner.value={w}"),
+        ),
     };
     Some(format!(
-        "robot 1's script sets the distance scanner {asked}, but the world's scanner follows the \
-         scenario's [scanner] table ({:?}, value {}): for the script's, {hint}",
+        "robot 1's script leaves the distance scanner {asked} after init; a script's scanner \
+         calls apply from the tick after the step that made them, so tick 1's readings follow \
+         the scenario's [scanner] table ({:?}, value {}): to start as the script does, {hint}",
         world.mode, world.value
     ))
 }

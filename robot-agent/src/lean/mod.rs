@@ -49,7 +49,7 @@ mod tests;
 
 use std::fmt;
 
-use protocol::{Command, ControllerParams, RAB_PAYLOAD_BYTES, SensorFrame};
+use protocol::{Command, ControllerParams, RAB_PAYLOAD_BYTES, ScannerDrive, SensorFrame};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
@@ -516,7 +516,8 @@ impl LeanController {
         out.robot_id = self.robot_id;
         out.state = Message::decode(&self.message).state;
         out.in_chain = u8::from(self.role.in_chain());
-        out._reserved = [0; 2];
+        out._reserved = 0;
+        out.set_scanner(ScannerDrive::Scenario);
         out.left_cm_s = self.wheels.0;
         out.right_cm_s = self.wheels.1;
         out.rab_payload = self.message;

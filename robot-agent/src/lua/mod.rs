@@ -13,7 +13,8 @@
 //! - `robot.motor_ground[1..4]`: `{offset, value}`; `offset` is `{x, y}` in cm, the foot-bot's
 //!   (6.3, 1.16), (-6.3, 1.16), (-6.3, -1.16), (6.3, -1.16) (ARGoS gives a vector userdata with
 //!   the same `.x` and `.y`); `value` written in place every tick.
-//! - `robot.distance_scanner`: `enable()`, `disable()`, `set_rpm(n)`, `set_angle(a)`, and
+//! - `robot.distance_scanner`: `enable()`, `disable()`, `set_rpm(n)`, `set_angle(a)` with the
+//!   semantics of ARGoS's actuator ([`ScannerSetting`]), sent in each command, and
 //!   `short_range` / `long_range`, new tables every tick (as ARGoS makes them) of
 //!   `{angle, distance}`, distance in cm, -1 too close, -2 nothing.
 //! - `robot.range_and_bearing[i]`: one new table per message heard every tick, as ARGoS makes
@@ -93,7 +94,7 @@ use std::path::{Path, PathBuf};
 use mlua::{HookTriggers, Lua, LuaOptions, StdLib, Value, VmState};
 use protocol::{Command, SensorFrame};
 
-pub use robot::{Actuators, FOOTBOT_LEDS, Rgb, ScannerDrive, ScannerSetting};
+pub use robot::{Actuators, FOOTBOT_LEDS, Rgb, ScannerSetting};
 pub use robot_controller::LuaRobot;
 pub use snapshot::{LUA_SNAPSHOT_FORMAT, LUA_SNAPSHOT_MAX_BYTES};
 pub use swarm::LuaSwarm;
@@ -399,7 +400,8 @@ impl LuaController {
         out.robot_id = self.robot_id;
         out.state = state;
         out.in_chain = u8::from(in_chain);
-        out._reserved = [0; 2];
+        out._reserved = 0;
+        out.set_scanner(act.scanner.drive);
         out.left_cm_s = act.wheels.0;
         out.right_cm_s = act.wheels.1;
         out.rab_payload = act.rab_data;
@@ -418,8 +420,8 @@ impl LuaController {
     }
 
     /// The actuator settings the script has made so far (they persist between ticks, as ARGoS
-    /// actuators do). Wheels and message travel in [`Command`]; the LEDs and the distance
-    /// scanner's settings have no field in it yet, so a runner reads them here.
+    /// actuators do). Wheels, message and the distance scanner's drive travel in [`Command`];
+    /// the LEDs have no field in it, so a runner reads them here.
     pub fn actuators(&self) -> Actuators {
         *self
             .lua

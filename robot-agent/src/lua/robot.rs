@@ -10,7 +10,7 @@
 use std::ffi::CStr;
 
 use mlua::{Lua, Table, Value, Variadic, ffi};
-use protocol::{GROUND_SENSORS, PROXIMITY_SENSORS, RAB_PAYLOAD_BYTES, SensorFrame};
+use protocol::{GROUND_SENSORS, PROXIMITY_SENSORS, RAB_PAYLOAD_BYTES, ScannerDrive, SensorFrame};
 
 use super::LuaConfig;
 
@@ -39,19 +39,34 @@ pub(super) fn proximity_angle_for_tests(i: usize) -> f64 {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Rgb(pub u8, pub u8, pub u8);
 
-/// How the distance scanner's turret is driven: ARGoS's `set_rpm` or `set_angle`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum ScannerDrive {
-    /// Rotating; the argument of `set_rpm` (omega = rpm * pi / 30 rad/s).
-    Rpm(f64),
-    /// Locked at this angle, radians.
-    Angle(f64),
-}
-
+/// The distance-scanner actuator as ARGoS's keeps it: the drive it hands the turret each tick
+/// (off, locked at an angle, turning), and the angle `enable()` locks it at.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ScannerSetting {
-    pub enabled: bool,
+    /// Never [`ScannerDrive::Scenario`]: a script's scanner is its own.
     pub drive: ScannerDrive,
+    /// The last `set_angle`, rad (0 before any).
+    pub angle: f64,
+}
+
+impl ScannerSetting {
+    /// ARGoS's `Enable()`: position control at the last angle set, not a return to turning.
+    fn enable(&mut self) {
+        self.drive = ScannerDrive::Angle(self.angle);
+    }
+
+    fn disable(&mut self) {
+        self.drive = ScannerDrive::Off;
+    }
+
+    fn set_angle(&mut self, a: f64) {
+        self.angle = a;
+        self.drive = ScannerDrive::Angle(a);
+    }
+
+    fn set_rpm(&mut self, rpm: f64) {
+        self.drive = ScannerDrive::rpm(rpm);
+    }
 }
 
 /// Every actuator setting a script can make. They persist between ticks, as ARGoS's do.
@@ -73,9 +88,10 @@ impl Default for Actuators {
             wheels: (0.0, 0.0),
             rab_data: [0; RAB_PAYLOAD_BYTES],
             leds: [Rgb::default(); FOOTBOT_LEDS],
+            // ARGoS's actuator starts (and resets) switched off.
             scanner: ScannerSetting {
-                enabled: false,
-                drive: ScannerDrive::Angle(0.0),
+                drive: ScannerDrive::Off,
+                angle: 0.0,
             },
         }
     }
@@ -295,9 +311,9 @@ pub(super) fn install(lua: &Lua, cfg: &LuaConfig) -> mlua::Result<()> {
             Ok(())
         })
     };
-    scanner.raw_set("enable", no_args("enable", |s| s.enabled = true)?)?;
-    scanner.raw_set("disable", no_args("disable", |s| s.enabled = false)?)?;
-    let one_arg = |name: &'static str, f: fn(f64) -> ScannerDrive| {
+    scanner.raw_set("enable", no_args("enable", ScannerSetting::enable)?)?;
+    scanner.raw_set("disable", no_args("disable", ScannerSetting::disable)?)?;
+    let one_arg = |name: &'static str, f: fn(&mut ScannerSetting, f64)| {
         lua.create_function(move |lua, a: Variadic<Value>| {
             if a.len() != 1 {
                 return Err(mlua::Error::runtime(format!(
@@ -305,12 +321,15 @@ pub(super) fn install(lua: &Lua, cfg: &LuaConfig) -> mlua::Result<()> {
                 )));
             }
             let x = number(a.first(), name, 1)?;
-            with_actuators(lua, |act| act.scanner.drive = f(x));
+            with_actuators(lua, |act| f(&mut act.scanner, x));
             Ok(())
         })
     };
-    scanner.raw_set("set_rpm", one_arg("set_rpm", ScannerDrive::Rpm)?)?;
-    scanner.raw_set("set_angle", one_arg("set_angle", ScannerDrive::Angle)?)?;
+    scanner.raw_set("set_rpm", one_arg("set_rpm", ScannerSetting::set_rpm)?)?;
+    scanner.raw_set(
+        "set_angle",
+        one_arg("set_angle", ScannerSetting::set_angle)?,
+    )?;
     scanner.raw_set("short_range", lua.create_table()?)?;
     scanner.raw_set("long_range", lua.create_table()?)?;
     robot.raw_set("distance_scanner", scanner)?;

@@ -28,7 +28,7 @@
 //!
 //! Layout (little-endian; `varint` is unsigned LEB128):
 //! magic `CSLUA\0`, format (u32), robot id (u32), tick (u64), wheels (2 x f64), message (10
-//! bytes), LEDs (13 x 3 bytes), scanner (enabled u8, drive u8: 0 rpm / 1 angle, value f64),
+//! bytes), LEDs (13 x 3 bytes), scanner (drive u8: 0 off / 1 angle / 2 turning, its value f64, the last `set_angle` f64),
 //! 2 generators (seed 32 bytes, stream u64, word position u128), object count (varint), then
 //! each object in order: `0` new table / `1 id` table that existed at load / `2 id` function
 //! that existed at load (id varint); a table continues with its metatable (a value) and its
@@ -40,12 +40,12 @@ use std::collections::HashMap;
 
 use mlua::{Function, Lua, MultiValue, Value, ffi};
 
-use super::robot::{Actuators, Rgb, ScannerDrive, ScannerSetting};
+use super::robot::{Actuators, Rgb, ScannerSetting};
 use super::{FOOTBOT_LEDS, LuaController, LuaError, random};
-use protocol::RAB_PAYLOAD_BYTES;
+use protocol::{RAB_PAYLOAD_BYTES, ScannerDrive};
 
 /// Layout version; bump on any change to the layout above.
-pub const LUA_SNAPSHOT_FORMAT: u32 = 1;
+pub const LUA_SNAPSHOT_FORMAT: u32 = 2;
 /// The largest snapshot a controller writes or reads: what a run stores per robot
 /// ([`protocol::SNAPSHOT_BYTES`]). The study's script needs about 9 KiB.
 pub const LUA_SNAPSHOT_MAX_BYTES: usize = protocol::SNAPSHOT_BYTES;
@@ -374,13 +374,14 @@ fn header(c: &LuaController, out: &mut Vec<u8>) {
     for Rgb(r, g, b) in a.leds {
         out.extend_from_slice(&[r, g, b]);
     }
-    out.push(u8::from(a.scanner.enabled));
     let (tag, x) = match a.scanner.drive {
-        ScannerDrive::Rpm(x) => (0u8, x),
+        ScannerDrive::Scenario | ScannerDrive::Off => (0u8, 0.0),
         ScannerDrive::Angle(x) => (1u8, x),
+        ScannerDrive::Turning(x) => (2u8, x),
     };
     out.push(tag);
     out.extend_from_slice(&x.to_bits().to_le_bytes());
+    out.extend_from_slice(&a.scanner.angle.to_bits().to_le_bytes());
     for (seed, stream, pos) in random::save(c.lua()) {
         out.extend_from_slice(&seed);
         out.extend_from_slice(&stream.to_le_bytes());
@@ -665,16 +666,13 @@ pub(super) fn decode(c: &mut LuaController, bytes: &[u8]) -> Result<(), LuaError
         let [a, b, cc] = r.array::<3>()?;
         *led = Rgb(a, b, cc);
     }
-    let enabled = match r.u8()? {
-        0 => false,
-        1 => true,
-        x => return Err(malformed(format!("scanner enabled flag {x}"))),
-    };
     let drive = match (r.u8()?, r.f64()?) {
-        (0, x) => ScannerDrive::Rpm(x),
+        (0, _) => ScannerDrive::Off,
         (1, x) => ScannerDrive::Angle(x),
+        (2, x) => ScannerDrive::Turning(x),
         (t, _) => return Err(malformed(format!("scanner drive tag {t}"))),
     };
+    let angle = r.f64()?;
     let mut gens = [([0u8; 32], 0u64, 0u128); 2];
     for g in &mut gens {
         let seed = r.array::<32>()?;
@@ -831,7 +829,7 @@ pub(super) fn decode(c: &mut LuaController, bytes: &[u8]) -> Result<(), LuaError
             wheels,
             rab_data,
             leds,
-            scanner: ScannerSetting { enabled, drive },
+            scanner: ScannerSetting { drive, angle },
         };
     }
     random::load(&lua, gens);

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use mlua::{Table, Value};
-use protocol::{Command, RabReading, ScanReading, SensorFrame};
+use protocol::{Command, RabReading, ScanReading, ScannerDrive, SensorFrame};
 
 use super::*;
 
@@ -127,14 +127,19 @@ fn the_script_sees_argos_names_types_and_units() {
     assert_eq!(
         act.scanner,
         ScannerSetting {
-            enabled: true,
-            drive: ScannerDrive::Rpm(2.0 * std::f64::consts::PI)
+            drive: ScannerDrive::rpm(2.0 * std::f64::consts::PI),
+            angle: 0.0,
         }
     );
 
     let f = frame(1, 3);
     let mut out = Command::idle(3);
     c.step(&f, &mut out).unwrap();
+    // The scanner's drive travels in the command, for the world to apply from the next tick.
+    assert_eq!(
+        out.scanner(),
+        Some(ScannerDrive::rpm(2.0 * std::f64::consts::PI))
+    );
     let s = seen(&c);
     let prox: Table = s.get("prox").unwrap();
     assert_eq!(prox.raw_len(), 24);
@@ -242,11 +247,12 @@ fn the_script_sees_argos_names_types_and_units() {
     // Tick 7 is on black: the script locks and disables the scanner, and joins the chain.
     let cmds = run(&mut c, 2..=7);
     assert_eq!(cmds[5].in_chain, 1);
+    assert_eq!(cmds[5].scanner(), Some(ScannerDrive::Off));
     assert_eq!(
         c.actuators().scanner,
         ScannerSetting {
-            enabled: false,
-            drive: ScannerDrive::Angle(std::f64::consts::FRAC_PI_2)
+            drive: ScannerDrive::Off,
+            angle: std::f64::consts::FRAC_PI_2,
         }
     );
     // Tick 6 heard nothing: the message was cleared before byte 2 was set.
@@ -340,8 +346,8 @@ fn a_script_that_stops_stays_stopped_and_counts_in_the_chain() {
     assert_eq!(
         c.actuators().scanner,
         ScannerSetting {
-            enabled: true,
-            drive: ScannerDrive::Angle(0.0)
+            drive: ScannerDrive::Angle(0.0),
+            angle: 0.0,
         }
     );
 }
@@ -605,4 +611,26 @@ fn a_swarm_reports_a_failed_robot_once() {
         }
     }
     assert_eq!(failed, vec![(3, 1), (3, 3)]);
+}
+
+#[test]
+fn the_scanner_drive_follows_argos_actuator_call_by_call() {
+    let mut c = LuaController::new(&config("scanner.lua", 1, 1)).unwrap();
+    // ARGoS's actuator starts switched off.
+    assert_eq!(c.actuators().scanner.drive, ScannerDrive::Off);
+    let drives: Vec<_> = run(&mut c, 1..=7).iter().map(Command::scanner).collect();
+    assert_eq!(
+        drives,
+        [
+            ScannerDrive::Angle(1.5),
+            ScannerDrive::rpm(30.0),
+            // `enable` locks the turret at the last angle set, as ARGoS's `Enable` does.
+            ScannerDrive::Angle(1.5),
+            ScannerDrive::Off,
+            ScannerDrive::Angle(1.5),
+            ScannerDrive::Turning(0.0),
+            ScannerDrive::Turning(0.0),
+        ]
+        .map(Some)
+    );
 }

@@ -1,8 +1,8 @@
 -- A random walk with obstacle avoidance for the end-to-end tests: every sensor steers it, so
--- the run's digest follows every reading; it uses both generators, the scanner, messages,
--- LEDs, parameters, a dofile'd class and the chain flag, and keeps state in globals and
--- upvalues for snapshots. `robot.params.fail` makes robot `robot.params.victim` fail at step
--- `robot.params.at`: `error` (a runtime error three calls deep) or `loop` (an endless loop).
+-- the run's digest follows every reading; it uses both generators, the scanner (each robot
+-- driving its own), messages, LEDs, parameters, a dofile'd class and the chain flag, and keeps
+-- state in globals and upvalues for snapshots. `robot.params.fail` makes robot `victim` fail
+-- at step `at`: `error` (a runtime error three calls deep) or `loop` (an endless loop).
 dofile("lib/vec.lua")
 
 local turns = 0
@@ -67,6 +67,17 @@ function step()
     turning = robot.random.uniform_int(3, 12) * pick_turn()
     turning = math.abs(turning)
     direction = pick_turn()
+  end
+  if me % 2 == 0 then
+    if turning > 0 then
+      robot.distance_scanner.set_angle(0)
+    else
+      robot.distance_scanner.set_rpm(2 * math.pi)
+    end
+  elseif steps % 40 == 20 then
+    robot.distance_scanner.disable()
+  elseif steps % 40 == 30 then
+    robot.distance_scanner.set_rpm(4 * math.pi)
   end
   local jitter = robot.random.gaussian(0.5) + math.random() - 0.5
   if turning > 0 then

@@ -10,7 +10,7 @@ use std::fmt;
 use std::io::Read;
 use std::path::Path;
 
-use protocol::ControllerParams;
+use protocol::{ControllerParams, ScannerDrive};
 use serde::{Deserialize, Serialize};
 
 use crate::sim::limits::MAX_SCENARIO_BYTES;
@@ -192,12 +192,20 @@ pub struct ScannerSpec {
 }
 
 impl ScannerSpec {
+    /// The drive every robot's turret follows unless its controller drives it.
+    pub fn drive(&self) -> ScannerDrive {
+        match self.mode {
+            ScannerMode::Rpm => ScannerDrive::rpm(self.value),
+            ScannerMode::RadPerS => ScannerDrive::Turning(self.value),
+            ScannerMode::Angle => ScannerDrive::Angle(self.value),
+        }
+    }
+
     /// Turret speed in rad/s (0 when locked).
     pub fn omega(&self) -> f64 {
-        match self.mode {
-            ScannerMode::Rpm => self.value * std::f64::consts::PI / 30.0,
-            ScannerMode::RadPerS => self.value,
-            ScannerMode::Angle => 0.0,
+        match self.drive() {
+            ScannerDrive::Turning(w) => w,
+            _ => 0.0,
         }
     }
 }

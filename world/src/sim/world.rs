@@ -1,6 +1,6 @@
 //! The world: one tick from commands to sensor frames.
 
-use protocol::{Command, RAB_PAYLOAD_BYTES, SensorFrame};
+use protocol::{Command, RAB_PAYLOAD_BYTES, ScannerDrive, SensorFrame};
 
 use crate::sim::arena::Arena;
 use crate::sim::body::{Body, FailureMode, Liveness, MAX_WHEEL_SPEED_CM_S, Pose};
@@ -41,6 +41,10 @@ pub struct CommandIssues {
     /// itself goes on).
     #[serde(default)]
     pub malformed_snapshots: u64,
+    /// A distance-scanner drive with an unknown code or a value that is not finite: ignored
+    /// (the scanner keeps its drive).
+    #[serde(default)]
+    pub bad_scanner: u64,
 }
 
 pub struct World {
@@ -233,6 +237,13 @@ impl World {
         self.payloads[i] = cmd.rab_payload;
         self.states[i] = cmd.state;
         self.in_chain[i] = cmd.in_chain != 0;
+        match cmd.scanner() {
+            Some(ScannerDrive::Angle(v) | ScannerDrive::Turning(v)) if !v.is_finite() => {
+                self.issues.bad_scanner += 1;
+            }
+            Some(drive) => self.rig.drive_scanner(i, drive),
+            None => self.issues.bad_scanner += 1,
+        }
     }
 
     /// Marks robot `id` failed from the current tick on: it stops, falls silent, and either

@@ -299,6 +299,8 @@ fn put_command(w: &mut Writer, c: &Command) {
     w.f64(c.left_cm_s);
     w.f64(c.right_cm_s);
     w.bytes(&c.rab_payload);
+    w.u8(c.scanner_drive);
+    w.f64(c.scanner_value);
     w.u32(c.snapshot.len);
     w.u64(c.snapshot.checksum);
     w.u64(c.timing.frame_received_ns);
@@ -315,6 +317,8 @@ fn get_command(r: &mut Reader) -> Result<Command, WireError> {
     c.left_cm_s = r.f64("command wheels")?;
     c.right_cm_s = r.f64("command wheels")?;
     c.rab_payload = r.array("command rab payload")?;
+    c.scanner_drive = r.u8("command scanner drive")?;
+    c.scanner_value = r.f64("command scanner value")?;
     c.snapshot = SnapshotRef {
         len: r.u32("command snapshot")?,
         _reserved: 0,
@@ -574,6 +578,7 @@ mod tests {
         c.right_cm_s = -3.5;
         c.state = 200;
         c.snapshot.len = 70_000;
+        c.set_scanner(protocol::ScannerDrive::Angle(-0.25));
         Envelope {
             run: "r1".into(),
             host: "alpha".into(),

@@ -12,7 +12,8 @@ pub mod rab;
 pub mod scanner;
 
 use protocol::{
-    PROXIMITY_SENSORS, ProximityReading, RAB_PAYLOAD_BYTES, RabReading, ScanReading, SensorFrame,
+    PROXIMITY_SENSORS, ProximityReading, RAB_PAYLOAD_BYTES, RabReading, ScanReading, ScannerDrive,
+    SensorFrame,
 };
 
 use crate::sim::arena::{Arena, Layout, robot_shape, sensing_reach};
@@ -147,7 +148,10 @@ const PARALLEL_MIN: usize = 16;
 
 pub struct SensorRig {
     optics: Optics,
+    /// The scenario's turret, and per robot its own when its controller drives it.
     turret: Turret,
+    own_turrets: Vec<Option<Turret>>,
+    drives: Vec<ScannerDrive>,
     grid: RobotGrid,
     grid_bounds: ([f64; 2], [f64; 2]),
     solids: Vec<Solid>,
@@ -168,6 +172,7 @@ pub struct SensorRig {
 struct Scene<'a> {
     optics: &'a Optics,
     turret: &'a Turret,
+    own_turrets: &'a [Option<Turret>],
     grid: &'a RobotGrid,
     solids: &'a [Solid],
     boxes: &'a BoxIndex,
@@ -213,6 +218,8 @@ impl SensorRig {
                 box_reach: sensing_reach(scenario),
             },
             turret: Turret::new(s, scenario.dt()),
+            own_turrets: Vec::new(),
+            drives: Vec::new(),
             grid: RobotGrid::new(min.into(), max.into(), gather),
             grid_bounds: (min, max),
             solids: Vec::with_capacity(robots),
@@ -275,7 +282,7 @@ impl SensorRig {
         frames: &mut [SensorFrame],
         ready: &mut dyn FnMut(&[SensorFrame]),
     ) {
-        self.turret.set_tick(tick);
+        self.turn_turrets(tick, bodies.len());
         if (arena.min, arena.max) != self.grid_bounds {
             self.grid = RobotGrid::new(arena.min.into(), arena.max.into(), self.optics.gather);
             self.grid_bounds = (arena.min, arena.max);
@@ -322,6 +329,7 @@ impl SensorRig {
         let scene = Scene {
             optics: &self.optics,
             turret: &self.turret,
+            own_turrets: &self.own_turrets,
             grid: &self.grid,
             solids: &self.solids,
             boxes: &self.boxes,
@@ -378,6 +386,36 @@ impl SensorRig {
                 .for_each(|(r, f)| deliver(r, &down[r], &up[r], f));
         });
         ready(frames);
+    }
+
+    /// What robot `i + 1`'s controller asked of its distance scanner in its last step;
+    /// applies from the next sensed tick on.
+    pub fn drive_scanner(&mut self, i: usize, drive: ScannerDrive) {
+        if self.drives.len() <= i {
+            self.drives.resize(i + 1, ScannerDrive::Scenario);
+        }
+        self.drives[i] = drive;
+    }
+
+    /// Brings every turret to `tick`. A robot whose controller starts driving its scanner
+    /// takes the scenario's turret as it stood at the previous tick, so a drive equal to the
+    /// scenario's changes nothing.
+    fn turn_turrets(&mut self, tick: u64, robots: usize) {
+        self.own_turrets
+            .resize_with(robots.max(self.own_turrets.len()), || None);
+        for (own, drive) in self.own_turrets.iter_mut().zip(&self.drives) {
+            if *drive == ScannerDrive::Scenario {
+                *own = None;
+                continue;
+            }
+            let t = own.get_or_insert_with(|| {
+                let mut t = self.turret.clone();
+                t.set_tick(tick.saturating_sub(1));
+                t
+            });
+            t.next_tick(*drive);
+        }
+        self.turret.set_tick(tick);
     }
 
     fn refresh_boxes(&mut self, arena: &Arena) {
@@ -499,7 +537,8 @@ impl Scene<'_> {
             &o.ground_offsets,
             &mut frame.ground,
         );
-        self.scanner(s, &c, me.yaw, frame);
+        let turret = self.own_turrets.get(i).and_then(Option::as_ref);
+        self.scanner(turret.unwrap_or(self.turret), s, &c, me.yaw, frame);
         self.rab(i, s, up);
     }
 
@@ -571,10 +610,14 @@ impl Scene<'_> {
         }
     }
 
-    fn scanner(&self, s: &mut Scratch, c: &Point, yaw: f64, frame: &mut SensorFrame) {
+    fn scanner(&self, t: &Turret, s: &mut Scratch, c: &Point, yaw: f64, frame: &mut SensorFrame) {
         let o = self.optics;
-        let t = self.turret;
         let n = t.n;
+        if n == 0 {
+            frame.scanner_short_len = 0;
+            frame.scanner_long_len = 0;
+            return;
+        }
         let mut short = [0.0; 2 * MAX_RAYS];
         let mut long = [0.0; 2 * MAX_RAYS];
         // As CalculateRays*: ray 0 along the heading plus the turret angle, each next ray the
@@ -590,9 +633,10 @@ impl Scene<'_> {
         for (p, d) in pdirs.iter_mut().zip(&dirs[..n]) {
             *p = perp(*d);
         }
-        self.scan_line(s, c, mid, &dirs[..n], o.short_range, 0.0, &mut short);
+        let hw = t.half_width;
+        self.scan_line(s, c, mid, hw, &dirs[..n], o.short_range, 0.0, &mut short);
         let (range, min) = (o.long_range, o.long_min);
-        self.scan_line(s, c, perp(mid), &pdirs[..n], range, min, &mut long);
+        self.scan_line(s, c, perp(mid), hw, &pdirs[..n], range, min, &mut long);
         let emit = |slots: &[scanner::Slot], values: &[f64], out: &mut [ScanReading]| {
             for (o, s) in out.iter_mut().zip(slots) {
                 *o = ScanReading {
@@ -617,6 +661,7 @@ impl Scene<'_> {
         s: &mut Scratch,
         c: &Point,
         mid: Vector,
+        half_width: f64,
         dirs: &[Vector],
         range: f64,
         min: f64,
@@ -629,7 +674,7 @@ impl Scene<'_> {
         let e = o.shape.extent();
         let reach = r + range;
         // A ray within `half_width` of `mid` strays at most reach * half_width from the line.
-        let slack = reach * self.turret.half_width.min(1.0) + CULL_MARGIN;
+        let slack = reach * half_width.min(1.0) + CULL_MARGIN;
         s.fwd.clear();
         if (0.0..=o.shape.height).contains(&o.scan_height) {
             let limit = o.ring_limit(reach + CULL_MARGIN + e);

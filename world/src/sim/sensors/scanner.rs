@@ -11,7 +11,9 @@ use std::f64::consts::PI;
 use protocol::SCANNER_CAPACITY;
 
 use crate::sim::geometry::{Heading, heading};
-use crate::sim::scenario::{ScannerMode, ScannerSpec};
+use protocol::ScannerDrive;
+
+use crate::sim::scenario::ScannerSpec;
 
 const TWO_PI: f64 = 2.0 * PI;
 const HALF_PI: f64 = PI / 2.0;
@@ -97,12 +99,23 @@ impl SortedSlots {
     }
 }
 
-/// The turret's state and what it means for the current tick.
+/// How the turret is driven this tick: ARGoS's three modes of the distance scanner entity.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Mode {
+    Off,
+    /// Locked at this angle (unsigned-normalised).
+    Locked(f64),
+    /// Turning by this many radians per tick.
+    Turning(f64),
+}
+
+/// One turret's state and what it means for the current tick: the scenario's, which every
+/// robot follows whose controller does not drive its scanner, or a robot's own.
 #[derive(Clone, Debug)]
 pub struct Turret {
-    locked: Option<f64>,
-    /// Radians per tick.
-    step: f64,
+    mode: Mode,
+    /// Seconds per tick.
+    dt: f64,
     /// Rays per sensor per tick when rotating (ARGoS: 6).
     per_tick: usize,
     /// The tick `last` and `rotation` describe; 0 before the first.
@@ -115,6 +128,7 @@ pub struct Turret {
     /// rotation, and so do we).
     pub start: f64,
     pub span: Heading,
+    /// Rays per sensor this tick; 0 when the scanner is off.
     pub n: usize,
     /// The fan's centre relative to ray 0, and its half-width, for culling.
     pub half: Heading,
@@ -124,86 +138,119 @@ pub struct Turret {
 }
 
 impl Turret {
+    /// The scenario's turret.
     pub fn new(spec: &ScannerSpec, dt: f64) -> Turret {
-        let value = if spec.value.is_finite() {
-            spec.value
-        } else {
-            0.0
-        };
-        let (locked, omega) = match spec.mode {
-            ScannerMode::Angle => (Some(unsigned_normalize(value)), 0.0),
-            // RPM_TO_RADIANS_PER_SEC = ARGOS_PI / 30.0f.
-            ScannerMode::Rpm => (None, value * (PI / 30.0)),
-            ScannerMode::RadPerS => (None, value),
-        };
-        let step = if (omega * dt).is_finite() {
-            omega * dt
-        } else {
-            0.0
-        };
         let mut t = Turret {
-            locked,
-            step,
+            mode: Mode::Off,
+            dt,
             per_tick: (spec.readings_per_ray as usize).clamp(1, MAX_RAYS),
             tick: 0,
             last: 0.0,
             rotation: 0.0,
             start: 0.0,
             span: Heading::identity(),
-            n: 1,
+            n: 0,
             half: Heading::identity(),
             half_width: 0.0,
             short: SortedSlots::default(),
             long: SortedSlots::default(),
         };
-        t.reset();
+        t.drive(spec.drive());
+        t.rotation = match t.mode {
+            Mode::Locked(a) => a,
+            _ => 0.0,
+        };
         t
     }
 
-    fn reset(&mut self) {
-        self.tick = 0;
-        self.last = 0.0;
-        self.rotation = self.locked.unwrap_or(0.0);
+    /// What ARGoS's actuator does to the entity in the act phase: sets the mode, and the
+    /// angle when locked. A value that is not finite counts as 0 (the world has already
+    /// refused such commands; a scenario's is validated).
+    fn drive(&mut self, drive: ScannerDrive) {
+        let finite = |v: f64| if v.is_finite() { v } else { 0.0 };
+        self.mode = match drive {
+            ScannerDrive::Scenario | ScannerDrive::Off => Mode::Off,
+            ScannerDrive::Angle(a) => {
+                let a = unsigned_normalize(finite(a));
+                self.rotation = a;
+                Mode::Locked(a)
+            }
+            ScannerDrive::Turning(w) => Mode::Turning(finite(finite(w) * self.dt)),
+        };
     }
 
-    /// Brings the turret to `tick` (1 = the first sensed tick) and prepares that tick's rays
-    /// and labels. Ticks normally come one after the other; any other order is replayed
-    /// from the start, so the result depends on the tick alone.
+    /// Brings the scenario's turret to `tick` (1 = the first sensed tick) and prepares that
+    /// tick's rays and labels. Ticks normally come one after the other; any other order is
+    /// replayed from the start, so the result depends on the tick alone.
     pub fn set_tick(&mut self, tick: u64) {
         if tick == self.tick && tick != 0 {
             return;
         }
         if tick < self.tick {
-            self.reset();
+            self.tick = 0;
+            self.last = 0.0;
+            self.rotation = match self.mode {
+                Mode::Locked(a) => a,
+                _ => 0.0,
+            };
         }
         while self.tick < tick {
-            self.tick += 1;
-            self.last = self.rotation;
-            if self.locked.is_none() {
-                self.rotation = unsigned_normalize(self.rotation + self.step);
-            }
+            self.advance();
         }
         self.prepare();
+    }
+
+    /// A robot's own turret, one tick on: `drive` is what its controller's last step asked
+    /// for, applied before the turret turns, as ARGoS acts before it updates the entity.
+    pub fn next_tick(&mut self, drive: ScannerDrive) {
+        self.drive(drive);
+        self.advance();
+        self.prepare();
+    }
+
+    fn advance(&mut self) {
+        self.tick += 1;
+        match self.mode {
+            // ARGoS's sensor keeps the angle it last swept from while the scanner is off.
+            Mode::Off => {}
+            Mode::Locked(_) => self.last = self.rotation,
+            Mode::Turning(step) => {
+                self.last = self.rotation;
+                self.rotation = unsigned_normalize(self.rotation + step);
+            }
+        }
+    }
+
+    /// The tick this turret was last brought to.
+    pub fn tick(&self) -> u64 {
+        self.tick
     }
 
     fn prepare(&mut self) {
         self.short = SortedSlots::default();
         self.long = SortedSlots::default();
-        if let Some(a) = self.locked {
-            self.n = 1;
-            self.start = a;
-            self.span = Heading::identity();
-            self.half = Heading::identity();
-            self.half_width = 0.0;
-            let a0 = signed_normalize(a);
-            let a1 = signed_normalize(a0 + HALF_PI);
-            let a2 = signed_normalize(a1 + HALF_PI);
-            let a3 = signed_normalize(a2 + HALF_PI);
-            self.short.insert(a0, 0);
-            self.long.insert(a1, 0);
-            self.short.insert(a2, 1);
-            self.long.insert(a3, 1);
-            return;
+        match self.mode {
+            Mode::Off => {
+                self.n = 0;
+                return;
+            }
+            Mode::Locked(a) => {
+                self.n = 1;
+                self.start = a;
+                self.span = Heading::identity();
+                self.half = Heading::identity();
+                self.half_width = 0.0;
+                let a0 = signed_normalize(a);
+                let a1 = signed_normalize(a0 + HALF_PI);
+                let a2 = signed_normalize(a1 + HALF_PI);
+                let a3 = signed_normalize(a2 + HALF_PI);
+                self.short.insert(a0, 0);
+                self.long.insert(a1, 0);
+                self.short.insert(a2, 1);
+                self.long.insert(a3, 1);
+                return;
+            }
+            Mode::Turning(_) => {}
         }
         let n = self.per_tick;
         self.n = n;
@@ -243,6 +290,7 @@ pub fn reading(hit: Option<f64>, min: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sim::scenario::ScannerMode;
 
     fn spec(mode: ScannerMode, value: f64) -> ScannerSpec {
         ScannerSpec {

@@ -3,7 +3,7 @@
 
 use std::f64::consts::PI;
 
-use protocol::{RAB_PAYLOAD_BYTES, SensorFrame};
+use protocol::{RAB_PAYLOAD_BYTES, ScanReading, ScannerDrive, SensorFrame};
 
 use super::*;
 use crate::sim::body::{Liveness, Pose};
@@ -160,6 +160,101 @@ fn scanner_rotates_six_rays_per_tick() {
         assert!((r.distance_cm - want * 100.0).abs() < 1e-9);
     }
     assert!(short.windows(2).all(|w| w[0].angle < w[1].angle));
+}
+
+/// Robot 1 before a wall and robot 2 far from it, robot 1's scanner driven by `drive` from
+/// tick 2 on, robot 2's following the scenario's turret; frames of ticks 1..=`ticks`.
+fn driven(drive: Option<ScannerDrive>, ticks: u64) -> Vec<[SensorFrame; 2]> {
+    let mut s = scenario(&[wall("front", [R + 0.1 + 0.05, 0.0], [0.1, 1.0], 1.0)]);
+    s.scanner.mode = ScannerMode::Rpm;
+    s.scanner.value = 2.0 * PI;
+    let bodies = [body(1, 0.0, 0.0, 0.0), body(2, 0.0, 3.0, 0.0)];
+    let arena = Arena::new(&s);
+    let mut rig = SensorRig::new(&s, 2);
+    let mut out = Vec::new();
+    for tick in 1..=ticks {
+        let mut frames = [SensorFrame::EMPTY; 2];
+        rig.sense(tick, &arena, &bodies, &payloads(&bodies), &mut frames);
+        out.push(frames);
+        if let Some(d) = drive {
+            rig.drive_scanner(0, d);
+        }
+    }
+    out
+}
+
+fn scan(f: &SensorFrame) -> Vec<(u64, u64)> {
+    f.scanner_short()
+        .iter()
+        .chain(f.scanner_long())
+        .map(|r| (r.angle.to_bits(), r.distance_cm.to_bits()))
+        .collect()
+}
+
+#[test]
+fn a_robot_driving_its_scanner_as_the_scenario_does_reads_what_the_scenario_gives() {
+    let own = driven(Some(ScannerDrive::rpm(2.0 * PI)), 40);
+    let scenario = driven(None, 40);
+    for (a, b) in own.iter().zip(&scenario) {
+        assert_eq!(scan(&a[0]), scan(&b[0]));
+        assert_eq!(a[0].scanner_short().len(), 12);
+    }
+}
+
+#[test]
+fn a_robot_can_switch_its_own_scanner_off_lock_it_and_turn_it() {
+    let off = driven(Some(ScannerDrive::Off), 5);
+    assert_eq!(
+        off[0][0].scanner_short().len(),
+        12,
+        "tick 1 follows the scenario"
+    );
+    for t in &off[1..] {
+        assert_eq!(
+            (t[0].scanner_short().len(), t[0].scanner_long().len()),
+            (0, 0)
+        );
+        assert_eq!(
+            t[1].scanner_short().len(),
+            12,
+            "robot 2 keeps the scenario's"
+        );
+    }
+    let locked = driven(Some(ScannerDrive::Angle(0.0)), 3);
+    let short = locked[2][0].scanner_short();
+    assert_eq!(short.len(), 2);
+    // Locked straight ahead: the wall 10 cm in front, as ARGoS's position control reads it.
+    assert_eq!(short[0].angle, 0.0);
+    assert!((short[0].distance_cm - 10.0).abs() < 1e-9, "{short:?}");
+    // Turning at another speed: the fan spans that speed's step, from where it was.
+    let fast = driven(Some(ScannerDrive::Turning(1.0)), 3);
+    let s2 = fast[1][0].scanner_short();
+    let s3 = fast[2][0].scanner_short();
+    // Two fans of six rays, each ray 1 rad/s * 0.1 s / 6 from the previous one.
+    let steps = |s: &[ScanReading]| {
+        s.windows(2)
+            .filter(|w| (w[1].angle - w[0].angle - 0.1 / 6.0).abs() < 1e-12)
+            .count()
+    };
+    assert_eq!((s2.len(), steps(s2)), (12, 10), "{s2:?}");
+    assert_eq!((s3.len(), steps(s3)), (12, 10), "{s3:?}");
+}
+
+#[test]
+fn enabling_a_locked_scanner_after_turning_starts_the_next_fan_at_the_lock() {
+    let s = scenario(&[]);
+    let bodies = [body(1, 0.0, 0.0, 0.0)];
+    let arena = Arena::new(&s);
+    let mut rig = SensorRig::new(&s, 1);
+    let mut frames = [SensorFrame::EMPTY; 1];
+    rig.drive_scanner(0, ScannerDrive::Angle(1.0));
+    rig.sense(1, &arena, &bodies, &payloads(&bodies), &mut frames);
+    rig.drive_scanner(0, ScannerDrive::Turning(3.0));
+    rig.sense(2, &arena, &bodies, &payloads(&bodies), &mut frames);
+    let short = frames[0].scanner_short();
+    assert_eq!(short.len(), 12);
+    // ARGoS's fan starts where the sensor last read: the locked angle.
+    assert!(short.iter().any(|r| r.angle == 1.0), "{short:?}");
 }
 
 #[test]
