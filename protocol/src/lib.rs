@@ -38,7 +38,8 @@ pub use params::{ControllerParams, ControllerVariant, LEAN_MAX_HOP, LeanParams};
 ///    control block; a command carries only a reference to its tick's snapshot.
 /// 6: the controller parameters carry the lean controller's (`LeanParams`, `variant.lean`).
 /// 7: `LeanParams` carries `bridge` and `holder_prune_ticks`.
-/// 8: a command carries the distance scanner's drive (`scanner_drive`, `scanner_value`).
+/// 8: a command carries the distance scanner's drive (`scanner_drive`, `scanner_value`);
+///    `LeanParams` carries `kept_prune_ticks`.
 pub const PROTOCOL_VERSION: u32 = 8;
 
 /// CLOCK_MONOTONIC in nanoseconds, the clock of the timing fields in frames and commands: one

@@ -95,6 +95,20 @@ pub struct LeanParams {
     /// Ticks a tip of a target holder's own chain (cut off from the keeper) waits before it
     /// leaves; `prune_ticks` governs every other tail.
     pub holder_prune_ticks: u32,
+    /// Ticks a tail that once led to a target waits before it leaves: the inward side of a
+    /// gap a dead beacon left, kept for a bridge to close it; `prune_ticks` governs every
+    /// other tail.
+    pub kept_prune_ticks: u32,
+}
+
+impl LeanParams {
+    /// The longest a tail waits under any of the three patiences: what a prune counter can
+    /// reach.
+    pub fn longest_patience(&self) -> u32 {
+        self.prune_ticks
+            .max(self.holder_prune_ticks)
+            .max(self.kept_prune_ticks)
+    }
 }
 
 impl Default for LeanParams {
@@ -113,6 +127,7 @@ impl Default for LeanParams {
             lost_leave: 0,
             bridge: 1,
             holder_prune_ticks: 300,
+            kept_prune_ticks: 300,
         }
     }
 }

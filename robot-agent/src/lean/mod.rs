@@ -161,6 +161,8 @@ pub struct LeanController {
     target_hop: u8,
     /// Whether this chain robot leads to a target.
     needed: bool,
+    /// Whether this beacon has led to a target since it joined.
+    was_needed: bool,
     /// Whether no chain robot names this one as its parent.
     tail: bool,
     /// Ticks an explorer still walks before it may join; ticks the keeper still walks out.
@@ -194,6 +196,7 @@ impl LeanController {
             parent: 0,
             target_hop: LOST,
             needed: false,
+            was_needed: false,
             tail: false,
             explore_left: 0,
             prune_count: 0,
@@ -286,6 +289,8 @@ impl LeanController {
                 }
                 let patience = if lost && self.target_hop != LOST {
                     self.params.lean.holder_prune_ticks
+                } else if self.was_needed {
+                    self.params.lean.kept_prune_ticks
                 } else {
                     self.params.lean.prune_ticks
                 };
@@ -344,6 +349,7 @@ impl LeanController {
         self.parent = 0;
         self.target_hop = LOST;
         self.needed = false;
+        self.was_needed = false;
         self.tail = false;
     }
 
@@ -452,6 +458,7 @@ impl LeanController {
     fn count_hops(&mut self, frame: &SensorFrame, heard: &Hearing) {
         self.tail = heard.children == 0;
         self.needed = self.role == Role::TargetHolder || heard.needed_child;
+        self.was_needed |= self.needed;
         let lost_hop = self.params.lean.lost_hop;
         self.target_hop = if self.role == Role::TargetHolder {
             0

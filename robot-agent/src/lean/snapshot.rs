@@ -7,7 +7,7 @@
 //! | 0 | 4 | robot id |
 //! | 4 | 4 | layout version, [`LEAN_SNAPSHOT_FORMAT`] |
 //! | 8 | 1 | role code |
-//! | 9 | 1 | flags: bit 0 needed, bit 1 tail |
+//! | 9 | 1 | flags: bit 0 needed, bit 1 tail, bit 2 was needed |
 //! | 10 | 1 | hop count |
 //! | 11 | 1 | parent id |
 //! | 12 | 4 | explorer countdown |
@@ -28,8 +28,8 @@ use super::message::{ALL_FLAGS, Message};
 use super::{LeanController, Role};
 use crate::api::{RngState, SnapshotError};
 
-/// Layout version ("LN" and version 2); bump on any change to the table above.
-pub const LEAN_SNAPSHOT_FORMAT: u32 = 0x4c4e_0002;
+/// Layout version ("LN" and version 3); bump on any change to the table above.
+pub const LEAN_SNAPSHOT_FORMAT: u32 = 0x4c4e_0003;
 /// Bytes of a snapshot of this format.
 pub const LEAN_SNAPSHOT_LEN: usize = 128;
 
@@ -37,6 +37,7 @@ const _: () = assert!(LEAN_SNAPSHOT_LEN <= SNAPSHOT_BYTES);
 
 const NEEDED: u8 = 1 << 0;
 const TAIL: u8 = 1 << 1;
+const WAS_NEEDED: u8 = 1 << 2;
 const RNG_AT: usize = 72;
 
 pub(super) fn encode(c: &LeanController) -> [u8; LEAN_SNAPSHOT_LEN] {
@@ -44,7 +45,9 @@ pub(super) fn encode(c: &LeanController) -> [u8; LEAN_SNAPSHOT_LEN] {
     b[0..4].copy_from_slice(&c.robot_id.to_le_bytes());
     b[4..8].copy_from_slice(&LEAN_SNAPSHOT_FORMAT.to_le_bytes());
     b[8] = c.role.code();
-    b[9] = (if c.needed { NEEDED } else { 0 }) | (if c.tail { TAIL } else { 0 });
+    b[9] = (if c.needed { NEEDED } else { 0 })
+        | (if c.tail { TAIL } else { 0 })
+        | (if c.was_needed { WAS_NEEDED } else { 0 });
     b[10] = c.hop;
     b[11] = c.parent;
     b[12..16].copy_from_slice(&c.explore_left.to_le_bytes());
@@ -114,7 +117,7 @@ pub(super) fn decode(
     let role =
         Role::from_code(b[8]).ok_or_else(|| malformed(format!("unknown role code {}", b[8])))?;
     let flags = b[9];
-    if flags & !(NEEDED | TAIL) != 0 {
+    if flags & !(NEEDED | TAIL | WAS_NEEDED) != 0 {
         return Err(malformed(format!("unknown flag bits {flags:#04x}")));
     }
     if b[25..32].iter().chain(&b[66..72]).any(|&x| x != 0) {
@@ -135,10 +138,10 @@ pub(super) fn decode(
         )));
     }
     let prune_count = u32_at(b, 16);
-    if prune_count > params.lean.prune_ticks {
+    let longest = params.lean.longest_patience();
+    if prune_count > longest {
         return Err(malformed(format!(
-            "prune counter {prune_count} above {}",
-            params.lean.prune_ticks
+            "prune counter {prune_count} above {longest}"
         )));
     }
     let keeper_silence = u32_at(b, 20);
@@ -159,6 +162,7 @@ pub(super) fn decode(
         parent,
         target_hop: b[24],
         needed: flags & NEEDED != 0,
+        was_needed: flags & WAS_NEEDED != 0,
         tail: flags & TAIL != 0,
         explore_left,
         prune_count,

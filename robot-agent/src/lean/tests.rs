@@ -297,6 +297,48 @@ fn a_beacon_with_a_child_or_leading_to_a_target_stays() {
     assert_eq!(b.sent().flags & NEEDED, NEEDED, "relayed inward");
 }
 
+/// The inward side of a gap: a beacon that led to a target and no longer does (its child
+/// died) waits `kept_prune_ticks`, for a bridge to close the gap, not `prune_ticks`.
+#[test]
+fn a_tail_that_once_led_to_a_target_waits_kept_prune_ticks() {
+    let mut p = params();
+    p.lean.prune_ticks = 5;
+    p.lean.kept_prune_ticks = 40;
+    let mut b = beacon_bot(&p);
+    let parent = reading(beacon(4, 3, 2), 140.0, 0.0);
+    let holder = reading(node(13, state_code::SPOT_REACHED, 5, NEEDED, 6), 90.0, 3.0);
+    b.step(OUT, &[parent, holder]);
+    assert!(b.c.needed());
+    // One tick to learn it is no longer needed, then 40 of patience.
+    for _ in 0..41 {
+        b.step(OUT, &[parent]);
+        assert_eq!(b.c.role(), Role::Beacon);
+    }
+    b.step(OUT, &[parent]);
+    assert_eq!(b.c.role(), Role::Explorer);
+    // Back as a beacon that never led anywhere, it waits prune_ticks again.
+    let mut b = beacon_bot(&p);
+    for _ in 0..5 {
+        b.step(OUT, &[parent]);
+    }
+    b.step(OUT, &[parent]);
+    assert_eq!(b.c.role(), Role::Explorer);
+    // A snapshot keeps the difference.
+    let mut b = beacon_bot(&p);
+    b.step(OUT, &[parent, holder]);
+    for _ in 0..20 {
+        b.step(OUT, &[parent]);
+    }
+    let s = b.c.snapshot();
+    let mut r = LeanController::restore(6, &b.c.params, &s).unwrap();
+    assert_eq!(r.snapshot(), s);
+    let mut out = Command::idle(6);
+    for t in 0..20 {
+        r.step(&frame(100 + t, OUT, &[parent]), &mut out);
+        assert_eq!(r.role(), Role::Beacon);
+    }
+}
+
 /// Cut off from the keeper, hop counts run up to `lost_hop` and then say LOST; heard again,
 /// they heal at once.
 #[test]
