@@ -25,7 +25,7 @@ pub use frame::{
     FrameTiming, GROUND_SENSORS, PROXIMITY_SENSORS, ProximityReading, RAB_CAPACITY,
     RAB_PAYLOAD_BYTES, RabReading, SCANNER_CAPACITY, ScanReading, SensorFrame,
 };
-pub use params::{ControllerParams, ControllerVariant, LEAN_MAX_HOP, LeanParams};
+pub use params::{ControllerParams, ControllerVariant, FORGOTTEN_TICKS, LEAN_MAX_HOP, LeanParams};
 
 /// Bumped whenever a wire type changes layout or meaning; checked when an agent joins.
 ///
@@ -39,7 +39,7 @@ pub use params::{ControllerParams, ControllerVariant, LEAN_MAX_HOP, LeanParams};
 /// 6: the controller parameters carry the lean controller's (`LeanParams`, `variant.lean`).
 /// 7: `LeanParams` carries `bridge` and `holder_prune_ticks`.
 /// 8: a command carries the distance scanner's drive (`scanner_drive`, `scanner_value`);
-///    `LeanParams` carries `kept_prune_ticks`.
+///    `LeanParams` carries `kept_prune_ticks` and `bridge_memory`.
 pub const PROTOCOL_VERSION: u32 = 8;
 
 /// CLOCK_MONOTONIC in nanoseconds, the clock of the timing fields in frames and commands: one

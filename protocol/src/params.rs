@@ -51,6 +51,10 @@ impl ControllerVariant {
 /// The highest hop count the lean controller's message can carry; one more means "cut off".
 pub const LEAN_MAX_HOP: u8 = 254;
 
+/// What a lean explorer's count of ticks since it heard a chain starts at, and stays at
+/// (saturating): longer ago than any `bridge_memory`, which must stay below it.
+pub const FORGOTTEN_TICKS: u16 = u16::MAX;
+
 /// The lean chain controller's own parameters (`[controller.lean]`); it shares the wheel
 /// law, the obstacle and scanner terms and `d_chain` with the study's controller, which
 /// ignores these.
@@ -60,6 +64,9 @@ pub const LEAN_MAX_HOP: u8 = 254;
 #[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 #[cfg_attr(feature = "ipc", type_name("chainsim::LeanParams"))]
 pub struct LeanParams {
+    /// The lean controller's nominal wheel speed, cm/s, in place of `wheel_speed` (the
+    /// study's 10); 0 keeps `wheel_speed`.
+    pub wheel_speed: f64,
     /// Per-tick probability that an explorer at the edge of the chain network joins it,
     /// before the crowding factor.
     pub join_probability: f64,
@@ -99,6 +106,11 @@ pub struct LeanParams {
     /// gap a dead beacon left, kept for a bridge to close it; `prune_ticks` governs every
     /// other tail.
     pub kept_prune_ticks: u32,
+    /// Ticks an explorer remembers the side of a gap it came from: one that heard the
+    /// keeper's network at most this long ago and now hears only a target holder's own chain
+    /// (or the other way round) joins at that chain's edge, extending it towards the other
+    /// side. 0 turns the rule off.
+    pub bridge_memory: u32,
 }
 
 impl LeanParams {
@@ -114,6 +126,7 @@ impl LeanParams {
 impl Default for LeanParams {
     fn default() -> Self {
         LeanParams {
+            wheel_speed: 0.0,
             join_probability: 0.05,
             crowding: 1.0,
             outward_bias: 1.0,
@@ -128,6 +141,7 @@ impl Default for LeanParams {
             bridge: 1,
             holder_prune_ticks: 300,
             kept_prune_ticks: 300,
+            bridge_memory: 0,
         }
     }
 }

@@ -49,7 +49,9 @@ mod tests;
 
 use std::fmt;
 
-use protocol::{Command, ControllerParams, RAB_PAYLOAD_BYTES, ScannerDrive, SensorFrame};
+use protocol::{
+    Command, ControllerParams, FORGOTTEN_TICKS, RAB_PAYLOAD_BYTES, ScannerDrive, SensorFrame,
+};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
@@ -171,10 +173,24 @@ pub struct LeanController {
     prune_count: u32,
     /// The reserve's ticks since it last heard the keeper; `u32::MAX` until it first has.
     keeper_silence: u32,
+    /// An explorer's ticks since it last heard a chain robot connected to the keeper, and a
+    /// robot of a target holder's own chain (saturating; [`FORGOTTEN_TICKS`] at the start).
+    since_keeper_net: u16,
+    since_holder_chain: u16,
     /// Ticks since the start of the run; releases the robot.
     steps: u64,
     wheels: (f64, f64),
     message: [u8; RAB_PAYLOAD_BYTES],
+}
+
+/// The parameters with the lean controller's own wheel speed in `wheel_speed`, where the
+/// shared wheel law reads it.
+fn driving(params: &ControllerParams) -> ControllerParams {
+    let mut p = *params;
+    if p.lean.wheel_speed > 0.0 {
+        p.wheel_speed = p.lean.wheel_speed;
+    }
+    p
 }
 
 impl LeanController {
@@ -189,7 +205,7 @@ impl LeanController {
         .rng();
         LeanController {
             robot_id,
-            params: *params,
+            params: driving(params),
             rng,
             role: Role::Nest,
             hop: 0,
@@ -201,6 +217,8 @@ impl LeanController {
             explore_left: 0,
             prune_count: 0,
             keeper_silence: u32::MAX,
+            since_keeper_net: FORGOTTEN_TICKS,
+            since_holder_chain: FORGOTTEN_TICKS,
             steps: 0,
             wheels: (0.0, 0.0),
             message: [0; RAB_PAYLOAD_BYTES],
@@ -251,6 +269,12 @@ impl LeanController {
                     return self.in_nest(frame, position, heard);
                 }
                 if position == Position::OutOfNest && self.bridges(heard) {
+                    self.join(tick);
+                    return None;
+                }
+                let remembers = self.remembers_other_side(heard);
+                self.remember(heard);
+                if position == Position::OutOfNest && remembers {
                     self.join(tick);
                     return None;
                 }
@@ -333,9 +357,41 @@ impl LeanController {
         self.params.lean.bridge == 1 && heard.inward.is_some() && heard.holder_chain.is_some()
     }
 
+    /// The memory bridge: an explorer at the edge of one side of a gap (the keeper's network
+    /// or a target holder's own chain, heard without the other) that heard the other side
+    /// within `bridge_memory` ticks stands between them, on the way it came: joining here
+    /// extends this side towards that one.
+    fn remembers_other_side(&self, heard: &Hearing) -> bool {
+        let memory = self.params.lean.bridge_memory;
+        if memory == 0 {
+            return false;
+        }
+        let Some(closest) = heard.closest_node else {
+            return false;
+        };
+        if closest.range_cm <= self.params.d_chain {
+            return false;
+        }
+        // `since` counts the ticks before this one: heard `since + 1` ticks ago.
+        let recent = |since: u16| u32::from(since) < memory;
+        match (heard.inward.is_some(), heard.holder_chain.is_some()) {
+            (true, false) => recent(self.since_holder_chain),
+            (false, true) => recent(self.since_keeper_net),
+            _ => false,
+        }
+    }
+
+    fn remember(&mut self, heard: &Hearing) {
+        let tick_on = |since: u16, now: bool| if now { 0 } else { since.saturating_add(1) };
+        self.since_keeper_net = tick_on(self.since_keeper_net, heard.inward.is_some());
+        self.since_holder_chain = tick_on(self.since_holder_chain, heard.holder_chain.is_some());
+    }
+
     /// An explorer stops as a beacon; its hop count comes from this tick's messages.
     fn join(&mut self, tick: u64) {
         self.enter(Role::Beacon, tick);
+        self.since_keeper_net = FORGOTTEN_TICKS;
+        self.since_holder_chain = FORGOTTEN_TICKS;
         self.hop = LOST;
         self.prune_count = 0;
     }

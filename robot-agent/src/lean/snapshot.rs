@@ -14,7 +14,9 @@
 //! | 16 | 4 | prune counter |
 //! | 20 | 4 | reserve's keeper silence (`u32::MAX`: never heard) |
 //! | 24 | 1 | target hop |
-//! | 25 | 7 | zero |
+//! | 25 | 2 | ticks since the keeper's network was heard (u16) |
+//! | 27 | 2 | ticks since a holder's own chain was heard (u16) |
+//! | 29 | 3 | zero |
 //! | 32 | 8 | step counter |
 //! | 40 | 8 | left wheel (f64) |
 //! | 48 | 8 | right wheel (f64) |
@@ -28,8 +30,8 @@ use super::message::{ALL_FLAGS, Message};
 use super::{LeanController, Role};
 use crate::api::{RngState, SnapshotError};
 
-/// Layout version ("LN" and version 3); bump on any change to the table above.
-pub const LEAN_SNAPSHOT_FORMAT: u32 = 0x4c4e_0003;
+/// Layout version ("LN" and version 4); bump on any change to the table above.
+pub const LEAN_SNAPSHOT_FORMAT: u32 = 0x4c4e_0004;
 /// Bytes of a snapshot of this format.
 pub const LEAN_SNAPSHOT_LEN: usize = 128;
 
@@ -54,6 +56,8 @@ pub(super) fn encode(c: &LeanController) -> [u8; LEAN_SNAPSHOT_LEN] {
     b[16..20].copy_from_slice(&c.prune_count.to_le_bytes());
     b[20..24].copy_from_slice(&c.keeper_silence.to_le_bytes());
     b[24] = c.target_hop;
+    b[25..27].copy_from_slice(&c.since_keeper_net.to_le_bytes());
+    b[27..29].copy_from_slice(&c.since_holder_chain.to_le_bytes());
     b[32..40].copy_from_slice(&c.steps.to_le_bytes());
     b[40..48].copy_from_slice(&c.wheels.0.to_le_bytes());
     b[48..56].copy_from_slice(&c.wheels.1.to_le_bytes());
@@ -120,7 +124,7 @@ pub(super) fn decode(
     if flags & !(NEEDED | TAIL | WAS_NEEDED) != 0 {
         return Err(malformed(format!("unknown flag bits {flags:#04x}")));
     }
-    if b[25..32].iter().chain(&b[66..72]).any(|&x| x != 0) {
+    if b[29..32].iter().chain(&b[66..72]).any(|&x| x != 0) {
         return Err(malformed("nonzero padding"));
     }
     let (hop, parent) = (b[10], b[11]);
@@ -155,7 +159,7 @@ pub(super) fn decode(
     let rng = RngState::read(&array(b, RNG_AT), robot_id)?;
     Ok(LeanController {
         robot_id,
-        params: *params,
+        params: super::driving(params),
         rng,
         role,
         hop,
@@ -167,6 +171,8 @@ pub(super) fn decode(
         explore_left,
         prune_count,
         keeper_silence,
+        since_keeper_net: u16::from_le_bytes(array(b, 25)),
+        since_holder_chain: u16::from_le_bytes(array(b, 27)),
         steps,
         wheels,
         message,

@@ -622,3 +622,50 @@ fn a_tip_of_a_holders_own_chain_waits_holder_prune_ticks() {
     b.step(OUT, &[holder]);
     assert_eq!(b.c.role(), Role::Explorer);
 }
+
+#[test]
+fn an_explorer_that_heard_the_keepers_network_lately_extends_a_holders_chain_towards_it() {
+    let mut p = params();
+    p.lean.release_interval = 0;
+    p.lean.join_probability = 0.0;
+    p.lean.bridge_memory = 10;
+    let keepers = [reading(beacon(4, 3, 2), 140.0, 0.0)];
+    let holders = [reading(holder_chain_beacon(5, 2), 140.0, 3.0)];
+    let walk_from_keepers = |p: &ControllerParams, silent: usize| {
+        let mut b = Bot::with(6, p);
+        b.step(OUT, &[reading(keeper(1), 60.0, 0.0)]);
+        b.step(OUT, &keepers);
+        for _ in 0..silent {
+            b.step(OUT, &[]);
+        }
+        b.step(OUT, &holders);
+        b
+    };
+    let b = walk_from_keepers(&p, 9);
+    assert_eq!(
+        b.c.role(),
+        Role::Beacon,
+        "heard the keeper's side 10 ticks ago"
+    );
+    assert_eq!(b.sent().target_hop, 3);
+    let b = walk_from_keepers(&p, 10);
+    assert_eq!(b.c.role(), Role::Explorer, "11 ticks ago: forgotten");
+    // The other way round: from a holder's chain to the keeper's network's edge.
+    let mut b = Bot::with(6, &p);
+    b.step(OUT, &[reading(keeper(1), 60.0, 0.0)]);
+    for _ in 0..60 {
+        b.step(OUT, &[]);
+    }
+    b.step(OUT, &holders);
+    b.step(OUT, &keepers);
+    assert_eq!(b.c.role(), Role::Beacon);
+    assert_eq!((b.c.hop(), b.c.parent()), (4, 4));
+    // Not within d_chain of the chain it would extend, and never with the rule off.
+    let mut b = Bot::with(6, &p);
+    b.step(OUT, &[reading(keeper(1), 60.0, 0.0)]);
+    b.step(OUT, &keepers);
+    b.step(OUT, &[reading(holder_chain_beacon(5, 2), 100.0, 3.0)]);
+    assert_eq!(b.c.role(), Role::Explorer, "100 cm from the holder's chain");
+    p.lean.bridge_memory = 0;
+    assert_eq!(walk_from_keepers(&p, 0).c.role(), Role::Explorer);
+}

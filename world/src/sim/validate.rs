@@ -539,6 +539,17 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
 /// The lean controller's `[controller.lean]`: probabilities and weights in [0, 1], switches 0
 /// or 1, and a hop count that fits its one byte.
 fn check_lean(l: &protocol::LeanParams) -> Result<(), Problem> {
+    use protocol::FORGOTTEN_TICKS;
+    let fastest = crate::sim::body::MAX_WHEEL_SPEED_CM_S;
+    if !(0.0..=fastest).contains(&l.wheel_speed) {
+        return fail(
+            "controller.lean.wheel_speed",
+            format!(
+                "{} cm/s is not in 0..={fastest} (0 keeps controller.wheel_speed)",
+                l.wheel_speed
+            ),
+        );
+    }
     for (field, v, what) in [
         ("join_probability", l.join_probability, "a probability"),
         ("crowding", l.crowding, "a weight"),
@@ -557,6 +568,17 @@ fn check_lean(l: &protocol::LeanParams) -> Result<(), Problem> {
                 format!("{v} is neither 0 (off) nor 1 (on)"),
             );
         }
+    }
+    // Counted in a u16 of the snapshot, where u16::MAX means "never heard".
+    let most = u32::from(FORGOTTEN_TICKS) - 1;
+    if l.bridge_memory > most {
+        return fail(
+            "controller.lean.bridge_memory",
+            format!(
+                "{} ticks is more than {most}, what the controller's counter holds",
+                l.bridge_memory
+            ),
+        );
     }
     let max_hop = u32::from(protocol::LEAN_MAX_HOP);
     if !(2..=max_hop).contains(&l.lost_hop) {
