@@ -126,13 +126,13 @@ impl LeanParams {
 impl Default for LeanParams {
     fn default() -> Self {
         LeanParams {
-            wheel_speed: 0.0,
-            join_probability: 0.05,
+            wheel_speed: 30.0,
+            join_probability: 0.03,
             crowding: 1.0,
             outward_bias: 1.0,
             release_interval: 10,
             explore_ticks: 50,
-            prune_ticks: 300,
+            prune_ticks: 100,
             lost_hop: 40,
             reserve_robot: 2,
             keeper_patience: 50,
@@ -141,7 +141,7 @@ impl Default for LeanParams {
             bridge: 1,
             holder_prune_ticks: 300,
             kept_prune_ticks: 300,
-            bridge_memory: 0,
+            bridge_memory: 120,
         }
     }
 }

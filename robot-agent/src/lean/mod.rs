@@ -40,6 +40,13 @@
 //!   closes it, and closes the gap a dead beacon leaves.
 //! - **Dispersal.** An explorer heads away from the robots it hears (each pushing the more the
 //!   closer it is), so that explorers spread over the arena instead of following each other.
+//! - **The memory bridge.** An explorer that heard one side of such a gap within
+//!   `bridge_memory` ticks and now stands at the edge of the other joins there: the side it
+//!   joins grows the way it came, towards the first, across gaps wider than two RAB ranges.
+//! - **Kept tails.** A tail that once led to a target waits `kept_prune_ticks`, not
+//!   `prune_ticks`: the inward side of a dead beacon's gap stays for a bridge to close.
+//! - **Speed.** The controller drives at its own `wheel_speed` (30 cm/s by default, against
+//!   the study's 10).
 
 mod message;
 mod snapshot;
