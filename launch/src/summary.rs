@@ -46,7 +46,8 @@ pub fn print(r: &RunResult) {
         "  wall time                  {:.3} s ({:.0} ticks/s)",
         r.wall_s, r.ticks_per_s
     );
-    tracing::info!(
+    // The lines above say it all; the event is for logs that want it (RUST_LOG=launch=debug).
+    tracing::debug!(
         completed = r.completed,
         ticks = r.ticks,
         robots_in_chain = r.robots_in_chain,
