@@ -113,23 +113,11 @@ impl Command {
     /// The scanner drive this command asks for; `None` for a code no drive has (a misbehaving
     /// agent's), which the world counts and ignores.
     pub fn scanner(&self) -> Option<ScannerDrive> {
-        let v = self.scanner_value;
-        Some(match self.scanner_drive {
-            ScannerDrive::SCENARIO => ScannerDrive::Scenario,
-            ScannerDrive::OFF => ScannerDrive::Off,
-            ScannerDrive::ANGLE => ScannerDrive::Angle(v),
-            ScannerDrive::TURNING => ScannerDrive::Turning(v),
-            _ => return None,
-        })
+        ScannerDrive::from_code(self.scanner_drive, self.scanner_value)
     }
 
     pub fn set_scanner(&mut self, drive: ScannerDrive) {
-        (self.scanner_drive, self.scanner_value) = match drive {
-            ScannerDrive::Scenario => (ScannerDrive::SCENARIO, 0.0),
-            ScannerDrive::Off => (ScannerDrive::OFF, 0.0),
-            ScannerDrive::Angle(a) => (ScannerDrive::ANGLE, a),
-            ScannerDrive::Turning(w) => (ScannerDrive::TURNING, w),
-        };
+        (self.scanner_drive, self.scanner_value) = drive.code();
     }
 }
 
@@ -163,4 +151,26 @@ impl ScannerDrive {
     pub const OFF: u8 = 1;
     pub const ANGLE: u8 = 2;
     pub const TURNING: u8 = 3;
+
+    /// The drive as a code and its value (0 for the drives without one): the form a command,
+    /// and a Lua controller's snapshot, store it in.
+    pub fn code(self) -> (u8, f64) {
+        match self {
+            ScannerDrive::Scenario => (Self::SCENARIO, 0.0),
+            ScannerDrive::Off => (Self::OFF, 0.0),
+            ScannerDrive::Angle(a) => (Self::ANGLE, a),
+            ScannerDrive::Turning(w) => (Self::TURNING, w),
+        }
+    }
+
+    /// The drive of `code`, `None` for a code no drive has.
+    pub fn from_code(code: u8, value: f64) -> Option<ScannerDrive> {
+        Some(match code {
+            Self::SCENARIO => ScannerDrive::Scenario,
+            Self::OFF => ScannerDrive::Off,
+            Self::ANGLE => ScannerDrive::Angle(value),
+            Self::TURNING => ScannerDrive::Turning(value),
+            _ => return None,
+        })
+    }
 }

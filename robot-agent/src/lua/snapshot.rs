@@ -28,7 +28,7 @@
 //!
 //! Layout (little-endian; `varint` is unsigned LEB128):
 //! magic `CSLUA\0`, format (u32), robot id (u32), tick (u64), wheels (2 x f64), message (10
-//! bytes), LEDs (13 x 3 bytes), scanner (drive u8: 0 off / 1 angle / 2 turning, its value f64, the last `set_angle` f64),
+//! bytes), LEDs (13 x 3 bytes), scanner (drive: `protocol::ScannerDrive::code`, u8 and f64; the last `set_angle` f64),
 //! 2 generators (seed 32 bytes, stream u64, word position u128), object count (varint), then
 //! each object in order: `0` new table / `1 id` table that existed at load / `2 id` function
 //! that existed at load (id varint); a table continues with its metatable (a value) and its
@@ -374,12 +374,8 @@ fn header(c: &LuaController, out: &mut Vec<u8>) {
     for Rgb(r, g, b) in a.leds {
         out.extend_from_slice(&[r, g, b]);
     }
-    let (tag, x) = match a.scanner.drive {
-        ScannerDrive::Scenario | ScannerDrive::Off => (0u8, 0.0),
-        ScannerDrive::Angle(x) => (1u8, x),
-        ScannerDrive::Turning(x) => (2u8, x),
-    };
-    out.push(tag);
+    let (code, x) = a.scanner.drive.code();
+    out.push(code);
     out.extend_from_slice(&x.to_bits().to_le_bytes());
     out.extend_from_slice(&a.scanner.angle.to_bits().to_le_bytes());
     for (seed, stream, pos) in random::save(c.lua()) {
@@ -666,12 +662,11 @@ pub(super) fn decode(c: &mut LuaController, bytes: &[u8]) -> Result<(), LuaError
         let [a, b, cc] = r.array::<3>()?;
         *led = Rgb(a, b, cc);
     }
-    let drive = match (r.u8()?, r.f64()?) {
-        (0, _) => ScannerDrive::Off,
-        (1, x) => ScannerDrive::Angle(x),
-        (2, x) => ScannerDrive::Turning(x),
-        (t, _) => return Err(malformed(format!("scanner drive tag {t}"))),
-    };
+    let (code, x) = (r.u8()?, r.f64()?);
+    // A script's scanner is its own: it never follows the scenario's table.
+    let drive = ScannerDrive::from_code(code, x)
+        .filter(|d| *d != ScannerDrive::Scenario)
+        .ok_or_else(|| malformed(format!("scanner drive code {code}")))?;
     let angle = r.f64()?;
     let mut gens = [([0u8; 32], 0u64, 0u128); 2];
     for g in &mut gens {
