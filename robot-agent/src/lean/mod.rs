@@ -344,17 +344,21 @@ impl LeanController {
     /// a probability that falls with the share of chain robots among the messages heard. The
     /// number is drawn only when the robot is at the edge.
     fn may_join(&mut self, heard: &Hearing) -> bool {
-        let Some(closest) = heard.closest_node else {
-            return false;
-        };
         let anchored = heard.inward.is_some() || heard.min_target_hop != LOST;
-        if !anchored || closest.range_cm <= self.params.d_chain {
+        if !anchored || !self.at_edge(heard) {
             return false;
         }
         let lean = self.params.lean;
         let crowding = f64::from(heard.nodes) / f64::from(heard.messages + 1);
         let p = lean.join_probability * (1.0 - lean.crowding * crowding);
         self.rng.random::<f64>() < p
+    }
+
+    /// At the edge of the chains heard: some chain robot in earshot, none within `d_chain`.
+    fn at_edge(&self, heard: &Hearing) -> bool {
+        heard
+            .closest_node
+            .is_some_and(|c| c.range_cm > self.params.d_chain)
     }
 
     /// The bridge rule: an explorer that hears the keeper's network and a target holder's own
@@ -373,10 +377,7 @@ impl LeanController {
         if memory == 0 {
             return false;
         }
-        let Some(closest) = heard.closest_node else {
-            return false;
-        };
-        if closest.range_cm <= self.params.d_chain {
+        if !self.at_edge(heard) {
             return false;
         }
         // `since` counts the ticks before this one: heard `since + 1` ticks ago.
