@@ -542,6 +542,7 @@ pub fn import(
                         .into_iter()
                         .map(|(k, v)| (k, toml::Value::String(v)))
                         .collect(),
+                    engine: Default::default(),
                 }),
                 None => {
                     r.warnings.push(format!(

@@ -90,14 +90,19 @@ pub fn main(args: HostArgs) -> Result<ExitCode, Box<dyn Error>> {
         welcome.run,
         world::run::hosts::format_ranges(&welcome.robots)
     );
-    let outcome = serve(
-        &mut bridge,
-        &welcome.spec,
-        &welcome.robots,
-        &local_run,
-        bins,
-        stop,
-    );
+    let outcome = bins
+        .for_spec(&welcome.spec)
+        .map_err(Into::into)
+        .and_then(|bins| {
+            serve(
+                &mut bridge,
+                &welcome.spec,
+                &welcome.robots,
+                &local_run,
+                bins,
+                stop,
+            )
+        });
     if let Err(e) = &outcome {
         bridge.give_up(0, &e.to_string());
     }

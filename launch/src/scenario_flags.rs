@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use clap::Args;
-use protocol::agent::ControllerKind;
+use protocol::agent::{ControllerKind, LuaEngine};
 use world::run::session::StopRule;
 use world::run::spec::DEFAULT_MAX_TICKS;
 use world::run::{AgentKind, RunSpec, Variant};
@@ -31,6 +31,11 @@ pub struct ScenarioArgs {
     /// and `--set lua.params.NAME=VALUE` apply.
     #[arg(long, value_name = "SCRIPT")]
     pub lua: Option<PathBuf>,
+    /// The Lua interpreter of the script: `lua53`, ARGoS's; or `luajit`, in agent processes
+    /// only (`--transport shm`), from the `robot-agent-luajit` program, which `cargo run`
+    /// builds on first use (docs/controllers.md). Same as `--set lua.engine=luajit`.
+    #[arg(long, value_enum, value_name = "ENGINE")]
+    pub lua_engine: Option<LuaEngine>,
     /// Override a scenario value, e.g. `--set rab.range=1.2` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub overrides: Vec<String>,
@@ -73,8 +78,26 @@ impl ScenarioArgs {
             overrides.push(format!("robots.count={n}"));
         }
         overrides.extend(self.overrides.iter().cloned());
+        let mut scenario = self.scenario_of(&overrides)?;
+        if let Some(engine) = self.lua_engine {
+            let Some(lua) = scenario.lua.as_mut() else {
+                return Err(ScenarioError {
+                    origin: "--lua-engine".into(),
+                    field: "lua.engine".into(),
+                    problem: "there is no Lua script to run: give --lua SCRIPT, or a scenario \
+                              with a [lua] table"
+                        .into(),
+                });
+            };
+            lua.engine = engine;
+        }
+        Ok(scenario)
+    }
+
+    /// The scenario of the file, the ARGoS file and the script, with `overrides` applied.
+    fn scenario_of(&self, overrides: &[String]) -> Result<Scenario, ScenarioError> {
         if self.argos.is_none() && self.lua.is_none() {
-            return Scenario::load_or_default(self.scenario.as_deref(), &overrides);
+            return Scenario::load_or_default(self.scenario.as_deref(), overrides);
         }
         // The file (or the ARGoS file) and the script first, so that the overrides reach the
         // `[lua]` table these flags make.
@@ -108,10 +131,11 @@ impl ScenarioArgs {
             let script = absolute(script).map_err(&err)?;
             let work_dir = std::env::current_dir()
                 .map_err(|e| err(format!("cannot tell the current folder: {e}")))?;
-            let (id_prefix, params) = match base.lua.take() {
-                Some(l) => (l.id_prefix, l.params),
+            let (id_prefix, params, engine) = match base.lua.take() {
+                Some(l) => (l.id_prefix, l.params, l.engine),
                 None => (
                     robot_agent::lua::DEFAULT_ID_PREFIX.to_string(),
+                    Default::default(),
                     Default::default(),
                 ),
             };
@@ -120,9 +144,10 @@ impl ScenarioArgs {
                 work_dir: Some(work_dir.display().to_string()),
                 id_prefix,
                 params,
+                engine,
             });
         }
-        Scenario::from_toml_str(&base.to_toml_string(), &origin, &overrides)
+        Scenario::from_toml_str(&base.to_toml_string(), &origin, overrides)
     }
 
     /// The spec of a run of these flags with `seed`: no fault, no trace, no latency, the

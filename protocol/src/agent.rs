@@ -22,6 +22,33 @@ pub enum ControllerKind {
     Lua,
 }
 
+/// The Lua interpreter a Lua controller runs on (`robot-agent --lua-engine`). A robot-agent
+/// build links exactly one (mlua's engines exclude each other), so an agent refuses a run
+/// that asks for the other.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "kebab-case")]
+pub enum LuaEngine {
+    /// PUC Lua 5.3, the interpreter ARGoS links: the `robot-agent` binary and the in-process
+    /// runner.
+    #[default]
+    Lua53,
+    /// LuaJIT 2.1 (Lua 5.1 with its 5.2 extensions), the `robot-agent-luajit` binary:
+    /// distributed runs only, since compiled code never calls the hook that counts the
+    /// instruction budget and only the world's deadline stops an endless loop.
+    Luajit,
+}
+
+impl LuaEngine {
+    /// The agent program that links this engine, in the build folder.
+    pub fn agent_program(self) -> &'static str {
+        match self {
+            LuaEngine::Lua53 => "robot-agent",
+            LuaEngine::Luajit => "robot-agent-luajit",
+        }
+    }
+}
+
 /// Linux scheduling class of an agent process (`robot-agent --scheduling`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
@@ -89,6 +116,10 @@ mod tests {
         for v in Misbehave::value_variants() {
             assert_eq!(flag_value(v), serde_name(v));
         }
+        for v in LuaEngine::value_variants() {
+            assert_eq!(flag_value(v), serde_name(v));
+        }
+        assert_eq!(flag_value(&LuaEngine::Lua53), "lua53");
         assert_eq!(flag_value(&Misbehave::NanWheels), "nan-wheels");
     }
 }

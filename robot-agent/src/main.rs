@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Args, Parser};
-use protocol::agent::ControllerKind;
+use protocol::agent::{ControllerKind, LuaEngine, flag_value};
 use robot_agent::agent::{self, AgentArgs};
 use robot_agent::lua::{LuaConfig, LuaRobot};
 use robot_agent::{ChainFormation, ControllerError, NullController};
@@ -54,6 +54,14 @@ struct LuaArgs {
     /// Ticks per simulated second, for the script's `os.clock` and `os.time`.
     #[arg(long, value_name = "HZ", default_value_t = 10.0)]
     lua_tick_rate: f64,
+    /// The Lua engine the run asks for; a program that links another refuses the run.
+    #[arg(long, value_enum, default_value_t = LuaEngine::Lua53)]
+    lua_engine: LuaEngine,
+    /// Only load the script as robot 1's controller and run its `init`, then exit: 0 when it
+    /// loads, 2 with the reason on stderr when it does not (the launcher's check before a run
+    /// on this program's engine).
+    #[arg(long)]
+    lua_check: bool,
     /// Capture the script's state after every step, for a run that restarts agents (the
     /// world resumes a new agent from it); without it no snapshot is taken.
     #[arg(long)]
@@ -72,6 +80,16 @@ impl LuaArgs {
         let script = self.lua_script.as_ref().ok_or_else(|| {
             ControllerError::Setup("--controller lua needs --lua-script PATH".into())
         })?;
+        if self.lua_engine != robot_agent::lua::ENGINE {
+            return Err(ControllerError::Setup(format!(
+                "the run asks for the Lua engine {}, and this program links {}: the {} engine's \
+                 agent is `{}`",
+                flag_value(&self.lua_engine),
+                flag_value(&robot_agent::lua::ENGINE),
+                flag_value(&self.lua_engine),
+                self.lua_engine.agent_program()
+            )));
+        }
         let mut cfg = LuaConfig::new(script, 0, 0);
         if let Some(dir) = &self.lua_work_dir {
             cfg.work_dir = dir.clone();
@@ -89,8 +107,11 @@ impl LuaArgs {
     }
 }
 
-fn main() -> ExitCode {
+pub fn main() -> ExitCode {
     let cli = Cli::parse();
+    if cli.lua.lua_check {
+        return check(&cli.lua);
+    }
     agent::run_with(&cli.agent, |setup, resume| match cli.controller {
         ControllerKind::Chain => agent::boxed::<ChainFormation>(setup, resume),
         ControllerKind::Null => agent::boxed::<NullController>(setup, resume),
@@ -105,4 +126,19 @@ fn main() -> ExitCode {
             Ok(Box::new(robot))
         }
     })
+}
+
+/// `--lua-check`.
+fn check(lua: &LuaArgs) -> ExitCode {
+    let loaded = match lua.template() {
+        Ok(t) => robot_agent::lua::check(&t.for_robot(1, 0)).map_err(|e| e.to_string()),
+        Err(e) => Err(e.to_string()),
+    };
+    match loaded {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{e}");
+            ExitCode::from(2)
+        }
+    }
 }

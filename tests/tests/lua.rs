@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 
-use chainsim_tests::{assert_clean, bin, digest, faults, run_id, scratch_dir, text};
+use chainsim_tests::{assert_clean, bin, cargo_build, digest, faults, run_id, scratch_dir, text};
 use serde_json::Value;
 
 const ROBOTS: &str = "6";
@@ -276,4 +276,97 @@ fn state_a_snapshot_cannot_hold_is_named_at_the_first_snapshot() {
         assert!(d.contains("jobs.worker holds a coroutine"), "{d}");
     }
     assert_eq!(digest(&shm), digest(&inproc));
+}
+
+/// `--lua-engine luajit` runs the script in LuaJIT agent processes (`robot-agent-luajit`,
+/// built here as `cargo run -p launch` builds it on first use): deterministic, run after run
+/// and through a respawn; an endless loop, which LuaJIT's compiled code runs past any
+/// instruction count, is stopped by the deadline; in process the engine is refused.
+#[test]
+fn luajit_agents_run_scripts_deterministically() {
+    cargo_build(&[
+        "-p",
+        "robot-agent",
+        "--no-default-features",
+        "--features",
+        "agent,luajit",
+        "--bin",
+        "robot-agent-luajit",
+    ])
+    .unwrap_or_else(|e| panic!("building robot-agent-luajit failed:\n{e}"));
+    let id = run_id("luajit");
+    let jit = ["--lua-engine", "luajit"];
+    let free = run("shm", &id, "wander.lua", 200, &jit);
+    assert_eq!(free["failed_robots"], 0, "{free}");
+    let again = run("shm", &id, "wander.lua", 200, &jit);
+    assert_eq!(digest(&again), digest(&free));
+    // This script's arithmetic is the same on both engines (it never depends on the order of
+    // `pairs`, which differs), so LuaJIT's run is Lua 5.3's bit for bit.
+    let lua53 = run("inproc", &id, "wander.lua", 200, &[]);
+    assert_eq!(digest(&lua53), digest(&free));
+    let kill = [&jit[..], &["--kill", "3@80", "--respawn"]].concat();
+    let respawned = run("shm", &id, "wander.lua", 200, &kill);
+    assert_eq!(faults(&respawned), vec![(80, 3, "respawned".to_string())]);
+    assert_eq!(digest(&respawned), digest(&free));
+
+    let looping = [
+        &jit[..],
+        &[
+            "--set",
+            "lua.params.fail=loop",
+            "--set",
+            "lua.params.victim=4",
+            "--set",
+            "lua.params.at=10",
+            "--deadline",
+            "0.5",
+        ],
+    ]
+    .concat();
+    let stopped = run("shm", &id, "wander.lua", 30, &looping);
+    assert_eq!(faults(&stopped), vec![(10, 4, "unresponsive".to_string())]);
+    assert_clean(&id);
+
+    let syntax = launch(&args("shm", &id, "syntax_error.lua", 10, &jit));
+    assert!(!syntax.status.success(), "accepted:\n{}", text(&syntax));
+    let said = text(&syntax);
+    assert!(
+        said.contains("syntax_error.lua:5:") && said.contains("robot-agent-luajit"),
+        "{said}"
+    );
+    assert_clean(&id);
+
+    // A Lua 5.3 agent asked for LuaJIT refuses, naming the program to use.
+    let refused = Command::new(bin("robot-agent"))
+        .args([
+            "--run",
+            &id,
+            "--robot",
+            "1",
+            "--controller",
+            "lua",
+            "--lua-check",
+        ])
+        .args(["--lua-script", "wander.lua", "--lua-engine", "luajit"])
+        .current_dir(data("lua"))
+        .output()
+        .expect("robot-agent runs");
+    assert_eq!(refused.status.code(), Some(2), "{}", text(&refused));
+    assert!(
+        text(&refused).contains("robot-agent-luajit"),
+        "{}",
+        text(&refused)
+    );
+
+    let out = launch(&args("inproc", &id, "wander.lua", 10, &jit));
+    assert!(
+        !out.status.success(),
+        "accepted in process:\n{}",
+        text(&out)
+    );
+    assert!(
+        text(&out).contains("agent processes only"),
+        "{}",
+        text(&out)
+    );
 }

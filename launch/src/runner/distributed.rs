@@ -55,7 +55,7 @@ pub fn run(
 ) -> Result<Outcome, Box<dyn Error>> {
     let run = run_id.map_or_else(fresh_run_id, str::to_string);
     services::validate_run_id(&run)?;
-    let mut procs = Procs::new(&run, Binaries::locate()?, spec, progress);
+    let mut procs = Procs::new(&run, Binaries::locate()?.for_spec(spec)?, spec, progress);
     procs.start_world(&spec.to_json()?)?;
     procs.await_ready(stop)?;
     // Across hosts, each host's bridge starts its own agents.
@@ -412,6 +412,9 @@ pub fn agent_command(
             cmd.arg(format!("--lua-param={k}={v}"));
         }
         cmd.arg(format!("--lua-tick-rate={}", lua.tick_rate));
+        if let Some(engine) = spec.scenario.lua.as_ref().map(|l| l.engine) {
+            cmd.args(["--lua-engine", &flag_value(&engine)]);
+        }
         if spec.faults.respawn {
             cmd.arg("--lua-snapshots");
         }
@@ -420,6 +423,62 @@ pub fn agent_command(
         cmd.args(args);
     }
     (program, cmd)
+}
+
+/// How long the LuaJIT agent's check of a script may take: loading and `init` take a few
+/// milliseconds, and LuaJIT's compiled code escapes the instruction budget, so an endless
+/// loop in `init` is stopped by this.
+const LUA_CHECK_TIMEOUT: Duration = Duration::from_secs(20);
+
+/// Loads `spec`'s Lua script in the agent program of its engine (`--lua-check`), for an
+/// engine the launcher does not link: a script that does not load there is refused with the
+/// agent's reason.
+pub fn check_lua_agent(spec: &RunSpec) -> Result<(), Box<dyn Error>> {
+    let bins = Binaries::locate()?.for_spec(spec)?;
+    let (program, mut cmd) = agent_command(spec, &bins, &fresh_run_id(), 1);
+    let mut child = cmd
+        .arg("--lua-check")
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .map_err(|e| format!("cannot start {}: {e}", program.display()))?;
+    let stderr = child.stderr.take().map(|mut s| {
+        std::thread::spawn(move || {
+            let mut text = String::new();
+            let _ = std::io::Read::read_to_string(&mut s, &mut text);
+            text
+        })
+    });
+    let started = Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait()? {
+            break status;
+        }
+        if started.elapsed() > LUA_CHECK_TIMEOUT {
+            let _ = child.kill();
+            let _ = child.wait();
+            return Err(format!(
+                "the Lua controller does not load: robot 1's loading and init ran longer than \
+                 {} s in {} (an endless loop? LuaJIT's compiled code escapes the instruction \
+                 budget)",
+                LUA_CHECK_TIMEOUT.as_secs(),
+                program.display()
+            )
+            .into());
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    if status.success() {
+        return Ok(());
+    }
+    let said = stderr.and_then(|h| h.join().ok()).unwrap_or_default();
+    Err(format!(
+        "the Lua controller does not load in {} ({status}): {}",
+        program.display(),
+        said.trim_end()
+    )
+    .into())
 }
 
 /// Starts robot `robot`'s agent in run `run` ([`agent_command`]) in a process group of its own,

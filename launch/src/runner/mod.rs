@@ -9,6 +9,7 @@ use std::error::Error;
 use std::sync::atomic::AtomicBool;
 
 use clap::ValueEnum;
+use protocol::agent::LuaEngine;
 use world::run::RunSpec;
 use world::run::latency::LatencySummary;
 use world::run::session::{LossCause, RunResult};
@@ -63,6 +64,14 @@ pub struct Outcome {
 /// A Lua script is loaded once first, as robot 1's controller: one that does not load (a
 /// syntax error, a missing file, an error in `init`) is refused before anything starts.
 pub fn run(spec: &RunSpec, exec: &Exec, stop: &AtomicBool) -> Result<Outcome, Box<dyn Error>> {
+    if matches!(exec, Exec::InProcess) && lua_engine(spec) == Some(LuaEngine::Luajit) {
+        return Err(
+            "--lua-engine luajit runs in agent processes only (--transport shm): in \
+                    process, LuaJIT's compiled code would escape the instruction budget that \
+                    stops an endless loop, and the launcher links Lua 5.3 (docs/controllers.md)"
+                .into(),
+        );
+    }
     check_lua(spec)?;
     match exec {
         Exec::InProcess => inproc::run(spec, stop),
@@ -72,13 +81,21 @@ pub fn run(spec: &RunSpec, exec: &Exec, stop: &AtomicBool) -> Result<Outcome, Bo
     }
 }
 
-/// Loads `spec`'s Lua script as robot 1's controller, if it has one: a script that does not
-/// load stops the run before it starts. Warns (once per process) when the distance scanner
+/// The engine of `spec`'s Lua script, if it has one.
+fn lua_engine(spec: &RunSpec) -> Option<LuaEngine> {
+    spec.scenario.lua.as_ref().map(|l| l.engine)
+}
+
+/// Loads `spec`'s Lua script as robot 1's controller, if it has one (on LuaJIT, in the
+/// LuaJIT agent program): a script that does not load stops the run before it starts. Warns (once per process) when the distance scanner
 /// the script set up in `init` is not the one the world simulates.
 fn check_lua(spec: &RunSpec) -> Result<(), Box<dyn Error>> {
     let Some(template) = lua_template(spec) else {
         return Ok(());
     };
+    if lua_engine(spec) == Some(LuaEngine::Luajit) {
+        return distributed::check_lua_agent(spec);
+    }
     let lua = robot_agent::lua::LuaController::new(&template.for_robot(1, spec.seed))
         .map_err(|e| format!("the Lua controller does not load: {e}"))?;
     static WARNED: AtomicBool = AtomicBool::new(false);

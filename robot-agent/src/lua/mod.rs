@@ -64,6 +64,19 @@
 //!   machine. A single library call that runs long (a pathological `string.find` pattern) is
 //!   not interrupted. A state may hold at most [`LUA_MEMORY_LIMIT`] bytes.
 //!
+//! # On LuaJIT
+//!
+//! Built with the `luajit` feature instead of `lua53` (the `robot-agent-luajit` program), the
+//! same API runs on LuaJIT 2.1 with its Lua 5.2 extensions (`table.unpack`, `goto`, `load`
+//! with a mode): Lua 5.1 underneath, so no integer subtype, no `utf8`, and `//` and the
+//! bitwise operators are syntax errors; `bit32`, `math.pow` and `math.atan2` are as above,
+//! Lua 5.1's extra globals (`loadstring`, `unpack`, `setfenv`, ...) are removed, and `ffi`,
+//! `jit` and `bit` are not opened. There is no instruction budget (a count hook would keep
+//! LuaJIT from compiling anything, and compiled code never calls it), so LuaJIT runs only
+//! in agent processes, where the world's deadline stops an endless loop. The memory limit
+//! holds. A script gives the same run on both engines unless its results depend on the
+//! order of `pairs`, which differs between them.
+//!
 //! What stays outside determinism, as in Lua itself and in ARGoS: the order in which
 //! `pairs`/`next` visit string, table or function keys (Lua seeds its string hashes from
 //! addresses), `tostring` of tables and functions, and `collectgarbage("count")`. A script
@@ -78,6 +91,7 @@
 //! that data back, so the restored controller continues where the captured one stopped. See
 //! [`snapshot`] for what it cannot capture.
 
+mod engine;
 mod random;
 mod robot;
 mod robot_controller;
@@ -85,15 +99,18 @@ mod sandbox;
 pub mod snapshot;
 pub mod swarm;
 
-#[cfg(test)]
+// The scripts check Lua 5.3's integers, `_VERSION` and budget; LuaJIT's agent is tested end to
+// end (tests/tests/lua.rs).
+#[cfg(all(test, feature = "lua53"))]
 mod tests;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use mlua::{HookTriggers, Lua, LuaOptions, StdLib, Value, VmState};
+use mlua::{Lua, LuaOptions, Value};
 use protocol::{Command, SensorFrame};
 
+pub use engine::ENGINE;
 pub use robot::{Actuators, FOOTBOT_LEDS, Rgb, ScannerSetting};
 pub use robot_controller::LuaRobot;
 pub use snapshot::{LUA_SNAPSHOT_FORMAT, LUA_SNAPSHOT_MAX_BYTES};
@@ -266,7 +283,7 @@ impl From<LuaError> for crate::ControllerError {
 }
 
 /// The engine's counters, kept in the Lua state's app data so that callbacks reach them.
-struct Budget {
+pub(crate) struct Budget {
     used: u64,
     exhausted: bool,
 }
@@ -314,17 +331,7 @@ impl LuaController {
     /// of both [`Self::new`] and [`Self::restore`].
     fn load(cfg: &LuaConfig) -> Result<LuaController, LuaError> {
         let engine = |e: mlua::Error| LuaError::Engine(e.to_string());
-        let lua = Lua::new_with(
-            StdLib::COROUTINE
-                | StdLib::TABLE
-                | StdLib::STRING
-                | StdLib::UTF8
-                | StdLib::MATH
-                | StdLib::PACKAGE
-                | StdLib::OS,
-            LuaOptions::default(),
-        )
-        .map_err(engine)?;
+        let lua = Lua::new_with(engine::libraries(), LuaOptions::default()).map_err(engine)?;
         lua.set_memory_limit(LUA_MEMORY_LIMIT).map_err(engine)?;
         lua.set_app_data(Budget {
             used: 0,
@@ -335,22 +342,7 @@ impl LuaController {
             tick: 0,
             tick_rate: cfg.tick_rate,
         });
-        // The global hook, unlike a thread's, also runs in coroutines the script creates.
-        lua.set_global_hook(
-            HookTriggers::new().every_nth_instruction(HOOK_INTERVAL),
-            |lua, _| {
-                let mut b = lua
-                    .app_data_mut::<Budget>()
-                    .expect("the budget is set at creation");
-                b.used += u64::from(HOOK_INTERVAL);
-                if b.used > LUA_INSTRUCTION_BUDGET || b.exhausted {
-                    b.exhausted = true;
-                    return Err(mlua::Error::runtime(budget_message()));
-                }
-                Ok(VmState::Continue)
-            },
-        )
-        .map_err(engine)?;
+        engine::count_instructions(&lua).map_err(engine)?;
         sandbox::install(&lua, cfg).map_err(engine)?;
         random::install(&lua, cfg).map_err(engine)?;
         robot::install(&lua, cfg).map_err(engine)?;
@@ -541,7 +533,7 @@ impl LuaController {
     }
 }
 
-fn budget_message() -> String {
+pub(crate) fn budget_message() -> String {
     format!("instruction budget exhausted (LUA_INSTRUCTION_BUDGET = {LUA_INSTRUCTION_BUDGET})")
 }
 

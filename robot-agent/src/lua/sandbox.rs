@@ -58,6 +58,9 @@ pub(super) fn install(lua: &Lua, cfg: &LuaConfig) -> mlua::Result<()> {
     install_os(lua, &g)?;
     install_log(lua, &g)?;
     install_guards(lua, &g)?;
+    for name in super::engine::NOT_IN_LUA53 {
+        g.raw_set(*name, Value::Nil)?;
+    }
     Ok(())
 }
 
@@ -219,7 +222,7 @@ fn install_files(lua: &Lua, g: &Table, cfg: &LuaConfig) -> mlua::Result<()> {
     package.raw_set("path", templates.join(";"))?;
     package.raw_set("cpath", "")?;
     package.raw_set("loadlib", Value::Nil)?;
-    let searchers: Table = package.raw_get("searchers")?;
+    let searchers: Table = package.raw_get(super::engine::SEARCHERS[0])?;
     let preload: Value = searchers.raw_get(1)?;
     let searcher = lua.create_function(move |lua, name: String| {
         let file = name.replace('.', "/");
@@ -240,7 +243,9 @@ fn install_files(lua: &Lua, g: &Table, cfg: &LuaConfig) -> mlua::Result<()> {
     let list = lua.create_table()?;
     list.raw_set(1, preload)?;
     list.raw_set(2, searcher)?;
-    package.raw_set("searchers", list)?;
+    for name in super::engine::SEARCHERS {
+        package.raw_set(*name, list.clone())?;
+    }
     Ok(())
 }
 

@@ -10,6 +10,7 @@ use std::fmt;
 use std::io::Read;
 use std::path::Path;
 
+use protocol::agent::LuaEngine;
 use protocol::{ControllerParams, ScannerDrive};
 use serde::{Deserialize, Serialize};
 
@@ -55,6 +56,15 @@ pub struct LuaSpec {
     /// attributes of ARGoS's `<params>`).
     #[serde(default)]
     pub params: BTreeMap<String, toml::Value>,
+    /// The interpreter: Lua 5.3 (ARGoS's) unless the run asks for LuaJIT, which runs in
+    /// agent processes only. Left out of the file when it is Lua 5.3, so that the scenarios,
+    /// and the digests of the runs made before the choice existed, stay as they were.
+    #[serde(default, skip_serializing_if = "is_lua53")]
+    pub engine: LuaEngine,
+}
+
+fn is_lua53(engine: &LuaEngine) -> bool {
+    *engine == LuaEngine::Lua53
 }
 
 impl LuaSpec {
@@ -453,7 +463,9 @@ pub fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), (String
     for (i, part) in parts.iter().enumerate() {
         let last = i + 1 == parts.len();
         // A Lua script's parameters are its own: `lua.params.NAME` may add one.
-        if last && parts[..i] == ["lua", "params"] && !cur.contains_key(*part) {
+        // ... and `lua.engine`, which a file leaves out when it is Lua 5.3.
+        let optional = parts[..i] == ["lua", "params"] || parts == ["lua", "engine"];
+        if last && optional && !cur.contains_key(*part) {
             cur.insert(part.to_string(), value);
             return Ok(());
         }
@@ -670,5 +682,25 @@ on = true
         let no_prefix = text.replace("id_prefix = \"rescuer\"\n", "");
         let e = Scenario::from_toml_str(&no_prefix, "lua.toml", &[]).unwrap_err();
         assert!(e.to_string().contains("id_prefix"), "{e}");
+    }
+
+    /// `lua.engine` may be set though a file leaves it out (Lua 5.3), is written only when it
+    /// is LuaJIT, and takes only the engines' names.
+    #[test]
+    fn the_lua_engine_is_set_by_override_and_written_only_when_not_lua53() {
+        let text = format!("{DEFAULT_SCENARIO_TOML}{LUA}");
+        let s = Scenario::from_toml_str(&text, "lua.toml", &[]).unwrap();
+        assert_eq!(s.lua.as_ref().unwrap().engine, LuaEngine::Lua53);
+        assert!(!s.to_toml_string().contains("engine"));
+        let set = ["lua.engine=luajit".to_string()];
+        let jit = Scenario::from_toml_str(&text, "lua.toml", &set).unwrap();
+        assert_eq!(jit.lua.as_ref().unwrap().engine, LuaEngine::Luajit);
+        let back = Scenario::from_toml_str(&jit.to_toml_string(), "test", &[]).unwrap();
+        assert_eq!(back, jit);
+        let bad = ["lua.engine=lua54".to_string()];
+        let e = Scenario::from_toml_str(&text, "lua.toml", &bad).unwrap_err();
+        assert!(e.to_string().contains("lua54"), "{e}");
+        let none = Scenario::from_toml_str(DEFAULT_SCENARIO_TOML, "default", &set).unwrap_err();
+        assert!(none.to_string().contains("lua.engine"), "{none}");
     }
 }
