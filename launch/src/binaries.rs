@@ -90,8 +90,7 @@ fn find(dir: &Path, name: &str, build: Build) -> Result<PathBuf, String> {
 enum Build {
     /// Every binary of the workspace.
     Workspace,
-    /// `robot-agent-luajit`: robot-agent with the `luajit` feature instead of `lua53`, which
-    /// exclude each other, so no workspace build holds it.
+    /// `robot-agent-luajit` ([`LuaEngine::cargo_build_args`]).
     LuajitAgent,
 }
 
@@ -99,15 +98,7 @@ impl Build {
     fn args(self) -> &'static [&'static str] {
         match self {
             Build::Workspace => &["--workspace", "--bins"],
-            Build::LuajitAgent => &[
-                "-p",
-                "robot-agent",
-                "--no-default-features",
-                "--features",
-                "agent,luajit",
-                "--bin",
-                "robot-agent-luajit",
-            ],
+            Build::LuajitAgent => LuaEngine::Luajit.cargo_build_args(),
         }
     }
 

@@ -47,6 +47,24 @@ impl LuaEngine {
             LuaEngine::Luajit => "robot-agent-luajit",
         }
     }
+
+    /// The arguments of `cargo build` (profile and folder aside) that build
+    /// [`Self::agent_program`]: the LuaJIT agent is robot-agent with the `luajit` feature
+    /// instead of `lua53`, which exclude each other, so no workspace build holds it.
+    pub fn cargo_build_args(self) -> &'static [&'static str] {
+        match self {
+            LuaEngine::Lua53 => &["-p", "robot-agent", "--bin", "robot-agent"],
+            LuaEngine::Luajit => &[
+                "-p",
+                "robot-agent",
+                "--no-default-features",
+                "--features",
+                "agent,luajit",
+                "--bin",
+                "robot-agent-luajit",
+            ],
+        }
+    }
 }
 
 /// Linux scheduling class of an agent process (`robot-agent --scheduling`).

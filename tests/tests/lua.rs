@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 
 use chainsim_tests::{assert_clean, bin, cargo_build, digest, faults, run_id, scratch_dir, text};
+use protocol::agent::LuaEngine;
 use serde_json::Value;
 
 const ROBOTS: &str = "6";
@@ -284,16 +285,8 @@ fn state_a_snapshot_cannot_hold_is_named_at_the_first_snapshot() {
 /// instruction count, is stopped by the deadline; in process the engine is refused.
 #[test]
 fn luajit_agents_run_scripts_deterministically() {
-    cargo_build(&[
-        "-p",
-        "robot-agent",
-        "--no-default-features",
-        "--features",
-        "agent,luajit",
-        "--bin",
-        "robot-agent-luajit",
-    ])
-    .unwrap_or_else(|e| panic!("building robot-agent-luajit failed:\n{e}"));
+    cargo_build(LuaEngine::Luajit.cargo_build_args())
+        .unwrap_or_else(|e| panic!("building robot-agent-luajit failed:\n{e}"));
     let id = run_id("luajit");
     let jit = ["--lua-engine", "luajit"];
     let free = run("shm", &id, "wander.lua", 200, &jit);

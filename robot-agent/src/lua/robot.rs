@@ -31,7 +31,7 @@ fn proximity_angle(i: usize) -> f64 {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "lua53"))]
 pub(super) fn proximity_angle_for_tests(i: usize) -> f64 {
     proximity_angle(i)
 }
