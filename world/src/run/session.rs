@@ -286,9 +286,13 @@ fn record_losses(
     world: &mut World,
     config: &SessionConfig,
     tick: u64,
-    losses: Vec<RobotLoss>,
+    mut losses: Vec<RobotLoss>,
     faults: &mut Vec<FaultRecord>,
 ) -> Result<(), WorldError> {
+    // In robot order, not in the order the transport noticed them: two agents that fail in
+    // one tick are found in whichever order their processes ended, and the result must not
+    // depend on it.
+    losses.sort_by_key(|l| l.robot);
     for loss in losses {
         // One record per robot: a loss found again (say, killed and then seen dead) is not a
         // second fault.
@@ -314,5 +318,38 @@ fn record_losses(
 fn mark_live(world: &World, live: &mut [bool]) {
     for (l, b) in live.iter_mut().zip(world.bodies()) {
         *l = b.is_alive();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Scenario;
+
+    /// Losses found in one tick are logged in robot order, whichever order the transport
+    /// noticed them in (two agents ending in the same tick race each other), and a robot
+    /// already failed is not logged twice.
+    #[test]
+    fn losses_are_logged_in_robot_order_once_each() {
+        let mut s = Scenario::default_landmarks();
+        s.robots.count = 4;
+        let mut world = World::new(&s, 1).unwrap();
+        let config = SessionConfig {
+            seed: 1,
+            max_ticks: 10,
+            stop: StopRule::Never,
+            on_failure: FailureMode::Inert,
+            variant: Variant::Reference,
+        };
+        let loss = |robot| RobotLoss {
+            robot,
+            cause: LossCause::Died,
+            detection_ms: None,
+        };
+        let mut faults = Vec::new();
+        record_losses(&mut world, &config, 1, vec![loss(3), loss(1)], &mut faults).unwrap();
+        record_losses(&mut world, &config, 2, vec![loss(4), loss(3)], &mut faults).unwrap();
+        let logged: Vec<(u64, u32)> = faults.iter().map(|f| (f.tick, f.robot)).collect();
+        assert_eq!(logged, vec![(1, 1), (1, 3), (2, 4)]);
     }
 }
