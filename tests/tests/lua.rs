@@ -362,4 +362,35 @@ fn luajit_agents_run_scripts_deterministically() {
         "{}",
         text(&out)
     );
+
+    // A batch in process is refused before its folder is made, not seed by seed.
+    let folder = scratch_dir("lua").join(format!("{id}-luajit-batch"));
+    let mut batch: Vec<String> = ["batch", "--lua", "wander.lua", "--lua-engine", "luajit"]
+        .map(String::from)
+        .to_vec();
+    batch.extend(
+        [
+            "--runs",
+            "2",
+            "--robots",
+            ROBOTS,
+            "--max-ticks",
+            "10",
+            "--out",
+        ]
+        .map(String::from),
+    );
+    batch.push(folder.display().to_string());
+    let out = launch(&batch);
+    assert!(
+        !out.status.success(),
+        "accepted in process:\n{}",
+        text(&out)
+    );
+    assert!(
+        text(&out).contains("agent processes only"),
+        "{}",
+        text(&out)
+    );
+    assert!(!folder.exists(), "{} was made", folder.display());
 }

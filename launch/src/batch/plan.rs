@@ -245,6 +245,9 @@ impl Plan {
                 }
             }
         }
+        for c in &configs {
+            crate::runner::check_engine(&c.spec, args.transport == TransportKind::Inproc)?;
+        }
         Ok(Plan {
             sweep,
             seeds,

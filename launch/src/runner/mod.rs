@@ -64,14 +64,7 @@ pub struct Outcome {
 /// A Lua script is loaded once first, as robot 1's controller: one that does not load (a
 /// syntax error, a missing file, an error in `init`) is refused before anything starts.
 pub fn run(spec: &RunSpec, exec: &Exec, stop: &AtomicBool) -> Result<Outcome, Box<dyn Error>> {
-    if matches!(exec, Exec::InProcess) && lua_engine(spec) == Some(LuaEngine::Luajit) {
-        return Err(
-            "--lua-engine luajit runs in agent processes only (--transport shm): in \
-                    process, LuaJIT's compiled code would escape the instruction budget that \
-                    stops an endless loop, and the launcher links Lua 5.3 (docs/controllers.md)"
-                .into(),
-        );
-    }
+    check_engine(spec, matches!(exec, Exec::InProcess))?;
     check_lua(spec)?;
     match exec {
         Exec::InProcess => inproc::run(spec, stop),
@@ -79,6 +72,19 @@ pub fn run(spec: &RunSpec, exec: &Exec, stop: &AtomicBool) -> Result<Outcome, Bo
             distributed::run(spec, run_id.as_deref(), *progress, stop)
         }
     }
+}
+
+/// Refuses a Lua engine the transport cannot run: LuaJIT in process.
+pub fn check_engine(spec: &RunSpec, in_process: bool) -> Result<(), String> {
+    if in_process && lua_engine(spec) == Some(LuaEngine::Luajit) {
+        return Err(
+            "--lua-engine luajit runs in agent processes only (--transport shm): in \
+                    process, LuaJIT's compiled code would escape the instruction budget that \
+                    stops an endless loop, and the launcher links Lua 5.3 (docs/controllers.md)"
+                .into(),
+        );
+    }
+    Ok(())
 }
 
 /// The engine of `spec`'s Lua script, if it has one.
