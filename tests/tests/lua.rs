@@ -351,46 +351,23 @@ fn luajit_agents_run_scripts_deterministically() {
         text(&refused)
     );
 
-    let out = launch(&args("inproc", &id, "wander.lua", 10, &jit));
-    assert!(
-        !out.status.success(),
-        "accepted in process:\n{}",
-        text(&out)
-    );
-    assert!(
-        text(&out).contains("agent processes only"),
-        "{}",
-        text(&out)
-    );
-
-    // A batch in process is refused before its folder is made, not seed by seed.
+    // In process, a run and a batch are refused, the batch before its folder is made.
+    let refused_in_process = |out: &Output| {
+        let said = text(out);
+        assert!(
+            !out.status.success() && said.contains("agent processes only"),
+            "not refused as in-process LuaJIT:\n{said}"
+        );
+    };
+    refused_in_process(&launch(&args("inproc", &id, "wander.lua", 10, &jit)));
     let folder = scratch_dir("lua").join(format!("{id}-luajit-batch"));
-    let mut batch: Vec<String> = ["batch", "--lua", "wander.lua", "--lua-engine", "luajit"]
-        .map(String::from)
-        .to_vec();
-    batch.extend(
-        [
-            "--runs",
-            "2",
-            "--robots",
-            ROBOTS,
-            "--max-ticks",
-            "10",
-            "--out",
-        ]
-        .map(String::from),
-    );
+    let mut batch: Vec<String> = format!(
+        "batch --lua wander.lua --lua-engine luajit --runs 2 --robots {ROBOTS} --max-ticks 10 --out"
+    )
+    .split(' ')
+    .map(String::from)
+    .collect();
     batch.push(folder.display().to_string());
-    let out = launch(&batch);
-    assert!(
-        !out.status.success(),
-        "accepted in process:\n{}",
-        text(&out)
-    );
-    assert!(
-        text(&out).contains("agent processes only"),
-        "{}",
-        text(&out)
-    );
+    refused_in_process(&launch(&batch));
     assert!(!folder.exists(), "{} was made", folder.display());
 }
