@@ -13,6 +13,16 @@ use serde_json::Value;
 
 const ROBOTS: &str = "6";
 
+/// wander.lua's robot 4 enters an endless loop at its step 10.
+const LOOP_AT_10: [&str; 6] = [
+    "--set",
+    "lua.params.fail=loop",
+    "--set",
+    "lua.params.victim=4",
+    "--set",
+    "lua.params.at=10",
+];
+
 fn data(folder: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("data")
@@ -139,17 +149,9 @@ fn a_runtime_error_fails_one_robot_with_its_traceback() {
 #[test]
 fn an_endless_loop_is_stopped_and_named() {
     let id = run_id("lualoop");
-    let fail = [
-        "--set",
-        "lua.params.fail=loop",
-        "--set",
-        "lua.params.victim=4",
-        "--set",
-        "lua.params.at=10",
-    ];
-    let shm = run("shm", &id, "wander.lua", 30, &fail);
+    let shm = run("shm", &id, "wander.lua", 30, &LOOP_AT_10);
     assert_clean(&id);
-    let inproc = run("inproc", &id, "wander.lua", 30, &fail);
+    let inproc = run("inproc", &id, "wander.lua", 30, &LOOP_AT_10);
     for r in [&shm, &inproc] {
         assert_eq!(faults(r), vec![(10, 4, "died".to_string())], "{r}");
         let d = detail(r, 4);
@@ -302,20 +304,7 @@ fn luajit_agents_run_scripts_deterministically() {
     assert_eq!(faults(&respawned), vec![(80, 3, "respawned".to_string())]);
     assert_eq!(digest(&respawned), digest(&free));
 
-    let looping = [
-        &jit[..],
-        &[
-            "--set",
-            "lua.params.fail=loop",
-            "--set",
-            "lua.params.victim=4",
-            "--set",
-            "lua.params.at=10",
-            "--deadline",
-            "0.5",
-        ],
-    ]
-    .concat();
+    let looping = [&jit[..], &LOOP_AT_10, &["--deadline", "0.5"]].concat();
     let stopped = run("shm", &id, "wander.lua", 30, &looping);
     assert_eq!(faults(&stopped), vec![(10, 4, "unresponsive".to_string())]);
     assert_clean(&id);
