@@ -5,13 +5,22 @@
 //! and act helpers it shares (ground classes, obstacle and scanner terms, wheel law, edge
 //! steering); it differs in what it decides. Its rules:
 //!
-//! - **Nest keeper.** The first robot out of the nest that hears no chain robot stops just
-//!   beyond the opening and stays there as the root of every chain (hop 0). Robots still in the nest
-//!   head for it, which is the way out, or, out of its earshot, for the robot in the nest
-//!   that is fewest hops from it: robots in the nest count hops to the keeper among
-//!   themselves. One robot ([`protocol::LeanParams::reserve_robot`])
-//!   waits inside the nest within earshot of the keeper and takes its place when it has not
-//!   heard it for `keeper_patience` ticks.
+//! - **Nest keeper.** A robot that comes out of the nest hearing no chain robot, and that has
+//!   not heard of a keeper for `keeper_patience` ticks (the keeper itself, a chain robot
+//!   connected to it, or a robot in the nest that counts hops to it), stops just beyond the
+//!   opening and stays there as the root of every chain (hop 0). There is one keeper: a
+//!   second one would root a network of its own that no rule links to the first. Robots
+//!   still in the nest head for it, which is the way out, or, out of its earshot, for the
+//!   robot in the nest that is fewest hops from it: robots in the nest count hops to the
+//!   keeper among themselves. One robot ([`protocol::LeanParams::reserve_robot`]) waits
+//!   inside the nest within earshot of the keeper. When, from that post, it has heard neither
+//!   the keeper nor a chain robot connected to it for `keeper_patience` ticks, it goes out
+//!   and is the keeper as soon as it is out.
+//! - **Edges.** On the nest's edge an explorer steers out, and the reserve back in (towards
+//!   the ground sensors that read the nest floor), around what the proximity sensors see.
+//!   The world's robots do not slide along each other: one that pushed straight on into
+//!   another in the opening would stay there for good, and block the opening's line of
+//!   sight.
 //! - **Joining.** An explorer joins the chain network only at its edge (it hears a chain
 //!   robot connected to the keeper, and none within `d_chain`), never on the nest, and with
 //!   a probability per tick that falls with the share of chain robots among the messages it
@@ -57,15 +66,16 @@ mod tests;
 use std::fmt;
 
 use protocol::{
-    Command, ControllerParams, FORGOTTEN_TICKS, RAB_PAYLOAD_BYTES, ScannerDrive, SensorFrame,
+    Command, ControllerParams, FORGOTTEN_TICKS, GROUND_SENSORS, RAB_PAYLOAD_BYTES, ScannerDrive,
+    SensorFrame,
 };
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
 use crate::api::{Controller, ControllerError, Setup, SnapshotError};
 use crate::chain::{
-    EdgeAction, Position, Vec2, classify_ground, edge_action, obstacle_term, scanner_repulsion,
-    wheel_speeds,
+    EdgeAction, NEST_GREY_MAX, NEST_GREY_MIN, Position, Vec2, classify_ground, edge_action,
+    obstacle_term, scanner_repulsion, wheel_speeds,
 };
 
 pub use message::{Contact, Hearing, LOST, Message};
@@ -75,9 +85,38 @@ pub use snapshot::{LEAN_SNAPSHOT_FORMAT, LEAN_SNAPSHOT_LEN};
 /// opening to take over quickly, far enough inside not to crowd it.
 pub const RESERVE_DISTANCE_CM: f64 = 100.0;
 
-/// Ticks the keeper walks on after leaving the nest before it stops: out of the way of the
-/// robots that follow it out, and still within earshot of the opening.
-pub const KEEPER_STEP_OUT_TICKS: u32 = 40;
+/// Ticks the keeper walks on after leaving the nest before it stops (0.9 m at 30 cm/s): out
+/// of the way of the robots that follow it out, and well within earshot of the opening.
+pub const KEEPER_STEP_OUT_TICKS: u32 = 30;
+
+/// Where the nest floor is under the robot (robot frame): the sum of the directions of the
+/// motor ground sensors that read it (front-left, back-left, back-right, front-right, the
+/// order of [`SensorFrame::ground`]); `None` when none does. Unlike a turn relative to the
+/// heading, it stays fixed on the floor while the robot turns, so a robot that steers by it
+/// comes to face the nest instead of spinning.
+fn towards_nest(ground: &[f64; GROUND_SENSORS]) -> Option<Vec2> {
+    use std::f64::consts::FRAC_PI_4;
+    let directions = [FRAC_PI_4, 3.0 * FRAC_PI_4, -3.0 * FRAC_PI_4, -FRAC_PI_4];
+    let sum = ground
+        .iter()
+        .zip(directions)
+        .filter(|(v, _)| (NEST_GREY_MIN..=NEST_GREY_MAX).contains(*v))
+        .fold(Vec2::ZERO, |sum, (_, angle)| {
+            sum + Vec2::from_polar(1.0, angle)
+        });
+    (sum != Vec2::ZERO).then_some(sum)
+}
+
+/// Away from what the proximity sensors see, with the obstacle term's magnitude; zero when
+/// they see nothing. The obstacle term itself is a forward push then (the study's
+/// behaviour), which would override a steer towards anything but straight ahead.
+fn avoidance(frame: &SensorFrame, gain: f64) -> Vec2 {
+    if frame.proximity.iter().any(|r| r.value > 0.0) {
+        obstacle_term(&frame.proximity, gain)
+    } else {
+        Vec2::ZERO
+    }
+}
 
 /// Part of the robot on a target spot, part off it.
 fn on_spot_edge(position: Position) -> bool {
@@ -178,7 +217,9 @@ pub struct LeanController {
     explore_left: u32,
     /// Ticks a beacon has been a tail that leads to no target.
     prune_count: u32,
-    /// The reserve's ticks since it last heard the keeper; `u32::MAX` until it first has.
+    /// In the nest: ticks since the robot last heard of the keeper (the keeper, a chain robot
+    /// connected to it, or, but for the reserve, a robot in the nest counting hops to it);
+    /// `u32::MAX` until it first has. The reserve's count starts only at its post.
     keeper_silence: u32,
     /// An explorer's ticks since it last heard a chain robot connected to the keeper, and a
     /// robot of a target holder's own chain (saturating; [`FORGOTTEN_TICKS`] at the start).
@@ -419,8 +460,9 @@ impl LeanController {
 
     /// In the nest: wait for the release, then head for the keeper (the way out), or, with no
     /// keeper heard, for an explorer (who went out); out of the nest, become the keeper if
-    /// there is none, else explore. The reserve stops near the keeper and turns back at the
-    /// nest's edge until the keeper has been silent for `keeper_patience` ticks.
+    /// none has been heard of lately, else explore. The reserve stops near the keeper and
+    /// turns back at the nest's edge until, from its post, the keeper's side has been silent
+    /// for `keeper_patience` ticks.
     fn in_nest(
         &mut self,
         frame: &SensorFrame,
@@ -430,26 +472,34 @@ impl LeanController {
         let tick = frame.tick;
         let lean = self.params.lean;
         let is_reserve = lean.reserve_robot == self.robot_id;
-        if is_reserve {
-            self.keeper_silence = match (heard.keeper, self.keeper_silence) {
-                (Some(_), _) => 0,
-                (None, u32::MAX) => u32::MAX,
-                (None, s) => s.saturating_add(1).min(u32::MAX - 1),
-            };
-        }
         self.hop = match (heard.keeper, heard.nest_guide) {
             (Some(_), _) => 1,
             (None, Some(g)) if g.message.hop < LOST - 1 => g.message.hop + 1,
             _ => LOST,
         };
+        let hears_of_keeper =
+            heard.keeper.is_some() || heard.inward.is_some() || (!is_reserve && self.hop != LOST);
+        // The reserve's silence starts at its post and then runs on wherever it looks for
+        // the keeper: a reserve still on its way to the post, deep in the nest, is out of
+        // earshot of a keeper that is alive.
+        let counting = !is_reserve || self.role == Role::Reserve || self.keeper_silence > 0;
+        self.keeper_silence = match (hears_of_keeper, self.keeper_silence) {
+            (true, _) => 0,
+            (false, u32::MAX) => u32::MAX,
+            (false, s) if counting => s.saturating_add(1).min(u32::MAX - 1),
+            (false, s) => s,
+        };
+        let keeper_gone =
+            self.keeper_silence == u32::MAX || self.keeper_silence > lean.keeper_patience;
         if !self.released() {
             return None;
         }
-        let taking_over = is_reserve
-            && self.keeper_silence != u32::MAX
-            && self.keeper_silence > lean.keeper_patience;
+        let taking_over = is_reserve && self.keeper_silence != u32::MAX && keeper_gone;
         if position == Position::OutOfNest {
-            if heard.keeper.is_none() && heard.nodes == 0 {
+            // The reserve that takes over is the keeper as soon as it is out, wherever the
+            // chains are: a reserve that walked on until it heard no chain robot would root
+            // its chains far from the opening.
+            if taking_over || (keeper_gone && heard.keeper.is_none() && heard.nodes == 0) {
                 self.enter(Role::Keeper, tick);
                 self.hop = 0;
                 self.parent = 0;
@@ -472,11 +522,20 @@ impl LeanController {
                 self.enter(Role::Reserve, tick);
                 return None;
             }
-            self.enter(Role::Nest, tick);
             if position != Position::InNest {
-                // On the nest's edge (or out): back inside.
-                return Some(Vec2::from_polar(1.0, std::f64::consts::PI));
+                // On the nest's edge: back inside, around whatever is in the way. Wholly out
+                // (a sideways crossing passes all four ground sensors in one tick), it no
+                // longer knows where the nest is: it explores until it is back in the nest.
+                let Some(inward) = towards_nest(&frame.ground) else {
+                    self.enter(Role::Explorer, tick);
+                    self.explore_left = lean.explore_ticks;
+                    self.hop = 0;
+                    return Some(self.walk(frame, position, None));
+                };
+                self.enter(Role::Nest, tick);
+                return Some(inward + avoidance(frame, self.params.obstacle_gain));
             }
+            self.enter(Role::Nest, tick);
         } else if self.role == Role::Reserve {
             self.enter(Role::Nest, tick);
         }
@@ -497,10 +556,10 @@ impl LeanController {
 
     /// The explorer's walk: straight ahead, bent by the obstacle term and the scanner
     /// repulsion, and on the nest's and the targets' edges steered away from the nest and into
-    /// the target.
+    /// the target, around what the proximity sensors see.
     fn walk(&self, frame: &SensorFrame, position: Position, outward: Option<f64>) -> Vec2 {
         if let EdgeAction::Steer(angle) = edge_action(position, true) {
-            return Vec2::from_polar(1.0, angle);
+            return Vec2::from_polar(1.0, angle) + avoidance(frame, self.params.obstacle_gain);
         }
         let bias = self.params.lean.outward_bias;
         let mut desired = match outward {

@@ -408,8 +408,11 @@ fn the_reserve_waits_by_the_keeper_and_takes_over_when_it_falls_silent() {
     );
 }
 
+/// 'Front in nest': sensors 1 and 2 (the left side) grey.
+const LEFT_EDGE: [f64; 4] = [GREY, GREY, 1.0, 1.0];
+
 #[test]
-fn a_reserve_that_never_heard_a_keeper_stays_in_the_nest() {
+fn a_reserve_heads_back_to_the_nest_floor_and_wholly_out_explores_until_it_is_back() {
     let mut p = params();
     p.lean.release_interval = 0;
     p.lean.reserve_robot = 2;
@@ -418,12 +421,73 @@ fn a_reserve_that_never_heard_a_keeper_stays_in_the_nest() {
     for _ in 0..50 {
         b.step(NEST, &[]);
     }
-    b.step(OUT, &[reading(beacon(4, 2, 1), 140.0, 0.0)]);
-    assert_ne!(
+    let chain = [reading(beacon(4, 2, 1), 140.0, 0.0)];
+    b.step(LEFT_EDGE, &chain);
+    let (l, r) = b.c.wheels();
+    assert!(r > l, "turns left, to the nest floor on its left: {l} {r}");
+    assert_eq!(b.c.role(), Role::Nest);
+    b.step(OUT, &chain);
+    assert_eq!(
         b.c.role(),
         Role::Explorer,
-        "the reserve never becomes an explorer"
+        "wholly out, it cannot tell where the nest is"
     );
+    b.step(NEST, &[]);
+    assert_eq!(b.c.role(), Role::Nest);
+    b.step(NEST, &[reading(keeper(1), 80.0, 0.0)]);
+    assert_eq!(b.c.role(), Role::Reserve, "back at its post");
+}
+
+#[test]
+fn a_robot_that_heard_of_the_keeper_lately_comes_out_as_an_explorer_not_a_second_keeper() {
+    let mut p = params();
+    p.lean.release_interval = 0;
+    p.lean.keeper_patience = 10;
+    let guide = node(9, state_code::EXIT_NEST, 3, 0, 0);
+    let mut b = Bot::with(6, &p);
+    b.step(NEST, &[reading(guide, 100.0, 0.0)]);
+    for _ in 0..9 {
+        b.step(NEST, &[]);
+    }
+    b.step(OUT, &[]);
+    assert_eq!(
+        b.c.role(),
+        Role::Explorer,
+        "it heard a robot counting hops to the keeper 10 ticks ago: the keeper is out there, unheard"
+    );
+    let mut b = Bot::with(6, &p);
+    b.step(NEST, &[reading(guide, 100.0, 0.0)]);
+    for _ in 0..10 {
+        b.step(NEST, &[]);
+    }
+    b.step(OUT, &[]);
+    assert_eq!(
+        b.c.role(),
+        Role::Keeper,
+        "silent for longer than keeper_patience"
+    );
+}
+
+#[test]
+fn on_the_nest_edge_an_explorer_steers_out_around_what_blocks_it() {
+    let mut b = Bot::released(6);
+    b.step(OUT, &[reading(keeper(1), 60.0, 0.0)]);
+    assert_eq!(b.c.role(), Role::Explorer);
+    b.step(BACK_EDGE, &[]);
+    assert_eq!(
+        b.c.wheels().0,
+        b.c.wheels().1,
+        "nothing ahead: straight out"
+    );
+    // A robot just ahead and to the left (the first proximity sensors face 7.5 and 22.5
+    // degrees): the explorer turns right instead of pushing into it.
+    b.tick += 1;
+    let mut f = frame(b.tick, BACK_EDGE, &[]);
+    f.proximity[0].value = 0.9;
+    f.proximity[1].value = 0.9;
+    b.c.step(&f, &mut b.out);
+    let (l, r) = b.c.wheels();
+    assert!(l > r, "turns right: {l} {r}");
 }
 
 #[test]
