@@ -127,7 +127,7 @@ impl Default for LeanParams {
     fn default() -> Self {
         LeanParams {
             wheel_speed: 30.0,
-            join_probability: 0.03,
+            join_probability: 0.02,
             crowding: 1.0,
             outward_bias: 1.0,
             release_interval: 10,
@@ -139,7 +139,7 @@ impl Default for LeanParams {
             nest_guidance: 1,
             lost_leave: 0,
             bridge: 1,
-            holder_prune_ticks: 300,
+            holder_prune_ticks: 1000,
             kept_prune_ticks: 300,
             bridge_memory: 120,
         }
