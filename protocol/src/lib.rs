@@ -40,7 +40,8 @@ pub use params::{ControllerParams, ControllerVariant, FORGOTTEN_TICKS, LEAN_MAX_
 /// 7: `LeanParams` carries `bridge` and `holder_prune_ticks`.
 /// 8: a command carries the distance scanner's drive (`scanner_drive`, `scanner_value`);
 ///    `LeanParams` carries `kept_prune_ticks` and `bridge_memory`.
-pub const PROTOCOL_VERSION: u32 = 8;
+/// 9: `LeanParams` carries `bridge_clearance`.
+pub const PROTOCOL_VERSION: u32 = 9;
 
 /// CLOCK_MONOTONIC in nanoseconds, the clock of the timing fields in frames and commands: one
 /// clock for every process on the host, so that their timestamps compare across processes.

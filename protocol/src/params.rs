@@ -76,6 +76,9 @@ pub struct LeanParams {
     /// How much an explorer heads away from the robots it hears (dispersal), from 0 (straight
     /// on, as the study's explorers) to 1.
     pub outward_bias: f64,
+    /// An explorer bridges (the `bridge` rule) only where no chain robot stands within this
+    /// distance, cm; 0: wherever it is.
+    pub bridge_clearance: f64,
     /// Robot i leaves the nest at step `release_interval * i`.
     pub release_interval: u32,
     /// Ticks an explorer walks after leaving the nest or a chain before it may join one.
@@ -130,6 +133,7 @@ impl Default for LeanParams {
             join_probability: 0.02,
             crowding: 1.0,
             outward_bias: 1.0,
+            bridge_clearance: 100.0,
             release_interval: 10,
             explore_ticks: 50,
             prune_ticks: 100,

@@ -44,9 +44,13 @@
 //!   withdraw like tails. When the two chains meet, hop counts flow in from the keeper's side,
 //!   the holder's parents point inward, and what does not lead to the holder withdraws.
 //! - **Bridging.** An explorer that hears both the keeper's network and a target holder's own
-//!   chain stops at once, wherever it is: the two chains do not hear each other, and it links
-//!   them. Random joining at the two chains' edges rarely meets in the middle of a gap; this
-//!   closes it, and closes the gap a dead beacon leaves.
+//!   chain stops at once, wherever it is but next to a chain robot (within
+//!   `bridge_clearance`): the two chains do not hear each other, and it links them. Random
+//!   joining at the two chains' edges rarely meets in the middle of a gap; this closes it,
+//!   and closes the gap a dead beacon leaves. Next to a chain robot it would add no link
+//!   that robot lacks; there the two sides are mostly apart only while a passing robot cuts a
+//!   link, which heals by itself, and a beacon stopped there would stand on the link for good,
+//!   one more hop on every path through it.
 //! - **Dispersal.** An explorer heads away from the robots it hears (each pushing the more the
 //!   closer it is), so that explorers spread over the arena instead of following each other.
 //! - **The memory bridge.** An explorer that heard one side of such a gap within
@@ -404,9 +408,15 @@ impl LeanController {
 
     /// The bridge rule: an explorer that hears the keeper's network and a target holder's own
     /// chain stands between two chains that do not hear each other (else the holder's would
-    /// count hops to the keeper): stopping there links them.
+    /// count hops to the keeper): stopping there links them, unless a chain robot stands
+    /// within `bridge_clearance` (see the module's rules).
     fn bridges(&self, heard: &Hearing) -> bool {
-        self.params.lean.bridge == 1 && heard.inward.is_some() && heard.holder_chain.is_some()
+        self.params.lean.bridge == 1
+            && heard.inward.is_some()
+            && heard.holder_chain.is_some()
+            && heard
+                .closest_node
+                .is_some_and(|c| c.range_cm > self.params.lean.bridge_clearance)
     }
 
     /// The memory bridge: an explorer at the edge of one side of a gap (the keeper's network

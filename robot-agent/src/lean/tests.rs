@@ -641,8 +641,8 @@ fn an_explorer_between_the_keepers_chain_and_a_holders_links_them_at_once() {
     p.lean.release_interval = 0;
     p.lean.join_probability = 0.0;
     let both = [
-        reading(beacon(4, 3, 2), 60.0, 0.0),
-        reading(holder_chain_beacon(5, 2), 100.0, 3.0),
+        reading(beacon(4, 3, 2), 110.0, 0.0),
+        reading(holder_chain_beacon(5, 2), 120.0, 3.0),
     ];
     let mut b = Bot::with(6, &p);
     b.step(OUT, &[reading(keeper(1), 60.0, 0.0)]);
@@ -651,7 +651,7 @@ fn an_explorer_between_the_keepers_chain_and_a_holders_links_them_at_once() {
     b.step(OUT, &both[..1]);
     b.step(OUT, &both[1..]);
     assert_eq!(b.c.role(), Role::Explorer);
-    // Both: a beacon at once, though close to one of them and still in its explore ticks.
+    // Both: a beacon at once, though within d_chain of them and still in its explore ticks.
     b.step(OUT, &both);
     assert_eq!(b.c.role(), Role::Beacon);
     assert_eq!((b.c.hop(), b.c.parent()), (4, 4));
@@ -662,6 +662,32 @@ fn an_explorer_between_the_keepers_chain_and_a_holders_links_them_at_once() {
     b.step(OUT, &[reading(keeper(1), 60.0, 0.0)]);
     b.step(OUT, &both);
     assert_eq!(b.c.role(), Role::Explorer, "the rule switched off");
+}
+
+#[test]
+fn an_explorer_next_to_a_chain_robot_does_not_bridge() {
+    let mut p = params();
+    p.lean.release_interval = 0;
+    p.lean.join_probability = 0.0;
+    p.lean.bridge_clearance = 100.0;
+    let near = [
+        reading(beacon(4, 3, 2), 60.0, 0.0),
+        reading(holder_chain_beacon(5, 2), 120.0, 3.0),
+    ];
+    let mut b = Bot::with(6, &p);
+    b.step(OUT, &[reading(keeper(1), 60.0, 0.0)]);
+    b.step(OUT, &near);
+    assert_eq!(
+        b.c.role(),
+        Role::Explorer,
+        "a beacon 60 cm away, within bridge_clearance"
+    );
+
+    p.lean.bridge_clearance = 0.0;
+    let mut b = Bot::with(6, &p);
+    b.step(OUT, &[reading(keeper(1), 60.0, 0.0)]);
+    b.step(OUT, &near);
+    assert_eq!(b.c.role(), Role::Beacon, "clearance 0: wherever it is");
 }
 
 #[test]

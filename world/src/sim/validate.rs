@@ -557,6 +557,12 @@ fn check_lean(l: &protocol::LeanParams) -> Result<(), Problem> {
     ] {
         unit_interval(&format!("controller.lean.{field}"), v, what)?;
     }
+    if !(0.0..=10_000.0).contains(&l.bridge_clearance) {
+        return fail(
+            "controller.lean.bridge_clearance",
+            format!("{} cm is not in 0..=10000", l.bridge_clearance),
+        );
+    }
     for (field, v) in [
         ("nest_guidance", l.nest_guidance),
         ("lost_leave", l.lost_leave),
@@ -1114,6 +1120,12 @@ mod tests {
         );
         let e = overridden(&["arena.max=[5.0, 1000.5]"]);
         says(&e, "arena.max", &["1000.5", "1000 m"]);
+    }
+
+    #[test]
+    fn a_negative_bridge_clearance_is_refused_by_name() {
+        let e = overridden(&["controller.lean.bridge_clearance=-5.0"]);
+        says(&e, "controller.lean.bridge_clearance", &["-5", "0..=10000"]);
     }
 
     #[test]
