@@ -24,7 +24,7 @@ use crate::api::{Controller, ControllerError, Setup, SnapshotError};
 pub use act::{EdgeAction, edge_action, wheel_speeds};
 pub use sense::{
     Heard, NEST_GREY_MAX, NEST_GREY_MIN, Neighbourhood, Position, Vec2, classify_ground,
-    obstacle_term, scanner_repulsion,
+    is_nest_grey, obstacle_term, scanner_repulsion,
 };
 pub use snapshot::{SNAPSHOT_FORMAT, SNAPSHOT_LEN};
 

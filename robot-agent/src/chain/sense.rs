@@ -144,13 +144,18 @@ pub enum Position {
     RightInNest,
 }
 
+/// Whether a ground reading is the nest's grey (within the window of [`NEST_GREY_MIN`]).
+pub fn is_nest_grey(reading: f64) -> bool {
+    (NEST_GREY_MIN..=NEST_GREY_MAX).contains(&reading)
+}
+
 /// Classifies the ground readings, testing the classes in the reference's order. White and
 /// black are exact comparisons (`== 1`, `== 0`), as in the reference: the floor is noise-free.
 pub fn classify_ground(ground: &[f64; GROUND_SENSORS]) -> Position {
     let [s1, s2, s3, s4] = *ground;
     let white = |v: f64| v == 1.0;
     let black = |v: f64| v == 0.0;
-    let grey = |v: f64| (NEST_GREY_MIN..=NEST_GREY_MAX).contains(&v);
+    let grey = is_nest_grey;
 
     if white(s1) && white(s2) && white(s3) && white(s4) {
         Position::OutOfNest

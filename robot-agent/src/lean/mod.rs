@@ -78,15 +78,17 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::api::{Controller, ControllerError, Setup, SnapshotError};
 use crate::chain::{
-    EdgeAction, NEST_GREY_MAX, NEST_GREY_MIN, Position, Vec2, classify_ground, edge_action,
-    obstacle_term, scanner_repulsion, wheel_speeds,
+    EdgeAction, Position, Vec2, classify_ground, edge_action, is_nest_grey, obstacle_term,
+    scanner_repulsion, wheel_speeds,
 };
 
 pub use message::{Contact, Hearing, LOST, Message};
 pub use snapshot::{LEAN_SNAPSHOT_FORMAT, LEAN_SNAPSHOT_LEN};
 
-/// The reserve stops once it hears the keeper closer than this (cm): near enough to the
-/// opening to take over quickly, far enough inside not to crowd it.
+/// The reserve stops once it hears the keeper closer than this (cm), near enough to the
+/// opening to take over quickly. With the keeper 0.9 m out
+/// ([`KEEPER_STEP_OUT_TICKS`]) that post is at the opening's inner edge, where the reserve
+/// can hide the opening's centre from the chains (docs/controllers.md, "Results").
 pub const RESERVE_DISTANCE_CM: f64 = 100.0;
 
 /// Ticks the keeper walks on after leaving the nest before it stops (0.9 m at 30 cm/s): out
@@ -104,7 +106,7 @@ fn towards_nest(ground: &[f64; GROUND_SENSORS]) -> Option<Vec2> {
     let sum = ground
         .iter()
         .zip(directions)
-        .filter(|(v, _)| (NEST_GREY_MIN..=NEST_GREY_MAX).contains(*v))
+        .filter(|(v, _)| is_nest_grey(**v))
         .fold(Vec2::ZERO, |sum, (_, angle)| {
             sum + Vec2::from_polar(1.0, angle)
         });

@@ -444,25 +444,24 @@ fn a_robot_that_heard_of_the_keeper_lately_comes_out_as_an_explorer_not_a_second
     p.lean.release_interval = 0;
     p.lean.keeper_patience = 10;
     let guide = node(9, state_code::EXIT_NEST, 3, 0, 0);
-    let mut b = Bot::with(6, &p);
-    b.step(NEST, &[reading(guide, 100.0, 0.0)]);
-    for _ in 0..9 {
-        b.step(NEST, &[]);
-    }
-    b.step(OUT, &[]);
+    // The role of a robot that hears a guide in the nest, then `silent` ticks of nothing,
+    // then comes out: its silence is `silent + 1` in the tick it comes out.
+    let out_after = |silent: usize| {
+        let mut b = Bot::with(6, &p);
+        b.step(NEST, &[reading(guide, 100.0, 0.0)]);
+        for _ in 0..silent {
+            b.step(NEST, &[]);
+        }
+        b.step(OUT, &[]);
+        b.c.role()
+    };
     assert_eq!(
-        b.c.role(),
+        out_after(9),
         Role::Explorer,
         "it heard a robot counting hops to the keeper 10 ticks ago: the keeper is out there, unheard"
     );
-    let mut b = Bot::with(6, &p);
-    b.step(NEST, &[reading(guide, 100.0, 0.0)]);
-    for _ in 0..10 {
-        b.step(NEST, &[]);
-    }
-    b.step(OUT, &[]);
     assert_eq!(
-        b.c.role(),
+        out_after(10),
         Role::Keeper,
         "silent for longer than keeper_patience"
     );
