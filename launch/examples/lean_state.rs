@@ -15,7 +15,9 @@ use std::process::ExitCode;
 use clap::Parser;
 use protocol::{Command, SensorFrame};
 use robot_agent::LeanController;
+use robot_agent::inproc::InprocTransport;
 use robot_agent::lean::Message;
+use world::run::session::Transport;
 use world::{Scenario, World};
 
 #[derive(Parser)]
@@ -57,9 +59,17 @@ fn main() -> ExitCode {
         }
     };
     let n = world.robot_count();
-    let mut controllers: Vec<LeanController> = (1..=n as u32)
-        .map(|id| LeanController::new(id, &scenario.controller, args.seed))
-        .collect();
+    // The in-process oracle's own transport: the controllers step exactly as in
+    // `launch run --transport inproc`.
+    let mut transport =
+        match InprocTransport::<LeanController>::new(n as u32, &scenario.controller, args.seed) {
+            Ok(t) => t,
+            Err(e) => {
+                eprintln!("lean_state: {e}");
+                return ExitCode::FAILURE;
+            }
+        };
+    let live = vec![true; n];
     let mut commands: Vec<Command> = (1..=n as u32).map(Command::idle).collect();
     let mut frames = vec![SensorFrame::EMPTY; n];
     let last = args.ticks.iter().copied().max().unwrap_or(0);
@@ -70,7 +80,7 @@ fn main() -> ExitCode {
         }
         let tick = world.tick();
         if args.ticks.contains(&tick) {
-            match print_state(&mut io::stdout().lock(), &world, &controllers) {
+            match print_state(&mut io::stdout().lock(), &world, transport.controllers()) {
                 Ok(()) => {}
                 // The reader went away (`| head`): nothing more to say.
                 Err(e) if e.kind() == io::ErrorKind::BrokenPipe => return ExitCode::SUCCESS,
@@ -83,8 +93,9 @@ fn main() -> ExitCode {
         if tick >= last {
             break;
         }
-        for (c, (frame, command)) in controllers.iter_mut().zip(frames.iter().zip(&mut commands)) {
-            c.step(frame, command);
+        if let Err(e) = transport.exchange(tick, &frames, &live, &mut commands) {
+            eprintln!("lean_state: {e}");
+            return ExitCode::FAILURE;
         }
     }
     match writeln!(io::stdout(), "digest {}", world.digest_hex()) {
