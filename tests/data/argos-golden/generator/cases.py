@@ -72,6 +72,8 @@ def case(name, description, robots, sensors, actuators, devices, dump, ticks,
     `sensor_overrides` maps robot ids to a sensor list replacing `sensors`."""
     plans = plans or {}
     sensor_overrides = sensor_overrides or {}
+    if shared_controller is None and not plans and not sensor_overrides:
+        shared_controller = "ctrl"
     controllers = {}
     for r in robots:
         if shared_controller:
@@ -362,6 +364,490 @@ def legacy_families():
     ]
 
 
+# ---------------------------------------------------------------- ground over image floors
+
+POSITIONING = {"element": "positioning", "implementation": "default"}
+STEERING = {"element": "differential_steering", "implementation": "default"}
+GROUND_SENSORS = [
+    {"element": "footbot_motor_ground", "implementation": "rot_z_only"},
+    {"element": "footbot_base_ground", "implementation": "rot_z_only"},
+    POSITIONING,
+]
+GROUND_DEVICES = ["pose", "motor_ground", "base_ground"]
+
+
+def image(name, w, h):
+    return {"source": "image", "path": "generator/floors/" + name, "size_px": [w, h]}
+
+
+PATTERN = image("pattern_8x8.png", 8, 8)
+
+
+def ids(n, prefix="fb"):
+    return ["%s%d" % (prefix, i + 1) for i in range(n)]
+
+
+def ground_case(name, description, robots, floor=PATTERN, arena=None, ticks=2, **kw):
+    return case(name, description, robots, GROUND_SENSORS, [STEERING], GROUND_DEVICES,
+                "1-%d" % ticks, ticks, floor=floor, arena=arena, **kw)
+
+
+def ground_family():
+    cases = []
+    # One robot at the centre of every pixel of the 8x8 pattern (0.5 m pixels over 4x4 m).
+    rs = []
+    for row in range(8):
+        for col in range(8):
+            rs.append(robot("fb%d" % (len(rs) + 1), -2 + 0.5 * col + 0.25, 2 - 0.5 * row - 0.25, 0))
+    cases.append(ground_case(
+        "ground_pattern_pixel_centres",
+        "64 robots, heading 0, one at the centre of each pixel of pattern_8x8.png (fb1 at the image's "
+        "top-left pixel, row by row); every sensor lies inside its robot's pixel",
+        rs))
+    # Robots centred on pixel boundaries and corners, several headings.
+    spots = [(-1.5, 1.75, 0), (-1.0, 1.75, 90), (-0.5, 1.75, 45), (0.5, 1.25, 180), (1.0, 0.75, -90),
+             (-1.75, 1.0, 0), (-1.25, 0.5, 90), (0.25, 0.5, 30), (1.75, -0.5, 135),
+             (-1.5, 1.5, 45), (0.0, 1.5, 0), (-1.0, 1.0, 30), (1.0, 1.5, 135), (1.5, 1.0, -60),
+             (-1.0, -1.0, 180), (0.0, -1.0, -90), (-1.5, -1.5, 225), (1.0, -1.5, 10), (0.5, 0.0, -170),
+             (0.0, 0.0, 90)]
+    cases.append(ground_case(
+        "ground_pattern_pixel_edges",
+        "robots centred on pixel boundaries (x or y a multiple of 0.5) and on pixel corners, at "
+        "headings 0..225: the four motor sensors and eight base sensors fall in different pixels",
+        [robot("fb%d" % (i + 1), x, y, yaw) for i, (x, y, yaw) in enumerate(spots)]))
+    # A sensor exactly on a pixel boundary, as far as double arithmetic allows.
+    cases.append(ground_case(
+        "ground_pattern_sensor_on_boundary",
+        "sensors placed on pixel boundaries: fb1's front motor sensors at x = -1.5 (x = -1.5 - 0.063), "
+        "fb2's base sensor 1 (offset (8,0) cm) at x = -0.5, fb3's base sensor 3 (offset (0,8) cm) at "
+        "y = 0.5, fb4 heading 90 with its front motor sensors at y = 1.0; a sensor on a boundary reads "
+        "the pixel on its +x / +y side",
+        [robot("fb1", -1.5 - 0.063, 1.25, 0), robot("fb2", -0.5 - 0.08, 0.25, 0),
+         robot("fb3", 0.75, 0.5 - 0.08, 0), robot("fb4", 1.25, 1.0 - 0.063, 90)]))
+    # The arena's edges (no walls, the floor image covers exactly the arena).
+    cases.append(ground_case(
+        "ground_pattern_arena_edges_inside",
+        "robots close to the four edges and corners of the arena (and of the image), every sensor "
+        "still inside: 0.1 m from the edges, headings toward and away from the edge",
+        [robot("fb1", 1.9, 0.0, 0), robot("fb2", -1.9, 0.0, 180), robot("fb3", 0.25, 1.9, 90),
+         robot("fb4", 0.25, -1.9, -90), robot("fb5", 1.9, 1.9, 45), robot("fb6", -1.9, -1.9, 45),
+         robot("fb7", -1.9, 1.9, 0), robot("fb8", 1.9, -1.9, 180)]))
+    cases.append(ground_case(
+        "ground_pattern_beyond_minus_edges",
+        "fb1 at x = -1.95 heading 0 (its rear sensors at x = -2.013, outside the arena and the image), "
+        "fb2 at y = -1.95 heading 90 (rear sensors at y = -2.013), fb3 at (-1.95,-1.95) heading 45: "
+        "the pixel index (x + 2) * 2 lies in (-1, 0) and truncates to 0, so these sensors read the "
+        "image's edge pixels",
+        [robot("fb1", -1.95, 0.25, 0), robot("fb2", 0.25, -1.95, 90), robot("fb3", -1.95, -1.95, 45)]))
+    cases.append(ground_case(
+        "ground_pattern_at_plus_edge",
+        "one robot at x = 1.92 heading 0: base sensor 1 (offset (8,0) cm) lies at x = 2.0, the +x edge "
+        "of the arena; the pixel index is the image width, one past the last pixel, and ARGoS stops "
+        "with an error",
+        [robot("fb1", 1.92, 0.25, 0)], expect_failure=True))
+    cases.append(ground_case(
+        "ground_pattern_beyond_plus_edge",
+        "one robot at y = 1.95 heading 90: its front sensors lie at y = 2.013, beyond the +y edge; "
+        "ARGoS stops with an error",
+        [robot("fb1", 0.25, 1.95, 90)], expect_failure=True))
+    cases.append(ground_case(
+        "ground_pattern_far_beyond_minus_edge",
+        "one robot at x = -2.7 heading 0, its body outside the arena: its sensors' pixel index is "
+        "below -1, which is not a pixel",
+        [robot("fb1", -2.7, 0.25, 0)], expect_failure=True))
+    # A non-integer metres-to-pixels factor: the 8x8 pattern over a 3x3 m arena (0.375 m pixels).
+    b = [-1.5 + 0.375 * k for k in range(9)]
+    cases.append(ground_case(
+        "ground_pattern_arena_3x3",
+        "pattern_8x8.png over a 3x3 m arena (pixels of 0.375 m, factor 8/3): robots at pixel centres, "
+        "on boundaries and with sensors a hair either side of a boundary",
+        [robot("fb1", b[1] + 0.1875, b[6] + 0.1875, 0), robot("fb2", b[3], b[4], 0),
+         robot("fb3", b[5], b[5], 45), robot("fb4", b[2] - 0.063 - 1e-9, b[2] + 0.1875, 0),
+         robot("fb5", b[2] - 0.063 + 1e-9, b[3] + 0.1875, 0), robot("fb6", b[6] + 0.01, b[1] + 0.01, -135)],
+        arena={"size": [3, 3, 1], "center": [0, 0, 0.5]}))
+    # 8-bit greyscale (palette) over an arena whose centre is not the origin.
+    cases.append(ground_case(
+        "ground_grey_palette_offcentre",
+        "grey_6x4.png (8-bit greyscale, read through its palette) over a 3x2 m arena centred at (1,0.5): "
+        "ARGoS maps the image as if the arena were centred at the origin (x in [-1.5,1.5], y in [-1,1]), "
+        "so the arena's own corner (-0.5,-0.5) reads image pixel (2,1) from the bottom-left; robots at "
+        "arena positions x in [-0.45,1.4], y in [-0.45,0.9]",
+        [robot("fb1", -0.45, -0.45, 0), robot("fb2", 0.25, 0.25, 0), robot("fb3", 0.75, 0.75, 90),
+         robot("fb4", 1.25, -0.25, 0), robot("fb5", 1.0, 0.0, 45), robot("fb6", 0.5, 0.9, 180),
+         robot("fb7", 1.4, 0.5, -90)],
+        floor=image("grey_6x4.png", 6, 4), arena={"size": [3, 2, 1], "center": [1, 0.5, 0.5]}))
+    cases.append(ground_case(
+        "ground_grey_palette_offcentre_beyond_image",
+        "the same floor and arena with a robot at (2.0,0.25), inside the arena but beyond the image as "
+        "ARGoS maps it (x > 1.5): ARGoS stops with an error",
+        [robot("fb1", 2.0, 0.25, 0)],
+        floor=image("grey_6x4.png", 6, 4), arena={"size": [3, 2, 1], "center": [1, 0.5, 0.5]},
+        expect_failure=True))
+    cases.append(ground_case(
+        "ground_checker_1bit",
+        "checker_16x16_1bit.png (1-bit black and white, 0.25 m squares over 4x4 m): robots on square "
+        "corners at headings 0, 45, 90 and 22.5, and at square centres",
+        [robot("fb1", 0.0, 0.0, 0), robot("fb2", 0.5, 0.0, 45), robot("fb3", -0.5, 0.5, 90),
+         robot("fb4", 1.0, -1.0, 22.5), robot("fb5", 0.125, 0.125, 0), robot("fb6", -1.125, 1.375, 135)],
+        floor=image("checker_16x16_1bit.png", 16, 16)))
+    cases.append(ground_case(
+        "ground_rgba",
+        "rgba_2x2.png (RGBA, 2 m pixels over 4x4 m): one robot per pixel; alpha is ignored",
+        [robot("fb1", -1, 1, 0), robot("fb2", 1, 1, 0), robot("fb3", -1, -1, 0), robot("fb4", 1, -1, 0)],
+        floor=image("rgba_2x2.png", 2, 2)))
+    cases.append(ground_case(
+        "ground_plain_colour_image",
+        "plain_1x1.png, one pixel (120,180,60) stretched over the 4x4 m arena (a plain colour floor): "
+        "every sensor reads the same grey, including sensors just beyond the -x edge",
+        [robot("fb1", 0, 0, 0), robot("fb2", 1.5, -1.2, 77), robot("fb3", -1.95, 1.0, 0)],
+        floor=image("plain_1x1.png", 1, 1)))
+    cases.append(ground_case(
+        "ground_loop_functions_default",
+        "<floor source=\"loop_functions\" pixels_per_meter=\"100\"/> with no <loop_functions>: "
+        "ARGoS's default loop functions colour the floor WHITE everywhere",
+        [robot("fb1", 0, 0, 0), robot("fb2", -1.95, 1.0, 30)],
+        floor={"source": "loop_functions", "pixels_per_meter": 100}))
+    cases.append(ground_case(
+        "ground_no_floor",
+        "no <floor> element at all: the ground sensors cannot find a floor and ARGoS stops with an error",
+        [robot("fb1", 0, 0, 0)], floor=None, expect_failure=True))
+    cases.append(ground_case(
+        "ground_pattern_driving",
+        "fb1 drives straight along y = 1.25 from x = -1.9 at 20 cm/s (set in init) across pixel "
+        "boundaries, fb2 spins in place on the corner (0,0) at 10/-10 cm/s: readings per tick follow the "
+        "pose of that tick",
+        [robot("fb1", -1.9, 1.25, 0), robot("fb2", 0.0, 0.0, 0)], ticks=30,
+        plans={"fb1": [("init", "wheels", 20, 20)], "fb2": [("init", "wheels", 10, -10)]}))
+    return {
+        "name": "ground_image", "file": "ground_image.json",
+        "description": "footbot_motor_ground and footbot_base_ground (rot_z_only) over floors from images "
+                       "(<floor source=\"image\">, PNG files in generator/floors/), a plain colour floor, "
+                       "the default loop-functions floor and no floor",
+        "units": {
+            "motor_ground[i].value": "0..1: ToGrayScale(pixel)/255, ToGrayScale = 0.299f*R + 0.587f*G + 0.114f*B in float32",
+            "motor_ground[i].offset": "[x, y] cm in the robot frame: (6.3,1.16), (-6.3,1.16), (-6.3,-1.16), (6.3,-1.16)",
+            "base_ground[i].value": "0 or 1: grey/255 < 0.5 gives 0, else 1",
+            "base_ground[i].offset": "[x, y] cm: (8,0), (4.2,6.5), (0,8), (-4.2,6.5), (-8,0), (-4.2,-6.5), (0,-8), (4.2,-6.5)",
+            "pose": "positioning sensor: position [x,y,z] m, orientation quaternion [w,x,y,z], euler_zyx [yaw,pitch,roll] rad",
+            "tick": "0 = inside init(), 1 = first step",
+        },
+        "cases": cases,
+    }
+
+
+# ---------------------------------------------------------------- light
+
+LIGHT_SENSORS = [{"element": "footbot_light", "implementation": "rot_z_only"}, POSITIONING]
+LIGHT_ARENA = {"size": [6, 6, 3], "center": [0, 0, 1.5]}
+
+
+def facing(centre, d, bearing, rel):
+    """A robot d metres from `centre` in direction `bearing` (degrees), turned so that the
+    centre lies at `rel` degrees in its own frame (0 = straight ahead, CCW positive)."""
+    b = math.radians(bearing)
+    return centre[0] + d * math.cos(b), centre[1] + d * math.sin(b), bearing + 180 - rel
+
+
+def ring(centre, spots, first=1):
+    """Robots around `centre`: spots are (distance, bearing, relative angle)."""
+    return [robot("fb%d" % (first + i), *facing(centre, d, b, rel)) for i, (d, b, rel) in enumerate(spots)]
+
+
+def light_case(name, description, robots, lights, sensors=LIGHT_SENSORS, devices=("pose", "light"), **kw):
+    return case(name, description, robots, sensors, [STEERING], devices, "1-2", 2,
+                lights=lights, arena=kw.pop("arena", LIGHT_ARENA), **kw)
+
+
+def light_family():
+    L = (0.0, 0.0)
+    cutoff = math.sqrt(2.5 ** 2 - 0.5 ** 2)  # horizontal distance at which the 3D distance is 2.5
+    dists = [0.2, 0.5, 1.0, 1.5, 2.0, 2.4, cutoff - 0.01, cutoff + 0.01, 2.8]
+    cases = [
+        light_case("light_distances",
+                   "one light (intensity 1, z = 0.5) at the origin; nine robots facing it at horizontal distances "
+                   "0.2 .. 2.8 m (3D distance from the robot's origin at z = 0: sqrt(d^2 + 0.25)), two of them "
+                   "either side of the 2.5 m cut-off",
+                   ring(L, [(d, 40 * i, 0) for i, d in enumerate(dists)]),
+                   [light("light", (0, 0, 0.5))]),
+        light_case("light_relative_angles",
+                   "one light at (0,0,0.5); thirteen robots 1 m away, turned so that the light lies at 0, 3.75, "
+                   "7.5 (sensor 1's axis), 15 (between sensors 1 and 2), 45, 90, 135, 172.5, 180, -3.75, -7.5, -90 "
+                   "and -165 degrees in their frame",
+                   ring(L, [(1.0, 360 / 13 * i, rel) for i, rel in
+                            enumerate([0, 3.75, 7.5, 15, 45, 90, 135, 172.5, 180, -3.75, -7.5, -90, -165])]),
+                   [light("light", (0, 0, 0.5))]),
+    ]
+    for z in (0.0, 0.1, 1.0, 2.0):
+        cases.append(light_case(
+            "light_height_%s" % z,
+            "one light at (0,0,%s); robots facing it at 0.3, 1 and 2 m, one with the light behind it" % z,
+            ring(L, [(0.3, 0, 0), (1.0, 90, 0), (2.0, 180, 0), (1.0, 270, 180)]),
+            [light("light", (0, 0, z))]))
+    for i in (0.0, 0.5, 2.0, 5.0):
+        cases.append(light_case(
+            "light_intensity_%s" % i,
+            "one light of intensity %s at (0,0,0.5); robots facing it at 0.5, 1, 2 and 2.8 m%s" % (
+                i, " (a light of intensity 0 is skipped: all readings 0)" if i == 0 else
+                " (the distance is divided by the intensity before exp(-2d) and the 2.5 cut-off)"),
+            ring(L, [(0.5, 0, 0), (1.0, 90, 30), (2.0, 180, -60), (2.8, 270, 0)]),
+            [light("light", (0, 0, 0.5), intensity=i)]))
+    cases += [
+        light_case("light_none", "no light in the arena: every reading is 0",
+                   [robot("fb1", 0, 0, 0)], []),
+        light_case("light_two_lights",
+                   "two lights at (1,0,0.5) and (0,1,0.5), intensity 1; readings add up; fb2 sits where both "
+                   "are strong and fb3 between two bright lights (intensity 3 and 4) whose sum saturates at 1",
+                   [robot("fb1", 0, 0, 0), robot("fb2", 0.5, 0.5, 45), robot("fb3", 2.4, 2.4, 10)],
+                   [light("light_a", (1, 0, 0.5)), light("light_b", (0, 1, 0.5)),
+                    light("light_c", (2.4, 2.7, 0.2), intensity=3.0), light("light_d", (2.4, 2.1, 0.2), intensity=4.0)]),
+        light_case("light_colours",
+                   "the geometry of light_distances' first four robots with a red, then (other robots) a blue "
+                   "light: footbot_light ignores the colour (and a black light still shines)",
+                   ring(L, [(0.5, 0, 0), (1.0, 60, 0)]) + ring((2.0, 2.0), [(0.5, 180, 0), (1.0, 240, 0)], first=3)
+                   + ring((-2.0, -2.0), [(0.5, 0, 0), (1.0, 60, 0)], first=5),
+                   [light("light_red", (0, 0, 0.5), "red"), light("light_blue", (2.0, 2.0, 0.5), "blue"),
+                    light("light_black", (-2.0, -2.0, 0.5), "black")]),
+        light_case("light_occluded_by_tall_box",
+                   "a light at (0,0,0.5); fb1 at (-1,0) with a box 0.1x0.4x0.5 at (-0.5,0) between them (occluded); "
+                   "fb2 at (1,0) with nothing between (not occluded)",
+                   [robot("fb1", -1, 0, 0), robot("fb2", 1, 0, 180)], [light("light", (0, 0, 0.5))],
+                   boxes=[box("tall", (0.1, 0.4, 0.5), (-0.5, 0, 0))]),
+        light_case("light_low_box",
+                   "a light at (0,0,0.5) and boxes 0.1 m high: fb1 at (-1,0) with a low box at (-0.5,0) (the ray "
+                   "from fb1's origin at z = 0 is 0.225..0.275 m high there: the light shines over it), fb2 at "
+                   "(1,0) with a low box right next to it at x = 0.82 (the ray is 0.08 .. 0.1 m high across it, "
+                   "below the top: occluded), fb3 at (0,1) with a 0.24 m box at (0,0.5) (the ray enters its side "
+                   "0.225 m high, below the top, and leaves through the top: occluded)",
+                   [robot("fb1", -1, 0, 0), robot("fb2", 1, 0, 180), robot("fb3", 0, 1, -90)],
+                   [light("light", (0, 0, 0.5))],
+                   boxes=[box("low_far", (0.1, 0.4, 0.1), (-0.5, 0, 0)), box("low_near", (0.04, 0.4, 0.1), (0.82, 0, 0)),
+                          box("mid", (0.4, 0.1, 0.24), (0, 0.5, 0))]),
+        light_case("light_occluded_by_robot",
+                   "lights low (z = 0.1) and high (z = 1.0): fb1 at (-1,0) with fb2 in between at (-0.5,0), the "
+                   "low light at the origin (occluded: the ray is 0.04 m high at fb2); fb3 at (1.5,-2) with fb4 "
+                   "in between at (1.5,-1.5) and the high light at (1.5,-0.5) (the ray is 0.28 m high where it "
+                   "meets fb4's body, above its 0.1469 m height: not occluded; the low light is 2.502 m from fb3, "
+                   "beyond the 2.5 m cut-off)",
+                   [robot("fb1", -1, 0, 0), robot("fb2", -0.5, 0, 0), robot("fb3", 1.5, -2, 90), robot("fb4", 1.5, -1.5, 90)],
+                   [light("light_low", (0, 0, 0.1)), light("light_high", (1.5, -0.5, 1.0))]),
+        light_case("light_occluded_by_cylinder",
+                   "a light at (0,0,0.5); static cylinders between it and fb1 (radius 0.05, height 0.5, at "
+                   "(-0.5,0): occluded), fb2 (radius 0.02, height 0.05, at (0.5,0): the ray passes over it) and "
+                   "fb3 (radius 0.1, height 0.5, centred 0.12 m off the line at (0.12,-0.5): the line passes "
+                   "beside it, not occluded)",
+                   [robot("fb1", -1, 0, 0), robot("fb2", 1, 0, 180), robot("fb3", 0, -1, 90)],
+                   [light("light", (0, 0, 0.5))],
+                   cylinders=[cylinder("cyl_tall", 0.05, 0.5, (-0.5, 0, 0)), cylinder("cyl_low", 0.02, 0.05, (0.5, 0, 0)),
+                              cylinder("cyl_beside", 0.1, 0.5, (0.12, -0.5, 0))]),
+        light_case("light_generic_sensor",
+                   "ARGoS's generic `light` sensor (implementation default) on a foot-bot instead of footbot_light: "
+                   "24 rays from the sensors on the body ring (z = 0.06) to each light, reading (I/d)^2, its Lua "
+                   "table a plain array of numbers; the robot's own body occludes the lights behind a sensor",
+                   ring(L, [(0.5, 0, 0), (1.0, 90, 90), (2.0, 180, 180)]), [light("light", (0, 0, 0.5))],
+                   sensors=[{"element": "light", "implementation": "default"}, POSITIONING],
+                   devices=("pose", "light_generic")),
+        light_case("light_footbot_default_implementation",
+                   "<footbot_light implementation=\"default\"/>: footbot_light exists only as rot_z_only and ARGoS "
+                   "stops with an error",
+                   [robot("fb1", 0, 0, 0)], [light("light", (1, 0, 0.5))],
+                   sensors=[{"element": "footbot_light", "implementation": "default"}, POSITIONING],
+                   expect_failure=True),
+    ]
+    return {
+        "name": "light", "file": "light.json",
+        "description": "footbot_light (rot_z_only; ARGoS has no other footbot_light) and light entities: distance, "
+                       "relative angle, height, intensity, several lights, colour, occlusion by boxes, robots and "
+                       "cylinders; also ARGoS's generic light sensor on a foot-bot",
+        "units": {
+            "light[i].value": "0..1, sum over unoccluded lights of exp(-2 * |robot origin -> light| / intensity) * "
+                              "max(0, 1 - 2|angle difference|/pi) over the 13 sensors nearest the light's direction; "
+                              "0 if |...|/intensity > 2.5; clamped to [0,1]",
+            "light[i].angle": "rad, robot frame: 7.5 deg + 15 deg * (i-1), signed-normalised",
+            "light_generic[i]": "the generic light sensor's reading of sensor i: sum of (intensity/distance)^2, clamped to [0,1]",
+            "lights[].position": "m; the light sensor measures from the robot's origin (z = 0), not from the sensor ring",
+            "pose": "positioning sensor: position [x,y,z] m, orientation quaternion [w,x,y,z], euler_zyx [yaw,pitch,roll] rad",
+        },
+        "cases": cases,
+    }
+
+
+# ---------------------------------------------------------------- camera and LEDs
+
+CAMERA = {"element": "colored_blob_omnidirectional_camera", "implementation": "rot_z_only",
+          "medium": "leds", "show_rays": "false"}
+LEDS = {"element": "leds", "implementation": "default", "medium": "leds"}
+CAMERA_SENSORS = [CAMERA, POSITIONING]
+CAMERA_ACTUATORS = [LEDS, STEERING]
+CAMERA_DEVICES = ["pose", "camera"]
+# The camera's height above the robot's origin, 0.288699733f widened to double, and the half
+# side of the square it sees on the ground: height * tan(70 degrees), the default aperture.
+CAMERA_Z = 0.288699746131897
+HALF_RANGE = CAMERA_Z * math.tan(math.radians(70))
+ON = [("init", "cam", "on")]
+
+
+def lit(colour):
+    return [("init", "leds_all", colour)]
+
+
+def camera_case(name, description, robots, plans, ticks=2, **kw):
+    return case(name, description, robots, CAMERA_SENSORS, CAMERA_ACTUATORS, CAMERA_DEVICES,
+                "0-%d" % ticks, ticks, plans=plans, **kw)
+
+
+def camera_family():
+    cases = [
+        camera_case("cam_one_robot_red",
+                    "fb1 at the origin heading 0 with the camera enabled in init(); fb2 0.5 m ahead with its 13 LEDs "
+                    "(12 on the ring, 1 beacon on top) red from init(): the ring LEDs on fb2's far side are hidden "
+                    "by fb2's own body",
+                    [robot("fb1", 0, 0, 0), robot("fb2", 0.5, 0, 0)],
+                    {"fb1": ON, "fb2": lit("red")}),
+    ]
+    colours = ["red", "green", "blue", "yellow", "cyan", "magenta", "orange", "white"]
+    spots = [(0.3, 10), (0.5, 55), (0.7, 100), (0.45, 150), (0.6, 200), (0.35, 250), (0.55, 290), (0.75, 330)]
+    rs = [robot("fb1", 0, 0, 30)]
+    plans = {"fb1": ON}
+    for i, ((d, b), col) in enumerate(zip(spots, colours)):
+        rid = "fb%d" % (i + 2)
+        rs.append(robot(rid, d * math.cos(math.radians(b)), d * math.sin(math.radians(b)), 40 * i))
+        plans[rid] = lit(col)
+    cases.append(camera_case(
+        "cam_colours_distances_angles",
+        "fb1 at the origin heading 30 deg; eight robots 0.3 .. 0.75 m away at bearings 10 .. 330 deg, headings "
+        "0 .. 280 deg, each lit in its own colour (red, green, blue, yellow, cyan, magenta, orange, white)",
+        rs, plans))
+    cases.append(camera_case(
+        "cam_single_leds",
+        "which LED is where: fb2 (0.5 m ahead, heading 0) lights only LED 1, fb3 (0.5 m to the left, heading 90) "
+        "only LED 13 (the beacon), fb4 (0.5 m behind, heading 180) lights LEDs 1..12 in twelve colours "
+        "(set_single_color(i, ...)), fb5 (0.5 m to the right, heading 0) LED 7 (the ring LED opposite LED 1)",
+        [robot("fb1", 0, 0, 0), robot("fb2", 0.5, 0, 0), robot("fb3", 0, 0.5, 90), robot("fb4", -0.5, 0, 180),
+         robot("fb5", 0, -0.5, 0)],
+        {"fb1": ON, "fb2": [("init", "led", 1, "red")], "fb3": [("init", "led", 13, "green")],
+         "fb4": [("init", "led", i + 1, c) for i, c in enumerate(
+             ["red", "green", "blue", "yellow", "cyan", "magenta", "orange", "white", "purple", "brown",
+              "gray50", "10 20 30"])],
+         "fb5": [("init", "led", 7, "blue")]}))
+    cases.append(camera_case(
+        "cam_enable_disable",
+        "fb1 never enables its camera (it stays disabled: no blobs); fb3 enables it in step 2 and disables it in "
+        "step 5; fb2 between them turns its LEDs red in init(), green in step 3 and blue in step 6: what fb3 "
+        "sees at each tick, including after disable()",
+        [robot("fb1", -0.4, 0, 0), robot("fb2", 0, 0, 0), robot("fb3", 0.4, 0, 180)],
+        {"fb1": [], "fb2": [("init", "leds_all", "red"), (3, "leds_all", "green"), (6, "leds_all", "blue")],
+         "fb3": [(2, "cam", "on"), (5, "cam", "off")]}, ticks=8))
+    cases.append(camera_case(
+        "cam_leds_off",
+        "fb2 never sets its LEDs (they start black), fb3 sets them to black, fb4 to red then, in step 2, to "
+        "black, fb5 to red: black LEDs are not seen",
+        [robot("fb1", 0, 0, 0), robot("fb2", 0.5, 0, 0), robot("fb3", 0, 0.5, 0), robot("fb4", -0.5, 0, 0),
+         robot("fb5", 0, -0.5, 0)],
+        {"fb1": ON, "fb2": [], "fb3": lit("black"), "fb4": [("init", "leds_all", "red"), (2, "leds_all", "black")],
+         "fb5": lit("red")}, ticks=4))
+    cases.append(camera_case(
+        "cam_own_leds",
+        "fb1 lights its own LEDs white and sees nothing of them; fb2 0.4 m ahead is lit red",
+        [robot("fb1", 0, 0, 0), robot("fb2", 0.4, 0, 0)],
+        {"fb1": ON + lit("white"), "fb2": lit("red")}))
+    cases.append(camera_case(
+        "cam_lights",
+        "light entities in the LED medium seen by fb1's camera (at (0,0), heading 0, camera at z = %r): lights at "
+        "z = 0.1 (yellow), at exactly the camera's height (red), at z = 0.5 (green), at z = 0.57 and 0.58 (either "
+        "side of twice the camera's height; white, purple), a black light and a light of intensity 0 (blue) at "
+        "z = 0.1. ARGoS compares the LED's height above the camera with the camera's height above the floor, so "
+        "LEDs up to twice the camera's height are seen; black ones are not" % CAMERA_Z,
+        [robot("fb1", 0, 0, 0)], {"fb1": ON},
+        lights=[light("l_low", (0.4, 0, 0.1), "yellow"), light("l_at_camera", (0, 0.4, CAMERA_Z), "red"),
+                light("l_high", (-0.4, 0, 0.5), "green"), light("l_black", (0, -0.4, 0.1), "black"),
+                light("l_dark", (0.3, 0.3, 0.1), "blue", intensity=0.0),
+                light("l_below_twice", (-0.3, 0.3, 0.57), "white"),
+                light("l_above_twice", (-0.3, -0.3, 0.58), "purple")]))
+    cases.append(camera_case(
+        "cam_lights_grid_z",
+        "the LED medium's grid with 4 cells along z (grid_size 4,4,4 over the 1 m high arena: 0.25 m cells): the "
+        "camera queries the cells that overlap z in [0, camera height], so of lights at z = 0.2 (red), 0.45 "
+        "(green) and 0.55 (blue), all below twice the camera's height, the one in the third cell is not seen",
+        [robot("fb1", 0, 0, 0)], {"fb1": ON},
+        lights=[light("l_020", (0.4, 0, 0.2), "red"), light("l_045", (0, 0.4, 0.45), "green"),
+                light("l_055", (-0.4, 0, 0.55), "blue")],
+        media=[{"element": "range_and_bearing", "id": "rab"},
+               {"element": "led", "id": "leds", "grid_size": "4,4,4"}]))
+    h = HALF_RANGE
+    edge = [(h - 0.005, 0), (-(h + 0.005), 0), (0, h - 0.005), (0, -(h + 0.005)), (0.7, 0.7), (-0.78, 0.78),
+            (0.3, -(h - 0.001))]
+    rs = [robot("fb1", 0, 0, 0)]
+    plans = {"fb1": ON}
+    for i, (x, y) in enumerate(edge):
+        rid = "fb%d" % (i + 2)
+        rs.append(robot(rid, x, y, 0))
+        plans[rid] = [("init", "led", 13, "red")]
+    cases.append(camera_case(
+        "cam_range_edge",
+        "beacons only (LED 13, red, at the robot's centre): the camera sees the square |dx|, |dy| < height * "
+        "tan(aperture) = %r m around it (default aperture 70 deg), not a disc: beacons at dx = half range - 5 mm "
+        "(seen) and dx = -(half range + 5 mm) (not), dy = half range - 5 mm (seen) and dy = -(half range + 5 mm) "
+        "(not), at (0.7,0.7) and (-0.78,0.78) (inside the square, 0.99 and 1.10 m away: seen) and at "
+        "(0.3, -(half range - 1 mm))" % h,
+        rs, plans, arena={"size": [4, 4, 1], "center": [0, 0, 0.5]}))
+    rs = [robot("fb1", 0, 0, 0, omnidirectional_camera_aperture=80)]
+    plans = {"fb1": ON}
+    h80 = CAMERA_Z * math.tan(math.radians(80))
+    for i, (x, y) in enumerate([(h80 - 0.01, 0), (-(h80 + 0.01), 0), (1.0, 1.0)]):
+        rid = "fb%d" % (i + 2)
+        rs.append(robot(rid, x, y, 0))
+        plans[rid] = [("init", "led", 13, "cyan")]
+    cases.append(camera_case(
+        "cam_aperture_80",
+        "the foot-bot attribute omnidirectional_camera_aperture=\"80\" on fb1: half range %r m; beacons 1 cm "
+        "inside it along +x, 1 cm outside it along -x, and at (1,1)" % h80,
+        rs, plans, arena={"size": [4, 4, 1], "center": [0, 0, 0.5]}))
+    cases.append(camera_case(
+        "cam_occlusion",
+        "fb1 at the origin; red fb2 at (0.6,0) behind a tall box (0.5 m) at (0.3,0): hidden; green fb3 at (0,0.6) "
+        "behind a low box (0.05 m) at (0,0.3): seen over it; blue fb4 at (-0.6,0) behind a box 0.15 m high at "
+        "(-0.3,0); yellow fb5 at (0,-0.6) behind fb6 (unlit) at (0,-0.3); magenta fb7 at (0.5,-0.5) behind a "
+        "static cylinder (radius 0.05, height 0.5) at (0.25,-0.25)",
+        [robot("fb1", 0, 0, 0), robot("fb2", 0.6, 0, 0), robot("fb3", 0, 0.6, 0), robot("fb4", -0.6, 0, 0),
+         robot("fb5", 0, -0.6, 0), robot("fb6", 0, -0.3, 0), robot("fb7", 0.5, -0.5, 0)],
+        {"fb1": ON, "fb2": lit("red"), "fb3": lit("green"), "fb4": lit("blue"), "fb5": lit("yellow"), "fb6": [],
+         "fb7": lit("magenta")},
+        boxes=[box("tall", (0.05, 0.3, 0.5), (0.3, 0, 0)), box("low", (0.3, 0.05, 0.05), (0, 0.3, 0)),
+               box("mid", (0.05, 0.3, 0.15), (-0.3, 0, 0))],
+        cylinders=[cylinder("cyl", 0.05, 0.5, (0.25, -0.25, 0))]))
+    cases.append(camera_case(
+        "cam_blob_order",
+        "blob order: fb1 at (0.02,0.03); four robots in four cells of the LED medium's grid (1 m cells, "
+        "4x4x1 over the arena), declared in the order fb5 (0.5,0.5), fb4 (-0.5,0.5), fb3 (0.5,-0.5), "
+        "fb2 (-0.5,-0.5), each lit in one colour, and a light at (0.3,0.2,0.1)",
+        [robot("fb1", 0.02, 0.03, 0), robot("fb5", 0.5, 0.5, 0), robot("fb4", -0.5, 0.5, 0),
+         robot("fb3", 0.5, -0.5, 0), robot("fb2", -0.5, -0.5, 0)],
+        {"fb1": ON, "fb5": lit("red"), "fb4": lit("green"), "fb3": lit("blue"), "fb2": lit("yellow")},
+        lights=[light("light", (0.3, 0.2, 0.1), "white")]))
+    cases.append(camera_case(
+        "cam_moving",
+        "fb1 spins in place (wheels 5,-5 from init) with its camera on while red fb2 drives past at 10 cm/s "
+        "0.4 m away: blob angles and distances per tick",
+        [robot("fb1", 0, 0, 0), robot("fb2", -0.3, 0.4, 0)],
+        {"fb1": ON + [("init", "wheels", 5, -5)], "fb2": lit("red") + [("init", "wheels", 10, 10)]}, ticks=10))
+    return {
+        "name": "camera", "file": "camera.json",
+        "description": "colored_blob_omnidirectional_camera (rot_z_only, LED medium `leds`) seeing the LEDs of "
+                       "other foot-bots (leds actuator) and light entities: colours, distances, angles, "
+                       "enable/disable, LEDs off, the range's edge, aperture, occlusion, blob order, timing",
+        "units": {
+            "camera[i].distance": "cm, horizontal (x,y) distance from the camera to the LED",
+            "camera[i].angle": "rad, robot frame (CCW positive, signed), of the LED's horizontal direction",
+            "camera[i].color": "[red, green, blue] 0..255 of the LED",
+            "camera order": "LED grid cells in order z, then y, then x (x fastest); inside a cell by entity index",
+            "leds": "13 per foot-bot: 1..12 on a ring of radius R + 0.005 at z = 0.085, at 15 + 30*(i-1) deg; 13 the "
+                    "beacon at the centre, z = 0.174249733",
+            "pose": "positioning sensor: position [x,y,z] m, orientation quaternion [w,x,y,z], euler_zyx rad",
+            "tick": "0 = inside init(), 1 = first step",
+        },
+        "cases": cases,
+    }
+
+
 def families():
-    """The new families (none yet)."""
-    return []
+    return [ground_family(), light_family(), camera_family()]

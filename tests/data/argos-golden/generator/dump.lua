@@ -5,8 +5,8 @@
 --
 -- params (all strings, as ARGoS passes them):
 --   out      folder for the output (must exist)
---   devices  comma-separated: pose,proximity,light,motor_ground,base_ground,scanner,rab,
---            wheels,camera
+--   devices  comma-separated: pose,proximity,light,light_generic,motor_ground,base_ground,
+--            scanner,rab,wheels,camera (light_generic: the `light` sensor's plain numbers)
 --   dump     tick ranges to dump, comma-separated: "1-3", "0-5,10,20-22" (0 = inside init())
 --   plan     actions, ';'-separated "WHEN ACTION ARGS...", WHEN = init or a tick number;
 --            an action at tick t runs inside step() of tick t, after that tick's dump:
@@ -90,6 +90,7 @@ local dumpers = {
    end,
    proximity = function() return array(robot.proximity, value_angle) end,
    light = function() return array(robot.light, value_angle) end,
+   light_generic = function() return array(robot.light, num) end,
    motor_ground = function() return array(robot.motor_ground, value_offset) end,
    base_ground = function() return array(robot.base_ground, value_offset) end,
    scanner = function()
@@ -121,6 +122,7 @@ local function dump()
       parts[#parts + 1] = str(name) .. ":" .. dumpers[name]()
    end
    out_file:write(table.concat(parts, ","), "}\n")
+   out_file:flush()
 end
 
 local function colour_args(args, first)

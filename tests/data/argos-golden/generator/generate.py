@@ -276,6 +276,25 @@ def header(family):
     }
 
 
+def check_still(family, case, readings):
+    """Warns about a robot that moves although its plan never drives it: two robots placed
+    overlapping, or a robot placed inside an obstacle, are pushed apart by the physics."""
+    for r in case["robots"]:
+        plan = case["controllers"][r["controller"]]["plan"]
+        if any(a[1] == "wheels" for a in plan):
+            continue
+        for t in readings:
+            pose = t["robots"].get(r["id"], {}).get("pose")
+            if pose is None or t["tick"] < 1:
+                continue
+            dx = pose["position"][0] - r["position"][0]
+            dy = pose["position"][1] - r["position"][1]
+            if abs(dx) > 1e-9 or abs(dy) > 1e-9:
+                print("warning: %s/%s: %s moved by (%g,%g) at tick %d" % (
+                    family, case["name"], r["id"], dx, dy, t["tick"]), file=sys.stderr)
+                break
+
+
 def run_family(argos, family):
     doc = header(family)
     doc["cases"] = []
@@ -285,6 +304,7 @@ def run_family(argos, family):
         rec["argos_exit_code"] = code
         rec["argos_stderr"] = stderr
         rec["readings"] = by_tick(case, records)
+        check_still(family["name"], case, rec["readings"])
         if case["loop_functions"] is not None and case["loop_functions"].get("poses"):
             rec["entity_poses"] = poses_by_tick(pose_lines, case["loop_functions"]["poses"])
         if code != 0 and not case.get("expect_failure"):
@@ -347,8 +367,30 @@ def compare_legacy(new, old_path):
 
 
 def write_json(doc, path):
+    """The layout of the study's four files (indent 1), kept for them byte for byte."""
     with open(path, "w") as f:
         json.dump(doc, f, indent=1, ensure_ascii=False)
+        f.write("\n")
+
+
+def compact(v, indent=0, width=110):
+    """JSON with one level of indentation per nesting, where any value whose one-line form fits
+    in `width` columns stays on one line (a reading, a pose, a list of numbers)."""
+    flat = json.dumps(v, ensure_ascii=False)
+    if len(flat) + indent <= width or not isinstance(v, (list, dict)) or not v:
+        return flat
+    pad = " " * (indent + 1)
+    if isinstance(v, list):
+        items = [pad + compact(x, indent + 1, width) for x in v]
+        return "[\n" + ",\n".join(items) + "\n" + " " * indent + "]"
+    items = [pad + json.dumps(k, ensure_ascii=False) + ": " + compact(x, indent + 1, width)
+             for k, x in v.items()]
+    return "{\n" + ",\n".join(items) + "\n" + " " * indent + "}"
+
+
+def write_compact(doc, path):
+    with open(path, "w") as f:
+        f.write(compact(doc))
         f.write("\n")
 
 
@@ -383,7 +425,7 @@ def main():
         if a.families and fam["name"] not in a.families:
             continue
         doc = run_family(argos, fam)
-        write_json(doc, os.path.join(a.out, fam["file"]))
+        write_compact(doc, os.path.join(a.out, fam["file"]))
 
 
 if __name__ == "__main__":
