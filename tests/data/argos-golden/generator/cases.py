@@ -389,7 +389,7 @@ def ids(n, prefix="fb"):
 
 def ground_case(name, description, robots, floor=PATTERN, arena=None, ticks=2, **kw):
     return case(name, description, robots, GROUND_SENSORS, [STEERING], GROUND_DEVICES,
-                "1-%d" % ticks, ticks, floor=floor, arena=arena, **kw)
+                "0-%d" % ticks, ticks, floor=floor, arena=arena, **kw)
 
 
 def ground_family():
@@ -595,14 +595,16 @@ def light_family():
         light_case("light_none", "no light in the arena: every reading is 0",
                    [robot("fb1", 0, 0, 0)], []),
         light_case("light_two_lights",
-                   "two lights at (1,0,0.5) and (0,1,0.5), intensity 1; readings add up; fb2 sits where both "
-                   "are strong and fb3 between two bright lights (intensity 3 and 4) whose sum saturates at 1",
+                   "lights a (1,0,0.5) and b (0,1,0.5) of intensity 1 and two bright low ones, c (2.4,2.7,0.2) of "
+                   "intensity 3 and d (2.4,2.1,0.2) of intensity 4; readings add up (in light id order); fb2 "
+                   "sits where a and b are both strong and hides c and d from fb1 (the rays from fb1's origin "
+                   "pass through fb2's body below its top), fb3 sits between c and d, whose sum saturates at 1",
                    [robot("fb1", 0, 0, 0), robot("fb2", 0.5, 0.5, 45), robot("fb3", 2.4, 2.4, 10)],
                    [light("light_a", (1, 0, 0.5)), light("light_b", (0, 1, 0.5)),
                     light("light_c", (2.4, 2.7, 0.2), intensity=3.0), light("light_d", (2.4, 2.1, 0.2), intensity=4.0)]),
         light_case("light_colours",
-                   "the geometry of light_distances' first four robots with a red, then (other robots) a blue "
-                   "light: footbot_light ignores the colour (and a black light still shines)",
+                   "two robots, 0.5 and 1 m away, facing each of three lights: red at (0,0,0.5), blue at "
+                   "(2,2,0.5), black at (-2,-2,0.5): footbot_light ignores the colour (a black light shines too)",
                    ring(L, [(0.5, 0, 0), (1.0, 60, 0)]) + ring((2.0, 2.0), [(0.5, 180, 0), (1.0, 240, 0)], first=3)
                    + ring((-2.0, -2.0), [(0.5, 0, 0), (1.0, 60, 0)], first=5),
                    [light("light_red", (0, 0, 0.5), "red"), light("light_blue", (2.0, 2.0, 0.5), "blue"),
@@ -849,5 +851,517 @@ def camera_family():
     }
 
 
+# ---------------------------------------------------------------- positioning
+
+POSE_UNITS = "positioning sensor: position [x,y,z] m; orientation quaternion [w,x,y,z]; euler_zyx = " \
+             "orientation:toeulerangles() [z (yaw), y, x] rad"
+
+
+def positioning_family():
+    yaws = [0, 1e-9, -1e-9, 45, 90, 135, 179, 179.9, 179.999999, 180, -180, -179.999999, -179.9, -135, -90,
+            181, 270, 359.9, 360, 720.5, -0.5, 30.000000000000004]
+    rs = [robot("fb%d" % (i + 1), -1.5 + 0.5 * (i % 7), 1.5 - 0.5 * (i // 7), yaw) for i, yaw in enumerate(yaws)]
+    cases = [case(
+        "positioning_yaws",
+        "22 robots standing still, declared with yaws (XML orientation \"yaw,0,0\", degrees) "
+        + ", ".join(repr(y) for y in yaws) + ": the quaternion and the yaw that the positioning sensor gives, "
+        "in init() (tick 0, from the robot's initial pose) and at ticks 1 and 2",
+        rs, [POSITIONING], [STEERING], ["pose"], "0-2", 2)]
+    cases.append(case(
+        "positioning_positions",
+        "robots at positions with awkward decimals (0.1, -0.3, 1/3, 1e-12, -1.7999999999999998) and at "
+        "the arena's edge: the position is echoed exactly, z = 0",
+        [robot("fb1", 0.1, -0.3, 10), robot("fb2", 1 / 3, 2 / 3, -20), robot("fb3", 1e-12, -1e-12, 0),
+         robot("fb4", -1.7999999999999998, 1.9, 0), robot("fb5", 1.9149632453918457, -1.9149632453918457, 0)],
+        [POSITIONING], [STEERING], ["pose"], "0-1", 1))
+    return {
+        "name": "positioning", "file": "positioning.json",
+        "description": "positioning (default): the pose ARGoS reports for robots placed with many yaws, including "
+                       "yaws near and beyond +-180 deg",
+        "units": {"pose": POSE_UNITS, "tick": "0 = inside init(), 1 = first step"},
+        "cases": cases,
+    }
+
+
+# ---------------------------------------------------------------- wheels
+
+WHEEL_SENSORS = [{"element": "differential_steering", "implementation": "default"}, POSITIONING]
+
+
+def wheels_case(name, description, robots, plans, ticks, **kw):
+    return case(name, description, robots, WHEEL_SENSORS, [STEERING], ["pose", "wheels"],
+                "0-%d" % ticks, ticks, plans=plans, **kw)
+
+
+def wheels_family():
+    cases = [
+        wheels_case("wheels_straight_init",
+                    "fb1 sets its wheels to 10,10 cm/s in init() (it moves at tick 1), fb2 at step 1 (it moves "
+                    "from tick 2), fb3 never: encoder readings and poses for 10 ticks",
+                    [robot("fb1", -1, 1, 0), robot("fb2", -1, 0, 0), robot("fb3", -1, -1, 0)],
+                    {"fb1": [("init", "wheels", 10, 10)], "fb2": [(1, "wheels", 10, 10)], "fb3": []}, 10),
+        wheels_case("wheels_turning_spinning_reversing",
+                    "fb1 turns (10, 5 cm/s, left wheel faster: clockwise), fb2 turns the other way (5, 10), fb3 "
+                    "spins in place (5, -5), fb4 reverses (-10, -10), fb5 drives at 30 cm/s heading 135 deg, "
+                    "all from init(), for 20 ticks",
+                    [robot("fb1", -1.2, 1.2, 0), robot("fb2", 1.2, 1.2, 90), robot("fb3", 0, 0, 30),
+                     robot("fb4", 1.2, -1.2, 180), robot("fb5", -0.5, -1.0, 135)],
+                    {"fb1": [("init", "wheels", 10, 5)], "fb2": [("init", "wheels", 5, 10)],
+                     "fb3": [("init", "wheels", 5, -5)], "fb4": [("init", "wheels", -10, -10)],
+                     "fb5": [("init", "wheels", 30, 30)]}, 20),
+        wheels_case("wheels_schedule",
+                    "one robot: 10,10 in init(), -10,10 at step 5, 0,0 at step 10, 20,-5 at step 12, 7.5,7.5 "
+                    "at step 16: each command acts from the next tick",
+                    [robot("fb1", 0, 0, 0)],
+                    {"fb1": [("init", "wheels", 10, 10), (5, "wheels", -10, 10), (10, "wheels", 0, 0),
+                             (12, "wheels", 20, -5), (16, "wheels", 7.5, 7.5)]}, 20),
+        wheels_case("wheels_blocked_by_wall",
+                    "a static box 0.1 x 2 x 0.5 m whose -x face is at x = R + 0.01; fb1 at the origin drives at "
+                    "10 cm/s straight into it, fb2 at (0,-0.6) drives into it at 30 deg and slides along it: "
+                    "the encoders report the commanded speed and distance even where the body cannot move",
+                    [robot("fb1", 0, 0, 0), robot("fb2", 0, -0.6, 30)],
+                    {"fb1": [("init", "wheels", 10, 10)], "fb2": [("init", "wheels", 10, 10)]}, 15,
+                    boxes=[box("wall", (0.1, 2.0, 0.5), (R + 0.01 + 0.05, 0, 0))]),
+    ]
+    return {
+        "name": "wheels", "file": "wheels.json",
+        "description": "differential_steering as a sensor (wheel encoders) with the differential_steering actuator: "
+                       "speeds set in init() and in step(), straight, turning, spinning, reversing, blocked",
+        "units": {
+            "wheels.velocity_left/right": "cm/s: the wheel speed the actuator last applied (x100 of the entity's m/s)",
+            "wheels.distance_left/right": "cm: velocity * the tick length (0.1 s), not the distance actually covered",
+            "wheels.axis_length": "cm: distance between the wheels, 14",
+            "pose": POSE_UNITS,
+            "tick": "0 = inside init(), 1 = first step",
+        },
+        "cases": cases,
+    }
+
+
+# ---------------------------------------------------------------- range and bearing timing
+
+RAB_SENSORS = [{"element": "range_and_bearing", "implementation": "medium", "medium": "rab", "show_rays": "false"},
+               POSITIONING]
+RAB_ACTUATORS = [{"element": "range_and_bearing", "implementation": "default"}, STEERING]
+
+
+def rab_case(name, description, robots, plans, ticks=4, **kw):
+    return case(name, description, robots, RAB_SENSORS, RAB_ACTUATORS, ["pose", "rab"],
+                "0-%d" % ticks, ticks, plans=plans, **kw)
+
+
+def rab_family():
+    cases = [
+        rab_case("rab_data_set_in_init",
+                 "fb1 sets byte 1 to 42 in init() (heard by fb2 from tick 1); fb2 sets byte 2 to 7 in step 1 "
+                 "(heard from tick 2); fb3 sets all ten bytes with set_data({...}) in init() and clears them in "
+                 "step 2 (zeros heard from tick 3)",
+                 [robot("fb1", 0, 0, 0), robot("fb2", 0.5, 0, 90), robot("fb3", 0, 0.5, 180)],
+                 {"fb1": [("init", "rab", 1, 42)], "fb2": [(1, "rab", 2, 7)],
+                  "fb3": [("init", "rab_all", 1, 2, 3, 4, 5, 6, 7, 8, 9, 255), (2, "rab_clear")]}),
+        rab_case("rab_values",
+                 "set_data(i, v) with v = 255, 3.7 (truncated to 3), 0.9 (0) and set_data(10, 128) then "
+                 "set_data(10, 129) in the same step (the last one wins)",
+                 [robot("fb1", 0, 0, 0), robot("fb2", 0.6, 0.2, 0)],
+                 {"fb1": [("init", "rab", 1, 255), ("init", "rab", 2, 3.7), ("init", "rab", 3, 0.9),
+                          ("init", "rab", 10, 128), ("init", "rab", 10, 129)], "fb2": []}, ticks=2),
+        rab_case("rab_range_per_sender",
+                 "fb1 (rab_range 0.5) and fb2 (rab_range 3) 1 m apart: a message travels as far as its "
+                 "sender's range, so fb1 hears fb2 and fb2 does not hear fb1",
+                 [robot("fb1", -0.5, 0, 0, rab_range=0.5), robot("fb2", 0.5, 0, 0, rab_range=3)],
+                 {"fb1": [("init", "rab", 1, 1)], "fb2": [("init", "rab", 1, 2)]}, ticks=2),
+        rab_case("rab_data_size_mismatch",
+                 "fb1 and fb3 with rab_data_size 4, fb2 with the default 10: only robots whose message sizes "
+                 "match hear each other; fb1's and fb3's packets carry 4 bytes",
+                 [robot("fb1", -0.5, 0, 0, rab_data_size=4), robot("fb2", 0, 0.5, 0),
+                  robot("fb3", 0.5, 0, 0, rab_data_size=4)],
+                 {"fb1": [("init", "rab", 1, 11)], "fb2": [("init", "rab", 1, 22)], "fb3": [("init", "rab", 4, 33)]},
+                 ticks=2),
+        rab_case("rab_moving",
+                 "fb1 drives at 10 cm/s (from init) past fb2, which spins at 5,-5 cm/s: range and bearings per "
+                 "tick follow both poses of that tick",
+                 [robot("fb1", -0.5, 0.3, 0), robot("fb2", 0, 0, 0)],
+                 {"fb1": [("init", "wheels", 10, 10), ("init", "rab", 1, 1)],
+                  "fb2": [("init", "wheels", 5, -5), ("init", "rab", 1, 2)]}, ticks=10),
+    ]
+    return {
+        "name": "rab_timing", "file": "rab_timing.json",
+        "description": "range_and_bearing (medium `rab`): data set in init() is heard at tick 1, data set in step t "
+                       "at tick t+1, set_data forms, clear_data, each sender's own range, message sizes, motion",
+        "units": {
+            "rab[i].range": "cm between the two RAB points (robot centre, z = 0.1)",
+            "rab[i].horizontal_bearing": "rad, receiver frame, CCW positive, [-pi,pi]",
+            "rab[i].vertical_bearing": "rad (elevation)",
+            "rab[i].data": "the sender's bytes, rab_data_size of them (default 10)",
+            "pose": POSE_UNITS,
+            "tick": "0 = inside init(), 1 = first step",
+        },
+        "cases": cases,
+    }
+
+
+# ---------------------------------------------------------------- cylinders and boxes
+
+OBSTACLE_SENSORS = [
+    {"element": "footbot_proximity", "implementation": "default", "show_rays": "false"},
+    {"element": "footbot_distance_scanner", "implementation": "rot_z_only", "show_rays": "false"},
+    {"element": "range_and_bearing", "implementation": "medium", "medium": "rab", "show_rays": "false"},
+    POSITIONING,
+]
+OBSTACLE_ACTUATORS = [
+    STEERING,
+    {"element": "footbot_distance_scanner", "implementation": "default"},
+    {"element": "range_and_bearing", "implementation": "default"},
+]
+OBSTACLE_DEVICES = ["pose", "proximity", "scanner", "rab"]
+LOCK0 = [("init", "scan", "on"), ("init", "scan_angle", 0.0), ("init", "rab_id", 1)]
+ARENA8 = {"size": [8, 8, 1], "center": [0, 0, 0.5]}
+
+
+def slot(i):
+    """Where the i-th test robot (or pair) of an obstacle case stands: columns 4 m apart, rows
+    1.6 m apart, so that no robot's long-range scanner (1.505 m from its centre) or RAB (range
+    0.8 m) reaches another test's robots."""
+    return -3.0 + 4.0 * (i // 5), 3.2 - 1.6 * (i % 5)
+# Heights just below, at and above each sensor's mounting height (float literals widened).
+PROX_Z = 0.05999999865889549      # 0.06f
+SCAN_Z = 0.12319986522197723      # 0.123199866f
+RAB_Z = 0.10000000149011612       # 0.1f
+
+OBSTACLE_UNITS = {
+    "proximity[i]": "{value 0..1, angle rad}: rays at z = 0.06f from the body ring, 0.1f long",
+    "scanner": "short_range / long_range lists of {angle rad, distance cm}; rays at z = 0.123199866f; "
+               "-1 too close (long range, < 12 cm), -2 nothing",
+    "rab[i]": "{data, range cm, horizontal_bearing rad, vertical_bearing rad}; RAB points at z = 0.1f",
+    "pose": POSE_UNITS,
+    "entity_poses": "from the golden loop functions: after init (tick 0) and after each step, every foot-bot's, "
+                    "box's and cylinder's position [x,y,z] and orientation [w,x,y,z]",
+    "tick": "0 = inside init(), 1 = first step",
+}
+
+
+def obstacle_case(name, description, robots, ticks=2, plan=LOCK0, devices=OBSTACLE_DEVICES, **kw):
+    for r in robots:
+        r["attributes"].setdefault("rab_range", 0.8)
+    return case(name, description, robots, OBSTACLE_SENSORS, OBSTACLE_ACTUATORS, devices,
+                "0-%d" % ticks, ticks, plan=plan, arena=kw.pop("arena", ARENA8), **kw)
+
+
+def in_front(x, y, gap, radius):
+    """The centre of a cylinder of `radius` whose surface is `gap` ahead of a robot at (x, y) heading 0."""
+    return (x + R + gap + radius, y, 0)
+
+
+def cylinder_family():
+    cases = []
+    specs = [(0.02, 0.5), (0.1, 0.5), (0.3, 0.5), (0.1, 0.05), (0.1, 0.0599999), (0.1, PROX_Z), (0.1, 0.06)]
+    rs, cyls = [], []
+    for i, (rad, hgt) in enumerate(specs):
+        x, y = slot(i)
+        rs.append(robot("fb%d" % (i + 1), x, y, 0))
+        cyls.append(cylinder("cyl%d" % (i + 1), rad, hgt, in_front(x, y, 0.02, rad)))
+    x, y = slot(7)
+    rs.append(robot("fb8", x, y, 0))
+    cyls.append(cylinder("cyl8", 0.05, 0.5, (x, y + R + 0.03 + 0.05, 0)))
+    x, y = slot(8)
+    rs.append(robot("fb9", x, y, 0))
+    cyls.append(cylinder("cyl9", 0.05, 0.5, (x - R - 0.01 - 0.05, y, 0)))
+    cases.append(obstacle_case(
+        "cyl_proximity",
+        "robots heading 0 with a static cylinder 2 cm ahead of the body: radius/height %s; fb8 with one 3 cm "
+        "to its left, fb9 with one 1 cm behind it; the proximity ring is at z = 0.06f = %r, so a cylinder of "
+        "height 0.0599999 is not seen and one of height 0.06f or 0.06 is" % (
+            ", ".join("%s/%s" % sp for sp in specs), PROX_Z),
+        rs, cylinders=cyls))
+    rs = [robot("fb1", 0, 0, 0)]
+    cyls = [cylinder("front", 0.05, 0.5, (R + 0.15 + 0.05, 0, 0)),
+            cylinder("left", 0.1, 0.5, (0, R + 0.8 + 0.1, 0)),
+            cylinder("back_low", 0.1, 0.1, (-(R + 0.1 + 0.1), 0, 0)),
+            cylinder("right_at_ray", 0.1, SCAN_Z, (0, -(R + 0.5 + 0.1), 0)),
+            cylinder("back_far", 0.1, 0.5, (-(R + 0.2 + 0.1), 0.0, 0))]
+    cases.append(obstacle_case(
+        "cyl_scanner_locked",
+        "fb1 at the origin, scanner locked at angle 0 (short range ahead and behind, long range left and "
+        "right): a cylinder (r 0.05) 15 cm ahead, one (r 0.1) 80 cm to the left, behind a low one (r 0.1, "
+        "height 0.1, under the scanner's z = 0.123199866f) 10 cm away and a tall one 20 cm away, to the right "
+        "one whose height is exactly the scanner's ray height %r (seen: the test is inclusive)" % SCAN_Z,
+        rs, cylinders=cyls))
+    cases.append(obstacle_case(
+        "cyl_scanner_rotating",
+        "the same cylinders with the scanner rotating (set_rpm(2 pi) in init): 12 short and 12 long readings "
+        "per tick for 6 ticks",
+        [robot("fb1", 0, 0, 0)], ticks=6, plan=[("init", "scan", "on"), ("init", "scan_rpm", 2 * math.pi)],
+        cylinders=[dict(c) for c in cyls]))
+    pairs = [("tall", 0.05, 0.5, 0.0), ("low", 0.05, 0.05, 0.0), ("thin", 0.005, 0.5, 0.0),
+             ("beside", 0.05, 0.5, 0.051), ("tangent", 0.05, 0.5, 0.05), ("at_rab_height", 0.05, RAB_Z, 0.0),
+             ("below_rab_height", 0.05, 0.1, 0.0)]
+    rs, cyls = [], []
+    for i, (name, rad, hgt, off) in enumerate(pairs):
+        x, y = slot(i)
+        rs += [robot("fb%d" % (2 * i + 1), x - 0.3, y, 0), robot("fb%d" % (2 * i + 2), x + 0.3, y, 180)]
+        cyls.append(cylinder("cyl_" + name, rad, hgt, (x, y + off, 0)))
+    cases.append(obstacle_case(
+        "cyl_rab_occlusion",
+        "pairs of robots 0.6 m apart (rab_range 0.8; pairs stand 1.6 m apart) with a static cylinder "
+        "midway: tall (r 0.05, h 0.5: occludes), low (h 0.05: heard over), thin (r 0.005 on the line: "
+        "occludes), beside (centre 0.051 m off the line: heard), tangent (centre 0.05 m off, touching the "
+        "line), of height exactly 0.1f = %r and of height 0.1 (just below the RAB points at 0.1f)" % RAB_Z,
+        rs, cylinders=cyls))
+    # Movable cylinders and a movable box pushed by robots.
+    cases.append(obstacle_case(
+        "cyl_movable_pushed",
+        "robots driving at 10 cm/s from init() into movable objects 11.5 cm ahead of their bodies: fb1 into a "
+        "cylinder r 0.1 h 0.2 of mass 0.1 kg, fb2 into one of mass 5 kg, fb3 into a box 0.2 x 0.2 x 0.2 of "
+        "mass 0.5 kg, fb4 into a cylinder (mass 0.1) whose centre is 6 cm to the left of its path; the "
+        "golden loop functions log every object's pose per tick (entity_poses); the robots dump their pose "
+        "and proximity readings",
+        [robot("fb%d" % (i + 1), *slot(i), 0) for i in range(4)],
+        ticks=40, devices=["pose", "proximity"],
+        plan=[("init", "wheels", 10, 10), ("init", "scan", "on"), ("init", "scan_angle", 0.0),
+              ("init", "rab_id", 1)],
+        cylinders=[cylinder("light_cyl", 0.1, 0.2, in_front(*slot(0), 0.115, 0.1), movable=True, mass=0.1),
+                   cylinder("heavy_cyl", 0.1, 0.2, in_front(*slot(1), 0.115, 0.1), movable=True, mass=5.0),
+                   cylinder("offset_cyl", 0.1, 0.2, (slot(3)[0] + R + 0.115 + 0.1, slot(3)[1] + 0.06, 0),
+                            movable=True, mass=0.1)],
+        boxes=[box("movable_box", (0.2, 0.2, 0.2), in_front(*slot(2), 0.115, 0.1), movable=True, mass=0.5)],
+        loop_functions={"poses": ["foot-bot", "box", "cylinder"]}))
+    return {
+        "name": "cylinders", "file": "cylinders.json",
+        "description": "cylinder entities (static and movable) seen by footbot_proximity, footbot_distance_scanner "
+                       "(rot_z_only) and occluding range_and_bearing; movable cylinders and a box pushed by robots",
+        "units": OBSTACLE_UNITS,
+        "cases": cases,
+    }
+
+
+def box_family():
+    cases = []
+    heights = [0.05, 0.0599999, PROX_Z, 0.06, 0.07, 0.5]
+    rs, boxes = [], []
+    for i, hgt in enumerate(heights):
+        x, y = slot(i)
+        rs.append(robot("fb%d" % (i + 1), x, y, 0))
+        boxes.append(box("box%d" % (i + 1), (0.1, 0.4, hgt), (x + R + 0.02 + 0.05, y, 0)))
+    cases.append(obstacle_case(
+        "box_heights_proximity",
+        "robots heading 0 with a box (0.1 x 0.4) 2 cm ahead, heights %s: the proximity rays at z = 0.06f "
+        "pass over the lower ones" % ", ".join(repr(h) for h in heights),
+        rs, boxes=boxes))
+    heights = [0.1, 0.123, 0.1231998, SCAN_Z, 0.1232, 0.13]
+    rs, boxes = [], []
+    for i, hgt in enumerate(heights):
+        x, y = slot(i)
+        rs.append(robot("fb%d" % (i + 1), x, y, 0))
+        boxes.append(box("box%d" % (i + 1), (0.1, 0.4, hgt), (x + R + 0.15 + 0.05, y, 0)))
+    cases.append(obstacle_case(
+        "box_heights_scanner",
+        "robots heading 0, scanner locked at 0, with a box 15 cm ahead, heights %s: the scanner's rays at "
+        "z = 0.123199866f = %r pass over the lower ones" % (", ".join(repr(h) for h in heights), SCAN_Z),
+        rs, boxes=boxes))
+    heights = [0.09, 0.1, RAB_Z, 0.1000001, 0.11, 0.5]
+    rs, boxes = [], []
+    for i, hgt in enumerate(heights):
+        x, y = slot(i)
+        rs += [robot("fb%d" % (2 * i + 1), x - 0.3, y, 0), robot("fb%d" % (2 * i + 2), x + 0.3, y, 180)]
+        boxes.append(box("box%d" % (i + 1), (0.1, 0.3, hgt), (x, y, 0)))
+    cases.append(obstacle_case(
+        "box_heights_rab",
+        "pairs 0.6 m apart (rab_range 0.8) with a box midway, heights %s: the RAB line at z = 0.1f = %r "
+        "passes over boxes up to 0.1 (a double just below 0.1f)" % (", ".join(repr(h) for h in heights), RAB_Z),
+        rs, boxes=boxes))
+    cases.append(obstacle_case(
+        "box_rotated",
+        "a box 0.3 x 0.3 x 0.5 at the origin turned by 30 deg; fb1 heading 0 faces its corner at 195 deg "
+        "(the corner 3 cm ahead of fb1's body); fb2 heading 210 faces the side whose outward normal points "
+        "at 30 deg, its body 4 cm from that side's plane, its centre on the line at 45 deg to the normal "
+        "through the side's middle",
+        [robot("fb1", -(0.15 * math.sqrt(2) * math.cos(math.radians(15))) - R - 0.03,
+               -(0.15 * math.sqrt(2) * math.sin(math.radians(15))), 0),
+         robot("fb2", 0.15 * math.cos(math.radians(30)) + (R + 0.04) * math.sqrt(2) * math.cos(math.radians(75)),
+               0.15 * math.sin(math.radians(30)) + (R + 0.04) * math.sqrt(2) * math.sin(math.radians(75)), 210)],
+        boxes=[box("turned", (0.3, 0.3, 0.5), (0, 0, 0), yaw=30)]))
+    return {
+        "name": "boxes", "file": "boxes.json",
+        "description": "boxes lower than, at and higher than each sensor's mounting height (proximity 0.06f, "
+                       "scanner 0.123199866f, RAB 0.1f) and a rotated box; lights and the camera over low boxes "
+                       "are in light.json (light_low_box) and camera.json (cam_occlusion)",
+        "units": OBSTACLE_UNITS,
+        "cases": cases,
+    }
+
+
+# ---------------------------------------------------------------- noise
+
+NOISE_TICKS = 2000
+NOISE_ATTRIBUTES = {"noise_level", "noise_std_dev", "packet_drop_prob", "pos_noise_range", "angle_noise_range",
+                    "axis_noise_range", "vel_noise_range", "dist_noise_range", "noise_range", "bias_avg",
+                    "bias_stddev", "factor_avg", "factor_stddev"}
+
+
+def clean(devices):
+    return [{k: v for k, v in d.items() if k not in NOISE_ATTRIBUTES} for d in devices]
+
+
+def noise_case(name, description, model, robots, sensors, actuators, devices, ticks=NOISE_TICKS,
+               stat_devices=None, seed=SEED, **kw):
+    """A still scene run for `ticks` ticks with noise, summarised per reading (generate.py's
+    noise_summary), plus the same scene without the noise attributes (its tick-1 readings are
+    the noise-free values). Only ticks 0..3 are kept as readings."""
+    import copy
+    noisy = case(name, description, copy.deepcopy(robots), sensors, actuators, devices, "0-%d" % ticks, ticks,
+                 seed=seed, **copy.deepcopy(kw))
+    reference = case(name + "__noise_free", description, copy.deepcopy(robots), clean(sensors), clean(actuators),
+                     devices, "0-3", 3, seed=seed, **copy.deepcopy(kw))
+    noisy["noise"] = {"keep_ticks": 3, "model": model, "reference": reference, "stat_devices": stat_devices}
+    return noisy
+
+
+UNIFORM = "reading = clamp(noise-free reading + u, 0, 1) with u drawn uniformly from [-l, l] (l = noise_level), " \
+          "one draw per sensor per tick"
+
+
+def noise_family():
+    prox = [{"element": "footbot_proximity", "implementation": "default", "noise_level": "0.05"}, POSITIONING]
+    light_s = [{"element": "footbot_light", "implementation": "rot_z_only", "noise_level": "0.05"}, POSITIONING]
+    cases = [
+        noise_case("noise_proximity",
+                   "footbot_proximity noise_level 0.05: fb1 heading 0 with a wall 2 cm ahead (front readings about "
+                   "0.45, the rest 0), 2000 ticks",
+                   UNIFORM + "; drawn for every sensor, hit or not, so readings of 0 become max(0, u)",
+                   [robot("fb1", 0, 0, 0)], prox, [STEERING], ["pose", "proximity"],
+                   stat_devices=["proximity"], boxes=[box("wall", (0.1, 1.0, 0.5), (R + 0.02 + 0.05, 0, 0))]),
+        noise_case("noise_light",
+                   "footbot_light noise_level 0.05: fb1 facing a light 0.5 m ahead at z = 0.5, 2000 ticks",
+                   UNIFORM + "; every sensor gets a draw after the lights are summed",
+                   [robot("fb1", 0, 0, 0)], light_s, [STEERING], ["pose", "light"], stat_devices=["light"],
+                   lights=[light("light", (0.5, 0, 0.5))], arena=LIGHT_ARENA),
+        noise_case("noise_light_no_lights",
+                   "footbot_light noise_level 0.1 with no light in the arena (ARGoS's other branch), 2000 ticks",
+                   UNIFORM + " (here the noise-free reading is 0)",
+                   [robot("fb1", 0, 0, 0)],
+                   [{"element": "footbot_light", "implementation": "rot_z_only", "noise_level": "0.1"}, POSITIONING],
+                   [STEERING], ["pose", "light"], stat_devices=["light"], arena=LIGHT_ARENA),
+        noise_case("noise_ground",
+                   "footbot_motor_ground and footbot_base_ground noise_level 0.05 over pattern_8x8.png: fb1 on the "
+                   "grey-128 pixel, fb2 on grey 127, fb3 on white, fb4 on black, 2000 ticks",
+                   "motor: clamp(grey/255 + u, 0, 1), u uniform in [-l, l]; base: (grey/255 + u < 0.5 ? 0 : 1), "
+                   "the same draw before the threshold; one draw per sensor per tick",
+                   [robot("fb1", 0.75, 0.75, 0), robot("fb2", 0.25, 0.75, 0), robot("fb3", -1.25, 0.25, 0),
+                    robot("fb4", -1.75, 0.75, 0)],
+                   [{"element": "footbot_motor_ground", "implementation": "rot_z_only", "noise_level": "0.05"},
+                    {"element": "footbot_base_ground", "implementation": "rot_z_only", "noise_level": "0.05"},
+                    POSITIONING],
+                   [STEERING], GROUND_DEVICES, stat_devices=["motor_ground", "base_ground"], floor=PATTERN),
+        noise_case("noise_rab_range",
+                   "range_and_bearing noise_std_dev 0.05: fb1 and fb2 1 m apart, fb3 0.5 m from fb1 at 90 deg, "
+                   "2000 ticks",
+                   "the vector to the sender (metres) gets an offset of length g, g ~ Normal(0, noise_std_dev), in the "
+                   "direction (inclination ~ Uniform[0, pi], azimuth ~ Uniform[0, 2 pi)), before range (x100 cm), "
+                   "bearings and elevation are computed; so range, horizontal and vertical bearing all vary",
+                   [robot("fb1", 0, 0, 0), robot("fb2", 1.0, 0, 90), robot("fb3", 0, 0.5, 0)],
+                   [{"element": "range_and_bearing", "implementation": "medium", "medium": "rab",
+                     "noise_std_dev": "0.05"}, POSITIONING],
+                   RAB_ACTUATORS, ["pose", "rab"], stat_devices=["rab"], plan=[("init", "rab_id", 1)]),
+        noise_case("noise_rab_drop",
+                   "range_and_bearing packet_drop_prob 0.3: three robots in range of each other, 2000 ticks; "
+                   "rab#count is the number of packets received per tick",
+                   "each packet is dropped independently with probability packet_drop_prob (Bernoulli, drawn "
+                   "before any range noise); ranges and bearings unchanged",
+                   [robot("fb1", 0, 0, 0), robot("fb2", 0.6, 0, 0), robot("fb3", 0, 0.6, 0)],
+                   [{"element": "range_and_bearing", "implementation": "medium", "medium": "rab",
+                     "packet_drop_prob": "0.3"}, POSITIONING],
+                   RAB_ACTUATORS, ["pose", "rab"], stat_devices=["rab"], plan=[("init", "rab_id", 1)]),
+        noise_case("noise_positioning",
+                   "positioning pos_noise_range -0.01:0.02, angle_noise_range -0.1:0.1, axis_noise_range -0.05:0.05 "
+                   "(all as written; the angle range is read in radians): fb1 yaw 30, fb2 yaw 0, fb3 yaw -120, "
+                   "2000 ticks",
+                   "position + (u1,u2,u3), each uniform in pos_noise_range; (angle, axis) = orientation.ToAngleAxis() "
+                   "(angle 0 and axis +z for the identity); angle += uniform in angle_noise_range (radians); axis += "
+                   "three uniforms in axis_noise_range; orientation = FromAngleAxis(angle, axis) with the axis not "
+                   "normalised, so the quaternion is not a unit one",
+                   [robot("fb1", 0, 0, 30), robot("fb2", 0.5, 0, 0), robot("fb3", 0, 0.5, -120)],
+                   [{"element": "positioning", "implementation": "default", "pos_noise_range": "-0.01:0.02",
+                     "angle_noise_range": "-0.1:0.1", "axis_noise_range": "-0.05:0.05"}],
+                   [STEERING], ["pose"]),
+        noise_case("noise_positioning_position_only",
+                   "positioning pos_noise_range -0.01:0.01 only: the orientation still goes through ToAngleAxis and "
+                   "FromAngleAxis; fb1 yaw 30, fb2 yaw -120, 2000 ticks",
+                   "as noise_positioning with the angle and axis ranges empty (0:0)",
+                   [robot("fb1", 0, 0, 30), robot("fb2", 0.5, 0, -120)],
+                   [{"element": "positioning", "implementation": "default", "pos_noise_range": "-0.01:0.01"}],
+                   [STEERING], ["pose"]),
+        noise_case("noise_wheels_sensor",
+                   "differential_steering sensor vel_noise_range -1:1, dist_noise_range -0.1:0.2: fb1 still, fb2 "
+                   "driving 10,10 cm/s (set in init) along y = 1.5, 300 ticks",
+                   "velocity_left/right + uniform in vel_noise_range, distance_left/right + uniform in "
+                   "dist_noise_range (cm/s, cm), four independent draws per tick, no clamping; the distance is "
+                   "computed from the noise-free velocity",
+                   [robot("fb1", 0, 0, 0), robot("fb2", 1.9, 1.5, 180)],
+                   [{"element": "differential_steering", "implementation": "default", "vel_noise_range": "-1:1",
+                     "dist_noise_range": "-0.1:0.2"}, POSITIONING],
+                   [STEERING], ["pose", "wheels"], ticks=300, stat_devices=["wheels"],
+                   plans={"fb1": [], "fb2": [("init", "wheels", 10, 10)]}),
+        noise_case("noise_wheels_actuator",
+                   "differential_steering actuator bias_stddev 0.01, factor_stddev 0.1 (bias_avg 0, factor_avg 1): "
+                   "fb1..fb4 call set_velocity(10, 10) in init and every step, fb5 only in init, fb6 "
+                   "set_velocity(0, 0) every step; the encoder (differential_steering sensor, no noise of its own) "
+                   "shows the applied speeds, 300 ticks",
+                   "in Init, per wheel: bias = Normal(bias_avg, bias_stddev) (m/s), drawn once per robot; at every "
+                   "set_velocity(l, r) with l or r non-zero, per wheel: v = Normal(factor_avg, factor_stddev) * "
+                   "(v_cmd/100 + bias) m/s; a call with both zero applies 0 exactly; the speed stays until the next "
+                   "call",
+                   [robot("fb%d" % (i + 1), -1.5 + 0.6 * i, -1.5, 90) for i in range(6)],
+                   [{"element": "differential_steering", "implementation": "default"}, POSITIONING],
+                   [{"element": "differential_steering", "implementation": "default", "bias_stddev": "0.01",
+                     "factor_stddev": "0.1"}],
+                   ["pose", "wheels"], ticks=300, stat_devices=["wheels"],
+                   plans={"fb1": [("every", "wheels", 10, 10)], "fb2": [("every", "wheels", 10, 10)],
+                          "fb3": [("every", "wheels", 10, 10)], "fb4": [("every", "wheels", 10, 10)],
+                          "fb5": [("init", "wheels", 10, 10)], "fb6": [("every", "wheels", 0, 0)]}),
+        noise_case("noise_camera",
+                   "colored_blob_omnidirectional_camera noise_std_dev 0.05: fb1 sees red fb2 0.5 m ahead and the "
+                   "green beacon of fb3 0.7 m to its left, 2000 ticks",
+                   "each blob's horizontal vector p (metres) gets an offset of length |p| * g, g ~ Normal(0, "
+                   "noise_std_dev), in a direction uniform in [0, 2 pi), before distance (x100 cm) and angle are "
+                   "computed; which blobs are seen does not change",
+                   [robot("fb1", 0, 0, 0), robot("fb2", 0.5, 0, 0), robot("fb3", 0, 0.7, 0)],
+                   [dict(CAMERA, noise_std_dev="0.05"), POSITIONING], CAMERA_ACTUATORS, CAMERA_DEVICES,
+                   stat_devices=["camera"],
+                   plans={"fb1": ON, "fb2": lit("red"), "fb3": [("init", "led", 13, "green")]}),
+        noise_case("noise_scanner",
+                   "footbot_distance_scanner noise_range -5:5: ARGoS parses it and creates a random generator, "
+                   "but never adds noise: every reading equals the noise-free one (so no channel is listed), "
+                   "300 ticks",
+                   "none (the attribute is read and ignored)",
+                   [robot("fb1", 0, 0, 0)],
+                   [{"element": "footbot_distance_scanner", "implementation": "rot_z_only", "noise_range": "-5:5"},
+                    POSITIONING],
+                   [STEERING, {"element": "footbot_distance_scanner", "implementation": "default"}],
+                   ["pose", "scanner"], ticks=300, stat_devices=["scanner"],
+                   plan=[("init", "scan", "on"), ("init", "scan_angle", 0.0)],
+                   boxes=[box("wall", (0.1, 1.0, 0.5), (R + 0.15 + 0.05, 0, 0))]),
+    ]
+    return {
+        "name": "noise", "file": "noise.json",
+        "description": "noise on every device where ARGoS has it: proximity, light, motor and base ground, "
+                       "range and bearing (range noise, packet drops), positioning, differential steering "
+                       "(sensor and actuator), camera, and the distance scanner's ignored noise_range; "
+                       "each case summarised per reading over its ticks (`noise`), with its first ticks kept",
+        "units": {
+            "noise.robots[id].channels[path]": "statistics of one number of the readings over ticks 1..N: n, mean, "
+                                               "std (population), min, max, n_at_min, n_at_max (draws equal to min "
+                                               "or max: clamping piles up there), histogram (10 equal bins over "
+                                               "[min, max]), noise_free (the same case run without the noise "
+                                               "attributes, tick 1)",
+            "paths": "device, then 1-based list indices as in Lua: proximity[3].value, rab[1].range, "
+                     "camera[2].distance; rab#count / camera#count = list length",
+            "noise.robots[id].noise_free_reading": "the noise-free run's tick-1 reading",
+            "readings": "ticks 0..3 of the noisy run, as in the other files",
+        },
+        "cases": cases,
+    }
+
+
 def families():
-    return [ground_family(), light_family(), camera_family()]
+    return [ground_family(), light_family(), camera_family(), positioning_family(), wheels_family(),
+            rab_family(), cylinder_family(), box_family(), noise_family()]

@@ -8,14 +8,16 @@
 --   devices  comma-separated: pose,proximity,light,light_generic,motor_ground,base_ground,
 --            scanner,rab,wheels,camera (light_generic: the `light` sensor's plain numbers)
 --   dump     tick ranges to dump, comma-separated: "1-3", "0-5,10,20-22" (0 = inside init())
---   plan     actions, ';'-separated "WHEN ACTION ARGS...", WHEN = init or a tick number;
---            an action at tick t runs inside step() of tick t, after that tick's dump:
+--   plan     actions, ';'-separated "WHEN ACTION ARGS...", WHEN = init, a tick number or
+--            every (init and every step); an action at tick t runs inside step() of tick
+--            t, after that tick's dump:
 --              wheels L R          robot.wheels.set_velocity(L, R)           (cm/s)
 --              leds_all COLOUR     robot.leds.set_all_colors(COLOUR)
 --              led I COLOUR        robot.leds.set_single_color(I, COLOUR)
 --                                  COLOUR = a name ("red") or "R G B"
 --              cam on|off          robot.colored_blob_omnidirectional_camera.enable()/disable()
 --              rab I V             robot.range_and_bearing.set_data(I, V)
+--              rab_all V1 .. Vn    robot.range_and_bearing.set_data({V1, .., Vn})
 --              rab_id I            robot.range_and_bearing.set_data(I, number in robot.id)
 --              rab_clear           robot.range_and_bearing.clear_data()
 --              scan on|off         robot.distance_scanner.enable()/disable()
@@ -139,6 +141,11 @@ local actions = {
       else robot.colored_blob_omnidirectional_camera.disable() end
    end,
    rab = function(a) robot.range_and_bearing.set_data(tonumber(a[2]), tonumber(a[3])) end,
+   rab_all = function(a)
+      local bytes = {}
+      for i = 2, #a do bytes[#bytes + 1] = tonumber(a[i]) end
+      robot.range_and_bearing.set_data(bytes)
+   end,
    rab_id = function(a)
       robot.range_and_bearing.set_data(tonumber(a[2]), tonumber(string.match(robot.id, "%d+")))
    end,
@@ -173,7 +180,7 @@ function init()
    end
    for _, item in ipairs(split(p.plan or "", ";")) do
       local words = split(item, " ")
-      local when = words[1] == "init" and "init" or tonumber(words[1])
+      local when = (words[1] == "init" or words[1] == "every") and words[1] or tonumber(words[1])
       if when == nil then error("bad plan item '" .. item .. "'") end
       table.remove(words, 1)
       plan[when] = plan[when] or {}
@@ -182,12 +189,14 @@ function init()
    tick = 0
    dump()
    act("init")
+   act("every")
 end
 
 function step()
    tick = tick + 1
    dump()
    act(tick)
+   act("every")
 end
 
 function reset() end

@@ -5,11 +5,14 @@ Run by hand by whoever has ARGoS built (README.md says how); never by chainsim's
 tests. Standard library only.
 
     generate.py --argos-build BUILD --argos-src SRC [--out DIR] [--work DIR] [FAMILY ...]
+    generate.py --check-legacy --argos-build BUILD --argos-src SRC
+    generate.py --xml-only [--work DIR] [FAMILY ...]
 
 BUILD is ARGoS's cmake build folder, SRC the `src` folder of its source tree (for the headers
 the loop functions are compiled against). FAMILY names restrict the run (default: all);
 `--check-legacy` regenerates proximity/ground/rab/scanner into the work folder and compares
-them with the committed files instead of writing them.
+them with the committed files instead of writing them; `--xml-only` writes every case's
+experiment file without running anything.
 """
 
 import argparse
@@ -165,12 +168,12 @@ def render(case, script, out_dir, loop_lib, poses_file, floor_abs):
 
 
 class Argos:
-    def __init__(self, build, src, work):
-        self.build = os.path.abspath(build)
-        self.src = os.path.abspath(src)
+    def __init__(self, build, src, work, check=True):
+        self.build = os.path.abspath(build or ".")
+        self.src = os.path.abspath(src or ".")
         self.work = os.path.abspath(work)
         self.exe = os.path.join(self.build, "core", "argos3")
-        if not os.access(self.exe, os.X_OK):
+        if check and not os.access(self.exe, os.X_OK):
             raise SystemExit("no ARGoS executable at %s" % self.exe)
         paths = ":".join(os.path.join(self.build, d) for d in PLUGIN_DIRS)
         self.env = dict(os.environ, ARGOS_PLUGIN_PATH=paths, LD_LIBRARY_PATH=paths)
@@ -184,20 +187,27 @@ class Argos:
                "-L" + os.path.join(self.build, "core"), "-largos3core_simulator"]
         subprocess.run(cmd, check=True)
 
-    def run(self, family, case):
+    def write(self, family, case):
+        """Writes WORK/FAMILY/CASE/experiment.argos (and an empty out/); returns its folder."""
         d = os.path.join(self.work, family, case["name"])
         if os.path.isdir(d):
             shutil.rmtree(d)
         out = os.path.join(d, "out")
         os.makedirs(out)
-        poses = os.path.join(d, "poses.jsonl")
         floor_abs = None
         if case["floor"] is not None and case["floor"]["source"] == "image":
             floor_abs = os.path.join(GOLDEN, case["floor"]["path"])
-        xml = render(case, os.path.join(HERE, "dump.lua"), out, self.loop_lib, poses, floor_abs)
-        path = os.path.join(d, "experiment.argos")
-        with open(path, "w") as f:
+        xml = render(case, os.path.join(HERE, "dump.lua"), out, self.loop_lib,
+                     os.path.join(d, "poses.jsonl"), floor_abs)
+        with open(os.path.join(d, "experiment.argos"), "w") as f:
             f.write(xml)
+        return d
+
+    def run(self, family, case):
+        d = self.write(family, case)
+        out = os.path.join(d, "out")
+        poses = os.path.join(d, "poses.jsonl")
+        path = os.path.join(d, "experiment.argos")
         p = subprocess.run([self.exe, "-n", "-c", path], cwd=d, env=self.env,
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         stderr = "\n".join(l for l in ANSI.sub("", p.stderr).splitlines() if l.strip() != UNINSTALLED)
@@ -280,8 +290,10 @@ def check_still(family, case, readings):
     """Warns about a robot that moves although its plan never drives it: two robots placed
     overlapping, or a robot placed inside an obstacle, are pushed apart by the physics."""
     for r in case["robots"]:
-        plan = case["controllers"][r["controller"]]["plan"]
-        if any(a[1] == "wheels" for a in plan):
+        ctrl = case["controllers"][r["controller"]]
+        if any(a[1] == "wheels" for a in ctrl["plan"]):
+            continue
+        if any("pos_noise_range" in s for s in ctrl["sensors"]):
             continue
         for t in readings:
             pose = t["robots"].get(r["id"], {}).get("pose")
@@ -295,6 +307,72 @@ def check_still(family, case, readings):
                 break
 
 
+def leaves(v, path=""):
+    """(path, number) for every number in a reading: "proximity[3].value", "rab[1].data[2]"
+    (1-based, as in Lua), plus "rab#count" for the length of every list of records."""
+    if isinstance(v, bool):
+        return
+    if isinstance(v, (int, float)):
+        yield path, v
+    elif isinstance(v, dict):
+        for k, x in v.items():
+            yield from leaves(x, path + "." + k if path else k)
+    elif isinstance(v, list):
+        if v and all(isinstance(x, dict) for x in v) or not v:
+            yield path + "#count", len(v)
+        for i, x in enumerate(v):
+            yield from leaves(x, "%s[%d]" % (path, i + 1))
+
+
+def histogram(values, lo, hi, bins=10):
+    counts = [0] * bins
+    if hi == lo:
+        counts[0] = len(values)
+        return counts
+    for v in values:
+        counts[min(bins - 1, int((v - lo) / (hi - lo) * bins))] += 1
+    return counts
+
+
+def noise_summary(case, readings, reference):
+    """Per robot and per number of its readings over the noisy ticks (1..N): count, mean,
+    population standard deviation, min, max, how many draws sit exactly at min and at max
+    (clamping piles up there) and a 10-bin histogram over [min, max]; beside it the value
+    from the same case run without noise. Numbers that never change and equal the noise-free
+    value are left out."""
+    spec = case["noise"]
+    devices = spec.get("stat_devices")
+    out = {"model": spec["model"], "ticks": [1, max(t["tick"] for t in readings)], "robots": {}}
+    ref_t1 = {rid: r for t in reference if t["tick"] == 1 for rid, r in t["robots"].items()}
+    for r in case["robots"]:
+        rid = r["id"]
+        series = {}
+        for t in readings:
+            if t["tick"] < 1 or rid not in t["robots"]:
+                continue
+            reading = t["robots"][rid]
+            for dev, v in reading.items():
+                if devices is not None and dev not in devices:
+                    continue
+                for path, x in leaves(v, dev):
+                    series.setdefault(path, []).append(x)
+        free = dict(leaves({k: v for k, v in ref_t1.get(rid, {}).items()
+                            if devices is None or k in devices}))
+        channels = {}
+        for path, xs in series.items():
+            lo, hi = min(xs), max(xs)
+            if lo == hi and free.get(path) == lo:
+                continue
+            n = len(xs)
+            mean = math.fsum(xs) / n
+            std = math.sqrt(math.fsum((x - mean) ** 2 for x in xs) / n)
+            channels[path] = {"noise_free": free.get(path), "n": n, "mean": mean, "std": std, "min": lo,
+                              "max": hi, "n_at_min": xs.count(lo), "n_at_max": xs.count(hi),
+                              "histogram": histogram(xs, lo, hi)}
+        out["robots"][rid] = {"noise_free_reading": ref_t1.get(rid), "channels": channels}
+    return out
+
+
 def run_family(argos, family):
     doc = header(family)
     doc["cases"] = []
@@ -303,8 +381,16 @@ def run_family(argos, family):
         rec = public_case(case)
         rec["argos_exit_code"] = code
         rec["argos_stderr"] = stderr
-        rec["readings"] = by_tick(case, records)
-        check_still(family["name"], case, rec["readings"])
+        readings = by_tick(case, records)
+        check_still(family["name"], case, readings)
+        if case["noise"] is not None:
+            ref = case["noise"]["reference"]
+            rcode, rerr, rrecords, _ = argos.run(family["name"], ref)
+            if rcode != 0:
+                print("ARGoS failed on the noise-free twin of %s:\n%s" % (case["name"], rerr), file=sys.stderr)
+            rec["noise"] = noise_summary(case, readings, by_tick(ref, rrecords))
+            readings = [t for t in readings if t["tick"] <= case["noise"]["keep_ticks"]]
+        rec["readings"] = readings
         if case["loop_functions"] is not None and case["loop_functions"].get("poses"):
             rec["entity_poses"] = poses_by_tick(pose_lines, case["loop_functions"]["poses"])
         if code != 0 and not case.get("expect_failure"):
@@ -396,14 +482,26 @@ def write_compact(doc, path):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--argos-build", default=os.environ.get("ARGOS_BUILD"), required="ARGOS_BUILD" not in os.environ)
-    ap.add_argument("--argos-src", default=os.environ.get("ARGOS_SRC"), required="ARGOS_SRC" not in os.environ)
+    ap.add_argument("--argos-build", default=os.environ.get("ARGOS_BUILD"))
+    ap.add_argument("--argos-src", default=os.environ.get("ARGOS_SRC"))
     ap.add_argument("--out", default=GOLDEN, help="where the JSON files go (default: %(default)s)")
     ap.add_argument("--work", default="/tmp/argos-golden-work", help="scratch folder (default: %(default)s)")
     ap.add_argument("--check-legacy", action="store_true",
                     help="regenerate the four landmarks files and compare them with the committed ones")
+    ap.add_argument("--xml-only", action="store_true",
+                    help="only write every case's experiment.argos under --work (needs no ARGoS)")
     ap.add_argument("families", nargs="*")
     a = ap.parse_args()
+    if a.xml_only:
+        argos = Argos(a.argos_build, a.argos_src, a.work, check=False)
+        for fam in C.families() + C.legacy_families():
+            if a.families and fam["name"] not in a.families:
+                continue
+            for case in fam["cases"]:
+                print(os.path.join(argos.write(fam["name"], case), "experiment.argos"))
+        return
+    if not a.argos_build or not a.argos_src:
+        raise SystemExit("give --argos-build and --argos-src (or set ARGOS_BUILD and ARGOS_SRC)")
     argos = Argos(a.argos_build, a.argos_src, a.work)
     argos.build_loop_functions()
     if a.check_legacy:

@@ -16,7 +16,9 @@
  */
 #include <argos3/core/simulator/loop_functions.h>
 #include <argos3/core/simulator/entity/embodied_entity.h>
-#include <argos3/core/simulator/entity/composable_entity.h>
+#include <argos3/plugins/robots/foot-bot/simulator/footbot_entity.h>
+#include <argos3/plugins/simulator/entities/box_entity.h>
+#include <argos3/plugins/simulator/entities/cylinder_entity.h>
 #include <argos3/core/utility/math/vector2.h>
 #include <argos3/core/utility/datatypes/color.h>
 
@@ -79,24 +81,29 @@ public:
 
 private:
 
+   /* Every entity of one type, in id order (the order of ARGoS's map per type and id). */
+   template<class ENTITY> void WritePosesOf(const char* pch_type, UInt32 un_tick) {
+      auto itType = GetSpace().GetEntityMapPerTypePerId().find(pch_type);
+      if(itType == GetSpace().GetEntityMapPerTypePerId().end()) return;
+      for(auto& tEntry : itType->second) {
+         ENTITY& cEntity = *any_cast<ENTITY*>(tEntry.second);
+         const SAnchor& sAnchor = cEntity.GetEmbodiedEntity().GetOriginAnchor();
+         std::fprintf(m_pFile,
+                      "{\"tick\":%u,\"type\":\"%s\",\"id\":\"%s\","
+                      "\"position\":[%.17g,%.17g,%.17g],\"orientation\":[%.17g,%.17g,%.17g,%.17g]}\n",
+                      un_tick, pch_type, cEntity.GetId().c_str(),
+                      sAnchor.Position.GetX(), sAnchor.Position.GetY(), sAnchor.Position.GetZ(),
+                      sAnchor.Orientation.GetW(), sAnchor.Orientation.GetX(),
+                      sAnchor.Orientation.GetY(), sAnchor.Orientation.GetZ());
+      }
+   }
+
    void WritePoses() {
       if(m_pFile == nullptr) return;
       const UInt32 unTick = GetSpace().GetSimulationClock();
-      for(const char* pchType : {"foot-bot", "box", "cylinder"}) {
-         auto itType = GetSpace().GetEntityMapPerTypePerId().find(pchType);
-         if(itType == GetSpace().GetEntityMapPerTypePerId().end()) continue;
-         for(auto& tEntry : itType->second) {
-            CComposableEntity& cEntity = *any_cast<CComposableEntity*>(tEntry.second);
-            const SAnchor& sAnchor = cEntity.GetComponent<CEmbodiedEntity>("body").GetOriginAnchor();
-            std::fprintf(m_pFile,
-                         "{\"tick\":%u,\"type\":\"%s\",\"id\":\"%s\","
-                         "\"position\":[%.17g,%.17g,%.17g],\"orientation\":[%.17g,%.17g,%.17g,%.17g]}\n",
-                         unTick, pchType, cEntity.GetId().c_str(),
-                         sAnchor.Position.GetX(), sAnchor.Position.GetY(), sAnchor.Position.GetZ(),
-                         sAnchor.Orientation.GetW(), sAnchor.Orientation.GetX(),
-                         sAnchor.Orientation.GetY(), sAnchor.Orientation.GetZ());
-         }
-      }
+      WritePosesOf<CFootBotEntity>("foot-bot", unTick);
+      WritePosesOf<CBoxEntity>("box", unTick);
+      WritePosesOf<CCylinderEntity>("cylinder", unTick);
       std::fflush(m_pFile);
    }
 
