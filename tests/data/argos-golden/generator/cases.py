@@ -383,8 +383,13 @@ def image(name, w, h):
 PATTERN = image("pattern_8x8.png", 8, 8)
 
 
-def ids(n, prefix="fb"):
-    return ["%s%d" % (prefix, i + 1) for i in range(n)]
+def family_case(sensors, actuators, devices, default_ticks=None):
+    """The case builder of a family whose robots all carry `sensors` and `actuators`, dump
+    `devices` from tick 0 (inside init()) on, and follow their own plans."""
+    def make(name, description, robots, plans, ticks=default_ticks, **kw):
+        return case(name, description, robots, sensors, actuators, devices, "0-%d" % ticks, ticks,
+                    plans=plans, **kw)
+    return make
 
 
 def ground_case(name, description, robots, floor=PATTERN, arena=None, ticks=2, **kw):
@@ -692,9 +697,7 @@ def lit(colour):
     return [("init", "leds_all", colour)]
 
 
-def camera_case(name, description, robots, plans, ticks=2, **kw):
-    return case(name, description, robots, CAMERA_SENSORS, CAMERA_ACTUATORS, CAMERA_DEVICES,
-                "0-%d" % ticks, ticks, plans=plans, **kw)
+camera_case = family_case(CAMERA_SENSORS, CAMERA_ACTUATORS, CAMERA_DEVICES, 2)
 
 
 def camera_family():
@@ -888,9 +891,7 @@ def positioning_family():
 WHEEL_SENSORS = [{"element": "differential_steering", "implementation": "default"}, POSITIONING]
 
 
-def wheels_case(name, description, robots, plans, ticks, **kw):
-    return case(name, description, robots, WHEEL_SENSORS, [STEERING], ["pose", "wheels"],
-                "0-%d" % ticks, ticks, plans=plans, **kw)
+wheels_case = family_case(WHEEL_SENSORS, [STEERING], ["pose", "wheels"])
 
 
 def wheels_family():
@@ -945,9 +946,7 @@ RAB_SENSORS = [{"element": "range_and_bearing", "implementation": "medium", "med
 RAB_ACTUATORS = [{"element": "range_and_bearing", "implementation": "default"}, STEERING]
 
 
-def rab_case(name, description, robots, plans, ticks=4, **kw):
-    return case(name, description, robots, RAB_SENSORS, RAB_ACTUATORS, ["pose", "rab"],
-                "0-%d" % ticks, ticks, plans=plans, **kw)
+rab_case = family_case(RAB_SENSORS, RAB_ACTUATORS, ["pose", "rab"], 4)
 
 
 def rab_family():
@@ -1134,25 +1133,27 @@ def cylinder_family():
     }
 
 
-def box_family():
-    cases = []
-    heights = [0.05, 0.0599999, PROX_Z, 0.06, 0.07, 0.5]
+def boxes_ahead(heights, gap):
+    """One robot per slot, heading 0, each with a box 0.1 x 0.4 of the next height `gap` ahead."""
     rs, boxes = [], []
     for i, hgt in enumerate(heights):
         x, y = slot(i)
         rs.append(robot("fb%d" % (i + 1), x, y, 0))
-        boxes.append(box("box%d" % (i + 1), (0.1, 0.4, hgt), (x + R + 0.02 + 0.05, y, 0)))
+        boxes.append(box("box%d" % (i + 1), (0.1, 0.4, hgt), (x + R + gap + 0.05, y, 0)))
+    return rs, boxes
+
+
+def box_family():
+    cases = []
+    heights = [0.05, 0.0599999, PROX_Z, 0.06, 0.07, 0.5]
+    rs, boxes = boxes_ahead(heights, 0.02)
     cases.append(obstacle_case(
         "box_heights_proximity",
         "robots heading 0 with a box (0.1 x 0.4) 2 cm ahead, heights %s: the proximity rays at z = 0.06f "
         "pass over the lower ones" % ", ".join(repr(h) for h in heights),
         rs, boxes=boxes))
     heights = [0.1, 0.123, 0.1231998, SCAN_Z, 0.1232, 0.13]
-    rs, boxes = [], []
-    for i, hgt in enumerate(heights):
-        x, y = slot(i)
-        rs.append(robot("fb%d" % (i + 1), x, y, 0))
-        boxes.append(box("box%d" % (i + 1), (0.1, 0.4, hgt), (x + R + 0.15 + 0.05, y, 0)))
+    rs, boxes = boxes_ahead(heights, 0.15)
     cases.append(obstacle_case(
         "box_heights_scanner",
         "robots heading 0, scanner locked at 0, with a box 15 cm ahead, heights %s: the scanner's rays at "

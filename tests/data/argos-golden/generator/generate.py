@@ -93,6 +93,16 @@ def render_controller(cid, ctrl, script, out_dir):
     return "\n".join(lines)
 
 
+def body_entity(tag, a, e):
+    """A box or cylinder: its attributes, movable (with its mass) and its <body> pose."""
+    a["movable"] = e["movable"]
+    if e["movable"]:
+        a["mass"] = e["mass"]
+    return ["    <%s%s>" % (tag, attrs(a)),
+            element("body", {"position": e["position"], "orientation": e["orientation_deg"]}, 6),
+            "    </%s>" % tag]
+
+
 def render_entities(case, floor_abs):
     out = []
     if case["floor"] is not None:
@@ -102,19 +112,9 @@ def render_entities(case, floor_abs):
             f.pop("size_px", None)
         out.append(element("floor", dict([("id", "floor")] + list(f.items())), 4))
     for b in case["boxes"]:
-        a = {"id": b["id"], "size": b["size"], "movable": b["movable"]}
-        if b["movable"]:
-            a["mass"] = b["mass"]
-        out.append("    <box%s>" % attrs(a))
-        out.append(element("body", {"position": b["position"], "orientation": b["orientation_deg"]}, 6))
-        out.append("    </box>")
+        out += body_entity("box", {"id": b["id"], "size": b["size"]}, b)
     for c in case["cylinders"]:
-        a = {"id": c["id"], "radius": c["radius"], "height": c["height"], "movable": c["movable"]}
-        if c["movable"]:
-            a["mass"] = c["mass"]
-        out.append("    <cylinder%s>" % attrs(a))
-        out.append(element("body", {"position": c["position"], "orientation": c["orientation_deg"]}, 6))
-        out.append("    </cylinder>")
+        out += body_entity("cylinder", {"id": c["id"], "radius": c["radius"], "height": c["height"]}, c)
     for l in case["lights"]:
         out.append(element("light", {"id": l["id"], "position": l["position"], "orientation": (0, 0, 0),
                                      "color": l["color"], "intensity": l["intensity"],
