@@ -18,6 +18,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::Args;
+use robot_agent::lua::LuaError;
 use roxmltree::{Document, Node, NodeId};
 use world::Scenario;
 use world::sim::scenario::{BoxSpec, LuaSpec};
@@ -638,8 +639,17 @@ pub fn main(args: ImportArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
         cfg.id_prefix = lua.id_prefix.clone();
         cfg.params = lua.param_strings();
         cfg.tick_rate = import.scenario.tick_rate;
-        if let Err(e) = robot_agent::lua::check(&cfg) {
-            eprintln!("launch: warning: the script does not load as robot 1's controller: {e}");
+        static NO_STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+        match robot_agent::lua::check(&cfg, &NO_STOP) {
+            Ok(_) => {}
+            // A script that cannot be read (missing, not a regular file, too long) or never
+            // finishes loading makes no scenario worth writing.
+            Err(e @ (LuaError::Script { .. } | LuaError::Stuck { .. })) => {
+                return Err(format!("{origin}: {e}").into());
+            }
+            Err(e) => {
+                eprintln!("launch: warning: the script does not load as robot 1's controller: {e}");
+            }
         }
     }
     protocol::args::write_atomic(&args.out, render(&import, &origin, &base_name).as_bytes())?;

@@ -131,7 +131,13 @@ pub fn main() -> ExitCode {
 /// `--lua-check`.
 fn check(lua: &LuaArgs) -> ExitCode {
     let loaded = match lua.template() {
-        Ok(t) => robot_agent::lua::check(&t.for_robot(1, 0)).map_err(|e| e.to_string()),
+        Ok(t) => {
+            // No signal handler is installed in a check: SIGINT and SIGTERM end it at once.
+            let never = std::sync::atomic::AtomicBool::new(false);
+            robot_agent::lua::check(&t.for_robot(1, 0), &never)
+                .map(drop)
+                .map_err(|e| e.to_string())
+        }
         Err(e) => Err(e.to_string()),
     };
     match loaded {

@@ -425,10 +425,10 @@ pub fn agent_command(
     (program, cmd)
 }
 
-/// How long the LuaJIT agent's check of a script may take: loading and `init` take a few
-/// milliseconds, and LuaJIT's compiled code escapes the instruction budget, so an endless
-/// loop in `init` is stopped by this.
-const LUA_CHECK_TIMEOUT: Duration = Duration::from_secs(20);
+/// How long the LuaJIT agent's check of a script may take (the same as Lua 5.3's in process):
+/// LuaJIT's compiled code escapes the instruction budget, so an endless loop in `init` is
+/// stopped by this.
+use robot_agent::lua::LUA_CHECK_TIMEOUT;
 
 /// Loads `spec`'s Lua script in the agent program of its engine (`--lua-check`), for an
 /// engine the launcher does not link: a script that does not load there is refused with the

@@ -8,6 +8,7 @@ use std::sync::atomic::AtomicBool;
 use protocol::agent::{ControllerKind, flag_value};
 use protocol::{Command, ControllerParams, SensorFrame};
 use robot_agent::lua::LuaSwarm;
+use robot_agent::lua::swarm::{Failure, StepError};
 use world::World;
 use world::run::faults::{FaultAction, FaultInjector, FaultSchedule};
 use world::run::latency::TimedTransport;
@@ -40,9 +41,14 @@ pub enum Controllers {
 /// - a controller that fails (a Lua script's error, its instruction budget, a snapshot it
 ///   cannot take, a respawn it cannot restore) fails its robot at that tick as a dead agent
 ///   (`died`), with the controller's words as the fault's detail, as a distributed run's
-///   agent would print them.
-pub struct FaultyInproc {
+///   agent would print them;
+/// - a Lua call that does not return within the deadline fails its robot at that tick as
+///   unresponsive, as the world fails an agent that does not answer (the swarm's watchdog);
+/// - a stop (a signal) while such a call is under way ends the run as interrupted after the
+///   last tick computed.
+pub struct FaultyInproc<'s> {
     inner: Controllers,
+    stop: &'s AtomicBool,
     injector: FaultInjector,
     params: ControllerParams,
     notes: Vec<FaultRecord>,
@@ -50,16 +56,18 @@ pub struct FaultyInproc {
     world_killed: Option<u64>,
 }
 
-impl FaultyInproc {
+impl<'s> FaultyInproc<'s> {
     pub fn new(
         inner: Controllers,
         schedule: FaultSchedule,
         seed: u64,
         robots: u32,
         params: &ControllerParams,
-    ) -> FaultyInproc {
+        stop: &'s AtomicBool,
+    ) -> FaultyInproc<'s> {
         FaultyInproc {
             inner,
+            stop,
             injector: FaultInjector::new(schedule, seed, robots),
             params: *params,
             notes: Vec::new(),
@@ -76,6 +84,10 @@ impl FaultyInproc {
     /// A robot lost to its controller: no more faults strike it (the chaos draw depends on
     /// who is live, as in a distributed run, whose injector hears of every loss).
     fn died(&mut self, robot: u32, error: impl ToString) -> RobotLoss {
+        self.lost(robot, LossCause::Died, error)
+    }
+
+    fn lost(&mut self, robot: u32, cause: LossCause, error: impl ToString) -> RobotLoss {
         self.injector.note_lost(robot);
         self.details.push(Detail {
             robot,
@@ -83,13 +95,21 @@ impl FaultyInproc {
         });
         RobotLoss {
             robot,
-            cause: LossCause::Died,
+            cause,
             detection_ms: None,
+        }
+    }
+
+    /// A Lua robot's failure as the loss an agent's would be.
+    fn failed(&mut self, robot: u32, failure: Failure) -> RobotLoss {
+        match failure {
+            Failure::Controller(e) => self.died(robot, e),
+            Failure::Unanswered(why) => self.lost(robot, LossCause::Unresponsive, why),
         }
     }
 }
 
-impl Transport for FaultyInproc {
+impl Transport for FaultyInproc<'_> {
     fn name(&self) -> &'static str {
         "inproc"
     }
@@ -118,7 +138,7 @@ impl Transport for FaultyInproc {
                             c.respawn(robot, &self.params);
                             Ok(())
                         }
-                        Controllers::Lua(swarm) => swarm.respawn(robot),
+                        Controllers::Lua(swarm) => swarm.respawn(robot, self.stop),
                     };
                     match restored {
                         Ok(()) => self.notes.push(FaultRecord {
@@ -128,8 +148,8 @@ impl Transport for FaultyInproc {
                             detection_ms: None,
                             detail: None,
                         }),
-                        Err(e) => {
-                            let loss = self.died(robot, e);
+                        Err(failure) => {
+                            let loss = self.failed(robot, failure);
                             losses.push(loss);
                         }
                     }
@@ -163,11 +183,14 @@ impl Transport for FaultyInproc {
             Controllers::Chain(c) => c.exchange(tick, frames, live, commands),
             Controllers::Lua(swarm) => {
                 let failed = swarm
-                    .step(tick, frames, live, commands)
-                    .map_err(TransportError::Failed)?;
+                    .step(tick, frames, live, commands, self.stop)
+                    .map_err(|e| match e {
+                        StepError::Interrupted => TransportError::Interrupted,
+                        StepError::Gone(why) => TransportError::Failed(why),
+                    })?;
                 Ok(failed
                     .into_iter()
-                    .map(|(robot, e)| self.died(robot, e))
+                    .map(|(robot, f)| self.failed(robot, f))
                     .collect())
             }
         }
@@ -212,6 +235,7 @@ pub fn run(spec: &RunSpec, stop: &AtomicBool) -> Result<Outcome, Box<dyn std::er
             robots,
             lua_threads(),
             spec.faults.respawn,
+            spec.faults.deadline,
         )),
         None => Controllers::Chain(InprocTransport::new(
             robots,
@@ -225,6 +249,7 @@ pub fn run(spec: &RunSpec, stop: &AtomicBool) -> Result<Outcome, Box<dyn std::er
         spec.seed,
         robots,
         &scenario.controller,
+        stop,
     );
     let session = spec.session();
     let trace = spec.trace.as_ref();
@@ -270,7 +295,9 @@ mod tests {
     use super::*;
     use world::run::faults::FaultSpecs;
 
-    fn transport(specs: FaultSpecs, robots: u32) -> FaultyInproc {
+    static NO_STOP: AtomicBool = AtomicBool::new(false);
+
+    fn transport(specs: FaultSpecs, robots: u32) -> FaultyInproc<'static> {
         let params = ControllerParams::default();
         let schedule = FaultSchedule::parse(&specs, robots).unwrap();
         FaultyInproc::new(
@@ -279,6 +306,7 @@ mod tests {
             5,
             robots,
             &params,
+            &NO_STOP,
         )
     }
 

@@ -65,7 +65,7 @@ pub struct Outcome {
 /// syntax error, a missing file, an error in `init`) is refused before anything starts.
 pub fn run(spec: &RunSpec, exec: &Exec, stop: &AtomicBool) -> Result<Outcome, Box<dyn Error>> {
     check_engine(spec, matches!(exec, Exec::InProcess))?;
-    check_lua(spec)?;
+    check_lua(spec, stop)?;
     match exec {
         Exec::InProcess => inproc::run(spec, stop),
         Exec::Distributed { run_id, progress } => {
@@ -95,17 +95,17 @@ fn lua_engine(spec: &RunSpec) -> Option<LuaEngine> {
 /// Loads `spec`'s Lua script as robot 1's controller, if it has one (on LuaJIT, in the
 /// LuaJIT agent program): a script that does not load stops the run before it starts. Warns (once per process) when the distance scanner
 /// the script set up in `init` is not the one the world simulates.
-fn check_lua(spec: &RunSpec) -> Result<(), Box<dyn Error>> {
+fn check_lua(spec: &RunSpec, stop: &AtomicBool) -> Result<(), Box<dyn Error>> {
     let Some(template) = lua_template(spec) else {
         return Ok(());
     };
     if lua_engine(spec) == Some(LuaEngine::Luajit) {
         return distributed::check_lua_agent(spec);
     }
-    let lua = robot_agent::lua::LuaController::new(&template.for_robot(1, spec.seed))
+    let actuators = robot_agent::lua::check(&template.for_robot(1, spec.seed), stop)
         .map_err(|e| format!("the Lua controller does not load: {e}"))?;
     static WARNED: AtomicBool = AtomicBool::new(false);
-    if let Some(w) = scanner_mismatch(&lua.actuators().scanner, &spec.scenario.scanner)
+    if let Some(w) = scanner_mismatch(&actuators.scanner, &spec.scenario.scanner)
         && !WARNED.swap(true, std::sync::atomic::Ordering::Relaxed)
     {
         eprintln!("launch: warning: {w}");

@@ -106,6 +106,8 @@ mod tests;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
 
 use mlua::{Lua, LuaOptions, Value};
 use protocol::{Command, SensorFrame};
@@ -127,8 +129,13 @@ pub const LUA_MATH_STREAM_BASE: u64 = 3 << 32;
 pub const LUA_INSTRUCTION_BUDGET: u64 = 50_000_000;
 /// Instructions between two looks at the budget.
 pub const HOOK_INTERVAL: u32 = 10_000;
-/// Bytes one robot's Lua state may allocate.
-pub const LUA_MEMORY_LIMIT: usize = 256 << 20;
+/// Bytes one robot's Lua state may allocate. Filling them with small tables takes about half
+/// a second (docs/limits.md), well inside the world's default 2 s deadline, so that a script
+/// that fills its memory fails for that, at the same tick, in process and in its agent alike.
+pub const LUA_MEMORY_LIMIT: usize = 64 << 20;
+/// The largest Lua source file `dofile`, `loadfile`, `require` or the controller itself
+/// loads; ARGoS scripts are a few kilobytes.
+pub const LUA_SOURCE_MAX_BYTES: u64 = 16 << 20;
 /// The entity id prefix ARGoS experiments conventionally give foot-bots when none is set.
 pub const DEFAULT_ID_PREFIX: &str = "fb";
 
@@ -251,6 +258,16 @@ pub enum LuaError {
         what: String,
         why: &'static str,
     },
+    /// A check's load or `init` that did not return: a library call or a finalizer that never
+    /// comes back to the instruction budget.
+    #[error(
+        "robot {robot}: loading the Lua script and its init did not return within {secs} s (a \
+         library call that never returns, such as a pathological string.find?)"
+    )]
+    Stuck { robot: u32, secs: f64 },
+    /// A signal came while a check loaded the script.
+    #[error("interrupted while the Lua script loaded")]
+    Interrupted,
     #[error("Lua snapshot of {len} bytes is larger than LUA_SNAPSHOT_MAX_BYTES ({max})")]
     SnapshotTooLarge { len: usize, max: usize },
     #[error("Lua snapshot is malformed: {0}")]
@@ -266,9 +283,11 @@ impl From<LuaError> for crate::ControllerError {
     fn from(e: LuaError) -> Self {
         use crate::ControllerError as C;
         match e {
-            LuaError::Script { .. } | LuaError::Syntax { .. } | LuaError::Engine(_) => {
-                C::Setup(e.to_string())
-            }
+            LuaError::Script { .. }
+            | LuaError::Syntax { .. }
+            | LuaError::Engine(_)
+            | LuaError::Stuck { .. }
+            | LuaError::Interrupted => C::Setup(e.to_string()),
             LuaError::Runtime { tick, .. }
             | LuaError::Budget { tick, .. }
             | LuaError::Memory { tick, .. } => C::Step {
@@ -313,10 +332,45 @@ impl std::fmt::Debug for LuaController {
     }
 }
 
+/// How long loading a script and running its `init` may take in a check before a run (both
+/// are held to the instruction budget; this bounds a library call that never returns).
+pub const LUA_CHECK_TIMEOUT: Duration = Duration::from_secs(20);
+
 /// Loads the script as a controller would (its files, its requires, `init`) and drops it: for
-/// a launcher to refuse a broken script before the run starts.
-pub fn check(cfg: &LuaConfig) -> Result<(), LuaError> {
-    LuaController::new(cfg).map(drop)
+/// a launcher to refuse a broken script before the run starts. Returns what `init` left in
+/// the actuators. The load runs on a thread of its own: one that has not finished after
+/// [`LUA_CHECK_TIMEOUT`], or when `stop` is set, is left where it is (a call stuck in C
+/// cannot be stopped; the process's exit ends it) and reported.
+pub fn check(cfg: &LuaConfig, stop: &AtomicBool) -> Result<Actuators, LuaError> {
+    let (tx, rx) = std::sync::mpsc::channel();
+    let theirs = cfg.clone();
+    std::thread::Builder::new()
+        .name("lua-check".into())
+        .spawn(move || {
+            let _ = tx.send(LuaController::new(&theirs).map(|c| c.actuators()));
+        })
+        .map_err(|e| LuaError::Engine(format!("cannot start a thread to load the script: {e}")))?;
+    let started = Instant::now();
+    loop {
+        match rx.recv_timeout(Duration::from_millis(20)) {
+            Ok(loaded) => return loaded,
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                return Err(LuaError::Engine(
+                    "the thread loading the script died".into(),
+                ));
+            }
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
+        }
+        if stop.load(Ordering::Relaxed) {
+            return Err(LuaError::Interrupted);
+        }
+        if started.elapsed() > LUA_CHECK_TIMEOUT {
+            return Err(LuaError::Stuck {
+                robot: cfg.robot_id,
+                secs: LUA_CHECK_TIMEOUT.as_secs_f64(),
+            });
+        }
+    }
 }
 
 impl LuaController {

@@ -367,7 +367,7 @@ pub(super) fn install(lua: &Lua, cfg: &LuaConfig) -> mlua::Result<()> {
 }
 
 /// `robot.state` (an integer code, or a table's `encoding`) and `robot.in_chain` (a number
-/// other than 0), read after a step.
+/// other than 0; NaN is none), read after a step.
 pub(super) fn read_flags(lua: &Lua) -> (u8, bool) {
     let Ok(Value::Table(robot)) = lua.globals().get::<Value>("robot") else {
         return (0, false);
@@ -384,7 +384,8 @@ pub(super) fn read_flags(lua: &Lua) -> (u8, bool) {
     };
     let in_chain = match robot.raw_get::<Value>("in_chain") {
         Ok(Value::Integer(i)) => i != 0,
-        Ok(Value::Number(n)) => n != 0.0,
+        // NaN is not a number other than 0.
+        Ok(Value::Number(n)) => n != 0.0 && !n.is_nan(),
         _ => false,
     };
     (state.unwrap_or(0), in_chain)

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use mlua::chunk::ChunkMode;
 use mlua::{Function, Lua, MultiValue, Table, Value, Variadic};
 
-use super::{LuaConfig, budget_error, budget_exhausted, clock};
+use super::{LUA_SOURCE_MAX_BYTES, LuaConfig, budget_error, budget_exhausted, clock};
 
 pub(super) enum LoadError {
     /// The file cannot be read: the reason.
@@ -15,11 +15,59 @@ pub(super) enum LoadError {
     Lua(mlua::Error),
 }
 
+/// Reads a Lua source file, at most [`LUA_SOURCE_MAX_BYTES`]. It is opened without waiting
+/// (`O_NONBLOCK`: opening a FIFO for reading would wait for a writer, a terminal or a serial
+/// line for its carrier) and checked to be a regular file before one byte is read, so that
+/// `/dev/zero`, a FIFO or a folder is refused at once instead of read without end or waited on.
+pub(super) fn read_source(path: &Path) -> Result<Vec<u8>, String> {
+    use std::io::Read;
+    use std::os::unix::fs::OpenOptionsExt;
+    let f = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_NONBLOCK | libc::O_NOCTTY)
+        .open(path)
+        .map_err(|e| format!("cannot read: {e}"))?;
+    let meta = f.metadata().map_err(|e| format!("cannot read: {e}"))?;
+    if !meta.is_file() {
+        return Err(format!(
+            "not a regular file (a {}): only a script file loads",
+            kind_of(&meta.file_type())
+        ));
+    }
+    let mut bytes = Vec::new();
+    f.take(LUA_SOURCE_MAX_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| format!("cannot read: {e}"))?;
+    if bytes.len() as u64 > LUA_SOURCE_MAX_BYTES {
+        return Err(format!(
+            "longer than LUA_SOURCE_MAX_BYTES ({LUA_SOURCE_MAX_BYTES} bytes)"
+        ));
+    }
+    Ok(bytes)
+}
+
+fn kind_of(t: &std::fs::FileType) -> &'static str {
+    use std::os::unix::fs::FileTypeExt;
+    if t.is_dir() {
+        "folder"
+    } else if t.is_fifo() {
+        "FIFO"
+    } else if t.is_char_device() {
+        "character device"
+    } else if t.is_block_device() {
+        "block device"
+    } else if t.is_socket() {
+        "socket"
+    } else {
+        "special file"
+    }
+}
+
 /// Loads a Lua source file as `luaL_loadfile` does (a first line starting with `#` and a UTF-8
 /// byte order mark are skipped), named `@path` so that messages read `path:line:`. Bytecode is
 /// refused: a crafted chunk can crash the interpreter.
 pub(super) fn load_file(lua: &Lua, path: &Path, env: Option<Table>) -> Result<Function, LoadError> {
-    let mut bytes = std::fs::read(path).map_err(|e| LoadError::Io(format!("cannot read: {e}")))?;
+    let mut bytes = read_source(path).map_err(LoadError::Io)?;
     if bytes.starts_with(b"\xEF\xBB\xBF") {
         bytes.drain(..3);
     }
@@ -41,6 +89,57 @@ pub(super) fn load_file(lua: &Lua, path: &Path, env: Option<Table>) -> Result<Fu
     chunk.into_function().map_err(LoadError::Lua)
 }
 
+/// Where a script may load files from: the working folder and the script's own folder, as
+/// ARGoS's `package.path` names them. One rule for `dofile`, `loadfile` and `require`: a name
+/// resolves against the working folder (an absolute name stays as it is), and the file it
+/// names, once `..` and symbolic links are resolved, must lie inside one of the two.
+#[derive(Clone, Debug)]
+pub(super) struct Folders {
+    work_dir: PathBuf,
+    /// The folders as they are on disk (canonical), for the check.
+    roots: Vec<PathBuf>,
+}
+
+impl Folders {
+    pub(super) fn new(work_dir: &Path, script_dir: &Path) -> Folders {
+        let mut roots: Vec<PathBuf> = Vec::new();
+        for d in [work_dir, script_dir] {
+            if let Ok(c) = std::fs::canonicalize(d)
+                && !roots.contains(&c)
+            {
+                roots.push(c);
+            }
+        }
+        Folders {
+            work_dir: work_dir.to_path_buf(),
+            roots,
+        }
+    }
+
+    /// `Ok` when the file it names lies inside the folders; else why not.
+    fn check(&self, path: &Path) -> Result<(), String> {
+        let real = std::fs::canonicalize(path).map_err(|e| format!("cannot read: {e}"))?;
+        if self.roots.iter().any(|r| real.starts_with(r)) {
+            return Ok(());
+        }
+        let folders: Vec<String> = self.roots.iter().map(|r| r.display().to_string()).collect();
+        Err(format!(
+            "{} lies outside the working folder and the script's folder ({}): a script loads \
+             only files inside them",
+            real.display(),
+            folders.join(", ")
+        ))
+    }
+
+    /// Loads the file `name` names, if the rule allows it.
+    fn load(&self, lua: &Lua, name: &str, env: Option<Table>) -> Result<Function, LoadError> {
+        let path = resolve(&self.work_dir, name);
+        self.check(&path).map_err(LoadError::Io)?;
+        load_file(lua, &path, env)
+    }
+}
+
+/// The path `name` stands for, resolved against the working folder.
 fn resolve(work_dir: &Path, name: &str) -> PathBuf {
     let p = Path::new(name);
     if p.is_absolute() {
@@ -135,20 +234,21 @@ fn install_math(lua: &Lua, g: &Table) -> mlua::Result<()> {
 /// working folder (Lua files only).
 fn install_files(lua: &Lua, g: &Table, cfg: &LuaConfig) -> mlua::Result<()> {
     let work_dir = cfg.work_dir.clone();
-    let lua_error = |e: LoadError| match e {
-        LoadError::Io(why) => mlua::Error::runtime(why),
-        LoadError::Lua(e) => e,
+    // package.path as ARGoS sets it (the script's folder first), with the default `./?.lua`
+    // entries made relative to the working folder.
+    let script_dir = match cfg.script.parent() {
+        Some(p) if !p.as_os_str().is_empty() => resolve(&work_dir, &p.display().to_string()),
+        _ => work_dir.clone(),
     };
-
-    let wd = work_dir.clone();
+    let folders = Folders::new(&work_dir, &script_dir);
+    let within = folders.clone();
     g.raw_set(
         "dofile",
         lua.create_function(move |lua, name: Option<String>| {
             let name = name.ok_or_else(|| {
                 mlua::Error::runtime("dofile: reading standard input is not available")
             })?;
-            let path = resolve(&wd, &name);
-            let f = load_file(lua, &path, None).map_err(|e| match e {
+            let f = within.load(lua, &name, None).map_err(|e| match e {
                 LoadError::Io(why) => mlua::Error::runtime(format!("cannot open {name}: {why}")),
                 LoadError::Lua(e) => e,
             })?;
@@ -156,7 +256,7 @@ fn install_files(lua: &Lua, g: &Table, cfg: &LuaConfig) -> mlua::Result<()> {
         })?,
     )?;
 
-    let wd = work_dir.clone();
+    let within = folders.clone();
     g.raw_set(
         "loadfile",
         lua.create_function(move |lua, args: Variadic<Value>| {
@@ -172,7 +272,7 @@ fn install_files(lua: &Lua, g: &Table, cfg: &LuaConfig) -> mlua::Result<()> {
                 Some(Value::Table(t)) => Some(t.clone()),
                 _ => None,
             };
-            match load_file(lua, &resolve(&wd, &name), env) {
+            match within.load(lua, &name, env) {
                 Ok(f) => Ok((Value::Function(f), Value::Nil)),
                 Err(e) => {
                     let msg = match e {
@@ -203,12 +303,6 @@ fn install_files(lua: &Lua, g: &Table, cfg: &LuaConfig) -> mlua::Result<()> {
         })?,
     )?;
 
-    // package.path as ARGoS sets it (the script's folder first), with the default `./?.lua`
-    // entries made relative to the working folder.
-    let script_dir = match cfg.script.parent() {
-        Some(p) if !p.as_os_str().is_empty() => resolve(&work_dir, &p.display().to_string()),
-        _ => work_dir.clone(),
-    };
     let templates: Vec<String> = [&script_dir, &work_dir]
         .iter()
         .flat_map(|d| {
@@ -229,8 +323,16 @@ fn install_files(lua: &Lua, g: &Table, cfg: &LuaConfig) -> mlua::Result<()> {
         let mut tried = String::new();
         for t in &templates {
             let path = PathBuf::from(t.replace('?', &file));
-            if path.is_file() {
-                let f = load_file(lua, &path, None).map_err(lua_error)?;
+            // Found when it exists at all, so that a FIFO or a file outside the folders is
+            // refused with its reason rather than skipped.
+            if path.exists() {
+                let shown = path.display().to_string();
+                let f = folders.load(lua, &shown, None).map_err(|e| match e {
+                    LoadError::Io(why) => {
+                        mlua::Error::runtime(format!("module '{name}': cannot load {shown}: {why}"))
+                    }
+                    LoadError::Lua(e) => e,
+                })?;
                 return Ok((
                     Value::Function(f),
                     Value::String(lua.create_string(path.display().to_string())?),
@@ -350,8 +452,9 @@ fn install_log(lua: &Lua, g: &Table) -> mlua::Result<()> {
     Ok(())
 }
 
-/// `pcall`, `xpcall` and `coroutine.resume` that re-raise an exhausted budget, and `ipairs`
-/// that honours `__ipairs` (`LUA_COMPAT_IPAIRS`). Written in Lua so that a coroutine may still
+/// `pcall`, `xpcall` and `coroutine.resume` that re-raise an exhausted budget and a memory
+/// error, `setmetatable` that refuses finalizers, and `ipairs` that honours `__ipairs`
+/// (`LUA_COMPAT_IPAIRS`). Written in Lua so that a coroutine may still
 /// yield inside a `pcall`.
 fn install_guards(lua: &Lua, g: &Table) -> mlua::Result<()> {
     let check = lua.create_function(|lua, ()| {
@@ -365,13 +468,31 @@ fn install_guards(lua: &Lua, g: &Table) -> mlua::Result<()> {
         r#"
         local check, pcall, xpcall, resume, ipairs, getmetatable, rawget, type =
             ...
-        local tostring = tostring
+        local tostring, error, find, setmetatable = tostring, error, string.find, setmetatable
         -- An error raised by the engine's functions arrives as a userdata: give the script
-        -- its message, as ARGoS's C functions give one.
+        -- its message, as ARGoS's C functions give one. A state out of memory stops its
+        -- call, as the budget does: caught, each retry would cost a full collection.
         local function pass(ok, ...)
             check()
-            if not ok and type((...)) == "userdata" then return false, tostring((...)) end
+            if not ok then
+                local e = (...)
+                if type(e) == "userdata" then e = tostring(e) end
+                if type(e) == "string" and find(e, "not enough memory", 1, true) then
+                    error(e, 0)
+                end
+                if type((...)) == "userdata" then return false, e end
+            end
             return ok, ...
+        end
+        -- Lua runs a finalizer with hooks off, so the instruction budget could not stop one
+        -- that loops (in a step, or as the state closes): a table is only ever finalized if
+        -- its metatable has `__gc` when it is set, so refusing that refuses them all.
+        _G.setmetatable = function(t, mt)
+            if type(mt) == "table" and rawget(mt, "__gc") ~= nil then
+                error("setmetatable: a metatable with __gc is refused (finalizers run with " ..
+                    "hooks off, out of the instruction budget's reach)", 2)
+            end
+            return (setmetatable(t, mt))
         end
         _G.pcall = function(...) return pass(pcall(...)) end
         _G.xpcall = function(...) return pass(xpcall(...)) end

@@ -1,7 +1,7 @@
 //! A Lua controller's state as bytes, and back.
 //!
-//! What is captured: every value reachable from the globals and from `package.loaded` through
-//! table entries (keys and values), metatables and the upvalues of Lua functions: nil,
+//! What is captured: every value reachable from the globals, from `package.loaded` and from the
+//! string metatable (`getmetatable("")`, which a script may add to) through table entries (keys and values), metatables and the upvalues of Lua functions: nil,
 //! booleans, integers and floats (kept apart, as Lua 5.3 keeps them), strings (any bytes) and
 //! tables, with their sharing and cycles (the study's `robot.state` is one of the tables of
 //! `STATE`, and stays that very table); plus the engine's own state (actuator settings, both
@@ -21,7 +21,7 @@
 //! - functions made after the script loaded (closures created in `init` or `step`, or by
 //!   `load`): the reloaded script would not make them.
 //!
-//! Not captured: the string metatable, objects reachable only from the Lua registry, and the
+//! Not captured: objects reachable only from the Lua registry, and the
 //! internal layout of tables: a restored table holds the same entries, inserted in the order
 //! `next` gave them, but `pairs` may visit them in another order (see the module
 //! documentation on determinism).
@@ -30,7 +30,8 @@
 //! magic `CSLUA\0`, format (u32), robot id (u32), tick (u64), wheels (2 x f64), message (10
 //! bytes), LEDs (13 x 3 bytes), scanner (drive: `protocol::ScannerDrive::code`, u8 and f64; the last `set_angle` f64),
 //! 2 generators (seed 32 bytes, stream u64, word position u128), object count (varint), then
-//! each object in order: `0` new table / `1 id` table that existed at load / `2 id` function
+//! each object in order (objects 0 to 2 are the roots: the globals, `package.loaded`, the string
+//! metatable): `0` new table / `1 id` table that existed at load / `2 id` function
 //! that existed at load (id varint); a table continues with its metatable (a value) and its
 //! entries (key, value pairs) up to an end tag; a function with its upvalues up to an end tag.
 //! A value is a tag: 0 nil, 1 false, 2 true, 3 integer (i64), 4 float (f64 bits), 5 string
@@ -45,7 +46,7 @@ use super::{FOOTBOT_LEDS, LuaController, LuaError, random};
 use protocol::{RAB_PAYLOAD_BYTES, ScannerDrive};
 
 /// Layout version; bump on any change to the layout above.
-pub const LUA_SNAPSHOT_FORMAT: u32 = 2;
+pub const LUA_SNAPSHOT_FORMAT: u32 = 3;
 /// The largest snapshot a controller writes or reads: what a run stores per robot
 /// ([`protocol::SNAPSHOT_BYTES`]). The study's script needs about 9 KiB.
 pub const LUA_SNAPSHOT_MAX_BYTES: usize = protocol::SNAPSHOT_BYTES;
@@ -93,10 +94,15 @@ fn sort_key(v: &Value) -> Option<SortKey> {
     })
 }
 
-fn roots(lua: &Lua) -> mlua::Result<[Value; 2]> {
+/// The objects every walk starts from, objects 0 to 2 of a snapshot.
+const ROOTS: usize = 3;
+
+fn roots(lua: &Lua) -> mlua::Result<[Value; ROOTS]> {
     Ok([
         Value::Table(lua.globals()),
         lua.named_registry_value::<Value>("_LOADED")?,
+        lua.type_metatable::<mlua::LuaString>()
+            .map_or(Value::Nil, Value::Table),
     ])
 }
 
@@ -314,6 +320,13 @@ unsafe fn objects(l: *mut ffi::lua_State, w: &mut Walk<'_>) {
         while i < w.count && w.bad.is_none() {
             ffi::lua_settop(l, 1);
             ffi::lua_rawgeti(l, 1, ffi::lua_Integer::from(i) + 1);
+            if !matches!(ffi::lua_type(l, 2), ffi::LUA_TTABLE | ffi::LUA_TFUNCTION) {
+                // A root that is missing (no string metatable): an empty table, which a
+                // restore refuses as not that root.
+                w.out.extend_from_slice(&[OBJ_NEW_TABLE, V_NIL, V_END]);
+                i += 1;
+                continue;
+            }
             let p = ffi::lua_topointer(l, 2) as usize;
             let known = w.known.get(&p).copied();
             if ffi::lua_type(l, 2) == ffi::LUA_TFUNCTION {
@@ -399,13 +412,13 @@ pub(super) fn encode(c: &LuaController) -> Result<Vec<u8>, LuaError> {
         out: Vec::with_capacity(16 << 10),
         bad: None,
     };
-    // Roots are objects 0 and 1 (the second may be missing if a script removed it: nil).
-    for i in 0..2 {
+    // Roots are objects 0 to ROOTS - 1.
+    for i in 0..ROOTS {
         let v: Value = queue.raw_get(i + 1).map_err(engine)?;
         let p = v.to_pointer() as usize;
         w.index.insert(p, i as u32);
     }
-    w.count = 2;
+    w.count = ROOTS as u32;
     // SAFETY: `objects` and `value` only push and read stack slots; the walk state lives
     // outside the protected call.
     let walked = unsafe { lua.exec_raw::<()>(queue.clone(), |l| objects(l, &mut w)) };
@@ -455,10 +468,14 @@ fn key_text(k: &Value) -> String {
 /// The path of the first value the fast walk refused, found by a walk in the same order that
 /// keeps paths (slower, and only on failure).
 fn locate(lua: &Lua, known: &Known, bad: Bad) -> mlua::Result<String> {
-    let [g, loaded] = roots(lua)?;
+    let [g, loaded, strings] = roots(lua)?;
     let mut seen: HashMap<usize, ()> = HashMap::new();
     let mut queue = std::collections::VecDeque::new();
-    for (v, name) in [(g, String::new()), (loaded, "package.loaded".to_string())] {
+    for (v, name) in [
+        (g, String::new()),
+        (loaded, "package.loaded".to_string()),
+        (strings, "getmetatable(\"\")".to_string()),
+    ] {
         seen.insert(v.to_pointer() as usize, ());
         queue.push_back((v, name));
     }
@@ -680,8 +697,8 @@ pub(super) fn decode(c: &mut LuaController, bytes: &[u8]) -> Result<(), LuaError
         *g = (seed, stream, pos);
     }
     let count = u32::try_from(r.varint()?).map_err(|_| malformed("object count"))?;
-    if count < 2 {
-        return Err(malformed("fewer than the two root objects"));
+    if count < ROOTS as u32 {
+        return Err(malformed(format!("fewer than the {ROOTS} root objects")));
     }
     let known_count = c.known.objects.len() as u32;
     let mut records = Vec::with_capacity(count.min(1 << 16) as usize);
@@ -772,26 +789,41 @@ pub(super) fn decode(c: &mut LuaController, bytes: &[u8]) -> Result<(), LuaError
             Val::Obj(j) => objs[*j as usize].clone(),
         })
     };
+    // Every table is emptied and given its metatable before any is filled: a metatable is
+    // then empty as it is set, so that no restored table is marked for finalization (a
+    // metatable that gained `__gc` after its `setmetatable` never finalized its tables).
+    for (i, rec) in records.iter().enumerate() {
+        if let Record::Table { .. } = rec {
+            let Value::Table(t) = &objs[i] else {
+                unreachable!("table records make tables")
+            };
+            t.clear().map_err(engine)?;
+        }
+    }
+    for (i, rec) in records.iter().enumerate() {
+        if let Record::Table { metatable, .. } = rec {
+            let Value::Table(t) = &objs[i] else {
+                unreachable!("table records make tables")
+            };
+            let mt = match to_value(metatable)? {
+                Value::Nil => None,
+                Value::Table(m) => Some(m),
+                other => {
+                    return Err(malformed(format!(
+                        "object {i}: metatable is a {}",
+                        other.type_name()
+                    )));
+                }
+            };
+            t.set_metatable(mt).map_err(engine)?;
+        }
+    }
     for (i, rec) in records.iter().enumerate() {
         match rec {
-            Record::Table {
-                metatable, entries, ..
-            } => {
+            Record::Table { entries, .. } => {
                 let Value::Table(t) = &objs[i] else {
                     unreachable!("table records make tables")
                 };
-                t.clear().map_err(engine)?;
-                let mt = match to_value(metatable)? {
-                    Value::Nil => None,
-                    Value::Table(m) => Some(m),
-                    other => {
-                        return Err(malformed(format!(
-                            "object {i}: metatable is a {}",
-                            other.type_name()
-                        )));
-                    }
-                };
-                t.set_metatable(mt).map_err(engine)?;
                 for (k, v) in entries {
                     let k = to_value(k)?;
                     if k.is_nil() || matches!(k, Value::Number(n) if n.is_nan()) {

@@ -1,100 +1,218 @@
 //! Every robot's Lua controller in one process, stepped on worker threads: the in-process
 //! transport of a Lua run.
 //!
-//! A Lua state belongs to the thread that made it (mlua's `Lua` is not `Send`), so each
-//! worker thread creates and owns the states of a fixed, contiguous range of robots, and
-//! never hands them over. Per tick the caller's frames go to every worker, each steps its
-//! robots in id order, and the commands come back into their robots' places. The states share
-//! nothing, so the commands (and the run's digest) are the same whatever the number of
-//! threads and whichever finishes first: the same as one agent process per robot.
+//! Each worker thread steps a fixed, contiguous range of robots, in id order; per tick the
+//! caller's frames go into every robot's slot, the workers step their robots, and the
+//! commands come back from the slots. The states share nothing, so the commands (and the
+//! run's digest) are the same whatever the number of threads and whichever finishes first:
+//! the same as one agent process per robot.
 //!
 //! A robot whose script fails (an error, the instruction budget, the memory limit, a snapshot
 //! it cannot take) is reported once at that tick and its state dropped, as its agent process
 //! would end; the caller fails the robot.
+//!
+//! # The watchdog
+//!
+//! Some calls never come back to the instruction budget: a library function that runs long
+//! in C (a pathological `string.find`, `string.rep` of empty strings, `table.move` over a
+//! huge range). While the workers step, the caller's thread watches each worker's call under
+//! way; one that has run longer than the deadline (the run's `--deadline`, as the world waits
+//! for an agent) fails its robot as unanswered at that tick, and its worker thread is
+//! abandoned where it is (a thread stuck in C cannot be stopped; it is lowered to the least
+//! CPU priority and the process's exit ends it). A new worker takes over the rest of its
+//! robots, whose states wait in their slots (a state is `Send`), so the run goes on with
+//! every other robot exactly as it would have. A stop (a signal) while a call is under way
+//! ends the wait at once ([`StepError::Interrupted`]).
 
-use std::sync::mpsc::{self, Receiver, Sender};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
+use std::sync::{Arc, Mutex, MutexGuard};
 use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
 
 use protocol::{Command, SensorFrame};
 
 use super::{LuaConfig, LuaController};
 use crate::ControllerError;
 
-/// The worker threads of a run and the robots each owns.
+/// How often the caller's thread looks at the workers and the stop flag while they step.
+const WATCH_INTERVAL: Duration = Duration::from_millis(20);
+
+/// Why a robot failed at a tick.
+#[derive(Debug)]
+pub enum Failure {
+    /// Its controller said why (it ends as its agent would: `died`).
+    Controller(ControllerError),
+    /// Its call did not return within the deadline (as an agent that does not answer:
+    /// `unresponsive`); its thread is abandoned.
+    Unanswered(String),
+}
+
+impl std::fmt::Display for Failure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Failure::Controller(e) => e.fmt(f),
+            Failure::Unanswered(what) => f.write_str(what),
+        }
+    }
+}
+
+/// Why a tick could not be stepped.
+#[derive(Debug, thiserror::Error)]
+pub enum StepError {
+    /// A stop was asked for while a call was under way.
+    #[error("interrupted while the Lua controllers stepped")]
+    Interrupted,
+    /// A worker thread is gone (it cannot be, short of a bug).
+    #[error("{0}")]
+    Gone(String),
+}
+
+/// The worker threads of a run and the robots' slots.
 pub struct LuaSwarm {
+    slots: Arc<[Mutex<Slot>]>,
     workers: Vec<Worker>,
+    snapshots: bool,
     robots: u32,
+    /// How long one call may run before the watchdog fails its robot.
+    deadline: Duration,
+}
+
+/// One robot: its controller (absent while a worker steps it) and its tick's frame and
+/// command.
+struct Slot {
+    robot: Option<Robot>,
+    frame: SensorFrame,
+    command: Command,
+    /// The tick whose step is asked for, and the last tick stepped.
+    due: u64,
+    done: u64,
+    failure: Option<ControllerError>,
+}
+
+/// A robot as its worker holds it.
+struct Robot {
+    cfg: LuaConfig,
+    life: Life,
+    /// The snapshot after the last step, when the swarm takes them.
+    snapshot: Vec<u8>,
+}
+
+enum Life {
+    /// Made at its first step (an agent process builds its controller after joining, so a
+    /// failing `init` fails the robot at tick 1 in both transports).
+    Unborn,
+    Ready(LuaController),
+    /// Failed, and reported.
+    Gone,
+}
+
+/// What a worker is doing, for the watchdog.
+#[derive(Default)]
+struct Watch {
+    /// The robot whose call is under way, since when.
+    current: Option<(u32, Instant)>,
+    /// Set by the caller's thread: the worker must not touch another robot.
+    abandoned: bool,
+    /// The worker thread's id, for its priority once abandoned.
+    tid: libc::pid_t,
 }
 
 struct Worker {
     /// Robots `first..first + count`, 1-based.
     first: u32,
     count: u32,
+    watch: Arc<Mutex<Watch>>,
     jobs: Option<Sender<Job>>,
-    replies: Receiver<Reply>,
+    replies: Receiver<()>,
     thread: Option<JoinHandle<()>>,
 }
 
+#[derive(Clone, Copy, PartialEq)]
 enum Job {
-    Step {
-        tick: u64,
-        frames: Vec<SensorFrame>,
-        live: Vec<bool>,
-        commands: Vec<Command>,
-    },
-    Respawn {
-        robot: u32,
-    },
+    /// Step every robot of the range that is due at this tick and not done.
+    Step { tick: u64 },
+    /// Replace the robot's controller by one restored from its last snapshot.
+    Respawn { robot: u32 },
+    /// Run every robot's `destroy`, then end.
+    Finish,
 }
 
-enum Reply {
-    Stepped {
-        commands: Vec<Command>,
-        failures: Vec<(u32, ControllerError)>,
-    },
-    Respawned(Result<(), ControllerError>),
-}
-
-/// A robot as its worker holds it.
-struct Robot {
-    cfg: LuaConfig,
-    /// `Err` until the first step reports it, when the controller could not be made (an
-    /// agent process would fail at the same tick: it builds its controller after joining).
-    lua: Option<Result<LuaController, ControllerError>>,
-    /// The snapshot after the last step, when the swarm takes them.
-    snapshot: Vec<u8>,
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    // A worker that panicked leaves its data as it was; nothing in it is half-written.
+    m.lock().unwrap_or_else(|p| p.into_inner())
 }
 
 impl LuaSwarm {
     /// Controllers for robots 1..=`robots` from `template` (robot id and seed replaced per
     /// robot), on `threads` worker threads (at least one, at most one per robot). With
     /// `snapshots`, every robot's state is captured after every step, as an agent process
-    /// does for a run that restarts agents: [`LuaSwarm::respawn`] needs them.
-    pub fn new(template: &LuaConfig, robots: u32, threads: usize, snapshots: bool) -> LuaSwarm {
+    /// does for a run that restarts agents: [`LuaSwarm::respawn`] needs them. A call into a
+    /// script that runs longer than `deadline` fails its robot (the watchdog).
+    pub fn new(
+        template: &LuaConfig,
+        robots: u32,
+        threads: usize,
+        snapshots: bool,
+        deadline: Duration,
+    ) -> LuaSwarm {
+        let slots: Arc<[Mutex<Slot>]> = (1..=robots)
+            .map(|id| {
+                Mutex::new(Slot {
+                    robot: Some(Robot {
+                        cfg: template.for_robot(id, template.seed),
+                        life: Life::Unborn,
+                        snapshot: Vec::new(),
+                    }),
+                    frame: SensorFrame::EMPTY,
+                    command: Command::idle(id),
+                    due: 0,
+                    done: 0,
+                    failure: None,
+                })
+            })
+            .collect();
         let threads = threads.clamp(1, robots.max(1) as usize) as u32;
-        let mut workers = Vec::with_capacity(threads as usize);
+        let mut swarm = LuaSwarm {
+            slots,
+            workers: Vec::with_capacity(threads as usize),
+            snapshots,
+            robots,
+            deadline,
+        };
         let mut first = 1;
         for w in 0..threads {
             let count = robots / threads + u32::from(w < robots % threads);
-            let cfgs: Vec<LuaConfig> = (first..first + count)
-                .map(|id| template.for_robot(id, template.seed))
-                .collect();
-            let (jobs, job_rx) = mpsc::channel();
-            let (reply_tx, replies) = mpsc::channel();
-            let thread = std::thread::Builder::new()
-                .name(format!("lua-{first}-{}", first + count - 1))
-                .spawn(move || serve(cfgs, snapshots, job_rx, reply_tx))
-                .ok();
-            workers.push(Worker {
-                first,
-                count,
-                jobs: Some(jobs),
-                replies,
-                thread,
-            });
+            let worker = swarm.spawn(first, count);
+            swarm.workers.push(worker);
             first += count;
         }
-        LuaSwarm { workers, robots }
+        swarm
+    }
+
+    fn spawn(&self, first: u32, count: u32) -> Worker {
+        let (jobs, job_rx) = mpsc::channel();
+        let (reply_tx, replies) = mpsc::channel();
+        let watch = Arc::new(Mutex::new(Watch::default()));
+        let theirs = Serve {
+            slots: self.slots.clone(),
+            first,
+            count,
+            snapshots: self.snapshots,
+            watch: watch.clone(),
+        };
+        let thread = std::thread::Builder::new()
+            .name(format!("lua-{first}-{}", first + count.max(1) - 1))
+            .spawn(move || theirs.serve(job_rx, reply_tx))
+            .ok();
+        Worker {
+            first,
+            count,
+            watch,
+            jobs: Some(jobs),
+            replies,
+            thread,
+        }
     }
 
     pub fn robots(&self) -> u32 {
@@ -103,98 +221,186 @@ impl LuaSwarm {
 
     /// One tick: steps every robot with `live[i]` on `frames[i]` and writes its command into
     /// `commands[i]` (tick and robot id set as the agent runner sets them). Returns the
-    /// robots that failed at this tick, with their errors, in id order; their commands are
-    /// left as they were. `Err` when a worker thread is gone (it cannot be, short of a bug).
+    /// robots that failed at this tick, in id order; their commands are left as they were.
+    /// A call that runs longer than the deadline fails its robot ([`Failure::Unanswered`]);
+    /// `stop` set while the workers step ends the tick unfinished.
     pub fn step(
         &mut self,
         tick: u64,
         frames: &[SensorFrame],
         live: &[bool],
         commands: &mut [Command],
-    ) -> Result<Vec<(u32, ControllerError)>, String> {
-        for w in &self.workers {
-            let range = w.range();
-            w.send(Job::Step {
-                tick,
-                frames: frames[range.clone()].to_vec(),
-                live: live[range.clone()].to_vec(),
-                commands: commands[range].to_vec(),
-            })?;
-        }
-        let mut failed = Vec::new();
-        for w in &self.workers {
-            match w.receive()? {
-                Reply::Stepped {
-                    commands: theirs,
-                    failures,
-                } => {
-                    commands[w.range()].copy_from_slice(&theirs);
-                    failed.extend(failures);
-                }
-                Reply::Respawned(_) => return Err(w.confused()),
+        stop: &AtomicBool,
+    ) -> Result<Vec<(u32, Failure)>, StepError> {
+        for (i, slot) in self.slots.iter().enumerate() {
+            let mut s = lock(slot);
+            if live[i] {
+                s.frame = frames[i];
+                s.command = commands[i];
+                s.command.tick = tick;
+                s.command.robot_id = i as u32 + 1;
+                s.due = tick;
             }
         }
+        let mut failed = self.run_job(Job::Step { tick }, stop)?;
+        for (i, slot) in self.slots.iter().enumerate() {
+            if !live[i] {
+                continue;
+            }
+            let mut s = lock(slot);
+            if s.done == tick {
+                commands[i] = s.command;
+            }
+            if let Some(e) = s.failure.take() {
+                failed.push((i as u32 + 1, Failure::Controller(e)));
+            }
+        }
+        failed.sort_by_key(|(robot, _)| *robot);
         Ok(failed)
     }
 
     /// What a respawned agent does: robot `robot`'s state is replaced by one restored from
     /// its snapshot after its last step. Needs a swarm made with `snapshots`.
-    pub fn respawn(&mut self, robot: u32) -> Result<(), ControllerError> {
-        let w = self
-            .workers
-            .iter()
-            .find(|w| w.range().contains(&(robot as usize - 1)))
-            .ok_or_else(|| ControllerError::Setup(format!("robot {robot} does not exist")))?;
-        w.send(Job::Respawn { robot })
-            .map_err(ControllerError::Setup)?;
-        match w.receive().map_err(ControllerError::Setup)? {
-            Reply::Respawned(r) => r,
-            Reply::Stepped { .. } => Err(ControllerError::Setup(w.confused())),
+    pub fn respawn(&mut self, robot: u32, stop: &AtomicBool) -> Result<(), Failure> {
+        let i = robot as usize;
+        if i == 0 || i > self.slots.len() {
+            return Err(Failure::Controller(ControllerError::Setup(format!(
+                "robot {robot} does not exist"
+            ))));
+        }
+        let failed = self
+            .run_job(Job::Respawn { robot }, stop)
+            .map_err(|e| Failure::Controller(ControllerError::Setup(e.to_string())))?;
+        if let Some((_, f)) = failed.into_iter().next() {
+            return Err(f);
+        }
+        match lock(&self.slots[i - 1]).failure.take() {
+            Some(e) => Err(Failure::Controller(e)),
+            None => Ok(()),
+        }
+    }
+
+    /// Sends `job` to the workers it concerns and waits for them, watching the calls under
+    /// way: a worker stuck past the deadline is abandoned, its robot returned as unanswered,
+    /// and a new worker does the rest of the job.
+    fn run_job(&mut self, job: Job, stop: &AtomicBool) -> Result<Vec<(u32, Failure)>, StepError> {
+        let deadline = self.deadline;
+        let mut pending: Vec<usize> = Vec::new();
+        for (w, worker) in self.workers.iter().enumerate() {
+            if job.concerns(worker) {
+                worker.send(job)?;
+                pending.push(w);
+            }
+        }
+        let mut failed = Vec::new();
+        while let Some(&w) = pending.first() {
+            match self.workers[w].replies.recv_timeout(WATCH_INTERVAL) {
+                Ok(()) => {
+                    pending.remove(0);
+                    continue;
+                }
+                Err(RecvTimeoutError::Disconnected) => {
+                    return Err(StepError::Gone(self.workers[w].gone()));
+                }
+                Err(RecvTimeoutError::Timeout) => {}
+            }
+            if stop.load(Ordering::Relaxed) {
+                return Err(StepError::Interrupted);
+            }
+            for k in 0..pending.len() {
+                let w = pending[k];
+                if let Some((robot, ran)) = self.workers[w].stuck(deadline) {
+                    failed.push((
+                        robot,
+                        Failure::Unanswered(format!(
+                            "robot {robot}: its Lua call did not return within the deadline \
+                             ({} s; it ran {:.1} s): a library call or a finalizer that never \
+                             comes back to the instruction budget; its thread is abandoned",
+                            deadline.as_secs_f64(),
+                            ran.as_secs_f64()
+                        )),
+                    ));
+                    let (first, count) = (self.workers[w].first, self.workers[w].count);
+                    let fresh = self.spawn(first, count);
+                    let old = std::mem::replace(&mut self.workers[w], fresh);
+                    old.abandon();
+                    self.workers[w].send(job)?;
+                }
+            }
+        }
+        Ok(failed)
+    }
+}
+
+impl Job {
+    fn concerns(&self, w: &Worker) -> bool {
+        match self {
+            Job::Step { .. } | Job::Finish => true,
+            Job::Respawn { robot } => (w.first..w.first + w.count).contains(robot),
         }
     }
 }
 
 impl Worker {
-    /// The worker's robots as indices into a tick's frames.
-    fn range(&self) -> std::ops::Range<usize> {
-        self.first as usize - 1..(self.first + self.count) as usize - 1
-    }
-
-    fn send(&self, job: Job) -> Result<(), String> {
+    fn send(&self, job: Job) -> Result<(), StepError> {
         self.jobs
             .as_ref()
             .and_then(|j| j.send(job).ok())
-            .ok_or_else(|| self.gone())
+            .ok_or_else(|| StepError::Gone(self.gone()))
     }
 
-    fn receive(&self) -> Result<Reply, String> {
-        self.replies.recv().map_err(|_| self.gone())
+    /// The robot whose call has run past `deadline`, and how long it ran; the worker is then
+    /// marked abandoned, so that it touches no other robot if the call ever returns.
+    fn stuck(&self, deadline: Duration) -> Option<(u32, Duration)> {
+        let mut watch = lock(&self.watch);
+        let (robot, since) = watch.current?;
+        let ran = since.elapsed();
+        if ran <= deadline {
+            return None;
+        }
+        watch.abandoned = true;
+        Some((robot, ran))
+    }
+
+    /// Lets the thread go: it is stuck in a call, which nothing can stop; it keeps running at
+    /// the least CPU priority until the process exits.
+    fn abandon(mut self) {
+        self.jobs = None;
+        let tid = lock(&self.watch).tid;
+        // SAFETY: setpriority on one thread of this process; a failure changes nothing.
+        if tid > 0 && unsafe { libc::setpriority(libc::PRIO_PROCESS, tid as libc::id_t, 19) } != 0 {
+            tracing::debug!(
+                "cannot lower a stuck Lua thread's priority: {}",
+                std::io::Error::last_os_error()
+            );
+        }
+        if let Some(t) = self.thread.take() {
+            tracing::warn!(
+                "the Lua worker thread {} is stuck in a call and is abandoned",
+                t.thread().name().unwrap_or("?")
+            );
+        }
     }
 
     fn gone(&self) -> String {
         format!(
             "the Lua worker thread of robots {} to {} is gone",
             self.first,
-            self.first + self.count - 1
-        )
-    }
-
-    fn confused(&self) -> String {
-        format!(
-            "the Lua worker thread of robots {} to {} answered out of turn",
-            self.first,
-            self.first + self.count - 1
+            self.first + self.count.max(1) - 1
         )
     }
 }
 
 impl Drop for LuaSwarm {
-    /// Closing a worker's job channel ends it; its robots' `destroy` runs as it goes.
+    /// Every robot's `destroy` runs on its worker, watched as a step is (a stop no longer
+    /// matters: the run is over); then the workers end.
     fn drop(&mut self) {
-        for w in &mut self.workers {
-            w.jobs = None;
+        let never = AtomicBool::new(false);
+        if let Err(e) = self.run_job(Job::Finish, &never) {
+            tracing::warn!("{e}");
         }
         for w in &mut self.workers {
+            w.jobs = None;
             if let Some(t) = w.thread.take() {
                 let _ = t.join();
             }
@@ -202,55 +408,112 @@ impl Drop for LuaSwarm {
     }
 }
 
-/// A worker thread: makes its robots' states, then answers jobs until the channel closes.
-fn serve(cfgs: Vec<LuaConfig>, snapshots: bool, jobs: Receiver<Job>, replies: Sender<Reply>) {
-    let mut robots: Vec<Robot> = cfgs
-        .into_iter()
-        .map(|cfg| Robot {
-            lua: Some(LuaController::new(&cfg).map_err(ControllerError::from)),
-            cfg,
-            snapshot: Vec::new(),
-        })
-        .collect();
-    while let Ok(job) = jobs.recv() {
-        let reply = match job {
-            Job::Step {
-                tick,
-                frames,
-                live,
-                mut commands,
-            } => {
-                let mut failures = Vec::new();
-                for (i, r) in robots.iter_mut().enumerate() {
-                    if !live[i] {
-                        continue;
-                    }
-                    commands[i].tick = tick;
-                    commands[i].robot_id = r.cfg.robot_id;
-                    if let Err(e) = r.step(&frames[i], &mut commands[i], snapshots) {
-                        failures.push((r.cfg.robot_id, e));
-                    }
+/// A worker thread's share of the swarm.
+struct Serve {
+    slots: Arc<[Mutex<Slot>]>,
+    first: u32,
+    count: u32,
+    snapshots: bool,
+    watch: Arc<Mutex<Watch>>,
+}
+
+/// What a worker does to one robot, outside its slot's lock.
+enum Work {
+    Step {
+        tick: u64,
+        frame: SensorFrame,
+        command: Command,
+    },
+    Respawn,
+    Destroy,
+}
+
+impl Serve {
+    /// Answers jobs until the channel closes, the run ends, or the worker is abandoned.
+    fn serve(self, jobs: Receiver<Job>, replies: Sender<()>) {
+        // SAFETY: gettid has no preconditions.
+        lock(&self.watch).tid = unsafe { libc::gettid() };
+        while let Ok(job) = jobs.recv() {
+            let finished = matches!(job, Job::Finish);
+            let carried_on = self.each(|slot, robot| match job {
+                Job::Step { tick } => {
+                    (slot.due == tick && slot.done != tick).then_some(Work::Step {
+                        tick,
+                        frame: slot.frame,
+                        command: slot.command,
+                    })
                 }
-                Reply::Stepped { commands, failures }
+                Job::Respawn { robot: id } => (robot.cfg.robot_id == id).then_some(Work::Respawn),
+                Job::Finish => Some(Work::Destroy),
+            });
+            if !carried_on || replies.send(()).is_err() || finished {
+                return;
             }
-            Job::Respawn { robot } => {
-                let r = robots
-                    .iter_mut()
-                    .find(|r| r.cfg.robot_id == robot)
-                    .expect("the swarm sends a robot to the worker that owns it");
-                Reply::Respawned(r.respawn())
-            }
-        };
-        if replies.send(reply).is_err() {
-            break;
         }
     }
-    for r in &mut robots {
-        if let Some(Ok(lua)) = &mut r.lua
-            && let Err(e) = lua.destroy()
-        {
-            tracing::warn!(robot = r.cfg.robot_id, "{e}");
+
+    /// For each robot of the range, in id order: `pick` looks at its slot and says what to do
+    /// with it; the robot is taken out of its slot for that, under the watch, and put back.
+    /// `false` when the worker was abandoned meanwhile: the robot under way is then dropped
+    /// where it is (it has been failed), and no other is touched.
+    fn each(&self, pick: impl Fn(&Slot, &Robot) -> Option<Work>) -> bool {
+        for i in self.first..self.first + self.count {
+            let slot = &self.slots[i as usize - 1];
+            let (mut robot, work) = {
+                let mut s = lock(slot);
+                // Absent: the robot of an abandoned call.
+                let Some(robot) = s.robot.take() else {
+                    continue;
+                };
+                match pick(&s, &robot) {
+                    Some(work) => (robot, work),
+                    None => {
+                        s.robot = Some(robot);
+                        continue;
+                    }
+                }
+            };
+            {
+                let mut watch = lock(&self.watch);
+                if watch.abandoned {
+                    lock(slot).robot = Some(robot);
+                    return false;
+                }
+                watch.current = Some((i, Instant::now()));
+            }
+            let done = match work {
+                Work::Step {
+                    tick,
+                    frame,
+                    mut command,
+                } => {
+                    let result = robot.step(&frame, &mut command, self.snapshots);
+                    Some((tick, command, result.err()))
+                }
+                Work::Respawn => {
+                    let result = robot.respawn();
+                    lock(slot).failure = result.err();
+                    None
+                }
+                Work::Destroy => {
+                    robot.destroy();
+                    None
+                }
+            };
+            let mut watch = lock(&self.watch);
+            if watch.abandoned {
+                return false;
+            }
+            watch.current = None;
+            let mut s = lock(slot);
+            s.robot = Some(robot);
+            if let Some((tick, command, failure)) = done {
+                s.command = command;
+                s.done = tick;
+                s.failure = failure;
+            }
         }
+        true
     }
 }
 
@@ -262,10 +525,10 @@ impl Robot {
         out: &mut Command,
         snapshots: bool,
     ) -> Result<(), ControllerError> {
-        let mut lua = match self.lua.take() {
-            Some(Ok(lua)) => lua,
-            Some(Err(e)) => return Err(e),
-            None => return Ok(()),
+        let mut lua = match std::mem::replace(&mut self.life, Life::Gone) {
+            Life::Unborn => LuaController::new(&self.cfg)?,
+            Life::Ready(lua) => lua,
+            Life::Gone => return Ok(()),
         };
         lua.step(frame, out)?;
         if snapshots {
@@ -276,7 +539,7 @@ impl Robot {
                 });
             }
         }
-        self.lua = Some(Ok(lua));
+        self.life = Life::Ready(lua);
         Ok(())
     }
 
@@ -288,7 +551,17 @@ impl Robot {
         } else {
             LuaController::restore(&self.cfg, &self.snapshot)?
         };
-        self.lua = Some(Ok(lua));
+        self.life = Life::Ready(lua);
         Ok(())
+    }
+
+    /// ARGoS calls `destroy` when the robot goes; so does the end of the run.
+    fn destroy(&mut self) {
+        if let Life::Ready(lua) = &mut self.life
+            && let Err(e) = lua.destroy()
+        {
+            tracing::warn!(robot = self.cfg.robot_id, "{e}");
+        }
+        self.life = Life::Gone;
     }
 }

@@ -634,3 +634,178 @@ fn the_scanner_drive_follows_argos_actuator_call_by_call() {
         .map(Some)
     );
 }
+
+/// A folder of its own for one test, made afresh: `files` are (relative path, text).
+fn folder(test: &str, files: &[(&str, &str)]) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("chainsim-lua-{test}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    for (name, text) in files {
+        let p = dir.join(name);
+        std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+        std::fs::write(p, text).unwrap();
+    }
+    dir
+}
+
+/// The error a call into `c`'s state raises, as the script would see it through `pcall`.
+fn lua_error_of(c: &LuaController, code: &str) -> String {
+    let (ok, msg): (bool, Value) = c
+        .lua()
+        .load(format!("return pcall(function() {code} end)"))
+        .eval()
+        .unwrap();
+    assert!(!ok, "{code} succeeded");
+    msg.to_string().unwrap()
+}
+
+/// `dofile`, `loadfile` and `require` keep one rule: files inside the working folder or the
+/// script's folder, regular files only, refused before a byte is read (a FIFO would block the
+/// open, `/dev/zero` would never end), and at most LUA_SOURCE_MAX_BYTES.
+#[test]
+fn scripts_load_only_regular_files_inside_their_folders() {
+    let dir = folder(
+        "files",
+        &[
+            ("work/main.lua", "function init() end function step() end"),
+            ("work/lib/ok.lua", "return 7"),
+            ("work/ok.lua", "return 8"),
+            ("outside.lua", "return 9"),
+        ],
+    );
+    let work = dir.join("work");
+    std::os::unix::fs::symlink(dir.join("outside.lua"), work.join("escape.lua")).unwrap();
+    std::os::unix::fs::symlink("/dev/zero", work.join("zero.lua")).unwrap();
+    let fifo = std::ffi::CString::new(work.join("fifo.lua").display().to_string()).unwrap();
+    // SAFETY: mkfifo with a valid C string.
+    assert_eq!(unsafe { libc::mkfifo(fifo.as_ptr(), 0o600) }, 0);
+    std::fs::write(
+        work.join("big.lua"),
+        vec![b' '; LUA_SOURCE_MAX_BYTES as usize + 1],
+    )
+    .unwrap();
+    let c = LuaController::new(&LuaConfig::new(work.join("main.lua"), 1, 1)).unwrap();
+    let g = |code: &str| -> i64 { c.lua().load(code).eval().unwrap() };
+    assert_eq!(g("return dofile('lib/ok.lua')"), 7);
+    assert_eq!(g("return loadfile('lib/ok.lua')()"), 7);
+    assert_eq!(g("return require('ok')"), 8);
+    assert_eq!(g("return require('lib.ok')"), 7);
+    let outside = dir.join("outside.lua").display().to_string();
+    for code in [
+        format!("dofile('{outside}')"),
+        "dofile('../outside.lua')".to_string(),
+        "dofile('escape.lua')".to_string(),
+        "require('escape')".to_string(),
+        format!("assert(loadfile('{outside}'))"),
+        "assert(loadfile('lib/../../outside.lua'))".to_string(),
+    ] {
+        let e = lua_error_of(&c, &code);
+        assert!(e.contains("lies outside the working folder"), "{code}: {e}");
+    }
+    for (code, why) in [
+        ("dofile('fifo.lua')", "not a regular file (a FIFO)"),
+        ("dofile('zero.lua')", "lies outside"),
+        ("dofile('/dev/zero')", "lies outside"),
+        ("dofile('lib')", "not a regular file (a folder)"),
+        ("dofile('big.lua')", "longer than LUA_SOURCE_MAX_BYTES"),
+        ("require('fifo')", "not a regular file (a FIFO)"),
+    ] {
+        let e = lua_error_of(&c, code);
+        assert!(e.contains(why), "{code}: {e}");
+    }
+    // The controller's own script is held to the same reading rules.
+    for (script, why) in [
+        (work.join("fifo.lua"), "not a regular file (a FIFO)"),
+        (
+            PathBuf::from("/dev/zero"),
+            "not a regular file (a character device)",
+        ),
+        (work.join("big.lua"), "longer than LUA_SOURCE_MAX_BYTES"),
+    ] {
+        let e = LuaController::new(&LuaConfig::new(&script, 1, 1)).unwrap_err();
+        assert!(e.to_string().contains(why), "{}: {e}", script.display());
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A finalizer would run with hooks off, where no budget stops a loop (in a step, or as the
+/// state closes): a metatable with `__gc` is refused, and one that gains it later finalizes
+/// nothing, before a snapshot or after its restore.
+#[test]
+fn finalizers_are_refused_and_never_run() {
+    let dir = folder(
+        "gc",
+        &[(
+            "gc.lua",
+            "local mt = {}\n\
+             keep = setmetatable({}, mt)\n\
+             mt.__gc = function() finalized = true end\n\
+             function init() end\n\
+             function step() end",
+        )],
+    );
+    let cfg = LuaConfig::new(dir.join("gc.lua"), 1, 1);
+    let c = LuaController::new(&cfg).unwrap();
+    let e = lua_error_of(
+        &c,
+        "setmetatable({}, {__gc = function() while true do end end})",
+    );
+    assert!(e.contains("a metatable with __gc is refused"), "{e}");
+    let collect = "keep = nil collectgarbage() collectgarbage() return finalized == nil";
+    let restored = LuaController::restore(&cfg, &c.snapshot().unwrap()).unwrap();
+    for state in [&c, &restored] {
+        assert!(state.lua().load(collect).eval::<bool>().unwrap());
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Out of memory, a step stops as at its budget: `pcall` cannot catch it (each retry would cost
+/// a full collection), and the error is the memory limit's.
+#[test]
+fn a_full_memory_stops_the_step_through_pcall() {
+    let dir = folder(
+        "memory",
+        &[(
+            "fill.lua",
+            "function init() end\n\
+             function step()\n\
+               local t = {}\n\
+               for i = 1, 100 do\n\
+                 pcall(function() while true do t[#t + 1] = string.rep('x', 1 << 16) .. #t end end)\n\
+               end\n\
+               robot.wheels.set_velocity(1, 1)\n\
+             end",
+        )],
+    );
+    let mut c = LuaController::new(&LuaConfig::new(dir.join("fill.lua"), 1, 1)).unwrap();
+    let mut out = Command::idle(1);
+    let e = c.step(&frame(1, 1), &mut out).unwrap_err();
+    assert!(matches!(e, LuaError::Memory { tick: 1, .. }), "{e}");
+    assert_eq!(out, Command::idle(1));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// What a script adds to the string metatable survives a snapshot; NaN in `robot.in_chain`
+/// does not count the robot in the chain.
+#[test]
+fn the_string_metatable_is_restored_and_nan_is_not_in_chain() {
+    let dir = folder(
+        "strings",
+        &[(
+            "strings.lua",
+            "local function call(s, n) return #s * n end\n\
+             function init() getmetatable('').__call = call end\n\
+             function step() robot.in_chain = ('abc')(2) == 6 and 0/0 or 1 end",
+        )],
+    );
+    // `init` sets the metatable's field, which reloading the script (as a restore does) does
+    // not: only the snapshot brings it back.
+    let cfg = LuaConfig::new(dir.join("strings.lua"), 1, 1);
+    let mut c = LuaController::new(&cfg).unwrap();
+    let mut out = Command::idle(1);
+    c.step(&frame(1, 1), &mut out).unwrap();
+    assert_eq!(out.in_chain, 0);
+    let mut restored = LuaController::restore(&cfg, &c.snapshot().unwrap()).unwrap();
+    restored.step(&frame(2, 1), &mut out).unwrap();
+    assert_eq!(out.in_chain, 0);
+    let _ = std::fs::remove_dir_all(&dir);
+}

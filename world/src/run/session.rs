@@ -53,6 +53,11 @@ pub struct RobotLoss {
 pub enum TransportError {
     #[error("transport failed: {0}")]
     Failed(String),
+    /// A stop was asked for (a signal) while the exchange could not finish (a controller that
+    /// does not return): the run ends as interrupted after the last tick computed, as if the
+    /// stop had come before this exchange.
+    #[error("interrupted during the exchange")]
+    Interrupted,
 }
 
 /// How frames reach controllers and commands come back.
@@ -240,7 +245,13 @@ pub fn run(
         let injected = transport.before_exchange(tick);
         record_losses(world, config, tick, injected, &mut faults)?;
         mark_live(world, &mut live);
-        let lost = transport.exchange(tick, &frames, &live, &mut commands)?;
+        let lost = match transport.exchange(tick, &frames, &live, &mut commands) {
+            Err(TransportError::Interrupted) => {
+                interrupted = true;
+                break;
+            }
+            other => other?,
+        };
         record_losses(world, config, tick, lost, &mut faults)?;
     }
     let wall_s = started.elapsed().as_secs_f64();
