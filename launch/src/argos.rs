@@ -25,6 +25,13 @@ use world::sim::scenario::{BoxSpec, LuaSpec};
 
 /// The largest experiment file read; ARGoS files are a few kilobytes.
 pub const MAX_ARGOS_FILE_BYTES: u64 = 4 << 20;
+/// The deepest nesting of elements read; ARGoS files nest about 6 deep. Deeper ones are
+/// refused before they are parsed: the reader walks the tree by recursion.
+pub const MAX_ARGOS_DEPTH: usize = 64;
+/// The most attributes one element may have; ARGoS's have a handful. More are refused before
+/// the file is parsed: the XML parser's check for a repeated attribute takes time quadratic
+/// in their number.
+pub const MAX_ARGOS_ATTRIBUTES: usize = 256;
 
 #[derive(Args, Debug)]
 pub struct ImportArgs {
@@ -261,12 +268,20 @@ fn boxes<'a, 'input>(
     arena: Node<'a, 'input>,
 ) -> Result<Vec<BoxSpec>, String> {
     let mut out = Vec::new();
+    let mut lines: HashMap<String, u32> = HashMap::new();
     for b in arena
         .children()
         .filter(|b| b.is_element() && b.tag_name().name() == "box")
     {
         r.take(b);
         let name = r.required(b, "id")?.to_string();
+        if let Some(first) = lines.insert(name.clone(), r.line(b)) {
+            return Err(r.error(
+                b,
+                "id",
+                format!("{name:?} is also the id of the box at line {first} (ids are unique)"),
+            ));
+        }
         let size_text = r.required(b, "size")?;
         let size = r.vector(b, "size", size_text)?;
         if let Some(m) = r.attr(b, "movable")
@@ -422,6 +437,7 @@ pub fn import(
     base: &Scenario,
     script: Option<&Path>,
 ) -> Result<Import, String> {
+    check_shape(text).map_err(|e| format!("{origin}:{e}"))?;
     let doc = Document::parse(text).map_err(|e| format!("{origin}: not XML: {e}"))?;
     let root = doc.root_element();
     if root.tag_name().name() != "argos-configuration" {
@@ -468,6 +484,13 @@ pub fn import(
         Some(t) => r.number(exp, "length", t)?,
         None => 0.0,
     };
+    if length_s < 0.0 {
+        return Err(r.error(
+            exp,
+            "length",
+            format!("{length_s} s: must be 0 (no limit) or more"),
+        ));
+    }
 
     let luas = controllers(&mut r, root)?;
 
@@ -569,6 +592,85 @@ pub fn import(
     })
 }
 
+/// Refuses a text nested deeper than [`MAX_ARGOS_DEPTH`] or with an element of more than
+/// [`MAX_ARGOS_ATTRIBUTES`] attributes, as `LINE: problem`. The scan knows only as much XML as
+/// it needs: comments, CDATA sections, processing instructions and declarations are skipped,
+/// quoted values are not looked into, and an attribute is counted by its `=`. What it cannot
+/// make sense of (an unterminated tag) it leaves to the parser, which reports it.
+fn check_shape(text: &str) -> Result<(), String> {
+    let b = text.as_bytes();
+    let line = |at: usize| 1 + b[..at].iter().filter(|&&c| c == b'\n').count();
+    let find = |from: usize, pat: &[u8]| -> Option<usize> {
+        b.get(from..)?
+            .windows(pat.len())
+            .position(|w| w == pat)
+            .map(|p| from + p)
+    };
+    // The end of the tag starting at `from` (its `>`, outside quotes), and its `=` count.
+    let tag_end = |from: usize| -> Option<(usize, usize)> {
+        let (mut quote, mut equals) = (None, 0);
+        for (i, &c) in b.iter().enumerate().skip(from) {
+            match (quote, c) {
+                (Some(q), _) if c == q => quote = None,
+                (Some(_), _) => {}
+                (None, b'"' | b'\'') => quote = Some(c),
+                (None, b'=') => equals += 1,
+                (None, b'>') => return Some((i, equals)),
+                _ => {}
+            }
+        }
+        None
+    };
+    let mut depth = 0usize;
+    let mut i = 0;
+    while let Some(p) = b
+        .get(i..)
+        .and_then(|rest| rest.iter().position(|&c| c == b'<'))
+    {
+        let at = i + p;
+        let rest = &b[at..];
+        let skip_to = |pat: &[u8]| find(at, pat).map(|e| e + pat.len());
+        let next = if rest.starts_with(b"<!--") {
+            skip_to(b"-->")
+        } else if rest.starts_with(b"<![CDATA[") {
+            skip_to(b"]]>")
+        } else if rest.starts_with(b"<?") {
+            skip_to(b"?>")
+        } else if rest.starts_with(b"<!") {
+            tag_end(at).map(|(e, _)| e + 1)
+        } else if rest.starts_with(b"</") {
+            depth = depth.saturating_sub(1);
+            tag_end(at).map(|(e, _)| e + 1)
+        } else {
+            tag_end(at).map(|(e, equals)| {
+                if equals > MAX_ARGOS_ATTRIBUTES {
+                    return Err(format!(
+                        "{}: an element with {equals} attributes, more than MAX_ARGOS_ATTRIBUTES \
+                         ({MAX_ARGOS_ATTRIBUTES})",
+                        line(at)
+                    ));
+                }
+                if b[e - 1] != b'/' {
+                    depth += 1;
+                    if depth > MAX_ARGOS_DEPTH {
+                        return Err(format!(
+                            "{}: elements nested more than MAX_ARGOS_DEPTH ({MAX_ARGOS_DEPTH}) deep",
+                            line(at)
+                        ));
+                    }
+                }
+                Ok(e + 1)
+            })
+            .transpose()?
+        };
+        match next {
+            Some(n) => i = n,
+            None => break,
+        }
+    }
+    Ok(())
+}
+
 /// The scenario file's text: a header saying where it came from, then the scenario.
 pub fn render(import: &Import, origin: &str, base: &str) -> String {
     let mut h = format!(
@@ -598,11 +700,12 @@ pub fn render(import: &Import, origin: &str, base: &str) -> String {
 }
 
 /// Reads the experiment file at `path` onto `base`: what `launch run --argos` runs. The
-/// script the file names is relative to the file's folder, as are its working folder.
-pub fn import_file(path: &Path, base: &Scenario) -> Result<Import, String> {
+/// script the file names is relative to the file's folder, as are its working folder;
+/// `script` replaces it.
+pub fn import_file(path: &Path, base: &Scenario, script: Option<&Path>) -> Result<Import, String> {
     let origin = path.display().to_string();
     let text = read_limited(path)?;
-    import(&text, &origin, &folder_of(path), base, None)
+    import(&text, &origin, &folder_of(path), base, script)
 }
 
 fn folder_of(path: &Path) -> PathBuf {
@@ -668,19 +771,9 @@ pub fn main(args: ImportArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
 }
 
 fn read_limited(path: &Path) -> Result<String, String> {
-    use std::io::Read;
-    let f =
-        std::fs::File::open(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-    let mut bytes = Vec::new();
-    f.take(MAX_ARGOS_FILE_BYTES + 1)
-        .read_to_end(&mut bytes)
-        .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-    if bytes.len() as u64 > MAX_ARGOS_FILE_BYTES {
-        return Err(format!(
-            "{}: longer than MAX_ARGOS_FILE_BYTES ({MAX_ARGOS_FILE_BYTES} bytes)",
-            path.display()
-        ));
-    }
+    let bytes =
+        robot_agent::lua::read_regular_file(path, MAX_ARGOS_FILE_BYTES, "MAX_ARGOS_FILE_BYTES")
+            .map_err(|e| format!("{}: {e}", path.display()))?;
     String::from_utf8(bytes).map_err(|_| format!("{}: not UTF-8 text", path.display()))
 }
 

@@ -162,7 +162,7 @@ pub fn main(args: RunArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
     check_outputs(&args, &spec)?;
     let outcome = runner::run(&spec, &args.exec(), crate::signals::stop_on_signals())?;
     let result = &outcome.result;
-    summary::print(result);
+    summary::print(result, spec.scenario.lua.is_some());
     if let Some(path) = &args.json {
         summary::write_json(path, result)?;
     }

@@ -108,11 +108,15 @@ impl ScenarioArgs {
             .map_or_else(|| "(default)".to_string(), |p| p.display().to_string());
         if let Some(file) = &self.argos {
             origin = file.display().to_string();
+            // With --lua, the file's controller (its robots' id prefix, its parameters) runs
+            // that script, as `import-argos --script` makes it.
             let import =
-                crate::argos::import_file(file, &base).map_err(|problem| ScenarioError {
-                    origin: origin.clone(),
-                    field: String::new(),
-                    problem,
+                crate::argos::import_file(file, &base, self.lua.as_deref()).map_err(|problem| {
+                    ScenarioError {
+                        origin: origin.clone(),
+                        field: String::new(),
+                        problem,
+                    }
                 })?;
             static WARNED: AtomicBool = AtomicBool::new(false);
             if !WARNED.swap(true, Ordering::Relaxed) {

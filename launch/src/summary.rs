@@ -8,15 +8,30 @@ fn tick_or_dash(t: Option<u64>) -> String {
     t.map_or_else(|| "-".to_string(), |t| t.to_string())
 }
 
-pub fn print(r: &RunResult) {
+/// What controlled the robots, as the result's first line says it: the chain controller's
+/// variant, or the Lua script (whose run the variant does not describe).
+fn controller(r: &RunResult, lua: bool) -> String {
+    if lua {
+        "lua controller".to_string()
+    } else {
+        format!("{} variant", r.variant)
+    }
+}
+
+/// The result as lines on stdout; `lua` when a Lua script controlled the robots.
+pub fn print(r: &RunResult, lua: bool) {
     let status = if r.completed {
         "completed"
     } else {
         "not completed"
     };
     println!(
-        "{status} after {} ticks ({} robots, seed {}, {} transport, {} variant)",
-        r.ticks, r.robots, r.seed, r.transport, r.variant
+        "{status} after {} ticks ({} robots, seed {}, {} transport, {})",
+        r.ticks,
+        r.robots,
+        r.seed,
+        r.transport,
+        controller(r, lua)
     );
     println!(
         "  completion tick            {}",

@@ -360,3 +360,144 @@ fn luajit_agents_run_scripts_deterministically() {
     refused_in_process(&launch(&batch));
     assert!(!folder.exists(), "{} was made", folder.display());
 }
+
+/// wander.lua's robot 4 at its step 10 does `what` (`find`: a `string.find` that runs for
+/// hours in C; `fill`: tables until the memory limit).
+fn fail_at_10(what: &str) -> Vec<String> {
+    [
+        "--set".to_string(),
+        format!("lua.params.fail={what}"),
+        "--set".to_string(),
+        "lua.params.victim=4".to_string(),
+        "--set".to_string(),
+        "lua.params.at=10".to_string(),
+    ]
+    .to_vec()
+}
+
+/// A call that never comes back to the instruction budget fails its robot as unresponsive at
+/// its tick, in the agent (the world's deadline) and in process (the swarm's watchdog) alike,
+/// with the same digest; the run goes on and leaves nothing behind.
+#[test]
+fn a_call_that_never_returns_fails_its_robot_in_both_transports() {
+    let id = run_id("luastuck");
+    let flags = [fail_at_10("find"), vec!["--deadline".into(), "1".into()]].concat();
+    let flags: Vec<&str> = flags.iter().map(String::as_str).collect();
+    let shm = run("shm", &id, "wander.lua", 30, &flags);
+    assert_clean(&id);
+    let inproc = run("inproc", &id, "wander.lua", 30, &flags);
+    for r in [&shm, &inproc] {
+        assert_eq!(faults(r), vec![(10, 4, "unresponsive".to_string())], "{r}");
+        assert_eq!(r["ticks"], 30);
+    }
+    let d = detail(&inproc, 4);
+    assert!(d.contains("did not return within the deadline"), "{d}");
+    assert_eq!(digest(&shm), digest(&inproc));
+}
+
+/// A script that fills its memory fails as `died`, naming the limit, at the same tick in both
+/// transports (filling it takes well under the deadline).
+#[test]
+fn a_full_memory_fails_alike_in_both_transports() {
+    let id = run_id("luafill");
+    let flags = fail_at_10("fill");
+    let flags: Vec<&str> = flags.iter().map(String::as_str).collect();
+    let shm = run("shm", &id, "wander.lua", 20, &flags);
+    assert_clean(&id);
+    let inproc = run("inproc", &id, "wander.lua", 20, &flags);
+    for r in [&shm, &inproc] {
+        assert_eq!(faults(r), vec![(10, 4, "died".to_string())], "{r}");
+        let d = detail(r, 4);
+        assert!(
+            d.contains("LUA_MEMORY_LIMIT") && d.contains("tick 10"),
+            "{d}"
+        );
+    }
+    assert_eq!(digest(&shm), digest(&inproc));
+}
+
+/// SIGINT ends an in-process run whose controller is stuck in a call, at once: the result is
+/// the last tick computed, marked interrupted, with status 130.
+#[test]
+fn a_signal_ends_an_in_process_run_stuck_in_a_call() {
+    use std::io::BufRead;
+    let id = run_id("luasigint");
+    let flags = [fail_at_10("find"), vec!["--deadline".into(), "600".into()]].concat();
+    let flags: Vec<&str> = flags.iter().map(String::as_str).collect();
+    let a = args("inproc", &id, "wander.lua", 100, &flags);
+    let mut child = Command::new(bin("launch"))
+        .args(&a)
+        .current_dir(data("lua"))
+        .env("RUST_LOG", "warn,lua=debug")
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("launch runs");
+    let stderr = std::io::BufReader::new(child.stderr.take().unwrap());
+    let mut lines = stderr.lines();
+    // The script logs just before it enters the call.
+    let entered = lines
+        .by_ref()
+        .map_while(Result::ok)
+        .any(|l| l.contains("enters string.find"));
+    assert!(entered, "the script never reached its call");
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(child.id() as i32),
+        nix::sys::signal::Signal::SIGINT,
+    )
+    .unwrap();
+    let rest: Vec<String> = lines.map_while(Result::ok).collect();
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130), "{rest:?}");
+    let json = &a[a.iter().position(|x| x == "--json").unwrap() + 1];
+    let r: Value = serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap();
+    assert_eq!(r["interrupted"], true);
+    assert_eq!(r["ticks"], 10);
+    assert!(faults(&r).is_empty(), "{r}");
+}
+
+/// `--argos FILE --lua SCRIPT` runs the script as the file's controller: its robots keep the
+/// file's id prefix (`bot`), and the result names the Lua controller, not a variant. A script
+/// that names a device instead of a file is refused by `import-argos`, which writes nothing.
+#[test]
+fn an_argos_file_with_another_script_keeps_its_robots_and_refuses_devices() {
+    let file = data("argos").join("study-arena.argos");
+    let mut a: Vec<String> = ["run", "--argos", file.to_str().unwrap()]
+        .map(String::from)
+        .to_vec();
+    a.extend(
+        "--lua prefix.lua --robots 4 --max-ticks 20 --until never --transport inproc"
+            .split(' ')
+            .map(String::from),
+    );
+    let out = launch(&a);
+    assert!(out.status.success(), "{}", text(&out));
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(said.contains("inproc transport, lua controller)"), "{said}");
+    assert!(said.contains("failed robots              0"), "{said}");
+
+    let dir = scratch_dir("lua").join(run_id("luadevice"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let device = dir.join("device.argos");
+    let original = std::fs::read_to_string(&file).unwrap();
+    std::fs::write(&device, original.replace("../lua/stops.lua", "/dev/zero")).unwrap();
+    let scenario = dir.join("device.toml");
+    let out = launch(
+        &[
+            "import-argos",
+            device.to_str().unwrap(),
+            "--out",
+            scenario.to_str().unwrap(),
+        ]
+        .map(String::from),
+    );
+    assert!(!out.status.success(), "accepted:\n{}", text(&out));
+    assert!(
+        text(&out).contains("/dev/zero") && text(&out).contains("not a regular file"),
+        "{}",
+        text(&out)
+    );
+    assert!(!scenario.exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

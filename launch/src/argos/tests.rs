@@ -175,3 +175,66 @@ fn a_broken_file_is_refused_with_line_and_attribute() {
     let e = import_text(&OLD_STYLE.replace("size=\"6,3,1\"", "size=\"1,1,1\""), None).unwrap_err();
     assert!(e.contains("not valid"), "{e}");
 }
+
+/// Shapes the parser would choke on are refused before it runs: deep nesting (the reader
+/// recurses) and many attributes on one element (the parser's repeat check is quadratic),
+/// naming the line; what is in comments, CDATA or quoted values does not count.
+#[test]
+fn deep_nesting_and_crowded_elements_are_refused_before_parsing() {
+    let deep = format!(
+        "<argos-configuration>\n{}{}</argos-configuration>",
+        "<a>".repeat(20_000),
+        "</a>".repeat(20_000)
+    );
+    let e = import_text(&deep, None).unwrap_err();
+    assert!(
+        e.contains("test.argos:2: elements nested more than MAX_ARGOS_DEPTH"),
+        "{e}"
+    );
+    let attrs: String = (0..200_000).map(|i| format!(" a{i}=\"\"")).collect();
+    let crowded = format!("<argos-configuration>\n\n<x{attrs}/></argos-configuration>");
+    let e = import_text(&crowded, None).unwrap_err();
+    assert!(
+        e.contains(
+            "test.argos:3: an element with 200000 attributes, more than MAX_ARGOS_ATTRIBUTES"
+        ),
+        "{e}"
+    );
+    // Not elements: a comment, CDATA and a quoted value full of them, and self-closed tags.
+    let hidden = format!(
+        "<!-- {0} -->\n<![CDATA[{0}]]>",
+        "<a b=\"1\" c=\"2\">".repeat(1000)
+    );
+    let padded = OLD_STYLE.replace(
+        "<visualization/>",
+        &format!(
+            "<visualization note=\"{}\"/>{}",
+            "&lt;a&gt;".repeat(100),
+            "<v/>".repeat(1000)
+        ),
+    );
+    assert!(check_shape(&hidden).is_ok());
+    assert!(import_text(&padded, None).is_ok());
+}
+
+/// A negative length is not "no limit", and two boxes may not share an id.
+#[test]
+fn a_negative_length_and_a_repeated_box_id_are_refused() {
+    let negative = OLD_STYLE.replace(
+        "ticks_per_second=\"5\"",
+        "ticks_per_second=\"5\" length=\"-5\"",
+    );
+    let e = import_text(&negative, None).unwrap_err();
+    assert!(
+        e.contains("test.argos:3: <experiment> attribute `length`: -5 s: must be 0"),
+        "{e}"
+    );
+    let twice = OLD_STYLE.replace("id=\"ramp\"", "id=\"crate\"");
+    let e = import_text(&twice, None).unwrap_err();
+    assert!(
+        e.contains(
+            "test.argos:16: <box> attribute `id`: \"crate\" is also the id of the box at line 15"
+        ),
+        "{e}"
+    );
+}

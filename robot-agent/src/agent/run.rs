@@ -4,6 +4,7 @@
 use std::ffi::OsString;
 use std::path::Path;
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use clap::{Args, CommandFactory, FromArgMatches, Parser};
@@ -137,6 +138,7 @@ where
     protocol::launcher::watch_launcher(protocol::signals::request_stop);
     // SIGINT or SIGTERM: the agent leaves cleanly at its next wake-up.
     let stop = protocol::signals::stop_on_signals(protocol::signals::Interrupt::Wake);
+    watch_leaving(stop, args.robot);
     if args.scheduling == Scheduling::Batch {
         be_batch();
     }
@@ -159,7 +161,43 @@ where
         },
         None => AgentError::Controller(source),
     })?;
-    agent.serve(controller.as_mut(), args.misbehave, stop)
+    let ending = agent.serve(controller.as_mut(), args.misbehave, stop);
+    LEAVING.store(true, Ordering::SeqCst);
+    // The controller's end (a Lua script's `destroy`, its state closing) runs here.
+    drop(controller);
+    ending
+}
+
+/// How long an agent that was asked to leave (a signal, its launcher's death) or whose run has
+/// ended may take to get out before it exits where it is: a controller stuck in a call that
+/// never returns (a Lua library call, say) would otherwise keep it, deaf to signals, forever.
+pub const LEAVE_GRACE: Duration = Duration::from_secs(5);
+
+/// Set once the run is over for this agent, before its controller is dropped.
+static LEAVING: AtomicBool = AtomicBool::new(false);
+
+/// Watches, on a thread of its own, for a request to leave; [`LEAVE_GRACE`] after it, a
+/// process still there says so and exits with status 2.
+fn watch_leaving(stop: &'static AtomicBool, robot: u32) {
+    let spawned = std::thread::Builder::new()
+        .name("leave-watch".into())
+        .spawn(move || {
+            while !stop.load(Ordering::SeqCst) && !LEAVING.load(Ordering::SeqCst) {
+                std::thread::sleep(Duration::from_millis(50));
+            }
+            std::thread::sleep(LEAVE_GRACE);
+            eprintln!(
+                "{} {robot}: error: still in the controller {} s after being asked to leave (a \
+                 call that never returns): exiting",
+                program(),
+                LEAVE_GRACE.as_secs()
+            );
+            // SAFETY: _exit ends the process at once; nothing of this thread needs dropping.
+            unsafe { libc::_exit(2) }
+        });
+    if let Err(e) = spawned {
+        tracing::warn!("cannot watch for a controller that never returns: {e}");
+    }
 }
 
 /// Moves this process to SCHED_BATCH (no privilege needed); on failure it stays as it was.

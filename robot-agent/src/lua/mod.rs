@@ -27,7 +27,9 @@
 //! - `robot.random`: `uniform()`, `uniform(max)`, `uniform(min, max)`, `uniform_int(max)`,
 //!   `uniform_int(min, max)` (a whole number returned as a float, as ARGoS returns it), `bernoulli([p])` (a
 //!   boolean; p defaults to 0.5), `gaussian(stddev [, mean])`, `exponential(mean)`,
-//!   `poisson(mean)` (an integer), with ARGoS's formulas on this engine's generator.
+//!   `poisson(mean)` (an integer; ARGoS's inversion up to a mean of 700, an exact rejection
+//!   method beyond, and a mean that is negative, not finite or above 10^12 an error), with
+//!   ARGoS's formulas on this engine's generator.
 //! - `robot.params`: the scenario's parameters, every value a string as ARGoS gives the XML
 //!   attributes of `<params>` (`script` included).
 //! - `log(...)` and `logerr(...)`: one line each, on the tracing target `lua` at debug level
@@ -38,7 +40,7 @@
 //! written, `reset` and `destroy` when the runner calls [`LuaController::reset`] and
 //! [`LuaController::destroy`] (a script without them gets a no-op). Whatever the script leaves
 //! in `robot.in_chain` after a step is the robot's "in chain" flag (a number other than 0, as the
-//! study's loop functions read it).
+//! study's loop functions read it; NaN is not one).
 //!
 //! # The sandbox
 //!
@@ -50,7 +52,12 @@
 //! - `dofile`, `loadfile` and `require` resolve relative paths against the working folder (the
 //!   folder ARGoS was started in; [`LuaConfig::work_dir`]); `require` searches the script's own
 //!   folder first, then the working folder (`?.lua`, `?/init.lua`), as ARGoS sets
-//!   `package.path`. Only source files load (no bytecode, no C modules); `load` takes text only.
+//!   `package.path`. One rule for all three: the file, once `..` and symbolic links are
+//!   resolved, lies inside the working folder or the script's folder, and is a regular file
+//!   of at most [`LUA_SOURCE_MAX_BYTES`] (a FIFO or a device is refused before it is read).
+//!   Only source files load (no bytecode, no C modules); `load` takes text only.
+//! - `setmetatable` refuses a metatable with `__gc`: Lua runs finalizers with hooks off, out
+//!   of the instruction budget's reach (in a step, and as the state closes).
 //! - Randomness: `robot.random.*` draws from ChaCha8 stream [`LUA_RANDOM_STREAM_BASE`] + robot
 //!   number of the run seed, `math.random` from stream [`LUA_MATH_STREAM_BASE`] + robot number;
 //!   `math.randomseed(x)` restarts the latter from the run seed and `x`, so a script that seeds
@@ -61,8 +68,10 @@
 //!   most [`LUA_INSTRUCTION_BUDGET`] Lua instructions, counted every [`HOOK_INTERVAL`]; a
 //!   script that exceeds it stops with [`LuaError::Budget`] (`pcall` cannot swallow it), and
 //!   since the count is of instructions, the same script stops at the same tick on every
-//!   machine. A single library call that runs long (a pathological `string.find` pattern) is
-//!   not interrupted. A state may hold at most [`LUA_MEMORY_LIMIT`] bytes.
+//!   machine. A state may hold at most [`LUA_MEMORY_LIMIT`] bytes; past it the call stops
+//!   (`pcall` cannot catch that either). A single library call that runs long in C (a
+//!   pathological `string.find` pattern) never comes back to the budget: the world's deadline
+//!   fails an agent stuck in one, and in process [`LuaSwarm`]'s watchdog does the same.
 //!
 //! # On LuaJIT
 //!
@@ -115,6 +124,7 @@ use protocol::{Command, SensorFrame};
 pub use engine::ENGINE;
 pub use robot::{Actuators, FOOTBOT_LEDS, Rgb, ScannerSetting};
 pub use robot_controller::LuaRobot;
+pub use sandbox::read_regular_file;
 pub use snapshot::{LUA_SNAPSHOT_FORMAT, LUA_SNAPSHOT_MAX_BYTES};
 pub use swarm::LuaSwarm;
 

@@ -15,11 +15,12 @@ pub(super) enum LoadError {
     Lua(mlua::Error),
 }
 
-/// Reads a Lua source file, at most [`LUA_SOURCE_MAX_BYTES`]. It is opened without waiting
-/// (`O_NONBLOCK`: opening a FIFO for reading would wait for a writer, a terminal or a serial
-/// line for its carrier) and checked to be a regular file before one byte is read, so that
-/// `/dev/zero`, a FIFO or a folder is refused at once instead of read without end or waited on.
-pub(super) fn read_source(path: &Path) -> Result<Vec<u8>, String> {
+/// Reads a file of at most `max` bytes that must be a regular file: a Lua source, an ARGoS
+/// experiment. It is opened without waiting (`O_NONBLOCK`: opening a FIFO for reading would
+/// wait for a writer, a terminal or a serial line for its carrier) and checked to be a
+/// regular file before one byte is read, so that `/dev/zero`, a FIFO or a folder is refused
+/// at once instead of read without end or waited on. `limit` names `max` in the message.
+pub fn read_regular_file(path: &Path, max: u64, limit: &str) -> Result<Vec<u8>, String> {
     use std::io::Read;
     use std::os::unix::fs::OpenOptionsExt;
     let f = std::fs::OpenOptions::new()
@@ -30,18 +31,16 @@ pub(super) fn read_source(path: &Path) -> Result<Vec<u8>, String> {
     let meta = f.metadata().map_err(|e| format!("cannot read: {e}"))?;
     if !meta.is_file() {
         return Err(format!(
-            "not a regular file (a {}): only a script file loads",
+            "not a regular file (a {})",
             kind_of(&meta.file_type())
         ));
     }
     let mut bytes = Vec::new();
-    f.take(LUA_SOURCE_MAX_BYTES + 1)
+    f.take(max + 1)
         .read_to_end(&mut bytes)
         .map_err(|e| format!("cannot read: {e}"))?;
-    if bytes.len() as u64 > LUA_SOURCE_MAX_BYTES {
-        return Err(format!(
-            "longer than LUA_SOURCE_MAX_BYTES ({LUA_SOURCE_MAX_BYTES} bytes)"
-        ));
+    if bytes.len() as u64 > max {
+        return Err(format!("longer than {limit} ({max} bytes)"));
     }
     Ok(bytes)
 }
@@ -67,7 +66,8 @@ fn kind_of(t: &std::fs::FileType) -> &'static str {
 /// byte order mark are skipped), named `@path` so that messages read `path:line:`. Bytecode is
 /// refused: a crafted chunk can crash the interpreter.
 pub(super) fn load_file(lua: &Lua, path: &Path, env: Option<Table>) -> Result<Function, LoadError> {
-    let mut bytes = read_source(path).map_err(LoadError::Io)?;
+    let mut bytes = read_regular_file(path, LUA_SOURCE_MAX_BYTES, "LUA_SOURCE_MAX_BYTES")
+        .map_err(LoadError::Io)?;
     if bytes.starts_with(b"\xEF\xBB\xBF") {
         bytes.drain(..3);
     }

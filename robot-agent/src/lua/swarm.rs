@@ -349,13 +349,14 @@ impl Worker {
             .ok_or_else(|| StepError::Gone(self.gone()))
     }
 
-    /// The robot whose call has run past `deadline`, and how long it ran; the worker is then
-    /// marked abandoned, so that it touches no other robot if the call ever returns.
+    /// The robot whose call has run past `deadline` (any call under way, for a zero
+    /// deadline), and how long it ran; the worker is then marked abandoned, so that it
+    /// touches no other robot if the call ever returns.
     fn stuck(&self, deadline: Duration) -> Option<(u32, Duration)> {
         let mut watch = lock(&self.watch);
         let (robot, since) = watch.current?;
         let ran = since.elapsed();
-        if ran <= deadline {
+        if ran <= deadline && !deadline.is_zero() {
             return None;
         }
         watch.abandoned = true;
@@ -395,6 +396,14 @@ impl Drop for LuaSwarm {
     /// Every robot's `destroy` runs on its worker, watched as a step is (a stop no longer
     /// matters: the run is over); then the workers end.
     fn drop(&mut self) {
+        // A call still under way is one a stop interrupted: its worker is let go at once.
+        for w in 0..self.workers.len() {
+            if self.workers[w].stuck(Duration::ZERO).is_some() {
+                let (first, count) = (self.workers[w].first, self.workers[w].count);
+                let fresh = self.spawn(first, count);
+                std::mem::replace(&mut self.workers[w], fresh).abandon();
+            }
+        }
         let never = AtomicBool::new(false);
         if let Err(e) = self.run_job(Job::Finish, &never) {
             tracing::warn!("{e}");

@@ -7,6 +7,12 @@ use protocol::{Command, RabReading, ScanReading, ScannerDrive, SensorFrame};
 
 use super::*;
 
+/// The swarms' watchdog deadline in these tests: no step here comes near it.
+const DEADLINE: std::time::Duration = std::time::Duration::from_secs(60);
+
+/// A stop that never comes, for [`check`].
+static NEVER: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
 fn script(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../tests/data/lua")
@@ -450,23 +456,23 @@ fn a_snapshot_for_another_robot_or_damaged_is_refused() {
 #[test]
 fn a_syntax_error_names_file_and_line_before_the_run() {
     let cfg = config("syntax_error.lua", 1, 1);
-    let err = check(&cfg).unwrap_err();
+    let err = check(&cfg, &NEVER).unwrap_err();
     let LuaError::Syntax { message } = &err else {
         panic!("{err}");
     };
     assert!(message.contains("syntax_error.lua:5:"), "{message}");
-    let missing = check(&config("no_such_script.lua", 1, 1)).unwrap_err();
+    let missing = check(&config("no_such_script.lua", 1, 1), &NEVER).unwrap_err();
     assert!(matches!(missing, LuaError::Script { .. }), "{missing}");
     assert!(
         missing.to_string().contains("no_such_script.lua"),
         "{missing}"
     );
-    let no_step = check(&config("lib/vec.lua", 1, 1)).unwrap_err();
+    let no_step = check(&config("lib/vec.lua", 1, 1), &NEVER).unwrap_err();
     assert!(
         no_step.to_string().contains("defines no function `init`"),
         "{no_step}"
     );
-    assert!(check(&config("api.lua", 1, 1)).is_ok());
+    assert!(check(&config("api.lua", 1, 1), &NEVER).is_ok());
 }
 
 #[test]
@@ -572,8 +578,8 @@ fn a_swarm_steps_as_its_robots_do_whatever_its_threads() {
         .map(|id| LuaController::new(&template.for_robot(id, seed)).unwrap())
         .collect();
     let mut swarms = [
-        LuaSwarm::new(&template, robots, 1, true),
-        LuaSwarm::new(&template, robots, 3, true),
+        LuaSwarm::new(&template, robots, 1, true, DEADLINE),
+        LuaSwarm::new(&template, robots, 3, true, DEADLINE),
     ];
     let live = vec![true; robots as usize];
     let mut want: Vec<Command> = (1..=robots).map(Command::idle).collect();
@@ -585,9 +591,13 @@ fn a_swarm_steps_as_its_robots_do_whatever_its_threads() {
         }
         for (s, out) in swarms.iter_mut().zip(&mut got) {
             if tick == 20 {
-                s.respawn(2).unwrap();
+                s.respawn(2, &NEVER).unwrap();
             }
-            assert!(s.step(tick, &frames, &live, out).unwrap().is_empty());
+            assert!(
+                s.step(tick, &frames, &live, out, &NEVER)
+                    .unwrap()
+                    .is_empty()
+            );
             assert_eq!(*out, want, "tick {tick}");
         }
     }
@@ -598,14 +608,23 @@ fn a_swarm_steps_as_its_robots_do_whatever_its_threads() {
 #[test]
 fn a_swarm_reports_a_failed_robot_once() {
     let robots = 3u32;
-    let mut swarm = LuaSwarm::new(&config("runtime_error.lua", 0, 1), robots, 2, false);
+    let mut swarm = LuaSwarm::new(
+        &config("runtime_error.lua", 0, 1),
+        robots,
+        2,
+        false,
+        DEADLINE,
+    );
     let mut commands: Vec<Command> = (1..=robots).map(Command::idle).collect();
     let mut live = vec![true; robots as usize];
     live[1] = false;
     let mut failed = Vec::new();
     for tick in 1..=5u64 {
         let frames: Vec<SensorFrame> = (1..=robots).map(|id| frame(tick, id)).collect();
-        for (robot, e) in swarm.step(tick, &frames, &live, &mut commands).unwrap() {
+        for (robot, e) in swarm
+            .step(tick, &frames, &live, &mut commands, &NEVER)
+            .unwrap()
+        {
             assert!(e.to_string().contains("stack traceback"), "{e}");
             failed.push((tick, robot));
         }
@@ -808,4 +827,60 @@ fn the_string_metatable_is_restored_and_nan_is_not_in_chain() {
     restored.step(&frame(2, 1), &mut out).unwrap();
     assert_eq!(out.in_chain, 0);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A call stuck in C (a pathological `string.find`) fails its robot at its tick once the
+/// deadline has passed; the robots after it on the same worker thread are stepped by a new
+/// one, exactly as they would have been; a stop while a call is stuck ends the tick at once.
+#[test]
+fn the_watchdog_fails_a_stuck_call_and_the_others_go_on() {
+    let robots = 4u32;
+    let template = with_param(
+        with_param(
+            with_param(config("wander.lua", 0, 5), "fail", "find"),
+            "victim",
+            "2",
+        ),
+        "at",
+        "3",
+    );
+    let short = std::time::Duration::from_secs(2);
+    let mut swarm = LuaSwarm::new(&template, robots, 1, false, short);
+    let mut by_hand: Vec<LuaController> = (1..=robots)
+        .map(|id| LuaController::new(&template.for_robot(id, 5)).unwrap())
+        .collect();
+    let mut live = vec![true; robots as usize];
+    let mut got: Vec<Command> = (1..=robots).map(Command::idle).collect();
+    let mut want = got.clone();
+    for tick in 1..=6u64 {
+        let frames: Vec<SensorFrame> = (1..=robots).map(|id| frame(tick, id)).collect();
+        let failed = swarm.step(tick, &frames, &live, &mut got, &NEVER).unwrap();
+        if tick == 3 {
+            assert_eq!(failed.len(), 1, "{failed:?}");
+            assert_eq!(failed[0].0, 2);
+            assert!(
+                matches!(&failed[0].1, swarm::Failure::Unanswered(w) if w.contains("did not return within the deadline"))
+            );
+            live[1] = false;
+        } else {
+            assert!(failed.is_empty(), "tick {tick}: {failed:?}");
+        }
+        for (i, c) in by_hand.iter_mut().enumerate() {
+            if i != 1 {
+                c.step(&frames[i], &mut want[i]).unwrap();
+            }
+        }
+        for i in [0, 2, 3] {
+            assert_eq!(got[i], want[i], "tick {tick}, robot {}", i + 1);
+        }
+    }
+    let stop = std::sync::atomic::AtomicBool::new(true);
+    let mut stuck = LuaSwarm::new(&template, robots, 2, false, DEADLINE);
+    let frames: Vec<SensorFrame> = (1..=robots).map(|id| frame(1, id)).collect();
+    let live = vec![true; robots as usize];
+    for tick in 1..=2 {
+        stuck.step(tick, &frames, &live, &mut got, &NEVER).unwrap();
+    }
+    let e = stuck.step(3, &frames, &live, &mut got, &stop).unwrap_err();
+    assert!(matches!(e, swarm::StepError::Interrupted), "{e}");
 }

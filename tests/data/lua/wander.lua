@@ -1,8 +1,11 @@
 -- A random walk with obstacle avoidance for the end-to-end tests: every sensor steers it, so
 -- the run's digest follows every reading; it uses both generators, the scanner (each robot
 -- driving its own), messages, LEDs, parameters, a dofile'd class and the chain flag, and keeps
--- state in globals and upvalues for snapshots. `robot.params.fail` makes robot `victim` fail
--- at step `at`: `error` (a runtime error three calls deep) or `loop` (an endless loop).
+-- state in globals and upvalues for snapshots, and in the string metatable (set in `init`, so
+-- that only a snapshot restores it). `robot.params.fail` makes robot `victim` fail at step
+-- `at`: `error` (a runtime error three calls deep), `loop` (an endless loop), `find` (a
+-- `string.find` that runs for hours in C, out of the instruction budget's reach) or `fill`
+-- (tables until the memory limit).
 dofile("lib/vec.lua")
 
 local turns = 0
@@ -21,6 +24,10 @@ local function fail_here()
   return deeper({})
 end
 
+local function times(s, n)
+  return #s * n
+end
+
 function init()
   me = tonumber((string.gsub(robot.id, "%a+", "")))
   speed = tonumber(robot.params.speed or "10")
@@ -31,6 +38,7 @@ function init()
   robot.distance_scanner.set_rpm(2 * math.pi)
   robot.leds.set_all_colors("green")
   robot.in_chain = 0
+  getmetatable("").__call = times
 end
 
 function step()
@@ -41,8 +49,16 @@ function step()
       fail_here()
     elseif robot.params.fail == "loop" then
       while true do end
+    elseif robot.params.fail == "find" then
+      log("robot ", me, " enters string.find")
+      string.find(string.rep("a", 100000), ".-.-.-.-.-.-.-b")
+    elseif robot.params.fail == "fill" then
+      local t = {}
+      while true do t[#t + 1] = {} end
     end
   end
+  -- A call through the string metatable: an error unless a respawn restored it.
+  local _ = ("ab")(2)
   local push = Vec.new(0, 0)
   for i = 1, #robot.proximity do
     local p = robot.proximity[i]

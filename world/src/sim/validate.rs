@@ -278,8 +278,19 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
         "boxes",
         "MAX_BOXES",
     )?;
+    let mut names = std::collections::HashMap::new();
     for (i, b) in s.arena.boxes.iter().enumerate() {
         check_box(i, b, &arena)?;
+        if let Some(first) = names.insert(b.name.as_str(), i) {
+            return fail(
+                format!("arena.boxes[{i}].name"),
+                format!(
+                    "box `{}` is also arena.boxes[{first}]'s name: box names are unique (they \
+                     name the box in every message)",
+                    b.name
+                ),
+            );
+        }
     }
 
     // Floor.
@@ -825,6 +836,16 @@ mod tests {
             "max = [4.0, -5.0]",
             "arena.max",
             "along y",
+        );
+    }
+
+    #[test]
+    fn repeated_box_name() {
+        check(
+            "name = \"perimeter west\"",
+            "name = \"perimeter north\"",
+            "arena.boxes[3].name",
+            "box `perimeter north` is also arena.boxes[0]'s name",
         );
     }
 
