@@ -136,7 +136,7 @@ fn a_runtime_error_fails_one_robot_with_its_traceback() {
         assert_eq!(r["ticks"], 60);
         let d = detail(r, 2);
         assert!(d.contains("tick 20"), "{d}");
-        assert!(d.contains("wander.lua:17:"), "{d}");
+        assert!(d.contains("wander.lua:20:"), "{d}");
         assert!(d.contains("stack traceback:"), "{d}");
         assert!(d.contains("in function 'step'"), "{d}");
     }

@@ -307,8 +307,7 @@ impl LuaSwarm {
             if stop.load(Ordering::Relaxed) {
                 return Err(StepError::Interrupted);
             }
-            for k in 0..pending.len() {
-                let w = pending[k];
+            for &w in &pending {
                 if let Some((robot, ran)) = self.workers[w].stuck(deadline) {
                     failed.push((
                         robot,
@@ -426,7 +425,9 @@ struct Serve {
     watch: Arc<Mutex<Watch>>,
 }
 
-/// What a worker does to one robot, outside its slot's lock.
+/// What a worker does to one robot, outside its slot's lock. One lives at a time, on the
+/// worker's stack, so the frame's size costs nothing worth a box.
+#[allow(clippy::large_enum_variant)]
 enum Work {
     Step {
         tick: u64,
