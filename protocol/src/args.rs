@@ -70,20 +70,120 @@ fn probe_folder(flag: &str, shown: &Path, dir: &Path) -> Result<(), String> {
     }
 }
 
-/// Checks, before anything runs, that the file `path` given with `flag` can be written: it
-/// is not a folder, its folder exists, and that folder takes new files (results are written
-/// to a temporary file beside the target and renamed). Nothing is left behind.
-pub fn check_output_file(flag: &str, path: &Path) -> Result<(), String> {
+/// What a file type is, in an error message.
+fn kind_of(t: std::fs::FileType) -> &'static str {
+    use std::os::unix::fs::FileTypeExt;
+    if t.is_dir() {
+        "a folder"
+    } else if t.is_char_device() {
+        "a character device"
+    } else if t.is_block_device() {
+        "a block device"
+    } else if t.is_fifo() {
+        "a FIFO (named pipe)"
+    } else if t.is_socket() {
+        "a socket"
+    } else if t.is_symlink() {
+        "a symbolic link"
+    } else {
+        "a regular file"
+    }
+}
+
+/// The file an output path really names: `path` itself, or for a symbolic link the regular
+/// file it leads to, which is written through (the link stays). Whatever is not a regular
+/// file, or nothing yet, is refused: a folder, a device (`/dev/null`, `/dev/full`), a FIFO (a
+/// write would wait for a reader forever), a socket, or a link to one of them or to nothing.
+/// Results are written to a temporary file and renamed over the target, which would replace
+/// any of these by a plain file; better to say so before the run.
+///
+/// The one rule for every output file of every command ([`check_output_file`] before a run,
+/// [`write_atomic`] at its end).
+pub fn output_target(flag: &str, path: &Path) -> Result<PathBuf, String> {
+    let shown = || match flag {
+        "" => path.display().to_string(),
+        f => format!("{f} {}", path.display()),
+    };
     if path.as_os_str().is_empty() {
         return Err(format!("{flag}: the path is empty"));
     }
-    if path.is_dir() {
+    let meta = match path.symlink_metadata() {
+        // Nothing there yet (or a folder in the path is no folder, which the caller names).
+        Err(e)
+            if matches!(
+                e.kind(),
+                std::io::ErrorKind::NotFound | std::io::ErrorKind::NotADirectory
+            ) =>
+        {
+            return Ok(path.to_path_buf());
+        }
+        Err(e) => return Err(format!("{}: cannot look at it: {e}", shown())),
+        Ok(m) => m,
+    };
+    let t = meta.file_type();
+    if t.is_file() {
+        return Ok(path.to_path_buf());
+    }
+    if !t.is_symlink() {
         return Err(format!(
-            "{flag} {}: is a folder; give a file name",
-            path.display()
+            "{}: is {}, not a regular file; give a file name",
+            shown(),
+            kind_of(t)
         ));
     }
-    let dir = folder_of(path);
+    let link = std::fs::read_link(path)
+        .map(|l| l.display().to_string())
+        .unwrap_or_default();
+    let target = std::fs::canonicalize(path).map_err(|e| {
+        format!(
+            "{}: is a link to {link}, which leads to no file ({e}); give a file name",
+            shown()
+        )
+    })?;
+    match target.metadata() {
+        Ok(m) if m.is_file() => Ok(target),
+        Ok(m) => Err(format!(
+            "{}: is a link to {}, which is {}, not a regular file; give a file name",
+            shown(),
+            target.display(),
+            kind_of(m.file_type())
+        )),
+        Err(e) => Err(format!(
+            "{}: is a link to {}: {e}",
+            shown(),
+            target.display()
+        )),
+    }
+}
+
+/// Opens `path` for writing without following a link there and without waiting for a
+/// reader, creating or emptying it, and only if it then is a regular file.
+fn open_regular(path: &Path, truncate: bool) -> std::io::Result<File> {
+    use std::os::unix::fs::OpenOptionsExt;
+    let f = OpenOptions::new()
+        .write(true)
+        .create(truncate)
+        .truncate(truncate)
+        .custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK)
+        .open(path)?;
+    let t = f.metadata()?.file_type();
+    if !t.is_file() {
+        return Err(std::io::Error::other(format!(
+            "is {}, not a regular file",
+            kind_of(t)
+        )));
+    }
+    Ok(f)
+}
+
+/// Checks, before anything runs, that the file `path` given with `flag` can be written: it
+/// is a regular file or nothing yet ([`output_target`]: a link is followed to its file), its
+/// folder exists, and that folder takes new files (results are written to a temporary file
+/// beside the target and renamed). Never waits (a FIFO is refused before it is opened), and
+/// nothing is left behind.
+pub fn check_output_file(flag: &str, path: &Path) -> Result<(), String> {
+    let target = output_target(flag, path)?;
+    let dir = folder_of(&target);
     if !dir.is_dir() {
         let why = if dir.exists() {
             "is not a folder"
@@ -96,11 +196,9 @@ pub fn check_output_file(flag: &str, path: &Path) -> Result<(), String> {
             dir.display()
         ));
     }
-    if path.exists() {
+    if target.exists() {
         // Opened for writing without truncation: the file stays as it is.
-        OpenOptions::new()
-            .write(true)
-            .open(path)
+        open_regular(&target, false)
             .map_err(|e| format!("{flag} {}: cannot write it: {e}", path.display()))?;
     }
     probe_folder(flag, path, &dir)
@@ -130,29 +228,29 @@ pub fn check_output_dir(flag: &str, dir: &Path) -> Result<(), String> {
     probe_folder(flag, dir, &existing)
 }
 
-/// `File::create` with the path in the error.
-pub fn create_file(path: &Path) -> Result<File, String> {
-    File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))
-}
-
-/// Writes `bytes` to `path` through a temporary file beside it and a rename, so that a reader
-/// never sees half a file; an error names the path.
+/// Writes `bytes` to `path` through a temporary file beside its target and a rename, so that
+/// a reader never sees half a file; the target is the one [`output_target`] names (a link is
+/// written through, what is not a regular file refused). An error names the path.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
     use std::io::Write;
-    let name = path
+    let target = output_target("", path)?;
+    let name = target
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let tmp = folder_of(path).join(format!(".{name}.tmp"));
+    let dir = folder_of(&target);
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
     let result = (|| {
-        let mut f = create_file(&tmp)?;
+        let mut f = open_regular(&tmp, true)
+            .map_err(|e| format!("cannot create {}: {e}", tmp.display()))?;
         f.write_all(bytes)
             .and_then(|()| f.sync_all())
             .map_err(|e| format!("cannot write {}: {e}", tmp.display()))?;
-        std::fs::rename(&tmp, path).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        std::fs::rename(&tmp, &target)
+            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
         // The rename itself lasts only once the folder is on disk too; at worst it is lost,
         // never half done, so a failure here is not worth failing the write.
-        if let Ok(dir) = std::fs::File::open(folder_of(path)) {
+        if let Ok(dir) = std::fs::File::open(&dir) {
             let _ = dir.sync_all();
         }
         Ok(())
@@ -227,6 +325,71 @@ mod tests {
         assert!(e.contains("--out") && e.contains("is not a folder"), "{e}");
         let e = check_output_dir("--latency-out", Path::new("/proc/x")).unwrap_err();
         assert!(e.contains("--latency-out /proc/x"), "{e}");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    /// Devices, FIFOs, folders and links to them or to nothing are refused before and at the
+    /// write, without waiting for a FIFO's reader; a link to a file is written through and
+    /// stays a link.
+    #[test]
+    fn only_regular_files_are_written_and_links_are_written_through() {
+        let d = scratch("targets");
+        let fifo = d.join("fifo");
+        let c = std::ffi::CString::new(fifo.as_os_str().as_encoded_bytes()).unwrap();
+        // SAFETY: a valid C string; the result is checked.
+        assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+        let link = |name: &str, to: &Path| {
+            let l = d.join(name);
+            std::os::unix::fs::symlink(to, &l).unwrap();
+            l
+        };
+        let to_null = link("to-null", Path::new("/dev/null"));
+        let to_fifo = link("to-fifo", &fifo);
+        let dangling = link("dangling", &d.join("nothing-here"));
+        for (path, says) in [
+            (Path::new("/dev/null"), "a character device"),
+            (Path::new("/dev/full"), "a character device"),
+            (fifo.as_path(), "a FIFO"),
+            (d.as_path(), "a folder"),
+            (to_null.as_path(), "which is a character device"),
+            (to_fifo.as_path(), "which is a FIFO"),
+            (dangling.as_path(), "leads to no file"),
+        ] {
+            let e = check_output_file("--json", path).unwrap_err();
+            assert!(
+                e.contains("--json") && e.contains(says),
+                "{}: {e}",
+                path.display()
+            );
+            let e = write_atomic(path, b"x").unwrap_err();
+            assert!(e.contains(says), "{}: {e}", path.display());
+        }
+        assert!(!fifo.symlink_metadata().unwrap().file_type().is_symlink());
+        assert!(to_null.symlink_metadata().unwrap().file_type().is_symlink());
+
+        let file = d.join("real.json");
+        std::fs::write(&file, "old").unwrap();
+        let to_file = link("to-file", &file);
+        check_output_file("--json", &to_file).unwrap();
+        write_atomic(&to_file, b"new").unwrap();
+        assert!(to_file.symlink_metadata().unwrap().file_type().is_symlink());
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), "new");
+        let mut left: Vec<_> = std::fs::read_dir(&d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        left.sort();
+        assert_eq!(
+            left,
+            [
+                "dangling",
+                "fifo",
+                "real.json",
+                "to-fifo",
+                "to-file",
+                "to-null"
+            ]
+        );
         let _ = std::fs::remove_dir_all(&d);
     }
 
