@@ -146,11 +146,17 @@ fn check_outputs(args: &RunArgs, spec: &RunSpec) -> Result<(), String> {
         check_output_file("--trace", &t.path)?;
     }
     if spec.latency {
-        if let Some(d) = &args.latency.latency_out {
+        let dir = args.latency.latency_out.as_deref();
+        if let Some(d) = dir {
             check_output_dir("--latency-out", d)?;
-        } else if let Some(out) = crate::latency_report::outputs(None, args.json.as_deref()) {
+        }
+        if let Some(out) = crate::latency_report::outputs(dir, args.json.as_deref()) {
             for p in [&out.json, &out.csv, &out.svg] {
-                check_output_file("--json (the latency files beside it)", p)?;
+                match dir {
+                    // The folder may not exist yet; a file already in it must be one.
+                    Some(_) => protocol::args::output_target("--latency-out", p).map(|_| ())?,
+                    None => check_output_file("--json (the latency files beside it)", p)?,
+                }
             }
         }
     }
@@ -184,6 +190,9 @@ pub fn main(args: RunArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
     }
     if result.interrupted {
         return Ok(crate::signals::interrupted_exit_code());
+    }
+    if let Some(e) = summary::all_failed(result) {
+        return Err(e.into());
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use world::run::session::RunResult;
+use world::run::session::{LossCause, RunResult};
 
 fn tick_or_dash(t: Option<u64>) -> String {
     t.map_or_else(|| "-".to_string(), |t| t.to_string())
@@ -56,6 +56,9 @@ pub fn print(r: &RunResult, lua: bool) {
     if r.interrupted {
         println!("  interrupted: figures are those of the last tick computed");
     }
+    if let Some(t) = r.all_failed_tick {
+        println!("  every robot failed by tick {t}: the run stopped there");
+    }
     println!("  digest                     {}", r.digest);
     println!(
         "  wall time                  {:.3} s ({:.0} ticks/s)",
@@ -69,6 +72,38 @@ pub fn print(r: &RunResult, lua: bool) {
         digest = %r.digest,
         "run finished"
     );
+}
+
+/// The error of a run in which every robot failed, quoting the first failure (with what its
+/// controller said, when it said something); `None` while any robot lives. Its figures are
+/// still the run's: the error comes after they are shown and stored.
+pub fn all_failed(r: &RunResult) -> Option<String> {
+    let tick = r.all_failed_tick?;
+    let first = r
+        .faults
+        .iter()
+        .filter(|f| f.kind != LossCause::Respawned)
+        .min_by_key(|f| (f.tick, f.robot));
+    let first = match first {
+        Some(f) => {
+            let kind = serde_json::to_value(f.kind)
+                .ok()
+                .and_then(|v| v.as_str().map(str::to_string))
+                .unwrap_or_default();
+            let said = f
+                .detail
+                .as_deref()
+                .map(|d| format!(": {d}"))
+                .unwrap_or_default();
+            format!("robot {} at tick {} ({kind}){said}", f.robot, f.tick)
+        }
+        None => "none logged".to_string(),
+    };
+    Some(format!(
+        "every robot failed by tick {tick} of {} (the run stopped there; its figures are above); \
+         the first failure: {first}",
+        r.max_ticks
+    ))
 }
 
 /// Writes atomically (temporary file, then rename) so a reader never sees half a result; an

@@ -30,7 +30,25 @@ fn launch(args: &[String]) -> Output {
 
 /// One run; returns its JSON result. `transport` is `inproc` or `shm`.
 fn run(transport: &str, run: &str, ticks: u64, extra: &[&str]) -> Value {
+    let (out, args, r) = run_output(transport, run, ticks, extra);
+    assert!(
+        out.status.success(),
+        "launch {args:?} failed:\n{}",
+        text(&out)
+    );
+    r
+}
+
+/// One run, successful or not: what launch printed, its arguments and the JSON result it
+/// wrote.
+fn run_output(
+    transport: &str,
+    run: &str,
+    ticks: u64,
+    extra: &[&str],
+) -> (Output, Vec<String>, Value) {
     let json = scratch(&format!("{run}-{transport}"));
+    let _ = std::fs::remove_file(&json);
     let mut args: Vec<String> = [
         "run",
         "--transport",
@@ -51,12 +69,11 @@ fn run(transport: &str, run: &str, ticks: u64, extra: &[&str]) -> Value {
     }
     args.extend(extra.iter().map(|s| s.to_string()));
     let out = launch(&args);
-    assert!(
-        out.status.success(),
-        "launch {args:?} failed:\n{}",
-        text(&out)
-    );
-    serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap()
+    let r = match std::fs::read_to_string(&json) {
+        Ok(t) => serde_json::from_str(&t).unwrap(),
+        Err(e) => panic!("launch {args:?} wrote no result ({e}):\n{}", text(&out)),
+    };
+    (out, args, r)
 }
 
 #[test]
@@ -249,4 +266,122 @@ fn sigterm_to_the_launcher_stops_in_order_and_keeps_the_result() {
     let ticks = r["ticks"].as_u64().unwrap();
     let oracle = run("inproc", &id, ticks, &[]);
     assert_eq!(digest(&r), digest(&oracle));
+}
+
+/// Every robot killed at tick 1: the run stops there with an error quoting the first failure,
+/// after its result is shown and written, in both transports alike and whatever happens to
+/// failed bodies. With `--respawn` the kills cost no robot and the run goes on to its end.
+#[test]
+fn a_run_with_every_robot_failed_stops_with_an_error_and_keeps_its_result() {
+    let kills: Vec<String> = (1..=ROBOTS.parse::<u32>().unwrap())
+        .flat_map(|r| ["--kill".to_string(), format!("{r}@1")])
+        .collect();
+    let kills: Vec<&str> = kills.iter().map(String::as_str).collect();
+    for on_failure in ["inert", "remove"] {
+        let mut extra = kills.clone();
+        extra.extend(["--on-failure", on_failure]);
+        let mut digests = Vec::new();
+        for transport in ["inproc", "shm"] {
+            let id = run_id("allfailed");
+            let (out, args, r) = run_output(transport, &id, 5000, &extra);
+            let said = text(&out);
+            assert_eq!(out.status.code(), Some(2), "{args:?}:\n{said}");
+            for w in [
+                "every robot failed by tick 1 of 5000",
+                "the first failure: robot 1 at tick 1 (killed)",
+                "failed robots              12",
+            ] {
+                assert!(said.contains(w), "{args:?} does not say {w:?}:\n{said}");
+            }
+            assert_eq!(r["ticks"], 1, "{r}");
+            assert_eq!(r["all_failed_tick"], 1, "{r}");
+            assert_eq!(r["failed_robots"], 12, "{r}");
+            assert_clean(&id);
+            digests.push(digest(&r).to_string());
+        }
+        assert_eq!(digests[0], digests[1], "in process and over shm alike");
+    }
+    let mut extra = kills.clone();
+    extra.push("--respawn");
+    let id = run_id("allrespawned");
+    let r = run("shm", &id, 300, &extra);
+    assert_clean(&id);
+    assert_eq!(
+        (r["ticks"].as_u64(), r["failed_robots"].as_u64()),
+        (Some(300), Some(0))
+    );
+    assert!(r.get("all_failed_tick").is_none(), "{r}");
+}
+
+/// A Lua script whose `step` fails for every robot: each robot fails at tick 1 with the
+/// script's words (a run of one tick too: its controllers' only step counts), and a longer run
+/// stops at tick 1 with an error that quotes them.
+#[test]
+fn a_script_that_fails_every_step_stops_the_run_at_tick_one() {
+    let dir = scratch_dir("faults").join(run_id("luafail"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let script = dir.join("fail.lua");
+    std::fs::write(
+        &script,
+        "function init() end\nfunction step() error(\"no step for \" .. robot.id) end\n\
+         function reset() end\nfunction destroy() end\n",
+    )
+    .unwrap();
+    let script = script.display().to_string();
+    for ticks in [1, 500] {
+        for transport in ["inproc", "shm"] {
+            let id = run_id("luafail");
+            let (out, args, r) = run_output(transport, &id, ticks, &["--lua", &script]);
+            let said = text(&out);
+            assert_eq!(out.status.code(), Some(2), "{args:?}:\n{said}");
+            assert!(
+                said.contains("every robot failed by tick 1")
+                    && said.contains("robot 1 at tick 1 (died)")
+                    && said.contains("no step for"),
+                "{args:?}:\n{said}"
+            );
+            assert_eq!(r["ticks"], 1, "{r}");
+            let f = faults(&r);
+            assert_eq!(f.len(), 12, "{r}");
+            assert!(f.iter().all(|(t, _, k)| *t == 1 && k == "died"), "{f:?}");
+            assert_clean(&id);
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// What an agent program starts and leaves running (`sleep 1000 &` in a script) goes with
+/// the agent's process group when the run ends.
+#[test]
+fn an_agent_program_leaves_no_child_behind() {
+    let dir = scratch_dir("faults").join(run_id("children"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let script = dir.join("agent.sh");
+    // The sleeper names the run (the script's $2) so that the leftover check finds it.
+    std::fs::write(
+        &script,
+        format!(
+            "#!/bin/sh\nsh -c 'sleep 1000; :' sleeper \"$2\" &\nexec {} \"$@\"\n",
+            bin("robot-agent").display()
+        ),
+    )
+    .unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&script, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let id = run_id("children");
+    let r = run(
+        "shm",
+        &id,
+        200,
+        &[
+            "--agent-bin",
+            &script.display().to_string(),
+            "--kill",
+            "2@50",
+        ],
+    );
+    assert_eq!(r["ticks"], 200);
+    assert_eq!(faults(&r), vec![(50, 2, "killed".into())]);
+    assert_clean(&id);
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -78,11 +78,15 @@ impl Progress {
 /// A run's outcome in one line.
 pub fn outcome_text(r: &RunResult) -> String {
     let chain = format!("{} robots in chain", r.robots_in_chain);
-    match r.completion_tick {
+    let outcome = match r.completion_tick {
         Some(t) => format!("completed at tick {t}, {chain}, {:.1} s", r.wall_s),
         None => format!(
             "not completed by tick {}, {chain}, {:.1} s",
             r.ticks, r.wall_s
         ),
+    };
+    match crate::summary::all_failed(r) {
+        Some(e) => format!("{outcome}; {e}"),
+        None => outcome,
     }
 }

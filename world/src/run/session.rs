@@ -186,6 +186,11 @@ pub struct RunResult {
     pub network_issues: Option<NetworkIssues>,
     /// Stopped early by a signal: the figures are those of the last tick computed.
     pub interrupted: bool,
+    /// Every robot had failed by this tick (the last failure's): a run with nothing alive
+    /// stops there, since no tick after it could change anything but the tick count. The
+    /// launcher reports it as an error after the result, quoting the first failure.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub all_failed_tick: Option<u64>,
     pub digest: String,
     pub wall_s: f64,
     pub ticks_per_s: f64,
@@ -233,17 +238,15 @@ pub fn run(
             StopRule::Connected => metrics.connected_completion_tick.is_some(),
             StopRule::Never => false,
         };
-        if done || tick >= config.max_ticks {
-            break;
-        }
-        if stop.load(Ordering::Relaxed) {
+        let last = done || tick >= config.max_ticks;
+        if !last && stop.load(Ordering::Relaxed) {
             interrupted = true;
             break;
         }
         // Robots lost to injected faults fail before the exchange, so no frame goes to (and
         // no answer is awaited from) an agent that was just killed.
         let injected = transport.before_exchange(tick);
-        record_losses(world, config, tick, injected, &mut faults)?;
+        let mut failed = record_losses(world, config, tick, injected, &mut faults)?;
         mark_live(world, &mut live);
         let lost = match transport.exchange(tick, &frames, &live, &mut commands) {
             Err(TransportError::Interrupted) => {
@@ -252,8 +255,26 @@ pub fn run(
             }
             other => other?,
         };
-        record_losses(world, config, tick, lost, &mut faults)?;
+        failed += record_losses(world, config, tick, lost, &mut faults)?;
+        if last {
+            // The controllers' answers to the last tick move nothing, but they count: a
+            // robot that fails in its last step is a fault, and a chain flag it sets is in
+            // the final figures.
+            world.settle(&commands)?;
+            break;
+        }
+        if failed > 0 && none_alive(world) {
+            // No pose or state can change any more: the ticks left would only repeat this
+            // one.
+            break;
+        }
     }
+    // The tick of the last failure, when no robot is left.
+    let all_failed_tick = if none_alive(world) {
+        faults.iter().map(|f: &FaultRecord| f.tick).max()
+    } else {
+        None
+    };
     let wall_s = started.elapsed().as_secs_f64();
     faults.extend(transport.fault_notes());
     faults.sort_by_key(|f| f.tick);
@@ -287,19 +308,22 @@ pub fn run(
         command_issues: world.command_issues(),
         network_issues: transport.network_issues(),
         interrupted,
+        all_failed_tick,
         digest: world.digest_hex(),
         wall_s,
         ticks_per_s: world.tick() as f64 / wall_s.max(1e-9),
     })
 }
 
+/// Fails the robots of `losses` at `tick` and logs each once; returns how many failed now.
 fn record_losses(
     world: &mut World,
     config: &SessionConfig,
     tick: u64,
     mut losses: Vec<RobotLoss>,
     faults: &mut Vec<FaultRecord>,
-) -> Result<(), WorldError> {
+) -> Result<usize, WorldError> {
+    let before = faults.len();
     // In robot order, not in the order the transport noticed them: two agents that fail in
     // one tick are found in whichever order their processes ended, and the result must not
     // depend on it.
@@ -323,7 +347,12 @@ fn record_losses(
             detail: None,
         });
     }
-    Ok(())
+    Ok(faults.len() - before)
+}
+
+/// Whether every robot of `world` has failed (a world has at least one robot).
+fn none_alive(world: &World) -> bool {
+    world.bodies().iter().all(|b| !b.is_alive())
 }
 
 fn mark_live(world: &World, live: &mut [bool]) {
@@ -362,5 +391,115 @@ mod tests {
         record_losses(&mut world, &config, 2, vec![loss(4), loss(3)], &mut faults).unwrap();
         let logged: Vec<(u64, u32)> = faults.iter().map(|f| (f.tick, f.robot)).collect();
         assert_eq!(logged, vec![(1, 1), (1, 3), (2, 4)]);
+    }
+
+    /// Answers every frame with the chain flag set from tick `joins` on, and loses robot 1 at
+    /// tick `fails`.
+    struct Scripted {
+        joins: u64,
+        fails: u64,
+        seen: Vec<u64>,
+    }
+
+    impl Transport for Scripted {
+        fn name(&self) -> &'static str {
+            "scripted"
+        }
+
+        fn exchange(
+            &mut self,
+            tick: u64,
+            _frames: &[SensorFrame],
+            live: &[bool],
+            commands: &mut [Command],
+        ) -> Result<Vec<RobotLoss>, TransportError> {
+            self.seen.push(tick);
+            for (i, c) in commands.iter_mut().enumerate() {
+                if live[i] {
+                    *c = Command::idle(i as u32 + 1);
+                    c.tick = tick;
+                    c.in_chain = u8::from(tick >= self.joins);
+                }
+            }
+            Ok(if tick == self.fails && live[0] {
+                vec![RobotLoss {
+                    robot: 1,
+                    cause: LossCause::Died,
+                    detection_ms: None,
+                }]
+            } else {
+                Vec::new()
+            })
+        }
+    }
+
+    fn config(max_ticks: u64) -> SessionConfig {
+        SessionConfig {
+            seed: 1,
+            max_ticks,
+            stop: StopRule::Never,
+            on_failure: FailureMode::Inert,
+            variant: Variant::Reference,
+        }
+    }
+
+    /// A run of N ticks steps its controllers N times, ARGoS's loop: a failure and a chain flag
+    /// of the last step count in the result, and the digest is the one of N steps with the
+    /// answers to ticks 1 to N - 1, which is all that moves anything.
+    #[test]
+    fn the_last_ticks_answers_count_and_leave_the_digest_alone() {
+        let mut s = Scenario::default_landmarks();
+        s.robots.count = 3;
+        for n in [1u64, 5] {
+            let mut world = World::new(&s, 1).unwrap();
+            let mut t = Scripted {
+                joins: n,
+                fails: n,
+                seen: Vec::new(),
+            };
+            let stop = AtomicBool::new(false);
+            let r = run(&mut world, &mut t, &config(n), &mut Unobserved, &stop).unwrap();
+            assert_eq!(t.seen, (1..=n).collect::<Vec<_>>(), "one step per tick");
+            assert_eq!(r.ticks, n);
+            let logged: Vec<(u64, u32)> = r.faults.iter().map(|f| (f.tick, f.robot)).collect();
+            assert_eq!(logged, vec![(n, 1)]);
+            assert_eq!(r.failed_robots, 1);
+            // Robot 1's flag came with its failed answer: only the live robots' count.
+            assert_eq!(r.robots_in_chain, 2);
+            assert_eq!(r.all_failed_tick, None);
+
+            let mut alone = World::new(&s, 1).unwrap();
+            let mut commands: Vec<Command> = (1..=3).map(Command::idle).collect();
+            let mut frames = vec![SensorFrame::EMPTY; 3];
+            for tick in 1..=n {
+                alone.step(&commands, &mut frames).unwrap();
+                for (i, c) in commands.iter_mut().enumerate() {
+                    *c = Command::idle(i as u32 + 1);
+                    c.tick = tick;
+                    c.in_chain = u8::from(tick >= n);
+                }
+            }
+            assert_eq!(r.digest, alone.digest_hex(), "{n} ticks");
+        }
+    }
+
+    /// Once every robot has failed the run stops at that tick and says so.
+    #[test]
+    fn a_run_stops_when_its_last_robot_fails() {
+        let mut s = Scenario::default_landmarks();
+        s.robots.count = 1;
+        let mut world = World::new(&s, 1).unwrap();
+        let mut t = Scripted {
+            joins: 100,
+            fails: 3,
+            seen: Vec::new(),
+        };
+        let stop = AtomicBool::new(false);
+        let r = run(&mut world, &mut t, &config(1000), &mut Unobserved, &stop).unwrap();
+        assert_eq!(
+            (r.ticks, r.all_failed_tick, r.failed_robots),
+            (3, Some(3), 1)
+        );
+        assert_eq!(t.seen, vec![1, 2, 3]);
     }
 }

@@ -171,17 +171,12 @@ impl MetricsTracker {
         if any && m.first_target_tick.is_none() {
             m.first_target_tick = Some(tick);
         }
-        m.robots_in_chain = in_chain.iter().take(bodies.len()).filter(|&&c| c).count() as u32;
+        self.count_chain(bodies, in_chain);
+        let m = &mut self.metrics;
         if all && m.completion_tick.is_none() {
             m.completion_tick = Some(tick);
             m.robots_in_chain_at_completion = Some(m.robots_in_chain);
         }
-        m.failed_in_chain = bodies
-            .iter()
-            .zip(in_chain)
-            .filter(|(b, c)| **c && !b.is_alive())
-            .map(|(b, _)| b.id)
-            .collect();
 
         let connected = self.connected(bodies, states, hearing);
         let m = &mut self.metrics;
@@ -202,6 +197,19 @@ impl MetricsTracker {
             m.connected_completion_tick = Some(tick);
         }
         m.chain_broken = m.connected_completion_tick.is_some() && !connected;
+    }
+
+    /// Counts the set chain flags, and the failed robots among them, from `in_chain` as it is
+    /// now: every tick, and once more for the controllers' answers to a run's last tick.
+    pub fn count_chain(&mut self, bodies: &[Body], in_chain: &[bool]) {
+        let m = &mut self.metrics;
+        m.robots_in_chain = in_chain.iter().take(bodies.len()).filter(|&&c| c).count() as u32;
+        m.failed_in_chain = bodies
+            .iter()
+            .zip(in_chain)
+            .filter(|(b, c)| **c && !b.is_alive())
+            .map(|(b, _)| b.id)
+            .collect();
     }
 
     /// Whether one component of the chain graph hears the nest opening and holds a robot on

@@ -205,6 +205,28 @@ impl World {
         Ok(())
     }
 
+    /// Takes in the controllers' answers to the current tick when no step follows (a run's
+    /// last tick): their states, chain flags and bad input count in the final figures, as
+    /// ARGoS's loop functions see the controllers' last step. Nothing moves, and the digest,
+    /// which folds each tick's poses with the answers that led to them, stays as it is.
+    /// Failed robots' answers are ignored, as in a step.
+    pub fn settle(&mut self, commands: &[Command]) -> Result<(), WorldError> {
+        let n = self.bodies.len();
+        if commands.len() != n {
+            return Err(WorldError::CommandCount {
+                expected: n,
+                got: commands.len(),
+            });
+        }
+        for (i, cmd) in commands.iter().enumerate() {
+            if self.bodies[i].is_alive() {
+                self.apply_command(i, cmd);
+            }
+        }
+        self.metrics.count_chain(&self.bodies, &self.in_chain);
+        Ok(())
+    }
+
     fn apply_command(&mut self, i: usize, cmd: &Command) {
         let id = i as u32 + 1;
         if cmd.snapshot.len as usize > protocol::SNAPSHOT_BYTES {
