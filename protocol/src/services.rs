@@ -415,6 +415,119 @@ mod ipc {
         })
     }
 
+    /// Removes every file of run `run` by its name (`cs_<run>.` in the shared-memory folder
+    /// and below iceoryx2's root, and the control block unless a live world holds it), without
+    /// asking iceoryx2: the way out when iceoryx2's own cleanup fails or crashes on files an
+    /// agent damaged (it trusts every byte of them). Only once no process has any of the
+    /// files open or mapped ([`held_by_any_process`]), so a live run is never touched; then
+    /// nobody can be using them. Returns how many files went.
+    pub fn remove_run_files(run: &str) -> Result<usize, String> {
+        super::validate_run_id(run)?;
+        let runs = super::list_runs(Path::new(super::SHM_DIR), Path::new(super::ICEORYX2_ROOT));
+        let Some(files) = runs.get(run) else {
+            return Ok(0);
+        };
+        remove_files_of(run, files)
+    }
+
+    fn remove_files_of(run: &str, files: &super::RunFiles) -> Result<usize, String> {
+        if let Some(pid) = held_by_any_process(&files.iceoryx2) {
+            return Err(format!(
+                "the files of run {run} are still in use (process {pid} holds one)"
+            ));
+        }
+        let mut removed = 0;
+        for block in &files.control {
+            match ControlBlock::remove_stale(block) {
+                Ok(true) => removed += 1,
+                Ok(false) => {}
+                Err(e) if e.kind() == io::ErrorKind::NotFound => {}
+                Err(e) => {
+                    return Err(format!(
+                        "run {run} has a live world ({}: {e})",
+                        block.display()
+                    ));
+                }
+            }
+        }
+        for f in &files.iceoryx2 {
+            match std::fs::remove_file(f) {
+                Ok(()) => removed += 1,
+                Err(e) if e.kind() == io::ErrorKind::NotFound => {}
+                Err(e) => return Err(format!("cannot remove {}: {e}", f.display())),
+            }
+        }
+        // The node folders iceoryx2 made below its root, once empty (another run's files
+        // keep theirs).
+        let nodes = Path::new(super::ICEORYX2_ROOT).join("nodes");
+        for f in &files.iceoryx2 {
+            if let Some(dir) = f.parent().filter(|d| d.parent() == Some(nodes.as_path())) {
+                let _ = std::fs::remove_dir(dir);
+            }
+        }
+        Ok(removed)
+    }
+
+    /// [`remove_run_files`] for every run whose files are all older than
+    /// [`NODELESS_GRACE`] and that no process holds: what a crashed cleanup of dead runs leaves
+    /// behind. Never fails; returns how many files went.
+    pub fn remove_abandoned_runs() -> usize {
+        let mut removed = 0;
+        for (run, files) in
+            super::list_runs(Path::new(super::SHM_DIR), Path::new(super::ICEORYX2_ROOT))
+        {
+            if any_younger(&files.iceoryx2, NODELESS_GRACE) {
+                continue;
+            }
+            match remove_files_of(&run, &files) {
+                Ok(n) => removed += n,
+                Err(e) => tracing::debug!(run, "left alone: {e}"),
+            }
+        }
+        removed
+    }
+
+    /// A process (other than none) that has one of `files` open or mapped, if any: the test
+    /// of whether a run's files are in use that trusts nothing in them. Processes this user
+    /// cannot look at are not seen, nor can they use this user's files.
+    pub fn held_by_any_process(files: &[PathBuf]) -> Option<u32> {
+        use std::collections::HashSet;
+        use std::os::unix::ffi::OsStrExt;
+        if files.is_empty() {
+            return None;
+        }
+        let wanted: HashSet<&[u8]> = files.iter().map(|f| f.as_os_str().as_bytes()).collect();
+        let procs = std::fs::read_dir("/proc").ok()?;
+        for e in procs.flatten() {
+            let Some(pid) = e.file_name().to_str().and_then(|s| s.parse::<u32>().ok()) else {
+                continue;
+            };
+            let dir = e.path();
+            if let Ok(fds) = std::fs::read_dir(dir.join("fd")) {
+                for fd in fds.flatten() {
+                    if let Ok(target) = std::fs::read_link(fd.path())
+                        && wanted.contains(target.as_os_str().as_bytes())
+                    {
+                        return Some(pid);
+                    }
+                }
+            }
+            if let Ok(maps) = std::fs::read(dir.join("maps")) {
+                // The path is the last field; a removed file's has " (deleted)" after it.
+                for line in maps.split(|&b| b == b'\n') {
+                    if let Some(at) = line.iter().position(|&b| b == b'/') {
+                        let path = &line[at..];
+                        let path = path.strip_suffix(b" (deleted)").unwrap_or(path);
+                        if wanted.contains(path) {
+                            return Some(pid);
+                        }
+                    }
+                }
+            }
+        }
+        None
+    }
+
     #[cfg(test)]
     mod tests {
         use super::*;

@@ -437,3 +437,206 @@ fn a_sigkilled_batch_launcher_takes_its_worlds_and_agents_with_it() {
     assert_eq!(leftover_files(&files), Vec::<PathBuf>::new(), "files left");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Runs `binary args` and waits for it at most `bound` (a command that waits for a FIFO's
+/// reader would otherwise hang the test): killed and failed after that.
+fn bounded_output(binary: &str, args: &[&str], bound: Duration) -> Output {
+    let child = Command::new(bin(binary))
+        .args(args)
+        .env("RUST_LOG", "warn")
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the binary runs");
+    let pid = child.id();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(child.wait_with_output());
+    });
+    match rx.recv_timeout(bound) {
+        Ok(out) => out.unwrap(),
+        Err(_) => {
+            let _ = kill(Pid::from_raw(pid as i32), Signal::SIGKILL);
+            panic!("{binary} {args:?} did not end within {bound:?}");
+        }
+    }
+}
+
+/// An output that is no regular file (a device, a FIFO, a link to the launcher's standard
+/// output) is refused before anything runs, stays what it was, and a FIFO never makes the
+/// command wait for a reader.
+#[test]
+fn outputs_that_are_no_regular_file_are_refused_without_waiting() {
+    let dir = scratch("devices");
+    let fifo = dir.join("fifo");
+    nix::unistd::mkfifo(&fifo, nix::sys::stat::Mode::S_IRWXU).unwrap();
+    let to_stdout = dir.join("to-stdout");
+    std::os::unix::fs::symlink("/proc/self/fd/1", &to_stdout).unwrap();
+    let latency_dir = dir.join("latency");
+    std::fs::create_dir(&latency_dir).unwrap();
+    nix::unistd::mkfifo(
+        &latency_dir.join("latency.json"),
+        nix::sys::stat::Mode::S_IRWXU,
+    )
+    .unwrap();
+    let (fifo_s, link_s) = (fifo.display().to_string(), to_stdout.display().to_string());
+    let argos = dir.join("x.argos");
+    std::fs::write(&argos, "<argos-configuration/>").unwrap();
+    let argos = argos.display().to_string();
+    for (path, says) in [
+        ("/dev/null", "a character device"),
+        ("/dev/full", "a character device"),
+        (fifo_s.as_str(), "a FIFO"),
+        (link_s.as_str(), "a link to /proc/self/fd/1"),
+    ] {
+        for args in [
+            vec![
+                "run",
+                "--transport",
+                "inproc",
+                "--max-ticks",
+                "60000",
+                "--json",
+                path,
+            ],
+            vec!["run", "--quiet", "--max-ticks", "60000", "--json", path],
+            vec!["snapshot", "t.trace", "--out", path],
+            vec!["replay", "t.trace", "--out", path],
+            vec!["import-argos", &argos, "--out", path],
+        ] {
+            let out = bounded_output("launch", &args, Duration::from_secs(60));
+            let said = text(&out);
+            assert_eq!(out.status.code(), Some(2), "{args:?}:\n{said}");
+            for w in ["--", path, says, "give a file name"] {
+                assert!(said.contains(w), "{args:?} does not say {w:?}:\n{said}");
+            }
+            assert!(!said.contains("completed after"), "the run ran:\n{said}");
+        }
+    }
+    let latency = latency_dir.display().to_string();
+    let out = bounded_output(
+        "launch",
+        &["run", "--max-ticks", "60000", "--latency-out", &latency],
+        Duration::from_secs(60),
+    );
+    let said = text(&out);
+    assert_eq!(out.status.code(), Some(2), "{said}");
+    assert!(
+        said.contains("latency.json") && said.contains("a FIFO"),
+        "{said}"
+    );
+    use std::os::unix::fs::FileTypeExt;
+    assert!(fifo.metadata().unwrap().file_type().is_fifo());
+    assert!(
+        to_stdout
+            .symlink_metadata()
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    assert!(
+        Path::new("/dev/null")
+            .metadata()
+            .unwrap()
+            .file_type()
+            .is_char_device()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// An agent program that exits before it joins stops the run at once, with an error naming
+/// the robot, the program, its exit status and what it printed last, instead of the world
+/// waiting out its join timeout (here ten minutes, far past the bound of the wait).
+#[test]
+fn an_agent_that_exits_before_joining_stops_the_run_at_once() {
+    let dir = scratch("early-exit");
+    let script = dir.join("agent.sh");
+    std::fs::write(
+        &script,
+        "#!/bin/sh\necho 'starting up' >&2\necho 'no config for robot' \"$4\" >&2\nexit 3\n",
+    )
+    .unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&script, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let script = script.display().to_string();
+    for (program, words) in [
+        (
+            "/bin/false",
+            vec![
+                "robot 1's agent",
+                "false",
+                "exited before it joined the run",
+                "exit status: 1",
+            ],
+        ),
+        (
+            script.as_str(),
+            vec![
+                "robot 1's agent",
+                "agent.sh",
+                "exit status: 3",
+                "no config for robot 1",
+            ],
+        ),
+    ] {
+        let run = run_id("earlyexit");
+        let args = [
+            "run",
+            "--robots",
+            "3",
+            "--quiet",
+            "--run-id",
+            &run,
+            "--join-timeout",
+            "600",
+            "--agent-bin",
+            program,
+        ];
+        let out = bounded_output("launch", &args, Duration::from_secs(120));
+        let said = text(&out);
+        assert_eq!(out.status.code(), Some(2), "{args:?}:\n{said}");
+        for w in words {
+            assert!(said.contains(w), "{args:?} does not say {w:?}:\n{said}");
+        }
+        assert!(!said.contains("join timeout"), "{said}");
+        assert_clean(&run);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The logs of the world and the agents, read through a pipe, are plain text: levels without
+/// colour codes.
+#[test]
+fn logs_through_a_pipe_have_no_colour_codes() {
+    let run = run_id("plainlogs");
+    let out = bounded_output(
+        "launch",
+        &[
+            "run",
+            "--robots",
+            "2",
+            "--quiet",
+            "--run-id",
+            &run,
+            "--max-ticks",
+            "20",
+            "--until",
+            "never",
+            "--misbehave",
+            "1:nan-wheels",
+        ],
+        Duration::from_secs(120),
+    );
+    let said = text(&out);
+    assert!(out.status.success(), "{said}");
+    assert!(
+        said.contains("WARN") && said.contains("impossible wheel speeds"),
+        "{said}"
+    );
+    assert!(
+        !said.contains('\u{1b}'),
+        "colour codes in a piped log:\n{said:?}"
+    );
+    assert_clean(&run);
+}

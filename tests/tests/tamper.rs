@@ -19,6 +19,8 @@ use std::sync::{Mutex, OnceLock, mpsc};
 use std::time::{Duration, Instant};
 
 use chainsim_tests::{bin, leftover_files, leftover_processes, run_id, scratch_dir, text};
+use nix::sys::signal::{Signal, killpg};
+use nix::unistd::Pid;
 use protocol::control::{layout, phase};
 use rand::{Rng, RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -366,4 +368,129 @@ fn a_forged_end_stops_no_agent() {
         assert_eq!(r["digest"], oracle_digest(), "phase {forged}");
         assert!(log.contains("not with the world's secret"), "{log}");
     }
+}
+
+/// The run's iceoryx2 files, other than the control block: what an agent can write as well.
+fn iceoryx2_files(id: &str, suffixes: &[&str]) -> Vec<PathBuf> {
+    leftover_files(id)
+        .into_iter()
+        .filter(|p| {
+            let name = p.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+            name.starts_with(&protocol::services::file_prefix(id))
+                && suffixes.iter().any(|s| name.ends_with(s))
+        })
+        .collect()
+}
+
+/// Overwrites all of `file` but its first `keep` bytes with seeded random bytes.
+fn garble(file: &Path, keep: u64, rng: &mut ChaCha8Rng) {
+    let Ok(f) = OpenOptions::new().read(true).write(true).open(file) else {
+        return; // gone meanwhile
+    };
+    let len = f.metadata().map(|m| m.len()).unwrap_or(0);
+    if len <= keep {
+        return;
+    }
+    let mut bytes = vec![0u8; (len - keep) as usize];
+    rng.fill_bytes(&mut bytes);
+    let _ = f.write_all_at(&bytes, keep);
+}
+
+/// Garbage in the run's own iceoryx2 files (`.dynamic`, `.connection`), as an agent could
+/// write it. iceoryx2 trusts every byte of them, so the world may crash (docs/limits.md names
+/// this); what must hold is the rest: the launcher neither crashes nor panics, it says what
+/// happened and exits with an error or the result, nothing of the run is left, and the next
+/// run on the machine is not hurt.
+#[test]
+fn garbage_in_iceoryx2_files_never_takes_the_launcher_down_nor_stays() {
+    let _serial = serial();
+    for (case, suffixes) in [
+        &[".connection"][..],
+        &[".dynamic"][..],
+        &[".dynamic", ".connection", ".data"][..],
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let mut rng = ChaCha8Rng::seed_from_u64(case as u64);
+        let id = run_id("iox2garble");
+        let a = args("shm", &id);
+        let mut child = launch(&a).spawn().unwrap();
+        drop(await_running(&id, &mut child));
+        for f in iceoryx2_files(&id, suffixes) {
+            garble(&f, 64, &mut rng);
+        }
+        let out = finish(child);
+        let log = text(&out);
+        assert_eq!(
+            out.status.signal(),
+            None,
+            "case {case}: launch died by a signal:\n{log}"
+        );
+        assert!(!log.contains("launch: panicked"), "case {case}:\n{log}");
+        if !out.status.success() {
+            assert_eq!(out.status.code(), Some(2), "case {case}:\n{log}");
+            assert!(log.contains("launch: error:"), "case {case}:\n{log}");
+        }
+        assert_clean(&id);
+    }
+    let after = run_id("iox2after");
+    let a = args("shm", &after);
+    let out = finish(launch(&a).spawn().unwrap());
+    assert_eq!(result(&a, &out)["digest"], oracle_digest());
+    assert_clean(&after);
+}
+
+/// A run with damaged iceoryx2 files killed outright (nobody cleans up) leaves them; iceoryx2
+/// cannot clean them (it crashes or refuses), so the next world's start removes them by name
+/// once they are old enough and no process holds them, and runs.
+#[test]
+fn damaged_leftovers_of_a_killed_run_are_removed_by_name() {
+    let _serial = serial();
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let id = run_id("iox2killed");
+    let a = args("shm", &id);
+    let mut cmd = launch(&a);
+    std::os::unix::process::CommandExt::process_group(&mut cmd, 0);
+    let mut child = cmd.spawn().unwrap();
+    drop(await_running(&id, &mut child));
+    // Every process of the run stopped, then killed: nobody is left to clean.
+    let pids: Vec<i32> = leftover_processes(&id)
+        .iter()
+        .filter_map(|p| p.split(':').next()?.parse().ok())
+        .chain([child.id() as i32])
+        .collect();
+    for sig in [Signal::SIGSTOP, Signal::SIGKILL] {
+        for &p in &pids {
+            let _ = killpg(Pid::from_raw(p), sig);
+        }
+    }
+    let _ = child.wait();
+    let until = Instant::now() + RUN_LIMIT;
+    while !leftover_processes(&id).is_empty() {
+        assert!(Instant::now() < until, "{:?}", leftover_processes(&id));
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    for f in iceoryx2_files(&id, &[".dynamic", ".connection"]) {
+        garble(&f, 0, &mut rng);
+    }
+    // Older than the grace in which a starting world's files may look abandoned.
+    let old = std::time::SystemTime::now() - protocol::services::NODELESS_GRACE * 2;
+    let left = leftover_files(&id);
+    assert!(!left.is_empty(), "the killed run left nothing to test");
+    for f in &left {
+        if let Ok(file) = File::options().write(true).open(f) {
+            let _ = file.set_modified(old);
+        }
+    }
+    let next = run_id("iox2next");
+    let a = args("shm", &next);
+    let out = finish(launch(&a).spawn().unwrap());
+    assert_eq!(result(&a, &out)["digest"], oracle_digest());
+    assert_clean(&next);
+    let left: Vec<PathBuf> = leftover_files(&id)
+        .into_iter()
+        .filter(|p| !p.is_dir())
+        .collect();
+    assert_eq!(left, Vec::<PathBuf>::new(), "the damaged run's files stay");
 }

@@ -15,17 +15,16 @@
 
 use std::error::Error;
 use std::io::{BufRead, BufReader, Write};
-use std::os::unix::process::CommandExt;
+use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::process::{Child, ChildStderr, ChildStdout, Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use nix::sys::signal::{Signal, kill};
+use nix::sys::signal::{Signal, kill, killpg};
 use nix::unistd::Pid;
 use protocol::agent::flag_value;
-use protocol::control::ControlBlock;
 use protocol::services;
 use world::run::latency::LatencySummary;
 use world::run::session::RunResult;
@@ -120,38 +119,58 @@ struct Procs {
     world: Option<Child>,
     events: Option<Receiver<Event>>,
     agents: Vec<(u32, Child)>,
-    /// Every agent's standard error, passed on line by line; each reader ends with the
-    /// agent's error message, if it printed one.
-    stderr: Vec<(u32, JoinHandle<Option<String>>)>,
+    /// Every agent's standard error, passed on line by line; each reader ends with what the
+    /// launcher keeps of it.
+    stderr: Vec<(u32, JoinHandle<StderrTail>)>,
     latency: Option<Box<LatencySummary>>,
+    /// The world said every agent joined ([`WorldEvent::Running`]): from then on an agent
+    /// that exits is the world's to report, as a fault. Before, it stops the run.
+    running: bool,
 }
 
-/// Passes an agent's standard error on to the launcher's, and keeps what follows the agent
-/// runner's error mark (the error and, for a Lua script, its traceback).
-fn read_stderr(stderr: ChildStderr) -> Option<String> {
-    let mut error: Option<String> = None;
+/// What an agent printed on its standard error that the launcher keeps.
+#[derive(Debug, Default)]
+struct StderrTail {
+    /// What follows the agent runner's error mark (the error and, for a Lua script, its
+    /// traceback), if it printed one.
+    error: Option<String>,
+    /// Its last line that is not blank, if any.
+    last: Option<String>,
+}
+
+/// Passes an agent's standard error on to the launcher's, and keeps its error message and its
+/// last line ([`StderrTail`]).
+fn read_stderr(stderr: ChildStderr) -> StderrTail {
+    let mut tail = StderrTail::default();
     for line in BufReader::new(stderr).lines() {
         let Ok(line) = line else { break };
         eprintln!("{line}");
-        match (&mut error, line.find(ERROR_MARK)) {
-            (None, Some(at)) => error = Some(line[at + ERROR_MARK.len()..].to_string()),
+        match (&mut tail.error, line.find(ERROR_MARK)) {
+            (None, Some(at)) => tail.error = Some(line[at + ERROR_MARK.len()..].to_string()),
             (Some(e), _) if e.len() < MAX_DETAIL_BYTES => {
                 e.push('\n');
                 e.push_str(&line);
             }
             _ => {}
         }
-    }
-    error.map(|mut e| {
-        if e.len() > MAX_DETAIL_BYTES {
-            let mut cut = MAX_DETAIL_BYTES;
-            while !e.is_char_boundary(cut) {
-                cut -= 1;
-            }
-            e.truncate(cut);
+        if !line.trim().is_empty() {
+            tail.last = Some(cut(line.trim_end().to_string()));
         }
-        e
-    })
+    }
+    tail.error = tail.error.map(cut);
+    tail
+}
+
+/// `text` cut to at most [`MAX_DETAIL_BYTES`], on a character boundary.
+fn cut(mut text: String) -> String {
+    if text.len() > MAX_DETAIL_BYTES {
+        let mut at = MAX_DETAIL_BYTES;
+        while !text.is_char_boundary(at) {
+            at -= 1;
+        }
+        text.truncate(at);
+    }
+    text
 }
 
 impl Procs {
@@ -166,6 +185,7 @@ impl Procs {
             agents: Vec::new(),
             stderr: Vec::new(),
             latency: None,
+            running: false,
         }
     }
 
@@ -182,10 +202,45 @@ impl Procs {
             .drain(..)
             .filter(|(_, reader)| reader.is_finished())
             .filter_map(|(robot, reader)| {
-                let text = reader.join().ok().flatten()?;
+                let text = reader.join().ok()?.error?;
                 Some(Detail { robot, text })
             })
             .collect()
+    }
+
+    /// The error of a run that cannot start: robot `robot`'s agent exited with `status`
+    /// before the world said every agent joined. Names the program, the status and what
+    /// the agent said last (its error message, else its last line), waiting at most
+    /// [`AGENT_GRACE`] for its standard error to close.
+    fn exited_before_joining(&mut self, robot: u32, status: ExitStatus, others: usize) -> String {
+        let program = agent_program(&self.spec, &self.bins);
+        let until = Instant::now() + AGENT_GRACE;
+        let said = match self.stderr.iter().position(|(r, _)| *r == robot) {
+            Some(at) => {
+                while Instant::now() < until && !self.stderr[at].1.is_finished() {
+                    std::thread::sleep(Duration::from_millis(5));
+                }
+                if self.stderr[at].1.is_finished() {
+                    let (_, reader) = self.stderr.remove(at);
+                    reader.join().ok().and_then(|t| t.error.or(t.last))
+                } else {
+                    None
+                }
+            }
+            None => None,
+        };
+        let said = said.map_or_else(
+            || ", and printed nothing".to_string(),
+            |s| format!("; its last words: {s}"),
+        );
+        let others = match others {
+            0 => String::new(),
+            n => format!(" ({n} more agents ended as well)"),
+        };
+        format!(
+            "robot {robot}'s agent {} exited before it joined the run ({status}){said}{others}",
+            program.display()
+        )
     }
 
     fn start_world(&mut self, spec: &str) -> Result<(), String> {
@@ -256,36 +311,50 @@ impl Procs {
     }
 
     /// Until the world exits: progress lines, respawn requests, an orderly stop on `stop`,
-    /// and reaping of agents as they exit.
+    /// and reaping of agents as they exit. An agent that exits before the world said every
+    /// agent joined ends the run at once with an error naming it: no other agent will take
+    /// its robot, and the world would wait out its join timeout.
     fn supervise(&mut self, stop: &AtomicBool) -> Result<RunResult, Box<dyn Error>> {
         let mut result = None;
         let mut stopping = false;
         let status = loop {
-            let event = match self.events.as_ref() {
-                Some(rx) => rx.recv_timeout(Duration::from_millis(100)),
-                None => Err(RecvTimeoutError::Disconnected),
-            };
-            match event {
-                Ok(Event::World(WorldEvent::Progress(p))) if self.progress => {
-                    eprintln!("[{}] {}", self.run, p.line())
+            for event in self.next_events() {
+                match event {
+                    Event::World(WorldEvent::Progress(p)) if self.progress => {
+                        eprintln!("[{}] {}", self.run, p.line())
+                    }
+                    Event::World(WorldEvent::Running) => self.running = true,
+                    Event::World(WorldEvent::Result(r)) => result = Some(r),
+                    Event::World(WorldEvent::Latency(l)) => self.latency = Some(l),
+                    Event::World(WorldEvent::Respawn(r)) => {
+                        let robot = r.robot;
+                        // Fault hook: the world freed the robot's slot for a new agent.
+                        self.reap_agent(robot);
+                        self.start_agent(robot)?;
+                    }
+                    Event::Closed => self.events = None,
+                    Event::World(_) => {}
                 }
-                Ok(Event::World(WorldEvent::Result(r))) => result = Some(r),
-                Ok(Event::World(WorldEvent::Latency(l))) => self.latency = Some(l),
-                Ok(Event::World(WorldEvent::Respawn(r))) => {
-                    let robot = r.robot;
-                    // Fault hook: the world freed the robot's slot for a new agent.
-                    self.reap_agent(robot);
-                    self.start_agent(robot)?;
-                }
-                Ok(Event::Closed) | Err(RecvTimeoutError::Disconnected) => self.events = None,
-                Ok(_) | Err(RecvTimeoutError::Timeout) => {}
             }
             if stop.load(Ordering::Relaxed) && !stopping {
                 stopping = true;
                 self.signal_world(Signal::SIGTERM);
             }
-            self.agents
-                .retain_mut(|(_, c)| !matches!(c.try_wait(), Ok(Some(_))));
+            let mut ended = Vec::new();
+            self.agents.retain_mut(|(robot, c)| match reap_if_ended(c) {
+                Some(status) => {
+                    ended.push((*robot, status));
+                    false
+                }
+                None => true,
+            });
+            if !self.running
+                && let Some(&(robot, status)) = ended.iter().min_by_key(|(r, _)| *r)
+            {
+                return Err(self
+                    .exited_before_joining(robot, status, ended.len() - 1)
+                    .into());
+            }
             if let Some(status) = self
                 .world
                 .as_mut()
@@ -313,8 +382,32 @@ impl Procs {
         self.finish_agents();
         match result {
             Some(r) if status.success() => Ok(*r),
+            Some(r) if status.signal().is_some() => {
+                // After its result: the crash was in letting go of the run's shared memory,
+                // which agents can write (docs/limits.md); the result stands.
+                tracing::warn!(run = self.run, "{} after it reported", world_failed(status));
+                Ok(*r)
+            }
             _ => Err(world_failed(status).into()),
         }
+    }
+
+    /// The world's events: the first within 100 ms, then every one already there, so that
+    /// an agent's exit is judged against everything the world said before it was seen.
+    fn next_events(&mut self) -> Vec<Event> {
+        let Some(rx) = self.events.as_ref() else {
+            return Vec::new();
+        };
+        let mut events = Vec::new();
+        match rx.recv_timeout(Duration::from_millis(100)) {
+            Ok(e) => events.push(e),
+            Err(RecvTimeoutError::Timeout) => return events,
+            Err(RecvTimeoutError::Disconnected) => return vec![Event::Closed],
+        }
+        while let Ok(e) = rx.try_recv() {
+            events.push(e);
+        }
+        events
     }
 
     fn signal_world(&self, sig: Signal) {
@@ -349,24 +442,25 @@ impl Drop for Procs {
     }
 }
 
-/// Kills and reaps robot `robot`'s agent among `agents` (before a respawn starts a new one).
+/// Kills and reaps robot `robot`'s agent among `agents` (before a respawn starts a new one),
+/// with its whole process group ([`kill_agent`]).
 pub fn reap_agent(agents: &mut Vec<(u32, Child)>, robot: u32) {
     agents.retain_mut(|(r, c)| {
         if *r != robot {
             return true;
         }
-        let _ = c.kill();
-        let _ = c.wait();
+        kill_agent(c);
         false
     });
 }
 
 /// Waits up to [`AGENT_GRACE`] for `agents` to leave on their own, then kills and reaps the
-/// stragglers; the launcher and the host bridge end their agents with it.
+/// stragglers; the launcher and the host bridge end their agents with it. Whatever an agent
+/// started and left in its process group is killed with it.
 pub fn finish_agents(agents: &mut Vec<(u32, Child)>) {
     let until = Instant::now() + AGENT_GRACE;
     while !agents.is_empty() && Instant::now() < until {
-        agents.retain_mut(|(_, c)| !matches!(c.try_wait(), Ok(Some(_))));
+        agents.retain_mut(|(_, c)| reap_if_ended(c).is_none());
         std::thread::sleep(Duration::from_millis(10));
     }
     for (robot, mut c) in agents.drain(..) {
@@ -375,8 +469,46 @@ pub fn finish_agents(agents: &mut Vec<(u32, Child)>) {
             pid = c.id(),
             "agent still running after the run ended: killed"
         );
-        let _ = c.kill();
-        let _ = c.wait();
+        kill_agent(&mut c);
+    }
+}
+
+/// Kills agent `c` and its whole process group (agents start in groups of their own,
+/// [`spawn_agent`]), so that what it started goes too (a script's `sleep 1000 &`), then reaps
+/// it. The signal goes before the reaping: until then the agent, alive or a zombie, holds its
+/// pid, so the group id cannot name anyone else's group. A process that left the group
+/// (`setsid`) is out of reach.
+fn kill_agent(c: &mut Child) {
+    let _ = killpg(Pid::from_raw(c.id() as i32), Signal::SIGKILL);
+    let _ = c.kill();
+    let _ = c.wait();
+}
+
+/// The exit status of agent `c` if it has exited, then reaped with its process group killed
+/// ([`kill_agent`]; the exit is seen without reaping, `WNOWAIT`); `None` while it runs.
+fn reap_if_ended(c: &mut Child) -> Option<ExitStatus> {
+    use nix::sys::wait::{Id, WaitPidFlag, WaitStatus, waitid};
+    let peek = waitid(
+        Id::Pid(Pid::from_raw(c.id() as i32)),
+        WaitPidFlag::WEXITED | WaitPidFlag::WNOHANG | WaitPidFlag::WNOWAIT,
+    );
+    match peek {
+        Ok(WaitStatus::StillAlive) => None,
+        Ok(_) => {
+            let _ = killpg(Pid::from_raw(c.id() as i32), Signal::SIGKILL);
+            c.wait().ok()
+        }
+        // Reaped already (ECHILD): the status std kept.
+        Err(_) => c.try_wait().ok().flatten(),
+    }
+}
+
+/// The program robot agents of `spec` run: the run's own agent for its built-in
+/// controllers, or the user's (`--agent-bin`).
+fn agent_program(spec: &RunSpec, bins: &Binaries) -> std::path::PathBuf {
+    match &spec.agents.kind {
+        AgentKind::Builtin(_) => bins.agent.clone(),
+        AgentKind::Program { path, .. } => path.clone(),
     }
 }
 
@@ -391,10 +523,7 @@ pub fn agent_command(
     robot: u32,
 ) -> (std::path::PathBuf, Command) {
     let agents = &spec.agents;
-    let program = match &agents.kind {
-        AgentKind::Builtin(_) => bins.agent.clone(),
-        AgentKind::Program { path, .. } => path.clone(),
-    };
+    let program = agent_program(spec, bins);
     let mut cmd = Command::new(&program);
     cmd.args(["--run", run, "--robot", &robot.to_string()]);
     if let AgentKind::Builtin(controller) = agents.kind {
@@ -509,26 +638,19 @@ pub fn spawn_agent(
 }
 
 /// Removes what dead processes of run `run` left: iceoryx2 resources through iceoryx2, and a
-/// crashed world's control block.
+/// crashed world's control block, in a cleanup child whose crash on damaged files costs
+/// nothing, else by name (`world::server::cleanup`).
 pub fn clean_up(run: &str) {
-    match services::clean_run(run) {
-        Ok(c) if c.alive_nodes > 0 => {
-            tracing::warn!(
-                run,
-                nodes = c.alive_nodes,
-                "processes of the run are still alive"
-            )
+    match world::server::cleanup::clean_isolated(run, false, false) {
+        Ok(world::server::cleanup::Cleaned::InUse) => {
+            tracing::warn!(run, "processes of the run are still alive")
         }
         Ok(_) => {}
         Err(e) => tracing::warn!(run, "cleanup: {e}"),
     }
-    if let Err(e) = ControlBlock::remove_stale(&services::control_path(run)) {
-        tracing::warn!(run, "cleanup of the control block: {e}");
-    }
 }
 
 fn world_failed(status: ExitStatus) -> String {
-    use std::os::unix::process::ExitStatusExt;
     match (status.code(), status.signal()) {
         (_, Some(sig)) => format!("the world server was killed by signal {sig}"),
         (Some(code), _) => {

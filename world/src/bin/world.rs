@@ -8,17 +8,15 @@ use std::error::Error;
 use std::io::IsTerminal;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
 
 use clap::Parser;
-use protocol::services;
 use world::World;
 use world::run::RunSpec;
 use world::run::latency::LatencySummary;
 use world::run::session::RunResult;
 use world::server::hosts::HostsTransport;
 use world::server::progress::{Progress, Sink};
-use world::server::{FaultyShm, ServerOptions, ShmTransport, WorldEvent, raise_fd_limit};
+use world::server::{FaultyShm, ServerOptions, ShmTransport, WorldEvent, cleanup, raise_fd_limit};
 
 /// Only what a spec cannot carry: the run id names every process, service and file of the
 /// run (the leftover checks find them by it), and whether a launcher reads the output.
@@ -38,21 +36,37 @@ struct Args {
     /// result as a line of text.
     #[arg(long, hide = true)]
     events: bool,
+    /// Only clean up what dead processes of the run left, then exit: the cleanup child of
+    /// `world::server::cleanup` (0 clean, 3 processes of the run still live, 1 failed).
+    #[arg(long, hide = true)]
+    clean: bool,
+    /// With `--clean`: what dead runs of any id left too.
+    #[arg(long, hide = true, requires = "clean")]
+    clean_dead_runs: bool,
+    /// With `--clean`: wait a moment for the nodes of agents still leaving.
+    #[arg(long, hide = true, requires = "clean")]
+    clean_await: bool,
 }
 
 fn main() -> ExitCode {
     let args = Args::parse();
     protocol::logging::init_stderr("warn");
-    let outcome = read_spec().and_then(|spec| {
-        let served = serve(&args, &spec);
-        clean_up(&args.run);
-        served.map(|s| (spec, s))
-    });
-    match outcome {
-        Ok((spec, (result, latency))) => {
-            report(&args, &spec, result, latency);
-            ExitCode::SUCCESS
+    if args.clean {
+        return cleanup::clean_here(&args.run, args.clean_dead_runs, args.clean_await);
+    }
+    let spec = match read_spec() {
+        Ok(spec) => spec,
+        Err(e) => {
+            eprintln!("world: error: {e}");
+            return ExitCode::from(2);
         }
+    };
+    // The result goes out first (`serve` reports it before it lets go of the run's
+    // services); the cleanup, which reads files any agent could write, comes after.
+    let served = serve(&args, &spec);
+    clean_up(&args.run);
+    match served {
+        Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("world: error: {e}");
             ExitCode::from(2)
@@ -73,32 +87,19 @@ fn read_spec() -> Result<RunSpec, Box<dyn Error>> {
     Ok(RunSpec::read(stdin.lock(), "standard input")?)
 }
 
-/// How long the world waits, at its end, for the nodes of agents still leaving to be gone, so
-/// that it can remove the run's last file. After a launcher's death no one else cleans up.
-const CLEANUP_WAIT: Duration = Duration::from_secs(1);
-
-/// Whatever happened, removes what this run's dead processes left (ours included): again
-/// while agents still leave, for at most [`CLEANUP_WAIT`].
+/// Whatever happened, removes what this run's dead processes left (ours included), waiting a
+/// moment for agents still leaving, in a cleanup child (`world::server::cleanup`). After a
+/// launcher's death no one else cleans up.
 fn clean_up(run: &str) {
-    let until = std::time::Instant::now() + CLEANUP_WAIT;
-    loop {
-        match services::clean_run(run) {
-            Ok(c) if c.alive_nodes > 0 && std::time::Instant::now() < until => {
-                std::thread::sleep(Duration::from_millis(10));
-            }
-            Ok(_) => return,
-            Err(e) => {
-                tracing::warn!("cleanup of run {run}: {e}");
-                return;
-            }
-        }
+    match cleanup::clean_isolated(run, false, true) {
+        Ok(_) => {}
+        Err(e) => tracing::warn!("cleanup of run {run}: {e}"),
     }
 }
 
-fn serve(
-    args: &Args,
-    spec: &RunSpec,
-) -> Result<(RunResult, Option<LatencySummary>), Box<dyn Error>> {
+/// Runs the world of `spec` and reports its result (before the run's services are let go:
+/// dropping a port reads shared memory that agents can write).
+fn serve(args: &Args, spec: &RunSpec) -> Result<(), Box<dyn Error>> {
     let stop = protocol::signals::stop_on_signals(protocol::signals::Interrupt::Wake);
     die_with_launcher();
     if let Some(t) = &spec.trace {
@@ -132,6 +133,9 @@ fn serve(
         .emit();
     }
     transport.inner_mut().await_agents(stop)?;
+    if args.events {
+        WorldEvent::Running.emit();
+    }
     if spec.latency {
         transport.inner_mut().enable_latency();
     }
@@ -153,8 +157,9 @@ fn serve(
         )?
     };
     let latency = transport.inner_mut().latency_summary();
+    report(args, spec, result, latency);
     transport.finish();
-    Ok((result, latency))
+    Ok(())
 }
 
 /// A run whose agents are on other hosts, behind their bridges (`world::server::hosts`).
@@ -164,7 +169,7 @@ fn serve_hosts(
     plan: &world::run::hosts::HostsPlan,
     world: &mut World,
     stop: &AtomicBool,
-) -> Result<(RunResult, Option<LatencySummary>), Box<dyn Error>> {
+) -> Result<(), Box<dyn Error>> {
     let mut transport = HostsTransport::create(&args.run, spec, plan)?;
     if args.events {
         WorldEvent::Ready {
@@ -187,8 +192,9 @@ fn serve_hosts(
         stop,
     )?;
     let latency = spec.latency.then(|| transport.latency_summary());
+    report(args, spec, result, latency);
     transport.finish();
-    Ok((result, latency))
+    Ok(())
 }
 
 /// The lockstep alone, reported as a run in which nothing happened.
@@ -219,6 +225,7 @@ fn bare(
         command_issues: Default::default(),
         network_issues: None,
         interrupted: run.ticks < spec.max_ticks,
+        all_failed_tick: None,
         digest: String::new(),
         wall_s: run.wall_s,
         ticks_per_s: run.ticks as f64 / run.wall_s.max(1e-9),

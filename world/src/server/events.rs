@@ -31,6 +31,10 @@ pub enum WorldEvent {
     /// Every service of the run exists: agents may start now (QoS given when an agent opens a
     /// service is only a minimum, so the world's must be in place first).
     Ready { pid: u32 },
+    /// Every agent joined and the lockstep starts. An agent that exits before this stops the
+    /// run (no agent would take its robot, and the world would wait out its join timeout);
+    /// after it, the world reports the exit as the robot's fault.
+    Running,
     /// Once a second while the run goes.
     Progress(ProgressEvent),
     /// Start a new agent for a robot, now.
@@ -86,6 +90,7 @@ mod tests {
     fn events_read_back_one_per_line() {
         let events = [
             WorldEvent::Ready { pid: 7 },
+            WorldEvent::Running,
             WorldEvent::Respawn(RespawnRequest { robot: 3, tick: 40 }),
             WorldEvent::Progress(ProgressEvent {
                 tick: 10,

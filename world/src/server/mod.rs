@@ -32,6 +32,7 @@
 //! marked "fault hooks" (loss detection, slot release for a restarted agent); latency
 //! measurement reads the timestamps the frames and commands already carry.
 
+pub mod cleanup;
 pub mod events;
 pub mod faults;
 pub mod hosts;
@@ -175,25 +176,17 @@ impl ShmTransport {
         options: ServerOptions,
     ) -> Result<ShmTransport, ServerError> {
         let cfg = services::run_config(run).map_err(ServerError::Setup)?;
-        services::clean_dead_runs();
-        let stale = services::clean_run(run).map_err(ServerError::Setup)?;
-        if stale.dead_nodes > 0 {
-            tracing::info!(
-                run,
-                nodes = stale.dead_nodes,
-                "removed stale resources of a crashed run"
-            );
-        }
-        if stale.alive_nodes > 0 {
-            return Err(ServerError::Setup(format!(
-                "run id {run} is in use: {} live iceoryx2 nodes belong to it",
-                stale.alive_nodes
-            )));
+        // In a child process: iceoryx2's cleanup trusts the files it cleans, which any agent
+        // of a dead run may have damaged (`cleanup`).
+        match cleanup::clean_isolated(run, true, false).map_err(ServerError::Setup)? {
+            cleanup::Cleaned::Clean => {}
+            cleanup::Cleaned::InUse => {
+                return Err(ServerError::Setup(format!(
+                    "run id {run} is in use: live iceoryx2 nodes belong to it"
+                )));
+            }
         }
         let path = services::control_path(run);
-        if ControlBlock::remove_stale(&path).map_err(|e| ServerError::Setup(e.to_string()))? {
-            tracing::info!(run, "removed the stale control block of a crashed run");
-        }
         let node = NodeBuilder::new()
             .name(&NodeName::new("world").map_err(ipc_err("node name"))?)
             .config(&cfg)
@@ -701,12 +694,17 @@ impl Transport for ShmTransport {
         }
         // The barrier ends with the last receipt (or the give-up), and the world's
         // own work is the gap since the previous exchange ended.
-        let tick_times = self.latency.as_mut().map(|l| {
-            let end = last_received_ns.unwrap_or_else(monotonic_ns);
-            let step = l.last_end_ns.map(|e| first_publish_ns.saturating_sub(e));
-            l.last_end_ns = Some(end);
-            (step, end.saturating_sub(first_publish_ns))
-        });
+        // A tick without a frame out (every robot failed) has no barrier to measure.
+        let tick_times = self
+            .latency
+            .as_mut()
+            .filter(|_| first_publish_ns != 0)
+            .map(|l| {
+                let end = last_received_ns.unwrap_or_else(monotonic_ns);
+                let step = l.last_end_ns.map(|e| first_publish_ns.saturating_sub(e));
+                l.last_end_ns = Some(end);
+                (step, end.saturating_sub(first_publish_ns))
+            });
         if let (Some(l), Some((step, barrier))) = (self.latency.as_mut(), tick_times) {
             l.recorder.record_tick(step, barrier);
         }
