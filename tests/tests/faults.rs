@@ -136,13 +136,26 @@ fn hang_shorter_than_the_deadline_changes_nothing() {
 fn chaos_kills_ten_agents_in_one_run() {
     let id = run_id("chaos");
     let schedule = ["--chaos", "0.01"];
-    let a = run("shm", &id, 1500, &schedule);
+    // At 1 % a tick, chaos kills all 12 robots of this seed before tick 1500: the run stops
+    // at the last kill, with an error after its result.
+    let ended = |transport| {
+        let (out, args, r) = run_output(transport, &id, 1500, &schedule);
+        assert_eq!(out.status.code(), Some(2), "{args:?}:\n{}", text(&out));
+        assert!(
+            text(&out).contains("every robot failed by tick"),
+            "{}",
+            text(&out)
+        );
+        assert_eq!(r["all_failed_tick"], r["ticks"], "{r}");
+        r
+    };
+    let a = ended("shm");
     assert_clean(&id);
     let kills = faults(&a);
     assert!(kills.len() >= 10, "{} kills: {kills:?}", kills.len());
     assert!(kills.iter().all(|(_, _, k)| k == "killed"), "{kills:?}");
     assert_eq!(a["failed_robots"].as_u64().unwrap(), kills.len() as u64);
-    let oracle = run("inproc", &id, 1500, &schedule);
+    let oracle = ended("inproc");
     assert_eq!(
         faults(&a),
         faults(&oracle),
