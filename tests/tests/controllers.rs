@@ -184,9 +184,13 @@ fn an_agent_program_of_another_protocol_version_is_refused() {
         said.contains("random_walk 1: error: the world refused robot 1") && said.contains(&reason),
         "the agent should print the world's reason, said:\n{said}"
     );
+    // The refused agent exits, which stops the run at once (no join timeout), with the
+    // agent's last words: the world's reason.
     assert!(
-        said.contains("2 of 2 robots have no agent: 1 (refused: "),
-        "the world should name the refused robots, said:\n{said}"
+        said.contains("robot 1's agent")
+            && said.contains("exited before it joined the run (exit status: 2)")
+            && said.contains("its last words: the world refused robot 1"),
+        "the launcher should name the refused robot and why, said:\n{said}"
     );
     assert_clean(&id);
 }
