@@ -224,12 +224,12 @@ fn bad_commands_are_counted_not_fatal() {
         "bad input is refused or repaired, not a failure"
     );
     let issues = &r["command_issues"];
-    // One bad command per tick answered (ticks 1 to 299), each counted.
-    assert_eq!(issues["wrong_tick"], 299, "{issues}");
-    assert_eq!(issues["wrong_robot"], 299, "{issues}");
-    assert_eq!(issues["non_finite_wheels"], 2 * 299, "{issues}");
-    assert_eq!(issues["clamped_wheels"], 2 * 299, "{issues}");
-    assert_eq!(issues["malformed_snapshots"], 299, "{issues}");
+    // One bad command per tick answered (ticks 1 to 300: the last tick's answers count too), each counted.
+    assert_eq!(issues["wrong_tick"], 300, "{issues}");
+    assert_eq!(issues["wrong_robot"], 300, "{issues}");
+    assert_eq!(issues["non_finite_wheels"], 2 * 300, "{issues}");
+    assert_eq!(issues["clamped_wheels"], 2 * 300, "{issues}");
+    assert_eq!(issues["malformed_snapshots"], 300, "{issues}");
     assert_clean(&id);
 }
 
