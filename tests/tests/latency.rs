@@ -62,8 +62,8 @@ fn measuring_does_not_change_the_digest_and_counts_one_sample_per_agent_per_tick
     let summary: Value =
         serde_json::from_str(&std::fs::read_to_string(out_dir.join("latency.json")).unwrap())
             .unwrap();
-    // The session exchanges after every tick but the last.
-    let exchanges = ticks - 1;
+    // The session exchanges after every tick, the last included.
+    let exchanges = ticks;
     assert_eq!(summary["ticks"], exchanges);
     assert_eq!(summary["samples"], exchanges * robots as u64);
     assert_eq!(summary["robots"], robots);

@@ -260,6 +260,8 @@ fn state_a_snapshot_cannot_hold_is_named_at_the_first_snapshot() {
     let flags = [
         "--set",
         "lua.params.what=coroutine",
+        "--set",
+        "lua.params.victim=2",
         "--kill",
         "2@20",
         "--respawn",
@@ -270,11 +272,7 @@ fn state_a_snapshot_cannot_hold_is_named_at_the_first_snapshot() {
     assert_clean(&id);
     let inproc = run("inproc", &id, "unsupported.lua", 40, &flags);
     for r in [&shm, &inproc] {
-        assert_eq!(
-            faults(r),
-            vec![(1, 1, "died".to_string()), (1, 2, "died".to_string())],
-            "{r}"
-        );
+        assert_eq!(faults(r), vec![(1, 2, "died".to_string())], "{r}");
         let d = detail(r, 2);
         assert!(d.contains("jobs.worker holds a coroutine"), "{d}");
     }

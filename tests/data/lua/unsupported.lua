@@ -1,5 +1,11 @@
--- `robot.params.what` picks state a snapshot cannot hold.
+-- `robot.params.what` picks state a snapshot cannot hold; `robot.params.victim`, when given,
+-- is the one robot that holds it.
 jobs = {}
+
+local function chosen()
+  local victim = robot.params.victim
+  return victim == nil or tonumber(robot.id:match("%d+$")) == tonumber(victim)
+end
 
 function init()
   if robot.params.what == "closure" then
@@ -9,7 +15,7 @@ function init()
 end
 
 function step()
-  if robot.params.what == "coroutine" then
+  if robot.params.what == "coroutine" and chosen() then
     jobs.worker = coroutine.create(function() coroutine.yield() end)
   end
 end
