@@ -71,7 +71,7 @@ impl AgentBinArgs {
 
 /// `--agent-bin`'s check: an existing file this user may execute, as an absolute path (so
 /// that starting it never searches `PATH`).
-fn executable(raw: &str) -> Result<PathBuf, String> {
+pub fn executable(raw: &str) -> Result<PathBuf, String> {
     let path = PathBuf::from(raw);
     let meta = std::fs::metadata(&path).map_err(|e| format!("cannot use it: {e}"))?;
     if !meta.is_file() {

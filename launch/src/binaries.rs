@@ -65,6 +65,18 @@ impl Binaries {
     }
 }
 
+impl Binaries {
+    /// Every agent program of this build that exists (robot-agent, and its LuaJIT build once
+    /// made): what a host bridge runs without being told to allow it.
+    pub fn agent_programs(&self) -> Vec<PathBuf> {
+        ["robot-agent", LuaEngine::Luajit.agent_program()]
+            .iter()
+            .map(|name| self.dir.join(name))
+            .filter(|p| p.is_file())
+            .collect()
+    }
+}
+
 /// The folder of the running launcher.
 fn own_dir() -> Result<PathBuf, String> {
     let exe = std::env::current_exe().map_err(|e| format!("cannot find launch's own path: {e}"))?;

@@ -21,6 +21,9 @@ pub enum Command {
     /// Serve one host of a run across hosts (`run --hosts`): start this host's agents and
     /// bridge them to the world over Zenoh.
     Host(crate::host::HostArgs),
+    /// Write the keys of a run across hosts: a new CA, and a certificate and key for the world
+    /// and each host of a hosts file, one folder per machine.
+    HostsKeys(crate::hosts_keys::HostsKeysArgs),
     /// Print the run spec (JSON) that `run` with the same flags executes, for starting a
     /// world server by hand: `launch spec --robots 5 | world --run R`.
     Spec(crate::run::RunArgs),

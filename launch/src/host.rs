@@ -5,14 +5,18 @@
 //! The host's agents and shared-memory files are named with a run id of their own (the run's
 //! and the host's name), so several hosts can share one machine. Cleanup is as in a run on one
 //! machine: reap every agent, kill stragglers, remove what dead processes of the host left.
+//!
+//! The host decides what runs on it: its own agent programs, and only the other programs and
+//! Lua folders its command line allows (`world::server::hosts::policy`).
 
 use std::error::Error;
+use std::path::PathBuf;
 use std::process::{Child, ExitCode, Stdio};
 use std::time::Duration;
 
 use clap::Args;
 use world::run::RunSpec;
-use world::server::hosts::{Bridge, BridgeEnd, BridgeOptions};
+use world::server::hosts::{Bridge, BridgeEnd, BridgeOptions, HostPolicy};
 use world::server::{ShmTransport, raise_fd_limit};
 
 use crate::binaries::Binaries;
@@ -20,11 +24,11 @@ use crate::runner::distributed::{finish_agents, reap_agent, spawn_agent};
 
 #[derive(Args, Debug)]
 pub struct HostArgs {
-    /// This host's name in the world's hosts file.
-    #[arg(long)]
+    /// This host's name in the world's hosts file (1 to 16 letters, digits, `-` or `_`).
+    #[arg(long, value_parser = host_name)]
     pub name: String,
     /// The Zenoh endpoint this host listens on, as the hosts file gives it
-    /// (`tcp/ADDRESS:PORT`).
+    /// (`tls/ADDRESS:PORT`).
     #[arg(long, value_name = "ENDPOINT")]
     pub listen: String,
     /// The world's Zenoh endpoint (`world` in the hosts file).
@@ -34,6 +38,53 @@ pub struct HostArgs {
     #[arg(long, value_name = "SECS", default_value = "60",
           value_parser = protocol::args::positive_seconds)]
     pub join_timeout: Duration,
+    #[command(flatten)]
+    pub link: crate::hosts_keys::LinkArgs,
+    /// Allow runs whose agents are PATH (`launch run --agent-bin PATH`) on this host
+    /// (repeatable). Without it, only this build's own robot-agent programs run here.
+    #[arg(long, value_name = "PATH", value_parser = crate::agent_flags::executable)]
+    pub allow_agent_bin: Vec<PathBuf>,
+    /// Allow Lua scripts, and their working folders, inside DIR (repeatable). Without it, no
+    /// run's Lua script runs here.
+    #[arg(long, value_name = "DIR", value_parser = folder)]
+    pub lua_root: Vec<PathBuf>,
+    /// The most agents this host starts for one run.
+    #[arg(long, value_name = "N",
+          default_value_t = world::server::hosts::policy::DEFAULT_MAX_AGENTS as u32,
+          value_parser = clap::value_parser!(u32).range(1..))]
+    pub max_agents: u32,
+}
+
+/// `--name`: a host name the hosts file could hold.
+fn host_name(text: &str) -> Result<String, String> {
+    world::run::hosts::check_name(text).map(|()| text.to_string())
+}
+
+/// `--lua-root`: an existing folder, as the file system has it.
+fn folder(text: &str) -> Result<PathBuf, String> {
+    let path = PathBuf::from(text)
+        .canonicalize()
+        .map_err(|e| format!("cannot use it: {e}"))?;
+    if !path.is_dir() {
+        return Err("not a folder".into());
+    }
+    Ok(path)
+}
+
+impl HostArgs {
+    /// What this host agrees to run: its own agent programs, and what its flags allow.
+    fn policy(&self, bins: &Binaries) -> HostPolicy {
+        HostPolicy {
+            agent_bins: self
+                .allow_agent_bin
+                .iter()
+                .filter_map(|p| p.canonicalize().ok())
+                .collect(),
+            lua_roots: self.lua_root.clone(),
+            max_agents: self.max_agents as usize,
+            ..HostPolicy::own_only(bins.agent_programs())
+        }
+    }
 }
 
 /// The host's agent processes. Dropping it kills and reaps whatever still runs and removes
@@ -72,8 +123,7 @@ impl Drop for Agents {
 }
 
 pub fn main(args: HostArgs) -> Result<ExitCode, Box<dyn Error>> {
-    world::run::hosts::check_endpoint("--listen", &args.listen)?;
-    world::run::hosts::check_endpoint("--world", &args.world)?;
+    let security = args.link.security()?;
     let stop = crate::signals::stop_on_signals();
     let bins = Binaries::locate()?;
     let mut bridge = Bridge::connect(&BridgeOptions {
@@ -81,6 +131,8 @@ pub fn main(args: HostArgs) -> Result<ExitCode, Box<dyn Error>> {
         listen: args.listen.clone(),
         world: args.world.clone(),
         join_timeout: args.join_timeout,
+        security,
+        policy: args.policy(&bins),
     })?;
     let welcome = bridge.join(stop, args.join_timeout)?;
     let local_run = bridge.local_run()?;

@@ -10,6 +10,7 @@ mod cli;
 mod conformance;
 mod faults;
 mod host;
+mod hosts_keys;
 mod inproc;
 mod latency_report;
 mod report;
@@ -37,6 +38,7 @@ fn main() -> ExitCode {
     let outcome = match cli.command {
         cli::Command::Run(args) => run::main(args),
         cli::Command::Host(args) => host::main(args),
+        cli::Command::HostsKeys(args) => hosts_keys::main(args),
         cli::Command::Spec(args) => run::print_spec(args),
         cli::Command::Soak(args) => soak::main(args),
         cli::Command::Snapshot(args) => protocol::args::check_output_file("--out", &args.out)

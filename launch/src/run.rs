@@ -71,6 +71,8 @@ pub struct DistributedArgs {
     /// `launch host`.
     #[arg(long, value_name = "HOSTS.toml")]
     pub hosts: Option<PathBuf>,
+    #[command(flatten)]
+    pub link: crate::hosts_keys::LinkArgs,
     /// Make robot ID's agent send bad commands: `ID:wrong-tick|nan-wheels|huge-wheels|
     /// wrong-robot|bad-snapshot` (repeatable; for tests).
     #[arg(long, value_name = "ID:KIND", hide = true, value_parser = misbehave)]
@@ -119,6 +121,13 @@ impl RunArgs {
                 return Err("--hosts runs the agents as processes: drop --transport inproc".into());
             }
             spec.hosts = Some(world::run::hosts::HostsPlan::load(path)?);
+            spec.hosts_security = Some(d.link.security()?);
+        } else if d.link.given() {
+            return Err(
+                "--hosts-keys and --hosts-plain-tcp are for a run across hosts: add \
+                        --hosts HOSTS.toml"
+                    .into(),
+            );
         }
         spec.check()?;
         Ok(spec)

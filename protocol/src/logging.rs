@@ -5,6 +5,9 @@ use std::io::IsTerminal;
 
 /// The tracing target under which iceoryx2's log messages arrive.
 const ICEORYX2_TARGET: &str = "iceoryx2_bb_loggers";
+/// Where Zenoh's TLS links warn, at every dial, that they skip the server-name check, which a
+/// run across hosts turns off on purpose (`world::server::hosts::link`).
+const ZENOH_TLS_TARGET: &str = "zenoh_link_tls::utils";
 
 /// Logs on stderr, filtered like `RUST_LOG`, else at `default` ("warn" for the world and the
 /// agents, since fifty agents and a world share one terminal; "info" for the launcher).
@@ -12,7 +15,7 @@ const ICEORYX2_TARGET: &str = "iceoryx2_bb_loggers";
 /// Without `RUST_LOG`, iceoryx2's own messages show from errors up: it warns, several
 /// kilobytes each, about every dead node it cleans up, and with faults injected that is the
 /// expected case, which the fault log already reports (`RUST_LOG=iceoryx2_bb_loggers=warn`
-/// brings them back).
+/// brings them back). Zenoh's TLS links likewise show only errors.
 ///
 /// Colours only on a terminal ([`colour`]): a log redirected to a file or read through a pipe
 /// (every agent's and the world's stderr in a run) is plain text.
@@ -20,7 +23,9 @@ const ICEORYX2_TARGET: &str = "iceoryx2_bb_loggers";
 /// A process that has set up its own logging keeps it (a user's agent `main`, say).
 pub fn init_stderr(default: &str) {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
-        tracing_subscriber::EnvFilter::new(format!("{default},{ICEORYX2_TARGET}=error"))
+        tracing_subscriber::EnvFilter::new(format!(
+            "{default},{ICEORYX2_TARGET}=error,{ZENOH_TLS_TARGET}=error"
+        ))
     });
     let ansi = colour(
         std::io::stderr().is_terminal(),

@@ -2,28 +2,78 @@
 //!
 //! ```toml
 //! # Where the world listens; every bridge connects here.
-//! world = "tcp/10.0.0.1:7447"
+//! world = "tls/10.0.0.1:7447"
 //!
 //! [[host]]
 //! name = "alpha"
-//! endpoint = "tcp/10.0.0.2:7447"   # where this host's bridge listens
+//! endpoint = "tls/10.0.0.2:7447"   # where this host's bridge listens
 //! robots = "1-25"
 //!
 //! [[host]]
 //! name = "beta"
-//! endpoint = "tcp/10.0.0.3:7447"
+//! endpoint = "tls/10.0.0.3:7447"
 //! robots = "26-50"
 //! ```
 //!
 //! Pure data, checked here: the world and every bridge read the same plan from the run's
-//! spec, so a robot can never be served twice or by nobody.
+//! spec, so a robot can never be served twice or by nobody. How the peers prove who they are
+//! ([`HostsSecurity`]) is not part of the plan: each machine has its own keys.
 
-use std::path::Path;
+use std::io::Read;
+use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
 /// Longest host name: it goes into the local run id of the host's agents.
 pub const MAX_HOST_NAME: usize = 16;
+
+/// Largest hosts file [`HostsPlan::load`] reads: ten thousand hosts' lines fit.
+pub const MAX_HOSTS_FILE_BYTES: u64 = 1 << 20;
+
+/// How the Zenoh sessions of a run across hosts meet. Mutual TLS unless plain TCP is asked
+/// for by name: a session on plain TCP takes messages from anyone who reaches its port.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum HostsSecurity {
+    /// Mutual TLS with the deployment's keys (`launch hosts-keys`): the folder holding this
+    /// peer's certificate and key and the deployment's CA.
+    Tls { keys: PathBuf },
+    /// Plain TCP (`--hosts-plain-tcp`): no peer authenticated, nothing encrypted.
+    PlainTcp,
+}
+
+impl HostsSecurity {
+    /// The endpoint scheme of this security: `tls` or `tcp`.
+    pub fn scheme(&self) -> &'static str {
+        match self {
+            HostsSecurity::Tls { .. } => "tls",
+            HostsSecurity::PlainTcp => "tcp",
+        }
+    }
+
+    /// Holds endpoint `endpoint` (named `what` in errors) to this security: `tls/` with
+    /// keys, `tcp/` only when plain TCP was asked for.
+    pub fn check_endpoint(&self, what: &str, endpoint: &str) -> Result<(), String> {
+        check_endpoint(what, endpoint)?;
+        let scheme = endpoint.split('/').next().unwrap_or_default();
+        match (self, scheme) {
+            (HostsSecurity::Tls { .. }, "tls") | (HostsSecurity::PlainTcp, "tcp") => Ok(()),
+            (HostsSecurity::Tls { .. }, _) => Err(format!(
+                "{what} {endpoint:?} is plain TCP: with keys every endpoint is tls/ADDRESS:PORT \
+                 (plain TCP only with --hosts-plain-tcp, which authenticates no one)"
+            )),
+            (HostsSecurity::PlainTcp, _) => Err(format!(
+                "{what} {endpoint:?}: plain TCP was asked for (--hosts-plain-tcp), so every \
+                 endpoint is tcp/ADDRESS:PORT"
+            )),
+        }
+    }
+
+    /// The warning a plain-TCP session prints: what it gives up.
+    pub const PLAIN_TCP_WARNING: &'static str = "PLAIN TCP: no peer is authenticated and \
+        nothing is encrypted; anyone who reaches these ports can read the run, join it as a host \
+        or feed it messages. Use keys (launch hosts-keys) on any network you do not own alone.";
+}
 
 /// One host of a run.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -48,12 +98,13 @@ pub struct HostsPlan {
 }
 
 impl HostsPlan {
-    /// Reads a hosts file: TOML, every key checked ([`HostsPlan::check`] needs the robot
-    /// count and comes later).
+    /// Reads a hosts file: a regular file of at most [`MAX_HOSTS_FILE_BYTES`], TOML, every
+    /// key checked ([`HostsPlan::check`] needs the robot count and comes later).
     pub fn load(path: &Path) -> Result<HostsPlan, String> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("hosts file {}: {e}", path.display()))?;
-        HostsPlan::from_toml(&text).map_err(|e| format!("hosts file {}: {e}", path.display()))
+        let named = |e: String| format!("hosts file {}: {e}", path.display());
+        let text = read_bounded(path, MAX_HOSTS_FILE_BYTES).map_err(named)?;
+        let text = String::from_utf8(text).map_err(|_| named("not UTF-8 text".into()))?;
+        HostsPlan::from_toml(&text).map_err(named)
     }
 
     pub fn from_toml(text: &str) -> Result<HostsPlan, String> {
@@ -120,7 +171,29 @@ impl HostsPlan {
     }
 }
 
-fn check_name(name: &str) -> Result<(), String> {
+/// The bytes of regular file `path`, at most `limit` of them: a device, a FIFO or a file that
+/// grows without end is refused, never read without bound.
+pub fn read_bounded(path: &Path, limit: u64) -> Result<Vec<u8>, String> {
+    let file = std::fs::File::open(path).map_err(|e| format!("cannot open it: {e}"))?;
+    let meta = file
+        .metadata()
+        .map_err(|e| format!("cannot read it: {e}"))?;
+    if !meta.is_file() {
+        return Err("not a regular file".into());
+    }
+    let mut bytes = Vec::new();
+    file.take(limit + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| format!("cannot read it: {e}"))?;
+    if bytes.len() as u64 > limit {
+        return Err(format!("longer than the limit of {limit} bytes"));
+    }
+    Ok(bytes)
+}
+
+/// A host's name: 1 to [`MAX_HOST_NAME`] ASCII letters, digits, `-` or `_`, since it goes
+/// into key expressions, file names and certificates.
+pub fn check_name(name: &str) -> Result<(), String> {
     let ok = !name.is_empty()
         && name.len() <= MAX_HOST_NAME
         && name
@@ -135,15 +208,19 @@ fn check_name(name: &str) -> Result<(), String> {
     }
 }
 
-/// `tcp/ADDRESS:PORT` with a port: the only kind of endpoint the build has.
+/// `tls/ADDRESS:PORT` or `tcp/ADDRESS:PORT` with a port: the two kinds of endpoint the
+/// build has ([`HostsSecurity::check_endpoint`] says which one a run takes).
 pub fn check_endpoint(what: &str, endpoint: &str) -> Result<(), String> {
     let refuse = |why: &str| {
         Err(format!(
-            "{what} {endpoint:?}: {why} (want tcp/ADDRESS:PORT)"
+            "{what} {endpoint:?}: {why} (want tls/ADDRESS:PORT)"
         ))
     };
-    let Some(rest) = endpoint.strip_prefix("tcp/") else {
-        return refuse("not a TCP endpoint");
+    let Some(rest) = endpoint
+        .strip_prefix("tls/")
+        .or_else(|| endpoint.strip_prefix("tcp/"))
+    else {
+        return refuse("not a TLS or TCP endpoint");
     };
     let Some((addr, port)) = rest.rsplit_once(':') else {
         return refuse("no port");
@@ -155,6 +232,23 @@ pub fn check_endpoint(what: &str, endpoint: &str) -> Result<(), String> {
         return refuse("not a plain address");
     }
     Ok(())
+}
+
+/// Whether endpoint `endpoint`'s address resolves, so that a name nobody knows is named at
+/// once instead of being retried for ever.
+pub fn resolve_endpoint(what: &str, endpoint: &str) -> Result<(), String> {
+    use std::net::ToSocketAddrs;
+    check_endpoint(what, endpoint)?;
+    let address = endpoint.split_once('/').map_or(endpoint, |(_, a)| a);
+    match address.to_socket_addrs().map(|mut found| found.next()) {
+        Ok(Some(_)) => Ok(()),
+        Ok(None) => Err(format!(
+            "{what} {endpoint:?}: the address resolves to nothing"
+        )),
+        Err(e) => Err(format!(
+            "{what} {endpoint:?}: cannot resolve the address: {e}"
+        )),
+    }
 }
 
 /// Messages from the network that the world refused, by reason (runs across hosts only):
@@ -304,7 +398,7 @@ mod tests {
             ),
             ("beta", "alpha", "named twice"),
             ("7449", "x", "no valid port"),
-            ("tcp/127.0.0.1:7447", "udp/1:2", "not a TCP endpoint"),
+            ("tcp/127.0.0.1:7447", "udp/1:2", "not a TLS or TCP endpoint"),
             ("\"beta\"", "\"no good\"", "host name"),
         ] {
             let p = HostsPlan::from_toml(&TWO.replacen(from, to, 1)).unwrap();
@@ -319,5 +413,57 @@ mod tests {
         assert!(e.contains("\"x\" is no robot id"), "{e}");
         let e = HostsPlan::from_toml(&format!("{TWO}\nport = 1")).unwrap_err();
         assert!(e.contains("unknown field"), "{e}");
+    }
+
+    #[test]
+    fn an_endpoint_matches_the_security() {
+        let tls = HostsSecurity::Tls { keys: "k".into() };
+        tls.check_endpoint("world", "tls/10.0.0.1:7447").unwrap();
+        let e = tls
+            .check_endpoint("world", "tcp/10.0.0.1:7447")
+            .unwrap_err();
+        assert!(
+            e.contains("is plain TCP") && e.contains("--hosts-plain-tcp"),
+            "{e}"
+        );
+        let plain = HostsSecurity::PlainTcp;
+        plain.check_endpoint("world", "tcp/10.0.0.1:7447").unwrap();
+        let e = plain
+            .check_endpoint("world", "tls/10.0.0.1:7447")
+            .unwrap_err();
+        assert!(e.contains("tcp/ADDRESS:PORT"), "{e}");
+        resolve_endpoint("--world", "tls/127.0.0.1:7447").unwrap();
+        let e = resolve_endpoint("--world", "tls/no-such-host.invalid:7447").unwrap_err();
+        assert!(
+            e.contains("--world") && e.contains("no-such-host.invalid") && e.contains("resolve"),
+            "{e}"
+        );
+        for bad in ["a b", "", "seventeen-letters", "a/b", "é"] {
+            assert!(check_name(bad).is_err(), "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn a_hosts_file_is_read_with_a_bound() {
+        let e = HostsPlan::load(Path::new("/dev/zero")).unwrap_err();
+        assert!(
+            e.contains("/dev/zero") && e.contains("not a regular file"),
+            "{e}"
+        );
+        let dir = std::env::temp_dir().join(format!("chainsim-hosts-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let link = dir.join("zero.toml");
+        let _ = std::fs::remove_file(&link);
+        std::os::unix::fs::symlink("/dev/zero", &link).unwrap();
+        let through_link = HostsPlan::load(&link).unwrap_err();
+        let big = dir.join("big.toml");
+        std::fs::write(&big, vec![b'#'; MAX_HOSTS_FILE_BYTES as usize + 1]).unwrap();
+        let too_big = HostsPlan::load(&big).unwrap_err();
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert!(
+            through_link.contains("not a regular file"),
+            "{through_link}"
+        );
+        assert!(too_big.contains("longer than the limit"), "{too_big}");
     }
 }

@@ -22,7 +22,7 @@ use protocol::agent::{ControllerKind, Misbehave, Scheduling};
 use serde::{Deserialize, Serialize};
 
 use crate::run::faults::{FaultError, FaultSchedule};
-use crate::run::hosts::HostsPlan;
+use crate::run::hosts::{HostsPlan, HostsSecurity};
 use crate::run::session::{SessionConfig, StopRule};
 use crate::run::trace::TraceOptions;
 use crate::sim::body::FailureMode;
@@ -172,6 +172,11 @@ pub struct RunSpec {
     /// Robots on other hosts, each host's agents behind its bridge (`launch run --hosts`);
     /// `None`: every agent on the world's machine.
     pub hosts: Option<HostsPlan>,
+    /// How the world's Zenoh session proves who it is and hides what it sends (`launch run
+    /// --hosts-keys` or `--hosts-plain-tcp`): the world's own, so never sent to a bridge,
+    /// which has its own. Left out of a spec without hosts.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hosts_security: Option<HostsSecurity>,
 }
 
 impl Default for RunSpec {
@@ -215,6 +220,7 @@ impl RunSpec {
             agents: AgentSpec::default(),
             lockstep: Lockstep::default(),
             hosts: None,
+            hosts_security: None,
         }
     }
 
@@ -283,6 +289,25 @@ impl RunSpec {
             ));
         }
         self.check_lua()?;
+        match (&self.hosts, &self.hosts_security) {
+            (None, Some(_)) => {
+                return Err(field(
+                    "hosts_security",
+                    "keys or plain TCP are for a run across hosts: add --hosts",
+                ));
+            }
+            (Some(plan), Some(security)) => {
+                security
+                    .check_endpoint("world", &plan.world)
+                    .and_then(|()| {
+                        plan.hosts.iter().try_for_each(|h| {
+                            security.check_endpoint(&format!("host {:?}", h.name), &h.endpoint)
+                        })
+                    })
+                    .map_err(|e| field("hosts", e))?;
+            }
+            _ => {}
+        }
         if let Some(plan) = &self.hosts {
             plan.check(robots).map_err(|e| field("hosts", e))?;
             if self.lockstep.bare {

@@ -4,9 +4,12 @@
 //! The bridge is a world server without a world: its [`ShmTransport`] is driven by the frames
 //! that arrive from the world, one message per tick, instead of by a local simulation, and
 //! what the exchange returns (commands, robots lost on this host) goes back as one message.
-//! Everything from the network is checked first ([`wire::decode`], then run, host, epoch,
+//! Everything from the network is checked first ([`wire::decode`], then run, host, epochs,
 //! tick and robots); what does not fit is counted and dropped, and the world's deadline
-//! decides.
+//! decides. A bridge serves one run at a time: the first welcome that answers its own hello
+//! binds it to that world (its run id and its epoch) until the run ends, and the spec is
+//! held to the host's own rules ([`HostPolicy`]) before anything starts; a refusal goes back
+//! to the world that asked.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
@@ -17,16 +20,19 @@ use zenoh::Wait;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
 
-use super::link::{self, Incoming};
+use super::link::{self, Incoming, Peer, Role, Security};
+use super::policy::HostPolicy;
 use super::wire::{self, Answer, Body, Envelope};
 use crate::run::RunSpec;
-use crate::run::hosts::NetworkIssues;
+use crate::run::hosts::{HostsSecurity, NetworkIssues};
 use crate::run::session::{LossCause, RobotLoss, Transport};
 use crate::server::faults::{self, Committed};
 use crate::server::{ServerOptions, ShmTransport};
 
 /// How often a joining bridge repeats its hello.
 const HELLO_EVERY: Duration = Duration::from_millis(250);
+/// Runs a bridge remembers refusing (more are refused again as they come).
+const MAX_REFUSED_RUNS: usize = 64;
 
 /// Where a bridge listens and whom it serves.
 #[derive(Clone, Debug)]
@@ -39,6 +45,10 @@ pub struct BridgeOptions {
     pub world: String,
     /// How long it waits for the world's welcome.
     pub join_timeout: Duration,
+    /// How its session meets the world.
+    pub security: HostsSecurity,
+    /// What it agrees to run.
+    pub policy: HostPolicy,
 }
 
 /// What the world's welcome told the bridge.
@@ -69,8 +79,15 @@ pub struct Bridge {
     inbox: Receiver<Incoming>,
     tx: mpsc::Sender<Incoming>,
     host: String,
+    world_endpoint: String,
+    security: Security,
+    policy: HostPolicy,
     epoch: u64,
+    /// The welcoming world's epoch (0 until the welcome).
+    world_epoch: u64,
     run: String,
+    /// Runs whose spec this bridge refused: their worlds' messages no longer count.
+    refused: Vec<String>,
     robots: Vec<u32>,
     issues: NetworkIssues,
     logged: bool,
@@ -111,36 +128,55 @@ fn respawn_agent(
         .map_err(|e| (e, ms))
 }
 
-/// A random epoch: a restarted bridge is never taken for the one the world admitted.
-fn fresh_epoch() -> u64 {
-    let mut b = [0u8; 8];
-    if let Ok(mut f) = std::fs::File::open("/dev/urandom") {
-        let _ = std::io::Read::read_exact(&mut f, &mut b);
-    }
-    let mixed = u64::from_le_bytes(b) ^ monotonic_ns() ^ (u64::from(std::process::id()) << 32);
-    mixed.max(1)
-}
-
 impl Bridge {
-    /// Opens the bridge's session: listens on its endpoint, connects to the world's.
+    /// Opens the bridge's session with its keys: listens on its endpoint, connects to the
+    /// world's. A bad name, endpoint or key file is named here, before any link.
     pub fn connect(options: &BridgeOptions) -> Result<Bridge, String> {
-        crate::run::hosts::check_endpoint("--listen", &options.listen)?;
-        crate::run::hosts::check_endpoint("--world", &options.world)?;
-        let session = link::open(&options.listen, std::slice::from_ref(&options.world))?;
+        crate::run::hosts::check_name(&options.host).map_err(|e| format!("--name: {e}"))?;
+        for (flag, endpoint) in [("--listen", &options.listen), ("--world", &options.world)] {
+            options.security.check_endpoint(flag, endpoint)?;
+            crate::run::hosts::resolve_endpoint(flag, endpoint)?;
+        }
+        let me = Peer::Host(options.host.clone());
+        let security = Security::load(&options.security, &me)?;
+        let role = Role {
+            me,
+            hosts: vec![options.host.clone()],
+            run: None,
+        };
+        let session = link::open(
+            &options.listen,
+            std::slice::from_ref(&options.world),
+            &security,
+            &role,
+        )?;
         let (tx, inbox) = mpsc::channel();
         let messages = link::subscribe(&session, &link::down_key(&options.host), tx.clone())?;
         let up = link::publisher(&session, link::up_key(&options.host))?;
+        let epoch = wire::fresh_epoch();
+        // Declared before the first hello, so that a world that welcomes this bridge has its
+        // token already, and hears at once if the bridge ends while starting its agents.
+        let token = session
+            .liveliness()
+            .declare_token(link::host_token(&options.host, epoch))
+            .wait()
+            .map_err(|e| format!("cannot declare the host's token: {e}"))?;
         Ok(Bridge {
             _messages: messages,
             world_watch: None,
-            token: None,
+            token: Some(token),
             up,
             session,
             inbox,
             tx,
             host: options.host.clone(),
-            epoch: fresh_epoch(),
+            world_endpoint: options.world.clone(),
+            security,
+            policy: options.policy.clone(),
+            epoch,
+            world_epoch: 0,
             run: String::new(),
+            refused: Vec::new(),
             robots: Vec::new(),
             issues: NetworkIssues::default(),
             logged: false,
@@ -152,6 +188,7 @@ impl Bridge {
             run: self.run.clone(),
             host: self.host.clone(),
             epoch: self.epoch,
+            world_epoch: 0,
             tick,
             body,
         };
@@ -189,18 +226,64 @@ impl Bridge {
             );
             return None;
         }
-        if m.epoch != self.epoch || (!self.run.is_empty() && m.run != self.run) {
+        if m.epoch != self.epoch {
             self.refuse_input(
                 |n| n.other_run += 1,
-                &format!("a message of run {:?}, epoch {:x}", m.run, m.epoch),
+                &format!(
+                    "a message of run {:?} for epoch {:x}, not this bridge's",
+                    m.run, m.epoch
+                ),
+            );
+            return None;
+        }
+        if self.refused.contains(&m.run) {
+            self.refuse_input(
+                |n| n.other_run += 1,
+                &format!("a message of run {:?}, whose spec this host refused", m.run),
+            );
+            return None;
+        }
+        let bound = !self.run.is_empty();
+        if bound && (m.run != self.run || m.world_epoch != self.world_epoch) {
+            if matches!(m.body, Body::Welcome { .. }) && m.run != self.run {
+                self.refuse_world(&m);
+            }
+            self.refuse_input(
+                |n| n.other_run += 1,
+                &format!(
+                    "a message of run {:?} (world epoch {:x}) while in run {:?}",
+                    m.run, m.world_epoch, self.run
+                ),
             );
             return None;
         }
         Some(m)
     }
 
+    /// Tells a second world that welcomed this bridge that it serves another run: one run
+    /// at a time.
+    fn refuse_world(&self, m: &Envelope) {
+        let refusal = Envelope {
+            run: m.run.clone(),
+            host: self.host.clone(),
+            epoch: self.epoch,
+            world_epoch: 0,
+            tick: 0,
+            body: Body::Refused {
+                reason: format!(
+                    "host {} serves run {} already: one run at a time",
+                    self.host, self.run
+                ),
+            },
+        };
+        if let Err(e) = link::put(&self.up, wire::encode(&refusal), "a refusal") {
+            tracing::warn!("{e}");
+        }
+    }
+
     /// Says hello until the world welcomes this bridge; returns the run's spec and this
-    /// host's robots. From then on the bridge's liveliness token tells the world it lives.
+    /// host's robots. The bridge's liveliness token (declared as it connects) tells the world
+    /// it lives.
     pub fn join(&mut self, stop: &AtomicBool, timeout: Duration) -> Result<Welcome, String> {
         let until = Instant::now() + timeout;
         let mut next_hello = Instant::now();
@@ -210,11 +293,17 @@ impl Bridge {
             }
             let now = Instant::now();
             if now >= until {
+                let why = match link::probe(&self.world_endpoint, &self.security, &Peer::World) {
+                    Ok(found) => format!(
+                        "{found}: does its hosts file name this host ({}) with this bridge's \
+                         --listen endpoint?",
+                        self.host
+                    ),
+                    Err(e) => e,
+                };
                 return Err(format!(
-                    "no welcome from the world within {:.1} s: is it running, with this host \
-                     ({}) in its hosts file?",
+                    "no welcome from the world within {:.1} s: {why}",
                     timeout.as_secs_f64(),
-                    self.host
                 ));
             }
             if now >= next_hello {
@@ -237,16 +326,23 @@ impl Bridge {
             };
             match m.body {
                 Body::Welcome { spec } => {
-                    let spec = RunSpec::read(spec.as_bytes(), "the world's welcome")
-                        .map_err(|e| e.to_string())?;
-                    let robots = spec
-                        .hosts
-                        .as_ref()
-                        .and_then(|p| p.host(&self.host))
-                        .map(|h| h.robots.clone())
-                        .ok_or_else(|| format!("the world's spec has no host {:?}", self.host))?;
-                    protocol::services::validate_run_id(&m.run)?;
+                    // Bound to this world from here on: a refusal goes back to it.
                     self.run = m.run.clone();
+                    self.world_epoch = m.world_epoch;
+                    let (spec, robots) = match self.admit_spec(&spec) {
+                        Ok(admitted) => admitted,
+                        Err(e) => {
+                            // That world is told why; this host waits on for another.
+                            tracing::warn!(host = %self.host, "refused run {}: {e}", m.run);
+                            self.give_up(0, &e);
+                            if self.refused.len() < MAX_REFUSED_RUNS {
+                                self.refused.push(self.run.clone());
+                            }
+                            self.run.clear();
+                            self.world_epoch = 0;
+                            continue;
+                        }
+                    };
                     self.robots = robots.clone();
                     self.watch_world()?;
                     return Ok(Welcome {
@@ -265,19 +361,28 @@ impl Bridge {
         }
     }
 
+    /// Reads a welcome's run id and spec as the untrusted input they are and holds the spec to
+    /// the host's policy: this host's robots, or why the host does not run it.
+    fn admit_spec(&self, text: &str) -> Result<(RunSpec, Vec<u32>), String> {
+        self.local_run()?;
+        let spec =
+            RunSpec::read(text.as_bytes(), "the world's welcome").map_err(|e| e.to_string())?;
+        let robots = spec
+            .hosts
+            .as_ref()
+            .and_then(|p| p.host(&self.host))
+            .map(|h| h.robots.clone())
+            .ok_or_else(|| format!("the world's spec has no host {:?}", self.host))?;
+        self.policy.admit(&spec, &robots)?;
+        Ok((spec, robots))
+    }
+
     fn watch_world(&mut self) -> Result<(), String> {
         self.world_watch = Some(link::watch_tokens(
             &self.session,
             &link::world_token(&self.run),
             self.tx.clone(),
         )?);
-        self.token = Some(
-            self.session
-                .liveliness()
-                .declare_token(link::host_token(&self.host, self.epoch))
-                .wait()
-                .map_err(|e| format!("cannot declare the host's token: {e}"))?,
-        );
         Ok(())
     }
 
@@ -359,6 +464,8 @@ impl Bridge {
             let (kill_list, respawn_list, tick_frames) = match m.body {
                 Body::End => return Ok(BridgeEnd::Finished),
                 Body::Refused { reason } => return Ok(BridgeEnd::Dropped(reason)),
+                // The world answers each hello that crossed its welcome: the same welcome.
+                Body::Welcome { .. } => continue,
                 Body::Frames {
                     kill,
                     respawn,

@@ -7,6 +7,10 @@
 //! [`crate::run::session::Transport`] like any other, so the digest of a run across hosts is
 //! the in-process run's.
 //!
+//! Only the run's own world and bridges take part ([`link`]: mutual TLS with the
+//! deployment's keys, each peer held to its own keys by Zenoh's access control), and a bridge
+//! starts only what its host allows ([`policy`]).
+//!
 //! Why Zenoh and why this shape: one process per robot stops at one host's cores, and the
 //! lockstep's cost over a network is one round trip per host per tick, not per robot.
 //! iceoryx2's own Zenoh tunnel relays its publish-subscribe services one by one but not the
@@ -16,8 +20,10 @@
 pub mod bridge;
 pub mod link;
 pub mod network;
+pub mod policy;
 pub mod remote;
 pub mod wire;
 
 pub use bridge::{Bridge, BridgeEnd, BridgeOptions, Welcome};
+pub use policy::HostPolicy;
 pub use remote::HostsTransport;

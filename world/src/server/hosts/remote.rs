@@ -26,7 +26,7 @@ use zenoh::Wait;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
 
-use super::link::{self, Incoming};
+use super::link::{self, Incoming, Peer, Role, Security};
 use super::network::NetworkShare;
 use super::wire::{self, Answer, Body, Envelope};
 use crate::run::RunSpec;
@@ -70,13 +70,16 @@ struct RemoteHost {
 /// The world's transport to its host bridges.
 pub struct HostsTransport {
     // Subscribers before the session: fields drop in order.
-    _messages: Subscriber<()>,
-    _tokens: Subscriber<()>,
+    _messages: Vec<Subscriber<()>>,
+    _tokens: Vec<Subscriber<()>>,
     _alive: LivelinessToken,
+    security: Security,
     hosts: Vec<RemoteHost>,
     session: zenoh::Session,
     inbox: Receiver<Incoming>,
     run: String,
+    /// This run's random number, which the bridges echo.
+    world_epoch: u64,
     spec_json: String,
     robots: usize,
     deadline: Duration,
@@ -96,16 +99,44 @@ pub struct HostsTransport {
 }
 
 impl HostsTransport {
-    /// Opens the world's Zenoh session for run `run`: listens on the plan's world endpoint and
-    /// connects to every host's.
+    /// Opens the world's Zenoh session for run `run` with the spec's keys: listens on the
+    /// plan's world endpoint and connects to every host's. Each host's keys are subscribed to
+    /// one by one, as access control allows each host its own only.
     pub fn create(run: &str, spec: &RunSpec, plan: &HostsPlan) -> Result<Self, ServerError> {
+        let setting = spec.hosts_security.as_ref().ok_or_else(|| {
+            ServerError::Setup(
+                "a run across hosts needs keys (--hosts-keys DIR, written by launch hosts-keys) \
+                 or, authenticating no one, --hosts-plain-tcp"
+                    .into(),
+            )
+        })?;
+        let security = Security::load(setting, &Peer::World).map_err(ServerError::Setup)?;
+        crate::run::hosts::resolve_endpoint("world", &plan.world).map_err(ServerError::Setup)?;
+        for h in &plan.hosts {
+            crate::run::hosts::resolve_endpoint(&format!("host {}: endpoint", h.name), &h.endpoint)
+                .map_err(ServerError::Setup)?;
+        }
+        let role = Role {
+            me: Peer::World,
+            hosts: plan.hosts.iter().map(|h| h.name.clone()).collect(),
+            run: Some(run.to_string()),
+        };
         let connect: Vec<String> = plan.hosts.iter().map(|h| h.endpoint.clone()).collect();
-        let session = link::open(&plan.world, &connect).map_err(ServerError::Setup)?;
+        let session =
+            link::open(&plan.world, &connect, &security, &role).map_err(ServerError::Setup)?;
         let (tx, inbox) = mpsc::channel();
-        let messages = link::subscribe(&session, &link::up_key("*"), tx.clone())
-            .map_err(ServerError::Setup)?;
-        let tokens = link::watch_tokens(&session, "chainsim/alive/host/**", tx)
-            .map_err(ServerError::Setup)?;
+        let mut messages = Vec::new();
+        let mut tokens = Vec::new();
+        for h in &plan.hosts {
+            messages.push(
+                link::subscribe(&session, &link::up_key(&h.name), tx.clone())
+                    .map_err(ServerError::Setup)?,
+            );
+            tokens.push(
+                link::watch_tokens(&session, &link::host_tokens(&h.name), tx.clone())
+                    .map_err(ServerError::Setup)?,
+            );
+        }
         let alive = session
             .liveliness()
             .declare_token(link::world_token(run))
@@ -126,19 +157,25 @@ impl HostsTransport {
                 sent_ns: 0,
             });
         }
-        let spec_json = spec
-            .to_json()
-            .map_err(|e| ServerError::Setup(e.to_string()))?;
+        // The world's keys are its own: the bridges get the spec without them.
+        let spec_json = RunSpec {
+            hosts_security: None,
+            ..spec.clone()
+        }
+        .to_json()
+        .map_err(|e| ServerError::Setup(e.to_string()))?;
         let robots = spec.robots();
         Ok(HostsTransport {
             _messages: messages,
             _tokens: tokens,
             _alive: alive,
+            security,
             network: NetworkShare::new(hosts.iter().map(|h| h.plan.name.clone()).collect()),
             hosts,
             session,
             inbox,
             run: run.to_string(),
+            world_epoch: wire::fresh_epoch(),
             spec_json,
             robots: robots as usize,
             deadline: spec.faults.deadline,
@@ -159,6 +196,7 @@ impl HostsTransport {
             run: self.run.clone(),
             host: host.plan.name.clone(),
             epoch: host.epoch,
+            world_epoch: self.world_epoch,
             tick,
             body,
         };
@@ -268,21 +306,10 @@ impl HostsTransport {
             }
             let now = Instant::now();
             if now >= until {
-                let missing: Vec<String> = self
-                    .hosts
-                    .iter()
-                    .filter(|h| h.stage != Stage::Ready)
-                    .map(|h| match h.stage {
-                        Stage::Waiting => {
-                            format!("{} (never said hello at {})", h.plan.name, h.plan.endpoint)
-                        }
-                        _ => format!("{} (welcomed, its agents not all joined)", h.plan.name),
-                    })
-                    .collect();
                 return Err(ServerError::Join(format!(
                     "join timeout after {:.1} s: hosts not ready: {}",
                     self.join_timeout.as_secs_f64(),
-                    missing.join(", ")
+                    self.missing_hosts().join(", ")
                 )));
             }
             let incoming = match self
@@ -301,10 +328,12 @@ impl HostsTransport {
                         continue;
                     };
                     if self.hosts[h].stage == Stage::Welcomed {
-                        // A bridge that went away while joining may come back with a new
-                        // epoch: the run has not started yet.
-                        tracing::warn!(host = %self.hosts[h].plan.name, "a bridge left before it was ready");
-                        self.hosts[h].stage = Stage::Waiting;
+                        // Said at once: waiting out the join timeout would not bring it back.
+                        return Err(ServerError::Join(format!(
+                            "host {}: its bridge went away after the world welcomed it, before \
+                             its agents were ready (killed or crashed: its own output says why)",
+                            self.hosts[h].plan.name
+                        )));
                     }
                 }
                 Incoming::Message { host, bytes } => {
@@ -353,6 +382,42 @@ impl HostsTransport {
         }
         tracing::info!(hosts = self.hosts.len(), "every host is ready");
         Ok(())
+    }
+
+    /// Each host not ready, and why as far as the world can tell: one that never said hello
+    /// is dialled ([`link::probe`]), all at once, so that a refused handshake names its
+    /// reason.
+    fn missing_hosts(&self) -> Vec<String> {
+        std::thread::scope(|scope| {
+            let probes: Vec<_> = self
+                .hosts
+                .iter()
+                .filter(|h| h.stage != Stage::Ready)
+                .map(|h| {
+                    let security = &self.security;
+                    scope.spawn(move || match h.stage {
+                        Stage::Waiting => {
+                            let peer = Peer::Host(h.plan.name.clone());
+                            let why = match link::probe(&h.plan.endpoint, security, &peer) {
+                                Ok(found) => format!(
+                                    "{found}: is its bridge's --world this world's endpoint?"
+                                ),
+                                Err(e) => e,
+                            };
+                            format!(
+                                "{} (never said hello at {}: {why})",
+                                h.plan.name, h.plan.endpoint
+                            )
+                        }
+                        _ => format!("{} (welcomed, its agents not all joined)", h.plan.name),
+                    })
+                })
+                .collect();
+            probes
+                .into_iter()
+                .map(|p| p.join().unwrap_or_else(|_| "a probe failed".into()))
+                .collect()
+        })
     }
 
     /// The admitted host whose liveliness token `key` is.
@@ -679,6 +744,7 @@ impl Transport for HostsTransport {
                             run: self.run.clone(),
                             host: host.clone(),
                             epoch: m.epoch,
+                            world_epoch: self.world_epoch,
                             tick,
                             body: Body::Refused {
                                 reason: "the run has started: a host cannot join or rejoin it"

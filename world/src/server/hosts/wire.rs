@@ -1,7 +1,7 @@
 //! The messages between the world and its host bridges, and their encoding.
 //!
-//! Every message is one Zenoh sample: a fixed head (magic, kind, run id, host, epoch, tick)
-//! and a body. The encoding is explicit, field by field, little-endian, so that a frame's
+//! Every message is one Zenoh sample: a fixed head (magic, kind, run id, host, the two
+//! sides' epochs, tick) and a body. The encoding is explicit, field by field, little-endian, so that a frame's
 //! numbers arrive bit for bit (the digest depends on it) and a decoder can check every length
 //! before it allocates: the network is untrusted input, and [`decode`] refuses whatever does
 //! not decode with an error that names the problem, never a panic. Fixed arrays travel only
@@ -18,7 +18,7 @@ use crate::run::session::LossCause;
 
 /// The first bytes of every message: a sample of anything else on the run's keys is refused
 /// at once.
-pub const MAGIC: [u8; 4] = *b"CSH1";
+pub const MAGIC: [u8; 4] = *b"CSH2";
 
 /// Longest run id or host name a head may carry (run ids are at most 48 characters).
 const MAX_NAME: usize = 64;
@@ -30,8 +30,8 @@ const MAX_TEXT: usize = 4096;
 pub enum Body {
     /// Host to world: a bridge asks to take its robots; repeated until answered.
     Hello,
-    /// World to host: the run's spec (JSON, [`crate::run::RunSpec`]); the head names the run
-    /// and echoes the bridge's epoch.
+    /// World to host: the run's spec (JSON, [`crate::run::RunSpec`]); the head names the run,
+    /// echoes the bridge's epoch and gives the world's.
     Welcome { spec: String },
     /// Host to world: every agent of the host has joined.
     Ready,
@@ -97,6 +97,11 @@ pub struct Envelope {
     /// The bridge's random number for this process's life: a bridge that restarts is another
     /// epoch, which the world never takes for the one it admitted.
     pub epoch: u64,
+    /// The world's random number for this run, learnt by a bridge from its welcome: a bridge
+    /// takes messages only from the world that welcomed it, which no other peer can forge,
+    /// since the number travels only on that world's link to the bridge (a host's messages,
+    /// which any world of the deployment may see, carry 0).
+    pub world_epoch: u64,
     pub tick: u64,
     pub body: Body,
 }
@@ -124,7 +129,19 @@ pub const MAX_FRAME_BYTES: usize = 8 * 4
 /// Bytes of one encoded answer at its largest.
 pub const MAX_ANSWER_BYTES: usize = 1 + 4 + 8 + 4 + 4 + 16 + RAB_PAYLOAD_BYTES + 8 + 8 + 24 + 8;
 /// Bytes of a head at its largest, plus room for a refusal's text.
-pub const MAX_HEAD_BYTES: usize = 4 + 1 + 2 * (4 + MAX_NAME) + 16 + 4 + MAX_TEXT;
+pub const MAX_HEAD_BYTES: usize = 4 + 1 + 2 * (4 + MAX_NAME) + 24 + 4 + MAX_TEXT;
+
+/// A random epoch for a bridge's life or a world's run: a restarted bridge, or another run's
+/// world, is never taken for the one admitted.
+pub fn fresh_epoch() -> u64 {
+    let mut b = [0u8; 8];
+    if let Ok(mut f) = std::fs::File::open("/dev/urandom") {
+        let _ = std::io::Read::read_exact(&mut f, &mut b);
+    }
+    let mixed =
+        u64::from_le_bytes(b) ^ protocol::monotonic_ns() ^ (u64::from(std::process::id()) << 32);
+    mixed.max(1)
+}
 
 /// Why bytes are no message.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -370,6 +387,7 @@ pub fn encode(m: &Envelope) -> Vec<u8> {
     w.text(&m.run);
     w.text(&m.host);
     w.u64(m.epoch);
+    w.u64(m.world_epoch);
     w.u64(m.tick);
     match &m.body {
         Body::Hello | Body::Ready | Body::End => {}
@@ -451,6 +469,7 @@ pub fn decode(bytes: &[u8], max_bytes: usize, max_robots: usize) -> Result<Envel
     let run = r.text("run id", MAX_NAME)?;
     let host = r.text("host", MAX_NAME)?;
     let epoch = r.u64("epoch")?;
+    let world_epoch = r.u64("world epoch")?;
     let tick = r.u64("tick")?;
     let body = match kind {
         KIND_HELLO => Body::Hello,
@@ -541,6 +560,7 @@ pub fn decode(bytes: &[u8], max_bytes: usize, max_robots: usize) -> Result<Envel
         run,
         host,
         epoch,
+        world_epoch,
         tick,
         body,
     })
@@ -583,6 +603,7 @@ mod tests {
             run: "r1".into(),
             host: "alpha".into(),
             epoch: u64::MAX,
+            world_epoch: 3,
             tick: 9,
             body: Body::Commands {
                 received_ns: 1,
@@ -618,6 +639,7 @@ mod tests {
             run: "r1".into(),
             host: "alpha".into(),
             epoch: 5,
+            world_epoch: 3,
             tick: 9,
             body: Body::Frames {
                 kill: vec![2],
@@ -656,6 +678,7 @@ mod tests {
                 run: String::new(),
                 host: "h".into(),
                 epoch: 1,
+                world_epoch: 3,
                 tick: 0,
                 body,
             };
@@ -682,6 +705,7 @@ mod tests {
             run: "r".into(),
             host: "h".into(),
             epoch: 1,
+            world_epoch: 3,
             tick: 1,
             body: Body::Frames {
                 kill: vec![],
@@ -690,7 +714,7 @@ mod tests {
             },
         });
         // The short scanner's count, just after the ground sensors.
-        let at = 4 + 1 + 5 + 5 + 16 + 4 + 4 + 4 + 8 + 4 + 4 + 24 * 16 + 4 * 8;
+        let at = 4 + 1 + 5 + 5 + 24 + 4 + 4 + 4 + 8 + 4 + 4 + 24 * 16 + 4 * 8;
         m[at..at + 4].copy_from_slice(&13u32.to_le_bytes());
         let e = decode(&m, 1 << 20, 10).unwrap_err().to_string();
         assert!(
