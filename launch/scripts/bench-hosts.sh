@@ -7,7 +7,9 @@
 # Extra `launch run` flags in RUN_ARGS. Robots are dealt to hosts in equal blocks. Prints the
 # run's summary (ticks/s, and the latency report with each host's network share) and the
 # in-process digest for comparison. Binaries come from target/release (override with BIN=...).
-# Whatever happens, the namespaces and the processes in them are removed at the end.
+# The links are mutual TLS with keys made for the run (`launch hosts-keys`); PLAIN_TCP=1 runs
+# them over plain TCP instead, to measure what TLS costs. Whatever happens, the namespaces,
+# the processes in them and the keys are removed at the end.
 set -euo pipefail
 HOSTS=${1:-2}
 ROBOTS=${2:-50}
@@ -46,7 +48,16 @@ for ns in $(namespaces); do
 done
 # One /30 per host: host i is 10.214.(i / 64).(i % 64 * 4 + 2), the world the pair's other end (+1).
 address() { echo "10.214.$(($1 / 64)).$(($1 % 64 * 4 + $2))"; }
-echo "world = \"tcp/0.0.0.0:$PORT\"" >"$WORK/hosts.toml"
+if [[ ${PLAIN_TCP:-0} == 1 ]]; then
+  scheme=tcp
+  world_link=(--hosts-plain-tcp)
+  host_link() { echo --hosts-plain-tcp; }
+else
+  scheme=tls
+  world_link=(--hosts-keys "$WORK/keys/world")
+  host_link() { echo --hosts-keys "$WORK/keys/hosts/h$1"; }
+fi
+echo "world = \"$scheme/0.0.0.0:$PORT\"" >"$WORK/hosts.toml"
 per=$((ROBOTS / HOSTS))
 for ((i = 0; i < HOSTS; i++)); do
   ns=${RUN}h$i
@@ -58,23 +69,26 @@ for ((i = 0; i < HOSTS; i++)); do
   first=$((i * per + 1))
   last=$(((i + 1) * per))
   ((i == HOSTS - 1)) && last=$ROBOTS
-  printf '[[host]]\nname = "h%d"\nendpoint = "tcp/%s:%d"\nrobots = "%d-%d"\n' \
-    "$i" "$(address "$i" 2)" "$PORT" "$first" "$last" >>"$WORK/hosts.toml"
+  printf '[[host]]\nname = "h%d"\nendpoint = "%s/%s:%d"\nrobots = "%d-%d"\n' \
+    "$i" "$scheme" "$(address "$i" 2)" "$PORT" "$first" "$last" >>"$WORK/hosts.toml"
 done
+if [[ $scheme == tls ]]; then
+  "$BIN/launch" hosts-keys --hosts "$WORK/hosts.toml" --out "$WORK/keys" >/dev/null
+fi
 
 for ((i = 0; i < HOSTS; i++)); do
   ip netns exec "${RUN}h$i" unshare -m sh -c \
     'mkdir -p /tmp/iceoryx2 && mount -t tmpfs tmpfs /dev/shm &&
      mount -t tmpfs tmpfs /tmp/iceoryx2 && exec "$0" "$@"' \
-    "$BIN/launch" host --name "h$i" --listen "tcp/$(address "$i" 2):$PORT" \
-    --world "tcp/$(address "$i" 1):$PORT" --join-timeout 60 \
+    "$BIN/launch" host --name "h$i" --listen "$scheme/$(address "$i" 2):$PORT" \
+    --world "$scheme/$(address "$i" 1):$PORT" --join-timeout 60 $(host_link "$i") \
     >"$WORK/h$i.log" 2>&1 &
 done
 
 flags=(--robots "$ROBOTS" --seed "$SEED" --max-ticks "$TICKS" --until never)
 status=0
 ip netns exec "$WORLD_NS" "$BIN/launch" run "${flags[@]}" --run-id "$RUN" \
-  --hosts "$WORK/hosts.toml" --json "$WORK/hosts.json" ${RUN_ARGS:-} || status=$?
+  --hosts "$WORK/hosts.toml" "${world_link[@]}" --json "$WORK/hosts.json" ${RUN_ARGS:-} || status=$?
 wait || true
 if ((status != 0)); then
   for ((i = 0; i < HOSTS; i++)); do echo "--- host h$i:"; cat "$WORK/h$i.log"; done >&2
