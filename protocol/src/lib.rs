@@ -6,6 +6,7 @@
 //! pure simulation and controller libraries build and test without iceoryx2.
 
 pub mod agent;
+pub mod angle;
 pub mod args;
 mod command;
 #[cfg(feature = "ipc")]

@@ -122,7 +122,7 @@ fn scanner_mismatch(
     world: &world::sim::scenario::ScannerSpec,
 ) -> Option<String> {
     use protocol::ScannerDrive;
-    let wrap = |x: f64| x.rem_euclid(2.0 * std::f64::consts::PI);
+    let wrap = protocol::angle::unsigned_normalize;
     let same = match (script.drive, world.drive()) {
         (ScannerDrive::Angle(a), ScannerDrive::Angle(b)) => (wrap(a) - wrap(b)).abs() < 1e-9,
         (ScannerDrive::Turning(a), ScannerDrive::Turning(b)) => (a - b).abs() < 1e-9,

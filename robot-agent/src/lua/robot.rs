@@ -23,12 +23,7 @@ const GROUND_OFFSETS_CM: [(f64, f64); GROUND_SENSORS] =
 
 /// Proximity sensor i (0-based) before the first frame: 7.5 deg + 15 deg * i, in (-pi, pi].
 fn proximity_angle(i: usize) -> f64 {
-    let a = (7.5 + 15.0 * i as f64).to_radians();
-    if a > std::f64::consts::PI {
-        a - 2.0 * std::f64::consts::PI
-    } else {
-        a
-    }
+    protocol::angle::signed_normalize((7.5 + 15.0 * i as f64).to_radians())
 }
 
 #[cfg(all(test, feature = "lua53"))]

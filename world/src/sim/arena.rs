@@ -1,79 +1,38 @@
 //! The static arena: boxes, floor colours, targets and nest, compiled from a scenario for fast
 //! queries.
 
-use crate::sim::geometry::{BoxGeom, BoxIndex, RobotShape};
+use crate::sim::geometry::{BoxIndex, RobotShape};
 use crate::sim::scenario::{BoxSpec, FloorRect, Scenario, TargetSpec};
-
-/// A static box, ready for ray and contact queries.
-#[derive(Clone, Debug)]
-pub struct Obstacle {
-    pub name: String,
-    pub centre: [f64; 2],
-    pub half_extents: [f64; 2],
-    /// Radians, counter-clockwise.
-    pub yaw: f64,
-    pub height: f64,
-}
-
-impl Obstacle {
-    pub fn from_spec(spec: &BoxSpec) -> Obstacle {
-        Obstacle {
-            name: spec.name.clone(),
-            centre: spec.centre,
-            half_extents: [spec.size[0] * 0.5, spec.size[1] * 0.5],
-            yaw: spec.yaw_deg.to_radians(),
-            height: spec.height,
-        }
-    }
-
-    pub fn geom(&self) -> BoxGeom {
-        BoxGeom::new(
-            self.centre.into(),
-            self.half_extents.into(),
-            self.yaw,
-            self.height,
-        )
-    }
-}
 
 /// What a compiled box index depends on: the floor's bounds and each box's placement and
 /// height. Kept beside anything built from the arena's boxes, so that a box added or moved
-/// between ticks (`Arena::add_box`, or a test editing `obstacles`) is noticed.
+/// between ticks (`Arena::add_box`, or a test editing `boxes`) is noticed.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Layout {
     bounds: [f64; 4],
-    boxes: Vec<[f64; 6]>,
+    boxes: Vec<BoxSpec>,
 }
 
 impl Layout {
-    fn key(o: &Obstacle) -> [f64; 6] {
-        let (c, h) = (o.centre, o.half_extents);
-        [c[0], c[1], h[0], h[1], o.yaw, o.height]
-    }
-
     pub fn of(arena: &Arena) -> Layout {
         Layout {
             bounds: [arena.min[0], arena.min[1], arena.max[0], arena.max[1]],
-            boxes: arena.obstacles.iter().map(Layout::key).collect(),
+            boxes: arena.boxes.clone(),
         }
     }
 
     /// Whether `arena` is still laid out as when this was taken (without allocating).
     pub fn matches(&self, arena: &Arena) -> bool {
         self.bounds == [arena.min[0], arena.min[1], arena.max[0], arena.max[1]]
-            && self.boxes.len() == arena.obstacles.len()
-            && self
-                .boxes
-                .iter()
-                .zip(&arena.obstacles)
-                .all(|(k, o)| *k == Layout::key(o))
+            && self.boxes == arena.boxes
     }
 }
 
 pub struct Arena {
     pub min: [f64; 2],
     pub max: [f64; 2],
-    pub obstacles: Vec<Obstacle>,
+    /// The scenario's boxes (and any added since).
+    pub boxes: Vec<BoxSpec>,
     pub floor_background: f64,
     /// Painted rectangles, bounds included; a later one is painted over an earlier one.
     pub floor_rects: Vec<FloorRect>,
@@ -86,12 +45,7 @@ impl Arena {
         Arena {
             min: scenario.arena.min,
             max: scenario.arena.max,
-            obstacles: scenario
-                .arena
-                .boxes
-                .iter()
-                .map(Obstacle::from_spec)
-                .collect(),
+            boxes: scenario.arena.boxes.clone(),
             floor_background: scenario.floor.background,
             floor_rects: scenario.floor.rects.clone(),
             targets: scenario.targets.clone(),
@@ -100,15 +54,15 @@ impl Arena {
 
     /// Adds a box after construction (fault scenarios, hand-placed test cases). Ray queries
     /// notice it on their next tick: the sensors rebuild their box index whenever
-    /// `obstacles` changes.
+    /// `boxes` changes.
     pub fn add_box(&mut self, spec: BoxSpec) {
-        self.obstacles.push(Obstacle::from_spec(&spec));
+        self.boxes.push(spec);
     }
 
     /// The boxes prepared for ray and contact queries, each cell's list complete within
     /// `reach` of any point in the cell.
     pub fn box_index(&self, reach: f64) -> BoxIndex {
-        let geoms = self.obstacles.iter().map(Obstacle::geom).collect();
+        let geoms = self.boxes.iter().map(BoxSpec::geom).collect();
         BoxIndex::new(geoms, self.min.into(), self.max.into(), reach)
     }
 
@@ -162,7 +116,7 @@ mod tests {
     fn grey_levels_of_the_landmarks_floor() {
         let s = Scenario::default_landmarks();
         let a = Arena::new(&s);
-        assert_eq!(a.obstacles.len(), 17);
+        assert_eq!(a.boxes.len(), 17);
         let nest = 0.898039275524663;
         assert_eq!(a.grey_at(0.0, -3.0), nest);
         // Nest bounds are inclusive.
@@ -207,10 +161,10 @@ mod tests {
             yaw_deg: 90.0,
             height: 0.5,
         });
-        assert_eq!(a.obstacles.len(), 18);
-        let o = &a.obstacles[17];
-        assert_eq!(o.half_extents, [0.1, 0.2]);
-        assert!((o.yaw - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+        assert_eq!(a.boxes.len(), 18);
+        let o = &a.boxes[17];
+        assert_eq!(o.half_extents(), [0.1, 0.2]);
+        assert!((o.yaw() - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
         let index = a.box_index(1.0);
         assert!(index.candidates(&[0.5, 0.0].into()).contains(&17));
     }

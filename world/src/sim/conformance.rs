@@ -12,7 +12,6 @@ use protocol::{RAB_PAYLOAD_BYTES, SensorFrame};
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
-use crate::sim::arena::Obstacle;
 use crate::sim::body::Pose;
 use crate::sim::geometry::Point;
 use crate::sim::scenario::{BoxSpec, ScannerMode, Scenario};
@@ -605,11 +604,7 @@ impl GoldenCase {
         let r = s.robots.body_radius;
         for (i, a) in self.robots.iter().enumerate() {
             for b in &s.arena.boxes {
-                if Obstacle::from_spec(b)
-                    .geom()
-                    .distance_to(&Point::new(a.x, a.y))
-                    < r
-                {
+                if b.geom().distance_to(&Point::new(a.x, a.y)) < r {
                     return Err(self.err(
                         file,
                         format!("robots[{i}]"),
@@ -992,8 +987,8 @@ impl CaseReport {
                     self,
                     "pose",
                     "yaw",
-                    crate::sim::sensors::scanner::signed_normalize(p[2].to_radians()),
-                    crate::sim::sensors::scanner::signed_normalize(pose.yaw),
+                    protocol::angle::signed_normalize(p[2].to_radians()),
+                    protocol::angle::signed_normalize(pose.yaw),
                     tol.angle,
                 ),
             ]

@@ -513,11 +513,11 @@ mod tests {
         assert!(both(&hearing, &b, 0, 1));
         // A box just below the emitters does not block; one exactly as tall does (ARGoS
         // includes the bounds), and so does a taller one.
-        arena.obstacles[0].height = s.rab.height * (1.0 - 1e-12);
+        arena.boxes[0].height = s.rab.height * (1.0 - 1e-12);
         assert!(both(&Hearing::new(&s, &arena), &b, 3, 4));
-        arena.obstacles[0].height = s.rab.height;
+        arena.boxes[0].height = s.rab.height;
         assert!(!both(&Hearing::new(&s, &arena), &b, 3, 4));
-        arena.obstacles[0].height = 0.5;
+        arena.boxes[0].height = 0.5;
         assert!(!both(&Hearing::new(&s, &arena), &b, 3, 4));
         // Five links along the line, minus the one the tall box now blocks; the removed
         // robot is no node.

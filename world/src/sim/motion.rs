@@ -164,15 +164,6 @@ fn sinc(x: f64) -> f64 {
     }
 }
 
-fn wrap_angle(a: f64) -> f64 {
-    use std::f64::consts::{PI, TAU};
-    if (-PI..=PI).contains(&a) {
-        a
-    } else {
-        (a + PI).rem_euclid(TAU) - PI
-    }
-}
-
 /// Slack added to a move's travel bound when picking the obstacles it could reach, far
 /// above any rounding in the clearance arithmetic.
 const CANDIDATE_SLACK: f64 = 1e-6;
@@ -290,7 +281,7 @@ impl Mover {
                 (&mut self.near_boxes, &mut self.near_robots),
             );
             let mut end = mv.resolve(start, v, w, self.dt);
-            end.yaw = wrap_angle(end.yaw);
+            end.yaw = protocol::angle::wrap_yaw(end.yaw);
             bodies[i].pose = end;
             self.footprints[i] = contact.footprint(&end);
             self.footprint_poses[i] = end;
@@ -481,7 +472,6 @@ pub(crate) fn test_arena(s: &Scenario) -> Arena {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::arena::Obstacle;
     use crate::sim::body::Liveness;
     use crate::sim::scenario::{BoxSpec, DEFAULT_SCENARIO_TOML};
     use proptest::prelude::*;
@@ -662,18 +652,18 @@ mod tests {
         let mut mover = Mover::new(&s);
         let mut bodies = [body(1, 0.0, 0.0, 0.0)];
         mover.advance(&arena, &mut bodies, &[(10.0, 10.0)]);
-        arena.obstacles.push(Obstacle {
+        arena.boxes.push(BoxSpec {
             name: "dropped".into(),
             centre: [0.3, 0.0],
-            half_extents: [0.05, 0.3],
-            yaw: 0.0,
+            size: [0.1, 0.6],
+            yaw_deg: 0.0,
             height: 1.0,
         });
         run(&mut mover, &arena, &mut bodies, &[(10.0, 10.0)], 50);
         let front = bodies[0].pose.x + s.robots.body_radius + s.robots.gripper_radius;
         assert!(front <= 0.25 && front > 0.25 - 1e-9, "{front}");
         // Moved further away, same count: noticed too, the robot may follow.
-        arena.obstacles.last_mut().unwrap().centre = [0.5, 0.0];
+        arena.boxes.last_mut().unwrap().centre = [0.5, 0.0];
         run(&mut mover, &arena, &mut bodies, &[(10.0, 10.0)], 50);
         let front = bodies[0].pose.x + s.robots.body_radius + s.robots.gripper_radius;
         assert!(front <= 0.45 && front > 0.45 - 1e-9, "{front}");
@@ -736,9 +726,9 @@ mod tests {
     /// An independent overlap oracle: the distance from a disc centre to a box is computed
     /// from the box's corner polygon (edges as segments, inside by winding), not from the
     /// signed-distance formula the mover uses.
-    fn disc_box_clearance(p: [f64; 2], r: f64, o: &Obstacle) -> f64 {
-        let (sn, cs) = o.yaw.sin_cos();
-        let [hx, hy] = o.half_extents;
+    fn disc_box_clearance(p: [f64; 2], r: f64, o: &BoxSpec) -> f64 {
+        let (sn, cs) = o.yaw().sin_cos();
+        let [hx, hy] = o.half_extents();
         let corners: Vec<[f64; 2]> = [[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]]
             .iter()
             .map(|[a, b]| [o.centre[0] + a * cs - b * sn, o.centre[1] + a * sn + b * cs])
@@ -772,7 +762,7 @@ mod tests {
         let mut worst = f64::INFINITY;
         for (i, a) in bodies.iter().enumerate() {
             for (pa, ra) in parts(&a.pose) {
-                for o in &arena.obstacles {
+                for o in &arena.boxes {
                     worst = worst.min(disc_box_clearance(pa, ra, o));
                 }
                 for b in &bodies[i + 1..] {

@@ -14,6 +14,7 @@ use protocol::agent::LuaEngine;
 use protocol::{ControllerParams, ScannerDrive};
 use serde::{Deserialize, Serialize};
 
+use crate::sim::geometry::BoxGeom;
 use crate::sim::limits::MAX_SCENARIO_BYTES;
 
 /// The study's arena, compiled in so that a run needs no file.
@@ -109,6 +110,8 @@ pub struct ArenaSpec {
     pub boxes: Vec<BoxSpec>,
 }
 
+/// A static box standing on the floor: what the file says (`[[arena.boxes]]`), and the one
+/// conversion to the shape the sensors, motion and the checks query ([`BoxSpec::geom`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BoxSpec {
@@ -119,6 +122,28 @@ pub struct BoxSpec {
     #[serde(default)]
     pub yaw_deg: f64,
     pub height: f64,
+}
+
+impl BoxSpec {
+    /// Half the extents along the box's own axes.
+    pub fn half_extents(&self) -> [f64; 2] {
+        [self.size[0] * 0.5, self.size[1] * 0.5]
+    }
+
+    /// The turn about z, radians counter-clockwise.
+    pub fn yaw(&self) -> f64 {
+        self.yaw_deg.to_radians()
+    }
+
+    /// The box ready for ray and contact queries.
+    pub fn geom(&self) -> BoxGeom {
+        BoxGeom::new(
+            self.centre.into(),
+            self.half_extents().into(),
+            self.yaw(),
+            self.height,
+        )
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -156,17 +156,18 @@ pub fn render_parts(
         r##"<circle class="nest-opening" cx="{}" cy="{}" r="0.05" fill="none" stroke="#555555" stroke-width="0.02"/>"##,
         n.opening[0], n.opening[1],
     );
-    for o in &arena.obstacles {
+    for o in &arena.boxes {
+        let half = o.half_extents();
         let _ = writeln!(
             s,
             r##"<rect class="box" x="{:.6}" y="{:.6}" width="{:.6}" height="{:.6}" transform="translate({:.6} {:.6}) rotate({:.6})" fill="#5a4a3a" fill-opacity="{}"><title>{} (height {} m)</title></rect>"##,
-            -o.half_extents[0],
-            -o.half_extents[1],
-            2.0 * o.half_extents[0],
-            2.0 * o.half_extents[1],
+            -half[0],
+            -half[1],
+            o.size[0],
+            o.size[1],
             o.centre[0],
             o.centre[1],
-            o.yaw.to_degrees(),
+            o.yaw_deg,
             // Boxes lower than the RAB emitters are drawn faint: messages pass over them.
             if o.height >= scenario.rab.height {
                 1.0

@@ -14,7 +14,7 @@
 use protocol::{PROXIMITY_SENSORS, SCANNER_CAPACITY};
 
 use crate::sim::body::MAX_WHEEL_SPEED_CM_S;
-use crate::sim::geometry::{BoxGeom, Point, Vector};
+use crate::sim::geometry::{BoxGeom, Point};
 use crate::sim::limits::{
     MAX_ARENA_COORDINATE_M, MAX_BOX_SIZE_M, MAX_BOXES, MAX_FLOOR_RECTS, MAX_PLACEMENT_ATTEMPTS,
     MAX_ROBOTS, MAX_TARGETS, MIN_WHEEL_BASE_M,
@@ -188,15 +188,6 @@ fn check_box(i: usize, b: &BoxSpec, arena: &Rect) -> Result<(), Problem> {
     Ok(())
 }
 
-fn box_geom(b: &BoxSpec) -> BoxGeom {
-    BoxGeom::new(
-        b.centre.into(),
-        Vector::new(b.size[0] / 2.0, b.size[1] / 2.0),
-        b.yaw_deg.to_radians(),
-        b.height,
-    )
-}
-
 /// `[lua]`: the script must be named; ids and parameter names must be usable as ARGoS uses
 /// them (an entity id is a word, a parameter an XML attribute name).
 fn check_lua(lua: &crate::sim::scenario::LuaSpec) -> Result<(), Problem> {
@@ -365,7 +356,7 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
         // the signed distance away (boxes are convex); beyond the radius no robot centre can
         // ever be on the target, and the run could never complete.
         for b in &s.arena.boxes {
-            let sd = box_geom(b).signed_distance(&t.centre.into());
+            let sd = b.geom().signed_distance(&t.centre.into());
             if rb.body_radius - sd >= t.radius {
                 return fail(
                     f("centre"),
@@ -658,7 +649,7 @@ fn check_capacity(s: &Scenario, region: &Rect) -> Result<(), Problem> {
     let rb = &s.robots;
     let w = region.max[0] - region.min[0];
     let h = region.max[1] - region.min[1];
-    let boxes: Vec<BoxGeom> = s.arena.boxes.iter().map(box_geom).collect();
+    let boxes: Vec<BoxGeom> = s.arena.boxes.iter().map(BoxSpec::geom).collect();
     let mut free = 0usize;
     for iy in 0..AREA_SAMPLES {
         let y = region.min[1] + (iy as f64 + 0.5) / AREA_SAMPLES as f64 * h;

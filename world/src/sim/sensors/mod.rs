@@ -160,7 +160,7 @@ pub struct SensorRig {
     /// index, as ARGoS's medium does), and the lower-index robots that can message it.
     heard_up: Vec<Vec<Heard>>,
     heard_down: Vec<Vec<Heard>>,
-    /// The arena's boxes prepared for ray casts, and the obstacles they were built from, so
+    /// The arena's boxes prepared for ray casts, and the boxes they were built from, so
     /// that a box added (or moved) between ticks is picked up.
     boxes: BoxIndex,
     boxes_from: Layout,

@@ -1,7 +1,5 @@
 //! The foot-bot's 24 infrared proximity sensors.
 
-use std::f64::consts::PI;
-
 /// Below this distance (m) from the body surface the foot-bot model saturates at 1.
 pub const SATURATION_DISTANCE: f64 = 0.009889556;
 /// Numerator of the foot-bot's reading curve (`CFootBotProximityDefaultSensor`).
@@ -20,18 +18,15 @@ pub fn reading(distance: Option<f64>) -> f64 {
     }
 }
 
-/// Sensor `i`'s angle in the robot frame, normalised to (-pi, pi] as ARGoS reports it.
+/// Sensor `i`'s angle in the robot frame, signed-normalised as ARGoS reports it.
 pub fn sensor_angle(first_deg: f64, spacing_deg: f64, i: usize) -> f64 {
-    let a = (first_deg + spacing_deg * i as f64).to_radians();
-    let mut a = a.rem_euclid(2.0 * PI);
-    if a > PI {
-        a -= 2.0 * PI;
-    }
-    a
+    protocol::angle::signed_normalize((first_deg + spacing_deg * i as f64).to_radians())
 }
 
 #[cfg(test)]
 mod tests {
+    use std::f64::consts::PI;
+
     use super::*;
 
     #[test]

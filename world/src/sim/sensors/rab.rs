@@ -5,8 +5,6 @@
 //! sender straight behind the receiver lands (through the signs of zero terms), so it is
 //! reproduced operation for operation rather than replaced by a 2D rotation.
 
-use std::f64::consts::PI;
-
 use crate::sim::geometry::Vector;
 
 /// w, x, y, z.
@@ -45,18 +43,15 @@ fn rotate_by_inverse(v: [f64; 3], q: Quat) -> [f64; 3] {
 pub fn range_bearing(q: Quat, d: &Vector) -> (f64, f64) {
     let v = rotate_by_inverse([d.x, d.y, 0.0], q);
     let range = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt() * 100.0;
-    let mut bearing = v[1].atan2(v[0]);
-    // SignedNormalize; atan2 is already within [-pi, pi], both ends included.
-    if bearing > PI {
-        bearing -= 2.0 * PI;
-    } else if bearing < -PI {
-        bearing += 2.0 * PI;
-    }
+    // SignedNormalize, as ARGoS does; atan2 is already within [-pi, pi], both ends included.
+    let bearing = protocol::angle::signed_normalize(v[1].atan2(v[0]));
     (range, bearing)
 }
 
 #[cfg(test)]
 mod tests {
+    use std::f64::consts::PI;
+
     use super::*;
 
     #[test]

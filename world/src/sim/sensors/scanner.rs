@@ -12,50 +12,14 @@ use protocol::SCANNER_CAPACITY;
 
 use crate::sim::geometry::{Heading, heading};
 use protocol::ScannerDrive;
+use protocol::angle::{signed_normalize, unsigned_normalize};
 
 use crate::sim::scenario::ScannerSpec;
 
-const TWO_PI: f64 = 2.0 * PI;
 const HALF_PI: f64 = PI / 2.0;
 
 /// Most rays per scanner sensor per tick: two sensors of each range share a list.
 pub const MAX_RAYS: usize = SCANNER_CAPACITY / 2;
-
-/// `CRadians::SignedNormalize`: wrap into [-pi, pi], both ends kept as they are.
-#[inline]
-pub fn signed_normalize(mut a: f64) -> f64 {
-    if !a.is_finite() {
-        return a;
-    }
-    if a.abs() > 64.0 * PI {
-        a = a.rem_euclid(TWO_PI);
-    }
-    while a > PI {
-        a -= TWO_PI;
-    }
-    while a < -PI {
-        a += TWO_PI;
-    }
-    a
-}
-
-/// `CRadians::UnsignedNormalize`: wrap into [0, 2 pi].
-#[inline]
-pub fn unsigned_normalize(mut a: f64) -> f64 {
-    if !a.is_finite() {
-        return a;
-    }
-    if a.abs() > 64.0 * PI {
-        a = a.rem_euclid(TWO_PI);
-    }
-    while a > TWO_PI {
-        a -= TWO_PI;
-    }
-    while a < 0.0 {
-        a += TWO_PI;
-    }
-    a
-}
 
 /// Where a list entry's reading comes from: ray `k` of the list's first sensor (`k < n`) or of
 /// its second (`n + k`).

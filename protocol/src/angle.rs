@@ -1,0 +1,115 @@
+//! Angle wrapping, for every crate: the world's sensors and motion, the controllers, the
+//! launcher.
+//!
+//! Two wrappings exist on purpose, because results depend on their exact arithmetic:
+//! [`signed_normalize`] and [`unsigned_normalize`] are ARGoS's `CRadians` normalisations,
+//! reproduced operation for operation so that readings match ARGoS's bit for bit (a scanner
+//! label that lands on +pi instead of -pi moves a reading from the end of its list to its
+//! start); [`wrap_yaw`] is how motion keeps a body's yaw in [-pi, pi], whose bits every
+//! digest hashes. For angles already in range all three are the identity; outside it they
+//! may differ in the last bit, which is why neither replaces the other.
+
+use std::f64::consts::PI;
+
+pub const TWO_PI: f64 = 2.0 * PI;
+
+/// `CRadians::SignedNormalize`: wrap into [-pi, pi], both ends kept as they are. A value that
+/// is not finite is returned as it is.
+#[inline]
+pub fn signed_normalize(mut a: f64) -> f64 {
+    if !a.is_finite() {
+        return a;
+    }
+    if a.abs() > 64.0 * PI {
+        a = a.rem_euclid(TWO_PI);
+    }
+    while a > PI {
+        a -= TWO_PI;
+    }
+    while a < -PI {
+        a += TWO_PI;
+    }
+    a
+}
+
+/// `CRadians::UnsignedNormalize`: wrap into [0, 2 pi]. A value that is not finite is
+/// returned as it is.
+#[inline]
+pub fn unsigned_normalize(mut a: f64) -> f64 {
+    if !a.is_finite() {
+        return a;
+    }
+    if a.abs() > 64.0 * PI {
+        a = a.rem_euclid(TWO_PI);
+    }
+    while a > TWO_PI {
+        a -= TWO_PI;
+    }
+    while a < 0.0 {
+        a += TWO_PI;
+    }
+    a
+}
+
+/// A body's yaw after a move, back in [-pi, pi]: unchanged when it is already there (a robot
+/// that does not turn keeps its yaw bits), else by one Euclidean remainder.
+#[inline]
+pub fn wrap_yaw(a: f64) -> f64 {
+    if (-PI..=PI).contains(&a) {
+        a
+    } else {
+        (a + PI).rem_euclid(TWO_PI) - PI
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn in_range_angles_keep_their_bits() {
+        for a in [0.0, -0.0, 1.0, -1.0, PI, -PI, 3.0, -3.0, f64::MIN_POSITIVE] {
+            assert_eq!(signed_normalize(a).to_bits(), a.to_bits());
+            assert_eq!(wrap_yaw(a).to_bits(), a.to_bits());
+        }
+        for a in [0.0, 1.0, PI, TWO_PI] {
+            assert_eq!(unsigned_normalize(a).to_bits(), a.to_bits());
+        }
+    }
+
+    #[test]
+    fn out_of_range_angles_wrap() {
+        for a in [
+            PI + 0.1,
+            -PI - 0.1,
+            7.0,
+            -7.0,
+            100.0,
+            -1000.5,
+            1e6,
+            3.0 * TWO_PI + 0.25,
+        ] {
+            let s = signed_normalize(a);
+            let y = wrap_yaw(a);
+            let u = unsigned_normalize(a);
+            assert!((-PI..=PI).contains(&s), "{a} -> {s}");
+            assert!((-PI..=PI).contains(&y), "{a} -> {y}");
+            assert!((0.0..=TWO_PI).contains(&u), "{a} -> {u}");
+            // The same angle, up to rounding.
+            assert!((s - y).abs() < 1e-9, "{a}: {s} against {y}");
+            let d = (u - s).rem_euclid(TWO_PI);
+            assert!(d < 1e-9 || TWO_PI - d < 1e-9, "{a}: {u} against {s}");
+        }
+        // Both ends stay: ARGoS keeps -pi as -pi.
+        assert_eq!(signed_normalize(-PI), -PI);
+        assert!(signed_normalize(PI + 1e-12) < 0.0);
+    }
+
+    #[test]
+    fn non_finite_angles_pass_through() {
+        assert!(signed_normalize(f64::NAN).is_nan());
+        assert!(unsigned_normalize(f64::NAN).is_nan());
+        assert_eq!(signed_normalize(f64::INFINITY), f64::INFINITY);
+        assert!(wrap_yaw(f64::NAN).is_nan());
+    }
+}
