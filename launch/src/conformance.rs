@@ -163,7 +163,7 @@ fn run_case(file: &GoldenFile, case: &GoldenCase, base: &Scenario, tol: &Toleran
             // The case's controller: wheels at 0, and from its first step on, its number
             // in RAB byte 1 (so the step that produces tick 2 carries it).
             cmd.tick = world.tick();
-            cmd.rab_payload = case.payload(k, producing);
+            cmd.range_and_bearing.payload = case.payload(k, producing);
         }
         if let Err(e) = world.step(&commands, &mut frames) {
             report.error = Some(format!(

@@ -11,6 +11,7 @@ pub mod args;
 mod command;
 #[cfg(feature = "ipc")]
 pub mod control;
+pub mod devices;
 mod frame;
 #[cfg(feature = "ipc")]
 pub mod launcher;
@@ -21,11 +22,9 @@ pub mod services;
 #[cfg(feature = "ipc")]
 pub mod signals;
 
-pub use command::{Command, CommandTiming, SNAPSHOT_BYTES, ScannerDrive, SnapshotRef};
-pub use frame::{
-    FrameTiming, GROUND_SENSORS, PROXIMITY_SENSORS, ProximityReading, RAB_CAPACITY,
-    RAB_PAYLOAD_BYTES, RabReading, SCANNER_CAPACITY, ScanReading, SensorFrame,
-};
+pub use command::{Command, CommandIssues, CommandTiming, SNAPSHOT_BYTES, SnapshotRef};
+pub use devices::distance_scanner::ScannerDrive;
+pub use frame::{FrameTiming, SensorFrame};
 pub use params::{ControllerParams, ControllerVariant, FORGOTTEN_TICKS, LEAN_MAX_HOP, LeanParams};
 
 /// Bumped whenever a wire type changes layout or meaning; checked when an agent joins.
@@ -42,7 +41,9 @@ pub use params::{ControllerParams, ControllerVariant, FORGOTTEN_TICKS, LEAN_MAX_
 /// 8: a command carries the distance scanner's drive (`scanner_drive`, `scanner_value`);
 ///    `LeanParams` carries `kept_prune_ticks` and `bridge_memory`.
 /// 9: `LeanParams` carries `bridge_clearance`.
-pub const PROTOCOL_VERSION: u32 = 9;
+/// 10: frames and commands hold one reading and one setting per device, in the devices' list
+///     order (`for_each_device`); the control block carries the robots' rig.
+pub const PROTOCOL_VERSION: u32 = 10;
 
 /// CLOCK_MONOTONIC in nanoseconds, the clock of the timing fields in frames and commands: one
 /// clock for every process on the host, so that their timestamps compare across processes.

@@ -12,7 +12,8 @@ use std::hint::black_box;
 use std::path::PathBuf;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use protocol::{Command, RabReading, ScanReading, SensorFrame};
+use protocol::devices::{distance_scanner, range_and_bearing};
+use protocol::{Command, SensorFrame};
 use robot_agent::lua::{LuaConfig, LuaController};
 
 const ROBOTS: u32 = 50;
@@ -35,20 +36,20 @@ fn frame(tick: u64, robot: u32) -> SensorFrame {
     let mut f = SensorFrame::EMPTY;
     f.tick = tick;
     f.robot_id = robot;
-    for (i, p) in f.proximity.iter_mut().enumerate() {
+    for (i, p) in f.proximity.sensors.iter_mut().enumerate() {
         p.angle = (7.5 + 15.0 * i as f64).to_radians();
         p.value = if i % 5 == 0 { 0.3 } else { 0.0 };
     }
-    f.ground = [1.0; 4];
-    f.scanner_short_len = 12;
-    f.scanner_long_len = 12;
+    f.motor_ground.values = [1.0; 4];
+    f.distance_scanner.short_len = 12;
+    f.distance_scanner.long_len = 12;
     for i in 0..12 {
         let a = -3.0 + 0.5 * i as f64;
-        f.scanner_short[i] = ScanReading {
+        f.distance_scanner.short[i] = distance_scanner::Ray {
             angle: a,
             distance_cm: if i % 3 == 0 { 15.0 } else { -2.0 },
         };
-        f.scanner_long[i] = ScanReading {
+        f.distance_scanner.long[i] = distance_scanner::Ray {
             angle: a,
             distance_cm: 20.0 + 5.0 * i as f64,
         };
@@ -57,7 +58,7 @@ fn frame(tick: u64, robot: u32) -> SensorFrame {
         let mut data = [0u8; 10];
         data[0] = k + 1;
         data[1] = if k % 4 == 0 { 2 } else { 7 };
-        f.push_rab(RabReading {
+        f.range_and_bearing.push(range_and_bearing::Message {
             range_cm: 30.0 + f64::from(k) * 5.0,
             bearing: f64::from(k) * 0.3 - 3.0,
             data,

@@ -17,7 +17,8 @@
 
 use std::process::ExitCode;
 
-use protocol::{Command, RAB_PAYLOAD_BYTES, SensorFrame, state_code};
+use protocol::devices::range_and_bearing;
+use protocol::{Command, SensorFrame, state_code};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use robot_agent::{Controller, ControllerError, RngState, Setup, SnapshotError};
@@ -99,7 +100,7 @@ impl Controller for RandomWalk {
     fn step(&mut self, frame: &SensorFrame, out: &mut Command) -> Result<(), ControllerError> {
         // Where the obstacles are: the readings summed as vectors in the robot's frame.
         let (mut y, mut nearest) = (0.0, 0.0f64);
-        for p in &frame.proximity {
+        for p in &frame.proximity.sensors {
             y += p.value * p.angle.sin();
             nearest = nearest.max(p.value);
         }
@@ -116,12 +117,12 @@ impl Controller for RandomWalk {
         } else {
             (self.speed, self.speed)
         };
-        (out.left_cm_s, out.right_cm_s) = wheels;
+        (out.wheels.left_cm_s, out.wheels.right_cm_s) = wheels;
         out.state = state_code::EXPLORER;
         out.in_chain = 0;
         // Tell the neighbours who we are (byte 0, as the chain controller does).
-        out.rab_payload = [0; RAB_PAYLOAD_BYTES];
-        out.rab_payload[0] = self.robot as u8;
+        out.range_and_bearing.payload = [0; range_and_bearing::PAYLOAD_BYTES];
+        out.range_and_bearing.payload[0] = self.robot as u8;
         Ok(())
     }
 

@@ -16,7 +16,8 @@ mod tests;
 
 use std::fmt;
 
-use protocol::{Command, ControllerParams, RAB_PAYLOAD_BYTES, ScannerDrive, SensorFrame};
+use protocol::devices::{distance_scanner, range_and_bearing};
+use protocol::{Command, ControllerParams, ScannerDrive, SensorFrame};
 use rand_chacha::ChaCha8Rng;
 
 use crate::api::{Controller, ControllerError, Setup, SnapshotError};
@@ -99,7 +100,7 @@ pub struct ChainController {
     target_beacon: i32,
     /// The last wheel command and message: actuators keep them when a tick is skipped.
     wheels: (f64, f64),
-    message: [u8; RAB_PAYLOAD_BYTES],
+    message: [u8; range_and_bearing::PAYLOAD_BYTES],
 }
 
 impl ChainController {
@@ -126,7 +127,7 @@ impl ChainController {
             steps: 0,
             target_beacon: -1,
             wheels: (0.0, 0.0),
-            message: [0; RAB_PAYLOAD_BYTES],
+            message: [0; range_and_bearing::PAYLOAD_BYTES],
         }
     }
 
@@ -136,11 +137,15 @@ impl ChainController {
     pub fn step(&mut self, frame: &SensorFrame, out: &mut Command) {
         let mut percept = Percept {
             tick: frame.tick,
-            position: classify_ground(&frame.ground),
-            heard: Neighbourhood::parse(frame.rab(), self.params.rab_range),
-            messages: frame.rab(),
+            position: classify_ground(&frame.motor_ground.values),
+            heard: Neighbourhood::parse(frame.range_and_bearing.messages(), self.params.rab_range),
+            messages: frame.range_and_bearing.messages(),
             desired: Vec2::from_polar(1.0, 0.0),
-            repulsion: scanner_repulsion(frame.scanner_short(), frame.scanner_long(), &self.params),
+            repulsion: scanner_repulsion(
+                frame.distance_scanner.short(),
+                frame.distance_scanner.long(),
+                &self.params,
+            ),
         };
         self.think(&mut percept);
         self.act(&mut percept, frame);
@@ -169,7 +174,7 @@ impl ChainController {
         }
 
         // Ids and chain ids are sent as their low byte, as ARGoS casts the Lua numbers.
-        self.message = [0; RAB_PAYLOAD_BYTES];
+        self.message = [0; range_and_bearing::PAYLOAD_BYTES];
         self.message[..4].copy_from_slice(&[
             self.robot_id as u8,
             self.state.code(),
@@ -182,7 +187,7 @@ impl ChainController {
             // term's forward push (2, 0) would cancel a turn-around exactly.
             Some(angle) => p.desired = Vec2::from_polar(1.0, angle),
             None => {
-                p.desired += obstacle_term(&frame.proximity, self.params.obstacle_gain);
+                p.desired += obstacle_term(&frame.proximity.sensors, self.params.obstacle_gain);
                 if p.position == Position::OutOfNest || self.state == State::ExitNest {
                     p.desired += p.repulsion;
                 }
@@ -213,12 +218,11 @@ impl ChainController {
         out.robot_id = self.robot_id;
         out.state = self.state.code();
         out.in_chain = u8::from(self.in_chain);
-        out._reserved = 0;
-        out.set_scanner(ScannerDrive::Scenario);
-        out.left_cm_s = self.wheels.0;
-        out.right_cm_s = self.wheels.1;
-        out.rab_payload = self.message;
-        out._reserved2 = [0; 6];
+        out._reserved = [0; 2];
+        out.distance_scanner = distance_scanner::Setting::new(ScannerDrive::Scenario);
+        out.wheels.left_cm_s = self.wheels.0;
+        out.wheels.right_cm_s = self.wheels.1;
+        out.range_and_bearing.payload = self.message;
     }
 
     fn enter(&mut self, to: State, tick: u64) {
@@ -282,7 +286,7 @@ impl ChainController {
     }
 
     /// The last message broadcast.
-    pub fn message(&self) -> [u8; RAB_PAYLOAD_BYTES] {
+    pub fn message(&self) -> [u8; range_and_bearing::PAYLOAD_BYTES] {
         self.message
     }
 }

@@ -6,7 +6,8 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use protocol::{RAB_PAYLOAD_BYTES, SensorFrame, state_code};
+use protocol::devices::range_and_bearing;
+use protocol::{SensorFrame, state_code};
 use world::sim::arena::Arena;
 use world::sim::body::{Body, Liveness};
 use world::sim::metrics::MetricsTracker;
@@ -79,7 +80,7 @@ fn metrics(c: &mut Criterion) {
         1,
         &arena,
         &b,
-        &vec![[0; RAB_PAYLOAD_BYTES]; b.len()],
+        &vec![[0; range_and_bearing::PAYLOAD_BYTES]; b.len()],
         &mut frames,
     );
     let mut tick = 0;

@@ -12,7 +12,8 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use protocol::{Command, RAB_PAYLOAD_BYTES, SensorFrame};
+use protocol::devices::range_and_bearing;
+use protocol::{Command, SensorFrame};
 use world::World;
 use world::sim::arena::Arena;
 use world::sim::body::{Body, Liveness, Pose};
@@ -86,10 +87,10 @@ fn sensing(c: &mut Criterion) {
         let (s, poses) = crowd(tiles);
         let arena = Arena::new(&s);
         let bodies = bodies(&poses);
-        let payloads: Vec<[u8; RAB_PAYLOAD_BYTES]> = bodies
+        let payloads: Vec<[u8; range_and_bearing::PAYLOAD_BYTES]> = bodies
             .iter()
             .map(|b| {
-                let mut p = [0; RAB_PAYLOAD_BYTES];
+                let mut p = [0; range_and_bearing::PAYLOAD_BYTES];
                 p[0] = b.id as u8;
                 p
             })
@@ -124,7 +125,7 @@ fn world_step(c: &mut Criterion) {
                 let t = world.tick();
                 for (k, cmd) in commands.iter_mut().enumerate() {
                     cmd.tick = t;
-                    cmd.rab_payload[0] = (k + 1) as u8;
+                    cmd.range_and_bearing.payload[0] = (k + 1) as u8;
                 }
                 world
                     .step(&commands, &mut frames)

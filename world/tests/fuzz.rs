@@ -8,9 +8,9 @@ use std::cell::Cell;
 use std::path::Path;
 
 use proptest::prelude::*;
+use protocol::devices::wheels::MAX_SPEED_CM_S as MAX_WHEEL_SPEED_CM_S;
 use protocol::{Command, SNAPSHOT_BYTES, ScannerDrive, SensorFrame, SnapshotRef};
 use world::run::trace::{FORMAT_VERSION, MAGIC, Trace, TraceReader};
-use world::sim::body::MAX_WHEEL_SPEED_CM_S;
 use world::sim::limits::{MAX_ROBOTS, MAX_SCENARIO_BYTES};
 use world::sim::scenario::{DEFAULT_SCENARIO_TOML, apply_override};
 use world::{Scenario, World};
@@ -99,7 +99,7 @@ fn exercise(s: &Scenario) {
         let t = world.tick();
         for c in &mut commands {
             c.tick = t;
-            (c.left_cm_s, c.right_cm_s) = (10.0, 7.0);
+            (c.wheels.left_cm_s, c.wheels.right_cm_s) = (10.0, 7.0);
         }
         world.step(&commands, &mut frames).unwrap();
     }
@@ -262,7 +262,7 @@ fn a_huge_arena_is_refused_without_allocating() {
         let mut frames = vec![SensorFrame::EMPTY; 3];
         let mut commands: Vec<Command> = (1..=3).map(Command::idle).collect();
         for c in &mut commands {
-            (c.left_cm_s, c.right_cm_s) = (10.0, 10.0);
+            (c.wheels.left_cm_s, c.wheels.right_cm_s) = (10.0, 10.0);
         }
         w.step(&commands, &mut frames).unwrap();
     });
@@ -377,16 +377,17 @@ proptest! {
                 .map(|(i, c)| {
                     let mut cmd = Command::idle(if c.id_ok { i as u32 + 1 } else { c.id });
                     cmd.tick = if c.tick_ok { now } else { c.tick };
-                    (cmd.left_cm_s, cmd.right_cm_s) = (c.left, c.right);
+                    (cmd.wheels.left_cm_s, cmd.wheels.right_cm_s) = (c.left, c.right);
                     cmd.state = c.state;
                     cmd.in_chain = c.in_chain;
-                    cmd.rab_payload = c.payload;
+                    cmd.range_and_bearing.payload = c.payload;
                     cmd.snapshot = SnapshotRef {
                         len: c.snapshot_len,
                         _reserved: c.snapshot_format,
                         checksum: u64::from(c.snapshot_fill),
                     };
-                    (cmd.scanner_drive, cmd.scanner_value) = (c.scanner_drive, c.scanner_value);
+                    (cmd.distance_scanner.drive, cmd.distance_scanner.value) =
+                        (c.scanner_drive, c.scanner_value);
                     cmd
                 })
                 .collect();
@@ -399,15 +400,16 @@ proptest! {
                 } else if c.tick != now {
                     expected.wrong_tick += 1;
                 } else {
-                    for v in [c.left_cm_s, c.right_cm_s] {
+                    for v in [c.wheels.left_cm_s, c.wheels.right_cm_s] {
                         if !v.is_finite() {
                             expected.non_finite_wheels += 1;
                         } else if v.abs() > MAX_WHEEL_SPEED_CM_S {
                             expected.clamped_wheels += 1;
                         }
                     }
-                    let value_used = matches!(c.scanner_drive, ScannerDrive::ANGLE | ScannerDrive::TURNING);
-                    if c.scanner_drive > ScannerDrive::TURNING || (value_used && !c.scanner_value.is_finite()) {
+                    let d = &c.distance_scanner;
+                    let value_used = matches!(d.drive, ScannerDrive::ANGLE | ScannerDrive::TURNING);
+                    if d.drive > ScannerDrive::TURNING || (value_used && !d.value.is_finite()) {
                         expected.bad_scanner += 1;
                     }
                 }

@@ -10,12 +10,12 @@ pub fn apply(how: Misbehave, robot: u32, out: &mut Command) {
     match how {
         Misbehave::WrongTick => out.tick = out.tick.wrapping_add(1000),
         Misbehave::NanWheels => {
-            out.left_cm_s = f64::NAN;
-            out.right_cm_s = f64::INFINITY;
+            out.wheels.left_cm_s = f64::NAN;
+            out.wheels.right_cm_s = f64::INFINITY;
         }
         Misbehave::HugeWheels => {
-            out.left_cm_s = 1e6;
-            out.right_cm_s = -1e6;
+            out.wheels.left_cm_s = 1e6;
+            out.wheels.right_cm_s = -1e6;
         }
         Misbehave::WrongRobot => out.robot_id = robot + 1000,
         Misbehave::BadSnapshot => out.snapshot.len = u32::MAX,

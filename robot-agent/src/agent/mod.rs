@@ -17,7 +17,7 @@
 //!         Ok(Still)
 //!     }
 //!     fn step(&mut self, _: &SensorFrame, out: &mut Command) -> Result<(), ControllerError> {
-//!         (out.left_cm_s, out.right_cm_s) = (0.0, 0.0);
+//!         (out.wheels.left_cm_s, out.wheels.right_cm_s) = (0.0, 0.0);
 //!         Ok(())
 //!     }
 //!     fn snapshot(&self, _: &mut Vec<u8>) -> Result<(), ControllerError> {

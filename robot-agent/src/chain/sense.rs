@@ -4,9 +4,8 @@
 use std::f64::consts::PI;
 use std::ops::{Add, AddAssign};
 
-use protocol::{
-    ControllerParams, GROUND_SENSORS, ProximityReading, RabReading, ScanReading, state_code,
-};
+use protocol::devices::{distance_scanner, motor_ground, proximity, range_and_bearing};
+use protocol::{ControllerParams, state_code};
 
 /// A plane vector in the robot frame (x forward, y to the left), the reference's `Vector2`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -151,7 +150,7 @@ pub fn is_nest_grey(reading: f64) -> bool {
 
 /// Classifies the ground readings, testing the classes in the reference's order. White and
 /// black are exact comparisons (`== 1`, `== 0`), as in the reference: the floor is noise-free.
-pub fn classify_ground(ground: &[f64; GROUND_SENSORS]) -> Position {
+pub fn classify_ground(ground: &[f64; motor_ground::SENSORS]) -> Position {
     let [s1, s2, s3, s4] = *ground;
     let white = |v: f64| v == 1.0;
     let black = |v: f64| v == 0.0;
@@ -209,7 +208,7 @@ impl Heard {
         }
     }
 
-    fn from_message(m: &RabReading) -> Heard {
+    fn from_message(m: &range_and_bearing::Message) -> Heard {
         Heard {
             id: i32::from(m.data[0]),
             chain_id: m.data[2],
@@ -236,7 +235,7 @@ pub struct Neighbourhood {
 impl Neighbourhood {
     /// Counts are per message, as the reference counted them. "Closest" is a strict `<` scan
     /// from the "nobody" range, so among equal ranges the first message wins.
-    pub fn parse(messages: &[RabReading], rab_range: f64) -> Neighbourhood {
+    pub fn parse(messages: &[range_and_bearing::Message], rab_range: f64) -> Neighbourhood {
         let mut n = Neighbourhood {
             beacons: 0,
             explorers: 0,
@@ -295,13 +294,13 @@ fn scanner_magnitude(distance_cm: f64, params: &ControllerParams) -> f64 {
 /// counted). The two lists always have the same length in ARGoS (each sub-step yields one short
 /// and one long reading per ray pair), so this only matters for hand-made frames.
 pub fn scanner_repulsion(
-    short: &[ScanReading],
-    long: &[ScanReading],
+    short: &[distance_scanner::Ray],
+    long: &[distance_scanner::Ray],
     params: &ControllerParams,
 ) -> Vec2 {
     let mut sum = Vec2::ZERO;
     let mut count = 0u32;
-    let mut push = |reading: &ScanReading| {
+    let mut push = |reading: &distance_scanner::Ray| {
         sum += Vec2::from_shared_polar(
             scanner_magnitude(reading.distance_cm, params),
             reading.angle + PI,
@@ -336,7 +335,7 @@ pub fn scanner_repulsion(
 /// Readings of zero (at a finite angle) are skipped: most ticks most sensors see nothing, and
 /// their terms are signed zeros, which leave a sum that starts at +0 exactly as it was (`x + -0 == x`, and
 /// `+0 + -0 == +0`), so skipping them saves two trigonometric calls each and changes no bit.
-pub fn obstacle_term(proximity: &[ProximityReading], gain: f64) -> Vec2 {
+pub fn obstacle_term(proximity: &[proximity::Sensor], gain: f64) -> Vec2 {
     let sum = proximity
         .iter()
         .filter(|r| r.value != 0.0 || !r.angle.is_finite())
@@ -349,12 +348,11 @@ pub fn obstacle_term(proximity: &[ProximityReading], gain: f64) -> Vec2 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use protocol::RAB_PAYLOAD_BYTES;
 
     const GREY: f64 = 0.898039275524663;
 
-    fn scan(angle: f64, distance_cm: f64) -> ScanReading {
-        ScanReading { angle, distance_cm }
+    fn scan(angle: f64, distance_cm: f64) -> distance_scanner::Ray {
+        distance_scanner::Ray { angle, distance_cm }
     }
 
     fn close(a: Vec2, b: Vec2) -> bool {
@@ -411,10 +409,16 @@ mod tests {
         assert_eq!(classify_ground(&[GREY, GREY, 0.0, 0.0]), FrontInNest);
     }
 
-    fn message(state: u8, id: u8, chain: u8, range_cm: f64, bearing: f64) -> RabReading {
-        let mut data = [0; RAB_PAYLOAD_BYTES];
+    fn message(
+        state: u8,
+        id: u8,
+        chain: u8,
+        range_cm: f64,
+        bearing: f64,
+    ) -> range_and_bearing::Message {
+        let mut data = [0; range_and_bearing::PAYLOAD_BYTES];
         data[..4].copy_from_slice(&[id, state, chain, 0]);
-        RabReading {
+        range_and_bearing::Message {
             range_cm,
             bearing,
             data,
@@ -484,7 +488,7 @@ mod tests {
 
     #[test]
     fn obstacle_term_is_a_forward_push_when_nothing_is_near() {
-        let mut ring = [ProximityReading::default(); 24];
+        let mut ring = [proximity::Sensor::default(); 24];
         for (i, r) in ring.iter_mut().enumerate() {
             r.angle = (7.5 + 15.0 * i as f64).to_radians();
         }
@@ -497,7 +501,7 @@ mod tests {
 
     #[test]
     fn skipping_zero_readings_changes_no_bit() {
-        let naive = |ring: &[ProximityReading], gain: f64| {
+        let naive = |ring: &[proximity::Sensor], gain: f64| {
             ring.iter()
                 .fold(Vec2::ZERO, |acc, r| {
                     acc + Vec2::from_polar(r.value, r.angle + PI)
@@ -505,7 +509,7 @@ mod tests {
                 .rescaled(gain)
         };
         let values = [0.0, -0.0, 0.3, 1.0, 0.05, 0.9999, 1e-300];
-        let mut ring = [ProximityReading::default(); 24];
+        let mut ring = [proximity::Sensor::default(); 24];
         let mut state = 0x2545_f491_4f6c_dd1du64;
         for _ in 0..2000 {
             for (i, r) in ring.iter_mut().enumerate() {

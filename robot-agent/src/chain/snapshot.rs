@@ -30,7 +30,8 @@
 //!
 //! (Bytes 72 to 128 are [`crate::RngState`]'s layout.)
 
-use protocol::{ControllerParams, RAB_PAYLOAD_BYTES, SNAPSHOT_BYTES};
+use protocol::devices::range_and_bearing;
+use protocol::{ControllerParams, SNAPSHOT_BYTES};
 
 use super::{ChainController, SnapshotError, State};
 use crate::api::RngState;
@@ -171,7 +172,7 @@ pub(super) fn decode(
     if !(wheels.0.is_finite() && wheels.1.is_finite()) {
         return Err(malformed("wheel speeds are not finite"));
     }
-    let message: [u8; RAB_PAYLOAD_BYTES] = r.array(56);
+    let message: [u8; range_and_bearing::PAYLOAD_BYTES] = r.array(56);
     check_message(&message, robot_id)?;
 
     let rng = RngState::read(&r.array(RNG_AT), robot_id)?;
@@ -195,7 +196,10 @@ pub(super) fn decode(
 }
 
 /// The message is either all zeros (nothing broadcast yet) or one this robot can have sent.
-fn check_message(m: &[u8; RAB_PAYLOAD_BYTES], robot_id: u32) -> Result<(), SnapshotError> {
+fn check_message(
+    m: &[u8; range_and_bearing::PAYLOAD_BYTES],
+    robot_id: u32,
+) -> Result<(), SnapshotError> {
     if m.iter().all(|&b| b == 0) {
         return Ok(());
     }

@@ -3,10 +3,8 @@
 use std::collections::BTreeSet;
 
 use proptest::prelude::*;
-use protocol::{
-    Command, ControllerParams, ControllerVariant, RAB_PAYLOAD_BYTES, RabReading, ScanReading,
-    SensorFrame, state_code,
-};
+use protocol::devices::{distance_scanner, range_and_bearing};
+use protocol::{Command, ControllerParams, ControllerVariant, SensorFrame, state_code};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -25,10 +23,10 @@ const LEFT_IN_SPOT: [f64; 4] = [1.0, 0.0, 0.0, 1.0];
 const RIGHT_IN_SPOT: [f64; 4] = [0.0, 1.0, 1.0, 0.0];
 const FRONT_IN_SPOT: [f64; 4] = [0.0, 0.0, 1.0, 1.0];
 
-fn message(state: u8, id: u8, chain: u8, range_cm: f64, flag: u8) -> RabReading {
-    let mut data = [0; RAB_PAYLOAD_BYTES];
+fn message(state: u8, id: u8, chain: u8, range_cm: f64, flag: u8) -> range_and_bearing::Message {
+    let mut data = [0; range_and_bearing::PAYLOAD_BYTES];
     data[..4].copy_from_slice(&[id, state, chain, flag]);
-    RabReading {
+    range_and_bearing::Message {
         range_cm,
         bearing: 0.25,
         data,
@@ -36,23 +34,23 @@ fn message(state: u8, id: u8, chain: u8, range_cm: f64, flag: u8) -> RabReading 
     }
 }
 
-fn end(id: u8, chain: u8, range_cm: f64) -> RabReading {
+fn end(id: u8, chain: u8, range_cm: f64) -> range_and_bearing::Message {
     message(state_code::CHAIN_END, id, chain, range_cm, 0)
 }
 
-fn member(id: u8, chain: u8, range_cm: f64, flag: u8) -> RabReading {
+fn member(id: u8, chain: u8, range_cm: f64, flag: u8) -> range_and_bearing::Message {
     message(state_code::CHAIN_MEMBER, id, chain, range_cm, flag)
 }
 
-fn frame(tick: u64, ground: [f64; 4], rab: &[RabReading]) -> SensorFrame {
+fn frame(tick: u64, ground: [f64; 4], rab: &[range_and_bearing::Message]) -> SensorFrame {
     let mut f = SensorFrame::EMPTY;
     f.tick = tick;
-    f.ground = ground;
-    for (i, p) in f.proximity.iter_mut().enumerate() {
+    f.motor_ground.values = ground;
+    for (i, p) in f.proximity.sensors.iter_mut().enumerate() {
         p.angle = (7.5 + 15.0 * i as f64).to_radians();
     }
     for &m in rab {
-        f.push_rab(m);
+        f.range_and_bearing.push(m);
     }
     f
 }
@@ -87,7 +85,7 @@ impl Bot {
         Bot::with(id, &params, 42)
     }
 
-    fn step(&mut self, ground: [f64; 4], rab: &[RabReading]) -> Command {
+    fn step(&mut self, ground: [f64; 4], rab: &[range_and_bearing::Message]) -> Command {
         self.step_frame(frame(self.tick, ground, rab))
     }
 
@@ -116,8 +114,8 @@ impl Bot {
     }
 }
 
-fn payload(id: u8, state: State, chain: u8, flag: u8) -> [u8; RAB_PAYLOAD_BYTES] {
-    let mut m = [0; RAB_PAYLOAD_BYTES];
+fn payload(id: u8, state: State, chain: u8, flag: u8) -> [u8; range_and_bearing::PAYLOAD_BYTES] {
+    let mut m = [0; range_and_bearing::PAYLOAD_BYTES];
     m[..4].copy_from_slice(&[id, state.code(), chain, flag]);
     m
 }
@@ -256,8 +254,11 @@ fn follower_hearing_one_beacon_beyond_d_chain_becomes_chain_end() {
     assert_eq!(cmd.in_chain, 1);
     assert_eq!(cmd.state, state_code::CHAIN_END);
     // Chain end comes after chain following in the order: it stops in the same tick.
-    assert_eq!((cmd.left_cm_s, cmd.right_cm_s), (0.0, 0.0));
-    assert_eq!(cmd.rab_payload, payload(6, State::ChainEnd, 4, 0));
+    assert_eq!((cmd.wheels.left_cm_s, cmd.wheels.right_cm_s), (0.0, 0.0));
+    assert_eq!(
+        cmd.range_and_bearing.payload,
+        payload(6, State::ChainEnd, 4, 0)
+    );
 }
 
 #[test]
@@ -279,8 +280,11 @@ fn chain_end_with_two_beacons_becomes_member_in_the_same_tick() {
     let cmd = bot.step(OUT, &[end(30, 1, 120.0), end(31, 3, 100.0)]);
     assert_eq!(bot.state(), State::ChainMember);
     assert!(bot.c.spot_flag());
-    assert_eq!(cmd.rab_payload, payload(5, State::ChainMember, 2, 1));
-    assert_eq!((cmd.left_cm_s, cmd.right_cm_s), (0.0, 0.0));
+    assert_eq!(
+        cmd.range_and_bearing.payload,
+        payload(5, State::ChainMember, 2, 1)
+    );
+    assert_eq!((cmd.wheels.left_cm_s, cmd.wheels.right_cm_s), (0.0, 0.0));
 }
 
 #[test]
@@ -329,10 +333,10 @@ fn chain_end_too_close_to_a_beacon_resumes_following_and_moves_next_tick() {
         "re-attach wins over member"
     );
     // Chain following comes earlier in the order: it does not run this tick, still stopped.
-    assert_eq!((cmd.left_cm_s, cmd.right_cm_s), (0.0, 0.0));
+    assert_eq!((cmd.wheels.left_cm_s, cmd.wheels.right_cm_s), (0.0, 0.0));
     let cmd = bot.step(OUT, &[end(40, 0, 50.0)]);
     assert_eq!(bot.state(), State::ChainFollowing);
-    assert_eq!((cmd.left_cm_s, cmd.right_cm_s), (10.0, 10.0));
+    assert_eq!((cmd.wheels.left_cm_s, cmd.wheels.right_cm_s), (10.0, 10.0));
 }
 
 /// A member with chain id 2 (from a beacon of chain 1), hearing nothing higher yet.
@@ -355,7 +359,7 @@ fn reference_member_relays_from_any_higher_chain_id() {
     assert!(!bot.c.spot_flag(), "only beacons relay");
     let cmd = bot.step(OUT, &[member(30, 1, 120.0, 0), member(32, 3, 90.0, 0)]);
     assert!(bot.c.spot_flag(), "flag byte 0 is true in Lua");
-    assert_eq!(cmd.rab_payload[3], 1);
+    assert_eq!(cmd.range_and_bearing.payload[3], 1);
     bot.step(OUT, &[member(30, 1, 120.0, 0), member(31, 2, 100.0, 0)]);
     assert!(bot.c.spot_flag(), "the flag is never cleared");
 }
@@ -391,8 +395,14 @@ fn front_in_nest_skips_the_tick_and_arms_a_half_turn() {
     let mut bot = Bot::released(1, ControllerVariant::REFERENCE);
     let first = bot.step(OUT, &[]);
     assert_eq!(bot.state(), State::Explorer);
-    assert_eq!((first.left_cm_s, first.right_cm_s), (10.0, 10.0));
-    assert_eq!(first.rab_payload, payload(1, State::Explorer, 0, 0));
+    assert_eq!(
+        (first.wheels.left_cm_s, first.wheels.right_cm_s),
+        (10.0, 10.0)
+    );
+    assert_eq!(
+        first.range_and_bearing.payload,
+        payload(1, State::Explorer, 0, 0)
+    );
     assert_eq!(bot.c.steps(), 1);
 
     // Think still runs (the explorer hears a beacon and becomes a follower), but nothing is
@@ -400,8 +410,11 @@ fn front_in_nest_skips_the_tick_and_arms_a_half_turn() {
     let cmd = bot.step(FRONT_IN_NEST, &[end(50, 0, 80.0)]);
     assert_eq!(bot.state(), State::ChainFollowing);
     assert_eq!(cmd.state, state_code::CHAIN_FOLLOWING);
-    assert_eq!((cmd.left_cm_s, cmd.right_cm_s), (10.0, 10.0));
-    assert_eq!(cmd.rab_payload, first.rab_payload);
+    assert_eq!((cmd.wheels.left_cm_s, cmd.wheels.right_cm_s), (10.0, 10.0));
+    assert_eq!(
+        cmd.range_and_bearing.payload,
+        first.range_and_bearing.payload
+    );
     assert_eq!(bot.c.steps(), 1);
     assert_eq!(cmd.tick, 1);
 
@@ -409,13 +422,13 @@ fn front_in_nest_skips_the_tick_and_arms_a_half_turn() {
     for k in 0..20 {
         let cmd = bot.step(OUT, &[end(50, 0, 80.0)]);
         assert_eq!(
-            (cmd.left_cm_s, cmd.right_cm_s),
+            (cmd.wheels.left_cm_s, cmd.wheels.right_cm_s),
             (10.0, -10.0),
             "half-turn tick {k}"
         );
     }
     let cmd = bot.step(OUT, &[end(50, 0, 80.0)]);
-    assert_eq!((cmd.left_cm_s, cmd.right_cm_s), (10.0, 10.0));
+    assert_eq!((cmd.wheels.left_cm_s, cmd.wheels.right_cm_s), (10.0, 10.0));
     assert_eq!(bot.c.half_turn, 0);
     assert_eq!(bot.c.steps(), 22);
 }
@@ -427,8 +440,15 @@ fn other_edges_skip_the_tick_without_a_half_turn() {
         let first = bot.step(OUT, &[]);
         for _ in 0..3 {
             let cmd = bot.step(ground, &[]);
-            assert_eq!((cmd.left_cm_s, cmd.right_cm_s), (10.0, 10.0), "{ground:?}");
-            assert_eq!(cmd.rab_payload, first.rab_payload);
+            assert_eq!(
+                (cmd.wheels.left_cm_s, cmd.wheels.right_cm_s),
+                (10.0, 10.0),
+                "{ground:?}"
+            );
+            assert_eq!(
+                cmd.range_and_bearing.payload,
+                first.range_and_bearing.payload
+            );
         }
         assert_eq!(bot.c.steps(), 1, "{ground:?}");
         assert_eq!(bot.c.half_turn, -1, "{ground:?}");
@@ -439,8 +459,11 @@ fn other_edges_skip_the_tick_without_a_half_turn() {
 fn skipped_first_tick_keeps_the_idle_command() {
     let mut bot = Bot::new(1);
     let cmd = bot.step(FRONT_IN_NEST, &[]);
-    assert_eq!((cmd.left_cm_s, cmd.right_cm_s), (0.0, 0.0));
-    assert_eq!(cmd.rab_payload, [0; RAB_PAYLOAD_BYTES]);
+    assert_eq!((cmd.wheels.left_cm_s, cmd.wheels.right_cm_s), (0.0, 0.0));
+    assert_eq!(
+        cmd.range_and_bearing.payload,
+        [0; range_and_bearing::PAYLOAD_BYTES]
+    );
     assert_eq!(cmd.robot_id, 1);
 }
 
@@ -451,14 +474,14 @@ fn lost_follower_half_turns_the_first_time_only() {
     bot.step(OUT, &[end(9, 0, 60.0)]);
     for _ in 0..20 {
         let cmd = bot.step(OUT, &[]);
-        assert_eq!((cmd.left_cm_s, cmd.right_cm_s), (10.0, -10.0));
+        assert_eq!((cmd.wheels.left_cm_s, cmd.wheels.right_cm_s), (10.0, -10.0));
     }
     let cmd = bot.step(OUT, &[]);
-    assert_eq!((cmd.left_cm_s, cmd.right_cm_s), (10.0, 10.0));
+    assert_eq!((cmd.wheels.left_cm_s, cmd.wheels.right_cm_s), (10.0, 10.0));
     // Found and lost again: the counter is 0, not -1, so it never re-arms.
     bot.step(OUT, &[end(9, 0, 60.0)]);
     let cmd = bot.step(OUT, &[]);
-    assert_eq!((cmd.left_cm_s, cmd.right_cm_s), (10.0, 10.0));
+    assert_eq!((cmd.wheels.left_cm_s, cmd.wheels.right_cm_s), (10.0, 10.0));
     assert_eq!(bot.state(), State::ChainFollowing);
 }
 
@@ -467,12 +490,19 @@ fn robot_is_released_at_step_deployment_delay_times_id() {
     let mut bot = Bot::new(3);
     for tick in 0..150 {
         let cmd = bot.step(NEST, &[]);
-        assert_eq!((cmd.left_cm_s, cmd.right_cm_s), (0.0, 0.0), "tick {tick}");
+        assert_eq!(
+            (cmd.wheels.left_cm_s, cmd.wheels.right_cm_s),
+            (0.0, 0.0),
+            "tick {tick}"
+        );
         assert_eq!(bot.state(), State::ExitNest);
-        assert_eq!(cmd.rab_payload, payload(3, State::ExitNest, 0, 0));
+        assert_eq!(
+            cmd.range_and_bearing.payload,
+            payload(3, State::ExitNest, 0, 0)
+        );
     }
     let cmd = bot.step(NEST, &[]);
-    assert_eq!((cmd.left_cm_s, cmd.right_cm_s), (10.0, 10.0));
+    assert_eq!((cmd.wheels.left_cm_s, cmd.wheels.right_cm_s), (10.0, 10.0));
 }
 
 #[test]
@@ -485,11 +515,15 @@ fn skipped_ticks_delay_the_release() {
             NEST
         };
         let cmd = bot.step(ground, &[]);
-        assert_eq!((cmd.left_cm_s, cmd.right_cm_s), (0.0, 0.0), "tick {tick}");
+        assert_eq!(
+            (cmd.wheels.left_cm_s, cmd.wheels.right_cm_s),
+            (0.0, 0.0),
+            "tick {tick}"
+        );
     }
     assert_eq!(bot.c.steps(), 100);
     let cmd = bot.step(NEST, &[]);
-    assert_eq!((cmd.left_cm_s, cmd.right_cm_s), (10.0, 10.0));
+    assert_eq!((cmd.wheels.left_cm_s, cmd.wheels.right_cm_s), (10.0, 10.0));
 }
 
 #[test]
@@ -499,8 +533,11 @@ fn in_spot_alone_becomes_spot_reached() {
     let cmd = bot.step(SPOT, &[end(12, 4, 100.0), end(13, 2, 60.0)]);
     assert_eq!(bot.state(), State::SpotReached);
     assert_eq!(bot.c.chain_id(), 3, "closest beacon's chain id + 1");
-    assert_eq!(cmd.rab_payload, payload(7, State::SpotReached, 3, 1));
-    assert_eq!((cmd.left_cm_s, cmd.right_cm_s), (0.0, 0.0));
+    assert_eq!(
+        cmd.range_and_bearing.payload,
+        payload(7, State::SpotReached, 3, 1)
+    );
+    assert_eq!((cmd.wheels.left_cm_s, cmd.wheels.right_cm_s), (0.0, 0.0));
 
     let mut other = Bot::released(8, ControllerVariant::REFERENCE);
     other.step(OUT, &[]);
@@ -522,59 +559,59 @@ fn in_spot_alone_becomes_spot_reached() {
 fn scanner_repulsion_steers_out_of_the_nest_and_in_exit_nest_only() {
     // A wall to the left on the long-range scanner: the repulsion points right.
     let mut f = frame(0, OUT, &[]);
-    f.scanner_long[0] = ScanReading {
+    f.distance_scanner.long[0] = distance_scanner::Ray {
         angle: std::f64::consts::FRAC_PI_2,
         distance_cm: 30.0,
     };
-    f.scanner_long_len = 1;
+    f.distance_scanner.long_len = 1;
 
     let mut explorer = Bot::released(1, ControllerVariant::REFERENCE);
     let cmd = explorer.step_frame(f);
     assert_eq!(explorer.state(), State::Explorer);
     assert!(
-        cmd.left_cm_s > cmd.right_cm_s,
+        cmd.wheels.left_cm_s > cmd.wheels.right_cm_s,
         "turns right, away from the wall"
     );
 
     // In the nest an exit-nest robot uses it too; a follower there becomes exit nest first.
     let mut in_nest = f;
-    in_nest.ground = NEST;
+    in_nest.motor_ground.values = NEST;
     let mut leaving = Bot::released(1, ControllerVariant::REFERENCE);
     let cmd = leaving.step_frame(in_nest);
     assert_eq!(leaving.state(), State::ExitNest);
-    assert!(cmd.left_cm_s > cmd.right_cm_s);
+    assert!(cmd.wheels.left_cm_s > cmd.wheels.right_cm_s);
 
     // A follower on a nest edge (neither out of nest nor exit nest) ignores it.
     let mut edge = f;
-    edge.ground = BACK_IN_NEST;
-    edge.push_rab(end(5, 0, 60.0));
+    edge.motor_ground.values = BACK_IN_NEST;
+    edge.range_and_bearing.push(end(5, 0, 60.0));
     let mut follower = Bot::released(1, ControllerVariant::REFERENCE);
     follower.become_follower();
     let cmd = follower.step_frame(edge);
     assert_eq!(follower.state(), State::ChainFollowing);
-    assert_eq!((cmd.left_cm_s, cmd.right_cm_s), (10.0, 10.0));
+    assert_eq!((cmd.wheels.left_cm_s, cmd.wheels.right_cm_s), (10.0, 10.0));
 }
 
 #[test]
 fn exit_nest_follows_explorers_then_followers() {
-    let explorer = RabReading {
+    let explorer = range_and_bearing::Message {
         bearing: 0.5,
         ..message(state_code::EXPLORER, 20, 0, 80.0, 0)
     };
-    let follower = RabReading {
+    let follower = range_and_bearing::Message {
         bearing: -0.5,
         ..message(state_code::CHAIN_FOLLOWING, 21, 0, 40.0, 0)
     };
     let mut a = Bot::released(1, ControllerVariant::REFERENCE);
     let to_explorer = a.step(NEST, &[follower, explorer]);
     assert!(
-        to_explorer.right_cm_s > to_explorer.left_cm_s,
+        to_explorer.wheels.right_cm_s > to_explorer.wheels.left_cm_s,
         "left, to the explorer"
     );
     let mut b = Bot::released(1, ControllerVariant::REFERENCE);
     let to_follower = b.step(NEST, &[follower]);
     assert!(
-        to_follower.left_cm_s > to_follower.right_cm_s,
+        to_follower.wheels.left_cm_s > to_follower.wheels.right_cm_s,
         "right, to the follower"
     );
     // Out of the nest but drawn by an explorer, it stays exit nest.
@@ -597,23 +634,30 @@ fn report_variant_steers_on_edges_instead_of_skipping() {
     // Front on the nest floor: turn around; the tick is acted, the message is new.
     let cmd = bot.step(RIGHT_IN_NEST, &[end(50, 0, 80.0)]);
     assert_eq!(bot.state(), State::ChainFollowing);
-    assert_eq!((cmd.left_cm_s, cmd.right_cm_s), turn_around);
-    assert_eq!(cmd.rab_payload, payload(1, State::ChainFollowing, 0, 0));
+    assert_eq!((cmd.wheels.left_cm_s, cmd.wheels.right_cm_s), turn_around);
+    assert_eq!(
+        cmd.range_and_bearing.payload,
+        payload(1, State::ChainFollowing, 0, 0)
+    );
     assert_eq!(bot.c.steps(), 2);
     // Left side on the nest floor: turn right; no half turn is armed.
     let cmd = bot.step(FRONT_IN_NEST, &[end(50, 0, 80.0)]);
     assert_eq!(
-        (cmd.left_cm_s, cmd.right_cm_s),
+        (cmd.wheels.left_cm_s, cmd.wheels.right_cm_s),
         wheel_speeds(-std::f64::consts::FRAC_PI_2, &params)
     );
     assert_eq!(bot.c.half_turn, -1);
     // Back on the nest floor, front on the spot: straight on.
     for ground in [LEFT_IN_NEST, RIGHT_IN_SPOT] {
         let cmd = bot.step(ground, &[end(50, 0, 80.0)]);
-        assert_eq!((cmd.left_cm_s, cmd.right_cm_s), (10.0, 10.0), "{ground:?}");
+        assert_eq!(
+            (cmd.wheels.left_cm_s, cmd.wheels.right_cm_s),
+            (10.0, 10.0),
+            "{ground:?}"
+        );
     }
     let cmd = bot.step(LEFT_IN_SPOT, &[end(50, 0, 80.0)]);
-    assert_eq!((cmd.left_cm_s, cmd.right_cm_s), turn_around);
+    assert_eq!((cmd.wheels.left_cm_s, cmd.wheels.right_cm_s), turn_around);
     assert_eq!(bot.c.steps(), 6);
 
     // A stopped robot stays stopped on an edge.
@@ -626,29 +670,32 @@ fn report_variant_steers_on_edges_instead_of_skipping() {
         1,
     );
     let cmd = waiting.step(RIGHT_IN_NEST, &[]);
-    assert_eq!((cmd.left_cm_s, cmd.right_cm_s), (0.0, 0.0));
-    assert_eq!(cmd.rab_payload, payload(3, State::ExitNest, 0, 0));
+    assert_eq!((cmd.wheels.left_cm_s, cmd.wheels.right_cm_s), (0.0, 0.0));
+    assert_eq!(
+        cmd.range_and_bearing.payload,
+        payload(3, State::ExitNest, 0, 0)
+    );
 }
 
 #[test]
 fn report_variant_builds_short_range_vectors_from_short_readings() {
     // A short-range hit on the right; the long ray at the same index sees a wall on the left.
     let mut f = frame(0, OUT, &[]);
-    f.scanner_short[0] = ScanReading {
+    f.distance_scanner.short[0] = distance_scanner::Ray {
         angle: -1.2,
         distance_cm: 8.0,
     };
-    f.scanner_long[0] = ScanReading {
+    f.distance_scanner.long[0] = distance_scanner::Ray {
         angle: 1.2,
         distance_cm: -2.0,
     };
-    f.scanner_short_len = 1;
-    f.scanner_long_len = 1;
+    f.distance_scanner.short_len = 1;
+    f.distance_scanner.long_len = 1;
 
     let mut reference = Bot::released(1, ControllerVariant::REFERENCE);
     let cmd = reference.step_frame(f);
     assert!(
-        cmd.left_cm_s > cmd.right_cm_s,
+        cmd.wheels.left_cm_s > cmd.wheels.right_cm_s,
         "reference: away from the long ray, right"
     );
 
@@ -659,7 +706,7 @@ fn report_variant_builds_short_range_vectors_from_short_readings() {
     let mut report = Bot::released(1, fixed);
     let cmd = report.step_frame(f);
     assert!(
-        cmd.right_cm_s > cmd.left_cm_s,
+        cmd.wheels.right_cm_s > cmd.wheels.left_cm_s,
         "fixed: away from the short hit, left"
     );
 }
@@ -741,24 +788,24 @@ fn script(seed: u64, ticks: u64) -> Vec<SensorFrame> {
                     rng.random_range(0..2),
                 );
                 m.bearing = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
-                f.push_rab(m);
+                f.range_and_bearing.push(m);
             }
-            for p in f.proximity.iter_mut() {
+            for p in f.proximity.sensors.iter_mut() {
                 if rng.random_range(0..8) == 0 {
                     p.value = rng.random_range(0.0..1.0);
                 }
             }
             let n = rng.random_range(0..=12);
-            f.scanner_short_len = n;
-            f.scanner_long_len = n;
+            f.distance_scanner.short_len = n;
+            f.distance_scanner.long_len = n;
             for k in 0..n as usize {
                 let codes = [-2.0, -2.0, -1.0, rng.random_range(4.0..26.0)];
-                f.scanner_short[k] = ScanReading {
+                f.distance_scanner.short[k] = distance_scanner::Ray {
                     angle: -3.0 + 0.5 * k as f64,
                     distance_cm: codes[rng.random_range(0..codes.len())],
                 };
                 let codes = [-2.0, -1.0, rng.random_range(12.0..142.0)];
-                f.scanner_long[k] = ScanReading {
+                f.distance_scanner.long[k] = distance_scanner::Ray {
                     angle: -2.9 + 0.5 * k as f64,
                     distance_cm: codes[rng.random_range(0..codes.len())],
                 };
@@ -795,8 +842,8 @@ fn script_params() -> ControllerParams {
 
 fn same_bits(a: &Command, b: &Command) -> bool {
     a == b
-        && a.left_cm_s.to_bits() == b.left_cm_s.to_bits()
-        && a.right_cm_s.to_bits() == b.right_cm_s.to_bits()
+        && a.wheels.left_cm_s.to_bits() == b.wheels.left_cm_s.to_bits()
+        && a.wheels.right_cm_s.to_bits() == b.wheels.right_cm_s.to_bits()
 }
 
 #[test]

@@ -6,7 +6,7 @@
 //! its own behaviour in the same tick exactly when it comes later in that order. `think` keeps
 //! that sequence of independent `if`s rather than a `match`, which would run one behaviour only.
 
-use protocol::RabReading;
+use protocol::devices::range_and_bearing;
 use rand::RngExt;
 
 use super::sense::{Neighbourhood, Position, Vec2};
@@ -17,7 +17,7 @@ pub(super) struct Percept<'a> {
     pub tick: u64,
     pub position: Position,
     pub heard: Neighbourhood,
-    pub messages: &'a [RabReading],
+    pub messages: &'a [range_and_bearing::Message],
     /// Starts as `(1, 0)`, straight ahead with magnitude 1.
     pub desired: Vec2,
     /// The scanner repulsion; exit nest and chain following rescale it to magnitude 1.

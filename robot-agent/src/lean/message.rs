@@ -15,7 +15,8 @@
 //! keeper: a target holder is the root of a chain of its own until that chain meets the
 //! keeper's.
 
-use protocol::{LEAN_MAX_HOP, RAB_PAYLOAD_BYTES, RabReading, state_code};
+use protocol::devices::range_and_bearing;
+use protocol::{LEAN_MAX_HOP, state_code};
 
 use crate::chain::Vec2;
 
@@ -44,8 +45,8 @@ pub struct Message {
 }
 
 impl Message {
-    pub fn encode(&self) -> [u8; RAB_PAYLOAD_BYTES] {
-        let mut b = [0; RAB_PAYLOAD_BYTES];
+    pub fn encode(&self) -> [u8; range_and_bearing::PAYLOAD_BYTES] {
+        let mut b = [0; range_and_bearing::PAYLOAD_BYTES];
         b[..6].copy_from_slice(&[
             self.id,
             self.state,
@@ -57,7 +58,7 @@ impl Message {
         b
     }
 
-    pub fn decode(b: &[u8; RAB_PAYLOAD_BYTES]) -> Message {
+    pub fn decode(b: &[u8; range_and_bearing::PAYLOAD_BYTES]) -> Message {
         Message {
             id: b[0],
             state: b[1],
@@ -124,7 +125,12 @@ fn closer(best: &mut Option<Contact>, c: Contact) {
 }
 
 impl Hearing {
-    pub fn parse(readings: &[RabReading], me: u8, my_target_hop: u8, rab_range_cm: f64) -> Hearing {
+    pub fn parse(
+        readings: &[range_and_bearing::Message],
+        me: u8,
+        my_target_hop: u8,
+        rab_range_cm: f64,
+    ) -> Hearing {
         let mut h = Hearing {
             messages: readings.len() as u32,
             min_target_hop: LOST,

@@ -69,10 +69,8 @@ mod tests;
 
 use std::fmt;
 
-use protocol::{
-    Command, ControllerParams, FORGOTTEN_TICKS, GROUND_SENSORS, RAB_PAYLOAD_BYTES, ScannerDrive,
-    SensorFrame,
-};
+use protocol::devices::{distance_scanner, motor_ground, range_and_bearing};
+use protocol::{Command, ControllerParams, FORGOTTEN_TICKS, ScannerDrive, SensorFrame};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
@@ -100,7 +98,7 @@ pub const KEEPER_STEP_OUT_TICKS: u32 = 30;
 /// order of [`SensorFrame::ground`]); `None` when none does. Unlike a turn relative to the
 /// heading, it stays fixed on the floor while the robot turns, so a robot that steers by it
 /// comes to face the nest instead of spinning.
-fn towards_nest(ground: &[f64; GROUND_SENSORS]) -> Option<Vec2> {
+fn towards_nest(ground: &[f64; motor_ground::SENSORS]) -> Option<Vec2> {
     use std::f64::consts::FRAC_PI_4;
     let directions = [FRAC_PI_4, 3.0 * FRAC_PI_4, -3.0 * FRAC_PI_4, -FRAC_PI_4];
     let sum = ground
@@ -117,8 +115,8 @@ fn towards_nest(ground: &[f64; GROUND_SENSORS]) -> Option<Vec2> {
 /// they see nothing. The obstacle term itself is a forward push then (the study's
 /// behaviour), which would override a steer towards anything but straight ahead.
 fn avoidance(frame: &SensorFrame, gain: f64) -> Vec2 {
-    if frame.proximity.iter().any(|r| r.value > 0.0) {
-        obstacle_term(&frame.proximity, gain)
+    if frame.proximity.sensors.iter().any(|r| r.value > 0.0) {
+        obstacle_term(&frame.proximity.sensors, gain)
     } else {
         Vec2::ZERO
     }
@@ -234,7 +232,7 @@ pub struct LeanController {
     /// Ticks since the start of the run; releases the robot.
     steps: u64,
     wheels: (f64, f64),
-    message: [u8; RAB_PAYLOAD_BYTES],
+    message: [u8; range_and_bearing::PAYLOAD_BYTES],
 }
 
 /// The parameters with the lean controller's own wheel speed in `wheel_speed`, where the
@@ -275,16 +273,16 @@ impl LeanController {
             since_holder_chain: FORGOTTEN_TICKS,
             steps: 0,
             wheels: (0.0, 0.0),
-            message: [0; RAB_PAYLOAD_BYTES],
+            message: [0; range_and_bearing::PAYLOAD_BYTES],
         }
     }
 
     /// Sense, think, act for one tick: reads `frame` and writes every field of `out` but the
     /// snapshot reference and the timing.
     pub fn step(&mut self, frame: &SensorFrame, out: &mut Command) {
-        let position = classify_ground(&frame.ground);
+        let position = classify_ground(&frame.motor_ground.values);
         let heard = Hearing::parse(
-            frame.rab(),
+            frame.range_and_bearing.messages(),
             self.robot_id as u8,
             self.target_hop,
             self.params.rab_range,
@@ -538,7 +536,7 @@ impl LeanController {
                 // On the nest's edge: back inside, around whatever is in the way. Wholly out
                 // (a sideways crossing passes all four ground sensors in one tick), it no
                 // longer knows where the nest is: it explores until it is back in the nest.
-                let Some(inward) = towards_nest(&frame.ground) else {
+                let Some(inward) = towards_nest(&frame.motor_ground.values) else {
                     self.enter(Role::Explorer, tick);
                     self.explore_left = lean.explore_ticks;
                     self.hop = 0;
@@ -560,9 +558,13 @@ impl LeanController {
             .or(heard.explorer)
             .map(|c| c.bearing);
         let mut desired = Vec2::from_polar(1.0, towards.unwrap_or(0.0));
-        desired += obstacle_term(&frame.proximity, self.params.obstacle_gain);
-        desired += scanner_repulsion(frame.scanner_short(), frame.scanner_long(), &self.params)
-            .rescaled(1.0);
+        desired += obstacle_term(&frame.proximity.sensors, self.params.obstacle_gain);
+        desired += scanner_repulsion(
+            frame.distance_scanner.short(),
+            frame.distance_scanner.long(),
+            &self.params,
+        )
+        .rescaled(1.0);
         Some(desired)
     }
 
@@ -580,9 +582,13 @@ impl LeanController {
             }
             _ => Vec2::from_polar(1.0, 0.0),
         };
-        desired += obstacle_term(&frame.proximity, self.params.obstacle_gain);
+        desired += obstacle_term(&frame.proximity.sensors, self.params.obstacle_gain);
         if position == Position::OutOfNest {
-            desired += scanner_repulsion(frame.scanner_short(), frame.scanner_long(), &self.params);
+            desired += scanner_repulsion(
+                frame.distance_scanner.short(),
+                frame.distance_scanner.long(),
+                &self.params,
+            );
         }
         desired
     }
@@ -610,7 +616,7 @@ impl LeanController {
         match heard.inward {
             Some(best) if u32::from(best.message.hop) + 1 < lost_hop => {
                 self.hop = best.message.hop + 1;
-                let parent_still_best = frame.rab().iter().any(|r| {
+                let parent_still_best = frame.range_and_bearing.messages().iter().any(|r| {
                     let m = Message::decode(&r.data);
                     m.id == self.parent && m.is_node() && m.hop == best.message.hop
                 });
@@ -658,12 +664,11 @@ impl LeanController {
         out.robot_id = self.robot_id;
         out.state = Message::decode(&self.message).state;
         out.in_chain = u8::from(self.role.in_chain());
-        out._reserved = 0;
-        out.set_scanner(ScannerDrive::Scenario);
-        out.left_cm_s = self.wheels.0;
-        out.right_cm_s = self.wheels.1;
-        out.rab_payload = self.message;
-        out._reserved2 = [0; 6];
+        out._reserved = [0; 2];
+        out.distance_scanner = distance_scanner::Setting::new(ScannerDrive::Scenario);
+        out.wheels.left_cm_s = self.wheels.0;
+        out.wheels.right_cm_s = self.wheels.1;
+        out.range_and_bearing.payload = self.message;
     }
 
     fn enter(&mut self, to: Role, tick: u64) {
@@ -716,7 +721,7 @@ impl LeanController {
         self.wheels
     }
 
-    pub fn message(&self) -> [u8; RAB_PAYLOAD_BYTES] {
+    pub fn message(&self) -> [u8; range_and_bearing::PAYLOAD_BYTES] {
         self.message
     }
 }

@@ -24,7 +24,8 @@
 //! | 66 | 6 | zero |
 //! | 72 | 56 | random generator ([`crate::RngState`]) |
 
-use protocol::{ControllerParams, RAB_PAYLOAD_BYTES, SNAPSHOT_BYTES};
+use protocol::devices::range_and_bearing;
+use protocol::{ControllerParams, SNAPSHOT_BYTES};
 
 use super::message::{ALL_FLAGS, Message};
 use super::{LeanController, Role};
@@ -154,7 +155,7 @@ pub(super) fn decode(
     if !(wheels.0.is_finite() && wheels.1.is_finite()) {
         return Err(malformed("wheel speeds are not finite"));
     }
-    let message: [u8; RAB_PAYLOAD_BYTES] = array(b, 56);
+    let message: [u8; range_and_bearing::PAYLOAD_BYTES] = array(b, 56);
     check_message(&message, robot_id)?;
     let rng = RngState::read(&array(b, RNG_AT), robot_id)?;
     Ok(LeanController {
@@ -180,7 +181,10 @@ pub(super) fn decode(
 }
 
 /// The message is all zeros (nothing sent yet) or one this robot can have sent.
-fn check_message(m: &[u8; RAB_PAYLOAD_BYTES], robot_id: u32) -> Result<(), SnapshotError> {
+fn check_message(
+    m: &[u8; range_and_bearing::PAYLOAD_BYTES],
+    robot_id: u32,
+) -> Result<(), SnapshotError> {
     if m.iter().all(|&b| b == 0) {
         return Ok(());
     }

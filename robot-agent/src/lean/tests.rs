@@ -1,10 +1,8 @@
 //! Step-level tests of the lean controller on synthetic sensor frames.
 
 use proptest::prelude::*;
-use protocol::{
-    Command, ControllerParams, ControllerVariant, RAB_PAYLOAD_BYTES, RabReading, SensorFrame,
-    state_code,
-};
+use protocol::devices::range_and_bearing;
+use protocol::{Command, ControllerParams, ControllerVariant, SensorFrame, state_code};
 
 use super::message::{KEEPER, NEEDED};
 use super::*;
@@ -23,8 +21,8 @@ fn params() -> ControllerParams {
     }
 }
 
-fn reading(m: Message, range_cm: f64, bearing: f64) -> RabReading {
-    RabReading {
+fn reading(m: Message, range_cm: f64, bearing: f64) -> range_and_bearing::Message {
+    range_and_bearing::Message {
         range_cm,
         bearing,
         data: m.encode(),
@@ -62,15 +60,15 @@ fn explorer(id: u8) -> Message {
     }
 }
 
-fn frame(tick: u64, ground: [f64; 4], rab: &[RabReading]) -> SensorFrame {
+fn frame(tick: u64, ground: [f64; 4], rab: &[range_and_bearing::Message]) -> SensorFrame {
     let mut f = SensorFrame::EMPTY;
     f.tick = tick;
-    f.ground = ground;
-    for (i, p) in f.proximity.iter_mut().enumerate() {
+    f.motor_ground.values = ground;
+    for (i, p) in f.proximity.sensors.iter_mut().enumerate() {
         p.angle = (7.5 + 15.0 * i as f64).to_radians();
     }
     for &m in rab {
-        f.push_rab(m);
+        f.range_and_bearing.push(m);
     }
     f
 }
@@ -97,7 +95,7 @@ impl Bot {
         Bot::with(id, &p)
     }
 
-    fn step(&mut self, ground: [f64; 4], rab: &[RabReading]) -> &Command {
+    fn step(&mut self, ground: [f64; 4], rab: &[range_and_bearing::Message]) -> &Command {
         self.tick += 1;
         let f = frame(self.tick, ground, rab);
         self.c.step(&f, &mut self.out);
@@ -105,7 +103,7 @@ impl Bot {
     }
 
     fn sent(&self) -> Message {
-        Message::decode(&self.out.rab_payload)
+        Message::decode(&self.out.range_and_bearing.payload)
     }
 }
 
@@ -482,8 +480,8 @@ fn on_the_nest_edge_an_explorer_steers_out_around_what_blocks_it() {
     // degrees): the explorer turns right instead of pushing into it.
     b.tick += 1;
     let mut f = frame(b.tick, BACK_EDGE, &[]);
-    f.proximity[0].value = 0.9;
-    f.proximity[1].value = 0.9;
+    f.proximity.sensors[0].value = 0.9;
+    f.proximity.sensors[1].value = 0.9;
     b.c.step(&f, &mut b.out);
     let (l, r) = b.c.wheels();
     assert!(l > r, "turns right: {l} {r}");
@@ -500,7 +498,7 @@ fn messages_round_trip_and_the_rest_of_the_payload_is_zero() {
         target_hop: 3,
     };
     let b = m.encode();
-    assert_eq!(b.len(), RAB_PAYLOAD_BYTES);
+    assert_eq!(b.len(), range_and_bearing::PAYLOAD_BYTES);
     assert_eq!(Message::decode(&b), m);
     assert!(b[6..].iter().all(|&x| x == 0));
 }
@@ -578,10 +576,19 @@ fn snapshot_and_restore_continue_bit_for_bit() {
         for g in script.iter().skip(k + 1).take(20) {
             a2.step(g, &mut out_a2);
             b.step(g, &mut out_b);
-            assert_eq!(out_a2.rab_payload, out_b.rab_payload);
             assert_eq!(
-                (out_a2.left_cm_s.to_bits(), out_a2.right_cm_s.to_bits()),
-                (out_b.left_cm_s.to_bits(), out_b.right_cm_s.to_bits())
+                out_a2.range_and_bearing.payload,
+                out_b.range_and_bearing.payload
+            );
+            assert_eq!(
+                (
+                    out_a2.wheels.left_cm_s.to_bits(),
+                    out_a2.wheels.right_cm_s.to_bits()
+                ),
+                (
+                    out_b.wheels.left_cm_s.to_bits(),
+                    out_b.wheels.right_cm_s.to_bits()
+                )
             );
             assert_eq!(a2.snapshot(), b.snapshot());
         }

@@ -119,6 +119,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use mlua::{Lua, LuaOptions, Value};
+use protocol::devices::distance_scanner;
 use protocol::{Command, SensorFrame};
 
 pub use engine::ENGINE;
@@ -456,12 +457,11 @@ impl LuaController {
         out.robot_id = self.robot_id;
         out.state = state;
         out.in_chain = u8::from(in_chain);
-        out._reserved = 0;
-        out.set_scanner(act.scanner.drive);
-        out.left_cm_s = act.wheels.0;
-        out.right_cm_s = act.wheels.1;
-        out.rab_payload = act.rab_data;
-        out._reserved2 = [0; 6];
+        out._reserved = [0; 2];
+        out.distance_scanner = distance_scanner::Setting::new(act.scanner.drive);
+        out.wheels.left_cm_s = act.wheels.0;
+        out.wheels.right_cm_s = act.wheels.1;
+        out.range_and_bearing.payload = act.rab_data;
         Ok(())
     }
 

@@ -10,7 +10,8 @@
 use std::ffi::CStr;
 
 use mlua::{Lua, Table, Value, Variadic, ffi};
-use protocol::{GROUND_SENSORS, PROXIMITY_SENSORS, RAB_PAYLOAD_BYTES, ScannerDrive, SensorFrame};
+use protocol::devices::{motor_ground, proximity, range_and_bearing};
+use protocol::{ScannerDrive, SensorFrame};
 
 use super::LuaConfig;
 
@@ -18,7 +19,7 @@ use super::LuaConfig;
 pub const FOOTBOT_LEDS: usize = 13;
 
 /// Motor ground sensor offsets, cm, as ARGoS's foot-bot motor ground sensor sets them.
-const GROUND_OFFSETS_CM: [(f64, f64); GROUND_SENSORS] =
+const GROUND_OFFSETS_CM: [(f64, f64); motor_ground::SENSORS] =
     [(6.3, 1.16), (-6.3, 1.16), (-6.3, -1.16), (6.3, -1.16)];
 
 /// Proximity sensor i (0-based) before the first frame: 7.5 deg + 15 deg * i, in (-pi, pi].
@@ -70,7 +71,7 @@ pub struct Actuators {
     /// `robot.wheels.set_velocity`, cm/s.
     pub wheels: (f64, f64),
     /// `robot.range_and_bearing.set_data`.
-    pub rab_data: [u8; RAB_PAYLOAD_BYTES],
+    pub rab_data: [u8; range_and_bearing::PAYLOAD_BYTES],
     /// `robot.leds`, index 0 = LED 1.
     pub leds: [Rgb; FOOTBOT_LEDS],
     /// `robot.distance_scanner`.
@@ -81,7 +82,7 @@ impl Default for Actuators {
     fn default() -> Self {
         Actuators {
             wheels: (0.0, 0.0),
-            rab_data: [0; RAB_PAYLOAD_BYTES],
+            rab_data: [0; range_and_bearing::PAYLOAD_BYTES],
             leds: [Rgb::default(); FOOTBOT_LEDS],
             // ARGoS's actuator starts (and resets) switched off.
             scanner: ScannerSetting {
@@ -208,12 +209,13 @@ pub(super) fn install(lua: &Lua, cfg: &LuaConfig) -> mlua::Result<()> {
                         a[0].type_name()
                     )));
                 };
-                if t.raw_len() != RAB_PAYLOAD_BYTES {
+                if t.raw_len() != range_and_bearing::PAYLOAD_BYTES {
                     return Err(mlua::Error::runtime(format!(
-                        "robot.range_and_bearing.set_data(array) expects an array of {RAB_PAYLOAD_BYTES} numbers"
+                        "robot.range_and_bearing.set_data(array) expects an array of {} numbers",
+                        range_and_bearing::PAYLOAD_BYTES
                     )));
                 }
-                let mut buf = [0u8; RAB_PAYLOAD_BYTES];
+                let mut buf = [0u8; range_and_bearing::PAYLOAD_BYTES];
                 for (i, b) in buf.iter_mut().enumerate() {
                     match t.get::<Value>(i + 1)? {
                         Value::Integer(x) => *b = x as u8,
@@ -232,9 +234,10 @@ pub(super) fn install(lua: &Lua, cfg: &LuaConfig) -> mlua::Result<()> {
             2 => {
                 let idx = number(a.first(), "set_data", 1)?.trunc();
                 let value = byte(number(a.get(1), "set_data", 2)?);
-                if !(1.0..=RAB_PAYLOAD_BYTES as f64).contains(&idx) {
+                if !(1.0..=range_and_bearing::PAYLOAD_BYTES as f64).contains(&idx) {
                     return Err(mlua::Error::runtime(format!(
-                        "passed index {idx} out of bounds [1,{RAB_PAYLOAD_BYTES}]"
+                        "passed index {idx} out of bounds [1,{}]",
+                        range_and_bearing::PAYLOAD_BYTES
                     )));
                 }
                 with_actuators(lua, |act| act.rab_data[idx as usize - 1] = value);
@@ -253,7 +256,9 @@ pub(super) fn install(lua: &Lua, cfg: &LuaConfig) -> mlua::Result<()> {
                     "robot.range_and_bearing.clear_data() expects no arguments",
                 ));
             }
-            with_actuators(lua, |act| act.rab_data = [0; RAB_PAYLOAD_BYTES]);
+            with_actuators(lua, |act| {
+                act.rab_data = [0; range_and_bearing::PAYLOAD_BYTES]
+            });
             Ok(())
         })?,
     )?;
@@ -329,8 +334,8 @@ pub(super) fn install(lua: &Lua, cfg: &LuaConfig) -> mlua::Result<()> {
     scanner.raw_set("long_range", lua.create_table()?)?;
     robot.raw_set("distance_scanner", scanner)?;
 
-    let proximity = lua.create_table_with_capacity(PROXIMITY_SENSORS, 0)?;
-    for i in 0..PROXIMITY_SENSORS {
+    let proximity = lua.create_table_with_capacity(proximity::SENSORS, 0)?;
+    for i in 0..proximity::SENSORS {
         let e = lua.create_table_with_capacity(0, 2)?;
         e.raw_set("angle", proximity_angle(i))?;
         e.raw_set("value", 0.0)?;
@@ -338,7 +343,7 @@ pub(super) fn install(lua: &Lua, cfg: &LuaConfig) -> mlua::Result<()> {
     }
     robot.raw_set("proximity", proximity)?;
 
-    let ground = lua.create_table_with_capacity(GROUND_SENSORS, 0)?;
+    let ground = lua.create_table_with_capacity(motor_ground::SENSORS, 0)?;
     for (i, (x, y)) in GROUND_OFFSETS_CM.iter().enumerate() {
         let offset = lua.create_table_with_capacity(0, 2)?;
         offset.raw_set("x", *x)?;
@@ -511,7 +516,7 @@ pub(super) fn write_readings(lua: &Lua, frame: &SensorFrame) -> mlua::Result<()>
 
             keys.get(l, Key::Proximity);
             need_table(l, c"robot.proximity");
-            for (i, r) in frame.proximity.iter().enumerate() {
+            for (i, r) in frame.proximity.sensors.iter().enumerate() {
                 ffi::lua_pushinteger(l, i as ffi::lua_Integer + 1);
                 ffi::lua_gettable(l, -2);
                 need_table(l, c"a robot.proximity entry");
@@ -523,7 +528,7 @@ pub(super) fn write_readings(lua: &Lua, frame: &SensorFrame) -> mlua::Result<()>
 
             keys.get(l, Key::MotorGround);
             need_table(l, c"robot.motor_ground");
-            for (i, v) in frame.ground.iter().enumerate() {
+            for (i, v) in frame.motor_ground.values.iter().enumerate() {
                 ffi::lua_pushinteger(l, i as ffi::lua_Integer + 1);
                 ffi::lua_gettable(l, -2);
                 need_table(l, c"a robot.motor_ground entry");
@@ -535,8 +540,8 @@ pub(super) fn write_readings(lua: &Lua, frame: &SensorFrame) -> mlua::Result<()>
             keys.get(l, Key::DistanceScanner);
             need_table(l, c"robot.distance_scanner");
             for (key, list) in [
-                (Key::ShortRange, frame.scanner_short()),
-                (Key::LongRange, frame.scanner_long()),
+                (Key::ShortRange, frame.distance_scanner.short()),
+                (Key::LongRange, frame.distance_scanner.long()),
             ] {
                 keys.push(l, key);
                 ffi::lua_createtable(l, list.len() as i32, 0);
@@ -553,7 +558,7 @@ pub(super) fn write_readings(lua: &Lua, frame: &SensorFrame) -> mlua::Result<()>
             keys.get(l, Key::RangeAndBearing);
             need_table(l, c"robot.range_and_bearing");
             let before = ffi::lua_rawlen(l, -1);
-            let heard = frame.rab();
+            let heard = frame.range_and_bearing.messages();
             for (i, m) in heard.iter().enumerate() {
                 ffi::lua_pushinteger(l, i as ffi::lua_Integer + 1);
                 ffi::lua_createtable(l, 0, 4);
@@ -561,7 +566,7 @@ pub(super) fn write_readings(lua: &Lua, frame: &SensorFrame) -> mlua::Result<()>
                 keys.set_fresh(l, Key::HorizontalBearing, m.bearing);
                 keys.set_fresh(l, Key::VerticalBearing, 0.0);
                 keys.push(l, Key::Data);
-                ffi::lua_createtable(l, RAB_PAYLOAD_BYTES as i32, 0);
+                ffi::lua_createtable(l, range_and_bearing::PAYLOAD_BYTES as i32, 0);
                 for (j, b) in m.data.iter().enumerate() {
                     ffi::lua_pushnumber(l, f64::from(*b));
                     ffi::lua_rawseti(l, -2, j as ffi::lua_Integer + 1);

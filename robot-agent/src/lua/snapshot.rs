@@ -43,7 +43,8 @@ use mlua::{Function, Lua, MultiValue, Value, ffi};
 
 use super::robot::{Actuators, Rgb, ScannerSetting};
 use super::{FOOTBOT_LEDS, LuaController, LuaError, random};
-use protocol::{RAB_PAYLOAD_BYTES, ScannerDrive};
+use protocol::ScannerDrive;
+use protocol::devices::range_and_bearing;
 
 /// Layout version; bump on any change to the layout above.
 pub const LUA_SNAPSHOT_FORMAT: u32 = 3;
@@ -673,7 +674,7 @@ pub(super) fn decode(c: &mut LuaController, bytes: &[u8]) -> Result<(), LuaError
     }
     let tick = r.u64()?;
     let wheels = (r.f64()?, r.f64()?);
-    let rab_data: [u8; RAB_PAYLOAD_BYTES] = r.array()?;
+    let rab_data: [u8; range_and_bearing::PAYLOAD_BYTES] = r.array()?;
     let mut leds = [Rgb::default(); FOOTBOT_LEDS];
     for led in &mut leds {
         let [a, b, cc] = r.array::<3>()?;

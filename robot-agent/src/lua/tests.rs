@@ -3,7 +3,8 @@
 use std::path::PathBuf;
 
 use mlua::{Table, Value};
-use protocol::{Command, RabReading, ScanReading, ScannerDrive, SensorFrame};
+use protocol::devices::{distance_scanner, range_and_bearing};
+use protocol::{Command, ScannerDrive, SensorFrame};
 
 use super::*;
 
@@ -35,26 +36,26 @@ fn frame(tick: u64, robot: u32) -> SensorFrame {
     let mut f = SensorFrame::EMPTY;
     f.tick = tick;
     f.robot_id = robot;
-    for (i, p) in f.proximity.iter_mut().enumerate() {
+    for (i, p) in f.proximity.sensors.iter_mut().enumerate() {
         p.value = ((tick as f64 * 0.37 + i as f64 * 0.11).sin()).abs();
         p.angle = robot::proximity_angle_for_tests(i);
     }
-    f.ground = if tick.is_multiple_of(7) {
+    f.motor_ground.values = if tick.is_multiple_of(7) {
         [0.0; 4]
     } else {
         [1.0, 0.898, 1.0, 0.898]
     };
-    f.scanner_short_len = 2;
-    f.scanner_short[0] = ScanReading {
+    f.distance_scanner.short_len = 2;
+    f.distance_scanner.short[0] = distance_scanner::Ray {
         angle: -1.0,
         distance_cm: 12.5,
     };
-    f.scanner_short[1] = ScanReading {
+    f.distance_scanner.short[1] = distance_scanner::Ray {
         angle: 2.0,
         distance_cm: -2.0,
     };
-    f.scanner_long_len = 1;
-    f.scanner_long[0] = ScanReading {
+    f.distance_scanner.long_len = 1;
+    f.distance_scanner.long[0] = distance_scanner::Ray {
         angle: 0.5,
         distance_cm: -1.0,
     };
@@ -63,7 +64,7 @@ fn frame(tick: u64, robot: u32) -> SensorFrame {
             let mut data = [0u8; 10];
             data[0] = 10 + k;
             data[9] = 200 + k;
-            f.push_rab(RabReading {
+            f.range_and_bearing.push(range_and_bearing::Message {
                 range_cm: 40.0 + f64::from(k) + tick as f64,
                 bearing: -0.25 * f64::from(k + 1),
                 data,
@@ -143,7 +144,7 @@ fn the_script_sees_argos_names_types_and_units() {
     c.step(&f, &mut out).unwrap();
     // The scanner's drive travels in the command, for the world to apply from the next tick.
     assert_eq!(
-        out.scanner(),
+        out.distance_scanner.drive(),
         Some(ScannerDrive::rpm(2.0 * std::f64::consts::PI))
     );
     let s = seen(&c);
@@ -151,8 +152,8 @@ fn the_script_sees_argos_names_types_and_units() {
     assert_eq!(prox.raw_len(), 24);
     for i in 0..24 {
         let e: Table = prox.get(i + 1).unwrap();
-        assert_eq!(e.get::<f64>(1).unwrap(), f.proximity[i].value);
-        assert_eq!(e.get::<f64>(2).unwrap(), f.proximity[i].angle);
+        assert_eq!(e.get::<f64>(1).unwrap(), f.proximity.sensors[i].value);
+        assert_eq!(e.get::<f64>(2).unwrap(), f.proximity.sensors[i].angle);
     }
     let ground: Vec<f64> = s
         .get::<Table>("ground")
@@ -160,7 +161,7 @@ fn the_script_sees_argos_names_types_and_units() {
         .sequence_values()
         .map(|v| v.unwrap())
         .collect();
-    assert_eq!(ground, f.ground.to_vec());
+    assert_eq!(ground, f.motor_ground.values.to_vec());
     let short: Table = s.get("short").unwrap();
     assert_eq!(short.raw_len(), 2);
     let s2: Table = short.get(2).unwrap();
@@ -240,10 +241,13 @@ fn the_script_sees_argos_names_types_and_units() {
     assert_eq!(k.get::<i64>("time").unwrap(), 0);
 
     // set_data(1, 10 + 256) keeps the low byte; set_data(2, 77.9) truncates.
-    assert_eq!(out.rab_payload, [10, 77, 3, 4, 5, 6, 7, 8, 9, 10]);
     assert_eq!(
-        (out.left_cm_s, out.right_cm_s),
-        (f.proximity[0].value * 10.0, -3.5)
+        out.range_and_bearing.payload,
+        [10, 77, 3, 4, 5, 6, 7, 8, 9, 10]
+    );
+    assert_eq!(
+        (out.wheels.left_cm_s, out.wheels.right_cm_s),
+        (f.proximity.sensors[0].value * 10.0, -3.5)
     );
     assert_eq!(
         (out.tick, out.robot_id, out.state, out.in_chain),
@@ -253,7 +257,7 @@ fn the_script_sees_argos_names_types_and_units() {
     // Tick 7 is on black: the script locks and disables the scanner, and joins the chain.
     let cmds = run(&mut c, 2..=7);
     assert_eq!(cmds[5].in_chain, 1);
-    assert_eq!(cmds[5].scanner(), Some(ScannerDrive::Off));
+    assert_eq!(cmds[5].distance_scanner.drive(), Some(ScannerDrive::Off));
     assert_eq!(
         c.actuators().scanner,
         ScannerSetting {
@@ -262,7 +266,10 @@ fn the_script_sees_argos_names_types_and_units() {
         }
     );
     // Tick 6 heard nothing: the message was cleared before byte 2 was set.
-    assert_eq!(cmds[4].rab_payload, [0, 77, 0, 0, 0, 0, 0, 0, 0, 0]);
+    assert_eq!(
+        cmds[4].range_and_bearing.payload,
+        [0, 77, 0, 0, 0, 0, 0, 0, 0, 0]
+    );
 
     c.reset().unwrap();
     c.reset().unwrap();
@@ -342,10 +349,10 @@ fn a_script_that_stops_stays_stopped_and_counts_in_the_chain() {
     for t in 1..=20u64 {
         f.tick = t;
         // An obstacle approaches, then moves away again at tick 15.
-        f.proximity[0].value = if t < 15 { t as f64 / 20.0 } else { 0.0 };
+        f.proximity.sensors[0].value = if t < 15 { t as f64 / 20.0 } else { 0.0 };
         let mut out = Command::idle(1);
         c.step(&f, &mut out).unwrap();
-        wheels.push((out.left_cm_s, out.right_cm_s, out.in_chain));
+        wheels.push((out.wheels.left_cm_s, out.wheels.right_cm_s, out.in_chain));
     }
     assert!(wheels[..10].iter().all(|w| *w == (10.0, 10.0, 0)));
     assert!(wheels[10..].iter().all(|w| *w == (0.0, 0.0, 1)));
@@ -379,8 +386,11 @@ fn same_seed_same_commands_other_seed_other_commands() {
     assert_eq!(a, b);
     assert_ne!(a, other_seed);
     assert_ne!(
-        a.iter().map(|c| c.left_cm_s).collect::<Vec<_>>(),
-        other_robot.iter().map(|c| c.left_cm_s).collect::<Vec<_>>()
+        a.iter().map(|c| c.wheels.left_cm_s).collect::<Vec<_>>(),
+        other_robot
+            .iter()
+            .map(|c| c.wheels.left_cm_s)
+            .collect::<Vec<_>>()
     );
 }
 
@@ -637,7 +647,10 @@ fn the_scanner_drive_follows_argos_actuator_call_by_call() {
     let mut c = LuaController::new(&config("scanner.lua", 1, 1)).unwrap();
     // ARGoS's actuator starts switched off.
     assert_eq!(c.actuators().scanner.drive, ScannerDrive::Off);
-    let drives: Vec<_> = run(&mut c, 1..=7).iter().map(Command::scanner).collect();
+    let drives: Vec<_> = run(&mut c, 1..=7)
+        .iter()
+        .map(|c| c.distance_scanner.drive())
+        .collect();
     assert_eq!(
         drives,
         [

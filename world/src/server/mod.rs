@@ -47,7 +47,7 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use protocol::control::{self, ControlBlock, Wake};
-use protocol::{Command, ControllerParams, SNAPSHOT_BYTES, SensorFrame, services};
+use protocol::{Command, ControllerParams, SensorFrame, services};
 
 use crate::run::RunSpec;
 use crate::run::latency::{AgentSample, LatencyRecorder, LatencySummary};
@@ -115,6 +115,7 @@ struct Logged {
     wrong_tick: bool,
     wrong_robot: bool,
     wheels: bool,
+    scanner: bool,
     snapshot: bool,
 }
 
@@ -500,10 +501,13 @@ impl ShmTransport {
         Ok(())
     }
 
+    /// Logs, once per kind and robot, what the world's checks of this command
+    /// ([`Command::issues`]) find wrong in it; the world counts every occurrence.
     fn inspect(&mut self, i: usize, tick: u64, c: &mut Command) {
         let id = i as u32 + 1;
         let log = &mut self.logged[i];
-        if c.tick != tick && !log.wrong_tick {
+        let found = c.issues(tick, id);
+        if found.wrong_tick > 0 && !log.wrong_tick {
             log.wrong_tick = true;
             tracing::warn!(
                 robot = id,
@@ -512,7 +516,7 @@ impl ShmTransport {
                 "command for another tick: refused and counted"
             );
         }
-        if c.robot_id != id && !log.wrong_robot {
+        if found.wrong_robot > 0 && !log.wrong_robot {
             log.wrong_robot = true;
             tracing::warn!(
                 robot = id,
@@ -520,17 +524,25 @@ impl ShmTransport {
                 "command names another robot: refused and counted"
             );
         }
-        let bad_wheel = |v: f64| !v.is_finite() || v.abs() > crate::sim::body::MAX_WHEEL_SPEED_CM_S;
-        if (bad_wheel(c.left_cm_s) || bad_wheel(c.right_cm_s)) && !log.wheels {
+        if found.non_finite_wheels + found.clamped_wheels > 0 && !log.wheels {
             log.wheels = true;
             tracing::warn!(
                 robot = id,
-                left = c.left_cm_s,
-                right = c.right_cm_s,
+                left = c.wheels.left_cm_s,
+                right = c.wheels.right_cm_s,
                 "impossible wheel speeds: repaired and counted"
             );
         }
-        if c.snapshot.len as usize > SNAPSHOT_BYTES && !log.snapshot {
+        if found.bad_scanner > 0 && !log.scanner {
+            log.scanner = true;
+            tracing::warn!(
+                robot = id,
+                drive = c.distance_scanner.drive,
+                value = c.distance_scanner.value,
+                "impossible distance-scanner drive: ignored and counted"
+            );
+        }
+        if found.malformed_snapshots > 0 && !log.snapshot {
             log.snapshot = true;
             tracing::warn!(
                 robot = id,

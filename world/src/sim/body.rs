@@ -3,10 +3,6 @@
 use crate::sim::geometry::{Point, heading};
 use nalgebra::{Isometry2, Translation2};
 
-/// The foot-bot's wheels cannot go faster than this (cm/s); the reference controller never
-/// asks for more than about 19.
-pub const MAX_WHEEL_SPEED_CM_S: f64 = 100.0;
-
 /// A planar pose: centre in metres, yaw in radians counter-clockwise from +x.
 ///
 /// This is the state a body carries from tick to tick, and the digest hashes its bits: the

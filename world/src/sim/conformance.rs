@@ -8,7 +8,8 @@
 use std::collections::BTreeMap;
 use std::fmt;
 
-use protocol::{RAB_PAYLOAD_BYTES, SensorFrame};
+use protocol::SensorFrame;
+use protocol::devices::range_and_bearing;
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
@@ -186,7 +187,7 @@ pub struct GoldenRobot {
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct GoldenRab {
-    pub data: [u8; RAB_PAYLOAD_BYTES],
+    pub data: [u8; range_and_bearing::PAYLOAD_BYTES],
     pub range: f64,
     pub horizontal_bearing: f64,
     pub vertical_bearing: f64,
@@ -524,13 +525,17 @@ fn parse_frame(v: &Value, path: &str, number: u8) -> Fr<GoldenFrame> {
         )?;
         let dp = join(&p, "data");
         let items = list(em, &p, "data")?;
-        if items.len() != RAB_PAYLOAD_BYTES {
+        if items.len() != range_and_bearing::PAYLOAD_BYTES {
             return Err(fe(
                 dp,
-                format!("expected {RAB_PAYLOAD_BYTES} bytes, found {}", items.len()),
+                format!(
+                    "expected {} bytes, found {}",
+                    range_and_bearing::PAYLOAD_BYTES,
+                    items.len()
+                ),
             ));
         }
-        let mut data = [0u8; RAB_PAYLOAD_BYTES];
+        let mut data = [0u8; range_and_bearing::PAYLOAD_BYTES];
         for (k, bv) in items.iter().enumerate() {
             data[k] = de::<u8>(bv, &format!("{dp}[{k}]"), "a byte (0 to 255)")?;
         }
@@ -646,8 +651,8 @@ impl GoldenCase {
 
     /// What robot `k` broadcasts in the step that produces `tick`: its controller calls
     /// `set_data(1, N)` at its first step, so the message carries N from tick 2 on.
-    pub fn payload(&self, k: usize, tick: u64) -> [u8; RAB_PAYLOAD_BYTES] {
-        let mut p = [0; RAB_PAYLOAD_BYTES];
+    pub fn payload(&self, k: usize, tick: u64) -> [u8; range_and_bearing::PAYLOAD_BYTES] {
+        let mut p = [0; range_and_bearing::PAYLOAD_BYTES];
         if tick >= 2 {
             p[0] = self.robots.get(k).map_or(0, |r| r.number);
         }
@@ -795,7 +800,7 @@ impl CaseReport {
         };
         // Proximity.
         self.stats("proximity").readings += expected.proximity.len() as u64;
-        if expected.proximity.len() != got.proximity.len() {
+        if expected.proximity.len() != got.proximity.sensors.len() {
             self.outside(
                 tick,
                 robot,
@@ -804,11 +809,16 @@ impl CaseReport {
                 format!(
                     "ARGoS lists {} sensors, ours {}",
                     expected.proximity.len(),
-                    got.proximity.len()
+                    got.proximity.sensors.len()
                 ),
             );
         }
-        for (k, (want, have)) in expected.proximity.iter().zip(&got.proximity).enumerate() {
+        for (k, (want, have)) in expected
+            .proximity
+            .iter()
+            .zip(&got.proximity.sensors)
+            .enumerate()
+        {
             let problems: Vec<String> = [
                 check(self, "proximity", "value", want[0], have.value, tol.value),
                 check(self, "proximity", "angle", want[1], have.angle, tol.angle),
@@ -822,7 +832,7 @@ impl CaseReport {
         }
         // Motor ground.
         self.stats("ground").readings += expected.ground.len() as u64;
-        if expected.ground.len() != got.ground.len() {
+        if expected.ground.len() != got.motor_ground.values.len() {
             self.outside(
                 tick,
                 robot,
@@ -831,11 +841,16 @@ impl CaseReport {
                 format!(
                     "ARGoS lists {} sensors, ours {}",
                     expected.ground.len(),
-                    got.ground.len()
+                    got.motor_ground.values.len()
                 ),
             );
         }
-        for (k, (want, have)) in expected.ground.iter().zip(&got.ground).enumerate() {
+        for (k, (want, have)) in expected
+            .ground
+            .iter()
+            .zip(&got.motor_ground.values)
+            .enumerate()
+        {
             let mut problems: Vec<String> =
                 check(self, "ground", "value", want[0], *have, tol.value)
                     .into_iter()
@@ -858,9 +873,13 @@ impl CaseReport {
             (
                 "scanner_short",
                 &expected.scanner_short,
-                got.scanner_short(),
+                got.distance_scanner.short(),
             ),
-            ("scanner_long", &expected.scanner_long, got.scanner_long()),
+            (
+                "scanner_long",
+                &expected.scanner_long,
+                got.distance_scanner.long(),
+            ),
         ] {
             self.stats(sensor).readings += want_list.len() as u64;
             if want_list.len() != have_list.len() {
@@ -905,15 +924,18 @@ impl CaseReport {
             }
         }
         // RAB.
-        let have_rab = got.rab();
+        let have_rab = got.range_and_bearing.messages();
         self.stats("rab").readings += expected.rab.len() as u64;
-        if got.rab_overflow != 0 {
+        if got.range_and_bearing.overflow != 0 {
             self.outside(
                 tick,
                 robot,
                 "rab",
                 None,
-                format!("{} messages overflowed the frame", got.rab_overflow),
+                format!(
+                    "{} messages overflowed the frame",
+                    got.range_and_bearing.overflow
+                ),
             );
         }
         if expected.rab.len() != have_rab.len() {

@@ -1,9 +1,8 @@
 //! The state digest: a hash folded tick by tick over every robot's exact pose bits and
 //! controller-visible state, so that two runs can be compared bit for bit.
 
-use protocol::RAB_PAYLOAD_BYTES;
-
 use crate::sim::body::{Body, Liveness};
+use protocol::devices::range_and_bearing;
 
 pub struct Digest {
     hasher: blake3::Hasher,
@@ -37,7 +36,7 @@ impl Digest {
         bodies: &[Body],
         states: &[u8],
         in_chain: &[bool],
-        payloads: &[[u8; RAB_PAYLOAD_BYTES]],
+        payloads: &[[u8; range_and_bearing::PAYLOAD_BYTES]],
     ) {
         // One buffer per tick, hashed at once: the same bytes in the same order as one
         // update per field, without the hasher's per-call overhead.
@@ -60,7 +59,12 @@ impl Digest {
                 states.get(i).copied().unwrap_or(0),
                 u8::from(in_chain.get(i).copied().unwrap_or(false)),
             ]);
-            buf.extend_from_slice(&payloads.get(i).copied().unwrap_or([0; RAB_PAYLOAD_BYTES]));
+            buf.extend_from_slice(
+                &payloads
+                    .get(i)
+                    .copied()
+                    .unwrap_or([0; range_and_bearing::PAYLOAD_BYTES]),
+            );
         }
         self.hasher.update(buf);
     }

@@ -534,7 +534,8 @@ mod tests {
     fn links_are_exactly_the_pairs_the_rab_sensor_connects() {
         use crate::sim::hearing::Hears as _;
         use crate::sim::sensors::SensorRig;
-        use protocol::{RAB_PAYLOAD_BYTES, SensorFrame};
+        use protocol::SensorFrame;
+        use protocol::devices::range_and_bearing;
         let mut s = scenario();
         s.robots.placement_min = s.arena.min;
         s.robots.placement_max = s.arena.max;
@@ -560,7 +561,7 @@ mod tests {
             for k in (4..b.len()).step_by(13) {
                 b[k].liveness = Liveness::Removed;
             }
-            let mut payloads = vec![[0u8; RAB_PAYLOAD_BYTES]; b.len()];
+            let mut payloads = vec![[0u8; range_and_bearing::PAYLOAD_BYTES]; b.len()];
             for (i, p) in payloads.iter_mut().enumerate() {
                 p[0] = i as u8 + 1;
             }
@@ -573,7 +574,8 @@ mod tests {
                     continue;
                 }
                 let heard: Vec<usize> = frames[i]
-                    .rab()
+                    .range_and_bearing
+                    .messages()
                     .iter()
                     .map(|r| r.data[0] as usize - 1)
                     .collect();

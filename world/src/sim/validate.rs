@@ -11,15 +11,14 @@
 //! that the message points at the line to fix. Every comparison is written so that NaN fails
 //! it.
 
-use protocol::{PROXIMITY_SENSORS, SCANNER_CAPACITY};
-
-use crate::sim::body::MAX_WHEEL_SPEED_CM_S;
 use crate::sim::geometry::{BoxGeom, Point};
 use crate::sim::limits::{
     MAX_ARENA_COORDINATE_M, MAX_BOX_SIZE_M, MAX_BOXES, MAX_FLOOR_RECTS, MAX_PLACEMENT_ATTEMPTS,
     MAX_ROBOTS, MAX_TARGETS, MIN_WHEEL_BASE_M,
 };
 use crate::sim::scenario::{BoxSpec, ScannerMode, Scenario};
+use protocol::devices::wheels::MAX_SPEED_CM_S as MAX_WHEEL_SPEED_CM_S;
+use protocol::devices::{distance_scanner, proximity};
 
 type Problem = (String, String);
 
@@ -416,11 +415,12 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
 
     // Proximity.
     let body_h = rb.body_height;
-    if s.proximity.count as usize != PROXIMITY_SENSORS {
+    if s.proximity.count as usize != proximity::SENSORS {
         return fail(
             "proximity.count",
             format!(
-                "the foot-bot and the sensor frame have {PROXIMITY_SENSORS} proximity sensors, got {}",
+                "the foot-bot and the sensor frame have {} proximity sensors, got {}",
+                proximity::SENSORS,
                 s.proximity.count
             ),
         );
@@ -455,13 +455,14 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
         );
     }
     sensor_height("scanner.height", sc.height, body_h)?;
-    let max_per_ray = (SCANNER_CAPACITY / 2) as u32;
+    let max_per_ray = (distance_scanner::CAPACITY / 2) as u32;
     if !(1..=max_per_ray).contains(&sc.readings_per_ray) {
         return fail(
             "scanner.readings_per_ray",
             format!(
-                "must lie in 1..={max_per_ray}: a frame holds {SCANNER_CAPACITY} readings per \
+                "must lie in 1..={max_per_ray}: a frame holds {} readings per \
                  range class, from 2 rays; got {}",
+                distance_scanner::CAPACITY,
                 sc.readings_per_ray
             ),
         );
@@ -542,7 +543,7 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
 /// or 1, and a hop count that fits its one byte.
 fn check_lean(l: &protocol::LeanParams) -> Result<(), Problem> {
     use protocol::FORGOTTEN_TICKS;
-    let fastest = crate::sim::body::MAX_WHEEL_SPEED_CM_S;
+    let fastest = MAX_WHEEL_SPEED_CM_S;
     if !(0.0..=fastest).contains(&l.wheel_speed) {
         return fail(
             "controller.lean.wheel_speed",

@@ -1,9 +1,10 @@
 //! The world: one tick from commands to sensor frames.
 
-use protocol::{Command, RAB_PAYLOAD_BYTES, ScannerDrive, SensorFrame};
+use protocol::devices::range_and_bearing;
+use protocol::{Command, SensorFrame};
 
 use crate::sim::arena::Arena;
-use crate::sim::body::{Body, FailureMode, Liveness, MAX_WHEEL_SPEED_CM_S, Pose};
+use crate::sim::body::{Body, FailureMode, Liveness, Pose};
 use crate::sim::digest::Digest;
 use crate::sim::metrics::{Metrics, MetricsTracker};
 use crate::sim::motion::Mover;
@@ -25,27 +26,7 @@ pub enum WorldError {
     Threads(String),
 }
 
-/// Commands the world refused or repaired, by reason. A distributed run reports them; a
-/// misbehaving agent never stops the world.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-pub struct CommandIssues {
-    /// Wheel speeds that were NaN or infinite: replaced by 0.
-    pub non_finite_wheels: u64,
-    /// Wheel speeds above the physical limit: clamped.
-    pub clamped_wheels: u64,
-    /// A command carrying another robot's id: ignored (the robot stops).
-    pub wrong_robot: u64,
-    /// A command answering another tick's frame: ignored (the robot stops).
-    pub wrong_tick: u64,
-    /// A controller snapshot longer than its buffer: never stored for a restart (the robot
-    /// itself goes on).
-    #[serde(default)]
-    pub malformed_snapshots: u64,
-    /// A distance-scanner drive with an unknown code or a value that is not finite: ignored
-    /// (the scanner keeps its drive).
-    #[serde(default)]
-    pub bad_scanner: u64,
-}
+pub use protocol::CommandIssues;
 
 pub struct World {
     scenario: Scenario,
@@ -57,7 +38,7 @@ pub struct World {
     metrics: MetricsTracker,
     digest: Digest,
     wheels: Vec<(f64, f64)>,
-    payloads: Vec<[u8; RAB_PAYLOAD_BYTES]>,
+    payloads: Vec<[u8; range_and_bearing::PAYLOAD_BYTES]>,
     states: Vec<u8>,
     in_chain: Vec<bool>,
     issues: CommandIssues,
@@ -99,7 +80,7 @@ impl World {
             bodies,
             tick: 0,
             wheels: vec![(0.0, 0.0); n],
-            payloads: vec![[0; RAB_PAYLOAD_BYTES]; n],
+            payloads: vec![[0; range_and_bearing::PAYLOAD_BYTES]; n],
             states: vec![0; n],
             in_chain: vec![false; n],
             issues: CommandIssues::default(),
@@ -227,44 +208,26 @@ impl World {
         Ok(())
     }
 
+    /// Applies robot index `i`'s command through the protocol's checks of a command
+    /// ([`Command::check_head`]) and of each setting ([`protocol::devices::Setting`]),
+    /// counting what they find.
     fn apply_command(&mut self, i: usize, cmd: &Command) {
-        let id = i as u32 + 1;
-        if cmd.snapshot.len as usize > protocol::SNAPSHOT_BYTES {
-            self.issues.malformed_snapshots += 1;
-        }
-        if cmd.robot_id != id {
-            self.issues.wrong_robot += 1;
+        use protocol::devices::Setting;
+        let issues = &mut self.issues;
+        if !cmd.check_head(self.tick, i as u32 + 1, issues) {
             self.wheels[i] = (0.0, 0.0);
             return;
         }
-        if cmd.tick != self.tick {
-            self.issues.wrong_tick += 1;
-            self.wheels[i] = (0.0, 0.0);
-            return;
+        if let Some(w) = cmd.wheels.checked(issues) {
+            self.wheels[i] = (w.left_cm_s, w.right_cm_s);
         }
-        let mut wheel = |v: f64| {
-            if !v.is_finite() {
-                self.issues.non_finite_wheels += 1;
-                0.0
-            } else if v.abs() > MAX_WHEEL_SPEED_CM_S {
-                self.issues.clamped_wheels += 1;
-                v.clamp(-MAX_WHEEL_SPEED_CM_S, MAX_WHEEL_SPEED_CM_S)
-            } else {
-                v
-            }
-        };
-        let l = wheel(cmd.left_cm_s);
-        let r = wheel(cmd.right_cm_s);
-        self.wheels[i] = (l, r);
-        self.payloads[i] = cmd.rab_payload;
+        if let Some(m) = cmd.range_and_bearing.checked(issues) {
+            self.payloads[i] = m.payload;
+        }
         self.states[i] = cmd.state;
         self.in_chain[i] = cmd.in_chain != 0;
-        match cmd.scanner() {
-            Some(ScannerDrive::Angle(v) | ScannerDrive::Turning(v)) if !v.is_finite() => {
-                self.issues.bad_scanner += 1;
-            }
-            Some(drive) => self.rig.drive_scanner(i, drive),
-            None => self.issues.bad_scanner += 1,
+        if let Some(drive) = cmd.distance_scanner.checked(issues).and_then(|s| s.drive()) {
+            self.rig.drive_scanner(i, drive);
         }
     }
 
@@ -350,10 +313,10 @@ mod tests {
             for (k, c) in commands.iter_mut().enumerate() {
                 c.tick = t;
                 let phase = ((t as usize + 3 * k) / 40) % 4;
-                (c.left_cm_s, c.right_cm_s) =
+                (c.wheels.left_cm_s, c.wheels.right_cm_s) =
                     [(10.0, 10.0), (8.0, 12.0), (10.0, -10.0), (12.0, 9.0)][phase];
-                c.rab_payload[0] = (k + 1) as u8;
-                c.rab_payload[1] = t as u8;
+                c.range_and_bearing.payload[0] = (k + 1) as u8;
+                c.range_and_bearing.payload[1] = t as u8;
             }
             if t == ticks / 2 {
                 world.fail(5, FailureMode::Inert).unwrap();
@@ -402,7 +365,11 @@ mod tests {
                     .count();
                 (pairs - b.len()) as f64 / b.len() as f64
             };
-            let heard = frames.iter().map(|f| f.rab_len as f64).sum::<f64>() / n as f64;
+            let heard = frames
+                .iter()
+                .map(|f| f.range_and_bearing.len as f64)
+                .sum::<f64>()
+                / n as f64;
             eprintln!(
                 "{n} robots, arena x{scale:.3}: neighbours within 1.5 m {:.1}, within 2 m {:.1}, \
                  messages heard {heard:.1}; step {us:.0} us ({:.2} us per robot)",

@@ -8,11 +8,8 @@
 //! up to their length (a scanner with two readings sends two), since a frame's tails beyond
 //! its lengths are never read.
 
+use protocol::devices::{distance_scanner, motor_ground, proximity, range_and_bearing};
 use protocol::{Command, SensorFrame, SnapshotRef};
-use protocol::{
-    GROUND_SENSORS, PROXIMITY_SENSORS, ProximityReading, RAB_CAPACITY, RAB_PAYLOAD_BYTES,
-    RabReading, SCANNER_CAPACITY, ScanReading,
-};
 
 use crate::run::session::LossCause;
 
@@ -121,13 +118,14 @@ const ANSWER_RESPAWNED: u8 = 3;
 /// Bytes of one encoded frame at its largest, for size limits.
 pub const MAX_FRAME_BYTES: usize = 8 * 4
     + 4 * 6
-    + PROXIMITY_SENSORS * 16
-    + GROUND_SENSORS * 8
-    + 2 * SCANNER_CAPACITY * 16
-    + RAB_CAPACITY * (16 + RAB_PAYLOAD_BYTES)
+    + proximity::SENSORS * 16
+    + motor_ground::SENSORS * 8
+    + 2 * distance_scanner::CAPACITY * 16
+    + range_and_bearing::CAPACITY * (16 + range_and_bearing::PAYLOAD_BYTES)
     + 8;
 /// Bytes of one encoded answer at its largest.
-pub const MAX_ANSWER_BYTES: usize = 1 + 4 + 8 + 4 + 4 + 16 + RAB_PAYLOAD_BYTES + 8 + 8 + 24 + 8;
+pub const MAX_ANSWER_BYTES: usize =
+    1 + 4 + 8 + 4 + 4 + 16 + range_and_bearing::PAYLOAD_BYTES + 8 + 8 + 24 + 8;
 /// Bytes of a head at its largest, plus room for a refusal's text.
 pub const MAX_HEAD_BYTES: usize = 4 + 1 + 2 * (4 + MAX_NAME) + 24 + 4 + MAX_TEXT;
 
@@ -240,23 +238,23 @@ impl<'a> Reader<'a> {
 fn put_frame(w: &mut Writer, f: &SensorFrame) {
     w.u64(f.tick);
     w.u32(f.robot_id);
-    w.u32(f.rab_overflow);
-    for p in &f.proximity {
+    w.u32(f.range_and_bearing.overflow);
+    for p in &f.proximity.sensors {
         w.f64(p.value);
         w.f64(p.angle);
     }
-    for g in &f.ground {
+    for g in &f.motor_ground.values {
         w.f64(*g);
     }
-    for list in [f.scanner_short(), f.scanner_long()] {
+    for list in [f.distance_scanner.short(), f.distance_scanner.long()] {
         w.len(list.len());
         for s in list {
             w.f64(s.angle);
             w.f64(s.distance_cm);
         }
     }
-    w.len(f.rab().len());
-    for r in f.rab() {
+    w.len(f.range_and_bearing.messages().len());
+    for r in f.range_and_bearing.messages() {
         w.f64(r.range_cm);
         w.f64(r.bearing);
         w.bytes(&r.data);
@@ -268,36 +266,40 @@ fn get_frame(r: &mut Reader) -> Result<SensorFrame, WireError> {
     let mut f = SensorFrame::EMPTY;
     f.tick = r.u64("frame tick")?;
     f.robot_id = r.u32("frame robot")?;
-    f.rab_overflow = r.u32("frame rab overflow")?;
-    for p in &mut f.proximity {
-        *p = ProximityReading {
+    f.range_and_bearing.overflow = r.u32("frame rab overflow")?;
+    for p in &mut f.proximity.sensors {
+        *p = proximity::Sensor {
             value: r.f64("proximity")?,
             angle: r.f64("proximity")?,
         };
     }
-    for g in &mut f.ground {
+    for g in &mut f.motor_ground.values {
         *g = r.f64("ground")?;
     }
     for short in [true, false] {
-        let n = r.count("scanner readings", SCANNER_CAPACITY, 16)?;
+        let n = r.count("scanner readings", distance_scanner::CAPACITY, 16)?;
         let list = if short {
-            f.scanner_short_len = n as u32;
-            &mut f.scanner_short
+            f.distance_scanner.short_len = n as u32;
+            &mut f.distance_scanner.short
         } else {
-            f.scanner_long_len = n as u32;
-            &mut f.scanner_long
+            f.distance_scanner.long_len = n as u32;
+            &mut f.distance_scanner.long
         };
         for s in &mut list[..n] {
-            *s = ScanReading {
+            *s = distance_scanner::Ray {
                 angle: r.f64("scanner")?,
                 distance_cm: r.f64("scanner")?,
             };
         }
     }
-    let n = r.count("rab messages", RAB_CAPACITY, 16 + RAB_PAYLOAD_BYTES)?;
-    f.rab_len = n as u32;
-    for m in &mut f.rab[..n] {
-        *m = RabReading {
+    let n = r.count(
+        "rab messages",
+        range_and_bearing::CAPACITY,
+        16 + range_and_bearing::PAYLOAD_BYTES,
+    )?;
+    f.range_and_bearing.len = n as u32;
+    for m in &mut f.range_and_bearing.messages[..n] {
+        *m = range_and_bearing::Message {
             range_cm: r.f64("rab")?,
             bearing: r.f64("rab")?,
             data: r.array("rab payload")?,
@@ -313,11 +315,11 @@ fn put_command(w: &mut Writer, c: &Command) {
     w.u32(c.robot_id);
     w.u8(c.state);
     w.u8(c.in_chain);
-    w.f64(c.left_cm_s);
-    w.f64(c.right_cm_s);
-    w.bytes(&c.rab_payload);
-    w.u8(c.scanner_drive);
-    w.f64(c.scanner_value);
+    w.f64(c.wheels.left_cm_s);
+    w.f64(c.wheels.right_cm_s);
+    w.bytes(&c.range_and_bearing.payload);
+    w.u8(c.distance_scanner.drive);
+    w.f64(c.distance_scanner.value);
     w.u32(c.snapshot.len);
     w.u64(c.snapshot.checksum);
     w.u64(c.timing.frame_received_ns);
@@ -331,11 +333,11 @@ fn get_command(r: &mut Reader) -> Result<Command, WireError> {
     c.tick = tick;
     c.state = r.u8("command state")?;
     c.in_chain = r.u8("command in_chain")?;
-    c.left_cm_s = r.f64("command wheels")?;
-    c.right_cm_s = r.f64("command wheels")?;
-    c.rab_payload = r.array("command rab payload")?;
-    c.scanner_drive = r.u8("command scanner drive")?;
-    c.scanner_value = r.f64("command scanner value")?;
+    c.wheels.left_cm_s = r.f64("command wheels")?;
+    c.wheels.right_cm_s = r.f64("command wheels")?;
+    c.range_and_bearing.payload = r.array("command rab payload")?;
+    c.distance_scanner.drive = r.u8("command scanner drive")?;
+    c.distance_scanner.value = r.f64("command scanner value")?;
     c.snapshot = SnapshotRef {
         len: r.u32("command snapshot")?,
         _reserved: 0,
@@ -575,18 +577,18 @@ mod tests {
         let mut f = SensorFrame::EMPTY;
         f.tick = tick;
         f.robot_id = robot;
-        f.proximity[3].value = 0.1 + 0.2;
-        f.proximity[5].angle = -f64::MIN_POSITIVE;
-        f.ground[2] = 0.25;
-        f.scanner_long_len = 2;
-        f.scanner_long[1].distance_cm = 17.000000000000004;
-        f.push_rab(RabReading {
+        f.proximity.sensors[3].value = 0.1 + 0.2;
+        f.proximity.sensors[5].angle = -f64::MIN_POSITIVE;
+        f.motor_ground.values[2] = 0.25;
+        f.distance_scanner.long_len = 2;
+        f.distance_scanner.long[1].distance_cm = 17.000000000000004;
+        f.range_and_bearing.push(range_and_bearing::Message {
             range_cm: 33.3,
             bearing: -1.0,
-            data: [9; RAB_PAYLOAD_BYTES],
+            data: [9; range_and_bearing::PAYLOAD_BYTES],
             _reserved: [0; 6],
         });
-        f.rab_overflow = 3;
+        f.range_and_bearing.overflow = 3;
         f.timing.world_publish_ns = 77;
         f
     }
@@ -594,11 +596,11 @@ mod tests {
     fn commands() -> Envelope {
         let mut c = Command::idle(4);
         c.tick = 9;
-        c.left_cm_s = f64::NAN;
-        c.right_cm_s = -3.5;
+        c.wheels.left_cm_s = f64::NAN;
+        c.wheels.right_cm_s = -3.5;
         c.state = 200;
         c.snapshot.len = 70_000;
-        c.set_scanner(protocol::ScannerDrive::Angle(-0.25));
+        c.distance_scanner = distance_scanner::Setting::new(protocol::ScannerDrive::Angle(-0.25));
         Envelope {
             run: "r1".into(),
             host: "alpha".into(),
@@ -663,7 +665,7 @@ mod tests {
         else {
             panic!("not a command")
         };
-        assert_eq!(ca.left_cm_s.to_bits(), cb.left_cm_s.to_bits());
+        assert_eq!(ca.wheels.left_cm_s.to_bits(), cb.wheels.left_cm_s.to_bits());
         assert_eq!(a[1..], b[1..]);
         for body in [
             Body::Hello,

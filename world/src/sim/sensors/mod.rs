@@ -11,10 +11,9 @@ pub mod proximity;
 pub mod rab;
 pub mod scanner;
 
-use protocol::{
-    PROXIMITY_SENSORS, ProximityReading, RAB_PAYLOAD_BYTES, RabReading, ScanReading, ScannerDrive,
-    SensorFrame,
-};
+use protocol::devices::proximity as proximity_device;
+use protocol::devices::{distance_scanner, range_and_bearing};
+use protocol::{ScannerDrive, SensorFrame};
 
 use crate::sim::arena::{Arena, Layout, robot_shape, sensing_reach};
 use crate::sim::body::Body;
@@ -95,8 +94,8 @@ struct LineCandidate {
 /// What the sensors are, fixed for a run: read by every sensing thread at once.
 struct Optics {
     shape: RobotShape,
-    prox_dirs: [Vector; PROXIMITY_SENSORS],
-    prox_angles: [f64; PROXIMITY_SENSORS],
+    prox_dirs: [Vector; proximity_device::SENSORS],
+    prox_angles: [f64; proximity_device::SENSORS],
     prox_count: usize,
     prox_range: f64,
     prox_height: f64,
@@ -185,9 +184,9 @@ impl SensorRig {
     pub fn new(scenario: &Scenario, robots: usize) -> SensorRig {
         let shape = robot_shape(scenario);
         let p = &scenario.proximity;
-        let prox_count = (p.count as usize).min(PROXIMITY_SENSORS);
-        let mut prox_dirs = [Vector::zeros(); PROXIMITY_SENSORS];
-        let mut prox_angles = [0.0; PROXIMITY_SENSORS];
+        let prox_count = (p.count as usize).min(proximity_device::SENSORS);
+        let mut prox_dirs = [Vector::zeros(); proximity_device::SENSORS];
+        let mut prox_angles = [0.0; proximity_device::SENSORS];
         for i in 0..prox_count {
             prox_angles[i] = proximity::sensor_angle(p.first_angle_deg, p.spacing_deg, i);
             prox_dirs[i] = direction(&heading(prox_angles[i]));
@@ -264,7 +263,7 @@ impl SensorRig {
         tick: u64,
         arena: &Arena,
         bodies: &[Body],
-        payloads: &[[u8; RAB_PAYLOAD_BYTES]],
+        payloads: &[[u8; range_and_bearing::PAYLOAD_BYTES]],
         frames: &mut [SensorFrame],
     ) {
         self.sense_with(tick, arena, bodies, payloads, frames, &mut |_| {});
@@ -278,7 +277,7 @@ impl SensorRig {
         tick: u64,
         arena: &Arena,
         bodies: &[Body],
-        payloads: &[[u8; RAB_PAYLOAD_BYTES]],
+        payloads: &[[u8; range_and_bearing::PAYLOAD_BYTES]],
         frames: &mut [SensorFrame],
         ready: &mut dyn FnMut(&[SensorFrame]),
     ) {
@@ -319,7 +318,7 @@ impl SensorRig {
             if bodies[i].is_alive() {
                 frame.tick = tick;
                 frame.robot_id = bodies[i].id;
-                frame.clear_rab();
+                frame.range_and_bearing.clear();
             }
         }
         for list in [&mut self.heard_up, &mut self.heard_down] {
@@ -343,7 +342,7 @@ impl SensorRig {
             let q = solids[r].quat;
             for h in down.iter().chain(up) {
                 let (range_cm, bearing) = rab::range_bearing(q, &h.rel);
-                frame.push_rab(RabReading {
+                frame.range_and_bearing.push(range_and_bearing::Message {
                     range_cm,
                     bearing,
                     data: payloads.get(h.from as usize).copied().unwrap_or_default(),
@@ -535,7 +534,7 @@ impl Scene<'_> {
             &c,
             &me.heading,
             &o.ground_offsets,
-            &mut frame.ground,
+            &mut frame.motor_ground.values,
         );
         let turret = self.own_turrets.get(i).and_then(Option::as_ref);
         self.scanner(turret.unwrap_or(self.turret), s, &c, me.yaw, frame);
@@ -558,8 +557,8 @@ impl Scene<'_> {
                 b.dist < reach + CULL_MARGIN
                     && index.geoms[b.index as usize].blocks_at(o.prox_height)
             });
-        for k in 0..PROXIMITY_SENSORS {
-            frame.proximity[k] = ProximityReading {
+        for k in 0..proximity_device::SENSORS {
+            frame.proximity.sensors[k] = proximity_device::Sensor {
                 value: 0.0,
                 angle: o.prox_angles[k],
             };
@@ -606,7 +605,7 @@ impl Scene<'_> {
                 }
             }
             let len = (b - a).dot(&(b - a)).sqrt();
-            frame.proximity[k].value = proximity::reading(hit.then_some(best * len));
+            frame.proximity.sensors[k].value = proximity::reading(hit.then_some(best * len));
         }
     }
 
@@ -614,8 +613,8 @@ impl Scene<'_> {
         let o = self.optics;
         let n = t.n;
         if n == 0 {
-            frame.scanner_short_len = 0;
-            frame.scanner_long_len = 0;
+            frame.distance_scanner.short_len = 0;
+            frame.distance_scanner.long_len = 0;
             return;
         }
         let mut short = [0.0; 2 * MAX_RAYS];
@@ -637,9 +636,9 @@ impl Scene<'_> {
         self.scan_line(s, c, mid, hw, &dirs[..n], o.short_range, 0.0, &mut short);
         let (range, min) = (o.long_range, o.long_min);
         self.scan_line(s, c, perp(mid), hw, &pdirs[..n], range, min, &mut long);
-        let emit = |slots: &[scanner::Slot], values: &[f64], out: &mut [ScanReading]| {
+        let emit = |slots: &[scanner::Slot], values: &[f64], out: &mut [distance_scanner::Ray]| {
             for (o, s) in out.iter_mut().zip(slots) {
-                *o = ScanReading {
+                *o = distance_scanner::Ray {
                     angle: s.angle,
                     distance_cm: values[s.source as usize],
                 };
@@ -647,10 +646,10 @@ impl Scene<'_> {
         };
         let ss = t.short.as_slice();
         let ls = t.long.as_slice();
-        emit(ss, &short, &mut frame.scanner_short);
-        emit(ls, &long, &mut frame.scanner_long);
-        frame.scanner_short_len = ss.len() as u32;
-        frame.scanner_long_len = ls.len() as u32;
+        emit(ss, &short, &mut frame.distance_scanner.short);
+        emit(ls, &long, &mut frame.distance_scanner.long);
+        frame.distance_scanner.short_len = ss.len() as u32;
+        frame.distance_scanner.long_len = ls.len() as u32;
     }
 
     /// Casts the rays of the two opposite sensors that share a line: `dirs[k]` (readings

@@ -8,18 +8,17 @@
 
 use std::f64::consts::PI;
 
-use protocol::SCANNER_CAPACITY;
-
 use crate::sim::geometry::{Heading, heading};
 use protocol::ScannerDrive;
 use protocol::angle::{signed_normalize, unsigned_normalize};
+use protocol::devices::distance_scanner;
 
 use crate::sim::scenario::ScannerSpec;
 
 const HALF_PI: f64 = PI / 2.0;
 
 /// Most rays per scanner sensor per tick: two sensors of each range share a list.
-pub const MAX_RAYS: usize = SCANNER_CAPACITY / 2;
+pub const MAX_RAYS: usize = distance_scanner::CAPACITY / 2;
 
 /// Where a list entry's reading comes from: ray `k` of the list's first sensor (`k < n`) or of
 /// its second (`n + k`).
@@ -33,7 +32,7 @@ pub struct Slot {
 /// with an angle already present replaces that entry's reading but keeps its key.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct SortedSlots {
-    pub slots: [Slot; SCANNER_CAPACITY],
+    pub slots: [Slot; distance_scanner::CAPACITY],
     pub len: usize,
 }
 
@@ -50,7 +49,7 @@ impl SortedSlots {
                 break;
             }
         }
-        if self.len == SCANNER_CAPACITY {
+        if self.len == distance_scanner::CAPACITY {
             return;
         }
         self.slots.copy_within(pos..self.len, pos + 1);

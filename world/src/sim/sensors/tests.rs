@@ -3,7 +3,8 @@
 
 use std::f64::consts::PI;
 
-use protocol::{RAB_PAYLOAD_BYTES, ScanReading, ScannerDrive, SensorFrame};
+use protocol::devices::{distance_scanner, range_and_bearing};
+use protocol::{ScannerDrive, SensorFrame};
 
 use super::*;
 use crate::sim::body::{Liveness, Pose};
@@ -41,11 +42,11 @@ fn body(id: u32, x: f64, y: f64, yaw_deg: f64) -> Body {
     }
 }
 
-fn payloads(bodies: &[Body]) -> Vec<[u8; RAB_PAYLOAD_BYTES]> {
+fn payloads(bodies: &[Body]) -> Vec<[u8; range_and_bearing::PAYLOAD_BYTES]> {
     bodies
         .iter()
         .map(|b| {
-            let mut p = [0; RAB_PAYLOAD_BYTES];
+            let mut p = [0; range_and_bearing::PAYLOAD_BYTES];
             p[0] = b.id as u8;
             p
         })
@@ -87,16 +88,16 @@ fn proximity_facing_a_wall_follows_the_foot_bot_curve() {
             };
             let mirror = 23 - k;
             assert!(
-                (f.proximity[k].value - want).abs() < 1e-12,
+                (f.proximity.sensors[k].value - want).abs() < 1e-12,
                 "gap {gap} sensor {k}"
             );
-            assert!((f.proximity[mirror].value - want).abs() < 1e-12);
-            assert!((f.proximity[k].angle - a).abs() < 1e-15);
-            assert!((f.proximity[mirror].angle + a).abs() < 1e-15);
+            assert!((f.proximity.sensors[mirror].value - want).abs() < 1e-12);
+            assert!((f.proximity.sensors[k].angle - a).abs() < 1e-15);
+            assert!((f.proximity.sensors[mirror].angle + a).abs() < 1e-15);
         }
         for k in 6..18 {
             assert_eq!(
-                f.proximity[k].value, 0.0,
+                f.proximity.sensors[k].value, 0.0,
                 "sensor {k} looks away from the wall"
             );
         }
@@ -108,17 +109,17 @@ fn proximity_ignores_low_boxes_and_own_gripper_but_sees_others_gripper() {
     // A 5 cm box is below the 6 cm ring.
     let s = scenario(&[wall("low", [R + 0.02 + 0.5, 0.0], [1.0, 2.0], 0.05)]);
     let f = &sense(&s, &[body(1, 0.0, 0.0, 0.0)], 1)[0];
-    assert!(f.proximity.iter().all(|p| p.value == 0.0));
+    assert!(f.proximity.sensors.iter().all(|p| p.value == 0.0));
     // fb2 faces fb1 (yaw 7.5): its sensor 12 (index 11, at 172.5 deg) looks straight at
     // fb1's gripper tip, 2 cm away (golden case prox_gripper_hit).
     let s = scenario(&[]);
     let x2 = 0.2000735092163086;
     let f = sense(&s, &[body(1, 0.0, 0.0, 0.0), body(2, x2, 0.0, 7.5)], 1);
     let d = (x2 - R) - (R + 0.009999999776482582);
-    assert!((f[1].proximity[11].value - expected_proximity(d)).abs() < 1e-9);
+    assert!((f[1].proximity.sensors[11].value - expected_proximity(d)).abs() < 1e-9);
     // fb1's own gripper never shows in its own readings.
     let alone = &sense(&s, &[body(1, 0.0, 0.0, 0.0)], 1)[0];
-    assert!(alone.proximity.iter().all(|p| p.value == 0.0));
+    assert!(alone.proximity.sensors.iter().all(|p| p.value == 0.0));
 }
 
 #[test]
@@ -129,8 +130,8 @@ fn scanner_reports_distances_too_close_and_nothing() {
         wall("left", [0.0, R + 0.08 + 0.05], [0.1, 0.1], 1.0),
     ]);
     let f = &sense(&s, &[body(1, 0.0, 0.0, 0.0)], 1)[0];
-    let short = f.scanner_short();
-    let long = f.scanner_long();
+    let short = f.distance_scanner.short();
+    let long = f.distance_scanner.long();
     assert_eq!(short.len(), 2);
     assert_eq!(long.len(), 2);
     assert_eq!(short[0].angle, 0.0);
@@ -150,7 +151,7 @@ fn scanner_rotates_six_rays_per_tick() {
     s.scanner.mode = ScannerMode::Rpm;
     s.scanner.value = 2.0 * PI;
     let f = &sense(&s, &[body(1, 0.0, 0.0, 0.0)], 1)[0];
-    let short = f.scanner_short();
+    let short = f.distance_scanner.short();
     assert_eq!(short.len(), 12);
     let step = 2.0 * PI * PI / 30.0 * 0.1 / 6.0;
     for k in 0..6 {
@@ -184,9 +185,10 @@ fn driven(drive: Option<ScannerDrive>, ticks: u64) -> Vec<[SensorFrame; 2]> {
 }
 
 fn scan(f: &SensorFrame) -> Vec<(u64, u64)> {
-    f.scanner_short()
+    f.distance_scanner
+        .short()
         .iter()
-        .chain(f.scanner_long())
+        .chain(f.distance_scanner.long())
         .map(|r| (r.angle.to_bits(), r.distance_cm.to_bits()))
         .collect()
 }
@@ -197,7 +199,7 @@ fn a_robot_driving_its_scanner_as_the_scenario_does_reads_what_the_scenario_give
     let scenario = driven(None, 40);
     for (a, b) in own.iter().zip(&scenario) {
         assert_eq!(scan(&a[0]), scan(&b[0]));
-        assert_eq!(a[0].scanner_short().len(), 12);
+        assert_eq!(a[0].distance_scanner.short().len(), 12);
     }
 }
 
@@ -205,33 +207,36 @@ fn a_robot_driving_its_scanner_as_the_scenario_does_reads_what_the_scenario_give
 fn a_robot_can_switch_its_own_scanner_off_lock_it_and_turn_it() {
     let off = driven(Some(ScannerDrive::Off), 5);
     assert_eq!(
-        off[0][0].scanner_short().len(),
+        off[0][0].distance_scanner.short().len(),
         12,
         "tick 1 follows the scenario"
     );
     for t in &off[1..] {
         assert_eq!(
-            (t[0].scanner_short().len(), t[0].scanner_long().len()),
+            (
+                t[0].distance_scanner.short().len(),
+                t[0].distance_scanner.long().len()
+            ),
             (0, 0)
         );
         assert_eq!(
-            t[1].scanner_short().len(),
+            t[1].distance_scanner.short().len(),
             12,
             "robot 2 keeps the scenario's"
         );
     }
     let locked = driven(Some(ScannerDrive::Angle(0.0)), 3);
-    let short = locked[2][0].scanner_short();
+    let short = locked[2][0].distance_scanner.short();
     assert_eq!(short.len(), 2);
     // Locked straight ahead: the wall 10 cm in front, as ARGoS's position control reads it.
     assert_eq!(short[0].angle, 0.0);
     assert!((short[0].distance_cm - 10.0).abs() < 1e-9, "{short:?}");
     // Turning at another speed: the fan spans that speed's step, from where it was.
     let fast = driven(Some(ScannerDrive::Turning(1.0)), 3);
-    let s2 = fast[1][0].scanner_short();
-    let s3 = fast[2][0].scanner_short();
+    let s2 = fast[1][0].distance_scanner.short();
+    let s3 = fast[2][0].distance_scanner.short();
     // Two fans of six rays, each ray 1 rad/s * 0.1 s / 6 from the previous one.
-    let steps = |s: &[ScanReading]| {
+    let steps = |s: &[distance_scanner::Ray]| {
         s.windows(2)
             .filter(|w| (w[1].angle - w[0].angle - 0.1 / 6.0).abs() < 1e-12)
             .count()
@@ -251,7 +256,7 @@ fn enabling_a_locked_scanner_after_turning_starts_the_next_fan_at_the_lock() {
     rig.sense(1, &arena, &bodies, &payloads(&bodies), &mut frames);
     rig.drive_scanner(0, ScannerDrive::Turning(3.0));
     rig.sense(2, &arena, &bodies, &payloads(&bodies), &mut frames);
-    let short = frames[0].scanner_short();
+    let short = frames[0].distance_scanner.short();
     assert_eq!(short.len(), 12);
     // ARGoS's fan starts where the sensor last read: the locked angle.
     assert!(short.iter().any(|r| r.angle == 1.0), "{short:?}");
@@ -269,9 +274,9 @@ fn ground_in_frames() {
         ],
         1,
     );
-    assert_eq!(f[0].ground, [1.0; 4]);
-    assert_eq!(f[1].ground, [0.898039275524663; 4]);
-    assert_eq!(f[2].ground, [0.0; 4]);
+    assert_eq!(f[0].motor_ground.values, [1.0; 4]);
+    assert_eq!(f[1].motor_ground.values, [0.898039275524663; 4]);
+    assert_eq!(f[2].motor_ground.values, [0.0; 4]);
 }
 
 #[test]
@@ -279,21 +284,24 @@ fn rab_range_occlusion_order_and_bearing() {
     let s = scenario(&[]);
     // In range (strictly), beyond, exactly at range.
     let f = sense(&s, &[body(1, 0.0, 0.0, 0.0), body(2, 1.49, 0.0, 90.0)], 2);
-    assert_eq!(f[0].rab().len(), 1);
-    assert!((f[0].rab()[0].range_cm - 149.0).abs() < 1e-9);
-    assert_eq!(f[0].rab()[0].data[0], 2);
-    assert_eq!(f[1].rab()[0].data[0], 1);
+    assert_eq!(f[0].range_and_bearing.messages().len(), 1);
+    assert!((f[0].range_and_bearing.messages()[0].range_cm - 149.0).abs() < 1e-9);
+    assert_eq!(f[0].range_and_bearing.messages()[0].data[0], 2);
+    assert_eq!(f[1].range_and_bearing.messages()[0].data[0], 1);
     // fb1 is behind-left of fb2 (heading +y): bearing +pi/2.
-    assert!((f[1].rab()[0].bearing - PI / 2.0).abs() < 1e-12);
-    assert!(f[0].rab()[0].bearing.abs() < 1e-15);
+    assert!((f[1].range_and_bearing.messages()[0].bearing - PI / 2.0).abs() < 1e-12);
+    assert!(f[0].range_and_bearing.messages()[0].bearing.abs() < 1e-15);
     let f = sense(&s, &[body(1, -0.75, 0.0, 0.0), body(2, 0.75, 0.0, 0.0)], 2);
-    assert!(f[0].rab().is_empty() && f[1].rab().is_empty());
+    assert!(
+        f[0].range_and_bearing.messages().is_empty()
+            && f[1].range_and_bearing.messages().is_empty()
+    );
     let f = sense(&s, &[body(1, 0.0, 0.0, 0.0), body(2, 1.51, 0.0, 0.0)], 2);
-    assert!(f[0].rab().is_empty());
+    assert!(f[0].range_and_bearing.messages().is_empty());
     // Bearing sign: a sender to the receiver's right is negative.
     let f = sense(&s, &[body(1, 0.0, 0.0, 90.0), body(2, 1.0, 0.0, 0.0)], 2);
-    assert!((f[0].rab()[0].bearing + PI / 2.0).abs() < 1e-12);
-    assert_eq!(f[1].rab()[0].bearing, PI);
+    assert!((f[0].range_and_bearing.messages()[0].bearing + PI / 2.0).abs() < 1e-12);
+    assert_eq!(f[1].range_and_bearing.messages()[0].bearing, PI);
     // A third robot in between occludes; the middle one hears both, in sender order.
     let line = [
         body(1, -0.5, 0.0, 0.0),
@@ -302,23 +310,39 @@ fn rab_range_occlusion_order_and_bearing() {
     ];
     let f = sense(&s, &line, 2);
     assert_eq!(
-        f[0].rab().iter().map(|r| r.data[0]).collect::<Vec<_>>(),
+        f[0].range_and_bearing
+            .messages()
+            .iter()
+            .map(|r| r.data[0])
+            .collect::<Vec<_>>(),
         vec![2]
     );
     assert_eq!(
-        f[1].rab().iter().map(|r| r.data[0]).collect::<Vec<_>>(),
+        f[1].range_and_bearing
+            .messages()
+            .iter()
+            .map(|r| r.data[0])
+            .collect::<Vec<_>>(),
         vec![1, 3]
     );
     assert_eq!(
-        f[2].rab().iter().map(|r| r.data[0]).collect::<Vec<_>>(),
+        f[2].range_and_bearing
+            .messages()
+            .iter()
+            .map(|r| r.data[0])
+            .collect::<Vec<_>>(),
         vec![2]
     );
     // A tall box in between occludes; a low one does not.
     for (h, heard) in [(0.5, false), (0.05, true)] {
         let s = scenario(&[wall("b", [0.0, 0.0], [0.2, 0.2], h)]);
         let f = sense(&s, &[body(1, -0.6, 0.0, 0.0), body(2, 0.6, 0.0, 0.0)], 2);
-        assert_eq!(!f[0].rab().is_empty(), heard, "box {h} m tall");
-        assert_eq!(!f[1].rab().is_empty(), heard);
+        assert_eq!(
+            !f[0].range_and_bearing.messages().is_empty(),
+            heard,
+            "box {h} m tall"
+        );
+        assert_eq!(!f[1].range_and_bearing.messages().is_empty(), heard);
     }
 }
 
@@ -332,19 +356,22 @@ fn failed_robots_block_but_stay_silent_and_removed_ones_vanish() {
     ];
     line[1].liveness = Liveness::FailedInert;
     let f = sense(&s, &line, 2);
-    assert!(f[0].rab().is_empty(), "the inert body still occludes");
-    assert!(f[2].rab().is_empty());
+    assert!(
+        f[0].range_and_bearing.messages().is_empty(),
+        "the inert body still occludes"
+    );
+    assert!(f[2].range_and_bearing.messages().is_empty());
     assert_eq!(f[1].tick, 0, "a failed robot gets no frame");
     line[1].liveness = Liveness::Removed;
     let f = sense(&s, &line, 2);
-    assert_eq!(f[0].rab().len(), 1);
-    assert_eq!(f[0].rab()[0].data[0], 3);
+    assert_eq!(f[0].range_and_bearing.messages().len(), 1);
+    assert_eq!(f[0].range_and_bearing.messages()[0].data[0], 3);
     // An inert body is still seen by the scanner.
     let mut pair = vec![body(1, 0.0, 0.0, 0.0), body(2, 0.3, 0.0, 0.0)];
     pair[1].liveness = Liveness::FailedInert;
     let f = sense(&s, &pair, 1);
     let want = (0.3 - 2.0 * R) * 100.0;
-    assert!((f[0].scanner_short()[0].distance_cm - want).abs() < 1e-9);
+    assert!((f[0].distance_scanner.short()[0].distance_cm - want).abs() < 1e-9);
 }
 
 #[test]
@@ -370,7 +397,12 @@ fn crowd_matches_brute_force() {
     for tick in [1, 2, 30, 31] {
         rig.sense(tick, &arena, &bodies, &payloads(&bodies), &mut frames);
         for (i, f) in frames.iter().enumerate() {
-            let heard: Vec<u8> = f.rab().iter().map(|r| r.data[0]).collect();
+            let heard: Vec<u8> = f
+                .range_and_bearing
+                .messages()
+                .iter()
+                .map(|r| r.data[0])
+                .collect();
             let mut want = Vec::new();
             for (j, o) in bodies.iter().enumerate() {
                 let d = ((o.pose.x - bodies[i].pose.x).powi(2)
@@ -413,7 +445,7 @@ fn crowd_matches_brute_force() {
             }
             let want = scanner::reading(best, 0.0);
             assert!(
-                (f.scanner_short[pos].distance_cm - want).abs() < 1e-9,
+                (f.distance_scanner.short[pos].distance_cm - want).abs() < 1e-9,
                 "robot {}",
                 i + 1
             );
