@@ -8,10 +8,13 @@
 //!
 //! What ARGoS's C++ loop functions did (floor colours, targets, nest, end condition), and
 //! everything the file does not say (sensor geometry, controller parameters), comes from a base
-//! scenario, the study's by default. Whatever the file holds that is not read, element or
-//! attribute, is listed in a warning with its line and the reason; nothing is dropped
-//! silently. The seed and length are not scenario keys (they are `launch run` flags): the
-//! written file says them in its header comment.
+//! scenario, the study's by default. The devices are the ones the robots' Lua controller
+//! declares in its `<sensors>` and `<actuators>` (with the base scenario's tables), as an
+//! ARGoS robot has only the devices its controller declares; the list of devices and their
+//! ARGoS names are the devices' own (`world::devices::ARGOS`). Whatever the file holds that is
+//! not read, element or attribute, is listed in a warning with its line and the reason;
+//! nothing is dropped silently. The seed and length are not scenario keys (they are `launch
+//! run` flags): the written file says them in its header comment.
 
 use std::collections::{BTreeMap, HashMap, HashSet};
 use std::path::{Path, PathBuf};
@@ -21,6 +24,7 @@ use clap::Args;
 use robot_agent::lua::LuaError;
 use roxmltree::{Document, Node, NodeId};
 use world::Scenario;
+use world::devices::{ARGOS, ArgosDevice, Specs};
 use world::sim::scenario::{BoxSpec, LuaSpec};
 
 /// The largest experiment file read; ARGoS files are a few kilobytes.
@@ -50,21 +54,17 @@ pub struct ImportArgs {
     pub script: Option<PathBuf>,
 }
 
-/// The devices a foot-bot Lua controller may declare that the world simulates.
-const SENSORS: &[&str] = &[
-    "footbot_distance_scanner",
-    "footbot_motor_ground",
-    "footbot_proximity",
-    "range_and_bearing",
-];
-const ACTUATORS: &[&str] = &[
-    "differential_steering",
-    "footbot_distance_scanner",
-    "leds",
-    "range_and_bearing",
-];
-/// Device attributes that change nothing here (how ARGoS computes or draws a reading).
-const DEVICE_ATTRIBUTES: &[&str] = &["implementation", "show_rays", "medium"];
+/// The device of a controller's `<sensors>` (`sensor`) or `<actuators>` element `tag`.
+fn device(tag: &str, sensor: bool) -> Option<&'static ArgosDevice> {
+    ARGOS.iter().find(|d| {
+        let name = if sensor {
+            d.names.argos_sensor
+        } else {
+            d.names.argos_actuator
+        };
+        name == Some(tag)
+    })
+}
 
 /// Why a top-level section is not read.
 fn reason(tag: &str) -> &'static str {
@@ -201,10 +201,12 @@ impl<'a, 'input> Reader<'a, 'input> {
     }
 }
 
-/// The Lua controller declared in `<controllers>`: its id and `<params>` attributes.
+/// The Lua controller declared in `<controllers>`: its id, `<params>` attributes and the
+/// devices it declares.
 struct LuaController {
     id: String,
     params: BTreeMap<String, String>,
+    devices: Vec<&'static ArgosDevice>,
 }
 
 fn controllers<'a, 'input>(
@@ -222,20 +224,27 @@ fn controllers<'a, 'input>(
             continue;
         }
         r.take(c);
-        for (section, supported, kind) in [
-            ("actuators", ACTUATORS, "actuator"),
-            ("sensors", SENSORS, "sensor"),
+        let mut devices = Vec::new();
+        for (section, sensor, kind) in [
+            ("actuators", false, "actuator"),
+            ("sensors", true, "sensor"),
         ] {
             let Some(s) = r.child(c, section) else {
                 continue;
             };
             for d in s.children().filter(|d| d.is_element()) {
                 let name = d.tag_name().name();
-                if supported.contains(&name) {
+                if let Some(dev) = device(name, sensor) {
                     r.take(d);
-                    for a in DEVICE_ATTRIBUTES {
+                    for a in dev.ignored {
                         r.attr(d, a);
                     }
+                    devices.push(dev);
+                } else if !sensor && robot_agent::lua::LUA_ONLY_ACTUATORS.contains(&name) {
+                    // Set by the script, seen by no one (no medium carries them here).
+                    r.take(d);
+                    r.attr(d, "implementation");
+                    r.attr(d, "medium");
                 } else {
                     r.take(d);
                     for a in d.attributes() {
@@ -258,7 +267,11 @@ fn controllers<'a, 'input>(
                 params.insert(a.name().to_string(), a.value().to_string());
             }
         }
-        found.push(LuaController { id, params });
+        found.push(LuaController {
+            id,
+            params,
+            devices,
+        });
     }
     Ok(found)
 }
@@ -335,13 +348,15 @@ struct Robots {
     count: u32,
     placement: Option<([f64; 2], [f64; 2])>,
     prefix: String,
-    rab_range: Option<f64>,
     controller: Option<String>,
 }
 
+/// The first `<distribute>` of foot-bots; what the foot-bot entity says of the devices
+/// (`rab_range`) goes into `devices`.
 fn distribute<'a, 'input>(
     r: &mut Reader<'a, 'input>,
     arena: Node<'a, 'input>,
+    devices: &mut Specs,
 ) -> Result<Option<Robots>, String> {
     let mut found: Option<Robots> = None;
     for d in arena
@@ -409,10 +424,10 @@ fn distribute<'a, 'input>(
             }
         }
         let prefix = r.required(bot, "id")?.to_string();
-        let rab_range = match r.attr(bot, "rab_range") {
-            Some(t) => Some(r.number(bot, "rab_range", t)?),
-            None => None,
-        };
+        devices.import_entity(&mut |name| match r.attr(bot, name) {
+            Some(t) => r.number(bot, name, t).map(Some),
+            None => Ok(None),
+        })?;
         let controller = match r.child(bot, "controller") {
             Some(c) => r.attr(c, "config").map(str::to_string),
             None => r.attr(bot, "controller").map(str::to_string),
@@ -421,7 +436,6 @@ fn distribute<'a, 'input>(
             count,
             placement,
             prefix,
-            rab_range,
             controller,
         });
     }
@@ -514,16 +528,13 @@ pub fn import(
         }
     }
     s.arena.boxes = boxes(&mut r, arena)?;
-    let robots = distribute(&mut r, arena)?;
+    let robots = distribute(&mut r, arena, &mut s.devices)?;
     match &robots {
         Some(b) => {
             s.robots.count = b.count;
             if let Some((min, max)) = b.placement {
                 s.robots.placement_min = min;
                 s.robots.placement_max = max;
-            }
-            if let Some(range) = b.rab_range {
-                s.rab.range = range;
             }
         }
         None => r.warnings.push(format!(
@@ -539,6 +550,22 @@ pub fn import(
         };
         c.map(|c| (b, c))
     });
+    if let Some((_, c)) = lua {
+        // An ARGoS robot has the devices its controller declares.
+        s.devices
+            .keep_declared(&|names| c.devices.iter().any(|d| d.names == *names));
+        for d in &c.devices {
+            if let Some(key) = d.names.scenario_key
+                && !s.devices.declares(key)
+            {
+                r.warnings.push(format!(
+                    "{origin}: the controller declares {}, but the base scenario has no [{key}] table: not simulated (robot.{} is absent)",
+                    d.names.argos_sensor.or(d.names.argos_actuator).unwrap_or(key),
+                    d.names.lua
+                ));
+            }
+        }
+    }
     if let Some(b) = &robots
         && lua.is_none()
     {

@@ -13,7 +13,7 @@ use std::process::ExitCode;
 
 use protocol::{Command, SensorFrame};
 use serde::Serialize;
-use world::sim::conformance::{CaseReport, GoldenCase, GoldenFile, SENSORS, Tolerances};
+use world::sim::conformance::{CaseReport, GoldenCase, GoldenFile, Tolerances, sensors};
 use world::{Scenario, World};
 
 #[derive(clap::Args, Clone, Debug)]
@@ -160,10 +160,10 @@ fn run_case(file: &GoldenFile, case: &GoldenCase, base: &Scenario, tol: &Toleran
     while world.tick() < case.last_tick() {
         let producing = world.tick() + 1;
         for (k, cmd) in commands.iter_mut().enumerate() {
-            // The case's controller: wheels at 0, and from its first step on, its number
-            // in RAB byte 1 (so the step that produces tick 2 carries it).
+            // The case's controller (its wheels at 0, its number in RAB byte 1 from its first
+            // step on, so the step that produces tick 2 carries it).
             cmd.tick = world.tick();
-            cmd.range_and_bearing.payload = case.payload(k, producing);
+            case.command(k, producing, cmd);
         }
         if let Err(e) = world.step(&commands, &mut frames) {
             report.error = Some(format!(
@@ -183,7 +183,7 @@ fn run_case(file: &GoldenFile, case: &GoldenCase, base: &Scenario, tol: &Toleran
                     want,
                     &frames[k],
                     pose,
-                    &scenario.ground.offsets,
+                    &scenario.devices,
                     tol,
                 );
             }
@@ -199,7 +199,7 @@ fn print_case(r: &CaseReport, verbose: bool) {
         println!("    refused: {e}");
         return;
     }
-    for sensor in SENSORS {
+    for sensor in sensors() {
         let Some(s) = r.sensors.get(sensor) else {
             continue;
         };

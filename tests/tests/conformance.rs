@@ -1,5 +1,5 @@
-//! `launch conformance` end to end: the four golden files pass at the default tolerances, and
-//! malformed or impossible cases are refused with messages that say where.
+//! `launch conformance` end to end: the devices' golden files pass at the default tolerances,
+//! and malformed or impossible cases are refused with messages that say where.
 
 use std::path::PathBuf;
 use std::process::Output;
@@ -10,6 +10,14 @@ fn golden(name: &str) -> PathBuf {
     let p = world::sim::conformance::shipped_dir().join(format!("{name}.json"));
     assert!(p.exists(), "golden file {} is missing", p.display());
     p
+}
+
+/// Every device's golden files, in the devices' list order.
+fn device_files() -> Vec<PathBuf> {
+    world::devices::GoldenFrames::files()
+        .into_iter()
+        .map(|f| golden(f.trim_end_matches(".json")))
+        .collect()
 }
 
 fn conformance(args: &[&std::ffi::OsStr]) -> Output {
@@ -39,10 +47,7 @@ fn last_line(s: &str) -> &str {
 
 #[test]
 fn all_golden_files_pass_at_default_tolerances() {
-    let files: Vec<PathBuf> = ["proximity", "ground", "rab", "scanner"]
-        .iter()
-        .map(|n| golden(n))
-        .collect();
+    let files = device_files();
     let json = scratch("report.json", "");
     let mut args: Vec<&std::ffi::OsStr> = files.iter().map(|p| p.as_os_str()).collect();
     args.push("--json".as_ref());
@@ -58,8 +63,12 @@ fn all_golden_files_pass_at_default_tolerances() {
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).expect("json written")).expect("json");
     assert_eq!(report["passed"], 35);
-    assert_eq!(report["files"].as_array().map(Vec::len), Some(4));
-    let rab_case = &report["files"][2]["cases"][4];
+    assert_eq!(report["files"].as_array().map(Vec::len), Some(files.len()));
+    let rab = files
+        .iter()
+        .position(|f| f.ends_with("rab.json"))
+        .expect("rab's file");
+    let rab_case = &report["files"][rab]["cases"][4];
     assert_eq!(rab_case["name"], "rab_line3_0.5");
     assert!(rab_case["sensors"]["rab"]["readings"].as_u64() > Some(0));
 }
@@ -101,7 +110,10 @@ fn a_wrong_field_type_names_file_case_and_field() {
     assert!(s.contains("wrong_type.json"), "{s}");
     assert!(s.contains("case `ground_on_target_centre`"), "{s}");
     assert!(s.contains("field `robots[0].x`"), "{s}");
-    assert!(s.contains("expected a number, found a string"), "{s}");
+    assert!(
+        s.contains("invalid type: string \"far\", expected f64"),
+        "{s}"
+    );
 }
 
 #[test]

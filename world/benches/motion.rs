@@ -6,15 +6,14 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use protocol::devices::range_and_bearing;
 use protocol::{SensorFrame, state_code};
+use world::devices::Rig;
 use world::sim::arena::Arena;
 use world::sim::body::{Body, Liveness};
 use world::sim::metrics::MetricsTracker;
 use world::sim::motion::Mover;
 use world::sim::placement::place;
 use world::sim::scenario::Scenario;
-use world::sim::sensors::SensorRig;
 
 fn bodies(s: &Scenario, arena: &Arena) -> Vec<Body> {
     place(s, arena, 1)
@@ -74,15 +73,9 @@ fn metrics(c: &mut Criterion) {
     let in_chain = vec![true; b.len()];
     let mut tracker = MetricsTracker::new(&s);
     // The tick's hearing, as the world hands it over: the sensors' own.
-    let mut rig = SensorRig::new(&s, b.len());
+    let mut rig = Rig::new(&s, b.len());
     let mut frames = vec![SensorFrame::EMPTY; b.len()];
-    rig.sense(
-        1,
-        &arena,
-        &b,
-        &vec![[0; range_and_bearing::PAYLOAD_BYTES]; b.len()],
-        &mut frames,
-    );
+    rig.sense(1, &arena, &b, &mut frames);
     let mut tick = 0;
     c.bench_function("metrics/update/50 all chain", |bench| {
         bench.iter(|| {

@@ -12,14 +12,13 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use protocol::devices::range_and_bearing;
 use protocol::{Command, SensorFrame};
 use world::World;
+use world::devices::Rig;
 use world::sim::arena::Arena;
 use world::sim::body::{Body, Liveness, Pose};
 use world::sim::placement::place;
 use world::sim::scenario::Scenario;
-use world::sim::sensors::SensorRig;
 
 /// The study's scenario with the nest's robots, or `tiles` copies of it side by side
 /// (5 columns of 8 m, then further rows of 10 m) with 50 robots in each copy's nest.
@@ -87,21 +86,19 @@ fn sensing(c: &mut Criterion) {
         let (s, poses) = crowd(tiles);
         let arena = Arena::new(&s);
         let bodies = bodies(&poses);
-        let payloads: Vec<[u8; range_and_bearing::PAYLOAD_BYTES]> = bodies
-            .iter()
-            .map(|b| {
-                let mut p = [0; range_and_bearing::PAYLOAD_BYTES];
-                p[0] = b.id as u8;
-                p
-            })
-            .collect();
-        let mut rig = SensorRig::new(&s, bodies.len());
+        let mut rig = Rig::new(&s, bodies.len());
+        let mut issues = protocol::CommandIssues::default();
+        for (i, b) in bodies.iter().enumerate() {
+            let mut cmd = Command::idle(b.id);
+            cmd.range_and_bearing.payload[0] = b.id as u8;
+            rig.models_mut().apply(i, &cmd, &mut issues);
+        }
         let mut frames = vec![SensorFrame::EMPTY; bodies.len()];
         let mut tick = 0;
         c.bench_function(&format!("sense {} robots", bodies.len()), |b| {
             b.iter(|| {
                 tick += 1;
-                rig.sense(tick, &arena, &bodies, &payloads, &mut frames);
+                rig.sense(tick, &arena, &bodies, &mut frames);
                 black_box(&frames);
             })
         });

@@ -9,6 +9,7 @@
 //! lockstep loop and its transport trait, faults, latency, traces); [`server`] is the world
 //! server's side of a distributed run (iceoryx2 transport, joins, signals, events).
 
+pub mod devices;
 pub mod run;
 #[cfg(feature = "server")]
 pub mod server;

@@ -35,7 +35,10 @@ fn the_study_arena_imports_to_the_study_scenario() {
     }
     assert_eq!(s.arena.boxes[0].name, "north_edge");
     assert_eq!(s.robots, base.robots);
-    assert_eq!(s.rab, base.rab);
+    assert_eq!(
+        s.devices.range_and_bearing, base.devices.range_and_bearing,
+        "the file's rab_range is the study's"
+    );
     assert_eq!(s.tick_rate, base.tick_rate);
     assert_eq!(
         (&s.floor, &s.targets, &s.nest),

@@ -343,7 +343,7 @@ mod tests {
             .unwrap()
             .scenario()
             .unwrap();
-        assert_eq!(s.rab.range, 0.75);
+        assert_eq!(s.devices.range_and_bearing.unwrap().range, 0.75);
         assert!(
             (s.controller.d_chain - 65.0).abs() < 1e-9,
             "{}",

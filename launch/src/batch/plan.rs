@@ -95,7 +95,13 @@ impl Sweep {
         args.overrides.push(format!("{}={raw}", self.key));
         if self.scales_d_chain {
             let s = base.scenario()?;
-            let d_chain = s.controller.d_chain * value / s.rab.range;
+            let range = s
+                .devices
+                .range_and_bearing
+                .as_ref()
+                .ok_or("the scenario declares no [rab] table to sweep")?
+                .range;
+            let d_chain = s.controller.d_chain * value / range;
             args.overrides.push(format!("{D_CHAIN}={d_chain:?}"));
         }
         Ok(args)

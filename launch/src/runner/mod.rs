@@ -105,7 +105,8 @@ fn check_lua(spec: &RunSpec, stop: &AtomicBool) -> Result<(), Box<dyn Error>> {
     let actuators = robot_agent::lua::check(&template.for_robot(1, spec.seed), stop)
         .map_err(|e| format!("the Lua controller does not load: {e}"))?;
     static WARNED: AtomicBool = AtomicBool::new(false);
-    if let Some(w) = scanner_mismatch(&actuators.scanner, &spec.scenario.scanner)
+    let scanner = spec.scenario.devices.distance_scanner.as_ref();
+    if let Some(w) = scanner.and_then(|s| scanner_mismatch(&actuators.scanner, s))
         && !WARNED.swap(true, std::sync::atomic::Ordering::Relaxed)
     {
         eprintln!("launch: warning: {w}");
@@ -119,7 +120,7 @@ fn check_lua(spec: &RunSpec, stop: &AtomicBool) -> Result<(), Box<dyn Error>> {
 /// script that starts with another scanner is told how to have it from tick 1 as well.
 fn scanner_mismatch(
     script: &robot_agent::lua::ScannerSetting,
-    world: &world::sim::scenario::ScannerSpec,
+    world: &world::devices::distance_scanner::Spec,
 ) -> Option<String> {
     use protocol::ScannerDrive;
     let wrap = protocol::angle::unsigned_normalize;

@@ -123,7 +123,7 @@ use protocol::devices::distance_scanner;
 use protocol::{Command, SensorFrame};
 
 pub use engine::ENGINE;
-pub use robot::{Actuators, FOOTBOT_LEDS, Rgb, ScannerSetting};
+pub use robot::{Actuators, FOOTBOT_LEDS, LUA_ONLY_ACTUATORS, Rgb, ScannerSetting};
 pub use robot_controller::LuaRobot;
 pub use sandbox::read_regular_file;
 pub use snapshot::{LUA_SNAPSHOT_FORMAT, LUA_SNAPSHOT_MAX_BYTES};

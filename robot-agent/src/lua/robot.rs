@@ -18,6 +18,10 @@ use super::LuaConfig;
 /// The foot-bot's LEDs: 12 on the ring and the beacon.
 pub const FOOTBOT_LEDS: usize = 13;
 
+/// The actuators of ARGoS's `robot` table that are no device here: a script sets them, and
+/// no medium carries them to anyone (`robot.leds`).
+pub const LUA_ONLY_ACTUATORS: &[&str] = &["leds"];
+
 /// Motor ground sensor offsets, cm, as ARGoS's foot-bot motor ground sensor sets them.
 const GROUND_OFFSETS_CM: [(f64, f64); motor_ground::SENSORS] =
     [(6.3, 1.16), (-6.3, 1.16), (-6.3, -1.16), (6.3, -1.16)];

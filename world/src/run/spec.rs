@@ -540,7 +540,10 @@ mod tests {
         )
         .unwrap();
         assert_eq!(s.controller.variant, protocol::ControllerVariant::REPORT);
-        assert_eq!(s.scanner.mode, crate::sim::scenario::ScannerMode::RadPerS);
+        assert_eq!(
+            s.devices.distance_scanner.as_ref().map(|d| d.mode),
+            Some(crate::devices::distance_scanner::ScannerMode::RadPerS)
+        );
         assert!(Variant::Reference.overrides().is_empty());
     }
 }

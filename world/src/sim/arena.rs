@@ -95,19 +95,6 @@ pub fn robot_shape(s: &Scenario) -> RobotShape {
     }
 }
 
-/// How far from a robot's centre any of its sensors can touch a box: the longest scanner or
-/// proximity ray from the body surface, or a RAB line of sight to a robot at the edge of the
-/// range (the ray ends inside that robot, so never beyond its centre).
-pub fn sensing_reach(s: &Scenario) -> f64 {
-    let shape = robot_shape(s);
-    let rays = shape.radius
-        + s.scanner
-            .long_range
-            .max(s.scanner.short_range)
-            .max(s.proximity.range);
-    rays.max(s.rab.range) + 1e-6
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

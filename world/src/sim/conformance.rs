@@ -1,21 +1,24 @@
 //! ARGoS's golden sensor readings (`argos-golden/*.json`): parsing, turning a case into a
 //! scenario and poses, and comparing frames with what ARGoS read.
 //!
-//! Parsing walks the JSON by hand on top of serde_json's values so that every refusal names
-//! the file, the case and the field (`robots[1].x`), which serde's derived errors cannot.
-//! Unknown keys are refused as well: a misspelt field silently skipped would compare nothing.
+//! Parsing is serde's, with unknown keys refused (a misspelt field silently skipped would
+//! compare nothing) and every refusal naming the file, the case and the field
+//! (`robots[1].x`, through `serde_path_to_error`). The file's structure (cases, robots, ticks)
+//! is read here; each device reads its own part of a case and of every frame
+//! (`crate::devices::golden`), and compares its own readings.
 
 use std::collections::BTreeMap;
 use std::fmt;
 
-use protocol::SensorFrame;
-use protocol::devices::range_and_bearing;
+use protocol::{Command, SensorFrame};
+use serde::de::{self, Deserializer, IgnoredAny, MapAccess, Visitor};
 use serde::{Deserialize, Serialize};
-use serde_json::{Map, Value};
+use serde_json::Value;
 
+use crate::devices::{Compare, GoldenCases, GoldenFrames, Specs};
 use crate::sim::body::Pose;
 use crate::sim::geometry::Point;
-use crate::sim::scenario::{BoxSpec, ScannerMode, Scenario};
+use crate::sim::scenario::{BoxSpec, Scenario};
 
 /// The golden readings shipped with the checkout (`tests/data/argos-golden/`): ARGoS's own
 /// figures, kept as test data so that the tests and `launch conformance` need nothing outside
@@ -64,101 +67,20 @@ fn fe(field: impl Into<String>, problem: impl Into<String>) -> FieldError {
     }
 }
 
-fn join(path: &str, key: &str) -> String {
-    if path.is_empty() {
-        key.to_string()
-    } else {
-        format!("{path}.{key}")
-    }
-}
-
-fn kind(v: &Value) -> &'static str {
-    match v {
-        Value::Null => "null",
-        Value::Bool(_) => "a boolean",
-        Value::Number(_) => "a number",
-        Value::String(_) => "a string",
-        Value::Array(_) => "a list",
-        Value::Object(_) => "an object",
-    }
-}
-
-fn obj<'v>(v: &'v Value, path: &str) -> Fr<&'v Map<String, Value>> {
-    v.as_object()
-        .ok_or_else(|| fe(path, format!("expected an object, found {}", kind(v))))
-}
-
-/// Refuses keys outside `allowed` and requires every key in `required`.
-fn keys(m: &Map<String, Value>, path: &str, required: &[&str], optional: &[&str]) -> Fr<()> {
-    for k in m.keys() {
-        if !required.contains(&k.as_str()) && !optional.contains(&k.as_str()) {
-            let mut all: Vec<&str> = required.iter().chain(optional).copied().collect();
-            all.sort_unstable();
-            return Err(fe(
-                join(path, k),
-                format!("unknown field; expected one of {}", all.join(", ")),
-            ));
-        }
-    }
-    for k in required {
-        if !m.contains_key(*k) {
-            return Err(fe(join(path, k), "missing"));
-        }
-    }
-    Ok(())
-}
-
-fn get<'v>(m: &'v Map<String, Value>, path: &str, key: &str) -> Fr<&'v Value> {
-    m.get(key).ok_or_else(|| fe(join(path, key), "missing"))
-}
-
-fn de<T: for<'de> Deserialize<'de>>(v: &Value, path: &str, what: &str) -> Fr<T> {
-    T::deserialize(v).map_err(|e| {
-        let msg = e.to_string();
-        if msg.starts_with("invalid") {
-            fe(path, format!("expected {what}, found {}", kind(v)))
-        } else {
-            fe(path, format!("expected {what}: {msg}"))
-        }
-    })
-}
-
-fn num(m: &Map<String, Value>, path: &str, key: &str) -> Fr<f64> {
-    de::<f64>(get(m, path, key)?, &join(path, key), "a number")
-}
-
-fn text(m: &Map<String, Value>, path: &str, key: &str) -> Fr<String> {
-    de::<String>(get(m, path, key)?, &join(path, key), "a string")
-}
-
-fn list<'v>(m: &'v Map<String, Value>, path: &str, key: &str) -> Fr<&'v [Value]> {
-    let v = get(m, path, key)?;
-    v.as_array().map(Vec::as_slice).ok_or_else(|| {
+/// Reads `T` from `v`, naming the field of any error.
+fn read<'v, T: Deserialize<'v>>(v: &'v Value) -> Fr<T> {
+    serde_path_to_error::deserialize(v).map_err(|e| {
+        let path = e.path().to_string();
         fe(
-            join(path, key),
-            format!("expected a list, found {}", kind(v)),
+            if path == "." { String::new() } else { path },
+            e.into_inner().to_string(),
         )
     })
 }
 
-fn nums<const N: usize>(m: &Map<String, Value>, path: &str, key: &str) -> Fr<[f64; N]> {
-    let p = join(path, key);
-    let items = list(m, path, key)?;
-    if items.len() != N {
-        return Err(fe(
-            p,
-            format!("expected {N} numbers, found {}", items.len()),
-        ));
-    }
-    let mut out = [0.0; N];
-    for (i, v) in items.iter().enumerate() {
-        out[i] = de::<f64>(v, &format!("{p}[{i}]"), "a number")?;
-    }
-    Ok(out)
-}
-
 /// A box listed in the arena file.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct GoldenBox {
     pub id: String,
     pub size: [f64; 3],
@@ -167,14 +89,25 @@ pub struct GoldenBox {
 }
 
 /// A box a case adds (axis-aligned, on the floor).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct GoldenExtraBox {
     pub id: String,
     pub size: [f64; 3],
     pub centre: [f64; 2],
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawExtraBox {
+    id: String,
+    sx: f64,
+    sy: f64,
+    sz: f64,
+    x: f64,
+    y: f64,
+}
+
+#[derive(Clone, Debug, PartialEq)]
 pub struct GoldenRobot {
     /// As declared, e.g. `fb3`.
     pub id: String,
@@ -185,47 +118,44 @@ pub struct GoldenRobot {
     pub yaw_deg: f64,
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct GoldenRab {
-    pub data: [u8; range_and_bearing::PAYLOAD_BYTES],
-    pub range: f64,
-    pub horizontal_bearing: f64,
-    pub vertical_bearing: f64,
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawRobot {
+    id: String,
+    x: f64,
+    y: f64,
+    yaw_deg: f64,
 }
 
 /// What one robot read at one tick.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct GoldenFrame {
     /// x, y (m), yaw (deg).
     pub pose: Option<[f64; 3]>,
-    /// (value, angle).
-    pub proximity: Vec<[f64; 2]>,
-    /// (value, offset x cm, offset y cm).
-    pub ground: Vec<[f64; 3]>,
-    /// (angle, distance cm).
-    pub scanner_short: Vec<[f64; 2]>,
-    pub scanner_long: Vec<[f64; 2]>,
-    pub rab: Vec<GoldenRab>,
+    /// The robot's number as ARGoS's controller saw it, when the file says it.
+    pub numeric_id: Option<u64>,
+    /// Every device's part, as ARGoS read it.
+    pub devices: GoldenFrames,
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct GoldenTick {
     pub tick: u64,
     /// By robot, in declaration order; `None` when the file has no entry for that robot.
     pub robots: Vec<Option<GoldenFrame>>,
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct GoldenCase {
     pub name: String,
-    pub scanner_mode: ScannerMode,
-    pub scanner_value: f64,
     pub robots: Vec<GoldenRobot>,
     pub extra_boxes: Vec<GoldenExtraBox>,
     pub readings: Vec<GoldenTick>,
+    /// Every device's part of the case (the scanner's drive).
+    pub devices: GoldenCases,
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct GoldenFile {
     /// As given, for messages.
     pub file: String,
@@ -238,25 +168,32 @@ pub struct GoldenFile {
 /// otherwise run for hours.
 pub const MAX_TICK: u64 = 100_000;
 
-const TOP_OPTIONAL: &[&str] = &[
-    "argos_version",
-    "argos_commit",
-    "argos_commit_date",
-    "argos_repo",
-    "build",
-    "physics_engine",
-    "ticks_per_second",
-    "threads",
-    "random_seed",
-    "loop_functions",
-    "controller_sensors",
-    "controller_actuators",
-    "foot_bot",
-    "units",
-    "configuration",
-    "description",
-    "generated_utc",
-];
+/// A golden file's top level: what the generator wrote about ARGoS (read and not kept), the
+/// arena's boxes, and the cases (each read on its own, so that an error names its case).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(dead_code)]
+struct RawFile {
+    argos_version: Option<IgnoredAny>,
+    argos_commit: Option<IgnoredAny>,
+    argos_commit_date: Option<IgnoredAny>,
+    argos_repo: Option<IgnoredAny>,
+    build: Option<IgnoredAny>,
+    physics_engine: Option<IgnoredAny>,
+    ticks_per_second: Option<f64>,
+    threads: Option<IgnoredAny>,
+    random_seed: Option<IgnoredAny>,
+    loop_functions: Option<IgnoredAny>,
+    controller_sensors: Option<IgnoredAny>,
+    controller_actuators: Option<IgnoredAny>,
+    foot_bot: Option<IgnoredAny>,
+    units: Option<IgnoredAny>,
+    configuration: Option<IgnoredAny>,
+    description: Option<IgnoredAny>,
+    generated_utc: Option<IgnoredAny>,
+    arena_boxes: Vec<GoldenBox>,
+    cases: Vec<Value>,
+}
 
 impl GoldenFile {
     /// Parses a golden file's text; `file` names it in messages.
@@ -273,28 +210,29 @@ impl GoldenFile {
             field: String::new(),
             problem: format!("not valid JSON: {e}"),
         })?;
-        let m = obj(&root, "").map_err(top_err)?;
-        keys(m, "", &["arena_boxes", "cases"], TOP_OPTIONAL).map_err(top_err)?;
-        let ticks_per_second = match m.get("ticks_per_second") {
-            None => None,
-            Some(v) => {
-                let t = de::<f64>(v, "ticks_per_second", "a number").map_err(top_err)?;
-                if !(t > 0.0 && t.is_finite()) {
-                    return Err(top_err(fe("ticks_per_second", "must be positive")));
-                }
-                Some(t)
-            }
-        };
-        let mut arena_boxes = Vec::new();
-        for (i, v) in list(m, "", "arena_boxes")
-            .map_err(top_err)?
-            .iter()
-            .enumerate()
+        let raw: RawFile = read(&root).map_err(top_err)?;
+        if let Some(t) = raw.ticks_per_second
+            && !(t > 0.0 && t.is_finite())
         {
-            arena_boxes.push(parse_arena_box(v, &format!("arena_boxes[{i}]")).map_err(top_err)?);
+            return Err(top_err(fe("ticks_per_second", "must be positive")));
+        }
+        for (i, b) in raw.arena_boxes.iter().enumerate() {
+            let path = format!("arena_boxes[{i}]");
+            if b.size.iter().any(|s| *s < 0.0) {
+                return Err(top_err(fe(
+                    format!("{path}.size"),
+                    "sizes must not be negative",
+                )));
+            }
+            if b.position[2] != 0.0 {
+                return Err(top_err(fe(
+                    format!("{path}.position"),
+                    "boxes must stand on the floor (z = 0): the world's boxes span [0, height]",
+                )));
+            }
         }
         let mut cases = Vec::new();
-        for (i, v) in list(m, "", "cases").map_err(top_err)?.iter().enumerate() {
+        for (i, v) in raw.cases.iter().enumerate() {
             let label = v
                 .get("name")
                 .and_then(Value::as_str)
@@ -310,253 +248,231 @@ impl GoldenFile {
         }
         Ok(GoldenFile {
             file: file.to_string(),
-            ticks_per_second,
-            arena_boxes,
+            ticks_per_second: raw.ticks_per_second,
+            arena_boxes: raw.arena_boxes,
             cases,
         })
     }
 }
 
-fn parse_arena_box(v: &Value, path: &str) -> Fr<GoldenBox> {
-    let m = obj(v, path)?;
-    keys(m, path, &["id", "size", "position", "yaw_deg"], &[])?;
-    let b = GoldenBox {
-        id: text(m, path, "id")?,
-        size: nums::<3>(m, path, "size")?,
-        position: nums::<3>(m, path, "position")?,
-        yaw_deg: num(m, path, "yaw_deg")?,
-    };
-    if b.size.iter().any(|s| *s < 0.0) {
-        return Err(fe(join(path, "size"), "sizes must not be negative"));
+/// A case as the file has it: the case's own fields, and every device's part.
+struct RawCase {
+    name: String,
+    robots: Vec<RawRobot>,
+    extra_boxes: Vec<RawExtraBox>,
+    readings: Vec<RawTick>,
+    devices: GoldenCases,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTick {
+    tick: u64,
+    robots: BTreeMap<String, GoldenFrame>,
+}
+
+/// The keys of a case or frame object: its own, then every device's.
+fn expected(own: &[&'static str], devices: Vec<&'static str>) -> String {
+    let mut all: Vec<&str> = own.iter().copied().chain(devices).collect();
+    all.sort_unstable();
+    all.join(", ")
+}
+
+fn unknown<E: de::Error>(key: &str, expected: String) -> E {
+    E::custom(format!("unknown field `{key}`, expected one of {expected}"))
+}
+
+const CASE_KEYS: &[&str] = &[
+    "name",
+    "description",
+    "robots",
+    "extra_boxes",
+    "readings",
+    "derived",
+    "argos_stderr",
+];
+
+impl<'de> Deserialize<'de> for RawCase {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<RawCase, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = RawCase;
+
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a case object")
+            }
+
+            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<RawCase, A::Error> {
+                let (mut name, mut robots, mut extra_boxes, mut readings) =
+                    (None, None, Vec::new(), None);
+                let mut devices = GoldenCases::default();
+                while let Some(key) = map.next_key::<String>()? {
+                    match key.as_str() {
+                        "name" => name = Some(map.next_value()?),
+                        "robots" => robots = Some(map.next_value()?),
+                        "extra_boxes" => extra_boxes = map.next_value()?,
+                        "readings" => readings = Some(map.next_value()?),
+                        "description" | "derived" | "argos_stderr" => {
+                            map.next_value::<IgnoredAny>()?;
+                        }
+                        k if devices.read_key(k, &mut map)? => {}
+                        k => return Err(unknown(k, expected(CASE_KEYS, GoldenCases::keys()))),
+                    }
+                }
+                if let Some(k) = devices.missing() {
+                    return Err(de::Error::missing_field(k));
+                }
+                Ok(RawCase {
+                    name: name.ok_or_else(|| de::Error::missing_field("name"))?,
+                    robots: robots.ok_or_else(|| de::Error::missing_field("robots"))?,
+                    extra_boxes,
+                    readings: readings.ok_or_else(|| de::Error::missing_field("readings"))?,
+                    devices,
+                })
+            }
+        }
+        d.deserialize_map(V)
     }
-    if b.position[2] != 0.0 {
-        return Err(fe(
-            join(path, "position"),
-            "boxes must stand on the floor (z = 0): the world's boxes span [0, height]",
-        ));
+}
+
+/// The echo of the pose a robot stood at (ARGoS's positioning sensor).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PoseEcho {
+    x: f64,
+    y: f64,
+    yaw_deg: f64,
+    #[serde(default, rename = "z")]
+    _z: Option<IgnoredAny>,
+    #[serde(default, rename = "quat_wxyz")]
+    _quat: Option<IgnoredAny>,
+}
+
+const FRAME_KEYS: &[&str] = &["pose_echo", "base_ground", "numeric_id"];
+
+impl<'de> Deserialize<'de> for GoldenFrame {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<GoldenFrame, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = GoldenFrame;
+
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a robot's readings")
+            }
+
+            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<GoldenFrame, A::Error> {
+                let mut frame = GoldenFrame::default();
+                while let Some(key) = map.next_key::<String>()? {
+                    match key.as_str() {
+                        "pose_echo" => {
+                            let p: PoseEcho = map.next_value()?;
+                            frame.pose = Some([p.x, p.y, p.yaw_deg]);
+                        }
+                        "numeric_id" => frame.numeric_id = Some(map.next_value()?),
+                        // ARGoS's base ground sensor, which the world does not simulate.
+                        "base_ground" => {
+                            map.next_value::<Vec<IgnoredAny>>()?;
+                        }
+                        k if frame.devices.read_key(k, &mut map)? => {}
+                        k => {
+                            return Err(unknown(k, expected(FRAME_KEYS, GoldenFrames::keys())));
+                        }
+                    }
+                }
+                if let Some(k) = frame.devices.missing() {
+                    return Err(de::Error::missing_field(k));
+                }
+                Ok(frame)
+            }
+        }
+        d.deserialize_map(V)
     }
-    Ok(b)
 }
 
 fn parse_case(v: &Value) -> Fr<GoldenCase> {
-    let m = obj(v, "")?;
-    keys(
-        m,
-        "",
-        &["name", "scanner", "robots", "readings"],
-        &["description", "extra_boxes", "derived", "argos_stderr"],
-    )?;
-    let name = text(m, "", "name")?;
-    let sv = get(m, "", "scanner")?;
-    let sm = obj(sv, "scanner")?;
-    keys(sm, "scanner", &["mode", "value"], &["call_in_init"])?;
-    let mode_text = text(sm, "scanner", "mode")?;
-    let scanner_mode = match mode_text.as_str() {
-        "rpm" => ScannerMode::Rpm,
-        "angle" => ScannerMode::Angle,
-        other => {
-            return Err(fe(
-                "scanner.mode",
-                format!("unknown mode `{other}`; expected `rpm` or `angle`"),
-            ));
-        }
-    };
-    let scanner_value = num(sm, "scanner", "value")?;
-
+    let raw: RawCase = read(v)?;
     let mut robots: Vec<GoldenRobot> = Vec::new();
-    for (i, rv) in list(m, "", "robots")?.iter().enumerate() {
+    for (i, r) in raw.robots.into_iter().enumerate() {
         let p = format!("robots[{i}]");
-        let rm = obj(rv, &p)?;
-        keys(rm, &p, &["id", "x", "y", "yaw_deg"], &[])?;
-        let id = text(rm, &p, "id")?;
-        let number = id
-            .strip_prefix("fb")
-            .and_then(|n| n.parse::<u8>().ok())
-            .ok_or_else(|| {
-                fe(
-                    join(&p, "id"),
-                    format!("`{id}` is not `fb` followed by a number from 0 to 255"),
-                )
-            })?;
-        if robots.iter().any(|r| r.id == id) {
+        let number =
+            r.id.strip_prefix("fb")
+                .and_then(|n| n.parse::<u8>().ok())
+                .ok_or_else(|| {
+                    fe(
+                        format!("{p}.id"),
+                        format!("`{}` is not `fb` followed by a number from 0 to 255", r.id),
+                    )
+                })?;
+        if robots.iter().any(|o| o.id == r.id) {
             return Err(fe(
-                join(&p, "id"),
-                format!("robot `{id}` is declared twice"),
+                format!("{p}.id"),
+                format!("robot `{}` is declared twice", r.id),
             ));
         }
         robots.push(GoldenRobot {
-            id,
+            id: r.id,
             number,
-            x: num(rm, &p, "x")?,
-            y: num(rm, &p, "y")?,
-            yaw_deg: num(rm, &p, "yaw_deg")?,
+            x: r.x,
+            y: r.y,
+            yaw_deg: r.yaw_deg,
         });
     }
     if robots.is_empty() {
         return Err(fe("robots", "a case needs at least one robot"));
     }
-
     let mut extra_boxes = Vec::new();
-    if m.contains_key("extra_boxes") {
-        for (i, bv) in list(m, "", "extra_boxes")?.iter().enumerate() {
-            let p = format!("extra_boxes[{i}]");
-            let bm = obj(bv, &p)?;
-            keys(bm, &p, &["id", "sx", "sy", "sz", "x", "y"], &[])?;
-            let size = [num(bm, &p, "sx")?, num(bm, &p, "sy")?, num(bm, &p, "sz")?];
-            if size.iter().any(|s| *s < 0.0) {
-                return Err(fe(p, "sizes must not be negative"));
-            }
-            extra_boxes.push(GoldenExtraBox {
-                id: text(bm, &p, "id")?,
-                size,
-                centre: [num(bm, &p, "x")?, num(bm, &p, "y")?],
-            });
+    for (i, b) in raw.extra_boxes.into_iter().enumerate() {
+        let size = [b.sx, b.sy, b.sz];
+        if size.iter().any(|s| *s < 0.0) {
+            return Err(fe(
+                format!("extra_boxes[{i}]"),
+                "sizes must not be negative",
+            ));
         }
+        extra_boxes.push(GoldenExtraBox {
+            id: b.id,
+            size,
+            centre: [b.x, b.y],
+        });
     }
-
     let mut readings: Vec<GoldenTick> = Vec::new();
-    for (i, tv) in list(m, "", "readings")?.iter().enumerate() {
+    for (i, t) in raw.readings.into_iter().enumerate() {
         let p = format!("readings[{i}]");
-        let tm = obj(tv, &p)?;
-        keys(tm, &p, &["tick", "robots"], &[])?;
-        let tp = join(&p, "tick");
-        let tick = de::<u64>(get(tm, &p, "tick")?, &tp, "a whole number")?;
-        if tick == 0 || tick > MAX_TICK {
+        let tp = format!("{p}.tick");
+        if t.tick == 0 || t.tick > MAX_TICK {
             return Err(fe(tp, format!("must be between 1 and {MAX_TICK}")));
         }
-        if readings.last().is_some_and(|r| r.tick >= tick) {
+        if readings.last().is_some_and(|r| r.tick >= t.tick) {
             return Err(fe(tp, "ticks must be listed in increasing order"));
         }
-        let rp = join(&p, "robots");
-        let rm = obj(get(tm, &p, "robots")?, &rp)?;
         let mut frames = vec![None; robots.len()];
-        for (id, fv) in rm {
-            let fp = join(&rp, id);
-            let Some(k) = robots.iter().position(|r| &r.id == id) else {
+        for (id, frame) in t.robots {
+            let fp = format!("{p}.robots.{id}");
+            let Some(k) = robots.iter().position(|r| r.id == id) else {
                 return Err(fe(fp, format!("robot `{id}` is not declared in `robots`")));
             };
-            frames[k] = Some(parse_frame(fv, &fp, robots[k].number)?);
+            let number = robots[k].number;
+            if let Some(n) = frame.numeric_id
+                && n != u64::from(number)
+            {
+                return Err(fe(
+                    format!("{fp}.numeric_id"),
+                    format!("is {n}, but the robot's id says {number}"),
+                ));
+            }
+            frames[k] = Some(frame);
         }
         readings.push(GoldenTick {
-            tick,
+            tick: t.tick,
             robots: frames,
         });
     }
     Ok(GoldenCase {
-        name,
-        scanner_mode,
-        scanner_value,
+        name: raw.name,
         robots,
         extra_boxes,
         readings,
-    })
-}
-
-fn parse_frame(v: &Value, path: &str, number: u8) -> Fr<GoldenFrame> {
-    let m = obj(v, path)?;
-    keys(
-        m,
-        path,
-        &[
-            "proximity",
-            "motor_ground",
-            "scanner_short",
-            "scanner_long",
-            "rab",
-        ],
-        &["pose_echo", "base_ground", "numeric_id"],
-    )?;
-    let pose = match m.get("pose_echo") {
-        None => None,
-        Some(pv) => {
-            let p = join(path, "pose_echo");
-            let pm = obj(pv, &p)?;
-            keys(pm, &p, &["x", "y", "yaw_deg"], &["z", "quat_wxyz"])?;
-            Some([
-                num(pm, &p, "x")?,
-                num(pm, &p, "y")?,
-                num(pm, &p, "yaw_deg")?,
-            ])
-        }
-    };
-    if let Some(idv) = m.get("numeric_id") {
-        let p = join(path, "numeric_id");
-        let id = de::<u64>(idv, &p, "a whole number")?;
-        if id != number as u64 {
-            return Err(fe(p, format!("is {id}, but the robot's id says {number}")));
-        }
-    }
-    if let Some(bg) = m.get("base_ground").filter(|bg| !bg.is_array()) {
-        return Err(fe(
-            join(path, "base_ground"),
-            format!("expected a list, found {}", kind(bg)),
-        ));
-    }
-    let pairs = |key: &str, a: &str, b: &str| -> Fr<Vec<[f64; 2]>> {
-        let mut out = Vec::new();
-        for (i, ev) in list(m, path, key)?.iter().enumerate() {
-            let p = format!("{}[{i}]", join(path, key));
-            let em = obj(ev, &p)?;
-            keys(em, &p, &[a, b], &[])?;
-            out.push([num(em, &p, a)?, num(em, &p, b)?]);
-        }
-        Ok(out)
-    };
-    let proximity = pairs("proximity", "value", "angle")?;
-    let scanner_short = pairs("scanner_short", "angle", "distance")?;
-    let scanner_long = pairs("scanner_long", "angle", "distance")?;
-    let mut ground = Vec::new();
-    for (i, ev) in list(m, path, "motor_ground")?.iter().enumerate() {
-        let p = format!("{}[{i}]", join(path, "motor_ground"));
-        let em = obj(ev, &p)?;
-        keys(em, &p, &["value", "offset"], &[])?;
-        let o = nums::<2>(em, &p, "offset")?;
-        ground.push([num(em, &p, "value")?, o[0], o[1]]);
-    }
-    let mut rab = Vec::new();
-    for (i, ev) in list(m, path, "rab")?.iter().enumerate() {
-        let p = format!("{}[{i}]", join(path, "rab"));
-        let em = obj(ev, &p)?;
-        keys(
-            em,
-            &p,
-            &["data", "range", "horizontal_bearing"],
-            &["vertical_bearing"],
-        )?;
-        let dp = join(&p, "data");
-        let items = list(em, &p, "data")?;
-        if items.len() != range_and_bearing::PAYLOAD_BYTES {
-            return Err(fe(
-                dp,
-                format!(
-                    "expected {} bytes, found {}",
-                    range_and_bearing::PAYLOAD_BYTES,
-                    items.len()
-                ),
-            ));
-        }
-        let mut data = [0u8; range_and_bearing::PAYLOAD_BYTES];
-        for (k, bv) in items.iter().enumerate() {
-            data[k] = de::<u8>(bv, &format!("{dp}[{k}]"), "a byte (0 to 255)")?;
-        }
-        rab.push(GoldenRab {
-            data,
-            range: num(em, &p, "range")?,
-            horizontal_bearing: num(em, &p, "horizontal_bearing")?,
-            vertical_bearing: if em.contains_key("vertical_bearing") {
-                num(em, &p, "vertical_bearing")?
-            } else {
-                0.0
-            },
-        });
-    }
-    Ok(GoldenFrame {
-        pose,
-        proximity,
-        ground,
-        scanner_short,
-        scanner_long,
-        rab,
+        devices: raw.devices,
     })
 }
 
@@ -575,9 +491,10 @@ impl GoldenCase {
         }
     }
 
-    /// `base` with the file's boxes instead of its own, the case's extra boxes, scanner and
-    /// tick rate. Refuses a robot overlapping a box or another robot, which ARGoS would have
-    /// refused to place (grippers may overlap: one golden case has a gripper in a wall).
+    /// `base` with the file's boxes instead of its own, the case's extra boxes, device
+    /// settings and tick rate. Refuses a robot overlapping a box or another robot, which
+    /// ARGoS would have refused to place (grippers may overlap: one golden case has a gripper
+    /// in a wall).
     pub fn scenario(&self, file: &GoldenFile, base: &Scenario) -> Result<Scenario, GoldenError> {
         let mut s = base.clone();
         s.arena.boxes = file
@@ -603,8 +520,7 @@ impl GoldenCase {
         if let Some(t) = file.ticks_per_second {
             s.tick_rate = t;
         }
-        s.scanner.mode = self.scanner_mode;
-        s.scanner.value = self.scanner_value;
+        self.devices.setup(&mut s.devices);
         s.robots.count = self.robots.len() as u32;
         let r = s.robots.body_radius;
         for (i, a) in self.robots.iter().enumerate() {
@@ -649,14 +565,11 @@ impl GoldenCase {
             .collect()
     }
 
-    /// What robot `k` broadcasts in the step that produces `tick`: its controller calls
-    /// `set_data(1, N)` at its first step, so the message carries N from tick 2 on.
-    pub fn payload(&self, k: usize, tick: u64) -> [u8; range_and_bearing::PAYLOAD_BYTES] {
-        let mut p = [0; range_and_bearing::PAYLOAD_BYTES];
-        if tick >= 2 {
-            p[0] = self.robots.get(k).map_or(0, |r| r.number);
-        }
-        p
+    /// Robot `k`'s command in the step that produces `tick`: the settings of the case's
+    /// controller (its wheels at 0; from its first step on, its number in RAB byte 1).
+    pub fn command(&self, k: usize, tick: u64, cmd: &mut Command) {
+        let number = self.robots.get(k).map_or(0, |r| r.number);
+        GoldenCases::command(number, tick, cmd);
     }
 
     pub fn last_tick(&self) -> u64 {
@@ -685,15 +598,12 @@ impl Default for Tolerances {
     }
 }
 
-/// The sensors compared, in report order.
-pub const SENSORS: [&str; 6] = [
-    "proximity",
-    "ground",
-    "scanner_short",
-    "scanner_long",
-    "rab",
-    "pose",
-];
+/// The sensors compared, in report order: every device's, then the pose.
+pub fn sensors() -> Vec<&'static str> {
+    let mut all = GoldenFrames::sensors();
+    all.push("pose");
+    all
+}
 
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct SensorStats {
@@ -727,7 +637,7 @@ impl CaseReport {
     pub fn new(name: &str) -> CaseReport {
         CaseReport {
             name: name.to_string(),
-            sensors: SENSORS
+            sensors: sensors()
                 .iter()
                 .map(|s| (s.to_string(), SensorStats::default()))
                 .collect(),
@@ -740,11 +650,11 @@ impl CaseReport {
         self.error.is_none() && self.mismatches.is_empty()
     }
 
-    fn stats(&mut self, sensor: &str) -> &mut SensorStats {
+    pub(crate) fn stats(&mut self, sensor: &str) -> &mut SensorStats {
         self.sensors.entry(sensor.to_string()).or_default()
     }
 
-    fn worst(&mut self, sensor: &str, quantity: &str, dev: f64) {
+    pub(crate) fn worst(&mut self, sensor: &str, quantity: &str, dev: f64) {
         let w = self
             .stats(sensor)
             .worst
@@ -755,7 +665,7 @@ impl CaseReport {
         }
     }
 
-    fn outside(
+    pub(crate) fn outside(
         &mut self,
         tick: u64,
         robot: &str,
@@ -773,7 +683,8 @@ impl CaseReport {
         });
     }
 
-    /// Compares robot `robot`'s frame (and pose) at `tick` with ARGoS's.
+    /// Compares robot `robot`'s frame (and pose) at `tick` with ARGoS's: every device the
+    /// scenario declares (`devices`) compares its own reading.
     #[allow(clippy::too_many_arguments)]
     pub fn compare(
         &mut self,
@@ -782,244 +693,44 @@ impl CaseReport {
         expected: &GoldenFrame,
         got: &SensorFrame,
         pose: Pose,
-        ground_offsets: &[[f64; 2]; 4],
+        devices: &Specs,
         tol: &Tolerances,
     ) {
-        let check = |report: &mut CaseReport,
-                     sensor: &str,
-                     quantity: &str,
-                     want: f64,
-                     have: f64,
-                     limit: f64|
-         -> Option<String> {
-            let dev = (want - have).abs();
-            report.worst(sensor, quantity, dev);
-            // NaN is outside every tolerance.
-            (dev.is_nan() || dev > limit)
-                .then(|| format!("{quantity}: ARGoS {want:.17}, ours {have:.17}"))
+        let mut c = Compare {
+            report: self,
+            tick,
+            robot,
+            tol,
         };
-        // Proximity.
-        self.stats("proximity").readings += expected.proximity.len() as u64;
-        if expected.proximity.len() != got.proximity.sensors.len() {
-            self.outside(
-                tick,
-                robot,
-                "proximity",
-                None,
-                format!(
-                    "ARGoS lists {} sensors, ours {}",
-                    expected.proximity.len(),
-                    got.proximity.sensors.len()
-                ),
-            );
-        }
-        for (k, (want, have)) in expected
-            .proximity
-            .iter()
-            .zip(&got.proximity.sensors)
-            .enumerate()
-        {
-            let problems: Vec<String> = [
-                check(self, "proximity", "value", want[0], have.value, tol.value),
-                check(self, "proximity", "angle", want[1], have.angle, tol.angle),
-            ]
-            .into_iter()
-            .flatten()
-            .collect();
-            if !problems.is_empty() {
-                self.outside(tick, robot, "proximity", Some(k), problems.join("; "));
-            }
-        }
-        // Motor ground.
-        self.stats("ground").readings += expected.ground.len() as u64;
-        if expected.ground.len() != got.motor_ground.values.len() {
-            self.outside(
-                tick,
-                robot,
-                "ground",
-                None,
-                format!(
-                    "ARGoS lists {} sensors, ours {}",
-                    expected.ground.len(),
-                    got.motor_ground.values.len()
-                ),
-            );
-        }
-        for (k, (want, have)) in expected
-            .ground
-            .iter()
-            .zip(&got.motor_ground.values)
-            .enumerate()
-        {
-            let mut problems: Vec<String> =
-                check(self, "ground", "value", want[0], *have, tol.value)
-                    .into_iter()
-                    .collect();
-            let o = ground_offsets[k];
-            for (axis, (w, h)) in [(want[1], o[0] * 100.0), (want[2], o[1] * 100.0)]
-                .into_iter()
-                .enumerate()
-            {
-                if let Some(p) = check(self, "ground", "offset_cm", w, h, tol.distance_cm) {
-                    problems.push(format!("{} {p}", ["x", "y"][axis]));
-                }
-            }
-            if !problems.is_empty() {
-                self.outside(tick, robot, "ground", Some(k), problems.join("; "));
-            }
-        }
-        // Scanner.
-        for (sensor, want_list, have_list) in [
-            (
-                "scanner_short",
-                &expected.scanner_short,
-                got.distance_scanner.short(),
-            ),
-            (
-                "scanner_long",
-                &expected.scanner_long,
-                got.distance_scanner.long(),
-            ),
-        ] {
-            self.stats(sensor).readings += want_list.len() as u64;
-            if want_list.len() != have_list.len() {
-                self.outside(
-                    tick,
-                    robot,
-                    sensor,
-                    None,
-                    format!(
-                        "ARGoS lists {} readings, ours {}",
-                        want_list.len(),
-                        have_list.len()
-                    ),
-                );
-            }
-            for (k, (want, have)) in want_list.iter().zip(have_list).enumerate() {
-                let mut problems: Vec<String> =
-                    check(self, sensor, "angle", want[0], have.angle, tol.angle)
-                        .into_iter()
-                        .collect();
-                let sentinel = |d: f64| d == -1.0 || d == -2.0;
-                if sentinel(want[1]) || sentinel(have.distance_cm) {
-                    if want[1] != have.distance_cm {
-                        problems.push(format!(
-                            "distance: ARGoS {}, ours {}",
-                            want[1], have.distance_cm
-                        ));
-                    }
-                } else if let Some(p) = check(
-                    self,
-                    sensor,
-                    "distance_cm",
-                    want[1],
-                    have.distance_cm,
-                    tol.distance_cm,
-                ) {
-                    problems.push(p);
-                }
-                if !problems.is_empty() {
-                    self.outside(tick, robot, sensor, Some(k), problems.join("; "));
-                }
-            }
-        }
-        // RAB.
-        let have_rab = got.range_and_bearing.messages();
-        self.stats("rab").readings += expected.rab.len() as u64;
-        if got.range_and_bearing.overflow != 0 {
-            self.outside(
-                tick,
-                robot,
-                "rab",
-                None,
-                format!(
-                    "{} messages overflowed the frame",
-                    got.range_and_bearing.overflow
-                ),
-            );
-        }
-        if expected.rab.len() != have_rab.len() {
-            self.outside(
-                tick,
-                robot,
-                "rab",
-                None,
-                format!(
-                    "ARGoS received {} messages, ours {}",
-                    expected.rab.len(),
-                    have_rab.len()
-                ),
-            );
-        }
-        for (k, (want, have)) in expected.rab.iter().zip(have_rab).enumerate() {
-            let mut problems = Vec::new();
-            if want.data != have.data {
-                problems.push(format!("data: ARGoS {:?}, ours {:?}", want.data, have.data));
-            }
-            problems.extend(check(
-                self,
-                "rab",
-                "range_cm",
-                want.range,
-                have.range_cm,
-                tol.distance_cm,
-            ));
-            problems.extend(check(
-                self,
-                "rab",
-                "bearing",
-                want.horizontal_bearing,
-                have.bearing,
-                tol.angle,
-            ));
-            // The world models no elevation: every emitter is at the same height.
-            problems.extend(check(
-                self,
-                "rab",
-                "vertical_bearing",
-                want.vertical_bearing,
-                0.0,
-                tol.angle,
-            ));
-            if !problems.is_empty() {
-                self.outside(tick, robot, "rab", Some(k), problems.join("; "));
-            }
-        }
+        expected.devices.compare(devices, got, &mut c);
         // Pose: the robot must not have moved.
         if let Some(p) = expected.pose {
-            self.stats("pose").readings += 1;
-            let problems: Vec<String> = [
-                check(
-                    self,
+            c.count("pose", 1);
+            let signed = protocol::angle::signed_normalize;
+            let problems = [
+                c.check(
                     "pose",
                     "position_cm",
                     p[0] * 100.0,
                     pose.x * 100.0,
                     tol.distance_cm,
                 ),
-                check(
-                    self,
+                c.check(
                     "pose",
                     "position_cm",
                     p[1] * 100.0,
                     pose.y * 100.0,
                     tol.distance_cm,
                 ),
-                check(
-                    self,
+                c.check(
                     "pose",
                     "yaw",
-                    protocol::angle::signed_normalize(p[2].to_radians()),
-                    protocol::angle::signed_normalize(pose.yaw),
+                    signed(p[2].to_radians()),
+                    signed(pose.yaw),
                     tol.angle,
                 ),
-            ]
-            .into_iter()
-            .flatten()
-            .collect();
-            if !problems.is_empty() {
-                self.outside(tick, robot, "pose", None, problems.join("; "));
-            }
+            ];
+            c.outside_if("pose", None, problems.into_iter().flatten().collect());
         }
     }
 }

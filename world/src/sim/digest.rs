@@ -2,7 +2,6 @@
 //! controller-visible state, so that two runs can be compared bit for bit.
 
 use crate::sim::body::{Body, Liveness};
-use protocol::devices::range_and_bearing;
 
 pub struct Digest {
     hasher: blake3::Hasher,
@@ -25,18 +24,18 @@ impl Digest {
     }
 
     /// Folds in one tick: the tick number, the robot count, then per robot (in id order) its
-    /// id, the exact bits of x, y and yaw, its liveness, reported state, in_chain flag and
-    /// payload. Exact bits, not rounded values, because the point is to catch the first
-    /// ulp of divergence between two runs, before it grows into a different experiment.
-    /// A missing state, flag or payload (slices shorter than `bodies`) is folded as zeros
-    /// rather than panicking.
+    /// id, the exact bits of x, y and yaw, its liveness, reported state and in_chain flag,
+    /// then what its devices add (`devices(i, out)`: the range-and-bearing message). Exact
+    /// bits, not rounded values, because the point is to catch the first ulp of divergence
+    /// between two runs, before it grows into a different experiment. A missing state or
+    /// flag (slices shorter than `bodies`) is folded as zeros rather than panicking.
     pub fn fold_tick(
         &mut self,
         tick: u64,
         bodies: &[Body],
         states: &[u8],
         in_chain: &[bool],
-        payloads: &[[u8; range_and_bearing::PAYLOAD_BYTES]],
+        devices: impl Fn(usize, &mut Vec<u8>),
     ) {
         // One buffer per tick, hashed at once: the same bytes in the same order as one
         // update per field, without the hasher's per-call overhead.
@@ -59,12 +58,7 @@ impl Digest {
                 states.get(i).copied().unwrap_or(0),
                 u8::from(in_chain.get(i).copied().unwrap_or(false)),
             ]);
-            buf.extend_from_slice(
-                &payloads
-                    .get(i)
-                    .copied()
-                    .unwrap_or([0; range_and_bearing::PAYLOAD_BYTES]),
-            );
+            devices(i, buf);
         }
         self.hasher.update(buf);
     }
@@ -95,9 +89,14 @@ mod tests {
             .collect()
     }
 
-    fn digest(bodies: &[Body], states: &[u8], in_chain: &[bool], payloads: &[[u8; 10]]) -> String {
+    /// A device that adds each robot's ten bytes, as the range-and-bearing message does.
+    fn payloads(p: &[[u8; 10]]) -> impl Fn(usize, &mut Vec<u8>) + '_ {
+        move |i, out| out.extend_from_slice(&p[i])
+    }
+
+    fn digest(bodies: &[Body], states: &[u8], in_chain: &[bool], p: &[[u8; 10]]) -> String {
         let mut d = Digest::new();
-        d.fold_tick(1, bodies, states, in_chain, payloads);
+        d.fold_tick(1, bodies, states, in_chain, payloads(p));
         d.hex()
     }
 
@@ -132,20 +131,20 @@ mod tests {
         let b = bodies();
         let (s, c, p) = ([0u8; 3], [false; 3], [[0u8; 10]; 3]);
         let mut a = Digest::new();
-        a.fold_tick(1, &b, &s, &c, &p);
+        a.fold_tick(1, &b, &s, &c, payloads(&p));
         let after_one = a.hex();
-        a.fold_tick(2, &b, &s, &c, &p);
+        a.fold_tick(2, &b, &s, &c, payloads(&p));
         assert_ne!(after_one, a.hex());
         let mut other = Digest::new();
-        other.fold_tick(2, &b, &s, &c, &p);
-        other.fold_tick(1, &b, &s, &c, &p);
+        other.fold_tick(2, &b, &s, &c, payloads(&p));
+        other.fold_tick(1, &b, &s, &c, payloads(&p));
         assert_ne!(a.hex(), other.hex());
     }
 
     #[test]
     fn short_slices_do_not_panic() {
         let mut d = Digest::new();
-        d.fold_tick(1, &bodies(), &[], &[], &[]);
+        d.fold_tick(1, &bodies(), &[], &[], |_, _| {});
         assert_eq!(d.hex().len(), 64);
     }
 }

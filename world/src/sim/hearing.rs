@@ -8,10 +8,8 @@
 //! blocks when the ray enters it strictly before the receiver, and a ray that never enters
 //! the receiver (it starts inside it) is blocked by anything it enters.
 
-use crate::sim::arena::{Arena, robot_shape, sensing_reach};
 use crate::sim::body::Body;
 use crate::sim::geometry::{BoxGeom, BoxIndex, CULL_MARGIN, Point, RobotShape, heading};
-use crate::sim::scenario::Scenario;
 
 /// Whether the segment `a -> b` at height `z` reaches its end unblocked: `target` is the
 /// receiver's body centre and gripper centre (`None` when `b` is a point, which anything the
@@ -81,13 +79,14 @@ pub struct Hearing {
 }
 
 impl Hearing {
-    pub fn new(scenario: &Scenario, arena: &Arena) -> Hearing {
+    /// Messages reach `range` (m) at emitters `height` (m) up; `index` must list every box
+    /// within `range` of any point (`crate::devices::range_and_bearing::hearing` makes one).
+    pub fn new(range: f64, height: f64, shape: RobotShape, index: BoxIndex) -> Hearing {
         Hearing {
-            range: scenario.rab.range,
-            height: scenario.rab.height,
-            shape: robot_shape(scenario),
-            // Complete within the RAB range of any robot, which bounds every segment tested.
-            index: arena.box_index(sensing_reach(scenario)),
+            range,
+            height,
+            shape,
+            index,
         }
     }
 

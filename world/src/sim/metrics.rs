@@ -28,7 +28,7 @@ use protocol::state_code;
 use crate::sim::arena::Arena;
 use crate::sim::body::Body;
 use crate::sim::geometry::Point;
-use crate::sim::hearing::{Hearing, Hears};
+use crate::sim::hearing::Hears;
 use crate::sim::scenario::Scenario;
 
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
@@ -98,7 +98,10 @@ pub fn chain_links(
     bodies: &[Body],
     states: &[u8],
 ) -> Vec<(u32, u32)> {
-    let hearing = Hearing::new(scenario, arena);
+    // The chain graph's links are range-and-bearing links: none without the device.
+    let Some(hearing) = crate::devices::range_and_bearing::hearing(scenario, arena) else {
+        return Vec::new();
+    };
     let view = hearing.view(bodies);
     let nodes = chain_nodes(bodies, states);
     let mut links = Vec::new();
@@ -150,9 +153,9 @@ impl MetricsTracker {
     }
 
     /// Folds in one tick: `bodies` as they are after the tick's motion, and `hearing` the
-    /// tick's can-hear relation over them (the sensors' own, [`SensorRig`]'s, in a run).
+    /// tick's can-hear relation over them (the sensors' own, [`Rig`]'s, in a run).
     ///
-    /// [`SensorRig`]: crate::sim::sensors::SensorRig
+    /// [`Rig`]: crate::devices::Rig
     pub fn update(
         &mut self,
         tick: u64,
@@ -264,8 +267,17 @@ impl MetricsTracker {
 mod tests {
     use super::*;
     use crate::sim::body::{Liveness, Pose};
+    use crate::sim::hearing::Hearing;
     use crate::sim::scenario::{BoxSpec, DEFAULT_SCENARIO_TOML};
     use protocol::state_code::*;
+
+    fn rab_hearing(s: &Scenario, arena: &Arena) -> Hearing {
+        crate::devices::range_and_bearing::hearing(s, arena).expect("the scenario has RAB")
+    }
+
+    fn rab_height(s: &Scenario) -> f64 {
+        s.devices.range_and_bearing.as_ref().expect("RAB").height
+    }
 
     fn scenario() -> Scenario {
         Scenario::from_toml_str(DEFAULT_SCENARIO_TOML, "test", &[]).unwrap()
@@ -280,7 +292,7 @@ mod tests {
         states: &[u8],
         in_chain: &[bool],
     ) {
-        let hearing = Hearing::new(s, arena);
+        let hearing = rab_hearing(s, arena);
         m.update(tick, b, states, in_chain, &hearing.view(b));
     }
 
@@ -487,7 +499,7 @@ mod tests {
     fn third_robots_and_tall_boxes_occlude_low_boxes_do_not() {
         let (s, mut arena) = line_scenario();
         let mut b = line();
-        let hearing = Hearing::new(&s, &arena);
+        let hearing = rab_hearing(&s, &arena);
         assert!(both(&hearing, &b, 0, 1));
         assert!(both(&hearing, &b, 3, 4), "over the low box");
         // A third robot (an explorer, not even a chain node) between 1 and 2.
@@ -513,12 +525,12 @@ mod tests {
         assert!(both(&hearing, &b, 0, 1));
         // A box just below the emitters does not block; one exactly as tall does (ARGoS
         // includes the bounds), and so does a taller one.
-        arena.boxes[0].height = s.rab.height * (1.0 - 1e-12);
-        assert!(both(&Hearing::new(&s, &arena), &b, 3, 4));
-        arena.boxes[0].height = s.rab.height;
-        assert!(!both(&Hearing::new(&s, &arena), &b, 3, 4));
+        arena.boxes[0].height = rab_height(&s) * (1.0 - 1e-12);
+        assert!(both(&rab_hearing(&s, &arena), &b, 3, 4));
+        arena.boxes[0].height = rab_height(&s);
+        assert!(!both(&rab_hearing(&s, &arena), &b, 3, 4));
         arena.boxes[0].height = 0.5;
-        assert!(!both(&Hearing::new(&s, &arena), &b, 3, 4));
+        assert!(!both(&rab_hearing(&s, &arena), &b, 3, 4));
         // Five links along the line, minus the one the tall box now blocks; the removed
         // robot is no node.
         assert_eq!(
@@ -532,16 +544,15 @@ mod tests {
     /// (they still occlude) and some removed.
     #[test]
     fn links_are_exactly_the_pairs_the_rab_sensor_connects() {
+        use crate::devices::Rig;
         use crate::sim::hearing::Hears as _;
-        use crate::sim::sensors::SensorRig;
-        use protocol::SensorFrame;
-        use protocol::devices::range_and_bearing;
+        use protocol::{Command, CommandIssues, SensorFrame};
         let mut s = scenario();
         s.robots.placement_min = s.arena.min;
         s.robots.placement_max = s.arena.max;
         s.robots.count = 120;
         let arena = crate::sim::motion::test_arena(&s);
-        let hearing = Hearing::new(&s, &arena);
+        let hearing = rab_hearing(&s, &arena);
         let mut pairs = 0;
         for seed in 0..4 {
             let mut b: Vec<Body> = crate::sim::placement::place(&s, &arena, seed)
@@ -561,14 +572,16 @@ mod tests {
             for k in (4..b.len()).step_by(13) {
                 b[k].liveness = Liveness::Removed;
             }
-            let mut payloads = vec![[0u8; range_and_bearing::PAYLOAD_BYTES]; b.len()];
-            for (i, p) in payloads.iter_mut().enumerate() {
-                p[0] = i as u8 + 1;
-            }
             let mut frames = vec![SensorFrame::EMPTY; b.len()];
             let view = hearing.view(&b);
-            let mut rig = SensorRig::new(&s, b.len());
-            rig.sense(1, &arena, &b, &payloads, &mut frames);
+            let mut rig = Rig::new(&s, b.len());
+            let mut issues = CommandIssues::default();
+            for (i, body) in b.iter().enumerate() {
+                let mut cmd = Command::idle(body.id);
+                cmd.range_and_bearing.payload[0] = i as u8 + 1;
+                rig.models_mut().apply(i, &cmd, &mut issues);
+            }
+            rig.sense(1, &arena, &b, &mut frames);
             for i in 0..b.len() {
                 if !b[i].is_alive() {
                     continue;
@@ -612,7 +625,7 @@ mod tests {
     fn rotated_boxes_block_along_their_true_outline() {
         let s = scenario();
         let arena = crate::sim::motion::test_arena(&s);
-        let hearing = Hearing::new(&s, &arena);
+        let hearing = rab_hearing(&s, &arena);
         // Through "obstacle north" (1.5 x 1.5 at 60 deg), 0.22 m deep, from two robots
         // outside it: blocked. (A robot inside a box would not be: ARGoS's engine never hits
         // a shape that contains the ray's start.)

@@ -21,9 +21,8 @@ pub mod metrics;
 pub mod motion;
 pub mod placement;
 pub mod scenario;
-pub mod sensors;
 pub mod svg;
-mod validate;
+pub(crate) mod validate;
 mod world;
 
 pub use world::{CommandIssues, World, WorldError};

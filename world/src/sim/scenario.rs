@@ -10,9 +10,13 @@ use std::fmt;
 use std::io::Read;
 use std::path::Path;
 
+use protocol::ControllerParams;
 use protocol::agent::LuaEngine;
-use protocol::{ControllerParams, ScannerDrive};
+use serde::de::{DeserializeSeed, Deserializer, IntoDeserializer, MapAccess, Visitor};
+use serde::ser::{SerializeMap, Serializer};
 use serde::{Deserialize, Serialize};
+
+use crate::devices::Specs;
 
 use crate::sim::geometry::BoxGeom;
 use crate::sim::limits::MAX_SCENARIO_BYTES;
@@ -21,8 +25,16 @@ use crate::sim::limits::MAX_SCENARIO_BYTES;
 pub const DEFAULT_SCENARIO_TOML: &str = include_str!("../../../scenarios/landmarks.toml");
 pub const DEFAULT_SCENARIO_NAME: &str = "scenarios/landmarks.toml (built in)";
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+/// A scenario as its file says it. The devices' tables (`[proximity]`, `[scanner]`,
+/// `[ground]`, `[rab]`, ...) are the devices' own ([`Specs`], `crate::devices`): read and
+/// written in the devices' list order, after `[robots]`, so that a file written back
+/// ([`Scenario::to_toml_string`]) has the keys in the order of the files it was read from.
+///
+/// Read a scenario through serde's `Deserialize` trait (`<Scenario as Deserialize>`, or
+/// `toml::from_str`): the inherent `Scenario::deserialize` that the derive makes reads the
+/// scenario's own fields alone, and refuses any device's table.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(remote = "Self", deny_unknown_fields)]
 pub struct Scenario {
     pub name: String,
     pub tick_rate: f64,
@@ -31,10 +43,10 @@ pub struct Scenario {
     pub targets: Vec<TargetSpec>,
     pub nest: NestSpec,
     pub robots: RobotSpec,
-    pub proximity: ProximitySpec,
-    pub scanner: ScannerSpec,
-    pub ground: GroundSpec,
-    pub rab: RabSpec,
+    /// The tables of the devices the scenario declares; a device whose table is absent is
+    /// neither sensed nor applied.
+    #[serde(skip)]
+    pub devices: Specs,
     pub controller: ControllerParams,
     /// An ARGoS Lua controller to run instead of the built-in one; absent by default.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -193,71 +205,6 @@ pub struct RobotSpec {
     pub gripper_radius: f64,
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ProximitySpec {
-    pub count: u32,
-    pub first_angle_deg: f64,
-    pub spacing_deg: f64,
-    pub range: f64,
-    pub height: f64,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ScannerMode {
-    /// Rotating; `value` is the argument of ARGoS's `set_rpm`, so omega = value * pi / 30.
-    Rpm,
-    /// Rotating at `value` rad/s (the report's reading of `set_rpm(2 pi)`).
-    RadPerS,
-    /// Locked at `value` radians.
-    Angle,
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ScannerSpec {
-    pub mode: ScannerMode,
-    pub value: f64,
-    pub short_range: f64,
-    pub long_range: f64,
-    pub long_min: f64,
-    pub height: f64,
-    pub readings_per_ray: u32,
-}
-
-impl ScannerSpec {
-    /// The drive every robot's turret follows unless its controller drives it.
-    pub fn drive(&self) -> ScannerDrive {
-        match self.mode {
-            ScannerMode::Rpm => ScannerDrive::rpm(self.value),
-            ScannerMode::RadPerS => ScannerDrive::Turning(self.value),
-            ScannerMode::Angle => ScannerDrive::Angle(self.value),
-        }
-    }
-
-    /// Turret speed in rad/s (0 when locked).
-    pub fn omega(&self) -> f64 {
-        match self.drive() {
-            ScannerDrive::Turning(w) => w,
-            _ => 0.0,
-        }
-    }
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct GroundSpec {
-    pub offsets: [[f64; 2]; 4],
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RabSpec {
-    pub range: f64,
-    pub height: f64,
-}
-
 /// Why a scenario was refused: which file, which field, what is wrong.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScenarioError {
@@ -342,10 +289,12 @@ impl Scenario {
             for ov in overrides {
                 apply_override(&mut table, ov).map_err(|(field, problem)| err(&field, problem))?;
             }
-            scenario = Scenario::deserialize(toml::Value::Table(table))
+            scenario = <Scenario as Deserialize>::deserialize(toml::Value::Table(table))
                 .map_err(|e| err("", format!("after overrides {overrides:?}: {e}")))?;
         }
-        scenario.controller.rab_range = scenario.rab.range * 100.0;
+        if let Some(rab) = &scenario.devices.range_and_bearing {
+            scenario.controller.rab_range = rab.range * 100.0;
+        }
         scenario
             .validate()
             .map_err(|(field, problem)| err(&field, problem))?;
@@ -364,6 +313,12 @@ impl Scenario {
     /// The scenario as TOML, for reports and traces that must say what they ran.
     pub fn to_toml_string(&self) -> String {
         toml::to_string(self).unwrap_or_default()
+    }
+
+    /// The devices its robots carry, and what a controller knows of each: what every
+    /// controller is handed with its parameters.
+    pub fn rig(&self) -> protocol::devices::Rig {
+        self.devices.rig(self)
     }
 
     /// The same arena `factor` times larger in the plane, for throughput studies at constant
@@ -517,6 +472,176 @@ pub fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), (String
     Ok(())
 }
 
+/// The scenario's own tables, then the devices' in list order, then `[controller]` and
+/// `[lua]`: the order of the files.
+impl Serialize for Scenario {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut m = s.serialize_map(None)?;
+        m.serialize_entry("name", &self.name)?;
+        m.serialize_entry("tick_rate", &self.tick_rate)?;
+        m.serialize_entry("arena", &self.arena)?;
+        m.serialize_entry("floor", &self.floor)?;
+        m.serialize_entry("targets", &self.targets)?;
+        m.serialize_entry("nest", &self.nest)?;
+        m.serialize_entry("robots", &self.robots)?;
+        self.devices.write_tables(&mut m)?;
+        m.serialize_entry("controller", &self.controller)?;
+        if let Some(lua) = &self.lua {
+            m.serialize_entry("lua", lua)?;
+        }
+        m.end()
+    }
+}
+
+/// A device's table goes to the device ([`Specs::read_table`]), every other key to the
+/// scenario's own fields, each read straight from the file's deserializer, so that every
+/// error keeps the file's line (TOML's) and field.
+impl<'de> Deserialize<'de> for Scenario {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Scenario, D::Error> {
+        d.deserialize_map(ScenarioVisitor)
+    }
+}
+
+struct ScenarioVisitor;
+
+impl<'de> Visitor<'de> for ScenarioVisitor {
+    type Value = Scenario;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a scenario table")
+    }
+
+    fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<Scenario, A::Error> {
+        let mut devices = Specs::implied();
+        let mut s = Scenario::deserialize(WithDevices {
+            map,
+            devices: &mut devices,
+        })?;
+        s.devices = devices;
+        Ok(s)
+    }
+}
+
+/// The file's table as the scenario's own fields see it: the devices' tables taken out as
+/// they come.
+struct WithDevices<'s, A> {
+    map: A,
+    devices: &'s mut Specs,
+}
+
+impl<'de, A: MapAccess<'de>> Deserializer<'de> for WithDevices<'_, A> {
+    type Error = A::Error;
+
+    fn deserialize_any<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, A::Error> {
+        visitor.visit_map(self)
+    }
+
+    serde::forward_to_deserialize_any! {
+        bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string bytes byte_buf
+        option unit unit_struct newtype_struct seq tuple tuple_struct map struct enum
+        identifier ignored_any
+    }
+}
+
+impl<'de, A: MapAccess<'de>> MapAccess<'de> for WithDevices<'_, A> {
+    type Error = A::Error;
+
+    fn next_key_seed<K: DeserializeSeed<'de>>(
+        &mut self,
+        seed: K,
+    ) -> Result<Option<K::Value>, A::Error> {
+        let mut own = Some(seed);
+        loop {
+            match self.map.next_key_seed(KeySeed { own: &mut own })? {
+                None => return Ok(None),
+                Some(Key::Own(v)) => return Ok(Some(v)),
+                Some(Key::Device(key)) => {
+                    self.devices.read_table(&key, &mut self.map)?;
+                }
+            }
+        }
+    }
+
+    fn next_value_seed<V: DeserializeSeed<'de>>(&mut self, seed: V) -> Result<V::Value, A::Error> {
+        self.map.next_value_seed(seed)
+    }
+}
+
+/// A key of the file's table: a device's table, or one of the scenario's own fields.
+enum Key<V> {
+    Own(V),
+    Device(String),
+}
+
+/// Tells a device's key from the scenario's own, which go to `own` (the derived field
+/// seed); a key that is neither is refused with every key the file may have.
+struct KeySeed<'s, K> {
+    own: &'s mut Option<K>,
+}
+
+impl<'de, K: DeserializeSeed<'de>> DeserializeSeed<'de> for KeySeed<'_, K> {
+    type Value = Key<K::Value>;
+
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<Self::Value, D::Error> {
+        let key = String::deserialize(d)?;
+        if !key.is_empty() && Specs::KEYS.contains(&key.as_str()) {
+            return Ok(Key::Device(key));
+        }
+        if !own_keys().contains(&key.as_str()) {
+            return Err(serde::de::Error::unknown_field(&key, all_keys()));
+        }
+        let own = self.own.take().expect("a key seed is asked once per key");
+        own.deserialize(key.into_deserializer()).map(Key::Own)
+    }
+}
+
+/// The scenario's own fields, as its derived deserializer names them.
+fn own_keys() -> &'static [&'static str] {
+    static KEYS: std::sync::LazyLock<&'static [&'static str]> = std::sync::LazyLock::new(|| {
+        let mut probe = FieldsProbe(&[]);
+        let _ = Scenario::deserialize(&mut probe);
+        probe.0
+    });
+    *KEYS
+}
+
+/// The scenario's own fields and the devices' tables: every key a scenario file may have.
+fn all_keys() -> &'static [&'static str] {
+    static KEYS: std::sync::LazyLock<Vec<&'static str>> = std::sync::LazyLock::new(|| {
+        let mut all = own_keys().to_vec();
+        all.extend(Specs::KEYS.iter().filter(|k| !k.is_empty()));
+        all
+    });
+    &KEYS
+}
+
+/// A deserializer that only learns the field names a struct's deserializer asks for.
+struct FieldsProbe(&'static [&'static str]);
+
+impl<'de> Deserializer<'de> for &mut FieldsProbe {
+    type Error = serde::de::value::Error;
+
+    fn deserialize_any<V: Visitor<'de>>(self, _v: V) -> Result<V::Value, Self::Error> {
+        Err(serde::de::Error::custom("field names only"))
+    }
+
+    fn deserialize_struct<V: Visitor<'de>>(
+        self,
+        _name: &'static str,
+        fields: &'static [&'static str],
+        _v: V,
+    ) -> Result<V::Value, Self::Error> {
+        self.0 = fields;
+        Err(serde::de::Error::custom("field names only"))
+    }
+
+    serde::forward_to_deserialize_any! {
+        bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string bytes byte_buf
+        option unit unit_struct newtype_struct seq tuple tuple_struct map enum
+        identifier ignored_any
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -574,20 +699,8 @@ mod tests {
         }
         assert_eq!(s.nest.opening, [0.0, -2.0]);
         assert_eq!(
-            (
-                &s.robots.body_radius,
-                &s.proximity,
-                &s.scanner,
-                &s.rab,
-                &s.ground
-            ),
-            (
-                &base.robots.body_radius,
-                &base.proximity,
-                &base.scanner,
-                &base.rab,
-                &base.ground
-            )
+            (&s.robots.body_radius, &s.devices),
+            (&base.robots.body_radius, &base.devices)
         );
         assert_eq!(
             (s.tick_rate, &s.controller),

@@ -169,7 +169,12 @@ pub fn render_parts(
             o.centre[1],
             o.yaw_deg,
             // Boxes lower than the RAB emitters are drawn faint: messages pass over them.
-            if o.height >= scenario.rab.height {
+            if scenario
+                .devices
+                .range_and_bearing
+                .as_ref()
+                .is_none_or(|rab| o.height >= rab.height)
+            {
                 1.0
             } else {
                 0.4

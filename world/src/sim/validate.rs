@@ -16,9 +16,8 @@ use crate::sim::limits::{
     MAX_ARENA_COORDINATE_M, MAX_BOX_SIZE_M, MAX_BOXES, MAX_FLOOR_RECTS, MAX_PLACEMENT_ATTEMPTS,
     MAX_ROBOTS, MAX_TARGETS, MIN_WHEEL_BASE_M,
 };
-use crate::sim::scenario::{BoxSpec, ScannerMode, Scenario};
+use crate::sim::scenario::{BoxSpec, Scenario};
 use protocol::devices::wheels::MAX_SPEED_CM_S as MAX_WHEEL_SPEED_CM_S;
-use protocol::devices::{distance_scanner, proximity};
 
 type Problem = (String, String);
 
@@ -35,7 +34,7 @@ fn fail<T>(field: impl Into<String>, problem: impl Into<String>) -> Result<T, Pr
     Err((field.into(), problem.into()))
 }
 
-fn finite(field: &str, v: f64) -> Result<(), Problem> {
+pub(crate) fn finite(field: &str, v: f64) -> Result<(), Problem> {
     if v.is_finite() {
         Ok(())
     } else {
@@ -43,7 +42,7 @@ fn finite(field: &str, v: f64) -> Result<(), Problem> {
     }
 }
 
-fn finite2(field: &str, v: [f64; 2]) -> Result<(), Problem> {
+pub(crate) fn finite2(field: &str, v: [f64; 2]) -> Result<(), Problem> {
     if v.iter().all(|x| x.is_finite()) {
         Ok(())
     } else {
@@ -51,7 +50,7 @@ fn finite2(field: &str, v: [f64; 2]) -> Result<(), Problem> {
     }
 }
 
-fn positive(field: &str, v: f64) -> Result<(), Problem> {
+pub(crate) fn positive(field: &str, v: f64) -> Result<(), Problem> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
@@ -59,7 +58,7 @@ fn positive(field: &str, v: f64) -> Result<(), Problem> {
     }
 }
 
-fn non_negative(field: &str, v: f64) -> Result<(), Problem> {
+pub(crate) fn non_negative(field: &str, v: f64) -> Result<(), Problem> {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
@@ -413,85 +412,8 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
     inside_arena(lo, hi, &arena, &region, "the placement region's")?;
     check_capacity(s, &region)?;
 
-    // Proximity.
-    let body_h = rb.body_height;
-    if s.proximity.count as usize != proximity::SENSORS {
-        return fail(
-            "proximity.count",
-            format!(
-                "the foot-bot and the sensor frame have {} proximity sensors, got {}",
-                proximity::SENSORS,
-                s.proximity.count
-            ),
-        );
-    }
-    finite("proximity.first_angle_deg", s.proximity.first_angle_deg)?;
-    finite("proximity.spacing_deg", s.proximity.spacing_deg)?;
-    positive("proximity.range", s.proximity.range)?;
-    sensor_height("proximity.height", s.proximity.height, body_h)?;
-
-    // Scanner.
-    let sc = &s.scanner;
-    finite("scanner.value", sc.value)?;
-    if sc.mode != ScannerMode::Angle {
-        let per_tick = sc.omega().abs() / s.tick_rate;
-        if per_tick > std::f64::consts::TAU {
-            return fail(
-                "scanner.value",
-                format!("the turret would sweep {per_tick} rad per tick, more than a full turn"),
-            );
-        }
-    }
-    positive("scanner.short_range", sc.short_range)?;
-    positive("scanner.long_range", sc.long_range)?;
-    non_negative("scanner.long_min", sc.long_min)?;
-    if sc.long_min >= sc.long_range {
-        return fail(
-            "scanner.long_min",
-            format!(
-                "{} must be below scanner.long_range ({}): every hit would read -1",
-                sc.long_min, sc.long_range
-            ),
-        );
-    }
-    sensor_height("scanner.height", sc.height, body_h)?;
-    let max_per_ray = (distance_scanner::CAPACITY / 2) as u32;
-    if !(1..=max_per_ray).contains(&sc.readings_per_ray) {
-        return fail(
-            "scanner.readings_per_ray",
-            format!(
-                "must lie in 1..={max_per_ray}: a frame holds {} readings per \
-                 range class, from 2 rays; got {}",
-                distance_scanner::CAPACITY,
-                sc.readings_per_ray
-            ),
-        );
-    }
-
-    // Ground sensors sit under the body.
-    for (i, o) in s.ground.offsets.iter().enumerate() {
-        let field = format!("ground.offsets[{i}]");
-        finite2(&field, *o)?;
-        if o[0].hypot(o[1]) > rb.body_radius {
-            return fail(
-                field,
-                format!(
-                    "{o:?} lies outside the body (radius {}): a ground sensor is under the robot",
-                    rb.body_radius
-                ),
-            );
-        }
-    }
-
-    // RAB.
-    positive("rab.range", s.rab.range)?;
-    if !(s.rab.range * 100.0).is_finite() {
-        return fail(
-            "rab.range",
-            format!("{} m is too large to express in cm", s.rab.range),
-        );
-    }
-    sensor_height("rab.height", s.rab.height, body_h)?;
+    // The devices' tables, in list order.
+    s.devices.check(s)?;
 
     // Controller.
     let c = &s.controller;
@@ -507,13 +429,16 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
     }
     unit_interval("controller.p_chain_end", c.p_chain_end, "a probability")?;
     positive("controller.d_chain", c.d_chain)?;
-    if c.d_chain >= s.rab.range * 100.0 {
+    // The study's controllers keep chain elements closer than they can hear each other.
+    if let Some(rab) = &s.devices.range_and_bearing
+        && c.d_chain >= rab.range * 100.0
+    {
         return fail(
             "controller.d_chain",
             format!(
                 "{} cm must be below the RAB range ({} cm)",
                 c.d_chain,
-                s.rab.range * 100.0
+                rab.range * 100.0
             ),
         );
     }
@@ -631,7 +556,7 @@ fn all_finite(s: &Scenario) -> Result<(), Problem> {
 }
 
 /// Sensors are mounted on the body, below its top: rays must be able to hit other robots.
-fn sensor_height(field: &str, h: f64, body_height: f64) -> Result<(), Problem> {
+pub(crate) fn sensor_height(field: &str, h: f64, body_height: f64) -> Result<(), Problem> {
     positive(field, h)?;
     if h >= body_height {
         return fail(
@@ -1219,7 +1144,7 @@ mod tests {
     #[test]
     fn non_finite_anywhere() {
         let mut s = Scenario::default_landmarks();
-        s.proximity.first_angle_deg = f64::NAN;
+        s.devices.proximity.as_mut().unwrap().first_angle_deg = f64::NAN;
         let (field, problem) = super::all_finite(&s).unwrap_err();
         assert_eq!(field, "proximity.first_angle_deg");
         assert!(

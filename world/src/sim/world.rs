@@ -1,8 +1,8 @@
 //! The world: one tick from commands to sensor frames.
 
-use protocol::devices::range_and_bearing;
 use protocol::{Command, SensorFrame};
 
+use crate::devices::Rig;
 use crate::sim::arena::Arena;
 use crate::sim::body::{Body, FailureMode, Liveness, Pose};
 use crate::sim::digest::Digest;
@@ -10,7 +10,6 @@ use crate::sim::metrics::{Metrics, MetricsTracker};
 use crate::sim::motion::Mover;
 use crate::sim::placement::{PlacementError, place};
 use crate::sim::scenario::Scenario;
-use crate::sim::sensors::SensorRig;
 
 #[derive(Debug, thiserror::Error)]
 pub enum WorldError {
@@ -33,12 +32,11 @@ pub struct World {
     arena: Arena,
     bodies: Vec<Body>,
     tick: u64,
-    rig: SensorRig,
+    /// The devices the scenario declares, and the sensing pass over them.
+    rig: Rig,
     mover: Mover,
     metrics: MetricsTracker,
     digest: Digest,
-    wheels: Vec<(f64, f64)>,
-    payloads: Vec<[u8; range_and_bearing::PAYLOAD_BYTES]>,
     states: Vec<u8>,
     in_chain: Vec<bool>,
     issues: CommandIssues,
@@ -72,15 +70,13 @@ impl World {
             .collect();
         World {
             scenario: scenario.clone(),
-            rig: SensorRig::new(scenario, n),
+            rig: Rig::new(scenario, n),
             mover: Mover::new(scenario),
             metrics: MetricsTracker::new(scenario),
             digest: Digest::new(),
             arena,
             bodies,
             tick: 0,
-            wheels: vec![(0.0, 0.0); n],
-            payloads: vec![[0; range_and_bearing::PAYLOAD_BYTES]; n],
             states: vec![0; n],
             in_chain: vec![false; n],
             issues: CommandIssues::default(),
@@ -92,7 +88,7 @@ impl World {
     /// threads without end.
     pub const MAX_THREADS: usize = 64;
 
-    /// Senses each tick on `threads` threads (see [`SensorRig::set_threads`]), 0 meaning one
+    /// Senses each tick on `threads` threads (see [`Rig::set_threads`]), 0 meaning one
     /// per CPU (at most [`World::MAX_THREADS`]): the run is the same bit for bit whatever the
     /// count, only faster where cores are free. More than [`World::MAX_THREADS`] is an error.
     pub fn set_threads(&mut self, threads: usize) -> Result<(), WorldError> {
@@ -129,7 +125,7 @@ impl World {
     }
 
     /// As [`Self::step`], telling `ready` whenever a longer prefix of `frames` is final (see
-    /// [`SensorRig::sense_with`]): the world's metrics and digest come after the last frame,
+    /// [`Rig::sense_with`]): the world's metrics and digest come after the last frame,
     /// so a transport that sends frames from `ready` overlaps them with its robots' thinking.
     pub fn step_with(
         &mut self,
@@ -152,22 +148,16 @@ impl World {
         }
         for (i, cmd) in commands.iter().enumerate() {
             if !self.bodies[i].is_alive() {
-                self.wheels[i] = (0.0, 0.0);
+                self.rig.models_mut().stop(i);
                 continue;
             }
             self.apply_command(i, cmd);
         }
         self.tick += 1;
         self.mover
-            .advance(&self.arena, &mut self.bodies, &self.wheels);
-        self.rig.sense_with(
-            self.tick,
-            &self.arena,
-            &self.bodies,
-            &self.payloads,
-            frames,
-            ready,
-        );
+            .advance(&self.arena, &mut self.bodies, self.rig.models().drive());
+        self.rig
+            .sense_with(self.tick, &self.arena, &self.bodies, frames, ready);
         // The chain graph's links are the pairs the sensors just delivered messages between.
         self.metrics.update(
             self.tick,
@@ -176,12 +166,13 @@ impl World {
             &self.in_chain,
             &self.rig,
         );
+        let models = self.rig.models();
         self.digest.fold_tick(
             self.tick,
             &self.bodies,
             &self.states,
             &self.in_chain,
-            &self.payloads,
+            |i, out| models.digest(i, out),
         );
         Ok(())
     }
@@ -209,26 +200,16 @@ impl World {
     }
 
     /// Applies robot index `i`'s command through the protocol's checks of a command
-    /// ([`Command::check_head`]) and of each setting ([`protocol::devices::Setting`]),
-    /// counting what they find.
+    /// ([`Command::check_head`]) and of each declared device's setting
+    /// ([`protocol::devices::Setting::checked`]), counting what they find.
     fn apply_command(&mut self, i: usize, cmd: &Command) {
-        use protocol::devices::Setting;
-        let issues = &mut self.issues;
-        if !cmd.check_head(self.tick, i as u32 + 1, issues) {
-            self.wheels[i] = (0.0, 0.0);
+        if !cmd.check_head(self.tick, i as u32 + 1, &mut self.issues) {
+            self.rig.models_mut().stop(i);
             return;
-        }
-        if let Some(w) = cmd.wheels.checked(issues) {
-            self.wheels[i] = (w.left_cm_s, w.right_cm_s);
-        }
-        if let Some(m) = cmd.range_and_bearing.checked(issues) {
-            self.payloads[i] = m.payload;
         }
         self.states[i] = cmd.state;
         self.in_chain[i] = cmd.in_chain != 0;
-        if let Some(drive) = cmd.distance_scanner.checked(issues).and_then(|s| s.drive()) {
-            self.rig.drive_scanner(i, drive);
-        }
+        self.rig.models_mut().apply(i, cmd, &mut self.issues);
     }
 
     /// Marks robot `id` failed from the current tick on: it stops, falls silent, and either
@@ -245,7 +226,7 @@ impl World {
                 FailureMode::Remove => Liveness::Removed,
             };
             body.failed_at = Some(tick);
-            self.wheels[id as usize - 1] = (0.0, 0.0);
+            self.rig.models_mut().stop(id as usize - 1);
         }
         Ok(())
     }

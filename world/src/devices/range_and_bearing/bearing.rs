@@ -1,4 +1,4 @@
-//! Range-and-bearing readings: the receiver-frame geometry of a received message.
+//! The receiver-frame geometry of a received message.
 //!
 //! ARGoS rotates the receiver-to-sender vector by the inverse of the receiver's orientation
 //! quaternion and takes atan2 of the result. That product decides on which side of +-pi a

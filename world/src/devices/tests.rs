@@ -1,21 +1,33 @@
-//! Sensor tests: hand-computed cases for each sensor, then ARGoS's golden readings, sensed
-//! directly through the rig (no motion), so they hold whatever the motion model does.
+//! The devices' tests through the sensing pass: hand-computed cases for each sensor, then
+//! ARGoS's golden readings, sensed directly through the rig (no motion), so they hold
+//! whatever the motion model does.
 
 use std::f64::consts::PI;
 
-use protocol::devices::{distance_scanner, range_and_bearing};
-use protocol::{ScannerDrive, SensorFrame};
+use protocol::devices::distance_scanner as scanner_device;
+use protocol::{Command, CommandIssues, ScannerDrive, SensorFrame};
 
-use super::*;
-use crate::sim::body::{Liveness, Pose};
+use super::Rig;
+use super::distance_scanner::{self, ScannerMode};
+use crate::sim::arena::Arena;
+use crate::sim::body::{Body, Liveness, Pose};
 use crate::sim::conformance::{CaseReport, GoldenFile, Tolerances};
-use crate::sim::scenario::{BoxSpec, ScannerMode};
+use crate::sim::geometry::{direction, heading};
+use crate::sim::scenario::{BoxSpec, Scenario};
+
+/// The scenario's scanner table.
+fn scanner(s: &mut Scenario) -> &mut distance_scanner::Spec {
+    s.devices
+        .distance_scanner
+        .as_mut()
+        .expect("the scenario has a scanner")
+}
 
 fn scenario(boxes: &[BoxSpec]) -> Scenario {
     let mut s = Scenario::default_landmarks();
     s.arena.boxes = boxes.to_vec();
-    s.scanner.mode = ScannerMode::Angle;
-    s.scanner.value = 0.0;
+    scanner(&mut s).mode = ScannerMode::Angle;
+    scanner(&mut s).value = 0.0;
     s
 }
 
@@ -42,22 +54,33 @@ fn body(id: u32, x: f64, y: f64, yaw_deg: f64) -> Body {
     }
 }
 
-fn payloads(bodies: &[Body]) -> Vec<[u8; range_and_bearing::PAYLOAD_BYTES]> {
-    bodies
-        .iter()
-        .map(|b| {
-            let mut p = [0; range_and_bearing::PAYLOAD_BYTES];
-            p[0] = b.id as u8;
-            p
-        })
-        .collect()
+/// Robot `b`'s command: its id in RAB byte 1, its scanner driven by `drive`.
+fn command(b: &Body, drive: ScannerDrive) -> Command {
+    let mut c = Command::idle(b.id);
+    c.range_and_bearing.payload[0] = b.id as u8;
+    c.distance_scanner = scanner_device::Setting::new(drive);
+    c
+}
+
+/// Every robot broadcasts its id; robot index `i`'s scanner is `drive`'s when given.
+fn broadcast(rig: &mut Rig, bodies: &[Body], driven: Option<(usize, ScannerDrive)>) {
+    let mut issues = CommandIssues::default();
+    for (i, b) in bodies.iter().enumerate() {
+        let drive = match driven {
+            Some((k, d)) if k == i => d,
+            _ => ScannerDrive::Scenario,
+        };
+        rig.models_mut().apply(i, &command(b, drive), &mut issues);
+    }
+    assert_eq!(issues, CommandIssues::default());
 }
 
 fn sense(s: &Scenario, bodies: &[Body], tick: u64) -> Vec<SensorFrame> {
     let arena = Arena::new(s);
-    let mut rig = SensorRig::new(s, bodies.len());
+    let mut rig = Rig::new(s, bodies.len());
     let mut frames = vec![SensorFrame::EMPTY; bodies.len()];
-    rig.sense(tick, &arena, bodies, &payloads(bodies), &mut frames);
+    broadcast(&mut rig, bodies, None);
+    rig.sense(tick, &arena, bodies, &mut frames);
     frames
 }
 
@@ -148,8 +171,8 @@ fn scanner_reports_distances_too_close_and_nothing() {
 #[test]
 fn scanner_rotates_six_rays_per_tick() {
     let mut s = scenario(&[wall("front", [R + 0.1 + 0.05, 0.0], [0.1, 4.0], 1.0)]);
-    s.scanner.mode = ScannerMode::Rpm;
-    s.scanner.value = 2.0 * PI;
+    scanner(&mut s).mode = ScannerMode::Rpm;
+    scanner(&mut s).value = 2.0 * PI;
     let f = &sense(&s, &[body(1, 0.0, 0.0, 0.0)], 1)[0];
     let short = f.distance_scanner.short();
     assert_eq!(short.len(), 12);
@@ -167,18 +190,19 @@ fn scanner_rotates_six_rays_per_tick() {
 /// tick 2 on, robot 2's following the scenario's turret; frames of ticks 1..=`ticks`.
 fn driven(drive: Option<ScannerDrive>, ticks: u64) -> Vec<[SensorFrame; 2]> {
     let mut s = scenario(&[wall("front", [R + 0.1 + 0.05, 0.0], [0.1, 1.0], 1.0)]);
-    s.scanner.mode = ScannerMode::Rpm;
-    s.scanner.value = 2.0 * PI;
+    scanner(&mut s).mode = ScannerMode::Rpm;
+    scanner(&mut s).value = 2.0 * PI;
     let bodies = [body(1, 0.0, 0.0, 0.0), body(2, 0.0, 3.0, 0.0)];
     let arena = Arena::new(&s);
-    let mut rig = SensorRig::new(&s, 2);
+    let mut rig = Rig::new(&s, 2);
+    broadcast(&mut rig, &bodies, None);
     let mut out = Vec::new();
     for tick in 1..=ticks {
         let mut frames = [SensorFrame::EMPTY; 2];
-        rig.sense(tick, &arena, &bodies, &payloads(&bodies), &mut frames);
+        rig.sense(tick, &arena, &bodies, &mut frames);
         out.push(frames);
         if let Some(d) = drive {
-            rig.drive_scanner(0, d);
+            broadcast(&mut rig, &bodies, Some((0, d)));
         }
     }
     out
@@ -236,7 +260,7 @@ fn a_robot_can_switch_its_own_scanner_off_lock_it_and_turn_it() {
     let s2 = fast[1][0].distance_scanner.short();
     let s3 = fast[2][0].distance_scanner.short();
     // Two fans of six rays, each ray 1 rad/s * 0.1 s / 6 from the previous one.
-    let steps = |s: &[distance_scanner::Ray]| {
+    let steps = |s: &[scanner_device::Ray]| {
         s.windows(2)
             .filter(|w| (w[1].angle - w[0].angle - 0.1 / 6.0).abs() < 1e-12)
             .count()
@@ -250,12 +274,12 @@ fn enabling_a_locked_scanner_after_turning_starts_the_next_fan_at_the_lock() {
     let s = scenario(&[]);
     let bodies = [body(1, 0.0, 0.0, 0.0)];
     let arena = Arena::new(&s);
-    let mut rig = SensorRig::new(&s, 1);
+    let mut rig = Rig::new(&s, 1);
     let mut frames = [SensorFrame::EMPTY; 1];
-    rig.drive_scanner(0, ScannerDrive::Angle(1.0));
-    rig.sense(1, &arena, &bodies, &payloads(&bodies), &mut frames);
-    rig.drive_scanner(0, ScannerDrive::Turning(3.0));
-    rig.sense(2, &arena, &bodies, &payloads(&bodies), &mut frames);
+    broadcast(&mut rig, &bodies, Some((0, ScannerDrive::Angle(1.0))));
+    rig.sense(1, &arena, &bodies, &mut frames);
+    broadcast(&mut rig, &bodies, Some((0, ScannerDrive::Turning(3.0))));
+    rig.sense(2, &arena, &bodies, &mut frames);
     let short = frames[0].distance_scanner.short();
     assert_eq!(short.len(), 12);
     // ARGoS's fan starts where the sensor last read: the locked angle.
@@ -389,13 +413,16 @@ fn crowd_matches_brute_force() {
         }
     }
     let arena = Arena::new(&s);
-    let mut rig = SensorRig::new(&s, bodies.len());
+    let mut rig = Rig::new(&s, bodies.len());
+    broadcast(&mut rig, &bodies, None);
     let mut frames = vec![SensorFrame::EMPTY; bodies.len()];
     let shape = crate::sim::arena::robot_shape(&s);
     let index = arena.box_index(2.0);
-    let hearing = crate::sim::hearing::Hearing::new(&s, &arena);
+    let hearing = super::range_and_bearing::hearing(&s, &arena).unwrap();
+    let rab_range = s.devices.range_and_bearing.as_ref().unwrap().range;
+    let short_range = s.devices.distance_scanner.as_ref().unwrap().short_range;
     for tick in [1, 2, 30, 31] {
-        rig.sense(tick, &arena, &bodies, &payloads(&bodies), &mut frames);
+        rig.sense(tick, &arena, &bodies, &mut frames);
         for (i, f) in frames.iter().enumerate() {
             let heard: Vec<u8> = f
                 .range_and_bearing
@@ -409,7 +436,7 @@ fn crowd_matches_brute_force() {
                     + (o.pose.y - bodies[i].pose.y).powi(2))
                 .sqrt();
                 if j != i
-                    && d < s.rab.range
+                    && d < rab_range
                     && crate::sim::hearing::Hears::hears(&hearing.view(&bodies), i, j)
                 {
                     want.push(o.id as u8);
@@ -417,7 +444,8 @@ fn crowd_matches_brute_force() {
             }
             assert_eq!(heard, want, "robot {}", i + 1);
             // Scanner short ray 0 against a brute-force cast.
-            let slots = rig.turret.short.as_slice();
+            let turret = rig.models().distance_scanner.as_ref().unwrap().turret();
+            let slots = turret.short.as_slice();
             let (pos, _) = slots
                 .iter()
                 .enumerate()
@@ -437,13 +465,13 @@ fn crowd_matches_brute_force() {
                 if j != i {
                     let oc = o.pose.centre();
                     let g = shape.gripper_centre(&oc, &heading(o.pose.yaw));
-                    consider(shape.ray_entry(&origin, &dir, s.scanner.short_range, &oc, &g));
+                    consider(shape.ray_entry(&origin, &dir, short_range, &oc, &g));
                 }
             }
             for g in &index.geoms {
-                consider(g.ray_entry(&origin, &dir, s.scanner.short_range));
+                consider(g.ray_entry(&origin, &dir, short_range));
             }
-            let want = scanner::reading(best, 0.0);
+            let want = distance_scanner::reading(best, 0.0);
             assert!(
                 (f.distance_scanner.short[pos].distance_cm - want).abs() < 1e-9,
                 "robot {}",
@@ -453,6 +481,8 @@ fn crowd_matches_brute_force() {
     }
 }
 
+/// ARGoS's golden cases of every device that has some (`GoldenPart::FILES`), through the
+/// rig, each robot's settings those of the cases' controller.
 #[test]
 fn golden_readings_through_the_rig() {
     let dir = crate::sim::conformance::shipped_dir();
@@ -460,8 +490,8 @@ fn golden_readings_through_the_rig() {
     let base = Scenario::default_landmarks();
     let mut failures = Vec::new();
     let mut cases = 0;
-    for name in ["proximity", "ground", "rab", "scanner"] {
-        let path = dir.join(format!("{name}.json"));
+    for name in super::GoldenFrames::files() {
+        let path = dir.join(name);
         let text = std::fs::read_to_string(&path)
             .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
         let file = GoldenFile::parse(&text, &path.display().to_string()).expect("parses");
@@ -469,7 +499,7 @@ fn golden_readings_through_the_rig() {
             cases += 1;
             let s = case.scenario(&file, &base).expect("placeable");
             let arena = Arena::new(&s);
-            let mut rig = SensorRig::new(&s, case.robots.len());
+            let mut rig = Rig::new(&s, case.robots.len());
             let bodies: Vec<Body> = case
                 .poses()
                 .into_iter()
@@ -485,8 +515,13 @@ fn golden_readings_through_the_rig() {
             let mut report = CaseReport::new(&case.name);
             let mut next = case.readings.iter().peekable();
             for tick in 1..=case.last_tick() {
-                let pl: Vec<_> = (0..bodies.len()).map(|k| case.payload(k, tick)).collect();
-                rig.sense(tick, &arena, &bodies, &pl, &mut frames);
+                let mut issues = CommandIssues::default();
+                for (k, b) in bodies.iter().enumerate() {
+                    let mut cmd = Command::idle(b.id);
+                    case.command(k, tick, &mut cmd);
+                    rig.models_mut().apply(k, &cmd, &mut issues);
+                }
+                rig.sense(tick, &arena, &bodies, &mut frames);
                 if let Some(r) = next.next_if(|r| r.tick == tick) {
                     for (k, want) in r.robots.iter().enumerate() {
                         if let Some(want) = want {
@@ -496,7 +531,7 @@ fn golden_readings_through_the_rig() {
                                 want,
                                 &frames[k],
                                 bodies[k].pose,
-                                &s.ground.offsets,
+                                &s.devices,
                                 &tol,
                             );
                         }
@@ -510,59 +545,4 @@ fn golden_readings_through_the_rig() {
     }
     assert_eq!(cases, 35);
     assert!(failures.is_empty(), "{}", failures.join("\n"));
-}
-
-mod ring_order {
-    use proptest::prelude::*;
-
-    use super::super::{Near, RINGS, ring_order};
-    use crate::sim::geometry::Vector;
-    use crate::sim::scenario::Scenario;
-    use crate::sim::sensors::SensorRig;
-
-    proptest! {
-        /// The ring order keeps every robot, orders them by ring and, within a ring, as they
-        /// were gathered; and every cut-off's prefix holds every robot that the loop's exact
-        /// test keeps, so a culling loop over the prefix sees what one over the whole list
-        /// would.
-        #[test]
-        fn every_cut_off_keeps_every_robot_in_reach(
-            fractions in prop::collection::vec(0.0f64..1.0, 0..90),
-            reach_fraction in 0.0f64..1.1,
-        ) {
-            let rig = SensorRig::new(&Scenario::default_landmarks(), 50);
-            let o = &rig.optics;
-            let e = o.shape.extent();
-            let from: Vec<Near> = fractions
-                .iter()
-                .enumerate()
-                .map(|(k, f)| {
-                    let dist = f * o.gather;
-                    Near {
-                        index: k as u32,
-                        ring: ((dist / o.ring_width) as u32).min(RINGS as u32),
-                        rel: Vector::new(dist, 0.0),
-                        dist,
-                    }
-                })
-                .collect();
-            let mut to = Vec::new();
-            ring_order(&from, &mut to);
-            prop_assert_eq!(to.len(), from.len());
-            for w in to.windows(2) {
-                prop_assert!(
-                    w[0].ring < w[1].ring || (w[0].ring == w[1].ring && w[0].index < w[1].index)
-                );
-            }
-            let reach = reach_fraction * o.gather;
-            let limit = o.ring_limit(reach + 1e-7 + e);
-            let prefix = to.iter().take_while(|n| n.ring <= limit).count();
-            let kept = to.iter().filter(|n| n.dist - e < reach + 1e-7).count();
-            let kept_in_prefix = to[..prefix]
-                .iter()
-                .filter(|n| n.dist - e < reach + 1e-7)
-                .count();
-            prop_assert_eq!(kept_in_prefix, kept);
-        }
-    }
 }

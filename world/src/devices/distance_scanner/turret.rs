@@ -1,5 +1,5 @@
-//! The foot-bot's distance scanner: the turret's angle tick by tick, and the angle labels and
-//! list order ARGoS gives its readings.
+//! The distance scanner's turret: its angle tick by tick, and the angle labels and list order
+//! ARGoS gives its readings.
 //!
 //! Labels are computed with ARGoS's own sequence of additions and normalisations
 //! (`CFootBotDistanceScannerRotZOnlySensor::UpdateRotating` and `UpdateNotRotating`), because
@@ -8,12 +8,11 @@
 
 use std::f64::consts::PI;
 
-use crate::sim::geometry::{Heading, heading};
-use protocol::ScannerDrive;
 use protocol::angle::{signed_normalize, unsigned_normalize};
-use protocol::devices::distance_scanner;
+use protocol::devices::distance_scanner::{self, ScannerDrive};
 
-use crate::sim::scenario::ScannerSpec;
+use super::Spec;
+use crate::sim::geometry::{Heading, heading};
 
 const HALF_PI: f64 = PI / 2.0;
 
@@ -62,21 +61,13 @@ impl SortedSlots {
     }
 }
 
-/// How the turret is driven this tick: ARGoS's three modes of the distance scanner entity.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Mode {
-    Off,
-    /// Locked at this angle (unsigned-normalised).
-    Locked(f64),
-    /// Turning by this many radians per tick.
-    Turning(f64),
-}
-
 /// One turret's state and what it means for the current tick: the scenario's, which every
 /// robot follows whose controller does not drive its scanner, or a robot's own.
 #[derive(Clone, Debug)]
 pub struct Turret {
-    mode: Mode,
+    /// How the turret is driven, as ARGoS's entity keeps it: off, locked at an angle
+    /// (unsigned-normalised), or turning at a speed; never `Scenario`.
+    drive: ScannerDrive,
     /// Seconds per tick.
     dt: f64,
     /// Rays per sensor per tick when rotating (ARGoS: 6).
@@ -102,9 +93,9 @@ pub struct Turret {
 
 impl Turret {
     /// The scenario's turret.
-    pub fn new(spec: &ScannerSpec, dt: f64) -> Turret {
+    pub fn new(spec: &Spec, dt: f64) -> Turret {
         let mut t = Turret {
-            mode: Mode::Off,
+            drive: ScannerDrive::Off,
             dt,
             per_tick: (spec.readings_per_ray as usize).clamp(1, MAX_RAYS),
             tick: 0,
@@ -118,27 +109,30 @@ impl Turret {
             short: SortedSlots::default(),
             long: SortedSlots::default(),
         };
-        t.drive(spec.drive());
-        t.rotation = match t.mode {
-            Mode::Locked(a) => a,
-            _ => 0.0,
-        };
+        t.set_drive(spec.drive());
+        t.rotation = t.locked_at();
         t
     }
 
+    /// The angle a locked turret stands at; 0 otherwise.
+    fn locked_at(&self) -> f64 {
+        match self.drive {
+            ScannerDrive::Angle(a) => a,
+            _ => 0.0,
+        }
+    }
+
     /// What ARGoS's actuator does to the entity in the act phase: sets the mode, and the
-    /// angle when locked. A value that is not finite counts as 0 (the world has already
-    /// refused such commands; a scenario's is validated).
-    fn drive(&mut self, drive: ScannerDrive) {
-        let finite = |v: f64| if v.is_finite() { v } else { 0.0 };
-        self.mode = match drive {
-            ScannerDrive::Scenario | ScannerDrive::Off => Mode::Off,
+    /// angle when locked. A value that is not finite counts as 0.
+    fn set_drive(&mut self, drive: ScannerDrive) {
+        self.drive = match drive {
+            ScannerDrive::Scenario | ScannerDrive::Off => ScannerDrive::Off,
             ScannerDrive::Angle(a) => {
                 let a = unsigned_normalize(finite(a));
                 self.rotation = a;
-                Mode::Locked(a)
+                ScannerDrive::Angle(a)
             }
-            ScannerDrive::Turning(w) => Mode::Turning(finite(finite(w) * self.dt)),
+            ScannerDrive::Turning(w) => ScannerDrive::Turning(finite(w)),
         };
     }
 
@@ -152,10 +146,7 @@ impl Turret {
         if tick < self.tick {
             self.tick = 0;
             self.last = 0.0;
-            self.rotation = match self.mode {
-                Mode::Locked(a) => a,
-                _ => 0.0,
-            };
+            self.rotation = self.locked_at();
         }
         while self.tick < tick {
             self.advance();
@@ -166,38 +157,34 @@ impl Turret {
     /// A robot's own turret, one tick on: `drive` is what its controller's last step asked
     /// for, applied before the turret turns, as ARGoS acts before it updates the entity.
     pub fn next_tick(&mut self, drive: ScannerDrive) {
-        self.drive(drive);
+        self.set_drive(drive);
         self.advance();
         self.prepare();
     }
 
     fn advance(&mut self) {
         self.tick += 1;
-        match self.mode {
+        match self.drive {
             // ARGoS's sensor keeps the angle it last swept from while the scanner is off.
-            Mode::Off => {}
-            Mode::Locked(_) => self.last = self.rotation,
-            Mode::Turning(step) => {
+            ScannerDrive::Scenario | ScannerDrive::Off => {}
+            ScannerDrive::Angle(_) => self.last = self.rotation,
+            ScannerDrive::Turning(w) => {
+                let step = finite(w * self.dt);
                 self.last = self.rotation;
                 self.rotation = unsigned_normalize(self.rotation + step);
             }
         }
     }
 
-    /// The tick this turret was last brought to.
-    pub fn tick(&self) -> u64 {
-        self.tick
-    }
-
     fn prepare(&mut self) {
         self.short = SortedSlots::default();
         self.long = SortedSlots::default();
-        match self.mode {
-            Mode::Off => {
+        match self.drive {
+            ScannerDrive::Scenario | ScannerDrive::Off => {
                 self.n = 0;
                 return;
             }
-            Mode::Locked(a) => {
+            ScannerDrive::Angle(a) => {
                 self.n = 1;
                 self.start = a;
                 self.span = Heading::identity();
@@ -213,7 +200,7 @@ impl Turret {
                 self.long.insert(a3, 1);
                 return;
             }
-            Mode::Turning(_) => {}
+            ScannerDrive::Turning(_) => {}
         }
         let n = self.per_tick;
         self.n = n;
@@ -239,6 +226,12 @@ impl Turret {
     }
 }
 
+/// A value that is not finite counts as 0 (the world has already refused such commands; a
+/// scenario's is validated).
+fn finite(v: f64) -> f64 {
+    if v.is_finite() { v } else { 0.0 }
+}
+
 /// A scanner reading in cm from a hit distance in metres: -1 when the hit is not beyond
 /// `min`, -2 when nothing was hit.
 #[inline]
@@ -252,11 +245,11 @@ pub fn reading(hit: Option<f64>, min: f64) -> f64 {
 
 #[cfg(test)]
 mod tests {
+    use super::super::ScannerMode;
     use super::*;
-    use crate::sim::scenario::ScannerMode;
 
-    fn spec(mode: ScannerMode, value: f64) -> ScannerSpec {
-        ScannerSpec {
+    fn spec(mode: ScannerMode, value: f64) -> Spec {
+        Spec {
             mode,
             value,
             short_range: 0.26,

@@ -1,0 +1,510 @@
+//! The devices' world side: per device, its scenario table and checks, its model (sensing
+//! from the world's ground truth, or applying a setting), its ARGoS import and its part of
+//! ARGoS's golden readings. One module per device, in the list of
+//! [`protocol::for_each_device`]; `docs/architecture.md` says what a device is made of.
+//!
+//! What lists devices here is generated from that list: the scenario's tables ([`Specs`]),
+//! the models of one run ([`Models`], which the sensing pass [`Rig`] drives), the importer's
+//! and the conformance check's device lists. Each device implements [`Device`]: static
+//! dispatch only, and a device the scenario does not declare has no model at all.
+
+pub mod golden;
+mod rig;
+#[cfg(test)]
+mod tests;
+
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+
+use protocol::CommandIssues;
+use protocol::devices::{Names, Rig as RobotRig, Setting as _};
+
+pub use golden::{Compare, GoldenPart};
+pub use rig::{Near, NearBox, Nearby, Rig, Scene, Solid, View};
+
+use crate::sim::body::Body;
+use crate::sim::geometry::{BoxIndex, Point, RobotShape};
+use crate::sim::scenario::Scenario;
+
+/// Why a scenario table is refused: the field (relative to the table, `offsets[2]`) and the
+/// problem. The scenario names the table.
+pub type Problem = (String, String);
+
+/// How far from a robot's centre a device's model can be touched by other robots and by
+/// boxes, metres: the sensing pass gathers each robot's neighbourhood once, as far as the
+/// farthest declared device reaches.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Reach {
+    /// Other robots (their centres) within this distance.
+    pub robots: f64,
+    /// Boxes (their nearest point) within this distance.
+    pub boxes: f64,
+}
+
+/// One device's world side. Every hook but the table's has a default that does nothing, so
+/// that a device implements only what it does: a sensor senses, an actuator applies, a
+/// medium senses in two phases (every robot broadcasts, then every robot hears).
+pub trait Device: Sized + Send + Sync {
+    /// The scenario's table of the device (serde, unknown keys refused).
+    type Spec: Clone + PartialEq + std::fmt::Debug + Serialize + DeserializeOwned;
+    /// The device's reading, setting and config: protocol's (`protocol::devices::NAME`).
+    type Reading: protocol::devices::Reading;
+    type Setting: protocol::devices::Setting;
+    type Config: protocol::devices::Config;
+    /// One sensing thread's working lists, kept between robots and ticks.
+    type Scratch: Default + Send;
+    /// Per robot, what a medium keeps between its two phases.
+    type Slot: Default + Send + Sync;
+    /// Its part of a golden case (the case's settings) and of each golden frame.
+    type GoldenCase: GoldenPart;
+    type GoldenFrame: GoldenPart;
+
+    /// The table a device that no table declares has (every robot has it); `None` for a
+    /// device that is absent unless its table is there.
+    fn implied() -> Option<Self::Spec> {
+        None
+    }
+
+    /// What types cannot check in the table: ranges and relations, also to the rest of the
+    /// scenario (a sensor must sit within the body). Fields relative to the table.
+    fn check(spec: &Self::Spec, scenario: &Scenario) -> Result<(), Problem>;
+
+    /// What a controller knows of the device before its first reading.
+    fn config(spec: &Self::Spec, scenario: &Scenario) -> Self::Config;
+
+    /// The device's model for a run of `scenario` with `robots` robots.
+    fn new(spec: &Self::Spec, scenario: &Scenario, robots: usize) -> Self;
+
+    /// How far other robots and boxes can matter to the sensing.
+    fn reach(&self) -> Reach {
+        Reach::default()
+    }
+
+    /// Once per tick, before any robot is sensed, bodies as they are after this tick's
+    /// motion.
+    fn begin(&mut self, _tick: u64, _bodies: &[Body]) {}
+
+    /// Robot `view.index`'s reading (and, for a medium, its first phase into `slot`).
+    fn sense(
+        &self,
+        _view: &View<'_>,
+        _scratch: &mut Self::Scratch,
+        _slot: &mut Self::Slot,
+        _reading: &mut Self::Reading,
+    ) {
+    }
+
+    /// A medium's slot before a tick's sensing starts (every robot's, failed ones too).
+    fn reset(&self, _slot: &mut Self::Slot) {}
+
+    /// A medium's second phase, part one: once robot `r` is sensed, what it decided about
+    /// the robots after it goes to theirs (`slots[k]` is robot `k`'s, `slot` picks this
+    /// device's out of it).
+    fn hand_over<T>(&self, _r: usize, _slots: &mut [T], _slot: impl Fn(&mut T) -> &mut Self::Slot) {
+    }
+
+    /// A medium's second phase, part two: robot `r`'s reading, once every robot before it
+    /// has handed over.
+    fn deliver(&self, _r: usize, _slot: &Self::Slot, _reading: &mut Self::Reading) {}
+
+    /// Robot index `i`'s setting from its last command, checked
+    /// ([`protocol::devices::Setting::checked`]); applies from the next tick on.
+    fn apply(&mut self, _i: usize, _setting: &Self::Setting) {}
+
+    /// Robot index `i` sent no command the world takes this tick (it failed, or the command
+    /// answered another robot or tick): an actuator that must not go on does what it does
+    /// then (the wheels stop).
+    fn stop(&mut self, _i: usize) {}
+
+    /// Robot index `i`'s part of the digest, after its pose and state.
+    fn digest(&self, _i: usize, _out: &mut Vec<u8>) {}
+
+    /// The wheel speeds (cm/s, left and right) motion moves the robots by, for the device
+    /// that drives them.
+    fn drive(&self) -> Option<&[(f64, f64)]> {
+        None
+    }
+
+    /// Whether robots `a` and `b` (indices) heard each other in the last sensed tick, for a
+    /// medium: `slot` picks this device's part of robot `k`'s slots.
+    fn hears<T>(
+        &self,
+        _a: usize,
+        _b: usize,
+        _slots: &[T],
+        _slot: impl Fn(&T) -> &Self::Slot,
+    ) -> Option<bool> {
+        None
+    }
+
+    /// Whether robot `a` reaches the point `p` over the medium (in range and in sight).
+    fn reaches(
+        &self,
+        _a: usize,
+        _p: &Point,
+        _shape: &RobotShape,
+        _solids: &[Solid],
+        _boxes: &BoxIndex,
+    ) -> Option<bool> {
+        None
+    }
+
+    /// Attributes of the device's element in an ARGoS controller's `<sensors>` or
+    /// `<actuators>` that change nothing here (how ARGoS computes or draws a reading).
+    const ARGOS_IGNORED: &'static [&'static str] = &["implementation", "show_rays", "medium"];
+
+    /// What the foot-bot entity of an ARGoS experiment file says about the device
+    /// (`rab_range`, say): `attr(name)` reads one attribute (and marks it read).
+    fn import_entity(
+        _spec: &mut Self::Spec,
+        _attr: &mut dyn FnMut(&str) -> Result<Option<f64>, String>,
+    ) -> Result<(), String> {
+        Ok(())
+    }
+
+    /// A golden case's settings of the device, applied to the scenario's table.
+    fn golden_setup(_spec: &mut Self::Spec, _case: &Self::GoldenCase) {}
+
+    /// What the golden cases' controller sets in the step that produces `tick`, on robot
+    /// number `number` (its id's number, `fb3`: 3).
+    fn golden_setting(_number: u8, _tick: u64) -> Self::Setting {
+        <Self::Setting as protocol::devices::Setting>::IDLE
+    }
+
+    /// Compares the reading with ARGoS's part of a golden frame.
+    fn compare(
+        _spec: &Self::Spec,
+        _golden: &Self::GoldenFrame,
+        _reading: &Self::Reading,
+        _c: &mut Compare<'_>,
+    ) {
+    }
+}
+
+/// One device as the ARGoS importer sees it.
+#[derive(Clone, Copy, Debug)]
+pub struct ArgosDevice {
+    pub names: Names,
+    /// Element attributes that change nothing here.
+    pub ignored: &'static [&'static str],
+}
+
+macro_rules! world_devices {
+    ($($(#[$m:meta])* $name:ident,)*) => {
+        $($(#[$m])* pub mod $name;)*
+
+        /// Every device's scenario table, in list order: `None` for a device the scenario does
+        /// not declare (its table is absent), which is then neither sensed nor applied.
+        #[derive(Clone, Debug, PartialEq)]
+        pub struct Specs {
+            $($(#[$m])* pub $name: Option<<$name::Model as Device>::Spec>,)*
+        }
+
+        impl Specs {
+            /// No table read yet; the devices no table declares are there.
+            pub fn implied() -> Specs {
+                Specs {
+                    $($(#[$m])* $name: <$name::Model as Device>::implied(),)*
+                }
+            }
+
+            /// The scenario keys of the tables, in list order.
+            pub const KEYS: &[&str] = &[
+                $($(#[$m])* match protocol::devices::$name::NAMES.scenario_key {
+                    Some(k) => k,
+                    None => "",
+                },)*
+            ];
+
+            /// Reads the table `key` from `map` when a device has that key; `false` (and
+            /// nothing read) when none has.
+            pub(crate) fn read_table<'de, A: serde::de::MapAccess<'de>>(
+                &mut self,
+                key: &str,
+                map: &mut A,
+            ) -> Result<bool, A::Error> {
+                $($(#[$m])* if protocol::devices::$name::NAMES.scenario_key == Some(key) {
+                    if self.$name.is_some() {
+                        return Err(serde::de::Error::duplicate_field(
+                            protocol::devices::$name::NAMES.scenario_key.unwrap_or_default(),
+                        ));
+                    }
+                    self.$name = Some(map.next_value()?);
+                    return Ok(true);
+                })*
+                Ok(false)
+            }
+
+            /// Writes the declared devices' tables, in list order.
+            pub(crate) fn write_tables<S: serde::ser::SerializeMap>(
+                &self,
+                map: &mut S,
+            ) -> Result<(), S::Error> {
+                $($(#[$m])* if let (Some(key), Some(spec)) =
+                    (protocol::devices::$name::NAMES.scenario_key, &self.$name)
+                {
+                    map.serialize_entry(key, spec)?;
+                })*
+                Ok(())
+            }
+
+            /// The tables' checks, in list order; the field is spelt as in the file
+            /// (`ground.offsets[2]`).
+            pub fn check(&self, scenario: &Scenario) -> Result<(), Problem> {
+                $($(#[$m])* if let Some(spec) = &self.$name {
+                    <$name::Model as Device>::check(spec, scenario).map_err(|(field, problem)| {
+                        match protocol::devices::$name::NAMES.scenario_key {
+                            Some(key) if field.is_empty() => (key.to_string(), problem),
+                            Some(key) => (format!("{key}.{field}"), problem),
+                            None => (field, problem),
+                        }
+                    })?;
+                })*
+                Ok(())
+            }
+
+            /// The devices every robot carries, and what a controller knows of each.
+            pub fn rig(&self, scenario: &Scenario) -> RobotRig {
+                RobotRig {
+                    $($(#[$m])* $name: self.$name.as_ref()
+                        .map(|s| <$name::Model as Device>::config(s, scenario))
+                        .into(),)*
+                }
+            }
+
+            /// What the foot-bot entity of an ARGoS file says about the declared devices.
+            pub fn import_entity(
+                &mut self,
+                attr: &mut dyn FnMut(&str) -> Result<Option<f64>, String>,
+            ) -> Result<(), String> {
+                $($(#[$m])* if let Some(spec) = &mut self.$name {
+                    <$name::Model as Device>::import_entity(spec, attr)?;
+                })*
+                Ok(())
+            }
+
+            /// Whether the device of table `key` is declared.
+            pub fn declares(&self, key: &str) -> bool {
+                $($(#[$m])* if protocol::devices::$name::NAMES.scenario_key == Some(key) {
+                    return self.$name.is_some();
+                })*
+                false
+            }
+
+            /// Keeps the devices whose ARGoS element (sensor or actuator) `declared` says an
+            /// ARGoS controller declares, and those no table declares; drops the others, as
+            /// an ARGoS robot has only the devices its controller declares.
+            pub fn keep_declared(&mut self, declared: &dyn Fn(&Names) -> bool) {
+                $($(#[$m])* {
+                    let names = protocol::devices::$name::NAMES;
+                    if names.scenario_key.is_some() && !declared(&names) {
+                        self.$name = None;
+                    }
+                })*
+            }
+        }
+
+        /// Every device as the ARGoS importer sees it, in list order.
+        pub const ARGOS: &[ArgosDevice] = &[
+            $($(#[$m])* ArgosDevice {
+                names: protocol::devices::$name::NAMES,
+                ignored: <$name::Model as Device>::ARGOS_IGNORED,
+            },)*
+        ];
+
+        /// The models of the devices a run's scenario declares, in list order.
+        pub struct Models {
+            $($(#[$m])* pub $name: Option<$name::Model>,)*
+        }
+
+        /// One sensing thread's working lists, per device.
+        #[derive(Default)]
+        pub struct Scratch {
+            $($(#[$m])* $name: <$name::Model as Device>::Scratch,)*
+        }
+
+        /// One robot's slots, per device: what a medium keeps between its two phases.
+        #[derive(Default)]
+        pub struct Slots {
+            $($(#[$m])* $name: <$name::Model as Device>::Slot,)*
+        }
+
+        impl Models {
+            pub fn new(specs: &Specs, scenario: &Scenario, robots: usize) -> Models {
+                Models {
+                    $($(#[$m])* $name: specs.$name.as_ref()
+                        .map(|s| <$name::Model as Device>::new(s, scenario, robots)),)*
+                }
+            }
+
+            /// The farthest any declared device reaches.
+            pub fn reach(&self) -> Reach {
+                let mut r = Reach::default();
+                $($(#[$m])* if let Some(d) = &self.$name {
+                    let own = d.reach();
+                    r.robots = r.robots.max(own.robots);
+                    r.boxes = r.boxes.max(own.boxes);
+                })*
+                r
+            }
+
+            pub fn begin(&mut self, tick: u64, bodies: &[Body]) {
+                $($(#[$m])* if let Some(d) = &mut self.$name {
+                    d.begin(tick, bodies);
+                })*
+            }
+
+            /// Every declared device's reading of robot `view.index`, in list order.
+            pub fn sense(
+                &self,
+                view: &View<'_>,
+                scratch: &mut Scratch,
+                slots: &mut Slots,
+                frame: &mut protocol::SensorFrame,
+            ) {
+                $($(#[$m])* if let Some(d) = &self.$name {
+                    d.sense(view, &mut scratch.$name, &mut slots.$name, &mut frame.$name);
+                })*
+            }
+
+            pub fn reset(&self, slots: &mut Slots) {
+                $($(#[$m])* if let Some(d) = &self.$name {
+                    d.reset(&mut slots.$name);
+                })*
+            }
+
+            pub fn hand_over(&self, r: usize, slots: &mut [Slots]) {
+                $($(#[$m])* if let Some(d) = &self.$name {
+                    d.hand_over(r, slots, |s: &mut Slots| &mut s.$name);
+                })*
+            }
+
+            pub fn deliver(&self, r: usize, slots: &Slots, frame: &mut protocol::SensorFrame) {
+                $($(#[$m])* if let Some(d) = &self.$name {
+                    d.deliver(r, &slots.$name, &mut frame.$name);
+                })*
+            }
+
+            /// Robot index `i`'s command, accepted by [`protocol::Command::check_head`]:
+            /// every declared device's setting through its check, then applied.
+            pub fn apply(&mut self, i: usize, cmd: &protocol::Command, issues: &mut CommandIssues) {
+                $($(#[$m])* if let Some(d) = &mut self.$name {
+                    if let Some(s) = cmd.$name.checked(issues) {
+                        d.apply(i, &s);
+                    }
+                })*
+            }
+
+            pub fn stop(&mut self, i: usize) {
+                $($(#[$m])* if let Some(d) = &mut self.$name {
+                    d.stop(i);
+                })*
+            }
+
+            pub fn digest(&self, i: usize, out: &mut Vec<u8>) {
+                $($(#[$m])* if let Some(d) = &self.$name {
+                    d.digest(i, out);
+                })*
+            }
+
+            pub fn drive(&self) -> &[(f64, f64)] {
+                $($(#[$m])* if let Some(s) = self.$name.as_ref().and_then(Device::drive) {
+                    return s;
+                })*
+                &[]
+            }
+
+            pub fn hears(&self, a: usize, b: usize, slots: &[Slots]) -> bool {
+                $($(#[$m])* if let Some(h) = self.$name.as_ref()
+                    .and_then(|d| d.hears(a, b, slots, |s: &Slots| &s.$name))
+                {
+                    return h;
+                })*
+                false
+            }
+
+            pub fn reaches(
+                &self,
+                a: usize,
+                p: &Point,
+                shape: &RobotShape,
+                solids: &[Solid],
+                boxes: &BoxIndex,
+            ) -> bool {
+                $($(#[$m])* if let Some(h) = self.$name.as_ref()
+                    .and_then(|d| d.reaches(a, p, shape, solids, boxes))
+                {
+                    return h;
+                })*
+                false
+            }
+        }
+
+        /// Every device's part of one golden case and of its frames.
+        #[derive(Clone, Debug, Default, PartialEq)]
+        pub struct GoldenCases {
+            $($(#[$m])* pub $name: <$name::Model as Device>::GoldenCase,)*
+        }
+
+        #[derive(Clone, Debug, Default, PartialEq)]
+        pub struct GoldenFrames {
+            $($(#[$m])* pub $name: <$name::Model as Device>::GoldenFrame,)*
+        }
+
+        golden::golden_parts!(GoldenCases, GoldenCase, $($(#[$m])* $name,)*);
+        golden::golden_parts!(GoldenFrames, GoldenFrame, $($(#[$m])* $name,)*);
+
+        impl GoldenCases {
+            /// The settings of the golden cases' controller in the step that produces
+            /// `tick`, on robot number `number`.
+            pub fn command(number: u8, tick: u64, cmd: &mut protocol::Command) {
+                $($(#[$m])* {
+                    cmd.$name = <$name::Model as Device>::golden_setting(number, tick);
+                })*
+            }
+
+            /// The case's settings applied to the declared devices' tables.
+            pub fn setup(&self, specs: &mut Specs) {
+                $($(#[$m])* if let Some(spec) = &mut specs.$name {
+                    <$name::Model as Device>::golden_setup(spec, &self.$name);
+                })*
+            }
+        }
+
+        impl GoldenFrames {
+            /// Compares a frame with ARGoS's, device by device in list order; a device the
+            /// scenario does not declare is not compared.
+            pub fn compare(&self, specs: &Specs, frame: &protocol::SensorFrame, c: &mut Compare<'_>) {
+                $($(#[$m])* if let Some(spec) = &specs.$name {
+                    <$name::Model as Device>::compare(spec, &self.$name, &frame.$name, c);
+                })*
+            }
+
+            /// The shipped golden files of every device that has some, in list order.
+            pub fn files() -> Vec<&'static str> {
+                let mut all = Vec::new();
+                $($(#[$m])* all.extend_from_slice(
+                    <<$name::Model as Device>::GoldenFrame as GoldenPart>::FILES,
+                );)*
+                all
+            }
+
+            /// The sensors the comparison reports, in report order.
+            pub fn sensors() -> Vec<&'static str> {
+                let mut all = Vec::new();
+                $($(#[$m])* all.extend_from_slice(
+                    <<$name::Model as Device>::GoldenFrame as GoldenPart>::SENSORS,
+                );)*
+                all
+            }
+        }
+    };
+}
+
+protocol::for_each_device!(world_devices);
+
+impl Default for Specs {
+    fn default() -> Self {
+        Specs::implied()
+    }
+}

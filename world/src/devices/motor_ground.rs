@@ -1,0 +1,166 @@
+//! The foot-bot's four motor ground sensors: the floor's grey level under fixed points of the
+//! robot frame. Their table (`[ground]`) is the one home of where they sit: the world senses
+//! there, and a Lua script's `robot.motor_ground[i].offset` says so.
+
+use serde::{Deserialize, Deserializer, Serialize};
+
+use protocol::devices::motor_ground::{Config, Reading, SENSORS, Setting};
+
+use super::{Compare, Device, GoldenPart, Problem, View};
+use crate::sim::geometry::Vector;
+use crate::sim::scenario::Scenario;
+use crate::sim::validate::finite2;
+
+/// `[ground]`: the sensors' positions in the robot frame, metres, sensor 1 first.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Spec {
+    pub offsets: [[f64; 2]; SENSORS],
+}
+
+pub struct Model {
+    offsets: [Vector; SENSORS],
+}
+
+impl Device for Model {
+    type Spec = Spec;
+    type Reading = Reading;
+    type Setting = Setting;
+    type Config = Config;
+    type Scratch = ();
+    type Slot = ();
+    type GoldenCase = ();
+    type GoldenFrame = Golden;
+
+    /// Ground sensors sit under the body.
+    fn check(g: &Spec, s: &Scenario) -> Result<(), Problem> {
+        let radius = s.robots.body_radius;
+        for (i, o) in g.offsets.iter().enumerate() {
+            let field = format!("offsets[{i}]");
+            finite2(&field, *o)?;
+            if o[0].hypot(o[1]) > radius {
+                return Err((
+                    field,
+                    format!(
+                        "{o:?} lies outside the body (radius {radius}): a ground sensor is under the robot"
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn config(g: &Spec, _s: &Scenario) -> Config {
+        Config { offsets: g.offsets }
+    }
+
+    fn new(g: &Spec, _s: &Scenario, _robots: usize) -> Model {
+        Model {
+            offsets: g.offsets.map(Vector::from),
+        }
+    }
+
+    /// The grey level under each offset.
+    #[inline]
+    fn sense(&self, v: &View<'_>, _: &mut (), _: &mut (), out: &mut Reading) {
+        let (centre, h) = (&v.me.centre, &v.me.heading);
+        for (o, value) in self.offsets.iter().zip(out.values.iter_mut()) {
+            let p = centre + h * o;
+            *value = v.scene.arena.grey_at(p.x, p.y);
+        }
+    }
+
+    fn compare(g: &Spec, golden: &Golden, got: &Reading, c: &mut Compare<'_>) {
+        let Some(want) = &golden.motor_ground else {
+            return;
+        };
+        c.lengths("ground", want.len(), got.values.len(), "sensors");
+        for (k, (want, have)) in want.iter().zip(&got.values).enumerate() {
+            let tol = c.tol;
+            let mut problems: Vec<String> =
+                c.check("ground", "value", want.value, *have, tol.value).into_iter().collect();
+            let o = g.offsets[k];
+            for (axis, (w, h)) in [(want.offset[0], o[0] * 100.0), (want.offset[1], o[1] * 100.0)]
+                .into_iter()
+                .enumerate()
+            {
+                if let Some(p) = c.check("ground", "offset_cm", w, h, tol.distance_cm) {
+                    problems.push(format!("{} {p}", ["x", "y"][axis]));
+                }
+            }
+            c.outside_if("ground", Some(k), problems);
+        }
+    }
+}
+
+/// One sensor as ARGoS read it: its value and where it sits (cm, robot frame).
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GoldenSensor {
+    pub value: f64,
+    pub offset: [f64; 2],
+}
+
+/// A golden frame's `motor_ground`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Golden {
+    pub motor_ground: Option<Vec<GoldenSensor>>,
+}
+
+impl GoldenPart for Golden {
+    const KEYS: &'static [&'static str] = &["motor_ground"];
+    const SENSORS: &'static [&'static str] = &["ground"];
+    const FILES: &'static [&'static str] = &["ground.json"];
+
+    fn read<'de, D: Deserializer<'de>>(&mut self, _k: usize, d: D) -> Result<(), D::Error> {
+        self.motor_ground = Some(Vec::deserialize(d)?);
+        Ok(())
+    }
+
+    fn missing(&self) -> Option<&'static str> {
+        self.motor_ground.is_none().then_some("motor_ground")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::devices::rig::{Nearby, Solid};
+    use crate::sim::arena::Arena;
+    use crate::sim::geometry::{Point, heading};
+
+    const NEST: f64 = 0.898039275524663;
+
+    fn read(x: f64, y: f64, yaw_deg: f64) -> [f64; 4] {
+        let s = Scenario::default_landmarks();
+        let a = Arena::new(&s);
+        let model = Model::new(s.devices.motor_ground.as_ref().unwrap(), &s, 1);
+        let me = Solid {
+            centre: Point::new(x, y),
+            heading: heading(yaw_deg.to_radians()),
+            ..Solid::default()
+        };
+        let mut out = Reading { values: [9.0; 4] };
+        crate::devices::rig::with_view(&s, &a, &me, &Nearby::default(), |v| {
+            model.sense(v, &mut (), &mut (), &mut out)
+        });
+        out.values
+    }
+
+    #[test]
+    fn white_nest_and_target() {
+        assert_eq!(read(0.0, 0.0, 0.0), [1.0; 4]);
+        assert_eq!(read(0.0, -3.0, 37.0), [NEST; 4]);
+        assert_eq!(read(-3.5, -4.5, 0.0), [0.0; 4]);
+    }
+
+    #[test]
+    fn straddling_edges() {
+        // On the nest's north edge facing +x: the left sensors (1, 2) are outside.
+        assert_eq!(read(0.0, -1.0, 0.0), [1.0, 1.0, NEST, NEST]);
+        // Facing +y: the front sensors (1, 4) are outside.
+        assert_eq!(read(0.0, -1.0, 90.0), [1.0, NEST, NEST, 1.0]);
+        // 0.25 m east of a target's centre facing +x: only the back sensors are on it.
+        assert_eq!(read(1.25, 4.5, 0.0), [1.0, 0.0, 0.0, 1.0]);
+    }
+}

@@ -1,0 +1,261 @@
+//! The foot-bot's 24 infrared proximity sensors: their table (`[proximity]`), their rays
+//! against robots and boxes, and ARGoS's reading curve.
+
+use serde::{Deserialize, Deserializer, Serialize};
+
+use protocol::devices::proximity::{Config, Reading, SENSORS, Sensor, Setting};
+
+use super::{Compare, Device, GoldenPart, Problem, Reach, View};
+use crate::sim::geometry::{CULL_MARGIN, RobotShape, Vector, direction, heading};
+use crate::sim::scenario::Scenario;
+use crate::sim::validate::{finite, positive, sensor_height};
+
+/// Below this distance (m) from the body surface the foot-bot model saturates at 1.
+pub const SATURATION_DISTANCE: f64 = 0.009889556;
+/// Numerator of the foot-bot's reading curve (`CFootBotProximityDefaultSensor`).
+pub const CURVE_GAIN: f64 = 0.0100527;
+/// Offset of the curve's pole, so that the reading stays finite at contact.
+pub const CURVE_OFFSET: f64 = 0.000163144;
+
+/// `[proximity]`: where the sensors point, how far they see, how high they sit.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Spec {
+    pub count: u32,
+    pub first_angle_deg: f64,
+    pub spacing_deg: f64,
+    pub range: f64,
+    pub height: f64,
+}
+
+impl Spec {
+    /// Sensor `i`'s angle in the robot frame, signed-normalised as ARGoS reports it.
+    pub fn angle(&self, i: usize) -> f64 {
+        sensor_angle(self.first_angle_deg, self.spacing_deg, i)
+    }
+}
+
+/// Sensor `i`'s angle in the robot frame, signed-normalised as ARGoS reports it.
+pub fn sensor_angle(first_deg: f64, spacing_deg: f64, i: usize) -> f64 {
+    protocol::angle::signed_normalize((first_deg + spacing_deg * i as f64).to_radians())
+}
+
+/// The reading for a hit at `distance` metres from the ray's start (on the body surface), or
+/// for no hit: not exp(-d) as ARGoS's generic proximity sensor, but the foot-bot's own curve.
+#[inline]
+pub fn reading(distance: Option<f64>) -> f64 {
+    match distance {
+        None => 0.0,
+        Some(d) if d < SATURATION_DISTANCE => 1.0,
+        Some(d) => (CURVE_GAIN / (d + CURVE_OFFSET)).clamp(0.0, 1.0),
+    }
+}
+
+/// The sensors' rays, fixed for a run.
+pub struct Model {
+    shape: RobotShape,
+    dirs: [Vector; SENSORS],
+    angles: [f64; SENSORS],
+    count: usize,
+    range: f64,
+    height: f64,
+}
+
+impl Device for Model {
+    type Spec = Spec;
+    type Reading = Reading;
+    type Setting = Setting;
+    type Config = Config;
+    type Scratch = ();
+    type Slot = ();
+    type GoldenCase = ();
+    type GoldenFrame = Golden;
+
+    fn check(p: &Spec, s: &Scenario) -> Result<(), Problem> {
+        if p.count as usize != SENSORS {
+            return Err((
+                "count".into(),
+                format!(
+                    "the foot-bot and the sensor frame have {SENSORS} proximity sensors, got {}",
+                    p.count
+                ),
+            ));
+        }
+        finite("first_angle_deg", p.first_angle_deg)?;
+        finite("spacing_deg", p.spacing_deg)?;
+        positive("range", p.range)?;
+        sensor_height("height", p.height, s.robots.body_height)
+    }
+
+    fn config(p: &Spec, _s: &Scenario) -> Config {
+        Config {
+            angles: std::array::from_fn(|i| p.angle(i)),
+        }
+    }
+
+    fn new(p: &Spec, s: &Scenario, _robots: usize) -> Model {
+        let count = (p.count as usize).min(SENSORS);
+        let mut dirs = [Vector::zeros(); SENSORS];
+        let mut angles = [0.0; SENSORS];
+        for i in 0..count {
+            angles[i] = p.angle(i);
+            dirs[i] = direction(&heading(angles[i]));
+        }
+        Model {
+            shape: crate::sim::arena::robot_shape(s),
+            dirs,
+            angles,
+            count,
+            range: p.range,
+            height: p.height,
+        }
+    }
+
+    fn reach(&self) -> Reach {
+        let r = self.shape.radius;
+        Reach {
+            robots: r + self.range + self.shape.extent(),
+            boxes: r + self.range,
+        }
+    }
+
+    fn sense(&self, v: &View<'_>, _: &mut (), _: &mut (), out: &mut Reading) {
+        let (c, h) = (&v.me.centre, &v.me.heading);
+        let near = v.near;
+        let index = v.scene.boxes;
+        let r = self.shape.radius;
+        let e = self.shape.extent();
+        let reach = r + self.range;
+        let robots_block = self.height <= self.shape.height;
+        let mut any = false;
+        if robots_block {
+            any = near.robots.iter().any(|n| n.dist - e < reach + CULL_MARGIN);
+        }
+        any = any
+            || near.boxes.iter().any(|b| {
+                b.dist < reach + CULL_MARGIN
+                    && index.geoms[b.index as usize].blocks_at(self.height)
+            });
+        for k in 0..SENSORS {
+            out.sensors[k] = Sensor {
+                value: 0.0,
+                angle: self.angles[k],
+            };
+        }
+        if !any {
+            return;
+        }
+        let reach_end = r + self.range;
+        for k in 0..self.count {
+            let dir = h * self.dirs[k];
+            let a = c + dir * r;
+            let b = c + dir * reach_end;
+            let mut best = 1.0;
+            let mut hit = false;
+            if robots_block {
+                let limit = near.ring_limit(reach + CULL_MARGIN + e);
+                for n in near.robots.iter().take_while(|n| n.ring <= limit) {
+                    // Out of reach, behind the sensor, or off to the side of its ray.
+                    let maybe = (n.dist - e < reach + CULL_MARGIN)
+                        & (dir.dot(&n.rel) >= -e)
+                        & (dir.perp(&n.rel).abs() <= e + CULL_MARGIN);
+                    if !maybe {
+                        continue;
+                    }
+                    let other = &v.scene.solids[n.index as usize];
+                    if let Some(t) = self
+                        .shape
+                        .segment_entry(&a, &b, &other.centre, &other.gripper)
+                        .filter(|&t| t < best)
+                    {
+                        best = t;
+                        hit = true;
+                    }
+                }
+            }
+            for nb in &near.boxes {
+                let g = &index.geoms[nb.index as usize];
+                if nb.dist >= reach + CULL_MARGIN || !g.blocks_at(self.height) {
+                    continue;
+                }
+                if let Some(t) = g.segment_entry(&a, &b).filter(|&t| t < best) {
+                    best = t;
+                    hit = true;
+                }
+            }
+            let len = (b - a).dot(&(b - a)).sqrt();
+            out.sensors[k].value = reading(hit.then_some(best * len));
+        }
+    }
+
+    fn compare(_p: &Spec, g: &Golden, got: &Reading, c: &mut Compare<'_>) {
+        let Some(want) = &g.proximity else { return };
+        c.lengths("proximity", want.len(), got.sensors.len(), "sensors");
+        for (k, (want, have)) in want.iter().zip(&got.sensors).enumerate() {
+            let tol = c.tol;
+            let problems = [
+                c.check("proximity", "value", want.value, have.value, tol.value),
+                c.check("proximity", "angle", want.angle, have.angle, tol.angle),
+            ];
+            c.outside_if("proximity", Some(k), problems.into_iter().flatten().collect());
+        }
+    }
+}
+
+/// One sensor as ARGoS read it.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GoldenSensor {
+    pub value: f64,
+    pub angle: f64,
+}
+
+/// A golden frame's `proximity`: every sensor as ARGoS read it.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Golden {
+    pub proximity: Option<Vec<GoldenSensor>>,
+}
+
+impl GoldenPart for Golden {
+    const KEYS: &'static [&'static str] = &["proximity"];
+    const SENSORS: &'static [&'static str] = &["proximity"];
+    const FILES: &'static [&'static str] = &["proximity.json"];
+
+    fn read<'de, D: Deserializer<'de>>(&mut self, _k: usize, d: D) -> Result<(), D::Error> {
+        self.proximity = Some(Vec::deserialize(d)?);
+        Ok(())
+    }
+
+    fn missing(&self) -> Option<&'static str> {
+        self.proximity.is_none().then_some("proximity")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::f64::consts::PI;
+
+    use super::*;
+
+    #[test]
+    fn curve_saturates_and_decays() {
+        assert_eq!(reading(None), 0.0);
+        assert_eq!(reading(Some(0.0)), 1.0);
+        assert_eq!(reading(Some(0.009889)), 1.0);
+        // The curve is not continuous at saturation: just past it, it reads 0.99996.
+        assert!((reading(Some(0.00989)) - 0.0100527 / (0.00989 + 0.000163144)).abs() < 1e-15);
+        assert!(reading(Some(0.00989)) < 1.0);
+        let d = 0.02;
+        assert!((reading(Some(d)) - 0.0100527 / 0.020163144).abs() < 1e-15);
+        assert!((reading(Some(0.1)) - 0.10035).abs() < 1e-4);
+    }
+
+    #[test]
+    fn angles_match_argos_convention() {
+        assert!((sensor_angle(7.5, 15.0, 0) - PI / 24.0).abs() < 1e-15);
+        assert!((sensor_angle(7.5, 15.0, 11) - 3.010692959690218).abs() < 1e-15);
+        assert!((sensor_angle(7.5, 15.0, 12) + 3.0106929596902186).abs() < 1e-15);
+        assert!((sensor_angle(7.5, 15.0, 23) + PI / 24.0).abs() < 1e-15);
+        assert_eq!(sensor_angle(0.0, 180.0, 1), PI);
+    }
+}

@@ -1,0 +1,402 @@
+//! The range-and-bearing device, a medium: its table (`[rab]`), and each tick's two phases, as
+//! ARGoS's RAB medium has them: every robot broadcasts (the message its previous step set),
+//! then every robot hears. Line of sight is decided once per pair from the lower index, and
+//! the messages are delivered in sender order.
+
+mod bearing;
+
+use serde::{Deserialize, Deserializer, Serialize};
+
+use protocol::devices::range_and_bearing::{Config, Message, PAYLOAD_BYTES, Reading, Setting};
+
+use self::bearing::{Quat, range_bearing, yaw_quat};
+use super::{Compare, Device, GoldenPart, Near, Problem, Reach, Solid, View};
+use crate::sim::arena::{Arena, robot_shape};
+use crate::sim::body::Body;
+use crate::sim::geometry::{BoxIndex, CULL_MARGIN, Point, RobotShape, Vector};
+use crate::sim::hearing::{Hearing, line_of_sight, segment_point_distance};
+use crate::sim::scenario::Scenario;
+use crate::sim::validate::{positive, sensor_height};
+
+/// `[rab]`: the range (a message is received when the centres are strictly closer) and the
+/// emitters' height (a box that tall blocks).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Spec {
+    pub range: f64,
+    pub height: f64,
+}
+
+/// Hearing computed on demand from the bodies alone ([`Hearing`]), for a scenario that
+/// declares the device.
+pub fn hearing(scenario: &Scenario, arena: &Arena) -> Option<Hearing> {
+    let spec = scenario.devices.range_and_bearing.as_ref()?;
+    Some(Hearing::new(
+        spec.range,
+        spec.height,
+        robot_shape(scenario),
+        // Complete within the range of any robot, which bounds every segment tested.
+        arena.box_index(spec.range + 1e-6),
+    ))
+}
+
+/// A robot heard: the sender's index and its centre relative to the receiver's.
+#[derive(Clone, Copy, Debug)]
+pub struct Heard {
+    from: u32,
+    rel: Vector,
+}
+
+/// Per robot, the robots it exchanges messages with this tick: `up`, those after it that it
+/// sees (decided by itself, the lower index, as ARGoS's medium does), and `down`, those
+/// before it that see it.
+#[derive(Default)]
+pub struct Slot {
+    up: Vec<Heard>,
+    down: Vec<Heard>,
+}
+
+/// One sensing thread's list of a robot's possible partners.
+#[derive(Default)]
+pub struct Scratch {
+    partners: Vec<u32>,
+}
+
+pub struct Model {
+    shape: RobotShape,
+    range: f64,
+    height: f64,
+    /// Orientation quaternions, as ARGoS's RAB sensor uses them (live robots only).
+    quats: Vec<Quat>,
+    /// What each robot broadcasts (set by its previous controller step); failed robots
+    /// send nothing.
+    payloads: Vec<[u8; PAYLOAD_BYTES]>,
+}
+
+impl Device for Model {
+    type Spec = Spec;
+    type Reading = Reading;
+    type Setting = Setting;
+    type Config = Config;
+    type Scratch = Scratch;
+    type Slot = Slot;
+    type GoldenCase = ();
+    type GoldenFrame = Golden;
+
+    fn check(r: &Spec, s: &Scenario) -> Result<(), Problem> {
+        positive("range", r.range)?;
+        if !(r.range * 100.0).is_finite() {
+            return Err((
+                "range".into(),
+                format!("{} m is too large to express in cm", r.range),
+            ));
+        }
+        sensor_height("height", r.height, s.robots.body_height)
+    }
+
+    fn config(_r: &Spec, _s: &Scenario) -> Config {}
+
+    fn new(r: &Spec, s: &Scenario, robots: usize) -> Model {
+        Model {
+            shape: robot_shape(s),
+            range: r.range,
+            height: r.height,
+            quats: Vec::with_capacity(robots),
+            payloads: vec![[0; PAYLOAD_BYTES]; robots],
+        }
+    }
+
+    fn reach(&self) -> Reach {
+        Reach {
+            robots: self.range + 2.0 * self.shape.extent(),
+            boxes: self.range,
+        }
+    }
+
+    fn begin(&mut self, _tick: u64, bodies: &[Body]) {
+        self.quats.clear();
+        self.quats.extend(bodies.iter().map(|b| {
+            if b.is_alive() {
+                yaw_quat(b.pose.yaw)
+            } else {
+                [1.0, 0.0, 0.0, 0.0]
+            }
+        }));
+    }
+
+    fn reset(&self, slot: &mut Slot) {
+        slot.up.clear();
+        slot.down.clear();
+    }
+
+    /// The live robots of higher index than this one in range and in sight, into `slot.up`
+    /// in ascending index order: both sides then hear each other. The messages themselves
+    /// are delivered once every robot's list is known ([`Device::deliver`]).
+    fn sense(&self, v: &View<'_>, s: &mut Scratch, slot: &mut Slot, out: &mut Reading) {
+        out.clear();
+        let i = v.index;
+        s.partners.clear();
+        for (m, nb) in v.near.robots.iter().enumerate() {
+            let j = nb.index as usize;
+            if j > i && j < v.scene.n && v.scene.solids[j].alive && nb.dist < self.range {
+                s.partners.push(m as u32);
+            }
+        }
+        if s.partners.is_empty() {
+            return;
+        }
+        let near = &v.near.robots;
+        s.partners.sort_unstable_by_key(|&m| near[m as usize].index);
+        for &m in &s.partners {
+            let nb = near[m as usize];
+            if self.visible(v, nb) {
+                slot.up.push(Heard {
+                    from: nb.index,
+                    rel: nb.rel,
+                });
+            }
+        }
+    }
+
+    /// Robot `r`'s sighting of each robot after it, as that robot's sighting of `r`.
+    fn hand_over<T>(&self, r: usize, slots: &mut [T], slot: impl Fn(&mut T) -> &mut Slot) {
+        let (head, tail) = slots.split_at_mut(r + 1);
+        for h in &slot(&mut head[r]).up {
+            if let Some(t) = tail.get_mut((h.from as usize).wrapping_sub(r + 1)) {
+                slot(t).down.push(Heard {
+                    from: r as u32,
+                    rel: -h.rel,
+                });
+            }
+        }
+    }
+
+    /// Robot `r`'s messages: from the robots before it that see it, then from those after it
+    /// that it sees, both in ascending sender order.
+    fn deliver(&self, r: usize, slot: &Slot, out: &mut Reading) {
+        let q = self.quats[r];
+        for h in slot.down.iter().chain(&slot.up) {
+            let (range_cm, bearing) = range_bearing(q, &h.rel);
+            out.push(Message {
+                range_cm,
+                bearing,
+                data: self
+                    .payloads
+                    .get(h.from as usize)
+                    .copied()
+                    .unwrap_or_default(),
+                _reserved: [0; 6],
+            });
+        }
+    }
+
+    fn apply(&mut self, i: usize, setting: &Setting) {
+        if let Some(p) = self.payloads.get_mut(i) {
+            *p = setting.payload;
+        }
+    }
+
+    /// The message, as the digest has always folded it (a missing one as zeros).
+    fn digest(&self, i: usize, out: &mut Vec<u8>) {
+        out.extend_from_slice(&self.payloads.get(i).copied().unwrap_or([0; PAYLOAD_BYTES]));
+    }
+
+    fn hears<T>(&self, a: usize, b: usize, slots: &[T], slot: impl Fn(&T) -> &Slot) -> Option<bool> {
+        let (lo, hi) = (a.min(b), a.max(b));
+        Some(slots.get(lo).is_some_and(|s| {
+            slot(s)
+                .up
+                .binary_search_by_key(&(hi as u32), |h| h.from)
+                .is_ok()
+        }))
+    }
+
+    fn reaches(
+        &self,
+        a: usize,
+        p: &Point,
+        shape: &RobotShape,
+        solids: &[Solid],
+        boxes: &BoxIndex,
+    ) -> Option<bool> {
+        let Some(me) = solids.get(a) else {
+            return Some(false);
+        };
+        let c = me.centre;
+        let rel = p - c;
+        // NaN (a body with a non-finite pose) is never in range.
+        if rel.dot(&rel).sqrt().partial_cmp(&self.range) != Some(std::cmp::Ordering::Less) {
+            return Some(false);
+        }
+        let reach = shape.extent() + CULL_MARGIN;
+        let near_boxes = boxes
+            .candidates(&c)
+            .iter()
+            .map(|&k| &boxes.geoms[k as usize]);
+        let robots = solids
+            .iter()
+            .enumerate()
+            .filter(|&(k, s)| {
+                k != a && s.solid && segment_point_distance(&c, p, &s.centre) <= reach
+            })
+            .map(|(_, s)| (s.centre, s.gripper));
+        Some(line_of_sight(&c, p, None, shape, self.height, near_boxes, robots))
+    }
+
+    const ARGOS_IGNORED: &'static [&'static str] = &["implementation", "show_rays", "medium"];
+
+    /// The foot-bot's `rab_range`.
+    fn import_entity(
+        spec: &mut Spec,
+        attr: &mut dyn FnMut(&str) -> Result<Option<f64>, String>,
+    ) -> Result<(), String> {
+        if let Some(range) = attr("rab_range")? {
+            spec.range = range;
+        }
+        Ok(())
+    }
+
+    /// The golden cases' controller calls `set_data(1, N)` at its first step, N the robot's
+    /// number, so its message carries N from tick 2 on.
+    fn golden_setting(number: u8, tick: u64) -> Setting {
+        let mut s = Setting::default();
+        if tick >= 2 {
+            s.payload[0] = number;
+        }
+        s
+    }
+
+    fn compare(_r: &Spec, g: &Golden, got: &Reading, c: &mut Compare<'_>) {
+        let Some(want) = &g.rab else { return };
+        let have = got.messages();
+        c.count("rab", want.len());
+        if got.overflow != 0 {
+            c.outside(
+                "rab",
+                None,
+                format!("{} messages overflowed the frame", got.overflow),
+            );
+        }
+        if want.len() != have.len() {
+            c.outside(
+                "rab",
+                None,
+                format!(
+                    "ARGoS received {} messages, ours {}",
+                    want.len(),
+                    have.len()
+                ),
+            );
+        }
+        for (k, (want, have)) in want.iter().zip(have).enumerate() {
+            let tol = c.tol;
+            let mut problems = Vec::new();
+            if want.data != have.data {
+                problems.push(format!(
+                    "data: ARGoS {:?}, ours {:?}",
+                    want.data, have.data
+                ));
+            }
+            problems.extend(c.check("rab", "range_cm", want.range, have.range_cm, tol.distance_cm));
+            problems.extend(c.check(
+                "rab",
+                "bearing",
+                want.horizontal_bearing,
+                have.bearing,
+                tol.angle,
+            ));
+            // The world models no elevation: every emitter is at the same height.
+            problems.extend(c.check(
+                "rab",
+                "vertical_bearing",
+                want.vertical_bearing,
+                0.0,
+                tol.angle,
+            ));
+            c.outside_if("rab", Some(k), problems);
+        }
+    }
+}
+
+impl Model {
+    /// Line of sight from robot `v.index` to its neighbour `to` ([`line_of_sight`]), with the
+    /// neighbours and boxes already gathered for it as candidates, culled to those near the
+    /// segment.
+    fn visible(&self, v: &View<'_>, to: Near) -> bool {
+        let index = v.scene.boxes;
+        let a = v.me.centre;
+        let target = v.scene.solids[to.index as usize];
+        let b = target.centre;
+        let len = to.dist;
+        let u = if len > 0.0 { to.rel / len } else { Vector::x() };
+        let normal = Vector::new(-u.y, u.x);
+        // Anything hit before the target is closer than its centre. Non-short-circuit `&`
+        // keeps each test one predictable branch.
+        let boxes = v.near.boxes.iter().filter_map(|nb| {
+            let g = &index.geoms[nb.index as usize];
+            let rel = g.centre() - a;
+            let maybe = (nb.dist < len + CULL_MARGIN)
+                & (normal.dot(&rel).abs() <= g.extent_along(&normal) + CULL_MARGIN);
+            maybe.then_some(g)
+        });
+        let e = self.shape.extent() + CULL_MARGIN;
+        let limit = v.near.ring_limit(len + e);
+        let solids = v.scene.solids;
+        let robots = v
+            .near
+            .robots
+            .iter()
+            .take_while(move |nb| nb.ring <= limit)
+            .filter_map(|nb| {
+                let along = nb.rel.dot(&u);
+                let maybe = (nb.dist - e < len)
+                    & (along >= -e)
+                    & (along <= len + e)
+                    & (u.perp(&nb.rel).abs() <= e)
+                    & (nb.index != to.index);
+                let other = &solids[nb.index as usize];
+                maybe.then_some((other.centre, other.gripper))
+            });
+        line_of_sight(
+            &a,
+            &b,
+            Some((b, target.gripper)),
+            &self.shape,
+            self.height,
+            boxes,
+            robots,
+        )
+    }
+}
+
+/// One message as ARGoS's robot received it.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GoldenMessage {
+    pub data: [u8; PAYLOAD_BYTES],
+    pub range: f64,
+    pub horizontal_bearing: f64,
+    #[serde(default)]
+    pub vertical_bearing: f64,
+}
+
+/// A golden frame's `rab`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Golden {
+    pub rab: Option<Vec<GoldenMessage>>,
+}
+
+impl GoldenPart for Golden {
+    const KEYS: &'static [&'static str] = &["rab"];
+    const SENSORS: &'static [&'static str] = &["rab"];
+    const FILES: &'static [&'static str] = &["rab.json"];
+
+    fn read<'de, D: Deserializer<'de>>(&mut self, _k: usize, d: D) -> Result<(), D::Error> {
+        self.rab = Some(Vec::deserialize(d)?);
+        Ok(())
+    }
+
+    fn missing(&self) -> Option<&'static str> {
+        self.rab.is_none().then_some("rab")
+    }
+}
