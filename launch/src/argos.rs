@@ -769,6 +769,7 @@ pub fn main(args: ImportArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
         cfg.id_prefix = lua.id_prefix.clone();
         cfg.params = lua.param_strings();
         cfg.tick_rate = import.scenario.tick_rate;
+        cfg.rig = import.scenario.rig();
         static NO_STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
         match robot_agent::lua::check(&cfg, &NO_STOP) {
             Ok(_) => {}

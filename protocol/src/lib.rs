@@ -42,7 +42,7 @@ pub use params::{ControllerParams, ControllerVariant, FORGOTTEN_TICKS, LEAN_MAX_
 ///    `LeanParams` carries `kept_prune_ticks` and `bridge_memory`.
 /// 9: `LeanParams` carries `bridge_clearance`.
 /// 10: frames and commands hold one reading and one setting per device, in the devices' list
-///     order (`for_each_device`); the control block carries the robots' rig.
+///     order (`for_each_device`); `ControllerParams` carries the robots' rig.
 pub const PROTOCOL_VERSION: u32 = 10;
 
 /// CLOCK_MONOTONIC in nanoseconds, the clock of the timing fields in frames and commands: one

@@ -187,6 +187,11 @@ pub struct ControllerParams {
     /// since "no beacon heard" reads as this range + 1.
     #[serde(skip)]
     pub rab_range: f64,
+    /// The devices the robots carry and what a controller knows of each before its first
+    /// reading; not set in the `[controller]` table but made from the scenario's devices'
+    /// tables when the scenario is read, and handed to every controller with the rest.
+    #[serde(skip)]
+    pub rig: crate::devices::Rig,
     pub lean: LeanParams,
     pub variant: ControllerVariant,
 }
@@ -208,6 +213,7 @@ impl Default for ControllerParams {
             half_turn_ticks: 20,
             _reserved: 0,
             rab_range: 150.0,
+            rig: crate::devices::Rig::default(),
             lean: LeanParams::default(),
             variant: ControllerVariant::REFERENCE,
         }

@@ -29,6 +29,7 @@ fn config(robot: u32) -> LuaConfig {
         cfg.work_dir = PathBuf::from(w);
     }
     cfg.id_prefix = std::env::var("LUA_BENCH_PREFIX").unwrap_or_else(|_| "fb".to_string());
+    cfg.rig = world::Scenario::default_landmarks().rig();
     cfg
 }
 

@@ -22,7 +22,9 @@ use crate::{Controller, ControllerError, Setup};
 /// Every robot's controller `C`, stepped in robot-id order.
 pub struct InprocTransport<C> {
     controllers: Vec<C>,
-    params: ControllerParams,
+    /// Boxed: with the robots' rig the parameters are some hundred bytes, and a transport
+    /// is moved into its runner's enum.
+    params: Box<ControllerParams>,
     run_seed: u64,
 }
 
@@ -44,7 +46,7 @@ impl<C: Controller> InprocTransport<C> {
             .collect::<Result<_, _>>()?;
         Ok(InprocTransport {
             controllers,
-            params: *params,
+            params: Box::new(*params),
             run_seed,
         })
     }

@@ -18,6 +18,7 @@
 mod api;
 pub mod chain;
 mod chain_formation;
+pub mod devices;
 pub mod lean;
 pub mod lua;
 

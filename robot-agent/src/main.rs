@@ -131,10 +131,13 @@ pub fn main() -> ExitCode {
 /// `--lua-check`.
 fn check(lua: &LuaArgs) -> ExitCode {
     let loaded = match lua.template() {
+        // The agent cannot know the run's scenario here: every device has its table.
         Ok(t) => {
             // No signal handler is installed in a check: SIGINT and SIGTERM end it at once.
             let never = std::sync::atomic::AtomicBool::new(false);
-            robot_agent::lua::check(&t.for_robot(1, 0), &never)
+            let mut cfg = t.for_robot(1, 0);
+            cfg.rig = protocol::devices::Rig::every_device();
+            robot_agent::lua::check(&cfg, &never)
                 .map(drop)
                 .map_err(|e| e.to_string())
         }

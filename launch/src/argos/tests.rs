@@ -77,6 +77,7 @@ fn the_study_arena_imports_to_the_study_scenario() {
     // What it names is a script the engine loads.
     let mut cfg = robot_agent::lua::LuaConfig::new(&lua.script, 1, 0);
     cfg.work_dir = PathBuf::from(lua.work_dir.clone().unwrap());
+    cfg.rig = s.rig();
     let never = std::sync::atomic::AtomicBool::new(false);
     assert!(robot_agent::lua::check(&cfg, &never).is_ok());
 }

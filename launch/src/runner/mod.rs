@@ -106,7 +106,7 @@ fn check_lua(spec: &RunSpec, stop: &AtomicBool) -> Result<(), Box<dyn Error>> {
         .map_err(|e| format!("the Lua controller does not load: {e}"))?;
     static WARNED: AtomicBool = AtomicBool::new(false);
     let scanner = spec.scenario.devices.distance_scanner.as_ref();
-    if let Some(w) = scanner.and_then(|s| scanner_mismatch(&actuators.scanner, s))
+    if let Some(w) = scanner.and_then(|s| scanner_mismatch(&actuators.devices.distance_scanner, s))
         && !WARNED.swap(true, std::sync::atomic::Ordering::Relaxed)
     {
         eprintln!("launch: warning: {w}");
@@ -165,6 +165,7 @@ pub fn lua_template(spec: &RunSpec) -> Option<robot_agent::lua::LuaConfig> {
     cfg.id_prefix = lua.id_prefix.clone();
     cfg.params = lua.param_strings();
     cfg.tick_rate = spec.scenario.tick_rate;
+    cfg.rig = spec.scenario.rig();
     Some(cfg)
 }
 

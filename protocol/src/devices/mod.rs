@@ -63,6 +63,25 @@ macro_rules! declare_devices {
             $($(#[$m])* pub $name: Declared<$name::Config>,)*
         }
 
+        impl Rig {
+            /// Every device declared, each with its config's default: for a check of a
+            /// controller that cannot know the run's scenario.
+            pub fn every_device() -> Rig {
+                Rig {
+                    $($(#[$m])* $name: Declared::new(Default::default()),)*
+                }
+            }
+
+            /// The names of the devices the rig declares, in list order.
+            pub fn declared(&self) -> Vec<&'static Names> {
+                let mut all = Vec::new();
+                $($(#[$m])* if self.$name.get().is_some() {
+                    all.push(&$name::NAMES);
+                })*
+                all
+            }
+        }
+
         /// The scenario-file and Lua names of every device, in list order.
         pub const ALL_NAMES: &[Names] = &[$($(#[$m])* $name::NAMES,)*];
     };

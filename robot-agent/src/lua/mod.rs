@@ -5,14 +5,16 @@
 //!
 //! The global `robot` table of ARGoS's Lua controller, with ARGoS's names, types, units and
 //! 1-based tables (the layout follows ARGoS's `lua_controller.cpp` and the foot-bot device
-//! wrappers):
+//! wrappers). The devices' tables exist for the devices the run's scenario declares
+//! ([`LuaConfig::rig`]), as in ARGoS, where `robot.X` exists only if the experiment file
+//! declares the device; each is its device's (`crate::devices`).
 //!
 //! - `robot.id`: the entity id, a string: the configured prefix followed by the robot's number
 //!   (`rescuer1`).
 //! - `robot.proximity[1..24]`: `{angle, value}`; written in place every tick.
-//! - `robot.motor_ground[1..4]`: `{offset, value}`; `offset` is `{x, y}` in cm, the foot-bot's
-//!   (6.3, 1.16), (-6.3, 1.16), (-6.3, -1.16), (6.3, -1.16) (ARGoS gives a vector userdata with
-//!   the same `.x` and `.y`); `value` written in place every tick.
+//! - `robot.motor_ground[1..4]`: `{offset, value}`; `offset` is `{x, y}` in cm, where the
+//!   scenario's `[ground]` puts the sensor (ARGoS gives a vector userdata with the same `.x`
+//!   and `.y`); `value` written in place every tick.
 //! - `robot.distance_scanner`: `enable()`, `disable()`, `set_rpm(n)`, `set_angle(a)` with the
 //!   semantics of ARGoS's actuator ([`ScannerSetting`]), sent in each command, and
 //!   `short_range` / `long_range`, new tables every tick (as ARGoS makes them) of
@@ -119,11 +121,13 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use mlua::{Lua, LuaOptions, Value};
-use protocol::devices::distance_scanner;
+use protocol::devices::Rig;
 use protocol::{Command, SensorFrame};
 
+pub use crate::devices::distance_scanner::ScannerSetting;
 pub use engine::ENGINE;
-pub use robot::{Actuators, FOOTBOT_LEDS, LUA_ONLY_ACTUATORS, Rgb, ScannerSetting};
+pub use robot::{Actuators, FOOTBOT_LEDS, LUA_ONLY_ACTUATORS, Rgb};
+pub(crate) use robot::{byte, need_table, number, with_actuators};
 pub use robot_controller::LuaRobot;
 pub use sandbox::read_regular_file;
 pub use snapshot::{LUA_SNAPSHOT_FORMAT, LUA_SNAPSHOT_MAX_BYTES};
@@ -168,11 +172,14 @@ pub struct LuaConfig {
     pub seed: u64,
     /// Ticks per simulated second, for `os.time` and `os.clock`.
     pub tick_rate: f64,
+    /// The devices the robot carries (`robot.X` exists for those only) and what the script
+    /// sees of each before the first tick: the run's scenario's (`world::Scenario::rig`).
+    pub rig: Rig,
 }
 
 impl LuaConfig {
     /// A configuration with the defaults: the working folder is the script's folder, no
-    /// parameters, 10 ticks per second.
+    /// parameters, 10 ticks per second, no device (a runner sets the scenario's rig).
     pub fn new(script: impl Into<PathBuf>, robot_id: u32, seed: u64) -> LuaConfig {
         let script = script.into();
         let work_dir = script
@@ -187,6 +194,7 @@ impl LuaConfig {
             params: BTreeMap::new(),
             seed,
             tick_rate: 10.0,
+            rig: Rig::default(),
         }
     }
 
@@ -330,6 +338,7 @@ pub(crate) struct Clock {
 pub struct LuaController {
     lua: Lua,
     robot_id: u32,
+    rig: Rig,
     known: snapshot::Known,
     tick: u64,
 }
@@ -415,6 +424,7 @@ impl LuaController {
         let mut c = LuaController {
             lua,
             robot_id: cfg.robot_id,
+            rig: cfg.rig,
             known: snapshot::Known::default(),
             tick: 0,
         };
@@ -449,7 +459,8 @@ impl LuaController {
         self.tick = frame.tick;
         self.set_clock();
         let lua = self.lua.clone();
-        self.run(Phase::Step, || robot::write_readings(&lua, frame))?;
+        let rig = self.rig;
+        self.run(Phase::Step, || robot::write_readings(&lua, &rig, frame))?;
         self.call(Phase::Step, "step", true)?;
         let (state, in_chain) = robot::read_flags(&self.lua);
         let act = self.actuators();
@@ -458,10 +469,7 @@ impl LuaController {
         out.state = state;
         out.in_chain = u8::from(in_chain);
         out._reserved = [0; 2];
-        out.distance_scanner = distance_scanner::Setting::new(act.scanner.drive);
-        out.wheels.left_cm_s = act.wheels.0;
-        out.wheels.right_cm_s = act.wheels.1;
-        out.range_and_bearing.payload = act.rab_data;
+        crate::devices::command(&act.devices, out);
         Ok(())
     }
 

@@ -30,7 +30,8 @@ impl LuaRobot {
         resume: Option<&[u8]>,
         snapshots: bool,
     ) -> Result<LuaRobot, ControllerError> {
-        let cfg = template.for_robot(setup.robot, setup.run_seed);
+        let mut cfg = template.for_robot(setup.robot, setup.run_seed);
+        cfg.rig = setup.params.rig;
         let lua = match resume {
             Some(bytes) if !bytes.is_empty() => LuaController::restore(&cfg, bytes)?,
             _ => LuaController::new(&cfg)?,

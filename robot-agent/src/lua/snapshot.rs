@@ -27,8 +27,10 @@
 //! documentation on determinism).
 //!
 //! Layout (little-endian; `varint` is unsigned LEB128):
-//! magic `CSLUA\0`, format (u32), robot id (u32), tick (u64), wheels (2 x f64), message (10
-//! bytes), LEDs (13 x 3 bytes), scanner (drive: `protocol::ScannerDrive::code`, u8 and f64; the last `set_angle` f64),
+//! magic `CSLUA\0`, format (u32), robot id (u32), tick (u64), the devices' settings in their
+//! list order, each as its binding encodes it (`crate::devices`: the scanner's drive as
+//! `protocol::ScannerDrive::code`, u8 and f64, and the last `set_angle` f64; the message, 10
+//! bytes; the wheels, 2 x f64), LEDs (13 x 3 bytes),
 //! 2 generators (seed 32 bytes, stream u64, word position u128), object count (varint), then
 //! each object in order (objects 0 to 2 are the roots: the globals, `package.loaded`, the string
 //! metatable): `0` new table / `1 id` table that existed at load / `2 id` function
@@ -41,10 +43,8 @@ use std::collections::HashMap;
 
 use mlua::{Function, Lua, MultiValue, Value, ffi};
 
-use super::robot::{Actuators, Rgb, ScannerSetting};
+use super::robot::{Actuators, Rgb};
 use super::{FOOTBOT_LEDS, LuaController, LuaError, random};
-use protocol::ScannerDrive;
-use protocol::devices::range_and_bearing;
 
 /// Layout version; bump on any change to the layout above.
 pub const LUA_SNAPSHOT_FORMAT: u32 = 3;
@@ -382,16 +382,10 @@ fn header(c: &LuaController, out: &mut Vec<u8>) {
     out.extend_from_slice(&c.robot_id.to_le_bytes());
     out.extend_from_slice(&c.tick.to_le_bytes());
     let a = c.actuators();
-    out.extend_from_slice(&a.wheels.0.to_bits().to_le_bytes());
-    out.extend_from_slice(&a.wheels.1.to_bits().to_le_bytes());
-    out.extend_from_slice(&a.rab_data);
+    crate::devices::encode(&a.devices, out);
     for Rgb(r, g, b) in a.leds {
         out.extend_from_slice(&[r, g, b]);
     }
-    let (code, x) = a.scanner.drive.code();
-    out.push(code);
-    out.extend_from_slice(&x.to_bits().to_le_bytes());
-    out.extend_from_slice(&a.scanner.angle.to_bits().to_le_bytes());
     for (seed, stream, pos) in random::save(c.lua()) {
         out.extend_from_slice(&seed);
         out.extend_from_slice(&stream.to_le_bytes());
@@ -558,12 +552,13 @@ enum Record {
     },
 }
 
-struct Reader<'a> {
+/// A snapshot's bytes, read front to back; every read checks what is left.
+pub(crate) struct Reader<'a> {
     b: &'a [u8],
     at: usize,
 }
 
-fn malformed(what: impl Into<String>) -> LuaError {
+pub(crate) fn malformed(what: impl Into<String>) -> LuaError {
     LuaError::Malformed(what.into())
 }
 
@@ -579,11 +574,11 @@ impl Reader<'_> {
         Ok(s)
     }
 
-    fn array<const N: usize>(&mut self) -> Result<[u8; N], LuaError> {
+    pub(crate) fn array<const N: usize>(&mut self) -> Result<[u8; N], LuaError> {
         Ok(self.take(N)?.try_into().expect("take gives N bytes"))
     }
 
-    fn u8(&mut self) -> Result<u8, LuaError> {
+    pub(crate) fn u8(&mut self) -> Result<u8, LuaError> {
         Ok(self.take(1)?[0])
     }
 
@@ -595,7 +590,7 @@ impl Reader<'_> {
         Ok(u64::from_le_bytes(self.array()?))
     }
 
-    fn f64(&mut self) -> Result<f64, LuaError> {
+    pub(crate) fn f64(&mut self) -> Result<f64, LuaError> {
         Ok(f64::from_bits(self.u64()?))
     }
 
@@ -673,19 +668,12 @@ pub(super) fn decode(c: &mut LuaController, bytes: &[u8]) -> Result<(), LuaError
         )));
     }
     let tick = r.u64()?;
-    let wheels = (r.f64()?, r.f64()?);
-    let rab_data: [u8; range_and_bearing::PAYLOAD_BYTES] = r.array()?;
+    let devices = crate::devices::decode(&mut r)?;
     let mut leds = [Rgb::default(); FOOTBOT_LEDS];
     for led in &mut leds {
         let [a, b, cc] = r.array::<3>()?;
         *led = Rgb(a, b, cc);
     }
-    let (code, x) = (r.u8()?, r.f64()?);
-    // A script's scanner is its own: it never follows the scenario's table.
-    let drive = ScannerDrive::from_code(code, x)
-        .filter(|d| *d != ScannerDrive::Scenario)
-        .ok_or_else(|| malformed(format!("scanner drive code {code}")))?;
-    let angle = r.f64()?;
     let mut gens = [([0u8; 32], 0u64, 0u128); 2];
     for g in &mut gens {
         let seed = r.array::<32>()?;
@@ -853,12 +841,7 @@ pub(super) fn decode(c: &mut LuaController, bytes: &[u8]) -> Result<(), LuaError
     }
 
     if let Some(mut a) = lua.app_data_mut::<Actuators>() {
-        *a = Actuators {
-            wheels,
-            rab_data,
-            leds,
-            scanner: ScannerSetting { drive, angle },
-        };
+        *a = Actuators { devices, leds };
     }
     random::load(&lua, gens);
     c.tick = tick;

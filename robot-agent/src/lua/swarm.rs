@@ -102,7 +102,8 @@ enum Life {
     /// Made at its first step (an agent process builds its controller after joining, so a
     /// failing `init` fails the robot at tick 1 in both transports).
     Unborn,
-    Ready(LuaController),
+    /// Boxed: a controller, with its devices' rig, is some hundred bytes.
+    Ready(Box<LuaController>),
     /// Failed, and reported.
     Gone,
 }
@@ -536,7 +537,7 @@ impl Robot {
         snapshots: bool,
     ) -> Result<(), ControllerError> {
         let mut lua = match std::mem::replace(&mut self.life, Life::Gone) {
-            Life::Unborn => LuaController::new(&self.cfg)?,
+            Life::Unborn => Box::new(LuaController::new(&self.cfg)?),
             Life::Ready(lua) => lua,
             Life::Gone => return Ok(()),
         };
@@ -556,11 +557,11 @@ impl Robot {
     /// Before the first step there is nothing to resume from, and the new state starts
     /// afresh, as an agent that the world hands no snapshot.
     fn respawn(&mut self) -> Result<(), ControllerError> {
-        let lua = if self.snapshot.is_empty() {
+        let lua = Box::new(if self.snapshot.is_empty() {
             LuaController::new(&self.cfg)?
         } else {
             LuaController::restore(&self.cfg, &self.snapshot)?
-        };
+        });
         self.life = Life::Ready(lua);
         Ok(())
     }

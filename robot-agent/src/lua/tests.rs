@@ -20,9 +20,15 @@ fn script(name: &str) -> PathBuf {
         .join(name)
 }
 
+/// The devices of the study's arena, and what a script sees of them before the first tick.
+fn rig() -> Rig {
+    world::Scenario::default_landmarks().rig()
+}
+
 fn config(name: &str, robot: u32, seed: u64) -> LuaConfig {
     let mut cfg = LuaConfig::new(script(name), robot, seed);
     cfg.id_prefix = "rescuer".to_string();
+    cfg.rig = rig();
     cfg
 }
 
@@ -38,7 +44,7 @@ fn frame(tick: u64, robot: u32) -> SensorFrame {
     f.robot_id = robot;
     for (i, p) in f.proximity.sensors.iter_mut().enumerate() {
         p.value = ((tick as f64 * 0.37 + i as f64 * 0.11).sin()).abs();
-        p.angle = robot::proximity_angle_for_tests(i);
+        p.angle = rig().proximity.get().expect("proximity").angles[i];
     }
     f.motor_ground.values = if tick.is_multiple_of(7) {
         [0.0; 4]
@@ -100,6 +106,75 @@ fn run(c: &mut LuaController, ticks: std::ops::RangeInclusive<u64>) -> Vec<Comma
         .collect()
 }
 
+/// A device's table exists when the run declares the device, and only then, as in ARGoS.
+#[test]
+fn a_device_has_a_table_when_the_run_declares_it() {
+    let controller = |rig: Rig| {
+        let mut cfg = config("idle.lua", 1, 1);
+        cfg.rig = rig;
+        LuaController::new(&cfg).unwrap()
+    };
+    let robot = |c: &LuaController| -> Table { c.lua().globals().get("robot").unwrap() };
+    let full = rig();
+    let c = controller(full);
+    let t = robot(&c);
+    for names in protocol::devices::ALL_NAMES {
+        let has = !matches!(t.get::<Value>(names.lua).unwrap(), Value::Nil);
+        let declared = full.declared().contains(&names);
+        assert_eq!(has, declared, "robot.{}", names.lua);
+    }
+    assert!(
+        full.declared().len() >= 5,
+        "the study's arena declares its four and the wheels"
+    );
+    let mut fewer = full;
+    fewer.proximity = Default::default();
+    fewer.range_and_bearing = Default::default();
+    let mut c = controller(fewer);
+    let t = robot(&c);
+    assert!(matches!(t.get::<Value>("proximity").unwrap(), Value::Nil));
+    assert!(matches!(
+        t.get::<Value>("range_and_bearing").unwrap(),
+        Value::Nil
+    ));
+    assert!(matches!(
+        t.get::<Value>("motor_ground").unwrap(),
+        Value::Table(_)
+    ));
+    // Stepping writes only the declared devices' readings.
+    let mut out = Command::idle(1);
+    c.step(&frame(1, 1), &mut out).unwrap();
+    assert!(matches!(
+        robot(&c).get::<Value>("proximity").unwrap(),
+        Value::Nil
+    ));
+}
+
+/// The ground sensors sit where the scenario's `[ground]` puts them, and a script's
+/// `robot.motor_ground[i].offset` says so from `init` on (it once held the foot-bot's
+/// defaults whatever the scenario said).
+#[test]
+fn the_ground_offsets_a_script_sees_are_the_scenario_s() {
+    let text = world::sim::scenario::DEFAULT_SCENARIO_TOML.replacen(
+        "offsets = [[0.063, 0.0116], [-0.063, 0.0116], [-0.063, -0.0116]",
+        "offsets = [[0.05, 0.02], [-0.063, 0.0116], [-0.04, -0.03]",
+        1,
+    );
+    let moved = world::Scenario::from_toml_str(&text, "moved", &[]).unwrap();
+    let mut cfg = config("api.lua", 3, 1);
+    cfg.rig = moved.rig();
+    let c = LuaController::new(&cfg).unwrap();
+    let s = seen(&c);
+    for (key, [x, y]) in [("offset1", [0.05, 0.02]), ("offset3", [-0.04, -0.03])] {
+        let o: Table = s.get(key).unwrap();
+        assert_eq!(
+            (o.get::<f64>(1).unwrap(), o.get::<f64>(2).unwrap()),
+            (x * 100.0, y * 100.0),
+            "{key}"
+        );
+    }
+}
+
 #[test]
 fn the_script_sees_argos_names_types_and_units() {
     let cfg = with_param(config("api.lua", 3, 1), "gain", "2.5");
@@ -127,12 +202,15 @@ fn the_script_sees_argos_names_types_and_units() {
     assert!((num(&s, &["prox1_angle"]) - 7.5f64.to_radians()).abs() < 1e-12);
     assert!((num(&s, &["prox24_angle"]) + 7.5f64.to_radians()).abs() < 1e-12);
     let act = c.actuators();
-    assert_eq!(act.rab_data, [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]);
+    assert_eq!(
+        act.devices.range_and_bearing,
+        [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
+    );
     assert_eq!(act.leds[0], Rgb(255, 0, 0));
     assert_eq!(act.leds[1], Rgb(1, 2, 3));
     assert_eq!(act.leds[12], Rgb(0, 0, 255));
     assert_eq!(
-        act.scanner,
+        act.devices.distance_scanner,
         ScannerSetting {
             drive: ScannerDrive::rpm(2.0 * std::f64::consts::PI),
             angle: 0.0,
@@ -259,7 +337,7 @@ fn the_script_sees_argos_names_types_and_units() {
     assert_eq!(cmds[5].in_chain, 1);
     assert_eq!(cmds[5].distance_scanner.drive(), Some(ScannerDrive::Off));
     assert_eq!(
-        c.actuators().scanner,
+        c.actuators().devices.distance_scanner,
         ScannerSetting {
             drive: ScannerDrive::Off,
             angle: std::f64::consts::FRAC_PI_2,
@@ -357,7 +435,7 @@ fn a_script_that_stops_stays_stopped_and_counts_in_the_chain() {
     assert!(wheels[..10].iter().all(|w| *w == (10.0, 10.0, 0)));
     assert!(wheels[10..].iter().all(|w| *w == (0.0, 0.0, 1)));
     assert_eq!(
-        c.actuators().scanner,
+        c.actuators().devices.distance_scanner,
         ScannerSetting {
             drive: ScannerDrive::Angle(0.0),
             angle: 0.0,
@@ -646,7 +724,10 @@ fn a_swarm_reports_a_failed_robot_once() {
 fn the_scanner_drive_follows_argos_actuator_call_by_call() {
     let mut c = LuaController::new(&config("scanner.lua", 1, 1)).unwrap();
     // ARGoS's actuator starts switched off.
-    assert_eq!(c.actuators().scanner.drive, ScannerDrive::Off);
+    assert_eq!(
+        c.actuators().devices.distance_scanner.drive,
+        ScannerDrive::Off
+    );
     let drives: Vec<_> = run(&mut c, 1..=7)
         .iter()
         .map(|c| c.distance_scanner.drive())

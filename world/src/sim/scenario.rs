@@ -295,6 +295,7 @@ impl Scenario {
         if let Some(rab) = &scenario.devices.range_and_bearing {
             scenario.controller.rab_range = rab.range * 100.0;
         }
+        scenario.controller.rig = scenario.rig();
         scenario
             .validate()
             .map_err(|(field, problem)| err(&field, problem))?;
