@@ -1,13 +1,14 @@
 //! The flags every run command takes: what is simulated (`--scenario`, `--argos`, `--set`,
-//! `--robots`, `--variant`), what controls the robots (`--lua`, or the scenario's `[lua]`
+//! `--robots`, `--density`, `--variant`), what controls the robots (`--lua`, or the scenario's `[lua]`
 //! table, else the chain controller) and by which rules it runs (`--max-ticks`, `--until`,
 //! `--on-failure`, `--world-threads`), turned into a run spec.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use clap::Args;
+use clap::{Args, ValueEnum};
 use protocol::agent::{ControllerKind, LuaEngine};
+use serde::Serialize;
 use world::run::session::StopRule;
 use world::run::spec::DEFAULT_MAX_TICKS;
 use world::run::{AgentKind, RunSpec, Variant};
@@ -39,9 +40,16 @@ pub struct ScenarioArgs {
     /// Override a scenario value, e.g. `--set rab.range=1.2` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub overrides: Vec<String>,
-    /// Number of robots (same as `--set robots.count=N`).
+    /// Number of robots (same as `--set robots.count=N`, which `--density` does not scale).
     #[arg(long, alias = "agents")]
     pub robots: Option<u32>,
+    /// How the arena grows with `--robots N`: `constant` keeps the scenario's robots per
+    /// square metre, scaling arena, walls, boxes, floor, nest, targets and placement region by
+    /// sqrt(N / robots.count) above the scenario's own count; `study` keeps the scenario's
+    /// arena for every count. `launch run` and `launch batch` default to `study`, `launch
+    /// bench` to `constant`.
+    #[arg(long, value_enum, value_name = "DENSITY")]
+    pub density: Option<Density>,
     /// Behaviour variant.
     #[arg(long, value_enum, default_value_t = Variant::Reference)]
     pub variant: Variant,
@@ -65,20 +73,84 @@ pub struct ScenarioArgs {
     pub world_threads: usize,
 }
 
+/// How the arena of a robot count is chosen.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Density {
+    /// Robots per square metre as in the scenario (weak scaling): above the scenario's own
+    /// robot count the arena is scaled by sqrt(N / count); at or below it, unchanged (a
+    /// smaller arena than the one laid out would squeeze targets and walls together).
+    Constant,
+    /// The scenario's arena for every count: more robots crowd the same nest.
+    Study,
+}
+
+impl Density {
+    /// The factor the scenario is scaled by for `robots` robots, when it was laid out for
+    /// `reference`.
+    pub fn scale(self, robots: u32, reference: u32) -> f64 {
+        match self {
+            Density::Constant if robots > reference => (robots as f64 / reference as f64).sqrt(),
+            Density::Constant | Density::Study => 1.0,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Density::Constant => "constant",
+            Density::Study => "study",
+        }
+    }
+
+    /// `base` (laid out for its own `robots.count`) with `robots` robots, scaled as this
+    /// density says and validated again; also the factor. A count that does not fit says
+    /// which flag makes it fit.
+    pub fn grow(self, base: &Scenario, robots: u32) -> Result<(Scenario, f64), ScenarioError> {
+        let scale = self.scale(robots, base.robots.count);
+        let mut scenario = base.scaled(scale);
+        scenario.robots.count = robots;
+        scenario.validate().map_err(|(field, mut problem)| {
+            if field == "robots.count" && self == Density::Study && robots > base.robots.count {
+                problem = format!(
+                    "{problem}; `--density constant` grows the arena with the swarm (by \
+                     sqrt({robots} / {}))",
+                    base.robots.count
+                );
+            }
+            ScenarioError {
+                origin: format!(
+                    "`{}` with {robots} robots (density {}, arena x{scale:.3})",
+                    base.name,
+                    self.name()
+                ),
+                field,
+                problem,
+            }
+        })?;
+        Ok((scenario, scale))
+    }
+}
+
 impl ScenarioArgs {
-    /// The scenario with every override applied, the variant's first.
+    /// The scenario with every override applied, the variant's first; with `--robots N`, laid
+    /// out for N robots as `--density` says (`study` unless given).
     pub fn scenario(&self) -> Result<Scenario, ScenarioError> {
+        self.scenario_with_density(Density::Study)
+    }
+
+    /// [`ScenarioArgs::scenario`], with `default` the density when `--density` is not given.
+    pub fn scenario_with_density(&self, default: Density) -> Result<Scenario, ScenarioError> {
         let mut overrides: Vec<String> = self
             .variant
             .overrides()
             .iter()
             .map(|o| o.to_string())
             .collect();
-        if let Some(n) = self.robots {
-            overrides.push(format!("robots.count={n}"));
-        }
         overrides.extend(self.overrides.iter().cloned());
         let mut scenario = self.scenario_of(&overrides)?;
+        if let Some(n) = self.robots {
+            scenario = self.density.unwrap_or(default).grow(&scenario, n)?.0;
+        }
         if let Some(engine) = self.lua_engine {
             let Some(lua) = scenario.lua.as_mut() else {
                 return Err(ScenarioError {
@@ -185,4 +257,76 @@ fn absolute(path: &Path) -> Result<PathBuf, String> {
         return Err(format!("{}: not a file", path.display()));
     }
     std::fs::canonicalize(path).map_err(|e| format!("{}: cannot resolve it: {e}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser;
+
+    use super::*;
+
+    #[derive(Parser)]
+    struct Flags {
+        #[command(flatten)]
+        scenario: ScenarioArgs,
+    }
+
+    fn flags(args: &[&str]) -> ScenarioArgs {
+        Flags::try_parse_from(std::iter::once("launch").chain(args.iter().copied()))
+            .unwrap()
+            .scenario
+    }
+
+    #[test]
+    fn constant_density_scales_above_the_reference_only() {
+        assert_eq!(Density::Constant.scale(10, 50), 1.0);
+        assert_eq!(Density::Constant.scale(50, 50), 1.0);
+        assert_eq!(Density::Constant.scale(100, 50), 2.0f64.sqrt());
+        assert_eq!(Density::Constant.scale(200, 50), 2.0);
+        assert_eq!(Density::Study.scale(200, 50), 1.0);
+    }
+
+    /// A swarm too large for the study's arena is refused with the flag that makes it fit,
+    /// and that flag lays the arena out for it.
+    #[test]
+    fn robots_that_do_not_fit_name_the_density_flag() {
+        let e = flags(&["--robots", "500"]).scenario().unwrap_err();
+        let shown = e.to_string();
+        assert_eq!(e.field, "robots.count", "{shown}");
+        assert!(shown.contains("do not fit"), "{shown}");
+        assert!(shown.contains("`--density constant`"), "{shown}");
+
+        let base = Scenario::default_landmarks();
+        let s = flags(&["--robots", "500", "--density", "constant"])
+            .scenario()
+            .unwrap();
+        let mut want = base.scaled(10f64.sqrt());
+        want.robots.count = 500;
+        assert_eq!(s, want);
+        // At or below the scenario's own count both densities keep its arena, and the default
+        // is the study's: the scenario of `--robots 50` is the study's own.
+        for args in [
+            &["--robots", "50"][..],
+            &["--robots", "20", "--density", "constant"],
+        ] {
+            let s = flags(args).scenario().unwrap();
+            assert_eq!((s.arena, s.nest), (base.arena.clone(), base.nest.clone()));
+        }
+        assert_eq!(flags(&["--robots", "50"]).scenario().unwrap(), base);
+    }
+
+    /// The bench's default density is constant; `run` and `batch` keep the study's arena.
+    #[test]
+    fn the_default_density_is_the_command_s() {
+        let args = flags(&["--robots", "200"]);
+        assert_eq!(
+            args.scenario().unwrap().arena,
+            Scenario::default_landmarks().arena
+        );
+        let grown = args.scenario_with_density(Density::Constant).unwrap();
+        assert_eq!(
+            grown.arena.max[0],
+            Scenario::default_landmarks().arena.max[0] * 2.0
+        );
+    }
 }

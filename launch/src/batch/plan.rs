@@ -9,7 +9,7 @@ use world::run::RunSpec;
 use super::store::{Params, RunKey};
 use super::{BatchArgs, BoxError, MAX_RUNS};
 use crate::runner::TransportKind;
-use crate::scenario_flags::ScenarioArgs;
+use crate::scenario_flags::{Density, ScenarioArgs};
 
 /// A parsed `--sweep`.
 #[derive(Clone, Debug)]
@@ -166,6 +166,11 @@ fn params(args: &BatchArgs, sweep: Option<&Sweep>) -> Result<Params, BoxError> {
         scenario_name: base.name.clone(),
         overrides: args.scenario.overrides.clone(),
         robots: args.scenario.robots,
+        density: args
+            .scenario
+            .density
+            .filter(|d| *d != Density::Study)
+            .map(|d| d.name().to_string()),
         variant: args.scenario.variant.name().to_string(),
         max_ticks: args.scenario.max_ticks,
         until: flag_value(&args.scenario.until),

@@ -32,6 +32,10 @@ pub struct Params {
     pub scenario_name: String,
     pub overrides: Vec<String>,
     pub robots: Option<u32>,
+    /// `constant` when `--density constant` grows the arena with `--robots`; absent for the
+    /// study's arena, which is what folders without the field hold.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub density: Option<String>,
     pub variant: String,
     pub max_ticks: u64,
     pub until: String,

@@ -23,7 +23,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::AtomicBool;
 
-use clap::{Args, ValueEnum};
+use clap::Args;
 use protocol::agent::{ControllerKind, Scheduling};
 use serde::Serialize;
 use world::Scenario;
@@ -32,7 +32,7 @@ use world::run::session::{RunResult, StopRule};
 use world::run::{AgentKind, RunSpec};
 
 use crate::runner::{self, Exec, Outcome};
-use crate::scenario_flags::ScenarioArgs;
+use crate::scenario_flags::{Density, ScenarioArgs};
 
 mod plot;
 
@@ -44,10 +44,6 @@ pub struct BenchArgs {
     /// Robot counts to measure.
     #[arg(long, value_delimiter = ',', default_value = "10,50,100,200")]
     pub robot_counts: Vec<u32>,
-    /// How the arena grows with the robot count: `constant` scales it by sqrt(N / the
-    /// scenario's robots.count) above that count, `study` keeps it for every count.
-    #[arg(long, value_enum, default_value_t = Density::Constant)]
-    pub density: Density,
     /// Ticks per measured run, 1 or more (the scenario's `--max-ticks` and `--until` are
     /// ignored).
     #[arg(long, default_value_t = 2000, value_parser = clap::value_parser!(u64).range(1..))]
@@ -74,36 +70,6 @@ pub struct BenchArgs {
     /// Also draw the cost per tick of every configuration against the robot count (SVG).
     #[arg(long)]
     pub svg: Option<PathBuf>,
-}
-
-/// How the arena of a robot count is chosen.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Density {
-    /// Robots per square metre as in the scenario (weak scaling): above the scenario's own
-    /// robot count the arena is scaled by sqrt(N / count); at or below it, unchanged (a
-    /// smaller arena than the one laid out would squeeze targets and walls together).
-    Constant,
-    /// The scenario's arena for every count: more robots crowd the same nest.
-    Study,
-}
-
-impl Density {
-    /// The factor the scenario is scaled by for `robots` robots, when it was laid out for
-    /// `reference`.
-    fn scale(self, robots: u32, reference: u32) -> f64 {
-        match self {
-            Density::Constant if robots > reference => (robots as f64 / reference as f64).sqrt(),
-            Density::Constant | Density::Study => 1.0,
-        }
-    }
-
-    fn name(self) -> &'static str {
-        match self {
-            Density::Constant => "constant",
-            Density::Study => "study",
-        }
-    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -304,27 +270,6 @@ fn p(
         .map(|s| f(&s.stats))
 }
 
-/// The scenario of `robots` robots: `base` with that count, scaled as `density` says, and
-/// validated again (the count and the scale are set after `base`'s own validation).
-fn scenario_for(
-    base: &Scenario,
-    robots: u32,
-    density: Density,
-) -> Result<(Scenario, f64), Box<dyn Error>> {
-    let scale = density.scale(robots, base.robots.count);
-    let mut scenario = base.scaled(scale);
-    scenario.robots.count = robots;
-    scenario.validate().map_err(|(field, problem)| {
-        format!(
-            "scenario `{}` with {robots} robots (density {}, arena x{scale:.3}): field \
-             `{field}`: {problem}",
-            base.name,
-            density.name()
-        )
-    })?;
-    Ok((scenario, scale))
-}
-
 pub fn main(args: BenchArgs) -> Result<ExitCode, Box<dyn Error>> {
     // Checked first: a bench takes minutes, and its figures must not be lost at the end.
     for (flag, path) in [
@@ -340,6 +285,7 @@ pub fn main(args: BenchArgs) -> Result<ExitCode, Box<dyn Error>> {
         Some(n) => vec![n],
         None => args.robot_counts.clone(),
     };
+    let density = args.scenario.density.unwrap_or(Density::Constant);
     // The scenario as given, its own robot count included: the reference for the density.
     let base = ScenarioArgs {
         robots: None,
@@ -365,7 +311,7 @@ pub fn main(args: BenchArgs) -> Result<ExitCode, Box<dyn Error>> {
     let load_before = loadavg();
     let mut cells = Vec::new();
     for &robots in &counts {
-        let (scenario, scale) = scenario_for(&base, robots, args.density)?;
+        let (scenario, scale) = density.grow(&base, robots)?;
         for &config in &configs {
             let mut runs = Vec::new();
             for _ in 0..args.repeat.max(1) {
@@ -445,7 +391,7 @@ pub fn main(args: BenchArgs) -> Result<ExitCode, Box<dyn Error>> {
         ticks: args.ticks,
         seed: args.seed,
         repeat: args.repeat.max(1),
-        density: args.density,
+        density,
         reference_robots: base.robots.count,
         cpus: std::thread::available_parallelism().map_or(1, |n| n.get()),
         load_before,
@@ -642,29 +588,20 @@ mod tests {
     }
 
     #[test]
-    fn constant_density_scales_above_the_reference_only() {
-        assert_eq!(Density::Constant.scale(10, 50), 1.0);
-        assert_eq!(Density::Constant.scale(50, 50), 1.0);
-        assert_eq!(Density::Constant.scale(100, 50), 2.0f64.sqrt());
-        assert_eq!(Density::Constant.scale(200, 50), 2.0);
-        assert_eq!(Density::Study.scale(200, 50), 1.0);
-    }
-
-    #[test]
     fn every_count_gets_a_valid_scenario() {
         let base = Scenario::default_landmarks();
         for density in [Density::Constant, Density::Study] {
             for n in [10, 50, 100, 200] {
-                let (s, scale) = scenario_for(&base, n, density).unwrap();
+                let (s, scale) = density.grow(&base, n).unwrap();
                 let mut want = base.scaled(scale);
                 want.robots.count = n;
                 assert_eq!(s, want);
             }
         }
         // Study density refuses what only a larger arena holds; constant density takes it.
-        let e = scenario_for(&base, 800, Density::Study).unwrap_err();
+        let e = Density::Study.grow(&base, 800).unwrap_err();
         assert!(e.to_string().contains("robots.count"), "{e}");
-        let (s, scale) = scenario_for(&base, 800, Density::Constant).unwrap();
+        let (s, scale) = Density::Constant.grow(&base, 800).unwrap();
         assert_eq!((s.robots.count, scale), (800, 4.0));
     }
 }
