@@ -112,7 +112,8 @@ fn print_state(
     world: &World,
     controllers: &[LeanController],
 ) -> io::Result<()> {
-    let m = world.metrics();
+    let none = world::experiment::chain::Metrics::default();
+    let m = world.experiment().chain().map_or(&none, |c| c.metrics());
     let tick_or_none = |t: Option<u64>| t.map_or_else(|| "-".to_string(), |t| t.to_string());
     writeln!(
         out,

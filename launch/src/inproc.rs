@@ -53,6 +53,7 @@ mod tests {
 
     use protocol::{Command, SensorFrame};
     use robot_agent::ChainController;
+    use robot_agent::Controller;
     use world::run::Variant;
     use world::run::session::{self, SessionConfig, StopRule, Transport, Unobserved};
     use world::{FailureMode, Scenario, World};
@@ -108,7 +109,13 @@ mod tests {
                 runner.respawn(3, &s.controller);
             }
             for i in 0..robots as usize {
-                by_hand[i].step(&frames[i], &mut commands[i]);
+                Controller::step_reporting(
+                    &mut by_hand[i],
+                    &frames[i],
+                    &s.controller.report,
+                    &mut commands[i],
+                )
+                .unwrap();
             }
             runner
                 .exchange(world.tick(), &frames, &live, &mut theirs)
@@ -142,7 +149,13 @@ mod tests {
             }
             if world.tick() < ticks {
                 for (i, c) in controllers.iter_mut().enumerate() {
-                    c.step(&frames[i], &mut commands[i]);
+                    Controller::step_reporting(
+                        c,
+                        &frames[i],
+                        &s.controller.report,
+                        &mut commands[i],
+                    )
+                    .unwrap();
                 }
             }
         }

@@ -117,7 +117,7 @@ pub fn snapshot(args: SnapshotArgs) -> Result<ExitCode> {
 pub fn render_snapshot(trace: &Trace, frame: &TraceFrame) -> Result<String> {
     let scenario = trace.header.scenario()?;
     let arena = world::sim::arena::Arena::new(&scenario);
-    Ok(world::sim::svg::render_parts(
+    Ok(world::experiment::chain::svg::render_parts(
         &scenario,
         &arena,
         &frame.bodies(),
@@ -143,7 +143,7 @@ pub fn replay(args: ReplayArgs) -> Result<ExitCode> {
 
 const TEMPLATE: &str = include_str!("../assets/replay.html");
 
-/// Colours as `world::sim::svg` draws them, so a snapshot and a replay of a run look alike.
+/// Colours as `world::experiment::chain::svg` draws them, so a snapshot and a replay of a run look alike.
 const STATE_COLOURS: [(u8, &str); 8] = [
     (state_code::EXIT_NEST, "#a6cee3"),
     (state_code::SPOT_REACHED, "#e31a1c"),

@@ -5,6 +5,7 @@ use iceoryx2::prelude::ZeroCopySend;
 use zerocopy::FromBytes;
 
 use crate::devices;
+use crate::report::Report;
 
 /// The most bytes one controller snapshot may hold: the room per buffer of each robot's
 /// snapshot area in the run's control block (`crate::control`). A command that claims a longer
@@ -72,12 +73,10 @@ macro_rules! command {
         pub struct Command {
             pub tick: u64,
             pub robot_id: u32,
-            /// Controller state code (see `state_code`), reported for metrics and the digest.
-            pub state: u8,
-            /// The study's "robots in chain" flag: set once the robot first became a chain
-            /// end.
-            pub in_chain: u8,
-            pub _reserved: [u8; 2],
+            pub _reserved: u32,
+            /// The variables the experiment reads of the controller, in the slots it named
+            /// ([`crate::ControllerParams::report`]): set by the runner after each step.
+            pub report: Report,
             $($(#[$m])* pub $name: devices::$name::Setting,)*
             /// The controller's snapshot after this step, for a restart (set by the agent
             /// runner, never by the controller; [`SnapshotRef::NONE`] in process).
@@ -92,9 +91,8 @@ macro_rules! command {
                 Command {
                     tick: 0,
                     robot_id,
-                    state: 0,
-                    in_chain: 0,
-                    _reserved: [0; 2],
+                    _reserved: 0,
+                    report: Report::NONE,
                     $($(#[$m])* $name: <devices::$name::Setting as devices::Setting>::IDLE,)*
                     snapshot: SnapshotRef::NONE,
                     timing: CommandTiming::default(),

@@ -18,6 +18,7 @@ pub mod launcher;
 #[cfg(feature = "ipc")]
 pub mod logging;
 mod params;
+mod report;
 pub mod services;
 #[cfg(feature = "ipc")]
 pub mod signals;
@@ -26,6 +27,7 @@ pub use command::{Command, CommandIssues, CommandTiming, SNAPSHOT_BYTES, Snapsho
 pub use devices::distance_scanner::ScannerDrive;
 pub use frame::{FrameTiming, SensorFrame};
 pub use params::{ControllerParams, ControllerVariant, FORGOTTEN_TICKS, LEAN_MAX_HOP, LeanParams};
+pub use report::{REPORT_NAME_BYTES, REPORT_SLOTS, Report, ReportNames};
 
 /// Bumped whenever a wire type changes layout or meaning; checked when an agent joins.
 ///
@@ -43,7 +45,9 @@ pub use params::{ControllerParams, ControllerVariant, FORGOTTEN_TICKS, LEAN_MAX_
 /// 9: `LeanParams` carries `bridge_clearance`.
 /// 10: frames and commands hold one reading and one setting per device, in the devices' list
 ///     order (`for_each_device`); `ControllerParams` carries the robots' rig.
-pub const PROTOCOL_VERSION: u32 = 10;
+/// 11: a command carries the variables the experiment reads (`report`) instead of `state`
+///     and `in_chain`; `ControllerParams` carries their names (`report`).
+pub const PROTOCOL_VERSION: u32 = 11;
 
 /// CLOCK_MONOTONIC in nanoseconds, the clock of the timing fields in frames and commands: one
 /// clock for every process on the host, so that their timestamps compare across processes.

@@ -192,6 +192,11 @@ pub struct ControllerParams {
     /// tables when the scenario is read, and handed to every controller with the rest.
     #[serde(skip)]
     pub rig: crate::devices::Rig,
+    /// The names of the variables the run's experiment reads of every controller, slot by
+    /// slot of the command's report; not set in the `[controller]` table but the
+    /// experiment's, set when the scenario is read.
+    #[serde(skip)]
+    pub report: crate::ReportNames,
     pub lean: LeanParams,
     pub variant: ControllerVariant,
 }
@@ -214,6 +219,7 @@ impl Default for ControllerParams {
             _reserved: 0,
             rab_range: 150.0,
             rig: crate::devices::Rig::default(),
+            report: crate::ReportNames::NONE,
             lean: LeanParams::default(),
             variant: ControllerVariant::REFERENCE,
         }

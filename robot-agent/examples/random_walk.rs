@@ -118,12 +118,15 @@ impl Controller for RandomWalk {
             (self.speed, self.speed)
         };
         (out.wheels.left_cm_s, out.wheels.right_cm_s) = wheels;
-        out.state = state_code::EXPLORER;
-        out.in_chain = 0;
         // Tell the neighbours who we are (byte 0, as the chain controller does).
         out.range_and_bearing.payload = [0; range_and_bearing::PAYLOAD_BYTES];
         out.range_and_bearing.payload[0] = self.robot as u8;
         Ok(())
+    }
+
+    /// To the chain study, always an explorer, never in the chain.
+    fn report(&self, name: &str) -> Option<f64> {
+        (name == "state").then_some(f64::from(state_code::EXPLORER))
     }
 
     fn snapshot(&self, out: &mut Vec<u8>) -> Result<(), ControllerError> {

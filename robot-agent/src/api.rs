@@ -12,7 +12,7 @@
 //! frames, it must write the same commands. So no wall clock, no thread scheduling and no
 //! randomness but the robot's own stream ([`Setup::rng`]).
 
-use protocol::{Command, ControllerParams, SNAPSHOT_BYTES, SensorFrame};
+use protocol::{Command, ControllerParams, Report, ReportNames, SNAPSHOT_BYTES, SensorFrame};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -111,9 +111,9 @@ pub trait Controller {
         Self: Sized;
 
     /// One tick: reads `frame` (the robot's sensors at tick `frame.tick`) and sets the
-    /// actuators in `out`: wheel speeds (`left_cm_s`, `right_cm_s`, cm/s), the 10-byte
-    /// range-and-bearing message (`rab_payload`), and the `state` code and `in_chain` flag
-    /// the world reports and folds into the digest.
+    /// actuators in `out`: one setting per device (wheel speeds in cm/s, the 10-byte
+    /// range-and-bearing message, the scanner's drive). The variables the experiment reads
+    /// are [`Controller::report`]'s.
     ///
     /// `out` holds the previous tick's command (an idle one before the first step, and after
     /// a restart), with `tick` and `robot_id` already set for this tick by the runner: as
@@ -129,6 +129,26 @@ pub trait Controller {
     /// committed tick to restart the robot from); the in-process runner only when a fault
     /// schedule restarts the robot.
     fn snapshot(&self, out: &mut Vec<u8>) -> Result<(), ControllerError>;
+
+    /// The variable `name` as the last step left it, for the run's experiment, which names
+    /// the variables it reads (the chain study: `state`, the state code, and `in_chain`);
+    /// `None` when the controller has no such variable (the experiment reads 0).
+    fn report(&self, _name: &str) -> Option<f64> {
+        None
+    }
+
+    /// What every runner calls: [`Controller::step`], then the variables `names` (the
+    /// experiment's, `setup.params.report`) into `out.report`.
+    fn step_reporting(
+        &mut self,
+        frame: &SensorFrame,
+        names: &ReportNames,
+        out: &mut Command,
+    ) -> Result<(), ControllerError> {
+        self.step(frame, out)?;
+        out.report = Report::answer(names, |name| self.report(name));
+        Ok(())
+    }
 }
 
 /// A [`ChaCha8Rng`]'s whole state as 56 little-endian bytes: seed (32), stream (8) and word

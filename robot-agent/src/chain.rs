@@ -132,8 +132,9 @@ impl ChainController {
     }
 
     /// Sense, think, act for one tick: reads `frame` and writes every field of `out` but the
-    /// snapshot reference and the timing (tick, robot id, wheels, message, reported state and
-    /// in_chain flag). The runner takes [`Self::snapshot`] when it needs one.
+    /// report, the snapshot reference and the timing (tick, robot id, wheels, message, the
+    /// scanner's drive). The runner takes [`Self::snapshot`] when it needs one, and the
+    /// reported state and in_chain flag from [`Controller::report`].
     pub fn step(&mut self, frame: &SensorFrame, out: &mut Command) {
         let mut percept = Percept {
             tick: frame.tick,
@@ -216,9 +217,7 @@ impl ChainController {
     fn write(&self, tick: u64, out: &mut Command) {
         out.tick = tick;
         out.robot_id = self.robot_id;
-        out.state = self.state.code();
-        out.in_chain = u8::from(self.in_chain);
-        out._reserved = [0; 2];
+        out._reserved = 0;
         out.distance_scanner = distance_scanner::Setting::new(ScannerDrive::Scenario);
         out.wheels.left_cm_s = self.wheels.0;
         out.wheels.right_cm_s = self.wheels.1;
@@ -316,5 +315,14 @@ impl Controller for ChainController {
     fn snapshot(&self, out: &mut Vec<u8>) -> Result<(), ControllerError> {
         out.extend_from_slice(&ChainController::snapshot(self));
         Ok(())
+    }
+
+    /// `state` (its code) and `in_chain` (0 or 1), as the chain study reads them.
+    fn report(&self, name: &str) -> Option<f64> {
+        match name {
+            "state" => Some(f64::from(self.state.code())),
+            "in_chain" => Some(f64::from(u8::from(self.in_chain))),
+            _ => None,
+        }
     }
 }

@@ -46,4 +46,11 @@ impl Controller for ChainFormation {
             ChainFormation::Lean(c) => Controller::snapshot(c, out),
         }
     }
+
+    fn report(&self, name: &str) -> Option<f64> {
+        match self {
+            ChainFormation::Study(c) => Controller::report(c, name),
+            ChainFormation::Lean(c) => Controller::report(c, name),
+        }
+    }
 }

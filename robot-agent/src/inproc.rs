@@ -96,7 +96,7 @@ impl<C: Controller> Transport for InprocTransport<C> {
                 commands[i].tick = tick;
                 commands[i].robot_id = i as u32 + 1;
                 controller
-                    .step(&frames[i], &mut commands[i])
+                    .step_reporting(&frames[i], &self.params.report, &mut commands[i])
                     .map_err(|e| TransportError::Failed(format!("robot {}: {e}", i + 1)))?;
             }
         }

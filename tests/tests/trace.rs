@@ -11,6 +11,7 @@ use std::time::{Duration, Instant};
 use chainsim_tests::{bin, scratch_dir};
 use protocol::{Command as RobotCommand, SensorFrame};
 use robot_agent::ChainController;
+use robot_agent::Controller;
 use world::run::Variant;
 use world::run::session::{
     Observer, RobotLoss, SessionConfig, StopRule, Transport, TransportError, Unobserved,
@@ -71,9 +72,10 @@ impl Transport for Controllers {
         live: &[bool],
         commands: &mut [RobotCommand],
     ) -> Result<Vec<RobotLoss>, TransportError> {
+        let report = world::experiment::ExperimentKind::Chain.report_names();
         for (i, c) in self.0.iter_mut().enumerate() {
             if live[i] {
-                c.step(&frames[i], &mut commands[i]);
+                Controller::step_reporting(c, &frames[i], &report, &mut commands[i]).unwrap();
             }
         }
         Ok(Vec::new())
@@ -89,7 +91,12 @@ impl Observer for Capture {
         self.0.push((
             world.tick(),
             world.bodies().iter().map(|b| b.pose).collect(),
-            world.states().to_vec(),
+            world
+                .experiment()
+                .chain()
+                .expect("the chain study")
+                .states()
+                .to_vec(),
         ));
     }
 }

@@ -291,8 +291,7 @@ struct Cmd {
     id: u32,
     left: f64,
     right: f64,
-    state: u8,
-    in_chain: u8,
+    report: [f64; protocol::REPORT_SLOTS],
     payload: [u8; 10],
     snapshot_len: u32,
     snapshot_format: u32,
@@ -313,7 +312,10 @@ fn cmd() -> impl Strategy<Value = Cmd> {
             prop_oneof![special_f64(), -30.0..30.0f64],
             prop_oneof![special_f64(), -30.0..30.0f64],
         ),
-        (any::<u8>(), any::<u8>(), any::<[u8; 10]>()),
+        (
+            prop::array::uniform4(prop_oneof![special_f64(), any::<f64>(), 0.0..8.0f64]),
+            any::<[u8; 10]>(),
+        ),
         (
             prop_oneof![
                 Just(0u32),
@@ -334,7 +336,7 @@ fn cmd() -> impl Strategy<Value = Cmd> {
             |(
                 (tick_ok, tick, id_ok, id),
                 (left, right),
-                (state, in_chain, payload),
+                (report, payload),
                 (snapshot_len, snapshot_format, snapshot_fill),
                 (scanner_drive, scanner_value),
             )| Cmd {
@@ -344,8 +346,7 @@ fn cmd() -> impl Strategy<Value = Cmd> {
                 id,
                 left,
                 right,
-                state,
-                in_chain,
+                report,
                 payload,
                 snapshot_len,
                 snapshot_format,
@@ -378,8 +379,7 @@ proptest! {
                     let mut cmd = Command::idle(if c.id_ok { i as u32 + 1 } else { c.id });
                     cmd.tick = if c.tick_ok { now } else { c.tick };
                     (cmd.wheels.left_cm_s, cmd.wheels.right_cm_s) = (c.left, c.right);
-                    cmd.state = c.state;
-                    cmd.in_chain = c.in_chain;
+                    cmd.report.values = c.report;
                     cmd.range_and_bearing.payload = c.payload;
                     cmd.snapshot = SnapshotRef {
                         len: c.snapshot_len,

@@ -11,8 +11,8 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
+use world::experiment::chain::Outage;
 use world::run::session::RunResult;
-use world::sim::metrics::Outage;
 
 pub const MANIFEST: &str = "batch.json";
 pub const RUNS_JSONL: &str = "runs.jsonl";

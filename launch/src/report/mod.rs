@@ -621,7 +621,7 @@ mod tests {
 
     #[test]
     fn repair_counts_regained_and_open_outages() {
-        use world::sim::metrics::Outage;
+        use world::experiment::chain::Outage;
         let mut a = row(1, Some(200), 10, 1000);
         a.connected_completion_tick = Some(300);
         a.outages = vec![

@@ -166,6 +166,7 @@ pub fn lua_template(spec: &RunSpec) -> Option<robot_agent::lua::LuaConfig> {
     cfg.params = lua.param_strings();
     cfg.tick_rate = spec.scenario.tick_rate;
     cfg.rig = spec.scenario.rig();
+    cfg.report = spec.scenario.controller.report;
     Some(cfg)
 }
 

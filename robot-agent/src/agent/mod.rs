@@ -238,6 +238,7 @@ impl Agent {
         let mut command = Command::idle(self.robot);
         let mut snapshot = Vec::new();
         let mut forged_end_logged = false;
+        let report = self.welcome.params.report;
         loop {
             let bell = self.control.frame_bell(index);
             let mut newest = None;
@@ -251,7 +252,7 @@ impl Agent {
                 let tick = frame.payload().tick;
                 command.tick = tick;
                 command.robot_id = self.robot;
-                controller.step(frame.payload(), &mut command)?;
+                controller.step_reporting(frame.payload(), &report, &mut command)?;
                 drop(frame);
                 snapshot.clear();
                 controller.snapshot(&mut snapshot)?;

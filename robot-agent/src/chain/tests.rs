@@ -23,6 +23,11 @@ const LEFT_IN_SPOT: [f64; 4] = [1.0, 0.0, 0.0, 1.0];
 const RIGHT_IN_SPOT: [f64; 4] = [0.0, 1.0, 1.0, 0.0];
 const FRONT_IN_SPOT: [f64; 4] = [0.0, 0.0, 1.0, 1.0];
 
+/// The chain study's report slots, as a run hands them to its controllers.
+fn chain_report() -> protocol::ReportNames {
+    world::experiment::ExperimentKind::Chain.report_names()
+}
+
 fn message(state: u8, id: u8, chain: u8, range_cm: f64, flag: u8) -> range_and_bearing::Message {
     let mut data = [0; range_and_bearing::PAYLOAD_BYTES];
     data[..4].copy_from_slice(&[id, state, chain, flag]);
@@ -91,7 +96,7 @@ impl Bot {
 
     fn step_frame(&mut self, mut f: SensorFrame) -> Command {
         f.tick = self.tick;
-        self.c.step(&f, &mut self.out);
+        Controller::step_reporting(&mut self.c, &f, &chain_report(), &mut self.out).unwrap();
         self.tick += 1;
         self.out
     }
@@ -152,9 +157,9 @@ fn explorer_may_stop_only_after_t_ns_ticks() {
         );
         let cmd = bot.step(OUT, &[]);
         assert_eq!(bot.state(), State::ChainEnd);
-        assert_eq!(cmd.state, state_code::CHAIN_END);
+        assert_eq!(cmd.report.values[0], f64::from(state_code::CHAIN_END));
         assert!(bot.c.in_chain());
-        assert_eq!(cmd.in_chain, 1);
+        assert_eq!(cmd.report.values[1], 1.0);
         assert_eq!(
             bot.c.chain_id(),
             0,
@@ -251,8 +256,8 @@ fn follower_hearing_one_beacon_beyond_d_chain_becomes_chain_end() {
     let cmd = bot.step(OUT, &[end(20, 3, 140.0)]);
     assert_eq!(bot.state(), State::ChainEnd);
     assert_eq!(bot.c.chain_id(), 4);
-    assert_eq!(cmd.in_chain, 1);
-    assert_eq!(cmd.state, state_code::CHAIN_END);
+    assert_eq!(cmd.report.values[1], 1.0);
+    assert_eq!(cmd.report.values[0], f64::from(state_code::CHAIN_END));
     // Chain end comes after chain following in the order: it stops in the same tick.
     assert_eq!((cmd.wheels.left_cm_s, cmd.wheels.right_cm_s), (0.0, 0.0));
     assert_eq!(
@@ -269,7 +274,7 @@ fn in_chain_is_never_cleared() {
     assert_eq!(bot.state(), State::ChainFollowing);
     let cmd = bot.step(NEST, &[]);
     assert_eq!(bot.state(), State::ExitNest);
-    assert_eq!(cmd.in_chain, 1);
+    assert_eq!(cmd.report.values[1], 1.0);
 }
 
 #[test]
@@ -294,7 +299,7 @@ fn chain_end_with_three_beacons_becomes_junction_in_the_same_tick() {
     let three = [end(30, 1, 120.0), end(31, 1, 100.0), end(32, 0, 110.0)];
     let cmd = bot.step(OUT, &three);
     assert_eq!(bot.state(), State::ChainJunction);
-    assert_eq!(cmd.state, state_code::CHAIN_JUNCTION);
+    assert_eq!(cmd.report.values[0], f64::from(state_code::CHAIN_JUNCTION));
 }
 
 #[test]
@@ -409,7 +414,7 @@ fn front_in_nest_skips_the_tick_and_arms_a_half_turn() {
     // acted: the old wheels and message persist and the step counter is frozen.
     let cmd = bot.step(FRONT_IN_NEST, &[end(50, 0, 80.0)]);
     assert_eq!(bot.state(), State::ChainFollowing);
-    assert_eq!(cmd.state, state_code::CHAIN_FOLLOWING);
+    assert_eq!(cmd.report.values[0], f64::from(state_code::CHAIN_FOLLOWING));
     assert_eq!((cmd.wheels.left_cm_s, cmd.wheels.right_cm_s), (10.0, 10.0));
     assert_eq!(
         cmd.range_and_bearing.payload,
@@ -825,7 +830,7 @@ fn run_script(
     frames
         .iter()
         .map(|f| {
-            c.step(f, &mut out);
+            Controller::step_reporting(&mut c, f, &chain_report(), &mut out).unwrap();
             (out, c.snapshot())
         })
         .collect()
@@ -851,7 +856,10 @@ fn restored_controller_continues_with_bit_identical_commands() {
     let params = script_params();
     let frames = script(17, 800);
     let reference = run_script(&params, &frames);
-    let visited: BTreeSet<u8> = reference.iter().map(|(c, _)| c.state).collect();
+    let visited: BTreeSet<u8> = reference
+        .iter()
+        .map(|(c, _)| c.report.values[0] as u8)
+        .collect();
     assert_eq!(
         visited.len(),
         7,
@@ -863,7 +871,7 @@ fn restored_controller_continues_with_bit_identical_commands() {
         let (mut out, snapshot) = reference[cut - 1];
         let mut c = ChainController::restore(4, &params, &snapshot).unwrap();
         for (t, f) in frames.iter().enumerate().skip(cut) {
-            c.step(f, &mut out);
+            Controller::step_reporting(&mut c, f, &chain_report(), &mut out).unwrap();
             assert!(same_bits(&out, &reference[t].0), "cut {cut}, tick {t}");
         }
     }
@@ -880,7 +888,7 @@ fn restore_into_a_fresh_command_block_gives_the_same_commands() {
     let mut c = ChainController::restore(4, &params, &reference[cut - 1].1).unwrap();
     let mut out = Command::idle(4);
     for (t, f) in frames.iter().enumerate().skip(cut) {
-        c.step(f, &mut out);
+        Controller::step_reporting(&mut c, f, &chain_report(), &mut out).unwrap();
         assert!(same_bits(&out, &reference[t].0), "tick {t}");
     }
 }

@@ -662,9 +662,7 @@ impl LeanController {
     fn write(&self, tick: u64, out: &mut Command) {
         out.tick = tick;
         out.robot_id = self.robot_id;
-        out.state = Message::decode(&self.message).state;
-        out.in_chain = u8::from(self.role.in_chain());
-        out._reserved = [0; 2];
+        out._reserved = 0;
         out.distance_scanner = distance_scanner::Setting::new(ScannerDrive::Scenario);
         out.wheels.left_cm_s = self.wheels.0;
         out.wheels.right_cm_s = self.wheels.1;
@@ -751,5 +749,15 @@ impl Controller for LeanController {
     fn snapshot(&self, out: &mut Vec<u8>) -> Result<(), ControllerError> {
         out.extend_from_slice(&LeanController::snapshot(self));
         Ok(())
+    }
+
+    /// `state` (the code its message carries) and `in_chain` (0 or 1), as the chain study
+    /// reads them.
+    fn report(&self, name: &str) -> Option<f64> {
+        match name {
+            "state" => Some(f64::from(Message::decode(&self.message).state)),
+            "in_chain" => Some(f64::from(u8::from(self.role.in_chain()))),
+            _ => None,
+        }
     }
 }

@@ -14,6 +14,11 @@ const SPOT: [f64; 4] = [0.0; 4];
 /// 'Left in nest': sensors 2 and 3 (the back) grey.
 const BACK_EDGE: [f64; 4] = [1.0, GREY, GREY, 1.0];
 
+/// The chain study's report slots, as a run hands them to its controllers.
+fn chain_report() -> protocol::ReportNames {
+    world::experiment::ExperimentKind::Chain.report_names()
+}
+
 fn params() -> ControllerParams {
     ControllerParams {
         variant: ControllerVariant::LEAN,
@@ -98,7 +103,7 @@ impl Bot {
     fn step(&mut self, ground: [f64; 4], rab: &[range_and_bearing::Message]) -> &Command {
         self.tick += 1;
         let f = frame(self.tick, ground, rab);
-        self.c.step(&f, &mut self.out);
+        Controller::step_reporting(&mut self.c, &f, &chain_report(), &mut self.out).unwrap();
         &self.out
     }
 
@@ -119,7 +124,7 @@ fn waits_in_the_nest_until_its_release() {
     b.step(NEST, &[]);
     assert_ne!(b.c.wheels(), (0.0, 0.0), "released at step 30");
     assert_eq!(b.c.role(), Role::Nest);
-    assert_eq!(b.out.state, state_code::EXIT_NEST);
+    assert_eq!(b.out.report.values[0], f64::from(state_code::EXIT_NEST));
 }
 
 #[test]
@@ -146,7 +151,7 @@ fn a_robot_that_hears_the_chain_leaves_the_nest_as_an_explorer() {
     b.step(OUT, &[reading(keeper(1), 60.0, 0.0)]);
     assert_eq!(b.c.role(), Role::Explorer);
     assert!(!b.c.in_chain());
-    assert_eq!(b.out.state, state_code::EXPLORER);
+    assert_eq!(b.out.report.values[0], f64::from(state_code::EXPLORER));
 }
 
 #[test]
@@ -196,8 +201,8 @@ fn an_explorer_joins_only_at_the_edge_and_off_the_nest() {
     assert_eq!(b.c.role(), Role::Beacon);
     assert!(b.c.in_chain());
     assert_eq!((b.c.hop(), b.c.parent()), (4, 4));
-    assert_eq!(b.out.in_chain, 1);
-    assert_eq!(b.out.state, state_code::CHAIN_END);
+    assert_eq!(b.out.report.values[1], 1.0);
+    assert_eq!(b.out.report.values[0], f64::from(state_code::CHAIN_END));
     assert_eq!(b.c.wheels(), (0.0, 0.0));
 }
 
@@ -234,7 +239,7 @@ fn an_explorer_on_a_free_target_holds_it_and_not_an_occupied_one() {
     assert_eq!(b.c.role(), Role::Explorer);
     b.step(SPOT, &[reading(beacon(3, 4, 2), 100.0, 0.0)]);
     assert_eq!(b.c.role(), Role::TargetHolder);
-    assert_eq!(b.out.state, state_code::SPOT_REACHED);
+    assert_eq!(b.out.report.values[0], f64::from(state_code::SPOT_REACHED));
     assert!(
         !b.c.in_chain(),
         "a holder is not counted in chain, as in the study"
@@ -271,7 +276,7 @@ fn a_tail_that_leads_nowhere_leaves_after_prune_ticks() {
     b.step(OUT, &[parent]);
     assert_eq!(b.c.role(), Role::Explorer);
     assert!(!b.c.in_chain());
-    assert_eq!(b.out.in_chain, 0);
+    assert_eq!(b.out.report.values[1], 0.0);
 }
 
 #[test]
@@ -285,7 +290,11 @@ fn a_beacon_with_a_child_or_leading_to_a_target_stays() {
         b.step(OUT, &[parent, child]);
     }
     assert_eq!(b.c.role(), Role::Beacon);
-    assert_eq!(b.out.state, state_code::CHAIN_MEMBER, "not a tail");
+    assert_eq!(
+        b.out.report.values[0],
+        f64::from(state_code::CHAIN_MEMBER),
+        "not a tail"
+    );
     let holder = reading(node(13, state_code::SPOT_REACHED, 5, NEEDED, 6), 90.0, 3.0);
     for _ in 0..50 {
         b.step(OUT, &[parent, holder]);

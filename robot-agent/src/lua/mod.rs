@@ -41,8 +41,9 @@
 //! `init` runs once after the script has loaded, `step` every tick after the readings are
 //! written, `reset` and `destroy` when the runner calls [`LuaController::reset`] and
 //! [`LuaController::destroy`] (a script without them gets a no-op). Whatever the script leaves
-//! in `robot.in_chain` after a step is the robot's "in chain" flag (a number other than 0, as the
-//! study's loop functions read it; NaN is not one).
+//! in the `robot` table's variables the experiment names (`LuaConfig::report`) after a step is
+//! what the robot reports: the chain study reads `robot.in_chain` (a number other than 0, as the
+//! study's loop functions read it; NaN is not one) and `robot.state`.
 //!
 //! # The sandbox
 //!
@@ -122,7 +123,7 @@ use std::time::{Duration, Instant};
 
 use mlua::{Lua, LuaOptions, Value};
 use protocol::devices::Rig;
-use protocol::{Command, SensorFrame};
+use protocol::{Command, Report, ReportNames, SensorFrame};
 
 pub use crate::devices::distance_scanner::ScannerSetting;
 pub use engine::ENGINE;
@@ -175,6 +176,9 @@ pub struct LuaConfig {
     /// The devices the robot carries (`robot.X` exists for those only) and what the script
     /// sees of each before the first tick: the run's scenario's (`world::Scenario::rig`).
     pub rig: Rig,
+    /// The `robot` table's variables the run's experiment reads after each step, by report
+    /// slot (`ControllerParams::report`: the chain study's `state` and `in_chain`).
+    pub report: ReportNames,
 }
 
 impl LuaConfig {
@@ -195,6 +199,7 @@ impl LuaConfig {
             seed,
             tick_rate: 10.0,
             rig: Rig::default(),
+            report: ReportNames::NONE,
         }
     }
 
@@ -339,6 +344,8 @@ pub struct LuaController {
     lua: Lua,
     robot_id: u32,
     rig: Rig,
+    /// The variables the experiment reads, by slot.
+    report: ReportNames,
     known: snapshot::Known,
     tick: u64,
 }
@@ -425,6 +432,7 @@ impl LuaController {
             lua,
             robot_id: cfg.robot_id,
             rig: cfg.rig,
+            report: cfg.report,
             known: snapshot::Known::default(),
             tick: 0,
         };
@@ -448,13 +456,13 @@ impl LuaController {
         Ok(c)
     }
 
-    /// Writes `frame` into the `robot` table, runs `step`, and writes tick, robot id, wheels,
-    /// message, state and in_chain into `out`; `snapshot` and `timing` are the runner's (see
+    /// Writes `frame` into the `robot` table, runs `step`, and writes tick, robot id, the
+    /// devices' settings and the report into `out`; `snapshot` and `timing` are the runner's (see
     /// [`Self::snapshot`]).
     ///
-    /// `state` is `robot.state` when that is an integer in 0..=255, or `robot.state.encoding`
-    /// when `robot.state` is a table holding one (the study's script keeps its state so), else
-    /// 0. An error leaves `out` untouched; the runner fails the robot at this tick.
+    /// The report holds, slot by slot, the `robot` table's variables the experiment named
+    /// (`LuaConfig::report`), as [`Self::report`] reads them. An error leaves `out`
+    /// untouched; the runner fails the robot at this tick.
     pub fn step(&mut self, frame: &SensorFrame, out: &mut Command) -> Result<(), LuaError> {
         self.tick = frame.tick;
         self.set_clock();
@@ -462,15 +470,19 @@ impl LuaController {
         let rig = self.rig;
         self.run(Phase::Step, || robot::write_readings(&lua, &rig, frame))?;
         self.call(Phase::Step, "step", true)?;
-        let (state, in_chain) = robot::read_flags(&self.lua);
+        out.report = Report::answer(&self.report, |name| robot::read_report(&self.lua, name));
         let act = self.actuators();
         out.tick = frame.tick;
         out.robot_id = self.robot_id;
-        out.state = state;
-        out.in_chain = u8::from(in_chain);
-        out._reserved = [0; 2];
+        out._reserved = 0;
         crate::devices::command(&act.devices, out);
         Ok(())
+    }
+
+    /// The `robot` table's variable `name` after the last step: a number, or a table's
+    /// `encoding` (the study's script keeps its state so); `None` for anything else.
+    pub fn report(&self, name: &str) -> Option<f64> {
+        robot::read_report(&self.lua, name)
     }
 
     /// Runs the script's `reset`, as ARGoS does when an experiment is reset.

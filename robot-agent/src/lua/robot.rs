@@ -174,29 +174,24 @@ pub(super) fn install(lua: &Lua, cfg: &LuaConfig) -> mlua::Result<()> {
     Ok(())
 }
 
-/// `robot.state` (an integer code, or a table's `encoding`) and `robot.in_chain` (a number
-/// other than 0; NaN is none), read after a step.
-pub(super) fn read_flags(lua: &Lua) -> (u8, bool) {
+/// `robot[name]` after a step, as a reported variable: a number, or the `encoding` of a
+/// table (the study's script keeps `robot.state` so); anything else is none. What a value
+/// means is the experiment's (the chain study reads a whole number in 0..=255 as a state code
+/// and any other number than 0, NaN aside, as the in_chain flag).
+pub(super) fn read_report(lua: &Lua, name: &str) -> Option<f64> {
     let Ok(Value::Table(robot)) = lua.globals().get::<Value>("robot") else {
-        return (0, false);
+        return None;
     };
-    let code = |v: Value| match v {
-        Value::Integer(i) if (0..=255).contains(&i) => Some(i as u8),
-        Value::Number(n) if n.fract() == 0.0 && (0.0..=255.0).contains(&n) => Some(n as u8),
+    let number = |v: Value| match v {
+        Value::Integer(i) => Some(i as f64),
+        Value::Number(n) => Some(n),
         _ => None,
     };
-    let state = match robot.raw_get::<Value>("state") {
-        Ok(Value::Table(t)) => t.raw_get::<Value>("encoding").ok().and_then(code),
-        Ok(v) => code(v),
+    match robot.raw_get::<Value>(name) {
+        Ok(Value::Table(t)) => t.raw_get::<Value>("encoding").ok().and_then(number),
+        Ok(v) => number(v),
         Err(_) => None,
-    };
-    let in_chain = match robot.raw_get::<Value>("in_chain") {
-        Ok(Value::Integer(i)) => i != 0,
-        // NaN is not a number other than 0.
-        Ok(Value::Number(n)) => n != 0.0 && !n.is_nan(),
-        _ => false,
-    };
-    (state.unwrap_or(0), in_chain)
+    }
 }
 
 /// Raises a Lua error unless the value at the top of the stack is a table.

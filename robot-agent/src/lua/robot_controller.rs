@@ -32,6 +32,7 @@ impl LuaRobot {
     ) -> Result<LuaRobot, ControllerError> {
         let mut cfg = template.for_robot(setup.robot, setup.run_seed);
         cfg.rig = setup.params.rig;
+        cfg.report = setup.params.report;
         let lua = match resume {
             Some(bytes) if !bytes.is_empty() => LuaController::restore(&cfg, bytes)?,
             _ => LuaController::new(&cfg)?,
@@ -61,6 +62,10 @@ impl Controller for LuaRobot {
 
     fn step(&mut self, frame: &SensorFrame, out: &mut Command) -> Result<(), ControllerError> {
         Ok(self.lua.step(frame, out)?)
+    }
+
+    fn report(&self, name: &str) -> Option<f64> {
+        self.lua.report(name)
     }
 
     fn snapshot(&self, out: &mut Vec<u8>) -> Result<(), ControllerError> {

@@ -29,6 +29,7 @@ fn config(name: &str, robot: u32, seed: u64) -> LuaConfig {
     let mut cfg = LuaConfig::new(script(name), robot, seed);
     cfg.id_prefix = "rescuer".to_string();
     cfg.rig = rig();
+    cfg.report = world::experiment::ExperimentKind::Chain.report_names();
     cfg
 }
 
@@ -328,13 +329,13 @@ fn the_script_sees_argos_names_types_and_units() {
         (f.proximity.sensors[0].value * 10.0, -3.5)
     );
     assert_eq!(
-        (out.tick, out.robot_id, out.state, out.in_chain),
-        (1, 3, 7, 0)
+        (out.tick, out.robot_id, out.report.values),
+        (1, 3, [7.0, 0.0, 0.0, 0.0])
     );
 
     // Tick 7 is on black: the script locks and disables the scanner, and joins the chain.
     let cmds = run(&mut c, 2..=7);
-    assert_eq!(cmds[5].in_chain, 1);
+    assert_eq!(cmds[5].report.values[1], 1.0);
     assert_eq!(cmds[5].distance_scanner.drive(), Some(ScannerDrive::Off));
     assert_eq!(
         c.actuators().devices.distance_scanner,
@@ -430,10 +431,14 @@ fn a_script_that_stops_stays_stopped_and_counts_in_the_chain() {
         f.proximity.sensors[0].value = if t < 15 { t as f64 / 20.0 } else { 0.0 };
         let mut out = Command::idle(1);
         c.step(&f, &mut out).unwrap();
-        wheels.push((out.wheels.left_cm_s, out.wheels.right_cm_s, out.in_chain));
+        wheels.push((
+            out.wheels.left_cm_s,
+            out.wheels.right_cm_s,
+            out.report.values[1],
+        ));
     }
-    assert!(wheels[..10].iter().all(|w| *w == (10.0, 10.0, 0)));
-    assert!(wheels[10..].iter().all(|w| *w == (0.0, 0.0, 1)));
+    assert!(wheels[..10].iter().all(|w| *w == (10.0, 10.0, 0.0)));
+    assert!(wheels[10..].iter().all(|w| *w == (0.0, 0.0, 1.0)));
     assert_eq!(
         c.actuators().devices.distance_scanner,
         ScannerSetting {
@@ -898,7 +903,7 @@ fn a_full_memory_stops_the_step_through_pcall() {
 }
 
 /// What a script adds to the string metatable survives a snapshot; NaN in `robot.in_chain`
-/// does not count the robot in the chain.
+/// is reported as it is (the chain study does not count it in the chain).
 #[test]
 fn the_string_metatable_is_restored_and_nan_is_not_in_chain() {
     let dir = folder(
@@ -912,14 +917,15 @@ fn the_string_metatable_is_restored_and_nan_is_not_in_chain() {
     );
     // `init` sets the metatable's field, which reloading the script (as a restore does) does
     // not: only the snapshot brings it back.
-    let cfg = LuaConfig::new(dir.join("strings.lua"), 1, 1);
+    let mut cfg = LuaConfig::new(dir.join("strings.lua"), 1, 1);
+    cfg.report = world::experiment::ExperimentKind::Chain.report_names();
     let mut c = LuaController::new(&cfg).unwrap();
     let mut out = Command::idle(1);
     c.step(&frame(1, 1), &mut out).unwrap();
-    assert_eq!(out.in_chain, 0);
+    assert!(out.report.values[1].is_nan());
     let mut restored = LuaController::restore(&cfg, &c.snapshot().unwrap()).unwrap();
     restored.step(&frame(2, 1), &mut out).unwrap();
-    assert_eq!(out.in_chain, 0);
+    assert!(out.report.values[1].is_nan());
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -213,6 +213,7 @@ fn bare(
         robots: world.robot_count() as u32,
         ticks: run.ticks,
         max_ticks: spec.max_ticks,
+        experiment: world.scenario().experiment,
         completed: false,
         completion_tick: None,
         connected_completion_tick: None,

@@ -11,10 +11,12 @@ use std::time::Instant;
 use protocol::{Command, SensorFrame};
 use serde::{Deserialize, Serialize};
 
+use crate::experiment::chain::Outage;
+pub use crate::experiment::chain::StopRule;
+use crate::experiment::{ExperimentKind, LoopFunctions};
 use crate::run::Variant;
 use crate::run::hosts::NetworkIssues;
 use crate::sim::body::FailureMode;
-use crate::sim::metrics::Outage;
 use crate::sim::{CommandIssues, World, WorldError};
 
 /// Why a robot stopped taking part.
@@ -108,20 +110,6 @@ pub trait Transport {
     }
 }
 
-/// When a run ends, besides the tick limit (`--until`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
-#[serde(rename_all = "snake_case")]
-pub enum StopRule {
-    /// The reference criterion: every target holds a robot.
-    #[default]
-    Completion,
-    /// The stricter one: a connected chain from the nest opening to every target.
-    Connected,
-    /// Only the tick limit.
-    Never,
-}
-
 /// What the loop itself needs of a run's spec ([`crate::run::RunSpec::session`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct SessionConfig {
@@ -166,6 +154,11 @@ pub struct RunResult {
     pub robots: u32,
     pub ticks: u64,
     pub max_ticks: u64,
+    /// What the run studied (`crate::experiment`): the figures from `completed` to `outages`
+    /// are the chain study's, and false, null, 0 and empty for an experiment without them.
+    /// Left out when it is the chain study, as in the results written before the choice.
+    #[serde(default, skip_serializing_if = "ExperimentKind::is_default")]
+    pub experiment: ExperimentKind,
     pub completed: bool,
     pub completion_tick: Option<u64>,
     pub connected_completion_tick: Option<u64>,
@@ -232,12 +225,7 @@ pub fn run(
         early?;
         observer.on_tick(world, &frames);
         let tick = world.tick();
-        let metrics = world.metrics();
-        let done = match config.stop {
-            StopRule::Completion => metrics.completion_tick.is_some(),
-            StopRule::Connected => metrics.connected_completion_tick.is_some(),
-            StopRule::Never => false,
-        };
+        let done = world.experiment().done(config.stop);
         let last = done || tick >= config.max_ticks;
         if !last && stop.load(Ordering::Relaxed) {
             interrupted = true;
@@ -258,8 +246,8 @@ pub fn run(
         failed += record_losses(world, config, tick, lost, &mut faults)?;
         if last {
             // The controllers' answers to the last tick move nothing, but they count: a
-            // robot that fails in its last step is a fault, and a chain flag it sets is in
-            // the final figures.
+            // robot that fails in its last step is a fault, and what it reports (a chain
+            // flag it sets) is in the final figures.
             world.settle(&commands)?;
             break;
         }
@@ -278,11 +266,14 @@ pub fn run(
     let wall_s = started.elapsed().as_secs_f64();
     faults.extend(transport.fault_notes());
     faults.sort_by_key(|f| f.tick);
-    let metrics = world.metrics();
+    // The chain study's figures; an experiment without them reports none (null, 0 and
+    // empty: the keys stay, for the scripts that read them).
+    let chain = world.experiment().chain();
+    let metrics = chain.map(|c| c.metrics().clone()).unwrap_or_default();
     let failed_in_chain: Vec<u32> = world
         .bodies()
         .iter()
-        .zip(world.in_chain())
+        .zip(chain.map_or(&[][..], |c| c.in_chain()))
         .filter(|(b, c)| **c && !b.is_alive())
         .map(|(b, _)| b.id)
         .collect();
@@ -294,6 +285,7 @@ pub fn run(
         robots: n as u32,
         ticks: world.tick(),
         max_ticks: config.max_ticks,
+        experiment: world.scenario().experiment,
         completed: metrics.completion_tick.is_some(),
         completion_tick: metrics.completion_tick,
         connected_completion_tick: metrics.connected_completion_tick,
@@ -303,7 +295,7 @@ pub fn run(
             .unwrap_or(metrics.robots_in_chain),
         failed_robots: world.bodies().iter().filter(|b| !b.is_alive()).count() as u32,
         failed_in_chain,
-        outages: metrics.outages.clone(),
+        outages: metrics.outages,
         faults,
         command_issues: world.command_issues(),
         network_issues: transport.network_issues(),
@@ -365,6 +357,7 @@ fn mark_live(world: &World, live: &mut [bool]) {
 mod tests {
     use super::*;
     use crate::Scenario;
+    use crate::experiment::chain::IN_CHAIN;
 
     /// Losses found in one tick are logged in robot order, whichever order the transport
     /// noticed them in (two agents ending in the same tick race each other), and a robot
@@ -418,7 +411,7 @@ mod tests {
                 if live[i] {
                     *c = Command::idle(i as u32 + 1);
                     c.tick = tick;
-                    c.in_chain = u8::from(tick >= self.joins);
+                    c.report.values[IN_CHAIN] = f64::from(u8::from(tick >= self.joins));
                 }
             }
             Ok(if tick == self.fails && live[0] {
@@ -476,7 +469,7 @@ mod tests {
                 for (i, c) in commands.iter_mut().enumerate() {
                     *c = Command::idle(i as u32 + 1);
                     c.tick = tick;
-                    c.in_chain = u8::from(tick >= n);
+                    c.report.values[IN_CHAIN] = f64::from(u8::from(tick >= n));
                 }
             }
             assert_eq!(r.digest, alone.digest_hex(), "{n} ticks");
@@ -501,5 +494,72 @@ mod tests {
             (3, Some(3), 1)
         );
         assert_eq!(t.seen, vec![1, 2, 3]);
+    }
+
+    /// Robots placed on every target: the chain study completes at once and stops there;
+    /// the experiment `none`, on the same world with the same answers, runs to the tick
+    /// limit whatever `--until` says and reports no metric.
+    #[test]
+    fn none_runs_to_the_tick_limit_and_measures_nothing() {
+        let chain = Scenario::default_landmarks();
+        let none = Scenario::load_or_default(None, &["experiment=none".into()]).unwrap();
+        let poses: Vec<crate::Pose> = chain
+            .targets
+            .iter()
+            .map(|t| crate::Pose {
+                x: t.centre[0],
+                y: t.centre[1],
+                yaw: 0.0,
+            })
+            .collect();
+        let result = |s: &Scenario, stop: StopRule| {
+            let mut world = World::with_poses(s, &poses);
+            let mut t = Scripted {
+                joins: 1,
+                fails: u64::MAX,
+                seen: Vec::new(),
+            };
+            let config = SessionConfig { stop, ..config(20) };
+            run(
+                &mut world,
+                &mut t,
+                &config,
+                &mut Unobserved,
+                &AtomicBool::new(false),
+            )
+            .unwrap()
+        };
+        let c = result(&chain, StopRule::Completion);
+        assert_eq!((c.ticks, c.completion_tick), (1, Some(1)));
+        assert_eq!(c.experiment, ExperimentKind::Chain);
+        assert_eq!(
+            c.robots_in_chain, 0,
+            "frozen at completion, before the flags came"
+        );
+        let c = result(&chain, StopRule::Never);
+        assert_eq!(
+            (c.ticks, c.completion_tick, c.first_target_tick),
+            (20, Some(1), Some(1))
+        );
+        assert_eq!(c.robots_in_chain, 0, "frozen at completion");
+        for stop in [StopRule::Completion, StopRule::Connected, StopRule::Never] {
+            let n = result(&none, stop);
+            assert_eq!(
+                (n.ticks, n.experiment),
+                (20, ExperimentKind::None),
+                "{stop:?}"
+            );
+            assert!(!n.completed);
+            assert_eq!(
+                (
+                    n.completion_tick,
+                    n.connected_completion_tick,
+                    n.first_target_tick
+                ),
+                (None, None, None)
+            );
+            assert_eq!((n.robots_in_chain, n.failed_in_chain.len()), (0, 0));
+            assert!(n.outages.is_empty());
+        }
     }
 }

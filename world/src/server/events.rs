@@ -95,10 +95,8 @@ mod tests {
             WorldEvent::Progress(ProgressEvent {
                 tick: 10,
                 ticks_per_s: 1234.5,
-                targets_occupied: 1,
-                targets: 5,
-                robots_in_chain: 2,
                 failed_robots: 0,
+                figures: vec![("targets_occupied".into(), 1.0), ("targets".into(), 5.0)],
             }),
         ];
         let mut text = String::new();

@@ -1,8 +1,9 @@
 //! Progress of a running world, once a second: as a human line on stderr when the world was
 //! started by hand, or as a [`WorldEvent::Progress`] on stdout for the launcher, which shows it.
 //!
-//! The world reports progress because only it knows the metrics; the launcher's line is a
-//! rendering of these events.
+//! The world reports progress because only it knows the experiment's figures (its per-tick
+//! row, [`crate::experiment::LoopFunctions::row`]); the launcher's line is a rendering of
+//! these events.
 
 use std::time::{Duration, Instant};
 
@@ -11,6 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use super::events::WorldEvent;
 use crate::World;
+use crate::experiment::LoopFunctions;
 use crate::run::session::Observer;
 
 /// One progress report. Key names are read by the launcher.
@@ -18,27 +20,22 @@ use crate::run::session::Observer;
 pub struct ProgressEvent {
     pub tick: u64,
     pub ticks_per_s: f64,
-    pub targets_occupied: u32,
-    pub targets: u32,
-    pub robots_in_chain: u32,
     pub failed_robots: u32,
+    /// The experiment's row at this tick, column by column (none for an experiment that
+    /// measures nothing).
+    pub figures: Vec<(String, f64)>,
 }
 
 impl ProgressEvent {
     pub fn line(&self) -> String {
-        format!(
-            "tick {:>6}  {:>6.0} ticks/s  targets {}/{}  robots in chain {}{}",
-            self.tick,
-            self.ticks_per_s,
-            self.targets_occupied,
-            self.targets,
-            self.robots_in_chain,
-            if self.failed_robots > 0 {
-                format!("  failed {}", self.failed_robots)
-            } else {
-                String::new()
-            }
-        )
+        let mut line = format!("tick {:>6}  {:>6.0} ticks/s", self.tick, self.ticks_per_s);
+        for (column, value) in &self.figures {
+            line += &format!("  {column} {value}");
+        }
+        if self.failed_robots > 0 {
+            line += &format!("  failed {}", self.failed_robots);
+        }
+        line
     }
 }
 
@@ -79,14 +76,18 @@ impl Observer for Progress {
         if elapsed < self.every {
             return;
         }
-        let m = world.metrics();
+        let experiment = world.experiment();
+        let figures = experiment
+            .columns()
+            .iter()
+            .map(|c| c.to_string())
+            .zip(experiment.row(world.bodies()))
+            .collect();
         let event = ProgressEvent {
             tick: world.tick(),
             ticks_per_s: (world.tick() - self.last_tick) as f64 / elapsed.as_secs_f64(),
-            targets_occupied: m.targets_occupied.iter().filter(|&&o| o).count() as u32,
-            targets: m.targets_occupied.len() as u32,
-            robots_in_chain: m.robots_in_chain,
             failed_robots: world.bodies().iter().filter(|b| !b.is_alive()).count() as u32,
+            figures,
         };
         self.last = Instant::now();
         self.last_tick = world.tick();

@@ -24,17 +24,16 @@ impl Digest {
     }
 
     /// Folds in one tick: the tick number, the robot count, then per robot (in id order) its
-    /// id, the exact bits of x, y and yaw, its liveness, reported state and in_chain flag,
-    /// then what its devices add (`devices(i, out)`: the range-and-bearing message). Exact
-    /// bits, not rounded values, because the point is to catch the first ulp of divergence
-    /// between two runs, before it grows into a different experiment. A missing state or
-    /// flag (slices shorter than `bodies`) is folded as zeros rather than panicking.
+    /// id, the exact bits of x, y and yaw, its liveness, then what the experiment adds
+    /// (`experiment(i, out)`, [`crate::experiment::LoopFunctions::digest_robot`]), then what its
+    /// devices add (`devices(i, out)`: the range-and-bearing message). Exact bits, not
+    /// rounded values, because the point is to catch the first ulp of divergence between two
+    /// runs, before it grows into a different experiment.
     pub fn fold_tick(
         &mut self,
         tick: u64,
         bodies: &[Body],
-        states: &[u8],
-        in_chain: &[bool],
+        experiment: impl Fn(usize, &mut Vec<u8>),
         devices: impl Fn(usize, &mut Vec<u8>),
     ) {
         // One buffer per tick, hashed at once: the same bytes in the same order as one
@@ -53,11 +52,8 @@ impl Digest {
                 Liveness::FailedInert => 1,
                 Liveness::Removed => 2,
             };
-            buf.extend_from_slice(&[
-                liveness,
-                states.get(i).copied().unwrap_or(0),
-                u8::from(in_chain.get(i).copied().unwrap_or(false)),
-            ]);
+            buf.push(liveness);
+            experiment(i, buf);
             devices(i, buf);
         }
         self.hasher.update(buf);
@@ -94,9 +90,14 @@ mod tests {
         move |i, out| out.extend_from_slice(&p[i])
     }
 
-    fn digest(bodies: &[Body], states: &[u8], in_chain: &[bool], p: &[[u8; 10]]) -> String {
+    /// An experiment that adds a byte and a flag per robot.
+    fn two_bytes<'a>(codes: &'a [u8], flags: &'a [bool]) -> impl Fn(usize, &mut Vec<u8>) + 'a {
+        move |i, out| out.extend_from_slice(&[codes[i], u8::from(flags[i])])
+    }
+
+    fn digest(bodies: &[Body], codes: &[u8], flags: &[bool], p: &[[u8; 10]]) -> String {
         let mut d = Digest::new();
-        d.fold_tick(1, bodies, states, in_chain, payloads(p));
+        d.fold_tick(1, bodies, two_bytes(codes, flags), payloads(p));
         d.hex()
     }
 
@@ -119,8 +120,12 @@ mod tests {
         let mut b2 = b.clone();
         b2[0].liveness = Liveness::FailedInert;
         assert_ne!(base, digest(&b2, &s, &c, &p), "liveness");
-        assert_ne!(base, digest(&b, &[0, 7, 5], &c, &p), "state");
-        assert_ne!(base, digest(&b, &s, &[false, true, false], &p), "in_chain");
+        assert_ne!(base, digest(&b, &[0, 7, 5], &c, &p), "experiment byte");
+        assert_ne!(
+            base,
+            digest(&b, &s, &[false, true, false], &p),
+            "experiment flag"
+        );
         let mut p2 = p;
         p2[2][9] = 1;
         assert_ne!(base, digest(&b, &s, &c, &p2), "payload");
@@ -131,20 +136,39 @@ mod tests {
         let b = bodies();
         let (s, c, p) = ([0u8; 3], [false; 3], [[0u8; 10]; 3]);
         let mut a = Digest::new();
-        a.fold_tick(1, &b, &s, &c, payloads(&p));
+        a.fold_tick(1, &b, two_bytes(&s, &c), payloads(&p));
         let after_one = a.hex();
-        a.fold_tick(2, &b, &s, &c, payloads(&p));
+        a.fold_tick(2, &b, two_bytes(&s, &c), payloads(&p));
         assert_ne!(after_one, a.hex());
         let mut other = Digest::new();
-        other.fold_tick(2, &b, &s, &c, payloads(&p));
-        other.fold_tick(1, &b, &s, &c, payloads(&p));
+        other.fold_tick(2, &b, two_bytes(&s, &c), payloads(&p));
+        other.fold_tick(1, &b, two_bytes(&s, &c), payloads(&p));
         assert_ne!(a.hex(), other.hex());
     }
 
+    /// The bytes of one tick with the experiment's and the devices' parts as given: the
+    /// layout the results' digests were made with.
     #[test]
-    fn short_slices_do_not_panic() {
+    fn the_bytes_are_the_recorded_layout() {
+        let b = bodies();
         let mut d = Digest::new();
-        d.fold_tick(1, &bodies(), &[], &[], |_, _| {});
-        assert_eq!(d.hex().len(), 64);
+        d.fold_tick(
+            5,
+            &b,
+            two_bytes(&[2, 0, 7], &[true, false, false]),
+            payloads(&[[9; 10]; 3]),
+        );
+        let mut want = Vec::new();
+        want.extend_from_slice(&5u64.to_le_bytes());
+        want.extend_from_slice(&3u64.to_le_bytes());
+        for (i, body) in b.iter().enumerate() {
+            want.extend_from_slice(&body.id.to_le_bytes());
+            for v in [body.pose.x, body.pose.y, body.pose.yaw] {
+                want.extend_from_slice(&v.to_le_bytes());
+            }
+            want.extend_from_slice(&[0, [2, 0, 7][i], u8::from(i == 0)]);
+            want.extend_from_slice(&[9; 10]);
+        }
+        assert_eq!(d.hex(), blake3::hash(&want).to_hex().to_string());
     }
 }

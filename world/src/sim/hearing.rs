@@ -1,6 +1,6 @@
 //! Who hears whom over range and bearing: the one line-of-sight test, as ARGoS's RAB medium
-//! decides it, shared by the sensors (which decide every pair once per tick) and the metrics
-//! (whose chain graph is exactly the pairs that exchanged messages that tick).
+//! decides it, shared by the sensors (which decide every pair once per tick) and the
+//! experiment, which reads the tick's relation (`crate::experiment::Tick::hearing`).
 //!
 //! ARGoS casts one ray per pair, from the robot of lower index to the other's emitter, and
 //! ignores the sender's own body; the pair hears each other when the first thing the ray
@@ -68,8 +68,8 @@ pub trait Hears {
     fn reaches(&self, a: usize, p: &Point) -> bool;
 }
 
-/// Hearing computed on demand from the bodies alone, for a question outside a tick (the
-/// chain links of a picture) and for tests: the same [`line_of_sight`], with every solid
+/// Hearing computed on demand from the bodies alone, for a question outside a tick (a
+/// picture's links) and for tests: the same [`line_of_sight`], with every solid
 /// robot near the segment as a candidate.
 pub struct Hearing {
     range: f64,

@@ -1,14 +1,16 @@
 //! The pure simulation: from one tick's commands to the next tick's sensor frames, with no
-//! processes, no IPC and no clock. Everything a run's digest depends on lives here.
+//! processes, no IPC and no clock. It knows nothing of what a run studies: the experiment
+//! (`crate::experiment`) gets the bodies after each tick through its hooks and adds its own
+//! bytes to the digest.
 //!
 //! The modules build on each other in one direction: `geometry` (points, shapes, casts and
 //! spatial indexes, on nalgebra and parry2d-f64) imports nothing else of the simulation;
 //! `limits` and `body` are plain data; `scenario` (with `validate`) describes an experiment;
-//! `arena` lays its shapes out, `placement` puts the robots in; `motion`, `sensors` and
-//! `metrics` are one tick's physics, sensing and measurement, and `hearing` the line of sight
-//! the sensors decide once per tick and the metrics read; `world` ties them into
-//! [`World::step`]. `digest` fingerprints a trajectory, `svg` draws one tick, and
-//! `conformance` checks the sensors against ARGoS's own readings.
+//! `arena` lays its shapes out, `placement` puts the robots in; `motion` and the devices
+//! (`crate::devices`) are one tick's physics and sensing, and `hearing` the line of sight
+//! the sensors decide once per tick and the experiment reads; `world` ties them into
+//! [`World::step`]. `digest` fingerprints a trajectory, and `conformance` checks the sensors
+//! against ARGoS's own readings.
 
 pub mod arena;
 pub mod body;
@@ -17,11 +19,9 @@ pub mod digest;
 pub mod geometry;
 pub mod hearing;
 pub mod limits;
-pub mod metrics;
 pub mod motion;
 pub mod placement;
 pub mod scenario;
-pub mod svg;
 pub(crate) mod validate;
 mod world;
 

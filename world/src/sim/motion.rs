@@ -463,7 +463,7 @@ impl<'a> Move<'a> {
 }
 
 /// The scenario's arena, for unit tests across the crate: the one place tests of motion,
-/// placement, metrics and pictures build an arena.
+/// placement, experiments and pictures build an arena.
 #[cfg(test)]
 pub(crate) fn test_arena(s: &Scenario) -> Arena {
     Arena::new(s)

@@ -18,6 +18,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::devices::Specs;
 
+use crate::experiment::ExperimentKind;
 use crate::sim::geometry::BoxGeom;
 use crate::sim::limits::MAX_SCENARIO_BYTES;
 
@@ -38,6 +39,11 @@ pub const DEFAULT_SCENARIO_NAME: &str = "scenarios/landmarks.toml (built in)";
 pub struct Scenario {
     pub name: String,
     pub tick_rate: f64,
+    /// What the run studies (`crate::experiment`): the chain-formation study unless the file
+    /// says otherwise, and left out of the file then, so that the files written before the
+    /// choice existed read and write back as they were.
+    #[serde(default, skip_serializing_if = "ExperimentKind::is_default")]
+    pub experiment: ExperimentKind,
     pub arena: ArenaSpec,
     pub floor: FloorSpec,
     pub targets: Vec<TargetSpec>,
@@ -296,6 +302,7 @@ impl Scenario {
             scenario.controller.rab_range = rab.range * 100.0;
         }
         scenario.controller.rig = scenario.rig();
+        scenario.controller.report = scenario.experiment.report_names();
         scenario
             .validate()
             .map_err(|(field, problem)| err(&field, problem))?;
@@ -444,8 +451,11 @@ pub fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), (String
     for (i, part) in parts.iter().enumerate() {
         let last = i + 1 == parts.len();
         // A Lua script's parameters are its own: `lua.params.NAME` may add one.
-        // ... and `lua.engine`, which a file leaves out when it is Lua 5.3.
-        let optional = parts[..i] == ["lua", "params"] || parts == ["lua", "engine"];
+        // ... and `lua.engine`, which a file leaves out when it is Lua 5.3, and `experiment`,
+        // which it leaves out when it is the chain study.
+        let optional = parts[..i] == ["lua", "params"]
+            || parts == ["lua", "engine"]
+            || parts == ["experiment"];
         if last && optional && !cur.contains_key(*part) {
             cur.insert(part.to_string(), value);
             return Ok(());
@@ -480,6 +490,9 @@ impl Serialize for Scenario {
         let mut m = s.serialize_map(None)?;
         m.serialize_entry("name", &self.name)?;
         m.serialize_entry("tick_rate", &self.tick_rate)?;
+        if !self.experiment.is_default() {
+            m.serialize_entry("experiment", &self.experiment)?;
+        }
         m.serialize_entry("arena", &self.arena)?;
         m.serialize_entry("floor", &self.floor)?;
         m.serialize_entry("targets", &self.targets)?;
@@ -647,6 +660,26 @@ impl<'de> Deserializer<'de> for &mut FieldsProbe {
 mod tests {
     use super::*;
     use crate::sim::arena::Arena;
+
+    /// A file without `experiment` is the chain study and writes back without the key; one
+    /// that names another keeps it, and a name that is none is refused with the choices.
+    #[test]
+    fn the_experiment_is_the_chain_study_unless_named() {
+        let s = Scenario::default_landmarks();
+        assert_eq!(s.experiment, ExperimentKind::Chain);
+        assert_eq!(s.controller.report, ExperimentKind::Chain.report_names());
+        assert!(!s.to_toml_string().contains("experiment"));
+        let none = Scenario::load_or_default(None, &["experiment=none".into()]).unwrap();
+        assert_eq!(none.experiment, ExperimentKind::None);
+        assert_eq!(none.controller.report.iter().count(), 0);
+        let text = none.to_toml_string();
+        assert!(text.contains("experiment = \"none\""), "{text}");
+        let back = Scenario::from_toml_str(&text, "written", &[]).unwrap();
+        assert_eq!(back, none);
+        let e = Scenario::load_or_default(None, &["experiment=chains".into()]).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains("chains") && msg.contains("`none`"), "{msg}");
+    }
 
     fn area(min: [f64; 2], max: [f64; 2]) -> f64 {
         (max[0] - min[0]) * (max[1] - min[1])

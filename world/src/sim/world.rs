@@ -1,12 +1,12 @@
 //! The world: one tick from commands to sensor frames.
 
-use protocol::{Command, SensorFrame};
+use protocol::{Command, Report, SensorFrame};
 
 use crate::devices::Rig;
+use crate::experiment::{Experiment, LoopFunctions, Tick};
 use crate::sim::arena::Arena;
 use crate::sim::body::{Body, FailureMode, Liveness, Pose};
 use crate::sim::digest::Digest;
-use crate::sim::metrics::{Metrics, MetricsTracker};
 use crate::sim::motion::Mover;
 use crate::sim::placement::{PlacementError, place};
 use crate::sim::scenario::Scenario;
@@ -35,10 +35,12 @@ pub struct World {
     /// The devices the scenario declares, and the sensing pass over them.
     rig: Rig,
     mover: Mover,
-    metrics: MetricsTracker,
+    /// What the run studies: the world calls its hooks, as ARGoS's simulator calls the
+    /// loop functions, and knows nothing of what it measures.
+    experiment: Experiment,
     digest: Digest,
-    states: Vec<u8>,
-    in_chain: Vec<bool>,
+    /// What each robot last reported to the experiment (a failed robot's stays its last).
+    reports: Vec<Report>,
     issues: CommandIssues,
 }
 
@@ -58,7 +60,7 @@ impl World {
 
     fn from_parts(scenario: &Scenario, arena: Arena, poses: &[Pose]) -> World {
         let n = poses.len();
-        let bodies = poses
+        let bodies: Vec<Body> = poses
             .iter()
             .enumerate()
             .map(|(i, &pose)| Body {
@@ -68,17 +70,18 @@ impl World {
                 failed_at: None,
             })
             .collect();
+        let mut experiment = Experiment::new(scenario, n);
+        experiment.init(&bodies);
         World {
             scenario: scenario.clone(),
             rig: Rig::new(scenario, n),
             mover: Mover::new(scenario),
-            metrics: MetricsTracker::new(scenario),
+            experiment,
             digest: Digest::new(),
             arena,
             bodies,
             tick: 0,
-            states: vec![0; n],
-            in_chain: vec![false; n],
+            reports: vec![Report::NONE; n],
             issues: CommandIssues::default(),
         }
     }
@@ -125,7 +128,7 @@ impl World {
     }
 
     /// As [`Self::step`], telling `ready` whenever a longer prefix of `frames` is final (see
-    /// [`Rig::sense_with`]): the world's metrics and digest come after the last frame,
+    /// [`Rig::sense_with`]): the experiment's post-step and the digest come after the last frame,
     /// so a transport that sends frames from `ready` overlaps them with its robots' thinking.
     pub fn step_with(
         &mut self,
@@ -158,27 +161,25 @@ impl World {
             .advance(&self.arena, &mut self.bodies, self.rig.models().drive());
         self.rig
             .sense_with(self.tick, &self.arena, &self.bodies, frames, ready);
-        // The chain graph's links are the pairs the sensors just delivered messages between.
-        self.metrics.update(
-            self.tick,
-            &self.bodies,
-            &self.states,
-            &self.in_chain,
-            &self.rig,
-        );
+        self.experiment.post_step(&Tick {
+            tick: self.tick,
+            bodies: &self.bodies,
+            reports: &self.reports,
+            hearing: &self.rig,
+        });
         let models = self.rig.models();
+        let experiment = &self.experiment;
         self.digest.fold_tick(
             self.tick,
             &self.bodies,
-            &self.states,
-            &self.in_chain,
+            |i, out| experiment.digest_robot(i, out),
             |i, out| models.digest(i, out),
         );
         Ok(())
     }
 
     /// Takes in the controllers' answers to the current tick when no step follows (a run's
-    /// last tick): their states, chain flags and bad input count in the final figures, as
+    /// last tick): what they report and their bad input count in the final figures, as
     /// ARGoS's loop functions see the controllers' last step. Nothing moves, and the digest,
     /// which folds each tick's poses with the answers that led to them, stays as it is.
     /// Failed robots' answers are ignored, as in a step.
@@ -195,7 +196,7 @@ impl World {
                 self.apply_command(i, cmd);
             }
         }
-        self.metrics.count_chain(&self.bodies, &self.in_chain);
+        self.experiment.settle(&self.bodies, &self.reports);
         Ok(())
     }
 
@@ -207,8 +208,7 @@ impl World {
             self.rig.models_mut().stop(i);
             return;
         }
-        self.states[i] = cmd.state;
-        self.in_chain[i] = cmd.in_chain != 0;
+        self.reports[i] = cmd.report;
         self.rig.models_mut().apply(i, cmd, &mut self.issues);
     }
 
@@ -251,17 +251,14 @@ impl World {
         &self.scenario
     }
 
-    /// Controller states as last reported (state codes, `protocol::state_code`).
-    pub fn states(&self) -> &[u8] {
-        &self.states
+    /// What each robot last reported, in the slots its experiment named.
+    pub fn reports(&self) -> &[Report] {
+        &self.reports
     }
 
-    pub fn in_chain(&self) -> &[bool] {
-        &self.in_chain
-    }
-
-    pub fn metrics(&self) -> &Metrics {
-        self.metrics.metrics()
+    /// The run's experiment, and what it has measured so far.
+    pub fn experiment(&self) -> &Experiment {
+        &self.experiment
     }
 
     pub fn digest_hex(&self) -> String {

@@ -58,12 +58,12 @@ use flate2::read::ZlibDecoder;
 use flate2::write::ZlibEncoder;
 use serde::{Deserialize, Serialize};
 
+use crate::experiment::chain::Metrics;
 use crate::sim::World;
 use crate::sim::body::{Body, Liveness, Pose};
 use crate::sim::limits::{
     MAX_ROBOTS, MAX_TRACE_ENTRIES, MAX_TRACE_FRAME_BYTES, MAX_TRACE_HEADER_BYTES,
 };
-use crate::sim::metrics::Metrics;
 use crate::sim::scenario::Scenario;
 
 pub const MAGIC: [u8; 8] = *b"CHAINTRC";
@@ -162,21 +162,29 @@ pub struct TraceFrame {
 impl TraceFrame {
     /// The world as it is now.
     pub fn from_world(world: &World) -> TraceFrame {
+        // The chain study's states, flags and figures; an experiment without them records
+        // state 0, no flag and no figure.
+        let chain = world.experiment().chain();
+        let states = chain.map_or(&[][..], |c| c.states());
+        let in_chain = chain.map_or(&[][..], |c| c.in_chain());
         let robots: Vec<RobotRecord> = world
             .bodies()
             .iter()
-            .zip(world.states())
-            .zip(world.in_chain())
-            .map(|((b, &s), &c)| RobotRecord::from_body(b, s, c))
+            .enumerate()
+            .map(|(i, b)| {
+                let state = states.get(i).copied().unwrap_or(0);
+                RobotRecord::from_body(b, state, in_chain.get(i).copied().unwrap_or(false))
+            })
             .collect();
-        let m = world.metrics();
+        let none = Metrics::default();
+        let m = chain.map_or(&none, |c| c.metrics());
         TraceFrame {
             tick: world.tick(),
-            links: crate::sim::metrics::chain_links(
+            links: crate::experiment::chain::chain_links(
                 world.scenario(),
                 world.arena(),
                 world.bodies(),
-                world.states(),
+                states,
             ),
             robots,
             robots_in_chain: m.robots_in_chain,

@@ -14,8 +14,9 @@ use protocol::{Command, SensorFrame, SnapshotRef};
 use crate::run::session::LossCause;
 
 /// The first bytes of every message: a sample of anything else on the run's keys is refused
-/// at once.
-pub const MAGIC: [u8; 4] = *b"CSH2";
+/// at once. Its digit changes with the encoding (3: a command's answer carries the
+/// experiment's report slots), so that a bridge of another build is refused, not misread.
+pub const MAGIC: [u8; 4] = *b"CSH3";
 
 /// Longest run id or host name a head may carry (run ids are at most 48 characters).
 const MAX_NAME: usize = 64;
@@ -124,8 +125,18 @@ pub const MAX_FRAME_BYTES: usize = 8 * 4
     + range_and_bearing::CAPACITY * (16 + range_and_bearing::PAYLOAD_BYTES)
     + 8;
 /// Bytes of one encoded answer at its largest.
-pub const MAX_ANSWER_BYTES: usize =
-    1 + 4 + 8 + 4 + 4 + 16 + range_and_bearing::PAYLOAD_BYTES + 8 + 8 + 24 + 8;
+pub const MAX_ANSWER_BYTES: usize = 1
+    + 4
+    + 8
+    + 4
+    + 4
+    + 16
+    + range_and_bearing::PAYLOAD_BYTES
+    + 8
+    + 8
+    + 24
+    + 8
+    + 8 * protocol::REPORT_SLOTS;
 /// Bytes of a head at its largest, plus room for a refusal's text.
 pub const MAX_HEAD_BYTES: usize = 4 + 1 + 2 * (4 + MAX_NAME) + 24 + 4 + MAX_TEXT;
 
@@ -313,8 +324,9 @@ fn get_frame(r: &mut Reader) -> Result<SensorFrame, WireError> {
 fn put_command(w: &mut Writer, c: &Command) {
     w.u64(c.tick);
     w.u32(c.robot_id);
-    w.u8(c.state);
-    w.u8(c.in_chain);
+    for v in c.report.values {
+        w.f64(v);
+    }
     w.f64(c.wheels.left_cm_s);
     w.f64(c.wheels.right_cm_s);
     w.bytes(&c.range_and_bearing.payload);
@@ -331,8 +343,9 @@ fn get_command(r: &mut Reader) -> Result<Command, WireError> {
     let tick = r.u64("command tick")?;
     let mut c = Command::idle(r.u32("command robot")?);
     c.tick = tick;
-    c.state = r.u8("command state")?;
-    c.in_chain = r.u8("command in_chain")?;
+    for v in &mut c.report.values {
+        *v = r.f64("command report")?;
+    }
     c.wheels.left_cm_s = r.f64("command wheels")?;
     c.wheels.right_cm_s = r.f64("command wheels")?;
     c.range_and_bearing.payload = r.array("command rab payload")?;
@@ -598,7 +611,7 @@ mod tests {
         c.tick = 9;
         c.wheels.left_cm_s = f64::NAN;
         c.wheels.right_cm_s = -3.5;
-        c.state = 200;
+        c.report.values = [200.0, 1.0, -0.5, 1e300];
         c.snapshot.len = 70_000;
         c.distance_scanner = distance_scanner::Setting::new(protocol::ScannerDrive::Angle(-0.25));
         Envelope {

@@ -1,4 +1,5 @@
-//! An SVG picture of the world at one tick.
+//! An SVG picture of the world at one tick, as the chain study sees it: robots coloured by
+//! their reported state, the chain's links, and its figures in the legend.
 //!
 //! Hand-written SVG text, no drawing crate: the picture is a handful of shapes, and plain
 //! text keeps it diffable and free of dependencies. The arena is drawn in world coordinates
@@ -12,9 +13,9 @@ use std::fmt::Write;
 use protocol::state_code;
 
 use crate::World;
+use crate::experiment::chain::{Metrics, chain_links};
 use crate::sim::arena::Arena;
 use crate::sim::body::{Body, Liveness};
-use crate::sim::metrics::{Metrics, chain_links};
 use crate::sim::scenario::Scenario;
 
 /// Pixels per metre.
@@ -55,16 +56,19 @@ fn tick_or_dash(t: Option<u64>) -> String {
     t.map_or_else(|| "-".to_string(), |t| t.to_string())
 }
 
-/// The world as it stands.
+/// The world as it stands: with the chain study's states, links and figures when that is
+/// the run's experiment, the bare arena and robots otherwise.
 pub fn render(world: &World) -> String {
+    let chain = world.experiment().chain();
+    let none = Metrics::default();
     render_parts(
         world.scenario(),
         world.arena(),
         world.bodies(),
-        world.states(),
-        world.in_chain(),
+        chain.map_or(&[][..], |c| c.states()),
+        chain.map_or(&[][..], |c| c.in_chain()),
         world.tick(),
-        world.metrics(),
+        chain.map_or(&none, |c| c.metrics()),
     )
 }
 
