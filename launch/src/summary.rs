@@ -2,6 +2,7 @@
 
 use std::path::Path;
 
+use world::experiment::ExperimentKind;
 use world::run::session::{LossCause, RunResult};
 
 fn tick_or_dash(t: Option<u64>) -> String {
@@ -18,9 +19,13 @@ fn controller(r: &RunResult, lua: bool) -> String {
     }
 }
 
-/// The result as lines on stdout; `lua` when a Lua script controlled the robots.
+/// The result as lines on stdout; `lua` when a Lua script controlled the robots. The chain
+/// study's figures only when it was the run's experiment: another has none to show.
 pub fn print(r: &RunResult, lua: bool) {
-    let status = if r.completed {
+    let chain = r.experiment == ExperimentKind::Chain;
+    let status = if !chain {
+        "ran"
+    } else if r.completed {
         "completed"
     } else {
         "not completed"
@@ -33,19 +38,26 @@ pub fn print(r: &RunResult, lua: bool) {
         r.transport,
         controller(r, lua)
     );
-    println!(
-        "  completion tick            {}",
-        tick_or_dash(r.completion_tick)
-    );
-    println!(
-        "  connected completion tick  {}",
-        tick_or_dash(r.connected_completion_tick)
-    );
-    println!(
-        "  time to first target       {}",
-        tick_or_dash(r.first_target_tick)
-    );
-    println!("  robots in chain            {}", r.robots_in_chain);
+    if chain {
+        println!(
+            "  completion tick            {}",
+            tick_or_dash(r.completion_tick)
+        );
+        println!(
+            "  connected completion tick  {}",
+            tick_or_dash(r.connected_completion_tick)
+        );
+        println!(
+            "  time to first target       {}",
+            tick_or_dash(r.first_target_tick)
+        );
+        println!("  robots in chain            {}", r.robots_in_chain);
+    } else {
+        println!(
+            "  experiment                 {} (no metric)",
+            r.experiment.name()
+        );
+    }
     println!("  failed robots              {}", r.failed_robots);
     if !r.failed_in_chain.is_empty() {
         println!(

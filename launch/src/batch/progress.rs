@@ -5,6 +5,7 @@ use std::io::IsTerminal;
 use std::time::Duration;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use world::experiment::ExperimentKind;
 use world::run::session::RunResult;
 
 pub struct Progress {
@@ -77,6 +78,18 @@ impl Progress {
 
 /// A run's outcome in one line.
 pub fn outcome_text(r: &RunResult) -> String {
+    if r.experiment != ExperimentKind::Chain {
+        let outcome = format!(
+            "ran {} ticks (experiment {}: no metric), {:.1} s",
+            r.ticks,
+            r.experiment.name(),
+            r.wall_s
+        );
+        return match crate::summary::all_failed(r) {
+            Some(e) => format!("{outcome}; {e}"),
+            None => outcome,
+        };
+    }
     let chain = format!("{} robots in chain", r.robots_in_chain);
     let outcome = match r.completion_tick {
         Some(t) => format!("completed at tick {t}, {chain}, {:.1} s", r.wall_s),

@@ -11,6 +11,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
+use world::experiment::ExperimentKind;
 use world::experiment::chain::Outage;
 use world::run::session::RunResult;
 
@@ -91,6 +92,9 @@ struct RowOut<'a> {
 pub struct Row {
     pub sweep_value: Option<f64>,
     pub seed: u64,
+    /// What the run studied; the chain figures that follow are the chain study's.
+    #[serde(default, skip_serializing_if = "ExperimentKind::is_default")]
+    pub experiment: ExperimentKind,
     pub completed: bool,
     pub completion_tick: Option<u64>,
     pub connected_completion_tick: Option<u64>,

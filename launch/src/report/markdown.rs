@@ -9,6 +9,7 @@ use super::{
     STUDY_CHAIN_MAX, STUDY_CHAIN_MIN, StudyComparison, SweepStats,
 };
 use crate::stats::Correlation;
+use world::experiment::ExperimentKind;
 
 fn num(v: f64, kind: Kind) -> String {
     if !v.is_finite() {
@@ -73,6 +74,16 @@ pub fn render(r: &Report, plots: &[Plot]) -> String {
     if let Some(d) = &r.digests {
         digests(&mut md, d);
     }
+    let (Some(repair_stats), Some(correlation_stats)) = (&r.repair, &r.correlation) else {
+        let _ = writeln!(
+            md,
+            "## No metric\n\nThe runs' experiment is `{}`, which measures nothing: each ran to \
+             its tick limit, and the digests are the runs' whole record.\n",
+            r.experiment.name()
+        );
+        notes(&mut md, r);
+        return md;
+    };
     match &r.sweep {
         None => {
             if let Some(s) = &r.study {
@@ -80,8 +91,8 @@ pub fn render(r: &Report, plots: &[Plot]) -> String {
                 study(&mut md, s, None);
             }
             metrics_table(&mut md, &r.metrics);
-            repair(&mut md, &r.repair);
-            correlation(&mut md, &r.correlation);
+            repair(&mut md, repair_stats);
+            correlation(&mut md, correlation_stats);
             figures(&mut md, plots);
             notes(&mut md, r);
         }
@@ -131,7 +142,14 @@ fn configuration(md: &mut String, r: &Report) {
                 .map_or("scenario's count".into(), |n| n.to_string()),
         ),
         ("tick limit", p.max_ticks.to_string()),
-        ("run ends at", p.until.clone()),
+        (
+            "run ends at",
+            if r.experiment == ExperimentKind::Chain {
+                p.until.clone()
+            } else {
+                format!("the tick limit (experiment `{}`)", r.experiment.name())
+            },
+        ),
         ("transport", p.transport.clone()),
         ("seeds", seed_list(&m.seeds)),
         (
@@ -508,6 +526,27 @@ fn figures(md: &mut String, plots: &[Plot]) {
 
 fn notes(md: &mut String, r: &Report) {
     let _ = writeln!(md, "## Notes\n");
+    if r.correlation.is_some() {
+        chain_notes(md, r);
+    }
+    if let Some(l) = r.truncated_last_line {
+        let _ = writeln!(
+            md,
+            "- `runs.jsonl` line {l} was cut short (a crash while writing) and is not counted."
+        );
+    }
+    if r.duplicates_ignored > 0 {
+        let _ = writeln!(
+            md,
+            "- {} duplicate run records were ignored (the first record of each run is used).",
+            r.duplicates_ignored
+        );
+    }
+    md.push('\n');
+}
+
+/// What the chain study's figures do not say by themselves: censoring and the ECDFs.
+fn chain_notes(md: &mut String, r: &Report) {
     let p = &r.manifest.params;
     let _ = writeln!(
         md,
@@ -528,20 +567,6 @@ fn notes(md: &mut String, r: &Report) {
         "- The ECDFs of times are over all runs, so a curve that stops below 1 shows the \
          censored runs; the chain-size histogram and ECDF are over completed runs."
     );
-    if let Some(l) = r.truncated_last_line {
-        let _ = writeln!(
-            md,
-            "- `runs.jsonl` line {l} was cut short (a crash while writing) and is not counted."
-        );
-    }
-    if r.duplicates_ignored > 0 {
-        let _ = writeln!(
-            md,
-            "- {} duplicate run records were ignored (the first record of each run is used).",
-            r.duplicates_ignored
-        );
-    }
-    md.push('\n');
 }
 
 fn sweep(md: &mut String, sw: &SweepStats, max_ticks: u64) {

@@ -18,6 +18,7 @@ use serde::Serialize;
 
 use crate::batch::store::{Manifest, Row};
 use crate::stats::{self, Correlation, LinearFit, Summary};
+use world::experiment::ExperimentKind;
 
 #[derive(Args, Debug)]
 pub struct ReportArgs {
@@ -377,12 +378,27 @@ pub struct Report {
     pub missing_runs: usize,
     pub duplicates_ignored: usize,
     pub truncated_last_line: Option<usize>,
+    /// What the runs studied: the figures below are the chain study's, and an experiment
+    /// without metrics (`none`) has none of them (empty and absent).
+    #[serde(skip_serializing_if = "ExperimentKind::is_default")]
+    pub experiment: ExperimentKind,
     pub metrics: Vec<MetricStats>,
-    pub correlation: CorrelationStats,
-    pub repair: RepairStats,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub correlation: Option<CorrelationStats>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub repair: Option<RepairStats>,
     pub study: Option<StudyComparison>,
     pub sweep: Option<SweepStats>,
     pub digests: Option<DigestComparison>,
+}
+
+/// The experiment of a folder's runs: the chain study unless every recorded run names
+/// another one and the same (a folder's runs share their scenario, so they agree).
+fn experiment_of(rows: &[Row]) -> ExperimentKind {
+    match rows.first() {
+        Some(first) if rows.iter().all(|r| r.experiment == first.experiment) => first.experiment,
+        _ => ExperimentKind::Chain,
+    }
 }
 
 /// Why a configuration is not the study's, or Ok when it is: only then is the comparison a
@@ -418,6 +434,24 @@ pub fn analyse(
 ) -> Report {
     let values: usize = manifest.sweep_values.len().max(1);
     let asked = manifest.seeds.len() * values;
+    let experiment = experiment_of(rows);
+    if experiment != ExperimentKind::Chain {
+        return Report {
+            dir: dir.display().to_string(),
+            rows: rows.len(),
+            missing_runs: asked.saturating_sub(rows.len()),
+            duplicates_ignored: notes.duplicates.len(),
+            truncated_last_line: notes.truncated_tail.map(|(l, _)| l),
+            experiment,
+            metrics: Vec::new(),
+            correlation: None,
+            repair: None,
+            study: None,
+            sweep: None,
+            digests: None,
+            manifest,
+        };
+    }
     let metrics: Vec<MetricStats> = METRICS.iter().map(|m| metric_stats(m, rows)).collect();
     let correlation = correlation_stats(rows);
     let max_ticks = manifest.params.max_ticks;
@@ -436,9 +470,10 @@ pub fn analyse(
         missing_runs: asked.saturating_sub(rows.len()),
         duplicates_ignored: notes.duplicates.len(),
         truncated_last_line: notes.truncated_tail.map(|(l, _)| l),
+        experiment,
         metrics,
-        correlation,
-        repair: repair_stats(rows),
+        correlation: Some(correlation),
+        repair: Some(repair_stats(rows)),
         study,
         sweep,
         digests: None,
@@ -602,6 +637,7 @@ mod tests {
         Row {
             sweep_value: None,
             seed,
+            experiment: ExperimentKind::Chain,
             completed: completion.is_some(),
             completion_tick: completion,
             connected_completion_tick: None,
@@ -690,5 +726,63 @@ mod tests {
         let mut v = [3.0, -1.0, 0.8, 1.5, -2.5];
         v.sort_by_key(|x| order_key(*x));
         assert_eq!(v, [-2.5, -1.0, 0.8, 1.5, 3.0]);
+    }
+
+    /// Runs of the experiment `none` have no metric: the report holds none, and its text
+    /// says so rather than showing zeros or comparing them with the study.
+    #[test]
+    fn runs_without_metrics_report_none() {
+        use crate::batch::store::{FORMAT, Params};
+        let manifest = Manifest {
+            format: FORMAT,
+            params: Params {
+                scenario_digest: "ab".into(),
+                scenario_name: "landmarks".into(),
+                overrides: vec!["experiment=none".into()],
+                robots: Some(10),
+                density: None,
+                variant: "reference".into(),
+                max_ticks: 1000,
+                until: "completion".into(),
+                on_failure: "inert".into(),
+                transport: "inproc".into(),
+                agent: None,
+                sweep_key: None,
+                sweep_scales_d_chain: false,
+            },
+            scenario_file: None,
+            seeds: vec![1, 2],
+            sweep_values: Vec::new(),
+            sessions: Vec::new(),
+        };
+        let rows: Vec<Row> = (1..=2)
+            .map(|seed| Row {
+                experiment: ExperimentKind::None,
+                first_target_tick: None,
+                ..row(seed, None, 0, 1000)
+            })
+            .collect();
+        let notes = crate::batch::store::ReadNotes::default();
+        let r = analyse(Path::new("none-runs"), manifest, &rows, &notes);
+        assert_eq!(r.experiment, ExperimentKind::None);
+        assert!(r.metrics.is_empty() && r.study.is_none() && r.sweep.is_none());
+        assert!(r.correlation.is_none() && r.repair.is_none());
+        let md = markdown::render(&r, &[]);
+        assert!(md.contains("## No metric"), "{md}");
+        assert!(
+            !md.contains("completion") && !md.contains("in chain"),
+            "{md}"
+        );
+        let json = serde_json::to_string(&r).unwrap();
+        assert!(json.contains(r#""experiment":"none""#), "{json}");
+        assert!(
+            !json.contains("correlation") && !json.contains("repair"),
+            "{json}"
+        );
+        // A folder of chain runs is the chain study's, as before the choice existed.
+        assert_eq!(
+            experiment_of(&[row(1, Some(5), 3, 1000)]),
+            ExperimentKind::Chain
+        );
     }
 }

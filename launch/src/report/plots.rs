@@ -32,6 +32,10 @@ const GUIDE: RGBColor = RGBColor(150, 150, 150);
 
 pub fn draw_all(dir: &Path, report: &Report, rows: &[Row]) -> DrawResult<Vec<Plot>> {
     let mut plots = Vec::new();
+    // An experiment without metrics has nothing to plot.
+    if report.correlation.is_none() {
+        return Ok(plots);
+    }
     let max_ticks = rows
         .iter()
         .map(|r| r.max_ticks)
@@ -294,7 +298,9 @@ fn ecdf(path: &Path, s: &MetricStats, values: &[f64], max_ticks: u64) -> DrawRes
 fn scatter(path: &Path, report: &Report, rows: &[Row]) -> DrawResult<()> {
     let root = root(path);
     let (x, y) = super::completed_pairs(rows);
-    let c = &report.correlation;
+    let Some(c) = &report.correlation else {
+        return Ok(());
+    };
     let caption = if c.omitted_incomplete > 0 {
         format!(
             "Completion time vs robots in chain ({} omitted)",
