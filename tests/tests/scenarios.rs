@@ -72,3 +72,48 @@ fn the_doorway_arena_completes_with_the_same_digest_in_both_transports() {
     assert!(leftover_files(&id).is_empty(), "{:?}", leftover_files(&id));
     assert!(leftover_processes(&id).is_empty());
 }
+
+/// A scenario whose experiment is `none` runs to its tick limit in both transports, with
+/// real agent processes in one, to the same digest, and its result shows no chain figure.
+#[test]
+fn the_experiment_none_runs_to_its_limit_with_the_same_digest_in_both_transports() {
+    let id = run_id("none");
+    let run = |transport: &str| {
+        let json = std::env::temp_dir().join(format!("{id}-{transport}.json"));
+        let out = Command::new(bin("launch"))
+            .args(["run", "--no-latency", "--seed", "3", "--robots", "12"])
+            .args(["--max-ticks", "400", "--set", "experiment=none"])
+            .args(["--transport", transport, "--run-id", &id])
+            .arg("--json")
+            .arg(&json)
+            .stdin(Stdio::null())
+            .output()
+            .expect("launch runs");
+        assert!(out.status.success(), "{transport}: {}", text(&out));
+        let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+        let v: Value =
+            serde_json::from_str(&std::fs::read_to_string(&json).expect("result")).unwrap();
+        let _ = std::fs::remove_file(&json);
+        (v, stdout)
+    };
+    let (inproc, shown) = run("inproc");
+    assert_eq!(inproc["experiment"], "none", "{inproc}");
+    assert_eq!(inproc["ticks"], 400, "{inproc}");
+    assert_eq!(inproc["completed"], false);
+    assert_eq!(inproc["completion_tick"], Value::Null);
+    assert!(shown.contains("ran after 400 ticks ("), "{shown}");
+    assert!(
+        shown.contains("experiment                 none (no metric)"),
+        "{shown}"
+    );
+    assert!(
+        !shown.contains("completion") && !shown.contains("in chain"),
+        "{shown}"
+    );
+    let (shm, _) = run("shm");
+    assert_eq!(shm["experiment"], "none", "{shm}");
+    assert_eq!(shm["ticks"], 400);
+    assert_eq!(shm["digest"], inproc["digest"]);
+    assert!(leftover_files(&id).is_empty(), "{:?}", leftover_files(&id));
+    assert!(leftover_processes(&id).is_empty());
+}
