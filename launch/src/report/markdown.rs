@@ -525,8 +525,12 @@ fn figures(md: &mut String, plots: &[Plot]) {
 }
 
 fn notes(md: &mut String, r: &Report) {
+    let chain = r.correlation.is_some();
+    if !chain && r.truncated_last_line.is_none() && r.duplicates_ignored == 0 {
+        return;
+    }
     let _ = writeln!(md, "## Notes\n");
-    if r.correlation.is_some() {
+    if chain {
         chain_notes(md, r);
     }
     if let Some(l) = r.truncated_last_line {
