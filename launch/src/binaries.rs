@@ -156,6 +156,7 @@ fn build_once(cargo: &Path, profile_dir: &Path, build: Build) -> Result<(), Stri
             ));
         };
         let mut cmd = Command::new(cargo);
+        protocol::cargo::without_program_env(&mut cmd);
         cmd.arg("build")
             .args(build.args())
             .arg("--quiet")

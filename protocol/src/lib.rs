@@ -8,6 +8,7 @@
 pub mod agent;
 pub mod angle;
 pub mod args;
+pub mod cargo;
 mod command;
 #[cfg(feature = "ipc")]
 pub mod control;

@@ -22,15 +22,7 @@ pub fn cargo_build(args: &[&str]) -> Result<(), String> {
     let dir = profile_dir();
     let target = dir.parent().expect("target dir");
     let mut cmd = Command::new(env!("CARGO"));
-    // What `cargo test` sets for the test process is not the user's environment: build scripts
-    // that watch a variable (ring's watches CARGO_MANIFEST_DIR) would see it change, and the
-    // build below would recompile ring and everything above it (rustls, Zenoh, the workspace),
-    // then `cargo test` would recompile them back.
-    for (key, _) in std::env::vars_os() {
-        if key.to_str().is_some_and(set_by_cargo_test) {
-            cmd.env_remove(key);
-        }
-    }
+    protocol::cargo::without_program_env(&mut cmd);
     cmd.arg("build")
         .args(args)
         .arg("--target-dir")
@@ -51,23 +43,6 @@ pub fn cargo_build(args: &[&str]) -> Result<(), String> {
     } else {
         Err(String::from_utf8_lossy(&out.stderr).into_owned())
     }
-}
-
-/// Whether `cargo test` sets the variable for the test processes it runs (as opposed to the
-/// user's own `CARGO_HOME`, `CARGO_TARGET_DIR` or `CARGO_PROFILE_*` settings).
-fn set_by_cargo_test(key: &str) -> bool {
-    matches!(
-        key,
-        "CARGO_MANIFEST_DIR"
-            | "CARGO_MANIFEST_PATH"
-            | "CARGO_CRATE_NAME"
-            | "CARGO_BIN_NAME"
-            | "CARGO_PRIMARY_PACKAGE"
-            | "CARGO_TARGET_TMPDIR"
-            | "CARGO_RUSTC_CURRENT_DIR"
-            | "OUT_DIR"
-    ) || key.starts_with("CARGO_PKG_")
-        || key.starts_with("CARGO_BIN_EXE_")
 }
 
 /// Path of one of the workspace's binaries (`launch`, `world`, `robot-agent`), built on first
