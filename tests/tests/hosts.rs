@@ -52,6 +52,22 @@ struct Host {
     robots: &'static str,
 }
 
+/// Two bridges on loopback, `a` with robots 1-5 and `b` with 6-10, each on a free port.
+fn loopback_pair() -> [Host; 2] {
+    [
+        Host {
+            name: "a",
+            address: format!("127.0.0.1:{}", free_port()),
+            robots: "1-5",
+        },
+        Host {
+            name: "b",
+            address: format!("127.0.0.1:{}", free_port()),
+            robots: "6-10",
+        },
+    ]
+}
+
 fn hosts_file(run: &str, world: &str, hosts: &[Host]) -> PathBuf {
     let mut text = format!("world = \"tls/{world}\"\n");
     for h in hosts {
@@ -220,18 +236,7 @@ fn two_hosts_on_loopback_give_the_in_process_digest() {
     let _serial = serial();
     let run = run_id("hostsloop");
     let world = format!("127.0.0.1:{}", free_port());
-    let hosts = [
-        Host {
-            name: "a",
-            address: format!("127.0.0.1:{}", free_port()),
-            robots: "1-5",
-        },
-        Host {
-            name: "b",
-            address: format!("127.0.0.1:{}", free_port()),
-            robots: "6-10",
-        },
-    ];
+    let hosts = loopback_pair();
     let file = hosts_file(&run, &world, &hosts);
     let keys = keys(&run, &file, "own");
     let expected = oracle(&run, 10, 300, 7);
@@ -828,18 +833,7 @@ fn a_world_without_the_keys_or_with_a_program_of_its_own_runs_nothing() {
     let _serial = serial();
     let run = run_id("hoststrust");
     let world = format!("127.0.0.1:{}", free_port());
-    let hosts = [
-        Host {
-            name: "a",
-            address: format!("127.0.0.1:{}", free_port()),
-            robots: "1-5",
-        },
-        Host {
-            name: "b",
-            address: format!("127.0.0.1:{}", free_port()),
-            robots: "6-10",
-        },
-    ];
+    let hosts = loopback_pair();
     let file = hosts_file(&run, &world, &hosts);
     let own = keys(&run, &file, "own");
     let other = keys(&run, &file, "other");
