@@ -2,6 +2,7 @@
 
 #[cfg(feature = "ipc")]
 use iceoryx2::prelude::ZeroCopySend;
+use serde::{Deserialize, Serialize};
 use zerocopy::FromBytes;
 
 use crate::devices;
@@ -22,13 +23,14 @@ pub const SNAPSHOT_BYTES: usize = 64 * 1024;
 /// against the checksum first: a restarted agent continues exactly where the dead one
 /// stopped.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, FromBytes)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, FromBytes, Serialize, Deserialize)]
 #[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 #[cfg_attr(feature = "ipc", type_name("chainsim::SnapshotRef"))]
 pub struct SnapshotRef {
     /// Bytes in use; 0 means "no snapshot" (a controller with no state, or a run without
     /// restarts). Written by agents: anything above [`SNAPSHOT_BYTES`] is malformed.
     pub len: u32,
+    #[serde(skip)]
     pub _reserved: u32,
     /// The first 8 bytes of the BLAKE3 hash of the snapshot's bytes (`control::checksum`).
     pub checksum: u64,
@@ -50,7 +52,7 @@ impl SnapshotRef {
 
 /// Timestamps (CLOCK_MONOTONIC, ns) for latency measurement; never read by the simulation.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, FromBytes)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, FromBytes, Serialize, Deserialize)]
 #[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 #[cfg_attr(feature = "ipc", type_name("chainsim::CommandTiming"))]
 pub struct CommandTiming {
@@ -66,16 +68,21 @@ macro_rules! command {
         ///
         /// Like ARGoS actuators, the settings persist: a controller that skips a tick repeats
         /// its last wheel speeds and message.
+        ///
+        /// Its serde form (the host wire's) is every device's setting's own, so that a device
+        /// crosses hosts with no codec of its own.
         #[repr(C)]
-        #[derive(Clone, Copy, Debug, PartialEq, FromBytes)]
+        #[derive(Clone, Copy, Debug, PartialEq, FromBytes, Serialize, Deserialize)]
         #[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
         #[cfg_attr(feature = "ipc", type_name("chainsim::Command"))]
         pub struct Command {
             pub tick: u64,
             pub robot_id: u32,
+            #[serde(skip)]
             pub _reserved: u32,
             /// The variables the experiment reads of the controller, in the slots it named
             /// ([`crate::ControllerParams::report`]): set by the runner after each step.
+            #[serde(with = "report_values")]
             pub report: Report,
             $($(#[$m])* pub $name: devices::$name::Setting,)*
             /// The controller's snapshot after this step, for a restart (set by the agent
@@ -114,6 +121,23 @@ macro_rules! command {
 }
 
 crate::for_each_device!(command);
+
+/// A [`Report`]'s serde form: its numbers, slot by slot.
+mod report_values {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    use crate::report::{REPORT_SLOTS, Report};
+
+    pub fn serialize<S: Serializer>(r: &Report, s: S) -> Result<S::Ok, S::Error> {
+        r.values.serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Report, D::Error> {
+        Ok(Report {
+            values: <[f64; REPORT_SLOTS]>::deserialize(d)?,
+        })
+    }
+}
 
 impl Command {
     /// Whether the command answers robot `robot`'s frame of `tick`; a command for another

@@ -2,6 +2,7 @@
 
 #[cfg(feature = "ipc")]
 use iceoryx2::prelude::ZeroCopySend;
+use serde::{Deserialize, Serialize};
 use zerocopy::FromBytes;
 
 use crate::devices;
@@ -9,7 +10,7 @@ use crate::devices;
 /// Timestamps (CLOCK_MONOTONIC, ns) that travel with a frame for latency measurement; they
 /// never influence the simulation.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, FromBytes)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, FromBytes, Serialize, Deserialize)]
 #[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 #[cfg_attr(feature = "ipc", type_name("chainsim::FrameTiming"))]
 pub struct FrameTiming {
@@ -22,13 +23,17 @@ macro_rules! sensor_frame {
         /// devices' list order ([`crate::for_each_device`]). Lists are fixed arrays with a
         /// length, so the frame is one contiguous block in shared memory. A device the
         /// scenario does not declare keeps its reading's `EMPTY`.
+        ///
+        /// Its serde form (the host wire's) is every device's reading's own, so that a device
+        /// crosses hosts with no codec of its own.
         #[repr(C)]
-        #[derive(Clone, Copy, Debug, PartialEq, FromBytes)]
+        #[derive(Clone, Copy, Debug, PartialEq, FromBytes, Serialize, Deserialize)]
         #[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
         #[cfg_attr(feature = "ipc", type_name("chainsim::SensorFrame"))]
         pub struct SensorFrame {
             pub tick: u64,
             pub robot_id: u32,
+            #[serde(skip)]
             pub _reserved: u32,
             $($(#[$m])* pub $name: devices::$name::Reading,)*
             pub timing: FrameTiming,

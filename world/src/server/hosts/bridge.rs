@@ -320,7 +320,7 @@ impl Bridge {
                     return Err("the Zenoh session closed".into());
                 }
             };
-            let limit = crate::run::MAX_SPEC_BYTES + wire::MAX_HEAD_BYTES;
+            let limit = crate::run::MAX_SPEC_BYTES + wire::max_head_bytes();
             let Some(m) = self.admit(&bytes, limit) else {
                 continue;
             };
@@ -441,7 +441,7 @@ impl Bridge {
         let mut commands: Vec<Command> = (1..=n as u32).map(Command::idle).collect();
         let mut killed = vec![false; n];
         let mut last_tick = 0u64;
-        let limit = self.robots.len() * wire::MAX_FRAME_BYTES + wire::MAX_HEAD_BYTES;
+        let limit = self.robots.len() * wire::max_frame_bytes() + wire::max_head_bytes();
         let world_token = link::world_token(&self.run);
         loop {
             if stop.load(Ordering::Relaxed) {

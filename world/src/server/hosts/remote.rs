@@ -226,7 +226,7 @@ impl HostsTransport {
 
     /// The largest message a host may send: its robots' answers and a head.
     fn limit(&self, h: usize) -> usize {
-        self.hosts[h].plan.robots.len() * wire::MAX_ANSWER_BYTES + wire::MAX_HEAD_BYTES
+        self.hosts[h].plan.robots.len() * wire::max_answer_bytes() + wire::max_head_bytes()
     }
 
     /// Decodes a message that arrived on host `key_host`'s key and checks that it comes from

@@ -1,22 +1,26 @@
 //! The messages between the world and its host bridges, and their encoding.
 //!
-//! Every message is one Zenoh sample: a fixed head (magic, kind, run id, host, the two
-//! sides' epochs, tick) and a body. The encoding is explicit, field by field, little-endian, so that a frame's
-//! numbers arrive bit for bit (the digest depends on it) and a decoder can check every length
-//! before it allocates: the network is untrusted input, and [`decode`] refuses whatever does
-//! not decode with an error that names the problem, never a panic. Fixed arrays travel only
-//! up to their length (a scanner with two readings sends two), since a frame's tails beyond
-//! its lengths are never read.
+//! Every message is one Zenoh sample: the magic, then the [`Envelope`] (head and body) in
+//! postcard, serde's compact binary format. A frame and a command travel in their serde form,
+//! which is every device's reading's and setting's own, so that a device crosses hosts with
+//! no codec of its own; numbers arrive bit for bit (the digest depends on it), and a list
+//! travels only up to its length (a scanner with two readings sends two). The network is
+//! untrusted input: [`decode`] checks the size bound before it decodes anything, and refuses
+//! whatever does not decode, or breaks a limit, with an error that names the problem and
+//! where it is, never a panic.
 
-use protocol::devices::{distance_scanner, motor_ground, proximity, range_and_bearing};
-use protocol::{Command, SensorFrame, SnapshotRef};
+use std::sync::LazyLock;
+
+use protocol::{Command, SensorFrame};
+use serde::{Deserialize, Serialize};
+use zerocopy::FromBytes;
 
 use crate::run::session::LossCause;
 
 /// The first bytes of every message: a sample of anything else on the run's keys is refused
-/// at once. Its digit changes with the encoding (3: a command's answer carries the
-/// experiment's report slots), so that a bridge of another build is refused, not misread.
-pub const MAGIC: [u8; 4] = *b"CSH3";
+/// at once. Its digit changes with the encoding (4: the envelope in postcard), so that a
+/// bridge of another build is refused, not misread.
+pub const MAGIC: [u8; 4] = *b"CSH4";
 
 /// Longest run id or host name a head may carry (run ids are at most 48 characters).
 const MAX_NAME: usize = 64;
@@ -24,7 +28,7 @@ const MAX_NAME: usize = 64;
 const MAX_TEXT: usize = 4096;
 
 /// What a message is.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Body {
     /// Host to world: a bridge asks to take its robots; repeated until answered.
     Hello,
@@ -56,7 +60,7 @@ pub enum Body {
 }
 
 /// One robot's outcome of a tick on a host.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Answer {
     /// The command robot `robot`'s agent sent (which may itself claim another robot: the
     /// world counts that).
@@ -87,7 +91,7 @@ impl Answer {
 }
 
 /// One message with its head.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Envelope {
     /// Empty in a [`Body::Hello`]: a bridge learns the run id from its welcome.
     pub run: String,
@@ -104,41 +108,60 @@ pub struct Envelope {
     pub body: Body,
 }
 
-const KIND_HELLO: u8 = 1;
-const KIND_WELCOME: u8 = 2;
-const KIND_READY: u8 = 3;
-const KIND_REFUSED: u8 = 4;
-const KIND_FRAMES: u8 = 5;
-const KIND_COMMANDS: u8 = 6;
-const KIND_END: u8 = 7;
+/// The most bytes of a `u32` in postcard (a varint of 7 bits a byte).
+const MAX_U32_BYTES: usize = 5;
 
-const ANSWER_COMMAND: u8 = 1;
-const ANSWER_LOST: u8 = 2;
-const ANSWER_RESPAWNED: u8 = 3;
+/// The value whose every byte is 0xff: every integer at its largest (the longest varint) and
+/// every list at its capacity (a list's length is clamped to it), so that its encoding is the
+/// longest any value of the type has.
+fn largest<T: FromBytes>() -> T {
+    T::read_from_bytes(&vec![0xff; size_of::<T>()]).expect("a buffer of the type's size")
+}
 
-/// Bytes of one encoded frame at its largest, for size limits.
-pub const MAX_FRAME_BYTES: usize = 8 * 4
-    + 4 * 6
-    + proximity::SENSORS * 16
-    + motor_ground::SENSORS * 8
-    + 2 * distance_scanner::CAPACITY * 16
-    + range_and_bearing::CAPACITY * (16 + range_and_bearing::PAYLOAD_BYTES)
-    + 8;
+fn encoded_len<T: Serialize>(v: &T) -> usize {
+    postcard::to_allocvec(v)
+        .expect("a value of the protocol serializes")
+        .len()
+}
+
+/// Bytes of one robot's share of a frames message at its largest: its frame, and its entries
+/// in the kill and respawn lists; for size limits.
+pub fn max_frame_bytes() -> usize {
+    static BYTES: LazyLock<usize> =
+        LazyLock::new(|| encoded_len(&largest::<SensorFrame>()) + 2 * MAX_U32_BYTES);
+    *BYTES
+}
+
 /// Bytes of one encoded answer at its largest.
-pub const MAX_ANSWER_BYTES: usize = 1
-    + 4
-    + 8
-    + 4
-    + 4
-    + 16
-    + range_and_bearing::PAYLOAD_BYTES
-    + 8
-    + 8
-    + 24
-    + 8
-    + 8 * protocol::REPORT_SLOTS;
-/// Bytes of a head at its largest, plus room for a refusal's text.
-pub const MAX_HEAD_BYTES: usize = 4 + 1 + 2 * (4 + MAX_NAME) + 24 + 4 + MAX_TEXT;
+pub fn max_answer_bytes() -> usize {
+    static BYTES: LazyLock<usize> = LazyLock::new(|| {
+        encoded_len(&Answer::Respawned {
+            robot: u32::MAX,
+            command: largest::<Command>(),
+            detection_ms: Some(f64::MAX),
+        })
+    });
+    *BYTES
+}
+
+/// Bytes of the magic and a head at their largest, with a refusal's text at its longest (more
+/// than any body adds beside its frames or answers).
+pub fn max_head_bytes() -> usize {
+    static BYTES: LazyLock<usize> = LazyLock::new(|| {
+        MAGIC.len()
+            + encoded_len(&Envelope {
+                run: "r".repeat(MAX_NAME),
+                host: "h".repeat(MAX_NAME),
+                epoch: u64::MAX,
+                world_epoch: u64::MAX,
+                tick: u64::MAX,
+                body: Body::Refused {
+                    reason: "x".repeat(MAX_TEXT),
+                },
+            })
+    });
+    *BYTES
+}
 
 /// A random epoch for a bridge's life or a world's run: a restarted bridge, or another run's
 /// world, is never taken for the one admitted.
@@ -161,314 +184,26 @@ fn bad(what: impl Into<String>) -> WireError {
     WireError(what.into())
 }
 
-struct Writer(Vec<u8>);
-
-impl Writer {
-    fn u8(&mut self, v: u8) {
-        self.0.push(v);
-    }
-    fn u32(&mut self, v: u32) {
-        self.0.extend_from_slice(&v.to_le_bytes());
-    }
-    fn u64(&mut self, v: u64) {
-        self.0.extend_from_slice(&v.to_le_bytes());
-    }
-    fn f64(&mut self, v: f64) {
-        self.u64(v.to_bits());
-    }
-    fn bytes(&mut self, v: &[u8]) {
-        self.0.extend_from_slice(v);
-    }
-    fn text(&mut self, v: &str) {
-        self.u32(v.len() as u32);
-        self.bytes(v.as_bytes());
-    }
-    fn len(&mut self, n: usize) {
-        self.u32(n as u32);
-    }
-}
-
-struct Reader<'a> {
-    buf: &'a [u8],
-    at: usize,
-}
-
-impl<'a> Reader<'a> {
-    fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], WireError> {
-        let end = self
-            .at
-            .checked_add(n)
-            .filter(|&e| e <= self.buf.len())
-            .ok_or_else(|| bad(format!("truncated in {what} at byte {}", self.at)))?;
-        let s = &self.buf[self.at..end];
-        self.at = end;
-        Ok(s)
-    }
-    fn u8(&mut self, what: &str) -> Result<u8, WireError> {
-        Ok(self.take(1, what)?[0])
-    }
-    fn u32(&mut self, what: &str) -> Result<u32, WireError> {
-        let b = self.take(4, what)?;
-        Ok(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-    }
-    fn u64(&mut self, what: &str) -> Result<u64, WireError> {
-        let mut a = [0u8; 8];
-        a.copy_from_slice(self.take(8, what)?);
-        Ok(u64::from_le_bytes(a))
-    }
-    fn f64(&mut self, what: &str) -> Result<f64, WireError> {
-        Ok(f64::from_bits(self.u64(what)?))
-    }
-    fn array<const N: usize>(&mut self, what: &str) -> Result<[u8; N], WireError> {
-        let mut a = [0u8; N];
-        a.copy_from_slice(self.take(N, what)?);
-        Ok(a)
-    }
-    /// A count of items of at least `item_bytes` each, at most `max`: checked against what
-    /// is left before anything is allocated.
-    fn count(&mut self, what: &str, max: usize, item_bytes: usize) -> Result<usize, WireError> {
-        let n = self.u32(what)? as usize;
-        if n > max {
-            return Err(bad(format!("{what}: {n} is more than the limit of {max}")));
-        }
-        if n.saturating_mul(item_bytes) > self.buf.len() - self.at {
-            return Err(bad(format!(
-                "{what}: {n} items cannot fit in the {} bytes left",
-                self.buf.len() - self.at
-            )));
-        }
-        Ok(n)
-    }
-    fn text(&mut self, what: &str, max: usize) -> Result<String, WireError> {
-        let n = self.count(what, max, 1)?;
-        let b = self.take(n, what)?;
-        String::from_utf8(b.to_vec()).map_err(|_| bad(format!("{what} is not UTF-8")))
-    }
-}
-
-fn put_frame(w: &mut Writer, f: &SensorFrame) {
-    w.u64(f.tick);
-    w.u32(f.robot_id);
-    w.u32(f.range_and_bearing.overflow);
-    for p in &f.proximity.sensors {
-        w.f64(p.value);
-        w.f64(p.angle);
-    }
-    for g in &f.motor_ground.values {
-        w.f64(*g);
-    }
-    for list in [f.distance_scanner.short(), f.distance_scanner.long()] {
-        w.len(list.len());
-        for s in list {
-            w.f64(s.angle);
-            w.f64(s.distance_cm);
-        }
-    }
-    w.len(f.range_and_bearing.messages().len());
-    for r in f.range_and_bearing.messages() {
-        w.f64(r.range_cm);
-        w.f64(r.bearing);
-        w.bytes(&r.data);
-    }
-    w.u64(f.timing.world_publish_ns);
-}
-
-fn get_frame(r: &mut Reader) -> Result<SensorFrame, WireError> {
-    let mut f = SensorFrame::EMPTY;
-    f.tick = r.u64("frame tick")?;
-    f.robot_id = r.u32("frame robot")?;
-    f.range_and_bearing.overflow = r.u32("frame rab overflow")?;
-    for p in &mut f.proximity.sensors {
-        *p = proximity::Sensor {
-            value: r.f64("proximity")?,
-            angle: r.f64("proximity")?,
-        };
-    }
-    for g in &mut f.motor_ground.values {
-        *g = r.f64("ground")?;
-    }
-    for short in [true, false] {
-        let n = r.count("scanner readings", distance_scanner::CAPACITY, 16)?;
-        let list = if short {
-            f.distance_scanner.short_len = n as u32;
-            &mut f.distance_scanner.short
-        } else {
-            f.distance_scanner.long_len = n as u32;
-            &mut f.distance_scanner.long
-        };
-        for s in &mut list[..n] {
-            *s = distance_scanner::Ray {
-                angle: r.f64("scanner")?,
-                distance_cm: r.f64("scanner")?,
-            };
-        }
-    }
-    let n = r.count(
-        "rab messages",
-        range_and_bearing::CAPACITY,
-        16 + range_and_bearing::PAYLOAD_BYTES,
-    )?;
-    f.range_and_bearing.len = n as u32;
-    for m in &mut f.range_and_bearing.messages[..n] {
-        *m = range_and_bearing::Message {
-            range_cm: r.f64("rab")?,
-            bearing: r.f64("rab")?,
-            data: r.array("rab payload")?,
-            _reserved: [0; 6],
-        };
-    }
-    f.timing.world_publish_ns = r.u64("frame timing")?;
-    Ok(f)
-}
-
-fn put_command(w: &mut Writer, c: &Command) {
-    w.u64(c.tick);
-    w.u32(c.robot_id);
-    for v in c.report.values {
-        w.f64(v);
-    }
-    w.f64(c.wheels.left_cm_s);
-    w.f64(c.wheels.right_cm_s);
-    w.bytes(&c.range_and_bearing.payload);
-    w.u8(c.distance_scanner.drive);
-    w.f64(c.distance_scanner.value);
-    w.u32(c.snapshot.len);
-    w.u64(c.snapshot.checksum);
-    w.u64(c.timing.frame_received_ns);
-    w.u64(c.timing.compute_ns);
-    w.u64(c.timing.command_published_ns);
-}
-
-fn get_command(r: &mut Reader) -> Result<Command, WireError> {
-    let tick = r.u64("command tick")?;
-    let mut c = Command::idle(r.u32("command robot")?);
-    c.tick = tick;
-    for v in &mut c.report.values {
-        *v = r.f64("command report")?;
-    }
-    c.wheels.left_cm_s = r.f64("command wheels")?;
-    c.wheels.right_cm_s = r.f64("command wheels")?;
-    c.range_and_bearing.payload = r.array("command rab payload")?;
-    c.distance_scanner.drive = r.u8("command scanner drive")?;
-    c.distance_scanner.value = r.f64("command scanner value")?;
-    c.snapshot = SnapshotRef {
-        len: r.u32("command snapshot")?,
-        _reserved: 0,
-        checksum: r.u64("command snapshot")?,
-    };
-    c.timing.frame_received_ns = r.u64("command timing")?;
-    c.timing.compute_ns = r.u64("command timing")?;
-    c.timing.command_published_ns = r.u64("command timing")?;
-    Ok(c)
-}
-
-fn cause_code(c: LossCause) -> u8 {
-    match c {
-        LossCause::Died => 1,
-        LossCause::Unresponsive => 2,
-        LossCause::Killed => 3,
-        LossCause::Respawned => 4,
-        LossCause::CorruptSlot => 5,
-        LossCause::HostLost => 6,
-    }
-}
-
-fn cause_of(code: u8) -> Result<LossCause, WireError> {
-    Ok(match code {
-        1 => LossCause::Died,
-        2 => LossCause::Unresponsive,
-        3 => LossCause::Killed,
-        4 => LossCause::Respawned,
-        5 => LossCause::CorruptSlot,
-        6 => LossCause::HostLost,
-        other => return Err(bad(format!("loss cause {other} is none of the protocol's"))),
-    })
-}
-
-/// The message as bytes.
+/// The message as bytes. Every type of a message has a known length and the bytes go to a
+/// `Vec`, so the encoding cannot fail.
 pub fn encode(m: &Envelope) -> Vec<u8> {
-    let mut w = Writer(Vec::with_capacity(256));
-    w.bytes(&MAGIC);
-    let kind = match &m.body {
-        Body::Hello => KIND_HELLO,
-        Body::Welcome { .. } => KIND_WELCOME,
-        Body::Ready => KIND_READY,
-        Body::Refused { .. } => KIND_REFUSED,
-        Body::Frames { .. } => KIND_FRAMES,
-        Body::Commands { .. } => KIND_COMMANDS,
-        Body::End => KIND_END,
-    };
-    w.u8(kind);
-    w.text(&m.run);
-    w.text(&m.host);
-    w.u64(m.epoch);
-    w.u64(m.world_epoch);
-    w.u64(m.tick);
-    match &m.body {
-        Body::Hello | Body::Ready | Body::End => {}
-        Body::Welcome { spec } => w.text(spec),
-        Body::Refused { reason } => w.text(reason),
-        Body::Frames {
-            kill,
-            respawn,
-            frames,
-        } => {
-            for list in [kill, respawn] {
-                w.len(list.len());
-                for r in list {
-                    w.u32(*r);
-                }
-            }
-            w.len(frames.len());
-            for f in frames {
-                put_frame(&mut w, f);
-            }
+    postcard::to_extend(m, MAGIC.to_vec()).expect("a message of the protocol serializes")
+}
+
+/// What a postcard error means for a message read from the network.
+fn what_failed(e: &postcard::Error) -> String {
+    match e {
+        postcard::Error::DeserializeUnexpectedEnd => "truncated".into(),
+        postcard::Error::SerdeDeCustom => {
+            "a value of no kind the protocol has, or a list longer than its capacity".into()
         }
-        Body::Commands {
-            received_ns,
-            sent_ns,
-            answers,
-        } => {
-            w.u64(*received_ns);
-            w.u64(*sent_ns);
-            w.len(answers.len());
-            for a in answers {
-                match a {
-                    Answer::Command { robot, command } => {
-                        w.u8(ANSWER_COMMAND);
-                        w.u32(*robot);
-                        put_command(&mut w, command);
-                    }
-                    Answer::Lost {
-                        robot,
-                        cause,
-                        detection_ms,
-                    } => {
-                        w.u8(ANSWER_LOST);
-                        w.u32(*robot);
-                        w.u8(cause_code(*cause));
-                        w.f64(detection_ms.unwrap_or(f64::NAN));
-                    }
-                    Answer::Respawned {
-                        robot,
-                        command,
-                        detection_ms,
-                    } => {
-                        w.u8(ANSWER_RESPAWNED);
-                        w.u32(*robot);
-                        put_command(&mut w, command);
-                        w.f64(detection_ms.unwrap_or(f64::NAN));
-                    }
-                }
-            }
-        }
+        other => other.to_string(),
     }
-    w.0
 }
 
 /// Decodes one message of at most `max_bytes` carrying at most `max_robots` frames or
-/// answers. Checks the encoding only; whether the message belongs to the run is the
-/// receiver's to decide.
+/// answers. Checks the encoding and its limits only; whether the message belongs to the run
+/// is the receiver's to decide.
 pub fn decode(bytes: &[u8], max_bytes: usize, max_robots: usize) -> Result<Envelope, WireError> {
     if bytes.len() > max_bytes {
         return Err(bad(format!(
@@ -476,115 +211,75 @@ pub fn decode(bytes: &[u8], max_bytes: usize, max_robots: usize) -> Result<Envel
             bytes.len()
         )));
     }
-    let r = &mut Reader { buf: bytes, at: 0 };
-    if r.take(4, "magic")? != MAGIC {
+    let Some(rest) = bytes.strip_prefix(&MAGIC) else {
         return Err(bad("no chainsim host message (wrong magic)"));
+    };
+    let mut de = postcard::Deserializer::from_bytes(rest);
+    // postcard has no field names: the path counts fields (in declaration order, skipped
+    // ones aside), variants and list entries by position, from the envelope down.
+    let mut m: Envelope = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        bad(format!(
+            "{} at {} (fields, variants and entries by position)",
+            what_failed(e.inner()),
+            e.path()
+        ))
+    })?;
+    let left = de
+        .finalize()
+        .map_err(|e| bad(format!("{} after the message", what_failed(&e))))?;
+    if !left.is_empty() {
+        return Err(bad(format!(
+            "{} bytes left over after the message",
+            left.len()
+        )));
     }
-    let kind = r.u8("kind")?;
-    let run = r.text("run id", MAX_NAME)?;
-    let host = r.text("host", MAX_NAME)?;
-    let epoch = r.u64("epoch")?;
-    let world_epoch = r.u64("world epoch")?;
-    let tick = r.u64("tick")?;
-    let body = match kind {
-        KIND_HELLO => Body::Hello,
-        KIND_READY => Body::Ready,
-        KIND_END => Body::End,
-        KIND_WELCOME => Body::Welcome {
-            spec: r.text("spec", crate::run::MAX_SPEC_BYTES)?,
-        },
-        KIND_REFUSED => Body::Refused {
-            reason: r.text("reason", MAX_TEXT)?,
-        },
-        KIND_FRAMES => {
-            let n = r.count("kills", max_robots, 4)?;
-            let kill = (0..n)
-                .map(|_| r.u32("kill"))
-                .collect::<Result<Vec<_>, _>>()?;
-            let n = r.count("respawns", max_robots, 4)?;
-            let respawn = (0..n)
-                .map(|_| r.u32("respawn"))
-                .collect::<Result<Vec<_>, _>>()?;
-            let n = r.count("frames", max_robots, 8)?;
-            let frames = (0..n)
-                .map(|_| get_frame(r))
-                .collect::<Result<Vec<_>, _>>()?;
+    m.check(max_robots)?;
+    // A detection time that is no time is none.
+    if let Body::Commands { answers, .. } = &mut m.body {
+        for a in answers {
+            if let Answer::Lost { detection_ms, .. } | Answer::Respawned { detection_ms, .. } = a {
+                *detection_ms = detection_ms.filter(|ms| ms.is_finite());
+            }
+        }
+    }
+    Ok(m)
+}
+
+impl Envelope {
+    /// The limits a decoded message must keep, each refusal naming the field.
+    fn check(&self, max_robots: usize) -> Result<(), WireError> {
+        let within = |what: &str, n: usize, max: usize| {
+            if n > max {
+                Err(bad(format!("{what}: {n} is more than the limit of {max}")))
+            } else {
+                Ok(())
+            }
+        };
+        within("run id bytes", self.run.len(), MAX_NAME)?;
+        within("host bytes", self.host.len(), MAX_NAME)?;
+        match &self.body {
+            Body::Hello | Body::Ready | Body::End => Ok(()),
+            Body::Welcome { spec } => within("spec bytes", spec.len(), crate::run::MAX_SPEC_BYTES),
+            Body::Refused { reason } => within("reason bytes", reason.len(), MAX_TEXT),
             Body::Frames {
                 kill,
                 respawn,
                 frames,
+            } => {
+                within("kills", kill.len(), max_robots)?;
+                within("respawns", respawn.len(), max_robots)?;
+                within("frames", frames.len(), max_robots)
             }
+            Body::Commands { answers, .. } => within("answers", answers.len(), max_robots),
         }
-        KIND_COMMANDS => {
-            let received_ns = r.u64("received time")?;
-            let sent_ns = r.u64("sent time")?;
-            let n = r.count("answers", max_robots, 5)?;
-            let mut answers = Vec::with_capacity(n);
-            for _ in 0..n {
-                let tag = r.u8("answer")?;
-                let robot = r.u32("answer robot")?;
-                answers.push(match tag {
-                    ANSWER_COMMAND => Answer::Command {
-                        robot,
-                        command: get_command(r)?,
-                    },
-                    ANSWER_LOST => {
-                        let cause = cause_of(r.u8("loss cause")?)?;
-                        let ms = r.f64("detection time")?;
-                        Answer::Lost {
-                            robot,
-                            cause,
-                            detection_ms: ms.is_finite().then_some(ms),
-                        }
-                    }
-                    ANSWER_RESPAWNED => {
-                        let command = get_command(r)?;
-                        let ms = r.f64("detection time")?;
-                        Answer::Respawned {
-                            robot,
-                            command,
-                            detection_ms: ms.is_finite().then_some(ms),
-                        }
-                    }
-                    other => {
-                        return Err(bad(format!(
-                            "answer kind {other} is none of the protocol's"
-                        )));
-                    }
-                });
-            }
-            Body::Commands {
-                received_ns,
-                sent_ns,
-                answers,
-            }
-        }
-        other => {
-            return Err(bad(format!(
-                "message kind {other} is none of the protocol's"
-            )));
-        }
-    };
-    if r.at != bytes.len() {
-        return Err(bad(format!(
-            "{} bytes left over after the message",
-            bytes.len() - r.at
-        )));
     }
-    Ok(Envelope {
-        run,
-        host,
-        epoch,
-        world_epoch,
-        tick,
-        body,
-    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use proptest::prelude::*;
+    use protocol::devices::{distance_scanner, range_and_bearing};
 
     fn frame(robot: u32, tick: u64) -> SensorFrame {
         let mut f = SensorFrame::EMPTY;
@@ -663,7 +358,7 @@ mod tests {
             },
         };
         let bytes = encode(&m);
-        assert!(bytes.len() < 2 * MAX_FRAME_BYTES);
+        assert!(bytes.len() < 2 * max_frame_bytes());
         assert_eq!(decode(&bytes, 1 << 20, 10).unwrap(), m);
         let m = commands();
         let back = decode(&encode(&m), 1 << 20, 10).unwrap();
@@ -706,8 +401,10 @@ mod tests {
         let good = encode(&commands());
         for (bytes, want) in [
             (b"XXXX".to_vec(), "wrong magic"),
+            (b"CS".to_vec(), "wrong magic"),
+            (MAGIC.to_vec(), "truncated"),
             (good[..good.len() - 1].to_vec(), "truncated"),
-            ([good.clone(), vec![0]].concat(), "left over"),
+            ([good.clone(), vec![0]].concat(), "1 bytes left over"),
         ] {
             let e = decode(&bytes, 1 << 20, 10).unwrap_err().to_string();
             assert!(e.contains(want), "{e}");
@@ -716,6 +413,23 @@ mod tests {
         assert!(e.contains("more than the limit of 10"), "{e}");
         let e = decode(&good, 1 << 20, 2).unwrap_err().to_string();
         assert!(e.contains("answers: 4 is more than the limit of 2"), "{e}");
+        let long = Envelope {
+            host: "h".repeat(MAX_NAME + 1),
+            ..commands()
+        };
+        let e = decode(&encode(&long), 1 << 20, 10).unwrap_err().to_string();
+        assert!(
+            e.contains("host bytes: 65 is more than the limit of 64"),
+            "{e}"
+        );
+    }
+
+    /// A scanner list one longer than its capacity is refused where it is.
+    #[test]
+    fn an_overlong_list_is_refused_and_located() {
+        let mut f = frame(1, 1);
+        f.distance_scanner.short_len = distance_scanner::CAPACITY as u32;
+        f.distance_scanner.short[0].angle = 1234.5;
         let mut m = encode(&Envelope {
             run: "r".into(),
             host: "h".into(),
@@ -725,17 +439,75 @@ mod tests {
             body: Body::Frames {
                 kill: vec![],
                 respawn: vec![],
-                frames: vec![frame(1, 1)],
+                frames: vec![f],
             },
         });
-        // The short scanner's count, just after the ground sensors.
-        let at = 4 + 1 + 5 + 5 + 24 + 4 + 4 + 4 + 8 + 4 + 4 + 24 * 16 + 4 * 8;
-        m[at..at + 4].copy_from_slice(&13u32.to_le_bytes());
+        // The short list's length (a one-byte varint), then its first ray.
+        let head = [
+            &[distance_scanner::CAPACITY as u8][..],
+            &1234.5f64.to_le_bytes(),
+        ]
+        .concat();
+        let at = m
+            .windows(head.len())
+            .position(|w| w == head)
+            .expect("the short list in the message");
+        m[at] += 1;
+        let end = at + 1 + 16 * distance_scanner::CAPACITY;
+        m.splice(end..end, [0u8; 16]);
         let e = decode(&m, 1 << 20, 10).unwrap_err().to_string();
+        // The envelope's body (field 5), a frames message (variant 4), its frames (field 2),
+        // the first, its distance scanner (field 3: `_reserved` does not travel), the short
+        // list.
         assert!(
-            e.contains("scanner readings: 13 is more than the limit of 12"),
+            e.contains("longer than its capacity at [5].4[2][0][3][0] (fields"),
             "{e}"
         );
+    }
+
+    /// The largest frame and answer the bounds are computed from reach them, and a
+    /// frame's share of a message is more than its frame alone.
+    #[test]
+    fn the_bounds_hold_the_largest_values() {
+        let f = largest::<SensorFrame>();
+        assert_eq!(f.distance_scanner.short().len(), distance_scanner::CAPACITY);
+        assert_eq!(
+            f.range_and_bearing.messages().len(),
+            range_and_bearing::CAPACITY
+        );
+        assert!(encoded_len(&f) < max_frame_bytes());
+        assert!(encoded_len(&frame(1, 9)) < encoded_len(&f));
+        let Body::Commands { answers, .. } = commands().body else {
+            panic!("not commands")
+        };
+        for a in &answers {
+            assert!(encoded_len(a) <= max_answer_bytes(), "{a:?}");
+        }
+        assert!(encode(&commands()).len() < 4 * max_answer_bytes() + max_head_bytes());
+    }
+
+    /// The test device crosses hosts with its reading, through no code of its own.
+    #[cfg(feature = "test-devices")]
+    #[test]
+    fn the_compass_crosses_hosts() {
+        let mut f = frame(1, 9);
+        f.compass.value = -2.5;
+        let m = Envelope {
+            run: "r".into(),
+            host: "h".into(),
+            epoch: 1,
+            world_epoch: 3,
+            tick: 9,
+            body: Body::Frames {
+                kill: vec![],
+                respawn: vec![],
+                frames: vec![f],
+            },
+        };
+        let Body::Frames { frames, .. } = decode(&encode(&m), 1 << 20, 10).unwrap().body else {
+            panic!("not frames")
+        };
+        assert_eq!(frames[0].compass.value, -2.5);
     }
 
     proptest! {
@@ -754,6 +526,27 @@ mod tests {
             let i = at % bytes.len();
             bytes[i] = v;
             let _ = decode(&bytes, 1 << 20, 64);
+        }
+
+        /// Any frame shared memory could hold (any bytes are one) crosses within its bound,
+        /// and what arrives encodes to the same bytes: every value a reader reads arrives.
+        #[test]
+        fn any_frame_crosses_within_its_bound(
+            bytes in proptest::collection::vec(any::<u8>(), size_of::<SensorFrame>()),
+        ) {
+            let f = SensorFrame::read_from_bytes(&bytes).unwrap();
+            let m = Envelope {
+                run: "r".into(),
+                host: "h".into(),
+                epoch: 1,
+                world_epoch: 3,
+                tick: 1,
+                body: Body::Frames { kill: vec![], respawn: vec![], frames: vec![f] },
+            };
+            let sent = encode(&m);
+            prop_assert!(sent.len() <= max_frame_bytes() + max_head_bytes());
+            let back = decode(&sent, 1 << 20, 1).unwrap();
+            prop_assert_eq!(encode(&back), sent);
         }
     }
 }
