@@ -1,6 +1,8 @@
 //! Support for the end-to-end tests: the project's real binaries, unique run ids, and checks
 //! that a run left nothing behind.
 
+pub mod hosts;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
