@@ -57,6 +57,8 @@ use flate2::Compression;
 use flate2::read::ZlibDecoder;
 use flate2::write::ZlibEncoder;
 use serde::{Deserialize, Serialize};
+use zerocopy::little_endian::{F64, U16, U32, U64};
+use zerocopy::{FromBytes, Immutable, IntoBytes, KnownLayout, Unaligned};
 
 use crate::experiment::chain::Metrics;
 use crate::sim::World;
@@ -74,7 +76,7 @@ pub const FLUSH_EVERY: u64 = 64;
 const KIND_HEADER: u8 = 1;
 const KIND_FRAME: u8 = 2;
 const KIND_END: u8 = 3;
-const ROBOT_BLOCK: usize = 34;
+const ROBOT_BLOCK: usize = size_of::<RobotBlock>();
 const NONE_TICK: u64 = u64::MAX;
 /// Bytes of the chained BLAKE3 hash stored after each record.
 const CHECKSUM_BYTES: usize = 16;
@@ -82,6 +84,60 @@ const CHECKSUM_BYTES: usize = 16;
 const FLAG_IN_CHAIN: u8 = 1;
 const FLAG_FAILED_INERT: u8 = 2;
 const FLAG_REMOVED: u8 = 4;
+
+// The fixed parts of the records, as they lie in the file: little endian, unaligned, and any
+// bytes a value, so that reading one is a length check and nothing else can go wrong.
+
+/// One robot's block of a frame record (before the XOR with the previous frame's).
+#[repr(C)]
+#[derive(Clone, Copy, FromBytes, IntoBytes, KnownLayout, Immutable, Unaligned)]
+struct RobotBlock {
+    x: F64,
+    y: F64,
+    yaw: F64,
+    state: u8,
+    flags: u8,
+    /// `NONE_TICK` for none.
+    failed_at: U64,
+}
+
+/// What a frame record holds after its robot blocks, up to the target flags.
+#[repr(C)]
+#[derive(Clone, Copy, FromBytes, IntoBytes, KnownLayout, Immutable, Unaligned)]
+struct FrameMetrics {
+    robots_in_chain: U32,
+    /// First target, completion and connected completion ticks, `NONE_TICK` for none.
+    ticks: [U64; 3],
+    /// 1: connected now; 2: chain broken.
+    chain_flags: u8,
+    targets: U16,
+}
+
+/// One chain link of a frame record: two robot ids.
+type LinkBlock = [U32; 2];
+
+/// The end record up to its digest's text.
+#[repr(C)]
+#[derive(Clone, Copy, FromBytes, IntoBytes, KnownLayout, Immutable, Unaligned)]
+struct EndHead {
+    final_tick: U64,
+    frames: U64,
+    digest_len: U16,
+}
+
+// The layout above says these sizes; a field added by mistake changes the format.
+const _: () = assert!(size_of::<RobotBlock>() == 34);
+const _: () = assert!(size_of::<FrameMetrics>() == 31);
+const _: () = assert!(size_of::<EndHead>() == 18);
+
+fn tick_or_none(t: Option<u64>) -> U64 {
+    U64::new(t.unwrap_or(NONE_TICK))
+}
+
+fn none_or_tick(t: U64) -> Option<u64> {
+    let t = t.get();
+    (t != NONE_TICK).then_some(t)
+}
 
 /// What a trace says about the run that made it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -433,47 +489,52 @@ impl<W: Write> TraceWriter<W> {
         }
         let mut buf = std::mem::take(&mut self.buf);
         buf.clear();
-        buf.extend_from_slice(&frame.tick.to_le_bytes());
+        buf.extend_from_slice(U64::new(frame.tick).as_bytes());
         let start = buf.len();
         for r in &frame.robots {
-            buf.extend_from_slice(&r.x.to_bits().to_le_bytes());
-            buf.extend_from_slice(&r.y.to_bits().to_le_bytes());
-            buf.extend_from_slice(&r.yaw.to_bits().to_le_bytes());
-            buf.push(r.state);
             let mut flags = if r.in_chain { FLAG_IN_CHAIN } else { 0 };
             flags |= match r.liveness {
                 Liveness::Alive => 0,
                 Liveness::FailedInert => FLAG_FAILED_INERT,
                 Liveness::Removed => FLAG_REMOVED,
             };
-            buf.push(flags);
-            buf.extend_from_slice(&r.failed_at.unwrap_or(NONE_TICK).to_le_bytes());
+            let block = RobotBlock {
+                x: F64::new(r.x),
+                y: F64::new(r.y),
+                yaw: F64::new(r.yaw),
+                state: r.state,
+                flags,
+                failed_at: tick_or_none(r.failed_at),
+            };
+            buf.extend_from_slice(block.as_bytes());
         }
         for (b, p) in buf[start..].iter_mut().zip(self.previous.iter_mut()) {
             let raw = *b;
             *b ^= *p;
             *p = raw;
         }
-        buf.extend_from_slice(&frame.robots_in_chain.to_le_bytes());
-        for t in [
-            frame.first_target_tick,
-            frame.completion_tick,
-            frame.connected_completion_tick,
-        ] {
-            buf.extend_from_slice(&t.unwrap_or(NONE_TICK).to_le_bytes());
-        }
-        buf.push(frame.connected_now as u8 | (frame.chain_broken as u8) << 1);
         let targets = u16::try_from(frame.targets_occupied.len()).unwrap_or(u16::MAX);
-        buf.extend_from_slice(&targets.to_le_bytes());
+        let metrics = FrameMetrics {
+            robots_in_chain: U32::new(frame.robots_in_chain),
+            ticks: [
+                frame.first_target_tick,
+                frame.completion_tick,
+                frame.connected_completion_tick,
+            ]
+            .map(tick_or_none),
+            chain_flags: frame.connected_now as u8 | (frame.chain_broken as u8) << 1,
+            targets: U16::new(targets),
+        };
+        buf.extend_from_slice(metrics.as_bytes());
         buf.extend(
             frame.targets_occupied[..targets as usize]
                 .iter()
                 .map(|&o| o as u8),
         );
-        buf.extend_from_slice(&(frame.links.len() as u32).to_le_bytes());
+        buf.extend_from_slice(U32::new(frame.links.len() as u32).as_bytes());
         for &(a, b) in &frame.links {
-            buf.extend_from_slice(&a.to_le_bytes());
-            buf.extend_from_slice(&b.to_le_bytes());
+            let link: LinkBlock = [U32::new(a), U32::new(b)];
+            buf.extend_from_slice(link.as_bytes());
         }
         let result = self.record(KIND_FRAME, &buf);
         self.buf = buf;
@@ -501,12 +562,13 @@ impl<W: Write> TraceWriter<W> {
 
     /// Writes the end record and closes the compressed stream; returns the sink.
     pub fn finish(mut self, digest: &str) -> Result<W, TraceError> {
-        let mut payload = Vec::with_capacity(18 + digest.len());
-        payload.extend_from_slice(&self.last_tick.unwrap_or(0).to_le_bytes());
-        payload.extend_from_slice(&self.frames.to_le_bytes());
         let digest = &digest.as_bytes()[..digest.len().min(u16::MAX as usize)];
-        payload.extend_from_slice(&(digest.len() as u16).to_le_bytes());
-        payload.extend_from_slice(digest);
+        let head = EndHead {
+            final_tick: U64::new(self.last_tick.unwrap_or(0)),
+            frames: U64::new(self.frames),
+            digest_len: U16::new(digest.len() as u16),
+        };
+        let payload = [head.as_bytes(), digest].concat();
         self.record(KIND_END, &payload)?;
         let path = self.path.clone();
         let io = |source| TraceError::Io {
@@ -696,20 +758,15 @@ impl<R: Read> TraceReader<R> {
                 Ok(Some(frame))
             }
             KIND_END => {
-                let mut c = Cursor::new(&payload);
-                let end = (|| {
-                    let final_tick = c.u64()?;
-                    let frames = c.u64()?;
-                    let n = c.u16()? as usize;
-                    let digest = String::from_utf8_lossy(c.take(n)?).into_owned();
-                    c.done()?;
-                    Some(TraceEnd {
-                        final_tick,
-                        frames,
-                        digest,
+                let end = EndHead::read_from_prefix(&payload)
+                    .ok()
+                    .filter(|(head, digest)| digest.len() == usize::from(head.digest_len.get()))
+                    .map(|(head, digest)| TraceEnd {
+                        final_tick: head.final_tick.get(),
+                        frames: head.frames.get(),
+                        digest: String::from_utf8_lossy(digest).into_owned(),
                     })
-                })()
-                .ok_or_else(|| self.corrupt("end record".into()))?;
+                    .ok_or_else(|| self.corrupt("end record".into()))?;
                 if end.frames != self.frames {
                     return Err(self.corrupt(format!(
                         "the end record counts {} frames, the file holds {}",
@@ -740,32 +797,27 @@ impl<R: Read> TraceReader<R> {
 
     fn decode_frame(&mut self, payload: &[u8]) -> Result<TraceFrame, TraceError> {
         let n = self.header.robots as usize;
-        let mut c = Cursor::new(payload);
         let bad = |this: &Self, what: &str| this.corrupt(format!("frame record: {what}"));
-        let tick = c.u64().ok_or_else(|| bad(self, "too short"))?;
+        let (tick, rest) = U64::read_from_prefix(payload).map_err(|_| bad(self, "too short"))?;
+        let tick = tick.get();
         if self.last_tick.is_some_and(|t| tick <= t) {
             return Err(bad(self, &format!("tick {tick} does not increase")));
         }
-        let block = c
-            .take(n * ROBOT_BLOCK)
+        let (raw, rest) = rest
+            .split_at_checked(n * ROBOT_BLOCK)
             .ok_or_else(|| bad(self, "too short for the robots"))?;
         // Allocated only now that a frame proves the file holds that many robots.
-        if self.previous.len() != block.len() {
-            self.previous = vec![0; block.len()];
+        if self.previous.len() != raw.len() {
+            self.previous = vec![0; raw.len()];
         }
+        for (p, b) in self.previous.iter_mut().zip(raw) {
+            *p ^= *b;
+        }
+        let blocks = <[RobotBlock]>::ref_from_bytes(&self.previous)
+            .expect("whole robot blocks, of one-byte alignment");
         let mut robots = Vec::with_capacity(n);
-        for (i, (raw, prev)) in block
-            .chunks_exact(ROBOT_BLOCK)
-            .zip(self.previous.chunks_exact_mut(ROBOT_BLOCK))
-            .enumerate()
-        {
-            for (p, b) in prev.iter_mut().zip(raw) {
-                *p ^= *b;
-            }
-            let f64_at =
-                |o: usize| f64::from_bits(u64::from_le_bytes(prev[o..o + 8].try_into().unwrap()));
-            let flags = prev[25];
-            let liveness = match flags & (FLAG_FAILED_INERT | FLAG_REMOVED) {
+        for (i, b) in blocks.iter().enumerate() {
+            let liveness = match b.flags & (FLAG_FAILED_INERT | FLAG_REMOVED) {
                 0 => Liveness::Alive,
                 FLAG_FAILED_INERT => Liveness::FailedInert,
                 FLAG_REMOVED => Liveness::Removed,
@@ -776,50 +828,39 @@ impl<R: Read> TraceReader<R> {
                     ));
                 }
             };
-            let failed_at = u64::from_le_bytes(prev[26..34].try_into().unwrap());
             robots.push(RobotRecord {
-                x: f64_at(0),
-                y: f64_at(8),
-                yaw: f64_at(16),
-                state: prev[24],
-                in_chain: flags & FLAG_IN_CHAIN != 0,
+                x: b.x.get(),
+                y: b.y.get(),
+                yaw: b.yaw.get(),
+                state: b.state,
+                in_chain: b.flags & FLAG_IN_CHAIN != 0,
                 liveness,
-                failed_at: (failed_at != NONE_TICK).then_some(failed_at),
+                failed_at: none_or_tick(b.failed_at),
             });
         }
         let rest = (|| {
-            let robots_in_chain = c.u32()?;
-            let mut ticks = [None; 3];
-            for t in &mut ticks {
-                let v = c.u64()?;
-                *t = (v != NONE_TICK).then_some(v);
-            }
-            let chain_flags = c.take(1)?[0];
-            let targets = c.u16()? as usize;
-            let targets_occupied = c.take(targets)?.iter().map(|&b| b != 0).collect();
-            let links_n = c.u32()? as usize;
-            if links_n > c.remaining() / 8 {
-                return None;
-            }
-            let mut links = Vec::with_capacity(links_n);
-            for _ in 0..links_n {
-                links.push((c.u32()?, c.u32()?));
-            }
-            c.done()?;
-            Some((robots_in_chain, ticks, chain_flags, targets_occupied, links))
+            let (m, rest) = FrameMetrics::read_from_prefix(rest).ok()?;
+            let (targets, rest) = rest.split_at_checked(usize::from(m.targets.get()))?;
+            let (links_n, rest) = U32::read_from_prefix(rest).ok()?;
+            let links = <[LinkBlock]>::ref_from_bytes_with_elems(rest, links_n.get() as usize)
+                .ok()?
+                .iter()
+                .map(|[a, b]| (a.get(), b.get()))
+                .collect();
+            Some((m, targets.iter().map(|&b| b != 0).collect(), links))
         })();
-        let Some((robots_in_chain, ticks, chain_flags, targets_occupied, links)) = rest else {
+        let Some((m, targets_occupied, links)) = rest else {
             return Err(bad(self, &format!("tick {tick}: bad metrics or links")));
         };
         Ok(TraceFrame {
             tick,
             robots,
-            robots_in_chain,
-            first_target_tick: ticks[0],
-            completion_tick: ticks[1],
-            connected_completion_tick: ticks[2],
-            connected_now: chain_flags & 1 != 0,
-            chain_broken: chain_flags & 2 != 0,
+            robots_in_chain: m.robots_in_chain.get(),
+            first_target_tick: none_or_tick(m.ticks[0]),
+            completion_tick: none_or_tick(m.ticks[1]),
+            connected_completion_tick: none_or_tick(m.ticks[2]),
+            connected_now: m.chain_flags & 1 != 0,
+            chain_broken: m.chain_flags & 2 != 0,
             targets_occupied,
             links,
         })
@@ -901,38 +942,6 @@ fn read_payload(input: &mut impl Read, len: usize) -> io::Result<Vec<u8>> {
         }
     }
     Ok(buf)
-}
-
-struct Cursor<'a> {
-    data: &'a [u8],
-    at: usize,
-}
-
-impl<'a> Cursor<'a> {
-    fn new(data: &'a [u8]) -> Self {
-        Cursor { data, at: 0 }
-    }
-    fn take(&mut self, n: usize) -> Option<&'a [u8]> {
-        let end = self.at.checked_add(n)?;
-        let s = self.data.get(self.at..end)?;
-        self.at = end;
-        Some(s)
-    }
-    fn u16(&mut self) -> Option<u16> {
-        Some(u16::from_le_bytes(self.take(2)?.try_into().ok()?))
-    }
-    fn u32(&mut self) -> Option<u32> {
-        Some(u32::from_le_bytes(self.take(4)?.try_into().ok()?))
-    }
-    fn u64(&mut self) -> Option<u64> {
-        Some(u64::from_le_bytes(self.take(8)?.try_into().ok()?))
-    }
-    fn remaining(&self) -> usize {
-        self.data.len() - self.at
-    }
-    fn done(&self) -> Option<()> {
-        (self.at == self.data.len()).then_some(())
-    }
 }
 
 /// A whole trace in memory.
