@@ -10,5 +10,7 @@ pub mod latency;
 pub mod session;
 pub mod spec;
 pub mod trace;
+pub mod transport;
 
 pub use spec::{AgentKind, AgentSpec, Lockstep, MAX_SPEC_BYTES, RunSpec, SpecError, Variant};
+pub use transport::TransportKind;

@@ -64,7 +64,7 @@ pub enum TransportError {
 
 /// How frames reach controllers and commands come back.
 pub trait Transport {
-    /// `"inproc"` or `"shm"`, as in the run's report.
+    /// The name in the run's report: a [`crate::run::TransportKind`]'s.
     fn name(&self) -> &'static str;
 
     /// Called once per tick before the exchange: the transport's chance to inject scheduled

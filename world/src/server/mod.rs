@@ -49,9 +49,9 @@ use iceoryx2::prelude::*;
 use protocol::control::{self, ControlBlock, Wake};
 use protocol::{Command, ControllerParams, SensorFrame, services};
 
-use crate::run::RunSpec;
 use crate::run::latency::{AgentSample, LatencyRecorder, LatencySummary};
 use crate::run::session::{LossCause, RobotLoss, Transport, TransportError};
+use crate::run::{RunSpec, TransportKind};
 
 pub use events::{RespawnRequest, WorldEvent};
 pub use faults::FaultyShm;
@@ -604,7 +604,7 @@ pub fn slot_fault(
 
 impl Transport for ShmTransport {
     fn name(&self) -> &'static str {
-        "shm"
+        TransportKind::Shm.name()
     }
 
     /// Sends each doorbell group's frames as soon as the world has them: the group's agents

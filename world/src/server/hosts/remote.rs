@@ -29,11 +29,11 @@ use zenoh::pubsub::{Publisher, Subscriber};
 use super::link::{self, Incoming, Peer, Role, Security};
 use super::network::NetworkShare;
 use super::wire::{self, Answer, Body, Envelope};
-use crate::run::RunSpec;
 use crate::run::faults::{FaultAction, FaultInjector};
 use crate::run::hosts::{HostPlan, HostsPlan, NetworkIssues};
 use crate::run::latency::{LatencyRecorder, LatencySummary};
 use crate::run::session::{FaultRecord, LossCause, RobotLoss, Transport, TransportError};
+use crate::run::{RunSpec, TransportKind};
 use crate::server::ServerError;
 
 /// How long the world waits at the end for bridges to leave.
@@ -183,7 +183,7 @@ impl HostsTransport {
             injector: FaultInjector::new(spec.faults.clone(), spec.seed, robots),
             issues: NetworkIssues::default(),
             logged: BTreeMap::new(),
-            ticks: LatencyRecorder::new("hosts", robots as usize),
+            ticks: LatencyRecorder::new(TransportKind::Hosts.name(), robots as usize),
             last_end_ns: None,
             finished: false,
             notes: Vec::new(),
@@ -596,7 +596,7 @@ impl Drop for HostsTransport {
 
 impl Transport for HostsTransport {
     fn name(&self) -> &'static str {
-        "hosts"
+        TransportKind::Hosts.name()
     }
 
     fn before_exchange(&mut self, tick: u64) -> Vec<RobotLoss> {
