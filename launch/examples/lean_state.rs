@@ -11,12 +11,14 @@
 
 use std::io::{self, Write};
 use std::process::ExitCode;
+use std::sync::atomic::AtomicBool;
 
 use clap::Parser;
 use protocol::{Command, SensorFrame};
 use robot_agent::LeanController;
-use robot_agent::inproc::InprocTransport;
+use robot_agent::inproc::{InprocTransport, RustSwarm};
 use robot_agent::lean::Message;
+use world::run::faults::FaultSchedule;
 use world::run::session::Transport;
 use world::{Scenario, World};
 
@@ -61,14 +63,15 @@ fn main() -> ExitCode {
     let n = world.robot_count();
     // The in-process oracle's own transport: the controllers step exactly as in
     // `launch run --transport inproc`.
-    let mut transport =
-        match InprocTransport::<LeanController>::new(n as u32, &scenario.controller, args.seed) {
-            Ok(t) => t,
-            Err(e) => {
-                eprintln!("lean_state: {e}");
-                return ExitCode::FAILURE;
-            }
-        };
+    let swarm = match RustSwarm::<LeanController>::new(n as u32, &scenario.controller, args.seed) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("lean_state: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let never = AtomicBool::new(false);
+    let mut transport = InprocTransport::new(swarm, FaultSchedule::default(), args.seed, &never);
     let live = vec![true; n];
     let mut commands: Vec<Command> = (1..=n as u32).map(Command::idle).collect();
     let mut frames = vec![SensorFrame::EMPTY; n];
@@ -80,7 +83,11 @@ fn main() -> ExitCode {
         }
         let tick = world.tick();
         if args.ticks.contains(&tick) {
-            match print_state(&mut io::stdout().lock(), &world, transport.controllers()) {
+            match print_state(
+                &mut io::stdout().lock(),
+                &world,
+                transport.swarm().controllers(),
+            ) {
                 Ok(()) => {}
                 // The reader went away (`| head`): nothing more to say.
                 Err(e) if e.kind() == io::ErrorKind::BrokenPipe => return ExitCode::SUCCESS,
@@ -93,9 +100,16 @@ fn main() -> ExitCode {
         if tick >= last {
             break;
         }
-        if let Err(e) = transport.exchange(tick, &frames, &live, &mut commands) {
-            eprintln!("lean_state: {e}");
-            return ExitCode::FAILURE;
+        match transport.exchange(tick, &frames, &live, &mut commands) {
+            Ok(lost) if lost.is_empty() => {}
+            Ok(lost) => {
+                eprintln!("lean_state: robot {}'s controller failed", lost[0].robot);
+                return ExitCode::FAILURE;
+            }
+            Err(e) => {
+                eprintln!("lean_state: {e}");
+                return ExitCode::FAILURE;
+            }
         }
     }
     match writeln!(io::stdout(), "digest {}", world.digest_hex()) {

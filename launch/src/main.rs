@@ -11,7 +11,6 @@ mod conformance;
 mod faults;
 mod host;
 mod hosts_keys;
-mod inproc;
 mod latency_report;
 mod report;
 mod run;

@@ -21,6 +21,7 @@ mod chain_formation;
 pub mod devices;
 pub mod lean;
 pub mod lua;
+pub mod swarm;
 
 #[cfg(feature = "agent")]
 pub mod agent;

@@ -9,13 +9,12 @@ use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 use chainsim_tests::{bin, scratch_dir};
-use protocol::{Command as RobotCommand, SensorFrame};
+use protocol::SensorFrame;
 use robot_agent::ChainController;
-use robot_agent::Controller;
+use robot_agent::inproc::{InprocTransport, RustSwarm};
 use world::run::Variant;
-use world::run::session::{
-    Observer, RobotLoss, SessionConfig, StopRule, Transport, TransportError, Unobserved,
-};
+use world::run::faults::FaultSchedule;
+use world::run::session::{Observer, SessionConfig, StopRule, Unobserved};
 use world::run::trace::{self, Trace, TraceOptions};
 use world::sim::body::Pose;
 use world::{FailureMode, Liveness, Scenario, World};
@@ -57,31 +56,6 @@ fn scenario(robots: u32) -> Scenario {
     Scenario::load_or_default(None, &[format!("robots.count={robots}")]).unwrap()
 }
 
-/// The in-process oracle's transport, rebuilt here from the controller library so that the
-/// test can hold the world and its observers.
-struct Controllers(Vec<ChainController>);
-
-impl Transport for Controllers {
-    fn name(&self) -> &'static str {
-        "inproc"
-    }
-    fn exchange(
-        &mut self,
-        _tick: u64,
-        frames: &[SensorFrame],
-        live: &[bool],
-        commands: &mut [RobotCommand],
-    ) -> Result<Vec<RobotLoss>, TransportError> {
-        let report = world::experiment::ExperimentKind::Chain.report_names();
-        for (i, c) in self.0.iter_mut().enumerate() {
-            if live[i] {
-                Controller::step_reporting(c, &frames[i], &report, &mut commands[i]).unwrap();
-            }
-        }
-        Ok(Vec::new())
-    }
-}
-
 /// Every tick's poses, as the run saw them.
 #[derive(Default)]
 struct Capture(Vec<(u64, Vec<Pose>, Vec<u8>)>);
@@ -109,11 +83,11 @@ fn run(
     observer: &mut dyn Observer,
 ) -> world::run::session::RunResult {
     let mut world = World::new(s, seed).unwrap();
-    let mut transport = Controllers(
-        (1..=s.robots.count)
-            .map(|id| ChainController::new(id, &s.controller, seed))
-            .collect(),
-    );
+    // The in-process runner, driven here so that the test can hold the world and its
+    // observers.
+    let stop = AtomicBool::new(false);
+    let swarm = RustSwarm::<ChainController>::new(s.robots.count, &s.controller, seed).unwrap();
+    let mut transport = InprocTransport::new(swarm, FaultSchedule::default(), seed, &stop);
     let config = SessionConfig {
         seed,
         max_ticks: ticks,
@@ -121,15 +95,7 @@ fn run(
         on_failure: FailureMode::Inert,
         variant: Variant::Reference,
     };
-    trace::run_session(
-        trace,
-        &mut world,
-        &mut transport,
-        &config,
-        observer,
-        &AtomicBool::new(false),
-    )
-    .unwrap()
+    trace::run_session(trace, &mut world, &mut transport, &config, observer, &stop).unwrap()
 }
 
 #[test]

@@ -26,12 +26,13 @@ use nix::sys::signal::{Signal, kill, killpg};
 use nix::unistd::Pid;
 use protocol::agent::flag_value;
 use protocol::services;
+use robot_agent::inproc::{Detail, attach_details};
 use world::run::latency::LatencySummary;
 use world::run::session::RunResult;
 use world::run::{AgentKind, RunSpec};
 use world::server::WorldEvent;
 
-use super::{Detail, Outcome};
+use super::Outcome;
 use crate::binaries::Binaries;
 
 /// How long the world may take to create the run's services.
@@ -65,7 +66,7 @@ pub fn run(
     }
     let mut result = procs.supervise(stop)?;
     let details = procs.agent_errors();
-    super::attach_details(&mut result, details);
+    attach_details(&mut result, details);
     Ok(Outcome {
         result,
         latency: procs.latency.take().map(|l| *l),

@@ -12,7 +12,7 @@ use clap::ValueEnum;
 use protocol::agent::LuaEngine;
 use world::run::RunSpec;
 use world::run::latency::LatencySummary;
-use world::run::session::{LossCause, RunResult};
+use world::run::session::RunResult;
 
 /// Where a run's controllers run (`--transport`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -168,26 +168,4 @@ pub fn lua_template(spec: &RunSpec) -> Option<robot_agent::lua::LuaConfig> {
     cfg.rig = spec.scenario.rig();
     cfg.report = spec.scenario.controller.report;
     Some(cfg)
-}
-
-/// What a robot's controller said as it failed: the text of its error, multi-line for a Lua
-/// traceback.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Detail {
-    pub robot: u32,
-    pub text: String,
-}
-
-/// Gives each fault of a robot that failed (not a respawn) what its controller said, when it
-/// said something.
-pub fn attach_details(result: &mut RunResult, details: Vec<Detail>) {
-    for d in details {
-        if let Some(f) = result
-            .faults
-            .iter_mut()
-            .find(|f| f.robot == d.robot && f.kind != LossCause::Respawned && f.detail.is_none())
-        {
-            f.detail = Some(d.text);
-        }
-    }
 }

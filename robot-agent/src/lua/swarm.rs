@@ -1,5 +1,5 @@
-//! Every robot's Lua controller in one process, stepped on worker threads: the in-process
-//! transport of a Lua run.
+//! Every robot's Lua controller in one process, stepped on worker threads: the [`Swarm`] the
+//! in-process runner steps for a Lua run.
 //!
 //! Each worker thread steps a fixed, contiguous range of robots, in id order; per tick the
 //! caller's frames go into every robot's slot, the workers step their robots, and the
@@ -34,39 +34,10 @@ use protocol::{Command, SensorFrame};
 
 use super::{LuaConfig, LuaController};
 use crate::ControllerError;
+use crate::swarm::{Failure, StepError, Swarm};
 
 /// How often the caller's thread looks at the workers and the stop flag while they step.
 const WATCH_INTERVAL: Duration = Duration::from_millis(20);
-
-/// Why a robot failed at a tick.
-#[derive(Debug)]
-pub enum Failure {
-    /// Its controller said why (it ends as its agent would: `died`).
-    Controller(ControllerError),
-    /// Its call did not return within the deadline (as an agent that does not answer:
-    /// `unresponsive`); its thread is abandoned.
-    Unanswered(String),
-}
-
-impl std::fmt::Display for Failure {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Failure::Controller(e) => e.fmt(f),
-            Failure::Unanswered(what) => f.write_str(what),
-        }
-    }
-}
-
-/// Why a tick could not be stepped.
-#[derive(Debug, thiserror::Error)]
-pub enum StepError {
-    /// A stop was asked for while a call was under way.
-    #[error("interrupted while the Lua controllers stepped")]
-    Interrupted,
-    /// A worker thread is gone (it cannot be, short of a bug).
-    #[error("{0}")]
-    Gone(String),
-}
 
 /// The worker threads of a run and the robots' slots.
 pub struct LuaSwarm {
@@ -216,71 +187,6 @@ impl LuaSwarm {
         }
     }
 
-    pub fn robots(&self) -> u32 {
-        self.robots
-    }
-
-    /// One tick: steps every robot with `live[i]` on `frames[i]` and writes its command into
-    /// `commands[i]` (tick and robot id set as the agent runner sets them). Returns the
-    /// robots that failed at this tick, in id order; their commands are left as they were.
-    /// A call that runs longer than the deadline fails its robot ([`Failure::Unanswered`]);
-    /// `stop` set while the workers step ends the tick unfinished.
-    pub fn step(
-        &mut self,
-        tick: u64,
-        frames: &[SensorFrame],
-        live: &[bool],
-        commands: &mut [Command],
-        stop: &AtomicBool,
-    ) -> Result<Vec<(u32, Failure)>, StepError> {
-        for (i, slot) in self.slots.iter().enumerate() {
-            let mut s = lock(slot);
-            if live[i] {
-                s.frame = frames[i];
-                s.command = commands[i];
-                s.command.tick = tick;
-                s.command.robot_id = i as u32 + 1;
-                s.due = tick;
-            }
-        }
-        let mut failed = self.run_job(Job::Step { tick }, stop)?;
-        for (i, slot) in self.slots.iter().enumerate() {
-            if !live[i] {
-                continue;
-            }
-            let mut s = lock(slot);
-            if s.done == tick {
-                commands[i] = s.command;
-            }
-            if let Some(e) = s.failure.take() {
-                failed.push((i as u32 + 1, Failure::Controller(e)));
-            }
-        }
-        failed.sort_by_key(|(robot, _)| *robot);
-        Ok(failed)
-    }
-
-    /// What a respawned agent does: robot `robot`'s state is replaced by one restored from
-    /// its snapshot after its last step. Needs a swarm made with `snapshots`.
-    pub fn respawn(&mut self, robot: u32, stop: &AtomicBool) -> Result<(), Failure> {
-        let i = robot as usize;
-        if i == 0 || i > self.slots.len() {
-            return Err(Failure::Controller(ControllerError::Setup(format!(
-                "robot {robot} does not exist"
-            ))));
-        }
-        let failed = self
-            .run_job(Job::Respawn { robot }, stop)
-            .map_err(|e| Failure::Controller(ControllerError::Setup(e.to_string())))?;
-        if let Some((_, f)) = failed.into_iter().next() {
-            return Err(f);
-        }
-        match lock(&self.slots[i - 1]).failure.take() {
-            Some(e) => Err(Failure::Controller(e)),
-            None => Ok(()),
-        }
-    }
-
     /// Sends `job` to the workers it concerns and waits for them, watching the calls under
     /// way: a worker stuck past the deadline is abandoned, its robot returned as unanswered,
     /// and a new worker does the rest of the job.
@@ -329,6 +235,70 @@ impl LuaSwarm {
             }
         }
         Ok(failed)
+    }
+}
+
+impl Swarm for LuaSwarm {
+    fn robots(&self) -> u32 {
+        self.robots
+    }
+
+    /// A call that runs longer than the deadline fails its robot ([`Failure::Unanswered`]);
+    /// `stop` set while the workers step ends the tick unfinished. A failed robot's command
+    /// is left as it was.
+    fn step(
+        &mut self,
+        tick: u64,
+        frames: &[SensorFrame],
+        live: &[bool],
+        commands: &mut [Command],
+        stop: &AtomicBool,
+    ) -> Result<Vec<(u32, Failure)>, StepError> {
+        for (i, slot) in self.slots.iter().enumerate() {
+            let mut s = lock(slot);
+            if live[i] {
+                s.frame = frames[i];
+                s.command = commands[i];
+                s.command.tick = tick;
+                s.command.robot_id = i as u32 + 1;
+                s.due = tick;
+            }
+        }
+        let mut failed = self.run_job(Job::Step { tick }, stop)?;
+        for (i, slot) in self.slots.iter().enumerate() {
+            if !live[i] {
+                continue;
+            }
+            let mut s = lock(slot);
+            if s.done == tick {
+                commands[i] = s.command;
+            }
+            if let Some(e) = s.failure.take() {
+                failed.push((i as u32 + 1, Failure::Controller(e)));
+            }
+        }
+        failed.sort_by_key(|(robot, _)| *robot);
+        Ok(failed)
+    }
+
+    /// Needs a swarm made with `snapshots`.
+    fn respawn(&mut self, robot: u32, stop: &AtomicBool) -> Result<(), Failure> {
+        let i = robot as usize;
+        if i == 0 || i > self.slots.len() {
+            return Err(Failure::Controller(ControllerError::Setup(format!(
+                "robot {robot} does not exist"
+            ))));
+        }
+        let failed = self
+            .run_job(Job::Respawn { robot }, stop)
+            .map_err(|e| Failure::Controller(ControllerError::Setup(e.to_string())))?;
+        if let Some((_, f)) = failed.into_iter().next() {
+            return Err(f);
+        }
+        match lock(&self.slots[i - 1]).failure.take() {
+            Some(e) => Err(Failure::Controller(e)),
+            None => Ok(()),
+        }
     }
 }
 

@@ -7,6 +7,7 @@ use protocol::devices::{distance_scanner, range_and_bearing};
 use protocol::{Command, ScannerDrive, SensorFrame};
 
 use super::*;
+use crate::swarm::Swarm;
 
 /// The swarms' watchdog deadline in these tests: no step here comes near it.
 const DEADLINE: std::time::Duration = std::time::Duration::from_secs(60);
@@ -959,7 +960,7 @@ fn the_watchdog_fails_a_stuck_call_and_the_others_go_on() {
             assert_eq!(failed.len(), 1, "{failed:?}");
             assert_eq!(failed[0].0, 2);
             assert!(
-                matches!(&failed[0].1, swarm::Failure::Unanswered(w) if w.contains("did not return within the deadline"))
+                matches!(&failed[0].1, crate::swarm::Failure::Unanswered(w) if w.contains("did not return within the deadline"))
             );
             live[1] = false;
         } else {
@@ -982,5 +983,5 @@ fn the_watchdog_fails_a_stuck_call_and_the_others_go_on() {
         stuck.step(tick, &frames, &live, &mut got, &NEVER).unwrap();
     }
     let e = stuck.step(3, &frames, &live, &mut got, &stop).unwrap_err();
-    assert!(matches!(e, swarm::StepError::Interrupted), "{e}");
+    assert!(matches!(e, crate::swarm::StepError::Interrupted), "{e}");
 }
