@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use world::run::AgentKind;
+use world::run::{AgentKind, TransportKind};
 
 /// Which program every robot's agent process runs, in a distributed run.
 #[derive(Args, Clone, Debug, Default)]
@@ -23,8 +23,8 @@ pub struct AgentBinArgs {
 
 impl AgentBinArgs {
     /// Refuses the agent flags for a run that starts no agent process.
-    pub fn check_transport(&self, distributed: bool) -> Result<(), String> {
-        if distributed {
+    pub fn check_transport(&self, transport: TransportKind) -> Result<(), String> {
+        if transport.distributed() {
             return Ok(());
         }
         match (&self.agent_bin, self.agent_args.first()) {

@@ -149,7 +149,10 @@ mod tests {
                 .as_ref()
                 .is_some_and(|p| p.is_absolute())
         );
-        let e = run.agents.check_transport(false).unwrap_err();
+        let e = run
+            .agents
+            .check_transport(world::run::TransportKind::Inproc)
+            .unwrap_err();
         assert!(
             e.contains("--agent-bin") && e.contains("--transport shm"),
             "{e}"

@@ -10,7 +10,9 @@ use clap::Args;
 use protocol::agent::{ControllerKind, Misbehave, Scheduling};
 use world::run::{AgentKind, RunSpec};
 
-use crate::runner::{self, Exec, TransportKind};
+use world::run::TransportKind;
+
+use crate::runner::{self, Exec};
 use crate::scenario_flags::ScenarioArgs;
 use crate::summary;
 
@@ -103,8 +105,7 @@ impl RunArgs {
         // bench alone).
         spec.latency = self.transport == TransportKind::Shm && self.latency.enabled();
         let d = &self.distributed;
-        self.agents
-            .check_transport(self.transport == TransportKind::Shm)?;
+        self.agents.check_transport(self.transport)?;
         // `--controller` is the chain controller unless set; the scenario may have chosen Lua.
         let builtin = match d.controller {
             ControllerKind::Chain => spec.agents.kind.clone(),
@@ -134,12 +135,10 @@ impl RunArgs {
     }
 
     fn exec(&self) -> Exec {
-        match self.transport {
-            TransportKind::Inproc => Exec::InProcess,
-            TransportKind::Shm => Exec::Distributed {
-                run_id: self.distributed.run_id.clone(),
-                progress: !self.distributed.quiet,
-            },
+        Exec {
+            transport: self.transport,
+            run_id: self.distributed.run_id.clone(),
+            progress: !self.distributed.quiet,
         }
     }
 }

@@ -15,9 +15,9 @@ use std::time::{Duration, Instant};
 use clap::Args;
 use protocol::services::{leftover_files, leftover_processes};
 use serde::Serialize;
-use world::run::RunSpec;
 use world::run::faults::FaultSchedule;
 use world::run::session::{LossCause, RunResult};
+use world::run::{RunSpec, TransportKind};
 
 use crate::faults::FaultArgs;
 use crate::runner::{self, Exec};
@@ -131,7 +131,11 @@ pub fn main(mut args: SoakArgs) -> Result<ExitCode, Box<dyn std::error::Error>> 
                         faults: FaultSchedule::default(),
                         ..run_spec
                     };
-                    let free = runner::run(&fault_free, &Exec::InProcess, &AtomicBool::new(false));
+                    let free = runner::run(
+                        &fault_free,
+                        &Exec::quiet(TransportKind::Inproc),
+                        &AtomicBool::new(false),
+                    );
                     match free.map(|o| o.result) {
                         Ok(free) if free.digest == result.digest => {}
                         Ok(free) => {
@@ -236,9 +240,9 @@ fn soak_one(
             }
         })
     };
-    let exec = Exec::Distributed {
+    let exec = Exec {
         run_id: Some(run.to_string()),
-        progress: false,
+        ..Exec::quiet(TransportKind::Shm)
     };
     let result = runner::run(spec, &exec, &run_stop).map(|o| o.result);
     done.store(true, Ordering::SeqCst);

@@ -24,8 +24,8 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::Args;
+use world::run::TransportKind;
 
-use crate::runner::TransportKind;
 use crate::scenario_flags::ScenarioArgs;
 use plan::Plan;
 use pool::{Pool, Tally};

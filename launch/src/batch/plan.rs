@@ -4,11 +4,10 @@
 
 use std::collections::HashSet;
 
-use world::run::RunSpec;
+use world::run::{RunSpec, TransportKind};
 
 use super::store::{Params, RunKey};
 use super::{BatchArgs, BoxError, MAX_RUNS};
-use crate::runner::TransportKind;
 use crate::scenario_flags::{Density, ScenarioArgs};
 
 /// A parsed `--sweep`.
@@ -175,7 +174,7 @@ fn params(args: &BatchArgs, sweep: Option<&Sweep>) -> Result<Params, BoxError> {
         max_ticks: args.scenario.max_ticks,
         until: flag_value(&args.scenario.until),
         on_failure: flag_value(&args.scenario.on_failure),
-        transport: flag_value(&args.transport),
+        transport: args.transport.name().to_string(),
         agent: args.agents.identity()?,
         sweep_key: sweep.map(|s| s.key.clone()),
         sweep_scales_d_chain: sweep.is_some_and(|s| s.scales_d_chain),
@@ -230,8 +229,7 @@ impl Plan {
             .transpose()?;
         let seeds = seeds(args, sweep.as_ref().map_or(1, |s| s.values.len()))?;
         protocol::args::check_output_dir("--out", &args.out)?;
-        args.agents
-            .check_transport(args.transport == TransportKind::Shm)?;
+        args.agents.check_transport(args.transport)?;
         let params = params(args, sweep.as_ref())?;
         let mut configs = Vec::new();
         let agents = |mut spec: RunSpec| {
@@ -257,7 +255,7 @@ impl Plan {
             }
         }
         for c in &configs {
-            crate::runner::check_engine(&c.spec, args.transport == TransportKind::Inproc)?;
+            crate::runner::check_engine(&c.spec, args.transport)?;
         }
         Ok(Plan {
             sweep,

@@ -29,7 +29,7 @@ use serde::Serialize;
 use world::Scenario;
 use world::run::latency::{LatencySummary, Metric};
 use world::run::session::{RunResult, StopRule};
-use world::run::{AgentKind, RunSpec};
+use world::run::{AgentKind, RunSpec, TransportKind};
 
 use crate::runner::{self, Exec, Outcome};
 use crate::scenario_flags::{Density, ScenarioArgs};
@@ -248,13 +248,10 @@ fn run_one(
     seed: u64,
     stop: &AtomicBool,
 ) -> Result<(RunResult, Option<LatencySummary>), Box<dyn Error>> {
-    let exec = match config {
-        Config::InProcess => Exec::InProcess,
-        _ => Exec::Distributed {
-            run_id: None,
-            progress: false,
-        },
-    };
+    let exec = Exec::quiet(match config {
+        Config::InProcess => TransportKind::Inproc,
+        _ => TransportKind::Shm,
+    });
     let Outcome { result, latency } =
         runner::run(&spec_for(config, args, scenario, seed), &exec, stop)?;
     Ok((result, latency))

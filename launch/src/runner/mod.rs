@@ -8,44 +8,31 @@ pub mod inproc;
 use std::error::Error;
 use std::sync::atomic::AtomicBool;
 
-use clap::ValueEnum;
 use protocol::agent::LuaEngine;
-use world::run::RunSpec;
 use world::run::latency::LatencySummary;
 use world::run::session::RunResult;
+use world::run::{RunSpec, TransportKind};
 
-/// Where a run's controllers run (`--transport`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum TransportKind {
-    /// Every controller in this process (the oracle).
-    Inproc,
-    /// A world server and one robot-agent process per robot over iceoryx2 shared memory.
-    Shm,
-}
-
-/// How a spec is executed.
+/// How a spec is executed: its transport, and what a distributed run is named and shows.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub enum Exec {
-    /// The world and every controller in this process.
-    InProcess,
-    /// A world server and one agent process per robot.
-    Distributed {
-        /// Names every service and file of the run (a fresh one when `None`).
-        run_id: Option<String>,
-        /// The world's progress line on stderr, once a second.
-        progress: bool,
-    },
+pub struct Exec {
+    /// In process, or a world server and agent processes (on this host, or on the hosts of
+    /// the spec's plan).
+    pub transport: TransportKind,
+    /// A distributed run's id, naming every service and file of the run (a fresh one when
+    /// `None`).
+    pub run_id: Option<String>,
+    /// A distributed world's progress line on stderr, once a second.
+    pub progress: bool,
 }
 
 impl Exec {
-    /// `transport` with the distributed run's defaults: a fresh run id, no progress line.
+    /// `transport` with a distributed run's defaults: a fresh run id, no progress line.
     pub fn quiet(transport: TransportKind) -> Exec {
-        match transport {
-            TransportKind::Inproc => Exec::InProcess,
-            TransportKind::Shm => Exec::Distributed {
-                run_id: None,
-                progress: false,
-            },
+        Exec {
+            transport,
+            run_id: None,
+            progress: false,
         }
     }
 }
@@ -64,19 +51,19 @@ pub struct Outcome {
 /// A Lua script is loaded once first, as robot 1's controller: one that does not load (a
 /// syntax error, a missing file, an error in `init`) is refused before anything starts.
 pub fn run(spec: &RunSpec, exec: &Exec, stop: &AtomicBool) -> Result<Outcome, Box<dyn Error>> {
-    check_engine(spec, matches!(exec, Exec::InProcess))?;
+    check_engine(spec, exec.transport)?;
     check_lua(spec, stop)?;
-    match exec {
-        Exec::InProcess => inproc::run(spec, stop),
-        Exec::Distributed { run_id, progress } => {
-            distributed::run(spec, run_id.as_deref(), *progress, stop)
+    match exec.transport {
+        TransportKind::Inproc => inproc::run(spec, stop),
+        TransportKind::Shm | TransportKind::Hosts => {
+            distributed::run(spec, exec.run_id.as_deref(), exec.progress, stop)
         }
     }
 }
 
 /// Refuses a Lua engine the transport cannot run: LuaJIT in process.
-pub fn check_engine(spec: &RunSpec, in_process: bool) -> Result<(), String> {
-    if in_process && lua_engine(spec) == Some(LuaEngine::Luajit) {
+pub fn check_engine(spec: &RunSpec, transport: TransportKind) -> Result<(), String> {
+    if !transport.distributed() && lua_engine(spec) == Some(LuaEngine::Luajit) {
         return Err(
             "--lua-engine luajit runs in agent processes only (--transport shm): in \
                     process, LuaJIT's compiled code would escape the instruction budget that \
