@@ -28,7 +28,7 @@ pub use command::{Command, CommandIssues, CommandTiming, SNAPSHOT_BYTES, Snapsho
 pub use devices::distance_scanner::ScannerDrive;
 pub use frame::{FrameTiming, SensorFrame};
 pub use params::{ControllerParams, ControllerVariant, FORGOTTEN_TICKS, LEAN_MAX_HOP, LeanParams};
-pub use report::{REPORT_NAME_BYTES, REPORT_SLOTS, Report, ReportNames};
+pub use report::{REPORT_NAME_BYTES, REPORT_SLOTS, Report, ReportNames, ReportSlots};
 
 /// Bumped whenever a wire type changes layout or meaning; checked when an agent joins.
 ///

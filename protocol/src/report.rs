@@ -104,6 +104,47 @@ impl ReportNames {
     }
 }
 
+/// The experiment's names resolved once against one controller's variables, when the
+/// controller is set up: slot `k` holds the controller's own key (`V`) for the variable named
+/// `k`, so that filling a report after each step reads no name. The names it was resolved
+/// from travel with it, so a runner that hands over other names is answered by name.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReportSlots<V> {
+    names: ReportNames,
+    variables: [Option<V>; REPORT_SLOTS],
+}
+
+impl<V: Copy> ReportSlots<V> {
+    /// Each named slot's key as `variable(name)` gives it (`None`: the controller has no such
+    /// variable, and the slot reads 0).
+    pub fn resolve(names: &ReportNames, mut variable: impl FnMut(&str) -> Option<V>) -> Self {
+        let mut variables = [None; REPORT_SLOTS];
+        for (k, name) in names.iter() {
+            variables[k] = variable(name);
+        }
+        ReportSlots {
+            names: *names,
+            variables,
+        }
+    }
+
+    /// The names the slots were resolved from.
+    pub fn names(&self) -> &ReportNames {
+        &self.names
+    }
+
+    /// The report of `value` of each resolved slot's key, 0 in the others.
+    pub fn answer(&self, mut value: impl FnMut(V) -> f64) -> Report {
+        let mut report = Report::NONE;
+        for (slot, variable) in report.values.iter_mut().zip(&self.variables) {
+            if let Some(v) = *variable {
+                *slot = value(v);
+            }
+        }
+        report
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -120,6 +161,25 @@ mod tests {
         let r = Report::answer(&names, |n| (n == "in_chain").then_some(1.0));
         assert_eq!(r.values, [0.0, 1.0, 0.0, 0.0]);
         assert_eq!(ReportNames::default().iter().count(), 0);
+    }
+
+    #[test]
+    fn resolved_slots_answer_as_the_names_do() {
+        let names = ReportNames::new(&["state", "x", "in_chain"]).unwrap();
+        let key = |n: &str| match n {
+            "state" => Some(7u8),
+            "in_chain" => Some(9u8),
+            _ => None,
+        };
+        let slots = ReportSlots::resolve(&names, key);
+        assert_eq!(slots.names(), &names);
+        let by_key = slots.answer(f64::from);
+        assert_eq!(by_key.values, [7.0, 0.0, 9.0, 0.0]);
+        assert_eq!(by_key, Report::answer(&names, |n| key(n).map(f64::from)));
+        assert_eq!(
+            ReportSlots::resolve(&ReportNames::NONE, key).answer(f64::from),
+            Report::NONE
+        );
     }
 
     #[test]

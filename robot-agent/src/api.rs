@@ -137,6 +137,14 @@ pub trait Controller {
         None
     }
 
+    /// The variables `names` as the last step left them: [`Controller::report`] of each
+    /// named slot. A controller that reports every step resolves its setup's names once
+    /// ([`protocol::ReportSlots`]) and answers from that table instead, so that no name is
+    /// read per step.
+    fn write_report(&self, names: &ReportNames) -> Report {
+        Report::answer(names, |name| self.report(name))
+    }
+
     /// What every runner calls: [`Controller::step`], then the variables `names` (the
     /// experiment's, `setup.params.report`) into `out.report`.
     fn step_reporting(
@@ -146,7 +154,7 @@ pub trait Controller {
         out: &mut Command,
     ) -> Result<(), ControllerError> {
         self.step(frame, out)?;
-        out.report = Report::answer(names, |name| self.report(name));
+        out.report = self.write_report(names);
         Ok(())
     }
 }

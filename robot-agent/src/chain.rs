@@ -21,6 +21,7 @@ use protocol::{Command, ControllerParams, ScannerDrive, SensorFrame};
 use rand_chacha::ChaCha8Rng;
 
 use crate::api::{Controller, ControllerError, Setup, SnapshotError};
+use crate::chain_formation::ChainVariable;
 
 pub use act::{EdgeAction, edge_action, wheel_speeds};
 pub use sense::{
@@ -262,6 +263,14 @@ impl ChainController {
         self.in_chain
     }
 
+    /// `variable` as the last step left it, for the experiment's report.
+    pub fn variable(&self, variable: ChainVariable) -> f64 {
+        match variable {
+            ChainVariable::State => f64::from(self.state.code()),
+            ChainVariable::InChain => f64::from(u8::from(self.in_chain)),
+        }
+    }
+
     pub fn chain_id(&self) -> u16 {
         self.chain_id
     }
@@ -319,10 +328,6 @@ impl Controller for ChainController {
 
     /// `state` (its code) and `in_chain` (0 or 1), as the chain study reads them.
     fn report(&self, name: &str) -> Option<f64> {
-        match name {
-            "state" => Some(f64::from(self.state.code())),
-            "in_chain" => Some(f64::from(u8::from(self.in_chain))),
-            _ => None,
-        }
+        ChainVariable::named(name).map(|v| self.variable(v))
     }
 }

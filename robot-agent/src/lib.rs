@@ -32,5 +32,5 @@ pub use api::{
     SnapshotError,
 };
 pub use chain::{ChainController, Position, SNAPSHOT_FORMAT, SNAPSHOT_LEN, State};
-pub use chain_formation::ChainFormation;
+pub use chain_formation::{ChainFormation, ChainVariable, ChainVariant};
 pub use lean::LeanController;

@@ -79,6 +79,7 @@ use crate::chain::{
     EdgeAction, Position, Vec2, classify_ground, edge_action, is_nest_grey, obstacle_term,
     scanner_repulsion, wheel_speeds,
 };
+use crate::chain_formation::ChainVariable;
 
 pub use message::{Contact, Hearing, LOST, Message};
 pub use snapshot::{LEAN_SNAPSHOT_FORMAT, LEAN_SNAPSHOT_LEN};
@@ -683,6 +684,15 @@ impl LeanController {
     }
 
     /// A controller that continues exactly where the one that wrote `snapshot` stopped.
+    /// `variable` as the last step left it, for the experiment's report: `state` is the code
+    /// its message carries.
+    pub fn variable(&self, variable: ChainVariable) -> f64 {
+        match variable {
+            ChainVariable::State => f64::from(Message::decode(&self.message).state),
+            ChainVariable::InChain => f64::from(u8::from(self.role.in_chain())),
+        }
+    }
+
     pub fn restore(
         robot_id: u32,
         params: &ControllerParams,
@@ -751,13 +761,7 @@ impl Controller for LeanController {
         Ok(())
     }
 
-    /// `state` (the code its message carries) and `in_chain` (0 or 1), as the chain study
-    /// reads them.
     fn report(&self, name: &str) -> Option<f64> {
-        match name {
-            "state" => Some(f64::from(Message::decode(&self.message).state)),
-            "in_chain" => Some(f64::from(u8::from(self.role.in_chain()))),
-            _ => None,
-        }
+        ChainVariable::named(name).map(|v| self.variable(v))
     }
 }

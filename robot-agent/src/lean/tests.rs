@@ -514,6 +514,7 @@ fn messages_round_trip_and_the_rest_of_the_payload_is_zero() {
 
 #[test]
 fn selected_by_the_variant_switch() {
+    use crate::chain_formation::ChainVariant;
     use crate::{ChainFormation, Setup};
     let f = frame(1, NEST, &[]);
     let mut out = Command::idle(1);
@@ -524,14 +525,14 @@ fn selected_by_the_variant_switch() {
         run_seed: 3,
     };
     let mut lean = <ChainFormation as Controller>::new(&setup(&lean_params)).unwrap();
-    assert!(matches!(lean, ChainFormation::Lean(_)));
+    assert!(matches!(lean.controller, ChainVariant::Lean(_)));
     Controller::step(&mut lean, &f, &mut out).unwrap();
     let mut snapshot = Vec::new();
     Controller::snapshot(&lean, &mut snapshot).unwrap();
     assert_eq!(snapshot.len(), LEAN_SNAPSHOT_LEN);
     let study_params = ControllerParams::default();
     let study = <ChainFormation as Controller>::new(&setup(&study_params)).unwrap();
-    assert!(matches!(study, ChainFormation::Study(_)));
+    assert!(matches!(study.controller, ChainVariant::Study(_)));
     // Neither restores from the other's snapshot.
     let e = <ChainFormation as Controller>::restore(&setup(&study_params), &snapshot).unwrap_err();
     assert!(e.to_string().contains("snapshot"), "{e}");
