@@ -6,18 +6,18 @@
 use std::process::ExitCode;
 use std::sync::atomic::AtomicBool;
 
-pub use protocol::signals::{abandon, count};
+pub use protocol::ipc::signals::{abandon, count};
 
 /// Installs the handlers (the launcher's waits resume after a signal) and returns the flag the
 /// first signal sets, which sessions poll once per tick.
 pub fn stop_on_signals() -> &'static AtomicBool {
-    protocol::signals::stop_on_signals(protocol::signals::Interrupt::Resume)
+    protocol::ipc::signals::stop_on_signals(protocol::ipc::signals::Interrupt::Resume)
 }
 
 /// The exit status of a command stopped early: 128 + the last signal's number, or 130 (as
 /// for SIGINT) when it stopped for another reason (a batch's `--stop-after`).
 pub fn interrupted_exit_code() -> ExitCode {
-    exit_code_for(protocol::signals::last())
+    exit_code_for(protocol::ipc::signals::last())
 }
 
 fn exit_code_for(sig: i32) -> ExitCode {

@@ -13,7 +13,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use clap::Args;
-use protocol::services::{leftover_files, leftover_processes};
+use protocol::ipc::services::{leftover_files, leftover_processes};
 use serde::Serialize;
 use world::run::RunSpec;
 use world::run::faults::FaultSchedule;

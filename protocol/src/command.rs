@@ -8,7 +8,7 @@ use crate::devices;
 use crate::report::Report;
 
 /// The most bytes one controller snapshot may hold: the room per buffer of each robot's
-/// snapshot area in the run's control block (`crate::control`). A command that claims a longer
+/// snapshot area in the run's control block (`crate::ipc::control`). A command that claims a longer
 /// snapshot is bad input: the world counts it (`malformed_snapshots`) and never restarts the
 /// robot from it. 64 KiB holds the chain controller's 132 bytes many times over and a script
 /// controller's state of some tens of KiB; each robot's area is twice this (two buffers),

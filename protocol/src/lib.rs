@@ -10,19 +10,13 @@ pub mod angle;
 pub mod args;
 pub mod cargo;
 mod command;
-#[cfg(feature = "ipc")]
-pub mod control;
 pub mod devices;
 mod frame;
-#[cfg(feature = "ipc")]
-pub mod launcher;
+pub mod ipc;
 #[cfg(feature = "ipc")]
 pub mod logging;
 mod params;
 mod report;
-pub mod services;
-#[cfg(feature = "ipc")]
-pub mod signals;
 
 pub use command::{Command, CommandIssues, CommandTiming, SNAPSHOT_BYTES, SnapshotRef};
 pub use devices::distance_scanner::ScannerDrive;

@@ -101,15 +101,15 @@ pub fn run_id(test: &str) -> String {
 
 /// Files in `/dev/shm` and `/tmp/iceoryx2` whose names contain `run`, and processes other
 /// than this one whose command line mentions it: a finished run must leave none.
-pub use protocol::services::{leftover_files, leftover_processes};
+pub use protocol::ipc::services::{leftover_files, leftover_processes};
 
 /// Whether run `run`'s lockstep is under way: its world holds a live control block in phase
 /// RUNNING and every one of its `robots` agents has answered at least one frame. A test that
 /// signals or tampers with a run waits for this, not for its processes to exist: before it, the
 /// world may still be waiting for agents to join.
 pub fn is_running(run: &str, robots: usize) -> bool {
-    use protocol::control::{ControlBlock, phase};
-    ControlBlock::open(&protocol::services::control_path(run)).is_ok_and(|block| {
+    use protocol::ipc::control::{ControlBlock, phase};
+    ControlBlock::open(&protocol::ipc::services::control_path(run)).is_ok_and(|block| {
         block.compatible()
             && block.world_alive()
             && block.phase() == phase::RUNNING

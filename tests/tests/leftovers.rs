@@ -1,6 +1,6 @@
 //! Crashed runs leave nothing for good. A run whose launcher, world and agents are all
 //! SIGKILLed at once has nobody left to clean, so its iceoryx2 files and control block stay;
-//! the next run's start removes them (`protocol::services::clean_dead_runs`), and leaves every
+//! the next run's start removes them (`protocol::ipc::services::clean_dead_runs`), and leaves every
 //! live run alone. The test looks only at its own run ids: other dead runs on the machine may
 //! be cleaned at the same time, which is the point.
 
@@ -14,8 +14,8 @@ use std::time::{Duration, Instant};
 use chainsim_tests::{bin, leftover_files, leftover_processes, run_id, scratch_dir};
 use nix::sys::signal::{Signal, kill, killpg};
 use nix::unistd::Pid;
-use protocol::control::ControlBlock;
-use protocol::services::{control_path, file_prefix};
+use protocol::ipc::control::ControlBlock;
+use protocol::ipc::services::{control_path, file_prefix};
 use serde_json::Value;
 
 const ROBOTS: usize = 4;

@@ -21,7 +21,7 @@ use std::time::{Duration, Instant};
 use chainsim_tests::{bin, leftover_files, leftover_processes, run_id, scratch_dir, text};
 use nix::sys::signal::{Signal, killpg};
 use nix::unistd::Pid;
-use protocol::control::{layout, phase};
+use protocol::ipc::control::{layout, phase};
 use rand::{Rng, RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::Value;
@@ -134,7 +134,7 @@ fn assert_clean(id: &str) {
 }
 
 fn control_path(id: &str) -> PathBuf {
-    protocol::services::control_path(id)
+    protocol::ipc::services::control_path(id)
 }
 
 fn read_u32(block: &File, at: usize) -> u32 {
@@ -376,7 +376,7 @@ fn iceoryx2_files(id: &str, suffixes: &[&str]) -> Vec<PathBuf> {
         .into_iter()
         .filter(|p| {
             let name = p.file_name().and_then(|n| n.to_str()).unwrap_or_default();
-            name.starts_with(&protocol::services::file_prefix(id))
+            name.starts_with(&protocol::ipc::services::file_prefix(id))
                 && suffixes.iter().any(|s| name.ends_with(s))
         })
         .collect()
@@ -475,7 +475,7 @@ fn damaged_leftovers_of_a_killed_run_are_removed_by_name() {
         garble(&f, 0, &mut rng);
     }
     // Older than the grace in which a starting world's files may look abandoned.
-    let old = std::time::SystemTime::now() - protocol::services::NODELESS_GRACE * 2;
+    let old = std::time::SystemTime::now() - protocol::ipc::services::NODELESS_GRACE * 2;
     let left = leftover_files(&id);
     assert!(!left.is_empty(), "the killed run left nothing to test");
     for f in &left {

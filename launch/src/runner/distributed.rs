@@ -9,7 +9,7 @@
 //!
 //! Cleanup is the launcher's last duty whatever happened: reap every child, give agents a
 //! second after the world ends, kill stragglers, then remove what dead processes of this run
-//! left, through iceoryx2 (`protocol::services::clean_run`) and the control block's own stale
+//! left, through iceoryx2 (`protocol::ipc::services::clean_run`) and the control block's own stale
 //! check. Children run in their own process groups, so a Ctrl-C reaches the launcher alone,
 //! which turns it into an orderly stop of the world (SIGTERM: it still reports).
 
@@ -25,7 +25,7 @@ use std::time::{Duration, Instant};
 use nix::sys::signal::{Signal, kill, killpg};
 use nix::unistd::Pid;
 use protocol::agent::flag_value;
-use protocol::services;
+use protocol::ipc::services;
 use world::run::latency::LatencySummary;
 use world::run::session::RunResult;
 use world::run::{AgentKind, RunSpec};
@@ -247,7 +247,7 @@ impl Procs {
         let mut cmd = Command::new(&self.bins.world);
         cmd.args(["--run", &self.run, "--events"])
             .env(
-                protocol::launcher::PARENT_PID_ENV,
+                protocol::ipc::launcher::PARENT_PID_ENV,
                 std::process::id().to_string(),
             )
             .stdin(Stdio::piped())
@@ -622,7 +622,7 @@ pub fn spawn_agent(
 ) -> Result<Child, String> {
     let (program, mut cmd) = agent_command(spec, bins, run, robot);
     cmd.env(
-        protocol::launcher::PARENT_PID_ENV,
+        protocol::ipc::launcher::PARENT_PID_ENV,
         std::process::id().to_string(),
     )
     .stdin(Stdio::null())

@@ -1,5 +1,5 @@
 //! The agent's side of the distributed lockstep (the world's side is `world::server`, the
-//! shared layout `protocol::control`), and the runner that puts a [`Controller`] into it: a
+//! shared layout `protocol::ipc::control`), and the runner that puts a [`Controller`] into it: a
 //! user's agent binary is a `main` that calls [`run`] (or [`run_with`]), and `launch run
 //! --agent-bin PATH` starts it as every robot's agent.
 //!
@@ -38,7 +38,7 @@
 //!
 //! It never outlives its run by more than a second: the world's `ENDED`/`ABORTED` phase rings
 //! it awake at once; a world that dies without saying so is found by the control block's lock
-//! after at most one [`IDLE_CHECK`]; a dead launcher takes it along (`protocol::launcher`).
+//! after at most one [`IDLE_CHECK`]; a dead launcher takes it along (`protocol::ipc::launcher`).
 //!
 //! Other agents can write the control block too, so an end is believed only when the world
 //! proves it ([`ControlBlock::world_said`]): a forged `ENDED` is logged once and ignored, and
@@ -54,8 +54,9 @@ use std::time::{Duration, Instant};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use protocol::control::{self, ControlBlock, OpenError, Said, Wake};
-use protocol::{Command, PROTOCOL_VERSION, SNAPSHOT_BYTES, SensorFrame, monotonic_ns, services};
+use protocol::ipc::control::{self, ControlBlock, OpenError, Said, Wake};
+use protocol::ipc::services;
+use protocol::{Command, PROTOCOL_VERSION, SNAPSHOT_BYTES, SensorFrame, monotonic_ns};
 
 use crate::{Controller, ControllerError};
 

@@ -135,9 +135,9 @@ where
     // When the launcher started us, its death is ours, so that no agent outlives a crashed
     // launcher: the agent leaves at its next wake-up, as on SIGTERM. A world started by hand
     // is watched through the control block's lock instead.
-    protocol::launcher::watch_launcher(protocol::signals::request_stop);
+    protocol::ipc::launcher::watch_launcher(protocol::ipc::signals::request_stop);
     // SIGINT or SIGTERM: the agent leaves cleanly at its next wake-up.
-    let stop = protocol::signals::stop_on_signals(protocol::signals::Interrupt::Wake);
+    let stop = protocol::ipc::signals::stop_on_signals(protocol::ipc::signals::Interrupt::Wake);
     watch_leaving(stop, args.robot);
     if args.scheduling == Scheduling::Batch {
         be_batch();

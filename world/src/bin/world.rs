@@ -100,7 +100,7 @@ fn clean_up(run: &str) {
 /// Runs the world of `spec` and reports its result (before the run's services are let go:
 /// dropping a port reads shared memory that agents can write).
 fn serve(args: &Args, spec: &RunSpec) -> Result<(), Box<dyn Error>> {
-    let stop = protocol::signals::stop_on_signals(protocol::signals::Interrupt::Wake);
+    let stop = protocol::ipc::signals::stop_on_signals(protocol::ipc::signals::Interrupt::Wake);
     die_with_launcher();
     if let Some(t) = &spec.trace {
         // The world records, since it holds the world: checked before the run, so that a
@@ -263,7 +263,7 @@ fn report(args: &Args, spec: &RunSpec, result: RunResult, latency: Option<Latenc
 }
 
 /// When the launcher started us, its death is ours: an orderly stop, so that the agents are
-/// told and the run's files removed ([`protocol::launcher`]).
+/// told and the run's files removed ([`protocol::ipc::launcher`]).
 fn die_with_launcher() {
-    protocol::launcher::watch_launcher(protocol::signals::request_stop);
+    protocol::ipc::launcher::watch_launcher(protocol::ipc::signals::request_stop);
 }

@@ -120,7 +120,7 @@ pub struct AgentSpec {
 #[serde(deny_unknown_fields, default)]
 pub struct Lockstep {
     /// Robots per doorbell group (`None`: the control block's default,
-    /// `protocol::control::DEFAULT_BELL_GROUP`).
+    /// `protocol::ipc::control::DEFAULT_BELL_GROUP`).
     pub bell_group: Option<u32>,
     /// How long the world waits for every agent to join.
     pub join_timeout: Duration,

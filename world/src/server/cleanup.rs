@@ -14,8 +14,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode, Stdio};
 use std::time::{Duration, Instant};
 
-use protocol::control::ControlBlock;
-use protocol::services;
+use protocol::ipc::control::ControlBlock;
+use protocol::ipc::services;
 
 /// The world's hidden flag that makes it a cleanup child.
 pub const CLEAN_FLAG: &str = "--clean";

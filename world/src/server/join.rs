@@ -12,7 +12,7 @@
 use std::time::Duration;
 
 use protocol::PROTOCOL_VERSION;
-use protocol::control::{ControlBlock, join};
+use protocol::ipc::control::{ControlBlock, join};
 
 use super::procs::{self, AgentProc};
 

@@ -1,6 +1,6 @@
 //! The world server's side of the distributed lockstep: one world process, one robot-agent
 //! process per robot, frames and commands over iceoryx2, wake-ups through the run's control
-//! block ([`protocol::control`]).
+//! block ([`protocol::ipc::control`]).
 //!
 //! Why it looks like this (figures in `docs/transport.md`, measured on the 2-core machine):
 //! - Every service is created here, before any agent exists, and agents only open them: QoS
@@ -21,7 +21,7 @@
 //!   the session applies are exactly one per live robot per tick, in robot-id order: the same
 //!   inputs as the in-process oracle, hence the same digest.
 //! - The control block is agent-writable, so the world reads it as untrusted input (see
-//!   [`protocol::control`]'s "Trust"): the layout is its own copy, a pid is believed only once
+//!   [`protocol::ipc::control`]'s "Trust"): the layout is its own copy, a pid is believed only once
 //!   it checks out ([`procs::AgentProc`]), and a slot holding what no agent of the protocol
 //!   writes (a join state other than accepted, another pid than the one accepted, a tick the
 //!   world has not reached) fails its robot as [`LossCause::CorruptSlot`], with the value in
@@ -46,8 +46,9 @@ use std::time::{Duration, Instant};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use protocol::control::{self, ControlBlock, Wake};
-use protocol::{Command, ControllerParams, SensorFrame, services};
+use protocol::ipc::control::{self, ControlBlock, Wake};
+use protocol::ipc::services;
+use protocol::{Command, ControllerParams, SensorFrame};
 
 use crate::run::RunSpec;
 use crate::run::latency::{AgentSample, LatencyRecorder, LatencySummary};
@@ -785,7 +786,7 @@ fn create_commands(
 mod tests {
     use super::*;
     use proptest::prelude::*;
-    use protocol::control::layout;
+    use protocol::ipc::control::layout;
     use std::os::unix::fs::FileExt;
 
     fn block(name: &str, robots: u32) -> ControlBlock {

@@ -2,7 +2,7 @@
 
 use std::os::fd::{AsRawFd, FromRawFd, OwnedFd, RawFd};
 
-use protocol::control::ControlBlock;
+use protocol::ipc::control::ControlBlock;
 
 /// Whether process `pid` is alive. A zombie counts as dead: it will never answer again, and
 /// the world is not its parent, so it may stay a zombie until its parent reaps it.
@@ -109,7 +109,7 @@ mod tests {
     /// pid out of range; a process that holds it is, until it exits.
     #[test]
     fn only_a_live_holder_of_the_block_is_an_agent() {
-        use protocol::control::ControlBlock;
+        use protocol::ipc::control::ControlBlock;
         let path = std::path::PathBuf::from(format!(
             "/dev/shm/chainsim_unitprocs{}.control",
             std::process::id()

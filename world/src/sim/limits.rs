@@ -19,7 +19,7 @@ pub const MIN_WHEEL_BASE_M: f64 = 1e-3;
 
 /// Most robots a scenario (`robots.count`) or a trace header may have. Every robot is an agent
 /// process in a distributed run; the study has 50, `launch bench` goes to 200. Below
-/// `protocol::control::MAX_ROBOTS`, what a run's control block can hold.
+/// `protocol::ipc::control::MAX_ROBOTS`, what a run's control block can hold.
 pub const MAX_ROBOTS: u32 = 10_000;
 
 /// Every coordinate of `arena.min` and `arena.max` must lie within this many metres of the
@@ -59,4 +59,4 @@ pub const MAX_TRACE_FRAME_BYTES: u32 = 256 << 20;
 pub const MAX_TRACE_ENTRIES: u64 = 1 << 24;
 
 #[cfg(feature = "server")]
-const _: () = assert!(MAX_ROBOTS <= protocol::control::MAX_ROBOTS);
+const _: () = assert!(MAX_ROBOTS <= protocol::ipc::control::MAX_ROBOTS);

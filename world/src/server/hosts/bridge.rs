@@ -390,7 +390,7 @@ impl Bridge {
     /// on one machine never share a file.
     pub fn local_run(&self) -> Result<String, String> {
         let local = format!("{}-{}", self.run, self.host);
-        protocol::services::validate_run_id(&local)
+        protocol::ipc::services::validate_run_id(&local)
             .map_err(|e| format!("the run id and the host name together: {e}"))?;
         Ok(local)
     }

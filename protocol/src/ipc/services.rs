@@ -60,7 +60,7 @@ pub fn file_prefix(run: &str) -> String {
     format!("{FILE_HEAD}{run}.")
 }
 
-/// The run's control block (see [`crate::control`]): in `/dev/shm`, named with the run id.
+/// The run's control block (see [`crate::ipc::control`]): in `/dev/shm`, named with the run id.
 pub fn control_path(run: &str) -> PathBuf {
     Path::new(SHM_DIR).join(format!("{CONTROL_HEAD}{run}{CONTROL_TAIL}"))
 }
@@ -149,7 +149,7 @@ mod ipc {
     use iceoryx2::node::{DeadNodeView, NodeCleanupFailure};
     use iceoryx2::prelude::*;
 
-    use crate::control::ControlBlock;
+    use crate::ipc::control::ControlBlock;
 
     /// The iceoryx2 configuration of one run, built in code so that no process depends on a
     /// config file (and none warns about a missing one). Its prefix puts the run id into the
