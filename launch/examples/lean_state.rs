@@ -17,7 +17,7 @@ use protocol::{Command, SensorFrame};
 use robot_agent::LeanController;
 use robot_agent::inproc::InprocTransport;
 use robot_agent::lean::Message;
-use world::run::session::Transport;
+use world::run::transport::Transport;
 use world::{Scenario, World};
 
 #[derive(Parser)]

@@ -5,7 +5,7 @@
 
 use protocol::{Command, ControllerParams, SensorFrame};
 use robot_agent::ChainFormation;
-use world::run::session::{RobotLoss, Transport, TransportError};
+use world::run::transport::{RobotLoss, Transport, TransportError};
 
 type Inner = robot_agent::inproc::InprocTransport<ChainFormation>;
 
@@ -55,7 +55,8 @@ mod tests {
     use robot_agent::ChainController;
     use robot_agent::Controller;
     use world::run::Variant;
-    use world::run::session::{self, SessionConfig, StopRule, Transport, Unobserved};
+    use world::run::session::{self, SessionConfig, StopRule, Unobserved};
+    use world::run::transport::Transport;
     use world::{FailureMode, Scenario, World};
 
     use super::InprocTransport;

@@ -17,7 +17,7 @@ use protocol::ipc::services::{leftover_files, leftover_processes};
 use serde::Serialize;
 use world::run::RunSpec;
 use world::run::faults::FaultSchedule;
-use world::run::session::{LossCause, RunResult};
+use world::run::result::{LossCause, RunResult};
 
 use crate::faults::FaultArgs;
 use crate::runner::{self, Exec};

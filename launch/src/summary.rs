@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use world::experiment::ExperimentKind;
-use world::run::session::{LossCause, RunResult};
+use world::run::result::{LossCause, RunResult};
 
 fn tick_or_dash(t: Option<u64>) -> String {
     t.map_or_else(|| "-".to_string(), |t| t.to_string())

@@ -11,10 +11,10 @@
 use std::sync::atomic::AtomicBool;
 
 use protocol::{Command, ControllerParams, SensorFrame};
-use world::run::session::{
-    RobotLoss, RunResult, SessionConfig, Transport, TransportError, Unobserved,
-};
+use world::run::result::RunResult;
+use world::run::session::{SessionConfig, Unobserved};
 use world::run::trace::TraceOptions;
+use world::run::transport::{RobotLoss, Transport, TransportError};
 use world::{Scenario, World};
 
 use crate::{Controller, ControllerError, Setup};

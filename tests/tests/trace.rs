@@ -13,10 +13,9 @@ use protocol::{Command as RobotCommand, SensorFrame};
 use robot_agent::ChainController;
 use robot_agent::Controller;
 use world::run::Variant;
-use world::run::session::{
-    Observer, RobotLoss, SessionConfig, StopRule, Transport, TransportError, Unobserved,
-};
+use world::run::session::{Observer, SessionConfig, StopRule, Unobserved};
 use world::run::trace::{self, Trace, TraceOptions};
+use world::run::transport::{RobotLoss, Transport, TransportError};
 use world::sim::body::Pose;
 use world::{FailureMode, Liveness, Scenario, World};
 
@@ -107,7 +106,7 @@ fn run(
     ticks: u64,
     trace: Option<&TraceOptions>,
     observer: &mut dyn Observer,
-) -> world::run::session::RunResult {
+) -> world::run::result::RunResult {
     let mut world = World::new(s, seed).unwrap();
     let mut transport = Controllers(
         (1..=s.robots.count)

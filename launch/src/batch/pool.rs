@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::Duration;
 
-use world::run::session::RunResult;
+use world::run::result::RunResult;
 
 use super::BoxError;
 use super::plan::{Job, Plan};

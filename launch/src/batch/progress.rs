@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use world::experiment::ExperimentKind;
-use world::run::session::RunResult;
+use world::run::result::RunResult;
 
 pub struct Progress {
     bar: ProgressBar,

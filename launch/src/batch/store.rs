@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use world::experiment::ExperimentKind;
 use world::experiment::chain::Outage;
-use world::run::session::RunResult;
+use world::run::result::RunResult;
 
 pub const MANIFEST: &str = "batch.json";
 pub const RUNS_JSONL: &str = "runs.jsonl";

@@ -28,7 +28,8 @@ use protocol::agent::{ControllerKind, Scheduling};
 use serde::Serialize;
 use world::Scenario;
 use world::run::latency::{LatencySummary, Metric};
-use world::run::session::{RunResult, StopRule};
+use world::run::result::RunResult;
+use world::run::session::StopRule;
 use world::run::{AgentKind, RunSpec};
 
 use crate::runner::{self, Exec, Outcome};

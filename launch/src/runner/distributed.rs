@@ -27,7 +27,7 @@ use nix::unistd::Pid;
 use protocol::agent::flag_value;
 use protocol::ipc::services;
 use world::run::latency::LatencySummary;
-use world::run::session::RunResult;
+use world::run::result::RunResult;
 use world::run::{AgentKind, RunSpec};
 use world::server::WorldEvent;
 

@@ -12,10 +12,10 @@ use robot_agent::lua::swarm::{Failure, StepError};
 use world::World;
 use world::run::faults::{FaultAction, FaultInjector, FaultSchedule};
 use world::run::latency::TimedTransport;
-use world::run::session::{
-    FaultRecord, LossCause, RobotLoss, Transport, TransportError, Unobserved,
-};
+use world::run::result::{FaultRecord, LossCause};
+use world::run::session::Unobserved;
 use world::run::trace::run_session;
+use world::run::transport::{RobotLoss, Transport, TransportError};
 use world::run::{AgentKind, RunSpec};
 
 use super::{Detail, Outcome};

@@ -12,7 +12,7 @@ use clap::ValueEnum;
 use protocol::agent::LuaEngine;
 use world::run::RunSpec;
 use world::run::latency::LatencySummary;
-use world::run::session::{LossCause, RunResult};
+use world::run::result::{LossCause, RunResult};
 
 /// Where a run's controllers run (`--transport`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]

@@ -13,7 +13,7 @@ use clap::Parser;
 use world::World;
 use world::run::RunSpec;
 use world::run::latency::LatencySummary;
-use world::run::session::RunResult;
+use world::run::result::RunResult;
 use world::server::hosts::HostsTransport;
 use world::server::progress::{Progress, Sink};
 use world::server::{FaultyShm, ServerOptions, ShmTransport, WorldEvent, cleanup, raise_fd_limit};
@@ -206,7 +206,7 @@ fn bare(
 ) -> Result<RunResult, Box<dyn Error>> {
     let run = world::run::bare::run(transport, world.robot_count(), spec.max_ticks, stop)?;
     Ok(RunResult {
-        transport: world::run::session::Transport::name(transport).to_string(),
+        transport: world::run::transport::Transport::name(transport).to_string(),
         scenario: world.scenario().name.clone(),
         variant: spec.variant.name().to_string(),
         seed: spec.seed,

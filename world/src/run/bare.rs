@@ -12,7 +12,7 @@ use std::time::Instant;
 
 use protocol::{Command, SensorFrame};
 
-use crate::run::session::{Transport, TransportError};
+use crate::run::transport::{Transport, TransportError};
 
 /// What a bare run did.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -62,7 +62,8 @@ pub fn run(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::run::session::{LossCause, RobotLoss};
+    use crate::run::result::LossCause;
+    use crate::run::transport::RobotLoss;
 
     /// Checks that every tick's frames are numbered and addressed, and drops robot 2 at tick 3.
     #[derive(Default)]

@@ -251,50 +251,6 @@ pub fn resolve_endpoint(what: &str, endpoint: &str) -> Result<(), String> {
     }
 }
 
-/// Messages from the network that the world refused, by reason (runs across hosts only):
-/// each one counted, none of them applied.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct NetworkIssues {
-    /// Did not decode: not a message of the protocol, truncated, a count beyond its limit.
-    pub undecodable: u64,
-    /// Longer than any message its sender may send.
-    pub too_large: u64,
-    /// From a host the plan does not name, or whose key and head disagree.
-    pub unknown_host: u64,
-    /// For another run, or from another epoch of the host than the one admitted (a bridge
-    /// restarted behind the world's back).
-    pub other_run: u64,
-    /// For a tick other than the one awaited: late answers after a deadline among them.
-    pub wrong_tick: u64,
-    /// From a host already lost, or a bridge that tried to join once the run had started.
-    pub from_lost_host: u64,
-    /// Decoded, but not what the world awaited: a message of the wrong kind, or answers that
-    /// do not match the frames sent (a robot missing, twice, or not the host's).
-    pub malformed: u64,
-}
-
-impl NetworkIssues {
-    pub fn total(&self) -> u64 {
-        self.undecodable
-            + self.too_large
-            + self.unknown_host
-            + self.other_run
-            + self.wrong_tick
-            + self.from_lost_host
-            + self.malformed
-    }
-}
-
-/// One host's share of the run's ticks, from the world's side.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct HostLatency {
-    pub host: String,
-    /// The network's share of each tick: the world's round trip less the bridge's own time.
-    pub network: crate::run::latency::Percentiles,
-    /// Frames out to commands in, on the world's clock.
-    pub round_trip: crate::run::latency::Percentiles,
-}
-
 /// Robot ids as text: `"1-5,9"`.
 mod robot_ranges {
     use serde::{Deserialize, Deserializer, Serializer};

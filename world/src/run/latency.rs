@@ -25,7 +25,8 @@
 use hdrhistogram::Histogram;
 use serde::{Deserialize, Serialize};
 
-use crate::run::session::{RobotLoss, Transport, TransportError};
+use crate::run::result::FaultRecord;
+use crate::run::transport::{RobotLoss, Transport, TransportError};
 use protocol::{Command, SensorFrame};
 
 /// Values above this are recorded as this (60 s): nothing in a run waits longer.
@@ -467,7 +468,7 @@ pub struct LatencySummary {
     pub slowest: Vec<SlowAgent>,
     /// Per host of a run across hosts: the network's share of each tick.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub hosts: Vec<crate::run::hosts::HostLatency>,
+    pub hosts: Vec<HostLatency>,
 }
 
 impl LatencySummary {
@@ -542,9 +543,19 @@ impl<T: Transport> Transport for TimedTransport<T> {
         out
     }
 
-    fn fault_notes(&mut self) -> Vec<crate::run::session::FaultRecord> {
+    fn fault_notes(&mut self) -> Vec<FaultRecord> {
         self.inner.fault_notes()
     }
+}
+
+/// One host's share of the run's ticks, from the world's side.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HostLatency {
+    pub host: String,
+    /// The network's share of each tick: the world's round trip less the bridge's own time.
+    pub network: Percentiles,
+    /// Frames out to commands in, on the world's clock.
+    pub round_trip: Percentiles,
 }
 
 #[cfg(test)]

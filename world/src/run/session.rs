@@ -9,106 +9,14 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use protocol::{Command, SensorFrame};
-use serde::{Deserialize, Serialize};
 
-use crate::experiment::chain::Outage;
+use crate::experiment::LoopFunctions;
 pub use crate::experiment::chain::StopRule;
-use crate::experiment::{ExperimentKind, LoopFunctions};
 use crate::run::Variant;
-use crate::run::hosts::NetworkIssues;
+use crate::run::result::{FaultRecord, RunResult};
+use crate::run::transport::{RobotLoss, Transport, TransportError};
 use crate::sim::body::FailureMode;
-use crate::sim::{CommandIssues, World, WorldError};
-
-/// Why a robot stopped taking part.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum LossCause {
-    /// Its agent process died (killed, crashed or exited).
-    Died,
-    /// Its agent did not answer within the deadline.
-    Unresponsive,
-    /// A scheduled kill in the in-process transport.
-    Killed,
-    /// A kill survived by `--respawn`: a new agent took over from the last committed
-    /// snapshot and the robot carried on. Logged as a fault, never returned as a loss.
-    Respawned,
-    /// Its slot in the run's control block held values no agent of this protocol writes (a
-    /// join state, pid or tick the world never gave it), or its agent's claimed pid did not
-    /// check out; the world's log says which value.
-    CorruptSlot,
-    /// Its host's bridge went away (the process ended and its Zenoh session with it): every
-    /// robot of the host fails at once. A link that goes quiet instead makes its robots
-    /// unresponsive at the deadline.
-    HostLost,
-}
-
-/// A robot the transport found lost during an exchange.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RobotLoss {
-    pub robot: u32,
-    pub cause: LossCause,
-    /// Wall time from the fault (or the frame's publication) to its detection, when known.
-    pub detection_ms: Option<f64>,
-}
-
-#[derive(Debug, thiserror::Error)]
-pub enum TransportError {
-    #[error("transport failed: {0}")]
-    Failed(String),
-    /// A stop was asked for (a signal) while the exchange could not finish (a controller that
-    /// does not return): the run ends as interrupted after the last tick computed, as if the
-    /// stop had come before this exchange.
-    #[error("interrupted during the exchange")]
-    Interrupted,
-}
-
-/// How frames reach controllers and commands come back.
-pub trait Transport {
-    /// `"inproc"` or `"shm"`, as in the run's report.
-    fn name(&self) -> &'static str;
-
-    /// Called once per tick before the exchange: the transport's chance to inject scheduled
-    /// faults. Returns robots lost by them (the in-process transport marks a kill at once).
-    fn before_exchange(&mut self, _tick: u64) -> Vec<RobotLoss> {
-        Vec::new()
-    }
-
-    /// A growing prefix `ready` of tick `tick`'s frames is final while the world still senses
-    /// the rest: a transport may send those frames now, so that their robots think while the
-    /// world works on. `live` is who gets a frame, as at the exchange that follows, unless
-    /// [`Transport::before_exchange`] injects a fault at this tick (a transport that injects
-    /// faults sends nothing early at such ticks).
-    fn early_frames(
-        &mut self,
-        _tick: u64,
-        _ready: &[SensorFrame],
-        _live: &[bool],
-    ) -> Result<(), TransportError> {
-        Ok(())
-    }
-
-    /// Delivers `frames` (all of tick `tick`) to every robot with `live[i]` and fills
-    /// `commands[i]` with robot `i + 1`'s answer. Returns the robots found dead or
-    /// unresponsive; their commands are ignored from now on.
-    fn exchange(
-        &mut self,
-        tick: u64,
-        frames: &[SensorFrame],
-        live: &[bool],
-        commands: &mut [Command],
-    ) -> Result<Vec<RobotLoss>, TransportError>;
-
-    /// Faults that cost no robot (kills survived by `--respawn`), for the fault log; taken
-    /// once, when the run ends.
-    fn fault_notes(&mut self) -> Vec<FaultRecord> {
-        Vec::new()
-    }
-
-    /// Messages from the network refused during the run (transports over a network only).
-    fn network_issues(&self) -> Option<NetworkIssues> {
-        None
-    }
-}
+use crate::sim::{World, WorldError};
 
 /// What the loop itself needs of a run's spec ([`crate::run::RunSpec::session`]).
 #[derive(Clone, Debug, PartialEq)]
@@ -129,65 +37,6 @@ pub trait Observer {
 /// An observer that watches nothing.
 pub struct Unobserved;
 impl Observer for Unobserved {}
-
-/// One entry of the run's fault log.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct FaultRecord {
-    pub tick: u64,
-    pub robot: u32,
-    pub kind: LossCause,
-    pub detection_ms: Option<f64>,
-    /// What the robot's controller said when it failed (a script's error and its traceback),
-    /// when it said anything: attached by the runner, which hears the controller.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub detail: Option<String>,
-}
-
-/// Everything a run reports. The key names are a public interface (scripts read the JSON):
-/// add keys, never rename them.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RunResult {
-    pub transport: String,
-    pub scenario: String,
-    pub variant: String,
-    pub seed: u64,
-    pub robots: u32,
-    pub ticks: u64,
-    pub max_ticks: u64,
-    /// What the run studied (`crate::experiment`): the figures from `completed` to `outages`
-    /// are the chain study's, and false, null, 0 and empty for an experiment without them.
-    /// Left out when it is the chain study, as in the results written before the choice.
-    #[serde(default, skip_serializing_if = "ExperimentKind::is_default")]
-    pub experiment: ExperimentKind,
-    pub completed: bool,
-    pub completion_tick: Option<u64>,
-    pub connected_completion_tick: Option<u64>,
-    pub first_target_tick: Option<u64>,
-    /// Robots with the in_chain flag at completion (at the end when not completed).
-    pub robots_in_chain: u32,
-    pub failed_robots: u32,
-    /// Ids of robots in chain that have failed: a chain with a dead member is broken.
-    pub failed_in_chain: Vec<u32>,
-    /// Each loss of the connection after connected completion, and when it came back: the
-    /// chain's repair times.
-    #[serde(default)]
-    pub outages: Vec<Outage>,
-    pub faults: Vec<FaultRecord>,
-    pub command_issues: CommandIssues,
-    /// Messages from other hosts that were refused (runs across hosts only).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub network_issues: Option<NetworkIssues>,
-    /// Stopped early by a signal: the figures are those of the last tick computed.
-    pub interrupted: bool,
-    /// Every robot had failed by this tick (the last failure's): a run with nothing alive
-    /// stops there, since no tick after it could change anything but the tick count. The
-    /// launcher reports it as an error after the result, quoting the first failure.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub all_failed_tick: Option<u64>,
-    pub digest: String,
-    pub wall_s: f64,
-    pub ticks_per_s: f64,
-}
 
 #[derive(Debug, thiserror::Error)]
 pub enum SessionError {
@@ -357,7 +206,9 @@ fn mark_live(world: &World, live: &mut [bool]) {
 mod tests {
     use super::*;
     use crate::Scenario;
+    use crate::experiment::ExperimentKind;
     use crate::experiment::chain::IN_CHAIN;
+    use crate::run::result::LossCause;
 
     /// Losses found in one tick are logged in robot order, whichever order the transport
     /// noticed them in (two agents ending in the same tick race each other), and a robot

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::progress::ProgressEvent;
 use crate::run::latency::LatencySummary;
-use crate::run::session::RunResult;
+use crate::run::result::RunResult;
 
 /// Longest event line the launcher reads, in bytes. The largest event is a latency summary,
 /// about 1 KB per agent: 64 MiB holds the summary of every robot a scenario may have

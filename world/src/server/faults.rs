@@ -27,7 +27,8 @@ use protocol::{Command, SensorFrame, SnapshotRef};
 use super::ShmTransport;
 use super::events::{RespawnRequest, WorldEvent};
 use crate::run::faults::{FaultAction, FaultInjector, FaultSchedule};
-use crate::run::session::{FaultRecord, LossCause, RobotLoss, Transport, TransportError};
+use crate::run::result::{FaultRecord, LossCause};
+use crate::run::transport::{RobotLoss, Transport, TransportError};
 
 /// How long a killed process may take to disappear before the world stops watching (it
 /// fails the robot at the scheduled tick either way).

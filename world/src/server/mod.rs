@@ -52,7 +52,8 @@ use protocol::{Command, ControllerParams, SensorFrame};
 
 use crate::run::RunSpec;
 use crate::run::latency::{AgentSample, LatencyRecorder, LatencySummary};
-use crate::run::session::{LossCause, RobotLoss, Transport, TransportError};
+use crate::run::result::LossCause;
+use crate::run::transport::{RobotLoss, Transport, TransportError};
 
 pub use events::{RespawnRequest, WorldEvent};
 pub use faults::FaultyShm;

@@ -11,7 +11,9 @@ use protocol::SensorFrame;
 use serde::{Deserialize, Serialize};
 
 use super::format::{LINKS_RULE, TraceError, TraceFrame, TraceHeader, TraceWriter};
-use crate::run::session::{self, Observer, RunResult, SessionConfig, SessionError, Transport};
+use crate::run::result::RunResult;
+use crate::run::session::{self, Observer, SessionConfig, SessionError};
+use crate::run::transport::Transport;
 use crate::sim::World;
 
 /// What the command line asks for: `--trace FILE --trace-every K`.

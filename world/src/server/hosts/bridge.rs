@@ -24,8 +24,10 @@ use super::link::{self, Incoming, Peer, Role, Security};
 use super::policy::HostPolicy;
 use super::wire::{self, Answer, Body, Envelope};
 use crate::run::RunSpec;
-use crate::run::hosts::{HostsSecurity, NetworkIssues};
-use crate::run::session::{LossCause, RobotLoss, Transport};
+use crate::run::hosts::HostsSecurity;
+use crate::run::result::LossCause;
+use crate::run::result::NetworkIssues;
+use crate::run::transport::{RobotLoss, Transport};
 use crate::server::faults::{self, Committed};
 use crate::server::{ServerOptions, ShmTransport};
 

@@ -4,7 +4,7 @@
 //! over iceoryx2 exactly as they talk to a world server on one machine; the bridge exchanges
 //! with the world over Zenoh ([`link`]): one frames message to the host and one commands
 //! message back per tick ([`wire`]). On the world's side [`remote::HostsTransport`] is a
-//! [`crate::run::session::Transport`] like any other, so the digest of a run across hosts is
+//! [`crate::run::transport::Transport`] like any other, so the digest of a run across hosts is
 //! the in-process run's.
 //!
 //! Only the run's own world and bridges take part ([`link`]: mutual TLS with the

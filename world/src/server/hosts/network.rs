@@ -5,7 +5,7 @@
 
 use hdrhistogram::Histogram;
 
-use crate::run::hosts::HostLatency;
+use crate::run::latency::HostLatency;
 use crate::run::latency::Percentiles;
 
 /// Per host: the network's share and the whole round trip, in ns.

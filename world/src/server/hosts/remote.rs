@@ -31,9 +31,11 @@ use super::network::NetworkShare;
 use super::wire::{self, Answer, Body, Envelope};
 use crate::run::RunSpec;
 use crate::run::faults::{FaultAction, FaultInjector};
-use crate::run::hosts::{HostPlan, HostsPlan, NetworkIssues};
+use crate::run::hosts::{HostPlan, HostsPlan};
 use crate::run::latency::{LatencyRecorder, LatencySummary};
-use crate::run::session::{FaultRecord, LossCause, RobotLoss, Transport, TransportError};
+use crate::run::result::NetworkIssues;
+use crate::run::result::{FaultRecord, LossCause};
+use crate::run::transport::{RobotLoss, Transport, TransportError};
 use crate::server::ServerError;
 
 /// How long the world waits at the end for bridges to leave.

@@ -11,7 +11,7 @@
 use protocol::devices::{distance_scanner, motor_ground, proximity, range_and_bearing};
 use protocol::{Command, SensorFrame, SnapshotRef};
 
-use crate::run::session::LossCause;
+use crate::run::result::LossCause;
 
 /// The first bytes of every message: a sample of anything else on the run's keys is refused
 /// at once. Its digit changes with the encoding (3: a command's answer carries the
