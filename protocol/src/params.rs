@@ -4,12 +4,13 @@
 #[cfg(feature = "ipc")]
 use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
+use zerocopy::{FromBytes, TryFromBytes};
 
 /// Where the study's report and its reference code disagree (SPEC section 4), each difference
 /// is one switch; `false` everywhere is the reference behaviour that produced the published
 /// numbers.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, TryFromBytes)]
 #[serde(deny_unknown_fields, default)]
 #[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 #[cfg_attr(feature = "ipc", type_name("chainsim::ControllerVariant"))]
@@ -59,7 +60,7 @@ pub const FORGOTTEN_TICKS: u16 = u16::MAX;
 /// law, the obstacle and scanner terms and `d_chain` with the study's controller, which
 /// ignores these.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, FromBytes)]
 #[serde(deny_unknown_fields, default)]
 #[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 #[cfg_attr(feature = "ipc", type_name("chainsim::LeanParams"))]
@@ -153,7 +154,7 @@ impl Default for LeanParams {
 /// The chain-formation controller's parameters (SPEC section 4). Distances in cm, as the
 /// controller sees them.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, TryFromBytes)]
 #[serde(deny_unknown_fields, default)]
 #[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 #[cfg_attr(feature = "ipc", type_name("chainsim::ControllerParams"))]

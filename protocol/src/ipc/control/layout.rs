@@ -7,7 +7,9 @@ use std::mem::{offset_of, size_of};
 use std::sync::atomic::{AtomicU32, AtomicU64};
 
 use super::{BELLS, REASON_BYTES, SECRET_BYTES};
-use crate::{ControllerParams, ControllerVariant, SNAPSHOT_BYTES, SnapshotRef};
+use zerocopy::TryFromBytes;
+
+use crate::{ControllerParams, SNAPSHOT_BYTES, SnapshotRef};
 
 #[repr(C, align(64))]
 pub(super) struct CacheLine<T>(pub(super) T);
@@ -120,34 +122,34 @@ pub(super) fn read_u64(raw: &[u8], at: usize) -> u64 {
     u64::from_ne_bytes(raw[at..at + 8].try_into().expect("8 bytes"))
 }
 
-/// The controller parameters in a header's bytes, or which byte makes them invalid (a `bool`
-/// must be 0 or 1).
+/// The controller parameters in a header's bytes, checked by zerocopy's `TryFromBytes`
+/// derive: every field takes any bytes but the variant's switches, which must be 0 or 1.
 pub(super) fn read_params(raw: &[u8]) -> Result<ControllerParams, String> {
     let at = offset_of!(Header, params);
-    let variant = at + offset_of!(ControllerParams, variant);
-    let bools = [
-        (
-            "steer_on_edges",
-            offset_of!(ControllerVariant, steer_on_edges),
-        ),
-        (
-            "short_range_fixed",
-            offset_of!(ControllerVariant, short_range_fixed),
-        ),
-        (
-            "flag_relay_fixed",
-            offset_of!(ControllerVariant, flag_relay_fixed),
-        ),
-        ("lean", offset_of!(ControllerVariant, lean)),
-    ];
-    for (name, off) in bools {
-        let b = raw[variant + off];
-        if b > 1 {
-            return Err(format!("params.variant.{name} holds byte {b}, not a bool"));
-        }
+    ControllerParams::try_read_from_bytes(&raw[at..at + size_of::<ControllerParams>()]).map_err(
+        |_| {
+            "params: a switch of params.variant holds a byte other than 0 or 1, not a bool"
+                .to_string()
+        },
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ControllerVariant;
+
+    #[test]
+    fn params_are_read_only_when_every_switch_is_a_bool() {
+        let mut raw = vec![0u8; size_of::<Header>()];
+        let lean = offset_of!(Header, params)
+            + offset_of!(ControllerParams, variant)
+            + offset_of!(ControllerVariant, lean);
+        assert!(!read_params(&raw).unwrap().variant.lean);
+        raw[lean] = 1;
+        assert!(read_params(&raw).unwrap().variant.lean);
+        raw[lean] = 2;
+        let e = read_params(&raw).unwrap_err();
+        assert!(e.contains("params.variant"), "{e}");
     }
-    let bytes = &raw[at..at + size_of::<ControllerParams>()];
-    // SAFETY: the slice is exactly one ControllerParams long; every field but the bools takes
-    // any bit pattern (f64, u32), and the bools were checked above.
-    Ok(unsafe { std::ptr::read_unaligned(bytes.as_ptr() as *const ControllerParams) })
 }
