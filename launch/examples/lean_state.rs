@@ -19,7 +19,7 @@ use robot_agent::LeanController;
 use robot_agent::inproc::{InprocTransport, RustSwarm};
 use robot_agent::lean::Message;
 use world::run::faults::FaultSchedule;
-use world::run::session::Transport;
+use world::run::transport::Transport;
 use world::{Scenario, World};
 
 #[derive(Parser)]

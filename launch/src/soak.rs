@@ -13,10 +13,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use clap::Args;
-use protocol::services::{leftover_files, leftover_processes};
+use protocol::ipc::services::{leftover_files, leftover_processes};
 use serde::Serialize;
 use world::run::faults::FaultSchedule;
-use world::run::session::{LossCause, RunResult};
+use world::run::result::{LossCause, RunResult};
 use world::run::{RunSpec, TransportKind};
 
 use crate::faults::FaultArgs;

@@ -10,25 +10,19 @@ pub mod angle;
 pub mod args;
 pub mod cargo;
 mod command;
-#[cfg(feature = "ipc")]
-pub mod control;
 pub mod devices;
 mod frame;
-#[cfg(feature = "ipc")]
-pub mod launcher;
+pub mod ipc;
 #[cfg(feature = "ipc")]
 pub mod logging;
 mod params;
 mod report;
-pub mod services;
-#[cfg(feature = "ipc")]
-pub mod signals;
 
 pub use command::{Command, CommandIssues, CommandTiming, SNAPSHOT_BYTES, SnapshotRef};
 pub use devices::distance_scanner::ScannerDrive;
 pub use frame::{FrameTiming, SensorFrame};
 pub use params::{ControllerParams, ControllerVariant, FORGOTTEN_TICKS, LEAN_MAX_HOP, LeanParams};
-pub use report::{REPORT_NAME_BYTES, REPORT_SLOTS, Report, ReportNames};
+pub use report::{REPORT_NAME_BYTES, REPORT_SLOTS, Report, ReportNames, ReportSlots};
 
 /// Bumped whenever a wire type changes layout or meaning; checked when an agent joins.
 ///

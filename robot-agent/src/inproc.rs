@@ -33,10 +33,9 @@ use std::sync::atomic::AtomicBool;
 use protocol::{Command, SensorFrame};
 use world::run::TransportKind;
 use world::run::faults::{FaultAction, FaultInjector, FaultSchedule};
-use world::run::session::{
-    FaultRecord, LossCause, RobotLoss, RunResult, SessionConfig, Transport, TransportError,
-    Unobserved,
-};
+use world::run::result::{FaultRecord, LossCause, RunResult};
+use world::run::session::{SessionConfig, Unobserved};
+use world::run::transport::{RobotLoss, Transport, TransportError};
 use world::run::trace::TraceOptions;
 use world::{Scenario, World};
 

@@ -81,7 +81,7 @@ fn run(
     ticks: u64,
     trace: Option<&TraceOptions>,
     observer: &mut dyn Observer,
-) -> world::run::session::RunResult {
+) -> world::run::result::RunResult {
     let mut world = World::new(s, seed).unwrap();
     // The in-process runner, driven here so that the test can hold the world and its
     // observers.

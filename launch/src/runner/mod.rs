@@ -10,7 +10,7 @@ use std::sync::atomic::AtomicBool;
 
 use protocol::agent::LuaEngine;
 use world::run::latency::LatencySummary;
-use world::run::session::RunResult;
+use world::run::result::RunResult;
 use world::run::{RunSpec, TransportKind};
 
 /// How a spec is executed: its transport, and what a distributed run is named and shows.

@@ -13,7 +13,7 @@ use clap::Parser;
 use world::World;
 use world::run::RunSpec;
 use world::run::latency::LatencySummary;
-use world::run::session::RunResult;
+use world::run::result::RunResult;
 use world::server::hosts::HostsTransport;
 use world::server::progress::{Progress, Sink};
 use world::server::{FaultyShm, ServerOptions, ShmTransport, WorldEvent, cleanup, raise_fd_limit};
@@ -100,7 +100,7 @@ fn clean_up(run: &str) {
 /// Runs the world of `spec` and reports its result (before the run's services are let go:
 /// dropping a port reads shared memory that agents can write).
 fn serve(args: &Args, spec: &RunSpec) -> Result<(), Box<dyn Error>> {
-    let stop = protocol::signals::stop_on_signals(protocol::signals::Interrupt::Wake);
+    let stop = protocol::ipc::signals::stop_on_signals(protocol::ipc::signals::Interrupt::Wake);
     die_with_launcher();
     if let Some(t) = &spec.trace {
         // The world records, since it holds the world: checked before the run, so that a
@@ -206,7 +206,7 @@ fn bare(
 ) -> Result<RunResult, Box<dyn Error>> {
     let run = world::run::bare::run(transport, world.robot_count(), spec.max_ticks, stop)?;
     Ok(RunResult {
-        transport: world::run::session::Transport::name(transport).to_string(),
+        transport: world::run::transport::Transport::name(transport).to_string(),
         scenario: world.scenario().name.clone(),
         variant: spec.variant.name().to_string(),
         seed: spec.seed,
@@ -263,7 +263,7 @@ fn report(args: &Args, spec: &RunSpec, result: RunResult, latency: Option<Latenc
 }
 
 /// When the launcher started us, its death is ours: an orderly stop, so that the agents are
-/// told and the run's files removed ([`protocol::launcher`]).
+/// told and the run's files removed ([`protocol::ipc::launcher`]).
 fn die_with_launcher() {
-    protocol::launcher::watch_launcher(protocol::signals::request_stop);
+    protocol::ipc::launcher::watch_launcher(protocol::ipc::signals::request_stop);
 }

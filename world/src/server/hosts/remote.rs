@@ -30,9 +30,10 @@ use super::link::{self, Incoming, Peer, Role, Security};
 use super::network::NetworkShare;
 use super::wire::{self, Answer, Body, Envelope};
 use crate::run::faults::{FaultAction, FaultInjector};
-use crate::run::hosts::{HostPlan, HostsPlan, NetworkIssues};
+use crate::run::hosts::{HostPlan, HostsPlan};
 use crate::run::latency::{LatencyRecorder, LatencySummary};
-use crate::run::session::{FaultRecord, LossCause, RobotLoss, Transport, TransportError};
+use crate::run::result::{FaultRecord, LossCause, NetworkIssues};
+use crate::run::transport::{RobotLoss, Transport, TransportError};
 use crate::run::{RunSpec, TransportKind};
 use crate::server::ServerError;
 

@@ -15,7 +15,7 @@ use protocol::{Command, SensorFrame};
 use serde::{Deserialize, Serialize};
 use zerocopy::FromBytes;
 
-use crate::run::session::LossCause;
+use crate::run::result::LossCause;
 
 /// The first bytes of every message: a sample of anything else on the run's keys is refused
 /// at once. Its digit changes with the encoding (4: the envelope in postcard), so that a
