@@ -35,8 +35,8 @@ use world::run::TransportKind;
 use world::run::faults::{FaultAction, FaultInjector, FaultSchedule};
 use world::run::result::{FaultRecord, LossCause, RunResult};
 use world::run::session::{SessionConfig, Unobserved};
-use world::run::transport::{RobotLoss, Transport, TransportError};
 use world::run::trace::TraceOptions;
+use world::run::transport::{RobotLoss, Transport, TransportError};
 use world::{Scenario, World};
 
 use crate::swarm::{Failure, StepError};
