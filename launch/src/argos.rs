@@ -552,8 +552,10 @@ pub fn import(
     });
     if let Some((_, c)) = lua {
         // An ARGoS robot has the devices its controller declares.
-        s.devices
-            .keep_declared(&|names| c.devices.iter().any(|d| d.names == *names));
+        let declared = |names: &protocol::devices::Names| c.devices.iter().any(|d| d.names == *names);
+        s.devices.keep_declared(&declared);
+        // A device whose element alone says all its table does (`positioning`).
+        s.devices.declare_argos(&declared);
         for d in &c.devices {
             if let Some(key) = d.names.scenario_key
                 && !s.devices.declares(key)

@@ -14,6 +14,7 @@ use std::process::ExitCode;
 use protocol::{Command, SensorFrame};
 use serde::Serialize;
 use world::sim::conformance::{CaseReport, GoldenCase, GoldenFile, Tolerances, sensors};
+use world::sim::golden_arena::{self, Runnable};
 use world::{Scenario, World};
 
 #[derive(clap::Args, Clone, Debug)]
@@ -91,8 +92,8 @@ pub fn main(args: ConformanceArgs) -> ExitCode {
         let name = path.display().to_string();
         let parsed = std::fs::read_to_string(path)
             .map_err(|e| format!("{name}: cannot read the file: {e}"))
-            .and_then(|text| GoldenFile::parse(&text, &name).map_err(|e| e.to_string()));
-        let file = match parsed {
+            .and_then(|text| golden_arena::read(&text, &name, &base).map_err(|e| e.to_string()));
+        let entries = match parsed {
             Ok(f) => f,
             Err(e) => {
                 println!("{e}");
@@ -106,10 +107,18 @@ pub fn main(args: ConformanceArgs) -> ExitCode {
                 continue;
             }
         };
-        println!("{name}: {} cases", file.cases.len());
+        println!("{name}: {} cases", entries.len());
         let mut cases = Vec::new();
-        for case in &file.cases {
-            let r = run_case(&file, case, &base, &tol);
+        for entry in &entries {
+            let r = match &entry.case {
+                Ok(Runnable { file, case, base }) => run_case(file, case, base, &tol),
+                // A case that needs what the world does not simulate: nothing was checked.
+                Err(why) => {
+                    let mut r = CaseReport::new(&entry.name);
+                    r.error = Some(why.clone());
+                    r
+                }
+            };
             print_case(&r, args.verbose);
             if r.passed() {
                 report.passed += 1;
@@ -164,6 +173,8 @@ fn run_case(file: &GoldenFile, case: &GoldenCase, base: &Scenario, tol: &Toleran
             // step on, so the step that produces tick 2 carries it).
             cmd.tick = world.tick();
             case.command(k, producing, cmd);
+            // What the case's own scripts set (its plan of wheel speeds), over that.
+            case.devices.scripted(case.robots[k].number, producing, cmd);
         }
         if let Err(e) = world.step(&commands, &mut frames) {
             report.error = Some(format!(

@@ -59,10 +59,10 @@ fn all_golden_files_pass_at_default_tolerances() {
         "{text}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    assert_eq!(last_line(&text), "35 passed, 0 failed", "{text}");
+    assert_eq!(last_line(&text), "37 passed, 0 failed", "{text}");
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).expect("json written")).expect("json");
-    assert_eq!(report["passed"], 35);
+    assert_eq!(report["passed"], 37);
     assert_eq!(report["files"].as_array().map(Vec::len), Some(files.len()));
     let rab = files
         .iter()

@@ -242,3 +242,24 @@ fn a_negative_length_and_a_repeated_box_id_are_refused() {
         "{e}"
     );
 }
+
+/// `<positioning>` declares the device with its table, which no base scenario needs to hold;
+/// its noise is named as not imported.
+#[test]
+fn a_positioning_sensor_imports_as_its_table() {
+    let text = OLD_STYLE.replace(
+        r#"<footbot_light implementation="rot_z_only"/>"#,
+        r#"<positioning implementation="default" pos_noise_range="-0.01:0.01"/>"#,
+    );
+    let im = import_text(&text, None).unwrap();
+    assert!(im.scenario.devices.positioning.is_some());
+    let w = im.warnings.join("\n");
+    assert!(
+        w.contains("test.argos:7: <positioning> attributes not imported: pos_noise_range"),
+        "{w}"
+    );
+    assert!(!w.contains("<positioning> sensor not simulated"), "{w}");
+    // Without the element, no table.
+    let im = import_text(OLD_STYLE, None).unwrap();
+    assert!(im.scenario.devices.positioning.is_none());
+}

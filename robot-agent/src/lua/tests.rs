@@ -984,3 +984,50 @@ fn the_watchdog_fails_a_stuck_call_and_the_others_go_on() {
     let e = stuck.step(3, &frames, &live, &mut got, &stop).unwrap_err();
     assert!(matches!(e, swarm::StepError::Interrupted), "{e}");
 }
+
+/// `robot.positioning` as ARGoS's wrapper makes it: the origin and no rotation until the first
+/// reading, then new `position` and `orientation` tables every tick, the orientation with
+/// `toeulerangles()` and `toangleaxis()`.
+#[test]
+fn positioning_has_argos_s_fields_and_methods() {
+    use protocol::devices::positioning::{Quaternion, Reading};
+    let mut cfg = config("idle.lua", 1, 1);
+    cfg.rig.positioning = protocol::devices::Declared::new(());
+    let mut c = LuaController::new(&cfg).unwrap();
+    let eval = |c: &LuaController, code: &str| -> Vec<f64> {
+        c.lua()
+            .load(code)
+            .eval::<mlua::Variadic<f64>>()
+            .unwrap()
+            .to_vec()
+    };
+    let p = "local p = robot.positioning ";
+    assert_eq!(
+        eval(&c, &format!("{p} return p.position.x, p.position.y, p.position.z, p.orientation.w, p.orientation.z")),
+        [0.0, 0.0, 0.0, 1.0, 0.0]
+    );
+    let old = c.lua().load("return robot.positioning.position").eval::<Table>().unwrap();
+    let mut f = frame(1, 1);
+    f.positioning = Reading {
+        position: [1.5, -0.25, 0.0],
+        orientation: Quaternion::about_z(-2.0),
+    };
+    let mut out = Command::idle(1);
+    c.step(&f, &mut out).unwrap();
+    let q = f.positioning.orientation;
+    assert_eq!(
+        eval(&c, &format!("{p} return p.position.x, p.position.y, p.orientation.w, p.orientation.x, p.orientation.y, p.orientation.z")),
+        [1.5, -0.25, q.w, q.x, q.y, q.z]
+    );
+    // Last tick's table keeps last tick's numbers.
+    assert_eq!(old.get::<f64>("x").unwrap(), 0.0);
+    assert_eq!(
+        eval(&c, "return robot.positioning.orientation:toeulerangles()"),
+        q.euler_zyx()
+    );
+    let (angle, axis) = q.angle_axis();
+    assert_eq!(
+        eval(&c, "local a, v = robot.positioning.orientation:toangleaxis() return a, v.x, v.y, v.z"),
+        [angle, axis[0], axis[1], axis[2]]
+    );
+}

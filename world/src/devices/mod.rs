@@ -65,6 +65,13 @@ pub trait Device: Sized + Send + Sync {
         None
     }
 
+    /// The table an ARGoS controller's element alone makes, for a device whose table says
+    /// nothing an ARGoS file would not (`[positioning]`); `None` when the table needs what
+    /// only a scenario says (where the sensors sit).
+    fn argos_default() -> Option<Self::Spec> {
+        None
+    }
+
     /// What types cannot check in the table: ranges and relations, also to the rest of the
     /// scenario (a sensor must sit within the body). Fields relative to the table.
     fn check(spec: &Self::Spec, scenario: &Scenario) -> Result<(), Problem>;
@@ -169,6 +176,12 @@ pub trait Device: Sized + Send + Sync {
     /// number `number` (its id's number, `fb3`: 3).
     fn golden_setting(_number: u8, _tick: u64) -> Self::Setting {
         <Self::Setting as protocol::devices::Setting>::IDLE
+    }
+
+    /// What a golden case's own script sets in the step that produces `tick` on robot
+    /// `number`, when it sets something there: it replaces [`Device::golden_setting`].
+    fn golden_scripted(_case: &Self::GoldenCase, _number: u8, _tick: u64) -> Option<Self::Setting> {
+        None
     }
 
     /// Compares the reading with ARGoS's part of a golden frame.
@@ -281,6 +294,15 @@ macro_rules! world_devices {
                     <$name::Model as Device>::import_entity(spec, attr)?;
                 })*
                 Ok(())
+            }
+
+            /// Declares, with the table its ARGoS element alone makes, each device `declared`
+            /// says an ARGoS controller declares and that has such a table
+            /// ([`Device::argos_default`]) but no table yet.
+            pub fn declare_argos(&mut self, declared: &dyn Fn(&Names) -> bool) {
+                $($(#[$m])* if self.$name.is_none() && declared(&protocol::devices::$name::NAMES) {
+                    self.$name = <$name::Model as Device>::argos_default();
+                })*
             }
 
             /// Whether the device of table `key` is declared.
@@ -460,6 +482,16 @@ macro_rules! world_devices {
             pub fn command(number: u8, tick: u64, cmd: &mut protocol::Command) {
                 $($(#[$m])* {
                     cmd.$name = <$name::Model as Device>::golden_setting(number, tick);
+                })*
+            }
+
+            /// What the case's own scripts set in the step that produces `tick` on robot
+            /// number `number`, over what [`GoldenCases::command`] set.
+            pub fn scripted(&self, number: u8, tick: u64, cmd: &mut protocol::Command) {
+                $($(#[$m])* if let Some(s) =
+                    <$name::Model as Device>::golden_scripted(&self.$name, number, tick)
+                {
+                    cmd.$name = s;
                 })*
             }
 

@@ -11,7 +11,7 @@ use super::Rig;
 use super::distance_scanner::{self, ScannerMode};
 use crate::sim::arena::Arena;
 use crate::sim::body::{Body, Liveness, Pose};
-use crate::sim::conformance::{CaseReport, GoldenFile, Tolerances};
+use crate::sim::conformance::{CaseReport, Tolerances};
 use crate::sim::geometry::{direction, heading};
 use crate::sim::scenario::{BoxSpec, Scenario};
 
@@ -494,10 +494,18 @@ fn golden_readings_through_the_rig() {
         let path = dir.join(name);
         let text = std::fs::read_to_string(&path)
             .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
-        let file = GoldenFile::parse(&text, &path.display().to_string()).expect("parses");
-        for case in &file.cases {
+        let entries = crate::sim::golden_arena::read(&text, &path.display().to_string(), &base)
+            .expect("parses");
+        for entry in &entries {
             cases += 1;
-            let s = case.scenario(&file, &base).expect("placeable");
+            let (file, case, base) = match &entry.case {
+                Ok(r) => (&r.file, &r.case, &r.base),
+                Err(why) => {
+                    failures.push(format!("{}: refused: {why}", entry.name));
+                    continue;
+                }
+            };
+            let s = case.scenario(file, base).expect("placeable");
             let arena = Arena::new(&s);
             let mut rig = Rig::new(&s, case.robots.len());
             let bodies: Vec<Body> = case
@@ -519,6 +527,7 @@ fn golden_readings_through_the_rig() {
                 for (k, b) in bodies.iter().enumerate() {
                     let mut cmd = Command::idle(b.id);
                     case.command(k, tick, &mut cmd);
+                    case.devices.scripted(case.robots[k].number, tick, &mut cmd);
                     rig.models_mut().apply(k, &cmd, &mut issues);
                 }
                 rig.sense(tick, &arena, &bodies, &mut frames);
@@ -543,6 +552,6 @@ fn golden_readings_through_the_rig() {
             }
         }
     }
-    assert_eq!(cases, 35);
+    assert_eq!(cases, 37);
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

@@ -10,13 +10,15 @@
 //! (`crate::devices`) are one tick's physics and sensing, and `hearing` the line of sight
 //! the sensors decide once per tick and the experiment reads; `world` ties them into
 //! [`World::step`]. `digest` fingerprints a trajectory, and `conformance` checks the sensors
-//! against ARGoS's own readings.
+//! against ARGoS's own readings (`golden_arena` reads the files whose cases bring their own
+//! arena).
 
 pub mod arena;
 pub mod body;
 pub mod conformance;
 pub mod digest;
 pub mod geometry;
+pub mod golden_arena;
 pub mod hearing;
 pub mod limits;
 pub mod motion;

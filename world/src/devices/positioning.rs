@@ -1,0 +1,136 @@
+//! ARGoS's positioning sensor: the robot's position and orientation, from the world's ground
+//! truth. Its table `[positioning]` has no keys (ARGoS's noise attributes are not simulated:
+//! the importer names them).
+
+use serde::{Deserialize, Deserializer, Serialize};
+
+use protocol::devices::positioning::{Config, Quaternion, Reading, Setting};
+
+use super::{Compare, Device, GoldenPart, Problem, View};
+use crate::sim::scenario::Scenario;
+
+/// `[positioning]`: nothing to set.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Spec {}
+
+pub struct Model;
+
+/// The orientation ARGoS's dynamics2d engine gives a body of yaw `yaw` (rad): it keeps the
+/// body's angle as `ToEulerAngles`' z angle of the orientation it was placed with, and writes
+/// back `FromAngleAxis(angle, Z)` after every step (`dynamics2d_single_body_object_model.cpp`).
+/// The round trip is why a robot placed at 270 degrees reads w > 0 (the angle became -90
+/// degrees), and why a quaternion may differ from the placed one in its last bit.
+pub fn orientation(yaw: f64) -> Quaternion {
+    Quaternion::about_z(Quaternion::about_z(yaw).euler_zyx()[0])
+}
+
+impl Device for Model {
+    type Spec = Spec;
+    type Reading = Reading;
+    type Setting = Setting;
+    type Config = Config;
+    type Scratch = ();
+    type Slot = ();
+    type GoldenCase = ();
+    type GoldenFrame = Golden;
+
+    fn check(_: &Spec, _s: &Scenario) -> Result<(), Problem> {
+        Ok(())
+    }
+
+    fn config(_: &Spec, _s: &Scenario) -> Config {}
+
+    fn new(_: &Spec, _s: &Scenario, _robots: usize) -> Model {
+        Model
+    }
+
+    fn argos_default() -> Option<Spec> {
+        Some(Spec {})
+    }
+
+    /// The body's origin on the floor (z = 0) and its orientation.
+    fn sense(&self, v: &View<'_>, _: &mut (), _: &mut (), out: &mut Reading) {
+        *out = Reading {
+            position: [v.me.centre.x, v.me.centre.y, 0.0],
+            orientation: orientation(v.me.yaw),
+        };
+    }
+
+    fn compare(_: &Spec, g: &Golden, got: &Reading, c: &mut Compare<'_>) {
+        let Some(want) = &g.pose else { return };
+        c.count("positioning", 1);
+        let (tol_cm, tol_angle) = (c.tol.distance_cm, c.tol.angle);
+        let q = &got.orientation;
+        let mut problems = Vec::new();
+        for (axis, (w, h)) in ["x_cm", "y_cm", "z_cm"]
+            .into_iter()
+            .zip(want.position.iter().zip(&got.position))
+        {
+            problems.extend(c.check("positioning", axis, w * 100.0, h * 100.0, tol_cm));
+        }
+        for (part, (w, h)) in ["w", "x", "y", "z"]
+            .into_iter()
+            .zip(want.orientation.iter().zip([q.w, q.x, q.y, q.z]))
+        {
+            problems.extend(c.check("positioning", part, *w, h, tol_angle));
+        }
+        if let Some(euler) = &want.euler_zyx {
+            for (name, (w, h)) in ["euler_z", "euler_y", "euler_x"]
+                .into_iter()
+                .zip(euler.iter().zip(q.euler_zyx()))
+            {
+                problems.extend(c.check("positioning", name, *w, h, tol_angle));
+            }
+        }
+        c.outside_if("positioning", None, problems);
+    }
+}
+
+/// ARGoS's reading in a golden frame (`pose`): what its Lua script read of
+/// `robot.positioning`, and `orientation:toeulerangles()`.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GoldenPose {
+    /// x, y, z, metres.
+    pub position: [f64; 3],
+    /// w, x, y, z.
+    pub orientation: [f64; 4],
+    /// z, y, x, rad.
+    pub euler_zyx: Option<[f64; 3]>,
+}
+
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Golden {
+    pub pose: Option<GoldenPose>,
+}
+
+impl GoldenPart for Golden {
+    const KEYS: &'static [&'static str] = &["pose"];
+    const SENSORS: &'static [&'static str] = &["positioning"];
+    const FILES: &'static [&'static str] = &["positioning.json"];
+
+    fn read<'de, D: Deserializer<'de>>(&mut self, _k: usize, d: D) -> Result<(), D::Error> {
+        self.pose = Some(GoldenPose::deserialize(d)?);
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `positioning_yaws`: from tick 1 on, the round trip through the body's angle.
+    #[test]
+    fn orientation_is_dynamics2d_s_round_trip() {
+        // 270 degrees becomes -90: w > 0.
+        let q = orientation(270f64.to_radians());
+        assert_eq!([q.w, q.z], [0.7071067811865475, -0.7071067811865476]);
+        // 10 degrees changes in the last bit of z.
+        assert_eq!(orientation(10f64.to_radians()).z, 0.08715574274765815);
+        assert_eq!(Quaternion::about_z(10f64.to_radians()).z, 0.08715574274765817);
+        // -180 keeps its sign, 180 its own.
+        assert_eq!(orientation((-180f64).to_radians()).z, -1.0);
+        assert_eq!(orientation(180f64.to_radians()).z, 1.0);
+    }
+}
