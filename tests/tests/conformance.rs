@@ -131,3 +131,32 @@ fn overlapping_robots_are_refused_but_other_cases_still_run() {
     assert!(s.contains("robot `fb2` overlaps robot `fb1`"), "{s}");
     assert_eq!(last_line(&s), "9 passed, 1 failed", "{s}");
 }
+
+/// `wheels.json`: the wheel encoders read exactly what ARGoS's read, every tick of every case
+/// (each robot's plan of speeds replayed). The cases still fail as a whole, on the poses: they
+/// come from dynamics2d's motion (acceleration over ten physics steps per tick, a body held by
+/// constraints), which the world's exact kinematics do not reproduce, so the comparison must
+/// find the positioning readings outside.
+#[test]
+fn the_wheel_encoders_match_argos_and_the_poses_show_the_motion_model() {
+    let f = golden("wheels");
+    let json = scratch("wheels.json", "");
+    let out = conformance(&[f.as_os_str(), "--json".as_ref(), json.as_os_str()]);
+    let text = stdout(&out);
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).expect("json written")).expect("json");
+    let cases = report["files"][0]["cases"].as_array().expect("cases");
+    assert_eq!(cases.len(), 4, "{text}");
+    for c in cases {
+        assert!(c["error"].is_null(), "{text}");
+        let enc = &c["sensors"]["wheel_encoders"];
+        assert!(enc["readings"].as_u64() > Some(9), "{text}");
+        assert_eq!(enc["outside"], 0, "{text}");
+        assert!(c["sensors"]["positioning"]["readings"].as_u64() > Some(0), "{text}");
+    }
+    // The robot that drives straight from init() covers 0.889 cm in ARGoS's first tick, 1 cm here.
+    assert!(
+        cases[0]["sensors"]["positioning"]["outside"].as_u64() > Some(0),
+        "{text}"
+    );
+}

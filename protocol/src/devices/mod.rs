@@ -40,6 +40,7 @@ macro_rules! for_each_device {
             motor_ground,
             range_and_bearing,
             wheels,
+            wheel_encoders,
             positioning,
             #[cfg(feature = "test-devices")]
             compass,

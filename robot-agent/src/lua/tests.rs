@@ -121,7 +121,8 @@ fn a_device_has_a_table_when_the_run_declares_it() {
     let t = robot(&c);
     for names in protocol::devices::ALL_NAMES {
         let has = !matches!(t.get::<Value>(names.lua).unwrap(), Value::Nil);
-        let declared = full.declared().contains(&names);
+        // Devices may share a table (the wheels and their encoders share `robot.wheels`).
+        let declared = full.declared().iter().any(|d| d.lua == names.lua);
         assert_eq!(has, declared, "robot.{}", names.lua);
     }
     assert!(
@@ -1030,4 +1031,47 @@ fn positioning_has_argos_s_fields_and_methods() {
         eval(&c, "local a, v = robot.positioning.orientation:toangleaxis() return a, v.x, v.y, v.z"),
         [angle, axis[0], axis[1], axis[2]]
     );
+}
+
+/// The wheel encoders' fields join `robot.wheels` beside `set_velocity`, as ARGoS's sensor
+/// and actuator share the table: 0 and the axis length before the first tick, then each
+/// tick's reading.
+#[test]
+fn wheel_encoders_join_the_wheels_table() {
+    use protocol::devices::wheel_encoders::{Config, Reading};
+    let mut cfg = config("idle.lua", 1, 1);
+    cfg.rig.wheel_encoders = protocol::devices::Declared::new(Config {
+        axis_length_cm: 14.0,
+    });
+    let mut c = LuaController::new(&cfg).unwrap();
+    let eval = |c: &LuaController, code: &str| -> Vec<f64> {
+        c.lua()
+            .load(code)
+            .eval::<mlua::Variadic<f64>>()
+            .unwrap()
+            .to_vec()
+    };
+    let fields = "local w = robot.wheels return w.distance_left, w.distance_right, w.velocity_left, w.velocity_right, w.axis_length";
+    assert_eq!(eval(&c, fields), [0.0, 0.0, 0.0, 0.0, 14.0]);
+    assert!(matches!(
+        c.lua().load("return robot.wheels.set_velocity").eval::<Value>().unwrap(),
+        Value::Function(_)
+    ));
+    let mut f = frame(1, 1);
+    f.wheel_encoders = Reading {
+        distance_left_cm: 1.0,
+        distance_right_cm: -0.5,
+        velocity_left_cm_s: 10.0,
+        velocity_right_cm_s: -5.0,
+        axis_length_cm: 14.0,
+    };
+    let mut out = Command::idle(1);
+    c.step(&f, &mut out).unwrap();
+    assert_eq!(eval(&c, fields), [1.0, -0.5, 10.0, -5.0, 14.0]);
+    // Without the sensor, the wheels' table has only the actuator's function.
+    let c = LuaController::new(&config("idle.lua", 1, 1)).unwrap();
+    assert!(matches!(
+        c.lua().load("return robot.wheels.velocity_left").eval::<Value>().unwrap(),
+        Value::Nil
+    ));
 }

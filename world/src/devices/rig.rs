@@ -107,6 +107,9 @@ pub struct Scene<'a> {
     pub solids: &'a [Solid],
     pub boxes: &'a BoxIndex,
     pub arena: &'a Arena,
+    /// The wheel speeds (cm/s, left and right) this tick's motion moved each robot by, by
+    /// index: what the wheel encoders count.
+    pub drive: &'a [(f64, f64)],
     /// Robots with a frame this tick: `min(bodies, frames)`.
     pub n: usize,
     grid: &'a RobotGrid,
@@ -286,6 +289,7 @@ impl Rig {
             solids: &self.solids,
             boxes: &self.boxes,
             arena,
+            drive: self.models.drive(),
             n,
             grid: &self.grid,
             gather: self.gather,
@@ -443,6 +447,7 @@ pub(crate) fn with_view<R>(
         solids: std::slice::from_ref(me),
         boxes: &boxes,
         arena,
+        drive: &[],
         n: 1,
         grid: &grid,
         gather: 0.0,
