@@ -552,7 +552,8 @@ pub fn import(
     });
     if let Some((_, c)) = lua {
         // An ARGoS robot has the devices its controller declares.
-        let declared = |names: &protocol::devices::Names| c.devices.iter().any(|d| d.names == *names);
+        let declared =
+            |names: &protocol::devices::Names| c.devices.iter().any(|d| d.names == *names);
         s.devices.keep_declared(&declared);
         // A device whose element alone says all its table does (`positioning`).
         s.devices.declare_argos(&declared);

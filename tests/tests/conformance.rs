@@ -152,7 +152,10 @@ fn the_wheel_encoders_match_argos_and_the_poses_show_the_motion_model() {
         let enc = &c["sensors"]["wheel_encoders"];
         assert!(enc["readings"].as_u64() > Some(9), "{text}");
         assert_eq!(enc["outside"], 0, "{text}");
-        assert!(c["sensors"]["positioning"]["readings"].as_u64() > Some(0), "{text}");
+        assert!(
+            c["sensors"]["positioning"]["readings"].as_u64() > Some(0),
+            "{text}"
+        );
     }
     // The robot that drives straight from init() covers 0.889 cm in ARGoS's first tick, 1 cm here.
     assert!(

@@ -1004,10 +1004,19 @@ fn positioning_has_argos_s_fields_and_methods() {
     };
     let p = "local p = robot.positioning ";
     assert_eq!(
-        eval(&c, &format!("{p} return p.position.x, p.position.y, p.position.z, p.orientation.w, p.orientation.z")),
+        eval(
+            &c,
+            &format!(
+                "{p} return p.position.x, p.position.y, p.position.z, p.orientation.w, p.orientation.z"
+            )
+        ),
         [0.0, 0.0, 0.0, 1.0, 0.0]
     );
-    let old = c.lua().load("return robot.positioning.position").eval::<Table>().unwrap();
+    let old = c
+        .lua()
+        .load("return robot.positioning.position")
+        .eval::<Table>()
+        .unwrap();
     let mut f = frame(1, 1);
     f.positioning = Reading {
         position: [1.5, -0.25, 0.0],
@@ -1017,7 +1026,12 @@ fn positioning_has_argos_s_fields_and_methods() {
     c.step(&f, &mut out).unwrap();
     let q = f.positioning.orientation;
     assert_eq!(
-        eval(&c, &format!("{p} return p.position.x, p.position.y, p.orientation.w, p.orientation.x, p.orientation.y, p.orientation.z")),
+        eval(
+            &c,
+            &format!(
+                "{p} return p.position.x, p.position.y, p.orientation.w, p.orientation.x, p.orientation.y, p.orientation.z"
+            )
+        ),
         [1.5, -0.25, q.w, q.x, q.y, q.z]
     );
     // Last tick's table keeps last tick's numbers.
@@ -1028,7 +1042,10 @@ fn positioning_has_argos_s_fields_and_methods() {
     );
     let (angle, axis) = q.angle_axis();
     assert_eq!(
-        eval(&c, "local a, v = robot.positioning.orientation:toangleaxis() return a, v.x, v.y, v.z"),
+        eval(
+            &c,
+            "local a, v = robot.positioning.orientation:toangleaxis() return a, v.x, v.y, v.z"
+        ),
         [angle, axis[0], axis[1], axis[2]]
     );
 }
@@ -1054,7 +1071,10 @@ fn wheel_encoders_join_the_wheels_table() {
     let fields = "local w = robot.wheels return w.distance_left, w.distance_right, w.velocity_left, w.velocity_right, w.axis_length";
     assert_eq!(eval(&c, fields), [0.0, 0.0, 0.0, 0.0, 14.0]);
     assert!(matches!(
-        c.lua().load("return robot.wheels.set_velocity").eval::<Value>().unwrap(),
+        c.lua()
+            .load("return robot.wheels.set_velocity")
+            .eval::<Value>()
+            .unwrap(),
         Value::Function(_)
     ));
     let mut f = frame(1, 1);
@@ -1071,7 +1091,10 @@ fn wheel_encoders_join_the_wheels_table() {
     // Without the sensor, the wheels' table has only the actuator's function.
     let c = LuaController::new(&config("idle.lua", 1, 1)).unwrap();
     assert!(matches!(
-        c.lua().load("return robot.wheels.velocity_left").eval::<Value>().unwrap(),
+        c.lua()
+            .load("return robot.wheels.velocity_left")
+            .eval::<Value>()
+            .unwrap(),
         Value::Nil
     ));
 }

@@ -123,9 +123,10 @@ mod tests {
     /// `positioning_yaws`: from tick 1 on, the round trip through the body's angle.
     #[test]
     fn orientation_is_dynamics2d_s_round_trip() {
-        // 270 degrees becomes -90: w > 0.
+        // 270 degrees becomes -90: w > 0 (one bit below 1/sqrt(2)).
         let q = orientation(270f64.to_radians());
-        assert_eq!([q.w, q.z], [0.7071067811865475, -0.7071067811865476]);
+        let half = std::f64::consts::FRAC_1_SQRT_2;
+        assert_eq!([q.w, q.z], [f64::from_bits(half.to_bits() - 1), -half]);
         // 10 degrees changes in the last bit of z.
         assert_eq!(orientation(10f64.to_radians()).z, 0.08715574274765815);
         assert_eq!(Quaternion::about_z(10f64.to_radians()).z, 0.08715574274765817);

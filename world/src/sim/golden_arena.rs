@@ -15,15 +15,14 @@
 use std::collections::BTreeMap;
 use std::fmt;
 
-use serde::de::{self, Deserializer, IgnoredAny, MapAccess, Visitor};
 use serde::Deserialize;
+use serde::de::{self, Deserializer, IgnoredAny, MapAccess, Visitor};
 use serde_json::Value;
 
 use crate::devices::{ARGOS, ArgosDevice, GoldenCases, GoldenFrames, Specs};
 use crate::experiment::ExperimentKind;
 use crate::sim::conformance::{
-    GoldenBox, GoldenCase, GoldenError, GoldenFile, GoldenFrame, GoldenRobot, GoldenTick,
-    MAX_TICK,
+    GoldenBox, GoldenCase, GoldenError, GoldenFile, GoldenFrame, GoldenRobot, GoldenTick, MAX_TICK,
 };
 use crate::sim::scenario::Scenario;
 
@@ -52,8 +51,8 @@ pub fn read(text: &str, file: &str, study: &Scenario) -> Result<Vec<Entry>, Gold
         field: field.to_string(),
         problem,
     };
-    let root: Value = serde_json::from_str(text)
-        .map_err(|e| top("", format!("not valid JSON: {e}")))?;
+    let root: Value =
+        serde_json::from_str(text).map_err(|e| top("", format!("not valid JSON: {e}")))?;
     if root.get("arena_boxes").is_some() {
         let parsed = GoldenFile::parse(text, file)?;
         let shared = GoldenFile {
@@ -299,7 +298,8 @@ fn plan(actions: &[Vec<Value>]) -> Result<Vec<(u64, f64, f64)>, String> {
 
 /// A number as the generator wrote an XML attribute: a JSON number, or a string of one.
 fn attribute_number(v: &Value) -> Option<f64> {
-    v.as_f64().or_else(|| v.as_str().and_then(|s| s.trim().parse().ok()))
+    v.as_f64()
+        .or_else(|| v.as_str().and_then(|s| s.trim().parse().ok()))
 }
 
 fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String> {
@@ -389,7 +389,10 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
         {
             return refuse(format!(
                 "the controller declares <{}>, which needs a [{key}] table the study's scenario does not have",
-                d.names.argos_sensor.or(d.names.argos_actuator).unwrap_or(key)
+                d.names
+                    .argos_sensor
+                    .or(d.names.argos_actuator)
+                    .unwrap_or(key)
             ));
         }
     }
@@ -428,7 +431,10 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
             ));
         };
         if r.position[2] != 0.0 {
-            return refuse(format!("robot `{}`: robots stand on the floor (z = 0)", r.id));
+            return refuse(format!(
+                "robot `{}`: robots stand on the floor (z = 0)",
+                r.id
+            ));
         }
         if robots.iter().any(|o: &GoldenRobot| o.id == r.id) {
             return refuse(format!("robot `{}` is declared twice", r.id));
@@ -447,7 +453,8 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
     let mut devices = GoldenCases::default();
     for (r, g) in raw.robots.iter().zip(&robots) {
         let c = &raw.controllers[&r.controller];
-        let speeds = plan(&c.plan).map_err(|e| at(format!("controller `{}`: {e}", r.controller)))?;
+        let speeds =
+            plan(&c.plan).map_err(|e| at(format!("controller `{}`: {e}", r.controller)))?;
         if !speeds.is_empty() {
             devices.wheels.by_robot.insert(g.number, speeds);
         }
@@ -556,15 +563,21 @@ mod tests {
     #[test]
     fn what_the_world_does_not_simulate_refuses_its_case_and_says_why() {
         let mut v: Value = serde_json::from_str(
-            &std::fs::read_to_string(crate::sim::conformance::shipped_dir().join("positioning.json"))
-                .expect("read"),
+            &std::fs::read_to_string(
+                crate::sim::conformance::shipped_dir().join("positioning.json"),
+            )
+            .expect("read"),
         )
         .expect("json");
         v["cases"][0]["cylinders"] = serde_json::json!([{"id": "c"}]);
         v["cases"][1]["controllers"]["ctrl"]["sensors"][0]["pos_noise_range"] =
             serde_json::json!("-0.1:0.1");
-        let entries = read(&v.to_string(), "edited.json", &Scenario::default_landmarks())
-            .expect("the file parses");
+        let entries = read(
+            &v.to_string(),
+            "edited.json",
+            &Scenario::default_landmarks(),
+        )
+        .expect("the file parses");
         let why = |k: usize| entries[k].case.as_ref().err().cloned().unwrap_or_default();
         assert!(why(0).contains("cylinders are not simulated"), "{}", why(0));
         assert!(why(0).contains("case `positioning_yaws`"), "{}", why(0));
@@ -578,13 +591,19 @@ mod tests {
     #[test]
     fn a_malformed_case_is_refused_naming_the_field() {
         let mut v: Value = serde_json::from_str(
-            &std::fs::read_to_string(crate::sim::conformance::shipped_dir().join("positioning.json"))
-                .expect("read"),
+            &std::fs::read_to_string(
+                crate::sim::conformance::shipped_dir().join("positioning.json"),
+            )
+            .expect("read"),
         )
         .expect("json");
         v["cases"][1]["robots"][0]["yaw_deg"] = serde_json::json!("north");
-        let entries = read(&v.to_string(), "edited.json", &Scenario::default_landmarks())
-            .expect("the file parses");
+        let entries = read(
+            &v.to_string(),
+            "edited.json",
+            &Scenario::default_landmarks(),
+        )
+        .expect("the file parses");
         let why = entries[1].case.as_ref().err().cloned().unwrap_or_default();
         assert!(why.contains("robots[0].yaw_deg"), "{why}");
         assert!(entries[0].case.is_ok());
