@@ -280,13 +280,20 @@ fn state_a_snapshot_cannot_hold_is_named_at_the_first_snapshot() {
 }
 
 /// `--lua-engine luajit` runs the script in LuaJIT agent processes (`robot-agent-luajit`,
-/// built here as `cargo run -p launch` builds it on first use): deterministic, run after run
-/// and through a respawn; an endless loop, which LuaJIT's compiled code runs past any
-/// instruction count, is stopped by the deadline; in process the engine is refused.
+/// built here as `cargo run -p launch` builds it on first use, with the tests' devices):
+/// deterministic, run after run and through a respawn; an endless loop, which LuaJIT's
+/// compiled code runs past any instruction count, is stopped by the deadline; in process the
+/// engine is refused.
 #[test]
 fn luajit_agents_run_scripts_deterministically() {
-    cargo_build(LuaEngine::Luajit.cargo_build_args())
-        .unwrap_or_else(|e| panic!("building robot-agent-luajit failed:\n{e}"));
+    // With the test device, as every binary the tests run: the frame's and the control
+    // block's layout are the world's only when agent and world carry the same devices.
+    let build = [
+        LuaEngine::Luajit.cargo_build_args(),
+        &["--features", "test-devices"],
+    ]
+    .concat();
+    cargo_build(&build).unwrap_or_else(|e| panic!("building robot-agent-luajit failed:\n{e}"));
     let id = run_id("luajit");
     let jit = ["--lua-engine", "luajit"];
     let free = run("shm", &id, "wander.lua", 200, &jit);
