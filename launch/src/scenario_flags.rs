@@ -140,12 +140,7 @@ impl ScenarioArgs {
 
     /// [`ScenarioArgs::scenario`], with `default` the density when `--density` is not given.
     pub fn scenario_with_density(&self, default: Density) -> Result<Scenario, ScenarioError> {
-        let mut overrides: Vec<String> = self
-            .variant
-            .overrides()
-            .iter()
-            .map(|o| o.to_string())
-            .collect();
+        let mut overrides = self.variant.overrides();
         overrides.extend(self.overrides.iter().cloned());
         let mut scenario = self.scenario_of(&overrides)?;
         if let Some(n) = self.robots {

@@ -17,6 +17,7 @@ use std::io::Read;
 use std::path::PathBuf;
 use std::time::Duration;
 
+use protocol::ControllerVariant;
 use protocol::agent::{ControllerKind, Misbehave, Scheduling};
 
 use serde::{Deserialize, Serialize};
@@ -42,6 +43,11 @@ pub const DEFAULT_JOIN_TIMEOUT: Duration = Duration::from_secs(20);
 /// The behaviour preset a scenario is resolved with (`--variant`). Each variant is a set of
 /// scenario overrides, applied before the user's own (which may undo any of them); the name
 /// goes into the run's result and trace.
+///
+/// The controller's switches of each preset live in protocol's [`ControllerVariant`]
+/// constants, where controllers and their tests (which know no scenario) take them from; a
+/// variant here names one of them and adds what lies outside the controller (the report's
+/// scanner mode).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
@@ -67,18 +73,35 @@ impl Variant {
         }
     }
 
-    /// The scenario overrides (`key=value`, as `--set` takes them) that make this variant.
-    pub fn overrides(self) -> &'static [&'static str] {
+    /// The controller's switches this variant sets.
+    pub fn controller(self) -> ControllerVariant {
         match self {
-            Variant::Reference => &[],
-            Variant::Report => &[
-                "controller.variant.steer_on_edges=true",
-                "controller.variant.short_range_fixed=true",
-                "controller.variant.flag_relay_fixed=true",
-                "scanner.mode=\"rad_per_s\"",
-            ],
-            Variant::Lean => &["controller.variant.lean=true"],
+            Variant::Reference => ControllerVariant::REFERENCE,
+            Variant::Report => ControllerVariant::REPORT,
+            Variant::Lean => ControllerVariant::LEAN,
         }
+    }
+
+    /// The scenario overrides (`key=value`, as `--set` takes them) that make this variant:
+    /// each controller switch where [`Variant::controller`] differs from the reference (so
+    /// that the reference leaves a file's own switches alone), then the settings outside the
+    /// controller.
+    pub fn overrides(self) -> Vec<String> {
+        let switches = |v: ControllerVariant| match toml::Value::try_from(v) {
+            Ok(toml::Value::Table(t)) => t,
+            // A struct of booleans is always a TOML table.
+            _ => unreachable!("ControllerVariant serializes as a table"),
+        };
+        let reference = switches(ControllerVariant::REFERENCE);
+        let mut overrides: Vec<String> = switches(self.controller())
+            .into_iter()
+            .filter(|(key, value)| reference.get(key) != Some(value))
+            .map(|(key, value)| format!("controller.variant.{key}={value}"))
+            .collect();
+        if self == Variant::Report {
+            overrides.push("scanner.mode=\"rad_per_s\"".into());
+        }
+        overrides
     }
 }
 
@@ -529,21 +552,22 @@ mod tests {
     }
 
     #[test]
-    fn the_report_variant_is_its_overrides() {
-        let s = Scenario::load_or_default(
-            None,
-            &Variant::Report
-                .overrides()
-                .iter()
-                .map(|o| o.to_string())
-                .collect::<Vec<_>>(),
-        )
-        .unwrap();
-        assert_eq!(s.controller.variant, protocol::ControllerVariant::REPORT);
-        assert_eq!(
-            s.devices.distance_scanner.as_ref().map(|d| d.mode),
-            Some(crate::devices::distance_scanner::ScannerMode::RadPerS)
-        );
+    fn each_variant_is_its_overrides() {
+        for variant in [Variant::Reference, Variant::Report, Variant::Lean] {
+            let s = Scenario::load_or_default(None, &variant.overrides()).unwrap();
+            assert_eq!(s.controller.variant, variant.controller(), "{variant:?}");
+            let mode = s.devices.distance_scanner.as_ref().map(|d| d.mode);
+            let rad_per_s = mode == Some(crate::devices::distance_scanner::ScannerMode::RadPerS);
+            assert_eq!(
+                rad_per_s,
+                variant == Variant::Report,
+                "{variant:?}: {mode:?}"
+            );
+        }
         assert!(Variant::Reference.overrides().is_empty());
+        assert_eq!(
+            Variant::Lean.overrides(),
+            ["controller.variant.lean=true".to_string()]
+        );
     }
 }
