@@ -22,17 +22,30 @@ use protocol::{Command, SensorFrame, state_code};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use robot_agent::{Controller, ControllerError, RngState, Setup, SnapshotError};
+use zerocopy::little_endian::U32;
+use zerocopy::{FromBytes, Immutable, IntoBytes, KnownLayout, Unaligned};
 
 /// A proximity reading above this is an obstacle.
 const NEAR: f64 = 0.1;
 /// Chance per tick of starting a random turn.
 const TURN_CHANCE: f64 = 0.05;
 
-/// Snapshot layout (little-endian): format (4), turn ticks left (4), turn direction (1: 0
-/// left, 1 right), zero (7), generator (`RngState::LEN`).
+/// The snapshot's layout version.
 const FORMAT: u32 = 1;
-const RNG_AT: usize = 16;
-const SNAPSHOT_LEN: usize = RNG_AT + RngState::LEN;
+
+/// The snapshot: little-endian and unaligned, so that any bytes of its length are a value of
+/// it and `restore` only judges the fields.
+#[repr(C)]
+#[derive(FromBytes, IntoBytes, KnownLayout, Immutable, Unaligned)]
+struct Snapshot {
+    format: U32,
+    /// Ticks of random turn left.
+    turn_left: U32,
+    /// 0 left, 1 right.
+    turn_right: u8,
+    zero: [u8; 7],
+    rng: RngState,
+}
 
 pub struct RandomWalk {
     robot: u32,
@@ -74,10 +87,14 @@ impl Controller for RandomWalk {
 
     fn restore(setup: &Setup<'_>, snapshot: &[u8]) -> Result<Self, ControllerError> {
         let mut c = Self::new(setup)?;
-        let bytes: &[u8; SNAPSHOT_LEN] = snapshot.try_into().map_err(|_| {
-            SnapshotError::Malformed(format!("length {} is not {SNAPSHOT_LEN}", snapshot.len()))
+        let s = Snapshot::ref_from_bytes(snapshot).map_err(|_| {
+            SnapshotError::Malformed(format!(
+                "length {} is not {}",
+                snapshot.len(),
+                size_of::<Snapshot>()
+            ))
         })?;
-        let format = u32::from_le_bytes(bytes[0..4].try_into().expect("4 bytes"));
+        let format = s.format.get();
         if format != FORMAT {
             return Err(SnapshotError::Format {
                 found: format,
@@ -85,15 +102,12 @@ impl Controller for RandomWalk {
             }
             .into());
         }
-        c.turn_left = u32::from_le_bytes(bytes[4..8].try_into().expect("4 bytes"));
-        if c.turn_left >= 25 || bytes[8] > 1 || bytes[9..RNG_AT].iter().any(|&b| b != 0) {
+        c.turn_left = s.turn_left.get();
+        if c.turn_left >= 25 || s.turn_right > 1 || s.zero != [0; 7] {
             return Err(SnapshotError::Malformed("turn state out of range".into()).into());
         }
-        c.turn_right = bytes[8] == 1;
-        c.rng = RngState::read(
-            bytes[RNG_AT..].try_into().expect("RngState::LEN bytes"),
-            setup.robot,
-        )?;
+        c.turn_right = s.turn_right == 1;
+        c.rng = s.rng.rng(setup.robot)?;
         Ok(c)
     }
 
@@ -130,14 +144,14 @@ impl Controller for RandomWalk {
     }
 
     fn snapshot(&self, out: &mut Vec<u8>) -> Result<(), ControllerError> {
-        let mut b = [0u8; SNAPSHOT_LEN];
-        b[0..4].copy_from_slice(&FORMAT.to_le_bytes());
-        b[4..8].copy_from_slice(&self.turn_left.to_le_bytes());
-        b[8] = u8::from(self.turn_right);
-        let mut rng = [0u8; RngState::LEN];
-        RngState::write(&self.rng, &mut rng);
-        b[RNG_AT..].copy_from_slice(&rng);
-        out.extend_from_slice(&b);
+        let s = Snapshot {
+            format: FORMAT.into(),
+            turn_left: self.turn_left.into(),
+            turn_right: u8::from(self.turn_right),
+            zero: [0; 7],
+            rng: RngState::of(&self.rng),
+        };
+        out.extend_from_slice(s.as_bytes());
         Ok(())
     }
 }

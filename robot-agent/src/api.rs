@@ -15,6 +15,8 @@
 use protocol::{Command, ControllerParams, Report, ReportNames, SNAPSHOT_BYTES, SensorFrame};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use zerocopy::little_endian::{U64, U128};
+use zerocopy::{FromBytes, Immutable, IntoBytes, KnownLayout, Unaligned};
 
 /// Robot `i` draws from ChaCha8 stream `CONTROLLER_STREAM_BASE + i` of the run seed. The base
 /// keeps the controllers' streams clear of small stream numbers that world-side generators
@@ -160,36 +162,49 @@ pub trait Controller {
 }
 
 /// A [`ChaCha8Rng`]'s whole state as 56 little-endian bytes: seed (32), stream (8) and word
-/// position (16). Restoring is O(1), however many numbers were drawn.
-pub struct RngState;
+/// position (16). Restoring is O(1), however many numbers were drawn. Any 56 bytes are a
+/// value of it; [`RngState::rng`] says whether they are a generator this robot can have.
+#[repr(C)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, FromBytes, IntoBytes, KnownLayout, Immutable, Unaligned,
+)]
+pub struct RngState {
+    seed: [u8; 32],
+    stream: U64,
+    word_pos: U128,
+}
+
+const _: () = assert!(size_of::<RngState>() == RngState::LEN);
 
 impl RngState {
     pub const LEN: usize = 56;
 
-    /// Writes `rng`'s state into `out`.
-    pub fn write(rng: &ChaCha8Rng, out: &mut [u8; Self::LEN]) {
-        out[0..32].copy_from_slice(&rng.get_seed());
-        out[32..40].copy_from_slice(&rng.get_stream().to_le_bytes());
-        out[40..56].copy_from_slice(&rng.get_word_pos().to_le_bytes());
+    /// `rng`'s state.
+    pub fn of(rng: &ChaCha8Rng) -> RngState {
+        RngState {
+            seed: rng.get_seed(),
+            stream: rng.get_stream().into(),
+            word_pos: rng.get_word_pos().into(),
+        }
     }
 
-    /// The generator stored in `bytes`, which must be robot `robot`'s stream (a snapshot of
-    /// another robot, or a forged one, is refused).
-    pub fn read(bytes: &[u8; Self::LEN], robot: u32) -> Result<ChaCha8Rng, SnapshotError> {
-        let stream = u64::from_le_bytes(bytes[32..40].try_into().expect("8 bytes"));
+    /// The generator stored here, which must be robot `robot`'s stream (a snapshot of another
+    /// robot, or a forged one, is refused).
+    pub fn rng(&self, robot: u32) -> Result<ChaCha8Rng, SnapshotError> {
+        let stream = self.stream.get();
         if stream != stream_of(robot) {
             return Err(SnapshotError::Malformed(format!(
                 "random stream {stream} is not robot {robot}'s"
             )));
         }
-        let word_pos = u128::from_le_bytes(bytes[40..56].try_into().expect("16 bytes"));
+        let word_pos = self.word_pos.get();
         // ChaCha8's word position is a 68-bit number; anything above would not round-trip.
         if word_pos >= 1 << 68 {
             return Err(SnapshotError::Malformed(
                 "random word position beyond 2^68".into(),
             ));
         }
-        let mut rng = ChaCha8Rng::from_seed(bytes[0..32].try_into().expect("32 bytes"));
+        let mut rng = ChaCha8Rng::from_seed(self.seed);
         rng.set_stream(stream);
         rng.set_word_pos(word_pos);
         Ok(rng)

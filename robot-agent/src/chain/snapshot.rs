@@ -32,6 +32,8 @@
 
 use protocol::devices::range_and_bearing;
 use protocol::{ControllerParams, SNAPSHOT_BYTES};
+use zerocopy::little_endian::{F64, I32, I64, U16, U32, U64};
+use zerocopy::{FromBytes, Immutable, IntoBytes, KnownLayout, Unaligned};
 
 use super::{ChainController, SnapshotError, State};
 use crate::api::RngState;
@@ -42,69 +44,63 @@ pub const SNAPSHOT_FORMAT: u32 = 2;
 pub const SNAPSHOT_LEN: usize = 132;
 
 const _: () = assert!(SNAPSHOT_LEN <= SNAPSHOT_BYTES);
+const _: () = assert!(size_of::<Snapshot>() == SNAPSHOT_LEN);
 
 const STOPPED: u8 = 1 << 0;
 const SPOT_FLAG: u8 = 1 << 1;
 const IN_CHAIN: u8 = 1 << 2;
-const RNG_AT: usize = 72;
-const FORMAT_AT: usize = 128;
+
+/// The table above as a type: every field unaligned and little-endian, so that any
+/// [`SNAPSHOT_LEN`] bytes are a value of it and [`decode`] only judges the fields.
+#[repr(C)]
+#[derive(FromBytes, IntoBytes, KnownLayout, Immutable, Unaligned)]
+struct Snapshot {
+    robot_id: U32,
+    state: u8,
+    flags: u8,
+    zero_6: [u8; 2],
+    chain_id: U16,
+    zero_10: [u8; 2],
+    half_turn: I32,
+    no_stop_steps: I64,
+    steps: U64,
+    target_beacon: I32,
+    zero_36: [u8; 4],
+    left_wheel: F64,
+    right_wheel: F64,
+    message: [u8; range_and_bearing::PAYLOAD_BYTES],
+    zero_66: [u8; 6],
+    rng: RngState,
+    format: U32,
+}
 
 pub(super) fn encode(c: &ChainController) -> [u8; SNAPSHOT_LEN] {
-    let mut b = [0u8; SNAPSHOT_LEN];
-    b[0..4].copy_from_slice(&c.robot_id.to_le_bytes());
-    b[4] = c.state.code();
-    b[5] = (if c.stopped { STOPPED } else { 0 })
-        | (if c.spot_flag { SPOT_FLAG } else { 0 })
-        | (if c.in_chain { IN_CHAIN } else { 0 });
-    b[8..10].copy_from_slice(&c.chain_id.to_le_bytes());
-    b[12..16].copy_from_slice(&c.half_turn.to_le_bytes());
-    b[16..24].copy_from_slice(&c.no_stop_steps.to_le_bytes());
-    b[24..32].copy_from_slice(&c.steps.to_le_bytes());
-    b[32..36].copy_from_slice(&c.target_beacon.to_le_bytes());
-    b[40..48].copy_from_slice(&c.wheels.0.to_le_bytes());
-    b[48..56].copy_from_slice(&c.wheels.1.to_le_bytes());
-    b[56..66].copy_from_slice(&c.message);
-    let mut rng = [0u8; RngState::LEN];
-    RngState::write(&c.rng, &mut rng);
-    b[RNG_AT..RNG_AT + RngState::LEN].copy_from_slice(&rng);
-    b[FORMAT_AT..FORMAT_AT + 4].copy_from_slice(&SNAPSHOT_FORMAT.to_le_bytes());
-    b
+    let snapshot = Snapshot {
+        robot_id: c.robot_id.into(),
+        state: c.state.code(),
+        flags: (if c.stopped { STOPPED } else { 0 })
+            | (if c.spot_flag { SPOT_FLAG } else { 0 })
+            | (if c.in_chain { IN_CHAIN } else { 0 }),
+        zero_6: [0; 2],
+        chain_id: c.chain_id.into(),
+        zero_10: [0; 2],
+        half_turn: c.half_turn.into(),
+        no_stop_steps: c.no_stop_steps.into(),
+        steps: c.steps.into(),
+        target_beacon: c.target_beacon.into(),
+        zero_36: [0; 4],
+        left_wheel: c.wheels.0.into(),
+        right_wheel: c.wheels.1.into(),
+        message: c.message,
+        zero_66: [0; 6],
+        rng: RngState::of(&c.rng),
+        format: SNAPSHOT_FORMAT.into(),
+    };
+    zerocopy::transmute!(snapshot)
 }
 
 fn malformed(what: impl Into<String>) -> SnapshotError {
     SnapshotError::Malformed(what.into())
-}
-
-/// Little-endian field reads from a slice whose length has been checked already.
-struct Reader<'a>(&'a [u8]);
-
-impl Reader<'_> {
-    fn array<const N: usize>(&self, at: usize) -> [u8; N] {
-        let mut out = [0u8; N];
-        out.copy_from_slice(&self.0[at..at + N]);
-        out
-    }
-    fn u16(&self, at: usize) -> u16 {
-        u16::from_le_bytes(self.array(at))
-    }
-    fn u32(&self, at: usize) -> u32 {
-        u32::from_le_bytes(self.array(at))
-    }
-    fn i32(&self, at: usize) -> i32 {
-        i32::from_le_bytes(self.array(at))
-    }
-    fn i64(&self, at: usize) -> i64 {
-        i64::from_le_bytes(self.array(at))
-    }
-    fn u64(&self, at: usize) -> u64 {
-        u64::from_le_bytes(self.array(at))
-    }
-    fn f64(&self, at: usize) -> f64 {
-        f64::from_le_bytes(self.array(at))
-    }
-    fn zero(&self, range: std::ops::Range<usize>) -> bool {
-        self.0[range].iter().all(|&b| b == 0)
-    }
 }
 
 /// Checks every field against what a controller can actually be in, so that a corrupted or
@@ -117,14 +113,13 @@ pub(super) fn decode(
     if snapshot.is_empty() {
         return Err(SnapshotError::Empty);
     }
-    if snapshot.len() != SNAPSHOT_LEN {
+    let Ok(s) = Snapshot::ref_from_bytes(snapshot) else {
         return Err(malformed(format!(
             "length {} is not {SNAPSHOT_LEN}",
             snapshot.len()
         )));
-    }
-    let r = Reader(snapshot);
-    let format = r.u32(FORMAT_AT);
+    };
+    let format = s.format.get();
     if format != SNAPSHOT_FORMAT {
         return Err(SnapshotError::Format {
             found: format,
@@ -132,50 +127,50 @@ pub(super) fn decode(
         });
     }
 
-    let stored_id = r.u32(0);
+    let stored_id = s.robot_id.get();
     if stored_id != robot_id {
         return Err(malformed(format!(
             "written by robot {stored_id}, restored as robot {robot_id}"
         )));
     }
-    let state = State::from_code(r.0[4])
-        .ok_or_else(|| malformed(format!("unknown state code {}", r.0[4])))?;
-    let flags = r.0[5];
+    let state = State::from_code(s.state)
+        .ok_or_else(|| malformed(format!("unknown state code {}", s.state)))?;
+    let flags = s.flags;
     if flags & !(STOPPED | SPOT_FLAG | IN_CHAIN) != 0 {
         return Err(malformed(format!("unknown flag bits {flags:#04x}")));
     }
-    if !(r.zero(6..8) && r.zero(10..12) && r.zero(36..40) && r.zero(66..72)) {
+    if s.zero_6 != [0; 2] || s.zero_10 != [0; 2] || s.zero_36 != [0; 4] || s.zero_66 != [0; 6] {
         return Err(malformed("nonzero padding"));
     }
-    let chain_id = r.u16(8);
+    let chain_id = s.chain_id.get();
     if chain_id > 256 {
         return Err(malformed(format!("chain id {chain_id} above 256")));
     }
-    let half_turn = r.i32(12);
+    let half_turn = s.half_turn.get();
     if !(-1..=i64::from(params.half_turn_ticks)).contains(&i64::from(half_turn)) {
         return Err(malformed(format!(
             "half-turn counter {half_turn} out of range"
         )));
     }
-    let no_stop_steps = r.i64(16);
+    let no_stop_steps = s.no_stop_steps.get();
     if !(-1..=i64::from(params.t_ns)).contains(&no_stop_steps) {
         return Err(malformed(format!(
             "explorer countdown {no_stop_steps} out of range"
         )));
     }
-    let steps = r.u64(24);
-    let target_beacon = r.i32(32);
+    let steps = s.steps.get();
+    let target_beacon = s.target_beacon.get();
     if !(-1..=255).contains(&target_beacon) {
         return Err(malformed(format!("beacon id {target_beacon} out of range")));
     }
-    let wheels = (r.f64(40), r.f64(48));
+    let wheels = (s.left_wheel.get(), s.right_wheel.get());
     if !(wheels.0.is_finite() && wheels.1.is_finite()) {
         return Err(malformed("wheel speeds are not finite"));
     }
-    let message: [u8; range_and_bearing::PAYLOAD_BYTES] = r.array(56);
+    let message = s.message;
     check_message(&message, robot_id)?;
 
-    let rng = RngState::read(&r.array(RNG_AT), robot_id)?;
+    let rng = s.rng.rng(robot_id)?;
 
     Ok(ChainController {
         robot_id,
@@ -266,6 +261,8 @@ mod fuzz {
     use proptest::prelude::*;
 
     use super::*;
+
+    const FORMAT_AT: usize = std::mem::offset_of!(Snapshot, format);
 
     fn params() -> ControllerParams {
         ControllerParams::default()

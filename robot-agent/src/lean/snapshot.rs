@@ -26,6 +26,8 @@
 
 use protocol::devices::range_and_bearing;
 use protocol::{ControllerParams, SNAPSHOT_BYTES};
+use zerocopy::little_endian::{F64, U16, U32, U64};
+use zerocopy::{FromBytes, Immutable, IntoBytes, KnownLayout, Unaligned};
 
 use super::message::{ALL_FLAGS, Message};
 use super::{LeanController, Role};
@@ -37,52 +39,77 @@ pub const LEAN_SNAPSHOT_FORMAT: u32 = 0x4c4e_0004;
 pub const LEAN_SNAPSHOT_LEN: usize = 128;
 
 const _: () = assert!(LEAN_SNAPSHOT_LEN <= SNAPSHOT_BYTES);
+const _: () = assert!(size_of::<Snapshot>() == LEAN_SNAPSHOT_LEN);
 
 const NEEDED: u8 = 1 << 0;
 const TAIL: u8 = 1 << 1;
 const WAS_NEEDED: u8 = 1 << 2;
-const RNG_AT: usize = 72;
+
+/// The first 8 bytes, read before the length is judged: a snapshot of another format is
+/// named as such, whatever its length.
+#[repr(C)]
+#[derive(FromBytes, IntoBytes, KnownLayout, Immutable, Unaligned)]
+struct Header {
+    robot_id: U32,
+    format: U32,
+}
+
+/// The table above as a type: every field unaligned and little-endian, so that any
+/// [`LEAN_SNAPSHOT_LEN`] bytes are a value of it and [`decode`] only judges the fields.
+#[repr(C)]
+#[derive(FromBytes, IntoBytes, KnownLayout, Immutable, Unaligned)]
+struct Snapshot {
+    header: Header,
+    role: u8,
+    flags: u8,
+    hop: u8,
+    parent: u8,
+    explore_left: U32,
+    prune_count: U32,
+    keeper_silence: U32,
+    target_hop: u8,
+    since_keeper_net: U16,
+    since_holder_chain: U16,
+    zero_29: [u8; 3],
+    steps: U64,
+    left_wheel: F64,
+    right_wheel: F64,
+    message: [u8; range_and_bearing::PAYLOAD_BYTES],
+    zero_66: [u8; 6],
+    rng: RngState,
+}
 
 pub(super) fn encode(c: &LeanController) -> [u8; LEAN_SNAPSHOT_LEN] {
-    let mut b = [0u8; LEAN_SNAPSHOT_LEN];
-    b[0..4].copy_from_slice(&c.robot_id.to_le_bytes());
-    b[4..8].copy_from_slice(&LEAN_SNAPSHOT_FORMAT.to_le_bytes());
-    b[8] = c.role.code();
-    b[9] = (if c.needed { NEEDED } else { 0 })
-        | (if c.tail { TAIL } else { 0 })
-        | (if c.was_needed { WAS_NEEDED } else { 0 });
-    b[10] = c.hop;
-    b[11] = c.parent;
-    b[12..16].copy_from_slice(&c.explore_left.to_le_bytes());
-    b[16..20].copy_from_slice(&c.prune_count.to_le_bytes());
-    b[20..24].copy_from_slice(&c.keeper_silence.to_le_bytes());
-    b[24] = c.target_hop;
-    b[25..27].copy_from_slice(&c.since_keeper_net.to_le_bytes());
-    b[27..29].copy_from_slice(&c.since_holder_chain.to_le_bytes());
-    b[32..40].copy_from_slice(&c.steps.to_le_bytes());
-    b[40..48].copy_from_slice(&c.wheels.0.to_le_bytes());
-    b[48..56].copy_from_slice(&c.wheels.1.to_le_bytes());
-    b[56..66].copy_from_slice(&c.message);
-    let mut rng = [0u8; RngState::LEN];
-    RngState::write(&c.rng, &mut rng);
-    b[RNG_AT..RNG_AT + RngState::LEN].copy_from_slice(&rng);
-    b
+    let snapshot = Snapshot {
+        header: Header {
+            robot_id: c.robot_id.into(),
+            format: LEAN_SNAPSHOT_FORMAT.into(),
+        },
+        role: c.role.code(),
+        flags: (if c.needed { NEEDED } else { 0 })
+            | (if c.tail { TAIL } else { 0 })
+            | (if c.was_needed { WAS_NEEDED } else { 0 }),
+        hop: c.hop,
+        parent: c.parent,
+        explore_left: c.explore_left.into(),
+        prune_count: c.prune_count.into(),
+        keeper_silence: c.keeper_silence.into(),
+        target_hop: c.target_hop,
+        since_keeper_net: c.since_keeper_net.into(),
+        since_holder_chain: c.since_holder_chain.into(),
+        zero_29: [0; 3],
+        steps: c.steps.into(),
+        left_wheel: c.wheels.0.into(),
+        right_wheel: c.wheels.1.into(),
+        message: c.message,
+        zero_66: [0; 6],
+        rng: RngState::of(&c.rng),
+    };
+    zerocopy::transmute!(snapshot)
 }
 
 fn malformed(what: impl Into<String>) -> SnapshotError {
     SnapshotError::Malformed(what.into())
-}
-
-fn array<const N: usize>(b: &[u8], at: usize) -> [u8; N] {
-    b[at..at + N].try_into().expect("length checked")
-}
-
-fn u32_at(b: &[u8], at: usize) -> u32 {
-    u32::from_le_bytes(array(b, at))
-}
-
-fn f64_at(b: &[u8], at: usize) -> f64 {
-    f64::from_le_bytes(array(b, at))
 }
 
 /// Checks every field against what a lean controller can be in; anything else is refused.
@@ -94,70 +121,61 @@ pub(super) fn decode(
     if b.is_empty() {
         return Err(SnapshotError::Empty);
     }
-    if b.len() < 8 {
-        return Err(malformed(format!(
-            "length {} is not {LEAN_SNAPSHOT_LEN}",
-            b.len()
-        )));
-    }
-    let format = u32_at(b, 4);
+    let wrong_length = || malformed(format!("length {} is not {LEAN_SNAPSHOT_LEN}", b.len()));
+    let (header, _) = Header::ref_from_prefix(b).map_err(|_| wrong_length())?;
+    let format = header.format.get();
     if format != LEAN_SNAPSHOT_FORMAT {
         return Err(SnapshotError::Format {
             found: format,
             expected: LEAN_SNAPSHOT_FORMAT,
         });
     }
-    if b.len() != LEAN_SNAPSHOT_LEN {
-        return Err(malformed(format!(
-            "length {} is not {LEAN_SNAPSHOT_LEN}",
-            b.len()
-        )));
-    }
-    let stored_id = u32_at(b, 0);
+    let s = Snapshot::ref_from_bytes(b).map_err(|_| wrong_length())?;
+    let stored_id = s.header.robot_id.get();
     if stored_id != robot_id {
         return Err(malformed(format!(
             "written by robot {stored_id}, restored as robot {robot_id}"
         )));
     }
-    let role =
-        Role::from_code(b[8]).ok_or_else(|| malformed(format!("unknown role code {}", b[8])))?;
-    let flags = b[9];
+    let role = Role::from_code(s.role)
+        .ok_or_else(|| malformed(format!("unknown role code {}", s.role)))?;
+    let flags = s.flags;
     if flags & !(NEEDED | TAIL | WAS_NEEDED) != 0 {
         return Err(malformed(format!("unknown flag bits {flags:#04x}")));
     }
-    if b[29..32].iter().chain(&b[66..72]).any(|&x| x != 0) {
+    if s.zero_29 != [0; 3] || s.zero_66 != [0; 6] {
         return Err(malformed("nonzero padding"));
     }
-    let (hop, parent) = (b[10], b[11]);
+    let (hop, parent) = (s.hop, s.parent);
     let counts = role.is_chain_robot() || matches!(role, Role::Nest | Role::Reserve);
     if (!role.is_chain_robot() && (parent != 0 || flags != 0)) || (!counts && hop != 0) {
         return Err(malformed(format!(
             "a {role} with hop {hop}, parent {parent}, flags {flags:#04x}"
         )));
     }
-    let explore_left = u32_at(b, 12);
+    let explore_left = s.explore_left.get();
     let most = params.lean.explore_ticks.max(super::KEEPER_STEP_OUT_TICKS);
     if explore_left > most {
         return Err(malformed(format!(
             "explorer countdown {explore_left} above {most}"
         )));
     }
-    let prune_count = u32_at(b, 16);
+    let prune_count = s.prune_count.get();
     let longest = params.lean.longest_patience();
     if prune_count > longest {
         return Err(malformed(format!(
             "prune counter {prune_count} above {longest}"
         )));
     }
-    let keeper_silence = u32_at(b, 20);
-    let steps = u64::from_le_bytes(array(b, 32));
-    let wheels = (f64_at(b, 40), f64_at(b, 48));
+    let keeper_silence = s.keeper_silence.get();
+    let steps = s.steps.get();
+    let wheels = (s.left_wheel.get(), s.right_wheel.get());
     if !(wheels.0.is_finite() && wheels.1.is_finite()) {
         return Err(malformed("wheel speeds are not finite"));
     }
-    let message: [u8; range_and_bearing::PAYLOAD_BYTES] = array(b, 56);
+    let message = s.message;
     check_message(&message, robot_id)?;
-    let rng = RngState::read(&array(b, RNG_AT), robot_id)?;
+    let rng = s.rng.rng(robot_id)?;
     Ok(LeanController {
         robot_id,
         params: super::driving(params),
@@ -165,15 +183,15 @@ pub(super) fn decode(
         role,
         hop,
         parent,
-        target_hop: b[24],
+        target_hop: s.target_hop,
         needed: flags & NEEDED != 0,
         was_needed: flags & WAS_NEEDED != 0,
         tail: flags & TAIL != 0,
         explore_left,
         prune_count,
         keeper_silence,
-        since_keeper_net: u16::from_le_bytes(array(b, 25)),
-        since_holder_chain: u16::from_le_bytes(array(b, 27)),
+        since_keeper_net: s.since_keeper_net.get(),
+        since_holder_chain: s.since_holder_chain.get(),
         steps,
         wheels,
         message,
