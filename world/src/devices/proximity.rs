@@ -6,7 +6,7 @@ use serde::{Deserialize, Deserializer, Serialize};
 use protocol::devices::proximity::{Config, Reading, SENSORS, Sensor, Setting};
 
 use super::{Compare, Device, GoldenPart, Problem, Reach, View};
-use crate::sim::geometry::{CULL_MARGIN, RobotShape, Vector, direction, heading};
+use crate::sim::geometry::{CULL_MARGIN, Point, RobotShape, Vector, direction, heading};
 use crate::sim::scenario::Scenario;
 use crate::sim::validate::{finite, positive, sensor_height};
 
@@ -51,6 +51,22 @@ pub fn reading(distance: Option<f64>) -> f64 {
     }
 }
 
+/// A robot within the sensors' reach: its centre relative to the sensing robot's, and its
+/// body's and gripper's centres.
+#[derive(Clone, Copy, Debug)]
+pub struct Blocker {
+    rel: Vector,
+    centre: Point,
+    gripper: Point,
+}
+
+/// One sensing thread's candidates of one robot's rays.
+#[derive(Default)]
+pub struct Scratch {
+    robots: Vec<Blocker>,
+    boxes: Vec<u32>,
+}
+
 /// The sensors' rays, fixed for a run.
 pub struct Model {
     shape: RobotShape,
@@ -66,7 +82,7 @@ impl Device for Model {
     type Reading = Reading;
     type Setting = Setting;
     type Config = Config;
-    type Scratch = ();
+    type Scratch = Scratch;
     type Slot = ();
     type GoldenCase = ();
     type GoldenFrame = Golden;
@@ -119,30 +135,53 @@ impl Device for Model {
         }
     }
 
-    fn sense(&self, v: &View<'_>, _: &mut (), _: &mut (), out: &mut Reading) {
+    /// The robots and boxes within the sensors' reach are picked out of the robot's
+    /// neighbourhood once, and each of the 24 rays tests only those. A ray's reading is the
+    /// nearest entry among the candidates it may touch, whatever their order, so it is the
+    /// one a test of every neighbour per ray finds.
+    fn sense(&self, v: &View<'_>, s: &mut Scratch, _: &mut (), out: &mut Reading) {
         let (c, h) = (&v.me.centre, &v.me.heading);
         let near = v.near;
         let index = v.scene.boxes;
         let r = self.shape.radius;
         let e = self.shape.extent();
         let reach = r + self.range;
-        let robots_block = self.height <= self.shape.height;
-        let mut any = false;
-        if robots_block {
-            any = near.robots.iter().any(|n| n.dist - e < reach + CULL_MARGIN);
+        s.robots.clear();
+        s.boxes.clear();
+        if self.height <= self.shape.height {
+            let limit = near.ring_limit(reach + CULL_MARGIN + e);
+            let solids = v.scene.solids;
+            s.robots.extend(
+                near.robots
+                    .iter()
+                    .take_while(|n| n.ring <= limit)
+                    .filter(|n| n.dist - e < reach + CULL_MARGIN)
+                    .map(|n| {
+                        let other = &solids[n.index as usize];
+                        Blocker {
+                            rel: n.rel,
+                            centre: other.centre,
+                            gripper: other.gripper,
+                        }
+                    }),
+            );
         }
-        any = any
-            || near.boxes.iter().any(|b| {
-                b.dist < reach + CULL_MARGIN
-                    && index.geoms[b.index as usize].blocks_at(self.height)
-            });
+        s.boxes.extend(
+            near.boxes
+                .iter()
+                .filter(|b| {
+                    b.dist < reach + CULL_MARGIN
+                        && index.geoms[b.index as usize].blocks_at(self.height)
+                })
+                .map(|b| b.index),
+        );
         for k in 0..SENSORS {
             out.sensors[k] = Sensor {
                 value: 0.0,
                 angle: self.angles[k],
             };
         }
-        if !any {
+        if s.robots.is_empty() && s.boxes.is_empty() {
             return;
         }
         let reach_end = r + self.range;
@@ -152,33 +191,26 @@ impl Device for Model {
             let b = c + dir * reach_end;
             let mut best = 1.0;
             let mut hit = false;
-            if robots_block {
-                let limit = near.ring_limit(reach + CULL_MARGIN + e);
-                for n in near.robots.iter().take_while(|n| n.ring <= limit) {
-                    // Out of reach, behind the sensor, or off to the side of its ray.
-                    let maybe = (n.dist - e < reach + CULL_MARGIN)
-                        & (dir.dot(&n.rel) >= -e)
-                        & (dir.perp(&n.rel).abs() <= e + CULL_MARGIN);
-                    if !maybe {
-                        continue;
-                    }
-                    let other = &v.scene.solids[n.index as usize];
-                    if let Some(t) = self
-                        .shape
-                        .segment_entry(&a, &b, &other.centre, &other.gripper)
-                        .filter(|&t| t < best)
-                    {
-                        best = t;
-                        hit = true;
-                    }
-                }
-            }
-            for nb in &near.boxes {
-                let g = &index.geoms[nb.index as usize];
-                if nb.dist >= reach + CULL_MARGIN || !g.blocks_at(self.height) {
+            for n in &s.robots {
+                // Behind the sensor, or off to the side of its ray.
+                let maybe = (dir.dot(&n.rel) >= -e) & (dir.perp(&n.rel).abs() <= e + CULL_MARGIN);
+                if !maybe {
                     continue;
                 }
-                if let Some(t) = g.segment_entry(&a, &b).filter(|&t| t < best) {
+                if let Some(t) = self
+                    .shape
+                    .segment_entry(&a, &b, &n.centre, &n.gripper)
+                    .filter(|&t| t < best)
+                {
+                    best = t;
+                    hit = true;
+                }
+            }
+            for &g in &s.boxes {
+                if let Some(t) = index.geoms[g as usize]
+                    .segment_entry(&a, &b)
+                    .filter(|&t| t < best)
+                {
                     best = t;
                     hit = true;
                 }
