@@ -70,10 +70,21 @@ struct LineCandidate {
     backward: bool,
 }
 
+/// A robot near a scanner line: its body's and gripper's centres, copied once per line
+/// rather than looked up once per ray, and the sides of the line it may lie on.
+#[derive(Clone, Copy, Debug)]
+struct RobotCandidate {
+    centre: Point,
+    gripper: Point,
+    forward: bool,
+    backward: bool,
+}
+
 /// One sensing thread's candidates of one line.
 #[derive(Default)]
 pub struct Scratch {
-    fwd: Vec<LineCandidate>,
+    robots: Vec<RobotCandidate>,
+    boxes: Vec<LineCandidate>,
 }
 
 pub struct Model {
@@ -321,9 +332,11 @@ impl Line<'_, '_> {
         let reach = r + range;
         // A ray within `half_width` of `mid` strays at most reach * half_width from the line.
         let slack = reach * self.half_width.min(1.0) + CULL_MARGIN;
-        s.fwd.clear();
+        s.robots.clear();
+        s.boxes.clear();
         if (0.0..=m.shape.height).contains(&m.height) {
             let limit = v.near.ring_limit(reach + CULL_MARGIN + e);
+            let solids = v.scene.solids;
             for nb in v.near.robots.iter().take_while(|nb| nb.ring <= limit) {
                 let maybe =
                     (nb.dist - e < reach + CULL_MARGIN) & (mid.perp(&nb.rel).abs() <= e + slack);
@@ -331,14 +344,15 @@ impl Line<'_, '_> {
                     continue;
                 }
                 let along = mid.dot(&nb.rel);
-                s.fwd.push(LineCandidate {
-                    index: nb.index,
+                let other = &solids[nb.index as usize];
+                s.robots.push(RobotCandidate {
+                    centre: other.centre,
+                    gripper: other.gripper,
                     forward: along > -e - slack,
                     backward: along < e + slack,
                 });
             }
         }
-        let robots = s.fwd.len();
         let normal = Vector::new(-mid.y, mid.x);
         for nb in &v.near.boxes {
             let g = &index.geoms[nb.index as usize];
@@ -351,12 +365,13 @@ impl Line<'_, '_> {
             }
             let along = mid.dot(&rel);
             let ext = g.extent_along(&mid);
-            s.fwd.push(LineCandidate {
+            s.boxes.push(LineCandidate {
                 index: nb.index,
                 forward: along + ext > -slack,
                 backward: along - ext < slack,
             });
         }
+        // A ray's reading is the nearest entry among its candidates, whatever their order.
         for (k, d) in dirs.iter().enumerate() {
             for (side, dir) in [(0, *d), (n, -d)] {
                 let forward = side == 0;
@@ -364,16 +379,21 @@ impl Line<'_, '_> {
                 let b = c + dir * reach;
                 let mut best = 1.0;
                 let mut hit = false;
-                for (j, cand) in s.fwd.iter().enumerate() {
+                for cand in &s.robots {
                     if (forward && !cand.forward) || (!forward && !cand.backward) {
                         continue;
                     }
-                    let found = if j < robots {
-                        let other = &v.scene.solids[cand.index as usize];
-                        m.shape.segment_entry(&a, &b, &other.centre, &other.gripper)
-                    } else {
-                        index.geoms[cand.index as usize].segment_entry(&a, &b)
-                    };
+                    let found = m.shape.segment_entry(&a, &b, &cand.centre, &cand.gripper);
+                    if let Some(t) = found.filter(|&t| t < best) {
+                        best = t;
+                        hit = true;
+                    }
+                }
+                for cand in &s.boxes {
+                    if (forward && !cand.forward) || (!forward && !cand.backward) {
+                        continue;
+                    }
+                    let found = index.geoms[cand.index as usize].segment_entry(&a, &b);
                     if let Some(t) = found.filter(|&t| t < best) {
                         best = t;
                         hit = true;
