@@ -16,7 +16,9 @@ use crate::sim::geometry::{BoxGeom, BoxIndex, CULL_MARGIN, Point, RobotShape, he
 /// segment enters blocks). `boxes` and `robots` (third robots' centres and grippers) are the
 /// candidates the caller could not rule out; any superset of those the segment enters gives
 /// the same answer. Where the segment enters the receiver is computed only once something
-/// else is entered: most pairs have nothing near their segment.
+/// else is entered: most pairs have nothing near their segment. Inlined, so that the
+/// caller's culling of the candidates runs in the same loop as the casts.
+#[inline]
 pub fn line_of_sight<'b>(
     a: &Point,
     b: &Point,

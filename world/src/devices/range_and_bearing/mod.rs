@@ -56,10 +56,12 @@ pub struct Slot {
     down: Vec<Heard>,
 }
 
-/// One sensing thread's list of a robot's possible partners.
+/// One sensing thread's list of a robot's possible partners: each one's index in the
+/// high half and its place in the neighbourhood's list in the low half, so that sorting the
+/// plain numbers puts them in index order.
 #[derive(Default)]
 pub struct Scratch {
-    partners: Vec<u32>,
+    partners: Vec<u64>,
 }
 
 pub struct Model {
@@ -139,16 +141,16 @@ impl Device for Model {
         for (m, nb) in v.near.robots.iter().enumerate() {
             let j = nb.index as usize;
             if j > i && j < v.scene.n && v.scene.solids[j].alive && nb.dist < self.range {
-                s.partners.push(m as u32);
+                s.partners.push(u64::from(nb.index) << 32 | m as u64);
             }
         }
         if s.partners.is_empty() {
             return;
         }
         let near = &v.near.robots;
-        s.partners.sort_unstable_by_key(|&m| near[m as usize].index);
-        for &m in &s.partners {
-            let nb = near[m as usize];
+        s.partners.sort_unstable();
+        for &p in &s.partners {
+            let nb = near[(p & u64::from(u32::MAX)) as usize];
             if self.visible(v, nb) {
                 slot.up.push(Heard {
                     from: nb.index,
