@@ -282,6 +282,78 @@ mod tests {
         assert!((reading(Some(0.1)) - 0.10035).abs() < 1e-4);
     }
 
+    /// A crowd against walls: every ray reads, bit for bit, the nearest entry among every
+    /// other robot and every box, so the candidates picked per robot drop none that a ray
+    /// enters.
+    #[test]
+    fn crowd_reads_the_nearest_of_everything() {
+        use crate::devices::Rig;
+        use crate::sim::arena::{Arena, robot_shape};
+        use crate::sim::body::{Body, Liveness, Pose};
+
+        let s = Scenario::default_landmarks();
+        let spec = s.devices.proximity.clone().expect("the study declares proximity");
+        let mut bodies = Vec::new();
+        for k in 0..48u32 {
+            let (i, j) = (k % 8, k / 8);
+            bodies.push(Body {
+                id: k + 1,
+                pose: Pose {
+                    // Centres 0.18 to 0.22 m apart, so that neighbours sit within the
+                    // sensors' reach, against the nest's west wall and the arena's south one.
+                    x: -1.88 + f64::from(i) * 0.2 + f64::from(k * 7 % 5) * 0.005,
+                    y: -4.85 + f64::from(j) * 0.2 + f64::from(k * 3 % 7) * 0.003,
+                    yaw: f64::from(k * 37 % 360).to_radians(),
+                },
+                liveness: Liveness::Alive,
+                failed_at: None,
+            });
+        }
+        let arena = Arena::new(&s);
+        let mut rig = Rig::new(&s, bodies.len());
+        let mut frames = vec![protocol::SensorFrame::EMPTY; bodies.len()];
+        rig.sense(1, &arena, &bodies, &mut frames);
+        let shape = robot_shape(&s);
+        let boxes = arena.box_index(1.0);
+        let mut hits = 0;
+        for (i, me) in bodies.iter().enumerate() {
+            let c = me.pose.centre();
+            let h = heading(me.pose.yaw);
+            for k in 0..SENSORS {
+                let dir = h * direction(&heading(spec.angle(k)));
+                let a = c + dir * shape.radius;
+                let b = c + dir * (shape.radius + spec.range);
+                let mut best: Option<f64> = None;
+                let mut consider = |t: Option<f64>| {
+                    if let Some(t) = t {
+                        best = Some(best.map_or(t, |b: f64| b.min(t)));
+                    }
+                };
+                for (j, o) in bodies.iter().enumerate() {
+                    if j != i {
+                        let oc = o.pose.centre();
+                        let g = shape.gripper_centre(&oc, &heading(o.pose.yaw));
+                        consider(shape.segment_entry(&a, &b, &oc, &g));
+                    }
+                }
+                for g in boxes.geoms.iter().filter(|g| g.blocks_at(spec.height)) {
+                    consider(g.segment_entry(&a, &b));
+                }
+                hits += usize::from(best.is_some());
+                let len = (b - a).dot(&(b - a)).sqrt();
+                let want = reading(best.filter(|&t| t < 1.0).map(|t| t * len));
+                assert_eq!(
+                    frames[i].proximity.sensors[k].value.to_bits(),
+                    want.to_bits(),
+                    "robot {} sensor {k}",
+                    i + 1
+                );
+            }
+        }
+        // The crowd is dense enough that many rays read something.
+        assert!(hits > 200, "{hits} rays hit");
+    }
+
     #[test]
     fn angles_match_argos_convention() {
         assert!((sensor_angle(7.5, 15.0, 0) - PI / 24.0).abs() < 1e-15);
