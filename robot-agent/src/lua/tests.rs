@@ -22,8 +22,11 @@ fn script(name: &str) -> PathBuf {
 }
 
 /// The devices of the study's arena, and what a script sees of them before the first tick.
+/// Made once: building the scenario costs more than a script's step, and [`frame`] asks for
+/// it for every sensor of every frame.
 fn rig() -> Rig {
-    world::Scenario::default_landmarks().rig()
+    static RIG: std::sync::OnceLock<Rig> = std::sync::OnceLock::new();
+    *RIG.get_or_init(|| world::Scenario::default_landmarks().rig())
 }
 
 fn config(name: &str, robot: u32, seed: u64) -> LuaConfig {
