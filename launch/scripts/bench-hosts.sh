@@ -2,7 +2,7 @@
 # Measures a run across simulated hosts on one machine: the world in a network namespace of
 # its own, and HOSTS host bridges, each in its own namespace joined to the world's by a veth
 # pair and with a private /dev/shm, so that the hosts share nothing with the world but the
-# network (as the tests in tests/tests/hosts.rs build them). Needs root and iproute2. Usage:
+# network (as the tests in tests/tests/solo/hosts.rs build them). Needs root and iproute2. Usage:
 #   launch/scripts/bench-hosts.sh [HOSTS] [ROBOTS] [TICKS] [SEED]     (defaults: 2 50 5000 1)
 # Extra `launch run` flags in RUN_ARGS. Robots are dealt to hosts in equal blocks. Prints the
 # run's summary (ticks/s, and the latency report with each host's network share) and the

@@ -49,7 +49,8 @@ pub fn cargo_build(args: &[&str]) -> Result<(), String> {
 
 /// Path of one of the workspace's binaries (`launch`, `world`, `robot-agent`), built on first
 /// use with the same profile and target directory as the tests, so that `cargo test` alone
-/// is enough on a fresh checkout.
+/// is enough on a fresh checkout. The examples are built with them ([`example`]): one cargo
+/// run, which holds the target directory's lock only while the tests wait for it anyway.
 ///
 /// `--tests` is there for speed, not for the test binaries: with it cargo resolves features
 /// with the dev-dependencies, as `cargo test` did, so the binaries reuse every library
@@ -58,12 +59,24 @@ pub fn cargo_build(args: &[&str]) -> Result<(), String> {
 pub fn bin(name: &str) -> PathBuf {
     static BUILT: OnceLock<Result<(), String>> = OnceLock::new();
     let dir = profile_dir();
-    let built = BUILT.get_or_init(|| cargo_build(&["--bins", "--tests", "--workspace"]));
+    let built =
+        BUILT.get_or_init(|| cargo_build(&["--bins", "--examples", "--tests", "--workspace"]));
     if let Err(e) = built {
         panic!("building the workspace binaries failed:\n{e}");
     }
     let path = dir.join(name);
     assert!(path.exists(), "binary {} was not built", path.display());
+    path
+}
+
+/// Path of one of the workspace's examples (`random_walk`), built with the binaries ([`bin`]).
+pub fn example(name: &str) -> PathBuf {
+    let path = bin("launch")
+        .parent()
+        .expect("profile folder")
+        .join("examples")
+        .join(name);
+    assert!(path.exists(), "example {} was not built", path.display());
     path
 }
 

@@ -112,7 +112,7 @@ pub mod snapshot;
 pub mod swarm;
 
 // The scripts check Lua 5.3's integers, `_VERSION` and budget; LuaJIT's agent is tested end to
-// end (tests/tests/lua.rs).
+// end (tests/tests/e2e/lua.rs).
 #[cfg(all(test, feature = "lua53"))]
 mod tests;
 

@@ -540,7 +540,7 @@ fn headless_chromium_draws_the_robots_of_the_chosen_tick() {
         });
         let injected = format!(
             "<script>window.chainsimExpect = {expect};</script>\n<script>{}</script>\n</body>",
-            include_str!("../browser/replay_check.js")
+            include_str!("../../browser/replay_check.js")
         );
         let page = dir.join(name);
         std::fs::write(&page, html.replacen("</body>", &injected, 1)).unwrap();

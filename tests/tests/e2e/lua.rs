@@ -7,14 +7,13 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 
-use chainsim_tests::{assert_clean, bin, cargo_build, digest, faults, run_id, scratch_dir, text};
-use protocol::agent::LuaEngine;
+use chainsim_tests::{assert_clean, bin, digest, faults, run_id, scratch_dir, text};
 use serde_json::Value;
 
-const ROBOTS: &str = "6";
+pub(super) const ROBOTS: &str = "6";
 
 /// wander.lua's robot 4 enters an endless loop at its step 10.
-const LOOP_AT_10: [&str; 6] = [
+pub(super) const LOOP_AT_10: [&str; 6] = [
     "--set",
     "lua.params.fail=loop",
     "--set",
@@ -23,13 +22,13 @@ const LOOP_AT_10: [&str; 6] = [
     "lua.params.at=10",
 ];
 
-fn data(folder: &str) -> PathBuf {
+pub(super) fn data(folder: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("data")
         .join(folder)
 }
 
-fn launch(args: &[String]) -> Output {
+pub(super) fn launch(args: &[String]) -> Output {
     Command::new(bin("launch"))
         .args(args)
         .current_dir(data("lua"))
@@ -40,7 +39,13 @@ fn launch(args: &[String]) -> Output {
 }
 
 /// The arguments of a short run of `script` (in `tests/data/lua/`) on `transport`.
-fn args(transport: &str, run: &str, script: &str, ticks: u64, extra: &[&str]) -> Vec<String> {
+pub(super) fn args(
+    transport: &str,
+    run: &str,
+    script: &str,
+    ticks: u64,
+    extra: &[&str],
+) -> Vec<String> {
     let json = scratch_dir("lua").join(format!("{run}-{transport}.json"));
     let mut a: Vec<String> = [
         "run",
@@ -68,7 +73,7 @@ fn args(transport: &str, run: &str, script: &str, ticks: u64, extra: &[&str]) ->
 }
 
 /// One run that must succeed; its JSON result.
-fn run(transport: &str, run: &str, script: &str, ticks: u64, extra: &[&str]) -> Value {
+pub(super) fn run(transport: &str, run: &str, script: &str, ticks: u64, extra: &[&str]) -> Value {
     let a = args(transport, run, script, ticks, extra);
     let out = launch(&a);
     assert!(out.status.success(), "launch {a:?} failed:\n{}", text(&out));
@@ -277,93 +282,6 @@ fn state_a_snapshot_cannot_hold_is_named_at_the_first_snapshot() {
         assert!(d.contains("jobs.worker holds a coroutine"), "{d}");
     }
     assert_eq!(digest(&shm), digest(&inproc));
-}
-
-/// `--lua-engine luajit` runs the script in LuaJIT agent processes (`robot-agent-luajit`,
-/// built here as `cargo run -p launch` builds it on first use, with the tests' devices):
-/// deterministic, run after run and through a respawn; an endless loop, which LuaJIT's
-/// compiled code runs past any instruction count, is stopped by the deadline; in process the
-/// engine is refused.
-#[test]
-fn luajit_agents_run_scripts_deterministically() {
-    // With the test device, as every binary the tests run: the frame's and the control
-    // block's layout are the world's only when agent and world carry the same devices.
-    let build = [
-        LuaEngine::Luajit.cargo_build_args(),
-        &["--features", "test-devices"],
-    ]
-    .concat();
-    cargo_build(&build).unwrap_or_else(|e| panic!("building robot-agent-luajit failed:\n{e}"));
-    let id = run_id("luajit");
-    let jit = ["--lua-engine", "luajit"];
-    let free = run("shm", &id, "wander.lua", 200, &jit);
-    assert_eq!(free["failed_robots"], 0, "{free}");
-    let again = run("shm", &id, "wander.lua", 200, &jit);
-    assert_eq!(digest(&again), digest(&free));
-    // This script's arithmetic is the same on both engines (it never depends on the order of
-    // `pairs`, which differs), so LuaJIT's run is Lua 5.3's bit for bit.
-    let lua53 = run("inproc", &id, "wander.lua", 200, &[]);
-    assert_eq!(digest(&lua53), digest(&free));
-    let kill = [&jit[..], &["--kill", "3@80", "--respawn"]].concat();
-    let respawned = run("shm", &id, "wander.lua", 200, &kill);
-    assert_eq!(faults(&respawned), vec![(80, 3, "respawned".to_string())]);
-    assert_eq!(digest(&respawned), digest(&free));
-
-    let looping = [&jit[..], &LOOP_AT_10, &["--deadline", "0.5"]].concat();
-    let stopped = run("shm", &id, "wander.lua", 30, &looping);
-    assert_eq!(faults(&stopped), vec![(10, 4, "unresponsive".to_string())]);
-    assert_clean(&id);
-
-    let syntax = launch(&args("shm", &id, "syntax_error.lua", 10, &jit));
-    assert!(!syntax.status.success(), "accepted:\n{}", text(&syntax));
-    let said = text(&syntax);
-    assert!(
-        said.contains("syntax_error.lua:5:") && said.contains("robot-agent-luajit"),
-        "{said}"
-    );
-    assert_clean(&id);
-
-    // A Lua 5.3 agent asked for LuaJIT refuses, naming the program to use.
-    let refused = Command::new(bin("robot-agent"))
-        .args([
-            "--run",
-            &id,
-            "--robot",
-            "1",
-            "--controller",
-            "lua",
-            "--lua-check",
-        ])
-        .args(["--lua-script", "wander.lua", "--lua-engine", "luajit"])
-        .current_dir(data("lua"))
-        .output()
-        .expect("robot-agent runs");
-    assert_eq!(refused.status.code(), Some(2), "{}", text(&refused));
-    assert!(
-        text(&refused).contains("robot-agent-luajit"),
-        "{}",
-        text(&refused)
-    );
-
-    // In process, a run and a batch are refused, the batch before its folder is made.
-    let refused_in_process = |out: &Output| {
-        let said = text(out);
-        assert!(
-            !out.status.success() && said.contains("agent processes only"),
-            "not refused as in-process LuaJIT:\n{said}"
-        );
-    };
-    refused_in_process(&launch(&args("inproc", &id, "wander.lua", 10, &jit)));
-    let folder = scratch_dir("lua").join(format!("{id}-luajit-batch"));
-    let mut batch: Vec<String> = format!(
-        "batch --lua wander.lua --lua-engine luajit --runs 2 --robots {ROBOTS} --max-ticks 10 --out"
-    )
-    .split(' ')
-    .map(String::from)
-    .collect();
-    batch.push(folder.display().to_string());
-    refused_in_process(&launch(&batch));
-    assert!(!folder.exists(), "{} was made", folder.display());
 }
 
 /// wander.lua's robot 4 at its step 10 does `what` (`find`: a `string.find` that runs for

@@ -2,24 +2,19 @@
 //! robot-agent process per robot over iceoryx2. Each test uses its own run id and checks at
 //! the end that no process and no shared-memory file of the run remain.
 //!
-//! The tests run one at a time (`SERIAL`): each already loads both cores with dozens of
-//! processes, and the point of the CPU-hog test is a load we choose, not a neighbour's.
+//! The tests run one at a time, with no other test of the binary beside them ([`serial`]): each
+//! already loads both cores with dozens of processes, and the point of the CPU-hog test is a
+//! load we choose, not a neighbour's.
 
 use std::path::PathBuf;
 use std::process::{Child, Command, Output, Stdio};
-use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
+use crate::serial;
 use chainsim_tests::{
     bin, leftover_files, leftover_processes, run_id, scratch_dir, spec, start_world, text,
 };
 use serde_json::Value;
-
-static SERIAL: Mutex<()> = Mutex::new(());
-
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
-}
 
 fn scratch(name: &str) -> PathBuf {
     scratch_dir("distributed").join(format!("{name}.json"))

@@ -8,8 +8,8 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::sync::Mutex;
 
+use crate::serial;
 use chainsim_tests::hosts::{
     Reaper, free_port, hosts_file, keys, loopback_pair, result_with_bridges, start_bridge,
     world_keys,
@@ -17,13 +17,6 @@ use chainsim_tests::hosts::{
 use chainsim_tests::{assert_clean, bin, digest, run_id, scratch_dir, text};
 use serde_json::Value;
 use world::run::trace::{Trace, TraceFrame};
-
-/// One run at a time: a run with agent processes loads both cores.
-static SERIAL: Mutex<()> = Mutex::new(());
-
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
-}
 
 const ROBOTS: u32 = 10;
 const TICKS: u64 = 200;

@@ -11,9 +11,9 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
-use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
+use crate::serial;
 use chainsim_tests::hosts::{
     Host, Reaper, bridge_output, free_port, hosts_file, keys, loopback_pair, result_with_bridges,
     start_bridge, world_keys,
@@ -22,13 +22,6 @@ use chainsim_tests::{bin, leftover_files, leftover_processes, run_id, scratch_di
 use serde_json::Value;
 use world::server::hosts::link;
 use world::server::hosts::wire::{self, Body, Envelope};
-
-/// One at a time: each run loads both cores with a dozen processes.
-static SERIAL: Mutex<()> = Mutex::new(());
-
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
-}
 
 fn run_flags(run: &str, robots: u32, ticks: u64, seed: u64) -> Vec<String> {
     [

@@ -5,8 +5,8 @@
 //! robots whose slot was garbled are named `corrupt_slot` in the fault log (and no other),
 //! a run that lost no robot gives the in-process digest, and nothing of the run is left.
 //!
-//! The runs go one at a time (`SERIAL`): each loads both cores, and a neighbour's load is not
-//! what these tests are about.
+//! The runs go one at a time, with no other test of the binary beside them ([`serial`]): each
+//! loads both cores, and a neighbour's load is not what these tests are about.
 
 use std::collections::BTreeSet;
 use std::fs::{File, OpenOptions};
@@ -15,9 +15,10 @@ use std::os::unix::fs::FileExt;
 use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
-use std::sync::{Mutex, OnceLock, mpsc};
+use std::sync::{OnceLock, mpsc};
 use std::time::{Duration, Instant};
 
+use crate::serial;
 use chainsim_tests::{bin, leftover_files, leftover_processes, run_id, scratch_dir, text};
 use nix::sys::signal::{Signal, killpg};
 use nix::unistd::Pid;
@@ -33,12 +34,6 @@ const SEED: &str = "2";
 const TICKS: u64 = 3000;
 /// How long a run may take, all told, before the test kills it and fails.
 const RUN_LIMIT: Duration = Duration::from_secs(60);
-
-static SERIAL: Mutex<()> = Mutex::new(());
-
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
-}
 
 fn scratch(name: &str) -> PathBuf {
     scratch_dir("tamper").join(format!("{name}.json"))

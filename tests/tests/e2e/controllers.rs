@@ -5,37 +5,24 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
-use std::sync::OnceLock;
 use std::sync::atomic::AtomicBool;
 
-use chainsim_tests::{assert_clean, bin, cargo_build, digest, faults, run_id, scratch_dir, text};
+use chainsim_tests::{assert_clean, bin, digest, faults, run_id, scratch_dir, text};
 use serde_json::Value;
 
 /// The example itself, compiled into this test too, for the in-process comparison.
 #[allow(dead_code)] // its `main`
-#[path = "../../robot-agent/examples/random_walk.rs"]
+#[path = "../../../robot-agent/examples/random_walk.rs"]
 mod random_walk;
 
 const ROBOTS: u32 = 12;
 const TICKS: u64 = 400;
 const SEED: u64 = 4;
 
-/// The example's binary, built on first use with this test's profile and target folder
-/// (`chainsim_tests::bin` builds only the workspace's binaries), and with the workspace's
-/// features, so that nothing else is rebuilt for it.
+/// The example's binary, built with the workspace's binaries and features
+/// ([`chainsim_tests::example`]), so that nothing else is rebuilt for it.
 fn example() -> PathBuf {
-    static BUILT: OnceLock<Result<PathBuf, String>> = OnceLock::new();
-    BUILT
-        .get_or_init(|| {
-            cargo_build(&["--workspace", "--example", "random_walk"])?;
-            let profile_dir = bin("launch")
-                .parent()
-                .expect("profile folder")
-                .to_path_buf();
-            Ok(profile_dir.join("examples").join("random_walk"))
-        })
-        .clone()
-        .unwrap_or_else(|e| panic!("building the random_walk example failed:\n{e}"))
+    chainsim_tests::example("random_walk")
 }
 
 fn launch(args: &[String]) -> Output {
