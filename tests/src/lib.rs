@@ -25,6 +25,13 @@ pub fn cargo_build(args: &[&str]) -> Result<(), String> {
     let target = dir.parent().expect("target dir");
     let mut cmd = Command::new(env!("CARGO"));
     protocol::cargo::without_program_env(&mut cmd);
+    // The LuaJIT agent's vendored LuaJIT is built by make, which runs one job unless told
+    // (its build script passes no `-j`), on one core while the others wait for it. A
+    // `MAKEFLAGS` of the caller's own is kept.
+    if std::env::var_os("MAKEFLAGS").is_none() {
+        let cores = std::thread::available_parallelism().map_or(1, usize::from);
+        cmd.env("MAKEFLAGS", format!("-j{cores}"));
+    }
     cmd.arg("build")
         .args(args)
         .arg("--target-dir")
