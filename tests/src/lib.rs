@@ -25,6 +25,13 @@ pub fn cargo_build(args: &[&str]) -> Result<(), String> {
     let target = dir.parent().expect("target dir");
     let mut cmd = Command::new(env!("CARGO"));
     protocol::cargo::without_program_env(&mut cmd);
+    // The LuaJIT agent's vendored LuaJIT is built by make, which runs one job unless told
+    // (its build script passes no `-j`), on one core while the others wait for it. A
+    // `MAKEFLAGS` of the caller's own is kept.
+    if std::env::var_os("MAKEFLAGS").is_none() {
+        let cores = std::thread::available_parallelism().map_or(1, usize::from);
+        cmd.env("MAKEFLAGS", format!("-j{cores}"));
+    }
     cmd.arg("build")
         .args(args)
         .arg("--target-dir")
@@ -49,7 +56,8 @@ pub fn cargo_build(args: &[&str]) -> Result<(), String> {
 
 /// Path of one of the workspace's binaries (`launch`, `world`, `robot-agent`), built on first
 /// use with the same profile and target directory as the tests, so that `cargo test` alone
-/// is enough on a fresh checkout.
+/// is enough on a fresh checkout. The examples are built with them ([`example`]): one cargo
+/// run, which holds the target directory's lock only while the tests wait for it anyway.
 ///
 /// `--tests` is there for speed, not for the test binaries: with it cargo resolves features
 /// with the dev-dependencies, as `cargo test` did, so the binaries reuse every library
@@ -58,12 +66,24 @@ pub fn cargo_build(args: &[&str]) -> Result<(), String> {
 pub fn bin(name: &str) -> PathBuf {
     static BUILT: OnceLock<Result<(), String>> = OnceLock::new();
     let dir = profile_dir();
-    let built = BUILT.get_or_init(|| cargo_build(&["--bins", "--tests", "--workspace"]));
+    let built =
+        BUILT.get_or_init(|| cargo_build(&["--bins", "--examples", "--tests", "--workspace"]));
     if let Err(e) = built {
         panic!("building the workspace binaries failed:\n{e}");
     }
     let path = dir.join(name);
     assert!(path.exists(), "binary {} was not built", path.display());
+    path
+}
+
+/// Path of one of the workspace's examples (`random_walk`), built with the binaries ([`bin`]).
+pub fn example(name: &str) -> PathBuf {
+    let path = bin("launch")
+        .parent()
+        .expect("profile folder")
+        .join("examples")
+        .join(name);
+    assert!(path.exists(), "example {} was not built", path.display());
     path
 }
 
