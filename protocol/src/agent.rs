@@ -18,13 +18,14 @@ pub enum ControllerKind {
     /// Answers every frame with stopped wheels and a silent message: the IPC floor.
     Null,
     /// An ARGoS Lua controller script, one Lua state per robot; the script and what ARGoS
-    /// gives it come from the scenario's `[lua]` table (`robot-agent --lua-script ...`).
+    /// gives it come from the scenario's `[lua]` table, which the world hands every agent in
+    /// the run's control block (`crate::lua::LuaSettings`).
     Lua,
 }
 
-/// The Lua interpreter a Lua controller runs on (`robot-agent --lua-engine`). A robot-agent
-/// build links exactly one (mlua's engines exclude each other), so an agent refuses a run
-/// that asks for the other.
+/// The Lua interpreter a Lua controller runs on (`launch run --lua-engine`). A robot-agent
+/// build links exactly one (mlua's engines exclude each other), so the engine is which agent
+/// program runs ([`Self::agent_program`]), and nothing an agent is handed chooses it.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]

@@ -15,6 +15,7 @@ mod frame;
 pub mod ipc;
 #[cfg(feature = "ipc")]
 pub mod logging;
+pub mod lua;
 mod params;
 mod report;
 
@@ -42,7 +43,9 @@ pub use report::{REPORT_NAME_BYTES, REPORT_SLOTS, Report, ReportNames, ReportSlo
 ///     order (`for_each_device`); `ControllerParams` carries the robots' rig.
 /// 11: a command carries the variables the experiment reads (`report`) instead of `state`
 ///     and `in_chain`; `ControllerParams` carries their names (`report`).
-pub const PROTOCOL_VERSION: u32 = 11;
+/// 12: the control block carries the run's Lua settings (`lua::LuaSettings`) after the
+///     snapshot areas, their length in the header.
+pub const PROTOCOL_VERSION: u32 = 12;
 
 /// CLOCK_MONOTONIC in nanoseconds, the clock of the timing fields in frames and commands: one
 /// clock for every process on the host, so that their timestamps compare across processes.

@@ -35,6 +35,10 @@ pub struct Setup<'a> {
     pub params: &'a ControllerParams,
     /// The run seed.
     pub run_seed: u64,
+    /// What a Lua controller is made from, for a run with one (the scenario's `[lua]` table):
+    /// its script, working folder, id prefix, parameters and clock. Every other controller
+    /// has `None` and ignores it.
+    pub lua: Option<&'a protocol::lua::LuaSettings>,
 }
 
 impl Setup<'_> {

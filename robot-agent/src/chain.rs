@@ -112,6 +112,7 @@ impl ChainController {
             robot: robot_id,
             params,
             run_seed,
+            lua: None,
         }
         .rng();
         ChainController {

@@ -123,6 +123,7 @@ mod tests {
             robot: 1,
             params: &params,
             run_seed: 3,
+            lua: None,
         };
         let c = <ChainFormation as Controller>::new(&setup).unwrap();
         let resolved = c.write_report(&params.report);

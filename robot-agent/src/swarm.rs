@@ -112,6 +112,7 @@ impl<C: Controller> RustSwarm<C> {
                     robot,
                     params,
                     run_seed,
+                    lua: None,
                 })
             })
             .collect::<Result<_, _>>()?;
@@ -141,6 +142,7 @@ impl<C: Controller> RustSwarm<C> {
             robot,
             params: &self.params,
             run_seed: self.run_seed,
+            lua: None,
         };
         C::restore(&setup, &snapshot)
     }

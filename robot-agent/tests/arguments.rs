@@ -19,3 +19,59 @@ fn a_run_id_with_a_path_is_refused_at_once() {
     // Not the answer of an agent that looked for the run's world and waited for it.
     assert!(!err.contains("no world serves"), "{err}");
 }
+
+/// `--lua-check` takes the run's Lua settings on its standard input, the record a run's
+/// control block holds: a script that loads passes, and bytes that are no record are refused
+/// with what is wrong, before any script is looked for.
+#[test]
+fn the_lua_check_reads_its_settings_on_stdin() {
+    use protocol::lua::LuaSettings;
+    use std::io::Write;
+    use std::process::Stdio;
+
+    let dir = std::env::temp_dir().join(format!("chainsim-lua-check-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let script = dir.join("still.lua");
+    std::fs::write(&script, "function init() end\nfunction step() end\n").unwrap();
+    let check = |stdin: &[u8]| {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_robot-agent"))
+            .args(["--run", "check", "--robot", "1", "--controller", "lua"])
+            .arg("--lua-check")
+            .env("NO_COLOR", "1")
+            .stdin(Stdio::piped())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("robot-agent runs");
+        child.stdin.take().unwrap().write_all(stdin).unwrap();
+        let out = child.wait_with_output().unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let settings = LuaSettings {
+        script: script.display().to_string(),
+        work_dir: None,
+        id_prefix: "fb".into(),
+        params: vec![("gain".into(), "2".into())],
+        tick_rate: 10.0,
+        snapshots: false,
+    };
+    let (code, err) = check(&settings.encode().unwrap());
+    assert_eq!(code, Some(0), "{err}");
+    let (code, err) = check(b"--lua-script still.lua");
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("--lua-check: the Lua settings on standard input"),
+        "{err}"
+    );
+    let missing = LuaSettings {
+        script: dir.join("missing.lua").display().to_string(),
+        ..settings
+    };
+    let (code, err) = check(&missing.encode().unwrap());
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("missing.lua"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

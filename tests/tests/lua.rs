@@ -323,28 +323,6 @@ fn luajit_agents_run_scripts_deterministically() {
     );
     assert_clean(&id);
 
-    // A Lua 5.3 agent asked for LuaJIT refuses, naming the program to use.
-    let refused = Command::new(bin("robot-agent"))
-        .args([
-            "--run",
-            &id,
-            "--robot",
-            "1",
-            "--controller",
-            "lua",
-            "--lua-check",
-        ])
-        .args(["--lua-script", "wander.lua", "--lua-engine", "luajit"])
-        .current_dir(data("lua"))
-        .output()
-        .expect("robot-agent runs");
-    assert_eq!(refused.status.code(), Some(2), "{}", text(&refused));
-    assert!(
-        text(&refused).contains("robot-agent-luajit"),
-        "{}",
-        text(&refused)
-    );
-
     // In process, a run and a batch are refused, the batch before its folder is made.
     let refused_in_process = |out: &Output| {
         let said = text(out);

@@ -514,9 +514,11 @@ fn agent_program(spec: &RunSpec, bins: &Binaries) -> std::path::PathBuf {
 }
 
 /// The command line of robot `robot`'s agent in run `run`: the program the spec's agent kind
-/// names and the flags every agent takes (controller, scheduling, misbehaviour, the Lua
-/// script's settings, a user program's own arguments). The launcher and the host bridge both
-/// start agents with it, so that an agent starts the same wherever it runs.
+/// names (for a Lua controller, the one that links the run's engine) and the flags every
+/// agent takes (controller, scheduling, misbehaviour, a user program's own arguments). The
+/// launcher and the host bridge both start agents with it, so that an agent starts the same
+/// wherever it runs. A Lua controller's settings are not on it: the world hands them over
+/// in the control block with the controller parameters.
 pub fn agent_command(
     spec: &RunSpec,
     bins: &Binaries,
@@ -534,21 +536,6 @@ pub fn agent_command(
     if let Some(kind) = agents.misbehave.get(&robot) {
         cmd.args(["--misbehave", &flag_value(kind)]);
     }
-    if let Some(lua) = super::lua_template(spec) {
-        cmd.arg("--lua-script").arg(&lua.script);
-        cmd.arg("--lua-work-dir").arg(&lua.work_dir);
-        cmd.args(["--lua-id-prefix", &lua.id_prefix]);
-        for (k, v) in &lua.params {
-            cmd.arg(format!("--lua-param={k}={v}"));
-        }
-        cmd.arg(format!("--lua-tick-rate={}", lua.tick_rate));
-        if let Some(engine) = spec.scenario.lua.as_ref().map(|l| l.engine) {
-            cmd.args(["--lua-engine", &flag_value(&engine)]);
-        }
-        if spec.faults.respawn {
-            cmd.arg("--lua-snapshots");
-        }
-    }
     if let AgentKind::Program { args, .. } = &agents.kind {
         cmd.args(args);
     }
@@ -562,17 +549,30 @@ use robot_agent::lua::LUA_CHECK_TIMEOUT;
 
 /// Loads `spec`'s Lua script in the agent program of its engine (`--lua-check`), for an
 /// engine the launcher does not link: a script that does not load there is refused with the
-/// agent's reason.
+/// agent's reason. No world exists yet, so the run's Lua settings go to the check on its
+/// standard input, the same record a run's control block holds.
 pub fn check_lua_agent(spec: &RunSpec) -> Result<(), Box<dyn Error>> {
+    let Some(settings) = spec.lua_settings() else {
+        return Ok(());
+    };
+    let record = settings.encode()?;
     let bins = Binaries::locate()?.for_spec(spec)?;
     let (program, mut cmd) = agent_command(spec, &bins, &fresh_run_id(), 1);
     let mut child = cmd
         .arg("--lua-check")
-        .stdin(Stdio::null())
+        .stdin(Stdio::piped())
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
         .map_err(|e| format!("cannot start {}: {e}", program.display()))?;
+    if let Some(mut stdin) = child.stdin.take() {
+        // On a thread of its own, so that a check that never reads cannot hold the launcher
+        // past the timeout below; the pipe closes once the record is written, and the check
+        // reads to its end. One that exits first says why on its standard error.
+        std::thread::spawn(move || {
+            let _ = stdin.write_all(&record);
+        });
+    }
     let stderr = child.stderr.take().map(|mut s| {
         std::thread::spawn(move || {
             let mut text = String::new();

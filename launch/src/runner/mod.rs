@@ -141,17 +141,13 @@ fn scanner_mismatch(
     ))
 }
 
-/// The Lua controller of `spec`'s robots (robot id and seed still to set), when the
-/// scenario has a `[lua]` table: the one reading of that table for both transports.
+/// The Lua controller of `spec`'s robots in process (robot id still to set), when the
+/// scenario has a `[lua]` table: made from the run's Lua settings
+/// ([`RunSpec::lua_settings`]), as every agent's is from the same record in the control
+/// block.
 pub fn lua_template(spec: &RunSpec) -> Option<robot_agent::lua::LuaConfig> {
-    let lua = spec.scenario.lua.as_ref()?;
-    let mut cfg = robot_agent::lua::LuaConfig::new(&lua.script, 0, spec.seed);
-    if let Some(dir) = &lua.work_dir {
-        cfg.work_dir = dir.into();
-    }
-    cfg.id_prefix = lua.id_prefix.clone();
-    cfg.params = lua.param_strings();
-    cfg.tick_rate = spec.scenario.tick_rate;
+    let mut cfg = robot_agent::lua::LuaConfig::from_settings(&spec.lua_settings()?);
+    cfg.seed = spec.seed;
     cfg.rig = spec.scenario.rig();
     cfg.report = spec.scenario.controller.report;
     Some(cfg)

@@ -31,7 +31,8 @@
 //! ```
 //!
 //! An agent joins through its robot's slot in the run's control block, receives everything it
-//! needs from the world (controller parameters, run seed, a snapshot to resume from), then
+//! needs from the world (controller parameters, run seed, a Lua controller's settings, a
+//! snapshot to resume from), then
 //! answers one frame per tick: it sleeps on the doorbell, drains its frame subscriber, runs
 //! the controller, publishes the command, and only then counts itself in. It never reads a
 //! scenario file, so it cannot disagree with the world.
@@ -43,7 +44,7 @@
 //! Other agents can write the control block too, so an end is believed only when the world
 //! proves it ([`ControlBlock::world_said`]): a forged `ENDED` is logged once and ignored, and
 //! the agent goes on answering. Everything else it uses from the block's header (robot count,
-//! layout, parameters, seed) is the copy it took when it opened the block.
+//! layout, parameters, seed, Lua settings) is the copy it took when it opened the block.
 
 mod misbehave;
 mod run;
@@ -136,6 +137,8 @@ pub enum Ending {
 pub struct Welcome {
     pub params: protocol::ControllerParams,
     pub run_seed: u64,
+    /// The run's Lua settings, for a run with a Lua controller.
+    pub lua: Option<protocol::lua::LuaSettings>,
     /// The tick and snapshot to resume from, for a restarted agent (checked against the
     /// checksum the dead agent's command carried).
     pub resume: Option<(u64, Vec<u8>)>,
@@ -207,6 +210,7 @@ impl Agent {
         let welcome = Welcome {
             params: control.params(),
             run_seed: control.run_seed(),
+            lua: control.lua_settings().cloned(),
             resume,
         };
         tracing::debug!(robot = opts.robot, run = %opts.run, "joined");

@@ -148,6 +148,7 @@ where
         robot: args.robot,
         params: &welcome.params,
         run_seed: welcome.run_seed,
+        lua: welcome.lua.as_ref(),
     };
     let resume = welcome.resume.as_ref().map(|(tick, snapshot)| Resume {
         tick: *tick,

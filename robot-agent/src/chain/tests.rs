@@ -931,6 +931,7 @@ fn the_trait_snapshot_is_the_controllers_own() {
         robot: 4,
         params: &params,
         run_seed: 2024,
+        lua: None,
     };
     let mut restored = <ChainController as Controller>::restore(&setup, &bytes).unwrap();
     let mut again = out;

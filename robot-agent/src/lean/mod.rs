@@ -254,6 +254,7 @@ impl LeanController {
             robot: robot_id,
             params,
             run_seed,
+            lua: None,
         }
         .rng();
         LeanController {

@@ -523,6 +523,7 @@ fn selected_by_the_variant_switch() {
         robot: 1,
         params,
         run_seed: 3,
+        lua: None,
     };
     let mut lean = <ChainFormation as Controller>::new(&setup(&lean_params)).unwrap();
     assert!(matches!(lean.controller, ChainVariant::Lean(_)));

@@ -203,6 +203,20 @@ impl LuaConfig {
         }
     }
 
+    /// The configuration of a run's Lua settings (the scenario's `[lua]` table, as the world
+    /// hands it to every agent): robot, seed, rig and report still to set, and the working
+    /// folder the script's folder when the settings name none.
+    pub fn from_settings(settings: &protocol::lua::LuaSettings) -> LuaConfig {
+        let mut cfg = LuaConfig::new(&settings.script, 0, 0);
+        if let Some(dir) = &settings.work_dir {
+            cfg.work_dir = dir.into();
+        }
+        cfg.id_prefix = settings.id_prefix.clone();
+        cfg.params = settings.params.iter().cloned().collect();
+        cfg.tick_rate = settings.tick_rate;
+        cfg
+    }
+
     /// This configuration for robot `robot` of a run seeded with `seed`: what a runner makes
     /// of one template per run.
     pub fn for_robot(&self, robot: u32, seed: u64) -> LuaConfig {

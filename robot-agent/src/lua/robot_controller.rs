@@ -6,13 +6,14 @@ use protocol::{Command, SensorFrame};
 use super::{LuaConfig, LuaController};
 use crate::{Controller, ControllerError, Setup};
 
-/// A [`LuaController`] as a [`Controller`]. Its configuration (the script, its working folder
-/// and parameters) is not in [`Setup`], so it is made with [`LuaRobot::build`], the agent
-/// runner's build function; the trait's own constructors refuse.
+/// A [`LuaController`] as a [`Controller`], made from the run's Lua settings the world hands
+/// over with the rest of the [`Setup`] ([`Setup::lua`]): its script, working folder and
+/// parameters.
 ///
-/// Snapshots cost a walk of the script's data, so they are taken only when asked for (a run
-/// that restarts agents, `robot-agent --lua-snapshots`); otherwise [`Controller::snapshot`]
-/// writes nothing, and a restart from that empty snapshot is refused.
+/// Snapshots cost a walk of the script's data, so they are taken only when the settings ask
+/// for them (a run that restarts agents, [`protocol::lua::LuaSettings::snapshots`]); otherwise
+/// [`Controller::snapshot`] writes nothing, and a restart from that empty snapshot starts the
+/// script afresh.
 #[derive(Debug)]
 pub struct LuaRobot {
     lua: LuaController,
@@ -20,24 +21,28 @@ pub struct LuaRobot {
 }
 
 impl LuaRobot {
-    /// Robot `setup.robot`'s controller from the run's `template` (any robot id and seed in
-    /// it are replaced by the setup's): new, or restored from `resume`. An empty snapshot is
-    /// one taken before the first step: the controller starts afresh, as in process
-    /// ([`super::LuaSwarm::respawn`]).
-    pub fn build(
-        template: &LuaConfig,
-        setup: &Setup<'_>,
-        resume: Option<&[u8]>,
-        snapshots: bool,
-    ) -> Result<LuaRobot, ControllerError> {
-        let mut cfg = template.for_robot(setup.robot, setup.run_seed);
+    /// Robot `setup.robot`'s controller from the run's Lua settings in `setup`: new, or
+    /// restored from `resume`. An empty snapshot is one taken before the first step: the
+    /// controller starts afresh, as in process ([`super::LuaSwarm::respawn`]).
+    pub fn build(setup: &Setup<'_>, resume: Option<&[u8]>) -> Result<LuaRobot, ControllerError> {
+        let settings = setup.lua.ok_or_else(|| {
+            ControllerError::Setup(
+                "a Lua controller is made from the run's Lua settings, and this run has none \
+                 (its scenario has no [lua] table)"
+                    .into(),
+            )
+        })?;
+        let mut cfg = LuaConfig::from_settings(settings).for_robot(setup.robot, setup.run_seed);
         cfg.rig = setup.params.rig;
         cfg.report = setup.params.report;
         let lua = match resume {
             Some(bytes) if !bytes.is_empty() => LuaController::restore(&cfg, bytes)?,
             _ => LuaController::new(&cfg)?,
         };
-        Ok(LuaRobot { lua, snapshots })
+        Ok(LuaRobot {
+            lua,
+            snapshots: settings.snapshots,
+        })
     }
 
     pub fn controller(&self) -> &LuaController {
@@ -45,19 +50,13 @@ impl LuaRobot {
     }
 }
 
-fn needs_script() -> ControllerError {
-    ControllerError::Setup(
-        "a Lua controller is made from its script: use robot_agent::lua::LuaRobot::build".into(),
-    )
-}
-
 impl Controller for LuaRobot {
-    fn new(_setup: &Setup<'_>) -> Result<Self, ControllerError> {
-        Err(needs_script())
+    fn new(setup: &Setup<'_>) -> Result<Self, ControllerError> {
+        LuaRobot::build(setup, None)
     }
 
-    fn restore(_setup: &Setup<'_>, _snapshot: &[u8]) -> Result<Self, ControllerError> {
-        Err(needs_script())
+    fn restore(setup: &Setup<'_>, snapshot: &[u8]) -> Result<Self, ControllerError> {
+        LuaRobot::build(setup, Some(snapshot))
     }
 
     fn step(&mut self, frame: &SensorFrame, out: &mut Command) -> Result<(), ControllerError> {

@@ -119,6 +119,7 @@ fn serve(args: &Args, spec: &RunSpec) -> Result<(), Box<dyn Error>> {
         robots,
         spec.seed,
         &spec.scenario.controller,
+        spec.lua_settings().as_ref(),
         ServerOptions::of(spec),
     )?;
     if stop.load(Ordering::Relaxed) {

@@ -19,6 +19,7 @@ use std::time::Duration;
 
 use protocol::ControllerVariant;
 use protocol::agent::{ControllerKind, Misbehave, Scheduling};
+use protocol::lua::LuaSettings;
 
 use serde::{Deserialize, Serialize};
 
@@ -364,6 +365,9 @@ impl RunSpec {
     /// `lua` agents run, and a scenario that names a script is never run by another
     /// controller instead.
     fn check_lua(&self) -> Result<(), SpecError> {
+        if let Some(settings) = self.lua_settings() {
+            settings.check().map_err(|e| field("scenario", e))?;
+        }
         let lua_agents = self.agents.kind == AgentKind::Builtin(ControllerKind::Lua);
         match (&self.scenario.lua, lua_agents) {
             (Some(_), true) | (None, false) => Ok(()),
@@ -391,6 +395,22 @@ impl RunSpec {
                 ),
             )),
         }
+    }
+
+    /// What the run's Lua controller is given besides its readings, when the scenario has a
+    /// `[lua]` table: the one reading of that table for every runner. The world puts it in
+    /// the run's control block for its agents (and a host's bridge for the agents of its
+    /// host), and the in-process runner makes its controllers from it.
+    pub fn lua_settings(&self) -> Option<LuaSettings> {
+        let lua = self.scenario.lua.as_ref()?;
+        Some(LuaSettings {
+            script: lua.script.clone(),
+            work_dir: lua.work_dir.clone(),
+            id_prefix: lua.id_prefix.clone(),
+            params: lua.param_strings().into_iter().collect(),
+            tick_rate: self.scenario.tick_rate,
+            snapshots: self.faults.respawn,
+        })
     }
 
     /// Reads a spec (JSON) from `input`, at most [`MAX_SPEC_BYTES`], and checks it; `origin`

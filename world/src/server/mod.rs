@@ -48,6 +48,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use protocol::ipc::control::{self, ControlBlock, Wake};
 use protocol::ipc::services;
+use protocol::lua::LuaSettings;
 use protocol::{Command, ControllerParams, SensorFrame};
 
 use crate::run::latency::{AgentSample, LatencyRecorder, LatencySummary};
@@ -168,14 +169,17 @@ struct Latency {
 }
 
 impl ShmTransport {
-    /// Creates the run's iceoryx2 services and control block. What crashed runs left on the
-    /// machine (any run id, [`services::clean_dead_runs`]) and stale resources of a crashed
-    /// earlier run with the same id are removed first, through iceoryx2.
+    /// Creates the run's iceoryx2 services and control block, which hands every agent the
+    /// controller parameters and, for a run with a Lua controller, its Lua settings
+    /// ([`RunSpec::lua_settings`]). What crashed runs left on the machine (any run id,
+    /// [`services::clean_dead_runs`]) and stale resources of a crashed earlier run with the
+    /// same id are removed first, through iceoryx2.
     pub fn create(
         run: &str,
         robots: u32,
         run_seed: u64,
         params: &ControllerParams,
+        lua: Option<&LuaSettings>,
         options: ServerOptions,
     ) -> Result<ShmTransport, ServerError> {
         let cfg = services::run_config(run).map_err(ServerError::Setup)?;
@@ -206,7 +210,7 @@ impl ShmTransport {
         // At most 32 groups, one futex bit each: a shared bit would wake another group early.
         let bell_group = options.bell_group.max(robots.div_ceil(32));
         let control =
-            ControlBlock::create_grouped(&path, run, robots, run_seed, params, bell_group)
+            ControlBlock::create_grouped(&path, run, robots, run_seed, params, lua, bell_group)
                 .map_err(|e| {
                     ServerError::Setup(format!("control block {}: {e}", path.display()))
                 })?;

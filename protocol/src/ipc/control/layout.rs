@@ -1,5 +1,5 @@
-//! The block's memory: the header, the bells' cache lines, the slots and the snapshot areas,
-//! where each lives, and the header read back from bytes. The offsets are public for tests
+//! The block's memory: the header, the bells' cache lines, the slots, the snapshot areas and
+//! the run's Lua settings, where each lives, and the header read back from bytes. The offsets are public for tests
 //! that write into a running block from outside.
 
 use std::cell::UnsafeCell;
@@ -34,6 +34,10 @@ pub(super) struct Header {
     // Protocol version 4.
     /// BLAKE3 of the world's end secret (see [`ControlBlock::world_said`](super::ControlBlock::world_said)).
     pub(super) end_commitment: [u8; SECRET_BYTES],
+    // Protocol version 12.
+    /// Bytes of the run's Lua settings at [`lua_settings_offset`] (0: the run has none).
+    pub(super) lua_settings_bytes: u32,
+    pub(super) _reserved: u32,
 }
 
 #[repr(C)]
@@ -109,10 +113,19 @@ pub const fn slots_end(robots: usize) -> usize {
 pub const fn snapshot_area(robots: usize, index: usize) -> usize {
     snapshots_offset(robots) + index * SNAPSHOT_AREA
 }
-/// The size of a block of `robots` robots, snapshot areas included.
+/// The size of a block of `robots` robots, snapshot areas included: what a process maps.
 pub const fn len(robots: usize) -> usize {
     snapshot_area(robots, robots)
 }
+/// Where the run's Lua settings start ([`crate::lua::LuaSettings`], as many bytes as the
+/// header says), in a block of `robots` robots: after everything mapped, since they are
+/// written once before the block is sealed and read once, with `pread`, at open.
+pub const fn lua_settings_offset(robots: usize) -> usize {
+    len(robots)
+}
+
+/// Where the header says how many bytes the Lua settings take.
+pub(super) const LUA_SETTINGS_BYTES: usize = offset_of!(Header, lua_settings_bytes);
 
 pub(super) fn read_u32(raw: &[u8], at: usize) -> u32 {
     u32::from_ne_bytes(raw[at..at + 4].try_into().expect("4 bytes"))

@@ -40,6 +40,12 @@
 //! again when it copies it ([`ControlBlock::resume`]). The areas are mapped lazily: only the
 //! pages controllers write take memory.
 //!
+//! Lua settings: a run with a Lua controller puts its [`LuaSettings`] record after the
+//! snapshot areas, its length in the header, written before the block is sealed. An agent
+//! reads it once, with `pread`, when it opens the block, and holds it to the record's bounds
+//! (`LuaSettings::decode`), so that a Lua agent is given its script and parameters the way
+//! every agent is given the controller parameters, never on its command line.
+//!
 //! Every wait is a futex wait with a timeout; no process spins. The world holds an exclusive
 //! `flock` on the block for its whole life, which gives agents a liveness check that works
 //! whether or not the world is their parent, and even when it is a zombie.
@@ -109,9 +115,13 @@ pub use snapshot::checksum;
 
 use bells::pack;
 use end::secret;
-use layout::{Block, Frozen, Header, Slot, read_params, read_u32, read_u64, slots_offset};
+use layout::{
+    Block, Frozen, Header, LUA_SETTINGS_BYTES, Slot, lua_settings_offset, read_params, read_u32,
+    read_u64, slots_offset,
+};
 use memfd::{SEALS, lock, map, memfd, memfd_name, published_block, seals};
 
+use crate::lua::{self, LuaSettings};
 use crate::{ControllerParams, PROTOCOL_VERSION};
 
 /// "CHSIMCB1": marks an initialised control block; written last by the world.
@@ -172,6 +182,8 @@ struct Known {
     run_id: String,
     run_seed: u64,
     params: ControllerParams,
+    /// The run's Lua settings, checked (`None`: the run has no Lua controller).
+    lua: Option<LuaSettings>,
     commitment: [u8; SECRET_BYTES],
     /// The layout is the one this build speaks, so whole slots and the whole block may be
     /// used; otherwise only their frozen parts.
@@ -218,16 +230,27 @@ impl ControlBlock {
         run_seed: u64,
         params: &ControllerParams,
     ) -> io::Result<ControlBlock> {
-        Self::create_grouped(path, run, robots, run_seed, params, DEFAULT_BELL_GROUP)
+        Self::create_grouped(
+            path,
+            run,
+            robots,
+            run_seed,
+            params,
+            None,
+            DEFAULT_BELL_GROUP,
+        )
     }
 
-    /// As [`Self::create`], with `bell_group` robots per doorbell group (at least 1).
+    /// As [`Self::create`], with the run's Lua settings, if it has a Lua controller, and
+    /// `bell_group` robots per doorbell group (at least 1). Settings that
+    /// [`LuaSettings::check`] refuses are refused here, before anything is made.
     pub fn create_grouped(
         path: &Path,
         run: &str,
         robots: u32,
         run_seed: u64,
         params: &ControllerParams,
+        lua: Option<&LuaSettings>,
         bell_group: u32,
     ) -> io::Result<ControlBlock> {
         if robots > MAX_ROBOTS {
@@ -235,11 +258,21 @@ impl ControlBlock {
                 "{robots} robots: the control block holds at most {MAX_ROBOTS}"
             )));
         }
+        let lua_bytes = match lua {
+            Some(l) => l.encode().map_err(|e| {
+                io::Error::new(
+                    io::ErrorKind::InvalidInput,
+                    format!("the run's Lua settings: {e}"),
+                )
+            })?,
+            None => Vec::new(),
+        };
         Self::remove_stale(path)?;
         let len = layout::len(robots as usize);
         let secret = secret()?;
         let file = memfd(&memfd_name(path))?;
-        file.set_len(len as u64)?;
+        file.set_len((len + lua_bytes.len()) as u64)?;
+        file.write_all_at(&lua_bytes, lua_settings_offset(robots as usize) as u64)?;
         lock(&file, libc::LOCK_EX | libc::LOCK_NB)?;
         // Nothing fails between the mapping and the value that unmaps it when dropped.
         let ptr = map(&file, len)?;
@@ -257,6 +290,7 @@ impl ControlBlock {
             run_id: String::from_utf8_lossy(&run_id[..id.len().min(63)]).into_owned(),
             run_seed,
             params: *params,
+            lua: lua.cloned(),
             commitment,
             compatible: true,
         };
@@ -291,6 +325,7 @@ impl ControlBlock {
             h.run_seed = run_seed;
             h.params = *params;
             h.end_commitment = commitment;
+            h.lua_settings_bytes = lua_bytes.len() as u32;
         }
         cb.block().phase.0.store(phase::JOINING, Ordering::Relaxed);
         cb.block().collect.0.store(pack(0, 0, 0), Ordering::Relaxed);
@@ -470,7 +505,7 @@ impl ControlBlock {
         } else {
             (ControllerParams::default(), [0u8; SECRET_BYTES])
         };
-        let known = Known {
+        let mut known = Known {
             protocol_version,
             robots,
             slots_offset: slots_off as usize,
@@ -480,6 +515,7 @@ impl ControlBlock {
             run_id: String::from_utf8_lossy(&raw_id[..end]).into_owned(),
             run_seed: read_u64(&raw, offset_of!(Header, run_seed)),
             params,
+            lua: None,
             commitment,
             compatible,
         };
@@ -491,6 +527,10 @@ impl ControlBlock {
             return Err(corrupt(format!(
                 "truncated ({sealed_len} of {need} bytes for {robots} robots)"
             )));
+        }
+        if compatible {
+            known.lua = read_lua_settings(&file, &raw, robots as usize, sealed_len)
+                .map_err(|e| corrupt(format!("the run's Lua settings: {e}")))?;
         }
         let len = need as usize;
         let ptr = map(&file, len).map_err(OpenError::Io)?;
@@ -565,6 +605,12 @@ impl ControlBlock {
         self.known.params
     }
 
+    /// The run's Lua settings, as the world wrote them and this process checked them when it
+    /// opened the block; `None` for a run without a Lua controller.
+    pub fn lua_settings(&self) -> Option<&LuaSettings> {
+        self.known.lua.as_ref()
+    }
+
     /// Agent: whether the world process still lives (it holds the block's lock until it
     /// exits; a zombie has already released it).
     pub fn world_alive(&self) -> bool {
@@ -610,6 +656,37 @@ impl ControlBlock {
     pub fn path(&self) -> &Path {
         &self.path
     }
+}
+
+/// The Lua settings of a sealed block of `robots` robots and `len` bytes whose header is
+/// `raw`: as many bytes as the header says (none: `None`), at most the longest record and
+/// inside the file, read with `pread` and decoded as untrusted input.
+fn read_lua_settings(
+    file: &File,
+    raw: &[u8],
+    robots: usize,
+    len: u64,
+) -> Result<Option<LuaSettings>, String> {
+    let bytes = read_u32(raw, LUA_SETTINGS_BYTES) as usize;
+    if bytes == 0 {
+        return Ok(None);
+    }
+    if bytes > lua::MAX_ENCODED_BYTES {
+        return Err(format!(
+            "the header gives {bytes} bytes, more than the {} of the longest record",
+            lua::MAX_ENCODED_BYTES
+        ));
+    }
+    let at = lua_settings_offset(robots) as u64;
+    if len < at + bytes as u64 {
+        return Err(format!(
+            "the header gives {bytes} bytes at {at}, past the block's end ({len} bytes)"
+        ));
+    }
+    let mut record = vec![0u8; bytes];
+    file.read_exact_at(&mut record, at)
+        .map_err(|e| format!("cannot read them: {e}"))?;
+    LuaSettings::decode(&record).map(Some)
 }
 
 impl Drop for ControlBlock {

@@ -113,6 +113,77 @@ fn truncation_fails_and_replacement_touches_no_mapping() {
     assert!(!agent.world_alive());
 }
 
+/// The run's Lua settings reach an agent as the world wrote them; settings out of bounds are
+/// refused before any block is made, and a length or record someone else wrote is refused at
+/// open with what is wrong.
+#[test]
+fn lua_settings_travel_in_the_block_and_are_checked_at_open() {
+    let p = path("lua");
+    let settings = LuaSettings {
+        script: "/scripts/controller.lua".into(),
+        work_dir: None,
+        id_prefix: "rescuer".into(),
+        params: vec![("gain".into(), "2.5".into())],
+        tick_rate: 10.0,
+        snapshots: true,
+    };
+    let params = ControllerParams::default();
+    let bad = LuaSettings {
+        tick_rate: 0.0,
+        ..settings.clone()
+    };
+    let err = ControlBlock::create_grouped(&p, "lua", 2, 1, &params, Some(&bad), 1)
+        .err()
+        .unwrap();
+    assert_eq!(err.kind(), io::ErrorKind::InvalidInput);
+    assert!(
+        err.to_string().contains("Lua settings: tick_rate 0"),
+        "{err}"
+    );
+    assert!(std::fs::symlink_metadata(&p).is_err(), "no block was made");
+
+    let world = ControlBlock::create_grouped(&p, "lua", 2, 1, &params, Some(&settings), 1).unwrap();
+    assert_eq!(world.lua_settings(), Some(&settings));
+    assert_eq!(
+        ControlBlock::open(&p).unwrap().lua_settings(),
+        Some(&settings)
+    );
+    let at = layout::lua_settings_offset(2) as u64;
+    let count = offset_of!(Header, lua_settings_bytes) as u64;
+    let written = settings.encode().unwrap();
+    let refused = |want: &str| {
+        let Err(OpenError::Corrupt(msg)) = ControlBlock::open(&p) else {
+            panic!("opened with spoiled Lua settings ({want})");
+        };
+        assert!(
+            msg.contains("the run's Lua settings") && msg.contains(want),
+            "{msg}"
+        );
+    };
+    raw(&p).write_all_at(&[0xff; 4], at).unwrap();
+    refused("not a record");
+    raw(&p).write_all_at(&written, at).unwrap();
+    raw(&p)
+        .write_all_at(&(written.len() as u32 + 1).to_ne_bytes(), count)
+        .unwrap();
+    refused("past the block's end");
+    raw(&p)
+        .write_all_at(&u32::MAX.to_ne_bytes(), count)
+        .unwrap();
+    refused("more than");
+    raw(&p)
+        .write_all_at(&(written.len() as u32).to_ne_bytes(), count)
+        .unwrap();
+    assert_eq!(
+        ControlBlock::open(&p).unwrap().lua_settings(),
+        Some(&settings)
+    );
+    // A run without a Lua controller has none.
+    drop(world);
+    let _world = ControlBlock::create(&p, "lua", 2, 1, &params).unwrap();
+    assert_eq!(ControlBlock::open(&p).unwrap().lua_settings(), None);
+}
+
 /// Only the world can end the run: a phase written by anyone else is not believed.
 #[test]
 fn only_the_world_can_end_the_run() {
@@ -176,7 +247,8 @@ fn refusal_reaches_the_agent() {
 #[test]
 fn doorbell_groups_wake_only_their_agents() {
     let p = path("groups");
-    let world = ControlBlock::create_grouped(&p, "groups", 8, 1, &Default::default(), 4).unwrap();
+    let world =
+        ControlBlock::create_grouped(&p, "groups", 8, 1, &Default::default(), None, 4).unwrap();
     assert_eq!(world.bell_group(), 4);
     let sleeper = |index: usize| {
         let cb = ControlBlock::open(&p).unwrap();

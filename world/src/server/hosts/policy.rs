@@ -12,10 +12,9 @@ use crate::run::{AgentKind, RunSpec};
 
 /// Most arguments a spec may give an agent program (`--agent-arg`), and the longest.
 pub const MAX_AGENT_ARGS: usize = 256;
-/// Longest agent argument, Lua parameter, id prefix or path, in bytes.
+/// Longest agent argument or path, in bytes. The Lua settings' own bounds are their record's
+/// (`protocol::lua::LuaSettings::check`).
 pub const MAX_ARG_BYTES: usize = 4096;
-/// Most Lua parameters (`robot.params`) a spec may give.
-pub const MAX_LUA_PARAMS: usize = 1024;
 /// Agents a bridge starts at most, unless its command line allows more (`--max-agents`).
 pub const DEFAULT_MAX_AGENTS: usize = 512;
 
@@ -111,7 +110,11 @@ impl HostPolicy {
                 bounded("an agent argument", a)?;
             }
         }
-        if let Some(lua) = &spec.scenario.lua {
+        if let Some(lua) = spec.lua_settings() {
+            // The record this host's agents are given, held to its bounds before anything
+            // starts.
+            lua.check()
+                .map_err(|e| format!("the run's Lua settings: {e}"))?;
             let script = canonical("the Lua script", Path::new(&lua.script))?;
             // A script's working folder defaults to its scenario's folder, which the world
             // resolved; without one, the script's own folder is where it reads.
@@ -140,17 +143,6 @@ impl HostPolicy {
             }
             if !script.is_file() {
                 return Err(format!("the Lua script {}: not a file", script.display()));
-            }
-            bounded("the Lua id prefix", &lua.id_prefix)?;
-            if lua.params.len() > MAX_LUA_PARAMS {
-                return Err(format!(
-                    "the run gives its Lua script {} parameters, more than {MAX_LUA_PARAMS}",
-                    lua.params.len()
-                ));
-            }
-            for (k, v) in lua.param_strings() {
-                bounded("a Lua parameter's name", &k)?;
-                bounded(&format!("Lua parameter {k}"), &v)?;
             }
         }
         Ok(())
