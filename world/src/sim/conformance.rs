@@ -4,8 +4,9 @@
 //! Parsing is serde's, with unknown keys refused (a misspelt field silently skipped would
 //! compare nothing) and every refusal naming the file, the case and the field
 //! (`robots[1].x`, through `serde_path_to_error`). The file's structure (cases, robots, ticks)
-//! is read here; each device reads its own part of a case and of every frame
-//! (`crate::devices::golden`), and compares its own readings.
+//! is read here, a robot's frame and a tick of readings by the layout both kinds of golden
+//! file share ([`crate::sim::golden`]); each device reads its own part of a case and of every
+//! frame (`crate::devices::golden`), and compares its own readings.
 
 use std::collections::BTreeMap;
 use std::fmt;
@@ -18,6 +19,8 @@ use serde_json::Value;
 use crate::devices::{Compare, GoldenCases, GoldenFrames, Specs};
 use crate::sim::body::Pose;
 use crate::sim::geometry::Point;
+pub use crate::sim::golden::GoldenFrame;
+use crate::sim::golden::{Framed, RawTick, SharedArena, expected, unknown};
 use crate::sim::scenario::{BoxSpec, Scenario};
 
 /// The golden readings shipped with the checkout (`tests/data/argos-golden/`): ARGoS's own
@@ -127,17 +130,6 @@ struct RawRobot {
     yaw_deg: f64,
 }
 
-/// What one robot read at one tick.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct GoldenFrame {
-    /// x, y (m), yaw (deg).
-    pub pose: Option<[f64; 3]>,
-    /// The robot's number as ARGoS's controller saw it, when the file says it.
-    pub numeric_id: Option<u64>,
-    /// Every device's part, as ARGoS read it.
-    pub devices: GoldenFrames,
-}
-
 #[derive(Clone, Debug, PartialEq)]
 pub struct GoldenTick {
     pub tick: u64,
@@ -172,25 +164,40 @@ pub const MAX_TICK: u64 = 100_000;
 /// arena's boxes, and the cases (each read on its own, so that an error names its case).
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-#[allow(dead_code)]
 struct RawFile {
-    argos_version: Option<IgnoredAny>,
-    argos_commit: Option<IgnoredAny>,
-    argos_commit_date: Option<IgnoredAny>,
-    argos_repo: Option<IgnoredAny>,
-    build: Option<IgnoredAny>,
-    physics_engine: Option<IgnoredAny>,
+    #[serde(rename = "argos_version")]
+    _argos_version: Option<IgnoredAny>,
+    #[serde(rename = "argos_commit")]
+    _argos_commit: Option<IgnoredAny>,
+    #[serde(rename = "argos_commit_date")]
+    _argos_commit_date: Option<IgnoredAny>,
+    #[serde(rename = "argos_repo")]
+    _argos_repo: Option<IgnoredAny>,
+    #[serde(rename = "build")]
+    _build: Option<IgnoredAny>,
+    #[serde(rename = "physics_engine")]
+    _physics_engine: Option<IgnoredAny>,
     ticks_per_second: Option<f64>,
-    threads: Option<IgnoredAny>,
-    random_seed: Option<IgnoredAny>,
-    loop_functions: Option<IgnoredAny>,
-    controller_sensors: Option<IgnoredAny>,
-    controller_actuators: Option<IgnoredAny>,
-    foot_bot: Option<IgnoredAny>,
-    units: Option<IgnoredAny>,
-    configuration: Option<IgnoredAny>,
-    description: Option<IgnoredAny>,
-    generated_utc: Option<IgnoredAny>,
+    #[serde(rename = "threads")]
+    _threads: Option<IgnoredAny>,
+    #[serde(rename = "random_seed")]
+    _random_seed: Option<IgnoredAny>,
+    #[serde(rename = "loop_functions")]
+    _loop_functions: Option<IgnoredAny>,
+    #[serde(rename = "controller_sensors")]
+    _controller_sensors: Option<IgnoredAny>,
+    #[serde(rename = "controller_actuators")]
+    _controller_actuators: Option<IgnoredAny>,
+    #[serde(rename = "foot_bot")]
+    _foot_bot: Option<IgnoredAny>,
+    #[serde(rename = "units")]
+    _units: Option<IgnoredAny>,
+    #[serde(rename = "configuration")]
+    _configuration: Option<IgnoredAny>,
+    #[serde(rename = "description")]
+    _description: Option<IgnoredAny>,
+    #[serde(rename = "generated_utc")]
+    _generated_utc: Option<IgnoredAny>,
     arena_boxes: Vec<GoldenBox>,
     cases: Vec<Value>,
 }
@@ -260,26 +267,8 @@ struct RawCase {
     name: String,
     robots: Vec<RawRobot>,
     extra_boxes: Vec<RawExtraBox>,
-    readings: Vec<RawTick>,
+    readings: Vec<RawTick<SharedArena>>,
     devices: GoldenCases,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawTick {
-    tick: u64,
-    robots: BTreeMap<String, GoldenFrame>,
-}
-
-/// The keys of a case or frame object: its own, then every device's.
-fn expected(own: &[&'static str], devices: Vec<&'static str>) -> String {
-    let mut all: Vec<&str> = own.iter().copied().chain(devices).collect();
-    all.sort_unstable();
-    all.join(", ")
-}
-
-fn unknown<E: de::Error>(key: &str, expected: String) -> E {
-    E::custom(format!("unknown field `{key}`, expected one of {expected}"))
 }
 
 const CASE_KEYS: &[&str] = &[
@@ -329,60 +318,6 @@ impl<'de> Deserialize<'de> for RawCase {
                     readings: readings.ok_or_else(|| de::Error::missing_field("readings"))?,
                     devices,
                 })
-            }
-        }
-        d.deserialize_map(V)
-    }
-}
-
-/// The echo of the pose a robot stood at (ARGoS's positioning sensor).
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct PoseEcho {
-    x: f64,
-    y: f64,
-    yaw_deg: f64,
-    #[serde(default, rename = "z")]
-    _z: Option<IgnoredAny>,
-    #[serde(default, rename = "quat_wxyz")]
-    _quat: Option<IgnoredAny>,
-}
-
-const FRAME_KEYS: &[&str] = &["pose_echo", "base_ground", "numeric_id"];
-
-impl<'de> Deserialize<'de> for GoldenFrame {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<GoldenFrame, D::Error> {
-        struct V;
-        impl<'de> Visitor<'de> for V {
-            type Value = GoldenFrame;
-
-            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-                f.write_str("a robot's readings")
-            }
-
-            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<GoldenFrame, A::Error> {
-                let mut frame = GoldenFrame::default();
-                while let Some(key) = map.next_key::<String>()? {
-                    match key.as_str() {
-                        "pose_echo" => {
-                            let p: PoseEcho = map.next_value()?;
-                            frame.pose = Some([p.x, p.y, p.yaw_deg]);
-                        }
-                        "numeric_id" => frame.numeric_id = Some(map.next_value()?),
-                        // ARGoS's base ground sensor, which the world does not simulate.
-                        "base_ground" => {
-                            map.next_value::<Vec<IgnoredAny>>()?;
-                        }
-                        k if frame.devices.read_key(k, &mut map)? => {}
-                        k => {
-                            return Err(unknown(k, expected(FRAME_KEYS, GoldenFrames::keys())));
-                        }
-                    }
-                }
-                if let Some(k) = frame.devices.missing() {
-                    return Err(de::Error::missing_field(k));
-                }
-                Ok(frame)
             }
         }
         d.deserialize_map(V)
@@ -446,7 +381,7 @@ fn parse_case(v: &Value) -> Fr<GoldenCase> {
             return Err(fe(tp, "ticks must be listed in increasing order"));
         }
         let mut frames = vec![None; robots.len()];
-        for (id, frame) in t.robots {
+        for (id, Framed(frame, _)) in t.robots {
             let fp = format!("{p}.robots.{id}");
             let Some(k) = robots.iter().position(|r| r.id == id) else {
                 return Err(fe(fp, format!("robot `{id}` is not declared in `robots`")));

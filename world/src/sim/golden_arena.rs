@@ -13,17 +13,17 @@
 //! from its first step on.
 
 use std::collections::BTreeMap;
-use std::fmt;
 
 use serde::Deserialize;
-use serde::de::{self, Deserializer, IgnoredAny, MapAccess, Visitor};
+use serde::de::IgnoredAny;
 use serde_json::Value;
 
-use crate::devices::{ARGOS, ArgosDevice, GoldenCases, GoldenFrames, Specs};
+use crate::devices::{ARGOS, ArgosDevice, GoldenCases, Specs};
 use crate::experiment::ExperimentKind;
 use crate::sim::conformance::{
-    GoldenBox, GoldenCase, GoldenError, GoldenFile, GoldenFrame, GoldenRobot, GoldenTick, MAX_TICK,
+    GoldenBox, GoldenCase, GoldenError, GoldenFile, GoldenRobot, GoldenTick, MAX_TICK,
 };
+use crate::sim::golden::{OwnArena, RawTick};
 use crate::sim::scenario::Scenario;
 
 /// One case ready to run: the file as the case sees it (its boxes, its tick rate), the case,
@@ -93,28 +93,38 @@ pub fn read(text: &str, file: &str, study: &Scenario) -> Result<Vec<Entry>, Gold
 /// ARGoS (read and not kept), and the cases.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-#[allow(dead_code)]
 struct RawFile {
-    argos_version: Option<IgnoredAny>,
-    argos_commit: Option<IgnoredAny>,
-    argos_commit_date: Option<IgnoredAny>,
-    argos_repo: Option<IgnoredAny>,
-    build: Option<IgnoredAny>,
-    physics_engine: Option<IgnoredAny>,
-    generator: Option<IgnoredAny>,
-    configuration: Option<IgnoredAny>,
-    description: Option<IgnoredAny>,
-    units: Option<IgnoredAny>,
+    #[serde(rename = "argos_version")]
+    _argos_version: Option<IgnoredAny>,
+    #[serde(rename = "argos_commit")]
+    _argos_commit: Option<IgnoredAny>,
+    #[serde(rename = "argos_commit_date")]
+    _argos_commit_date: Option<IgnoredAny>,
+    #[serde(rename = "argos_repo")]
+    _argos_repo: Option<IgnoredAny>,
+    #[serde(rename = "build")]
+    _build: Option<IgnoredAny>,
+    #[serde(rename = "physics_engine")]
+    _physics_engine: Option<IgnoredAny>,
+    #[serde(rename = "generator")]
+    _generator: Option<IgnoredAny>,
+    #[serde(rename = "configuration")]
+    _configuration: Option<IgnoredAny>,
+    #[serde(rename = "description")]
+    _description: Option<IgnoredAny>,
+    #[serde(rename = "units")]
+    _units: Option<IgnoredAny>,
     cases: Vec<Value>,
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-#[allow(dead_code)]
 struct RawCase {
     name: String,
-    description: Option<IgnoredAny>,
-    checks: Option<IgnoredAny>,
+    #[serde(rename = "description")]
+    _description: Option<IgnoredAny>,
+    #[serde(rename = "checks")]
+    _checks: Option<IgnoredAny>,
     arena: RawArena,
     floor: Option<IgnoredAny>,
     boxes: Vec<RawBox>,
@@ -123,24 +133,26 @@ struct RawCase {
     robots: Vec<RawRobot>,
     controllers: BTreeMap<String, RawController>,
     /// ARGoS's media: the world's range-and-bearing medium is the device's own.
-    media: Option<IgnoredAny>,
+    #[serde(rename = "media")]
+    _media: Option<IgnoredAny>,
     framework: RawFramework,
     argos_exit_code: i64,
     argos_stderr: String,
-    readings: Vec<RawTick>,
+    readings: Vec<RawTick<OwnArena>>,
     /// Other entities' poses per tick (pushed cylinders), which no device reads.
-    entity_poses: Option<IgnoredAny>,
+    #[serde(rename = "entity_poses")]
+    _entity_poses: Option<IgnoredAny>,
     noise: Option<IgnoredAny>,
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-#[allow(dead_code)]
 struct RawArena {
     size: [f64; 3],
     center: [f64; 3],
     /// How ARGoS indexes its entities (`positional_index`), which changes no reading here.
-    attributes: Option<IgnoredAny>,
+    #[serde(rename = "attributes")]
+    _attributes: Option<IgnoredAny>,
 }
 
 #[derive(Deserialize)]
@@ -166,60 +178,24 @@ struct RawRobot {
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-#[allow(dead_code)]
 struct RawController {
     sensors: Vec<BTreeMap<String, Value>>,
     actuators: Vec<BTreeMap<String, Value>>,
     plan: Vec<Vec<Value>>,
-    dump: Option<IgnoredAny>,
+    #[serde(rename = "dump")]
+    _dump: Option<IgnoredAny>,
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-#[allow(dead_code)]
 struct RawFramework {
     ticks_per_second: f64,
-    random_seed: Option<IgnoredAny>,
-    threads: Option<IgnoredAny>,
-    length: Option<IgnoredAny>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawTick {
-    tick: u64,
-    robots: BTreeMap<String, Frame>,
-}
-
-/// One robot's readings: each key is a device's part of the frame (`pose`, `wheels`,
-/// `light`). Only the devices the controller declares are in it, so that no part is required.
-struct Frame(GoldenFrame);
-
-impl<'de> Deserialize<'de> for Frame {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Frame, D::Error> {
-        struct V;
-        impl<'de> Visitor<'de> for V {
-            type Value = Frame;
-
-            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-                f.write_str("a robot's readings")
-            }
-
-            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Frame, A::Error> {
-                let mut frame = GoldenFrame::default();
-                while let Some(key) = map.next_key::<String>()? {
-                    if !frame.devices.read_key(&key, &mut map)? {
-                        return Err(de::Error::custom(format!(
-                            "unknown field `{key}`, expected one of {}",
-                            GoldenFrames::keys().join(", ")
-                        )));
-                    }
-                }
-                Ok(Frame(frame))
-            }
-        }
-        d.deserialize_map(V)
-    }
+    #[serde(rename = "random_seed")]
+    _random_seed: Option<IgnoredAny>,
+    #[serde(rename = "threads")]
+    _threads: Option<IgnoredAny>,
+    #[serde(rename = "length")]
+    _length: Option<IgnoredAny>,
 }
 
 /// The devices one controller declares, in its `<actuators>` then `<sensors>` order; a

@@ -11,13 +11,14 @@
 //! the sensors decide once per tick and the experiment reads; `world` ties them into
 //! [`World::step`]. `digest` fingerprints a trajectory, and `conformance` checks the sensors
 //! against ARGoS's own readings (`golden_arena` reads the files whose cases bring their own
-//! arena).
+//! arena, and `golden` is the layout both kinds of file share).
 
 pub mod arena;
 pub mod body;
 pub mod conformance;
 pub mod digest;
 pub mod geometry;
+pub mod golden;
 pub mod golden_arena;
 pub mod hearing;
 pub mod limits;
