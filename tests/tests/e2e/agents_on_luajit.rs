@@ -4,7 +4,7 @@
 //! in libtest's order (tests start in name order): the other test thread goes through the
 //! other modules meanwhile. The runs use `lua`'s scripts and helpers.
 
-use std::process::{Command, Output};
+use std::process::Output;
 
 use chainsim_tests::{assert_clean, bin, cargo_build, digest, faults, run_id, scratch_dir, text};
 use protocol::agent::LuaEngine;
