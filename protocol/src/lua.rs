@@ -197,7 +197,9 @@ mod tests {
             let e = LuaSettings::decode(&bytes).unwrap_err();
             assert!(e.contains(want), "{want}: {e}");
         }
-        let cases: [(fn(&mut LuaSettings), &str); 8] = [
+        // How a case spoils good settings, and what the refusal says.
+        type Spoil = fn(&mut LuaSettings);
+        let cases: [(Spoil, &str); 8] = [
             (|s| s.script.clear(), "lua.script is empty"),
             (
                 |s| s.work_dir = Some(String::new()),
