@@ -36,10 +36,10 @@ struct Cli {
     /// runs the script of the run's Lua settings, which the world hands over at the join.
     #[arg(long, value_enum, default_value_t = ControllerKind::Chain)]
     controller: ControllerKind,
-    /// Only load a Lua script as robot 1's controller and run its `init`, then exit: 0 when
-    /// it loads, 2 with the reason on stderr when it does not (the launcher's check before a
-    /// run on this program's engine). The run's Lua settings come on standard input, as the
-    /// record the control block would hold.
+    /// Only load each Lua program as the controller of its first robot and run its `init`,
+    /// then exit: 0 when all load, 2 with the reason on stderr when one does not (the
+    /// launcher's check before a run on this program's engine). The run's Lua settings come
+    /// on standard input, as the record the control block would hold.
     #[arg(long)]
     lua_check: bool,
 }
@@ -68,17 +68,23 @@ fn settings_from_stdin() -> Result<LuaSettings, String> {
         .map_err(|e| format!("--lua-check: the Lua settings on standard input: {e}"))
 }
 
-/// `--lua-check`.
+/// `--lua-check`: each program of the settings loaded once, as its first robot.
 fn check() -> ExitCode {
     let loaded = settings_from_stdin().and_then(|settings| {
-        // The agent cannot know the run's scenario here: every device has its table.
         // No signal handler is installed in a check: SIGINT and SIGTERM end it at once.
         let never = std::sync::atomic::AtomicBool::new(false);
-        let mut cfg = LuaConfig::from_settings(&settings).for_robot(1, 0);
-        cfg.rig = protocol::devices::Rig::every_device();
-        robot_agent::lua::check(&cfg, &never)
-            .map(drop)
-            .map_err(|e| e.to_string())
+        for robot in settings.first_robots() {
+            let mut cfg = LuaConfig::from_settings(&settings, robot)?;
+            // The agent cannot know the run's scenario here: every device has its table.
+            cfg.rig = protocol::devices::Rig::every_device();
+            robot_agent::lua::check(&cfg, &never).map_err(|e| {
+                format!(
+                    "the Lua controller of robot {robot} ({}) does not load: {e}",
+                    cfg.script.display()
+                )
+            })?;
+        }
+        Ok(())
     });
     match loaded {
         Ok(()) => ExitCode::SUCCESS,

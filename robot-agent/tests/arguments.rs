@@ -21,11 +21,12 @@ fn a_run_id_with_a_path_is_refused_at_once() {
 }
 
 /// `--lua-check` takes the run's Lua settings on its standard input, the record a run's
-/// control block holds: a script that loads passes, and bytes that are no record are refused
-/// with what is wrong, before any script is looked for.
+/// control block holds: programs that load pass, bytes that are no record are refused with
+/// what is wrong before any script is looked for, and a program that does not load is
+/// refused naming its robot, whichever robot runs it.
 #[test]
 fn the_lua_check_reads_its_settings_on_stdin() {
-    use protocol::lua::LuaSettings;
+    use protocol::lua::{LuaProgram, LuaSettings};
     use std::io::Write;
     use std::process::Stdio;
 
@@ -50,15 +51,26 @@ fn the_lua_check_reads_its_settings_on_stdin() {
             String::from_utf8_lossy(&out.stderr).into_owned(),
         )
     };
-    let settings = LuaSettings {
+    let program = |script: &std::path::Path| LuaProgram {
         script: script.display().to_string(),
         work_dir: None,
         id_prefix: "fb".into(),
         params: vec![("gain".into(), "2".into())],
-        tick_rate: 10.0,
-        snapshots: false,
     };
-    let (code, err) = check(&settings.encode().unwrap());
+    let robots = |second: &std::path::Path| {
+        LuaSettings::of_robots(
+            [
+                (program(&script), 1),
+                (program(&script), 2),
+                (program(second), 3),
+            ],
+            10.0,
+            false,
+        )
+    };
+    let other = dir.join("other.lua");
+    std::fs::write(&other, "function init() end\nfunction step() end\n").unwrap();
+    let (code, err) = check(&robots(&other).encode().unwrap());
     assert_eq!(code, Some(0), "{err}");
     let (code, err) = check(b"--lua-script still.lua");
     assert_eq!(code, Some(2), "{err}");
@@ -66,12 +78,13 @@ fn the_lua_check_reads_its_settings_on_stdin() {
         err.contains("--lua-check: the Lua settings on standard input"),
         "{err}"
     );
-    let missing = LuaSettings {
-        script: dir.join("missing.lua").display().to_string(),
-        ..settings
-    };
+    // Every program is loaded, not only robot 1's.
+    let missing = robots(&dir.join("missing.lua"));
     let (code, err) = check(&missing.encode().unwrap());
     assert_eq!(code, Some(2), "{err}");
-    assert!(err.contains("missing.lua"), "{err}");
+    assert!(
+        err.contains("robot 3") && err.contains("missing.lua"),
+        "{err}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -142,11 +142,11 @@ fn scanner_mismatch(
 }
 
 /// The Lua controller of `spec`'s robots in process (robot id still to set), when the
-/// scenario has a `[lua]` table: made from the run's Lua settings
-/// ([`RunSpec::lua_settings`]), as every agent's is from the same record in the control
-/// block.
+/// scenario has a `[lua]` table: made from robot 1's entry in the run's Lua settings
+/// ([`RunSpec::lua_settings`]), as every agent's is from its entry in the same record in
+/// the control block.
 pub fn lua_template(spec: &RunSpec) -> Option<robot_agent::lua::LuaConfig> {
-    let mut cfg = robot_agent::lua::LuaConfig::from_settings(&spec.lua_settings()?);
+    let mut cfg = robot_agent::lua::LuaConfig::from_settings(&spec.lua_settings()?, 1).ok()?;
     cfg.seed = spec.seed;
     cfg.rig = spec.scenario.rig();
     cfg.report = spec.scenario.controller.report;

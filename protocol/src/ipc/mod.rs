@@ -11,3 +11,7 @@ pub mod launcher;
 pub mod services;
 #[cfg(feature = "ipc")]
 pub mod signals;
+
+/// Most robots a run's control block holds: its arrival counter holds the expected count in
+/// 16 bits. The Lua settings (`crate::lua`) hold to it too, without the `ipc` feature.
+pub const MAX_ROBOTS: u32 = u16::MAX as u32;

@@ -203,18 +203,24 @@ impl LuaConfig {
         }
     }
 
-    /// The configuration of a run's Lua settings (the scenario's `[lua]` table, as the world
-    /// hands it to every agent): robot, seed, rig and report still to set, and the working
-    /// folder the script's folder when the settings name none.
-    pub fn from_settings(settings: &protocol::lua::LuaSettings) -> LuaConfig {
-        let mut cfg = LuaConfig::new(&settings.script, 0, 0);
-        if let Some(dir) = &settings.work_dir {
+    /// Robot `robot`'s configuration from a run's Lua settings (the scenario's `[lua]`
+    /// table, as the world hands it to every agent): its program's script, working folder
+    /// (the script's folder when the settings name none), id prefix and parameters, and the
+    /// run's clock; seed, rig and report still to set. A robot the settings give no program
+    /// is refused.
+    pub fn from_settings(
+        settings: &protocol::lua::LuaSettings,
+        robot: u32,
+    ) -> Result<LuaConfig, String> {
+        let (program, _number) = settings.of(robot)?;
+        let mut cfg = LuaConfig::new(&program.script, robot, 0);
+        if let Some(dir) = &program.work_dir {
             cfg.work_dir = dir.into();
         }
-        cfg.id_prefix = settings.id_prefix.clone();
-        cfg.params = settings.params.iter().cloned().collect();
+        cfg.id_prefix = program.id_prefix.clone();
+        cfg.params = program.params.iter().cloned().collect();
         cfg.tick_rate = settings.tick_rate;
-        cfg
+        Ok(cfg)
     }
 
     /// This configuration for robot `robot` of a run seeded with `seed`: what a runner makes

@@ -21,7 +21,8 @@ pub struct LuaRobot {
 }
 
 impl LuaRobot {
-    /// Robot `setup.robot`'s controller from the run's Lua settings in `setup`: new, or
+    /// Robot `setup.robot`'s controller from its entry in the run's Lua settings in `setup`
+    /// (a robot without one is refused): new, or
     /// restored from `resume`. An empty snapshot is one taken before the first step: the
     /// controller starts afresh, as in process ([`super::LuaSwarm::respawn`]).
     pub fn build(setup: &Setup<'_>, resume: Option<&[u8]>) -> Result<LuaRobot, ControllerError> {
@@ -32,7 +33,9 @@ impl LuaRobot {
                     .into(),
             )
         })?;
-        let mut cfg = LuaConfig::from_settings(settings).for_robot(setup.robot, setup.run_seed);
+        let mut cfg = LuaConfig::from_settings(settings, setup.robot)
+            .map_err(ControllerError::Setup)?
+            .for_robot(setup.robot, setup.run_seed);
         cfg.rig = setup.params.rig;
         cfg.report = setup.params.report;
         let lua = match resume {

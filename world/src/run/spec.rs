@@ -19,7 +19,7 @@ use std::time::Duration;
 
 use protocol::ControllerVariant;
 use protocol::agent::{ControllerKind, Misbehave, Scheduling};
-use protocol::lua::LuaSettings;
+use protocol::lua::{LuaProgram, LuaSettings};
 
 use serde::{Deserialize, Serialize};
 
@@ -397,20 +397,24 @@ impl RunSpec {
         }
     }
 
-    /// What the run's Lua controller is given besides its readings, when the scenario has a
-    /// `[lua]` table: the one reading of that table for every runner. The world puts it in
-    /// the run's control block for its agents (and a host's bridge for the agents of its
-    /// host), and the in-process runner makes its controllers from it.
+    /// What the run's Lua controllers are given besides their readings, when the scenario
+    /// has a `[lua]` table: every robot's program and `robot.id` number, the one reading of
+    /// that table for every runner. The world puts it in the run's control block for its
+    /// agents (and a host's bridge for the agents of its host), and the in-process runner
+    /// makes its controllers from it.
     pub fn lua_settings(&self) -> Option<LuaSettings> {
         let lua = self.scenario.lua.as_ref()?;
-        Some(LuaSettings {
+        let program = LuaProgram {
             script: lua.script.clone(),
             work_dir: lua.work_dir.clone(),
             id_prefix: lua.id_prefix.clone(),
             params: lua.param_strings().into_iter().collect(),
-            tick_rate: self.scenario.tick_rate,
-            snapshots: self.faults.respawn,
-        })
+        };
+        Some(LuaSettings::of_robots(
+            (1..=self.robots()).map(|robot| (program.clone(), robot)),
+            self.scenario.tick_rate,
+            self.faults.respawn,
+        ))
     }
 
     /// Reads a spec (JSON) from `input`, at most [`MAX_SPEC_BYTES`], and checks it; `origin`

@@ -128,8 +128,7 @@ use crate::{ControllerParams, PROTOCOL_VERSION};
 pub const MAGIC: u64 = 0x4348_5349_4d43_4231;
 /// Room for a refusal's text.
 pub const REASON_BYTES: usize = 112;
-/// The arrival counter holds the expected count in 16 bits.
-pub const MAX_ROBOTS: u32 = u16::MAX as u32;
+pub use super::MAX_ROBOTS;
 /// The largest slot an agent maps for a world of another protocol version (whose slots it
 /// only uses through their frozen part): bounds the mapping a forged header can ask for.
 pub const MAX_FOREIGN_SLOT_BYTES: u32 = 4096;
@@ -259,12 +258,15 @@ impl ControlBlock {
             )));
         }
         let lua_bytes = match lua {
-            Some(l) => l.encode().map_err(|e| {
-                io::Error::new(
-                    io::ErrorKind::InvalidInput,
-                    format!("the run's Lua settings: {e}"),
-                )
-            })?,
+            Some(l) => l
+                .check_robots(robots)
+                .and_then(|()| l.encode())
+                .map_err(|e| {
+                    io::Error::new(
+                        io::ErrorKind::InvalidInput,
+                        format!("the run's Lua settings: {e}"),
+                    )
+                })?,
             None => Vec::new(),
         };
         Self::remove_stale(path)?;
@@ -660,7 +662,8 @@ impl ControlBlock {
 
 /// The Lua settings of a sealed block of `robots` robots and `len` bytes whose header is
 /// `raw`: as many bytes as the header says (none: `None`), at most the longest record and
-/// inside the file, read with `pread` and decoded as untrusted input.
+/// inside the file, read with `pread` and decoded as untrusted input, for no more robots than
+/// the block's.
 fn read_lua_settings(
     file: &File,
     raw: &[u8],
@@ -686,7 +689,9 @@ fn read_lua_settings(
     let mut record = vec![0u8; bytes];
     file.read_exact_at(&mut record, at)
         .map_err(|e| format!("cannot read them: {e}"))?;
-    LuaSettings::decode(&record).map(Some)
+    let settings = LuaSettings::decode(&record)?;
+    settings.check_robots(robots as u32)?;
+    Ok(Some(settings))
 }
 
 impl Drop for ControlBlock {

@@ -1,5 +1,6 @@
 use super::bells::unpack;
 use super::*;
+use crate::lua::LuaProgram;
 use crate::{SNAPSHOT_BYTES, SnapshotRef};
 use proptest::prelude::*;
 use std::sync::Arc;
@@ -119,14 +120,20 @@ fn truncation_fails_and_replacement_touches_no_mapping() {
 #[test]
 fn lua_settings_travel_in_the_block_and_are_checked_at_open() {
     let p = path("lua");
-    let settings = LuaSettings {
-        script: "/scripts/controller.lua".into(),
+    let program = |script: &str| LuaProgram {
+        script: script.into(),
         work_dir: None,
         id_prefix: "rescuer".into(),
         params: vec![("gain".into(), "2.5".into())],
-        tick_rate: 10.0,
-        snapshots: true,
     };
+    let settings = LuaSettings::of_robots(
+        [
+            (program("/scripts/a.lua"), 1),
+            (program("/scripts/b.lua"), 7),
+        ],
+        10.0,
+        true,
+    );
     let params = ControllerParams::default();
     let bad = LuaSettings {
         tick_rate: 0.0,
@@ -141,6 +148,13 @@ fn lua_settings_travel_in_the_block_and_are_checked_at_open() {
         "{err}"
     );
     assert!(std::fs::symlink_metadata(&p).is_err(), "no block was made");
+    let err = ControlBlock::create_grouped(&p, "lua", 1, 1, &params, Some(&settings), 1)
+        .err()
+        .unwrap();
+    assert!(
+        err.to_string().contains("2 robots, and the run has 1"),
+        "{err}"
+    );
 
     let world = ControlBlock::create_grouped(&p, "lua", 2, 1, &params, Some(&settings), 1).unwrap();
     assert_eq!(world.lua_settings(), Some(&settings));

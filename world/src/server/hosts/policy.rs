@@ -8,6 +8,8 @@
 
 use std::path::{Path, PathBuf};
 
+use protocol::lua::LuaProgram;
+
 use crate::run::{AgentKind, RunSpec};
 
 /// Most arguments a spec may give an agent program (`--agent-arg`), and the longest.
@@ -110,40 +112,50 @@ impl HostPolicy {
                 bounded("an agent argument", a)?;
             }
         }
-        if let Some(lua) = spec.lua_settings() {
+        if let Some(settings) = spec.lua_settings() {
             // The record this host's agents are given, held to its bounds before anything
             // starts.
-            lua.check()
+            settings
+                .check()
                 .map_err(|e| format!("the run's Lua settings: {e}"))?;
-            let script = canonical("the Lua script", Path::new(&lua.script))?;
-            // A script's working folder defaults to its scenario's folder, which the world
-            // resolved; without one, the script's own folder is where it reads.
-            let work_dir = match &lua.work_dir {
-                Some(d) => canonical("the Lua working folder", Path::new(d))?,
-                None => script.parent().map(Path::to_path_buf).unwrap_or_default(),
-            };
-            for (what, path) in [("Lua script", &script), ("Lua working folder", &work_dir)] {
-                if !self.lua_roots.iter().any(|root| path.starts_with(root)) {
-                    return Err(format!(
-                        "the run asks this host to run the {what} {}, which is in no folder it \
-                         allows for Lua (launch host --lua-root DIR allows a folder and \
-                         everything in it; allowed now: {})",
-                        path.display(),
-                        if self.lua_roots.is_empty() {
-                            "none".to_string()
-                        } else {
-                            self.lua_roots
-                                .iter()
-                                .map(|r| r.display().to_string())
-                                .collect::<Vec<_>>()
-                                .join(", ")
-                        }
-                    ));
-                }
+            for lua in &settings.programs {
+                self.allows_lua(lua)?;
             }
-            if !script.is_file() {
-                return Err(format!("the Lua script {}: not a file", script.display()));
+        }
+        Ok(())
+    }
+
+    /// Whether a Lua program's script and working folder are in a folder this host allows
+    /// for Lua, and its script a file.
+    fn allows_lua(&self, lua: &LuaProgram) -> Result<(), String> {
+        let script = canonical("the Lua script", Path::new(&lua.script))?;
+        // A script's working folder defaults to its scenario's folder, which the world
+        // resolved; without one, the script's own folder is where it reads.
+        let work_dir = match &lua.work_dir {
+            Some(d) => canonical("the Lua working folder", Path::new(d))?,
+            None => script.parent().map(Path::to_path_buf).unwrap_or_default(),
+        };
+        for (what, path) in [("Lua script", &script), ("Lua working folder", &work_dir)] {
+            if !self.lua_roots.iter().any(|root| path.starts_with(root)) {
+                return Err(format!(
+                    "the run asks this host to run the {what} {}, which is in no folder it \
+                     allows for Lua (launch host --lua-root DIR allows a folder and \
+                     everything in it; allowed now: {})",
+                    path.display(),
+                    if self.lua_roots.is_empty() {
+                        "none".to_string()
+                    } else {
+                        self.lua_roots
+                            .iter()
+                            .map(|r| r.display().to_string())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    }
+                ));
             }
+        }
+        if !script.is_file() {
+            return Err(format!("the Lua script {}: not a file", script.display()));
         }
         Ok(())
     }
