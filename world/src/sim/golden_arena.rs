@@ -20,7 +20,6 @@ use serde::de::{self, Deserializer, IgnoredAny, MapAccess, Visitor};
 use serde_json::Value;
 
 use crate::devices::{ARGOS, ArgosDevice, GoldenCases, GoldenFrames, Specs};
-use crate::experiment::ExperimentKind;
 use crate::sim::conformance::{
     GoldenBox, GoldenCase, GoldenError, GoldenFile, GoldenFrame, GoldenRobot, GoldenTick, MAX_TICK,
 };
@@ -495,18 +494,13 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
     if !(size[0] > 0.0 && size[1] > 0.0) {
         return refuse("arena.size must be positive".into());
     }
-    let mut base = study.clone();
-    base.name = raw.name.clone();
-    base.experiment = ExperimentKind::None;
-    base.tick_rate = tps;
-    base.arena.min = [centre[0] - size[0] / 2.0, centre[1] - size[1] / 2.0];
-    base.arena.max = [centre[0] + size[0] / 2.0, centre[1] + size[1] / 2.0];
-    base.arena.boxes.clear();
-    base.floor.background = 1.0;
-    base.floor.rects.clear();
-    base.targets.clear();
+    let mut base = study.own_arena(
+        &raw.name,
+        tps,
+        [centre[0] - size[0] / 2.0, centre[1] - size[1] / 2.0],
+        [centre[0] + size[0] / 2.0, centre[1] + size[1] / 2.0],
+    );
     base.devices = specs;
-    base.lua = None;
     Ok(Runnable {
         file: GoldenFile {
             file: file.to_string(),

@@ -46,7 +46,11 @@ pub struct Scenario {
     pub experiment: ExperimentKind,
     pub arena: ArenaSpec,
     pub floor: FloorSpec,
+    /// The chain study's targets and nest; an experiment that reads neither (`none`) may go
+    /// without them, and the file then leaves them out.
+    #[serde(default)]
     pub targets: Vec<TargetSpec>,
+    #[serde(default)]
     pub nest: NestSpec,
     pub robots: RobotSpec,
     /// The tables of the devices the scenario declares; a device whose table is absent is
@@ -190,7 +194,7 @@ pub struct TargetSpec {
     pub grey: f64,
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NestSpec {
     pub min: [f64; 2],
@@ -209,6 +213,63 @@ pub struct RobotSpec {
     pub body_height: f64,
     pub wheel_base: f64,
     pub gripper_radius: f64,
+    /// The robots as an ARGoS file places them, group after group in robot-id order (each
+    /// `<distribute>` of foot-bots and each `<foot-bot>` placed by hand). Empty: the study's
+    /// placement, `count` robots drawn uniformly in `placement_min`..`placement_max` with
+    /// headings uniform in [0, 360) degrees, at most `placement_attempts` draws each. With
+    /// groups, `count` is the sum of theirs and the placement keys bound no robot.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub groups: Vec<RobotGroup>,
+}
+
+/// Robots placed as one ARGoS `<distribute>` places them (a hand-placed `<foot-bot>` is a
+/// group of one with constant draws): `count` robots, each drawn at a position and a heading,
+/// drawn again while its footprint overlaps a box, another robot or the floor's edge, at most
+/// `max_trials` times more (ARGoS gives up after `max_trials` retries, as placement does
+/// here). The numbers come from the seeded placement stream (`crate::sim::placement`), not
+/// ARGoS's generator: the same file and seed place the robots the same way in every
+/// transport, not where ARGoS would.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotGroup {
+    pub count: u32,
+    /// The number the group's first robot's `robot.id` ends in (ARGoS's `base_num`, which
+    /// names a `<distribute>`'s robots `base0`, `base1`, ...); the others count up from it.
+    #[serde(default)]
+    pub first_number: u32,
+    /// Where each robot stands, metres.
+    pub position: Draw<[f64; 2]>,
+    /// Each robot's heading, degrees counter-clockwise from +x (the first of ARGoS's
+    /// orientation angles, the turn about z).
+    pub orientation: Draw<f64>,
+    pub max_trials: u32,
+    /// The group's Lua controller when it is not the scenario's `[lua]` (ARGoS's robots of
+    /// one run may run different `<lua_controller>`s): its script, folder, parameters and the
+    /// prefix of its robots' `robot.id`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lua: Option<LuaSpec>,
+}
+
+/// How a group's positions or headings are drawn: ARGoS's distribution methods, as its
+/// `<position>` and `<orientation>` elements name them.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "method", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Draw<T> {
+    /// Uniform in [min, max) per axis; an axis whose max is not above its min is max.
+    Uniform { min: T, max: T },
+    /// Normal per axis, of this mean and standard deviation.
+    Gaussian { mean: T, std_dev: T },
+    /// Always these values; a retry draws them again, so a hand-placed robot that overlaps
+    /// something is refused.
+    Constant { values: T },
+    /// ARGoS's grid: `layout` points per axis (x first), `distances` apart, about `center`,
+    /// filled x first, each robot the next point; a robot that overlaps is refused, as
+    /// ARGoS's grid never retries.
+    Grid {
+        center: T,
+        distances: T,
+        layout: [u32; 3],
+    },
 }
 
 /// Why a scenario was refused: which file, which field, what is wrong.
@@ -329,6 +390,61 @@ impl Scenario {
         self.devices.rig(self)
     }
 
+    /// This scenario's robots (their bodies, not their placement), device tables and
+    /// controller parameters in an arena of its own: `min`..`max` without walls or boxes, a
+    /// white floor, no targets, no nest, no experiment and no Lua script. What a file that
+    /// brings its own arena (an ARGoS experiment, a golden case) starts from.
+    pub fn own_arena(&self, name: &str, tick_rate: f64, min: [f64; 2], max: [f64; 2]) -> Scenario {
+        let mut s = self.clone();
+        s.name = name.to_string();
+        s.experiment = ExperimentKind::None;
+        s.controller.report = s.experiment.report_names();
+        s.tick_rate = tick_rate;
+        s.arena = ArenaSpec {
+            min,
+            max,
+            boxes: Vec::new(),
+        };
+        s.floor = FloorSpec {
+            background: 1.0,
+            rects: Vec::new(),
+        };
+        s.targets.clear();
+        s.nest = NestSpec::default();
+        s.robots.placement_min = min;
+        s.robots.placement_max = max;
+        s.robots.groups.clear();
+        s.lua = None;
+        s
+    }
+
+    /// Robot `robot`'s Lua controller (its group's, else the scenario's `[lua]`) and the
+    /// number its `robot.id` ends in; `None` when the robots run the built-in controller.
+    pub fn lua_of(&self, robot: u32) -> Option<(&LuaSpec, u32)> {
+        let mut first = 1;
+        for g in &self.robots.groups {
+            if robot < first + g.count {
+                let lua = g.lua.as_ref().or(self.lua.as_ref())?;
+                return Some((lua, g.first_number + (robot - first)));
+            }
+            first += g.count;
+        }
+        self.lua.as_ref().map(|l| (l, robot))
+    }
+
+    /// Every Lua controller the robots run, each once, with the first robot that runs it.
+    pub fn lua_controllers(&self) -> Vec<(u32, &LuaSpec)> {
+        let mut found: Vec<(u32, &LuaSpec)> = Vec::new();
+        for robot in 1..=self.robots.count {
+            if let Some((l, _)) = self.lua_of(robot)
+                && !found.iter().any(|(_, f)| *f == l)
+            {
+                found.push((robot, l));
+            }
+        }
+        found
+    }
+
     /// The same arena `factor` times larger in the plane, for throughput studies at constant
     /// density: with `factor = sqrt(n / count)`, `n` robots get the floor, nest and placement
     /// region per robot that `count` robots have here, so a bench of more robots measures
@@ -384,6 +500,28 @@ impl Scenario {
         s.nest.opening = p(s.nest.opening);
         s.robots.placement_min = p(s.robots.placement_min);
         s.robots.placement_max = p(s.robots.placement_max);
+        for g in &mut s.robots.groups {
+            g.position = match &g.position {
+                Draw::Uniform { min, max } => Draw::Uniform {
+                    min: p(*min),
+                    max: p(*max),
+                },
+                Draw::Gaussian { mean, std_dev } => Draw::Gaussian {
+                    mean: p(*mean),
+                    std_dev: p(*std_dev),
+                },
+                Draw::Constant { values } => Draw::Constant { values: p(*values) },
+                Draw::Grid {
+                    center,
+                    distances,
+                    layout,
+                } => Draw::Grid {
+                    center: p(*center),
+                    distances: p(*distances),
+                    layout: *layout,
+                },
+            };
+        }
         s
     }
 }
@@ -495,8 +633,15 @@ impl Serialize for Scenario {
         }
         m.serialize_entry("arena", &self.arena)?;
         m.serialize_entry("floor", &self.floor)?;
-        m.serialize_entry("targets", &self.targets)?;
-        m.serialize_entry("nest", &self.nest)?;
+        // An experiment without targets and nest writes neither (the chain study always
+        // writes both, so that its files read back as they were).
+        let chain = self.experiment == ExperimentKind::Chain;
+        if chain || !self.targets.is_empty() {
+            m.serialize_entry("targets", &self.targets)?;
+        }
+        if chain || self.nest != NestSpec::default() {
+            m.serialize_entry("nest", &self.nest)?;
+        }
         m.serialize_entry("robots", &self.robots)?;
         self.devices.write_tables(&mut m)?;
         m.serialize_entry("controller", &self.controller)?;
@@ -679,6 +824,40 @@ mod tests {
         let e = Scenario::load_or_default(None, &["experiment=chains".into()]).unwrap_err();
         let msg = e.to_string();
         assert!(msg.contains("chains") && msg.contains("`none`"), "{msg}");
+    }
+
+    /// A group's robots are numbered from its first number and run its script, or the
+    /// scenario's; robots without groups are numbered by their id.
+    #[test]
+    fn a_robot_s_controller_is_its_group_s() {
+        let lua = |script: &str, prefix: &str| LuaSpec {
+            script: script.into(),
+            work_dir: None,
+            id_prefix: prefix.into(),
+            params: Default::default(),
+            engine: Default::default(),
+        };
+        let mut s = Scenario::default_landmarks();
+        assert_eq!(s.lua_of(3), None);
+        s.lua = Some(lua("a.lua", "fb"));
+        assert_eq!(s.lua_of(3), Some((s.lua.as_ref().unwrap(), 3)));
+        let group = |count, first_number, lua| RobotGroup {
+            count,
+            first_number,
+            position: Draw::Constant { values: [0.0, 0.0] },
+            orientation: Draw::Constant { values: 0.0 },
+            max_trials: 0,
+            lua,
+        };
+        let b = lua("b.lua", "base");
+        s.robots.groups = vec![group(2, 0, None), group(3, 10, Some(b.clone()))];
+        s.robots.count = 5;
+        let a = s.lua.clone().unwrap();
+        assert_eq!(s.lua_of(1), Some((&a, 0)));
+        assert_eq!(s.lua_of(2), Some((&a, 1)));
+        assert_eq!(s.lua_of(3), Some((&b, 10)));
+        assert_eq!(s.lua_of(5), Some((&b, 12)));
+        assert_eq!(s.lua_controllers(), vec![(1, &a), (3, &b)]);
     }
 
     fn area(min: [f64; 2], max: [f64; 2]) -> f64 {

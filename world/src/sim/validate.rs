@@ -186,15 +186,115 @@ fn check_box(i: usize, b: &BoxSpec, arena: &Rect) -> Result<(), Problem> {
     Ok(())
 }
 
+/// `robots.groups`: their counts add up to `robots.count`, each draw's numbers are usable, a
+/// grid has a point for every robot and lays them on the floor, and no robot is drawn more
+/// often than the placement limit.
+fn check_groups(s: &Scenario) -> Result<(), Problem> {
+    let groups = &s.robots.groups;
+    if groups.is_empty() {
+        return Ok(());
+    }
+    let sum: u64 = groups.iter().map(|g| u64::from(g.count)).sum();
+    if sum != u64::from(s.robots.count) {
+        return fail(
+            "robots.count",
+            format!(
+                "{} is not the sum of robots.groups' counts ({sum}): with groups, each group \
+                 says how many robots it places",
+                s.robots.count
+            ),
+        );
+    }
+    for (i, g) in groups.iter().enumerate() {
+        let f = |key: &str| format!("robots.groups[{i}].{key}");
+        if g.count == 0 {
+            return fail(f("count"), "must be at least 1");
+        }
+        if g.max_trials >= MAX_PLACEMENT_ATTEMPTS {
+            return fail(
+                f("max_trials"),
+                format!(
+                    "{} retries exceed the limit of {MAX_PLACEMENT_ATTEMPTS} draws per robot \
+                     (world::sim::limits::MAX_PLACEMENT_ATTEMPTS)",
+                    g.max_trials
+                ),
+            );
+        }
+        check_draw(&f("position"), &g.position, |v| v.to_vec(), g.count, true)?;
+        check_draw(&f("orientation"), &g.orientation, |v| vec![v], g.count, false)?;
+    }
+    Ok(())
+}
+
+/// One of a group's draws: finite numbers, a uniform's min at most its max, a gaussian's
+/// deviation not negative, a grid with a point for each of the `count` robots (on the floor
+/// when it is a position's, `planar`).
+fn check_draw<T: Copy>(
+    field: &str,
+    draw: &crate::sim::scenario::Draw<T>,
+    axes: impl Fn(T) -> Vec<f64>,
+    count: u32,
+    planar: bool,
+) -> Result<(), Problem> {
+    use crate::sim::scenario::Draw;
+    let (a, b) = match draw {
+        Draw::Uniform { min, max } => (axes(*min), axes(*max)),
+        Draw::Gaussian { mean, std_dev } => (axes(*mean), axes(*std_dev)),
+        Draw::Constant { values } => (axes(*values), Vec::new()),
+        Draw::Grid {
+            center, distances, ..
+        } => (axes(*center), axes(*distances)),
+    };
+    if let Some(v) = a.iter().chain(&b).find(|v| !v.is_finite()) {
+        return fail(field, format!("{v} is not a finite number"));
+    }
+    match draw {
+        Draw::Uniform { .. } if a.iter().zip(&b).any(|(lo, hi)| lo > hi) => fail(
+            field,
+            format!("uniform: min {a:?} is not at most max {b:?}"),
+        ),
+        Draw::Gaussian { .. } if b.iter().any(|d| *d < 0.0) => fail(
+            field,
+            format!("gaussian: std_dev {b:?} must not be negative"),
+        ),
+        Draw::Grid { layout, .. } => {
+            if layout.contains(&0) {
+                return fail(
+                    field,
+                    format!("grid: layout {layout:?} must be 1 or more on every axis"),
+                );
+            }
+            if planar && layout[2] != 1 {
+                return fail(
+                    field,
+                    format!(
+                        "grid: layout {layout:?} stacks robots along z: foot-bots stand on the \
+                         floor, so its third value must be 1"
+                    ),
+                );
+            }
+            let points = layout.iter().map(|&l| u64::from(l)).product::<u64>();
+            if points < u64::from(count) {
+                return fail(
+                    field,
+                    format!("grid: layout {layout:?} has {points} points for {count} robots"),
+                );
+            }
+            Ok(())
+        }
+        _ => Ok(()),
+    }
+}
+
 /// `[lua]`: the script must be named; ids and parameter names must be usable as ARGoS uses
 /// them (an entity id is a word, a parameter an XML attribute name).
-fn check_lua(lua: &crate::sim::scenario::LuaSpec) -> Result<(), Problem> {
+fn check_lua(at: &str, lua: &crate::sim::scenario::LuaSpec) -> Result<(), Problem> {
     if lua.script.trim().is_empty() {
-        return fail("lua.script", "must name the controller script");
+        return fail(format!("{at}.script"), "must name the controller script");
     }
     if lua.work_dir.as_deref().is_some_and(|w| w.trim().is_empty()) {
         return fail(
-            "lua.work_dir",
+            format!("{at}.work_dir"),
             "must not be empty (leave it out for the scenario's folder)",
         );
     }
@@ -205,7 +305,7 @@ fn check_lua(lua: &crate::sim::scenario::LuaSpec) -> Result<(), Problem> {
             .any(|c| c.is_whitespace() || c.is_control())
     {
         return fail(
-            "lua.id_prefix",
+            format!("{at}.id_prefix"),
             format!(
                 "{:?} must be a non-empty word without spaces (robot.id is this prefix and the robot's number)",
                 lua.id_prefix
@@ -213,7 +313,7 @@ fn check_lua(lua: &crate::sim::scenario::LuaSpec) -> Result<(), Problem> {
         );
     }
     for (k, v) in &lua.params {
-        let field = format!("lua.params.{k}");
+        let field = format!("{at}.params.{k}");
         if k.is_empty() || k.chars().any(|c| c.is_whitespace() || c.is_control()) {
             return fail(
                 field,
@@ -318,8 +418,9 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
     // Zero is allowed: a robot without a gripper nub.
     non_negative("robots.gripper_radius", rb.gripper_radius)?;
 
-    // Targets.
-    if s.targets.is_empty() {
+    // Targets and nest: the chain study's, which another experiment may leave out.
+    let chain = s.experiment == crate::experiment::ExperimentKind::Chain;
+    if chain && s.targets.is_empty() {
         return fail(
             "targets",
             "at least one target is needed: completion means every target holds a robot",
@@ -368,14 +469,16 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
     }
 
     // Nest.
-    let nest = rect("nest.min", "nest.max", s.nest.min, s.nest.max)?;
-    inside_arena("nest.min", "nest.max", &arena, &nest, "the nest's")?;
-    finite2("nest.opening", s.nest.opening)?;
-    if !arena.contains(s.nest.opening) {
-        return fail(
-            "nest.opening",
-            format!("{:?} lies outside the arena", s.nest.opening),
-        );
+    if chain || s.nest != crate::sim::scenario::NestSpec::default() {
+        let nest = rect("nest.min", "nest.max", s.nest.min, s.nest.max)?;
+        inside_arena("nest.min", "nest.max", &arena, &nest, "the nest's")?;
+        finite2("nest.opening", s.nest.opening)?;
+        if !arena.contains(s.nest.opening) {
+            return fail(
+                "nest.opening",
+                format!("{:?} lies outside the arena", s.nest.opening),
+            );
+        }
     }
 
     // Robot count and placement.
@@ -411,6 +514,7 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
     let region = rect(lo, hi, rb.placement_min, rb.placement_max)?;
     inside_arena(lo, hi, &arena, &region, "the placement region's")?;
     check_capacity(s, &region)?;
+    check_groups(s)?;
 
     // The devices' tables, in list order.
     s.devices.check(s)?;
@@ -459,7 +563,26 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
     non_negative("controller.obstacle_gain", c.obstacle_gain)?;
     check_lean(&c.lean)?;
     if let Some(lua) = &s.lua {
-        check_lua(lua)?;
+        check_lua("lua", lua)?;
+    }
+    for (i, g) in s.robots.groups.iter().enumerate() {
+        if let Some(lua) = &g.lua {
+            let at = format!("robots.groups[{i}].lua");
+            check_lua(&at, lua)?;
+            let Some(run) = &s.lua else {
+                return fail(
+                    at,
+                    "a group's Lua controller needs the scenario's [lua] table: the robots of \
+                     a run run Lua scripts all, or the built-in controller all",
+                );
+            };
+            if lua.engine != run.engine {
+                return fail(
+                    format!("{at}.engine"),
+                    "every Lua controller of a run runs on the engine of [lua]",
+                );
+            }
+        }
     }
     all_finite(s)
 }
@@ -888,6 +1011,87 @@ mod tests {
             "nest.opening",
             "outside the arena",
         );
+    }
+
+    /// An experiment that reads neither may go without targets and nest, and writes them
+    /// not; the chain study needs both.
+    #[test]
+    fn targets_and_nest_are_the_chain_study_s() {
+        let s = Scenario::default_landmarks().own_arena("bare", 10.0, [-1.0, -1.0], [1.0, 1.0]);
+        s.validate().unwrap();
+        let text = s.to_toml_string();
+        assert!(!text.contains("targets") && !text.contains("[nest]"), "{text}");
+        assert_eq!(Scenario::from_toml_str(&text, "bare", &[]).unwrap(), s);
+        let e = Scenario::from_toml_str(&text, "bare", &["experiment=\"chain\"".into()])
+            .unwrap_err();
+        assert_eq!(e.field, "targets", "{e}");
+    }
+
+    /// Groups' counts must add up, their draws be usable, a group's script go with a run of
+    /// Lua controllers.
+    #[test]
+    fn robot_groups_are_checked() {
+        use crate::sim::scenario::{Draw, RobotGroup};
+        let mut s = Scenario::default_landmarks().own_arena("g", 10.0, [-2.0, -2.0], [2.0, 2.0]);
+        let g = RobotGroup {
+            count: 3,
+            first_number: 0,
+            position: Draw::Uniform {
+                min: [-1.0, -1.0],
+                max: [1.0, 1.0],
+            },
+            orientation: Draw::Constant { values: 0.0 },
+            max_trials: 10,
+            lua: None,
+        };
+        s.robots.groups = vec![g.clone()];
+        s.robots.count = 3;
+        s.validate().unwrap();
+        let refused = |s: &Scenario| s.validate().unwrap_err();
+        let mut t = s.clone();
+        t.robots.count = 4;
+        assert_eq!(refused(&t).0, "robots.count");
+        let mut t = s.clone();
+        t.robots.groups[0].position = Draw::Uniform {
+            min: [1.0, -1.0],
+            max: [0.0, 1.0],
+        };
+        assert!(refused(&t).1.contains("not at most max"), "{:?}", refused(&t));
+        let mut t = s.clone();
+        t.robots.groups[0].orientation = Draw::Gaussian {
+            mean: 0.0,
+            std_dev: -1.0,
+        };
+        assert_eq!(refused(&t).0, "robots.groups[0].orientation");
+        for (layout, words) in [
+            ([1, 2, 1], "2 points for 3 robots"),
+            ([3, 1, 2], "stacks robots along z"),
+            ([3, 0, 1], "1 or more"),
+        ] {
+            let mut t = s.clone();
+            t.robots.groups[0].position = Draw::Grid {
+                center: [0.0, 0.0],
+                distances: [0.5, 0.5],
+                layout,
+            };
+            let (field, problem) = refused(&t);
+            assert!(field == "robots.groups[0].position" && problem.contains(words), "{problem}");
+        }
+        let mut t = s.clone();
+        t.robots.groups[0].max_trials = crate::sim::limits::MAX_PLACEMENT_ATTEMPTS;
+        assert_eq!(refused(&t).0, "robots.groups[0].max_trials");
+        let mut t = s.clone();
+        t.robots.groups[0].lua = Some(crate::sim::scenario::LuaSpec {
+            script: "a.lua".into(),
+            work_dir: None,
+            id_prefix: "fb".into(),
+            params: Default::default(),
+            engine: Default::default(),
+        });
+        assert!(refused(&t).1.contains("[lua] table"), "{:?}", refused(&t));
+        // Written and read back with its groups.
+        let back = Scenario::from_toml_str(&s.to_toml_string(), "g", &[]).unwrap();
+        assert_eq!(back, s);
     }
 
     #[test]

@@ -111,7 +111,8 @@ impl HostPolicy {
                 bounded("an agent argument", a)?;
             }
         }
-        if let Some(lua) = &spec.scenario.lua {
+        // Every script the robots run: an ARGoS file's groups may run different ones.
+        for (_, lua) in spec.scenario.lua_controllers() {
             let script = canonical("the Lua script", Path::new(&lua.script))?;
             // A script's working folder defaults to its scenario's folder, which the world
             // resolved; without one, the script's own folder is where it reads.
