@@ -128,7 +128,11 @@ pub fn place(scenario: &Scenario, arena: &Arena, seed: u64) -> Result<Vec<Pose>,
 /// Poses of `count` entities per group, each drawn once by its group's position and heading
 /// draws from `seed`'s ChaCha8 stream `stream`, with no overlap check: what an ARGoS file's
 /// `<distribute>` of boxes lays out before any robot is placed.
-pub fn draw_poses(groups: &[(u32, &Draw<[f64; 2]>, &Draw<f64>)], seed: u64, stream: u64) -> Vec<Pose> {
+pub fn draw_poses(
+    groups: &[(u32, &Draw<[f64; 2]>, &Draw<f64>)],
+    seed: u64,
+    stream: u64,
+) -> Vec<Pose> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(stream);
     let mut poses = Vec::new();
@@ -322,7 +326,11 @@ mod tests {
         s
     }
 
-    fn group(count: u32, position: Draw<[f64; 2]>, orientation: Draw<f64>) -> crate::sim::scenario::RobotGroup {
+    fn group(
+        count: u32,
+        position: Draw<[f64; 2]>,
+        orientation: Draw<f64>,
+    ) -> crate::sim::scenario::RobotGroup {
         crate::sim::scenario::RobotGroup {
             count,
             first_number: 0,
@@ -354,7 +362,11 @@ mod tests {
                     max: 90.0,
                 },
             ),
-            group(1, Draw::Constant { values: [1.0, 1.0] }, Draw::Constant { values: 90.0 }),
+            group(
+                1,
+                Draw::Constant { values: [1.0, 1.0] },
+                Draw::Constant { values: 90.0 },
+            ),
             group(
                 4,
                 Draw::Grid {
@@ -379,8 +391,14 @@ mod tests {
         let p = place_in(&s, 4).unwrap();
         assert_eq!(p.len(), 12);
         for q in &p[..4] {
-            assert!((-2.0..-1.0).contains(&q.x) && (-2.0..-1.0).contains(&q.y), "{q:?}");
-            assert!((0.0..=std::f64::consts::FRAC_PI_2).contains(&q.yaw), "{q:?}");
+            assert!(
+                (-2.0..-1.0).contains(&q.x) && (-2.0..-1.0).contains(&q.y),
+                "{q:?}"
+            );
+            assert!(
+                (0.0..=std::f64::consts::FRAC_PI_2).contains(&q.yaw),
+                "{q:?}"
+            );
         }
         assert_eq!((p[4].x, p[4].y, p[4].yaw), (1.0, 1.0, 90f64.to_radians()));
         let grid: Vec<(f64, f64)> = p[5..9].iter().map(|q| (q.x, q.y)).collect();
@@ -406,7 +424,16 @@ mod tests {
             group(1, here(), Draw::Constant { values: 0.0 }),
         ]);
         let e = place_in(&s, 1).unwrap_err();
-        assert!(matches!(e, PlacementError::Taken { robot: 2, method: "constant" }), "{e}");
+        assert!(
+            matches!(
+                e,
+                PlacementError::Taken {
+                    robot: 2,
+                    method: "constant"
+                }
+            ),
+            "{e}"
+        );
         let s = grouped(vec![
             group(1, here(), Draw::Constant { values: 0.0 }),
             group(
@@ -420,7 +447,10 @@ mod tests {
             ),
         ]);
         let e = place_in(&s, 1).unwrap_err();
-        assert!(e.to_string().contains("robot 2") && e.to_string().contains("grid"), "{e}");
+        assert!(
+            e.to_string().contains("robot 2") && e.to_string().contains("grid"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -221,7 +221,13 @@ fn check_groups(s: &Scenario) -> Result<(), Problem> {
             );
         }
         check_draw(&f("position"), &g.position, |v| v.to_vec(), g.count, true)?;
-        check_draw(&f("orientation"), &g.orientation, |v| vec![v], g.count, false)?;
+        check_draw(
+            &f("orientation"),
+            &g.orientation,
+            |v| vec![v],
+            g.count,
+            false,
+        )?;
     }
     Ok(())
 }
@@ -1020,10 +1026,13 @@ mod tests {
         let s = Scenario::default_landmarks().own_arena("bare", 10.0, [-1.0, -1.0], [1.0, 1.0]);
         s.validate().unwrap();
         let text = s.to_toml_string();
-        assert!(!text.contains("targets") && !text.contains("[nest]"), "{text}");
+        assert!(
+            !text.contains("targets") && !text.contains("[nest]"),
+            "{text}"
+        );
         assert_eq!(Scenario::from_toml_str(&text, "bare", &[]).unwrap(), s);
-        let e = Scenario::from_toml_str(&text, "bare", &["experiment=\"chain\"".into()])
-            .unwrap_err();
+        let e =
+            Scenario::from_toml_str(&text, "bare", &["experiment=\"chain\"".into()]).unwrap_err();
         assert_eq!(e.field, "targets", "{e}");
     }
 
@@ -1056,7 +1065,11 @@ mod tests {
             min: [1.0, -1.0],
             max: [0.0, 1.0],
         };
-        assert!(refused(&t).1.contains("not at most max"), "{:?}", refused(&t));
+        assert!(
+            refused(&t).1.contains("not at most max"),
+            "{:?}",
+            refused(&t)
+        );
         let mut t = s.clone();
         t.robots.groups[0].orientation = Draw::Gaussian {
             mean: 0.0,
@@ -1075,7 +1088,10 @@ mod tests {
                 layout,
             };
             let (field, problem) = refused(&t);
-            assert!(field == "robots.groups[0].position" && problem.contains(words), "{problem}");
+            assert!(
+                field == "robots.groups[0].position" && problem.contains(words),
+                "{problem}"
+            );
         }
         let mut t = s.clone();
         t.robots.groups[0].max_trials = crate::sim::limits::MAX_PLACEMENT_ATTEMPTS;
