@@ -48,6 +48,9 @@ struct LuaArgs {
     /// `robot.id` is this prefix followed by the robot's number.
     #[arg(long, value_name = "PREFIX", default_value = robot_agent::lua::DEFAULT_ID_PREFIX)]
     lua_id_prefix: String,
+    /// The number `robot.id` ends in, when it is not the robot's (an ARGoS file's `base_num`).
+    #[arg(long, value_name = "N")]
+    lua_id_number: Option<u32>,
     /// One of `robot.params` (repeatable).
     #[arg(long = "lua-param", value_name = "KEY=VALUE", value_parser = param)]
     lua_params: Vec<(String, String)>,
@@ -95,6 +98,7 @@ impl LuaArgs {
             cfg.work_dir = dir.clone();
         }
         cfg.id_prefix = self.lua_id_prefix.clone();
+        cfg.id_number = self.lua_id_number;
         cfg.params = self.lua_params.iter().cloned().collect::<BTreeMap<_, _>>();
         if !(self.lua_tick_rate.is_finite() && self.lua_tick_rate > 0.0) {
             return Err(ControllerError::Setup(format!(

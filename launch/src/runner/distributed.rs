@@ -534,10 +534,13 @@ pub fn agent_command(
     if let Some(kind) = agents.misbehave.get(&robot) {
         cmd.args(["--misbehave", &flag_value(kind)]);
     }
-    if let Some(lua) = super::lua_template(spec) {
+    if let Some(lua) = super::lua_config(spec, robot) {
         cmd.arg("--lua-script").arg(&lua.script);
         cmd.arg("--lua-work-dir").arg(&lua.work_dir);
         cmd.args(["--lua-id-prefix", &lua.id_prefix]);
+        if let Some(n) = lua.id_number {
+            cmd.arg(format!("--lua-id-number={n}"));
+        }
         for (k, v) in &lua.params {
             cmd.arg(format!("--lua-param={k}={v}"));
         }
@@ -560,12 +563,12 @@ pub fn agent_command(
 /// stopped by this.
 use robot_agent::lua::LUA_CHECK_TIMEOUT;
 
-/// Loads `spec`'s Lua script in the agent program of its engine (`--lua-check`), for an
+/// Loads robot `robot`'s Lua script in `spec` in the agent program of its engine (`--lua-check`), for an
 /// engine the launcher does not link: a script that does not load there is refused with the
 /// agent's reason.
-pub fn check_lua_agent(spec: &RunSpec) -> Result<(), Box<dyn Error>> {
+pub fn check_lua_agent(spec: &RunSpec, robot: u32) -> Result<(), Box<dyn Error>> {
     let bins = Binaries::locate()?.for_spec(spec)?;
-    let (program, mut cmd) = agent_command(spec, &bins, &fresh_run_id(), 1);
+    let (program, mut cmd) = agent_command(spec, &bins, &fresh_run_id(), robot);
     let mut child = cmd
         .arg("--lua-check")
         .stdin(Stdio::null())

@@ -44,15 +44,17 @@ pub fn run(spec: &RunSpec, stop: &AtomicBool) -> Result<Outcome, Box<dyn std::er
     let mut world = World::new(scenario, spec.seed)?;
     world.set_threads(spec.world_threads)?;
     let robots = world.robot_count() as u32;
-    let swarm: Box<dyn Swarm> = match super::lua_template(spec) {
-        Some(template) => Box::new(LuaSwarm::new(
-            &template.for_robot(0, spec.seed),
-            robots,
+    let swarm: Box<dyn Swarm> = match (1..=robots)
+        .map(|robot| super::lua_config(spec, robot))
+        .collect::<Option<Vec<_>>>()
+    {
+        Some(configs) if !configs.is_empty() => Box::new(LuaSwarm::of_robots(
+            configs,
             lua_threads(),
             spec.faults.respawn,
             spec.faults.deadline,
         )),
-        None => Box::new(RustSwarm::<ChainFormation>::new(
+        _ => Box::new(RustSwarm::<ChainFormation>::new(
             robots,
             &scenario.controller,
             spec.seed,

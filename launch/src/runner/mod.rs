@@ -79,17 +79,30 @@ fn lua_engine(spec: &RunSpec) -> Option<LuaEngine> {
     spec.scenario.lua.as_ref().map(|l| l.engine)
 }
 
-/// Loads `spec`'s Lua script as robot 1's controller, if it has one (on LuaJIT, in the
-/// LuaJIT agent program): a script that does not load stops the run before it starts. Warns (once per process) when the distance scanner
+/// Loads each of `spec`'s Lua scripts as the controller of the first robot that runs it, if
+/// it has any (on LuaJIT, in the LuaJIT agent program): a script that does not load stops the
+/// run before it starts. Warns (once per process) when the distance scanner
 /// the script set up in `init` is not the one the world simulates.
 fn check_lua(spec: &RunSpec, stop: &AtomicBool) -> Result<(), Box<dyn Error>> {
-    let Some(template) = lua_template(spec) else {
+    let controllers = spec.scenario.lua_controllers();
+    let Some(&(first, _)) = controllers.first() else {
         return Ok(());
     };
     if lua_engine(spec) == Some(LuaEngine::Luajit) {
-        return distributed::check_lua_agent(spec);
+        for &(robot, _) in &controllers {
+            distributed::check_lua_agent(spec, robot)?;
+        }
+        return Ok(());
     }
-    let actuators = robot_agent::lua::check(&template.for_robot(1, spec.seed), stop)
+    // Each script once, as the first robot that runs it; robot 1's `init` is the one
+    // compared with the scenario's scanner.
+    for &(robot, _) in &controllers[1..] {
+        let cfg = lua_config(spec, robot).ok_or("a Lua controller without its robot")?;
+        robot_agent::lua::check(&cfg, stop)
+            .map_err(|e| format!("the Lua controller of robot {robot} does not load: {e}"))?;
+    }
+    let cfg = lua_config(spec, first).ok_or("a Lua controller without its robot")?;
+    let actuators = robot_agent::lua::check(&cfg, stop)
         .map_err(|e| format!("the Lua controller does not load: {e}"))?;
     static WARNED: AtomicBool = AtomicBool::new(false);
     let scanner = spec.scenario.devices.distance_scanner.as_ref();
@@ -141,15 +154,16 @@ fn scanner_mismatch(
     ))
 }
 
-/// The Lua controller of `spec`'s robots (robot id and seed still to set), when the
-/// scenario has a `[lua]` table: the one reading of that table for both transports.
-pub fn lua_template(spec: &RunSpec) -> Option<robot_agent::lua::LuaConfig> {
-    let lua = spec.scenario.lua.as_ref()?;
-    let mut cfg = robot_agent::lua::LuaConfig::new(&lua.script, 0, spec.seed);
+/// Robot `robot`'s Lua controller in `spec` (its group's script, or the `[lua]` table's),
+/// when the scenario runs Lua: the one reading of those tables for both transports.
+pub fn lua_config(spec: &RunSpec, robot: u32) -> Option<robot_agent::lua::LuaConfig> {
+    let (lua, number) = spec.scenario.lua_of(robot)?;
+    let mut cfg = robot_agent::lua::LuaConfig::new(&lua.script, robot, spec.seed);
     if let Some(dir) = &lua.work_dir {
         cfg.work_dir = dir.into();
     }
     cfg.id_prefix = lua.id_prefix.clone();
+    cfg.id_number = (number != robot).then_some(number);
     cfg.params = lua.param_strings();
     cfg.tick_rate = spec.scenario.tick_rate;
     cfg.rig = spec.scenario.rig();

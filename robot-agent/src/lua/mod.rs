@@ -167,6 +167,9 @@ pub struct LuaConfig {
     pub robot_id: u32,
     /// `robot.id` is this prefix followed by the robot's number.
     pub id_prefix: String,
+    /// The number `robot.id` ends in when it is not the robot's own: an ARGoS file's robots
+    /// are numbered within their `<distribute>` from its `base_num` (`base0`, `base1`, ...).
+    pub id_number: Option<u32>,
     /// `robot.params`, as strings; `script` is added when absent.
     pub params: BTreeMap<String, String>,
     /// The run seed.
@@ -195,6 +198,7 @@ impl LuaConfig {
             work_dir,
             robot_id,
             id_prefix: DEFAULT_ID_PREFIX.to_string(),
+            id_number: None,
             params: BTreeMap::new(),
             seed,
             tick_rate: 10.0,
@@ -215,7 +219,11 @@ impl LuaConfig {
 
     /// `robot.id`.
     pub fn entity_id(&self) -> String {
-        format!("{}{}", self.id_prefix, self.robot_id)
+        format!(
+            "{}{}",
+            self.id_prefix,
+            self.id_number.unwrap_or(self.robot_id)
+        )
     }
 }
 

@@ -128,11 +128,30 @@ impl LuaSwarm {
         snapshots: bool,
         deadline: Duration,
     ) -> LuaSwarm {
+        let configs = (1..=robots)
+            .map(|id| template.for_robot(id, template.seed))
+            .collect();
+        LuaSwarm::of_robots(configs, threads, snapshots, deadline)
+    }
+
+    /// [`LuaSwarm::new`] with each robot's own controller: `configs[i]` is robot i + 1's
+    /// (robots of one run may run different scripts, as an ARGoS file's groups do).
+    pub fn of_robots(
+        configs: Vec<LuaConfig>,
+        threads: usize,
+        snapshots: bool,
+        deadline: Duration,
+    ) -> LuaSwarm {
+        let robots = configs.len() as u32;
         let slots: Arc<[Mutex<Slot>]> = (1..=robots)
-            .map(|id| {
+            .zip(configs)
+            .map(|(id, cfg)| {
                 Mutex::new(Slot {
                     robot: Some(Robot {
-                        cfg: template.for_robot(id, template.seed),
+                        cfg: LuaConfig {
+                            robot_id: id,
+                            ..cfg
+                        },
                         life: Life::Unborn,
                         snapshot: Vec::new(),
                     }),
