@@ -1,20 +1,29 @@
-//! `launch import-argos`: an ARGoS experiment file (`.argos`) as a scenario.
+//! `launch import-argos` and `launch run --argos`: an ARGoS experiment file (`.argos`) as a
+//! scenario (docs/argos.md).
 //!
-//! Read from the file: the arena's size and centre, its boxes (position, yaw, size; both
-//! ARGoS 3's `<body>` child and the older `position`/`orientation` attributes), the foot-bots'
-//! `<distribute>` (uniform position and heading, quantity, id prefix, base number, RAB range,
-//! controller), `ticks_per_second`, `random_seed` and `length`, and the Lua controller's
-//! `<params>` (`script`, relative to the file's folder, and the others as `robot.params`).
+//! Read from the file: the arena's size and centre, its floor (painted by loop functions; an
+//! image floor is refused), its entities in file order, each by its element's function
+//! (`<box>` in both ARGoS 3's `<body>` syntax and its beta's attributes, `<foot-bot>` placed
+//! by hand, `<distribute>` of foot-bots or boxes with ARGoS's uniform, gaussian, constant and
+//! grid methods, `max_trials`, the id prefix and `base_num`), every `<lua_controller>` (its
+//! devices and its `<params>`: `script`, relative to the file's folder, and the others as
+//! `robot.params`), so that robots of different groups run different scripts, and
+//! `ticks_per_second`, `random_seed` and `length`.
 //!
-//! What ARGoS's C++ loop functions did (floor colours, targets, nest, end condition), and
-//! everything the file does not say (sensor geometry, controller parameters), comes from a base
-//! scenario, the study's by default. The devices are the ones the robots' Lua controller
-//! declares in its `<sensors>` and `<actuators>` (with the base scenario's tables), as an
+//! The experiment is `--experiment`'s, else the chain study's for a file whose loop functions
+//! are the study's (label `landmarks`), else none. C++ loop functions cannot run: a file that
+//! names others is warned of. With the chain study, what its loop functions did (floor
+//! colours, targets, nest) comes from a base scenario, the study's by default; otherwise the
+//! file alone makes the arena, and the base scenario gives only what the file does not say
+//! (robot bodies, sensor geometry). The devices are the ones the robots' Lua controllers
+//! declare in their `<sensors>` and `<actuators>` (with the base scenario's tables), as an
 //! ARGoS robot has only the devices its controller declares; the list of devices and their
 //! ARGoS names are the devices' own (`world::devices::ARGOS`). Whatever the file holds that is
 //! not read, element or attribute, is listed in a warning with its line and the reason;
-//! nothing is dropped silently. The seed and length are not scenario keys (they are `launch
-//! run` flags): the written file says them in its header comment.
+//! nothing is dropped silently, and every refusal names the file, the line and the element.
+//! The seed and length are not scenario keys: `launch run` takes them from the file unless
+//! `--seed` and `--max-ticks` say otherwise, and the written file says them in its header
+//! comment.
 
 use std::collections::{BTreeMap, HashMap, HashSet};
 use std::path::{Path, PathBuf};
@@ -25,7 +34,8 @@ use robot_agent::lua::LuaError;
 use roxmltree::{Document, Node, NodeId};
 use world::Scenario;
 use world::devices::{ARGOS, ArgosDevice, Specs};
-use world::sim::scenario::{BoxSpec, LuaSpec};
+use world::experiment::ExperimentKind;
+use world::sim::scenario::{BoxSpec, Draw, LuaSpec, RobotGroup};
 
 /// The largest experiment file read; ARGoS files are a few kilobytes.
 pub const MAX_ARGOS_FILE_BYTES: u64 = 4 << 20;
@@ -52,6 +62,18 @@ pub struct ImportArgs {
     /// ARGoS's Lua editor), or to replace the one it names. Relative to the current folder.
     #[arg(long)]
     pub script: Option<PathBuf>,
+    /// The experiment, which ARGoS's C++ loop functions measured: `chain` (the study's, with
+    /// the base scenario's floor, targets and nest) or `none`. Default: `chain` for the study's
+    /// loop functions (label `landmarks`), else `none`.
+    #[arg(long, value_parser = experiment_name)]
+    pub experiment: Option<ExperimentKind>,
+}
+
+/// `--experiment NAME`: an experiment's scenario name.
+pub fn experiment_name(text: &str) -> Result<ExperimentKind, String> {
+    toml::Value::String(text.to_string())
+        .try_into::<ExperimentKind>()
+        .map_err(|_| format!("{text:?} is not an experiment (chain, none)"))
 }
 
 /// The device of a controller's `<sensors>` (`sensor`) or `<actuators>` element `tag`.
@@ -69,9 +91,6 @@ fn device(tag: &str, sensor: bool) -> Option<&'static ArgosDevice> {
 /// Why a top-level section is not read.
 fn reason(tag: &str) -> &'static str {
     match tag {
-        "loop_functions" => {
-            "loop functions are C++: floor colours, targets, nest and end condition come from the base scenario"
-        }
         "physics_engines" => "the world's kinematic contact model replaces ARGoS's physics engines",
         "media" => "the world's range-and-bearing medium applies; LEDs are not seen by anyone",
         "visualization" => "drawing only",
@@ -87,6 +106,16 @@ pub struct Import {
     pub random_seed: Option<u64>,
     /// `<experiment length>`, seconds; 0 means no limit.
     pub length_s: f64,
+}
+
+impl Import {
+    /// `<experiment length>` in ticks, as ARGoS counts them (length times ticks per second,
+    /// truncated); `None` for no limit.
+    pub fn max_ticks(&self) -> Option<u64> {
+        // ARGoS truncates: `static_cast<UInt32>(length * ticks_per_second)`.
+        let ticks = (self.length_s * self.scenario.tick_rate).trunc();
+        (ticks >= 1.0).then_some(ticks as u64)
+    }
 }
 
 struct Reader<'a, 'input> {
@@ -201,7 +230,7 @@ impl<'a, 'input> Reader<'a, 'input> {
     }
 }
 
-/// The Lua controller declared in `<controllers>`: its id, `<params>` attributes and the
+/// A Lua controller declared in `<controllers>`: its id, `<params>` attributes and the
 /// devices it declares.
 struct LuaController {
     id: String,
@@ -276,180 +305,473 @@ fn controllers<'a, 'input>(
     Ok(found)
 }
 
-fn boxes<'a, 'input>(
+/// A placed entity's `position` and `orientation`: ARGoS 3's `<body>` child, or its beta's
+/// attributes of the entity's own element. The node returned is the one that holds them.
+fn body<'a, 'input>(
     r: &mut Reader<'a, 'input>,
-    arena: Node<'a, 'input>,
-) -> Result<Vec<BoxSpec>, String> {
-    let mut out = Vec::new();
-    let mut lines: HashMap<String, u32> = HashMap::new();
-    for b in arena
-        .children()
-        .filter(|b| b.is_element() && b.tag_name().name() == "box")
+    e: Node<'a, 'input>,
+) -> Result<(Node<'a, 'input>, Option<[f64; 3]>, Option<[f64; 3]>), String> {
+    let node = r.child(e, "body").unwrap_or(e);
+    let p = r.opt_vector(node, "position")?;
+    let o = r.opt_vector(node, "orientation")?;
+    Ok((node, p, o))
+}
+
+/// Warns of what a box or robot standing on the floor cannot have: a height above it, a
+/// rotation about another axis than z.
+fn upright(r: &mut Reader, node: Node, position: [f64; 3], orientation: [f64; 3]) {
+    if orientation[1] != 0.0 || orientation[2] != 0.0 {
+        r.warn(
+            node,
+            format!("orientation {orientation:?}: only the rotation about z is imported (the entity stands upright)"),
+        );
+    }
+    if position[2] != 0.0 {
+        r.warn(
+            node,
+            format!(
+                "position z = {}: imported standing on the floor",
+                position[2]
+            ),
+        );
+    }
+}
+
+/// A `<box>`'s id and size, its movable flag warned of (boxes do not move here).
+fn box_shape<'a, 'input>(
+    r: &mut Reader<'a, 'input>,
+    b: Node<'a, 'input>,
+) -> Result<(String, [f64; 3]), String> {
+    let name = r.required(b, "id")?.to_string();
+    let size_text = r.required(b, "size")?;
+    let size = r.vector(b, "size", size_text)?;
+    if let Some(m) = r.attr(b, "movable")
+        && m.trim() != "false"
     {
-        r.take(b);
-        let name = r.required(b, "id")?.to_string();
-        if let Some(first) = lines.insert(name.clone(), r.line(b)) {
+        r.warn(
+            b,
+            format!("movable=\"{m}\": imported as a static box (boxes do not move here)"),
+        );
+    }
+    r.attr(b, "mass");
+    Ok((name, size))
+}
+
+/// What the arena's entities make: boxes, the robots' groups (with the controller each
+/// names), boxes still to be drawn, the floor.
+#[derive(Default)]
+struct Entities {
+    boxes: Vec<BoxSpec>,
+    /// Box ids and the line that gave each: ids are unique.
+    box_lines: HashMap<String, u32>,
+    /// `<distribute>`s of boxes, drawn once the file is read.
+    box_draws: Vec<BoxDraw>,
+    robots: Vec<Robots>,
+    floor: Option<Floor>,
+}
+
+/// A `<distribute>` of boxes: `count` boxes of `size`, named `prefix` and a number from
+/// `first`, drawn by `position` and `heading`.
+struct BoxDraw {
+    prefix: String,
+    first: u64,
+    size: [f64; 3],
+    count: u32,
+    position: Draw<[f64; 2]>,
+    heading: Draw<f64>,
+}
+
+/// What `<floor>` says.
+enum Floor {
+    /// Painted by C++ loop functions.
+    LoopFunctions,
+}
+
+/// One group of foot-bots: a `<distribute>`'s or a placed `<foot-bot>`.
+struct Robots {
+    group: RobotGroup,
+    prefix: String,
+    controller: Option<String>,
+    /// Where the group was declared, for messages.
+    place: String,
+    /// The draws were ARGoS's uniform in a rectangle and a full turn: the study's placement.
+    study_like: Option<([f64; 2], [f64; 2])>,
+}
+
+/// `<box>`: a static box on the floor.
+fn box_entity<'a, 'input>(
+    r: &mut Reader<'a, 'input>,
+    b: Node<'a, 'input>,
+    out: &mut Entities,
+) -> Result<(), String> {
+    let (name, size) = box_shape(r, b)?;
+    if let Some(first) = out.box_lines.insert(name.clone(), r.line(b)) {
+        return Err(r.error(
+            b,
+            "id",
+            format!("{name:?} is also the id of the box at line {first} (ids are unique)"),
+        ));
+    }
+    let (node, position, orientation) = body(r, b)?;
+    let position = position.ok_or_else(|| r.error(node, "position", "missing"))?;
+    let orientation = orientation.unwrap_or([0.0; 3]);
+    upright(r, node, position, orientation);
+    out.boxes.push(BoxSpec {
+        name,
+        centre: [position[0], position[1]],
+        size: [size[0], size[1]],
+        yaw_deg: orientation[0],
+        height: size[2],
+    });
+    Ok(())
+}
+
+/// `<floor>`: what ARGoS's loop functions paint; an image is another device's work.
+fn floor_entity<'a, 'input>(
+    r: &mut Reader<'a, 'input>,
+    f: Node<'a, 'input>,
+    out: &mut Entities,
+) -> Result<(), String> {
+    r.attr(f, "id");
+    r.attr(f, "pixels_per_meter");
+    match r.attr(f, "source") {
+        Some("loop_functions") => {
+            out.floor = Some(Floor::LoopFunctions);
+            Ok(())
+        }
+        Some("image") => Err(format!(
+            "{} source=\"image\": floors painted from an image are not simulated (only the \
+             colours the study's loop functions paint); remove the element for a white floor",
+            r.place(f)
+        )),
+        other => Err(r.error(
+            f,
+            "source",
+            format!("{other:?} is not a floor source ARGoS knows (loop_functions, image)"),
+        )),
+    }
+}
+
+/// The robot's `robot.id` as ARGoS names it: the prefix and the number it ends in.
+fn split_id(id: &str) -> (String, Option<u32>) {
+    let digits = id.len() - id.trim_end_matches(|c: char| c.is_ascii_digit()).len();
+    let (prefix, number) = id.split_at(id.len() - digits);
+    match number.parse::<u32>() {
+        Ok(n) if !prefix.is_empty() => (prefix.to_string(), Some(n)),
+        _ => (id.to_string(), None),
+    }
+}
+
+/// A `<foot-bot>`'s controller (`<controller config>`, or its beta's `controller`
+/// attribute) and what it says of the devices (`rab_range`), which goes into `devices`.
+fn robot_body<'a, 'input>(
+    r: &mut Reader<'a, 'input>,
+    bot: Node<'a, 'input>,
+    devices: &mut Specs,
+) -> Result<Option<String>, String> {
+    devices.import_entity(&mut |name| match r.attr(bot, name) {
+        Some(t) => r.number(bot, name, t).map(Some),
+        None => Ok(None),
+    })?;
+    Ok(match r.child(bot, "controller") {
+        Some(c) => r.attr(c, "config").map(str::to_string),
+        None => r.attr(bot, "controller").map(str::to_string),
+    })
+}
+
+/// `<foot-bot>` placed by hand: a group of one at its `<body>`'s pose, refused by placement
+/// if it overlaps something, as ARGoS refuses it.
+fn foot_bot_entity<'a, 'input>(
+    r: &mut Reader<'a, 'input>,
+    bot: Node<'a, 'input>,
+    out: &mut Entities,
+    devices: &mut Specs,
+) -> Result<(), String> {
+    let id = r.required(bot, "id")?.to_string();
+    let (node, position, orientation) = body(r, bot)?;
+    let position = position.ok_or_else(|| r.error(node, "position", "missing"))?;
+    let orientation = orientation.unwrap_or([0.0; 3]);
+    upright(r, node, position, orientation);
+    let controller = robot_body(r, bot, devices)?;
+    let (prefix, number) = split_id(&id);
+    if number.is_none() {
+        r.warn(
+            bot,
+            format!(
+                "id {id:?} does not end in a number: robot.id is {id:?} and the robot's number here"
+            ),
+        );
+    }
+    out.robots.push(Robots {
+        group: RobotGroup {
+            count: 1,
+            first_number: number.unwrap_or(0),
+            position: Draw::Constant {
+                values: [position[0], position[1]],
+            },
+            orientation: Draw::Constant {
+                values: orientation[0],
+            },
+            max_trials: 0,
+            lua: None,
+        },
+        prefix,
+        controller,
+        place: r.place(bot),
+        study_like: None,
+    });
+    Ok(())
+}
+
+/// `<position>` or `<orientation>` of a `<distribute>`: ARGoS's method and its vectors, each
+/// of three numbers, of which the first `axes` are kept.
+fn draw<'a, 'input>(
+    r: &mut Reader<'a, 'input>,
+    n: Node<'a, 'input>,
+) -> Result<Draw<[f64; 3]>, String> {
+    let method = r.required(n, "method")?;
+    let v = |r: &mut Reader<'a, 'input>, name: &str| -> Result<[f64; 3], String> {
+        let t = r.required(n, name)?;
+        r.vector(n, name, t)
+    };
+    Ok(match method {
+        "uniform" => {
+            let (min, max) = (v(r, "min")?, v(r, "max")?);
+            if min.iter().zip(&max).any(|(lo, hi)| lo > hi) {
+                return Err(r.error(
+                    n,
+                    "min",
+                    format!("{min:?} is not at most max {max:?} on every axis"),
+                ));
+            }
+            Draw::Uniform { min, max }
+        }
+        "gaussian" => Draw::Gaussian {
+            mean: v(r, "mean")?,
+            std_dev: v(r, "std_dev")?,
+        },
+        "constant" => Draw::Constant {
+            values: v(r, "values")?,
+        },
+        "grid" => {
+            let center = v(r, "center")?;
+            let distances = v(r, "distances")?;
+            let text = r.required(n, "layout")?;
+            let parts: Vec<Option<u32>> = text.split(',').map(|p| p.trim().parse().ok()).collect();
+            let layout = match parts[..] {
+                [Some(a), Some(b), Some(c)] if a > 0 && b > 0 && c > 0 => [a, b, c],
+                _ => {
+                    return Err(r.error(
+                        n,
+                        "layout",
+                        format!("{text:?} is not three counts of 1 or more"),
+                    ));
+                }
+            };
+            Draw::Grid {
+                center,
+                distances,
+                layout,
+            }
+        }
+        other => {
             return Err(r.error(
-                b,
-                "id",
-                format!("{name:?} is also the id of the box at line {first} (ids are unique)"),
+                n,
+                "method",
+                format!(
+                    "{other:?} is not one of ARGoS's methods (uniform, gaussian, constant, grid)"
+                ),
             ));
         }
-        let size_text = r.required(b, "size")?;
-        let size = r.vector(b, "size", size_text)?;
-        if let Some(m) = r.attr(b, "movable")
-            && m.trim() != "false"
+    })
+}
+
+/// A draw with each of its vectors turned by `f` (cut to the axes kept).
+fn axes<T>(d: &Draw<[f64; 3]>, f: impl Fn([f64; 3]) -> T) -> Draw<T> {
+    match d {
+        Draw::Uniform { min, max } => Draw::Uniform {
+            min: f(*min),
+            max: f(*max),
+        },
+        Draw::Gaussian { mean, std_dev } => Draw::Gaussian {
+            mean: f(*mean),
+            std_dev: f(*std_dev),
+        },
+        Draw::Constant { values } => Draw::Constant { values: f(*values) },
+        Draw::Grid {
+            center,
+            distances,
+            layout,
+        } => Draw::Grid {
+            center: f(*center),
+            distances: f(*distances),
+            layout: *layout,
+        },
+    }
+}
+
+/// `<distribute>` of foot-bots or boxes: `quantity` entities drawn by its `<position>` and
+/// `<orientation>`, at most `max_trials` retries each, named by the entity's id and
+/// `base_num` as ARGoS names them (`base0`, `base1`, ...).
+fn distribute_entity<'a, 'input>(
+    r: &mut Reader<'a, 'input>,
+    d: Node<'a, 'input>,
+    out: &mut Entities,
+    devices: &mut Specs,
+) -> Result<(), String> {
+    let pos = r
+        .child(d, "position")
+        .ok_or_else(|| format!("{}: no <position>", r.place(d)))?;
+    let position = draw(r, pos)?;
+    let o = r
+        .child(d, "orientation")
+        .ok_or_else(|| format!("{}: no <orientation>", r.place(d)))?;
+    let orientation = draw(r, o)?;
+    let entity = r
+        .child(d, "entity")
+        .ok_or_else(|| format!("{}: no <entity>", r.place(d)))?;
+    let quantity = r.required(entity, "quantity")?;
+    let count = quantity
+        .trim()
+        .parse::<u32>()
+        .map_err(|_| r.error(entity, "quantity", format!("{quantity:?} is not a count")))?;
+    let trials = r.required(entity, "max_trials")?;
+    let max_trials = trials
+        .trim()
+        .parse::<u32>()
+        .map_err(|_| r.error(entity, "max_trials", format!("{trials:?} is not a count")))?;
+    let base = match r.attr(entity, "base_num") {
+        Some(t) => t
+            .trim()
+            .parse::<u32>()
+            .map_err(|_| r.error(entity, "base_num", format!("{t:?} is not a number")))?,
+        None => 0,
+    };
+    let Some(e) = entity.children().find(|c| c.is_element()) else {
+        return Err(format!("{}: no entity to distribute", r.place(entity)));
+    };
+    for (at, v) in [(pos, &position), (o, &orientation)] {
+        if let Draw::Grid { layout, .. } = v
+            && layout.iter().map(|&l| u64::from(l)).product::<u64>() < u64::from(count)
         {
-            r.warn(
-                b,
-                format!("movable=\"{m}\": imported as a static box (boxes do not move here)"),
-            );
+            return Err(r.error(
+                at,
+                "layout",
+                format!("{layout:?} has fewer points than the {count} entities to place"),
+            ));
         }
-        // ARGoS 3: <body position orientation/>; its beta: attributes of <box>.
-        let (node, position, orientation) = match r.child(b, "body") {
-            Some(body) => {
-                let p = r.opt_vector(body, "position")?;
-                let o = r.opt_vector(body, "orientation")?;
-                (body, p, o)
+    }
+    let position2 = axes(&position, |v| [v[0], v[1]]);
+    let heading = axes(&orientation, |v| v[0]);
+    match e.tag_name().name() {
+        "foot-bot" => {
+            r.take(e);
+            let prefix = r.required(e, "id")?.to_string();
+            let controller = robot_body(r, e, devices)?;
+            let full_turn = heading
+                == Draw::Uniform {
+                    min: 0.0,
+                    max: 360.0,
+                };
+            let study_like = match &position2 {
+                Draw::Uniform { min, max } if full_turn && min[0] < max[0] && min[1] < max[1] => {
+                    Some((*min, *max))
+                }
+                _ => None,
+            };
+            out.robots.push(Robots {
+                group: RobotGroup {
+                    count,
+                    first_number: base,
+                    position: position2,
+                    orientation: heading,
+                    max_trials,
+                    lua: None,
+                },
+                prefix,
+                controller,
+                place: r.place(d),
+                study_like,
+            });
+        }
+        "box" => {
+            r.take(e);
+            let (prefix, size) = box_shape(r, e)?;
+            for i in 0..count {
+                let name = format!("{prefix}{}", u64::from(base) + u64::from(i));
+                if let Some(first) = out.box_lines.insert(name.clone(), r.line(e)) {
+                    return Err(r.error(
+                        e,
+                        "id",
+                        format!(
+                            "{name:?}, drawn here, is also the id of the box at line {first} (ids are unique)"
+                        ),
+                    ));
+                }
             }
-            None => {
-                let p = r.opt_vector(b, "position")?;
-                let o = r.opt_vector(b, "orientation")?;
-                (b, p, o)
-            }
-        };
-        let position = position.ok_or_else(|| r.error(node, "position", "missing"))?;
-        let orientation = orientation.unwrap_or([0.0; 3]);
-        if orientation[1] != 0.0 || orientation[2] != 0.0 {
-            r.warn(node, format!("orientation {orientation:?}: only the rotation about z is imported (the box stands upright)"));
+            out.box_draws.push(BoxDraw {
+                prefix,
+                first: u64::from(base),
+                size,
+                count,
+                position: position2,
+                heading,
+            });
         }
-        if position[2] != 0.0 {
-            r.warn(
-                node,
-                format!(
-                    "position z = {}: imported standing on the floor",
-                    position[2]
-                ),
-            );
+        // Left unconsumed: named among the leftovers.
+        _ => {}
+    }
+    Ok(())
+}
+
+/// The arena's entities, in file order, each by its element's function; an element none
+/// reads is left for the leftovers warning.
+fn entities<'a, 'input>(
+    r: &mut Reader<'a, 'input>,
+    arena: Node<'a, 'input>,
+    devices: &mut Specs,
+) -> Result<Entities, String> {
+    let mut out = Entities::default();
+    for e in arena.children().filter(|e| e.is_element()) {
+        match e.tag_name().name() {
+            "box" => box_entity(r, e, &mut out)?,
+            "floor" => floor_entity(r, e, &mut out)?,
+            "foot-bot" => foot_bot_entity(r, e, &mut out, devices)?,
+            "distribute" => distribute_entity(r, e, &mut out, devices)?,
+            _ => continue,
         }
-        out.push(BoxSpec {
-            name,
-            centre: [position[0], position[1]],
-            size: [size[0], size[1]],
-            yaw_deg: orientation[0],
-            height: size[2],
-        });
+        r.take(e);
     }
     Ok(out)
 }
 
-/// The robots of the first `<distribute>` of foot-bots.
-struct Robots {
-    count: u32,
-    placement: Option<([f64; 2], [f64; 2])>,
-    prefix: String,
-    controller: Option<String>,
+/// The placement stream a `<distribute>` of boxes draws from when the file is read: the bytes
+/// of "argosbox", apart from the robots' stream.
+pub const BOX_STREAM: u64 = u64::from_le_bytes(*b"argosbox");
+
+/// The ARGoS label of the study's loop functions: a file that names it runs the chain
+/// experiment in the study's floor, targets and nest.
+pub const STUDY_LOOP_FUNCTIONS: &str = "landmarks";
+
+/// How a file is read: the script that replaces the controllers' (`--script`), and the
+/// experiment (`--experiment`; by default the chain study for the study's loop functions,
+/// else none).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ImportOptions<'p> {
+    pub script: Option<&'p Path>,
+    pub experiment: Option<ExperimentKind>,
 }
 
-/// The first `<distribute>` of foot-bots; what the foot-bot entity says of the devices
-/// (`rab_range`) goes into `devices`.
-fn distribute<'a, 'input>(
-    r: &mut Reader<'a, 'input>,
-    arena: Node<'a, 'input>,
-    devices: &mut Specs,
-) -> Result<Option<Robots>, String> {
-    let mut found: Option<Robots> = None;
-    for d in arena
-        .children()
-        .filter(|d| d.is_element() && d.tag_name().name() == "distribute")
-    {
-        let Some(entity) = d
-            .children()
-            .find(|c| c.is_element() && c.tag_name().name() == "entity")
-        else {
-            continue;
-        };
-        let Some(bot) = entity
-            .children()
-            .find(|c| c.is_element() && c.tag_name().name() == "foot-bot")
-        else {
-            continue;
-        };
-        if found.is_some() {
-            // Left unconsumed: named among the leftovers.
-            continue;
-        }
-        r.take(d);
-        r.take(entity);
-        r.take(bot);
-        let quantity = r.required(entity, "quantity")?;
-        let count = quantity
-            .trim()
-            .parse::<u32>()
-            .map_err(|_| r.error(entity, "quantity", format!("{quantity:?} is not a count")))?;
-        if let Some(t) = r.attr(entity, "max_trials") {
-            r.warn(entity, format!("max_trials=\"{t}\" not imported: the base scenario's robots.placement_attempts applies"));
-        }
-        let base = match r.attr(entity, "base_num") {
-            Some(t) => r.number(entity, "base_num", t)?,
-            None => 0.0,
-        };
-        if base != 1.0 {
-            r.warn(entity, format!("base_num {base}: robots are numbered from 1 here, so robot.id ends in 1..{count}"));
-        }
-        let mut placement = None;
-        if let Some(pos) = r.child(d, "position") {
-            let method = r.required(pos, "method")?;
-            if method == "uniform" {
-                let min_text = r.required(pos, "min")?;
-                let min = r.vector(pos, "min", min_text)?;
-                let max_text = r.required(pos, "max")?;
-                let max = r.vector(pos, "max", max_text)?;
-                placement = Some(([min[0], min[1]], [max[0], max[1]]));
-            } else {
-                r.warn(pos, format!("method \"{method}\" is not supported (only uniform): the base scenario's placement region applies"));
-            }
-        }
-        if let Some(o) = r.child(d, "orientation") {
-            let method = r.required(o, "method")?;
-            let (min, max) = (r.opt_vector(o, "min")?, r.opt_vector(o, "max")?);
-            let uniform_turn = method == "uniform"
-                && min == Some([0.0, 0.0, 0.0])
-                && max.is_some_and(|m| m[0] == 360.0 && m[1] == 0.0 && m[2] == 0.0);
-            if !uniform_turn {
-                r.warn(
-                    o,
-                    "headings are drawn uniformly in [0, 360) degrees here, whatever the file asks",
-                );
-            }
-        }
-        let prefix = r.required(bot, "id")?.to_string();
-        devices.import_entity(&mut |name| match r.attr(bot, name) {
-            Some(t) => r.number(bot, name, t).map(Some),
-            None => Ok(None),
-        })?;
-        let controller = match r.child(bot, "controller") {
-            Some(c) => r.attr(c, "config").map(str::to_string),
-            None => r.attr(bot, "controller").map(str::to_string),
-        };
-        found = Some(Robots {
-            count,
-            placement,
-            prefix,
-            controller,
-        });
-    }
-    Ok(found)
-}
-
-/// Reads `text` (from `origin`, in `folder`) onto `base`. `script` replaces the script the
-/// file names.
+/// Reads `text` (from `origin`, in `folder`). With the chain experiment, `base` supplies what
+/// ARGoS's C++ loop functions did (floor, targets, nest) and the robots the file does not
+/// describe; without it, the file alone makes the scenario, with `base`'s robot bodies,
+/// device geometry and controller parameters.
 pub fn import(
     text: &str,
     origin: &str,
     folder: &Path,
     base: &Scenario,
-    script: Option<&Path>,
+    options: ImportOptions,
 ) -> Result<Import, String> {
     check_shape(text).map_err(|e| format!("{origin}:{e}"))?;
     let doc = Document::parse(text).map_err(|e| format!("{origin}: not XML: {e}"))?;
@@ -468,24 +790,24 @@ pub fn import(
         warnings: Vec::new(),
     };
     r.take(root);
-    let mut s = base.clone();
     let stem = Path::new(origin)
         .file_stem()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "argos".to_string());
-    s.name = format!("{stem} (imported from ARGoS)");
+    let name = format!("{stem} (imported from ARGoS)");
 
     let framework = r
         .child(root, "framework")
         .ok_or_else(|| format!("{origin}: no <framework>"))?;
     if let Some(sys) = r.child(framework, "system") {
         r.attr(sys, "threads");
+        r.attr(sys, "method");
     }
     let exp = r
         .child(framework, "experiment")
         .ok_or_else(|| format!("{origin}: no <framework><experiment>"))?;
-    let tps = r.required(exp, "ticks_per_second")?;
-    s.tick_rate = r.number(exp, "ticks_per_second", tps)?;
+    let tps_text = r.required(exp, "ticks_per_second")?;
+    let tick_rate = r.number(exp, "ticks_per_second", tps_text)?;
     let random_seed = match r.attr(exp, "random_seed") {
         Some(t) => Some(
             t.trim()
@@ -494,6 +816,8 @@ pub fn import(
         ),
         None => None,
     };
+    // ARGoS seeds from the clock for 0 or none; a run here has no clock: its seed is --seed's.
+    let random_seed = random_seed.filter(|&seed| seed != 0);
     let length_s = match r.attr(exp, "length") {
         Some(t) => r.number(exp, "length", t)?,
         None => 0.0,
@@ -506,6 +830,46 @@ pub fn import(
         ));
     }
 
+    // The experiment: --experiment, else the study's for its loop functions' label.
+    let mut experiment = options.experiment.unwrap_or(ExperimentKind::None);
+    if let Some(lf) = r.child(root, "loop_functions") {
+        let label = r.attr(lf, "label").unwrap_or("").to_string();
+        let library = r.attr(lf, "library").map(str::to_string);
+        if options.experiment.is_none() && label == STUDY_LOOP_FUNCTIONS {
+            experiment = ExperimentKind::Chain;
+        }
+        let study = label == STUDY_LOOP_FUNCTIONS && experiment == ExperimentKind::Chain;
+        if !study {
+            let what = match &library {
+                Some(l) => format!("C++ loop functions {label:?} from {l:?}"),
+                None => format!("loop functions {label:?}"),
+            };
+            r.warn(
+                lf,
+                format!(
+                    "{what} cannot run here: the experiment is `{}` (--experiment {} sets it)",
+                    experiment.name(),
+                    if experiment == ExperimentKind::None {
+                        "chain"
+                    } else {
+                        "none"
+                    }
+                ),
+            );
+        }
+        // What the loop functions are given is theirs; nothing else reads it.
+        for a in lf.attributes() {
+            r.attr(lf, a.name());
+        }
+        for c in lf.children().filter(|c| c.is_element()) {
+            r.take(c);
+            for a in c.attributes() {
+                r.attr(c, a.name());
+            }
+        }
+    }
+    let chain = experiment == ExperimentKind::Chain;
+
     let luas = controllers(&mut r, root)?;
 
     let arena = r
@@ -514,50 +878,120 @@ pub fn import(
     let size_text = r.required(arena, "size")?;
     let size = r.vector(arena, "size", size_text)?;
     let centre = r.opt_vector(arena, "center")?.unwrap_or([0.0; 3]);
-    s.arena.min = [centre[0] - size[0] / 2.0, centre[1] - size[1] / 2.0];
-    s.arena.max = [centre[0] + size[0] / 2.0, centre[1] + size[1] / 2.0];
-    if let Some(floor) = r.child(arena, "floor") {
-        r.attr(floor, "id");
-        r.attr(floor, "pixels_per_meter");
-        match r.attr(floor, "source") {
-            Some("loop_functions") => {}
-            other => r.warn(
-                floor,
-                format!("source {other:?} not imported: the base scenario's floor applies"),
-            ),
-        }
+    for a in ["positional_index", "positional_grid_size"] {
+        r.attr(arena, a);
     }
-    s.arena.boxes = boxes(&mut r, arena)?;
-    let robots = distribute(&mut r, arena, &mut s.devices)?;
-    match &robots {
-        Some(b) => {
-            s.robots.count = b.count;
-            if let Some((min, max)) = b.placement {
-                s.robots.placement_min = min;
-                s.robots.placement_max = max;
+    let min = [centre[0] - size[0] / 2.0, centre[1] - size[1] / 2.0];
+    let max = [centre[0] + size[0] / 2.0, centre[1] + size[1] / 2.0];
+    // The chain study lays the file over the base scenario's floor, targets and nest; any
+    // other experiment has the file's arena alone.
+    let mut s = if chain {
+        let mut s = base.clone();
+        s.name = name;
+        s.tick_rate = tick_rate;
+        s.arena.min = min;
+        s.arena.max = max;
+        s
+    } else {
+        base.own_arena(&name, tick_rate, min, max)
+    };
+    s.experiment = experiment;
+    let mut found = entities(&mut r, arena, &mut s.devices)?;
+    s.arena.boxes = std::mem::take(&mut found.boxes);
+    match (&found.floor, chain) {
+        (Some(Floor::LoopFunctions), false) => r.warnings.push(format!(
+            "{origin}: the floor is painted by the loop functions, which do not run: it is white"
+        )),
+        (None, true) => r.warnings.push(format!(
+            "{origin}: no <floor>: the base scenario's floor applies (the chain study reads it)"
+        )),
+        _ => {}
+    }
+    // Boxes of a <distribute>: drawn once, here, from the file's seed.
+    if !found.box_draws.is_empty() {
+        let seed = random_seed.unwrap_or(1);
+        let draws: Vec<(u32, &Draw<[f64; 2]>, &Draw<f64>)> = found
+            .box_draws
+            .iter()
+            .map(|b| (b.count, &b.position, &b.heading))
+            .collect();
+        let poses = world::sim::placement::draw_poses(&draws, seed, BOX_STREAM);
+        let mut k = 0;
+        for b in &found.box_draws {
+            for i in 0..b.count {
+                let p = poses[k];
+                k += 1;
+                s.arena.boxes.push(BoxSpec {
+                    name: format!("{}{}", b.prefix, b.first + u64::from(i)),
+                    centre: [p.x, p.y],
+                    size: [b.size[0], b.size[1]],
+                    yaw_deg: p.yaw.to_degrees(),
+                    height: b.size[2],
+                });
             }
         }
-        None => r.warnings.push(format!(
-            "{origin}: no <distribute> of foot-bots: the base scenario's robots apply"
-        )),
+        r.warnings.push(format!(
+            "{origin}: {k} distributed box(es) drawn once, when the file is read, from random_seed {seed} (the placement stream, not ARGoS's generator; boxes are not checked for overlaps)"
+        ));
     }
 
-    // The script: --script, or the <params script> of the robots' Lua controller.
-    let lua = robots.as_ref().and_then(|b| {
-        let c = match &b.controller {
+    // The robots: groups, each with its controller's script.
+    let robots = found.robots;
+    if robots.is_empty() {
+        if !chain {
+            return Err(format!(
+                "{origin}: <arena> places no foot-bot (no <distribute> of foot-bots, no <foot-bot>): nothing would run"
+            ));
+        }
+        r.warnings.push(format!(
+            "{origin}: no foot-bots: the base scenario's robots apply"
+        ));
+    }
+    let controller_of = |b: &Robots| -> Option<&LuaController> {
+        match &b.controller {
             Some(id) => luas.iter().find(|c| &c.id == id),
             None => luas.first(),
+        }
+    };
+    for b in &robots {
+        if controller_of(b).is_none() {
+            r.warnings.push(format!(
+                "{}: the foot-bots' controller {:?} is not a <lua_controller> of this file: the built-in controller runs",
+                b.place,
+                b.controller.as_deref().unwrap_or("")
+            ));
+        }
+    }
+    // An ARGoS robot has the devices its controller declares; the world's robots share one
+    // rig, so robots of several controllers carry every one's devices.
+    let used: Vec<&LuaController> = {
+        let mut u: Vec<&LuaController> = Vec::new();
+        for b in &robots {
+            if let Some(c) = controller_of(b)
+                && !u.iter().any(|x| x.id == c.id)
+            {
+                u.push(c);
+            }
+        }
+        u
+    };
+    if !used.is_empty() {
+        let declared = |names: &protocol::devices::Names| {
+            used.iter()
+                .any(|c| c.devices.iter().any(|d| d.names == *names))
         };
-        c.map(|c| (b, c))
-    });
-    if let Some((_, c)) = lua {
-        // An ARGoS robot has the devices its controller declares.
-        let declared =
-            |names: &protocol::devices::Names| c.devices.iter().any(|d| d.names == *names);
         s.devices.keep_declared(&declared);
         // A device whose element alone says all its table does (`positioning`).
         s.devices.declare_argos(&declared);
-        for d in &c.devices {
+        let mut all: Vec<&'static ArgosDevice> = Vec::new();
+        for c in &used {
+            for d in &c.devices {
+                if !all.iter().any(|x| x.names == d.names) {
+                    all.push(d);
+                }
+            }
+        }
+        for d in &all {
             if let Some(key) = d.names.scenario_key
                 && !s.devices.declares(key)
             {
@@ -568,47 +1002,93 @@ pub fn import(
                 ));
             }
         }
-    }
-    if let Some(b) = &robots
-        && lua.is_none()
-    {
-        r.warnings.push(format!(
-            "{origin}: the foot-bots' controller {:?} is not a <lua_controller> of this file: the built-in controller runs",
-            b.controller.as_deref().unwrap_or("")
-        ));
-    }
-    let absolute = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
-    s.lua = match lua {
-        Some((b, c)) => {
-            let mut params = c.params.clone();
-            let named = params.remove("script");
-            let path = match (script, &named) {
-                (Some(p), _) => Some(absolute(p)),
-                (None, Some(n)) if !n.trim().is_empty() => Some(absolute(&folder.join(n))),
-                _ => None,
-            };
-            match path {
-                Some(path) => Some(LuaSpec {
-                    script: path.display().to_string(),
-                    work_dir: Some(absolute(folder).display().to_string()),
-                    id_prefix: b.prefix.clone(),
-                    params: params
-                        .into_iter()
-                        .map(|(k, v)| (k, toml::Value::String(v)))
-                        .collect(),
-                    engine: Default::default(),
-                }),
-                None => {
-                    r.warnings.push(format!(
-                        "{origin}: <lua_controller id=\"{}\"> names no script (ARGoS's Lua editor supplied it): give --script, or the built-in controller runs",
-                        c.id
-                    ));
-                    None
-                }
+        for c in &used {
+            if all
+                .iter()
+                .any(|d| !c.devices.iter().any(|x| x.names == d.names))
+            {
+                r.warnings.push(format!(
+                    "{origin}: <lua_controller id=\"{}\"> declares fewer devices than the run's other controllers: its robots carry them all (the world's robots share one rig)",
+                    c.id
+                ));
             }
         }
-        None => None,
+    }
+    let absolute = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    let script_of = |r: &mut Reader, c: &LuaController, prefix: &str| -> Option<LuaSpec> {
+        let mut params = c.params.clone();
+        let named = params.remove("script");
+        let path = match (options.script, &named) {
+            (Some(p), _) => Some(absolute(p)),
+            (None, Some(n)) if !n.trim().is_empty() => Some(absolute(&folder.join(n))),
+            _ => None,
+        };
+        let Some(path) = path else {
+            r.warnings.push(format!(
+                "{origin}: <lua_controller id=\"{}\"> names no script (ARGoS's Lua editor supplied it): give --script, or the built-in controller runs",
+                c.id
+            ));
+            return None;
+        };
+        Some(LuaSpec {
+            script: path.display().to_string(),
+            work_dir: Some(absolute(folder).display().to_string()),
+            id_prefix: prefix.to_string(),
+            params: params
+                .into_iter()
+                .map(|(k, v)| (k, toml::Value::String(v)))
+                .collect(),
+            engine: Default::default(),
+        })
     };
+    let mut specs: Vec<Option<LuaSpec>> = Vec::new();
+    for b in &robots {
+        let spec = controller_of(b).and_then(|c| script_of(&mut r, c, &b.prefix));
+        specs.push(spec);
+    }
+    if specs.iter().any(Option::is_some) && specs.iter().any(Option::is_none) {
+        return Err(format!(
+            "{origin}: some foot-bots run a Lua script and others none: the robots of a run run Lua scripts all, or the built-in controller all"
+        ));
+    }
+    s.lua = specs.first().cloned().flatten();
+    // The study's placement: one group drawn uniformly in a rectangle with a full turn, in
+    // the chain study's scenario (whose placement_attempts applies).
+    let single_study = chain && robots.len() == 1 && robots[0].study_like.is_some();
+    if single_study {
+        let b = &robots[0];
+        if let Some((lo, hi)) = b.study_like {
+            s.robots.placement_min = lo;
+            s.robots.placement_max = hi;
+        }
+        s.robots.count = b.group.count;
+        s.robots.groups.clear();
+        if b.group.first_number != 1 {
+            r.warnings.push(format!(
+                "{}: base_num {}: robots are numbered from 1 here, so robot.id ends in 1..{}",
+                b.place, b.group.first_number, b.group.count
+            ));
+        }
+        r.warnings.push(format!(
+            "{}: max_trials {} not imported: the base scenario's robots.placement_attempts ({}) applies",
+            b.place, b.group.max_trials, s.robots.placement_attempts
+        ));
+    } else if !robots.is_empty() {
+        s.robots.groups = robots
+            .iter()
+            .zip(&specs)
+            .map(|(b, spec)| RobotGroup {
+                lua: spec.clone().filter(|l| Some(l) != s.lua.as_ref()),
+                ..b.group.clone()
+            })
+            .collect();
+        s.robots.count = robots.iter().map(|b| b.group.count).sum();
+        if chain {
+            r.warnings.push(format!(
+                "{origin}: the robots are placed as the file says, not in the base scenario's placement region"
+            ));
+        }
+    }
 
     r.leftovers(root, false);
     // Check the result as a scenario file would be checked.
@@ -703,10 +1183,16 @@ fn check_shape(text: &str) -> Result<(), String> {
 
 /// The scenario file's text: a header saying where it came from, then the scenario.
 pub fn render(import: &Import, origin: &str, base: &str) -> String {
-    let mut h = format!(
-        "# Imported by `launch import-argos` from {origin}, onto {base}.\n\
-         # ARGoS's loop functions are C++: floor, targets and nest are the base scenario's.\n"
-    );
+    let mut h = if import.scenario.experiment == ExperimentKind::Chain {
+        format!(
+            "# Imported by `launch import-argos` from {origin}, onto {base}.\n\
+             # ARGoS's loop functions are C++: floor, targets and nest are the base scenario's.\n"
+        )
+    } else {
+        format!(
+            "# Imported by `launch import-argos` from {origin} (robot bodies and sensor geometry from {base}).\n"
+        )
+    };
     if let Some(seed) = import.random_seed {
         h.push_str(&format!(
             "# The file's random_seed was {seed}: `launch run --seed {seed}` (a different generator, so a different run).\n"
@@ -729,13 +1215,12 @@ pub fn render(import: &Import, origin: &str, base: &str) -> String {
     h
 }
 
-/// Reads the experiment file at `path` onto `base`: what `launch run --argos` runs. The
-/// script the file names is relative to the file's folder, as are its working folder;
-/// `script` replaces it.
-pub fn import_file(path: &Path, base: &Scenario, script: Option<&Path>) -> Result<Import, String> {
+/// Reads the experiment file at `path` with `base`: what `launch run --argos` runs. The
+/// scripts the file names are relative to the file's folder, as is their working folder.
+pub fn import_file(path: &Path, base: &Scenario, options: ImportOptions) -> Result<Import, String> {
     let origin = path.display().to_string();
     let text = read_limited(path)?;
-    import(&text, &origin, &folder_of(path), base, script)
+    import(&text, &origin, &folder_of(path), base, options)
 }
 
 fn folder_of(path: &Path) -> PathBuf {
@@ -756,18 +1241,16 @@ pub fn main(args: ImportArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
             world::sim::scenario::DEFAULT_SCENARIO_NAME.to_string(),
         ),
     };
-    let import = import(
-        &text,
-        &origin,
-        &folder_of(&args.file),
-        &base,
-        args.script.as_deref(),
-    )?;
+    let options = ImportOptions {
+        script: args.script.as_deref(),
+        experiment: args.experiment,
+    };
+    let import = import(&text, &origin, &folder_of(&args.file), &base, options)?;
     for w in &import.warnings {
         eprintln!("launch: warning: {w}");
     }
-    if let Some(lua) = &import.scenario.lua {
-        let mut cfg = robot_agent::lua::LuaConfig::new(&lua.script, 1, 0);
+    for (robot, lua) in import.scenario.lua_controllers() {
+        let mut cfg = robot_agent::lua::LuaConfig::new(&lua.script, robot, 0);
         cfg.work_dir = PathBuf::from(lua.work_dir.clone().unwrap_or_default());
         cfg.id_prefix = lua.id_prefix.clone();
         cfg.params = lua.param_strings();
@@ -782,7 +1265,9 @@ pub fn main(args: ImportArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
                 return Err(format!("{origin}: {e}").into());
             }
             Err(e) => {
-                eprintln!("launch: warning: the script does not load as robot 1's controller: {e}");
+                eprintln!(
+                    "launch: warning: the script does not load as robot {robot}'s controller: {e}"
+                );
             }
         }
     }

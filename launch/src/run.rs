@@ -20,9 +20,10 @@ use crate::summary;
 pub struct RunArgs {
     #[command(flatten)]
     pub scenario: ScenarioArgs,
-    /// Run seed: placement and every controller's random stream derive from it.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
+    /// Run seed: placement and every controller's random stream derive from it. Default 1,
+    /// or an ARGoS file's `random_seed` (`--argos`).
+    #[arg(long)]
+    pub seed: Option<u64>,
     #[arg(long, value_enum, default_value_t = TransportKind::Shm)]
     pub transport: TransportKind,
     /// Write the result as one JSON object.

@@ -21,11 +21,18 @@ pub struct ScenarioArgs {
     /// Scenario file (TOML); the study's arena when omitted.
     #[arg(long)]
     pub scenario: Option<PathBuf>,
-    /// An ARGoS experiment file (.argos), read as `launch import-argos` reads it: arena,
-    /// boxes, robots and Lua script from the file, what ARGoS's C++ loop functions did
-    /// (floor, targets, nest) from `--scenario` (the study's arena by default).
+    /// An ARGoS experiment file (.argos), read as `launch import-argos` reads it
+    /// (docs/argos.md): arena, boxes, robots and Lua scripts from the file, its
+    /// `random_seed` and `length` unless `--seed` and `--max-ticks` are given; for the chain
+    /// study, what its C++ loop functions did (floor, targets, nest) from `--scenario` (the
+    /// study's arena by default).
     #[arg(long, value_name = "FILE")]
     pub argos: Option<PathBuf>,
+    /// With `--argos`: the experiment, which ARGoS's C++ loop functions measured (`chain` or
+    /// `none`). Default: `chain` for the study's loop functions (label `landmarks`), else
+    /// `none`.
+    #[arg(long, value_name = "NAME", requires = "argos", value_parser = crate::argos::experiment_name)]
+    pub experiment: Option<world::experiment::ExperimentKind>,
     /// Run this ARGoS Lua controller script as every robot's controller (docs/controllers.md).
     /// The current folder is ARGoS's working folder: the script's `dofile` and `require`
     /// resolve against it. Sets the scenario's `[lua]` table, so `--set lua.id_prefix=rescuer`
@@ -53,9 +60,9 @@ pub struct ScenarioArgs {
     /// Behaviour variant.
     #[arg(long, value_enum, default_value_t = Variant::Reference)]
     pub variant: Variant,
-    /// Tick limit (1 or more).
-    #[arg(long, default_value_t = DEFAULT_MAX_TICKS, value_parser = clap::value_parser!(u64).range(1..))]
-    pub max_ticks: u64,
+    /// Tick limit (1 or more); default 60000, or an ARGoS file's `length` (`--argos`).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_ticks: Option<u64>,
     /// When a run ends besides the tick limit.
     #[arg(long, value_enum, default_value_t = StopRule::Completion)]
     pub until: StopRule,
@@ -71,6 +78,15 @@ pub struct ScenarioArgs {
           value_parser = clap::builder::RangedU64ValueParser::<usize>::new()
               .range(0..=world::World::MAX_THREADS as u64))]
     pub world_threads: usize,
+}
+
+/// What an ARGoS file says of its run beside the scenario.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ArgosRun {
+    /// `<experiment random_seed>`.
+    pub seed: Option<u64>,
+    /// `<experiment length>` in ticks; `None` for no limit (length 0).
+    pub max_ticks: Option<u64>,
 }
 
 /// How the arena of a robot count is chosen.
@@ -161,6 +177,41 @@ impl ScenarioArgs {
         Ok(scenario)
     }
 
+    /// What the ARGoS file (`--argos`) says of the run beside its scenario: its `random_seed`
+    /// and its `length` in ticks.
+    pub fn argos_run(&self) -> Result<ArgosRun, ScenarioError> {
+        let Some(file) = &self.argos else {
+            return Ok(ArgosRun::default());
+        };
+        let import = self.import(file)?;
+        Ok(ArgosRun {
+            seed: import.random_seed,
+            max_ticks: import.max_ticks(),
+        })
+    }
+
+    /// The tick limit: `--max-ticks`, else the ARGoS file's length, else the default.
+    pub fn max_ticks(&self) -> Result<u64, ScenarioError> {
+        Ok(match self.max_ticks {
+            Some(t) => t,
+            None => self.argos_run()?.max_ticks.unwrap_or(DEFAULT_MAX_TICKS),
+        })
+    }
+
+    /// The ARGoS file read with the base scenario (`--scenario`) and `--lua`, `--experiment`.
+    fn import(&self, file: &Path) -> Result<crate::argos::Import, ScenarioError> {
+        let base = Scenario::load_or_default(self.scenario.as_deref(), &[])?;
+        let options = crate::argos::ImportOptions {
+            script: self.lua.as_deref(),
+            experiment: self.experiment,
+        };
+        crate::argos::import_file(file, &base, options).map_err(|problem| ScenarioError {
+            origin: file.display().to_string(),
+            field: String::new(),
+            problem,
+        })
+    }
+
     /// The scenario of the file, the ARGoS file and the script, with `overrides` applied.
     fn scenario_of(&self, overrides: &[String]) -> Result<Scenario, ScenarioError> {
         if self.argos.is_none() && self.lua.is_none() {
@@ -175,16 +226,9 @@ impl ScenarioArgs {
             .map_or_else(|| "(default)".to_string(), |p| p.display().to_string());
         if let Some(file) = &self.argos {
             origin = file.display().to_string();
-            // With --lua, the file's controller (its robots' id prefix, its parameters) runs
-            // that script, as `import-argos --script` makes it.
-            let import =
-                crate::argos::import_file(file, &base, self.lua.as_deref()).map_err(|problem| {
-                    ScenarioError {
-                        origin: origin.clone(),
-                        field: String::new(),
-                        problem,
-                    }
-                })?;
+            // With --lua, the file's controllers (their robots' id prefixes, their
+            // parameters) run that script, as `import-argos --script` makes it.
+            let import = self.import(file)?;
             static WARNED: AtomicBool = AtomicBool::new(false);
             if !WARNED.swap(true, Ordering::Relaxed) {
                 for w in &import.warnings {
@@ -193,7 +237,7 @@ impl ScenarioArgs {
             }
             base = import.scenario;
         }
-        if let Some(script) = &self.lua {
+        if let Some(script) = self.lua.as_ref().filter(|_| self.argos.is_none()) {
             let err = |problem: String| ScenarioError {
                 origin: "--lua".into(),
                 field: "lua.script".into(),
@@ -221,10 +265,17 @@ impl ScenarioArgs {
         Scenario::from_toml_str(&base.to_toml_string(), &origin, overrides)
     }
 
-    /// The spec of a run of these flags with `seed`: no fault, no trace, no latency, the
-    /// agents' defaults.
-    pub fn spec(&self, seed: u64) -> Result<RunSpec, ScenarioError> {
-        Ok(self.spec_of(self.scenario()?, seed))
+    /// The spec of a run of these flags with `seed` (else the ARGoS file's `random_seed`,
+    /// else 1): no fault, no trace, no latency, the agents' defaults.
+    pub fn spec(&self, seed: Option<u64>) -> Result<RunSpec, ScenarioError> {
+        let argos = self.argos_run()?;
+        let mut spec = self.spec_of(self.scenario()?, seed.or(argos.seed).unwrap_or(1));
+        if self.max_ticks.is_none()
+            && let Some(t) = argos.max_ticks
+        {
+            spec.max_ticks = t;
+        }
+        Ok(spec)
     }
 
     /// [`ScenarioArgs::spec`] of a scenario resolved elsewhere (the bench's scaled arenas):
@@ -232,7 +283,7 @@ impl ScenarioArgs {
     pub fn spec_of(&self, scenario: Scenario, seed: u64) -> RunSpec {
         let mut spec = RunSpec {
             variant: self.variant,
-            max_ticks: self.max_ticks,
+            max_ticks: self.max_ticks.unwrap_or(DEFAULT_MAX_TICKS),
             stop: self.until,
             on_failure: self.on_failure,
             world_threads: self.world_threads,

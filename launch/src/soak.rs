@@ -89,7 +89,7 @@ pub fn main(mut args: SoakArgs) -> Result<ExitCode, Box<dyn std::error::Error>> 
         )
         .into());
     }
-    let mut spec = args.scenario.spec(args.seed)?;
+    let mut spec = args.scenario.spec(Some(args.seed))?;
     spec.faults = args.faults.schedule(spec.robots())?;
     spec.check()?;
     let stop = crate::signals::stop_on_signals();

@@ -11,7 +11,23 @@ fn data(rel: &str) -> PathBuf {
 /// The doorway arena (6 m x 3 m) as the base: its floor and targets fit the small files.
 fn import_text(text: &str, script: Option<&Path>) -> Result<Import, String> {
     let base = Scenario::load(&data("../../scenarios/doorway.toml"), &[]).unwrap();
-    import(text, "test.argos", &data("argos"), &base, script)
+    let options = ImportOptions {
+        script,
+        experiment: Some(ExperimentKind::Chain),
+    };
+    import(text, "test.argos", &data("argos"), &base, options)
+}
+
+/// A file read by itself, as `launch run --argos` reads one without `--experiment`.
+fn import_alone(text: &str) -> Result<Import, String> {
+    let base = Scenario::default_landmarks();
+    import(
+        text,
+        "alone.argos",
+        &data("argos"),
+        &base,
+        ImportOptions::default(),
+    )
 }
 
 #[test]
@@ -20,7 +36,14 @@ fn the_study_arena_imports_to_the_study_scenario() {
     let text = std::fs::read_to_string(&file).unwrap();
     let origin = file.display().to_string();
     let base = Scenario::default_landmarks();
-    let im = import(&text, &origin, &data("argos"), &base, None).unwrap();
+    let im = import(
+        &text,
+        &origin,
+        &data("argos"),
+        &base,
+        ImportOptions::default(),
+    )
+    .unwrap();
     let s = &im.scenario;
     assert_eq!((s.arena.min, s.arena.max), (base.arena.min, base.arena.max));
     assert_eq!(s.arena.boxes.len(), base.arena.boxes.len());
@@ -58,10 +81,15 @@ fn the_study_arena_imports_to_the_study_scenario() {
     assert_eq!(lua.param_strings()["gain"], "2.5");
     assert_eq!((im.random_seed, im.length_s), (Some(7), 3000.0));
     let w = im.warnings.join("\n");
+    assert_eq!(
+        s.experiment,
+        ExperimentKind::Chain,
+        "the study's loop functions"
+    );
     for expected in [
-        "<loop_functions> not imported",
         "<physics_engines> not imported",
         "<media> not imported",
+        "max_trials 10 not imported",
     ] {
         assert!(w.contains(expected), "{expected} missing from:\n{w}");
     }
@@ -124,9 +152,22 @@ fn an_old_style_file_imports_and_every_unread_part_is_named() {
     );
     assert_eq!(s.robots.count, 12);
     assert_eq!(s.tick_rate, 5.0);
-    // The placement was not uniform: the base scenario's region stays.
-    let base = Scenario::load(&data("../../scenarios/doorway.toml"), &[]).unwrap();
-    assert_eq!(s.robots.placement_min, base.robots.placement_min);
+    // The placement was not the study's: the robots are a group drawn as the file says.
+    assert_eq!(
+        s.robots.groups[0].position,
+        Draw::Gaussian {
+            mean: [0.0, 0.0],
+            std_dev: [1.0, 1.0]
+        }
+    );
+    assert_eq!(
+        s.robots.groups[0].orientation,
+        Draw::Constant { values: 0.0 }
+    );
+    assert_eq!(
+        (s.robots.groups[0].count, s.robots.groups[0].max_trials),
+        (12, 5)
+    );
     assert_eq!(s.lua, None, "no script named and no --script");
     let w = im.warnings.join("\n");
     for expected in [
@@ -137,10 +178,7 @@ fn an_old_style_file_imports_and_every_unread_part_is_named() {
         "test.argos:16: <body> orientation [0.0, 10.0, 0.0]",
         "test.argos:16: <body> position z = 0.2",
         "test.argos:17: <cylinder> not imported",
-        "test.argos:19: <position> method \"gaussian\"",
-        "test.argos:20: <orientation> headings are drawn uniformly",
-        "test.argos:21: <entity> max_trials=\"5\"",
-        "test.argos:21: <entity> base_num 0",
+        "test.argos: the robots are placed as the file says",
         "names no script",
         "<visualization> not imported: drawing only",
     ] {
@@ -262,4 +300,305 @@ fn a_positioning_sensor_imports_as_its_table() {
     // Without the element, no table.
     let im = import_text(OLD_STYLE, None).unwrap();
     assert!(im.scenario.devices.positioning.is_none());
+}
+
+/// A small file of its own arena: walls in both syntaxes, a distribute, hand-placed robots.
+fn own() -> String {
+    std::fs::read_to_string(data("argos/obstacles.argos")).unwrap()
+}
+
+/// A file without loop functions runs in its own arena: its bounds, its boxes only, a white
+/// floor, no targets or nest, no experiment; its robots as groups with ARGoS's names, each
+/// group its controller's script and parameters.
+#[test]
+fn a_file_alone_makes_its_own_arena() {
+    let im = import_alone(&own()).unwrap();
+    let s = &im.scenario;
+    assert_eq!(s.experiment, ExperimentKind::None);
+    assert_eq!((s.arena.min, s.arena.max), ([-2.5, -2.5], [2.5, 2.5]));
+    let names: Vec<&str> = s.arena.boxes.iter().map(|b| b.name.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "wall_north",
+            "wall_south",
+            "wall_east",
+            "wall_west",
+            "block_a",
+            "block_b"
+        ]
+    );
+    assert_eq!(
+        s.arena.boxes[2].centre,
+        [2.45, 0.0],
+        "the beta's attributes"
+    );
+    assert_eq!(s.arena.boxes[4].yaw_deg, 30.0);
+    assert_eq!((s.floor.background, s.floor.rects.len()), (1.0, 0));
+    assert!(s.targets.is_empty());
+    assert_eq!(s.tick_rate, 10.0);
+    assert_eq!((im.random_seed, im.max_ticks()), (Some(42), Some(120)));
+    assert_eq!(s.robots.count, 12);
+    let g = &s.robots.groups;
+    assert_eq!(g.len(), 3);
+    assert_eq!(
+        (g[0].count, g[0].first_number, g[0].max_trials),
+        (10, 0, 100)
+    );
+    assert_eq!(
+        g[0].position,
+        Draw::Uniform {
+            min: [-2.2, -2.2],
+            max: [2.2, 0.0]
+        }
+    );
+    assert_eq!(
+        g[0].orientation,
+        Draw::Uniform {
+            min: 0.0,
+            max: 360.0
+        }
+    );
+    assert_eq!(g[0].lua, None, "the scenario's [lua] is the first group's");
+    let lua = s.lua.as_ref().unwrap();
+    assert!(lua.script.ends_with("avoid.lua") && lua.id_prefix == "base");
+    assert_eq!(lua.param_strings()["speed"], "8");
+    assert_eq!(
+        (
+            g[1].position.clone(),
+            g[1].orientation.clone(),
+            g[1].first_number
+        ),
+        (
+            Draw::Constant {
+                values: [-1.5, 1.5]
+            },
+            Draw::Constant { values: 90.0 },
+            0
+        )
+    );
+    assert_eq!(g[2].position, Draw::Constant { values: [1.5, 1.8] });
+    assert_eq!(g[2].first_number, 1);
+    for k in [1, 2] {
+        let l = g[k].lua.as_ref().expect("a second controller");
+        assert!(l.script.ends_with("circle.lua") && l.id_prefix == "loop");
+        assert_eq!(l.param_strings()["turn"], "3");
+    }
+    assert_eq!(s.lua_of(1).map(|(_, n)| n), Some(0), "base0");
+    assert_eq!(
+        s.lua_of(12).map(|(l, n)| (l.id_prefix.as_str(), n)),
+        Some(("loop", 1))
+    );
+    // The devices the controllers declare, and no other.
+    assert!(s.devices.proximity.is_some() && s.devices.wheels.is_some());
+    assert!(s.devices.range_and_bearing.is_none() && s.devices.motor_ground.is_none());
+    // The placement succeeds in the world.
+    let world = world::World::new(s, 42).unwrap();
+    assert_eq!(world.robot_count(), 12);
+    let w = im.warnings.join("\n");
+    assert!(!w.contains("loop functions"), "{w}");
+    let back = Scenario::from_toml_str(&render(&im, "alone.argos", "the study"), "r", &[]).unwrap();
+    assert_eq!(&back, s);
+}
+
+/// ARGoS's four methods of `<distribute>` for position and orientation, `base_num`, and
+/// the vectors cut to the plane and the turn about z.
+#[test]
+fn every_distribute_method_imports() {
+    let text = own()
+        .replace(
+            r#"<position method="uniform" min="-2.2,-2.2,0" max="2.2,0,0"/>"#,
+            r#"<position method="grid" center="0,-1,0" distances="0.4,0.4,0" layout="5,2,1"/>"#,
+        )
+        .replace(
+            r#"<orientation method="uniform" min="0,0,0" max="360,0,0"/>"#,
+            r#"<orientation method="gaussian" mean="90,0,0" std_dev="10,0,0"/>"#,
+        )
+        .replace(
+            r#"quantity="10" max_trials="100""#,
+            r#"quantity="10" max_trials="3" base_num="5""#,
+        );
+    let s = import_alone(&text).unwrap().scenario;
+    let g = &s.robots.groups[0];
+    assert_eq!(
+        g.position,
+        Draw::Grid {
+            center: [0.0, -1.0],
+            distances: [0.4, 0.4],
+            layout: [5, 2, 1]
+        }
+    );
+    assert_eq!(
+        g.orientation,
+        Draw::Gaussian {
+            mean: 90.0,
+            std_dev: 10.0
+        }
+    );
+    assert_eq!((g.first_number, g.max_trials), (5, 3));
+    let text = own().replace(
+        r#"<orientation method="uniform" min="0,0,0" max="360,0,0"/>"#,
+        r#"<orientation method="constant" values="45,0,0"/>"#,
+    );
+    let s = import_alone(&text).unwrap().scenario;
+    assert_eq!(
+        s.robots.groups[0].orientation,
+        Draw::Constant { values: 45.0 }
+    );
+}
+
+/// A `<distribute>` of boxes lays them out when the file is read, from its seed, named as
+/// ARGoS names them; the same file gives the same boxes.
+#[test]
+fn distributed_boxes_are_drawn_from_the_file_s_seed() {
+    let text = own().replace(
+        "    <distribute>",
+        r#"    <distribute>
+      <position method="uniform" min="-2,0.5,0" max="2,2,0"/>
+      <orientation method="uniform" min="0,0,0" max="360,0,0"/>
+      <entity quantity="3" max_trials="10">
+        <box id="o" size="0.2,0.2,0.2" movable="false"/>
+      </entity>
+    </distribute>
+    <distribute>"#,
+    );
+    let a = import_alone(&text).unwrap();
+    let boxes = &a.scenario.arena.boxes;
+    let names: Vec<&str> = boxes[6..].iter().map(|b| b.name.as_str()).collect();
+    assert_eq!(names, ["o0", "o1", "o2"]);
+    for b in &boxes[6..] {
+        assert!((-2.0..2.0).contains(&b.centre[0]) && (0.5..2.0).contains(&b.centre[1]));
+        assert_eq!((b.size, b.height), ([0.2, 0.2], 0.2));
+    }
+    let again = import_alone(&text).unwrap();
+    assert_eq!(&again.scenario.arena.boxes, boxes);
+    let other = import_alone(&text.replace("random_seed=\"42\"", "random_seed=\"43\"")).unwrap();
+    assert_ne!(&other.scenario.arena.boxes[6..], &boxes[6..]);
+    assert!(
+        a.warnings
+            .join("\n")
+            .contains("drawn once, when the file is read")
+    );
+}
+
+/// C++ loop functions cannot run: the file says which, and the experiment is
+/// `--experiment`'s; the study's label gives the chain study with the base's floor.
+#[test]
+fn loop_functions_are_named_and_the_experiment_is_chosen() {
+    let text = own().replace(
+        "  <controllers>",
+        "  <loop_functions library=\"build/libforaging\" label=\"foraging_loop_functions\"/>\n  <controllers>",
+    );
+    let im = import_alone(&text).unwrap();
+    assert_eq!(im.scenario.experiment, ExperimentKind::None);
+    let w = im.warnings.join("\n");
+    assert!(
+        w.contains("alone.argos:10: <loop_functions> C++ loop functions \"foraging_loop_functions\" from \"build/libforaging\" cannot run here: the experiment is `none`"),
+        "{w}"
+    );
+    let study = text.replace("foraging_loop_functions", "landmarks");
+    let base = Scenario::default_landmarks();
+    let im = import(
+        &study,
+        "s.argos",
+        &data("argos"),
+        &base,
+        ImportOptions::default(),
+    );
+    // The study's targets and nest lie outside this 5 m arena: the chain study does not fit.
+    let e = im.unwrap_err();
+    assert!(
+        e.contains("not valid") && e.contains("outside the arena"),
+        "{e}"
+    );
+    let options = ImportOptions {
+        experiment: Some(ExperimentKind::None),
+        ..Default::default()
+    };
+    let im = import(&study, "s.argos", &data("argos"), &base, options).unwrap();
+    assert_eq!(im.scenario.experiment, ExperimentKind::None);
+    assert!(im.warnings.join("\n").contains("cannot run here"));
+}
+
+/// Every refusal names the file, the line and the element.
+#[test]
+fn what_cannot_be_read_is_refused_with_line_and_element() {
+    let cases = [
+        (
+            own().replace("<arena size=\"5, 5, 1\" center=\"0,0,0.5\">", "<arena size=\"5, 5, 1\" center=\"0,0,0.5\">\n    <floor id=\"f\" source=\"image\" path=\"floor.png\"/>"),
+            "alone.argos:32: <floor> source=\"image\": floors painted from an image are not simulated",
+        ),
+        (
+            own().replace(" max_trials=\"100\"", ""),
+            "alone.argos:49: <entity> attribute `max_trials`: missing",
+        ),
+        (
+            own().replace("method=\"uniform\" min=\"-2.2", "method=\"poisson\" min=\"-2.2"),
+            "alone.argos:47: <position> attribute `method`: \"poisson\" is not one of ARGoS's methods",
+        ),
+        (
+            own().replace("min=\"-2.2,-2.2,0\" max=\"2.2,0,0\"", "min=\"2.2,-2.2,0\" max=\"-2.2,0,0\""),
+            "alone.argos:47: <position> attribute `min`",
+        ),
+        (
+            own().replace(
+                r#"<position method="uniform" min="-2.2,-2.2,0" max="2.2,0,0"/>"#,
+                r#"<position method="grid" center="0,0,0" distances="0.4,0.4,0" layout="3,3,1"/>"#,
+            ),
+            "alone.argos:47: <position> attribute `layout`: [3, 3, 1] has fewer points than the 10",
+        ),
+        (
+            own().replace(
+                r#"<position method="uniform" min="-2.2,-2.2,0" max="2.2,0,0"/>"#,
+                r#"<position method="grid" center="0,0,0" distances="0.4,0.4,0" layout="3,x,1"/>"#,
+            ),
+            "alone.argos:47: <position> attribute `layout`: \"3,x,1\" is not three counts",
+        ),
+        (
+            own().replace("<body position=\"-1.5,1.5,0\" orientation=\"90,0,0\"/>", "<body orientation=\"90,0,0\"/>"),
+            "alone.argos:56: <body> attribute `position`: missing",
+        ),
+        (
+            own().replace("id=\"block_b\"", "id=\"block_a\""),
+            "alone.argos:43: <box> attribute `id`: \"block_a\" is also the id of the box at line 40",
+        ),
+    ];
+    for (text, expected) in cases {
+        let e = import_alone(&text).unwrap_err();
+        assert!(e.contains(expected), "`{expected}` not in: {e}");
+    }
+    // No foot-bot at all: nothing would run.
+    let file = own();
+    let lines: Vec<&str> = file.lines().collect();
+    let start = lines
+        .iter()
+        .position(|l| l.contains("<distribute>"))
+        .unwrap();
+    let end = lines
+        .iter()
+        .position(|l| l.contains("controller=\"circle\"/>"))
+        .unwrap();
+    let none = [&lines[..start], &lines[end + 1..]].concat().join("\n");
+    let e = import_alone(&none).unwrap_err();
+    assert!(e.contains("places no foot-bot"), "{e}");
+    // Two hand-placed robots on one spot: the placement refuses the second.
+    let twice = own().replace("position=\"1.5,1.8,0\"", "position=\"-1.5,1.5,0\"");
+    let s = import_alone(&twice).unwrap().scenario;
+    let e = world::World::new(&s, 42)
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(e.contains("robot 12") && e.contains("constant"), "{e}");
+}
+
+/// `--experiment` takes only the experiments' names.
+#[test]
+fn the_experiment_flag_takes_names() {
+    assert_eq!(experiment_name("chain"), Ok(ExperimentKind::Chain));
+    assert_eq!(experiment_name("none"), Ok(ExperimentKind::None));
+    assert!(
+        experiment_name("landmarks")
+            .unwrap_err()
+            .contains("chain, none")
+    );
 }

@@ -171,7 +171,7 @@ fn params(args: &BatchArgs, sweep: Option<&Sweep>) -> Result<Params, BoxError> {
             .filter(|d| *d != Density::Study)
             .map(|d| d.name().to_string()),
         variant: args.scenario.variant.name().to_string(),
-        max_ticks: args.scenario.max_ticks,
+        max_ticks: args.scenario.max_ticks()?,
         until: flag_value(&args.scenario.until),
         on_failure: flag_value(&args.scenario.on_failure),
         transport: args.transport.name().to_string(),
@@ -239,13 +239,13 @@ impl Plan {
         match &sweep {
             None => configs.push(Config {
                 sweep_value: None,
-                spec: agents(args.scenario.spec(0)?),
+                spec: agents(args.scenario.spec(Some(0))?),
             }),
             Some(sw) => {
                 for (raw, v) in &sw.values {
                     let spec = sw
                         .apply(&args.scenario, raw, *v)?
-                        .spec(0)
+                        .spec(Some(0))
                         .map_err(|e| format!("--sweep {}={raw}: {e}", sw.key))?;
                     configs.push(Config {
                         sweep_value: Some((raw.clone(), *v)),

@@ -291,7 +291,7 @@ pub fn main(args: BenchArgs) -> Result<ExitCode, Box<dyn Error>> {
     }
     .scenario()?;
     let mut run_args = args.scenario.clone();
-    run_args.max_ticks = args.ticks;
+    run_args.max_ticks = Some(args.ticks);
     run_args.until = StopRule::Never;
     let mut configs = vec![
         Config::InProcess,
