@@ -910,7 +910,7 @@ pub fn import(
     // Boxes of a <distribute>: drawn once, here, from the file's seed.
     if !found.box_draws.is_empty() {
         let seed = random_seed.unwrap_or(1);
-        let draws: Vec<(u32, &Draw<[f64; 2]>, &Draw<f64>)> = found
+        let draws: Vec<world::sim::placement::EntityDraws> = found
             .box_draws
             .iter()
             .map(|b| (b.count, &b.position, &b.heading))

@@ -125,11 +125,14 @@ pub fn place(scenario: &Scenario, arena: &Arena, seed: u64) -> Result<Vec<Pose>,
     Ok(poses)
 }
 
+/// A group of entities to lay out: how many, and their position's and heading's draws.
+pub type EntityDraws<'a> = (u32, &'a Draw<[f64; 2]>, &'a Draw<f64>);
+
 /// Poses of `count` entities per group, each drawn once by its group's position and heading
 /// draws from `seed`'s ChaCha8 stream `stream`, with no overlap check: what an ARGoS file's
 /// `<distribute>` of boxes lays out before any robot is placed.
 pub fn draw_poses(
-    groups: &[(u32, &Draw<[f64; 2]>, &Draw<f64>)],
+    groups: &[EntityDraws],
     seed: u64,
     stream: u64,
 ) -> Vec<Pose> {
