@@ -1,0 +1,92 @@
+//! ARGoS experiment files run as they are, end to end with real processes: `launch run
+//! --argos FILE` from the file's folder, with no study arena underneath. The file is the
+//! tests' own (`tests/data/argos/obstacles.argos`, in the shape of ARGoS's course files): a
+//! 5 m x 5 m arena with walls and boxes, ten foot-bots distributed uniformly running one Lua
+//! controller and two placed by hand running another, its `random_seed` and `length` taken
+//! as ARGoS takes them. In process and with one agent process per robot it is the same run.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use chainsim_tests::{assert_clean, bin, digest, run_id, scratch_dir, text};
+use serde_json::Value;
+
+fn folder() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("data/argos")
+}
+
+/// `launch run --argos obstacles.argos` on `transport` from the file's folder, with `extra`
+/// flags; its JSON result and what it printed.
+fn run(transport: &str, id: &str, extra: &[&str]) -> (Value, String) {
+    let json = scratch_dir("argos-files").join(format!("{id}-{transport}.json"));
+    let mut args: Vec<String> = [
+        "run",
+        "--argos",
+        "obstacles.argos",
+        "--transport",
+        transport,
+        "--json",
+        json.to_str().unwrap(),
+    ]
+    .map(String::from)
+    .to_vec();
+    if transport == "shm" {
+        args.extend(["--run-id".into(), id.to_string(), "--quiet".into()]);
+    }
+    args.extend(extra.iter().map(|s| s.to_string()));
+    let out = Command::new(bin("launch"))
+        .args(&args)
+        .current_dir(folder())
+        .env("RUST_LOG", "warn")
+        .stdin(Stdio::null())
+        .output()
+        .expect("launch runs");
+    assert!(
+        out.status.success(),
+        "launch {args:?} failed:\n{}",
+        text(&out)
+    );
+    let r = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    (r, text(&out))
+}
+
+/// The file's own arena, robots, scripts, seed and length: the same digest in process and
+/// with agent processes, and the file's length in ticks (12 s at 10 ticks per second).
+#[test]
+fn an_argos_file_runs_by_itself_in_both_transports() {
+    let id = run_id("argosfile");
+    let (inproc, said) = run("inproc", &id, &[]);
+    let (shm, _) = run("shm", &id, &[]);
+    assert_clean(&id);
+    for r in [&inproc, &shm] {
+        assert_eq!(
+            (
+                r["robots"].as_u64(),
+                r["ticks"].as_u64(),
+                r["seed"].as_u64()
+            ),
+            (Some(12), Some(120), Some(42)),
+            "{r}"
+        );
+    }
+    assert_eq!(digest(&inproc), digest(&shm));
+    assert!(!said.contains("targets"), "no chain figures:\n{said}");
+}
+
+/// `--seed` and `--max-ticks` override the file's `random_seed` and `length`; another seed
+/// places the robots elsewhere.
+#[test]
+fn flags_override_the_file_s_seed_and_length() {
+    let id = run_id("argosflags");
+    let (file, _) = run("inproc", &id, &["--max-ticks", "30"]);
+    let (seeded, _) = run("inproc", &id, &["--max-ticks", "30", "--seed", "7"]);
+    assert_eq!(
+        (file["ticks"].as_u64(), file["seed"].as_u64()),
+        (Some(30), Some(42))
+    );
+    assert_eq!(
+        (seeded["ticks"].as_u64(), seeded["seed"].as_u64()),
+        (Some(30), Some(7))
+    );
+    assert_ne!(digest(&file), digest(&seeded));
+}
