@@ -131,11 +131,7 @@ pub type EntityDraws<'a> = (u32, &'a Draw<[f64; 2]>, &'a Draw<f64>);
 /// Poses of `count` entities per group, each drawn once by its group's position and heading
 /// draws from `seed`'s ChaCha8 stream `stream`, with no overlap check: what an ARGoS file's
 /// `<distribute>` of boxes lays out before any robot is placed.
-pub fn draw_poses(
-    groups: &[EntityDraws],
-    seed: u64,
-    stream: u64,
-) -> Vec<Pose> {
+pub fn draw_poses(groups: &[EntityDraws], seed: u64, stream: u64) -> Vec<Pose> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(stream);
     let mut poses = Vec::new();
