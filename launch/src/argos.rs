@@ -305,16 +305,26 @@ fn controllers<'a, 'input>(
     Ok(found)
 }
 
-/// A placed entity's `position` and `orientation`: ARGoS 3's `<body>` child, or its beta's
-/// attributes of the entity's own element. The node returned is the one that holds them.
+/// A placed entity's `position` and `orientation`, and the node that holds them: ARGoS 3's
+/// `<body>` child, or its beta's attributes of the entity's own element.
+struct Placed<'a, 'input> {
+    node: Node<'a, 'input>,
+    position: Option<[f64; 3]>,
+    orientation: Option<[f64; 3]>,
+}
+
 fn body<'a, 'input>(
     r: &mut Reader<'a, 'input>,
     e: Node<'a, 'input>,
-) -> Result<(Node<'a, 'input>, Option<[f64; 3]>, Option<[f64; 3]>), String> {
+) -> Result<Placed<'a, 'input>, String> {
     let node = r.child(e, "body").unwrap_or(e);
-    let p = r.opt_vector(node, "position")?;
-    let o = r.opt_vector(node, "orientation")?;
-    Ok((node, p, o))
+    let position = r.opt_vector(node, "position")?;
+    let orientation = r.opt_vector(node, "orientation")?;
+    Ok(Placed {
+        node,
+        position,
+        orientation,
+    })
 }
 
 /// Warns of what a box or robot standing on the floor cannot have: a height above it, a
@@ -412,7 +422,11 @@ fn box_entity<'a, 'input>(
             format!("{name:?} is also the id of the box at line {first} (ids are unique)"),
         ));
     }
-    let (node, position, orientation) = body(r, b)?;
+    let Placed {
+        node,
+        position,
+        orientation,
+    } = body(r, b)?;
     let position = position.ok_or_else(|| r.error(node, "position", "missing"))?;
     let orientation = orientation.unwrap_or([0.0; 3]);
     upright(r, node, position, orientation);
@@ -488,7 +502,11 @@ fn foot_bot_entity<'a, 'input>(
     devices: &mut Specs,
 ) -> Result<(), String> {
     let id = r.required(bot, "id")?.to_string();
-    let (node, position, orientation) = body(r, bot)?;
+    let Placed {
+        node,
+        position,
+        orientation,
+    } = body(r, bot)?;
     let position = position.ok_or_else(|| r.error(node, "position", "missing"))?;
     let orientation = orientation.unwrap_or([0.0; 3]);
     upright(r, node, position, orientation);
