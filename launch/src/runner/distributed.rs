@@ -547,10 +547,11 @@ pub fn agent_command(
 /// stopped by this.
 use robot_agent::lua::LUA_CHECK_TIMEOUT;
 
-/// Loads `spec`'s Lua script in the agent program of its engine (`--lua-check`), for an
-/// engine the launcher does not link: a script that does not load there is refused with the
-/// agent's reason. No world exists yet, so the run's Lua settings go to the check on its
-/// standard input, the same record a run's control block holds.
+/// Loads each of `spec`'s Lua programs, as its first robot, in the agent program of its
+/// engine (`--lua-check`), for an engine the launcher does not link: a script that does not
+/// load there is refused with the agent's reason. No world exists yet, so the run's Lua
+/// settings go to the check on its standard input, the same record a run's control block
+/// holds.
 pub fn check_lua_agent(spec: &RunSpec) -> Result<(), Box<dyn Error>> {
     let Some(settings) = spec.lua_settings() else {
         return Ok(());

@@ -9,6 +9,7 @@ use std::error::Error;
 use std::sync::atomic::AtomicBool;
 
 use protocol::agent::LuaEngine;
+use protocol::lua::LuaSettings;
 use world::run::latency::LatencySummary;
 use world::run::result::RunResult;
 use world::run::{RunSpec, TransportKind};
@@ -79,17 +80,26 @@ fn lua_engine(spec: &RunSpec) -> Option<LuaEngine> {
     spec.scenario.lua.as_ref().map(|l| l.engine)
 }
 
-/// Loads `spec`'s Lua script as robot 1's controller, if it has one (on LuaJIT, in the
-/// LuaJIT agent program): a script that does not load stops the run before it starts. Warns (once per process) when the distance scanner
-/// the script set up in `init` is not the one the world simulates.
+/// Loads each of `spec`'s Lua programs as the controller of its first robot, if it has any
+/// (on LuaJIT, in the LuaJIT agent program): a script that does not load stops the run before
+/// it starts. Warns (once per process) when the distance scanner the script set up in `init`
+/// is not the one the world simulates.
 fn check_lua(spec: &RunSpec, stop: &AtomicBool) -> Result<(), Box<dyn Error>> {
-    let Some(template) = lua_template(spec) else {
+    let Some(settings) = spec.lua_settings() else {
         return Ok(());
     };
     if lua_engine(spec) == Some(LuaEngine::Luajit) {
         return distributed::check_lua_agent(spec);
     }
-    let actuators = robot_agent::lua::check(&template.for_robot(1, spec.seed), stop)
+    // Each program once, as its first robot; robot 1's `init` is the one compared with the
+    // scenario's scanner.
+    for robot in settings.first_robots().into_iter().filter(|&r| r != 1) {
+        let cfg = lua_config(spec, &settings, robot)?;
+        robot_agent::lua::check(&cfg, stop)
+            .map_err(|e| format!("the Lua controller of robot {robot} does not load: {e}"))?;
+    }
+    let cfg = lua_config(spec, &settings, 1)?;
+    let actuators = robot_agent::lua::check(&cfg, stop)
         .map_err(|e| format!("the Lua controller does not load: {e}"))?;
     static WARNED: AtomicBool = AtomicBool::new(false);
     let scanner = spec.scenario.devices.distance_scanner.as_ref();
@@ -141,14 +151,17 @@ fn scanner_mismatch(
     ))
 }
 
-/// The Lua controller of `spec`'s robots in process (robot id still to set), when the
-/// scenario has a `[lua]` table: made from robot 1's entry in the run's Lua settings
-/// ([`RunSpec::lua_settings`]), as every agent's is from its entry in the same record in
-/// the control block.
-pub fn lua_template(spec: &RunSpec) -> Option<robot_agent::lua::LuaConfig> {
-    let mut cfg = robot_agent::lua::LuaConfig::from_settings(&spec.lua_settings()?, 1).ok()?;
+/// Robot `robot`'s Lua controller in process, from its entry in the run's Lua settings
+/// (`settings`, [`RunSpec::lua_settings`]: its group's program and `robot.id` number), as
+/// every agent's is from its entry in the same record in the control block.
+pub fn lua_config(
+    spec: &RunSpec,
+    settings: &LuaSettings,
+    robot: u32,
+) -> Result<robot_agent::lua::LuaConfig, String> {
+    let mut cfg = robot_agent::lua::LuaConfig::from_settings(settings, robot)?;
     cfg.seed = spec.seed;
     cfg.rig = spec.scenario.rig();
     cfg.report = spec.scenario.controller.report;
-    Some(cfg)
+    Ok(cfg)
 }

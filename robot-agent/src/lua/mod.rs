@@ -167,6 +167,9 @@ pub struct LuaConfig {
     pub robot_id: u32,
     /// `robot.id` is this prefix followed by the robot's number.
     pub id_prefix: String,
+    /// The number `robot.id` ends in when it is not the robot's own: an ARGoS file's robots
+    /// are numbered within their `<distribute>` from its `base_num` (`base0`, `base1`, ...).
+    pub id_number: Option<u32>,
     /// `robot.params`, as strings; `script` is added when absent.
     pub params: BTreeMap<String, String>,
     /// The run seed.
@@ -195,6 +198,7 @@ impl LuaConfig {
             work_dir,
             robot_id,
             id_prefix: DEFAULT_ID_PREFIX.to_string(),
+            id_number: None,
             params: BTreeMap::new(),
             seed,
             tick_rate: 10.0,
@@ -204,16 +208,17 @@ impl LuaConfig {
     }
 
     /// Robot `robot`'s configuration from a run's Lua settings (the scenario's `[lua]`
-    /// table, as the world hands it to every agent): its program's script, working folder
-    /// (the script's folder when the settings name none), id prefix and parameters, and the
-    /// run's clock; seed, rig and report still to set. A robot the settings give no program
+    /// table and groups, as the world hands them to every agent): its program's script,
+    /// working folder (the script's folder when the settings name none), id prefix and
+    /// parameters, the number its `robot.id` ends in, and the run's clock; seed, rig and report still to set. A robot the settings give no program
     /// is refused.
     pub fn from_settings(
         settings: &protocol::lua::LuaSettings,
         robot: u32,
     ) -> Result<LuaConfig, String> {
-        let (program, _number) = settings.of(robot)?;
+        let (program, number) = settings.of(robot)?;
         let mut cfg = LuaConfig::new(&program.script, robot, 0);
+        cfg.id_number = (number != robot).then_some(number);
         if let Some(dir) = &program.work_dir {
             cfg.work_dir = dir.into();
         }
@@ -235,7 +240,11 @@ impl LuaConfig {
 
     /// `robot.id`.
     pub fn entity_id(&self) -> String {
-        format!("{}{}", self.id_prefix, self.robot_id)
+        format!(
+            "{}{}",
+            self.id_prefix,
+            self.id_number.unwrap_or(self.robot_id)
+        )
     }
 }
 

@@ -6,6 +6,7 @@
 //! tests that want the machine to themselves are in `tests/solo/`.
 
 mod agents_on_luajit;
+mod argos_files;
 mod bad_input;
 mod batch;
 mod conformance;

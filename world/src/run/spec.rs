@@ -398,20 +398,27 @@ impl RunSpec {
     }
 
     /// What the run's Lua controllers are given besides their readings, when the scenario
-    /// has a `[lua]` table: every robot's program and `robot.id` number, the one reading of
-    /// that table for every runner. The world puts it in the run's control block for its
+    /// has a `[lua]` table: every robot's program (its group's, else the table's) and
+    /// `robot.id` number, the one reading of those tables for every runner. The world puts it in the run's control block for its
     /// agents (and a host's bridge for the agents of its host), and the in-process runner
     /// makes its controllers from it.
     pub fn lua_settings(&self) -> Option<LuaSettings> {
-        let lua = self.scenario.lua.as_ref()?;
-        let program = LuaProgram {
-            script: lua.script.clone(),
-            work_dir: lua.work_dir.clone(),
-            id_prefix: lua.id_prefix.clone(),
-            params: lua.param_strings().into_iter().collect(),
-        };
+        // A group's own program needs the table (`validate`), so without it no robot runs Lua.
+        self.scenario.lua.as_ref()?;
+        let robots = (1..=self.robots())
+            .map(|robot| {
+                let (lua, number) = self.scenario.lua_of(robot)?;
+                let program = LuaProgram {
+                    script: lua.script.clone(),
+                    work_dir: lua.work_dir.clone(),
+                    id_prefix: lua.id_prefix.clone(),
+                    params: lua.param_strings().into_iter().collect(),
+                };
+                Some((program, number))
+            })
+            .collect::<Option<Vec<_>>>()?;
         Some(LuaSettings::of_robots(
-            (1..=self.robots()).map(|robot| (program.clone(), robot)),
+            robots,
             self.scenario.tick_rate,
             self.faults.respawn,
         ))
