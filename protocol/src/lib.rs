@@ -9,6 +9,7 @@ pub mod agent;
 pub mod angle;
 pub mod args;
 pub mod cargo;
+pub mod colour;
 mod command;
 pub mod devices;
 mod frame;

@@ -25,8 +25,7 @@ pub const FOOTBOT_LEDS: usize = 13;
 /// no medium carries them to anyone (`robot.leds`).
 pub const LUA_ONLY_ACTUATORS: &[&str] = &["leds"];
 
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct Rgb(pub u8, pub u8, pub u8);
+pub use protocol::colour::Rgb;
 
 /// Every actuator setting a script can make. They persist between ticks, as ARGoS's do.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -68,42 +67,8 @@ pub(crate) fn with_actuators<T>(lua: &Lua, f: impl FnOnce(&mut Actuators) -> T) 
 
 /// ARGoS's `CColor::Set(string)`: a name or "r,g,b[,a]".
 fn colour(name: &str) -> mlua::Result<Rgb> {
-    Ok(match name {
-        "black" => Rgb(0, 0, 0),
-        "white" => Rgb(255, 255, 255),
-        "red" => Rgb(255, 0, 0),
-        "green" => Rgb(0, 255, 0),
-        "blue" => Rgb(0, 0, 255),
-        "magenta" => Rgb(255, 0, 255),
-        "cyan" => Rgb(0, 255, 255),
-        "yellow" => Rgb(255, 255, 0),
-        "orange" => Rgb(255, 140, 0),
-        "brown" => Rgb(165, 42, 42),
-        "purple" => Rgb(160, 32, 240),
-        "gray10" => Rgb(26, 26, 26),
-        "gray20" => Rgb(51, 51, 51),
-        "gray30" => Rgb(77, 77, 77),
-        "gray40" => Rgb(102, 102, 102),
-        "gray50" => Rgb(127, 127, 127),
-        "gray60" => Rgb(153, 153, 153),
-        "gray70" => Rgb(179, 179, 179),
-        "gray80" => Rgb(204, 204, 204),
-        "gray90" => Rgb(229, 229, 229),
-        other => {
-            let parts: Vec<&str> = other.split(',').collect();
-            let values: Option<Vec<u16>> = parts.iter().map(|p| p.trim().parse().ok()).collect();
-            match values {
-                Some(v) if v.len() == 4 && v.iter().all(|&c| c <= 255) => {
-                    Rgb(v[0] as u8, v[1] as u8, v[2] as u8)
-                }
-                _ => {
-                    return Err(mlua::Error::runtime(format!(
-                        "Error while parsing color input string: `{other}` is neither a colour name nor r,g,b,a"
-                    )));
-                }
-            }
-        }
-    })
+    Rgb::from_argos(name)
+        .map_err(|e| mlua::Error::runtime(format!("Error while parsing color input string: {e}")))
 }
 
 fn colour_args(args: &[Value], fname: &str, first: usize) -> mlua::Result<Rgb> {
