@@ -1,7 +1,7 @@
 //! `launch import-argos`: an ARGoS experiment file (`.argos`) as a scenario.
 //!
 //! Read from the file: the arena's size and centre, its boxes (position, yaw, size; both
-//! ARGoS 3's `<body>` child and the older `position`/`orientation` attributes), the foot-bots'
+//! ARGoS 3's `<body>` child and the older `position`/`orientation` attributes), its lights, the foot-bots'
 //! `<distribute>` (uniform position and heading, quantity, id prefix, base number, RAB range,
 //! controller), `ticks_per_second`, `random_seed` and `length`, and the Lua controller's
 //! `<params>` (`script`, relative to the file's folder, and the others as `robot.params`).
@@ -21,11 +21,12 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::Args;
+use protocol::colour::Rgb;
 use robot_agent::lua::LuaError;
 use roxmltree::{Document, Node, NodeId};
 use world::Scenario;
 use world::devices::{ARGOS, ArgosDevice, Specs};
-use world::sim::scenario::{BoxSpec, LuaSpec};
+use world::sim::scenario::{BoxSpec, LightSpec, LuaSpec};
 
 /// The largest experiment file read; ARGoS files are a few kilobytes.
 pub const MAX_ARGOS_FILE_BYTES: u64 = 4 << 20;
@@ -239,6 +240,9 @@ fn controllers<'a, 'input>(
                     for a in dev.ignored {
                         r.attr(d, a);
                     }
+                    if let Some(why) = dev.refuses(r.attr(d, "implementation")) {
+                        return Err(r.error(d, "implementation", why));
+                    }
                     devices.push(dev);
                 } else if !sensor && robot_agent::lua::LUA_ONLY_ACTUATORS.contains(&name) {
                     // Set by the script, seen by no one (no medium carries them here).
@@ -338,6 +342,69 @@ fn boxes<'a, 'input>(
             size: [size[0], size[1]],
             yaw_deg: orientation[0],
             height: size[2],
+        });
+    }
+    Ok(out)
+}
+
+/// The arena's `<light id position orientation color intensity medium>` entities. A light is
+/// bodyless and shines alike in every direction, so its orientation changes nothing; ARGoS
+/// requires the medium, and takes any intensity (one not above 0 is off), which here must be
+/// a number and not negative.
+fn lights<'a, 'input>(
+    r: &mut Reader<'a, 'input>,
+    arena: Node<'a, 'input>,
+) -> Result<Vec<LightSpec>, String> {
+    let mut out = Vec::new();
+    let mut lines: HashMap<String, u32> = HashMap::new();
+    for l in arena
+        .children()
+        .filter(|l| l.is_element() && l.tag_name().name() == "light")
+    {
+        r.take(l);
+        let id = r.required(l, "id")?.to_string();
+        if let Some(first) = lines.insert(id.clone(), r.line(l)) {
+            return Err(r.error(
+                l,
+                "id",
+                format!("{id:?} is also the id of the light at line {first} (ids are unique)"),
+            ));
+        }
+        let position_text = r.required(l, "position")?;
+        let position = r.vector(l, "position", position_text)?;
+        if let Some(o) = r.opt_vector(l, "orientation")?
+            && o != [0.0; 3]
+        {
+            r.warn(
+                l,
+                format!("orientation {o:?}: a light shines alike in every direction"),
+            );
+        }
+        let colour_text = r.required(l, "color")?;
+        let colour = Rgb::from_argos(colour_text.trim()).map_err(|e| r.error(l, "color", e))?;
+        let intensity_text = r.required(l, "intensity")?;
+        let intensity = r.number(l, "intensity", intensity_text)?;
+        if intensity < 0.0 {
+            return Err(r.error(
+                l,
+                "intensity",
+                format!("{intensity} is negative (0 puts a light out)"),
+            ));
+        }
+        if position[2] < 0.0 {
+            return Err(r.error(
+                l,
+                "position",
+                format!("z = {} lies below the floor", position[2]),
+            ));
+        }
+        let medium = r.required(l, "medium")?.to_string();
+        out.push(LightSpec {
+            id,
+            position,
+            colour,
+            intensity,
+            medium: Some(medium),
         });
     }
     Ok(out)
@@ -528,6 +595,7 @@ pub fn import(
         }
     }
     s.arena.boxes = boxes(&mut r, arena)?;
+    s.arena.lights = lights(&mut r, arena)?;
     let robots = distribute(&mut r, arena, &mut s.devices)?;
     match &robots {
         Some(b) => {

@@ -128,9 +128,14 @@ fn an_old_style_file_imports_and_every_unread_part_is_named() {
     let base = Scenario::load(&data("../../scenarios/doorway.toml"), &[]).unwrap();
     assert_eq!(s.robots.placement_min, base.robots.placement_min);
     assert_eq!(s.lua, None, "no script named and no --script");
+    assert!(
+        s.devices.light.is_some(),
+        "<footbot_light> declares [light]"
+    );
+    assert!(s.arena.lights.is_empty());
     let w = im.warnings.join("\n");
+    assert!(!w.contains("<footbot_light>"), "{w}");
     for expected in [
-        "test.argos:7: <footbot_light> sensor not simulated",
         "test.argos:8: <footbot_proximity> attributes not imported: noise_level=\"0.05\"",
         "test.argos:12: <footbot_diffusion_controller> not imported",
         "test.argos:15: <box> movable=\"true\"",
@@ -262,4 +267,99 @@ fn a_positioning_sensor_imports_as_its_table() {
     // Without the element, no table.
     let im = import_text(OLD_STYLE, None).unwrap();
     assert!(im.scenario.devices.positioning.is_none());
+}
+
+/// A file with one light: `<light>`'s attributes as the light entity, beside the sensor.
+fn with_light(light: &str) -> String {
+    OLD_STYLE.replace(
+        "    <distribute>",
+        &format!("    {light}\n    <distribute>"),
+    )
+}
+
+const LAMP: &str = r#"<light id="lamp" position="1,0,0.5" orientation="0,0,0" color="yellow" intensity="2" medium="leds"/>"#;
+
+#[test]
+fn a_light_imports_as_an_arena_entity() {
+    let im = import_text(&with_light(LAMP), None).unwrap();
+    let l = &im.scenario.arena.lights;
+    assert_eq!(l.len(), 1);
+    assert_eq!(l[0].id, "lamp");
+    assert_eq!(l[0].position, [1.0, 0.0, 0.5]);
+    assert_eq!(l[0].colour, protocol::colour::Rgb(255, 255, 0));
+    assert_eq!(l[0].intensity, 2.0);
+    assert_eq!(l[0].medium.as_deref(), Some("leds"));
+    let w = im.warnings.join("\n");
+    assert!(!w.contains("<light>"), "{w}");
+    // Written and read back as a scenario file.
+    let back = Scenario::from_toml_str(&im.scenario.to_toml_string(), "back", &[]).unwrap();
+    assert_eq!(back.arena.lights, im.scenario.arena.lights);
+    // A turned light shines alike: said, not refused.
+    let turned = LAMP.replace(r#"orientation="0,0,0""#, r#"orientation="90,0,0""#);
+    let w = import_text(&with_light(&turned), None)
+        .unwrap()
+        .warnings
+        .join("\n");
+    assert!(
+        w.contains("test.argos:18: <light> orientation [90.0, 0.0, 0.0]"),
+        "{w}"
+    );
+}
+
+/// Bad lights and ARGoS's missing `footbot_light` implementation are refused, naming the
+/// file, the line and the attribute.
+#[test]
+fn a_bad_light_or_implementation_is_refused_with_line_and_attribute() {
+    for (from, to, want) in [
+        (
+            r#"intensity="2""#,
+            r#"intensity="nan""#,
+            "test.argos:18: <light> attribute `intensity`: \"nan\" is not a finite number",
+        ),
+        (
+            r#"intensity="2""#,
+            r#"intensity="-1""#,
+            "test.argos:18: <light> attribute `intensity`: -1 is negative",
+        ),
+        (
+            r#"color="yellow""#,
+            r#"color="sunset""#,
+            "test.argos:18: <light> attribute `color`: `sunset` is neither a colour name nor r,g,b,a",
+        ),
+        (
+            r#"position="1,0,0.5""#,
+            r#"position="1,0""#,
+            "test.argos:18: <light> attribute `position`",
+        ),
+        (
+            r#"position="1,0,0.5""#,
+            r#"position="1,0,-0.5""#,
+            "lies below the floor",
+        ),
+        (
+            r#" medium="leds""#,
+            "",
+            "test.argos:18: <light> attribute `medium`: missing",
+        ),
+    ] {
+        let e = import_text(&with_light(&LAMP.replace(from, to)), None).unwrap_err();
+        assert!(e.contains(want), "`{want}` not in: {e}");
+    }
+    let twice = with_light(&format!("{LAMP}\n    {LAMP}"));
+    let e = import_text(&twice, None).unwrap_err();
+    assert!(
+        e.contains(
+            "test.argos:19: <light> attribute `id`: \"lamp\" is also the id of the light at line 18"
+        ),
+        "{e}"
+    );
+    let default = OLD_STYLE.replace(
+        r#"<footbot_light implementation="rot_z_only"/>"#,
+        r#"<footbot_light implementation="default"/>"#,
+    );
+    let e = import_text(&default, None).unwrap_err();
+    assert!(
+        e.contains("test.argos:7: <footbot_light> attribute `implementation`: <footbot_light> is simulated as implementation rot_z_only alone, not \"default\""),
+        "{e}"
+    );
 }

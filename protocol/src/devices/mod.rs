@@ -42,6 +42,7 @@ macro_rules! for_each_device {
             wheels,
             wheel_encoders,
             positioning,
+            light,
             #[cfg(feature = "test-devices")]
             compass,
         }

@@ -1051,6 +1051,60 @@ fn positioning_has_argos_s_fields_and_methods() {
     );
 }
 
+/// `robot.light` as ARGoS's wrapper makes it: 24 tables `{angle, value}` in sensor order,
+/// the angles fixed at creation and the values 0 until the first reading; then each tick
+/// writes the values in place (the same tables) and leaves the angles alone. Absent unless
+/// the scenario declares the device.
+#[test]
+fn light_has_argos_s_table() {
+    use protocol::devices::light::{Reading, angle};
+    let c = LuaController::new(&config("idle.lua", 1, 1)).unwrap();
+    assert!(
+        c.lua()
+            .load("return robot.light == nil")
+            .eval::<bool>()
+            .unwrap()
+    );
+    let mut cfg = config("idle.lua", 1, 1);
+    cfg.rig.light = protocol::devices::Declared::new(());
+    let mut c = LuaController::new(&cfg).unwrap();
+    let eval = |c: &LuaController, code: &str| -> Vec<f64> {
+        c.lua()
+            .load(code)
+            .eval::<mlua::Variadic<f64>>()
+            .unwrap()
+            .to_vec()
+    };
+    assert_eq!(eval(&c, "return #robot.light"), [24.0]);
+    assert_eq!(
+        eval(
+            &c,
+            "return robot.light[1].angle, robot.light[13].angle, robot.light[24].value"
+        ),
+        [angle(0), angle(12), 0.0]
+    );
+    let first = c
+        .lua()
+        .load("return robot.light[3]")
+        .eval::<Table>()
+        .unwrap();
+    c.lua().load("robot.light[2].angle = 7").exec().unwrap();
+    let mut f = frame(1, 1);
+    f.light = Reading::dark();
+    f.light.sensors[2].value = 0.75;
+    f.light.sensors[1].value = 0.5;
+    let mut out = Command::idle(1);
+    c.step(&f, &mut out).unwrap();
+    assert_eq!(first.get::<f64>("value").unwrap(), 0.75, "written in place");
+    assert_eq!(
+        eval(
+            &c,
+            "return robot.light[3].value, robot.light[2].value, robot.light[2].angle"
+        ),
+        [0.75, 0.5, 7.0]
+    );
+}
+
 /// The wheel encoders' fields join `robot.wheels` beside `set_velocity`, as ARGoS's sensor
 /// and actuator share the table: 0 and the axis length before the first tick, then each
 /// tick's reading.

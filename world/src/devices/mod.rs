@@ -160,6 +160,10 @@ pub trait Device: Sized + Send + Sync {
     /// `<actuators>` that change nothing here (how ARGoS computes or draws a reading).
     const ARGOS_IGNORED: &'static [&'static str] = &["implementation", "show_rays", "medium"];
 
+    /// The values of the element's `implementation` that this model reproduces; empty when
+    /// any is taken (the implementations ARGoS has compute the same reading).
+    const ARGOS_IMPLEMENTATIONS: &'static [&'static str] = &[];
+
     /// What the foot-bot entity of an ARGoS experiment file says about the device
     /// (`rab_range`, say): `attr(name)` reads one attribute (and marks it read).
     fn import_entity(
@@ -200,6 +204,25 @@ pub struct ArgosDevice {
     pub names: Names,
     /// Element attributes that change nothing here.
     pub ignored: &'static [&'static str],
+    /// The `implementation`s reproduced; empty for any.
+    pub implementations: &'static [&'static str],
+}
+
+impl ArgosDevice {
+    /// Why the element's `implementation` cannot be imported, if it cannot.
+    pub fn refuses(&self, implementation: Option<&str>) -> Option<String> {
+        let wanted = self.implementations;
+        let element = self.names.argos_sensor.or(self.names.argos_actuator)?;
+        match implementation {
+            _ if wanted.is_empty() => None,
+            Some(i) if wanted.contains(&i) => None,
+            other => Some(format!(
+                "<{element}> is simulated as implementation {} alone, not {}",
+                wanted.join(", "),
+                other.map_or("none".to_string(), |i| format!("{i:?}")),
+            )),
+        }
+    }
 }
 
 macro_rules! world_devices {
@@ -331,6 +354,7 @@ macro_rules! world_devices {
             $($(#[$m])* ArgosDevice {
                 names: protocol::devices::$name::NAMES,
                 ignored: <$name::Model as Device>::ARGOS_IGNORED,
+                implementations: <$name::Model as Device>::ARGOS_IMPLEMENTATIONS,
             },)*
         ];
 

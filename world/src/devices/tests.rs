@@ -481,16 +481,17 @@ fn crowd_matches_brute_force() {
     }
 }
 
-/// ARGoS's golden cases of every device that has some (`GoldenPart::FILES`), through the
-/// rig, each robot's settings those of the cases' controller.
-#[test]
-fn golden_readings_through_the_rig() {
+/// The golden `files` through the rig, each robot's settings those of the cases' controller:
+/// how many cases they hold, the cases that failed (with their mismatches or the reason a case
+/// not in `refusable` was refused) and the names of the refused cases.
+fn replay_through_the_rig(files: &[&str], refusable: &[&str]) -> (usize, Vec<String>, Vec<String>) {
     let dir = crate::sim::conformance::shipped_dir();
     let tol = Tolerances::default();
     let base = Scenario::default_landmarks();
     let mut failures = Vec::new();
+    let mut refused = Vec::new();
     let mut cases = 0;
-    for name in super::GoldenFrames::files() {
+    for &name in files {
         let path = dir.join(name);
         let text = std::fs::read_to_string(&path)
             .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
@@ -501,7 +502,10 @@ fn golden_readings_through_the_rig() {
             let (file, case, base) = match &entry.case {
                 Ok(r) => (&r.file, &r.case, &r.base),
                 Err(why) => {
-                    failures.push(format!("{}: refused: {why}", entry.name));
+                    if !refusable.contains(&entry.name.as_str()) {
+                        failures.push(format!("{}: refused: {why}", entry.name));
+                    }
+                    refused.push(entry.name.clone());
                     continue;
                 }
             };
@@ -552,6 +556,31 @@ fn golden_readings_through_the_rig() {
             }
         }
     }
+    (cases, failures, refused)
+}
+
+/// ARGoS's golden cases of every device that has some (`GoldenPart::FILES`): every one
+/// passes.
+#[test]
+fn golden_readings_through_the_rig() {
+    let (cases, failures, refused) = replay_through_the_rig(&super::GoldenFrames::files(), &[]);
     assert_eq!(cases, 37);
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+    assert!(refused.is_empty(), "{refused:?}");
+}
+
+/// `light.json`: every case the world can build matches ARGoS's readings; the three it
+/// cannot are refused (cylinders are no entity here, ARGoS's generic light sensor is no
+/// device here, and ARGoS itself stopped at `implementation="default"`).
+#[test]
+fn light_golden_readings_through_the_rig() {
+    const REFUSED: &[&str] = &[
+        "light_occluded_by_cylinder",
+        "light_generic_sensor",
+        "light_footbot_default_implementation",
+    ];
+    let (cases, failures, refused) = replay_through_the_rig(&["light.json"], REFUSED);
+    assert_eq!(cases, 19);
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    assert_eq!(refused, REFUSED);
 }

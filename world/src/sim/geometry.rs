@@ -253,6 +253,19 @@ impl BoxGeom {
         hit
     }
 
+    /// Whether `p` lies in the footprint, bounds included: Chipmunk 6.0.2's
+    /// `cpPolyShapePointQuery` (the bounding box, then every face's plane), which ARGoS's
+    /// dynamics2d asks when a ray crosses a box's top face.
+    #[inline]
+    pub fn contains_point(&self, p: &Point) -> bool {
+        let bb = &self.bb;
+        if !(bb[0] <= p.x && bb[2] >= p.x && bb[1] <= p.y && bb[3] >= p.y) {
+            return false;
+        }
+        // As in C, a NaN distance passes.
+        (0..4).all(|i| !(self.normals[i].dot(&p.coords) - self.offsets[i] > 0.0))
+    }
+
     /// Entry distance of a world ray along the unit direction `dir`, if in `[0, len)`.
     #[inline]
     pub fn ray_entry(&self, origin: &Point, dir: &Vector, len: f64) -> Option<f64> {

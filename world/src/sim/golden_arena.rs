@@ -7,7 +7,7 @@
 //! pattern and no experiment.
 //!
 //! What the world does not simulate refuses the case that needs it, with the reason, and the
-//! file's other cases still run: cylinders, lights, image floors, noise, movable boxes, a
+//! file's other cases still run: cylinders, image floors, noise, movable boxes, a
 //! sensor or attribute no device reads, a script action other than the wheels' speeds, a case
 //! ARGoS itself stopped. Readings of tick 0 (inside ARGoS's `init()`) are not compared: the world senses
 //! from its first step on.
@@ -24,7 +24,8 @@ use crate::experiment::ExperimentKind;
 use crate::sim::conformance::{
     GoldenBox, GoldenCase, GoldenError, GoldenFile, GoldenFrame, GoldenRobot, GoldenTick, MAX_TICK,
 };
-use crate::sim::scenario::Scenario;
+use crate::sim::scenario::{LightSpec, Scenario};
+use protocol::colour::Rgb;
 
 /// One case ready to run: the file as the case sees it (its boxes, its tick rate), the case,
 /// and the scenario it runs in.
@@ -119,7 +120,7 @@ struct RawCase {
     floor: Option<IgnoredAny>,
     boxes: Vec<RawBox>,
     cylinders: Vec<IgnoredAny>,
-    lights: Vec<IgnoredAny>,
+    lights: Vec<RawLight>,
     robots: Vec<RawRobot>,
     controllers: BTreeMap<String, RawController>,
     /// ARGoS's media: the world's range-and-bearing medium is the device's own.
@@ -152,6 +153,18 @@ struct RawBox {
     orientation_deg: [f64; 3],
     movable: bool,
     mass: Option<f64>,
+}
+
+/// A light entity as the generator wrote it: ARGoS's colour name and its r, g, b.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLight {
+    id: String,
+    position: [f64; 3],
+    color: String,
+    color_rgb: [u8; 3],
+    intensity: f64,
+    medium: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -255,6 +268,9 @@ fn declared(id: &str, c: &RawController) -> Result<Vec<&'static ArgosDevice>, St
                     "controller `{id}`: attribute `{a}` of {kind} <{element}> is not simulated"
                 ));
             }
+            if let Some(why) = device.refuses(e.get("implementation").and_then(Value::as_str)) {
+                return Err(format!("controller `{id}`: {why}"));
+            }
             found.push(device);
         }
     }
@@ -326,11 +342,23 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
             raw.cylinders.len()
         ));
     }
-    if !raw.lights.is_empty() {
-        return refuse(format!(
-            "{} light(s): lights are not simulated",
-            raw.lights.len()
-        ));
+    let mut lights = Vec::new();
+    for l in &raw.lights {
+        let colour = Rgb::from_argos(&l.color).map_err(|e| at(format!("light `{}`: {e}", l.id)))?;
+        let [r, g, b] = l.color_rgb;
+        if colour != Rgb(r, g, b) {
+            return refuse(format!(
+                "light `{}`: color {:?} is not color_rgb {:?}",
+                l.id, l.color, l.color_rgb
+            ));
+        }
+        lights.push(LightSpec {
+            id: l.id.clone(),
+            position: l.position,
+            colour,
+            intensity: l.intensity,
+            medium: l.medium.clone(),
+        });
     }
     if raw.noise.is_some() {
         return refuse("noise is not simulated".into());
@@ -502,6 +530,7 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
     base.arena.min = [centre[0] - size[0] / 2.0, centre[1] - size[1] / 2.0];
     base.arena.max = [centre[0] + size[0] / 2.0, centre[1] + size[1] / 2.0];
     base.arena.boxes.clear();
+    base.arena.lights = lights;
     base.floor.background = 1.0;
     base.floor.rects.clear();
     base.targets.clear();

@@ -36,6 +36,9 @@ pub const MAX_BOX_SIZE_M: f64 = 2.0 * MAX_ARENA_COORDINATE_M;
 pub const MAX_BOXES: usize = 1024;
 
 /// Most painted floor rectangles (`floor.rects`): every ground reading looks through them.
+/// Light entities: the light sensor looks at every one from every robot each tick.
+pub const MAX_LIGHTS: usize = 256;
+
 pub const MAX_FLOOR_RECTS: usize = 1024;
 
 /// Most targets (`targets`): every robot is checked against every target each tick.

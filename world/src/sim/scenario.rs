@@ -12,6 +12,7 @@ use std::path::Path;
 
 use protocol::ControllerParams;
 use protocol::agent::LuaEngine;
+use protocol::colour::Rgb;
 use serde::de::{DeserializeSeed, Deserializer, IntoDeserializer, MapAccess, Visitor};
 use serde::ser::{SerializeMap, Serializer};
 use serde::{Deserialize, Serialize};
@@ -126,6 +127,31 @@ pub struct ArenaSpec {
     pub max: [f64; 2],
     #[serde(default)]
     pub boxes: Vec<BoxSpec>,
+    /// The light entities (`[[arena.lights]]`), which the light sensor receives; left out of
+    /// a file without any, so that the files written before lights existed write back as
+    /// they were.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub lights: Vec<LightSpec>,
+}
+
+/// A light entity as ARGoS's `<light>` has it: bodyless (nothing collides with it or is
+/// hidden by it), seen by the light sensor at its position with its intensity.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LightSpec {
+    /// Unique among the lights: the light sensor adds the lights up in the order of their ids
+    /// (ARGoS's map of entities per id), which decides a reading's last bits.
+    pub id: String,
+    /// The centre of the light, metres; z is its height above the floor.
+    pub position: [f64; 3],
+    /// What a camera would see; the light sensor ignores it (a black light shines).
+    pub colour: Rgb,
+    /// Scales the distance the light is received from (distance / intensity); 0 puts it out.
+    pub intensity: f64,
+    /// ARGoS's LED medium the light is added to (`medium="leds"`), kept for the way back to
+    /// ARGoS; nothing here reads it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub medium: Option<String>,
 }
 
 /// A static box standing on the floor: what the file says (`[[arena.boxes]]`), and the one

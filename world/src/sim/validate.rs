@@ -13,10 +13,10 @@
 
 use crate::sim::geometry::{BoxGeom, Point};
 use crate::sim::limits::{
-    MAX_ARENA_COORDINATE_M, MAX_BOX_SIZE_M, MAX_BOXES, MAX_FLOOR_RECTS, MAX_PLACEMENT_ATTEMPTS,
-    MAX_ROBOTS, MAX_TARGETS, MIN_WHEEL_BASE_M,
+    MAX_ARENA_COORDINATE_M, MAX_BOX_SIZE_M, MAX_BOXES, MAX_FLOOR_RECTS, MAX_LIGHTS,
+    MAX_PLACEMENT_ATTEMPTS, MAX_ROBOTS, MAX_TARGETS, MIN_WHEEL_BASE_M,
 };
-use crate::sim::scenario::{BoxSpec, Scenario};
+use crate::sim::scenario::{BoxSpec, LightSpec, Scenario};
 use protocol::devices::wheels::MAX_SPEED_CM_S as MAX_WHEEL_SPEED_CM_S;
 
 type Problem = (String, String);
@@ -186,6 +186,47 @@ fn check_box(i: usize, b: &BoxSpec, arena: &Rect) -> Result<(), Problem> {
     Ok(())
 }
 
+/// A light: a word for its id, a finite position over the floor (a light may hang outside
+/// the walls, as ARGoS's may), an intensity that is a number and not negative (ARGoS skips a
+/// light whose intensity is not above 0, so a NaN would put it out without a word).
+fn check_light(i: usize, l: &LightSpec) -> Result<(), Problem> {
+    let f = |key: &str| format!("arena.lights[{i}].{key}");
+    let id = &l.id;
+    if id.is_empty() || id.chars().any(|c| c.is_whitespace() || c.is_control()) {
+        return fail(
+            f("id"),
+            format!("{id:?} must be a non-empty word without spaces (an ARGoS entity id)"),
+        );
+    }
+    let named = |(field, p): Problem| (field, format!("light `{id}`: {p}"));
+    for (axis, v) in ["x", "y", "z"].iter().zip(l.position) {
+        finite(&f("position"), v).map_err(|(field, p)| named((field, format!("{axis}: {p}"))))?;
+        if v.abs() > MAX_ARENA_COORDINATE_M {
+            return fail(
+                f("position"),
+                format!(
+                    "light `{id}`: {axis} = {v} lies more than {MAX_ARENA_COORDINATE_M} m from the origin \
+                     (world::sim::limits::MAX_ARENA_COORDINATE_M)"
+                ),
+            );
+        }
+    }
+    if l.position[2] < 0.0 {
+        return fail(
+            f("position"),
+            format!("light `{id}`: z = {} lies below the floor", l.position[2]),
+        );
+    }
+    non_negative(&f("intensity"), l.intensity).map_err(named)?;
+    if l.medium.as_deref().is_some_and(|m| m.trim().is_empty()) {
+        return fail(
+            f("medium"),
+            format!("light `{id}`: must name a medium (leave it out for none)"),
+        );
+    }
+    Ok(())
+}
+
 /// `[lua]`: the script must be named; ids and parameter names must be usable as ARGoS uses
 /// them (an entity id is a word, a parameter an XML attribute name).
 fn check_lua(lua: &crate::sim::scenario::LuaSpec) -> Result<(), Problem> {
@@ -277,6 +318,29 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
                     "box `{}` is also arena.boxes[{first}]'s name: box names are unique (they \
                      name the box in every message)",
                     b.name
+                ),
+            );
+        }
+    }
+
+    // Lights.
+    at_most(
+        "arena.lights",
+        s.arena.lights.len(),
+        MAX_LIGHTS,
+        "lights",
+        "MAX_LIGHTS",
+    )?;
+    let mut ids = std::collections::HashMap::new();
+    for (i, l) in s.arena.lights.iter().enumerate() {
+        check_light(i, l)?;
+        if let Some(first) = ids.insert(l.id.as_str(), i) {
+            return fail(
+                format!("arena.lights[{i}].id"),
+                format!(
+                    "light `{}` is also arena.lights[{first}]'s id: ids are unique (the light \
+                     sensor adds lights up in the order of their ids)",
+                    l.id
                 ),
             );
         }
@@ -1176,5 +1240,83 @@ mod tests {
             "controller.wheel_speed",
             "limit",
         );
+    }
+
+    /// The default scenario with `[light]` and these `[[arena.lights]]` (TOML text).
+    fn with_lights(lights: &str) -> String {
+        format!("{DEFAULT_SCENARIO_TOML}\n[light]\n\n{lights}")
+    }
+
+    const LAMP: &str = "[[arena.lights]]\nid = \"lamp\"\nposition = [0.0, -3.0, 0.5]\n\
+                        colour = [255, 255, 0]\nintensity = 1.0\n";
+
+    #[test]
+    fn a_light_loads_and_writes_back() {
+        let s = Scenario::from_toml_str(&with_lights(LAMP), ORIGIN, &[]).unwrap();
+        assert_eq!(s.arena.lights.len(), 1);
+        assert!(s.devices.light.is_some());
+        let back = Scenario::from_toml_str(&s.to_toml_string(), ORIGIN, &[]).unwrap();
+        assert_eq!(back, s);
+        // A scenario without lights writes none.
+        let plain = Scenario::default_landmarks();
+        assert!(!plain.to_toml_string().contains("lights"));
+    }
+
+    /// Each bad light is refused naming the file, the light's field and the light.
+    #[test]
+    fn bad_lights_are_refused_naming_the_field() {
+        for (from, to, field, problem) in [
+            (
+                "intensity = 1.0",
+                "intensity = nan",
+                "arena.lights[0].intensity",
+                "light `lamp`: must be a finite number >= 0, got NaN",
+            ),
+            (
+                "intensity = 1.0",
+                "intensity = -2.0",
+                "arena.lights[0].intensity",
+                "got -2",
+            ),
+            (
+                "[0.0, -3.0, 0.5]",
+                "[0.0, inf, 0.5]",
+                "arena.lights[0].position",
+                "light `lamp`: y: must be a finite number",
+            ),
+            (
+                "[0.0, -3.0, 0.5]",
+                "[0.0, -3.0, -0.5]",
+                "arena.lights[0].position",
+                "lies below the floor",
+            ),
+            (
+                "id = \"lamp\"",
+                "id = \"a lamp\"",
+                "arena.lights[0].id",
+                "without spaces",
+            ),
+        ] {
+            let e = Scenario::from_toml_str(&with_lights(&LAMP.replace(from, to)), ORIGIN, &[])
+                .unwrap_err();
+            assert_eq!(e.field, field, "{e}");
+            let shown = e.to_string();
+            assert!(shown.contains(ORIGIN) && shown.contains(problem), "{shown}");
+        }
+        let e = Scenario::from_toml_str(&with_lights(&format!("{LAMP}\n{LAMP}")), ORIGIN, &[])
+            .unwrap_err();
+        assert_eq!(e.field, "arena.lights[1].id", "{e}");
+        assert!(
+            e.to_string().contains("is also arena.lights[0]'s id"),
+            "{e}"
+        );
+        // A colour out of range or an unknown key: serde's error, with the line.
+        let e = Scenario::from_toml_str(
+            &with_lights(&LAMP.replace("255, 255, 0", "256, 0, 0")),
+            ORIGIN,
+            &[],
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("line"), "{e}");
     }
 }

@@ -1,0 +1,334 @@
+//! ARGoS's foot-bot light sensor (`footbot_light`, `rot_z_only`): per light of the arena, in
+//! the order of the lights' ids, a ray from the robot's origin on the floor to the light;
+//! a light no body hides adds `exp(-2 d)` (d its distance over its intensity, nothing beyond
+//! 2.5) to the 13 sensors facing it, scaled down linearly with each one's angle to it. The
+//! maths is `CFootBotLightRotZOnlySensor::Update`'s, operation for operation, and the
+//! occlusion is dynamics2d's three-dimensional ray query (`Dynamics2DSegmentQueryFunc`): a
+//! box, a robot or any other body hides the light when the ray meets its side below its top,
+//! or crosses its top face, so that a light shines over a low box and a short robot.
+//!
+//! Its table `[light]` has no keys (ARGoS's `noise_level` is not simulated: the importer
+//! names it). A scenario without the table has no model and pays nothing; with the table and
+//! no light, a robot's reading is the dark ring, with no ray cast.
+
+use serde::{Deserialize, Deserializer, Serialize};
+
+use protocol::devices::light::{Config, Reading, SENSORS, SPACING, Setting};
+
+use super::proximity::GoldenSensor;
+use super::{Compare, Device, GoldenPart, Problem, Solid, View};
+use crate::sim::geometry::{BoxGeom, Point, RobotShape, segment_disc};
+use crate::sim::scenario::Scenario;
+
+/// `[light]`: nothing to set.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Spec {}
+
+/// Beyond this distance over intensity a light adds nothing (`f_distance > 2.5f`).
+pub const CUT_OFF: f64 = 2.5;
+
+/// A light as the sensor reads it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Light {
+    position: [f64; 3],
+    intensity: f64,
+}
+
+/// The lights that shine (intensity above 0), in the order of their ids, and the robots'
+/// outline for the occlusion test.
+pub struct Model {
+    lights: Vec<Light>,
+    shape: RobotShape,
+    /// Each sensor's angle, computed once.
+    dark: Reading,
+}
+
+/// `ComputeReading`: what a light at `distance` over its intensity gives a sensor facing it.
+#[inline]
+pub fn received(distance: f64) -> f64 {
+    if distance > CUT_OFF {
+        0.0
+    } else {
+        (-distance * 2.0).exp()
+    }
+}
+
+/// `ScaleReading`: the share a sensor `delta` rad away from the light's direction receives,
+/// 1 facing it, 0 at a right angle and beyond.
+#[inline]
+pub fn share(delta: f64) -> f64 {
+    use std::f64::consts::{FRAC_PI_2, PI};
+    if delta > FRAC_PI_2 {
+        0.0
+    } else {
+        1.0 - 2.0 * delta / PI
+    }
+}
+
+/// A ray in three dimensions from `start` to `end`, and whether a body's shape hides `end`.
+struct Ray {
+    start: [f64; 3],
+    end: [f64; 3],
+}
+
+impl Ray {
+    /// `CRay3::GetPoint`'s height at fraction `t`.
+    #[inline]
+    fn z_at(&self, t: f64) -> f64 {
+        self.start[2] + t * (self.end[2] - self.start[2])
+    }
+
+    /// The fraction at which the ray crosses the plane at `top`, and the point there: the
+    /// top-face test of `Dynamics2DSegmentQueryFunc`.
+    #[inline]
+    fn at_top(&self, top: f64) -> (f64, Point) {
+        let t = (self.start[2] - top) / (self.start[2] - self.end[2]);
+        let p = Point::new(
+            self.start[0] + t * (self.end[0] - self.start[0]),
+            self.start[1] + t * (self.end[1] - self.start[1]),
+        );
+        (t, p)
+    }
+
+    /// Whether a shape the two-dimensional query entered at `t` (`None`: not entered) is an
+    /// intersection closer than the ray's end: its side at a height within `[0, top]`, or its
+    /// top face when the ray passes over the side (`inside` says whether a point lies in the
+    /// shape's footprint). ARGoS keeps an intersection when its fraction is below 1.
+    #[inline]
+    fn hides(&self, t: Option<f64>, top: f64, inside: impl Fn(&Point) -> bool) -> bool {
+        let Some(t) = t else { return false };
+        let z = self.z_at(t);
+        if (0.0..=top).contains(&z) {
+            return t < 1.0;
+        }
+        if z > top {
+            let (t, p) = self.at_top(top);
+            return inside(&p) && t < 1.0;
+        }
+        false
+    }
+
+    fn a(&self) -> Point {
+        Point::new(self.start[0], self.start[1])
+    }
+
+    fn b(&self) -> Point {
+        Point::new(self.end[0], self.end[1])
+    }
+
+    /// Whether the box hides the end.
+    fn box_hides(&self, g: &BoxGeom) -> bool {
+        self.hides(g.segment_entry(&self.a(), &self.b()), g.height, |p| {
+            g.contains_point(p)
+        })
+    }
+
+    /// Whether a disc of radius `r` at `c`, `top` high, hides the end: Chipmunk's circle
+    /// segment query, and `cpCircleShapePointQuery` (strictly within the radius) for the top.
+    fn disc_hides(&self, c: &Point, r: f64, top: f64) -> bool {
+        self.hides(segment_disc(&self.a(), &self.b(), c, r), top, |p| {
+            let d = p - c;
+            d.dot(&d) < r * r
+        })
+    }
+
+    /// Whether another robot (its body or its gripper, each a shape of its own) hides the end.
+    fn robot_hides(&self, shape: &RobotShape, other: &Solid) -> bool {
+        self.disc_hides(&other.centre, shape.radius, shape.height)
+            || (shape.gripper_radius > 0.0
+                && self.disc_hides(&other.gripper, shape.gripper_radius, shape.height))
+    }
+}
+
+impl Device for Model {
+    type Spec = Spec;
+    type Reading = Reading;
+    type Setting = Setting;
+    type Config = Config;
+    type Scratch = ();
+    type Slot = ();
+    type GoldenCase = ();
+    type GoldenFrame = Golden;
+
+    /// `show_rays` draws; `implementation` is checked against [`Device::ARGOS_IMPLEMENTATIONS`].
+    const ARGOS_IGNORED: &'static [&'static str] = &["implementation", "show_rays"];
+
+    const ARGOS_IMPLEMENTATIONS: &'static [&'static str] = &["rot_z_only"];
+
+    fn check(_: &Spec, _s: &Scenario) -> Result<(), Problem> {
+        Ok(())
+    }
+
+    fn config(_: &Spec, _s: &Scenario) -> Config {}
+
+    fn new(_: &Spec, s: &Scenario, _robots: usize) -> Model {
+        let mut by_id: Vec<_> = s
+            .arena
+            .lights
+            .iter()
+            .filter(|l| l.intensity > 0.0)
+            .collect();
+        by_id.sort_by(|a, b| a.id.as_bytes().cmp(b.id.as_bytes()));
+        Model {
+            lights: by_id
+                .into_iter()
+                .map(|l| Light {
+                    position: l.position,
+                    intensity: l.intensity,
+                })
+                .collect(),
+            shape: crate::sim::arena::robot_shape(s),
+            dark: Reading::dark(),
+        }
+    }
+
+    fn argos_default() -> Option<Spec> {
+        Some(Spec {})
+    }
+
+    fn sense(&self, v: &View<'_>, _: &mut (), _: &mut (), out: &mut Reading) {
+        *out = self.dark;
+        if self.lights.is_empty() {
+            return;
+        }
+        let c = v.me.centre;
+        // The yaw as the embodied entity's orientation gives it back (`ToEulerAngles`).
+        let yaw = super::positioning::orientation(v.me.yaw).euler_zyx()[0];
+        let half = SPACING * 0.5;
+        for light in &self.lights {
+            let ray = Ray {
+                start: [c.x, c.y, 0.0],
+                end: light.position,
+            };
+            let hidden = v.scene.boxes.geoms.iter().any(|g| ray.box_hides(g))
+                || v.scene
+                    .solids
+                    .iter()
+                    .enumerate()
+                    .any(|(j, o)| j != v.index && o.solid && ray.robot_hides(&self.shape, o));
+            if hidden {
+                continue;
+            }
+            let to = [
+                (light.position[0] - c.x) / light.intensity,
+                (light.position[1] - c.y) / light.intensity,
+                (light.position[2] - 0.0) / light.intensity,
+            ];
+            let a = to[1].atan2(to[0]) - yaw;
+            let f = (a - half) / SPACING;
+            // Rounded away from 0 by truncation, as ARGoS's `SInt32` cast.
+            let nearest = (if f > 0.0 { f + 0.5 } else { f - 0.5 }) as i32;
+            let d = (to[0] * to[0] + to[1] * to[1] + to[2] * to[2]).sqrt();
+            let r = received(d);
+            for offset in -6..7 {
+                let k = (nearest.saturating_add(offset)).rem_euclid(SENSORS as i32) as usize;
+                let s = &mut out.sensors[k];
+                let delta = protocol::angle::signed_normalize(a - s.angle).abs();
+                s.value += r * share(delta);
+            }
+        }
+        for s in &mut out.sensors {
+            s.value = s.value.clamp(0.0, 1.0);
+        }
+    }
+
+    fn compare(_: &Spec, g: &Golden, got: &Reading, c: &mut Compare<'_>) {
+        let Some(want) = &g.light else { return };
+        c.lengths("light", want.len(), got.sensors.len(), "sensors");
+        for (k, (want, have)) in want.iter().zip(&got.sensors).enumerate() {
+            let tol = c.tol;
+            let problems = [
+                c.check("light", "value", want.value, have.value, tol.value),
+                c.check("light", "angle", want.angle, have.angle, tol.angle),
+            ];
+            c.outside_if("light", Some(k), problems.into_iter().flatten().collect());
+        }
+    }
+}
+
+/// A golden frame's `light`: every sensor as ARGoS read it; and `light_generic`, what ARGoS's
+/// generic light sensor read, which no device here reproduces (its cases are refused for
+/// their sensor, and the key is read only so that the refusal says so).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Golden {
+    pub light: Option<Vec<GoldenSensor>>,
+    pub generic: Option<serde::de::IgnoredAny>,
+}
+
+impl GoldenPart for Golden {
+    const KEYS: &'static [&'static str] = &["light", "light_generic"];
+    const SENSORS: &'static [&'static str] = &["light"];
+    /// `light.json` is not among the files whose every case must pass: three of its cases
+    /// are refused (a cylinder, ARGoS's generic light sensor, an implementation ARGoS itself
+    /// refused), so the tests replay it on its own.
+    const FILES: &'static [&'static str] = &[];
+
+    fn read<'de, D: Deserializer<'de>>(&mut self, k: usize, d: D) -> Result<(), D::Error> {
+        if k == 0 {
+            self.light = Some(Vec::deserialize(d)?);
+        } else {
+            self.generic = Some(serde::de::IgnoredAny::deserialize(d)?);
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_reading_curve_is_argos_s() {
+        assert_eq!(received(0.0), 1.0);
+        assert_eq!(received(2.5), (-5.0f64).exp());
+        assert_eq!(received(2.5000001), 0.0);
+        assert_eq!(share(0.0), 1.0);
+        // 0 at a right angle; a hair nearer, a hair above 0 (as ARGoS's 1.19e-17 of
+        // `light_relative_angles`, whose angle misses pi/2 in its last bits).
+        let right = std::f64::consts::FRAC_PI_2;
+        assert_eq!(share(right), 0.0);
+        assert!(share(right - 1e-15) > 0.0);
+        assert_eq!(share(1.6), 0.0);
+    }
+
+    fn ray(to: [f64; 3]) -> Ray {
+        Ray {
+            start: [0.0, 0.0, 0.0],
+            end: to,
+        }
+    }
+
+    /// `light_low_box`: a 0.1 m box half-way to a light 0.5 m high lets it shine over; the
+    /// same box next to the robot hides it; a box the ray leaves through the top hides it.
+    #[test]
+    fn a_ray_passes_over_a_low_box_and_not_a_near_one() {
+        let low_far = BoxGeom::new(Point::new(0.5, 0.0), [0.05, 0.2].into(), 0.0, 0.1);
+        assert!(!ray([1.0, 0.0, 0.5]).box_hides(&low_far));
+        let low_near = BoxGeom::new(Point::new(0.18, 0.0), [0.02, 0.2].into(), 0.0, 0.1);
+        assert!(ray([1.0, 0.0, 0.5]).box_hides(&low_near));
+        let tall = BoxGeom::new(Point::new(0.5, 0.0), [0.05, 0.2].into(), 0.0, 0.5);
+        assert!(ray([1.0, 0.0, 0.5]).box_hides(&tall));
+        // Beyond the light: not on the ray.
+        assert!(!ray([0.3, 0.0, 0.5]).box_hides(&tall));
+    }
+
+    #[test]
+    fn a_ray_passes_over_a_short_robot() {
+        let shape = RobotShape {
+            radius: 0.085,
+            gripper_radius: 0.01,
+            height: 0.1469,
+        };
+        let other = Solid {
+            centre: Point::new(0.5, 0.0),
+            gripper: Point::new(0.585, 0.0),
+            solid: true,
+            ..Solid::default()
+        };
+        // 0.04 m high where it meets the robot: hidden.
+        assert!(ray([1.0, 0.0, 0.1]).robot_hides(&shape, &other));
+        // 0.28 m high: over it.
+        assert!(!ray([1.0, 0.0, 1.0]).robot_hides(&shape, &other));
+    }
+}
