@@ -132,6 +132,46 @@ fn overlapping_robots_are_refused_but_other_cases_still_run() {
     assert_eq!(last_line(&s), "9 passed, 1 failed", "{s}");
 }
 
+/// `light.json`: every case the world can build passes (the light sensor reads what ARGoS's
+/// read, bit for bit); the three it cannot build are refused with the reason, and counted
+/// failed because nothing was checked.
+#[test]
+fn the_light_sensor_matches_argos_and_the_cases_it_cannot_build_say_why() {
+    let f = golden("light");
+    let out = conformance(&[f.as_os_str()]);
+    let s = stdout(&out);
+    assert!(!out.status.success());
+    assert_eq!(last_line(&s), "16 passed, 3 failed", "{s}");
+    for (case, why) in [
+        (
+            "light_occluded_by_cylinder",
+            "3 cylinder(s): cylinders are not simulated",
+        ),
+        (
+            "light_generic_sensor",
+            "controller `ctrl`: sensor <light> is not simulated",
+        ),
+        (
+            "light_footbot_default_implementation",
+            "ARGoS stopped with exit code 1",
+        ),
+    ] {
+        assert!(s.contains(&format!("case `{case}`: {why}")), "{case}: {s}");
+    }
+    for case in [
+        "light_two_lights",
+        "light_low_box",
+        "light_occluded_by_robot",
+        "light_occluded_by_tall_box",
+    ] {
+        assert!(s.contains(&format!("case {case}: ok")), "{case}: {s}");
+    }
+    assert!(
+        s.contains("light           624 readings,   0 outside"),
+        "{s}"
+    );
+}
+
 /// `wheels.json`: the wheel encoders read exactly what ARGoS's read, every tick of every case
 /// (each robot's plan of speeds replayed). The cases still fail as a whole, on the poses: they
 /// come from dynamics2d's motion (acceleration over ten physics steps per tick, a body held by
