@@ -262,8 +262,11 @@ impl BoxGeom {
         if !(bb[0] <= p.x && bb[2] >= p.x && bb[1] <= p.y && bb[3] >= p.y) {
             return false;
         }
-        // As in C, a NaN distance passes.
-        (0..4).all(|i| !(self.normals[i].dot(&p.coords) - self.offsets[i] > 0.0))
+        // Outside when a face's distance is above 0; as in C, a NaN distance is not.
+        (0..4).all(|i| {
+            let d = self.normals[i].dot(&p.coords) - self.offsets[i];
+            d.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+        })
     }
 
     /// Entry distance of a world ray along the unit direction `dir`, if in `[0, len)`.
