@@ -9,7 +9,7 @@ use std::process::Output;
 use chainsim_tests::{assert_clean, bin, cargo_build, digest, faults, run_id, scratch_dir, text};
 use protocol::agent::LuaEngine;
 
-use super::lua::{LOOP_AT_10, ROBOTS, args, data, launch, run};
+use super::lua::{LOOP_AT_10, ROBOTS, args, launch, run};
 
 /// `--lua-engine luajit` runs the script in LuaJIT agent processes (`robot-agent-luajit`,
 /// built here as `cargo run -p launch` builds it on first use, with the tests' devices):
