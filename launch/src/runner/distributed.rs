@@ -25,6 +25,7 @@ use std::time::{Duration, Instant};
 use nix::sys::signal::{Signal, kill, killpg};
 use nix::unistd::Pid;
 use protocol::agent::flag_value;
+use protocol::ipc::control::{ControlBlock, join, phase};
 use protocol::ipc::services;
 use robot_agent::inproc::{Detail, attach_details};
 use world::run::latency::LatencySummary;
@@ -60,6 +61,7 @@ pub fn run(
     procs.await_ready(stop)?;
     // Across hosts, each host's bridge starts its own agents.
     if spec.hosts.is_none() {
+        procs.open_control()?;
         for id in 1..=spec.robots() {
             procs.start_agent(id)?;
         }
@@ -125,8 +127,77 @@ struct Procs {
     stderr: Vec<(u32, JoinHandle<StderrTail>)>,
     latency: Option<Box<LatencySummary>>,
     /// The world said every agent joined ([`WorldEvent::Running`]): from then on an agent
-    /// that exits is the world's to report, as a fault. Before, it stops the run.
+    /// that exits is the world's to report, as a fault. Before, the control block decides
+    /// ([`joined`]).
     running: bool,
+    /// The run's control block, mapped once the world is ready and before any agent starts,
+    /// when this launcher starts the agents: its phase and join slots say whether an agent
+    /// that exited had joined, whatever the world's stdout has delivered so far.
+    control: Option<ControlBlock>,
+    /// Agents that exited before `running`, whose slot the world has still to settle
+    /// ([`Joined::Pending`]): robot, exit status, pid, and until when the launcher waits.
+    unsettled: Vec<(u32, ExitStatus, u32, Instant)>,
+}
+
+/// Whether an agent that exited had joined the run, as the control block tells it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Joined {
+    /// The world started the run (or gave up): the exit is the world's to report, as a
+    /// fault or in its own error.
+    Yes,
+    /// It never became the robot's agent: no other agent will take its robot, so the run
+    /// stops at once instead of waiting out the world's join timeout.
+    No,
+    /// Its claim is still open while the world awaits agents: asked and not yet answered, or
+    /// accepted and then dead before the start. The world either starts the run with it
+    /// (then [`Joined::Yes`]) or frees or refuses its slot (then [`Joined::No`]).
+    Pending,
+}
+
+/// Whether robot `robot`'s agent of pid `pid`, which exited, had joined: from the control
+/// block's phase, then the robot's join state and the pid its slot claims, read in that order
+/// after the exit was seen.
+///
+/// Why no interleaving gives the wrong verdict: the world accepts every robot's agent in its
+/// slot, then stores phase `RUNNING` (Release), then publishes the first frame, and prints
+/// `Running` on its stdout last. An agent that fails during the run exits after it read a
+/// frame, so after `RUNNING` was stored; the launcher sees the exit (`waitid`) after it
+/// happened and only then loads the phase (Acquire), which therefore says `RUNNING` (or a
+/// later phase), however far behind the reader of the world's stdout is. An agent that
+/// exits while the phase is still `JOINING` left its slot empty or refused (it never claimed
+/// it, or read its refusal and freed it), or claimed by its pid; such a claim stays pending
+/// until the world refuses it, frees the slot of the dead agent (then it had not joined), or
+/// starts the run with it (then the phase says so), and the launcher reads phase and slot
+/// again. After `ABORTED` the world has given up and reports why itself. The slot's pid is
+/// agent-written and only ever compared.
+fn joined(control: &ControlBlock, robot: u32, pid: u32) -> Joined {
+    let Some(index) = (robot as usize)
+        .checked_sub(1)
+        .filter(|&i| i < control.robots() as usize)
+    else {
+        return Joined::No;
+    };
+    let phase = control.phase();
+    judge_exit(
+        phase,
+        control.join_state(index),
+        control.agent_pid(index),
+        pid,
+    )
+}
+
+/// [`joined`]'s verdict from the `phase`, join `state` and `claimed` pid it read.
+fn judge_exit(phase: u32, state: u32, claimed: u32, pid: u32) -> Joined {
+    match phase {
+        phase::RUNNING | phase::ENDED | phase::ABORTED => Joined::Yes,
+        phase::JOINING
+            if claimed == pid && pid != 0 && matches!(state, join::REQUESTED | join::ACCEPTED) =>
+        {
+            Joined::Pending
+        }
+        // No claim of its own, or no phase the world writes.
+        _ => Joined::No,
+    }
 }
 
 /// What an agent printed on its standard error that the launcher keeps.
@@ -187,7 +258,57 @@ impl Procs {
             stderr: Vec::new(),
             latency: None,
             running: false,
+            control: None,
+            unsettled: Vec::new(),
         }
+    }
+
+    /// Maps the run's control block, which the world created before it said it was ready.
+    fn open_control(&mut self) -> Result<(), String> {
+        let path = services::control_path(&self.run);
+        let control = ControlBlock::open(&path).map_err(|e| {
+            format!(
+                "cannot open the world's control block {}: {e}",
+                path.display()
+            )
+        })?;
+        self.control = Some(control);
+        Ok(())
+    }
+
+    /// The first agent, by robot id, that exited before the run started without having
+    /// joined, among those that exited while the world's `Running` was not seen yet; the
+    /// others are settled as the world's, or kept for a later look while their claim is
+    /// open, at most the world's join timeout.
+    fn unjoined(&mut self) -> Option<(u32, ExitStatus)> {
+        if self.running {
+            self.unsettled.clear();
+            return None;
+        }
+        let now = Instant::now();
+        let verdicts = self
+            .unsettled
+            .iter()
+            .map(|&(robot, _, pid, until)| {
+                match self.control.as_ref().map(|c| joined(c, robot, pid)) {
+                    Some(Joined::Pending) if now >= until => Joined::No,
+                    Some(j) => j,
+                    // The agents are the hosts' bridges': none of them is judged here.
+                    None => Joined::No,
+                }
+            })
+            .collect::<Vec<_>>();
+        let failed = self
+            .unsettled
+            .iter()
+            .zip(&verdicts)
+            .filter(|(_, j)| **j == Joined::No)
+            .map(|(&(robot, status, _, _), _)| (robot, status))
+            .min_by_key(|(robot, _)| *robot);
+        let mut verdicts = verdicts.into_iter();
+        self.unsettled
+            .retain(|_| verdicts.next() == Some(Joined::Pending));
+        failed
     }
 
     /// What the agents that printed an error said, once every agent has ended. A reader
@@ -312,8 +433,8 @@ impl Procs {
     }
 
     /// Until the world exits: progress lines, respawn requests, an orderly stop on `stop`,
-    /// and reaping of agents as they exit. An agent that exits before the world said every
-    /// agent joined ends the run at once with an error naming it: no other agent will take
+    /// and reaping of agents as they exit. An agent that exits without having joined
+    /// ([`joined`]) ends the run at once with an error naming it: no other agent will take
     /// its robot, and the world would wait out its join timeout.
     fn supervise(&mut self, stop: &AtomicBool) -> Result<RunResult, Box<dyn Error>> {
         let mut result = None;
@@ -341,20 +462,24 @@ impl Procs {
                 stopping = true;
                 self.signal_world(Signal::SIGTERM);
             }
+            let until = Instant::now() + self.spec.lockstep.join_timeout;
             let mut ended = Vec::new();
-            self.agents.retain_mut(|(robot, c)| match reap_if_ended(c) {
-                Some(status) => {
-                    ended.push((*robot, status));
-                    false
+            self.agents.retain_mut(|(robot, c)| {
+                let pid = c.id();
+                match reap_if_ended(c) {
+                    Some(status) => {
+                        ended.push((*robot, status, pid, until));
+                        false
+                    }
+                    None => true,
                 }
-                None => true,
             });
-            if !self.running
-                && let Some(&(robot, status)) = ended.iter().min_by_key(|(r, _)| *r)
-            {
-                return Err(self
-                    .exited_before_joining(robot, status, ended.len() - 1)
-                    .into());
+            if !self.running {
+                self.unsettled.extend(ended);
+            }
+            let others = self.unsettled.len().saturating_sub(1);
+            if let Some((robot, status)) = self.unjoined() {
+                return Err(self.exited_before_joining(robot, status, others).into());
             }
             if let Some(status) = self
                 .world
@@ -369,6 +494,7 @@ impl Procs {
             }
         };
         self.world = None;
+        self.control = None;
         // The result line may still be in the pipe.
         if let Some(rx) = self.events.take() {
             while let Ok(e) = rx.recv_timeout(Duration::from_millis(500)) {
@@ -439,6 +565,7 @@ impl Drop for Procs {
             let _ = w.wait();
         }
         self.finish_agents();
+        self.control = None;
         clean_up(&self.run);
     }
 }
@@ -658,5 +785,92 @@ fn world_failed(status: ExitStatus) -> String {
             format!("the world server failed (exit code {code}; see its error above)")
         }
         _ => "the world server failed".to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::PathBuf;
+
+    use protocol::{ControllerParams, PROTOCOL_VERSION};
+
+    use super::*;
+
+    /// A control block of `robots` robots as a world creates it, at a path of this test's own.
+    fn world_block(name: &str, robots: u32) -> (PathBuf, ControlBlock) {
+        let path = PathBuf::from(format!(
+            "/dev/shm/chainsim_launchunit{name}{}.control",
+            std::process::id()
+        ));
+        let block =
+            ControlBlock::create(&path, name, robots, 7, &ControllerParams::default()).unwrap();
+        (path, block)
+    }
+
+    /// The race: an agent joined and died at tick 1, the launcher reaped it, and the world's
+    /// `Running` is still in the pipe. The block already says the run started, so the exit
+    /// is the world's to report, not a join failure.
+    #[test]
+    fn an_agent_reaped_before_running_is_read_is_judged_joined_by_the_block() {
+        let (path, world) = world_block("race", 2);
+        let launcher = ControlBlock::open(&path).unwrap();
+        let pid = 4242;
+        world.request_join(0, PROTOCOL_VERSION, pid).unwrap();
+        world.request_join(1, PROTOCOL_VERSION, pid + 1).unwrap();
+        // Claimed, not yet answered: the world's to settle.
+        assert_eq!(joined(&launcher, 1, pid), Joined::Pending);
+        world.accept(0);
+        world.accept(1);
+        // Accepted, dead before the start: the world may still start the run with it.
+        assert_eq!(joined(&launcher, 1, pid), Joined::Pending);
+        world.set_phase(phase::RUNNING);
+        assert_eq!(joined(&launcher, 1, pid), Joined::Yes);
+        assert_eq!(joined(&launcher, 2, pid + 1), Joined::Yes);
+        drop(launcher);
+        drop(world);
+        assert!(!path.exists());
+    }
+
+    /// An agent that exited without a claim of its own, or whose claim the world refused or
+    /// dropped, had not joined: the run stops at once.
+    #[test]
+    fn an_agent_without_an_accepted_claim_is_judged_not_joined() {
+        let (path, world) = world_block("early", 3);
+        let launcher = ControlBlock::open(&path).unwrap();
+        // Never claimed its slot (`/bin/false`).
+        assert_eq!(joined(&launcher, 1, 100), Joined::No);
+        // Its slot claimed by another pid.
+        world.request_join(1, PROTOCOL_VERSION, 201).unwrap();
+        assert_eq!(joined(&launcher, 2, 200), Joined::No);
+        // Refused.
+        world.request_join(2, PROTOCOL_VERSION, 300).unwrap();
+        world.refuse(2, "wrong protocol");
+        assert_eq!(joined(&launcher, 3, 300), Joined::No);
+        // Accepted, then forgotten by the world as dead before the start.
+        world.accept(1);
+        world.release_slot(1);
+        assert_eq!(joined(&launcher, 2, 201), Joined::No);
+        // No robot of the run.
+        assert_eq!(joined(&launcher, 0, 100), Joined::No);
+        assert_eq!(joined(&launcher, 4, 100), Joined::No);
+    }
+
+    #[test]
+    fn once_the_world_started_or_gave_up_every_exit_is_its_own() {
+        for p in [phase::RUNNING, phase::ENDED, phase::ABORTED] {
+            for state in [
+                join::EMPTY,
+                join::REQUESTED,
+                join::ACCEPTED,
+                join::REFUSED,
+                99,
+            ] {
+                assert_eq!(judge_exit(p, state, 0, 5), Joined::Yes, "{p} {state}");
+            }
+        }
+        assert_eq!(judge_exit(0, join::ACCEPTED, 5, 5), Joined::No);
+        assert_eq!(judge_exit(77, join::ACCEPTED, 5, 5), Joined::No);
+        assert_eq!(judge_exit(phase::JOINING, 99, 5, 5), Joined::No);
+        assert_eq!(judge_exit(phase::JOINING, join::ACCEPTED, 0, 0), Joined::No);
     }
 }
