@@ -4,7 +4,7 @@
 //! Read from the file: the arena's size and centre, its floor (painted by loop functions; an
 //! image floor is refused), its entities in file order, each by its element's function
 //! (`<box>` in both ARGoS 3's `<body>` syntax and its beta's attributes, `<foot-bot>` placed
-//! by hand, `<distribute>` of foot-bots or boxes with ARGoS's uniform, gaussian, constant and
+//! by hand, `<light>`, `<distribute>` of foot-bots or boxes with ARGoS's uniform, gaussian, constant and
 //! grid methods, `max_trials`, the id prefix and `base_num`), every `<lua_controller>` (its
 //! devices and its `<params>`: `script`, relative to the file's folder, and the others as
 //! `robot.params`), so that robots of different groups run different scripts, and
@@ -30,12 +30,13 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::Args;
+use protocol::colour::Rgb;
 use robot_agent::lua::LuaError;
 use roxmltree::{Document, Node, NodeId};
 use world::Scenario;
 use world::devices::{ARGOS, ArgosDevice, Specs};
 use world::experiment::ExperimentKind;
-use world::sim::scenario::{BoxSpec, Draw, LuaSpec, RobotGroup};
+use world::sim::scenario::{BoxSpec, Draw, LightSpec, LuaSpec, RobotGroup};
 
 /// The largest experiment file read; ARGoS files are a few kilobytes.
 pub const MAX_ARGOS_FILE_BYTES: u64 = 4 << 20;
@@ -267,6 +268,9 @@ fn controllers<'a, 'input>(
                     r.take(d);
                     for a in dev.ignored {
                         r.attr(d, a);
+                    }
+                    if let Some(why) = dev.refuses(r.attr(d, "implementation")) {
+                        return Err(r.error(d, "implementation", why));
                     }
                     devices.push(dev);
                 } else if !sensor && robot_agent::lua::LUA_ONLY_ACTUATORS.contains(&name) {
@@ -763,6 +767,69 @@ fn entities<'a, 'input>(
     Ok(out)
 }
 
+/// The arena's `<light id position orientation color intensity medium>` entities. A light is
+/// bodyless and shines alike in every direction, so its orientation changes nothing; ARGoS
+/// requires the medium, and takes any intensity (one not above 0 is off), which here must be
+/// a number and not negative.
+fn lights<'a, 'input>(
+    r: &mut Reader<'a, 'input>,
+    arena: Node<'a, 'input>,
+) -> Result<Vec<LightSpec>, String> {
+    let mut out = Vec::new();
+    let mut lines: HashMap<String, u32> = HashMap::new();
+    for l in arena
+        .children()
+        .filter(|l| l.is_element() && l.tag_name().name() == "light")
+    {
+        r.take(l);
+        let id = r.required(l, "id")?.to_string();
+        if let Some(first) = lines.insert(id.clone(), r.line(l)) {
+            return Err(r.error(
+                l,
+                "id",
+                format!("{id:?} is also the id of the light at line {first} (ids are unique)"),
+            ));
+        }
+        let position_text = r.required(l, "position")?;
+        let position = r.vector(l, "position", position_text)?;
+        if let Some(o) = r.opt_vector(l, "orientation")?
+            && o != [0.0; 3]
+        {
+            r.warn(
+                l,
+                format!("orientation {o:?}: a light shines alike in every direction"),
+            );
+        }
+        let colour_text = r.required(l, "color")?;
+        let colour = Rgb::from_argos(colour_text.trim()).map_err(|e| r.error(l, "color", e))?;
+        let intensity_text = r.required(l, "intensity")?;
+        let intensity = r.number(l, "intensity", intensity_text)?;
+        if intensity < 0.0 {
+            return Err(r.error(
+                l,
+                "intensity",
+                format!("{intensity} is negative (0 puts a light out)"),
+            ));
+        }
+        if position[2] < 0.0 {
+            return Err(r.error(
+                l,
+                "position",
+                format!("z = {} lies below the floor", position[2]),
+            ));
+        }
+        let medium = r.required(l, "medium")?.to_string();
+        out.push(LightSpec {
+            id,
+            position,
+            colour,
+            intensity,
+            medium: Some(medium),
+        });
+    }
+    Ok(out)
+}
+
 /// The placement stream a `<distribute>` of boxes draws from when the file is read: the bytes
 /// of "argosbox", apart from the robots' stream.
 pub const BOX_STREAM: u64 = u64::from_le_bytes(*b"argosbox");
@@ -916,6 +983,7 @@ pub fn import(
     s.experiment = experiment;
     let mut found = entities(&mut r, arena, &mut s.devices)?;
     s.arena.boxes = std::mem::take(&mut found.boxes);
+    s.arena.lights = lights(&mut r, arena)?;
     match (&found.floor, chain) {
         (Some(Floor::LoopFunctions), false) => r.warnings.push(format!(
             "{origin}: the floor is painted by the loop functions, which do not run: it is white"

@@ -14,6 +14,7 @@ mod controllers;
 mod faults;
 mod latency;
 mod leftovers;
+mod light;
 mod lua;
 mod scenarios;
 mod trace;
