@@ -319,11 +319,13 @@ fn a_call_that_never_returns_fails_its_robot_in_both_transports() {
 }
 
 /// A script that fills its memory fails as `died`, naming the limit, at the same tick in both
-/// transports (filling it takes well under the deadline).
+/// transports. Filling 64 MiB is quick on a quiet machine but can take seconds on a loaded
+/// one, and a step past the deadline is `unresponsive` whatever it ends in: the deadline is
+/// set far beyond any fill, so that the limit alone decides.
 #[test]
 fn a_full_memory_fails_alike_in_both_transports() {
     let id = run_id("luafill");
-    let flags = fail_at_10("fill");
+    let flags = [fail_at_10("fill"), vec!["--deadline".into(), "300".into()]].concat();
     let flags: Vec<&str> = flags.iter().map(String::as_str).collect();
     let shm = run("shm", &id, "wander.lua", 20, &flags);
     assert_clean(&id);
