@@ -224,7 +224,7 @@ pub enum InprocError {
 ///
 /// The digest equals that of `launch run --agent-bin` with an agent of the same controller,
 /// the same scenario and the same seed.
-pub fn run<C: Controller>(
+pub fn run<C: Controller + Send>(
     scenario: &Scenario,
     config: &SessionConfig,
     trace: Option<&TraceOptions>,

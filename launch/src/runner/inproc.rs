@@ -53,11 +53,14 @@ pub fn run(spec: &RunSpec, stop: &AtomicBool) -> Result<Outcome, Box<dyn std::er
             spec.faults.respawn,
             spec.faults.deadline,
         )),
-        None => Box::new(RustSwarm::<ChainFormation>::new(
-            robots,
-            &scenario.controller,
-            spec.seed,
-        )?),
+        None => {
+            let mut swarm =
+                RustSwarm::<ChainFormation>::new(robots, &scenario.controller, spec.seed)?;
+            // The controllers step on as many threads as the world senses on: the two take
+            // turns in the lockstep, so each has the cores while the other waits.
+            swarm.set_threads(world.threads())?;
+            Box::new(swarm)
+        }
     };
     let runner = InprocTransport::new(swarm, spec.faults.clone(), spec.seed, stop);
     let session = spec.session();
