@@ -28,4 +28,4 @@ pub mod scenario;
 pub(crate) mod validate;
 mod world;
 
-pub use world::{CommandIssues, World, WorldError};
+pub use world::{CommandIssues, StepTimes, World, WorldError};

@@ -27,6 +27,59 @@ pub enum WorldError {
 
 pub use protocol::CommandIssues;
 
+/// The phases of a world's step, in order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Phase {
+    Commands,
+    Motion,
+    Sensing,
+    Experiment,
+    Digest,
+}
+
+/// Wall time spent in each phase of [`World::step_timed`], summed over the ticks timed.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepTimes {
+    /// Checking and applying the commands.
+    pub commands: std::time::Duration,
+    /// Motion and collisions.
+    pub motion: std::time::Duration,
+    /// Every device's sensing.
+    pub sensing: std::time::Duration,
+    /// The experiment's `post_step`.
+    pub experiment: std::time::Duration,
+    /// Folding the tick into the digest.
+    pub digest: std::time::Duration,
+}
+
+/// What a step tells as each of its phases ends.
+trait PhaseClock {
+    fn lap(&mut self, phase: Phase);
+}
+
+/// No clock: a run's step.
+impl PhaseClock for () {
+    #[inline(always)]
+    fn lap(&mut self, _: Phase) {}
+}
+
+/// The time since the last lap goes to the phase that ended.
+impl PhaseClock for (std::time::Instant, &mut StepTimes) {
+    fn lap(&mut self, phase: Phase) {
+        let now = std::time::Instant::now();
+        let spent = now - self.0;
+        self.0 = now;
+        let t = &mut *self.1;
+        *match phase {
+            Phase::Commands => &mut t.commands,
+            Phase::Motion => &mut t.motion,
+            Phase::Sensing => &mut t.sensing,
+            Phase::Experiment => &mut t.experiment,
+            Phase::Digest => &mut t.digest,
+        } += spent;
+    }
+}
+
 pub struct World {
     scenario: Scenario,
     arena: Arena,
@@ -136,6 +189,31 @@ impl World {
         frames: &mut [SensorFrame],
         ready: &mut dyn FnMut(&[SensorFrame]),
     ) -> Result<(), WorldError> {
+        self.step_phases(commands, frames, ready, &mut ())
+    }
+
+    /// As [`Self::step`], adding each phase's wall time to `times`: where a tick goes, for
+    /// `launch bench --phases`. The clock only watches; the tick is the one [`Self::step`]
+    /// computes, bit for bit.
+    pub fn step_timed(
+        &mut self,
+        commands: &[Command],
+        frames: &mut [SensorFrame],
+        times: &mut StepTimes,
+    ) -> Result<(), WorldError> {
+        let mut clock = (std::time::Instant::now(), times);
+        self.step_phases(commands, frames, &mut |_| {}, &mut clock)
+    }
+
+    /// The step, telling `clock` as each phase ends (a no-op for `()`, which every run
+    /// uses).
+    fn step_phases(
+        &mut self,
+        commands: &[Command],
+        frames: &mut [SensorFrame],
+        ready: &mut dyn FnMut(&[SensorFrame]),
+        clock: &mut impl PhaseClock,
+    ) -> Result<(), WorldError> {
         let n = self.bodies.len();
         if commands.len() != n {
             return Err(WorldError::CommandCount {
@@ -156,17 +234,21 @@ impl World {
             }
             self.apply_command(i, cmd);
         }
+        clock.lap(Phase::Commands);
         self.tick += 1;
         self.mover
             .advance(&self.arena, &mut self.bodies, self.rig.models().drive());
+        clock.lap(Phase::Motion);
         self.rig
             .sense_with(self.tick, &self.arena, &self.bodies, frames, ready);
+        clock.lap(Phase::Sensing);
         self.experiment.post_step(&Tick {
             tick: self.tick,
             bodies: &self.bodies,
             reports: &self.reports,
             hearing: &self.rig,
         });
+        clock.lap(Phase::Experiment);
         let models = self.rig.models();
         let experiment = &self.experiment;
         self.digest.fold_tick(
@@ -175,6 +257,7 @@ impl World {
             |i, out| experiment.digest_robot(i, out),
             |i, out| models.digest(i, out),
         );
+        clock.lap(Phase::Digest);
         Ok(())
     }
 
@@ -356,6 +439,27 @@ mod tests {
                 us / n as f64
             );
         }
+    }
+
+    #[test]
+    fn a_timed_step_is_the_same_step() {
+        let mut s = Scenario::default_landmarks();
+        s.robots.count = 30;
+        let (mut a, mut b) = (World::new(&s, 2).unwrap(), World::new(&s, 2).unwrap());
+        let mut frames = [vec![SensorFrame::EMPTY; 30], vec![SensorFrame::EMPTY; 30]];
+        let mut commands: Vec<Command> = (1..=30).map(Command::idle).collect();
+        let mut times = StepTimes::default();
+        for t in 0..50u64 {
+            for (k, c) in commands.iter_mut().enumerate() {
+                c.tick = t;
+                (c.wheels.left_cm_s, c.wheels.right_cm_s) = (10.0, 5.0 + k as f64 % 7.0);
+            }
+            a.step(&commands, &mut frames[0]).unwrap();
+            b.step_timed(&commands, &mut frames[1], &mut times).unwrap();
+            assert_eq!(format!("{:?}", frames[0]), format!("{:?}", frames[1]));
+        }
+        assert_eq!(a.digest_hex(), b.digest_hex());
+        assert!(times.sensing > std::time::Duration::ZERO);
     }
 
     #[test]
