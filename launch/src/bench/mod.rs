@@ -35,6 +35,7 @@ use world::run::{AgentKind, RunSpec, TransportKind};
 use crate::runner::{self, Exec, Outcome};
 use crate::scenario_flags::{Density, ScenarioArgs};
 
+mod phases;
 mod plot;
 
 #[derive(Args, Debug)]
@@ -71,6 +72,13 @@ pub struct BenchArgs {
     /// Also draw the cost per tick of every configuration against the robot count (SVG).
     #[arg(long)]
     pub svg: Option<PathBuf>,
+    /// Instead of the four configurations: in process only, the chain controller at each
+    /// count, each phase of a tick timed (controllers, commands, motion and collisions,
+    /// sensing, experiment, digest), with CPU time and peak memory; `--svg` draws the cost
+    /// per robot and tick of each phase against the count. Sensing and the controllers share
+    /// `--world-threads`. `--repeat`, `--overhead` and `--before` do not apply.
+    #[arg(long, conflicts_with_all = ["overhead", "before"])]
+    pub phases: bool,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -278,6 +286,10 @@ pub fn main(args: BenchArgs) -> Result<ExitCode, Box<dyn Error>> {
         if let Some(p) = path {
             protocol::args::check_output_file(flag, p)?;
         }
+    }
+    if args.phases {
+        phases::main(&args)?;
+        return Ok(ExitCode::SUCCESS);
     }
     let counts = match args.scenario.robots {
         Some(n) => vec![n],
