@@ -429,6 +429,11 @@ impl Hears for Rig {
         self.models
             .reaches(a, p, &self.shape, &self.solids, &self.boxes)
     }
+
+    /// A medium hears only robots it gathered, and the gather takes none as far as its radius.
+    fn range(&self) -> f64 {
+        self.gather
+    }
 }
 
 #[cfg(test)]

@@ -68,6 +68,13 @@ pub trait Hears {
     /// segment from its emitter to `p` clear of boxes reaching the emitters' height and of
     /// every other solid robot.
     fn reaches(&self, a: usize, p: &Point) -> bool;
+
+    /// No two robots whose centres are this far apart or farther hear each other, so that a
+    /// question over every pair need only ask the pairs a grid of this cell puts side by side.
+    /// Infinite when nothing bounds it.
+    fn range(&self) -> f64 {
+        f64::INFINITY
+    }
 }
 
 /// Hearing computed on demand from the bodies alone, for a question outside a tick (a
@@ -153,6 +160,10 @@ impl HearingView<'_> {
 }
 
 impl Hears for HearingView<'_> {
+    fn range(&self) -> f64 {
+        self.hearing.range
+    }
+
     fn hears(&self, a: usize, b: usize) -> bool {
         let (lo, hi) = (a.min(b), a.max(b));
         if lo == hi || hi >= self.bodies.len() {

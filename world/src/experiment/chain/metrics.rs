@@ -27,7 +27,7 @@ use protocol::state_code;
 
 use crate::sim::arena::Arena;
 use crate::sim::body::Body;
-use crate::sim::geometry::Point;
+use crate::sim::geometry::{Point, RobotGrid};
 use crate::sim::hearing::Hears;
 use crate::sim::scenario::Scenario;
 
@@ -231,12 +231,48 @@ impl MetricsTracker {
             on.push(here);
         }
         let mut parent: Vec<usize> = (0..nodes.len()).collect();
-        for k in 0..nodes.len() {
-            for l in k + 1..nodes.len() {
-                // A pair already joined gains nothing from its own link: skip the test.
-                let (rk, rl) = (find(&mut parent, k), find(&mut parent, l));
-                if rk != rl && view.hears(nodes[k], nodes[l]) {
-                    parent[rk.max(rl)] = rk.min(rl);
+        // A pair already joined gains nothing from its own link: skip the test. The
+        // components are the same whichever order the links come in, so only the pairs
+        // close enough to hear each other are asked, through a grid of the hearing range:
+        // asking all pairs grows with the square of the chain's nodes, where the rest of a
+        // tick grows with the swarm.
+        let join = |parent: &mut Vec<usize>, k: usize, l: usize| {
+            let (rk, rl) = (find(parent, k), find(parent, l));
+            if rk != rl && view.hears(nodes[k], nodes[l]) {
+                parent[rk.max(rl)] = rk.min(rl);
+            }
+        };
+        let range = view.range();
+        let centres: Vec<Point> = nodes.iter().map(|&i| bodies[i].pose.centre()).collect();
+        let bound = |f: fn(f64, f64) -> f64, init: f64| {
+            centres.iter().fold(Point::new(init, init), |b, c| {
+                Point::new(f(b.x, c.x), f(b.y, c.y))
+            })
+        };
+        let (min, max) = (
+            bound(f64::min, f64::INFINITY),
+            bound(f64::max, f64::NEG_INFINITY),
+        );
+        let finite = [range, min.x, min.y, max.x, max.y]
+            .iter()
+            .all(|v| v.is_finite());
+        if finite && range > 0.0 {
+            let mut grid = RobotGrid::new(min, max, range);
+            grid.clear(nodes.len());
+            for (k, c) in centres.iter().enumerate() {
+                grid.insert(k, c);
+            }
+            for (k, c) in centres.iter().enumerate() {
+                grid.for_each_within(c, range, |l| {
+                    if l > k {
+                        join(&mut parent, k, l);
+                    }
+                });
+            }
+        } else {
+            for k in 0..nodes.len() {
+                for l in k + 1..nodes.len() {
+                    join(&mut parent, k, l);
                 }
             }
         }
@@ -393,6 +429,59 @@ mod tests {
         b[4].liveness = Liveness::Removed;
         update(&mut m, 5, (&s, &arena), &b, &states, &[true; 5]);
         assert!(!m.metrics().targets_occupied[4]);
+    }
+
+    /// A view's relation without its range bound: `connected` then asks every pair.
+    struct Unbounded<'a>(&'a dyn Hears);
+
+    impl Hears for Unbounded<'_> {
+        fn hears(&self, a: usize, b: usize) -> bool {
+            self.0.hears(a, b)
+        }
+        fn reaches(&self, a: usize, p: &Point) -> bool {
+            self.0.reaches(a, p)
+        }
+    }
+
+    /// The grid of the hearing range asks every pair that can hear: lines of chain robots
+    /// jittered, cut and crowded give the answer all pairs give, connected or not.
+    #[test]
+    fn the_range_grid_decides_as_all_pairs_do() {
+        let (s, arena) = line_scenario();
+        let m = MetricsTracker::new(&s);
+        let hearing = rab_hearing(&s, &arena);
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut yes, mut no) = (0, 0);
+        for _ in 0..300 {
+            let mut pts: Vec<[f64; 2]> = Vec::new();
+            for p in line().iter().map(|b| [b.pose.x, b.pose.y]) {
+                if next() < 0.9 {
+                    pts.push([p[0] + 0.5 * (next() - 0.5), p[1] + 0.5 * (next() - 0.5)]);
+                }
+            }
+            for _ in 0..(next() * 12.0) as usize {
+                pts.push([7.0 * (next() - 0.5), 3.0 * (next() - 0.5)]);
+            }
+            let b = bodies(&pts);
+            let states: Vec<u8> = (0..b.len())
+                .map(|_| if next() < 0.85 { CHAIN_MEMBER } else { 0 })
+                .collect();
+            let view = hearing.view(&b);
+            let grid = m.connected(&b, &states, &view);
+            assert_eq!(grid, m.connected(&b, &states, &Unbounded(&view)), "{pts:?}");
+            if grid {
+                yes += 1;
+            } else {
+                no += 1;
+            }
+        }
+        assert!(yes > 20 && no > 20, "{yes} connected, {no} not");
     }
 
     #[test]
@@ -597,6 +686,13 @@ mod tests {
                         continue;
                     }
                     let graph = view.hears(i, j);
+                    let rel = b[j].pose.centre() - b[i].pose.centre();
+                    assert!(
+                        !rig.hears(i, j) || rel.dot(&rel).sqrt() < rig.range(),
+                        "robots {} and {} hear beyond the rig's range",
+                        i + 1,
+                        j + 1
+                    );
                     assert_eq!(
                         graph,
                         rig.hears(i, j),
