@@ -323,7 +323,7 @@ mod tests {
                 Ok(Odd(setup.robot))
             }
             fn step(&mut self, _: &SensorFrame, _: &mut Command) -> Result<(), ControllerError> {
-                if self.0 % 2 == 0 {
+                if self.0.is_multiple_of(2) {
                     Err(ControllerError::Setup(format!("robot {}", self.0)))
                 } else {
                     Ok(())
@@ -345,7 +345,9 @@ mod tests {
             let mut commands: Vec<Command> = (1..=n as u32).map(Command::idle).collect();
             let failed = swarm.step(1, &frames, &live, &mut commands, &stop).unwrap();
             let ids: Vec<u32> = failed.iter().map(|(r, _)| *r).collect();
-            let want: Vec<u32> = (1..=n as u32).filter(|r| r % 2 == 0 && *r != 4).collect();
+            let want: Vec<u32> = (1..=n as u32)
+                .filter(|r| r.is_multiple_of(2) && *r != 4)
+                .collect();
             assert_eq!(ids, want, "{threads} threads");
         }
     }
