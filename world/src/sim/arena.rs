@@ -1,8 +1,8 @@
 //! The static arena: boxes, floor colours, targets and nest, compiled from a scenario for fast
 //! queries.
 
-use crate::sim::geometry::{BoxIndex, RobotShape};
-use crate::sim::scenario::{BoxSpec, FloorRect, Scenario, TargetSpec};
+use crate::sim::geometry::{BoxIndex, CylinderGeom, RobotShape};
+use crate::sim::scenario::{BoxSpec, CylinderSpec, FloorRect, Scenario, TargetSpec};
 
 /// What a compiled box index depends on: the floor's bounds and each box's placement and
 /// height. Kept beside anything built from the arena's boxes, so that a box added or moved
@@ -33,6 +33,10 @@ pub struct Arena {
     pub max: [f64; 2],
     /// The scenario's boxes (and any added since).
     pub boxes: Vec<BoxSpec>,
+    /// The scenario's cylinders, ready for ray and contact queries. Few, and fixed for a
+    /// run: every query that reads them checks the whole list, and one without any skips
+    /// them once.
+    pub cylinders: Vec<CylinderGeom>,
     pub floor_background: f64,
     /// Painted rectangles, bounds included; a later one is painted over an earlier one.
     pub floor_rects: Vec<FloorRect>,
@@ -46,6 +50,12 @@ impl Arena {
             min: scenario.arena.min,
             max: scenario.arena.max,
             boxes: scenario.arena.boxes.clone(),
+            cylinders: scenario
+                .arena
+                .cylinders
+                .iter()
+                .map(CylinderSpec::geom)
+                .collect(),
             floor_background: scenario.floor.background,
             floor_rects: scenario.floor.rects.clone(),
             targets: scenario.targets.clone(),

@@ -23,7 +23,7 @@
 
 use nalgebra::{Isometry2, Point2, Translation2, UnitComplex, Vector2};
 use parry2d_f64::bounding_volume::Aabb;
-use parry2d_f64::shape::Cuboid;
+use parry2d_f64::shape::{Ball, Cuboid};
 
 /// A position in the arena (m).
 pub type Point = Point2<f64>;
@@ -71,6 +71,108 @@ pub fn segment_disc(a: &Point, b: &Point, centre: &Point, r: f64) -> Option<f64>
         }
     }
     None
+}
+
+/// Chipmunk 6.0.2's `cpBBIntersectsSegment`, the gate ARGoS's space puts before every
+/// static shape's segment query: a separating-axis test with a *strict* inequality, so a
+/// segment running exactly along the bounding box's edge is rejected. `bb` is (left, bottom,
+/// right, top).
+#[inline]
+fn bb_intersects_segment(bb: &[f64; 4], a: &Point, b: &Point) -> bool {
+    let seg = [a.x.min(b.x), a.y.min(b.y), a.x.max(b.x), a.y.max(b.y)];
+    if !(bb[0] <= seg[2] && seg[0] <= bb[2] && bb[1] <= seg[3] && seg[1] <= bb[3]) {
+        return false;
+    }
+    let axis = Vector::new(b.y - a.y, a.x - b.x);
+    let offset = Vector::new(a.x + b.x - bb[2] - bb[0], a.y + b.y - bb[3] - bb[1]);
+    let extents = [bb[2] - bb[0], bb[3] - bb[1]];
+    let spread = (axis.x * extents[0]).abs() + (axis.y * extents[1]).abs();
+    // Strict, and false for NaN, as in C.
+    axis.dot(&offset).abs().partial_cmp(&spread) == Some(std::cmp::Ordering::Less)
+}
+
+/// A static cylinder standing on the floor: parry's `Ball` at its centre, its height, and the
+/// bounding box dynamics2d's circle shape caches (`cpCircleShapeCacheData`), for the casts.
+/// Its turn about z changes nothing: ARGoS's static body turns, the circle at its origin does
+/// not move.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CylinderGeom {
+    pub ball: Ball,
+    pub centre: Point,
+    pub height: f64,
+    /// (left, bottom, right, top).
+    bb: [f64; 4],
+}
+
+impl CylinderGeom {
+    pub fn new(centre: Point, radius: f64, height: f64) -> CylinderGeom {
+        let r = radius;
+        CylinderGeom {
+            ball: Ball::new(radius),
+            centre,
+            height,
+            bb: [centre.x - r, centre.y - r, centre.x + r, centre.y + r],
+        }
+    }
+
+    #[inline]
+    pub fn radius(&self) -> f64 {
+        self.ball.radius
+    }
+
+    /// Whether a ray at height `z` can be stopped by this cylinder (bounds included, as for
+    /// a box).
+    #[inline]
+    pub fn blocks_at(&self, z: f64) -> bool {
+        (0.0..=self.height).contains(&z)
+    }
+
+    /// Signed distance from `p` to the footprint: negative inside, the depth.
+    #[inline]
+    pub fn signed_distance(&self, p: &Point) -> f64 {
+        (p.x - self.centre.x).hypot(p.y - self.centre.y) - self.radius()
+    }
+
+    /// Distance from `p` to the footprint (0 inside).
+    #[inline]
+    pub fn distance_to(&self, p: &Point) -> f64 {
+        self.signed_distance(p).max(0.0)
+    }
+
+    /// Clearance between the disc of radius `r` at `p` and the footprint: negative when they
+    /// overlap.
+    #[inline]
+    pub fn disc_clearance(&self, p: &Point, r: f64) -> f64 {
+        self.signed_distance(p) - r
+    }
+
+    /// The fraction `t` of the segment `a -> b` at which it enters the cylinder, as ARGoS's
+    /// dynamics2d answers it: the static shape tree's bounding-box gate, then Chipmunk's
+    /// circle segment query ([`segment_disc`]). A cylinder containing `a` is never hit.
+    #[inline]
+    pub fn segment_entry(&self, a: &Point, b: &Point) -> Option<f64> {
+        if !bb_intersects_segment(&self.bb, a, b) {
+            return None;
+        }
+        segment_disc(a, b, &self.centre, self.radius())
+    }
+
+    /// Whether `p` lies strictly within the footprint: `cpCircleShapePointQuery`, which
+    /// ARGoS's dynamics2d asks when a ray crosses a cylinder's top face.
+    #[inline]
+    pub fn contains_point(&self, p: &Point) -> bool {
+        let d = self.centre - p;
+        d.dot(&d) < self.radius() * self.radius()
+    }
+
+    /// Entry distance of a world ray along the unit direction `dir`, if in `[0, len)`.
+    #[inline]
+    pub fn ray_entry(&self, origin: &Point, dir: &Vector, len: f64) -> Option<f64> {
+        let b = origin + dir * len;
+        self.segment_entry(origin, &b)
+            .map(|t| t * len)
+            .filter(|&s| s < len)
+    }
 }
 
 /// A static box: parry's cuboid at its pose, its height, and the polygon exactly as
@@ -215,17 +317,7 @@ impl BoxGeom {
     /// never hit.
     #[inline]
     pub fn segment_entry(&self, a: &Point, b: &Point) -> Option<f64> {
-        let bb = &self.bb;
-        let seg = [a.x.min(b.x), a.y.min(b.y), a.x.max(b.x), a.y.max(b.y)];
-        if !(bb[0] <= seg[2] && seg[0] <= bb[2] && bb[1] <= seg[3] && seg[1] <= bb[3]) {
-            return None;
-        }
-        let axis = Vector::new(b.y - a.y, a.x - b.x);
-        let offset = Vector::new(a.x + b.x - bb[2] - bb[0], a.y + b.y - bb[3] - bb[1]);
-        let extents = [bb[2] - bb[0], bb[3] - bb[1]];
-        let spread = (axis.x * extents[0]).abs() + (axis.y * extents[1]).abs();
-        // Strict, and false for NaN, as in C.
-        if axis.dot(&offset).abs().partial_cmp(&spread) != Some(std::cmp::Ordering::Less) {
+        if !bb_intersects_segment(&self.bb, a, b) {
             return None;
         }
         let mut hit = None;
@@ -636,6 +728,54 @@ mod tests {
         segment_disc(&origin, &(origin + dir * len), &centre, r)
             .map(|t| t * len)
             .filter(|&s| s < len)
+    }
+
+    /// A cylinder is Chipmunk's circle behind the static tree's bounding-box gate: entered from
+    /// outside, never from inside; a segment tangent to it along its bounding box's edge is
+    /// rejected by the gate (`cyl_rab_occlusion`'s tangent cylinder does not occlude), one
+    /// tangent elsewhere is not.
+    #[test]
+    fn cylinder_entry_tangent_and_start_inside() {
+        let c = CylinderGeom::new(p(1.0, 0.0), 0.5, 0.2);
+        assert_eq!(c.ray_entry(&p(-1.0, 0.0), &v(1.0, 0.0), 10.0), Some(1.5));
+        assert_eq!(c.ray_entry(&p(1.0, 0.0), &v(1.0, 0.0), 10.0), None);
+        assert_eq!(c.ray_entry(&p(-1.0, 0.0), &v(-1.0, 0.0), 10.0), None);
+        // Tangent along the top of the bounding box: the circle query alone would hit it.
+        assert!(segment_disc(&p(-1.0, 0.5), &p(3.0, 0.5), &c.centre, 0.5).is_some());
+        assert_eq!(c.segment_entry(&p(-1.0, 0.5), &p(3.0, 0.5)), None);
+        assert!(c.blocks_at(0.0) && c.blocks_at(0.2) && !c.blocks_at(0.2000001));
+        assert!(c.contains_point(&p(1.2, 0.2)));
+        // The top face's test is strict.
+        assert!(!c.contains_point(&p(1.5, 0.0)));
+        assert_eq!(c.signed_distance(&p(1.0, 2.0)), 1.5);
+        assert_eq!(c.distance_to(&p(1.0, 0.1)), 0.0);
+        assert_eq!(c.disc_clearance(&p(1.0, 2.0), 0.5), 1.0);
+    }
+
+    proptest! {
+        /// Away from tangents and the ray's end, the cylinder's entry is parry's `Ball` cast.
+        #[test]
+        fn cylinder_entry_is_parry_s_ball_cast(
+            ox in -3.0f64..3.0, oy in -3.0f64..3.0, ang in -4.0f64..4.0,
+            cx in -2.0f64..2.0, cy in -2.0f64..2.0, r in 0.05f64..1.0,
+        ) {
+            use parry2d_f64::query::{Ray, RayCast};
+            let origin = p(ox, oy);
+            let dir = direction(&heading(ang));
+            let c = CylinderGeom::new(p(cx, cy), r, 1.0);
+            prop_assume!(c.signed_distance(&origin) > 1e-6);
+            let iso = Isometry2::translation(cx, cy);
+            let theirs = c.ball.cast_ray(&iso, &Ray::new(origin, dir), 5.0, true);
+            match (c.ray_entry(&origin, &dir, 5.0), theirs) {
+                (Some(a), Some(b)) => prop_assert!((a - b).abs() < 1e-9, "{a} vs {b}"),
+                (None, None) => {}
+                (a, b) => {
+                    let s = a.or(b).unwrap();
+                    let tangent = (dir.perp(&(c.centre - origin)).abs() - r).abs() < 1e-6;
+                    prop_assert!(tangent || (s - 5.0).abs() < 1e-6, "{a:?} vs {b:?}");
+                }
+            }
+        }
     }
 
     #[test]

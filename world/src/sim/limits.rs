@@ -35,6 +35,10 @@ pub const MAX_BOX_SIZE_M: f64 = 2.0 * MAX_ARENA_COORDINATE_M;
 /// it, and scenario validation samples the placement region against every box.
 pub const MAX_BOXES: usize = 1024;
 
+/// Most cylinders (`arena.cylinders`): each robot's sensing and each move look at every
+/// cylinder, and scenario validation samples the placement region against every one.
+pub const MAX_CYLINDERS: usize = 1024;
+
 /// Most painted floor rectangles (`floor.rects`): every ground reading looks through them.
 /// Light entities: the light sensor looks at every one from every robot each tick.
 pub const MAX_LIGHTS: usize = 256;

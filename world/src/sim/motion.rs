@@ -18,8 +18,9 @@
 //! robot's footprint is its body disc (radius R) plus the gripper nub (the disc of
 //! `gripper_radius` at (R, 0) in the robot frame), since the nub is solid for rays and must
 //! be solid for bodies too, or a nub could poke into a wall that the proximity sensors then
-//! read from inside. Obstacles are the scenario's boxes (their height does not matter: every
-//! box stands on the floor and is taller than no robot can pass), the other solid bodies
+//! read from inside. Obstacles are the scenario's boxes and cylinders (their height does not
+//! matter: every one stands on the floor, and dynamics2d's bodies collide in the plane), the
+//! other solid bodies
 //! (alive or failed inert; removed ones are gone), and the arena's rectangle, which keeps
 //! every robot on the floor even in a scenario without perimeter walls.
 //!
@@ -43,7 +44,7 @@
 
 use crate::sim::arena::{Arena, Layout};
 use crate::sim::body::{Body, Pose};
-use crate::sim::geometry::{BoxGeom, BoxIndex, Point, RobotGrid, direction, heading};
+use crate::sim::geometry::{BoxGeom, BoxIndex, CylinderGeom, Point, RobotGrid, direction, heading};
 use crate::sim::scenario::Scenario;
 
 /// Bisection steps when a move is cut short: 2^-32 of a sub-step of at most R / 2 leaves a
@@ -73,6 +74,8 @@ pub(crate) struct Contact {
     pub radius: f64,
     pub gripper: f64,
     pub boxes: BoxIndex,
+    /// The arena's cylinders, every one checked (they are few).
+    pub cylinders: Vec<CylinderGeom>,
     pub min: Point,
     pub max: Point,
 }
@@ -88,6 +91,7 @@ impl Contact {
             radius,
             gripper,
             boxes: arena.box_index(radius + gripper + BOX_LOOKAHEAD),
+            cylinders: arena.cylinders.clone(),
             min: arena.min.into(),
             max: arena.max.into(),
         }
@@ -121,6 +125,18 @@ impl Contact {
         let b: &BoxGeom = &self.boxes.geoms[k];
         b.disc_clearance(&f.body, self.radius)
             .min(b.disc_clearance(&f.nub, self.gripper))
+    }
+
+    pub(crate) fn cylinder_clearance(&self, f: &Footprint, k: usize) -> f64 {
+        let c = &self.cylinders[k];
+        c.disc_clearance(&f.body, self.radius)
+            .min(c.disc_clearance(&f.nub, self.gripper))
+    }
+
+    /// Whether the footprint is clear of every box and cylinder.
+    pub(crate) fn clear_of_obstacles(&self, f: &Footprint) -> bool {
+        (0..self.boxes.geoms.len()).all(|k| self.box_clearance(f, k) >= 0.0)
+            && (0..self.cylinders.len()).all(|k| self.cylinder_clearance(f, k) >= 0.0)
     }
 
     /// Clearance between two robots' footprints.
@@ -183,6 +199,7 @@ pub struct Mover {
     footprint_poses: Vec<Pose>,
     /// The obstacles one move keeps, reused from robot to robot.
     near_boxes: Vec<Kept>,
+    near_cylinders: Vec<Kept>,
     near_robots: Vec<Kept>,
 }
 
@@ -199,6 +216,7 @@ impl Mover {
             footprints: Vec::new(),
             footprint_poses: Vec::new(),
             near_boxes: Vec::new(),
+            near_cylinders: Vec::new(),
             near_robots: Vec::new(),
         }
     }
@@ -278,7 +296,11 @@ impl Mover {
                 &self.footprints,
                 i,
                 travel,
-                (&mut self.near_boxes, &mut self.near_robots),
+                (
+                    &mut self.near_boxes,
+                    &mut self.near_cylinders,
+                    &mut self.near_robots,
+                ),
             );
             let mut end = mv.resolve(start, v, w, self.dt);
             end.yaw = protocol::angle::wrap_yaw(end.yaw);
@@ -305,6 +327,7 @@ struct Move<'a> {
     footprints: &'a [Footprint],
     floor: Option<f64>,
     boxes: &'a [Kept],
+    cylinders: &'a [Kept],
     robots: &'a [Kept],
 }
 
@@ -321,13 +344,13 @@ impl<'a> Move<'a> {
         footprints: &'a [Footprint],
         i: usize,
         travel: f64,
-        near: (&'a mut Vec<Kept>, &'a mut Vec<Kept>),
+        near: (&'a mut Vec<Kept>, &'a mut Vec<Kept>, &'a mut Vec<Kept>),
     ) -> Move<'a> {
         let bound = if travel.is_finite() { travel } else { f64::MAX } + CANDIDATE_SLACK;
         let f = footprints[i];
         let floor_cl = contact.floor_clearance(&f);
         let floor = (floor_cl <= bound).then_some(floor_cl.min(0.0));
-        let (boxes, robots) = near;
+        let (boxes, cylinders, robots) = near;
         boxes.clear();
         // The index lists every box within its reach of the cell; a longer move checks all.
         let candidates = if bound + contact.reach() <= contact.boxes.reach() {
@@ -339,6 +362,15 @@ impl<'a> Move<'a> {
             let cl = contact.box_clearance(&f, k as usize);
             if cl <= bound {
                 boxes.push((k as usize, cl.min(0.0)));
+            }
+        }
+        cylinders.clear();
+        if !contact.cylinders.is_empty() {
+            for k in 0..contact.cylinders.len() {
+                let cl = contact.cylinder_clearance(&f, k);
+                if cl <= bound {
+                    cylinders.push((k, cl.min(0.0)));
+                }
             }
         }
         robots.clear();
@@ -364,12 +396,16 @@ impl<'a> Move<'a> {
             footprints,
             floor,
             boxes,
+            cylinders,
             robots,
         }
     }
 
     fn unobstructed(&self) -> bool {
-        self.floor.is_none() && self.boxes.is_empty() && self.robots.is_empty()
+        self.floor.is_none()
+            && self.boxes.is_empty()
+            && self.cylinders.is_empty()
+            && self.robots.is_empty()
     }
 
     fn free(&self, pose: &Pose) -> bool {
@@ -381,6 +417,10 @@ impl<'a> Move<'a> {
                 .boxes
                 .iter()
                 .all(|&(k, lowest)| c.box_clearance(&f, k) >= lowest)
+            && self
+                .cylinders
+                .iter()
+                .all(|&(k, lowest)| c.cylinder_clearance(&f, k) >= lowest)
             && self
                 .robots
                 .iter()
@@ -581,6 +621,39 @@ mod tests {
         assert!(front <= 3.95, "nub at {front}");
         assert!(front > 3.95 - 1e-9, "stopped short at {front}");
         assert_eq!(p.y, 0.0);
+    }
+
+    /// A static cylinder blocks as a box does, whatever its height: a robot driven at it
+    /// stops with its nub on the cylinder's surface, and a robot beside its path passes.
+    #[test]
+    fn a_robot_driven_into_a_cylinder_stops_outside_it() {
+        let mut s = scenario();
+        s.arena.cylinders = vec![crate::sim::scenario::CylinderSpec {
+            id: "post".into(),
+            centre: [3.0, 0.0],
+            radius: 0.1,
+            height: 0.01,
+        }];
+        let arena = crate::sim::motion::test_arena(&s);
+        let mut mover = Mover::new(&s);
+        let mut bodies = [body(1, 2.5, 0.0, 0.0), body(2, 2.5, -0.5, 0.0)];
+        run(
+            &mut mover,
+            &arena,
+            &mut bodies,
+            &[(10.0, 10.0), (10.0, 10.0)],
+            100,
+        );
+        let p = bodies[0].pose;
+        let front = p.x + s.robots.body_radius + s.robots.gripper_radius;
+        assert!(front <= 2.9, "nub at {front}");
+        assert!(front > 2.9 - 1e-9, "stopped short at {front}");
+        assert_eq!(p.y, 0.0);
+        assert!(
+            (bodies[1].pose.x - 3.5).abs() < 1e-9,
+            "{:?}",
+            bodies[1].pose
+        );
     }
 
     #[test]

@@ -49,11 +49,12 @@ pub fn place(scenario: &Scenario, arena: &Arena, seed: u64) -> Result<Vec<Pose>,
     rng.set_stream(PLACEMENT_STREAM);
     let mut poses: Vec<Pose> = Vec::with_capacity(n);
     let mut prints = Vec::with_capacity(n);
-    // Whether `pose` is free of the floor's edge, the boxes and the robots placed so far.
+    // Whether `pose` is free of the floor's edge, the boxes, the cylinders and the robots
+    // placed so far.
     let mut accept = |pose: Pose, poses: &mut Vec<Pose>| {
         let f = contact.footprint(&pose);
         let free = contact.floor_clearance(&f) >= 0.0
-            && (0..contact.boxes.geoms.len()).all(|k| contact.box_clearance(&f, k) >= 0.0)
+            && contact.clear_of_obstacles(&f)
             && grid.all_near(&f.body, |j| contact.robot_clearance(&f, &prints[j]) >= 0.0);
         if free {
             grid.insert(poses.len(), &pose.centre());

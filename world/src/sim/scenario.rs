@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 use crate::devices::Specs;
 
 use crate::experiment::ExperimentKind;
-use crate::sim::geometry::BoxGeom;
+use crate::sim::geometry::{BoxGeom, CylinderGeom};
 use crate::sim::limits::MAX_SCENARIO_BYTES;
 
 /// The study's arena, compiled in so that a run needs no file.
@@ -136,6 +136,31 @@ pub struct ArenaSpec {
     /// they were.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub lights: Vec<LightSpec>,
+    /// Static cylinders (`[[arena.cylinders]]`); left out of a file without any, as lights
+    /// are.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub cylinders: Vec<CylinderSpec>,
+}
+
+/// A static cylinder standing on the floor, as ARGoS's `<cylinder>` has it: solid for robots
+/// and for every ray below its top. What the file says (`[[arena.cylinders]]`), and the one
+/// conversion to the shape the sensors, motion and the checks query
+/// ([`CylinderSpec::geom`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CylinderSpec {
+    /// Unique among the cylinders, as ARGoS's entity ids are.
+    pub id: String,
+    pub centre: [f64; 2],
+    pub radius: f64,
+    pub height: f64,
+}
+
+impl CylinderSpec {
+    /// The cylinder ready for ray and contact queries.
+    pub fn geom(&self) -> CylinderGeom {
+        CylinderGeom::new(self.centre.into(), self.radius, self.height)
+    }
 }
 
 /// A light entity as ARGoS's `<light>` has it: bodyless (nothing collides with it or is
@@ -431,6 +456,7 @@ impl Scenario {
             max,
             boxes: Vec::new(),
             lights: Vec::new(),
+            cylinders: Vec::new(),
         };
         s.floor = FloorSpec {
             background: 1.0,

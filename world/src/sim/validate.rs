@@ -13,10 +13,10 @@
 
 use crate::sim::geometry::{BoxGeom, Point};
 use crate::sim::limits::{
-    MAX_ARENA_COORDINATE_M, MAX_BOX_SIZE_M, MAX_BOXES, MAX_FLOOR_RECTS, MAX_LIGHTS,
+    MAX_ARENA_COORDINATE_M, MAX_BOX_SIZE_M, MAX_BOXES, MAX_CYLINDERS, MAX_FLOOR_RECTS, MAX_LIGHTS,
     MAX_PLACEMENT_ATTEMPTS, MAX_ROBOTS, MAX_TARGETS, MIN_WHEEL_BASE_M,
 };
-use crate::sim::scenario::{BoxSpec, LightSpec, Scenario};
+use crate::sim::scenario::{BoxSpec, CylinderSpec, LightSpec, Scenario};
 use protocol::devices::wheels::MAX_SPEED_CM_S as MAX_WHEEL_SPEED_CM_S;
 
 type Problem = (String, String);
@@ -180,6 +180,42 @@ fn check_box(i: usize, b: &BoxSpec, arena: &Rect) -> Result<(), Problem> {
             format!(
                 "box `{name}`: centre {:?} lies outside the arena [{:?}, {:?}]",
                 b.centre, arena.min, arena.max
+            ),
+        );
+    }
+    Ok(())
+}
+
+fn check_cylinder(i: usize, c: &CylinderSpec, arena: &Rect) -> Result<(), Problem> {
+    let f = |key: &str| format!("arena.cylinders[{i}].{key}");
+    let id = &c.id;
+    if id.is_empty() || id.chars().any(|c| c.is_whitespace() || c.is_control()) {
+        return fail(
+            f("id"),
+            format!("{id:?} must be a non-empty word without spaces (an ARGoS entity id)"),
+        );
+    }
+    let named = |(field, p): Problem| (field, format!("cylinder `{id}`: {p}"));
+    finite2(&f("centre"), c.centre).map_err(named)?;
+    positive(&f("radius"), c.radius).map_err(named)?;
+    if c.radius > MAX_BOX_SIZE_M {
+        return fail(
+            f("radius"),
+            format!(
+                "cylinder `{id}`: {} m exceeds the limit of {MAX_BOX_SIZE_M} m \
+                 (world::sim::limits::MAX_BOX_SIZE_M)",
+                c.radius
+            ),
+        );
+    }
+    positive(&f("height"), c.height).map_err(named)?;
+    // As for boxes: only the centre must lie on the floor.
+    if !arena.contains(c.centre) {
+        return fail(
+            f("centre"),
+            format!(
+                "cylinder `{id}`: centre {:?} lies outside the arena [{:?}, {:?}]",
+                c.centre, arena.min, arena.max
             ),
         );
     }
@@ -429,6 +465,29 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
         }
     }
 
+    // Cylinders.
+    at_most(
+        "arena.cylinders",
+        s.arena.cylinders.len(),
+        MAX_CYLINDERS,
+        "cylinders",
+        "MAX_CYLINDERS",
+    )?;
+    let mut ids = std::collections::HashMap::new();
+    for (i, c) in s.arena.cylinders.iter().enumerate() {
+        check_cylinder(i, c, &arena)?;
+        if let Some(first) = ids.insert(c.id.as_str(), i) {
+            return fail(
+                format!("arena.cylinders[{i}].id"),
+                format!(
+                    "cylinder `{}` is also arena.cylinders[{first}]'s id: ids are unique (they \
+                     name the cylinder in every message)",
+                    c.id
+                ),
+            );
+        }
+    }
+
     // Lights.
     at_most(
         "arena.lights",
@@ -532,6 +591,18 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
                     format!(
                         "the target at {:?} lies under box `{}`: no robot centre can reach it",
                         t.centre, b.name
+                    ),
+                );
+            }
+        }
+        for c in &s.arena.cylinders {
+            let sd = c.geom().signed_distance(&t.centre.into());
+            if rb.body_radius - sd >= t.radius {
+                return fail(
+                    f("centre"),
+                    format!(
+                        "the target at {:?} lies under cylinder `{}`: no robot centre can reach it",
+                        t.centre, c.id
                     ),
                 );
             }
@@ -769,14 +840,15 @@ fn check_capacity(s: &Scenario, region: &Rect) -> Result<(), Problem> {
     let w = region.max[0] - region.min[0];
     let h = region.max[1] - region.min[1];
     let boxes: Vec<BoxGeom> = s.arena.boxes.iter().map(BoxSpec::geom).collect();
+    let cylinders: Vec<_> = s.arena.cylinders.iter().map(CylinderSpec::geom).collect();
     let mut free = 0usize;
     for iy in 0..AREA_SAMPLES {
         let y = region.min[1] + (iy as f64 + 0.5) / AREA_SAMPLES as f64 * h;
         for ix in 0..AREA_SAMPLES {
             let x = region.min[0] + (ix as f64 + 0.5) / AREA_SAMPLES as f64 * w;
-            if boxes
-                .iter()
-                .all(|b| b.signed_distance(&Point::new(x, y)) > 0.0)
+            let p = Point::new(x, y);
+            if boxes.iter().all(|b| b.signed_distance(&p) > 0.0)
+                && cylinders.iter().all(|c| c.signed_distance(&p) > 0.0)
             {
                 free += 1;
             }
@@ -786,7 +858,7 @@ fn check_capacity(s: &Scenario, region: &Rect) -> Result<(), Problem> {
     if free == 0 {
         return fail(
             "robots.placement_min",
-            "the placement region lies entirely under boxes",
+            "the placement region lies entirely under boxes and cylinders",
         );
     }
     let r = rb.body_radius + rb.gripper_radius;
@@ -1369,6 +1441,85 @@ mod tests {
             &e,
             "robots.placement_attempts",
             &["100001", "limit of 100000"],
+        );
+    }
+
+    /// The default scenario with these `[[arena.cylinders]]` entries.
+    fn with_cylinders(entries: &[&str]) -> String {
+        let mut text = DEFAULT_SCENARIO_TOML.to_string();
+        for e in entries {
+            text.push_str(&format!("\n[[arena.cylinders]]\n{e}\n"));
+        }
+        text
+    }
+
+    #[test]
+    fn bad_cylinders_are_refused_by_name() {
+        let ok = "id = \"c\"\ncentre = [0.0, 3.0]\nradius = 0.1\nheight = 0.5";
+        let s = Scenario::from_toml_str(&with_cylinders(&[ok]), ORIGIN, &[]).unwrap();
+        assert_eq!(s.arena.cylinders.len(), 1);
+        for (from, to, field, words) in [
+            (
+                "radius = 0.1",
+                "radius = 0.0",
+                "arena.cylinders[0].radius",
+                &["cylinder `c`", "positive"][..],
+            ),
+            (
+                "radius = 0.1",
+                "radius = nan",
+                "arena.cylinders[0].radius",
+                &["cylinder `c`"][..],
+            ),
+            (
+                "height = 0.5",
+                "height = -1.0",
+                "arena.cylinders[0].height",
+                &["positive"][..],
+            ),
+            (
+                "centre = [0.0, 3.0]",
+                "centre = [nan, 3.0]",
+                "arena.cylinders[0].centre",
+                &["finite"][..],
+            ),
+            (
+                "centre = [0.0, 3.0]",
+                "centre = [0.0, 30.0]",
+                "arena.cylinders[0].centre",
+                &["outside the arena"][..],
+            ),
+            (
+                "id = \"c\"",
+                "id = \"a c\"",
+                "arena.cylinders[0].id",
+                &["without spaces"][..],
+            ),
+            (
+                "radius = 0.1",
+                "radius = 1e9",
+                "arena.cylinders[0].radius",
+                &["MAX_BOX_SIZE_M"][..],
+            ),
+        ] {
+            let e = refused(&with_cylinders(&[&ok.replace(from, to)]));
+            says(&e, field, words);
+        }
+        let e = refused(&with_cylinders(&[ok, ok]));
+        says(
+            &e,
+            "arena.cylinders[1].id",
+            &["also arena.cylinders[0]'s id"],
+        );
+        let e = refused(&many(
+            "arena.cylinders",
+            ok,
+            crate::sim::limits::MAX_CYLINDERS + 1,
+        ));
+        says(
+            &e,
+            "arena.cylinders",
+            &["1025 cylinders", "limit of 1024", "MAX_CYLINDERS"],
         );
     }
 
