@@ -17,7 +17,7 @@ use protocol::devices::light::{Config, Reading, SENSORS, SPACING, Setting};
 
 use super::proximity::GoldenSensor;
 use super::{Compare, Device, GoldenPart, Problem, Solid, View};
-use crate::sim::geometry::{BoxGeom, Point, RobotShape, segment_disc};
+use crate::sim::geometry::{BoxGeom, CylinderGeom, Point, RobotShape, segment_disc};
 use crate::sim::scenario::Scenario;
 
 /// `[light]`: nothing to set.
@@ -124,6 +124,13 @@ impl Ray {
         })
     }
 
+    /// Whether the cylinder hides the end.
+    fn cylinder_hides(&self, g: &CylinderGeom) -> bool {
+        self.hides(g.segment_entry(&self.a(), &self.b()), g.height, |p| {
+            g.contains_point(p)
+        })
+    }
+
     /// Whether a disc of radius `r` at `c`, `top` high, hides the end: Chipmunk's circle
     /// segment query, and `cpCircleShapePointQuery` (strictly within the radius) for the top.
     fn disc_hides(&self, c: &Point, r: f64, top: f64) -> bool {
@@ -202,6 +209,7 @@ impl Device for Model {
                 end: light.position,
             };
             let hidden = v.scene.boxes.geoms.iter().any(|g| ray.box_hides(g))
+                || v.scene.cylinders.iter().any(|g| ray.cylinder_hides(g))
                 || v.scene
                     .solids
                     .iter()

@@ -23,7 +23,7 @@ pub use golden::{Compare, GoldenPart};
 pub use rig::{Near, NearBox, Nearby, Rig, Scene, Solid, View};
 
 use crate::sim::body::Body;
-use crate::sim::geometry::{BoxIndex, Point, RobotShape};
+use crate::sim::geometry::{BoxIndex, CylinderGeom, Point, RobotShape};
 use crate::sim::scenario::Scenario;
 
 /// Why a scenario table is refused: the field (relative to the table, `offsets[2]`) and the
@@ -152,6 +152,7 @@ pub trait Device: Sized + Send + Sync {
         _shape: &RobotShape,
         _solids: &[Solid],
         _boxes: &BoxIndex,
+        _cylinders: &[CylinderGeom],
     ) -> Option<bool> {
         None
     }
@@ -476,9 +477,10 @@ macro_rules! world_devices {
                 shape: &RobotShape,
                 solids: &[Solid],
                 boxes: &BoxIndex,
+                cylinders: &[CylinderGeom],
             ) -> bool {
                 $($(#[$m])* if let Some(h) = self.$name.as_ref()
-                    .and_then(|d| d.reaches(a, p, shape, solids, boxes))
+                    .and_then(|d| d.reaches(a, p, shape, solids, boxes, cylinders))
                 {
                     return h;
                 })*

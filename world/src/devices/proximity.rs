@@ -65,6 +65,8 @@ pub struct Blocker {
 pub struct Scratch {
     robots: Vec<Blocker>,
     boxes: Vec<u32>,
+    /// Indices into the scene's cylinders.
+    cylinders: Vec<u32>,
 }
 
 /// The sensors' rays, fixed for a run.
@@ -148,6 +150,7 @@ impl Device for Model {
         let reach = r + self.range;
         s.robots.clear();
         s.boxes.clear();
+        s.cylinders.clear();
         if self.height <= self.shape.height {
             let limit = near.ring_limit(reach + CULL_MARGIN + e);
             let solids = v.scene.solids;
@@ -175,13 +178,23 @@ impl Device for Model {
                 })
                 .map(|b| b.index),
         );
+        let cylinders = v.scene.cylinders;
+        s.cylinders.extend(
+            near.cylinders
+                .iter()
+                .filter(|b| {
+                    b.dist < reach + CULL_MARGIN
+                        && cylinders[b.index as usize].blocks_at(self.height)
+                })
+                .map(|b| b.index),
+        );
         for k in 0..SENSORS {
             out.sensors[k] = Sensor {
                 value: 0.0,
                 angle: self.angles[k],
             };
         }
-        if s.robots.is_empty() && s.boxes.is_empty() {
+        if s.robots.is_empty() && s.boxes.is_empty() && s.cylinders.is_empty() {
             return;
         }
         let reach_end = r + self.range;
@@ -208,6 +221,15 @@ impl Device for Model {
             }
             for &g in &s.boxes {
                 if let Some(t) = index.geoms[g as usize]
+                    .segment_entry(&a, &b)
+                    .filter(|&t| t < best)
+                {
+                    best = t;
+                    hit = true;
+                }
+            }
+            for &g in &s.cylinders {
+                if let Some(t) = cylinders[g as usize]
                     .segment_entry(&a, &b)
                     .filter(|&t| t < best)
                 {

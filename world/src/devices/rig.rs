@@ -14,7 +14,9 @@ use protocol::SensorFrame;
 use super::{Models, Scratch, Slots, Specs};
 use crate::sim::arena::{Arena, Layout, robot_shape};
 use crate::sim::body::Body;
-use crate::sim::geometry::{BoxIndex, Heading, Point, RobotGrid, RobotShape, Vector, heading};
+use crate::sim::geometry::{
+    BoxIndex, CylinderGeom, Heading, Point, RobotGrid, RobotShape, Vector, heading,
+};
 use crate::sim::hearing::Hears;
 use crate::sim::scenario::Scenario;
 
@@ -41,7 +43,7 @@ pub struct Near {
     pub dist: f64,
 }
 
-/// A box near the one being sensed.
+/// A box (or a cylinder) near the one being sensed.
 #[derive(Clone, Copy, Debug)]
 pub struct NearBox {
     pub index: u32,
@@ -82,6 +84,8 @@ pub struct Nearby {
     gathered: Vec<Near>,
     pub robots: Vec<Near>,
     pub boxes: Vec<NearBox>,
+    /// The cylinders within the box reach, indices into [`Scene::cylinders`].
+    pub cylinders: Vec<NearBox>,
     /// Width of one of the [`RINGS`] distance rings the gather radius is cut into.
     ring_width: f64,
 }
@@ -106,6 +110,8 @@ pub struct Scene<'a> {
     pub shape: &'a RobotShape,
     pub solids: &'a [Solid],
     pub boxes: &'a BoxIndex,
+    /// The arena's cylinders (`Arena::cylinders`).
+    pub cylinders: &'a [CylinderGeom],
     pub arena: &'a Arena,
     /// The wheel speeds (cm/s, left and right) this tick's motion moved each robot by, by
     /// index: what the wheel encoders count.
@@ -150,6 +156,8 @@ pub struct Rig {
     /// a box added (or moved) between ticks is picked up.
     boxes: BoxIndex,
     boxes_from: Layout,
+    /// The arena's cylinders, as `Arena::cylinders` holds them.
+    cylinders: Vec<CylinderGeom>,
     /// Threads that share a tick's sensing; `None` senses on the caller's thread.
     pool: Option<rayon::ThreadPool>,
 }
@@ -189,6 +197,7 @@ impl Rig {
             slots: Vec::new(),
             boxes: BoxIndex::default(),
             boxes_from: Layout::default(),
+            cylinders: Vec::new(),
             pool: None,
         }
     }
@@ -288,6 +297,7 @@ impl Rig {
             shape: &self.shape,
             solids: &self.solids,
             boxes: &self.boxes,
+            cylinders: &self.cylinders,
             arena,
             drive: self.models.drive(),
             n,
@@ -342,6 +352,9 @@ impl Rig {
         if !self.boxes_from.matches(arena) {
             self.boxes = arena.box_index(self.box_reach);
             self.boxes_from = Layout::of(arena);
+        }
+        if self.cylinders != arena.cylinders {
+            self.cylinders.clone_from(&arena.cylinders);
         }
     }
 }
@@ -408,6 +421,18 @@ impl Scene<'_> {
                 }
             }
         }
+        near.cylinders.clear();
+        if self.box_reach > 0.0 && !self.cylinders.is_empty() {
+            for (k, g) in self.cylinders.iter().enumerate() {
+                let dist = g.distance_to(&c);
+                if dist < self.box_reach {
+                    near.cylinders.push(NearBox {
+                        index: k as u32,
+                        dist,
+                    });
+                }
+            }
+        }
         let view = View {
             index: i,
             me,
@@ -426,8 +451,14 @@ impl Hears for Rig {
     }
 
     fn reaches(&self, a: usize, p: &Point) -> bool {
-        self.models
-            .reaches(a, p, &self.shape, &self.solids, &self.boxes)
+        self.models.reaches(
+            a,
+            p,
+            &self.shape,
+            &self.solids,
+            &self.boxes,
+            &self.cylinders,
+        )
     }
 }
 
@@ -446,6 +477,7 @@ pub(crate) fn with_view<R>(
         shape: &shape,
         solids: std::slice::from_ref(me),
         boxes: &boxes,
+        cylinders: &arena.cylinders,
         arena,
         drive: &[],
         n: 1,

@@ -9,11 +9,14 @@
 //! the receiver (it starts inside it) is blocked by anything it enters.
 
 use crate::sim::body::Body;
-use crate::sim::geometry::{BoxGeom, BoxIndex, CULL_MARGIN, Point, RobotShape, heading};
+use crate::sim::geometry::{
+    BoxGeom, BoxIndex, CULL_MARGIN, CylinderGeom, Point, RobotShape, heading,
+};
 
 /// Whether the segment `a -> b` at height `z` reaches its end unblocked: `target` is the
 /// receiver's body centre and gripper centre (`None` when `b` is a point, which anything the
-/// segment enters blocks). `boxes` and `robots` (third robots' centres and grippers) are the
+/// segment enters blocks). `statics` (the boxes and the cylinders) and `robots` (third
+/// robots' centres and grippers) are the
 /// candidates the caller could not rule out; any superset of those the segment enters gives
 /// the same answer. Where the segment enters the receiver is computed only once something
 /// else is entered: most pairs have nothing near their segment. Inlined, so that the
@@ -25,7 +28,10 @@ pub fn line_of_sight<'b>(
     target: Option<(Point, Point)>,
     shape: &RobotShape,
     z: f64,
-    boxes: impl IntoIterator<Item = &'b BoxGeom>,
+    statics: (
+        impl IntoIterator<Item = &'b BoxGeom>,
+        impl IntoIterator<Item = &'b CylinderGeom>,
+    ),
     robots: impl IntoIterator<Item = (Point, Point)>,
 ) -> bool {
     let mut t_to: Option<Option<f64>> = None;
@@ -35,7 +41,18 @@ pub fn line_of_sight<'b>(
         });
         !matches!(entry, Some(t_target) if t >= t_target)
     };
+    let (boxes, cylinders) = statics;
     for g in boxes {
+        if !g.blocks_at(z) {
+            continue;
+        }
+        if let Some(t) = g.segment_entry(a, b)
+            && blocked_at(t)
+        {
+            return false;
+        }
+    }
+    for g in cylinders {
         if !g.blocks_at(z) {
             continue;
         }
@@ -78,6 +95,7 @@ pub struct Hearing {
     height: f64,
     shape: RobotShape,
     index: BoxIndex,
+    cylinders: Vec<CylinderGeom>,
 }
 
 impl Hearing {
@@ -89,7 +107,14 @@ impl Hearing {
             height,
             shape,
             index,
+            cylinders: Vec::new(),
         }
+    }
+
+    /// The same, with the arena's cylinders as obstacles too.
+    pub fn with_cylinders(mut self, cylinders: Vec<CylinderGeom>) -> Hearing {
+        self.cylinders = cylinders;
+        self
     }
 
     /// The bodies as they stand, prepared for many questions: each robot's gripper centre is
@@ -148,7 +173,15 @@ impl HearingView<'_> {
             })
             .map(|(k, _)| (self.centres[k], self.grippers[k]));
         let target = to.map(|t| (self.centres[t], self.grippers[t]));
-        line_of_sight(a, b, target, &h.shape, h.height, boxes, robots)
+        line_of_sight(
+            a,
+            b,
+            target,
+            &h.shape,
+            h.height,
+            (boxes, &h.cylinders),
+            robots,
+        )
     }
 }
 
@@ -226,7 +259,7 @@ mod tests {
                 Some((c(to), g(to))),
                 &shape,
                 0.1,
-                boxes,
+                (boxes, []),
                 robots,
             )
         };
@@ -250,7 +283,7 @@ mod tests {
         // Starting inside the receiver: anything entered blocks, as in ARGoS.
         let inside = |boxes: &[BoxGeom]| {
             let a = Point::new(0.01, 0.0);
-            line_of_sight(&a, &c(1), Some((c(1), g(1))), &shape, 0.1, boxes, [])
+            line_of_sight(&a, &c(1), Some((c(1), g(1))), &shape, 0.1, (boxes, []), [])
         };
         assert!(inside(&[]));
         assert!(!inside(&[BoxGeom::new(

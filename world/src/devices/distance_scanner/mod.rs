@@ -85,6 +85,8 @@ struct RobotCandidate {
 pub struct Scratch {
     robots: Vec<RobotCandidate>,
     boxes: Vec<LineCandidate>,
+    /// Indices into the scene's cylinders.
+    cylinders: Vec<LineCandidate>,
 }
 
 pub struct Model {
@@ -334,6 +336,7 @@ impl Line<'_, '_> {
         let slack = reach * self.half_width.min(1.0) + CULL_MARGIN;
         s.robots.clear();
         s.boxes.clear();
+        s.cylinders.clear();
         if (0.0..=m.shape.height).contains(&m.height) {
             let limit = v.near.ring_limit(reach + CULL_MARGIN + e);
             let solids = v.scene.solids;
@@ -371,6 +374,23 @@ impl Line<'_, '_> {
                 backward: along - ext < slack,
             });
         }
+        for nc in &v.near.cylinders {
+            let g = &v.scene.cylinders[nc.index as usize];
+            if nc.dist >= reach + CULL_MARGIN || !g.blocks_at(m.height) {
+                continue;
+            }
+            let rel = g.centre - c;
+            let ext = g.radius();
+            if normal.dot(&rel).abs() > ext + slack {
+                continue;
+            }
+            let along = mid.dot(&rel);
+            s.cylinders.push(LineCandidate {
+                index: nc.index,
+                forward: along + ext > -slack,
+                backward: along - ext < slack,
+            });
+        }
         // A ray's reading is the nearest entry among its candidates, whatever their order.
         for (k, d) in dirs.iter().enumerate() {
             for (side, dir) in [(0, *d), (n, -d)] {
@@ -394,6 +414,16 @@ impl Line<'_, '_> {
                         continue;
                     }
                     let found = index.geoms[cand.index as usize].segment_entry(&a, &b);
+                    if let Some(t) = found.filter(|&t| t < best) {
+                        best = t;
+                        hit = true;
+                    }
+                }
+                for cand in &s.cylinders {
+                    if (forward && !cand.forward) || (!forward && !cand.backward) {
+                        continue;
+                    }
+                    let found = v.scene.cylinders[cand.index as usize].segment_entry(&a, &b);
                     if let Some(t) = found.filter(|&t| t < best) {
                         best = t;
                         hit = true;
@@ -465,24 +495,36 @@ pub struct GoldenRay {
     pub distance: f64,
 }
 
-/// A golden frame's `scanner_short` and `scanner_long`.
+/// A golden frame's `scanner_short` and `scanner_long` (the study's files), or its `scanner`
+/// with both lists (the files whose cases bring their own arena).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Golden {
     pub scanner_short: Option<Vec<GoldenRay>>,
     pub scanner_long: Option<Vec<GoldenRay>>,
 }
 
+/// A frame's `scanner` as the files whose cases bring their own arena write it.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GoldenLists {
+    short_range: Vec<GoldenRay>,
+    long_range: Vec<GoldenRay>,
+}
+
 impl GoldenPart for Golden {
-    const KEYS: &'static [&'static str] = &["scanner_short", "scanner_long"];
+    const KEYS: &'static [&'static str] = &["scanner_short", "scanner_long", "scanner"];
     const SENSORS: &'static [&'static str] = &["scanner_short", "scanner_long"];
     const FILES: &'static [&'static str] = &["scanner.json"];
 
     fn read<'de, D: Deserializer<'de>>(&mut self, k: usize, d: D) -> Result<(), D::Error> {
-        let list = Some(Vec::deserialize(d)?);
-        if k == 0 {
-            self.scanner_short = list;
-        } else {
-            self.scanner_long = list;
+        match k {
+            0 => self.scanner_short = Some(Vec::deserialize(d)?),
+            1 => self.scanner_long = Some(Vec::deserialize(d)?),
+            _ => {
+                let both = GoldenLists::deserialize(d)?;
+                self.scanner_short = Some(both.short_range);
+                self.scanner_long = Some(both.long_range);
+            }
         }
         Ok(())
     }

@@ -13,7 +13,7 @@ use self::bearing::{Quat, range_bearing, yaw_quat};
 use super::{Compare, Device, GoldenPart, Near, Problem, Reach, Solid, View};
 use crate::sim::arena::{Arena, robot_shape};
 use crate::sim::body::Body;
-use crate::sim::geometry::{BoxIndex, CULL_MARGIN, Point, RobotShape, Vector};
+use crate::sim::geometry::{BoxIndex, CULL_MARGIN, CylinderGeom, Point, RobotShape, Vector};
 use crate::sim::hearing::{Hearing, line_of_sight, segment_point_distance};
 use crate::sim::scenario::Scenario;
 use crate::sim::validate::{positive, sensor_height};
@@ -37,7 +37,8 @@ pub fn hearing(scenario: &Scenario, arena: &Arena) -> Option<Hearing> {
         robot_shape(scenario),
         // Complete within the range of any robot, which bounds every segment tested.
         arena.box_index(spec.range + 1e-6),
-    ))
+    )
+    .with_cylinders(arena.cylinders.clone()))
 }
 
 /// A robot heard: the sender's index and its centre relative to the receiver's.
@@ -82,7 +83,7 @@ impl Device for Model {
     type Config = Config;
     type Scratch = Scratch;
     type Slot = Slot;
-    type GoldenCase = ();
+    type GoldenCase = GoldenCase;
     type GoldenFrame = Golden;
 
     fn check(r: &Spec, s: &Scenario) -> Result<(), Problem> {
@@ -220,6 +221,7 @@ impl Device for Model {
         shape: &RobotShape,
         solids: &[Solid],
         boxes: &BoxIndex,
+        cylinders: &[CylinderGeom],
     ) -> Option<bool> {
         let Some(me) = solids.get(a) else {
             return Some(false);
@@ -242,7 +244,15 @@ impl Device for Model {
                 k != a && s.solid && segment_point_distance(&c, p, &s.centre) <= reach
             })
             .map(|(_, s)| (s.centre, s.gripper));
-        Some(line_of_sight(&c, p, None, shape, self.height, near_boxes, robots))
+        Some(line_of_sight(
+            &c,
+            p,
+            None,
+            shape,
+            self.height,
+            (near_boxes, cylinders),
+            robots,
+        ))
     }
 
     const ARGOS_IGNORED: &'static [&'static str] = &["implementation", "show_rays", "medium"];
@@ -266,6 +276,15 @@ impl Device for Model {
             s.payload[0] = number;
         }
         s
+    }
+
+    fn golden_scripted(case: &GoldenCase, number: u8, tick: u64) -> Option<Setting> {
+        let (from, index) = case.number_at?;
+        (tick >= from && index < PAYLOAD_BYTES).then(|| {
+            let mut s = Setting::default();
+            s.payload[index] = number;
+            s
+        })
     }
 
     fn compare(_r: &Spec, g: &Golden, got: &Reading, c: &mut Compare<'_>) {
@@ -341,6 +360,13 @@ impl Model {
                 & (normal.dot(&rel).abs() <= g.extent_along(&normal) + CULL_MARGIN);
             maybe.then_some(g)
         });
+        let cylinders = v.near.cylinders.iter().filter_map(|nc| {
+            let g = &v.scene.cylinders[nc.index as usize];
+            let rel = g.centre - a;
+            let maybe = (nc.dist < len + CULL_MARGIN)
+                & (normal.dot(&rel).abs() <= g.radius() + CULL_MARGIN);
+            maybe.then_some(g)
+        });
         let e = self.shape.extent() + CULL_MARGIN;
         let limit = v.near.ring_limit(len + e);
         let solids = v.scene.solids;
@@ -365,9 +391,26 @@ impl Model {
             Some((b, target.gripper)),
             &self.shape,
             self.height,
-            boxes,
+            (boxes, cylinders),
             robots,
         )
+    }
+}
+
+/// What a golden case's own script sends: `rab_id I` (`set_data(I, N)`, N the robot's
+/// number), as the byte index it fills and the first tick its message carries it. The files
+/// whose cases bring their own arena say it in the controller's plan, which
+/// `crate::sim::golden_arena` reads; no case key holds it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct GoldenCase {
+    pub number_at: Option<(u64, usize)>,
+}
+
+impl GoldenPart for GoldenCase {
+    const KEYS: &'static [&'static str] = &[];
+
+    fn read<'de, D: Deserializer<'de>>(&mut self, _k: usize, _d: D) -> Result<(), D::Error> {
+        Ok(())
     }
 }
 
