@@ -133,20 +133,16 @@ fn overlapping_robots_are_refused_but_other_cases_still_run() {
 }
 
 /// `light.json`: every case the world can build passes (the light sensor reads what ARGoS's
-/// read, bit for bit); the three it cannot build are refused with the reason, and counted
-/// failed because nothing was checked.
+/// read, bit for bit, cylinders hiding lights included); the two it cannot build are refused
+/// with the reason, and counted failed because nothing was checked.
 #[test]
 fn the_light_sensor_matches_argos_and_the_cases_it_cannot_build_say_why() {
     let f = golden("light");
     let out = conformance(&[f.as_os_str()]);
     let s = stdout(&out);
     assert!(!out.status.success());
-    assert_eq!(last_line(&s), "16 passed, 3 failed", "{s}");
+    assert_eq!(last_line(&s), "17 passed, 2 failed", "{s}");
     for (case, why) in [
-        (
-            "light_occluded_by_cylinder",
-            "3 cylinder(s): cylinders are not simulated",
-        ),
         (
             "light_generic_sensor",
             "controller `ctrl`: sensor <light> is not simulated",
@@ -163,11 +159,43 @@ fn the_light_sensor_matches_argos_and_the_cases_it_cannot_build_say_why() {
         "light_low_box",
         "light_occluded_by_robot",
         "light_occluded_by_tall_box",
+        "light_occluded_by_cylinder",
     ] {
         assert!(s.contains(&format!("case {case}: ok")), "{case}: {s}");
     }
     assert!(
         s.contains("light           624 readings,   0 outside"),
+        "{s}"
+    );
+}
+
+/// `cylinders.json` and `boxes.json`: static cylinders and boxes of any height are seen by the
+/// proximity sensors, the distance scanner and range and bearing as ARGoS sees them; the case
+/// whose robots push movable bodies is refused with the reason.
+#[test]
+fn cylinders_and_boxes_of_any_height_match_argos() {
+    let f = golden("boxes");
+    let out = conformance(&[f.as_os_str()]);
+    let s = stdout(&out);
+    assert!(out.status.success(), "{s}");
+    assert_eq!(last_line(&s), "4 passed, 0 failed", "{s}");
+    let f = golden("cylinders");
+    let out = conformance(&[f.as_os_str()]);
+    let s = stdout(&out);
+    assert!(!out.status.success());
+    assert_eq!(last_line(&s), "4 passed, 1 failed", "{s}");
+    for case in [
+        "cyl_proximity",
+        "cyl_scanner_locked",
+        "cyl_scanner_rotating",
+        "cyl_rab_occlusion",
+    ] {
+        assert!(s.contains(&format!("case {case}: ok")), "{case}: {s}");
+    }
+    assert!(
+        s.contains(
+            "case `cyl_movable_pushed`: cylinder `light_cyl`: movable cylinders are not simulated"
+        ),
         "{s}"
     );
 }

@@ -569,18 +569,30 @@ fn golden_readings_through_the_rig() {
     assert!(refused.is_empty(), "{refused:?}");
 }
 
-/// `light.json`: every case the world can build matches ARGoS's readings; the three it
-/// cannot are refused (cylinders are no entity here, ARGoS's generic light sensor is no
-/// device here, and ARGoS itself stopped at `implementation="default"`).
+/// `light.json`: every case the world can build matches ARGoS's readings, cylinders
+/// included; the two it cannot are refused (ARGoS's generic light sensor is no device here,
+/// and ARGoS itself stopped at `implementation="default"`).
 #[test]
 fn light_golden_readings_through_the_rig() {
     const REFUSED: &[&str] = &[
-        "light_occluded_by_cylinder",
         "light_generic_sensor",
         "light_footbot_default_implementation",
     ];
     let (cases, failures, refused) = replay_through_the_rig(&["light.json"], REFUSED);
     assert_eq!(cases, 19);
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    assert_eq!(refused, REFUSED);
+}
+
+/// `cylinders.json` and `boxes.json`: static cylinders and boxes of any height, seen by the
+/// proximity sensors, the distance scanner and range and bearing exactly as ARGoS sees them;
+/// the pushed movable cylinders are refused (the world's motion is kinematic).
+#[test]
+fn cylinder_and_box_golden_readings_through_the_rig() {
+    const REFUSED: &[&str] = &["cyl_movable_pushed"];
+    let (cases, failures, refused) =
+        replay_through_the_rig(&["cylinders.json", "boxes.json"], REFUSED);
+    assert_eq!(cases, 9);
     assert!(failures.is_empty(), "{}", failures.join("\n"));
     assert_eq!(refused, REFUSED);
 }

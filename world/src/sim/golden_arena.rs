@@ -2,12 +2,12 @@
 //! (`crate::sim::conformance`) share one arena; the others (`positioning.json`, `wheels.json`,
 //! `light.json`, ...; `tests/data/argos-golden/README.md`, *The new files*) bring each case's
 //! own arena, entities and controllers. A case of those becomes the scenario it describes: its
-//! arena's bounds, its boxes, its robots' devices as its controller declares them (with the
+//! arena's bounds, its boxes and cylinders, its robots' devices as its controller declares them (with the
 //! study's tables where a device needs a scenario's geometry), its tick rate, no floor
 //! pattern and no experiment.
 //!
 //! What the world does not simulate refuses the case that needs it, with the reason, and the
-//! file's other cases still run: cylinders, image floors, noise, movable boxes, a
+//! file's other cases still run: image floors, noise, movable boxes and cylinders, a
 //! sensor or attribute no device reads, a script action other than the wheels' speeds, a case
 //! ARGoS itself stopped. Readings of tick 0 (inside ARGoS's `init()`) are not compared: the world senses
 //! from its first step on.
@@ -18,13 +18,15 @@ use serde::Deserialize;
 use serde::de::IgnoredAny;
 use serde_json::Value;
 
+use crate::devices::distance_scanner::{GoldenSetup, ScannerMode};
 use crate::devices::{ARGOS, ArgosDevice, GoldenCases, Specs};
 use crate::sim::conformance::{
     GoldenBox, GoldenCase, GoldenError, GoldenFile, GoldenRobot, GoldenTick, MAX_TICK,
 };
 use crate::sim::golden::{OwnArena, RawTick};
-use crate::sim::scenario::{LightSpec, Scenario};
+use crate::sim::scenario::{CylinderSpec, LightSpec, Scenario};
 use protocol::colour::Rgb;
+use protocol::devices::range_and_bearing::PAYLOAD_BYTES;
 
 /// One case ready to run: the file as the case sees it (its boxes, its tick rate), the case,
 /// and the scenario it runs in.
@@ -128,7 +130,7 @@ struct RawCase {
     arena: RawArena,
     floor: Option<IgnoredAny>,
     boxes: Vec<RawBox>,
-    cylinders: Vec<IgnoredAny>,
+    cylinders: Vec<RawCylinder>,
     lights: Vec<RawLight>,
     robots: Vec<RawRobot>,
     controllers: BTreeMap<String, RawController>,
@@ -160,6 +162,18 @@ struct RawArena {
 struct RawBox {
     id: String,
     size: [f64; 3],
+    position: [f64; 3],
+    orientation_deg: [f64; 3],
+    movable: bool,
+    mass: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCylinder {
+    id: String,
+    radius: f64,
+    height: f64,
     position: [f64; 3],
     orientation_deg: [f64; 3],
     movable: bool,
@@ -252,19 +266,27 @@ fn declared(id: &str, c: &RawController) -> Result<Vec<&'static ArgosDevice>, St
     Ok(found)
 }
 
-/// A controller's plan (`[when, action, args...]`) as the wheels' speeds it sets: (first tick
-/// they act, left, right). `when` is `"init"` (acts from tick 1), a tick t (set in step t, acts
-/// from t + 1) or `"every"` (init and every step: from tick 1). Only `wheels L R` is replayed;
-/// any other action refuses the case.
-fn plan(actions: &[Vec<Value>]) -> Result<Vec<(u64, f64, f64)>, String> {
-    let mut speeds = Vec::new();
+/// What a controller's plan does that the replay reproduces: the wheels' speeds, the
+/// scanner's drive and the number its range and bearing sends.
+#[derive(Clone, Debug, Default, PartialEq)]
+struct Script {
+    /// (first tick they act, left, right), in the order they act.
+    speeds: Vec<(u64, f64, f64)>,
+    /// `scan_rpm V` or `scan_angle V` in `init`.
+    scanner: Option<GoldenSetup>,
+    /// `rab_id I`: the byte index (I - 1) and the first tick the message carries it.
+    number_at: Option<(u64, usize)>,
+}
+
+/// A controller's plan (`[when, action, args...]`): `when` is `"init"` (acts from tick 1), a
+/// tick t (set in step t, acts from t + 1) or `"every"` (init and every step: from tick 1).
+/// Replayed: `wheels L R`, `scan on` and the scanner's drive in `init` (`scan_rpm V`,
+/// `scan_angle V`), `rab_id I`; any other action refuses the case.
+fn plan(actions: &[Vec<Value>]) -> Result<Script, String> {
+    let mut script = Script::default();
     for (i, a) in actions.iter().enumerate() {
         let action = a.get(1).and_then(Value::as_str).unwrap_or("");
-        if action != "wheels" {
-            return Err(format!(
-                "plan[{i}]: action `{action}` is not replayed (only `wheels`)"
-            ));
-        }
+        let init = matches!(a.first(), Some(Value::String(w)) if w == "init");
         let from = match a.first() {
             Some(Value::String(w)) if w == "init" || w == "every" => 1,
             Some(w) => match w.as_u64() {
@@ -273,18 +295,50 @@ fn plan(actions: &[Vec<Value>]) -> Result<Vec<(u64, f64, f64)>, String> {
             },
             None => return Err(format!("plan[{i}]: an empty action")),
         };
-        let (Some(l), Some(r), 4) = (
-            a.get(2).and_then(Value::as_f64),
-            a.get(3).and_then(Value::as_f64),
-            a.len(),
-        ) else {
-            return Err(format!("plan[{i}]: `wheels` takes two numbers"));
-        };
-        speeds.push((from, l, r));
+        let number = |k: usize| a.get(k).and_then(Value::as_f64);
+        match (action, a.len()) {
+            ("wheels", 4) => {
+                let (Some(l), Some(r)) = (number(2), number(3)) else {
+                    return Err(format!("plan[{i}]: `wheels` takes two numbers"));
+                };
+                script.speeds.push((from, l, r));
+            }
+            ("scan", 3) if init && a[2] == "on" => {}
+            ("scan_rpm" | "scan_angle", 3) if init => {
+                let Some(value) = number(2) else {
+                    return Err(format!("plan[{i}]: `{action}` takes a number"));
+                };
+                let mode = if action == "scan_rpm" {
+                    ScannerMode::Rpm
+                } else {
+                    ScannerMode::Angle
+                };
+                script.scanner = Some(GoldenSetup { mode, value });
+            }
+            ("rab_id", 3) => match a[2].as_u64() {
+                Some(k) if (1..=PAYLOAD_BYTES as u64).contains(&k) => {
+                    script.number_at = Some((from, k as usize - 1));
+                }
+                _ => {
+                    return Err(format!(
+                        "plan[{i}]: `rab_id` takes a byte index from 1 to {PAYLOAD_BYTES}"
+                    ));
+                }
+            },
+            ("wheels" | "rab_id", _) => {
+                return Err(format!("plan[{i}]: `{action}` with the wrong arguments"));
+            }
+            _ => {
+                return Err(format!(
+                    "plan[{i}]: action `{action}` is not replayed (only `wheels`, `scan on`, \
+                     `scan_rpm` and `scan_angle` in init, and `rab_id`)"
+                ));
+            }
+        }
     }
     // In the order they act: a later call in the same step wins.
-    speeds.sort_by_key(|s| s.0);
-    Ok(speeds)
+    script.speeds.sort_by_key(|s| s.0);
+    Ok(script)
 }
 
 /// A number as the generator wrote an XML attribute: a JSON number, or a string of one.
@@ -311,11 +365,33 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
     if raw.floor.is_some() {
         return refuse("a floor entity (image or loop functions) is not simulated".into());
     }
-    if !raw.cylinders.is_empty() {
-        return refuse(format!(
-            "{} cylinder(s): cylinders are not simulated",
-            raw.cylinders.len()
-        ));
+    let mut cylinders = Vec::new();
+    for c in &raw.cylinders {
+        if c.movable || c.mass.is_some() {
+            return refuse(format!(
+                "cylinder `{}`: movable cylinders are not simulated (the world's motion is \
+                 kinematic: nothing pushes them)",
+                c.id
+            ));
+        }
+        if c.orientation_deg[1] != 0.0 || c.orientation_deg[2] != 0.0 || c.position[2] != 0.0 {
+            return refuse(format!(
+                "cylinder `{}`: only cylinders standing on the floor are simulated",
+                c.id
+            ));
+        }
+        if !(c.radius > 0.0 && c.height > 0.0) {
+            return refuse(format!(
+                "cylinder `{}`: radius and height must be positive",
+                c.id
+            ));
+        }
+        cylinders.push(CylinderSpec {
+            id: c.id.clone(),
+            centre: [c.position[0], c.position[1]],
+            radius: c.radius,
+            height: c.height,
+        });
     }
     let mut lights = Vec::new();
     for l in &raw.lights {
@@ -386,6 +462,16 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
     let mut specs: Specs = study.devices.clone();
     specs.keep_declared(&is_declared);
     specs.declare_argos(&is_declared);
+    // ARGoS casts the proximity rays at 0.06f and the range-and-bearing line at 0.1f, widened
+    // to double: these cases put boxes and cylinders of exactly those heights, and a hair
+    // lower, in their way. The study's tables say 0.06 and 0.1, which no obstacle of the
+    // study comes near (the scanner's table already holds its widened 0.123199866f).
+    if let Some(p) = &mut specs.proximity {
+        p.height = f64::from(0.06f32);
+    }
+    if let Some(r) = &mut specs.range_and_bearing {
+        r.height = f64::from(0.1f32);
+    }
     for d in &rig {
         if let Some(key) = d.names.scenario_key
             && !specs.declares(key)
@@ -454,13 +540,34 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
         return refuse("a case needs at least one robot".into());
     }
     let mut devices = GoldenCases::default();
+    // What every robot's script must do alike: all but the wheels.
+    let mut shared: Option<Script> = None;
     for (r, g) in raw.robots.iter().zip(&robots) {
         let c = &raw.controllers[&r.controller];
-        let speeds =
+        let script =
             plan(&c.plan).map_err(|e| at(format!("controller `{}`: {e}", r.controller)))?;
-        if !speeds.is_empty() {
-            devices.wheels.by_robot.insert(g.number, speeds);
+        let mine = Script {
+            speeds: Vec::new(),
+            ..script
+        };
+        if !script.speeds.is_empty() {
+            devices.wheels.by_robot.insert(g.number, script.speeds);
         }
+        match &shared {
+            Some(s) if *s != mine => {
+                return refuse(
+                    "the robots' scripts drive the scanner or send their number differently: \
+                     the world's robots share one rig"
+                        .into(),
+                );
+            }
+            Some(_) => {}
+            None => shared = Some(mine),
+        }
+    }
+    if let Some(s) = shared {
+        devices.distance_scanner.scanner = s.scanner;
+        devices.range_and_bearing.number_at = s.number_at;
     }
     let mut readings: Vec<GoldenTick> = Vec::new();
     for (i, t) in raw.readings.into_iter().enumerate() {
@@ -505,6 +612,7 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
         [centre[0] + size[0] / 2.0, centre[1] + size[1] / 2.0],
     );
     base.arena.lights = lights;
+    base.arena.cylinders = cylinders;
     base.devices = specs;
     Ok(Runnable {
         file: GoldenFile {
@@ -568,7 +676,10 @@ mod tests {
             .expect("read"),
         )
         .expect("json");
-        v["cases"][0]["cylinders"] = serde_json::json!([{"id": "c"}]);
+        v["cases"][0]["cylinders"] = serde_json::json!([{
+            "id": "c", "radius": 0.1, "height": 0.2, "position": [0, 0, 0],
+            "orientation_deg": [0, 0, 0], "movable": true, "mass": 0.1
+        }]);
         v["cases"][1]["controllers"]["ctrl"]["sensors"][0]["pos_noise_range"] =
             serde_json::json!("-0.1:0.1");
         let entries = read(
@@ -578,7 +689,11 @@ mod tests {
         )
         .expect("the file parses");
         let why = |k: usize| entries[k].case.as_ref().err().cloned().unwrap_or_default();
-        assert!(why(0).contains("cylinders are not simulated"), "{}", why(0));
+        assert!(
+            why(0).contains("cylinder `c`: movable cylinders are not simulated"),
+            "{}",
+            why(0)
+        );
         assert!(why(0).contains("case `positioning_yaws`"), "{}", why(0));
         assert!(
             why(1).contains("attribute `pos_noise_range` of sensor <positioning>"),
