@@ -36,7 +36,7 @@ use roxmltree::{Document, Node, NodeId};
 use world::Scenario;
 use world::devices::{ARGOS, ArgosDevice, Specs};
 use world::experiment::ExperimentKind;
-use world::sim::scenario::{BoxSpec, Draw, LightSpec, LuaSpec, RobotGroup};
+use world::sim::scenario::{BoxSpec, CylinderSpec, Draw, LightSpec, LuaSpec, RobotGroup};
 
 /// The largest experiment file read; ARGoS files are a few kilobytes.
 pub const MAX_ARGOS_FILE_BYTES: u64 = 4 << 20;
@@ -380,6 +380,9 @@ struct Entities {
     box_lines: HashMap<String, u32>,
     /// `<distribute>`s of boxes, drawn once the file is read.
     box_draws: Vec<BoxDraw>,
+    cylinders: Vec<CylinderSpec>,
+    /// Cylinder ids and the line that gave each: ids are unique.
+    cylinder_lines: HashMap<String, u32>,
     robots: Vec<Robots>,
     floor: Option<Floor>,
 }
@@ -440,6 +443,64 @@ fn box_entity<'a, 'input>(
         size: [size[0], size[1]],
         yaw_deg: orientation[0],
         height: size[2],
+    });
+    Ok(())
+}
+
+/// `<cylinder id radius height movable mass>` with `<body position orientation>` (or the
+/// beta's attributes): a static cylinder standing on the floor. A movable one is imported
+/// static with a warning, as a movable box is: the world's motion is kinematic, and nothing
+/// pushes a body.
+fn cylinder_entity<'a, 'input>(
+    r: &mut Reader<'a, 'input>,
+    c: Node<'a, 'input>,
+    out: &mut Entities,
+) -> Result<(), String> {
+    let id = r.required(c, "id")?.to_string();
+    if let Some(first) = out.cylinder_lines.get(&id) {
+        return Err(r.error(
+            c,
+            "id",
+            format!("{id:?} is also the id of the cylinder at line {first} (ids are unique)"),
+        ));
+    }
+    out.cylinder_lines.insert(id.clone(), r.line(c));
+    let positive = |r: &mut Reader<'a, 'input>, name: &str| -> Result<f64, String> {
+        let text = r.required(c, name)?;
+        let v = r.number(c, name, text)?;
+        if v > 0.0 {
+            Ok(v)
+        } else {
+            Err(r.error(c, name, format!("{text:?} must be positive")))
+        }
+    };
+    let radius = positive(r, "radius")?;
+    let height = positive(r, "height")?;
+    if let Some(m) = r.attr(c, "movable")
+        && m.trim() != "false"
+    {
+        r.warn(
+            c,
+            format!(
+                "movable=\"{m}\": imported as a static cylinder (the world's motion is \
+                 kinematic: robots stop at it and do not push it)"
+            ),
+        );
+    }
+    r.attr(c, "mass");
+    let Placed {
+        node,
+        position,
+        orientation,
+    } = body(r, c)?;
+    let position = position.ok_or_else(|| r.error(node, "position", "missing"))?;
+    let orientation = orientation.unwrap_or([0.0; 3]);
+    upright(r, node, position, orientation);
+    out.cylinders.push(CylinderSpec {
+        id,
+        centre: [position[0], position[1]],
+        radius,
+        height,
     });
     Ok(())
 }
@@ -757,6 +818,7 @@ fn entities<'a, 'input>(
     for e in arena.children().filter(|e| e.is_element()) {
         match e.tag_name().name() {
             "box" => box_entity(r, e, &mut out)?,
+            "cylinder" => cylinder_entity(r, e, &mut out)?,
             "floor" => floor_entity(r, e, &mut out)?,
             "foot-bot" => foot_bot_entity(r, e, &mut out, devices)?,
             "distribute" => distribute_entity(r, e, &mut out, devices)?,
@@ -983,6 +1045,7 @@ pub fn import(
     s.experiment = experiment;
     let mut found = entities(&mut r, arena, &mut s.devices)?;
     s.arena.boxes = std::mem::take(&mut found.boxes);
+    s.arena.cylinders = std::mem::take(&mut found.cylinders);
     s.arena.lights = lights(&mut r, arena)?;
     match (&found.floor, chain) {
         (Some(Floor::LoopFunctions), false) => r.warnings.push(format!(

@@ -174,15 +174,24 @@ fn an_old_style_file_imports_and_every_unread_part_is_named() {
         "<footbot_light> declares [light]"
     );
     assert!(s.arena.lights.is_empty());
+    assert_eq!(
+        s.arena.cylinders,
+        [world::sim::scenario::CylinderSpec {
+            id: "pillar".into(),
+            centre: [0.0, 1.0],
+            radius: 0.1,
+            height: 1.0,
+        }]
+    );
     let w = im.warnings.join("\n");
     assert!(!w.contains("<footbot_light>"), "{w}");
+    assert!(!w.contains("<cylinder>"), "{w}");
     for expected in [
         "test.argos:8: <footbot_proximity> attributes not imported: noise_level=\"0.05\"",
         "test.argos:12: <footbot_diffusion_controller> not imported",
         "test.argos:15: <box> movable=\"true\"",
         "test.argos:16: <body> orientation [0.0, 10.0, 0.0]",
         "test.argos:16: <body> position z = 0.2",
-        "test.argos:17: <cylinder> not imported",
         "test.argos: the robots are placed as the file says",
         "names no script",
         "<visualization> not imported: drawing only",
@@ -701,4 +710,73 @@ fn a_bad_light_or_implementation_is_refused_with_line_and_attribute() {
         e.contains("test.argos:7: <footbot_light> attribute `implementation`: <footbot_light> is simulated as implementation rot_z_only alone, not \"default\""),
         "{e}"
     );
+}
+
+const COLUMN: &str = r#"<cylinder id="column" radius="0.2" height="0.5" movable="false"><body position="2,0,0" orientation="45,0,0"/></cylinder>"#;
+
+/// A `<cylinder>` in either syntax imports as an arena entity, written and read back as a
+/// scenario file; a movable one is imported static with a warning.
+#[test]
+fn a_cylinder_imports_as_an_arena_entity() {
+    let im = import_text(&with_light(COLUMN), None).unwrap();
+    let want = world::sim::scenario::CylinderSpec {
+        id: "column".into(),
+        centre: [2.0, 0.0],
+        radius: 0.2,
+        height: 0.5,
+    };
+    let c = &im.scenario.arena.cylinders;
+    assert_eq!(c.len(), 2, "the pillar and the column");
+    assert_eq!(c[1], want);
+    let w = im.warnings.join("\n");
+    assert!(!w.contains("test.argos:18"), "{w}");
+    let back = Scenario::from_toml_str(&im.scenario.to_toml_string(), "back", &[]).unwrap();
+    assert_eq!(back.arena.cylinders, im.scenario.arena.cylinders);
+    let beta = r#"<cylinder id="column" radius="0.2" height="0.5" position="2,0,0" orientation="45,0,0"/>"#;
+    let im = import_text(&with_light(beta), None).unwrap();
+    assert_eq!(im.scenario.arena.cylinders[1], want);
+    let movable = COLUMN.replace(r#"movable="false""#, r#"movable="true" mass="2""#);
+    let w = import_text(&with_light(&movable), None)
+        .unwrap()
+        .warnings
+        .join("\n");
+    assert!(
+        w.contains("test.argos:18: <cylinder> movable=\"true\": imported as a static cylinder"),
+        "{w}"
+    );
+}
+
+/// Bad cylinders are refused, naming the file, the line and the attribute.
+#[test]
+fn a_bad_cylinder_is_refused_with_line_and_attribute() {
+    for (from, to, want) in [
+        (
+            r#"radius="0.2""#,
+            r#"radius="0""#,
+            "test.argos:18: <cylinder> attribute `radius`: \"0\" must be positive",
+        ),
+        (
+            r#"height="0.5""#,
+            r#"height="nan""#,
+            "test.argos:18: <cylinder> attribute `height`: \"nan\" is not a finite number",
+        ),
+        (
+            r#" height="0.5""#,
+            "",
+            "test.argos:18: <cylinder> attribute `height`: missing",
+        ),
+        (
+            r#"position="2,0,0""#,
+            r#"position="2,0""#,
+            "test.argos:18: <body> attribute `position`",
+        ),
+        (
+            r#"id="column""#,
+            r#"id="pillar""#,
+            "test.argos:18: <cylinder> attribute `id`: \"pillar\" is also the id of the cylinder at line 17",
+        ),
+    ] {
+        let e = import_text(&with_light(&COLUMN.replace(from, to)), None).unwrap_err();
+        assert!(e.contains(want), "`{want}` not in: {e}");
+    }
 }
