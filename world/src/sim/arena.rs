@@ -1,6 +1,9 @@
 //! The static arena: boxes, floor colours, targets and nest, compiled from a scenario for fast
 //! queries.
 
+use std::sync::Arc;
+
+use crate::sim::floor::FloorImage;
 use crate::sim::geometry::{BoxIndex, RobotShape};
 use crate::sim::scenario::{BoxSpec, FloorRect, Scenario, TargetSpec};
 
@@ -36,6 +39,8 @@ pub struct Arena {
     pub floor_background: f64,
     /// Painted rectangles, bounds included; a later one is painted over an earlier one.
     pub floor_rects: Vec<FloorRect>,
+    /// The scenario's decoded floor image, which replaces the background and rectangles.
+    pub floor_image: Option<Arc<FloorImage>>,
     /// Discs; a point is on one when its squared distance to the centre is below radius^2.
     pub targets: Vec<TargetSpec>,
 }
@@ -48,6 +53,7 @@ impl Arena {
             boxes: scenario.arena.boxes.clone(),
             floor_background: scenario.floor.background,
             floor_rects: scenario.floor.rects.clone(),
+            floor_image: scenario.floor.decoded.clone(),
             targets: scenario.targets.clone(),
         }
     }
@@ -68,7 +74,8 @@ impl Arena {
 
     /// Grey level of the floor at a point: 0 black, 1 white. Targets lie on top of everything,
     /// then the rectangles, the last one topmost, then the background, as the landmarks loop
-    /// functions paint it.
+    /// functions paint it; or, under an image floor, the image's pixel there, as ARGoS maps it
+    /// (`FloorImage::reading`).
     pub fn grey_at(&self, x: f64, y: f64) -> f64 {
         for t in &self.targets {
             let dx = x - t.centre[0];
@@ -76,6 +83,10 @@ impl Arena {
             if dx * dx + dy * dy < t.radius * t.radius {
                 return t.grey;
             }
+        }
+        if let Some(image) = &self.floor_image {
+            let size = [self.max[0] - self.min[0], self.max[1] - self.min[1]];
+            return image.reading(size, x, y);
         }
         for r in self.floor_rects.iter().rev() {
             if x >= r.min[0] && x <= r.max[0] && y >= r.min[1] && y <= r.max[1] {

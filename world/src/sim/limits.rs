@@ -41,6 +41,11 @@ pub const MAX_LIGHTS: usize = 256;
 
 pub const MAX_FLOOR_RECTS: usize = 1024;
 
+/// Most pixels of a floor image (`floor.image`), read from its header before any pixel is
+/// decoded: the world keeps 4 bytes a pixel, so 256 MiB at most. A 10 m arena at ARGoS's
+/// usual 100 pixels per metre has 1 million.
+pub const MAX_FLOOR_IMAGE_PIXELS: u64 = 64 << 20;
+
 /// Most targets (`targets`): every robot is checked against every target each tick.
 pub const MAX_TARGETS: usize = 256;
 

@@ -6,7 +6,7 @@
 //! The modules build on each other in one direction: `geometry` (points, shapes, casts and
 //! spatial indexes, on nalgebra and parry2d-f64) imports nothing else of the simulation;
 //! `limits` and `body` are plain data; `scenario` (with `validate`) describes an experiment;
-//! `arena` lays its shapes out, `placement` puts the robots in; `motion` and the devices
+//! `arena` lays its shapes out (`floor` is an image floor's pixels), `placement` puts the robots in; `motion` and the devices
 //! (`crate::devices`) are one tick's physics and sensing, and `hearing` the line of sight
 //! the sensors decide once per tick and the experiment reads; `world` ties them into
 //! [`World::step`]. `digest` fingerprints a trajectory, and `conformance` checks the sensors
@@ -17,6 +17,7 @@ pub mod arena;
 pub mod body;
 pub mod conformance;
 pub mod digest;
+pub mod floor;
 pub mod geometry;
 pub mod golden;
 pub mod golden_arena;

@@ -9,6 +9,7 @@ use std::collections::BTreeMap;
 use std::fmt;
 use std::io::Read;
 use std::path::Path;
+use std::sync::Arc;
 
 use protocol::ControllerParams;
 use protocol::agent::LuaEngine;
@@ -20,6 +21,7 @@ use serde::{Deserialize, Serialize};
 use crate::devices::Specs;
 
 use crate::experiment::ExperimentKind;
+use crate::sim::floor::{FloorImage, FloorImageError};
 use crate::sim::geometry::BoxGeom;
 use crate::sim::limits::MAX_SCENARIO_BYTES;
 
@@ -194,12 +196,42 @@ impl BoxSpec {
     }
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FloorSpec {
     pub background: f64,
     #[serde(default)]
     pub rects: Vec<FloorRect>,
+    /// An image stretched over the arena as ARGoS stretches `<floor source="image">`
+    /// (`crate::sim::floor`): the floor is then the image's grey levels, and `background` and
+    /// `rects` paint nothing. Relative to the scenario file's folder; left out of a file
+    /// without one, so that every other scenario reads and writes back as it was.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub image: Option<String>,
+    /// The image decoded, once per simulating process ([`FloorSpec::decode_image`]), shared by
+    /// every clone of the scenario and every robot's sensors.
+    #[serde(skip)]
+    pub decoded: Option<Arc<FloorImage>>,
+}
+
+/// What the file says: the decoded image is what `image` names, not part of the scenario's
+/// value (a scenario read back from its TOML is the same scenario before it is decoded).
+impl PartialEq for FloorSpec {
+    fn eq(&self, o: &FloorSpec) -> bool {
+        self.background == o.background && self.rects == o.rects && self.image == o.image
+    }
+}
+
+impl FloorSpec {
+    /// Decodes `image` unless it already is (a scenario read from a file by
+    /// [`Scenario::load`] is decoded there; one handed over as text, as to the world server,
+    /// is decoded when its world is made).
+    pub fn decode_image(&mut self) -> Result<(), FloorImageError> {
+        if let (Some(path), None) = (&self.image, &self.decoded) {
+            self.decoded = Some(Arc::new(FloorImage::load(Path::new(path))?));
+        }
+        Ok(())
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -331,18 +363,29 @@ impl Scenario {
 
     /// Reads and validates a scenario file (`-` is standard input), then applies `key=value`
     /// overrides.
-    /// A `[lua]` script and working folder given relative are taken relative to the file's
-    /// folder (the current folder for standard input).
+    /// A `[lua]` script and working folder and a `[floor]` image given relative are taken
+    /// relative to the file's folder (the current folder for standard input); the image is
+    /// decoded here, and a file that is not one is refused naming both files.
     pub fn load(path: &Path, overrides: &[String]) -> Result<Scenario, ScenarioError> {
         let (text, origin) = read_scenario_text(path)?;
         let mut s = Scenario::from_toml_str(&text, &origin, overrides)?;
+        let base = match path.parent() {
+            Some(p) if path != Path::new("-") && !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
         if let Some(lua) = &mut s.lua {
-            let base = match path.parent() {
-                Some(p) if path != Path::new("-") && !p.as_os_str().is_empty() => p,
-                _ => Path::new("."),
-            };
             lua.resolve_paths(base);
         }
+        if let Some(image) = &mut s.floor.image
+            && Path::new(image.as_str()).is_relative()
+        {
+            *image = base.join(image.as_str()).display().to_string();
+        }
+        s.floor.decode_image().map_err(|e| ScenarioError {
+            origin: origin.clone(),
+            field: "floor.image".into(),
+            problem: e.to_string(),
+        })?;
         Ok(s)
     }
 
@@ -435,6 +478,8 @@ impl Scenario {
         s.floor = FloorSpec {
             background: 1.0,
             rects: Vec::new(),
+            image: None,
+            decoded: None,
         };
         s.targets.clear();
         s.nest = NestSpec::default();
@@ -1040,6 +1085,71 @@ on = true
         // The world server gets the scenario as TOML.
         let back = Scenario::from_toml_str(&s.to_toml_string(), "test", &[]).unwrap();
         assert_eq!(back, s);
+    }
+
+    /// `[floor] image`: relative to the file's folder, decoded on loading, written back as the
+    /// path; a path that is no image is refused naming the field and the image.
+    #[test]
+    fn an_image_floor_loads_from_the_file_s_folder() {
+        let dir =
+            std::env::temp_dir().join(format!("chainsim-scenario-floor-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("floors")).unwrap();
+        let golden = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../tests/data/argos-golden/generator/floors/pattern_8x8.png");
+        std::fs::copy(&golden, dir.join("floors/p.png")).unwrap();
+        let path = dir.join("floor.toml");
+        let load = |image: &str, keep_rects: bool| {
+            let text = DEFAULT_SCENARIO_TOML.replacen(
+                "background = 1.0\n",
+                &format!("background = 1.0\nimage = {image:?}\n"),
+                1,
+            );
+            assert_ne!(text, DEFAULT_SCENARIO_TOML);
+            std::fs::write(&path, text).unwrap();
+            let clear = if keep_rects {
+                vec![]
+            } else {
+                vec!["floor.rects=[]".to_string()]
+            };
+            Scenario::load(&path, &clear)
+        };
+        let s = load("floors/p.png", false);
+        let bad = [
+            load("floors/none.png", false),
+            load("floors", false),
+            load("floor.toml", false),
+        ];
+        let both = load("floors/p.png", true);
+        std::fs::remove_dir_all(&dir).unwrap();
+        let s = s.unwrap();
+        assert_eq!(
+            s.floor.image.as_deref(),
+            Some(dir.join("floors/p.png").display().to_string().as_str())
+        );
+        let image = s.floor.decoded.as_ref().expect("decoded");
+        assert_eq!((image.width(), image.height()), (8, 8));
+        let back = Scenario::from_toml_str(&s.to_toml_string(), "test", &[]).unwrap();
+        assert_eq!(back, s);
+        assert!(back.floor.decoded.is_none());
+        for (e, want) in bad
+            .into_iter()
+            .zip(["cannot be opened", "is a folder", "is not an image"])
+        {
+            let e = e.unwrap_err();
+            assert_eq!(e.field, "floor.image");
+            assert!(
+                e.problem.contains(want) && e.problem.contains("floor image `"),
+                "{e}"
+            );
+        }
+        let e = both.unwrap_err();
+        assert_eq!(e.field, "floor.rects", "{e}");
+        // A scenario without an image writes no `image` key.
+        assert!(
+            !Scenario::default_landmarks()
+                .to_toml_string()
+                .contains("image")
+        );
     }
 
     #[test]

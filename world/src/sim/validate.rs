@@ -470,6 +470,21 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
         inside_arena(&lo, &hi, &arena, &fr, "the painted rectangle's")?;
         unit_interval(&format!("floor.rects[{i}].grey"), r.grey, "a grey level")?;
     }
+    if let Some(image) = &s.floor.image {
+        if image.trim().is_empty() {
+            return Err((
+                "floor.image".into(),
+                "an empty path: name an image file".into(),
+            ));
+        }
+        if !s.floor.rects.is_empty() {
+            return Err((
+                "floor.rects".into(),
+                "an image floor (`floor.image`) is the whole floor: painted rectangles would paint nothing"
+                    .into(),
+            ));
+        }
+    }
 
     // Robots first: targets are checked against the body radius.
     let rb = &s.robots;

@@ -23,6 +23,8 @@ pub enum WorldError {
     NoSuchRobot(u32),
     #[error("{0}")]
     Threads(String),
+    #[error(transparent)]
+    FloorImage(#[from] crate::sim::floor::FloorImageError),
 }
 
 pub use protocol::CommandIssues;
@@ -46,7 +48,17 @@ pub struct World {
 
 impl World {
     /// Places `scenario.robots.count` robots from `seed` (SPEC section 1).
+    /// A floor image not yet decoded is decoded here, once for the world's run.
     pub fn new(scenario: &Scenario, seed: u64) -> Result<World, WorldError> {
+        let decoded;
+        let scenario = if scenario.floor.image.is_some() && scenario.floor.decoded.is_none() {
+            let mut s = scenario.clone();
+            s.floor.decode_image()?;
+            decoded = s;
+            &decoded
+        } else {
+            scenario
+        };
         let arena = Arena::new(scenario);
         let poses = place(scenario, &arena, seed)?;
         Ok(Self::from_parts(scenario, arena, &poses))
