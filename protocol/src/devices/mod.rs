@@ -43,6 +43,7 @@ macro_rules! for_each_device {
             wheel_encoders,
             positioning,
             light,
+            base_ground,
             #[cfg(feature = "test-devices")]
             compass,
         }
