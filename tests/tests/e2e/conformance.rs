@@ -172,6 +172,40 @@ fn the_light_sensor_matches_argos_and_the_cases_it_cannot_build_say_why() {
     );
 }
 
+/// `ground_image.json`: over floors from images (`generator/floors/`, found from the file's
+/// folder) the motor and base ground sensors read what ARGoS's read; the five cases ARGoS
+/// itself stopped are refused with its message, and counted failed because nothing was
+/// checked.
+#[test]
+fn the_ground_sensors_over_image_floors_match_argos() {
+    let f = golden("ground_image");
+    let out = conformance(&[f.as_os_str()]);
+    let s = stdout(&out);
+    assert!(!out.status.success());
+    assert_eq!(last_line(&s), "12 passed, 5 failed", "{s}");
+    for (case, why) in [
+        (
+            "ground_pattern_at_plus_edge",
+            "Unable to access image pixel at (8,4)",
+        ),
+        ("ground_no_floor", "ARGoS stopped with exit code 1"),
+    ] {
+        assert!(
+            s.contains(&format!("case `{case}`: ")) && s.contains(why),
+            "{case}: {s}"
+        );
+    }
+    for case in [
+        "ground_pattern_sensor_on_boundary",
+        "ground_grey_palette_offcentre",
+        "ground_checker_1bit",
+        "ground_rgba",
+        "ground_pattern_driving",
+    ] {
+        assert!(s.contains(&format!("case {case}: ok")), "{case}: {s}");
+    }
+}
+
 /// `wheels.json`: the wheel encoders read exactly what ARGoS's read, every tick of every case
 /// (each robot's plan of speeds replayed). The cases still fail as a whole, on the poses: they
 /// come from dynamics2d's motion (acceleration over ten physics steps per tick, a body held by

@@ -584,3 +584,27 @@ fn light_golden_readings_through_the_rig() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
     assert_eq!(refused, REFUSED);
 }
+
+/// `ground_image.json`: the motor and base ground sensors over floors from images read what
+/// ARGoS's read, every case the world can build; the five ARGoS itself stopped (a sensor on
+/// or beyond the image's +x / +y edge or over a pixel beyond its low edges, and no floor at
+/// all) are refused. `ground_pattern_driving` moves its robots, which the rig alone does not:
+/// `launch conformance` replays it through the world (the end-to-end conformance tests).
+#[test]
+fn ground_image_golden_readings_through_the_rig() {
+    const REFUSED: &[&str] = &[
+        "ground_pattern_at_plus_edge",
+        "ground_pattern_beyond_plus_edge",
+        "ground_pattern_far_beyond_minus_edge",
+        "ground_grey_palette_offcentre_beyond_image",
+        "ground_no_floor",
+    ];
+    let (cases, failures, refused) = replay_through_the_rig(&["ground_image.json"], REFUSED);
+    assert_eq!(cases, 17);
+    let failures: Vec<&String> = failures
+        .iter()
+        .filter(|f| !f.starts_with("ground_pattern_driving: "))
+        .collect();
+    assert!(failures.is_empty(), "{failures:#?}");
+    assert_eq!(refused, REFUSED);
+}

@@ -3,16 +3,18 @@
 //! `light.json`, ...; `tests/data/argos-golden/README.md`, *The new files*) bring each case's
 //! own arena, entities and controllers. A case of those becomes the scenario it describes: its
 //! arena's bounds, its boxes, its robots' devices as its controller declares them (with the
-//! study's tables where a device needs a scenario's geometry), its tick rate, no floor
-//! pattern and no experiment.
+//! study's tables where a device needs a scenario's geometry), its tick rate, its floor (an
+//! image, relative to the golden file's folder, or the white of ARGoS's default loop
+//! functions) and no experiment.
 //!
 //! What the world does not simulate refuses the case that needs it, with the reason, and the
-//! file's other cases still run: cylinders, image floors, noise, movable boxes, a
+//! file's other cases still run: cylinders, an image that cannot be read, noise, movable boxes, a
 //! sensor or attribute no device reads, a script action other than the wheels' speeds, a case
 //! ARGoS itself stopped. Readings of tick 0 (inside ARGoS's `init()`) are not compared: the world senses
 //! from its first step on.
 
 use std::collections::BTreeMap;
+use std::sync::Arc;
 
 use serde::Deserialize;
 use serde::de::IgnoredAny;
@@ -22,6 +24,7 @@ use crate::devices::{ARGOS, ArgosDevice, GoldenCases, Specs};
 use crate::sim::conformance::{
     GoldenBox, GoldenCase, GoldenError, GoldenFile, GoldenRobot, GoldenTick, MAX_TICK,
 };
+use crate::sim::floor::FloorImage;
 use crate::sim::golden::{OwnArena, RawTick};
 use crate::sim::scenario::{LightSpec, Scenario};
 use protocol::colour::Rgb;
@@ -126,7 +129,7 @@ struct RawCase {
     #[serde(rename = "checks")]
     _checks: Option<IgnoredAny>,
     arena: RawArena,
-    floor: Option<IgnoredAny>,
+    floor: Option<RawFloor>,
     boxes: Vec<RawBox>,
     cylinders: Vec<IgnoredAny>,
     lights: Vec<RawLight>,
@@ -143,6 +146,18 @@ struct RawCase {
     #[serde(rename = "entity_poses")]
     _entity_poses: Option<IgnoredAny>,
     noise: Option<IgnoredAny>,
+}
+
+/// `<floor>`: an image (`path` relative to the golden file's folder, `size_px` its size as
+/// ARGoS read it) or the loop functions' colours.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawFloor {
+    source: String,
+    path: Option<String>,
+    size_px: Option<[u32; 2]>,
+    #[serde(rename = "pixels_per_meter")]
+    _pixels_per_meter: Option<IgnoredAny>,
 }
 
 #[derive(Deserialize)]
@@ -308,8 +323,37 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
             first.unwrap_or("no message")
         ));
     }
-    if raw.floor.is_some() {
-        return refuse("a floor entity (image or loop functions) is not simulated".into());
+    let mut floor_image = None;
+    match &raw.floor {
+        // ARGoS's default loop functions colour every point white: the scenario's own floor.
+        Some(f) if f.source == "loop_functions" => {}
+        Some(f) if f.source == "image" => {
+            let Some(path) = &f.path else {
+                return refuse("floor: source \"image\" without a path".into());
+            };
+            let dir = std::path::Path::new(file)
+                .parent()
+                .unwrap_or(std::path::Path::new(""));
+            let path = dir.join(path);
+            let image = FloorImage::load(&path).map_err(|e| at(e.to_string()))?;
+            let got = [image.width(), image.height()];
+            if f.size_px.is_some_and(|want| want != got) {
+                return refuse(format!(
+                    "floor: {} is {}x{} pixels, not the size_px {:?} ARGoS read",
+                    path.display(),
+                    got[0],
+                    got[1],
+                    f.size_px.unwrap_or_default()
+                ));
+            }
+            floor_image = Some((path.display().to_string(), Arc::new(image)));
+        }
+        Some(f) => {
+            return refuse(format!("floor: source {:?} is not simulated", f.source));
+        }
+        // ARGoS stops without a floor entity when a ground sensor looks for it (the exit
+        // code refuses such a case above); without ground sensors no reading depends on it.
+        None => {}
     }
     if !raw.cylinders.is_empty() {
         return refuse(format!(
@@ -505,6 +549,10 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
         [centre[0] + size[0] / 2.0, centre[1] + size[1] / 2.0],
     );
     base.arena.lights = lights;
+    if let Some((path, image)) = floor_image {
+        base.floor.image = Some(path);
+        base.floor.decoded = Some(image);
+    }
     base.devices = specs;
     Ok(Runnable {
         file: GoldenFile {
