@@ -1,9 +1,9 @@
 //! `launch import-argos` and `launch run --argos`: an ARGoS experiment file (`.argos`) as a
 //! scenario (docs/argos.md).
 //!
-//! Read from the file: the arena's size and centre, its floor (painted by loop functions; an
-//! image floor is refused), its entities in file order, each by its element's function
-//! (`<box>` in both ARGoS 3's `<body>` syntax and its beta's attributes, `<foot-bot>` placed
+//! Read from the file: the arena's size and centre, its floor (painted by loop functions, or
+//! an image, relative to the file's folder, decoded here), its entities in file order, each by
+//! its element's function (`<box>` in both ARGoS 3's `<body>` syntax and its beta's attributes, `<foot-bot>` placed
 //! by hand, `<light>`, `<distribute>` of foot-bots or boxes with ARGoS's uniform, gaussian, constant and
 //! grid methods, `max_trials`, the id prefix and `base_num`), every `<lua_controller>` (its
 //! devices and its `<params>`: `script`, relative to the file's folder, and the others as
@@ -399,6 +399,8 @@ struct BoxDraw {
 enum Floor {
     /// Painted by C++ loop functions.
     LoopFunctions,
+    /// `source="image"`: the `path` as written, and where it was written, for messages.
+    Image { path: String, at: String },
 }
 
 /// One group of foot-bots: a `<distribute>`'s or a placed `<foot-bot>`.
@@ -444,24 +446,31 @@ fn box_entity<'a, 'input>(
     Ok(())
 }
 
-/// `<floor>`: what ARGoS's loop functions paint; an image is another device's work.
+/// `<floor>`: what ARGoS's loop functions paint, or an image (decoded once the file's folder
+/// is known).
 fn floor_entity<'a, 'input>(
     r: &mut Reader<'a, 'input>,
     f: Node<'a, 'input>,
     out: &mut Entities,
 ) -> Result<(), String> {
     r.attr(f, "id");
-    r.attr(f, "pixels_per_meter");
     match r.attr(f, "source") {
         Some("loop_functions") => {
+            r.attr(f, "pixels_per_meter");
             out.floor = Some(Floor::LoopFunctions);
             Ok(())
         }
-        Some("image") => Err(format!(
-            "{} source=\"image\": floors painted from an image are not simulated (only the \
-             colours the study's loop functions paint); remove the element for a white floor",
-            r.place(f)
-        )),
+        Some("image") => {
+            let path = r.required(f, "path")?;
+            if path.trim().is_empty() {
+                return Err(r.error(f, "path", "empty: name an image file"));
+            }
+            out.floor = Some(Floor::Image {
+                path: path.to_string(),
+                at: format!("{} attribute `path`", r.place(f)),
+            });
+            Ok(())
+        }
         other => Err(r.error(
             f,
             "source",
@@ -992,6 +1001,15 @@ pub fn import(
             "{origin}: no <floor>: the base scenario's floor applies (the chain study reads it)"
         )),
         _ => {}
+    }
+    if let Some(Floor::Image { path, at }) = &found.floor {
+        let full = folder.join(path);
+        let full = std::path::absolute(&full).unwrap_or(full);
+        let image = world::sim::floor::FloorImage::load(&full).map_err(|e| format!("{at}: {e}"))?;
+        // The image is the whole floor: what a base scenario painted is under it.
+        s.floor.rects.clear();
+        s.floor.image = Some(full.display().to_string());
+        s.floor.decoded = Some(std::sync::Arc::new(image));
     }
     // Boxes of a <distribute>: drawn once, here, from the file's seed.
     if !found.box_draws.is_empty() {

@@ -531,7 +531,7 @@ fn what_cannot_be_read_is_refused_with_line_and_element() {
     let cases = [
         (
             own().replace("<arena size=\"5, 5, 1\" center=\"0,0,0.5\">", "<arena size=\"5, 5, 1\" center=\"0,0,0.5\">\n    <floor id=\"f\" source=\"image\" path=\"floor.png\"/>"),
-            "alone.argos:32: <floor> source=\"image\": floors painted from an image are not simulated",
+            "alone.argos:32: <floor> attribute `path`: floor image `",
         ),
         (
             own().replace(" max_trials=\"100\"", ""),
@@ -701,4 +701,50 @@ fn a_bad_light_or_implementation_is_refused_with_line_and_attribute() {
         e.contains("test.argos:7: <footbot_light> attribute `implementation`: <footbot_light> is simulated as implementation rot_z_only alone, not \"default\""),
         "{e}"
     );
+}
+
+/// `<floor source="image">`: the image, relative to the file's folder, decoded and stretched
+/// over the arena; a path that is no image file is refused naming the file, the line, the
+/// attribute and the image.
+#[test]
+fn an_image_floor_is_read_relative_to_the_file() {
+    let floor = |path: &str| {
+        own().replace(
+            "<arena size=\"5, 5, 1\" center=\"0,0,0.5\">",
+            &format!(
+                "<arena size=\"5, 5, 1\" center=\"0,0,0.5\">\n    <floor id=\"f\" source=\"image\" {path}/>"
+            ),
+        )
+    };
+    let im = import_alone(&floor("path=\"black_edge.png\"")).unwrap();
+    let f = &im.scenario.floor;
+    let image = f.decoded.as_ref().expect("decoded");
+    assert_eq!((image.width(), image.height()), (8, 8));
+    assert!(
+        f.image.as_ref().unwrap().ends_with("black_edge.png"),
+        "{f:?}"
+    );
+    assert!(Path::new(f.image.as_ref().unwrap()).is_absolute(), "{f:?}");
+    assert!(
+        !im.warnings.join("\n").contains("<floor>"),
+        "{:?}",
+        im.warnings
+    );
+    for (path, want) in [
+        ("", "alone.argos:32: <floor> attribute `path`: missing"),
+        (
+            "path=\" \"",
+            "alone.argos:32: <floor> attribute `path`: empty",
+        ),
+        ("path=\"no-such.png\"", "no-such.png`: cannot be opened"),
+        ("path=\".\"", "is a folder, not an image file"),
+        (
+            "path=\"obstacles.argos\"",
+            "obstacles.argos`: is not an image",
+        ),
+    ] {
+        let e = import_alone(&floor(path)).unwrap_err();
+        assert!(e.contains(want), "{path}: {e}");
+        assert!(e.starts_with("alone.argos:32: <floor>"), "{path}: {e}");
+    }
 }

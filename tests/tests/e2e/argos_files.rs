@@ -18,11 +18,16 @@ fn folder() -> PathBuf {
 /// `launch run --argos obstacles.argos` on `transport` from the file's folder, with `extra`
 /// flags; its JSON result and what it printed.
 fn run(transport: &str, id: &str, extra: &[&str]) -> (Value, String) {
+    run_file("obstacles.argos", transport, id, extra)
+}
+
+/// `launch run --argos FILE` on `transport` from the file's folder, with `extra` flags.
+fn run_file(file: &str, transport: &str, id: &str, extra: &[&str]) -> (Value, String) {
     let json = scratch_dir("argos-files").join(format!("{id}-{transport}.json"));
     let mut args: Vec<String> = [
         "run",
         "--argos",
-        "obstacles.argos",
+        file,
         "--transport",
         transport,
         "--json",
@@ -89,4 +94,37 @@ fn flags_override_the_file_s_seed_and_length() {
         (Some(30), Some(7))
     );
     assert_ne!(digest(&file), digest(&seeded));
+}
+
+/// `image_floor.argos`: a floor from an image (`black_edge.png`, relative to the file) under
+/// three robots that drive east until their ground sensors see black. In process and with
+/// agent processes it is the same run; and the floor is read: on a white floor (the file
+/// without its `<floor>`) the robots drive on, and the run is another.
+#[test]
+fn an_image_floor_stops_robots_on_black_in_both_transports() {
+    let id = run_id("argosfloor");
+    let (inproc, _) = run_file("image_floor.argos", "inproc", &id, &[]);
+    let (shm, _) = run_file("image_floor.argos", "shm", &id, &[]);
+    assert_clean(&id);
+    for r in [&inproc, &shm] {
+        assert_eq!(
+            (r["robots"].as_u64(), r["ticks"].as_u64()),
+            (Some(3), Some(200)),
+            "{r}"
+        );
+    }
+    assert_eq!(digest(&inproc), digest(&shm));
+    let text = std::fs::read_to_string(folder().join("image_floor.argos")).unwrap();
+    let white = text.replace(
+        r#"<floor id="floor" source="image" path="black_edge.png"/>"#,
+        "",
+    );
+    assert_ne!(text, white);
+    // Elsewhere, with the script's path made absolute.
+    let script = folder().join("../lua/stop_on_black.lua");
+    let white = white.replace("../lua/stop_on_black.lua", script.to_str().unwrap());
+    let copy = scratch_dir("argos-files").join(format!("{id}-white.argos"));
+    std::fs::write(&copy, white).unwrap();
+    let (plain, _) = run_file(copy.to_str().unwrap(), "inproc", &format!("{id}w"), &[]);
+    assert_ne!(digest(&inproc), digest(&plain));
 }
