@@ -588,8 +588,9 @@ fn light_golden_readings_through_the_rig() {
 /// `ground_image.json`: the motor and base ground sensors over floors from images read what
 /// ARGoS's read, every case the world can build; the five ARGoS itself stopped (a sensor on
 /// or beyond the image's +x / +y edge or over a pixel beyond its low edges, and no floor at
-/// all) are refused. `ground_pattern_driving` moves its robots, which the rig alone does not:
-/// `launch conformance` replays it through the world (the end-to-end conformance tests).
+/// all) are refused. `ground_pattern_driving` moves its robots, which the rig alone does not
+/// (`launch conformance` replays it through the world, where the first tick's motion differs
+/// from ARGoS's: the end-to-end conformance tests).
 #[test]
 fn ground_image_golden_readings_through_the_rig() {
     const REFUSED: &[&str] = &[
