@@ -44,12 +44,18 @@ impl Quaternion {
 
     /// `FromAngleAxis(angle, Z)`: a rotation by `angle` (rad) about the vertical axis.
     pub fn about_z(angle: f64) -> Quaternion {
+        Quaternion::from_angle_axis(angle, [0.0, 0.0, 1.0])
+    }
+
+    /// `FromAngleAxis(angle, axis)`, the axis taken as it is: one not of unit length gives a
+    /// quaternion not of unit norm, as ARGoS's does (its positioning sensor's noise).
+    pub fn from_angle_axis(angle: f64, axis: [f64; 3]) -> Quaternion {
         let (sin, cos) = (angle * 0.5).sin_cos();
         Quaternion {
             w: cos,
-            x: 0.0 * sin,
-            y: 0.0 * sin,
-            z: sin,
+            x: axis[0] * sin,
+            y: axis[1] * sin,
+            z: axis[2] * sin,
         }
     }
 

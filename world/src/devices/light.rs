@@ -7,23 +7,29 @@
 //! box, a robot or any other body hides the light when the ray meets its side below its top,
 //! or crosses its top face, so that a light shines over a low box and a short robot.
 //!
-//! Its table `[light]` has no keys (ARGoS's `noise_level` is not simulated: the importer
-//! names it). A scenario without the table has no model and pays nothing; with the table and
-//! no light, a robot's reading is the dark ring, with no ray cast.
+//! Its table `[light]` has one key, ARGoS's `noise_level` l: every sensor's sum gets
+//! Uniform[-l, l], then is clamped to [0, 1], also with no light in the arena. A scenario
+//! without the table has no model and pays nothing; with the table, no noise and no light, a
+//! robot's reading is the dark ring, with no ray cast.
 
 use serde::{Deserialize, Deserializer, Serialize};
 
 use protocol::devices::light::{Config, Reading, SENSORS, SPACING, Setting};
 
+use super::noise::{self, Purpose, Streams};
 use super::proximity::GoldenSensor;
 use super::{Compare, Device, GoldenPart, Problem, Solid, View};
 use crate::sim::geometry::{BoxGeom, Point, RobotShape, segment_disc};
 use crate::sim::scenario::Scenario;
 
-/// `[light]`: nothing to set.
+/// `[light]`: the noise alone.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct Spec {}
+pub struct Spec {
+    /// ARGoS's `noise_level`; 0 (the default): no noise and no draw.
+    #[serde(default, skip_serializing_if = "noise::is_zero")]
+    pub noise_level: f64,
+}
 
 /// Beyond this distance over intensity a light adds nothing (`f_distance > 2.5f`).
 pub const CUT_OFF: f64 = 2.5;
@@ -42,6 +48,9 @@ pub struct Model {
     shape: RobotShape,
     /// Each sensor's angle, computed once.
     dark: Reading,
+    noise_level: f64,
+    noise: Streams,
+    tick: u64,
 }
 
 /// `ComputeReading`: what a light at `distance` over its intensity gives a sensor facing it.
@@ -141,53 +150,9 @@ impl Ray {
     }
 }
 
-impl Device for Model {
-    type Spec = Spec;
-    type Reading = Reading;
-    type Setting = Setting;
-    type Config = Config;
-    type Scratch = ();
-    type Slot = ();
-    type GoldenCase = ();
-    type GoldenFrame = Golden;
-
-    /// `show_rays` draws; `implementation` is checked against [`Device::ARGOS_IMPLEMENTATIONS`].
-    const ARGOS_IGNORED: &'static [&'static str] = &["implementation", "show_rays"];
-
-    const ARGOS_IMPLEMENTATIONS: &'static [&'static str] = &["rot_z_only"];
-
-    fn check(_: &Spec, _s: &Scenario) -> Result<(), Problem> {
-        Ok(())
-    }
-
-    fn config(_: &Spec, _s: &Scenario) -> Config {}
-
-    fn new(_: &Spec, s: &Scenario, _robots: usize) -> Model {
-        let mut by_id: Vec<_> = s
-            .arena
-            .lights
-            .iter()
-            .filter(|l| l.intensity > 0.0)
-            .collect();
-        by_id.sort_by(|a, b| a.id.as_bytes().cmp(b.id.as_bytes()));
-        Model {
-            lights: by_id
-                .into_iter()
-                .map(|l| Light {
-                    position: l.position,
-                    intensity: l.intensity,
-                })
-                .collect(),
-            shape: crate::sim::arena::robot_shape(s),
-            dark: Reading::dark(),
-        }
-    }
-
-    fn argos_default() -> Option<Spec> {
-        Some(Spec {})
-    }
-
-    fn sense(&self, v: &View<'_>, _: &mut (), _: &mut (), out: &mut Reading) {
+impl Model {
+    /// The sums over the lights, not yet clamped.
+    fn sense_exact(&self, v: &View<'_>, out: &mut Reading) {
         *out = self.dark;
         if self.lights.is_empty() {
             return;
@@ -228,8 +193,94 @@ impl Device for Model {
                 s.value += r * share(delta);
             }
         }
-        for s in &mut out.sensors {
-            s.value = s.value.clamp(0.0, 1.0);
+    }
+}
+
+impl Device for Model {
+    type Spec = Spec;
+    type Reading = Reading;
+    type Setting = Setting;
+    type Config = Config;
+    type Scratch = ();
+    type Slot = ();
+    type GoldenCase = ();
+    type GoldenFrame = Golden;
+
+    /// `show_rays` draws; `implementation` is checked against [`Device::ARGOS_IMPLEMENTATIONS`].
+    const ARGOS_IGNORED: &'static [&'static str] = &["implementation", "show_rays"];
+
+    const ARGOS_IMPLEMENTATIONS: &'static [&'static str] = &["rot_z_only"];
+
+    fn check(spec: &Spec, _s: &Scenario) -> Result<(), Problem> {
+        noise::check_level("noise_level", spec.noise_level)
+    }
+
+    fn config(_: &Spec, _s: &Scenario) -> Config {}
+
+    fn new(spec: &Spec, s: &Scenario, _robots: usize) -> Model {
+        let mut by_id: Vec<_> = s
+            .arena
+            .lights
+            .iter()
+            .filter(|l| l.intensity > 0.0)
+            .collect();
+        by_id.sort_by(|a, b| a.id.as_bytes().cmp(b.id.as_bytes()));
+        Model {
+            lights: by_id
+                .into_iter()
+                .map(|l| Light {
+                    position: l.position,
+                    intensity: l.intensity,
+                })
+                .collect(),
+            shape: crate::sim::arena::robot_shape(s),
+            dark: Reading::dark(),
+            noise_level: spec.noise_level,
+            noise: Streams::default(),
+            tick: 0,
+        }
+    }
+
+    fn argos_default() -> Option<Spec> {
+        Some(Spec::default())
+    }
+
+    fn seed(&mut self, noise: Streams) {
+        self.noise = noise;
+    }
+
+    fn begin(&mut self, tick: u64, _bodies: &[crate::sim::body::Body]) {
+        self.tick = tick;
+    }
+
+    const ARGOS_NOISE: &'static [&'static str] = &["noise_level"];
+
+    fn import_noise(spec: &mut Spec, _name: &str, text: &str) -> Result<(), String> {
+        spec.noise_level = noise::argos_number(text)?;
+        noise::check_level("", spec.noise_level).map_err(|(_, p)| p)
+    }
+
+    fn noiseless(spec: &mut Spec) {
+        spec.noise_level = 0.0;
+    }
+
+    fn channels(r: &Reading, out: &mut dyn FnMut(String, f64)) {
+        for (k, s) in r.sensors.iter().enumerate() {
+            out(format!("light[{}].value", k + 1), s.value);
+        }
+    }
+
+    fn sense(&self, v: &View<'_>, _: &mut (), _: &mut (), out: &mut Reading) {
+        self.sense_exact(v, out);
+        if self.noise_level > 0.0 {
+            let mut d = self.noise.draws(Purpose::LIGHT, v.index, self.tick);
+            for s in &mut out.sensors {
+                s.value = noise::unit_reading(&mut d, s.value, self.noise_level);
+            }
+        } else {
+            for s in &mut out.sensors {
+                s.value = s.value.clamp(0.0, 1.0);
+            }
         }
     }
 

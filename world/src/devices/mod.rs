@@ -9,6 +9,7 @@
 //! dispatch only, and a device the scenario does not declare has no model at all.
 
 pub mod golden;
+pub mod noise;
 mod rig;
 #[cfg(test)]
 mod tests;
@@ -81,6 +82,10 @@ pub trait Device: Sized + Send + Sync {
 
     /// The device's model for a run of `scenario` with `robots` robots.
     fn new(spec: &Self::Spec, scenario: &Scenario, robots: usize) -> Self;
+
+    /// The run's noise streams, once the model is made: a device with noise keeps them and
+    /// draws from its robots' own ([`noise::Streams::draws`]).
+    fn seed(&mut self, _noise: noise::Streams) {}
 
     /// How far other robots and boxes can matter to the sensing.
     fn reach(&self) -> Reach {
@@ -160,6 +165,22 @@ pub trait Device: Sized + Send + Sync {
     /// `<actuators>` that change nothing here (how ARGoS computes or draws a reading).
     const ARGOS_IGNORED: &'static [&'static str] = &["implementation", "show_rays", "medium"];
 
+    /// Attributes of the device's element that set its noise, read by [`Device::import_noise`].
+    const ARGOS_NOISE: &'static [&'static str] = &[];
+
+    /// The noise attribute `name` (one of [`Device::ARGOS_NOISE`]) of the element, as ARGoS
+    /// writes it (`text`), into the table; an error says what is wrong with the value.
+    fn import_noise(_spec: &mut Self::Spec, _name: &str, _text: &str) -> Result<(), String> {
+        Ok(())
+    }
+
+    /// The table without its noise: what the noise-free run of a noise case senses with.
+    fn noiseless(_spec: &mut Self::Spec) {}
+
+    /// The numbers of a reading, each named by its path in ARGoS's golden noise statistics
+    /// (`proximity[3].value`, 1-based): what a noise case summarises over its ticks.
+    fn channels(_reading: &Self::Reading, _out: &mut dyn FnMut(String, f64)) {}
+
     /// The values of the element's `implementation` that this model reproduces; empty when
     /// any is taken (the implementations ARGoS has compute the same reading).
     const ARGOS_IMPLEMENTATIONS: &'static [&'static str] = &[];
@@ -206,6 +227,8 @@ pub struct ArgosDevice {
     pub ignored: &'static [&'static str],
     /// The `implementation`s reproduced; empty for any.
     pub implementations: &'static [&'static str],
+    /// Element attributes that set the device's noise.
+    pub noise: &'static [&'static str],
 }
 
 impl ArgosDevice {
@@ -328,6 +351,37 @@ macro_rules! world_devices {
                 })*
             }
 
+            /// The noise attribute `name` of the ARGoS element of the device `names` names, as
+            /// ARGoS writes it, into its table; nothing when the device has no table.
+            pub fn import_noise(
+                &mut self,
+                names: &Names,
+                name: &str,
+                text: &str,
+            ) -> Result<(), String> {
+                $($(#[$m])* if protocol::devices::$name::NAMES == *names
+                    && let Some(spec) = &mut self.$name
+                {
+                    return <$name::Model as Device>::import_noise(spec, name, text);
+                })*
+                Ok(())
+            }
+
+            /// Every declared device's numbers of a frame, named as ARGoS's golden noise
+            /// statistics name them ([`Device::channels`]).
+            pub fn channels(&self, frame: &protocol::SensorFrame, out: &mut dyn FnMut(String, f64)) {
+                $($(#[$m])* if self.$name.is_some() {
+                    <$name::Model as Device>::channels(&frame.$name, out);
+                })*
+            }
+
+            /// The tables without their noise.
+            pub fn noiseless(&mut self) {
+                $($(#[$m])* if let Some(spec) = &mut self.$name {
+                    <$name::Model as Device>::noiseless(spec);
+                })*
+            }
+
             /// Whether the device of table `key` is declared.
             pub fn declares(&self, key: &str) -> bool {
                 $($(#[$m])* if protocol::devices::$name::NAMES.scenario_key == Some(key) {
@@ -355,6 +409,7 @@ macro_rules! world_devices {
                 names: protocol::devices::$name::NAMES,
                 ignored: <$name::Model as Device>::ARGOS_IGNORED,
                 implementations: <$name::Model as Device>::ARGOS_IMPLEMENTATIONS,
+                noise: <$name::Model as Device>::ARGOS_NOISE,
             },)*
         ];
 
@@ -381,6 +436,13 @@ macro_rules! world_devices {
                     $($(#[$m])* $name: specs.$name.as_ref()
                         .map(|s| <$name::Model as Device>::new(s, scenario, robots)),)*
                 }
+            }
+
+            /// The run's noise streams, to every declared device.
+            pub fn seed(&mut self, noise: noise::Streams) {
+                $($(#[$m])* if let Some(d) = &mut self.$name {
+                    d.seed(noise);
+                })*
             }
 
             /// The farthest any declared device reaches.

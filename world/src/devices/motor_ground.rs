@@ -6,6 +6,7 @@ use serde::{Deserialize, Deserializer, Serialize};
 
 use protocol::devices::motor_ground::{Config, Reading, SENSORS, Setting};
 
+use super::noise::{self, Purpose, Streams};
 use super::{Compare, Device, GoldenPart, Problem, View};
 use crate::sim::geometry::Vector;
 use crate::sim::scenario::Scenario;
@@ -16,10 +17,17 @@ use crate::sim::validate::finite2;
 #[serde(deny_unknown_fields)]
 pub struct Spec {
     pub offsets: [[f64; 2]; SENSORS],
+    /// ARGoS's `noise_level` l: each grey level gets Uniform[-l, l], then is clamped to
+    /// [0, 1]. 0 (the default): no noise and no draw.
+    #[serde(default, skip_serializing_if = "noise::is_zero")]
+    pub noise_level: f64,
 }
 
 pub struct Model {
     offsets: [Vector; SENSORS],
+    noise_level: f64,
+    noise: Streams,
+    tick: u64,
 }
 
 impl Device for Model {
@@ -47,7 +55,7 @@ impl Device for Model {
                 ));
             }
         }
-        Ok(())
+        noise::check_level("noise_level", g.noise_level)
     }
 
     fn config(g: &Spec, _s: &Scenario) -> Config {
@@ -57,6 +65,34 @@ impl Device for Model {
     fn new(g: &Spec, _s: &Scenario, _robots: usize) -> Model {
         Model {
             offsets: g.offsets.map(Vector::from),
+            noise_level: g.noise_level,
+            noise: Streams::default(),
+            tick: 0,
+        }
+    }
+
+    fn seed(&mut self, noise: Streams) {
+        self.noise = noise;
+    }
+
+    fn begin(&mut self, tick: u64, _bodies: &[crate::sim::body::Body]) {
+        self.tick = tick;
+    }
+
+    const ARGOS_NOISE: &'static [&'static str] = &["noise_level"];
+
+    fn import_noise(spec: &mut Spec, _name: &str, text: &str) -> Result<(), String> {
+        spec.noise_level = noise::argos_number(text)?;
+        noise::check_level("", spec.noise_level).map_err(|(_, p)| p)
+    }
+
+    fn noiseless(spec: &mut Spec) {
+        spec.noise_level = 0.0;
+    }
+
+    fn channels(r: &Reading, out: &mut dyn FnMut(String, f64)) {
+        for (k, v) in r.values.iter().enumerate() {
+            out(format!("motor_ground[{}].value", k + 1), *v);
         }
     }
 
@@ -68,6 +104,12 @@ impl Device for Model {
             let p = centre + h * o;
             *value = v.scene.arena.grey_at(p.x, p.y);
         }
+        if self.noise_level > 0.0 {
+            let mut d = self.noise.draws(Purpose::GROUND, v.index, self.tick);
+            for value in &mut out.values {
+                *value = noise::unit_reading(&mut d, *value, self.noise_level);
+            }
+        }
     }
 
     fn compare(g: &Spec, golden: &Golden, got: &Reading, c: &mut Compare<'_>) {
@@ -77,12 +119,17 @@ impl Device for Model {
         c.lengths("ground", want.len(), got.values.len(), "sensors");
         for (k, (want, have)) in want.iter().zip(&got.values).enumerate() {
             let tol = c.tol;
-            let mut problems: Vec<String> =
-                c.check("ground", "value", want.value, *have, tol.value).into_iter().collect();
-            let o = g.offsets[k];
-            for (axis, (w, h)) in [(want.offset[0], o[0] * 100.0), (want.offset[1], o[1] * 100.0)]
+            let mut problems: Vec<String> = c
+                .check("ground", "value", want.value, *have, tol.value)
                 .into_iter()
-                .enumerate()
+                .collect();
+            let o = g.offsets[k];
+            for (axis, (w, h)) in [
+                (want.offset[0], o[0] * 100.0),
+                (want.offset[1], o[1] * 100.0),
+            ]
+            .into_iter()
+            .enumerate()
             {
                 if let Some(p) = c.check("ground", "offset_cm", w, h, tol.distance_cm) {
                     problems.push(format!("{} {p}", ["x", "y"][axis]));

@@ -1,20 +1,71 @@
 //! ARGoS's positioning sensor: the robot's position and orientation, from the world's ground
-//! truth. Its table `[positioning]` has no keys (ARGoS's noise attributes are not simulated:
-//! the importer names them).
+//! truth, with ARGoS's noise when its table `[positioning]` sets a range
+//! (`positioning_default_sensor.cpp`): the position gets three Uniform draws in
+//! `pos_noise_range`; the orientation's angle (radians) one in `angle_noise_range` and its
+//! axis three in `axis_noise_range`, and is rebuilt from them with the axis not normalised.
 
 use serde::{Deserialize, Deserializer, Serialize};
 
 use protocol::devices::positioning::{Config, Quaternion, Reading, Setting};
 
+use super::noise::{self, Purpose, Streams};
 use super::{Compare, Device, GoldenPart, Problem, View};
 use crate::sim::scenario::Scenario;
 
-/// `[positioning]`: nothing to set.
+/// `[positioning]`: the noise alone, ARGoS's three ranges `[min, max]`; all `[0, 0]` (the
+/// default): no noise and no draw.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct Spec {}
+pub struct Spec {
+    /// Metres, per axis.
+    #[serde(default, skip_serializing_if = "noise::is_empty_range")]
+    pub pos_noise_range: [f64; 2],
+    /// Radians (ARGoS reads it so, although its help says degrees).
+    #[serde(default, skip_serializing_if = "noise::is_empty_range")]
+    pub angle_noise_range: [f64; 2],
+    /// Per component of the rotation axis.
+    #[serde(default, skip_serializing_if = "noise::is_empty_range")]
+    pub axis_noise_range: [f64; 2],
+}
 
-pub struct Model;
+impl Spec {
+    /// Whether any range draws: ARGoS then perturbs the position and the orientation both.
+    pub fn noisy(&self) -> bool {
+        [
+            self.pos_noise_range,
+            self.angle_noise_range,
+            self.axis_noise_range,
+        ]
+        .into_iter()
+        .any(noise::spans)
+    }
+}
+
+pub struct Model {
+    spec: Spec,
+    noisy: bool,
+    noise: Streams,
+    tick: u64,
+}
+
+/// What the noisy sensor reads (`CPositioningDefaultSensor::Update`): the position plus a
+/// draw per axis; the orientation through `ToAngleAxis`, a draw added to the angle and one to
+/// each component of the axis, and `FromAngleAxis`.
+fn perturbed(spec: &Spec, d: &mut noise::Draws, exact: &Reading) -> Reading {
+    let mut position = exact.position;
+    for p in &mut position {
+        *p += d.uniform(spec.pos_noise_range);
+    }
+    let (mut angle, mut axis) = exact.orientation.angle_axis();
+    angle += d.uniform(spec.angle_noise_range);
+    for a in &mut axis {
+        *a += d.uniform(spec.axis_noise_range);
+    }
+    Reading {
+        position,
+        orientation: Quaternion::from_angle_axis(angle, axis),
+    }
+}
 
 /// The orientation ARGoS's dynamics2d engine gives a body of yaw `yaw` (rad): it keeps the
 /// body's angle as `ToEulerAngles`' z angle of the orientation it was placed with, and writes
@@ -35,18 +86,63 @@ impl Device for Model {
     type GoldenCase = ();
     type GoldenFrame = Golden;
 
-    fn check(_: &Spec, _s: &Scenario) -> Result<(), Problem> {
-        Ok(())
+    fn check(spec: &Spec, _s: &Scenario) -> Result<(), Problem> {
+        noise::check_range("pos_noise_range", spec.pos_noise_range)?;
+        noise::check_range("angle_noise_range", spec.angle_noise_range)?;
+        noise::check_range("axis_noise_range", spec.axis_noise_range)
     }
 
     fn config(_: &Spec, _s: &Scenario) -> Config {}
 
-    fn new(_: &Spec, _s: &Scenario, _robots: usize) -> Model {
-        Model
+    fn new(spec: &Spec, _s: &Scenario, _robots: usize) -> Model {
+        Model {
+            spec: spec.clone(),
+            noisy: spec.noisy(),
+            noise: Streams::default(),
+            tick: 0,
+        }
     }
 
     fn argos_default() -> Option<Spec> {
-        Some(Spec {})
+        Some(Spec::default())
+    }
+
+    fn seed(&mut self, noise: Streams) {
+        self.noise = noise;
+    }
+
+    fn begin(&mut self, tick: u64, _bodies: &[crate::sim::body::Body]) {
+        self.tick = tick;
+    }
+
+    const ARGOS_NOISE: &'static [&'static str] =
+        &["pos_noise_range", "angle_noise_range", "axis_noise_range"];
+
+    fn import_noise(spec: &mut Spec, name: &str, text: &str) -> Result<(), String> {
+        let r = noise::argos_range(text)?;
+        match name {
+            "pos_noise_range" => spec.pos_noise_range = r,
+            "angle_noise_range" => spec.angle_noise_range = r,
+            _ => spec.axis_noise_range = r,
+        }
+        Ok(())
+    }
+
+    fn noiseless(spec: &mut Spec) {
+        *spec = Spec::default();
+    }
+
+    fn channels(r: &Reading, out: &mut dyn FnMut(String, f64)) {
+        for (k, p) in r.position.iter().enumerate() {
+            out(format!("pose.position[{}]", k + 1), *p);
+        }
+        let q = &r.orientation;
+        for (k, p) in [q.w, q.x, q.y, q.z].into_iter().enumerate() {
+            out(format!("pose.orientation[{}]", k + 1), p);
+        }
+        for (k, p) in q.euler_zyx().into_iter().enumerate() {
+            out(format!("pose.euler_zyx[{}]", k + 1), p);
+        }
     }
 
     /// The body's origin on the floor (z = 0) and its orientation.
@@ -55,6 +151,10 @@ impl Device for Model {
             position: [v.me.centre.x, v.me.centre.y, 0.0],
             orientation: orientation(v.me.yaw),
         };
+        if self.noisy {
+            let mut d = self.noise.draws(Purpose::POSITIONING, v.index, self.tick);
+            *out = perturbed(&self.spec, &mut d, out);
+        }
     }
 
     fn compare(_: &Spec, g: &Golden, got: &Reading, c: &mut Compare<'_>) {
@@ -129,7 +229,10 @@ mod tests {
         assert_eq!([q.w, q.z], [f64::from_bits(half.to_bits() - 1), -half]);
         // 10 degrees changes in the last bit of z.
         assert_eq!(orientation(10f64.to_radians()).z, 0.08715574274765815);
-        assert_eq!(Quaternion::about_z(10f64.to_radians()).z, 0.08715574274765817);
+        assert_eq!(
+            Quaternion::about_z(10f64.to_radians()).z,
+            0.08715574274765817
+        );
         // -180 keeps its sign, 180 its own.
         assert_eq!(orientation((-180f64).to_radians()).z, -1.0);
         assert_eq!(orientation(180f64.to_radians()).z, 1.0);

@@ -5,6 +5,7 @@ use serde::{Deserialize, Deserializer, Serialize};
 
 use protocol::devices::proximity::{Config, Reading, SENSORS, Sensor, Setting};
 
+use super::noise::{self, Purpose, Streams};
 use super::{Compare, Device, GoldenPart, Problem, Reach, View};
 use crate::sim::geometry::{CULL_MARGIN, Point, RobotShape, Vector, direction, heading};
 use crate::sim::scenario::Scenario;
@@ -26,6 +27,10 @@ pub struct Spec {
     pub spacing_deg: f64,
     pub range: f64,
     pub height: f64,
+    /// ARGoS's `noise_level` l: every sensor's reading gets Uniform[-l, l], then is clamped
+    /// to [0, 1]. 0 (the default): no noise and no draw.
+    #[serde(default, skip_serializing_if = "noise::is_zero")]
+    pub noise_level: f64,
 }
 
 impl Spec {
@@ -75,71 +80,14 @@ pub struct Model {
     count: usize,
     range: f64,
     height: f64,
+    noise_level: f64,
+    noise: Streams,
+    tick: u64,
 }
 
-impl Device for Model {
-    type Spec = Spec;
-    type Reading = Reading;
-    type Setting = Setting;
-    type Config = Config;
-    type Scratch = Scratch;
-    type Slot = ();
-    type GoldenCase = ();
-    type GoldenFrame = Golden;
-
-    fn check(p: &Spec, s: &Scenario) -> Result<(), Problem> {
-        if p.count as usize != SENSORS {
-            return Err((
-                "count".into(),
-                format!(
-                    "the foot-bot and the sensor frame have {SENSORS} proximity sensors, got {}",
-                    p.count
-                ),
-            ));
-        }
-        finite("first_angle_deg", p.first_angle_deg)?;
-        finite("spacing_deg", p.spacing_deg)?;
-        positive("range", p.range)?;
-        sensor_height("height", p.height, s.robots.body_height)
-    }
-
-    fn config(p: &Spec, _s: &Scenario) -> Config {
-        Config {
-            angles: std::array::from_fn(|i| p.angle(i)),
-        }
-    }
-
-    fn new(p: &Spec, s: &Scenario, _robots: usize) -> Model {
-        let count = (p.count as usize).min(SENSORS);
-        let mut dirs = [Vector::zeros(); SENSORS];
-        let mut angles = [0.0; SENSORS];
-        for i in 0..count {
-            angles[i] = p.angle(i);
-            dirs[i] = direction(&heading(angles[i]));
-        }
-        Model {
-            shape: crate::sim::arena::robot_shape(s),
-            dirs,
-            angles,
-            count,
-            range: p.range,
-            height: p.height,
-        }
-    }
-
-    fn reach(&self) -> Reach {
-        let r = self.shape.radius;
-        Reach {
-            robots: r + self.range + self.shape.extent(),
-            boxes: r + self.range,
-        }
-    }
-
-    /// The robots and boxes within the sensors' reach are picked out of the robot's
-    /// neighbourhood once, and each of the 24 rays tests only those. A ray's reading is the
-    /// nearest entry among the candidates it may touch, whatever their order, so it is the
-    /// one a test of every neighbour per ray finds.
-    fn sense(&self, v: &View<'_>, s: &mut Scratch, _: &mut (), out: &mut Reading) {
+impl Model {
+    /// The readings without noise.
+    fn sense_exact(&self, v: &View<'_>, s: &mut Scratch, out: &mut Reading) {
         let (c, h) = (&v.me.centre, &v.me.heading);
         let near = v.near;
         let index = v.scene.boxes;
@@ -219,6 +167,108 @@ impl Device for Model {
             out.sensors[k].value = reading(hit.then_some(best * len));
         }
     }
+}
+
+impl Device for Model {
+    type Spec = Spec;
+    type Reading = Reading;
+    type Setting = Setting;
+    type Config = Config;
+    type Scratch = Scratch;
+    type Slot = ();
+    type GoldenCase = ();
+    type GoldenFrame = Golden;
+
+    fn check(p: &Spec, s: &Scenario) -> Result<(), Problem> {
+        if p.count as usize != SENSORS {
+            return Err((
+                "count".into(),
+                format!(
+                    "the foot-bot and the sensor frame have {SENSORS} proximity sensors, got {}",
+                    p.count
+                ),
+            ));
+        }
+        finite("first_angle_deg", p.first_angle_deg)?;
+        finite("spacing_deg", p.spacing_deg)?;
+        positive("range", p.range)?;
+        noise::check_level("noise_level", p.noise_level)?;
+        sensor_height("height", p.height, s.robots.body_height)
+    }
+
+    fn config(p: &Spec, _s: &Scenario) -> Config {
+        Config {
+            angles: std::array::from_fn(|i| p.angle(i)),
+        }
+    }
+
+    fn new(p: &Spec, s: &Scenario, _robots: usize) -> Model {
+        let count = (p.count as usize).min(SENSORS);
+        let mut dirs = [Vector::zeros(); SENSORS];
+        let mut angles = [0.0; SENSORS];
+        for i in 0..count {
+            angles[i] = p.angle(i);
+            dirs[i] = direction(&heading(angles[i]));
+        }
+        Model {
+            shape: crate::sim::arena::robot_shape(s),
+            dirs,
+            angles,
+            count,
+            range: p.range,
+            height: p.height,
+            noise_level: p.noise_level,
+            noise: Streams::default(),
+            tick: 0,
+        }
+    }
+
+    fn seed(&mut self, noise: Streams) {
+        self.noise = noise;
+    }
+
+    fn begin(&mut self, tick: u64, _bodies: &[crate::sim::body::Body]) {
+        self.tick = tick;
+    }
+
+    const ARGOS_NOISE: &'static [&'static str] = &["noise_level"];
+
+    fn import_noise(spec: &mut Spec, _name: &str, text: &str) -> Result<(), String> {
+        spec.noise_level = noise::argos_number(text)?;
+        noise::check_level("", spec.noise_level).map_err(|(_, p)| p)
+    }
+
+    fn noiseless(spec: &mut Spec) {
+        spec.noise_level = 0.0;
+    }
+
+    fn channels(r: &Reading, out: &mut dyn FnMut(String, f64)) {
+        for (k, s) in r.sensors.iter().enumerate() {
+            out(format!("proximity[{}].value", k + 1), s.value);
+        }
+    }
+
+    fn reach(&self) -> Reach {
+        let r = self.shape.radius;
+        Reach {
+            robots: r + self.range + self.shape.extent(),
+            boxes: r + self.range,
+        }
+    }
+
+    /// The robots and boxes within the sensors' reach are picked out of the robot's
+    /// neighbourhood once, and each of the 24 rays tests only those. A ray's reading is the
+    /// nearest entry among the candidates it may touch, whatever their order, so it is the
+    /// one a test of every neighbour per ray finds.
+    fn sense(&self, v: &View<'_>, s: &mut Scratch, _: &mut (), out: &mut Reading) {
+        self.sense_exact(v, s, out);
+        if self.noise_level > 0.0 {
+            let mut d = self.noise.draws(Purpose::PROXIMITY, v.index, self.tick);
+            for s in &mut out.sensors {
+                s.value = noise::unit_reading(&mut d, s.value, self.noise_level);
+            }
+        }
+    }
 
     fn compare(_p: &Spec, g: &Golden, got: &Reading, c: &mut Compare<'_>) {
         let Some(want) = &g.proximity else { return };
@@ -229,7 +279,11 @@ impl Device for Model {
                 c.check("proximity", "value", want.value, have.value, tol.value),
                 c.check("proximity", "angle", want.angle, have.angle, tol.angle),
             ];
-            c.outside_if("proximity", Some(k), problems.into_iter().flatten().collect());
+            c.outside_if(
+                "proximity",
+                Some(k),
+                problems.into_iter().flatten().collect(),
+            );
         }
     }
 }
@@ -292,7 +346,11 @@ mod tests {
         use crate::sim::body::{Body, Liveness, Pose};
 
         let s = Scenario::default_landmarks();
-        let spec = s.devices.proximity.clone().expect("the study declares proximity");
+        let spec = s
+            .devices
+            .proximity
+            .clone()
+            .expect("the study declares proximity");
         let mut bodies = Vec::new();
         for k in 0..48u32 {
             let (i, j) = (k % 8, k / 8);

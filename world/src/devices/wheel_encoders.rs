@@ -1,24 +1,39 @@
 //! ARGoS's differential steering sensor: the wheel encoders. They read the speeds the wheels
 //! were driven at in this tick's motion (the wheels' setting, checked), so a robot pushing a
-//! wall still counts its full speed, as ARGoS's does. Its table `[wheel_encoders]` has no keys
-//! (ARGoS's noise attributes are not simulated: the importer names them).
+//! wall still counts its full speed, as ARGoS's does. Its table `[wheel_encoders]` has ARGoS's
+//! noise alone: each velocity gets a Uniform draw in `vel_noise_range` (cm/s), each distance,
+//! computed from the noise-free speed, one in `dist_noise_range` (cm), with no clamping.
 
 use serde::{Deserialize, Deserializer, Serialize};
 
 use protocol::devices::wheel_encoders::{Config, Reading, Setting};
 
+use super::noise::{self, Purpose, Streams};
 use super::{Compare, Device, GoldenPart, Problem, View};
 use crate::sim::scenario::Scenario;
 
-/// `[wheel_encoders]`: nothing to set.
+/// `[wheel_encoders]`: the noise alone, ARGoS's ranges `[min, max]`; both `[0, 0]` (the
+/// default): no noise and no draw.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct Spec {}
+pub struct Spec {
+    /// cm/s.
+    #[serde(default, skip_serializing_if = "noise::is_empty_range")]
+    pub vel_noise_range: [f64; 2],
+    /// cm.
+    #[serde(default, skip_serializing_if = "noise::is_empty_range")]
+    pub dist_noise_range: [f64; 2],
+}
 
 pub struct Model {
     /// One tick, seconds (ARGoS's simulation clock tick).
     tick_s: f64,
     axis_length_cm: f64,
+    vel_noise_range: [f64; 2],
+    dist_noise_range: [f64; 2],
+    noisy: bool,
+    noise: Streams,
+    tick: u64,
 }
 
 /// The distance between the wheels, cm.
@@ -46,8 +61,9 @@ impl Device for Model {
     type GoldenCase = ();
     type GoldenFrame = Golden;
 
-    fn check(_: &Spec, _s: &Scenario) -> Result<(), Problem> {
-        Ok(())
+    fn check(spec: &Spec, _s: &Scenario) -> Result<(), Problem> {
+        noise::check_range("vel_noise_range", spec.vel_noise_range)?;
+        noise::check_range("dist_noise_range", spec.dist_noise_range)
     }
 
     fn config(_: &Spec, s: &Scenario) -> Config {
@@ -56,15 +72,50 @@ impl Device for Model {
         }
     }
 
-    fn new(_: &Spec, s: &Scenario, _robots: usize) -> Model {
+    fn new(spec: &Spec, s: &Scenario, _robots: usize) -> Model {
         Model {
             tick_s: s.dt(),
             axis_length_cm: axis_length_cm(s),
+            vel_noise_range: spec.vel_noise_range,
+            dist_noise_range: spec.dist_noise_range,
+            noisy: noise::spans(spec.vel_noise_range) || noise::spans(spec.dist_noise_range),
+            noise: Streams::default(),
+            tick: 0,
         }
     }
 
     fn argos_default() -> Option<Spec> {
-        Some(Spec {})
+        Some(Spec::default())
+    }
+
+    fn seed(&mut self, noise: Streams) {
+        self.noise = noise;
+    }
+
+    fn begin(&mut self, tick: u64, _bodies: &[crate::sim::body::Body]) {
+        self.tick = tick;
+    }
+
+    const ARGOS_NOISE: &'static [&'static str] = &["vel_noise_range", "dist_noise_range"];
+
+    fn import_noise(spec: &mut Spec, name: &str, text: &str) -> Result<(), String> {
+        let r = noise::argos_range(text)?;
+        match name {
+            "vel_noise_range" => spec.vel_noise_range = r,
+            _ => spec.dist_noise_range = r,
+        }
+        Ok(())
+    }
+
+    fn noiseless(spec: &mut Spec) {
+        *spec = Spec::default();
+    }
+
+    fn channels(r: &Reading, out: &mut dyn FnMut(String, f64)) {
+        out("wheels.distance_left".into(), r.distance_left_cm);
+        out("wheels.distance_right".into(), r.distance_right_cm);
+        out("wheels.velocity_left".into(), r.velocity_left_cm_s);
+        out("wheels.velocity_right".into(), r.velocity_right_cm_s);
     }
 
     fn sense(&self, v: &View<'_>, _: &mut (), _: &mut (), out: &mut Reading) {
@@ -78,6 +129,13 @@ impl Device for Model {
             velocity_right_cm_s,
             axis_length_cm: self.axis_length_cm,
         };
+        if self.noisy {
+            let mut d = self.noise.draws(Purpose::ENCODERS, v.index, self.tick);
+            out.velocity_left_cm_s += d.uniform(self.vel_noise_range);
+            out.velocity_right_cm_s += d.uniform(self.vel_noise_range);
+            out.distance_left_cm += d.uniform(self.dist_noise_range);
+            out.distance_right_cm += d.uniform(self.dist_noise_range);
+        }
     }
 
     fn compare(_: &Spec, g: &Golden, got: &Reading, c: &mut Compare<'_>) {
@@ -86,9 +144,21 @@ impl Device for Model {
         let tol = c.tol.distance_cm;
         let pairs = [
             ("distance_left_cm", want.distance_left, got.distance_left_cm),
-            ("distance_right_cm", want.distance_right, got.distance_right_cm),
-            ("velocity_left_cm_s", want.velocity_left, got.velocity_left_cm_s),
-            ("velocity_right_cm_s", want.velocity_right, got.velocity_right_cm_s),
+            (
+                "distance_right_cm",
+                want.distance_right,
+                got.distance_right_cm,
+            ),
+            (
+                "velocity_left_cm_s",
+                want.velocity_left,
+                got.velocity_left_cm_s,
+            ),
+            (
+                "velocity_right_cm_s",
+                want.velocity_right,
+                got.velocity_right_cm_s,
+            ),
             ("axis_length_cm", want.axis_length, got.axis_length_cm),
         ];
         let problems = pairs
@@ -134,11 +204,14 @@ mod tests {
     #[test]
     fn the_encoders_read_the_commanded_speed_for_one_tick() {
         let s = Scenario::default_landmarks();
-        let m = Model::new(&Spec {}, &s, 1);
+        let m = Model::new(&Spec::default(), &s, 1);
         assert_eq!(m.wheel(10.0), (10.0, 1.0));
         assert_eq!(m.wheel(-10.0), (-10.0, -1.0));
         let (v, d) = m.wheel(7.5);
-        assert!((v - 7.5).abs() < 1e-12 && (d - 0.75).abs() < 1e-12, "{v} {d}");
-        assert!((Model::config(&Spec {}, &s).axis_length_cm - 14.0).abs() < 1e-9);
+        assert!(
+            (v - 7.5).abs() < 1e-12 && (d - 0.75).abs() < 1e-12,
+            "{v} {d}"
+        );
+        assert!((Model::config(&Spec::default(), &s).axis_length_cm - 14.0).abs() < 1e-9);
     }
 }

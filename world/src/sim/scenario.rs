@@ -617,10 +617,16 @@ pub fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), (String
         let last = i + 1 == parts.len();
         // A Lua script's parameters are its own: `lua.params.NAME` may add one.
         // ... and `lua.engine`, which a file leaves out when it is Lua 5.3, and `experiment`,
-        // which it leaves out when it is the chain study.
+        // which it leaves out when it is the chain study, and a device's noise keys.
+        // A device's noise keys, which a file leaves out when there is no noise.
+        let noise = i == 1
+            && crate::devices::ARGOS
+                .iter()
+                .any(|d| d.names.scenario_key == Some(parts[0]) && d.noise.contains(part));
         let optional = parts[..i] == ["lua", "params"]
             || parts == ["lua", "engine"]
-            || parts == ["experiment"];
+            || parts == ["experiment"]
+            || noise;
         if last && optional && !cur.contains_key(*part) {
             cur.insert(part.to_string(), value);
             return Ok(());

@@ -49,7 +49,18 @@ impl World {
     pub fn new(scenario: &Scenario, seed: u64) -> Result<World, WorldError> {
         let arena = Arena::new(scenario);
         let poses = place(scenario, &arena, seed)?;
-        Ok(Self::from_parts(scenario, arena, &poses))
+        let mut world = Self::from_parts(scenario, arena, &poses);
+        world.seed_noise(seed);
+        Ok(world)
+    }
+
+    /// Draws the devices' noise from `seed`'s streams (`crate::devices::noise`): what
+    /// [`World::new`] does with the run's seed, and a hand-placed world needs for its noise to
+    /// depend on a seed.
+    pub fn seed_noise(&mut self, seed: u64) {
+        self.rig
+            .models_mut()
+            .seed(crate::devices::noise::Streams::new(seed));
     }
 
     /// Robots at the given poses (ids 1..), for hand-placed cases such as ARGoS's golden

@@ -41,7 +41,14 @@ fn rotate_by_inverse(v: [f64; 3], q: Quat) -> [f64; 3] {
 /// with orientation `q`; `d` is sender minus receiver, both emitters at the same height.
 #[inline]
 pub fn range_bearing(q: Quat, d: &Vector) -> (f64, f64) {
-    let v = rotate_by_inverse([d.x, d.y, 0.0], q);
+    range_bearing_3d(q, [d.x, d.y, 0.0])
+}
+
+/// As [`range_bearing`], for a vector to the sender with a height of its own (the range
+/// noise's offset has one).
+#[inline]
+pub fn range_bearing_3d(q: Quat, d: [f64; 3]) -> (f64, f64) {
+    let v = rotate_by_inverse(d, q);
     let range = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt() * 100.0;
     // SignedNormalize, as ARGoS does; atan2 is already within [-pi, pi], both ends included.
     let bearing = protocol::angle::signed_normalize(v[1].atan2(v[0]));

@@ -9,7 +9,8 @@ use serde::{Deserialize, Deserializer, Serialize};
 
 use protocol::devices::range_and_bearing::{Config, Message, PAYLOAD_BYTES, Reading, Setting};
 
-use self::bearing::{Quat, range_bearing, yaw_quat};
+use self::bearing::{Quat, range_bearing, range_bearing_3d, yaw_quat};
+use super::noise::{self, Purpose, Streams};
 use super::{Compare, Device, GoldenPart, Near, Problem, Reach, Solid, View};
 use crate::sim::arena::{Arena, robot_shape};
 use crate::sim::body::Body;
@@ -18,13 +19,20 @@ use crate::sim::hearing::{Hearing, line_of_sight, segment_point_distance};
 use crate::sim::scenario::Scenario;
 use crate::sim::validate::{positive, sensor_height};
 
-/// `[rab]`: the range (a message is received when the centres are strictly closer) and the
-/// emitters' height (a box that tall blocks).
+/// `[rab]`: the range (a message is received when the centres are strictly closer), the
+/// emitters' height (a box that tall blocks), and ARGoS's noise: each message is dropped with
+/// probability `packet_drop_prob`, and the vector to a message's sender gets a spherical
+/// offset of length Normal(0, `noise_std_dev`) metres, inclination Uniform[0, pi] and
+/// azimuth Uniform[0, 2 pi). Both 0 (the default): no noise and no draw.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Spec {
     pub range: f64,
     pub height: f64,
+    #[serde(default, skip_serializing_if = "noise::is_zero")]
+    pub noise_std_dev: f64,
+    #[serde(default, skip_serializing_if = "noise::is_zero")]
+    pub packet_drop_prob: f64,
 }
 
 /// Hearing computed on demand from the bodies alone ([`Hearing`]), for a scenario that
@@ -73,6 +81,35 @@ pub struct Model {
     /// What each robot broadcasts (set by its previous controller step); failed robots
     /// send nothing.
     payloads: Vec<[u8; PAYLOAD_BYTES]>,
+    noise_std_dev: f64,
+    packet_drop_prob: f64,
+    noise: Streams,
+    tick: u64,
+}
+
+impl Model {
+    /// Whether any message draws noise.
+    fn noisy(&self) -> bool {
+        self.noise_std_dev > 0.0 || self.packet_drop_prob > 0.0
+    }
+
+    /// `CRangeAndBearingMediumSensor::Update` for one message with noise: `None` when it is
+    /// dropped, else its range and bearing from the vector to the sender with the offset.
+    fn noisy_message(&self, d: &mut noise::Draws, q: Quat, rel: &Vector) -> Option<(f64, f64)> {
+        if self.packet_drop_prob > 0.0 && d.bernoulli(self.packet_drop_prob) {
+            return None;
+        }
+        let mut v = [rel.x, rel.y, 0.0];
+        if self.noise_std_dev > 0.0 {
+            let length = d.normal(0.0, self.noise_std_dev);
+            let inclination = d.uniform([0.0, std::f64::consts::PI]);
+            let azimuth = d.uniform([0.0, std::f64::consts::TAU]);
+            v[0] += length * inclination.sin() * azimuth.cos();
+            v[1] += length * inclination.sin() * azimuth.sin();
+            v[2] += length * inclination.cos();
+        }
+        Some(range_bearing_3d(q, v))
+    }
 }
 
 impl Device for Model {
@@ -82,11 +119,13 @@ impl Device for Model {
     type Config = Config;
     type Scratch = Scratch;
     type Slot = Slot;
-    type GoldenCase = ();
+    type GoldenCase = Plan;
     type GoldenFrame = Golden;
 
     fn check(r: &Spec, s: &Scenario) -> Result<(), Problem> {
         positive("range", r.range)?;
+        noise::check_std_dev("noise_std_dev", r.noise_std_dev)?;
+        noise::check_probability("packet_drop_prob", r.packet_drop_prob)?;
         if !(r.range * 100.0).is_finite() {
             return Err((
                 "range".into(),
@@ -105,6 +144,45 @@ impl Device for Model {
             height: r.height,
             quats: Vec::with_capacity(robots),
             payloads: vec![[0; PAYLOAD_BYTES]; robots],
+            noise_std_dev: r.noise_std_dev,
+            packet_drop_prob: r.packet_drop_prob,
+            noise: Streams::default(),
+            tick: 0,
+        }
+    }
+
+    fn seed(&mut self, noise: Streams) {
+        self.noise = noise;
+    }
+
+    const ARGOS_NOISE: &'static [&'static str] = &["noise_std_dev", "packet_drop_prob"];
+
+    fn import_noise(spec: &mut Spec, name: &str, text: &str) -> Result<(), String> {
+        let v = noise::argos_number(text)?;
+        let checked = if name == "noise_std_dev" {
+            spec.noise_std_dev = v;
+            noise::check_std_dev("", v)
+        } else {
+            spec.packet_drop_prob = v;
+            noise::check_probability("", v)
+        };
+        checked.map_err(|(_, p)| p)
+    }
+
+    fn noiseless(spec: &mut Spec) {
+        spec.noise_std_dev = 0.0;
+        spec.packet_drop_prob = 0.0;
+    }
+
+    fn channels(r: &Reading, out: &mut dyn FnMut(String, f64)) {
+        let m = r.messages();
+        out("rab#count".into(), m.len() as f64);
+        for (k, m) in m.iter().enumerate() {
+            out(format!("rab[{}].range", k + 1), m.range_cm);
+            out(format!("rab[{}].horizontal_bearing", k + 1), m.bearing);
+            for (b, byte) in m.data.iter().enumerate() {
+                out(format!("rab[{}].data[{}]", k + 1, b + 1), f64::from(*byte));
+            }
         }
     }
 
@@ -115,7 +193,8 @@ impl Device for Model {
         }
     }
 
-    fn begin(&mut self, _tick: u64, bodies: &[Body]) {
+    fn begin(&mut self, tick: u64, bodies: &[Body]) {
+        self.tick = tick;
         self.quats.clear();
         self.quats.extend(bodies.iter().map(|b| {
             if b.is_alive() {
@@ -177,8 +256,17 @@ impl Device for Model {
     /// that it sees, both in ascending sender order.
     fn deliver(&self, r: usize, slot: &Slot, out: &mut Reading) {
         let q = self.quats[r];
+        let mut draws = self
+            .noisy()
+            .then(|| self.noise.draws(Purpose::RAB, r, self.tick));
         for h in slot.down.iter().chain(&slot.up) {
-            let (range_cm, bearing) = range_bearing(q, &h.rel);
+            let heard = match &mut draws {
+                Some(d) => self.noisy_message(d, q, &h.rel),
+                None => Some(range_bearing(q, &h.rel)),
+            };
+            let Some((range_cm, bearing)) = heard else {
+                continue;
+            };
             out.push(Message {
                 range_cm,
                 bearing,
@@ -203,7 +291,13 @@ impl Device for Model {
         out.extend_from_slice(&self.payloads.get(i).copied().unwrap_or([0; PAYLOAD_BYTES]));
     }
 
-    fn hears<T>(&self, a: usize, b: usize, slots: &[T], slot: impl Fn(&T) -> &Slot) -> Option<bool> {
+    fn hears<T>(
+        &self,
+        a: usize,
+        b: usize,
+        slots: &[T],
+        slot: impl Fn(&T) -> &Slot,
+    ) -> Option<bool> {
         let (lo, hi) = (a.min(b), a.max(b));
         Some(slots.get(lo).is_some_and(|s| {
             slot(s)
@@ -242,7 +336,15 @@ impl Device for Model {
                 k != a && s.solid && segment_point_distance(&c, p, &s.centre) <= reach
             })
             .map(|(_, s)| (s.centre, s.gripper));
-        Some(line_of_sight(&c, p, None, shape, self.height, near_boxes, robots))
+        Some(line_of_sight(
+            &c,
+            p,
+            None,
+            shape,
+            self.height,
+            near_boxes,
+            robots,
+        ))
     }
 
     const ARGOS_IGNORED: &'static [&'static str] = &["implementation", "show_rays", "medium"];
@@ -266,6 +368,17 @@ impl Device for Model {
             s.payload[0] = number;
         }
         s
+    }
+
+    fn golden_scripted(plan: &Plan, number: u8, tick: u64) -> Option<Setting> {
+        let &(from, byte) = plan.by_robot.get(&number)?;
+        (tick >= from).then(|| {
+            let mut s = Setting::default();
+            if let Some(b) = s.payload.get_mut(byte) {
+                *b = number;
+            }
+            s
+        })
     }
 
     fn compare(_r: &Spec, g: &Golden, got: &Reading, c: &mut Compare<'_>) {
@@ -294,12 +407,15 @@ impl Device for Model {
             let tol = c.tol;
             let mut problems = Vec::new();
             if want.data != have.data {
-                problems.push(format!(
-                    "data: ARGoS {:?}, ours {:?}",
-                    want.data, have.data
-                ));
+                problems.push(format!("data: ARGoS {:?}, ours {:?}", want.data, have.data));
             }
-            problems.extend(c.check("rab", "range_cm", want.range, have.range_cm, tol.distance_cm));
+            problems.extend(c.check(
+                "rab",
+                "range_cm",
+                want.range,
+                have.range_cm,
+                tol.distance_cm,
+            ));
             problems.extend(c.check(
                 "rab",
                 "bearing",
@@ -380,6 +496,23 @@ pub struct GoldenMessage {
     pub horizontal_bearing: f64,
     #[serde(default)]
     pub vertical_bearing: f64,
+}
+
+/// What a golden case's scripts send (`robot.range_and_bearing.set_data(I, N)`, N the robot's
+/// number), robot by robot: from which tick on, and at which byte (0-based).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Plan {
+    pub by_robot: std::collections::BTreeMap<u8, (u64, usize)>,
+}
+
+/// Read by the reader of files whose cases bring their controllers' plans
+/// (`crate::sim::golden_arena`), from no key of a case.
+impl GoldenPart for Plan {
+    const KEYS: &'static [&'static str] = &[];
+
+    fn read<'de, D: Deserializer<'de>>(&mut self, _k: usize, _d: D) -> Result<(), D::Error> {
+        Ok(())
+    }
 }
 
 /// A golden frame's `rab`.
