@@ -1,6 +1,7 @@
 //! `launch conformance`: replays ARGoS's golden sensor cases through the real world code
 //! (`World::with_poses` and `World::step`, the path every run takes) and compares every
-//! reading with what ARGoS read.
+//! reading with what ARGoS read; a noise case (`noise.json`) by its statistics
+//! (`world::sim::noise_check`), one line per number.
 //!
 //! A case is refused, not compared, when its file is malformed or its robots could not have
 //! stood where it says (inside a box, or overlapping another robot): the message names the
@@ -161,6 +162,11 @@ fn run_case(file: &GoldenFile, case: &GoldenCase, base: &Scenario, tol: &Toleran
             return report;
         }
     };
+    if let Some(noise) = &case.noise {
+        // Noisy readings cannot match ARGoS's draws: their statistics are compared.
+        world::sim::noise_check::replay(file, case, noise, &scenario, tol, &mut report);
+        return report;
+    }
     let mut world = World::with_poses(&scenario, &case.poses());
     let n = world.robot_count();
     let mut frames = vec![SensorFrame::EMPTY; n];
@@ -223,6 +229,33 @@ fn print_case(r: &CaseReport, verbose: bool) {
             s.outside,
             worst(&s.worst)
         );
+    }
+    for l in &r.noise {
+        let verdict = if l.problems.is_empty() {
+            "ok"
+        } else {
+            "OUTSIDE"
+        };
+        println!(
+            "    noise {} {:<28} n {}/{} mean {:.6}/{:.6} (±{:.1e}) std {:.6}/{:.6} (±{:.1e}) range [{:.6}, {:.6}]/[{:.6}, {:.6}] {verdict}",
+            l.robot,
+            l.channel,
+            l.argos[0],
+            l.ours[0],
+            l.argos[1],
+            l.ours[1],
+            l.mean_tol,
+            l.argos[2],
+            l.ours[2],
+            l.std_tol,
+            l.argos[3],
+            l.argos[4],
+            l.ours[3],
+            l.ours[4],
+        );
+    }
+    for why in &r.skipped {
+        println!("    noise skipped: {why}");
     }
     let shown = if verbose { usize::MAX } else { SHOWN };
     for m in r.mismatches.iter().take(shown) {

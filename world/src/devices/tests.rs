@@ -584,3 +584,50 @@ fn light_golden_readings_through_the_rig() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
     assert_eq!(refused, REFUSED);
 }
+
+/// `noise.json`: every noise case the world can build agrees with ARGoS's statistics (its
+/// noise-free numbers exactly); the ones it cannot are refused with the reason.
+#[test]
+fn noise_golden_statistics_through_the_world() {
+    let dir = crate::sim::conformance::shipped_dir();
+    let text = std::fs::read_to_string(dir.join("noise.json")).expect("noise.json");
+    let entries =
+        crate::sim::golden_arena::read(&text, "noise.json", &Scenario::default_landmarks())
+            .expect("parses");
+    assert_eq!(entries.len(), 12);
+    let mut refused = Vec::new();
+    let mut failures = Vec::new();
+    for e in &entries {
+        let r = match &e.case {
+            Ok(r) => r,
+            Err(why) => {
+                refused.push(format!("{}: {why}", e.name));
+                continue;
+            }
+        };
+        let noise = r.case.noise.as_ref().expect("a noise case");
+        let s = r.case.scenario(&r.file, &r.base).expect("placeable");
+        let mut report = CaseReport::new(&r.case.name);
+        crate::sim::noise_check::replay(
+            &r.file,
+            &r.case,
+            noise,
+            &s,
+            &Tolerances::default(),
+            &mut report,
+        );
+        assert!(
+            !report.noise.is_empty() || r.case.name == "noise_scanner",
+            "{}",
+            r.case.name
+        );
+        if !report.passed() {
+            failures.push(format!(
+                "{}: {:#?} {:?}",
+                r.case.name, report.mismatches, report.error
+            ));
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    eprintln!("refused: {refused:#?}");
+}

@@ -145,6 +145,8 @@ pub struct GoldenCase {
     pub readings: Vec<GoldenTick>,
     /// Every device's part of the case (the scanner's drive).
     pub devices: GoldenCases,
+    /// A noise case's statistics, compared instead of its readings.
+    pub noise: Option<crate::sim::noise_check::NoiseCase>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -408,6 +410,7 @@ fn parse_case(v: &Value) -> Fr<GoldenCase> {
         extra_boxes,
         readings,
         devices: raw.devices,
+        noise: None,
     })
 }
 
@@ -566,6 +569,12 @@ pub struct CaseReport {
     pub mismatches: Vec<Mismatch>,
     /// Set when the case could not be run at all.
     pub error: Option<String>,
+    /// A noise case's comparison, channel by channel (`crate::sim::noise_check`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub noise: Vec<crate::sim::noise_check::NoiseLine>,
+    /// A noise case's channels left out, and why.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub skipped: Vec<String>,
 }
 
 impl CaseReport {
@@ -578,6 +587,8 @@ impl CaseReport {
                 .collect(),
             mismatches: Vec::new(),
             error: None,
+            noise: Vec::new(),
+            skipped: Vec::new(),
         }
     }
 

@@ -18,11 +18,13 @@ use serde::Deserialize;
 use serde::de::IgnoredAny;
 use serde_json::Value;
 
+use crate::devices::distance_scanner::{GoldenSetup, ScannerMode};
 use crate::devices::{ARGOS, ArgosDevice, GoldenCases, Specs};
 use crate::sim::conformance::{
     GoldenBox, GoldenCase, GoldenError, GoldenFile, GoldenRobot, GoldenTick, MAX_TICK,
 };
 use crate::sim::golden::{OwnArena, RawTick};
+use crate::sim::noise_check::{Channel, NoiseCase};
 use crate::sim::scenario::{LightSpec, Scenario};
 use protocol::colour::Rgb;
 
@@ -142,7 +144,25 @@ struct RawCase {
     /// Other entities' poses per tick (pushed cylinders), which no device reads.
     #[serde(rename = "entity_poses")]
     _entity_poses: Option<IgnoredAny>,
-    noise: Option<IgnoredAny>,
+    noise: Option<RawNoise>,
+}
+
+/// A noise case's statistics (`crate::sim::noise_check`).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawNoise {
+    #[serde(rename = "model")]
+    _model: Option<IgnoredAny>,
+    ticks: [u64; 2],
+    robots: BTreeMap<String, RawNoiseRobot>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawNoiseRobot {
+    #[serde(rename = "noise_free_reading")]
+    _noise_free_reading: Option<IgnoredAny>,
+    channels: BTreeMap<String, Channel>,
 }
 
 #[derive(Deserialize)]
@@ -202,18 +222,24 @@ struct RawController {
 #[serde(deny_unknown_fields)]
 struct RawFramework {
     ticks_per_second: f64,
-    #[serde(rename = "random_seed")]
-    _random_seed: Option<IgnoredAny>,
+    random_seed: Option<u64>,
     #[serde(rename = "threads")]
     _threads: Option<IgnoredAny>,
     #[serde(rename = "length")]
     _length: Option<IgnoredAny>,
 }
 
-/// The devices one controller declares, in its `<actuators>` then `<sensors>` order; a
-/// refusal names the element or attribute no device reads.
-fn declared(id: &str, c: &RawController) -> Result<Vec<&'static ArgosDevice>, String> {
+/// A device's noise attribute in a controller: the device, the attribute, its text.
+type NoiseAttribute = (&'static ArgosDevice, String, String);
+
+/// The devices one controller declares, in its `<actuators>` then `<sensors>` order, and
+/// their noise attributes; a refusal names the element or attribute no device reads.
+fn declared(
+    id: &str,
+    c: &RawController,
+) -> Result<(Vec<&'static ArgosDevice>, Vec<NoiseAttribute>), String> {
     let mut found = Vec::new();
+    let mut noise = Vec::new();
     for (list, sensor) in [(&c.actuators, false), (&c.sensors, true)] {
         for e in list {
             let element = e.get("element").and_then(Value::as_str).unwrap_or("");
@@ -235,10 +261,17 @@ fn declared(id: &str, c: &RawController) -> Result<Vec<&'static ArgosDevice>, St
                     "controller `{id}`: {kind} <{element}> is not simulated"
                 ));
             };
-            if let Some(a) = e
-                .keys()
-                .find(|a| *a != "element" && !device.ignored.contains(&a.as_str()))
-            {
+            for (a, v) in e {
+                if device.noise.contains(&a.as_str()) {
+                    let text = v.as_str().map_or_else(|| v.to_string(), str::to_string);
+                    noise.push((device, a.clone(), text));
+                }
+            }
+            if let Some(a) = e.keys().find(|a| {
+                *a != "element"
+                    && !device.ignored.contains(&a.as_str())
+                    && !device.noise.contains(&a.as_str())
+            }) {
                 return Err(format!(
                     "controller `{id}`: attribute `{a}` of {kind} <{element}> is not simulated"
                 ));
@@ -249,22 +282,29 @@ fn declared(id: &str, c: &RawController) -> Result<Vec<&'static ArgosDevice>, St
             found.push(device);
         }
     }
-    Ok(found)
+    Ok((found, noise))
 }
 
-/// A controller's plan (`[when, action, args...]`) as the wheels' speeds it sets: (first tick
-/// they act, left, right). `when` is `"init"` (acts from tick 1), a tick t (set in step t, acts
-/// from t + 1) or `"every"` (init and every step: from tick 1). Only `wheels L R` is replayed;
-/// any other action refuses the case.
-fn plan(actions: &[Vec<Value>]) -> Result<Vec<(u64, f64, f64)>, String> {
-    let mut speeds = Vec::new();
+/// What a controller's plan (`[when, action, args...]`) does, as the world replays it.
+#[derive(Default)]
+struct Replayed {
+    /// The wheels' speeds: (first tick they act, left, right).
+    speeds: Vec<(u64, f64, f64)>,
+    /// `rab_id I`: (first tick the message carries it, byte I - 1).
+    rab: Option<(u64, usize)>,
+    /// `scan_rpm V` or `scan_angle V` in `init`.
+    scanner: Option<GoldenSetup>,
+}
+
+/// A controller's plan (`[when, action, args...]`). `when` is `"init"` (acts from tick 1), a
+/// tick t (set in step t, acts from t + 1) or `"every"` (init and every step: from tick 1).
+/// Replayed: `wheels L R`, `rab_id I`, and in `init` `scan on`, `scan_rpm V`,
+/// `scan_angle V`; any other action refuses the case.
+fn plan(actions: &[Vec<Value>]) -> Result<Replayed, String> {
+    let mut out = Replayed::default();
     for (i, a) in actions.iter().enumerate() {
         let action = a.get(1).and_then(Value::as_str).unwrap_or("");
-        if action != "wheels" {
-            return Err(format!(
-                "plan[{i}]: action `{action}` is not replayed (only `wheels`)"
-            ));
-        }
+        let init = a.first().and_then(Value::as_str) == Some("init");
         let from = match a.first() {
             Some(Value::String(w)) if w == "init" || w == "every" => 1,
             Some(w) => match w.as_u64() {
@@ -273,18 +313,42 @@ fn plan(actions: &[Vec<Value>]) -> Result<Vec<(u64, f64, f64)>, String> {
             },
             None => return Err(format!("plan[{i}]: an empty action")),
         };
-        let (Some(l), Some(r), 4) = (
-            a.get(2).and_then(Value::as_f64),
-            a.get(3).and_then(Value::as_f64),
-            a.len(),
-        ) else {
-            return Err(format!("plan[{i}]: `wheels` takes two numbers"));
-        };
-        speeds.push((from, l, r));
+        let number = |k: usize| a.get(k).and_then(Value::as_f64);
+        match action {
+            "wheels" => {
+                let (Some(l), Some(r), 4) = (number(2), number(3), a.len()) else {
+                    return Err(format!("plan[{i}]: `wheels` takes two numbers"));
+                };
+                out.speeds.push((from, l, r));
+            }
+            "rab_id" => match (number(2), a.len()) {
+                (Some(b), 3) if (1.0..=10.0).contains(&b) && b.fract() == 0.0 => {
+                    out.rab = Some((from, b as usize - 1));
+                }
+                _ => return Err(format!("plan[{i}]: `rab_id` takes a byte from 1 to 10")),
+            },
+            "scan" if init && a.get(2).and_then(Value::as_str) == Some("on") => {}
+            "scan_rpm" | "scan_angle" if init => {
+                let Some(value) = number(2) else {
+                    return Err(format!("plan[{i}]: `{action}` takes a number"));
+                };
+                let mode = if action == "scan_rpm" {
+                    ScannerMode::Rpm
+                } else {
+                    ScannerMode::Angle
+                };
+                out.scanner = Some(GoldenSetup { mode, value });
+            }
+            _ => {
+                return Err(format!(
+                    "plan[{i}]: action `{action}` is not replayed (only `wheels`, `rab_id`, and `scan on`, `scan_rpm`, `scan_angle` in init)"
+                ));
+            }
+        }
     }
     // In the order they act: a later call in the same step wins.
-    speeds.sort_by_key(|s| s.0);
-    Ok(speeds)
+    out.speeds.sort_by_key(|s| s.0);
+    Ok(out)
 }
 
 /// A number as the generator wrote an XML attribute: a JSON number, or a string of one.
@@ -294,7 +358,15 @@ fn attribute_number(v: &Value) -> Option<f64> {
 }
 
 fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String> {
-    let raw: RawCase = serde_path_to_error::deserialize(v).map_err(|e| {
+    // A noise case is compared by its statistics: its first ticks' readings, noisy and of
+    // devices beyond those compared, are not read.
+    let mut v = std::borrow::Cow::Borrowed(v);
+    if v.get("noise").is_some()
+        && let Some(r) = v.to_mut().get_mut("readings")
+    {
+        *r = Value::Array(Vec::new());
+    }
+    let raw: RawCase = serde_path_to_error::deserialize(&*v).map_err(|e| {
         let path = e.path().to_string();
         format!("{file}: field `{path}`: {}", e.into_inner())
     })?;
@@ -335,9 +407,6 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
             medium: l.medium.clone(),
         });
     }
-    if raw.noise.is_some() {
-        return refuse("noise is not simulated".into());
-    }
     let mut boxes = Vec::new();
     for b in &raw.boxes {
         if b.movable || b.mass.is_some() {
@@ -362,6 +431,7 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
     // Every robot's controller must declare the same devices: the world's robots share one
     // rig.
     let mut devices: Option<Vec<&'static ArgosDevice>> = None;
+    let mut noise_attributes: Option<Vec<NoiseAttribute>> = None;
     for r in &raw.robots {
         let Some(c) = raw.controllers.get(&r.controller) else {
             return refuse(format!(
@@ -369,7 +439,20 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
                 r.id, r.controller
             ));
         };
-        let mine = declared(&r.controller, c).map_err(at)?;
+        let (mine, noise) = declared(&r.controller, c).map_err(at)?;
+        let same = |a: &NoiseAttribute, b: &NoiseAttribute| {
+            a.0.names == b.0.names && a.1 == b.1 && a.2 == b.2
+        };
+        match &noise_attributes {
+            Some(n) if n.len() != noise.len() || n.iter().zip(&noise).any(|(a, b)| !same(a, b)) => {
+                return refuse(
+                    "the robots' controllers set different noise: the world's robots share one rig"
+                        .into(),
+                );
+            }
+            Some(_) => {}
+            None => noise_attributes = Some(noise),
+        }
         match &devices {
             Some(d) if d.iter().map(|x| x.names).ne(mine.iter().map(|x| x.names)) => {
                 return refuse(
@@ -398,6 +481,11 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
                     .unwrap_or(key)
             ));
         }
+    }
+    for (device, name, text) in noise_attributes.unwrap_or_default() {
+        specs
+            .import_noise(&device.names, &name, &text)
+            .map_err(|e| at(format!("attribute `{name}`: {e}")))?;
     }
     // The robots' own attributes (`rab_range`), the same for every robot.
     if let Some(first) = raw.robots.first() {
@@ -456,10 +544,22 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
     let mut devices = GoldenCases::default();
     for (r, g) in raw.robots.iter().zip(&robots) {
         let c = &raw.controllers[&r.controller];
-        let speeds =
+        let replayed =
             plan(&c.plan).map_err(|e| at(format!("controller `{}`: {e}", r.controller)))?;
-        if !speeds.is_empty() {
-            devices.wheels.by_robot.insert(g.number, speeds);
+        if !replayed.speeds.is_empty() {
+            devices.wheels.by_robot.insert(g.number, replayed.speeds);
+        }
+        if let Some(rab) = replayed.rab {
+            devices.range_and_bearing.by_robot.insert(g.number, rab);
+        }
+        if let Some(drive) = replayed.scanner {
+            if devices.distance_scanner.scanner.is_some_and(|d| d != drive) {
+                return refuse(
+                    "the robots' scanners are driven differently: the world's robots share one rig"
+                        .into(),
+                );
+            }
+            devices.distance_scanner.scanner = Some(drive);
         }
     }
     let mut readings: Vec<GoldenTick> = Vec::new();
@@ -490,6 +590,31 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
             robots: frames,
         });
     }
+    let noise = match &raw.noise {
+        None => None,
+        Some(n) => {
+            let [first, last] = n.ticks;
+            if first != 1 || last < 1 || last > MAX_TICK {
+                return refuse(format!(
+                    "noise.ticks: must be [1, N] with N at most {MAX_TICK}"
+                ));
+            }
+            let mut by_robot = vec![BTreeMap::new(); robots.len()];
+            for (id, r) in &n.robots {
+                let Some(k) = robots.iter().position(|x| x.id == *id) else {
+                    return refuse(format!(
+                        "noise.robots.{id}: robot `{id}` is not declared in `robots`"
+                    ));
+                };
+                by_robot[k] = r.channels.clone();
+            }
+            Some(NoiseCase {
+                last_tick: last,
+                robots: by_robot,
+                seed: raw.framework.random_seed.unwrap_or(0),
+            })
+        }
+    };
     let tps = raw.framework.ticks_per_second;
     if !(tps > 0.0 && tps.is_finite()) {
         return refuse("framework.ticks_per_second must be positive".into());
@@ -519,6 +644,7 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
             extra_boxes: Vec::new(),
             readings,
             devices,
+            noise,
         },
         base,
     })
@@ -569,7 +695,7 @@ mod tests {
         )
         .expect("json");
         v["cases"][0]["cylinders"] = serde_json::json!([{"id": "c"}]);
-        v["cases"][1]["controllers"]["ctrl"]["sensors"][0]["pos_noise_range"] =
+        v["cases"][1]["controllers"]["ctrl"]["sensors"][0]["pos_filter"] =
             serde_json::json!("-0.1:0.1");
         let entries = read(
             &v.to_string(),
@@ -581,7 +707,7 @@ mod tests {
         assert!(why(0).contains("cylinders are not simulated"), "{}", why(0));
         assert!(why(0).contains("case `positioning_yaws`"), "{}", why(0));
         assert!(
-            why(1).contains("attribute `pos_noise_range` of sensor <positioning>"),
+            why(1).contains("attribute `pos_filter` of sensor <positioning>"),
             "{}",
             why(1)
         );

@@ -23,6 +23,7 @@ pub mod golden_arena;
 pub mod hearing;
 pub mod limits;
 pub mod motion;
+pub mod noise_check;
 pub mod placement;
 pub mod scenario;
 pub(crate) mod validate;

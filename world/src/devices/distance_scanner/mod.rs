@@ -260,6 +260,11 @@ impl Device for Model {
         self.drives[i] = drive;
     }
 
+    /// `noise_range`: ARGoS parses it and never applies it
+    /// (`footbot_distance_scanner_rotzonly_sensor.cpp`), so it changes nothing here either.
+    const ARGOS_IGNORED: &'static [&'static str] =
+        &["implementation", "show_rays", "medium", "noise_range"];
+
     fn golden_setup(sc: &mut Spec, case: &GoldenCase) {
         if let Some(g) = &case.scanner {
             sc.mode = g.mode;
