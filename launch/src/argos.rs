@@ -231,12 +231,21 @@ impl<'a, 'input> Reader<'a, 'input> {
     }
 }
 
-/// A Lua controller declared in `<controllers>`: its id, `<params>` attributes and the
-/// devices it declares.
+/// A Lua controller declared in `<controllers>`: its id, `<params>` attributes, the
+/// devices it declares and their noise attributes.
 struct LuaController {
     id: String,
     params: BTreeMap<String, String>,
     devices: Vec<&'static ArgosDevice>,
+    noise: Vec<NoiseAttribute>,
+}
+
+/// A noise attribute of a device's element (`noise_level="0.05"`), and where it was written.
+struct NoiseAttribute {
+    place: String,
+    device: &'static ArgosDevice,
+    name: &'static str,
+    text: String,
 }
 
 fn controllers<'a, 'input>(
@@ -255,6 +264,7 @@ fn controllers<'a, 'input>(
         }
         r.take(c);
         let mut devices = Vec::new();
+        let mut noise = Vec::new();
         for (section, sensor, kind) in [
             ("actuators", false, "actuator"),
             ("sensors", true, "sensor"),
@@ -268,6 +278,16 @@ fn controllers<'a, 'input>(
                     r.take(d);
                     for a in dev.ignored {
                         r.attr(d, a);
+                    }
+                    for a in dev.noise {
+                        if let Some(text) = r.attr(d, a) {
+                            noise.push(NoiseAttribute {
+                                place: r.place(d),
+                                device: dev,
+                                name: a,
+                                text: text.to_string(),
+                            });
+                        }
                     }
                     if let Some(why) = dev.refuses(r.attr(d, "implementation")) {
                         return Err(r.error(d, "implementation", why));
@@ -304,6 +324,7 @@ fn controllers<'a, 'input>(
             id,
             params,
             devices,
+            noise,
         });
     }
     Ok(found)
@@ -1069,6 +1090,15 @@ pub fn import(
         s.devices.keep_declared(&declared);
         // A device whose element alone says all its table does (`positioning`).
         s.devices.declare_argos(&declared);
+        // The devices' noise, as their elements set it (the world's robots share one rig, so
+        // the last controller's setting of an attribute holds for all).
+        for c in &used {
+            for a in &c.noise {
+                s.devices
+                    .import_noise(&a.device.names, a.name, &a.text)
+                    .map_err(|e| format!("{} attribute `{}`: {e}", a.place, a.name))?;
+            }
+        }
         let mut all: Vec<&'static ArgosDevice> = Vec::new();
         for c in &used {
             for d in &c.devices {

@@ -176,8 +176,13 @@ fn an_old_style_file_imports_and_every_unread_part_is_named() {
     assert!(s.arena.lights.is_empty());
     let w = im.warnings.join("\n");
     assert!(!w.contains("<footbot_light>"), "{w}");
+    // The proximity sensors' noise is imported into their table.
+    assert!(!w.contains("noise_level"), "{w}");
+    assert_eq!(
+        s.devices.proximity.as_ref().map(|p| p.noise_level),
+        Some(0.05)
+    );
     for expected in [
-        "test.argos:8: <footbot_proximity> attributes not imported: noise_level=\"0.05\"",
         "test.argos:12: <footbot_diffusion_controller> not imported",
         "test.argos:15: <box> movable=\"true\"",
         "test.argos:16: <body> orientation [0.0, 10.0, 0.0]",
@@ -287,7 +292,7 @@ fn a_negative_length_and_a_repeated_box_id_are_refused() {
 }
 
 /// `<positioning>` declares the device with its table, which no base scenario needs to hold;
-/// its noise is named as not imported.
+/// its noise goes into the table.
 #[test]
 fn a_positioning_sensor_imports_as_its_table() {
     let text = OLD_STYLE.replace(
@@ -295,16 +300,46 @@ fn a_positioning_sensor_imports_as_its_table() {
         r#"<positioning implementation="default" pos_noise_range="-0.01:0.01"/>"#,
     );
     let im = import_text(&text, None).unwrap();
-    assert!(im.scenario.devices.positioning.is_some());
-    let w = im.warnings.join("\n");
-    assert!(
-        w.contains("test.argos:7: <positioning> attributes not imported: pos_noise_range"),
-        "{w}"
+    assert_eq!(
+        im.scenario
+            .devices
+            .positioning
+            .as_ref()
+            .map(|p| p.pos_noise_range),
+        Some([-0.01, 0.01])
     );
+    let w = im.warnings.join("\n");
+    assert!(!w.contains("pos_noise_range"), "{w}");
     assert!(!w.contains("<positioning> sensor not simulated"), "{w}");
     // Without the element, no table.
     let im = import_text(OLD_STYLE, None).unwrap();
     assert!(im.scenario.devices.positioning.is_none());
+}
+
+/// A noise value ARGoS would refuse is refused, naming the line, element and attribute.
+#[test]
+fn bad_noise_is_refused_naming_the_attribute() {
+    for (attr, bad, why) in [
+        ("noise_level", "-0.1", "0 or more"),
+        ("noise_level", "nan", "not a finite number"),
+    ] {
+        let text = OLD_STYLE.replace(r#"noise_level="0.05""#, &format!(r#"{attr}="{bad}""#));
+        let e = import_text(&text, None).unwrap_err();
+        assert!(
+            e.contains("test.argos:8: <footbot_proximity> attribute `noise_level`")
+                && e.contains(why),
+            "{e}"
+        );
+    }
+    let text = OLD_STYLE.replace(
+        r#"<footbot_light implementation="rot_z_only"/>"#,
+        r#"<positioning implementation="default" pos_noise_range="0.02:-0.01"/>"#,
+    );
+    let e = import_text(&text, None).unwrap_err();
+    assert!(
+        e.contains("attribute `pos_noise_range`") && e.contains("above"),
+        "{e}"
+    );
 }
 
 /// A small file of its own arena: walls in both syntaxes, a distribute, hand-placed robots.
