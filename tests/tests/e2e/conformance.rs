@@ -172,6 +172,52 @@ fn the_light_sensor_matches_argos_and_the_cases_it_cannot_build_say_why() {
     );
 }
 
+/// `noise.json`: every noise case the world can build agrees with ARGoS's statistics (the
+/// noise-free numbers exactly, the noisy ones within the sample's bounds), one line per
+/// number; the cases of what the world does not simulate are refused with the reason.
+#[test]
+fn the_noise_statistics_match_argos_and_the_cases_it_cannot_build_say_why() {
+    let f = golden("noise");
+    let out = conformance(&[f.as_os_str()]);
+    let s = stdout(&out);
+    assert!(!out.status.success());
+    assert_eq!(last_line(&s), "9 passed, 3 failed", "{s}");
+    for (case, why) in [
+        (
+            "noise_ground",
+            "a floor entity (image or loop functions) is not simulated",
+        ),
+        (
+            "noise_wheels_actuator",
+            "attribute `bias_stddev` of actuator <differential_steering> is not simulated",
+        ),
+        (
+            "noise_camera",
+            "sensor <colored_blob_omnidirectional_camera> is not simulated",
+        ),
+    ] {
+        assert!(
+            s.contains(&format!("case `{case}`")) && s.contains(why),
+            "{case}: {s}"
+        );
+    }
+    for line in [
+        "noise fb1 proximity[1].value",
+        "noise fb1 light[24].value",
+        "noise fb3 rab[1].range",
+        "noise fb2 rab#count",
+        "noise fb3 pose.orientation[1]",
+        "noise fb2 wheels.velocity_left",
+    ] {
+        assert!(
+            s.lines()
+                .any(|l| l.trim_start().starts_with(line) && l.ends_with(" ok")),
+            "{line}: {s}"
+        );
+    }
+    assert!(!s.contains("OUTSIDE"), "{s}");
+}
+
 /// `wheels.json`: the wheel encoders read exactly what ARGoS's read, every tick of every case
 /// (each robot's plan of speeds replayed). The cases still fail as a whole, on the poses: they
 /// come from dynamics2d's motion (acceleration over ten physics steps per tick, a body held by

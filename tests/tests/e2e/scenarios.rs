@@ -117,3 +117,57 @@ fn the_experiment_none_runs_to_its_limit_with_the_same_digest_in_both_transports
     assert!(leftover_files(&id).is_empty(), "{:?}", leftover_files(&id));
     assert!(leftover_processes(&id).is_empty());
 }
+
+/// ARGoS's sensor noise on the built-in scenario's devices (proximity, ground, range and
+/// bearing): the noisy run is the same in process and with an agent process per robot, as
+/// each robot's draws come from its own seeded stream, and it is not the noise-free run.
+#[test]
+fn a_noisy_run_gives_the_same_digest_in_both_transports() {
+    let id = run_id("noise");
+    let run = |transport: &str, noisy: bool| {
+        let json = std::env::temp_dir().join(format!("{id}-{transport}-{noisy}.json"));
+        let mut c = Command::new(bin("launch"));
+        c.args([
+            "run",
+            "--quiet",
+            "--no-latency",
+            "--seed",
+            "5",
+            "--robots",
+            "6",
+        ])
+        .args(["--max-ticks", "300", "--until", "never"])
+        .args(["--transport", transport, "--run-id", &id]);
+        if noisy {
+            for set in [
+                "proximity.noise_level=0.05",
+                "ground.noise_level=0.1",
+                "rab.noise_std_dev=0.02",
+                "rab.packet_drop_prob=0.2",
+            ] {
+                c.args(["--set", set]);
+            }
+        }
+        let out = c
+            .arg("--json")
+            .arg(&json)
+            .stdin(Stdio::null())
+            .output()
+            .expect("launch runs");
+        assert!(out.status.success(), "{transport}: {}", text(&out));
+        let v: Value =
+            serde_json::from_str(&std::fs::read_to_string(&json).expect("result")).unwrap();
+        let _ = std::fs::remove_file(&json);
+        v
+    };
+    let inproc = run("inproc", true);
+    let shm = run("shm", true);
+    assert_eq!(shm["digest"], inproc["digest"], "agents vs in process");
+    let quiet = run("inproc", false);
+    assert_ne!(
+        quiet["digest"], inproc["digest"],
+        "the noise changed nothing"
+    );
+    assert!(leftover_files(&id).is_empty(), "{:?}", leftover_files(&id));
+    assert!(leftover_processes(&id).is_empty());
+}
