@@ -594,7 +594,7 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
         None => None,
         Some(n) => {
             let [first, last] = n.ticks;
-            if first != 1 || last < 1 || last > MAX_TICK {
+            if first != 1 || !(1..=MAX_TICK).contains(&last) {
                 return refuse(format!(
                     "noise.ticks: must be [1, N] with N at most {MAX_TICK}"
                 ));
