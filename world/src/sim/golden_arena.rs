@@ -27,9 +27,9 @@ use crate::sim::conformance::{
 };
 use crate::sim::floor::FloorImage;
 use crate::sim::golden::{OwnArena, RawTick};
+use crate::sim::noise_check::{Channel, NoiseCase};
 use crate::sim::scenario::{CylinderSpec, LightSpec, Scenario};
 use protocol::colour::Rgb;
-use protocol::devices::range_and_bearing::PAYLOAD_BYTES;
 
 /// One case ready to run: the file as the case sees it (its boxes, its tick rate), the case,
 /// and the scenario it runs in.
@@ -147,7 +147,25 @@ struct RawCase {
     /// Other entities' poses per tick (pushed cylinders), which no device reads.
     #[serde(rename = "entity_poses")]
     _entity_poses: Option<IgnoredAny>,
-    noise: Option<IgnoredAny>,
+    noise: Option<RawNoise>,
+}
+
+/// A noise case's statistics (`crate::sim::noise_check`).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawNoise {
+    #[serde(rename = "model")]
+    _model: Option<IgnoredAny>,
+    ticks: [u64; 2],
+    robots: BTreeMap<String, RawNoiseRobot>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawNoiseRobot {
+    #[serde(rename = "noise_free_reading")]
+    _noise_free_reading: Option<IgnoredAny>,
+    channels: BTreeMap<String, Channel>,
 }
 
 /// `<floor>`: an image (`path` relative to the golden file's folder, `size_px` its size as
@@ -231,18 +249,24 @@ struct RawController {
 #[serde(deny_unknown_fields)]
 struct RawFramework {
     ticks_per_second: f64,
-    #[serde(rename = "random_seed")]
-    _random_seed: Option<IgnoredAny>,
+    random_seed: Option<u64>,
     #[serde(rename = "threads")]
     _threads: Option<IgnoredAny>,
     #[serde(rename = "length")]
     _length: Option<IgnoredAny>,
 }
 
-/// The devices one controller declares, in its `<actuators>` then `<sensors>` order; a
-/// refusal names the element or attribute no device reads.
-fn declared(id: &str, c: &RawController) -> Result<Vec<&'static ArgosDevice>, String> {
+/// A device's noise attribute in a controller: the device, the attribute, its text.
+type NoiseAttribute = (&'static ArgosDevice, String, String);
+
+/// The devices one controller declares, in its `<actuators>` then `<sensors>` order, and
+/// their noise attributes; a refusal names the element or attribute no device reads.
+fn declared(
+    id: &str,
+    c: &RawController,
+) -> Result<(Vec<&'static ArgosDevice>, Vec<NoiseAttribute>), String> {
     let mut found = Vec::new();
+    let mut noise = Vec::new();
     for (list, sensor) in [(&c.actuators, false), (&c.sensors, true)] {
         for e in list {
             let element = e.get("element").and_then(Value::as_str).unwrap_or("");
@@ -264,10 +288,17 @@ fn declared(id: &str, c: &RawController) -> Result<Vec<&'static ArgosDevice>, St
                     "controller `{id}`: {kind} <{element}> is not simulated"
                 ));
             };
-            if let Some(a) = e
-                .keys()
-                .find(|a| *a != "element" && !device.ignored.contains(&a.as_str()))
-            {
+            for (a, v) in e {
+                if device.noise.contains(&a.as_str()) {
+                    let text = v.as_str().map_or_else(|| v.to_string(), str::to_string);
+                    noise.push((device, a.clone(), text));
+                }
+            }
+            if let Some(a) = e.keys().find(|a| {
+                *a != "element"
+                    && !device.ignored.contains(&a.as_str())
+                    && !device.noise.contains(&a.as_str())
+            }) {
                 return Err(format!(
                     "controller `{id}`: attribute `{a}` of {kind} <{element}> is not simulated"
                 ));
@@ -278,30 +309,29 @@ fn declared(id: &str, c: &RawController) -> Result<Vec<&'static ArgosDevice>, St
             found.push(device);
         }
     }
-    Ok(found)
+    Ok((found, noise))
 }
 
-/// What a controller's plan does that the replay reproduces: the wheels' speeds, the
-/// scanner's drive and the number its range and bearing sends.
-#[derive(Clone, Debug, Default, PartialEq)]
-struct Script {
-    /// (first tick they act, left, right), in the order they act.
+/// What a controller's plan (`[when, action, args...]`) does, as the world replays it.
+#[derive(Default)]
+struct Replayed {
+    /// The wheels' speeds: (first tick they act, left, right).
     speeds: Vec<(u64, f64, f64)>,
+    /// `rab_id I`: (first tick the message carries it, byte I - 1).
+    rab: Option<(u64, usize)>,
     /// `scan_rpm V` or `scan_angle V` in `init`.
     scanner: Option<GoldenSetup>,
-    /// `rab_id I`: the byte index (I - 1) and the first tick the message carries it.
-    number_at: Option<(u64, usize)>,
 }
 
-/// A controller's plan (`[when, action, args...]`): `when` is `"init"` (acts from tick 1), a
+/// A controller's plan (`[when, action, args...]`). `when` is `"init"` (acts from tick 1), a
 /// tick t (set in step t, acts from t + 1) or `"every"` (init and every step: from tick 1).
-/// Replayed: `wheels L R`, `scan on` and the scanner's drive in `init` (`scan_rpm V`,
-/// `scan_angle V`), `rab_id I`; any other action refuses the case.
-fn plan(actions: &[Vec<Value>]) -> Result<Script, String> {
-    let mut script = Script::default();
+/// Replayed: `wheels L R`, `rab_id I`, and in `init` `scan on`, `scan_rpm V`,
+/// `scan_angle V`; any other action refuses the case.
+fn plan(actions: &[Vec<Value>]) -> Result<Replayed, String> {
+    let mut out = Replayed::default();
     for (i, a) in actions.iter().enumerate() {
         let action = a.get(1).and_then(Value::as_str).unwrap_or("");
-        let init = matches!(a.first(), Some(Value::String(w)) if w == "init");
+        let init = a.first().and_then(Value::as_str) == Some("init");
         let from = match a.first() {
             Some(Value::String(w)) if w == "init" || w == "every" => 1,
             Some(w) => match w.as_u64() {
@@ -311,15 +341,21 @@ fn plan(actions: &[Vec<Value>]) -> Result<Script, String> {
             None => return Err(format!("plan[{i}]: an empty action")),
         };
         let number = |k: usize| a.get(k).and_then(Value::as_f64);
-        match (action, a.len()) {
-            ("wheels", 4) => {
-                let (Some(l), Some(r)) = (number(2), number(3)) else {
+        match action {
+            "wheels" => {
+                let (Some(l), Some(r), 4) = (number(2), number(3), a.len()) else {
                     return Err(format!("plan[{i}]: `wheels` takes two numbers"));
                 };
-                script.speeds.push((from, l, r));
+                out.speeds.push((from, l, r));
             }
-            ("scan", 3) if init && a[2] == "on" => {}
-            ("scan_rpm" | "scan_angle", 3) if init => {
+            "rab_id" => match (number(2), a.len()) {
+                (Some(b), 3) if (1.0..=10.0).contains(&b) && b.fract() == 0.0 => {
+                    out.rab = Some((from, b as usize - 1));
+                }
+                _ => return Err(format!("plan[{i}]: `rab_id` takes a byte from 1 to 10")),
+            },
+            "scan" if init && a.get(2).and_then(Value::as_str) == Some("on") => {}
+            "scan_rpm" | "scan_angle" if init => {
                 let Some(value) = number(2) else {
                     return Err(format!("plan[{i}]: `{action}` takes a number"));
                 };
@@ -328,32 +364,18 @@ fn plan(actions: &[Vec<Value>]) -> Result<Script, String> {
                 } else {
                     ScannerMode::Angle
                 };
-                script.scanner = Some(GoldenSetup { mode, value });
-            }
-            ("rab_id", 3) => match a[2].as_u64() {
-                Some(k) if (1..=PAYLOAD_BYTES as u64).contains(&k) => {
-                    script.number_at = Some((from, k as usize - 1));
-                }
-                _ => {
-                    return Err(format!(
-                        "plan[{i}]: `rab_id` takes a byte index from 1 to {PAYLOAD_BYTES}"
-                    ));
-                }
-            },
-            ("wheels" | "rab_id", _) => {
-                return Err(format!("plan[{i}]: `{action}` with the wrong arguments"));
+                out.scanner = Some(GoldenSetup { mode, value });
             }
             _ => {
                 return Err(format!(
-                    "plan[{i}]: action `{action}` is not replayed (only `wheels`, `scan on`, \
-                     `scan_rpm` and `scan_angle` in init, and `rab_id`)"
+                    "plan[{i}]: action `{action}` is not replayed (only `wheels`, `rab_id`, and `scan on`, `scan_rpm`, `scan_angle` in init)"
                 ));
             }
         }
     }
     // In the order they act: a later call in the same step wins.
-    script.speeds.sort_by_key(|s| s.0);
-    Ok(script)
+    out.speeds.sort_by_key(|s| s.0);
+    Ok(out)
 }
 
 /// A number as the generator wrote an XML attribute: a JSON number, or a string of one.
@@ -363,7 +385,15 @@ fn attribute_number(v: &Value) -> Option<f64> {
 }
 
 fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String> {
-    let raw: RawCase = serde_path_to_error::deserialize(v).map_err(|e| {
+    // A noise case is compared by its statistics: its first ticks' readings, noisy and of
+    // devices beyond those compared, are not read.
+    let mut v = std::borrow::Cow::Borrowed(v);
+    if v.get("noise").is_some()
+        && let Some(r) = v.to_mut().get_mut("readings")
+    {
+        *r = Value::Array(Vec::new());
+    }
+    let raw: RawCase = serde_path_to_error::deserialize(&*v).map_err(|e| {
         let path = e.path().to_string();
         format!("{file}: field `{path}`: {}", e.into_inner())
     })?;
@@ -455,9 +485,6 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
             medium: l.medium.clone(),
         });
     }
-    if raw.noise.is_some() {
-        return refuse("noise is not simulated".into());
-    }
     let mut boxes = Vec::new();
     for b in &raw.boxes {
         if b.movable || b.mass.is_some() {
@@ -482,6 +509,7 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
     // Every robot's controller must declare the same devices: the world's robots share one
     // rig.
     let mut devices: Option<Vec<&'static ArgosDevice>> = None;
+    let mut noise_attributes: Option<Vec<NoiseAttribute>> = None;
     for r in &raw.robots {
         let Some(c) = raw.controllers.get(&r.controller) else {
             return refuse(format!(
@@ -489,7 +517,20 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
                 r.id, r.controller
             ));
         };
-        let mine = declared(&r.controller, c).map_err(at)?;
+        let (mine, noise) = declared(&r.controller, c).map_err(at)?;
+        let same = |a: &NoiseAttribute, b: &NoiseAttribute| {
+            a.0.names == b.0.names && a.1 == b.1 && a.2 == b.2
+        };
+        match &noise_attributes {
+            Some(n) if n.len() != noise.len() || n.iter().zip(&noise).any(|(a, b)| !same(a, b)) => {
+                return refuse(
+                    "the robots' controllers set different noise: the world's robots share one rig"
+                        .into(),
+                );
+            }
+            Some(_) => {}
+            None => noise_attributes = Some(noise),
+        }
         match &devices {
             Some(d) if d.iter().map(|x| x.names).ne(mine.iter().map(|x| x.names)) => {
                 return refuse(
@@ -528,6 +569,11 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
                     .unwrap_or(key)
             ));
         }
+    }
+    for (device, name, text) in noise_attributes.unwrap_or_default() {
+        specs
+            .import_noise(&device.names, &name, &text)
+            .map_err(|e| at(format!("attribute `{name}`: {e}")))?;
     }
     // The robots' own attributes (`rab_range`), the same for every robot.
     if let Some(first) = raw.robots.first() {
@@ -584,34 +630,25 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
         return refuse("a case needs at least one robot".into());
     }
     let mut devices = GoldenCases::default();
-    // What every robot's script must do alike: all but the wheels.
-    let mut shared: Option<Script> = None;
     for (r, g) in raw.robots.iter().zip(&robots) {
         let c = &raw.controllers[&r.controller];
-        let script =
+        let replayed =
             plan(&c.plan).map_err(|e| at(format!("controller `{}`: {e}", r.controller)))?;
-        let mine = Script {
-            speeds: Vec::new(),
-            ..script
-        };
-        if !script.speeds.is_empty() {
-            devices.wheels.by_robot.insert(g.number, script.speeds);
+        if !replayed.speeds.is_empty() {
+            devices.wheels.by_robot.insert(g.number, replayed.speeds);
         }
-        match &shared {
-            Some(s) if *s != mine => {
+        if let Some(rab) = replayed.rab {
+            devices.range_and_bearing.by_robot.insert(g.number, rab);
+        }
+        if let Some(drive) = replayed.scanner {
+            if devices.distance_scanner.scanner.is_some_and(|d| d != drive) {
                 return refuse(
-                    "the robots' scripts drive the scanner or send their number differently: \
-                     the world's robots share one rig"
+                    "the robots' scanners are driven differently: the world's robots share one rig"
                         .into(),
                 );
             }
-            Some(_) => {}
-            None => shared = Some(mine),
+            devices.distance_scanner.scanner = Some(drive);
         }
-    }
-    if let Some(s) = shared {
-        devices.distance_scanner.scanner = s.scanner;
-        devices.range_and_bearing.number_at = s.number_at;
     }
     let mut readings: Vec<GoldenTick> = Vec::new();
     for (i, t) in raw.readings.into_iter().enumerate() {
@@ -641,6 +678,31 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
             robots: frames,
         });
     }
+    let noise = match &raw.noise {
+        None => None,
+        Some(n) => {
+            let [first, last] = n.ticks;
+            if first != 1 || !(1..=MAX_TICK).contains(&last) {
+                return refuse(format!(
+                    "noise.ticks: must be [1, N] with N at most {MAX_TICK}"
+                ));
+            }
+            let mut by_robot = vec![BTreeMap::new(); robots.len()];
+            for (id, r) in &n.robots {
+                let Some(k) = robots.iter().position(|x| x.id == *id) else {
+                    return refuse(format!(
+                        "noise.robots.{id}: robot `{id}` is not declared in `robots`"
+                    ));
+                };
+                by_robot[k] = r.channels.clone();
+            }
+            Some(NoiseCase {
+                last_tick: last,
+                robots: by_robot,
+                seed: raw.framework.random_seed.unwrap_or(0),
+            })
+        }
+    };
     let tps = raw.framework.ticks_per_second;
     if !(tps > 0.0 && tps.is_finite()) {
         return refuse("framework.ticks_per_second must be positive".into());
@@ -675,6 +737,7 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
             extra_boxes: Vec::new(),
             readings,
             devices,
+            noise,
         },
         base,
     })
@@ -728,7 +791,7 @@ mod tests {
             "id": "c", "radius": 0.1, "height": 0.2, "position": [0, 0, 0],
             "orientation_deg": [0, 0, 0], "movable": true, "mass": 0.1
         }]);
-        v["cases"][1]["controllers"]["ctrl"]["sensors"][0]["pos_noise_range"] =
+        v["cases"][1]["controllers"]["ctrl"]["sensors"][0]["pos_filter"] =
             serde_json::json!("-0.1:0.1");
         let entries = read(
             &v.to_string(),
@@ -744,7 +807,7 @@ mod tests {
         );
         assert!(why(0).contains("case `positioning_yaws`"), "{}", why(0));
         assert!(
-            why(1).contains("attribute `pos_noise_range` of sensor <positioning>"),
+            why(1).contains("attribute `pos_filter` of sensor <positioning>"),
             "{}",
             why(1)
         );
