@@ -93,7 +93,9 @@ fn device(tag: &str, sensor: bool) -> Option<&'static ArgosDevice> {
 fn reason(tag: &str) -> &'static str {
     match tag {
         "physics_engines" => "the world's kinematic contact model replaces ARGoS's physics engines",
-        "media" => "the world's range-and-bearing medium applies; LEDs are not seen by anyone",
+        "media" => {
+            "the world's range-and-bearing medium applies, and the LEDs and lights of the cameras' medium are the [leds] and [camera] tables"
+        }
         "visualization" => "drawing only",
         _ => "not supported",
     }
@@ -273,11 +275,6 @@ fn controllers<'a, 'input>(
                         return Err(r.error(d, "implementation", why));
                     }
                     devices.push(dev);
-                } else if !sensor && robot_agent::lua::LUA_ONLY_ACTUATORS.contains(&name) {
-                    // Set by the script, seen by no one (no medium carries them here).
-                    r.take(d);
-                    r.attr(d, "implementation");
-                    r.attr(d, "medium");
                 } else {
                     r.take(d);
                     for a in d.attributes() {

@@ -32,6 +32,17 @@ pub fn signed_normalize(mut a: f64) -> f64 {
     a
 }
 
+/// ARGoS's `NormalizedDifference(a, b)`: `a - b` wrapped into [-pi, pi) through `fmod`, so
+/// that a direction straight behind is -pi (as ARGoS's camera reports it), not pi.
+#[inline]
+pub fn normalized_difference(a: f64, b: f64) -> f64 {
+    let mut r = (a - b + PI) % TWO_PI;
+    if r < 0.0 {
+        r += TWO_PI;
+    }
+    r - PI
+}
+
 /// `CRadians::UnsignedNormalize`: wrap into [0, 2 pi]. A value that is not finite is
 /// returned as it is.
 #[inline]
@@ -65,6 +76,14 @@ pub fn wrap_yaw(a: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Straight behind is -pi, as ARGoS's camera reports a light behind it.
+    #[test]
+    fn the_normalized_difference_is_half_open() {
+        assert_eq!(normalized_difference(PI, 0.0), -PI);
+        assert_eq!(normalized_difference(0.5, 0.25), 0.25);
+        assert!((normalized_difference(-3.0, 1.0) - (TWO_PI - 4.0)).abs() < 1e-12);
+    }
 
     #[test]
     fn in_range_angles_keep_their_bits() {

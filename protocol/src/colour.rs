@@ -3,12 +3,22 @@
 //! an experiment file name colours the same way.
 
 use serde::{Deserialize, Serialize};
+use zerocopy::FromBytes;
 
-/// A colour's red, green and blue (ARGoS's alpha plays no part in anything simulated).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+/// A colour's red, green and blue (ARGoS's alpha plays no part in anything simulated). Three
+/// bytes, any a valid value: it lies in the LEDs' setting and the camera's reading as it is.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, FromBytes, Serialize, Deserialize)]
 pub struct Rgb(pub u8, pub u8, pub u8);
 
+// SAFETY: three bytes, no pointer.
+#[cfg(feature = "ipc")]
+unsafe impl iceoryx2::prelude::ZeroCopySend for Rgb {}
+
 impl Rgb {
+    /// ARGoS's `CColor::BLACK`: an LED switched off, which no camera sees.
+    pub const BLACK: Rgb = Rgb(0, 0, 0);
+
     /// `CColor::Set(string)`: one of ARGoS's colour names, or four numbers `r,g,b,a` of at
     /// most 255 each; the error says which of the two the text is not.
     pub fn from_argos(text: &str) -> Result<Rgb, String> {

@@ -43,6 +43,8 @@ macro_rules! for_each_device {
             wheel_encoders,
             positioning,
             light,
+            leds,
+            camera,
             #[cfg(feature = "test-devices")]
             compass,
         }

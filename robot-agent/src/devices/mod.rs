@@ -190,10 +190,14 @@ macro_rules! agent_devices {
             })*
         }
 
-        /// The settings every command carries for what the script set.
-        pub(crate) fn command(settings: &LuaSettings, out: &mut Command) {
+        /// The settings every command carries for what the script set: a device `rig` does
+        /// not declare sends its idle setting, whatever the script did with its table.
+        pub(crate) fn command(settings: &LuaSettings, rig: &Rig, out: &mut Command) {
             $($(#[$m])* {
-                out.$name = <$name::Binding as LuaBinding>::setting(&settings.$name);
+                out.$name = match rig.$name.get() {
+                    Some(_) => <$name::Binding as LuaBinding>::setting(&settings.$name),
+                    None => protocol::devices::Setting::IDLE,
+                };
             })*
         }
 

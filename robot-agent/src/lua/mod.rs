@@ -127,7 +127,7 @@ use protocol::{Command, Report, ReportNames, SensorFrame};
 
 pub use crate::devices::distance_scanner::ScannerSetting;
 pub use engine::ENGINE;
-pub use robot::{Actuators, FOOTBOT_LEDS, LUA_ONLY_ACTUATORS, Rgb};
+pub use robot::{Actuators, FOOTBOT_LEDS, Rgb};
 pub(crate) use robot::{byte, need_table, number, with_actuators};
 pub use robot_controller::LuaRobot;
 pub use sandbox::read_regular_file;
@@ -504,7 +504,7 @@ impl LuaController {
         out.tick = frame.tick;
         out.robot_id = self.robot_id;
         out._reserved = 0;
-        crate::devices::command(&act.devices, out);
+        crate::devices::command(&act.devices, &self.rig, out);
         Ok(())
     }
 

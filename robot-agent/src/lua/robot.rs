@@ -10,7 +10,7 @@
 
 use std::ffi::CStr;
 
-use mlua::{Lua, Table, Value, Variadic, ffi};
+use mlua::{Lua, Table, Value, ffi};
 use protocol::SensorFrame;
 use protocol::devices::Rig;
 
@@ -19,21 +19,15 @@ use crate::devices::{LuaKeys, LuaSettings};
 use super::LuaConfig;
 
 /// The foot-bot's LEDs: 12 on the ring and the beacon.
-pub const FOOTBOT_LEDS: usize = 13;
-
-/// The actuators of ARGoS's `robot` table that are no device here: a script sets them, and
-/// no medium carries them to anyone (`robot.leds`).
-pub const LUA_ONLY_ACTUATORS: &[&str] = &["leds"];
+pub const FOOTBOT_LEDS: usize = protocol::devices::leds::LEDS;
 
 pub use protocol::colour::Rgb;
 
 /// Every actuator setting a script can make. They persist between ticks, as ARGoS's do.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Actuators {
-    /// The devices' (wheels, message, scanner): what the commands carry.
+    /// The devices' (wheels, message, scanner, LEDs): what the commands carry.
     pub devices: LuaSettings,
-    /// `robot.leds`, index 0 = LED 1: no command carries them.
-    pub leds: [Rgb; FOOTBOT_LEDS],
 }
 
 /// Reads a numeric argument as ARGoS's Lua wrappers do, naming the function and position of
@@ -65,27 +59,6 @@ pub(crate) fn with_actuators<T>(lua: &Lua, f: impl FnOnce(&mut Actuators) -> T) 
     f(&mut a)
 }
 
-/// ARGoS's `CColor::Set(string)`: a name or "r,g,b[,a]".
-fn colour(name: &str) -> mlua::Result<Rgb> {
-    Rgb::from_argos(name)
-        .map_err(|e| mlua::Error::runtime(format!("Error while parsing color input string: {e}")))
-}
-
-fn colour_args(args: &[Value], fname: &str, first: usize) -> mlua::Result<Rgb> {
-    if args.len() == 1 {
-        match &args[0] {
-            Value::String(s) => colour(&s.to_str()?),
-            other => Err(mlua::Error::runtime(format!(
-                "bad argument #{first} to '{fname}' (string expected, got {})",
-                other.type_name()
-            ))),
-        }
-    } else {
-        let c = |i: usize| number(args.get(i), fname, first + i).map(byte);
-        Ok(Rgb(c(0)?, c(1)?, c(2)?))
-    }
-}
-
 pub(super) fn install(lua: &Lua, cfg: &LuaConfig) -> mlua::Result<()> {
     lua.set_app_data(Actuators::default());
     lua.set_app_data(LuaKeys::intern(lua)?);
@@ -93,40 +66,9 @@ pub(super) fn install(lua: &Lua, cfg: &LuaConfig) -> mlua::Result<()> {
     robot.raw_set("id", cfg.entity_id())?;
     crate::devices::install(lua, &robot, &cfg.rig)?;
 
-    let leds = lua.create_table()?;
-    leds.raw_set(
-        "set_single_color",
-        lua.create_function(|lua, a: Variadic<Value>| {
-            if a.len() != 2 && a.len() != 4 {
-                return Err(mlua::Error::runtime(
-                    "robot.leds.set_single_color() expects 2 or 4 arguments",
-                ));
-            }
-            let idx = number(a.first(), "set_single_color", 1)?.trunc();
-            if !(1.0..=FOOTBOT_LEDS as f64).contains(&idx) {
-                return Err(mlua::Error::runtime(format!(
-                    "passed index {idx} out of bounds [1,{FOOTBOT_LEDS}]"
-                )));
-            }
-            let c = colour_args(&a[1..], "set_single_color", 2)?;
-            with_actuators(lua, |act| act.leds[idx as usize - 1] = c);
-            Ok(())
-        })?,
-    )?;
-    leds.raw_set(
-        "set_all_colors",
-        lua.create_function(|lua, a: Variadic<Value>| {
-            if a.len() != 1 && a.len() != 3 {
-                return Err(mlua::Error::runtime(
-                    "robot.leds.set_all_colors() expects 1 or 3 arguments",
-                ));
-            }
-            let c = colour_args(&a, "set_all_colors", 1)?;
-            with_actuators(lua, |act| act.leds = [c; FOOTBOT_LEDS]);
-            Ok(())
-        })?,
-    )?;
-    robot.raw_set("leds", leds)?;
+    if cfg.rig.leds.get().is_none() {
+        crate::devices::leds::install_table(lua, &robot)?;
+    }
 
     let params = lua.create_table()?;
     for (k, v) in &cfg.params {

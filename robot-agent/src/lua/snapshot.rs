@@ -43,8 +43,8 @@ use std::collections::HashMap;
 
 use mlua::{Function, Lua, MultiValue, Value, ffi};
 
-use super::robot::{Actuators, Rgb};
-use super::{FOOTBOT_LEDS, LuaController, LuaError, random};
+use super::robot::Actuators;
+use super::{LuaController, LuaError, random};
 
 /// Layout version; bump on any change to the layout above.
 pub const LUA_SNAPSHOT_FORMAT: u32 = 3;
@@ -383,9 +383,6 @@ fn header(c: &LuaController, out: &mut Vec<u8>) {
     out.extend_from_slice(&c.tick.to_le_bytes());
     let a = c.actuators();
     crate::devices::encode(&a.devices, out);
-    for Rgb(r, g, b) in a.leds {
-        out.extend_from_slice(&[r, g, b]);
-    }
     for (seed, stream, pos) in random::save(c.lua()) {
         out.extend_from_slice(&seed);
         out.extend_from_slice(&stream.to_le_bytes());
@@ -669,11 +666,6 @@ pub(super) fn decode(c: &mut LuaController, bytes: &[u8]) -> Result<(), LuaError
     }
     let tick = r.u64()?;
     let devices = crate::devices::decode(&mut r)?;
-    let mut leds = [Rgb::default(); FOOTBOT_LEDS];
-    for led in &mut leds {
-        let [a, b, cc] = r.array::<3>()?;
-        *led = Rgb(a, b, cc);
-    }
     let mut gens = [([0u8; 32], 0u64, 0u128); 2];
     for g in &mut gens {
         let seed = r.array::<32>()?;
@@ -841,7 +833,7 @@ pub(super) fn decode(c: &mut LuaController, bytes: &[u8]) -> Result<(), LuaError
     }
 
     if let Some(mut a) = lua.app_data_mut::<Actuators>() {
-        *a = Actuators { devices, leds };
+        *a = Actuators { devices };
     }
     random::load(&lua, gens);
     c.tick = tick;

@@ -212,9 +212,9 @@ fn the_script_sees_argos_names_types_and_units() {
         act.devices.range_and_bearing,
         [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
     );
-    assert_eq!(act.leds[0], Rgb(255, 0, 0));
-    assert_eq!(act.leds[1], Rgb(1, 2, 3));
-    assert_eq!(act.leds[12], Rgb(0, 0, 255));
+    assert_eq!(act.devices.leds[0], Rgb(255, 0, 0));
+    assert_eq!(act.devices.leds[1], Rgb(1, 2, 3));
+    assert_eq!(act.devices.leds[12], Rgb(0, 0, 255));
     assert_eq!(
         act.devices.distance_scanner,
         ScannerSetting {

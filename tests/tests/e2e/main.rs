@@ -9,6 +9,7 @@ mod agents_on_luajit;
 mod argos_files;
 mod bad_input;
 mod batch;
+mod camera;
 mod conformance;
 mod controllers;
 mod faults;

@@ -66,10 +66,11 @@ pub fn share(delta: f64) -> f64 {
     }
 }
 
-/// A ray in three dimensions from `start` to `end`, and whether a body's shape hides `end`.
-struct Ray {
-    start: [f64; 3],
-    end: [f64; 3],
+/// A ray in three dimensions from `start` to `end`, and whether a body's shape hides `end`:
+/// the light sensor's rays and the camera's.
+pub(super) struct Ray {
+    pub(super) start: [f64; 3],
+    pub(super) end: [f64; 3],
 }
 
 impl Ray {
@@ -118,7 +119,7 @@ impl Ray {
     }
 
     /// Whether the box hides the end.
-    fn box_hides(&self, g: &BoxGeom) -> bool {
+    pub(super) fn box_hides(&self, g: &BoxGeom) -> bool {
         self.hides(g.segment_entry(&self.a(), &self.b()), g.height, |p| {
             g.contains_point(p)
         })
@@ -134,7 +135,7 @@ impl Ray {
     }
 
     /// Whether another robot (its body or its gripper, each a shape of its own) hides the end.
-    fn robot_hides(&self, shape: &RobotShape, other: &Solid) -> bool {
+    pub(super) fn robot_hides(&self, shape: &RobotShape, other: &Solid) -> bool {
         self.disc_hides(&other.centre, shape.radius, shape.height)
             || (shape.gripper_radius > 0.0
                 && self.disc_hides(&other.gripper, shape.gripper_radius, shape.height))

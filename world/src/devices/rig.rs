@@ -110,6 +110,9 @@ pub struct Scene<'a> {
     /// The wheel speeds (cm/s, left and right) this tick's motion moved each robot by, by
     /// index: what the wheel encoders count.
     pub drive: &'a [(f64, f64)],
+    /// Every robot's LEDs as its last command set them, by index: what the cameras see
+    /// (empty when the scenario declares no LEDs).
+    pub leds: &'a [protocol::devices::leds::Setting],
     /// Robots with a frame this tick: `min(bodies, frames)`.
     pub n: usize,
     grid: &'a RobotGrid,
@@ -290,6 +293,7 @@ impl Rig {
             boxes: &self.boxes,
             arena,
             drive: self.models.drive(),
+            leds: self.models.leds.as_ref().map_or(&[], |l| l.colours()),
             n,
             grid: &self.grid,
             gather: self.gather,
@@ -448,6 +452,7 @@ pub(crate) fn with_view<R>(
         boxes: &boxes,
         arena,
         drive: &[],
+        leds: &[],
         n: 1,
         grid: &grid,
         gather: 0.0,

@@ -584,3 +584,73 @@ fn light_golden_readings_through_the_rig() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
     assert_eq!(refused, REFUSED);
 }
+
+/// `camera.json`: every case the world can build matches ARGoS's blobs (colours, distances,
+/// angles and order) but `cam_moving`, whose poses come from dynamics2d's motion (a robot
+/// covers 0.889 of its speed in ARGoS's first tick, as in `wheels.json`), so that its blobs
+/// are seen from elsewhere; the ones it cannot build are refused (a cylinder is no entity
+/// here, the robots' rig is one, the LED medium's grid is ARGoS's default).
+#[test]
+fn camera_golden_readings_through_the_rig() {
+    const REFUSED: &[&str] = &["cam_lights_grid_z", "cam_aperture_80", "cam_occlusion"];
+    let (cases, failures, refused) = replay_through_the_rig(&["camera.json"], REFUSED);
+    assert_eq!(cases, 13);
+    assert_eq!(failures.len(), 1, "{}", failures.join("\n"));
+    assert!(failures[0].starts_with("cam_moving: "), "{}", failures[0]);
+    assert_eq!(refused, REFUSED);
+}
+
+/// The speed of the sensing the camera adds: 50 robots in the study's nest with `[proximity]`,
+/// `[light]` (two lights, in the LED medium), `[leds]` (every robot lit red) and `[camera]`
+/// (every camera enabled), turning on the spot, in process. Prints ticks per second of the
+/// world's step alone (no controller): `cargo test --release -p world --lib camera_speed --
+/// --ignored --nocapture`.
+#[test]
+#[ignore = "a measurement, not a check"]
+fn camera_speed() {
+    use crate::sim::scenario::LightSpec;
+    use protocol::colour::Rgb;
+    let mut s = Scenario::default_landmarks();
+    s.devices.distance_scanner = None;
+    s.devices.motor_ground = None;
+    s.devices.range_and_bearing = None;
+    s.devices.light = Some(Default::default());
+    s.devices.leds = Some(Default::default());
+    s.devices.camera = Some(Default::default());
+    for (id, x) in [("lamp1", -1.0), ("lamp2", 1.0)] {
+        s.arena.lights.push(LightSpec {
+            id: id.into(),
+            position: [x, -3.0, 0.4],
+            colour: Rgb(255, 255, 0),
+            intensity: 3.0,
+            medium: Some("leds".into()),
+        });
+    }
+    let mut w = crate::sim::World::new(&s, 1).expect("placed");
+    let n = w.bodies().len();
+    assert_eq!(n, 50);
+    let mut frames = vec![SensorFrame::default(); n];
+    let ticks = 5000;
+    let mut blobs = 0u64;
+    let start = std::time::Instant::now();
+    for t in 0..ticks {
+        let commands: Vec<Command> = (0..n)
+            .map(|i| {
+                let mut c = Command::idle(i as u32 + 1);
+                c.tick = t;
+                c.wheels = protocol::devices::wheels::Setting::new(2.0, -2.0);
+                c.leds = protocol::devices::leds::Setting::all(Rgb(255, 0, 0));
+                c.camera = protocol::devices::camera::Setting::new(true);
+                c
+            })
+            .collect();
+        w.step(&commands, &mut frames).expect("steps");
+        blobs += frames.iter().map(|f| u64::from(f.camera.len)).sum::<u64>();
+    }
+    let secs = start.elapsed().as_secs_f64();
+    println!(
+        "50 robots, proximity + light + LEDs + camera: {:.0} ticks/s ({} blobs per robot and tick)",
+        ticks as f64 / secs,
+        blobs as f64 / (ticks as f64 * n as f64)
+    );
+}

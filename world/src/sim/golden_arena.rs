@@ -8,7 +8,8 @@
 //!
 //! What the world does not simulate refuses the case that needs it, with the reason, and the
 //! file's other cases still run: cylinders, image floors, noise, movable boxes, a
-//! sensor or attribute no device reads, a script action other than the wheels' speeds, a case
+//! sensor or attribute no device reads, a script action other than the wheels', the LEDs' and
+//! the camera's, a case
 //! ARGoS itself stopped. Readings of tick 0 (inside ARGoS's `init()`) are not compared: the world senses
 //! from its first step on.
 
@@ -132,9 +133,9 @@ struct RawCase {
     lights: Vec<RawLight>,
     robots: Vec<RawRobot>,
     controllers: BTreeMap<String, RawController>,
-    /// ARGoS's media: the world's range-and-bearing medium is the device's own.
-    #[serde(rename = "media")]
-    _media: Option<IgnoredAny>,
+    /// ARGoS's media: the world's range-and-bearing medium is the device's own, and the LED
+    /// medium is the cameras' (its grid as `CLEDMedium` makes it by default).
+    media: Option<Vec<BTreeMap<String, Value>>>,
     framework: RawFramework,
     argos_exit_code: i64,
     argos_stderr: String,
@@ -228,7 +229,7 @@ fn declared(id: &str, c: &RawController) -> Result<Vec<&'static ArgosDevice>, St
             });
             let Some(device) = device else {
                 if !sensor {
-                    // An actuator no device has (LEDs) changes no reading of these cases.
+                    // An actuator no device has changes no reading of these cases.
                     continue;
                 }
                 return Err(format!(
@@ -252,19 +253,25 @@ fn declared(id: &str, c: &RawController) -> Result<Vec<&'static ArgosDevice>, St
     Ok(found)
 }
 
-/// A controller's plan (`[when, action, args...]`) as the wheels' speeds it sets: (first tick
-/// they act, left, right). `when` is `"init"` (acts from tick 1), a tick t (set in step t, acts
-/// from t + 1) or `"every"` (init and every step: from tick 1). Only `wheels L R` is replayed;
-/// any other action refuses the case.
-fn plan(actions: &[Vec<Value>]) -> Result<Vec<(u64, f64, f64)>, String> {
-    let mut speeds = Vec::new();
+/// What a controller's plan (`[when, action, args...]`) sets, each from the first tick it
+/// acts: `when` is `"init"` (acts from tick 1), a tick t (set in step t, acts from t + 1) or
+/// `"every"` (init and every step: from tick 1).
+#[derive(Default)]
+struct Plan {
+    /// `wheels L R`: left, right.
+    speeds: Vec<(u64, f64, f64)>,
+    /// `leds_all COLOUR` (no LED), `led I COLOUR` (LED I - 1); COLOUR a name or r g b.
+    leds: Vec<(u64, Option<usize>, Rgb)>,
+    /// `cam on|off`.
+    camera: Vec<(u64, bool)>,
+}
+
+/// Reads a controller's plan; an action other than the wheels', the LEDs' and the camera's
+/// refuses the case.
+fn plan(actions: &[Vec<Value>]) -> Result<Plan, String> {
+    let mut p = Plan::default();
     for (i, a) in actions.iter().enumerate() {
         let action = a.get(1).and_then(Value::as_str).unwrap_or("");
-        if action != "wheels" {
-            return Err(format!(
-                "plan[{i}]: action `{action}` is not replayed (only `wheels`)"
-            ));
-        }
         let from = match a.first() {
             Some(Value::String(w)) if w == "init" || w == "every" => 1,
             Some(w) => match w.as_u64() {
@@ -273,18 +280,72 @@ fn plan(actions: &[Vec<Value>]) -> Result<Vec<(u64, f64, f64)>, String> {
             },
             None => return Err(format!("plan[{i}]: an empty action")),
         };
-        let (Some(l), Some(r), 4) = (
-            a.get(2).and_then(Value::as_f64),
-            a.get(3).and_then(Value::as_f64),
-            a.len(),
-        ) else {
-            return Err(format!("plan[{i}]: `wheels` takes two numbers"));
+        let colour = |args: &[Value]| -> Result<Rgb, String> {
+            let words: Vec<Value>;
+            let args = match args {
+                // `"R G B"`: dump.lua's three numbers in one word.
+                [Value::String(s)] if s.split_whitespace().count() == 3 => {
+                    words = s
+                        .split_whitespace()
+                        .map(|w| w.parse::<u64>().map_or(Value::Null, Value::from))
+                        .collect();
+                    &words[..]
+                }
+                other => other,
+            };
+            match args {
+                [Value::String(name)] => Rgb::from_argos(name),
+                [r, g, b] => {
+                    let c = |v: &Value| v.as_u64().filter(|x| *x <= 255).map(|x| x as u8);
+                    match (c(r), c(g), c(b)) {
+                        (Some(r), Some(g), Some(b)) => Ok(Rgb(r, g, b)),
+                        _ => Err("red, green and blue are numbers of 0 to 255".into()),
+                    }
+                }
+                _ => Err("a colour is a name or red, green and blue".into()),
+            }
+            .map_err(|e| format!("plan[{i}]: `{action}`: {e}"))
         };
-        speeds.push((from, l, r));
+        match action {
+            "wheels" => {
+                let (Some(l), Some(r), 4) = (
+                    a.get(2).and_then(Value::as_f64),
+                    a.get(3).and_then(Value::as_f64),
+                    a.len(),
+                ) else {
+                    return Err(format!("plan[{i}]: `wheels` takes two numbers"));
+                };
+                p.speeds.push((from, l, r));
+            }
+            "leds_all" => p.leds.push((from, None, colour(&a[2..])?)),
+            "led" => {
+                let led = a
+                    .get(2)
+                    .and_then(Value::as_u64)
+                    .filter(|k| (1..=13).contains(k));
+                let Some(led) = led else {
+                    return Err(format!("plan[{i}]: `led` takes an LED of 1 to 13"));
+                };
+                p.leds
+                    .push((from, Some(led as usize - 1), colour(&a[3..])?));
+            }
+            "cam" => match a.get(2).and_then(Value::as_str) {
+                Some("on") if a.len() == 3 => p.camera.push((from, true)),
+                Some("off") if a.len() == 3 => p.camera.push((from, false)),
+                _ => return Err(format!("plan[{i}]: `cam` takes on or off")),
+            },
+            _ => {
+                return Err(format!(
+                    "plan[{i}]: action `{action}` is not replayed (only `wheels`, `leds_all`, `led` and `cam`)"
+                ));
+            }
+        }
     }
-    // In the order they act: a later call in the same step wins.
-    speeds.sort_by_key(|s| s.0);
-    Ok(speeds)
+    // In the order they act: a later call in the same step wins (the sort is stable).
+    p.speeds.sort_by_key(|s| s.0);
+    p.leds.sort_by_key(|s| s.0);
+    p.camera.sort_by_key(|s| s.0);
+    Ok(p)
 }
 
 /// A number as the generator wrote an XML attribute: a JSON number, or a string of one.
@@ -334,6 +395,15 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
             intensity: l.intensity,
             medium: l.medium.clone(),
         });
+    }
+    for m in raw.media.iter().flatten() {
+        if m.get("element").and_then(Value::as_str) == Some("led")
+            && let Some(a) = m.keys().find(|k| *k != "element" && *k != "id")
+        {
+            return refuse(format!(
+                "attribute `{a}` of the LED medium is not simulated (its grid has ARGoS's default cells)"
+            ));
+        }
     }
     if raw.noise.is_some() {
         return refuse("noise is not simulated".into());
@@ -456,10 +526,15 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
     let mut devices = GoldenCases::default();
     for (r, g) in raw.robots.iter().zip(&robots) {
         let c = &raw.controllers[&r.controller];
-        let speeds =
-            plan(&c.plan).map_err(|e| at(format!("controller `{}`: {e}", r.controller)))?;
-        if !speeds.is_empty() {
-            devices.wheels.by_robot.insert(g.number, speeds);
+        let p = plan(&c.plan).map_err(|e| at(format!("controller `{}`: {e}", r.controller)))?;
+        if !p.speeds.is_empty() {
+            devices.wheels.by_robot.insert(g.number, p.speeds);
+        }
+        if !p.leds.is_empty() {
+            devices.leds.by_robot.insert(g.number, p.leds);
+        }
+        if !p.camera.is_empty() {
+            devices.camera.by_robot.insert(g.number, p.camera);
         }
     }
     let mut readings: Vec<GoldenTick> = Vec::new();

@@ -1,0 +1,451 @@
+//! ARGoS's colored-blob omnidirectional camera (`colored_blob_omnidirectional_camera`,
+//! `rot_z_only`), as `CColoredBlobOmnidirectionalCameraRotZOnlySensor::Update` computes it:
+//! the camera sits 0.2887 m above the robot's origin and sees, on the ground, the square of
+//! half side `height * tan(aperture)` around it. Every lit LED of another robot (ARGoS's 12
+//! ring LEDs and the beacon, placed as `CFootBotEntity` places them) and every lit light
+//! entity of its LED medium inside that square, lower than twice the camera's height, that no
+//! body hides from the camera is a blob: its colour, its horizontal distance (cm) and its
+//! angle in the robot's frame. A body hides an LED as it hides a light from the light sensor
+//! (dynamics2d's three-dimensional ray query, [`super::light`]), from the camera to the LED:
+//! boxes, the other robots, and the LED's own robot (which hides its far-side ring LEDs).
+//!
+//! The blobs come in the order of ARGoS's LED grid (`CGrid::ForEntitiesInBoxRange`): the
+//! grid's cells (one per metre of the arena, as `CLEDMedium` makes it) row by row, y then x,
+//! and inside a cell the entities in the order ARGoS created them: the lights, then the
+//! robots in id order, each robot's LEDs 1 to 13.
+//!
+//! A disabled camera (as it starts) does not sense and keeps the blobs it saw last, as
+//! ARGoS's does. Its table `[camera]` names its LED medium and its aperture; a scenario
+//! without it has no model and pays nothing.
+
+use serde::{Deserialize, Deserializer, Serialize};
+
+use protocol::colour::Rgb;
+use protocol::devices::camera::{Blob, Config, Reading, Setting};
+use protocol::devices::leds::{LEDS, RING};
+
+use super::light::Ray;
+use super::{Compare, Device, GoldenPart, Problem, Reach, View};
+use crate::sim::geometry::RobotShape;
+use crate::sim::scenario::Scenario;
+
+/// `[camera]`: the aperture (ARGoS's foot-bot attribute `omnidirectional_camera_aperture`)
+/// and the LED medium it looks into (its element's `medium`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Spec {
+    /// Degrees, in (0, 90): 70 by default.
+    #[serde(default = "default_aperture")]
+    pub aperture_deg: f64,
+    #[serde(default = "super::leds::default_medium")]
+    pub medium: String,
+}
+
+fn default_aperture() -> f64 {
+    70.0
+}
+
+impl Default for Spec {
+    fn default() -> Self {
+        Spec {
+            aperture_deg: default_aperture(),
+            medium: super::leds::default_medium(),
+        }
+    }
+}
+
+/// `OMNIDIRECTIONAL_CAMERA_ELEVATION` (a `float` literal in ARGoS).
+pub const ELEVATION: f64 = 0.288699733f32 as f64;
+/// `LED_RING_RADIUS`: `BODY_RADIUS + 0.005`, the radius a `float`.
+pub const LED_RING_RADIUS: f64 = 0.085036758f32 as f64 + 0.005;
+/// `LED_RING_ELEVATION`, `BEACON_ELEVATION`.
+pub const LED_RING_ELEVATION: f64 = 0.085f32 as f64;
+pub const BEACON_ELEVATION: f64 = 0.174249733f32 as f64;
+
+/// Where LED `k` (from 0) sits in its robot's frame: the ring's first LED at half a slice
+/// (15 degrees), one slice (30 degrees) apart counter-clockwise, as `AddLEDRing` places them;
+/// the beacon on top of the centre.
+pub fn led_offset(k: usize) -> [f64; 3] {
+    if k >= RING {
+        return [0.0, 0.0, BEACON_ELEVATION];
+    }
+    let slice = std::f64::consts::PI / 6.0;
+    let a = protocol::angle::signed_normalize(slice * 0.5 + k as f64 * (2.0 * std::f64::consts::PI / RING as f64));
+    [
+        LED_RING_RADIUS * a.cos(),
+        LED_RING_RADIUS * a.sin(),
+        LED_RING_ELEVATION,
+    ]
+}
+
+/// A lit light entity of the camera's medium.
+#[derive(Clone, Copy, Debug)]
+struct Light {
+    position: [f64; 3],
+    colour: Rgb,
+}
+
+/// ARGoS's LED grid over the arena: cells of `size / floor(size)` metres.
+#[derive(Clone, Copy, Debug)]
+struct Grid {
+    min: [f64; 2],
+    inv: [f64; 2],
+    cells: [i64; 2],
+}
+
+impl Grid {
+    fn new(s: &Scenario) -> Grid {
+        let (min, max) = (s.arena.min, s.arena.max);
+        let mut g = Grid {
+            min,
+            inv: [0.0; 2],
+            cells: [1; 2],
+        };
+        for a in 0..2 {
+            let size = max[a] - min[a];
+            let n = (size as u32).max(1);
+            g.cells[a] = i64::from(n);
+            g.inv[a] = 1.0 / (size / f64::from(n));
+        }
+        g
+    }
+
+    /// The cell of a point as (row, column), clamped to the grid.
+    fn cell(&self, x: f64, y: f64) -> (u32, u32) {
+        let at = |a: usize, v: f64| {
+            (((v - self.min[a]) * self.inv[a]).floor() as i64).clamp(0, self.cells[a] - 1) as u32
+        };
+        (at(1, y), at(0, x))
+    }
+}
+
+pub struct Model {
+    half_range: f64,
+    lights: Vec<Light>,
+    shape: RobotShape,
+    grid: Grid,
+    offsets: [[f64; 3]; LEDS],
+    /// Per robot, whether its camera senses this tick.
+    enabled: Vec<bool>,
+    /// Whether any robot's LEDs are in the camera's medium.
+    leds: bool,
+}
+
+/// One blob found, with where ARGoS's grid puts it.
+#[derive(Clone, Copy, Debug)]
+pub struct Found {
+    key: (u32, u32, u32),
+    blob: Blob,
+}
+
+impl Model {
+    /// A blob for the point `p` if the camera at `cam` (yaw `yaw`) sees it; `None` when it is
+    /// outside the square, too high, or hidden.
+    fn see(&self, v: &View<'_>, cam: &[f64; 3], yaw: f64, p: [f64; 3], colour: Rgb) -> Option<Blob> {
+        let rel = [p[0] - cam[0], p[1] - cam[1], p[2] - cam[2]];
+        if !(rel[0].abs() < self.half_range && rel[1].abs() < self.half_range && rel[2] < cam[2]) {
+            return None;
+        }
+        let ray = Ray {
+            start: *cam,
+            end: p,
+        };
+        let hidden = v.scene.boxes.geoms.iter().any(|g| ray.box_hides(g))
+            || v.near.robots.iter().any(|n| {
+                let o = &v.scene.solids[n.index as usize];
+                o.solid && ray.robot_hides(&self.shape, o)
+            });
+        if hidden {
+            return None;
+        }
+        Some(Blob {
+            distance_cm: (rel[0] * rel[0] + rel[1] * rel[1]).sqrt() * 100.0,
+            angle: protocol::angle::normalized_difference(rel[1].atan2(rel[0]), yaw),
+            colour,
+            _reserved: [0; 5],
+        })
+    }
+}
+
+impl Device for Model {
+    type Spec = Spec;
+    type Reading = Reading;
+    type Setting = Setting;
+    type Config = Config;
+    type Scratch = Vec<Found>;
+    /// The blobs the camera saw last, which a disabled camera keeps.
+    type Slot = Reading;
+    type GoldenCase = Plan;
+    type GoldenFrame = Golden;
+
+    /// `show_rays` draws, `medium` is the table's; `implementation` is checked against
+    /// [`Device::ARGOS_IMPLEMENTATIONS`].
+    const ARGOS_IGNORED: &'static [&'static str] = &["implementation", "show_rays", "medium"];
+
+    const ARGOS_IMPLEMENTATIONS: &'static [&'static str] = &["rot_z_only"];
+
+    fn check(spec: &Spec, s: &Scenario) -> Result<(), Problem> {
+        if !(spec.aperture_deg > 0.0 && spec.aperture_deg < 90.0) {
+            return Err((
+                "aperture_deg".into(),
+                format!("{} is not in (0, 90) degrees", spec.aperture_deg),
+            ));
+        }
+        let leds = s
+            .devices
+            .leds
+            .as_ref()
+            .is_some_and(|l| l.medium == spec.medium);
+        let lights = s
+            .arena
+            .lights
+            .iter()
+            .any(|l| l.medium.as_deref() == Some(spec.medium.as_str()));
+        if !leds && !lights {
+            return Err((
+                "medium".into(),
+                format!(
+                    "no LEDs ([leds] with medium = {:?}) and no light of [[arena.lights]] are in the LED medium {:?}: the camera would see nothing",
+                    spec.medium, spec.medium
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    fn config(_: &Spec, _s: &Scenario) -> Config {}
+
+    fn new(spec: &Spec, s: &Scenario, robots: usize) -> Model {
+        let aperture = spec.aperture_deg * (std::f64::consts::PI / 180.0);
+        Model {
+            half_range: ELEVATION * aperture.tan(),
+            lights: s
+                .arena
+                .lights
+                .iter()
+                .filter(|l| l.medium.as_deref() == Some(spec.medium.as_str()))
+                .filter(|l| l.colour != Rgb::BLACK)
+                .map(|l| Light {
+                    position: l.position,
+                    colour: l.colour,
+                })
+                .collect(),
+            shape: crate::sim::arena::robot_shape(s),
+            grid: Grid::new(s),
+            offsets: std::array::from_fn(led_offset),
+            enabled: vec![false; robots],
+            leds: s
+                .devices
+                .leds
+                .as_ref()
+                .is_some_and(|l| l.medium == spec.medium),
+        }
+    }
+
+    fn argos_default() -> Option<Spec> {
+        Some(Spec::default())
+    }
+
+    /// An LED's owner is within the square's half diagonal and the ring's radius; a body
+    /// that hides it lies between.
+    fn reach(&self) -> Reach {
+        Reach {
+            robots: self.half_range * std::f64::consts::SQRT_2 + LED_RING_RADIUS + 1e-6,
+            boxes: 0.0,
+        }
+    }
+
+    fn import_entity(
+        spec: &mut Spec,
+        attr: &mut dyn FnMut(&str) -> Result<Option<f64>, String>,
+    ) -> Result<(), String> {
+        if let Some(a) = attr("omnidirectional_camera_aperture")? {
+            spec.aperture_deg = a;
+        }
+        Ok(())
+    }
+
+    fn apply(&mut self, i: usize, s: &Setting) {
+        if let Some(e) = self.enabled.get_mut(i) {
+            *e = s.is_enabled();
+        }
+    }
+
+    fn sense(&self, v: &View<'_>, found: &mut Vec<Found>, last: &mut Reading, out: &mut Reading) {
+        if !self.enabled.get(v.index).copied().unwrap_or(false) {
+            copy(last, out);
+            return;
+        }
+        found.clear();
+        let c = v.me.centre;
+        let cam = [c.x, c.y, ELEVATION];
+        // The yaw as the embodied entity's orientation gives it back (`ToEulerAngles`).
+        let yaw = super::positioning::orientation(v.me.yaw).euler_zyx()[0];
+        for (k, l) in self.lights.iter().enumerate() {
+            if let Some(blob) = self.see(v, &cam, yaw, l.position, l.colour) {
+                let (row, col) = self.grid.cell(l.position[0], l.position[1]);
+                found.push(Found {
+                    key: (row, col, k as u32),
+                    blob,
+                });
+            }
+        }
+        if self.leds {
+            let leds = v.scene.leds;
+            let first = self.lights.len() as u32;
+            for n in &v.near.robots {
+                let j = n.index as usize;
+                let Some(set) = leds.get(j).filter(|s| s.lit()) else {
+                    continue;
+                };
+                let o = &v.scene.solids[j];
+                let (sin, cos) = o.yaw.sin_cos();
+                for (k, (colour, off)) in set.colours.iter().zip(&self.offsets).enumerate() {
+                    if *colour == Rgb::BLACK {
+                        continue;
+                    }
+                    let p = [
+                        o.centre.x + off[0] * cos - off[1] * sin,
+                        o.centre.y + off[0] * sin + off[1] * cos,
+                        off[2],
+                    ];
+                    if let Some(blob) = self.see(v, &cam, yaw, p, *colour) {
+                        let (row, col) = self.grid.cell(p[0], p[1]);
+                        found.push(Found {
+                            key: (row, col, first + (j * LEDS + k) as u32),
+                            blob,
+                        });
+                    }
+                }
+            }
+        }
+        found.sort_unstable_by_key(|f| f.key);
+        out.clear();
+        for f in found.iter() {
+            out.push(f.blob);
+        }
+        copy(out, last);
+    }
+
+    fn golden_scripted(plan: &Plan, number: u8, tick: u64) -> Option<Setting> {
+        plan.enabled(number, tick).map(Setting::new)
+    }
+
+    fn compare(_: &Spec, g: &Golden, got: &Reading, c: &mut Compare<'_>) {
+        let Some(want) = &g.camera else { return };
+        c.lengths("camera", want.len(), got.blobs().len(), "blobs");
+        for (k, (want, have)) in want.iter().zip(got.blobs()).enumerate() {
+            let tol = c.tol;
+            let mut problems: Vec<String> = [
+                c.check("camera", "distance", want.distance, have.distance_cm, tol.distance_cm),
+                c.check("camera", "angle", want.angle, have.angle, tol.angle),
+            ]
+            .into_iter()
+            .flatten()
+            .collect();
+            let [r, gr, b] = want.color;
+            if have.colour != Rgb(r, gr, b) {
+                problems.push(format!("color: ARGoS {:?}, ours {:?}", want.color, have.colour));
+            }
+            c.outside_if("camera", Some(k), problems);
+        }
+    }
+}
+
+/// `to` becomes `from` (its blobs in use, not the whole array).
+fn copy(from: &Reading, to: &mut Reading) {
+    let n = from.blobs().len();
+    to.len = from.len;
+    to.overflow = from.overflow;
+    to.blobs[..n].copy_from_slice(&from.blobs[..n]);
+}
+
+/// What a golden case's scripts do with the camera, robot by robot: (first tick it acts,
+/// enabled), in the order they act; `enable()` in ARGoS's `init()` senses from tick 1, in
+/// step t from tick t + 1.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Plan {
+    pub by_robot: std::collections::BTreeMap<u8, Vec<(u64, bool)>>,
+}
+
+impl Plan {
+    pub fn enabled(&self, number: u8, tick: u64) -> Option<bool> {
+        let actions = self.by_robot.get(&number)?;
+        Some(
+            actions
+                .iter()
+                .rev()
+                .find(|a| a.0 <= tick)
+                .is_some_and(|a| a.1),
+        )
+    }
+}
+
+impl GoldenPart for Plan {
+    const KEYS: &'static [&'static str] = &[];
+
+    fn read<'de, D: Deserializer<'de>>(&mut self, _k: usize, _d: D) -> Result<(), D::Error> {
+        Ok(())
+    }
+}
+
+/// One blob of a golden frame, as ARGoS's Lua table held it.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GoldenBlob {
+    pub distance: f64,
+    pub angle: f64,
+    pub color: [u8; 3],
+}
+
+/// A golden frame's `camera`: the blobs as ARGoS listed them.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Golden {
+    pub camera: Option<Vec<GoldenBlob>>,
+}
+
+impl GoldenPart for Golden {
+    const KEYS: &'static [&'static str] = &["camera"];
+    const SENSORS: &'static [&'static str] = &["camera"];
+    /// `camera.json` is not among the files whose every case must pass: its occlusion case
+    /// has a cylinder, so the tests replay it on its own.
+    const FILES: &'static [&'static str] = &[];
+
+    fn read<'de, D: Deserializer<'de>>(&mut self, _k: usize, d: D) -> Result<(), D::Error> {
+        self.camera = Some(Vec::deserialize(d)?);
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `footbot_entity.cpp`'s LEDs: LED 1 at 15 degrees, LED 7 opposite it, the beacon on top.
+    #[test]
+    fn the_leds_sit_where_argos_puts_them() {
+        let one = led_offset(0);
+        assert!((one[1].atan2(one[0]) - 15f64.to_radians()).abs() < 1e-12);
+        let seven = led_offset(6);
+        assert!((seven[1].atan2(seven[0]) - (-165f64).to_radians()).abs() < 1e-12);
+        assert_eq!(led_offset(12), [0.0, 0.0, BEACON_ELEVATION]);
+        assert!((one[0].hypot(one[1]) - 0.090036758).abs() < 1e-8);
+    }
+
+    /// `cam_range_edge`: 70 degrees give the half side 0.7931960334996687 m.
+    #[test]
+    fn the_range_on_the_ground_is_argos_s() {
+        let a: f64 = 70.0 * (std::f64::consts::PI / 180.0);
+        assert_eq!(ELEVATION * a.tan(), 0.7931960334996687);
+    }
+
+    #[test]
+    fn a_disabled_camera_follows_its_last_switch() {
+        let mut p = Plan::default();
+        p.by_robot.insert(3, vec![(3, true), (6, false)]);
+        assert_eq!(p.enabled(3, 2), Some(false));
+        assert_eq!(p.enabled(3, 3), Some(true));
+        assert_eq!(p.enabled(3, 6), Some(false));
+        assert_eq!(p.enabled(1, 6), None);
+    }
+}
