@@ -70,7 +70,9 @@ pub fn led_offset(k: usize) -> [f64; 3] {
         return [0.0, 0.0, BEACON_ELEVATION];
     }
     let slice = std::f64::consts::PI / 6.0;
-    let a = protocol::angle::signed_normalize(slice * 0.5 + k as f64 * (2.0 * std::f64::consts::PI / RING as f64));
+    let a = protocol::angle::signed_normalize(
+        slice * 0.5 + k as f64 * (2.0 * std::f64::consts::PI / RING as f64),
+    );
     [
         LED_RING_RADIUS * a.cos(),
         LED_RING_RADIUS * a.sin(),
@@ -141,7 +143,14 @@ pub struct Found {
 impl Model {
     /// A blob for the point `p` if the camera at `cam` (yaw `yaw`) sees it; `None` when it is
     /// outside the square, too high, or hidden.
-    fn see(&self, v: &View<'_>, cam: &[f64; 3], yaw: f64, p: [f64; 3], colour: Rgb) -> Option<Blob> {
+    fn see(
+        &self,
+        v: &View<'_>,
+        cam: &[f64; 3],
+        yaw: f64,
+        p: [f64; 3],
+        colour: Rgb,
+    ) -> Option<Blob> {
         let rel = [p[0] - cam[0], p[1] - cam[1], p[2] - cam[2]];
         if !(rel[0].abs() < self.half_range && rel[1].abs() < self.half_range && rel[2] < cam[2]) {
             return None;
@@ -150,8 +159,22 @@ impl Model {
             start: *cam,
             end: p,
         };
-        let hidden = v.scene.boxes.geoms.iter().any(|g| ray.box_hides(g))
+        // Only a body within the LED's distance of the camera, and within its own extent of
+        // the ray's line, can meet the ray: the others are skipped before the exact test.
+        let dist = (rel[0] * rel[0] + rel[1] * rel[1]).sqrt();
+        let extent = self.shape.extent() + 1e-9;
+        let geoms = &v.scene.boxes.geoms;
+        let hidden = v
+            .near
+            .boxes
+            .iter()
+            .any(|b| b.dist <= dist && ray.box_hides(&geoms[b.index as usize]))
             || v.near.robots.iter().any(|n| {
+                if n.dist > dist + extent
+                    || (rel[0] * n.rel.y - rel[1] * n.rel.x).abs() > extent * dist
+                {
+                    return false;
+                }
                 let o = &v.scene.solids[n.index as usize];
                 o.solid && ray.robot_hides(&self.shape, o)
             });
@@ -159,7 +182,7 @@ impl Model {
             return None;
         }
         Some(Blob {
-            distance_cm: (rel[0] * rel[0] + rel[1] * rel[1]).sqrt() * 100.0,
+            distance_cm: dist * 100.0,
             angle: protocol::angle::normalized_difference(rel[1].atan2(rel[0]), yaw),
             colour,
             _reserved: [0; 5],
@@ -247,11 +270,15 @@ impl Device for Model {
     }
 
     /// An LED's owner is within the square's half diagonal and the ring's radius; a body
-    /// that hides it lies between.
+    /// (a robot or a box) that hides it lies between.
     fn reach(&self) -> Reach {
+        let r = self.half_range * std::f64::consts::SQRT_2
+            + LED_RING_RADIUS
+            + self.shape.extent()
+            + 1e-6;
         Reach {
-            robots: self.half_range * std::f64::consts::SQRT_2 + LED_RING_RADIUS + 1e-6,
-            boxes: 0.0,
+            robots: r,
+            boxes: r,
         }
     }
 
@@ -337,7 +364,13 @@ impl Device for Model {
         for (k, (want, have)) in want.iter().zip(got.blobs()).enumerate() {
             let tol = c.tol;
             let mut problems: Vec<String> = [
-                c.check("camera", "distance", want.distance, have.distance_cm, tol.distance_cm),
+                c.check(
+                    "camera",
+                    "distance",
+                    want.distance,
+                    have.distance_cm,
+                    tol.distance_cm,
+                ),
                 c.check("camera", "angle", want.angle, have.angle, tol.angle),
             ]
             .into_iter()
@@ -345,7 +378,10 @@ impl Device for Model {
             .collect();
             let [r, gr, b] = want.color;
             if have.colour != Rgb(r, gr, b) {
-                problems.push(format!("color: ARGoS {:?}, ours {:?}", want.color, have.colour));
+                problems.push(format!(
+                    "color: ARGoS {:?}, ours {:?}",
+                    want.color, have.colour
+                ));
             }
             c.outside_if("camera", Some(k), problems);
         }

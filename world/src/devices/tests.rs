@@ -601,10 +601,10 @@ fn camera_golden_readings_through_the_rig() {
 }
 
 /// The speed of the sensing the camera adds: 50 robots in the study's nest with `[proximity]`,
-/// `[light]` (two lights, in the LED medium), `[leds]` (every robot lit red) and `[camera]`
-/// (every camera enabled), turning on the spot, in process. Prints ticks per second of the
-/// world's step alone (no controller): `cargo test --release -p world --lib camera_speed --
-/// --ignored --nocapture`.
+/// `[light]` (two lights, in the LED medium), `[leds]` and `[camera]` (every camera enabled;
+/// every robot lit red, then none), turning on the spot, in process. Prints ticks per second
+/// of the world's step alone (no controller): `cargo test --release -p world --lib
+/// camera_speed -- --ignored --nocapture`.
 #[test]
 #[ignore = "a measurement, not a check"]
 fn camera_speed() {
@@ -626,31 +626,35 @@ fn camera_speed() {
             medium: Some("leds".into()),
         });
     }
-    let mut w = crate::sim::World::new(&s, 1).expect("placed");
-    let n = w.bodies().len();
-    assert_eq!(n, 50);
-    let mut frames = vec![SensorFrame::default(); n];
-    let ticks = 5000;
-    let mut blobs = 0u64;
-    let start = std::time::Instant::now();
-    for t in 0..ticks {
-        let commands: Vec<Command> = (0..n)
-            .map(|i| {
-                let mut c = Command::idle(i as u32 + 1);
-                c.tick = t;
-                c.wheels = protocol::devices::wheels::Setting::new(2.0, -2.0);
-                c.leds = protocol::devices::leds::Setting::all(Rgb(255, 0, 0));
-                c.camera = protocol::devices::camera::Setting::new(true);
-                c
-            })
-            .collect();
-        w.step(&commands, &mut frames).expect("steps");
-        blobs += frames.iter().map(|f| u64::from(f.camera.len)).sum::<u64>();
+    for lit in [true, false] {
+        let mut w = crate::sim::World::new(&s, 1).expect("placed");
+        let n = w.bodies().len();
+        assert_eq!(n, 50);
+        let mut frames = vec![SensorFrame::default(); n];
+        let ticks = 5000;
+        let mut blobs = 0u64;
+        let colour = if lit { Rgb(255, 0, 0) } else { Rgb::BLACK };
+        let start = std::time::Instant::now();
+        for t in 0..ticks {
+            let commands: Vec<Command> = (0..n)
+                .map(|i| {
+                    let mut c = Command::idle(i as u32 + 1);
+                    c.tick = t;
+                    c.wheels = protocol::devices::wheels::Setting::new(2.0, -2.0);
+                    c.leds = protocol::devices::leds::Setting::all(colour);
+                    c.camera = protocol::devices::camera::Setting::new(true);
+                    c
+                })
+                .collect();
+            w.step(&commands, &mut frames).expect("steps");
+            blobs += frames.iter().map(|f| u64::from(f.camera.len)).sum::<u64>();
+        }
+        let secs = start.elapsed().as_secs_f64();
+        println!(
+            "50 robots, proximity + light + LEDs ({}) + camera: {:.0} ticks/s ({:.1} blobs per robot and tick)",
+            if lit { "all lit" } else { "off" },
+            ticks as f64 / secs,
+            blobs as f64 / (ticks as f64 * n as f64)
+        );
     }
-    let secs = start.elapsed().as_secs_f64();
-    println!(
-        "50 robots, proximity + light + LEDs + camera: {:.0} ticks/s ({} blobs per robot and tick)",
-        ticks as f64 / secs,
-        blobs as f64 / (ticks as f64 * n as f64)
-    );
 }
