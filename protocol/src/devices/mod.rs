@@ -44,6 +44,8 @@ macro_rules! for_each_device {
             positioning,
             light,
             base_ground,
+            leds,
+            camera,
             #[cfg(feature = "test-devices")]
             compass,
         }

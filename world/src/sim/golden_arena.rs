@@ -9,7 +9,8 @@
 //!
 //! What the world does not simulate refuses the case that needs it, with the reason, and the
 //! file's other cases still run: an image that cannot be read, noise, movable boxes and cylinders, a
-//! sensor or attribute no device reads, a script action other than the wheels' speeds, a case
+//! sensor or attribute no device reads, a script action other than the wheels', the range and
+//! bearing's, the scanner's drive, the LEDs' and the camera's, a case
 //! ARGoS itself stopped. Readings of tick 0 (inside ARGoS's `init()`) are not compared: the world senses
 //! from its first step on.
 
@@ -137,9 +138,9 @@ struct RawCase {
     lights: Vec<RawLight>,
     robots: Vec<RawRobot>,
     controllers: BTreeMap<String, RawController>,
-    /// ARGoS's media: the world's range-and-bearing medium is the device's own.
-    #[serde(rename = "media")]
-    _media: Option<IgnoredAny>,
+    /// ARGoS's media: the world's range-and-bearing medium is the device's own, and the LED
+    /// medium is the cameras' (its grid as `CLEDMedium` makes it by default).
+    media: Option<Vec<BTreeMap<String, Value>>>,
     framework: RawFramework,
     argos_exit_code: i64,
     argos_stderr: String,
@@ -281,7 +282,7 @@ fn declared(
             });
             let Some(device) = device else {
                 if !sensor {
-                    // An actuator no device has (LEDs) changes no reading of these cases.
+                    // An actuator no device has changes no reading of these cases.
                     continue;
                 }
                 return Err(format!(
@@ -312,21 +313,25 @@ fn declared(
     Ok((found, noise))
 }
 
-/// What a controller's plan (`[when, action, args...]`) does, as the world replays it.
+/// What a controller's plan (`[when, action, args...]`) sets, each from the first tick it
+/// acts: `when` is `"init"` (acts from tick 1), a tick t (set in step t, acts from t + 1) or
+/// `"every"` (init and every step: from tick 1).
 #[derive(Default)]
 struct Replayed {
-    /// The wheels' speeds: (first tick they act, left, right).
+    /// `wheels L R`: left, right.
     speeds: Vec<(u64, f64, f64)>,
     /// `rab_id I`: (first tick the message carries it, byte I - 1).
     rab: Option<(u64, usize)>,
     /// `scan_rpm V` or `scan_angle V` in `init`.
     scanner: Option<GoldenSetup>,
+    /// `leds_all COLOUR` (no LED), `led I COLOUR` (LED I - 1); COLOUR a name or r g b.
+    leds: Vec<(u64, Option<usize>, Rgb)>,
+    /// `cam on|off`.
+    camera: Vec<(u64, bool)>,
 }
 
-/// A controller's plan (`[when, action, args...]`). `when` is `"init"` (acts from tick 1), a
-/// tick t (set in step t, acts from t + 1) or `"every"` (init and every step: from tick 1).
-/// Replayed: `wheels L R`, `rab_id I`, and in `init` `scan on`, `scan_rpm V`,
-/// `scan_angle V`; any other action refuses the case.
+/// Reads a controller's plan. Replayed: `wheels L R`, `rab_id I`, `leds_all`, `led`, `cam`,
+/// and in `init` `scan on`, `scan_rpm V`, `scan_angle V`; any other action refuses the case.
 fn plan(actions: &[Vec<Value>]) -> Result<Replayed, String> {
     let mut out = Replayed::default();
     for (i, a) in actions.iter().enumerate() {
@@ -341,6 +346,32 @@ fn plan(actions: &[Vec<Value>]) -> Result<Replayed, String> {
             None => return Err(format!("plan[{i}]: an empty action")),
         };
         let number = |k: usize| a.get(k).and_then(Value::as_f64);
+        let colour = |args: &[Value]| -> Result<Rgb, String> {
+            let words: Vec<Value>;
+            let args = match args {
+                // `"R G B"`: dump.lua's three numbers in one word.
+                [Value::String(s)] if s.split_whitespace().count() == 3 => {
+                    words = s
+                        .split_whitespace()
+                        .map(|w| w.parse::<u64>().map_or(Value::Null, Value::from))
+                        .collect();
+                    &words[..]
+                }
+                other => other,
+            };
+            match args {
+                [Value::String(name)] => Rgb::from_argos(name),
+                [r, g, b] => {
+                    let c = |v: &Value| v.as_u64().filter(|x| *x <= 255).map(|x| x as u8);
+                    match (c(r), c(g), c(b)) {
+                        (Some(r), Some(g), Some(b)) => Ok(Rgb(r, g, b)),
+                        _ => Err("red, green and blue are numbers of 0 to 255".into()),
+                    }
+                }
+                _ => Err("a colour is a name or red, green and blue".into()),
+            }
+            .map_err(|e| format!("plan[{i}]: `{action}`: {e}"))
+        };
         match action {
             "wheels" => {
                 let (Some(l), Some(r), 4) = (number(2), number(3), a.len()) else {
@@ -366,15 +397,34 @@ fn plan(actions: &[Vec<Value>]) -> Result<Replayed, String> {
                 };
                 out.scanner = Some(GoldenSetup { mode, value });
             }
+            "leds_all" => out.leds.push((from, None, colour(&a[2..])?)),
+            "led" => {
+                let led = a
+                    .get(2)
+                    .and_then(Value::as_u64)
+                    .filter(|k| (1..=13).contains(k));
+                let Some(led) = led else {
+                    return Err(format!("plan[{i}]: `led` takes an LED of 1 to 13"));
+                };
+                out.leds
+                    .push((from, Some(led as usize - 1), colour(&a[3..])?));
+            }
+            "cam" => match a.get(2).and_then(Value::as_str) {
+                Some("on") if a.len() == 3 => out.camera.push((from, true)),
+                Some("off") if a.len() == 3 => out.camera.push((from, false)),
+                _ => return Err(format!("plan[{i}]: `cam` takes on or off")),
+            },
             _ => {
                 return Err(format!(
-                    "plan[{i}]: action `{action}` is not replayed (only `wheels`, `rab_id`, and `scan on`, `scan_rpm`, `scan_angle` in init)"
+                    "plan[{i}]: action `{action}` is not replayed (only `wheels`, `rab_id`, `leds_all`, `led`, `cam`, and `scan on`, `scan_rpm`, `scan_angle` in init)"
                 ));
             }
         }
     }
-    // In the order they act: a later call in the same step wins.
+    // In the order they act: a later call in the same step wins (the sort is stable).
     out.speeds.sort_by_key(|s| s.0);
+    out.leds.sort_by_key(|s| s.0);
+    out.camera.sort_by_key(|s| s.0);
     Ok(out)
 }
 
@@ -484,6 +534,15 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
             intensity: l.intensity,
             medium: l.medium.clone(),
         });
+    }
+    for m in raw.media.iter().flatten() {
+        if m.get("element").and_then(Value::as_str) == Some("led")
+            && let Some(a) = m.keys().find(|k| *k != "element" && *k != "id")
+        {
+            return refuse(format!(
+                "attribute `{a}` of the LED medium is not simulated (its grid has ARGoS's default cells)"
+            ));
+        }
     }
     let mut boxes = Vec::new();
     for b in &raw.boxes {
@@ -639,6 +698,12 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
         }
         if let Some(rab) = replayed.rab {
             devices.range_and_bearing.by_robot.insert(g.number, rab);
+        }
+        if !replayed.leds.is_empty() {
+            devices.leds.by_robot.insert(g.number, replayed.leds);
+        }
+        if !replayed.camera.is_empty() {
+            devices.camera.by_robot.insert(g.number, replayed.camera);
         }
         if let Some(drive) = replayed.scanner {
             if devices.distance_scanner.scanner.is_some_and(|d| d != drive) {
