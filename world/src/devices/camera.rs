@@ -7,7 +7,7 @@
 //! body hides from the camera is a blob: its colour, its horizontal distance (cm) and its
 //! angle in the robot's frame. A body hides an LED as it hides a light from the light sensor
 //! (dynamics2d's three-dimensional ray query, [`super::light`]), from the camera to the LED:
-//! boxes, the other robots, and the LED's own robot (which hides its far-side ring LEDs).
+//! boxes, cylinders, the other robots, and the LED's own robot (which hides its far-side ring LEDs).
 //!
 //! The blobs come in the order of ARGoS's LED grid (`CGrid::ForEntitiesInBoxRange`): the
 //! grid's cells (one per metre of the arena, as `CLEDMedium` makes it) row by row, y then x,
@@ -169,6 +169,10 @@ impl Model {
             .boxes
             .iter()
             .any(|b| b.dist <= dist && ray.box_hides(&geoms[b.index as usize]))
+            || v.near
+                .cylinders
+                .iter()
+                .any(|b| ray.cylinder_hides(&v.scene.cylinders[b.index as usize]))
             || v.near.robots.iter().any(|n| {
                 if n.dist > dist + extent
                     || (rel[0] * n.rel.y - rel[1] * n.rel.x).abs() > extent * dist
@@ -443,8 +447,8 @@ pub struct Golden {
 impl GoldenPart for Golden {
     const KEYS: &'static [&'static str] = &["camera"];
     const SENSORS: &'static [&'static str] = &["camera"];
-    /// `camera.json` is not among the files whose every case must pass: its occlusion case
-    /// has a cylinder, so the tests replay it on its own.
+    /// `camera.json` is not among the files whose every case must pass (`cam_moving`'s poses
+    /// are dynamics2d's), so the tests replay it on its own.
     const FILES: &'static [&'static str] = &[];
 
     fn read<'de, D: Deserializer<'de>>(&mut self, _k: usize, d: D) -> Result<(), D::Error> {

@@ -135,7 +135,7 @@ impl Ray {
     }
 
     /// Whether the cylinder hides the end.
-    fn cylinder_hides(&self, g: &CylinderGeom) -> bool {
+    pub(super) fn cylinder_hides(&self, g: &CylinderGeom) -> bool {
         self.hides(g.segment_entry(&self.a(), &self.b()), g.height, |p| {
             g.contains_point(p)
         })

@@ -672,11 +672,11 @@ fn noise_golden_statistics_through_the_world() {
 /// `camera.json`: every case the world can build matches ARGoS's blobs (colours, distances,
 /// angles and order) but `cam_moving`, whose poses come from dynamics2d's motion (a robot
 /// covers 0.889 of its speed in ARGoS's first tick, as in `wheels.json`), so that its blobs
-/// are seen from elsewhere; the ones it cannot build are refused (a cylinder is no entity
-/// here, the robots' rig is one, the LED medium's grid is ARGoS's default).
+/// are seen from elsewhere; the ones it cannot build are refused (the robots' rig is one, the
+/// LED medium's grid is ARGoS's default). A cylinder hides LEDs as boxes do (`cam_occlusion`).
 #[test]
 fn camera_golden_readings_through_the_rig() {
-    const REFUSED: &[&str] = &["cam_lights_grid_z", "cam_aperture_80", "cam_occlusion"];
+    const REFUSED: &[&str] = &["cam_lights_grid_z", "cam_aperture_80"];
     let (cases, failures, refused) = replay_through_the_rig(&["camera.json"], REFUSED);
     assert_eq!(cases, 13);
     assert_eq!(failures.len(), 1, "{}", failures.join("\n"));
