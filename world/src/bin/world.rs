@@ -229,6 +229,7 @@ fn bare(
         interrupted: run.ticks < spec.max_ticks,
         all_failed_tick: None,
         digest: String::new(),
+        loop_functions: None,
         wall_s: run.wall_s,
         ticks_per_s: run.ticks as f64 / run.wall_s.max(1e-9),
     })

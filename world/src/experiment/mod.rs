@@ -18,11 +18,13 @@
 //! Each experiment is one module; [`Experiment`] dispatches to them statically.
 
 pub mod chain;
+pub mod lua;
 pub mod none;
 
-use protocol::{Report, ReportNames};
+use protocol::{Report, ReportNames, SensorFrame};
 use serde::{Deserialize, Serialize};
 
+use crate::sim::arena::Arena;
 use crate::sim::body::Body;
 use crate::sim::hearing::Hears;
 use crate::sim::scenario::Scenario;
@@ -37,6 +39,8 @@ pub enum ExperimentKind {
     Chain,
     /// Nothing studied ([`none`]): the run goes to its tick limit and reports no metric.
     None,
+    /// Loop functions in Lua ([`lua`]): the scenario's `[loop_functions]` script.
+    Lua,
 }
 
 impl ExperimentKind {
@@ -49,14 +53,16 @@ impl ExperimentKind {
         match self {
             ExperimentKind::Chain => "chain",
             ExperimentKind::None => "none",
+            ExperimentKind::Lua => "lua",
         }
     }
 
-    /// The names of the variables the experiment reads of every controller.
+    /// The names of the variables the experiment reads of every controller (for `lua`, the
+    /// script's are the scenario's: `Scenario::report_names`).
     pub fn report_names(self) -> ReportNames {
         let names: &[&str] = match self {
             ExperimentKind::Chain => chain::REPORTED,
-            ExperimentKind::None => &[],
+            ExperimentKind::None | ExperimentKind::Lua => &[],
         };
         ReportNames::new(names).expect("the experiments' names fit a report")
     }
@@ -72,6 +78,8 @@ pub struct Tick<'a> {
     pub reports: &'a [Report],
     /// The tick's can-hear relation over `bodies` (the range-and-bearing device's).
     pub hearing: &'a dyn Hears,
+    /// Each robot's frame of the tick, as its controller receives it.
+    pub frames: &'a [SensorFrame],
 }
 
 /// The loop functions' hooks, one implementation per experiment module.
@@ -99,6 +107,7 @@ pub trait LoopFunctions {
 pub enum Experiment {
     Chain(chain::Chain),
     None(none::Nothing),
+    Lua(lua::LuaLoop),
 }
 
 impl Experiment {
@@ -107,6 +116,7 @@ impl Experiment {
         match scenario.experiment {
             ExperimentKind::Chain => Experiment::Chain(chain::Chain::new(scenario, robots)),
             ExperimentKind::None => Experiment::None(none::Nothing),
+            ExperimentKind::Lua => Experiment::Lua(lua::LuaLoop::new(scenario, robots)),
         }
     }
 
@@ -114,7 +124,35 @@ impl Experiment {
     pub fn chain(&self) -> Option<&chain::Chain> {
         match self {
             Experiment::Chain(c) => Some(c),
-            Experiment::None(_) => None,
+            Experiment::None(_) | Experiment::Lua(_) => None,
+        }
+    }
+
+    /// The Lua loop functions' state, when that is the experiment.
+    pub fn lua(&self) -> Option<&lua::LuaLoop> {
+        match self {
+            Experiment::Lua(l) => Some(l),
+            _ => None,
+        }
+    }
+
+    /// ARGoS's PreStep: only loop functions in Lua have one.
+    pub fn pre_step(
+        &mut self,
+        tick: u64,
+        bodies: &[Body],
+        reports: &[Report],
+        frames: &[SensorFrame],
+    ) {
+        if let Experiment::Lua(l) = self {
+            l.pre_step(tick, bodies, reports, frames);
+        }
+    }
+
+    /// Hands the floor the hooks painted to `arena`: only loop functions in Lua paint.
+    pub fn repaint(&mut self, arena: &mut Arena) {
+        if let Experiment::Lua(l) = self {
+            l.repaint(arena);
         }
     }
 
@@ -122,6 +160,7 @@ impl Experiment {
         match self {
             Experiment::Chain(c) => c,
             Experiment::None(n) => n,
+            Experiment::Lua(l) => l,
         }
     }
 
@@ -129,6 +168,7 @@ impl Experiment {
         match self {
             Experiment::Chain(c) => c,
             Experiment::None(n) => n,
+            Experiment::Lua(l) => l,
         }
     }
 }
@@ -144,6 +184,7 @@ impl LoopFunctions for Experiment {
         match self {
             Experiment::Chain(c) => c.post_step(tick),
             Experiment::None(n) => n.post_step(tick),
+            Experiment::Lua(l) => l.post_step(tick),
         }
     }
 
@@ -155,6 +196,7 @@ impl LoopFunctions for Experiment {
         match self {
             Experiment::Chain(c) => c.digest_robot(i, out),
             Experiment::None(n) => n.digest_robot(i, out),
+            Experiment::Lua(l) => l.digest_robot(i, out),
         }
     }
 

@@ -85,6 +85,9 @@ pub struct RunResult {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub all_failed_tick: Option<u64>,
     pub digest: String,
+    /// What loop functions in Lua wrote (`crate::experiment::lua`): rows, metrics, fault.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loop_functions: Option<crate::experiment::lua::LoopOutput>,
     pub wall_s: f64,
     pub ticks_per_s: f64,
 }

@@ -151,6 +151,7 @@ pub fn run(
         interrupted,
         all_failed_tick,
         digest: world.digest_hex(),
+        loop_functions: world.experiment().lua().map(|l| l.output().clone()),
         wall_s,
         ticks_per_s: world.tick() as f64 / wall_s.max(1e-9),
     })

@@ -59,6 +59,12 @@ impl Arena {
         self.boxes.push(spec);
     }
 
+    /// Paints `rect` over the floor, topmost: how loop functions colour it. The ground
+    /// sensors read it from their next sensing on.
+    pub fn paint(&mut self, rect: FloorRect) {
+        self.floor_rects.push(rect);
+    }
+
     /// The boxes prepared for ray and contact queries, each cell's list complete within
     /// `reach` of any point in the cell.
     pub fn box_index(&self, reach: f64) -> BoxIndex {

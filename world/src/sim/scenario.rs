@@ -20,6 +20,7 @@ use serde::{Deserialize, Serialize};
 use crate::devices::Specs;
 
 use crate::experiment::ExperimentKind;
+use crate::experiment::lua::LoopFunctionsSpec;
 use crate::sim::geometry::BoxGeom;
 use crate::sim::limits::MAX_SCENARIO_BYTES;
 
@@ -62,6 +63,9 @@ pub struct Scenario {
     /// An ARGoS Lua controller to run instead of the built-in one; absent by default.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lua: Option<LuaSpec>,
+    /// The loop-functions script of `experiment = "lua"` (`[loop_functions]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loop_functions: Option<LoopFunctionsSpec>,
 }
 
 /// An ARGoS Lua controller script and what ARGoS gave it (`[lua]`).
@@ -343,6 +347,15 @@ impl Scenario {
             };
             lua.resolve_paths(base);
         }
+        if let Some(lf) = &mut s.loop_functions {
+            let base = match path.parent() {
+                Some(p) if path != Path::new("-") && !p.as_os_str().is_empty() => p,
+                _ => Path::new("."),
+            };
+            if !Path::new(&lf.script).is_absolute() {
+                lf.script = base.join(&lf.script).display().to_string();
+            }
+        }
         Ok(s)
     }
 
@@ -389,11 +402,28 @@ impl Scenario {
             scenario.controller.rab_range = rab.range * 100.0;
         }
         scenario.controller.rig = scenario.rig();
-        scenario.controller.report = scenario.experiment.report_names();
+        scenario.controller.report = scenario
+            .report_names()
+            .map_err(|(field, problem)| err(&field, problem))?;
         scenario
             .validate()
             .map_err(|(field, problem)| err(&field, problem))?;
         Ok(scenario)
+    }
+
+    /// The variables its experiment reads of every controller: the experiment's own, or for
+    /// loop functions in Lua the names `[loop_functions] reads` declares.
+    pub fn report_names(&self) -> Result<protocol::ReportNames, (String, String)> {
+        match (self.experiment, &self.loop_functions) {
+            (ExperimentKind::Lua, Some(lf)) => lf
+                .report_names()
+                .map_err(|e| ("loop_functions.reads".to_string(), e)),
+            (ExperimentKind::Lua, None) => Err((
+                "loop_functions".to_string(),
+                "experiment \"lua\" needs a [loop_functions] table naming its script".to_string(),
+            )),
+            (kind, _) => Ok(kind.report_names()),
+        }
     }
 
     /// Checks what types cannot: signs, ranges and relations between fields.
@@ -442,6 +472,7 @@ impl Scenario {
         s.robots.placement_max = max;
         s.robots.groups.clear();
         s.lua = None;
+        s.loop_functions = None;
         s
     }
 
@@ -674,6 +705,9 @@ impl Serialize for Scenario {
         m.serialize_entry("controller", &self.controller)?;
         if let Some(lua) = &self.lua {
             m.serialize_entry("lua", lua)?;
+        }
+        if let Some(lf) = &self.loop_functions {
+            m.serialize_entry("loop_functions", lf)?;
         }
         m.end()
     }

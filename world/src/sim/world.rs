@@ -58,7 +58,7 @@ impl World {
         Self::from_parts(scenario, Arena::new(scenario), poses)
     }
 
-    fn from_parts(scenario: &Scenario, arena: Arena, poses: &[Pose]) -> World {
+    fn from_parts(scenario: &Scenario, mut arena: Arena, poses: &[Pose]) -> World {
         let n = poses.len();
         let bodies: Vec<Body> = poses
             .iter()
@@ -72,6 +72,7 @@ impl World {
             .collect();
         let mut experiment = Experiment::new(scenario, n);
         experiment.init(&bodies);
+        experiment.repaint(&mut arena);
         World {
             scenario: scenario.clone(),
             rig: Rig::new(scenario, n),
@@ -149,6 +150,9 @@ impl World {
                 got: frames.len(),
             });
         }
+        self.experiment
+            .pre_step(self.tick + 1, &self.bodies, &self.reports, frames);
+        self.experiment.repaint(&mut self.arena);
         for (i, cmd) in commands.iter().enumerate() {
             if !self.bodies[i].is_alive() {
                 self.rig.models_mut().stop(i);
@@ -166,7 +170,9 @@ impl World {
             bodies: &self.bodies,
             reports: &self.reports,
             hearing: &self.rig,
+            frames,
         });
+        self.experiment.repaint(&mut self.arena);
         let models = self.rig.models();
         let experiment = &self.experiment;
         self.digest.fold_tick(
