@@ -74,7 +74,7 @@ pub struct ImportArgs {
 pub fn experiment_name(text: &str) -> Result<ExperimentKind, String> {
     toml::Value::String(text.to_string())
         .try_into::<ExperimentKind>()
-        .map_err(|_| format!("{text:?} is not an experiment (chain, none)"))
+        .map_err(|_| format!("{text:?} is not an experiment (chain, none, lua)"))
 }
 
 /// The device of a controller's `<sensors>` (`sensor`) or `<actuators>` element `tag`.
@@ -916,14 +916,43 @@ pub fn import(
     }
 
     // The experiment: --experiment, else the study's for its loop functions' label.
+    // Loop functions in Lua: `<loop_functions label="lua" script="loop.lua" reads="a b"/>`.
     let mut experiment = options.experiment.unwrap_or(ExperimentKind::None);
+    let mut loop_functions = None;
     if let Some(lf) = r.child(root, "loop_functions") {
         let label = r.attr(lf, "label").unwrap_or("").to_string();
         let library = r.attr(lf, "library").map(str::to_string);
         if options.experiment.is_none() && label == STUDY_LOOP_FUNCTIONS {
             experiment = ExperimentKind::Chain;
         }
-        let study = label == STUDY_LOOP_FUNCTIONS && experiment == ExperimentKind::Chain;
+        if let Some(script) = r.attr(lf, "script").map(str::to_string) {
+            if script.trim().is_empty() {
+                return Err(r.error(
+                    lf,
+                    "script",
+                    "empty: it names the loop functions' Lua file".to_string(),
+                ));
+            }
+            if options.experiment.is_none() {
+                experiment = ExperimentKind::Lua;
+            }
+            let reads = r
+                .attr(lf, "reads")
+                .unwrap_or("")
+                .split(|c: char| c == ',' || c.is_whitespace())
+                .filter(|w| !w.is_empty())
+                .map(str::to_string)
+                .collect();
+            loop_functions = Some(world::experiment::lua::LoopFunctionsSpec {
+                script: std::path::absolute(folder.join(&script))
+                    .unwrap_or_else(|_| folder.join(&script))
+                    .display()
+                    .to_string(),
+                reads,
+            });
+        }
+        let study = (label == STUDY_LOOP_FUNCTIONS && experiment == ExperimentKind::Chain)
+            || (loop_functions.is_some() && experiment == ExperimentKind::Lua);
         if !study {
             let what = match &library {
                 Some(l) => format!("C++ loop functions {label:?} from {l:?}"),
@@ -981,11 +1010,17 @@ pub fn import(
         base.own_arena(&name, tick_rate, min, max)
     };
     s.experiment = experiment;
+    if experiment == ExperimentKind::Lua {
+        s.loop_functions = loop_functions;
+        s.controller.report = s.report_names().map_err(|(field, problem)| {
+            format!("{origin}: <loop_functions>: {field}: {problem}")
+        })?;
+    }
     let mut found = entities(&mut r, arena, &mut s.devices)?;
     s.arena.boxes = std::mem::take(&mut found.boxes);
     s.arena.lights = lights(&mut r, arena)?;
     match (&found.floor, chain) {
-        (Some(Floor::LoopFunctions), false) => r.warnings.push(format!(
+        (Some(Floor::LoopFunctions), false) if experiment != ExperimentKind::Lua => r.warnings.push(format!(
             "{origin}: the floor is painted by the loop functions, which do not run: it is white"
         )),
         (None, true) => r.warnings.push(format!(

@@ -203,6 +203,9 @@ pub fn main(args: RunArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
     if let Some(e) = summary::all_failed(result) {
         return Err(e.into());
     }
+    if let Some(e) = summary::loop_fault(result) {
+        return Err(e.into());
+    }
     Ok(ExitCode::SUCCESS)
 }
 

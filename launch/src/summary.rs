@@ -52,6 +52,18 @@ pub fn print(r: &RunResult, lua: bool) {
             tick_or_dash(r.first_target_tick)
         );
         println!("  robots in chain            {}", r.robots_in_chain);
+    } else if let Some(lf) = &r.loop_functions {
+        println!(
+            "  experiment                 {} ({} output rows)",
+            r.experiment.name(),
+            lf.rows.len()
+        );
+        for (name, value) in &lf.metrics {
+            println!("  {name:<26} {value}");
+        }
+        if let Some(f) = &lf.fault {
+            println!("  {f}: the run stopped there");
+        }
     } else {
         println!(
             "  experiment                 {} (no metric)",
@@ -116,6 +128,13 @@ pub fn all_failed(r: &RunResult) -> Option<String> {
          the first failure: {first}",
         r.max_ticks
     ))
+}
+
+/// The error of a run whose loop functions failed (their script, line and tick); its rows
+/// and metrics so far are still the run's, shown and stored before the error.
+pub fn loop_fault(r: &RunResult) -> Option<String> {
+    let f = r.loop_functions.as_ref()?.fault.as_ref()?;
+    Some(f.to_string())
 }
 
 /// Writes atomically (temporary file, then rename) so a reader never sees half a result; an

@@ -702,3 +702,32 @@ fn a_bad_light_or_implementation_is_refused_with_line_and_attribute() {
         "{e}"
     );
 }
+
+/// `<loop_functions script reads>` is loop functions in Lua: the experiment `lua`, the
+/// script beside the file, the names it reads in the controllers' report slots; more names
+/// than a report holds are refused.
+#[test]
+fn lua_loop_functions_import_with_their_script_and_reads() {
+    let text = own().replace(
+        "  <controllers>",
+        "  <loop_functions label=\"lua\" script=\"loop.lua\" reads=\"on_spot, in_chain\"/>\n  <controllers>",
+    );
+    let im = import_alone(&text).unwrap();
+    let s = &im.scenario;
+    assert_eq!(s.experiment, ExperimentKind::Lua);
+    let lf = s.loop_functions.as_ref().unwrap();
+    assert_eq!(lf.reads, ["on_spot", "in_chain"]);
+    assert!(Path::new(&lf.script).is_absolute() && lf.script.ends_with("argos/loop.lua"));
+    let names: Vec<&str> = s.controller.report.iter().map(|(_, n)| n).collect();
+    assert_eq!(names, ["on_spot", "in_chain"]);
+    assert!(
+        !im.warnings.join("\n").contains("cannot run here"),
+        "{:?}",
+        im.warnings
+    );
+    let e = import_alone(&text.replace("on_spot, in_chain", "a b c d e")).unwrap_err();
+    assert!(
+        e.contains("<loop_functions>") && e.contains("at most 4"),
+        "{e}"
+    );
+}

@@ -78,6 +78,20 @@ impl Progress {
 
 /// A run's outcome in one line.
 pub fn outcome_text(r: &RunResult) -> String {
+    if let Some(lf) = &r.loop_functions {
+        let metrics: Vec<String> = lf.metrics.iter().map(|(k, v)| format!("{k} {v}")).collect();
+        let outcome = format!(
+            "ran {} ticks (experiment {}: {}), {:.1} s",
+            r.ticks,
+            r.experiment.name(),
+            metrics.join(", "),
+            r.wall_s
+        );
+        return match crate::summary::loop_fault(r).or_else(|| crate::summary::all_failed(r)) {
+            Some(e) => format!("{outcome}; {e}"),
+            None => outcome,
+        };
+    }
     if r.experiment != ExperimentKind::Chain {
         let outcome = format!(
             "ran {} ticks (experiment {}: no metric), {:.1} s",

@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use world::experiment::ExperimentKind;
 use world::experiment::chain::Outage;
+use world::experiment::lua::LoopOutput;
 use world::run::result::RunResult;
 
 pub const MANIFEST: &str = "batch.json";
@@ -111,6 +112,9 @@ pub struct Row {
     pub interrupted: bool,
     #[serde(default)]
     pub outages: Vec<Outage>,
+    /// What loop functions in Lua wrote: their metrics and rows, and their fault.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loop_functions: Option<LoopOutput>,
 }
 
 impl Row {

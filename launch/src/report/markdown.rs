@@ -75,6 +75,11 @@ pub fn render(r: &Report, plots: &[Plot]) -> String {
         digests(&mut md, d);
     }
     let (Some(repair_stats), Some(correlation_stats)) = (&r.repair, &r.correlation) else {
+        if !r.loop_metrics.is_empty() || !r.loop_faults.is_empty() {
+            loop_metrics(&mut md, r);
+            notes(&mut md, r);
+            return md;
+        }
         let _ = writeln!(
             md,
             "## No metric\n\nThe runs' experiment is `{}`, which measures nothing: each ran to \
@@ -708,6 +713,38 @@ fn digests(md: &mut String, d: &DigestComparison) {
         let _ = writeln!(md, "| run | digest here | digest there |\n|---|---|---|");
         for (run, a, b) in &d.differing {
             let _ = writeln!(md, "| {run} | `{a}` | `{b}` |");
+        }
+        md.push('\n');
+    }
+}
+
+/// The metrics the runs' loop functions wrote, and the runs they stopped with a fault.
+fn loop_metrics(md: &mut String, r: &Report) {
+    let _ = writeln!(
+        md,
+        "## Loop functions' metrics\n\nExperiment `{}`: each metric over the runs that wrote it.\n\n\
+         | metric | runs | mean | sd | median | min | max |\n|---|---|---|---|---|---|---|",
+        r.experiment.name()
+    );
+    for (name, s) in &r.loop_metrics {
+        match s {
+            Some(s) => {
+                let _ = writeln!(
+                    md,
+                    "| {name} | {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} |",
+                    s.n, s.mean, s.sd, s.median, s.min, s.max
+                );
+            }
+            None => {
+                let _ = writeln!(md, "| {name} | 0 | - | - | - | - | - |");
+            }
+        }
+    }
+    md.push('\n');
+    if !r.loop_faults.is_empty() {
+        let _ = writeln!(md, "Runs stopped by their loop functions:\n");
+        for (seed, f) in &r.loop_faults {
+            let _ = writeln!(md, "- seed {seed}: {f}");
         }
         md.push('\n');
     }

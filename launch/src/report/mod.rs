@@ -383,6 +383,12 @@ pub struct Report {
     #[serde(skip_serializing_if = "ExperimentKind::is_default")]
     pub experiment: ExperimentKind,
     pub metrics: Vec<MetricStats>,
+    /// Loop functions in Lua: each metric their runs wrote, by name, over the runs that
+    /// wrote it; and the runs their loop functions stopped with a fault.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub loop_metrics: Vec<(String, Option<Summary>)>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub loop_faults: Vec<(u64, String)>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub correlation: Option<CorrelationStats>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -390,6 +396,20 @@ pub struct Report {
     pub study: Option<StudyComparison>,
     pub sweep: Option<SweepStats>,
     pub digests: Option<DigestComparison>,
+}
+
+/// Each metric the runs' loop functions wrote, over the runs that wrote it.
+fn loop_metrics(rows: &[Row]) -> Vec<(String, Option<Summary>)> {
+    let mut by_name: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
+    for lf in rows.iter().filter_map(|r| r.loop_functions.as_ref()) {
+        for (name, v) in &lf.metrics {
+            by_name.entry(name).or_default().push(*v);
+        }
+    }
+    by_name
+        .into_iter()
+        .map(|(name, values)| (name.to_string(), stats::summary(&values)))
+        .collect()
 }
 
 /// The experiment of a folder's runs: the chain study unless every recorded run names
@@ -444,6 +464,14 @@ pub fn analyse(
             truncated_last_line: notes.truncated_tail.map(|(l, _)| l),
             experiment,
             metrics: Vec::new(),
+            loop_metrics: loop_metrics(rows),
+            loop_faults: rows
+                .iter()
+                .filter_map(|r| {
+                    let f = r.loop_functions.as_ref()?.fault.as_ref()?;
+                    Some((r.seed, f.to_string()))
+                })
+                .collect(),
             correlation: None,
             repair: None,
             study: None,
@@ -472,6 +500,8 @@ pub fn analyse(
         truncated_last_line: notes.truncated_tail.map(|(l, _)| l),
         experiment,
         metrics,
+        loop_metrics: Vec::new(),
+        loop_faults: Vec::new(),
         correlation: Some(correlation),
         repair: Some(repair_stats(rows)),
         study,
@@ -652,6 +682,7 @@ mod tests {
             transport: "inproc".into(),
             interrupted: false,
             outages: Vec::new(),
+            loop_functions: None,
         }
     }
 
