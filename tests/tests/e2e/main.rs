@@ -11,6 +11,7 @@ mod bad_input;
 mod batch;
 mod conformance;
 mod controllers;
+mod examples;
 mod faults;
 mod latency;
 mod leftovers;
