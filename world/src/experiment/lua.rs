@@ -251,7 +251,22 @@ impl LuaLoop {
 fn message_of(e: &mlua::Error) -> String {
     match e {
         mlua::Error::RuntimeError(m) | mlua::Error::SyntaxError { message: m, .. } => m.clone(),
-        mlua::Error::CallbackError { cause, .. } => message_of(cause),
+        mlua::Error::CallbackError { cause, traceback } => {
+            // An error raised by one of the world's functions (`loop.robot`, `output.row`)
+            // carries no position: the script's innermost frame in the traceback is it.
+            let cause = message_of(cause);
+            let at = traceback
+                .lines()
+                .map(str::trim)
+                .find(|l| {
+                    !l.starts_with('[') && !l.starts_with("stack traceback") && l.contains(": in ")
+                })
+                .and_then(|l| l.split(": in ").next());
+            match at {
+                Some(at) if !cause.starts_with(at) => format!("{at}: {cause}"),
+                _ => cause,
+            }
+        }
         mlua::Error::MemoryError(m) => format!("out of memory ({LOOP_MEMORY_LIMIT} bytes): {m}"),
         other => other.to_string(),
     }
@@ -808,7 +823,8 @@ mod tests {
     fn a_robot_that_does_not_exist_is_named() {
         let (f, _, _) = fault("robot", "function post_step()\n  loop.robot(9)\nend\n");
         assert!(
-            f.message.contains("robot 9 does not exist (robots 1..4)"),
+            f.message
+                .contains(".lua:2: robot 9 does not exist (robots 1..4)"),
             "{}",
             f.message
         );
