@@ -12,6 +12,7 @@ mod batch;
 mod camera;
 mod conformance;
 mod controllers;
+mod examples;
 mod faults;
 mod latency;
 mod leftovers;
