@@ -1321,8 +1321,10 @@ pub fn import(
 
     r.leftovers(root, false);
     // Check the result as a scenario file would be checked.
-    let scenario = Scenario::from_toml_str(&s.to_toml_string(), origin, &[])
+    let mut scenario = Scenario::from_toml_str(&s.to_toml_string(), origin, &[])
         .map_err(|e| format!("the imported scenario is not valid: {e}"))?;
+    // The text names the image; the image already decoded goes with it, not decoded twice.
+    scenario.floor.decoded = s.floor.decoded.take();
     Ok(Import {
         scenario,
         warnings: r.warnings,

@@ -125,8 +125,9 @@ fn a_device_has_a_table_when_the_run_declares_it() {
     let t = robot(&c);
     for names in protocol::devices::ALL_NAMES {
         let has = !matches!(t.get::<Value>(names.lua).unwrap(), Value::Nil);
-        // Devices may share a table (the wheels and their encoders share `robot.wheels`).
-        let declared = full.declared().iter().any(|d| d.lua == names.lua);
+        // Devices may share a table (the wheels and their encoders share `robot.wheels`);
+        // `robot.leds` is every script's, declared or not (the study's scripts call it).
+        let declared = full.declared().iter().any(|d| d.lua == names.lua) || names.lua == "leds";
         assert_eq!(has, declared, "robot.{}", names.lua);
     }
     assert!(

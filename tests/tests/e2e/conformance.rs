@@ -248,7 +248,7 @@ fn the_noise_statistics_match_argos_and_the_cases_it_cannot_build_say_why() {
     for (case, why) in [
         (
             "noise_ground",
-            "a floor entity (image or loop functions) is not simulated",
+            "attribute `noise_level` of sensor <footbot_base_ground> is not simulated",
         ),
         (
             "noise_wheels_actuator",
@@ -256,7 +256,7 @@ fn the_noise_statistics_match_argos_and_the_cases_it_cannot_build_say_why() {
         ),
         (
             "noise_camera",
-            "sensor <colored_blob_omnidirectional_camera> is not simulated",
+            "attribute `noise_std_dev` of sensor <colored_blob_omnidirectional_camera> is not simulated",
         ),
     ] {
         assert!(
