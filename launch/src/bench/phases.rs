@@ -298,6 +298,9 @@ fn markdown(t: &Table) -> String {
     s
 }
 
+/// One line of the plot: its label, its points (robots, microseconds) and its stroke width.
+type Series = (String, Vec<(f64, f64)>, u32);
+
 /// The cost per robot and tick against the swarm size, on log-log axes: the total, wall and
 /// CPU, and each phase's wall share, so that a phase that grows faster than the swarm bends
 /// upwards.
@@ -349,7 +352,7 @@ fn write_svg(t: &Table, path: &Path) -> Result<(), Box<dyn Error>> {
         .x_label_formatter(&|v| format!("{v:.0}"))
         .y_label_formatter(&|v| format!("{v:.3}"))
         .draw()?;
-    let mut series: Vec<(String, Vec<(f64, f64)>, u32)> = vec![
+    let mut series: Vec<Series> = vec![
         (
             "whole tick, wall".into(),
             t.rows

@@ -54,12 +54,15 @@ impl Default for Spec {
     }
 }
 
-/// `OMNIDIRECTIONAL_CAMERA_ELEVATION` (a `float` literal in ARGoS).
+/// `OMNIDIRECTIONAL_CAMERA_ELEVATION` (a `float` literal in ARGoS, written as ARGoS writes it
+/// and rounded to `f32` as ARGoS's compiler rounds it).
+#[allow(clippy::excessive_precision)]
 pub const ELEVATION: f64 = 0.288699733f32 as f64;
 /// `LED_RING_RADIUS`: `BODY_RADIUS + 0.005`, the radius a `float`.
 pub const LED_RING_RADIUS: f64 = 0.085036758f32 as f64 + 0.005;
 /// `LED_RING_ELEVATION`, `BEACON_ELEVATION`.
 pub const LED_RING_ELEVATION: f64 = 0.085f32 as f64;
+#[allow(clippy::excessive_precision)]
 pub const BEACON_ELEVATION: f64 = 0.174249733f32 as f64;
 
 /// Where LED `k` (from 0) sits in its robot's frame: the ring's first LED at half a slice

@@ -415,10 +415,10 @@ impl Scenario {
             field: "floor.image".into(),
             problem: e.to_string(),
         })?;
-        if let Some(lf) = &mut s.loop_functions {
-            if !Path::new(&lf.script).is_absolute() {
-                lf.script = base.join(&lf.script).display().to_string();
-            }
+        if let Some(lf) = &mut s.loop_functions
+            && !Path::new(&lf.script).is_absolute()
+        {
+            lf.script = base.join(&lf.script).display().to_string();
         }
         Ok(s)
     }
