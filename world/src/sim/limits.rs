@@ -39,10 +39,10 @@ pub const MAX_BOXES: usize = 1024;
 /// cylinder, and scenario validation samples the placement region against every one.
 pub const MAX_CYLINDERS: usize = 1024;
 
-/// Most painted floor rectangles (`floor.rects`): every ground reading looks through them.
 /// Light entities: the light sensor looks at every one from every robot each tick.
 pub const MAX_LIGHTS: usize = 256;
 
+/// Most painted floor rectangles (`floor.rects`): every ground reading looks through them.
 pub const MAX_FLOOR_RECTS: usize = 1024;
 
 /// Most pixels of a floor image (`floor.image`), read from its header before any pixel is
