@@ -151,8 +151,22 @@ pub trait Controller {
         Report::answer(names, |name| self.report(name))
     }
 
-    /// What every runner calls: [`Controller::step`], then the variables `names` (the
-    /// experiment's, `setup.params.report`) into `out.report`.
+    /// The answer to frame 0, the world before its first step: what the controller's
+    /// initialisation set, which acts during tick 1, as what an ARGoS script sets in `init`
+    /// does. Called instead of [`Controller::step`], with `out` idle; the default leaves it
+    /// so (a Rust controller starts acting at its first step) and reports nothing.
+    fn first(
+        &mut self,
+        _frame: &SensorFrame,
+        _names: &ReportNames,
+        _out: &mut Command,
+    ) -> Result<(), ControllerError> {
+        Ok(())
+    }
+
+    /// [`Controller::step`], then the variables `names` (the experiment's,
+    /// `setup.params.report`) into `out.report`: a runner's answer to every frame after
+    /// frame 0.
     fn step_reporting(
         &mut self,
         frame: &SensorFrame,
@@ -162,6 +176,21 @@ pub trait Controller {
         self.step(frame, out)?;
         out.report = self.write_report(names);
         Ok(())
+    }
+
+    /// What every runner calls for a frame, `out.tick` set to its tick:
+    /// [`Controller::first`] for tick 0, [`Controller::step_reporting`] for the others.
+    fn answer(
+        &mut self,
+        frame: &SensorFrame,
+        names: &ReportNames,
+        out: &mut Command,
+    ) -> Result<(), ControllerError> {
+        if out.tick == 0 {
+            self.first(frame, names, out)
+        } else {
+            self.step_reporting(frame, names, out)
+        }
     }
 }
 

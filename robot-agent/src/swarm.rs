@@ -196,7 +196,7 @@ fn step_one<C: Controller>(
     command.tick = tick;
     command.robot_id = i as u32 + 1;
     controller
-        .step_reporting(frame, report, command)
+        .answer(frame, report, command)
         .err()
         .map(|e| (i as u32 + 1, Failure::Controller(e)))
 }

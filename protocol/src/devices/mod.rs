@@ -23,6 +23,12 @@ use zerocopy::FromBytes;
 
 use crate::CommandIssues;
 
+/// A Lua number as ARGoS's C++ casts it to a byte on x86-64 (truncated to an integer, low
+/// byte kept), for a message byte or an LED's colour: `set_data(2, 3.7)` sends 3.
+pub fn byte_of(x: f64) -> u8 {
+    x.trunc() as i64 as u8
+}
+
 /// Calls the macro `$then` with the list of devices, one entry per device, in the order in
 /// which the scenario file lists their tables, the sensing pass calls their models and every
 /// codec writes them. An entry may carry attributes (`#[cfg(...)]`), which the callback puts

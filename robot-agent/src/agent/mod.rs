@@ -239,7 +239,8 @@ impl Agent {
         stop: &AtomicBool,
     ) -> Result<Ending, AgentError> {
         let index = self.robot as usize - 1;
-        let mut last_tick = 0u64;
+        // None before frame 0, which is answered like any other.
+        let mut last_tick: Option<u64> = None;
         let mut command = Command::idle(self.robot);
         let mut snapshot = Vec::new();
         let mut forged_end_logged = false;
@@ -248,7 +249,7 @@ impl Agent {
             let bell = self.control.frame_bell(index);
             let mut newest = None;
             while let Some(s) = self.frames.receive().map_err(ipc_err("receive a frame"))? {
-                if s.payload().tick > last_tick {
+                if last_tick.is_none_or(|t| s.payload().tick > t) {
                     newest = Some(s);
                 }
             }
@@ -257,7 +258,7 @@ impl Agent {
                 let tick = frame.payload().tick;
                 command.tick = tick;
                 command.robot_id = self.robot;
-                controller.step_reporting(frame.payload(), &report, &mut command)?;
+                controller.answer(frame.payload(), &report, &mut command)?;
                 drop(frame);
                 snapshot.clear();
                 controller.snapshot(&mut snapshot)?;
@@ -288,7 +289,7 @@ impl Agent {
                     .map_err(ipc_err("send a command"))?;
                 // Publish first, count in second: a complete count means every command is in.
                 self.control.arrive(index, tick);
-                last_tick = tick;
+                last_tick = Some(tick);
                 continue;
             }
             match self.control.world_said() {

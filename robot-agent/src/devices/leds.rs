@@ -9,11 +9,12 @@ use std::ffi::CStr;
 
 use mlua::{Lua, Table, Value, Variadic};
 use protocol::colour::Rgb;
+use protocol::devices::byte_of;
 use protocol::devices::leds::{Config, LEDS, Reading, Setting};
 
 use super::{LuaBinding, with_settings};
 use crate::lua::snapshot::Reader;
-use crate::lua::{LuaError, byte, number};
+use crate::lua::{LuaError, number};
 
 /// Every LED's colour, LED 1 first.
 pub type State = [Rgb; LEDS];
@@ -36,7 +37,7 @@ fn colour_args(args: &[Value], fname: &str, first: usize) -> mlua::Result<Rgb> {
             ))),
         }
     } else {
-        let c = |i: usize| number(args.get(i), fname, first + i).map(byte);
+        let c = |i: usize| number(args.get(i), fname, first + i).map(byte_of);
         Ok(Rgb(c(0)?, c(1)?, c(2)?))
     }
 }

@@ -7,11 +7,12 @@
 use std::ffi::CStr;
 
 use mlua::{Lua, Table, Value, Variadic, ffi};
+use protocol::devices::byte_of;
 use protocol::devices::range_and_bearing::{Config, PAYLOAD_BYTES, Reading, Setting};
 
 use super::{Keys, LuaBinding, with_settings};
 use crate::lua::snapshot::Reader;
-use crate::lua::{LuaError, byte, number};
+use crate::lua::{LuaError, number};
 
 /// The message set.
 pub type State = [u8; PAYLOAD_BYTES];
@@ -58,7 +59,7 @@ impl LuaBinding for Binding {
                     for (i, b) in buf.iter_mut().enumerate() {
                         match t.get::<Value>(i + 1)? {
                             Value::Integer(x) => *b = x as u8,
-                            Value::Number(x) => *b = byte(x),
+                            Value::Number(x) => *b = byte_of(x),
                             _ => {
                                 return Err(mlua::Error::runtime(format!(
                                     "element #{} of the array is not a number",
@@ -72,7 +73,7 @@ impl LuaBinding for Binding {
                 }
                 2 => {
                     let idx = number(a.first(), "set_data", 1)?.trunc();
-                    let value = byte(number(a.get(1), "set_data", 2)?);
+                    let value = byte_of(number(a.get(1), "set_data", 2)?);
                     if !(1.0..=PAYLOAD_BYTES as f64).contains(&idx) {
                         return Err(mlua::Error::runtime(format!(
                             "passed index {idx} out of bounds [1,{PAYLOAD_BYTES}]"

@@ -128,7 +128,7 @@ use protocol::{Command, Report, ReportNames, SensorFrame};
 pub use crate::devices::distance_scanner::ScannerSetting;
 pub use engine::ENGINE;
 pub use robot::{Actuators, FOOTBOT_LEDS, Rgb};
-pub(crate) use robot::{byte, need_table, number, with_actuators};
+pub(crate) use robot::{need_table, number, with_actuators};
 pub use robot_controller::LuaRobot;
 pub use sandbox::read_regular_file;
 pub use snapshot::{LUA_SNAPSHOT_FORMAT, LUA_SNAPSHOT_MAX_BYTES};
@@ -489,16 +489,23 @@ impl LuaController {
     /// devices' settings and the report into `out`; `snapshot` and `timing` are the runner's (see
     /// [`Self::snapshot`]).
     ///
+    /// Frame 0 is the world before its first step, the moment ARGoS runs `init`: it is
+    /// answered with what `init` set, and `step` is not called. So, as in ARGoS, whose every
+    /// tick acts before it senses, wheels set in `init` move the robot during tick 1, a
+    /// message set there is heard at tick 1, and `step` first runs on tick 1's readings.
+    ///
     /// The report holds, slot by slot, the `robot` table's variables the experiment named
     /// (`LuaConfig::report`), as [`Self::report`] reads them. An error leaves `out`
     /// untouched; the runner fails the robot at this tick.
     pub fn step(&mut self, frame: &SensorFrame, out: &mut Command) -> Result<(), LuaError> {
         self.tick = frame.tick;
         self.set_clock();
-        let lua = self.lua.clone();
-        let rig = self.rig;
-        self.run(Phase::Step, || robot::write_readings(&lua, &rig, frame))?;
-        self.call(Phase::Step, "step", true)?;
+        if frame.tick > 0 {
+            let lua = self.lua.clone();
+            let rig = self.rig;
+            self.run(Phase::Step, || robot::write_readings(&lua, &rig, frame))?;
+            self.call(Phase::Step, "step", true)?;
+        }
         out.report = Report::answer(&self.report, |name| robot::read_report(&self.lua, name));
         let act = self.actuators();
         out.tick = frame.tick;

@@ -46,12 +46,6 @@ pub(crate) fn number(v: Option<&Value>, fname: &str, pos: usize) -> mlua::Result
     }
 }
 
-/// A Lua number cast to a byte as ARGoS's C++ does on x86-64 (truncated to an integer, low
-/// byte kept).
-pub(crate) fn byte(x: f64) -> u8 {
-    x.trunc() as i64 as u8
-}
-
 pub(crate) fn with_actuators<T>(lua: &Lua, f: impl FnOnce(&mut Actuators) -> T) -> T {
     let mut a = lua
         .app_data_mut::<Actuators>()

@@ -1,7 +1,7 @@
 //! One robot's Lua controller behind the [`Controller`] trait, for the agent runner: what
 //! `robot-agent --controller lua` runs.
 
-use protocol::{Command, SensorFrame};
+use protocol::{Command, ReportNames, SensorFrame};
 
 use super::{LuaConfig, LuaController};
 use crate::{Controller, ControllerError, Setup};
@@ -63,6 +63,16 @@ impl Controller for LuaRobot {
     }
 
     fn step(&mut self, frame: &SensorFrame, out: &mut Command) -> Result<(), ControllerError> {
+        Ok(self.lua.step(frame, out)?)
+    }
+
+    /// What `init` set, with the report after it ([`LuaController::step`] of frame 0).
+    fn first(
+        &mut self,
+        frame: &SensorFrame,
+        _names: &ReportNames,
+        out: &mut Command,
+    ) -> Result<(), ControllerError> {
         Ok(self.lua.step(frame, out)?)
     }
 

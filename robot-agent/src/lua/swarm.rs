@@ -55,9 +55,10 @@ struct Slot {
     robot: Option<Robot>,
     frame: SensorFrame,
     command: Command,
-    /// The tick whose step is asked for, and the last tick stepped.
-    due: u64,
-    done: u64,
+    /// The tick whose step is asked for, and the last tick stepped (frame 0, `init`'s
+    /// answer, is a tick like any other).
+    due: Option<u64>,
+    done: Option<u64>,
     failure: Option<ControllerError>,
 }
 
@@ -157,8 +158,8 @@ impl LuaSwarm {
                     }),
                     frame: SensorFrame::EMPTY,
                     command: Command::idle(id),
-                    due: 0,
-                    done: 0,
+                    due: None,
+                    done: None,
                     failure: None,
                 })
             })
@@ -280,7 +281,7 @@ impl Swarm for LuaSwarm {
                 s.command = commands[i];
                 s.command.tick = tick;
                 s.command.robot_id = i as u32 + 1;
-                s.due = tick;
+                s.due = Some(tick);
             }
         }
         let mut failed = self.run_job(Job::Step { tick }, stop)?;
@@ -289,7 +290,7 @@ impl Swarm for LuaSwarm {
                 continue;
             }
             let mut s = lock(slot);
-            if s.done == tick {
+            if s.done == Some(tick) {
                 commands[i] = s.command;
             }
             if let Some(e) = s.failure.take() {
@@ -437,7 +438,7 @@ impl Serve {
             let finished = matches!(job, Job::Finish);
             let carried_on = self.each(|slot, robot| match job {
                 Job::Step { tick } => {
-                    (slot.due == tick && slot.done != tick).then_some(Work::Step {
+                    (slot.due == Some(tick) && slot.done != Some(tick)).then_some(Work::Step {
                         tick,
                         frame: slot.frame,
                         command: slot.command,
@@ -509,7 +510,7 @@ impl Serve {
             s.robot = Some(robot);
             if let Some((tick, command, failure)) = done {
                 s.command = command;
-                s.done = tick;
+                s.done = Some(tick);
                 s.failure = failure;
             }
         }

@@ -58,11 +58,29 @@ pub fn run(
     let started = Instant::now();
     let n = world.robot_count();
     let mut commands: Vec<Command> = (1..=n as u32).map(Command::idle).collect();
-    let mut frames = vec![SensorFrame::EMPTY; n];
+    let mut frames: Vec<SensorFrame> = (1..=n as u32)
+        .map(|robot_id| SensorFrame {
+            robot_id,
+            ..SensorFrame::EMPTY
+        })
+        .collect();
     let mut live = vec![true; n];
     let mut faults = Vec::new();
     let mut interrupted = false;
-    loop {
+    // Frame 0, before the world's first step, is answered with what each controller's
+    // initialisation set (a Lua script's `init`), which then acts during tick 1 as in ARGoS.
+    // No fault is scheduled for it: the schedule's ticks are the world's steps.
+    if world.tick() == 0 {
+        mark_live(world, &mut live);
+        match transport.exchange(0, &frames, &live, &mut commands) {
+            Err(TransportError::Interrupted) => interrupted = true,
+            other => {
+                let lost = other?;
+                record_losses(world, config, 0, lost, &mut faults)?;
+            }
+        }
+    }
+    while !interrupted {
         mark_live(world, &mut live);
         let next = world.tick() + 1;
         let mut early: Result<(), TransportError> = Ok(());
@@ -288,9 +306,10 @@ mod tests {
         }
     }
 
-    /// A run of N ticks steps its controllers N times, ARGoS's loop: a failure and a chain flag
-    /// of the last step count in the result, and the digest is the one of N steps with the
-    /// answers to ticks 1 to N - 1, which is all that moves anything.
+    /// A run of N ticks asks its controllers for frame 0 (their initialisation's answer) and
+    /// then steps them N times, ARGoS's loop: a failure and a chain flag of the last step
+    /// count in the result, and the digest is the one of N steps with the answers to ticks 0
+    /// to N - 1, which is all that moves anything.
     #[test]
     fn the_last_ticks_answers_count_and_leave_the_digest_alone() {
         let mut s = Scenario::default_landmarks();
@@ -304,7 +323,7 @@ mod tests {
             };
             let stop = AtomicBool::new(false);
             let r = run(&mut world, &mut t, &config(n), &mut Unobserved, &stop).unwrap();
-            assert_eq!(t.seen, (1..=n).collect::<Vec<_>>(), "one step per tick");
+            assert_eq!(t.seen, (0..=n).collect::<Vec<_>>(), "frame 0, then one step per tick");
             assert_eq!(r.ticks, n);
             let logged: Vec<(u64, u32)> = r.faults.iter().map(|f| (f.tick, f.robot)).collect();
             assert_eq!(logged, vec![(n, 1)]);
@@ -345,7 +364,7 @@ mod tests {
             (r.ticks, r.all_failed_tick, r.failed_robots),
             (3, Some(3), 1)
         );
-        assert_eq!(t.seen, vec![1, 2, 3]);
+        assert_eq!(t.seen, vec![0, 1, 2, 3]);
     }
 
     /// Robots placed on every target: the chain study completes at once and stops there;

@@ -22,6 +22,7 @@ use serde::de::IgnoredAny;
 use serde_json::Value;
 
 use crate::devices::distance_scanner::{GoldenSetup, ScannerMode};
+use crate::devices::range_and_bearing::Write as RabWrite;
 use crate::devices::{ARGOS, ArgosDevice, GoldenCases, Specs};
 use crate::sim::conformance::{
     GoldenBox, GoldenCase, GoldenError, GoldenFile, GoldenRobot, GoldenTick, MAX_TICK,
@@ -31,6 +32,8 @@ use crate::sim::golden::{OwnArena, RawTick};
 use crate::sim::noise_check::{Channel, NoiseCase};
 use crate::sim::scenario::{CylinderSpec, LightSpec, Scenario};
 use protocol::colour::Rgb;
+use protocol::devices::byte_of;
+use protocol::devices::range_and_bearing::PAYLOAD_BYTES;
 
 /// One case ready to run: the file as the case sees it (its boxes, its tick rate), the case,
 /// and the scenario it runs in.
@@ -320,8 +323,9 @@ fn declared(
 struct Replayed {
     /// `wheels L R`: left, right.
     speeds: Vec<(u64, f64, f64)>,
-    /// `rab_id I`: (first tick the message carries it, byte I - 1).
-    rab: Option<(u64, usize)>,
+    /// `rab_id I`, `rab I V`, `rab_all V1 .. V10`, `rab_clear`: what the message carries
+    /// from which tick.
+    rab: Vec<(u64, RabWrite)>,
     /// `scan_rpm V` or `scan_angle V` in `init`.
     scanner: Option<GoldenSetup>,
     /// `leds_all COLOUR` (no LED), `led I COLOUR` (LED I - 1); COLOUR a name or r g b.
@@ -330,8 +334,9 @@ struct Replayed {
     camera: Vec<(u64, bool)>,
 }
 
-/// Reads a controller's plan. Replayed: `wheels L R`, `rab_id I`, `leds_all`, `led`, `cam`,
-/// and in `init` `scan on`, `scan_rpm V`, `scan_angle V`; any other action refuses the case.
+/// Reads a controller's plan. Replayed: `wheels L R`, `rab_id I`, `rab I V`, `rab_all`,
+/// `rab_clear`, `leds_all`, `led`, `cam`, and in `init` `scan on`, `scan_rpm V`, `scan_angle
+/// V`; any other action refuses the case.
 fn plan(actions: &[Vec<Value>]) -> Result<Replayed, String> {
     let mut out = Replayed::default();
     for (i, a) in actions.iter().enumerate() {
@@ -379,12 +384,41 @@ fn plan(actions: &[Vec<Value>]) -> Result<Replayed, String> {
                 };
                 out.speeds.push((from, l, r));
             }
-            "rab_id" => match (number(2), a.len()) {
-                (Some(b), 3) if (1.0..=10.0).contains(&b) && b.fract() == 0.0 => {
-                    out.rab = Some((from, b as usize - 1));
+            "rab_id" | "rab" => {
+                let index = number(2)
+                    .filter(|b| (1.0..=PAYLOAD_BYTES as f64).contains(b) && b.fract() == 0.0)
+                    .map(|b| b as usize - 1);
+                let write = match (index, action, a.len()) {
+                    (Some(k), "rab_id", 3) => RabWrite::Number(k),
+                    (Some(k), "rab", 4) => match number(3).filter(|v| v.is_finite()) {
+                        Some(v) => RabWrite::Byte(k, byte_of(v)),
+                        None => return Err(format!("plan[{i}]: `rab` takes a finite value")),
+                    },
+                    _ => {
+                        return Err(format!(
+                            "plan[{i}]: `{action}` takes a byte from 1 to {PAYLOAD_BYTES}{}",
+                            if action == "rab" { " and a value" } else { "" }
+                        ));
+                    }
+                };
+                out.rab.push((from, write));
+            }
+            "rab_all" => {
+                let values: Option<Vec<u8>> = (2..a.len())
+                    .map(|k| number(k).filter(|v| v.is_finite()).map(byte_of))
+                    .collect();
+                match values.map(<[u8; PAYLOAD_BYTES]>::try_from) {
+                    Some(Ok(bytes)) => out.rab.push((from, RabWrite::All(bytes))),
+                    _ => {
+                        return Err(format!(
+                            "plan[{i}]: `rab_all` takes {PAYLOAD_BYTES} finite values"
+                        ));
+                    }
                 }
-                _ => return Err(format!("plan[{i}]: `rab_id` takes a byte from 1 to 10")),
-            },
+            }
+            "rab_clear" if a.len() == 2 => {
+                out.rab.push((from, RabWrite::All([0; PAYLOAD_BYTES])));
+            }
             "scan" if init && a.get(2).and_then(Value::as_str) == Some("on") => {}
             "scan_rpm" | "scan_angle" if init => {
                 let Some(value) = number(2) else {
@@ -416,13 +450,14 @@ fn plan(actions: &[Vec<Value>]) -> Result<Replayed, String> {
             },
             _ => {
                 return Err(format!(
-                    "plan[{i}]: action `{action}` is not replayed (only `wheels`, `rab_id`, `leds_all`, `led`, `cam`, and `scan on`, `scan_rpm`, `scan_angle` in init)"
+                    "plan[{i}]: action `{action}` is not replayed (only `wheels`, `rab_id`, `rab`, `rab_all`, `rab_clear`, `leds_all`, `led`, `cam`, and `scan on`, `scan_rpm`, `scan_angle` in init)"
                 ));
             }
         }
     }
     // In the order they act: a later call in the same step wins (the sort is stable).
     out.speeds.sort_by_key(|s| s.0);
+    out.rab.sort_by_key(|s| s.0);
     out.leds.sort_by_key(|s| s.0);
     out.camera.sort_by_key(|s| s.0);
     Ok(out)
@@ -696,9 +731,11 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
         if !replayed.speeds.is_empty() {
             devices.wheels.by_robot.insert(g.number, replayed.speeds);
         }
-        if let Some(rab) = replayed.rab {
-            devices.range_and_bearing.by_robot.insert(g.number, rab);
-        }
+        // Every robot of a case runs a plan: one without writes sends zeros.
+        devices
+            .range_and_bearing
+            .by_robot
+            .insert(g.number, replayed.rab);
         if !replayed.leds.is_empty() {
             devices.leds.by_robot.insert(g.number, replayed.leds);
         }

@@ -373,14 +373,24 @@ impl Device for Model {
     }
 
     fn golden_scripted(plan: &Plan, number: u8, tick: u64) -> Option<Setting> {
-        let &(from, byte) = plan.by_robot.get(&number)?;
-        (tick >= from).then(|| {
-            let mut s = Setting::default();
-            if let Some(b) = s.payload.get_mut(byte) {
-                *b = number;
+        let writes = plan.by_robot.get(&number)?;
+        let mut s = Setting::default();
+        for (_, w) in writes.iter().take_while(|(from, _)| *from <= tick) {
+            match *w {
+                Write::Byte(i, v) => {
+                    if let Some(b) = s.payload.get_mut(i) {
+                        *b = v;
+                    }
+                }
+                Write::Number(i) => {
+                    if let Some(b) = s.payload.get_mut(i) {
+                        *b = number;
+                    }
+                }
+                Write::All(bytes) => s.payload = bytes,
             }
-            s
-        })
+        }
+        Some(s)
     }
 
     fn compare(_r: &Spec, g: &Golden, got: &Reading, c: &mut Compare<'_>) {
@@ -507,11 +517,23 @@ pub struct GoldenMessage {
     pub vertical_bearing: f64,
 }
 
-/// What a golden case's scripts send (`robot.range_and_bearing.set_data(I, N)`, N the robot's
-/// number), robot by robot: from which tick on, and at which byte (0-based).
+/// What a golden case's scripts send, robot by robot: each write to the message with the
+/// first tick it is heard, in the order they act (a later write of the same step wins, as
+/// ARGoS's actuator keeps the last). A robot in the plan without writes sends zeros.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Plan {
-    pub by_robot: std::collections::BTreeMap<u8, (u64, usize)>,
+    pub by_robot: std::collections::BTreeMap<u8, Vec<(u64, Write)>>,
+}
+
+/// One write of a script to its message.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Write {
+    /// `set_data(I, V)`: byte I - 1 (0-based here).
+    Byte(usize, u8),
+    /// `set_data(I, N)` with N the robot's number (the generator's `rab_id I`).
+    Number(usize),
+    /// `set_data({...})` with every byte, or `clear_data()` (zeros).
+    All([u8; PAYLOAD_BYTES]),
 }
 
 /// Read by the reader of files whose cases bring their controllers' plans

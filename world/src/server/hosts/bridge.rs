@@ -442,12 +442,13 @@ impl Bridge {
         let mut live = vec![false; n];
         let mut commands: Vec<Command> = (1..=n as u32).map(Command::idle).collect();
         let mut killed = vec![false; n];
-        let mut last_tick = 0u64;
+        // None before frame 0.
+        let mut last_tick: Option<u64> = None;
         let limit = self.robots.len() * wire::max_frame_bytes() + wire::max_head_bytes();
         let world_token = link::world_token(&self.run);
         loop {
             if stop.load(Ordering::Relaxed) {
-                self.give_up(last_tick + 1, "the bridge was stopped");
+                self.give_up(last_tick.map_or(0, |t| t + 1), "the bridge was stopped");
                 return Ok(BridgeEnd::Dropped("stopped".into()));
             }
             let bytes = match self.inbox.recv_timeout(Duration::from_millis(100)) {
@@ -482,10 +483,10 @@ impl Bridge {
                 }
             };
             let tick = m.tick;
-            if tick <= last_tick {
+            if let Some(last) = last_tick.filter(|&t| tick <= t) {
                 self.refuse_input(
                     |n| n.wrong_tick += 1,
-                    &format!("frames for tick {tick} after tick {last_tick}"),
+                    &format!("frames for tick {tick} after tick {last}"),
                 );
                 continue;
             }
@@ -562,7 +563,7 @@ impl Bridge {
                     answers,
                 },
             )?;
-            last_tick = tick;
+            last_tick = Some(tick);
         }
     }
 
