@@ -255,7 +255,7 @@ impl Plan {
             }
         }
         for c in &configs {
-            crate::runner::check_engine(&c.spec, args.transport)?;
+            crate::runner::check_transport(&c.spec, args.transport)?;
         }
         Ok(Plan {
             sweep,

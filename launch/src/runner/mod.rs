@@ -52,7 +52,7 @@ pub struct Outcome {
 /// A Lua script is loaded once first, as robot 1's controller: one that does not load (a
 /// syntax error, a missing file, an error in `init`) is refused before anything starts.
 pub fn run(spec: &RunSpec, exec: &Exec, stop: &AtomicBool) -> Result<Outcome, Box<dyn Error>> {
-    check_engine(spec, exec.transport)?;
+    check_transport(spec, exec.transport)?;
     check_lua(spec, stop)?;
     match exec.transport {
         TransportKind::Inproc => inproc::run(spec, stop),
@@ -62,8 +62,14 @@ pub fn run(spec: &RunSpec, exec: &Exec, stop: &AtomicBool) -> Result<Outcome, Bo
     }
 }
 
-/// Refuses a Lua engine the transport cannot run: LuaJIT in process.
-pub fn check_engine(spec: &RunSpec, transport: TransportKind) -> Result<(), String> {
+/// Refuses what the transport cannot run: more robots than it holds (the run's hosts decide
+/// which distributed limit is named), LuaJIT in process.
+pub fn check_transport(spec: &RunSpec, transport: TransportKind) -> Result<(), String> {
+    let kind = match transport {
+        TransportKind::Shm if spec.hosts.is_some() => TransportKind::Hosts,
+        kind => kind,
+    };
+    kind.check_robots(spec.scenario.robots.count)?;
     if !transport.distributed() && lua_engine(spec) == Some(LuaEngine::Luajit) {
         return Err(
             "--lua-engine luajit runs in agent processes only (--transport shm): in \

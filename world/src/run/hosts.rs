@@ -273,7 +273,7 @@ pub fn parse_ranges(text: &str) -> Result<Vec<u32>, String> {
             s.trim()
                 .parse::<u32>()
                 .ok()
-                .filter(|&n| (1..=crate::sim::limits::MAX_ROBOTS).contains(&n))
+                .filter(|&n| (1..=crate::sim::limits::MAX_AGENT_ROBOTS).contains(&n))
                 .ok_or_else(|| format!("robots {text:?}: {s:?} is no robot id"))
         };
         let (a, b) = match part.split_once('-') {

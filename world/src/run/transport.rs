@@ -6,6 +6,7 @@ use protocol::{Command, SensorFrame};
 use serde::{Deserialize, Serialize};
 
 use crate::run::result::{FaultRecord, LossCause, NetworkIssues};
+use crate::sim::limits::{MAX_AGENT_ROBOTS, MAX_ROBOTS};
 
 /// Where a run's controllers run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -36,6 +37,41 @@ impl TransportKind {
     /// Whether the controllers run in agent processes.
     pub fn distributed(self) -> bool {
         self != TransportKind::Inproc
+    }
+
+    /// Most robots a run over this transport holds, and the constant's name: in process the
+    /// scenario's own bound (memory), with agent processes the bound of one process per robot.
+    pub fn max_robots(self) -> (u32, &'static str) {
+        if self.distributed() {
+            (MAX_AGENT_ROBOTS, "MAX_AGENT_ROBOTS")
+        } else {
+            (MAX_ROBOTS, "MAX_ROBOTS")
+        }
+    }
+
+    /// Refuses more robots than the transport holds, naming the limit and the transport, before
+    /// any process starts or any memory is taken for them.
+    pub fn check_robots(self, robots: u32) -> Result<(), String> {
+        let (limit, name) = self.max_robots();
+        if robots <= limit {
+            return Ok(());
+        }
+        let how = match self {
+            TransportKind::Inproc => "a run in process (--transport inproc) holds",
+            TransportKind::Shm => {
+                "a run with one agent process per robot on this host (--transport shm) holds"
+            }
+            TransportKind::Hosts => "a run with one agent process per robot across hosts holds",
+        };
+        let inproc = if self.distributed() {
+            format!("; in process (--transport inproc) the limit is {MAX_ROBOTS}")
+        } else {
+            String::new()
+        };
+        Err(format!(
+            "robots.count: {robots} robots exceed the limit of {limit} {how} \
+             (world::sim::limits::{name}{inproc})"
+        ))
     }
 }
 
@@ -131,5 +167,42 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Each transport holds its own count of robots, and a refusal names the count, the limit,
+    /// the constant and the transport.
+    #[test]
+    fn each_transport_refuses_past_its_own_limit() {
+        assert_eq!(TransportKind::Inproc.check_robots(MAX_ROBOTS), Ok(()));
+        assert_eq!(TransportKind::Shm.check_robots(MAX_AGENT_ROBOTS), Ok(()));
+        let e = TransportKind::Inproc
+            .check_robots(MAX_ROBOTS + 1)
+            .unwrap_err();
+        for w in [
+            "robots.count",
+            "200001",
+            "limit of 200000",
+            "--transport inproc",
+            "MAX_ROBOTS",
+        ] {
+            assert!(e.contains(w), "no `{w}` in: {e}");
+        }
+        let e = TransportKind::Shm.check_robots(100_000).unwrap_err();
+        for w in [
+            "100000",
+            "limit of 10000 ",
+            "--transport shm",
+            "MAX_AGENT_ROBOTS",
+            "200000",
+        ] {
+            assert!(e.contains(w), "no `{w}` in: {e}");
+        }
+        let e = TransportKind::Hosts
+            .check_robots(MAX_AGENT_ROBOTS + 1)
+            .unwrap_err();
+        assert!(
+            e.contains("across hosts") && e.contains("MAX_AGENT_ROBOTS"),
+            "{e}"
+        );
     }
 }

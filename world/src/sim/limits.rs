@@ -17,10 +17,18 @@ pub const MAX_SCENARIO_BYTES: usize = 1 << 20;
 /// one tick. The foot-bot's is 0.14 m.
 pub const MIN_WHEEL_BASE_M: f64 = 1e-3;
 
-/// Most robots a scenario (`robots.count`) or a trace header may have. Every robot is an agent
-/// process in a distributed run; the study has 50, `launch bench` goes to 200. Below
-/// `protocol::ipc::control::MAX_ROBOTS`, what a run's control block can hold.
-pub const MAX_ROBOTS: u32 = 10_000;
+/// Most robots a scenario (`robots.count`) or a trace header may have, which is what the
+/// in-process runner holds: there every robot costs only memory, about 10 KiB of peak resident
+/// memory at constant density (docs/performance.md, 123 MiB at 10,000 robots, 1 GiB at
+/// 100,000), so 200,000 robots stay near 2 GiB and a typo such as `--robots 4000000000` is
+/// refused before it allocates. A distributed run holds fewer, [`MAX_AGENT_ROBOTS`].
+pub const MAX_ROBOTS: u32 = 200_000;
+
+/// Most robots of a run with one agent process per robot (`--transport shm`, `--hosts`): each
+/// is a process, about ten open files in the world server and two iceoryx2 services
+/// (docs/limits.md has what 1,000 agents on one host cost). Below
+/// `protocol::ipc::control::MAX_ROBOTS`, the 65,535 robots a run's control block can hold.
+pub const MAX_AGENT_ROBOTS: u32 = 10_000;
 
 /// Every coordinate of `arena.min` and `arena.max` must lie within this many metres of the
 /// origin, so an arena side is at most twice this. The study's arena is 10 m wide; `launch
@@ -60,7 +68,7 @@ pub const MAX_PLACEMENT_ATTEMPTS: u32 = 100_000;
 /// Largest header record of a trace (JSON, the scenario's TOML inside it).
 pub const MAX_TRACE_HEADER_BYTES: u32 = 16 << 20;
 
-/// Largest frame record of a trace: [`MAX_ROBOTS`] robots take 340 KB of it (34 bytes each),
+/// Largest frame record of a trace: [`MAX_ROBOTS`] robots take 6.8 MB of it (34 bytes each),
 /// the rest is room for chain links.
 pub const MAX_TRACE_FRAME_BYTES: u32 = 256 << 20;
 
@@ -71,4 +79,5 @@ pub const MAX_TRACE_FRAME_BYTES: u32 = 256 << 20;
 pub const MAX_TRACE_ENTRIES: u64 = 1 << 24;
 
 #[cfg(feature = "server")]
-const _: () = assert!(MAX_ROBOTS <= protocol::ipc::control::MAX_ROBOTS);
+const _: () = assert!(MAX_AGENT_ROBOTS <= protocol::ipc::control::MAX_ROBOTS);
+const _: () = assert!(MAX_AGENT_ROBOTS <= MAX_ROBOTS);

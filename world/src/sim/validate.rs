@@ -13,8 +13,8 @@
 
 use crate::sim::geometry::{BoxGeom, Point};
 use crate::sim::limits::{
-    MAX_ARENA_COORDINATE_M, MAX_BOX_SIZE_M, MAX_BOXES, MAX_CYLINDERS, MAX_FLOOR_RECTS, MAX_LIGHTS,
-    MAX_PLACEMENT_ATTEMPTS, MAX_ROBOTS, MAX_TARGETS, MIN_WHEEL_BASE_M,
+    MAX_AGENT_ROBOTS, MAX_ARENA_COORDINATE_M, MAX_BOX_SIZE_M, MAX_BOXES, MAX_CYLINDERS,
+    MAX_FLOOR_RECTS, MAX_LIGHTS, MAX_PLACEMENT_ATTEMPTS, MAX_ROBOTS, MAX_TARGETS, MIN_WHEEL_BASE_M,
 };
 use crate::sim::scenario::{BoxSpec, CylinderSpec, LightSpec, Scenario};
 use protocol::devices::wheels::MAX_SPEED_CM_S as MAX_WHEEL_SPEED_CM_S;
@@ -645,7 +645,9 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
         return fail(
             "robots.count",
             format!(
-                "{} exceeds the limit of {MAX_ROBOTS} robots (world::sim::limits::MAX_ROBOTS)",
+                "{} exceeds the limit of {MAX_ROBOTS} robots a run in process holds \
+                 (world::sim::limits::MAX_ROBOTS; with agent processes the limit is \
+                 {MAX_AGENT_ROBOTS}, MAX_AGENT_ROBOTS)",
                 rb.count
             ),
         );
@@ -1439,14 +1441,14 @@ mod tests {
 
     #[test]
     fn robot_count_over_the_limit() {
-        let e = overridden(&["robots.count=10001"]);
+        let e = overridden(&["robots.count=200001"]);
         says(
             &e,
             "robots.count",
-            &["10001", "limit of 10000", "MAX_ROBOTS"],
+            &["200001", "limit of 200000", "in process", "MAX_ROBOTS"],
         );
         let e = overridden(&["robots.count=4000000000"]);
-        says(&e, "robots.count", &["4000000000", "limit of 10000"]);
+        says(&e, "robots.count", &["4000000000", "limit of 200000"]);
     }
 
     #[test]
