@@ -185,7 +185,7 @@ fn serve(
     bins: Binaries,
     stop: &std::sync::atomic::AtomicBool,
 ) -> Result<BridgeEnd, Box<dyn Error>> {
-    raise_fd_limit()?;
+    raise_fd_limit(robots.len() as u32)?;
     let mut local = ShmTransport::create(
         local_run,
         spec.robots(),

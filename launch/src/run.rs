@@ -60,7 +60,8 @@ pub struct DistributedArgs {
     /// Scheduling class of the agents: `batch` (default) never preempts the world.
     #[arg(long, value_enum, default_value_t = Scheduling::Batch)]
     pub agent_scheduling: Scheduling,
-    /// Seconds the world waits for every agent to join (more than 0, at most a day).
+    /// Seconds the world waits for the next agent to join (more than 0, at most a day): a run
+    /// fails when this long passes without a robot joining, however long its agents take in all.
     #[arg(long, value_name = "SECS", default_value = "20",
           value_parser = protocol::args::positive_seconds)]
     pub join_timeout: Duration,

@@ -36,8 +36,17 @@ use world::server::WorldEvent;
 use super::Outcome;
 use crate::binaries::Binaries;
 
-/// How long the world may take to create the run's services.
+/// How long the world may take to create the run's services, beside [`READY_PER_ROBOT`].
 const READY_TIMEOUT: Duration = Duration::from_secs(60);
+/// How much longer for each robot: the world creates two iceoryx2 services per robot, 20 ms a
+/// robot measured at 1,000 robots on the loaded 2-core machine (docs/limits.md), so 50 ms
+/// leaves room for a slower one and lets 10,000 robots start within ten minutes.
+const READY_PER_ROBOT: Duration = Duration::from_millis(50);
+
+/// How long the world of `robots` robots may take to be ready.
+fn ready_timeout(robots: u32) -> Duration {
+    READY_TIMEOUT + READY_PER_ROBOT * robots
+}
 /// Agents get this long to leave once the world is gone, then they are killed.
 const AGENT_GRACE: Duration = Duration::from_millis(1500);
 /// The most of an agent's error message kept for the fault log (a deep Lua traceback).
@@ -56,6 +65,14 @@ pub fn run(
 ) -> Result<Outcome, Box<dyn Error>> {
     let run = run_id.map_or_else(fresh_run_id, str::to_string);
     services::validate_run_id(&run)?;
+    // The launcher holds a pipe per agent, and its agents and world inherit its limit; a
+    // limit that cannot serve the world's files is refused here, before anything starts.
+    let agents = if spec.hosts.is_none() {
+        spec.robots()
+    } else {
+        0
+    };
+    world::server::raise_fd_limit(agents)?;
     let mut procs = Procs::new(&run, Binaries::locate()?.for_spec(spec)?, spec, progress);
     procs.start_world(&spec.to_json()?)?;
     procs.await_ready(stop)?;
@@ -394,7 +411,8 @@ impl Procs {
     /// Agents start only once the world has created every service: QoS given at open is a
     /// minimum, so the world's limits must be in place first.
     fn await_ready(&mut self, stop: &AtomicBool) -> Result<(), String> {
-        let until = Instant::now() + READY_TIMEOUT;
+        let timeout = ready_timeout(self.spec.robots());
+        let until = Instant::now() + timeout;
         let events = self.events.as_ref().ok_or("no events from the world")?;
         loop {
             match events.recv_timeout(Duration::from_millis(100)) {
@@ -413,7 +431,14 @@ impl Procs {
                 return Err("interrupted before the run started".into());
             }
             if Instant::now() >= until {
-                return Err(format!("the world was not ready within {READY_TIMEOUT:?}"));
+                return Err(format!(
+                    "the world was not ready within {:.0} s: it had not created the iceoryx2 \
+                     services of its {} robots ({} s and {} ms a robot allowed)",
+                    timeout.as_secs_f64(),
+                    self.spec.robots(),
+                    READY_TIMEOUT.as_secs(),
+                    READY_PER_ROBOT.as_millis()
+                ));
             }
         }
     }
@@ -791,6 +816,14 @@ fn world_failed(status: ExitStatus) -> String {
 
 #[cfg(test)]
 mod tests {
+    /// A large world gets time to create its services in proportion to its robots.
+    #[test]
+    fn the_wait_for_the_world_grows_with_its_robots() {
+        assert_eq!(ready_timeout(0), READY_TIMEOUT);
+        assert_eq!(ready_timeout(1000), Duration::from_secs(110));
+        assert!(ready_timeout(world::sim::limits::MAX_AGENT_ROBOTS) <= Duration::from_secs(600));
+    }
+
     use std::path::PathBuf;
 
     use protocol::{ControllerParams, PROTOCOL_VERSION};

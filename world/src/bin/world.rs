@@ -11,9 +11,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use clap::Parser;
 use world::World;
-use world::run::RunSpec;
 use world::run::latency::LatencySummary;
 use world::run::result::RunResult;
+use world::run::{RunSpec, TransportKind};
 use world::server::hosts::HostsTransport;
 use world::server::progress::{Progress, Sink};
 use world::server::{FaultyShm, ServerOptions, ShmTransport, WorldEvent, cleanup, raise_fd_limit};
@@ -107,7 +107,15 @@ fn serve(args: &Args, spec: &RunSpec) -> Result<(), Box<dyn Error>> {
         // result is never lost to a folder that does not exist.
         protocol::args::check_output_file("--trace", &t.path)?;
     }
-    raise_fd_limit()?;
+    let transport = if spec.hosts.is_some() {
+        TransportKind::Hosts
+    } else {
+        TransportKind::Shm
+    };
+    transport.check_robots(spec.scenario.robots.count)?;
+    // Across hosts the agents' files are their bridges'; the world holds a link per host.
+    let local = spec.hosts.is_none().then_some(spec.scenario.robots.count);
+    raise_fd_limit(local.unwrap_or(0))?;
     let mut world = World::new(&spec.scenario, spec.seed)?;
     world.set_threads(spec.world_threads)?;
     if let Some(plan) = &spec.hosts {

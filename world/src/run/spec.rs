@@ -146,7 +146,8 @@ pub struct Lockstep {
     /// Robots per doorbell group (`None`: the control block's default,
     /// `protocol::ipc::control::DEFAULT_BELL_GROUP`).
     pub bell_group: Option<u32>,
-    /// How long the world waits for every agent to join.
+    /// How long the world waits for the next agent to join (each first join starts the wait
+    /// again).
     pub join_timeout: Duration,
     /// The lockstep alone (`world::run::bare`): empty frames out, answers dropped, no world behind
     /// them, so no faults and no trace.

@@ -132,6 +132,11 @@ impl Desk {
         }
     }
 
+    /// How many robots have an agent now.
+    pub fn joined(&self) -> usize {
+        self.joined.iter().filter(|&&j| j).count()
+    }
+
     pub fn all_joined(&self) -> bool {
         self.joined.iter().zip(&self.wanted).all(|(&j, &w)| j || !w)
     }
@@ -158,7 +163,8 @@ impl Desk {
             })
             .collect();
         format!(
-            "join timeout after {:.1} s: {} of {} robots have no agent: {}",
+            "join timeout after {:.1} s without a new agent (--join-timeout): {} of {} robots \
+             have no agent: {}",
             waited.as_secs_f64(),
             missing.len(),
             self.wanted.iter().filter(|&&w| w).count(),

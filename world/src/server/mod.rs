@@ -85,7 +85,8 @@ fn ipc_err<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> ServerError + '_
 
 #[derive(Clone, Debug)]
 pub struct ServerOptions {
-    /// How long the world waits for every agent to join.
+    /// How long the world waits for the next agent to join (each first join starts the wait
+    /// again).
     pub join_timeout: Duration,
     /// How long a tick waits for an agent before declaring it unresponsive.
     pub deadline: Duration,
@@ -297,14 +298,18 @@ impl ShmTransport {
     }
 
     /// Waits until every robot's agent has joined. Refuses agents of another protocol
-    /// version, with a message both sides log. Fails after the join timeout, naming the
-    /// missing robots.
+    /// version, with a message both sides log. Fails once the join timeout passes without a
+    /// robot joining for the first time, naming the missing robots: a launcher starts its
+    /// agents one after another (about 70 ms each on a loaded 2-core machine, so 1,000 take
+    /// more than a minute), and what the timeout is to catch is a start that stalls, not a
+    /// long one. Each robot extends the wait once, so it stays bounded.
     pub fn await_agents(&mut self, stop: &AtomicBool) -> Result<(), ServerError> {
         let mut desk = match &self.served {
             Some(served) => join::Desk::for_some(served),
             None => join::Desk::new(self.robots),
         };
-        let deadline = Instant::now() + self.options.join_timeout;
+        let mut deadline = Instant::now() + self.options.join_timeout;
+        let mut most_joined = 0;
         loop {
             let bell = self.control.world_bell();
             if desk.serve(&self.control, &mut self.agents) {
@@ -312,6 +317,10 @@ impl ShmTransport {
             }
             if desk.all_joined() {
                 break;
+            }
+            if desk.joined() > most_joined {
+                most_joined = desk.joined();
+                deadline = Instant::now() + self.options.join_timeout;
             }
             if stop.load(Ordering::Relaxed) {
                 return Err(ServerError::Interrupted);

@@ -83,21 +83,69 @@ impl AgentProc {
     }
 }
 
-/// Raises the soft open-file limit to the hard one: the world holds about ten descriptors per
-/// robot (at 50 agents about 470), so the usual soft limit of 1024 fails near 100 agents.
-/// Returns the new soft limit.
-pub fn raise_fd_limit() -> std::io::Result<u64> {
+/// Open files the world server holds per agent: the iceoryx2 ports, segments and connections
+/// of the robot's two services and the agent's pidfd (11,011 files at 1,000 agents, measured,
+/// docs/limits.md).
+pub const FILES_PER_AGENT: u64 = 12;
+
+/// Open files the world server holds whatever its robot count: its own node, the control
+/// block, its pipes and the libraries it maps, with room to spare.
+pub const FILES_BESIDE_AGENTS: u64 = 256;
+
+/// Raises the soft open-file limit to the hard one: the world holds about eleven descriptors per
+/// robot, so the usual soft limit of 1024 fails near 100 agents. Refuses `agents` agents that
+/// even the hard limit cannot serve, naming the limit and what raises it, before any service
+/// is created: past the limit iceoryx2 fails in the middle of creating a service with an
+/// error that does not say why. Returns the new soft limit.
+pub fn raise_fd_limit(agents: u32) -> Result<u64, String> {
     use nix::sys::resource::{Resource, getrlimit, setrlimit};
-    let (soft, hard) = getrlimit(Resource::RLIMIT_NOFILE).map_err(std::io::Error::from)?;
+    let (soft, hard) = getrlimit(Resource::RLIMIT_NOFILE)
+        .map_err(|e| format!("cannot read the open-file limit (RLIMIT_NOFILE): {e}"))?;
+    check_fd_limit(agents, hard.max(soft))?;
     if soft < hard {
-        setrlimit(Resource::RLIMIT_NOFILE, hard, hard).map_err(std::io::Error::from)?;
+        setrlimit(Resource::RLIMIT_NOFILE, hard, hard)
+            .map_err(|e| format!("cannot raise the open-file limit to {hard}: {e}"))?;
     }
     Ok(hard.max(soft))
+}
+
+/// Whether `limit` open files serve a world of `agents` agents.
+fn check_fd_limit(agents: u32, limit: u64) -> Result<(), String> {
+    let need = FILES_BESIDE_AGENTS + FILES_PER_AGENT * u64::from(agents);
+    if need <= limit {
+        return Ok(());
+    }
+    Err(format!(
+        "{agents} agent processes need about {need} open files in the world server \
+         ({FILES_PER_AGENT} per agent and {FILES_BESIDE_AGENTS}), more than its open-file \
+         limit of {limit} (RLIMIT_NOFILE, hard): raise the hard limit (`ulimit -Hn`, \
+         `LimitNOFILE=` for a systemd service, `nofile` in /etc/security/limits.conf) to at \
+         least {need}, or run fewer agents (docs/limits.md)"
+    ))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A world whose open-file limit cannot serve its agents is refused with the figures and
+    /// what raises the limit; one that can is not.
+    #[test]
+    fn too_few_open_files_are_refused_by_name() {
+        assert_eq!(check_fd_limit(1000, 20_000), Ok(()));
+        assert_eq!(check_fd_limit(1645, 20_000), Ok(()));
+        assert!(check_fd_limit(1646, 20_000).is_err());
+        let e = check_fd_limit(1000, 4096).unwrap_err();
+        for w in [
+            "1000 agent processes",
+            "12256 open files",
+            "4096",
+            "RLIMIT_NOFILE",
+            "ulimit -Hn",
+        ] {
+            assert!(e.contains(w), "no `{w}` in: {e}");
+        }
+    }
 
     #[test]
     fn this_process_lives_and_pid_zero_does_not() {
