@@ -97,6 +97,7 @@ impl Pool {
                     break;
                 }
                 progress.announce_stop(in_flight);
+                progress.tick();
                 let Finished(i, result) = match rx.recv_timeout(Duration::from_millis(200)) {
                     Ok(f) => f,
                     Err(_) => continue,
@@ -119,7 +120,7 @@ impl Pool {
         job: &Job,
         result: Result<Box<RunResult>, String>,
         appender: &mut Appender,
-        progress: &Progress,
+        progress: &mut Progress,
         drain: &AtomicBool,
         tally: &mut Tally,
     ) {
