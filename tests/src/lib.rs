@@ -1,6 +1,7 @@
-//! Support for the end-to-end tests: the project's real binaries, unique run ids, and checks
-//! that a run left nothing behind.
+//! Support for the end-to-end tests: the project's real binaries, unique run ids, checks that
+//! a run left nothing behind, the runs across hosts and the device tests' runs.
 
+pub mod device_run;
 pub mod hosts;
 
 use std::path::{Path, PathBuf};

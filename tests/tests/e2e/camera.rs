@@ -4,11 +4,8 @@
 //! the same in process and with one agent process per robot, and its trace shows the robots
 //! that see fb1 facing it.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
-
-use chainsim_tests::{assert_clean, bin, digest, run_id, scratch_dir, text};
-use serde_json::Value;
+use chainsim_tests::device_run::{DeviceRun, angle_off as off};
+use chainsim_tests::run_id;
 use world::run::trace::Trace;
 
 const ROBOTS: u32 = 4;
@@ -17,73 +14,28 @@ const TICKS: u64 = 300;
 /// of its nearest red LED, which lies on fb1's ring, at most 0.09 m from its centre.
 const NEAR: f64 = 0.25;
 
-fn lua_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("data/lua")
-}
-
 /// The built-in scenario with `[leds]` and `[camera]`, the robots placed in a square of
-/// 0.8 m (so that most see each other), and `camera.lua` for every robot.
-fn camera_scenario(run: &str) -> PathBuf {
-    let dir = lua_dir().canonicalize().unwrap();
-    let text = format!(
-        "{}\n[leds]\n\n[camera]\n\n[lua]\nscript = \"{}\"\nwork_dir = \"{}\"\nid_prefix = \"fb\"\n",
-        world::sim::scenario::DEFAULT_SCENARIO_TOML,
-        dir.join("camera.lua").display(),
-        dir.display()
-    );
-    let path = scratch_dir("camera").join(format!("{run}.toml"));
-    std::fs::write(&path, text).unwrap();
-    path
-}
-
-/// One run on `transport`, recorded in a trace of every tenth tick.
-fn recorded(run: &str, transport: &str) -> (Value, Trace) {
-    let dir = scratch_dir("camera");
-    let scenario = camera_scenario(run);
-    let json = dir.join(format!("{run}-{transport}.json"));
-    let trace = dir.join(format!("{run}-{transport}.trace"));
-    let out = Command::new(bin("launch"))
-        .args([
-            "run",
-            "--quiet",
-            "--no-latency",
-            "--until",
-            "never",
-            "--seed",
-            "5",
+/// 0.8 m (so that most see each other), and `camera.lua` for every robot, recorded every
+/// tenth tick.
+fn camera_run() -> DeviceRun {
+    DeviceRun {
+        folder: "camera",
+        tables: "[leds]\n\n[camera]\n".into(),
+        script: "camera.lua",
+        seed: 5,
+        ticks: TICKS,
+        robots: [
             "--set",
             &format!("robots.count={ROBOTS}"),
-            "--max-ticks",
-            &TICKS.to_string(),
-            "--run-id",
-            run,
-            "--transport",
-            transport,
-            "--trace-every",
-            "10",
             "--set",
             "robots.placement_min=[-0.4, -3.4]",
             "--set",
             "robots.placement_max=[0.4, -2.6]",
-        ])
-        .arg("--scenario")
-        .arg(&scenario)
-        .arg("--json")
-        .arg(&json)
-        .arg("--trace")
-        .arg(&trace)
-        .env("RUST_LOG", "warn")
-        .stdin(Stdio::null())
-        .output()
-        .expect("launch runs");
-    assert!(out.status.success(), "{transport}:\n{}", text(&out));
-    let result = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
-    (result, Trace::open_strict(&trace).unwrap())
-}
-
-/// `a - b` as an angle in [-pi, pi].
-fn off(a: f64, b: f64) -> f64 {
-    protocol::angle::signed_normalize(a - b)
+        ]
+        .map(String::from)
+        .to_vec(),
+        trace_every: 10,
+    }
 }
 
 /// fb1 stands and sees nothing (its camera is off); every robot that sees blobs at the end
@@ -124,12 +76,5 @@ fn assert_facing_fb1(trace: &Trace) {
 /// two runs' digests and traces are equal.
 #[test]
 fn robots_turn_to_a_red_robot_in_process_and_in_agent_processes() {
-    let run = run_id("camshm");
-    let (inproc, inproc_trace) = recorded(&run, "inproc");
-    assert_facing_fb1(&inproc_trace);
-    let (shm, shm_trace) = recorded(&run, "shm");
-    assert_eq!(digest(&shm), digest(&inproc), "agents vs in process");
-    assert_eq!(shm["faults"], serde_json::json!([]), "{shm}");
-    assert_eq!(shm_trace.frames, inproc_trace.frames);
-    assert_clean(&run);
+    camera_run().assert_same_in_agent_processes(&run_id("camshm"), assert_facing_fb1);
 }

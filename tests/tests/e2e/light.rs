@@ -3,11 +3,8 @@
 //! hung high over the nest, then stands. The run is the same in process and with one agent
 //! process per robot, and its trace shows every robot facing the light.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
-
-use chainsim_tests::{assert_clean, bin, digest, run_id, scratch_dir, text};
-use serde_json::Value;
+use chainsim_tests::device_run::{DeviceRun, angle_off as off};
+use chainsim_tests::run_id;
 use world::run::trace::Trace;
 
 const ROBOTS: u32 = 10;
@@ -21,71 +18,22 @@ const INTENSITY: f64 = 3.0;
 /// direction the ring's readings point to, which is the light's to a few hundredths.
 const NEAR: f64 = 0.1;
 
-fn lua_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("data/lua")
-}
-
-/// The built-in scenario with `[light]`, one light, and `light.lua` for every robot.
-fn light_scenario(run: &str) -> PathBuf {
-    let dir = lua_dir().canonicalize().unwrap();
+/// The built-in scenario with `[light]`, one light, and `light.lua` for every robot,
+/// recorded every tenth tick.
+fn light_run() -> DeviceRun {
     let [x, y, z] = LIGHT;
-    let text = format!(
-        "{}\n[light]\n\n[[arena.lights]]\nid = \"lamp\"\nposition = [{x:?}, {y:?}, {z:?}]\n\
-         colour = [255, 255, 0]\nintensity = {INTENSITY:?}\n\n\
-         [lua]\nscript = \"{}\"\nwork_dir = \"{}\"\nid_prefix = \"fb\"\n",
-        world::sim::scenario::DEFAULT_SCENARIO_TOML,
-        dir.join("light.lua").display(),
-        dir.display()
-    );
-    let path = scratch_dir("light").join(format!("{run}.toml"));
-    std::fs::write(&path, text).unwrap();
-    path
-}
-
-/// One run on `transport`, recorded in a trace of every tenth tick.
-fn recorded(run: &str, transport: &str) -> (Value, Trace) {
-    let dir = scratch_dir("light");
-    let scenario = light_scenario(run);
-    let json = dir.join(format!("{run}-{transport}.json"));
-    let trace = dir.join(format!("{run}-{transport}.trace"));
-    let out = Command::new(bin("launch"))
-        .args([
-            "run",
-            "--quiet",
-            "--no-latency",
-            "--until",
-            "never",
-            "--seed",
-            "3",
-            "--robots",
-            &ROBOTS.to_string(),
-            "--max-ticks",
-            &TICKS.to_string(),
-            "--run-id",
-            run,
-            "--transport",
-            transport,
-            "--trace-every",
-            "10",
-        ])
-        .arg("--scenario")
-        .arg(&scenario)
-        .arg("--json")
-        .arg(&json)
-        .arg("--trace")
-        .arg(&trace)
-        .env("RUST_LOG", "warn")
-        .stdin(Stdio::null())
-        .output()
-        .expect("launch runs");
-    assert!(out.status.success(), "{transport}:\n{}", text(&out));
-    let result = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
-    (result, Trace::open_strict(&trace).unwrap())
-}
-
-/// `a - b` as an angle in [-pi, pi].
-fn off(a: f64, b: f64) -> f64 {
-    protocol::angle::signed_normalize(a - b)
+    DeviceRun {
+        folder: "light",
+        tables: format!(
+            "[light]\n\n[[arena.lights]]\nid = \"lamp\"\nposition = [{x:?}, {y:?}, {z:?}]\n\
+             colour = [255, 255, 0]\nintensity = {INTENSITY:?}\n"
+        ),
+        script: "light.lua",
+        seed: 3,
+        ticks: TICKS,
+        robots: vec!["--robots".into(), ROBOTS.to_string()],
+        trace_every: 10,
+    }
 }
 
 /// Every robot started facing away from the light (most of them far), turned on the spot,
@@ -127,12 +75,5 @@ fn assert_facing_the_light(trace: &Trace) {
 /// runs' digests and traces are equal.
 #[test]
 fn a_lua_controller_turns_to_the_light_in_process_and_in_agent_processes() {
-    let run = run_id("lightshm");
-    let (inproc, inproc_trace) = recorded(&run, "inproc");
-    assert_facing_the_light(&inproc_trace);
-    let (shm, shm_trace) = recorded(&run, "shm");
-    assert_eq!(digest(&shm), digest(&inproc), "agents vs in process");
-    assert_eq!(shm["faults"], serde_json::json!([]), "{shm}");
-    assert_eq!(shm_trace.frames, inproc_trace.frames);
-    assert_clean(&run);
+    light_run().assert_same_in_agent_processes(&run_id("lightshm"), assert_facing_the_light);
 }

@@ -6,16 +6,15 @@
 //! process, with one agent process per robot and across hosts, and its trace shows every robot
 //! facing the heading with the reading it reported.
 
-use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
 use crate::serial;
+use chainsim_tests::device_run::{DeviceRun, angle_off as off, lua_dir};
 use chainsim_tests::hosts::{
     Reaper, free_port, hosts_file, keys, loopback_pair, result_with_bridges, start_bridge,
     world_keys,
 };
-use chainsim_tests::{assert_clean, bin, digest, run_id, scratch_dir, text};
-use serde_json::Value;
+use chainsim_tests::{assert_clean, bin, digest, run_id, scratch_dir};
 use world::run::trace::{Trace, TraceFrame};
 
 const ROBOTS: u32 = 10;
@@ -25,71 +24,18 @@ const HEADING: f64 = 1.0;
 /// How near the heading it stops.
 const NEAR: f64 = 0.05;
 
-fn lua_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("data/lua")
-}
-
 /// The built-in scenario with `[compass]` declared and `compass.lua` for every robot, run in
-/// `tests/data/lua/` (the folder the bridges allow for Lua).
-fn compass_scenario(run: &str) -> PathBuf {
-    let dir = lua_dir().canonicalize().unwrap();
-    let text = format!(
-        "{}\n[compass]\n\n[lua]\nscript = \"{}\"\nwork_dir = \"{}\"\nid_prefix = \"fb\"\n",
-        world::sim::scenario::DEFAULT_SCENARIO_TOML,
-        dir.join("compass.lua").display(),
-        dir.display()
-    );
-    let path = scratch_dir("devices").join(format!("{run}.toml"));
-    std::fs::write(&path, text).unwrap();
-    path
-}
-
-/// `launch run` of the compass scenario for run `run`, its result written to `json`.
-fn run_flags(run: &str, scenario: &Path, json: &Path) -> Vec<String> {
-    let mut f: Vec<String> = [
-        "run",
-        "--quiet",
-        "--no-latency",
-        "--until",
-        "never",
-        "--seed",
-        "5",
-        "--robots",
-        &ROBOTS.to_string(),
-        "--max-ticks",
-        &TICKS.to_string(),
-        "--run-id",
-        run,
-    ]
-    .map(String::from)
-    .to_vec();
-    f.extend(["--scenario".into(), scenario.display().to_string()]);
-    f.extend(["--json".into(), json.display().to_string()]);
-    f
-}
-
-/// One run on `transport`, recorded in a trace of every tick: its result and its trace.
-fn recorded(run: &str, transport: &str) -> (Value, Trace) {
-    let dir = scratch_dir("devices");
-    let scenario = compass_scenario(run);
-    let json = dir.join(format!("{run}-{transport}.json"));
-    let trace = dir.join(format!("{run}-{transport}.trace"));
-    let out = Command::new(bin("launch"))
-        .args(run_flags(run, &scenario, &json))
-        .args(["--transport", transport, "--trace-every", "1", "--trace"])
-        .arg(&trace)
-        .env("RUST_LOG", "warn")
-        .stdin(Stdio::null())
-        .output()
-        .expect("launch runs");
-    assert!(out.status.success(), "{transport}:\n{}", text(&out));
-    let result = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
-    (result, Trace::open_strict(&trace).unwrap())
-}
-
-/// `a - b` as an angle in [-pi, pi].
-fn off(a: f64, b: f64) -> f64 {
-    protocol::angle::signed_normalize(a - b)
+/// `tests/data/lua/` (the folder the bridges allow for Lua), recorded every tick.
+fn compass_run() -> DeviceRun {
+    DeviceRun {
+        folder: "devices",
+        tables: "[compass]\n".into(),
+        script: "compass.lua",
+        seed: 5,
+        ticks: TICKS,
+        robots: vec!["--robots".into(), ROBOTS.to_string()],
+        trace_every: 1,
+    }
 }
 
 /// What `compass.lua` reports for a reading of heading `yaw`.
@@ -131,14 +77,7 @@ fn assert_steered(trace: &Trace) {
 #[test]
 fn the_compass_steers_a_lua_controller_in_process_and_in_agent_processes() {
     let _serial = serial();
-    let run = run_id("compassshm");
-    let (inproc, inproc_trace) = recorded(&run, "inproc");
-    assert_steered(&inproc_trace);
-    let (shm, shm_trace) = recorded(&run, "shm");
-    assert_eq!(digest(&shm), digest(&inproc), "agents vs in process");
-    assert_eq!(shm["faults"], serde_json::json!([]), "{shm}");
-    assert_eq!(shm_trace.frames, inproc_trace.frames);
-    assert_clean(&run);
+    compass_run().assert_same_in_agent_processes(&run_id("compassshm"), assert_steered);
 }
 
 /// Across hosts (two bridges on loopback, each with its agents): the in-process digest, so
@@ -147,7 +86,8 @@ fn the_compass_steers_a_lua_controller_in_process_and_in_agent_processes() {
 fn the_compass_crosses_hosts() {
     let _serial = serial();
     let run = run_id("compasshost");
-    let (inproc, trace) = recorded(&run, "inproc");
+    let compass = compass_run();
+    let (inproc, trace) = compass.recorded(&run, "inproc");
     assert_steered(&trace);
     let world = format!("127.0.0.1:{}", free_port());
     let hosts = loopback_pair();
@@ -162,7 +102,7 @@ fn the_compass_crosses_hosts() {
     );
     let json = scratch_dir("devices").join(format!("{run}-hosts.json"));
     let out = Command::new(bin("launch"))
-        .args(run_flags(&run, &compass_scenario(&run), &json))
+        .args(compass.flags(&run, &json))
         .arg("--hosts")
         .arg(&file)
         .args(world_keys(&keys))
