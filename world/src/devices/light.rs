@@ -16,7 +16,7 @@ use serde::{Deserialize, Deserializer, Serialize};
 
 use protocol::devices::light::{Config, Reading, SENSORS, SPACING, Setting};
 
-use super::noise::{self, Purpose, Streams};
+use super::noise::{self, Key, Purpose, Source};
 use super::proximity::GoldenSensor;
 use super::{Compare, Device, GoldenPart, Problem, Solid, View};
 use crate::sim::geometry::{BoxGeom, CylinderGeom, Point, RobotShape, segment_disc};
@@ -49,8 +49,7 @@ pub struct Model {
     /// Each sensor's angle, computed once.
     dark: Reading,
     noise_level: f64,
-    noise: Streams,
-    tick: u64,
+    noise: Source,
 }
 
 /// `ComputeReading`: what a light at `distance` over its intensity gives a sensor facing it.
@@ -245,8 +244,7 @@ impl Device for Model {
             shape: crate::sim::arena::robot_shape(s),
             dark: Reading::dark(),
             noise_level: spec.noise_level,
-            noise: Streams::default(),
-            tick: 0,
+            noise: Source::new(Purpose::LIGHT),
         }
     }
 
@@ -254,23 +252,14 @@ impl Device for Model {
         Some(Spec::default())
     }
 
-    fn seed(&mut self, noise: Streams) {
-        self.noise = noise;
-    }
-
-    fn begin(&mut self, tick: u64, _bodies: &[crate::sim::body::Body]) {
-        self.tick = tick;
+    fn noise(&mut self) -> Option<&mut Source> {
+        Some(&mut self.noise)
     }
 
     const ARGOS_NOISE: &'static [&'static str] = &["noise_level"];
 
-    fn import_noise(spec: &mut Spec, _name: &str, text: &str) -> Result<(), String> {
-        spec.noise_level = noise::argos_number(text)?;
-        noise::check_level("", spec.noise_level).map_err(|(_, p)| p)
-    }
-
-    fn noiseless(spec: &mut Spec) {
-        spec.noise_level = 0.0;
+    fn noise_key<'a>(spec: &'a mut Spec, _name: &str) -> Option<Key<'a>> {
+        Some(Key::Level(&mut spec.noise_level))
     }
 
     fn channels(r: &Reading, out: &mut dyn FnMut(String, f64)) {
@@ -281,15 +270,11 @@ impl Device for Model {
 
     fn sense(&self, v: &View<'_>, _: &mut (), _: &mut (), out: &mut Reading) {
         self.sense_exact(v, out);
+        let values = out.sensors.iter_mut().map(|s| &mut s.value);
         if self.noise_level > 0.0 {
-            let mut d = self.noise.draws(Purpose::LIGHT, v.index, self.tick);
-            for s in &mut out.sensors {
-                s.value = noise::unit_reading(&mut d, s.value, self.noise_level);
-            }
+            self.noise.unit_readings(v.index, self.noise_level, values);
         } else {
-            for s in &mut out.sensors {
-                s.value = s.value.clamp(0.0, 1.0);
-            }
+            values.for_each(|v| *v = v.clamp(0.0, 1.0));
         }
     }
 

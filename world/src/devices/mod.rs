@@ -83,9 +83,11 @@ pub trait Device: Sized + Send + Sync {
     /// The device's model for a run of `scenario` with `robots` robots.
     fn new(spec: &Self::Spec, scenario: &Scenario, robots: usize) -> Self;
 
-    /// The run's noise streams, once the model is made: a device with noise keeps them and
-    /// draws from its robots' own ([`noise::Streams::draws`]).
-    fn seed(&mut self, _noise: noise::Streams) {}
+    /// A device with noise: its source, which the models seed with the run's streams and
+    /// begin at every tick before [`Device::begin`] ([`noise::Source`]).
+    fn noise(&mut self) -> Option<&mut noise::Source> {
+        None
+    }
 
     /// How far other robots and boxes can matter to the sensing.
     fn reach(&self) -> Reach {
@@ -169,14 +171,26 @@ pub trait Device: Sized + Send + Sync {
     /// Attributes of the device's element that set its noise, read by [`Device::import_noise`].
     const ARGOS_NOISE: &'static [&'static str] = &[];
 
+    /// Where the noise attribute `name` (one of [`Device::ARGOS_NOISE`]) goes in the table:
+    /// what [`Device::import_noise`] reads into and [`Device::noiseless`] clears.
+    fn noise_key<'a>(_spec: &'a mut Self::Spec, _name: &str) -> Option<noise::Key<'a>> {
+        None
+    }
+
     /// The noise attribute `name` (one of [`Device::ARGOS_NOISE`]) of the element, as ARGoS
     /// writes it (`text`), into the table; an error says what is wrong with the value.
-    fn import_noise(_spec: &mut Self::Spec, _name: &str, _text: &str) -> Result<(), String> {
-        Ok(())
+    fn import_noise(spec: &mut Self::Spec, name: &str, text: &str) -> Result<(), String> {
+        Self::noise_key(spec, name).map_or(Ok(()), |k| k.import(text))
     }
 
     /// The table without its noise: what the noise-free run of a noise case senses with.
-    fn noiseless(_spec: &mut Self::Spec) {}
+    fn noiseless(spec: &mut Self::Spec) {
+        for name in Self::ARGOS_NOISE {
+            if let Some(k) = Self::noise_key(spec, name) {
+                k.clear();
+            }
+        }
+    }
 
     /// The numbers of a reading, each named by its path in ARGoS's golden noise statistics
     /// (`proximity[3].value`, 1-based): what a noise case summarises over its ticks.
@@ -439,10 +453,10 @@ macro_rules! world_devices {
                 }
             }
 
-            /// The run's noise streams, to every declared device.
-            pub fn seed(&mut self, noise: noise::Streams) {
-                $($(#[$m])* if let Some(d) = &mut self.$name {
-                    d.seed(noise);
+            /// The run's noise streams, to every declared device with noise.
+            pub fn seed(&mut self, streams: noise::Streams) {
+                $($(#[$m])* if let Some(n) = self.$name.as_mut().and_then(Device::noise) {
+                    n.seed(streams);
                 })*
             }
 
@@ -457,8 +471,12 @@ macro_rules! world_devices {
                 r
             }
 
+            /// The tick about to be sensed, to every declared device and its noise.
             pub fn begin(&mut self, tick: u64, bodies: &[Body]) {
                 $($(#[$m])* if let Some(d) = &mut self.$name {
+                    if let Some(n) = d.noise() {
+                        n.begin(tick);
+                    }
                     d.begin(tick, bodies);
                 })*
             }

@@ -6,7 +6,7 @@ use serde::{Deserialize, Deserializer, Serialize};
 
 use protocol::devices::motor_ground::{Config, Reading, SENSORS, Setting};
 
-use super::noise::{self, Purpose, Streams};
+use super::noise::{self, Key, Purpose, Source};
 use super::{Compare, Device, GoldenPart, Problem, View};
 use crate::sim::geometry::Vector;
 use crate::sim::scenario::Scenario;
@@ -26,8 +26,7 @@ pub struct Spec {
 pub struct Model {
     offsets: [Vector; SENSORS],
     noise_level: f64,
-    noise: Streams,
-    tick: u64,
+    noise: Source,
 }
 
 impl Device for Model {
@@ -66,28 +65,18 @@ impl Device for Model {
         Model {
             offsets: g.offsets.map(Vector::from),
             noise_level: g.noise_level,
-            noise: Streams::default(),
-            tick: 0,
+            noise: Source::new(Purpose::GROUND),
         }
     }
 
-    fn seed(&mut self, noise: Streams) {
-        self.noise = noise;
-    }
-
-    fn begin(&mut self, tick: u64, _bodies: &[crate::sim::body::Body]) {
-        self.tick = tick;
+    fn noise(&mut self) -> Option<&mut Source> {
+        Some(&mut self.noise)
     }
 
     const ARGOS_NOISE: &'static [&'static str] = &["noise_level"];
 
-    fn import_noise(spec: &mut Spec, _name: &str, text: &str) -> Result<(), String> {
-        spec.noise_level = noise::argos_number(text)?;
-        noise::check_level("", spec.noise_level).map_err(|(_, p)| p)
-    }
-
-    fn noiseless(spec: &mut Spec) {
-        spec.noise_level = 0.0;
+    fn noise_key<'a>(spec: &'a mut Spec, _name: &str) -> Option<Key<'a>> {
+        Some(Key::Level(&mut spec.noise_level))
     }
 
     fn channels(r: &Reading, out: &mut dyn FnMut(String, f64)) {
@@ -104,12 +93,8 @@ impl Device for Model {
             let p = centre + h * o;
             *value = v.scene.arena.grey_at(p.x, p.y);
         }
-        if self.noise_level > 0.0 {
-            let mut d = self.noise.draws(Purpose::GROUND, v.index, self.tick);
-            for value in &mut out.values {
-                *value = noise::unit_reading(&mut d, *value, self.noise_level);
-            }
-        }
+        self.noise
+            .unit_readings(v.index, self.noise_level, &mut out.values);
     }
 
     fn compare(g: &Spec, golden: &Golden, got: &Reading, c: &mut Compare<'_>) {

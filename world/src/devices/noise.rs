@@ -1,7 +1,9 @@
 //! ARGoS's sensor and actuator noise: the one home of the draws (a uniform value over a closed
 //! range, a normal value, a Bernoulli trial, as ARGoS's `CRandom::CRNG` has them), of each
-//! robot's stream of them, and of the checks of the noise keys a device table has. Each device
-//! applies its own model in its own module.
+//! robot's stream of them, of a device's noise over a run ([`Source`]: how it is seeded and
+//! begun each tick), and of the noise keys a device table has ([`Key`]: their import from
+//! ARGoS's attributes, their checks, and a table without them). Each device applies its own
+//! model in its own module.
 //!
 //! The draws are not ARGoS's numbers (ARGoS draws from MT19937 in the order its robots and
 //! devices were built); they are ChaCha8, keyed from the run seed and the purpose, on the
@@ -83,10 +85,105 @@ impl Draws {
     }
 }
 
-/// `value + Uniform[-level, level]`, clamped to [0, 1]: the noise of ARGoS's proximity, light
-/// and motor ground sensors.
-pub fn unit_reading(draws: &mut Draws, value: f64, level: f64) -> f64 {
-    (value + draws.uniform(level_range(level))).clamp(0.0, 1.0)
+/// A device's noise over a run: the streams of its purpose, once the run seeds them
+/// ([`super::Device::noise`] hands the source to the models, which seed it with the run's
+/// streams and begin it at each tick before any robot is sensed). The one place that says how
+/// a device's draws are keyed: a device draws a robot's values of a tick from its source alone.
+#[derive(Clone, Copy, Debug)]
+pub struct Source {
+    purpose: Purpose,
+    streams: Streams,
+    tick: u64,
+}
+
+impl Source {
+    /// The source of a device whose draws are for `purpose`, before the run seeds it.
+    pub fn new(purpose: Purpose) -> Source {
+        Source {
+            purpose,
+            streams: Streams::default(),
+            tick: 0,
+        }
+    }
+
+    /// The run's streams.
+    pub fn seed(&mut self, streams: Streams) {
+        self.streams = streams;
+    }
+
+    /// The tick about to be sensed.
+    pub fn begin(&mut self, tick: u64) {
+        self.tick = tick;
+    }
+
+    /// Robot index `robot`'s draws at this tick.
+    pub fn draws(&self, robot: usize) -> Draws {
+        self.streams.draws(self.purpose, robot, self.tick)
+    }
+
+    /// Each of robot index `robot`'s `values`, in order, as `value + Uniform[-level, level]`
+    /// clamped to [0, 1]: the noise of ARGoS's proximity, light and motor ground sensors. A
+    /// level of 0 draws nothing and leaves the values as they are.
+    pub fn unit_readings<'a>(
+        &self,
+        robot: usize,
+        level: f64,
+        values: impl IntoIterator<Item = &'a mut f64>,
+    ) {
+        if level > 0.0 {
+            let mut d = self.draws(robot);
+            for value in values {
+                *value = (*value + d.uniform(level_range(level))).clamp(0.0, 1.0);
+            }
+        }
+    }
+}
+
+/// Where one of ARGoS's noise attributes goes in a device's table, and what kind of value it
+/// holds: the one place that says how an attribute's text is read and checked
+/// ([`Key::import`]) and what a table without noise holds there ([`Key::clear`]).
+pub enum Key<'a> {
+    /// A level `l`, the range `[-l, l]` (`noise_level`).
+    Level(&'a mut f64),
+    /// A standard deviation (`noise_std_dev`).
+    StdDev(&'a mut f64),
+    /// A probability (`packet_drop_prob`).
+    Probability(&'a mut f64),
+    /// A range, `"min:max"` as ARGoS writes it (`pos_noise_range`).
+    Range(&'a mut [f64; 2]),
+}
+
+impl Key<'_> {
+    /// The attribute's `text` into the table; an error says what is wrong with the value.
+    pub fn import(self, text: &str) -> Result<(), String> {
+        let checked = match self {
+            Key::Level(v) => {
+                *v = argos_number(text)?;
+                check_level("", *v)
+            }
+            Key::StdDev(v) => {
+                *v = argos_number(text)?;
+                check_std_dev("", *v)
+            }
+            Key::Probability(v) => {
+                *v = argos_number(text)?;
+                check_probability("", *v)
+            }
+            Key::Range(r) => {
+                *r = argos_range(text)?;
+                Ok(())
+            }
+        };
+        checked.map_err(|(_, p)| p)
+    }
+
+    /// No noise: 0, or the range `[0, 0]`.
+    pub fn clear(self) {
+        match self {
+            Key::Level(v) | Key::StdDev(v) | Key::Probability(v) => *v = 0.0,
+            Key::Range(r) => *r = [0.0, 0.0],
+        }
+    }
 }
 
 /// A noise level `l` (the range `[-l, l]`): finite and not negative, as ARGoS refuses a
@@ -187,6 +284,44 @@ mod tests {
                 .draws(Purpose::PROXIMITY, 3, 10)
                 .uniform([-1.0, 1.0])
         );
+    }
+
+    #[test]
+    fn a_source_draws_its_purpose_s_stream_at_the_tick_it_began() {
+        let mut source = Source::new(Purpose::GROUND);
+        source.seed(Streams::new(7));
+        source.begin(12);
+        let want = Streams::new(7)
+            .draws(Purpose::GROUND, 2, 12)
+            .uniform([-1.0, 1.0]);
+        assert_eq!(source.draws(2).uniform([-1.0, 1.0]), want);
+        let mut values = [0.5, 0.25];
+        source.unit_readings(2, 0.0, &mut values);
+        assert_eq!(values, [0.5, 0.25], "a level of 0 leaves the values");
+        source.unit_readings(2, 0.1, &mut values);
+        let mut d = Streams::new(7).draws(Purpose::GROUND, 2, 12);
+        let first = (0.5 + d.uniform([-0.1, 0.1])).clamp(0.0, 1.0);
+        assert_eq!(values[0], first);
+        assert_ne!(values[1], 0.25);
+    }
+
+    #[test]
+    fn a_key_imports_checks_and_clears_its_value() {
+        let (mut level, mut range) = (0.0, [0.0; 2]);
+        Key::Level(&mut level).import("0.05").unwrap();
+        assert_eq!(level, 0.05);
+        assert!(
+            Key::Level(&mut level)
+                .import("-1")
+                .unwrap_err()
+                .contains("0 or more")
+        );
+        assert!(Key::Probability(&mut level).import("2").is_err());
+        Key::Range(&mut range).import("-0.01:0.02").unwrap();
+        assert_eq!(range, [-0.01, 0.02]);
+        Key::Range(&mut range).clear();
+        Key::Level(&mut level).clear();
+        assert_eq!((level, range), (0.0, [0.0; 2]));
     }
 
     #[test]

@@ -8,7 +8,7 @@ use serde::{Deserialize, Deserializer, Serialize};
 
 use protocol::devices::positioning::{Config, Quaternion, Reading, Setting};
 
-use super::noise::{self, Purpose, Streams};
+use super::noise::{self, Key, Purpose, Source};
 use super::{Compare, Device, GoldenPart, Problem, View};
 use crate::sim::scenario::Scenario;
 
@@ -44,8 +44,7 @@ impl Spec {
 pub struct Model {
     spec: Spec,
     noisy: bool,
-    noise: Streams,
-    tick: u64,
+    noise: Source,
 }
 
 /// What the noisy sensor reads (`CPositioningDefaultSensor::Update`): the position plus a
@@ -98,8 +97,7 @@ impl Device for Model {
         Model {
             spec: spec.clone(),
             noisy: spec.noisy(),
-            noise: Streams::default(),
-            tick: 0,
+            noise: Source::new(Purpose::POSITIONING),
         }
     }
 
@@ -107,29 +105,19 @@ impl Device for Model {
         Some(Spec::default())
     }
 
-    fn seed(&mut self, noise: Streams) {
-        self.noise = noise;
-    }
-
-    fn begin(&mut self, tick: u64, _bodies: &[crate::sim::body::Body]) {
-        self.tick = tick;
+    fn noise(&mut self) -> Option<&mut Source> {
+        Some(&mut self.noise)
     }
 
     const ARGOS_NOISE: &'static [&'static str] =
         &["pos_noise_range", "angle_noise_range", "axis_noise_range"];
 
-    fn import_noise(spec: &mut Spec, name: &str, text: &str) -> Result<(), String> {
-        let r = noise::argos_range(text)?;
-        match name {
-            "pos_noise_range" => spec.pos_noise_range = r,
-            "angle_noise_range" => spec.angle_noise_range = r,
-            _ => spec.axis_noise_range = r,
-        }
-        Ok(())
-    }
-
-    fn noiseless(spec: &mut Spec) {
-        *spec = Spec::default();
+    fn noise_key<'a>(spec: &'a mut Spec, name: &str) -> Option<Key<'a>> {
+        Some(Key::Range(match name {
+            "pos_noise_range" => &mut spec.pos_noise_range,
+            "angle_noise_range" => &mut spec.angle_noise_range,
+            _ => &mut spec.axis_noise_range,
+        }))
     }
 
     fn channels(r: &Reading, out: &mut dyn FnMut(String, f64)) {
@@ -152,7 +140,7 @@ impl Device for Model {
             orientation: orientation(v.me.yaw),
         };
         if self.noisy {
-            let mut d = self.noise.draws(Purpose::POSITIONING, v.index, self.tick);
+            let mut d = self.noise.draws(v.index);
             *out = perturbed(&self.spec, &mut d, out);
         }
     }

@@ -5,7 +5,7 @@ use serde::{Deserialize, Deserializer, Serialize};
 
 use protocol::devices::proximity::{Config, Reading, SENSORS, Sensor, Setting};
 
-use super::noise::{self, Purpose, Streams};
+use super::noise::{self, Key, Purpose, Source};
 use super::{Compare, Device, GoldenPart, Problem, Reach, View};
 use crate::sim::geometry::{CULL_MARGIN, Point, RobotShape, Vector, direction, heading};
 use crate::sim::scenario::Scenario;
@@ -83,8 +83,7 @@ pub struct Model {
     range: f64,
     height: f64,
     noise_level: f64,
-    noise: Streams,
-    tick: u64,
+    noise: Source,
 }
 
 impl Model {
@@ -240,28 +239,18 @@ impl Device for Model {
             range: p.range,
             height: p.height,
             noise_level: p.noise_level,
-            noise: Streams::default(),
-            tick: 0,
+            noise: Source::new(Purpose::PROXIMITY),
         }
     }
 
-    fn seed(&mut self, noise: Streams) {
-        self.noise = noise;
-    }
-
-    fn begin(&mut self, tick: u64, _bodies: &[crate::sim::body::Body]) {
-        self.tick = tick;
+    fn noise(&mut self) -> Option<&mut Source> {
+        Some(&mut self.noise)
     }
 
     const ARGOS_NOISE: &'static [&'static str] = &["noise_level"];
 
-    fn import_noise(spec: &mut Spec, _name: &str, text: &str) -> Result<(), String> {
-        spec.noise_level = noise::argos_number(text)?;
-        noise::check_level("", spec.noise_level).map_err(|(_, p)| p)
-    }
-
-    fn noiseless(spec: &mut Spec) {
-        spec.noise_level = 0.0;
+    fn noise_key<'a>(spec: &'a mut Spec, _name: &str) -> Option<Key<'a>> {
+        Some(Key::Level(&mut spec.noise_level))
     }
 
     fn channels(r: &Reading, out: &mut dyn FnMut(String, f64)) {
@@ -284,12 +273,8 @@ impl Device for Model {
     /// one a test of every neighbour per ray finds.
     fn sense(&self, v: &View<'_>, s: &mut Scratch, _: &mut (), out: &mut Reading) {
         self.sense_exact(v, s, out);
-        if self.noise_level > 0.0 {
-            let mut d = self.noise.draws(Purpose::PROXIMITY, v.index, self.tick);
-            for s in &mut out.sensors {
-                s.value = noise::unit_reading(&mut d, s.value, self.noise_level);
-            }
-        }
+        let values = out.sensors.iter_mut().map(|s| &mut s.value);
+        self.noise.unit_readings(v.index, self.noise_level, values);
     }
 
     fn compare(_p: &Spec, g: &Golden, got: &Reading, c: &mut Compare<'_>) {

@@ -8,7 +8,7 @@ use serde::{Deserialize, Deserializer, Serialize};
 
 use protocol::devices::wheel_encoders::{Config, Reading, Setting};
 
-use super::noise::{self, Purpose, Streams};
+use super::noise::{self, Key, Purpose, Source};
 use super::{Compare, Device, GoldenPart, Problem, View};
 use crate::sim::scenario::Scenario;
 
@@ -32,8 +32,7 @@ pub struct Model {
     vel_noise_range: [f64; 2],
     dist_noise_range: [f64; 2],
     noisy: bool,
-    noise: Streams,
-    tick: u64,
+    noise: Source,
 }
 
 /// The distance between the wheels, cm.
@@ -79,8 +78,7 @@ impl Device for Model {
             vel_noise_range: spec.vel_noise_range,
             dist_noise_range: spec.dist_noise_range,
             noisy: noise::spans(spec.vel_noise_range) || noise::spans(spec.dist_noise_range),
-            noise: Streams::default(),
-            tick: 0,
+            noise: Source::new(Purpose::ENCODERS),
         }
     }
 
@@ -88,27 +86,17 @@ impl Device for Model {
         Some(Spec::default())
     }
 
-    fn seed(&mut self, noise: Streams) {
-        self.noise = noise;
-    }
-
-    fn begin(&mut self, tick: u64, _bodies: &[crate::sim::body::Body]) {
-        self.tick = tick;
+    fn noise(&mut self) -> Option<&mut Source> {
+        Some(&mut self.noise)
     }
 
     const ARGOS_NOISE: &'static [&'static str] = &["vel_noise_range", "dist_noise_range"];
 
-    fn import_noise(spec: &mut Spec, name: &str, text: &str) -> Result<(), String> {
-        let r = noise::argos_range(text)?;
-        match name {
-            "vel_noise_range" => spec.vel_noise_range = r,
-            _ => spec.dist_noise_range = r,
-        }
-        Ok(())
-    }
-
-    fn noiseless(spec: &mut Spec) {
-        *spec = Spec::default();
+    fn noise_key<'a>(spec: &'a mut Spec, name: &str) -> Option<Key<'a>> {
+        Some(Key::Range(match name {
+            "vel_noise_range" => &mut spec.vel_noise_range,
+            _ => &mut spec.dist_noise_range,
+        }))
     }
 
     fn channels(r: &Reading, out: &mut dyn FnMut(String, f64)) {
@@ -130,7 +118,7 @@ impl Device for Model {
             axis_length_cm: self.axis_length_cm,
         };
         if self.noisy {
-            let mut d = self.noise.draws(Purpose::ENCODERS, v.index, self.tick);
+            let mut d = self.noise.draws(v.index);
             out.velocity_left_cm_s += d.uniform(self.vel_noise_range);
             out.velocity_right_cm_s += d.uniform(self.vel_noise_range);
             out.distance_left_cm += d.uniform(self.dist_noise_range);

@@ -10,7 +10,7 @@ use serde::{Deserialize, Deserializer, Serialize};
 use protocol::devices::range_and_bearing::{Config, Message, PAYLOAD_BYTES, Reading, Setting};
 
 use self::bearing::{Quat, range_bearing, range_bearing_3d, yaw_quat};
-use super::noise::{self, Purpose, Streams};
+use super::noise::{self, Key, Purpose, Source};
 use super::{Compare, Device, GoldenPart, Near, Problem, Reach, Solid, View};
 use crate::sim::arena::{Arena, robot_shape};
 use crate::sim::body::Body;
@@ -84,8 +84,7 @@ pub struct Model {
     payloads: Vec<[u8; PAYLOAD_BYTES]>,
     noise_std_dev: f64,
     packet_drop_prob: f64,
-    noise: Streams,
-    tick: u64,
+    noise: Source,
 }
 
 impl Model {
@@ -147,32 +146,22 @@ impl Device for Model {
             payloads: vec![[0; PAYLOAD_BYTES]; robots],
             noise_std_dev: r.noise_std_dev,
             packet_drop_prob: r.packet_drop_prob,
-            noise: Streams::default(),
-            tick: 0,
+            noise: Source::new(Purpose::RAB),
         }
     }
 
-    fn seed(&mut self, noise: Streams) {
-        self.noise = noise;
+    fn noise(&mut self) -> Option<&mut Source> {
+        Some(&mut self.noise)
     }
 
     const ARGOS_NOISE: &'static [&'static str] = &["noise_std_dev", "packet_drop_prob"];
 
-    fn import_noise(spec: &mut Spec, name: &str, text: &str) -> Result<(), String> {
-        let v = noise::argos_number(text)?;
-        let checked = if name == "noise_std_dev" {
-            spec.noise_std_dev = v;
-            noise::check_std_dev("", v)
+    fn noise_key<'a>(spec: &'a mut Spec, name: &str) -> Option<Key<'a>> {
+        Some(if name == "noise_std_dev" {
+            Key::StdDev(&mut spec.noise_std_dev)
         } else {
-            spec.packet_drop_prob = v;
-            noise::check_probability("", v)
-        };
-        checked.map_err(|(_, p)| p)
-    }
-
-    fn noiseless(spec: &mut Spec) {
-        spec.noise_std_dev = 0.0;
-        spec.packet_drop_prob = 0.0;
+            Key::Probability(&mut spec.packet_drop_prob)
+        })
     }
 
     fn channels(r: &Reading, out: &mut dyn FnMut(String, f64)) {
@@ -194,8 +183,7 @@ impl Device for Model {
         }
     }
 
-    fn begin(&mut self, tick: u64, bodies: &[Body]) {
-        self.tick = tick;
+    fn begin(&mut self, _tick: u64, bodies: &[Body]) {
         self.quats.clear();
         self.quats.extend(bodies.iter().map(|b| {
             if b.is_alive() {
@@ -259,7 +247,7 @@ impl Device for Model {
         let q = self.quats[r];
         let mut draws = self
             .noisy()
-            .then(|| self.noise.draws(Purpose::RAB, r, self.tick));
+            .then(|| self.noise.draws(r));
         for h in slot.down.iter().chain(&slot.up) {
             let heard = match &mut draws {
                 Some(d) => self.noisy_message(d, q, &h.rel),
