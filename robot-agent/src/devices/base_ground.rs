@@ -6,17 +6,15 @@
 use std::ffi::CStr;
 
 use mlua::{Lua, Table, ffi};
-use protocol::devices::base_ground::{Config, OFFSETS, Reading, SENSORS, Setting};
+use protocol::devices::base_ground::{Config, OFFSETS, Reading, Setting};
 
+use super::motor_ground::{install_ground, write_ground};
 use super::{Keys, LuaBinding};
-use crate::lua::need_table;
 
 /// A sensor alone: nothing to set.
 pub type State = ();
 
 pub(crate) struct Binding;
-
-const VALUE: usize = 1;
 
 impl LuaBinding for Binding {
     type Reading = Reading;
@@ -27,31 +25,12 @@ impl LuaBinding for Binding {
     const KEYS: &'static [&'static CStr] = &[c"base_ground", c"value"];
 
     fn install(lua: &Lua, robot: &Table, _config: &Config) -> mlua::Result<()> {
-        let ground = lua.create_table_with_capacity(SENSORS, 0)?;
-        for (i, [x, y]) in OFFSETS.iter().enumerate() {
-            let offset = lua.create_table_with_capacity(0, 2)?;
-            offset.raw_set("x", x * 100.0)?;
-            offset.raw_set("y", y * 100.0)?;
-            let e = lua.create_table_with_capacity(0, 2)?;
-            e.raw_set("offset", offset)?;
-            e.raw_set("value", 0.0)?;
-            ground.raw_set(i + 1, e)?;
-        }
-        robot.raw_set("base_ground", ground)
+        install_ground(lua, robot, "base_ground", &OFFSETS)
     }
 
     unsafe fn write(l: *mut ffi::lua_State, keys: &Keys<'_>, reading: &Reading) {
-        unsafe {
-            keys.table(l, c"robot.base_ground");
-            for (i, v) in reading.values.iter().enumerate() {
-                ffi::lua_pushinteger(l, i as ffi::lua_Integer + 1);
-                ffi::lua_gettable(l, -2);
-                need_table(l, c"a robot.base_ground entry");
-                keys.set(l, VALUE, *v);
-                ffi::lua_settop(l, -2);
-            }
-            ffi::lua_settop(l, -2);
-        }
+        let names = (c"robot.base_ground", c"a robot.base_ground entry");
+        unsafe { write_ground(l, keys, names, &reading.values) }
     }
 
     fn setting(_: &()) -> Setting {}

@@ -8,8 +8,7 @@ use std::ffi::CStr;
 use mlua::{Lua, Table, ffi};
 use protocol::devices::light::{Config, Reading, SENSORS, Setting, angle};
 
-use super::{Keys, LuaBinding};
-use crate::lua::need_table;
+use super::{Keys, LuaBinding, install_ring, write_ring};
 
 /// A sensor alone: nothing to set.
 pub type State = ();
@@ -27,27 +26,15 @@ impl LuaBinding for Binding {
     const KEYS: &'static [&'static CStr] = &[c"light", c"value"];
 
     fn install(lua: &Lua, robot: &Table, _config: &Config) -> mlua::Result<()> {
-        let light = lua.create_table_with_capacity(SENSORS, 0)?;
-        for i in 0..SENSORS {
-            let e = lua.create_table_with_capacity(0, 2)?;
-            e.raw_set("angle", angle(i))?;
-            e.raw_set("value", 0.0)?;
-            light.raw_set(i + 1, e)?;
-        }
-        robot.raw_set("light", light)
+        install_ring(lua, robot, "light", SENSORS, |i, e| e.raw_set("angle", angle(i)))
     }
 
     unsafe fn write(l: *mut ffi::lua_State, keys: &Keys<'_>, reading: &Reading) {
+        let names = (c"robot.light", c"a robot.light entry");
         unsafe {
-            keys.table(l, c"robot.light");
-            for (i, r) in reading.sensors.iter().enumerate() {
-                ffi::lua_pushinteger(l, i as ffi::lua_Integer + 1);
-                ffi::lua_gettable(l, -2);
-                need_table(l, c"a robot.light entry");
-                keys.set(l, VALUE, r.value);
-                ffi::lua_settop(l, -2);
-            }
-            ffi::lua_settop(l, -2);
+            write_ring(l, keys, names, reading.sensors.len(), |i| {
+                keys.set(l, VALUE, reading.sensors[i].value)
+            });
         }
     }
 

@@ -121,6 +121,54 @@ impl Keys<'_> {
     }
 }
 
+/// Makes a ring of sensors' table, `robot[name]`, as ARGoS's wrappers make one: an entry per
+/// sensor, `robot[name][i + 1]`, holding what `fill(i, entry)` sets there (its angle or its
+/// offset) and a `value` of 0 until the first reading.
+pub(crate) fn install_ring(
+    lua: &Lua,
+    robot: &Table,
+    name: &str,
+    count: usize,
+    mut fill: impl FnMut(usize, &Table) -> mlua::Result<()>,
+) -> mlua::Result<()> {
+    let ring = lua.create_table_with_capacity(count, 0)?;
+    for i in 0..count {
+        let e = lua.create_table_with_capacity(0, 2)?;
+        fill(i, &e)?;
+        e.raw_set("value", 0.0)?;
+        ring.raw_set(i + 1, e)?;
+    }
+    robot.raw_set(name, ring)
+}
+
+/// Writes one tick's reading into a ring of sensors' table (`robot` at the top of the stack,
+/// the device's table its first key): each of the `count` entries pushed in turn, with
+/// non-raw accesses as ARGoS's `ReadingsToLuaState`, for `write(i)` to set its keys, then
+/// popped. A Lua error names `table` or `entry` when the script replaced one by something
+/// else.
+///
+/// # Safety
+/// As [`LuaBinding::write`]: `write` too holds only plain data.
+pub(crate) unsafe fn write_ring(
+    l: *mut ffi::lua_State,
+    keys: &Keys<'_>,
+    (table, entry): (&CStr, &CStr),
+    count: usize,
+    mut write: impl FnMut(usize),
+) {
+    unsafe {
+        keys.table(l, table);
+        for i in 0..count {
+            ffi::lua_pushinteger(l, i as ffi::lua_Integer + 1);
+            ffi::lua_gettable(l, -2);
+            need_table(l, entry);
+            write(i);
+            ffi::lua_settop(l, -2);
+        }
+        ffi::lua_settop(l, -2);
+    }
+}
+
 macro_rules! agent_devices {
     ($($(#[$m:meta])* $name:ident,)*) => {
         $($(#[$m])* pub mod $name;)*

@@ -5,10 +5,9 @@
 use std::ffi::CStr;
 
 use mlua::{Lua, Table, ffi};
-use protocol::devices::motor_ground::{Config, Reading, SENSORS, Setting};
+use protocol::devices::motor_ground::{Config, Reading, Setting};
 
-use super::{Keys, LuaBinding};
-use crate::lua::need_table;
+use super::{Keys, LuaBinding, install_ring, write_ring};
 
 /// A sensor alone: nothing to set.
 pub type State = ();
@@ -26,32 +25,45 @@ impl LuaBinding for Binding {
     const KEYS: &'static [&'static CStr] = &[c"motor_ground", c"value"];
 
     fn install(lua: &Lua, robot: &Table, config: &Config) -> mlua::Result<()> {
-        let ground = lua.create_table_with_capacity(SENSORS, 0)?;
-        for (i, [x, y]) in config.offsets.iter().enumerate() {
-            let offset = lua.create_table_with_capacity(0, 2)?;
-            offset.raw_set("x", x * 100.0)?;
-            offset.raw_set("y", y * 100.0)?;
-            let e = lua.create_table_with_capacity(0, 2)?;
-            e.raw_set("offset", offset)?;
-            e.raw_set("value", 0.0)?;
-            ground.raw_set(i + 1, e)?;
-        }
-        robot.raw_set("motor_ground", ground)
+        install_ground(lua, robot, "motor_ground", &config.offsets)
     }
 
     unsafe fn write(l: *mut ffi::lua_State, keys: &Keys<'_>, reading: &Reading) {
-        unsafe {
-            keys.table(l, c"robot.motor_ground");
-            for (i, v) in reading.values.iter().enumerate() {
-                ffi::lua_pushinteger(l, i as ffi::lua_Integer + 1);
-                ffi::lua_gettable(l, -2);
-                need_table(l, c"a robot.motor_ground entry");
-                keys.set(l, VALUE, *v);
-                ffi::lua_settop(l, -2);
-            }
-            ffi::lua_settop(l, -2);
-        }
+        let names = (c"robot.motor_ground", c"a robot.motor_ground entry");
+        unsafe { write_ground(l, keys, names, &reading.values) }
     }
 
     fn setting(_: &()) -> Setting {}
+}
+
+/// A ring of ground sensors' table, `robot[name]` (the motor ground's and the base
+/// ground's): each entry's `offset` is `{x, y}` in cm, where `offsets` (metres) puts the
+/// sensor.
+pub(crate) fn install_ground(
+    lua: &Lua,
+    robot: &Table,
+    name: &str,
+    offsets: &[[f64; 2]],
+) -> mlua::Result<()> {
+    install_ring(lua, robot, name, offsets.len(), |i, e| {
+        let [x, y] = offsets[i];
+        let offset = lua.create_table_with_capacity(0, 2)?;
+        offset.raw_set("x", x * 100.0)?;
+        offset.raw_set("y", y * 100.0)?;
+        e.raw_set("offset", offset)
+    })
+}
+
+/// One tick's grey levels into a ring of ground sensors' `value`s (the device's first key
+/// after its table's), `names` its table's and an entry's names for errors.
+///
+/// # Safety
+/// As [`LuaBinding::write`].
+pub(crate) unsafe fn write_ground(
+    l: *mut ffi::lua_State,
+    keys: &Keys<'_>,
+    names: (&CStr, &CStr),
+    values: &[f64],
+) {
+    unsafe { write_ring(l, keys, names, values.len(), |i| keys.set(l, VALUE, values[i])) }
 }

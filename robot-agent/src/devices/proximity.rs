@@ -7,8 +7,7 @@ use std::ffi::CStr;
 use mlua::{Lua, Table, ffi};
 use protocol::devices::proximity::{Config, Reading, SENSORS, Setting};
 
-use super::{Keys, LuaBinding};
-use crate::lua::need_table;
+use super::{Keys, LuaBinding, install_ring, write_ring};
 
 /// A sensor alone: nothing to set.
 pub type State = ();
@@ -27,28 +26,19 @@ impl LuaBinding for Binding {
     const KEYS: &'static [&'static CStr] = &[c"proximity", c"value", c"angle"];
 
     fn install(lua: &Lua, robot: &Table, config: &Config) -> mlua::Result<()> {
-        let proximity = lua.create_table_with_capacity(SENSORS, 0)?;
-        for (i, angle) in config.angles.iter().enumerate() {
-            let e = lua.create_table_with_capacity(0, 2)?;
-            e.raw_set("angle", *angle)?;
-            e.raw_set("value", 0.0)?;
-            proximity.raw_set(i + 1, e)?;
-        }
-        robot.raw_set("proximity", proximity)
+        install_ring(lua, robot, "proximity", SENSORS, |i, e| {
+            e.raw_set("angle", config.angles[i])
+        })
     }
 
     unsafe fn write(l: *mut ffi::lua_State, keys: &Keys<'_>, reading: &Reading) {
+        let names = (c"robot.proximity", c"a robot.proximity entry");
         unsafe {
-            keys.table(l, c"robot.proximity");
-            for (i, r) in reading.sensors.iter().enumerate() {
-                ffi::lua_pushinteger(l, i as ffi::lua_Integer + 1);
-                ffi::lua_gettable(l, -2);
-                need_table(l, c"a robot.proximity entry");
+            write_ring(l, keys, names, reading.sensors.len(), |i| {
+                let r = &reading.sensors[i];
                 keys.set(l, VALUE, r.value);
                 keys.set(l, ANGLE, r.angle);
-                ffi::lua_settop(l, -2);
-            }
-            ffi::lua_settop(l, -2);
+            });
         }
     }
 

@@ -10,7 +10,7 @@ use serde::{Deserialize, Deserializer, Serialize};
 
 use protocol::devices::base_ground::{Config, OFFSETS, Reading, SENSORS, Setting};
 
-use super::motor_ground::GoldenSensor;
+use super::motor_ground::{GoldenSensor, compare_ring, floor_under};
 use super::{Compare, Device, GoldenPart, Problem, View};
 use crate::sim::geometry::Vector;
 use crate::sim::scenario::Scenario;
@@ -61,37 +61,15 @@ impl Device for Model {
     /// The thresholded grey level under each sensor.
     #[inline]
     fn sense(&self, v: &View<'_>, _: &mut (), _: &mut (), out: &mut Reading) {
-        let (centre, h) = (&v.me.centre, &v.me.heading);
-        for (o, value) in self.offsets.iter().zip(out.values.iter_mut()) {
-            let p = centre + h * o;
-            *value = black_or_white(v.scene.arena.grey_at(p.x, p.y));
+        floor_under(v, &self.offsets, &mut out.values);
+        for value in &mut out.values {
+            *value = black_or_white(*value);
         }
     }
 
     fn compare(_: &Spec, golden: &Golden, got: &Reading, c: &mut Compare<'_>) {
-        let Some(want) = &golden.base_ground else {
-            return;
-        };
-        c.lengths("base_ground", want.len(), got.values.len(), "sensors");
-        for (k, (want, have)) in want.iter().zip(&got.values).enumerate() {
-            let tol = c.tol;
-            let mut problems: Vec<String> = c
-                .check("base_ground", "value", want.value, *have, tol.value)
-                .into_iter()
-                .collect();
-            let o = OFFSETS[k];
-            for (axis, (w, h)) in [
-                (want.offset[0], o[0] * 100.0),
-                (want.offset[1], o[1] * 100.0),
-            ]
-            .into_iter()
-            .enumerate()
-            {
-                if let Some(p) = c.check("base_ground", "offset_cm", w, h, tol.distance_cm) {
-                    problems.push(format!("{} {p}", ["x", "y"][axis]));
-                }
-            }
-            c.outside_if("base_ground", Some(k), problems);
+        if let Some(want) = &golden.base_ground {
+            compare_ring("base_ground", want, &OFFSETS, &got.values, c);
         }
     }
 }

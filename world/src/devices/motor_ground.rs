@@ -88,40 +88,59 @@ impl Device for Model {
     /// The grey level under each offset.
     #[inline]
     fn sense(&self, v: &View<'_>, _: &mut (), _: &mut (), out: &mut Reading) {
-        let (centre, h) = (&v.me.centre, &v.me.heading);
-        for (o, value) in self.offsets.iter().zip(out.values.iter_mut()) {
-            let p = centre + h * o;
-            *value = v.scene.arena.grey_at(p.x, p.y);
-        }
+        floor_under(v, &self.offsets, &mut out.values);
         self.noise
             .unit_readings(v.index, self.noise_level, &mut out.values);
     }
 
     fn compare(g: &Spec, golden: &Golden, got: &Reading, c: &mut Compare<'_>) {
-        let Some(want) = &golden.motor_ground else {
-            return;
-        };
-        c.lengths("ground", want.len(), got.values.len(), "sensors");
-        for (k, (want, have)) in want.iter().zip(&got.values).enumerate() {
-            let tol = c.tol;
-            let mut problems: Vec<String> = c
-                .check("ground", "value", want.value, *have, tol.value)
-                .into_iter()
-                .collect();
-            let o = g.offsets[k];
-            for (axis, (w, h)) in [
-                (want.offset[0], o[0] * 100.0),
-                (want.offset[1], o[1] * 100.0),
-            ]
-            .into_iter()
-            .enumerate()
-            {
-                if let Some(p) = c.check("ground", "offset_cm", w, h, tol.distance_cm) {
-                    problems.push(format!("{} {p}", ["x", "y"][axis]));
-                }
-            }
-            c.outside_if("ground", Some(k), problems);
+        if let Some(want) = &golden.motor_ground {
+            compare_ring("ground", want, &g.offsets, &got.values, c);
         }
+    }
+}
+
+/// The floor's grey level (`Arena::grey_at`) under each of `offsets` (robot frame) of robot
+/// `v`, into `values`: what a ring of ground sensors reads, the motor ground's as it is and
+/// the base ground's thresholded.
+#[inline]
+pub fn floor_under(v: &View<'_>, offsets: &[Vector], values: &mut [f64]) {
+    let (centre, h) = (&v.me.centre, &v.me.heading);
+    for (o, value) in offsets.iter().zip(values.iter_mut()) {
+        let p = centre + h * o;
+        *value = v.scene.arena.grey_at(p.x, p.y);
+    }
+}
+
+/// Compares a ring of ground sensors with ARGoS's: each sensor's value, and where it sits
+/// (`offsets`, metres, against ARGoS's cm); `sensor` names the ring in the problems.
+pub fn compare_ring(
+    sensor: &str,
+    want: &[GoldenSensor],
+    offsets: &[[f64; 2]],
+    got: &[f64],
+    c: &mut Compare<'_>,
+) {
+    c.lengths(sensor, want.len(), got.len(), "sensors");
+    for (k, (want, have)) in want.iter().zip(got).enumerate() {
+        let tol = c.tol;
+        let mut problems: Vec<String> = c
+            .check(sensor, "value", want.value, *have, tol.value)
+            .into_iter()
+            .collect();
+        let o = offsets[k];
+        for (axis, (w, h)) in [
+            (want.offset[0], o[0] * 100.0),
+            (want.offset[1], o[1] * 100.0),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            if let Some(p) = c.check(sensor, "offset_cm", w, h, tol.distance_cm) {
+                problems.push(format!("{} {p}", ["x", "y"][axis]));
+            }
+        }
+        c.outside_if(sensor, Some(k), problems);
     }
 }
 
