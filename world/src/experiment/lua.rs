@@ -192,16 +192,6 @@ impl LuaLoop {
         &self.script
     }
 
-    /// Hands the floor changes of the hooks so far to `arena`.
-    pub fn repaint(&mut self, arena: &mut Arena) {
-        for c in self.floor.drain(..) {
-            match c {
-                FloorChange::Paint(r) => arena.paint(r),
-                FloorChange::Background(g) => arena.floor_background = g,
-            }
-        }
-    }
-
     fn fail(&mut self, tick: u64, hook: &str, message: String) {
         tracing::error!(target: "loop_functions", tick, hook, "{message}");
         self.output.fault = Some(LoopFault {
@@ -648,6 +638,16 @@ impl LoopFunctions for LuaLoop {
 
     fn row(&self, _bodies: &[Body]) -> Vec<f64> {
         Vec::new()
+    }
+
+    /// Hands the floor changes of the hooks so far to `arena`.
+    fn repaint(&mut self, arena: &mut Arena) {
+        for c in self.floor.drain(..) {
+            match c {
+                FloorChange::Paint(r) => arena.paint(r),
+                FloorChange::Background(g) => arena.floor_background = g,
+            }
+        }
     }
 }
 

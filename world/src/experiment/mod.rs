@@ -99,6 +99,10 @@ pub trait LoopFunctions {
     fn columns(&self) -> &'static [&'static str];
     /// The per-tick output row, one value per column.
     fn row(&self, bodies: &[Body]) -> Vec<f64>;
+    /// Hands `arena` the floor the hooks painted since the last call, once the world has
+    /// called them (after init, pre_step and post_step); loop functions that paint nothing
+    /// leave it.
+    fn repaint(&mut self, _arena: &mut Arena) {}
 }
 
 /// The scenario's experiment. One per world, held inline (not boxed): its size costs
@@ -146,13 +150,6 @@ impl Experiment {
     ) {
         if let Experiment::Lua(l) = self {
             l.pre_step(tick, bodies, reports, frames);
-        }
-    }
-
-    /// Hands the floor the hooks painted to `arena`: only loop functions in Lua paint.
-    pub fn repaint(&mut self, arena: &mut Arena) {
-        if let Experiment::Lua(l) = self {
-            l.repaint(arena);
         }
     }
 
@@ -210,5 +207,13 @@ impl LoopFunctions for Experiment {
 
     fn row(&self, bodies: &[Body]) -> Vec<f64> {
         self.hooks().row(bodies)
+    }
+
+    fn repaint(&mut self, arena: &mut Arena) {
+        match self {
+            Experiment::Chain(c) => c.repaint(arena),
+            Experiment::None(n) => n.repaint(arena),
+            Experiment::Lua(l) => l.repaint(arena),
+        }
     }
 }
