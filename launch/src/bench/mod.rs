@@ -19,7 +19,7 @@
 //! same resolved scenario: the in-process runner gets the value, the world server its TOML.
 
 use std::error::Error;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::AtomicBool;
 
@@ -168,6 +168,17 @@ struct Bench {
     ticks: u64,
     seed: u64,
     repeat: usize,
+    #[serde(flatten)]
+    conditions: Conditions,
+    cells: Vec<Cell>,
+    ratios: Vec<Ratios>,
+    scaling: Vec<Scaling>,
+}
+
+/// What a bench's figures are read against, in both benches' tables (`launch bench` and
+/// `--phases`): the scenario's density, the machine and its load, and the command.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+struct Conditions {
     density: Density,
     /// The scenario's own robot count, which `density: constant` scales from.
     reference_robots: u32,
@@ -178,9 +189,54 @@ struct Bench {
     cpu_idle: Option<CpuIdle>,
     load_after: String,
     command: String,
-    cells: Vec<Cell>,
-    ratios: Vec<Ratios>,
-    scaling: Vec<Scaling>,
+}
+
+impl Conditions {
+    /// The conditions once the runs are done, `load_before` read before they started.
+    fn after_runs(density: Density, reference_robots: u32, load_before: String) -> Conditions {
+        Conditions {
+            density,
+            reference_robots,
+            cpus: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            load_before,
+            cpu_idle: CpuIdle::read(),
+            load_after: loadavg(),
+            command: std::env::args().collect::<Vec<_>>().join(" "),
+        }
+    }
+
+    /// `{cpus} CPUs, load {before} (before) / {after} (after)`, as the tables' first line has
+    /// it.
+    fn machine(&self) -> String {
+        format!(
+            "{} CPUs, load {} (before) / {} (after)",
+            self.cpus, self.load_before, self.load_after
+        )
+    }
+}
+
+/// What a bench writes: its tables (`md`) to stdout and to `--markdown`, its figures to
+/// `--json`, and its plot, which `svg` draws, to `--svg`; an error names the file.
+fn write_outputs(
+    args: &BenchArgs,
+    md: &str,
+    figures: &impl Serialize,
+    svg: impl FnOnce(&Path) -> Result<(), Box<dyn Error>>,
+) -> Result<(), Box<dyn Error>> {
+    print!("{md}");
+    if let Some(path) = &args.markdown {
+        protocol::args::write_atomic(path, md.as_bytes())?;
+    }
+    if let Some(path) = &args.json {
+        protocol::args::write_atomic(
+            path,
+            (serde_json::to_string_pretty(figures)? + "\n").as_bytes(),
+        )?;
+    }
+    if let Some(path) = &args.svg {
+        svg(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    Ok(())
 }
 
 /// The machine's cpuidle driver and, for the guest `haltpoll` driver of virtual machines, how
@@ -401,31 +457,14 @@ pub fn main(args: BenchArgs) -> Result<ExitCode, Box<dyn Error>> {
         ticks: args.ticks,
         seed: args.seed,
         repeat: args.repeat.max(1),
-        density,
-        reference_robots: base.robots.count,
-        cpus: std::thread::available_parallelism().map_or(1, |n| n.get()),
-        load_before,
-        cpu_idle: CpuIdle::read(),
-        load_after: loadavg(),
-        command: std::env::args().collect::<Vec<_>>().join(" "),
+        conditions: Conditions::after_runs(density, base.robots.count, load_before),
         cells,
         ratios,
         scaling,
     };
-    let md = markdown(&bench);
-    print!("{md}");
-    if let Some(path) = &args.markdown {
-        protocol::args::write_atomic(path, md.as_bytes())?;
-    }
-    if let Some(path) = &args.json {
-        protocol::args::write_atomic(
-            path,
-            (serde_json::to_string_pretty(&bench)? + "\n").as_bytes(),
-        )?;
-    }
-    if let Some(path) = &args.svg {
-        plot::write_svg(&bench, path).map_err(|e| format!("{}: {e}", path.display()))?;
-    }
+    write_outputs(&args, &markdown(&bench), &bench, |path| {
+        plot::write_svg(&bench, path)
+    })?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -434,23 +473,27 @@ fn opt(v: Option<f64>) -> String {
 }
 
 fn markdown(b: &Bench) -> String {
+    let c = &b.conditions;
     let mut s = format!(
-        "{} ticks per run, seed {}, median of {} run(s), {} CPUs, load {} (before) / {} (after)\n\n",
-        b.ticks, b.seed, b.repeat, b.cpus, b.load_before, b.load_after
+        "{} ticks per run, seed {}, median of {} run(s), {}\n\n",
+        b.ticks,
+        b.seed,
+        b.repeat,
+        c.machine()
     );
-    if let Some(idle) = &b.cpu_idle {
+    if let Some(idle) = &c.cpu_idle {
         s += &idle.describe();
     }
-    s += &match b.density {
+    s += &match c.density {
         Density::Constant => format!(
             "Density constant: above {r} robots the arena is scaled by sqrt(robots / {r}) \
              (the scale column), so every robot has the floor a robot of the {r}-robot \
              scenario has.\n\n",
-            r = b.reference_robots
+            r = c.reference_robots
         ),
         Density::Study => format!(
             "Density study: the scenario's arena (laid out for {} robots) for every count.\n\n",
-            b.reference_robots
+            c.reference_robots
         ),
     };
     s += "| robots | arena scale | configuration | ticks/s | us/tick | barrier p50 us | barrier p99 us | world step p50 us | compute p50 us |\n";
@@ -538,16 +581,18 @@ mod tests {
             ticks: 10,
             seed: 1,
             repeat: 1,
-            density: Density::Constant,
-            reference_robots: 50,
-            cpus: 2,
-            load_before: "1 1 1".into(),
-            cpu_idle: Some(CpuIdle {
-                driver: "haltpoll".into(),
-                guest_halt_poll_ns: Some(0),
-            }),
-            load_after: "1 1 1".into(),
-            command: "launch bench".into(),
+            conditions: Conditions {
+                density: Density::Constant,
+                reference_robots: 50,
+                cpus: 2,
+                load_before: "1 1 1".into(),
+                cpu_idle: Some(CpuIdle {
+                    driver: "haltpoll".into(),
+                    guest_halt_poll_ns: Some(0),
+                }),
+                load_after: "1 1 1".into(),
+                command: "launch bench".into(),
+            },
             cells: vec![
                 cell(50, 1.0, Config::InProcess, 9000.0),
                 cell(50, 1.0, Config::Distributed, 5000.0),
@@ -591,7 +636,10 @@ mod tests {
         assert_eq!(json["ratios"][1]["scale"], 2.0);
 
         let study = markdown(&Bench {
-            density: Density::Study,
+            conditions: Conditions {
+                density: Density::Study,
+                ..b.conditions.clone()
+            },
             ..b
         });
         assert!(study.contains("Density study"), "{study}");

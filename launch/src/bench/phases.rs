@@ -24,7 +24,8 @@ use serde::Serialize;
 use world::World;
 use world::sim::StepTimes;
 
-use super::{BenchArgs, CpuIdle, loadavg};
+use super::plot::{self, Axes};
+use super::{BenchArgs, Conditions, loadavg, write_outputs};
 use crate::scenario_flags::{Density, ScenarioArgs};
 
 /// One robot count's run.
@@ -83,13 +84,8 @@ struct Table {
     ticks: u64,
     seed: u64,
     threads: usize,
-    density: Density,
-    reference_robots: u32,
-    cpus: usize,
-    load_before: String,
-    cpu_idle: Option<CpuIdle>,
-    load_after: String,
-    command: String,
+    #[serde(flatten)]
+    conditions: Conditions,
     rows: Vec<Row>,
 }
 
@@ -227,45 +223,26 @@ pub fn main(args: &BenchArgs) -> Result<(), Box<dyn Error>> {
         ticks: args.ticks,
         seed: args.seed,
         threads: rows.first().map_or(1, |r| r.threads),
-        density,
-        reference_robots: base.robots.count,
-        cpus: std::thread::available_parallelism().map_or(1, |n| n.get()),
-        load_before,
-        cpu_idle: CpuIdle::read(),
-        load_after: loadavg(),
-        command: std::env::args().collect::<Vec<_>>().join(" "),
+        conditions: Conditions::after_runs(density, base.robots.count, load_before),
         rows,
     };
-    let md = markdown(&table);
-    print!("{md}");
-    if let Some(path) = &args.markdown {
-        protocol::args::write_atomic(path, md.as_bytes())?;
-    }
-    if let Some(path) = &args.json {
-        protocol::args::write_atomic(
-            path,
-            (serde_json::to_string_pretty(&table)? + "\n").as_bytes(),
-        )?;
-    }
-    if let Some(path) = &args.svg {
-        write_svg(&table, path).map_err(|e| format!("{}: {e}", path.display()))?;
-    }
-    Ok(())
+    write_outputs(args, &markdown(&table), &table, |path| {
+        write_svg(&table, path)
+    })
 }
 
 fn markdown(t: &Table) -> String {
+    let c = &t.conditions;
     let mut s = format!(
         "In process, chain controller, {} ticks per count, seed {}, {} thread(s) for sensing and \
-         controllers, {} CPUs, load {} (before) / {} (after), density {}\n\n",
+         controllers, {}, density {}\n\n",
         t.ticks,
         t.seed,
         t.threads,
-        t.cpus,
-        t.load_before,
-        t.load_after,
-        t.density.name()
+        c.machine(),
+        c.density.name()
     );
-    if let Some(idle) = &t.cpu_idle {
+    if let Some(idle) = &c.cpu_idle {
         s += &idle.describe();
     }
     s += "| robots | arena scale | ticks/s | us/robot-tick (wall) | us/robot-tick (CPU) | peak RSS MiB | setup s |";
@@ -325,33 +302,6 @@ fn write_svg(t: &Table, path: &Path) -> Result<(), Box<dyn Error>> {
     } else {
         (0.001, 10.0)
     };
-    let (x_lo, x_hi) = if x_hi > x_lo {
-        (x_lo * 0.8, x_hi * 1.25)
-    } else {
-        (x_lo * 0.5, x_lo * 2.0)
-    };
-    let root = SVGBackend::new(path, (900, 600)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            format!(
-                "In process: cost per robot and tick against robots ({} CPUs, {} thread(s), {} ticks)",
-                t.cpus, t.threads, t.ticks
-            ),
-            ("sans-serif", 18),
-        )
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d((x_lo..x_hi).log_scale(), (y_lo..y_hi).log_scale())?;
-    chart
-        .configure_mesh()
-        .light_line_style(TRANSPARENT)
-        .x_desc("robots (log scale)")
-        .y_desc("microseconds per robot and tick (log scale)")
-        .x_label_formatter(&|v| format!("{v:.0}"))
-        .y_label_formatter(&|v| format!("{v:.3}"))
-        .draw()?;
     let mut series: Vec<Series> = vec![
         (
             "whole tick, wall".into(),
@@ -381,17 +331,24 @@ fn write_svg(t: &Table, path: &Path) -> Result<(), Box<dyn Error>> {
             1,
         ));
     }
-    for (i, (name, pts, width)) in series.into_iter().enumerate() {
-        let colour = Palette99::pick(i).to_rgba();
-        chart
-            .draw_series(LineSeries::new(pts.clone(), colour.stroke_width(width + 1)))?
-            .label(name)
-            .legend(move |(x, y)| {
-                PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(width + 1))
-            });
-        chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, colour.filled())))?;
-    }
-    crate::latency_report::legend_and_write(&root, &mut chart, SeriesLabelPosition::LowerRight)
+    let axes = Axes {
+        caption: format!(
+            "In process: cost per robot and tick against robots ({} CPUs, {} thread(s), {} ticks)",
+            t.conditions.cpus, t.threads, t.ticks
+        ),
+        robots: (x_lo, x_hi),
+        cost: (y_lo, y_hi),
+        cost_desc: "microseconds per robot and tick (log scale)",
+        cost_decimals: 3,
+        labels: None,
+        legend: SeriesLabelPosition::LowerRight,
+    };
+    plot::draw(path, axes, |chart, _| {
+        for (i, (name, pts, width)) in series.into_iter().enumerate() {
+            plot::line(chart, name, pts, Palette99::pick(i).to_rgba(), width + 1, 3)?;
+        }
+        Ok(())
+    })
 }
 
 #[cfg(test)]
@@ -415,13 +372,15 @@ mod tests {
             ticks: 30,
             seed: 4,
             threads: 1,
-            density: Density::Constant,
-            reference_robots: 50,
-            cpus: 2,
-            load_before: "1 1 1".into(),
-            cpu_idle: None,
-            load_after: "1 1 1".into(),
-            command: "launch bench --phases".into(),
+            conditions: Conditions {
+                density: Density::Constant,
+                reference_robots: 50,
+                cpus: 2,
+                load_before: "1 1 1".into(),
+                cpu_idle: None,
+                load_after: "1 1 1".into(),
+                command: "launch bench --phases".into(),
+            },
             rows,
         };
         let md = markdown(&t);

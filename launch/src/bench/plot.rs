@@ -29,35 +29,30 @@ pub fn write_svg(b: &Bench, path: &Path) -> Result<(), Box<dyn Error>> {
     let us = |f: fn(f64, f64) -> f64, init| b.cells.iter().map(|c| c.us_per_tick).fold(init, f);
     let y_lo = us(f64::min, f64::INFINITY).min(TARGET_US) * 0.7;
     let y_hi = us(f64::max, 0.0).max(TARGET_US) * 1.4;
-    let (x_lo, x_hi) = if x_hi > x_lo {
-        (x_lo * 0.8, x_hi * 1.25)
-    } else {
-        (x_lo * 0.5, x_lo * 2.0)
+    let axes = Axes {
+        caption: format!(
+            "Cost per tick against robots ({} CPUs, {} ticks per run, median of {})",
+            b.conditions.cpus, b.ticks, b.repeat
+        ),
+        robots: (x_lo, x_hi),
+        cost: (y_lo, y_hi),
+        cost_desc: "microseconds per tick (log scale)",
+        cost_decimals: 0,
+        labels: Some((12, 24)),
+        legend: SeriesLabelPosition::UpperLeft,
     };
-    let root = SVGBackend::new(path, (900, 600)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            format!(
-                "Cost per tick against robots ({} CPUs, {} ticks per run, median of {})",
-                b.cpus, b.ticks, b.repeat
-            ),
-            ("sans-serif", 18),
-        )
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d((x_lo..x_hi).log_scale(), (y_lo..y_hi).log_scale())?;
-    chart
-        .configure_mesh()
-        .light_line_style(TRANSPARENT)
-        .x_labels(12)
-        .y_labels(24)
-        .x_desc("robots (log scale)")
-        .y_desc("microseconds per tick (log scale)")
-        .x_label_formatter(&|v| format!("{v:.0}"))
-        .y_label_formatter(&|v| format!("{v:.0}"))
-        .draw()?;
+    draw(path, axes, |chart, (x_lo, x_hi)| {
+        guide_and_lines(b, &configs, chart, (x_lo, x_hi))
+    })
+}
+
+/// The target's line, then each configuration's, and its linear growth dashed.
+fn guide_and_lines(
+    b: &Bench,
+    configs: &[Config],
+    chart: &mut RobotsChart<'_>,
+    (x_lo, x_hi): (f64, f64),
+) -> Result<(), Box<dyn Error>> {
     let guide = RGBColor(150, 150, 150);
     chart
         .draw_series(LineSeries::new(
@@ -75,11 +70,7 @@ pub fn write_svg(b: &Bench, path: &Path) -> Result<(), Box<dyn Error>> {
             .map(|c| (c.robots as f64, c.us_per_tick))
             .collect();
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-        chart
-            .draw_series(LineSeries::new(pts.clone(), colour.stroke_width(2)))?
-            .label(config.name())
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(2)));
-        chart.draw_series(pts.iter().map(|&p| Circle::new(p, 4, colour.filled())))?;
+        line(chart, config.name(), pts.clone(), colour, 2, 4)?;
         // Linear growth from this configuration's 50-robot point (else its first), as in the
         // bench's scaling table: a line that bends above it grows faster than linearly.
         let from = pts.iter().find(|p| p.0 == 50.0).or(pts.first());
@@ -93,5 +84,80 @@ pub fn write_svg(b: &Bench, path: &Path) -> Result<(), Box<dyn Error>> {
             ))?;
         }
     }
-    crate::latency_report::legend_and_write(&root, &mut chart, SeriesLabelPosition::UpperLeft)
+    Ok(())
+}
+
+/// A chart of a cost against the robot count, on log-log axes, as both benches draw theirs.
+pub(super) type RobotsChart<'a> =
+    ChartContext<'a, SVGBackend<'a>, Cartesian2d<LogCoord<f64>, LogCoord<f64>>>;
+
+/// A [`RobotsChart`]'s caption, axes and legend.
+pub(super) struct Axes {
+    pub caption: String,
+    /// The lowest and highest robot count, which the axis widens a little either side
+    /// (halves and doubles, for one count).
+    pub robots: (f64, f64),
+    /// The cost axis's range, as drawn.
+    pub cost: (f64, f64),
+    /// The cost axis's description, and its labels' decimals.
+    pub cost_desc: &'static str,
+    pub cost_decimals: usize,
+    /// How many labels the robot and the cost axes have, where not plotters' own choice.
+    pub labels: Option<(usize, usize)>,
+    pub legend: SeriesLabelPosition,
+}
+
+/// Draws a [`RobotsChart`] of `axes` into the SVG file `path`: `series` adds the lines (the
+/// robot axis's range handed to it), then the legend goes on and the file is written.
+pub(super) fn draw(
+    path: &Path,
+    axes: Axes,
+    series: impl FnOnce(&mut RobotsChart<'_>, (f64, f64)) -> Result<(), Box<dyn Error>>,
+) -> Result<(), Box<dyn Error>> {
+    let (x_lo, x_hi) = axes.robots;
+    let (x_lo, x_hi) = if x_hi > x_lo {
+        (x_lo * 0.8, x_hi * 1.25)
+    } else {
+        (x_lo * 0.5, x_lo * 2.0)
+    };
+    let (y_lo, y_hi) = axes.cost;
+    let root = SVGBackend::new(path, (900, 600)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(axes.caption, ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d((x_lo..x_hi).log_scale(), (y_lo..y_hi).log_scale())?;
+    let cost_label = |v: &f64| format!("{:.*}", axes.cost_decimals, v);
+    let mut mesh = chart.configure_mesh();
+    mesh.light_line_style(TRANSPARENT);
+    if let Some((robots, cost)) = axes.labels {
+        mesh.x_labels(robots).y_labels(cost);
+    }
+    mesh.x_desc("robots (log scale)")
+        .y_desc(axes.cost_desc)
+        .x_label_formatter(&|v| format!("{v:.0}"))
+        .y_label_formatter(&cost_label)
+        .draw()?;
+    series(&mut chart, (x_lo, x_hi))?;
+    crate::latency_report::legend_and_write(&root, &mut chart, axes.legend)
+}
+
+/// One series of a [`RobotsChart`]: its line (and the legend's) `width` wide, labelled
+/// `label`, and a dot of `radius` at each point.
+pub(super) fn line(
+    chart: &mut RobotsChart<'_>,
+    label: impl Into<String>,
+    pts: Vec<(f64, f64)>,
+    colour: RGBAColor,
+    width: u32,
+    radius: i32,
+) -> Result<(), Box<dyn Error>> {
+    chart
+        .draw_series(LineSeries::new(pts.clone(), colour.stroke_width(width)))?
+        .label(label)
+        .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(width)));
+    chart.draw_series(pts.iter().map(|&p| Circle::new(p, radius, colour.filled())))?;
+    Ok(())
 }
