@@ -16,7 +16,7 @@ use serde::{Deserialize, Deserializer, Serialize};
 
 use protocol::devices::light::{Config, Reading, SENSORS, SPACING, Setting};
 
-use super::noise::{self, Key, Purpose, Source};
+use super::noise::{self, Purpose, Source};
 use super::proximity::GoldenSensor;
 use super::{Compare, Device, GoldenPart, Problem, Solid, View};
 use crate::sim::geometry::{BoxGeom, CylinderGeom, Point, RobotShape, segment_disc};
@@ -252,15 +252,7 @@ impl Device for Model {
         Some(Spec::default())
     }
 
-    fn noise(&mut self) -> Option<&mut Source> {
-        Some(&mut self.noise)
-    }
-
-    const ARGOS_NOISE: &'static [&'static str] = &["noise_level"];
-
-    fn noise_key<'a>(spec: &'a mut Spec, _name: &str) -> Option<Key<'a>> {
-        Some(Key::Level(&mut spec.noise_level))
-    }
+    noise::level_noise!();
 
     fn channels(r: &Reading, out: &mut dyn FnMut(String, f64)) {
         for (k, s) in r.sensors.iter().enumerate() {

@@ -6,7 +6,7 @@ use serde::{Deserialize, Deserializer, Serialize};
 
 use protocol::devices::motor_ground::{Config, Reading, SENSORS, Setting};
 
-use super::noise::{self, Key, Purpose, Source};
+use super::noise::{self, Purpose, Source};
 use super::{Compare, Device, GoldenPart, Problem, View};
 use crate::sim::geometry::Vector;
 use crate::sim::scenario::Scenario;
@@ -69,15 +69,7 @@ impl Device for Model {
         }
     }
 
-    fn noise(&mut self) -> Option<&mut Source> {
-        Some(&mut self.noise)
-    }
-
-    const ARGOS_NOISE: &'static [&'static str] = &["noise_level"];
-
-    fn noise_key<'a>(spec: &'a mut Spec, _name: &str) -> Option<Key<'a>> {
-        Some(Key::Level(&mut spec.noise_level))
-    }
+    noise::level_noise!();
 
     fn channels(r: &Reading, out: &mut dyn FnMut(String, f64)) {
         for (k, v) in r.values.iter().enumerate() {

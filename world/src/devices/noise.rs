@@ -139,6 +139,28 @@ impl Source {
     }
 }
 
+/// The [`super::Device`] items of a device whose noise is ARGoS's one `noise_level` (the
+/// proximity, light and motor ground sensors): its source in the model's field `noise`, its
+/// level in the table's field `noise_level` ([`Key::Level`]), drawn with
+/// [`Source::unit_readings`].
+macro_rules! level_noise {
+    () => {
+        fn noise(&mut self) -> Option<&mut $crate::devices::noise::Source> {
+            Some(&mut self.noise)
+        }
+
+        const ARGOS_NOISE: &'static [&'static str] = &["noise_level"];
+
+        fn noise_key<'a>(
+            spec: &'a mut Self::Spec,
+            _name: &str,
+        ) -> Option<$crate::devices::noise::Key<'a>> {
+            Some($crate::devices::noise::Key::Level(&mut spec.noise_level))
+        }
+    };
+}
+pub(crate) use level_noise;
+
 /// Where one of ARGoS's noise attributes goes in a device's table, and what kind of value it
 /// holds: the one place that says how an attribute's text is read and checked
 /// ([`Key::import`]) and what a table without noise holds there ([`Key::clear`]).

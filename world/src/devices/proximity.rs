@@ -5,7 +5,7 @@ use serde::{Deserialize, Deserializer, Serialize};
 
 use protocol::devices::proximity::{Config, Reading, SENSORS, Sensor, Setting};
 
-use super::noise::{self, Key, Purpose, Source};
+use super::noise::{self, Purpose, Source};
 use super::{Compare, Device, GoldenPart, Problem, Reach, View};
 use crate::sim::geometry::{CULL_MARGIN, Point, RobotShape, Vector, direction, heading};
 use crate::sim::scenario::Scenario;
@@ -243,15 +243,7 @@ impl Device for Model {
         }
     }
 
-    fn noise(&mut self) -> Option<&mut Source> {
-        Some(&mut self.noise)
-    }
-
-    const ARGOS_NOISE: &'static [&'static str] = &["noise_level"];
-
-    fn noise_key<'a>(spec: &'a mut Spec, _name: &str) -> Option<Key<'a>> {
-        Some(Key::Level(&mut spec.noise_level))
-    }
+    noise::level_noise!();
 
     fn channels(r: &Reading, out: &mut dyn FnMut(String, f64)) {
         for (k, s) in r.sensors.iter().enumerate() {
