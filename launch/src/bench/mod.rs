@@ -239,6 +239,25 @@ fn write_outputs(
     Ok(())
 }
 
+impl BenchArgs {
+    /// The robot counts to measure (`--robots N` alone, else `--robot-counts`), the density
+    /// the scenario grows by, and the scenario as given, its own robot count included: the
+    /// reference for the density.
+    fn counts(&self) -> Result<(Vec<u32>, Density, Scenario), Box<dyn Error>> {
+        let counts = match self.scenario.robots {
+            Some(n) => vec![n],
+            None => self.robot_counts.clone(),
+        };
+        let density = self.scenario.density.unwrap_or(Density::Constant);
+        let base = ScenarioArgs {
+            robots: None,
+            ..self.scenario.clone()
+        }
+        .scenario()?;
+        Ok((counts, density, base))
+    }
+}
+
 /// The machine's cpuidle driver and, for the guest `haltpoll` driver of virtual machines, how
 /// long an idle virtual CPU polls before it halts. At 0 every idle CPU halts at once, and each
 /// of the lockstep's wake-ups that finds one idle waits tens of microseconds for it: worth
@@ -347,17 +366,7 @@ pub fn main(args: BenchArgs) -> Result<ExitCode, Box<dyn Error>> {
         phases::main(&args)?;
         return Ok(ExitCode::SUCCESS);
     }
-    let counts = match args.scenario.robots {
-        Some(n) => vec![n],
-        None => args.robot_counts.clone(),
-    };
-    let density = args.scenario.density.unwrap_or(Density::Constant);
-    // The scenario as given, its own robot count included: the reference for the density.
-    let base = ScenarioArgs {
-        robots: None,
-        ..args.scenario.clone()
-    }
-    .scenario()?;
+    let (counts, density, base) = args.counts()?;
     let mut run_args = args.scenario.clone();
     run_args.max_ticks = Some(args.ticks);
     run_args.until = StopRule::Never;

@@ -26,7 +26,7 @@ use world::sim::StepTimes;
 
 use super::plot::{self, Axes};
 use super::{BenchArgs, Conditions, loadavg, write_outputs};
-use crate::scenario_flags::{Density, ScenarioArgs};
+use crate::scenario_flags::Density;
 
 /// One robot count's run.
 #[derive(Clone, Debug, Default, Serialize)]
@@ -183,16 +183,7 @@ fn run_count(
 }
 
 pub fn main(args: &BenchArgs) -> Result<(), Box<dyn Error>> {
-    let counts = match args.scenario.robots {
-        Some(n) => vec![n],
-        None => args.robot_counts.clone(),
-    };
-    let density = args.scenario.density.unwrap_or(Density::Constant);
-    let base = ScenarioArgs {
-        robots: None,
-        ..args.scenario.clone()
-    }
-    .scenario()?;
+    let (counts, density, base) = args.counts()?;
     if base.lua.is_some() {
         return Err("--phases times the chain controller: give no Lua script".into());
     }
