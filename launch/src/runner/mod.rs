@@ -82,8 +82,7 @@ fn lua_engine(spec: &RunSpec) -> Option<LuaEngine> {
 
 /// Loads each of `spec`'s Lua programs as the controller of its first robot, if it has any
 /// (on LuaJIT, in the LuaJIT agent program): a script that does not load stops the run before
-/// it starts. Warns (once per process) when the distance scanner the script set up in `init`
-/// is not the one the world simulates.
+/// it starts.
 fn check_lua(spec: &RunSpec, stop: &AtomicBool) -> Result<(), Box<dyn Error>> {
     let Some(settings) = spec.lua_settings() else {
         return Ok(());
@@ -91,64 +90,16 @@ fn check_lua(spec: &RunSpec, stop: &AtomicBool) -> Result<(), Box<dyn Error>> {
     if lua_engine(spec) == Some(LuaEngine::Luajit) {
         return distributed::check_lua_agent(spec);
     }
-    // Each program once, as its first robot; robot 1's `init` is the one compared with the
-    // scenario's scanner.
+    // Each program once, as its first robot.
     for robot in settings.first_robots().into_iter().filter(|&r| r != 1) {
         let cfg = lua_config(spec, &settings, robot)?;
         robot_agent::lua::check(&cfg, stop)
             .map_err(|e| format!("the Lua controller of robot {robot} does not load: {e}"))?;
     }
     let cfg = lua_config(spec, &settings, 1)?;
-    let actuators = robot_agent::lua::check(&cfg, stop)
+    robot_agent::lua::check(&cfg, stop)
         .map_err(|e| format!("the Lua controller does not load: {e}"))?;
-    static WARNED: AtomicBool = AtomicBool::new(false);
-    let scanner = spec.scenario.devices.distance_scanner.as_ref();
-    if let Some(w) = scanner.and_then(|s| scanner_mismatch(&actuators.devices.distance_scanner, s))
-        && !WARNED.swap(true, std::sync::atomic::Ordering::Relaxed)
-    {
-        eprintln!("launch: warning: {w}");
-    }
     Ok(())
-}
-
-/// A script's scanner calls reach the world in its commands, so they apply from the tick after
-/// the step that made them; the calls in `init` come before any command, and tick 1's readings
-/// follow the scenario's `[scanner]` table. Robot 1's `init` is compared with it, so that a
-/// script that starts with another scanner is told how to have it from tick 1 as well.
-fn scanner_mismatch(
-    script: &robot_agent::lua::ScannerSetting,
-    world: &world::devices::distance_scanner::Spec,
-) -> Option<String> {
-    use protocol::ScannerDrive;
-    let wrap = protocol::angle::unsigned_normalize;
-    let same = match (script.drive, world.drive()) {
-        (ScannerDrive::Angle(a), ScannerDrive::Angle(b)) => (wrap(a) - wrap(b)).abs() < 1e-9,
-        (ScannerDrive::Turning(a), ScannerDrive::Turning(b)) => (a - b).abs() < 1e-9,
-        _ => false,
-    };
-    if same {
-        return None;
-    }
-    let (asked, hint) = match script.drive {
-        ScannerDrive::Scenario | ScannerDrive::Off => (
-            "switched off (ARGoS's start: no enable, set_rpm or set_angle)".to_string(),
-            "no scenario table switches it off; tick 1 alone has readings".to_string(),
-        ),
-        ScannerDrive::Angle(a) => (
-            format!("locked at {a} rad"),
-            format!("--set scanner.mode=angle --set scanner.value={a}"),
-        ),
-        ScannerDrive::Turning(w) => (
-            format!("turning at {w} rad/s"),
-            format!("--set scanner.mode=rad_per_s --set scanner.value={w}"),
-        ),
-    };
-    Some(format!(
-        "robot 1's script leaves the distance scanner {asked} after init; a script's scanner \
-         calls apply from the tick after the step that made them, so tick 1's readings follow \
-         the scenario's [scanner] table ({:?}, value {}): to start as the script does, {hint}",
-        world.mode, world.value
-    ))
 }
 
 /// Robot `robot`'s Lua controller in process, from its entry in the run's Lua settings
