@@ -47,6 +47,9 @@
 //!
 //! # The sandbox
 //!
+//! The environment is [`lua_sandbox`]'s, the one the world's loop functions run in too; the
+//! controller adds its `robot` table, `robot.random` and its budget, memory limit and folders.
+//!
 //! Lua 5.3 with its base, `string`, `table`, `math`, `utf8`, `coroutine` and `package`
 //! libraries, plus what stock Lua 5.3 (built with `LUA_COMPAT_5_2`, as ARGoS links it) adds:
 //! `math.pow`, `math.ldexp`, `math.frexp`, `math.cosh`, `math.sinh`, `math.tanh`, `math.log10`,
@@ -107,7 +110,6 @@ mod engine;
 mod random;
 mod robot;
 mod robot_controller;
-mod sandbox;
 pub mod snapshot;
 pub mod swarm;
 
@@ -121,16 +123,17 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use mlua::{Lua, LuaOptions, Value};
+use lua_sandbox::{Clock, Files, Spec, budget};
+use mlua::{Lua, Value};
 use protocol::devices::Rig;
 use protocol::{Command, Report, ReportNames, SensorFrame};
 
 pub use crate::devices::distance_scanner::ScannerSetting;
 pub use engine::ENGINE;
+pub use lua_sandbox::{HOOK_INTERVAL, LUA_SOURCE_MAX_BYTES, read_regular_file};
 pub use robot::{Actuators, FOOTBOT_LEDS, Rgb};
 pub(crate) use robot::{byte, need_table, number, with_actuators};
 pub use robot_controller::LuaRobot;
-pub use sandbox::read_regular_file;
 pub use snapshot::{LUA_SNAPSHOT_FORMAT, LUA_SNAPSHOT_MAX_BYTES};
 pub use swarm::LuaSwarm;
 
@@ -143,15 +146,10 @@ pub const LUA_MATH_STREAM_BASE: u64 = 3 << 32;
 /// Lua instructions one call into the script may execute (about a tenth of a second to a
 /// second on a current core); the study's `step` needs a few thousand.
 pub const LUA_INSTRUCTION_BUDGET: u64 = 50_000_000;
-/// Instructions between two looks at the budget.
-pub const HOOK_INTERVAL: u32 = 10_000;
 /// Bytes one robot's Lua state may allocate. Filling them with small tables takes about half
 /// a second (docs/limits.md), well inside the world's default 2 s deadline, so that a script
 /// that fills its memory fails for that, at the same tick, in process and in its agent alike.
 pub const LUA_MEMORY_LIMIT: usize = 64 << 20;
-/// The largest Lua source file `dofile`, `loadfile`, `require` or the controller itself
-/// loads; ARGoS scripts are a few kilobytes.
-pub const LUA_SOURCE_MAX_BYTES: u64 = 16 << 20;
 /// The entity id prefix ARGoS experiments conventionally give foot-bots when none is set.
 pub const DEFAULT_ID_PREFIX: &str = "fb";
 
@@ -354,20 +352,6 @@ impl From<LuaError> for crate::ControllerError {
     }
 }
 
-/// The engine's counters, kept in the Lua state's app data so that callbacks reach them.
-pub(crate) struct Budget {
-    used: u64,
-    exhausted: bool,
-}
-
-/// The tick and robot that `log`, `os.clock` and errors refer to.
-#[derive(Clone, Copy)]
-pub(crate) struct Clock {
-    pub robot: u32,
-    pub tick: u64,
-    pub tick_rate: f64,
-}
-
 /// One robot's ARGoS Lua controller.
 pub struct LuaController {
     lua: Lua,
@@ -441,19 +425,21 @@ impl LuaController {
     /// of both [`Self::new`] and [`Self::restore`].
     fn load(cfg: &LuaConfig) -> Result<LuaController, LuaError> {
         let engine = |e: mlua::Error| LuaError::Engine(e.to_string());
-        let lua = Lua::new_with(engine::libraries(), LuaOptions::default()).map_err(engine)?;
-        lua.set_memory_limit(LUA_MEMORY_LIMIT).map_err(engine)?;
-        lua.set_app_data(Budget {
-            used: 0,
-            exhausted: false,
-        });
-        lua.set_app_data(Clock {
-            robot: cfg.robot_id,
-            tick: 0,
-            tick_rate: cfg.tick_rate,
-        });
-        engine::count_instructions(&lua).map_err(engine)?;
-        sandbox::install(&lua, cfg).map_err(engine)?;
+        let lua = lua_sandbox::state(&Spec {
+            memory_limit: LUA_MEMORY_LIMIT,
+            budget: (LUA_INSTRUCTION_BUDGET, "LUA_INSTRUCTION_BUDGET"),
+            files: Some(Files {
+                work_dir: &cfg.work_dir,
+                script: &cfg.script,
+            }),
+            clock: Clock {
+                robot: Some(cfg.robot_id),
+                tick: 0,
+                tick_rate: cfg.tick_rate,
+            },
+            random: (cfg.seed, random::math_stream(cfg.robot_id)),
+        })
+        .map_err(engine)?;
         random::install(&lua, cfg).map_err(engine)?;
         robot::install(&lua, cfg).map_err(engine)?;
 
@@ -465,12 +451,12 @@ impl LuaController {
             known: snapshot::Known::default(),
             tick: 0,
         };
-        let chunk = sandbox::load_file(&c.lua, &cfg.script, None).map_err(|e| match e {
-            sandbox::LoadError::Io(problem) => LuaError::Script {
+        let chunk = lua_sandbox::load_file(&c.lua, &cfg.script, None).map_err(|e| match e {
+            lua_sandbox::LoadError::Io(problem) => LuaError::Script {
                 path: cfg.script.display().to_string(),
                 problem,
             },
-            sandbox::LoadError::Lua(e) => c.classify(Phase::Load, e),
+            lua_sandbox::LoadError::Lua(e) => c.classify(Phase::Load, e),
         })?;
         c.run(Phase::Load, || chunk.call::<()>(()))?;
         for name in ["init", "step"] {
@@ -559,9 +545,7 @@ impl LuaController {
     }
 
     fn set_clock(&self) {
-        if let Some(mut clock) = self.lua.app_data_mut::<Clock>() {
-            clock.tick = self.tick;
-        }
+        lua_sandbox::set_tick(&self.lua, self.tick);
     }
 
     /// Calls the global function `name`; a missing one is an error when `required`.
@@ -587,15 +571,9 @@ impl LuaController {
 
     /// Runs `body` with a fresh instruction budget and turns its failure into a [`LuaError`].
     fn run<T>(&self, phase: Phase, body: impl FnOnce() -> mlua::Result<T>) -> Result<T, LuaError> {
-        if let Some(mut b) = self.lua.app_data_mut::<Budget>() {
-            b.used = 0;
-            b.exhausted = false;
-        }
+        budget::reset(&self.lua);
         let result = body();
-        let exhausted = self
-            .lua
-            .app_data_ref::<Budget>()
-            .is_some_and(|b| b.exhausted);
+        let exhausted = budget::exhausted(&self.lua);
         match result {
             Ok(v) if !exhausted => Ok(v),
             Ok(_) => Err(LuaError::Budget {
@@ -646,10 +624,6 @@ impl LuaController {
     }
 }
 
-pub(crate) fn budget_message() -> String {
-    format!("instruction budget exhausted (LUA_INSTRUCTION_BUDGET = {LUA_INSTRUCTION_BUDGET})")
-}
-
 fn root_cause(e: &mlua::Error) -> &mlua::Error {
     match e {
         mlua::Error::CallbackError { cause, .. } => root_cause(cause),
@@ -665,20 +639,4 @@ fn traceback_of(e: &mlua::Error) -> String {
         Some(at) => text[at..].trim_end().to_string(),
         None => text.trim_end().to_string(),
     }
-}
-
-/// Calls `f` as the script's `pcall` does, but lets an exhausted budget through: a script
-/// cannot catch the error that stops it.
-pub(crate) fn budget_exhausted(lua: &Lua) -> bool {
-    lua.app_data_ref::<Budget>().is_some_and(|b| b.exhausted)
-}
-
-pub(crate) fn budget_error() -> mlua::Error {
-    mlua::Error::runtime(budget_message())
-}
-
-/// The current clock, for callbacks.
-pub(crate) fn clock(lua: &Lua) -> Clock {
-    *lua.app_data_ref::<Clock>()
-        .expect("the clock is set at creation")
 }

@@ -31,20 +31,8 @@ pub struct Actuators {
 }
 
 /// Reads a numeric argument as ARGoS's Lua wrappers do, naming the function and position of
-/// a wrong one.
-pub(crate) fn number(v: Option<&Value>, fname: &str, pos: usize) -> mlua::Result<f64> {
-    match v {
-        Some(Value::Integer(i)) => Ok(*i as f64),
-        Some(Value::Number(n)) => Ok(*n),
-        Some(other) => Err(mlua::Error::runtime(format!(
-            "bad argument #{pos} to '{fname}' (number expected, got {})",
-            other.type_name()
-        ))),
-        None => Err(mlua::Error::runtime(format!(
-            "bad argument #{pos} to '{fname}' (number expected, got no value)"
-        ))),
-    }
-}
+/// a wrong one: the sandbox's.
+pub(crate) use lua_sandbox::number;
 
 /// A Lua number cast to a byte as ARGoS's C++ does on x86-64 (truncated to an integer, low
 /// byte kept).

@@ -1,107 +1,27 @@
-//! The Lua environment around the `robot` table: what stock Lua 5.3 with `LUA_COMPAT_5_2`
-//! provides beyond the vendored build, file loading relative to the working folder, the
+//! The globals around a script: what stock Lua 5.3 with `LUA_COMPAT_5_2` provides beyond the
+//! vendored build, file loading inside the working folder and the script's folder, the
 //! deterministic `os`, logging, and the guards that keep the instruction budget uncatchable.
 
 use std::path::{Path, PathBuf};
 
-use mlua::chunk::ChunkMode;
 use mlua::{Function, Lua, MultiValue, Table, Value, Variadic};
 
-use super::{LUA_SOURCE_MAX_BYTES, LuaConfig, budget_error, budget_exhausted, clock};
-
-pub(super) enum LoadError {
-    /// The file cannot be read: the reason.
-    Io(String),
-    Lua(mlua::Error),
-}
-
-/// Reads a file of at most `max` bytes that must be a regular file: a Lua source, an ARGoS
-/// experiment. It is opened without waiting (`O_NONBLOCK`: opening a FIFO for reading would
-/// wait for a writer, a terminal or a serial line for its carrier) and checked to be a
-/// regular file before one byte is read, so that `/dev/zero`, a FIFO or a folder is refused
-/// at once instead of read without end or waited on. `limit` names `max` in the message.
-pub fn read_regular_file(path: &Path, max: u64, limit: &str) -> Result<Vec<u8>, String> {
-    use std::io::Read;
-    use std::os::unix::fs::OpenOptionsExt;
-    let f = std::fs::OpenOptions::new()
-        .read(true)
-        .custom_flags(libc::O_NONBLOCK | libc::O_NOCTTY)
-        .open(path)
-        .map_err(|e| format!("cannot read: {e}"))?;
-    let meta = f.metadata().map_err(|e| format!("cannot read: {e}"))?;
-    if !meta.is_file() {
-        return Err(format!(
-            "not a regular file (a {})",
-            kind_of(&meta.file_type())
-        ));
-    }
-    let mut bytes = Vec::new();
-    f.take(max + 1)
-        .read_to_end(&mut bytes)
-        .map_err(|e| format!("cannot read: {e}"))?;
-    if bytes.len() as u64 > max {
-        return Err(format!("longer than {limit} ({max} bytes)"));
-    }
-    Ok(bytes)
-}
-
-fn kind_of(t: &std::fs::FileType) -> &'static str {
-    use std::os::unix::fs::FileTypeExt;
-    if t.is_dir() {
-        "folder"
-    } else if t.is_fifo() {
-        "FIFO"
-    } else if t.is_char_device() {
-        "character device"
-    } else if t.is_block_device() {
-        "block device"
-    } else if t.is_socket() {
-        "socket"
-    } else {
-        "special file"
-    }
-}
-
-/// Loads a Lua source file as `luaL_loadfile` does (a first line starting with `#` and a UTF-8
-/// byte order mark are skipped), named `@path` so that messages read `path:line:`. Bytecode is
-/// refused: a crafted chunk can crash the interpreter.
-pub(super) fn load_file(lua: &Lua, path: &Path, env: Option<Table>) -> Result<Function, LoadError> {
-    let mut bytes = read_regular_file(path, LUA_SOURCE_MAX_BYTES, "LUA_SOURCE_MAX_BYTES")
-        .map_err(LoadError::Io)?;
-    if bytes.starts_with(b"\xEF\xBB\xBF") {
-        bytes.drain(..3);
-    }
-    if bytes.first() == Some(&b'#') {
-        // Keep the newline so that line numbers stay right.
-        let end = bytes
-            .iter()
-            .position(|&b| b == b'\n')
-            .unwrap_or(bytes.len());
-        bytes.drain(..end);
-    }
-    let mut chunk = lua
-        .load(bytes)
-        .set_name(format!("@{}", path.display()))
-        .set_mode(ChunkMode::Text);
-    if let Some(env) = env {
-        chunk = chunk.set_environment(env);
-    }
-    chunk.into_function().map_err(LoadError::Lua)
-}
+use crate::source::{LoadError, load_file};
+use crate::{Files, budget, clock};
 
 /// Where a script may load files from: the working folder and the script's own folder, as
 /// ARGoS's `package.path` names them. One rule for `dofile`, `loadfile` and `require`: a name
 /// resolves against the working folder (an absolute name stays as it is), and the file it
 /// names, once `..` and symbolic links are resolved, must lie inside one of the two.
 #[derive(Clone, Debug)]
-pub(super) struct Folders {
+struct Folders {
     work_dir: PathBuf,
     /// The folders as they are on disk (canonical), for the check.
     roots: Vec<PathBuf>,
 }
 
 impl Folders {
-    pub(super) fn new(work_dir: &Path, script_dir: &Path) -> Folders {
+    fn new(work_dir: &Path, script_dir: &Path) -> Folders {
         let mut roots: Vec<PathBuf> = Vec::new();
         for d in [work_dir, script_dir] {
             if let Ok(c) = std::fs::canonicalize(d)
@@ -149,27 +69,41 @@ fn resolve(work_dir: &Path, name: &str) -> PathBuf {
     }
 }
 
-pub(super) fn install(lua: &Lua, cfg: &LuaConfig) -> mlua::Result<()> {
+/// The sandbox's globals, with `dofile`, `loadfile`, `require` and `package` inside `files`,
+/// or none of them.
+pub(crate) fn install(lua: &Lua, files: Option<Files<'_>>) -> mlua::Result<()> {
     let g = lua.globals();
     install_math(lua, &g)?;
-    super::sandbox::bit32::install(lua, &g)?;
-    install_files(lua, &g, cfg)?;
+    bit32::install(lua, &g)?;
+    install_load(lua, &g)?;
+    match files {
+        Some(files) => install_files(lua, &g, files)?,
+        None => {
+            for name in ["dofile", "loadfile", "require", "package"] {
+                g.raw_set(name, Value::Nil)?;
+            }
+        }
+    }
     install_os(lua, &g)?;
     install_log(lua, &g)?;
     install_guards(lua, &g)?;
-    for name in super::engine::NOT_IN_LUA53 {
+    for name in crate::engine::NOT_IN_LUA53 {
         g.raw_set(*name, Value::Nil)?;
     }
     Ok(())
 }
 
-fn number(v: &Value, fname: &str, pos: usize) -> mlua::Result<f64> {
+/// Argument `pos` of `fname` as `luaL_checknumber` takes it, or Lua's message.
+pub fn number(v: Option<&Value>, fname: &str, pos: usize) -> mlua::Result<f64> {
     match v {
-        Value::Integer(i) => Ok(*i as f64),
-        Value::Number(n) => Ok(*n),
-        other => Err(mlua::Error::runtime(format!(
+        Some(Value::Integer(i)) => Ok(*i as f64),
+        Some(Value::Number(n)) => Ok(*n),
+        Some(other) => Err(mlua::Error::runtime(format!(
             "bad argument #{pos} to '{fname}' (number expected, got {})",
             other.type_name()
+        ))),
+        None => Err(mlua::Error::runtime(format!(
+            "bad argument #{pos} to '{fname}' (number expected, got no value)"
         ))),
     }
 }
@@ -181,7 +115,7 @@ fn install_math(lua: &Lua, g: &Table) -> mlua::Result<()> {
     let unary = |name: &'static str, f: fn(f64) -> f64| -> mlua::Result<()> {
         math.raw_set(
             name,
-            lua.create_function(move |_, x: Value| number(&x, name, 1).map(f))?,
+            lua.create_function(move |_, x: Value| number(Some(&x), name, 1).map(f))?,
         )
     };
     unary("cosh", f64::cosh)?;
@@ -191,20 +125,20 @@ fn install_math(lua: &Lua, g: &Table) -> mlua::Result<()> {
     math.raw_set(
         "pow",
         lua.create_function(|_, (x, y): (Value, Value)| {
-            Ok(number(&x, "pow", 1)?.powf(number(&y, "pow", 2)?))
+            Ok(number(Some(&x), "pow", 1)?.powf(number(Some(&y), "pow", 2)?))
         })?,
     )?;
     math.raw_set(
         "frexp",
         lua.create_function(|_, x: Value| {
-            let (m, e) = libm::frexp(number(&x, "frexp", 1)?);
+            let (m, e) = libm::frexp(number(Some(&x), "frexp", 1)?);
             Ok((m, i64::from(e)))
         })?,
     )?;
     math.raw_set(
         "ldexp",
         lua.create_function(|_, (x, e): (Value, Value)| {
-            let x = number(&x, "ldexp", 1)?;
+            let x = number(Some(&x), "ldexp", 1)?;
             let e = match e {
                 Value::Integer(i) => i,
                 Value::Number(n) if n.fract() == 0.0 && n.abs() < 9.2e18 => n as i64,
@@ -230,13 +164,36 @@ fn install_math(lua: &Lua, g: &Table) -> mlua::Result<()> {
     Ok(())
 }
 
-/// `dofile`, `loadfile`, text-only `load`, and `require` through the script's folder and the
-/// working folder (Lua files only).
-fn install_files(lua: &Lua, g: &Table, cfg: &LuaConfig) -> mlua::Result<()> {
-    let work_dir = cfg.work_dir.clone();
+/// `load` of text only: a crafted bytecode chunk can crash the interpreter.
+fn install_load(lua: &Lua, g: &Table) -> mlua::Result<()> {
+    let load: Function = g.raw_get("load")?;
+    g.raw_set(
+        "load",
+        lua.create_function(move |lua, args: Variadic<Value>| {
+            let mut args: Vec<Value> = args.into_iter().collect();
+            if args.len() < 2 {
+                args.resize(2, Value::Nil);
+            }
+            let text = Value::String(lua.create_string("t")?);
+            if args.len() < 3 {
+                args.push(text);
+            } else {
+                args[2] = text;
+            }
+            load.call::<MultiValue>(MultiValue::from_iter(args))
+        })?,
+    )?;
+
+    Ok(())
+}
+
+/// `dofile`, `loadfile`, and `require` through the script's folder and the working folder
+/// (Lua files only).
+fn install_files(lua: &Lua, g: &Table, files: Files<'_>) -> mlua::Result<()> {
+    let work_dir = files.work_dir.to_path_buf();
     // package.path as ARGoS sets it (the script's folder first), with the default `./?.lua`
     // entries made relative to the working folder.
-    let script_dir = match cfg.script.parent() {
+    let script_dir = match files.script.parent() {
         Some(p) if !p.as_os_str().is_empty() => resolve(&work_dir, &p.display().to_string()),
         _ => work_dir.clone(),
     };
@@ -285,24 +242,6 @@ fn install_files(lua: &Lua, g: &Table, cfg: &LuaConfig) -> mlua::Result<()> {
         })?,
     )?;
 
-    let load: Function = g.raw_get("load")?;
-    g.raw_set(
-        "load",
-        lua.create_function(move |lua, args: Variadic<Value>| {
-            let mut args: Vec<Value> = args.into_iter().collect();
-            if args.len() < 2 {
-                args.resize(2, Value::Nil);
-            }
-            let text = Value::String(lua.create_string("t")?);
-            if args.len() < 3 {
-                args.push(text);
-            } else {
-                args[2] = text;
-            }
-            load.call::<MultiValue>(MultiValue::from_iter(args))
-        })?,
-    )?;
-
     let templates: Vec<String> = [&script_dir, &work_dir]
         .iter()
         .flat_map(|d| {
@@ -316,7 +255,7 @@ fn install_files(lua: &Lua, g: &Table, cfg: &LuaConfig) -> mlua::Result<()> {
     package.raw_set("path", templates.join(";"))?;
     package.raw_set("cpath", "")?;
     package.raw_set("loadlib", Value::Nil)?;
-    let searchers: Table = package.raw_get(super::engine::SEARCHERS[0])?;
+    let searchers: Table = package.raw_get(crate::engine::SEARCHERS[0])?;
     let preload: Value = searchers.raw_get(1)?;
     let searcher = lua.create_function(move |lua, name: String| {
         let file = name.replace('.', "/");
@@ -345,7 +284,7 @@ fn install_files(lua: &Lua, g: &Table, cfg: &LuaConfig) -> mlua::Result<()> {
     let list = lua.create_table()?;
     list.raw_set(1, preload)?;
     list.raw_set(2, searcher)?;
-    for name in super::engine::SEARCHERS {
+    for name in crate::engine::SEARCHERS {
         package.raw_set(*name, list.clone())?;
     }
     Ok(())
@@ -377,10 +316,10 @@ fn install_os(lua: &Lua, g: &Table) -> mlua::Result<()> {
         "difftime",
         lua.create_function(|_, (a, b): (Value, Option<Value>)| {
             let b = match b {
-                Some(v) => number(&v, "difftime", 2)?,
+                Some(v) => number(Some(&v), "difftime", 2)?,
                 None => 0.0,
             };
-            Ok(number(&a, "difftime", 1)? - b)
+            Ok(number(Some(&a), "difftime", 1)? - b)
         })?,
     )?;
     g.raw_set("os", os)?;
@@ -410,7 +349,7 @@ fn install_os(lua: &Lua, g: &Table) -> mlua::Result<()> {
 
 /// One line from the arguments, as ARGoS's logger writes them (booleans as 1 or 0, other
 /// values that are not numbers or strings by their type name).
-pub(super) fn log_line(args: &[Value]) -> mlua::Result<String> {
+pub fn log_line(args: &[Value]) -> mlua::Result<String> {
     let mut line = String::new();
     for v in args {
         match v {
@@ -428,27 +367,31 @@ pub(super) fn log_line(args: &[Value]) -> mlua::Result<String> {
 /// line is made only when it will be written, so a script that logs every tick costs nothing
 /// more unless `RUST_LOG=lua=debug` asks for it.
 fn install_log(lua: &Lua, g: &Table) -> mlua::Result<()> {
-    let log = lua.create_function(|lua, args: Variadic<Value>| {
-        if tracing::enabled!(target: "lua", tracing::Level::DEBUG) {
-            let c = clock(lua);
-            let line = log_line(&args)?;
-            tracing::debug!(target: "lua", robot = c.robot, tick = c.tick, "{line}");
-        }
-        Ok(())
-    })?;
+    let log = lua.create_function(|lua, args: Variadic<Value>| write_log(lua, &args, false))?;
     g.raw_set("print", log.clone())?;
     g.raw_set("log", log)?;
     g.raw_set(
         "logerr",
-        lua.create_function(|lua, args: Variadic<Value>| {
-            if tracing::enabled!(target: "lua", tracing::Level::DEBUG) {
-                let c = clock(lua);
-                let line = log_line(&args)?;
-                tracing::debug!(target: "lua", robot = c.robot, tick = c.tick, err = true, "{line}");
-            }
-            Ok(())
-        })?,
+        lua.create_function(|lua, args: Variadic<Value>| write_log(lua, &args, true))?,
     )?;
+    Ok(())
+}
+
+/// One line of `log` (`err` false) or `logerr`, with the robot (a controller's) and the tick.
+fn write_log(lua: &Lua, args: &[Value], err: bool) -> mlua::Result<()> {
+    if !tracing::enabled!(target: "lua", tracing::Level::DEBUG) {
+        return Ok(());
+    }
+    let c = clock(lua);
+    let line = log_line(args)?;
+    match (c.robot, err) {
+        (Some(robot), false) => tracing::debug!(target: "lua", robot, tick = c.tick, "{line}"),
+        (Some(robot), true) => {
+            tracing::debug!(target: "lua", robot, tick = c.tick, err = true, "{line}")
+        }
+        (None, false) => tracing::debug!(target: "lua", tick = c.tick, "{line}"),
+        (None, true) => tracing::debug!(target: "lua", tick = c.tick, err = true, "{line}"),
+    }
     Ok(())
 }
 
@@ -458,8 +401,8 @@ fn install_log(lua: &Lua, g: &Table) -> mlua::Result<()> {
 /// yield inside a `pcall`.
 fn install_guards(lua: &Lua, g: &Table) -> mlua::Result<()> {
     let check = lua.create_function(|lua, ()| {
-        if budget_exhausted(lua) {
-            Err(budget_error())
+        if budget::exhausted(lua) {
+            Err(budget::error(lua))
         } else {
             Ok(())
         }
@@ -508,7 +451,7 @@ fn install_guards(lua: &Lua, g: &Table) -> mlua::Result<()> {
         end
         "#,
     )
-    .set_name("=chainsim sandbox")
+    .set_name(format!("={}", crate::GUARDS_CHUNK))
     .call::<()>((
         check,
         g.raw_get::<Value>("pcall")?,
@@ -528,7 +471,7 @@ fn install_guards(lua: &Lua, g: &Table) -> mlua::Result<()> {
     ))
 }
 
-pub(super) mod bit32 {
+pub mod bit32 {
     //! Lua 5.2's `bit32`, as `lbitlib.c` defines it under `LUA_COMPAT_BITLIB`: numbers are
     //! taken as integers modulo 2^32 and results are unsigned 32-bit integers.
 
