@@ -20,18 +20,23 @@
 //!   a final figure (the last value set wins). Both are the run's result
 //!   ([`LoopOutput`]), which `launch run`, `batch` and `report` show.
 //!
-//! The script runs under the same rules as a controller: no `io`, no `os`, no file loading,
-//! no `math.random` (no randomness at all: the run's randomness is the world's and the
-//! controllers' streams), text only; each hook may execute at most
-//! [`LOOP_INSTRUCTION_BUDGET`] instructions (counted, so it stops at the same tick on every
-//! machine; `pcall` cannot swallow it) and the state at most [`LOOP_MEMORY_LIMIT`] bytes. An
-//! error, a runaway hook or a bad output value becomes the run's [`LoopFault`], naming the
-//! script, its line and the tick; the run ends there, with the rows and metrics so far.
+//! The script runs in a controller's sandbox ([`lua_sandbox`]), without file loading: no
+//! `io`, no `dofile`, `loadfile` or `require`, text only, `os` with simulated time only
+//! (`os.clock()` is `loop.tick / loop.tick_rate`), `log` and `print` on the tracing target
+//! `lua`. `math.random` and `math.randomseed` behave as in a controller, drawn from ChaCha8
+//! stream [`LOOP_MATH_STREAM`] of the run seed (no robot's stream), so that a run that draws
+//! in its loop functions is the same in process and with agent processes: the loop functions
+//! run in the world in both. Each hook may execute at most [`LOOP_INSTRUCTION_BUDGET`]
+//! instructions (counted, so it stops at the same tick on every machine; `pcall` cannot
+//! swallow it) and the state at most [`LOOP_MEMORY_LIMIT`] bytes. An error, a runaway hook or
+//! a bad output value becomes the run's [`LoopFault`], naming the script, its line and the
+//! tick; the run ends there, with the rows and metrics so far.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use mlua::{Function, HookTriggers, Lua, LuaOptions, LuaSerdeExt, StdLib, Table, Value, VmState};
+use lua_sandbox::{Clock, Spec, budget};
+use mlua::{Function, Lua, LuaSerdeExt, Table, Value};
 use protocol::{Report, ReportNames, SensorFrame};
 use serde::{Deserialize, Serialize};
 
@@ -42,12 +47,11 @@ use crate::sim::scenario::{FloorRect, Scenario};
 
 /// Lua instructions one hook may execute, as a controller's step.
 pub const LOOP_INSTRUCTION_BUDGET: u64 = 50_000_000;
-/// Instructions between two looks at the budget.
-const HOOK_INTERVAL: u32 = 10_000;
 /// Bytes the loop functions' Lua state may allocate.
 pub const LOOP_MEMORY_LIMIT: usize = 256 << 20;
-/// The largest loop-functions script read.
-pub const LOOP_SOURCE_MAX_BYTES: u64 = 16 << 20;
+/// The ChaCha8 stream of the run seed that the script's `math.random` draws from: the loop
+/// functions' own, clear of the world's and every robot's.
+pub const LOOP_MATH_STREAM: u64 = u64::from_le_bytes(*b"loopmath");
 
 /// `[loop_functions]`: the script and the controllers' variables it reads.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -123,13 +127,6 @@ struct View<'a> {
     frames: &'a [SensorFrame],
 }
 
-/// Counts a hook's instructions; the world's and not the script's to reset.
-#[derive(Default)]
-struct Budget {
-    used: u64,
-    exhausted: bool,
-}
-
 /// What the script's `floor` and `output` functions have asked for during a hook.
 #[derive(Default)]
 struct Requests {
@@ -155,7 +152,9 @@ pub struct LuaLoop {
 }
 
 impl LuaLoop {
-    pub fn new(scenario: &Scenario, robots: usize) -> LuaLoop {
+    /// The script of `scenario`'s `[loop_functions]`, loaded, for `robots` robots of a run
+    /// seeded with `seed`.
+    pub fn new(scenario: &Scenario, robots: usize, seed: u64) -> LuaLoop {
         let spec = scenario
             .loop_functions
             .clone()
@@ -175,7 +174,7 @@ impl LuaLoop {
             tick: 0,
             vars: vec![Report::NONE; robots],
         };
-        match load(&spec.script) {
+        match load(&spec.script, scenario.tick_rate, seed) {
             Ok(lua) => lf.lua = Some(lua),
             Err(message) => lf.fail(0, "load", message),
         }
@@ -252,14 +251,18 @@ fn message_of(e: &mlua::Error) -> String {
     match e {
         mlua::Error::RuntimeError(m) | mlua::Error::SyntaxError { message: m, .. } => m.clone(),
         mlua::Error::CallbackError { cause, traceback } => {
-            // An error raised by one of the world's functions (`loop.robot`, `output.row`)
-            // carries no position: the script's innermost frame in the traceback is it.
+            // An error raised by one of the world's functions (`loop.robot`, `output.row`) or
+            // by the sandbox's (an exhausted budget) carries no position: the script's
+            // innermost frame in the traceback is it.
             let cause = message_of(cause);
             let at = traceback
                 .lines()
                 .map(str::trim)
                 .find(|l| {
-                    !l.starts_with('[') && !l.starts_with("stack traceback") && l.contains(": in ")
+                    !l.starts_with('[')
+                        && !l.starts_with("stack traceback")
+                        && !l.starts_with(lua_sandbox::GUARDS_CHUNK)
+                        && l.contains(": in ")
                 })
                 .and_then(|l| l.split(": in ").next());
             match at {
@@ -273,120 +276,29 @@ fn message_of(e: &mlua::Error) -> String {
 }
 
 /// A fresh state with the script loaded and its chunk run.
-fn load(script: &str) -> Result<Lua, String> {
-    let bytes = read_script(Path::new(script)).map_err(|e| format!("{script}: {e}"))?;
-    let lua = Lua::new_with(
-        StdLib::TABLE | StdLib::STRING | StdLib::MATH | StdLib::UTF8,
-        LuaOptions::default(),
-    )
-    .map_err(|e| format!("{script}: cannot start Lua: {e}"))?;
-    sandbox(&lua).map_err(|e| format!("{script}: cannot set up Lua: {e}"))?;
-    lua.set_memory_limit(LOOP_MEMORY_LIMIT)
-        .map_err(|e| format!("{script}: {e}"))?;
-    lua.set_app_data(Budget::default());
+fn load(script: &str, tick_rate: f64, seed: u64) -> Result<Lua, String> {
+    let lua = lua_sandbox::state(&Spec {
+        memory_limit: LOOP_MEMORY_LIMIT,
+        budget: (LOOP_INSTRUCTION_BUDGET, "LOOP_INSTRUCTION_BUDGET"),
+        files: None,
+        clock: Clock {
+            robot: None,
+            tick: 0,
+            tick_rate,
+        },
+        random: (seed, LOOP_MATH_STREAM),
+    })
+    .and_then(|lua| install_tables(&lua, &lua.globals()).map(|()| lua))
+    .map_err(|e| format!("{script}: cannot set up Lua: {e}"))?;
     lua.set_app_data(Requests::default());
-    let chunk = lua
-        .load(bytes)
-        .set_name(format!("@{script}"))
-        .set_mode(mlua::chunk::ChunkMode::Text);
-    chunk.exec().map_err(|e| message_of(&e))?;
+    let chunk = lua_sandbox::load_file(&lua, Path::new(script), None).map_err(|e| match e {
+        lua_sandbox::LoadError::Io(why) => format!("{script}: {why}"),
+        lua_sandbox::LoadError::Lua(e) => message_of(&e),
+    })?;
+    budget::reset(&lua);
+    chunk.call::<()>(()).map_err(|e| message_of(&e))?;
     lua.remove_app_data::<Requests>();
     Ok(lua)
-}
-
-/// A regular file of at most [`LOOP_SOURCE_MAX_BYTES`], refused before a byte is read
-/// otherwise (a FIFO would wait, a device never end).
-fn read_script(path: &Path) -> Result<Vec<u8>, String> {
-    use std::io::Read;
-    let meta = std::fs::metadata(path).map_err(|e| format!("cannot read: {e}"))?;
-    if !meta.is_file() {
-        return Err("not a regular file".to_string());
-    }
-    let mut bytes = Vec::new();
-    std::fs::File::open(path)
-        .and_then(|f| f.take(LOOP_SOURCE_MAX_BYTES + 1).read_to_end(&mut bytes))
-        .map_err(|e| format!("cannot read: {e}"))?;
-    if bytes.len() as u64 > LOOP_SOURCE_MAX_BYTES {
-        return Err(format!("longer than {LOOP_SOURCE_MAX_BYTES} bytes"));
-    }
-    Ok(bytes)
-}
-
-/// The deterministic environment: the functions that reach files, the clock, or
-/// unseeded randomness are removed, the budget is counted and re-raised past `pcall`, and
-/// the `loop`, `floor` and `output` tables are made.
-fn sandbox(lua: &Lua) -> mlua::Result<()> {
-    let g = lua.globals();
-    for name in ["dofile", "loadfile", "load", "collectgarbage", "require"] {
-        g.raw_set(name, Value::Nil)?;
-    }
-    let math: Table = g.get("math")?;
-    math.raw_set("random", Value::Nil)?;
-    math.raw_set("randomseed", Value::Nil)?;
-    let string: Table = g.get("string")?;
-    string.raw_set("dump", Value::Nil)?;
-    g.raw_set(
-        "print",
-        lua.create_function(|_, args: mlua::Variadic<Value>| {
-            if tracing::enabled!(target: "lua", tracing::Level::DEBUG) {
-                let line: Vec<String> = args
-                    .iter()
-                    .map(|v| v.to_string().unwrap_or_else(|_| v.type_name().to_string()))
-                    .collect();
-                tracing::debug!(target: "lua", "{}", line.concat());
-            }
-            Ok(())
-        })?,
-    )?;
-    g.raw_set("log", g.raw_get::<Value>("print")?)?;
-    lua.set_global_hook(
-        HookTriggers::new().every_nth_instruction(HOOK_INTERVAL),
-        |lua, debug| {
-            let mut b = lua
-                .app_data_mut::<Budget>()
-                .expect("the budget is set at creation");
-            b.used += u64::from(HOOK_INTERVAL);
-            if b.used > LOOP_INSTRUCTION_BUDGET || b.exhausted {
-                b.exhausted = true;
-                let src = debug.source();
-                let at = src.short_src.as_deref().unwrap_or("?").to_string();
-                return Err(mlua::Error::runtime(format!(
-                    "{at}:{}: more than {LOOP_INSTRUCTION_BUDGET} instructions in one hook",
-                    debug.current_line().unwrap_or(0)
-                )));
-            }
-            Ok(VmState::Continue)
-        },
-    )?;
-    let check = lua.create_function(|lua, ()| {
-        if lua.app_data_ref::<Budget>().is_some_and(|b| b.exhausted) {
-            Err(mlua::Error::runtime(format!(
-                "more than {LOOP_INSTRUCTION_BUDGET} instructions in one hook"
-            )))
-        } else {
-            Ok(())
-        }
-    })?;
-    lua.load(
-        r#"
-        local check, pcall, xpcall, error, type, find = ..., pcall, xpcall, error, type, string.find
-        local function pass(ok, ...)
-            check()
-            if not ok then
-                local e = (...)
-                if type(e) == "string" and find(e, "not enough memory", 1, true) then
-                    error(e, 0)
-                end
-            end
-            return ok, ...
-        end
-        _G.pcall = function(...) return pass(pcall(...)) end
-        _G.xpcall = function(...) return pass(xpcall(...)) end
-        "#,
-    )
-    .set_name("=loop functions sandbox")
-    .call::<()>(check)?;
-    install_tables(lua, &g)
 }
 
 fn finite(v: f64, what: &str) -> mlua::Result<f64> {
@@ -506,8 +418,8 @@ fn run_hook(
     let Value::Function(f) = g.get::<Value>(hook)? else {
         return Ok(false);
     };
-    *lua.app_data_mut::<Budget>()
-        .expect("the budget is set at creation") = Budget::default();
+    budget::reset(lua);
+    lua_sandbox::set_tick(lua, tick);
     lua.set_app_data(Requests::default());
     lua.scope(|scope| {
         let lp: Table = g.get("loop")?;
@@ -565,9 +477,10 @@ fn run_hook(
             })?,
         )?;
         let out: Value = f.call(())?;
-        if lua.app_data_ref::<Budget>().is_some_and(|b| b.exhausted) {
+        if budget::exhausted(lua) {
             return Err(mlua::Error::runtime(format!(
-                "{hook}: more than {LOOP_INSTRUCTION_BUDGET} instructions"
+                "{hook}: {}",
+                budget::of(lua).message()
             )));
         }
         Ok(!matches!(out, Value::Nil | Value::Boolean(false)))
@@ -837,7 +750,13 @@ mod tests {
             "function post_step()\n  while true do pcall(function() while true do end end) end\nend\n",
         );
         assert_eq!((f.tick, tick), (1, 1));
-        assert!(f.message.contains("instructions"), "{}", f.message);
+        assert!(
+            f.message
+                .contains("instruction budget exhausted (LOOP_INSTRUCTION_BUDGET = 50000000)"),
+            "{}",
+            f.message
+        );
+        assert!(f.message.contains(".lua:2:"), "{}", f.message);
     }
 
     #[test]
@@ -858,11 +777,46 @@ mod tests {
     }
 
     #[test]
-    fn the_sandbox_has_no_files_clock_or_unseeded_randomness() {
+    fn the_sandbox_has_no_files_wall_clock_or_unseeded_randomness() {
         let (f, _, _) = fault(
             "sandbox",
-            "assert(io == nil and os == nil and dofile == nil and load == nil and require == nil)\nassert(math.random == nil)\nfunction post_step() output.metric('x', 0/0) end\n",
+            "assert(io == nil and dofile == nil and loadfile == nil and require == nil)\n\
+             assert(package == nil and os.getenv == nil and os.execute == nil)\n\
+             assert(load(string.dump(function() end)) == nil)\n\
+             function post_step() assert(os.clock() == loop.tick / loop.tick_rate) output.metric('x', 0/0) end\n",
         );
         assert!(f.message.contains("not a finite number"), "{}", f.message);
+    }
+
+    /// The draws of `math.random` in `init` (after `math.randomseed(x)` when `reseed`), in a
+    /// run of `seed`.
+    fn draws(seed: u64, reseed: Option<i64>) -> Vec<f64> {
+        let prelude = reseed.map_or(String::new(), |x| format!("math.randomseed({x})"));
+        let s = scenario(
+            &format!("random-{seed}-{reseed:?}"),
+            &format!(
+                "function init() {prelude} for i = 1, 8 do output.metric('d' .. i, math.random(1, 1000000)) end end"
+            ),
+            &[],
+        );
+        let world = World::new(&s, seed).unwrap();
+        let out = output(&world);
+        assert_eq!(out.fault, None);
+        out.metrics.values().copied().collect()
+    }
+
+    #[test]
+    fn math_random_draws_from_the_run_seed_and_its_own_stream() {
+        let a = draws(7, None);
+        assert_eq!(a.len(), 8);
+        assert_eq!(a, draws(7, None), "the same seed draws the same");
+        assert_ne!(a, draws(8, None), "another seed draws otherwise");
+        // A script that seeds itself still depends on the run's seed.
+        assert_eq!(draws(7, Some(3)), draws(7, Some(3)));
+        assert_ne!(draws(7, Some(3)), draws(8, Some(3)));
+        // Not a controller's stream: robot 1's `math.random` of the same seed.
+        let mut robot = lua_sandbox::MathRandom::new(7, 3 << 32 | 1);
+        let first = (robot.unit() * 1_000_000.0) as i64 as f64 + 1.0;
+        assert_ne!(a[0], first);
     }
 }

@@ -111,12 +111,12 @@ pub enum Experiment {
 }
 
 impl Experiment {
-    /// The experiment `scenario` names, for `robots` robots.
-    pub fn new(scenario: &Scenario, robots: usize) -> Experiment {
+    /// The experiment `scenario` names, for `robots` robots of a run seeded with `seed`.
+    pub fn new(scenario: &Scenario, robots: usize, seed: u64) -> Experiment {
         match scenario.experiment {
             ExperimentKind::Chain => Experiment::Chain(chain::Chain::new(scenario, robots)),
             ExperimentKind::None => Experiment::None(none::Nothing),
-            ExperimentKind::Lua => Experiment::Lua(lua::LuaLoop::new(scenario, robots)),
+            ExperimentKind::Lua => Experiment::Lua(lua::LuaLoop::new(scenario, robots, seed)),
         }
     }
 

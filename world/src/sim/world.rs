@@ -114,7 +114,7 @@ impl World {
         };
         let arena = Arena::new(scenario);
         let poses = place(scenario, &arena, seed)?;
-        let mut world = Self::from_parts(scenario, arena, &poses);
+        let mut world = Self::from_parts(scenario, arena, &poses, seed);
         world.seed_noise(seed);
         Ok(world)
     }
@@ -129,12 +129,12 @@ impl World {
     }
 
     /// Robots at the given poses (ids 1..), for hand-placed cases such as ARGoS's golden
-    /// readings. `extra` boxes join the scenario's.
+    /// readings. `extra` boxes join the scenario's. Its loop functions draw from seed 0.
     pub fn with_poses(scenario: &Scenario, poses: &[Pose]) -> World {
-        Self::from_parts(scenario, Arena::new(scenario), poses)
+        Self::from_parts(scenario, Arena::new(scenario), poses, 0)
     }
 
-    fn from_parts(scenario: &Scenario, mut arena: Arena, poses: &[Pose]) -> World {
+    fn from_parts(scenario: &Scenario, mut arena: Arena, poses: &[Pose], seed: u64) -> World {
         let n = poses.len();
         let bodies: Vec<Body> = poses
             .iter()
@@ -146,7 +146,7 @@ impl World {
                 failed_at: None,
             })
             .collect();
-        let mut experiment = Experiment::new(scenario, n);
+        let mut experiment = Experiment::new(scenario, n, seed);
         experiment.init(&bodies);
         experiment.repaint(&mut arena);
         World {
