@@ -1,5 +1,7 @@
 -- Aggregation loop functions: paint the black square the robots gather on, count the robots
 -- on it each tick (robot.on_spot, declared in the file's reads), and end the run once all are.
+-- Each tick's row also samples one robot at random (math.random, the loop functions' own
+-- stream of the run seed) and notes its distance from the spot's centre.
 local HALF = 0.35
 local first_all
 
@@ -16,7 +18,8 @@ end
 
 function post_step()
   local n = on_spot()
-  output.row{on_spot = n}
+  local sampled = loop.robots[math.random(#loop.robots)].pose
+  output.row{on_spot = n, sampled_distance = math.sqrt(sampled.x ^ 2 + sampled.y ^ 2)}
   if n == #loop.robots and not first_all then first_all = loop.tick end
 end
 
