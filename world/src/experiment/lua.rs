@@ -815,7 +815,7 @@ mod tests {
         assert_eq!(draws(7, Some(3)), draws(7, Some(3)));
         assert_ne!(draws(7, Some(3)), draws(8, Some(3)));
         // Not a controller's stream: robot 1's `math.random` of the same seed.
-        let mut robot = lua_sandbox::MathRandom::new(7, 3 << 32 | 1);
+        let mut robot = lua_sandbox::MathRandom::new(7, (3 << 32) + 1);
         let first = (robot.unit() * 1_000_000.0) as i64 as f64 + 1.0;
         assert_ne!(a[0], first);
     }
