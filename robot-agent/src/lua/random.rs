@@ -150,9 +150,9 @@ pub(super) fn install(lua: &Lua, cfg: &LuaConfig) -> mlua::Result<()> {
             arity("uniform", &a, &[0, 1, 2], "0, 1, or 2 arguments")?;
             let (min, max) = match a.len() {
                 0 => (0.0, 1.0),
-                1 => (0.0, number(a.get(0), "uniform", 1)?),
+                1 => (0.0, number(a.first(), "uniform", 1)?),
                 _ => (
-                    number(a.get(0), "uniform", 1)?,
+                    number(a.first(), "uniform", 1)?,
                     number(a.get(1), "uniform", 2)?,
                 ),
             };
@@ -164,9 +164,9 @@ pub(super) fn install(lua: &Lua, cfg: &LuaConfig) -> mlua::Result<()> {
         lua.create_function(|lua, a: Variadic<Value>| {
             arity("uniform_int", &a, &[1, 2], "1 or 2 arguments")?;
             let (min, max) = match a.len() {
-                1 => (0.0, number(a.get(0), "uniform_int", 1)?.floor()),
+                1 => (0.0, number(a.first(), "uniform_int", 1)?.floor()),
                 _ => (
-                    number(a.get(0), "uniform_int", 1)?.floor(),
+                    number(a.first(), "uniform_int", 1)?.floor(),
                     number(a.get(1), "uniform_int", 2)?.floor(),
                 ),
             };
@@ -191,7 +191,7 @@ pub(super) fn install(lua: &Lua, cfg: &LuaConfig) -> mlua::Result<()> {
         "gaussian",
         lua.create_function(|lua, a: Variadic<Value>| {
             arity("gaussian", &a, &[1, 2], "1 or 2 arguments")?;
-            let stddev = number(a.get(0), "gaussian", 1)?;
+            let stddev = number(a.first(), "gaussian", 1)?;
             let mean = match a.get(1) {
                 Some(v) => number(Some(v), "gaussian", 2)?,
                 None => 0.0,
@@ -203,7 +203,7 @@ pub(super) fn install(lua: &Lua, cfg: &LuaConfig) -> mlua::Result<()> {
         "exponential",
         lua.create_function(|lua, a: Variadic<Value>| {
             arity("exponential", &a, &[1], "1 argument")?;
-            let mean = number(a.get(0), "exponential", 1)?;
+            let mean = number(a.first(), "exponential", 1)?;
             Ok(with_rng(lua, |r| -unit(&mut r.robot).ln() * mean))
         })?,
     )?;
@@ -211,7 +211,7 @@ pub(super) fn install(lua: &Lua, cfg: &LuaConfig) -> mlua::Result<()> {
         "poisson",
         lua.create_function(|lua, a: Variadic<Value>| {
             arity("poisson", &a, &[1], "1 argument")?;
-            let mean = number(a.get(0), "poisson", 1)?;
+            let mean = number(a.first(), "poisson", 1)?;
             with_rng(lua, |r| poisson(&mut r.robot, mean)).map_err(mlua::Error::runtime)
         })?,
     )?;
