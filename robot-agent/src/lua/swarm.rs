@@ -437,13 +437,12 @@ impl Serve {
         while let Ok(job) = jobs.recv() {
             let finished = matches!(job, Job::Finish);
             let carried_on = self.each(|slot, robot| match job {
-                Job::Step { tick } => {
-                    (slot.due == Some(tick) && slot.done != Some(tick)).then_some(Work::Step {
+                Job::Step { tick } => (slot.due == Some(tick) && slot.done != Some(tick))
+                    .then_some(Work::Step {
                         tick,
                         frame: slot.frame,
                         command: slot.command,
-                    })
-                }
+                    }),
                 Job::Respawn { robot: id } => (robot.cfg.robot_id == id).then_some(Work::Respawn),
                 Job::Finish => Some(Work::Destroy),
             });

@@ -1157,3 +1157,38 @@ fn wheel_encoders_join_the_wheels_table() {
         Value::Nil
     ));
 }
+
+/// Frame 0, the world before its first step, is answered with what `init` set and without a
+/// call of `step`, so that init's wheels move the robot in tick 1 and its message is heard at
+/// tick 1, as in ARGoS; `step` first runs at tick 1, and what it sets goes out with tick 1's
+/// command.
+#[test]
+fn frame_0_is_answered_with_what_init_set_and_step_starts_at_tick_1() {
+    let dir = folder(
+        "init-acts",
+        &[(
+            "main.lua",
+            "steps = 0\n\
+             function init() robot.wheels.set_velocity(3, 4) robot.range_and_bearing.set_data(1, 42) end\n\
+             function step() steps = steps + 1 robot.wheels.set_velocity(5, 6) end",
+        )],
+    );
+    let mut c = LuaController::new(&LuaConfig::new(dir.join("main.lua"), 1, 1)).unwrap();
+    let mut out = Command::idle(1);
+    c.step(&frame(0, 1), &mut out).unwrap();
+    assert_eq!(
+        (out.tick, out.wheels.left_cm_s, out.wheels.right_cm_s),
+        (0, 3.0, 4.0)
+    );
+    assert_eq!(out.range_and_bearing.payload[0], 42);
+    let steps = |c: &LuaController| -> i64 { c.lua().load("return steps").eval().unwrap() };
+    assert_eq!(steps(&c), 0, "no step for frame 0");
+    c.step(&frame(1, 1), &mut out).unwrap();
+    assert_eq!(
+        (out.tick, out.wheels.left_cm_s, out.wheels.right_cm_s),
+        (1, 5.0, 6.0)
+    );
+    assert_eq!(out.range_and_bearing.payload[0], 42);
+    assert_eq!(steps(&c), 1);
+    let _ = std::fs::remove_dir_all(dir);
+}

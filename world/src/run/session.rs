@@ -323,7 +323,11 @@ mod tests {
             };
             let stop = AtomicBool::new(false);
             let r = run(&mut world, &mut t, &config(n), &mut Unobserved, &stop).unwrap();
-            assert_eq!(t.seen, (0..=n).collect::<Vec<_>>(), "frame 0, then one step per tick");
+            assert_eq!(
+                t.seen,
+                (0..=n).collect::<Vec<_>>(),
+                "frame 0, then one step per tick"
+            );
             assert_eq!(r.ticks, n);
             let logged: Vec<(u64, u32)> = r.faults.iter().map(|f| (f.tick, f.robot)).collect();
             assert_eq!(logged, vec![(n, 1)]);

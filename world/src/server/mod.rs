@@ -500,7 +500,10 @@ impl ShmTransport {
             return Ok(());
         };
         self.inspect(i, tick, &mut c);
-        if let Some(l) = self.latency.as_mut() {
+        // Frame 0 is the controllers' initialisation, not a step: latency counts steps.
+        if tick > 0
+            && let Some(l) = self.latency.as_mut()
+        {
             l.recorder.record_agent(
                 i,
                 &AgentSample {
@@ -725,7 +728,7 @@ impl Transport for ShmTransport {
         let tick_times = self
             .latency
             .as_mut()
-            .filter(|_| first_publish_ns != 0)
+            .filter(|_| first_publish_ns != 0 && tick > 0)
             .map(|l| {
                 let end = last_received_ns.unwrap_or_else(monotonic_ns);
                 let step = l.last_end_ns.map(|e| first_publish_ns.saturating_sub(e));

@@ -578,8 +578,11 @@ impl HostsTransport {
         let now = monotonic_ns();
         let round_trip = now.saturating_sub(self.hosts[h].sent_ns);
         let on_host = sent_ns.saturating_sub(received_ns);
-        self.network
-            .record(h, round_trip.saturating_sub(on_host), round_trip);
+        // Frame 0 is the controllers' initialisation, not a step: latency counts steps.
+        if tick > 0 {
+            self.network
+                .record(h, round_trip.saturating_sub(on_host), round_trip);
+        }
         self.hosts[h].awaiting = None;
     }
 }
@@ -775,9 +778,11 @@ impl Transport for HostsTransport {
             self.injector.note_lost(l.robot);
         }
         let end = monotonic_ns();
-        let step = self.last_end_ns.map(|e| started_ns.saturating_sub(e));
+        if tick > 0 {
+            let step = self.last_end_ns.map(|e| started_ns.saturating_sub(e));
+            self.ticks.record_tick(step, end.saturating_sub(started_ns));
+        }
         self.last_end_ns = Some(end);
-        self.ticks.record_tick(step, end.saturating_sub(started_ns));
         Ok(losses)
     }
 
