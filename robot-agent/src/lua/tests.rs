@@ -1173,7 +1173,9 @@ fn frame_0_is_answered_with_what_init_set_and_step_starts_at_tick_1() {
              function step() steps = steps + 1 robot.wheels.set_velocity(5, 6) end",
         )],
     );
-    let mut c = LuaController::new(&LuaConfig::new(dir.join("main.lua"), 1, 1)).unwrap();
+    let mut cfg = LuaConfig::new(dir.join("main.lua"), 1, 1);
+    cfg.rig = rig();
+    let mut c = LuaController::new(&cfg).unwrap();
     let mut out = Command::idle(1);
     c.step(&frame(0, 1), &mut out).unwrap();
     assert_eq!(

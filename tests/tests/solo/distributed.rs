@@ -219,12 +219,14 @@ fn bad_commands_are_counted_not_fatal() {
         "bad input is refused or repaired, not a failure"
     );
     let issues = &r["command_issues"];
-    // One bad command per tick answered (ticks 1 to 300: the last tick's answers count too), each counted.
-    assert_eq!(issues["wrong_tick"], 300, "{issues}");
-    assert_eq!(issues["wrong_robot"], 300, "{issues}");
-    assert_eq!(issues["non_finite_wheels"], 2 * 300, "{issues}");
-    assert_eq!(issues["clamped_wheels"], 2 * 300, "{issues}");
-    assert_eq!(issues["malformed_snapshots"], 300, "{issues}");
+    // One bad command per frame answered, each counted: frames 0 to 300 (frame 0's answer
+    // acts in tick 1, and the last tick's answers count too).
+    let answered = 301;
+    assert_eq!(issues["wrong_tick"], answered, "{issues}");
+    assert_eq!(issues["wrong_robot"], answered, "{issues}");
+    assert_eq!(issues["non_finite_wheels"], 2 * answered, "{issues}");
+    assert_eq!(issues["clamped_wheels"], 2 * answered, "{issues}");
+    assert_eq!(issues["malformed_snapshots"], answered, "{issues}");
     assert_clean(&id);
 }
 
