@@ -55,6 +55,17 @@ macro_rules! sensor_frame {
 
 crate::for_each_device!(sensor_frame);
 
+/// Frame 0 is the world as placed, before its first step: controllers answer it with what
+/// their initialisation set (what an ARGoS script sets in `init`), which acts during tick 1.
+/// Every later tick is a step. Runners, latency and fault schedules tell the two apart here.
+pub const INIT_TICK: u64 = 0;
+
+/// Whether the exchange of `tick` asks the controllers for a step (every tick but
+/// [`INIT_TICK`]): what latency counts and what a controller's `step` answers.
+pub const fn is_step(tick: u64) -> bool {
+    tick != INIT_TICK
+}
+
 impl Default for SensorFrame {
     fn default() -> Self {
         Self::EMPTY

@@ -22,7 +22,7 @@ mod report;
 
 pub use command::{Command, CommandIssues, CommandTiming, SNAPSHOT_BYTES, SnapshotRef};
 pub use devices::distance_scanner::ScannerDrive;
-pub use frame::{FrameTiming, SensorFrame};
+pub use frame::{FrameTiming, INIT_TICK, SensorFrame, is_step};
 pub use params::{ControllerParams, ControllerVariant, FORGOTTEN_TICKS, LEAN_MAX_HOP, LeanParams};
 pub use report::{REPORT_NAME_BYTES, REPORT_SLOTS, Report, ReportNames, ReportSlots};
 

@@ -186,10 +186,10 @@ pub trait Controller {
         names: &ReportNames,
         out: &mut Command,
     ) -> Result<(), ControllerError> {
-        if out.tick == 0 {
-            self.first(frame, names, out)
-        } else {
+        if protocol::is_step(out.tick) {
             self.step_reporting(frame, names, out)
+        } else {
+            self.first(frame, names, out)
         }
     }
 }

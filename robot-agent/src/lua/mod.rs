@@ -475,30 +475,39 @@ impl LuaController {
     /// devices' settings and the report into `out`; `snapshot` and `timing` are the runner's (see
     /// [`Self::snapshot`]).
     ///
-    /// Frame 0 is the world before its first step, the moment ARGoS runs `init`: it is
-    /// answered with what `init` set, and `step` is not called. So, as in ARGoS, whose every
-    /// tick acts before it senses, wheels set in `init` move the robot during tick 1, a
-    /// message set there is heard at tick 1, and `step` first runs on tick 1's readings.
-    ///
     /// The report holds, slot by slot, the `robot` table's variables the experiment named
     /// (`LuaConfig::report`), as [`Self::report`] reads them. An error leaves `out`
     /// untouched; the runner fails the robot at this tick.
     pub fn step(&mut self, frame: &SensorFrame, out: &mut Command) -> Result<(), LuaError> {
         self.tick = frame.tick;
         self.set_clock();
-        if frame.tick > 0 {
-            let lua = self.lua.clone();
-            let rig = self.rig;
-            self.run(Phase::Step, || robot::write_readings(&lua, &rig, frame))?;
-            self.call(Phase::Step, "step", true)?;
-        }
+        let lua = self.lua.clone();
+        let rig = self.rig;
+        self.run(Phase::Step, || robot::write_readings(&lua, &rig, frame))?;
+        self.call(Phase::Step, "step", true)?;
+        self.write_command(frame.tick, out);
+        Ok(())
+    }
+
+    /// The answer to frame 0, the world before its first step, the moment ARGoS runs `init`:
+    /// what `init` set, and the report after it; `step` is not called. So, as in ARGoS, whose
+    /// every tick acts before it senses, wheels set in `init` move the robot during tick 1, a
+    /// message set there is heard at tick 1, and `step` first runs on tick 1's readings.
+    pub fn first(&mut self, frame: &SensorFrame, out: &mut Command) -> Result<(), LuaError> {
+        self.tick = frame.tick;
+        self.set_clock();
+        self.write_command(frame.tick, out);
+        Ok(())
+    }
+
+    /// The devices' settings and the report into `out`, for `tick`.
+    fn write_command(&self, tick: u64, out: &mut Command) {
         out.report = Report::answer(&self.report, |name| robot::read_report(&self.lua, name));
         let act = self.actuators();
-        out.tick = frame.tick;
+        out.tick = tick;
         out.robot_id = self.robot_id;
         out._reserved = 0;
         crate::devices::command(&act.devices, &self.rig, out);
-        Ok(())
     }
 
     /// The `robot` table's variable `name` after the last step: a number, or a table's

@@ -66,14 +66,14 @@ impl Controller for LuaRobot {
         Ok(self.lua.step(frame, out)?)
     }
 
-    /// What `init` set, with the report after it ([`LuaController::step`] of frame 0).
+    /// What `init` set, with the report after it ([`LuaController::first`]).
     fn first(
         &mut self,
         frame: &SensorFrame,
         _names: &ReportNames,
         out: &mut Command,
     ) -> Result<(), ControllerError> {
-        Ok(self.lua.step(frame, out)?)
+        Ok(self.lua.first(frame, out)?)
     }
 
     fn report(&self, name: &str) -> Option<f64> {

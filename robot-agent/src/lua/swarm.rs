@@ -518,7 +518,8 @@ impl Serve {
 }
 
 impl Robot {
-    /// One step (and its snapshot); a failure drops the state, so it is reported once.
+    /// One answer, frame 0's ([`LuaController::first`]) or a step's, and its snapshot; a
+    /// failure drops the state, so it is reported once.
     fn step(
         &mut self,
         frame: &SensorFrame,
@@ -530,7 +531,11 @@ impl Robot {
             Life::Ready(lua) => lua,
             Life::Gone => return Ok(()),
         };
-        lua.step(frame, out)?;
+        if protocol::is_step(frame.tick) {
+            lua.step(frame, out)?;
+        } else {
+            lua.first(frame, out)?;
+        }
         if snapshots {
             self.snapshot = lua.snapshot()?;
             if self.snapshot.len() > protocol::SNAPSHOT_BYTES {

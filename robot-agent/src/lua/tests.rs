@@ -1177,7 +1177,7 @@ fn frame_0_is_answered_with_what_init_set_and_step_starts_at_tick_1() {
     cfg.rig = rig();
     let mut c = LuaController::new(&cfg).unwrap();
     let mut out = Command::idle(1);
-    c.step(&frame(0, 1), &mut out).unwrap();
+    c.first(&frame(0, 1), &mut out).unwrap();
     assert_eq!(
         (out.tick, out.wheels.left_cm_s, out.wheels.right_cm_s),
         (0, 3.0, 4.0)

@@ -537,8 +537,8 @@ impl<T: Transport> Transport for TimedTransport<T> {
             .map(|e| start.duration_since(e).as_nanos() as u64);
         let out = self.inner.exchange(tick, frames, live, commands);
         let end = std::time::Instant::now();
-        // Frame 0 is the controllers' initialisation, not a step: latency counts steps.
-        if tick > 0 {
+        // Latency counts steps, not frame 0's answer (the controllers' initialisation).
+        if protocol::is_step(tick) {
             self.recorder
                 .record_tick(step, end.duration_since(start).as_nanos() as u64);
         }

@@ -70,13 +70,13 @@ pub fn run(
     // Frame 0, before the world's first step, is answered with what each controller's
     // initialisation set (a Lua script's `init`), which then acts during tick 1 as in ARGoS.
     // No fault is scheduled for it: the schedule's ticks are the world's steps.
-    if world.tick() == 0 {
+    if world.tick() == protocol::INIT_TICK {
         mark_live(world, &mut live);
-        match transport.exchange(0, &frames, &live, &mut commands) {
+        match transport.exchange(protocol::INIT_TICK, &frames, &live, &mut commands) {
             Err(TransportError::Interrupted) => interrupted = true,
             other => {
                 let lost = other?;
-                record_losses(world, config, 0, lost, &mut faults)?;
+                record_losses(world, config, protocol::INIT_TICK, lost, &mut faults)?;
             }
         }
     }

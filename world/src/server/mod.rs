@@ -500,8 +500,8 @@ impl ShmTransport {
             return Ok(());
         };
         self.inspect(i, tick, &mut c);
-        // Frame 0 is the controllers' initialisation, not a step: latency counts steps.
-        if tick > 0
+        // Latency counts steps, not frame 0's answer (the controllers' initialisation).
+        if protocol::is_step(tick)
             && let Some(l) = self.latency.as_mut()
         {
             l.recorder.record_agent(
@@ -728,7 +728,7 @@ impl Transport for ShmTransport {
         let tick_times = self
             .latency
             .as_mut()
-            .filter(|_| first_publish_ns != 0 && tick > 0)
+            .filter(|_| first_publish_ns != 0 && protocol::is_step(tick))
             .map(|l| {
                 let end = last_received_ns.unwrap_or_else(monotonic_ns);
                 let step = l.last_end_ns.map(|e| first_publish_ns.saturating_sub(e));

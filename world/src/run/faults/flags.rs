@@ -55,7 +55,7 @@ pub(super) fn parse_at<'a>(
             format!("{:?} is not a tick (1 to {})", tick.trim(), u64::MAX),
         )
     })?;
-    if tick == 0 {
+    if !protocol::is_step(tick) {
         return Err(FaultError::TickZero {
             flag,
             spec: spec.to_string(),

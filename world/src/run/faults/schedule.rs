@@ -123,7 +123,7 @@ impl FaultSchedule {
         for (i, k) in self.kills.iter().enumerate() {
             let spec = format!("{}@{}", k.robot, k.tick);
             check_robot("kill", &spec, k.robot, robots)?;
-            if k.tick == 0 {
+            if !protocol::is_step(k.tick) {
                 return Err(FaultError::TickZero { flag: "kill", spec });
             }
             let earlier = &self.kills[..i];
@@ -146,7 +146,7 @@ impl FaultSchedule {
         for (i, h) in self.hangs.iter().enumerate() {
             let spec = format!("{}@{}", h.robot, h.tick);
             check_robot("hang", &spec, h.robot, robots)?;
-            if h.tick == 0 {
+            if !protocol::is_step(h.tick) {
                 return Err(FaultError::TickZero { flag: "hang", spec });
             }
             match h.resume {

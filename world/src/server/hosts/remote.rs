@@ -578,8 +578,8 @@ impl HostsTransport {
         let now = monotonic_ns();
         let round_trip = now.saturating_sub(self.hosts[h].sent_ns);
         let on_host = sent_ns.saturating_sub(received_ns);
-        // Frame 0 is the controllers' initialisation, not a step: latency counts steps.
-        if tick > 0 {
+        // Latency counts steps, not frame 0's answer (the controllers' initialisation).
+        if protocol::is_step(tick) {
             self.network
                 .record(h, round_trip.saturating_sub(on_host), round_trip);
         }
@@ -778,7 +778,7 @@ impl Transport for HostsTransport {
             self.injector.note_lost(l.robot);
         }
         let end = monotonic_ns();
-        if tick > 0 {
+        if protocol::is_step(tick) {
             let step = self.last_end_ns.map(|e| started_ns.saturating_sub(e));
             self.ticks.record_tick(step, end.saturating_sub(started_ns));
         }
