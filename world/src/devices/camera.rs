@@ -25,6 +25,7 @@ use protocol::devices::camera::{Blob, Config, Reading, Setting};
 use protocol::devices::leds::{LEDS, RING};
 
 use super::light::Ray;
+use super::rig::Near;
 use super::{Compare, Device, GoldenPart, Problem, Reach, View};
 use crate::sim::geometry::RobotShape;
 use crate::sim::scenario::Scenario;
@@ -136,6 +137,14 @@ pub struct Model {
     leds: bool,
 }
 
+/// A camera's working space for one tick: the blobs found so far, and the robots that might
+/// hide the LEDs of the robot being looked at.
+#[derive(Default)]
+pub struct Sight {
+    found: Vec<Found>,
+    occluders: Vec<Near>,
+}
+
 /// One blob found, with where ARGoS's grid puts it.
 #[derive(Clone, Copy, Debug)]
 pub struct Found {
@@ -145,10 +154,12 @@ pub struct Found {
 
 impl Model {
     /// A blob for the point `p` if the camera at `cam` (yaw `yaw`) sees it; `None` when it is
-    /// outside the square, too high, or hidden.
+    /// outside the square, too high, or hidden. `robots` holds every robot that can hide it
+    /// (more are only slower).
     fn see(
         &self,
         v: &View<'_>,
+        robots: &[Near],
         cam: &[f64; 3],
         yaw: f64,
         p: [f64; 3],
@@ -176,7 +187,7 @@ impl Model {
                 .cylinders
                 .iter()
                 .any(|b| ray.cylinder_hides(&v.scene.cylinders[b.index as usize]))
-            || v.near.robots.iter().any(|n| {
+            || robots.iter().any(|n| {
                 if n.dist > dist + extent
                     || (rel[0] * n.rel.y - rel[1] * n.rel.x).abs() > extent * dist
                 {
@@ -197,12 +208,44 @@ impl Model {
     }
 }
 
+impl Model {
+    /// Whether any LED of robot `n` (the ring and the beacon lie within [`LED_RING_RADIUS`]
+    /// of its centre) can fall inside the camera's square: the others are skipped whole.
+    fn ring_may_show(&self, n: &Near) -> bool {
+        let reach = self.half_range + LED_RING_RADIUS + 1e-9;
+        n.rel.x.abs() < reach && n.rel.y.abs() < reach
+    }
+
+    /// The robots of `near` that can hide an LED of robot `target`, into `into`: those that
+    /// [`Model::see`]'s cull keeps for some point within [`LED_RING_RADIUS`] of the target's
+    /// centre. Such a robot is at most the LED's distance plus its extent from the camera,
+    /// and within its extent of the camera-to-LED line; that line turns from the line to the
+    /// centre by at most `asin(R / d)` (R the ring's radius, d the centre's distance), which
+    /// moves a point at distance `r` by at most `r * asin(R / d)`. So all of `near` is kept
+    /// when the camera is within two ring radii of the centre, where the bound is loose.
+    fn hiders<'a>(&self, near: &'a [Near], target: &Near, into: &'a mut Vec<Near>) -> &'a [Near] {
+        let (d, c) = (target.dist, target.rel);
+        if d <= 2.0 * LED_RING_RADIUS {
+            return near;
+        }
+        let extent = self.shape.extent() + 1e-9;
+        let reach = d + LED_RING_RADIUS + extent + 1e-9;
+        let width = (extent + reach * (LED_RING_RADIUS / d).asin()) * (1.0 + 1e-9) + 1e-9;
+        into.clear();
+        into.extend(
+            near.iter()
+                .filter(|m| m.dist <= reach && (c.x * m.rel.y - c.y * m.rel.x).abs() <= width * d),
+        );
+        into
+    }
+}
+
 impl Device for Model {
     type Spec = Spec;
     type Reading = Reading;
     type Setting = Setting;
     type Config = Config;
-    type Scratch = Vec<Found>;
+    type Scratch = Sight;
     /// The blobs the camera saw last, which a disabled camera keeps.
     type Slot = Reading;
     type GoldenCase = Plan;
@@ -305,18 +348,19 @@ impl Device for Model {
         }
     }
 
-    fn sense(&self, v: &View<'_>, found: &mut Vec<Found>, last: &mut Reading, out: &mut Reading) {
+    fn sense(&self, v: &View<'_>, sight: &mut Sight, last: &mut Reading, out: &mut Reading) {
         if !self.enabled.get(v.index).copied().unwrap_or(false) {
             copy(last, out);
             return;
         }
+        let Sight { found, occluders } = sight;
         found.clear();
         let c = v.me.centre;
         let cam = [c.x, c.y, ELEVATION];
         // The yaw as the embodied entity's orientation gives it back (`ToEulerAngles`).
         let yaw = super::positioning::orientation(v.me.yaw).euler_zyx()[0];
         for (k, l) in self.lights.iter().enumerate() {
-            if let Some(blob) = self.see(v, &cam, yaw, l.position, l.colour) {
+            if let Some(blob) = self.see(v, &v.near.robots, &cam, yaw, l.position, l.colour) {
                 let (row, col) = self.grid.cell(l.position[0], l.position[1]);
                 found.push(Found {
                     key: (row, col, k as u32),
@@ -332,6 +376,10 @@ impl Device for Model {
                 let Some(set) = leds.get(j).filter(|s| s.lit()) else {
                     continue;
                 };
+                if !self.ring_may_show(n) {
+                    continue;
+                }
+                let hiders = self.hiders(&v.near.robots, n, occluders);
                 let o = &v.scene.solids[j];
                 let (sin, cos) = o.yaw.sin_cos();
                 for (k, (colour, off)) in set.colours.iter().zip(&self.offsets).enumerate() {
@@ -343,7 +391,7 @@ impl Device for Model {
                         o.centre.y + off[0] * sin + off[1] * cos,
                         off[2],
                     ];
-                    if let Some(blob) = self.see(v, &cam, yaw, p, *colour) {
+                    if let Some(blob) = self.see(v, hiders, &cam, yaw, p, *colour) {
                         let (row, col) = self.grid.cell(p[0], p[1]);
                         found.push(Found {
                             key: (row, col, first + (j * LEDS + k) as u32),

@@ -710,35 +710,52 @@ fn camera_speed() {
             medium: Some("leds".into()),
         });
     }
-    for lit in [true, false] {
-        let mut w = crate::sim::World::new(&s, 1).expect("placed");
-        let n = w.bodies().len();
-        assert_eq!(n, 50);
-        let mut frames = vec![SensorFrame::default(); n];
-        let ticks = 5000;
-        let mut blobs = 0u64;
-        let colour = if lit { Rgb(255, 0, 0) } else { Rgb::BLACK };
-        let start = std::time::Instant::now();
-        for t in 0..ticks {
-            let commands: Vec<Command> = (0..n)
-                .map(|i| {
-                    let mut c = Command::idle(i as u32 + 1);
-                    c.tick = t;
-                    c.wheels = protocol::devices::wheels::Setting::new(2.0, -2.0);
-                    c.leds = protocol::devices::leds::Setting::all(colour);
-                    c.camera = protocol::devices::camera::Setting::new(true);
-                    c
-                })
-                .collect();
-            w.step(&commands, &mut frames).expect("steps");
-            blobs += frames.iter().map(|f| u64::from(f.camera.len)).sum::<u64>();
+    let beacon = {
+        let mut l = protocol::devices::leds::Setting::all(Rgb::BLACK);
+        l.colours[protocol::devices::leds::RING] = Rgb(255, 0, 0);
+        l
+    };
+    let cases = [
+        (
+            "every LED lit",
+            protocol::devices::leds::Setting::all(Rgb(255, 0, 0)),
+        ),
+        ("the beacon lit", beacon),
+        (
+            "LEDs off",
+            protocol::devices::leds::Setting::all(Rgb::BLACK),
+        ),
+    ];
+    for threads in [1, 2] {
+        for (what, leds) in cases {
+            let mut w = crate::sim::World::new(&s, 1).expect("placed");
+            w.set_threads(threads).expect("threads");
+            let n = w.bodies().len();
+            assert_eq!(n, 50);
+            let mut frames = vec![SensorFrame::default(); n];
+            let ticks = 5000;
+            let mut blobs = 0u64;
+            let start = std::time::Instant::now();
+            for t in 0..ticks {
+                let commands: Vec<Command> = (0..n)
+                    .map(|i| {
+                        let mut c = Command::idle(i as u32 + 1);
+                        c.tick = t;
+                        c.wheels = protocol::devices::wheels::Setting::new(2.0, -2.0);
+                        c.leds = leds;
+                        c.camera = protocol::devices::camera::Setting::new(true);
+                        c
+                    })
+                    .collect();
+                w.step(&commands, &mut frames).expect("steps");
+                blobs += frames.iter().map(|f| u64::from(f.camera.len)).sum::<u64>();
+            }
+            let secs = start.elapsed().as_secs_f64();
+            println!(
+                "50 robots, proximity + light + LEDs ({what}) + camera, {threads} sensing thread(s): {:.0} ticks/s ({:.1} blobs per robot and tick)",
+                ticks as f64 / secs,
+                blobs as f64 / (ticks as f64 * n as f64)
+            );
         }
-        let secs = start.elapsed().as_secs_f64();
-        println!(
-            "50 robots, proximity + light + LEDs ({}) + camera: {:.0} ticks/s ({:.1} blobs per robot and tick)",
-            if lit { "all lit" } else { "off" },
-            ticks as f64 / secs,
-            blobs as f64 / (ticks as f64 * n as f64)
-        );
     }
 }
