@@ -146,8 +146,9 @@ impl Config for () {}
 /// A device's names in the files and scripts that name it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Names {
-    /// The scenario table that declares the device (`[proximity]`); `None` for a device every
-    /// robot has, which no table declares (the wheels).
+    /// The scenario table of the device (`[proximity]`): the one that declares it, or, for a
+    /// device every robot has (the wheels), the one that holds its settings; `None` for a
+    /// device without a table.
     pub scenario_key: Option<&'static str>,
     /// `robot.NAME` in a Lua controller.
     pub lua: &'static str,

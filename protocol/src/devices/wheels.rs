@@ -1,6 +1,7 @@
 //! The foot-bot's wheels (ARGoS's `differential_steering` actuator): the two speeds motion moves
-//! a robot by. Every robot has them, so no scenario table declares them. Their sensor part
-//! (ARGoS's wheel encoders) would be this module's `Reading`.
+//! a robot by. Every robot has them, so no scenario table declares them; the table `[wheels]`
+//! holds the actuator's noise alone. Their sensor part is the wheel encoders
+//! ([`super::wheel_encoders`]).
 
 #[cfg(feature = "ipc")]
 use iceoryx2::prelude::ZeroCopySend;
@@ -15,7 +16,7 @@ use crate::CommandIssues;
 pub const MAX_SPEED_CM_S: f64 = 100.0;
 
 pub const NAMES: Names = Names {
-    scenario_key: None,
+    scenario_key: Some("wheels"),
     lua: "wheels",
     argos_sensor: None,
     argos_actuator: Some("differential_steering"),
@@ -23,7 +24,7 @@ pub const NAMES: Names = Names {
 
 pub type Reading = ();
 
-/// Wheel speeds in cm/s.
+/// Wheel speeds in cm/s, and which call of the controller set them.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, FromBytes, Serialize, Deserialize)]
 #[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
@@ -31,18 +32,36 @@ pub type Reading = ();
 pub struct Setting {
     pub left_cm_s: f64,
     pub right_cm_s: f64,
+    /// Which of the controller's `set_velocity` calls set these speeds: a Lua script counts
+    /// its calls from 1 (wrapping from `u32::MAX` to 1), so a command repeating the last
+    /// one's number carries speeds set in an earlier step; 0 is a controller whose every
+    /// command sets its speeds anew (a Rust controller's). It matters only to the actuator's
+    /// noise, which ARGoS draws at each call and keeps until the next.
+    pub call: u32,
+    #[serde(skip)]
+    pub _reserved: u32,
 }
 
 impl Setting {
     pub const STOPPED: Setting = Setting {
         left_cm_s: 0.0,
         right_cm_s: 0.0,
+        call: 0,
+        _reserved: 0,
     };
 
+    /// Speeds set anew by this command.
     pub fn new(left_cm_s: f64, right_cm_s: f64) -> Setting {
+        Setting::called(left_cm_s, right_cm_s, 0)
+    }
+
+    /// Speeds set by the controller's call number `call` ([`Setting::call`]).
+    pub fn called(left_cm_s: f64, right_cm_s: f64, call: u32) -> Setting {
         Setting {
             left_cm_s,
             right_cm_s,
+            call,
+            _reserved: 0,
         }
     }
 }
@@ -66,10 +85,7 @@ impl super::Setting for Setting {
         };
         let left_cm_s = wheel(self.left_cm_s);
         let right_cm_s = wheel(self.right_cm_s);
-        Some(Setting {
-            left_cm_s,
-            right_cm_s,
-        })
+        Some(Setting::called(left_cm_s, right_cm_s, self.call))
     }
 }
 

@@ -119,8 +119,9 @@ fn the_experiment_none_runs_to_its_limit_with_the_same_digest_in_both_transports
 }
 
 /// ARGoS's sensor noise on the built-in scenario's devices (proximity, ground, range and
-/// bearing): the noisy run is the same in process and with an agent process per robot, as
-/// each robot's draws come from its own seeded stream, and it is not the noise-free run.
+/// bearing) and the wheels' actuator noise (its table made by `--set`): the noisy run is the
+/// same in process and with an agent process per robot, as each robot's draws come from its
+/// own seeded stream, and it is not the noise-free run.
 #[test]
 fn a_noisy_run_gives_the_same_digest_in_both_transports() {
     let id = run_id("noise");
@@ -144,6 +145,8 @@ fn a_noisy_run_gives_the_same_digest_in_both_transports() {
                 "ground.noise_level=0.1",
                 "rab.noise_std_dev=0.02",
                 "rab.packet_drop_prob=0.2",
+                "wheels.bias_stddev=[0.01,0.01]",
+                "wheels.factor_stddev=[0.1,0.1]",
             ] {
                 c.args(["--set", set]);
             }

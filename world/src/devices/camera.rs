@@ -15,8 +15,11 @@
 //! robots in id order, each robot's LEDs 1 to 13.
 //!
 //! A disabled camera (as it starts) does not sense and keeps the blobs it saw last, as
-//! ARGoS's does. Its table `[camera]` names its LED medium and its aperture; a scenario
-//! without it has no model and pays nothing.
+//! ARGoS's does. Its table `[camera]` names its LED medium and its aperture, and holds ARGoS's
+//! `noise_std_dev` σ: each blob seen, its horizontal vector p from the camera gets an offset
+//! of length |p| Normal(0, σ) in a direction Uniform[0, 2π] before its distance and angle are
+//! taken (which blobs are seen, and their order, do not change). A scenario without the table
+//! has no model and pays nothing; without noise, nothing is drawn.
 
 use serde::{Deserialize, Deserializer, Serialize};
 
@@ -25,6 +28,7 @@ use protocol::devices::camera::{Blob, Config, Reading, Setting};
 use protocol::devices::leds::{LEDS, RING};
 
 use super::light::Ray;
+use super::noise::{self, Draws, Key, Purpose, Source};
 use super::{Compare, Device, GoldenPart, Problem, Reach, View};
 use crate::sim::geometry::RobotShape;
 use crate::sim::scenario::Scenario;
@@ -39,6 +43,10 @@ pub struct Spec {
     pub aperture_deg: f64,
     #[serde(default = "super::leds::default_medium")]
     pub medium: String,
+    /// ARGoS's `noise_std_dev` σ, relative to a blob's distance; 0 (the default): no noise
+    /// and no draw.
+    #[serde(default, skip_serializing_if = "noise::is_zero")]
+    pub noise_std_dev: f64,
 }
 
 fn default_aperture() -> f64 {
@@ -50,6 +58,7 @@ impl Default for Spec {
         Spec {
             aperture_deg: default_aperture(),
             medium: super::leds::default_medium(),
+            noise_std_dev: 0.0,
         }
     }
 }
@@ -134,6 +143,16 @@ pub struct Model {
     enabled: Vec<bool>,
     /// Whether any robot's LEDs are in the camera's medium.
     leds: bool,
+    noise_std_dev: f64,
+    noise: Source,
+}
+
+/// `p` (a blob's horizontal vector from the camera, m) with ARGoS's noise: plus a vector of
+/// length |p| Normal(0, `std_dev`) at an angle Uniform[0, 2π].
+fn noisy(p: [f64; 2], std_dev: f64, d: &mut Draws) -> [f64; 2] {
+    let length = (p[0] * p[0] + p[1] * p[1]).sqrt() * d.normal(0.0, std_dev);
+    let (sin, cos) = d.uniform([0.0, std::f64::consts::TAU]).sin_cos();
+    [p[0] + cos * length, p[1] + sin * length]
 }
 
 /// One blob found, with where ARGoS's grid puts it.
@@ -145,14 +164,14 @@ pub struct Found {
 
 impl Model {
     /// A blob for the point `p` if the camera at `cam` (yaw `yaw`) sees it; `None` when it is
-    /// outside the square, too high, or hidden.
+    /// outside the square, too high, or hidden. With noise, its place is drawn from `draws`.
     fn see(
         &self,
         v: &View<'_>,
-        cam: &[f64; 3],
-        yaw: f64,
+        (cam, yaw): (&[f64; 3], f64),
         p: [f64; 3],
         colour: Rgb,
+        draws: &mut Option<Draws>,
     ) -> Option<Blob> {
         let rel = [p[0] - cam[0], p[1] - cam[1], p[2] - cam[2]];
         if !(rel[0].abs() < self.half_range && rel[1].abs() < self.half_range && rel[2] < cam[2]) {
@@ -188,9 +207,16 @@ impl Model {
         if hidden {
             return None;
         }
+        let (dist, xy) = match draws {
+            Some(d) => {
+                let xy = noisy([rel[0], rel[1]], self.noise_std_dev, d);
+                ((xy[0] * xy[0] + xy[1] * xy[1]).sqrt(), xy)
+            }
+            None => (dist, [rel[0], rel[1]]),
+        };
         Some(Blob {
             distance_cm: dist * 100.0,
-            angle: protocol::angle::normalized_difference(rel[1].atan2(rel[0]), yaw),
+            angle: protocol::angle::normalized_difference(xy[1].atan2(xy[0]), yaw),
             colour,
             _reserved: [0; 5],
         })
@@ -215,6 +241,7 @@ impl Device for Model {
     const ARGOS_IMPLEMENTATIONS: &'static [&'static str] = &["rot_z_only"];
 
     fn check(spec: &Spec, s: &Scenario) -> Result<(), Problem> {
+        noise::check_std_dev("noise_std_dev", spec.noise_std_dev)?;
         if !(spec.aperture_deg > 0.0 && spec.aperture_deg < 90.0) {
             return Err((
                 "aperture_deg".into(),
@@ -269,6 +296,25 @@ impl Device for Model {
                 .leds
                 .as_ref()
                 .is_some_and(|l| l.medium == spec.medium),
+            noise_std_dev: spec.noise_std_dev,
+            noise: Source::new(Purpose::CAMERA),
+        }
+    }
+
+    fn noise(&mut self) -> Option<&mut Source> {
+        Some(&mut self.noise)
+    }
+
+    const ARGOS_NOISE: &'static [&'static str] = &["noise_std_dev"];
+
+    fn noise_key<'a>(spec: &'a mut Spec, _name: &str) -> Option<Key<'a>> {
+        Some(Key::StdDev(&mut spec.noise_std_dev))
+    }
+
+    fn channels(r: &Reading, out: &mut dyn FnMut(String, f64)) {
+        for (k, b) in r.blobs().iter().enumerate() {
+            out(format!("camera[{}].distance", k + 1), b.distance_cm);
+            out(format!("camera[{}].angle", k + 1), b.angle);
         }
     }
 
@@ -315,8 +361,9 @@ impl Device for Model {
         let cam = [c.x, c.y, ELEVATION];
         // The yaw as the embodied entity's orientation gives it back (`ToEulerAngles`).
         let yaw = super::positioning::orientation(v.me.yaw).euler_zyx()[0];
+        let mut draws = (self.noise_std_dev > 0.0).then(|| self.noise.draws(v.index));
         for (k, l) in self.lights.iter().enumerate() {
-            if let Some(blob) = self.see(v, &cam, yaw, l.position, l.colour) {
+            if let Some(blob) = self.see(v, (&cam, yaw), l.position, l.colour, &mut draws) {
                 let (row, col) = self.grid.cell(l.position[0], l.position[1]);
                 found.push(Found {
                     key: (row, col, k as u32),
@@ -343,7 +390,7 @@ impl Device for Model {
                         o.centre.y + off[0] * sin + off[1] * cos,
                         off[2],
                     ];
-                    if let Some(blob) = self.see(v, &cam, yaw, p, *colour) {
+                    if let Some(blob) = self.see(v, (&cam, yaw), p, *colour, &mut draws) {
                         let (row, col) = self.grid.cell(p[0], p[1]);
                         found.push(Found {
                             key: (row, col, first + (j * LEDS + k) as u32),
@@ -480,6 +527,33 @@ mod tests {
     fn the_range_on_the_ground_is_argos_s() {
         let a: f64 = 70.0 * (std::f64::consts::PI / 180.0);
         assert_eq!(ELEVATION * a.tan(), 0.7931960334996687);
+    }
+
+    /// `noise_camera`: the offset's length is the distance times Normal(0, σ), so the noisy
+    /// distance spreads by about σ times it, and the angle by about σ.
+    #[test]
+    fn the_noise_moves_a_blob_by_a_share_of_its_distance() {
+        let mut source = Source::new(Purpose::CAMERA);
+        source.seed(noise::Streams::new(16071));
+        let (mut dist, mut angle) = (Vec::new(), Vec::new());
+        for tick in 1..=4000 {
+            source.begin(tick);
+            let p = noisy([0.5, 0.0], 0.05, &mut source.draws(0));
+            dist.push(p[0].hypot(p[1]));
+            angle.push(p[1].atan2(p[0]));
+        }
+        let sd = |v: &[f64]| {
+            let m = v.iter().sum::<f64>() / v.len() as f64;
+            (m, (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt())
+        };
+        let (mean, spread) = sd(&dist);
+        // ARGoS: camera[7] 0.5 m ahead, mean 50.01 cm, std 1.73 cm.
+        assert!((mean - 0.5).abs() < 0.002, "{mean}");
+        assert!((spread - 0.0173).abs() < 0.0015, "{spread}");
+        let (mean, spread) = sd(&angle);
+        assert!(mean.abs() < 0.003, "{mean}");
+        assert!((spread - 0.0355).abs() < 0.003, "{spread}");
+        assert_eq!(noisy([0.5, 0.0], 0.0, &mut source.draws(0)), [0.5, 0.0]);
     }
 
     #[test]

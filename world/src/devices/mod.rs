@@ -183,6 +183,13 @@ pub trait Device: Sized + Send + Sync {
         Self::noise_key(spec, name).map_or(Ok(()), |k| k.import(text))
     }
 
+    /// Whether the table's noise keeps draws over ticks (a draw made once per run, or at a call
+    /// that holds for many ticks): a run's statistics over its ticks are then themselves draws
+    /// (`crate::sim::noise_check`).
+    fn noise_kept_over_ticks(_spec: &Self::Spec) -> bool {
+        false
+    }
+
     /// The table without its noise: what the noise-free run of a noise case senses with.
     fn noiseless(spec: &mut Self::Spec) {
         for name in Self::ARGOS_NOISE {
@@ -291,14 +298,15 @@ macro_rules! world_devices {
             ];
 
             /// Reads the table `key` from `map` when a device has that key; `false` (and
-            /// nothing read) when none has.
+            /// nothing read) when none has. The table of a device every robot has replaces the
+            /// one implied.
             pub(crate) fn read_table<'de, A: serde::de::MapAccess<'de>>(
                 &mut self,
                 key: &str,
                 map: &mut A,
             ) -> Result<bool, A::Error> {
                 $($(#[$m])* if protocol::devices::$name::NAMES.scenario_key == Some(key) {
-                    if self.$name.is_some() {
+                    if self.$name.is_some() && self.$name != <$name::Model as Device>::implied() {
                         return Err(serde::de::Error::duplicate_field(
                             protocol::devices::$name::NAMES.scenario_key.unwrap_or_default(),
                         ));
@@ -309,13 +317,15 @@ macro_rules! world_devices {
                 Ok(false)
             }
 
-            /// Writes the declared devices' tables, in list order.
+            /// Writes the declared devices' tables, in list order; the table of a device every
+            /// robot has is left out while it is the one implied (the file reads back the same).
             pub(crate) fn write_tables<S: serde::ser::SerializeMap>(
                 &self,
                 map: &mut S,
             ) -> Result<(), S::Error> {
                 $($(#[$m])* if let (Some(key), Some(spec)) =
                     (protocol::devices::$name::NAMES.scenario_key, &self.$name)
+                    && <$name::Model as Device>::implied().as_ref() != Some(spec)
                 {
                     map.serialize_entry(key, spec)?;
                 })*
@@ -390,6 +400,17 @@ macro_rules! world_devices {
                 })*
             }
 
+            /// Whether a declared device's noise keeps draws over ticks
+            /// ([`Device::noise_kept_over_ticks`]).
+            pub fn noise_kept_over_ticks(&self) -> bool {
+                $($(#[$m])* if let Some(spec) = &self.$name
+                    && <$name::Model as Device>::noise_kept_over_ticks(spec)
+                {
+                    return true;
+                })*
+                false
+            }
+
             /// The tables without their noise.
             pub fn noiseless(&mut self) {
                 $($(#[$m])* if let Some(spec) = &mut self.$name {
@@ -406,12 +427,13 @@ macro_rules! world_devices {
             }
 
             /// Keeps the devices whose ARGoS element (sensor or actuator) `declared` says an
-            /// ARGoS controller declares, and those no table declares; drops the others, as
+            /// ARGoS controller declares, and those every robot has; drops the others, as
             /// an ARGoS robot has only the devices its controller declares.
             pub fn keep_declared(&mut self, declared: &dyn Fn(&Names) -> bool) {
                 $($(#[$m])* {
                     let names = protocol::devices::$name::NAMES;
-                    if names.scenario_key.is_some() && !declared(&names) {
+                    let implied = <$name::Model as Device>::implied().is_some();
+                    if !implied && !declared(&names) {
                         self.$name = None;
                     }
                 })*

@@ -25,11 +25,15 @@ pub struct Purpose(u64);
 impl Purpose {
     pub const PROXIMITY: Purpose = Purpose(u64::from_le_bytes(*b"nz:proxi"));
     pub const LIGHT: Purpose = Purpose(u64::from_le_bytes(*b"nz:light"));
+    /// The motor ground sensors.
     pub const GROUND: Purpose = Purpose(u64::from_le_bytes(*b"nz:grund"));
+    /// The base ground sensors.
+    pub const BASE_GROUND: Purpose = Purpose(u64::from_le_bytes(*b"nz:bgrnd"));
     pub const RAB: Purpose = Purpose(u64::from_le_bytes(*b"nz:rabnd"));
     pub const POSITIONING: Purpose = Purpose(u64::from_le_bytes(*b"nz:posit"));
     pub const ENCODERS: Purpose = Purpose(u64::from_le_bytes(*b"nz:encod"));
-    /// The wheels' actuator: its bias (drawn once, at the window of tick 0) and its factors.
+    /// The wheels' actuator: its bias (drawn once, at the window of tick 0, in which no tick
+    /// is sensed) and its factors (at the window of the tick a call's speeds first act in).
     pub const WHEELS: Purpose = Purpose(u64::from_le_bytes(*b"nz:wheel"));
     /// The omnidirectional camera's blob offsets.
     pub const CAMERA: Purpose = Purpose(u64::from_le_bytes(*b"nz:camra"));
@@ -121,8 +125,22 @@ impl Source {
         self.streams.draws(self.purpose, robot, self.tick)
     }
 
+    /// Robot index `robot`'s draws for what acts in the next tick: an actuator's, whose
+    /// setting is applied before the tick it acts in begins.
+    pub fn draws_next(&self, robot: usize) -> Draws {
+        self.streams
+            .draws(self.purpose, robot, self.tick.saturating_add(1))
+    }
+
+    /// Robot index `robot`'s draws at the window of `tick`, whatever tick began: a draw made
+    /// once for a run (at tick 0, which no sensing begins).
+    pub fn draws_at(&self, robot: usize, tick: u64) -> Draws {
+        self.streams.draws(self.purpose, robot, tick)
+    }
+
     /// Each of robot index `robot`'s `values`, in order, as `value + Uniform[-level, level]`
-    /// clamped to [0, 1]: the noise of ARGoS's proximity, light and motor ground sensors. A
+    /// clamped to [0, 1]: the noise of ARGoS's proximity, light sensors and ground sensors (the base
+    /// ground sensors threshold the result at one half, which the clamping does not move). A
     /// level of 0 draws nothing and leaves the values as they are.
     pub fn unit_readings<'a>(
         &self,
@@ -140,7 +158,7 @@ impl Source {
 }
 
 /// The [`super::Device`] items of a device whose noise is ARGoS's one `noise_level` (the
-/// proximity, light and motor ground sensors): its source in the model's field `noise`, its
+/// proximity, light and both ground sensors): its source in the model's field `noise`, its
 /// level in the table's field `noise_level` ([`Key::Level`]), drawn with
 /// [`Source::unit_readings`].
 macro_rules! level_noise {
@@ -167,6 +185,8 @@ pub(crate) use level_noise;
 pub enum Key<'a> {
     /// A level `l`, the range `[-l, l]` (`noise_level`).
     Level(&'a mut f64),
+    /// A mean, any finite number (`bias_avg`, `factor_avg`).
+    Number(&'a mut f64),
     /// A standard deviation (`noise_std_dev`).
     StdDev(&'a mut f64),
     /// A probability (`packet_drop_prob`).
@@ -182,6 +202,10 @@ impl Key<'_> {
             Key::Level(v) => {
                 *v = argos_number(text)?;
                 check_level("", *v)
+            }
+            Key::Number(v) => {
+                *v = argos_number(text)?;
+                Ok(())
             }
             Key::StdDev(v) => {
                 *v = argos_number(text)?;
@@ -202,7 +226,7 @@ impl Key<'_> {
     /// No noise: 0, or the range `[0, 0]`.
     pub fn clear(self) {
         match self {
-            Key::Level(v) | Key::StdDev(v) | Key::Probability(v) => *v = 0.0,
+            Key::Level(v) | Key::Number(v) | Key::StdDev(v) | Key::Probability(v) => *v = 0.0,
             Key::Range(r) => *r = [0.0, 0.0],
         }
     }

@@ -622,15 +622,20 @@ fn ground_image_golden_readings_through_the_rig() {
     assert_eq!(refused, REFUSED);
 }
 
-/// `noise.json`: every noise case the world can build agrees with ARGoS's statistics (its
-/// noise-free numbers exactly); the ones it cannot are refused with the reason.
+/// `noise.json`: every noise case agrees with ARGoS's statistics (its noise-free numbers
+/// exactly).
 #[test]
 fn noise_golden_statistics_through_the_world() {
     let dir = crate::sim::conformance::shipped_dir();
-    let text = std::fs::read_to_string(dir.join("noise.json")).expect("noise.json");
-    let entries =
-        crate::sim::golden_arena::read(&text, "noise.json", &Scenario::default_landmarks())
-            .expect("parses");
+    let path = dir.join("noise.json");
+    let text = std::fs::read_to_string(&path).expect("noise.json");
+    // Named by its path: `noise_ground`'s floor image is found from the file's folder.
+    let entries = crate::sim::golden_arena::read(
+        &text,
+        &path.display().to_string(),
+        &Scenario::default_landmarks(),
+    )
+    .expect("parses");
     assert_eq!(entries.len(), 12);
     let mut refused = Vec::new();
     let mut failures = Vec::new();
@@ -666,7 +671,7 @@ fn noise_golden_statistics_through_the_world() {
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
-    eprintln!("refused: {refused:#?}");
+    assert!(refused.is_empty(), "{refused:#?}");
 }
 
 /// `camera.json`: every case the world can build matches ARGoS's blobs (colours, distances,

@@ -23,6 +23,7 @@ use serde_json::Value;
 
 use crate::devices::distance_scanner::{GoldenSetup, ScannerMode};
 use crate::devices::range_and_bearing::Write as RabWrite;
+use crate::devices::wheels::Call as WheelsCall;
 use crate::devices::{ARGOS, ArgosDevice, GoldenCases, Specs};
 use crate::sim::conformance::{
     GoldenBox, GoldenCase, GoldenError, GoldenFile, GoldenRobot, GoldenTick, MAX_TICK,
@@ -292,10 +293,12 @@ fn declared(
                     "controller `{id}`: {kind} <{element}> is not simulated"
                 ));
             };
-            for (a, v) in e {
-                if device.noise.contains(&a.as_str()) {
+            // In the order the device lists them (general before wheel-specific), whatever
+            // the element's.
+            for name in device.noise {
+                if let Some(v) = e.get(*name) {
                     let text = v.as_str().map_or_else(|| v.to_string(), str::to_string);
-                    noise.push((device, a.clone(), text));
+                    noise.push((device, name.to_string(), text));
                 }
             }
             if let Some(a) = e.keys().find(|a| {
@@ -321,8 +324,8 @@ fn declared(
 /// `"every"` (init and every step: from tick 1).
 #[derive(Default)]
 struct Replayed {
-    /// `wheels L R`: left, right.
-    speeds: Vec<(u64, f64, f64)>,
+    /// `wheels L R`: left, right, and whether it is called in every step.
+    speeds: Vec<WheelsCall>,
     /// `rab_id I`, `rab I V`, `rab_all V1 .. V10`, `rab_clear`: what the message carries
     /// from which tick.
     rab: Vec<(u64, RabWrite)>,
@@ -379,10 +382,16 @@ fn plan(actions: &[Vec<Value>]) -> Result<Replayed, String> {
         };
         match action {
             "wheels" => {
-                let (Some(l), Some(r), 4) = (number(2), number(3), a.len()) else {
+                let (Some(left), Some(right), 4) = (number(2), number(3), a.len()) else {
                     return Err(format!("plan[{i}]: `wheels` takes two numbers"));
                 };
-                out.speeds.push((from, l, r));
+                let every_step = a.first().and_then(Value::as_str) == Some("every");
+                out.speeds.push(WheelsCall {
+                    from,
+                    left,
+                    right,
+                    every_step,
+                });
             }
             "rab_id" | "rab" => {
                 let index = number(2)
@@ -456,7 +465,7 @@ fn plan(actions: &[Vec<Value>]) -> Result<Replayed, String> {
         }
     }
     // In the order they act: a later call in the same step wins (the sort is stable).
-    out.speeds.sort_by_key(|s| s.0);
+    out.speeds.sort_by_key(|s| s.from);
     out.rab.sort_by_key(|s| s.0);
     out.leds.sort_by_key(|s| s.0);
     out.camera.sort_by_key(|s| s.0);

@@ -19,6 +19,14 @@
 //!   1% of the draws), ours within 4 binomial standard errors of it; otherwise ours is no
 //!   pile-up either.
 //!
+//! A case whose noise keeps draws over ticks (the wheels' actuator: a bias drawn once per
+//! robot, a factor drawn at each call and kept until the next) has numbers whose mean, spread
+//! and extremes over a run are themselves draws made once: one run's cannot be compared with
+//! another's by the spread over ticks. Such a case is run over [`PER_RUN_SEEDS`] seeds besides
+//! its own, and per number each of ARGoS's statistics (mean, population std, min, max) must lie
+//! within 4 standard deviations of the world's over those runs, around their mean: ARGoS's run
+//! must be one of the world's. The count of draws is compared as above.
+//!
 //! A number ARGoS does not list, of a device it lists numbers of, never changed there: ours
 //! must not change either, and equal the noise-free value.
 
@@ -127,29 +135,78 @@ fn not_carried(path: &str) -> Option<&'static str> {
         .then_some("the messages here carry no vertical bearing (the world is flat)")
 }
 
+/// The runs over other seeds that give the world's distribution of a run's statistics, for a
+/// case whose noise keeps draws over ticks.
+pub const PER_RUN_SEEDS: u64 = 100;
+
+/// A channel of a case whose noise keeps draws over ticks: ARGoS's statistics against ours
+/// over the case's ticks (`ours`, the count) and over [`PER_RUN_SEEDS`] runs (`runs`, each
+/// run's summary); the accepted differences of the mean and of the std, and the problems.
+pub fn compare_per_run(
+    want: &Channel,
+    ours: &Summary,
+    runs: &[Summary],
+    ticks: u64,
+    tol: f64,
+) -> (f64, f64, Vec<String>) {
+    // The count as for any channel (it has no part drawn once).
+    let mut problems: Vec<String> = compare_count(want, ours.n, ticks).into_iter().collect();
+    let mut accepted = [0.0; 4];
+    let stats = [
+        (
+            "mean",
+            want.mean,
+            runs.iter().map(|r| r.mean).collect::<Vec<_>>(),
+        ),
+        ("std", want.std, runs.iter().map(|r| r.std).collect()),
+        ("min", want.min, runs.iter().map(|r| r.min).collect()),
+        ("max", want.max, runs.iter().map(|r| r.max).collect()),
+    ];
+    for (k, (name, argos, of_runs)) in stats.into_iter().enumerate() {
+        let over = Summary::of(&of_runs);
+        accepted[k] = 4.0 * over.std + tol * over.mean.abs().max(1.0);
+        // NaN (a statistic of no draws) is outside.
+        let off = (argos - over.mean).abs();
+        if off > accepted[k] || off.is_nan() {
+            problems.push(format!(
+                "{name}: ARGoS {argos}, ours {} ± {} over {} runs (accepted difference {:.3e})",
+                over.mean, over.std, over.n, accepted[k]
+            ));
+        }
+    }
+    (accepted[0], accepted[1], problems)
+}
+
 /// Whether two numbers agree to the tolerance, relative above 1.
 fn near(a: f64, b: f64, tol: f64) -> bool {
     (a - b).abs() <= tol * a.abs().max(b.abs()).max(1.0)
 }
 
+/// 4 standard errors of a binomial count `k` of `n` (of two such counts' difference), and 1.
+fn binomial(k: f64, n: f64) -> f64 {
+    let p = (k / n).clamp(0.0, 1.0);
+    4.0 * (2.0 * n * p * (1.0 - p)).sqrt() + 1.0
+}
+
+/// Our count of draws of a channel (`ours`) against ARGoS's, over `ticks` ticks.
+fn compare_count(want: &Channel, ours: u64, ticks: u64) -> Option<String> {
+    let (na, no) = (want.n as f64, ours as f64);
+    if want.n == ticks || want.n == 0 {
+        (ours != want.n).then(|| format!("n: ARGoS {}, ours {ours}", want.n))
+    } else {
+        ((na - no).abs() > binomial(na, ticks as f64)).then(|| {
+            format!(
+                "n: ARGoS {}, ours {ours} (a proportion of {ticks} ticks)",
+                want.n
+            )
+        })
+    }
+}
+
 /// Our statistics of one channel against ARGoS's, over `ticks` ticks.
 pub fn compare(want: &Channel, ours: &Summary, ticks: u64, tol: f64) -> (f64, f64, Vec<String>) {
-    let mut problems = Vec::new();
-    let binomial = |k: f64, n: f64| {
-        let p = (k / n).clamp(0.0, 1.0);
-        4.0 * (2.0 * n * p * (1.0 - p)).sqrt() + 1.0
-    };
+    let mut problems: Vec<String> = compare_count(want, ours.n, ticks).into_iter().collect();
     let (na, no) = (want.n as f64, ours.n as f64);
-    if want.n == ticks || want.n == 0 {
-        if ours.n != want.n {
-            problems.push(format!("n: ARGoS {}, ours {}", want.n, ours.n));
-        }
-    } else if (na - no).abs() > binomial(na, ticks as f64) {
-        problems.push(format!(
-            "n: ARGoS {}, ours {} (a proportion of {ticks} ticks)",
-            want.n, ours.n
-        ));
-    }
     if ours.n == 0 || want.n == 0 {
         return (0.0, 0.0, problems);
     }
@@ -274,6 +331,25 @@ pub fn replay(
         }
     };
     let tol = tol.value;
+    // For noise kept over ticks, every run's statistics, by robot and channel.
+    let mut runs: Vec<BTreeMap<String, Vec<Summary>>> = vec![BTreeMap::new(); case.robots.len()];
+    if scenario.devices.noise_kept_over_ticks() {
+        for k in 1..=PER_RUN_SEEDS {
+            let seed = noise.seed.wrapping_add(k);
+            let channels = match run(file, case, scenario, seed, noise.last_tick) {
+                Ok(c) => c,
+                Err(e) => {
+                    report.error = Some(e);
+                    return;
+                }
+            };
+            for (r, channels) in channels.into_iter().enumerate() {
+                for (path, values) in channels {
+                    runs[r].entry(path).or_default().push(Summary::of(&values));
+                }
+            }
+        }
+    }
     let devices: std::collections::BTreeSet<&str> = noise
         .robots
         .iter()
@@ -298,7 +374,10 @@ pub fn replay(
             }
             let values = noisy[k].get(path).map_or(&[][..], Vec::as_slice);
             let ours = Summary::of(values);
-            let (mean_tol, std_tol, more) = compare(want, &ours, noise.last_tick, tol);
+            let (mean_tol, std_tol, more) = match runs.get(k).and_then(|r| r.get(path)) {
+                Some(of_runs) => compare_per_run(want, &ours, of_runs, noise.last_tick, tol),
+                None => compare(want, &ours, noise.last_tick, tol),
+            };
             problems.extend(more);
             report.noise.push(NoiseLine {
                 robot: robot.id.clone(),
@@ -371,6 +450,63 @@ mod tests {
             n_at_max: 1,
             _histogram: None,
         }
+    }
+
+    /// `noise_wheels_actuator`: fb5 calls once and keeps one draw for 300 ticks, so its mean
+    /// is one draw and its std 0; fb1 calls every step around a bias of its own.
+    #[test]
+    fn a_run_s_statistics_are_compared_with_the_world_s_runs() {
+        let kept = |v: f64| Summary {
+            n: 300,
+            mean: v,
+            std: 0.0,
+            min: v,
+            max: v,
+            n_at_min: 300,
+            n_at_max: 300,
+        };
+        // The world's runs of fb5: each one draw, about 10 +- 1.4.
+        let runs: Vec<Summary> = (0..100)
+            .map(|k| kept(10.0 + 1.4 * ((k % 7) as f64 - 3.0) / 2.0))
+            .collect();
+        let mut argos = channel(300, 8.41, 0.0, 8.41, 8.41);
+        argos.n_at_min = 300;
+        argos.n_at_max = 300;
+        assert!(
+            compare_per_run(&argos, &kept(9.5), &runs, 300, 1e-6)
+                .2
+                .is_empty()
+        );
+        // Far outside what the runs' means spread over: a model of another size.
+        let far = channel(300, 30.0, 0.0, 30.0, 30.0);
+        assert!(
+            !compare_per_run(&far, &kept(9.5), &runs, 300, 1e-6)
+                .2
+                .is_empty()
+        );
+        // Runs that draw anew every tick spread where ARGoS's run does not.
+        let spread: Vec<Summary> = runs
+            .iter()
+            .map(|r| Summary {
+                std: 1.0 + 0.01 * r.mean,
+                min: r.mean - 3.0,
+                max: r.mean + 3.0,
+                ..r.clone()
+            })
+            .collect();
+        let problems = compare_per_run(&argos, &kept(9.5), &spread, 300, 1e-6).2;
+        assert!(
+            problems.iter().any(|p| p.starts_with("std:")),
+            "{problems:?}"
+        );
+        // Fewer draws than ticks where ARGoS drew every tick.
+        let mut fewer = kept(9.5);
+        fewer.n = 290;
+        assert!(
+            !compare_per_run(&argos, &fewer, &runs, 300, 1e-6)
+                .2
+                .is_empty()
+        );
     }
 
     #[test]

@@ -713,6 +713,15 @@ pub fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), (String
     let mut cur = table;
     for (i, part) in parts.iter().enumerate() {
         let last = i + 1 == parts.len();
+        // A device every robot has needs no table in the file (the wheels): a key of it makes
+        // the table.
+        if i == 0
+            && !last
+            && !cur.contains_key(*part)
+            && crate::devices::Specs::implied().declares(part)
+        {
+            cur.insert(part.to_string(), toml::Value::Table(toml::Table::new()));
+        }
         // A Lua script's parameters are its own: `lua.params.NAME` may add one.
         // ... and `lua.engine`, which a file leaves out when it is Lua 5.3, and `experiment`,
         // which it leaves out when it is the chain study, and a device's noise keys.
