@@ -52,6 +52,7 @@ macro_rules! for_each_device {
             base_ground,
             leds,
             camera,
+            generic_light,
             #[cfg(feature = "test-devices")]
             compass,
         }

@@ -78,6 +78,37 @@ impl Quaternion {
         [az, ay, ax]
     }
 
+    /// `CVector3::Rotate`: `v` turned by this rotation, `q (0, v) q⁻¹` with each product
+    /// ARGoS's `operator*=`, so that a point of a robot lands where ARGoS puts it to the last
+    /// bit (the generic light sensor's rays start there).
+    pub fn rotate(&self, v: [f64; 3]) -> [f64; 3] {
+        let point = Quaternion {
+            w: 0.0,
+            x: v[0],
+            y: v[1],
+            z: v[2],
+        };
+        let inverse = Quaternion {
+            w: self.w,
+            x: -self.x,
+            y: -self.y,
+            z: -self.z,
+        };
+        let r = self.times(&point).times(&inverse);
+        [r.x, r.y, r.z]
+    }
+
+    /// `operator*=`: the product, term by term in ARGoS's order.
+    fn times(&self, o: &Quaternion) -> Quaternion {
+        let (a, b) = ([self.w, self.x, self.y, self.z], [o.w, o.x, o.y, o.z]);
+        Quaternion {
+            w: a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+            x: a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+            y: a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+            z: a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0],
+        }
+    }
+
     /// `ToAngleAxis`: the angle (rad, in [0, 2 pi]) and the unit axis; no rotation gives 0
     /// about +z, as ARGoS chose for robots' orientations.
     pub fn angle_axis(&self) -> (f64, [f64; 3]) {
@@ -129,6 +160,21 @@ pub type Config = ();
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A quarter turn takes x to y; half a turn about z, as ARGoS holds it (w 6.1e-17), takes
+    /// x to -x with the rounding ARGoS's products leave.
+    #[test]
+    fn rotating_a_point_is_argos_s_product() {
+        let q = Quaternion::about_z(std::f64::consts::FRAC_PI_2);
+        let p = q.rotate([1.0, 0.0, 0.5]);
+        assert!((p[0]).abs() < 1e-15 && (p[1] - 1.0).abs() < 1e-15, "{p:?}");
+        assert_eq!(p[2], 0.5);
+        let half = Quaternion::about_z(std::f64::consts::PI);
+        let p = half.rotate([0.25, 0.0, 0.0]);
+        assert_eq!(p[0], -0.25);
+        assert!(p[1].abs() < 1e-16 && p[1] != 0.0, "{p:?}");
+        assert_eq!(Quaternion::IDENTITY.rotate([1.0, 2.0, 3.0]), [1.0, 2.0, 3.0]);
+    }
 
     /// ARGoS's readings of `positioning.json` (`positioning_yaws`, ticks 1 and 2).
     #[test]

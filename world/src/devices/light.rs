@@ -34,11 +34,31 @@ pub struct Spec {
 /// Beyond this distance over intensity a light adds nothing (`f_distance > 2.5f`).
 pub const CUT_OFF: f64 = 2.5;
 
-/// A light as the sensor reads it.
+/// A light as the light sensors read it.
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Light {
-    position: [f64; 3],
-    intensity: f64,
+pub(super) struct Light {
+    pub(super) position: [f64; 3],
+    pub(super) intensity: f64,
+}
+
+/// The arena's lights that shine (intensity above 0; a light of intensity 0 adds nothing, and
+/// its colour plays no part), in the order of their ids, as ARGoS's light sensors take them
+/// from the space's map of entities by type and id.
+pub(super) fn shining(s: &Scenario) -> Vec<Light> {
+    let mut by_id: Vec<_> = s
+        .arena
+        .lights
+        .iter()
+        .filter(|l| l.intensity > 0.0)
+        .collect();
+    by_id.sort_by(|a, b| a.id.as_bytes().cmp(b.id.as_bytes()));
+    by_id
+        .into_iter()
+        .map(|l| Light {
+            position: l.position,
+            intensity: l.intensity,
+        })
+        .collect()
 }
 
 /// The lights that shine (intensity above 0), in the order of their ids, and the robots'
@@ -149,7 +169,7 @@ impl Ray {
         })
     }
 
-    /// Whether another robot (its body or its gripper, each a shape of its own) hides the end.
+    /// Whether a robot (its body or its gripper, each a shape of its own) hides the end.
     pub(super) fn robot_hides(&self, shape: &RobotShape, other: &Solid) -> bool {
         self.disc_hides(&other.centre, shape.radius, shape.height)
             || (shape.gripper_radius > 0.0
@@ -226,21 +246,8 @@ impl Device for Model {
     fn config(_: &Spec, _s: &Scenario) -> Config {}
 
     fn new(spec: &Spec, s: &Scenario, _robots: usize) -> Model {
-        let mut by_id: Vec<_> = s
-            .arena
-            .lights
-            .iter()
-            .filter(|l| l.intensity > 0.0)
-            .collect();
-        by_id.sort_by(|a, b| a.id.as_bytes().cmp(b.id.as_bytes()));
         Model {
-            lights: by_id
-                .into_iter()
-                .map(|l| Light {
-                    position: l.position,
-                    intensity: l.intensity,
-                })
-                .collect(),
+            lights: shining(s),
             shape: crate::sim::arena::robot_shape(s),
             dark: Reading::dark(),
             noise_level: spec.noise_level,
@@ -284,29 +291,21 @@ impl Device for Model {
     }
 }
 
-/// A golden frame's `light`: every sensor as ARGoS read it; and `light_generic`, what ARGoS's
-/// generic light sensor read, which no device here reproduces (its cases are refused for
-/// their sensor, and the key is read only so that the refusal says so).
+/// A golden frame's `light`: every sensor as ARGoS read it.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Golden {
     pub light: Option<Vec<GoldenSensor>>,
-    pub generic: Option<serde::de::IgnoredAny>,
 }
 
 impl GoldenPart for Golden {
-    const KEYS: &'static [&'static str] = &["light", "light_generic"];
+    const KEYS: &'static [&'static str] = &["light"];
     const SENSORS: &'static [&'static str] = &["light"];
-    /// `light.json` is not among the files whose every case must pass: three of its cases
-    /// are refused (a cylinder, ARGoS's generic light sensor, an implementation ARGoS itself
-    /// refused), so the tests replay it on its own.
+    /// `light.json` is not among the files whose every case must pass: one of its cases is
+    /// one where ARGoS itself stops, so the tests replay it on its own.
     const FILES: &'static [&'static str] = &[];
 
-    fn read<'de, D: Deserializer<'de>>(&mut self, k: usize, d: D) -> Result<(), D::Error> {
-        if k == 0 {
-            self.light = Some(Vec::deserialize(d)?);
-        } else {
-            self.generic = Some(serde::de::IgnoredAny::deserialize(d)?);
-        }
+    fn read<'de, D: Deserializer<'de>>(&mut self, _k: usize, d: D) -> Result<(), D::Error> {
+        self.light = Some(Vec::deserialize(d)?);
         Ok(())
     }
 }

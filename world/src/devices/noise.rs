@@ -24,7 +24,10 @@ pub struct Purpose(u64);
 
 impl Purpose {
     pub const PROXIMITY: Purpose = Purpose(u64::from_le_bytes(*b"nz:proxi"));
+    /// The foot-bot's light sensor.
     pub const LIGHT: Purpose = Purpose(u64::from_le_bytes(*b"nz:light"));
+    /// ARGoS's generic light sensor.
+    pub const GENERIC_LIGHT: Purpose = Purpose(u64::from_le_bytes(*b"nz:glght"));
     /// The motor ground sensors.
     pub const GROUND: Purpose = Purpose(u64::from_le_bytes(*b"nz:grund"));
     /// The base ground sensors.
@@ -158,7 +161,7 @@ impl Source {
 }
 
 /// The [`super::Device`] items of a device whose noise is ARGoS's one `noise_level` (the
-/// proximity, light and both ground sensors): its source in the model's field `noise`, its
+/// proximity, both light and both ground sensors): its source in the model's field `noise`, its
 /// level in the table's field `noise_level` ([`Key::Level`]), drawn with
 /// [`Source::unit_readings`].
 macro_rules! level_noise {

@@ -569,15 +569,12 @@ fn golden_readings_through_the_rig() {
     assert!(refused.is_empty(), "{refused:?}");
 }
 
-/// `light.json`: every case the world can build matches ARGoS's readings, cylinders
-/// included; the two it cannot are refused (ARGoS's generic light sensor is no device here,
-/// and ARGoS itself stopped at `implementation="default"`).
+/// `light.json`: every case the world can build matches ARGoS's readings, cylinders and
+/// ARGoS's generic light sensor included; the one it cannot is refused (ARGoS itself stopped
+/// at `implementation="default"`).
 #[test]
 fn light_golden_readings_through_the_rig() {
-    const REFUSED: &[&str] = &[
-        "light_generic_sensor",
-        "light_footbot_default_implementation",
-    ];
+    const REFUSED: &[&str] = &["light_footbot_default_implementation"];
     let (cases, failures, refused) = replay_through_the_rig(&["light.json"], REFUSED);
     assert_eq!(cases, 19);
     assert!(failures.is_empty(), "{}", failures.join("\n"));
