@@ -1220,6 +1220,14 @@ pub fn import(
                 }
             }
         }
+        if found.floor.is_none()
+            && let Some(d) = all.iter().find(|d| d.reads_floor)
+        {
+            return Err(format!(
+                "{origin}: the arena has no <floor>, and <{}> reads the floor: ARGoS stops at start-up (\"No floor entity has been added to the arena\")",
+                d.names.argos_sensor.unwrap_or(d.names.lua)
+            ));
+        }
         for d in &all {
             if let Some(key) = d.names.scenario_key
                 && !s.devices.declares(key)

@@ -5,8 +5,11 @@
 //!
 //! A case is refused, not compared, when its file is malformed or its robots could not have
 //! stood where it says (inside a box, or overlapping another robot): the message names the
-//! file, the case and the field or robot. The last line is always `N passed, M failed`, in
-//! cases; the exit code is non-zero when any case failed or was refused.
+//! file, the case and the field or robot. A case ARGoS itself stopped on is no failure of the
+//! world's, and is counted apart once the world did what it must instead
+//! (`world::sim::golden_stops`: refuse the case too, or read on). The last line is always
+//! `N passed, M failed, K where ARGoS stops`, in cases; the exit code is non-zero when any case
+//! failed or was refused.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -14,8 +17,11 @@ use std::process::ExitCode;
 
 use protocol::{Command, SensorFrame};
 use serde::Serialize;
-use world::sim::conformance::{CaseReport, GoldenCase, GoldenFile, Tolerances, sensors};
-use world::sim::golden_arena::{self, Runnable};
+use world::sim::conformance::{
+    CaseReport, GoldenCase, GoldenFile, StoppedReport, Tolerances, Verdict, sensors,
+};
+use world::sim::golden_arena::{self, Entry, Runnable};
+use world::sim::golden_stops::Stop;
 use world::{Scenario, World};
 
 #[derive(clap::Args, Clone, Debug)]
@@ -54,7 +60,29 @@ struct Report {
     files: Vec<FileReport>,
     passed: u64,
     failed: u64,
+    /// Cases ARGoS itself stopped on, where the world did what it must instead.
+    argos_stops: u64,
 }
+
+impl Report {
+    fn count(&mut self, r: &CaseReport) {
+        match r.verdict() {
+            Verdict::Passed => self.passed += 1,
+            Verdict::Failed => self.failed += 1,
+            Verdict::ArgosStops => self.argos_stops += 1,
+        }
+    }
+
+    fn summary(&self) -> String {
+        format!(
+            "{} passed, {} failed, {} where ARGoS stops",
+            self.passed, self.failed, self.argos_stops
+        )
+    }
+}
+
+/// The summary line of a run that checked nothing.
+const NOTHING: &str = "0 passed, 0 failed, 0 where ARGoS stops";
 
 /// Mismatches printed per case unless `--verbose`.
 const SHOWN: usize = 5;
@@ -70,7 +98,7 @@ pub fn main(args: ConformanceArgs) -> ExitCode {
         .all(|t| t.is_finite() && *t >= 0.0)
     {
         eprintln!("launch conformance: tolerances must be finite and not negative");
-        println!("0 passed, 0 failed");
+        println!("{NOTHING}");
         return ExitCode::from(2);
     }
     if let Some(Err(e)) = args
@@ -79,7 +107,7 @@ pub fn main(args: ConformanceArgs) -> ExitCode {
         .map(|p| protocol::args::check_output_file("--json", p))
     {
         eprintln!("launch conformance: {e}");
-        println!("0 passed, 0 failed");
+        println!("{NOTHING}");
         return ExitCode::from(2);
     }
     let base = Scenario::default_landmarks();
@@ -88,6 +116,7 @@ pub fn main(args: ConformanceArgs) -> ExitCode {
         files: Vec::new(),
         passed: 0,
         failed: 0,
+        argos_stops: 0,
     };
     for path in &args.files {
         let name = path.display().to_string();
@@ -111,21 +140,9 @@ pub fn main(args: ConformanceArgs) -> ExitCode {
         println!("{name}: {} cases", entries.len());
         let mut cases = Vec::new();
         for entry in &entries {
-            let r = match &entry.case {
-                Ok(Runnable { file, case, base }) => run_case(file, case, base, &tol),
-                // A case that needs what the world does not simulate: nothing was checked.
-                Err(why) => {
-                    let mut r = CaseReport::new(&entry.name);
-                    r.error = Some(why.clone());
-                    r
-                }
-            };
+            let r = check_entry(entry, &tol);
             print_case(&r, args.verbose);
-            if r.passed() {
-                report.passed += 1;
-            } else {
-                report.failed += 1;
-            }
+            report.count(&r);
             cases.push(r);
         }
         report.files.push(FileReport {
@@ -148,8 +165,56 @@ pub fn main(args: ConformanceArgs) -> ExitCode {
             code = ExitCode::from(2);
         }
     }
-    println!("{} passed, {} failed", report.passed, report.failed);
+    println!("{}", report.summary());
     code
+}
+
+/// One case of a file, checked: compared with ARGoS's readings, or, where ARGoS itself
+/// stopped, against what the world must do instead.
+fn check_entry(entry: &Entry, tol: &Tolerances) -> CaseReport {
+    let refused = |why: &str| {
+        let mut r = CaseReport::new(&entry.name);
+        r.error = Some(why.to_string());
+        r
+    };
+    let Some(stop) = &entry.argos_stopped else {
+        return match &entry.case {
+            Ok(Runnable { file, case, base }) => run_case(file, case, base, tol),
+            // A case that needs what the world does not simulate: nothing was checked.
+            Err(why) => refused(why),
+        };
+    };
+    let stopped = |world: String| StoppedReport {
+        argos: stop.message.clone(),
+        world,
+    };
+    match (stop.then, &entry.case) {
+        (Stop::Refuses, Err(why)) => {
+            let mut r = CaseReport::new(&entry.name);
+            r.argos_stopped = Some(stopped(format!("refuses it too: {why}")));
+            r
+        }
+        (Stop::Refuses, Ok(Runnable { file, case, base })) => match case.scenario(file, base) {
+            Err(e) => {
+                let mut r = CaseReport::new(&entry.name);
+                r.argos_stopped = Some(stopped(format!("refuses it too: {e}")));
+                r
+            }
+            Ok(_) => refused(&format!(
+                "{}: case `{}`: {}, at start-up; the world accepts the case",
+                file.file, entry.name, stop.message
+            )),
+        },
+        (Stop::ReadsOn, Ok(Runnable { file, case, base })) => {
+            let mut r = run_case(file, case, base, tol);
+            r.argos_stopped = Some(stopped(
+                "reads on: each ground sensor beyond the floor image reads the pixel nearest it"
+                    .into(),
+            ));
+            r
+        }
+        (Stop::ReadsOn, Err(why)) => refused(why),
+    }
 }
 
 /// Runs one case through the world and compares every listed tick.
@@ -210,8 +275,16 @@ fn run_case(file: &GoldenFile, case: &GoldenCase, base: &Scenario, tol: &Toleran
 }
 
 fn print_case(r: &CaseReport, verbose: bool) {
-    let verdict = if r.passed() { "ok" } else { "FAILED" };
+    let verdict = match r.verdict() {
+        Verdict::Passed => "ok",
+        Verdict::Failed => "FAILED",
+        Verdict::ArgosStops => "ok, where ARGoS stops",
+    };
     println!("  case {}: {verdict}", r.name);
+    if let Some(s) = &r.argos_stopped {
+        println!("    ARGoS: {}", s.argos);
+        println!("    the world {}", s.world);
+    }
     if let Some(e) = &r.error {
         println!("    refused: {e}");
         return;

@@ -742,9 +742,77 @@ fn a_bad_light_or_implementation_is_refused_with_line_and_attribute() {
     );
     let e = import_text(&default, None).unwrap_err();
     assert!(
-        e.contains("test.argos:7: <footbot_light> attribute `implementation`: <footbot_light> is simulated as implementation rot_z_only alone, not \"default\""),
+        e.contains("test.argos:7: <footbot_light> attribute `implementation`: ARGoS has no implementation \"default\" of <footbot_light> (only rot_z_only): it stops at start-up"),
         "{e}"
     );
+}
+
+/// The noise of the base ground sensors, the camera and the wheels' actuator goes into their
+/// tables (the actuator's general attributes before its wheel-specific ones, whatever their
+/// order in the element), and ARGoS's generic light sensor declares its own table.
+#[test]
+fn the_last_devices_noise_and_the_generic_light_sensor_import() {
+    let text = OLD_STYLE
+        .replace(
+            r#"<footbot_light implementation="rot_z_only"/>"#,
+            r#"<light implementation="default" noise_level="0.02"/>
+        <footbot_base_ground implementation="rot_z_only" noise_level="0.05"/>
+        <colored_blob_omnidirectional_camera implementation="rot_z_only" medium="leds" noise_std_dev="0.05"/>"#,
+        )
+        .replace(
+            r#"<params alpha="1"/>"#,
+            r#"<actuators>
+        <leds implementation="default" medium="leds"/>
+        <differential_steering implementation="default" factor_stddev_left="0.2" factor_stddev="0.1" bias_stddev="0.01"/>
+      </actuators>
+      <params alpha="1"/>"#,
+        )
+        .replace(
+            r#"<arena size="6,3,1">"#,
+            r#"<arena size="6,3,1">
+    <floor id="floor" source="loop_functions" pixels_per_meter="50"/>"#,
+        );
+    let im = import_text(&text, None).unwrap();
+    let d = &im.scenario.devices;
+    let w = im.warnings.join("\n");
+    for attr in [
+        "noise_level",
+        "noise_std_dev",
+        "bias_stddev",
+        "factor_stddev",
+    ] {
+        assert!(!w.contains(attr), "{attr}: {w}");
+    }
+    assert_eq!(d.base_ground.as_ref().map(|b| b.noise_level), Some(0.05));
+    assert_eq!(d.camera.as_ref().map(|c| c.noise_std_dev), Some(0.05));
+    assert!(d.light.is_none());
+    assert_eq!(d.generic_light.as_ref().map(|l| l.noise_level), Some(0.02));
+    let wheels = d.wheels.as_ref().unwrap();
+    assert_eq!(wheels.bias_stddev, [0.01, 0.01]);
+    assert_eq!(wheels.factor_stddev, [0.2, 0.1]);
+    assert_eq!(wheels.factor_avg, [1.0, 1.0]);
+    // Written and read back, the tables hold the same.
+    let back = Scenario::from_toml_str(&im.scenario.to_toml_string(), "written", &[]).unwrap();
+    assert_eq!(back.devices, im.scenario.devices);
+}
+
+/// ARGoS stops at start-up when a ground sensor has no floor to read: the import too.
+#[test]
+fn a_ground_sensor_without_a_floor_is_refused() {
+    let text = OLD_STYLE.replace(
+        r#"<footbot_light implementation="rot_z_only"/>"#,
+        r#"<footbot_base_ground implementation="rot_z_only"/>"#,
+    );
+    let e = import_text(&text, None).unwrap_err();
+    assert!(
+        e.contains("the arena has no <floor>, and <footbot_base_ground> reads the floor"),
+        "{e}"
+    );
+    let with_floor = text.replace(
+        r#"<arena size="6,3,1">"#,
+        r#"<arena size="6,3,1"><floor id="f" source="loop_functions" pixels_per_meter="50"/>"#,
+    );
+    assert!(import_text(&with_floor, None).is_ok());
 }
 
 const COLUMN: &str = r#"<cylinder id="column" radius="0.2" height="0.5" movable="false"><body position="2,0,0" orientation="45,0,0"/></cylinder>"#;

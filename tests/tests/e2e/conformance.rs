@@ -59,7 +59,11 @@ fn all_golden_files_pass_at_default_tolerances() {
         "{text}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    assert_eq!(last_line(&text), "37 passed, 0 failed", "{text}");
+    assert_eq!(
+        last_line(&text),
+        "37 passed, 0 failed, 0 where ARGoS stops",
+        "{text}"
+    );
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).expect("json written")).expect("json");
     assert_eq!(report["passed"], 37);
@@ -82,7 +86,7 @@ fn a_tight_tolerance_fails_and_says_where() {
     assert!(!out.status.success());
     assert!(text.contains("FAILED"), "{text}");
     assert!(text.contains("distance_cm: ARGoS"), "{text}");
-    assert!(last_line(&text).ends_with("failed") && !last_line(&text).ends_with(" 0 failed"));
+    assert!(!last_line(&text).contains(" 0 failed"), "{text}");
 }
 
 #[test]
@@ -94,7 +98,7 @@ fn a_truncated_file_is_refused() {
     assert!(!out.status.success());
     assert!(s.contains("truncated.json"), "{s}");
     assert!(s.contains("not valid JSON"), "{s}");
-    assert_eq!(last_line(&s), "0 passed, 1 failed");
+    assert_eq!(last_line(&s), "0 passed, 1 failed, 0 where ARGoS stops");
 }
 
 #[test]
@@ -129,32 +133,43 @@ fn overlapping_robots_are_refused_but_other_cases_still_run() {
     assert!(!out.status.success());
     assert!(s.contains("case `rab_pair_1.00`"), "{s}");
     assert!(s.contains("robot `fb2` overlaps robot `fb1`"), "{s}");
-    assert_eq!(last_line(&s), "9 passed, 1 failed", "{s}");
+    assert_eq!(
+        last_line(&s),
+        "9 passed, 1 failed, 0 where ARGoS stops",
+        "{s}"
+    );
 }
 
-/// `light.json`: every case the world can build passes (the light sensor reads what ARGoS's
-/// read, bit for bit, cylinders hiding lights included); the two it cannot build are refused
-/// with the reason, and counted failed because nothing was checked.
+/// `light.json`: every case passes (the foot-bot's light sensor and ARGoS's generic one read
+/// what ARGoS's read, bit for bit, cylinders hiding lights and the generic ring hiding lights
+/// behind its own body included); where ARGoS itself stops (an implementation of
+/// `footbot_light` it does not have), the world refuses the file too, and the case is counted
+/// apart, not failed.
 #[test]
-fn the_light_sensor_matches_argos_and_the_cases_it_cannot_build_say_why() {
+fn the_light_sensors_match_argos_and_the_world_refuses_what_argos_stops_on() {
     let f = golden("light");
     let out = conformance(&[f.as_os_str()]);
     let s = stdout(&out);
-    assert!(!out.status.success());
-    assert_eq!(last_line(&s), "17 passed, 2 failed", "{s}");
-    for (case, why) in [
-        (
-            "light_generic_sensor",
-            "controller `ctrl`: sensor <light> is not simulated",
-        ),
-        (
-            "light_footbot_default_implementation",
-            "ARGoS stopped with exit code 1",
-        ),
-    ] {
-        assert!(s.contains(&format!("case `{case}`: {why}")), "{case}: {s}");
-    }
+    assert!(out.status.success(), "{s}");
+    assert_eq!(
+        last_line(&s),
+        "18 passed, 0 failed, 1 where ARGoS stops",
+        "{s}"
+    );
+    assert!(
+        s.contains("case light_footbot_default_implementation: ok, where ARGoS stops"),
+        "{s}"
+    );
+    assert!(
+        s.contains("ARGoS: ARGoS stopped with exit code 1 ([FATAL] Symbol \"footbot_light (default)\" not found)"),
+        "{s}"
+    );
+    assert!(
+        s.contains("the world refuses it too: ") && s.contains("no implementation \"default\""),
+        "{s}"
+    );
     for case in [
+        "light_generic_sensor",
         "light_two_lights",
         "light_low_box",
         "light_occluded_by_robot",
@@ -178,12 +193,20 @@ fn cylinders_and_boxes_of_any_height_match_argos() {
     let out = conformance(&[f.as_os_str()]);
     let s = stdout(&out);
     assert!(out.status.success(), "{s}");
-    assert_eq!(last_line(&s), "4 passed, 0 failed", "{s}");
+    assert_eq!(
+        last_line(&s),
+        "4 passed, 0 failed, 0 where ARGoS stops",
+        "{s}"
+    );
     let f = golden("cylinders");
     let out = conformance(&[f.as_os_str()]);
     let s = stdout(&out);
     assert!(!out.status.success());
-    assert_eq!(last_line(&s), "4 passed, 1 failed", "{s}");
+    assert_eq!(
+        last_line(&s),
+        "4 passed, 1 failed, 0 where ARGoS stops",
+        "{s}"
+    );
     for case in [
         "cyl_proximity",
         "cyl_scanner_locked",
@@ -201,10 +224,11 @@ fn cylinders_and_boxes_of_any_height_match_argos() {
 }
 
 /// `ground_image.json`: over floors from images (`generator/floors/`, found from the file's
-/// folder) the motor and base ground sensors read what ARGoS's read; the five cases ARGoS
-/// itself stopped are refused with its message, and counted failed because nothing was
-/// checked. `ground_pattern_driving` fails on motion, not on the floor: ARGoS moves a robot
-/// whose speeds `init()` set by 1.67 cm in its first tick, the world by 2 cm, and the ground
+/// folder) the motor and base ground sensors read what ARGoS's read; in the five cases ARGoS
+/// itself stops on, the world does what docs/argos.md says instead, counted apart: a sensor
+/// beyond the image reads the pixel nearest it, and an arena without a floor is refused.
+/// `ground_pattern_driving` fails on motion, not on the floor: ARGoS moves a robot whose
+/// speeds `init()` set by 1.67 cm in its first tick, the world by 2 cm, and the ground
 /// readings follow the poses.
 #[test]
 fn the_ground_sensors_over_image_floors_match_argos() {
@@ -212,19 +236,31 @@ fn the_ground_sensors_over_image_floors_match_argos() {
     let out = conformance(&[f.as_os_str()]);
     let s = stdout(&out);
     assert!(!out.status.success());
-    assert_eq!(last_line(&s), "11 passed, 6 failed", "{s}");
-    for (case, why) in [
+    assert_eq!(
+        last_line(&s),
+        "11 passed, 1 failed, 5 where ARGoS stops",
+        "{s}"
+    );
+    for (case, argos, world) in [
         (
             "ground_pattern_at_plus_edge",
             "Unable to access image pixel at (8,4)",
+            "the world reads on: each ground sensor beyond the floor image reads the pixel nearest it",
         ),
-        ("ground_no_floor", "ARGoS stopped with exit code 1"),
+        (
+            "ground_no_floor",
+            "No floor entity has been added to the arena",
+            "the world refuses it too: ",
+        ),
     ] {
         assert!(
-            s.contains(&format!("case `{case}`: ")) && s.contains(why),
+            s.contains(&format!("case {case}: ok, where ARGoS stops"))
+                && s.contains(argos)
+                && s.contains(world),
             "{case}: {s}"
         );
     }
+    assert!(s.contains("case ground_pattern_driving: FAILED"), "{s}");
     for case in [
         "ground_pattern_sensor_on_boundary",
         "ground_grey_palette_offcentre",
@@ -235,35 +271,19 @@ fn the_ground_sensors_over_image_floors_match_argos() {
     }
 }
 
-/// `noise.json`: every noise case the world can build agrees with ARGoS's statistics (the
-/// noise-free numbers exactly, the noisy ones within the sample's bounds), one line per
-/// number; the cases of what the world does not simulate are refused with the reason.
+/// `noise.json`: every noise case agrees with ARGoS's statistics (the noise-free numbers
+/// exactly, the noisy ones within the sample's bounds), one line per number.
 #[test]
-fn the_noise_statistics_match_argos_and_the_cases_it_cannot_build_say_why() {
+fn the_noise_statistics_match_argos() {
     let f = golden("noise");
     let out = conformance(&[f.as_os_str()]);
     let s = stdout(&out);
-    assert!(!out.status.success());
-    assert_eq!(last_line(&s), "9 passed, 3 failed", "{s}");
-    for (case, why) in [
-        (
-            "noise_ground",
-            "attribute `noise_level` of sensor <footbot_base_ground> is not simulated",
-        ),
-        (
-            "noise_wheels_actuator",
-            "attribute `bias_stddev` of actuator <differential_steering> is not simulated",
-        ),
-        (
-            "noise_camera",
-            "attribute `noise_std_dev` of sensor <colored_blob_omnidirectional_camera> is not simulated",
-        ),
-    ] {
-        assert!(
-            s.contains(&format!("case `{case}`")) && s.contains(why),
-            "{case}: {s}"
-        );
-    }
+    assert!(out.status.success(), "{s}");
+    assert_eq!(
+        last_line(&s),
+        "12 passed, 0 failed, 0 where ARGoS stops",
+        "{s}"
+    );
     for line in [
         "noise fb1 proximity[1].value",
         "noise fb1 light[24].value",
@@ -271,6 +291,9 @@ fn the_noise_statistics_match_argos_and_the_cases_it_cannot_build_say_why() {
         "noise fb2 rab#count",
         "noise fb3 pose.orientation[1]",
         "noise fb2 wheels.velocity_left",
+        "noise fb1 base_ground[6].value",
+        "noise fb5 wheels.velocity_right",
+        "noise fb1 camera[8].angle",
     ] {
         assert!(
             s.lines()

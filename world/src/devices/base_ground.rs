@@ -49,6 +49,8 @@ impl Device for Model {
     type GoldenCase = ();
     type GoldenFrame = Golden;
 
+    const READS_FLOOR: bool = true;
+
     const ARGOS_IMPLEMENTATIONS: &'static [&'static str] = &["rot_z_only"];
 
     fn check(spec: &Spec, _s: &Scenario) -> Result<(), Problem> {

@@ -203,9 +203,14 @@ pub trait Device: Sized + Send + Sync {
     /// (`proximity[3].value`, 1-based): what a noise case summarises over its ticks.
     fn channels(_reading: &Self::Reading, _out: &mut dyn FnMut(String, f64)) {}
 
-    /// The values of the element's `implementation` that this model reproduces; empty when
-    /// any is taken (the implementations ARGoS has compute the same reading).
+    /// The values of the element's `implementation` ARGoS has, each reproduced here; empty
+    /// when any is taken (ARGoS has one implementation of every foot-bot device, and a name
+    /// it does not have stops it at start-up).
     const ARGOS_IMPLEMENTATIONS: &'static [&'static str] = &[];
+
+    /// Whether the sensor reads the floor: ARGoS stops at start-up when one is declared in an
+    /// arena without a `<floor>`, and so do the importers.
+    const READS_FLOOR: bool = false;
 
     /// What the foot-bot entity of an ARGoS experiment file says about the device
     /// (`rab_range`, say): `attr(name)` reads one attribute (and marks it read).
@@ -251,6 +256,8 @@ pub struct ArgosDevice {
     pub implementations: &'static [&'static str],
     /// Element attributes that set the device's noise.
     pub noise: &'static [&'static str],
+    /// Whether the sensor reads the floor ([`Device::READS_FLOOR`]).
+    pub reads_floor: bool,
 }
 
 impl ArgosDevice {
@@ -261,10 +268,13 @@ impl ArgosDevice {
         match implementation {
             _ if wanted.is_empty() => None,
             Some(i) if wanted.contains(&i) => None,
-            other => Some(format!(
-                "<{element}> is simulated as implementation {} alone, not {}",
+            Some(i) => Some(format!(
+                "ARGoS has no implementation {i:?} of <{element}> (only {}): it stops at start-up",
                 wanted.join(", "),
-                other.map_or("none".to_string(), |i| format!("{i:?}")),
+            )),
+            None => Some(format!(
+                "<{element}> needs an implementation ({})",
+                wanted.join(", "),
             )),
         }
     }
@@ -447,6 +457,7 @@ macro_rules! world_devices {
                 ignored: <$name::Model as Device>::ARGOS_IGNORED,
                 implementations: <$name::Model as Device>::ARGOS_IMPLEMENTATIONS,
                 noise: <$name::Model as Device>::ARGOS_NOISE,
+                reads_floor: <$name::Model as Device>::READS_FLOOR,
             },)*
         ];
 

@@ -39,6 +39,8 @@ impl Device for Model {
     type GoldenCase = ();
     type GoldenFrame = Golden;
 
+    const READS_FLOOR: bool = true;
+
     /// Ground sensors sit under the body.
     fn check(g: &Spec, s: &Scenario) -> Result<(), Problem> {
         let radius = s.robots.body_radius;

@@ -13,6 +13,7 @@ use crate::sim::arena::Arena;
 use crate::sim::body::{Body, Liveness, Pose};
 use crate::sim::conformance::{CaseReport, Tolerances};
 use crate::sim::geometry::{direction, heading};
+use crate::sim::golden_stops::Stop;
 use crate::sim::scenario::{BoxSpec, Scenario};
 
 /// The scenario's scanner table.
@@ -481,15 +482,28 @@ fn crowd_matches_brute_force() {
     }
 }
 
-/// The golden `files` through the rig, each robot's settings those of the cases' controller:
-/// how many cases they hold, the cases that failed (with their mismatches or the reason a case
-/// not in `refusable` was refused) and the names of the refused cases.
-fn replay_through_the_rig(files: &[&str], refusable: &[&str]) -> (usize, Vec<String>, Vec<String>) {
+/// What [`replay_through_the_rig`] found.
+struct Replayed {
+    /// Cases in the files.
+    cases: usize,
+    /// The cases that failed, with their mismatches or the reason a case not in `refusable`
+    /// was refused, or why a case ARGoS stopped on did not do what the world must.
+    failures: Vec<String>,
+    /// The refused cases.
+    refused: Vec<String>,
+    /// The cases ARGoS itself stopped on where the world did what it must: refuse the case
+    /// too, or read on as its readings say.
+    argos_stops: Vec<String>,
+}
+
+/// The golden `files` through the rig, each robot's settings those of the cases' controller.
+fn replay_through_the_rig(files: &[&str], refusable: &[&str]) -> Replayed {
     let dir = crate::sim::conformance::shipped_dir();
     let tol = Tolerances::default();
     let base = Scenario::default_landmarks();
     let mut failures = Vec::new();
     let mut refused = Vec::new();
+    let mut argos_stops = Vec::new();
     let mut cases = 0;
     for &name in files {
         let path = dir.join(name);
@@ -499,9 +513,21 @@ fn replay_through_the_rig(files: &[&str], refusable: &[&str]) -> (usize, Vec<Str
             .expect("parses");
         for entry in &entries {
             cases += 1;
-            let (file, case, base) = match &entry.case {
-                Ok(r) => (&r.file, &r.case, &r.base),
-                Err(why) => {
+            let stop = entry.argos_stopped.as_ref().map(|s| s.then);
+            let (file, case, base) = match (&entry.case, stop) {
+                (Err(_), Some(Stop::Refuses)) => {
+                    argos_stops.push(entry.name.clone());
+                    continue;
+                }
+                (Ok(_), Some(Stop::Refuses)) => {
+                    failures.push(format!(
+                        "{}: ARGoS refused it at start-up, the world accepts it",
+                        entry.name
+                    ));
+                    continue;
+                }
+                (Ok(r), _) => (&r.file, &r.case, &r.base),
+                (Err(why), _) => {
                     if !refusable.contains(&entry.name.as_str()) {
                         failures.push(format!("{}: refused: {why}", entry.name));
                     }
@@ -553,32 +579,40 @@ fn replay_through_the_rig(files: &[&str], refusable: &[&str]) -> (usize, Vec<Str
             }
             if !report.passed() {
                 failures.push(format!("{}: {:#?}", case.name, report.mismatches));
+            } else if stop.is_some() {
+                argos_stops.push(entry.name.clone());
             }
         }
     }
-    (cases, failures, refused)
+    Replayed {
+        cases,
+        failures,
+        refused,
+        argos_stops,
+    }
 }
 
 /// ARGoS's golden cases of every device that has some (`GoldenPart::FILES`): every one
 /// passes.
 #[test]
 fn golden_readings_through_the_rig() {
-    let (cases, failures, refused) = replay_through_the_rig(&super::GoldenFrames::files(), &[]);
-    assert_eq!(cases, 37);
-    assert!(failures.is_empty(), "{}", failures.join("\n"));
-    assert!(refused.is_empty(), "{refused:?}");
+    let r = replay_through_the_rig(&super::GoldenFrames::files(), &[]);
+    assert_eq!(r.cases, 37);
+    assert!(r.failures.is_empty(), "{}", r.failures.join("\n"));
+    assert!(r.refused.is_empty(), "{:?}", r.refused);
+    assert!(r.argos_stops.is_empty(), "{:?}", r.argos_stops);
 }
 
-/// `light.json`: every case the world can build matches ARGoS's readings, cylinders and
-/// ARGoS's generic light sensor included; the one it cannot is refused (ARGoS itself stopped
-/// at `implementation="default"`).
+/// `light.json`: every case matches ARGoS's readings, cylinders and ARGoS's generic light
+/// sensor included; where ARGoS itself stopped (`implementation="default"` of
+/// `footbot_light`, which it does not have), the world refuses the case too.
 #[test]
 fn light_golden_readings_through_the_rig() {
-    const REFUSED: &[&str] = &["light_footbot_default_implementation"];
-    let (cases, failures, refused) = replay_through_the_rig(&["light.json"], REFUSED);
-    assert_eq!(cases, 19);
-    assert!(failures.is_empty(), "{}", failures.join("\n"));
-    assert_eq!(refused, REFUSED);
+    let r = replay_through_the_rig(&["light.json"], &[]);
+    assert_eq!(r.cases, 19);
+    assert!(r.failures.is_empty(), "{}", r.failures.join("\n"));
+    assert!(r.refused.is_empty(), "{:?}", r.refused);
+    assert_eq!(r.argos_stops, ["light_footbot_default_implementation"]);
 }
 
 /// `cylinders.json` and `boxes.json`: static cylinders and boxes of any height, seen by the
@@ -587,36 +621,40 @@ fn light_golden_readings_through_the_rig() {
 #[test]
 fn cylinder_and_box_golden_readings_through_the_rig() {
     const REFUSED: &[&str] = &["cyl_movable_pushed"];
-    let (cases, failures, refused) =
-        replay_through_the_rig(&["cylinders.json", "boxes.json"], REFUSED);
-    assert_eq!(cases, 9);
-    assert!(failures.is_empty(), "{}", failures.join("\n"));
-    assert_eq!(refused, REFUSED);
+    let r = replay_through_the_rig(&["cylinders.json", "boxes.json"], REFUSED);
+    assert_eq!(r.cases, 9);
+    assert!(r.failures.is_empty(), "{}", r.failures.join("\n"));
+    assert_eq!(r.refused, REFUSED);
 }
 
 /// `ground_image.json`: the motor and base ground sensors over floors from images read what
-/// ARGoS's read, every case the world can build; the five ARGoS itself stopped (a sensor on
-/// or beyond the image's +x / +y edge or over a pixel beyond its low edges, and no floor at
-/// all) are refused. `ground_pattern_driving` moves its robots, which the rig alone does not
-/// (`launch conformance` replays it through the world, where the first tick's motion differs
-/// from ARGoS's: the end-to-end conformance tests).
+/// ARGoS's read, every case; where ARGoS itself stopped, the world does what it must instead:
+/// a sensor on or beyond the image's +x / +y edge, or over a pixel beyond its low edges, reads
+/// the image's pixel nearest it, and an arena without a floor is refused.
+/// `ground_pattern_driving` moves its robots, which the rig alone does not (`launch
+/// conformance` replays it through the world, where the first tick's motion differs from
+/// ARGoS's: the end-to-end conformance tests).
 #[test]
 fn ground_image_golden_readings_through_the_rig() {
-    const REFUSED: &[&str] = &[
-        "ground_pattern_at_plus_edge",
-        "ground_pattern_beyond_plus_edge",
-        "ground_pattern_far_beyond_minus_edge",
-        "ground_grey_palette_offcentre_beyond_image",
-        "ground_no_floor",
-    ];
-    let (cases, failures, refused) = replay_through_the_rig(&["ground_image.json"], REFUSED);
-    assert_eq!(cases, 17);
-    let failures: Vec<&String> = failures
+    let r = replay_through_the_rig(&["ground_image.json"], &[]);
+    assert_eq!(r.cases, 17);
+    let failures: Vec<&String> = r
+        .failures
         .iter()
         .filter(|f| !f.starts_with("ground_pattern_driving: "))
         .collect();
     assert!(failures.is_empty(), "{failures:#?}");
-    assert_eq!(refused, REFUSED);
+    assert!(r.refused.is_empty(), "{:?}", r.refused);
+    assert_eq!(
+        r.argos_stops,
+        [
+            "ground_pattern_at_plus_edge",
+            "ground_pattern_beyond_plus_edge",
+            "ground_pattern_far_beyond_minus_edge",
+            "ground_grey_palette_offcentre_beyond_image",
+            "ground_no_floor",
+        ]
+    );
 }
 
 /// `noise.json`: every noise case agrees with ARGoS's statistics (its noise-free numbers
@@ -679,11 +717,15 @@ fn noise_golden_statistics_through_the_world() {
 #[test]
 fn camera_golden_readings_through_the_rig() {
     const REFUSED: &[&str] = &["cam_lights_grid_z", "cam_aperture_80"];
-    let (cases, failures, refused) = replay_through_the_rig(&["camera.json"], REFUSED);
-    assert_eq!(cases, 13);
-    assert_eq!(failures.len(), 1, "{}", failures.join("\n"));
-    assert!(failures[0].starts_with("cam_moving: "), "{}", failures[0]);
-    assert_eq!(refused, REFUSED);
+    let r = replay_through_the_rig(&["camera.json"], REFUSED);
+    assert_eq!(r.cases, 13);
+    assert_eq!(r.failures.len(), 1, "{}", r.failures.join("\n"));
+    assert!(
+        r.failures[0].starts_with("cam_moving: "),
+        "{}",
+        r.failures[0]
+    );
+    assert_eq!(r.refused, REFUSED);
 }
 
 /// The speed of the sensing the camera adds: 50 robots in the study's nest with `[proximity]`,

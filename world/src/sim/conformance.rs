@@ -575,6 +575,26 @@ pub struct CaseReport {
     /// A noise case's channels left out, and why.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub skipped: Vec<String>,
+    /// For a case ARGoS itself stopped on, what ARGoS said and what the world did instead
+    /// (`crate::sim::golden_stops`); the case then passes when the world did what it must.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub argos_stopped: Option<StoppedReport>,
+}
+
+/// A case ARGoS stopped on, as checked.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StoppedReport {
+    pub argos: String,
+    pub world: String,
+}
+
+/// How a case came out.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Verdict {
+    Passed,
+    Failed,
+    /// ARGoS itself stopped on the case, and the world did what it must instead.
+    ArgosStops,
 }
 
 impl CaseReport {
@@ -589,11 +609,20 @@ impl CaseReport {
             error: None,
             noise: Vec::new(),
             skipped: Vec::new(),
+            argos_stopped: None,
         }
     }
 
     pub fn passed(&self) -> bool {
         self.error.is_none() && self.mismatches.is_empty()
+    }
+
+    pub fn verdict(&self) -> Verdict {
+        match (self.passed(), &self.argos_stopped) {
+            (false, _) => Verdict::Failed,
+            (true, Some(_)) => Verdict::ArgosStops,
+            (true, None) => Verdict::Passed,
+        }
     }
 
     pub(crate) fn stats(&mut self, sensor: &str) -> &mut SensorStats {

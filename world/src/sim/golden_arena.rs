@@ -8,11 +8,11 @@
 //! functions) and no experiment.
 //!
 //! What the world does not simulate refuses the case that needs it, with the reason, and the
-//! file's other cases still run: an image that cannot be read, noise, movable boxes and cylinders, a
+//! file's other cases still run: an image that cannot be read, movable boxes and cylinders, a
 //! sensor or attribute no device reads, a script action other than the wheels', the range and
-//! bearing's, the scanner's drive, the LEDs' and the camera's, a case
-//! ARGoS itself stopped. Readings of tick 0 (inside ARGoS's `init()`) are not compared: the world senses
-//! from its first step on.
+//! bearing's, the scanner's drive, the LEDs' and the camera's. A case ARGoS itself stopped on
+//! checks what the world does with it instead (`crate::sim::golden_stops`). Readings of tick 0
+//! (inside ARGoS's `init()`) are not compared: the world senses from its first step on.
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -30,6 +30,7 @@ use crate::sim::conformance::{
 };
 use crate::sim::floor::FloorImage;
 use crate::sim::golden::{OwnArena, RawTick};
+use crate::sim::golden_stops::{self, ArgosStop, Stop};
 use crate::sim::noise_check::{Channel, NoiseCase};
 use crate::sim::scenario::{CylinderSpec, LightSpec, Scenario};
 use protocol::colour::Rgb;
@@ -50,6 +51,9 @@ pub struct Runnable {
 pub struct Entry {
     pub name: String,
     pub case: Result<Runnable, String>,
+    /// For a case ARGoS itself stopped on: what it said, and what `case` checks of the world
+    /// instead (its refusal, or the readings it must give).
+    pub argos_stopped: Option<ArgosStop>,
 }
 
 /// Reads a golden file of either layout; `file` names it in messages, `study` is the scenario
@@ -74,6 +78,7 @@ pub fn read(text: &str, file: &str, study: &Scenario) -> Result<Vec<Entry>, Gold
             .into_iter()
             .map(|case| Entry {
                 name: case.name.clone(),
+                argos_stopped: None,
                 case: Ok(Runnable {
                     file: shared.clone(),
                     case,
@@ -93,8 +98,16 @@ pub fn read(text: &str, file: &str, study: &Scenario) -> Result<Vec<Entry>, Gold
                 .get("name")
                 .and_then(Value::as_str)
                 .map_or_else(|| format!("#{}", i + 1), str::to_string);
-            let case = runnable(v, file, study);
-            Entry { name, case }
+            let (case, argos_stopped) = match stop_of(v) {
+                None => (runnable(v, file, study, None), None),
+                Some(Err(why)) => (Err(format!("{file}: case `{name}`: {why}")), None),
+                Some(Ok(stop)) => (runnable(v, file, study, Some(&stop)), Some(stop)),
+            };
+            Entry {
+                name,
+                case,
+                argos_stopped,
+            }
         })
         .collect())
 }
@@ -257,8 +270,8 @@ struct RawFramework {
     random_seed: Option<u64>,
     #[serde(rename = "threads")]
     _threads: Option<IgnoredAny>,
-    #[serde(rename = "length")]
-    _length: Option<IgnoredAny>,
+    /// Seconds; the ticks a case ARGoS stopped on would have run.
+    length: Option<f64>,
 }
 
 /// A device's noise attribute in a controller: the device, the attribute, its text.
@@ -478,7 +491,31 @@ fn attribute_number(v: &Value) -> Option<f64> {
         .or_else(|| v.as_str().and_then(|s| s.trim().parse().ok()))
 }
 
-fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String> {
+/// A case ARGoS stopped on (a non-zero exit code): what it checks, or why it has no check;
+/// `None` for a case ARGoS ran.
+fn stop_of(v: &Value) -> Option<Result<ArgosStop, String>> {
+    let code = v.get("argos_exit_code").and_then(Value::as_i64)?;
+    if code == 0 {
+        return None;
+    }
+    let stderr = v.get("argos_stderr").and_then(Value::as_str).unwrap_or("");
+    // The generator dumps tick 0 inside `init()`: no readings at all, no `init()`.
+    let before_init = v
+        .get("readings")
+        .and_then(Value::as_array)
+        .is_none_or(Vec::is_empty);
+    Some(golden_stops::classify(code, stderr, before_init))
+}
+
+/// The case `v` as the world runs it; `stop` when ARGoS stopped on it (its exit code is then
+/// not a refusal: the world's own checks refuse the case or not, and a case ARGoS died in
+/// reading beyond its floor image gets the readings the world must give instead).
+fn runnable(
+    v: &Value,
+    file: &str,
+    study: &Scenario,
+    stop: Option<&ArgosStop>,
+) -> Result<Runnable, String> {
     // A noise case is compared by its statistics: its first ticks' readings, noisy and of
     // devices beyond those compared, are not read.
     let mut v = std::borrow::Cow::Borrowed(v);
@@ -493,12 +530,10 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
     })?;
     let at = |why: String| format!("{file}: case `{}`: {why}", raw.name);
     let refuse = |why: String| Err(at(why));
-    if raw.argos_exit_code != 0 {
-        let first = raw.argos_stderr.lines().find(|l| !l.trim().is_empty());
-        return refuse(format!(
-            "ARGoS stopped with exit code {} ({})",
+    if raw.argos_exit_code != 0 && stop.is_none() {
+        return refuse(golden_stops::message(
             raw.argos_exit_code,
-            first.unwrap_or("no message")
+            &raw.argos_stderr,
         ));
     }
     let mut floor_image = None;
@@ -529,8 +564,8 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
         Some(f) => {
             return refuse(format!("floor: source {:?} is not simulated", f.source));
         }
-        // ARGoS stops without a floor entity when a ground sensor looks for it (the exit
-        // code refuses such a case above); without ground sensors no reading depends on it.
+        // Without ground sensors no reading depends on the floor; with them, the case is
+        // refused below, as ARGoS stops.
         None => {}
     }
     let mut cylinders = Vec::new();
@@ -646,6 +681,14 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
         }
     }
     let rig: Vec<&'static ArgosDevice> = devices.unwrap_or_default();
+    if raw.floor.is_none()
+        && let Some(d) = rig.iter().find(|d| d.reads_floor)
+    {
+        return refuse(format!(
+            "the arena has no <floor>, and <{}> reads the floor (ARGoS stops too: \"No floor entity has been added to the arena\")",
+            d.names.argos_sensor.unwrap_or(d.names.lua)
+        ));
+    }
     let is_declared = |n: &protocol::devices::Names| rig.iter().any(|d| d.names == *n);
     let mut specs: Specs = study.devices.clone();
     specs.keep_declared(&is_declared);
@@ -821,6 +864,23 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
     let (size, centre) = (raw.arena.size, raw.arena.center);
     if !(size[0] > 0.0 && size[1] > 0.0) {
         return refuse("arena.size must be positive".into());
+    }
+    if stop.is_some_and(|s| s.then == Stop::ReadsOn) {
+        let Some((_, image)) = &floor_image else {
+            return refuse(
+                "ARGoS stopped reading a floor pixel, but the case has no image floor".into(),
+            );
+        };
+        if !devices.wheels.by_robot.is_empty() {
+            return refuse(
+                "ARGoS stopped reading a floor pixel, and the robots move: the pixels they read on are not known".into(),
+            );
+        }
+        let ticks = raw
+            .framework
+            .length
+            .map_or(1, |l| ((l * tps).trunc().max(1.0) as u64).min(MAX_TICK));
+        readings = golden_stops::beyond_image(&robots, &specs, image, [size[0], size[1]], ticks);
     }
     let mut base = study.own_arena(
         &raw.name,

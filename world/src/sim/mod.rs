@@ -11,7 +11,8 @@
 //! the sensors decide once per tick and the experiment reads; `world` ties them into
 //! [`World::step`]. `digest` fingerprints a trajectory, and `conformance` checks the sensors
 //! against ARGoS's own readings (`golden_arena` reads the files whose cases bring their own
-//! arena, and `golden` is the layout both kinds of file share).
+//! arena, `golden_stops` checks the cases where ARGoS itself stopped, and `golden` is the
+//! layout both kinds of file share).
 
 pub mod arena;
 pub mod body;
@@ -21,6 +22,7 @@ pub mod floor;
 pub mod geometry;
 pub mod golden;
 pub mod golden_arena;
+pub mod golden_stops;
 pub mod hearing;
 pub mod limits;
 pub mod motion;
