@@ -183,6 +183,13 @@ pub trait Device: Sized + Send + Sync {
         Self::noise_key(spec, name).map_or(Ok(()), |k| k.import(text))
     }
 
+    /// Whether the table's noise keeps draws over ticks (a draw made once per run, or at a call
+    /// that holds for many ticks): a run's statistics over its ticks are then themselves draws
+    /// (`crate::sim::noise_check`).
+    fn noise_kept_over_ticks(_spec: &Self::Spec) -> bool {
+        false
+    }
+
     /// The table without its noise: what the noise-free run of a noise case senses with.
     fn noiseless(spec: &mut Self::Spec) {
         for name in Self::ARGOS_NOISE {
@@ -196,9 +203,14 @@ pub trait Device: Sized + Send + Sync {
     /// (`proximity[3].value`, 1-based): what a noise case summarises over its ticks.
     fn channels(_reading: &Self::Reading, _out: &mut dyn FnMut(String, f64)) {}
 
-    /// The values of the element's `implementation` that this model reproduces; empty when
-    /// any is taken (the implementations ARGoS has compute the same reading).
+    /// The values of the element's `implementation` ARGoS has, each reproduced here; empty
+    /// when any is taken (ARGoS has one implementation of every foot-bot device, and a name
+    /// it does not have stops it at start-up).
     const ARGOS_IMPLEMENTATIONS: &'static [&'static str] = &[];
+
+    /// Whether the sensor reads the floor: ARGoS stops at start-up when one is declared in an
+    /// arena without a `<floor>`, and so do the importers.
+    const READS_FLOOR: bool = false;
 
     /// What the foot-bot entity of an ARGoS experiment file says about the device
     /// (`rab_range`, say): `attr(name)` reads one attribute (and marks it read).
@@ -244,6 +256,8 @@ pub struct ArgosDevice {
     pub implementations: &'static [&'static str],
     /// Element attributes that set the device's noise.
     pub noise: &'static [&'static str],
+    /// Whether the sensor reads the floor ([`Device::READS_FLOOR`]).
+    pub reads_floor: bool,
 }
 
 impl ArgosDevice {
@@ -254,10 +268,13 @@ impl ArgosDevice {
         match implementation {
             _ if wanted.is_empty() => None,
             Some(i) if wanted.contains(&i) => None,
-            other => Some(format!(
-                "<{element}> is simulated as implementation {} alone, not {}",
+            Some(i) => Some(format!(
+                "ARGoS has no implementation {i:?} of <{element}> (only {}): it stops at start-up",
                 wanted.join(", "),
-                other.map_or("none".to_string(), |i| format!("{i:?}")),
+            )),
+            None => Some(format!(
+                "<{element}> needs an implementation ({})",
+                wanted.join(", "),
             )),
         }
     }
@@ -291,14 +308,15 @@ macro_rules! world_devices {
             ];
 
             /// Reads the table `key` from `map` when a device has that key; `false` (and
-            /// nothing read) when none has.
+            /// nothing read) when none has. The table of a device every robot has replaces the
+            /// one implied.
             pub(crate) fn read_table<'de, A: serde::de::MapAccess<'de>>(
                 &mut self,
                 key: &str,
                 map: &mut A,
             ) -> Result<bool, A::Error> {
                 $($(#[$m])* if protocol::devices::$name::NAMES.scenario_key == Some(key) {
-                    if self.$name.is_some() {
+                    if self.$name.is_some() && self.$name != <$name::Model as Device>::implied() {
                         return Err(serde::de::Error::duplicate_field(
                             protocol::devices::$name::NAMES.scenario_key.unwrap_or_default(),
                         ));
@@ -309,13 +327,15 @@ macro_rules! world_devices {
                 Ok(false)
             }
 
-            /// Writes the declared devices' tables, in list order.
+            /// Writes the declared devices' tables, in list order; the table of a device every
+            /// robot has is left out while it is the one implied (the file reads back the same).
             pub(crate) fn write_tables<S: serde::ser::SerializeMap>(
                 &self,
                 map: &mut S,
             ) -> Result<(), S::Error> {
                 $($(#[$m])* if let (Some(key), Some(spec)) =
                     (protocol::devices::$name::NAMES.scenario_key, &self.$name)
+                    && <$name::Model as Device>::implied().as_ref() != Some(spec)
                 {
                     map.serialize_entry(key, spec)?;
                 })*
@@ -390,6 +410,17 @@ macro_rules! world_devices {
                 })*
             }
 
+            /// Whether a declared device's noise keeps draws over ticks
+            /// ([`Device::noise_kept_over_ticks`]).
+            pub fn noise_kept_over_ticks(&self) -> bool {
+                $($(#[$m])* if let Some(spec) = &self.$name
+                    && <$name::Model as Device>::noise_kept_over_ticks(spec)
+                {
+                    return true;
+                })*
+                false
+            }
+
             /// The tables without their noise.
             pub fn noiseless(&mut self) {
                 $($(#[$m])* if let Some(spec) = &mut self.$name {
@@ -406,12 +437,13 @@ macro_rules! world_devices {
             }
 
             /// Keeps the devices whose ARGoS element (sensor or actuator) `declared` says an
-            /// ARGoS controller declares, and those no table declares; drops the others, as
+            /// ARGoS controller declares, and those every robot has; drops the others, as
             /// an ARGoS robot has only the devices its controller declares.
             pub fn keep_declared(&mut self, declared: &dyn Fn(&Names) -> bool) {
                 $($(#[$m])* {
                     let names = protocol::devices::$name::NAMES;
-                    if names.scenario_key.is_some() && !declared(&names) {
+                    let implied = <$name::Model as Device>::implied().is_some();
+                    if !implied && !declared(&names) {
                         self.$name = None;
                     }
                 })*
@@ -425,6 +457,7 @@ macro_rules! world_devices {
                 ignored: <$name::Model as Device>::ARGOS_IGNORED,
                 implementations: <$name::Model as Device>::ARGOS_IMPLEMENTATIONS,
                 noise: <$name::Model as Device>::ARGOS_NOISE,
+                reads_floor: <$name::Model as Device>::READS_FLOOR,
             },)*
         ];
 
