@@ -24,7 +24,9 @@ impl Digest {
     }
 
     /// Folds in one tick: the tick number, the robot count, then per robot (in id order) its
-    /// id, the exact bits of x, y and yaw, its liveness, then what the experiment adds
+    /// id, the exact bits of x, y and yaw, its liveness, then what its motion model carries
+    /// (`motion(i, out)`, [`crate::sim::motion::Mover::digest`]: dynamics2d's velocity, nothing
+    /// for the kinematic model), then what the experiment adds
     /// (`experiment(i, out)`, [`crate::experiment::LoopFunctions::digest_robot`]), then what its
     /// devices add (`devices(i, out)`: the range-and-bearing message). Exact bits, not
     /// rounded values, because the point is to catch the first ulp of divergence between two
@@ -33,6 +35,7 @@ impl Digest {
         &mut self,
         tick: u64,
         bodies: &[Body],
+        motion: impl Fn(usize, &mut Vec<u8>),
         experiment: impl Fn(usize, &mut Vec<u8>),
         devices: impl Fn(usize, &mut Vec<u8>),
     ) {
@@ -53,6 +56,7 @@ impl Digest {
                 Liveness::Removed => 2,
             };
             buf.push(liveness);
+            motion(i, buf);
             experiment(i, buf);
             devices(i, buf);
         }
@@ -95,9 +99,12 @@ mod tests {
         move |i, out| out.extend_from_slice(&[codes[i], u8::from(flags[i])])
     }
 
+    /// The kinematic model's motion part: nothing.
+    fn kinematic(_: usize, _: &mut Vec<u8>) {}
+
     fn digest(bodies: &[Body], codes: &[u8], flags: &[bool], p: &[[u8; 10]]) -> String {
         let mut d = Digest::new();
-        d.fold_tick(1, bodies, two_bytes(codes, flags), payloads(p));
+        d.fold_tick(1, bodies, kinematic, two_bytes(codes, flags), payloads(p));
         d.hex()
     }
 
@@ -129,6 +136,10 @@ mod tests {
         let mut p2 = p;
         p2[2][9] = 1;
         assert_ne!(base, digest(&b, &s, &c, &p2), "payload");
+        let mut d = Digest::new();
+        let velocity = |i: usize, out: &mut Vec<u8>| out.push(i as u8);
+        d.fold_tick(1, &b, velocity, two_bytes(&s, &c), payloads(&p));
+        assert_ne!(base, d.hex(), "motion state");
     }
 
     #[test]
@@ -136,18 +147,18 @@ mod tests {
         let b = bodies();
         let (s, c, p) = ([0u8; 3], [false; 3], [[0u8; 10]; 3]);
         let mut a = Digest::new();
-        a.fold_tick(1, &b, two_bytes(&s, &c), payloads(&p));
+        a.fold_tick(1, &b, kinematic, two_bytes(&s, &c), payloads(&p));
         let after_one = a.hex();
-        a.fold_tick(2, &b, two_bytes(&s, &c), payloads(&p));
+        a.fold_tick(2, &b, kinematic, two_bytes(&s, &c), payloads(&p));
         assert_ne!(after_one, a.hex());
         let mut other = Digest::new();
-        other.fold_tick(2, &b, two_bytes(&s, &c), payloads(&p));
-        other.fold_tick(1, &b, two_bytes(&s, &c), payloads(&p));
+        other.fold_tick(2, &b, kinematic, two_bytes(&s, &c), payloads(&p));
+        other.fold_tick(1, &b, kinematic, two_bytes(&s, &c), payloads(&p));
         assert_ne!(a.hex(), other.hex());
     }
 
-    /// The bytes of one tick with the experiment's and the devices' parts as given: the
-    /// layout the results' digests were made with.
+    /// The bytes of one tick with the experiment's and the devices' parts as given, under
+    /// the kinematic model: the layout the results' digests were made with.
     #[test]
     fn the_bytes_are_the_recorded_layout() {
         let b = bodies();
@@ -155,6 +166,7 @@ mod tests {
         d.fold_tick(
             5,
             &b,
+            kinematic,
             two_bytes(&[2, 0, 7], &[true, false, false]),
             payloads(&[[9; 10]; 3]),
         );

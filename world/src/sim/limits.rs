@@ -17,6 +17,11 @@ pub const MAX_SCENARIO_BYTES: usize = 1 << 20;
 /// one tick. The foot-bot's is 0.14 m.
 pub const MIN_WHEEL_BASE_M: f64 = 1e-3;
 
+/// Most dynamics2d engine steps per tick (`motion.iterations`): each robot's move keeps a
+/// pose per step and a contact check walks them, so the count bounds a tick's work and
+/// memory. ARGoS's default is 10.
+pub const MAX_MOTION_ITERATIONS: u32 = 1000;
+
 /// Most robots a scenario (`robots.count`) or a trace header may have, which is what the
 /// in-process runner holds: there every robot costs only memory, about 10 KiB of peak resident
 /// memory at constant density (docs/performance.md, 123 MiB at 10,000 robots, 1 GiB at

@@ -1,4 +1,9 @@
-//! Differential-drive kinematics and the contact model.
+//! How the wheels move the bodies, and the contact model.
+//!
+//! A scenario chooses the motion model (`[motion]`, [`MotionModel`]): the kinematic one, which
+//! every built-in scenario uses, or ARGoS's dynamics2d foot-bot (`dynamics2d`), which the
+//! ARGoS importer and the golden cases choose. Both move a robot along a path over the tick,
+//! and the contact model below cuts that path short the same way for both.
 //!
 //! # Kinematics
 //!
@@ -10,6 +15,18 @@
 //! the same path as the move that was not; the sinc form stays accurate as omega goes to 0,
 //! where the textbook v / omega form cancels catastrophically. Yaw is wrapped into [-pi, pi]
 //! only when it leaves that interval, so a robot that does not turn keeps its yaw bits.
+//!
+//! # Dynamics2d
+//!
+//! ARGoS's engine drags the body after the wheels' velocity through force-limited joints,
+//! in `iterations` steps per tick ([`dynamics2d`]): the body carries a velocity from tick to
+//! tick, lags a change of command, and its path over a tick is the steps' straight pieces. A
+//! move cut short by contact leaves the body at rest along the cut (the contact took the
+//! motion, as a wall stops a Chipmunk body), and still turning if the turn on the spot was
+//! free. The velocity goes into the digest; a kinematic run adds nothing to it. The yaw is
+//! Chipmunk's angle: made from the placed yaw as ARGoS makes a body's, in (-pi, pi], when the
+//! model first sees the body, and never wrapped after, so that the orientation the
+//! positioning sensor reads turns past pi with the sign ARGoS's has.
 //!
 //! # Contact
 //!
@@ -26,7 +43,7 @@
 //!
 //! Robots move one at a time in id order, each against the others' already updated poses,
 //! so no two moves can conflict and no global solver is needed. A robot first tries its full
-//! arc. If the end pose overlaps something, it moves the largest fraction of the arc that is
+//! path. If the end pose overlaps something, it moves the largest fraction of the path that is
 //! free, found by a fixed number of bisection steps (so the result is a pure function of the
 //! inputs, bit for bit), and then tries the rest of its rotation on the spot, again bisected:
 //! a robot pressed against a wall can still turn away from it, which the controller relies
@@ -42,10 +59,69 @@
 //! wide, so a check looks at the 3 x 3 cells around the robot and a tick costs time linear in
 //! the number of robots.
 
+pub mod dynamics2d;
+
 use crate::sim::arena::{Arena, Layout};
 use crate::sim::body::{Body, Pose};
 use crate::sim::geometry::{BoxGeom, BoxIndex, CylinderGeom, Point, RobotGrid, direction, heading};
 use crate::sim::scenario::Scenario;
+use dynamics2d::{Steps, Velocity};
+use serde::{Deserialize, Serialize};
+
+/// How the wheels move the bodies: a scenario's `[motion]` table. A file without one is
+/// kinematic, as every scenario was before the choice existed, and a kinematic scenario
+/// writes no table, so its text and digests stay as they were.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "model", try_from = "MotionTable")]
+pub enum MotionModel {
+    /// The wheels' speeds held for the tick, integrated exactly along the arc.
+    #[default]
+    #[serde(rename = "kinematic")]
+    Kinematic,
+    /// ARGoS's dynamics2d foot-bot ([`dynamics2d`]): `iterations` engine steps per tick, 10
+    /// unless the table says (ARGoS's default when its `<dynamics2d>` says nothing).
+    #[serde(rename = "dynamics2d")]
+    Dynamics2d { iterations: u32 },
+}
+
+/// `[motion]` as a file writes it: the model's name and the keys any model may have, which
+/// [`MotionModel`] takes only where they mean something.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MotionTable {
+    model: ModelName,
+    iterations: Option<u32>,
+}
+
+#[derive(Deserialize)]
+#[serde(rename_all = "lowercase")]
+enum ModelName {
+    Kinematic,
+    Dynamics2d,
+}
+
+impl TryFrom<MotionTable> for MotionModel {
+    type Error = String;
+
+    fn try_from(t: MotionTable) -> Result<MotionModel, String> {
+        match (t.model, t.iterations) {
+            (ModelName::Kinematic, Some(_)) => Err(
+                "`iterations` is the dynamics2d model's: the kinematic model takes no engine steps"
+                    .into(),
+            ),
+            (ModelName::Kinematic, None) => Ok(MotionModel::Kinematic),
+            (ModelName::Dynamics2d, n) => Ok(MotionModel::Dynamics2d {
+                iterations: n.unwrap_or(dynamics2d::DEFAULT_ITERATIONS),
+            }),
+        }
+    }
+}
+
+impl MotionModel {
+    pub fn is_default(&self) -> bool {
+        *self == MotionModel::Kinematic
+    }
+}
 
 /// Bisection steps when a move is cut short: 2^-32 of a sub-step of at most R / 2 leaves a
 /// gap to the obstacle below 1e-11 m.
@@ -184,9 +260,125 @@ fn sinc(x: f64) -> f64 {
 /// above any rounding in the clearance arithmetic.
 const CANDIDATE_SLACK: f64 = 1e-6;
 
+/// Where a robot would go in a tick were nothing in its way, as a path from its start
+/// (`at(0)`) to its end (`at(1)`).
+enum Path<'p> {
+    /// The kinematic arc of speed `v` (m/s) and turn rate `w` (rad/s) for `dt` seconds.
+    Arc {
+        start: Pose,
+        v: f64,
+        w: f64,
+        dt: f64,
+    },
+    /// Dynamics2d's steps: straight from each pose to the next, the first the start, with
+    /// `along[k]` the distance measure ([`Path::measure`]) from the start to pose k. The
+    /// path is walked by that measure, not by step, so that evenly spaced checks stay evenly
+    /// spaced on the floor however unequal the steps are (the first step of a start from rest
+    /// is no step at all).
+    Steps { poses: &'p [Pose], along: &'p [f64] },
+}
+
+impl Path<'_> {
+    /// How far a footprint reaching `reach` from its centre moves from `a` to `b`, at
+    /// most: the centre's distance plus the swing of the reach.
+    fn measure(a: &Pose, b: &Pose, reach: f64) -> f64 {
+        (b.x - a.x).hypot(b.y - a.y) + reach * (b.yaw - a.yaw).abs()
+    }
+
+    /// `along` for `poses`, by a footprint's `reach`.
+    fn fill_along(poses: &[Pose], reach: f64, along: &mut Vec<f64>) {
+        along.clear();
+        let mut sum = 0.0;
+        along.push(sum);
+        for p in poses.windows(2) {
+            sum += Path::measure(&p[0], &p[1], reach);
+            along.push(sum);
+        }
+    }
+
+    fn at(&self, s: f64) -> Pose {
+        match *self {
+            Path::Arc { start, v, w, dt } => arc(start, v, w, dt * s),
+            Path::Steps { poses, along } => {
+                let n = poses.len() - 1;
+                let total = along[n];
+                if s >= 1.0 || n == 0 {
+                    return poses[n];
+                }
+                let target = s * total;
+                let k = along
+                    .partition_point(|&a| a <= target)
+                    .saturating_sub(1)
+                    .min(n - 1);
+                let len = along[k + 1] - along[k];
+                let f = if len > 0.0 {
+                    ((target - along[k]) / len).min(1.0)
+                } else {
+                    0.0
+                };
+                let (a, b) = (poses[k], poses[k + 1]);
+                Pose {
+                    x: a.x + (b.x - a.x) * f,
+                    y: a.y + (b.y - a.y) * f,
+                    yaw: a.yaw + (b.yaw - a.yaw) * f,
+                }
+            }
+        }
+    }
+
+    /// How far the centre runs plus how far a point `radius` from it swings: no point of
+    /// the footprint within `radius` of the centre moves further along the path.
+    fn travel(&self, radius: f64) -> f64 {
+        match *self {
+            Path::Arc { v, w, dt, .. } => v.abs() * dt + radius * w.abs() * dt,
+            Path::Steps { poses, .. } => poses
+                .windows(2)
+                .map(|p| Path::measure(&p[0], &p[1], radius))
+                .sum(),
+        }
+    }
+
+    /// The travel the contact checks are spaced by, for a footprint's `reach`: the
+    /// kinematic arc's as it always was computed, which decides its sub-steps' count bit for
+    /// bit; the steps' `along`, which was measured with the reach.
+    fn checked_travel(&self, reach: f64) -> f64 {
+        match *self {
+            Path::Arc { v, w, dt, .. } => v.abs() * dt + w.abs() * dt * reach,
+            Path::Steps { along, .. } => along[along.len() - 1],
+        }
+    }
+
+    /// The yaw the path ends at, and whether it turns at all.
+    fn end_yaw(&self) -> (f64, bool) {
+        match *self {
+            Path::Arc { start, w, dt, .. } => (start.yaw + w * dt, w != 0.0),
+            Path::Steps { poses, .. } => {
+                let (first, last) = (poses[0].yaw, poses[poses.len() - 1].yaw);
+                (last, last != first)
+            }
+        }
+    }
+}
+
+/// How a move ended: whether the path was followed to its end, and whether the turn was
+/// (along the path, or on the spot where the path was cut).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Outcome {
+    complete: bool,
+    turned: bool,
+}
+
 pub struct Mover {
     wheel_base: f64,
     dt: f64,
+    /// Dynamics2d's steps, `None` for the kinematic model.
+    steps: Option<Steps>,
+    /// Each body's velocity under dynamics2d (empty under the kinematic model): the state
+    /// the model carries from tick to tick, beside the bodies' poses.
+    velocities: Vec<Velocity>,
+    /// One move's dynamics2d path and its measure, reused from robot to robot.
+    path: Vec<Pose>,
+    along: Vec<f64>,
     radius: f64,
     gripper: f64,
     contact: Option<Contact>,
@@ -205,9 +397,17 @@ pub struct Mover {
 
 impl Mover {
     pub fn new(scenario: &Scenario) -> Mover {
+        let steps = match scenario.motion {
+            MotionModel::Kinematic => None,
+            MotionModel::Dynamics2d { iterations } => Some(Steps::new(iterations, scenario.dt())),
+        };
         Mover {
             wheel_base: scenario.robots.wheel_base,
             dt: scenario.dt(),
+            steps,
+            velocities: Vec::new(),
+            path: Vec::new(),
+            along: Vec::new(),
             radius: scenario.robots.body_radius,
             gripper: scenario.robots.gripper_radius,
             contact: None,
@@ -241,6 +441,31 @@ impl Mover {
         self.layout = Layout::of(arena);
     }
 
+    /// Takes `n` bodies as the engine already made them (their poses handed in as they are,
+    /// `World::with_poses`), at rest: under dynamics2d their yaws are taken for the engine's
+    /// angles and not made again. Nothing under the kinematic model.
+    pub fn adopt(&mut self, n: usize) {
+        if self.steps.is_some() && self.velocities.len() < n {
+            self.velocities.resize(n, Velocity::default());
+        }
+    }
+
+    /// Robot index `i`'s motion state in the digest: its dynamics2d velocity's bits, nothing
+    /// under the kinematic model (whose state is the pose alone).
+    pub fn digest(&self, i: usize, out: &mut Vec<u8>) {
+        if self.steps.is_some() {
+            let v = self.velocities.get(i).copied().unwrap_or_default();
+            out.extend_from_slice(&v.bytes());
+        }
+    }
+
+    /// Robot index `i`'s velocity under dynamics2d (at rest before its first move), `None`
+    /// under the kinematic model.
+    pub fn velocity(&self, i: usize) -> Option<Velocity> {
+        self.steps
+            .map(|_| self.velocities.get(i).copied().unwrap_or_default())
+    }
+
     /// Moves every live body by one tick of its wheel speeds (cm/s), in robot-id order.
     /// Non-finite wheel speeds count as 0 and a missing entry as stopped, since the world
     /// must never panic on what an agent sends.
@@ -249,6 +474,14 @@ impl Mover {
         let (Some(contact), Some(grid)) = (self.contact.as_ref(), self.grid.as_mut()) else {
             return;
         };
+        if self.steps.is_some() && self.velocities.len() < bodies.len() {
+            // Bodies the engine has not made yet: at rest, at the angle it makes a body with
+            // (sensed as placed until then, as ARGoS's `init()` sees the file's pose).
+            for b in &mut bodies[self.velocities.len()..] {
+                b.pose.yaw = dynamics2d::engine_angle(b.pose.yaw);
+            }
+            self.velocities.resize(bodies.len(), Velocity::default());
+        }
         grid.clear(bodies.len());
         self.footprints.truncate(bodies.len());
         self.footprint_poses.truncate(bodies.len());
@@ -271,24 +504,53 @@ impl Mover {
         }
         for i in 0..bodies.len() {
             if !bodies[i].is_alive() {
+                // A failed robot stops where it is.
+                if let Some(v) = self.velocities.get_mut(i) {
+                    *v = Velocity::default();
+                }
                 continue;
             }
             let (l, r) = wheels.get(i).copied().unwrap_or((0.0, 0.0));
             let finite = |x: f64| if x.is_finite() { x } else { 0.0 };
-            let (l, r) = (finite(l) / 100.0, finite(r) / 100.0);
-            if l == 0.0 && r == 0.0 {
-                continue;
-            }
-            let v = 0.5 * (l + r);
-            let w = (r - l) / self.wheel_base;
             let start = bodies[i].pose;
             if !(start.x.is_finite() && start.y.is_finite() && start.yaw.is_finite()) {
                 continue;
             }
+            let path = match self.steps {
+                None => {
+                    let (l, r) = (finite(l) / 100.0, finite(r) / 100.0);
+                    if l == 0.0 && r == 0.0 {
+                        continue;
+                    }
+                    let v = 0.5 * (l + r);
+                    let w = (r - l) / self.wheel_base;
+                    Path::Arc {
+                        start,
+                        v,
+                        w,
+                        dt: self.dt,
+                    }
+                }
+                Some(steps) => {
+                    // ARGoS's actuator: cm/s times 0.01.
+                    let (l, r) = (finite(l) * 0.01, finite(r) * 0.01);
+                    let v = &mut self.velocities[i];
+                    if l == 0.0 && r == 0.0 && v.is_rest() {
+                        continue;
+                    }
+                    steps.tick(start, v, (l, r), self.wheel_base, &mut self.path);
+                    Path::fill_along(&self.path, contact.reach(), &mut self.along);
+                    Path::Steps {
+                        poses: &self.path,
+                        along: &self.along,
+                    }
+                }
+            };
             // No point of the footprint moves further than this during the move: the body
-            // centre runs along an arc of length |v| dt, and the nub (at R from the centre)
-            // also swings by at most R |omega| dt, in the arc or in the turn on the spot.
-            let travel = v.abs() * self.dt + contact.radius * w.abs() * self.dt;
+            // centre runs along its path, of length |v| dt on the arc, and the nub (at R from
+            // the centre) also swings by at most R |omega| dt, in the path or in the turn on
+            // the spot.
+            let travel = path.travel(contact.radius);
             let mv = Move::new(
                 contact,
                 grid,
@@ -302,8 +564,20 @@ impl Mover {
                     &mut self.near_robots,
                 ),
             );
-            let mut end = mv.resolve(start, v, w, self.dt);
-            end.yaw = protocol::angle::wrap_yaw(end.yaw);
+            let (mut end, outcome) = mv.resolve(&path);
+            if let Some(v) = self.velocities.get_mut(i).filter(|_| !outcome.complete) {
+                // Stopped by contact: the contact took the motion along the path, and the
+                // turn's too unless the turn on the spot was free.
+                (v.x, v.y) = (0.0, 0.0);
+                if !outcome.turned {
+                    v.w = 0.0;
+                }
+            }
+            // The kinematic yaw stays in [-pi, pi]; dynamics2d's is Chipmunk's angle, which
+            // is never wrapped (and which the orientation a device reads keeps the sign of).
+            if self.steps.is_none() {
+                end.yaw = protocol::angle::wrap_yaw(end.yaw);
+            }
             bodies[i].pose = end;
             self.footprints[i] = contact.footprint(&end);
             self.footprint_poses[i] = end;
@@ -461,10 +735,13 @@ impl<'a> Move<'a> {
         (at(1.0), true)
     }
 
-    fn resolve(&self, start: Pose, v: f64, w: f64, dt: f64) -> Pose {
-        let path = |s: f64| arc(start, v, w, dt * s);
+    fn resolve(&self, path: &Path) -> (Pose, Outcome) {
+        let done = Outcome {
+            complete: true,
+            turned: true,
+        };
         if self.unobstructed() {
-            return path(1.0);
+            return (path.at(1.0), done);
         }
         let c = self.contact;
         let reach = c.reach();
@@ -477,16 +754,25 @@ impl<'a> Move<'a> {
                 1
             }
         };
-        let travel = v.abs() * dt + w.abs() * dt * reach;
-        let (reached, complete) = self.farthest(path, substeps(travel));
-        if complete || w == 0.0 {
-            return reached;
+        let travel = path.checked_travel(reach);
+        let (reached, complete) = self.farthest(|s| path.at(s), substeps(travel));
+        let (target_yaw, turns) = path.end_yaw();
+        if complete {
+            return (reached, done);
+        }
+        if !turns {
+            return (
+                reached,
+                Outcome {
+                    complete,
+                    turned: true,
+                },
+            );
         }
         // Cut short: turn the rest of the way on the spot, as far as that is free.
-        let target_yaw = start.yaw + w * dt;
         let from_yaw = reached.yaw;
         let turn = target_yaw - from_yaw;
-        let (turned, _) = self.farthest(
+        let (turned, free) = self.farthest(
             |s| Pose {
                 x: reached.x,
                 y: reached.y,
@@ -498,7 +784,13 @@ impl<'a> Move<'a> {
             },
             substeps(turn.abs() * reach),
         );
-        turned
+        (
+            turned,
+            Outcome {
+                complete: false,
+                turned: free,
+            },
+        )
     }
 }
 
@@ -769,6 +1061,160 @@ mod tests {
         assert_eq!(bodies[0].pose.x, x, "not deeper");
         mover.advance(&arena, &mut bodies, &[(-10.0, -10.0)]);
         assert!(bodies[0].pose.x < x, "backing out is allowed");
+    }
+
+    fn dynamics(iterations: u32) -> Scenario {
+        let mut s = scenario();
+        s.motion = MotionModel::Dynamics2d { iterations };
+        s
+    }
+
+    /// The dynamics2d model through the mover: ARGoS's 0.889 of the distance in the first
+    /// tick from rest, the full distance after, and the velocity kept between ticks.
+    #[test]
+    fn dynamics2d_lags_the_first_tick_and_keeps_the_velocity() {
+        let s = dynamics(10);
+        let arena = test_arena(&s);
+        let mut mover = Mover::new(&s);
+        assert_eq!(mover.velocity(0), Some(Velocity::default()));
+        let mut bodies = [body(1, 0.0, 0.0, 0.0)];
+        mover.advance(&arena, &mut bodies, &[(10.0, 10.0)]);
+        let x = bodies[0].pose.x;
+        assert!((x - 0.008892857129552567).abs() < 1e-12, "{x}");
+        let v = mover.velocity(0).unwrap();
+        assert!(
+            (v.x - 0.1).abs() < 1e-15 && v.y == 0.0 && v.w == 0.0,
+            "{v:?}"
+        );
+        mover.advance(&arena, &mut bodies, &[(10.0, 10.0)]);
+        assert!((bodies[0].pose.x - x - 0.01).abs() < 1e-12);
+        // Stopped wheels: the body still coasts the first step of the tick.
+        let before = bodies[0].pose.x;
+        mover.advance(&arena, &mut bodies, &[(0.0, 0.0)]);
+        let coast = bodies[0].pose.x - before;
+        assert!(coast > 0.001 && coast < 0.0012, "{coast}");
+        assert_eq!(mover.velocity(0), Some(Velocity::default()));
+        // At rest with still wheels nothing moves, bit for bit.
+        let still = bodies[0].pose;
+        mover.advance(&arena, &mut bodies, &[(0.0, 0.0)]);
+        assert_eq!(bodies[0].pose, still);
+    }
+
+    /// The kinematic model has no velocity and adds nothing to the digest; dynamics2d adds
+    /// its velocity's bits.
+    #[test]
+    fn only_dynamics2d_adds_to_the_digest() {
+        let arena = test_arena(&scenario());
+        let mut kinematic = Mover::new(&scenario());
+        let mut dynamic = Mover::new(&dynamics(10));
+        let mut a = [body(1, 0.0, 0.0, 0.0)];
+        let mut b = a;
+        kinematic.advance(&arena, &mut a, &[(10.0, 5.0)]);
+        dynamic.advance(&arena, &mut b, &[(10.0, 5.0)]);
+        assert_eq!(kinematic.velocity(0), None);
+        let (mut ka, mut da) = (Vec::new(), Vec::new());
+        kinematic.digest(0, &mut ka);
+        dynamic.digest(0, &mut da);
+        assert!(ka.is_empty());
+        assert_eq!(da, dynamic.velocity(0).unwrap().bytes());
+        assert_ne!(a[0].pose, b[0].pose);
+    }
+
+    /// Dynamics2d's yaw is ARGoS's body angle: the placed yaw as the engine makes a body of it
+    /// (270 degrees becomes -90), then turned on without wrapping.
+    #[test]
+    fn dynamics2d_keeps_the_engine_s_angle_unwrapped() {
+        let s = dynamics(10);
+        let arena = test_arena(&s);
+        let mut mover = Mover::new(&s);
+        let mut bodies = [body(1, 0.0, 0.0, 270f64.to_radians())];
+        mover.advance(&arena, &mut bodies, &[(0.0, 0.0)]);
+        assert!((bodies[0].pose.yaw + std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+        // Spinning clockwise at 14.3 rad/s for 1 s goes far below -pi.
+        run(&mut mover, &arena, &mut bodies, &[(100.0, -100.0)], 10);
+        let yaw = bodies[0].pose.yaw;
+        assert!(yaw < -10.0, "{yaw}");
+        assert_eq!((bodies[0].pose.x, bodies[0].pose.y), (0.0, 0.0));
+        // Bodies adopted as the engine made them keep the yaw they were handed.
+        let mut adopted = Mover::new(&s);
+        adopted.adopt(1);
+        let mut bodies = [body(1, 0.0, 0.0, 270f64.to_radians())];
+        adopted.advance(&arena, &mut bodies, &[(0.0, 0.0)]);
+        assert_eq!(bodies[0].pose.yaw, 270f64.to_radians());
+    }
+
+    /// A dynamics2d robot driven into a wall stops outside it, as a kinematic one does, and
+    /// the contact takes its velocity: it starts again from rest when it backs off.
+    #[test]
+    fn dynamics2d_stops_at_a_wall_and_loses_its_speed() {
+        let s = dynamics(10);
+        let arena = test_arena(&s);
+        let mut mover = Mover::new(&s);
+        let mut bodies = [body(1, 3.0, 0.0, 0.0)];
+        run(&mut mover, &arena, &mut bodies, &[(10.0, 10.0)], 200);
+        let p = bodies[0].pose;
+        let front = p.x + s.robots.body_radius + s.robots.gripper_radius;
+        assert!(front <= 3.95 && front > 3.95 - 1e-9, "nub at {front}");
+        assert_eq!(p.y, 0.0);
+        let v = mover.velocity(0).unwrap();
+        assert_eq!((v.x, v.y), (0.0, 0.0));
+        // Backing off: the first step of the tick runs at the rest the wall left.
+        mover.advance(&arena, &mut bodies, &[(-10.0, -10.0)]);
+        let back = p.x - bodies[0].pose.x;
+        assert!((back - 0.008892857129552567).abs() < 1e-12, "{back}");
+    }
+
+    /// Nothing is tunnelled through under dynamics2d either, although a tick's distance is
+    /// all in its last steps when it starts from rest.
+    #[test]
+    fn dynamics2d_tunnels_through_nothing() {
+        let text = DEFAULT_SCENARIO_TOML.replacen("tick_rate = 10.0", "tick_rate = 1.0", 1);
+        let mut s = Scenario::from_toml_str(&text, "test", &[]).unwrap();
+        s.motion = MotionModel::Dynamics2d { iterations: 3 };
+        let arena = test_arena(&s);
+        let mut mover = Mover::new(&s);
+        let mut bodies = [body(1, 1.375, 0.3, std::f64::consts::FRAC_PI_2)];
+        run(&mut mover, &arena, &mut bodies, &[(100.0, 100.0)], 2);
+        let p = bodies[0].pose;
+        let limit = 0.95 - s.robots.body_radius - s.robots.gripper_radius;
+        assert!(p.y <= limit && p.y > limit - 1e-9, "{p:?}");
+    }
+
+    #[test]
+    fn a_steps_path_is_walked_evenly_from_its_start_to_its_end() {
+        let poses = [
+            Pose::default(),
+            Pose::default(),
+            Pose {
+                x: 0.3,
+                y: 0.0,
+                yaw: 0.0,
+            },
+            Pose {
+                x: 0.4,
+                y: 0.0,
+                yaw: 0.5,
+            },
+        ];
+        let mut along = Vec::new();
+        Path::fill_along(&poses, 0.1, &mut along);
+        assert_eq!(along, [0.0, 0.0, 0.3, 0.45]);
+        let path = Path::Steps {
+            poses: &poses,
+            along: &along,
+        };
+        assert_eq!(path.at(0.0), poses[0]);
+        assert_eq!(path.at(1.0), poses[3]);
+        let third = path.at(1.0 / 3.0);
+        assert!(
+            (third.x - 0.15).abs() < 1e-15 && third.yaw == 0.0,
+            "{third:?}"
+        );
+        let late = path.at(0.9);
+        assert!((late.x - 0.37).abs() < 1e-12, "{late:?}");
+        assert!((late.yaw - 0.35).abs() < 1e-12, "{late:?}");
+        assert!((path.checked_travel(0.1) - 0.45).abs() < 1e-15);
+        assert_eq!(path.end_yaw(), (0.5, true));
     }
 
     #[test]

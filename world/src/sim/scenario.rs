@@ -25,6 +25,7 @@ use crate::experiment::lua::LoopFunctionsSpec;
 use crate::sim::floor::{FloorImage, FloorImageError};
 use crate::sim::geometry::{BoxGeom, CylinderGeom};
 use crate::sim::limits::MAX_SCENARIO_BYTES;
+use crate::sim::motion::MotionModel;
 
 /// The study's arena, compiled in so that a run needs no file.
 pub const DEFAULT_SCENARIO_TOML: &str = include_str!("../../../scenarios/landmarks.toml");
@@ -57,6 +58,11 @@ pub struct Scenario {
     #[serde(default)]
     pub nest: NestSpec,
     pub robots: RobotSpec,
+    /// How the wheels move the bodies (`[motion]`): kinematic unless the file says
+    /// otherwise, and left out of the file then, so that the files written before the choice
+    /// existed read and write back as they were.
+    #[serde(default, skip_serializing_if = "MotionModel::is_default")]
+    pub motion: MotionModel,
     /// The tables of the devices the scenario declares; a device whose table is absent is
     /// neither sensed nor applied.
     #[serde(skip)]
@@ -710,6 +716,19 @@ pub fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), (String
         Err(_) => toml::Value::String(raw.into()),
     };
     let parts: Vec<&str> = key.split('.').collect();
+    // `[motion]`, which a kinematic file leaves out: `motion.model=dynamics2d` makes it, and
+    // `motion.model=kinematic` takes dynamics2d's `iterations` with the model it replaces.
+    if parts.len() == 2 && parts[0] == "motion" {
+        let motion = table
+            .entry("motion")
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        if let (toml::Value::Table(t), ["motion", "model"], toml::Value::String(name)) =
+            (motion, parts.as_slice(), &value)
+            && name == "kinematic"
+        {
+            t.remove("iterations");
+        }
+    }
     let mut cur = table;
     for (i, part) in parts.iter().enumerate() {
         let last = i + 1 == parts.len();
@@ -724,6 +743,7 @@ pub fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), (String
         let optional = parts[..i] == ["lua", "params"]
             || parts == ["lua", "engine"]
             || parts == ["experiment"]
+            || parts[..i] == ["motion"]
             || noise;
         if last && optional && !cur.contains_key(*part) {
             cur.insert(part.to_string(), value);
@@ -774,6 +794,9 @@ impl Serialize for Scenario {
             m.serialize_entry("nest", &self.nest)?;
         }
         m.serialize_entry("robots", &self.robots)?;
+        if !self.motion.is_default() {
+            m.serialize_entry("motion", &self.motion)?;
+        }
         self.devices.write_tables(&mut m)?;
         m.serialize_entry("controller", &self.controller)?;
         if let Some(lua) = &self.lua {

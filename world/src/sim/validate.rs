@@ -14,8 +14,10 @@
 use crate::sim::geometry::{BoxGeom, Point};
 use crate::sim::limits::{
     MAX_AGENT_ROBOTS, MAX_ARENA_COORDINATE_M, MAX_BOX_SIZE_M, MAX_BOXES, MAX_CYLINDERS,
-    MAX_FLOOR_RECTS, MAX_LIGHTS, MAX_PLACEMENT_ATTEMPTS, MAX_ROBOTS, MAX_TARGETS, MIN_WHEEL_BASE_M,
+    MAX_FLOOR_RECTS, MAX_LIGHTS, MAX_MOTION_ITERATIONS, MAX_PLACEMENT_ATTEMPTS, MAX_ROBOTS,
+    MAX_TARGETS, MIN_WHEEL_BASE_M,
 };
+use crate::sim::motion::MotionModel;
 use crate::sim::scenario::{BoxSpec, CylinderSpec, LightSpec, Scenario};
 use protocol::devices::wheels::MAX_SPEED_CM_S as MAX_WHEEL_SPEED_CM_S;
 
@@ -561,6 +563,17 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
     }
     // Zero is allowed: a robot without a gripper nub.
     non_negative("robots.gripper_radius", rb.gripper_radius)?;
+    if let MotionModel::Dynamics2d { iterations } = s.motion
+        && !(1..=MAX_MOTION_ITERATIONS).contains(&iterations)
+    {
+        return fail(
+            "motion.iterations",
+            format!(
+                "{iterations} engine steps per tick: must be 1 to {MAX_MOTION_ITERATIONS} \
+                 (world::sim::limits::MAX_MOTION_ITERATIONS)"
+            ),
+        );
+    }
 
     // Targets and nest: the chain study's, which another experiment may leave out.
     let chain = s.experiment == crate::experiment::ExperimentKind::Chain;
@@ -964,6 +977,76 @@ mod tests {
         assert!(shown.contains(ORIGIN), "{shown}");
         assert!(shown.contains("tick_rate"), "{shown}");
         assert!(shown.contains("invalid type"), "{shown}");
+    }
+
+    /// `[motion]`: the model by name, dynamics2d's steps per tick at its default or as
+    /// given; an unknown model, a key the model does not have and a count of steps out of
+    /// range are refused naming the field.
+    #[test]
+    fn the_motion_model_is_read_and_checked() {
+        use crate::sim::motion::MotionModel;
+        let at = "gripper_radius = 0.009999999776482582\n";
+        let with = |table: &str| edited(at, &format!("{at}\n[motion]\n{table}\n"));
+        let read = |table: &str| Scenario::from_toml_str(&with(table), ORIGIN, &[]);
+        assert_eq!(Scenario::default_landmarks().motion, MotionModel::Kinematic);
+        assert_eq!(
+            read("model = \"kinematic\"").unwrap().motion,
+            MotionModel::Kinematic
+        );
+        let d = read("model = \"dynamics2d\"").unwrap();
+        assert_eq!(d.motion, MotionModel::Dynamics2d { iterations: 10 });
+        assert_eq!(
+            read("model = \"dynamics2d\"\niterations = 3")
+                .unwrap()
+                .motion,
+            MotionModel::Dynamics2d { iterations: 3 }
+        );
+        // Written back as read, and the kinematic model not at all.
+        let back = Scenario::from_toml_str(&d.to_toml_string(), ORIGIN, &[]).unwrap();
+        assert_eq!(back, d);
+        assert!(
+            !Scenario::default_landmarks()
+                .to_toml_string()
+                .contains("motion")
+        );
+        for (table, says) in [
+            ("model = \"chipmunk\"", "unknown variant `chipmunk`"),
+            ("iterations = 3", "missing field `model`"),
+            (
+                "model = \"kinematic\"\niterations = 3",
+                "the kinematic model takes no engine steps",
+            ),
+            ("model = \"dynamics2d\"\nsteps = 3", "unknown field `steps`"),
+            ("model = \"dynamics2d\"\niterations = -1", "iterations"),
+        ] {
+            let e = read(table).unwrap_err().to_string();
+            assert!(e.contains(ORIGIN) && e.contains(says), "{table}: {e}");
+        }
+        for n in ["0", "1001"] {
+            let e = read(&format!("model = \"dynamics2d\"\niterations = {n}")).unwrap_err();
+            assert_eq!(e.field, "motion.iterations", "{e}");
+            assert!(e.to_string().contains("must be 1 to 1000"), "{e}");
+        }
+        // `--set` makes the table a kinematic file leaves out.
+        let set = |o: &[&str]| {
+            let o: Vec<String> = o.iter().map(|s| s.to_string()).collect();
+            Scenario::from_toml_str(DEFAULT_SCENARIO_TOML, ORIGIN, &o)
+        };
+        assert_eq!(
+            set(&["motion.model=dynamics2d", "motion.iterations=4"])
+                .unwrap()
+                .motion,
+            MotionModel::Dynamics2d { iterations: 4 }
+        );
+        let e = set(&["motion.iterations=4"]).unwrap_err().to_string();
+        assert!(e.contains("missing field `model`"), "{e}");
+        let back = Scenario::from_toml_str(
+            &d.to_toml_string(),
+            ORIGIN,
+            &["motion.model=kinematic".into()],
+        )
+        .unwrap();
+        assert_eq!(back.motion, MotionModel::Kinematic);
     }
 
     #[test]

@@ -130,8 +130,13 @@ impl World {
 
     /// Robots at the given poses (ids 1..), for hand-placed cases such as ARGoS's golden
     /// readings. `extra` boxes join the scenario's. Its loop functions draw from seed 0.
+    /// The poses are the bodies as the motion model has them: under dynamics2d, a yaw is the
+    /// engine's angle (`GoldenCase::poses` makes them so), where [`World::new`]'s placement
+    /// is turned into the engine's angle at the first step.
     pub fn with_poses(scenario: &Scenario, poses: &[Pose]) -> World {
-        Self::from_parts(scenario, Arena::new(scenario), poses, 0)
+        let mut world = Self::from_parts(scenario, Arena::new(scenario), poses, 0);
+        world.mover.adopt(poses.len());
+        world
     }
 
     fn from_parts(scenario: &Scenario, mut arena: Arena, poses: &[Pose], seed: u64) -> World {
@@ -280,9 +285,11 @@ impl World {
         clock.lap(Phase::Experiment);
         let models = self.rig.models();
         let experiment = &self.experiment;
+        let mover = &self.mover;
         self.digest.fold_tick(
             self.tick,
             &self.bodies,
+            |i, out| mover.digest(i, out),
             |i, out| experiment.digest_robot(i, out),
             |i, out| models.digest(i, out),
         );
