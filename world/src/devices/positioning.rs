@@ -10,6 +10,8 @@ use protocol::devices::positioning::{Config, Quaternion, Reading, Setting};
 
 use super::noise::{self, Key, Purpose, Source};
 use super::{Compare, Device, GoldenPart, Problem, View};
+use crate::sim::motion::MotionModel;
+use crate::sim::motion::dynamics2d::engine_angle;
 use crate::sim::scenario::Scenario;
 
 /// `[positioning]`: the noise alone, ARGoS's three ranges `[min, max]`; all `[0, 0]` (the
@@ -45,6 +47,8 @@ pub struct Model {
     spec: Spec,
     noisy: bool,
     noise: Source,
+    /// Whether the bodies move by dynamics2d, whose yaw is the engine's own angle.
+    engine_yaw: bool,
 }
 
 /// What the noisy sensor reads (`CPositioningDefaultSensor::Update`): the position plus a
@@ -67,12 +71,15 @@ fn perturbed(spec: &Spec, d: &mut noise::Draws, exact: &Reading) -> Reading {
 }
 
 /// The orientation ARGoS's dynamics2d engine gives a body of yaw `yaw` (rad): it keeps the
-/// body's angle as `ToEulerAngles`' z angle of the orientation it was placed with, and writes
-/// back `FromAngleAxis(angle, Z)` after every step (`dynamics2d_single_body_object_model.cpp`).
-/// The round trip is why a robot placed at 270 degrees reads w > 0 (the angle became -90
-/// degrees), and why a quaternion may differ from the placed one in its last bit.
+/// body's angle as `ToEulerAngles`' z angle of the orientation it was placed with
+/// ([`engine_angle`]), and writes back `FromAngleAxis(angle, Z)` after every step
+/// (`dynamics2d_single_body_object_model.cpp`). The round trip is why a robot placed at 270
+/// degrees reads w > 0 (the angle became -90 degrees), and why a quaternion may differ from
+/// the placed one in its last bit. Under the dynamics2d motion model the yaw already is the
+/// engine's angle (`crate::sim::motion::dynamics2d`), turned on without wrapping, and the
+/// reading is `FromAngleAxis(yaw, Z)` itself: past pi it has w < 0, as ARGoS's has.
 pub fn orientation(yaw: f64) -> Quaternion {
-    Quaternion::about_z(Quaternion::about_z(yaw).euler_zyx()[0])
+    Quaternion::about_z(engine_angle(yaw))
 }
 
 impl Device for Model {
@@ -93,11 +100,12 @@ impl Device for Model {
 
     fn config(_: &Spec, _s: &Scenario) -> Config {}
 
-    fn new(spec: &Spec, _s: &Scenario, _robots: usize) -> Model {
+    fn new(spec: &Spec, s: &Scenario, _robots: usize) -> Model {
         Model {
             spec: spec.clone(),
             noisy: spec.noisy(),
             noise: Source::new(Purpose::POSITIONING),
+            engine_yaw: matches!(s.motion, MotionModel::Dynamics2d { .. }),
         }
     }
 
@@ -137,7 +145,11 @@ impl Device for Model {
     fn sense(&self, v: &View<'_>, _: &mut (), _: &mut (), out: &mut Reading) {
         *out = Reading {
             position: [v.me.centre.x, v.me.centre.y, 0.0],
-            orientation: orientation(v.me.yaw),
+            orientation: if self.engine_yaw {
+                Quaternion::about_z(v.me.yaw)
+            } else {
+                orientation(v.me.yaw)
+            },
         };
         if self.noisy {
             let mut d = self.noise.draws(v.index);
