@@ -203,16 +203,16 @@ fn cylinders_and_boxes_of_any_height_match_argos() {
 /// `ground_image.json`: over floors from images (`generator/floors/`, found from the file's
 /// folder) the motor and base ground sensors read what ARGoS's read; the five cases ARGoS
 /// itself stopped are refused with its message, and counted failed because nothing was
-/// checked. `ground_pattern_driving` fails on motion, not on the floor: ARGoS moves a robot
-/// whose speeds `init()` set by 1.67 cm in its first tick, the world by 2 cm, and the ground
-/// readings follow the poses.
+/// checked. In `ground_pattern_driving` the robots drive and spin under dynamics2d's motion
+/// (1.67 cm in the first tick at 20 cm/s, as ARGoS's), and the readings follow the poses; the
+/// spinning robot's orientation turns past pi with ARGoS's sign.
 #[test]
 fn the_ground_sensors_over_image_floors_match_argos() {
     let f = golden("ground_image");
     let out = conformance(&[f.as_os_str()]);
     let s = stdout(&out);
     assert!(!out.status.success());
-    assert_eq!(last_line(&s), "11 passed, 6 failed", "{s}");
+    assert_eq!(last_line(&s), "12 passed, 5 failed", "{s}");
     for (case, why) in [
         (
             "ground_pattern_at_plus_edge",
@@ -230,6 +230,7 @@ fn the_ground_sensors_over_image_floors_match_argos() {
         "ground_grey_palette_offcentre",
         "ground_checker_1bit",
         "ground_rgba",
+        "ground_pattern_driving",
     ] {
         assert!(s.contains(&format!("case {case}: ok")), "{case}: {s}");
     }
@@ -282,16 +283,19 @@ fn the_noise_statistics_match_argos_and_the_cases_it_cannot_build_say_why() {
 }
 
 /// `wheels.json`: the wheel encoders read exactly what ARGoS's read, every tick of every case
-/// (each robot's plan of speeds replayed). The cases still fail as a whole, on the poses: they
-/// come from dynamics2d's motion (acceleration over ten physics steps per tick, a body held by
-/// constraints), which the world's exact kinematics do not reproduce, so the comparison must
-/// find the positioning readings outside.
+/// (each robot's plan of speeds replayed), and the poses are dynamics2d's (ten engine steps per
+/// tick, the body dragged after the wheels by force-limited joints): a robot driving from
+/// `init()` covers 0.889 cm in ARGoS's first tick and here. `wheels_blocked_by_wall` still
+/// fails on the poses, and must: ARGoS's body sinks about 0.9 mm into the wall and slides along
+/// it (Chipmunk's soft contact and friction, and a gripper that is not solid), where the world's
+/// contact model stops the footprint, nub included, at first touch.
 #[test]
-fn the_wheel_encoders_match_argos_and_the_poses_show_the_motion_model() {
+fn the_wheel_encoders_and_the_poses_match_argos_except_at_a_wall() {
     let f = golden("wheels");
     let json = scratch("wheels.json", "");
     let out = conformance(&[f.as_os_str(), "--json".as_ref(), json.as_os_str()]);
     let text = stdout(&out);
+    assert_eq!(last_line(&text), "3 passed, 1 failed", "{text}");
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).expect("json written")).expect("json");
     let cases = report["files"][0]["cases"].as_array().expect("cases");
@@ -302,13 +306,16 @@ fn the_wheel_encoders_match_argos_and_the_poses_show_the_motion_model() {
         assert!(enc["readings"].as_u64() > Some(9), "{text}");
         assert_eq!(enc["outside"], 0, "{text}");
         assert!(
-            c["sensors"]["positioning"]["readings"].as_u64() > Some(0),
+            c["sensors"]["positioning"]["readings"].as_u64() > Some(9),
             "{text}"
         );
     }
-    // The robot that drives straight from init() covers 0.889 cm in ARGoS's first tick, 1 cm here.
+    for c in &cases[..3] {
+        assert_eq!(c["sensors"]["positioning"]["outside"], 0, "{text}");
+    }
+    assert_eq!(cases[3]["name"], "wheels_blocked_by_wall", "{text}");
     assert!(
-        cases[0]["sensors"]["positioning"]["outside"].as_u64() > Some(0),
+        cases[3]["sensors"]["positioning"]["outside"].as_u64() > Some(0),
         "{text}"
     );
 }

@@ -21,6 +21,8 @@ use crate::sim::body::Pose;
 use crate::sim::geometry::Point;
 pub use crate::sim::golden::GoldenFrame;
 use crate::sim::golden::{Framed, RawTick, SharedArena, expected, unknown};
+use crate::sim::motion::MotionModel;
+use crate::sim::motion::dynamics2d::engine_angle;
 use crate::sim::scenario::{BoxSpec, Scenario};
 
 /// The golden readings shipped with the checkout (`tests/data/argos-golden/`): ARGoS's own
@@ -147,6 +149,10 @@ pub struct GoldenCase {
     pub devices: GoldenCases,
     /// A noise case's statistics, compared instead of its readings.
     pub noise: Option<crate::sim::noise_check::NoiseCase>,
+    /// How the case's robots move: the study's four files keep the study's kinematic model
+    /// (their robots never drive), the others ARGoS's dynamics2d, which also makes their
+    /// bodies (`poses`).
+    pub motion: MotionModel,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -411,6 +417,7 @@ fn parse_case(v: &Value) -> Fr<GoldenCase> {
         readings,
         devices: raw.devices,
         noise: None,
+        motion: MotionModel::Kinematic,
     })
 }
 
@@ -491,14 +498,21 @@ impl GoldenCase {
         Ok(s)
     }
 
-    /// The robots' poses, in declaration order (world ids 1, 2, ...).
+    /// The robots' poses, in declaration order (world ids 1, 2, ...): their bodies as the
+    /// case's motion makes them, which every reading from tick 1 on is of. Under dynamics2d
+    /// the yaw is the engine's angle of the declared one
+    /// ([`crate::sim::motion::dynamics2d::engine_angle`]: 270 degrees becomes -90).
     pub fn poses(&self) -> Vec<Pose> {
+        let made = |yaw: f64| match self.motion {
+            MotionModel::Kinematic => yaw,
+            MotionModel::Dynamics2d { .. } => engine_angle(yaw),
+        };
         self.robots
             .iter()
             .map(|r| Pose {
                 x: r.x,
                 y: r.y,
-                yaw: r.yaw_deg.to_radians(),
+                yaw: made(r.yaw_deg.to_radians()),
             })
             .collect()
     }

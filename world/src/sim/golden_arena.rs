@@ -5,7 +5,9 @@
 //! arena's bounds, its boxes and cylinders, its robots' devices as its controller declares them (with the
 //! study's tables where a device needs a scenario's geometry), its tick rate, its floor (an
 //! image, relative to the golden file's folder, or the white of ARGoS's default loop
-//! functions) and no experiment.
+//! functions), no experiment, and ARGoS's dynamics2d motion (`crate::sim::motion::dynamics2d`),
+//! the engine the file says it was made with. (The study's four files keep the study's
+//! scenario: their robots never drive.)
 //!
 //! What the world does not simulate refuses the case that needs it, with the reason, and the
 //! file's other cases still run: an image that cannot be read, noise, movable boxes and cylinders, a
@@ -29,6 +31,8 @@ use crate::sim::conformance::{
 };
 use crate::sim::floor::FloorImage;
 use crate::sim::golden::{OwnArena, RawTick};
+use crate::sim::motion::MotionModel;
+use crate::sim::motion::dynamics2d::DEFAULT_ITERATIONS;
 use crate::sim::noise_check::{Channel, NoiseCase};
 use crate::sim::scenario::{CylinderSpec, LightSpec, Scenario};
 use protocol::colour::Rgb;
@@ -83,6 +87,7 @@ pub fn read(text: &str, file: &str, study: &Scenario) -> Result<Vec<Entry>, Gold
     }
     let raw: RawFile = serde_path_to_error::deserialize(&root)
         .map_err(|e| top(&e.path().to_string(), e.into_inner().to_string()))?;
+    let motion = motion(raw.physics_engine.as_deref());
     Ok(raw
         .cases
         .iter()
@@ -92,10 +97,29 @@ pub fn read(text: &str, file: &str, study: &Scenario) -> Result<Vec<Entry>, Gold
                 .get("name")
                 .and_then(Value::as_str)
                 .map_or_else(|| format!("#{}", i + 1), str::to_string);
-            let case = runnable(v, file, study);
+            let case = motion.clone().and_then(|m| {
+                let mut r = runnable(v, file, study)?;
+                r.base.motion = m;
+                r.case.motion = m;
+                Ok(r)
+            });
             Entry { name, case }
         })
         .collect())
+}
+
+/// The motion model of the cases of a file made with `engine`: ARGoS's dynamics2d as its
+/// `<dynamics2d>` element has it by default (the generator's template sets nothing), which
+/// a file that names no engine was made with too; another engine refuses every case.
+fn motion(engine: Option<&str>) -> Result<MotionModel, String> {
+    match engine.map(|e| e.split_whitespace().next().unwrap_or("")) {
+        None | Some("dynamics2d") => Ok(MotionModel::Dynamics2d {
+            iterations: DEFAULT_ITERATIONS,
+        }),
+        Some(other) => Err(format!(
+            "physics_engine {other:?} is not simulated (the world moves robots as dynamics2d does)"
+        )),
+    }
 }
 
 /// The top level of a file whose cases bring their own arena: what the generator wrote about
@@ -113,8 +137,9 @@ struct RawFile {
     _argos_repo: Option<IgnoredAny>,
     #[serde(rename = "build")]
     _build: Option<IgnoredAny>,
-    #[serde(rename = "physics_engine")]
-    _physics_engine: Option<IgnoredAny>,
+    /// The engine ARGoS moved the robots with (`"dynamics2d (id dyn2d)"`), which the
+    /// cases' motion model follows.
+    physics_engine: Option<String>,
     #[serde(rename = "generator")]
     _generator: Option<IgnoredAny>,
     #[serde(rename = "configuration")]
@@ -528,8 +553,8 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
     for c in &raw.cylinders {
         if c.movable || c.mass.is_some() {
             return refuse(format!(
-                "cylinder `{}`: movable cylinders are not simulated (the world's motion is \
-                 kinematic: nothing pushes them)",
+                "cylinder `{}`: movable cylinders are not simulated (the world's contact \
+                 model stops robots at bodies: nothing pushes them)",
                 c.id
             ));
         }
@@ -840,6 +865,7 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
             readings,
             devices,
             noise,
+            motion: MotionModel::Kinematic,
         },
         base,
     })
