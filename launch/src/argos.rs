@@ -7,8 +7,10 @@
 //! by hand, `<light>`, `<distribute>` of foot-bots or boxes with ARGoS's uniform, gaussian, constant and
 //! grid methods, `max_trials`, the id prefix and `base_num`), every `<lua_controller>` (its
 //! devices and its `<params>`: `script`, relative to the file's folder, and the others as
-//! `robot.params`), so that robots of different groups run different scripts, and
-//! `ticks_per_second`, `random_seed` and `length`.
+//! `robot.params`), so that robots of different groups run different scripts,
+//! `ticks_per_second`, `random_seed` and `length`, and the `<dynamics2d>` physics engine,
+//! whose foot-bot motion the robots then move by (`motion.model = "dynamics2d"`, with its
+//! `iterations`).
 //!
 //! The experiment is `--experiment`'s, else the chain study's for a file whose loop functions
 //! are the study's (label `landmarks`), else none. C++ loop functions cannot run: a file that
@@ -36,6 +38,9 @@ use roxmltree::{Document, Node, NodeId};
 use world::Scenario;
 use world::devices::{ARGOS, ArgosDevice, Specs};
 use world::experiment::ExperimentKind;
+use world::sim::limits::MAX_MOTION_ITERATIONS;
+use world::sim::motion::MotionModel;
+use world::sim::motion::dynamics2d::DEFAULT_ITERATIONS;
 use world::sim::scenario::{BoxSpec, CylinderSpec, Draw, LightSpec, LuaSpec, RobotGroup};
 
 /// The largest experiment file read; ARGoS files are a few kilobytes.
@@ -92,7 +97,6 @@ fn device(tag: &str, sensor: bool) -> Option<&'static ArgosDevice> {
 /// Why a top-level section is not read.
 fn reason(tag: &str) -> &'static str {
     match tag {
-        "physics_engines" => "the world's kinematic contact model replaces ARGoS's physics engines",
         "media" => {
             "the world's range-and-bearing medium applies, and the LEDs and lights of the cameras' medium are the [leds] and [camera] tables"
         }
@@ -203,6 +207,17 @@ impl<'a, 'input> Reader<'a, 'input> {
         Some(c)
     }
 
+    /// Marks `n`, everything under it and all their attributes read: an element whose
+    /// warning already says why none of it is imported.
+    fn read_all(&mut self, n: Node<'a, 'input>) {
+        for d in n.descendants().filter(|d| d.is_element()) {
+            self.take(d);
+            for a in d.attributes() {
+                self.attr(d, a.name());
+            }
+        }
+    }
+
     /// The unread elements (topmost only) and the unread attributes of read ones.
     fn leftovers(&mut self, n: Node<'a, 'input>, top: bool) {
         if !n.is_element() {
@@ -231,6 +246,73 @@ impl<'a, 'input> Reader<'a, 'input> {
             self.leftovers(c, is_root);
         }
     }
+}
+
+/// `<physics_engines>`: how the robots move. `<dynamics2d id iterations>` is ARGoS's
+/// dynamics2d foot-bot, `iterations` engine steps per tick (ARGoS's 10 when absent); its other
+/// attributes and children (`elevation`, `<friction>`, `<boundaries>`, ...) are named in the
+/// warnings as not imported. A file without a `<dynamics2d>` engine (none, or only others)
+/// moves its robots kinematically, with a warning saying so; of several `<dynamics2d>`
+/// engines (ARGoS splits the arena between them) the first moves every robot, and a warning
+/// names the others.
+fn physics_engines<'a, 'input>(
+    r: &mut Reader<'a, 'input>,
+    root: Node<'a, 'input>,
+) -> Result<MotionModel, String> {
+    let Some(engines) = r.child(root, "physics_engines") else {
+        r.warnings.push(format!(
+            "{}: no <physics_engines>: the robots move kinematically (motion.model = \"kinematic\")",
+            r.origin
+        ));
+        return Ok(MotionModel::Kinematic);
+    };
+    let mut model = None;
+    for e in engines.children().filter(|c| c.is_element()) {
+        let tag = e.tag_name().name();
+        if tag != "dynamics2d" {
+            r.read_all(e);
+            r.warn(
+                e,
+                "not imported: only ARGoS's dynamics2d engine is modelled (motion.model = \"dynamics2d\")",
+            );
+            continue;
+        }
+        if model.is_some() {
+            r.read_all(e);
+            r.warn(
+                e,
+                "not imported: the first <dynamics2d> engine moves every robot (the arena is not split between engines)",
+            );
+            continue;
+        }
+        r.take(e);
+        r.attr(e, "id");
+        let iterations = match r.attr(e, "iterations") {
+            None => DEFAULT_ITERATIONS,
+            Some(t) => t
+                .trim()
+                .parse::<u32>()
+                .ok()
+                .filter(|n| (1..=MAX_MOTION_ITERATIONS).contains(n))
+                .ok_or_else(|| {
+                    r.error(
+                        e,
+                        "iterations",
+                        format!(
+                            "{t:?} is not a count of engine steps per tick from 1 to {MAX_MOTION_ITERATIONS}"
+                        ),
+                    )
+                })?,
+        };
+        model = Some(MotionModel::Dynamics2d { iterations });
+    }
+    Ok(model.unwrap_or_else(|| {
+        r.warnings.push(format!(
+            "{}: no <dynamics2d> engine: the robots move kinematically (motion.model = \"kinematic\")",
+            r.place(engines)
+        ));
+        MotionModel::Kinematic
+    }))
 }
 
 /// A Lua controller declared in `<controllers>`: its id, `<params>` attributes, the
@@ -469,8 +551,8 @@ fn box_entity<'a, 'input>(
 
 /// `<cylinder id radius height movable mass>` with `<body position orientation>` (or the
 /// beta's attributes): a static cylinder standing on the floor. A movable one is imported
-/// static with a warning, as a movable box is: the world's motion is kinematic, and nothing
-/// pushes a body.
+/// static with a warning, as a movable box is: the world's contact model stops a robot at a
+/// body, and nothing pushes one.
 fn cylinder_entity<'a, 'input>(
     r: &mut Reader<'a, 'input>,
     c: Node<'a, 'input>,
@@ -502,8 +584,8 @@ fn cylinder_entity<'a, 'input>(
         r.warn(
             c,
             format!(
-                "movable=\"{m}\": imported as a static cylinder (the world's motion is \
-                 kinematic: robots stop at it and do not push it)"
+                "movable=\"{m}\": imported as a static cylinder (the world's contact model \
+                 stops robots at it: nothing pushes it)"
             ),
         );
     }
@@ -1074,6 +1156,7 @@ pub fn import(
     let chain = experiment == ExperimentKind::Chain;
 
     let luas = controllers(&mut r, root)?;
+    let motion = physics_engines(&mut r, root)?;
 
     let arena = r
         .child(root, "arena")
@@ -1099,6 +1182,7 @@ pub fn import(
         base.own_arena(&name, tick_rate, min, max)
     };
     s.experiment = experiment;
+    s.motion = motion;
     if experiment == ExperimentKind::Lua {
         s.loop_functions = loop_functions;
         s.controller.report = s.report_names().map_err(|(field, problem)| {

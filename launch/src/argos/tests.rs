@@ -86,14 +86,12 @@ fn the_study_arena_imports_to_the_study_scenario() {
         ExperimentKind::Chain,
         "the study's loop functions"
     );
-    for expected in [
-        "<physics_engines> not imported",
-        "<media> not imported",
-        "max_trials 10 not imported",
-    ] {
+    for expected in ["<media> not imported", "max_trials 10 not imported"] {
         assert!(w.contains(expected), "{expected} missing from:\n{w}");
     }
-    assert_eq!(im.warnings.len(), 3, "{w}");
+    assert_eq!(im.warnings.len(), 2, "{w}");
+    // The study's arena as ARGoS ran it: its <dynamics2d> engine moves the robots.
+    assert_eq!(s.motion, MotionModel::Dynamics2d { iterations: 10 });
 
     let rendered = render(&im, &origin, "the study");
     assert!(
@@ -200,9 +198,11 @@ fn an_old_style_file_imports_and_every_unread_part_is_named() {
         "test.argos: the robots are placed as the file says",
         "names no script",
         "<visualization> not imported: drawing only",
+        "test.argos: no <physics_engines>: the robots move kinematically",
     ] {
         assert!(w.contains(expected), "`{expected}` missing from:\n{w}");
     }
+    assert_eq!(s.motion, MotionModel::Kinematic);
 
     let script = data("lua/stops.lua");
     let im = import_text(OLD_STYLE, Some(&script)).unwrap();
@@ -446,8 +446,55 @@ fn a_file_alone_makes_its_own_arena() {
     assert_eq!(world.robot_count(), 12);
     let w = im.warnings.join("\n");
     assert!(!w.contains("loop functions"), "{w}");
+    assert!(!w.contains("physics"), "{w}");
+    assert_eq!(s.motion, MotionModel::Dynamics2d { iterations: 10 });
     let back = Scenario::from_toml_str(&render(&im, "alone.argos", "the study"), "r", &[]).unwrap();
     assert_eq!(&back, s);
+}
+
+/// `<physics_engines>`: `<dynamics2d iterations>` is the motion model and its steps per tick;
+/// its other attributes and children, other engines and a second `<dynamics2d>` are named in
+/// warnings; no `<dynamics2d>` at all leaves the kinematic motion, said in a warning; a count
+/// of steps that is not one is refused naming the line and the attribute.
+#[test]
+fn the_dynamics2d_engine_imports_as_the_motion_model() {
+    let engines = |inner: &str| own().replace(r#"<dynamics2d id="dyn2d"/>"#, inner);
+    let im = import_alone(&engines(
+        r#"<dynamics2d id="dyn2d" iterations="20" elevation="0.1"><friction box_linear_friction="2"/></dynamics2d>
+    <pointmass3d id="pm"/>
+    <dynamics2d id="second"/>"#,
+    ))
+    .unwrap();
+    assert_eq!(
+        im.scenario.motion,
+        MotionModel::Dynamics2d { iterations: 20 }
+    );
+    let w = im.warnings.join("\n");
+    for expected in [
+        "<dynamics2d> attributes not imported: elevation=\"0.1\"",
+        "<friction> not imported",
+        "<pointmass3d> not imported: only ARGoS's dynamics2d engine is modelled",
+        "<dynamics2d> not imported: the first <dynamics2d> engine moves every robot",
+    ] {
+        assert!(w.contains(expected), "`{expected}` missing from:\n{w}");
+    }
+    let im = import_alone(&engines(r#"<pointmass3d id="pm"/>"#)).unwrap();
+    assert_eq!(im.scenario.motion, MotionModel::Kinematic);
+    let w = im.warnings.join("\n");
+    assert!(
+        w.contains("<physics_engines>: no <dynamics2d> engine: the robots move kinematically"),
+        "{w}"
+    );
+    for bad in ["0", "ten", "-3", "1001"] {
+        let text = engines(&format!(r#"<dynamics2d id="dyn2d" iterations="{bad}"/>"#));
+        let e = import_alone(&text).unwrap_err();
+        assert!(
+            e.contains("alone.argos:")
+                && e.contains("<dynamics2d> attribute `iterations`")
+                && e.contains(&format!("\"{bad}\" is not a count of engine steps")),
+            "{bad}: {e}"
+        );
+    }
 }
 
 /// ARGoS's four methods of `<distribute>` for position and orientation, `base_num`, and
