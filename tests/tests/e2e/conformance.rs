@@ -317,7 +317,11 @@ fn the_wheel_encoders_and_the_poses_match_argos_except_at_a_wall() {
     let json = scratch("wheels.json", "");
     let out = conformance(&[f.as_os_str(), "--json".as_ref(), json.as_os_str()]);
     let text = stdout(&out);
-    assert_eq!(last_line(&text), "3 passed, 1 failed, 0 where ARGoS stops", "{text}");
+    assert_eq!(
+        last_line(&text),
+        "3 passed, 1 failed, 0 where ARGoS stops",
+        "{text}"
+    );
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).expect("json written")).expect("json");
     let cases = report["files"][0]["cases"].as_array().expect("cases");
