@@ -98,8 +98,10 @@ fn flags_override_the_file_s_seed_and_length() {
 
 /// `image_floor.argos`: a floor from an image (`black_edge.png`, relative to the file) under
 /// three robots that drive east until their ground sensors see black. In process and with
-/// agent processes it is the same run; and the floor is read: on a white floor (the file
-/// without its `<floor>`) the robots drive on, and the run is another.
+/// agent processes it is the same run; and the floor is read: on a white floor (the file's
+/// `<floor>` from loop functions, which no experiment paints) the robots drive on, and the run
+/// is another. (A file whose robots have ground sensors and no `<floor>` is refused, as ARGoS
+/// refuses it.)
 #[test]
 fn an_image_floor_stops_robots_on_black_in_both_transports() {
     let id = run_id("argosfloor");
@@ -117,7 +119,7 @@ fn an_image_floor_stops_robots_on_black_in_both_transports() {
     let text = std::fs::read_to_string(folder().join("image_floor.argos")).unwrap();
     let white = text.replace(
         r#"<floor id="floor" source="image" path="black_edge.png"/>"#,
-        "",
+        r#"<floor id="floor" source="loop_functions" pixels_per_meter="10"/>"#,
     );
     assert_ne!(text, white);
     // Elsewhere, with the script's path made absolute.
