@@ -1,6 +1,7 @@
 //! The range-and-bearing device (ARGoS's `range_and_bearing`, sensor and actuator): every robot
-//! broadcasts a 10-byte message, and hears the messages of the robots in range and in sight,
-//! with the sender's distance and bearing.
+//! broadcasts a message of its data size (10 bytes unless its [`Config`] says fewer), and hears
+//! the messages of the robots whose range reaches it, in sight and of its own data size, with
+//! the sender's distance and bearing.
 
 #[cfg(feature = "ipc")]
 use iceoryx2::prelude::ZeroCopySend;
@@ -12,7 +13,10 @@ use crate::CommandIssues;
 
 /// Messages a reading can carry; more are counted in `overflow` and dropped.
 pub const CAPACITY: usize = 64;
-/// Bytes of one message.
+/// Bytes of one message at most: a message travels as this many bytes (in shared memory and
+/// across hosts alike), of which the sender's data size are its own ([`Config::data_size`]) and
+/// the rest zero. ARGoS's foot-bot sends 10 (`rab_data_size`, its default); a larger data size
+/// is refused where a scenario or an ARGoS file says it.
 pub const PAYLOAD_BYTES: usize = 10;
 
 pub const NAMES: Names = Names {
@@ -136,4 +140,54 @@ impl super::Setting for Setting {
     }
 }
 
-pub type Config = ();
+/// What a controller knows of its range and bearing before its first message: the bytes its
+/// messages carry (ARGoS's foot-bot attribute `rab_data_size`), which are also those of every
+/// message it hears, since ARGoS's medium delivers messages only between robots of one data
+/// size. Any bytes are a value: a number above [`PAYLOAD_BYTES`] reads as [`PAYLOAD_BYTES`].
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, FromBytes)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(feature = "ipc", type_name("chainsim::range_and_bearing::Config"))]
+pub struct Config {
+    data_size: u32,
+    _reserved: u32,
+}
+
+impl Config {
+    /// Messages of `data_size` bytes (at most [`PAYLOAD_BYTES`]: more reads as that many).
+    pub fn new(data_size: usize) -> Config {
+        Config {
+            data_size: data_size.min(PAYLOAD_BYTES) as u32,
+            _reserved: 0,
+        }
+    }
+
+    /// The bytes a message carries, at most [`PAYLOAD_BYTES`].
+    pub fn data_size(&self) -> usize {
+        (self.data_size as usize).min(PAYLOAD_BYTES)
+    }
+}
+
+/// ARGoS's foot-bot's: [`PAYLOAD_BYTES`].
+impl Default for Config {
+    fn default() -> Self {
+        Config::new(PAYLOAD_BYTES)
+    }
+}
+
+impl super::Config for Config {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn any_bytes_are_a_data_size_of_at_most_the_payload() {
+        assert_eq!(Config::default().data_size(), PAYLOAD_BYTES);
+        assert_eq!(Config::new(4).data_size(), 4);
+        assert_eq!(Config::new(0).data_size(), 0);
+        assert_eq!(Config::new(99).data_size(), PAYLOAD_BYTES);
+        let c = Config::read_from_bytes(&[0xff; 8]).unwrap();
+        assert_eq!(c.data_size(), PAYLOAD_BYTES);
+    }
+}

@@ -61,7 +61,7 @@ impl LuaBinding for Binding {
         robot.raw_set("colored_blob_omnidirectional_camera", camera)
     }
 
-    unsafe fn write(l: *mut ffi::lua_State, keys: &Keys<'_>, reading: &Reading) {
+    unsafe fn write(l: *mut ffi::lua_State, keys: &Keys<'_>, _config: &Config, reading: &Reading) {
         unsafe {
             keys.table(l, c"robot.colored_blob_omnidirectional_camera");
             let before = ffi::lua_rawlen(l, -1);

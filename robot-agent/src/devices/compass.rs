@@ -28,7 +28,7 @@ impl LuaBinding for Binding {
         robot.raw_set("compass", compass)
     }
 
-    unsafe fn write(l: *mut ffi::lua_State, keys: &Keys<'_>, reading: &Reading) {
+    unsafe fn write(l: *mut ffi::lua_State, keys: &Keys<'_>, _config: &Config, reading: &Reading) {
         unsafe {
             keys.table(l, c"robot.compass");
             keys.set(l, VALUE, reading.value);

@@ -113,7 +113,7 @@ impl LuaBinding for Binding {
         robot.raw_set("distance_scanner", scanner)
     }
 
-    unsafe fn write(l: *mut ffi::lua_State, keys: &Keys<'_>, reading: &Reading) {
+    unsafe fn write(l: *mut ffi::lua_State, keys: &Keys<'_>, _config: &Config, reading: &Reading) {
         unsafe {
             keys.table(l, c"robot.distance_scanner");
             for (key, list) in [(SHORT_RANGE, reading.short()), (LONG_RANGE, reading.long())] {

@@ -29,7 +29,7 @@ impl LuaBinding for Binding {
         install_ring(lua, robot, "light", SENSORS, |i, e| e.raw_set("angle", angle(i)))
     }
 
-    unsafe fn write(l: *mut ffi::lua_State, keys: &Keys<'_>, reading: &Reading) {
+    unsafe fn write(l: *mut ffi::lua_State, keys: &Keys<'_>, _config: &Config, reading: &Reading) {
         let names = (c"robot.light", c"a robot.light entry");
         unsafe {
             write_ring(l, keys, names, reading.sensors.len(), |i| {

@@ -36,12 +36,19 @@ pub(crate) trait LuaBinding {
     fn install(lua: &Lua, robot: &Table, config: &Self::Config) -> mlua::Result<()>;
 
     /// Writes one tick's reading into the device's table, as ARGoS's `ReadingsToLuaState`
-    /// does; `robot` is at the top of the stack, and is left there.
+    /// does, for the device as `config` says it is (the bytes of a message); `robot` is at the
+    /// top of the stack, and is left there.
     ///
     /// # Safety
     /// Inside a protected call on `l`, holding only plain data: a Lua error raised inside
     /// skips no destructor.
-    unsafe fn write(_l: *mut ffi::lua_State, _keys: &Keys<'_>, _reading: &Self::Reading) {}
+    unsafe fn write(
+        _l: *mut ffi::lua_State,
+        _keys: &Keys<'_>,
+        _config: &Self::Config,
+        _reading: &Self::Reading,
+    ) {
+    }
 
     /// The setting the command carries for `state`.
     fn setting(state: &Self::State) -> Self::Setting;
@@ -231,10 +238,10 @@ macro_rules! agent_devices {
             rig: &Rig,
             frame: &protocol::SensorFrame,
         ) {
-            $($(#[$m])* if rig.$name.get().is_some() {
+            $($(#[$m])* if let Some(config) = rig.$name.get() {
                 let n = <$name::Binding as LuaBinding>::KEYS.len();
                 let k = Keys(&keys.refs[keys.$name..keys.$name + n]);
-                unsafe { <$name::Binding as LuaBinding>::write(l, &k, &frame.$name) };
+                unsafe { <$name::Binding as LuaBinding>::write(l, &k, config, &frame.$name) };
             })*
         }
 

@@ -28,7 +28,7 @@ impl LuaBinding for Binding {
         install_ground(lua, robot, "motor_ground", &config.offsets)
     }
 
-    unsafe fn write(l: *mut ffi::lua_State, keys: &Keys<'_>, reading: &Reading) {
+    unsafe fn write(l: *mut ffi::lua_State, keys: &Keys<'_>, _config: &Config, reading: &Reading) {
         let names = (c"robot.motor_ground", c"a robot.motor_ground entry");
         unsafe { write_ground(l, keys, names, &reading.values) }
     }

@@ -108,7 +108,7 @@ impl LuaBinding for Binding {
         robot.raw_set("positioning", positioning)
     }
 
-    unsafe fn write(l: *mut ffi::lua_State, keys: &Keys<'_>, reading: &Reading) {
+    unsafe fn write(l: *mut ffi::lua_State, keys: &Keys<'_>, _config: &Config, reading: &Reading) {
         let [px, py, pz] = reading.position;
         let q = &reading.orientation;
         unsafe {

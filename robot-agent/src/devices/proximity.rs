@@ -31,7 +31,7 @@ impl LuaBinding for Binding {
         })
     }
 
-    unsafe fn write(l: *mut ffi::lua_State, keys: &Keys<'_>, reading: &Reading) {
+    unsafe fn write(l: *mut ffi::lua_State, keys: &Keys<'_>, _config: &Config, reading: &Reading) {
         let names = (c"robot.proximity", c"a robot.proximity entry");
         unsafe {
             write_ring(l, keys, names, reading.sensors.len(), |i| {

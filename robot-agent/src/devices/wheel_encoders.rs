@@ -56,7 +56,7 @@ impl LuaBinding for Binding {
         robot.raw_set("wheels", wheels)
     }
 
-    unsafe fn write(l: *mut ffi::lua_State, keys: &Keys<'_>, reading: &Reading) {
+    unsafe fn write(l: *mut ffi::lua_State, keys: &Keys<'_>, _config: &Config, reading: &Reading) {
         unsafe {
             keys.table(l, c"robot.wheels");
             keys.set(l, DISTANCE_LEFT, reading.distance_left_cm);

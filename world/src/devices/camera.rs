@@ -10,13 +10,17 @@
 //! boxes, cylinders, the other robots, and the LED's own robot (which hides its far-side ring LEDs).
 //!
 //! The blobs come in the order of ARGoS's LED grid (`CGrid::ForEntitiesInBoxRange`): the
-//! grid's cells (one per metre of the arena, as `CLEDMedium` makes it) row by row, y then x,
-//! and inside a cell the entities in the order ARGoS created them: the lights, then the
-//! robots in id order, each robot's LEDs 1 to 13.
+//! grid's cells (one per metre of the arena along each axis, as `CLEDMedium` makes it, or its
+//! `grid_size`) layer by layer, row by row, z then y then x, and inside a cell the entities in
+//! the order ARGoS created them: the lights, then the robots in id order, each robot's LEDs 1
+//! to 13. The camera visits only the cells that overlap the box from the floor to its own
+//! height, so an LED in a layer of cells wholly above the camera is not seen: with one layer
+//! (an arena 1 m high, the default grid) that prunes nothing.
 //!
 //! A disabled camera (as it starts) does not sense and keeps the blobs it saw last, as
-//! ARGoS's does. Its table `[camera]` names its LED medium and its aperture; a scenario
-//! without it has no model and pays nothing.
+//! ARGoS's does. Its table `[camera]` names its LED medium, its aperture (which a group of
+//! robots may have of its own, as ARGoS's `<foot-bot omnidirectional_camera_aperture>`) and
+//! the medium's grid; a scenario without it has no model and pays nothing.
 
 use serde::{Deserialize, Deserializer, Serialize};
 
@@ -29,8 +33,8 @@ use super::{Compare, Device, GoldenPart, Problem, Reach, View};
 use crate::sim::geometry::RobotShape;
 use crate::sim::scenario::Scenario;
 
-/// `[camera]`: the aperture (ARGoS's foot-bot attribute `omnidirectional_camera_aperture`)
-/// and the LED medium it looks into (its element's `medium`).
+/// `[camera]`: the aperture (ARGoS's foot-bot attribute `omnidirectional_camera_aperture`),
+/// the LED medium it looks into (its element's `medium`) and that medium's grid.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Spec {
@@ -39,6 +43,11 @@ pub struct Spec {
     pub aperture_deg: f64,
     #[serde(default = "super::leds::default_medium")]
     pub medium: String,
+    /// The medium's cells along x, y and z over the arena's box (`[arena]` bounds and `z`):
+    /// ARGoS's `<led grid_size>`. Without it, one cell per metre of the arena along each axis
+    /// (at least one), as ARGoS's default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grid_size: Option<[u32; 3]>,
 }
 
 fn default_aperture() -> f64 {
@@ -50,8 +59,19 @@ impl Default for Spec {
         Spec {
             aperture_deg: default_aperture(),
             medium: super::leds::default_medium(),
+            grid_size: None,
         }
     }
+}
+
+/// ARGoS's `<led grid_size="I,J,K">`: three whole numbers of cells, each at least 1; an error
+/// says what else the text is.
+pub fn parse_grid_size(text: &str) -> Result<[u32; 3], String> {
+    text.split(',')
+        .map(|w| w.trim().parse::<u32>().ok().filter(|&n| n >= 1))
+        .collect::<Option<Vec<u32>>>()
+        .and_then(|cells| cells.try_into().ok())
+        .ok_or_else(|| format!("{text:?} is not three whole numbers of cells, each at least 1"))
 }
 
 /// `OMNIDIRECTIONAL_CAMERA_ELEVATION` (a `float` literal in ARGoS, written as ARGoS writes it
@@ -90,45 +110,57 @@ struct Light {
     colour: Rgb,
 }
 
-/// ARGoS's LED grid over the arena: cells of `size / floor(size)` metres.
+/// ARGoS's LED grid over the arena's box: `cells` along x, y and z (`grid_size`, or
+/// `floor(size)` per axis), each `size / cells` metres.
 #[derive(Clone, Copy, Debug)]
 struct Grid {
-    min: [f64; 2],
-    inv: [f64; 2],
-    cells: [i64; 2],
+    min: [f64; 3],
+    inv: [f64; 3],
+    cells: [i64; 3],
 }
 
 impl Grid {
-    fn new(s: &Scenario) -> Grid {
+    fn new(s: &Scenario, grid_size: Option<[u32; 3]>) -> Grid {
         let (min, max) = (s.arena.min, s.arena.max);
+        let z = s.arena.z;
+        let lo = [min[0], min[1], z[0]];
+        let hi = [max[0], max[1], z[1]];
         let mut g = Grid {
-            min,
-            inv: [0.0; 2],
-            cells: [1; 2],
+            min: lo,
+            inv: [0.0; 3],
+            cells: [1; 3],
         };
-        for a in 0..2 {
-            let size = max[a] - min[a];
-            let n = (size as u32).max(1);
+        for a in 0..3 {
+            let size = hi[a] - lo[a];
+            let n = grid_size.map_or((size as u32).max(1), |c| c[a].max(1));
             g.cells[a] = i64::from(n);
             g.inv[a] = 1.0 / (size / f64::from(n));
         }
         g
     }
 
-    /// The cell of a point as (row, column), clamped to the grid.
-    fn cell(&self, x: f64, y: f64) -> (u32, u32) {
-        let at = |a: usize, v: f64| {
-            (((v - self.min[a]) * self.inv[a]).floor() as i64).clamp(0, self.cells[a] - 1) as u32
-        };
-        (at(1, y), at(0, x))
+    /// A coordinate's cell along axis `a`, clamped to the grid.
+    fn at(&self, a: usize, v: f64) -> u32 {
+        (((v - self.min[a]) * self.inv[a]).floor() as i64).clamp(0, self.cells[a] - 1) as u32
+    }
+
+    /// The cell of a point as (layer, row, column).
+    fn cell(&self, p: &[f64; 3]) -> (u32, u32, u32) {
+        (self.at(2, p[2]), self.at(1, p[1]), self.at(0, p[0]))
     }
 }
 
 pub struct Model {
+    /// Half the side of the square seen on the ground: the table's aperture's.
     half_range: f64,
+    /// Per robot, its own half range where a group's aperture differs; `None` while every
+    /// one is the table's.
+    own: Option<Vec<f64>>,
     lights: Vec<Light>,
     shape: RobotShape,
     grid: Grid,
+    /// The layers of cells the camera visits: those from the floor's to the camera's.
+    layers: (u32, u32),
     offsets: [[f64; 3]; LEDS],
     /// Per robot, whether its camera senses this tick.
     enabled: Vec<bool>,
@@ -136,26 +168,36 @@ pub struct Model {
     leds: bool,
 }
 
-/// One blob found, with where ARGoS's grid puts it.
+/// One blob found, with where ARGoS's grid puts it: (layer, row, column, entity).
 #[derive(Clone, Copy, Debug)]
 pub struct Found {
-    key: (u32, u32, u32),
+    key: (u32, u32, u32, u32),
     blob: Blob,
 }
 
+/// Half the side of the square a camera of `aperture_deg` sees on the ground.
+fn half_range(aperture_deg: f64) -> f64 {
+    let aperture = aperture_deg * (std::f64::consts::PI / 180.0);
+    ELEVATION * aperture.tan()
+}
+
 impl Model {
-    /// A blob for the point `p` if the camera at `cam` (yaw `yaw`) sees it; `None` when it is
-    /// outside the square, too high, or hidden.
+    /// A blob for the point `p` if the camera at `cam` (yaw `yaw`, seeing `half` metres to
+    /// either side) sees it; `None` when it is outside the square, too high, in a layer of the
+    /// grid the camera does not visit, or hidden.
     fn see(
         &self,
         v: &View<'_>,
-        cam: &[f64; 3],
-        yaw: f64,
+        (cam, yaw, half): (&[f64; 3], f64, f64),
         p: [f64; 3],
         colour: Rgb,
     ) -> Option<Blob> {
         let rel = [p[0] - cam[0], p[1] - cam[1], p[2] - cam[2]];
-        if !(rel[0].abs() < self.half_range && rel[1].abs() < self.half_range && rel[2] < cam[2]) {
+        if !(rel[0].abs() < half && rel[1].abs() < half && rel[2] < cam[2]) {
+            return None;
+        }
+        let layer = self.grid.at(2, p[2]);
+        if !(self.layers.0..=self.layers.1).contains(&layer) {
             return None;
         }
         let ray = Ray {
@@ -221,6 +263,14 @@ impl Device for Model {
                 format!("{} is not in (0, 90) degrees", spec.aperture_deg),
             ));
         }
+        if let Some(g) = spec.grid_size
+            && g.contains(&0)
+        {
+            return Err((
+                "grid_size".into(),
+                format!("{g:?}: the grid has at least one cell along each axis"),
+            ));
+        }
         let leds = s
             .devices
             .leds
@@ -246,9 +296,10 @@ impl Device for Model {
     fn config(_: &Spec, _s: &Scenario) -> Config {}
 
     fn new(spec: &Spec, s: &Scenario, robots: usize) -> Model {
-        let aperture = spec.aperture_deg * (std::f64::consts::PI / 180.0);
+        let grid = Grid::new(s, spec.grid_size);
         Model {
-            half_range: ELEVATION * aperture.tan(),
+            half_range: half_range(spec.aperture_deg),
+            own: None,
             lights: s
                 .arena
                 .lights
@@ -261,7 +312,11 @@ impl Device for Model {
                 })
                 .collect(),
             shape: crate::sim::arena::robot_shape(s),
-            grid: Grid::new(s),
+            grid,
+            // ARGoS's box from the floor to the camera: its centre half the camera's height up
+            // and its half height the same, which halving and doubling keep exact, so from
+            // exactly 0 to exactly the camera's height.
+            layers: (grid.at(2, 0.0), grid.at(2, ELEVATION)),
             offsets: std::array::from_fn(led_offset),
             enabled: vec![false; robots],
             leds: s
@@ -276,10 +331,30 @@ impl Device for Model {
         Some(Spec::default())
     }
 
-    /// An LED's owner is within the square's half diagonal and the ring's radius; a body
-    /// (a robot or a box) that hides it lies between.
+    /// A `<foot-bot>`'s own `omnidirectional_camera_aperture`.
+    const OWN_KEYS: &'static [&'static str] = &["aperture_deg"];
+
+    fn own(&mut self, i: usize, spec: &Spec) {
+        let half = half_range(spec.aperture_deg);
+        if half == self.half_range && self.own.is_none() {
+            return;
+        }
+        let (table, n) = (self.half_range, self.enabled.len());
+        if let Some(h) = self.own.get_or_insert_with(|| vec![table; n]).get_mut(i) {
+            *h = half;
+        }
+    }
+
+    /// An LED's owner is within the widest square's half diagonal and the ring's radius; a
+    /// body (a robot or a box) that hides it lies between.
     fn reach(&self) -> Reach {
-        let r = self.half_range * std::f64::consts::SQRT_2
+        let widest = self
+            .own
+            .iter()
+            .flatten()
+            .copied()
+            .fold(self.half_range, f64::max);
+        let r = widest * std::f64::consts::SQRT_2
             + LED_RING_RADIUS
             + self.shape.extent()
             + 1e-6;
@@ -315,11 +390,16 @@ impl Device for Model {
         let cam = [c.x, c.y, ELEVATION];
         // The yaw as the embodied entity's orientation gives it back (`ToEulerAngles`).
         let yaw = super::positioning::orientation(v.me.yaw).euler_zyx()[0];
+        let half = match &self.own {
+            Some(own) => own.get(v.index).copied().unwrap_or(self.half_range),
+            None => self.half_range,
+        };
+        let camera = (&cam, yaw, half);
         for (k, l) in self.lights.iter().enumerate() {
-            if let Some(blob) = self.see(v, &cam, yaw, l.position, l.colour) {
-                let (row, col) = self.grid.cell(l.position[0], l.position[1]);
+            if let Some(blob) = self.see(v, camera, l.position, l.colour) {
+                let (layer, row, col) = self.grid.cell(&l.position);
                 found.push(Found {
-                    key: (row, col, k as u32),
+                    key: (layer, row, col, k as u32),
                     blob,
                 });
             }
@@ -343,10 +423,10 @@ impl Device for Model {
                         o.centre.y + off[0] * sin + off[1] * cos,
                         off[2],
                     ];
-                    if let Some(blob) = self.see(v, &cam, yaw, p, *colour) {
-                        let (row, col) = self.grid.cell(p[0], p[1]);
+                    if let Some(blob) = self.see(v, camera, p, *colour) {
+                        let (layer, row, col) = self.grid.cell(&p);
                         found.push(Found {
-                            key: (row, col, first + (j * LEDS + k) as u32),
+                            key: (layer, row, col, first + (j * LEDS + k) as u32),
                             blob,
                         });
                     }
@@ -480,6 +560,31 @@ mod tests {
     fn the_range_on_the_ground_is_argos_s() {
         let a: f64 = 70.0 * (std::f64::consts::PI / 180.0);
         assert_eq!(ELEVATION * a.tan(), 0.7931960334996687);
+    }
+
+    /// ARGoS's default grid over an arena 1 m high is one layer, which the camera visits
+    /// whole; `grid_size="4,4,4"` makes four layers of 0.25 m, of which the camera, 0.289 m
+    /// up, visits the two lowest (`cam_lights_grid_z`: a light at 0.55 m lies in the third).
+    #[test]
+    fn the_camera_visits_the_layers_from_the_floor_to_its_own() {
+        let mut s = Scenario::default_landmarks();
+        s.devices.camera = Some(Spec::default());
+        s.devices.leds = Some(Default::default());
+        let plain = Model::new(&Spec::default(), &s, 1);
+        assert_eq!(plain.layers, (0, 0));
+        assert_eq!(plain.grid.cell(&[0.4, 0.0, 0.55]).0, 0);
+        let four = Spec {
+            grid_size: Some([4, 4, 4]),
+            ..Spec::default()
+        };
+        let fine = Model::new(&four, &s, 1);
+        assert_eq!(fine.layers, (0, 1));
+        assert_eq!(fine.grid.cell(&[0.4, 0.0, 0.45]).0, 1);
+        assert_eq!(fine.grid.cell(&[0.4, 0.0, 0.55]).0, 2);
+        assert_eq!(parse_grid_size(" 4, 4 ,4"), Ok([4, 4, 4]));
+        for bad in ["4,4", "4,0,4", "4,4,4,4", "a,b,c", "4.5,4,4"] {
+            assert!(parse_grid_size(bad).is_err(), "{bad}");
+        }
     }
 
     #[test]

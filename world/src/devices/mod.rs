@@ -164,6 +164,17 @@ pub trait Device: Sized + Send + Sync {
         None
     }
 
+    /// The keys of the device's table that a group of robots may set for its own robots
+    /// (`[robots.groups.devices]`), as ARGoS gives each `<foot-bot>` its own attributes
+    /// (`rab_range`, `omnidirectional_camera_aperture`): empty for a device whose table every
+    /// robot shares.
+    const OWN_KEYS: &'static [&'static str] = &[];
+
+    /// Robot index `i`'s own table (the run's, with its group's [`Device::OWN_KEYS`]), after
+    /// [`Device::new`] and before [`Device::reach`]: called only for the robots of groups that
+    /// set some of them, so that a run whose robots share the table pays nothing.
+    fn own(&mut self, _i: usize, _spec: &Self::Spec) {}
+
     /// Attributes of the device's element in an ARGoS controller's `<sensors>` or
     /// `<actuators>` that change nothing here (how ARGoS computes or draws a reading).
     const ARGOS_IGNORED: &'static [&'static str] = &["implementation", "show_rays", "medium"];
@@ -346,6 +357,26 @@ macro_rules! world_devices {
                 }
             }
 
+            /// These tables with a group's own keys (`own`, the group's `devices`: a table per
+            /// device, of its [`Device::OWN_KEYS`] alone) over them, each checked as the
+            /// scenario's tables are; the field of a refusal is spelt from `own`
+            /// (`rab.range`).
+            pub fn with_own(&self, own: &toml::Table, scenario: &Scenario) -> Result<Specs, Problem> {
+                if let Some(key) = own.keys().find(|k| !Specs::KEYS.contains(&k.as_str()) || k.is_empty()) {
+                    return Err((
+                        key.clone(),
+                        format!("no device has the table [{key}]"),
+                    ));
+                }
+                let mut out = self.clone();
+                $($(#[$m])* if let Some(key) = protocol::devices::$name::NAMES.scenario_key
+                    && let Some(value) = own.get(key)
+                {
+                    out.$name = Some(own_table::<$name::Model>(key, self.$name.as_ref(), value, scenario)?);
+                })*
+                Ok(out)
+            }
+
             /// What the foot-bot entity of an ARGoS file says about the declared devices.
             pub fn import_entity(
                 &mut self,
@@ -355,6 +386,23 @@ macro_rules! world_devices {
                     <$name::Model as Device>::import_entity(spec, attr)?;
                 })*
                 Ok(())
+            }
+
+            /// Where `robot` (these tables with what one robot has of its own, as
+            /// [`Specs::import_entity`] makes them from its foot-bot's attributes) differs from
+            /// these tables, as a group's keys of its own (`RobotGroup::devices`): empty when
+            /// it does not.
+            pub fn own_in(&self, robot: &Specs) -> Result<toml::Table, String> {
+                let mut own = toml::Table::new();
+                $($(#[$m])* if let (Some(key), Some(run), Some(mine)) =
+                    (protocol::devices::$name::NAMES.scenario_key, &self.$name, &robot.$name)
+                    && run != mine
+                {
+                    own.insert(key.to_string(), toml::Value::Table(
+                        own_keys::<$name::Model>(key, run, mine)?,
+                    ));
+                })*
+                Ok(own)
             }
 
             /// Declares, with the table its ARGoS element alone makes, each device `declared`
@@ -446,17 +494,35 @@ macro_rules! world_devices {
         }
 
         impl Models {
+            /// The models of `specs`' devices for `robots` robots, each robot of a group
+            /// whose devices have keys of their own given its tables ([`Device::own`]).
             pub fn new(specs: &Specs, scenario: &Scenario, robots: usize) -> Models {
-                Models {
+                let mut models = Models {
                     $($(#[$m])* $name: specs.$name.as_ref()
                         .map(|s| <$name::Model as Device>::new(s, scenario, robots)),)*
+                };
+                for (group, own) in scenario.own_specs(specs) {
+                    for i in group.take_while(|&i| i < robots) {
+                        models.own(i, &own);
+                    }
                 }
+                models
             }
 
             /// The run's noise streams, to every declared device with noise.
             pub fn seed(&mut self, streams: noise::Streams) {
                 $($(#[$m])* if let Some(n) = self.$name.as_mut().and_then(Device::noise) {
                     n.seed(streams);
+                })*
+            }
+
+            /// Robot index `i`'s own tables (`specs`: the run's with its group's own keys),
+            /// to every declared device that has keys of its own ([`Device::own`]).
+            pub fn own(&mut self, i: usize, specs: &Specs) {
+                $($(#[$m])* if let (Some(d), Some(s)) = (&mut self.$name, &specs.$name)
+                    && !<$name::Model as Device>::OWN_KEYS.is_empty()
+                {
+                    d.own(i, s);
                 })*
             }
 
@@ -640,6 +706,89 @@ macro_rules! world_devices {
 }
 
 protocol::for_each_device!(world_devices);
+
+/// The keys of [`Device::OWN_KEYS`] in which device `D`'s table `robot` differs from `run`;
+/// an error when another key differs, or one returns to the default a table leaves unsaid.
+fn own_keys<D: Device>(key: &str, run: &D::Spec, robot: &D::Spec) -> Result<toml::Table, String> {
+    let (run, robot) = (table_of(key, run)?, table_of(key, robot)?);
+    let mut own = toml::Table::new();
+    for (k, v) in &robot {
+        if run.get(k) != Some(v) {
+            if !D::OWN_KEYS.contains(&k.as_str()) {
+                return Err(format!("[{key}] {k} cannot differ between robots"));
+            }
+            own.insert(k.clone(), v.clone());
+        }
+    }
+    if let Some(k) = run.keys().find(|k| !robot.contains_key(*k)) {
+        return Err(format!(
+            "[{key}] {k}: these robots have its default, and the scenario's table another value"
+        ));
+    }
+    Ok(own)
+}
+
+/// Device table `[key]`'s keys and values, as a file would say them.
+fn table_of<S: Serialize>(key: &str, spec: &S) -> Result<toml::Table, String> {
+    match toml::Value::try_from(spec) {
+        Ok(toml::Value::Table(t)) => Ok(t),
+        _ => Err(format!("[{key}] cannot be written as a table")),
+    }
+}
+
+/// Device `D`'s table `run` with a group's own keys (`value`, the group's `devices.KEY`) over
+/// it, checked; `key` is the table's name, which every refused field starts with.
+fn own_table<D: Device>(
+    key: &str,
+    run: Option<&D::Spec>,
+    value: &toml::Value,
+    scenario: &Scenario,
+) -> Result<D::Spec, Problem> {
+    let Some(own) = value.as_table() else {
+        return Err((
+            key.to_string(),
+            format!("must be a table of [{key}]'s keys that differ for these robots"),
+        ));
+    };
+    let Some(run) = run else {
+        return Err((
+            key.to_string(),
+            format!("the scenario has no [{key}] table: these robots have no such device"),
+        ));
+    };
+    if let Some(k) = own.keys().find(|k| !D::OWN_KEYS.contains(&k.as_str())) {
+        let why = if D::OWN_KEYS.is_empty() {
+            format!("every robot has the same [{key}]: none of its keys differ between robots")
+        } else {
+            format!(
+                "not a key robots may have of their own (those of [{key}] are {})",
+                D::OWN_KEYS.join(", ")
+            )
+        };
+        return Err((format!("{key}.{k}"), why));
+    }
+    let mut merged = table_of(key, run).map_err(|e| (key.to_string(), e))?;
+    merged.extend(own.iter().map(|(k, v)| (k.clone(), v.clone())));
+    let spec: D::Spec =
+        serde_path_to_error::deserialize(toml::Value::Table(merged)).map_err(|e| {
+            let path = e.path().to_string();
+            let field = if path == "." || path.is_empty() {
+                key.to_string()
+            } else {
+                format!("{key}.{path}")
+            };
+            (field, e.into_inner().message().to_string())
+        })?;
+    D::check(&spec, scenario).map_err(|(field, problem)| {
+        let field = if field.is_empty() {
+            key.to_string()
+        } else {
+            format!("{key}.{field}")
+        };
+        (field, problem)
+    })?;
+    Ok(spec)
+}
 
 impl Default for Specs {
     fn default() -> Self {

@@ -12,7 +12,7 @@ use super::distance_scanner::{self, ScannerMode};
 use crate::sim::arena::Arena;
 use crate::sim::body::{Body, Liveness, Pose};
 use crate::sim::conformance::{CaseReport, Tolerances};
-use crate::sim::geometry::{direction, heading};
+use crate::sim::geometry::{Point, direction, heading};
 use crate::sim::scenario::{BoxSpec, Scenario};
 
 /// The scenario's scanner table.
@@ -669,19 +669,32 @@ fn noise_golden_statistics_through_the_world() {
     eprintln!("refused: {refused:#?}");
 }
 
-/// `camera.json`: every case the world can build matches ARGoS's blobs (colours, distances,
-/// angles and order) but `cam_moving`, whose poses come from dynamics2d's motion (a robot
-/// covers 0.889 of its speed in ARGoS's first tick, as in `wheels.json`), so that its blobs
-/// are seen from elsewhere; the ones it cannot build are refused (the robots' rig is one, the
-/// LED medium's grid is ARGoS's default). A cylinder hides LEDs as boxes do (`cam_occlusion`).
+/// `camera.json`: every case matches ARGoS's blobs (colours, distances, angles and order)
+/// but `cam_moving`, whose poses come from dynamics2d's motion (a robot covers 0.889 of its
+/// speed in ARGoS's first tick, as in `wheels.json`), so that its blobs are seen from
+/// elsewhere. A cylinder hides LEDs as boxes do (`cam_occlusion`), a robot's own aperture
+/// widens its own square alone (`cam_aperture_80`), and a grid of four layers hides a light
+/// in a layer above the camera's (`cam_lights_grid_z`).
 #[test]
 fn camera_golden_readings_through_the_rig() {
-    const REFUSED: &[&str] = &["cam_lights_grid_z", "cam_aperture_80"];
-    let (cases, failures, refused) = replay_through_the_rig(&["camera.json"], REFUSED);
+    let (cases, failures, refused) = replay_through_the_rig(&["camera.json"], &[]);
     assert_eq!(cases, 13);
     assert_eq!(failures.len(), 1, "{}", failures.join("\n"));
     assert!(failures[0].starts_with("cam_moving: "), "{}", failures[0]);
-    assert_eq!(refused, REFUSED);
+    assert!(refused.is_empty(), "{refused:?}");
+}
+
+/// `rab_timing.json`: every case matches ARGoS's messages but `rab_moving`, whose robots the
+/// rig alone does not move: data set in `init()` heard at tick 1, a message as far as its
+/// sender's own range (`rab_range_per_sender`), and robots of different data sizes deaf to
+/// each other, the others' messages of their own size (`rab_data_size_mismatch`).
+#[test]
+fn rab_timing_golden_readings_through_the_rig() {
+    let (cases, failures, refused) = replay_through_the_rig(&["rab_timing.json"], &[]);
+    assert_eq!(cases, 5);
+    assert_eq!(failures.len(), 1, "{}", failures.join("\n"));
+    assert!(failures[0].starts_with("rab_moving: "), "{}", failures[0]);
+    assert!(refused.is_empty(), "{refused:?}");
 }
 
 /// The speed of the sensing the camera adds: 50 robots in the study's nest with `[proximity]`,
@@ -741,4 +754,183 @@ fn camera_speed() {
             blobs as f64 / (ticks as f64 * n as f64)
         );
     }
+}
+
+/// `s` with its robots in groups of `counts`, each group's devices' own keys `devices[k]` (a
+/// TOML table's text, `rab = { range = 0.5 }`), all placed at the origin (the tests hand the
+/// rig its bodies).
+fn grouped(mut s: Scenario, groups: &[(u32, &str)]) -> Scenario {
+    use crate::sim::scenario::{Draw, RobotGroup};
+    s.robots.groups = groups
+        .iter()
+        .map(|&(count, devices)| RobotGroup {
+            count,
+            first_number: 0,
+            position: Draw::Constant { values: [0.0, 0.0] },
+            orientation: Draw::Constant { values: 0.0 },
+            max_trials: 0,
+            lua: None,
+            devices: toml::from_str(devices).expect("a TOML table"),
+        })
+        .collect();
+    s.robots.count = groups.iter().map(|g| g.0).sum();
+    s
+}
+
+/// The senders' numbers robot index `i` heard.
+fn heard(f: &[SensorFrame], i: usize) -> Vec<u8> {
+    f[i].range_and_bearing
+        .messages()
+        .iter()
+        .map(|m| m.data[0])
+        .collect()
+}
+
+/// `rab_range_per_sender`: a message travels as far as its sender's range, so of two robots
+/// 1 m apart of ranges 0.5 and 3 m the first hears the second and not the reverse, and they
+/// do not hear each other (the chain graph's relation) nor does the first reach it.
+#[test]
+fn a_message_travels_as_far_as_its_sender_s_range() {
+    use crate::sim::hearing::Hears;
+    let s = grouped(
+        scenario(&[]),
+        &[(1, "rab = { range = 0.5 }"), (1, "rab = { range = 3.0 }")],
+    );
+    s.validate().unwrap();
+    let bodies = [body(1, -0.5, 0.0, 0.0), body(2, 0.5, 0.0, 0.0)];
+    let arena = Arena::new(&s);
+    let mut rig = Rig::new(&s, 2);
+    let mut frames = vec![SensorFrame::EMPTY; 2];
+    broadcast(&mut rig, &bodies, None);
+    rig.sense(2, &arena, &bodies, &mut frames);
+    assert_eq!(heard(&frames, 0), vec![2]);
+    assert!(heard(&frames, 1).is_empty());
+    assert_eq!(frames[0].range_and_bearing.messages()[0].range_cm, 100.0);
+    assert!(!rig.hears(0, 1) && !rig.hears(1, 0));
+    // Points between them: (0.1, 0) lies 0.6 m from the first, beyond its 0.5 m, (-0.1, 0)
+    // 0.4 m; (-0.2, 0) lies 0.7 m from the second.
+    let (near_second, near_first) = (Point::new(0.1, 0.0), Point::new(-0.2, 0.0));
+    assert!(!rig.reaches(0, &near_second) && rig.reaches(0, &Point::new(-0.1, 0.0)));
+    assert!(rig.reaches(1, &near_first));
+    // The hearing computed from the bodies alone agrees.
+    let hearing = super::range_and_bearing::hearing(&s, &arena).unwrap();
+    let view = hearing.view(&bodies);
+    assert!(!view.hears(0, 1));
+    assert!(!view.reaches(0, &near_second) && view.reaches(0, &Point::new(-0.1, 0.0)));
+    assert!(view.reaches(1, &near_first));
+    // Both at 3 m: they hear each other, as robots of one range always did.
+    let s = grouped(
+        scenario(&[]),
+        &[(1, "rab = { range = 3.0 }"), (1, "rab = { range = 3.0 }")],
+    );
+    let f = sense(&s, &bodies, 2);
+    assert_eq!((heard(&f, 0), heard(&f, 1)), (vec![2], vec![1]));
+}
+
+/// `rab_data_size_mismatch`: robots of different data sizes do not hear each other at all,
+/// and a message carries its sender's data size of bytes, the rest zero.
+#[test]
+fn robots_of_different_data_sizes_are_deaf_to_each_other() {
+    use crate::sim::hearing::Hears;
+    let s = grouped(
+        scenario(&[]),
+        &[
+            (1, "rab = { data_size = 4 }"),
+            (1, ""),
+            (1, "rab = { data_size = 4 }"),
+        ],
+    );
+    s.validate().unwrap();
+    assert_eq!(
+        s.rigs()
+            .iter()
+            .map(|r| r.range_and_bearing.get().map(|c| c.data_size()))
+            .collect::<Vec<_>>(),
+        vec![Some(4), Some(10), Some(4)]
+    );
+    let bodies = [
+        body(1, -0.5, 0.0, 0.0),
+        body(2, 0.0, 0.5, 0.0),
+        body(3, 0.5, 0.0, 0.0),
+    ];
+    let arena = Arena::new(&s);
+    let mut rig = Rig::new(&s, 3);
+    let mut issues = CommandIssues::default();
+    for (i, b) in bodies.iter().enumerate() {
+        let mut c = Command::idle(b.id);
+        c.range_and_bearing.payload = [b.id as u8; 10];
+        rig.models_mut().apply(i, &c, &mut issues);
+    }
+    let mut frames = vec![SensorFrame::EMPTY; 3];
+    rig.sense(2, &arena, &bodies, &mut frames);
+    let data = |i: usize| {
+        frames[i]
+            .range_and_bearing
+            .messages()
+            .iter()
+            .map(|m| m.data)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(data(0), vec![[3, 3, 3, 3, 0, 0, 0, 0, 0, 0]]);
+    assert_eq!(data(2), vec![[1, 1, 1, 1, 0, 0, 0, 0, 0, 0]]);
+    assert!(data(1).is_empty());
+    assert!(rig.hears(0, 2) && !rig.hears(0, 1) && !rig.hears(1, 2));
+}
+
+/// A group whose own keys say what the scenario's table says senses as robots without
+/// groups do, bit for bit.
+#[test]
+fn own_keys_equal_to_the_table_change_nothing() {
+    let bodies = [
+        body(1, -0.5, 0.0, 0.0),
+        body(2, 0.3, 0.2, 10.0),
+        body(3, 0.5, -0.4, 200.0),
+    ];
+    let plain = scenario(&[]);
+    let same = grouped(
+        plain.clone(),
+        &[(2, "rab = { range = 1.5, data_size = 10 }"), (1, "")],
+    );
+    assert_eq!(sense(&plain, &bodies, 2), sense(&same, &bodies, 2));
+}
+
+/// A camera of its own aperture sees its own, wider, square; the others see theirs
+/// (`cam_aperture_80`: 80 degrees reach 1.637 m to either side, 70 degrees 0.793 m).
+#[test]
+fn a_camera_of_its_own_aperture_sees_its_own_square() {
+    use protocol::colour::Rgb;
+    use protocol::devices::{camera, leds};
+    let mut s = scenario(&[]);
+    s.devices.leds = Some(Default::default());
+    s.devices.camera = Some(Default::default());
+    let s = grouped(s, &[(1, "camera = { aperture_deg = 80.0 }"), (2, "")]);
+    s.validate().unwrap();
+    let bodies = [
+        body(1, 0.0, 0.0, 0.0),
+        body(2, 1.6, 0.0, 0.0),
+        body(3, -1.0, 2.0, 0.0),
+    ];
+    let arena = Arena::new(&s);
+    let mut rig = Rig::new(&s, 3);
+    let mut issues = CommandIssues::default();
+    for (i, b) in bodies.iter().enumerate() {
+        let mut c = Command::idle(b.id);
+        c.camera = camera::Setting::new(true);
+        c.leds = leds::Setting::all(Rgb(0, 255, 255));
+        rig.models_mut().apply(i, &c, &mut issues);
+    }
+    let mut frames = vec![SensorFrame::EMPTY; 3];
+    rig.sense(1, &arena, &bodies, &mut frames);
+    let beacons = |i: usize| {
+        frames[i]
+            .camera
+            .blobs()
+            .iter()
+            .filter(|b| b.distance_cm > 100.0)
+            .count()
+    };
+    // Robot 1 sees robot 2's LEDs 1.6 m away; robot 2, of the table's 70 degrees, not its.
+    assert!(beacons(0) > 0);
+    assert_eq!(frames[1].camera.blobs().len(), 0);
+    assert_eq!(beacons(2), 0);
 }

@@ -21,6 +21,7 @@ use serde::Deserialize;
 use serde::de::IgnoredAny;
 use serde_json::Value;
 
+use crate::devices::camera::parse_grid_size;
 use crate::devices::distance_scanner::{GoldenSetup, ScannerMode};
 use crate::devices::range_and_bearing::Write as RabWrite;
 use crate::devices::{ARGOS, ArgosDevice, GoldenCases, Specs};
@@ -30,7 +31,7 @@ use crate::sim::conformance::{
 use crate::sim::floor::FloorImage;
 use crate::sim::golden::{OwnArena, RawTick};
 use crate::sim::noise_check::{Channel, NoiseCase};
-use crate::sim::scenario::{CylinderSpec, LightSpec, Scenario};
+use crate::sim::scenario::{CylinderSpec, Draw, LightSpec, RobotGroup, Scenario};
 use protocol::colour::Rgb;
 use protocol::devices::byte_of;
 use protocol::devices::range_and_bearing::PAYLOAD_BYTES;
@@ -463,6 +464,22 @@ fn plan(actions: &[Vec<Value>]) -> Result<Replayed, String> {
     Ok(out)
 }
 
+/// Robot `r`'s attributes as numbers, one by name, each name asked noted in `read`.
+fn attributes<'a>(
+    r: &'a RawRobot,
+    read: &'a mut Vec<String>,
+) -> impl FnMut(&str) -> Result<Option<f64>, String> + 'a {
+    move |name| {
+        read.push(name.to_string());
+        match r.attributes.get(name) {
+            None => Ok(None),
+            Some(v) => attribute_number(v)
+                .map(Some)
+                .ok_or_else(|| format!("attribute `{name}` is not a number")),
+        }
+    }
+}
+
 /// A number as the generator wrote an XML attribute: a JSON number, or a string of one.
 fn attribute_number(v: &Value) -> Option<f64> {
     v.as_f64()
@@ -570,13 +587,26 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
             medium: l.medium.clone(),
         });
     }
+    // The LED medium's grid, which orders the camera's blobs and bounds what it sees in z.
+    let mut led_grid = None;
     for m in raw.media.iter().flatten() {
-        if m.get("element").and_then(Value::as_str) == Some("led")
-            && let Some(a) = m.keys().find(|k| *k != "element" && *k != "id")
-        {
-            return refuse(format!(
-                "attribute `{a}` of the LED medium is not simulated (its grid has ARGoS's default cells)"
-            ));
+        if m.get("element").and_then(Value::as_str) != Some("led") {
+            continue;
+        }
+        for (a, v) in m {
+            match (a.as_str(), v.as_str()) {
+                ("element" | "id", _) | ("index", Some("grid")) => {}
+                ("grid_size", Some(text)) => {
+                    led_grid = Some(parse_grid_size(text).map_err(|e| {
+                        at(format!("attribute `grid_size` of the LED medium: {e}"))
+                    })?);
+                }
+                _ => {
+                    return refuse(format!(
+                        "attribute `{a}` = {v} of the LED medium is not simulated"
+                    ));
+                }
+            }
         }
     }
     let mut boxes = Vec::new();
@@ -669,29 +699,34 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
             .import_noise(&device.names, &name, &text)
             .map_err(|e| at(format!("attribute `{name}`: {e}")))?;
     }
-    // The robots' own attributes (`rab_range`), the same for every robot.
+    if let (Some(grid), Some(camera)) = (led_grid, &mut specs.camera) {
+        camera.grid_size = Some(grid);
+    }
+    // The robots' own attributes (`rab_range`): when every robot has the same, they are the
+    // tables'; otherwise each robot's differences are its own (a group of one per robot).
+    let mut own: Vec<toml::Table> = Vec::new();
     if let Some(first) = raw.robots.first() {
-        if raw.robots.iter().any(|r| r.attributes != first.attributes) {
-            return refuse(
-                "the robots' attributes differ: the world's robots share one rig".into(),
-            );
-        }
         let mut read = Vec::new();
-        specs
-            .import_entity(&mut |name| {
-                read.push(name.to_string());
-                match first.attributes.get(name) {
-                    None => Ok(None),
-                    Some(v) => attribute_number(v)
-                        .map(Some)
-                        .ok_or_else(|| format!("attribute `{name}` is not a number")),
-                }
-            })
-            .map_err(at)?;
-        if let Some(a) = first.attributes.keys().find(|a| !read.contains(a)) {
-            return refuse(format!(
-                "robot attribute `{a}` is not simulated by the declared devices"
-            ));
+        if raw.robots.iter().all(|r| r.attributes == first.attributes) {
+            specs
+                .import_entity(&mut attributes(first, &mut read))
+                .map_err(at)?;
+        } else {
+            for r in &raw.robots {
+                let mut mine = specs.clone();
+                mine.import_entity(&mut attributes(r, &mut read))
+                    .and_then(|()| specs.own_in(&mine))
+                    .map(|o| own.push(o))
+                    .map_err(|e| at(format!("robot `{}`: {e}", r.id)))?;
+            }
+        }
+        for r in &raw.robots {
+            if let Some(a) = r.attributes.keys().find(|a| !read.contains(a)) {
+                return refuse(format!(
+                    "robot `{}`: attribute `{a}` is not simulated by the declared devices",
+                    r.id
+                ));
+            }
         }
     }
     let mut robots = Vec::new();
@@ -810,7 +845,7 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
         return refuse("framework.ticks_per_second must be positive".into());
     }
     let (size, centre) = (raw.arena.size, raw.arena.center);
-    if !(size[0] > 0.0 && size[1] > 0.0) {
+    if !(size[0] > 0.0 && size[1] > 0.0 && size[2] > 0.0) {
         return refuse("arena.size must be positive".into());
     }
     let mut base = study.own_arena(
@@ -821,11 +856,34 @@ fn runnable(v: &Value, file: &str, study: &Scenario) -> Result<Runnable, String>
     );
     base.arena.lights = lights;
     base.arena.cylinders = cylinders;
+    base.arena.z = [centre[2] - size[2] / 2.0, centre[2] + size[2] / 2.0];
     if let Some((path, image)) = floor_image {
         base.floor.image = Some(path);
         base.floor.decoded = Some(image);
     }
     base.devices = specs;
+    if !own.is_empty() {
+        // A group of one per robot, at its pose (which the case places it at anyway).
+        base.robots.groups = robots
+            .iter()
+            .zip(own)
+            .map(|(r, devices)| RobotGroup {
+                count: 1,
+                first_number: u32::from(r.number),
+                position: Draw::Constant { values: [r.x, r.y] },
+                orientation: Draw::Constant { values: r.yaw_deg },
+                max_trials: 0,
+                lua: None,
+                devices,
+            })
+            .collect();
+        base.robots.count = robots.len() as u32;
+        for (_, k, tables) in base.own_groups(&base.devices) {
+            tables.map_err(|(field, problem)| {
+                at(format!("robot `{}`: {field}: {problem}", robots[k].id))
+            })?;
+        }
+    }
     Ok(Runnable {
         file: GoldenFile {
             file: file.to_string(),

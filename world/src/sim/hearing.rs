@@ -2,6 +2,11 @@
 //! decides it, shared by the sensors (which decide every pair once per tick) and the
 //! experiment, which reads the tick's relation (`crate::experiment::Tick::hearing`).
 //!
+//! A message travels as far as its sender's range, and only between robots whose messages
+//! are of one data size (ARGoS's foot-bot attributes `rab_range` and `rab_data_size`, which
+//! may differ from robot to robot): two robots hear each other when each one's message
+//! reaches the other.
+//!
 //! ARGoS casts one ray per pair, from the robot of lower index to the other's emitter, and
 //! ignores the sender's own body; the pair hears each other when the first thing the ray
 //! enters is the receiver (body or gripper), or nothing at all. So a box or a third robot
@@ -75,10 +80,28 @@ pub fn line_of_sight<'b>(
     true
 }
 
+/// A robot's emitter: how far its messages travel (metres, strictly closer) and how many
+/// bytes they carry. Robots of different data sizes do not hear each other at all.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Emitter {
+    pub range: f64,
+    pub data_size: usize,
+}
+
+impl Emitter {
+    /// Whether `self`'s message reaches `other` `dist` away, and `other`'s reaches `self`.
+    pub fn exchange(&self, other: &Emitter, dist: f64) -> (bool, bool) {
+        if self.data_size != other.data_size {
+            return (false, false);
+        }
+        (dist < self.range, dist < other.range)
+    }
+}
+
 /// The can-hear relation of one tick.
 pub trait Hears {
     /// Whether robots `a` and `b` (indices) hear each other: both alive, centres closer than
-    /// the range, and in sight.
+    /// either's range, of one data size, and in sight.
     fn hears(&self, a: usize, b: usize) -> bool;
 
     /// Whether robot `a` is within hearing distance of the point `p`: in range, and the
@@ -98,11 +121,15 @@ pub trait Hears {
 /// picture's links) and for tests: the same [`line_of_sight`], with every solid
 /// robot near the segment as a candidate.
 pub struct Hearing {
+    /// The farthest any robot's message travels.
     range: f64,
     height: f64,
     shape: RobotShape,
     index: BoxIndex,
     cylinders: Vec<CylinderGeom>,
+    /// Per robot (by index), its emitter, when robots differ; empty when every one's is
+    /// `range` and one data size.
+    own: Vec<Emitter>,
 }
 
 impl Hearing {
@@ -115,7 +142,15 @@ impl Hearing {
             shape,
             index,
             cylinders: Vec::new(),
+            own: Vec::new(),
         }
+    }
+
+    /// The same, with each robot's own emitter (by index; a robot beyond the list has none
+    /// and hears no one): the range must be the farthest of theirs.
+    pub fn with_emitters(mut self, own: Vec<Emitter>) -> Hearing {
+        self.own = own;
+        self
     }
 
     /// The same, with the arena's cylinders as obstacles too.
@@ -151,10 +186,34 @@ pub struct HearingView<'a> {
 }
 
 impl HearingView<'_> {
-    fn in_range(&self, a: &Point, b: &Point) -> bool {
+    /// Whether `b` is closer to `a` than `range` (NaN, a body with a non-finite pose, never
+    /// is).
+    fn within(a: &Point, b: &Point, range: f64) -> bool {
         let rel = b - a;
-        // NaN (a body with a non-finite pose) is never in range.
-        rel.dot(&rel).sqrt() < self.hearing.range
+        rel.dot(&rel).sqrt() < range
+    }
+
+    /// How far robot `i`'s messages travel.
+    fn range_of(&self, i: usize) -> f64 {
+        let h = self.hearing;
+        if h.own.is_empty() {
+            h.range
+        } else {
+            h.own.get(i).map_or(0.0, |e| e.range)
+        }
+    }
+
+    /// Whether robots `lo` and `hi` exchange messages both ways, sight apart.
+    fn in_range(&self, lo: usize, hi: usize) -> bool {
+        let (a, b) = (&self.centres[lo], &self.centres[hi]);
+        let h = self.hearing;
+        if h.own.is_empty() {
+            return Self::within(a, b, h.range);
+        }
+        let (Some(x), Some(y)) = (h.own.get(lo), h.own.get(hi)) else {
+            return false;
+        };
+        x.data_size == y.data_size && Self::within(a, b, x.range.min(y.range))
     }
 
     /// `a -> b` from robot `from`, `to` the receiving robot if any.
@@ -206,14 +265,14 @@ impl Hears for HearingView<'_> {
             return false;
         }
         let cb = &self.centres[hi];
-        self.in_range(&self.centres[lo], cb) && self.clear(lo, Some(hi), cb)
+        self.in_range(lo, hi) && self.clear(lo, Some(hi), cb)
     }
 
     fn reaches(&self, a: usize, p: &Point) -> bool {
         let Some(ca) = self.centres.get(a) else {
             return false;
         };
-        self.in_range(ca, p) && self.clear(a, None, p)
+        Self::within(ca, p, self.range_of(a)) && self.clear(a, None, p)
     }
 }
 

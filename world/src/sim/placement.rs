@@ -338,6 +338,7 @@ mod tests {
             orientation,
             max_trials: 100,
             lua: None,
+            devices: Default::default(),
         }
     }
 

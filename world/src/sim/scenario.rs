@@ -18,7 +18,7 @@ use serde::de::{DeserializeSeed, Deserializer, IntoDeserializer, MapAccess, Visi
 use serde::ser::{SerializeMap, Serializer};
 use serde::{Deserialize, Serialize};
 
-use crate::devices::Specs;
+use crate::devices::{Problem, Specs};
 
 use crate::experiment::ExperimentKind;
 use crate::experiment::lua::LoopFunctionsSpec;
@@ -146,6 +146,23 @@ pub struct ArenaSpec {
     /// are.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub cylinders: Vec<CylinderSpec>,
+    /// The arena's box along z, metres (bottom, top), as ARGoS's `<arena size center>` has
+    /// it: [0, 1] unless said (and then left out of the file). Only the LED medium's grid
+    /// reads it (`[camera] grid_size`): the floor is at z = 0 whatever it says.
+    #[serde(default = "default_z", skip_serializing_if = "is_default_z")]
+    pub z: [f64; 2],
+}
+
+/// The arena's box along z that a file without one has: a metre from the floor up, as
+/// ARGoS's files that centre a 1 m high arena half a metre up.
+pub const DEFAULT_Z: [f64; 2] = [0.0, 1.0];
+
+fn default_z() -> [f64; 2] {
+    DEFAULT_Z
+}
+
+fn is_default_z(z: &[f64; 2]) -> bool {
+    *z == DEFAULT_Z
 }
 
 /// A static cylinder standing on the floor, as ARGoS's `<cylinder>` has it: solid for robots
@@ -335,6 +352,13 @@ pub struct RobotGroup {
     /// prefix of its robots' `robot.id`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lua: Option<LuaSpec>,
+    /// What the group's robots' devices have of their own, as ARGoS's `<foot-bot>` attributes
+    /// (`rab_range`, `rab_data_size`, `omnidirectional_camera_aperture`) give each robot its
+    /// own: per device table, the keys that differ from the scenario's table (`rab = { range
+    /// = 0.5, data_size = 4 }`, `camera = { aperture_deg = 80 }`). Only the keys a device lets
+    /// robots have of their own are taken (`world::devices::Device::OWN_KEYS`).
+    #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
+    pub devices: toml::Table,
 }
 
 /// How a group's positions or headings are drawn: ARGoS's distribution methods, as its
@@ -505,9 +529,61 @@ impl Scenario {
     }
 
     /// The devices its robots carry, and what a controller knows of each: what every
-    /// controller is handed with its parameters.
+    /// controller is handed with its parameters, unless its group's devices have keys of
+    /// their own ([`Scenario::rig_of`]).
     pub fn rig(&self) -> protocol::devices::Rig {
         self.devices.rig(self)
+    }
+
+    /// Robot `robot`'s (1..=count) devices and what its controller knows of each: the
+    /// scenario's rig, with what its group's devices have of their own.
+    pub fn rig_of(&self, robot: u32) -> protocol::devices::Rig {
+        let index = (robot as usize).wrapping_sub(1);
+        self.own_specs(&self.devices)
+            .into_iter()
+            .find(|(robots, _)| robots.contains(&index))
+            .map_or_else(|| self.rig(), |(_, specs)| specs.rig(self))
+    }
+
+    /// Every robot's rig, robot 1 first ([`Scenario::rig_of`]).
+    pub fn rigs(&self) -> Vec<protocol::devices::Rig> {
+        let mut all = vec![self.rig(); self.robots.count as usize];
+        for (robots, specs) in self.own_specs(&self.devices) {
+            let rig = specs.rig(self);
+            for i in robots {
+                if let Some(r) = all.get_mut(i) {
+                    *r = rig;
+                }
+            }
+        }
+        all
+    }
+
+    /// The groups whose devices have keys of their own: each one's robots (by index) and
+    /// their tables, `specs` with the group's keys over them. A group whose keys
+    /// [`Specs::with_own`] refuses is left out (validation refuses the scenario first).
+    pub fn own_specs(&self, specs: &Specs) -> Vec<(std::ops::Range<usize>, Specs)> {
+        self.own_groups(specs)
+            .filter_map(|(robots, _, own)| Some((robots, own.ok()?)))
+            .collect()
+    }
+
+    /// Each group whose devices have keys of their own: its robots (by index), its place in
+    /// `robots.groups`, and its tables or why they are refused.
+    pub(crate) fn own_groups<'a>(
+        &'a self,
+        specs: &'a Specs,
+    ) -> impl Iterator<Item = (std::ops::Range<usize>, usize, Result<Specs, Problem>)> + 'a {
+        let mut first = 0usize;
+        self.robots
+            .groups
+            .iter()
+            .enumerate()
+            .filter_map(move |(k, g)| {
+                let robots = first..first + g.count as usize;
+                first = robots.end;
+                (!g.devices.is_empty()).then(|| (robots, k, specs.with_own(&g.devices, self)))
+            })
     }
 
     /// This scenario's robots (their bodies, not their placement), device tables and
@@ -526,6 +602,7 @@ impl Scenario {
             boxes: Vec::new(),
             lights: Vec::new(),
             cylinders: Vec::new(),
+            z: DEFAULT_Z,
         };
         s.floor = FloorSpec {
             background: 1.0,
@@ -982,6 +1059,7 @@ mod tests {
             orientation: Draw::Constant { values: 0.0 },
             max_trials: 0,
             lua,
+            devices: Default::default(),
         };
         let b = lua("b.lua", "base");
         s.robots.groups = vec![group(2, 0, None), group(3, 10, Some(b.clone()))];

@@ -443,6 +443,18 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
             );
         }
     }
+    let [bottom, top] = s.arena.z;
+    finite2("arena.z", s.arena.z)?;
+    if bottom >= top || top.abs().max(bottom.abs()) > MAX_ARENA_COORDINATE_M {
+        return fail(
+            "arena.z",
+            format!(
+                "{:?}: the bottom must lie below the top, within {MAX_ARENA_COORDINATE_M} m of \
+                 the floor (world::sim::limits::MAX_ARENA_COORDINATE_M)",
+                s.arena.z
+            ),
+        );
+    }
     at_most(
         "arena.boxes",
         s.arena.boxes.len(),
@@ -674,8 +686,11 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
     check_capacity(s, &region)?;
     check_groups(s)?;
 
-    // The devices' tables, in list order.
+    // The devices' tables, in list order, then each group's keys of its own over them.
     s.devices.check(s)?;
+    for (_, k, own) in s.own_groups(&s.devices) {
+        own.map_err(|(field, problem)| (format!("robots.groups[{k}].devices.{field}"), problem))?;
+    }
 
     // Controller.
     let c = &s.controller;
@@ -1205,6 +1220,7 @@ mod tests {
             orientation: Draw::Constant { values: 0.0 },
             max_trials: 10,
             lua: None,
+            devices: Default::default(),
         };
         s.robots.groups = vec![g.clone()];
         s.robots.count = 3;
@@ -1261,6 +1277,76 @@ mod tests {
         // Written and read back with its groups.
         let back = Scenario::from_toml_str(&s.to_toml_string(), "g", &[]).unwrap();
         assert_eq!(back, s);
+    }
+
+    /// A group's devices' own keys are refused, naming the field, when no device has the
+    /// table, the scenario does not declare it, the key is not one robots may have of their
+    /// own, or the device refuses the value; the accepted ones write back as they were read.
+    #[test]
+    fn a_group_s_own_device_keys_are_checked() {
+        use crate::sim::scenario::{Draw, RobotGroup};
+        let mut s = Scenario::default_landmarks().own_arena("g", 10.0, [-2.0, -2.0], [2.0, 2.0]);
+        let group = |devices: &str| RobotGroup {
+            count: 2,
+            first_number: 0,
+            position: Draw::Uniform {
+                min: [-1.0, -1.0],
+                max: [1.0, 1.0],
+            },
+            orientation: Draw::Constant { values: 0.0 },
+            max_trials: 10,
+            lua: None,
+            devices: toml::from_str(devices).unwrap(),
+        };
+        s.robots.groups = vec![group(""), group("rab = { range = 0.5, data_size = 4 }")];
+        s.robots.count = 4;
+        s.validate().unwrap();
+        let back = Scenario::from_toml_str(&s.to_toml_string(), "g", &[]).unwrap();
+        assert_eq!(back, s);
+        for (devices, field, words) in [
+            (
+                "nothing = { a = 1 }",
+                "robots.groups[1].devices.nothing",
+                "no device",
+            ),
+            (
+                "camera = { aperture_deg = 80.0 }",
+                "robots.groups[1].devices.camera",
+                "no [camera] table",
+            ),
+            (
+                "rab = { height = 0.2 }",
+                "robots.groups[1].devices.rab.height",
+                "not a key robots may have",
+            ),
+            (
+                "proximity = { noise_level = 0.1 }",
+                "robots.groups[1].devices.proximity.noise_level",
+                "none of its keys differ",
+            ),
+            (
+                "rab = { data_size = 11 }",
+                "robots.groups[1].devices.rab.data_size",
+                "at most 10",
+            ),
+            (
+                "rab = { range = -1.0 }",
+                "robots.groups[1].devices.rab.range",
+                "positive",
+            ),
+            (
+                "rab = { range = \"far\" }",
+                "robots.groups[1].devices.rab.range",
+                "invalid type",
+            ),
+            ("rab = 3", "robots.groups[1].devices.rab", "must be a table"),
+        ] {
+            let mut t = s.clone();
+            t.robots.groups[1] = group(devices);
+            let (f, problem) = t.validate().unwrap_err();
+            assert_eq!(f, field, "{devices}: {problem}");
+            assert!(problem.contains(words), "{devices}: {problem}");
+        }
     }
 
     #[test]

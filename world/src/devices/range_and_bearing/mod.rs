@@ -1,7 +1,10 @@
 //! The range-and-bearing device, a medium: its table (`[rab]`), and each tick's two phases, as
 //! ARGoS's RAB medium has them: every robot broadcasts (the message its previous step set),
 //! then every robot hears. Line of sight is decided once per pair from the lower index, and
-//! the messages are delivered in sender order.
+//! the messages are delivered in sender order. A message travels as far as its sender's range
+//! and only between robots of one data size: the table's, or a group's own
+//! (`[robots.groups.devices] rab = { range, data_size }`, ARGoS's `rab_range` and
+//! `rab_data_size` per `<foot-bot>`).
 
 mod bearing;
 
@@ -15,12 +18,13 @@ use super::{Compare, Device, GoldenPart, Near, Problem, Reach, Solid, View};
 use crate::sim::arena::{Arena, robot_shape};
 use crate::sim::body::Body;
 use crate::sim::geometry::{BoxIndex, CULL_MARGIN, CylinderGeom, Point, RobotShape, Vector};
-use crate::sim::hearing::{Hearing, line_of_sight, segment_point_distance};
+use crate::sim::hearing::{Emitter, Hearing, line_of_sight, segment_point_distance};
 use crate::sim::scenario::Scenario;
 use crate::sim::validate::{positive, sensor_height};
 
 /// `[rab]`: the range (a message is received when the centres are strictly closer), the
-/// emitters' height (a box that tall blocks), and ARGoS's noise: each message is dropped with
+/// emitters' height (a box that tall blocks), the bytes a message carries (`data_size`, 10 by
+/// default, at most protocol's `PAYLOAD_BYTES`), and ARGoS's noise: each message is dropped with
 /// probability `packet_drop_prob`, and the vector to a message's sender gets a spherical
 /// offset of length Normal(0, `noise_std_dev`) metres, inclination Uniform[0, pi] and
 /// azimuth Uniform[0, 2 pi). Both 0 (the default): no noise and no draw.
@@ -29,30 +33,84 @@ use crate::sim::validate::{positive, sensor_height};
 pub struct Spec {
     pub range: f64,
     pub height: f64,
+    #[serde(
+        default = "default_data_size",
+        skip_serializing_if = "is_default_data_size"
+    )]
+    pub data_size: usize,
     #[serde(default, skip_serializing_if = "noise::is_zero")]
     pub noise_std_dev: f64,
     #[serde(default, skip_serializing_if = "noise::is_zero")]
     pub packet_drop_prob: f64,
 }
 
-/// Hearing computed on demand from the bodies alone ([`Hearing`]), for a scenario that
-/// declares the device.
-pub fn hearing(scenario: &Scenario, arena: &Arena) -> Option<Hearing> {
-    let spec = scenario.devices.range_and_bearing.as_ref()?;
-    Some(Hearing::new(
-        spec.range,
-        spec.height,
-        robot_shape(scenario),
-        // Complete within the range of any robot, which bounds every segment tested.
-        arena.box_index(spec.range + 1e-6),
+/// Why a data size of `bytes` is refused.
+fn too_large(bytes: f64) -> String {
+    format!(
+        "{bytes} bytes: a message carries at most {PAYLOAD_BYTES} \
+         (protocol::devices::range_and_bearing::PAYLOAD_BYTES)"
     )
-    .with_cylinders(arena.cylinders.clone()))
 }
 
-/// A robot heard: the sender's index and its centre relative to the receiver's.
+/// ARGoS's foot-bot's `rab_data_size`.
+fn default_data_size() -> usize {
+    PAYLOAD_BYTES
+}
+
+fn is_default_data_size(n: &usize) -> bool {
+    *n == PAYLOAD_BYTES
+}
+
+impl Spec {
+    fn emitter(&self) -> Emitter {
+        Emitter {
+            range: self.range,
+            data_size: self.data_size,
+        }
+    }
+}
+
+/// Hearing computed on demand from the bodies alone ([`Hearing`]), for a scenario that
+/// declares the device: every robot's emitter, its group's where it has one of its own.
+pub fn hearing(scenario: &Scenario, arena: &Arena) -> Option<Hearing> {
+    let spec = scenario.devices.range_and_bearing.as_ref()?;
+    let mut own: Vec<Emitter> = Vec::new();
+    for (robots, specs) in scenario.own_specs(&scenario.devices) {
+        let Some(mine) = &specs.range_and_bearing else {
+            continue;
+        };
+        if own.is_empty() {
+            own = vec![spec.emitter(); scenario.robots.count as usize];
+        }
+        for i in robots {
+            if let Some(e) = own.get_mut(i) {
+                *e = mine.emitter();
+            }
+        }
+    }
+    let range = own.iter().map(|e| e.range).fold(spec.range, f64::max);
+    Some(
+        Hearing::new(
+            range,
+            spec.height,
+            robot_shape(scenario),
+            // Complete within the range of any robot, which bounds every segment tested.
+            arena.box_index(range + 1e-6),
+        )
+        .with_cylinders(arena.cylinders.clone())
+        .with_emitters(own),
+    )
+}
+
+/// A robot of a pair in sight: the other's index, its centre relative to this one's, and
+/// whether each one's message reaches the other (both, unless their ranges differ).
 #[derive(Clone, Copy, Debug)]
 pub struct Heard {
     from: u32,
+    /// This robot receives `from`'s message.
+    hears: bool,
+    /// `from` receives this robot's message.
+    heard: bool,
     rel: Vector,
 }
 
@@ -75,7 +133,13 @@ pub struct Scratch {
 
 pub struct Model {
     shape: RobotShape,
+    /// The farthest any robot's message travels: the table's range, or the largest of the
+    /// robots' own.
     range: f64,
+    /// The table's range and data size.
+    table: Emitter,
+    /// Per robot, its emitter where robots differ; `None` while every one is the table's.
+    own: Option<Vec<Emitter>>,
     height: f64,
     /// Orientation quaternions, as ARGoS's RAB sensor uses them (live robots only).
     quats: Vec<Quat>,
@@ -124,6 +188,9 @@ impl Device for Model {
 
     fn check(r: &Spec, s: &Scenario) -> Result<(), Problem> {
         positive("range", r.range)?;
+        if r.data_size > PAYLOAD_BYTES {
+            return Err(("data_size".into(), too_large(r.data_size as f64)));
+        }
         noise::check_std_dev("noise_std_dev", r.noise_std_dev)?;
         noise::check_probability("packet_drop_prob", r.packet_drop_prob)?;
         if !(r.range * 100.0).is_finite() {
@@ -135,12 +202,16 @@ impl Device for Model {
         sensor_height("height", r.height, s.robots.body_height)
     }
 
-    fn config(_r: &Spec, _s: &Scenario) -> Config {}
+    fn config(r: &Spec, _s: &Scenario) -> Config {
+        Config::new(r.data_size)
+    }
 
     fn new(r: &Spec, s: &Scenario, robots: usize) -> Model {
         Model {
             shape: robot_shape(s),
             range: r.range,
+            table: r.emitter(),
+            own: None,
             height: r.height,
             quats: Vec::with_capacity(robots),
             payloads: vec![[0; PAYLOAD_BYTES]; robots],
@@ -152,6 +223,22 @@ impl Device for Model {
 
     fn noise(&mut self) -> Option<&mut Source> {
         Some(&mut self.noise)
+    }
+
+    /// A `<foot-bot>`'s own `rab_range` and `rab_data_size`.
+    const OWN_KEYS: &'static [&'static str] = &["range", "data_size"];
+
+    fn own(&mut self, i: usize, spec: &Spec) {
+        let e = spec.emitter();
+        if e == self.table && self.own.is_none() {
+            return;
+        }
+        let table = self.table;
+        let n = self.payloads.len();
+        if let Some(slot) = self.own.get_or_insert_with(|| vec![table; n]).get_mut(i) {
+            *slot = e;
+        }
+        self.range = self.range.max(e.range);
     }
 
     const ARGOS_NOISE: &'static [&'static str] = &["noise_std_dev", "packet_drop_prob"];
@@ -199,9 +286,10 @@ impl Device for Model {
         slot.down.clear();
     }
 
-    /// The live robots of higher index than this one in range and in sight, into `slot.up`
-    /// in ascending index order: both sides then hear each other. The messages themselves
-    /// are delivered once every robot's list is known ([`Device::deliver`]).
+    /// The live robots of higher index than this one that exchange a message with it (in
+    /// either's range, of its data size) and are in sight, into `slot.up` in ascending index
+    /// order, with which way each message goes. The messages themselves are delivered once
+    /// every robot's list is known ([`Device::deliver`]).
     fn sense(&self, v: &View<'_>, s: &mut Scratch, slot: &mut Slot, out: &mut Reading) {
         out.clear();
         let i = v.index;
@@ -209,6 +297,11 @@ impl Device for Model {
         for (m, nb) in v.near.robots.iter().enumerate() {
             let j = nb.index as usize;
             if j > i && j < v.scene.n && v.scene.solids[j].alive && nb.dist < self.range {
+                if let Some(own) = &self.own
+                    && own[i].exchange(&own[j], nb.dist) == (false, false)
+                {
+                    continue;
+                }
                 s.partners.push(u64::from(nb.index) << 32 | m as u64);
             }
         }
@@ -220,8 +313,14 @@ impl Device for Model {
         for &p in &s.partners {
             let nb = near[(p & u64::from(u32::MAX)) as usize];
             if self.visible(v, nb) {
+                let (heard, hears) = match &self.own {
+                    Some(own) => own[i].exchange(&own[nb.index as usize], nb.dist),
+                    None => (true, true),
+                };
                 slot.up.push(Heard {
                     from: nb.index,
+                    hears,
+                    heard,
                     rel: nb.rel,
                 });
             }
@@ -235,6 +334,8 @@ impl Device for Model {
             if let Some(t) = tail.get_mut((h.from as usize).wrapping_sub(r + 1)) {
                 slot(t).down.push(Heard {
                     from: r as u32,
+                    hears: h.heard,
+                    heard: h.hears,
                     rel: -h.rel,
                 });
             }
@@ -249,6 +350,9 @@ impl Device for Model {
             .noisy()
             .then(|| self.noise.draws(r));
         for h in slot.down.iter().chain(&slot.up) {
+            if !h.hears {
+                continue;
+            }
             let heard = match &mut draws {
                 Some(d) => self.noisy_message(d, q, &h.rel),
                 None => Some(range_bearing(q, &h.rel)),
@@ -269,9 +373,17 @@ impl Device for Model {
         }
     }
 
+    /// The message, of the robot's data size: the bytes beyond it are not sent.
     fn apply(&mut self, i: usize, setting: &Setting) {
+        let size = match &self.own {
+            Some(own) => own.get(i).map_or(0, |e| e.data_size),
+            None => self.table.data_size,
+        };
         if let Some(p) = self.payloads.get_mut(i) {
             *p = setting.payload;
+            if let Some(beyond) = p.get_mut(size..) {
+                beyond.fill(0);
+            }
         }
     }
 
@@ -289,10 +401,9 @@ impl Device for Model {
     ) -> Option<bool> {
         let (lo, hi) = (a.min(b), a.max(b));
         Some(slots.get(lo).is_some_and(|s| {
-            slot(s)
-                .up
-                .binary_search_by_key(&(hi as u32), |h| h.from)
-                .is_ok()
+            let up = &slot(s).up;
+            up.binary_search_by_key(&(hi as u32), |h| h.from)
+                .is_ok_and(|k| up[k].hears && up[k].heard)
         }))
     }
 
@@ -310,8 +421,12 @@ impl Device for Model {
         };
         let c = me.centre;
         let rel = p - c;
+        let range = match &self.own {
+            Some(own) => own.get(a).map_or(0.0, |e| e.range),
+            None => self.table.range,
+        };
         // NaN (a body with a non-finite pose) is never in range.
-        if rel.dot(&rel).sqrt().partial_cmp(&self.range) != Some(std::cmp::Ordering::Less) {
+        if rel.dot(&rel).sqrt().partial_cmp(&range) != Some(std::cmp::Ordering::Less) {
             return Some(false);
         }
         let reach = shape.extent() + CULL_MARGIN;
@@ -339,13 +454,24 @@ impl Device for Model {
 
     const ARGOS_IGNORED: &'static [&'static str] = &["implementation", "show_rays", "medium"];
 
-    /// The foot-bot's `rab_range`.
+    /// The foot-bot's `rab_range` and `rab_data_size` (a whole number of bytes).
     fn import_entity(
         spec: &mut Spec,
         attr: &mut dyn FnMut(&str) -> Result<Option<f64>, String>,
     ) -> Result<(), String> {
         if let Some(range) = attr("rab_range")? {
             spec.range = range;
+        }
+        if let Some(size) = attr("rab_data_size")? {
+            if !(size >= 0.0 && size.fract() == 0.0) {
+                return Err(format!(
+                    "attribute `rab_data_size`: {size} is not a whole number of bytes"
+                ));
+            }
+            if size > PAYLOAD_BYTES as f64 {
+                return Err(format!("attribute `rab_data_size`: {}", too_large(size)));
+            }
+            spec.data_size = size as usize;
         }
         Ok(())
     }
@@ -494,15 +620,33 @@ impl Model {
     }
 }
 
-/// One message as ARGoS's robot received it.
+/// One message as ARGoS's robot received it: its data of the sender's data size, zeros
+/// beyond it here.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GoldenMessage {
+    #[serde(deserialize_with = "golden_data")]
     pub data: [u8; PAYLOAD_BYTES],
     pub range: f64,
     pub horizontal_bearing: f64,
     #[serde(default)]
     pub vertical_bearing: f64,
+}
+
+/// A message's bytes, at most [`PAYLOAD_BYTES`] of them, padded with zeros.
+fn golden_data<'de, D: Deserializer<'de>>(d: D) -> Result<[u8; PAYLOAD_BYTES], D::Error> {
+    let bytes = Vec::<u8>::deserialize(d)?;
+    let mut data = [0; PAYLOAD_BYTES];
+    match data.get_mut(..bytes.len()) {
+        Some(head) => head.copy_from_slice(&bytes),
+        None => {
+            return Err(serde::de::Error::invalid_length(
+                bytes.len(),
+                &"a message of at most 10 bytes",
+            ));
+        }
+    }
+    Ok(data)
 }
 
 /// What a golden case's scripts send, robot by robot: each write to the message with the
