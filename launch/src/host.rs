@@ -191,6 +191,7 @@ fn serve(
         spec.robots(),
         spec.seed,
         &spec.scenario.controller,
+        &spec.scenario.rigs(),
         spec.lua_settings().as_ref(),
         Bridge::local_options(spec),
     )?;

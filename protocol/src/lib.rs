@@ -46,7 +46,9 @@ pub use report::{REPORT_NAME_BYTES, REPORT_SLOTS, Report, ReportNames, ReportSlo
 ///     and `in_chain`; `ControllerParams` carries their names (`report`).
 /// 12: the control block carries the run's Lua settings (`lua::LuaSettings`) after the
 ///     snapshot areas, their length in the header.
-pub const PROTOCOL_VERSION: u32 = 12;
+/// 13: each robot's slot carries its own rig (robots of one run may differ, as ARGoS's
+///     foot-bots' attributes do); the range and bearing's config is its data size.
+pub const PROTOCOL_VERSION: u32 = 13;
 
 /// CLOCK_MONOTONIC in nanoseconds, the clock of the timing fields in frames and commands: one
 /// clock for every process on the host, so that their timestamps compare across processes.

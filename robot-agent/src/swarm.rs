@@ -11,6 +11,7 @@
 
 use std::sync::atomic::AtomicBool;
 
+use protocol::devices::Rig;
 use protocol::{Command, ControllerParams, SensorFrame};
 
 use crate::{Controller, ControllerError, Setup};
@@ -97,6 +98,8 @@ pub struct RustSwarm<C> {
     controllers: Vec<C>,
     /// Boxed: with the robots' rig the parameters are some hundred bytes.
     params: Box<ControllerParams>,
+    /// Each robot's own rig, robot 1 first; empty when every robot has `params.rig`.
+    rigs: Vec<Rig>,
     run_seed: u64,
     /// Threads that share a tick's steps; `None` steps on the caller's thread.
     pool: Option<rayon::ThreadPool>,
@@ -114,22 +117,52 @@ impl<C: Controller> RustSwarm<C> {
         params: &ControllerParams,
         run_seed: u64,
     ) -> Result<RustSwarm<C>, ControllerError> {
-        let controllers = (1..=robots)
-            .map(|robot| {
-                C::new(&Setup {
-                    robot,
-                    params,
-                    run_seed,
-                    lua: None,
-                })
-            })
-            .collect::<Result<_, _>>()?;
-        Ok(RustSwarm {
-            controllers,
+        Self::build(robots, params, Vec::new(), run_seed)
+    }
+
+    /// As [`RustSwarm::new`], for robots of their own rigs (`rigs[i]` is robot i + 1's, as
+    /// `world::Scenario::rigs` lists them): each controller is handed `params` with its own.
+    pub fn with_rigs(
+        params: &ControllerParams,
+        rigs: Vec<Rig>,
+        run_seed: u64,
+    ) -> Result<RustSwarm<C>, ControllerError> {
+        Self::build(rigs.len() as u32, params, rigs, run_seed)
+    }
+
+    fn build(
+        robots: u32,
+        params: &ControllerParams,
+        rigs: Vec<Rig>,
+        run_seed: u64,
+    ) -> Result<RustSwarm<C>, ControllerError> {
+        let mut swarm = RustSwarm {
+            controllers: Vec::with_capacity(robots as usize),
             params: Box::new(*params),
+            rigs,
             run_seed,
             pool: None,
-        })
+        };
+        for robot in 1..=robots {
+            let params = swarm.params_of(robot);
+            let c = C::new(&Setup {
+                robot,
+                params: &params,
+                run_seed,
+                lua: None,
+            })?;
+            swarm.controllers.push(c);
+        }
+        Ok(swarm)
+    }
+
+    /// Robot `robot`'s parameters: the run's, with its own rig.
+    fn params_of(&self, robot: u32) -> ControllerParams {
+        let mut params = *self.params;
+        if let Some(rig) = self.rigs.get((robot as usize).wrapping_sub(1)) {
+            params.rig = *rig;
+        }
+        params
     }
 
     /// Steps each tick on `threads` threads (0 or 1: on the caller's own). The commands are
@@ -173,9 +206,10 @@ impl<C: Controller> RustSwarm<C> {
                 len: snapshot.len(),
             });
         }
+        let params = self.params_of(robot);
         let setup = Setup {
             robot,
-            params: &self.params,
+            params: &params,
             run_seed: self.run_seed,
             lua: None,
         };

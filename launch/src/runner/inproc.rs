@@ -54,8 +54,11 @@ pub fn run(spec: &RunSpec, stop: &AtomicBool) -> Result<Outcome, Box<dyn std::er
             spec.faults.deadline,
         )),
         None => {
-            let mut swarm =
-                RustSwarm::<ChainFormation>::new(robots, &scenario.controller, spec.seed)?;
+            let mut swarm = RustSwarm::<ChainFormation>::with_rigs(
+                &scenario.controller,
+                scenario.rigs(),
+                spec.seed,
+            )?;
             // The controllers step on as many threads as the world senses on: the two take
             // turns in the lockstep, so each has the cores while the other waits.
             swarm.set_threads(world.threads())?;

@@ -118,7 +118,7 @@ pub fn lua_config(
 ) -> Result<robot_agent::lua::LuaConfig, String> {
     let mut cfg = robot_agent::lua::LuaConfig::from_settings(settings, robot)?;
     cfg.seed = spec.seed;
-    cfg.rig = spec.scenario.rig();
+    cfg.rig = spec.scenario.rig_of(robot);
     cfg.report = spec.scenario.controller.report;
     Ok(cfg)
 }

@@ -135,6 +135,7 @@ pub enum Ending {
 
 /// What the world handed over at join.
 pub struct Welcome {
+    /// The run's controller parameters, with this robot's own rig.
     pub params: protocol::ControllerParams,
     pub run_seed: u64,
     /// The run's Lua settings, for a run with a Lua controller.
@@ -207,8 +208,11 @@ impl Agent {
                 opts.robot
             ))
         })?;
+        // The robot's own rig in place of the run's (robots of one run may differ).
+        let mut params = control.params();
+        params.rig = control.rig(index).unwrap_or(params.rig);
         let welcome = Welcome {
-            params: control.params(),
+            params,
             run_seed: control.run_seed(),
             lua: control.lua_settings().cloned(),
             resume,

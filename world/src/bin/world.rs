@@ -127,6 +127,7 @@ fn serve(args: &Args, spec: &RunSpec) -> Result<(), Box<dyn Error>> {
         robots,
         spec.seed,
         &spec.scenario.controller,
+        &spec.scenario.rigs(),
         spec.lua_settings().as_ref(),
         ServerOptions::of(spec),
     )?;

@@ -46,7 +46,7 @@ use std::time::{Duration, Instant};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use protocol::ipc::control::{self, ControlBlock, Wake};
+use protocol::ipc::control::{self, ControlBlock, Handover, Wake};
 use protocol::ipc::services;
 use protocol::lua::LuaSettings;
 use protocol::{Command, ControllerParams, SensorFrame};
@@ -171,7 +171,8 @@ struct Latency {
 
 impl ShmTransport {
     /// Creates the run's iceoryx2 services and control block, which hands every agent the
-    /// controller parameters and, for a run with a Lua controller, its Lua settings
+    /// controller parameters, its robot's own rig (`rigs`, robot 1 first: the scenario's
+    /// `Scenario::rigs`) and, for a run with a Lua controller, its Lua settings
     /// ([`RunSpec::lua_settings`]). What crashed runs left on the machine (any run id,
     /// [`services::clean_dead_runs`]) and stale resources of a crashed earlier run with the
     /// same id are removed first, through iceoryx2.
@@ -180,6 +181,7 @@ impl ShmTransport {
         robots: u32,
         run_seed: u64,
         params: &ControllerParams,
+        rigs: &[protocol::devices::Rig],
         lua: Option<&LuaSettings>,
         options: ServerOptions,
     ) -> Result<ShmTransport, ServerError> {
@@ -210,11 +212,14 @@ impl ShmTransport {
         // Last: agents look for the control block and find everything else ready.
         // At most 32 groups, one futex bit each: a shared bit would wake another group early.
         let bell_group = options.bell_group.max(robots.div_ceil(32));
-        let control =
-            ControlBlock::create_grouped(&path, run, robots, run_seed, params, lua, bell_group)
-                .map_err(|e| {
-                    ServerError::Setup(format!("control block {}: {e}", path.display()))
-                })?;
+        let handed = Handover {
+            run_seed,
+            params,
+            rigs,
+            lua,
+        };
+        let control = ControlBlock::create_grouped(&path, run, robots, &handed, bell_group)
+            .map_err(|e| ServerError::Setup(format!("control block {}: {e}", path.display())))?;
         Ok(ShmTransport {
             frames,
             commands,

@@ -9,6 +9,7 @@ use std::sync::atomic::{AtomicU32, AtomicU64};
 use super::{BELLS, REASON_BYTES, SECRET_BYTES};
 use zerocopy::TryFromBytes;
 
+use crate::devices::Rig;
 use crate::{ControllerParams, SNAPSHOT_BYTES, SnapshotRef};
 
 #[repr(C, align(64))]
@@ -80,6 +81,9 @@ pub(super) struct Slot {
     /// Protocol version 5: the snapshot of `resume_tick`, in buffer `resume_tick % 2` of the
     /// robot's snapshot area.
     pub(super) resume: UnsafeCell<SnapshotRef>,
+    /// Protocol version 13: the robot's own rig (its devices and what its controller knows of
+    /// each), written by the world before the block is published.
+    pub(super) rig: UnsafeCell<Rig>,
 }
 
 pub(super) const fn slots_offset() -> usize {

@@ -40,6 +40,10 @@
 //! again when it copies it ([`ControlBlock::resume`]). The areas are mapped lazily: only the
 //! pages controllers write take memory.
 //!
+//! Rigs: each robot's slot holds its own rig ([`crate::devices::Rig`]: its devices and what
+//! its controller knows of each), written before the block is published; an agent hands its
+//! controller its slot's rig in place of the parameters' run-wide one ([`ControlBlock::rig`]).
+//!
 //! Lua settings: a run with a Lua controller puts its [`LuaSettings`] record after the
 //! snapshot areas, its length in the header, written before the block is sealed. An agent
 //! reads it once, with `pread`, when it opens the block, and holds it to the record's bounds
@@ -189,6 +193,17 @@ struct Known {
     compatible: bool,
 }
 
+/// What the world hands every agent of a run through the block: the run seed, the controller
+/// parameters, each robot's own rig (robot 1 first; empty: every robot has `params.rig`) and
+/// the Lua settings of a run with a Lua controller.
+#[derive(Clone, Copy, Debug)]
+pub struct Handover<'a> {
+    pub run_seed: u64,
+    pub params: &'a ControllerParams,
+    pub rigs: &'a [crate::devices::Rig],
+    pub lua: Option<&'a LuaSettings>,
+}
+
 /// What only the world has.
 struct Owner {
     /// `/proc/<pid>/fd/<fd>`: what the path links to while the world publishes it.
@@ -229,33 +244,42 @@ impl ControlBlock {
         run_seed: u64,
         params: &ControllerParams,
     ) -> io::Result<ControlBlock> {
-        Self::create_grouped(
-            path,
-            run,
-            robots,
+        let handed = Handover {
             run_seed,
             params,
-            None,
-            DEFAULT_BELL_GROUP,
-        )
+            rigs: &[],
+            lua: None,
+        };
+        Self::create_grouped(path, run, robots, &handed, DEFAULT_BELL_GROUP)
     }
 
-    /// As [`Self::create`], with the run's Lua settings, if it has a Lua controller, and
-    /// `bell_group` robots per doorbell group (at least 1). Settings that
-    /// [`LuaSettings::check`] refuses are refused here, before anything is made.
+    /// As [`Self::create`], with all the world hands its agents ([`Handover`]: each robot's own
+    /// rig, the run's Lua settings if it has a Lua controller), and `bell_group` robots per
+    /// doorbell group (at least 1). Settings that [`LuaSettings::check`] refuses, and rigs
+    /// that are not one per robot, are refused here, before anything is made.
     pub fn create_grouped(
         path: &Path,
         run: &str,
         robots: u32,
-        run_seed: u64,
-        params: &ControllerParams,
-        lua: Option<&LuaSettings>,
+        handed: &Handover<'_>,
         bell_group: u32,
     ) -> io::Result<ControlBlock> {
+        let Handover {
+            run_seed,
+            params,
+            rigs,
+            lua,
+        } = *handed;
         if robots > MAX_ROBOTS {
             return Err(io::Error::other(format!(
                 "{robots} robots: the control block holds at most {MAX_ROBOTS}"
             )));
+        }
+        if !rigs.is_empty() && rigs.len() != robots as usize {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidInput,
+                format!("{} rigs for {robots} robots", rigs.len()),
+            ));
         }
         let lua_bytes = match lua {
             Some(l) => l
@@ -334,6 +358,9 @@ impl ControlBlock {
         for i in 0..robots as usize {
             if let Some(s) = cb.slot(i) {
                 s.arrived.store(u64::MAX, Ordering::Relaxed);
+                let rig = rigs.get(i).copied().unwrap_or(params.rig);
+                // SAFETY: plain bytes in the fresh mapping, which nobody else can open yet.
+                unsafe { std::ptr::write_volatile(s.rig.get(), rig) };
             }
         }
         // SAFETY: fcntl on the memfd we own.
@@ -605,6 +632,14 @@ impl ControlBlock {
 
     pub fn params(&self) -> ControllerParams {
         self.known.params
+    }
+
+    /// Robot index `index`'s own rig, as the world wrote it in its slot (any bytes are a rig);
+    /// `None` when the layout is not this build's.
+    pub fn rig(&self, index: usize) -> Option<crate::devices::Rig> {
+        let s = self.slot(index)?;
+        // SAFETY: plain bytes, copied out; any bytes are a valid `Rig` (`FromBytes`).
+        Some(unsafe { std::ptr::read_volatile(s.rig.get()) })
     }
 
     /// The run's Lua settings, as the world wrote them and this process checked them when it

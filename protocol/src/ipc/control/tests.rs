@@ -139,7 +139,13 @@ fn lua_settings_travel_in_the_block_and_are_checked_at_open() {
         tick_rate: 0.0,
         ..settings.clone()
     };
-    let err = ControlBlock::create_grouped(&p, "lua", 2, 1, &params, Some(&bad), 1)
+    let handed = |lua| Handover {
+        run_seed: 1,
+        params: &params,
+        rigs: &[],
+        lua,
+    };
+    let err = ControlBlock::create_grouped(&p, "lua", 2, &handed(Some(&bad)), 1)
         .err()
         .unwrap();
     assert_eq!(err.kind(), io::ErrorKind::InvalidInput);
@@ -148,7 +154,7 @@ fn lua_settings_travel_in_the_block_and_are_checked_at_open() {
         "{err}"
     );
     assert!(std::fs::symlink_metadata(&p).is_err(), "no block was made");
-    let err = ControlBlock::create_grouped(&p, "lua", 1, 1, &params, Some(&settings), 1)
+    let err = ControlBlock::create_grouped(&p, "lua", 1, &handed(Some(&settings)), 1)
         .err()
         .unwrap();
     assert!(
@@ -156,7 +162,7 @@ fn lua_settings_travel_in_the_block_and_are_checked_at_open() {
         "{err}"
     );
 
-    let world = ControlBlock::create_grouped(&p, "lua", 2, 1, &params, Some(&settings), 1).unwrap();
+    let world = ControlBlock::create_grouped(&p, "lua", 2, &handed(Some(&settings)), 1).unwrap();
     assert_eq!(world.lua_settings(), Some(&settings));
     assert_eq!(
         ControlBlock::open(&p).unwrap().lua_settings(),
@@ -261,8 +267,19 @@ fn refusal_reaches_the_agent() {
 #[test]
 fn doorbell_groups_wake_only_their_agents() {
     let p = path("groups");
-    let world =
-        ControlBlock::create_grouped(&p, "groups", 8, 1, &Default::default(), None, 4).unwrap();
+    let world = ControlBlock::create_grouped(
+        &p,
+        "groups",
+        8,
+        &Handover {
+            run_seed: 1,
+            params: &Default::default(),
+            rigs: &[],
+            lua: None,
+        },
+        4,
+    )
+    .unwrap();
     assert_eq!(world.bell_group(), 4);
     let sleeper = |index: usize| {
         let cb = ControlBlock::open(&p).unwrap();
@@ -542,4 +559,41 @@ fn unsealed_and_short_files_are_refused_with_a_reason() {
         panic!("a short block was mapped");
     };
     assert!(msg.contains("too short"), "{msg}");
+}
+
+/// Each robot's slot holds its own rig, which an agent reads back as the world wrote it; a
+/// world that lists rigs lists one per robot, and one that lists none gives every robot the
+/// parameters' rig.
+#[test]
+fn every_robot_is_handed_its_own_rig() {
+    use crate::devices::{Declared, range_and_bearing};
+    let p = path("rigs");
+    let mut params = ControllerParams::default();
+    params.rig.range_and_bearing = Declared::new(range_and_bearing::Config::default());
+    let mut small = params.rig;
+    small.range_and_bearing = Declared::new(range_and_bearing::Config::new(4));
+    let rigs = [params.rig, small, params.rig];
+    let handed = Handover {
+        run_seed: 1,
+        params: &params,
+        rigs: &rigs,
+        lua: None,
+    };
+    let err = ControlBlock::create_grouped(&p, "rigs", 2, &handed, 1)
+        .err()
+        .unwrap();
+    assert_eq!(err.kind(), io::ErrorKind::InvalidInput);
+    assert!(err.to_string().contains("3 rigs for 2 robots"), "{err}");
+    let world = ControlBlock::create_grouped(&p, "rigs", 3, &handed, 1).unwrap();
+    let agent = ControlBlock::open(&p).unwrap();
+    let size = |k: usize| {
+        agent
+            .rig(k)
+            .and_then(|r| r.range_and_bearing.get().map(|c| c.data_size()))
+    };
+    assert_eq!((size(0), size(1), size(2)), (Some(10), Some(4), Some(10)));
+    drop((agent, world));
+    let _world = ControlBlock::create(&p, "rigs", 2, 1, &params).unwrap();
+    let agent = ControlBlock::open(&p).unwrap();
+    assert_eq!(agent.rig(1), Some(params.rig));
 }
