@@ -94,7 +94,7 @@ fn reason(tag: &str) -> &'static str {
     match tag {
         "physics_engines" => "the world's kinematic contact model replaces ARGoS's physics engines",
         "media" => {
-            "the world's range-and-bearing medium applies, and the LEDs and lights of the cameras' medium are the [leds] and [camera] tables"
+            "the world's range-and-bearing medium applies, and the LEDs and lights of the cameras' medium are the [leds] and [camera] tables (the camera's LED medium's grid_size is [camera] grid_size)"
         }
         "visualization" => "drawing only",
         _ => "not supported",
@@ -392,7 +392,7 @@ fn box_shape<'a, 'input>(
 /// What the arena's entities make: boxes, the robots' groups (with the controller each
 /// names), boxes still to be drawn, the floor.
 #[derive(Default)]
-struct Entities {
+struct Entities<'a, 'input> {
     boxes: Vec<BoxSpec>,
     /// Box ids and the line that gave each: ids are unique.
     box_lines: HashMap<String, u32>,
@@ -401,7 +401,7 @@ struct Entities {
     cylinders: Vec<CylinderSpec>,
     /// Cylinder ids and the line that gave each: ids are unique.
     cylinder_lines: HashMap<String, u32>,
-    robots: Vec<Robots>,
+    robots: Vec<Robots<'a, 'input>>,
     floor: Option<Floor>,
 }
 
@@ -425,8 +425,11 @@ enum Floor {
 }
 
 /// One group of foot-bots: a `<distribute>`'s or a placed `<foot-bot>`.
-struct Robots {
+struct Robots<'a, 'input> {
     group: RobotGroup,
+    /// The `<foot-bot>` element, whose attributes (`rab_range`) are read once the devices are
+    /// known.
+    bot: Node<'a, 'input>,
     prefix: String,
     controller: Option<String>,
     /// Where the group was declared, for messages.
@@ -439,7 +442,7 @@ struct Robots {
 fn box_entity<'a, 'input>(
     r: &mut Reader<'a, 'input>,
     b: Node<'a, 'input>,
-    out: &mut Entities,
+    out: &mut Entities<'a, 'input>,
 ) -> Result<(), String> {
     let (name, size) = box_shape(r, b)?;
     if let Some(first) = out.box_lines.insert(name.clone(), r.line(b)) {
@@ -474,7 +477,7 @@ fn box_entity<'a, 'input>(
 fn cylinder_entity<'a, 'input>(
     r: &mut Reader<'a, 'input>,
     c: Node<'a, 'input>,
-    out: &mut Entities,
+    out: &mut Entities<'a, 'input>,
 ) -> Result<(), String> {
     let id = r.required(c, "id")?.to_string();
     if let Some(first) = out.cylinder_lines.get(&id) {
@@ -530,7 +533,7 @@ fn cylinder_entity<'a, 'input>(
 fn floor_entity<'a, 'input>(
     r: &mut Reader<'a, 'input>,
     f: Node<'a, 'input>,
-    out: &mut Entities,
+    out: &mut Entities<'a, 'input>,
 ) -> Result<(), String> {
     r.attr(f, "id");
     match r.attr(f, "source") {
@@ -569,20 +572,87 @@ fn split_id(id: &str) -> (String, Option<u32>) {
 }
 
 /// A `<foot-bot>`'s controller (`<controller config>`, or its beta's `controller`
-/// attribute) and what it says of the devices (`rab_range`), which goes into `devices`.
-fn robot_body<'a, 'input>(
-    r: &mut Reader<'a, 'input>,
-    bot: Node<'a, 'input>,
-    devices: &mut Specs,
-) -> Result<Option<String>, String> {
-    devices.import_entity(&mut |name| match r.attr(bot, name) {
-        Some(t) => r.number(bot, name, t).map(Some),
-        None => Ok(None),
-    })?;
-    Ok(match r.child(bot, "controller") {
+/// attribute).
+fn robot_body<'a, 'input>(r: &mut Reader<'a, 'input>, bot: Node<'a, 'input>) -> Option<String> {
+    match r.child(bot, "controller") {
         Some(c) => r.attr(c, "config").map(str::to_string),
         None => r.attr(bot, "controller").map(str::to_string),
-    })
+    }
+}
+
+/// What the foot-bots' attributes say of the declared devices (`rab_range`, `rab_data_size`,
+/// `omnidirectional_camera_aperture`), once the controllers have declared them: the same for
+/// every group, it is the tables' (as one robot's attributes always were); where groups differ,
+/// each group's differences are its own (`RobotGroup::devices`), as each ARGoS foot-bot has
+/// its own. An attribute that is not a number, or a value a device refuses, is an error naming
+/// the element.
+fn own_attributes<'a, 'input>(
+    r: &mut Reader<'a, 'input>,
+    devices: &mut Specs,
+    robots: &mut [Robots<'a, 'input>],
+) -> Result<(), String> {
+    let mut mine = Vec::with_capacity(robots.len());
+    for b in robots.iter() {
+        let bot = b.bot;
+        let mut specs = devices.clone();
+        // An attribute that is no number is said by the reader, with its place; a value the
+        // device refuses is said by the device, and given the element's place here.
+        let mut problem = None;
+        let read = specs.import_entity(&mut |name| {
+            let Some(text) = r.attr(bot, name) else {
+                return Ok(None);
+            };
+            match r.number(bot, name, text) {
+                Ok(v) => Ok(Some(v)),
+                Err(e) => {
+                    problem = Some(e);
+                    Err(String::new())
+                }
+            }
+        });
+        if let Err(e) = read {
+            return Err(problem.unwrap_or_else(|| format!("{} {e}", r.place(bot))));
+        }
+        mine.push(specs);
+    }
+    let Some(first) = mine.first() else {
+        return Ok(());
+    };
+    if mine.iter().all(|m| m == first) {
+        *devices = first.clone();
+        return Ok(());
+    }
+    for (b, specs) in robots.iter_mut().zip(&mine) {
+        b.group.devices = devices
+            .own_in(specs)
+            .map_err(|e| format!("{}: {e}", r.place(b.bot)))?;
+    }
+    Ok(())
+}
+
+/// The `grid_size` of the LED medium `medium` (`<media><led id grid_size>`), which the
+/// camera's blobs are ordered and bounded by: `None` for ARGoS's default grid.
+fn led_grid<'a, 'input>(
+    r: &mut Reader<'a, 'input>,
+    root: Node<'a, 'input>,
+    medium: &str,
+) -> Result<Option<[u32; 3]>, String> {
+    let led = root
+        .children()
+        .filter(|m| m.is_element() && m.tag_name().name() == "media")
+        .flat_map(|m| m.children())
+        .find(|l| {
+            l.is_element() && l.tag_name().name() == "led" && l.attribute("id") == Some(medium)
+        });
+    let Some(led) = led else {
+        return Ok(None);
+    };
+    let Some(text) = r.attr(led, "grid_size") else {
+        return Ok(None);
+    };
+    world::devices::camera::parse_grid_size(text)
+        .map(Some)
+        .map_err(|e| r.error(led, "grid_size", e))
 }
 
 /// `<foot-bot>` placed by hand: a group of one at its `<body>`'s pose, refused by placement
@@ -590,8 +660,7 @@ fn robot_body<'a, 'input>(
 fn foot_bot_entity<'a, 'input>(
     r: &mut Reader<'a, 'input>,
     bot: Node<'a, 'input>,
-    out: &mut Entities,
-    devices: &mut Specs,
+    out: &mut Entities<'a, 'input>,
 ) -> Result<(), String> {
     let id = r.required(bot, "id")?.to_string();
     let Placed {
@@ -602,7 +671,7 @@ fn foot_bot_entity<'a, 'input>(
     let position = position.ok_or_else(|| r.error(node, "position", "missing"))?;
     let orientation = orientation.unwrap_or([0.0; 3]);
     upright(r, node, position, orientation);
-    let controller = robot_body(r, bot, devices)?;
+    let controller = robot_body(r, bot);
     let (prefix, number) = split_id(&id);
     if number.is_none() {
         r.warn(
@@ -626,6 +695,7 @@ fn foot_bot_entity<'a, 'input>(
             lua: None,
             devices: Default::default(),
         },
+        bot,
         prefix,
         controller,
         place: r.place(bot),
@@ -727,8 +797,7 @@ fn axes<T>(d: &Draw<[f64; 3]>, f: impl Fn([f64; 3]) -> T) -> Draw<T> {
 fn distribute_entity<'a, 'input>(
     r: &mut Reader<'a, 'input>,
     d: Node<'a, 'input>,
-    out: &mut Entities,
-    devices: &mut Specs,
+    out: &mut Entities<'a, 'input>,
 ) -> Result<(), String> {
     let pos = r
         .child(d, "position")
@@ -778,7 +847,7 @@ fn distribute_entity<'a, 'input>(
         "foot-bot" => {
             r.take(e);
             let prefix = r.required(e, "id")?.to_string();
-            let controller = robot_body(r, e, devices)?;
+            let controller = robot_body(r, e);
             let full_turn = heading
                 == Draw::Uniform {
                     min: 0.0,
@@ -800,6 +869,7 @@ fn distribute_entity<'a, 'input>(
                     lua: None,
                     devices: Default::default(),
                 },
+                bot: e,
                 prefix,
                 controller,
                 place: r.place(d),
@@ -841,16 +911,15 @@ fn distribute_entity<'a, 'input>(
 fn entities<'a, 'input>(
     r: &mut Reader<'a, 'input>,
     arena: Node<'a, 'input>,
-    devices: &mut Specs,
-) -> Result<Entities, String> {
+) -> Result<Entities<'a, 'input>, String> {
     let mut out = Entities::default();
     for e in arena.children().filter(|e| e.is_element()) {
         match e.tag_name().name() {
             "box" => box_entity(r, e, &mut out)?,
             "cylinder" => cylinder_entity(r, e, &mut out)?,
             "floor" => floor_entity(r, e, &mut out)?,
-            "foot-bot" => foot_bot_entity(r, e, &mut out, devices)?,
-            "distribute" => distribute_entity(r, e, &mut out, devices)?,
+            "foot-bot" => foot_bot_entity(r, e, &mut out)?,
+            "distribute" => distribute_entity(r, e, &mut out)?,
             _ => continue,
         }
         r.take(e);
@@ -1088,6 +1157,19 @@ pub fn import(
     }
     let min = [centre[0] - size[0] / 2.0, centre[1] - size[1] / 2.0];
     let max = [centre[0] + size[0] / 2.0, centre[1] + size[1] / 2.0];
+    // The arena's box along z, which only the LED medium's grid reads.
+    let z = if size[2] > 0.0 {
+        [centre[2] - size[2] / 2.0, centre[2] + size[2] / 2.0]
+    } else {
+        r.warn(
+            arena,
+            format!(
+                "size {size_text:?} has no height: the arena's box along z is taken as {:?} m",
+                world::sim::scenario::DEFAULT_Z
+            ),
+        );
+        world::sim::scenario::DEFAULT_Z
+    };
     // The chain study lays the file over the base scenario's floor, targets and nest; any
     // other experiment has the file's arena alone.
     let mut s = if chain {
@@ -1100,6 +1182,7 @@ pub fn import(
     } else {
         base.own_arena(&name, tick_rate, min, max)
     };
+    s.arena.z = z;
     s.experiment = experiment;
     if experiment == ExperimentKind::Lua {
         s.loop_functions = loop_functions;
@@ -1107,7 +1190,7 @@ pub fn import(
             format!("{origin}: <loop_functions>: {field}: {problem}")
         })?;
     }
-    let mut found = entities(&mut r, arena, &mut s.devices)?;
+    let mut found = entities(&mut r, arena)?;
     s.arena.boxes = std::mem::take(&mut found.boxes);
     s.arena.cylinders = std::mem::take(&mut found.cylinders);
     s.arena.lights = lights(&mut r, arena)?;
@@ -1158,7 +1241,7 @@ pub fn import(
     }
 
     // The robots: groups, each with its controller's script.
-    let robots = found.robots;
+    let mut robots = found.robots;
     if robots.is_empty() {
         if !chain {
             return Err(format!(
@@ -1244,6 +1327,15 @@ pub fn import(
                 ));
             }
         }
+    }
+    own_attributes(&mut r, &mut s.devices, &mut robots)?;
+    for b in robots.iter().filter(|b| !b.group.devices.is_empty()) {
+        s.devices
+            .with_own(&b.group.devices, &s)
+            .map_err(|(field, problem)| format!("{}: {field}: {problem}", r.place(b.bot)))?;
+    }
+    if let Some(camera) = &mut s.devices.camera {
+        camera.grid_size = led_grid(&mut r, root, &camera.medium)?;
     }
     let absolute = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
     let script_of = |r: &mut Reader, c: &LuaController, prefix: &str| -> Option<LuaSpec> {
@@ -1488,7 +1580,7 @@ pub fn main(args: ImportArgs) -> Result<ExitCode, Box<dyn std::error::Error>> {
         cfg.id_prefix = lua.id_prefix.clone();
         cfg.params = lua.param_strings();
         cfg.tick_rate = import.scenario.tick_rate;
-        cfg.rig = import.scenario.rig();
+        cfg.rig = import.scenario.rig_of(robot);
         static NO_STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
         match robot_agent::lua::check(&cfg, &NO_STOP) {
             Ok(_) => {}

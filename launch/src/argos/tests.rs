@@ -890,3 +890,122 @@ fn lua_loop_functions_import_with_their_script_and_reads() {
         "{e}"
     );
 }
+
+fn ranges() -> String {
+    std::fs::read_to_string(data("argos/rab_ranges.argos")).unwrap()
+}
+
+/// Foot-bots whose attributes differ: each group keeps what its robots' devices have of their
+/// own (a range, a data size), each robot's rig says its own data size, and the scenario
+/// writes back as it was read; foot-bots that all say the same make it the table's, as one
+/// always did.
+#[test]
+fn foot_bots_of_different_attributes_keep_their_own() {
+    let im = import_alone(&ranges()).unwrap();
+    let s = &im.scenario;
+    let own: Vec<String> = s
+        .robots
+        .groups
+        .iter()
+        .map(|g| g.devices.to_string().trim().replace('\n', "; "))
+        .collect();
+    assert_eq!(
+        own,
+        [
+            "[rab]; range = 0.8",
+            "[rab]; range = 2.5",
+            "[rab]; data_size = 4",
+            "[rab]; data_size = 4"
+        ],
+        "the table's range is the base's 1.5"
+    );
+    assert_eq!(s.devices.range_and_bearing.as_ref().unwrap().range, 1.5);
+    let sizes: Vec<Option<usize>> = s
+        .rigs()
+        .iter()
+        .map(|r| r.range_and_bearing.get().map(|c| c.data_size()))
+        .collect();
+    assert_eq!(sizes, [10, 10, 10, 10, 10, 10, 4, 4].map(Some));
+    assert_eq!(s.rig_of(7), s.rigs()[6]);
+    let w = im.warnings.join("\n");
+    assert!(
+        !w.contains("rab_range") && !w.contains("rab_data_size"),
+        "{w}"
+    );
+    let back = Scenario::from_toml_str(&render(&im, "alone.argos", "the study"), "r", &[]).unwrap();
+    assert_eq!(&back, s);
+    world::World::new(s, 11).unwrap();
+
+    let same = ranges()
+        .replace(r#"rab_range="0.8""#, r#"rab_range="2""#)
+        .replace(r#"rab_range="2.5""#, r#"rab_range="2""#)
+        .replace(r#"rab_range="1.5" rab_data_size="4""#, r#"rab_range="2""#);
+    let s = import_alone(&same).unwrap().scenario;
+    assert!(s.robots.groups.iter().all(|g| g.devices.is_empty()));
+    assert_eq!(s.devices.range_and_bearing.as_ref().unwrap().range, 2.0);
+}
+
+/// A foot-bot attribute a device refuses is an error naming the file, the line, the element
+/// and the attribute.
+#[test]
+fn a_bad_foot_bot_attribute_is_refused_with_line_and_attribute() {
+    for (from, to, want) in [
+        (
+            r#"rab_data_size="4""#,
+            r#"rab_data_size="12""#,
+            "alone.argos:43: <foot-bot> attribute `rab_data_size`: 12 bytes: a message carries at most 10",
+        ),
+        (
+            r#"rab_data_size="4""#,
+            r#"rab_data_size="2.5""#,
+            "alone.argos:43: <foot-bot> attribute `rab_data_size`: 2.5 is not a whole number",
+        ),
+        (
+            r#"rab_data_size="4""#,
+            r#"rab_data_size="four""#,
+            "alone.argos:43: <foot-bot> attribute `rab_data_size`: \"four\" is not a finite number",
+        ),
+        (
+            r#"rab_range="1.5""#,
+            r#"rab_range="0""#,
+            "alone.argos:43: <foot-bot>: rab.range: must be a positive finite number, got 0",
+        ),
+    ] {
+        let text = ranges().replacen(from, to, 1);
+        let e = import_alone(&text).unwrap_err();
+        assert!(e.contains(want), "{e}");
+    }
+}
+
+/// The camera's LED medium's `grid_size` and the arena's height are the camera's grid; a
+/// `grid_size` ARGoS could not parse is refused with the line.
+#[test]
+fn the_led_medium_s_grid_imports_with_the_arena_s_height() {
+    let camera = with_light(LAMP)
+        .replace(
+            "<footbot_light implementation=\"rot_z_only\"/>",
+            "<footbot_light implementation=\"rot_z_only\"/>\n        <colored_blob_omnidirectional_camera implementation=\"rot_z_only\" medium=\"leds\"/>",
+        )
+        .replace(
+            "</argos-configuration>",
+            "  <media><led id=\"leds\" grid_size=\"4,4,8\"/></media>\n</argos-configuration>",
+        );
+    let im = import_text(&camera, None).unwrap();
+    let s = &im.scenario;
+    assert_eq!(
+        s.devices.camera.as_ref().unwrap().grid_size,
+        Some([4, 4, 8])
+    );
+    // ARGoS's arena is centred on the origin unless it says otherwise.
+    assert_eq!(s.arena.z, [-0.5, 0.5]);
+    let tall = camera.replace(r#"size="6,3,1""#, r#"size="6,3,2" center="0,0,1""#);
+    assert_ne!(tall, camera, "the file's arena");
+    let s = import_text(&tall, None).unwrap().scenario;
+    assert_eq!(s.arena.z, [0.0, 2.0]);
+    let bad = camera.replace("4,4,8", "4,0,8");
+    let e = import_text(&bad, None).unwrap_err();
+    assert!(
+        e.contains("<led> attribute `grid_size`: \"4,0,8\" is not three whole numbers"),
+        "{e}"
+    );
+}
