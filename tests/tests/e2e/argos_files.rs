@@ -128,3 +128,35 @@ fn an_image_floor_stops_robots_on_black_in_both_transports() {
     let (plain, _) = run_file(copy.to_str().unwrap(), "inproc", &format!("{id}w"), &[]);
     assert_ne!(digest(&inproc), digest(&plain));
 }
+
+/// `rab_ranges.argos`: groups of foot-bots whose messages travel 0.8 m and 2.5 m, and two
+/// whose messages carry 4 bytes, steering by what they hear (`rab_ranges.lua`): in process
+/// and with one agent process per robot (each handed its own rig) it is the same run, and the
+/// ranges and sizes reach it: with every foot-bot of one range and data size it is another.
+#[test]
+fn foot_bots_of_their_own_ranges_run_alike_in_both_transports() {
+    let id = run_id("argosranges");
+    let (inproc, _) = run_file("rab_ranges.argos", "inproc", &id, &[]);
+    let (shm, _) = run_file("rab_ranges.argos", "shm", &id, &[]);
+    assert_clean(&id);
+    for r in [&inproc, &shm] {
+        assert_eq!(
+            (r["robots"].as_u64(), r["ticks"].as_u64()),
+            (Some(8), Some(300)),
+            "{r}"
+        );
+    }
+    assert_eq!(digest(&inproc), digest(&shm));
+    let text = std::fs::read_to_string(folder().join("rab_ranges.argos")).unwrap();
+    let alike = text
+        .replace(r#"rab_range="0.8""#, r#"rab_range="1.5""#)
+        .replace(r#"rab_range="2.5""#, r#"rab_range="1.5""#)
+        .replace(r#" rab_data_size="4""#, "");
+    assert_ne!(text, alike);
+    let script = folder().join("../lua/rab_ranges.lua");
+    let alike = alike.replace("../lua/rab_ranges.lua", script.to_str().unwrap());
+    let copy = scratch_dir("argos-files").join(format!("{id}-alike.argos"));
+    std::fs::write(&copy, alike).unwrap();
+    let (plain, _) = run_file(copy.to_str().unwrap(), "inproc", &format!("{id}a"), &[]);
+    assert_ne!(digest(&inproc), digest(&plain));
+}
