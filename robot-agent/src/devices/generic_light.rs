@@ -37,7 +37,7 @@ impl LuaBinding for Binding {
         robot.raw_set("light", t)
     }
 
-    unsafe fn write(l: *mut ffi::lua_State, keys: &Keys<'_>, reading: &Reading) {
+    unsafe fn write(l: *mut ffi::lua_State, keys: &Keys<'_>, _config: &Config, reading: &Reading) {
         unsafe {
             keys.table(l, c"robot.light");
             for (i, v) in reading.values.iter().enumerate() {
