@@ -182,7 +182,7 @@ mod tests {
         let mut frame = SensorFrame::EMPTY;
         frame.robot_id = 1;
         let mut out = Command::idle(1);
-        c.step(&frame, &mut out).unwrap();
+        c.first(&frame, &mut out).unwrap();
         assert_eq!(out.range_and_bearing.payload, [1, 2, 3, 4, 0, 0, 0, 0, 0, 0]);
         frame.tick = 1;
         frame.range_and_bearing.push(Message {
