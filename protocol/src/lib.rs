@@ -47,8 +47,50 @@ pub use report::{REPORT_NAME_BYTES, REPORT_SLOTS, Report, ReportNames, ReportSlo
 /// 12: the control block carries the run's Lua settings (`lua::LuaSettings`) after the
 ///     snapshot areas, their length in the header.
 /// 13: each robot's slot carries its own rig (robots of one run may differ, as ARGoS's
-///     foot-bots' attributes do); the range and bearing's config is its data size.
+///     foot-bots' attributes do); the range and bearing's config is its data size; the
+///     header's frozen part ends with the build's [`LAYOUT`], which an agent's slot declares
+///     too.
 pub const PROTOCOL_VERSION: u32 = 13;
+
+/// What this build lays out in shared memory that its protocol version does not say: a
+/// fingerprint of its device list (the Lua names, in list order) and of the sizes of what
+/// crosses processes (a robot's rig, the controller parameters, a sensor frame, a command).
+/// Two builds of one version differ in it when they were compiled with other devices (the
+/// tests' `test-devices` feature adds one): a world and an agent of such builds would read
+/// each other's memory at the wrong offsets, so the control block refuses the pairing by
+/// name instead ([`ipc::control`]).
+pub const LAYOUT: u32 = {
+    let mut h = fnv1a(0x811c_9dc5, &PROTOCOL_VERSION.to_le_bytes());
+    let mut k = 0;
+    while k < devices::ALL_NAMES.len() {
+        h = fnv1a(h, devices::ALL_NAMES[k].lua.as_bytes());
+        h = fnv1a(h, b",");
+        k += 1;
+    }
+    let sizes = [
+        std::mem::size_of::<devices::Rig>(),
+        std::mem::size_of::<ControllerParams>(),
+        std::mem::size_of::<SensorFrame>(),
+        std::mem::size_of::<Command>(),
+    ];
+    let mut k = 0;
+    while k < sizes.len() {
+        h = fnv1a(h, &(sizes[k] as u64).to_le_bytes());
+        k += 1;
+    }
+    h
+};
+
+/// 32-bit FNV-1a of `bytes`, continued from `h`: a compile-time hash for [`LAYOUT`].
+const fn fnv1a(mut h: u32, bytes: &[u8]) -> u32 {
+    let mut i = 0;
+    while i < bytes.len() {
+        h ^= bytes[i] as u32;
+        h = h.wrapping_mul(0x0100_0193);
+        i += 1;
+    }
+    h
+}
 
 /// CLOCK_MONOTONIC in nanoseconds, the clock of the timing fields in frames and commands: one
 /// clock for every process on the host, so that their timestamps compare across processes.

@@ -289,6 +289,13 @@ impl Procs {
                 path.display()
             )
         })?;
+        // The world is this build's own program: one of another layout is a stale build.
+        if let Some(why) = control.incompatibility() {
+            return Err(format!(
+                "the world's control block {} cannot be read: {why}",
+                path.display()
+            ));
+        }
         self.control = Some(control);
         Ok(())
     }

@@ -57,7 +57,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use protocol::ipc::control::{self, ControlBlock, OpenError, Said, Wake};
 use protocol::ipc::services;
-use protocol::{Command, PROTOCOL_VERSION, SNAPSHOT_BYTES, SensorFrame, monotonic_ns};
+use protocol::{Command, SNAPSHOT_BYTES, SensorFrame, monotonic_ns};
 
 use crate::{Controller, ControllerError};
 
@@ -172,14 +172,9 @@ impl Agent {
             )));
         }
         let index = opts.robot as usize - 1;
-        if !control.compatible() {
+        if let Some(own) = control.incompatibility() {
             // The layouts may differ: ask only through the frozen part of the slot, so that
             // the world logs the refusal too, then stop.
-            let own = format!(
-                "the world speaks protocol version {}, this agent {}",
-                control.world_protocol(),
-                PROTOCOL_VERSION
-            );
             return match control.request_join(index, opts.protocol_version, std::process::id()) {
                 Ok(()) => Err(await_answer(&control, opts, started, stop).err().unwrap_or(
                     AgentError::Refused {

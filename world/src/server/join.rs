@@ -11,7 +11,7 @@
 
 use std::time::Duration;
 
-use protocol::PROTOCOL_VERSION;
+use protocol::{LAYOUT, PROTOCOL_VERSION};
 use protocol::ipc::control::{ControlBlock, join};
 
 use super::procs::{self, AgentProc};
@@ -37,6 +37,13 @@ fn check_claim(
     if version != PROTOCOL_VERSION {
         return Err(format!(
             "the agent speaks protocol version {version}, this world speaks {PROTOCOL_VERSION}"
+        ));
+    }
+    let layout = control.agent_layout(index);
+    if layout != LAYOUT {
+        return Err(format!(
+            "the agent was built with other devices than this world (layout {layout:#010x}, \
+             the world's {LAYOUT:#010x}): build them together, with one set of features"
         ));
     }
     if let Some(other) = agents

@@ -23,6 +23,7 @@ impl ControlBlock {
         {
             Ok(_) => {
                 s.agent_protocol.store(protocol, Ordering::Relaxed);
+                s.agent_layout.store(crate::LAYOUT, Ordering::Relaxed);
                 s.agent_pid.store(pid, Ordering::Release);
                 self.wake_world();
                 Ok(())
@@ -48,6 +49,12 @@ impl ControlBlock {
         let s = self.frozen(index);
         (s.join.load(Ordering::Acquire) == REQUESTED && s.agent_pid.load(Ordering::Acquire) != 0)
             .then(|| s.agent_protocol.load(Ordering::Relaxed))
+    }
+
+    /// World: the [`crate::LAYOUT`] robot index `index`'s agent declared, read as
+    /// [`Self::agent_protocol`] is (an agent of an older version leaves 0 there).
+    pub fn agent_layout(&self, index: usize) -> u32 {
+        self.frozen(index).agent_layout.load(Ordering::Relaxed)
     }
 
     /// World: accepts robot index `index`'s agent; the caller rings.

@@ -29,6 +29,10 @@ pub(super) struct Header {
     /// Protocol version 3: robots per doorbell group (see [`ControlBlock::ring_robots`](super::ControlBlock::ring_robots)).
     pub(super) bell_group: u32,
     pub(super) run_id: [u8; 64],
+    // Frozen from protocol version 13 on.
+    /// The world's [`crate::LAYOUT`], read before anything whose place it decides.
+    pub(super) layout: u32,
+    pub(super) _reserved: u32,
     // Protocol version 2.
     pub(super) run_seed: u64,
     pub(super) params: ControllerParams,
@@ -38,7 +42,7 @@ pub(super) struct Header {
     // Protocol version 12.
     /// Bytes of the run's Lua settings at [`lua_settings_offset`] (0: the run has none).
     pub(super) lua_settings_bytes: u32,
-    pub(super) _reserved: u32,
+    pub(super) _reserved_end: u32,
 }
 
 #[repr(C)]
@@ -63,7 +67,8 @@ pub(super) struct Frozen {
     pub(super) join: AtomicU32,
     pub(super) agent_protocol: AtomicU32,
     pub(super) agent_pid: AtomicU32,
-    pub(super) _reserved: u32,
+    /// Protocol version 13: the agent's [`crate::LAYOUT`] (older agents leave it 0).
+    pub(super) agent_layout: AtomicU32,
     /// Written by the world before it stores [`join::REFUSED`](super::join::REFUSED).
     pub(super) reason: UnsafeCell<[u8; REASON_BYTES]>,
 }

@@ -126,7 +126,7 @@ use layout::{
 use memfd::{SEALS, lock, map, memfd, memfd_name, published_block, seals};
 
 use crate::lua::{self, LuaSettings};
-use crate::{ControllerParams, PROTOCOL_VERSION};
+use crate::{ControllerParams, LAYOUT, PROTOCOL_VERSION};
 
 /// "CHSIMCB1": marks an initialised control block; written last by the world.
 pub const MAGIC: u64 = 0x4348_5349_4d43_4231;
@@ -177,6 +177,8 @@ impl std::error::Error for OpenError {}
 #[derive(Clone, Debug)]
 struct Known {
     protocol_version: u32,
+    /// The world's [`LAYOUT`].
+    layout: u32,
     robots: u32,
     slots_offset: usize,
     slot_size: usize,
@@ -308,6 +310,7 @@ impl ControlBlock {
         run_id[..id.len().min(63)].copy_from_slice(&id[..id.len().min(63)]);
         let known = Known {
             protocol_version: PROTOCOL_VERSION,
+            layout: LAYOUT,
             robots,
             slots_offset: slots_offset(),
             slot_size: size_of::<Slot>(),
@@ -342,6 +345,7 @@ impl ControlBlock {
         unsafe {
             let h = &mut (*cb.block_mut()).header;
             h.protocol_version = PROTOCOL_VERSION;
+            h.layout = LAYOUT;
             h.robots = robots;
             h.slots_offset = cb.known.slots_offset as u32;
             h.slot_size = cb.known.slot_size as u32;
@@ -504,7 +508,10 @@ impl ControlBlock {
                  cache-line aligned or too small"
             )));
         }
+        // A world of an older version has no layout there: it is refused by its version.
+        let layout = read_u32(&raw, offset_of!(Header, layout));
         let compatible = protocol_version == PROTOCOL_VERSION
+            && layout == LAYOUT
             && slots_off as usize == slots_offset()
             && slot_size as usize == size_of::<Slot>();
         if !compatible && slot_size > MAX_FOREIGN_SLOT_BYTES {
@@ -536,6 +543,7 @@ impl ControlBlock {
         };
         let mut known = Known {
             protocol_version,
+            layout,
             robots,
             slots_offset: slots_off as usize,
             slot_size: slot_size as usize,
@@ -612,6 +620,29 @@ impl ControlBlock {
 
     pub fn world_protocol(&self) -> u32 {
         self.known.protocol_version
+    }
+
+    /// Why this build cannot use the block beyond its frozen parts (`None`: it can): another
+    /// protocol version, or the same version built with other devices ([`LAYOUT`]).
+    pub fn incompatibility(&self) -> Option<String> {
+        let k = &self.known;
+        if k.compatible {
+            return None;
+        }
+        Some(if k.protocol_version != PROTOCOL_VERSION {
+            format!(
+                "the world speaks protocol version {}, this build {PROTOCOL_VERSION}",
+                k.protocol_version
+            )
+        } else {
+            format!(
+                "the world and this build speak protocol version {PROTOCOL_VERSION} but were \
+                 built with other devices (layout {:#010x}, this build {LAYOUT:#010x}): build \
+                 them together, with one set of features (`cargo build --release --workspace \
+                 --bins`)",
+                k.layout
+            )
+        })
     }
 
     pub fn robots(&self) -> u32 {

@@ -26,6 +26,30 @@ fn counter_packs_tick_expected_and_arrivals() {
     assert_eq!(unpack(pack(u64::MAX, 1, 0)).0, u32::MAX);
 }
 
+/// A world of this protocol version built with other devices (another [`crate::LAYOUT`]) is
+/// refused by name, not read at the wrong offsets; the world reads an agent's layout from its
+/// slot, to refuse an agent built so.
+#[test]
+fn a_world_of_another_layout_is_named() {
+    let p = path("layout");
+    let world = ControlBlock::create(&p, "layout", 2, 1, &ControllerParams::default()).unwrap();
+    let agent = ControlBlock::open(&p).unwrap();
+    assert_eq!(agent.incompatibility(), None);
+    agent.request_join(0, PROTOCOL_VERSION, 7).unwrap();
+    assert_eq!(world.agent_layout(0), crate::LAYOUT);
+    let f = OpenOptions::new().write(true).open(&p).unwrap();
+    f.write_all_at(
+        &(crate::LAYOUT ^ 1).to_ne_bytes(),
+        offset_of!(Header, layout) as u64,
+    )
+    .unwrap();
+    let other = ControlBlock::open(&p).unwrap();
+    assert!(!other.compatible());
+    let why = other.incompatibility().unwrap();
+    assert!(why.contains("other devices"), "{why}");
+    drop(world);
+}
+
 #[test]
 fn a_live_world_is_never_replaced_and_a_dead_one_is() {
     let p = path("stale");
@@ -465,7 +489,7 @@ fn read_everything(cb: &ControlBlock) {
     );
     let _ = cb.world_alive();
     for i in 0..(cb.robots() as usize).min(70) {
-        let _ = (cb.join_state(i), cb.agent_pid(i), cb.agent_protocol(i));
+        let _ = (cb.join_state(i), cb.agent_pid(i), cb.agent_protocol(i), cb.agent_layout(i));
         let _ = (cb.arrived(i), cb.resume(i), cb.refusal(i), cb.frame_bell(i));
         let _ = cb.write_snapshot(i, 3, &[7; 40]);
     }
@@ -508,6 +532,7 @@ proptest! {
             put(offset_of!(Header, slots_offset), &offset.to_ne_bytes());
             put(offset_of!(Header, slot_size), &size.to_ne_bytes());
             put(offset_of!(Header, bell_group), &bell_group.to_ne_bytes());
+            put(offset_of!(Header, layout), &crate::LAYOUT.to_ne_bytes());
             let variant = offset_of!(Header, params) + offset_of!(ControllerParams, variant);
             put(variant, &bools.map(u8::from));
         }

@@ -18,9 +18,22 @@ use zerocopy::FromBytes;
 use crate::run::result::LossCause;
 
 /// The first bytes of every message: a sample of anything else on the run's keys is refused
-/// at once. Its digit changes with the encoding (4: the envelope in postcard), so that a
-/// bridge of another build is refused, not misread.
-pub const MAGIC: [u8; 4] = *b"CSH4";
+/// at once. Its digit changes with the encoding (4: the envelope in postcard), and
+/// [`protocol::LAYOUT`] follows it (the build's devices, which decide what a frame and a
+/// command hold), so that a bridge of another build is refused, not misread.
+pub const MAGIC: [u8; 8] = {
+    let mut m = [0u8; 8];
+    let (tag, layout) = (*ENCODING, protocol::LAYOUT.to_le_bytes());
+    let mut i = 0;
+    while i < 4 {
+        (m[i], m[i + 4]) = (tag[i], layout[i]);
+        i += 1;
+    }
+    m
+};
+
+/// The encoding's part of [`MAGIC`].
+const ENCODING: &[u8; 4] = b"CSH4";
 
 /// Longest run id or host name a head may carry (run ids are at most 48 characters).
 const MAX_NAME: usize = 64;
@@ -212,6 +225,18 @@ pub fn decode(bytes: &[u8], max_bytes: usize, max_robots: usize) -> Result<Envel
         )));
     }
     let Some(rest) = bytes.strip_prefix(&MAGIC) else {
+        if let Some(layout) = bytes
+            .strip_prefix(ENCODING)
+            .and_then(|r| r.first_chunk::<4>())
+        {
+            return Err(bad(format!(
+                "a host message of a build with other devices (layout {:#010x}, this build \
+                 {:#010x}): build the world and the bridges from one source, with one set of \
+                 features",
+                u32::from_le_bytes(*layout),
+                protocol::LAYOUT
+            )));
+        }
         return Err(bad("no chainsim host message (wrong magic)"));
     };
     let mut de = postcard::Deserializer::from_bytes(rest);
@@ -403,6 +428,10 @@ mod tests {
             (b"XXXX".to_vec(), "wrong magic"),
             (b"CS".to_vec(), "wrong magic"),
             (MAGIC.to_vec(), "truncated"),
+            (
+                [&ENCODING[..], &(protocol::LAYOUT ^ 1).to_le_bytes(), &good[8..]].concat(),
+                "a build with other devices",
+            ),
             (good[..good.len() - 1].to_vec(), "truncated"),
             ([good.clone(), vec![0]].concat(), "1 bytes left over"),
         ] {
