@@ -8,7 +8,7 @@
 //! * `loop.tick` (the tick the hook belongs to), `loop.tick_rate`, `loop.arena`
 //!   (`{min = {x, y}, max = {x, y}}`, metres);
 //! * `loop.robots[i]`, one table per robot in id order: `id`, `alive`,
-//!   `pose = {x, y, yaw}` (metres, radians), `vars.NAME` for each name of
+//!   `pose = {x, y, yaw}` (metres, radians, the yaw in [-pi, pi]), `vars.NAME` for each name of
 //!   [`LoopFunctionsSpec::reads`] (what the controller's `robot.NAME` held after its last
 //!   step, through the report every command carries), and `readings`, the robot's last sensor
 //!   frame, each device's reading in its serde form, made only when the script reads it;
@@ -444,7 +444,9 @@ fn run_hook(
             let pose = lua.create_table()?;
             pose.raw_set("x", b.pose.x)?;
             pose.raw_set("y", b.pose.y)?;
-            pose.raw_set("yaw", b.pose.yaw)?;
+            // The dynamics2d motion keeps the engine's angle unwrapped; a script reads the
+            // heading in [-pi, pi], as the kinematic motion keeps it.
+            pose.raw_set("yaw", protocol::angle::wrap_yaw(b.pose.yaw))?;
             r.raw_set("pose", pose)?;
             let vars = lua.create_table()?;
             if let Some(rep) = view.reports.get(i) {
@@ -666,6 +668,41 @@ mod tests {
         // Robot 2 (k = 1) reported 10 + 4 after tick 4, which post_step of tick 5 reads.
         assert_eq!(out.rows[4].values["seen"], 14.0);
         assert_eq!(out.rows[4].values["alive"], 1.0);
+    }
+
+    /// Under dynamics2d a body keeps the engine's unwrapped angle; the script still reads a
+    /// heading in [-pi, pi].
+    #[test]
+    fn a_script_reads_the_heading_wrapped_under_dynamics2d() {
+        let mut s = scenario(
+            "yaw",
+            r#"
+            local widest = 0
+            function post_step()
+                for _, r in ipairs(loop.robots) do widest = math.max(widest, math.abs(r.pose.yaw)) end
+            end
+            function destroy() output.metric("widest", widest) end
+            "#,
+            &[],
+        );
+        s.motion = crate::sim::motion::MotionModel::Dynamics2d { iterations: 10 };
+        let mut world = World::new(&s, 7).unwrap();
+        let n = world.robot_count();
+        let mut frames = vec![SensorFrame::EMPTY; n];
+        let mut commands: Vec<Command> = (1..=n as u32).map(Command::idle).collect();
+        let mut unwrapped = false;
+        for _ in 0..60 {
+            world.step(&commands, &mut frames).unwrap();
+            unwrapped |= world.bodies().iter().any(|b| b.pose.yaw.abs() > std::f64::consts::PI);
+            for c in commands.iter_mut() {
+                c.tick = world.tick();
+                (c.wheels.left_cm_s, c.wheels.right_cm_s) = (-10.0, 10.0);
+            }
+        }
+        world.settle(&vec![Command::idle(0); n]).unwrap();
+        assert!(unwrapped, "some robot turned past pi");
+        let widest = output(&world).metrics["widest"];
+        assert!(widest > 3.0 && widest <= std::f64::consts::PI, "{widest}");
     }
 
     #[test]
