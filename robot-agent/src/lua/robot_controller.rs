@@ -66,6 +66,17 @@ impl Controller for LuaRobot {
         Ok(self.lua.step(frame, out)?)
     }
 
+    /// [`LuaController::step`] writes the report with the command, of the setup's names
+    /// (`setup.params.report`, the names every runner passes), so it is not read twice.
+    fn step_reporting(
+        &mut self,
+        frame: &SensorFrame,
+        _names: &ReportNames,
+        out: &mut Command,
+    ) -> Result<(), ControllerError> {
+        Ok(self.lua.step(frame, out)?)
+    }
+
     /// What `init` set, with the report after it ([`LuaController::first`]).
     fn first(
         &mut self,
