@@ -693,7 +693,10 @@ mod tests {
         let mut unwrapped = false;
         for _ in 0..60 {
             world.step(&commands, &mut frames).unwrap();
-            unwrapped |= world.bodies().iter().any(|b| b.pose.yaw.abs() > std::f64::consts::PI);
+            unwrapped |= world
+                .bodies()
+                .iter()
+                .any(|b| b.pose.yaw.abs() > std::f64::consts::PI);
             for c in commands.iter_mut() {
                 c.tick = world.tick();
                 (c.wheels.left_cm_s, c.wheels.right_cm_s) = (-10.0, 10.0);

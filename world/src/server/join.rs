@@ -11,8 +11,8 @@
 
 use std::time::Duration;
 
-use protocol::{LAYOUT, PROTOCOL_VERSION};
 use protocol::ipc::control::{ControlBlock, join};
+use protocol::{LAYOUT, PROTOCOL_VERSION};
 
 use super::procs::{self, AgentProc};
 

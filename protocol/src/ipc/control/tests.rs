@@ -489,7 +489,12 @@ fn read_everything(cb: &ControlBlock) {
     );
     let _ = cb.world_alive();
     for i in 0..(cb.robots() as usize).min(70) {
-        let _ = (cb.join_state(i), cb.agent_pid(i), cb.agent_protocol(i), cb.agent_layout(i));
+        let _ = (
+            cb.join_state(i),
+            cb.agent_pid(i),
+            cb.agent_protocol(i),
+            cb.agent_layout(i),
+        );
         let _ = (cb.arrived(i), cb.resume(i), cb.refusal(i), cb.frame_bell(i));
         let _ = cb.write_snapshot(i, 3, &[7; 40]);
     }

@@ -429,7 +429,12 @@ mod tests {
             (b"CS".to_vec(), "wrong magic"),
             (MAGIC.to_vec(), "truncated"),
             (
-                [&ENCODING[..], &(protocol::LAYOUT ^ 1).to_le_bytes(), &good[8..]].concat(),
+                [
+                    &ENCODING[..],
+                    &(protocol::LAYOUT ^ 1).to_le_bytes(),
+                    &good[8..],
+                ]
+                .concat(),
                 "a build with other devices",
             ),
             (good[..good.len() - 1].to_vec(), "truncated"),
