@@ -91,6 +91,38 @@ fn bb_intersects_segment(bb: &[f64; 4], a: &Point, b: &Point) -> bool {
     axis.dot(&offset).abs().partial_cmp(&spread) == Some(std::cmp::Ordering::Less)
 }
 
+/// A contact as Chipmunk's narrow phase makes one between a disc and another shape: where,
+/// the unit normal from the disc towards the other shape, and the signed distance between
+/// them (negative when they overlap, as whenever there is a contact).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Touching {
+    pub point: Point,
+    pub normal: Vector,
+    pub dist: f64,
+}
+
+/// Two discs' contact, `circle2circleQuery`: the point between the two surfaces, the normal
+/// along the centres (+x when they coincide), `None` when they do not overlap.
+pub fn disc_disc(p1: &Point, r1: f64, p2: &Point, r2: f64) -> Option<Touching> {
+    let mindist = r1 + r2;
+    let delta = p2 - p1;
+    let distsq = delta.dot(&delta);
+    if distsq >= mindist * mindist {
+        return None;
+    }
+    let dist = distsq.sqrt();
+    let over = if dist != 0.0 { dist } else { f64::INFINITY };
+    Some(Touching {
+        point: p1 + delta * (0.5 + (r1 - 0.5 * mindist) / over),
+        normal: if dist != 0.0 {
+            delta * (1.0 / dist)
+        } else {
+            Vector::new(1.0, 0.0)
+        },
+        dist: dist - mindist,
+    })
+}
+
 /// A static cylinder standing on the floor: parry's `Ball` at its centre, its height, and the
 /// bounding box dynamics2d's circle shape caches (`cpCircleShapeCacheData`), for the casts.
 /// Its turn about z changes nothing: ARGoS's static body turns, the circle at its origin does
@@ -131,6 +163,11 @@ impl CylinderGeom {
     #[inline]
     pub fn signed_distance(&self, p: &Point) -> f64 {
         (p.x - self.centre.x).hypot(p.y - self.centre.y) - self.radius()
+    }
+
+    /// The contact of a disc at `c` of radius `r` with the footprint, as Chipmunk makes it.
+    pub fn disc_contact(&self, c: &Point, r: f64) -> Option<Touching> {
+        disc_disc(c, r, &self.centre, self.radius())
     }
 
     /// Distance from `p` to the footprint (0 inside).
@@ -299,6 +336,38 @@ impl BoxGeom {
             return far;
         }
         self.signed_distance(p) - r
+    }
+
+    /// The contact of a disc at `c` of radius `r` with the footprint, `circle2poly`: the
+    /// edge the disc is least deep beyond decides, and past that edge's ends the nearer
+    /// vertex is a disc of radius 0.
+    pub fn disc_contact(&self, c: &Point, r: f64) -> Option<Touching> {
+        let mut mini = 0;
+        let mut min = self.normals[0].dot(&c.coords) - self.offsets[0] - r;
+        for i in 0..4 {
+            let dist = self.normals[i].dot(&c.coords) - self.offsets[i] - r;
+            if dist > 0.0 {
+                return None;
+            } else if dist > min {
+                min = dist;
+                mini = i;
+            }
+        }
+        let n = self.normals[mini];
+        let (a, b) = (self.verts[mini], self.verts[(mini + 1) % 4]);
+        let cross = |p: &Vector| n.x * p.y - n.y * p.x;
+        let (dta, dtb, dt) = (cross(&a.coords), cross(&b.coords), cross(&c.coords));
+        if dt < dtb {
+            disc_disc(c, r, &b, 0.0)
+        } else if dt < dta {
+            Some(Touching {
+                point: c - n * (r + min / 2.0),
+                normal: -n,
+                dist: min,
+            })
+        } else {
+            disc_disc(c, r, &a, 0.0)
+        }
     }
 
     /// Half the footprint's extent along the unit direction `u`.

@@ -20,17 +20,17 @@
 //!
 //! ARGoS's engine drags the body after the wheels' velocity through force-limited joints,
 //! in `iterations` steps per tick ([`dynamics2d`]): the body carries a velocity from tick to
-//! tick, lags a change of command, and its path over a tick is the steps' straight pieces. A
-//! move cut short by contact leaves the body at rest along the cut (the contact took the
-//! motion, as a wall stops a Chipmunk body), and still turning if the turn on the spot was
-//! free. The velocity goes into the digest; a kinematic run adds nothing to it. The yaw is
+//! tick, lags a change of command, and its path over a tick is the steps' straight pieces. The
+//! mover runs the tick step by step for every body ([`contacts`]): a body that touches nothing
+//! takes the closed form, one that touches something Chipmunk's solve of its contacts and
+//! joints. The velocity goes into the digest; a kinematic run adds nothing to it. The yaw is
 //! Chipmunk's angle: made from the placed yaw as ARGoS makes a body's, in (-pi, pi], when the
 //! model first sees the body, and never wrapped after, so that the orientation the
 //! positioning sensor reads turns past pi with the sign ARGoS's has.
 //!
 //! # Contact
 //!
-//! The reference ran a 2D rigid-body engine in which robots push each other a little; SPEC
+//! This is the kinematic model's. The reference ran a 2D rigid-body engine in which robots push each other a little; SPEC
 //! section 2 accepts a kinematic model that stops a robot at contact, and this is one. A
 //! robot's footprint is its body disc (radius R) plus the gripper nub (the disc of
 //! `gripper_radius` at (R, 0) in the robot frame), since the nub is solid for rays and must
@@ -59,6 +59,7 @@
 //! wide, so a check looks at the 3 x 3 cells around the robot and a tick costs time linear in
 //! the number of robots.
 
+pub mod contacts;
 pub mod dynamics2d;
 
 use crate::sim::arena::{Arena, Layout};
@@ -393,6 +394,8 @@ pub struct Mover {
     near_boxes: Vec<Kept>,
     near_cylinders: Vec<Kept>,
     near_robots: Vec<Kept>,
+    /// Dynamics2d's contacts ([`contacts`]).
+    solver: contacts::Solver,
 }
 
 impl Mover {
@@ -418,6 +421,7 @@ impl Mover {
             near_boxes: Vec::new(),
             near_cylinders: Vec::new(),
             near_robots: Vec::new(),
+            solver: contacts::Solver::default(),
         }
     }
 
@@ -456,6 +460,7 @@ impl Mover {
         if self.steps.is_some() {
             let v = self.velocities.get(i).copied().unwrap_or_default();
             out.extend_from_slice(&v.bytes());
+            self.solver.digest(i, out);
         }
     }
 
@@ -470,6 +475,10 @@ impl Mover {
     /// Non-finite wheel speeds count as 0 and a missing entry as stopped, since the world
     /// must never panic on what an agent sends.
     pub fn advance(&mut self, arena: &Arena, bodies: &mut [Body], wheels: &[(f64, f64)]) {
+        if self.steps.is_some() {
+            self.advance_dynamics2d(arena, bodies, wheels);
+            return;
+        }
         self.prepare(arena);
         let (Some(contact), Some(grid)) = (self.contact.as_ref(), self.grid.as_mut()) else {
             return;
@@ -1143,8 +1152,9 @@ mod tests {
         assert_eq!(bodies[0].pose.yaw, 270f64.to_radians());
     }
 
-    /// A dynamics2d robot driven into a wall stops outside it, as a kinematic one does, and
-    /// the contact takes its velocity: it starts again from rest when it backs off.
+    /// A dynamics2d robot driven into a wall stops as Chipmunk stops it ([`contacts`]): its
+    /// body disc in the wall by less than a step's travel, the gripper's nub (a sensor shape)
+    /// past the face, the velocity into the wall taken by the contact; backing off it leaves.
     #[test]
     fn dynamics2d_stops_at_a_wall_and_loses_its_speed() {
         let s = dynamics(10);
@@ -1153,31 +1163,29 @@ mod tests {
         let mut bodies = [body(1, 3.0, 0.0, 0.0)];
         run(&mut mover, &arena, &mut bodies, &[(10.0, 10.0)], 200);
         let p = bodies[0].pose;
-        let front = p.x + s.robots.body_radius + s.robots.gripper_radius;
-        assert!(front <= 3.95 && front > 3.95 - 1e-9, "nub at {front}");
+        let front = p.x + s.robots.body_radius;
+        assert!(front > 3.95 && front < 3.95 + 0.001, "body at {front}");
         assert_eq!(p.y, 0.0);
         let v = mover.velocity(0).unwrap();
-        assert_eq!((v.x, v.y), (0.0, 0.0));
-        // Backing off: the first step of the tick runs at the rest the wall left.
-        mover.advance(&arena, &mut bodies, &[(-10.0, -10.0)]);
+        assert!(v.x.abs() < 1e-12 && v.y == 0.0, "{v:?}");
+        run(&mut mover, &arena, &mut bodies, &[(-10.0, -10.0)], 3);
         let back = p.x - bodies[0].pose.x;
-        assert!((back - 0.008892857129552567).abs() < 1e-12, "{back}");
+        assert!(back > 0.015 && back < 0.03, "{back}");
     }
 
-    /// Nothing is tunnelled through under dynamics2d either, although a tick's distance is
-    /// all in its last steps when it starts from rest.
+    /// Under dynamics2d at ARGoS's ten steps a tick, a robot at the wheels' limit moves a
+    /// centimetre a step, and the nest's wall stops it: its body sinks in by less than a step.
     #[test]
-    fn dynamics2d_tunnels_through_nothing() {
-        let text = DEFAULT_SCENARIO_TOML.replacen("tick_rate = 10.0", "tick_rate = 1.0", 1);
-        let mut s = Scenario::from_toml_str(&text, "test", &[]).unwrap();
-        s.motion = MotionModel::Dynamics2d { iterations: 3 };
+    fn dynamics2d_at_full_speed_stops_at_a_wall() {
+        let s = dynamics(10);
         let arena = test_arena(&s);
         let mut mover = Mover::new(&s);
         let mut bodies = [body(1, 1.375, 0.3, std::f64::consts::FRAC_PI_2)];
-        run(&mut mover, &arena, &mut bodies, &[(100.0, 100.0)], 2);
+        run(&mut mover, &arena, &mut bodies, &[(100.0, 100.0)], 20);
         let p = bodies[0].pose;
-        let limit = 0.95 - s.robots.body_radius - s.robots.gripper_radius;
-        assert!(p.y <= limit && p.y > limit - 1e-9, "{p:?}");
+        let front = p.y + s.robots.body_radius;
+        assert!(front > 0.95 && front < 0.95 + 0.01, "{p:?}");
+        assert!((p.x - 1.375).abs() < 1e-9, "{p:?}");
     }
 
     #[test]

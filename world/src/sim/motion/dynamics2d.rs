@@ -31,23 +31,29 @@ use protocol::devices::positioning::Quaternion;
 pub const DEFAULT_ITERATIONS: u32 = 10;
 
 /// The base body's mass, kg (`m_fMass(1.6f)`).
-const BASE_MASS: f64 = 1.6f32 as f64;
+pub(crate) const BASE_MASS: f64 = 1.6f32 as f64;
 
-/// The base and the gripper body (`m_fMass / 20.0`), which the base drags along.
-const MASS: f64 = BASE_MASS + BASE_MASS / 20.0;
+/// The gripper body's mass (`m_fMass / 20.0`), which the base drags along.
+pub(crate) const GRIPPER_MASS: f64 = BASE_MASS / 20.0;
 
-/// Both bodies' moment: each is `cpMomentForCircle(m_fMass, 0, 2 R)`, a disc of twice the
-/// foot-bot's radius (`FOOTBOT_RADIUS`, 0.085036758f), of the base's mass.
-const MOMENT: f64 = {
+/// The base and the gripper body.
+const MASS: f64 = BASE_MASS + GRIPPER_MASS;
+
+/// Each body's moment, `cpMomentForCircle(m_fMass, 0, 2 R)`: a disc of twice the foot-bot's
+/// radius (`FOOTBOT_RADIUS`, 0.085036758f), of the base's mass, for the gripper too.
+pub(crate) const BODY_MOMENT: f64 = {
     let diameter = 2.0 * (0.085036758f32 as f64);
-    2.0 * (BASE_MASS * (0.5 * (diameter * diameter)))
+    BASE_MASS * (0.5 * (diameter * diameter))
 };
 
+/// Both bodies' moment.
+const MOMENT: f64 = 2.0 * BODY_MOMENT;
+
 /// The pivot joint's force limit, N (`FOOTBOT_MAX_FORCE`).
-const MAX_FORCE: f64 = 15.0;
+pub(crate) const MAX_FORCE: f64 = 15.0;
 
 /// The gear joint's torque limit, N m (`FOOTBOT_MAX_TORQUE`).
-const MAX_TORQUE: f64 = 150.0;
+pub(crate) const MAX_TORQUE: f64 = 150.0;
 
 /// The angle ARGoS's engine gives a body placed at `yaw`: `ToEulerAngles`' z angle of the
 /// orientation `FromAngleAxis(yaw, Z)`, in (-pi, pi] (a robot placed at 270 degrees gets
@@ -104,6 +110,11 @@ impl Steps {
         self.count
     }
 
+    /// Seconds per step.
+    pub fn step(&self) -> f64 {
+        self.step
+    }
+
     /// One tick from `start` at velocity `v`, the wheels at `left` and `right` m/s on a
     /// wheel base of `wheel_base` m: the pose after each step goes to `path` (which starts
     /// with `start`, so it holds `count() + 1` poses), and `v` becomes the velocity the tick
@@ -116,19 +127,7 @@ impl Steps {
         wheel_base: f64,
         path: &mut Vec<Pose>,
     ) {
-        // Both wheels still: ARGoS zeroes the control body, which the joints then stop the
-        // robot at, as they would follow any other target.
-        let target = if left == 0.0 && right == 0.0 {
-            Velocity::default()
-        } else {
-            let speed = (right + left) * 0.5;
-            let (s, c) = start.yaw.sin_cos();
-            Velocity {
-                x: speed * c,
-                y: speed * s,
-                w: (right - left) / wheel_base,
-            }
-        };
+        let target = target(start.yaw, (left, right), wheel_base);
         let h = self.step;
         path.clear();
         path.push(start);
@@ -144,9 +143,27 @@ impl Steps {
     }
 }
 
+/// The control body's velocity for a tick whose start finds the robot at `yaw`, its wheels
+/// at `left` and `right` m/s: the speed along that heading and the turn rate. Both wheels
+/// still: ARGoS zeroes the control body, which the joints then stop the robot at, as they
+/// would follow any other target.
+pub fn target(yaw: f64, (left, right): (f64, f64), wheel_base: f64) -> Velocity {
+    if left == 0.0 && right == 0.0 {
+        Velocity::default()
+    } else {
+        let speed = (right + left) * 0.5;
+        let (s, c) = yaw.sin_cos();
+        Velocity {
+            x: speed * c,
+            y: speed * s,
+            w: (right - left) / wheel_base,
+        }
+    }
+}
+
 /// The velocity after one step's constraints: the target when the joints' limits allow it,
 /// else as far towards it as the limited impulses reach.
-fn solve(v: Velocity, target: &Velocity, h: f64) -> Velocity {
+pub fn solve(v: Velocity, target: &Velocity, h: f64) -> Velocity {
     let (dx, dy) = (target.x - v.x, target.y - v.y);
     let (jx, jy) = (dx * MASS, dy * MASS);
     let limit = MAX_FORCE * h;
