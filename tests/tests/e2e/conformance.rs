@@ -307,19 +307,18 @@ fn the_noise_statistics_match_argos() {
 /// `wheels.json`: the wheel encoders read exactly what ARGoS's read, every tick of every case
 /// (each robot's plan of speeds replayed), and the poses are dynamics2d's (ten engine steps per
 /// tick, the body dragged after the wheels by force-limited joints): a robot driving from
-/// `init()` covers 0.889 cm in ARGoS's first tick and here. `wheels_blocked_by_wall` still
-/// fails on the poses, and must: ARGoS's body sinks about 0.9 mm into the wall and slides along
-/// it (Chipmunk's soft contact and friction, and a gripper that is not solid), where the world's
-/// contact model stops the footprint, nub included, at first touch.
+/// `init()` covers 0.889 cm in ARGoS's first tick and here. In `wheels_blocked_by_wall` the
+/// contacts are Chipmunk's: fb1's body sinks 0.9 mm into the wall and stops, fb2 slides along
+/// it at 0.44 cm per tick, as in ARGoS.
 #[test]
-fn the_wheel_encoders_and_the_poses_match_argos_except_at_a_wall() {
+fn the_wheel_encoders_and_the_poses_match_argos_even_at_a_wall() {
     let f = golden("wheels");
     let json = scratch("wheels.json", "");
     let out = conformance(&[f.as_os_str(), "--json".as_ref(), json.as_os_str()]);
     let text = stdout(&out);
     assert_eq!(
         last_line(&text),
-        "3 passed, 1 failed, 0 where ARGoS stops",
+        "4 passed, 0 failed, 0 where ARGoS stops",
         "{text}"
     );
     let report: serde_json::Value =
@@ -335,13 +334,7 @@ fn the_wheel_encoders_and_the_poses_match_argos_except_at_a_wall() {
             c["sensors"]["positioning"]["readings"].as_u64() > Some(9),
             "{text}"
         );
-    }
-    for c in &cases[..3] {
         assert_eq!(c["sensors"]["positioning"]["outside"], 0, "{text}");
     }
     assert_eq!(cases[3]["name"], "wheels_blocked_by_wall", "{text}");
-    assert!(
-        cases[3]["sensors"]["positioning"]["outside"].as_u64() > Some(0),
-        "{text}"
-    );
 }
