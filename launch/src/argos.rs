@@ -551,8 +551,8 @@ fn box_entity<'a, 'input>(
 
 /// `<cylinder id radius height movable mass>` with `<body position orientation>` (or the
 /// beta's attributes): a static cylinder standing on the floor. A movable one is imported
-/// static with a warning, as a movable box is: the world's contact model stops a robot at a
-/// body, and nothing pushes one.
+/// static with a warning, as a movable box is: the world's cylinders are static bodies, with no
+/// mass or pose of their own, and nothing pushes one.
 fn cylinder_entity<'a, 'input>(
     r: &mut Reader<'a, 'input>,
     c: Node<'a, 'input>,
@@ -584,8 +584,8 @@ fn cylinder_entity<'a, 'input>(
         r.warn(
             c,
             format!(
-                "movable=\"{m}\": imported as a static cylinder (the world's contact model \
-                 stops robots at it: nothing pushes it)"
+                "movable=\"{m}\": imported as a static cylinder (the world's cylinders are \
+                 static bodies: nothing pushes it)"
             ),
         );
     }

@@ -599,8 +599,8 @@ fn runnable(
     for c in &raw.cylinders {
         if c.movable || c.mass.is_some() {
             return refuse(format!(
-                "cylinder `{}`: movable cylinders are not simulated (the world's contact \
-                 model stops robots at bodies: nothing pushes them)",
+                "cylinder `{}`: movable cylinders are not simulated (the world's cylinders \
+                 are static bodies, with no mass or pose of their own: nothing pushes them)",
                 c.id
             ));
         }
