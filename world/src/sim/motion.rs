@@ -262,68 +262,21 @@ fn sinc(x: f64) -> f64 {
 const CANDIDATE_SLACK: f64 = 1e-6;
 
 /// Where a robot would go in a tick were nothing in its way, as a path from its start
-/// (`at(0)`) to its end (`at(1)`).
-enum Path<'p> {
-    /// The kinematic arc of speed `v` (m/s) and turn rate `w` (rad/s) for `dt` seconds.
+/// (`at(0)`) to its end (`at(1)`): the kinematic arc of speed `v` (m/s) and turn rate `w`
+/// (rad/s) for `dt` seconds.
+enum Path {
     Arc {
         start: Pose,
         v: f64,
         w: f64,
         dt: f64,
     },
-    /// Dynamics2d's steps: straight from each pose to the next, the first the start, with
-    /// `along[k]` the distance measure ([`Path::measure`]) from the start to pose k. The
-    /// path is walked by that measure, not by step, so that evenly spaced checks stay evenly
-    /// spaced on the floor however unequal the steps are (the first step of a start from rest
-    /// is no step at all).
-    Steps { poses: &'p [Pose], along: &'p [f64] },
 }
 
-impl Path<'_> {
-    /// How far a footprint reaching `reach` from its centre moves from `a` to `b`, at
-    /// most: the centre's distance plus the swing of the reach.
-    fn measure(a: &Pose, b: &Pose, reach: f64) -> f64 {
-        (b.x - a.x).hypot(b.y - a.y) + reach * (b.yaw - a.yaw).abs()
-    }
-
-    /// `along` for `poses`, by a footprint's `reach`.
-    fn fill_along(poses: &[Pose], reach: f64, along: &mut Vec<f64>) {
-        along.clear();
-        let mut sum = 0.0;
-        along.push(sum);
-        for p in poses.windows(2) {
-            sum += Path::measure(&p[0], &p[1], reach);
-            along.push(sum);
-        }
-    }
-
+impl Path {
     fn at(&self, s: f64) -> Pose {
         match *self {
             Path::Arc { start, v, w, dt } => arc(start, v, w, dt * s),
-            Path::Steps { poses, along } => {
-                let n = poses.len() - 1;
-                let total = along[n];
-                if s >= 1.0 || n == 0 {
-                    return poses[n];
-                }
-                let target = s * total;
-                let k = along
-                    .partition_point(|&a| a <= target)
-                    .saturating_sub(1)
-                    .min(n - 1);
-                let len = along[k + 1] - along[k];
-                let f = if len > 0.0 {
-                    ((target - along[k]) / len).min(1.0)
-                } else {
-                    0.0
-                };
-                let (a, b) = (poses[k], poses[k + 1]);
-                Pose {
-                    x: a.x + (b.x - a.x) * f,
-                    y: a.y + (b.y - a.y) * f,
-                    yaw: a.yaw + (b.yaw - a.yaw) * f,
-                }
-            }
         }
     }
 
@@ -332,20 +285,14 @@ impl Path<'_> {
     fn travel(&self, radius: f64) -> f64 {
         match *self {
             Path::Arc { v, w, dt, .. } => v.abs() * dt + radius * w.abs() * dt,
-            Path::Steps { poses, .. } => poses
-                .windows(2)
-                .map(|p| Path::measure(&p[0], &p[1], radius))
-                .sum(),
         }
     }
 
-    /// The travel the contact checks are spaced by, for a footprint's `reach`: the
-    /// kinematic arc's as it always was computed, which decides its sub-steps' count bit for
-    /// bit; the steps' `along`, which was measured with the reach.
+    /// The travel the contact checks are spaced by, for a footprint's `reach`, as it always
+    /// was computed, which decides the sub-steps' count bit for bit.
     fn checked_travel(&self, reach: f64) -> f64 {
         match *self {
             Path::Arc { v, w, dt, .. } => v.abs() * dt + w.abs() * dt * reach,
-            Path::Steps { along, .. } => along[along.len() - 1],
         }
     }
 
@@ -353,20 +300,8 @@ impl Path<'_> {
     fn end_yaw(&self) -> (f64, bool) {
         match *self {
             Path::Arc { start, w, dt, .. } => (start.yaw + w * dt, w != 0.0),
-            Path::Steps { poses, .. } => {
-                let (first, last) = (poses[0].yaw, poses[poses.len() - 1].yaw);
-                (last, last != first)
-            }
         }
     }
-}
-
-/// How a move ended: whether the path was followed to its end, and whether the turn was
-/// (along the path, or on the spot where the path was cut).
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct Outcome {
-    complete: bool,
-    turned: bool,
 }
 
 pub struct Mover {
@@ -377,9 +312,6 @@ pub struct Mover {
     /// Each body's velocity under dynamics2d (empty under the kinematic model): the state
     /// the model carries from tick to tick, beside the bodies' poses.
     velocities: Vec<Velocity>,
-    /// One move's dynamics2d path and its measure, reused from robot to robot.
-    path: Vec<Pose>,
-    along: Vec<f64>,
     radius: f64,
     gripper: f64,
     contact: Option<Contact>,
@@ -409,8 +341,6 @@ impl Mover {
             dt: scenario.dt(),
             steps,
             velocities: Vec::new(),
-            path: Vec::new(),
-            along: Vec::new(),
             radius: scenario.robots.body_radius,
             gripper: scenario.robots.gripper_radius,
             contact: None,
@@ -483,14 +413,6 @@ impl Mover {
         let (Some(contact), Some(grid)) = (self.contact.as_ref(), self.grid.as_mut()) else {
             return;
         };
-        if self.steps.is_some() && self.velocities.len() < bodies.len() {
-            // Bodies the engine has not made yet: at rest, at the angle it makes a body with
-            // (sensed as placed until then, as ARGoS's `init()` sees the file's pose).
-            for b in &mut bodies[self.velocities.len()..] {
-                b.pose.yaw = dynamics2d::engine_angle(b.pose.yaw);
-            }
-            self.velocities.resize(bodies.len(), Velocity::default());
-        }
         grid.clear(bodies.len());
         self.footprints.truncate(bodies.len());
         self.footprint_poses.truncate(bodies.len());
@@ -514,9 +436,6 @@ impl Mover {
         for i in 0..bodies.len() {
             if !bodies[i].is_alive() {
                 // A failed robot stops where it is.
-                if let Some(v) = self.velocities.get_mut(i) {
-                    *v = Velocity::default();
-                }
                 continue;
             }
             let (l, r) = wheels.get(i).copied().unwrap_or((0.0, 0.0));
@@ -525,35 +444,17 @@ impl Mover {
             if !(start.x.is_finite() && start.y.is_finite() && start.yaw.is_finite()) {
                 continue;
             }
-            let path = match self.steps {
-                None => {
-                    let (l, r) = (finite(l) / 100.0, finite(r) / 100.0);
-                    if l == 0.0 && r == 0.0 {
-                        continue;
-                    }
-                    let v = 0.5 * (l + r);
-                    let w = (r - l) / self.wheel_base;
-                    Path::Arc {
-                        start,
-                        v,
-                        w,
-                        dt: self.dt,
-                    }
-                }
-                Some(steps) => {
-                    // ARGoS's actuator: cm/s times 0.01.
-                    let (l, r) = (finite(l) * 0.01, finite(r) * 0.01);
-                    let v = &mut self.velocities[i];
-                    if l == 0.0 && r == 0.0 && v.is_rest() {
-                        continue;
-                    }
-                    steps.tick(start, v, (l, r), self.wheel_base, &mut self.path);
-                    Path::fill_along(&self.path, contact.reach(), &mut self.along);
-                    Path::Steps {
-                        poses: &self.path,
-                        along: &self.along,
-                    }
-                }
+            let (l, r) = (finite(l) / 100.0, finite(r) / 100.0);
+            if l == 0.0 && r == 0.0 {
+                continue;
+            }
+            let v = 0.5 * (l + r);
+            let w = (r - l) / self.wheel_base;
+            let path = Path::Arc {
+                start,
+                v,
+                w,
+                dt: self.dt,
             };
             // No point of the footprint moves further than this during the move: the body
             // centre runs along its path, of length |v| dt on the arc, and the nub (at R from
@@ -573,20 +474,12 @@ impl Mover {
                     &mut self.near_robots,
                 ),
             );
-            let (mut end, outcome) = mv.resolve(&path);
-            if let Some(v) = self.velocities.get_mut(i).filter(|_| !outcome.complete) {
-                // Stopped by contact: the contact took the motion along the path, and the
-                // turn's too unless the turn on the spot was free.
-                (v.x, v.y) = (0.0, 0.0);
-                if !outcome.turned {
-                    v.w = 0.0;
-                }
-            }
-            // The kinematic yaw stays in [-pi, pi]; dynamics2d's is Chipmunk's angle, which
-            // is never wrapped (and which the orientation a device reads keeps the sign of).
-            if self.steps.is_none() {
-                end.yaw = protocol::angle::wrap_yaw(end.yaw);
-            }
+            let end = mv.resolve(&path);
+            // The kinematic yaw stays in [-pi, pi].
+            let end = Pose {
+                yaw: protocol::angle::wrap_yaw(end.yaw),
+                ..end
+            };
             bodies[i].pose = end;
             self.footprints[i] = contact.footprint(&end);
             self.footprint_poses[i] = end;
@@ -744,13 +637,11 @@ impl<'a> Move<'a> {
         (at(1.0), true)
     }
 
-    fn resolve(&self, path: &Path) -> (Pose, Outcome) {
-        let done = Outcome {
-            complete: true,
-            turned: true,
-        };
+    /// Where the move ends: the path's end if it is free, else as far along it as is free,
+    /// turned on the spot for the rest of its turn as far as that is free.
+    fn resolve(&self, path: &Path) -> Pose {
         if self.unobstructed() {
-            return (path.at(1.0), done);
+            return path.at(1.0);
         }
         let c = self.contact;
         let reach = c.reach();
@@ -766,22 +657,13 @@ impl<'a> Move<'a> {
         let travel = path.checked_travel(reach);
         let (reached, complete) = self.farthest(|s| path.at(s), substeps(travel));
         let (target_yaw, turns) = path.end_yaw();
-        if complete {
-            return (reached, done);
-        }
-        if !turns {
-            return (
-                reached,
-                Outcome {
-                    complete,
-                    turned: true,
-                },
-            );
+        if complete || !turns {
+            return reached;
         }
         // Cut short: turn the rest of the way on the spot, as far as that is free.
         let from_yaw = reached.yaw;
         let turn = target_yaw - from_yaw;
-        let (turned, free) = self.farthest(
+        let (turned, _) = self.farthest(
             |s| Pose {
                 x: reached.x,
                 y: reached.y,
@@ -793,13 +675,7 @@ impl<'a> Move<'a> {
             },
             substeps(turn.abs() * reach),
         );
-        (
-            turned,
-            Outcome {
-                complete: false,
-                turned: free,
-            },
-        )
+        turned
     }
 }
 
@@ -1186,43 +1062,6 @@ mod tests {
         let front = p.y + s.robots.body_radius;
         assert!(front > 0.95 && front < 0.95 + 0.01, "{p:?}");
         assert!((p.x - 1.375).abs() < 1e-9, "{p:?}");
-    }
-
-    #[test]
-    fn a_steps_path_is_walked_evenly_from_its_start_to_its_end() {
-        let poses = [
-            Pose::default(),
-            Pose::default(),
-            Pose {
-                x: 0.3,
-                y: 0.0,
-                yaw: 0.0,
-            },
-            Pose {
-                x: 0.4,
-                y: 0.0,
-                yaw: 0.5,
-            },
-        ];
-        let mut along = Vec::new();
-        Path::fill_along(&poses, 0.1, &mut along);
-        assert_eq!(along, [0.0, 0.0, 0.3, 0.45]);
-        let path = Path::Steps {
-            poses: &poses,
-            along: &along,
-        };
-        assert_eq!(path.at(0.0), poses[0]);
-        assert_eq!(path.at(1.0), poses[3]);
-        let third = path.at(1.0 / 3.0);
-        assert!(
-            (third.x - 0.15).abs() < 1e-15 && third.yaw == 0.0,
-            "{third:?}"
-        );
-        let late = path.at(0.9);
-        assert!((late.x - 0.37).abs() < 1e-12, "{late:?}");
-        assert!((late.yaw - 0.35).abs() < 1e-12, "{late:?}");
-        assert!((path.checked_travel(0.1) - 0.45).abs() < 1e-15);
-        assert_eq!(path.end_yaw(), (0.5, true));
     }
 
     #[test]
