@@ -33,10 +33,10 @@ use protocol::devices::camera::{Blob, Config, Reading, Setting};
 use protocol::devices::leds::{LEDS, RING};
 
 use super::light::Ray;
-use super::rig::Near;
 use super::noise::{self, Draws, Key, Purpose, Source};
-use super::{Compare, Device, GoldenPart, Problem, Reach, View};
-use crate::sim::geometry::RobotShape;
+use super::rig::{Near, Nearby};
+use super::{Compare, Device, GoldenPart, Problem, Reach, Solid, View};
+use crate::sim::geometry::{CULL_MARGIN, Point, RobotShape};
 use crate::sim::scenario::Scenario;
 
 /// `[camera]`: the aperture (ARGoS's foot-bot attribute `omnidirectional_camera_aperture`),
@@ -173,6 +173,13 @@ pub struct Model {
     /// The layers of cells the camera visits: those from the floor's to the camera's.
     layers: (u32, u32),
     offsets: [[f64; 3]; LEDS],
+    /// Per LED, its layer of the grid when the camera visits it (its height is its offset's,
+    /// exactly), `None` when it does not.
+    led_layers: [Option<u32>; LEDS],
+    /// Whether every LED the camera visits lies in one layer (all but a grid of its own in z).
+    one_layer: bool,
+    /// What the culls of [`Model::hidden`] and [`Model::hiders`] know of the robots' shape.
+    culls: Culls,
     /// Per robot, whether its camera senses this tick.
     enabled: Vec<bool>,
     /// Whether any robot's LEDs are in the camera's medium.
@@ -189,19 +196,27 @@ fn noisy(p: [f64; 2], std_dev: f64, d: &mut Draws) -> [f64; 2] {
     [p[0] + cos * length, p[1] + sin * length]
 }
 
-/// A camera's working space for one tick: the blobs found so far, and the robots that might
-/// hide the LEDs of the robot being looked at.
+/// A camera's working space for one tick: the blobs found so far in the order they were
+/// found, their runs in ARGoS's grid, and the robots that might hide the LEDs of the robot
+/// being looked at.
 #[derive(Default)]
 pub struct Sight {
+    blobs: Vec<Blob>,
     found: Vec<Found>,
     occluders: Vec<Near>,
 }
 
-/// One blob found, with where ARGoS's grid puts it: (layer, row, column, entity).
+/// A run of blobs found (`len` of them from `start` in [`Sight::blobs`]) that ARGoS's grid
+/// lists one after the other: a light, or a robot's LEDs seen in one cell of the grid (in LED
+/// order, which is the entities' order). `key` is the first one's place in the grid,
+/// (layer, row, column, entity) packed by [`grid_key`]; no other entity's place falls
+/// between those of a run's blobs (one robot's entities are consecutive, and a run's share
+/// their cell), so the runs sorted by key give the blobs in the grid's order.
 #[derive(Clone, Copy, Debug)]
 pub struct Found {
-    key: (u32, u32, u32, u32),
-    blob: Blob,
+    key: u128,
+    start: u32,
+    len: u32,
 }
 
 /// Half the side of the square a camera of `aperture_deg` sees on the ground.
@@ -210,56 +225,76 @@ fn half_range(aperture_deg: f64) -> f64 {
     ELEVATION * aperture.tan()
 }
 
+/// What the culls of the LEDs' occlusion know of the robots' shape, computed once. Each lets
+/// a body's exact test ([`Ray::robot_hides`]'s disc tests) be skipped only where that test
+/// answers "not hidden", so that the blobs are those of testing every body, bit for bit. Each
+/// bound keeps [`CULL_MARGIN`] in hand: far above the rounding of the exact tests' arithmetic
+/// (a few units in the last place of lengths of a few metres), far below any body's size.
+#[derive(Clone, Copy, Debug)]
+struct Culls {
+    /// Per LED, whether it is lower than the camera and higher than a robot's top by the
+    /// margin (the beacon over a foot-bot's body): then no robot hides it. The ray descends
+    /// from the camera to the LED, so all of it is higher than the top: where the segment
+    /// enters a robot's disc it is above the side (no side hit), and it reaches the plane of
+    /// the top beyond its end (a fraction above 1), so the top face is not hit either.
+    above: [bool; LEDS],
+    /// Per LED, whether it is a ring LED and the ring lies outside a robot's body disc by the
+    /// margin: then its own body can hide it only from its far side ([`Model::owner_hides`]).
+    outside: [bool; LEDS],
+    /// The share of the horizontal way from the camera to a ring LED over which the ray is
+    /// higher than a robot's top by the margin, `(ELEVATION - height - margin) / (ELEVATION -
+    /// LED_RING_ELEVATION)`: a robot wholly within that share cannot hide the LED
+    /// ([`Model::hiders`]).
+    clear: f64,
+}
+
+impl Culls {
+    fn new(shape: &RobotShape, offsets: &[[f64; 3]; LEDS]) -> Culls {
+        let ring_outside = LED_RING_RADIUS - shape.radius >= CULL_MARGIN;
+        Culls {
+            above: std::array::from_fn(|k| {
+                offsets[k][2] < ELEVATION && offsets[k][2] > shape.height + CULL_MARGIN
+            }),
+            outside: std::array::from_fn(|k| k < RING && ring_outside),
+            clear: (ELEVATION - shape.height - CULL_MARGIN) / (ELEVATION - LED_RING_ELEVATION),
+        }
+    }
+}
+
+/// The fraction of a packed grid key ([`Found::key`]): (layer, row, column, entity), most
+/// significant first, so that the keys sort as the tuples do.
+fn grid_key(layer: u32, row: u32, col: u32, entity: u32) -> u128 {
+    (u128::from(layer) << 96) | (u128::from(row) << 64) | (u128::from(col) << 32) | u128::from(entity)
+}
+
 impl Model {
     /// A blob for the point `p` if the camera at `cam` (yaw `yaw`, seeing `half` metres to
     /// either side) sees it; `None` when it is outside the square, too high, in a layer of the
-    /// grid the camera does not visit, or hidden. `robots` holds every robot that can hide it
-    /// (more are only slower). With noise, its place is drawn from `draws`.
+    /// grid the camera does not visit (`visited` false), or hidden. `robots` holds every robot
+    /// but `owner` that can hide it (more are only slower); `owner` is the robot the LED
+    /// belongs to and the LED's number (`None` for a light). With noise, its place is drawn
+    /// from `draws`.
+    #[allow(clippy::too_many_arguments)]
     fn see(
         &self,
         v: &View<'_>,
         robots: &[Near],
+        owner: Option<(&Solid, usize)>,
         (cam, yaw, half): (&[f64; 3], f64, f64),
-        p: [f64; 3],
+        (p, visited): ([f64; 3], bool),
         colour: Rgb,
         draws: &mut Option<Draws>,
     ) -> Option<Blob> {
         let rel = [p[0] - cam[0], p[1] - cam[1], p[2] - cam[2]];
-        if !(rel[0].abs() < half && rel[1].abs() < half && rel[2] < cam[2]) {
-            return None;
-        }
-        let layer = self.grid.at(2, p[2]);
-        if !(self.layers.0..=self.layers.1).contains(&layer) {
+        if !(rel[0].abs() < half && rel[1].abs() < half && rel[2] < cam[2]) || !visited {
             return None;
         }
         let ray = Ray {
             start: *cam,
             end: p,
         };
-        // Only a body within the LED's distance of the camera, and within its own extent of
-        // the ray's line, can meet the ray: the others are skipped before the exact test.
         let dist = (rel[0] * rel[0] + rel[1] * rel[1]).sqrt();
-        let extent = self.shape.extent() + 1e-9;
-        let geoms = &v.scene.boxes.geoms;
-        let hidden = v
-            .near
-            .boxes
-            .iter()
-            .any(|b| b.dist <= dist && ray.box_hides(&geoms[b.index as usize]))
-            || v.near
-                .cylinders
-                .iter()
-                .any(|b| ray.cylinder_hides(&v.scene.cylinders[b.index as usize]))
-            || robots.iter().any(|n| {
-                if n.dist > dist + extent
-                    || (rel[0] * n.rel.y - rel[1] * n.rel.x).abs() > extent * dist
-                {
-                    return false;
-                }
-                let o = &v.scene.solids[n.index as usize];
-                o.solid && ray.robot_hides(&self.shape, o)
-            });
-        if hidden {
+        if self.hidden(v, robots, owner, &ray, &rel, dist) {
             return None;
         }
         let (dist, xy) = match draws {
@@ -276,9 +311,81 @@ impl Model {
             _reserved: [0; 5],
         })
     }
-}
 
-impl Model {
+    /// Whether a body hides the end of `ray` (`rel` its horizontal way, `dist` long): a box, a
+    /// cylinder, the LED's own robot, or one of `robots`. Only a body within the end's
+    /// distance of the camera, and within its own extent of the ray's line, can meet the ray:
+    /// the others are skipped before the exact test, and so is every robot for an LED
+    /// [`Culls::above`] them.
+    fn hidden(
+        &self,
+        v: &View<'_>,
+        robots: &[Near],
+        owner: Option<(&Solid, usize)>,
+        ray: &Ray,
+        rel: &[f64; 3],
+        dist: f64,
+    ) -> bool {
+        let robots_may = owner.is_none_or(|(_, k)| !self.culls.above[k]);
+        if robots_may
+            && let Some((o, k)) = owner
+            && o.solid
+            && self.owner_hides(ray, o, k, rel)
+        {
+            return true;
+        }
+        let extent = self.shape.extent() + 1e-9;
+        let geoms = &v.scene.boxes.geoms;
+        v.near
+            .boxes
+            .iter()
+            .any(|b| b.dist <= dist && ray.box_hides(&geoms[b.index as usize]))
+            || v.near
+                .cylinders
+                .iter()
+                .any(|b| ray.cylinder_hides(&v.scene.cylinders[b.index as usize]))
+            || robots_may
+                && robots.iter().any(|n| {
+                    if n.dist > dist + extent
+                        || (rel[0] * n.rel.y - rel[1] * n.rel.x).abs() > extent * dist
+                    {
+                        return false;
+                    }
+                    let o = &v.scene.solids[n.index as usize];
+                    o.solid && ray.robot_hides(&self.shape, o)
+                })
+    }
+
+    /// Whether LED `k`'s own robot `o` hides it from the camera (`rel`: the LED from the
+    /// camera), as [`Ray::robot_hides`] answers, each of its discs tested only where the
+    /// segment may enter it. The segment's points are `p + s a`, s in [0, 1], `a = -rel` the
+    /// way from the LED to the camera; from a disc's centre `c`, with `q = p - c`, they lie at
+    /// squared distance `|q|² + 2 s q·a + s² |a|²`, at least `|q|²` when `q·a >= 0` (the
+    /// camera on the LED's side of the disc). So a disc whose radius is below `|q|` by the
+    /// margin is then not entered, and Chipmunk's segment query finds no entry: for the body
+    /// `|q|` is the ring's radius ([`Culls::outside`]), for the gripper it is computed. The
+    /// gripper is skipped too when the segment's line passes farther than its radius plus the
+    /// margin from its centre, `cross(a, q)² > (r + margin)² |a|²`. A disc not entered does
+    /// not hide (its side is not met, and its top face is tested only after an entry).
+    fn owner_hides(&self, ray: &Ray, o: &Solid, k: usize, rel: &[f64; 3]) -> bool {
+        let s = &self.shape;
+        let p = &ray.end;
+        let a = [-rel[0], -rel[1]];
+        let q = [p[0] - o.centre.x, p[1] - o.centre.y];
+        let body_clear = self.culls.outside[k] && q[0] * a[0] + q[1] * a[1] >= 0.0;
+        if !body_clear && ray.disc_hides(&o.centre, s.radius, s.height) {
+            return true;
+        }
+        if s.gripper_radius <= 0.0 {
+            return false;
+        }
+        let q = [p[0] - o.gripper.x, p[1] - o.gripper.y];
+        let r = s.gripper_radius + CULL_MARGIN;
+        let gripper_clear = (q[0] * a[0] + q[1] * a[1] >= 0.0 && q[0] * q[0] + q[1] * q[1] > r * r)
+            || (a[0] * q[1] - a[1] * q[0]).powi(2) > r * r * (a[0] * a[0] + a[1] * a[1]);
+        !gripper_clear && ray.disc_hides(&o.gripper, s.gripper_radius, s.height)
+    }
+
     /// Whether any LED of robot `n` (the ring and the beacon lie within [`LED_RING_RADIUS`]
     /// of its centre) can fall inside the square of half side `half` the camera sees: the
     /// others are skipped whole.
@@ -287,27 +394,61 @@ impl Model {
         n.rel.x.abs() < reach && n.rel.y.abs() < reach
     }
 
-    /// The robots of `near` that can hide an LED of robot `target`, into `into`: those that
-    /// [`Model::see`]'s cull keeps for some point within [`LED_RING_RADIUS`] of the target's
-    /// centre. Such a robot is at most the LED's distance plus its extent from the camera,
-    /// and within its extent of the camera-to-LED line; that line turns from the line to the
-    /// centre by at most `asin(R / d)` (R the ring's radius, d the centre's distance), which
-    /// moves a point at distance `r` by at most `r * asin(R / d)`. So all of `near` is kept
-    /// when the camera is within two ring radii of the centre, where the bound is loose.
-    fn hiders<'a>(&self, near: &'a [Near], target: &Near, into: &'a mut Vec<Near>) -> &'a [Near] {
-        let (d, c) = (target.dist, target.rel);
+    /// The robots of `near` but `target` that can hide an LED of robot `target`, into `into`
+    /// (the target's own body is [`Model::owner_hides`]'s): those that [`Model::hidden`]'s
+    /// cull keeps for some point within [`LED_RING_RADIUS`] of the target's centre, and that
+    /// reach far enough towards it to meet the descending ray below their top.
+    ///
+    /// Such a robot is at most the LED's distance plus its extent from the camera, and within
+    /// its extent of the camera-to-LED line; that line turns from the line to the centre by
+    /// at most `asin(R / d)` (R the ring's radius, d the centre's distance), which moves a
+    /// point at distance `r` by at most `r * asin(R / d)`.
+    ///
+    /// And a robot's footprint lies within its extent `e` of its centre, so every point of it
+    /// the ray passes over is at most `m.dist + e` from the camera; the ray to a ring LED at
+    /// horizontal distance `dist >= d - R` is there at least `ELEVATION - (m.dist + e) / (d -
+    /// R) * (ELEVATION - LED_RING_ELEVATION)` high (to the beacon, `d` away and higher, more),
+    /// above the robot's top by the margin when `m.dist + e + margin < (d - R) * clear`
+    /// ([`Culls::clear`]). Then where the segment enters either of its discs the ray is above
+    /// the side, and it reaches the plane of the top farther than `m.dist + e` from the
+    /// camera, outside both discs: neither test hides. All of `near` is kept when the camera
+    /// is within two ring radii of the centre, where these bounds are loose. The scan stops at
+    /// the first ring of `near` beyond the reach ([`Nearby::ring_limit`]).
+    fn hiders<'a>(
+        &self,
+        nearby: &'a Nearby,
+        target: &Near,
+        into: &'a mut Vec<Near>,
+    ) -> &'a [Near] {
+        let (near, d, c) = (&nearby.robots, target.dist, target.rel);
         if d <= 2.0 * LED_RING_RADIUS {
             return near;
         }
         let extent = self.shape.extent() + 1e-9;
         let reach = d + LED_RING_RADIUS + extent + 1e-9;
         let width = (extent + reach * (LED_RING_RADIUS / d).asin()) * (1.0 + 1e-9) + 1e-9;
+        let low = (d - LED_RING_RADIUS) * self.culls.clear - extent - CULL_MARGIN;
         into.clear();
-        into.extend(
-            near.iter()
-                .filter(|m| m.dist <= reach && (c.x * m.rel.y - c.y * m.rel.x).abs() <= width * d),
-        );
+        let limit = nearby.ring_limit(reach);
+        into.extend(near.iter().take_while(|m| m.ring <= limit).filter(|m| {
+            m.index != target.index
+                && m.dist >= low
+                && m.dist <= reach
+                && (c.x * m.rel.y - c.y * m.rel.x).abs() <= width * d
+        }));
         into
+    }
+
+    /// The (row, column) of the grid's cell that holds every LED of a robot centred at `c`,
+    /// if one does: the LEDs lie within [`LED_RING_RADIUS`] of it, and a coordinate's cell
+    /// grows with it (a difference, a product by a positive number and a floor, each
+    /// monotonic as rounded), so when both ends of that span along an axis share a cell,
+    /// every LED's coordinate is in it.
+    fn ring_cell(&self, c: &Point) -> Option<(u32, u32)> {
+        let r = LED_RING_RADIUS + CULL_MARGIN;
+        let row = self.grid.at(1, c.y - r);
+        let col = self.grid.at(0, c.x - r);
+        (row == self.grid.at(1, c.y + r) && col == self.grid.at(0, c.x + r)).then_some((row, col))
     }
 }
 
@@ -370,6 +511,16 @@ impl Device for Model {
 
     fn new(spec: &Spec, s: &Scenario, robots: usize) -> Model {
         let grid = Grid::new(s, spec.grid_size);
+        let shape = crate::sim::arena::robot_shape(s);
+        let offsets = std::array::from_fn(led_offset);
+        // ARGoS's box from the floor to the camera: its centre half the camera's height up
+        // and its half height the same, which halving and doubling keep exact, so from
+        // exactly 0 to exactly the camera's height.
+        let layers = (grid.at(2, 0.0), grid.at(2, ELEVATION));
+        let led_layers: [Option<u32>; LEDS] = std::array::from_fn(|k| {
+            let layer = grid.at(2, offsets[k][2]);
+            (layers.0..=layers.1).contains(&layer).then_some(layer)
+        });
         Model {
             half_range: half_range(spec.aperture_deg),
             own: None,
@@ -384,13 +535,13 @@ impl Device for Model {
                     colour: l.colour,
                 })
                 .collect(),
-            shape: crate::sim::arena::robot_shape(s),
+            shape,
             grid,
-            // ARGoS's box from the floor to the camera: its centre half the camera's height up
-            // and its half height the same, which halving and doubling keep exact, so from
-            // exactly 0 to exactly the camera's height.
-            layers: (grid.at(2, 0.0), grid.at(2, ELEVATION)),
-            offsets: std::array::from_fn(led_offset),
+            layers,
+            offsets,
+            led_layers,
+            one_layer: led_layers.iter().flatten().all(|l| Some(l) == led_layers.iter().flatten().next()),
+            culls: Culls::new(&shape, &offsets),
             enabled: vec![false; robots],
             leds: s
                 .devices
@@ -477,7 +628,12 @@ impl Device for Model {
             copy(last, out);
             return;
         }
-        let Sight { found, occluders } = sight;
+        let Sight {
+            blobs,
+            found,
+            occluders,
+        } = sight;
+        blobs.clear();
         found.clear();
         let c = v.me.centre;
         let cam = [c.x, c.y, ELEVATION];
@@ -490,19 +646,23 @@ impl Device for Model {
         let camera = (&cam, yaw, half);
         let mut draws = (self.noise_std_dev > 0.0).then(|| self.noise.draws(v.index));
         for (k, l) in self.lights.iter().enumerate() {
+            let visited = (self.layers.0..=self.layers.1).contains(&self.grid.at(2, l.position[2]));
             if let Some(blob) = self.see(
                 v,
                 &v.near.robots,
+                None,
                 camera,
-                l.position,
+                (l.position, visited),
                 l.colour,
                 &mut draws,
             ) {
                 let (layer, row, col) = self.grid.cell(&l.position);
                 found.push(Found {
-                    key: (layer, row, col, k as u32),
-                    blob,
+                    key: grid_key(layer, row, col, k as u32),
+                    start: blobs.len() as u32,
+                    len: 1,
                 });
+                blobs.push(blob);
             }
         }
         if self.leds {
@@ -516,9 +676,14 @@ impl Device for Model {
                 if !self.ring_may_show(n, half) {
                     continue;
                 }
-                let hiders = self.hiders(&v.near.robots, n, occluders);
+                let hiders = self.hiders(v.near, n, occluders);
                 let o = &v.scene.solids[j];
-                let (sin, cos) = o.yaw.sin_cos();
+                // The heading's cosine and sine are the yaw's `sin_cos`.
+                let (sin, cos) = (o.heading.im, o.heading.re);
+                // One run for the robot when its LEDs share a cell, else one per blob.
+                let cell = self.ring_cell(&o.centre).filter(|_| self.one_layer);
+                let start = blobs.len() as u32;
+                let mut run: Option<u128> = None;
                 for (k, (colour, off)) in set.colours.iter().zip(&self.offsets).enumerate() {
                     if *colour == Rgb::BLACK {
                         continue;
@@ -528,20 +693,41 @@ impl Device for Model {
                         o.centre.y + off[0] * sin + off[1] * cos,
                         off[2],
                     ];
-                    if let Some(blob) = self.see(v, hiders, camera, p, *colour, &mut draws) {
-                        let (layer, row, col) = self.grid.cell(&p);
-                        found.push(Found {
-                            key: (layer, row, col, first + (j * LEDS + k) as u32),
-                            blob,
-                        });
+                    let layer = self.led_layers[k];
+                    let seen = (p, layer.is_some());
+                    let Some(blob) = self.see(v, hiders, Some((o, k)), camera, seen, *colour, &mut draws)
+                    else {
+                        continue;
+                    };
+                    let entity = first + (j * LEDS + k) as u32;
+                    let layer = layer.unwrap_or(0);
+                    match cell {
+                        Some((row, col)) => {
+                            run.get_or_insert(grid_key(layer, row, col, entity));
+                        }
+                        None => found.push(Found {
+                            key: grid_key(layer, self.grid.at(1, p[1]), self.grid.at(0, p[0]), entity),
+                            start: blobs.len() as u32,
+                            len: 1,
+                        }),
                     }
+                    blobs.push(blob);
+                }
+                if let Some(key) = run {
+                    found.push(Found {
+                        key,
+                        start,
+                        len: blobs.len() as u32 - start,
+                    });
                 }
             }
         }
         found.sort_unstable_by_key(|f| f.key);
         out.clear();
         for f in found.iter() {
-            out.push(f.blob);
+            for b in &blobs[f.start as usize..(f.start + f.len) as usize] {
+                out.push(*b);
+            }
         }
         copy(out, last);
     }

@@ -19,7 +19,7 @@ use protocol::devices::light::{Config, Reading, SENSORS, SPACING, Setting};
 use super::noise::{self, Purpose, Source};
 use super::proximity::GoldenSensor;
 use super::{Compare, Device, GoldenPart, Problem, Solid, View};
-use crate::sim::geometry::{BoxGeom, CylinderGeom, Point, RobotShape, segment_disc};
+use crate::sim::geometry::{BoxGeom, CULL_MARGIN, CylinderGeom, Point, RobotShape, segment_disc};
 use crate::sim::scenario::Scenario;
 
 /// `[light]`: the noise alone.
@@ -162,18 +162,42 @@ impl Ray {
 
     /// Whether a disc of radius `r` at `c`, `top` high, hides the end: Chipmunk's circle
     /// segment query, and `cpCircleShapePointQuery` (strictly within the radius) for the top.
-    fn disc_hides(&self, c: &Point, r: f64, top: f64) -> bool {
+    pub(super) fn disc_hides(&self, c: &Point, r: f64, top: f64) -> bool {
         self.hides(segment_disc(&self.a(), &self.b(), c, r), top, |p| {
             let d = p - c;
             d.dot(&d) < r * r
         })
     }
 
-    /// Whether a robot (its body or its gripper, each a shape of its own) hides the end.
+    /// Whether a robot (its body or its gripper, each a shape of its own) hides the end. A
+    /// robot the segment does not come within its extent of ([`Ray::may_meet`]) is not tested.
     pub(super) fn robot_hides(&self, shape: &RobotShape, other: &Solid) -> bool {
-        self.disc_hides(&other.centre, shape.radius, shape.height)
-            || (shape.gripper_radius > 0.0
-                && self.disc_hides(&other.gripper, shape.gripper_radius, shape.height))
+        self.may_meet(&other.centre, shape.extent() + CULL_MARGIN)
+            && (self.disc_hides(&other.centre, shape.radius, shape.height)
+                || (shape.gripper_radius > 0.0
+                    && self.disc_hides(&other.gripper, shape.gripper_radius, shape.height)))
+    }
+
+    /// Whether the horizontal segment may come within `reach` of `c`: false only when its
+    /// line passes farther than `reach` from `c`, or `c` projects onto the line more than
+    /// `reach` before the start or beyond the end. Then every point of the segment is farther
+    /// than `reach` from `c`, and a disc within `reach - CULL_MARGIN` of `c` (a robot's body
+    /// and gripper within its extent) is farther than its radius plus [`CULL_MARGIN`] from
+    /// the segment, far above the rounding of Chipmunk's segment query: the query finds no
+    /// entry and the disc hides nothing. Squares, not roots: `cross(d, w)² > reach² |d|²` for
+    /// the line, `(d·w)² > reach² |d|²` on the wrong side of an end.
+    #[inline]
+    pub(super) fn may_meet(&self, c: &Point, reach: f64) -> bool {
+        let d = [self.end[0] - self.start[0], self.end[1] - self.start[1]];
+        let w = [c.x - self.start[0], c.y - self.start[1]];
+        let len2 = d[0] * d[0] + d[1] * d[1];
+        let r2 = reach * reach * len2;
+        let cross = d[0] * w[1] - d[1] * w[0];
+        let along = d[0] * w[0] + d[1] * w[1];
+        let beyond = along - len2;
+        cross * cross <= r2
+            && (along >= 0.0 || along * along <= r2)
+            && (beyond <= 0.0 || beyond * beyond <= r2)
     }
 }
 
