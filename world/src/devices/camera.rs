@@ -8,6 +8,9 @@
 //! angle in the robot's frame. A body hides an LED as it hides a light from the light sensor
 //! (dynamics2d's three-dimensional ray query, [`super::light`]), from the camera to the LED:
 //! boxes, cylinders, the other robots, and the LED's own robot (which hides its far-side ring LEDs).
+//! Those tests are skipped only where the exact test finds nothing ([`Culls`],
+//! [`Model::hiders`], [`Model::owner_hides`], [`Ray::may_meet`]), so that the blobs are those
+//! of testing every body against every LED, bit for bit (`uncull_blobs`, the tests' oracle).
 //!
 //! The blobs come in the order of ARGoS's LED grid (`CGrid::ForEntitiesInBoxRange`): the
 //! grid's cells (one per metre of the arena along each axis, as `CLEDMedium` makes it, or its
@@ -829,6 +832,79 @@ impl GoldenPart for Golden {
         self.camera = Some(Vec::deserialize(d)?);
         Ok(())
     }
+}
+
+/// The blobs robot `i`'s camera sees with no cull at all: every light and every lit LED of
+/// every other robot tested against every box and every robot's body and gripper with the
+/// exact ray tests, sorted by their places in the grid. The oracle the culls are checked
+/// against.
+#[cfg(test)]
+pub(super) fn uncull_blobs(
+    m: &Model,
+    i: usize,
+    solids: &[Solid],
+    leds: &[protocol::devices::leds::Setting],
+    boxes: &[crate::sim::geometry::BoxGeom],
+) -> Vec<Blob> {
+    let me = &solids[i];
+    let cam = [me.centre.x, me.centre.y, ELEVATION];
+    let yaw = super::positioning::orientation(me.yaw).euler_zyx()[0];
+    let half = m.own.as_ref().map_or(m.half_range, |own| own[i]);
+    let shape = &m.shape;
+    let mut found = Vec::new();
+    let mut look = |p: [f64; 3], colour: Rgb, entity: u32| {
+        let rel = [p[0] - cam[0], p[1] - cam[1], p[2] - cam[2]];
+        let layer = m.grid.at(2, p[2]);
+        if !(rel[0].abs() < half && rel[1].abs() < half && rel[2] < cam[2])
+            || !(m.layers.0..=m.layers.1).contains(&layer)
+        {
+            return;
+        }
+        let ray = Ray { start: cam, end: p };
+        let hidden = boxes.iter().any(|g| ray.box_hides(g))
+            || solids.iter().enumerate().any(|(j, o)| {
+                j != i
+                    && o.solid
+                    && (ray.disc_hides(&o.centre, shape.radius, shape.height)
+                        || (shape.gripper_radius > 0.0
+                            && ray.disc_hides(&o.gripper, shape.gripper_radius, shape.height)))
+            });
+        if !hidden {
+            let dist = (rel[0] * rel[0] + rel[1] * rel[1]).sqrt();
+            let blob = Blob {
+                distance_cm: dist * 100.0,
+                angle: protocol::angle::normalized_difference(rel[1].atan2(rel[0]), yaw),
+                colour,
+                _reserved: [0; 5],
+            };
+            let (layer, row, col) = m.grid.cell(&p);
+            found.push(((layer, row, col, entity), blob));
+        }
+    };
+    for (k, l) in m.lights.iter().enumerate() {
+        look(l.position, l.colour, k as u32);
+    }
+    for (j, o) in solids.iter().enumerate() {
+        if j == i || !o.solid {
+            continue;
+        }
+        let (sin, cos) = o.yaw.sin_cos();
+        for (k, colour) in leds[j].colours.iter().enumerate() {
+            if *colour == Rgb::BLACK {
+                continue;
+            }
+            let off = led_offset(k);
+            let p = [
+                o.centre.x + off[0] * cos - off[1] * sin,
+                o.centre.y + off[0] * sin + off[1] * cos,
+                off[2],
+            ];
+            look(p, *colour, (m.lights.len() + j * LEDS + k) as u32);
+        }
+    }
+    found.sort_by_key(|f| f.0);
+    found.truncate(protocol::devices::camera::CAPACITY);
+    found.into_iter().map(|f| f.1).collect()
 }
 
 #[cfg(test)]

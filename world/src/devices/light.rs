@@ -373,6 +373,40 @@ mod tests {
         assert!(!ray([0.3, 0.0, 0.5]).box_hides(&tall));
     }
 
+    proptest::proptest! {
+        /// [`Ray::may_meet`] says no only for discs the exact test does not find: segments
+        /// anywhere, and discs beside them, across them and past their ends, grazing them
+        /// within a hair of the margin.
+        #[test]
+        fn a_disc_out_of_reach_hides_nothing(
+            start in proptest::array::uniform3(-1.0f64..1.0),
+            end in proptest::array::uniform3(-1.0f64..1.0),
+            along in -0.3f64..1.3,
+            r in 0.005f64..0.1,
+            off in proptest::prop_oneof![
+                proptest::strategy::Just(0.0),
+                proptest::strategy::Just(1e-12),
+                proptest::strategy::Just(-1e-12),
+                proptest::strategy::Just(CULL_MARGIN),
+                proptest::strategy::Just(CULL_MARGIN * 1.0001),
+                -0.05f64..0.05
+            ],
+            top in 0.0f64..1.0,
+        ) {
+            let ray = Ray { start: [start[0], start[1], start[2].abs()], end: [end[0], end[1], end[2].abs()] };
+            let d = [end[0] - start[0], end[1] - start[1]];
+            let len = d[0].hypot(d[1]).max(1e-12);
+            let c = Point::new(
+                start[0] + along * d[0] - d[1] / len * (r + off),
+                start[1] + along * d[1] + d[0] / len * (r + off),
+            );
+            if !ray.may_meet(&c, r + CULL_MARGIN) {
+                proptest::prop_assert!(!ray.disc_hides(&c, r, top));
+                proptest::prop_assert!(segment_disc(&ray.a(), &ray.b(), &c, r).is_none());
+            }
+        }
+    }
+
     #[test]
     fn a_ray_passes_over_a_short_robot() {
         let shape = RobotShape {

@@ -999,3 +999,176 @@ fn a_camera_of_its_own_aperture_sees_its_own_square() {
     assert_eq!(frames[1].camera.blobs().len(), 0);
     assert_eq!(beacons(2), 0);
 }
+
+/// A scene for [`the_camera_s_culls_change_no_blob`]: the robots' shape, the robots (x, y,
+/// yaw in degrees), each one's LEDs lit or not, boxes (x, y, half sizes, yaw, height), lights
+/// (x, y, z) and a robot placed to graze the ray from robot 1's camera to an LED of robot 2:
+/// (the LED, the share of the way, which side, how far off the body's edge, how far off its
+/// top).
+type CameraScene = (
+    (f64, f64, bool),
+    Vec<(f64, f64, f64)>,
+    Vec<[bool; protocol::devices::leds::LEDS]>,
+    Vec<(f64, f64, f64, f64, f64, f64)>,
+    Vec<(f64, f64, f64)>,
+    Option<(usize, f64, bool, f64, Option<f64>)>,
+);
+
+fn camera_scene() -> impl proptest::strategy::Strategy<Value = CameraScene> {
+    use proptest::prelude::*;
+    let off = prop_oneof![
+        Just(0.0),
+        Just(1e-12),
+        Just(-1e-12),
+        Just(1e-9),
+        Just(-1e-9),
+        Just(1e-6),
+        Just(-1e-6),
+        -0.02f64..0.02
+    ];
+    (
+        (0.04f64..0.1, 0.05f64..0.3, any::<bool>()),
+        prop::collection::vec((-0.7f64..0.7, -3.7f64..-2.3, 0.0f64..360.0), 3..8),
+        prop::collection::vec(prop::array::uniform13(prop::bool::weighted(0.7)), 8),
+        prop::collection::vec(
+            (
+                -0.9f64..0.9,
+                -3.9f64..-2.1,
+                0.01f64..0.2,
+                0.01f64..0.2,
+                0.0f64..90.0,
+                0.02f64..0.4,
+            ),
+            0..3,
+        ),
+        prop::collection::vec((-1.5f64..1.5, -4.5f64..-1.5, 0.0f64..0.7), 0..3),
+        prop::option::of((
+            0usize..13,
+            0.1f64..1.0,
+            any::<bool>(),
+            off.clone(),
+            prop::option::of(off),
+        )),
+    )
+}
+
+proptest::proptest! {
+    /// The camera's culls (its own robot apart, the robots the ray passes over, the beacon
+    /// over every top, the line and reach of each ray, the runs of a cell) give the blobs the
+    /// exact tests give with no cull at all, bit for bit, for robots of any shape, lit LEDs,
+    /// low and tall boxes and lights anywhere, and a robot grazing a ray at its edge and its
+    /// top.
+    #[test]
+    fn the_camera_s_culls_change_no_blob(scene in camera_scene()) {
+        use protocol::colour::Rgb;
+        use protocol::devices::{camera, leds};
+        use crate::sim::scenario::LightSpec;
+        let ((radius, height, gripper), mut placed, lit, boxes, lights, graze) = scene;
+        let mut s = scenario(&[]);
+        s.robots.body_radius = radius;
+        s.robots.body_height = height;
+        s.robots.gripper_radius = if gripper { 0.01 } else { 0.0 };
+        s.devices.leds = Some(Default::default());
+        s.devices.camera = Some(Default::default());
+        for (k, &(x, y, hx, hy, yaw, h)) in boxes.iter().enumerate() {
+            s.arena.boxes.push(BoxSpec {
+                name: format!("b{k}"),
+                centre: [x, y],
+                size: [2.0 * hx, 2.0 * hy],
+                yaw_deg: yaw,
+                height: h,
+            });
+        }
+        for (k, &(x, y, z)) in lights.iter().enumerate() {
+            s.arena.lights.push(LightSpec {
+                id: format!("l{k}"),
+                position: [x, y, z],
+                colour: Rgb(255, 255, 0),
+                intensity: 1.0,
+                medium: Some("leds".into()),
+            });
+        }
+        if let Some((k, share, left, edge, top)) = graze {
+            // Robot 3 beside the segment from robot 1's camera to robot 2's LED `k`, its edge
+            // (body or gripper side) `edge` off the segment's line, and the robots' top
+            // `top` off the ray's height at the far edge.
+            let (c, t) = (placed[0], placed[1]);
+            let (sin, cos) = t.2.to_radians().sin_cos();
+            let o = super::camera::led_offset(k);
+            let p = [t.0 + o[0] * cos - o[1] * sin, t.1 + o[0] * sin + o[1] * cos];
+            let a = [p[0] - c.0, p[1] - c.1];
+            let len = a[0].hypot(a[1]).max(1e-9);
+            let normal = [-a[1] / len, a[0] / len];
+            let side = if left { 1.0 } else { -1.0 };
+            let reach = radius + edge;
+            placed[2] = (
+                c.0 + a[0] * share + normal[0] * side * reach,
+                c.1 + a[1] * share + normal[1] * side * reach,
+                placed[2].2,
+            );
+            if let Some(top) = top {
+                let e = super::camera::ELEVATION;
+                let far = share * len + radius;
+                let z = e - far / len * (e - o[2]);
+                s.robots.body_height = (z + top).max(0.01);
+            }
+        }
+        let bodies: Vec<Body> = placed
+            .iter()
+            .enumerate()
+            .map(|(k, &(x, y, yaw))| body(k as u32 + 1, x, y, yaw))
+            .collect();
+        let n = bodies.len();
+        let arena = Arena::new(&s);
+        let mut rig = Rig::new(&s, n);
+        let mut issues = CommandIssues::default();
+        let mut settings = Vec::new();
+        for (i, b) in bodies.iter().enumerate() {
+            let mut c = Command::idle(b.id);
+            c.camera = camera::Setting::new(true);
+            let mut l = leds::Setting::all(Rgb::BLACK);
+            for (k, on) in lit[i].iter().enumerate() {
+                if *on {
+                    l.colours[k] = Rgb(255, (k * 19) as u8, i as u8);
+                }
+            }
+            c.leds = l;
+            settings.push(l);
+            rig.models_mut().apply(i, &c, &mut issues);
+        }
+        let mut frames = vec![SensorFrame::EMPTY; n];
+        rig.sense(1, &arena, &bodies, &mut frames);
+        let shape = crate::sim::arena::robot_shape(&s);
+        let solids: Vec<super::Solid> = bodies
+            .iter()
+            .map(|b| {
+                let centre = b.pose.centre();
+                let h = heading(b.pose.yaw);
+                super::Solid {
+                    centre,
+                    heading: h,
+                    gripper: shape.gripper_centre(&centre, &h),
+                    yaw: b.pose.yaw,
+                    alive: true,
+                    solid: true,
+                }
+            })
+            .collect();
+        let geoms = arena.box_index(1.0).geoms;
+        let model = rig.models().camera.as_ref().expect("a camera");
+        let bits = |b: &[protocol::devices::camera::Blob]| {
+            b.iter()
+                .map(|b| (b.distance_cm.to_bits(), b.angle.to_bits(), b.colour))
+                .collect::<Vec<_>>()
+        };
+        for i in 0..n {
+            let want = super::camera::uncull_blobs(model, i, &solids, &settings, &geoms);
+            proptest::prop_assert_eq!(
+                bits(frames[i].camera.blobs()),
+                bits(&want),
+                "robot {}",
+                i + 1
+            );
+        }
+    }
+}
