@@ -289,7 +289,7 @@ impl Model {
         draws: &mut Option<Draws>,
     ) -> Option<Blob> {
         let rel = [p[0] - cam[0], p[1] - cam[1], p[2] - cam[2]];
-        if !(rel[0].abs() < half && rel[1].abs() < half && rel[2] < cam[2]) || !visited {
+        if !(rel[0].abs() < half && rel[1].abs() < half && rel[2] < cam[2] && visited) {
             return None;
         }
         let ray = Ray {
@@ -855,8 +855,10 @@ pub(super) fn uncull_blobs(
     let mut look = |p: [f64; 3], colour: Rgb, entity: u32| {
         let rel = [p[0] - cam[0], p[1] - cam[1], p[2] - cam[2]];
         let layer = m.grid.at(2, p[2]);
-        if !(rel[0].abs() < half && rel[1].abs() < half && rel[2] < cam[2])
-            || !(m.layers.0..=m.layers.1).contains(&layer)
+        if !(rel[0].abs() < half
+            && rel[1].abs() < half
+            && rel[2] < cam[2]
+            && (m.layers.0..=m.layers.1).contains(&layer))
         {
             return;
         }

@@ -1161,10 +1161,10 @@ proptest::proptest! {
                 .map(|b| (b.distance_cm.to_bits(), b.angle.to_bits(), b.colour))
                 .collect::<Vec<_>>()
         };
-        for i in 0..n {
+        for (i, frame) in frames.iter().enumerate() {
             let want = super::camera::uncull_blobs(model, i, &solids, &settings, &geoms);
             proptest::prop_assert_eq!(
-                bits(frames[i].camera.blobs()),
+                bits(frame.camera.blobs()),
                 bits(&want),
                 "robot {}",
                 i + 1
