@@ -548,6 +548,8 @@ fn box_entity<'a, 'input>(
         size: [size[0], size[1]],
         yaw_deg: orientation[0],
         height: size[2],
+        movable: false,
+        mass: None,
     });
     Ok(())
 }
@@ -606,6 +608,8 @@ fn cylinder_entity<'a, 'input>(
         centre: [position[0], position[1]],
         radius,
         height,
+        movable: false,
+        mass: None,
     });
     Ok(())
 }
@@ -1316,6 +1320,8 @@ pub fn import(
                     size: [b.size[0], b.size[1]],
                     yaw_deg: p.yaw.to_degrees(),
                     height: b.size[2],
+                    movable: false,
+                    mass: None,
                 });
             }
         }

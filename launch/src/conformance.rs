@@ -270,6 +270,25 @@ fn run_case(file: &GoldenFile, case: &GoldenCase, base: &Scenario, tol: &Toleran
                 );
             }
         }
+        // The boxes and cylinders the robots pushed, where ARGoS logged them.
+        for want in case.objects.iter().filter(|o| o.tick == tick) {
+            let arena = world.arena();
+            let boxes = scenario.arena.boxes.iter().map(|b| &b.name);
+            if let Some(k) = boxes.clone().position(|id| *id == want.id) {
+                let b = &arena.boxes[k];
+                report.compare_object(want, b.centre[0], b.centre[1], b.yaw(), tol);
+            } else if let Some(k) = scenario
+                .arena
+                .cylinders
+                .iter()
+                .position(|c| c.id == want.id)
+            {
+                let c = &arena.cylinders[k];
+                // A cylinder's turn changes nothing it does: its angle is the engine's.
+                let yaw = world.cylinder_angle(k);
+                report.compare_object(want, c.centre.x, c.centre.y, yaw, tol);
+            }
+        }
     }
     report
 }

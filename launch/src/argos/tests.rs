@@ -179,6 +179,8 @@ fn an_old_style_file_imports_and_every_unread_part_is_named() {
             centre: [0.0, 1.0],
             radius: 0.1,
             height: 1.0,
+            movable: false,
+            mass: None,
         }]
     );
     let w = im.warnings.join("\n");
@@ -874,6 +876,8 @@ fn a_cylinder_imports_as_an_arena_entity() {
         centre: [2.0, 0.0],
         radius: 0.2,
         height: 0.5,
+        movable: false,
+        mass: None,
     };
     let c = &im.scenario.arena.cylinders;
     assert_eq!(c.len(), 2, "the pillar and the column");

@@ -185,8 +185,9 @@ fn the_light_sensors_match_argos_and_the_world_refuses_what_argos_stops_on() {
 }
 
 /// `cylinders.json` and `boxes.json`: static cylinders and boxes of any height are seen by the
-/// proximity sensors, the distance scanner and range and bearing as ARGoS sees them; the case
-/// whose robots push movable bodies is refused with the reason.
+/// proximity sensors, the distance scanner and range and bearing as ARGoS sees them, and the
+/// movable cylinders and box that robots push under dynamics2d reach ARGoS's poses tick by
+/// tick (`entity_pose`), the robots theirs.
 #[test]
 fn cylinders_and_boxes_of_any_height_match_argos() {
     let f = golden("boxes");
@@ -201,10 +202,10 @@ fn cylinders_and_boxes_of_any_height_match_argos() {
     let f = golden("cylinders");
     let out = conformance(&[f.as_os_str()]);
     let s = stdout(&out);
-    assert!(!out.status.success());
+    assert!(out.status.success(), "{s}");
     assert_eq!(
         last_line(&s),
-        "4 passed, 1 failed, 0 where ARGoS stops",
+        "5 passed, 0 failed, 0 where ARGoS stops",
         "{s}"
     );
     for case in [
@@ -212,13 +213,13 @@ fn cylinders_and_boxes_of_any_height_match_argos() {
         "cyl_scanner_locked",
         "cyl_scanner_rotating",
         "cyl_rab_occlusion",
+        "cyl_movable_pushed",
     ] {
         assert!(s.contains(&format!("case {case}: ok")), "{case}: {s}");
     }
+    // Four bodies' poses at 40 ticks, every one compared.
     assert!(
-        s.contains(
-            "case `cyl_movable_pushed`: cylinder `light_cyl`: movable cylinders are not simulated"
-        ),
+        s.contains("entity_pose     160 readings,   0 outside"),
         "{s}"
     );
 }

@@ -39,6 +39,8 @@ fn wall(name: &str, centre: [f64; 2], size: [f64; 2], height: f64) -> BoxSpec {
         size,
         yaw_deg: 0.0,
         height,
+        movable: false,
+        mass: None,
     }
 }
 
@@ -498,6 +500,13 @@ struct Replayed {
 
 /// The golden `files` through the rig, each robot's settings those of the cases' controller.
 fn replay_through_the_rig(files: &[&str], refusable: &[&str]) -> Replayed {
+    replay_standing_cases(files, refusable, &[])
+}
+
+/// The same, leaving out the cases in `moving` (counted in `cases`), whose readings follow
+/// bodies the motion model moves, which the rig alone does not: `launch conformance` replays
+/// them through the world (the end-to-end conformance tests).
+fn replay_standing_cases(files: &[&str], refusable: &[&str], moving: &[&str]) -> Replayed {
     let dir = crate::sim::conformance::shipped_dir();
     let tol = Tolerances::default();
     let base = Scenario::default_landmarks();
@@ -513,6 +522,9 @@ fn replay_through_the_rig(files: &[&str], refusable: &[&str]) -> Replayed {
             .expect("parses");
         for entry in &entries {
             cases += 1;
+            if moving.contains(&entry.name.as_str()) {
+                continue;
+            }
             let stop = entry.argos_stopped.as_ref().map(|s| s.then);
             let (file, case, base) = match (&entry.case, stop) {
                 (Err(_), Some(Stop::Refuses)) => {
@@ -616,12 +628,17 @@ fn light_golden_readings_through_the_rig() {
 }
 
 /// `cylinders.json` and `boxes.json`: static cylinders and boxes of any height, seen by the
-/// proximity sensors, the distance scanner and range and bearing exactly as ARGoS sees them;
-/// the pushed movable cylinders are refused (the world's motion is kinematic).
+/// proximity sensors, the distance scanner and range and bearing exactly as ARGoS sees them.
+/// Nothing is refused; the case whose robots push movable bodies moves them, which the rig
+/// alone does not (`launch conformance` replays it through the world).
 #[test]
 fn cylinder_and_box_golden_readings_through_the_rig() {
-    const REFUSED: &[&str] = &["cyl_movable_pushed"];
-    let r = replay_through_the_rig(&["cylinders.json", "boxes.json"], REFUSED);
+    const REFUSED: &[&str] = &[];
+    let r = replay_standing_cases(
+        &["cylinders.json", "boxes.json"],
+        REFUSED,
+        &["cyl_movable_pushed"],
+    );
     assert_eq!(r.cases, 9);
     assert!(r.failures.is_empty(), "{}", r.failures.join("\n"));
     assert_eq!(r.refused, REFUSED);
@@ -1076,7 +1093,7 @@ proptest::proptest! {
                 centre: [x, y],
                 size: [2.0 * hx, 2.0 * hy],
                 yaw_deg: yaw,
-                height: h,
+                height: h, movable: false, mass: None,
             });
         }
         for (k, &(x, y, z)) in lights.iter().enumerate() {

@@ -174,6 +174,8 @@ mod tests {
             size: [0.2, 0.4],
             yaw_deg: 90.0,
             height: 0.5,
+            movable: false,
+            mass: None,
         });
         assert_eq!(a.boxes.len(), 18);
         let o = &a.boxes[17];

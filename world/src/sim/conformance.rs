@@ -91,6 +91,8 @@ pub struct GoldenBox {
     pub size: [f64; 3],
     pub position: [f64; 3],
     pub yaw_deg: f64,
+    /// A movable box's mass (`movable="true"`), `None` for a static box.
+    pub mass: Option<f64>,
 }
 
 /// A box a case adds (axis-aligned, on the floor).
@@ -153,6 +155,20 @@ pub struct GoldenCase {
     /// (their robots never drive), the others ARGoS's dynamics2d, which also makes their
     /// bodies (`poses`).
     pub motion: MotionModel,
+    /// The boxes' and cylinders' poses ARGoS's loop functions logged after each tick
+    /// (`entity_poses`): what robots pushed, compared as robot poses are.
+    pub objects: Vec<ObjectPose>,
+}
+
+/// A box's or cylinder's pose after a tick, as ARGoS's loop functions log it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObjectPose {
+    pub tick: u64,
+    pub id: String,
+    pub x: f64,
+    pub y: f64,
+    /// The turn about z, rad (the orientation's z Euler angle).
+    pub yaw: f64,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -418,6 +434,7 @@ fn parse_case(v: &Value) -> Fr<GoldenCase> {
         devices: raw.devices,
         noise: None,
         motion: MotionModel::Kinematic,
+        objects: Vec::new(),
     })
 }
 
@@ -451,6 +468,8 @@ impl GoldenCase {
                 size: [b.size[0], b.size[1]],
                 yaw_deg: b.yaw_deg,
                 height: b.size[2],
+                movable: b.mass.is_some(),
+                mass: b.mass,
             })
             .collect();
         s.arena
@@ -461,6 +480,8 @@ impl GoldenCase {
                 size: [b.size[0], b.size[1]],
                 yaw_deg: 0.0,
                 height: b.size[2],
+                movable: false,
+                mass: None,
             }));
         if let Some(t) = file.ticks_per_second {
             s.tick_rate = t;
@@ -550,10 +571,12 @@ impl Default for Tolerances {
     }
 }
 
-/// The sensors compared, in report order: every device's, then the pose.
+/// The sensors compared, in report order: every device's, the pose, then the poses of the
+/// boxes and cylinders robots pushed.
 pub fn sensors() -> Vec<&'static str> {
     let mut all = GoldenFrames::sensors();
     all.push("pose");
+    all.push("entity_pose");
     all
 }
 
@@ -721,5 +744,44 @@ impl CaseReport {
             ];
             c.outside_if("pose", None, problems.into_iter().flatten().collect());
         }
+    }
+
+    /// Compares a box's or cylinder's pose (`entity_pose`) with the one ARGoS logged: its
+    /// centre and turn, within the tolerances of a robot's pose.
+    pub fn compare_object(
+        &mut self,
+        want: &ObjectPose,
+        x: f64,
+        y: f64,
+        yaw: f64,
+        tol: &Tolerances,
+    ) {
+        let mut c = Compare {
+            report: self,
+            tick: want.tick,
+            robot: &want.id,
+            tol,
+        };
+        let sensor = "entity_pose";
+        c.count(sensor, 1);
+        let signed = protocol::angle::signed_normalize;
+        let problems = [
+            c.check(
+                sensor,
+                "position_cm",
+                want.x * 100.0,
+                x * 100.0,
+                tol.distance_cm,
+            ),
+            c.check(
+                sensor,
+                "position_cm",
+                want.y * 100.0,
+                y * 100.0,
+                tol.distance_cm,
+            ),
+            c.check(sensor, "yaw", signed(want.yaw), signed(yaw), tol.angle),
+        ];
+        c.outside_if(sensor, None, problems.into_iter().flatten().collect());
     }
 }

@@ -63,6 +63,18 @@ impl Digest {
         self.hasher.update(buf);
     }
 
+    /// Folds in what the world carries beside the robots after a tick (`write`: the movable
+    /// boxes' and cylinders' state, [`crate::sim::motion::Mover::digest_movables`]), and
+    /// nothing at all when it writes nothing, so a scenario without such state keeps its
+    /// digest.
+    pub fn fold_world(&mut self, write: impl Fn(&mut Vec<u8>)) {
+        self.buf.clear();
+        write(&mut self.buf);
+        if !self.buf.is_empty() {
+            self.hasher.update(&self.buf);
+        }
+    }
+
     /// The digest so far, as 64 hex digits.
     pub fn hex(&self) -> String {
         self.hasher.finalize().to_hex().to_string()

@@ -29,7 +29,7 @@ use crate::devices::range_and_bearing::Write as RabWrite;
 use crate::devices::wheels::Call as WheelsCall;
 use crate::devices::{ARGOS, ArgosDevice, GoldenCases, Specs};
 use crate::sim::conformance::{
-    GoldenBox, GoldenCase, GoldenError, GoldenFile, GoldenRobot, GoldenTick, MAX_TICK,
+    GoldenBox, GoldenCase, GoldenError, GoldenFile, GoldenRobot, GoldenTick, MAX_TICK, ObjectPose,
 };
 use crate::sim::floor::FloorImage;
 use crate::sim::golden::{OwnArena, RawTick};
@@ -190,10 +190,25 @@ struct RawCase {
     argos_exit_code: i64,
     argos_stderr: String,
     readings: Vec<RawTick<OwnArena>>,
-    /// Other entities' poses per tick (pushed cylinders), which no device reads.
-    #[serde(rename = "entity_poses")]
-    _entity_poses: Option<IgnoredAny>,
+    /// Every entity's pose per tick, from the loop functions: the boxes' and cylinders' are
+    /// compared (what robots pushed); the robots' are their positioning readings' too.
+    entity_poses: Option<Vec<RawEntityTick>>,
     noise: Option<RawNoise>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawEntityTick {
+    tick: u64,
+    poses: BTreeMap<String, RawEntityPose>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawEntityPose {
+    position: [f64; 3],
+    /// w, x, y, z.
+    orientation: [f64; 4],
 }
 
 /// A noise case's statistics (`crate::sim::noise_check`).
@@ -614,10 +629,9 @@ fn runnable(
     }
     let mut cylinders = Vec::new();
     for c in &raw.cylinders {
-        if c.movable || c.mass.is_some() {
+        if c.movable && !c.mass.is_some_and(|m| m > 0.0) {
             return refuse(format!(
-                "cylinder `{}`: movable cylinders are not simulated (the world's cylinders \
-                 are static bodies, with no mass or pose of their own: nothing pushes them)",
+                "cylinder `{}`: a movable cylinder needs a positive mass",
                 c.id
             ));
         }
@@ -638,6 +652,8 @@ fn runnable(
             centre: [c.position[0], c.position[1]],
             radius: c.radius,
             height: c.height,
+            movable: c.movable,
+            mass: c.mass.filter(|_| c.movable),
         });
     }
     let mut lights = Vec::new();
@@ -682,8 +698,11 @@ fn runnable(
     }
     let mut boxes = Vec::new();
     for b in &raw.boxes {
-        if b.movable || b.mass.is_some() {
-            return refuse(format!("box `{}`: movable boxes are not simulated", b.id));
+        if b.movable && !b.mass.is_some_and(|m| m > 0.0) {
+            return refuse(format!(
+                "box `{}`: a movable box needs a positive mass",
+                b.id
+            ));
         }
         if b.orientation_deg[1] != 0.0 || b.orientation_deg[2] != 0.0 || b.position[2] != 0.0 {
             return refuse(format!(
@@ -699,6 +718,7 @@ fn runnable(
             size: b.size,
             position: b.position,
             yaw_deg: b.orientation_deg[0],
+            mass: b.mass.filter(|_| b.movable),
         });
     }
     // Every robot's controller must declare the same devices: the world's robots share one
@@ -980,6 +1000,30 @@ fn runnable(
             })?;
         }
     }
+    // The boxes' and cylinders' logged poses; the robots' are their own readings' business.
+    let objects = raw
+        .entity_poses
+        .iter()
+        .flatten()
+        .flat_map(|t| {
+            t.poses
+                .iter()
+                .filter(|(id, _)| {
+                    raw.boxes.iter().any(|b| &b.id == *id)
+                        || raw.cylinders.iter().any(|c| &c.id == *id)
+                })
+                .map(|(id, p)| {
+                    let [w, x, y, z] = p.orientation;
+                    ObjectPose {
+                        tick: t.tick,
+                        id: id.clone(),
+                        x: p.position[0],
+                        y: p.position[1],
+                        yaw: (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z)),
+                    }
+                })
+        })
+        .collect();
     Ok(Runnable {
         file: GoldenFile {
             file: file.to_string(),
@@ -995,6 +1039,7 @@ fn runnable(
             devices,
             noise,
             motion: MotionModel::Kinematic,
+            objects,
         },
         base,
     })
@@ -1046,7 +1091,7 @@ mod tests {
         .expect("json");
         v["cases"][0]["cylinders"] = serde_json::json!([{
             "id": "c", "radius": 0.1, "height": 0.2, "position": [0, 0, 0],
-            "orientation_deg": [0, 0, 0], "movable": true, "mass": 0.1
+            "orientation_deg": [0, 0, 0], "movable": true, "mass": 0.0
         }]);
         v["cases"][1]["controllers"]["ctrl"]["sensors"][0]["pos_filter"] =
             serde_json::json!("-0.1:0.1");
@@ -1058,7 +1103,7 @@ mod tests {
         .expect("the file parses");
         let why = |k: usize| entries[k].case.as_ref().err().cloned().unwrap_or_default();
         assert!(
-            why(0).contains("cylinder `c`: movable cylinders are not simulated"),
+            why(0).contains("cylinder `c`: a movable cylinder needs a positive mass"),
             "{}",
             why(0)
         );

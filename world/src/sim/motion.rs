@@ -328,6 +328,11 @@ pub struct Mover {
     near_robots: Vec<Kept>,
     /// Dynamics2d's contacts ([`contacts`]).
     solver: contacts::Solver,
+    /// The movable boxes and cylinders under dynamics2d, in the arena's order (boxes, then
+    /// cylinders), and which of the arena's boxes and cylinders they are.
+    mobiles: Vec<contacts::Mobile>,
+    movable_boxes: Vec<bool>,
+    movable_cylinders: Vec<bool>,
 }
 
 impl Mover {
@@ -352,7 +357,87 @@ impl Mover {
             near_cylinders: Vec::new(),
             near_robots: Vec::new(),
             solver: contacts::Solver::default(),
+            mobiles: Vec::new(),
+            movable_boxes: Vec::new(),
+            movable_cylinders: Vec::new(),
         }
+        .with_movables(scenario)
+    }
+
+    /// The scenario's movable boxes and cylinders as the engine makes them, at the file's
+    /// poses, at rest. Only dynamics2d pushes them: validation refuses one under the
+    /// kinematic model.
+    fn with_movables(mut self, scenario: &Scenario) -> Mover {
+        if self.steps.is_none() {
+            return self;
+        }
+        let arena = &scenario.arena;
+        for (k, b) in arena.boxes.iter().enumerate() {
+            if b.movable {
+                self.mobiles.push(contacts::Mobile::boxed(
+                    k as u32,
+                    b.centre.into(),
+                    b.yaw(),
+                    b.half_extents().into(),
+                    b.height,
+                    b.mass(),
+                ));
+            }
+        }
+        for (k, c) in arena.cylinders.iter().enumerate() {
+            if c.movable {
+                self.mobiles.push(contacts::Mobile::cylinder(
+                    k as u32,
+                    c.centre.into(),
+                    0.0,
+                    c.radius,
+                    c.height,
+                    c.mass(),
+                ));
+            }
+        }
+        self.movable_boxes = arena.boxes.iter().map(|b| b.movable).collect();
+        self.movable_cylinders = arena.cylinders.iter().map(|c| c.movable).collect();
+        self
+    }
+
+    /// Writes the movable bodies' poses into the arena, the one place every sensor and the
+    /// next tick's contacts read a box's or cylinder's pose from (a moved box also moves the
+    /// box indexes built from it, which notice the change). Nothing without movable bodies.
+    pub fn place(&self, arena: &mut Arena) {
+        for m in &self.mobiles {
+            match (m.other, m.solid) {
+                (contacts::Other::Box(k), _) => {
+                    if let Some(b) = arena.boxes.get_mut(k as usize) {
+                        b.centre = [m.centre.x, m.centre.y];
+                        b.yaw_deg = m.angle.to_degrees();
+                    }
+                }
+                (contacts::Other::Cylinder(k), contacts::Solid::Cylinder { radius, height }) => {
+                    if let Some(c) = arena.cylinders.get_mut(k as usize) {
+                        *c = CylinderGeom::new(m.centre, radius, height);
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+
+    /// The movable bodies' engine state in the digest: every one's pose, velocity and
+    /// friction impulses, nothing when there is none (so no other scenario's digest moves).
+    pub fn digest_movables(&self, out: &mut Vec<u8>) {
+        for m in &self.mobiles {
+            m.bytes(out);
+        }
+    }
+
+    /// Cylinder `k`'s angle in the engine: a movable one turns as it is pushed (which changes
+    /// nothing a sensor sees), a static one keeps 0.
+    pub fn cylinder_angle(&self, k: usize) -> f64 {
+        self.mobiles
+            .iter()
+            .find(|m| m.other == contacts::Other::Cylinder(k as u32))
+            .map_or(0.0, |m| m.angle)
     }
 
     /// The box geometry is compiled on first use, since the arena arrives with the first
@@ -704,6 +789,8 @@ mod tests {
             size,
             yaw_deg,
             height: 1.0,
+            movable: false,
+            mass: None,
         }
     }
 
@@ -810,6 +897,8 @@ mod tests {
             centre: [3.0, 0.0],
             radius: 0.1,
             height: 0.01,
+            movable: false,
+            mass: None,
         }];
         let arena = crate::sim::motion::test_arena(&s);
         let mut mover = Mover::new(&s);
@@ -908,6 +997,8 @@ mod tests {
             size: [0.1, 0.6],
             yaw_deg: 0.0,
             height: 1.0,
+            movable: false,
+            mass: None,
         });
         run(&mut mover, &arena, &mut bodies, &[(10.0, 10.0)], 50);
         let front = bodies[0].pose.x + s.robots.body_radius + s.robots.gripper_radius;

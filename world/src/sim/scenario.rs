@@ -183,9 +183,21 @@ pub struct CylinderSpec {
     pub centre: [f64; 2],
     pub radius: f64,
     pub height: f64,
+    /// Pushed by robots under the `dynamics2d` model, as ARGoS's `movable="true"` cylinder
+    /// is; left out of a file for a static cylinder.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub movable: bool,
+    /// A movable cylinder's mass, kg (ARGoS's `mass`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass: Option<f64>,
 }
 
 impl CylinderSpec {
+    /// The mass the engine gives a movable cylinder: the file's, or ARGoS's default.
+    pub fn mass(&self) -> f64 {
+        self.mass.unwrap_or(DEFAULT_MASS)
+    }
+
     /// The cylinder ready for ray and contact queries.
     pub fn geom(&self) -> CylinderGeom {
         CylinderGeom::new(self.centre.into(), self.radius, self.height)
@@ -224,9 +236,25 @@ pub struct BoxSpec {
     #[serde(default)]
     pub yaw_deg: f64,
     pub height: f64,
+    /// Pushed by robots under the `dynamics2d` model, as ARGoS's `movable="true"` box is
+    /// (`[motion]`; [`crate::sim::motion::contacts`]); left out of a file for a static box.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub movable: bool,
+    /// A movable box's mass, kg (ARGoS's `mass`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass: Option<f64>,
 }
 
+/// ARGoS's mass of a movable box or cylinder without one (`CBoxEntity`'s and
+/// `CCylinderEntity`'s `m_fMass`), kg.
+pub const DEFAULT_MASS: f64 = 1.0;
+
 impl BoxSpec {
+    /// The mass the engine gives a movable box: the file's, or ARGoS's default.
+    pub fn mass(&self) -> f64 {
+        self.mass.unwrap_or(DEFAULT_MASS)
+    }
+
     /// Half the extents along the box's own axes.
     pub fn half_extents(&self) -> [f64; 2] {
         [self.size[0] * 0.5, self.size[1] * 0.5]

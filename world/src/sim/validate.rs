@@ -188,6 +188,44 @@ fn check_box(i: usize, b: &BoxSpec, arena: &Rect) -> Result<(), Problem> {
     Ok(())
 }
 
+/// A box's or cylinder's `movable` and `mass`: a mass is a movable body's, finite and
+/// positive, and only the dynamics2d model pushes a body. The kinematic model is refused
+/// rather than warned of: it stops a robot at contact, so a movable body would silently stand
+/// still where the file asks for it to be pushed.
+fn check_movable(
+    at: &str,
+    what: &str,
+    name: &str,
+    movable: bool,
+    mass: Option<f64>,
+    motion: &MotionModel,
+) -> Result<(), Problem> {
+    if let Some(m) = mass {
+        if !movable {
+            return fail(
+                format!("{at}.mass"),
+                format!("{what} `{name}`: a mass is a movable body's: set `movable = true`"),
+            );
+        }
+        if !(m.is_finite() && m > 0.0) {
+            return fail(
+                format!("{at}.mass"),
+                format!("{what} `{name}`: {m} kg must be a positive, finite mass"),
+            );
+        }
+    }
+    if movable && *motion == MotionModel::Kinematic {
+        return fail(
+            format!("{at}.movable"),
+            format!(
+                "{what} `{name}`: the kinematic model cannot push a body (it stops a robot at \
+                 contact): set `[motion] model = \"dynamics2d\"`, or make the {what} static"
+            ),
+        );
+    }
+    Ok(())
+}
+
 fn check_cylinder(i: usize, c: &CylinderSpec, arena: &Rect) -> Result<(), Problem> {
     let f = |key: &str| format!("arena.cylinders[{i}].{key}");
     let id = &c.id;
@@ -467,6 +505,14 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
     let mut names = std::collections::HashMap::new();
     for (i, b) in s.arena.boxes.iter().enumerate() {
         check_box(i, b, &arena)?;
+        check_movable(
+            &format!("arena.boxes[{i}]"),
+            "box",
+            &b.name,
+            b.movable,
+            b.mass,
+            &s.motion,
+        )?;
         if let Some(first) = names.insert(b.name.as_str(), i) {
             return fail(
                 format!("arena.boxes[{i}].name"),
@@ -490,6 +536,14 @@ pub fn validate(s: &Scenario) -> Result<(), Problem> {
     let mut ids = std::collections::HashMap::new();
     for (i, c) in s.arena.cylinders.iter().enumerate() {
         check_cylinder(i, c, &arena)?;
+        check_movable(
+            &format!("arena.cylinders[{i}]"),
+            "cylinder",
+            &c.id,
+            c.movable,
+            c.mass,
+            &s.motion,
+        )?;
         if let Some(first) = ids.insert(c.id.as_str(), i) {
             return fail(
                 format!("arena.cylinders[{i}].id"),
@@ -1707,6 +1761,41 @@ mod tests {
             "arena.cylinders",
             &["1025 cylinders", "limit of 1024", "MAX_CYLINDERS"],
         );
+    }
+
+    #[test]
+    fn bad_movable_bodies_are_refused_by_key() {
+        let cyl = "id = \"c\"\ncentre = [0.0, 3.0]\nradius = 0.1\nheight = 0.5\nmovable = true";
+        let dynamics = "\n[motion]\nmodel = \"dynamics2d\"\n";
+        let with = |entry: &str| format!("{}{dynamics}", with_cylinders(&[entry]));
+        let ok = format!("{cyl}\nmass = 0.1");
+        let s = Scenario::from_toml_str(&with(&ok), ORIGIN, &[]).unwrap();
+        assert!(s.arena.cylinders[0].movable);
+        assert_eq!(s.arena.cylinders[0].mass(), 0.1);
+        for (mass, words) in [
+            ("nan", &["cylinder `c`", "positive, finite mass"][..]),
+            ("-1.0", &["positive"][..]),
+            ("0.0", &["positive"][..]),
+            ("inf", &["finite"][..]),
+        ] {
+            let e = refused(&with(&format!("{cyl}\nmass = {mass}")));
+            says(&e, "arena.cylinders[0].mass", words);
+        }
+        let e = refused(&with(&ok.replace("movable = true", "movable = false")));
+        says(&e, "arena.cylinders[0].mass", &["movable = true"]);
+        let e = refused(&with_cylinders(&[&ok]));
+        says(
+            &e,
+            "arena.cylinders[0].movable",
+            &["kinematic model cannot push", "dynamics2d"],
+        );
+        let b = "name = \"b\"\ncentre = [0.0, 3.0]\nsize = [0.2, 0.2]\nheight = 0.2\nmovable = true\nmass = -2.0";
+        let text = format!("{DEFAULT_SCENARIO_TOML}\n[[arena.boxes]]\n{b}\n{dynamics}");
+        let last = format!(
+            "arena.boxes[{}].mass",
+            Scenario::default_landmarks().arena.boxes.len()
+        );
+        says(&refused(&text), &last, &["box `b`", "positive"]);
     }
 
     fn many(table: &str, entry: &str, n: usize) -> String {

@@ -270,6 +270,7 @@ impl World {
         self.tick += 1;
         self.mover
             .advance(&self.arena, &mut self.bodies, self.rig.models().drive());
+        self.mover.place(&mut self.arena);
         clock.lap(Phase::Motion);
         self.rig
             .sense_with(self.tick, &self.arena, &self.bodies, frames, ready);
@@ -293,6 +294,7 @@ impl World {
             |i, out| experiment.digest_robot(i, out),
             |i, out| models.digest(i, out),
         );
+        self.digest.fold_world(|out| mover.digest_movables(out));
         clock.lap(Phase::Digest);
         Ok(())
     }
@@ -364,6 +366,11 @@ impl World {
 
     pub fn arena(&self) -> &Arena {
         &self.arena
+    }
+
+    /// Cylinder `k`'s angle as the motion model keeps it (0 for a static one).
+    pub fn cylinder_angle(&self, k: usize) -> f64 {
+        self.mover.cylinder_angle(k)
     }
 
     pub fn scenario(&self) -> &Scenario {

@@ -364,6 +364,8 @@ mod tests {
             size: [0.2, 0.2],
             yaw_deg: 0.0,
             height: 0.05,
+            movable: false,
+            mass: None,
         }];
         let arena = crate::sim::motion::test_arena(&s);
         (s, arena)

@@ -40,7 +40,7 @@ use super::dynamics2d::{self, BASE_MASS, BODY_MOMENT, GRIPPER_MASS, MAX_FORCE, M
 use super::{Mover, Velocity};
 use crate::sim::arena::Arena;
 use crate::sim::body::{Body, Pose};
-use crate::sim::geometry::{Point, Touching, Vector, disc_disc};
+use crate::sim::geometry::{BoxGeom, Point, Touching, Vector, disc_disc};
 
 /// Chipmunk's collision slop, m (`cpSpaceNew`'s `0.1f`): overlaps up to it are not pushed
 /// apart.
@@ -57,6 +57,148 @@ const ROBOT_FRICTION: f64 = 0.7;
 
 /// A static box's or cylinder's friction (`ptShape->u = 0.1`), which the arena's edges share.
 const STATIC_FRICTION: f64 = 0.1;
+
+/// A movable box's or cylinder's friction (`ptShape->u = 0.7`, "lots contact friction to
+/// help pushing").
+const MOVABLE_FRICTION: f64 = 0.7;
+
+/// The most the ground's pivot holds a movable body back with, N, and its gear, N m
+/// (`dynamics2d_engine.cpp`'s `box_linear_friction` and the rest, 1.49 unless the file's
+/// `<friction>` says, which the importer does not read).
+const GROUND_FORCE: f64 = 1.49;
+const GROUND_TORQUE: f64 = 1.49;
+
+/// A movable box's or cylinder's shape in its own frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Solid {
+    Box { half: Vector, height: f64 },
+    Cylinder { radius: f64, height: f64 },
+}
+
+/// A movable box or cylinder in the engine (`CDynamics2DBoxModel`, `CDynamics2DCylinderModel`
+/// with `movable="true"`): a body of the file's mass, held back by a pivot and a gear to the
+/// ground body limited to [`GROUND_FORCE`] and [`GROUND_TORQUE`] (ARGoS's floor friction,
+/// without a bias, so nothing pulls it back to where it was). Its centre and angle are the
+/// engine's state, which [`crate::sim::motion::Mover::place`] writes into the arena after each
+/// tick, where every sensor and the contacts of the next tick read them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mobile {
+    /// Which of the arena's boxes or cylinders it is.
+    pub other: Other,
+    pub solid: Solid,
+    pub centre: Point,
+    /// Chipmunk's angle, never wrapped.
+    pub angle: f64,
+    pub velocity: Velocity,
+    /// The bias velocity, which the next step's move adds and then forgets.
+    pub bias: Velocity,
+    /// The ground pivot's and gear's accumulated impulses.
+    pub friction: [f64; 3],
+    m_inv: f64,
+    i_inv: f64,
+}
+
+impl Mobile {
+    /// A box of `mass` kg: `cpMomentForPoly` over ARGoS's four vertices.
+    pub fn boxed(
+        k: u32,
+        centre: Point,
+        angle: f64,
+        half: Vector,
+        height: f64,
+        mass: f64,
+    ) -> Mobile {
+        let verts = [
+            Vector::new(-half.x, -half.y),
+            Vector::new(-half.x, half.y),
+            Vector::new(half.x, half.y),
+            Vector::new(half.x, -half.y),
+        ];
+        let (mut sum1, mut sum2) = (0.0, 0.0);
+        for i in 0..4 {
+            let (v1, v2) = (verts[i], verts[(i + 1) % 4]);
+            let a = cross(&v2, &v1);
+            let b = v1.dot(&v1) + v1.dot(&v2) + v2.dot(&v2);
+            sum1 += a * b;
+            sum2 += a;
+        }
+        let moment = (mass * sum1) / (6.0 * sum2);
+        Mobile::new(
+            Other::Box(k),
+            Solid::Box { half, height },
+            centre,
+            angle,
+            mass,
+            moment,
+        )
+    }
+
+    /// A cylinder of `mass` kg: ARGoS asks `cpMomentForCircle` for a ring from 0 to the
+    /// diameter (`fRadius + fRadius` where Chipmunk takes a radius), so the moment is twice a
+    /// disc's.
+    pub fn cylinder(
+        k: u32,
+        centre: Point,
+        angle: f64,
+        radius: f64,
+        height: f64,
+        mass: f64,
+    ) -> Mobile {
+        let outer = radius + radius;
+        let moment = mass * (0.5 * (0.0 * 0.0 + outer * outer) + 0.0);
+        Mobile::new(
+            Other::Cylinder(k),
+            Solid::Cylinder { radius, height },
+            centre,
+            angle,
+            mass,
+            moment,
+        )
+    }
+
+    fn new(
+        other: Other,
+        solid: Solid,
+        centre: Point,
+        angle: f64,
+        mass: f64,
+        moment: f64,
+    ) -> Mobile {
+        Mobile {
+            other,
+            solid,
+            centre,
+            angle,
+            velocity: Velocity::default(),
+            bias: Velocity::default(),
+            friction: [0.0; 3],
+            m_inv: 1.0 / mass,
+            i_inv: 1.0 / moment,
+        }
+    }
+
+    /// The contact of a robot's body disc with it, as Chipmunk makes it.
+    fn disc_contact(&self, c: &Point, r: f64) -> Option<Touching> {
+        match self.solid {
+            Solid::Box { half, height } => {
+                BoxGeom::new(self.centre, half, self.angle, height).disc_contact(c, r)
+            }
+            Solid::Cylinder { radius, .. } => disc_disc(c, r, &self.centre, radius),
+        }
+    }
+
+    /// The exact bits, as the digest folds them.
+    pub fn bytes(&self, out: &mut Vec<u8>) {
+        out.extend_from_slice(&self.centre.x.to_le_bytes());
+        out.extend_from_slice(&self.centre.y.to_le_bytes());
+        out.extend_from_slice(&self.angle.to_le_bytes());
+        out.extend_from_slice(&self.velocity.bytes());
+        out.extend_from_slice(&self.bias.bytes());
+        for v in &self.friction {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+}
 
 /// What a robot's body touches.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -377,6 +519,13 @@ impl Mover {
                 }
                 grid.relocate(i, &p.centre());
             }
+            for m in &mut self.mobiles {
+                let (v, b) = (m.velocity, m.bias);
+                m.centre.x += (v.x + b.x) * h;
+                m.centre.y += (v.y + b.y) * h;
+                m.angle += (v.w + b.w) * h;
+                m.bias = Velocity::default();
+            }
             // The narrow phase: every active robot's body disc against what it may touch.
             s.found.clear();
             s.touching.clear();
@@ -387,13 +536,24 @@ impl Mover {
                 }
                 let c = bodies[i].pose.centre();
                 for &k in contact.boxes.candidates(&c) {
+                    if self.movable_boxes.get(k as usize) == Some(&true) {
+                        continue;
+                    }
                     if let Some(t) = contact.boxes.geoms[k as usize].disc_contact(&c, radius) {
                         s.found.push((i, Other::Box(k), t));
                     }
                 }
                 for (k, cyl) in contact.cylinders.iter().enumerate() {
+                    if self.movable_cylinders.get(k) == Some(&true) {
+                        continue;
+                    }
                     if let Some(t) = cyl.disc_contact(&c, radius) {
                         s.found.push((i, Other::Cylinder(k as u32), t));
+                    }
+                }
+                for m in &self.mobiles {
+                    if let Some(t) = m.disc_contact(&c, radius) {
+                        s.found.push((i, m.other, t));
                     }
                 }
                 for (k, t) in edges(&contact.min, &contact.max, &c, radius) {
@@ -430,7 +590,7 @@ impl Mover {
                     s.touches[i] = None;
                 }
             }
-            if s.found.is_empty() {
+            if s.found.is_empty() && self.mobiles.is_empty() {
                 continue;
             }
             // The touching robots: Chipmunk's solve. Body 0 is the ground.
@@ -487,15 +647,36 @@ impl Mover {
                     islands[slot[j]].base
                 }
             };
+            // The movable bodies after the robots, each one body.
+            let first_mobile = dyns.len();
+            for m in &self.mobiles {
+                dyns.push(Dyn {
+                    v: Vector::new(m.velocity.x, m.velocity.y),
+                    w: m.velocity.w,
+                    m_inv: m.m_inv,
+                    i_inv: m.i_inv,
+                    p: m.centre,
+                    ..Dyn::default()
+                });
+            }
+            let mobile_of = |other: Other| {
+                self.mobiles
+                    .iter()
+                    .position(|m| m.other == other)
+                    .map(|k| first_mobile + k)
+            };
             let mut arbiters: Vec<Arbiter> = Vec::with_capacity(s.found.len());
             for &(i, other, t) in &s.found {
                 let a = body_of(i);
-                let b = match other {
-                    Other::Robot(j) => body_of(j as usize),
+                let mobile = mobile_of(other);
+                let b = match (other, mobile) {
+                    (Other::Robot(j), _) => body_of(j as usize),
+                    (_, Some(m)) => m,
                     _ => GROUND,
                 };
-                let u = match other {
-                    Other::Robot(_) => ROBOT_FRICTION * ROBOT_FRICTION,
+                let u = match (other, mobile) {
+                    (Other::Robot(_), _) => ROBOT_FRICTION * ROBOT_FRICTION,
+                    (_, Some(_)) => ROBOT_FRICTION * MOVABLE_FRICTION,
                     _ => ROBOT_FRICTION * STATIC_FRICTION,
                 };
                 let cached = s.touches[i]
@@ -553,6 +734,14 @@ impl Mover {
                 a.w -= isl.grip[2] * a.i_inv;
                 b.w += isl.grip[2] * b.i_inv;
             }
+            for (k, m) in self.mobiles.iter().enumerate() {
+                let d = &mut dyns[first_mobile + k];
+                d.v -= Vector::new(m.friction[0], m.friction[1]) * d.m_inv;
+                d.w -= m.friction[2] * d.i_inv;
+            }
+            let mut friction: Vec<[f64; 3]> = self.mobiles.iter().map(|m| m.friction).collect();
+            let (ground_force, ground_torque) = (GROUND_FORCE * h, GROUND_TORQUE * h);
+            let rest = Velocity::default();
             let (force, torque) = (MAX_FORCE * h, MAX_TORQUE * h);
             for _ in 0..steps.count() {
                 for arb in &mut arbiters {
@@ -592,6 +781,29 @@ impl Mover {
                         torque,
                     );
                 }
+                for (k, acc) in friction.iter_mut().enumerate() {
+                    let body = first_mobile + k;
+                    pivot(&mut dyns, body, None, &rest, acc, ground_force);
+                    gear(&mut dyns, body, None, &rest, acc, ground_torque);
+                }
+            }
+            for ((m, d), acc) in self
+                .mobiles
+                .iter_mut()
+                .zip(&dyns[first_mobile..])
+                .zip(&friction)
+            {
+                m.velocity = Velocity {
+                    x: d.v.x,
+                    y: d.v.y,
+                    w: d.w,
+                };
+                m.bias = Velocity {
+                    x: d.vb.x,
+                    y: d.vb.y,
+                    w: d.wb,
+                };
+                m.friction = *acc;
             }
             for isl in &islands {
                 let (b, g) = (dyns[isl.base], dyns[isl.gripper]);
@@ -712,6 +924,8 @@ mod tests {
             size: [0.1, 2.0],
             yaw_deg: 0.0,
             height: 0.5,
+            movable: false,
+            mass: None,
         }];
         s
     }
@@ -842,5 +1056,109 @@ mod tests {
             let v = mover.velocity(i).unwrap();
             assert!(v.x.abs() < 1e-9, "{v:?}");
         }
+    }
+
+    /// `cyl_movable_pushed`'s layout about the origin: a robot 11.5 cm behind a movable
+    /// body's near side, driven at 10 cm/s into it for 40 ticks.
+    fn pushed(body: BoxSpec, cylinder: Option<(f64, f64)>) -> (Vec<Pose>, Scenario) {
+        let mut s = scenario();
+        s.arena.boxes.clear();
+        let centre = [0.3000367546081543, 0.0];
+        match cylinder {
+            Some((mass, dy)) => {
+                s.arena.cylinders = vec![crate::sim::scenario::CylinderSpec {
+                    id: "c".into(),
+                    centre: [centre[0], dy],
+                    radius: 0.1,
+                    height: 0.2,
+                    movable: true,
+                    mass: Some(mass),
+                }];
+            }
+            None => s.arena.boxes = vec![body],
+        }
+        let mut bodies = [body_at(0.0, 0.0)];
+        let mut arena = test_arena(&s);
+        let mut mover = Mover::new(&s);
+        let mut out = Vec::new();
+        for _ in 0..40 {
+            mover.advance(&arena, &mut bodies, &[(10.0, 10.0)]);
+            mover.place(&mut arena);
+            let (x, y, yaw) = match arena.cylinders.first() {
+                Some(c) => (c.centre.x, c.centre.y, mover.cylinder_angle(0)),
+                None => {
+                    let b = &arena.boxes[0];
+                    (b.centre[0], b.centre[1], b.yaw())
+                }
+            };
+            out.push(bodies[0].pose);
+            out.push(Pose { x, y, yaw });
+        }
+        (out, s)
+    }
+
+    fn body_at(x: f64, y: f64) -> Body {
+        body(x, y, 0.0)
+    }
+
+    fn movable_box(dy: f64) -> BoxSpec {
+        BoxSpec {
+            name: "b".into(),
+            centre: [0.3000367546081543, dy],
+            size: [0.2, 0.2],
+            yaw_deg: 0.0,
+            height: 0.2,
+            movable: true,
+            mass: Some(0.5),
+        }
+    }
+
+    /// fb1 of `cyl_movable_pushed` (ARGoS's poses, shifted by its start at x = -3): the
+    /// 0.1 kg cylinder takes the robot's speed the tick it is met, and the robot does not
+    /// slow down at all.
+    #[test]
+    fn a_light_cylinder_pushed_moves_at_the_robots_speed() {
+        let (p, _) = pushed(movable_box(0.0), Some((0.1, 0.0)));
+        let (robot, cyl) = (p[78], p[79]);
+        assert!(
+            (robot.x - (3.0 - 2.601107142870467)).abs() < 1e-9,
+            "{robot:?}"
+        );
+        assert!((cyl.x - (3.0 - 2.416963245391962)).abs() < 1e-7, "{cyl:?}");
+        assert_eq!((cyl.y, cyl.yaw), (0.0, 0.0));
+        // Untouched until tick 12, as in ARGoS.
+        assert_eq!(p[21].x, 0.3000367546081543);
+        assert!(p[23].x > p[21].x);
+    }
+
+    /// fb2: the 5 kg cylinder costs the robot a millimetre when it is met (ARGoS: 1.032 mm
+    /// behind fb1 from tick 12 on), and then moves at the robot's speed: the 15 N pivot drags
+    /// it against the ground's 1.49 N.
+    #[test]
+    fn a_heavy_cylinder_holds_the_robot_back_a_little() {
+        let (light, _) = pushed(movable_box(0.0), Some((0.1, 0.0)));
+        let (heavy, _) = pushed(movable_box(0.0), Some((5.0, 0.0)));
+        let lag = light[78].x - heavy[78].x;
+        assert!((lag - 0.0010320359242756).abs() < 1e-6, "{lag}");
+        let dx = heavy[79].x - heavy[77].x;
+        assert!((dx - 0.01).abs() < 1e-6, "{dx}");
+    }
+
+    /// fb3, and a box met 6 cm off its centre: the box slides ahead of the robot, and does not
+    /// turn, since the ground's gear holds up to 1.49 N m, more than the robot's 15 N can put
+    /// on it 0.1 m from its centre (ARGoS's offset cylinder keeps its angle below 1e-18).
+    #[test]
+    fn a_box_pushed_off_centre_slides_without_turning() {
+        let (p, _) = pushed(movable_box(0.0), None);
+        assert!(
+            (p[79].x - (3.0 - 2.4169632461246538)).abs() < 1e-7,
+            "{:?}",
+            p[79]
+        );
+        let (q, _) = pushed(movable_box(0.06), None);
+        let b = q[79];
+        assert!(b.x > 0.5, "{b:?}");
+        assert!(b.yaw.abs() < 1e-12, "{b:?}");
+        assert!((b.y - 0.06).abs() < 1e-3, "{b:?}");
     }
 }
