@@ -451,24 +451,61 @@ fn upright(r: &mut Reader, node: Node, position: [f64; 3], orientation: [f64; 3]
     }
 }
 
-/// A `<box>`'s id and size, its movable flag warned of (boxes do not move here).
+/// A `<box>`'s id and size, and its mass when it is movable and pushed ([`movable`]).
 fn box_shape<'a, 'input>(
     r: &mut Reader<'a, 'input>,
     b: Node<'a, 'input>,
-) -> Result<(String, [f64; 3]), String> {
+    pushes: bool,
+) -> Result<(String, [f64; 3], Option<f64>), String> {
     let name = r.required(b, "id")?.to_string();
     let size_text = r.required(b, "size")?;
     let size = r.vector(b, "size", size_text)?;
-    if let Some(m) = r.attr(b, "movable")
-        && m.trim() != "false"
-    {
-        r.warn(
-            b,
-            format!("movable=\"{m}\": imported as a static box (boxes do not move here)"),
-        );
+    let mass = movable(r, b, "box", pushes)?;
+    Ok((name, size, mass))
+}
+
+/// A `<box>`'s or `<cylinder>`'s `movable` and `mass`: the mass of a movable body (ARGoS's
+/// default, [`world::sim::scenario::DEFAULT_MASS`], without one), `None` for a static one. Under
+/// the kinematic model, which cannot push a body, a movable one is imported static with a
+/// warning (`pushes` is false). ARGoS reads a static body's mass not at all.
+fn movable<'a, 'input>(
+    r: &mut Reader<'a, 'input>,
+    n: Node<'a, 'input>,
+    what: &str,
+    pushes: bool,
+) -> Result<Option<f64>, String> {
+    let flag = match r.attr(n, "movable").map(str::trim) {
+        None | Some("false") => false,
+        Some("true") => true,
+        Some(other) => {
+            return Err(r.error(n, "movable", format!("{other:?} is neither true nor false")));
+        }
+    };
+    let mass = r.attr(n, "mass");
+    if !flag {
+        return Ok(None);
     }
-    r.attr(b, "mass");
-    Ok((name, size))
+    let mass = match mass {
+        None => world::sim::scenario::DEFAULT_MASS,
+        Some(text) => {
+            let m = r.number(n, "mass", text)?;
+            if !(m.is_finite() && m > 0.0) {
+                return Err(r.error(n, "mass", format!("{text:?} must be a positive mass (kg)")));
+            }
+            m
+        }
+    };
+    if !pushes {
+        r.warn(
+            n,
+            format!(
+                "movable=\"true\": imported as a static {what} (the kinematic model cannot push \
+                 it; a <dynamics2d> engine would)"
+            ),
+        );
+        return Ok(None);
+    }
+    Ok(Some(mass))
 }
 
 /// What the arena's entities make: boxes, the robots' groups (with the controller each
@@ -485,12 +522,16 @@ struct Entities<'a, 'input> {
     cylinder_lines: HashMap<String, u32>,
     robots: Vec<Robots<'a, 'input>>,
     floor: Option<Floor>,
+    /// The file's motion pushes movable bodies (dynamics2d).
+    pushes: bool,
 }
 
 /// A `<distribute>` of boxes: `count` boxes of `size`, named `prefix` and a number from
 /// `first`, drawn by `position` and `heading`.
 struct BoxDraw {
     prefix: String,
+    /// A movable box's mass.
+    mass: Option<f64>,
     first: u64,
     size: [f64; 3],
     count: u32,
@@ -526,7 +567,7 @@ fn box_entity<'a, 'input>(
     b: Node<'a, 'input>,
     out: &mut Entities<'a, 'input>,
 ) -> Result<(), String> {
-    let (name, size) = box_shape(r, b)?;
+    let (name, size, mass) = box_shape(r, b, out.pushes)?;
     if let Some(first) = out.box_lines.insert(name.clone(), r.line(b)) {
         return Err(r.error(
             b,
@@ -548,16 +589,15 @@ fn box_entity<'a, 'input>(
         size: [size[0], size[1]],
         yaw_deg: orientation[0],
         height: size[2],
-        movable: false,
-        mass: None,
+        movable: mass.is_some(),
+        mass,
     });
     Ok(())
 }
 
 /// `<cylinder id radius height movable mass>` with `<body position orientation>` (or the
-/// beta's attributes): a static cylinder standing on the floor. A movable one is imported
-/// static with a warning, as a movable box is: the world's cylinders are static bodies, with no
-/// mass or pose of their own, and nothing pushes one.
+/// beta's attributes): a cylinder standing on the floor, static, or movable with its mass
+/// under dynamics2d ([`movable`]).
 fn cylinder_entity<'a, 'input>(
     r: &mut Reader<'a, 'input>,
     c: Node<'a, 'input>,
@@ -583,18 +623,7 @@ fn cylinder_entity<'a, 'input>(
     };
     let radius = positive(r, "radius")?;
     let height = positive(r, "height")?;
-    if let Some(m) = r.attr(c, "movable")
-        && m.trim() != "false"
-    {
-        r.warn(
-            c,
-            format!(
-                "movable=\"{m}\": imported as a static cylinder (the world's cylinders are \
-                 static bodies: nothing pushes it)"
-            ),
-        );
-    }
-    r.attr(c, "mass");
+    let mass = movable(r, c, "cylinder", out.pushes)?;
     let Placed {
         node,
         position,
@@ -608,8 +637,8 @@ fn cylinder_entity<'a, 'input>(
         centre: [position[0], position[1]],
         radius,
         height,
-        movable: false,
-        mass: None,
+        movable: mass.is_some(),
+        mass,
     });
     Ok(())
 }
@@ -964,7 +993,7 @@ fn distribute_entity<'a, 'input>(
         }
         "box" => {
             r.take(e);
-            let (prefix, size) = box_shape(r, e)?;
+            let (prefix, size, mass) = box_shape(r, e, out.pushes)?;
             for i in 0..count {
                 let name = format!("{prefix}{}", u64::from(base) + u64::from(i));
                 if let Some(first) = out.box_lines.insert(name.clone(), r.line(e)) {
@@ -979,6 +1008,7 @@ fn distribute_entity<'a, 'input>(
             }
             out.box_draws.push(BoxDraw {
                 prefix,
+                mass,
                 first: u64::from(base),
                 size,
                 count,
@@ -997,8 +1027,12 @@ fn distribute_entity<'a, 'input>(
 fn entities<'a, 'input>(
     r: &mut Reader<'a, 'input>,
     arena: Node<'a, 'input>,
+    pushes: bool,
 ) -> Result<Entities<'a, 'input>, String> {
-    let mut out = Entities::default();
+    let mut out = Entities {
+        pushes,
+        ..Entities::default()
+    };
     for e in arena.children().filter(|e| e.is_element()) {
         match e.tag_name().name() {
             "box" => box_entity(r, e, &mut out)?,
@@ -1278,7 +1312,7 @@ pub fn import(
             format!("{origin}: <loop_functions>: {field}: {problem}")
         })?;
     }
-    let mut found = entities(&mut r, arena)?;
+    let mut found = entities(&mut r, arena, motion != MotionModel::Kinematic)?;
     s.arena.boxes = std::mem::take(&mut found.boxes);
     s.arena.cylinders = std::mem::take(&mut found.cylinders);
     s.arena.lights = lights(&mut r, arena)?;
@@ -1320,8 +1354,8 @@ pub fn import(
                     size: [b.size[0], b.size[1]],
                     yaw_deg: p.yaw.to_degrees(),
                     height: b.size[2],
-                    movable: false,
-                    mass: None,
+                    movable: b.mass.is_some(),
+                    mass: b.mass,
                 });
             }
         }

@@ -900,6 +900,50 @@ fn a_cylinder_imports_as_an_arena_entity() {
     );
 }
 
+/// Under a `<dynamics2d>` engine a movable box or cylinder is imported movable, with its mass
+/// (ARGoS's 1 kg without one), and written and read back as a scenario file; a bad `movable`
+/// or `mass` is refused with the line and attribute.
+#[test]
+fn a_movable_body_imports_movable_under_dynamics2d() {
+    let cylinder = r#"<cylinder id="can" radius="0.1" height="0.2" movable="true" mass="0.1"><body position="1,1,0" orientation="0,0,0"/></cylinder>"#;
+    let crate_box = r#"<box id="crate" size="0.2,0.2,0.2" movable="true"><body position="-1,1,0" orientation="0,0,0"/></box>"#;
+    let with = |extra: &str| own().replace("  </arena>", &format!("    {extra}\n  </arena>"));
+    let im = import_alone(&with(&format!("{cylinder}\n{crate_box}"))).unwrap();
+    let s = &im.scenario;
+    assert_eq!(s.motion, MotionModel::Dynamics2d { iterations: 10 });
+    let can = s.arena.cylinders.iter().find(|c| c.id == "can").unwrap();
+    assert!(can.movable);
+    assert_eq!(can.mass, Some(0.1));
+    let b = s.arena.boxes.iter().find(|b| b.name == "crate").unwrap();
+    assert!(b.movable);
+    assert_eq!(b.mass, Some(world::sim::scenario::DEFAULT_MASS));
+    let w = im.warnings.join("\n");
+    assert!(!w.contains("movable"), "{w}");
+    let back = Scenario::from_toml_str(&s.to_toml_string(), "back", &[]).unwrap();
+    assert_eq!(back.arena.cylinders, s.arena.cylinders);
+    assert_eq!(back.arena.boxes, s.arena.boxes);
+    for (from, to, want) in [
+        (
+            r#"mass="0.1""#,
+            r#"mass="-1""#,
+            "<cylinder> attribute `mass`: \"-1\" must be a positive mass",
+        ),
+        (
+            r#"mass="0.1""#,
+            r#"mass="nan""#,
+            "<cylinder> attribute `mass`",
+        ),
+        (
+            r#"movable="true""#,
+            r#"movable="yes""#,
+            "<cylinder> attribute `movable`: \"yes\" is neither",
+        ),
+    ] {
+        let e = import_alone(&with(&cylinder.replace(from, to))).unwrap_err();
+        assert!(e.contains(want), "`{want}` not in: {e}");
+    }
+}
+
 /// Bad cylinders are refused, naming the file, the line and the attribute.
 #[test]
 fn a_bad_cylinder_is_refused_with_line_and_attribute() {
