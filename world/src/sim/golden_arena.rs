@@ -10,8 +10,8 @@
 //! scenario: their robots never drive.)
 //!
 //! What the world does not simulate refuses the case that needs it, with the reason, and the
-//! file's other cases still run: an image that cannot be read, movable boxes and cylinders, a
-//! sensor or attribute no device reads, a script action other than the wheels', the range and
+//! file's other cases still run: an image that cannot be read, a movable body without a
+//! positive mass, a sensor or attribute no device reads, a script action other than the wheels', the range and
 //! bearing's, the scanner's drive, the LEDs' and the camera's. A case ARGoS itself stopped on
 //! checks what the world does with it instead (`crate::sim::golden_stops`). Readings of tick 0
 //! (inside ARGoS's `init()`) are not compared: the world senses from its first step on.
