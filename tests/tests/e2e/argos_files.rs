@@ -4,6 +4,8 @@
 //! 5 m x 5 m arena with walls and boxes, ten foot-bots distributed uniformly running one Lua
 //! controller and two placed by hand running another, its `random_seed` and `length` taken
 //! as ARGoS takes them. In process and with one agent process per robot it is the same run.
+//! Other files of the folder each bring one feature: a floor image, robots of their own
+//! ranges, movable bodies pushed under dynamics2d.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -161,4 +163,34 @@ fn foot_bots_of_their_own_ranges_run_alike_in_both_transports() {
     std::fs::write(&copy, alike).unwrap();
     let (plain, _) = run_file(copy.to_str().unwrap(), "inproc", &format!("{id}a"), &[]);
     assert_ne!(digest(&inproc), digest(&plain));
+}
+
+/// `pushed_cylinder.argos`: two foot-bots under dynamics2d push a movable cylinder and a
+/// movable box east (`push.lua`, which slows while its front proximity sensors see the body
+/// it pushes): in process and with agent processes it is the same run, and the bodies are
+/// pushed: with both static the robots stop at them, and the run is another.
+#[test]
+fn robots_push_movable_bodies_alike_in_both_transports() {
+    let id = run_id("argospush");
+    let (inproc, said) = run_file("pushed_cylinder.argos", "inproc", &id, &[]);
+    let (shm, _) = run_file("pushed_cylinder.argos", "shm", &id, &[]);
+    assert_clean(&id);
+    for r in [&inproc, &shm] {
+        assert_eq!(
+            (r["robots"].as_u64(), r["ticks"].as_u64()),
+            (Some(2), Some(150)),
+            "{r}"
+        );
+    }
+    assert_eq!(digest(&inproc), digest(&shm));
+    assert!(!said.contains("movable"), "imported movable:\n{said}");
+    let text = std::fs::read_to_string(folder().join("pushed_cylinder.argos")).unwrap();
+    let script = folder().join("../lua/push.lua");
+    let fixed = text
+        .replace(r#"movable="true""#, r#"movable="false""#)
+        .replace("../lua/push.lua", script.to_str().unwrap());
+    let copy = scratch_dir("argos-files").join(format!("{id}-static.argos"));
+    std::fs::write(&copy, fixed).unwrap();
+    let (still, _) = run_file(copy.to_str().unwrap(), "inproc", &format!("{id}s"), &[]);
+    assert_ne!(digest(&inproc), digest(&still));
 }

@@ -154,6 +154,22 @@ mod tests {
         assert_ne!(base, d.hex(), "motion state");
     }
 
+    /// A world without movable bodies writes nothing beside its robots, and the digest is the
+    /// robots' alone, as it always was; a movable body's state changes it.
+    #[test]
+    fn nothing_beside_the_robots_leaves_the_digest_as_it_was() {
+        let b = bodies();
+        let (s, c, p) = ([0u8; 3], [false; 3], [[0u8; 10]; 3]);
+        let mut robots = Digest::new();
+        robots.fold_tick(1, &b, kinematic, two_bytes(&s, &c), payloads(&p));
+        let mut world = Digest::new();
+        world.fold_tick(1, &b, kinematic, two_bytes(&s, &c), payloads(&p));
+        world.fold_world(|_| {});
+        assert_eq!(robots.hex(), world.hex());
+        world.fold_world(|out| out.extend_from_slice(&0.5f64.to_le_bytes()));
+        assert_ne!(robots.hex(), world.hex());
+    }
+
     #[test]
     fn ticks_are_folded_in_order() {
         let b = bodies();

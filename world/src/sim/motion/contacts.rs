@@ -22,6 +22,11 @@
 //! velocity from step to step and from tick to tick ([`Touch`]), and that state goes into the
 //! digest; the step after its last contact it is one body again.
 //!
+//! A movable box or cylinder ([`Mobile`]) is a body of every step's solve, moved first with
+//! the robots and held back by its two ground friction joints, which are solved after every
+//! robot's joints (that order reproduces `cyl_movable_pushed` exactly). Its contacts are the
+//! robots' that drive into it, with a friction of 0.7 times 0.7.
+//!
 //! The solver's order is the world's, by body index, where Chipmunk's is its spatial index's:
 //! the contacts first, robot by robot in index order, each robot's against the boxes (by
 //! index), the cylinders (by index), the arena's edges and then the robots of higher index;
@@ -200,7 +205,8 @@ impl Mobile {
     }
 }
 
-/// What a robot's body touches.
+/// What a robot's body touches: a box or cylinder, static or movable, by its index in the
+/// arena.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Other {
     Box(u32),
