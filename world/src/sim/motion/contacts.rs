@@ -1157,7 +1157,7 @@ mod tests {
     fn a_box_pushed_off_centre_slides_without_turning() {
         let (p, _) = pushed(movable_box(0.0), None);
         assert!(
-            (p[79].x - (3.0 - 2.4169632461246538)).abs() < 1e-7,
+            (p[79].x - (3.0 - 2.416963246124654)).abs() < 1e-7,
             "{:?}",
             p[79]
         );
