@@ -34,9 +34,21 @@ pub fn signed_normalize(mut a: f64) -> f64 {
 
 /// ARGoS's `NormalizedDifference(a, b)`: `a - b` wrapped into [-pi, pi) through `fmod`, so
 /// that a direction straight behind is -pi (as ARGoS's camera reports it), not pi.
+///
+/// `fmod`'s remainder is exact, so where `x = a - b + pi` lies within two turns of zero it
+/// is found without the call, bit for bit: `x` itself below one turn, `x - 2 pi` (exact, as
+/// `x` is within a factor of two of `2 pi`) from one turn to two. Two angles in [-pi, pi],
+/// as a blob's direction and a robot's yaw, always fall there.
 #[inline]
 pub fn normalized_difference(a: f64, b: f64) -> f64 {
-    let mut r = (a - b + PI) % TWO_PI;
+    let x = a - b + PI;
+    let mut r = if x.abs() < TWO_PI {
+        x
+    } else if (TWO_PI..2.0 * TWO_PI).contains(&x) {
+        x - TWO_PI
+    } else {
+        x % TWO_PI
+    };
     if r < 0.0 {
         r += TWO_PI;
     }
@@ -83,6 +95,42 @@ mod tests {
         assert_eq!(normalized_difference(PI, 0.0), -PI);
         assert_eq!(normalized_difference(0.5, 0.25), 0.25);
         assert!((normalized_difference(-3.0, 1.0) - (TWO_PI - 4.0)).abs() < 1e-12);
+    }
+
+    /// ARGoS's `fmod` form, operation for operation.
+    fn normalized_difference_by_fmod(a: f64, b: f64) -> f64 {
+        let mut r = (a - b + PI) % TWO_PI;
+        if r < 0.0 {
+            r += TWO_PI;
+        }
+        r - PI
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn the_normalized_difference_is_fmod_s_bit_for_bit(
+            a in -20.0f64..20.0,
+            b in -20.0f64..20.0,
+            edge in proptest::sample::select(vec![0.0, PI, -PI, TWO_PI, -TWO_PI, 3.0 * PI, -3.0 * PI]),
+            nudge in -2i64..=2,
+        ) {
+            let near = f64::from_bits((edge + PI).to_bits().wrapping_add_signed(nudge)) - PI;
+            for (a, b) in [(a, b), (near, 0.0), (a, a - near), (PI, -PI), (-PI, PI)] {
+                let want = normalized_difference_by_fmod(a, b);
+                let got = normalized_difference(a, b);
+                proptest::prop_assert_eq!(got.to_bits(), want.to_bits(), "{} - {}", a, b);
+            }
+        }
+    }
+
+    #[test]
+    fn a_difference_that_is_not_finite_stays_so() {
+        assert!(normalized_difference(f64::NAN, 0.0).is_nan());
+        assert!(normalized_difference(f64::INFINITY, 0.0).is_nan());
+        assert_eq!(
+            normalized_difference(1e300, 0.0).to_bits(),
+            normalized_difference_by_fmod(1e300, 0.0).to_bits()
+        );
     }
 
     #[test]
