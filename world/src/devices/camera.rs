@@ -37,7 +37,7 @@ use protocol::devices::leds::{LEDS, RING};
 
 use super::light::Ray;
 use super::noise::{self, Draws, Key, Purpose, Source};
-use super::rig::{Near, Nearby};
+use super::rig::{Near, NearBox, Nearby};
 use super::{Compare, Device, GoldenPart, Problem, Reach, Solid, View};
 use crate::sim::geometry::{CULL_MARGIN, Point, RobotShape};
 use crate::sim::scenario::Scenario;
@@ -153,9 +153,12 @@ impl Grid {
         g
     }
 
-    /// A coordinate's cell along axis `a`, clamped to the grid.
+    /// A coordinate's cell along axis `a`, clamped to the grid: ARGoS's `floor`, which the
+    /// truncation of a cast gives wherever it is not negative, and wherever it is the clamp
+    /// gives 0 either way (so no call of `floor`).
+    #[inline]
     fn at(&self, a: usize, v: f64) -> u32 {
-        (((v - self.min[a]) * self.inv[a]).floor() as i64).clamp(0, self.cells[a] - 1) as u32
+        (((v - self.min[a]) * self.inv[a]) as i64).clamp(0, self.cells[a] - 1) as u32
     }
 
     /// The cell of a point as (layer, row, column).
@@ -200,13 +203,24 @@ fn noisy(p: [f64; 2], std_dev: f64, d: &mut Draws) -> [f64; 2] {
 }
 
 /// A camera's working space for one tick: the blobs found so far in the order they were
-/// found, their runs in ARGoS's grid, and the robots that might hide the LEDs of the robot
-/// being looked at.
+/// found, their runs in ARGoS's grid, and the robots, boxes and cylinders that might hide the
+/// LEDs of the robot being looked at.
 #[derive(Default)]
 pub struct Sight {
     blobs: Vec<Blob>,
     found: Vec<Found>,
     occluders: Vec<Near>,
+    boxes: Vec<NearBox>,
+    cylinders: Vec<NearBox>,
+}
+
+/// The bodies that may hide a point from a camera, beside the point's own robot: every one
+/// near the camera for a light, those [`Model::hiders`] and [`Model::cover`] keep for the LEDs
+/// of one robot.
+struct Cover<'a> {
+    robots: &'a [Near],
+    boxes: &'a [NearBox],
+    cylinders: &'a [NearBox],
 }
 
 /// A run of blobs found (`len` of them from `start` in [`Sight::blobs`]) that ARGoS's grid
@@ -249,17 +263,27 @@ struct Culls {
     /// LED_RING_ELEVATION)`: a robot wholly within that share cannot hide the LED
     /// ([`Model::hiders`]).
     clear: f64,
+    /// Per LED, where [`Culls::outside`] holds and the LED is lower than a robot's top, and
+    /// the top lower than the camera, each by the margin: the share of the way from the camera
+    /// to the LED at which the ray comes down to the top's height ([`Model::body_surely_hides`]).
+    top_share: [Option<f64>; LEDS],
 }
 
 impl Culls {
     fn new(shape: &RobotShape, offsets: &[[f64; 3]; LEDS]) -> Culls {
         let ring_outside = LED_RING_RADIUS - shape.radius >= CULL_MARGIN;
+        let outside = std::array::from_fn(|k| k < RING && ring_outside);
         Culls {
             above: std::array::from_fn(|k| {
                 offsets[k][2] < ELEVATION && offsets[k][2] > shape.height + CULL_MARGIN
             }),
-            outside: std::array::from_fn(|k| k < RING && ring_outside),
+            outside,
             clear: (ELEVATION - shape.height - CULL_MARGIN) / (ELEVATION - LED_RING_ELEVATION),
+            top_share: std::array::from_fn(|k| {
+                let h = offsets[k][2];
+                (outside[k] && h + CULL_MARGIN < shape.height && shape.height + CULL_MARGIN < ELEVATION)
+                    .then(|| (ELEVATION - shape.height) / (ELEVATION - h))
+            }),
         }
     }
 }
@@ -273,15 +297,16 @@ fn grid_key(layer: u32, row: u32, col: u32, entity: u32) -> u128 {
 impl Model {
     /// A blob for the point `p` if the camera at `cam` (yaw `yaw`, seeing `half` metres to
     /// either side) sees it; `None` when it is outside the square, too high, in a layer of the
-    /// grid the camera does not visit (`visited` false), or hidden. `robots` holds every robot
+    /// grid the camera does not visit (`visited` false), or hidden. `cover` holds every body
     /// but `owner` that can hide it (more are only slower); `owner` is the robot the LED
     /// belongs to and the LED's number (`None` for a light). With noise, its place is drawn
     /// from `draws`.
     #[allow(clippy::too_many_arguments)]
+    #[inline]
     fn see(
         &self,
         v: &View<'_>,
-        robots: &[Near],
+        cover: &Cover<'_>,
         owner: Option<(&Solid, usize)>,
         (cam, yaw, half): (&[f64; 3], f64, f64),
         (p, visited): ([f64; 3], bool),
@@ -296,10 +321,10 @@ impl Model {
             start: *cam,
             end: p,
         };
-        let dist = (rel[0] * rel[0] + rel[1] * rel[1]).sqrt();
-        if self.hidden(v, robots, owner, &ray, &rel, dist) {
+        if self.hidden(v, cover, owner, &ray, &rel) {
             return None;
         }
+        let dist = (rel[0] * rel[0] + rel[1] * rel[1]).sqrt();
         let (dist, xy) = match draws {
             Some(d) => {
                 let xy = noisy([rel[0], rel[1]], self.noise_std_dev, d);
@@ -315,19 +340,19 @@ impl Model {
         })
     }
 
-    /// Whether a body hides the end of `ray` (`rel` its horizontal way, `dist` long): a box, a
-    /// cylinder, the LED's own robot, or one of `robots`. Only a body within the end's
-    /// distance of the camera, and within its own extent of the ray's line, can meet the ray:
-    /// the others are skipped before the exact test, and so is every robot for an LED
-    /// [`Culls::above`] them.
+    /// Whether a body hides the end of `ray` (`rel` its way from the camera): the LED's own
+    /// robot (first: it hides most of the LEDs hidden, and needs no distance), or a box, a
+    /// cylinder or a robot of `cover`. Only a body within the end's distance of the camera,
+    /// and within its own extent of the ray's line, can meet the ray: the others are skipped
+    /// before the exact test, and so is every robot for an LED [`Culls::above`] them.
+    #[inline]
     fn hidden(
         &self,
         v: &View<'_>,
-        robots: &[Near],
+        cover: &Cover<'_>,
         owner: Option<(&Solid, usize)>,
         ray: &Ray,
         rel: &[f64; 3],
-        dist: f64,
     ) -> bool {
         let robots_may = owner.is_none_or(|(_, k)| !self.culls.above[k]);
         if robots_may
@@ -337,18 +362,22 @@ impl Model {
         {
             return true;
         }
+        if cover.boxes.is_empty() && cover.cylinders.is_empty() && (cover.robots.is_empty() || !robots_may) {
+            return false;
+        }
+        let dist = (rel[0] * rel[0] + rel[1] * rel[1]).sqrt();
         let extent = self.shape.extent() + 1e-9;
         let geoms = &v.scene.boxes.geoms;
-        v.near
+        cover
             .boxes
             .iter()
             .any(|b| b.dist <= dist && ray.box_hides(&geoms[b.index as usize]))
-            || v.near
+            || cover
                 .cylinders
                 .iter()
                 .any(|b| ray.cylinder_hides(&v.scene.cylinders[b.index as usize]))
             || robots_may
-                && robots.iter().any(|n| {
+                && cover.robots.iter().any(|n| {
                     if n.dist > dist + extent
                         || (rel[0] * n.rel.y - rel[1] * n.rel.x).abs() > extent * dist
                     {
@@ -376,7 +405,10 @@ impl Model {
         let a = [-rel[0], -rel[1]];
         let q = [p[0] - o.centre.x, p[1] - o.centre.y];
         let body_clear = self.culls.outside[k] && q[0] * a[0] + q[1] * a[1] >= 0.0;
-        if !body_clear && ray.disc_hides(&o.centre, s.radius, s.height) {
+        if !body_clear
+            && (self.body_surely_hides(ray, &o.centre, k)
+                || ray.disc_hides(&o.centre, s.radius, s.height))
+        {
             return true;
         }
         if s.gripper_radius <= 0.0 {
@@ -387,6 +419,52 @@ impl Model {
         let gripper_clear = (q[0] * a[0] + q[1] * a[1] >= 0.0 && q[0] * q[0] + q[1] * q[1] > r * r)
             || (a[0] * q[1] - a[1] * q[0]).powi(2) > r * r * (a[0] * a[0] + a[1] * a[1]);
         !gripper_clear && ray.disc_hides(&o.gripper, s.gripper_radius, s.height)
+    }
+
+    /// Whether the body disc centred at `c` surely hides its own ring LED `k`, the end of
+    /// `ray`, on its far side (the LED's way to the camera heads towards `c`; false on the
+    /// near side): true only where
+    /// [`Ray::disc_hides`] answers true, false where it may not (the exact test then decides).
+    /// Most far-side LEDs are hidden, and this proof costs no root and no division.
+    ///
+    /// Let the camera `C` lie outside the disc by more than the ring's radius again (so the
+    /// LED, within the ring's radius of `c`, is much nearer to `c` than `C` is), and `Q` be the
+    /// point of the segment at which the ray comes down to the top ([`Culls::top_share`]). If
+    /// `Q` lies inside the disc by the margin, the segment enters the disc before it (at a
+    /// fraction at least the margin over the length past 0, as `C` is outside), so Chipmunk's
+    /// query finds the entry, and the ray there is at the side (hidden, the entry before the
+    /// end) or above it, when the top face's point is `Q` itself, inside (hidden). If `Q` lies
+    /// outside the disc by the margin and `c` projects beyond it, and the segment's line passes
+    /// within the radius less the margin of `c`, the segment enters the disc after `Q`, where
+    /// the ray is lower than the top by at least the margin's share of its descent: a side hit,
+    /// before the end (the LED lies outside the disc and `c` projects between the ends). Each
+    /// margin is [`CULL_MARGIN`], far above the rounding of either computation.
+    #[inline]
+    fn body_surely_hides(&self, ray: &Ray, c: &Point, k: usize) -> bool {
+        let Some(share) = self.culls.top_share[k] else {
+            return false;
+        };
+        let r = self.shape.radius;
+        let w = [ray.start[0] - c.x, ray.start[1] - c.y];
+        let far = r + 2.0 * LED_RING_RADIUS;
+        if w[0] * w[0] + w[1] * w[1] <= far * far {
+            return false;
+        }
+        let d = [ray.end[0] - ray.start[0], ray.end[1] - ray.start[1]];
+        // The far side: from the LED, the way back to the camera heads towards `c`.
+        if (ray.end[0] - c.x) * d[0] + (ray.end[1] - c.y) * d[1] <= 0.0 {
+            return false;
+        }
+        let e = [w[0] + share * d[0], w[1] + share * d[1]];
+        let e2 = e[0] * e[0] + e[1] * e[1];
+        let (lo, hi) = (r - CULL_MARGIN, r + CULL_MARGIN);
+        if e2 < lo * lo {
+            return true;
+        }
+        let cross = d[0] * w[1] - d[1] * w[0];
+        e2 > hi * hi
+            && e[0] * d[0] + e[1] * d[1] < 0.0
+            && cross * cross < lo * lo * (d[0] * d[0] + d[1] * d[1])
     }
 
     /// Whether any LED of robot `n` (the ring and the beacon lie within [`LED_RING_RADIUS`]
@@ -405,7 +483,7 @@ impl Model {
     /// Such a robot is at most the LED's distance plus its extent from the camera, and within
     /// its extent of the camera-to-LED line; that line turns from the line to the centre by
     /// at most `asin(R / d)` (R the ring's radius, d the centre's distance), which moves a
-    /// point at distance `r` by at most `r * asin(R / d)`.
+    /// point at distance `r` by at most `r * asin(R / d)`, less than `r * tan(asin(R / d))`.
     ///
     /// And a robot's footprint lies within its extent `e` of its centre, so every point of it
     /// the ray passes over is at most `m.dist + e` from the camera; the ray to a ring LED at
@@ -429,7 +507,9 @@ impl Model {
         }
         let extent = self.shape.extent() + 1e-9;
         let reach = d + LED_RING_RADIUS + extent + 1e-9;
-        let width = (extent + reach * (LED_RING_RADIUS / d).asin()) * (1.0 + 1e-9) + 1e-9;
+        // asin(x) <= tan(asin(x)) = x / sqrt(1 - x²), here x < 1/2.
+        let x = LED_RING_RADIUS / d;
+        let width = (extent + reach * (x / (1.0 - x * x).sqrt())) * (1.0 + 1e-9) + 1e-9;
         let low = (d - LED_RING_RADIUS) * self.culls.clear - extent - CULL_MARGIN;
         into.clear();
         let limit = nearby.ring_limit(reach);
@@ -440,6 +520,49 @@ impl Model {
                 && (c.x * m.rel.y - c.y * m.rel.x).abs() <= width * d
         }));
         into
+    }
+
+    /// The boxes and cylinders near the camera `cam` that can hide an LED of robot `target`,
+    /// into `boxes` and `cylinders`. The LEDs lie within [`LED_RING_RADIUS`] of its centre
+    /// `c`, so every segment from the camera to one lies within that radius of the segment
+    /// from the camera to `c` (their points at a share `s` of the way are `s` times the LED's
+    /// offset apart). A footprint within `ρ` of its own centre (a box's circumradius, a
+    /// cylinder's radius) farther than `ρ` plus the ring's radius plus [`CULL_MARGIN`] from that
+    /// segment touches none of them: Chipmunk's query finds no entry, and the top face is
+    /// tested only after one.
+    fn cover<'a>(
+        &self,
+        v: &View<'_>,
+        cam: &[f64; 3],
+        target: &Point,
+        (boxes, cylinders): (&'a mut Vec<NearBox>, &'a mut Vec<NearBox>),
+    ) -> (&'a [NearBox], &'a [NearBox]) {
+        let a = [cam[0], cam[1]];
+        let d = [target.x - a[0], target.y - a[1]];
+        let len2 = d[0] * d[0] + d[1] * d[1];
+        let apart = |c: &Point, rho: f64| {
+            let w = [c.x - a[0], c.y - a[1]];
+            let t = if len2 > 0.0 {
+                ((w[0] * d[0] + w[1] * d[1]) / len2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let e = [w[0] - t * d[0], w[1] - t * d[1]];
+            let reach = rho + LED_RING_RADIUS + CULL_MARGIN;
+            e[0] * e[0] + e[1] * e[1] > reach * reach
+        };
+        let geoms = &v.scene.boxes.geoms;
+        boxes.clear();
+        boxes.extend(v.near.boxes.iter().filter(|b| {
+            let g = &geoms[b.index as usize];
+            !apart(&Point::from(g.pose.translation.vector), g.circumradius)
+        }));
+        cylinders.clear();
+        cylinders.extend(v.near.cylinders.iter().filter(|b| {
+            let g = &v.scene.cylinders[b.index as usize];
+            !apart(&g.centre, g.radius())
+        }));
+        (boxes, cylinders)
     }
 
     /// The (row, column) of the grid's cell that holds every LED of a robot centred at `c`,
@@ -635,6 +758,8 @@ impl Device for Model {
             blobs,
             found,
             occluders,
+            boxes,
+            cylinders,
         } = sight;
         blobs.clear();
         found.clear();
@@ -650,9 +775,14 @@ impl Device for Model {
         let mut draws = (self.noise_std_dev > 0.0).then(|| self.noise.draws(v.index));
         for (k, l) in self.lights.iter().enumerate() {
             let visited = (self.layers.0..=self.layers.1).contains(&self.grid.at(2, l.position[2]));
+            let cover = Cover {
+                robots: &v.near.robots,
+                boxes: &v.near.boxes,
+                cylinders: &v.near.cylinders,
+            };
             if let Some(blob) = self.see(
                 v,
-                &v.near.robots,
+                &cover,
                 None,
                 camera,
                 (l.position, visited),
@@ -679,8 +809,14 @@ impl Device for Model {
                 if !self.ring_may_show(n, half) {
                     continue;
                 }
-                let hiders = self.hiders(v.near, n, occluders);
                 let o = &v.scene.solids[j];
+                let (near_boxes, near_cylinders) =
+                    self.cover(v, &cam, &o.centre, (&mut *boxes, &mut *cylinders));
+                let cover = Cover {
+                    robots: self.hiders(v.near, n, occluders),
+                    boxes: near_boxes,
+                    cylinders: near_cylinders,
+                };
                 // The heading's cosine and sine are the yaw's `sin_cos`.
                 let (sin, cos) = (o.heading.im, o.heading.re);
                 // One run for the robot when its LEDs share a cell, else one per blob.
@@ -698,7 +834,7 @@ impl Device for Model {
                     ];
                     let layer = self.led_layers[k];
                     let seen = (p, layer.is_some());
-                    let Some(blob) = self.see(v, hiders, Some((o, k)), camera, seen, *colour, &mut draws)
+                    let Some(blob) = self.see(v, &cover, Some((o, k)), camera, seen, *colour, &mut draws)
                     else {
                         continue;
                     };
@@ -981,6 +1117,112 @@ mod tests {
         for bad in ["4,4", "4,0,4", "4,4,4,4", "a,b,c", "4.5,4,4"] {
             assert!(parse_grid_size(bad).is_err(), "{bad}");
         }
+    }
+
+    /// A camera placed for [`a_body_surely_hides_only_what_the_exact_test_hides`]: LED `k`
+    /// of a robot at the origin turned by `yaw`, and the camera placed so that either the
+    /// point where its ray comes down to the top lies `off` outside the body's edge in the
+    /// direction `at` (`by_top`), or the segment's line passes `off` outside the edge on the
+    /// side `at` picks, the camera `len` from the LED.
+    fn placed_camera(m: &Model, k: usize, yaw: f64, by_top: bool, at: f64, off: f64, len: f64) -> Ray {
+        let (sin, cos) = yaw.sin_cos();
+        let o = m.offsets[k];
+        let led = [o[0] * cos - o[1] * sin, o[0] * sin + o[1] * cos, o[2]];
+        let r = m.shape.radius + off;
+        let cam = if by_top {
+            let share = (ELEVATION - m.shape.height) / (ELEVATION - led[2]);
+            let q = [r * at.cos(), r * at.sin()];
+            [
+                led[0] + (q[0] - led[0]) / (1.0 - share),
+                led[1] + (q[1] - led[1]) / (1.0 - share),
+            ]
+        } else {
+            // The line through the LED tangent to the circle of radius `r` about the origin.
+            let l = led[0].hypot(led[1]);
+            let side = if at.sin() >= 0.0 { 1.0 } else { -1.0 };
+            let base = led[1].atan2(led[0]) + std::f64::consts::PI;
+            let turn = side * (r / l).clamp(-1.0, 1.0).asin();
+            let dir = [(base + turn).cos(), (base + turn).sin()];
+            [led[0] + dir[0] * len, led[1] + dir[1] * len]
+        };
+        Ray {
+            start: [cam[0], cam[1], ELEVATION],
+            end: led,
+        }
+    }
+
+    proptest::proptest! {
+        /// The far side's proof of occlusion never claims an LED the exact test sees, for
+        /// robots of any size and height, cameras anywhere, and cameras placed so that the
+        /// ray's descent to the top, or its line, grazes the body's edge.
+        #[test]
+        fn a_body_surely_hides_only_what_the_exact_test_hides(
+            radius in 0.04f64..0.1,
+            height in 0.05f64..0.3,
+            k in 0usize..RING,
+            yaw in -3.2f64..3.2,
+            place in 0u8..3,
+            at in -3.2f64..3.2,
+            off in proptest::prop_oneof![
+                proptest::strategy::Just(0.0),
+                proptest::strategy::Just(1e-9),
+                proptest::strategy::Just(-1e-9),
+                proptest::strategy::Just(1.5e-7),
+                proptest::strategy::Just(-1.5e-7),
+                -0.05f64..0.05
+            ],
+            len in 0.05f64..1.2,
+            free in (-1.2f64..1.2, -1.2f64..1.2),
+        ) {
+            let mut s = Scenario::default_landmarks();
+            s.devices.camera = Some(Spec::default());
+            s.devices.leds = Some(Default::default());
+            let mut m = Model::new(&Spec::default(), &s, 1);
+            m.shape = RobotShape { radius, gripper_radius: 0.0, height };
+            m.culls = Culls::new(&m.shape, &m.offsets);
+            let ray = match place {
+                0 => placed_camera(&m, k, yaw, true, at, off, len),
+                1 => placed_camera(&m, k, yaw, false, at, off, len),
+                _ => Ray {
+                    start: [free.0, free.1, ELEVATION],
+                    end: placed_camera(&m, k, yaw, true, at, off, len).end,
+                },
+            };
+            let c = Point::origin();
+            if m.body_surely_hides(&ray, &c, k) {
+                proptest::prop_assert!(ray.disc_hides(&c, radius, height), "{:?}", (ray.start, ray.end));
+            }
+        }
+    }
+
+    /// In the bench's crowd the proof settles most far-side LEDs: a camera 0.3 m and 0.7 m
+    /// from a foot-bot proves every LED it cannot see at all hidden, and the exact test agrees.
+    #[test]
+    fn the_far_side_of_a_foot_bot_is_proved_hidden() {
+        let mut s = Scenario::default_landmarks();
+        s.devices.camera = Some(Spec::default());
+        s.devices.leds = Some(Default::default());
+        let m = Model::new(&Spec::default(), &s, 1);
+        let c = Point::origin();
+        let mut proved = 0;
+        for dist in [0.3, 0.7] {
+            for k in 0..RING {
+                let end = {
+                    let o = m.offsets[k];
+                    [o[0], o[1], o[2]]
+                };
+                let ray = Ray {
+                    start: [dist, 0.0, ELEVATION],
+                    end,
+                };
+                let exact = ray.disc_hides(&c, m.shape.radius, m.shape.height);
+                if m.body_surely_hides(&ray, &c, k) {
+                    assert!(exact, "{dist} m, LED {k}");
+                    proved += 1;
+                }
+            }
+        }
+        assert!(proved >= 8, "{proved} of the far side's LEDs proved hidden");
     }
 
     #[test]
