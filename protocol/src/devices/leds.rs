@@ -47,6 +47,7 @@ impl Setting {
     }
 
     /// Whether some LED is lit.
+    #[inline]
     pub fn lit(&self) -> bool {
         self.colours.iter().any(|c| *c != Rgb::BLACK)
     }

@@ -202,6 +202,23 @@ impl Ray {
 }
 
 impl Model {
+    /// How far from a sensor at `c` (on the floor) a robot's centre can be and the robot still
+    /// hide `light`: the ray climbs from the floor to the light, over a robot's top (by the
+    /// margin) beyond `s0 = (top + margin) d / z` of the way (`d` the light's horizontal
+    /// distance, `z` its height), so a robot whose footprint lies wholly beyond `s0` meets it
+    /// above its side, and the ray crosses the top's plane nearer than `s0`, off its
+    /// footprint: neither of [`Ray::robot_hides`]'s tests hides. `None` for a light no higher
+    /// than a robot's top, which any robot may hide.
+    fn robots_reach(&self, c: &Point, light: &Light) -> Option<f64> {
+        let top = self.shape.height + CULL_MARGIN;
+        let z = light.position[2];
+        if z <= top {
+            return None;
+        }
+        let d = (light.position[0] - c.x).hypot(light.position[1] - c.y);
+        Some(top * d / z + self.shape.extent() + 2.0 * CULL_MARGIN)
+    }
+
     /// The sums over the lights, not yet clamped.
     fn sense_exact(&self, v: &View<'_>, out: &mut Reading) {
         *out = self.dark;
@@ -219,11 +236,26 @@ impl Model {
             };
             let hidden = v.scene.boxes.geoms.iter().any(|g| ray.box_hides(g))
                 || v.scene.cylinders.iter().any(|g| ray.cylinder_hides(g))
-                || v.scene
-                    .solids
-                    .iter()
-                    .enumerate()
-                    .any(|(j, o)| j != v.index && o.solid && ray.robot_hides(&self.shape, o));
+                || match self
+                    .robots_reach(&c, light)
+                    .filter(|&r| r + CULL_MARGIN < v.near.radius())
+                {
+                    Some(reach) => {
+                        let limit = v.near.ring_limit(reach);
+                        v.near
+                            .robots
+                            .iter()
+                            .take_while(|n| n.ring <= limit)
+                            .filter(|n| n.dist <= reach)
+                            .any(|n| {
+                                let o = &v.scene.solids[n.index as usize];
+                                o.solid && ray.robot_hides(&self.shape, o)
+                            })
+                    }
+                    None => v.scene.solids.iter().enumerate().any(|(j, o)| {
+                        j != v.index && o.solid && ray.robot_hides(&self.shape, o)
+                    }),
+                };
             if hidden {
                 continue;
             }

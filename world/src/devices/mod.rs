@@ -111,6 +111,10 @@ pub trait Device: Sized + Send + Sync {
     /// A medium's slot before a tick's sensing starts (every robot's, failed ones too).
     fn reset(&self, _slot: &mut Self::Slot) {}
 
+    /// Whether the device is a medium: its readings need the second phase ([`Device::hand_over`]
+    /// and [`Device::deliver`]), which a tick without one skips.
+    const MEDIUM: bool = false;
+
     /// A medium's second phase, part one: once robot `r` is sensed, what it decided about
     /// the robots after it goes to theirs (`slots[k]` is robot `k`'s, `slot` picks this
     /// device's out of it).
@@ -597,6 +601,15 @@ macro_rules! world_devices {
                 $($(#[$m])* if let Some(d) = &self.$name {
                     d.reset(&mut slots.$name);
                 })*
+            }
+
+            /// Whether a declared device is a medium ([`Device::MEDIUM`]).
+            pub fn has_medium(&self) -> bool {
+                let mut medium = false;
+                $($(#[$m])* {
+                    medium |= self.$name.is_some() && <$name::Model as Device>::MEDIUM;
+                })*
+                medium
             }
 
             pub fn hand_over(&self, r: usize, slots: &mut [Slots]) {

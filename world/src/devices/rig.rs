@@ -91,6 +91,12 @@ pub struct Nearby {
 }
 
 impl Nearby {
+    /// The gather radius: every other solid robot whose centre is nearer than it to the
+    /// sensing robot's is in [`Nearby::robots`] (none when no device gathers).
+    pub fn radius(&self) -> f64 {
+        self.ring_width * RINGS as f64
+    }
+
     /// The last ring that can hold a robot closer than `dist`, with one ring of slack for
     /// rounding: the culling tests subtract where this adds.
     pub fn ring_limit(&self, dist: f64) -> u32 {
@@ -103,6 +109,12 @@ impl Nearby {
 struct Work {
     near: Nearby,
     devices: Scratch,
+}
+
+thread_local! {
+    /// A sensing thread's [`Work`], kept by the thread from tick to tick as the caller's own
+    /// is kept in the rig: the hot path does not allocate on any thread.
+    static POOL_WORK: std::cell::RefCell<Work> = std::cell::RefCell::default();
 }
 
 /// Everything one tick's sensing reads, shared by the threads that sense it.
@@ -332,10 +344,14 @@ impl Rig {
                 .par_iter_mut()
                 .zip(slots.par_iter_mut())
                 .enumerate()
-                .for_each_init(Work::default, |work, (i, (frame, slot))| {
-                    scene.sense_one(i, models, work, slot, frame)
+                .for_each(|(i, (frame, slot))| {
+                    POOL_WORK.with_borrow_mut(|work| scene.sense_one(i, models, work, slot, frame))
                 });
         });
+        if !models.has_medium() {
+            ready(frames);
+            return;
+        }
         for r in 0..n {
             models.hand_over(r, slots);
         }

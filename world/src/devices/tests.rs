@@ -811,7 +811,11 @@ fn camera_speed() {
             let n = w.bodies().len();
             assert_eq!(n, 50);
             let mut frames = vec![SensorFrame::default(); n];
-            let ticks = 5000;
+            // 5,000 ticks; fewer for a run under a profiler or an instruction counter.
+            let ticks = std::env::var("CAMERA_SPEED_TICKS")
+                .ok()
+                .and_then(|t| t.parse().ok())
+                .unwrap_or(5000);
             let mut blobs = 0u64;
             let start = std::time::Instant::now();
             for t in 0..ticks {
@@ -1187,5 +1191,59 @@ proptest::proptest! {
                 i + 1
             );
         }
+    }
+}
+
+proptest::proptest! {
+    /// The light sensor's readings do not depend on the other devices declared: with a camera
+    /// beside it, the robots it tests for occlusion are the gathered ones within the reach of
+    /// the ray below their top ([`super::light`]'s `robots_reach`); with the light alone
+    /// (nothing gathers) it tests every robot. Bit for bit, for robots of any height, lights
+    /// low and high, near and far, and robots packed around the rays.
+    #[test]
+    fn the_light_sensor_s_cull_changes_no_reading(
+        (radius, height) in (0.04f64..0.1, 0.02f64..0.5),
+        placed in proptest::collection::vec((-0.8f64..0.8, -3.8f64..-2.2, 0.0f64..360.0), 2..14),
+        lights in proptest::collection::vec(
+            (-2.0f64..2.0, -5.0f64..0.0, proptest::prop_oneof![0.0f64..0.6, 0.02f64..0.2]),
+            1..3,
+        ),
+    ) {
+        use crate::sim::scenario::LightSpec;
+        let mut alone = scenario(&[]);
+        alone.robots.body_radius = radius;
+        alone.robots.body_height = height;
+        alone.devices.distance_scanner = None;
+        alone.devices.range_and_bearing = None;
+        alone.devices.light = Some(Default::default());
+        for (k, &(x, y, z)) in lights.iter().enumerate() {
+            alone.arena.lights.push(LightSpec {
+                id: format!("l{k}"),
+                position: [x, y, z],
+                colour: protocol::colour::Rgb(255, 255, 0),
+                intensity: 1.0,
+                medium: Some("leds".into()),
+            });
+        }
+        let mut beside = alone.clone();
+        beside.devices.leds = Some(Default::default());
+        beside.devices.camera = Some(Default::default());
+        let bodies: Vec<Body> = placed
+            .iter()
+            .enumerate()
+            .map(|(k, &(x, y, yaw))| body(k as u32 + 1, x, y, yaw))
+            .collect();
+        let n = bodies.len();
+        let read = |s: &Scenario| {
+            let arena = Arena::new(s);
+            let mut rig = Rig::new(s, n);
+            let mut frames = vec![SensorFrame::EMPTY; n];
+            rig.sense(1, &arena, &bodies, &mut frames);
+            frames
+                .iter()
+                .map(|f| f.light.sensors.map(|s| s.value.to_bits()))
+                .collect::<Vec<_>>()
+        };
+        proptest::prop_assert_eq!(read(&beside), read(&alone));
     }
 }

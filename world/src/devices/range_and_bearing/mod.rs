@@ -328,6 +328,8 @@ impl Device for Model {
     }
 
     /// Robot `r`'s sighting of each robot after it, as that robot's sighting of `r`.
+    const MEDIUM: bool = true;
+
     fn hand_over<T>(&self, r: usize, slots: &mut [T], slot: impl Fn(&mut T) -> &mut Slot) {
         let (head, tail) = slots.split_at_mut(r + 1);
         for h in &slot(&mut head[r]).up {
