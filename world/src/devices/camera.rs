@@ -1094,14 +1094,20 @@ mod tests {
         assert_eq!(noisy([0.5, 0.0], 0.0, &mut source.draws(0)), [0.5, 0.0]);
     }
 
+    /// The study's arena with LEDs and a camera of ARGoS's defaults.
+    fn with_camera() -> Scenario {
+        let mut s = Scenario::default_landmarks();
+        s.devices.camera = Some(Spec::default());
+        s.devices.leds = Some(Default::default());
+        s
+    }
+
     /// ARGoS's default grid over an arena 1 m high is one layer, which the camera visits
     /// whole; `grid_size="4,4,4"` makes four layers of 0.25 m, of which the camera, 0.289 m
     /// up, visits the two lowest (`cam_lights_grid_z`: a light at 0.55 m lies in the third).
     #[test]
     fn the_camera_visits_the_layers_from_the_floor_to_its_own() {
-        let mut s = Scenario::default_landmarks();
-        s.devices.camera = Some(Spec::default());
-        s.devices.leds = Some(Default::default());
+        let s = with_camera();
         let plain = Model::new(&Spec::default(), &s, 1);
         assert_eq!(plain.layers, (0, 0));
         assert_eq!(plain.grid.cell(&[0.4, 0.0, 0.55]).0, 0);
@@ -1174,10 +1180,7 @@ mod tests {
             len in 0.05f64..1.2,
             free in (-1.2f64..1.2, -1.2f64..1.2),
         ) {
-            let mut s = Scenario::default_landmarks();
-            s.devices.camera = Some(Spec::default());
-            s.devices.leds = Some(Default::default());
-            let mut m = Model::new(&Spec::default(), &s, 1);
+            let mut m = Model::new(&Spec::default(), &with_camera(), 1);
             m.shape = RobotShape { radius, gripper_radius: 0.0, height };
             m.culls = Culls::new(&m.shape, &m.offsets);
             let ray = match place {
@@ -1199,10 +1202,7 @@ mod tests {
     /// from a foot-bot proves every LED it cannot see at all hidden, and the exact test agrees.
     #[test]
     fn the_far_side_of_a_foot_bot_is_proved_hidden() {
-        let mut s = Scenario::default_landmarks();
-        s.devices.camera = Some(Spec::default());
-        s.devices.leds = Some(Default::default());
-        let m = Model::new(&Spec::default(), &s, 1);
+        let m = Model::new(&Spec::default(), &with_camera(), 1);
         let c = Point::origin();
         let mut proved = 0;
         for dist in [0.3, 0.7] {

@@ -57,6 +57,15 @@ fn body(id: u32, x: f64, y: f64, yaw_deg: f64) -> Body {
     }
 }
 
+/// Bodies numbered from 1 at (x, y, yaw in degrees).
+fn numbered(placed: &[(f64, f64, f64)]) -> Vec<Body> {
+    placed
+        .iter()
+        .enumerate()
+        .map(|(k, &(x, y, yaw))| body(k as u32 + 1, x, y, yaw))
+        .collect()
+}
+
 /// Robot `b`'s command: its id in RAB byte 1, its scanner driven by `drive`.
 fn command(b: &Body, drive: ScannerDrive) -> Command {
     let mut c = Command::idle(b.id);
@@ -1134,11 +1143,7 @@ proptest::proptest! {
                 s.robots.body_height = (z + top).max(0.01);
             }
         }
-        let bodies: Vec<Body> = placed
-            .iter()
-            .enumerate()
-            .map(|(k, &(x, y, yaw))| body(k as u32 + 1, x, y, yaw))
-            .collect();
+        let bodies = numbered(&placed);
         let n = bodies.len();
         let arena = Arena::new(&s);
         let mut rig = Rig::new(&s, n);
@@ -1228,11 +1233,7 @@ proptest::proptest! {
         let mut beside = alone.clone();
         beside.devices.leds = Some(Default::default());
         beside.devices.camera = Some(Default::default());
-        let bodies: Vec<Body> = placed
-            .iter()
-            .enumerate()
-            .map(|(k, &(x, y, yaw))| body(k as u32 + 1, x, y, yaw))
-            .collect();
+        let bodies = numbered(&placed);
         let n = bodies.len();
         let read = |s: &Scenario| {
             let arena = Arena::new(s);
