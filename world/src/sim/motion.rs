@@ -264,43 +264,35 @@ const CANDIDATE_SLACK: f64 = 1e-6;
 /// Where a robot would go in a tick were nothing in its way, as a path from its start
 /// (`at(0)`) to its end (`at(1)`): the kinematic arc of speed `v` (m/s) and turn rate `w`
 /// (rad/s) for `dt` seconds.
-enum Path {
-    Arc {
-        start: Pose,
-        v: f64,
-        w: f64,
-        dt: f64,
-    },
+struct Path {
+    start: Pose,
+    v: f64,
+    w: f64,
+    dt: f64,
 }
 
 impl Path {
     fn at(&self, s: f64) -> Pose {
-        match *self {
-            Path::Arc { start, v, w, dt } => arc(start, v, w, dt * s),
-        }
+        arc(self.start, self.v, self.w, self.dt * s)
     }
 
     /// How far the centre runs plus how far a point `radius` from it swings: no point of
     /// the footprint within `radius` of the centre moves further along the path.
     fn travel(&self, radius: f64) -> f64 {
-        match *self {
-            Path::Arc { v, w, dt, .. } => v.abs() * dt + radius * w.abs() * dt,
-        }
+        let Path { v, w, dt, .. } = *self;
+        v.abs() * dt + radius * w.abs() * dt
     }
 
     /// The travel the contact checks are spaced by, for a footprint's `reach`, as it always
     /// was computed, which decides the sub-steps' count bit for bit.
     fn checked_travel(&self, reach: f64) -> f64 {
-        match *self {
-            Path::Arc { v, w, dt, .. } => v.abs() * dt + w.abs() * dt * reach,
-        }
+        let Path { v, w, dt, .. } = *self;
+        v.abs() * dt + w.abs() * dt * reach
     }
 
     /// The yaw the path ends at, and whether it turns at all.
     fn end_yaw(&self) -> (f64, bool) {
-        match *self {
-            Path::Arc { start, w, dt, .. } => (start.yaw + w * dt, w != 0.0),
-        }
+        (self.start.yaw + self.w * self.dt, self.w != 0.0)
     }
 }
 
@@ -535,7 +527,7 @@ impl Mover {
             }
             let v = 0.5 * (l + r);
             let w = (r - l) / self.wheel_base;
-            let path = Path::Arc {
+            let path = Path {
                 start,
                 v,
                 w,

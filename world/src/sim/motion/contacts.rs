@@ -427,6 +427,13 @@ pub(crate) struct Solver {
     touching: Vec<bool>,
     found: Vec<(usize, Other, Touching)>,
     near: Vec<usize>,
+    /// A step's solve: its bodies, islands (one a touching robot), each robot's island, its
+    /// contacts and the movable bodies' ground friction, kept so that a step allocates nothing.
+    dyns: Vec<Dyn>,
+    islands: Vec<Island>,
+    slot: Vec<usize>,
+    arbiters: Vec<Arbiter>,
+    friction: Vec<[f64; 3]>,
 }
 
 impl Solver {
@@ -600,9 +607,14 @@ impl Mover {
                 continue;
             }
             // The touching robots: Chipmunk's solve. Body 0 is the ground.
-            let mut dyns = vec![Dyn::default()];
-            let mut islands: Vec<Island> = Vec::new();
-            let mut slot = vec![usize::MAX; n];
+            let mut dyns = std::mem::take(&mut s.dyns);
+            dyns.clear();
+            dyns.push(Dyn::default());
+            let mut islands = std::mem::take(&mut s.islands);
+            islands.clear();
+            let mut slot = std::mem::take(&mut s.slot);
+            slot.clear();
+            slot.resize(n, usize::MAX);
             for i in 0..n {
                 if !s.touching[i] {
                     continue;
@@ -671,7 +683,8 @@ impl Mover {
                     .position(|m| m.other == other)
                     .map(|k| first_mobile + k)
             };
-            let mut arbiters: Vec<Arbiter> = Vec::with_capacity(s.found.len());
+            let mut arbiters = std::mem::take(&mut s.arbiters);
+            arbiters.clear();
             for &(i, other, t) in &s.found {
                 let a = body_of(i);
                 let mobile = mobile_of(other);
@@ -745,7 +758,9 @@ impl Mover {
                 d.v -= Vector::new(m.friction[0], m.friction[1]) * d.m_inv;
                 d.w -= m.friction[2] * d.i_inv;
             }
-            let mut friction: Vec<[f64; 3]> = self.mobiles.iter().map(|m| m.friction).collect();
+            let mut friction = std::mem::take(&mut s.friction);
+            friction.clear();
+            friction.extend(self.mobiles.iter().map(|m| m.friction));
             let (ground_force, ground_torque) = (GROUND_FORCE * h, GROUND_TORQUE * h);
             let rest = Velocity::default();
             let (force, torque) = (MAX_FORCE * h, MAX_TORQUE * h);
@@ -842,6 +857,8 @@ impl Mover {
                     });
                 }
             }
+            (s.dyns, s.islands, s.slot, s.arbiters, s.friction) =
+                (dyns, islands, slot, arbiters, friction);
         }
     }
 }
