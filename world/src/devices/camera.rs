@@ -300,9 +300,10 @@ impl Model {
     /// grid the camera does not visit (`visited` false), or hidden. `cover` holds every body
     /// but `owner` that can hide it (more are only slower); `owner` is the robot the LED
     /// belongs to and the LED's number (`None` for a light). With noise, its place is drawn
-    /// from `draws`.
+    /// from `draws`. Inlined into the LED loop, as [`Model::hidden`] into it: called once per
+    /// LED, passing their arguments cost as much as the square test.
     #[allow(clippy::too_many_arguments)]
-    #[inline]
+    #[inline(always)]
     fn see(
         &self,
         v: &View<'_>,
@@ -345,7 +346,7 @@ impl Model {
     /// cylinder or a robot of `cover`. Only a body within the end's distance of the camera,
     /// and within its own extent of the ray's line, can meet the ray: the others are skipped
     /// before the exact test, and so is every robot for an LED [`Culls::above`] them.
-    #[inline]
+    #[inline(always)]
     fn hidden(
         &self,
         v: &View<'_>,

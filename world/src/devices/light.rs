@@ -215,7 +215,8 @@ impl Model {
         if z <= top {
             return None;
         }
-        let d = (light.position[0] - c.x).hypot(light.position[1] - c.y);
+        let (dx, dy) = (light.position[0] - c.x, light.position[1] - c.y);
+        let d = (dx * dx + dy * dy).sqrt();
         Some(top * d / z + self.shape.extent() + 2.0 * CULL_MARGIN)
     }
 
