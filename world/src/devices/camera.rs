@@ -40,6 +40,7 @@ use super::noise::{self, Draws, Key, Purpose, Source};
 use super::rig::{Near, NearBox, Nearby};
 use super::{Compare, Device, GoldenPart, Problem, Reach, Solid, View};
 use crate::sim::geometry::{CULL_MARGIN, Point, RobotShape};
+use crate::sim::hearing::segment_point_distance;
 use crate::sim::scenario::Scenario;
 
 /// `[camera]`: the aperture (ARGoS's foot-bot attribute `omnidirectional_camera_aperture`),
@@ -538,19 +539,9 @@ impl Model {
         target: &Point,
         (boxes, cylinders): (&'a mut Vec<NearBox>, &'a mut Vec<NearBox>),
     ) -> (&'a [NearBox], &'a [NearBox]) {
-        let a = [cam[0], cam[1]];
-        let d = [target.x - a[0], target.y - a[1]];
-        let len2 = d[0] * d[0] + d[1] * d[1];
+        let a = Point::new(cam[0], cam[1]);
         let apart = |c: &Point, rho: f64| {
-            let w = [c.x - a[0], c.y - a[1]];
-            let t = if len2 > 0.0 {
-                ((w[0] * d[0] + w[1] * d[1]) / len2).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            let e = [w[0] - t * d[0], w[1] - t * d[1]];
-            let reach = rho + LED_RING_RADIUS + CULL_MARGIN;
-            e[0] * e[0] + e[1] * e[1] > reach * reach
+            segment_point_distance(&a, target, c) > rho + LED_RING_RADIUS + CULL_MARGIN
         };
         let geoms = &v.scene.boxes.geoms;
         boxes.clear();
